@@ -1,0 +1,446 @@
+"""The symbolic model in kinematic influence coefficient (KIC) form (DESIGN.md section 3).
+
+For every body: rotation, position, first-order KICs G of its centre of mass and of its
+angular velocity, second-order KICs H; for the contact point G^{v_I} and H^{v_I}; the
+inertia matrix I*, the inertia power array P* and the gravity load, all referenced to the
+independent joint set (for a serial arm: all joints). G and H are built geometrically
+(joint axis cross lever arm, and the derivative of that product); nothing is simplified.
+
+Conventions
+-----------
+* ``H[k][l] = dG[:, k] / dphi_l`` so that ``x'' = G phi'' + sum_kl H[k][l] phi'_k phi'_l``.
+  For a point, H is the Hessian of its position and symmetric in (k, l); for an angular
+  velocity it is not.
+* ``P*[j][k][l] = sum_i m_i G^{c_i}_j . H^{c_i}_{kl} + G^{w_i}_j . (I_i^w H^{w_i}_{kl}
+  + G^{w_i}_k x I_i^w G^{w_i}_l)``, so ``T = I* phi'' + phi'^T P* phi' + gravity``.
+  Only the part symmetric in (k, l) enters the dynamics; it equals the Christoffel symbols.
+* ``gravity`` is the joint load that holds the arm still against gravity,
+  ``-sum_i m_i G^{c_i T} g`` (positive where the actuator must push).
+* Planar models keep in-plane components only: translations x, y; rotation about z.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import sympy as sp
+
+from modeling.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matmul, matvec, scale, sub, transpose
+from modeling.spec import ArmSpec, Frame, Joint, rpy_matrix
+
+log = logging.getLogger(__name__)
+
+
+def num(v: float) -> sp.Expr:
+    """A spec number as a sympy constant: exact 0 and +-1, otherwise the double as a Float."""
+    if abs(v) < 1e-15:
+        return sp.Integer(0)
+    if abs(v - 1.0) < 1e-15:
+        return sp.Integer(1)
+    if abs(v + 1.0) < 1e-15:
+        return sp.Integer(-1)
+    return sp.Float(float(v))
+
+
+def num_matrix(m) -> list[Vec]:
+    return [[num(v) for v in row] for row in m]
+
+
+@dataclass
+class JointKin:
+    """A moving joint in world coordinates."""
+
+    index: int  # global joint index
+    type: str
+    z: Vec  # world axis (unit)
+    o: Vec  # world origin of the joint frame
+    o_cols: dict  # index l -> G^{o}_l, velocity influence of inboard joint l on the origin
+
+
+@dataclass
+class BodyKin:
+    """A link in world coordinates."""
+
+    chain: str
+    name: str
+    mass: float
+    rot: list[Vec]  # 3x3 world rotation of the link frame
+    angle: sp.Expr | None  # planar models: the link's absolute angle about z
+    origin: Vec  # link frame origin
+    com: Vec
+    inertia_world: list[Vec]  # about the com, world axes
+    ancestors: list[JointKin]  # moving joints from the base to this link, inboard first
+
+
+class SymbolicArm:
+    """Symbolic KIC model of an :class:`~modeling.spec.ArmSpec` (serial chains).
+
+    Attributes hold sympy expressions in the joint symbols ``q`` and the named definitions
+    of ``ladder``; use ``ladder.explicit(expr)`` for an expression in ``q`` alone.
+    """
+
+    def __init__(self, spec: ArmSpec, progress: Callable[[str], None] | None = None):
+        if spec.closures:
+            raise NotImplementedError("closed chains are not supported by this version")
+        self.spec = spec
+        self.progress = progress or (lambda msg: None)
+        self.ladder = Ladder()
+        self.n = len(spec.joints)
+        self.m = spec.task_dim
+        self.q = [sp.Symbol(f"q_{i}", real=True) for i in range(self.n)]
+        self.trans = [0, 1] if spec.planar else [0, 1, 2]  # task (translation) rows
+        self.rotrows = [2] if spec.planar else [0, 1, 2]
+        self._rot_cache: dict = {}
+        self._kinematics()
+        self._dynamics()
+
+    # ------------------------------------------------------------------ kinematics
+    def _kinematics(self) -> None:
+        spec, L = self.spec, self.ladder
+        self.progress("kinematics")
+        self.bodies: list[BodyKin] = []
+        self.joints: list[JointKin] = []
+        self.base_origins: list[Vec] = []
+        jidx = 0
+        for chain in spec.chains:
+            rot = num_matrix(rpy_matrix(chain.base_rpy))
+            pos = [num(v) for v in chain.base_xyz]
+            angle = num(chain.base_rpy[2]) if spec.planar else None
+            self.base_origins.append(pos)
+            ancestors: list[JointKin] = []
+            for link in chain.links:
+                tag = f"{chain.name}_{link.name}".replace("-", "_")
+                j: Joint = link.joint
+                # joint frame, fixed in the parent frame
+                pj = L.vec(f"p_{tag}_j", add(pos, matvec(rot, [num(v) for v in j.xyz])))
+                if spec.planar:
+                    angle = angle + num(j.rpy[2])
+                    rj = self._planar_rot(f"{tag}_j", angle) if j.type == "prismatic" else None
+                else:
+                    rj = _named_rot(L, f"R_{tag}_j", matmul(rot, num_matrix(rpy_matrix(j.rpy))))
+                if j.moving:
+                    qi = self.q[jidx]
+                    axis = [num(v) for v in j.axis]
+                    if spec.planar:
+                        if j.type == "revolute":
+                            z = [0, 0, sp.Integer(1 if j.axis[2] > 0 else -1)]
+                            angle = angle + z[2] * qi
+                            rot = self._planar_rot(tag, angle)
+                            pos = pj
+                        else:
+                            z = L.vec(f"z_{tag}", matvec(rj, axis))
+                            rot = rj
+                            pos = L.vec(f"p_{tag}", add(pj, scale(qi, z)))
+                    else:
+                        z = L.vec(f"z_{tag}", matvec(rj, axis))
+                        if j.type == "revolute":
+                            c = L.define(f"c_{tag}", sp.cos(qi))
+                            s = L.define(f"s_{tag}", sp.sin(qi))
+                            rot = _named_rot(L, f"R_{tag}", matmul(rj, _axis_rotation(axis, c, s)))
+                            pos = pj
+                        else:
+                            rot = rj
+                            pos = L.vec(f"p_{tag}", add(pj, scale(qi, z)))
+                    # velocity influence of the inboard joints on this joint's origin
+                    o_cols = {a.index: self._point_col(a, pj) for a in ancestors}
+                    jk = JointKin(jidx, j.type, z, pj, o_cols)
+                    ancestors = ancestors + [jk]
+                    self.joints.append(jk)
+                    jidx += 1
+                else:
+                    if spec.planar:
+                        rot = self._planar_rot(f"{tag}_j", angle)
+                    else:
+                        rot = rj
+                    pos = pj
+                com = L.vec(f"c_{tag}", add(pos, matvec(rot, [num(v) for v in link.com])))
+                iw = _world_inertia(L, f"Iw_{tag}", rot, num_matrix(link.inertia)) if link.mass > 0 else None
+                self.bodies.append(
+                    BodyKin(chain.name, link.name, link.mass, rot, angle if spec.planar else None, pos, com, iw, ancestors)
+                )
+        self._contact()
+
+    def _planar_rot(self, tag: str, angle: sp.Expr) -> list[Vec]:
+        L = self.ladder
+        # one (cos, sin) pair per distinct absolute angle, however many frames share it
+        cache = self._rot_cache
+        key = angle
+        if key not in cache:
+            c = L.define(f"c_{tag}", sp.cos(angle))
+            s = L.define(f"s_{tag}", sp.sin(angle))
+            cache[key] = [[c, -s, 0], [s, c, 0], [0, 0, sp.Integer(1)]]
+        return cache[key]
+
+    def body(self, chain: str, link: str) -> BodyKin:
+        for b in self.bodies:
+            if b.chain == chain and b.name == link:
+                return b
+        raise KeyError(f"{chain}/{link}")
+
+    def _point_col(self, jk: JointKin, x: Vec) -> Vec:
+        """G^x column of joint jk for a point x moving with it: z x (x - o) or z."""
+        if jk.type == "revolute":
+            return cross(jk.z, sub(x, jk.o))
+        return list(jk.z)
+
+    def point_kics(self, name: str, x: Vec, ancestors: list[JointKin]) -> tuple[list[Vec], list[list[Vec]]]:
+        """First- and second-order KICs of a point x fixed on a body with these ancestors.
+
+        Returns ``G`` (n columns, 3-vectors) and ``H[k][l]`` (3-vectors), both named.
+        """
+        L, n = self.ladder, self.n
+        G: list[Vec] = [ZERO3] * n
+        for a in ancestors:
+            G[a.index] = L.vec(f"G_{name}_{a.index}", self._point_col(a, x))
+        H: list[list[Vec]] = [[ZERO3] * n for _ in range(n)]
+        for k_j in ancestors:
+            k = k_j.index
+            for l_j in ancestors:
+                l = l_j.index
+                h = self._dcol(k_j, l_j, x, G)
+                if not is_zero(h):
+                    H[k][l] = L.vec(f"H_{name}_{k}_{l}", h)
+        return G, H
+
+    def _dz(self, k_j: JointKin, l_j: JointKin) -> Vec:
+        """d z_k / d phi_l: the axis turns with revolute joints inboard of it."""
+        if l_j.type == "revolute" and l_j.index < k_j.index:
+            return cross(l_j.z, k_j.z)
+        return ZERO3
+
+    def _dcol(self, k_j: JointKin, l_j: JointKin, x: Vec, G: list[Vec]) -> Vec:
+        """d G^x_k / d phi_l for a point x (the second-order KIC H^x_{kl})."""
+        dz = self._dz(k_j, l_j)
+        if k_j.type == "prismatic":
+            return dz
+        # G_k = z_k x (x - o_k)  ->  dz_k x (x - o_k) + z_k x (G^x_l - G^{o_k}_l)
+        r = sub(x, k_j.o)
+        do = k_j.o_cols.get(l_j.index, ZERO3)
+        term = cross(k_j.z, sub(G[l_j.index], do))
+        if is_zero(dz):
+            return term
+        return add(cross(dz, r), term)
+
+    def _contact(self) -> None:
+        c: Frame = self.spec.contact
+        b = self.body(c.chain, c.link)
+        x = self.ladder.vec("x_contact", add(b.origin, matvec(b.rot, [num(v) for v in c.xyz])))
+        self.contact_body = b
+        self.contact_point = x
+        self.Gx, self.Hx = self.point_kics("x", x, b.ancestors)
+
+    # ------------------------------------------------------------------ dynamics
+    def _dynamics(self) -> None:
+        L, n = self.ladder, self.n
+        g = [num(v) for v in self.spec.gravity]
+        inertia = [[sp.Integer(0)] * n for _ in range(n)]
+        power = [[[sp.Integer(0)] * n for _ in range(n)] for _ in range(n)]
+        grav = [sp.Integer(0)] * n
+        for bi, b in enumerate(self.bodies):
+            if b.mass <= 0:
+                continue
+            self.progress(f"body {bi + 1}/{len(self.bodies)}: {b.chain}/{b.name}")
+            tag = f"{b.chain}_{b.name}".replace("-", "_")
+            m = num(b.mass)
+            Gc, Hc = self.point_kics(f"c_{tag}", b.com, b.ancestors)
+            idx = [a.index for a in b.ancestors]
+            # angular velocity KICs: G^w_k = z_k (revolute); H^w_kl = dz_k/dphi_l
+            Gw: list[Vec] = [ZERO3] * n
+            Hw: list[list[Vec]] = [[ZERO3] * n for _ in range(n)]
+            for a in b.ancestors:
+                if a.type == "revolute":
+                    Gw[a.index] = a.z
+                    for l_j in b.ancestors:
+                        dz = self._dz(a, l_j)
+                        if not is_zero(dz):
+                            Hw[a.index][l_j.index] = L.vec(f"Hw_{tag}_{a.index}_{l_j.index}", dz)
+            Iw = b.inertia_world
+            IwG = {k: L.vec(f"IwG_{tag}_{k}", matvec(Iw, Gw[k])) for k in idx if not is_zero(Gw[k])}
+            for j in idx:
+                grav[j] += -m * dot(Gc[j], g)
+                for k in idx:
+                    if k < j:
+                        continue
+                    term = m * dot(Gc[j], Gc[k])
+                    if j in IwG and k in IwG:
+                        term += dot(Gw[j], IwG[k])
+                    inertia[j][k] += term
+                    if k != j:
+                        inertia[k][j] = inertia[j][k]
+            for k in idx:
+                for l in idx:
+                    hc, hw = Hc[k][l], Hw[k][l]
+                    # I^w H^w_kl + G^w_k x I^w G^w_l: the angular part, shared by every j
+                    ang: Vec = ZERO3
+                    if not is_zero(hw):
+                        ang = add(ang, matvec(Iw, hw))
+                    if k in IwG and l in IwG:
+                        ang = add(ang, cross(Gw[k], IwG[l]))
+                    ang = L.vec(f"A_{tag}_{k}_{l}", ang) if not is_zero(ang) else ZERO3
+                    for j in idx:
+                        t = sp.Integer(0)
+                        if not is_zero(hc):
+                            t += m * dot(Gc[j], hc)
+                        if j in IwG and not is_zero(ang):
+                            t += dot(Gw[j], ang)
+                        power[j][k][l] += t
+        self.progress("inertia, inertia power, gravity")
+        # I* is named entry by entry: the impulse model and the dynamics both build on it.
+        self.inertia = [[None] * n for _ in range(n)]
+        for j in range(n):
+            for k in range(j, n):
+                s = L.define(f"I_{j}_{k}", inertia[j][k])
+                self.inertia[j][k] = self.inertia[k][j] = s
+        self.inertia_power = power
+        self.gravity = [L.define(f"g_{j}", e) for j, e in enumerate(grav)]
+
+    # ------------------------------------------------------------------ task-space views
+    def contact_position(self) -> sp.Matrix:
+        return sp.Matrix([self.contact_point[r] for r in self.trans])
+
+    def contact_jacobian(self) -> sp.Matrix:
+        """G^{v_I}: m x n."""
+        return sp.Matrix([[self.Gx[k][r] for k in range(self.n)] for r in self.trans])
+
+    def contact_hessian(self) -> sp.Matrix:
+        """H^{v_I} flattened: m x n^2, column k*n + l holds H_{:kl}."""
+        n = self.n
+        return sp.Matrix([[self.Hx[k][l][r] for k in range(n) for l in range(n)] for r in self.trans])
+
+    def contact_orientation(self) -> sp.Matrix:
+        """Planar: the contact link's absolute angle (1 x 1); spatial: its rotation (3 x 3)."""
+        b = self.contact_body
+        if self.spec.planar:
+            return sp.Matrix([[b.angle]])
+        return sp.Matrix(b.rot)
+
+    def inertia_matrix(self) -> sp.Matrix:
+        return sp.Matrix(self.inertia)
+
+    def inertia_power_matrix(self) -> sp.Matrix:
+        """P* flattened: n x n^2, entry (j, k*n + l) = P*_jkl."""
+        n = self.n
+        return sp.Matrix([[self.inertia_power[j][k][l] for k in range(n) for l in range(n)] for j in range(n)])
+
+    def gravity_vector(self) -> sp.Matrix:
+        return sp.Matrix(self.gravity)
+
+    def frame_origins(self) -> sp.Matrix:
+        """m x (chains + links): each chain's base, then every link origin (for drawing)."""
+        cols = []
+        bi = 0
+        for ci, chain in enumerate(self.spec.chains):
+            cols.append(self.base_origins[ci])
+            for _ in chain.links:
+                cols.append(self.bodies[bi].origin)
+                bi += 1
+        return sp.Matrix([[c[r] for c in cols] for r in self.trans])
+
+    def com_positions(self) -> sp.Matrix:
+        return sp.Matrix([[b.com[r] for b in self.bodies] for r in self.trans])
+
+    # ------------------------------------------------------------------ impulse model
+    def ldl(self) -> tuple[list[list], list]:
+        """Named LDL^T factors of I* (unit lower L, diagonal D); cached."""
+        if hasattr(self, "_ldl"):
+            return self._ldl
+        L, n, A = self.ladder, self.n, self.inertia
+        Lf = [[sp.Integer(0)] * n for _ in range(n)]
+        D = [sp.Integer(0)] * n
+        for j in range(n):
+            D[j] = L.define(f"D_{j}", A[j][j] - sp.Add(*[Lf[j][k] ** 2 * D[k] for k in range(j)]))
+            for i in range(j + 1, n):
+                Lf[i][j] = L.define(f"L_{i}_{j}", (A[i][j] - sp.Add(*[Lf[i][k] * Lf[j][k] * D[k] for k in range(j)])) / D[j])
+        self._ldl = (Lf, D)
+        return self._ldl
+
+    def solve_inertia(self, name: str, b: list) -> tuple[list, list]:
+        """x = I*^{-1} b by the named LDL^T factors; also returns y = L^{-1} b (for b^T I*^{-1} b)."""
+        Lf, D = self.ldl()
+        L, n = self.ladder, self.n
+        y = []
+        for i in range(n):
+            y.append(L.define(f"{name}_y_{i}", b[i] - sp.Add(*[Lf[i][k] * y[k] for k in range(i)])))
+        x = [None] * n
+        for i in reversed(range(n)):
+            x[i] = L.define(f"{name}_x_{i}", y[i] / D[i] - sp.Add(*[Lf[k][i] * x[k] for k in range(i + 1, n)]))
+        return x, y
+
+    def impulse_model(self) -> dict[str, sp.Expr]:
+        """Eqs. (12), (19) and (6) in sympy, with their inputs as symbols.
+
+        Inputs: ``direction`` d (m, need not be unit), ``speed`` |v_I|, ``restitution`` e,
+        ``workpiece_inverse_mass`` 1/M_c (0: a rigid wall), ``velocity`` v_I,
+        ``object_velocity`` v_c. Outputs: ``impulse`` F_imp (eq. 19, with the (1+e) of
+        eq. 12, non-negative), ``mobility`` n^T G I*^{-1} G^T n (the arm's inverse
+        effective mass along n), ``impulse_vector`` F~_I on the arm (eq. 12; the workpiece
+        receives -F~_I) and ``velocity_jump`` d phi' (eq. 6).
+        """
+        if hasattr(self, "_impulse"):
+            return self._impulse
+        L, n, m = self.ladder, self.n, self.m
+        d = [sp.Symbol(f"d_{r}", real=True) for r in range(m)]
+        v = [sp.Symbol(f"v_{r}", real=True) for r in range(m)]
+        vc = [sp.Symbol(f"vc_{r}", real=True) for r in range(m)]
+        speed, e, inv_mc = sp.symbols("speed restitution inv_mc", real=True)
+        norm = L.define("d_norm", sp.sqrt(sp.Add(*[x**2 for x in d])))
+        nh = [L.define(f"n_{r}", d[r] / norm) for r in range(m)]
+        G = self.contact_jacobian()
+        w = [L.define(f"w_{k}", sp.Add(*[G[r, k] * nh[r] for r in range(m)])) for k in range(n)]
+        x, y = self.solve_inertia("imp", w)
+        Lf, D = self.ldl()
+        mobility = L.define("mobility", sp.Add(*[y[i] ** 2 / D[i] for i in range(n)]))  # n^T G I*^-1 G^T n
+        denom = L.define("denominator", mobility + inv_mc)  # eqs. (12), (19)
+        impulse = (1 + e) * speed / denom  # eq. (19), magnitude
+        approach = sp.Add(*[(v[r] - vc[r]) * nh[r] for r in range(m)])
+        coef = L.define("impulse_coef", -(1 + e) * approach / denom)  # eq. (12)
+        self._impulse = dict(
+            d=d, v=v, vc=vc, speed=speed, restitution=e, inv_mc=inv_mc,
+            impulse=impulse, mobility=mobility,
+            impulse_vector=[coef * nh[r] for r in range(m)],
+            velocity_jump=[coef * x[k] for k in range(n)],  # eq. (6): I*^-1 G^T F~_I
+        )
+        return self._impulse
+
+    def dynamics_model(self) -> dict:
+        """Inverse dynamics T = I* phi'' + phi'^T P* phi' + gravity, and forward dynamics."""
+        if hasattr(self, "_dyn"):
+            return self._dyn
+        L, n = self.ladder, self.n
+        qd = [sp.Symbol(f"qd_{i}", real=True) for i in range(n)]
+        qdd = [sp.Symbol(f"qdd_{i}", real=True) for i in range(n)]
+        tau = [sp.Symbol(f"tau_{i}", real=True) for i in range(n)]
+        P = self.inertia_power
+        bias = [
+            L.define(f"bias_{j}", sp.Add(*[P[j][k][l] * qd[k] * qd[l] for k in range(n) for l in range(n)]) + self.gravity[j])
+            for j in range(n)
+        ]
+        torque = [sp.Add(*[self.inertia[j][k] * qdd[k] for k in range(n)]) + bias[j] for j in range(n)]
+        acc, _ = self.solve_inertia("fd", [tau[j] - bias[j] for j in range(n)])
+        self._dyn = dict(qd=qd, qdd=qdd, tau=tau, torque=torque, acceleration=acc, bias=bias)
+        return self._dyn
+
+
+def _named_rot(L: Ladder, name: str, m: list[Vec]) -> list[Vec]:
+    return [[L.define(f"{name}_{i}{j}", m[i][j]) for j in range(3)] for i in range(3)]
+
+
+def _axis_rotation(a: Vec, c: sp.Expr, s: sp.Expr) -> list[Vec]:
+    """Rodrigues: R = I + s K + (1 - c) K^2 for the unit axis a."""
+    K = [[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]]
+    K2 = matmul(K, K)
+    one = sp.Integer(1)
+    return [[(one if i == j else 0) + s * K[i][j] + (1 - c) * K2[i][j] for j in range(3)] for i in range(3)]
+
+
+def _world_inertia(L: Ladder, name: str, rot: list[Vec], inertia: list[Vec]) -> list[Vec]:
+    """R I R^T, named, symmetric."""
+    ri = matmul(rot, inertia)
+    full = matmul(ri, transpose(rot))
+    out = [[None] * 3 for _ in range(3)]
+    for i in range(3):
+        for j in range(i, 3):
+            out[i][j] = out[j][i] = L.define(f"{name}_{i}{j}", full[i][j])
+    return out

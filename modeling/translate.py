@@ -1,0 +1,135 @@
+"""sympy -> casadi SX, table driven.
+
+Every sympy node type the derivation may produce has one rule in :data:`RULES`; any other
+node raises :class:`runtime.errors.UnsupportedExpressionError` naming it. Named definitions
+of a :class:`~modeling.ladder.Ladder` are translated once, on first use, so a function only
+carries what its outputs need. Traversal is iterative (no recursion limit) and follows
+sympy's canonical argument order, so the SX graph, and the serialized function, are
+deterministic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from functools import reduce
+
+import casadi as ca
+import sympy as sp
+
+from runtime.errors import UnsupportedExpressionError
+
+
+def _add(args):
+    return reduce(lambda a, b: a + b, args)
+
+
+def _mul(args):
+    # sympy keeps a numeric coefficient first: -1 * x -> -x
+    if len(args) >= 2 and isinstance(args[0], float) and args[0] == -1.0:
+        return -reduce(lambda a, b: a * b, args[1:])
+    return reduce(lambda a, b: a * b, args)
+
+
+def _pow(args, node):
+    base, _ = args
+    e = node.exp
+    if e.is_Number:
+        if e == 2:
+            return base * base
+        if e == -1:
+            return 1 / base
+        if e == sp.Rational(1, 2):
+            return ca.sqrt(base)
+        if e == sp.Rational(-1, 2):
+            return 1 / ca.sqrt(base)
+        if e == -2:
+            return 1 / base * base
+        if e.is_Integer:
+            return ca.constpow(base, float(e))
+    return ca.power(base, args[1])
+
+
+RULES: dict[type, Callable] = {
+    sp.Add: _add,
+    sp.Mul: _mul,
+    sp.sin: lambda a: ca.sin(a[0]),
+    sp.cos: lambda a: ca.cos(a[0]),
+    sp.tan: lambda a: ca.tan(a[0]),
+    sp.asin: lambda a: ca.asin(a[0]),
+    sp.acos: lambda a: ca.acos(a[0]),
+    sp.atan: lambda a: ca.atan(a[0]),
+    sp.atan2: lambda a: ca.atan2(a[0], a[1]),
+    sp.sinh: lambda a: ca.sinh(a[0]),
+    sp.cosh: lambda a: ca.cosh(a[0]),
+    sp.tanh: lambda a: ca.tanh(a[0]),
+    sp.exp: lambda a: ca.exp(a[0]),
+    sp.log: lambda a: ca.log(a[0]),
+    sp.Abs: lambda a: ca.fabs(a[0]),
+    sp.sign: lambda a: ca.sign(a[0]),
+    sp.Max: lambda a: reduce(ca.fmax, a),
+    sp.Min: lambda a: reduce(ca.fmin, a),
+    sp.floor: lambda a: ca.floor(a[0]),
+    sp.ceiling: lambda a: ca.ceil(a[0]),
+}
+"""Function-like nodes; ``Pow`` and numbers are handled separately below."""
+
+SUPPORTED = tuple(RULES) + (sp.Pow, sp.Symbol, sp.Integer, sp.Rational, sp.Float, sp.NumberSymbol)
+
+
+class Translator:
+    """Translate sympy expressions over ``inputs`` (and ladder definitions) to casadi SX."""
+
+    def __init__(self, inputs: Mapping[sp.Symbol, ca.SX], definitions: Mapping[sp.Symbol, sp.Expr] | None = None):
+        self.defs = dict(definitions or {})
+        self.cache: dict[sp.Basic, ca.SX | float] = dict(inputs)
+
+    def __call__(self, expr: sp.Basic) -> ca.SX | float:
+        expr = sp.sympify(expr)
+        stack: list[tuple[sp.Basic, bool]] = [(expr, False)]
+        cache = self.cache
+        while stack:
+            node, expanded = stack.pop()
+            if node in cache:
+                continue
+            if not expanded:
+                kids = self._children(node)
+                stack.append((node, True))
+                stack.extend((k, False) for k in reversed(kids) if k not in cache)
+                continue
+            cache[node] = self._apply(node)
+        return cache[expr]
+
+    def matrix(self, m: sp.MatrixBase | list) -> ca.SX:
+        m = sp.Matrix(m)
+        out = ca.SX(m.rows, m.cols)
+        for i in range(m.rows):
+            for j in range(m.cols):
+                out[i, j] = self(m[i, j])
+        return out
+
+    def _children(self, node: sp.Basic) -> tuple:
+        if isinstance(node, sp.Symbol):
+            if node in self.defs:
+                return (self.defs[node],)
+            raise UnsupportedExpressionError(f"free symbol {node} is neither an input nor a definition")
+        if isinstance(node, (sp.Number, sp.NumberSymbol)):
+            return ()
+        if isinstance(node, sp.Pow):
+            return node.args
+        if type(node) in RULES:
+            return node.args
+        raise UnsupportedExpressionError(
+            f"no casadi rule for sympy node {type(node).__name__} in {str(node)[:80]}"
+        )
+
+    def _apply(self, node: sp.Basic):
+        if isinstance(node, sp.Symbol):
+            return self.cache[self.defs[node]]
+        if isinstance(node, (sp.Number, sp.NumberSymbol)):
+            if not node.is_real or not node.is_finite:
+                raise UnsupportedExpressionError(f"no casadi rule for the number {node}")
+            return float(node)
+        args = [self.cache[a] for a in node.args]
+        if isinstance(node, sp.Pow):
+            return _pow(args, node)
+        return RULES[type(node)](args)

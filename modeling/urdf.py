@@ -1,0 +1,153 @@
+"""A serial chain from a URDF file, parsed with yourdfpy.
+
+yourdfpy does the XML work (URDF schema, defaults, origins, inertials); this module only
+walks the kinematic tree from the root along one path and converts it to spec data.
+Meshes are never loaded.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from modeling.spec import Chain, _Collector
+
+log = logging.getLogger(__name__)
+
+
+def _rpy_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
+    """Inverse of the URDF convention R = Rz(y) Ry(p) Rx(r)."""
+    pitch = math.atan2(-r[2, 0], math.hypot(r[0, 0], r[1, 0]))
+    if abs(math.cos(pitch)) < 1e-12:
+        roll = math.atan2(-r[1, 2], r[1, 1])
+        yaw = 0.0
+    else:
+        roll = math.atan2(r[2, 1], r[2, 2])
+        yaw = math.atan2(r[1, 0], r[0, 0])
+    return (_clean(roll), _clean(pitch), _clean(yaw))
+
+
+def _clean(v: float) -> float:
+    v = float(v)
+    return 0.0 if abs(v) < 1e-15 else v
+
+
+def chain_from_urdf(col: _Collector, fld: str, path: Path, chain_name: str, tip: str | None) -> Chain | None:
+    """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given)."""
+    from modeling.spec import Chain, Joint, Link, PART_RE, check_inertia
+
+    try:
+        import yourdfpy
+    except ImportError:  # pragma: no cover - it is a dependency
+        col.add(fld, "yourdfpy installed to read URDF", "not installed")
+        return None
+    if not path.is_file():
+        col.add(fld, "an existing URDF file", f"{path} (no such file)")
+        return None
+    try:
+        robot = yourdfpy.URDF.load(
+            str(path), build_scene_graph=False, build_collision_scene_graph=False, load_meshes=False, load_collision_meshes=False
+        ).robot
+    except Exception as exc:  # yourdfpy raises assorted lxml / value errors for bad XML
+        col.add(fld, "a readable URDF file", f"{type(exc).__name__}: {exc}".splitlines()[0])
+        return None
+    children: dict[str, list] = {}
+    child_links = set()
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j)
+        child_links.add(j.child)
+    roots = [lk.name for lk in robot.links if lk.name not in child_links]
+    if len(roots) != 1:
+        col.add(fld, "a URDF tree with one root link", f"roots {roots}")
+        return None
+    links_by_name = {lk.name: lk for lk in robot.links}
+    # The path from the root to the tip.
+    path_joints = []
+    cur = roots[0]
+    while children.get(cur):
+        nxt = children[cur]
+        if len(nxt) > 1:
+            if tip is None:
+                col.add(f"{fld}", "a serial URDF, or tip = \"link\" in the chain to choose a branch", f"link {cur!r} branches into {[j.child for j in nxt]}")
+                return None
+            # Keep the branch that leads to the tip.
+            nxt = [j for j in nxt if _reaches(children, j.child, tip)]
+            if not nxt:
+                col.add(f"{fld}", f"tip {tip!r} to be a link of the URDF", "no such link")
+                return None
+        j = nxt[0]
+        path_joints.append(j)
+        cur = j.child
+        if tip is not None and cur == tip:
+            break
+    if tip is not None and cur != tip:
+        col.add(f"{fld}", f"tip {tip!r} to be a link of the URDF", "no such link")
+        return None
+    if not path_joints:
+        col.add(fld, "a URDF with at least one joint", "none")
+        return None
+    links = []
+    for j in path_joints:
+        jt = {"continuous": "revolute", "revolute": "revolute", "prismatic": "prismatic", "fixed": "fixed"}.get(j.type)
+        jfld = f"{fld}: joint {j.name!r}"
+        if jt is None:
+            col.add(f"{jfld}.type", "revolute, continuous, prismatic or fixed", j.type)
+            continue
+        if not PART_RE.match(j.name):
+            col.add(f"{jfld}.name", "a plain joint name", j.name)
+            continue
+        origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+        xyz = tuple(_clean(v) for v in origin[:3, 3])
+        rpy = _rpy_from_matrix(origin[:3, :3])
+        axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+        if jt != "fixed" and np.linalg.norm(axis) < 1e-12:
+            col.add(f"{jfld}.axis", "a non-zero axis", list(axis))
+            continue
+        axis = axis / np.linalg.norm(axis) if jt != "fixed" else np.array([0.0, 0.0, 1.0])
+        lower, upper = -math.inf, math.inf
+        if j.type in ("revolute", "prismatic") and j.limit is not None:
+            if j.limit.lower is not None and j.limit.upper is not None and j.limit.lower < j.limit.upper:
+                lower, upper = float(j.limit.lower), float(j.limit.upper)
+        lk = links_by_name[j.child]
+        lfld = f"{fld}: link {lk.name!r}"
+        if not PART_RE.match(lk.name):
+            col.add(f"{lfld}.name", "a plain link name", lk.name)
+            continue
+        inertial = lk.inertial
+        if inertial is None:
+            mass, com, inertia = 0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3
+        else:
+            mass = float(inertial.mass) if inertial.mass is not None else float("nan")
+            if not math.isfinite(mass) or mass <= 0:
+                col.add(f"{lfld}.inertial.mass", "a positive finite mass in kg (omit <inertial> for a massless frame)", mass)
+                continue
+            o = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, dtype=float)
+            i_local = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
+            if not np.all(np.isfinite(i_local)):
+                col.add(f"{lfld}.inertial.inertia", "finite numbers", i_local.tolist())
+                continue
+            # URDF gives the inertia in the <inertial> origin's frame; the spec keeps it in the link frame.
+            rot = o[:3, :3]
+            i_link = rot @ i_local @ rot.T
+            com = tuple(_clean(v) for v in o[:3, 3])
+            inertia = tuple(tuple(_clean(v) for v in row) for row in i_link)
+            check_inertia(col, f"{lfld}.inertial.inertia", inertia, mass)  # type: ignore[arg-type]
+        links.append(Link(lk.name, Joint(j.name, jt, tuple(float(a) for a in axis), xyz, rpy, lower, upper), mass, com, inertia))  # type: ignore[arg-type]
+    if len(links) != len(path_joints):
+        return None
+    return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(links))
+
+
+def _reaches(children: dict[str, list], start: str, tip: str) -> bool:
+    stack = [start]
+    while stack:
+        cur = stack.pop()
+        if cur == tip:
+            return True
+        stack.extend(j.child for j in children.get(cur, []))
+    return False
