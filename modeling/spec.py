@@ -366,8 +366,11 @@ def _parse_frame(col: _Collector, fld: str, t: Any) -> Frame | None:
     return Frame(chain, link, xyz, rpy)  # type: ignore[arg-type]
 
 
-def load_spec(path: str | Path, contact: Frame | None = None) -> ArmSpec:
+def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Vec3 | None = None) -> ArmSpec:
     """Read and validate a spec file (``.toml``, or ``.urdf`` for one serial chain).
+
+    For a URDF, the contact point is ``contact_xyz`` (default the origin) in the frame of
+    ``contact_link`` (default the last link of the chain).
 
     Raises
     ------
@@ -388,10 +391,11 @@ def load_spec(path: str | Path, contact: Frame | None = None) -> ArmSpec:
         name = re.sub(r"[^a-z0-9_]", "_", path.stem.lower())
         if not NAME_RE.match(name):
             name = "arm_" + name
-        if contact is None:
-            contact = Frame("arm", chain.links[-1].name)
+        contact = Frame("arm", contact_link or chain.links[-1].name, tuple(contact_xyz or (0.0, 0.0, 0.0)))  # type: ignore[arg-type]
         data = {"name": name, "gravity": [0, 0, -9.81]}
         return _build(col, data, [chain], contact_frame=contact)
+    if contact_link is not None or contact_xyz is not None:
+        raise SpecError([Problem(src, "contact", "the [contact] table of the TOML spec (--contact-* is for URDF specs)", "a command-line contact")])
     try:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:

@@ -70,12 +70,10 @@ def emit_json(obj) -> None:
 
 def cmd_derive(args) -> int:
     from modeling.export import derive
-    from modeling.spec import Frame, load_spec
+    from modeling.spec import load_spec
 
-    contact = None
-    if args.contact_link:
-        contact = Frame("arm", args.contact_link, tuple(_xyz(args.contact_xyz)))  # type: ignore[arg-type]
-    spec = load_spec(args.spec, contact=contact)
+    xyz = tuple(_xyz(args.contact_xyz)) if args.contact_xyz else None
+    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz)
     out = Path(args.out) if args.out else Path("generated") / spec.name
     t0 = time.perf_counter()
 
@@ -88,9 +86,7 @@ def cmd_derive(args) -> int:
     return 0
 
 
-def _xyz(text: str | None) -> list[float]:
-    if not text:
-        return [0.0, 0.0, 0.0]
+def _xyz(text: str) -> list[float]:
     v = floats(text, "--contact-xyz")
     if len(v) != 3:
         raise UsageError(f"--contact-xyz: expected 3 numbers, got {len(v)}")
