@@ -143,12 +143,18 @@ class _Collector:
     def add(self, fld: str, expected: str, got: Any) -> None:
         self.problems.append(Problem(self.source, fld, expected, _show(got)))
 
+    def add_text(self, fld: str, expected: str, got: str) -> None:
+        """Like :meth:`add` with ``got`` already in words (not a value to quote)."""
+        self.problems.append(Problem(self.source, fld, expected, got))
+
     def raise_if_any(self) -> None:
         if self.problems:
             raise SpecError(self.problems)
 
 
 def _show(x: Any) -> str:
+    if x is None:
+        return "nothing"
     if isinstance(x, str):
         return repr(x) if x else "''"
     if isinstance(x, (list, tuple)) and len(x) > 12:
@@ -164,7 +170,7 @@ def _vec(col: _Collector, fld: str, x: Any, n: int = 3, default: Any = None) -> 
     if x is None:
         if default is not None:
             return tuple(float(v) for v in default)
-        col.add(fld, f"a list of {n} numbers", "nothing")
+        col.add_text(fld, f"a list of {n} numbers", "nothing")
         return None
     if not isinstance(x, (list, tuple)) or len(x) != n or not all(_number(v) for v in x):
         col.add(fld, f"a list of {n} numbers", x)
@@ -177,7 +183,7 @@ def _vec(col: _Collector, fld: str, x: Any, n: int = 3, default: Any = None) -> 
 
 def _unknown_keys(col: _Collector, fld: str, table: dict, allowed: set[str]) -> None:
     for k in sorted(set(table) - allowed):
-        col.add(f"{fld}{k}" if not fld else f"{fld}.{k}", "one of " + ", ".join(sorted(allowed)), "an unknown key")
+        col.add_text(f"{fld}{k}" if not fld else f"{fld}.{k}", "one of " + ", ".join(sorted(allowed)), "an unknown key")
 
 
 def rpy_matrix(rpy: Vec3) -> list[list[float]]:
@@ -293,7 +299,7 @@ def _parse_joint(col: _Collector, fld: str, t: Any, link_name: str) -> Joint | N
     jtype = t.get("type")
     jtype = JOINT_ALIASES.get(jtype, jtype) if isinstance(jtype, str) else jtype
     if jtype not in JOINT_TYPES:
-        col.add(f"{fld}.type", "one of " + ", ".join(JOINT_TYPES + tuple(JOINT_ALIASES)), t.get("type", "nothing"))
+        col.add(f"{fld}.type", "one of " + ", ".join(JOINT_TYPES + tuple(JOINT_ALIASES)), t.get("type"))
         ok = False
     axis = _vec(col, f"{fld}.axis", t.get("axis"), default=(0.0, 0.0, 1.0))
     if axis is not None and math.sqrt(sum(a * a for a in axis)) < 1e-12 and jtype != "fixed":
@@ -330,17 +336,17 @@ def _parse_link(col: _Collector, fld: str, t: Any, planar: bool) -> Link | None:
     name = t.get("name")
     ok = True
     if not isinstance(name, str) or not PART_RE.match(name):
-        col.add(f"{fld}.name", "a plain name (letters, digits, _ or -)", name if name is not None else "nothing")
+        col.add(f"{fld}.name", "a plain name (letters, digits, _ or -)", name)
         ok, name = False, "?"
     joint = _parse_joint(col, f"{fld}.joint", t.get("joint"), name)
     mass = t.get("mass")
     if not _number(mass) or not math.isfinite(mass) or mass <= 0:
-        col.add(f"{fld}.mass", "a positive finite mass in kg", mass if mass is not None else "nothing")
+        col.add(f"{fld}.mass", "a positive finite mass in kg", mass)
         ok = False
     com = _vec(col, f"{fld}.com", t.get("com"), default=(0, 0, 0))
     inertia = _inertia(col, f"{fld}.inertia", t.get("inertia"), planar) if "inertia" in t else None
     if "inertia" not in t:
-        col.add(f"{fld}.inertia", "[ixx, iyy, izz] (kg m^2 about the centre of mass)", "nothing")
+        col.add_text(f"{fld}.inertia", "[ixx, iyy, izz] (kg m^2 about the centre of mass)", "nothing")
     if inertia is not None and ok:
         check_inertia(col, f"{fld}.inertia", inertia, float(mass))
     if not ok or joint is None or com is None or inertia is None:
@@ -350,14 +356,14 @@ def _parse_link(col: _Collector, fld: str, t: Any, planar: bool) -> Link | None:
 
 def _parse_frame(col: _Collector, fld: str, t: Any) -> Frame | None:
     if not isinstance(t, dict):
-        col.add(fld, "a table {chain, link, xyz}", t if t is not None else "nothing")
+        col.add(fld, "a table {chain, link, xyz}", t)
         return None
     _unknown_keys(col, fld, t, _FRAME_KEYS)
     chain, link = t.get("chain"), t.get("link")
     ok = True
     for k, v in (("chain", chain), ("link", link)):
         if not isinstance(v, str):
-            col.add(f"{fld}.{k}", "a name", v if v is not None else "nothing")
+            col.add(f"{fld}.{k}", "a name", v)
             ok = False
     xyz = _vec(col, f"{fld}.xyz", t.get("xyz"), default=(0, 0, 0))
     rpy = _vec(col, f"{fld}.rpy", t.get("rpy"), default=(0, 0, 0))
@@ -409,8 +415,9 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
     _unknown_keys(col, "", data, _TOP_KEYS)
     chains_raw = data.get("chain")
     chains: list[Chain] = []
+    broken: set[str] = set()  # chains named but not parsed: frames on them are not re-reported
     if not isinstance(chains_raw, list) or not chains_raw:
-        col.add("chain", "at least one [[chain]] table", chains_raw if chains_raw is not None else "nothing")
+        col.add("chain", "at least one [[chain]] table", chains_raw)
         chains_raw = []
     seen_chains: set[str] = set()
     for i, ct in enumerate(chains_raw):
@@ -421,12 +428,13 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         _unknown_keys(col, fld, ct, _CHAIN_KEYS)
         cname = ct.get("name", "arm" if len(chains_raw) == 1 else None)
         if not isinstance(cname, str) or not PART_RE.match(cname):
-            col.add(f"{fld}.name", "a plain chain name", cname if cname is not None else "nothing")
+            col.add(f"{fld}.name", "a plain chain name", cname)
             continue
         if cname in seen_chains:
             col.add(f"{fld}.name", "a chain name used once", cname)
             continue
         seen_chains.add(cname)
+        broken.add(cname)
         base = ct.get("base", {})
         if not isinstance(base, dict):
             col.add(f"{fld}.base", "a table {xyz, rpy}", base)
@@ -464,6 +472,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         if "limits" in ct:
             ch = _override_limits(col, f"{fld}.limits", ch, ct["limits"])
         chains.append(ch)
+        broken.discard(cname)
     contact = _parse_frame(col, "contact", data.get("contact"))
     closures: list[Closure] = []
     for i, cl in enumerate(data.get("closure", []) or []):
@@ -474,13 +483,13 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         _unknown_keys(col, fld, cl, _CLOSURE_KEYS)
         ctype = cl.get("type")
         if ctype not in ("weld", "point"):
-            col.add(f"{fld}.type", "weld or point", ctype if ctype is not None else "nothing")
+            col.add(f"{fld}.type", "weld or point", ctype)
         a = _parse_frame(col, f"{fld}.a", cl.get("a"))
         b = _parse_frame(col, f"{fld}.b", cl.get("b"))
         rpy = _vec(col, f"{fld}.rpy", cl.get("rpy"), default=(0, 0, 0))
         if a is not None and b is not None and rpy is not None and ctype in ("weld", "point"):
             closures.append(Closure(ctype, a, b, rpy))  # type: ignore[arg-type]
-    return _build(col, data, chains, contact_frame=contact, closures=closures)
+    return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken)
 
 
 def _check_chain_names(col: _Collector, fld: str, ch: Chain) -> None:
@@ -527,10 +536,11 @@ def _build(
     chains: list[Chain],
     contact_frame: Frame | None,
     closures: list[Closure] | None = None,
+    broken: set[str] | None = None,
 ) -> ArmSpec:
     name = data.get("name")
     if not isinstance(name, str) or not NAME_RE.match(name):
-        col.add("name", "a plain identifier [a-z][a-z0-9_]*", name if name is not None else "nothing")
+        col.add("name", "a plain identifier [a-z][a-z0-9_]*", name)
     planar = data.get("planar", False)
     if not isinstance(planar, bool):
         col.add("planar", "true or false", planar)
@@ -539,17 +549,17 @@ def _build(
     by_name = {c.name: c for c in chains}
 
     def check_frame(fld: str, fr: Frame | None) -> None:
-        if fr is None:
+        if fr is None or fr.chain in (broken or ()):
             return
         ch = by_name.get(fr.chain)
         if ch is None:
-            col.add(f"{fld}.chain", "one of the chains: " + ", ".join(by_name) if by_name else "a chain", fr.chain)
+            col.add(f"{fld}.chain", ("one of the chains: " + ", ".join(by_name)) if by_name else "a chain", fr.chain)
         elif fr.link not in {lk.name for lk in ch.links}:
             col.add(f"{fld}.link", f"a link of chain {fr.chain!r}: " + ", ".join(lk.name for lk in ch.links), fr.link)
 
     if contact_frame is None:
         if "contact" not in data:
-            col.add("contact", "a [contact] table {chain, link, xyz}", "nothing")
+            col.add_text("contact", "a [contact] table {chain, link, xyz}", "nothing")
     check_frame("contact", contact_frame)
     for i, cl in enumerate(closures or []):
         check_frame(f"closure[{i}].a", cl.a)

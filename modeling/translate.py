@@ -43,7 +43,7 @@ def _pow(args, node):
         if e == sp.Rational(-1, 2):
             return 1 / ca.sqrt(base)
         if e == -2:
-            return 1 / base * base
+            return 1 / (base * base)
         if e.is_Integer:
             return ca.constpow(base, float(e))
     return ca.power(base, args[1])

@@ -105,9 +105,10 @@ def chain_from_urdf(col: _Collector, fld: str, path: Path, chain_name: str, tip:
         xyz = tuple(_clean(v) for v in origin[:3, 3])
         rpy = _rpy_from_matrix(origin[:3, :3])
         axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+        ok = True
         if jt != "fixed" and np.linalg.norm(axis) < 1e-12:
-            col.add(f"{jfld}.axis", "a non-zero axis", list(axis))
-            continue
+            col.add(f"{jfld}.axis", "a non-zero axis", [float(a) for a in axis])
+            ok, axis = False, np.array([0.0, 0.0, 1.0])
         axis = axis / np.linalg.norm(axis) if jt != "fixed" else np.array([0.0, 0.0, 1.0])
         lower, upper = -math.inf, math.inf
         if j.type in ("revolute", "prismatic") and j.limit is not None:
@@ -129,7 +130,7 @@ def chain_from_urdf(col: _Collector, fld: str, path: Path, chain_name: str, tip:
             o = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, dtype=float)
             i_local = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
             if not np.all(np.isfinite(i_local)):
-                col.add(f"{lfld}.inertial.inertia", "finite numbers", i_local.tolist())
+                col.add(f"{lfld}.inertial.inertia", "finite numbers", [[float(v) for v in r] for r in i_local])
                 continue
             # URDF gives the inertia in the <inertial> origin's frame; the spec keeps it in the link frame.
             rot = o[:3, :3]
@@ -137,6 +138,8 @@ def chain_from_urdf(col: _Collector, fld: str, path: Path, chain_name: str, tip:
             com = tuple(_clean(v) for v in o[:3, 3])
             inertia = tuple(tuple(_clean(v) for v in row) for row in i_link)
             check_inertia(col, f"{lfld}.inertial.inertia", inertia, mass)  # type: ignore[arg-type]
+        if not ok:
+            continue
         links.append(Link(lk.name, Joint(j.name, jt, tuple(float(a) for a in axis), xyz, rpy, lower, upper), mass, com, inertia))  # type: ignore[arg-type]
     if len(links) != len(path_joints):
         return None

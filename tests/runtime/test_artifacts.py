@@ -1,0 +1,138 @@
+"""Generated artifacts: deterministic, verified on load, bundled ones not stale; runtime without sympy."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import runtime
+from runtime.errors import ArtifactError
+
+ROOT = Path(__file__).resolve().parents[2]
+SPECS = ROOT / "modeling" / "specs"
+BUNDLED = ["human_arm", "testbed"]
+
+
+def _derive(spec: Path, out: Path, env: dict | None = None) -> None:
+    subprocess.run(
+        [sys.executable, "-m", "runtime.cli", "derive", str(spec), "--out", str(out), "--quiet"],
+        check=True, capture_output=True, text=True, cwd=ROOT, env=env,
+    )
+
+
+def _files(d: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_bundled_artifacts_are_not_stale(name, tmp_path):
+    fresh = tmp_path / name
+    _derive(SPECS / f"{name}.toml", fresh)
+    committed = ROOT / "generated" / name
+    cmd = f"impulsekit derive modeling/specs/{name}.toml --out generated/{name}"
+    assert committed.is_dir(), f"generated/{name} is missing; regenerate with: {cmd}"
+    a, b = _files(fresh), _files(committed)
+    stale = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+    assert not stale, f"generated/{name} is stale ({', '.join(stale)} differ); regenerate with: {cmd}"
+
+
+def test_derivation_is_deterministic_across_hash_seeds(tmp_path):
+    outs = []
+    for seed in ("1", "12345"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        out = tmp_path / f"seed{seed}"
+        _derive(SPECS / "testbed.toml", out, env=env)
+        outs.append(_files(out))
+    assert outs[0] == outs[1]
+
+
+def test_runtime_never_imports_sympy():
+    code = (
+        "import sys, runtime, runtime.cli\n"
+        "m = runtime.load('human_arm')\n"
+        "m.impulse([0.2, 1.0, 0.1], (1, 0), 0.6, 0.35)\n"
+        "m.inertia_power([0.2, 1.0, 0.1])\n"
+        "runtime.cli.main(['impulse', 'human_arm', '--q', '0.2,1,0.1', '--json'])\n"
+        "bad = sorted(k for k in sys.modules if k == 'sympy' or k.startswith('sympy.') or k.startswith('modeling'))\n"
+        "assert not bad, bad\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+
+
+@pytest.fixture()
+def copy_of_human_arm(tmp_path) -> Path:
+    dst = tmp_path / "human_arm"
+    shutil.copytree(ROOT / "generated" / "human_arm", dst)
+    return dst
+
+
+def test_tampered_function_file_is_rejected(copy_of_human_arm):
+    f = copy_of_human_arm / "impulse.casadi"
+    f.write_bytes(f.read_bytes().replace(b"0.33", b"0.34", 1) + b" ")
+    with pytest.raises(ArtifactError, match=r"impulse\.casadi: sha256: expected"):
+        runtime.load(copy_of_human_arm)
+
+
+def test_missing_function_file_is_rejected(copy_of_human_arm):
+    (copy_of_human_arm / "inertia.casadi").unlink()
+    with pytest.raises(ArtifactError, match=r"functions\.inertia: expected file inertia\.casadi, got no such file"):
+        runtime.load(copy_of_human_arm)
+
+
+def test_bad_manifest_is_rejected(copy_of_human_arm):
+    mf = copy_of_human_arm / "manifest.json"
+    data = json.loads(mf.read_text())
+    data["format"] = 99
+    mf.write_text(json.dumps(data))
+    with pytest.raises(ArtifactError, match="format: expected 1, got 99"):
+        runtime.load(copy_of_human_arm)
+    mf.write_text("{not json")
+    with pytest.raises(ArtifactError, match="not valid JSON"):
+        runtime.load(copy_of_human_arm)
+
+
+def test_unknown_model_and_plain_directory(tmp_path):
+    with pytest.raises(ArtifactError, match="unknown model 'no_such_arm'.*bundled: human_arm"):
+        runtime.load("no_such_arm")
+    with pytest.raises(ArtifactError, match="no manifest.json"):
+        runtime.load(tmp_path)
+
+
+def test_manifest_signatures_match_the_functions(human_arm):
+    for name, entry in human_arm.manifest["functions"].items():
+        f = human_arm.function(name)
+        assert [i["name"] for i in entry["inputs"]] == [f.name_in(i) for i in range(f.n_in())]
+        assert [o["shape"] for o in entry["outputs"]] == [list(f.size_out(i)) for i in range(f.n_out())]
+        assert all(o["unit"] for o in entry["outputs"])
+    assert human_arm.manifest["spec_sha256"] == __import__("modeling.spec", fromlist=["x"]).load_spec(SPECS / "human_arm.toml").spec_hash()
+
+
+def test_batch_matches_single_and_inputs_are_validated(human_arm):
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(-1, 1, (20000 + 17, 3))  # more than one mapped chunk, ragged tail
+    batch = human_arm.impulse(Q, (1, 0), 0.6, 0.35)
+    idx = [0, 8191, 8192, 16384, len(Q) - 1]
+    single = [human_arm.impulse(Q[i], (1, 0), 0.6, 0.35) for i in idx]
+    np.testing.assert_allclose(batch[idx], single, rtol=1e-14)
+    for bad, match in [
+        (dict(q=[0, 0]), "q: expected 3 joint values"),
+        (dict(q=[0, np.nan, 0]), "q: expected finite"),
+        (dict(direction=(0, 0)), "direction: expected a non-zero vector"),
+        (dict(direction=(1, 0, 0)), "direction: expected 2 components"),
+        (dict(workpiece_mass=-1.0), "workpiece mass: expected a positive mass"),
+        (dict(workpiece_mass="granite"), "workpiece mass: expected a mass in kg, soft, hard or wall"),
+        (dict(speed=-0.1), "speed: expected a non-negative"),
+        (dict(restitution=1.5), r"restitution: expected a coefficient in \[0, 1\]"),
+    ]:
+        kw = dict(q=[0.1, 1.0, 0.0], direction=(1, 0), speed=0.6, workpiece_mass=0.35, restitution=0.0)
+        kw.update(bad)
+        with pytest.raises(runtime.InputError, match=match):
+            human_arm.impulse(kw.pop("q"), **kw)

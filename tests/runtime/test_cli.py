@@ -1,0 +1,93 @@
+"""The command line end to end, as a user runs it (subprocesses, exit codes, one-line errors)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import runtime
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "runtime.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_help_lists_every_subcommand():
+    proc = run("--help")
+    assert proc.returncode == 0
+    for cmd in ("derive", "impulse", "models"):
+        assert cmd in proc.stdout
+        sub = run(cmd, "--help")
+        assert sub.returncode == 0 and "usage: impulsekit " + cmd in sub.stdout
+
+
+def test_impulse_json_agrees_with_the_library():
+    proc = run("impulse", "human_arm", "--q", "0.3,1.2,-0.2", "--direction", "1,0", "--speed", "0.6", "--mass", "soft", "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    m = runtime.load("human_arm")
+    assert out["impulse"] == pytest.approx(m.impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35), rel=1e-12)
+    assert out["workpiece_mass"] == 0.35 and out["singular"] is False
+    assert out["impulse_vector"][0] == pytest.approx(-out["impulse"])
+
+
+def test_impulse_text_and_singular_wall():
+    proc = run("impulse", "human_arm", "--q", "0,0,0", "--mass", "wall")
+    assert proc.returncode == 0, proc.stderr
+    assert "impulse F_imp       inf N s" in proc.stdout
+    assert "singular" in proc.stdout
+    js = json.loads(run("impulse", "human_arm", "--q", "0,0,0", "--json").stdout)
+    assert js["impulse"] == "inf" and js["singular"] is True
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["impulse", "human_arm", "--q", "0,0"], "--q: expected 3 joint values"),
+        (["impulse", "human_arm", "--q", "0,nan,0"], "--q: expected finite numbers"),
+        (["impulse", "human_arm", "--q", "0,a,0"], "--q: expected comma-separated numbers"),
+        (["impulse", "human_arm", "--q", "0,1,0", "--direction", "0,0"], "--direction: expected a non-zero vector"),
+        (["impulse", "human_arm", "--q", "0,1,0", "--mass", "-2"], "workpiece mass: expected a positive mass"),
+        (["impulse", "human_arm", "--q", "0,1,0", "--speed", "nan"], "--speed: expected a non-negative speed"),
+        (["impulse", "human_arm", "--q", "0,1,0", "--restitution", "2"], r"restitution: expected a coefficient in [0, 1]"),
+        (["impulse", "no_such_model", "--q", "0,1,0"], "unknown model 'no_such_model'"),
+        (["derive", "missing.toml"], "missing.toml: file: expected an existing spec file, got no such file"),
+        (["impulse", "human_arm"], "the following arguments are required: --q"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(args, message):
+    proc = run(*args)
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_derive_then_evaluate_a_urdf_arm(tmp_path):
+    urdf = tmp_path / "two_link.urdf"
+    urdf.write_text(
+        """<robot name="two_link"><link name="base"/>
+        <link name="a"><inertial><origin xyz="0.2 0 0"/><mass value="1.5"/><inertia ixx="0.001" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <link name="b"><inertial><origin xyz="0.15 0 0"/><mass value="1.0"/><inertia ixx="0.001" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="j1" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+        <joint name="j2" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0.4 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+        </robot>"""
+    )
+    proc = run("derive", str(urdf), "--contact-xyz", "0.3,0,0", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "generated" / "two_link" / "manifest.json").is_file()
+    m = runtime.load(tmp_path / "generated" / "two_link")
+    assert m.joints == ("arm/j1", "arm/j2")
+    # two links folded straight: contact at 0.4 + 0.3 along x
+    assert m.contact_position([0.0, 0.0]) == pytest.approx([0.7, 0.0, 0.0])
+    # runtime.load finds ./generated/<name> by name from that directory
+    js = run("impulse", "two_link", "--q", "0.1,0.5", "--direction", "0,1,0", "--json", cwd=tmp_path)
+    assert js.returncode == 0, js.stderr
+    assert json.loads(js.stdout)["impulse"] > 0
