@@ -10,6 +10,8 @@ import argparse
 import json
 import logging
 import math
+import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -206,12 +208,33 @@ def build_parser() -> argparse.ArgumentParser:
     mo.add_argument("--json", action="store_true")
     mo.set_defaults(func=cmd_models)
 
+    from runtime import cli_analysis
+
+    cli_analysis.register(sub)
     return p
+
+
+_NEGATIVE = re.compile(r"^-\.?\d")
+
+
+def _glue_negative_values(argv: list[str]) -> list[str]:
+    """``--q -0.3,1,0`` -> ``--q=-0.3,1,0``: argparse would take a leading minus for an option."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok.startswith("--") and "=" not in tok and i + 1 < len(argv) and _NEGATIVE.match(argv[i + 1]):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_glue_negative_values(list(sys.argv[1:] if argv is None else argv)))
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     if not getattr(args, "func", None):
         parser.print_help()
@@ -225,6 +248,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("impulsekit: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. piped into head: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

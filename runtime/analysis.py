@@ -1,0 +1,303 @@
+"""Workspace impulse maps, impulse geometry and sawing-stroke profiles (paper section 4, 5.1).
+
+Everything is evaluated in batch through the model's generated functions; postures come
+from a named :class:`~runtime.posture.Policy`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from runtime.errors import InputError
+from runtime.model import Model, workpiece_inverse_mass
+from runtime.posture import Policy, PostureSolver
+
+D_SAW = 1e-3
+"""Distance between two adjacent teeth of the saw, m (paper, after eq. 9)."""
+
+
+def material_label(mass: float | str) -> str:
+    inv = workpiece_inverse_mass(mass)
+    if isinstance(mass, str) and mass.lower() in ("soft", "hard"):
+        return f"{mass.lower()} material (M_c = {1 / inv:g} kg)"
+    return "rigid wall" if inv == 0 else f"M_c = {1 / inv:g} kg"
+
+
+@dataclass
+class ImpulseMap:
+    """F_imp over a grid of contact points (paper Figs. 5, 6).
+
+    ``impulse[i, j]`` is at ``(x[j], y[i])``; NaN where ``reachable`` is False.
+    ``postures[i, j]`` is the posture the policy chose there.
+    """
+
+    model: str
+    policy: Policy
+    x: np.ndarray
+    y: np.ndarray
+    impulse: np.ndarray
+    reachable: np.ndarray
+    postures: np.ndarray
+    direction: tuple
+    speed: float
+    workpiece_mass: float | str
+    restitution: float
+    singular: np.ndarray = field(default=None)  # type: ignore[assignment]
+
+    def mean(self, where: np.ndarray | None = None) -> float:
+        sel = self.reachable if where is None else (self.reachable & where)
+        return float(np.mean(self.impulse[sel])) if sel.any() else math.nan
+
+    def region(self, name: str) -> np.ndarray:
+        """Boolean grid mask: "upper" (y > 0), "lower" (y < 0) or "all"."""
+        Y = np.broadcast_to(self.y[:, None], self.impulse.shape)
+        if name == "upper":
+            return Y > 0
+        if name == "lower":
+            return Y < 0
+        if name == "all":
+            return np.ones_like(Y, dtype=bool)
+        raise InputError(f"region: expected upper, lower or all, got {name!r}")
+
+    def argmax(self, where: np.ndarray | None = None) -> tuple[float, float, float]:
+        """(x, y, impulse) of the largest reachable value (inside ``where``)."""
+        sel = self.reachable if where is None else (self.reachable & where)
+        if not sel.any():
+            raise InputError("impulse map: no reachable point in the region")
+        vals = np.where(sel, self.impulse, -np.inf)
+        i, j = np.unravel_index(np.argmax(vals), vals.shape)
+        return float(self.x[j]), float(self.y[i]), float(self.impulse[i, j])
+
+    def rows_fully_reachable(self) -> np.ndarray:
+        return np.all(self.reachable, axis=1)
+
+    def best_stroke(self) -> tuple[float, float]:
+        """(y, mean impulse) of the best horizontal stroke reachable over the whole x range."""
+        full = self.rows_fully_reachable()
+        if not full.any():
+            raise InputError("impulse map: no stroke height is reachable over the whole x range")
+        means = np.where(full, np.mean(np.where(self.reachable, self.impulse, 0.0), axis=1), -np.inf)
+        i = int(np.argmax(means))
+        return float(self.y[i]), float(means[i])
+
+    def to_csv(self, path) -> None:
+        """One row per grid point: x, y, reachable, impulse, joints."""
+        n = self.postures.shape[-1]
+        with open(path, "w") as fh:
+            fh.write(f"# impulse map of {self.model}, policy {self.policy.name}, workpiece {material_label(self.workpiece_mass)}, "
+                     f"speed {self.speed} m/s, direction {list(self.direction)}, restitution {self.restitution}\n")
+            fh.write("x_m,y_m,reachable,impulse_Ns," + ",".join(f"q{k}" for k in range(n)) + "\n")
+            for i, yv in enumerate(self.y):
+                for j, xv in enumerate(self.x):
+                    q = self.postures[i, j]
+                    imp = self.impulse[i, j]
+                    fh.write(f"{xv:.6g},{yv:.6g},{int(self.reachable[i, j])},{'' if np.isnan(imp) else repr(float(imp))},"
+                             + ",".join("" if np.isnan(v) else repr(float(v)) for v in q) + "\n")
+
+
+def grid(lo: float, hi: float, step: float) -> np.ndarray:
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi) or not (step > 0):
+        raise InputError(f"grid: expected lo < hi and a positive step, got {lo}, {hi}, {step}")
+    n = int(round((hi - lo) / step)) + 1
+    return np.linspace(lo, hi, n)
+
+
+def impulse_map(
+    model: Model,
+    x: np.ndarray,
+    y: np.ndarray,
+    policy: Policy | str | None = None,
+    direction=(1.0, 0.0),
+    speed: float = 0.6,
+    workpiece_mass: float | str = "soft",
+    restitution: float = 0.0,
+    solver: PostureSolver | None = None,
+) -> ImpulseMap:
+    """F_imp at every grid point (planar models; postures from ``policy``)."""
+    if not model.planar:
+        raise InputError(f"{model.name}: workspace maps are drawn for planar models (give a 2-D grid)")
+    solver = solver or PostureSolver(model, policy)
+    X, Y = np.meshgrid(np.asarray(x, float), np.asarray(y, float))
+    targets = np.c_[X.ravel(), Y.ravel()]
+    ik = solver.solve(targets)
+    imp = np.full(len(targets), np.nan)
+    sing = np.zeros(len(targets), dtype=bool)
+    if ik.reachable.any():
+        rep = model.impulse_report(ik.q[ik.reachable], direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution, vector=False)
+        imp[ik.reachable] = rep.impulse
+        sing[ik.reachable] = rep.singular
+    shape = X.shape
+    return ImpulseMap(
+        model.name, solver.policy, np.asarray(x, float), np.asarray(y, float), imp.reshape(shape), ik.reachable.reshape(shape),
+        ik.q.reshape(shape + (model.n,)), tuple(float(v) for v in direction), float(speed), workpiece_mass, float(restitution), sing.reshape(shape),
+    )
+
+
+# ----------------------------------------------------------------------------- geometry
+
+
+@dataclass
+class ImpulseGeometry:
+    """Impulse geometry at one posture (paper section 4).
+
+    ``directions`` are unit vectors n (K, m); for each:
+    ``walker`` the radius of Walker's dynamic impulse ellipsoid along n, eq. (15);
+    ``normalized`` F_imp(n) = (1+e) / (n^T G I*^-1 G^T n), eq. (17)/(18), the belted ellipse;
+    ``normalized_workpiece`` the same with the chip's n^T M_c^-1 n added to the denominator.
+    """
+
+    q: np.ndarray
+    contact_point: np.ndarray
+    directions: np.ndarray
+    walker: np.ndarray
+    normalized: np.ndarray
+    normalized_workpiece: np.ndarray
+    workpiece_mass: float | str
+    restitution: float
+
+    def radius_along(self, n) -> dict[str, float]:
+        n = np.asarray(n, float) / np.linalg.norm(n)
+        k = int(np.argmax(self.directions @ n))
+        return {"walker": float(self.walker[k]), "normalized": float(self.normalized[k]), "normalized_workpiece": float(self.normalized_workpiece[k])}
+
+    def area(self, which: str = "normalized") -> float:
+        """Planar: the area enclosed by the polar curve r(theta) (for comparing postures)."""
+        r = getattr(self, which)
+        th = np.arctan2(self.directions[:, 1], self.directions[:, 0])
+        order = np.argsort(th)
+        th, r = th[order], r[order]
+        th = np.r_[th, th[0] + 2 * math.pi]
+        r = np.r_[r, r[0]]
+        return float(0.5 * np.sum(0.5 * (r[:-1] ** 2 + r[1:] ** 2) * np.diff(th)))
+
+
+def sphere_directions(m: int, samples: int) -> np.ndarray:
+    if m == 2:
+        th = np.linspace(-math.pi, math.pi, samples, endpoint=False)
+        return np.c_[np.cos(th), np.sin(th)]
+    # a Fibonacci sphere: near-uniform, deterministic
+    i = np.arange(samples) + 0.5
+    phi = np.arccos(1 - 2 * i / samples)
+    th = math.pi * (1 + 5**0.5) * i
+    return np.c_[np.cos(th) * np.sin(phi), np.sin(th) * np.sin(phi), np.cos(phi)]
+
+
+def impulse_geometry(model: Model, q, workpiece_mass: float | str = "soft", restitution: float = 0.0, samples: int = 360) -> ImpulseGeometry:
+    """Walker's ellipsoid and the normalised impact geometry at posture ``q``."""
+    q = np.asarray(q, float)
+    G = model.contact_jacobian(q)
+    inertia = model.inertia(q)
+    inv_mc = workpiece_inverse_mass(workpiece_mass)
+    e = float(restitution)
+    Minv_G = np.linalg.solve(inertia, G.T)  # I*^-1 G^T
+    lam_inv = G @ Minv_G  # G I*^-1 G^T, the arm's inverse inertia seen at the contact
+    A = Minv_G.T @ Minv_G  # G I*^-2 G^T, eq. (15)
+    dirs = sphere_directions(model.task_dim, samples)
+    quad = np.einsum("ki,ij,kj->k", dirs, lam_inv, dirs)
+    with np.errstate(divide="ignore"):
+        walker = 1.0 / np.sqrt(np.einsum("ki,ij,kj->k", dirs, A, dirs))
+        normalized = (1 + e) / quad  # eq. (17)
+    normalized_wp = (1 + e) / (quad + inv_mc)
+    return ImpulseGeometry(q, model.contact_position(q), dirs, walker, normalized, normalized_wp, workpiece_mass, e)
+
+
+# ----------------------------------------------------------------------------- stroke profiles
+
+
+@dataclass
+class StrokeProfile:
+    """The impulse of every chip along a sawing stroke (paper Fig. 9a).
+
+    The saw cuts on the forward stroke: the contact moves from ``x0`` to ``x1`` at height
+    ``height`` with constant ``speed``; a chip is cut every dt_c = d_saw / v (eq. 9). On the
+    return stroke nothing is cut (impulse 0). ``time`` starts at the start of the stroke.
+    """
+
+    model: str
+    policy: Policy
+    height: float
+    x0: float
+    x1: float
+    speed: float
+    period: float
+    chip_interval: float
+    time: np.ndarray
+    position: np.ndarray
+    impulse: np.ndarray  # NaN where the stroke point is unreachable
+    reachable: np.ndarray
+    workpiece_mass: float | str
+    cycles: int = 1
+
+    @property
+    def cutting(self) -> np.ndarray:
+        return ~np.isnan(self.position)
+
+    def mean(self) -> float:
+        sel = self.cutting & self.reachable
+        return float(np.mean(self.impulse[sel])) if sel.any() else math.nan
+
+    def fully_reachable(self) -> bool:
+        return bool(np.all(self.reachable[self.cutting]))
+
+    def to_csv(self, path) -> None:
+        with open(path, "w") as fh:
+            fh.write(f"# stroke profile of {self.model}, policy {self.policy.name}, height {self.height} m, x {self.x0}..{self.x1} m, "
+                     f"speed {self.speed} m/s, period {self.period} s, chip interval {self.chip_interval} s, workpiece {material_label(self.workpiece_mass)}\n")
+            fh.write("time_s,x_m,impulse_Ns\n")
+            for t, x, v in zip(self.time, self.position, self.impulse):
+                fh.write(f"{t:.6f},{'' if np.isnan(x) else f'{x:.6f}'},{'' if np.isnan(v) else repr(float(v))}\n")
+
+
+def stroke_profile(
+    model: Model,
+    height: float,
+    x0: float = 0.35,
+    x1: float = 0.65,
+    speed: float = 0.6,
+    period: float | None = None,
+    workpiece_mass: float | str = "soft",
+    policy: Policy | str | None = None,
+    restitution: float = 0.0,
+    cycles: int = 1,
+    d_saw: float = D_SAW,
+    solver: PostureSolver | None = None,
+) -> StrokeProfile:
+    """Impulse per chip along a horizontal stroke (planar models), over ``cycles`` periods."""
+    if not model.planar:
+        raise InputError(f"{model.name}: stroke profiles are for planar models")
+    if not (speed > 0 and math.isfinite(speed)):
+        raise InputError(f"speed: expected a positive speed in m/s, got {speed}")
+    length = abs(x1 - x0)
+    if not length > 0:
+        raise InputError(f"stroke: expected x0 != x1, got {x0}, {x1}")
+    t_cut = length / speed
+    period = 2 * t_cut if period is None else float(period)
+    if period < t_cut - 1e-12:
+        raise InputError(f"period: expected at least the cutting time {t_cut:g} s (stroke {length:g} m at {speed:g} m/s), got {period:g} s")
+    dt_c = d_saw / speed  # eq. (9)
+    sign = 1.0 if x1 > x0 else -1.0
+    n_chips = int(math.floor(t_cut / dt_c + 1e-9)) + 1
+    t_chip = np.arange(n_chips) * dt_c
+    x_chip = x0 + sign * speed * t_chip
+    solver = solver or PostureSolver(model, policy)
+    ik = solver.solve(np.c_[x_chip, np.full(n_chips, height)])
+    imp = np.full(n_chips, np.nan)
+    if ik.reachable.any():
+        imp[ik.reachable] = model.impulse(ik.q[ik.reachable], (sign, 0.0), speed=speed, workpiece_mass=workpiece_mass, restitution=restitution)
+    # the return stroke: sampled at the same interval, no cutting
+    n_ret = int(math.floor((period - t_cut) / dt_c + 1e-9))
+    t_ret = t_cut + (np.arange(1, n_ret + 1)) * dt_c
+    t_ret = t_ret[t_ret < period - 1e-12]
+    times, pos, vals, reach = [], [], [], []
+    for c in range(int(cycles)):
+        times += [t_chip + c * period, t_ret + c * period]
+        pos += [x_chip, np.full(len(t_ret), np.nan)]
+        vals += [imp, np.zeros(len(t_ret))]
+        reach += [ik.reachable, np.ones(len(t_ret), dtype=bool)]
+    return StrokeProfile(
+        model.name, solver.policy, float(height), float(x0), float(x1), float(speed), period, dt_c,
+        np.concatenate(times), np.concatenate(pos), np.concatenate(vals), np.concatenate(reach), workpiece_mass, int(cycles),
+    )

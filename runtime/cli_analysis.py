@@ -1,0 +1,240 @@
+"""Subcommands ``map``, ``geometry``, ``profile`` and ``paper`` of the command line."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from runtime.errors import InputError
+
+POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for planar 3-joint arms) or terms "
+               "fix:JOINT=VALUE, tool:ANGLE, branch:JOINT>=0, comma-separated (default straight_wrist)")
+
+
+def _floats(text: str, what: str, n: int | tuple[int, ...]) -> list[float]:
+    from runtime.cli import floats
+
+    v = floats(text, what)
+    ns = (n,) if isinstance(n, int) else n
+    if len(v) not in ns:
+        raise InputError(f"{what}: expected {' or '.join(map(str, ns))} numbers, got {len(v)}")
+    return v
+
+
+def _out_dir(args) -> Path | None:
+    if not args.out:
+        return None
+    p = Path(args.out)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"--out: expected a directory, got the file {p}")
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def _common(p, speed: float = 0.6) -> None:
+    p.add_argument("model", metavar="MODEL", help="bundled model name or generated/<model>/ directory")
+    p.add_argument("--policy", metavar="POLICY", help=POLICY_HELP)
+    p.add_argument("--mass", default="soft", metavar="KG|soft|hard|wall", help="workpiece effective mass (default soft, 0.35 kg)")
+    p.add_argument("--speed", type=float, default=speed, metavar="V", help=f"saw speed, m/s (default {speed})")
+    p.add_argument("--restitution", type=float, default=0.0, metavar="E", help="coefficient of restitution (default 0)")
+    p.add_argument("--out", metavar="DIR", help="write figures and CSV files into DIR")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def cmd_map(args) -> int:
+    import runtime
+    from runtime.analysis import grid, impulse_map, material_label
+    from runtime.cli import emit_json
+
+    model = runtime.load(args.model)
+    xmin, xmax, ymin, ymax = _floats(args.region, "--region", 4)
+    if not args.step > 0:
+        raise InputError(f"--step: expected a positive grid step in m, got {args.step}")
+    d = _floats(args.direction, "--direction", 2)
+    out = _out_dir(args)
+    mp = impulse_map(model, grid(xmin, xmax, args.step), grid(ymin, ymax, args.step), args.policy, direction=d,
+                     speed=args.speed, workpiece_mass=args.mass, restitution=args.restitution)
+    files = []
+    if out:
+        tag = f"{model.name}_{mp.policy.name.replace(':', '-').replace(',', '_').replace('/', '-')}_{args.mass}"
+        mp.to_csv(out / f"{tag}_map.csv")
+        files.append(str(out / f"{tag}_map.csv"))
+        from runtime import plots
+
+        for region in ("all", "upper", "lower") if ymin < 0 < ymax else ("all",):
+            files.append(str(plots.plot_map(mp, out / f"{tag}_{region}.png", region=region)))
+    stats = {
+        "model": model.name, "posture_policy": mp.policy.name, "workpiece": material_label(args.mass), "speed": args.speed,
+        "direction": d, "grid": {"x": [xmin, xmax], "y": [ymin, ymax], "step": args.step, "shape": list(mp.impulse.shape)},
+        "reachable_fraction": float(mp.reachable.mean()),
+        "mean_impulse": mp.mean(), "mean_impulse_upper": mp.mean(mp.region("upper")), "mean_impulse_lower": mp.mean(mp.region("lower")),
+        "files": files,
+    }
+    if mp.reachable.any():
+        stats["max"] = dict(zip(("x", "y", "impulse"), mp.argmax()))
+        try:
+            stats["best_stroke_y"], stats["best_stroke_mean_impulse"] = mp.best_stroke()
+        except InputError:
+            stats["best_stroke_y"] = None
+    if args.json:
+        emit_json(stats)
+        return 0
+    print(f"{model.name}: F_imp over x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g} m (step {args.step:g}), {stats['workpiece']}, "
+          f"{args.speed:g} m/s along {d}, policy {mp.policy.name}")
+    print(f"  reachable {stats['reachable_fraction']:.0%} of {mp.impulse.size} points; mean {stats['mean_impulse']:.4g} N s "
+          f"(upper {stats['mean_impulse_upper']:.4g}, lower {stats['mean_impulse_lower']:.4g})")
+    if "max" in stats:
+        mx = stats["max"]
+        print(f"  largest {mx['impulse']:.4g} N s at ({mx['x']:.3g}, {mx['y']:.3g}) m")
+    if stats.get("best_stroke_y") is not None:
+        print(f"  best stroke along x reachable over the whole x range: y = {stats['best_stroke_y']:.3g} m, mean {stats['best_stroke_mean_impulse']:.4g} N s")
+    for f in files:
+        print(f"  wrote {f}")
+    return 0
+
+
+def cmd_geometry(args) -> int:
+    import runtime
+    from runtime.analysis import impulse_geometry
+    from runtime.cli import emit_json
+    from runtime.posture import PostureSolver
+
+    model = runtime.load(args.model)
+    geoms = []
+    if args.q:
+        for qt in args.q:
+            q = _floats(qt, "--q", model.n)
+            geoms.append((f"q = [{qt}]", impulse_geometry(model, q, args.mass, args.restitution, samples=args.samples)))
+    if args.point:
+        solver = PostureSolver(model, args.policy)
+        for pt in args.point:
+            p = _floats(pt, "--point", model.task_dim)
+            q = solver.posture(p)
+            geoms.append((f"point ({pt}), policy {solver.policy.name}", impulse_geometry(model, q, args.mass, args.restitution, samples=args.samples)))
+    if not geoms:
+        raise InputError("geometry: expected --q Q1,Q2,... or --point X,Y (each may repeat)")
+    saw = _floats(args.direction, "--direction", model.task_dim) if args.direction else [1.0] + [0.0] * (model.task_dim - 1)
+    out = _out_dir(args)
+    files = []
+    if out:
+        from runtime import plots
+
+        files.append(str(plots.plot_geometry(model, geoms, out / f"{model.name}_geometry.png",
+                                             f"{model.name}: impulse geometry (eqs. 15, 17, 18)", saw_direction=saw)))
+    result = {"model": model.name, "workpiece_mass": args.mass, "restitution": args.restitution, "postures": []}
+    for label, g in geoms:
+        entry = {"label": label, "q": g.q, "contact_point": g.contact_point, "along_direction": g.radius_along(saw)}
+        if model.task_dim == 2:
+            entry["area_normalized"] = g.area("normalized")
+            entry["area_with_chip"] = g.area("normalized_workpiece")
+        result["postures"].append(entry)
+    result["files"] = files
+    if args.json:
+        emit_json(result)
+        return 0
+    for e in result["postures"]:
+        a = e["along_direction"]
+        print(f"{model.name} {e['label']}: contact {[round(float(v), 4) for v in e['contact_point']]} m")
+        print(f"  along {saw}: F_imp/|v| = {a['normalized_workpiece']:.4g} kg with the chip, {a['normalized']:.4g} kg without; "
+              f"Walker radius {a['walker']:.4g}")
+    for f in files:
+        print(f"  wrote {f}")
+    return 0
+
+
+def cmd_profile(args) -> int:
+    import runtime
+    from runtime.analysis import stroke_profile
+    from runtime.cli import emit_json
+
+    model = runtime.load(args.model)
+    heights = [float(h) for h in _floats(args.height, "--height", tuple(range(1, 9)))]
+    x0, x1 = _floats(args.x, "--x", 2)
+    out = _out_dir(args)
+    profiles = []
+    for k, h in enumerate(heights):
+        p = stroke_profile(model, h, x0, x1, speed=args.speed, period=args.period, workpiece_mass=args.mass, policy=args.policy,
+                           restitution=args.restitution, cycles=args.cycles)
+        profiles.append((f"stroke {k + 1}", p, ["-", "--", "-.", ":"][k % 4]))
+    files = []
+    if out:
+        from runtime import plots
+
+        for label, p, _ in profiles:
+            path = out / f"{model.name}_profile_y{p.height:+.3f}.csv"
+            p.to_csv(path)
+            files.append(str(path))
+        files.append(str(plots.plot_profiles(profiles, out / f"{model.name}_profiles.png", f"{model.name}: impulse profile of a sawing stroke")))
+    res = {"model": model.name, "posture_policy": profiles[0][1].policy.name, "chip_interval": profiles[0][1].chip_interval,
+           "period": profiles[0][1].period,
+           "strokes": [{"height": p.height, "mean_impulse": p.mean(), "fully_reachable": p.fully_reachable(),
+                        "chips": int(p.cutting.sum() // p.cycles)} for _, p, _ in profiles], "files": files}
+    if args.json:
+        emit_json(res)
+        return 0
+    p0 = profiles[0][1]
+    print(f"{model.name}: stroke x {x0:g}..{x1:g} m at {args.speed:g} m/s, period {p0.period:g} s, chip every {p0.chip_interval * 1e3:.3g} ms, policy {p0.policy.name}")
+    for s in res["strokes"]:
+        note = "" if s["fully_reachable"] else "  (part of the stroke is unreachable)"
+        print(f"  y = {s['height']:g} m: mean impulse per chip {s['mean_impulse']:.4g} N s over {s['chips']} chips{note}")
+    for f in files:
+        print(f"  wrote {f}")
+    return 0
+
+
+def cmd_paper(args) -> int:
+    from runtime.cli import emit_json
+    from runtime.paper import report, run_paper
+
+    out = _out_dir(args) or Path("paper_out")
+
+    def progress(msg: str) -> None:
+        if not args.json:
+            print(f"  {msg}", file=sys.stderr, flush=True)
+
+    summary = run_paper(out, progress=progress)
+    if args.json:
+        emit_json({k: v for k, v in summary.items() if k in ("posture_policy", "lower_over_upper", "hard_over_soft", "best_stroke_y", "findings", "seconds")}
+                  | {"summary": str(out / "summary.json")})
+        return 0
+    print(report(summary))
+    print(f"figures, CSV files and summary.json in {out}/")
+    return 0
+
+
+def register(sub) -> None:
+    m = sub.add_parser("map", help="workspace impulse map (Figs. 5, 6)", description="F_imp over a grid of contact points; postures from a policy.")
+    _common(m)
+    m.add_argument("--region", default="0.35,0.65,-0.4,0.4", metavar="XMIN,XMAX,YMIN,YMAX", help="grid region, m (default the paper's)")
+    m.add_argument("--step", type=float, default=0.01, metavar="M", help="grid step, m (default 0.01)")
+    m.add_argument("--direction", default="1,0", metavar="NX,NY", help="saw direction (default +x)")
+    m.set_defaults(func=cmd_map)
+
+    g = sub.add_parser("geometry", help="impulse geometry at postures (Fig. 7)",
+                       description="Walker's ellipsoid (eq. 15) and the normalised impact geometry with and without the workpiece (eqs. 17, 18).")
+    g.add_argument("model", metavar="MODEL")
+    g.add_argument("--q", action="append", metavar="Q1,Q2,...", help="a posture (repeatable)")
+    g.add_argument("--point", action="append", metavar="X,Y", help="a contact point, posture from --policy (repeatable)")
+    g.add_argument("--policy", metavar="POLICY", help=POLICY_HELP)
+    g.add_argument("--mass", default="soft", metavar="KG|soft|hard|wall", help="workpiece effective mass (default soft)")
+    g.add_argument("--restitution", type=float, default=0.0, metavar="E")
+    g.add_argument("--direction", metavar="NX,NY[,NZ]", help="saw direction to report along (default +x)")
+    g.add_argument("--samples", type=int, default=360, metavar="K", help="directions sampled (default 360)")
+    g.add_argument("--out", metavar="DIR", help="write the figure into DIR")
+    g.add_argument("--json", action="store_true")
+    g.set_defaults(func=cmd_geometry)
+
+    p = sub.add_parser("profile", help="impulse profile of a sawing stroke (Fig. 9a)",
+                       description="Impulse of every chip (dt_c = d_saw / v, eq. 9) along horizontal strokes at given heights.")
+    _common(p)
+    p.add_argument("--height", required=True, metavar="Y[,Y2,...]", help="stroke heights, m")
+    p.add_argument("--x", default="0.35,0.65", metavar="X0,X1", help="cutting stroke from X0 to X1, m (default 0.35,0.65)")
+    p.add_argument("--period", type=float, metavar="S", help="sawing period, s (default: twice the cutting time)")
+    p.add_argument("--cycles", type=int, default=1, metavar="K", help="periods to show (default 1)")
+    p.set_defaults(func=cmd_profile)
+
+    pa = sub.add_parser("paper", help="the paper's simulation: figures, table, summary.json",
+                        description="Reproduce section 5.1 (Figs. 5, 6, 7, 9a) from the bundled human arm and testbed, check the findings.")
+    pa.add_argument("--out", metavar="DIR", help="output directory (default paper_out/)")
+    pa.add_argument("--json", action="store_true", help="print the headline numbers as JSON")
+    pa.set_defaults(func=cmd_paper)

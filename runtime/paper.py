@@ -1,0 +1,310 @@
+"""The paper's simulation (section 5.1, and the testbed of 5.2) reproduced from the bundled models.
+
+``run_paper(out)`` writes the figures (Figs. 5, 6, 7, 9a), a CSV of every map and
+``summary.json``, and returns the summary. The paper's findings are checked by numbers:
+
+(a) the lower workspace gives more impulse than the upper (``lower_over_upper`` > 1);
+(b) hard material gives more impulse than soft (``hard_over_soft`` > 1);
+(c) the best sawing stroke runs along x at y around -0.3 m (``best_stroke_y``);
+(d) the impulse geometry at an optimal posture is larger than at a non-optimal one;
+and for the testbed, the stroke at y = -0.25 m gives more impulse than at y = -0.35 m.
+
+The paper does not say how the redundant arm's posture is chosen (DESIGN.md section 4):
+the main policy is ``straight_wrist``; every finding is also reported under
+``horizontal_tool``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+import runtime
+from runtime.analysis import grid, impulse_geometry, impulse_map, stroke_profile
+from runtime.posture import PostureSolver, presets
+
+log = logging.getLogger(__name__)
+
+HUMAN = {
+    "model": "human_arm",
+    "x": (0.35, 0.65),
+    "y": (-0.4, 0.4),
+    "step": 0.01,
+    "speed": 0.6,
+    "direction": (1.0, 0.0),
+    "restitution": 0.0,
+    "materials": {"soft": 0.35, "hard": 0.7},
+    # Fig. 7 compares an optimal and a non-optimal posture; the paper's points (x = 0.3)
+    # lie outside its own test workspace, so the workspace centre x = 0.5 is used with the
+    # best stroke height against y = -0.1 m.
+    "geometry_x": 0.5,
+    "nonoptimal_y": -0.1,
+    "expected_best_y": -0.3,
+    "best_y_tolerance": 0.05,
+}
+TESTBED = {
+    "model": "testbed",
+    "speed": 0.1,
+    "period": 2.0,
+    "x": (0.30, 0.40),  # a 0.1 m cutting stroke: 0.1 m/s for half of the 2 s period
+    "optimal_y": -0.25,
+    "nonoptimal_y": -0.35,
+}
+MAIN_POLICY = "straight_wrist"
+OTHER_POLICY = "horizontal_tool"
+
+
+def _ratio(a: float, b: float) -> float:
+    return a / b if b and math.isfinite(a) and math.isfinite(b) else math.nan
+
+
+def analyse_human(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None]) -> dict:
+    """Maps, ratios, best stroke, geometry and profiles of the human arm under one policy."""
+    cfg = HUMAN
+    solver = PostureSolver(model, policy)
+    x = grid(*cfg["x"], cfg["step"])
+    y = grid(*cfg["y"], cfg["step"])
+    maps = {}
+    for mat in cfg["materials"]:
+        progress(f"human arm, {policy}: {mat} map")
+        maps[mat] = impulse_map(model, x, y, solver=solver, direction=cfg["direction"], speed=cfg["speed"], workpiece_mass=mat)
+    soft, hard = maps["soft"], maps["hard"]
+    upper, lower = soft.region("upper"), soft.region("lower")
+    both = soft.reachable & lower
+    hard_over_soft = float(np.mean(hard.impulse[both] / soft.impulse[both])) if both.any() else math.nan
+    res: dict = {
+        "posture_policy": policy,
+        "policy_description": solver.policy.description,
+        "reachable_fraction": {"upper": float(np.mean(soft.reachable[upper])), "lower": float(np.mean(soft.reachable[lower]))},
+        "mean_impulse": {
+            "soft_upper": soft.mean(upper), "soft_lower": soft.mean(lower),
+            "hard_upper": hard.mean(upper), "hard_lower": hard.mean(lower),
+        },
+        "lower_over_upper": _ratio(soft.mean(lower), soft.mean(upper)),
+        "hard_over_soft": hard_over_soft,
+        "max_impulse_soft": dict(zip(("x", "y", "impulse"), soft.argmax())),
+    }
+    try:
+        by, bmean = soft.best_stroke()
+        res["best_stroke_y"], res["best_stroke_mean_impulse"] = by, bmean
+    except runtime.InputError:
+        res["best_stroke_y"], res["best_stroke_mean_impulse"] = math.nan, math.nan
+    # impulse geometry at an optimal and a non-optimal point
+    gx = cfg["geometry_x"]
+    geoms = []
+    for label, gy in (("optimal", res["best_stroke_y"]), ("non-optimal", cfg["nonoptimal_y"])):
+        if not math.isfinite(gy):
+            continue
+        ik = solver.solve(np.array([[gx, gy]]))
+        if not ik.reachable[0]:
+            continue
+        g = impulse_geometry(model, ik.q[0], workpiece_mass="soft", restitution=cfg["restitution"])
+        along = g.radius_along(cfg["direction"])
+        res.setdefault("geometry", {})[label] = {
+            "point": [gx, gy], "q": ik.q[0].tolist(), "area_normalized": g.area("normalized"),
+            "area_with_chip": g.area("normalized_workpiece"), "along_saw_per_speed": along,
+        }
+        geoms.append((f"{label} region", g))
+    gm = res.get("geometry", {})
+    # the comparison at every x of the workspace, from the map rows nearest the two heights
+    if math.isfinite(res["best_stroke_y"]):
+        io = int(np.argmin(abs(soft.y - res["best_stroke_y"])))
+        inn = int(np.argmin(abs(soft.y - cfg["nonoptimal_y"])))
+        ok = soft.reachable[io] & soft.reachable[inn]
+        better = ok & (soft.impulse[io] > soft.impulse[inn])
+        res["optimal_better_at_x"] = [float(v) for v in soft.x[better]]
+        res["optimal_better_fraction"] = float(better.sum() / ok.sum()) if ok.any() else math.nan
+    res["geometry_optimal_larger"] = (
+        bool(gm["optimal"]["along_saw_per_speed"]["normalized_workpiece"] > gm["non-optimal"]["along_saw_per_speed"]["normalized_workpiece"]
+             and gm["optimal"]["area_normalized"] > gm["non-optimal"]["area_normalized"])
+        if "optimal" in gm and "non-optimal" in gm else None
+    )
+    # stroke profiles at the best and the non-optimal height
+    profiles = []
+    for label, py, style in (("optimal", res["best_stroke_y"], "-"), ("non-optimal", cfg["nonoptimal_y"], "--")):
+        if math.isfinite(py):
+            p = stroke_profile(model, py, *cfg["x"], speed=cfg["speed"], workpiece_mass="soft", solver=solver)
+            profiles.append((label, p, style))
+            res.setdefault("stroke_mean_impulse", {})[label] = {"y": py, "mean": p.mean(), "fully_reachable": p.fully_reachable()}
+    if out is not None:
+        tag = f"human_arm_{policy}"
+        for mat, mp in maps.items():
+            mp.to_csv(out / f"{tag}_{mat}_map.csv")
+        if figures:
+            from runtime import plots
+
+            progress(f"human arm, {policy}: figures")
+            mark = [(gx, res["best_stroke_y"], "best stroke height")] if math.isfinite(res["best_stroke_y"]) else []
+            plots.plot_map(soft, out / f"{tag}_fig5a_soft_upper.png", region="upper")
+            plots.plot_map(soft, out / f"{tag}_fig5b_soft_lower.png", region="lower", mark=mark)
+            plots.plot_map(hard, out / f"{tag}_fig6_hard_lower.png", region="lower", mark=mark)
+            plots.plot_map_surface(
+                [("(a) soft, upper region", soft, "upper"), ("(b) soft, lower region", soft, "lower"), ("hard, lower region", hard, "lower")],
+                out / f"{tag}_fig5_fig6_surfaces.png",
+                f"human arm: external impulse at {cfg['speed']} m/s along +x, posture policy {policy}",
+            )
+            if geoms:
+                plots.plot_geometry(model, geoms, out / f"{tag}_fig7_geometry.png",
+                                    f"human arm: normalised external impulse geometry (Fig. 7), policy {policy}")
+            if profiles:
+                plots.plot_profiles(profiles, out / f"{tag}_stroke_profiles.png", "human arm: impulse profile of a sawing stroke")
+    return res
+
+
+def analyse_testbed(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None]) -> dict:
+    cfg = TESTBED
+    solver = PostureSolver(model, policy)
+    res: dict = {"posture_policy": policy, "speed": cfg["speed"], "period": cfg["period"], "stroke_x": list(cfg["x"])}
+    for mat in ("soft", "hard"):
+        progress(f"testbed, {policy}: {mat} strokes")
+        profs = []
+        for label, py, style in (("optimal", cfg["optimal_y"], "-"), ("non-optimal", cfg["nonoptimal_y"], "--")):
+            p = stroke_profile(model, py, *cfg["x"], speed=cfg["speed"], period=cfg["period"], workpiece_mass=mat, solver=solver)
+            profs.append((label, p, style))
+            res.setdefault(mat, {})[label] = {"y": py, "mean": p.mean(), "fully_reachable": p.fully_reachable()}
+        r = res[mat]
+        r["optimal_over_nonoptimal"] = _ratio(r["optimal"]["mean"], r["non-optimal"]["mean"])
+        if out is not None:
+            for label, p, _ in profs:
+                p.to_csv(out / f"testbed_{policy}_{mat}_{label.replace('-', '')}_profile.csv")
+            if figures:
+                from runtime import plots
+
+                plots.plot_profiles(profs, out / f"testbed_{policy}_fig9a_{mat}_profiles.png",
+                                    f"testbed: simulated impulse profile (Fig. 9a), {mat} material")
+    res["hard_over_soft"] = _ratio(res["hard"]["optimal"]["mean"], res["soft"]["optimal"]["mean"])
+    return res
+
+
+def _holds(value: float, ok: bool) -> bool | None:
+    """None when the measure cannot be evaluated (NaN: e.g. a region unreachable under the policy)."""
+    return None if not math.isfinite(value) else bool(ok)
+
+
+def findings(h: dict, t: dict) -> list[dict]:
+    cfg = HUMAN
+    by = h["best_stroke_y"]
+    out = [
+        {"id": "a", "claim": "the lower workspace gives more impulse than the upper (soft material)",
+         "measure": f"lower_over_upper = {h['lower_over_upper']:.3f}", "holds": _holds(h["lower_over_upper"], h["lower_over_upper"] > 1)},
+        {"id": "b", "claim": "hard material gives more impulse than soft (lower workspace)",
+         "measure": f"hard_over_soft = {h['hard_over_soft']:.3f}", "holds": _holds(h["hard_over_soft"], h["hard_over_soft"] > 1)},
+        {"id": "c", "claim": f"the best stroke runs along x at y around {cfg['expected_best_y']} m",
+         "measure": f"best_stroke_y = {by:.3f} m", "holds": _holds(by, abs(by - cfg["expected_best_y"]) <= cfg["best_y_tolerance"] + 1e-9)},
+        {"id": "d", "claim": "the impulse geometry at an optimal posture is larger than at a non-optimal one",
+         "measure": _geom_measure(h), "holds": h.get("geometry_optimal_larger")},
+        {"id": "testbed", "claim": f"testbed: the stroke at y = {TESTBED['optimal_y']} m gives more impulse than at y = {TESTBED['nonoptimal_y']} m",
+         "measure": f"optimal/non-optimal = {t['soft']['optimal_over_nonoptimal']:.3f} (soft), {t['hard']['optimal_over_nonoptimal']:.3f} (hard)",
+         "holds": _holds(t["soft"]["optimal_over_nonoptimal"] + t["hard"]["optimal_over_nonoptimal"],
+                         t["soft"]["optimal_over_nonoptimal"] > 1 and t["hard"]["optimal_over_nonoptimal"] > 1)},
+    ]
+    return out
+
+
+def _geom_measure(h: dict) -> str:
+    g = h.get("geometry", {})
+    if "optimal" not in g or "non-optimal" not in g:
+        return "not evaluated (a geometry point is unreachable)"
+    o, n = g["optimal"], g["non-optimal"]
+    xs = h.get("optimal_better_at_x", [])
+    where = f"; with the chip the optimal height wins at {h.get('optimal_better_fraction', math.nan):.0%} of the x positions"
+    if xs:
+        where += f" (x = {min(xs):.2f}..{max(xs):.2f} m)"
+    return (f"at x = {o['point'][0]:g} m, y = {o['point'][1]:.2f} vs {n['point'][1]:.2f} m: along the saw "
+            f"{o['along_saw_per_speed']['normalized_workpiece']:.3f} vs {n['along_saw_per_speed']['normalized_workpiece']:.3f} kg with the chip, "
+            f"area of the eq. (17) geometry {o['area_normalized']:.3f} vs {n['area_normalized']:.3f}{where}")
+
+
+def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progress: Callable[[str], None] | None = None) -> dict:
+    """Run the whole reproduction; write into ``out`` (None: compute only)."""
+    t0 = time.perf_counter()
+    progress = progress or (lambda msg: None)
+    outp = Path(out) if out is not None else None
+    if outp is not None:
+        outp.mkdir(parents=True, exist_ok=True)
+    human = runtime.load(HUMAN["model"])
+    testbed = runtime.load(TESTBED["model"])
+    policies = [p for p in (MAIN_POLICY, OTHER_POLICY) if p in presets(human)]
+    per_policy = {}
+    for pol in policies:
+        h = analyse_human(human, pol, outp, figures, progress)
+        t = analyse_testbed(testbed, pol, outp, figures and pol == MAIN_POLICY, progress)
+        per_policy[pol] = {"human_arm": h, "testbed": t, "findings": findings(h, t)}
+    main = per_policy[MAIN_POLICY]
+    h = main["human_arm"]
+    summary = {
+        "paper": "Modeling of External Impulse via the Concept of an Effective Mass in Sawing Task, section 5",
+        "posture_policy": MAIN_POLICY,
+        "posture_policy_description": h["policy_description"],
+        "lower_over_upper": h["lower_over_upper"],
+        "hard_over_soft": h["hard_over_soft"],
+        "best_stroke_y": h["best_stroke_y"],
+        "setup": {"human_arm": {k: v for k, v in HUMAN.items()}, "testbed": dict(TESTBED)},
+        "findings": main["findings"],
+        "human_arm": h,
+        "testbed": main["testbed"],
+        "other_policies": {p: v for p, v in per_policy.items() if p != MAIN_POLICY},
+        "seconds": None,
+    }
+    summary["seconds"] = round(time.perf_counter() - t0, 2)
+    if outp is not None:
+        summary["files"] = sorted(p.name for p in outp.iterdir() if p.suffix in (".png", ".csv"))
+        (outp / "summary.json").write_text(json.dumps(_clean(summary), indent=2, sort_keys=False) + "\n")
+    return summary
+
+
+def _clean(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.generic):
+        return _clean(x.item())
+    return x
+
+
+def _verdict(holds: bool | None) -> str:
+    return "HOLDS" if holds else "NOT EVALUATED" if holds is None else "DOES NOT HOLD"
+
+
+def report(summary: dict) -> str:
+    """The printed table: the findings under the main policy, and what changes under the other."""
+    lines = []
+    h, t = summary["human_arm"], summary["testbed"]
+    lines.append(f"impulsekit paper: {summary['paper']}")
+    lines.append(f"posture policy: {summary['posture_policy']} -- {summary['posture_policy_description']}")
+    lines.append("")
+    lines.append(f"{'human arm, 0.6 m/s along +x':<44}{'upper (y>0)':>14}{'lower (y<0)':>14}")
+    mi = h["mean_impulse"]
+    lines.append(f"{'  mean F_imp, soft (0.35 kg) [N s]':<44}{mi['soft_upper']:>14.4f}{mi['soft_lower']:>14.4f}")
+    lines.append(f"{'  mean F_imp, hard (0.7 kg) [N s]':<44}{mi['hard_upper']:>14.4f}{mi['hard_lower']:>14.4f}")
+    rf = h["reachable_fraction"]
+    lines.append(f"{'  reachable grid points':<44}{rf['upper']:>13.0%} {rf['lower']:>13.0%}")
+    lines.append(f"  best stroke along x (0.35..0.65 m): y = {h['best_stroke_y']:.2f} m, mean {h['best_stroke_mean_impulse']:.4f} N s (soft)")
+    lines.append(f"testbed, 0.1 m/s, 2 s period, stroke x {t['stroke_x'][0]}..{t['stroke_x'][1]} m: mean F_imp per chip [N s]")
+    for mat in ("soft", "hard"):
+        r = t[mat]
+        lines.append(f"  {mat}: y = {r['optimal']['y']} m {r['optimal']['mean']:.4f}, y = {r['non-optimal']['y']} m {r['non-optimal']['mean']:.4f}")
+    lines.append("")
+    lines.append("findings of the paper:")
+    for f in summary["findings"]:
+        lines.append(f"  ({f['id']}) {f['claim']}: {_verdict(f['holds'])} ({f['measure']})")
+    for pol, v in summary["other_policies"].items():
+        lines.append("")
+        lines.append(f"under the posture policy {pol} ({v['human_arm']['policy_description']}):")
+        for f, f0 in zip(v["findings"], summary["findings"]):
+            change = "unchanged" if f["holds"] == f0["holds"] else ("now holds" if f["holds"] else "no longer holds" if f["holds"] is False else "cannot be evaluated")
+            lines.append(f"  ({f['id']}) {_verdict(f['holds'])} ({f['measure']}) -- {change}")
+        rf = v["human_arm"]["reachable_fraction"]
+        lines.append(f"  reachable grid points: upper {rf['upper']:.0%}, lower {rf['lower']:.0%}")
+    lines.append("")
+    lines.append(f"done in {summary['seconds']} s")
+    return "\n".join(lines)
