@@ -1,0 +1,90 @@
+"""Posture policies and inverse kinematics, against the closed-form two-link solution."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from runtime.errors import InputError, UnreachableError
+from runtime.posture import Policy, PostureSolver, parse_policy
+
+L1, L2, L3 = 0.33, 0.26, 0.5  # Table 1
+
+
+def two_link_ik(x, y, a, b):
+    """Closed form, elbow angle >= 0 branch (textbook)."""
+    c = (x * x + y * y - a * a - b * b) / (2 * a * b)
+    if abs(c) > 1:
+        return None
+    t2 = math.acos(c)
+    t1 = math.atan2(y, x) - math.atan2(b * math.sin(t2), a + b * math.cos(t2))
+    return t1, t2
+
+
+def wrap(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def test_straight_wrist_matches_closed_form(human_arm):
+    rng = np.random.default_rng(0)
+    pts = np.c_[rng.uniform(0.35, 0.65, 300), rng.uniform(-0.4, 0.4, 300)]
+    res = PostureSolver(human_arm, "straight_wrist").solve(pts)
+    lim = human_arm.limits
+    n_checked = 0
+    for (x, y), q, ok in zip(pts, res.q, res.reachable):
+        cf = two_link_ik(x, y, L1, L2 + L3)
+        feasible = cf is not None and cf[1] <= lim[1, 1] and lim[0, 0] <= wrap(cf[0]) <= lim[0, 1]
+        assert ok == feasible, (x, y, q, cf)
+        if ok:
+            n_checked += 1
+            assert q[2] == 0.0
+            assert wrap(q[0] - cf[0]) == pytest.approx(0, abs=1e-9)
+            assert q[1] == pytest.approx(cf[1], abs=1e-9)
+    assert n_checked > 150
+
+
+def test_solutions_reach_the_target_within_limits_and_branch(human_arm):
+    rng = np.random.default_rng(1)
+    pts = np.c_[rng.uniform(0.3, 0.9, 200), rng.uniform(-0.6, 0.6, 200)]
+    for name in ("straight_wrist", "horizontal_tool"):
+        res = PostureSolver(human_arm, name).solve(pts)
+        assert res.reachable.any()
+        q = res.q[res.reachable]
+        np.testing.assert_allclose(human_arm.contact_position(q), pts[res.reachable], atol=1e-9)
+        assert np.all(q >= human_arm.limits[:, 0] - 1e-9) and np.all(q <= human_arm.limits[:, 1] + 1e-9)
+        assert np.all(q[:, 1] >= 0)
+        assert np.all(np.isnan(res.q[~res.reachable]))
+        if name == "horizontal_tool":
+            ang = np.mod(human_arm.contact_orientation(q) + math.pi, 2 * math.pi) - math.pi  # the same direction
+            np.testing.assert_allclose(ang, 0.0, atol=1e-9)
+
+
+def test_unreachable_point_is_an_error_naming_the_reason(human_arm):
+    solver = PostureSolver(human_arm, "straight_wrist")
+    with pytest.raises(UnreachableError, match=r"point \(2, 0\) m is not reachable by human_arm under policy straight_wrist: outside the reach"):
+        solver.posture([2.0, 0.0])
+    # within reach of the folded arm only with the elbow beyond its 160 deg limit
+    with pytest.raises(UnreachableError, match="joint limits of arm/elbow"):
+        solver.posture([0.44, 0.0])
+
+
+def test_policy_parsing(human_arm):
+    p = parse_policy(human_arm, "fix:wrist=0.2,branch:arm/elbow>=0")
+    assert p.fixed == ((2, 0.2),) and p.branch == ((1, 1),)
+    q = PostureSolver(human_arm, p).posture([0.6, -0.2])
+    assert q[2] == pytest.approx(0.2) and q[1] >= 0
+    assert parse_policy(human_arm, "tool:0.1").tool_angle == pytest.approx(0.1)
+    for bad, msg in [
+        ("fix:knee=0", "expected a joint of human_arm"),
+        ("wobble", "expected a preset"),
+        ("fix:wrist=abc", "expected a number"),
+        ("branch:elbow>0", "expected branch:JOINT>=0"),
+    ]:
+        with pytest.raises(InputError, match=msg):
+            parse_policy(human_arm, bad)
+    with pytest.raises(InputError, match="fix 1 more joint"):
+        PostureSolver(human_arm, Policy("free"))
+    with pytest.raises(InputError, match="cannot meet"):
+        PostureSolver(human_arm, parse_policy(human_arm, "fix:shoulder=0,fix:wrist=0"))
