@@ -55,8 +55,6 @@ class JointKin:
     index: int  # global joint index
     type: str
     z: Vec  # world axis (unit)
-    o: Vec  # world origin of the joint frame
-    o_cols: dict  # index l -> G^{o}_l, velocity influence of inboard joint l on the origin
 
 
 @dataclass
@@ -70,8 +68,12 @@ class BodyKin:
     angle: sp.Expr | None  # planar models: the link's absolute angle about z
     origin: Vec  # link frame origin
     com: Vec
+    com_local: Vec  # com - origin, world axes
     inertia_world: list[Vec]  # about the com, world axes
     ancestors: list[JointKin]  # moving joints from the base to this link, inboard first
+    offset: Vec  # origin - parent origin (the base for a chain's first link), world axes
+    joint: JointKin | None  # the moving joint carrying this link (None: fixed)
+    parent: int | None  # index of the parent body in SymbolicArm.bodies
 
 
 class SymbolicArm:
@@ -110,56 +112,57 @@ class SymbolicArm:
             angle = num(chain.base_rpy[2]) if spec.planar else None
             self.base_origins.append(pos)
             ancestors: list[JointKin] = []
+            parent: int | None = None
             for link in chain.links:
                 tag = f"{chain.name}_{link.name}".replace("-", "_")
                 j: Joint = link.joint
-                # joint frame, fixed in the parent frame
-                pj = L.vec(f"p_{tag}_j", add(pos, matvec(rot, [num(v) for v in j.xyz])))
+                # joint frame, fixed in the parent frame; offsets are kept as vectors so that
+                # lever arms are sums of offsets, never differences of absolute positions
+                d = L.vec(f"d_{tag}", matvec(rot, [num(v) for v in j.xyz]))
+                pj = L.vec(f"p_{tag}_j", add(pos, d))
                 if spec.planar:
                     angle = angle + num(j.rpy[2])
-                    rj = self._planar_rot(f"{tag}_j", angle) if j.type == "prismatic" else None
+                    rj = self._planar_rot(f"{tag}_j", angle)
                 else:
                     rj = _named_rot(L, f"R_{tag}_j", matmul(rot, num_matrix(rpy_matrix(j.rpy))))
+                jk = None
+                offset = d
                 if j.moving:
                     qi = self.q[jidx]
                     axis = [num(v) for v in j.axis]
-                    if spec.planar:
-                        if j.type == "revolute":
-                            z = [0, 0, sp.Integer(1 if j.axis[2] > 0 else -1)]
-                            angle = angle + z[2] * qi
-                            rot = self._planar_rot(tag, angle)
-                            pos = pj
-                        else:
-                            z = L.vec(f"z_{tag}", matvec(rj, axis))
-                            rot = rj
-                            pos = L.vec(f"p_{tag}", add(pj, scale(qi, z)))
+                    if spec.planar and j.type == "revolute":
+                        z = [0, 0, sp.Integer(1 if j.axis[2] > 0 else -1)]
                     else:
                         z = L.vec(f"z_{tag}", matvec(rj, axis))
-                        if j.type == "revolute":
+                    if j.type == "revolute":
+                        if spec.planar:
+                            angle = angle + z[2] * qi
+                            rot = self._planar_rot(tag, angle)
+                        else:
                             c = L.define(f"c_{tag}", sp.cos(qi))
                             s = L.define(f"s_{tag}", sp.sin(qi))
                             rot = _named_rot(L, f"R_{tag}", matmul(rj, _axis_rotation(axis, c, s)))
-                            pos = pj
-                        else:
-                            rot = rj
-                            pos = L.vec(f"p_{tag}", add(pj, scale(qi, z)))
-                    # velocity influence of the inboard joints on this joint's origin
-                    o_cols = {a.index: self._point_col(a, pj) for a in ancestors}
-                    jk = JointKin(jidx, j.type, z, pj, o_cols)
+                        pos = pj
+                    else:
+                        rot = rj
+                        slide = scale(qi, z)
+                        pos = L.vec(f"p_{tag}", add(pj, slide))
+                        offset = L.vec(f"d_{tag}_q", add(d, slide))
+                    jk = JointKin(jidx, j.type, z)
                     ancestors = ancestors + [jk]
                     self.joints.append(jk)
                     jidx += 1
                 else:
-                    if spec.planar:
-                        rot = self._planar_rot(f"{tag}_j", angle)
-                    else:
-                        rot = rj
+                    rot = rj
                     pos = pj
-                com = L.vec(f"c_{tag}", add(pos, matvec(rot, [num(v) for v in link.com])))
+                lc = L.vec(f"lc_{tag}", matvec(rot, [num(v) for v in link.com]))
+                com = L.vec(f"c_{tag}", add(pos, lc))
                 iw = _world_inertia(L, f"Iw_{tag}", rot, num_matrix(link.inertia)) if link.mass > 0 else None
                 self.bodies.append(
-                    BodyKin(chain.name, link.name, link.mass, rot, angle if spec.planar else None, pos, com, iw, ancestors)
+                    BodyKin(chain.name, link.name, link.mass, rot, angle if spec.planar else None, pos, com, lc, iw, ancestors,
+                            offset, jk, parent)
                 )
+                parent = len(self.bodies) - 1
         self._contact()
 
     def _planar_rot(self, tag: str, angle: sp.Expr) -> list[Vec]:
@@ -173,35 +176,53 @@ class SymbolicArm:
             cache[key] = [[c, -s, 0], [s, c, 0], [0, 0, sp.Integer(1)]]
         return cache[key]
 
-    def body(self, chain: str, link: str) -> BodyKin:
-        for b in self.bodies:
+    def body_index(self, chain: str, link: str) -> int:
+        for i, b in enumerate(self.bodies):
             if b.chain == chain and b.name == link:
-                return b
+                return i
         raise KeyError(f"{chain}/{link}")
 
-    def _point_col(self, jk: JointKin, x: Vec) -> Vec:
-        """G^x column of joint jk for a point x moving with it: z x (x - o) or z."""
-        if jk.type == "revolute":
-            return cross(jk.z, sub(x, jk.o))
-        return list(jk.z)
+    def levers(self, name: str, body_index: int, local: Vec) -> dict[int, Vec]:
+        """Lever arms x - o_k from every revolute ancestor joint k to a point x on a body.
 
-    def point_kics(self, name: str, x: Vec, ancestors: list[JointKin]) -> tuple[list[Vec], list[list[Vec]]]:
-        """First- and second-order KICs of a point x fixed on a body with these ancestors.
+        ``local`` is x minus the body's origin (world axes); walking inboard adds one link
+        offset per step, so no absolute positions are subtracted.
+        """
+        L = self.ladder
+        out: dict[int, Vec] = {}
+        r, bi = list(local), body_index
+        while bi is not None:
+            b = self.bodies[bi]
+            if b.joint is not None and b.joint.type == "revolute":
+                out[b.joint.index] = L.vec(f"r_{name}_{b.joint.index}", r)
+            if b.parent is not None:
+                r = add(r, b.offset)
+            bi = b.parent
+        return out
 
-        Returns ``G`` (n columns, 3-vectors) and ``H[k][l]`` (3-vectors), both named.
+    def point_kics(self, name: str, body_index: int, local: Vec) -> tuple[list[Vec], list[list[Vec]]]:
+        """First- and second-order KICs of a point fixed on a body (``local``: point - body origin).
+
+        ``G[k] = z_k x r_k`` (revolute) or ``z_k`` (prismatic). ``H[k][l] = dG_k/dphi_l`` is
+        the Hessian of the point's position, symmetric, and by the Jacobi identity
+        ``H[k][l] = z_k x G_l`` for k inboard of (or equal to) l and k revolute, 0 when the
+        inboard joint k is prismatic.
         """
         L, n = self.ladder, self.n
+        ancestors = self.bodies[body_index].ancestors
+        r = self.levers(name, body_index, local)
         G: list[Vec] = [ZERO3] * n
         for a in ancestors:
-            G[a.index] = L.vec(f"G_{name}_{a.index}", self._point_col(a, x))
+            G[a.index] = L.vec(f"G_{name}_{a.index}", cross(a.z, r[a.index]) if a.type == "revolute" else a.z)
         H: list[list[Vec]] = [[ZERO3] * n for _ in range(n)]
-        for k_j in ancestors:
-            k = k_j.index
-            for l_j in ancestors:
-                l = l_j.index
-                h = self._dcol(k_j, l_j, x, G)
+        for ia, k_j in enumerate(ancestors):
+            if k_j.type != "revolute":
+                continue
+            for l_j in ancestors[ia:]:
+                k, l = k_j.index, l_j.index
+                h = cross(k_j.z, G[l])
                 if not is_zero(h):
-                    H[k][l] = L.vec(f"H_{name}_{k}_{l}", h)
+                    H[k][l] = H[l][k] = L.vec(f"H_{name}_{k}_{l}", h)
         return G, H
 
     def _dz(self, k_j: JointKin, l_j: JointKin) -> Vec:
@@ -210,26 +231,14 @@ class SymbolicArm:
             return cross(l_j.z, k_j.z)
         return ZERO3
 
-    def _dcol(self, k_j: JointKin, l_j: JointKin, x: Vec, G: list[Vec]) -> Vec:
-        """d G^x_k / d phi_l for a point x (the second-order KIC H^x_{kl})."""
-        dz = self._dz(k_j, l_j)
-        if k_j.type == "prismatic":
-            return dz
-        # G_k = z_k x (x - o_k)  ->  dz_k x (x - o_k) + z_k x (G^x_l - G^{o_k}_l)
-        r = sub(x, k_j.o)
-        do = k_j.o_cols.get(l_j.index, ZERO3)
-        term = cross(k_j.z, sub(G[l_j.index], do))
-        if is_zero(dz):
-            return term
-        return add(cross(dz, r), term)
-
     def _contact(self) -> None:
         c: Frame = self.spec.contact
-        b = self.body(c.chain, c.link)
-        x = self.ladder.vec("x_contact", add(b.origin, matvec(b.rot, [num(v) for v in c.xyz])))
+        bi = self.body_index(c.chain, c.link)
+        b = self.bodies[bi]
+        local = self.ladder.vec("lx_contact", matvec(b.rot, [num(v) for v in c.xyz]))
         self.contact_body = b
-        self.contact_point = x
-        self.Gx, self.Hx = self.point_kics("x", x, b.ancestors)
+        self.contact_point = self.ladder.vec("x_contact", add(b.origin, local))
+        self.Gx, self.Hx = self.point_kics("x", bi, local)
 
     # ------------------------------------------------------------------ dynamics
     def _dynamics(self) -> None:
@@ -244,7 +253,7 @@ class SymbolicArm:
             self.progress(f"body {bi + 1}/{len(self.bodies)}: {b.chain}/{b.name}")
             tag = f"{b.chain}_{b.name}".replace("-", "_")
             m = num(b.mass)
-            Gc, Hc = self.point_kics(f"c_{tag}", b.com, b.ancestors)
+            Gc, Hc = self.point_kics(f"c_{tag}", bi, b.com_local)
             idx = [a.index for a in b.ancestors]
             # angular velocity KICs: G^w_k = z_k (revolute); H^w_kl = dz_k/dphi_l
             Gw: list[Vec] = [ZERO3] * n
@@ -348,11 +357,13 @@ class SymbolicArm:
             return self._ldl
         L, n, A = self.ladder, self.n, self.inertia
         Lf = [[sp.Integer(0)] * n for _ in range(n)]
+        E = [[sp.Integer(0)] * n for _ in range(n)]  # E_ik = L_ik D_k, kept to save the products
         D = [sp.Integer(0)] * n
         for j in range(n):
-            D[j] = L.define(f"D_{j}", A[j][j] - sp.Add(*[Lf[j][k] ** 2 * D[k] for k in range(j)]))
+            D[j] = L.define(f"D_{j}", A[j][j] - sp.Add(*[Lf[j][k] * E[j][k] for k in range(j)]))
             for i in range(j + 1, n):
-                Lf[i][j] = L.define(f"L_{i}_{j}", (A[i][j] - sp.Add(*[Lf[i][k] * Lf[j][k] * D[k] for k in range(j)])) / D[j])
+                E[i][j] = L.define(f"E_{i}_{j}", A[i][j] - sp.Add(*[Lf[i][k] * E[j][k] for k in range(j)]))
+                Lf[i][j] = L.define(f"L_{i}_{j}", E[i][j] / D[j])
         self._ldl = (Lf, D)
         return self._ldl
 
@@ -385,22 +396,24 @@ class SymbolicArm:
         v = [sp.Symbol(f"v_{r}", real=True) for r in range(m)]
         vc = [sp.Symbol(f"vc_{r}", real=True) for r in range(m)]
         speed, e, inv_mc = sp.symbols("speed restitution inv_mc", real=True)
-        norm = L.define("d_norm", sp.sqrt(sp.Add(*[x**2 for x in d])))
-        nh = [L.define(f"n_{r}", d[r] / norm) for r in range(m)]
+        # with d not normalised: n^T G I*^-1 G^T n = (w^T I*^-1 w) / |d|^2, w = G^T d; no square root
+        d2 = L.define("d_sq", sp.Add(*[x**2 for x in d]))
         G = self.contact_jacobian()
-        w = [L.define(f"w_{k}", sp.Add(*[G[r, k] * nh[r] for r in range(m)])) for k in range(n)]
+        w = [L.define(f"w_{k}", sp.Add(*[G[r, k] * d[r] for r in range(m)])) for k in range(n)]
         x, y = self.solve_inertia("imp", w)
         Lf, D = self.ldl()
-        mobility = L.define("mobility", sp.Add(*[y[i] ** 2 / D[i] for i in range(n)]))  # n^T G I*^-1 G^T n
+        mobility = L.define("mobility", sp.Add(*[y[i] ** 2 / D[i] for i in range(n)]) / d2)  # n^T G I*^-1 G^T n
         denom = L.define("denominator", mobility + inv_mc)  # eqs. (12), (19)
         impulse = (1 + e) * speed / denom  # eq. (19), magnitude
+        inv_norm = L.define("d_inv_norm", 1 / sp.sqrt(d2))
+        nh = [L.define(f"n_{r}", d[r] * inv_norm) for r in range(m)]
         approach = sp.Add(*[(v[r] - vc[r]) * nh[r] for r in range(m)])
         coef = L.define("impulse_coef", -(1 + e) * approach / denom)  # eq. (12)
         self._impulse = dict(
             d=d, v=v, vc=vc, speed=speed, restitution=e, inv_mc=inv_mc,
             impulse=impulse, mobility=mobility,
             impulse_vector=[coef * nh[r] for r in range(m)],
-            velocity_jump=[coef * x[k] for k in range(n)],  # eq. (6): I*^-1 G^T F~_I
+            velocity_jump=[coef * inv_norm * x[k] for k in range(n)],  # eq. (6): I*^-1 G^T F~_I
         )
         return self._impulse
 

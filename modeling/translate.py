@@ -19,14 +19,20 @@ import sympy as sp
 from runtime.errors import UnsupportedExpressionError
 
 
+def _negative(node: sp.Basic) -> bool:
+    """A product with a negative numeric coefficient: translated as -(positive product).
+
+    casadi would otherwise store -c beside c as a second constant, and a sum of such terms
+    becomes a subtraction instead of an addition of a negated term.
+    """
+    return isinstance(node, sp.Mul) and node.args[0].is_Number and node.args[0].is_negative
+
+
 def _add(args):
     return reduce(lambda a, b: a + b, args)
 
 
 def _mul(args):
-    # sympy keeps a numeric coefficient first: -1 * x -> -x
-    if len(args) >= 2 and isinstance(args[0], float) and args[0] == -1.0:
-        return -reduce(lambda a, b: a * b, args[1:])
     return reduce(lambda a, b: a * b, args)
 
 
@@ -116,6 +122,10 @@ class Translator:
             return ()
         if isinstance(node, sp.Pow):
             return node.args
+        if _negative(node):
+            return (-node,)
+        if isinstance(node, sp.Add):
+            return tuple(-a if _negative(a) else a for a in node.args)
         if type(node) in RULES:
             return node.args
         raise UnsupportedExpressionError(
@@ -129,6 +139,15 @@ class Translator:
             if not node.is_real or not node.is_finite:
                 raise UnsupportedExpressionError(f"no casadi rule for the number {node}")
             return float(node)
+        if _negative(node):
+            return -self.cache[-node]
+        if isinstance(node, sp.Add):
+            out = None
+            for a in node.args:
+                neg = _negative(a)
+                v = self.cache[-a if neg else a]
+                out = (-v if neg else v) if out is None else (out - v if neg else out + v)
+            return out
         args = [self.cache[a] for a in node.args]
         if isinstance(node, sp.Pow):
             return _pow(args, node)

@@ -233,8 +233,9 @@ class Model:
             for i in range(f.n_out()):
                 nm = f.name_out(i)
                 r, c = f.size_out(i)
-                full = np.asarray(res[nm].full()).reshape(r, chunk, c, order="F")  # hcat of chunk r x c blocks
-                outs[nm].append(np.moveaxis(full, 1, 0)[: stop - start])
+                # the mapped output is the horizontal concatenation of chunk r x c blocks
+                full = np.asarray(res[nm].full()).reshape(r, c, chunk, order="F")
+                outs[nm].append(np.moveaxis(full, 2, 0)[: stop - start])
         return {k: np.concatenate(v, axis=0) for k, v in outs.items()}
 
     def _single(self, name: str, q, **inputs) -> np.ndarray:
