@@ -569,6 +569,12 @@ class PinocchioArm:
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return self.data.oMf[self.fid].translation.copy()
 
+    def contact_rotation(self, q) -> np.ndarray:
+        """World rotation of the contact link's frame."""
+        pin = self.pin
+        pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return self.data.oMf[self.model.getFrameId(self.arm.contact_link, pin.BODY)].rotation.copy()
+
     def contact_jacobian(self, q) -> np.ndarray:
         pin = self.pin
         j = pin.computeFrameJacobian(self.model, self.data, np.asarray(q, dtype=float), self.fid, pin.LOCAL_WORLD_ALIGNED)

@@ -111,6 +111,7 @@ def test_spatial_contact_position_and_jacobian_vs_pinocchio(spatial):
     for q in spatial.qs:
         assert_close(spatial.model.contact_position(q), spatial.ref.contact_position(q), 1e-10, f"{spatial.id} contact position (q={q})")
         assert_close(spatial.model.contact_jacobian(q), spatial.ref.contact_jacobian(q), 1e-10, f"{spatial.id} G (q={q})")
+        assert_close(spatial.model.contact_orientation(q), spatial.ref.contact_rotation(q), 1e-10, f"{spatial.id} contact link rotation (q={q})")
 
 
 def test_spatial_gravity_vs_pinocchio(spatial):
