@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from modeling.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matmul, matvec, scale, sub, transpose
+from modeling.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matmul, matvec, scale, transpose
 from modeling.spec import ArmSpec, Frame, Joint, rpy_matrix
 
 log = logging.getLogger(__name__)

@@ -160,7 +160,7 @@ def cmd_profile(args) -> int:
     if out:
         from runtime import plots
 
-        for label, p, _ in profiles:
+        for _, p, _ in profiles:
             path = out / f"{model.name}_profile_y{p.height:+.3f}.csv"
             p.to_csv(path)
             files.append(str(path))

@@ -53,7 +53,7 @@ def plot_map(mp: ImpulseMap, path, region: str = "all", title: str | None = None
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
     for (px, py, lab) in mark or []:
-        ax.plot(px, py, "r*", ms=12, mec="w")  # noqa: B007
+        ax.plot(px, py, "r*", ms=12, mec="w")
         ax.annotate(lab, (px, py), textcoords="offset points", xytext=(6, 6), color="w", fontsize=8, weight="bold")
     reg = {"upper": "upper workspace (y > 0)", "lower": "lower workspace (y < 0)", "all": "test workspace"}[region]
     ax.set_title(title or f"{mp.model}: {material_label(mp.workpiece_mass)}, {reg}\n"

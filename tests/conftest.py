@@ -13,10 +13,9 @@ SPECS = ROOT / "modeling" / "specs"
 @pytest.fixture(scope="session")
 def derive_spec(tmp_path_factory):
     """derive_spec(path_or_text, name=None) -> runtime.Model, derived into a session temp dir (cached)."""
+    import runtime
     from modeling.export import derive
     from modeling.spec import load_spec
-
-    import runtime
 
     cache: dict = {}
     root = tmp_path_factory.mktemp("derived")

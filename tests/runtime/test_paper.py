@@ -65,7 +65,7 @@ def test_testbed_optimal_height_beats_non_optimal(paper_out):
     s = json.loads((paper_out / "summary.json").read_text())
     t = s["testbed"]
     for mat in ("soft", "hard"):
-        def cutting(label):
+        def cutting(label, mat=mat):
             a = np.genfromtxt(paper_out / f"testbed_straight_wrist_{mat}_{label}_profile.csv", delimiter=",", skip_header=2)
             return a[~np.isnan(a[:, 1]), 2]  # rows with a position: the cutting stroke
 
