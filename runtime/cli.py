@@ -7,6 +7,7 @@ traceback, nothing half-written. ``--json`` prints one JSON object on stdout.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import logging
 import math
@@ -208,10 +209,19 @@ def build_parser() -> argparse.ArgumentParser:
     mo.add_argument("--json", action="store_true")
     mo.set_defaults(func=cmd_models)
 
-    from runtime import cli_analysis
-
-    cli_analysis.register(sub)
+    for name in EXTENSIONS:
+        try:
+            mod = importlib.import_module(f"runtime.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"runtime.{name}":
+                raise
+            continue
+        mod.register(sub)
     return p
+
+
+EXTENSIONS = ("cli_analysis", "cli_optimize", "cli_export", "cli_experiment")
+"""Modules that add subcommands: each has ``register(subparsers)`` and imports its heavy parts lazily."""
 
 
 _NEGATIVE = re.compile(r"^-\.?\d")
