@@ -179,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="impulsekit",
         description="Derive arm dynamics symbolically (KIC form), generate casadi functions, and evaluate the "
-        "external impulse an arm delivers to a workpiece (Lee & Yi, effective-mass model).",
+        "external impulse an arm delivers to a workpiece (the effective-mass model of sawing).",
     )
     p.add_argument("-v", "--verbose", action="store_true", help="log what the library does")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
