@@ -31,6 +31,7 @@ log = logging.getLogger(__name__)
 FUNCTION_DOCS = {
     "impulse": "impulse measure F_imp, eq. (19) with the (1+e) of eq. (12), N s; and the arm's inverse effective mass along n",
     "impulse_vector": "external impulse F~_I on the arm at the contact, eq. (12), N s (the workpiece receives -F~_I); joint velocity jump, eq. (6)",
+    "internal_impulse": "impulsive reactions carried by each joint (column k: joint k), force and moment about the carried link's origin, exerted on the outboard links",
     "effective_mass": "the arm's effective mass along n, 1 / (n^T G I*^-1 G^T n), kg, and its inverse",
     "inertia": "inertia matrix I* referenced to the independent joints",
     "inertia_power": "inertia power array P*, flattened: entry (j, k*n + l) = P*_jkl",
@@ -59,6 +60,7 @@ def build_functions(arm: SymbolicArm, progress: Callable[[str], None] | None = N
     jt = ["N m" if t == "revolute" else "N" for t in spec.joint_types]
     imp = arm.impulse_model()
     dyn = arm.dynamics_model()
+    internal = arm.internal_impulse_model()
 
     q = ca.SX.sym("q", n)
     d = ca.SX.sym("direction", m)
@@ -88,6 +90,8 @@ def build_functions(arm: SymbolicArm, progress: Callable[[str], None] | None = N
          [("impulse", tr(imp["impulse"]), "N s"), ("mobility", mob, "1/kg")]),
         ("impulse_vector", [("q", q, jl), ("direction", d, "1"), ("velocity", v, "m/s"), ("object_velocity", vc, "m/s"), ("restitution", e, "1"), ("workpiece_inverse_mass", inv_mc, "1/kg")],
          [("impulse_vector", col(imp["impulse_vector"]), "N s"), ("velocity_jump", col(imp["velocity_jump"]), jv)]),
+        ("internal_impulse", [("q", q, jl), ("direction", d, "1"), ("velocity", v, "m/s"), ("object_velocity", vc, "m/s"), ("restitution", e, "1"), ("workpiece_inverse_mass", inv_mc, "1/kg")],
+         [("internal_force", tr.matrix(sp.Matrix(internal["force"]).T), "N s"), ("internal_moment", tr.matrix(sp.Matrix(internal["moment"]).T), "N m s")]),
         ("effective_mass", [("q", q, jl), ("direction", d, "1")],
          [("effective_mass", 1 / mob, "kg"), ("mobility", mob, "1/kg")]),
         ("inertia", [("q", q, jl)], [("inertia", tr.matrix(arm.inertia_matrix()), "kg m^2 | kg m | kg")]),

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from modeling.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matmul, matvec, scale, transpose
+from modeling.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matmul, matvec, scale, sub, transpose
 from modeling.spec import ArmSpec, Frame, Joint, rpy_matrix
 
 log = logging.getLogger(__name__)
@@ -95,6 +95,8 @@ class SymbolicArm:
         self.trans = [0, 1] if spec.planar else [0, 1, 2]  # task (translation) rows
         self.rotrows = [2] if spec.planar else [0, 1, 2]
         self._rot_cache: dict = {}
+        self._levers: dict[str, dict[int, Vec]] = {}  # point name -> body index -> lever arm
+        self.body_kics: dict[int, tuple] = {}  # body index -> (G^c, G^w) columns, for internal impulses
         self._kinematics()
         self._dynamics()
 
@@ -183,22 +185,29 @@ class SymbolicArm:
         raise KeyError(f"{chain}/{link}")
 
     def levers(self, name: str, body_index: int, local: Vec) -> dict[int, Vec]:
-        """Lever arms x - o_k from every revolute ancestor joint k to a point x on a body.
+        """Lever arms from the origin of every body on the path to the base to a point x.
 
-        ``local`` is x minus the body's origin (world axes); walking inboard adds one link
-        offset per step, so no absolute positions are subtracted.
+        Keyed by body index. ``local`` is x minus the body's own origin (world axes);
+        walking inboard adds one link offset per step, so no absolute positions are
+        subtracted. For a revolute joint the carrying body's origin is the joint's origin.
         """
         L = self.ladder
         out: dict[int, Vec] = {}
         r, bi = list(local), body_index
         while bi is not None:
             b = self.bodies[bi]
-            if b.joint is not None and b.joint.type == "revolute":
-                out[b.joint.index] = L.vec(f"r_{name}_{b.joint.index}", r)
+            out[bi] = L.vec(f"r_{name}_b{bi}", r)
             if b.parent is not None:
                 r = add(r, b.offset)
             bi = b.parent
         return out
+
+    def joint_body(self, joint_index: int) -> int:
+        """Index of the body carried by a moving joint."""
+        for i, b in enumerate(self.bodies):
+            if b.joint is not None and b.joint.index == joint_index:
+                return i
+        raise KeyError(joint_index)
 
     def point_kics(self, name: str, body_index: int, local: Vec) -> tuple[list[Vec], list[list[Vec]]]:
         """First- and second-order KICs of a point fixed on a body (``local``: point - body origin).
@@ -210,7 +219,9 @@ class SymbolicArm:
         """
         L, n = self.ladder, self.n
         ancestors = self.bodies[body_index].ancestors
-        r = self.levers(name, body_index, local)
+        rb = self.levers(name, body_index, local)
+        r = {a.index: rb[self.joint_body(a.index)] for a in ancestors}
+        self._levers[name] = rb
         G: list[Vec] = [ZERO3] * n
         for a in ancestors:
             G[a.index] = L.vec(f"G_{name}_{a.index}", cross(a.z, r[a.index]) if a.type == "revolute" else a.z)
@@ -265,6 +276,7 @@ class SymbolicArm:
                         dz = self._dz(a, l_j)
                         if not is_zero(dz):
                             Hw[a.index][l_j.index] = L.vec(f"Hw_{tag}_{a.index}_{l_j.index}", dz)
+            self.body_kics[bi] = (Gc, Gw, f"c_{tag}")
             Iw = b.inertia_world
             IwG = {k: L.vec(f"IwG_{tag}_{k}", matvec(Iw, Gw[k])) for k in idx if not is_zero(Gw[k])}
             for j in idx:
@@ -416,6 +428,50 @@ class SymbolicArm:
             velocity_jump=[coef * inv_norm * x[k] for k in range(n)],  # eq. (6): I*^-1 G^T F~_I
         )
         return self._impulse
+
+    def internal_impulse_model(self) -> dict:
+        """Impulsive reactions carried by every moving joint at the impact (serial chains).
+
+        For joint k carrying body b_k, the bodies outboard of it (the subtree S_k) change
+        momentum only through the joint and the contact:
+        ``R_k = sum_{i in S_k} m_i dv_ci - F~_I [contact in S_k]`` (force impulse the
+        inboard side exerts on S_k) and, about the origin of b_k,
+        ``M_k = sum_{i in S_k} (r_ik x m_i dv_ci + I_i^w dw_i) - r_kx x F~_I [contact in S_k]``,
+        with dv = G dphi', dw = G^w dphi' and dphi' from eq. (6). For a revolute joint the
+        component of M_k along its axis is the actuator's impulsive torque, zero in this model.
+        """
+        imp = self.impulse_model()
+        L, n = self.ladder, self.n
+        jump = [L.define(f"jump_{k}", e) for k, e in enumerate(imp["velocity_jump"])]
+        F = [L.define(f"F_{r}", e) for r, e in enumerate(imp["impulse_vector"])]
+        F3 = F + [sp.Integer(0)] * (3 - len(F))
+        contact_bi = self.bodies.index(self.contact_body)
+        # momentum and angular momentum changes of each body
+        dp, dl = {}, {}
+        for bi, (Gc, Gw, name) in self.body_kics.items():
+            b = self.bodies[bi]
+            dv = [sp.Add(*[Gc[k][r] * jump[k] for k in range(n) if Gc[k] is not ZERO3]) for r in range(3)]
+            dp[bi] = L.vec(f"dp_b{bi}", scale(num(b.mass), dv))
+            dw = [sp.Add(*[Gw[k][r] * jump[k] for k in range(n) if Gw[k] is not ZERO3]) for r in range(3)]
+            dl[bi] = L.vec(f"dl_b{bi}", matvec(b.inertia_world, dw)) if not is_zero(dw) else ZERO3
+        force, moment = [], []
+        for k in range(n):
+            bk = self.joint_body(k)
+            chain = self.bodies[bk].chain
+            subtree = [i for i in range(bk, len(self.bodies)) if self.bodies[i].chain == chain]
+            R = [sp.Integer(0)] * 3
+            M = [sp.Integer(0)] * 3
+            for i in subtree:
+                if i in dp:
+                    R = add(R, dp[i])
+                    lever = self._levers[self.body_kics[i][2]][bk]
+                    M = add(M, add(cross(lever, dp[i]), dl[i]))
+            if contact_bi in subtree:
+                R = sub(R, F3)
+                M = sub(M, cross(self._levers["x"][bk], F3))
+            force.append([R[r] for r in self.trans])
+            moment.append([M[r] for r in self.rotrows])
+        return {"force": force, "moment": moment}
 
     def dynamics_model(self) -> dict:
         """Inverse dynamics T = I* phi'' + phi'^T P* phi' + gravity, and forward dynamics."""
