@@ -48,6 +48,103 @@ def num_matrix(m) -> list[Vec]:
     return [[num(v) for v in row] for row in m]
 
 
+class ImpulseDynamics:
+    """The impulse model (eqs. 6, 12, 19) and the dynamics, over named I*, P*, gravity and G^{v_I}.
+
+    Shared by the serial model (over all joints) and the reduced model of a closed chain
+    (over the independent joints). Needs ``ladder``, ``n``, ``m``, ``inertia`` (n x n named
+    entries), ``inertia_power`` (n x n x n), ``gravity`` (n) and ``contact_jacobian()``.
+    """
+
+    ladder: Ladder
+    n: int
+    m: int
+
+    def ldl(self) -> tuple[list[list], list]:
+        """Named LDL^T factors of I* (unit lower L, diagonal D); cached."""
+        if hasattr(self, "_ldl"):
+            return self._ldl
+        L, n, A = self.ladder, self.n, self.inertia
+        Lf = [[sp.Integer(0)] * n for _ in range(n)]
+        E = [[sp.Integer(0)] * n for _ in range(n)]  # E_ik = L_ik D_k, kept to save the products
+        D = [sp.Integer(0)] * n
+        for j in range(n):
+            D[j] = L.define(f"D_{j}", A[j][j] - sp.Add(*[Lf[j][k] * E[j][k] for k in range(j)]))
+            for i in range(j + 1, n):
+                E[i][j] = L.define(f"E_{i}_{j}", A[i][j] - sp.Add(*[Lf[i][k] * E[j][k] for k in range(j)]))
+                Lf[i][j] = L.define(f"L_{i}_{j}", E[i][j] / D[j])
+        self._ldl = (Lf, D)
+        return self._ldl
+
+    def solve_inertia(self, name: str, b: list) -> tuple[list, list]:
+        """x = I*^{-1} b by the named LDL^T factors; also returns y = L^{-1} b (for b^T I*^{-1} b)."""
+        Lf, D = self.ldl()
+        L, n = self.ladder, self.n
+        y = []
+        for i in range(n):
+            y.append(L.define(f"{name}_y_{i}", b[i] - sp.Add(*[Lf[i][k] * y[k] for k in range(i)])))
+        x = [None] * n
+        for i in reversed(range(n)):
+            x[i] = L.define(f"{name}_x_{i}", y[i] / D[i] - sp.Add(*[Lf[k][i] * x[k] for k in range(i + 1, n)]))
+        return x, y
+
+    def impulse_model(self) -> dict[str, sp.Expr]:
+        """Eqs. (12), (19) and (6) in sympy, with their inputs as symbols.
+
+        Inputs: ``direction`` d (m, need not be unit), ``speed`` |v_I|, ``restitution`` e,
+        ``workpiece_inverse_mass`` 1/M_c (0: a rigid wall), ``velocity`` v_I,
+        ``object_velocity`` v_c. Outputs: ``impulse`` F_imp (eq. 19, with the (1+e) of
+        eq. 12, non-negative), ``mobility`` n^T G I*^{-1} G^T n (the arm's inverse
+        effective mass along n), ``impulse_vector`` F~_I on the arm (eq. 12; the workpiece
+        receives -F~_I) and ``velocity_jump`` d phi' (eq. 6).
+        """
+        if hasattr(self, "_impulse"):
+            return self._impulse
+        L, n, m = self.ladder, self.n, self.m
+        d = [sp.Symbol(f"d_{r}", real=True) for r in range(m)]
+        v = [sp.Symbol(f"v_{r}", real=True) for r in range(m)]
+        vc = [sp.Symbol(f"vc_{r}", real=True) for r in range(m)]
+        speed, e, inv_mc = sp.symbols("speed restitution inv_mc", real=True)
+        # with d not normalised: n^T G I*^-1 G^T n = (w^T I*^-1 w) / |d|^2, w = G^T d; no square root
+        d2 = L.define("d_sq", sp.Add(*[x**2 for x in d]))
+        G = self.contact_jacobian()
+        w = [L.define(f"w_{k}", sp.Add(*[G[r, k] * d[r] for r in range(m)])) for k in range(n)]
+        x, y = self.solve_inertia("imp", w)
+        Lf, D = self.ldl()
+        mobility = L.define("mobility", sp.Add(*[y[i] ** 2 / D[i] for i in range(n)]) / d2)  # n^T G I*^-1 G^T n
+        denom = L.define("denominator", mobility + inv_mc)  # eqs. (12), (19)
+        impulse = (1 + e) * speed / denom  # eq. (19), magnitude
+        inv_norm = L.define("d_inv_norm", 1 / sp.sqrt(d2))
+        nh = [L.define(f"n_{r}", d[r] * inv_norm) for r in range(m)]
+        approach = sp.Add(*[(v[r] - vc[r]) * nh[r] for r in range(m)])
+        coef = L.define("impulse_coef", -(1 + e) * approach / denom)  # eq. (12)
+        self._impulse = dict(
+            d=d, v=v, vc=vc, speed=speed, restitution=e, inv_mc=inv_mc,
+            impulse=impulse, mobility=mobility,
+            impulse_vector=[coef * nh[r] for r in range(m)],
+            velocity_jump=[coef * inv_norm * x[k] for k in range(n)],  # eq. (6): I*^-1 G^T F~_I
+        )
+        return self._impulse
+
+    def dynamics_model(self) -> dict:
+        """Inverse dynamics T = I* phi'' + phi'^T P* phi' + gravity, and forward dynamics."""
+        if hasattr(self, "_dyn"):
+            return self._dyn
+        L, n = self.ladder, self.n
+        qd = [sp.Symbol(f"qd_{i}", real=True) for i in range(n)]
+        qdd = [sp.Symbol(f"qdd_{i}", real=True) for i in range(n)]
+        tau = [sp.Symbol(f"tau_{i}", real=True) for i in range(n)]
+        P = self.inertia_power
+        bias = [
+            L.define(f"bias_{j}", sp.Add(*[P[j][k][l] * qd[k] * qd[l] for k in range(n) for l in range(n)]) + self.gravity[j])
+            for j in range(n)
+        ]
+        torque = [sp.Add(*[self.inertia[j][k] * qdd[k] for k in range(n)]) + bias[j] for j in range(n)]
+        acc, _ = self.solve_inertia("fd", [tau[j] - bias[j] for j in range(n)])
+        self._dyn = dict(qd=qd, qdd=qdd, tau=tau, torque=torque, acceleration=acc, bias=bias)
+        return self._dyn
+
+
 @dataclass
 class JointKin:
     """A moving joint in world coordinates."""
@@ -76,7 +173,7 @@ class BodyKin:
     parent: int | None  # index of the parent body in SymbolicArm.bodies
 
 
-class SymbolicArm:
+class SymbolicArm(ImpulseDynamics):
     """Symbolic KIC model of an :class:`~modeling.spec.ArmSpec` (serial chains).
 
     Attributes hold sympy expressions in the joint symbols ``q`` and the named definitions
@@ -84,8 +181,6 @@ class SymbolicArm:
     """
 
     def __init__(self, spec: ArmSpec, progress: Callable[[str], None] | None = None):
-        if spec.closures:
-            raise NotImplementedError("closed chains are not supported by this version")
         self.spec = spec
         self.progress = progress or (lambda msg: None)
         self.ladder = Ladder()
@@ -99,6 +194,7 @@ class SymbolicArm:
         self.body_kics: dict[int, tuple] = {}  # body index -> (G^c, G^w) columns, for internal impulses
         self._kinematics()
         self._dynamics()
+        self._closures()
 
     # ------------------------------------------------------------------ kinematics
     def _kinematics(self) -> None:
@@ -236,6 +332,21 @@ class SymbolicArm:
                     H[k][l] = H[l][k] = L.vec(f"H_{name}_{k}_{l}", h)
         return G, H
 
+    def angular_kics(self, name: str, body_index: int) -> tuple[list[Vec], list[list[Vec]]]:
+        """G^w (columns z_k of the revolute ancestors) and H^w_kl = dz_k/dphi_l of a body."""
+        L, n = self.ladder, self.n
+        ancestors = self.bodies[body_index].ancestors
+        Gw: list[Vec] = [ZERO3] * n
+        Hw: list[list[Vec]] = [[ZERO3] * n for _ in range(n)]
+        for a in ancestors:
+            if a.type == "revolute":
+                Gw[a.index] = a.z
+                for l_j in ancestors:
+                    dz = self._dz(a, l_j)
+                    if not is_zero(dz):
+                        Hw[a.index][l_j.index] = L.vec(f"H{name}_{a.index}_{l_j.index}", dz)
+        return Gw, Hw
+
     def _dz(self, k_j: JointKin, l_j: JointKin) -> Vec:
         """d z_k / d phi_l: the axis turns with revolute joints inboard of it."""
         if l_j.type == "revolute" and l_j.index < k_j.index:
@@ -266,16 +377,7 @@ class SymbolicArm:
             m = num(b.mass)
             Gc, Hc = self.point_kics(f"c_{tag}", bi, b.com_local)
             idx = [a.index for a in b.ancestors]
-            # angular velocity KICs: G^w_k = z_k (revolute); H^w_kl = dz_k/dphi_l
-            Gw: list[Vec] = [ZERO3] * n
-            Hw: list[list[Vec]] = [[ZERO3] * n for _ in range(n)]
-            for a in b.ancestors:
-                if a.type == "revolute":
-                    Gw[a.index] = a.z
-                    for l_j in b.ancestors:
-                        dz = self._dz(a, l_j)
-                        if not is_zero(dz):
-                            Hw[a.index][l_j.index] = L.vec(f"Hw_{tag}_{a.index}_{l_j.index}", dz)
+            Gw, Hw = self.angular_kics(f"w_{tag}", bi)
             self.body_kics[bi] = (Gc, Gw, f"c_{tag}")
             Iw = b.inertia_world
             IwG = {k: L.vec(f"IwG_{tag}_{k}", matvec(Iw, Gw[k])) for k in idx if not is_zero(Gw[k])}
@@ -316,6 +418,70 @@ class SymbolicArm:
                 self.inertia[j][k] = self.inertia[k][j] = s
         self.inertia_power = power
         self.gravity = [L.define(f"g_{j}", e) for j, e in enumerate(grav)]
+
+    # ------------------------------------------------------------------ loop closures
+    def _closures(self) -> None:
+        """Closure constraints h(phi) = 0, their Jacobian A = dh/dphi and second derivatives.
+
+        ``point``: the two points coincide (translation rows). ``weld``: also the frames'
+        orientations, b's frame = a's frame rotated by ``rpy``. Velocity rows are
+        A phi' = v_a - v_b (and w_a - w_b); ``hessian[i][k][l]`` is the second-order KIC of
+        row i, so that the acceleration rows are A phi'' + phi'^T hessian phi'.
+        The rotational residual is the world-frame rotation vector of the orientation error
+        for small errors (1/2 vee(R_t R_b^T - R_b R_t^T)), whose derivative is w_a - w_b at
+        the solution: exact rows for assembly by Newton's method.
+        """
+        L, n, spec = self.ladder, self.n, self.spec
+        self.closure_rows: list[sp.Expr] = []
+        self.closure_jacobian_rows: list[list[sp.Expr]] = []
+        self.closure_hessian_rows: list[list[list[sp.Expr]]] = []
+        self.closure_labels: list[str] = []
+        for ci, cl in enumerate(spec.closures):
+            ends = []
+            for side, fr in (("a", cl.a), ("b", cl.b)):
+                bi = self.body_index(fr.chain, fr.link)
+                b = self.bodies[bi]
+                local = L.vec(f"lk{ci}{side}", matvec(b.rot, [num(v) for v in fr.xyz]))
+                x = L.vec(f"k{ci}{side}", add(b.origin, local))
+                G, H = self.point_kics(f"k{ci}{side}", bi, local)
+                ends.append((bi, fr, x, G, H))
+            (ba, fa, xa, Ga, Ha), (bb, fb, xb, Gb, Hb) = ends
+            for r in self.trans:
+                self.closure_rows.append(xa[r] - xb[r])
+                self.closure_jacobian_rows.append([Ga[k][r] - Gb[k][r] for k in range(n)])
+                self.closure_hessian_rows.append([[Ha[k][l][r] - Hb[k][l][r] for l in range(n)] for k in range(n)])
+                self.closure_labels.append(f"closure[{ci}] position {'xyz'[r]}")
+            if cl.type != "weld":
+                continue
+            Gwa, Hwa = self.angular_kics(f"k{ci}a", ba)
+            Gwb, Hwb = self.angular_kics(f"k{ci}b", bb)
+            if spec.planar:
+                A, B = self.bodies[ba], self.bodies[bb]
+                res = [A.angle + num(fa.rpy[2]) + num(cl.rpy[2]) - B.angle - num(fb.rpy[2])]
+            else:
+                Ra = matmul(self.bodies[ba].rot, num_matrix(rpy_matrix(fa.rpy)))
+                Rt = matmul(Ra, num_matrix(rpy_matrix(cl.rpy)))
+                Rb = matmul(self.bodies[bb].rot, num_matrix(rpy_matrix(fb.rpy)))
+                Rt = [L.vec(f"Rt{ci}_{i}", row) for i, row in enumerate(Rt)]
+                Rb = [L.vec(f"Rb{ci}_{i}", row) for i, row in enumerate(Rb)]
+                E = matmul(Rt, transpose(Rb))
+                res = [(E[2][1] - E[1][2]) / 2, (E[0][2] - E[2][0]) / 2, (E[1][0] - E[0][1]) / 2]
+            for k, r in enumerate(self.rotrows):
+                self.closure_rows.append(res[k])
+                self.closure_jacobian_rows.append([Gwa[j][r] - Gwb[j][r] for j in range(n)])
+                self.closure_hessian_rows.append([[Hwa[j][l][r] - Hwb[j][l][r] for l in range(n)] for j in range(n)])
+                self.closure_labels.append(f"closure[{ci}] orientation {'xyz'[r]}")
+
+    def closure_residual(self) -> sp.Matrix:
+        return sp.Matrix(self.closure_rows)
+
+    def closure_jacobian(self) -> sp.Matrix:
+        return sp.Matrix(self.closure_jacobian_rows)
+
+    def closure_hessian(self) -> sp.Matrix:
+        """Rows of the closure, flattened: column k*n + l holds d(A_i,k)/dphi_l."""
+        n = self.n
+        return sp.Matrix([[h[k][l] for k in range(n) for l in range(n)] for h in self.closure_hessian_rows])
 
     # ------------------------------------------------------------------ task-space views
     def contact_position(self) -> sp.Matrix:
@@ -362,73 +528,6 @@ class SymbolicArm:
     def com_positions(self) -> sp.Matrix:
         return sp.Matrix([[b.com[r] for b in self.bodies] for r in self.trans])
 
-    # ------------------------------------------------------------------ impulse model
-    def ldl(self) -> tuple[list[list], list]:
-        """Named LDL^T factors of I* (unit lower L, diagonal D); cached."""
-        if hasattr(self, "_ldl"):
-            return self._ldl
-        L, n, A = self.ladder, self.n, self.inertia
-        Lf = [[sp.Integer(0)] * n for _ in range(n)]
-        E = [[sp.Integer(0)] * n for _ in range(n)]  # E_ik = L_ik D_k, kept to save the products
-        D = [sp.Integer(0)] * n
-        for j in range(n):
-            D[j] = L.define(f"D_{j}", A[j][j] - sp.Add(*[Lf[j][k] * E[j][k] for k in range(j)]))
-            for i in range(j + 1, n):
-                E[i][j] = L.define(f"E_{i}_{j}", A[i][j] - sp.Add(*[Lf[i][k] * E[j][k] for k in range(j)]))
-                Lf[i][j] = L.define(f"L_{i}_{j}", E[i][j] / D[j])
-        self._ldl = (Lf, D)
-        return self._ldl
-
-    def solve_inertia(self, name: str, b: list) -> tuple[list, list]:
-        """x = I*^{-1} b by the named LDL^T factors; also returns y = L^{-1} b (for b^T I*^{-1} b)."""
-        Lf, D = self.ldl()
-        L, n = self.ladder, self.n
-        y = []
-        for i in range(n):
-            y.append(L.define(f"{name}_y_{i}", b[i] - sp.Add(*[Lf[i][k] * y[k] for k in range(i)])))
-        x = [None] * n
-        for i in reversed(range(n)):
-            x[i] = L.define(f"{name}_x_{i}", y[i] / D[i] - sp.Add(*[Lf[k][i] * x[k] for k in range(i + 1, n)]))
-        return x, y
-
-    def impulse_model(self) -> dict[str, sp.Expr]:
-        """Eqs. (12), (19) and (6) in sympy, with their inputs as symbols.
-
-        Inputs: ``direction`` d (m, need not be unit), ``speed`` |v_I|, ``restitution`` e,
-        ``workpiece_inverse_mass`` 1/M_c (0: a rigid wall), ``velocity`` v_I,
-        ``object_velocity`` v_c. Outputs: ``impulse`` F_imp (eq. 19, with the (1+e) of
-        eq. 12, non-negative), ``mobility`` n^T G I*^{-1} G^T n (the arm's inverse
-        effective mass along n), ``impulse_vector`` F~_I on the arm (eq. 12; the workpiece
-        receives -F~_I) and ``velocity_jump`` d phi' (eq. 6).
-        """
-        if hasattr(self, "_impulse"):
-            return self._impulse
-        L, n, m = self.ladder, self.n, self.m
-        d = [sp.Symbol(f"d_{r}", real=True) for r in range(m)]
-        v = [sp.Symbol(f"v_{r}", real=True) for r in range(m)]
-        vc = [sp.Symbol(f"vc_{r}", real=True) for r in range(m)]
-        speed, e, inv_mc = sp.symbols("speed restitution inv_mc", real=True)
-        # with d not normalised: n^T G I*^-1 G^T n = (w^T I*^-1 w) / |d|^2, w = G^T d; no square root
-        d2 = L.define("d_sq", sp.Add(*[x**2 for x in d]))
-        G = self.contact_jacobian()
-        w = [L.define(f"w_{k}", sp.Add(*[G[r, k] * d[r] for r in range(m)])) for k in range(n)]
-        x, y = self.solve_inertia("imp", w)
-        Lf, D = self.ldl()
-        mobility = L.define("mobility", sp.Add(*[y[i] ** 2 / D[i] for i in range(n)]) / d2)  # n^T G I*^-1 G^T n
-        denom = L.define("denominator", mobility + inv_mc)  # eqs. (12), (19)
-        impulse = (1 + e) * speed / denom  # eq. (19), magnitude
-        inv_norm = L.define("d_inv_norm", 1 / sp.sqrt(d2))
-        nh = [L.define(f"n_{r}", d[r] * inv_norm) for r in range(m)]
-        approach = sp.Add(*[(v[r] - vc[r]) * nh[r] for r in range(m)])
-        coef = L.define("impulse_coef", -(1 + e) * approach / denom)  # eq. (12)
-        self._impulse = dict(
-            d=d, v=v, vc=vc, speed=speed, restitution=e, inv_mc=inv_mc,
-            impulse=impulse, mobility=mobility,
-            impulse_vector=[coef * nh[r] for r in range(m)],
-            velocity_jump=[coef * inv_norm * x[k] for k in range(n)],  # eq. (6): I*^-1 G^T F~_I
-        )
-        return self._impulse
-
     def internal_impulse_model(self) -> dict:
         """Impulsive reactions carried by every moving joint at the impact (serial chains).
 
@@ -448,7 +547,7 @@ class SymbolicArm:
         contact_bi = self.bodies.index(self.contact_body)
         # momentum and angular momentum changes of each body
         dp, dl = {}, {}
-        for bi, (Gc, Gw, name) in self.body_kics.items():
+        for bi, (Gc, Gw, _) in self.body_kics.items():
             b = self.bodies[bi]
             dv = [sp.Add(*[Gc[k][r] * jump[k] for k in range(n) if Gc[k] is not ZERO3]) for r in range(3)]
             dp[bi] = L.vec(f"dp_b{bi}", scale(num(b.mass), dv))
@@ -473,23 +572,31 @@ class SymbolicArm:
             moment.append([M[r] for r in self.rotrows])
         return {"force": force, "moment": moment}
 
-    def dynamics_model(self) -> dict:
-        """Inverse dynamics T = I* phi'' + phi'^T P* phi' + gravity, and forward dynamics."""
-        if hasattr(self, "_dyn"):
-            return self._dyn
-        L, n = self.ladder, self.n
-        qd = [sp.Symbol(f"qd_{i}", real=True) for i in range(n)]
-        qdd = [sp.Symbol(f"qdd_{i}", real=True) for i in range(n)]
-        tau = [sp.Symbol(f"tau_{i}", real=True) for i in range(n)]
-        P = self.inertia_power
-        bias = [
-            L.define(f"bias_{j}", sp.Add(*[P[j][k][l] * qd[k] * qd[l] for k in range(n) for l in range(n)]) + self.gravity[j])
-            for j in range(n)
-        ]
-        torque = [sp.Add(*[self.inertia[j][k] * qdd[k] for k in range(n)]) + bias[j] for j in range(n)]
-        acc, _ = self.solve_inertia("fd", [tau[j] - bias[j] for j in range(n)])
-        self._dyn = dict(qd=qd, qdd=qdd, tau=tau, torque=torque, acceleration=acc, bias=bias)
-        return self._dyn
+
+
+class ReducedArm(ImpulseDynamics):
+    """The impulse model and dynamics over placeholders for the reduced quantities of a closed chain.
+
+    ``inertia`` (I*_aa), ``inertia_power`` (P*_aaa), ``gravity`` and the contact KIC
+    ``G_a^{v_I}`` are free symbols; the export computes their values in casadi from the
+    full-coordinate model and the closure (DESIGN.md section 3), keeping the A_p solves in
+    the casadi graph, and binds them to these symbols.
+    """
+
+    def __init__(self, n: int, m: int):
+        self.ladder = Ladder()
+        self.n, self.m = n, m
+        sym = lambda name: sp.Symbol(name, real=True)  # noqa: E731
+        self.inertia = [[sym(f"Ia_{min(j, k)}_{max(j, k)}") for k in range(n)] for j in range(n)]
+        self.inertia_power = [[[sym(f"Pa_{j}_{k}_{l}") for l in range(n)] for k in range(n)] for j in range(n)]
+        self.gravity = [sym(f"ga_{j}") for j in range(n)]
+        self.jacobian = [[sym(f"Ga_{r}_{k}") for k in range(n)] for r in range(m)]
+
+    def contact_jacobian(self) -> sp.Matrix:
+        return sp.Matrix(self.jacobian)
+
+    def placeholders(self) -> dict[str, list]:
+        return {"inertia": self.inertia, "inertia_power": self.inertia_power, "gravity": self.gravity, "jacobian": self.jacobian}
 
 
 def _named_rot(L: Ladder, name: str, m: list[Vec]) -> list[Vec]:

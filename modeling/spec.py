@@ -585,12 +585,12 @@ def _build(
             independent = tuple(indep_raw)
     if not closures and indep_raw is not None and sorted(independent) != sorted(all_joints):
         col.add("independent", "every joint of a serial model (no closures): " + ", ".join(all_joints), list(independent))
-    if closures:
-        col.add("closure", "no closures (closed chains are not supported by this version)", f"{len(closures)} closure(s)")
     col.raise_if_any()
     assert contact_frame is not None and gravity is not None
     if not closures:
         independent = tuple(all_joints)
+    elif indep_raw is None:
+        independent = ()  # chosen when the closure is validated (modeling.closure)
     return ArmSpec(
         name=name,
         planar=planar,

@@ -86,7 +86,7 @@ class Translator:
     """Translate sympy expressions over ``inputs`` (and ladder definitions) to casadi SX."""
 
     def __init__(self, inputs: Mapping[sp.Symbol, ca.SX], definitions: Mapping[sp.Symbol, sp.Expr] | None = None):
-        self.defs = dict(definitions or {})
+        self.defs = definitions if definitions is not None else {}  # live: later definitions are seen
         self.cache: dict[sp.Basic, ca.SX | float] = dict(inputs)
 
     def __call__(self, expr: sp.Basic) -> ca.SX | float:

@@ -1,0 +1,184 @@
+"""Closed chains: validation of the closure and the reduction to the independent joint set.
+
+The closure h(phi) = 0 with A = dh/dphi = [A_a A_p] (independent and dependent columns,
+A_p square) gives, DESIGN.md section 3 (Freeman-Tesar transfer):
+
+* ``G_a^p = -A_p^-1 A_a``; ``G_a^phi`` stacks the identity (independent rows) and G_a^p;
+* ``A_p H^p_{:kl} = -sum_rs (d^2 h / dphi_r dphi_s) G_rk G_sl``; ``H_aa^phi`` stacks 0 and H^p;
+* ``I*_aa = G^T I*_phiphi G``; ``P*_aaa = G^T o P*_phiphiphi o (G, G) + G^T I*_phiphi H_aa^phi``;
+* ``G_a^{v_I} = G_phi^{v_I} G_a^phi`` and its second-order KIC likewise.
+
+These are built in casadi SX from the translated full-coordinate quantities, so the A_p
+solves stay inside the graph (no symbolic inverse that would swell for a spatial loop).
+Validation is numerical: the closure must assemble somewhere within the joint limits, its
+Jacobian's rank there fixes the mobility, and the chosen dependent columns must be regular.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from modeling.spec import ArmSpec
+from runtime.errors import Problem, SpecError
+
+ASSEMBLY_TOL = 1e-10
+RANK_TOL = 1e-8
+
+
+@dataclass
+class ClosureInfo:
+    """What validation found: an assembled posture, the rank, the independent set used."""
+
+    reference: np.ndarray  # an assembled posture, all joints
+    rank: int
+    rows: int
+    independent: list[int]
+    dependent: list[int]
+    condition: float  # of A_p at the reference
+
+
+def reduce_sx(A, Hc, inertia, power, gravity, Gx, Hx, ia: list[int], ip: list[int]) -> dict[str, ca.SX]:
+    """The reduced quantities in SX (shapes: A k x N, Hc k x N^2, power N x N^2, Hx m x N^2)."""
+    N = A.shape[1]
+    na = len(ia)
+    Aa = A[:, ia]
+    Ap = A[:, ip]
+    Gp = -ca.solve(Ap, Aa)  # G_a^p
+    G = ca.SX(N, na)
+    for r, j in enumerate(ia):
+        G[j, r] = 1
+    for r, j in enumerate(ip):
+        G[j, :] = Gp[r, :]
+    k = A.shape[0]
+    # right-hand sides of A_p H^p_{:bc} = -sum_rs Hc_i[r, s] G_rb G_sc, one column per (b, c)
+    B = ca.SX(k, na * na)
+    for i in range(k):
+        Hi = ca.reshape(Hc[i, :], N, N).T  # Hi[r, s] = d A_ir / d phi_s
+        Q = G.T @ Hi @ G
+        B[i, :] = -ca.reshape(Q.T, 1, na * na)
+    Hp = ca.solve(Ap, B)  # k x na^2, column b*na + c
+    Hphi = ca.SX(N, na * na)
+    for r, j in enumerate(ip):
+        Hphi[j, :] = Hp[r, :]
+    Iaa = G.T @ inertia @ G
+    # P*_aaa: (a, b*na + c)
+    Paaa = ca.SX(na, na * na)
+    IH = inertia @ Hphi  # N x na^2
+    GtIH = G.T @ IH
+    for j in range(N):
+        Pj = ca.reshape(power[j, :], N, N).T  # Pj[k, l] = P*_jkl
+        Qj = ca.reshape((G.T @ Pj @ G).T, 1, na * na)  # (b, c) -> column b*na + c
+        Paaa += G[j, :].T @ Qj
+    Paaa += GtIH
+    ga = G.T @ gravity
+    Gxa = Gx @ G
+    m = Gx.shape[0]
+    Hxa = ca.SX(m, na * na)
+    for r in range(m):
+        Hr = ca.reshape(Hx[r, :], N, N).T
+        Hxa[r, :] = ca.reshape((G.T @ Hr @ G).T, 1, na * na)
+    Hxa += Gx @ Hphi
+    return {"G": G, "Hphi": Hphi, "inertia": Iaa, "inertia_power": Paaa, "gravity": ga, "jacobian": Gxa, "hessian": Hxa}
+
+
+def _halton(n: int, d: int) -> np.ndarray:
+    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71, 73, 79, 83, 89]
+    out = np.zeros((n, d))
+    for j in range(d):
+        b = primes[j % len(primes)]
+        for i in range(n):
+            f, r, k = 1.0, 0.0, i + 1
+            while k > 0:
+                f /= b
+                r += f * (k % b)
+                k //= b
+            out[i, j] = r
+    return out
+
+
+def assemble_any(spec: ArmSpec, residual: ca.Function, jacobian: ca.Function, seeds: int = 64, iterations: int = 60) -> np.ndarray | None:
+    """An assembled posture within the joint limits (damped Gauss-Newton from Halton seeds), or None."""
+    lim = np.array(spec.limits, dtype=float)
+    lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -math.pi)
+    hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], math.pi)
+    best, best_r = None, math.inf
+    for h in _halton(seeds, len(lo)):
+        phi = lo + (hi - lo) * (0.1 + 0.8 * h)
+        lam = 1e-3
+        r = np.asarray(residual(phi)).ravel()
+        for _ in range(iterations):
+            J = np.asarray(jacobian(phi))
+            # Levenberg-Marquardt step on |h|^2
+            step = np.linalg.solve(J.T @ J + lam * np.eye(len(phi)), J.T @ r)
+            cand = np.clip(phi - step, lo, hi)
+            rc = np.asarray(residual(cand)).ravel()
+            if np.linalg.norm(rc) < np.linalg.norm(r):
+                phi, r, lam = cand, rc, max(lam / 3, 1e-12)
+            else:
+                lam *= 4
+            if np.linalg.norm(r) < ASSEMBLY_TOL:
+                return phi
+        if np.linalg.norm(r) < best_r:
+            best, best_r = phi, np.linalg.norm(r)
+    return None if best_r >= ASSEMBLY_TOL else best
+
+
+def suggest_independent(A: np.ndarray, names: list[str], mobility: int) -> list[int]:
+    """Independent columns whose complement is best conditioned: greedy pivoting on the columns of A."""
+    k = A.shape[0]
+    chosen: list[int] = []
+    R = A.copy()
+    for _ in range(min(k, A.shape[1] - mobility)):
+        norms = np.linalg.norm(R, axis=0)
+        norms[chosen] = -1
+        j = int(np.argmax(norms))
+        if norms[j] < RANK_TOL:
+            break
+        chosen.append(j)
+        v = R[:, j] / norms[j]
+        R = R - np.outer(v, v @ R)
+    dependent = sorted(chosen)
+    return [j for j in range(A.shape[1]) if j not in dependent]
+
+
+def validate_closure(spec: ArmSpec, residual: ca.Function, jacobian: ca.Function) -> ClosureInfo:
+    """Assemble, find the mobility, check (or choose) the independent set. Raises SpecError."""
+    src = spec.source or "<spec>"
+    names = list(spec.joints)
+    N = len(names)
+    phi0 = assemble_any(spec, residual, jacobian)
+    rows = int(residual.size_out(0)[0])
+    if phi0 is None:
+        raise SpecError([Problem(src, "closure", "closures that assemble within the joint limits",
+                                 f"no posture closing the loops found from 64 seeds (rows: {rows})")])
+    A = np.asarray(jacobian(phi0))
+    sv = np.linalg.svd(A, compute_uv=False)
+    rank = int(np.sum(sv > RANK_TOL * max(1.0, sv[0] if sv.size else 1.0)))
+    mobility = N - rank
+    gruebler = N - rows
+    problems = []
+    if rank < rows:
+        problems.append(Problem(src, "closure", f"independent closure equations ({rows} rows, as many as their rank)",
+                                f"rank {rank}: the loops over-constrain the mechanism (Gruebler count {gruebler}, mobility {mobility})"))
+    independent = [names.index(j) for j in spec.independent] if spec.independent else []
+    if spec.independent and len(independent) != mobility:
+        problems.append(Problem(src, "independent", f"{mobility} joints (the mobility: {N} joints - rank {rank} of the closure Jacobian "
+                                f"at an assembled posture; Gruebler count {gruebler})", f"{len(independent)}: {', '.join(spec.independent)}"))
+    if problems:
+        raise SpecError(problems)
+    if not independent:
+        independent = suggest_independent(A, names, mobility)
+    dependent = [j for j in range(N) if j not in independent]
+    Ap = A[:, dependent]
+    svp = np.linalg.svd(Ap, compute_uv=False)
+    cond = float(svp[0] / svp[-1]) if svp[-1] > 0 else math.inf
+    if not math.isfinite(cond) or cond > 1 / RANK_TOL:
+        good = suggest_independent(A, names, mobility)
+        raise SpecError([Problem(src, "independent", "joints whose complement A_p is regular (they must be able to drive the mechanism)",
+                                 f"{', '.join(names[j] for j in independent)}: A_p is singular for the dependent joints "
+                                 f"{', '.join(names[j] for j in dependent)}; a valid set is {', '.join(names[j] for j in good)}")])
+    return ClosureInfo(phi0, rank, rows, independent, dependent, cond)
