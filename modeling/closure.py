@@ -100,19 +100,26 @@ def _halton(n: int, d: int) -> np.ndarray:
     return out
 
 
-def assemble_any(spec: ArmSpec, residual: ca.Function, jacobian: ca.Function, seeds: int = 64, iterations: int = 60) -> np.ndarray | None:
-    """An assembled posture within the joint limits (damped Gauss-Newton from Halton seeds), or None."""
+def assemble_any(
+    spec: ArmSpec, residual: ca.Function, jacobian: ca.Function, columns: list[int] | None = None, seeds: int = 64, iterations: int = 60
+) -> np.ndarray | None:
+    """A well-placed assembled posture within the joint limits, or None.
+
+    Damped Gauss-Newton (Levenberg-Marquardt) from Halton seeds; of the postures that close
+    the loops, the one whose closure Jacobian (its ``columns``, the dependent joints if known)
+    is best conditioned and that stays farthest from the joint limits: the reference from
+    which the runtime assembles, so it should sit well inside the working mode.
+    """
     lim = np.array(spec.limits, dtype=float)
     lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -math.pi)
     hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], math.pi)
-    best, best_r = None, math.inf
+    best, best_score = None, -math.inf
     for h in _halton(seeds, len(lo)):
         phi = lo + (hi - lo) * (0.1 + 0.8 * h)
         lam = 1e-3
         r = np.asarray(residual(phi)).ravel()
         for _ in range(iterations):
             J = np.asarray(jacobian(phi))
-            # Levenberg-Marquardt step on |h|^2
             step = np.linalg.solve(J.T @ J + lam * np.eye(len(phi)), J.T @ r)
             cand = np.clip(phi - step, lo, hi)
             rc = np.asarray(residual(cand)).ravel()
@@ -121,10 +128,16 @@ def assemble_any(spec: ArmSpec, residual: ca.Function, jacobian: ca.Function, se
             else:
                 lam *= 4
             if np.linalg.norm(r) < ASSEMBLY_TOL:
-                return phi
-        if np.linalg.norm(r) < best_r:
-            best, best_r = phi, np.linalg.norm(r)
-    return None if best_r >= ASSEMBLY_TOL else best
+                break
+        if np.linalg.norm(r) >= ASSEMBLY_TOL:
+            continue
+        A = np.asarray(jacobian(phi))
+        sv = np.linalg.svd(A[:, columns] if columns else A, compute_uv=False)
+        margin = float(np.min(np.minimum(phi - lo, hi - phi) / (hi - lo)))
+        score = (sv[-1] / sv[0] if sv[0] > 0 else 0.0) * min(margin, 0.1)
+        if score > best_score:
+            best, best_score = phi, score
+    return best
 
 
 def suggest_independent(A: np.ndarray, names: list[str], mobility: int) -> list[int]:
@@ -150,8 +163,9 @@ def validate_closure(spec: ArmSpec, residual: ca.Function, jacobian: ca.Function
     src = spec.source or "<spec>"
     names = list(spec.joints)
     N = len(names)
-    phi0 = assemble_any(spec, residual, jacobian)
     rows = int(residual.size_out(0)[0])
+    given = [names.index(j) for j in spec.independent] if spec.independent else []
+    phi0 = assemble_any(spec, residual, jacobian, columns=[j for j in range(N) if j not in given] if given else None)
     if phi0 is None:
         raise SpecError([Problem(src, "closure", "closures that assemble within the joint limits",
                                  f"no posture closing the loops found from 64 seeds (rows: {rows})")])

@@ -1,0 +1,123 @@
+"""Assembly of a closed chain: the dependent joints from the independent ones.
+
+Given the independent coordinates q_a, the dependent joints phi_p solve h(phi) = 0 by
+damped Newton steps ``phi_p -= A_p^-1 h`` (the closure function's own Jacobian), evaluated
+for a whole batch at once through a mapped casadi function. The starting point selects the
+assembly branch: an explicit guess, or the reference posture validated at derive time.
+Failure to assemble and closeness to a parallel (constraint) singularity are reported,
+never returned as numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from runtime.errors import ImpulsekitError, InputError
+
+TOL = 1e-12  # closure residual accepted, m (and rad)
+MAX_ROUNDS = 10
+STEPS_PER_ROUND = 4
+MAX_STEP = 0.5  # rad (or m) per Newton step: keeps a far start on its branch
+SINGULAR_CONDITION = 1e8
+"""cond(A_p) above this: the posture is at (or too near) a parallel singularity."""
+
+
+class AssemblyError(ImpulsekitError):
+    """The closure cannot be assembled for the given independent joints (or is singular there)."""
+
+
+@dataclass
+class Assembly:
+    joints: np.ndarray  # (K, N), NaN where not assembled
+    assembled: np.ndarray  # (K,) bool
+    residual: np.ndarray  # (K,) closure residual norm
+    condition: np.ndarray  # (K,) cond(A_p) at the result (inf where singular)
+
+    @property
+    def singular(self) -> np.ndarray:
+        return ~(self.condition < SINGULAR_CONDITION)
+
+
+class Assembler:
+    """Newton assembly for one loaded closed-chain model."""
+
+    def __init__(self, closure: ca.Function, independent: list[int], dependent: list[int], reference: np.ndarray):
+        self.closure = closure
+        self.ia, self.ip = list(independent), list(dependent)
+        self.N = len(self.ia) + len(self.ip)
+        self.reference = np.asarray(reference, dtype=float)
+        qa = ca.SX.sym("qa", len(self.ia))
+        qp = ca.SX.sym("qp", len(self.ip))
+        phi = ca.SX.zeros(self.N)
+        for k, j in enumerate(self.ia):
+            phi[j] = qa[k]
+        for k, j in enumerate(self.ip):
+            phi[j] = qp[k]
+        res = closure(joints=phi)
+        h, A = res["residual"], res["jacobian"]
+        Ap = A[:, self.ip]
+        step = ca.solve(Ap, h)
+        scale = ca.fmin(1.0, MAX_STEP / (ca.norm_inf(step) + 1e-300))
+        nxt = qp - scale * step
+        # several steps per call: fewer round trips through Python
+        self._step = ca.Function("assembly_step", [qa, qp], [nxt, ca.norm_2(h)], ["qa", "qp"], ["qp_next", "residual"])
+        x = qp
+        for _ in range(STEPS_PER_ROUND):
+            x = self._step(qa, x)[0]
+        hx = closure(joints=ca.substitute(phi, qp, x))
+        self._round = ca.Function("assembly_round", [qa, qp], [x, ca.norm_2(hx["residual"])], ["qa", "qp"], ["qp_next", "residual"])
+        self._check = ca.Function("assembly_check", [qa, qp], [ca.norm_2(closure(joints=phi)["residual"]), closure(joints=phi)["jacobian"][:, self.ip]],
+                                  ["qa", "qp"], ["residual", "Ap"])
+        self._maps: dict[tuple[str, int], ca.Function] = {}
+
+    def _mapped(self, f: ca.Function, K: int) -> ca.Function:
+        key = (f.name(), K)
+        if key not in self._maps:
+            self._maps[key] = f.map(K)
+        return self._maps[key]
+
+    def assemble(self, q, guess=None) -> Assembly:
+        """Dependent joints for independent ``q`` ((na,) or (K, na)); ``guess``: full joints to start from."""
+        qa = np.atleast_2d(np.asarray(q, dtype=float))
+        K = qa.shape[0]
+        if guess is None:
+            start = np.tile(self.reference[self.ip], (K, 1))
+        else:
+            g = np.atleast_2d(np.asarray(guess, dtype=float))
+            if g.shape[1] != self.N or g.shape[0] not in (1, K) or not np.all(np.isfinite(g)):
+                raise InputError(f"guess: expected {self.N} finite joint values (or one row per posture), got shape {np.shape(guess)}")
+            start = np.broadcast_to(g[:, self.ip], (K, len(self.ip))).copy()
+        qp = start
+        res = np.full(K, np.inf)
+        todo = np.arange(K)
+        for _ in range(MAX_ROUNDS):
+            f = self._mapped(self._round, len(todo))
+            out_qp, out_r = f(ca.DM(qa[todo].T), ca.DM(qp[todo].T))
+            qp[todo] = np.asarray(out_qp.full()).T
+            res[todo] = np.asarray(out_r.full()).ravel()
+            todo = todo[~(res[todo] < TOL)]
+            if todo.size == 0:
+                break
+        r, Ap = self._mapped(self._check, K)(ca.DM(qa.T), ca.DM(qp.T))
+        res = np.asarray(r.full()).ravel()
+        k = len(self.ip)
+        Ap = np.asarray(Ap.full()).reshape(k, k, K, order="F").transpose(2, 0, 1) if K > 1 else np.asarray(Ap.full())[None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sv = np.linalg.svd(np.nan_to_num(Ap, nan=0.0), compute_uv=False)
+            cond = np.where(sv[:, -1] > 0, sv[:, 0] / sv[:, -1], np.inf)
+        ok = np.isfinite(res) & (res < math.sqrt(TOL)) & np.all(np.isfinite(qp), axis=1)
+        joints = np.full((K, self.N), np.nan)
+        joints[:, self.ia] = qa
+        joints[:, self.ip] = qp
+        joints[~ok] = np.nan
+        return Assembly(joints, ok, res, np.where(ok, cond, np.inf))
+
+    def check(self, joints) -> np.ndarray:
+        """Closure residual norms of full postures ((N,) or (K, N))."""
+        J = np.atleast_2d(np.asarray(joints, dtype=float))
+        r, _ = self._mapped(self._check, J.shape[0])(ca.DM(J[:, self.ia].T), ca.DM(J[:, self.ip].T))
+        return np.asarray(r.full()).ravel()
