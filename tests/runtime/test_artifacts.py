@@ -17,7 +17,7 @@ from runtime.errors import ArtifactError
 
 ROOT = Path(__file__).resolve().parents[2]
 SPECS = ROOT / "modeling" / "specs"
-BUNDLED = ["human_arm", "testbed"]
+BUNDLED = sorted(p.stem for p in SPECS.glob("*.toml"))
 
 
 def _derive(spec: Path, out: Path, env: dict | None = None) -> None:
@@ -100,7 +100,7 @@ def test_bad_manifest_is_rejected(copy_of_human_arm):
 
 
 def test_unknown_model_and_plain_directory(tmp_path):
-    with pytest.raises(ArtifactError, match="unknown model 'no_such_arm'.*bundled: human_arm"):
+    with pytest.raises(ArtifactError, match="unknown model .no_such_arm.*bundled: .*human_arm"):
         runtime.load("no_such_arm")
     with pytest.raises(ArtifactError, match="no manifest.json"):
         runtime.load(tmp_path)
