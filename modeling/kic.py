@@ -457,7 +457,9 @@ class SymbolicArm(ImpulseDynamics):
             Gwb, Hwb = self.angular_kics(f"k{ci}b", bb)
             if spec.planar:
                 A, B = self.bodies[ba], self.bodies[bb]
-                res = [A.angle + num(fa.rpy[2]) + num(cl.rpy[2]) - B.angle - num(fb.rpy[2])]
+                # wrapped into (-pi, pi]: joint angles taken modulo 2 pi close the loop as well
+                delta = L.define(f"kd{ci}", A.angle + num(fa.rpy[2]) + num(cl.rpy[2]) - B.angle - num(fb.rpy[2]))
+                res = [sp.atan2(sp.sin(delta), sp.cos(delta))]
             else:
                 Ra = matmul(self.bodies[ba].rot, num_matrix(rpy_matrix(fa.rpy)))
                 Rt = matmul(Ra, num_matrix(rpy_matrix(cl.rpy)))

@@ -126,7 +126,8 @@ def impulse_map(
     imp = np.full(len(targets), np.nan)
     sing = np.zeros(len(targets), dtype=bool)
     if ik.reachable.any():
-        rep = model.impulse_report(ik.q[ik.reachable], direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution, vector=False)
+        rep = model.impulse_report(ik.q[ik.reachable], direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution,
+                                   vector=False, joints=ik.joints[ik.reachable] if model.closed else None)
         imp[ik.reachable] = rep.impulse
         sing[ik.reachable] = rep.singular
     shape = X.shape
@@ -286,7 +287,8 @@ def stroke_profile(
     ik = solver.solve(np.c_[x_chip, np.full(n_chips, height)])
     imp = np.full(n_chips, np.nan)
     if ik.reachable.any():
-        imp[ik.reachable] = model.impulse(ik.q[ik.reachable], (sign, 0.0), speed=speed, workpiece_mass=workpiece_mass, restitution=restitution)
+        imp[ik.reachable] = model.impulse(ik.q[ik.reachable], (sign, 0.0), speed=speed, workpiece_mass=workpiece_mass, restitution=restitution,
+                                          joints=ik.joints[ik.reachable] if model.closed else None)
     # the return stroke: sampled at the same interval, no cutting
     n_ret = int(math.floor((period - t_cut) / dt_c + 1e-9))
     t_ret = t_cut + (np.arange(1, n_ret + 1)) * dt_c

@@ -112,7 +112,7 @@ def cmd_impulse(args) -> int:
     model = runtime.load(args.model)
     q = floats(args.q, "--q")
     if len(q) != model.n:
-        raise InputError(f"--q: expected {model.n} joint values ({', '.join(model.joints)}), got {len(q)}")
+        raise InputError(f"--q: expected {model.n} joint values ({', '.join(model.independent)}), got {len(q)}")
     d = floats(args.direction, "--direction") if args.direction else [1.0] + [0.0] * (model.task_dim - 1)
     if len(d) != model.task_dim:
         raise InputError(f"--direction: expected {model.task_dim} components, got {len(d)}")

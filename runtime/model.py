@@ -2,7 +2,9 @@
 
 Every method takes one posture ``q`` of shape ``(n,)`` or a batch of shape ``(N, n)``. A
 batch is evaluated in bulk by casadi's ``map`` (fixed-size chunks, mapped functions cached),
-never by a Python loop over postures.
+never by a Python loop over postures. With ``load(..., compiled=True)`` the same functions
+run as compiled C instead (:mod:`runtime.compiled`): one posture through casadi's zero-copy
+buffers, a batch in a C loop over threads; the numpy API and the numbers stay the same.
 """
 
 from __future__ import annotations
@@ -58,15 +60,22 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
     raise ArtifactError(f"unknown model {s!r}: not a directory and not a bundled model (bundled: {known})")
 
 
-def load(name_or_path: str | os.PathLike) -> Model:
+def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     """Load a generated model, verifying its manifest against its files.
 
     Parameters
     ----------
     name_or_path
         A bundled model name (``"human_arm"``, ``"testbed"``) or a ``generated/<model>/`` path.
+    compiled
+        Evaluate through the model's exported C, compiled once and cached (see
+        :mod:`runtime.compiled`; the cache is ``$IMPULSEKIT_CACHE``, else
+        ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``). A failing compiler
+        raises :class:`runtime.compiled.CompileError` with its stderr; without a compiler the
+        model stays on casadi's virtual machine and a warning is logged (``Model.compiled``
+        tells which).
     """
-    return Model(resolve(name_or_path))
+    return Model(resolve(name_or_path), compiled=compiled)
 
 
 def workpiece_inverse_mass(mass: float | str) -> float:
@@ -85,6 +94,21 @@ def workpiece_inverse_mass(mass: float | str) -> float:
     if math.isnan(mass) or mass <= 0:
         raise InputError(f"workpiece mass: expected a positive mass in kg (inf for a rigid wall), got {mass}")
     return 0.0 if math.isinf(mass) else 1.0 / mass
+
+
+def _floats(x, size: int) -> list[float] | None:
+    """``x`` as ``size`` Python floats when it is plainly one vector (list, tuple, 1-D float array), else None."""
+    t = type(x)
+    if t is np.ndarray:
+        return x.tolist() if x.ndim == 1 and x.shape[0] == size and x.dtype == np.float64 else None
+    if t is list or t is tuple:
+        if len(x) != size:
+            return None
+        try:
+            return [float(v) for v in x]
+        except (TypeError, ValueError):
+            return None
+    return None
 
 
 @dataclass(frozen=True)
@@ -112,18 +136,27 @@ class ImpulseReport:
 class Model:
     """A generated model loaded for evaluation (see :func:`load`)."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, compiled: bool = False):
         self.path = Path(path)
         self.manifest = read_manifest(self.path)
         mf = self.manifest
         self.name: str = mf["model"]
+        # every joint of every chain; the posture q of the API is the independent set (all joints
+        # of a serial arm); a closed chain's dependent joints are assembled from it
         self.joints: tuple[str, ...] = tuple(mf["joints"])
-        self.independent: tuple[str, ...] = tuple(mf.get("independent", mf["joints"]))
-        self.joint_types: tuple[str, ...] = tuple(mf["joint_types"])
-        self.n = len(self.joints)
+        self.n_joints = len(self.joints)
+        self.all_joint_types: tuple[str, ...] = tuple(mf["joint_types"])
+        self.joint_limits = np.array([[float(lo), float(hi)] for lo, hi in mf["limits"]], dtype=float).reshape(self.n_joints, 2)
+        self.closed: bool = bool(mf.get("closed", False))
+        closure = mf.get("closure") or {}
+        self.independent_index: list[int] = list(closure.get("independent_index", range(self.n_joints)))
+        self.independent: tuple[str, ...] = tuple(self.joints[i] for i in self.independent_index)
+        self.joint_types: tuple[str, ...] = tuple(self.all_joint_types[i] for i in self.independent_index)
+        self.n = len(self.independent)
+        self.limits = self.joint_limits[self.independent_index]
+        self.posture_input = "joints" if self.closed else "q"
         self.task_dim: int = int(mf["task_dim"])
         self.planar: bool = bool(mf["planar"])
-        self.limits = np.array([[float(lo), float(hi)] for lo, hi in mf["limits"]], dtype=float).reshape(self.n, 2)
         self.spec: dict = mf.get("spec", {})
         self.total_mass = sum(lk["mass"] for ch in self.spec.get("chains", []) for lk in ch["links"]) or 1.0
         tools = tool_versions()
@@ -140,9 +173,31 @@ class Model:
             if names != [i["name"] for i in entry["inputs"]]:
                 raise ArtifactError(f"{self.path / entry['file']}: inputs: expected {[i['name'] for i in entry['inputs']]} from the manifest, got {names}")
             self._functions[fname] = f
+        self._assembler = None
+        if self.closed:
+            from runtime.assembly import Assembler
+
+            self._assembler = Assembler(self._functions["closure"], closure["independent_index"], closure["dependent_index"], closure["reference"])
+        self.last_assembly = None
+        self._compiled = None
+        self._impulse_call = None
+        if compiled:
+            from runtime.compiled import compile_model
+
+            self._compiled = compile_model(self)
+        if self._compiled is not None and "impulse" in self._functions:
+            f = self._functions["impulse"]
+            if [f.name_in(i) for i in range(f.n_in())] == ["q", "direction", "speed", "restitution", "workpiece_inverse_mass"]:
+                self._impulse_call = self._compiled.point("impulse").floats
 
     def __repr__(self) -> str:
-        return f"<impulsekit model {self.name!r}: {self.n} joints, {'planar' if self.planar else 'spatial'}, {self.path}>"
+        backend = ", compiled C" if self._compiled is not None else ""
+        return f"<impulsekit model {self.name!r}: {self.n} joints, {'planar' if self.planar else 'spatial'}{backend}, {self.path}>"
+
+    @property
+    def compiled(self) -> bool:
+        """True when evaluation runs through compiled C (``load(..., compiled=True)`` with a compiler)."""
+        return self._compiled is not None
 
     # ------------------------------------------------------------------ plumbing
     @property
@@ -156,16 +211,95 @@ class Model:
         except KeyError:
             raise ArtifactError(f"{self.path}: no function {name!r}; has {', '.join(self.function_names)}") from None
 
-    def _q(self, q, name: str = "q") -> tuple[np.ndarray, bool]:
+    def _q(self, q, name: str = "q", joints=None, guess=None) -> tuple[np.ndarray, bool]:
+        """The posture the generated functions take: q itself, or a closed chain's assembled joints.
+
+        For a closed chain, ``joints`` (every joint) bypasses the assembly and is checked
+        against the closure; otherwise the dependent joints are assembled from ``q`` (starting
+        from ``guess``, every joint, to pick the branch). One posture that does not assemble
+        raises :class:`runtime.assembly.AssemblyError`; in a batch its row is NaN and
+        ``last_assembly.assembled`` is False there.
+        """
+        if self.closed and joints is not None:
+            return self._joints(joints)
+        a = self._vecn(q, name)
+        batch = np.ndim(q) == 2
+        if not self.closed:
+            return a, batch
+        return self._assemble(a, guess, single=not batch), batch
+
+    def _vecn(self, q, name: str) -> np.ndarray:
+        """An (N, n) array of independent-joint values (positions, velocities, torques)."""
         a = np.asarray(q, dtype=float)
-        batch = a.ndim == 2
         if a.ndim == 1:
             a = a[None, :]
         if a.ndim != 2 or a.shape[1] != self.n:
-            raise InputError(f"{name}: expected {self.n} joint values ({', '.join(self.joints)}), got shape {np.shape(q)}")
+            raise InputError(f"{name}: expected {self.n} joint values ({', '.join(self.independent)}), got shape {np.shape(q)}")
         if not np.all(np.isfinite(a)):
             raise InputError(f"{name}: expected finite joint values, got {a[~np.all(np.isfinite(a), axis=1)][0].tolist()}")
+        return a
+
+    def _joints(self, joints) -> tuple[np.ndarray, bool]:
+        a = np.asarray(joints, dtype=float)
+        batch = a.ndim == 2
+        a = np.atleast_2d(a)
+        if a.ndim != 2 or a.shape[1] != self.n_joints or not np.all(np.isfinite(a)):
+            raise InputError(f"joints: expected {self.n_joints} finite values ({', '.join(self.joints)}), got shape {np.shape(joints)}")
+        from runtime.assembly import AssemblyError
+
+        res = self._assembler.check(a)
+        bad = np.flatnonzero(~(res < 1e-9))
+        if bad.size:
+            raise AssemblyError(f"joints: expected a posture that closes the loops of {self.name}, got closure residual {res[bad[0]]:.3g} (row {bad[0]})")
         return a, batch
+
+    def assemble(self, q, guess=None):
+        """Assemble a closed chain: :class:`runtime.assembly.Assembly` with NaN where it fails.
+
+        Dependent joints are wrapped into (and checked against) their limits; an assembly
+        outside them, or at a parallel singularity, counts as not assembled.
+        """
+        from runtime.assembly import Assembly
+
+        if not self.closed:
+            a = self._vecn(q, "q")
+            return Assembly(a, np.ones(len(a), dtype=bool), np.zeros(len(a)), np.ones(len(a)))
+        qa = self._vecn(q, "q")
+        asm = self._assembler.assemble(qa, guess)
+        J = asm.joints
+        ip = self._assembler.ip
+        for j in ip:
+            if self.all_joint_types[j] == "revolute":
+                lo, hi = self.joint_limits[j]
+                col = np.mod(J[:, j] + math.pi, 2 * math.pi) - math.pi
+                if math.isfinite(lo):
+                    cand = col + 2 * math.pi * np.ceil((lo - col) / (2 * math.pi))
+                    col = np.where(cand <= hi + 1e-12, cand, col)
+                J[:, j] = np.where(np.isnan(J[:, j]), np.nan, col)
+        lo, hi = self.joint_limits[ip, 0], self.joint_limits[ip, 1]
+        with np.errstate(invalid="ignore"):
+            inlim = np.all((J[:, ip] >= lo - 1e-9) & (J[:, ip] <= hi + 1e-9), axis=1)
+        ok = asm.assembled & inlim & ~asm.singular
+        J[~ok] = np.nan
+        out = Assembly(J, ok, asm.residual, asm.condition)
+        out.within_limits = inlim  # type: ignore[attr-defined]
+        self.last_assembly = out
+        return out
+
+    def _assemble(self, qa: np.ndarray, guess, single: bool) -> np.ndarray:
+        from runtime.assembly import AssemblyError
+
+        asm = self.assemble(qa, guess)
+        if single and not asm.assembled[0]:
+            qs = ", ".join(f"{v:g}" for v in qa[0])
+            if not np.isfinite(asm.residual[0]) or asm.residual[0] > 1e-6:
+                why = f"no assembly reached (closure residual {asm.residual[0]:.3g}); try another guess"
+            elif not asm.within_limits[0]:  # type: ignore[attr-defined]
+                why = "the assembly puts a dependent joint outside its limits"
+            else:
+                why = f"at a parallel singularity (cond(A_p) = {asm.condition[0]:.3g})"
+            raise AssemblyError(f"{self.name}: the closure does not assemble for q = [{qs}]: {why}")
+        return asm.joints
 
     def _vec(self, v, n_rows: int, name: str, size: int | None = None) -> np.ndarray:
         size = self.task_dim if size is None else size
@@ -192,6 +326,8 @@ class Model:
         inputs are broadcast. Every output comes back as an (N, rows, cols) array, N >= 1.
         """
         f = self.function(name)
+        if self.closed and "q" in inputs and "joints" not in inputs and f.n_in() and f.name_in(0) == "joints":
+            inputs["joints"] = inputs.pop("q")  # callers pass the assembled posture as q
         rows = 1
         cols = {}
         for i in range(f.n_in()):
@@ -206,6 +342,8 @@ class Model:
             if a.shape[0] not in (1, rows):
                 raise InputError(f"{name}: input {nm!r} has {a.shape[0]} rows, expected 1 or {rows}")
             args[nm] = a.T  # casadi: one column per case
+        if self._compiled is not None:
+            return self._compiled.evaluate(name, cols, rows)
         if rows == 1:
             res = f(**{k: ca.DM(v) for k, v in args.items()})
             return {k: np.array(v.full())[None] for k, v in res.items()}
@@ -238,62 +376,62 @@ class Model:
                 outs[nm].append(np.moveaxis(full, 2, 0)[: stop - start])
         return {k: np.concatenate(v, axis=0) for k, v in outs.items()}
 
-    def _single(self, name: str, q, **inputs) -> np.ndarray:
-        qa, batch = self._q(q)
+    def _single(self, name: str, q, joints=None, guess=None, **inputs) -> np.ndarray:
+        qa, batch = self._q(q, joints=joints, guess=guess)
         out = self.evaluate(name, q=qa, **inputs)
         (val,) = out.values()
         return val if batch else val[0]
 
     # ------------------------------------------------------------------ model quantities
-    def inertia(self, q) -> np.ndarray:
+    def inertia(self, q=None, *, joints=None, guess=None) -> np.ndarray:
         """I*, kg m^2 (n x n, or N x n x n)."""
-        return self._single("inertia", q)
+        return self._single("inertia", q, joints, guess)
 
-    def inertia_power(self, q) -> np.ndarray:
+    def inertia_power(self, q=None, *, joints=None, guess=None) -> np.ndarray:
         """P*, as an (n, n, n) array with ``P[j, k, l]`` (or N x n x n x n)."""
-        qa, batch = self._q(q)
+        qa, batch = self._q(q, joints=joints, guess=guess)
         p = self.evaluate("inertia_power", q=qa)["inertia_power"].reshape(-1, self.n, self.n, self.n)
         return p if batch else p[0]
 
-    def gravity(self, q) -> np.ndarray:
+    def gravity(self, q=None, *, joints=None, guess=None) -> np.ndarray:
         """Joint load holding the arm against gravity, (n,) or (N, n)."""
-        return self._single("gravity", q)[..., 0]
+        return self._single("gravity", q, joints, guess)[..., 0]
 
-    def contact_jacobian(self, q) -> np.ndarray:
+    def contact_jacobian(self, q=None, *, joints=None, guess=None) -> np.ndarray:
         """G^{v_I}, (m, n) or (N, m, n)."""
-        return self._single("contact_jacobian", q)
+        return self._single("contact_jacobian", q, joints, guess)
 
-    def contact_hessian(self, q) -> np.ndarray:
+    def contact_hessian(self, q=None, *, joints=None, guess=None) -> np.ndarray:
         """H^{v_I} as an (m, n, n) array, ``H[:, k, l] = dG[:, k]/dphi_l`` (or N x m x n x n)."""
-        qa, batch = self._q(q)
+        qa, batch = self._q(q, joints=joints, guess=guess)
         h = self.evaluate("contact_hessian", q=qa)["contact_hessian"].reshape(-1, self.task_dim, self.n, self.n)
         return h if batch else h[0]
 
-    def contact_position(self, q) -> np.ndarray:
+    def contact_position(self, q=None, *, joints=None, guess=None) -> np.ndarray:
         """Contact point in the base frame, m: (m,) or (N, m)."""
-        return self._single("contact_position", q)[..., 0]
+        return self._single("contact_position", q, joints, guess)[..., 0]
 
-    def contact_orientation(self, q) -> np.ndarray:
+    def contact_orientation(self, q=None, *, joints=None, guess=None) -> np.ndarray:
         """Planar: contact link angle (rad, scalar or (N,)); spatial: rotation (3, 3) or (N, 3, 3)."""
-        val = self._single("contact_orientation", q)
+        val = self._single("contact_orientation", q, joints, guess)
         return val[..., 0, 0] if self.planar else val
 
-    def body_positions(self, q) -> tuple[np.ndarray, np.ndarray]:
+    def body_positions(self, q=None, *, joints=None, guess=None) -> tuple[np.ndarray, np.ndarray]:
         """(frame origins, centres of mass) as (m, frames) and (m, links) arrays (leading N in batch)."""
-        qa, batch = self._q(q)
+        qa, batch = self._q(q, joints=joints, guess=guess)
         out = self.evaluate("body_positions", q=qa)
         o, c = out["frame_origins"], out["com_positions"]
         return (o, c) if batch else (o[0], c[0])
 
-    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+    def inverse_dynamics(self, q, qd, qdd, *, joints=None, guess=None) -> np.ndarray:
         """T = I* phi'' + phi'^T P* phi' + gravity, (n,) or (N, n)."""
-        qa, batch = self._q(q)
-        out = self.evaluate("inverse_dynamics", q=qa, qd=self._q(qd, "qd")[0], qdd=self._q(qdd, "qdd")[0])["tau"][..., 0]
+        qa, batch = self._q(q, joints=joints, guess=guess)
+        out = self.evaluate("inverse_dynamics", q=qa, qd=self._vecn(qd, "qd"), qdd=self._vecn(qdd, "qdd"))["tau"][..., 0]
         return out if batch else out[0]
 
-    def forward_dynamics(self, q, qd, tau) -> np.ndarray:
-        qa, batch = self._q(q)
-        out = self.evaluate("forward_dynamics", q=qa, qd=self._q(qd, "qd")[0], tau=self._q(tau, "tau")[0])["qdd"][..., 0]
+    def forward_dynamics(self, q, qd, tau, *, joints=None, guess=None) -> np.ndarray:
+        qa, batch = self._q(q, joints=joints, guess=guess)
+        out = self.evaluate("forward_dynamics", q=qa, qd=self._vecn(qd, "qd"), tau=self._vecn(tau, "tau"))["qdd"][..., 0]
         return out if batch else out[0]
 
     # ------------------------------------------------------------------ impulse
@@ -306,15 +444,51 @@ class Model:
     def _flag(self, mobility: np.ndarray) -> np.ndarray:
         return mobility * self.total_mass * SINGULAR_RATIO <= 1.0
 
-    def impulse(self, q, direction, speed: float = 0.6, workpiece_mass: float | str = math.inf, restitution: float = 0.0):
+    def impulse(self, q, direction, speed: float = 0.6, workpiece_mass: float | str = math.inf, restitution: float = 0.0, *, joints=None, guess=None):
         """The impulse measure F_imp (eq. 19), N s: a float for one posture, (N,) for a batch.
 
         ``workpiece_mass`` is the chip's effective mass M_c in kg (``"soft"`` 0.35,
         ``"hard"`` 0.7, ``inf`` for a rigid wall, eq. 13). At a posture where the arm cannot
         move along n (see :meth:`impulse_report`) the rigid-wall impulse is ``inf``.
         """
-        rep = self.impulse_report(q, direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution, vector=False)
+        if self._impulse_call is not None and joints is None:
+            fast = self._impulse_point(q, direction, speed, workpiece_mass, restitution)
+            if fast is not None:
+                return fast
+        rep = self.impulse_report(q, direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution, vector=False,
+                                  joints=joints, guess=guess)
         return rep.impulse
+
+    def _impulse_point(self, q, direction, speed, workpiece_mass, restitution) -> float | None:
+        """:meth:`impulse` at one valid posture in plain Python floats: the compiled fast path.
+
+        Returns None for anything but one well-formed, finite case; the general path then
+        evaluates it or raises the usual error, so both paths accept and reject the same inputs.
+        """
+        qs = _floats(q, self.n)
+        ds = _floats(direction, self.task_dim)
+        if qs is None or ds is None or not isinstance(speed, (float, int)) or not isinstance(restitution, (float, int)):
+            return None
+        v, e = float(speed), float(restitution)
+        # a finite sum means every term is finite (inf or nan anywhere makes it inf or nan)
+        if not (0.0 <= e <= 1.0 and 0.0 <= v < math.inf and math.isfinite(sum(qs) + sum(ds))):
+            return None
+        if type(workpiece_mass) is float and workpiece_mass > 0.0:
+            inv_mc = 0.0 if workpiece_mass == math.inf else 1.0 / workpiece_mass
+        else:
+            try:
+                inv_mc = workpiece_inverse_mass(workpiece_mass)
+            except (InputError, TypeError, ValueError):
+                return None
+        norm = math.hypot(*ds)
+        if not norm >= 1e-12:
+            return None
+        imp, mob = self._impulse_call(*qs, *[x / norm for x in ds], v, e, inv_mc)
+        if mob * self.total_mass * SINGULAR_RATIO <= 1.0:  # self._flag, for one case
+            if inv_mc == 0.0:
+                return math.inf if v > 0 else 0.0
+            return (1 + e) * v / inv_mc
+        return imp
 
     def impulse_report(
         self,
@@ -325,13 +499,16 @@ class Model:
         restitution: float = 0.0,
         object_velocity=None,
         vector: bool = True,
+        *,
+        joints=None,
+        guess=None,
     ) -> ImpulseReport:
         """Impulse, impulse vector, velocity jump, effective mass and the singularity flag.
 
         The contact moves at ``speed`` along ``direction`` (v_I = |v_I| n, eq. 19); the
         workpiece moves at ``object_velocity`` (default at rest, eq. 14).
         """
-        qa, batch = self._q(q)
+        qa, batch = self._q(q, joints=joints, guess=guess)
         rows = qa.shape[0]
         n = self._direction(direction, rows)
         speed = float(speed)
@@ -369,9 +546,9 @@ class Model:
             return ImpulseReport(imp, fvec, jump, meff, mob, singular)
         return ImpulseReport(float(imp[0]), fvec[0], jump[0], float(meff[0]), float(mob[0]), bool(singular[0]))
 
-    def impulse_vector(self, q, direction, velocity, object_velocity=None, workpiece_mass: float | str = math.inf, restitution: float = 0.0):
+    def impulse_vector(self, q, direction, velocity, object_velocity=None, workpiece_mass: float | str = math.inf, restitution: float = 0.0, *, joints=None, guess=None):
         """Eq. (12): (F~_I on the arm, joint velocity jump of eq. 6) for a general contact velocity."""
-        qa, batch = self._q(q)
+        qa, batch = self._q(q, joints=joints, guess=guess)
         rows = qa.shape[0]
         n = self._direction(direction, rows)
         v = self._vec(velocity, rows, "velocity")
@@ -383,9 +560,9 @@ class Model:
         fvec, jump = out["impulse_vector"][..., 0], out["velocity_jump"][..., 0]
         return (fvec, jump) if batch else (fvec[0], jump[0])
 
-    def effective_mass(self, q, direction):
+    def effective_mass(self, q, direction, *, joints=None, guess=None):
         """The arm's effective mass along n, 1 / (n^T G I*^-1 G^T n), kg (inf when singular)."""
-        qa, batch = self._q(q)
+        qa, batch = self._q(q, joints=joints, guess=guess)
         n = self._direction(direction, qa.shape[0])
         mob = self.evaluate("effective_mass", q=qa, direction=n)["mobility"].reshape(-1)
         with np.errstate(divide="ignore"):

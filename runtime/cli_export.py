@@ -1,0 +1,40 @@
+"""``impulsekit export-c``: a model's functions as a self-contained C99 package (see :mod:`runtime.cexport`)."""
+
+from __future__ import annotations
+
+import json
+
+
+def cmd_export_c(args) -> int:
+    from runtime.cexport import EXPORT_JSON, check_out_dir, export_c, ordered_functions
+    from runtime.model import load
+
+    check_out_dir(args.out)  # a bad --out fails before the model is even loaded
+    model = load(args.model)
+    functions = None
+    if args.functions:
+        functions = [name for item in args.functions for name in item.replace(",", " ").split()]
+    path = export_c(model, args.out, prefix=args.prefix, functions=functions)
+    info = json.loads((path / EXPORT_JSON).read_text())
+    names = ordered_functions(info["functions"])
+    print(f"{model.name}: {len(names)} functions ({', '.join(names)}) as C with prefix {info['prefix']} in {path}")
+    print(f"  build: make -C {path}    run: {path / 'example'}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "export-c",
+        help="write a model's functions as a self-contained C99 package (header, source, Makefile, example)",
+        description="Write MODEL's casadi functions as C99 for a controller: one documented header, one source file "
+        "(libm only, no allocation, re-entrant), a Makefile for a static and a shared library, an example program "
+        "that prints the impulse at a posture, and a README. Deterministic: the same model gives the same bytes.",
+    )
+    p.add_argument("model", metavar="MODEL", help="bundled model name or generated/<model>/ directory")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory: new, empty, or a previous export (replaced whole; nothing half-written)")
+    p.add_argument("--prefix", metavar="NAME",
+                   help="prefix of every C symbol (default: the model name); give each model its own to link several into one program")
+    p.add_argument("--functions", nargs="+", metavar="NAME",
+                   help="functions to export, space or comma separated (default: all; e.g. impulse inverse_dynamics contact_jacobian)")
+    p.set_defaults(func=cmd_export_c)

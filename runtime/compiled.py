@@ -1,0 +1,525 @@
+"""Compiled evaluation: a model's exported C, built once into a cached shared library.
+
+``runtime.load(name, compiled=True)`` evaluates through this module instead of casadi's
+virtual machine. Nothing here imports sympy; the C is :mod:`runtime.cexport`'s package, the
+exact code a controller gets, plus a small runtime file with one batch loop that splits N
+cases over threads (pthreads).
+
+- **Cache.** The library is built once per content: its directory is named by the sha256 of
+  the sources, the compiler (path and ``--version``) and the flags, under
+  ``$IMPULSEKIT_CACHE``, else ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``.
+  It is built in a temporary directory and renamed into place, so concurrent builds and
+  interrupted ones never leave a half-written library. A cached library that fails to load
+  or does not carry its key is rebuilt.
+- **Compiler.** ``$CC`` (split like a shell word list), else the first of ``cc``, ``gcc``,
+  ``clang`` on the PATH. None found: :func:`compile_model` returns None and the model stays
+  on the virtual machine with a logged warning. A compiler that fails raises
+  :class:`CompileError` carrying its stderr. The flags (:data:`CFLAGS`) keep IEEE semantics
+  (no fast-math, ISO C so no FMA contraction): the library agrees with the virtual machine to
+  rounding.
+- **Calls.** One case goes through casadi's ``Function.buffer()`` on the library
+  (``casadi.external``): inputs packed into fixed buffers, one trigger, no allocation; measured
+  about 0.13 us per trigger against about 0.5 us for a ctypes call with prebuilt arguments.
+  A batch goes through ctypes (which releases the GIL) into the C loop, which reads the numpy
+  arrays in place and writes the outputs in place, one thread per :data:`CASES_PER_THREAD`
+  cases up to the usable cores (``$IMPULSEKIT_THREADS`` caps it).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import logging
+import os
+import shlex
+import shutil
+import struct
+import subprocess
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from runtime.cexport import EXPORT_JSON, ExportError, check_prefix, plan_export, render
+from runtime.errors import ImpulsekitError, InputError
+
+log = logging.getLogger(__name__)
+
+CFLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-pthread")
+"""Flags of the runtime library. ``-std=c99`` (not gnu99) also turns FMA contraction off."""
+
+ENV_CACHE = "IMPULSEKIT_CACHE"
+ENV_THREADS = "IMPULSEKIT_THREADS"
+CASES_PER_THREAD = 4096
+"""A batch gets one more thread per this many cases (a thread costs tens of microseconds)."""
+MAX_THREADS = 64
+RUNTIME_C = "{prefix}_runtime.c"
+LIBRARY = "lib{prefix}_runtime.so"
+BUILD_JSON = "build.json"
+KEY_PLACEHOLDER = "@IMPULSEKIT_KEY@"
+
+
+class CompileError(ImpulsekitError):
+    """The C compiler failed on a model's generated code; ``stderr`` holds what it said."""
+
+    def __init__(self, message: str, command: list[str], returncode: int | None, stderr: str):
+        self.command = list(command)
+        self.returncode = returncode
+        self.stderr = stderr
+        super().__init__(message + ("\n" + stderr.rstrip() if stderr.strip() else ""))
+        self._summary = message
+
+    def lines(self) -> list[str]:
+        tail = [ln for ln in self.stderr.splitlines() if ln.strip()][:20]
+        return [self._summary] + ["  " + ln for ln in tail]
+
+
+class CompiledEvaluationError(ImpulsekitError):
+    """The compiled library reported a failure (it never should: the generated functions do not fail)."""
+
+
+# ----------------------------------------------------------------------------- compiler and cache
+
+
+def cache_dir() -> Path:
+    """``$IMPULSEKIT_CACHE``, else ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``."""
+    env = os.environ.get(ENV_CACHE, "").strip()
+    if env:
+        return Path(env).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME", "").strip()
+    if xdg and os.path.isabs(os.path.expanduser(xdg)):  # the XDG spec: a relative path is to be ignored
+        return Path(xdg).expanduser() / "impulsekit"
+    return Path.home() / ".cache" / "impulsekit"
+
+
+def find_compiler() -> list[str] | None:
+    """The C compiler as an argument list: ``$CC``, else cc, gcc or clang; None when there is none."""
+    cc = os.environ.get("CC", "").strip()
+    if cc:
+        try:
+            argv = shlex.split(cc)
+        except ValueError:
+            argv = [cc]
+        exe = shutil.which(argv[0]) if argv else None
+        return [exe, *argv[1:]] if exe else None
+    for name in ("cc", "gcc", "clang"):
+        exe = shutil.which(name)
+        if exe:
+            return [exe]
+    return None
+
+
+_VERSIONS: dict[tuple[str, ...], str] = {}
+
+
+def compiler_version(cc: list[str]) -> str:
+    """First line of ``cc --version`` (part of the cache key); "unknown" when it says nothing."""
+    key = tuple(cc)
+    if key not in _VERSIONS:
+        try:
+            proc = subprocess.run([*cc, "--version"], capture_output=True, text=True, timeout=60)
+            lines = (proc.stdout or proc.stderr).strip().splitlines()
+            _VERSIONS[key] = lines[0] if proc.returncode == 0 and lines else "unknown"
+        except (OSError, subprocess.SubprocessError):
+            _VERSIONS[key] = "unknown"
+    return _VERSIONS[key]
+
+
+def default_threads() -> int:
+    env = os.environ.get(ENV_THREADS, "").strip()
+    if env:
+        try:
+            return max(1, min(MAX_THREADS, int(env)))
+        except ValueError:
+            log.warning("%s=%r is not a whole number; using every available core", ENV_THREADS, env)
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    return max(1, min(MAX_THREADS, n))
+
+
+# ----------------------------------------------------------------------------- the runtime C file
+
+
+def render_runtime(prefix: str, functions: list[dict]) -> str:
+    """The batch loop: ``<prefix>_rt_eval`` evaluates function ``fn`` over ``n`` cases on ``threads`` threads.
+
+    Case k reads input i at ``in[i] + k * in_stride[i]`` (stride 0 broadcasts one case) and
+    writes output o at ``out[o] + k * out_stride[o]``; thread t uses ``work + t * sz_w``.
+    """
+    n_arg = max(max(f["sz_arg"] for f in functions), 1)
+    n_res = max(max(f["sz_res"] for f in functions), 1)
+    L = [
+        f"/* {prefix}: batch evaluation for the impulsekit compiled runtime (not part of the exported package).",
+        " * generated by impulsekit (runtime.compiled), do not edit. */",
+        "",
+        "#define _POSIX_C_SOURCE 200809L",
+        "#include <pthread.h>",
+        "#include <stddef.h>",
+        "",
+        f'#include "{prefix}.h"',
+        "",
+        "typedef int (*ik_function)(const double **arg, double **res, long long int *iw, double *w, int mem);",
+        "",
+        f"#define IK_N_FUNCTIONS {len(functions)}",
+        f"#define IK_MAX_ARG {n_arg}",
+        f"#define IK_MAX_RES {n_res}",
+        f"#define IK_MAX_THREADS {MAX_THREADS}",
+        "",
+        "static const ik_function ik_functions[IK_N_FUNCTIONS] = {",
+    ]
+    L += [f"  {f['casadi_symbol']}," for f in functions]
+    L += ["};", "static const int ik_n_in[IK_N_FUNCTIONS] = {" + ", ".join(str(f["n_in"]) for f in functions) + "};"]
+    L += ["static const int ik_n_out[IK_N_FUNCTIONS] = {" + ", ".join(str(f["n_out"]) for f in functions) + "};"]
+    L += ["static const long long int ik_sz_w[IK_N_FUNCTIONS] = {" + ", ".join(str(f["sz_w"]) for f in functions) + "};"]
+    L += [
+        "",
+        "struct ik_job {",
+        "  ik_function f;",
+        "  int n_in, n_out, status;",
+        "  long long int start, stop;",
+        "  const double *const *in;",
+        "  const long long int *in_stride;",
+        "  double *const *out;",
+        "  const long long int *out_stride;",
+        "  double *w;",
+        "};",
+        "",
+        "static void ik_run(struct ik_job *job) {",
+        "  const double *arg[IK_MAX_ARG];",
+        "  double *res[IK_MAX_RES];",
+        "  long long int k;",
+        "  int i;",
+        "  for (k = job->start; k < job->stop; ++k) {",
+        "    for (i = 0; i < job->n_in; ++i) arg[i] = job->in[i] + k * job->in_stride[i];",
+        "    for (i = 0; i < job->n_out; ++i) res[i] = job->out[i] + k * job->out_stride[i];",
+        "    if (job->f(arg, res, 0, job->w, 0) != 0) {",
+        "      job->status = 1;",
+        "      return;",
+        "    }",
+        "  }",
+        "}",
+        "",
+        "static void *ik_thread(void *job) {",
+        "  ik_run((struct ik_job *)job);",
+        "  return NULL;",
+        "}",
+        "",
+        f"const char *{prefix}_rt_key(void) {{",
+        f'  return "{KEY_PLACEHOLDER}";',
+        "}",
+        "",
+        f"int {prefix}_rt_n_functions(void) {{",
+        "  return IK_N_FUNCTIONS;",
+        "}",
+        "",
+        "/* 0: done; 1: a function failed; -1: bad function index or count */",
+        f"int {prefix}_rt_eval(int fn, long long int n, int threads, const double *const *in, const long long int *in_stride,",
+        "                    double *const *out, const long long int *out_stride, double *work) {",
+        "  struct ik_job jobs[IK_MAX_THREADS];",
+        "  pthread_t tid[IK_MAX_THREADS];",
+        "  int started[IK_MAX_THREADS];",
+        "  long long int chunk, extra, start = 0;",
+        "  int t, status = 0;",
+        "  if (fn < 0 || fn >= IK_N_FUNCTIONS || n < 0) return -1;",
+        "  if (threads > IK_MAX_THREADS) threads = IK_MAX_THREADS;",
+        "  if ((long long int)threads > n) threads = (int)n;",
+        "  if (threads < 1) threads = 1;",
+        "  chunk = n / threads;",
+        "  extra = n % threads;",
+        "  for (t = 0; t < threads; ++t) {",
+        "    jobs[t].f = ik_functions[fn];",
+        "    jobs[t].n_in = ik_n_in[fn];",
+        "    jobs[t].n_out = ik_n_out[fn];",
+        "    jobs[t].status = 0;",
+        "    jobs[t].start = start;",
+        "    start += chunk + (t < extra ? 1 : 0);",
+        "    jobs[t].stop = start;",
+        "    jobs[t].in = in;",
+        "    jobs[t].in_stride = in_stride;",
+        "    jobs[t].out = out;",
+        "    jobs[t].out_stride = out_stride;",
+        "    jobs[t].w = work ? work + t * ik_sz_w[fn] : 0;",
+        "    started[t] = 0;",
+        "  }",
+        "  /* threads 1.. run on their own; the calling thread takes chunk 0 (and any that failed to start) */",
+        "  for (t = 1; t < threads; ++t) started[t] = pthread_create(&tid[t], NULL, ik_thread, &jobs[t]) == 0;",
+        "  ik_run(&jobs[0]);",
+        "  for (t = 1; t < threads; ++t) {",
+        "    if (started[t]) pthread_join(tid[t], NULL);",
+        "    else ik_run(&jobs[t]);",
+        "  }",
+        "  for (t = 0; t < threads; ++t) status |= jobs[t].status;",
+        "  return status;",
+        "}",
+        "",
+    ]
+    return "\n".join(L)
+
+
+# ----------------------------------------------------------------------------- build
+
+
+def library_prefix(name: str) -> str:
+    """The model's name as the library's symbol prefix, unless it is a C keyword or starts with casadi."""
+    try:
+        return check_prefix(name)
+    except ExportError:
+        return check_prefix(f"ik_{name}")
+
+
+@dataclass(frozen=True)
+class Build:
+    """A built (or cached) library and what it holds."""
+
+    library: Path
+    key: str
+    prefix: str
+    functions: dict  # name -> export.json entry plus "index", "sz_arg", "sz_res", "n_in", "n_out"
+    compiled_now: bool
+
+
+def _function_table(model, info: dict) -> list[dict]:
+    table = []
+    for index, name in enumerate(info["functions"]):
+        entry = dict(info["functions"][name])
+        f = model.function(name)
+        entry.update(index=index, name=name, n_in=f.n_in(), n_out=f.n_out())
+        table.append(entry)
+    return table
+
+
+def _sizes_from_source(source: str, table: list[dict]) -> None:
+    from runtime.cexport import _WORK
+
+    found = {m.group(1): tuple(int(m.group(k)) for k in range(2, 6)) for m in _WORK.finditer(source)}
+    for entry in table:
+        sz_arg, sz_res, _, sz_w = found[entry["casadi_symbol"]]
+        entry.update(sz_arg=sz_arg, sz_res=sz_res, sz_w=sz_w)
+
+
+def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] | None = None) -> Build:
+    """Build (or find in the cache) the shared library of ``model``'s exported C plus the batch loop.
+
+    Raises :class:`CompileError` when the compiler fails. ``cc`` defaults to :func:`find_compiler`;
+    the caller handles a missing compiler (see :func:`compile_model`).
+    """
+    cc = cc or find_compiler()
+    if cc is None:
+        raise CompileError("no C compiler: set CC or install cc, gcc or clang", [], None, "")
+    prefix = library_prefix(model.name)
+    plan = plan_export(model, prefix=prefix)
+    files = render(plan)
+    info = json.loads(files[EXPORT_JSON])
+    table = _function_table(model, info)
+    _sizes_from_source(files[f"{prefix}.c"], table)
+    files[RUNTIME_C.format(prefix=prefix)] = render_runtime(prefix, table)
+    version = compiler_version(cc)
+    ident = {
+        "sources": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
+        "cc": cc,
+        "cc_version": version,
+        "cflags": list(CFLAGS),
+    }
+    key = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()
+    files[RUNTIME_C.format(prefix=prefix)] = files[RUNTIME_C.format(prefix=prefix)].replace(KEY_PLACEHOLDER, key)
+    root = Path(cache) if cache is not None else cache_dir()
+    final = root / f"{model.name}-{key[:24]}"
+    lib = final / LIBRARY.format(prefix=prefix)
+    functions = {e["name"]: e for e in table}
+    if lib.is_file() and (final / BUILD_JSON).is_file():
+        log.debug("compiled %s: cached %s", model.name, lib)
+        return Build(lib, key, prefix, functions, False)
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".build-{model.name}-", dir=root))
+    try:
+        for name, text in files.items():
+            if name.endswith((".c", ".h")):
+                (tmp / name).write_text(text)
+        sources = [f"{prefix}.c", RUNTIME_C.format(prefix=prefix)]
+        cmd = [*cc, *CFLAGS, "-o", LIBRARY.format(prefix=prefix), *sources, "-lm"]
+        t0 = time.perf_counter()
+        try:
+            proc = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
+        except OSError as exc:
+            raise CompileError(f"compiling {model.name}: cannot run {cc[0]} ({exc.strerror or exc})", cmd, None, "") from None
+        elapsed = time.perf_counter() - t0
+        if proc.returncode != 0 or not (tmp / LIBRARY.format(prefix=prefix)).is_file():
+            raise CompileError(
+                f"compiling {model.name}: {cmd[0]} exited with status {proc.returncode} on {len(files[f'{prefix}.c']) // 1024} kB of generated C",
+                cmd, proc.returncode, proc.stderr or proc.stdout,
+            )  # fmt: skip
+        (tmp / BUILD_JSON).write_text(
+            json.dumps({"model": model.name, "key": key, "command": cmd, "compile_seconds": round(elapsed, 3), **ident}, indent=2, sort_keys=True) + "\n"
+        )
+        try:
+            tmp.rename(final)
+        except OSError:
+            if not lib.is_file():  # not a concurrent build that got there first
+                if final.exists():
+                    shutil.rmtree(final, ignore_errors=True)
+                tmp.rename(final)
+        log.info("compiled %s with %s in %.2f s: %s", model.name, cc[0], elapsed, lib)
+    except CompileError:
+        shutil.rmtree(tmp, ignore_errors=True)  # the sources are in the message's stderr already
+        raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return Build(lib, key, prefix, functions, True)
+
+
+# ----------------------------------------------------------------------------- evaluation
+
+_P = ctypes.c_void_p
+_LL = ctypes.c_longlong
+
+
+class PointCall:
+    """One function evaluated at one case through casadi's zero-copy ``Function.buffer()``.
+
+    Inputs are packed into one preallocated array (inputs in order, each column-major),
+    outputs come back from another; a lock makes a shared instance safe across Python threads.
+    """
+
+    def __init__(self, library: Path, entry: dict):
+        self.function = ca.external(entry["casadi_symbol"], str(library))
+        self._ins = [(a["name"], a["shape"][0] * a["shape"][1]) for a in entry["inputs"]]
+        self._outs = [(a["name"], a["shape"][0], a["shape"][1]) for a in entry["outputs"]]
+        n_in = sum(s for _, s in self._ins)
+        n_out = sum(r * c for _, r, c in self._outs)
+        self._in = np.zeros(max(n_in, 1))
+        self._out = np.zeros(max(n_out, 1))
+        self._buffer, self._trigger = self.function.buffer()
+        self._in_slices, self._out_slices = [], []
+        off = 0
+        for i, (_, s) in enumerate(self._ins):
+            self._buffer.set_arg(i, memoryview(self._in[off : off + s]))
+            self._in_slices.append(slice(off, off + s))
+            off += s
+        off = 0
+        for i, (_, r, c) in enumerate(self._outs):
+            self._buffer.set_res(i, memoryview(self._out[off : off + r * c]))
+            self._out_slices.append(slice(off, off + r * c))
+            off += r * c
+        self._pack = struct.Struct(f"{n_in}d").pack_into
+        self._unpack = struct.Struct(f"{n_out}d").unpack_from
+        self._lock = threading.Lock()
+
+    def floats(self, *values: float) -> tuple[float, ...]:
+        """Inputs as flat floats in order; every output entry as a flat tuple (the fast path)."""
+        with self._lock:
+            self._pack(self._in, 0, *values)
+            self._trigger()
+            return self._unpack(self._out, 0)
+
+    def arrays(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Inputs as (1, size) arrays; outputs as (1, rows, cols) arrays."""
+        with self._lock:
+            for (name, _), sl in zip(self._ins, self._in_slices):
+                self._in[sl] = inputs[name].reshape(-1)
+            self._trigger()
+            out = self._out.copy()
+        return {name: out[sl].reshape(c, r).T[None] for (name, r, c), sl in zip(self._outs, self._out_slices)}
+
+
+class CompiledModel:
+    """The compiled functions of one model: batch over threads, one case through casadi's buffers."""
+
+    def __init__(self, build: Build, threads: int | None = None):
+        self.build = build
+        self.library = build.library
+        self.threads = threads or default_threads()
+        self._lib = ctypes.CDLL(str(build.library))
+        key_fn = getattr(self._lib, f"{build.prefix}_rt_key")
+        key_fn.restype = ctypes.c_char_p
+        key_fn.argtypes = []
+        got = key_fn().decode()
+        if got != build.key:
+            raise CompiledEvaluationError(f"{build.library}: carries key {got[:16]}..., expected {build.key[:16]}...")
+        self._eval = getattr(self._lib, f"{build.prefix}_rt_eval")
+        self._eval.restype = ctypes.c_int
+        self._eval.argtypes = [ctypes.c_int, _LL, ctypes.c_int, _P, _P, _P, _P, _P]
+        self._points: dict[str, PointCall] = {}
+        self._points_lock = threading.Lock()
+
+    def __repr__(self) -> str:
+        return f"<compiled {self.build.prefix}: {self.library}, {self.threads} threads>"
+
+    def point(self, name: str) -> PointCall:
+        p = self._points.get(name)
+        if p is None:
+            with self._points_lock:
+                p = self._points.get(name)
+                if p is None:
+                    p = self._points[name] = PointCall(self.library, self.build.functions[name])
+        return p
+
+    def threads_for(self, rows: int) -> int:
+        return max(1, min(self.threads, rows // CASES_PER_THREAD))
+
+    def evaluate(self, name: str, inputs: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
+        """Inputs as (1 or rows, size) arrays, by name; outputs as (rows, r, c) arrays (as the VM path)."""
+        entry = self.build.functions[name]
+        for a in entry["inputs"]:
+            size = a["shape"][0] * a["shape"][1]
+            got = inputs[a["name"]]
+            if got.ndim != 2 or got.shape[1] != size or got.shape[0] not in (1, rows):
+                raise InputError(f"{name}: input {a['name']!r}: expected {size} values per case (1 or {rows} cases), got shape {got.shape}")
+        if rows == 1:
+            return self.point(name).arrays(inputs)
+        keep = []
+        in_ptrs, in_strides = [], []
+        for a in entry["inputs"]:
+            arr = np.ascontiguousarray(inputs[a["name"]], dtype=np.float64)
+            keep.append(arr)
+            in_ptrs.append(arr.ctypes.data)
+            in_strides.append(0 if arr.shape[0] == 1 else arr.shape[1])
+        outs, out_ptrs, out_strides = {}, [], []
+        for a in entry["outputs"]:
+            r, c = a["shape"]
+            arr = np.empty((rows, c, r))  # case-major, each case column-major
+            outs[a["name"]] = arr
+            out_ptrs.append(arr.ctypes.data)
+            out_strides.append(r * c)
+        threads = self.threads_for(rows)
+        work = np.empty(max(1, threads * entry["sz_w"]))
+        status = self._eval(
+            entry["index"], rows, threads,
+            ctypes.cast((_P * len(in_ptrs))(*in_ptrs), _P), ctypes.cast((_LL * len(in_strides))(*in_strides), _P),
+            ctypes.cast((_P * len(out_ptrs))(*out_ptrs), _P), ctypes.cast((_LL * len(out_strides))(*out_strides), _P),
+            work.ctypes.data,
+        )  # fmt: skip
+        del keep
+        if status != 0:
+            raise CompiledEvaluationError(f"{self.library}: {name} over {rows} cases returned status {status}")
+        return {k: v.transpose(0, 2, 1) for k, v in outs.items()}
+
+
+def compile_model(model, cache: str | os.PathLike | None = None, threads: int | None = None) -> CompiledModel | None:
+    """The compiled functions of ``model``, building the library if needed.
+
+    Returns None, with a logged warning, when there is no C compiler (the model then stays on
+    casadi's virtual machine). Raises :class:`CompileError` when the compiler fails.
+    """
+    cc = find_compiler()
+    if cc is None:
+        want = os.environ.get("CC", "").strip()
+        what = f"CC={want!r} is not an executable program" if want else "no C compiler (cc, gcc, clang) on the PATH"
+        log.warning("%s: %s; evaluating in casadi's virtual machine instead of compiled C", model.name, what)
+        return None
+    build = build_library(model, cache=cache, cc=cc)
+    try:
+        return CompiledModel(build, threads=threads)
+    except (OSError, CompiledEvaluationError) as exc:
+        if build.compiled_now:
+            raise CompiledEvaluationError(f"{build.library}: freshly built but not loadable ({exc})") from None
+        log.info("cached %s is not usable (%s); rebuilding", build.library, exc)
+        shutil.rmtree(build.library.parent, ignore_errors=True)
+        return CompiledModel(build_library(model, cache=cache, cc=cc), threads=threads)

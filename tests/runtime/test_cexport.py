@@ -1,0 +1,487 @@
+"""The exported C package, as a controller builds and links it.
+
+The package is built with its own Makefile under ``-std=c99 -pedantic -Wall -Wextra -Werror``
+(gcc, and clang when installed); every exported function is called through the built shared
+library and compared with the Python runtime (casadi's virtual machine) on random postures;
+two models are linked into one program; the library's symbols are checked for prefixes, global
+state and dependencies; the example runs (under valgrind memcheck in a slow test).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import runtime
+from runtime.assembly import Assembler
+from runtime.cexport import EXPORT_JSON, ExportError, export_c, plan_export
+
+ROOT = Path(__file__).resolve().parents[2]
+STRICT = "-O2 -std=c99 -pedantic -Wall -Wextra -Werror"
+SERIAL = ["human_arm", "testbed"]
+CLOSED = ["five_bar", "dual_arm", "rrr3"]
+RTOL = 1e-12
+LIBM = {
+    "sin", "cos", "tan", "sincos", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
+    "exp", "expm1", "log", "log1p", "log10", "pow", "sqrt", "cbrt", "hypot", "fabs", "floor", "ceil", "fmod", "fmin", "fmax",
+    "erf", "erfc", "round", "trunc", "copysign",
+}  # fmt: skip
+
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+needs_make = pytest.mark.skipif(shutil.which("make") is None, reason="no make")
+
+
+EXTRA = " -Wshadow -Wmissing-prototypes -Wstrict-prototypes -Wconversion -Wdouble-promotion -Wcast-qual -Wundef"
+
+
+def builds() -> list[tuple[str, str]]:
+    """(compiler, CFLAGS): the strict flags with gcc and clang when installed (and any in $IMPULSEKIT_TEST_CC), plus gcc with more warnings."""
+    found = [c for c in ("gcc", "clang") if shutil.which(c)] or ["cc"]
+    found += os.environ.get("IMPULSEKIT_TEST_CC", "").split()
+    out = [(c, STRICT) for c in found]
+    if shutil.which("gcc"):
+        out.append(("gcc", STRICT + EXTRA))
+    return out
+
+
+def make(pkg: Path, *targets: str, cc: str = "cc", cflags: str = STRICT) -> subprocess.CompletedProcess:
+    proc = subprocess.run(["make", "-C", str(pkg), f"CC={cc}", f"CFLAGS={cflags}", *targets], capture_output=True, text=True)
+    assert proc.returncode == 0, f"make failed:\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+# ----------------------------------------------------------------------------- exported packages, built once
+
+
+@pytest.fixture(scope="module")
+def packages(tmp_path_factory):
+    """model name -> (exported package directory, its lib<prefix>.so built with the strict flags)."""
+    root = tmp_path_factory.mktemp("cexport")
+    out = {}
+    for name in SERIAL + CLOSED:
+        pkg = export_c(name, root / name)
+        make(pkg, f"lib{name}.so")
+        out[name] = pkg
+    return out
+
+
+def random_inputs(model, rng: np.random.Generator, count: int) -> list[dict[str, np.ndarray]]:
+    """Random cases for every input name a function may take; postures within the limits (assembled for closed chains)."""
+    mf = model.manifest
+    m = model.task_dim
+    na = len(model.independent)
+    if mf.get("closed"):
+        c = mf["closure"]
+        ref = np.array(c["reference"])
+        asm = Assembler(model.function("closure"), c["independent_index"], c["dependent_index"], ref)
+        qa = ref[c["independent_index"]] + rng.uniform(-0.15, 0.15, size=(4 * count, na))
+        got = asm.assemble(qa)
+        postures = got.joints[got.assembled & ~got.singular][:count]
+        assert len(postures) == count, "could not assemble enough random postures near the reference"
+    else:
+        lim = model.limits
+        postures = rng.uniform(lim[:, 0], lim[:, 1], size=(count, model.n))
+    cases = []
+    for k in range(count):
+        d = rng.normal(size=m)
+        cases.append({
+            "q": postures[k], "joints": postures[k], "direction": d / np.linalg.norm(d) * rng.uniform(0.5, 2.0),
+            "speed": np.array([rng.uniform(0.05, 2.0)]), "restitution": np.array([rng.uniform(0, 1)]),
+            "workpiece_inverse_mass": np.array([rng.choice([0.0, rng.uniform(0.1, 4.0)])]),
+            "velocity": rng.normal(size=m), "object_velocity": 0.1 * rng.normal(size=m),
+            "qd": rng.normal(size=na), "qdd": rng.normal(size=na), "tau": rng.normal(size=na) * 5,
+        })  # fmt: skip
+    return cases
+
+
+def call_typed(lib: ctypes.CDLL, entry: dict, case: dict[str, np.ndarray], null_output: int | None = None) -> dict[str, np.ndarray]:
+    """Call ``<prefix>_<function>`` of the package's typed API through ctypes; outputs as (rows, cols)."""
+    fn = getattr(lib, entry["symbol"])
+    argtypes, args, keep = [], [], []
+    for a in entry["inputs"]:
+        size = a["shape"][0] * a["shape"][1]
+        v = np.ascontiguousarray(case[a["name"]], dtype=float).reshape(-1)
+        assert v.size == size, (a["name"], v.size, size)
+        if size == 1:
+            argtypes.append(ctypes.c_double)
+            args.append(float(v[0]))
+        else:
+            argtypes.append(ctypes.c_void_p)
+            keep.append(v)
+            args.append(v.ctypes.data)
+    outs = {}
+    for k, a in enumerate(entry["outputs"]):
+        r, c = a["shape"]
+        o = np.full(r * c, np.nan)
+        outs[a["name"]] = o
+        argtypes.append(ctypes.c_void_p)
+        args.append(None if k == null_output else o.ctypes.data)
+    work = np.zeros(max(1, entry["work"]))
+    argtypes.append(ctypes.c_void_p)
+    args.append(work.ctypes.data)
+    fn.argtypes, fn.restype = argtypes, ctypes.c_int
+    assert fn(*args) == 0
+    return {name: o.reshape(a["shape"][1], a["shape"][0]).T for (name, o), a in zip(outs.items(), entry["outputs"])}
+
+
+def relative_difference(got: np.ndarray, want: np.ndarray) -> float:
+    """max |got - want| over the output, relative to the output's largest entry."""
+    scale = max(float(np.max(np.abs(want))), 1e-300)
+    return float(np.max(np.abs(got - want))) / scale
+
+
+# ----------------------------------------------------------------------------- build and agreement
+
+
+@needs_cc
+@needs_make
+@pytest.mark.parametrize("cc, cflags", builds(), ids=lambda v: v if "-" not in v else ("extra" if "-Wshadow" in v else "strict"))
+@pytest.mark.parametrize("name", ["human_arm", "five_bar"])
+def test_package_builds_strict_and_example_agrees(tmp_path, cc, cflags, name):
+    pkg = export_c(name, tmp_path / name)
+    proc = make(pkg, cc=cc, cflags=cflags)
+    assert "warning" not in proc.stderr.lower(), proc.stderr
+    for f in (f"lib{name}.a", f"lib{name}.so", "example"):
+        assert (pkg / f).is_file()
+    run = subprocess.run([str(pkg / "example")], capture_output=True, text=True, timeout=30)
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.splitlines()
+    assert lines[1].startswith("impulse F_imp = ") and "N s" in lines[1]
+    # every printed output agrees with the runtime at the example's posture and inputs
+    model = runtime.load(name)
+    plan = plan_export(model)
+    from runtime.cexport import example_inputs
+
+    printed = {}
+    for ln in lines[2:]:
+        m = re.match(r"^(\w+)\.(\w+) = (.*?)  \[.*\]$", ln)
+        assert m, ln
+        printed[(m.group(1), m.group(2))] = np.array([float(x) for x in m.group(3).split()])
+    for cf in plan.functions:
+        ins = {a.name: np.array(v) for a, v in example_inputs(plan, cf)}
+        want = model.evaluate(cf.name, **ins)
+        for a in cf.outputs:
+            got = printed[(cf.name, a.name)]
+            assert relative_difference(got, want[a.name][0].reshape(-1, order="F")) <= RTOL, (cf.name, a.name)
+
+
+@needs_cc
+@needs_make
+def test_example_takes_a_posture_and_rejects_junk(packages, tmp_path):
+    pkg = packages["human_arm"]
+    make(pkg, "example")
+    q = [0.3, 1.2, -0.2]
+    run = subprocess.run([str(pkg / "example"), *map(str, q)], capture_output=True, text=True, timeout=30)
+    assert run.returncode == 0, run.stderr
+    got = float(re.search(r"^impulse\.impulse = (\S+)", run.stdout, re.M).group(1))
+    assert got == pytest.approx(runtime.load("human_arm").impulse(q, (1, 0), 0.6, 0.35), rel=RTOL)
+    for bad in (["1", "2"], ["0.3", "x", "0"]):
+        run = subprocess.run([str(pkg / "example"), *bad], capture_output=True, text=True, timeout=30)
+        assert run.returncode == 2 and run.stdout == "" and len(run.stderr.splitlines()) == 1
+
+
+@needs_cc
+@needs_make
+@pytest.mark.parametrize("name", SERIAL + CLOSED)
+def test_every_function_agrees_with_the_runtime(packages, name):
+    """Typed C API through the built shared library versus casadi's VM, 25 random cases per function."""
+    pkg = packages[name]
+    info = json.loads((pkg / EXPORT_JSON).read_text())
+    model = runtime.load(name)
+    assert sorted(info["functions"]) == model.function_names  # the default export is everything
+    lib = ctypes.CDLL(str(pkg / f"lib{name}.so"))
+    rng = np.random.default_rng([ord(ch) for ch in name])
+    cases = random_inputs(model, rng, 25)
+    for fname, entry in info["functions"].items():
+        names = [a["name"] for a in entry["inputs"]]
+        batch = {nm: np.array([c[nm].reshape(-1) for c in cases]) for nm in names}
+        want = model.evaluate(fname, **batch)
+        for k, case in enumerate(cases):
+            got = call_typed(lib, entry, case)
+            for out, val in got.items():
+                diff = relative_difference(val, want[out][k])
+                assert diff <= RTOL, f"{name}.{fname}.{out} case {k}: relative difference {diff:.2e}"
+
+
+@needs_cc
+@needs_make
+def test_null_outputs_casadi_abi_and_metadata(packages):
+    import casadi as ca
+
+    pkg = packages["human_arm"]
+    info = json.loads((pkg / EXPORT_JSON).read_text())
+    lib = ctypes.CDLL(str(pkg / "libhuman_arm.so"))
+    model = runtime.load("human_arm")
+    case = random_inputs(model, np.random.default_rng(3), 1)[0]
+    entry = info["functions"]["impulse"]
+    full = call_typed(lib, entry, case)
+    partial = call_typed(lib, entry, case, null_output=0)  # impulse not wanted: NULL
+    assert np.isnan(partial["impulse"]).all() and np.array_equal(partial["mobility"], full["mobility"])
+    # the casadi calling convention of the same code, loaded by casadi itself
+    ext = ca.external(entry["casadi_symbol"], str(pkg / "libhuman_arm.so"))
+    res = ext(q=case["q"], direction=case["direction"], speed=case["speed"], restitution=case["restitution"],
+              workpiece_inverse_mass=case["workpiece_inverse_mass"])  # fmt: skip
+    assert float(res["impulse"]) == full["impulse"][0, 0]
+    lib.human_arm_joint_name.restype = ctypes.c_char_p
+    lib.human_arm_joint_name.argtypes = [ctypes.c_int]
+    assert [lib.human_arm_joint_name(i).decode() for i in range(3)] == list(model.joints)
+    assert lib.human_arm_joint_name(3) is None and lib.human_arm_joint_name(-1) is None
+    lib.human_arm_spec_sha256.restype = ctypes.c_char_p
+    assert lib.human_arm_spec_sha256().decode() == model.manifest["spec_sha256"]
+
+
+@needs_cc
+@needs_make
+@pytest.mark.skipif(shutil.which("nm") is None, reason="no nm")
+def test_library_is_prefixed_stateless_and_needs_libm_only(packages):
+    """Every external symbol carries the prefix; no writable data (re-entrant); nothing but libm is called (no heap)."""
+    pkg = packages["human_arm"]
+    make(pkg, "libhuman_arm.a")
+    proc = subprocess.run(["nm", str(pkg / "libhuman_arm.a")], capture_output=True, text=True, check=True)
+    defined, undefined, writable = [], [], []
+    for ln in proc.stdout.splitlines():
+        parts = ln.split()
+        if len(parts) == 2 and parts[0] in ("U", "w"):
+            undefined.append(parts[1])
+        elif len(parts) == 3:
+            kind, sym = parts[1], parts[2]
+            if kind in "bBdDgGsScCvV":
+                writable.append(ln)
+            if kind.isupper():
+                defined.append(sym)
+    assert defined and all(s.startswith("human_arm_") for s in defined), [s for s in defined if not s.startswith("human_arm_")]
+    assert writable == [], writable
+    assert set(undefined) <= LIBM, set(undefined) - LIBM
+
+
+@needs_cc
+@needs_make
+def test_two_models_and_two_prefixes_link_into_one_program(tmp_path):
+    """human_arm twice (as a left and a right arm) and testbed, static libraries, one program."""
+    pkgs = {
+        "left": export_c("human_arm", tmp_path / "left", prefix="left"),
+        "right": export_c("human_arm", tmp_path / "right", prefix="right"),
+        "testbed": export_c("testbed", tmp_path / "testbed"),
+    }
+    for prefix, pkg in pkgs.items():
+        make(pkg, f"lib{prefix}.a")
+    main = tmp_path / "controller.c"
+    main.write_text(
+        '#include <stdio.h>\n#include "left.h"\n#include "right.h"\n#include "testbed.h"\n'
+        "int main(void) {\n"
+        "  double q[3] = {0.3, 1.2, -0.2}, n[2] = {1.0, 0.0}, a, b, c, mob;\n"
+        "  double w[LEFT_WORK_MAX + RIGHT_WORK_MAX + TESTBED_WORK_MAX + 1];\n"
+        "  if (left_impulse(q, n, 0.6, 0.0, 1.0 / 0.35, &a, &mob, w)) return 1;\n"
+        "  if (right_impulse(q, n, 0.6, 0.0, 1.0 / 0.35, &b, &mob, w)) return 1;\n"
+        "  if (testbed_impulse(q, n, 0.6, 0.0, 1.0 / 0.35, &c, &mob, w)) return 1;\n"
+        '  printf("%.17g %.17g %.17g %s %s\\n", a, b, c, left_spec_sha256(), testbed_spec_sha256());\n'
+        "  return 0;\n}\n"
+    )
+    exe = tmp_path / "controller"
+    cmd = ["cc", *STRICT.split(), f"-I{pkgs['left']}", f"-I{pkgs['right']}", f"-I{pkgs['testbed']}", str(main), "-o", str(exe),
+           str(pkgs["left"] / "libleft.a"), str(pkgs["right"] / "libright.a"), str(pkgs["testbed"] / "libtestbed.a"), "-lm"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+    ha, tb = runtime.load("human_arm"), runtime.load("testbed")
+    q = [0.3, 1.2, -0.2]
+    assert float(out[0]) == float(out[1]) == pytest.approx(ha.impulse(q, (1, 0), 0.6, 0.35), rel=RTOL)
+    assert float(out[2]) == pytest.approx(tb.impulse(q, (1, 0), 0.6, 0.35), rel=RTOL)
+    assert out[3] == ha.manifest["spec_sha256"] and out[4] == tb.manifest["spec_sha256"]
+
+
+@needs_cc
+@needs_make
+def test_concurrent_calls_from_threads_agree(packages, tmp_path):
+    """Re-entrancy in practice: 4 threads hammer the same functions; each result equals the sequential one."""
+    pkg = packages["human_arm"]
+    make(pkg, "libhuman_arm.a")
+    src = tmp_path / "threads.c"
+    src.write_text(
+        "#define _POSIX_C_SOURCE 200809L\n#include <pthread.h>\n#include <stdio.h>\n#include <math.h>\n"
+        '#include "human_arm.h"\n'
+        "#define N 20000\nstatic double expect[N];\n"
+        "static void posture(int k, double *q) { q[0] = -1.0 + 2e-4 * k; q[1] = 0.2 + 1e-4 * k; q[2] = 0.5 - 5e-5 * k; }\n"
+        "static void *run(void *arg) {\n  int k, bad = 0; double q[3], n[2] = {0.6, 0.8}, imp, mob, m[9];\n  (void)arg;\n"
+        "  for (k = 0; k < N; ++k) { posture(k, q); human_arm_impulse(q, n, 0.6, 0.2, 2.0, &imp, &mob, 0);\n"
+        "    human_arm_inertia(q, m, 0); if (imp != expect[k]) ++bad; }\n  return bad ? (void *)1 : 0;\n}\n"
+        "int main(void) {\n  pthread_t t[4]; int k, bad = 0; double q[3], n[2] = {0.6, 0.8}, mob; void *r;\n"
+        "  for (k = 0; k < N; ++k) { posture(k, q); human_arm_impulse(q, n, 0.6, 0.2, 2.0, &expect[k], &mob, 0); }\n"
+        "  for (k = 0; k < 4; ++k) if (pthread_create(&t[k], 0, run, 0)) return 3;\n"
+        "  for (k = 0; k < 4; ++k) { pthread_join(t[k], &r); if (r) ++bad; }\n"
+        '  printf("%d\\n", bad);\n  return bad != 0;\n}\n'
+    )
+    exe = tmp_path / "threads"
+    proc = subprocess.run(["cc", *STRICT.split(), "-pthread", f"-I{pkg}", str(src), "-o", str(exe), str(pkg / "libhuman_arm.a"), "-lm"],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0 and run.stdout.strip() == "0", run.stdout + run.stderr
+
+
+@pytest.mark.slow
+@needs_cc
+@needs_make
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="no valgrind")
+@pytest.mark.parametrize("name", ["human_arm", "dual_arm"])
+def test_example_under_valgrind_memcheck(tmp_path, name):
+    pkg = export_c(name, tmp_path / name)
+    make(pkg, "example", cflags=STRICT.replace("-O2", "-O1 -g"))
+    cmd = ["valgrind", "--tool=memcheck", "--leak-check=full", "--show-leak-kinds=all", "--errors-for-leak-kinds=all",
+           "--track-origins=yes", "--error-exitcode=3", str(pkg / "example")]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "ERROR SUMMARY: 0 errors from 0 contexts" in proc.stderr, proc.stderr
+    assert "All heap blocks were freed -- no leaks are possible" in proc.stderr or "in use at exit: 0 bytes" in proc.stderr, proc.stderr
+    assert proc.stdout.splitlines()[1].startswith("impulse F_imp = ")
+
+
+# ----------------------------------------------------------------------------- the files
+
+
+def test_export_is_deterministic_and_labelled(tmp_path):
+    a = export_c("human_arm", tmp_path / "a")
+    b = export_c(runtime.load("human_arm"), tmp_path / "deeper" / "b")
+    files = sorted(p.name for p in a.iterdir())
+    assert files == sorted(p.name for p in b.iterdir()) == sorted(["Makefile", "README.md", "example.c", "export.json", "human_arm.c", "human_arm.h"])
+    spec = runtime.load("human_arm").manifest["spec_sha256"]
+    info = json.loads((a / EXPORT_JSON).read_text())
+    for f in files:
+        data = (a / f).read_bytes()
+        assert data == (b / f).read_bytes(), f"{f} differs between two exports"
+        if f != EXPORT_JSON:
+            assert hashlib.sha256(data).hexdigest() == info["files"][f]
+            head = data.decode()[:600].lower()
+            assert ("generated by impulsekit" in head and "do not edit" in head) or f == "README.md", f
+            assert spec in data.decode(), f"{f} does not carry the spec hash"
+    assert "do not edit" in (a / "README.md").read_text()
+    assert str(tmp_path) not in "".join((a / f).read_text() for f in files)  # no paths baked in
+
+
+def test_header_documents_every_function(tmp_path):
+    pkg = export_c("human_arm", tmp_path / "pkg")
+    header = (pkg / "human_arm.h").read_text()
+    model = runtime.load("human_arm")
+    assert "column-major" in header and "thread-safe" in header and "libm" in header
+    for fname in model.function_names:
+        entry = model.manifest["functions"][fname]
+        block = header[header.index(f" * human_arm_{fname}: {fname}\n") :]
+        block = block[: block.index(f"int human_arm_{fname}_work_size(void);")]
+        assert entry["description"].split()[0] in block
+        for a in entry["inputs"] + entry["outputs"]:
+            assert re.search(rf"^ \*   {a['name']}\s+(\[|scalar)", block, re.M), (fname, a["name"])
+        assert f"#define HUMAN_ARM_{fname.upper()}_WORK " in block
+        assert re.search(rf"^int human_arm_{fname}\(.*double \*work\);$", block, re.M)
+
+
+def test_function_subset_and_prefix(tmp_path):
+    pkg = export_c("human_arm", tmp_path / "sub", prefix="ha", functions=["inverse_dynamics", "impulse", "impulse"])
+    info = json.loads((pkg / EXPORT_JSON).read_text())
+    assert info["prefix"] == "ha" and sorted(info["functions"]) == ["impulse", "inverse_dynamics"]
+    header = (pkg / "ha.h").read_text()
+    assert "int ha_impulse(" in header and "ha_inertia(" not in header
+    assert "--functions impulse inverse_dynamics" in header  # the regenerate command reproduces the subset
+    assert header.index("int ha_impulse(") < header.index("int ha_inverse_dynamics(")
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"prefix": "9lives"}, "--prefix: expected a C identifier"),
+        ({"prefix": "has-dash"}, "--prefix: expected a C identifier"),
+        ({"prefix": "static"}, "not a C keyword"),
+        ({"prefix": "casadi_x"}, "does not start with 'casadi'"),
+        ({"functions": ["impulse", "no_such"]}, "--functions: expected names from the manifest of human_arm"),
+        ({"functions": []}, "--functions: expected at least one function name"),
+    ],
+)
+def test_bad_requests_raise_and_write_nothing(tmp_path, kwargs, message):
+    with pytest.raises(ExportError, match=re.escape(message)):
+        export_c("human_arm", tmp_path / "out", **kwargs)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_out_dir_rules(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    with pytest.raises(ExportError, match="expected a directory, got a file"):
+        export_c("human_arm", afile)
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    with pytest.raises(ExportError, match="not overwritten"):
+        export_c("human_arm", foreign)
+    assert [p.name for p in foreign.iterdir()] == ["notes.txt"]
+    # a previous export (with build products) is replaced whole
+    pkg = export_c("human_arm", tmp_path / "pkg")
+    (pkg / "human_arm.o").write_text("stale build product")
+    export_c("human_arm", pkg, functions=["impulse"])
+    assert not (pkg / "human_arm.o").exists()
+    assert list(json.loads((pkg / EXPORT_JSON).read_text())["functions"]) == ["impulse"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "foreign", "pkg"]  # no temporary leftovers
+
+
+# ----------------------------------------------------------------------------- the command line
+
+
+def cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "runtime.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_cli_export_c(tmp_path):
+    proc = cli("export-c", "testbed", "--out", str(tmp_path / "tb"), "--functions", "impulse,inertia", "contact_jacobian")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("testbed: 3 functions (impulse, inertia, contact_jacobian) as C with prefix testbed")
+    assert sorted(json.loads((tmp_path / "tb" / EXPORT_JSON).read_text())["functions"]) == ["contact_jacobian", "impulse", "inertia"]
+    helptext = cli("export-c", "--help")
+    assert helptext.returncode == 0 and "usage: impulsekit export-c" in helptext.stdout and "--prefix" in helptext.stdout
+    assert "export-c" in cli("--help").stdout
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["no_such_model"], "unknown model 'no_such_model'"),
+        (["human_arm", "--functions", "impulse", "bogus"], "--functions: expected names from the manifest of human_arm"),
+        (["human_arm", "--prefix", "2fast"], "--prefix: expected a C identifier"),
+        (["human_arm", "--prefix", "int"], "not a C keyword"),
+        (["human_arm", "--out-is-a-file"], "expected a directory, got a file"),
+        (["human_arm", "--out-is-foreign"], "not overwritten"),
+    ],
+)
+def test_cli_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, args, message):
+    (tmp_path / "afile").write_text("x")
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "keep.txt").write_text("x")
+    out = str(tmp_path / "out")
+    if "--out-is-a-file" in args:
+        args, out = args[:1], str(tmp_path / "afile")
+    elif "--out-is-foreign" in args:
+        args, out = args[:1], str(tmp_path / "foreign")
+    before = sorted(str(p) for p in tmp_path.rglob("*"))
+    proc = cli("export-c", *args, "--out", out)
+    assert proc.returncode == 2 and proc.stdout == ""
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and lines[0].startswith("impulsekit export-c: "), proc.stderr
+    assert sorted(str(p) for p in tmp_path.rglob("*")) == before
+
+
+def test_runtime_side_never_imports_sympy():
+    code = (
+        "import sys, runtime, runtime.cexport, runtime.compiled, runtime.cli_export\n"
+        "import tempfile\n"
+        "runtime.cexport.export_c('human_arm', tempfile.mkdtemp() + '/pkg')\n"
+        "assert 'sympy' not in sys.modules, 'sympy imported'\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env={**os.environ, "PYTHONWARNINGS": "error"})
+    assert proc.returncode == 0, proc.stderr

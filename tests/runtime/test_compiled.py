@@ -1,0 +1,278 @@
+"""``runtime.load(..., compiled=True)``: the same numpy API, evaluated through cached compiled C.
+
+Agreement with casadi's virtual machine (every method, one posture and a batch, serial and
+closed chains), the cache (keyed by content, per directory, rebuilt when corrupt), a failing
+compiler (raises with its stderr) and a missing one (falls back with a warning).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import stat
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import runtime
+from runtime.compiled import CompileError, cache_dir, compile_model
+from runtime.errors import ImpulsekitError, InputError
+
+RTOL = 1e-12
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+
+
+@pytest.fixture(scope="module")
+def shared_cache(tmp_path_factory):
+    """One cache for the agreement tests of this module (the cache tests use their own)."""
+    path = tmp_path_factory.mktemp("impulsekit-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("IMPULSEKIT_CACHE", str(path))
+        mp.delenv("CC", raising=False)
+        yield path
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """A cache directory of this test alone."""
+    path = tmp_path / "cache"
+    monkeypatch.setenv("IMPULSEKIT_CACHE", str(path))
+    monkeypatch.delenv("CC", raising=False)
+    return path
+
+
+@pytest.fixture(scope="module")
+def pair(shared_cache):
+    """name -> (VM model, compiled model)."""
+    cache: dict = {}
+
+    def get(name: str):
+        if name not in cache:
+            compiled = runtime.load(name, compiled=True)
+            assert compiled.compiled
+            cache[name] = (runtime.load(name), compiled)
+        return cache[name]
+
+    return get
+
+
+def close(a, b) -> None:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape
+    fin = np.isfinite(b)
+    assert np.array_equal(np.isfinite(a), fin) and np.array_equal(a[~fin], b[~fin], equal_nan=True)
+    if fin.any():
+        scale = max(float(np.max(np.abs(b[fin]))), 1e-300)
+        assert float(np.max(np.abs(a[fin] - b[fin]))) <= RTOL * scale
+
+
+def postures(model, count: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(count, model.n))
+
+
+# ----------------------------------------------------------------------------- agreement
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["human_arm", "testbed"])
+def test_every_method_agrees_with_the_vm(pair, name):
+    vm, c = pair(name)
+    rng = np.random.default_rng(1)
+    for Q in (postures(vm, 1, 2)[0], postures(vm, 3000, 3)):  # one posture (buffers), a batch (threads)
+        N = 1 if Q.ndim == 1 else len(Q)
+        shape = (N, vm.n) if Q.ndim == 2 else (vm.n,)
+        qd, qdd, tau = (rng.normal(size=shape) for _ in range(3))
+        for method in ("inertia", "inertia_power", "gravity", "contact_jacobian", "contact_hessian", "contact_position", "contact_orientation"):
+            close(getattr(c, method)(Q), getattr(vm, method)(Q))
+        for a, b in zip(c.body_positions(Q), vm.body_positions(Q)):
+            close(a, b)
+        close(c.inverse_dynamics(Q, qd, qdd), vm.inverse_dynamics(Q, qd, qdd))
+        close(c.forward_dynamics(Q, qd, tau), vm.forward_dynamics(Q, qd, tau))
+        for d, mass, e in (((1, 0), 0.35, 0.0), ((0.3, -0.8), "hard", 0.4), ((0, 1), np.inf, 1.0)):
+            close(c.impulse(Q, d, 0.6, mass, e), vm.impulse(Q, d, 0.6, mass, e))
+            close(c.effective_mass(Q, d), vm.effective_mass(Q, d))
+            ra, rb = c.impulse_report(Q, d, 0.6, mass, e), vm.impulse_report(Q, d, 0.6, mass, e)
+            for field in ("impulse", "impulse_vector", "velocity_jump", "effective_mass", "mobility", "singular"):
+                close(getattr(ra, field), getattr(rb, field))
+            v = rng.normal(size=(N, 2)) if Q.ndim == 2 else rng.normal(size=2)
+            for a, b in zip(c.impulse_vector(Q, d, v, None, mass, e), vm.impulse_vector(Q, d, v, None, mass, e)):
+                close(a, b)
+        args = dict(q=Q, direction=(0.6, 0.8), velocity=(0.5, 0.1), object_velocity=(0, 0), restitution=0.3, workpiece_inverse_mass=2.0)
+        ra, rb = c.evaluate("internal_impulse", **args), vm.evaluate("internal_impulse", **args)
+        for k in rb:
+            close(ra[k], rb[k])
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["five_bar", "dual_arm"])
+def test_closed_chain_functions_agree_with_the_vm(pair, name):
+    """Closed chains through the generic evaluate (every function, all joints as input), near the reference."""
+    vm, c = pair(name)
+    rng = np.random.default_rng(5)
+    ref = np.array(vm.manifest["closure"]["reference"])
+    J = ref + rng.uniform(-0.05, 0.05, size=(5000, vm.n_joints))
+    na = len(vm.independent)
+    inputs = dict(joints=J, direction=(1, 0.2), speed=0.6, restitution=0.1, workpiece_inverse_mass=1.5, velocity=(0.6, 0.0),
+                  object_velocity=(0, 0), qd=rng.normal(size=(1, na)), qdd=rng.normal(size=(1, na)), tau=rng.normal(size=(1, na)))  # fmt: skip
+    for fname in vm.function_names:
+        f = vm.function(fname)
+        args = {f.name_in(i): inputs[f.name_in(i)] for i in range(f.n_in())}
+        for sub in (slice(0, 1), slice(None)):
+            a = {k: (v[sub] if k == "joints" else v) for k, v in args.items()}
+            ra, rb = c.evaluate(fname, **a), vm.evaluate(fname, **a)
+            assert sorted(ra) == sorted(rb)
+            for k in rb:
+                close(ra[k], rb[k])
+
+
+@needs_cc
+def test_single_posture_fast_path_is_the_general_path(pair):
+    vm, c = pair("human_arm")
+    assert c._impulse_call is not None  # the fast path is wired
+    q = [0.3, 1.2, -0.2]
+    cases = [
+        (q, (1, 0), 0.6, 0.35, 0.0), (tuple(q), [3.0, 4.0], 1, "soft", 0), (np.array(q), np.array([0.0, 1.0]), np.float64(0.6), "hard", 0.5),
+        ([0, 0, 0], (1, 0), 0.6, np.inf, 0.0), ([0, 0, 0], (1, 0), 0.0, "wall", 0.0), ([0, 0, 0], (1, 0), 0.6, 0.35, 0.5),
+        (np.array([1, 1, 0]), (1, 0), 0.6, 0.7, 0.0), ([[0.3, 1.2, -0.2]], (1, 0), 0.6, 0.35, 0.0),
+    ]  # fmt: skip
+    for args in cases:
+        a, b = c.impulse(*args), vm.impulse(*args)
+        assert type(a) is type(b)
+        close(a, b)
+    assert c.impulse([0, 0, 0], (1, 0), 0.6, "wall") == np.inf  # singular against a rigid wall
+    bad = [
+        ([0.3, 1.2], (1, 0), 0.6, 0.35, 0.0), ([0.3, np.nan, 0], (1, 0), 0.6, 0.35, 0.0), (q, (0, 0), 0.6, 0.35, 0.0),
+        (q, (1, 0), -1.0, 0.35, 0.0), (q, (1, 0), np.inf, 0.35, 0.0), (q, (1, 0), 0.6, -2.0, 0.0), (q, (1, 0), 0.6, "clay", 0.0),
+        (q, (1, 0), 0.6, 0.35, 1.5), (q, (1, 0, 0), 0.6, 0.35, 0.0), ("0.3", (1, 0), 0.6, 0.35, 0.0), ([0.3, 1.2, np.inf], (1, 0), 0.6, 0.35, 0.0),
+    ]  # fmt: skip
+    for args in bad:
+        with pytest.raises(InputError) as ea:
+            c.impulse(*args)
+        with pytest.raises(InputError) as eb:
+            vm.impulse(*args)
+        assert str(ea.value) == str(eb.value)
+
+
+@needs_cc
+def test_batch_threads_split_any_count(pair):
+    vm, c = pair("human_arm")
+    Q = postures(vm, 4096 * 2 + 7, 9)
+    want = vm.impulse(Q, (1, 0), 0.6, 0.35)
+    engine = c._compiled
+    for threads in (1, 2, 3):
+        engine.threads = threads
+        for n in (2, 3, 4096 * 2 + 7):
+            close(c.impulse(Q[:n], (1, 0), 0.6, 0.35), want[:n])
+    engine.threads = 2
+    assert engine.threads_for(100) == 1 and engine.threads_for(10**6) == 2
+    with pytest.raises(InputError, match="expected 3 values per case"):
+        c.evaluate("inertia", q=np.zeros((5, 4)))
+
+
+# ----------------------------------------------------------------------------- cache, compiler
+
+
+def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("IMPULSEKIT_CACHE", str(tmp_path / "ik"))
+    assert cache_dir() == tmp_path / "ik"
+    monkeypatch.delenv("IMPULSEKIT_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_dir() == tmp_path / "xdg" / "impulsekit"
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/ignored")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cache_dir() == tmp_path / "home" / ".cache" / "impulsekit"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert cache_dir() == tmp_path / "home" / ".cache" / "impulsekit"
+
+
+@needs_cc
+def test_library_is_built_once_and_cached_by_content(cache, caplog, monkeypatch):
+    with caplog.at_level(logging.INFO, logger="runtime.compiled"):
+        m1 = runtime.load("testbed", compiled=True)
+    assert m1.compiled and any("compiled testbed" in r.getMessage() for r in caplog.records)
+    (build,) = [p for p in cache.iterdir() if not p.name.startswith(".")]
+    assert build.name.startswith("testbed-") and (build / "libtestbed_runtime.so").is_file() and (build / "build.json").is_file()
+    assert not [p for p in cache.iterdir() if p.name.startswith(".")]  # no temporary build left
+    lib_stat = (build / "libtestbed_runtime.so").stat()
+
+    def no_compiling(*args, **kwargs):
+        raise AssertionError(f"compiled again: {args}")
+
+    import runtime.compiled as rc
+
+    rc.compiler_version(rc.find_compiler())  # remembered per process: the cached load runs no subprocess at all
+    with monkeypatch.context() as mp:
+        mp.setattr(rc.subprocess, "run", no_compiling)
+        m2 = runtime.load("testbed", compiled=True)
+    assert m2.compiled and (build / "libtestbed_runtime.so").stat().st_mtime_ns == lib_stat.st_mtime_ns
+    assert m2.impulse([0.3, 0.4, 0.5], (1, 0), 0.6) == m1.impulse([0.3, 0.4, 0.5], (1, 0), 0.6)
+    # another model: another entry; the bundled human arm and testbed never share a library
+    runtime.load("human_arm", compiled=True)
+    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["human_arm", "testbed"]
+
+
+@needs_cc
+def test_corrupt_cached_library_is_rebuilt(cache):
+    runtime.load("testbed", compiled=True)
+    (build,) = list(cache.iterdir())
+    lib = build / "libtestbed_runtime.so"
+    lib.unlink()  # a new file, not the loaded one rewritten in place (that would crash this very process)
+    lib.write_bytes(b"not a shared library")
+    m = runtime.load("testbed", compiled=True)
+    assert m.compiled
+    close(m.inertia([0.1, 0.2, 0.3]), runtime.load("testbed").inertia([0.1, 0.2, 0.3]))
+
+
+def _fake_compiler(tmp_path: Path, stderr: str, status: int) -> Path:
+    exe = tmp_path / "broken-cc"
+    exe.write_text(f"#!/bin/sh\n[ \"$1\" = --version ] && {{ echo 'broken-cc 1.0'; exit 0; }}\necho '{stderr}' >&2\nexit {status}\n")
+    exe.chmod(exe.stat().st_mode | stat.S_IEXEC)
+    return exe
+
+
+def test_failed_compile_raises_with_the_compilers_stderr(cache, tmp_path, monkeypatch):
+    exe = _fake_compiler(tmp_path, "fatal error: simulated: out of licences", 1)
+    monkeypatch.setenv("CC", str(exe))
+    with pytest.raises(CompileError) as err:
+        runtime.load("human_arm", compiled=True)
+    exc = err.value
+    assert isinstance(exc, ImpulsekitError)
+    assert "simulated: out of licences" in exc.stderr and exc.returncode == 1 and exc.command[0] == str(exe)
+    assert exc.lines()[0].startswith("compiling human_arm: ") and "status 1" in exc.lines()[0]
+    assert any("simulated: out of licences" in ln for ln in exc.lines()[1:])
+    assert not cache.exists() or list(cache.iterdir()) == []  # nothing half-written in the cache
+
+
+@needs_cc
+def test_real_compiler_failure_carries_its_message(cache, monkeypatch):
+    cc = shutil.which("gcc") or shutil.which("cc")
+    monkeypatch.setenv("CC", f"{cc} -fno-such-option-for-impulsekit")
+    with pytest.raises(CompileError) as err:
+        runtime.load("testbed", compiled=True)
+    assert "-fno-such-option-for-impulsekit" in err.value.stderr
+
+
+@pytest.mark.parametrize("how", ["CC names a missing program", "nothing on the PATH"])
+def test_missing_compiler_falls_back_to_the_vm_with_a_warning(cache, tmp_path, monkeypatch, caplog, how):
+    if how == "CC names a missing program":
+        monkeypatch.setenv("CC", str(tmp_path / "no" / "such-cc"))
+    else:
+        empty = tmp_path / "empty-bin"
+        empty.mkdir()
+        monkeypatch.setenv("PATH", str(empty))
+    with caplog.at_level(logging.WARNING, logger="runtime.compiled"):
+        m = runtime.load("human_arm", compiled=True)
+    assert not m.compiled
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING and r.name == "runtime.compiled"]
+    assert len(warnings) == 1 and "casadi's virtual machine" in warnings[0].getMessage()
+    assert m.impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35) == runtime.load("human_arm").impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35)
+    assert not cache.exists()
+
+
+def test_compile_model_returns_none_without_a_compiler(monkeypatch, tmp_path):
+    monkeypatch.setenv("CC", "/definitely/not/here/cc")
+    assert compile_model(runtime.load("testbed"), cache=tmp_path) is None
+    assert os.listdir(tmp_path) == []
