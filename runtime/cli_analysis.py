@@ -202,6 +202,21 @@ def cmd_paper(args) -> int:
     return 0
 
 
+def cmd_compare_arms(args) -> int:
+    from runtime.cli import emit_json
+    from runtime.dual import compare, table
+
+    out = _out_dir(args)
+    res = compare(out, policy=args.policy or "straight_wrist", step=args.step)
+    if args.json:
+        emit_json(res)
+        return 0
+    print(table(res))
+    if out:
+        print(f"figure, CSV files and single_vs_dual_arm.json in {out}/")
+    return 0
+
+
 def register(sub) -> None:
     m = sub.add_parser("map", help="workspace impulse map (Figs. 5, 6)", description="F_imp over a grid of contact points; postures from a policy.")
     _common(m)
@@ -232,6 +247,15 @@ def register(sub) -> None:
     p.add_argument("--period", type=float, metavar="S", help="sawing period, s (default: twice the cutting time)")
     p.add_argument("--cycles", type=int, default=1, metavar="K", help="periods to show (default 1)")
     p.set_defaults(func=cmd_profile)
+
+    ca_ = sub.add_parser("compare-arms", help="single-arm vs dual-arm sawing over the paper's workspace",
+                         description="F_imp of human_arm and dual_arm (two arms on one saw) over the test workspace, soft, hard and a wall; "
+                         "the left arm takes the single arm's posture, the right arm follows from the closure.")
+    ca_.add_argument("--policy", metavar="POLICY", help="the single (left) arm's posture policy (default straight_wrist)")
+    ca_.add_argument("--step", type=float, default=0.01, metavar="M", help="grid step, m (default 0.01)")
+    ca_.add_argument("--out", metavar="DIR", help="write the figure, CSV and JSON into DIR")
+    ca_.add_argument("--json", action="store_true")
+    ca_.set_defaults(func=cmd_compare_arms)
 
     pa = sub.add_parser("paper", help="the paper's simulation: figures, table, summary.json",
                         description="Reproduce section 5.1 (Figs. 5, 6, 7, 9a) from the bundled human arm and testbed, check the findings.")

@@ -180,3 +180,29 @@ def _dir(d) -> str:
         return "+x" if d[0] > 0 else "-x"
     return "[" + ", ".join(f"{v:g}" for v in d) + "]"
 
+
+
+def plot_dual_comparison(maps: dict, path, title: str) -> Path:
+    """Rows: materials; columns: single arm, dual arm, their ratio (maps keyed (material, "single"|"dual"))."""
+    mats = [m for m in ("soft", "hard") if (m, "single") in maps]
+    fig, axes = plt.subplots(len(mats), 3, figsize=(12.5, 4.6 * len(mats)), squeeze=False)
+    for r, mat in enumerate(mats):
+        s, d = maps[(mat, "single")], maps[(mat, "dual")]
+        vmax = np.nanmax(d.impulse)
+        vmin = np.nanmin(s.impulse)
+        for c, (label, Z, cmap, lo, hi, unit) in enumerate((
+            ("single arm", s.impulse, "viridis", vmin, vmax, "F_imp [N s]"),
+            ("dual arm", d.impulse, "viridis", vmin, vmax, "F_imp [N s]"),
+            ("dual / single", d.impulse / s.impulse, "magma", None, None, "ratio [-]"),
+        )):
+            ax = axes[r, c]
+            ax.set_facecolor(UNREACHABLE)
+            pc = ax.pcolormesh(s.x, s.y, np.ma.masked_invalid(Z), shading="nearest", cmap=cmap, vmin=lo, vmax=hi)
+            fig.colorbar(pc, ax=ax).set_label(unit)
+            ax.set_aspect("equal")
+            ax.set_xlabel("x [m]")
+            ax.set_ylabel("y [m]")
+            ax.axhline(0, color="w", lw=0.6, ls="--")
+            ax.set_title(f"{label}, {material_label(mat)}", fontsize=9)
+    fig.suptitle(title + "\n(grey: not reached by both)", fontsize=10)
+    return _save(fig, path)
