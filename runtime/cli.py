@@ -126,7 +126,7 @@ def cmd_impulse(args) -> int:
     inv = workpiece_inverse_mass(args.mass)
     result = {
         "model": model.name,
-        "joints": dict(zip(model.joints, q)),
+        "joints": dict(zip(model.independent, q)),
         "direction": d,
         "speed": args.speed,
         "workpiece_mass": math.inf if inv == 0 else 1.0 / inv,
