@@ -350,31 +350,60 @@ class Model:
         return self._batch(name, f, args, rows)
 
     def _batch(self, name: str, f: ca.Function, args: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
+        """Chunks of a mapped function through casadi's zero-copy buffers: numpy in, numpy out, no DM.
+
+        Memory layout: a mapped input is the horizontal concatenation of ``chunk`` columns, i.e.
+        case after case in memory, which is an (N, size) C-ordered array's own layout; a
+        mapped r x c output likewise holds each case's r x c block (column-major) in turn.
+        """
         chunk = min(CHUNK, rows)
         key = (name, chunk)
         if key not in self._maps:
-            self._maps[key] = f.map(chunk, "serial")
-        fm = self._maps[key]
-        outs: dict[str, list[np.ndarray]] = {f.name_out(i): [] for i in range(f.n_out())}
+            fm = f.map(chunk, "serial")
+            self._maps[key] = (fm, *fm.buffer())
+        fm, buf, trigger = self._maps[key]
+        names_in = [f.name_in(i) for i in range(f.n_in())]
+        flat: list[np.ndarray] = []
+        shared: list[bool] = []  # broadcast inputs: the same case in every slot of every chunk
+        for nm in names_in:
+            a = args[nm].T  # (cases, size)
+            shared.append(a.shape[0] == 1)
+            flat.append(np.ascontiguousarray(np.repeat(a, chunk, axis=0) if a.shape[0] == 1 else a).ravel())
+        sizes = [f.size_in(i)[0] * f.size_in(i)[1] for i in range(f.n_in())]
+        shapes = [f.size_out(i) for i in range(f.n_out())]
+        results = [np.empty(rows * r * c) for r, c in shapes]
+        scratch_in = [np.empty(chunk * s) for s in sizes]
+        scratch_out = [np.empty(chunk * r * c) for r, c in shapes]
         for start in range(0, rows, chunk):
             stop = min(start + chunk, rows)
-            call = {}
-            for k, a in args.items():
-                if a.shape[1] == 1:
-                    call[k] = a
-                else:
-                    part = a[:, start:stop]
-                    if stop - start < chunk:  # pad the last chunk with its last case
-                        part = np.concatenate([part, np.repeat(part[:, -1:], chunk - (stop - start), axis=1)], axis=1)
-                    call[k] = part
-            res = fm(**call)
-            for i in range(f.n_out()):
-                nm = f.name_out(i)
-                r, c = f.size_out(i)
-                # the mapped output is the horizontal concatenation of chunk r x c blocks
-                full = np.asarray(res[nm].full()).reshape(r, c, chunk, order="F")
-                outs[nm].append(np.moveaxis(full, 2, 0)[: stop - start])
-        return {k: np.concatenate(v, axis=0) for k, v in outs.items()}
+            full = stop - start == chunk
+            keep = []
+            for i, (x, sz) in enumerate(zip(flat, sizes)):
+                if shared[i]:
+                    part = x
+                elif full:
+                    part = x[start * sz : stop * sz]
+                else:  # the last, partial chunk: pad with its last case
+                    part = scratch_in[i]
+                    part[: (stop - start) * sz] = x[start * sz : stop * sz]
+                    part[(stop - start) * sz :] = np.tile(x[(stop - 1) * sz : stop * sz], chunk - (stop - start))
+                keep.append(part)
+                buf.set_arg(i, memoryview(part))
+            outs_now = []
+            for i, (r, c) in enumerate(shapes):
+                o = results[i][start * r * c : stop * r * c] if full else scratch_out[i]
+                outs_now.append(o)
+                buf.set_res(i, memoryview(o))
+            trigger()
+            if not full:
+                for i, (r, c) in enumerate(shapes):
+                    results[i][start * r * c : stop * r * c] = scratch_out[i][: (stop - start) * r * c]
+            del keep, outs_now
+        out = {}
+        for i, (r, c) in enumerate(shapes):
+            # case-major blocks, each r x c column-major
+            out[f.name_out(i)] = results[i].reshape(rows, c, r).transpose(0, 2, 1)
+        return out
 
     def _single(self, name: str, q, joints=None, guess=None, **inputs) -> np.ndarray:
         qa, batch = self._q(q, joints=joints, guess=guess)
