@@ -303,6 +303,12 @@ _WORK = re.compile(
     r"  if \(sz_arg\) \*sz_arg = (\d+);\n  if \(sz_res\) \*sz_res = (\d+);\n  if \(sz_iw\) \*sz_iw = (\d+);\n  if \(sz_w\) \*sz_w = (\d+);"
 )
 _EXPORTED = re.compile(r"^CASADI_SYMBOL_EXPORT (?P<decl>[^{]*?\))\s*\{")
+_FORWARD = re.compile(
+    r"^CASADI_SYMBOL_EXPORT int (?P<symbol>\w+)\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, casadi_real\* w, int mem\)\{\n"
+    r"  return (?P<internal>casadi_f\d+)\(arg, res, iw, w, mem\);\n\}\n",
+    re.M,
+)
+_GUARDED_READ = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _GLOBAL_HELPER = re.compile(r"^(?!static |CASADI_SYMBOL_EXPORT |#|/|\s|extern|\})(casadi_\w+ |void |int )(casadi_\w+\()")
 
 
@@ -340,6 +346,49 @@ def _silence_unused_parameters(lines: list[str]) -> list[str]:
     return out
 
 
+def _read_inputs_unconditionally(plan: ExportPlan, text: str, sizes: dict[str, WorkSizes]) -> str:
+    """Move casadi's "a NULL input reads as zeros" from every read to one check per input at the entry point.
+
+    casadi guards each input element it reads (``a=arg[0]? arg[0][2] : 0;``). The branches split
+    the straight-line body into blocks, which keeps gcc from pairing every ``sin``/``cos`` of one
+    angle into one ``sincos`` call (measured on the UR5-like impulse: 5 of 6 pairs, 265 ns; all 6
+    and 240 ns without the guards). The body now reads its inputs directly and the exported entry
+    point replaces a NULL input by a pointer to zeros: the same semantics, the same arithmetic,
+    bit-identical results. Only for SX functions, whose bodies call nothing else.
+    """
+    zeros = f"{plan.prefix}_casadi_zeros"
+    biggest, rewritten = 1, 0
+    for m in list(_FORWARD.finditer(text)):
+        cf = next((c for c in plan.functions if c.casadi_symbol == m.group("symbol")), None)
+        if cf is None or not cf.function.is_a("SXFunction"):
+            continue
+        internal, sz = m.group("internal"), sizes[cf.casadi_symbol]
+        start = text.index(f"static int {internal}(const casadi_real** arg")
+        end = text.index("\n}\n", start)
+        body = _GUARDED_READ.sub(r"arg[\1][\2]", text[start:end])
+        if re.search(r"\bcasadi_f\d+\(", body.split("{", 1)[1]) or re.search(r"arg\[\d+\]\s*\?", body):
+            continue  # calls another function, or guards its inputs some other way: leave casadi's code as it is
+        text = text[:start] + body + text[end:]
+        rewritten += 1
+        n_in = len(cf.inputs)
+        biggest = max([biggest] + [a.size for a in cf.inputs])
+        forward = (
+            f"CASADI_SYMBOL_EXPORT int {cf.casadi_symbol}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){{\n"
+            f"  const casadi_real* a[{max(1, sz.sz_arg)}];\n"
+            "  int i;\n"
+            f"  for (i = 0; i < {n_in}; ++i) a[i] = arg[i] ? arg[i] : {zeros};  /* casadi: a NULL input reads as zeros */\n"
+            + (f"  for (i = {n_in}; i < {sz.sz_arg}; ++i) a[i] = arg[i];\n" if sz.sz_arg > n_in else "")
+            + f"  return {internal}(a, res, iw, w, mem);\n"
+            "}\n"
+        )
+        text = text.replace(m.group(0), forward, 1)
+    if not rewritten:
+        return text
+    first = text.index("static int casadi_f")
+    decl = f"static const casadi_real {zeros}[{biggest}] = {{0}};  /* read in place of a NULL input */\n\n"
+    return text[:first] + decl + text[first:]
+
+
 def casadi_source(plan: ExportPlan) -> tuple[str, dict[str, WorkSizes], list[str]]:
     """casadi's C for every planned function, made warning-free; the work sizes it reports; its exported prototypes."""
     cg = ca.CodeGenerator(f"{plan.prefix}_casadi", {"with_header": False, "verbose": False})
@@ -355,6 +404,7 @@ def casadi_source(plan: ExportPlan) -> tuple[str, dict[str, WorkSizes], list[str
     for cf in plan.functions:
         if sizes[cf.casadi_symbol].sz_iw:
             raise ExportError(f"{cf.name}: the generated C needs an integer work array, which the typed API does not provide")
+    text = _read_inputs_unconditionally(plan, text, sizes)
     lines = text.splitlines()
     # casadi's helpers (casadi_sq, ...) are global but internal: file scope keeps the library's symbols prefixed
     lines = [_GLOBAL_HELPER.sub(r"static \1\2", ln) for ln in lines]
@@ -469,7 +519,8 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
         " * - Every array is dense and column-major, as in CasADi: element (i, j) of an r x c argument is",
         " *   at index i + j*r. Vector inputs are pointers to at least the listed number of doubles; scalar",
         " *   inputs are passed by value; every output is a pointer (a scalar output: to one double).",
-        " * - An output pointer may be NULL: that output is then not written.",
+        " * - An output pointer may be NULL: that output is then not written. A NULL vector input reads as",
+        " *   zeros (CasADi's convention).",
         f" * - work: caller-owned scratch of {P}_<FUNCTION>_WORK doubles ({P}_WORK_MAX covers every function);",
         " *   NULL is fine when that size is 0, as it is for every function generated from CasADi SX graphs.",
         " * - Nothing is allocated, no state is kept and no global data is written: every function is",
@@ -526,7 +577,12 @@ def render_source(plan: ExportPlan, casadi_c: str, sizes: dict[str, WorkSizes]) 
         "",
         f'#include "{p}.h"  /* first: the compiler checks every definition below against the header */',
         "",
-        "/* ======================================================================== casadi's code */",
+        "/* ======================================================================== casadi's code",
+        f" * Generated by CasADi {ca.__version__}'s CodeGenerator from the model's functions: content generated by the CasADi",
+        " * runtime is not copyrighted; template code copied from CasADi's source is permissively licensed (MIT-0).",
+        " * impulsekit only renames the functions, makes casadi's internal helpers static, marks unused",
+        " * parameters with (void), and checks each input for NULL once at the entry point instead of at",
+        " * every read (the same results; see runtime/cexport.py). */",
         casadi_c.rstrip(),
         "",
         "/* ======================================================================== typed wrappers */",
@@ -760,7 +816,7 @@ def render_readme(plan: ExportPlan, sizes: dict[str, WorkSizes]) -> str:
         "```",
         "",
         "- Every array is dense and column-major (CasADi's layout): element (i, j) of an r x c argument is at `i + j*r`.",
-        "- Scalar inputs are passed by value, everything else by pointer; an output pointer may be NULL (not written).",
+        "- Scalar inputs are passed by value, everything else by pointer; an output pointer may be NULL (not written), a NULL vector input reads as zeros.",
         f"- `work`: caller-owned scratch of `{P}_<FUNCTION>_WORK` doubles (`{P}_WORK_MAX` covers all; currently "
         f"{max((s.sz_w for s in sizes.values()), default=0)}, so NULL is fine).",
         "- No allocation, no state, no writable global data: every function is re-entrant and thread-safe.",
@@ -805,6 +861,8 @@ def render(plan: ExportPlan) -> dict[str, str]:
                 "symbol": cf.symbol,
                 "casadi_symbol": cf.casadi_symbol,
                 "work": sizes[cf.casadi_symbol].sz_w,
+                "sz_arg": sizes[cf.casadi_symbol].sz_arg,
+                "sz_res": sizes[cf.casadi_symbol].sz_res,
                 "instructions": cf.instructions,
                 "inputs": [{"name": a.name, "shape": [a.rows, a.cols], "unit": a.unit} for a in cf.inputs],
                 "outputs": [{"name": a.name, "shape": [a.rows, a.cols], "unit": a.unit} for a in cf.outputs],

@@ -281,27 +281,18 @@ class Build:
     library: Path
     key: str
     prefix: str
-    functions: dict  # name -> export.json entry plus "index", "sz_arg", "sz_res", "n_in", "n_out"
+    functions: dict  # name -> export.json entry plus "index", "n_in", "n_out", "sz_w"
     compiled_now: bool
 
 
-def _function_table(model, info: dict) -> list[dict]:
+def _function_table(info: dict) -> list[dict]:
+    """export.json's functions, numbered for the batch loop's table."""
     table = []
     for index, name in enumerate(info["functions"]):
         entry = dict(info["functions"][name])
-        f = model.function(name)
-        entry.update(index=index, name=name, n_in=f.n_in(), n_out=f.n_out())
+        entry.update(index=index, name=name, n_in=len(entry["inputs"]), n_out=len(entry["outputs"]), sz_w=entry["work"])
         table.append(entry)
     return table
-
-
-def _sizes_from_source(source: str, table: list[dict]) -> None:
-    from runtime.cexport import _WORK
-
-    found = {m.group(1): tuple(int(m.group(k)) for k in range(2, 6)) for m in _WORK.finditer(source)}
-    for entry in table:
-        sz_arg, sz_res, _, sz_w = found[entry["casadi_symbol"]]
-        entry.update(sz_arg=sz_arg, sz_res=sz_res, sz_w=sz_w)
 
 
 def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] | None = None) -> Build:
@@ -317,8 +308,7 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
     plan = plan_export(model, prefix=prefix)
     files = render(plan)
     info = json.loads(files[EXPORT_JSON])
-    table = _function_table(model, info)
-    _sizes_from_source(files[f"{prefix}.c"], table)
+    table = _function_table(info)
     files[RUNTIME_C.format(prefix=prefix)] = render_runtime(prefix, table)
     version = compiler_version(cc)
     ident = {
@@ -339,10 +329,9 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".build-{model.name}-", dir=root))
     try:
-        for name, text in files.items():
-            if name.endswith((".c", ".h")):
-                (tmp / name).write_text(text)
         sources = [f"{prefix}.c", RUNTIME_C.format(prefix=prefix)]
+        for name in [f"{prefix}.h", *sources]:  # kept beside the library: what it was built from
+            (tmp / name).write_text(files[name])
         cmd = [*cc, *CFLAGS, "-o", LIBRARY.format(prefix=prefix), *sources, "-lm"]
         t0 = time.perf_counter()
         try:

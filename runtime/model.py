@@ -370,7 +370,9 @@ class Model:
             shared.append(a.shape[0] == 1)
             flat.append(np.ascontiguousarray(np.repeat(a, chunk, axis=0) if a.shape[0] == 1 else a).ravel())
         sizes = [f.size_in(i)[0] * f.size_in(i)[1] for i in range(f.n_in())]
-        shapes = [f.size_out(i) for i in range(f.n_out())]
+        # outputs are written as their structural nonzeros only; scattered to dense below
+        dims = [f.size_out(i) for i in range(f.n_out())]
+        shapes = [(f.nnz_out(i), 1) for i in range(f.n_out())]
         results = [np.empty(rows * r * c) for r, c in shapes]
         scratch_in = [np.empty(chunk * s) for s in sizes]
         scratch_out = [np.empty(chunk * r * c) for r, c in shapes]
@@ -400,9 +402,11 @@ class Model:
                     results[i][start * r * c : stop * r * c] = scratch_out[i][: (stop - start) * r * c]
             del keep, outs_now
         out = {}
-        for i, (r, c) in enumerate(shapes):
+        for i, (r, c) in enumerate(dims):
+            dense = np.zeros((rows, r * c))
+            dense[:, f.sparsity_out(i).find()] = results[i].reshape(rows, -1)
             # case-major blocks, each r x c column-major
-            out[f.name_out(i)] = results[i].reshape(rows, c, r).transpose(0, 2, 1)
+            out[f.name_out(i)] = dense.reshape(rows, c, r).transpose(0, 2, 1)
         return out
 
     def _single(self, name: str, q, joints=None, guess=None, **inputs) -> np.ndarray:

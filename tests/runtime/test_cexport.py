@@ -104,7 +104,7 @@ def random_inputs(model, rng: np.random.Generator, count: int) -> list[dict[str,
     return cases
 
 
-def call_typed(lib: ctypes.CDLL, entry: dict, case: dict[str, np.ndarray], null_output: int | None = None) -> dict[str, np.ndarray]:
+def call_typed(lib: ctypes.CDLL, entry: dict, case: dict[str, np.ndarray], null_output: int | None = None, null_input: str | None = None) -> dict[str, np.ndarray]:
     """Call ``<prefix>_<function>`` of the package's typed API through ctypes; outputs as (rows, cols)."""
     fn = getattr(lib, entry["symbol"])
     argtypes, args, keep = [], [], []
@@ -118,7 +118,7 @@ def call_typed(lib: ctypes.CDLL, entry: dict, case: dict[str, np.ndarray], null_
         else:
             argtypes.append(ctypes.c_void_p)
             keep.append(v)
-            args.append(v.ctypes.data)
+            args.append(None if a["name"] == null_input else v.ctypes.data)
     outs = {}
     for k, a in enumerate(entry["outputs"]):
         r, c = a["shape"]
@@ -227,6 +227,11 @@ def test_null_outputs_casadi_abi_and_metadata(packages):
     full = call_typed(lib, entry, case)
     partial = call_typed(lib, entry, case, null_output=0)  # impulse not wanted: NULL
     assert np.isnan(partial["impulse"]).all() and np.array_equal(partial["mobility"], full["mobility"])
+    # a NULL vector input reads as zeros, as in casadi
+    vec = info["functions"]["impulse_vector"]
+    at_rest = call_typed(lib, vec, {**case, "object_velocity": np.zeros(2)})
+    null = call_typed(lib, vec, case, null_input="object_velocity")
+    assert all(np.array_equal(at_rest[k], null[k]) for k in at_rest)
     # the casadi calling convention of the same code, loaded by casadi itself
     ext = ca.external(entry["casadi_symbol"], str(pkg / "libhuman_arm.so"))
     res = ext(q=case["q"], direction=case["direction"], speed=case["speed"], restitution=case["restitution"],
