@@ -29,6 +29,9 @@ from runtime.manifest import FORMAT_VERSION, function_file, tool_versions
 
 log = logging.getLogger(__name__)
 
+C_DIR = "c"
+"""Subdirectory of generated/<model>/ holding the exported C package (impulsekit export-c)."""
+
 FUNCTION_DOCS = {
     "impulse": "impulse measure F_imp, eq. (19) with the (1+e) of eq. (12), N s; and the arm's inverse effective mass along n",
     "impulse_vector": "external impulse F~_I on the arm at the contact, eq. (12), N s (the workpiece receives -F~_I); joint velocity jump, eq. (6)",
@@ -249,6 +252,20 @@ def write_model(
         }
         text = json.dumps(manifest, indent=2, sort_keys=True, allow_nan=True) + "\n"
         (tmp / "manifest.json").write_text(text)
+        # the exported C package (DESIGN.md section 5), rendered from the functions just written
+        from runtime.cexport import plan_export, render
+        from runtime.model import Model
+
+        csrc = tmp / C_DIR
+        csrc.mkdir()
+        sources = {}
+        for name, body in sorted(render(plan_export(Model(tmp))).items()):
+            (csrc / name).write_text(body)
+            sources[f"{C_DIR}/{name}"] = _sha256(body.encode())
+        manifest["c_sources"] = sources
+        text = json.dumps(manifest, indent=2, sort_keys=True, allow_nan=True) + "\n"
+        (tmp / "manifest.json").write_text(text)
+        os.chmod(tmp, 0o755)
         if out_dir.exists():
             old = out_dir.with_name(f".{out_dir.name}.old.{os.getpid()}")
             out_dir.rename(old)

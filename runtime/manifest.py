@@ -53,4 +53,10 @@ def read_manifest(directory: Path) -> dict:
                 f"{fpath}: sha256: expected {entry['sha256'][:16]}... from the manifest, got {digest[:16]}... "
                 "(the file was changed after generation; regenerate with impulsekit derive)"
             )
+    for rel, digest in manifest.get("c_sources", {}).items():
+        fpath = directory / rel
+        if not fpath.is_file():
+            raise ArtifactError(f"{path}: c_sources.{rel}: expected the exported C file, got no such file")
+        if hashlib.sha256(fpath.read_bytes()).hexdigest() != digest:
+            raise ArtifactError(f"{fpath}: sha256: expected {digest[:16]}... from the manifest, got another (the file was changed after generation)")
     return manifest

@@ -28,7 +28,7 @@ def _derive(spec: Path, out: Path, env: dict | None = None) -> None:
 
 
 def _files(d: Path) -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
+    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
 
 
 @pytest.mark.parametrize("name", BUNDLED)
@@ -79,6 +79,22 @@ def test_tampered_function_file_is_rejected(copy_of_human_arm):
     f.write_bytes(f.read_bytes().replace(b"0.33", b"0.34", 1) + b" ")
     with pytest.raises(ArtifactError, match=r"impulse\.casadi: sha256: expected"):
         runtime.load(copy_of_human_arm)
+
+
+def test_tampered_c_source_is_rejected(copy_of_human_arm):
+    h = copy_of_human_arm / "c" / "human_arm.h"
+    h.write_text(h.read_text() + "/* edited */\n")
+    with pytest.raises(ArtifactError, match=r"human_arm\.h: sha256: expected"):
+        runtime.load(copy_of_human_arm)
+
+
+@pytest.mark.skipif(shutil.which("make") is None or shutil.which("cc") is None, reason="needs make and a C compiler")
+def test_bundled_c_package_builds_and_runs(tmp_path):
+    pkg = tmp_path / "c"
+    shutil.copytree(ROOT / "generated" / "human_arm" / "c", pkg)
+    subprocess.run(["make", "-s"], cwd=pkg, check=True, capture_output=True)
+    proc = subprocess.run(["./example"], cwd=pkg, capture_output=True, text=True, check=True)
+    assert "impulse" in proc.stdout
 
 
 def test_missing_function_file_is_rejected(copy_of_human_arm):
