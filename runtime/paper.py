@@ -11,7 +11,8 @@ and for the testbed, the stroke at y = -0.25 m gives more impulse than at y = -0
 
 The paper does not say how the redundant arm's posture is chosen (DESIGN.md section 4):
 the main policy is ``straight_wrist``; every finding is also reported under
-``horizontal_tool``.
+``horizontal_tool`` and under ``impulse_optimal`` (at every contact point the posture that
+maximises F_imp within the joint limits, found by :mod:`runtime.optimize`).
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ TESTBED = {
 }
 MAIN_POLICY = "straight_wrist"
 OTHER_POLICY = "horizontal_tool"
+OPTIMAL_POLICY = "impulse_optimal"  # runtime.optimize: F_imp maximised over the posture at each point
 
 
 def _ratio(a: float, b: float) -> float:
@@ -230,7 +232,7 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
         outp.mkdir(parents=True, exist_ok=True)
     human = runtime.load(HUMAN["model"])
     testbed = runtime.load(TESTBED["model"])
-    policies = [p for p in (MAIN_POLICY, OTHER_POLICY) if p in presets(human)]
+    policies = [p for p in (MAIN_POLICY, OTHER_POLICY, OPTIMAL_POLICY) if p in presets(human)]
     per_policy = {}
     for pol in policies:
         h = analyse_human(human, pol, outp, figures, progress)

@@ -6,6 +6,9 @@ its maps use (DESIGN.md section 4). A :class:`Policy` makes that choice explicit
 * fixed joints (``fix:arm/wrist=0`` -- a straight wrist),
 * a fixed tool angle for planar arms (``tool:0`` -- the saw held horizontal),
 * branch conditions (``branch:arm/elbow>=0`` -- an elbow that flexes one way, as a human's),
+* the impulse-optimal posture (``impulse_optimal``, or ``impulse_optimal:NX/NY`` for another
+  saw direction than +x): F_imp maximised over the joints the other terms leave free, with
+  the contact pinned (:class:`runtime.optimize.ImpulseOptimalPostures`, IPOPT),
 * and always the spec's joint limits.
 
 Inverse kinematics is solved by damped Newton iterations on the residual
@@ -41,6 +44,8 @@ class Policy:
     fixed : (joint index, value) pairs
     tool_angle : planar arms: absolute angle of the contact link, rad (None: free)
     branch : (joint index, sign) pairs, each requiring ``sign * q[joint] >= 0``
+    optimize : a contact direction n: the posture maximises F_imp along n over the joints
+        left free (the ``impulse_optimal`` policy); None: the conditions above determine it
     """
 
     name: str
@@ -48,6 +53,7 @@ class Policy:
     tool_angle: float | None = None
     branch: tuple[tuple[int, int], ...] = ()
     description: str = field(default="", compare=False)
+    optimize: tuple[float, ...] | None = None
 
     def free(self, n: int) -> list[int]:
         fixed = {i for i, _ in self.fixed}
@@ -57,9 +63,10 @@ class Policy:
 def presets(model) -> dict[str, Policy]:
     """Named policies for planar arms of three or more joints (the paper's kind)."""
     out: dict[str, Policy] = {}
-    n = model.n
-    if model.planar and n >= 3:
-        wrist, elbow = n - 1, n - 2
+    chain = model.spec.get("contact", {}).get("chain", "")
+    on_chain = [i for i, j in enumerate(model.joints) if j.split("/", 1)[0] == chain] or list(range(model.n_joints))
+    if model.planar and len(on_chain) >= 3:
+        wrist, elbow = on_chain[-1], on_chain[-2]
         jw, je = model.joints[wrist], model.joints[elbow]
         out["straight_wrist"] = Policy(
             "straight_wrist", fixed=((wrist, 0.0),), branch=((elbow, 1),),
@@ -69,6 +76,11 @@ def presets(model) -> dict[str, Policy]:
             "horizontal_tool", tool_angle=0.0, branch=((elbow, 1),),
             description=f"tool (contact link) held horizontal, elbow flexing one way ({je} >= 0), within joint limits",
         )
+    x = (1.0,) + (0.0,) * (model.task_dim - 1)
+    out["impulse_optimal"] = Policy(
+        "impulse_optimal", optimize=x,
+        description="the posture maximising F_imp along +x with the contact pinned, within joint limits (screened candidates polished by IPOPT)",
+    )
     return out
 
 
@@ -84,11 +96,12 @@ def default_policy(model) -> Policy:
     )
 
 
-_TERM = re.compile(r"^(fix|tool|branch):(.+)$")
+_TERM = re.compile(r"^(fix|tool|branch|impulse_optimal):(.+)$")
 
 
 def parse_policy(model, text: str | Policy | None) -> Policy:
-    """A policy from a preset name or terms ``fix:JOINT=V``, ``tool:ANGLE``, ``branch:JOINT>=0|<=0``, comma-separated."""
+    """A policy from a preset name or terms ``fix:JOINT=V``, ``tool:ANGLE``, ``branch:JOINT>=0|<=0``,
+    ``impulse_optimal[:NX/NY[/NZ]]``, comma-separated."""
     if isinstance(text, Policy):
         return text
     if text is None or text == "":
@@ -96,14 +109,22 @@ def parse_policy(model, text: str | Policy | None) -> Policy:
     pre = presets(model)
     if text in pre:
         return pre[text]
-    fixed, branch, tool = [], [], None
+    fixed, branch, tool, optimize = [], [], None, None
     for term in [t.strip() for t in text.split(",") if t.strip()]:
+        if term == "impulse_optimal":
+            term = "impulse_optimal:" + "/".join(["1"] + ["0"] * (model.task_dim - 1))
         m = _TERM.match(term)
         if not m:
             names = ", ".join(pre) or "none"
-            raise InputError(f"policy: expected a preset ({names}) or terms fix:JOINT=VALUE, tool:ANGLE, branch:JOINT>=0, got {term!r}")
+            raise InputError(f"policy: expected a preset ({names}) or terms fix:JOINT=VALUE, tool:ANGLE, branch:JOINT>=0, "
+                             f"impulse_optimal[:NX/NY], got {term!r}")
         kind, body = m.groups()
-        if kind == "tool":
+        if kind == "impulse_optimal":
+            d = [_float(v, term) for v in body.split("/")]
+            if len(d) != model.task_dim or math.sqrt(sum(v * v for v in d)) < 1e-12:
+                raise InputError(f"policy: expected a non-zero direction of {model.task_dim} components in {term!r}")
+            optimize = tuple(d)
+        elif kind == "tool":
             if not model.planar:
                 raise InputError("policy: tool:ANGLE is for planar models")
             tool = _float(body, term)
@@ -115,7 +136,7 @@ def parse_policy(model, text: str | Policy | None) -> Policy:
             if not mm:
                 raise InputError(f"policy: expected branch:JOINT>=0 or branch:JOINT<=0, got {term!r}")
             branch.append((_joint(model, mm.group(1), term), 1 if mm.group(2) == ">=" else -1))
-    return Policy(text, tuple(fixed), tool, tuple(branch), description=text)
+    return Policy(text, tuple(fixed), tool, tuple(branch), description=text, optimize=optimize)
 
 
 def _float(s: str, term: str) -> float:
@@ -143,9 +164,11 @@ class _Newton:
     """One damped Newton step for the policy's square system, mapped over targets."""
 
     def __init__(self, model, policy: Policy):
-        n, m = model.n, model.task_dim
+        # over every joint: a closed chain's closure rows join the contact rows
+        n, m = model.n_joints, model.task_dim
         free = policy.free(n)
-        rows = m + (1 if policy.tool_angle is not None else 0)
+        closure_rows = int(model.function("closure").size_out(0)[0]) if model.closed else 0
+        rows = m + (1 if policy.tool_angle is not None else 0) + closure_rows
         if len(free) != rows:
             raise InputError(
                 f"policy {policy.name!r}: {len(free)} free joints for {rows} conditions on {model.name}; "
@@ -163,6 +186,8 @@ class _Newton:
         r = model.function("contact_position")(q) - t
         if policy.tool_angle is not None:
             r = ca.vertcat(r, model.function("contact_orientation")(q) - policy.tool_angle)
+        if closure_rows:
+            r = ca.vertcat(r, model.function("closure")(q)[0])
         J = ca.jacobian(r, u)
         step = ca.solve(J, r)
         scale = ca.fmin(1.0, 0.5 / (ca.norm_inf(step) + 1e-300))  # at most 0.5 rad (or m) per step
@@ -202,9 +227,14 @@ def _wrap_into_limits(q: np.ndarray, types, limits: np.ndarray) -> np.ndarray:
 
 @dataclass
 class IKResult:
-    q: np.ndarray  # (K, n), NaN where unreachable
+    q: np.ndarray  # (K, n) postures (the independent joints), NaN where unreachable
     reachable: np.ndarray  # (K,) bool
     reason: list[str]  # per target, "" when reachable
+    joints: np.ndarray | None = None  # (K, N) every joint (a closed chain's assembly); None: q
+
+    def __post_init__(self):
+        if self.joints is None:
+            self.joints = self.q
 
 
 class PostureSolver:
@@ -213,8 +243,17 @@ class PostureSolver:
     def __init__(self, model, policy: Policy | str | None = None, seeds: int = 8):
         self.model = model
         self.policy = parse_policy(model, policy)
+        self._optimal = None
+        if self.policy.optimize is not None:
+            # the impulse-optimal policy: an optimisation per contact point, not a square system
+            from runtime.optimize import ImpulseOptimalPostures
+
+            self._optimal = ImpulseOptimalPostures(model, self.policy)
+            self.newton = None
+            self.seeds = None
+            return
         self.newton = _Newton(model, self.policy)
-        lim = model.limits[self.newton.free]
+        lim = model.joint_limits[self.newton.free]
         lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -math.pi)
         hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], math.pi)
         # deterministic seeds spread over the free joints' ranges (a Halton set)
@@ -222,18 +261,20 @@ class PostureSolver:
         self.seeds = lo + (hi - lo) * (0.05 + 0.9 * h)
 
     def solve(self, targets) -> IKResult:
-        model, n = self.model, self.model.n
+        model, n = self.model, self.model.n_joints
         T = np.atleast_2d(np.asarray(targets, dtype=float))
         if T.shape[1] != model.task_dim or not np.all(np.isfinite(T)):
             raise InputError(f"target: expected finite points with {model.task_dim} coordinates, got shape {np.shape(targets)}")
+        if self._optimal is not None:
+            return self._optimal.solve(T)
         K, S = T.shape[0], self.seeds.shape[0]
         u0 = np.repeat(self.seeds, K, axis=0)  # seed-major
         tt = np.tile(T, (S, 1))
         u, res = self.newton.run(u0, tt)
         q = np.asarray(self.newton.qfun.map(K * S)(ca.DM(u.T)).full()).T
-        q = _wrap_into_limits(q, model.joint_types, model.limits)
+        q = _wrap_into_limits(q, model.all_joint_types, model.joint_limits)
         conv = np.isfinite(res) & (res < TOL) & np.all(np.isfinite(q), axis=1)
-        lo, hi = model.limits[:, 0], model.limits[:, 1]
+        lo, hi = model.joint_limits[:, 0], model.joint_limits[:, 1]
         inlim = np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)
         br = np.ones(K * S, dtype=bool)
         for j, sgn in self.policy.branch:
@@ -259,7 +300,7 @@ class PostureSolver:
                 reasons.append("every solution violates the joint limits of " + ", ".join(bad))
             else:
                 reasons.append("no solution on the policy's branch (" + ", ".join(f"{model.joints[j]} {'>=' if s > 0 else '<='} 0" for j, s in self.policy.branch) + ")")
-        return IKResult(qs, reach, reasons)
+        return IKResult(qs[:, model.independent_index], reach, reasons, joints=qs)
 
     def posture(self, target) -> np.ndarray:
         """The posture reaching one target, or :class:`UnreachableError`."""
