@@ -98,6 +98,13 @@ class ImpulseMap:
                              + ",".join("" if np.isnan(v) else repr(float(v)) for v in q) + "\n")
 
 
+def _along(policy, direction):
+    """The bare ``impulse_optimal`` preset optimises along the direction being evaluated."""
+    if policy == "impulse_optimal":
+        return "impulse_optimal:" + "/".join(repr(float(v)) for v in direction)
+    return policy
+
+
 def grid(lo: float, hi: float, step: float) -> np.ndarray:
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi) or not (step > 0):
         raise InputError(f"grid: expected lo < hi and a positive step, got {lo}, {hi}, {step}")
@@ -119,7 +126,7 @@ def impulse_map(
     """F_imp at every grid point (planar models; postures from ``policy``)."""
     if not model.planar:
         raise InputError(f"{model.name}: workspace maps are drawn for planar models (give a 2-D grid)")
-    solver = solver or PostureSolver(model, policy)
+    solver = solver or PostureSolver(model, _along(policy, direction))
     X, Y = np.meshgrid(np.asarray(x, float), np.asarray(y, float))
     targets = np.c_[X.ravel(), Y.ravel()]
     ik = solver.solve(targets)
@@ -283,7 +290,7 @@ def stroke_profile(
     n_chips = int(math.floor(t_cut / dt_c + 1e-9)) + 1
     t_chip = np.arange(n_chips) * dt_c
     x_chip = x0 + sign * speed * t_chip
-    solver = solver or PostureSolver(model, policy)
+    solver = solver or PostureSolver(model, _along(policy, (sign, 0.0)))
     ik = solver.solve(np.c_[x_chip, np.full(n_chips, height)])
     imp = np.full(n_chips, np.nan)
     if ik.reachable.any():

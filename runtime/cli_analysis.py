@@ -7,8 +7,9 @@ from pathlib import Path
 
 from runtime.errors import InputError
 
-POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for planar 3-joint arms) or terms "
-               "fix:JOINT=VALUE, tool:ANGLE, branch:JOINT>=0, comma-separated (default straight_wrist)")
+POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for planar 3-joint arms; impulse_optimal, "
+               "the IPOPT optimum with the contact pinned) or terms fix:JOINT=VALUE, tool:ANGLE, branch:JOINT>=0, "
+               "impulse_optimal:NX/NY, comma-separated (default straight_wrist)")
 
 
 def _floats(text: str, what: str, n: int | tuple[int, ...]) -> list[float]:

@@ -84,3 +84,14 @@ def test_stroke_profile_chips_and_values(testbed):
     assert p.impulse[k] == pytest.approx(testbed.impulse(q, (1, 0), 0.1, 0.35), rel=1e-12)
     with pytest.raises(InputError, match="period: expected at least the cutting time 1 s"):
         stroke_profile(testbed, -0.25, 0.30, 0.40, speed=0.1, period=0.5)
+
+
+def test_impulse_optimal_map_optimises_along_the_maps_direction(human_arm):
+    x, y = grid(0.4, 0.6, 0.1), grid(-0.3, 0.1, 0.2)
+    for d in ((0.0, -1.0), (1.0, 0.0)):
+        best = impulse_map(human_arm, x, y, "impulse_optimal", direction=d, workpiece_mass="soft")
+        assert best.policy.optimize == pytest.approx(d)
+        fixed = impulse_map(human_arm, x, y, "straight_wrist", direction=d, workpiece_mass="soft")
+        both = best.reachable & fixed.reachable
+        assert both.any()
+        assert np.all(best.impulse[both] >= fixed.impulse[both] - 1e-9)
