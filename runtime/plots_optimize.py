@@ -134,8 +134,11 @@ def plot_optimum(model, res, grid: MapGrid, path, region=None) -> Path:
     ax.grid(True, lw=0.3, color="0.7")
     ax.legend(fontsize=8, loc="best", framealpha=0.85)
     t = res.task
+    import textwrap
+
+    summary = "\n".join(textwrap.wrap(res.constraints["summary"], 90))
     ax.set_title(f"{model.name}: impulse-optimal posture, {material_label(_mass(t))}, {t['speed']:g} m/s along {_dir(res)}\n"
-                 f"q = [{', '.join(f'{v:.3f}' for v in res.q)}] rad; {res.constraints['summary']}", fontsize=8)
+                 f"q = [{', '.join(f'{v:.3f}' for v in res.q)}] rad\n{summary}", fontsize=8)
     return _save(fig, path)
 
 
