@@ -24,6 +24,7 @@ import numpy as np
 
 from modeling.spec import ArmSpec
 from runtime.errors import Problem, SpecError
+from runtime.halton import halton
 
 ASSEMBLY_TOL = 1e-10
 RANK_TOL = 1e-8
@@ -85,21 +86,6 @@ def reduce_sx(A, Hc, inertia, power, gravity, Gx, Hx, ia: list[int], ip: list[in
     return {"G": G, "Hphi": Hphi, "inertia": Iaa, "inertia_power": Paaa, "gravity": ga, "jacobian": Gxa, "hessian": Hxa}
 
 
-def _halton(n: int, d: int) -> np.ndarray:
-    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71, 73, 79, 83, 89]
-    out = np.zeros((n, d))
-    for j in range(d):
-        b = primes[j % len(primes)]
-        for i in range(n):
-            f, r, k = 1.0, 0.0, i + 1
-            while k > 0:
-                f /= b
-                r += f * (k % b)
-                k //= b
-            out[i, j] = r
-    return out
-
-
 def assemble_any(
     spec: ArmSpec, residual: ca.Function, jacobian: ca.Function, columns: list[int] | None = None, seeds: int = 64, iterations: int = 60
 ) -> np.ndarray | None:
@@ -114,7 +100,7 @@ def assemble_any(
     lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -math.pi)
     hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], math.pi)
     best, best_score = None, -math.inf
-    for h in _halton(seeds, len(lo)):
+    for h in halton(seeds, len(lo)):
         phi = lo + (hi - lo) * (0.1 + 0.8 * h)
         lam = 1e-3
         r = np.asarray(residual(phi)).ravel()

@@ -61,6 +61,7 @@ import casadi as ca
 import numpy as np
 
 from runtime.errors import ImpulsekitError, InputError
+from runtime.halton import halton
 from runtime.model import SINGULAR_RATIO, Model, workpiece_inverse_mass
 
 log = logging.getLogger(__name__)
@@ -766,24 +767,6 @@ def _lm_step(q: ca.SX, r: ca.SX, lx: ca.SX, ux: ca.SX, free: ca.SX | None = None
     d = step(mask)
     scale = ca.fmin(1.0, 0.5 / (ca.norm_inf(d) + 1e-300))
     return ca.fmin(ca.fmax(q - scale * d, lx), ux)
-
-
-def halton(count: int, dim: int, skip: int = 0) -> np.ndarray:
-    """The first ``count`` points (after ``skip``) of the Halton sequence in [0, 1)^dim."""
-    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71]
-    if dim > len(primes):
-        raise InputError(f"halton: at most {len(primes)} dimensions, got {dim}")
-    out = np.zeros((count, dim))
-    for j in range(dim):
-        b = primes[j]
-        for i in range(count):
-            f, r, k = 1.0, 0.0, i + 1 + skip
-            while k > 0:
-                f /= b
-                r += f * (k % b)
-                k //= b
-            out[i, j] = r
-    return out
 
 
 def seed_postures(lbx: np.ndarray, ubx: np.ndarray, count: int, skip: int = 0, joint_types=None) -> np.ndarray:

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from runtime.errors import InputError, UnreachableError
+from runtime.halton import halton
 
 TOL = 1e-10  # residual norm accepted as converged, m (and rad)
 ITERATIONS = 40
@@ -257,7 +258,7 @@ class PostureSolver:
         lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -math.pi)
         hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], math.pi)
         # deterministic seeds spread over the free joints' ranges (a Halton set)
-        h = _halton(seeds, len(self.newton.free))
+        h = halton(seeds, len(self.newton.free))
         self.seeds = lo + (hi - lo) * (0.05 + 0.9 * h)
 
     def solve(self, targets) -> IKResult:
@@ -309,18 +310,3 @@ class PostureSolver:
             pt = ", ".join(f"{v:g}" for v in np.asarray(target, dtype=float))
             raise UnreachableError(f"point ({pt}) m is not reachable by {self.model.name} under policy {self.policy.name}: {r.reason[0]}")
         return r.q[0]
-
-
-def _halton(n: int, d: int) -> np.ndarray:
-    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37]
-    out = np.zeros((n, d))
-    for j in range(d):
-        b = primes[j % len(primes)]
-        for i in range(n):
-            f, r, k = 1.0, 0.0, i + 1
-            while k > 0:
-                f /= b
-                r += f * (k % b)
-                k //= b
-            out[i, j] = r
-    return out
