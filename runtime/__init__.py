@@ -14,10 +14,12 @@ from runtime.errors import (
     UnreachableError,
     UnsupportedExpressionError,
 )
+from runtime.assembly import AssemblyError
 from runtime.model import MATERIALS, ImpulseReport, Model, bundled_models, load, workpiece_inverse_mass
 
 __all__ = [
     "ArtifactError",
+    "AssemblyError",
     "ImpulseReport",
     "ImpulsekitError",
     "InputError",
