@@ -200,9 +200,12 @@ def bench_slsqp(errors: list[str]) -> list[dict]:
     for idx in SLSQP_PROBLEMS:
         label, _, cons, d, mass, _ = PROBLEMS[idx]
         res = opt.solve(cons, direction=d, workpiece_mass=mass, starts=16)
-        t0 = time.perf_counter()
-        res = opt.solve(cons, direction=d, workpiece_mass=mass, starts=16)
-        ours_total = time.perf_counter() - t0
+        totals = []
+        for _ in range(5):  # the median of several calls: one call is at the mercy of the shared machine
+            t0 = time.perf_counter()
+            res = opt.solve(cons, direction=d, workpiece_mass=mass, starts=16)
+            totals.append(time.perf_counter() - t0)
+        ours_total = statistics.median(totals)
         v = resolve(model, cons, d, 0.6, mass, 0.0)
         bounds = [(None if not math.isfinite(a) else a, None if not math.isfinite(b) else b) for a, b in zip(v.lbx, v.ubx)]
         den, contact, ineq = pinocchio_problem(cons, d, mass)

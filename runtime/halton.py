@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from runtime.errors import InputError
 
 
 def halton(count: int, dim: int, skip: int = 0) -> np.ndarray:
-    """The first ``count`` points (after ``skip``) of the Halton sequence in [0, 1)^dim."""
+    """The first ``count`` points (after ``skip``) of the Halton sequence in [0, 1)^dim (a fresh copy)."""
+    return _halton(count, dim, skip).copy()
+
+
+@lru_cache(maxsize=256)
+def _halton(count: int, dim: int, skip: int) -> np.ndarray:
     primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71]
     if dim > len(primes):
         raise InputError(f"halton: at most {len(primes)} dimensions, got {dim}")
