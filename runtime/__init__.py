@@ -5,6 +5,7 @@
 >>> m.impulse([0.3, 1.2, 0.0], direction=(1, 0), speed=0.6, workpiece_mass=0.35)  # doctest: +SKIP
 """
 
+from runtime.assembly import AssemblyError
 from runtime.errors import (
     ArtifactError,
     ImpulsekitError,
@@ -14,7 +15,6 @@ from runtime.errors import (
     UnreachableError,
     UnsupportedExpressionError,
 )
-from runtime.assembly import AssemblyError
 from runtime.model import MATERIALS, ImpulseReport, Model, bundled_models, load, workpiece_inverse_mass
 
 __all__ = [
