@@ -21,7 +21,8 @@ def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 def test_help_lists_every_subcommand():
     proc = run("--help")
     assert proc.returncode == 0
-    for cmd in ("derive", "impulse", "models"):
+    for cmd in ("derive", "impulse", "models", "map", "geometry", "profile", "paper", "compare-arms", "optimize", "stroke", "sweep",
+                "export-c", "experiment"):
         assert cmd in proc.stdout
         sub = run(cmd, "--help")
         assert sub.returncode == 0 and "usage: impulsekit " + cmd in sub.stdout
