@@ -168,7 +168,11 @@ def cmd_models(args) -> int:
     else:
         for name in names:
             m = runtime.load(name)
-            print(f"{name}: {m.n} joints ({', '.join(m.joints)}), {'planar' if m.planar else 'spatial'}")
+            kind = "planar" if m.planar else "spatial"
+            if m.closed:
+                print(f"{name}: closed chain, {m.n_joints} joints, {m.n} independent ({', '.join(m.independent)}), {kind}")
+            else:
+                print(f"{name}: {m.n} joints ({', '.join(m.joints)}), {kind}")
     return 0
 
 

@@ -192,7 +192,8 @@ class Model:
 
     def __repr__(self) -> str:
         backend = ", compiled C" if self._compiled is not None else ""
-        return f"<impulsekit model {self.name!r}: {self.n} joints, {'planar' if self.planar else 'spatial'}{backend}, {self.path}>"
+        joints = f"{self.n_joints} joints, {self.n} independent" if self.closed else f"{self.n} joints"
+        return f"<impulsekit model {self.name!r}: {joints}, {'planar' if self.planar else 'spatial'}{backend}, {self.path}>"
 
     @property
     def compiled(self) -> bool:
