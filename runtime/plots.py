@@ -25,13 +25,26 @@ def _save(fig, path) -> Path:
 
 
 def draw_arm(ax, model, q, color="k", label=None, alpha=1.0) -> None:
-    """The arm as a polyline base -> joints -> contact point (planar models, x-y)."""
-    origins, _ = model.body_positions(q)
-    tip = model.contact_position(q)
-    pts = np.c_[origins, tip[:, None]]
-    ax.plot(pts[0], pts[1], "-", color=color, lw=2.5, alpha=alpha, solid_capstyle="round", label=label)
-    ax.plot(origins[0, 1:], origins[1, 1:], "o", color=color, ms=5, alpha=alpha)
-    ax.plot(origins[0, 0], origins[1, 0], "s", color=color, ms=8, alpha=alpha)
+    """Each chain as a polyline base -> joints (-> contact point on the contact chain), x-y.
+
+    ``q`` is the posture (independent joints); for a closed chain every joint is also
+    accepted (an assembled posture of ``model.n_joints`` values).
+    """
+    q = np.asarray(q, dtype=float)
+    kw = {"joints": q} if model.closed and q.shape[-1] == model.n_joints else {}
+    origins, _ = model.body_positions(None if kw else q, **kw)
+    tip = model.contact_position(None if kw else q, **kw)
+    contact_chain = model.spec.get("contact", {}).get("chain")
+    col = 0
+    for k, chain in enumerate(model.spec.get("chains", [{"name": contact_chain, "links": [None] * (origins.shape[1] - 1)}])):
+        n = 1 + len(chain["links"])
+        pts = origins[:, col : col + n]
+        col += n
+        if chain["name"] == contact_chain:
+            pts = np.c_[pts, tip[:, None]]
+        ax.plot(pts[0], pts[1], "-", color=color, lw=2.5, alpha=alpha, solid_capstyle="round", label=label if k == 0 else None)
+        ax.plot(pts[0, 1:n], pts[1, 1:n], "o", color=color, ms=5, alpha=alpha)
+        ax.plot(pts[0, 0], pts[1, 0], "s", color=color, ms=8, alpha=alpha)
     ax.plot(tip[0], tip[1], "^", color=color, ms=7, alpha=alpha)
 
 
