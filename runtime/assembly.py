@@ -36,6 +36,7 @@ class Assembly:
     assembled: np.ndarray  # (K,) bool
     residual: np.ndarray  # (K,) closure residual norm
     condition: np.ndarray  # (K,) cond(A_p) at the result (inf where singular)
+    within_limits: np.ndarray | None = None  # (K,) dependent joints inside their limits (None: not checked)
 
     @property
     def singular(self) -> np.ndarray:

@@ -43,29 +43,11 @@ def floats(text: str, what: str) -> list[float]:
     return vals
 
 
-def _json_default(o):
-    import numpy as np
-
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    raise TypeError(type(o).__name__)
-
-
 def emit_json(obj) -> None:
-    # inf is reported as the string "inf" so that the output stays strict JSON
-    def clean(x):
-        if isinstance(x, float) and not math.isfinite(x):
-            return "inf" if x > 0 else "-inf" if x < 0 else "nan"
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [clean(v) for v in x]
-        return x
+    """One JSON object on stdout; inf and nan as the strings "inf" and "nan" (strict JSON)."""
+    from runtime.jsonout import json_safe
 
-    text = json.dumps(obj, default=_json_default)
-    print(json.dumps(clean(json.loads(text)), indent=2))
+    print(json.dumps(json_safe(obj), indent=2))
 
 
 # ----------------------------------------------------------------------------- derive

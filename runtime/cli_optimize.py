@@ -16,6 +16,7 @@ import tempfile
 from pathlib import Path
 
 from runtime.errors import InputError
+from runtime.jsonout import json_safe
 
 EXIT_NO_ANSWER = 1
 
@@ -235,7 +236,7 @@ def cmd_optimize(args) -> int:
         try:
             tag = f"{model.name}_optimum"
             d = res.to_dict()
-            w.path(f"{tag}.json").write_text(json.dumps(_clean(d), indent=2) + "\n")
+            w.path(f"{tag}.json").write_text(json.dumps(json_safe(d), indent=2) + "\n")
             res.to_csv(w.path(f"{tag}_starts.csv"))
             if res.success and model.planar and not args.no_figure:
                 from runtime import plots_optimize
@@ -287,18 +288,6 @@ def _fmt(v) -> str:
     return "[" + ", ".join(f"{x:.5g}" for x in v) + "]"
 
 
-def _clean(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return "inf" if x > 0 else "-inf" if x < 0 else "nan"
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if hasattr(x, "tolist"):
-        return _clean(x.tolist())
-    return x
-
-
 # ----------------------------------------------------------------------------- stroke
 
 
@@ -336,7 +325,7 @@ def cmd_stroke(args) -> int:
         w = _Writer(out)
         try:
             tag = f"{model.name}_stroke"
-            w.path(f"{tag}.json").write_text(json.dumps(_clean(res.to_dict()), indent=2) + "\n")
+            w.path(f"{tag}.json").write_text(json.dumps(json_safe(res.to_dict()), indent=2) + "\n")
             res.to_csv(w.path(f"{tag}.csv"))
             if res.success and model.planar and not args.no_figure:
                 from runtime import plots_optimize

@@ -19,6 +19,7 @@ import numpy as np
 
 import runtime
 from runtime.analysis import ImpulseMap, grid
+from runtime.jsonout import json_safe
 from runtime.paper import HUMAN
 from runtime.posture import PostureSolver
 
@@ -81,18 +82,8 @@ def compare(out: str | Path | None = None, policy: str = "straight_wrist", step:
                                        f"single vs dual-arm sawing at {HUMAN['speed']} m/s along +x, left-arm posture policy {policy}")
         for (mat, label), mp in maps.items():
             mp.to_csv(out / f"{label}_arm_{mat}_map.csv")
-        (out / "single_vs_dual_arm.json").write_text(json.dumps(_clean(res), indent=2) + "\n")
+        (out / "single_vs_dual_arm.json").write_text(json.dumps(json_safe(res), indent=2) + "\n")
     return res
-
-
-def _clean(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_clean(v) for v in x]
-    return x
 
 
 def table(res: dict) -> str:

@@ -282,8 +282,7 @@ class Model:
             inlim = np.all((J[:, ip] >= lo - 1e-9) & (J[:, ip] <= hi + 1e-9), axis=1)
         ok = asm.assembled & inlim & ~asm.singular
         J[~ok] = np.nan
-        out = Assembly(J, ok, asm.residual, asm.condition)
-        out.within_limits = inlim  # type: ignore[attr-defined]
+        out = Assembly(J, ok, asm.residual, asm.condition, within_limits=inlim)
         self.last_assembly = out
         return out
 
@@ -295,7 +294,7 @@ class Model:
             qs = ", ".join(f"{v:g}" for v in qa[0])
             if not np.isfinite(asm.residual[0]) or asm.residual[0] > 1e-6:
                 why = f"no assembly reached (closure residual {asm.residual[0]:.3g}); try another guess"
-            elif not asm.within_limits[0]:  # type: ignore[attr-defined]
+            elif not asm.within_limits[0]:
                 why = "the assembly puts a dependent joint outside its limits"
             else:
                 why = f"at a parallel singularity (cond(A_p) = {asm.condition[0]:.3g})"

@@ -28,6 +28,7 @@ import numpy as np
 
 import runtime
 from runtime.analysis import grid, impulse_geometry, impulse_map, stroke_profile
+from runtime.jsonout import json_safe
 from runtime.posture import PostureSolver, presets
 
 log = logging.getLogger(__name__)
@@ -257,20 +258,8 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     summary["seconds"] = round(time.perf_counter() - t0, 2)
     if outp is not None:
         summary["files"] = sorted(p.name for p in outp.iterdir() if p.suffix in (".png", ".csv"))
-        (outp / "summary.json").write_text(json.dumps(_clean(summary), indent=2, sort_keys=False) + "\n")
+        (outp / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, sort_keys=False) + "\n")
     return summary
-
-
-def _clean(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.generic):
-        return _clean(x.item())
-    return x
 
 
 def _verdict(holds: bool | None) -> str:

@@ -14,14 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from runtime.experiment import ExperimentResult, title  # noqa: E402
-
-
-def _save(fig, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": "impulsekit", "Creation Time": None} if str(path).endswith(".png") else None)
-    plt.close(fig)
-    return path
+from runtime.plots import _save  # noqa: E402
 
 
 def _steps(edges: np.ndarray, values: np.ndarray):
