@@ -7,7 +7,7 @@
    call per posture) against Pinocchio's C++ for the same quantity (crba + frame Jacobian +
    Cholesky, then the same formula), on the same postures: the planar human arm and the
    UR5-like arm (bench/urdf/ur5_like.urdf, derived for this run).
-2. From Python: one posture through ``runtime.load(..., compiled=True).impulse`` against the
+2. From Python: one posture through ``ik.load(..., compiled=True).impulse`` against the
    casadi virtual machine and Pinocchio's Python call; a batch through the compiled runtime
    (C loop over both cores) against a Python loop over Pinocchio.
 
@@ -47,9 +47,9 @@ for p in (str(ROOT), str(BENCH)):
     if p not in sys.path:
         sys.path.insert(0, p)
 
-import runtime  # noqa: E402
-from runtime.cexport import export_c  # noqa: E402
-from runtime.compiled import cache_dir  # noqa: E402
+import impulsekit as ik  # noqa: E402
+from impulsekit.codegen.cexport import export_c  # noqa: E402
+from impulsekit.compiled import cache_dir  # noqa: E402
 
 SPEED, MASS, RESTITUTION = 0.6, 0.35, 0.0
 C_FLAGS = ["-O3", "-std=c99", "-pedantic", "-Wall", "-Wextra"]
@@ -114,12 +114,12 @@ def first_line(cmd: list[str]) -> str:
 
 def load_arm(arm: Arm, tmp: Path):
     if arm.spec is None:
-        return runtime.load(arm.key)
-    from modeling.export import derive
-    from modeling.spec import load_spec
+        return ik.load(arm.key)
+    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.spec import load_spec
 
     spec = load_spec(arm.spec, contact_link=arm.contact_link, contact_xyz=arm.contact_xyz)
-    return runtime.load(derive(spec, tmp / "derived" / arm.key))
+    return ik.load(derive(spec, tmp / "derived" / arm.key))
 
 
 def pinocchio_model(arm: Arm, out: Path):
@@ -295,8 +295,8 @@ def bench_arm(rep: Report, arm: Arm, tmp: Path, pin_exe: Path, repeats: int, rou
 def bench_python(rep: Report, repeats: int, n_batch: int, n_loop: int, n_single: int) -> None:
     from run import pinocchio_impulse  # bench/run.py: the Python Pinocchio contender, as benchmarked there
 
-    vm = runtime.load("human_arm")
-    c = runtime.load("human_arm", compiled=True)
+    vm = ik.load("human_arm")
+    c = ik.load("human_arm", compiled=True)
     if not c.compiled:
         rep.errors.append("runtime.load('human_arm', compiled=True) fell back to the VM (no C compiler?)")
         return
@@ -495,11 +495,11 @@ def render(rep: Report, args, mach: str, elapsed: float) -> str:
             "",
             "| call | us per call |",
             "|---|---|",
-            f"| `runtime.load(\"human_arm\", compiled=True).impulse(q, (1, 0), 0.6, 0.35)` | {s['compiled']['best_us']:.2f} ({s['compiled']['median_us']:.2f}) |",
+            f"| `ik.load(\"human_arm\", compiled=True).impulse(q, (1, 0), 0.6, 0.35)` | {s['compiled']['best_us']:.2f} ({s['compiled']['median_us']:.2f}) |",
             f"| the same with `q` a numpy array | {s['compiled_ndarray']['best_us']:.2f} ({s['compiled_ndarray']['median_us']:.2f}) |",
             f"| (inside it) casadi `Function.buffer()` on the library: pack, trigger, unpack | {s['buffer_only']['best_us']:.2f} ({s['buffer_only']['median_us']:.2f}) |",
             f"| Pinocchio's Python call for the same quantity (bench/run.py's `pinocchio_impulse`) | {s['pinocchio']['best_us']:.2f} ({s['pinocchio']['median_us']:.2f}) |",
-            f"| `runtime.load(\"human_arm\").impulse(q, ...)`, casadi's virtual machine | {s['vm']['best_us']:.1f} ({s['vm']['median_us']:.1f}) |",
+            f"| `ik.load(\"human_arm\").impulse(q, ...)`, casadi's virtual machine | {s['vm']['best_us']:.1f} ({s['vm']['median_us']:.1f}) |",
             f"| the bare casadi `Function` call `f(q, n, 0.6, 0, 1/0.35)` | {s['casadi_call']['best_us']:.1f} ({s['casadi_call']['median_us']:.1f}) |",
             "",
             f"Compiled, VM and Pinocchio agree to {s['worst']:.1e} (relative) on the first 16 postures.",

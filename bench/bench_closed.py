@@ -5,7 +5,7 @@
 1. ``impulsekit derive`` wall time (a subprocess, as a user runs it) for the bundled
    ``dual_arm`` and ``rrr3`` (target <= 10 s each) and a spatial closed chain of two 6-DOF
    UR5-like arms welded to one tool (bench/specs/two_ur5_like.toml, target <= 60 s).
-2. Assembly plus impulse for ``dual_arm`` from Python in batch: ``runtime.load("dual_arm")
+2. Assembly plus impulse for ``dual_arm`` from Python in batch: ``ik.load("dual_arm")
    .impulse(Q, ...)`` with Q the independent joints of N postures (Newton assembly of the
    dependent joints inside), target >= 100,000 postures/s; checked first against the
    assembled postures evaluated through ``joints=``.
@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-import runtime  # noqa: E402
+import impulsekit as ik  # noqa: E402
 
 DERIVE = [
     ("dual_arm", ROOT / "modeling/specs/dual_arm.toml", 10.0),
@@ -42,14 +42,14 @@ def derive_time(spec: Path, repeats: int) -> list[float]:
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "runtime.cli", "derive", str(spec), "--out", f"{tmp}/m", "--quiet"],
+            subprocess.run([sys.executable, "-m", "impulsekit.cli", "derive", str(spec), "--out", f"{tmp}/m", "--quiet"],
                            check=True, capture_output=True, cwd=ROOT)
             times.append(time.perf_counter() - t0)
     return times
 
 
 def batch_rate(N: int, repeats: int) -> tuple[list[float], float]:
-    m = runtime.load("dual_arm")
+    m = ik.load("dual_arm")
     ref = np.array(m.manifest["closure"]["reference"])
     rng = np.random.default_rng(0)
     Q = ref[m.independent_index] + rng.normal(scale=0.05, size=(N, m.n))

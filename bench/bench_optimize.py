@@ -16,7 +16,7 @@
    from the same 16 starts IPOPT gets: time per start, success rate (converged and feasible),
    best optimum. Targets: faster per start, 100 % success against theirs, optimum at least as good.
 4. A sweep of 1,000 optimisations (2 models x 5 regions x 25 directions x 4 materials), warm-started
-   across neighbouring cases, on the local processes (``runtime.sweep.run_sweep``, one per core),
+   across neighbouring cases, on the local processes (``impulsekit.sweep.run_sweep``, one per core),
    wall time including the worker start-up; 50 cases re-solved cold (16 starts) check that the
    warm starts lose nothing. Target: <= 20 s.
 5. For information: ``impulsekit paper`` wall time (a subprocess), now with the impulse-optimal
@@ -46,9 +46,10 @@ BENCH = ROOT / "bench"
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-import runtime  # noqa: E402
-from runtime.optimize import Box, Constraints, InternalBound, Polytope, PostureOptimizer, resolve, resolve_limits  # noqa: E402
-from runtime.sweep import case_constraints, load_sweep, read_results, run_sweep  # noqa: E402
+import impulsekit as ik  # noqa: E402
+from impulsekit.optimize import Box, Constraints, InternalBound, Polytope, PostureOptimizer, resolve, resolve_limits  # noqa: E402
+from impulsekit.sweep import case_constraints, load_sweep, read_results, run_sweep  # noqa: E402
+
 from tests.runtime.test_optimize import grid_optimum  # noqa: E402  (the brute-force reference of the tests)
 
 PAPER = (0.35, 0.65, -0.4, 0.4)
@@ -100,7 +101,7 @@ def mark(ok: bool) -> str:
 
 
 def bench_single(rounds: int) -> dict:
-    model = runtime.load("human_arm")
+    model = ik.load("human_arm")
     opt = PostureOptimizer(model)
     cons = PROBLEMS[0][2]
     opt.solve(cons, starts=16)  # builds the problem
@@ -126,7 +127,7 @@ def bench_global(rounds: int, errors: list[str]) -> list[dict]:
     opts = {}
     rows = []
     for label, name, cons, d, mass, gk in PROBLEMS:
-        opt = opts.setdefault(name, PostureOptimizer(runtime.load(name)))
+        opt = opts.setdefault(name, PostureOptimizer(ik.load(name)))
         model = opt.model
         res = opt.solve(cons, direction=d, workpiece_mass=mass, starts=16)
         times = []
@@ -194,7 +195,7 @@ def pinocchio_problem(cons: Constraints, direction, mass: float):
 def bench_slsqp(errors: list[str]) -> list[dict]:
     from scipy.optimize import minimize
 
-    model = runtime.load("human_arm")
+    model = ik.load("human_arm")
     opt = PostureOptimizer(model)
     rows = []
     for idx in SLSQP_PROBLEMS:
@@ -301,7 +302,7 @@ def bench_sweep(errors: list[str]) -> dict:
     worse = 0
     for i in pick:
         c = cases[i]
-        opt = opts.setdefault(c["model"], PostureOptimizer(runtime.load(c["model"])))
+        opt = opts.setdefault(c["model"], PostureOptimizer(ik.load(c["model"])))
         cold = opt.solve(case_constraints(c), direction=c["direction"], workpiece_mass=c["material"], speed=c["speed"], starts=16)
         got = res[c["key"]]["result"]
         if cold.success and not (got["success"] and got["impulse"] >= cold.impulse * (1 - 1e-7)):
@@ -319,15 +320,15 @@ def bench_sweep(errors: list[str]) -> dict:
 
 
 def bench_paper() -> dict:
-    from runtime.analysis import grid, impulse_map
+    from impulsekit.analysis import grid, impulse_map
 
     with tempfile.TemporaryDirectory(prefix="impulsekit-paper-") as tmp:
         exe = Path(sys.executable).with_name("impulsekit")
-        cmd = [str(exe)] if exe.is_file() else [sys.executable, "-m", "runtime.cli"]
+        cmd = [str(exe)] if exe.is_file() else [sys.executable, "-m", "impulsekit.cli"]
         t0 = time.perf_counter()
         proc = subprocess.run([*cmd, "paper", "--out", tmp], cwd=ROOT, capture_output=True, text=True)
         wall = time.perf_counter() - t0
-    model = runtime.load("human_arm")
+    model = ik.load("human_arm")
     t0 = time.perf_counter()
     mp = impulse_map(model, grid(0.35, 0.65, 0.01), grid(-0.4, 0.4, 0.01), "impulse_optimal", workpiece_mass="soft")
     t_map = time.perf_counter() - t0
@@ -384,7 +385,7 @@ def render(args, mach: str, elapsed: float, single: dict, glob: list[dict], slsq
         L.append("")
     L.append("## 1. One posture optimisation")
     L.append("")
-    L.append("`PostureOptimizer(runtime.load(\"human_arm\")).solve(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), starts=1, skip=i)`")
+    L.append("`PostureOptimizer(ik.load(\"human_arm\")).solve(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), starts=1, skip=i)`")
     L.append(f"for the 16 Halton starts i = 0..15 of the global run, {single['n'] // 16} rounds interleaved ({single['n']} calls); the problem")
     L.append("is built before the timing (its first solve). The whole public call: validation, the batched projection and descent of the")
     L.append("start, the IPOPT solve (exact Hessian), the result with active constraints and multipliers. Direction +x, 0.6 m/s, soft (0.35 kg).")

@@ -8,7 +8,7 @@
 2. Size of the generated ``impulse`` function (casadi instruction count) against the same
    formula built by hand directly in casadi SX, with a general ``ca.solve`` and with a
    hand-written LDL^T solve.
-3. Batch impulse evaluation of the bundled human arm from Python (``runtime.load(...).impulse``
+3. Batch impulse evaluation of the bundled human arm from Python (``ik.load(...).impulse``
    on N postures) against a Python loop over Pinocchio (crba + frame Jacobian + Cholesky).
 
 Every comparison first checks that the contenders compute the same numbers. A missed target
@@ -42,7 +42,7 @@ URDF = BENCH / "urdf"
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-import runtime  # noqa: E402
+import impulsekit as ik  # noqa: E402
 
 # ----------------------------------------------------------------------------- the arms
 
@@ -97,7 +97,7 @@ def impulsekit_exe() -> list[str]:
     found = shutil.which("impulsekit")
     if found:
         return [found]
-    return [sys.executable, "-m", "runtime.cli"]
+    return [sys.executable, "-m", "impulsekit.cli"]
 
 
 def bench_derive(rep: Report, tmp: Path, repeats: int) -> dict[str, Path]:
@@ -339,7 +339,7 @@ def bench_size(rep: Report, out_dirs: dict[str, Path]) -> None:
     for arm in ARMS:
         if arm.key not in out_dirs:
             continue
-        model = runtime.load(out_dirs[arm.key])
+        model = ik.load(out_dirs[arm.key])
         ours = model.function("impulse")
         names = ([ours.name_in(i) for i in range(ours.n_in())], [ours.name_out(i) for i in range(ours.n_out())])
         if names != (IMPULSE_INPUTS, IMPULSE_OUTPUTS):
@@ -394,7 +394,7 @@ def pinocchio_impulse(urdf: Path):
 
 
 def bench_batch(rep: Report, repeats: int, n_batch: int, n_loop: int) -> None:
-    model = runtime.load("human_arm")
+    model = ik.load("human_arm")
     rng = np.random.default_rng(7)
     Q = random_postures(model, n_batch, rng)
     direction, speed, mass = (1.0, 0.0), 0.6, 0.35
@@ -442,10 +442,10 @@ def bench_batch(rep: Report, repeats: int, n_batch: int, n_loop: int) -> None:
 def breakdown(rep: Report, model, Q: np.ndarray, direction, speed: float, mass: float, repeats: int) -> None:
     """Where the batch time goes: numpy <-> casadi DM conversion versus the mapped evaluation.
 
-    Measured as the runtime does it: the postures in chunks of ``runtime.model.CHUNK``, one
+    Measured as the runtime does it: the postures in chunks of ``impulsekit.model.CHUNK``, one
     mapped casadi call per chunk.
     """
-    from runtime.model import CHUNK
+    from impulsekit.model import CHUNK
 
     f = model.function("impulse")
     N = min(Q.shape[0], 24 * CHUNK)
@@ -606,7 +606,7 @@ def render(rep: Report, args, mach: str, elapsed: float) -> str:
     L.append("")
     L.append("## 2. Size of the generated `impulse` function")
     L.append("")
-    L.append("`runtime.load(dir).function(\"impulse\").n_instructions()` for the model just derived, against the same formula built")
+    L.append("`ik.load(dir).function(\"impulse\").n_instructions()` for the model just derived, against the same formula built")
     L.append("directly in casadi SX in the same run: forward kinematics of the centres of mass and the contact (planar: cumulative")
     L.append("angles; URDF: SX transforms from the URDF origins and Rodrigues axis rotations), `I* = sum m Jc^T Jc + Jw^T R I R^T Jw`")
     L.append("with `Jc = ca.jacobian`, `G = ca.jacobian(contact, q)`, `impulse = (1+e) speed / (n^T G I*^-1 G^T n + 1/M_c)`,")
@@ -634,7 +634,7 @@ def render(rep: Report, args, mach: str, elapsed: float) -> str:
     L.append("## 3. Batch impulse evaluation, human arm")
     L.append("")
     if b:
-        L.append(f"`runtime.load(\"human_arm\").impulse(Q, (1, 0), speed=0.6, workpiece_mass=0.35)` with Q of shape ({b['n_batch']:,}, 3),")
+        L.append(f"`ik.load(\"human_arm\").impulse(Q, (1, 0), speed=0.6, workpiece_mass=0.35)` with Q of shape ({b['n_batch']:,}, 3),")
         L.append("postures uniform within the joint limits, versus a Python loop over Pinocchio on the first")
         L.append(f"{b['n_loop']:,} of them: per posture `pin.crba`, `pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED)` (linear rows x, y),")
         L.append("`pin.cholesky.decompose` / `pin.cholesky.solve` (the fastest of the Cholesky options tried), then the same formula.")

@@ -6,7 +6,7 @@
 The paper's testbed experiment (section 5.2, Table 2) simulated by impulsekit itself: the bundled
 ``testbed`` model sawing at 0.1 m/s with a 2 s period along x = 0.30 -> 0.40 m, at the optimal
 (y = -0.25 m) and the non-optimal (y = -0.35 m) height, on soft (M_c = 0.35 kg) and hard
-(0.7 kg) material, seen through a simulated force sensor (runtime.experiment.synthesize_forces:
+(0.7 kg) material, seen through a simulated force sensor (impulsekit.experiment.synthesize_forces:
 per-chip impulse from the model with 5 % chip-to-chip variation, a 2 N feed force during cuts,
 1 kHz integrating acquisition, offset, white noise, 50 Hz hum, 0.01 N resolution).
 """
@@ -17,10 +17,10 @@ import argparse
 import sys
 from pathlib import Path
 
-import runtime
-from runtime.experiment import SensorModel, Stroke, format_forces_csv, synthesize_forces
-from runtime.model import MATERIALS
-from runtime.paper import TESTBED
+import impulsekit as ik
+from impulsekit.experiment import SensorModel, Stroke, format_forces_csv, synthesize_forces
+from impulsekit.model import MATERIALS
+from impulsekit.studies.paper import TESTBED
 
 DATA = Path(__file__).resolve().parent / "data"
 DURATION = 4.5  # s: a quiet lead-in and two sawing periods
@@ -45,7 +45,7 @@ def stroke_for(height: float, start: float) -> Stroke:
 def render(case, out: Path = DATA) -> tuple[Path, str]:
     """(path, file text) of one case."""
     stem, material, height, start, seed = case
-    model = runtime.load(TESTBED["model"])
+    model = ik.load(TESTBED["model"])
     stroke = stroke_for(height, start)
     rec = synthesize_forces(model, stroke, material, DURATION, sensor=SENSOR, chip_variability=CHIP_VARIABILITY,
                             feed_force=FEED_FORCE, seed=seed, source=stem)

@@ -20,12 +20,11 @@ from pathlib import Path
 
 import casadi as ca
 import sympy as sp
-
-from modeling.closure import ClosureInfo, reduce_sx, validate_closure
-from modeling.kic import ReducedArm, SymbolicArm
-from modeling.spec import ArmSpec
-from modeling.translate import Translator
-from runtime.manifest import FORMAT_VERSION, function_file, tool_versions
+from impulsekit.core.artifact import FORMAT_VERSION, function_file, tool_versions
+from impulsekit.modeling.spec import ArmSpec
+from impulsekit.modeling.symbolic.closure import ClosureInfo, reduce_sx, validate_closure
+from impulsekit.modeling.symbolic.kic import ReducedArm, SymbolicArm
+from impulsekit.modeling.translate import Translator
 
 log = logging.getLogger(__name__)
 
@@ -59,7 +58,7 @@ def build_functions(
 
     A serial model's functions take the posture ``q`` (all joints). A closed chain's take
     ``joints`` (every joint, assembled) and return quantities referenced to the independent
-    set ``closure.independent`` (the A_p solves inside the graph, :func:`modeling.closure.reduce_sx`).
+    set ``closure.independent`` (the A_p solves inside the graph, :func:`impulsekit.modeling.symbolic.closure.reduce_sx`).
     Returns ``{name: (function, units)}`` where units maps every input and output name to a
     unit string (a list for per-joint units).
     """
@@ -253,8 +252,8 @@ def write_model(
         text = json.dumps(manifest, indent=2, sort_keys=True, allow_nan=True) + "\n"
         (tmp / "manifest.json").write_text(text)
         # the exported C package (DESIGN.md section 5), rendered from the functions just written
-        from runtime.cexport import plan_export, render
-        from runtime.model import Model
+        from impulsekit.codegen.cexport import plan_export, render
+        from impulsekit.model import Model
 
         csrc = tmp / C_DIR
         csrc.mkdir()

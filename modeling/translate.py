@@ -1,8 +1,8 @@
 """sympy -> casadi SX, table driven.
 
 Every sympy node type the derivation may produce has one rule in :data:`RULES`; any other
-node raises :class:`runtime.errors.UnsupportedExpressionError` naming it. Named definitions
-of a :class:`~modeling.ladder.Ladder` are translated once, on first use, so a function only
+node raises :class:`impulsekit.core.errors.UnsupportedExpressionError` naming it. Named definitions
+of a :class:`~impulsekit.modeling.symbolic.ladder.Ladder` are translated once, on first use, so a function only
 carries what its outputs need. Traversal is iterative (no recursion limit) and follows
 sympy's canonical argument order, so the SX graph, and the serialized function, are
 deterministic.
@@ -15,8 +15,7 @@ from functools import reduce
 
 import casadi as ca
 import sympy as sp
-
-from runtime.errors import UnsupportedExpressionError
+from impulsekit.core.errors import UnsupportedExpressionError
 
 
 def _negative(node: sp.Basic) -> bool:

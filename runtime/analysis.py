@@ -1,7 +1,7 @@
 """Workspace impulse maps, impulse geometry and sawing-stroke profiles (paper section 4, 5.1).
 
 Everything is evaluated in batch through the model's generated functions; postures come
-from a named :class:`~runtime.posture.Policy`.
+from a named :class:`~impulsekit.posture.Policy`.
 """
 
 from __future__ import annotations
@@ -10,10 +10,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from runtime.errors import InputError
-from runtime.model import Model, workpiece_inverse_mass
-from runtime.posture import Policy, PostureSolver
+from impulsekit.core.errors import InputError
+from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.posture import Policy, PostureSolver
 
 D_SAW = 1e-3
 """Distance between two adjacent teeth of the saw, m (paper, after eq. 9)."""

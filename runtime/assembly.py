@@ -15,8 +15,10 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-
-from runtime.errors import ImpulsekitError, InputError
+from impulsekit.core.errors import (
+    AssemblyError,  # noqa: F401  (re-exported)
+    InputError,
+)
 
 TOL = 1e-12  # closure residual accepted, m (and rad)
 MAX_ROUNDS = 10
@@ -24,10 +26,6 @@ STEPS_PER_ROUND = 4
 MAX_STEP = 0.5  # rad (or m) per Newton step: keeps a far start on its branch
 SINGULAR_CONDITION = 1e8
 """cond(A_p) above this: the posture is at (or too near) a parallel singularity."""
-
-
-class AssemblyError(ImpulsekitError):
-    """The closure cannot be assembled for the given independent joints (or is singular there)."""
 
 
 @dataclass

@@ -3,7 +3,7 @@
 Every method takes one posture ``q`` of shape ``(n,)`` or a batch of shape ``(N, n)``. A
 batch is evaluated in bulk by casadi's ``map`` (fixed-size chunks, mapped functions cached),
 never by a Python loop over postures. With ``load(..., compiled=True)`` the same functions
-run as compiled C instead (:mod:`runtime.compiled`): one posture through casadi's zero-copy
+run as compiled C instead (:mod:`impulsekit.compiled`): one posture through casadi's zero-copy
 buffers, a batch in a C loop over threads; the numpy API and the numbers stay the same.
 """
 
@@ -13,14 +13,13 @@ import logging
 import math
 import os
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
-
-from runtime.errors import ArtifactError, InputError
-from runtime.manifest import read_manifest, tool_versions
+from impulsekit.catalog import bundled_models, resolve  # noqa: F401  (bundled_models: public API)
+from impulsekit.core.artifact import read_manifest, tool_versions
+from impulsekit.core.errors import ArtifactError, InputError
 
 log = logging.getLogger(__name__)
 
@@ -35,31 +34,6 @@ CHUNK = 8192
 """Postures per mapped casadi call in batch evaluation."""
 
 
-def bundled_dir() -> Path:
-    return Path(str(resources.files("generated")))
-
-
-def bundled_models() -> list[str]:
-    root = bundled_dir()
-    return sorted(p.name for p in root.iterdir() if (p / "manifest.json").is_file())
-
-
-def resolve(name_or_path: str | os.PathLike) -> Path:
-    """A model directory from a path, ``./generated/<name>``, or the bundled models."""
-    p = Path(name_or_path)
-    if (p / "manifest.json").is_file():
-        return p
-    s = str(name_or_path)
-    if "/" not in s and os.sep not in s:
-        for cand in (Path("generated") / s, bundled_dir() / s):
-            if (cand / "manifest.json").is_file():
-                return cand
-    if p.exists():
-        raise ArtifactError(f"{p}: no manifest.json; not a generated model directory (run impulsekit derive SPEC)")
-    known = ", ".join(bundled_models()) or "none"
-    raise ArtifactError(f"unknown model {s!r}: not a directory and not a bundled model (bundled: {known})")
-
-
 def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     """Load a generated model, verifying its manifest against its files.
 
@@ -69,9 +43,9 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
         A bundled model name (``"human_arm"``, ``"testbed"``) or a ``generated/<model>/`` path.
     compiled
         Evaluate through the model's exported C, compiled once and cached (see
-        :mod:`runtime.compiled`; the cache is ``$IMPULSEKIT_CACHE``, else
+        :mod:`impulsekit.compiled`; the cache is ``$IMPULSEKIT_CACHE``, else
         ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``). A failing compiler
-        raises :class:`runtime.compiled.CompileError` with its stderr; without a compiler the
+        raises :class:`impulsekit.compiled.CompileError` with its stderr; without a compiler the
         model stays on casadi's virtual machine and a warning is logged (``Model.compiled``
         tells which).
     """
@@ -175,14 +149,14 @@ class Model:
             self._functions[fname] = f
         self._assembler = None
         if self.closed:
-            from runtime.assembly import Assembler
+            from impulsekit.assembly import Assembler
 
             self._assembler = Assembler(self._functions["closure"], closure["independent_index"], closure["dependent_index"], closure["reference"])
         self.last_assembly = None
         self._compiled = None
         self._impulse_call = None
         if compiled:
-            from runtime.compiled import compile_model
+            from impulsekit.compiled import compile_model
 
             self._compiled = compile_model(self)
         if self._compiled is not None and "impulse" in self._functions:
@@ -218,7 +192,7 @@ class Model:
         For a closed chain, ``joints`` (every joint) bypasses the assembly and is checked
         against the closure; otherwise the dependent joints are assembled from ``q`` (starting
         from ``guess``, every joint, to pick the branch). One posture that does not assemble
-        raises :class:`runtime.assembly.AssemblyError`; in a batch its row is NaN and
+        raises :class:`impulsekit.assembly.AssemblyError`; in a batch its row is NaN and
         ``last_assembly.assembled`` is False there.
         """
         if self.closed and joints is not None:
@@ -246,7 +220,7 @@ class Model:
         a = np.atleast_2d(a)
         if a.ndim != 2 or a.shape[1] != self.n_joints or not np.all(np.isfinite(a)):
             raise InputError(f"joints: expected {self.n_joints} finite values ({', '.join(self.joints)}), got shape {np.shape(joints)}")
-        from runtime.assembly import AssemblyError
+        from impulsekit.assembly import AssemblyError
 
         res = self._assembler.check(a)
         bad = np.flatnonzero(~(res < 1e-9))
@@ -255,12 +229,12 @@ class Model:
         return a, batch
 
     def assemble(self, q, guess=None):
-        """Assemble a closed chain: :class:`runtime.assembly.Assembly` with NaN where it fails.
+        """Assemble a closed chain: :class:`impulsekit.assembly.Assembly` with NaN where it fails.
 
         Dependent joints are wrapped into (and checked against) their limits; an assembly
         outside them, or at a parallel singularity, counts as not assembled.
         """
-        from runtime.assembly import Assembly
+        from impulsekit.assembly import Assembly
 
         if not self.closed:
             a = self._vecn(q, "q")
@@ -287,7 +261,7 @@ class Model:
         return out
 
     def _assemble(self, qa: np.ndarray, guess, single: bool) -> np.ndarray:
-        from runtime.assembly import AssemblyError
+        from impulsekit.assembly import AssemblyError
 
         asm = self.assemble(qa, guess)
         if single and not asm.assembled[0]:

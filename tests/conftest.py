@@ -12,10 +12,10 @@ SPECS = ROOT / "modeling" / "specs"
 
 @pytest.fixture(scope="session")
 def derive_spec(tmp_path_factory):
-    """derive_spec(path_or_text, name=None) -> runtime.Model, derived into a session temp dir (cached)."""
-    import runtime
-    from modeling.export import derive
-    from modeling.spec import load_spec
+    """derive_spec(path_or_text, name=None) -> ik.Model, derived into a session temp dir (cached)."""
+    import impulsekit as ik
+    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.spec import load_spec
 
     cache: dict = {}
     root = tmp_path_factory.mktemp("derived")
@@ -26,7 +26,7 @@ def derive_spec(tmp_path_factory):
             spec = load_spec(spec_path, **kw)
             out = root / f"{spec.name}_{len(cache)}"
             derive(spec, out)
-            cache[key] = runtime.load(out)
+            cache[key] = ik.load(out)
         return cache[key]
 
     return _derive
@@ -34,13 +34,11 @@ def derive_spec(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def human_arm():
-    import runtime
-
-    return runtime.load("human_arm")
+    import impulsekit as ik
+    return ik.load("human_arm")
 
 
 @pytest.fixture(scope="session")
 def testbed():
-    import runtime
-
-    return runtime.load("testbed")
+    import impulsekit as ik
+    return ik.load("testbed")

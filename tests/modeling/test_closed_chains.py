@@ -11,14 +11,14 @@ import math
 import tomllib
 from pathlib import Path
 
+import impulsekit as ik
 import numpy as np
 import pytest
+from impulsekit.assembly import Assembler
+from impulsekit.core.errors import SpecError
+from impulsekit.modeling.export import derive
+from impulsekit.modeling.spec import load_spec, parse_spec
 
-import runtime
-from modeling.export import derive
-from modeling.spec import load_spec, parse_spec
-from runtime.assembly import Assembler
-from runtime.errors import SpecError
 from tests import randomarms as ra
 
 SPECS = Path(__file__).resolve().parents[2] / "modeling" / "specs"
@@ -47,9 +47,9 @@ class Pair:
 
     def __init__(self, data: dict, tmp: Path, name: str):
         spec = parse_spec(data, f"{name}.toml", base_dir=tmp)
-        self.closed = runtime.load(derive(spec, tmp / name))
+        self.closed = ik.load(derive(spec, tmp / name))
         free = {k: v for k, v in data.items() if k not in ("closure", "independent")}
-        self.open = runtime.load(derive(parse_spec(free, f"{name}_open.toml", base_dir=tmp), tmp / f"{name}_open"))
+        self.open = ik.load(derive(parse_spec(free, f"{name}_open.toml", base_dir=tmp), tmp / f"{name}_open"))
         c = self.closed.manifest["closure"]
         self.ia, self.ip = c["independent_index"], c["dependent_index"]
         self.asm = Assembler(self.closed.function("closure"), self.ia, self.ip, c["reference"])

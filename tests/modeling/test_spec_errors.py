@@ -8,9 +8,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from modeling.spec import load_spec, parse_spec
-from runtime.errors import SpecError
+from impulsekit.core.errors import SpecError
+from impulsekit.modeling.spec import load_spec, parse_spec
 
 BAD = Path(__file__).resolve().parents[1] / "data" / "bad_specs"
 CASES = sorted(p for p in BAD.iterdir() if p.suffix in (".toml", ".urdf"))
@@ -40,7 +39,7 @@ def test_bad_spec_reports_each_expected_problem(case: Path):
 def test_bad_spec_on_the_command_line(case: Path, tmp_path: Path):
     out = tmp_path / "out"
     proc = subprocess.run(
-        [sys.executable, "-m", "runtime.cli", "derive", str(case), "--out", str(out), "--quiet"],
+        [sys.executable, "-m", "impulsekit.cli", "derive", str(case), "--out", str(out), "--quiet"],
         capture_output=True, text=True, cwd=tmp_path,
     )
     assert proc.returncode == 2, proc.stderr

@@ -7,9 +7,8 @@ import math
 import casadi as ca
 import pytest
 import sympy as sp
-
-from modeling.translate import RULES, Translator
-from runtime.errors import UnsupportedExpressionError
+from impulsekit.core.errors import UnsupportedExpressionError
+from impulsekit.modeling.translate import RULES, Translator
 
 x, y = sp.symbols("x y", real=True)
 X, Y = ca.SX.sym("x"), ca.SX.sym("y")

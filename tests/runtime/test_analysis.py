@@ -6,10 +6,9 @@ import math
 
 import numpy as np
 import pytest
-
-from runtime.analysis import ImpulseGeometry, grid, impulse_geometry, impulse_map, stroke_profile
-from runtime.errors import InputError
-from runtime.posture import PostureSolver
+from impulsekit.analysis import ImpulseGeometry, grid, impulse_geometry, impulse_map, stroke_profile
+from impulsekit.core.errors import InputError
+from impulsekit.posture import PostureSolver
 
 
 @pytest.fixture(scope="module")

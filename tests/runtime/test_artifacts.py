@@ -9,11 +9,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import impulsekit as ik
 import numpy as np
 import pytest
-
-import runtime
-from runtime.errors import ArtifactError
+from impulsekit.core.errors import ArtifactError
 
 ROOT = Path(__file__).resolve().parents[2]
 SPECS = ROOT / "modeling" / "specs"
@@ -22,7 +21,7 @@ BUNDLED = sorted(p.stem for p in SPECS.glob("*.toml"))
 
 def _derive(spec: Path, out: Path, env: dict | None = None) -> None:
     subprocess.run(
-        [sys.executable, "-m", "runtime.cli", "derive", str(spec), "--out", str(out), "--quiet"],
+        [sys.executable, "-m", "impulsekit.cli", "derive", str(spec), "--out", str(out), "--quiet"],
         check=True, capture_output=True, text=True, cwd=ROOT, env=env,
     )
 
@@ -55,12 +54,12 @@ def test_derivation_is_deterministic_across_hash_seeds(tmp_path):
 
 def test_runtime_never_imports_sympy():
     code = (
-        "import sys, runtime, runtime.cli\n"
-        "m = runtime.load('human_arm')\n"
+        "import sys\nimport impulsekit as ik\nimport impulsekit.cli\n"
+        "m = ik.load('human_arm')\n"
         "m.impulse([0.2, 1.0, 0.1], (1, 0), 0.6, 0.35)\n"
         "m.inertia_power([0.2, 1.0, 0.1])\n"
-        "runtime.cli.main(['impulse', 'human_arm', '--q', '0.2,1,0.1', '--json'])\n"
-        "bad = sorted(k for k in sys.modules if k == 'sympy' or k.startswith('sympy.') or k.startswith('modeling'))\n"
+        "impulsekit.cli.main(['impulse', 'human_arm', '--q', '0.2,1,0.1', '--json'])\n"
+        "bad = sorted(k for k in sys.modules if k == 'sympy' or k.startswith('sympy.') or k.startswith('impulsekit.modeling'))\n"
         "assert not bad, bad\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
@@ -78,14 +77,14 @@ def test_tampered_function_file_is_rejected(copy_of_human_arm):
     f = copy_of_human_arm / "impulse.casadi"
     f.write_bytes(f.read_bytes().replace(b"0.33", b"0.34", 1) + b" ")
     with pytest.raises(ArtifactError, match=r"impulse\.casadi: sha256: expected"):
-        runtime.load(copy_of_human_arm)
+        ik.load(copy_of_human_arm)
 
 
 def test_tampered_c_source_is_rejected(copy_of_human_arm):
     h = copy_of_human_arm / "c" / "human_arm.h"
     h.write_text(h.read_text() + "/* edited */\n")
     with pytest.raises(ArtifactError, match=r"human_arm\.h: sha256: expected"):
-        runtime.load(copy_of_human_arm)
+        ik.load(copy_of_human_arm)
 
 
 @pytest.mark.skipif(shutil.which("make") is None or shutil.which("cc") is None, reason="needs make and a C compiler")
@@ -100,7 +99,7 @@ def test_bundled_c_package_builds_and_runs(tmp_path):
 def test_missing_function_file_is_rejected(copy_of_human_arm):
     (copy_of_human_arm / "inertia.casadi").unlink()
     with pytest.raises(ArtifactError, match=r"functions\.inertia: expected file inertia\.casadi, got no such file"):
-        runtime.load(copy_of_human_arm)
+        ik.load(copy_of_human_arm)
 
 
 def test_bad_manifest_is_rejected(copy_of_human_arm):
@@ -109,17 +108,17 @@ def test_bad_manifest_is_rejected(copy_of_human_arm):
     data["format"] = 99
     mf.write_text(json.dumps(data))
     with pytest.raises(ArtifactError, match="format: expected 1, got 99"):
-        runtime.load(copy_of_human_arm)
+        ik.load(copy_of_human_arm)
     mf.write_text("{not json")
     with pytest.raises(ArtifactError, match="not valid JSON"):
-        runtime.load(copy_of_human_arm)
+        ik.load(copy_of_human_arm)
 
 
 def test_unknown_model_and_plain_directory(tmp_path):
-    with pytest.raises(ArtifactError, match="unknown model .no_such_arm.*bundled: .*human_arm"):
-        runtime.load("no_such_arm")
+    with pytest.raises(ArtifactError, match="unknown model .no_such_arm.*known: .*human_arm"):
+        ik.load("no_such_arm")
     with pytest.raises(ArtifactError, match="no manifest.json"):
-        runtime.load(tmp_path)
+        ik.load(tmp_path)
 
 
 def test_manifest_signatures_match_the_functions(human_arm):
@@ -128,7 +127,7 @@ def test_manifest_signatures_match_the_functions(human_arm):
         assert [i["name"] for i in entry["inputs"]] == [f.name_in(i) for i in range(f.n_in())]
         assert [o["shape"] for o in entry["outputs"]] == [list(f.size_out(i)) for i in range(f.n_out())]
         assert all(o["unit"] for o in entry["outputs"])
-    assert human_arm.manifest["spec_sha256"] == __import__("modeling.spec", fromlist=["x"]).load_spec(SPECS / "human_arm.toml").spec_hash()
+    assert human_arm.manifest["spec_sha256"] == __import__("impulsekit.modeling.spec", fromlist=["x"]).load_spec(SPECS / "human_arm.toml").spec_hash()
 
 
 def test_batch_matches_single_and_inputs_are_validated(human_arm):
@@ -150,5 +149,5 @@ def test_batch_matches_single_and_inputs_are_validated(human_arm):
     ]:
         kw = dict(q=[0.1, 1.0, 0.0], direction=(1, 0), speed=0.6, workpiece_mass=0.35, restitution=0.0)
         kw.update(bad)
-        with pytest.raises(runtime.InputError, match=match):
+        with pytest.raises(ik.InputError, match=match):
             human_arm.impulse(kw.pop("q"), **kw)

@@ -19,12 +19,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import impulsekit as ik
 import numpy as np
 import pytest
-
-import runtime
-from runtime.assembly import Assembler
-from runtime.cexport import EXPORT_JSON, ExportError, export_c, plan_export
+from impulsekit.assembly import Assembler
+from impulsekit.codegen.cexport import EXPORT_JSON, ExportError, export_c, plan_export
 
 ROOT = Path(__file__).resolve().parents[2]
 STRICT = "-O2 -std=c99 -pedantic -Wall -Wextra -Werror"
@@ -158,9 +157,9 @@ def test_package_builds_strict_and_example_agrees(tmp_path, cc, cflags, name):
     lines = run.stdout.splitlines()
     assert lines[1].startswith("impulse F_imp = ") and "N s" in lines[1]
     # every printed output agrees with the runtime at the example's posture and inputs
-    model = runtime.load(name)
+    model = ik.load(name)
     plan = plan_export(model)
-    from runtime.cexport import example_inputs
+    from impulsekit.codegen.cexport import example_inputs
 
     printed = {}
     for ln in lines[2:]:
@@ -184,7 +183,7 @@ def test_example_takes_a_posture_and_rejects_junk(packages, tmp_path):
     run = subprocess.run([str(pkg / "example"), *map(str, q)], capture_output=True, text=True, timeout=30)
     assert run.returncode == 0, run.stderr
     got = float(re.search(r"^impulse\.impulse = (\S+)", run.stdout, re.M).group(1))
-    assert got == pytest.approx(runtime.load("human_arm").impulse(q, (1, 0), 0.6, 0.35), rel=RTOL)
+    assert got == pytest.approx(ik.load("human_arm").impulse(q, (1, 0), 0.6, 0.35), rel=RTOL)
     for bad in (["1", "2"], ["0.3", "x", "0"]):
         run = subprocess.run([str(pkg / "example"), *bad], capture_output=True, text=True, timeout=30)
         assert run.returncode == 2 and run.stdout == "" and len(run.stderr.splitlines()) == 1
@@ -197,7 +196,7 @@ def test_every_function_agrees_with_the_runtime(packages, name):
     """Typed C API through the built shared library versus casadi's VM, 25 random cases per function."""
     pkg = packages[name]
     info = json.loads((pkg / EXPORT_JSON).read_text())
-    model = runtime.load(name)
+    model = ik.load(name)
     assert sorted(info["functions"]) == model.function_names  # the default export is everything
     lib = ctypes.CDLL(str(pkg / f"lib{name}.so"))
     rng = np.random.default_rng([ord(ch) for ch in name])
@@ -221,7 +220,7 @@ def test_null_outputs_casadi_abi_and_metadata(packages):
     pkg = packages["human_arm"]
     info = json.loads((pkg / EXPORT_JSON).read_text())
     lib = ctypes.CDLL(str(pkg / "libhuman_arm.so"))
-    model = runtime.load("human_arm")
+    model = ik.load("human_arm")
     case = random_inputs(model, np.random.default_rng(3), 1)[0]
     entry = info["functions"]["impulse"]
     full = call_typed(lib, entry, case)
@@ -298,7 +297,7 @@ def test_two_models_and_two_prefixes_link_into_one_program(tmp_path):
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
-    ha, tb = runtime.load("human_arm"), runtime.load("testbed")
+    ha, tb = ik.load("human_arm"), ik.load("testbed")
     q = [0.3, 1.2, -0.2]
     assert float(out[0]) == float(out[1]) == pytest.approx(ha.impulse(q, (1, 0), 0.6, 0.35), rel=RTOL)
     assert float(out[2]) == pytest.approx(tb.impulse(q, (1, 0), 0.6, 0.35), rel=RTOL)
@@ -356,10 +355,10 @@ def test_example_under_valgrind_memcheck(tmp_path, name):
 
 def test_export_is_deterministic_and_labelled(tmp_path):
     a = export_c("human_arm", tmp_path / "a")
-    b = export_c(runtime.load("human_arm"), tmp_path / "deeper" / "b")
+    b = export_c(ik.load("human_arm"), tmp_path / "deeper" / "b")
     files = sorted(p.name for p in a.iterdir())
     assert files == sorted(p.name for p in b.iterdir()) == sorted(["Makefile", "README.md", "example.c", "export.json", "human_arm.c", "human_arm.h"])
-    spec = runtime.load("human_arm").manifest["spec_sha256"]
+    spec = ik.load("human_arm").manifest["spec_sha256"]
     info = json.loads((a / EXPORT_JSON).read_text())
     for f in files:
         data = (a / f).read_bytes()
@@ -376,7 +375,7 @@ def test_export_is_deterministic_and_labelled(tmp_path):
 def test_header_documents_every_function(tmp_path):
     pkg = export_c("human_arm", tmp_path / "pkg")
     header = (pkg / "human_arm.h").read_text()
-    model = runtime.load("human_arm")
+    model = ik.load("human_arm")
     assert "column-major" in header and "thread-safe" in header and "libm" in header
     for fname in model.function_names:
         entry = model.manifest["functions"][fname]
@@ -440,7 +439,7 @@ def test_out_dir_rules(tmp_path):
 
 
 def cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "runtime.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "impulsekit.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def test_cli_export_c(tmp_path):
@@ -483,9 +482,9 @@ def test_cli_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, args, 
 
 def test_runtime_side_never_imports_sympy():
     code = (
-        "import sys, runtime, runtime.cexport, runtime.compiled, runtime.cli_export\n"
+        "import sys\nimport impulsekit as ik\nimport impulsekit.codegen.cexport, impulsekit.compiled, impulsekit.cli.export\n"
         "import tempfile\n"
-        "runtime.cexport.export_c('human_arm', tempfile.mkdtemp() + '/pkg')\n"
+        "impulsekit.codegen.cexport.export_c('human_arm', tempfile.mkdtemp() + '/pkg')\n"
         "assert 'sympy' not in sys.modules, 'sympy imported'\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env={**os.environ, "PYTHONWARNINGS": "error"})

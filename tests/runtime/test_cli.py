@@ -7,15 +7,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import impulsekit as ik
 import pytest
-
-import runtime
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "runtime.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "impulsekit.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def test_help_lists_every_subcommand():
@@ -32,7 +31,7 @@ def test_impulse_json_agrees_with_the_library():
     proc = run("impulse", "human_arm", "--q", "0.3,1.2,-0.2", "--direction", "1,0", "--speed", "0.6", "--mass", "soft", "--json")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    m = runtime.load("human_arm")
+    m = ik.load("human_arm")
     assert out["impulse"] == pytest.approx(m.impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35), rel=1e-12)
     assert out["workpiece_mass"] == 0.35 and out["singular"] is False
     assert out["impulse_vector"][0] == pytest.approx(-out["impulse"])
@@ -84,11 +83,11 @@ def test_derive_then_evaluate_a_urdf_arm(tmp_path):
     proc = run("derive", str(urdf), "--contact-xyz", "0.3,0,0", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "generated" / "two_link" / "manifest.json").is_file()
-    m = runtime.load(tmp_path / "generated" / "two_link")
+    m = ik.load(tmp_path / "generated" / "two_link")
     assert m.joints == ("arm/j1", "arm/j2")
     # two links folded straight: contact at 0.4 + 0.3 along x
     assert m.contact_position([0.0, 0.0]) == pytest.approx([0.7, 0.0, 0.0])
-    # runtime.load finds ./generated/<name> by name from that directory
+    # ik.load finds ./generated/<name> by name from that directory
     js = run("impulse", "two_link", "--q", "0.1,0.5", "--direction", "0,1,0", "--json", cwd=tmp_path)
     assert js.returncode == 0, js.stderr
     assert json.loads(js.stdout)["impulse"] > 0

@@ -8,20 +8,19 @@ import subprocess
 import sys
 from pathlib import Path
 
+import impulsekit as ik
 import numpy as np
 import pytest
-
-import runtime
-from runtime.analysis import grid, impulse_map, stroke_profile
-from runtime.assembly import AssemblyError
-from runtime.posture import PostureSolver
+from impulsekit.analysis import grid, impulse_map, stroke_profile
+from impulsekit.assembly import AssemblyError
+from impulsekit.posture import PostureSolver
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
 def dual():
-    return runtime.load("dual_arm")
+    return ik.load("dual_arm")
 
 
 def test_independent_posture_and_joints_give_the_same_numbers(dual):
@@ -38,7 +37,7 @@ def test_independent_posture_and_joints_give_the_same_numbers(dual):
 
 
 def test_assembly_failures_are_reported(dual):
-    rrr = runtime.load("rrr3")
+    rrr = ik.load("rrr3")
     far = np.array(rrr.manifest["closure"]["reference"])[rrr.independent_index] + 2.5
     with pytest.raises(AssemblyError, match="the closure does not assemble for q ="):
         rrr.impulse(far, (1, 0), 0.6, "soft")
@@ -72,15 +71,15 @@ def test_posture_policies_maps_and_profiles_on_a_closed_chain(dual):
 
 
 def test_command_line_on_closed_chains(tmp_path):
-    ref = runtime.load("five_bar").manifest["closure"]["reference"]
+    ref = ik.load("five_bar").manifest["closure"]["reference"]
     q = f"{ref[0]:.6f},{ref[2]:.6f}"
-    proc = subprocess.run([sys.executable, "-m", "runtime.cli", "impulse", "five_bar", "--q", q, "--mass", "soft", "--json"],
+    proc = subprocess.run([sys.executable, "-m", "impulsekit.cli", "impulse", "five_bar", "--q", q, "--mass", "soft", "--json"],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert out["impulse"] > 0 and list(out["joints"]) == ["left/base", "right/base"]
-    bad = subprocess.run([sys.executable, "-m", "runtime.cli", "impulse", "rrr3", "--q", "3,3,3"], capture_output=True, text=True, cwd=ROOT)
+    bad = subprocess.run([sys.executable, "-m", "impulsekit.cli", "impulse", "rrr3", "--q", "3,3,3"], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "does not assemble" in bad.stderr and "Traceback" not in bad.stderr
-    mp = subprocess.run([sys.executable, "-m", "runtime.cli", "map", "dual_arm", "--step", "0.1", "--json"], capture_output=True, text=True, cwd=ROOT)
+    mp = subprocess.run([sys.executable, "-m", "impulsekit.cli", "map", "dual_arm", "--step", "0.1", "--json"], capture_output=True, text=True, cwd=ROOT)
     assert mp.returncode == 0, mp.stderr
     assert json.loads(mp.stdout)["reachable_fraction"] > 0.5

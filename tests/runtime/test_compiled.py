@@ -1,4 +1,4 @@
-"""``runtime.load(..., compiled=True)``: the same numpy API, evaluated through cached compiled C.
+"""``ik.load(..., compiled=True)``: the same numpy API, evaluated through cached compiled C.
 
 Agreement with casadi's virtual machine (every method, one posture and a batch, serial and
 closed chains), the cache (keyed by content, per directory, rebuilt when corrupt), a failing
@@ -13,12 +13,11 @@ import shutil
 import stat
 from pathlib import Path
 
+import impulsekit as ik
 import numpy as np
 import pytest
-
-import runtime
-from runtime.compiled import CompileError, cache_dir, compile_model
-from runtime.errors import ImpulsekitError, InputError
+from impulsekit.compiled import CompileError, cache_dir, compile_model
+from impulsekit.core.errors import ImpulsekitError, InputError
 
 RTOL = 1e-12
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
@@ -50,9 +49,9 @@ def pair(shared_cache):
 
     def get(name: str):
         if name not in cache:
-            compiled = runtime.load(name, compiled=True)
+            compiled = ik.load(name, compiled=True)
             assert compiled.compiled
-            cache[name] = (runtime.load(name), compiled)
+            cache[name] = (ik.load(name), compiled)
         return cache[name]
 
     return get
@@ -190,8 +189,8 @@ def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
 
 @needs_cc
 def test_library_is_built_once_and_cached_by_content(cache, caplog, monkeypatch):
-    with caplog.at_level(logging.INFO, logger="runtime.compiled"):
-        m1 = runtime.load("testbed", compiled=True)
+    with caplog.at_level(logging.INFO, logger="impulsekit.compiled"):
+        m1 = ik.load("testbed", compiled=True)
     assert m1.compiled and any("compiled testbed" in r.getMessage() for r in caplog.records)
     (build,) = [p for p in cache.iterdir() if not p.name.startswith(".")]
     assert build.name.startswith("testbed-") and (build / "libtestbed_runtime.so").is_file() and (build / "build.json").is_file()
@@ -201,29 +200,29 @@ def test_library_is_built_once_and_cached_by_content(cache, caplog, monkeypatch)
     def no_compiling(*args, **kwargs):
         raise AssertionError(f"compiled again: {args}")
 
-    import runtime.compiled as rc
+    import impulsekit.compiled as rc
 
     rc.compiler_version(rc.find_compiler())  # remembered per process: the cached load runs no subprocess at all
     with monkeypatch.context() as mp:
         mp.setattr(rc.subprocess, "run", no_compiling)
-        m2 = runtime.load("testbed", compiled=True)
+        m2 = ik.load("testbed", compiled=True)
     assert m2.compiled and (build / "libtestbed_runtime.so").stat().st_mtime_ns == lib_stat.st_mtime_ns
     assert m2.impulse([0.3, 0.4, 0.5], (1, 0), 0.6) == m1.impulse([0.3, 0.4, 0.5], (1, 0), 0.6)
     # another model: another entry; the bundled human arm and testbed never share a library
-    runtime.load("human_arm", compiled=True)
+    ik.load("human_arm", compiled=True)
     assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["human_arm", "testbed"]
 
 
 @needs_cc
 def test_corrupt_cached_library_is_rebuilt(cache):
-    runtime.load("testbed", compiled=True)
+    ik.load("testbed", compiled=True)
     (build,) = list(cache.iterdir())
     lib = build / "libtestbed_runtime.so"
     lib.unlink()  # a new file, not the loaded one rewritten in place (that would crash this very process)
     lib.write_bytes(b"not a shared library")
-    m = runtime.load("testbed", compiled=True)
+    m = ik.load("testbed", compiled=True)
     assert m.compiled
-    close(m.inertia([0.1, 0.2, 0.3]), runtime.load("testbed").inertia([0.1, 0.2, 0.3]))
+    close(m.inertia([0.1, 0.2, 0.3]), ik.load("testbed").inertia([0.1, 0.2, 0.3]))
 
 
 def _fake_compiler(tmp_path: Path, stderr: str, status: int) -> Path:
@@ -237,7 +236,7 @@ def test_failed_compile_raises_with_the_compilers_stderr(cache, tmp_path, monkey
     exe = _fake_compiler(tmp_path, "fatal error: simulated: out of licences", 1)
     monkeypatch.setenv("CC", str(exe))
     with pytest.raises(CompileError) as err:
-        runtime.load("human_arm", compiled=True)
+        ik.load("human_arm", compiled=True)
     exc = err.value
     assert isinstance(exc, ImpulsekitError)
     assert "simulated: out of licences" in exc.stderr and exc.returncode == 1 and exc.command[0] == str(exe)
@@ -251,7 +250,7 @@ def test_real_compiler_failure_carries_its_message(cache, monkeypatch):
     cc = shutil.which("gcc") or shutil.which("cc")
     monkeypatch.setenv("CC", f"{cc} -fno-such-option-for-impulsekit")
     with pytest.raises(CompileError) as err:
-        runtime.load("testbed", compiled=True)
+        ik.load("testbed", compiled=True)
     assert "-fno-such-option-for-impulsekit" in err.value.stderr
 
 
@@ -263,16 +262,16 @@ def test_missing_compiler_falls_back_to_the_vm_with_a_warning(cache, tmp_path, m
         empty = tmp_path / "empty-bin"
         empty.mkdir()
         monkeypatch.setenv("PATH", str(empty))
-    with caplog.at_level(logging.WARNING, logger="runtime.compiled"):
-        m = runtime.load("human_arm", compiled=True)
+    with caplog.at_level(logging.WARNING, logger="impulsekit.compiled"):
+        m = ik.load("human_arm", compiled=True)
     assert not m.compiled
-    warnings = [r for r in caplog.records if r.levelno == logging.WARNING and r.name == "runtime.compiled"]
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING and r.name == "impulsekit.compiled"]
     assert len(warnings) == 1 and "casadi's virtual machine" in warnings[0].getMessage()
-    assert m.impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35) == runtime.load("human_arm").impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35)
+    assert m.impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35) == ik.load("human_arm").impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35)
     assert not cache.exists()
 
 
 def test_compile_model_returns_none_without_a_compiler(monkeypatch, tmp_path):
     monkeypatch.setenv("CC", "/definitely/not/here/cc")
-    assert compile_model(runtime.load("testbed"), cache=tmp_path) is None
+    assert compile_model(ik.load("testbed"), cache=tmp_path) is None
     assert os.listdir(tmp_path) == []

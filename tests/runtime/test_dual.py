@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import json
 
+import impulsekit as ik
 import numpy as np
 import pytest
-
-import runtime
-from runtime.dual import compare
-from runtime.posture import PostureSolver
+from impulsekit.posture import PostureSolver
+from impulsekit.studies.dual import compare
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +19,7 @@ def result(tmp_path_factory):
 
 def test_dual_arm_follows_the_single_arm_and_closes_the_loop(result):
     res, out = result
-    single, dual = runtime.load("human_arm"), runtime.load("dual_arm")
+    single, dual = ik.load("human_arm"), ik.load("dual_arm")
     q = PostureSolver(single, "straight_wrist").posture([0.55, -0.3])
     asm = dual.assemble(q)
     assert asm.assembled[0]

@@ -18,10 +18,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from runtime.analysis import D_SAW, stroke_profile
-from runtime.errors import ImpulsekitError, InputError
-from runtime.experiment import (
+from impulsekit.analysis import D_SAW, stroke_profile
+from impulsekit.core.errors import ImpulsekitError, InputError
+from impulsekit.experiment import (
     ForceDataError,
     ForceRecord,
     Stroke,
@@ -36,8 +35,8 @@ from runtime.experiment import (
     window_edges,
     window_impulses,
 )
-from runtime.model import MATERIALS
-from runtime.posture import PostureSolver
+from impulsekit.model import MATERIALS
+from impulsekit.posture import PostureSolver
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "examples" / "data"
@@ -56,7 +55,7 @@ SCRIPT = _script()
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "runtime.cli", *args], capture_output=True, text=True, cwd=ROOT)
+    return subprocess.run([sys.executable, "-m", "impulsekit.cli", *args], capture_output=True, text=True, cwd=ROOT)
 
 
 @pytest.fixture(scope="module")

@@ -21,11 +21,10 @@ import json
 import math
 from functools import lru_cache
 
+import impulsekit as ik
 import numpy as np
 import pytest
-
-import runtime
-from runtime.optimize import (
+from impulsekit.optimize import (
     Box,
     Constraints,
     InfeasibleError,
@@ -36,7 +35,7 @@ from runtime.optimize import (
     StrokeOptimizer,
     UnboundedImpulseError,
 )
-from runtime.posture import PostureSolver
+from impulsekit.posture import PostureSolver
 
 SPEED = 0.6
 
@@ -65,7 +64,7 @@ def _check_base_invariance(model):
 
 @lru_cache(maxsize=8)
 def _shapes(model_name: str, lim2: tuple, lim3: tuple, n2: int, n3: int, internal: tuple):
-    model = runtime.load(model_name)
+    model = ik.load(model_name)
     _check_base_invariance(model)
     q2, q3 = np.linspace(*lim2, n2), np.linspace(*lim3, n3)
     Q2, Q3 = np.meshgrid(q2, q3, indexing="ij")
@@ -237,7 +236,7 @@ def test_optimum_at_least_as_good_as_the_brute_force_grid(problem, opt_human, op
     cons = Constraints(limits=lim_over, region=Box(box[0::2], box[1::2]), tool_angle=tool)
     res = opt.solve(cons, direction=d, workpiece_mass=mass, starts=16)
     assert res.success and res.status == "optimal", res.message
-    from runtime.optimize import resolve_limits
+    from impulsekit.optimize import resolve_limits
 
     lim = resolve_limits(model, lim_over)
     assert_feasible(model, res, box=box, limits=lim, tool=tool)
@@ -374,7 +373,7 @@ def test_result_serialises(opt_human, tmp_path):
 
 
 def test_bad_input_is_an_input_error(opt_human):
-    from runtime.errors import InputError
+    from impulsekit.core.errors import InputError
 
     for kw, msg in [
         (dict(constraints=Constraints(limits=[[0, 1]])), "limits: expected 3"),
@@ -397,7 +396,7 @@ def test_bad_input_is_an_input_error(opt_human):
 
 
 def test_impulse_optimal_policy_dominates_every_other_policy(human_arm):
-    from runtime.analysis import grid, impulse_map
+    from impulsekit.analysis import grid, impulse_map
 
     x, y = grid(0.35, 0.65, 0.05), grid(-0.4, 0.4, 0.05)
     best = impulse_map(human_arm, x, y, "impulse_optimal", workpiece_mass="soft")
@@ -452,7 +451,7 @@ def test_stroke_height_against_a_height_scan(stroke_human, human_arm, objective)
 
 def test_straight_wrist_stroke_agrees_with_the_map(stroke_human, human_arm):
     """Finding (c) by optimisation: the best straight-wrist stroke height, against the map's best row."""
-    from runtime.analysis import grid, impulse_map
+    from impulsekit.analysis import grid, impulse_map
 
     res = stroke_human.solve((0.35, 0.65), 31, (-0.4, 0.4), Constraints(limits={"wrist": (0.0, 0.0)}))
     assert res.success
@@ -485,7 +484,7 @@ def test_infeasible_stroke(stroke_human):
 
 
 def cli(capsys, *args):
-    from runtime.cli import main
+    from impulsekit.cli import main
 
     code = main(list(args))
     out = capsys.readouterr()

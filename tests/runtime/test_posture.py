@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 import pytest
-
-from runtime.errors import InputError, UnreachableError
-from runtime.posture import Policy, PostureSolver, parse_policy
+from impulsekit.core.errors import InputError, UnreachableError
+from impulsekit.posture import Policy, PostureSolver, parse_policy
 
 L1, L2, L3 = 0.33, 0.26, 0.5  # Table 1
 

@@ -8,9 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from runtime.optimize import PostureOptimizer
-from runtime.sweep import SweepError, case_constraints, load_sweep, read_results, run_sweep
+from impulsekit.optimize import PostureOptimizer
+from impulsekit.sweep import SweepError, case_constraints, load_sweep, read_results, run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -56,12 +55,11 @@ def reference(tmp_path_factory):
     seen = []
     summary = run_sweep(sw, tmp / "out.jsonl", workers=1, progress=lambda done, total, elapsed: seen.append((done, total)))
     res = read_results(tmp / "out.jsonl")
-    import runtime
-
+    import impulsekit as ik
     opts = {}
     cold = {}
     for c in sw.cases():
-        opt = opts.setdefault(c["model"], PostureOptimizer(runtime.load(c["model"])))
+        opt = opts.setdefault(c["model"], PostureOptimizer(ik.load(c["model"])))
         r = opt.solve(case_constraints(c), direction=c["direction"], speed=c["speed"], workpiece_mass=c["material"], starts=16)
         cold[c["key"]] = r
     return sw, summary, res, cold, seen
@@ -168,7 +166,7 @@ def test_bad_sweep_file_names_the_field(tmp_path, text, message):
 
 
 def test_cli_sweep(capsys, tmp_path, sweep_file):
-    from runtime.cli import main
+    from impulsekit.cli import main
 
     bad = tmp_path / "bad.toml"
     bad.write_text("models = [\"human_arm\"]\nstarts = 0\nmaterials = [\"rubber\"]\n")

@@ -12,7 +12,7 @@ and for the testbed, the stroke at y = -0.25 m gives more impulse than at y = -0
 The paper does not say how the redundant arm's posture is chosen (DESIGN.md section 4):
 the main policy is ``straight_wrist``; every finding is also reported under
 ``horizontal_tool`` and under ``impulse_optimal`` (at every contact point the posture that
-maximises F_imp within the joint limits, found by :mod:`runtime.optimize`).
+maximises F_imp within the joint limits, found by :mod:`impulsekit.optimize`).
 """
 
 from __future__ import annotations
@@ -25,11 +25,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-
-import runtime
-from runtime.analysis import grid, impulse_geometry, impulse_map, stroke_profile
-from runtime.jsonout import json_safe
-from runtime.posture import PostureSolver, presets
+from impulsekit.analysis import grid, impulse_geometry, impulse_map, stroke_profile
+from impulsekit.core.errors import InputError
+from impulsekit.core.jsonout import json_safe
+from impulsekit.model import load
+from impulsekit.posture import PostureSolver, presets
 
 log = logging.getLogger(__name__)
 
@@ -60,7 +60,7 @@ TESTBED = {
 }
 MAIN_POLICY = "straight_wrist"
 OTHER_POLICY = "horizontal_tool"
-OPTIMAL_POLICY = "impulse_optimal"  # runtime.optimize: F_imp maximised over the posture at each point
+OPTIMAL_POLICY = "impulse_optimal"  # impulsekit.optimize: F_imp maximised over the posture at each point
 
 
 def _ratio(a: float, b: float) -> float:
@@ -96,7 +96,7 @@ def analyse_human(model, policy: str, out: Path | None, figures: bool, progress:
     try:
         by, bmean = soft.best_stroke()
         res["best_stroke_y"], res["best_stroke_mean_impulse"] = by, bmean
-    except runtime.InputError:
+    except InputError:
         res["best_stroke_y"], res["best_stroke_mean_impulse"] = math.nan, math.nan
     # impulse geometry at an optimal and a non-optimal point
     gx = cfg["geometry_x"]
@@ -104,13 +104,13 @@ def analyse_human(model, policy: str, out: Path | None, figures: bool, progress:
     for label, gy in (("optimal", res["best_stroke_y"]), ("non-optimal", cfg["nonoptimal_y"])):
         if not math.isfinite(gy):
             continue
-        ik = solver.solve(np.array([[gx, gy]]))
-        if not ik.reachable[0]:
+        sol = solver.solve(np.array([[gx, gy]]))
+        if not sol.reachable[0]:
             continue
-        g = impulse_geometry(model, ik.q[0], workpiece_mass="soft", restitution=cfg["restitution"])
+        g = impulse_geometry(model, sol.q[0], workpiece_mass="soft", restitution=cfg["restitution"])
         along = g.radius_along(cfg["direction"])
         res.setdefault("geometry", {})[label] = {
-            "point": [gx, gy], "q": ik.q[0].tolist(), "area_normalized": g.area("normalized"),
+            "point": [gx, gy], "q": sol.q[0].tolist(), "area_normalized": g.area("normalized"),
             "area_with_chip": g.area("normalized_workpiece"), "along_saw_per_speed": along,
         }
         geoms.append((f"{label} region", g))
@@ -140,7 +140,7 @@ def analyse_human(model, policy: str, out: Path | None, figures: bool, progress:
         for mat, mp in maps.items():
             mp.to_csv(out / f"{tag}_{mat}_map.csv")
         if figures:
-            from runtime import plots
+            from impulsekit.plotting import figures as plots
 
             progress(f"human arm, {policy}: figures")
             mark = [(gx, res["best_stroke_y"], "best stroke height")] if math.isfinite(res["best_stroke_y"]) else []
@@ -177,7 +177,7 @@ def analyse_testbed(model, policy: str, out: Path | None, figures: bool, progres
             for label, p, _ in profs:
                 p.to_csv(out / f"testbed_{policy}_{mat}_{label.replace('-', '')}_profile.csv")
             if figures:
-                from runtime import plots
+                from impulsekit.plotting import figures as plots
 
                 plots.plot_profiles(profs, out / f"testbed_{policy}_fig9a_{mat}_profiles.png",
                                     f"testbed: simulated impulse profile (Fig. 9a), {mat} material")
@@ -231,8 +231,8 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     outp = Path(out) if out is not None else None
     if outp is not None:
         outp.mkdir(parents=True, exist_ok=True)
-    human = runtime.load(HUMAN["model"])
-    testbed = runtime.load(TESTBED["model"])
+    human = load(HUMAN["model"])
+    testbed = load(TESTBED["model"])
     policies = [p for p in (MAIN_POLICY, OTHER_POLICY, OPTIMAL_POLICY) if p in presets(human)]
     per_policy = {}
     for pol in policies:

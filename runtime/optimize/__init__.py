@@ -40,7 +40,7 @@ range covers a full turn is unbounded for IPOPT (its ends are one angle) and ans
 wrapped back into its range.
 
 :meth:`PostureOptimizer.solve_points` pins the contact at many points at once (the
-``impulse_optimal`` posture policy of :mod:`runtime.posture`, impulse maps): batched
+``impulse_optimal`` posture policy of :mod:`impulsekit.posture`, impulse maps): batched
 screening, answers carried between neighbouring points, IPOPT polishing per point.
 
 :class:`StrokeOptimizer` optimises a whole sawing stroke: the height of a line through a set
@@ -59,10 +59,9 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-
-from runtime.errors import ImpulsekitError, InputError
-from runtime.halton import halton
-from runtime.model import SINGULAR_RATIO, Model, workpiece_inverse_mass
+from impulsekit.core.errors import ImpulsekitError, InfeasibleError, InputError, OptimizationError, UnboundedImpulseError  # noqa: F401  (re-exported)
+from impulsekit.core.halton import halton
+from impulsekit.model import SINGULAR_RATIO, Model, workpiece_inverse_mass
 
 log = logging.getLogger(__name__)
 
@@ -110,22 +109,6 @@ IPOPT_OPTIONS = {
 
 
 # ----------------------------------------------------------------------------- errors
-
-
-class OptimizationError(ImpulsekitError):
-    """An optimisation ended without an answer; ``result`` holds what was found."""
-
-    def __init__(self, message: str, result=None):
-        super().__init__(message)
-        self.result = result
-
-
-class InfeasibleError(OptimizationError):
-    """No posture satisfies the constraints (from every start)."""
-
-
-class UnboundedImpulseError(OptimizationError):
-    """Against a rigid wall the arm reaches a posture singular along n: F_imp has no finite maximum."""
 
 
 # ----------------------------------------------------------------------------- regions
@@ -921,7 +904,7 @@ class PostureOptimizer:
     The IPOPT problem is built at the first solve of each constraint structure and cached:
     solving again with another direction, speed, mass, region or bound values reuses it.
 
-    >>> opt = PostureOptimizer(runtime.load("human_arm"))                       # doctest: +SKIP
+    >>> opt = PostureOptimizer(ik.load("human_arm"))                       # doctest: +SKIP
     >>> res = opt.solve(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), workpiece_mass="soft")  # doctest: +SKIP
     >>> res.impulse, res.q, res.status                                           # doctest: +SKIP
     """
@@ -1420,7 +1403,7 @@ def optimize(model: Model, *, region: Region | None = None, limits=None, tool_an
 
 
 class ImpulseOptimalPostures:
-    """The ``impulse_optimal`` posture policy of :mod:`runtime.posture`: for each contact point,
+    """The ``impulse_optimal`` posture policy of :mod:`impulsekit.posture`: for each contact point,
     the posture maximising F_imp along the policy's direction with the contact pinned.
 
     The policy's other terms become constraints: fixed joints are limits with lo == hi, branch
@@ -1451,7 +1434,7 @@ class ImpulseOptimalPostures:
         self._last: tuple[bytes, object] | None = None
 
     def solve(self, targets):
-        from runtime.posture import IKResult
+        from impulsekit.posture import IKResult
 
         T = np.atleast_2d(np.asarray(targets, dtype=float))
         key = T.tobytes()

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from modeling.spec import Chain, _Collector
+    from impulsekit.modeling.spec import Chain, _Collector
 
 log = logging.getLogger(__name__)
 
@@ -39,7 +39,7 @@ def _clean(v: float) -> float:
 
 def chain_from_urdf(col: _Collector, fld: str, path: Path, chain_name: str, tip: str | None) -> Chain | None:
     """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given)."""
-    from modeling.spec import PART_RE, Chain, Joint, Link, check_inertia
+    from impulsekit.modeling.spec import PART_RE, Chain, Joint, Link, check_inertia
 
     try:
         import yourdfpy

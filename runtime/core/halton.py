@@ -5,8 +5,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-
-from runtime.errors import InputError
+from impulsekit.core.errors import InputError
 
 
 def halton(count: int, dim: int, skip: int = 0) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""``impulsekit export-c``: a model's functions as a self-contained C99 package (see :mod:`runtime.cexport`)."""
+"""``impulsekit export-c``: a model's functions as a self-contained C99 package (see :mod:`impulsekit.codegen.cexport`)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import json
 
 
 def cmd_export_c(args) -> int:
-    from runtime.cexport import EXPORT_JSON, check_out_dir, export_c, ordered_functions
-    from runtime.model import load
+    from impulsekit.codegen.cexport import EXPORT_JSON, check_out_dir, export_c, ordered_functions
+    from impulsekit.model import load
 
     check_out_dir(args.out)  # a bad --out fails before the model is even loaded
     model = load(args.model)

@@ -17,10 +17,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-from runtime.analysis import material_label  # noqa: E402
-from runtime.optimize import Box, Point, Polytope  # noqa: E402
-from runtime.plots import UNREACHABLE, _save, draw_arm  # noqa: E402
+from impulsekit.analysis import material_label  # noqa: E402
+from impulsekit.optimize import Box, Point, Polytope  # noqa: E402
+from impulsekit.plotting.figures import UNREACHABLE, _save, draw_arm  # noqa: E402
 
 
 @dataclass
@@ -32,7 +31,7 @@ class MapGrid:
 
 
 def _reach(model) -> float:
-    from runtime.optimize import seed_postures
+    from impulsekit.optimize import seed_postures
 
     lim = np.where(np.isfinite(model.limits), model.limits, [-math.pi, math.pi])
     Q = seed_postures(lim[:, 0], lim[:, 1], 512, 0, model.joint_types)

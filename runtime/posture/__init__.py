@@ -8,7 +8,7 @@ its maps use (DESIGN.md section 4). A :class:`Policy` makes that choice explicit
 * branch conditions (``branch:arm/elbow>=0`` -- an elbow that flexes one way, as a human's),
 * the impulse-optimal posture (``impulse_optimal``, or ``impulse_optimal:NX/NY`` for another
   saw direction than +x): F_imp maximised over the joints the other terms leave free, with
-  the contact pinned (:class:`runtime.optimize.ImpulseOptimalPostures`, IPOPT),
+  the contact pinned (:class:`impulsekit.optimize.ImpulseOptimalPostures`, IPOPT),
 * and always the spec's joint limits.
 
 Inverse kinematics is solved by damped Newton iterations on the residual
@@ -16,7 +16,7 @@ Inverse kinematics is solved by damped Newton iterations on the residual
 contact functions and evaluated for all targets and seeds in bulk. Among the converged
 solutions that satisfy the limits and the branch conditions the one nearest the middle of
 the joint ranges is taken; a target with none is unreachable (NaN plus a mask in maps, an
-:class:`~runtime.errors.UnreachableError` for a single point).
+:class:`~impulsekit.core.errors.UnreachableError` for a single point).
 """
 
 from __future__ import annotations
@@ -27,9 +27,8 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-
-from runtime.errors import InputError, UnreachableError
-from runtime.halton import halton
+from impulsekit.core.errors import InputError, UnreachableError
+from impulsekit.core.halton import halton
 
 TOL = 1e-10  # residual norm accepted as converged, m (and rad)
 ITERATIONS = 40
@@ -247,7 +246,7 @@ class PostureSolver:
         self._optimal = None
         if self.policy.optimize is not None:
             # the impulse-optimal policy: an optimisation per contact point, not a square system
-            from runtime.optimize import ImpulseOptimalPostures
+            from impulsekit.optimize import ImpulseOptimalPostures
 
             self._optimal = ImpulseOptimalPostures(model, self.policy)
             self.newton = None

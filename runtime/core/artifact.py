@@ -7,7 +7,7 @@ import json
 from importlib import metadata
 from pathlib import Path
 
-from runtime.errors import ArtifactError
+from impulsekit.core.errors import ArtifactError
 
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"

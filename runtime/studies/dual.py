@@ -16,47 +16,47 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-
-import runtime
-from runtime.analysis import ImpulseMap, grid
-from runtime.jsonout import json_safe
-from runtime.paper import HUMAN
-from runtime.posture import PostureSolver
+from impulsekit.analysis import ImpulseMap, grid
+from impulsekit.core.errors import InputError
+from impulsekit.core.jsonout import json_safe
+from impulsekit.model import load
+from impulsekit.posture import PostureSolver
+from impulsekit.studies.paper import HUMAN
 
 
 def compare(out: str | Path | None = None, policy: str = "straight_wrist", step: float = 0.01, figures: bool = True,
             progress: Callable[[str], None] | None = None) -> dict:
     """Maps of F_imp for the single and the dual arm, soft and hard; ratios; figure and table."""
     progress = progress or (lambda msg: None)
-    single, dual = runtime.load("human_arm"), runtime.load("dual_arm")
+    single, dual = load("human_arm"), load("dual_arm")
     left = [dual.joints.index(j.replace("arm/", "left/")) for j in single.joints]
     if [dual.independent[k] for k in range(len(left))] != [dual.joints[i] for i in left]:
-        raise runtime.InputError("dual_arm: expected the left arm's joints as the independent set")
+        raise InputError("dual_arm: expected the left arm's joints as the independent set")
     solver = PostureSolver(single, policy)
     x, y = grid(*HUMAN["x"], step), grid(*HUMAN["y"], step)
     X, Y = np.meshgrid(x, y)
     targets = np.c_[X.ravel(), Y.ravel()]
     progress("single-arm postures")
-    ik = solver.solve(targets)
-    q = ik.q[ik.reachable]
+    sol = solver.solve(targets)
+    q = sol.q[sol.reachable]
     progress("dual-arm assembly")
     asm = dual.assemble(q)
     both = np.zeros(len(targets), dtype=bool)
-    both[np.flatnonzero(ik.reachable)[asm.assembled]] = True
+    both[np.flatnonzero(sol.reachable)[asm.assembled]] = True
     res: dict = {"posture_policy": policy, "step": step, "region": {"x": list(HUMAN["x"]), "y": list(HUMAN["y"])},
-                 "reachable_single": float(ik.reachable.mean()), "reachable_dual": float(both.mean()), "materials": {}}
+                 "reachable_single": float(sol.reachable.mean()), "reachable_dual": float(both.mean()), "materials": {}}
     maps = {}
     for mat in ("soft", "hard", "wall"):
         vals = {}
         for label, model in (("single", single), ("dual", dual)):
             v = np.full(len(targets), np.nan)
             if model is single:
-                v[both] = model.impulse(ik.q[both], HUMAN["direction"], HUMAN["speed"], mat)
+                v[both] = model.impulse(sol.q[both], HUMAN["direction"], HUMAN["speed"], mat)
             else:
                 v[both] = model.impulse(None, HUMAN["direction"], HUMAN["speed"], mat, joints=asm.joints[asm.assembled])
             vals[label] = v.reshape(X.shape)
             post = np.full((len(targets), model.n_joints), np.nan)
-            post[both] = ik.q[both] if model is single else asm.joints[asm.assembled]
+            post[both] = sol.q[both] if model is single else asm.joints[asm.assembled]
             maps[(mat, label)] = ImpulseMap(model.name, solver.policy, x, y, vals[label], both.reshape(X.shape),
                                             post.reshape(X.shape + (model.n_joints,)), HUMAN["direction"], HUMAN["speed"], mat, 0.0)
         ratio = vals["dual"] / vals["single"]
@@ -75,7 +75,7 @@ def compare(out: str | Path | None = None, policy: str = "straight_wrist", step:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         if figures:
-            from runtime import plots
+            from impulsekit.plotting import figures as plots
 
             progress("figures")
             plots.plot_dual_comparison(maps, out / "single_vs_dual_arm.png",

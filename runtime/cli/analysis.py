@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from runtime.errors import InputError
+from impulsekit.core.errors import InputError
 
 POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for planar 3-joint arms; impulse_optimal, "
                "the IPOPT optimum with the contact pinned) or terms fix:JOINT=VALUE, tool:ANGLE, branch:JOINT>=0, "
@@ -13,7 +13,7 @@ POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for pl
 
 
 def _floats(text: str, what: str, n: int | tuple[int, ...]) -> list[float]:
-    from runtime.cli import floats
+    from impulsekit.cli import floats
 
     v = floats(text, what)
     ns = (n,) if isinstance(n, int) else n
@@ -43,11 +43,11 @@ def _common(p, speed: float = 0.6) -> None:
 
 
 def cmd_map(args) -> int:
-    import runtime
-    from runtime.analysis import grid, impulse_map, material_label
-    from runtime.cli import emit_json
+    from impulsekit.analysis import grid, impulse_map, material_label
+    from impulsekit.cli import emit_json
+    from impulsekit.model import load
 
-    model = runtime.load(args.model)
+    model = load(args.model)
     xmin, xmax, ymin, ymax = _floats(args.region, "--region", 4)
     if not args.step > 0:
         raise InputError(f"--step: expected a positive grid step in m, got {args.step}")
@@ -60,7 +60,7 @@ def cmd_map(args) -> int:
         tag = f"{model.name}_{mp.policy.name.replace(':', '-').replace(',', '_').replace('/', '-')}_{args.mass}"
         mp.to_csv(out / f"{tag}_map.csv")
         files.append(str(out / f"{tag}_map.csv"))
-        from runtime import plots
+        from impulsekit.plotting import figures as plots
 
         for region in ("all", "upper", "lower") if ymin < 0 < ymax else ("all",):
             files.append(str(plots.plot_map(mp, out / f"{tag}_{region}.png", region=region)))
@@ -95,12 +95,12 @@ def cmd_map(args) -> int:
 
 
 def cmd_geometry(args) -> int:
-    import runtime
-    from runtime.analysis import impulse_geometry
-    from runtime.cli import emit_json
-    from runtime.posture import PostureSolver
+    from impulsekit.analysis import impulse_geometry
+    from impulsekit.cli import emit_json
+    from impulsekit.model import load
+    from impulsekit.posture import PostureSolver
 
-    model = runtime.load(args.model)
+    model = load(args.model)
     geoms = []
     if args.q:
         for qt in args.q:
@@ -118,7 +118,7 @@ def cmd_geometry(args) -> int:
     out = _out_dir(args)
     files = []
     if out:
-        from runtime import plots
+        from impulsekit.plotting import figures as plots
 
         files.append(str(plots.plot_geometry(model, geoms, out / f"{model.name}_geometry.png",
                                              f"{model.name}: impulse geometry (eqs. 15, 17, 18)", saw_direction=saw)))
@@ -144,11 +144,11 @@ def cmd_geometry(args) -> int:
 
 
 def cmd_profile(args) -> int:
-    import runtime
-    from runtime.analysis import stroke_profile
-    from runtime.cli import emit_json
+    from impulsekit.analysis import stroke_profile
+    from impulsekit.cli import emit_json
+    from impulsekit.model import load
 
-    model = runtime.load(args.model)
+    model = load(args.model)
     heights = [float(h) for h in _floats(args.height, "--height", tuple(range(1, 9)))]
     x0, x1 = _floats(args.x, "--x", 2)
     out = _out_dir(args)
@@ -159,7 +159,7 @@ def cmd_profile(args) -> int:
         profiles.append((f"stroke {k + 1}", p, ["-", "--", "-.", ":"][k % 4]))
     files = []
     if out:
-        from runtime import plots
+        from impulsekit.plotting import figures as plots
 
         for _, p, _ in profiles:
             path = out / f"{model.name}_profile_y{p.height:+.3f}.csv"
@@ -184,8 +184,8 @@ def cmd_profile(args) -> int:
 
 
 def cmd_paper(args) -> int:
-    from runtime.cli import emit_json
-    from runtime.paper import report, run_paper
+    from impulsekit.cli import emit_json
+    from impulsekit.studies.paper import report, run_paper
 
     out = _out_dir(args) or Path("paper_out")
 
@@ -204,8 +204,8 @@ def cmd_paper(args) -> int:
 
 
 def cmd_compare_arms(args) -> int:
-    from runtime.cli import emit_json
-    from runtime.dual import compare, table
+    from impulsekit.cli import emit_json
+    from impulsekit.studies.dual import compare, table
 
     out = _out_dir(args)
     res = compare(out, policy=args.policy or "straight_wrist", step=args.step)

@@ -6,7 +6,7 @@ import math
 import re
 from pathlib import Path
 
-from runtime.errors import InputError
+from impulsekit.core.errors import InputError
 
 STROKE_HELP = (
     "the sawing stroke as KEY=VALUE terms, comma-separated: y=HEIGHT (m, required), x=X0:X1 (m, default 0.30:0.40), "
@@ -33,7 +33,7 @@ def parse_quantity(text: str, what: str, units: dict[str, float], default_unit: 
 
 
 def parse_duration(text: str, what: str) -> float:
-    from runtime.experiment import TIME_UNITS
+    from impulsekit.experiment import TIME_UNITS
 
     return parse_quantity(text, what, TIME_UNITS, "s")
 
@@ -44,7 +44,7 @@ SPEED_UNITS = {"m/s": 1.0, "mm/s": 1e-3, "cm/s": 1e-2}
 
 def parse_stroke(text: str):
     """``y=-0.25,x=0.30:0.40,speed=0.1,period=2s,start=auto,cycles=all`` (or ``-0.25``) -> Stroke."""
-    from runtime.experiment import Stroke
+    from impulsekit.experiment import Stroke
 
     text = text.strip()
     if not text:
@@ -107,11 +107,11 @@ def _columns(text: str | None):
 
 
 def cmd_experiment(args) -> int:
-    import runtime
-    from runtime.cli import emit_json, floats
-    from runtime.experiment import analyse_experiment, read_forces, title
+    from impulsekit.cli import emit_json, floats
+    from impulsekit.experiment import analyse_experiment, read_forces, title
+    from impulsekit.model import load
 
-    model = runtime.load(args.model)
+    model = load(args.model)
     stroke = parse_stroke(args.stroke)
     window = parse_duration(args.window, "--window")
     quiet = parse_quiet(args.quiet)
@@ -121,7 +121,7 @@ def cmd_experiment(args) -> int:
     if direction is not None and len(direction) not in (2, 3):
         raise InputError(f"--direction: expected 2 or 3 components, got {len(direction)}")
     if args.mass is not None:
-        from runtime.model import workpiece_inverse_mass
+        from impulsekit.model import workpiece_inverse_mass
 
         workpiece_inverse_mass(args.mass)  # validates
     for opt, p in (("--plot", args.plot), ("--csv", args.csv)):
@@ -135,7 +135,7 @@ def cmd_experiment(args) -> int:
     if args.csv:
         files.append(str(res.to_csv(args.csv)))
     if args.plot:
-        from runtime.plots_experiment import plot_experiment
+        from impulsekit.plotting.experiment import plot_experiment
 
         files.append(str(plot_experiment(res, args.plot)))
     if args.json:
@@ -152,7 +152,7 @@ def _pm(e) -> str:
 
 
 def _report(res) -> str:
-    from runtime.experiment import title
+    from impulsekit.experiment import title
 
     rec, s = res.record, res.stroke
     smp = rec.sampling()

@@ -31,23 +31,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from runtime.errors import ImpulsekitError, Problem
+from impulsekit.core.errors import (
+    ImpulsekitError,
+    Problem,
+    SweepError,  # noqa: F401  (re-exported)
+)
 
 log = logging.getLogger(__name__)
 
 DEFAULT_CHUNK = 25
-
-
-class SweepError(ImpulsekitError):
-    """A sweep file is invalid; carries every problem found, each naming its field."""
-
-    def __init__(self, problems: list[Problem]):
-        self.problems = list(problems)
-        super().__init__("\n".join(str(p) for p in self.problems))
-
-    def lines(self) -> list[str]:
-        return [str(p) for p in self.problems]
 
 
 # ----------------------------------------------------------------------------- the sweep file
@@ -97,9 +89,8 @@ def case_key(case: dict) -> str:
 
 def load_sweep(path: str | os.PathLike) -> Sweep:
     """Read and validate a sweep file; every problem at once in a :class:`SweepError`."""
-    import runtime
-    from runtime.model import workpiece_inverse_mass
-    from runtime.optimize import joint_index
+    from impulsekit.model import load, workpiece_inverse_mass
+    from impulsekit.optimize import joint_index
 
     path = Path(path)
     src = str(path)
@@ -155,7 +146,7 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
             if k not in ("name", "limits", "tool_angle", "internal"):
                 bad(f"{where}.{k}", "name, limits, tool_angle or internal", f"unknown field {k!r}")
         try:
-            model = loaded.get(m["name"]) or runtime.load(m["name"])
+            model = loaded.get(m["name"]) or load(m["name"])
         except ImpulsekitError as exc:
             bad(f"{where}.name", "a bundled model or a generated/<model>/ directory", str(exc))
             continue
@@ -257,7 +248,7 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
                 bad(f"{w}.polygon", "at least 3 vertices [[X, Y], ...]", val)
                 continue
             try:
-                from runtime.optimize import Polytope
+                from impulsekit.optimize import Polytope
 
                 Polytope.from_vertices(val)
             except ImpulsekitError as exc:
@@ -347,17 +338,17 @@ _OPTIMIZERS: dict[str, object] = {}
 
 
 def _optimizer(where: str):
-    import runtime
-    from runtime.optimize import PostureOptimizer
+    from impulsekit.model import load
+    from impulsekit.optimize import PostureOptimizer
 
     if where not in _OPTIMIZERS:
-        _MODELS[where] = runtime.load(where)
+        _MODELS[where] = load(where)
         _OPTIMIZERS[where] = PostureOptimizer(_MODELS[where])
     return _OPTIMIZERS[where]
 
 
 def case_constraints(case: dict):
-    from runtime.optimize import Box, Constraints, InternalBound, Point, Polytope
+    from impulsekit.optimize import Box, Constraints, InternalBound, Point, Polytope
 
     reg = case["region"]
     region = None

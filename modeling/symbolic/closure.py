@@ -21,10 +21,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-
-from modeling.spec import ArmSpec
-from runtime.errors import Problem, SpecError
-from runtime.halton import halton
+from impulsekit.core.errors import Problem, SpecError
+from impulsekit.core.halton import halton
+from impulsekit.modeling.spec import ArmSpec
 
 ASSEMBLY_TOL = 1e-10
 RANK_TOL = 1e-8

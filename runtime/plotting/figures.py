@@ -9,8 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-from runtime.analysis import ImpulseGeometry, ImpulseMap, StrokeProfile, material_label  # noqa: E402
+from impulsekit.analysis import ImpulseGeometry, ImpulseMap, StrokeProfile, material_label  # noqa: E402
 
 UNREACHABLE = "#d9d9d9"
 

@@ -7,7 +7,6 @@ traceback, nothing half-written. ``--json`` prints one JSON object on stdout.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import logging
 import math
@@ -17,13 +16,13 @@ import sys
 import time
 from pathlib import Path
 
-from runtime.errors import ImpulsekitError, InputError
+from impulsekit.core.errors import (
+    ImpulsekitError,
+    InputError,
+    UsageError,  # noqa: F401  (re-exported)
+)
 
 log = logging.getLogger("impulsekit")
-
-
-class UsageError(ImpulsekitError):
-    """A command-line argument is malformed."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,7 +44,7 @@ def floats(text: str, what: str) -> list[float]:
 
 def emit_json(obj) -> None:
     """One JSON object on stdout; inf and nan as the strings "inf" and "nan" (strict JSON)."""
-    from runtime.jsonout import json_safe
+    from impulsekit.core.jsonout import json_safe
 
     print(json.dumps(json_safe(obj), indent=2))
 
@@ -54,8 +53,8 @@ def emit_json(obj) -> None:
 
 
 def cmd_derive(args) -> int:
-    from modeling.export import derive
-    from modeling.spec import load_spec
+    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.spec import load_spec
 
     xyz = tuple(_xyz(args.contact_xyz)) if args.contact_xyz else None
     spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz)
@@ -82,16 +81,15 @@ def _xyz(text: str) -> list[float]:
 
 
 def _mass_arg(text: str):
-    from runtime.model import workpiece_inverse_mass
+    from impulsekit.model import workpiece_inverse_mass
 
     workpiece_inverse_mass(text)  # validates
     return text
 
 
 def cmd_impulse(args) -> int:
-    import runtime
-
-    model = runtime.load(args.model)
+    from impulsekit.model import load
+    model = load(args.model)
     q = floats(args.q, "--q")
     if len(q) != model.n:
         raise InputError(f"--q: expected {model.n} joint values ({', '.join(model.independent)}), got {len(q)}")
@@ -103,7 +101,7 @@ def cmd_impulse(args) -> int:
     if not math.isfinite(args.speed) or args.speed < 0:
         raise InputError(f"--speed: expected a non-negative speed in m/s, got {args.speed}")
     rep = model.impulse_report(q, d, speed=args.speed, workpiece_mass=_mass_arg(args.mass), restitution=args.restitution)
-    from runtime.model import MATERIALS, workpiece_inverse_mass
+    from impulsekit.model import MATERIALS, workpiece_inverse_mass
 
     inv = workpiece_inverse_mass(args.mass)
     result = {
@@ -142,14 +140,14 @@ def _fmt(v) -> str:
 
 
 def cmd_models(args) -> int:
-    import runtime
-
-    names = runtime.bundled_models()
+    from impulsekit.catalog import bundled_models
+    from impulsekit.model import load
+    names = bundled_models()
     if args.json:
         emit_json({"bundled": names})
     else:
         for name in names:
-            m = runtime.load(name)
+            m = load(name)
             kind = "planar" if m.planar else "spatial"
             if m.closed:
                 print(f"{name}: closed chain, {m.n_joints} joints, {m.n} independent ({', '.join(m.independent)}), {kind}")
@@ -195,19 +193,13 @@ def build_parser() -> argparse.ArgumentParser:
     mo.add_argument("--json", action="store_true")
     mo.set_defaults(func=cmd_models)
 
-    for name in EXTENSIONS:
-        try:
-            mod = importlib.import_module(f"runtime.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"runtime.{name}":
-                raise
-            continue
+    from impulsekit.cli import analysis, experiment, export, optimize
+
+    for mod in (analysis, optimize, export, experiment):
         mod.register(sub)
     return p
 
 
-EXTENSIONS = ("cli_analysis", "cli_optimize", "cli_export", "cli_experiment")
-"""Modules that add subcommands: each has ``register(subparsers)`` and imports its heavy parts lazily."""
 
 
 _NEGATIVE = re.compile(r"^-\.?\d")

@@ -15,8 +15,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from runtime.errors import InputError
-from runtime.jsonout import json_safe
+from impulsekit.core.errors import InputError
+from impulsekit.core.jsonout import json_safe
 
 EXIT_NO_ANSWER = 1
 
@@ -25,13 +25,13 @@ EXIT_NO_ANSWER = 1
 
 
 def _floats(text: str, what: str) -> list[float]:
-    from runtime.cli import floats
+    from impulsekit.cli import floats
 
     return floats(text, what)
 
 
 def parse_box(text: str, model):
-    from runtime.optimize import Box
+    from impulsekit.optimize import Box
 
     v = _floats(text, "--box")
     dims = (4,) if model.planar else (4, 6)
@@ -46,7 +46,7 @@ def parse_box(text: str, model):
 
 
 def parse_polygon(text: str, model):
-    from runtime.optimize import Polytope
+    from impulsekit.optimize import Polytope
 
     if not model.planar:
         raise InputError("--polygon: for planar models (a spatial region is a --box)")
@@ -57,7 +57,7 @@ def parse_polygon(text: str, model):
 
 
 def parse_point(text: str, model):
-    from runtime.optimize import Point
+    from impulsekit.optimize import Point
 
     v = _floats(text, "--point")
     if len(v) != model.task_dim:
@@ -103,7 +103,7 @@ def parse_direction(text: str | None, model):
 
 
 def parse_internal(force: list[str] | None, moment: list[str] | None, model):
-    from runtime.optimize import InternalBound, joint_index
+    from impulsekit.optimize import InternalBound, joint_index
 
     bounds: dict[int, dict] = {}
     for opt, items, kind in (("--max-force", force, "force"), ("--max-moment", moment, "moment")):
@@ -124,7 +124,7 @@ def parse_internal(force: list[str] | None, moment: list[str] | None, model):
 
 
 def parse_constraints(args, model):
-    from runtime.optimize import Constraints
+    from impulsekit.optimize import Constraints
 
     region = None
     given = [(o, getattr(args, o, None)) for o in ("box", "polygon", "point")]
@@ -136,7 +136,7 @@ def parse_constraints(args, model):
         region = {"box": parse_box, "polygon": parse_polygon, "point": parse_point}[o](val, model)
     limits = parse_limits(args.limits, model) if args.limits else None
     if args.fix:
-        from runtime.optimize import joint_index
+        from impulsekit.optimize import joint_index
 
         limits = {model.joints[j]: tuple(v) for j, v in enumerate(limits)} if limits is not None else {}
         for item in args.fix:
@@ -162,7 +162,7 @@ def parse_constraints(args, model):
 
 
 def _task(args, model) -> dict:
-    from runtime.model import workpiece_inverse_mass
+    from impulsekit.model import workpiece_inverse_mass
 
     workpiece_inverse_mass(args.mass)  # validates
     if not (math.isfinite(args.speed) and args.speed >= 0):
@@ -220,11 +220,11 @@ class _Writer:
 
 
 def cmd_optimize(args) -> int:
-    import runtime
-    from runtime.cli import emit_json
-    from runtime.optimize import PostureOptimizer
+    from impulsekit.cli import emit_json
+    from impulsekit.model import load
+    from impulsekit.optimize import PostureOptimizer
 
-    model = runtime.load(args.model)
+    model = load(args.model)
     cons = parse_constraints(args, model)
     task = _task(args, model)
     out = _out_dir(args)
@@ -239,7 +239,7 @@ def cmd_optimize(args) -> int:
             w.path(f"{tag}.json").write_text(json.dumps(json_safe(d), indent=2) + "\n")
             res.to_csv(w.path(f"{tag}_starts.csv"))
             if res.success and model.planar and not args.no_figure:
-                from runtime import plots_optimize
+                from impulsekit.plotting import optimize as plots_optimize
 
                 grid = plots_optimize.optimum_map(opt, res, cons, task, step=args.map_step)
                 plots_optimize.plot_optimum(model, res, grid, w.path(f"{tag}.png"), region=cons.region)
@@ -260,7 +260,7 @@ def cmd_optimize(args) -> int:
 
 
 def _print_optimum(model, res, task) -> None:
-    from runtime.analysis import material_label
+    from impulsekit.analysis import material_label
 
     n_ok = sum(s.success for s in res.starts)
     head = (f"{model.name}: {res.status}; {len(res.starts)} starts, {n_ok} converged, {len(res.local_optima)} distinct local optima, "
@@ -292,11 +292,11 @@ def _fmt(v) -> str:
 
 
 def cmd_stroke(args) -> int:
-    import runtime
-    from runtime.cli import emit_json
-    from runtime.optimize import StrokeOptimizer
+    from impulsekit.cli import emit_json
+    from impulsekit.model import load
+    from impulsekit.optimize import StrokeOptimizer
 
-    model = runtime.load(args.model)
+    model = load(args.model)
     cons = parse_constraints(args, model)
     task = _task(args, model)
     if args.direction is None:
@@ -328,7 +328,7 @@ def cmd_stroke(args) -> int:
             w.path(f"{tag}.json").write_text(json.dumps(json_safe(res.to_dict()), indent=2) + "\n")
             res.to_csv(w.path(f"{tag}.csv"))
             if res.success and model.planar and not args.no_figure:
-                from runtime import plots_optimize
+                from impulsekit.plotting import optimize as plots_optimize
 
                 grid = plots_optimize.stroke_map(so.posture, res, cons, task, step=args.map_step)
                 plots_optimize.plot_stroke(model, res, grid, w.path(f"{tag}.png"))
@@ -385,8 +385,8 @@ class _Bar:
 
 
 def cmd_sweep(args) -> int:
-    from runtime.cli import emit_json
-    from runtime.sweep import load_sweep, run_sweep
+    from impulsekit.cli import emit_json
+    from impulsekit.sweep import load_sweep, run_sweep
 
     sweep = load_sweep(args.sweep)
     if args.workers is not None and args.workers < 1:

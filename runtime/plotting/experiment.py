@@ -1,6 +1,6 @@
 """Figure of an experiment: measured and modelled impulse profiles (paper Figs. 9b/9c, 10b/10c).
 
-Imported only by what draws (matplotlib, Agg backend, as ``runtime.plots``).
+Imported only by what draws (matplotlib, Agg backend, as ``impulsekit.plotting.figures``).
 """
 
 from __future__ import annotations
@@ -12,9 +12,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-from runtime.experiment import ExperimentResult, title  # noqa: E402
-from runtime.plots import _save  # noqa: E402
+from impulsekit.experiment import ExperimentResult, title  # noqa: E402
+from impulsekit.plotting.figures import _save  # noqa: E402
 
 
 def _steps(edges: np.ndarray, values: np.ndarray):

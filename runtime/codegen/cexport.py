@@ -33,8 +33,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
-
-from runtime.errors import ImpulsekitError
+from impulsekit.core.errors import (
+    ExportError,  # noqa: F401  (re-exported)
+    )
 
 log = logging.getLogger(__name__)
 
@@ -75,10 +76,6 @@ MAX_PREFIX = 48
 
 EXAMPLE_SPEED = 0.6  # m/s, the paper's saw speed (section 4)
 EXAMPLE_WORKPIECE_MASS = 0.35  # kg, the paper's soft material
-
-
-class ExportError(ImpulsekitError):
-    """The C export cannot be made as asked (bad prefix, unknown function, unusable output directory)."""
 
 
 # ----------------------------------------------------------------------------- plan
@@ -209,7 +206,7 @@ def plan_export(model, prefix: str | None = None, functions=None) -> ExportPlan:
     Parameters
     ----------
     model
-        A loaded :class:`runtime.model.Model`.
+        A loaded :class:`impulsekit.model.Model`.
     prefix
         Prefix of every external symbol (default: the model's name).
     functions
@@ -929,7 +926,7 @@ def export_c(model, out_dir: str | os.PathLike, prefix: str | None = None, funct
     Returns the package directory. See the module docstring for what it contains.
     """
     if not hasattr(model, "manifest"):
-        from runtime.model import load
+        from impulsekit.model import load
 
         model = load(model)
     check_out_dir(out_dir)  # fail before generating anything

@@ -26,9 +26,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import sympy as sp
-
-from modeling.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matmul, matvec, scale, sub, transpose
-from modeling.spec import ArmSpec, Frame, Joint, rpy_matrix
+from impulsekit.modeling.spec import ArmSpec, Frame, Joint, rpy_matrix
+from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matmul, matvec, scale, sub, transpose
 
 log = logging.getLogger(__name__)
 
@@ -174,7 +173,7 @@ class BodyKin:
 
 
 class SymbolicArm(ImpulseDynamics):
-    """Symbolic KIC model of an :class:`~modeling.spec.ArmSpec` (serial chains).
+    """Symbolic KIC model of an :class:`~impulsekit.modeling.spec.ArmSpec` (serial chains).
 
     Attributes hold sympy expressions in the joint symbols ``q`` and the named definitions
     of ``ladder``; use ``ladder.explicit(expr)`` for an expression in ``q`` alone.

@@ -1,7 +1,7 @@
 """Spec input: TOML (DESIGN.md section 5) or a URDF file -> a frozen, validated :class:`ArmSpec`.
 
 The spec is plain data: numbers, strings and tuples, no sympy objects. Every problem in a
-file is collected and reported at once (:class:`runtime.errors.SpecError`), each naming the
+file is collected and reported at once (:class:`impulsekit.core.errors.SpecError`), each naming the
 file, the field, what was expected and what was found, before anything is derived.
 """
 
@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from runtime.errors import Problem, SpecError
+from impulsekit.core.errors import Problem, SpecError
 
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 PART_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
@@ -380,7 +380,7 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
 
     Raises
     ------
-    runtime.errors.SpecError
+    impulsekit.core.errors.SpecError
         With every problem found, each naming the file, field, expectation and value.
     """
     path = Path(path)
@@ -388,7 +388,7 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     if not path.is_file():
         raise SpecError([Problem(src, "file", "an existing spec file", "no such file")])
     if path.suffix.lower() == ".urdf":
-        from modeling.urdf import chain_from_urdf
+        from impulsekit.modeling.spec.urdf import chain_from_urdf
 
         col = _Collector(src)
         chain = chain_from_urdf(col, "urdf", path, "arm", None)
@@ -447,7 +447,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
             col.add(fld, "exactly one of urdf = \"file\" or [[chain.link]] tables", "both" if has_urdf else "neither")
             continue
         if has_urdf:
-            from modeling.urdf import chain_from_urdf
+            from impulsekit.modeling.spec.urdf import chain_from_urdf
 
             upath = ct["urdf"]
             if not isinstance(upath, str):
@@ -590,7 +590,7 @@ def _build(
     if not closures:
         independent = tuple(all_joints)
     elif indep_raw is None:
-        independent = ()  # chosen when the closure is validated (modeling.closure)
+        independent = ()  # chosen when the closure is validated (impulsekit.modeling.symbolic.closure)
     return ArmSpec(
         name=name,
         planar=planar,

@@ -18,7 +18,7 @@ The stages, each callable on its own:
    is interpolated linearly at the edge (see :func:`cumulative_impulse`).
 4. :func:`detect_stroke_start` -- the phase of the sawing cycle in the record.
 5. :func:`analyse_experiment` -- the model's windowed profile (from
-   :func:`runtime.analysis.stroke_profile`) beside the measured one, the effective mass M_c by
+   :func:`impulsekit.analysis.stroke_profile`) beside the measured one, the effective mass M_c by
    least squares with its uncertainty, and the direct estimate of eqs. (8)-(9).
 
 How the model's per-chip impulse becomes a per-window impulse
@@ -57,16 +57,19 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-
-from runtime.analysis import D_SAW, material_label, stroke_profile
-from runtime.errors import ImpulsekitError, InputError, UnreachableError
-from runtime.model import Model, workpiece_inverse_mass
-from runtime.posture import Policy, PostureSolver
+from impulsekit.analysis import D_SAW, material_label, stroke_profile
+from impulsekit.core.errors import (
+    ForceDataError,  # noqa: F401  (re-exported)
+    InputError,
+    UnreachableError,
+)
+from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.posture import Policy, PostureSolver
 
 log = logging.getLogger(__name__)
 
 TESTBED_STROKE = {"x0": 0.30, "x1": 0.40, "speed": 0.1, "period": 2.0}
-"""Defaults of a stroke: the paper's testbed (section 5.2; ``runtime.paper.TESTBED``)."""
+"""Defaults of a stroke: the paper's testbed (section 5.2; ``impulsekit.studies.paper.TESTBED``)."""
 
 WINDOW = 0.010
 """Default integration window, s (the paper's 10 ms)."""
@@ -98,20 +101,6 @@ _FORCE_NAMES = {ax: {f"f{ax}", f"force{ax}", f"{ax}force"} for ax in "xyz"}
 
 LOG_BOUNDS = (math.log(1e-4), math.log(1e4))
 """The effective mass is searched in 1e-4 .. 1e4 kg (ln M_c)."""
-
-
-class ForceDataError(ImpulsekitError, ValueError):
-    """A force data file cannot be read. The message names the file and, where it applies, the
-    row (numbered as the file's lines, 1-based, as a spreadsheet shows them) and the column."""
-
-    def __init__(self, source: str, problem: str, row: int | None = None, column: str | None = None):
-        self.source, self.problem, self.row, self.column = str(source), problem, row, column
-        where = []
-        if row is not None:
-            where.append(f"row {row}")
-        if column is not None:
-            where.append(f"column {column}")
-        super().__init__(f"{self.source}: {', '.join(where) + ': ' if where else ''}{problem}")
 
 
 # ----------------------------------------------------------------------------- reading

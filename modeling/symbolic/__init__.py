@@ -1,0 +1,1 @@
+"""The symbolic KIC model (sympy): the joint ladder, kinematics, dynamics, closure constraints."""

@@ -1,0 +1,87 @@
+"""Where models are found: a path, a name on the search path, or a bundled model.
+
+A name is looked up, in order, in each folder of ``$IMPULSEKIT_PATH`` (separated by
+``os.pathsep``), in ``./generated``, and among the models bundled with the package
+(``impulsekit.generated``, found through the package itself, so a folder of the working
+directory can never shadow them). The first folder holding ``<name>/manifest.json`` wins.
+Nothing here reads more than the existence of ``manifest.json``; verification is
+:func:`impulsekit.core.artifact.read_manifest`'s job.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from impulsekit.core.artifact import MANIFEST
+from impulsekit.core.errors import ArtifactError
+
+ENV_PATH = "IMPULSEKIT_PATH"
+
+
+def bundled_dir() -> Path:
+    """The folder of the models that ship with the package."""
+    return Path(str(resources.files("impulsekit.generated")))
+
+
+def search_path() -> list[tuple[str, Path]]:
+    """The folders searched for a model name, first wins: ``(origin, folder)`` pairs."""
+    roots: list[tuple[str, Path]] = []
+    for entry in os.environ.get(ENV_PATH, "").split(os.pathsep):
+        if entry:
+            roots.append((ENV_PATH, Path(entry)))
+    roots.append(("./generated", Path("generated")))
+    roots.append(("bundled", bundled_dir()))
+    return roots
+
+
+def _models_in(folder: Path) -> list[str]:
+    try:
+        return sorted(p.name for p in folder.iterdir() if (p / MANIFEST).is_file())
+    except OSError:
+        return []
+
+
+def bundled_models() -> list[str]:
+    """Names of the bundled models."""
+    return _models_in(bundled_dir())
+
+
+@dataclass(frozen=True)
+class Found:
+    """One model folder on the search path."""
+
+    name: str
+    path: Path
+    origin: str  # "IMPULSEKIT_PATH", "./generated" or "bundled"
+    wins: bool  # False when an earlier folder of the search path holds a model of the same name
+
+
+def visible_models() -> list[Found]:
+    """Every model on the search path, in search order, with which one wins per name."""
+    seen: set[str] = set()
+    out: list[Found] = []
+    for origin, folder in search_path():
+        for name in _models_in(folder):
+            out.append(Found(name, (folder / name).resolve(), origin, name not in seen))
+            seen.add(name)
+    return out
+
+
+def resolve(name_or_path: str | os.PathLike) -> Path:
+    """A model folder from a path, or from a name on the search path (see the module docstring)."""
+    p = Path(name_or_path)
+    if (p / MANIFEST).is_file():
+        return p
+    s = str(name_or_path)
+    if "/" not in s and os.sep not in s:
+        for _, folder in search_path():
+            cand = folder / s
+            if (cand / MANIFEST).is_file():
+                return cand
+    if p.exists():
+        raise ArtifactError(f"{p}: no {MANIFEST}; not a generated model directory (run impulsekit derive SPEC)")
+    known = ", ".join(sorted({f.name for f in visible_models()})) or "none"
+    raise ArtifactError(f"unknown model {s!r}: not a model folder and not found on the search path (known: {known}; see impulsekit models)")

@@ -1,0 +1,3 @@
+from impulsekit.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,134 @@
+"""Exception hierarchy shared by the modeling and runtime sides.
+
+Every error a user can cause derives from :class:`ImpulsekitError`; the command line
+turns these into one line per problem on stderr and exit status 2. Nothing here
+imports sympy or casadi.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class ImpulsekitError(Exception):
+    """Base class of every error impulsekit raises on purpose."""
+
+    def lines(self) -> list[str]:
+        """The message as the lines the command line prints."""
+        return [str(self)]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One problem found in an input: where, what was expected, what was found."""
+
+    source: str
+    field: str
+    expected: str
+    got: str
+
+    def __str__(self) -> str:
+        return f"{self.source}: {self.field}: expected {self.expected}, got {self.got}"
+
+
+class SpecError(ImpulsekitError):
+    """A spec file (TOML or URDF) is invalid. Carries every problem found at once."""
+
+    def __init__(self, problems: list[Problem]):
+        self.problems = list(problems)
+        super().__init__("\n".join(str(p) for p in self.problems))
+
+    def lines(self) -> list[str]:
+        return [str(p) for p in self.problems]
+
+
+class ArtifactError(ImpulsekitError):
+    """A generated model directory is missing, unknown, stale or does not match its manifest."""
+
+
+class InputError(ImpulsekitError, ValueError):
+    """A runtime argument is invalid (wrong shape, non-finite, out of range)."""
+
+
+class UnsupportedExpressionError(ImpulsekitError, TypeError):
+    """The sympy -> casadi translator met a node it has no rule for."""
+
+
+class UnreachableError(ImpulsekitError):
+    """A contact point cannot be reached by the arm under the requested posture policy."""
+
+
+class SingularPostureError(ImpulsekitError):
+    """A quantity is undefined at a (kinematically or dynamically) singular posture."""
+
+
+class AssemblyError(ImpulsekitError):
+    """The closure cannot be assembled for the given independent joints (or is singular there)."""
+
+
+class OptimizationError(ImpulsekitError):
+    """An optimisation ended without an answer; ``result`` holds what was found."""
+
+    def __init__(self, message: str, result=None):
+        super().__init__(message)
+        self.result = result
+
+
+class InfeasibleError(OptimizationError):
+    """No posture satisfies the constraints (from every start)."""
+
+
+class UnboundedImpulseError(OptimizationError):
+    """Against a rigid wall the arm reaches a posture singular along n: F_imp has no finite maximum."""
+
+
+class ForceDataError(ImpulsekitError, ValueError):
+    """A force data file cannot be read. The message names the file and, where it applies, the
+    row (numbered as the file's lines, 1-based, as a spreadsheet shows them) and the column."""
+
+    def __init__(self, source: str, problem: str, row: int | None = None, column: str | None = None):
+        self.source, self.problem, self.row, self.column = str(source), problem, row, column
+        where = []
+        if row is not None:
+            where.append(f"row {row}")
+        if column is not None:
+            where.append(f"column {column}")
+        super().__init__(f"{self.source}: {', '.join(where) + ': ' if where else ''}{problem}")
+
+
+class SweepError(ImpulsekitError):
+    """A sweep file is invalid; carries every problem found, each naming its field."""
+
+    def __init__(self, problems: list[Problem]):
+        self.problems = list(problems)
+        super().__init__("\n".join(str(p) for p in self.problems))
+
+    def lines(self) -> list[str]:
+        return [str(p) for p in self.problems]
+
+
+class UsageError(ImpulsekitError):
+    """A command-line argument is malformed."""
+
+
+class ExportError(ImpulsekitError):
+    """The C export cannot be made as asked (bad prefix, unknown function, unusable output directory)."""
+
+
+class CompileError(ImpulsekitError):
+    """The C compiler failed on a model's generated code; ``stderr`` holds what it said."""
+
+    def __init__(self, message: str, command: list[str], returncode: int | None, stderr: str):
+        self.command = list(command)
+        self.returncode = returncode
+        self.stderr = stderr
+        super().__init__(message + ("\n" + stderr.rstrip() if stderr.strip() else ""))
+        self._summary = message
+
+    def lines(self) -> list[str]:
+        tail = [ln for ln in self.stderr.splitlines() if ln.strip()][:20]
+        return [self._summary] + ["  " + ln for ln in tail]
+
+
+class CompiledEvaluationError(ImpulsekitError):
+    """The compiled library reported a failure (it never should: the generated functions do not fail)."""
