@@ -10,12 +10,10 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from impulsekit.modeling.spec import Chain, _Collector
+from impulsekit.modeling.spec.checks import Collector, check_inertia, check_mass
+from impulsekit.modeling.spec.types import PART_RE, Chain, Joint, Link, Mat3, Vec3
 
 log = logging.getLogger(__name__)
 
@@ -37,10 +35,23 @@ def _clean(v: float) -> float:
     return 0.0 if abs(v) < 1e-15 else v
 
 
-def chain_from_urdf(col: _Collector, fld: str, path: Path, chain_name: str, tip: str | None) -> Chain | None:
+def chain_from_urdf(col: Collector, fld: str, path: Path, chain_name: str, tip: str | None) -> Chain | None:
     """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given)."""
-    from impulsekit.modeling.spec import PART_RE, Chain, Joint, Link, check_inertia
+    robot = _load_robot(col, fld, path)
+    if robot is None:
+        return None
+    path_joints = _path_to_tip(col, fld, robot, tip)
+    if path_joints is None:
+        return None
+    links_by_name = {lk.name: lk for lk in robot.links}
+    links = [_link(col, fld, j, links_by_name[j.child]) for j in path_joints]
+    if any(lk is None for lk in links):
+        return None
+    return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(links))  # type: ignore[arg-type]
 
+
+def _load_robot(col: Collector, fld: str, path: Path):
+    """The parsed ``yourdfpy`` robot (no meshes), or None with a problem."""
     try:
         import yourdfpy
     except ImportError:  # pragma: no cover - it is a dependency
@@ -50,12 +61,16 @@ def chain_from_urdf(col: _Collector, fld: str, path: Path, chain_name: str, tip:
         col.add(fld, "an existing URDF file", f"{path} (no such file)")
         return None
     try:
-        robot = yourdfpy.URDF.load(
+        return yourdfpy.URDF.load(
             str(path), build_scene_graph=False, build_collision_scene_graph=False, load_meshes=False, load_collision_meshes=False
         ).robot
     except Exception as exc:  # yourdfpy raises assorted lxml / value errors for bad XML
         col.add(fld, "a readable URDF file", f"{type(exc).__name__}: {exc}".splitlines()[0])
         return None
+
+
+def _path_to_tip(col: Collector, fld: str, robot, tip: str | None) -> list | None:
+    """The URDF joints from the one root link out to the tip (or the only leaf), or None with a problem."""
     children: dict[str, list] = {}
     child_links = set()
     for j in robot.joints:
@@ -65,8 +80,6 @@ def chain_from_urdf(col: _Collector, fld: str, path: Path, chain_name: str, tip:
     if len(roots) != 1:
         col.add(fld, "a URDF tree with one root link", f"roots {roots}")
         return None
-    links_by_name = {lk.name: lk for lk in robot.links}
-    # The path from the root to the tip.
     path_joints = []
     cur = roots[0]
     while children.get(cur):
@@ -91,59 +104,67 @@ def chain_from_urdf(col: _Collector, fld: str, path: Path, chain_name: str, tip:
     if not path_joints:
         col.add(fld, "a URDF with at least one joint", "none")
         return None
-    links = []
-    for j in path_joints:
-        jt = {"continuous": "revolute", "revolute": "revolute", "prismatic": "prismatic", "fixed": "fixed"}.get(j.type)
-        jfld = f"{fld}: joint {j.name!r}"
-        if jt is None:
-            col.add(f"{jfld}.type", "revolute, continuous, prismatic or fixed", j.type)
-            continue
-        if not PART_RE.match(j.name):
-            col.add(f"{jfld}.name", "a plain joint name", j.name)
-            continue
-        origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
-        xyz = tuple(_clean(v) for v in origin[:3, 3])
-        rpy = _rpy_from_matrix(origin[:3, :3])
-        axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
-        ok = True
-        if jt != "fixed" and np.linalg.norm(axis) < 1e-12:
-            col.add(f"{jfld}.axis", "a non-zero axis", [float(a) for a in axis])
-            ok, axis = False, np.array([0.0, 0.0, 1.0])
-        axis = axis / np.linalg.norm(axis) if jt != "fixed" else np.array([0.0, 0.0, 1.0])
-        lower, upper = -math.inf, math.inf
-        if j.type in ("revolute", "prismatic") and j.limit is not None:
-            if j.limit.lower is not None and j.limit.upper is not None and j.limit.lower < j.limit.upper:
-                lower, upper = float(j.limit.lower), float(j.limit.upper)
-        lk = links_by_name[j.child]
-        lfld = f"{fld}: link {lk.name!r}"
-        if not PART_RE.match(lk.name):
-            col.add(f"{lfld}.name", "a plain link name", lk.name)
-            continue
-        inertial = lk.inertial
-        if inertial is None:
-            mass, com, inertia = 0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3
-        else:
-            mass = float(inertial.mass) if inertial.mass is not None else float("nan")
-            if not math.isfinite(mass) or mass <= 0:
-                col.add(f"{lfld}.inertial.mass", "a positive finite mass in kg (omit <inertial> for a massless frame)", mass)
-                continue
-            o = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, dtype=float)
-            i_local = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
-            if not np.all(np.isfinite(i_local)):
-                col.add(f"{lfld}.inertial.inertia", "finite numbers", [[float(v) for v in r] for r in i_local])
-                continue
-            # URDF gives the inertia in the <inertial> origin's frame; the spec keeps it in the link frame.
-            rot = o[:3, :3]
-            i_link = rot @ i_local @ rot.T
-            com = tuple(_clean(v) for v in o[:3, 3])
-            inertia = tuple(tuple(_clean(v) for v in row) for row in i_link)
-            check_inertia(col, f"{lfld}.inertial.inertia", inertia, mass)  # type: ignore[arg-type]
-        if not ok:
-            continue
-        links.append(Link(lk.name, Joint(j.name, jt, tuple(float(a) for a in axis), xyz, rpy, lower, upper), mass, com, inertia))  # type: ignore[arg-type]
-    if len(links) != len(path_joints):
+    return path_joints
+
+
+def _link(col: Collector, fld: str, j, lk) -> Link | None:
+    """A URDF joint and its child link as a spec :class:`Link`, or None with its problems."""
+    jt = {"continuous": "revolute", "revolute": "revolute", "prismatic": "prismatic", "fixed": "fixed"}.get(j.type)
+    jfld = f"{fld}: joint {j.name!r}"
+    if jt is None:
+        col.add(f"{jfld}.type", "revolute, continuous, prismatic or fixed", j.type)
         return None
-    return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(links))
+    if not PART_RE.match(j.name):
+        col.add(f"{jfld}.name", "a plain joint name", j.name)
+        return None
+    joint, ok = _joint(col, jfld, j, jt)
+    lfld = f"{fld}: link {lk.name!r}"
+    if not PART_RE.match(lk.name):
+        col.add(f"{lfld}.name", "a plain link name", lk.name)
+        return None
+    inertial = _inertial(col, lfld, lk.inertial)
+    if inertial is None or not ok:
+        return None
+    return Link(lk.name, joint, *inertial)
+
+
+def _joint(col: Collector, jfld: str, j, jt: str) -> tuple[Joint, bool]:
+    """The spec joint (origin as xyz/rpy, unit axis, limits); False beside it if the axis is zero."""
+    origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+    xyz = tuple(_clean(v) for v in origin[:3, 3])
+    rpy = _rpy_from_matrix(origin[:3, :3])
+    axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    ok = True
+    if jt != "fixed" and np.linalg.norm(axis) < 1e-12:
+        col.add(f"{jfld}.axis", "a non-zero axis", [float(a) for a in axis])
+        ok, axis = False, np.array([0.0, 0.0, 1.0])
+    axis = axis / np.linalg.norm(axis) if jt != "fixed" else np.array([0.0, 0.0, 1.0])
+    lower, upper = -math.inf, math.inf
+    if j.type in ("revolute", "prismatic") and j.limit is not None:
+        if j.limit.lower is not None and j.limit.upper is not None and j.limit.lower < j.limit.upper:
+            lower, upper = float(j.limit.lower), float(j.limit.upper)
+    return Joint(j.name, jt, tuple(float(a) for a in axis), xyz, rpy, lower, upper), ok  # type: ignore[arg-type]
+
+
+def _inertial(col: Collector, lfld: str, inertial) -> tuple[float, Vec3, Mat3] | None:
+    """Mass, centre of mass and inertia in the link frame (zero for no <inertial>), or None with a problem."""
+    if inertial is None:
+        return 0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3  # type: ignore[return-value]
+    mass = float(inertial.mass) if inertial.mass is not None else float("nan")
+    if not check_mass(col, f"{lfld}.inertial.mass", mass, "a positive finite mass in kg (omit <inertial> for a massless frame)"):
+        return None
+    o = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, dtype=float)
+    i_local = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
+    if not np.all(np.isfinite(i_local)):
+        col.add(f"{lfld}.inertial.inertia", "finite numbers", [[float(v) for v in r] for r in i_local])
+        return None
+    # URDF gives the inertia in the <inertial> origin's frame; the spec keeps it in the link frame.
+    rot = o[:3, :3]
+    i_link = rot @ i_local @ rot.T
+    com = tuple(_clean(v) for v in o[:3, 3])
+    inertia = tuple(tuple(_clean(v) for v in row) for row in i_link)
+    check_inertia(col, f"{lfld}.inertial.inertia", inertia, mass)  # type: ignore[arg-type]
+    return mass, com, inertia  # type: ignore[return-value]
 
 
 def _reaches(children: dict[str, list], start: str, tip: str) -> bool:

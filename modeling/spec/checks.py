@@ -1,0 +1,143 @@
+"""Checks on spec data, and the collector that gathers every problem of a file at once.
+
+Physics, not only types (cf. drake ``RotationalInertia::IsPhysicallyValid``): a positive
+finite mass, an inertia that is positive definite and satisfies the triangle inequality,
+joint axes and gravity in the plane of a planar model; and the references between parts:
+unique link and joint names in a chain, frames that name an existing chain and link.
+Nothing here reads a file; :mod:`~impulsekit.modeling.spec.parse` and
+:mod:`~impulsekit.modeling.spec.urdf` call these as they convert.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+from impulsekit.core.errors import Problem, SpecError
+from impulsekit.modeling.spec.types import Chain, Frame, Mat3, Vec3
+
+
+class Collector:
+    """Collects problems for one file."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.problems: list[Problem] = []
+
+    def add(self, fld: str, expected: str, got: Any) -> None:
+        self.problems.append(Problem(self.source, fld, expected, _show(got)))
+
+    def add_text(self, fld: str, expected: str, got: str) -> None:
+        """Like :meth:`add` with ``got`` already in words (not a value to quote)."""
+        self.problems.append(Problem(self.source, fld, expected, got))
+
+    def raise_if_any(self) -> None:
+        if self.problems:
+            raise SpecError(self.problems)
+
+
+def _show(x: Any) -> str:
+    if x is None:
+        return "nothing"
+    if isinstance(x, str):
+        return repr(x) if x else "''"
+    if isinstance(x, (list, tuple)) and len(x) > 12:
+        return f"a list of {len(x)} items"
+    return repr(x) if not isinstance(x, dict) else "a table"
+
+
+def is_number(x: Any) -> bool:
+    """An int or float, not a bool."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def check_mass(col: Collector, fld: str, mass: Any, expected: str = "a positive finite mass in kg") -> bool:
+    """A positive finite number of kilograms; False (and a problem) otherwise."""
+    if not is_number(mass) or not math.isfinite(mass) or mass <= 0:
+        col.add(fld, expected, mass)
+        return False
+    return True
+
+
+def _eig_sym3(m: Mat3) -> list[float]:
+    """Eigenvalues of a symmetric 3x3 matrix (closed form, no numpy needed here)."""
+    a, b, c = m[0][0], m[1][1], m[2][2]
+    d, e, f = m[0][1], m[0][2], m[1][2]
+    p1 = d * d + e * e + f * f
+    if p1 == 0.0:
+        return sorted([a, b, c])
+    q = (a + b + c) / 3.0
+    p2 = (a - q) ** 2 + (b - q) ** 2 + (c - q) ** 2 + 2.0 * p1
+    p = math.sqrt(p2 / 6.0)
+    bm = [[(m[i][j] - (q if i == j else 0.0)) / p for j in range(3)] for i in range(3)]
+    det = (
+        bm[0][0] * (bm[1][1] * bm[2][2] - bm[1][2] * bm[2][1])
+        - bm[0][1] * (bm[1][0] * bm[2][2] - bm[1][2] * bm[2][0])
+        + bm[0][2] * (bm[1][0] * bm[2][1] - bm[1][1] * bm[2][0])
+    )
+    r = max(-1.0, min(1.0, det / 2.0))
+    phi = math.acos(r) / 3.0
+    e1 = q + 2 * p * math.cos(phi)
+    e3 = q + 2 * p * math.cos(phi + 2 * math.pi / 3)
+    return sorted([e1, 3 * q - e1 - e3, e3])
+
+
+def check_inertia(col: Collector, fld: str, inertia: Mat3, mass: float) -> None:
+    """Physical validity (cf. drake RotationalInertia::IsPhysicallyValid): symmetric PD, triangle inequality."""
+    if mass == 0.0:
+        if any(v != 0.0 for row in inertia for v in row):
+            col.add(fld, "zero inertia for a massless link", [list(r) for r in inertia])
+        return
+    ev = _eig_sym3(inertia)
+    scale = max(abs(v) for v in ev) or 1.0
+    tol = 1e-9 * scale
+    if ev[0] <= tol:
+        col.add(fld, "a positive definite inertia (all principal moments > 0)", f"principal moments {[round(v, 12) for v in ev]}")
+        return
+    if ev[0] + ev[1] < ev[2] - tol:
+        col.add(fld, "principal moments satisfying the triangle inequality (Ia + Ib >= Ic)", f"principal moments {[round(v, 12) for v in ev]}")
+
+
+def check_planar(col: Collector, chains: list[Chain], gravity: Vec3 | None) -> None:
+    """A planar model moves in the xy-plane: revolute axes along z, prismatic axes in the plane."""
+    tol = 1e-12
+    if gravity is not None and abs(gravity[2]) > tol:
+        col.add("gravity", "an in-plane gravity [gx, gy, 0] for a planar model", list(gravity))
+    for i, ch in enumerate(chains):
+        if abs(ch.base_rpy[0]) > tol or abs(ch.base_rpy[1]) > tol:
+            col.add(f"chain[{i}].base.rpy", "[0, 0, yaw] for a planar model", list(ch.base_rpy))
+        for k, lk in enumerate(ch.links):
+            j = lk.joint
+            fld = f"chain[{i}].link[{k}].joint"
+            if abs(j.rpy[0]) > tol or abs(j.rpy[1]) > tol:
+                col.add(f"{fld}.rpy", "[0, 0, yaw] for a planar model", list(j.rpy))
+            if j.type == "revolute" and (abs(j.axis[0]) > tol or abs(j.axis[1]) > tol):
+                col.add(f"{fld}.axis", "an axis along z ([0, 0, 1] or [0, 0, -1]) for a planar model", list(j.axis))
+            if j.type == "prismatic" and abs(j.axis[2]) > tol:
+                col.add(f"{fld}.axis", "an in-plane axis [ax, ay, 0] for a planar model", list(j.axis))
+
+
+def check_chain_names(col: Collector, fld: str, ch: Chain) -> None:
+    """Each link name and each joint name used once in a chain."""
+    seen_l: set[str] = set()
+    seen_j: set[str] = set()
+    for k, lk in enumerate(ch.links):
+        if lk.name in seen_l:
+            col.add(f"{fld}.link[{k}].name", "a link name used once in the chain", lk.name)
+        if lk.joint.name in seen_j:
+            col.add(f"{fld}.link[{k}].joint.name", "a joint name used once in the chain", lk.joint.name)
+        seen_l.add(lk.name)
+        seen_j.add(lk.joint.name)
+
+
+def check_frame(col: Collector, fld: str, fr: Frame | None, chains: list[Chain], broken: Iterable[str] = ()) -> None:
+    """A frame names one of the chains and a link of it (frames on ``broken`` chains, already reported, are skipped)."""
+    if fr is None or fr.chain in broken:
+        return
+    by_name = {c.name: c for c in chains}
+    ch = by_name.get(fr.chain)
+    if ch is None:
+        col.add(f"{fld}.chain", ("one of the chains: " + ", ".join(by_name)) if by_name else "a chain", fr.chain)
+    elif fr.link not in {lk.name for lk in ch.links}:
+        col.add(f"{fld}.link", f"a link of chain {fr.chain!r}: " + ", ".join(lk.name for lk in ch.links), fr.link)

@@ -1,0 +1,425 @@
+"""Spec parsing: a TOML file (DESIGN.md section 5), or a URDF for one serial chain -> a frozen :class:`ArmSpec`.
+
+Every problem in a file is collected and reported at once
+(:class:`impulsekit.core.errors.SpecError`), each naming the file, the field, what was
+expected and what was found, before anything is derived. The physical checks are in
+:mod:`~impulsekit.modeling.spec.checks`; a chain given as a URDF file is read by
+:mod:`~impulsekit.modeling.spec.urdf`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from impulsekit.core.errors import Problem, SpecError
+from impulsekit.modeling.spec.checks import (
+    Collector,
+    check_chain_names,
+    check_frame,
+    check_inertia,
+    check_mass,
+    check_planar,
+    is_number,
+)
+from impulsekit.modeling.spec.types import (
+    JOINT_ALIASES,
+    JOINT_TYPES,
+    NAME_RE,
+    PART_RE,
+    ArmSpec,
+    Chain,
+    Closure,
+    Frame,
+    Joint,
+    Link,
+    Mat3,
+    Vec3,
+)
+from impulsekit.modeling.spec.urdf import chain_from_urdf
+
+# ----------------------------------------------------------------------------- values
+
+
+def _vec(col: Collector, fld: str, x: Any, n: int = 3, default: Any = None) -> tuple[float, ...] | None:
+    if x is None:
+        if default is not None:
+            return tuple(float(v) for v in default)
+        col.add_text(fld, f"a list of {n} numbers", "nothing")
+        return None
+    if not isinstance(x, (list, tuple)) or len(x) != n or not all(is_number(v) for v in x):
+        col.add(fld, f"a list of {n} numbers", x)
+        return None
+    if not all(math.isfinite(v) for v in x):
+        col.add(fld, f"{n} finite numbers", x)
+        return None
+    return tuple(float(v) for v in x)
+
+
+def _unknown_keys(col: Collector, fld: str, table: dict, allowed: set[str]) -> None:
+    for k in sorted(set(table) - allowed):
+        col.add_text(f"{fld}{k}" if not fld else f"{fld}.{k}", "one of " + ", ".join(sorted(allowed)), "an unknown key")
+
+
+def _inertia(col: Collector, fld: str, x: Any, planar: bool = False) -> Mat3 | None:
+    """Accept [ixx, iyy, izz], [ixx, iyy, izz, ixy, ixz, iyz], a 3x3 nested list, or [izz] (planar).
+
+    A planar model only sees Izz; [izz] is stored as the thin disc (izz/2, izz/2, izz), which
+    is physically valid and leaves every in-plane quantity unchanged.
+    """
+    if isinstance(x, (list, tuple)) and len(x) == 1 and is_number(x[0]):
+        if not planar:
+            col.add(fld, "[ixx, iyy, izz] (a single [izz] is for planar models only)", x)
+            return None
+        izz = float(x[0])
+        if not math.isfinite(izz) or izz <= 0:
+            col.add(fld, "a positive finite izz", x)
+            return None
+        return ((izz / 2, 0.0, 0.0), (0.0, izz / 2, 0.0), (0.0, 0.0, izz))
+    if isinstance(x, (list, tuple)) and len(x) == 3 and all(isinstance(r, (list, tuple)) for r in x):
+        rows = [_vec(col, f"{fld}[{i}]", r) for i, r in enumerate(x)]
+        if any(r is None for r in rows):
+            return None
+        m = tuple(tuple(r) for r in rows)  # type: ignore[arg-type]
+        if any(abs(m[i][j] - m[j][i]) > 1e-12 * (1 + abs(m[i][j])) for i in range(3) for j in range(3)):
+            col.add(fld, "a symmetric 3x3 matrix", [list(r) for r in m])
+            return None
+        return m  # type: ignore[return-value]
+    if isinstance(x, (list, tuple)) and len(x) in (3, 6) and all(is_number(v) for v in x):
+        if not all(math.isfinite(v) for v in x):
+            col.add(fld, "finite numbers", x)
+            return None
+        v = [float(a) for a in x] + [0.0] * (6 - len(x))
+        ixx, iyy, izz, ixy, ixz, iyz = v
+        return ((ixx, ixy, ixz), (ixy, iyy, iyz), (ixz, iyz, izz))
+    col.add(fld, "[ixx, iyy, izz], [ixx, iyy, izz, ixy, ixz, iyz] or a 3x3 list", x)
+    return None
+
+
+def _unit(v: Vec3) -> Vec3:
+    n = math.sqrt(sum(a * a for a in v))
+    return tuple(a / n for a in v)  # type: ignore[return-value]
+
+
+# ----------------------------------------------------------------------------- tables
+
+_TOP_KEYS = {"name", "planar", "gravity", "independent", "chain", "closure", "contact", "description"}
+_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "limits"}
+_LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
+_JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits"}
+_FRAME_KEYS = {"chain", "link", "xyz", "rpy"}
+_CLOSURE_KEYS = {"type", "a", "b", "rpy"}
+
+
+def _parse_joint(col: Collector, fld: str, t: Any, link_name: str) -> Joint | None:
+    if not isinstance(t, dict):
+        col.add(fld, "a table {name, type, axis, xyz, rpy, limits}", t)
+        return None
+    _unknown_keys(col, fld, t, _JOINT_KEYS)
+    ok = True
+    name = t.get("name", f"{link_name}_joint")
+    if not isinstance(name, str) or not PART_RE.match(name):
+        col.add(f"{fld}.name", "a plain name (letters, digits, _ or -)", name)
+        ok = False
+    jtype = t.get("type")
+    jtype = JOINT_ALIASES.get(jtype, jtype) if isinstance(jtype, str) else jtype
+    if jtype not in JOINT_TYPES:
+        col.add(f"{fld}.type", "one of " + ", ".join(JOINT_TYPES + tuple(JOINT_ALIASES)), t.get("type"))
+        ok = False
+    axis = _vec(col, f"{fld}.axis", t.get("axis"), default=(0.0, 0.0, 1.0))
+    if axis is not None and math.sqrt(sum(a * a for a in axis)) < 1e-12 and jtype != "fixed":
+        col.add(f"{fld}.axis", "a non-zero axis", list(axis))
+        ok = False
+    xyz = _vec(col, f"{fld}.xyz", t.get("xyz"), default=(0, 0, 0))
+    rpy = _vec(col, f"{fld}.rpy", t.get("rpy"), default=(0, 0, 0))
+    lower, upper = -math.inf, math.inf
+    if "limits" in t:
+        lim = t["limits"]
+        if (
+            not isinstance(lim, (list, tuple))
+            or len(lim) != 2
+            or not all(is_number(v) for v in lim)
+            or any(math.isnan(v) for v in lim)
+            or not lim[0] < lim[1]
+        ):
+            col.add(f"{fld}.limits", "[lower, upper] with lower < upper", lim)
+            ok = False
+        else:
+            lower, upper = float(lim[0]), float(lim[1])
+    if not ok or axis is None or xyz is None or rpy is None:
+        return None
+    if jtype == "fixed":
+        axis = (0.0, 0.0, 1.0)
+    return Joint(name, jtype, _unit(axis), xyz, rpy, lower, upper)  # type: ignore[arg-type]
+
+
+def _parse_link(col: Collector, fld: str, t: Any, planar: bool) -> Link | None:
+    if not isinstance(t, dict):
+        col.add(fld, "a table {name, joint, mass, com, inertia}", t)
+        return None
+    _unknown_keys(col, fld, t, _LINK_KEYS)
+    name = t.get("name")
+    ok = True
+    if not isinstance(name, str) or not PART_RE.match(name):
+        col.add(f"{fld}.name", "a plain name (letters, digits, _ or -)", name)
+        ok, name = False, "?"
+    joint = _parse_joint(col, f"{fld}.joint", t.get("joint"), name)
+    mass = t.get("mass")
+    if not check_mass(col, f"{fld}.mass", mass):
+        ok = False
+    com = _vec(col, f"{fld}.com", t.get("com"), default=(0, 0, 0))
+    inertia = _inertia(col, f"{fld}.inertia", t.get("inertia"), planar) if "inertia" in t else None
+    if "inertia" not in t:
+        col.add_text(f"{fld}.inertia", "[ixx, iyy, izz] (kg m^2 about the centre of mass)", "nothing")
+    if inertia is not None and ok:
+        check_inertia(col, f"{fld}.inertia", inertia, float(mass))
+    if not ok or joint is None or com is None or inertia is None:
+        return None
+    return Link(name, joint, float(mass), com, inertia)  # type: ignore[arg-type]
+
+
+def _parse_frame(col: Collector, fld: str, t: Any) -> Frame | None:
+    if not isinstance(t, dict):
+        col.add(fld, "a table {chain, link, xyz}", t)
+        return None
+    _unknown_keys(col, fld, t, _FRAME_KEYS)
+    chain, link = t.get("chain"), t.get("link")
+    ok = True
+    for k, v in (("chain", chain), ("link", link)):
+        if not isinstance(v, str):
+            col.add(f"{fld}.{k}", "a name", v)
+            ok = False
+    xyz = _vec(col, f"{fld}.xyz", t.get("xyz"), default=(0, 0, 0))
+    rpy = _vec(col, f"{fld}.rpy", t.get("rpy"), default=(0, 0, 0))
+    if not ok or xyz is None or rpy is None:
+        return None
+    return Frame(chain, link, xyz, rpy)  # type: ignore[arg-type]
+
+
+def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Vec3 | None = None) -> ArmSpec:
+    """Read and validate a spec file (``.toml``, or ``.urdf`` for one serial chain).
+
+    For a URDF, the contact point is ``contact_xyz`` (default the origin) in the frame of
+    ``contact_link`` (default the last link of the chain).
+
+    Raises
+    ------
+    impulsekit.core.errors.SpecError
+        With every problem found, each naming the file, field, expectation and value.
+    """
+    path = Path(path)
+    src = str(path)
+    if not path.is_file():
+        raise SpecError([Problem(src, "file", "an existing spec file", "no such file")])
+    if path.suffix.lower() == ".urdf":
+        return _urdf_spec(path, contact_link, contact_xyz)
+    if contact_link is not None or contact_xyz is not None:
+        raise SpecError([Problem(src, "contact", "the [contact] table of the TOML spec (--contact-* is for URDF specs)", "a command-line contact")])
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise SpecError([Problem(src, "file", "valid TOML", str(exc))]) from None
+    return parse_spec(data, src, base_dir=path.parent)
+
+
+def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None) -> ArmSpec:
+    """A one-chain spec named after the URDF file; the contact on ``contact_link`` (default the last link)."""
+    col = Collector(str(path))
+    chain = chain_from_urdf(col, "urdf", path, "arm", None)
+    col.raise_if_any()
+    assert chain is not None
+    name = re.sub(r"[^a-z0-9_]", "_", path.stem.lower())
+    if not NAME_RE.match(name):
+        name = "arm_" + name
+    contact = Frame("arm", contact_link or chain.links[-1].name, tuple(contact_xyz or (0.0, 0.0, 0.0)))  # type: ignore[arg-type]
+    data = {"name": name, "gravity": [0, 0, -9.81]}
+    return _build(col, data, [chain], contact_frame=contact)
+
+
+def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None) -> ArmSpec:
+    """Validate a spec given as a dict (the parsed TOML)."""
+    col = Collector(source)
+    _unknown_keys(col, "", data, _TOP_KEYS)
+    chains_raw = data.get("chain")
+    chains: list[Chain] = []
+    broken: set[str] = set()  # chains named but not parsed: frames on them are not re-reported
+    if not isinstance(chains_raw, list) or not chains_raw:
+        col.add("chain", "at least one [[chain]] table", chains_raw)
+        chains_raw = []
+    seen_chains: set[str] = set()
+    for i, ct in enumerate(chains_raw):
+        fld = f"chain[{i}]"
+        if not isinstance(ct, dict):
+            col.add(fld, "a table", ct)
+            continue
+        _unknown_keys(col, fld, ct, _CHAIN_KEYS)
+        cname = ct.get("name", "arm" if len(chains_raw) == 1 else None)
+        if not isinstance(cname, str) or not PART_RE.match(cname):
+            col.add(f"{fld}.name", "a plain chain name", cname)
+            continue
+        if cname in seen_chains:
+            col.add(f"{fld}.name", "a chain name used once", cname)
+            continue
+        seen_chains.add(cname)
+        ch = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir)
+        if ch is None:
+            broken.add(cname)
+        else:
+            chains.append(ch)
+    contact = _parse_frame(col, "contact", data.get("contact"))
+    closures = _parse_closures(col, data.get("closure", []) or [])
+    return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken)
+
+
+def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, base_dir: Path | None) -> Chain | None:
+    """One [[chain]] table: its base, then its links from a URDF file or from [[chain.link]] tables."""
+    base = ct.get("base", {})
+    if not isinstance(base, dict):
+        col.add(f"{fld}.base", "a table {xyz, rpy}", base)
+        base = {}
+    _unknown_keys(col, f"{fld}.base", base, {"xyz", "rpy"})
+    bxyz = _vec(col, f"{fld}.base.xyz", base.get("xyz"), default=(0, 0, 0))
+    brpy = _vec(col, f"{fld}.base.rpy", base.get("rpy"), default=(0, 0, 0))
+    has_urdf, has_links = "urdf" in ct, "link" in ct
+    if has_urdf == has_links:
+        col.add(fld, "exactly one of urdf = \"file\" or [[chain.link]] tables", "both" if has_urdf else "neither")
+        return None
+    if has_urdf:
+        upath = ct["urdf"]
+        if not isinstance(upath, str):
+            col.add(f"{fld}.urdf", "a file path", upath)
+            return None
+        full = (base_dir or Path(".")) / upath
+        tip = ct.get("tip")
+        ch = chain_from_urdf(col, f"{fld}.urdf", full, cname, tip)
+        if ch is None or bxyz is None or brpy is None:
+            return None
+        ch = Chain(cname, bxyz, brpy, ch.links)  # type: ignore[arg-type]
+    else:
+        links_raw = ct["link"]
+        if not isinstance(links_raw, list) or not links_raw:
+            col.add(f"{fld}.link", "one or more [[chain.link]] tables", links_raw)
+            return None
+        links = [_parse_link(col, f"{fld}.link[{k}]", lt, planar) for k, lt in enumerate(links_raw)]
+        if any(lk is None for lk in links) or bxyz is None or brpy is None:
+            return None
+        ch = Chain(cname, bxyz, brpy, tuple(links))  # type: ignore[arg-type]
+    check_chain_names(col, fld, ch)
+    if "limits" in ct:
+        ch = _override_limits(col, f"{fld}.limits", ch, ct["limits"])
+    return ch
+
+
+def _parse_closures(col: Collector, raw: Any) -> list[Closure]:
+    """The [[closure]] tables: type, the frames a and b, and a weld's fixed rotation."""
+    closures: list[Closure] = []
+    for i, cl in enumerate(raw):
+        fld = f"closure[{i}]"
+        if not isinstance(cl, dict):
+            col.add(fld, "a table", cl)
+            continue
+        _unknown_keys(col, fld, cl, _CLOSURE_KEYS)
+        ctype = cl.get("type")
+        if ctype not in ("weld", "point"):
+            col.add(f"{fld}.type", "weld or point", ctype)
+        a = _parse_frame(col, f"{fld}.a", cl.get("a"))
+        b = _parse_frame(col, f"{fld}.b", cl.get("b"))
+        rpy = _vec(col, f"{fld}.rpy", cl.get("rpy"), default=(0, 0, 0))
+        if a is not None and b is not None and rpy is not None and ctype in ("weld", "point"):
+            closures.append(Closure(ctype, a, b, rpy))  # type: ignore[arg-type]
+    return closures
+
+
+def _override_limits(col: Collector, fld: str, ch: Chain, lim: Any) -> Chain:
+    """`limits = { joint = [lo, hi] }` on a chain overrides (or adds) joint limits, e.g. for a URDF."""
+    if not isinstance(lim, dict):
+        col.add(fld, "a table {joint = [lower, upper]}", lim)
+        return ch
+    names = {lk.joint.name for lk in ch.links if lk.joint.moving}
+    for k in sorted(set(lim) - names):
+        col.add(f"{fld}.{k}", "a moving joint of this chain: " + ", ".join(sorted(names)), "an unknown joint")
+    links = []
+    for lk in ch.links:
+        v = lim.get(lk.joint.name)
+        if v is not None:
+            if (
+                not isinstance(v, (list, tuple))
+                or len(v) != 2
+                or not all(is_number(a) for a in v)
+                or not v[0] < v[1]
+            ):
+                col.add(f"{fld}.{lk.joint.name}", "[lower, upper] with lower < upper", v)
+            else:
+                j = lk.joint
+                lk = Link(lk.name, Joint(j.name, j.type, j.axis, j.xyz, j.rpy, float(v[0]), float(v[1])), lk.mass, lk.com, lk.inertia)
+        links.append(lk)
+    return Chain(ch.name, ch.base_xyz, ch.base_rpy, tuple(links))
+
+
+def _build(
+    col: Collector,
+    data: dict,
+    chains: list[Chain],
+    contact_frame: Frame | None,
+    closures: list[Closure] | None = None,
+    broken: set[str] | None = None,
+) -> ArmSpec:
+    """The top-level keys, the cross references and the independent set; raises with every problem found."""
+    name = data.get("name")
+    if not isinstance(name, str) or not NAME_RE.match(name):
+        col.add("name", "a plain identifier [a-z][a-z0-9_]*", name)
+    planar = data.get("planar", False)
+    if not isinstance(planar, bool):
+        col.add("planar", "true or false", planar)
+        planar = False
+    gravity = _vec(col, "gravity", data.get("gravity"), default=(0, -9.81, 0) if planar else (0, 0, -9.81))
+    if contact_frame is None:
+        if "contact" not in data:
+            col.add_text("contact", "a [contact] table {chain, link, xyz}", "nothing")
+    check_frame(col, "contact", contact_frame, chains, broken or ())
+    for i, cl in enumerate(closures or []):
+        check_frame(col, f"closure[{i}].a", cl.a, chains, broken or ())
+        check_frame(col, f"closure[{i}].b", cl.b, chains, broken or ())
+    if planar:
+        check_planar(col, chains, gravity)
+    independent = _independent(col, data.get("independent"), chains, bool(closures))
+    col.raise_if_any()
+    assert contact_frame is not None and gravity is not None
+    return ArmSpec(
+        name=name,
+        planar=planar,
+        gravity=gravity,  # type: ignore[arg-type]
+        chains=tuple(chains),
+        contact=contact_frame,
+        closures=tuple(closures or ()),
+        independent=independent,
+        source=col.source,
+    )
+
+
+def _independent(col: Collector, indep_raw: Any, chains: list[Chain], closed: bool) -> tuple[str, ...]:
+    """The independent joint set: every joint of a serial model; as listed, or chosen later, for a closed chain."""
+    all_joints = [f"{c.name}/{lk.joint.name}" for c in chains for lk in c.links if lk.joint.moving]
+    if chains and not all_joints:
+        col.add("chain", "at least one moving joint", "only fixed joints")
+    independent: tuple[str, ...] = tuple(all_joints)
+    if indep_raw is not None:
+        if not isinstance(indep_raw, list) or not all(isinstance(v, str) for v in indep_raw):
+            col.add("independent", "a list of \"chain/joint\" names", indep_raw)
+        else:
+            for v in indep_raw:
+                if v not in all_joints:
+                    col.add("independent", "moving joints named chain/joint: " + ", ".join(all_joints), v)
+            if len(set(indep_raw)) != len(indep_raw):
+                col.add("independent", "each joint listed once", indep_raw)
+            independent = tuple(indep_raw)
+    if not closed and indep_raw is not None and sorted(independent) != sorted(all_joints):
+        col.add("independent", "every joint of a serial model (no closures): " + ", ".join(all_joints), list(independent))
+    if not closed:
+        return tuple(all_joints)
+    if indep_raw is None:
+        return ()  # chosen when the closure is validated (impulsekit.modeling.symbolic.closure)
+    return independent

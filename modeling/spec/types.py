@@ -1,0 +1,137 @@
+"""The frozen spec types: an :class:`ArmSpec` of chains, links, joints, closures and the contact.
+
+Plain data only (numbers, strings, tuples; no sympy objects), with the naming rules a spec
+must follow and the URDF roll-pitch-yaw convention its orientations use. Parsing and
+checking live in :mod:`impulsekit.modeling.spec.parse` and :mod:`~impulsekit.modeling.spec.checks`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
+PART_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
+JOINT_TYPES = ("revolute", "prismatic", "fixed")
+# URDF's "continuous" is a revolute joint without limits.
+JOINT_ALIASES = {"continuous": "revolute"}
+
+Vec3 = tuple[float, float, float]
+Mat3 = tuple[Vec3, Vec3, Vec3]
+
+
+@dataclass(frozen=True)
+class Joint:
+    """The joint that connects a link to its parent, placed in the parent link's frame."""
+
+    name: str
+    type: str  # "revolute" | "prismatic" | "fixed"
+    axis: Vec3  # unit vector in the joint frame
+    xyz: Vec3  # joint frame origin in the parent frame, m
+    rpy: Vec3  # joint frame orientation in the parent frame, rad (URDF fixed-axis roll-pitch-yaw)
+    lower: float = -math.inf  # rad or m
+    upper: float = math.inf
+
+    @property
+    def moving(self) -> bool:
+        return self.type != "fixed"
+
+
+@dataclass(frozen=True)
+class Link:
+    """A rigid body: mass, centre of mass and inertia about it, both in the link frame."""
+
+    name: str
+    joint: Joint
+    mass: float  # kg; 0 only for URDF links without <inertial> (massless frames)
+    com: Vec3  # m, link frame
+    inertia: Mat3  # kg m^2 about the centre of mass, link frame
+
+
+@dataclass(frozen=True)
+class Chain:
+    name: str
+    base_xyz: Vec3
+    base_rpy: Vec3
+    links: tuple[Link, ...]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A point (and frame) fixed on a link: chain, link and offset in the link frame."""
+
+    chain: str
+    link: str
+    xyz: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Closure:
+    type: str  # "weld" | "point"
+    a: Frame
+    b: Frame
+    rpy: Vec3 = (0.0, 0.0, 0.0)  # fixed rotation of b relative to a for a weld
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    """A validated arm: chains, closures, contact point and the independent joint set."""
+
+    name: str
+    planar: bool
+    gravity: Vec3
+    chains: tuple[Chain, ...]
+    contact: Frame
+    closures: tuple[Closure, ...] = ()
+    independent: tuple[str, ...] = ()
+    source: str = field(default="", compare=False)
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """Qualified names (``chain/joint``) of all moving joints: chains in file order, then along each chain."""
+        return tuple(f"{c.name}/{l.joint.name}" for c in self.chains for l in c.links if l.joint.moving)
+
+    @property
+    def joint_specs(self) -> tuple[Joint, ...]:
+        return tuple(l.joint for c in self.chains for l in c.links if l.joint.moving)
+
+    @property
+    def joint_types(self) -> tuple[str, ...]:
+        return tuple(j.type for j in self.joint_specs)
+
+    @property
+    def limits(self) -> tuple[tuple[float, float], ...]:
+        return tuple((j.lower, j.upper) for j in self.joint_specs)
+
+    @property
+    def task_dim(self) -> int:
+        """Translational components of the contact point: 2 in the plane, 3 in space."""
+        return 2 if self.planar else 3
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("source")
+        return d
+
+    def canonical_json(self) -> str:
+        """Canonical text of the spec's content (floats by repr, keys sorted): what the hash covers."""
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=True)
+
+    def spec_hash(self) -> str:
+        return hashlib.sha256(self.canonical_json().encode()).hexdigest()
+
+
+def rpy_matrix(rpy: Vec3) -> list[list[float]]:
+    """URDF roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
