@@ -1,0 +1,155 @@
+"""Dynamics in KIC form (DESIGN.md section 3): I*, P* and gravity, and T = I* phi'' + phi'^T P* phi' + gravity.
+
+The body sums that make the inertia matrix, the inertia power array and the gravity load
+from the KICs of :mod:`~impulsekit.modeling.symbolic.kinematics`, and the inverse and
+forward dynamics over named I*, P* and gravity (solved by named LDL^T factors of I*).
+
+Conventions
+-----------
+* ``I*[j][k] = sum_i m_i G^{c_i}_j . G^{c_i}_k + G^{w_i}_j . I_i^w G^{w_i}_k``.
+* ``P*[j][k][l] = sum_i m_i G^{c_i}_j . H^{c_i}_{kl} + G^{w_i}_j . (I_i^w H^{w_i}_{kl}
+  + G^{w_i}_k x I_i^w G^{w_i}_l)``, so ``T = I* phi'' + phi'^T P* phi' + gravity``.
+  Only the part symmetric in (k, l) enters the dynamics; it equals the Christoffel symbols.
+* ``gravity`` is the joint load that holds the arm still against gravity,
+  ``-sum_i m_i G^{c_i T} g`` (positive where the actuator must push).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+from impulsekit.modeling.symbolic.kinematics import ArmKinematics, BodyKin, num
+from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matvec
+
+
+class DynamicsModel:
+    """Inverse and forward dynamics over named I*, P* and gravity; the LDL^T solves of I* they share.
+
+    Needs ``ladder``, ``n``, ``inertia`` (n x n named entries), ``inertia_power`` (n x n x n)
+    and ``gravity`` (n). The impulse model (:class:`~impulsekit.modeling.symbolic.impulse.ImpulseDynamics`)
+    builds on the same factors.
+    """
+
+    ladder: Ladder
+    n: int
+
+    def ldl(self) -> tuple[list[list], list]:
+        """Named LDL^T factors of I* (unit lower L, diagonal D); cached."""
+        if hasattr(self, "_ldl"):
+            return self._ldl
+        L, n, A = self.ladder, self.n, self.inertia
+        Lf = [[sp.Integer(0)] * n for _ in range(n)]
+        E = [[sp.Integer(0)] * n for _ in range(n)]  # E_ik = L_ik D_k, kept to save the products
+        D = [sp.Integer(0)] * n
+        for j in range(n):
+            D[j] = L.define(f"D_{j}", A[j][j] - sp.Add(*[Lf[j][k] * E[j][k] for k in range(j)]))
+            for i in range(j + 1, n):
+                E[i][j] = L.define(f"E_{i}_{j}", A[i][j] - sp.Add(*[Lf[i][k] * E[j][k] for k in range(j)]))
+                Lf[i][j] = L.define(f"L_{i}_{j}", E[i][j] / D[j])
+        self._ldl = (Lf, D)
+        return self._ldl
+
+    def solve_inertia(self, name: str, b: list) -> tuple[list, list]:
+        """x = I*^{-1} b by the named LDL^T factors; also returns y = L^{-1} b (for b^T I*^{-1} b)."""
+        Lf, D = self.ldl()
+        L, n = self.ladder, self.n
+        y = []
+        for i in range(n):
+            y.append(L.define(f"{name}_y_{i}", b[i] - sp.Add(*[Lf[i][k] * y[k] for k in range(i)])))
+        x = [None] * n
+        for i in reversed(range(n)):
+            x[i] = L.define(f"{name}_x_{i}", y[i] / D[i] - sp.Add(*[Lf[k][i] * x[k] for k in range(i + 1, n)]))
+        return x, y
+
+    def dynamics_model(self) -> dict:
+        """Inverse dynamics T = I* phi'' + phi'^T P* phi' + gravity, and forward dynamics."""
+        if hasattr(self, "_dyn"):
+            return self._dyn
+        L, n = self.ladder, self.n
+        qd = [sp.Symbol(f"qd_{i}", real=True) for i in range(n)]
+        qdd = [sp.Symbol(f"qdd_{i}", real=True) for i in range(n)]
+        tau = [sp.Symbol(f"tau_{i}", real=True) for i in range(n)]
+        P = self.inertia_power
+        bias = [
+            L.define(f"bias_{j}", sp.Add(*[P[j][k][l] * qd[k] * qd[l] for k in range(n) for l in range(n)]) + self.gravity[j])
+            for j in range(n)
+        ]
+        torque = [sp.Add(*[self.inertia[j][k] * qdd[k] for k in range(n)]) + bias[j] for j in range(n)]
+        acc, _ = self.solve_inertia("fd", [tau[j] - bias[j] for j in range(n)])
+        self._dyn = dict(qd=qd, qdd=qdd, tau=tau, torque=torque, acceleration=acc, bias=bias)
+        return self._dyn
+
+
+@dataclass
+class BodySums:
+    """I* (named entries), P* and gravity summed over the bodies, with each body's KICs."""
+
+    inertia: list[list[sp.Expr]]
+    inertia_power: list[list[list[sp.Expr]]]
+    gravity: list[sp.Expr]
+    body_kics: dict[int, tuple]  # body index -> (G^c, G^w columns, point name), for internal impulses
+
+
+def body_sums(kin: ArmKinematics) -> BodySums:
+    """Sum I*, P* and gravity over the massive bodies of ``kin``, naming them in ``kin.ladder``."""
+    L, n = kin.ladder, kin.n
+    g = [num(v) for v in kin.spec.gravity]
+    inertia = [[sp.Integer(0)] * n for _ in range(n)]
+    power = [[[sp.Integer(0)] * n for _ in range(n)] for _ in range(n)]
+    grav = [sp.Integer(0)] * n
+    body_kics: dict[int, tuple] = {}
+    for bi, b in enumerate(kin.bodies):
+        if b.mass <= 0:
+            continue
+        kin.progress(f"body {bi + 1}/{len(kin.bodies)}: {b.chain}/{b.name}")
+        body_kics[bi] = _add_body(kin, bi, b, g, inertia, power, grav)
+    kin.progress("inertia, inertia power, gravity")
+    # I* is named entry by entry: the impulse model and the dynamics both build on it.
+    named = [[None] * n for _ in range(n)]
+    for j in range(n):
+        for k in range(j, n):
+            s = L.define(f"I_{j}_{k}", inertia[j][k])
+            named[j][k] = named[k][j] = s
+    return BodySums(named, power, [L.define(f"g_{j}", e) for j, e in enumerate(grav)], body_kics)
+
+
+def _add_body(kin: ArmKinematics, bi: int, b: BodyKin, g: Vec, inertia: list, power: list, grav: list) -> tuple:
+    """Add one body's terms to ``inertia``, ``power`` and ``grav`` (in place); return its KICs."""
+    L = kin.ladder
+    tag = f"{b.chain}_{b.name}".replace("-", "_")
+    m = num(b.mass)
+    Gc, Hc = kin.point_kics(f"c_{tag}", bi, b.com_local)
+    idx = [a.index for a in b.ancestors]
+    Gw, Hw = kin.angular_kics(f"w_{tag}", bi)
+    Iw = b.inertia_world
+    IwG = {k: L.vec(f"IwG_{tag}_{k}", matvec(Iw, Gw[k])) for k in idx if not is_zero(Gw[k])}
+    for j in idx:
+        grav[j] += -m * dot(Gc[j], g)
+        for k in idx:
+            if k < j:
+                continue
+            term = m * dot(Gc[j], Gc[k])
+            if j in IwG and k in IwG:
+                term += dot(Gw[j], IwG[k])
+            inertia[j][k] += term
+            if k != j:
+                inertia[k][j] = inertia[j][k]
+    for k in idx:
+        for l in idx:
+            hc, hw = Hc[k][l], Hw[k][l]
+            # I^w H^w_kl + G^w_k x I^w G^w_l: the angular part, shared by every j
+            ang: Vec = ZERO3
+            if not is_zero(hw):
+                ang = add(ang, matvec(Iw, hw))
+            if k in IwG and l in IwG:
+                ang = add(ang, cross(Gw[k], IwG[l]))
+            ang = L.vec(f"A_{tag}_{k}_{l}", ang) if not is_zero(ang) else ZERO3
+            for j in idx:
+                t = sp.Integer(0)
+                if not is_zero(hc):
+                    t += m * dot(Gc[j], hc)
+                if j in IwG and not is_zero(ang):
+                    t += dot(Gw[j], ang)
+                power[j][k][l] += t
+    return (Gc, Gw, f"c_{tag}")
