@@ -1,6 +1,6 @@
 """The KIC model against independent formulations, on seeded random serial arms.
 
-Nothing here reuses ``modeling/kic.py`` to produce a reference value:
+Nothing here reuses ``modeling/symbolic/`` (kinematics, dynamics, impulse) to produce a reference value:
 
 * spatial arms (URDF, 4 to 7 joints, revolute and prismatic, fixed joints, a massless link)
   against Pinocchio's CRBA, frame kinematics, generalized gravity, RNEA and ABA;
