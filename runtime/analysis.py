@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.optimize import policy as _impulse_optimal  # noqa: F401  (registers the impulse_optimal policy)
 from impulsekit.posture import Policy, PostureSolver
 
 D_SAW = 1e-3

@@ -1,0 +1,63 @@
+"""Angle wrapping: one place that brings revolute joint angles (rad) into a range.
+
+A revolute joint's angle is defined modulo 2 pi, so a posture found by Newton or IPOPT is
+brought back into a canonical representative: ``[-pi, pi)``, a stated joint range
+``[lo, lo + 2 pi)`` (full-turn joints), the representative inside a joint's limits, or the
+shortest distance between two angles. Numpy only; :func:`wrap_smooth` takes the backend's
+``atan2``, ``sin`` and ``cos`` so that a residual inside a casadi (or sympy) graph is wrapped
+the same way and stays differentiable.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+TWO_PI = 2 * math.pi
+
+
+def wrap_to_pi(a):
+    """``a`` (rad, scalar or array) brought into ``[-pi, pi)``; a float for a scalar input."""
+    if np.ndim(a) == 0:
+        return float((float(a) + math.pi) % TWO_PI - math.pi)
+    return np.mod(np.asarray(a, dtype=float) + math.pi, TWO_PI) - math.pi
+
+
+def wrap_smooth(d, atan2, sin, cos):
+    """``atan2(sin d, cos d)``: ``d`` wrapped into ``(-pi, pi]`` with the given backend's functions
+    (numpy: ``np.arctan2, np.sin, np.cos``; casadi: ``ca.atan2, ca.sin, ca.cos``), smooth in ``d``."""
+    return atan2(sin(d), cos(d))
+
+
+def wrap_into_range(q, lo, hi):
+    """Angles ``q`` brought into ``[lo, lo + 2 pi)``, then capped at ``hi`` (a range covering a full turn)."""
+    q = np.asarray(q, dtype=float)
+    return np.minimum(lo + np.mod(q - lo, TWO_PI), hi)
+
+
+def wrap_into_limits(q: np.ndarray, types, limits: np.ndarray) -> np.ndarray:
+    """Postures ``q`` (K, n): each revolute joint's representative ``q + 2 pi k`` inside its limits
+    if one exists, else its value in ``[-pi, pi)``. Prismatic joints are left as they are."""
+    q = np.array(q, dtype=float)
+    for j, t in enumerate(types):
+        if t != "revolute":
+            continue
+        lo, hi = limits[j]
+        col = wrap_to_pi(q[:, j])
+        if math.isfinite(lo):
+            k = np.ceil((lo - col) / TWO_PI)
+            cand = col + TWO_PI * k
+            col = np.where(cand <= hi + 1e-12, cand, col)
+        q[:, j] = col
+    return q
+
+
+def angle_distance(d, period):
+    """``|d|`` reduced by whole periods to the shortest distance (``period`` inf: no reduction)."""
+    d = np.abs(np.asarray(d, dtype=float))
+    period = np.broadcast_to(np.asarray(period, dtype=float), d.shape)
+    finite = np.isfinite(period)
+    safe = np.where(finite, period, 1.0)
+    r = np.mod(d, safe)
+    return np.where(finite, np.minimum(r, safe - r), d)

@@ -1,0 +1,288 @@
+"""The casadi/IPOPT posture NLP of one model and one constraint structure, and its batched helpers.
+
+Built in SX from the loaded generated functions (exact derivatives for IPOPT): the objective
+n^T G I*^-1 G^T n (the denominator of eq. 19 without 1/M_c), the feasibility rows (closure,
+region, tool, internal impulse), and, unrolled into casadi functions mapped over many
+postures, the Gauss-Newton projection onto the feasibility rows and the screening descent.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+from impulsekit.core.angles import wrap_smooth
+from impulsekit.model import Model
+from impulsekit.optimize.settings import PROJECTION_STEPS
+from impulsekit.optimize.task import _Structure, _Values
+
+
+def _rotation(model: Model, orient):
+    """Planar: the 2 x 2 rotation of the contact link from its angle; spatial: the 3 x 3 matrix itself."""
+    if model.planar:
+        th = orient[0, 0]
+        return ca.vertcat(ca.horzcat(ca.cos(th), -ca.sin(th)), ca.horzcat(ca.sin(th), ca.cos(th)))
+    return orient
+
+
+class _PostureNLP:
+    """The IPOPT problem for one model and one constraint structure, and its helpers.
+
+    Parameters ``p`` (in order): direction (m), speed, restitution, 1/M_c, region matrix A
+    (k*m, column-major), tool reference (planar 1, spatial 3, if a tool bound), tool axis (m),
+    squared internal-impulse limits (one per bound).
+    Rows of ``g`` (in order): closure (closed chains), region (k), tool (1), internal (one per
+    bound, |F_j|^2 / limit^2 <= 1: every row is then of order one).
+    """
+
+    def __init__(self, model: Model, st: _Structure, options: dict):
+        self.model, self.st = model, st
+        N, m, k = model.n_joints, model.task_dim, st.region_rows  # every joint: a closed chain's closure is a constraint
+        self.closed = bool(model.closed)
+        q = ca.SX.sym("q", N)
+        syms, self.p_slices = [], {}
+
+        def par(name: str, size: int) -> ca.SX:
+            s = ca.SX.sym(name, size)
+            start = sum(v.numel() for v in syms)
+            self.p_slices[name] = slice(start, start + size)
+            syms.append(s)
+            return s
+
+        n_par = par("direction", m)
+        speed, e, inv = par("speed", 1), par("restitution", 1), par("workpiece_inverse_mass", 1)
+        A = ca.reshape(par("region_matrix", k * m), k, m) if k else None
+        tref = par("tool_reference", 1 if model.planar else 3) if st.tool else None
+        taxis = par("tool_axis", m) if (st.tied or st.tool == "cone") else None
+        lim2 = par("internal_limits", len(st.internal)) if st.internal else None
+        P = ca.vertcat(*syms)
+        ex = _expressions(model, st, q, n_par, speed, e, inv, tref, taxis, lim2)
+        orient, n, imp, mob, x, Fi, Mi = ex["orient"], ex["n"], ex["impulse"], ex["mobility"], ex["x"], ex["force"], ex["moment"]
+        feas, self.row_kinds = [], []
+        if self.closed:
+            feas.append(ex["closure"])
+            self.row_kinds += [("closure", i) for i in range(ex["closure"].numel())]
+        if k:
+            feas.append(ca.mtimes(A, x))
+            self.row_kinds += [("region", i) for i in range(k)]
+        if st.tool:
+            feas.append(ex["tool"])
+            self.row_kinds.append(("tool", 0))
+        self.n_feas = len(self.row_kinds)
+        inner = ex["internal"]
+        self.row_kinds += [("internal", i) for i in range(len(inner))]
+        g = ca.vertcat(*feas, *inner) if (feas or inner) else ca.SX.zeros(0, 1)
+        self.n_g = g.numel()
+        self.solver = ca.nlpsol(f"{model.name}_impulse_posture", "ipopt", {"x": q, "p": P, "f": mob, "g": g}, options)
+        self.n_p = P.numel()
+        tool_out = orient if not model.planar else orient[0, 0]
+        self.post = ca.Function("post", [q, P], [mob, imp, x, tool_out, n, Fi, Mi, g], ["q", "p"],
+                                ["mobility", "impulse", "contact", "orientation", "direction", "force", "moment", "g"])
+        inner_v = ca.vertcat(*inner) if inner else ca.SX.zeros(0, 1)
+        self.screen = ca.Function("screen", [q, P], [mob, inner_v])
+        # Levenberg-Marquardt steps onto the feasibility rows (and, for the singularity check,
+        # onto G^T n = 0 as well), clipped into the limits; unrolled into one function each
+        gf = ca.vertcat(*feas) if feas else ca.SX.zeros(0, 1)
+        lo, hi = ca.SX.sym("lo", self.n_feas), ca.SX.sym("hi", self.n_feas)
+        lx, ux = ca.SX.sym("lbx", N), ca.SX.sym("ubx", N)
+        viol = gf - ca.fmin(ca.fmax(gf, lo), hi)
+        w = ca.mtimes(model.function("contact_jacobian")(q).T, n)  # G^T n: zero where the arm cannot move along n
+        self._args = [q, P, lo, hi, lx, ux]
+        self._mob, self._viol = mob, viol
+        self._steps = {"project": _lm_step(q, viol, lx, ux), "singular": _lm_step(q, ca.vertcat(viol, w), lx, ux)}
+        self._measures = {"project": ca.norm_inf(viol) if self.n_feas else ca.SX(0), "singular": ca.norm_inf(viol) if self.n_feas else ca.SX(0)}
+        self._unrolled: dict[tuple[str, int], ca.Function] = {}
+        self._maps: dict[tuple[str, int], ca.Function] = {}
+        self._dms: dict[bytes, ca.DM] = {}
+
+    def unrolled(self, kind: str, steps: int) -> ca.Function:
+        key = (kind, steps)
+        if key not in self._unrolled:
+            q, P, lo, hi, lx, ux = self._args
+            step = ca.Function("step", self._args, [self._steps[kind]])
+            meas = ca.Function("measure", self._args, [self._measures[kind]])
+            qk = q
+            for _ in range(steps if self.n_feas or kind == "singular" else 0):
+                qk = step(qk, P, lo, hi, lx, ux)
+            self._unrolled[key] = ca.Function(f"{kind}_{steps}", self._args, [qk, meas(qk, P, lo, hi, lx, ux)])
+        return self._unrolled[key]
+
+    def held_projection(self, steps: int) -> ca.Function:
+        """Gauss-Newton onto the feasibility rows moving only the joints where ``free`` is 1 (see solve_points)."""
+        key = ("held", steps)
+        if key not in self._unrolled:
+            q, P, lo, hi, lx, ux = self._args
+            free = ca.SX.sym("free", q.numel())
+            step = ca.Function("held_step", [*self._args, free], [_lm_step(q, self._viol, lx, ux, free)])
+            meas = ca.Function("measure", [q, P, lo, hi], [ca.norm_inf(self._viol) if self.n_feas else ca.SX(0)])
+            qk = q
+            for _ in range(steps if self.n_feas else 0):
+                qk = step(qk, P, lo, hi, lx, ux, free)
+            self._unrolled[key] = ca.Function(f"held_{steps}", [*self._args, free], [qk, meas(qk, P, lo, hi)])
+        return self._unrolled[key]
+
+    def descent(self, iterations: int = 10, pulls: int = 2) -> ca.Function:
+        """Batched screening descent: ``iterations`` trial steps along the feasible set.
+
+        Each step moves the posture by t (a shrinking schedule, 0.4 rad down to a few mrad)
+        along the objective's gradient projected onto the tangent of the feasibility rows,
+        pulls it back onto them (``pulls`` Gauss-Newton steps, clipped into the limits), and keeps
+        the move only if the objective fell without losing feasibility. Cheap and mapped over
+        many candidates, it sorts screening seeds by the local optimum they lead to rather
+        than by where they landed.
+        """
+        key = ("descent", iterations * 100 + pulls)
+        if key not in self._unrolled:
+            q, P, lo, hi, lx, ux = self._args
+            g = ca.gradient(self._mob, q)
+            if self.n_feas:
+                J = ca.jacobian(self._viol, q)
+                g = g - ca.mtimes(J.T, ca.solve(ca.mtimes(J, J.T) + 1e-10 * ca.SX.eye(self.n_feas), ca.mtimes(J, g)))
+            t = ca.SX.sym("t")
+            d = g / (ca.norm_inf(g) + 1e-300)
+            trial = ca.Function("trial", [q, P, lo, hi, lx, ux, t], [ca.fmin(ca.fmax(q - t * d, lx), ux)])
+            pull = ca.Function("pull", self._args, [self._steps["project"]])
+            meas = ca.Function("measure", [q, P, lo, hi], [self._mob, ca.norm_inf(self._viol) if self.n_feas else ca.SX(0)])
+            qk = q
+            f0, v0 = meas(qk, P, lo, hi)
+            for i in range(iterations):
+                qt = trial(qk, P, lo, hi, lx, ux, 0.4 * 0.6**i)
+                for _ in range(pulls):
+                    qt = pull(qt, P, lo, hi, lx, ux)
+                ft, vt = meas(qt, P, lo, hi)
+                ok = ca.logic_and(ft < f0, vt <= ca.fmax(v0, 1e-11))
+                qk = ca.if_else(ok, qt, qk)
+                f0 = ca.if_else(ok, ft, f0)
+                v0 = ca.if_else(ok, vt, v0)
+            self._unrolled[key] = ca.Function(f"descent_{iterations}", self._args, [qk, v0])
+        return self._unrolled[key]
+
+    def continuation(self) -> ca.Function:
+        """One posture carried to new bounds: projection, then the screening descent; with its objective and internal rows."""
+        key = ("continuation", 0)
+        if key not in self._unrolled:
+            q, P, lo, hi, lx, ux = self._args
+            q1, _ = self.unrolled("project", PROJECTION_STEPS)(q, P, lo, hi, lx, ux)
+            q2, v2 = self.descent()(q1, P, lo, hi, lx, ux)
+            f2, inner = self.screen(q2, P)
+            self._unrolled[key] = ca.Function("continuation", self._args, [q2, v2, f2, inner])
+        return self._unrolled[key]
+
+    def dm(self, a: np.ndarray) -> ca.DM:
+        """``ca.DM(a)``, remembered: re-solving with the same parameters or bounds skips the conversion (~15 us each)."""
+        key = a.tobytes()
+        d = self._dms.get(key)
+        if d is None:
+            if len(self._dms) > 256:
+                self._dms.clear()
+            d = self._dms[key] = ca.DM(a)
+        return d
+
+    def mapped(self, f: ca.Function, count: int) -> ca.Function:
+        key = (f.name(), count)
+        if key not in self._maps:
+            self._maps[key] = f.map(count)
+        return self._maps[key]
+
+    def pack(self, v: _Values) -> np.ndarray:
+        p = np.zeros(self.n_p)
+        sl = self.p_slices
+        p[sl["direction"]] = v.direction
+        p[sl["speed"]] = v.speed
+        p[sl["restitution"]] = v.restitution
+        p[sl["workpiece_inverse_mass"]] = v.inv_mass
+        if "region_matrix" in sl:
+            p[sl["region_matrix"]] = v.A.ravel(order="F")
+        if "tool_reference" in sl:
+            p[sl["tool_reference"]] = v.tool_reference
+        if "tool_axis" in sl:
+            p[sl["tool_axis"]] = v.tool_axis
+        if "internal_limits" in sl:
+            p[sl["internal_limits"]] = v.internal_limits
+        return p
+
+    def bounds_g(self, v: _Values) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = [], []
+        if self.closed:
+            nc = sum(1 for kind, _ in self.row_kinds if kind == "closure")
+            lo += [0.0] * nc
+            hi += [0.0] * nc
+        lo += list(v.region_lo)
+        hi += list(v.region_hi)
+        if self.st.tool:
+            lo.append(v.tool_lo)
+            hi.append(v.tool_hi)
+        lo += [-np.inf] * len(v.internal_limits)
+        hi += [1.0] * len(v.internal_limits)
+        return np.asarray(lo, float), np.asarray(hi, float)
+
+    def project(self, Q0: np.ndarray, p: np.ndarray, lo: np.ndarray, hi: np.ndarray, lbx, ubx, steps: int = PROJECTION_STEPS,
+                kind: str = "project", descend: bool = False):
+        """Q0 (K, N) -> (projected (K, N), feasibility violation (K,)); lo/hi (n_feas,) or (K, n_feas).
+
+        ``descend``: then run the screening descent from the projected postures (cheaper IPOPT solves after).
+        """
+        K = Q0.shape[0]
+        f = self.continuation() if descend else self.unrolled(kind, steps)
+        if K > 1:
+            f = self.mapped(f, K)
+        lo_ = ca.DM(np.asarray(lo, float).T) if np.ndim(lo) == 2 else self.dm(np.asarray(lo, float))
+        hi_ = ca.DM(np.asarray(hi, float).T) if np.ndim(hi) == 2 else self.dm(np.asarray(hi, float))
+        Q, v = f(ca.DM(Q0.T), p, lo_, hi_, lbx, ubx)[:2]
+        if K == 1:
+            return np.array(Q.elements())[None, :], np.array(v.elements())
+        return np.asarray(Q.full()).T, np.asarray(v.full()).ravel()
+
+
+def _expressions(model: Model, st: _Structure, q, n_par, speed, e, inv, tref, taxis, lim2) -> dict:
+    """The per-posture expressions of both NLPs, from the generated functions called on SX."""
+    m = model.task_dim
+    orient = model.function("contact_orientation")(q)
+    R = _rotation(model, orient)
+    n = ca.mtimes(R, taxis) if st.tied else n_par
+    imp, mob = model.function("impulse")(q, n, speed, e, inv)
+    out = {"orient": orient, "n": n, "impulse": imp, "mobility": mob, "x": model.function("contact_position")(q)}
+    if model.closed:
+        h = model.function("closure")(q)
+        out["closure"] = h[0] if isinstance(h, (list, tuple)) else h
+    if st.tool == "angle":
+        d = orient[0, 0] - tref
+        out["tool"] = wrap_smooth(d, ca.atan2, ca.sin, ca.cos)  # the angle from the interval's centre, wrapped to (-pi, pi]
+    elif st.tool == "cone":
+        out["tool"] = ca.dot(ca.mtimes(R, taxis), tref)
+    if "internal_impulse" in model.function_names:
+        Fi, Mi = model.function("internal_impulse")(q, n, speed * n, ca.SX.zeros(m), e, inv)
+    else:  # closed chains: no internal impulses derived (bounds on them are refused in resolve)
+        Fi, Mi = ca.SX.nan(m, model.n_joints), ca.SX.nan(1 if model.planar else 3, model.n_joints)
+    out["force"], out["moment"] = Fi, Mi
+    # |F_j|^2 / limit^2 <= 1: smooth, and of order one whatever the limit
+    out["internal"] = [ca.sumsqr(Fi[:, j] if kind == "force" else Mi[:, j]) / lim2[i] for i, (j, kind) in enumerate(st.internal)]
+    return out
+
+
+# Not impulsekit.core.newton: this step is a node of a casadi graph, unrolled with the projection and
+# the screening descent and mapped over thousands of postures in one call (no Python per step).
+def _lm_step(q: ca.SX, r: ca.SX, lx: ca.SX, ux: ca.SX, free: ca.SX | None = None) -> ca.SX:
+    """q - J^T (J J^T + mu I)^-1 r for the residual r(q), at most 0.5 rad (or m) long, clipped into [lx, ux].
+
+    ``free`` (0/1 per joint): only those columns of J move. A joint already at a limit that the
+    step would push through is dropped from the step and the step recomputed, so that the
+    projection converges onto a feasible set touching the limits instead of stalling beside it.
+    """
+    if r.numel() == 0:
+        return ca.fmin(ca.fmax(q, lx), ux)
+    J0 = ca.jacobian(r, q)
+    eye = 1e-10 * ca.SX.eye(r.numel())
+
+    def step(mask):
+        J = ca.mtimes(J0, ca.diag(mask))
+        return ca.mtimes(J.T, ca.solve(ca.mtimes(J, J.T) + eye, r))
+
+    mask = ca.SX.ones(q.numel()) if free is None else free
+    d = step(mask)
+    at_lo = ca.logic_and(q <= lx + 1e-12, d > 0)  # q - d would go below the lower limit
+    at_hi = ca.logic_and(q >= ux - 1e-12, d < 0)
+    mask = mask * (1 - ca.logic_or(at_lo, at_hi))
+    d = step(mask)
+    scale = ca.fmin(1.0, 0.5 / (ca.norm_inf(d) + 1e-300))
+    return ca.fmin(ca.fmax(q - scale * d, lx), ux)
+

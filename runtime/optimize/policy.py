@@ -1,0 +1,70 @@
+"""The impulse-optimal posture policy: the posture maximising F_imp with the contact pinned, per point.
+
+Plugs into the posture layer from above: importing this module registers
+:class:`ImpulseOptimalPostures` as the solver of the ``impulse_optimal`` policy in
+:mod:`impulsekit.posture.registry` (importing :mod:`impulsekit.optimize` does so too).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from impulsekit.model import Model
+from impulsekit.optimize.posture import PostureOptimizer
+from impulsekit.optimize.regions import Constraints
+from impulsekit.posture.ik import IKResult
+from impulsekit.posture.registry import register_solver
+
+log = logging.getLogger(__name__)
+
+
+class ImpulseOptimalPostures:
+    """The ``impulse_optimal`` posture policy of :mod:`impulsekit.posture`: for each contact point,
+    the posture maximising F_imp along the policy's direction with the contact pinned.
+
+    The policy's other terms become constraints: fixed joints are limits with lo == hi, branch
+    conditions halve a joint's range, a tool angle is an equality on the contact link's angle.
+    Without internal-impulse bounds the maximiser does not depend on the speed, the restitution
+    or the workpiece mass (they only scale F_imp, eq. 19), so one posture per point serves every
+    material. The last batch of targets is remembered: a map evaluated for two materials with
+    the same solver solves once.
+    """
+
+    def __init__(self, model: Model, policy, screen: int = 24):
+        self.model = model
+        self.policy = policy
+        lim = np.array(model.joint_limits, dtype=float)  # policy terms index every joint
+        self.empty: str | None = None
+        for j, val in policy.fixed:
+            lim[j] = (val, val)
+        for j, sgn in policy.branch:
+            lo, hi = lim[j]
+            lim[j] = (max(lo, 0.0), hi) if sgn > 0 else (lo, min(hi, 0.0))
+            if lim[j, 0] > lim[j, 1]:
+                self.empty = f"the branch condition on {model.joints[j]} leaves no range within its limits"
+        tool = None if policy.tool_angle is None else (policy.tool_angle, policy.tool_angle)
+        self.constraints = Constraints(limits=lim if self.empty is None else None, tool_angle=tool)
+        self.direction = tuple(policy.optimize)
+        self.screen = screen
+        self.optimizer = PostureOptimizer(model)
+        self._last: tuple[bytes, object] | None = None
+
+    def solve(self, targets) -> IKResult:
+        T = np.atleast_2d(np.asarray(targets, dtype=float))
+        key = T.tobytes()
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        if self.empty is not None:
+            nan = np.full((len(T), self.model.n_joints), np.nan)
+            res = IKResult(nan[:, self.model.independent_index], np.zeros(len(T), dtype=bool), [self.empty] * len(T), joints=nan)
+        else:
+            pr = self.optimizer.solve_points(T, self.constraints, direction=self.direction, workpiece_mass="soft", screen=self.screen)
+            log.info("%s: impulse-optimal postures at %d points in %.2f s (%d IPOPT iterations)", self.model.name, len(T), pr.seconds,
+                     int(pr.iterations.sum()))
+            res = IKResult(pr.q[:, self.model.independent_index], pr.success.copy(), pr.reason, joints=pr.q)
+        self._last = (key, res)
+        return res
+
+
+register_solver("impulse_optimal", ImpulseOptimalPostures)

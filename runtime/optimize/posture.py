@@ -1,0 +1,322 @@
+"""PostureOptimizer: maximise F_imp (eq. 19) over the posture of one model, multi-start IPOPT.
+
+Feasible Halton starts (batched projection and screening descent, :mod:`impulsekit.optimize.nlp`),
+one IPOPT solve per start, the best converged answer with its active constraints, multipliers
+and impulse sensitivities; a rigid-wall optimum near a singular posture is checked for an
+unbounded F_imp. Many pinned points at once: :mod:`impulsekit.optimize.points`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import casadi as ca
+import numpy as np
+from impulsekit.core.angles import wrap_to_pi
+from impulsekit.core.errors import InputError
+from impulsekit.model import SINGULAR_RATIO, Model
+from impulsekit.optimize.nlp import _PostureNLP
+from impulsekit.optimize.points import PinnedPoints
+from impulsekit.optimize.regions import Constraints, Region
+from impulsekit.optimize.results import ActiveConstraint, OptimizationResult, PointsResult, StartResult
+from impulsekit.optimize.settings import (
+    ACTIVE_TOL,
+    DESCEND_STARTS,
+    FEAS_TOL,
+    IPOPT_OPTIONS,
+    OK_STATUSES,
+    SCREEN_TOL,
+    SEED_POOL,
+    SUSPECT_SINGULAR,
+)
+from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, _vec, _violation, seed_postures
+from impulsekit.optimize.task import _Structure, _Values, resolve
+
+log = logging.getLogger(__name__)
+
+
+class PostureOptimizer:
+    """Maximise F_imp over the posture of one model (see the module docstring).
+
+    The IPOPT problem is built at the first solve of each constraint structure and cached:
+    solving again with another direction, speed, mass, region or bound values reuses it.
+
+    >>> opt = PostureOptimizer(ik.load("human_arm"))                       # doctest: +SKIP
+    >>> res = opt.solve(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), workpiece_mass="soft")  # doctest: +SKIP
+    >>> res.impulse, res.q, res.status                                           # doctest: +SKIP
+    """
+
+    def __init__(self, model: Model, ipopt_options: dict | None = None):
+        self.model = model
+        self.options = {**IPOPT_OPTIONS, **(ipopt_options or {})}
+        self._nlps: dict[_Structure, _PostureNLP] = {}
+        self.sing_mobility = 1.0 / (model.total_mass * SINGULAR_RATIO)
+
+    def nlp(self, st: _Structure) -> _PostureNLP:
+        if st not in self._nlps:
+            t0 = time.perf_counter()
+            self._nlps[st] = _PostureNLP(self.model, st, self.options)
+            log.debug("%s: built the posture NLP for %s in %.3f s", self.model.name, st, time.perf_counter() - t0)
+        return self._nlps[st]
+
+    # -------------------------------------------------------------- one problem, multi-start
+    def solve(
+        self,
+        constraints: Constraints | None = None,
+        direction="x",
+        speed: float = 0.6,
+        workpiece_mass: float | str = "soft",
+        restitution: float = 0.0,
+        starts: int = 16,
+        initial=None,
+        skip: int = 0,
+    ) -> OptimizationResult:
+        """Maximise F_imp under ``constraints`` from ``starts`` Halton seeds (and ``initial`` postures).
+
+        Parameters
+        ----------
+        direction : contact direction n, a vector (normalised here), "+x"/"-y"/..., or
+            "tool"/"-tool": n is the tool axis (``constraints.tool_axis``) at the posture.
+        speed : |v_I| along n, m/s. workpiece_mass : M_c in kg, "soft", "hard" or "wall" (inf).
+        starts : number of Halton seeds; ``initial`` (K, n) postures are tried first (warm starts).
+        skip : Halton points to skip (a different deterministic seed set).
+        """
+        t0 = time.perf_counter()
+        v = resolve(self.model, constraints, direction, speed, workpiece_mass, restitution)
+        nlp = self.nlp(v.structure)
+        p = nlp.pack(v)
+        lbg, ubg = nlp.bounds_g(v)
+        starts = int(starts)
+        if starts < 0:
+            raise InputError(f"starts: expected a non-negative number of starts, got {starts}")
+        N = self.model.n_joints
+        warm = np.zeros((0, N)) if initial is None else np.atleast_2d(np.asarray(initial, dtype=float))
+        if warm.size and (warm.shape[1] != N or not np.all(np.isfinite(warm))):
+            raise InputError(f"initial: expected finite postures of every joint ({N}), got shape {warm.shape}")
+        if starts + warm.shape[0] == 0:
+            raise InputError("starts: expected at least one start")
+        fixed = _Fixed(nlp, v, p, lbg, ubg)
+        a = fixed.args
+        lo_f, hi_f = lbg[: nlp.n_feas], ubg[: nlp.n_feas]
+        # feasible seeds: project SEED_POOL times as many Halton points as starts (and the warm
+        # starts) in one batched call; keep the first ``starts`` Halton points that reached the
+        # feasible set (in Halton order), then the least violating ones if too few did
+        warm = np.clip(v.wrap(warm), v.limits[:, 0], v.limits[:, 1])
+        nw = len(warm)
+        pool = seed_postures(v.limits[:, 0], v.limits[:, 1], SEED_POOL * starts, skip, self.model.all_joint_types) if starts else warm[:0]
+        cand = np.vstack([warm, pool])
+        Xp, viol = nlp.project(cand, a["p"], lo_f, hi_f, a["lbx"], a["ubx"])
+        vp = viol[nw:]
+        order = np.r_[np.flatnonzero(vp <= SCREEN_TOL), np.argsort(np.where(vp <= SCREEN_TOL, np.inf, vp), kind="stable")]
+        take = nw + np.array(list(dict.fromkeys(order.tolist()))[:starts], dtype=int)
+        pick = np.r_[np.arange(nw), take]
+        seeds, X0 = cand[pick], Xp[pick]
+        origins = ["warm"] * nw + ["seed"] * (len(pick) - nw)
+        if DESCEND_STARTS and len(X0) > 1:  # pays for itself in IPOPT iterations when batched over several starts
+            f = nlp.mapped(nlp.descent(), len(X0))
+            Xd, _ = f(ca.DM(X0.T), a["p"], nlp.dm(lo_f), nlp.dm(hi_f), a["lbx"], a["ubx"])
+            X0 = np.asarray(Xd.full()).T
+        runs = [self._run(fixed, X0[i], i, origins[i], seeds[i]) for i in range(len(X0))]
+        return self._result(nlp, v, p, lbg, ubg, runs, time.perf_counter() - t0)
+
+    def _run(self, fx: _Fixed, x0, index: int, origin: str, q_seed) -> StartResult:
+        """One IPOPT solve from ``x0``; success also needs the answer to satisfy every bound (``FEAS_TOL``)."""
+        solver = fx.nlp.solver
+        t = time.perf_counter()
+        r = solver.call({"x0": ca.DM(x0), **fx.args})
+        dt = time.perf_counter() - t
+        st = solver.stats()
+        q = _vec(r["x"])
+        g = _vec(r["g"])
+        f = float(r["f"])
+        viol = _violation(q, fx.lbx, fx.ubx, g, fx.lbg, fx.ubg, fx.sx, fx.sg)
+        status = st["return_status"]
+        ok = status in OK_STATUSES and viol <= FEAS_TOL and math.isfinite(f)
+        den = f + fx.inv_mass
+        imp = fx.c / den if den > 0 else math.inf
+        return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.asarray(q_seed, float), fx.values.wrap(q),
+                           g, _vec(r["lam_x"]), _vec(r["lam_g"]))
+
+    def _result(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg, runs: list[StartResult], seconds: float) -> OptimizationResult:
+        model = self.model
+        ok = [r for r in runs if r.success]
+        iters = sum(r.iterations for r in runs)
+        task = {"direction": "tool" if v.structure.tied else v.direction.tolist(), "speed": v.speed, "restitution": v.restitution,
+                "workpiece_mass": math.inf if v.inv_mass == 0 else 1.0 / v.inv_mass}
+        cons = self._describe(v)
+        nanq = np.full(model.n_joints, np.nan)
+        if not ok:
+            least = min(runs, key=lambda r: r.violation)
+            stats = _count(r.status for r in runs)
+            if all(r.violation > FEAS_TOL for r in runs):
+                status = "infeasible"
+                msg = (f"no posture of {model.name} satisfies the constraints ({cons['summary']}): IPOPT found none from any of "
+                       f"{len(runs)} starts ({stats}); the least violation was {least.violation:.3g} at q = {_fmt(least.q)}")
+            else:
+                status = "failed"
+                msg = f"IPOPT did not converge from any of {len(runs)} starts ({stats}); the problem may be badly posed"
+            return OptimizationResult(model.name, model.joints, status, False, msg, math.nan, nanq, np.full(model.task_dim, np.nan), None,
+                                      np.full(model.task_dim, np.nan), math.nan, math.nan, nanq.copy(), nanq.copy(),
+                                      [], runs, [], iters, seconds, task, cons)
+        best = min(ok, key=lambda r: r.objective)
+        post = nlp.post(best.q, nlp.dm(p))
+        mob = float(post[0])
+        x = _vec(post[2])
+        orient = post[3]
+        orient = wrap_to_pi(float(orient)) if model.planar else np.asarray(orient.full())
+        n = _vec(post[4])
+        fint = np.linalg.norm(np.asarray(post[5].full()), axis=0)
+        mint = np.linalg.norm(np.asarray(post[6].full()), axis=0)
+        c = (1 + v.restitution) * v.speed
+        den = mob + v.inv_mass
+        singular = mob <= self.sing_mobility
+        if v.inv_mass == 0.0 and not singular and mob * self.model.total_mass <= SUSPECT_SINGULAR and not v.structure.internal:
+            # IPOPT slows down on the degenerate minimum mob = 0; settle whether a singular
+            # posture is feasible by Gauss-Newton on [constraint violation; G^T n] = 0
+            qs, vs = nlp.project(best.q[None, :], p, lbg[: nlp.n_feas], ubg[: nlp.n_feas], v.lbx, v.ubx, steps=30, kind="singular")
+            ms = float(nlp.post(qs[0], p)[0])
+            if vs[0] <= FEAS_TOL and ms <= self.sing_mobility:
+                best = StartResult(best.index, best.origin, best.status, True, math.inf, ms, float(vs[0]), best.iterations, best.seconds,
+                                   best.q0, qs[0], best.g, best.lam_x, best.lam_g)
+                post = nlp.post(best.q, nlp.dm(p))
+                mob, singular = ms, True
+                x = _vec(post[2])
+        if singular and v.inv_mass == 0.0:
+            status, success, imp = "unbounded", False, math.inf
+            msg = (f"F_imp is unbounded: against a rigid wall (M_c = inf) the arm reaches a posture singular along n "
+                   f"within the constraints (q = {_fmt(best.q)}, contact at {_fmt(x)} m), where its effective mass along n is infinite")
+        else:
+            status, success = "optimal", True
+            imp = c / den  # singular with a workpiece: den = 1/M_c, the workpiece alone takes the blow
+            msg = f"F_imp = {imp:.6g} N s at q = {_fmt(best.q)} (best of {len(ok)} converged starts out of {len(runs)})"
+        meff = math.inf if singular else 1.0 / mob
+        active = self._active(nlp, v, best.q, best.g, best.lam_x, best.lam_g, lbg, ubg, c, den)
+        optima = _distinct(ok, model.all_joint_types)
+        return OptimizationResult(model.name, model.joints, status, success, msg, imp, best.q.copy(), x, orient, n, meff, mob, fint, mint,
+                                  active, runs, optima, iters, seconds, task, cons)
+
+    def _active(self, nlp: _PostureNLP, v: _Values, q, g, lam_x, lam_g, lbg, ubg, c: float, den: float) -> list[ActiveConstraint]:
+        model = self.model
+        out: list[ActiveConstraint] = []
+        scale = c / (den * den) if den > 0 else math.nan  # dF/d(bound) = c lam / den^2 (casadi: d f*/d bound = -lam)
+        unit_j = ["rad" if t == "revolute" else "m" for t in model.all_joint_types]
+        for i in range(model.n_joints):
+            lo, hi, val = v.lbx[i], v.ubx[i], q[i]
+            if lo == hi:
+                side = "equality"
+            elif math.isfinite(lo) and abs(val - lo) <= ACTIVE_TOL * max(1.0, abs(lo)):
+                side = "lower"
+            elif math.isfinite(hi) and abs(val - hi) <= ACTIVE_TOL * max(1.0, abs(hi)):
+                side = "upper"
+            else:
+                continue
+            b = lo if side != "upper" else hi
+            sym = {"lower": ">=", "upper": "<=", "equality": "=="}[side]
+            out.append(ActiveConstraint(f"{model.joints[i]} {sym} {b:.6g} {unit_j[i]}", "joint_limit", side, float(val), float(b), float(lam_x[i]),
+                                        float(scale * lam_x[i])))
+        for r, (kind, idx) in enumerate(nlp.row_kinds):
+            lo, hi, val = lbg[r], ubg[r], g[r]
+            if lo == hi:
+                side = "equality"
+            elif math.isfinite(lo) and abs(val - lo) <= ACTIVE_TOL * max(1.0, abs(lo)):
+                side = "lower"
+            elif math.isfinite(hi) and abs(val - hi) <= ACTIVE_TOL * max(1.0, abs(hi)):
+                side = "upper"
+            else:
+                continue
+            b = lo if side != "upper" else hi
+            lam = float(lam_g[r])
+            sens = scale * lam
+            if kind == "closure":
+                continue  # the loop closure holds at every posture: not a constraint a user set
+            if kind == "region":
+                sym = {"lower": ">=", "upper": "<=", "equality": "=="}[side]
+                name, k2, val_r, b_r = f"{v.region_names[idx]} {sym} {b:.6g} m", "region", val, b
+            elif kind == "tool":
+                if v.structure.tool == "angle":
+                    centre = float(v.tool_reference[0])
+                    val_r, b_r = centre + val, centre + b
+                    sym = {"lower": ">=", "upper": "<=", "equality": "=="}[side]
+                    name = f"tool angle {sym} {b_r:.6g} rad"
+                else:
+                    val_r, b_r = math.degrees(math.acos(min(1.0, max(-1.0, val)))), math.degrees(math.acos(min(1.0, max(-1.0, b))))
+                    name = f"tool axis within {b_r:.6g} deg of {v.tool_reference.tolist()}"
+                    sens = -sens * math.sin(math.radians(b_r)) * math.pi / 180  # per degree of the cone's half angle
+                k2 = "tool"
+            else:
+                j, what = v.structure.internal[idx]
+                lim = math.sqrt(v.internal_limits[idx])
+                val_r, b_r = lim * math.sqrt(max(val, 0.0)), lim
+                name = f"|internal {what} at {model.joints[j]}| <= {lim:.6g} {'N s' if what == 'force' else 'N m s'}"
+                k2 = f"internal_{what}"
+                sens = sens * 2 / lim  # the row is |F|^2 / limit^2 <= 1: d row / d limit = -2 / limit at the bound
+            out.append(ActiveConstraint(name, k2, side, float(val_r), float(b_r), lam, float(sens)))
+        return out
+
+    def _describe(self, v: _Values) -> dict:
+        model = self.model
+        parts = []
+        spec = np.array(model.joint_limits)
+        lim = v.limits
+        changed = [j for j in range(model.n_joints) if (lim[j, 0], lim[j, 1]) != (spec[j, 0], spec[j, 1])]
+        parts.append("joint limits" + ("" if not changed else " (" + ", ".join(f"{model.joints[j]} {lim[j, 0]:g}..{lim[j, 1]:g}" for j in changed) + ")"))
+        if v.region is not None:
+            parts.append(v.region.describe())
+        if v.structure.tool == "angle":
+            parts.append(f"tool angle {v.tool_angle[0]:g}..{v.tool_angle[1]:g} rad")
+        elif v.structure.tool == "cone":
+            parts.append(f"tool axis within {math.degrees(math.acos(v.tool_lo)):g} deg of {v.tool_reference.tolist()}")
+        for (j, what), lim2 in zip(v.structure.internal, v.internal_limits):
+            parts.append(f"|internal {what} at {model.joints[j]}| <= {math.sqrt(lim2):g}")
+        return {
+            "summary": "; ".join(parts),
+            "limits": [[float(a), float(b)] for a, b in v.limits],
+            "region": None if v.region is None else v.region.describe(),
+            "tool_angle": list(v.tool_angle) if v.tool_angle is not None else None,
+            "internal": [{"joint": model.joints[j], "kind": what, "limit": math.sqrt(l2)} for (j, what), l2 in zip(v.structure.internal, v.internal_limits)],
+        }
+
+
+    # -------------------------------------------------------------- many pinned points
+    def solve_points(
+        self,
+        targets,
+        constraints: Constraints | None = None,
+        direction="x",
+        speed: float = 0.6,
+        workpiece_mass: float | str = "soft",
+        restitution: float = 0.0,
+        screen: int = 24,
+        trust_screen: bool = False,
+        polish: int = 3,
+        neighbours: bool = True,
+    ) -> PointsResult:
+        """The impulse-optimal posture with the contact pinned at each of many points.
+
+        For every target, ``screen`` Halton seeds are projected onto the point and moved
+        downhill along the feasible set in one batched call (:meth:`_PostureNLP.descent`). Then,
+        in the order given (a map's points are neighbours in it), the answer at the nearest point
+        already solved is carried over the same way, and IPOPT polishes the best candidate (and
+        up to ``polish - 1`` distinct others, in other branches or basins, that screened within
+        ``POLISH_MARGIN`` of it: near ties are settled by IPOPT, not by the screening). A backward pass carries every answer to the
+        nearest later point too, and re-polishes where that is better: an optimum found at one
+        point is not lost at its neighbours. The problem is built once; ``constraints.region``
+        must be None. A point no candidate reaches is still tried by IPOPT from the least
+        violating one, unless ``trust_screen`` (it is then reported unreachable at once).
+        """
+        t0 = time.perf_counter()
+        run = PinnedPoints(self, targets, constraints, direction, speed, workpiece_mass, restitution)
+        run.screen(max(1, int(screen)))
+        run.forward(polish, trust_screen, neighbours)
+        if neighbours:
+            run.backward()
+        return run.result(t0)
+
+
+def optimize(model: Model, *, region: Region | None = None, limits=None, tool_angle=None, tool_cone=None, tool_axis=None, internal=(),
+             direction="x", speed: float = 0.6, workpiece_mass="soft", restitution: float = 0.0, starts: int = 16) -> OptimizationResult:
+    """One-call posture optimisation (builds a :class:`PostureOptimizer`; keep one to re-solve fast)."""
+    c = Constraints(limits=limits, region=region, tool_angle=tool_angle, tool_cone=tool_cone, tool_axis=tool_axis, internal=tuple(internal))
+    return PostureOptimizer(model).solve(c, direction=direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution, starts=starts)

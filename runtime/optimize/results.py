@@ -1,0 +1,229 @@
+"""What the optimisers return: ActiveConstraint, StartResult, OptimizationResult, PointsResult, StrokeResult.
+
+Each result carries its status and a message; ``raise_for_status`` turns a result without an
+answer into the matching :class:`~impulsekit.core.errors.OptimizationError`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from impulsekit.core.errors import InfeasibleError, OptimizationError, UnboundedImpulseError
+
+
+@dataclass
+class ActiveConstraint:
+    """A constraint at its bound at the answer.
+
+    ``multiplier`` is IPOPT's (casadi sign convention: > 0 at an upper bound, < 0 at a lower
+    one) for the objective n^T G I*^-1 G^T n (1/kg); ``impulse_sensitivity`` is dF_imp / d bound,
+    the impulse gained per unit the bound is moved (N s per rad, m, N s ... of the bound).
+    """
+
+    name: str
+    kind: str  # joint_limit, region, tool, internal_force, internal_moment, closure, stroke_height, posture_change
+    side: str  # lower, upper, equality
+    value: float
+    bound: float
+    multiplier: float
+    impulse_sensitivity: float
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass
+class StartResult:
+    """One IPOPT solve of a multi-start."""
+
+    index: int
+    origin: str  # "seed" (Halton) or "warm" (given initial posture)
+    status: str  # IPOPT's return status
+    success: bool
+    impulse: float
+    objective: float  # n^T G I*^-1 G^T n at the end, 1/kg
+    violation: float
+    iterations: int
+    seconds: float
+    q0: np.ndarray
+    q: np.ndarray
+    g: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+    lam_x: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+    lam_g: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+
+    def to_dict(self) -> dict:
+        return {"start": self.index, "origin": self.origin, "status": self.status, "success": self.success,
+                "impulse": self.impulse if self.success else None, "violation": self.violation, "iterations": self.iterations,
+                "seconds": self.seconds, "q0": self.q0.tolist(), "q": self.q.tolist()}
+
+
+@dataclass
+class OptimizationResult:
+    """The answer of :meth:`PostureOptimizer.solve`.
+
+    ``status``: "optimal", "infeasible" (no start found a posture satisfying the
+    constraints), "unbounded" (rigid wall, a posture singular along n is feasible: F_imp has
+    no finite maximum; ``q`` is that posture, ``impulse`` inf) or "failed" (IPOPT converged
+    from no start). ``success`` only for "optimal"; otherwise ``message`` says why and
+    ``impulse`` is not an answer (NaN, or inf when unbounded).
+    """
+
+    model: str
+    joints: tuple[str, ...]
+    status: str
+    success: bool
+    message: str
+    impulse: float  # F_imp, N s
+    q: np.ndarray  # (n,), NaN when there is no answer
+    contact_point: np.ndarray  # (m,), m
+    orientation: object  # planar: contact link angle (rad, wrapped); spatial: (3, 3)
+    direction: np.ndarray  # the unit n the impulse is along (the tool axis when tied)
+    arm_effective_mass: float  # kg
+    mobility: float  # n^T G I*^-1 G^T n, 1/kg
+    internal_force: np.ndarray  # |internal force impulse| per joint, N s
+    internal_moment: np.ndarray  # |internal moment impulse| per joint, N m s
+    active: list[ActiveConstraint]
+    starts: list[StartResult]
+    local_optima: list[dict]
+    iterations: int
+    seconds: float
+    task: dict
+    constraints: dict
+
+    @property
+    def best_start(self) -> StartResult | None:
+        ok = [s for s in self.starts if s.success]
+        return min(ok, key=lambda s: s.objective) if ok else None
+
+    def raise_for_status(self) -> OptimizationResult:
+        """This result, or the matching :class:`OptimizationError` subclass when it has no answer."""
+        if self.success:
+            return self
+        cls = {"infeasible": InfeasibleError, "unbounded": UnboundedImpulseError}.get(self.status, OptimizationError)
+        raise cls(self.message, self)
+
+    def to_dict(self) -> dict:
+        has_q = bool(np.all(np.isfinite(self.q)))
+        planar = not isinstance(self.orientation, np.ndarray)
+        return {
+            "model": self.model,
+            "status": self.status,
+            "success": self.success,
+            "message": self.message,
+            "impulse": self.impulse if (self.success or self.status == "unbounded") else None,
+            "joints": dict(zip(self.joints, self.q.tolist())) if has_q else None,
+            "contact_point": self.contact_point.tolist() if has_q else None,
+            "tool_angle" if planar else "tool_rotation": (self.orientation if planar else self.orientation.tolist()) if has_q else None,
+            "direction": self.direction.tolist() if has_q else None,
+            "arm_effective_mass": self.arm_effective_mass if has_q else None,
+            "internal_impulse": ({j: {"force": float(f), "moment": float(mo)} for j, f, mo in zip(self.joints, self.internal_force, self.internal_moment)}
+                                 if has_q and np.all(np.isfinite(self.internal_force)) else None),
+            "active_constraints": [a.to_dict() for a in self.active],
+            "iterations": self.iterations,
+            "seconds": self.seconds,
+            "starts": len(self.starts),
+            "successful_starts": sum(s.success for s in self.starts),
+            "local_optima": self.local_optima,
+            "task": self.task,
+            "constraints": self.constraints,
+        }
+
+    def to_csv(self, path) -> None:
+        """One row per start: status, impulse, iterations, time, initial and final posture; the answer flagged."""
+        best = self.best_start
+        with open(path, "w", newline="") as fh:
+            fh.write(f"# posture optimisation of {self.model}: status {self.status}; {self.message}\n")
+            w = csv.writer(fh)
+            n = len(self.joints)
+            w.writerow(["start", "origin", "status", "success", "best", "impulse_Ns", "violation", "iterations", "seconds"]
+                       + [f"q0_{j}" for j in self.joints] + [f"q_{j}" for j in self.joints])
+            for s in self.starts:
+                w.writerow([s.index, s.origin, s.status, int(s.success), int(s is best), repr(s.impulse) if s.success else "",
+                            f"{s.violation:.3g}", s.iterations, f"{s.seconds:.6f}"] + [repr(float(v)) for v in s.q0[:n]] + [repr(float(v)) for v in s.q[:n]])
+
+
+
+@dataclass
+class PointsResult:
+    """Impulse-optimal postures at pinned contact points (:meth:`PostureOptimizer.solve_points`)."""
+
+    targets: np.ndarray  # (K, m)
+    q: np.ndarray  # (K, n), NaN where unreachable
+    success: np.ndarray  # (K,)
+    impulse: np.ndarray  # (K,), N s
+    status: list[str]
+    reason: list[str]  # "" where reached
+    iterations: np.ndarray
+    seconds: float
+
+
+@dataclass
+class StrokeResult:
+    """The answer of :meth:`StrokeOptimizer.solve`: the best stroke height and a posture per point.
+
+    The stroke points are ``origin + s_k axis + height normal`` (planar default: ``(s_k, height)``);
+    ``impulse[k]`` is F_imp at point k along ``direction``. ``status`` as for
+    :class:`OptimizationResult`; ``value`` is the objective: the mean or the minimum F_imp, N s.
+    """
+
+    model: str
+    joints: tuple[str, ...]
+    status: str
+    success: bool
+    message: str
+    objective: str  # "mean" or "min"
+    value: float
+    height: float
+    s: np.ndarray  # (K,) positions along the stroke axis, m
+    points: np.ndarray  # (K, m)
+    q: np.ndarray  # (K, n)
+    impulse: np.ndarray  # (K,)
+    direction: np.ndarray  # (K, m): n at each point (the tool axis when tied)
+    posture_change: np.ndarray  # (K-1, n): q[k+1] - q[k], full-turn joints wrapped
+    active: list[ActiveConstraint]
+    starts: list[dict]
+    iterations: int
+    seconds: float
+    task: dict
+    constraints: dict
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.impulse)) if self.success else math.nan
+
+    @property
+    def minimum(self) -> float:
+        return float(np.min(self.impulse)) if self.success else math.nan
+
+    def raise_for_status(self) -> StrokeResult:
+        if self.success:
+            return self
+        cls = {"infeasible": InfeasibleError, "unbounded": UnboundedImpulseError}.get(self.status, OptimizationError)
+        raise cls(self.message, self)
+
+    def to_dict(self) -> dict:
+        ok = self.success
+        return {
+            "model": self.model, "status": self.status, "success": ok, "message": self.message, "objective": self.objective,
+            "impulse": self.value if ok else None, "mean_impulse": self.mean if ok else None, "min_impulse": self.minimum if ok else None,
+            "height": self.height if ok else None,
+            "points": [{"s": float(sk), "contact_point": pt.tolist(), "impulse": float(f), "joints": dict(zip(self.joints, qk.tolist()))}
+                       for sk, pt, f, qk in zip(self.s, self.points, self.impulse, self.q)] if ok else None,
+            "max_posture_change": dict(zip(self.joints, np.max(np.abs(self.posture_change), axis=0).tolist())) if ok and len(self.posture_change) else None,
+            "active_constraints": [a.to_dict() for a in self.active],
+            "iterations": self.iterations, "seconds": self.seconds, "starts": self.starts, "task": self.task, "constraints": self.constraints,
+        }
+
+    def to_csv(self, path) -> None:
+        """One row per stroke point: position, contact point, impulse, posture."""
+        with open(path, "w", newline="") as fh:
+            fh.write(f"# stroke optimisation of {self.model} ({self.objective} impulse): status {self.status}; {self.message}\n")
+            w = csv.writer(fh)
+            m = self.points.shape[1]
+            w.writerow(["k", "s_m"] + [f"{'xyz'[i]}_m" for i in range(m)] + ["impulse_Ns"] + [f"q_{j}" for j in self.joints])
+            if self.success:
+                for k, (sk, pt, f, qk) in enumerate(zip(self.s, self.points, self.impulse, self.q)):
+                    w.writerow([k, repr(float(sk))] + [repr(float(v)) for v in pt] + [repr(float(f))] + [repr(float(v)) for v in qk])

@@ -1,0 +1,101 @@
+"""Small helpers shared by the optimisers: start postures, the inputs of one solve, bound violation,
+distinct optima and message formatting."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+from impulsekit.core.angles import angle_distance
+from impulsekit.core.halton import halton
+from impulsekit.optimize.nlp import _PostureNLP
+from impulsekit.optimize.results import StartResult
+from impulsekit.optimize.settings import DISTINCT_TOL
+from impulsekit.optimize.task import _Values
+
+
+def seed_postures(lbx: np.ndarray, ubx: np.ndarray, count: int, skip: int = 0, joint_types=None) -> np.ndarray:
+    """``count`` deterministic low-discrepancy postures inside the limits (infinite ranges: +-pi rad, +-1 m)."""
+    types = joint_types or ["revolute"] * len(lbx)
+    span = np.array([math.pi if t == "revolute" else 1.0 for t in types])
+    lo = np.where(np.isfinite(lbx), lbx, np.minimum(-span, ubx - 2 * span))
+    hi = np.where(np.isfinite(ubx), ubx, np.maximum(span, lo + 2 * span))
+    return lo + (hi - lo) * (0.02 + 0.96 * halton(count, len(lbx), skip))
+
+
+
+class _Fixed:
+    """The solver inputs shared by every start of one solve, converted to casadi once."""
+
+    def __init__(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg):
+        self.nlp, self.values = nlp, v
+        self.lbx, self.ubx, self.lbg, self.ubg = v.lbx, v.ubx, lbg, ubg
+        dm = nlp.dm
+        self.args = {"p": dm(p), "lbx": dm(v.lbx), "ubx": dm(v.ubx), "lbg": dm(lbg), "ubg": dm(ubg)}
+        self.c = (1 + v.restitution) * v.speed
+        self.inv_mass = v.inv_mass
+        self.sx, self.sg = _scale(v.lbx, v.ubx), _scale(lbg, ubg)
+
+
+def _vec(d: ca.DM) -> np.ndarray:
+    """A dense casadi column as a flat numpy array (``elements()`` is several times faster than ``full()``)."""
+    return np.array(d.elements(), dtype=float)
+
+
+def _scale(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    return np.maximum(1.0, np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0.0), np.where(np.isfinite(hi), np.abs(hi), 0.0)))
+
+
+def _distinct_picks(Q: np.ndarray, score: np.ndarray, count: int, period: np.ndarray, tol: float = 0.5) -> list[int]:
+    """Indices of the best-scoring rows of Q, each at least ``tol`` (rad or m, some joint) from those picked before."""
+    picks: list[int] = []
+    for i in np.argsort(score):
+        if not np.isfinite(score[i]) or len(picks) >= count:
+            break
+        far = True
+        for j in picks:
+            if np.all(angle_distance(Q[i] - Q[j], period) < tol):
+                far = False
+                break
+        if far:
+            picks.append(int(i))
+    return picks
+
+
+def _violation(q, lbx, ubx, g, lbg, ubg, sx=None, sg=None) -> float:
+    """Largest bound violation of x and g, each relative to max(1, |bound|); inf if anything is not finite."""
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(g))):
+        return math.inf
+    sx = _scale(lbx, ubx) if sx is None else sx
+    v = float(np.max(np.maximum(lbx - q, q - ubx) / sx, initial=0.0))
+    if g.size:
+        sg = _scale(lbg, ubg) if sg is None else sg
+        v = max(v, float(np.max(np.maximum(lbg - g, g - ubg) / sg, initial=0.0)))
+    return max(v, 0.0)
+
+
+def _fmt(v) -> str:
+    return "[" + ", ".join(f"{x:.4g}" for x in np.asarray(v, float).ravel()) + "]"
+
+
+def _count(items) -> str:
+    d: dict[str, int] = {}
+    for s in items:
+        d[s] = d.get(s, 0) + 1
+    return ", ".join(f"{k} x{v}" for k, v in sorted(d.items(), key=lambda kv: -kv[1]))
+
+
+def _distinct(runs: list[StartResult], types) -> list[dict]:
+    """The distinct local optima among converged starts, best first."""
+    period = np.array([2 * math.pi if t == "revolute" else math.inf for t in types])
+    groups: list[list[StartResult]] = []
+    for r in sorted(runs, key=lambda r: r.objective):
+        for gr in groups:
+            if np.all(angle_distance(r.q - gr[0].q, period) <= DISTINCT_TOL):
+                gr.append(r)
+                break
+        else:
+            groups.append([r])
+    return [{"impulse": g[0].impulse, "q": g[0].q.tolist(), "starts": len(g)} for g in groups]
+

@@ -1,0 +1,198 @@
+"""A posture problem resolved against a model: its NLP structure and the numbers of one solve.
+
+:func:`resolve` validates a task (direction, speed, workpiece mass, restitution) and its
+:class:`~impulsekit.optimize.regions.Constraints`; what changes the expression graph is the
+:class:`_Structure` (a cache key), the rest are the :class:`_Values` (parameters and bounds).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from impulsekit.core.angles import wrap_into_range
+from impulsekit.core.errors import InputError
+from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.optimize.regions import Box, Constraints, InternalBound, Point, Polytope, Region, _vector
+
+
+def joint_index(model: Model, name, what: str = "joint") -> int:
+    """Index of a joint given as an index, its qualified name ``chain/joint`` or its short name."""
+    if isinstance(name, (int, np.integer)) and not isinstance(name, bool):
+        if 0 <= int(name) < model.n_joints:
+            return int(name)
+        raise InputError(f"{what}: expected a joint index 0..{model.n_joints - 1}, got {name}")
+    s = str(name).strip()
+    hits = [i for i, j in enumerate(model.joints) if s in (j, j.split("/", 1)[-1])]
+    if len(hits) == 1:
+        return hits[0]
+    if len(hits) > 1:
+        raise InputError(f"{what}: {s!r} is ambiguous in {model.name}; give the qualified name ({', '.join(model.joints[i] for i in hits)})")
+    raise InputError(f"{what}: expected a joint of {model.name} ({', '.join(model.joints)}), got {s!r}")
+
+
+def resolve_limits(model: Model, limits) -> np.ndarray:
+    """The (N, 2) limits of every joint (a closed chain's dependent ones too): the spec's, with ``limits`` applied."""
+    out = np.array(model.joint_limits, dtype=float)
+    if limits is None:
+        return out
+    if isinstance(limits, Mapping):
+        for name, pair in limits.items():
+            j = joint_index(model, name, "limits")
+            out[j] = _vector(pair, f"limits of {model.joints[j]}", 2, allow_inf=True)
+    else:
+        a = np.asarray(limits, dtype=float)
+        if a.shape != (model.n_joints, 2):
+            raise InputError(f"limits: expected {model.n_joints} (lo, hi) pairs ({', '.join(model.joints)}), got shape {a.shape}")
+        out = a.copy()
+    for j, (lo, hi) in enumerate(out):
+        if np.isnan(lo) or np.isnan(hi) or lo > hi:
+            raise InputError(f"limits of {model.joints[j]}: expected lo <= hi, got {lo:g} and {hi:g}")
+    return out
+
+
+
+@dataclass(frozen=True)
+class _Structure:
+    """What the NLP's expression graph depends on; everything else is a parameter or a bound."""
+
+    region_rows: int
+    tool: str | None  # None, "angle" (planar) or "cone" (spatial)
+    tied: bool  # direction = R(q) tool_axis
+    internal: tuple[tuple[int, str], ...]  # (joint, "force" | "moment")
+
+
+@dataclass
+class _Values:
+    """Numbers for one solve of an NLP of a given structure."""
+
+    structure: _Structure
+    lbx: np.ndarray
+    ubx: np.ndarray
+    A: np.ndarray  # (k, m)
+    region_lo: np.ndarray
+    region_hi: np.ndarray
+    region_names: list[str]
+    tool_reference: np.ndarray  # planar: centre angle (1,); spatial: world axis (3,)
+    tool_lo: float
+    tool_hi: float
+    tool_axis: np.ndarray  # (m,), unit
+    internal_limits: np.ndarray  # squared limits, one per structure.internal entry
+    direction: np.ndarray  # (m,), unit (unused when tied)
+    speed: float
+    restitution: float
+    inv_mass: float
+    region: Region | None = None
+    tool_angle: tuple[float, float] | None = None
+    limits: np.ndarray | None = None  # (n, 2) as given (lbx/ubx are the NLP's bounds)
+    continuous: np.ndarray | None = None  # (n,) revolute joints whose range covers a full turn
+
+    def wrap(self, q: np.ndarray) -> np.ndarray:
+        """Postures with every full-turn joint brought into its stated range."""
+        q = np.array(q, dtype=float)
+        if self.continuous is not None and self.continuous.any():
+            lo, hi = self.limits[self.continuous, 0], self.limits[self.continuous, 1]
+            q[..., self.continuous] = wrap_into_range(q[..., self.continuous], lo, hi)
+        return q
+
+
+def _unit(v, m: int, name: str) -> np.ndarray:
+    a = np.asarray(_vector(v, name, m))
+    nrm = np.linalg.norm(a)
+    if nrm < 1e-12:
+        raise InputError(f"{name}: expected a non-zero vector, got {a.tolist()}")
+    return a / nrm
+
+
+def resolve(model: Model, constraints: Constraints | None, direction="x", speed: float = 0.6, workpiece_mass="soft",
+            restitution: float = 0.0) -> _Values:
+    """Validate a task and its constraints against ``model``; every problem is an :class:`InputError`."""
+    c = constraints or Constraints()
+    m = model.task_dim
+    lim = resolve_limits(model, c.limits)
+    axis = np.eye(m)[0] if c.tool_axis is None else _unit(c.tool_axis, m, "tool axis")
+    n, axis, tied = _direction(direction, axis, m)
+    speed = float(speed)
+    if not (math.isfinite(speed) and speed >= 0):
+        raise InputError(f"speed: expected a non-negative finite speed in m/s, got {speed}")
+    e = float(restitution)
+    if not 0.0 <= e <= 1.0:
+        raise InputError(f"restitution: expected a coefficient in [0, 1], got {e}")
+    inv = workpiece_inverse_mass(workpiece_mass)
+    if c.region is not None:
+        if not isinstance(c.region, (Box, Polytope, Point)):
+            raise InputError(f"region: expected a Box, Polytope or Point, got {type(c.region).__name__}")
+        A, rlo, rhi = c.region.rows(m)
+        names = c.region.names(m)
+    else:
+        A, rlo, rhi, names = np.zeros((0, m)), np.zeros(0), np.zeros(0), []
+    tool, ref, tlo, thi = _tool_bounds(model, c)
+    internal, ilim = _internal_bounds(model, c)
+    st = _Structure(len(rlo), tool, tied, tuple(internal))
+    # a revolute joint whose range covers a full turn has no limit at all (its two ends are one
+    # angle): IPOPT gets it unbounded, so that it can cross the ends, and answers are wrapped back
+    cont = np.array([t == "revolute" for t in model.all_joint_types]) & (lim[:, 1] - lim[:, 0] >= 2 * math.pi - 1e-9)
+    lbx = np.where(cont, -np.inf, lim[:, 0])
+    ubx = np.where(cont, np.inf, lim[:, 1])
+    return _Values(st, lbx, ubx, A, rlo, rhi, names, ref, tlo, thi, axis, np.array(ilim), n, speed, e, inv,
+                   region=c.region, tool_angle=c.tool_angle, limits=lim, continuous=cont)
+
+
+def _direction(direction, axis: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The contact direction n, the tool axis (flipped for ``-tool``) and whether n is tied to the tool."""
+    if not isinstance(direction, str):
+        return _unit(direction, m, "direction"), axis, False
+    key = direction.strip().lower()
+    if key in ("tool", "+tool", "-tool"):
+        if key == "-tool":
+            axis = -axis
+        return axis, axis, True
+    if key in ("x", "+x", "-x", "y", "+y", "-y", "z", "+z", "-z"):
+        k = "xyz".index(key[-1])
+        if k >= m:
+            raise InputError(f"direction: {key} for a {m}-D contact")
+        return np.eye(m)[k] * (-1.0 if key.startswith("-") else 1.0), axis, False
+    raise InputError(f"direction: expected a vector, +x/-x/..., or tool/-tool (along the tool axis), got {direction!r}")
+
+
+def _tool_bounds(model: Model, c: Constraints) -> tuple[str | None, np.ndarray, float, float]:
+    """(kind, reference, lo, hi) of the tool row: planar angle about the interval's centre, or a spatial cone."""
+    tool, ref, tlo, thi = None, np.zeros(0), 0.0, 0.0
+    if c.tool_angle is not None:
+        if not model.planar:
+            raise InputError("tool angle: bounds on the contact link's angle are for planar models (use tool_cone)")
+        lo, hi = _vector(c.tool_angle, "tool angle", 2)
+        if not (lo <= hi and hi - lo < 2 * math.pi):
+            raise InputError(f"tool angle: expected lo <= hi and hi - lo < 2 pi, got {lo:g} and {hi:g}")
+        tool, ref, tlo, thi = "angle", np.array([0.5 * (lo + hi)]), -0.5 * (hi - lo), 0.5 * (hi - lo)
+    if c.tool_cone is not None:
+        if model.planar:
+            raise InputError("tool cone: for spatial models (planar models take tool angle bounds)")
+        if tool is not None:
+            raise InputError("tool: give tool angle bounds or a tool cone, not both")
+        w, ang = c.tool_cone
+        ang = float(ang)
+        if not 0 <= ang <= math.pi:
+            raise InputError(f"tool cone: expected a half angle in [0, pi], got {ang}")
+        tool, ref, tlo, thi = "cone", _unit(w, 3, "tool cone axis"), math.cos(ang), 1.0
+    return tool, ref, tlo, thi
+
+
+def _internal_bounds(model: Model, c: Constraints) -> tuple[list[tuple[int, str]], list[float]]:
+    """The (joint, "force" | "moment") rows of the internal-impulse bounds and their squared limits."""
+    internal, ilim = [], []
+    if c.internal and "internal_impulse" not in model.function_names:
+        raise InputError(f"internal impulse bounds: {model.name} has no internal_impulse function (not derived for closed chains yet)")
+    for b in c.internal:
+        if not isinstance(b, InternalBound):
+            raise InputError(f"internal: expected InternalBound entries, got {b!r}")
+        j = joint_index(model, b.joint, "internal impulse bound")
+        for kind, v in (("force", b.force), ("moment", b.moment)):
+            if v is not None:
+                if (j, kind) in internal:
+                    raise InputError(f"internal impulse bound: two {kind} bounds at {model.joints[j]}")
+                internal.append((j, kind))
+                ilim.append(float(v) ** 2)
+    return internal, ilim

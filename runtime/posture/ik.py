@@ -1,0 +1,157 @@
+"""Inverse kinematics of the contact point under a posture policy, for one target or many.
+
+The residual ``[x(q) - target; policy rows]`` is built once per policy in casadi from the
+generated contact functions and solved by batched Newton steps
+(:func:`impulsekit.core.newton.solve`) from Halton seeds over the free joints' ranges. Among
+the converged solutions that satisfy the limits and the branch conditions the one nearest the
+middle of the joint ranges is taken; a target with none is unreachable (NaN plus a mask in
+maps, an :class:`~impulsekit.core.errors.UnreachableError` for a single point). Policies
+solved by an upper layer (the impulse-optimal one) come from :mod:`impulsekit.posture.registry`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from impulsekit.core import newton
+from impulsekit.core.angles import wrap_into_limits
+from impulsekit.core.errors import InputError, UnreachableError
+from impulsekit.core.halton import halton
+from impulsekit.posture.policies import Policy, parse_policy
+from impulsekit.posture.registry import policy_solver
+
+TOL = 1e-10  # residual norm accepted as converged, m (and rad)
+STOP_TOL = 1e-3 * TOL  # Newton stops below this: the step after TOL brings a posture to round-off, as a fixed count did
+ITERATIONS = 40
+
+
+class _Newton:
+    """The policy's square system ``[x(q) - target; policy rows; closure]`` in casadi, solved by
+    :func:`impulsekit.core.newton.solve` (undamped Newton, steps of at most 0.5 rad or m)."""
+
+    def __init__(self, model, policy: Policy):
+        # over every joint: a closed chain's closure rows join the contact rows
+        n, m = model.n_joints, model.task_dim
+        free = policy.free(n)
+        closure_rows = int(model.function("closure").size_out(0)[0]) if model.closed else 0
+        rows = m + (1 if policy.tool_angle is not None else 0) + closure_rows
+        if len(free) != rows:
+            raise InputError(
+                f"policy {policy.name!r}: {len(free)} free joints for {rows} conditions on {model.name}; "
+                f"fix {len(free) - rows} more joint(s)" if len(free) > rows else
+                f"policy {policy.name!r}: {len(free)} free joints cannot meet {rows} conditions on {model.name}"
+            )
+        self.free, self.rows = free, rows
+        u = ca.SX.sym("u", len(free))
+        t = ca.SX.sym("t", m)
+        q = ca.SX.zeros(n)
+        for i, v in policy.fixed:
+            q[i] = v
+        for k, i in enumerate(free):
+            q[i] = u[k]
+        r = model.function("contact_position")(q) - t
+        if policy.tool_angle is not None:
+            r = ca.vertcat(r, model.function("contact_orientation")(q) - policy.tool_angle)
+        if closure_rows:
+            r = ca.vertcat(r, model.function("closure")(q)[0])
+        self.system = ca.Function("ik_system", [u, t], [r, ca.jacobian(r, u)], ["u", "t"], ["residual", "jacobian"])
+        self.qfun = ca.Function("ik_q", [u], [q])
+
+    def run(self, u0: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """u0 (K, f), targets (K, m) -> (u (K, f), residual norm (K,))."""
+        f, rows = len(self.free), self.rows
+
+        def system(x, index):
+            # columns side by side: casadi evaluates the function once per column
+            r, J = self.system(ca.DM(x.T), ca.DM(targets[index].T))
+            return np.asarray(r.full()).T, np.asarray(J.full()).reshape(rows, len(index), f).transpose(1, 0, 2)
+
+        res = newton.solve(system, None, u0, tol=STOP_TOL, max_iterations=ITERATIONS, max_step=0.5)
+        return res.x, res.residual
+
+
+@dataclass
+class IKResult:
+    q: np.ndarray  # (K, n) postures (the independent joints), NaN where unreachable
+    reachable: np.ndarray  # (K,) bool
+    reason: list[str]  # per target, "" when reachable
+    joints: np.ndarray | None = None  # (K, N) every joint (a closed chain's assembly); None: q
+
+    def __post_init__(self):
+        if self.joints is None:
+            self.joints = self.q
+
+
+class PostureSolver:
+    """Inverse kinematics of the contact point under a policy, for one target or many."""
+
+    def __init__(self, model, policy: Policy | str | None = None, seeds: int = 8):
+        self.model = model
+        self.policy = parse_policy(model, policy)
+        self._optimal = None
+        if self.policy.optimize is not None:
+            # the impulse-optimal policy: an optimisation per contact point, not a square system
+            self._optimal = policy_solver("impulse_optimal", model, self.policy)
+            self.newton = None
+            self.seeds = None
+            return
+        self.newton = _Newton(model, self.policy)
+        lim = model.joint_limits[self.newton.free]
+        lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -math.pi)
+        hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], math.pi)
+        # deterministic seeds spread over the free joints' ranges (a Halton set)
+        h = halton(seeds, len(self.newton.free))
+        self.seeds = lo + (hi - lo) * (0.05 + 0.9 * h)
+
+    def solve(self, targets) -> IKResult:
+        model, n = self.model, self.model.n_joints
+        T = np.atleast_2d(np.asarray(targets, dtype=float))
+        if T.shape[1] != model.task_dim or not np.all(np.isfinite(T)):
+            raise InputError(f"target: expected finite points with {model.task_dim} coordinates, got shape {np.shape(targets)}")
+        if self._optimal is not None:
+            return self._optimal.solve(T)
+        K, S = T.shape[0], self.seeds.shape[0]
+        u0 = np.repeat(self.seeds, K, axis=0)  # seed-major
+        tt = np.tile(T, (S, 1))
+        u, res = self.newton.run(u0, tt)
+        q = np.asarray(self.newton.qfun.map(K * S)(ca.DM(u.T)).full()).T
+        q = wrap_into_limits(q, model.all_joint_types, model.joint_limits)
+        conv = np.isfinite(res) & (res < TOL) & np.all(np.isfinite(q), axis=1)
+        lo, hi = model.joint_limits[:, 0], model.joint_limits[:, 1]
+        inlim = np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)
+        br = np.ones(K * S, dtype=bool)
+        for j, sgn in self.policy.branch:
+            br &= sgn * q[:, j] >= -1e-12
+        ok = conv & inlim & br
+        mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
+        span = np.where(np.isfinite(lo) & np.isfinite(hi), hi - lo, 2 * math.pi)
+        cost = np.where(ok, np.sum(((q - mid) / span) ** 2, axis=1), np.inf).reshape(S, K)
+        best = np.argmin(cost, axis=0)
+        qs = q.reshape(S, K, n)[best, np.arange(K)]
+        reach = np.isfinite(cost[best, np.arange(K)])
+        qs[~reach] = np.nan
+        reasons = []
+        convK = conv.reshape(S, K)
+        limK = (conv & inlim).reshape(S, K)
+        for k in range(K):
+            if reach[k]:
+                reasons.append("")
+            elif not convK[:, k].any():
+                reasons.append("outside the reach of the arm under this policy")
+            elif not limK[:, k].any():
+                bad = sorted({model.joints[j] for s in range(S) if convK[s, k] for j in np.nonzero((q[s * K + k] < lo - 1e-9) | (q[s * K + k] > hi + 1e-9))[0]})
+                reasons.append("every solution violates the joint limits of " + ", ".join(bad))
+            else:
+                reasons.append("no solution on the policy's branch (" + ", ".join(f"{model.joints[j]} {'>=' if s > 0 else '<='} 0" for j, s in self.policy.branch) + ")")
+        return IKResult(qs[:, model.independent_index], reach, reasons, joints=qs)
+
+    def posture(self, target) -> np.ndarray:
+        """The posture reaching one target, or :class:`UnreachableError`."""
+        r = self.solve(np.asarray(target, dtype=float)[None, :])
+        if not r.reachable[0]:
+            pt = ", ".join(f"{v:g}" for v in np.asarray(target, dtype=float))
+            raise UnreachableError(f"point ({pt}) m is not reachable by {self.model.name} under policy {self.policy.name}: {r.reason[0]}")
+        return r.q[0]
