@@ -1,8 +1,9 @@
 """Assembly of a closed chain: the dependent joints from the independent ones.
 
 Given the independent coordinates q_a, the dependent joints phi_p solve h(phi) = 0 by
-damped Newton steps ``phi_p -= A_p^-1 h`` (the closure function's own Jacobian), evaluated
-for a whole batch at once through a mapped casadi function. The starting point selects the
+damped Newton steps ``phi_p -= A_p^-1 h`` (the closure function's own Jacobian), by the
+batched solver :func:`impulsekit.core.newton.solve` with the closure evaluated for the whole
+batch in one casadi call per step. The starting point selects the
 assembly branch: an explicit guess, or the reference posture validated at derive time.
 Failure to assemble and closeness to a parallel (constraint) singularity are reported,
 never returned as numbers.
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from impulsekit.core import newton
 from impulsekit.core.errors import (
     AssemblyError,  # noqa: F401  (re-exported)
     InputError,
@@ -22,7 +24,7 @@ from impulsekit.core.errors import (
 
 TOL = 1e-12  # closure residual accepted, m (and rad)
 MAX_ROUNDS = 10
-STEPS_PER_ROUND = 4
+STEPS_PER_ROUND = 4  # MAX_ROUNDS * STEPS_PER_ROUND Newton steps at most (they were rounds of casadi-unrolled steps)
 MAX_STEP = 0.5  # rad (or m) per Newton step: keeps a far start on its branch
 SINGULAR_CONDITION = 1e8
 """cond(A_p) above this: the posture is at (or too near) a parallel singularity."""
@@ -58,17 +60,7 @@ class Assembler:
             phi[j] = qp[k]
         res = closure(joints=phi)
         h, A = res["residual"], res["jacobian"]
-        Ap = A[:, self.ip]
-        step = ca.solve(Ap, h)
-        scale = ca.fmin(1.0, MAX_STEP / (ca.norm_inf(step) + 1e-300))
-        nxt = qp - scale * step
-        # several steps per call: fewer round trips through Python
-        self._step = ca.Function("assembly_step", [qa, qp], [nxt, ca.norm_2(h)], ["qa", "qp"], ["qp_next", "residual"])
-        x = qp
-        for _ in range(STEPS_PER_ROUND):
-            x = self._step(qa, x)[0]
-        hx = closure(joints=ca.substitute(phi, qp, x))
-        self._round = ca.Function("assembly_round", [qa, qp], [x, ca.norm_2(hx["residual"])], ["qa", "qp"], ["qp_next", "residual"])
+        self._system = ca.Function("assembly_system", [qa, qp], [h, A[:, self.ip]], ["qa", "qp"], ["residual", "Ap"])
         self._check = ca.Function("assembly_check", [qa, qp], [ca.norm_2(closure(joints=phi)["residual"]), closure(joints=phi)["jacobian"][:, self.ip]],
                                   ["qa", "qp"], ["residual", "Ap"])
         self._maps: dict[tuple[str, int], ca.Function] = {}
@@ -90,17 +82,14 @@ class Assembler:
             if g.shape[1] != self.N or g.shape[0] not in (1, K) or not np.all(np.isfinite(g)):
                 raise InputError(f"guess: expected {self.N} finite joint values (or one row per posture), got shape {np.shape(guess)}")
             start = np.broadcast_to(g[:, self.ip], (K, len(self.ip))).copy()
-        qp = start
-        res = np.full(K, np.inf)
-        todo = np.arange(K)
-        for _ in range(MAX_ROUNDS):
-            f = self._mapped(self._round, len(todo))
-            out_qp, out_r = f(ca.DM(qa[todo].T), ca.DM(qp[todo].T))
-            qp[todo] = np.asarray(out_qp.full()).T
-            res[todo] = np.asarray(out_r.full()).ravel()
-            todo = todo[~(res[todo] < TOL)]
-            if todo.size == 0:
-                break
+        rows, k = int(self._system.size_out(0)[0]), len(self.ip)
+
+        def system(x, index):
+            # columns side by side: casadi evaluates the closure once per posture
+            h, Ap = self._system(ca.DM(qa[index].T), ca.DM(x.T))
+            return np.asarray(h.full()).T, np.asarray(Ap.full()).reshape(rows, len(index), k).transpose(1, 0, 2)
+
+        qp = newton.solve(system, None, start, tol=TOL, max_iterations=MAX_ROUNDS * STEPS_PER_ROUND, max_step=MAX_STEP).x
         r, Ap = self._mapped(self._check, K)(ca.DM(qa.T), ca.DM(qp.T))
         res = np.asarray(r.full()).ravel()
         k = len(self.ip)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from impulsekit.core import newton
 from impulsekit.core.errors import Problem, SpecError
 from impulsekit.core.halton import halton
 from impulsekit.modeling.spec import ArmSpec
@@ -98,24 +99,12 @@ def assemble_any(
     lim = np.array(spec.limits, dtype=float)
     lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -math.pi)
     hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], math.pi)
+    start = lo + (hi - lo) * (0.1 + 0.8 * halton(seeds, len(lo)))
+    res = newton.solve(lambda X, _: np.array([np.asarray(residual(x)).ravel() for x in X]),
+                       lambda X, _: np.array([np.asarray(jacobian(x)) for x in X]),
+                       start, tol=ASSEMBLY_TOL, max_iterations=iterations, damping=1e-3, adaptive=True, lower=lo, upper=hi)
     best, best_score = None, -math.inf
-    for h in halton(seeds, len(lo)):
-        phi = lo + (hi - lo) * (0.1 + 0.8 * h)
-        lam = 1e-3
-        r = np.asarray(residual(phi)).ravel()
-        for _ in range(iterations):
-            J = np.asarray(jacobian(phi))
-            step = np.linalg.solve(J.T @ J + lam * np.eye(len(phi)), J.T @ r)
-            cand = np.clip(phi - step, lo, hi)
-            rc = np.asarray(residual(cand)).ravel()
-            if np.linalg.norm(rc) < np.linalg.norm(r):
-                phi, r, lam = cand, rc, max(lam / 3, 1e-12)
-            else:
-                lam *= 4
-            if np.linalg.norm(r) < ASSEMBLY_TOL:
-                break
-        if np.linalg.norm(r) >= ASSEMBLY_TOL:
-            continue
+    for phi in res.x[res.converged]:  # in Halton order: the first of equal scores wins
         A = np.asarray(jacobian(phi))
         sv = np.linalg.svd(A[:, columns] if columns else A, compute_uv=False)
         margin = float(np.min(np.minimum(phi - lo, hi - phi) / (hi - lo)))
