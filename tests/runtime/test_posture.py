@@ -87,3 +87,29 @@ def test_policy_parsing(human_arm):
         PostureSolver(human_arm, Policy("free"))
     with pytest.raises(InputError, match="cannot meet"):
         PostureSolver(human_arm, parse_policy(human_arm, "fix:shoulder=0,fix:wrist=0"))
+
+
+def test_posture_never_imports_optimize():
+    """The impulse-optimal policy plugs in from above (impulsekit.posture.registry); no import back, not even in a function."""
+    import ast
+    import pathlib
+
+    import impulsekit.posture
+
+    for path in pathlib.Path(impulsekit.posture.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            assert not any(n.startswith("impulsekit.optimize") for n in names), f"{path.name} imports {names}"
+            assert not (isinstance(node, ast.Name) and node.id == "importlib"), path.name
+
+
+def test_impulse_optimal_without_optimize_loaded_names_the_import():
+    import subprocess
+    import sys
+
+    code = ("import impulsekit.model as m\nfrom impulsekit.posture import PostureSolver\n"
+            "try:\n    PostureSolver(m.load('human_arm'), 'impulse_optimal')\nexcept Exception as e:\n    print(type(e).__name__, e)\n"
+            "import impulsekit.optimize.policy\nprint(type(PostureSolver(m.load('human_arm'), 'impulse_optimal')._optimal).__name__)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "InputError" in out and "`import impulsekit.optimize.policy` first" in out
+    assert out.strip().endswith("ImpulseOptimalPostures")
