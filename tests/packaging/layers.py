@@ -30,16 +30,25 @@ def _is_package(name: str, mods: dict[str, Path]) -> bool:
     return mods[name].name == "__init__.py"
 
 
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+
+
 def imports(name: str, mods: dict[str, Path]) -> list[tuple[str, int]]:
     """``(imported name, line)`` for every import statement of module ``name``, at any depth.
 
     ``from X import a`` counts as an import of ``X.a`` when that is a module, else of ``X``.
-    Relative imports are resolved against the module's package.
+    Relative imports are resolved against the module's package. Imports under
+    ``if TYPE_CHECKING:`` are left out: they never run.
     """
     tree = ast.parse(mods[name].read_text(), filename=str(mods[name]))
+    typing_only = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If) and _is_type_checking(node.test)
+                   for stmt in node.body for n in ast.walk(stmt)}
     package = name if _is_package(name, mods) else name.rpartition(".")[0]
     found: list[tuple[str, int]] = []
     for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
         if isinstance(node, ast.Import):
             found += [(a.name, node.lineno) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
