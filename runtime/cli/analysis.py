@@ -1,10 +1,9 @@
-"""Subcommands ``map``, ``geometry``, ``profile`` and ``paper`` of the command line."""
+"""Subcommands ``map``, ``geometry`` and ``profile``: a model's impulse over the workspace
+(Figs. 5, 6), its impulse geometry (Fig. 7) and the impulse along a sawing stroke (Fig. 9a)."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
+from impulsekit.cli.common import MODEL_HELP, emit_json, floats_n, out_dir
 from impulsekit.core.errors import InputError
 
 POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for planar 3-joint arms; impulse_optimal, "
@@ -12,28 +11,8 @@ POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for pl
                "impulse_optimal:NX/NY, comma-separated (default straight_wrist)")
 
 
-def _floats(text: str, what: str, n: int | tuple[int, ...]) -> list[float]:
-    from impulsekit.cli import floats
-
-    v = floats(text, what)
-    ns = (n,) if isinstance(n, int) else n
-    if len(v) not in ns:
-        raise InputError(f"{what}: expected {' or '.join(map(str, ns))} numbers, got {len(v)}")
-    return v
-
-
-def _out_dir(args) -> Path | None:
-    if not args.out:
-        return None
-    p = Path(args.out)
-    if p.exists() and not p.is_dir():
-        raise InputError(f"--out: expected a directory, got the file {p}")
-    p.mkdir(parents=True, exist_ok=True)
-    return p
-
-
 def _common(p, speed: float = 0.6) -> None:
-    p.add_argument("model", metavar="MODEL", help="bundled model name or generated/<model>/ directory")
+    p.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     p.add_argument("--policy", metavar="POLICY", help=POLICY_HELP)
     p.add_argument("--mass", default="soft", metavar="KG|soft|hard|wall", help="workpiece effective mass (default soft, 0.35 kg)")
     p.add_argument("--speed", type=float, default=speed, metavar="V", help=f"saw speed, m/s (default {speed})")
@@ -44,15 +23,14 @@ def _common(p, speed: float = 0.6) -> None:
 
 def cmd_map(args) -> int:
     from impulsekit.analysis import grid, impulse_map, material_label
-    from impulsekit.cli import emit_json
     from impulsekit.model import load
 
     model = load(args.model)
-    xmin, xmax, ymin, ymax = _floats(args.region, "--region", 4)
+    xmin, xmax, ymin, ymax = floats_n(args.region, "--region", 4)
     if not args.step > 0:
         raise InputError(f"--step: expected a positive grid step in m, got {args.step}")
-    d = _floats(args.direction, "--direction", 2)
-    out = _out_dir(args)
+    d = floats_n(args.direction, "--direction", 2)
+    out = out_dir(args)
     mp = impulse_map(model, grid(xmin, xmax, args.step), grid(ymin, ymax, args.step), args.policy, direction=d,
                      speed=args.speed, workpiece_mass=args.mass, restitution=args.restitution)
     files = []
@@ -96,7 +74,6 @@ def cmd_map(args) -> int:
 
 def cmd_geometry(args) -> int:
     from impulsekit.analysis import impulse_geometry
-    from impulsekit.cli import emit_json
     from impulsekit.model import load
     from impulsekit.posture import PostureSolver
 
@@ -104,18 +81,18 @@ def cmd_geometry(args) -> int:
     geoms = []
     if args.q:
         for qt in args.q:
-            q = _floats(qt, "--q", model.n)
+            q = floats_n(qt, "--q", model.n)
             geoms.append((f"q = [{qt}]", impulse_geometry(model, q, args.mass, args.restitution, samples=args.samples)))
     if args.point:
         solver = PostureSolver(model, args.policy)
         for pt in args.point:
-            p = _floats(pt, "--point", model.task_dim)
+            p = floats_n(pt, "--point", model.task_dim)
             q = solver.posture(p)
             geoms.append((f"point ({pt}), policy {solver.policy.name}", impulse_geometry(model, q, args.mass, args.restitution, samples=args.samples)))
     if not geoms:
         raise InputError("geometry: expected --q Q1,Q2,... or --point X,Y (each may repeat)")
-    saw = _floats(args.direction, "--direction", model.task_dim) if args.direction else [1.0] + [0.0] * (model.task_dim - 1)
-    out = _out_dir(args)
+    saw = floats_n(args.direction, "--direction", model.task_dim) if args.direction else [1.0] + [0.0] * (model.task_dim - 1)
+    out = out_dir(args)
     files = []
     if out:
         from impulsekit.plotting import figures as plots
@@ -145,13 +122,12 @@ def cmd_geometry(args) -> int:
 
 def cmd_profile(args) -> int:
     from impulsekit.analysis import stroke_profile
-    from impulsekit.cli import emit_json
     from impulsekit.model import load
 
     model = load(args.model)
-    heights = [float(h) for h in _floats(args.height, "--height", tuple(range(1, 9)))]
-    x0, x1 = _floats(args.x, "--x", 2)
-    out = _out_dir(args)
+    heights = [float(h) for h in floats_n(args.height, "--height", tuple(range(1, 9)))]
+    x0, x1 = floats_n(args.x, "--x", 2)
+    out = out_dir(args)
     profiles = []
     for k, h in enumerate(heights):
         p = stroke_profile(model, h, x0, x1, speed=args.speed, period=args.period, workpiece_mass=args.mass, policy=args.policy,
@@ -183,41 +159,6 @@ def cmd_profile(args) -> int:
     return 0
 
 
-def cmd_paper(args) -> int:
-    from impulsekit.cli import emit_json
-    from impulsekit.studies.paper import report, run_paper
-
-    out = _out_dir(args) or Path("paper_out")
-
-    def progress(msg: str) -> None:
-        if not args.json:
-            print(f"  {msg}", file=sys.stderr, flush=True)
-
-    summary = run_paper(out, progress=progress)
-    if args.json:
-        emit_json({k: v for k, v in summary.items() if k in ("posture_policy", "lower_over_upper", "hard_over_soft", "best_stroke_y", "findings", "seconds")}
-                  | {"summary": str(out / "summary.json")})
-        return 0
-    print(report(summary))
-    print(f"figures, CSV files and summary.json in {out}/")
-    return 0
-
-
-def cmd_compare_arms(args) -> int:
-    from impulsekit.cli import emit_json
-    from impulsekit.studies.dual import compare, table
-
-    out = _out_dir(args)
-    res = compare(out, policy=args.policy or "straight_wrist", step=args.step)
-    if args.json:
-        emit_json(res)
-        return 0
-    print(table(res))
-    if out:
-        print(f"figure, CSV files and single_vs_dual_arm.json in {out}/")
-    return 0
-
-
 def register(sub) -> None:
     m = sub.add_parser("map", help="workspace impulse map (Figs. 5, 6)", description="F_imp over a grid of contact points; postures from a policy.")
     _common(m)
@@ -228,7 +169,7 @@ def register(sub) -> None:
 
     g = sub.add_parser("geometry", help="impulse geometry at postures (Fig. 7)",
                        description="Walker's ellipsoid (eq. 15) and the normalised impact geometry with and without the workpiece (eqs. 17, 18).")
-    g.add_argument("model", metavar="MODEL")
+    g.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     g.add_argument("--q", action="append", metavar="Q1,Q2,...", help="a posture (repeatable)")
     g.add_argument("--point", action="append", metavar="X,Y", help="a contact point, posture from --policy (repeatable)")
     g.add_argument("--policy", metavar="POLICY", help=POLICY_HELP)
@@ -248,18 +189,3 @@ def register(sub) -> None:
     p.add_argument("--period", type=float, metavar="S", help="sawing period, s (default: twice the cutting time)")
     p.add_argument("--cycles", type=int, default=1, metavar="K", help="periods to show (default 1)")
     p.set_defaults(func=cmd_profile)
-
-    ca_ = sub.add_parser("compare-arms", help="single-arm vs dual-arm sawing over the paper's workspace",
-                         description="F_imp of human_arm and dual_arm (two arms on one saw) over the test workspace, soft, hard and a wall; "
-                         "the left arm takes the single arm's posture, the right arm follows from the closure.")
-    ca_.add_argument("--policy", metavar="POLICY", help="the single (left) arm's posture policy (default straight_wrist)")
-    ca_.add_argument("--step", type=float, default=0.01, metavar="M", help="grid step, m (default 0.01)")
-    ca_.add_argument("--out", metavar="DIR", help="write the figure, CSV and JSON into DIR")
-    ca_.add_argument("--json", action="store_true")
-    ca_.set_defaults(func=cmd_compare_arms)
-
-    pa = sub.add_parser("paper", help="the paper's simulation: figures, table, summary.json",
-                        description="Reproduce section 5.1 (Figs. 5, 6, 7, 9a) from the bundled human arm and testbed, check the findings.")
-    pa.add_argument("--out", metavar="DIR", help="output directory (default paper_out/)")
-    pa.add_argument("--json", action="store_true", help="print the headline numbers as JSON")
-    pa.set_defaults(func=cmd_paper)

@@ -6,6 +6,7 @@ import math
 import re
 from pathlib import Path
 
+from impulsekit.cli.common import MODEL_HELP, emit_json, floats
 from impulsekit.core.errors import InputError
 
 STROKE_HELP = (
@@ -107,7 +108,6 @@ def _columns(text: str | None):
 
 
 def cmd_experiment(args) -> int:
-    from impulsekit.cli import emit_json, floats
     from impulsekit.experiment import analyse_experiment, read_forces, title
     from impulsekit.model import load
 
@@ -203,7 +203,7 @@ def register(sub) -> None:
         "experiment", help="measured sawing forces against the model; identify the effective mass (section 5.2)",
         description="Integrate measured forces over fixed windows into an impulse profile, lay the model's stroke profile beside it "
                     "(Figs. 9b/c, 10b/c) and identify the workpiece's effective mass M_c by least squares and by eqs. (8)-(9).")
-    e.add_argument("model", metavar="MODEL", help="bundled model name or generated/<model>/ directory (e.g. testbed)")
+    e.add_argument("model", metavar="MODEL", help=MODEL_HELP + " (e.g. testbed)")
     e.add_argument("forces", metavar="FORCES.csv",
                    help="CSV: a header naming time and Fx, Fy[, Fz] with units (e.g. 'time [ms],Fx [N],Fy [N]'); # lines are comments")
     e.add_argument("--stroke", required=True, metavar="y=H[,x=X0:X1,speed=V,period=T,start=T,cycles=K]", help=STROKE_HELP)

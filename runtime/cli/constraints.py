@@ -1,0 +1,179 @@
+"""Arguments of the optimisation subcommands (``optimize``, ``stroke``): regions, joint limits,
+fixed joints, tool angle and internal-impulse bounds into :class:`impulsekit.optimize.Constraints`,
+and the task (direction, speed, workpiece, restitution)."""
+
+from __future__ import annotations
+
+import math
+
+from impulsekit.cli.common import floats
+from impulsekit.core.errors import InputError
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def parse_box(text: str, model):
+    from impulsekit.optimize import Box
+
+    v = floats(text, "--box")
+    dims = (4,) if model.planar else (4, 6)
+    if len(v) not in dims:
+        raise InputError(f"--box: expected {' or '.join(map(str, dims))} numbers XMIN,XMAX,YMIN,YMAX{'' if model.planar else '[,ZMIN,ZMAX]'}, got {len(v)}")
+    lo, hi = v[0::2], v[1::2]
+    for k, (a, b) in enumerate(zip(lo, hi)):
+        if not a < b:
+            ax = "XYZ"[k]
+            raise InputError(f"--box: expected {ax}MIN < {ax}MAX, got {a:g} and {b:g}")
+    return Box(tuple(lo), tuple(hi))
+
+
+def parse_polygon(text: str, model):
+    from impulsekit.optimize import Polytope
+
+    if not model.planar:
+        raise InputError("--polygon: for planar models (a spatial region is a --box)")
+    v = floats(text, "--polygon")
+    if len(v) < 6 or len(v) % 2:
+        raise InputError(f"--polygon: expected at least 3 vertices X1,Y1,X2,Y2,X3,Y3,..., got {len(v)} numbers")
+    return Polytope.from_vertices([(v[i], v[i + 1]) for i in range(0, len(v), 2)])
+
+
+def parse_point(text: str, model):
+    from impulsekit.optimize import Point
+
+    v = floats(text, "--point")
+    if len(v) != model.task_dim:
+        raise InputError(f"--point: expected {model.task_dim} coordinates, got {len(v)}")
+    return Point(tuple(v))
+
+
+def parse_limits(text: str, model):
+    """``LO:HI,LO:HI,...`` one pair per joint, every joint of a closed chain (``*`` keeps the spec's), LO < HI."""
+    parts = [t.strip() for t in text.split(",")]
+    if len(parts) != model.n_joints:
+        raise InputError(f"--limits: expected {model.n_joints} LO:HI pairs ({', '.join(model.joints)}), got {len(parts)}")
+    out = []
+    for j, (part, spec) in enumerate(zip(parts, model.joint_limits)):
+        if part == "*":
+            out.append((float(spec[0]), float(spec[1])))
+            continue
+        lo_s, sep, hi_s = part.partition(":")
+        try:
+            lo, hi = float(lo_s), float(hi_s)
+        except ValueError:
+            lo = hi = math.nan
+        if not sep or math.isnan(lo) or math.isnan(hi):
+            raise InputError(f"--limits: expected LO:HI (or *) for {model.joints[j]}, got {part!r}")
+        if not lo < hi:
+            raise InputError(f"--limits: expected LO < HI for {model.joints[j]}, got {lo:g}:{hi:g}")
+        out.append((lo, hi))
+    return out
+
+
+def parse_direction(text: str | None, model):
+    if text is None:
+        return "x"
+    t = text.strip().lower()
+    if t in ("tool", "+tool", "-tool"):
+        return t
+    v = floats(text, "--direction")
+    if len(v) != model.task_dim:
+        raise InputError(f"--direction: expected {model.task_dim} components (or tool / -tool), got {len(v)}")
+    if math.sqrt(sum(x * x for x in v)) < 1e-12:
+        raise InputError(f"--direction: expected a non-zero vector, got {text}")
+    return v
+
+
+def parse_internal(force: list[str] | None, moment: list[str] | None, model):
+    from impulsekit.optimize import InternalBound, joint_index
+
+    bounds: dict[int, dict] = {}
+    for opt, items, kind in (("--max-force", force, "force"), ("--max-moment", moment, "moment")):
+        for item in items or []:
+            for term in [t for t in item.split(",") if t.strip()]:
+                name, sep, val = term.partition("=")
+                try:
+                    lim = float(val)
+                except ValueError:
+                    lim = math.nan
+                if not sep or not (math.isfinite(lim) and lim > 0):
+                    raise InputError(f"{opt}: expected JOINT=LIMIT with a positive limit, got {term!r}")
+                j = joint_index(model, name, opt)
+                if kind in bounds.get(j, {}):
+                    raise InputError(f"{opt}: two limits for {model.joints[j]}")
+                bounds.setdefault(j, {})[kind] = lim
+    return tuple(InternalBound(j, force=b.get("force"), moment=b.get("moment")) for j, b in sorted(bounds.items()))
+
+
+def parse_constraints(args, model):
+    from impulsekit.optimize import Constraints
+
+    region = None
+    given = [(o, getattr(args, o, None)) for o in ("box", "polygon", "point")]
+    given = [(o, v) for o, v in given if v is not None]
+    if len(given) > 1:
+        raise InputError(f"region: expected one of --box, --polygon, --point, got {', '.join('--' + o for o, _ in given)}")
+    if given:
+        o, val = given[0]
+        region = {"box": parse_box, "polygon": parse_polygon, "point": parse_point}[o](val, model)
+    limits = parse_limits(args.limits, model) if args.limits else None
+    if args.fix:
+        from impulsekit.optimize import joint_index
+
+        limits = {model.joints[j]: tuple(v) for j, v in enumerate(limits)} if limits is not None else {}
+        for item in args.fix:
+            for term in [t for t in item.split(",") if t.strip()]:
+                name, sep, val = term.partition("=")
+                try:
+                    x = float(val)
+                except ValueError:
+                    x = math.nan
+                if not sep or not math.isfinite(x):
+                    raise InputError(f"--fix: expected JOINT=VALUE with a finite value, got {term!r}")
+                limits[model.joints[joint_index(model, name, "--fix")]] = (x, x)
+    tool = None
+    if args.tool_angle:
+        if not model.planar:
+            raise InputError("--tool-angle: for planar models")
+        v = floats(args.tool_angle, "--tool-angle")
+        if len(v) != 2 or not v[0] <= v[1] or v[1] - v[0] >= 2 * math.pi:
+            raise InputError(f"--tool-angle: expected LO,HI in rad with LO <= HI < LO + 2 pi, got {args.tool_angle}")
+        tool = (v[0], v[1])
+    internal = parse_internal(args.max_force, args.max_moment, model)
+    return Constraints(limits=limits, region=region, tool_angle=tool, internal=internal)
+
+
+def task_from_args(args, model) -> dict:
+    from impulsekit.model import workpiece_inverse_mass
+
+    workpiece_inverse_mass(args.mass)  # validates
+    if not (math.isfinite(args.speed) and args.speed >= 0):
+        raise InputError(f"--speed: expected a non-negative speed in m/s, got {args.speed}")
+    if not 0 <= args.restitution <= 1:
+        raise InputError(f"--restitution: expected a coefficient in [0, 1], got {args.restitution}")
+    if args.starts < 1:
+        raise InputError(f"--starts: expected at least 1 start, got {args.starts}")
+    return {"direction": parse_direction(args.direction, model), "speed": args.speed, "workpiece_mass": args.mass, "restitution": args.restitution}
+
+
+# ----------------------------------------------------------------------------- arguments
+
+
+def add_constraint_args(p, region: bool = True) -> None:
+    if region:
+        g = p.add_argument_group("region of the contact point (one of)")
+        g.add_argument("--box", metavar="XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX]", help="axis-aligned box, m")
+        g.add_argument("--polygon", metavar="X1,Y1,X2,Y2,...", help="convex polygon by its vertices, m (planar)")
+        g.add_argument("--point", metavar="X,Y[,Z]", help="the contact pinned at a point, m")
+    p.add_argument("--limits", metavar="LO:HI,LO:HI,...", help="joint limits overriding the spec's, one pair per joint (* keeps one), rad or m")
+    p.add_argument("--fix", action="append", metavar="JOINT=VALUE", help="hold a joint at a value, rad or m (repeatable; e.g. wrist=0)")
+    p.add_argument("--tool-angle", metavar="LO,HI", help="planar: bounds on the tool (contact link) angle, rad")
+    p.add_argument("--max-force", action="append", metavar="JOINT=LIMIT", help="bound on |internal force impulse| at a joint, N s (repeatable)")
+    p.add_argument("--max-moment", action="append", metavar="JOINT=LIMIT", help="bound on |internal moment impulse| at a joint, N m s (repeatable)")
+
+
+def add_task_args(p, direction_help: str) -> None:
+    p.add_argument("--direction", metavar="NX,NY[,NZ]|tool|-tool", help=direction_help)
+    p.add_argument("--speed", type=float, default=0.6, metavar="V", help="contact speed along the direction, m/s (default 0.6)")
+    p.add_argument("--mass", default="soft", metavar="KG|soft|hard|wall", help="workpiece effective mass (default soft, 0.35 kg)")
+    p.add_argument("--restitution", type=float, default=0.0, metavar="E", help="coefficient of restitution (default 0)")

@@ -1,0 +1,59 @@
+"""Subcommands ``paper`` and ``compare-arms``: the paper's simulation (section 5.1, the
+testbed of 5.2) and the single- against dual-arm comparison (:mod:`impulsekit.studies`)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from impulsekit.cli.common import emit_json, out_dir
+
+
+def cmd_paper(args) -> int:
+    from impulsekit.studies.paper import report, run_paper
+
+    out = out_dir(args) or Path("paper_out")
+
+    def progress(msg: str) -> None:
+        if not args.json:
+            print(f"  {msg}", file=sys.stderr, flush=True)
+
+    summary = run_paper(out, progress=progress)
+    if args.json:
+        emit_json({k: v for k, v in summary.items() if k in ("posture_policy", "lower_over_upper", "hard_over_soft", "best_stroke_y", "findings", "seconds")}
+                  | {"summary": str(out / "summary.json")})
+        return 0
+    print(report(summary))
+    print(f"figures, CSV files and summary.json in {out}/")
+    return 0
+
+
+def cmd_compare_arms(args) -> int:
+    from impulsekit.studies.dual import compare, table
+
+    out = out_dir(args)
+    res = compare(out, policy=args.policy or "straight_wrist", step=args.step)
+    if args.json:
+        emit_json(res)
+        return 0
+    print(table(res))
+    if out:
+        print(f"figure, CSV files and single_vs_dual_arm.json in {out}/")
+    return 0
+
+
+def register(sub) -> None:
+    ca_ = sub.add_parser("compare-arms", help="single-arm vs dual-arm sawing over the paper's workspace",
+                         description="F_imp of human_arm and dual_arm (two arms on one saw) over the test workspace, soft, hard and a wall; "
+                         "the left arm takes the single arm's posture, the right arm follows from the closure.")
+    ca_.add_argument("--policy", metavar="POLICY", help="the single (left) arm's posture policy (default straight_wrist)")
+    ca_.add_argument("--step", type=float, default=0.01, metavar="M", help="grid step, m (default 0.01)")
+    ca_.add_argument("--out", metavar="DIR", help="write the figure, CSV and JSON into DIR")
+    ca_.add_argument("--json", action="store_true")
+    ca_.set_defaults(func=cmd_compare_arms)
+
+    pa = sub.add_parser("paper", help="the paper's simulation: figures, table, summary.json",
+                        description="Reproduce section 5.1 (Figs. 5, 6, 7, 9a) from the bundled human arm and testbed, check the findings.")
+    pa.add_argument("--out", metavar="DIR", help="output directory (default paper_out/)")
+    pa.add_argument("--json", action="store_true", help="print the headline numbers as JSON")
+    pa.set_defaults(func=cmd_paper)
