@@ -91,3 +91,52 @@ def test_derive_then_evaluate_a_urdf_arm(tmp_path):
     js = run("impulse", "two_link", "--q", "0.1,0.5", "--direction", "0,1,0", "--json", cwd=tmp_path)
     assert js.returncode == 0, js.stderr
     assert json.loads(js.stdout)["impulse"] > 0
+
+
+def _models_json(cwd: Path, search: Path | None = None) -> dict:
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "IMPULSEKIT_PATH"}
+    if search is not None:
+        env["IMPULSEKIT_PATH"] = str(search)
+    proc = subprocess.run([sys.executable, "-m", "impulsekit.cli", "models", "--json"], capture_output=True, text=True, cwd=cwd, env=env)
+    assert proc.returncode == 0, proc.stderr
+    text = subprocess.run([sys.executable, "-m", "impulsekit.cli", "models"], capture_output=True, text=True, cwd=cwd, env=env)
+    assert text.returncode == 0, text.stderr
+    return json.loads(proc.stdout) | {"text": text.stdout}
+
+
+def test_models_user_folder_shadows_a_bundled_model(tmp_path):
+    import shutil
+
+    from impulsekit.catalog import bundled_dir
+
+    user = tmp_path / "mine"
+    shutil.copytree(bundled_dir() / "human_arm", user / "human_arm")
+    work = tmp_path / "work"
+    work.mkdir()
+    out = _models_json(work, user)
+    assert [r["origin"] for r in out["search_path"]] == ["IMPULSEKIT_PATH", "./generated", "bundled"]
+    entries = [m for m in out["models"] if m["name"] == "human_arm"]
+    assert [(m["origin"], m["wins"]) for m in entries] == [("IMPULSEKIT_PATH", True), ("bundled", False)]
+    mine, bundled = entries
+    assert Path(mine["path"]) == (user / "human_arm").resolve() and mine["joints"] == ["arm/shoulder", "arm/elbow", "arm/wrist"]
+    assert Path(bundled["path"]) == (bundled_dir() / "human_arm").resolve() and bundled["shadowed_by"] == mine["path"]
+    assert f"human_arm [bundled] {bundled['path']}: shadowed by {mine['path']}" in out["text"]
+    assert f"human_arm [IMPULSEKIT_PATH] {mine['path']}: 3 joints" in out["text"]
+    # the other bundled models are not shadowed
+    assert all(m["wins"] for m in out["models"] if m["name"] == "testbed")
+
+
+def test_models_lists_a_model_in_generated(tmp_path):
+    import shutil
+
+    from impulsekit.catalog import bundled_dir
+
+    shutil.copytree(bundled_dir() / "testbed", tmp_path / "generated" / "my_testbed")
+    out = _models_json(tmp_path)
+    mine = [m for m in out["models"] if m["name"] == "my_testbed"]
+    assert len(mine) == 1 and mine[0]["origin"] == "./generated" and mine[0]["wins"]
+    assert Path(mine[0]["path"]) == (tmp_path / "generated" / "my_testbed").resolve()
+    assert f"my_testbed [./generated] {mine[0]['path']}: 3 joints" in out["text"]
+    assert {m["name"] for m in out["models"] if m["origin"] == "bundled"} >= {"human_arm", "testbed"}
