@@ -1,19 +1,17 @@
 """Figure of an experiment: measured and modelled impulse profiles (paper Figs. 9b/9c, 10b/10c).
 
-Imported only by what draws (matplotlib, Agg backend, as ``impulsekit.plotting.figures``).
+Imported only by what draws; like :mod:`impulsekit.plotting.figures` it draws on ``Figure`` objects
+and never touches pyplot or the backend.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from impulsekit.experiment import ExperimentResult, title  # noqa: E402
-from impulsekit.plotting.figures import _save  # noqa: E402
+import numpy as np
+from impulsekit.experiment import ExperimentResult, title
+from impulsekit.plotting.figures import _save
+from matplotlib.figure import Figure
 
 
 def _steps(edges: np.ndarray, values: np.ndarray):
@@ -28,7 +26,8 @@ def plot_experiment(res: ExperimentResult, path, title_text: str | None = None) 
     nominal) effective mass; (b) every analysed stroke over one period, measured against model."""
     w_ms = res.window * 1e3
     ls = res.least_squares
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(9.0, 7.4), gridspec_kw={"height_ratios": [1.0, 1.0]})
+    fig = Figure(figsize=(9.0, 7.4))
+    ax, bx = fig.subplots(2, 1, gridspec_kw={"height_ratios": [1.0, 1.0]})
     e, m = res.edges, res.measured
     # (a) the whole record
     ax.plot(*_steps(e, m), "-", color="0.35", lw=0.8, label=f"measured, {w_ms:g} ms windows")

@@ -1,15 +1,16 @@
-"""Figures (matplotlib, non-interactive Agg backend). Imported only by what draws."""
+"""Figures of maps, impulse geometry and stroke profiles. Imported only by what draws.
+
+Every figure is a ``matplotlib.figure.Figure`` written with ``savefig``: no pyplot, no global
+figure state, and the backend a user selected stays as it was.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from impulsekit.analysis import ImpulseGeometry, ImpulseMap, StrokeProfile, material_label  # noqa: E402
+import numpy as np
+from impulsekit.analysis import ImpulseGeometry, ImpulseMap, StrokeProfile, material_label
+from matplotlib.figure import Figure
 
 UNREACHABLE = "#d9d9d9"
 
@@ -19,7 +20,6 @@ def _save(fig, path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     # fixed metadata keeps the PNG bytes reproducible
     fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": "impulsekit", "Creation Time": None} if str(path).endswith(".png") else None)
-    plt.close(fig)
     return path
 
 
@@ -53,7 +53,8 @@ def plot_map(mp: ImpulseMap, path, region: str = "all", title: str | None = None
     rows = np.any(sel, axis=1)
     y = mp.y[rows]
     Z = np.where(sel & mp.reachable, mp.impulse, np.nan)[rows]
-    fig, ax = plt.subplots(figsize=(5.2, 5.2 * max(0.45, (y[-1] - y[0]) / (mp.x[-1] - mp.x[0]) * 0.55)))
+    fig = Figure(figsize=(5.2, 5.2 * max(0.45, (y[-1] - y[0]) / (mp.x[-1] - mp.x[0]) * 0.55)))
+    ax = fig.subplots()
     ax.set_facecolor(UNREACHABLE)
     pc = ax.pcolormesh(mp.x, y, np.ma.masked_invalid(Z), shading="nearest", cmap="viridis")
     if np.isfinite(Z).any():
@@ -76,7 +77,7 @@ def plot_map(mp: ImpulseMap, path, region: str = "all", title: str | None = None
 
 def plot_map_surface(maps: list[tuple[str, ImpulseMap, str]], path, title: str) -> Path:
     """3-D surfaces of F_imp (the paper's style for Figs. 5, 6): one panel per (label, map, region)."""
-    fig = plt.figure(figsize=(5.0 * len(maps), 4.4))
+    fig = Figure(figsize=(5.0 * len(maps), 4.4))
     vals = np.concatenate([m.impulse[m.region(r) & m.reachable] for _, m, r in maps])
     zmax = float(np.max(vals)) if vals.size else 1.0
     for k, (label, mp, region) in enumerate(maps):
@@ -104,7 +105,8 @@ def plot_geometry(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: 
     if model.task_dim == 3:
         return _plot_geometry_3d(geoms, path, title)
     k = len(geoms)
-    fig, axes = plt.subplots(2, k, figsize=(4.6 * k, 8.0), gridspec_kw={"height_ratios": [1.3, 0.7]})
+    fig = Figure(figsize=(4.6 * k, 8.0))
+    axes = fig.subplots(2, k, gridspec_kw={"height_ratios": [1.3, 0.7]})
     axes = np.atleast_2d(axes).reshape(2, k)
     # the belted ellipse of eq. (17) is unbounded towards singular directions: the view is
     # scaled to the bounded curves and the belt runs off it
@@ -154,7 +156,7 @@ def plot_geometry(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: 
 
 
 def _plot_geometry_3d(geoms, path, title) -> Path:
-    fig = plt.figure(figsize=(5 * len(geoms), 4.6))
+    fig = Figure(figsize=(5 * len(geoms), 4.6))
     for k, (label, g) in enumerate(geoms):
         ax = fig.add_subplot(1, len(geoms), k + 1, projection="3d")
         for r, style, lab in ((g.normalized, "C0", "eq. (17)"), (g.normalized_workpiece, "C3", "with the chip")):
@@ -171,7 +173,8 @@ def _plot_geometry_3d(geoms, path, title) -> Path:
 
 def plot_profiles(profiles: list[tuple[str, StrokeProfile, str]], path, title: str) -> Path:
     """Impulse of each chip over one sawing period (Fig. 9a): (label, profile, line style)."""
-    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    fig = Figure(figsize=(7.5, 3.8))
+    ax = fig.subplots()
     for label, p, style in profiles:
         ax.plot(p.time, p.impulse, style, lw=1.4, label=f"{label}: y = {p.height:g} m, mean {p.mean():.4g} N s")
     p0 = profiles[0][1]
@@ -197,7 +200,8 @@ def _dir(d) -> str:
 def plot_dual_comparison(maps: dict, path, title: str) -> Path:
     """Rows: materials; columns: single arm, dual arm, their ratio (maps keyed (material, "single"|"dual"))."""
     mats = [m for m in ("soft", "hard") if (m, "single") in maps]
-    fig, axes = plt.subplots(len(mats), 3, figsize=(12.5, 4.6 * len(mats)), squeeze=False)
+    fig = Figure(figsize=(12.5, 4.6 * len(mats)))
+    axes = fig.subplots(len(mats), 3, squeeze=False)
     for r, mat in enumerate(mats):
         s, d = maps[(mat, "single")], maps[(mat, "dual")]
         vmax = np.nanmax(d.impulse)

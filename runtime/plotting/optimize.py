@@ -1,4 +1,5 @@
-"""Figures of posture and stroke optimisations (matplotlib Agg). Imported only by what draws.
+"""Figures of posture and stroke optimisations (``Figure`` objects, as :mod:`impulsekit.plotting.figures`).
+Imported only by what draws.
 
 The background of both figures is the impulse map *under the same constraints*: at every grid
 point the largest F_imp any posture reaches with the contact pinned there (the
@@ -12,14 +13,11 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from impulsekit.analysis import material_label  # noqa: E402
-from impulsekit.optimize import Box, Point, Polytope  # noqa: E402
-from impulsekit.plotting.figures import UNREACHABLE, _save, draw_arm  # noqa: E402
+import numpy as np
+from impulsekit.analysis import material_label
+from impulsekit.optimize import Box, Point, Polytope
+from impulsekit.plotting.figures import UNREACHABLE, _save, draw_arm
+from matplotlib.figure import Figure
 
 
 @dataclass
@@ -115,7 +113,8 @@ def _outline(ax, region) -> None:
 
 def plot_optimum(model, res, grid: MapGrid, path, region=None) -> Path:
     """The map, the optimum (star), the arm in its optimal posture and the contact direction."""
-    fig, ax = plt.subplots(figsize=(7.2, 6.0))
+    fig = Figure(figsize=(7.2, 6.0))
+    ax = fig.subplots()
     _heat(fig, ax, grid)
     _outline(ax, region)
     draw_arm(ax, model, res.q[model.independent_index], color="k")  # (a closed chain re-assembles from its independent joints)
@@ -143,7 +142,8 @@ def plot_optimum(model, res, grid: MapGrid, path, region=None) -> Path:
 
 def plot_stroke(model, res, grid: MapGrid, path) -> Path:
     """The map with the optimal stroke line, the arm at several stroke points, and F_imp along the stroke."""
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7.2, 8.4), gridspec_kw={"height_ratios": [1.6, 0.7]})
+    fig = Figure(figsize=(7.2, 8.4))
+    ax, ax2 = fig.subplots(2, 1, gridspec_kw={"height_ratios": [1.6, 0.7]})
     _heat(fig, ax, grid)
     K = len(res.s)
     for k in sorted({0, K // 2, K - 1} | set(range(0, K, max(1, K // 6)))):
