@@ -18,7 +18,7 @@ def cmd_paper(args) -> int:
         if not args.json:
             print(f"  {msg}", file=sys.stderr, flush=True)
 
-    summary = run_paper(out, progress=progress)
+    summary = run_paper(out, progress=progress, step=args.step)
     if args.json:
         emit_json({k: v for k, v in summary.items() if k in ("posture_policy", "lower_over_upper", "hard_over_soft", "best_stroke_y", "findings", "seconds")}
                   | {"summary": str(out / "summary.json")})
@@ -55,5 +55,7 @@ def register(sub) -> None:
     pa = sub.add_parser("paper", help="the paper's simulation: figures, table, summary.json",
                         description="Reproduce section 5.1 (Figs. 5, 6, 7, 9a) from the bundled human arm and testbed, check the findings.")
     pa.add_argument("--out", metavar="DIR", help="output directory (default paper_out/)")
+    pa.add_argument("--step", type=float, metavar="M",
+                    help="grid step of the human arm's workspace maps, m (default 0.01, the paper's grid; 0.02 gives the same verdicts faster)")
     pa.add_argument("--json", action="store_true", help="print the headline numbers as JSON")
     pa.set_defaults(func=cmd_paper)

@@ -67,38 +67,31 @@ def _ratio(a: float, b: float) -> float:
     return a / b if b and math.isfinite(a) and math.isfinite(b) else math.nan
 
 
-def analyse_human(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None]) -> dict:
-    """Maps, ratios, best stroke, geometry and profiles of the human arm under one policy."""
-    cfg = HUMAN
-    solver = PostureSolver(model, policy)
-    x = grid(*cfg["x"], cfg["step"])
-    y = grid(*cfg["y"], cfg["step"])
-    maps = {}
-    for mat in cfg["materials"]:
-        progress(f"human arm, {policy}: {mat} map")
-        maps[mat] = impulse_map(model, x, y, solver=solver, direction=cfg["direction"], speed=cfg["speed"], workpiece_mass=mat)
-    soft, hard = maps["soft"], maps["hard"]
+def _map_findings(soft, hard, policy: str, description: str) -> dict:
+    """Ratios of the soft and hard maps (findings a, b) and the best stroke height (c)."""
     upper, lower = soft.region("upper"), soft.region("lower")
     both = soft.reachable & lower
-    hard_over_soft = float(np.mean(hard.impulse[both] / soft.impulse[both])) if both.any() else math.nan
     res: dict = {
         "posture_policy": policy,
-        "policy_description": solver.policy.description,
+        "policy_description": description,
         "reachable_fraction": {"upper": float(np.mean(soft.reachable[upper])), "lower": float(np.mean(soft.reachable[lower]))},
         "mean_impulse": {
             "soft_upper": soft.mean(upper), "soft_lower": soft.mean(lower),
             "hard_upper": hard.mean(upper), "hard_lower": hard.mean(lower),
         },
         "lower_over_upper": _ratio(soft.mean(lower), soft.mean(upper)),
-        "hard_over_soft": hard_over_soft,
+        "hard_over_soft": float(np.mean(hard.impulse[both] / soft.impulse[both])) if both.any() else math.nan,
         "max_impulse_soft": dict(zip(("x", "y", "impulse"), soft.argmax())),
     }
     try:
-        by, bmean = soft.best_stroke()
-        res["best_stroke_y"], res["best_stroke_mean_impulse"] = by, bmean
+        res["best_stroke_y"], res["best_stroke_mean_impulse"] = soft.best_stroke()
     except InputError:
         res["best_stroke_y"], res["best_stroke_mean_impulse"] = math.nan, math.nan
-    # impulse geometry at an optimal and a non-optimal point
+    return res
+
+
+def _geometry(model, solver, cfg: dict, res: dict) -> list:
+    """Impulse geometry at the optimal and a non-optimal point (finding d); fills ``res["geometry"]``."""
     gx = cfg["geometry_x"]
     geoms = []
     for label, gy in (("optimal", res["best_stroke_y"]), ("non-optimal", cfg["nonoptimal_y"])):
@@ -114,8 +107,12 @@ def analyse_human(model, policy: str, out: Path | None, figures: bool, progress:
             "area_with_chip": g.area("normalized_workpiece"), "along_saw_per_speed": along,
         }
         geoms.append((f"{label} region", g))
-    gm = res.get("geometry", {})
-    # the comparison at every x of the workspace, from the map rows nearest the two heights
+    return geoms
+
+
+def _optimal_vs_nonoptimal(soft, cfg: dict, res: dict) -> None:
+    """The comparison at every x of the workspace, from the map rows nearest the two heights,
+    and whether the optimal posture's geometry is the larger."""
     if math.isfinite(res["best_stroke_y"]):
         io = int(np.argmin(abs(soft.y - res["best_stroke_y"])))
         inn = int(np.argmin(abs(soft.y - cfg["nonoptimal_y"])))
@@ -123,40 +120,67 @@ def analyse_human(model, policy: str, out: Path | None, figures: bool, progress:
         better = ok & (soft.impulse[io] > soft.impulse[inn])
         res["optimal_better_at_x"] = [float(v) for v in soft.x[better]]
         res["optimal_better_fraction"] = float(better.sum() / ok.sum()) if ok.any() else math.nan
+    gm = res.get("geometry", {})
     res["geometry_optimal_larger"] = (
         bool(gm["optimal"]["along_saw_per_speed"]["normalized_workpiece"] > gm["non-optimal"]["along_saw_per_speed"]["normalized_workpiece"]
              and gm["optimal"]["area_normalized"] > gm["non-optimal"]["area_normalized"])
         if "optimal" in gm and "non-optimal" in gm else None
     )
-    # stroke profiles at the best and the non-optimal height
+
+
+def _profiles(model, solver, cfg: dict, res: dict) -> list:
+    """Stroke profiles at the best and the non-optimal height; fills ``res["stroke_mean_impulse"]``."""
     profiles = []
     for label, py, style in (("optimal", res["best_stroke_y"], "-"), ("non-optimal", cfg["nonoptimal_y"], "--")):
         if math.isfinite(py):
             p = stroke_profile(model, py, *cfg["x"], speed=cfg["speed"], workpiece_mass="soft", solver=solver)
             profiles.append((label, p, style))
             res.setdefault("stroke_mean_impulse", {})[label] = {"y": py, "mean": p.mean(), "fully_reachable": p.fully_reachable()}
+    return profiles
+
+
+def _human_figures(model, cfg: dict, res: dict, maps: dict, geoms: list, profiles: list, out: Path, tag: str) -> None:
+    """Figs. 5, 6 (maps and surfaces), 7 (geometry) and the stroke profiles of one policy."""
+    from impulsekit.plotting import figures as plots
+
+    policy = res["posture_policy"]
+    soft, hard = maps["soft"], maps["hard"]
+    mark = [(cfg["geometry_x"], res["best_stroke_y"], "best stroke height")] if math.isfinite(res["best_stroke_y"]) else []
+    plots.plot_map(soft, out / f"{tag}_fig5a_soft_upper.png", region="upper")
+    plots.plot_map(soft, out / f"{tag}_fig5b_soft_lower.png", region="lower", mark=mark)
+    plots.plot_map(hard, out / f"{tag}_fig6_hard_lower.png", region="lower", mark=mark)
+    plots.plot_map_surface(
+        [("(a) soft, upper region", soft, "upper"), ("(b) soft, lower region", soft, "lower"), ("hard, lower region", hard, "lower")],
+        out / f"{tag}_fig5_fig6_surfaces.png",
+        f"human arm: external impulse at {cfg['speed']} m/s along +x, posture policy {policy}",
+    )
+    if geoms:
+        plots.plot_geometry(model, geoms, out / f"{tag}_fig7_geometry.png",
+                            f"human arm: normalised external impulse geometry (Fig. 7), policy {policy}")
+    if profiles:
+        plots.plot_profiles(profiles, out / f"{tag}_stroke_profiles.png", "human arm: impulse profile of a sawing stroke")
+
+
+def analyse_human(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None], cfg: dict = HUMAN) -> dict:
+    """Maps, ratios, best stroke, geometry and profiles of the human arm under one policy."""
+    solver = PostureSolver(model, policy)
+    x = grid(*cfg["x"], cfg["step"])
+    y = grid(*cfg["y"], cfg["step"])
+    maps = {}
+    for mat in cfg["materials"]:
+        progress(f"human arm, {policy}: {mat} map")
+        maps[mat] = impulse_map(model, x, y, solver=solver, direction=cfg["direction"], speed=cfg["speed"], workpiece_mass=mat)
+    res = _map_findings(maps["soft"], maps["hard"], policy, solver.policy.description)
+    geoms = _geometry(model, solver, cfg, res)
+    _optimal_vs_nonoptimal(maps["soft"], cfg, res)
+    profiles = _profiles(model, solver, cfg, res)
     if out is not None:
         tag = f"human_arm_{policy}"
         for mat, mp in maps.items():
             mp.to_csv(out / f"{tag}_{mat}_map.csv")
         if figures:
-            from impulsekit.plotting import figures as plots
-
             progress(f"human arm, {policy}: figures")
-            mark = [(gx, res["best_stroke_y"], "best stroke height")] if math.isfinite(res["best_stroke_y"]) else []
-            plots.plot_map(soft, out / f"{tag}_fig5a_soft_upper.png", region="upper")
-            plots.plot_map(soft, out / f"{tag}_fig5b_soft_lower.png", region="lower", mark=mark)
-            plots.plot_map(hard, out / f"{tag}_fig6_hard_lower.png", region="lower", mark=mark)
-            plots.plot_map_surface(
-                [("(a) soft, upper region", soft, "upper"), ("(b) soft, lower region", soft, "lower"), ("hard, lower region", hard, "lower")],
-                out / f"{tag}_fig5_fig6_surfaces.png",
-                f"human arm: external impulse at {cfg['speed']} m/s along +x, posture policy {policy}",
-            )
-            if geoms:
-                plots.plot_geometry(model, geoms, out / f"{tag}_fig7_geometry.png",
-                                    f"human arm: normalised external impulse geometry (Fig. 7), policy {policy}")
-            if profiles:
-                plots.plot_profiles(profiles, out / f"{tag}_stroke_profiles.png", "human arm: impulse profile of a sawing stroke")
+            _human_figures(model, cfg, res, maps, geoms, profiles, out, tag)
     return res
 
 
@@ -224,10 +248,18 @@ def _geom_measure(h: dict) -> str:
             f"area of the eq. (17) geometry {o['area_normalized']:.3f} vs {n['area_normalized']:.3f}{where}")
 
 
-def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progress: Callable[[str], None] | None = None) -> dict:
-    """Run the whole reproduction; write into ``out`` (None: compute only)."""
+def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progress: Callable[[str], None] | None = None,
+              step: float | None = None) -> dict:
+    """Run the whole reproduction; write into ``out`` (None: compute only).
+
+    ``step`` (m) is the grid step of the human arm's workspace maps; None keeps the paper's
+    ``HUMAN["step"]`` (0.01 m). A coarser grid (e.g. 0.02 m) gives the same verdicts faster.
+    """
     t0 = time.perf_counter()
     progress = progress or (lambda msg: None)
+    cfg = HUMAN if step is None else HUMAN | {"step": float(step)}
+    if not (math.isfinite(cfg["step"]) and cfg["step"] > 0):
+        raise InputError(f"paper: expected a positive grid step in m, got {step}")
     outp = Path(out) if out is not None else None
     if outp is not None:
         outp.mkdir(parents=True, exist_ok=True)
@@ -236,7 +268,7 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     policies = [p for p in (MAIN_POLICY, OTHER_POLICY, OPTIMAL_POLICY) if p in presets(human)]
     per_policy = {}
     for pol in policies:
-        h = analyse_human(human, pol, outp, figures, progress)
+        h = analyse_human(human, pol, outp, figures, progress, cfg)
         t = analyse_testbed(testbed, pol, outp, figures and pol == MAIN_POLICY, progress)
         per_policy[pol] = {"human_arm": h, "testbed": t, "findings": findings(h, t)}
     main = per_policy[MAIN_POLICY]
@@ -248,7 +280,7 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
         "lower_over_upper": h["lower_over_upper"],
         "hard_over_soft": h["hard_over_soft"],
         "best_stroke_y": h["best_stroke_y"],
-        "setup": {"human_arm": {k: v for k, v in HUMAN.items()}, "testbed": dict(TESTBED)},
+        "setup": {"human_arm": dict(cfg), "testbed": dict(TESTBED)},
         "findings": main["findings"],
         "human_arm": h,
         "testbed": main["testbed"],

@@ -14,10 +14,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
+# The paper's grid is 0.01 m (`impulsekit paper` keeps it); a 0.02 m grid gives the same verdict for
+# every finding under every policy (best stroke y = -0.32 against -0.31 m) in about a third of the time.
+STEP = "0.02"
+
+
 @pytest.fixture(scope="module")
 def paper_out(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("paper")
-    proc = subprocess.run([sys.executable, "-m", "impulsekit.cli", "paper", "--out", str(out)], capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run([sys.executable, "-m", "impulsekit.cli", "paper", "--out", str(out), "--step", STEP],
+                          capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     (out / "stdout.txt").write_text(proc.stdout)
     return out
@@ -35,6 +41,7 @@ def test_summary_has_the_contract_keys(paper_out):
     for key in ("posture_policy", "lower_over_upper", "hard_over_soft", "best_stroke_y", "findings"):
         assert key in s
     assert s["posture_policy"] == "straight_wrist"
+    assert s["setup"]["human_arm"]["step"] == float(STEP)
     assert {f["id"] for f in s["findings"]} >= {"a", "b", "c", "d", "testbed"}
     assert "horizontal_tool" in s["other_policies"]
 
@@ -84,3 +91,11 @@ def test_figures_and_report(paper_out):
     text = (paper_out / "stdout.txt").read_text()
     assert "findings of the paper:" in text and "under the posture policy horizontal_tool" in text
     assert text.count("HOLDS") >= 3
+
+
+def test_the_command_keeps_the_papers_grid():
+    from impulsekit.cli import build_parser
+    from impulsekit.studies.paper import HUMAN
+
+    assert build_parser().parse_args(["paper"]).step is None
+    assert HUMAN["step"] == 0.01
