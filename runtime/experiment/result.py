@@ -1,0 +1,140 @@
+"""The result of an experiment's analysis: every window, every estimate, as JSON and CSV.
+
+:class:`ExperimentResult` is what :func:`impulsekit.experiment.analyse.analyse_experiment`
+returns and what the plots and the command line read; :func:`title` describes it in one line.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from impulsekit.analysis import material_label
+from impulsekit.experiment.identify import MassEstimate
+from impulsekit.experiment.records import Bias, ForceRecord
+from impulsekit.experiment.stroke import Stroke
+from impulsekit.model import workpiece_inverse_mass
+from impulsekit.posture import Policy
+
+
+@dataclass
+class ExperimentResult:
+    """Everything :func:`analyse_experiment` found; ``to_dict`` for JSON.
+
+    Window arrays (K,) share ``edges`` (K+1,), s: ``measured`` (N s, bias removed, NaN where a
+    gap makes the window unknown), ``model`` at the identified mass, ``model_nominal`` at
+    ``nominal_mass`` (or None), ``cut_fraction`` the part of the window the saw cuts,
+    ``analysed`` windows inside the analysed strokes, ``fit`` the windows used for fitting
+    (analysed, valid, cutting).
+    """
+
+    model: str
+    policy: Policy
+    record: ForceRecord
+    stroke: Stroke
+    start_detected: bool
+    direction: np.ndarray
+    window: float
+    d_saw: float
+    chip_interval: float
+    bias: Bias | None
+    gaps: list
+    max_gap: float
+    edges: np.ndarray
+    measured: np.ndarray
+    cut_fraction: np.ndarray
+    analysed: np.ndarray
+    fit: np.ndarray
+    stroke_index: np.ndarray
+    model_windows: np.ndarray
+    model_nominal: np.ndarray | None
+    nominal_mass: float | str | None
+    least_squares: MassEstimate
+    per_stroke: list
+    direct: MassEstimate | None
+    direct_corrected: MassEstimate | None
+    mean_cutting_force: dict | None
+    arm_effective_mass: dict
+    comparison: dict
+    detection: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
+
+    @property
+    def chips_per_window(self) -> float:
+        return self.window / self.chip_interval
+
+    @property
+    def centres(self) -> np.ndarray:
+        return 0.5 * (self.edges[:-1] + self.edges[1:])
+
+    def to_dict(self) -> dict:
+        rec = self.record
+        b = self.bias
+        out = {
+            "model": self.model,
+            "posture_policy": self.policy.name,
+            "forces": {"file": rec.source, "columns": rec.columns, "units": rec.units, "sampling": rec.sampling(),
+                       "dropped_rows": len(rec.dropped_rows), "first_dropped_rows": list(rec.dropped_rows[:10]),
+                       "gaps": [list(g) for g in self.gaps], "max_gap": self.max_gap},
+            "direction": self.direction.tolist(),
+            "bias": None if b is None else {"value": b.value.tolist(), "stderr": b.stderr.tolist(), "std": b.std.tolist(),
+                                            "interval": list(b.interval), "samples": b.samples, "automatic": b.automatic,
+                                            "along_direction": b.along(self.direction)[0]},
+            "stroke": {"height": self.stroke.height, "x0": self.stroke.x0, "x1": self.stroke.x1, "speed": self.stroke.speed,
+                       "period": self.stroke.period, "start": self.stroke.start, "start_detected": self.start_detected,
+                       "cycles": self.stroke.cycles, "cut_duration": self.stroke.cut_duration},
+            "detection": self.detection,
+            "d_saw": self.d_saw,
+            "chip_interval": self.chip_interval,
+            "window": {"width": self.window, "chips_per_window": self.chips_per_window, "windows": int(self.measured.size),
+                       "analysed": int(self.analysed.sum()), "fit": int(self.fit.sum()),
+                       "invalid": int((self.analysed & ~np.isfinite(self.measured)).sum()),
+                       "method": "trapezoid over the samples in each window, force interpolated linearly at the window edges; "
+                                 "windows laid from the start of the first stroke"},
+            "effective_mass": {
+                "least_squares": self.least_squares.to_dict(),
+                "per_stroke": self.per_stroke,
+                "direct_eq8_9": None if self.direct is None else self.direct.to_dict(),
+                "direct_arm_corrected": None if self.direct_corrected is None else self.direct_corrected.to_dict(),
+            },
+            "mean_cutting_force": self.mean_cutting_force,
+            "arm_effective_mass": self.arm_effective_mass,
+            "nominal_mass": None if self.nominal_mass is None else mass_value(self.nominal_mass),
+            "comparison": self.comparison,
+            "warnings": list(self.warnings),
+        }
+        return out
+
+    def to_csv(self, path) -> Path:
+        """One row per window: start, end, measured, model (identified, nominal), cut fraction, flags."""
+        path = Path(path)
+        lines = [f"# impulse per {self.window * 1e3:g} ms window along {self.direction.tolist()} from {self.record.source}; "
+                 f"model {self.model}, policy {self.policy.name}, stroke {self.stroke.describe()}, start {self.stroke.start:.6f} s; "
+                 f"identified M_c = {self.least_squares.mass:.6g} kg",
+                 "start_s,end_s,measured_Ns,model_Ns,model_nominal_Ns,cut_fraction,analysed,fit"]
+        nom = self.model_nominal if self.model_nominal is not None else np.full(self.measured.size, np.nan)
+        for k in range(self.measured.size):
+            cells = [f"{self.edges[k]:.6f}", f"{self.edges[k + 1]:.6f}", _num(self.measured[k]), _num(self.model_windows[k]),
+                     _num(nom[k]), f"{self.cut_fraction[k]:.6g}", str(int(self.analysed[k])), str(int(self.fit[k]))]
+            lines.append(",".join(cells))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("\n".join(lines) + "\n")
+        return path
+
+
+def _num(v: float) -> str:
+    return "" if not np.isfinite(v) else repr(float(v))
+
+
+def mass_value(m: float | str) -> float:
+    """A workpiece's effective mass in kg (inf for a rigid wall), from kg, "soft", "hard" or "wall"."""
+    inv = workpiece_inverse_mass(m)
+    return math.inf if inv == 0 else 1.0 / inv
+
+
+def title(result: ExperimentResult) -> str:
+    """A one-line description: model, workpiece, height, policy."""
+    wp = material_label(result.nominal_mass) if result.nominal_mass is not None else "workpiece of unknown effective mass"
+    return f"{result.model}: {wp}, stroke at y = {result.stroke.height:g} m, posture policy {result.policy.name}"

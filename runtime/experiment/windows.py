@@ -1,0 +1,59 @@
+"""The windowed impulse: the exact integral of sampled force over fixed time windows.
+
+The force between two samples is the straight line joining them, so the impulse up to any
+time is the trapezoid rule over the samples before it plus the partial interval to it, where
+the force is interpolated linearly (:func:`cumulative_impulse`). A window's impulse is the
+difference of two such integrals, so the two partial intervals at its edges are counted
+exactly, whatever the sample spacing (paper section 5.2: 10 ms windows). numpy only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from impulsekit.core.errors import InputError
+
+
+def cumulative_impulse(time: np.ndarray, force: np.ndarray, at) -> np.ndarray:
+    """Integral of the force from ``time[0]`` to each of ``at`` (s), N s.
+
+    The force between samples is the straight line joining them, so this is the trapezoid rule
+    over the samples up to the last one before ``at`` plus the partial interval to ``at``,
+    where the force is interpolated linearly. It is exact for forces that are piecewise linear
+    between samples (and for piecewise-constant forces whose jumps lie midway between two
+    samples). ``force`` is (N,) or (N, k); ``at`` must lie within [time[0], time[-1]].
+    """
+    t = np.asarray(time, float)
+    f = np.asarray(force, float)
+    a = np.asarray(at, float)
+    if np.any(a < t[0] - 1e-9 * max(1.0, abs(t[0]))) or np.any(a > t[-1] + 1e-9 * max(1.0, abs(t[-1]))):
+        raise InputError(f"integration limits: expected times within the record {t[0]:g}..{t[-1]:g} s")
+    a = np.clip(a, t[0], t[-1])
+    dt = np.diff(t)
+    seg = 0.5 * (f[1:] + f[:-1]) * (dt if f.ndim == 1 else dt[:, None])
+    c = np.concatenate([np.zeros((1,) + f.shape[1:]), np.cumsum(seg, axis=0)])
+    k = np.clip(np.searchsorted(t, a, side="right") - 1, 0, t.size - 2)
+    h = a - t[k]
+    frac = h / (t[k + 1] - t[k])
+    if f.ndim == 2:
+        h, frac = h[..., None], frac[..., None]
+    fa = f[k] + (f[k + 1] - f[k]) * frac
+    return c[k] + 0.5 * (f[k] + fa) * h
+
+
+def window_edges(t_first: float, t_last: float, width: float, anchor: float) -> np.ndarray:
+    """Edges ``anchor + k width`` of every whole window inside [t_first, t_last], s."""
+    if not (width > 0 and math.isfinite(width)):
+        raise InputError(f"window: expected a positive duration in s, got {width}")
+    eps = 1e-9
+    k0 = math.ceil((t_first - anchor) / width - eps)
+    k1 = math.floor((t_last - anchor) / width + eps)
+    if k1 - k0 < 1:
+        raise InputError(f"window: {width:g} s is longer than the record ({t_last - t_first:g} s)")
+    return np.clip(anchor + np.arange(k0, k1 + 1) * width, t_first, t_last)
+
+
+def window_impulses(time: np.ndarray, force_n: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Impulse in each window [edges[k], edges[k+1]], N s (see :func:`cumulative_impulse`)."""
+    return np.diff(cumulative_impulse(time, force_n, edges))
