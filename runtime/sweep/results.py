@@ -1,0 +1,71 @@
+"""A sweep's results: the JSON-lines file (one finished case a line) and its CSV table.
+
+Reading skips a line torn by an interruption, so a results file is always readable; the
+table has one row per case of the sweep, in case order, for the cases that have a result.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import os
+from pathlib import Path
+
+from impulsekit.sweep.cases import Sweep
+
+log = logging.getLogger(__name__)
+
+
+def read_results(path: Path) -> dict[str, dict]:
+    """The finished cases in a results file, by key (a torn last line is ignored)."""
+    done: dict[str, dict] = {}
+    if not path.exists():
+        return done
+    with open(path) as fh:
+        for line in fh:
+            if not line.endswith("\n"):
+                break
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(rec, dict) and "key" in rec and "result" in rec:
+                done[rec["key"]] = rec
+    return done
+
+
+def repair_tail(path: Path) -> None:
+    """Cut a line torn by an interruption, so that appending starts on a fresh line."""
+    if not path.exists() or path.stat().st_size == 0:
+        return
+    with open(path, "rb+") as fh:
+        fh.seek(0, os.SEEK_END)
+        size = fh.tell()
+        fh.seek(max(0, size - 1))
+        if fh.read(1) == b"\n":
+            return
+        data = path.read_bytes()
+        cut = data.rfind(b"\n") + 1
+        fh.truncate(cut)
+        log.warning("%s: dropped a torn last line (%d bytes) left by an interrupted sweep", path, size - cut)
+
+
+def write_table(sweep: Sweep, results: Path, table: Path) -> None:
+    """One CSV row per case of the sweep (in case order) that has a result."""
+    recs = read_results(results)
+    tmp = table.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["key", "model", "region", "direction", "material", "speed", "status", "success", "impulse_Ns", "joints", "contact_point",
+                    "iterations", "seconds", "warm_started"])
+        for c in sweep.cases():
+            rec = recs.get(c["key"])
+            if rec is None:
+                continue
+            r = rec["result"]
+            w.writerow([c["key"], c["model"], c["region"]["name"], json.dumps(c["direction"]), c["material"], c["speed"], r.get("status"),
+                        int(bool(r.get("success"))), "" if r.get("impulse") is None else r["impulse"],
+                        "" if not r.get("joints") else json.dumps(r["joints"]), "" if not r.get("contact_point") else json.dumps(r["contact_point"]),
+                        r.get("iterations", ""), f"{r.get('seconds', 0.0):.4f}", int(bool(r.get("warm_started")))])
+    os.replace(tmp, table)
