@@ -131,7 +131,11 @@ def test_dask_local_cluster(reference, tmp_path):
     distributed = pytest.importorskip("distributed")
     sw, _, res, _, _ = reference
     t0 = time.perf_counter()
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    # every port 0, so the OS picks free ones: a fixed port fails when another process holds it.
+    # The HTTP server too: with dashboard_address=None the scheduler still serves its HTTP
+    # routes, on the dashboard's default 8787 (distributed 2026.11)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, scheduler_port=0,
+                                  dashboard_address="127.0.0.1:0") as cluster:
         summary = run_sweep(sw, tmp_path / "dask.jsonl", scheduler=cluster.scheduler_address)
     assert summary.ran == summary.total
     got = read_results(tmp_path / "dask.jsonl")
