@@ -1,13 +1,24 @@
-"""The manifest of a generated model directory: format, tool versions, verification."""
+"""A generated model: its manifest (format, tool versions, strict JSON, verification) and its in-memory artifact.
+
+:class:`ModelArtifact` is what the C code generator works from: the model's name, its casadi
+functions and the manifest facts the C package needs. ``impulsekit derive`` builds it from the
+functions it has just made; the evaluation side builds it from a loaded model or from a model
+folder (:func:`load_artifact`).
+"""
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
+import casadi as ca
 from impulsekit.core.errors import ArtifactError
+from impulsekit.core.jsonout import json_safe
 
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
@@ -29,8 +40,50 @@ def tool_versions() -> dict[str, str]:
     return {"impulsekit": _version("impulsekit"), "casadi": _version("casadi"), "sympy": _version("sympy")}
 
 
+def manifest_text(manifest: dict) -> str:
+    """``manifest.json``'s text: strict JSON, keys sorted, non-finite floats as ``"inf"``/``"-inf"``/``"nan"``.
+
+    An unlimited joint limit is written as the string ``"inf"`` (or ``"-inf"``), the convention of
+    :mod:`impulsekit.core.jsonout`; :func:`read_manifest` reads it back as a float.
+    """
+    return json.dumps(json_safe(manifest), indent=2, sort_keys=True, allow_nan=False) + "\n"
+
+
+_NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
+
+
+def _number(x):
+    """A manifest number: a float, or one of the strings "inf", "-inf", "nan" (strict JSON), or null (-> nan)."""
+    if x is None:
+        return math.nan
+    if isinstance(x, str):
+        if x not in _NON_FINITE:
+            raise ValueError(f"expected a number or 'inf', '-inf', 'nan', got {x!r}")
+        return _NON_FINITE[x]
+    return float(x)
+
+
+def _decode_numbers(manifest: dict) -> None:
+    """Joint limits written as strings (strict JSON) back to floats, in the manifest and in its spec."""
+    manifest["limits"] = [[_number(lo), _number(hi)] for lo, hi in manifest.get("limits", [])]
+    for chain in manifest.get("spec", {}).get("chains", []):
+        for link in chain.get("links", []):
+            joint = link.get("joint") or {}
+            for key in ("lower", "upper"):
+                if key in joint:
+                    joint[key] = _number(joint[key])
+    closure = manifest.get("closure")
+    if closure and "condition_at_reference" in closure:
+        closure["condition_at_reference"] = _number(closure["condition_at_reference"])
+
+
 def read_manifest(directory: Path) -> dict:
-    """Read ``manifest.json`` and check every listed file against its sha256."""
+    """Read ``manifest.json`` and check every listed file against its sha256.
+
+    The file is strict JSON: an unlimited joint limit (``limits`` and the spec's joint
+    ``lower``/``upper``) is the string ``"inf"`` or ``"-inf"``; it is returned as the float
+    ``+inf``/``-inf``. Older manifests that hold the non-standard literal ``Infinity`` read the same.
+    """
     path = directory / MANIFEST
     if not path.is_file():
         raise ArtifactError(f"{directory}: no {MANIFEST}; not a generated model directory (run impulsekit derive SPEC)")
@@ -43,6 +96,10 @@ def read_manifest(directory: Path) -> dict:
     for key in ("model", "spec_sha256", "joints", "functions", "task_dim", "planar"):
         if key not in manifest:
             raise ArtifactError(f"{path}: {key}: expected a value, got nothing")
+    try:
+        _decode_numbers(manifest)
+    except (TypeError, ValueError) as exc:
+        raise ArtifactError(f"{path}: limits: expected [lower, upper] numbers ({exc})") from None
     for name, entry in manifest["functions"].items():
         fpath = directory / entry["file"]
         if not fpath.is_file():
@@ -60,3 +117,79 @@ def read_manifest(directory: Path) -> dict:
         if hashlib.sha256(fpath.read_bytes()).hexdigest() != digest:
             raise ArtifactError(f"{fpath}: sha256: expected {digest[:16]}... from the manifest, got another (the file was changed after generation)")
     return manifest
+
+
+def load_functions(directory: Path, manifest: dict) -> dict[str, ca.Function]:
+    """The casadi functions of a verified model folder, by name (deserialized from their files)."""
+    out = {}
+    for name, entry in manifest["functions"].items():
+        try:
+            out[name] = ca.Function.deserialize((directory / entry["file"]).read_text())
+        except RuntimeError as exc:
+            raise ArtifactError(f"{directory / entry['file']}: not a loadable casadi function ({str(exc).splitlines()[0]})") from None
+    return out
+
+
+@dataclass(frozen=True)
+class ModelArtifact:
+    """A model in memory, as the C code generator needs it: name, casadi functions, manifest facts.
+
+    ``units[function][argument]`` is a unit string, or a list of them (one per joint).
+    ``limits`` are floats (``+-inf`` when unlimited); ``reference`` is a closed chain's assembled
+    reference posture (every joint), else None. ``source`` names the model in messages.
+    """
+
+    name: str
+    functions: Mapping[str, ca.Function] = field(repr=False)
+    descriptions: Mapping[str, str]
+    units: Mapping[str, Mapping[str, object]]
+    spec_sha256: str
+    tools: Mapping[str, str]
+    planar: bool
+    closed: bool
+    joints: tuple[str, ...]
+    joint_types: tuple[str, ...]
+    independent: tuple[str, ...]
+    task_dim: int
+    limits: tuple[tuple[float, float], ...]
+    reference: tuple[float, ...] | None
+    total_mass: float
+    source: str
+
+    @classmethod
+    def from_manifest(cls, manifest: dict, functions: Mapping[str, ca.Function], source: str | None = None) -> ModelArtifact:
+        """The artifact of a manifest (as written, or as :func:`read_manifest` returns it) and its functions."""
+        entries = manifest["functions"]
+        missing = sorted(set(entries) - set(functions))
+        if missing:
+            raise ArtifactError(f"{source or manifest['model']}: functions {', '.join(missing)} are in the manifest but not given")
+        units = {
+            name: {a["name"]: a.get("unit", "") for a in entry["inputs"] + entry["outputs"]} for name, entry in entries.items()
+        }
+        ref = (manifest.get("closure") or {}).get("reference")
+        spec = manifest.get("spec", {})
+        return cls(
+            name=manifest["model"],
+            functions={name: functions[name] for name in entries},
+            descriptions={name: entry.get("description", "") for name, entry in entries.items()},
+            units=units,
+            spec_sha256=manifest["spec_sha256"],
+            tools=dict(manifest.get("tools", {})),
+            planar=bool(manifest["planar"]),
+            closed=bool(manifest.get("closed", False)),
+            joints=tuple(manifest["joints"]),
+            joint_types=tuple(manifest["joint_types"]),
+            independent=tuple(manifest.get("independent", manifest["joints"])),
+            task_dim=int(manifest["task_dim"]),
+            limits=tuple((float(lo), float(hi)) for lo, hi in manifest["limits"]),
+            reference=None if ref is None else tuple(float(x) for x in ref),
+            total_mass=sum(lk["mass"] for ch in spec.get("chains", []) for lk in ch["links"]) or 1.0,
+            source=source or manifest["model"],
+        )
+
+
+def load_artifact(directory: str | Path) -> ModelArtifact:
+    """The artifact of a model folder: :func:`read_manifest` (verified) and its deserialized functions."""
+    directory = Path(directory)
+    manifest = read_manifest(directory)
+    return ModelArtifact.from_manifest(manifest, load_functions(directory, manifest), source=str(directory))
