@@ -48,8 +48,7 @@ for p in (str(ROOT), str(BENCH)):
         sys.path.insert(0, p)
 
 import impulsekit as ik  # noqa: E402
-from impulsekit.codegen.cexport import export_c  # noqa: E402
-from impulsekit.compiled import cache_dir  # noqa: E402
+from impulsekit.compiled import cache_dir, export_c  # noqa: E402
 
 SPEED, MASS, RESTITUTION = 0.6, 0.35, 0.0
 C_FLAGS = ["-O3", "-std=c99", "-pedantic", "-Wall", "-Wextra"]

@@ -1,4 +1,4 @@
-"""``impulsekit export-c``: a model's functions as a self-contained C99 package (see :mod:`impulsekit.codegen.cexport`)."""
+"""``impulsekit export-c``: a model's functions as a self-contained C99 package (see :mod:`impulsekit.codegen.package`)."""
 
 from __future__ import annotations
 
@@ -6,18 +6,17 @@ import json
 
 
 def cmd_export_c(args) -> int:
-    from impulsekit.codegen.cexport import EXPORT_JSON, check_out_dir, export_c, ordered_functions
-    from impulsekit.model import load
+    from impulsekit.codegen.package import EXPORT_JSON
+    from impulsekit.codegen.plan import ordered_functions
+    from impulsekit.compiled import export_c
 
-    check_out_dir(args.out)  # a bad --out fails before the model is even loaded
-    model = load(args.model)
     functions = None
     if args.functions:
         functions = [name for item in args.functions for name in item.replace(",", " ").split()]
-    path = export_c(model, args.out, prefix=args.prefix, functions=functions)
+    path = export_c(args.model, args.out, prefix=args.prefix, functions=functions)  # a bad --out fails before loading
     info = json.loads((path / EXPORT_JSON).read_text())
     names = ordered_functions(info["functions"])
-    print(f"{model.name}: {len(names)} functions ({', '.join(names)}) as C with prefix {info['prefix']} in {path}")
+    print(f"{info['model']}: {len(names)} functions ({', '.join(names)}) as C with prefix {info['prefix']} in {path}")
     print(f"  build: make -C {path}    run: {path / 'example'}")
     return 0
 

@@ -1,0 +1,49 @@
+"""A closed chain's quantities referenced to its independent joints, in casadi (the A_p solves in the graph).
+
+The translated full-coordinate quantities (closure Jacobian and Hessian, I*, P*, gravity, the
+contact KICs) go through :func:`impulsekit.modeling.symbolic.closure.reduce_sx` (DESIGN.md
+section 3, the Freeman-Tesar transfer); the impulse and dynamics formulas of a
+:class:`impulsekit.modeling.symbolic.kic.ReducedArm` are then bound to the reduced entries, so
+eqs. (6), (12) and (19) are written once, for serial and closed chains alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+from impulsekit.modeling.symbolic.closure import ClosureInfo, reduce_sx
+from impulsekit.modeling.symbolic.kic import ReducedArm, SymbolicArm
+from impulsekit.modeling.translate import Translator
+
+
+@dataclass
+class Reduction:
+    """The reduced quantities (``reduce_sx``'s dict), the placeholder model and its bindings to them."""
+
+    quantities: dict[str, ca.SX]
+    model: ReducedArm
+    bind: dict
+
+
+def reduce_to_independent(arm: SymbolicArm, full: Translator, closure: ClosureInfo) -> Reduction:
+    """Translate ``arm``'s full-coordinate quantities with ``full`` and reduce them to ``closure.independent``."""
+    red = reduce_sx(
+        full.matrix(arm.closure_jacobian()), full.matrix(arm.closure_hessian()), full.matrix(arm.inertia_matrix()),
+        full.matrix(arm.inertia_power_matrix()), full.matrix(arm.gravity_vector()), full.matrix(arm.contact_jacobian()),
+        full.matrix(arm.contact_hessian()), closure.independent, closure.dependent,
+    )  # fmt: skip
+    na, m = len(closure.independent), arm.m
+    model = ReducedArm(na, m)
+    bind: dict = {}
+    ph = model.placeholders()
+    for j in range(na):
+        for k in range(na):
+            bind[ph["inertia"][j][k]] = red["inertia"][min(j, k), max(j, k)]
+            for l in range(na):
+                bind[ph["inertia_power"][j][k][l]] = red["inertia_power"][j, k * na + l]
+        bind[ph["gravity"][j]] = red["gravity"][j]
+    for r in range(m):
+        for k in range(na):
+            bind[ph["jacobian"][r][k]] = red["jacobian"][r, k]
+    return Reduction(red, model, bind)

@@ -1,0 +1,228 @@
+"""casadi's C for a plan: what ``casadi.CodeGenerator`` options give, and the few rewrites they cannot.
+
+The code generator is asked for everything it offers (:data:`CODEGEN_OPTIONS`: symbol prefix, no
+header, ``casadi_real``/``casadi_int`` types, no memory struct, C not C++, no main or mex). What
+remains is rewritten here and nowhere else, each rewrite on a pattern of casadi's text:
+
+- the work sizes are read from casadi's ``<name>_work`` functions (:data:`WORK`; the generated
+  code's work differs from the virtual machine's ``Function.sz_w()``);
+- each input is checked for NULL once at the entry point instead of at every read
+  (:data:`FORWARD`, :data:`GUARDED_READ`; see :func:`read_inputs_unconditionally`);
+- casadi's internal helpers (``casadi_sq``, ...) get file scope (:data:`HELPER_DEFINE`, :data:`GLOBAL_HELPER`);
+- unused parameters are marked ``(void)p;`` for ``-Wextra -Werror`` (:data:`DEFINITION`);
+- the exported prototypes are collected for the header (:data:`EXPORTED`).
+
+Every rewrite first checks that the pattern it expects is there and raises
+:class:`impulsekit.core.errors.ExportError` naming the pattern when it is not (a casadi upgrade
+that changed its text), instead of silently emitting different C.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import casadi as ca
+from impulsekit.codegen.plan import ExportPlan
+from impulsekit.core.errors import ExportError
+
+CASADI_REAL = "double"
+CASADI_INT = "long long int"
+
+
+def codegen_options(plan: ExportPlan) -> dict:
+    """casadi's ``CodeGenerator`` options for a plan (casadi 3.8's defaults, spelled out, with our prefix)."""
+    return {
+        "prefix": f"{plan.prefix}_casadi",  # internal symbols: <prefix>_casadi_f0, ... (casadi appends "_")
+        "with_header": False,  # the package's header is ours (typed API, documentation)
+        "casadi_real": CASADI_REAL,
+        "casadi_int": CASADI_INT,
+        "with_mem": False,  # no memory struct: the functions keep no state
+        "with_export": True,
+        "cpp": False,
+        "main": False,
+        "mex": False,
+        "include_math": True,
+        "verbose": False,
+    }
+
+
+@dataclass(frozen=True)
+class WorkSizes:
+    sz_arg: int
+    sz_res: int
+    sz_iw: int
+    sz_w: int
+
+
+DEFINITION = re.compile(r"^(?P<head>(?:CASADI_SYMBOL_EXPORT |static )*[A-Za-z_][\w \*]*?\b(?P<name>\w+))\((?P<params>[^()]*)\)\s*\{\s*$")
+WORK = re.compile(
+    r"int (\w+)_work\(casadi_int \*sz_arg, casadi_int\* sz_res, casadi_int \*sz_iw, casadi_int \*sz_w\) \{\n"
+    r"  if \(sz_arg\) \*sz_arg = (\d+);\n  if \(sz_res\) \*sz_res = (\d+);\n  if \(sz_iw\) \*sz_iw = (\d+);\n  if \(sz_w\) \*sz_w = (\d+);"
+)
+EXPORTED = re.compile(r"^CASADI_SYMBOL_EXPORT (?P<decl>[^{]*?\))\s*\{")
+FORWARD = re.compile(
+    r"^CASADI_SYMBOL_EXPORT int (?P<symbol>\w+)\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, casadi_real\* w, int mem\)\{\n"
+    r"  return (?P<internal>casadi_f\d+)\(arg, res, iw, w, mem\);\n\}\n",
+    re.M,
+)
+GUARDED_READ = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+GLOBAL_HELPER = re.compile(r"^(?!static |CASADI_SYMBOL_EXPORT |#|/|\s|extern|\})(casadi_\w+ |void |int )(casadi_\w+\()")
+HELPER_DEFINE = re.compile(r"^#define (casadi_(?!f\d+\b|s\d+\b)\w+) CASADI_PREFIX\(\w+\)$", re.M)
+INTERNAL_DEFINITION = "static int {internal}(const casadi_real** arg"
+"""Where casadi defines the body a FORWARD entry point calls."""
+
+
+def expect(found, pattern: str, what: str, where: str):
+    """``found`` or raise: casadi's text lacks ``pattern`` that the rewrite ``what`` relies on."""
+    if not found:
+        raise ExportError(
+            f"casadi {ca.__version__}: the generated C of {where} has no match for the pattern {pattern} "
+            f"that impulsekit's rewrite '{what}' expects (casadi's code generator changed its text; update impulsekit/codegen/ctext.py)"
+        )
+    return found
+
+
+def _pattern(regex) -> str:
+    return regex.pattern if hasattr(regex, "pattern") else str(regex)
+
+
+def work_sizes(plan: ExportPlan, text: str) -> dict[str, WorkSizes]:
+    """The work sizes casadi's ``<symbol>_work`` functions report, for every planned function."""
+    sizes = {m.group(1): WorkSizes(*(int(m.group(k)) for k in range(2, 6))) for m in WORK.finditer(text)}
+    for cf in plan.functions:
+        expect(cf.casadi_symbol in sizes, f"WORK ({WORK.pattern!r})", "read the work sizes", cf.casadi_symbol)
+        if sizes[cf.casadi_symbol].sz_iw:
+            raise ExportError(f"{cf.name}: the generated C needs an integer work array, which the typed API does not provide")
+    return sizes
+
+
+def silence_unused_parameters(lines: list[str]) -> list[str]:
+    """casadi's uniform signatures leave parameters unused; ``(void)p;`` keeps ``-Wextra -Werror`` quiet.
+
+    A parameter is marked only when its function body does not mention it, so the transform
+    never changes what the code computes.
+    """
+    for ln in lines:
+        if ln.startswith("static int casadi_f"):
+            expect(DEFINITION.match(ln), f"DEFINITION ({DEFINITION.pattern!r})", "mark unused parameters", ln[:40])
+    out: list[str] = []
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        m = DEFINITION.match(line)
+        if not m:
+            out.append(line)
+            i += 1
+            continue
+        j = i + 1
+        while j < len(lines) and lines[j] != "}":
+            j += 1
+        body = "\n".join(lines[i + 1 : j])
+        unused = []
+        for p in m.group("params").split(","):
+            words = re.findall(r"\w+", p)
+            if not words or words == ["void"]:
+                continue
+            if not re.search(rf"\b{re.escape(words[-1])}\b", body):
+                unused.append(words[-1])
+        out.append(line)
+        if unused:
+            out.append("  " + " ".join(f"(void){p};" for p in unused))
+        out.extend(lines[i + 1 : j])
+        i = j
+    return out
+
+
+def read_inputs_unconditionally(plan: ExportPlan, text: str, sizes: dict[str, WorkSizes]) -> str:
+    """Move casadi's "a NULL input reads as zeros" from every read to one check per input at the entry point.
+
+    casadi guards each input element it reads (``a=arg[0]? arg[0][2] : 0;``). The branches split
+    the straight-line body into blocks, which keeps gcc from pairing every ``sin``/``cos`` of one
+    angle into one ``sincos`` call (measured on the UR5-like impulse: 5 of 6 pairs, 265 ns; all 6
+    and 240 ns without the guards). The body now reads its inputs directly and the exported entry
+    point replaces a NULL input by a pointer to zeros: the same semantics, the same arithmetic,
+    bit-identical results. Only for SX functions, whose bodies call nothing else.
+    """
+    zeros = f"{plan.prefix}_casadi_zeros"
+    biggest, rewritten = 1, 0
+    forwards = {m.group("symbol"): m for m in FORWARD.finditer(text)}
+    for cf in plan.functions:
+        m = expect(forwards.get(cf.casadi_symbol), f"FORWARD ({FORWARD.pattern!r})", "check inputs for NULL once", cf.casadi_symbol)
+        if not cf.function.is_a("SXFunction"):
+            continue
+        internal, sz = m.group("internal"), sizes[cf.casadi_symbol]
+        head = INTERNAL_DEFINITION.format(internal=internal)
+        start = text.find(head)
+        expect(start >= 0, f"INTERNAL_DEFINITION ({head!r})", "check inputs for NULL once", cf.casadi_symbol)
+        end = text.index("\n}\n", start)
+        body = GUARDED_READ.sub(r"arg[\1][\2]", text[start:end])
+        if re.search(r"\bcasadi_f\d+\(", body.split("{", 1)[1]):
+            continue  # calls another function: leave casadi's code as it is
+        unguarded = not re.search(r"arg\[\d+\]\s*\?", body)
+        expect(unguarded, f"GUARDED_READ ({GUARDED_READ.pattern!r})", "check inputs for NULL once", cf.casadi_symbol)
+        text = text[:start] + body + text[end:]
+        rewritten += 1
+        n_in = len(cf.inputs)
+        biggest = max([biggest] + [a.size for a in cf.inputs])
+        forward = (
+            f"CASADI_SYMBOL_EXPORT int {cf.casadi_symbol}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){{\n"
+            f"  const casadi_real* a[{max(1, sz.sz_arg)}];\n"
+            "  int i;\n"
+            f"  for (i = 0; i < {n_in}; ++i) a[i] = arg[i] ? arg[i] : {zeros};  /* casadi: a NULL input reads as zeros */\n"
+            + (f"  for (i = {n_in}; i < {sz.sz_arg}; ++i) a[i] = arg[i];\n" if sz.sz_arg > n_in else "")
+            + f"  return {internal}(a, res, iw, w, mem);\n"
+            "}\n"
+        )
+        text = text.replace(m.group(0), forward, 1)
+    if not rewritten:
+        return text
+    first = text.index("static int casadi_f")
+    decl = f"static const casadi_real {zeros}[{biggest}] = {{0}};  /* read in place of a NULL input */\n\n"
+    return text[:first] + decl + text[first:]
+
+
+
+def static_helpers(lines: list[str]) -> list[str]:
+    """casadi's helpers (``casadi_sq``, ...) are global but internal: file scope keeps the library's symbols prefixed."""
+    text = "\n".join(lines)
+    for name in HELPER_DEFINE.findall(text):
+        defs = [ln for ln in lines if re.match(rf"^(static )?[\w \*]*\b{name}\(", ln) and not ln.startswith("#")]
+        ok = any(ln.startswith("static ") or GLOBAL_HELPER.match(ln) for ln in defs) or not defs
+        expect(ok, f"GLOBAL_HELPER ({GLOBAL_HELPER.pattern!r})", "give casadi's helpers file scope", name)
+    return [GLOBAL_HELPER.sub(r"static \1\2", ln) for ln in lines]
+
+
+def prototypes(plan: ExportPlan, lines: list[str]) -> list[str]:
+    """Declarations of every function casadi exports, in the header's types (``casadi_real`` -> double, ...)."""
+    protos = []
+    for ln in lines:
+        m = EXPORTED.match(ln)
+        if m:
+            decl = re.sub(r"\bcasadi_real\b", CASADI_REAL, m.group("decl"))
+            protos.append(re.sub(r"\bcasadi_int\b", CASADI_INT, decl) + ";")
+    for cf in plan.functions:
+        found = any(f" {cf.casadi_symbol}(" in p for p in protos)
+        expect(found, f"EXPORTED ({EXPORTED.pattern!r})", "declare casadi's functions in the header", cf.casadi_symbol)
+    return protos
+
+
+def casadi_code(plan: ExportPlan) -> str:
+    """casadi's C for every planned function, as its code generator writes it."""
+    cg = ca.CodeGenerator(f"{plan.prefix}_casadi", codegen_options(plan))
+    for cf in plan.functions:
+        cg.add(cf.function)
+    return cg.dump()
+
+
+def rewrite(plan: ExportPlan, text: str) -> tuple[str, dict[str, WorkSizes], list[str]]:
+    """casadi's C made warning-free and NULL-checked once per input; its work sizes; its exported prototypes."""
+    sizes = work_sizes(plan, text)
+    text = read_inputs_unconditionally(plan, text, sizes)
+    lines = silence_unused_parameters(static_helpers(text.splitlines()))
+    return "\n".join(lines).rstrip() + "\n", sizes, prototypes(plan, lines)
+
+
+def casadi_source(plan: ExportPlan) -> tuple[str, dict[str, WorkSizes], list[str]]:
+    """:func:`casadi_code` after :func:`rewrite`."""
+    return rewrite(plan, casadi_code(plan))

@@ -1,0 +1,116 @@
+"""The C package as files: :func:`render` (every file's text, and ``export.json``) and writing it to a folder.
+
+The stages run alone, like the rest of the pipeline: :func:`impulsekit.codegen.plan.plan_export`
+fixes names and signatures; :func:`render` turns a plan into ``{file name: text}``, deterministic
+(byte-identical for the same model, prefix, function list and origin: no time stamps, no paths);
+:func:`write_package` writes the files atomically (:mod:`impulsekit.core.atomic`);
+:func:`export_package` runs all three on a :class:`impulsekit.core.artifact.ModelArtifact`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+from pathlib import Path
+
+import casadi as ca
+from impulsekit.codegen.ctext import casadi_source
+from impulsekit.codegen.plan import ExportPlan, plan_export
+from impulsekit.codegen.render import render_header, render_source
+from impulsekit.codegen.usage import render_example, render_makefile, render_readme
+from impulsekit.core.artifact import ModelArtifact
+from impulsekit.core.atomic import atomic_directory
+from impulsekit.core.errors import ExportError
+
+log = logging.getLogger(__name__)
+
+EXPORT_FORMAT = 1
+EXPORT_JSON = "export.json"
+GENERATED_BY = "impulsekit export-c"
+"""``export.json``'s ``generated_by`` of a package that ``impulsekit export-c`` may replace."""
+
+
+def render(plan: ExportPlan) -> dict[str, str]:
+    """Every file of the package as ``{name: text}``, deterministic for the same plan."""
+    casadi_c, sizes, protos = casadi_source(plan)
+    files = {
+        f"{plan.prefix}.h": render_header(plan, sizes, protos),
+        f"{plan.prefix}.c": render_source(plan, casadi_c, sizes),
+        "example.c": render_example(plan),
+        "Makefile": render_makefile(plan),
+        "README.md": render_readme(plan, sizes),
+    }
+    info = {
+        "format": EXPORT_FORMAT,
+        "generated_by": f"impulsekit {plan.origin} (generated, do not edit)",
+        "model": plan.model,
+        "prefix": plan.prefix,
+        "spec_sha256": plan.spec_sha256,
+        "tools": plan.tools,
+        "casadi_codegen": ca.__version__,
+        "functions": {
+            cf.name: {
+                "symbol": cf.symbol,
+                "casadi_symbol": cf.casadi_symbol,
+                "work": sizes[cf.casadi_symbol].sz_w,
+                "sz_arg": sizes[cf.casadi_symbol].sz_arg,
+                "sz_res": sizes[cf.casadi_symbol].sz_res,
+                "instructions": cf.instructions,
+                "inputs": [{"name": a.name, "shape": [a.rows, a.cols], "unit": a.unit} for a in cf.inputs],
+                "outputs": [{"name": a.name, "shape": [a.rows, a.cols], "unit": a.unit} for a in cf.outputs],
+            }
+            for cf in plan.functions
+        },
+        "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
+    }
+    files[EXPORT_JSON] = json.dumps(info, indent=2, sort_keys=True) + "\n"
+    return files
+
+
+# ----------------------------------------------------------------------------- writing
+
+
+def _is_export(path: Path) -> bool:
+    try:
+        info = json.loads((path / EXPORT_JSON).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(info, dict) and str(info.get("generated_by", "")).startswith(GENERATED_BY)
+
+
+def check_out_dir(out_dir: str | os.PathLike) -> Path:
+    """``out_dir`` may be new, empty, or a previous export (replaced whole); anything else is refused."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ExportError(f"--out {out}: expected a directory, got a file")
+    if out.is_dir() and any(out.iterdir()) and not _is_export(out):
+        raise ExportError(f"--out {out}: expected a new, empty or previously exported directory, got one with other files (not overwritten)")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ExportError(f"--out {out}: expected a directory path, got a file {parent} on the way")
+            break
+    return out
+
+
+def write_package(files: dict[str, str], out_dir: str | os.PathLike) -> Path:
+    """Write ``files`` into ``out_dir`` atomically: a temporary sibling, then one rename."""
+    out = check_out_dir(out_dir)
+    with atomic_directory(out) as tmp:
+        for name, text in sorted(files.items()):
+            (tmp / name).write_text(text)
+    return out
+
+
+def export_package(art: ModelArtifact, out_dir: str | os.PathLike, prefix: str | None = None, functions=None) -> Path:
+    """Export the model ``art`` as a C package in ``out_dir`` (what ``impulsekit export-c`` writes).
+
+    Returns the package directory. ``out_dir`` may be new, empty or a previous export.
+    """
+    check_out_dir(out_dir)  # fail before generating anything
+    plan = plan_export(art, prefix=prefix, functions=functions, origin="export-c")
+    path = write_package(render(plan), out_dir)
+    log.info("exported %d functions of %s to %s (prefix %s)", len(plan.functions), plan.model, path, plan.prefix)
+    return path

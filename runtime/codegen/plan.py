@@ -1,0 +1,257 @@
+"""The C export plan: which functions, their C names, signatures and units, validated (no C text yet).
+
+:func:`plan_export` turns a :class:`impulsekit.core.artifact.ModelArtifact` and an export request
+(prefix, functions) into an :class:`ExportPlan`: plain data plus each function renamed for C and
+made dense. Every rendering stage works from the plan alone.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import casadi as ca
+from impulsekit.core.artifact import ModelArtifact
+from impulsekit.core.errors import ExportError
+
+ORIGINS = ("derive", "export-c")
+"""The commands that make a C package: ``impulsekit derive`` (beside a model) or ``impulsekit export-c``."""
+
+ORDER = (
+    "impulse",
+    "impulse_vector",
+    "effective_mass",
+    "internal_impulse",
+    "inertia",
+    "inertia_power",
+    "gravity",
+    "inverse_dynamics",
+    "forward_dynamics",
+    "contact_position",
+    "contact_jacobian",
+    "contact_hessian",
+    "contact_orientation",
+    "body_positions",
+    "closure",
+    "joint_kic",
+)
+"""Header order: what a controller reaches for first. Functions not listed follow, sorted."""
+
+C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if inline int long "
+    "register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while "
+    "_Bool _Complex _Imaginary bool true false NULL".split()
+)
+RESERVED_ARGS = frozenset({"arg", "res", "work"})  # local names inside the typed wrappers
+RESERVED_FUNCTIONS = frozenset({"joint_name", "spec_sha256", "rt_eval", "rt_key", "rt_n_functions"})
+"""Function names whose C symbols the package (or the compiled runtime's batch file) uses itself."""
+_IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+MAX_PREFIX = 48
+
+
+# ----------------------------------------------------------------------------- plan
+
+
+@dataclass(frozen=True)
+class CArg:
+    """One input or output of an exported function: dense, column-major, ``rows x cols`` doubles."""
+
+    name: str
+    rows: int
+    cols: int
+    unit: str
+
+    @property
+    def size(self) -> int:
+        return self.rows * self.cols
+
+    @property
+    def scalar(self) -> bool:
+        return self.size == 1
+
+    @property
+    def shape(self) -> str:
+        if self.scalar:
+            return "scalar"
+        if self.cols == 1:
+            return f"[{self.rows}]"
+        return f"[{self.rows}x{self.cols}]"
+
+
+@dataclass(frozen=True)
+class CFunction:
+    """An exported function: its manifest name, its C names and its casadi function (renamed, dense)."""
+
+    name: str
+    symbol: str  # typed API: <prefix>_<name>
+    casadi_symbol: str  # casadi calling convention: <prefix>_<name>_casadi
+    macro: str  # <PREFIX>_<NAME>
+    description: str
+    inputs: tuple[CArg, ...]
+    outputs: tuple[CArg, ...]
+    instructions: int
+    function: ca.Function = field(compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class ExportPlan:
+    """Everything :func:`render` needs: validated names, signatures and the model's facts."""
+
+    model: str
+    prefix: str
+    macro: str
+    spec_sha256: str
+    tools: dict
+    planar: bool
+    closed: bool
+    joints: tuple[str, ...]
+    joint_types: tuple[str, ...]
+    independent: tuple[str, ...]
+    task_dim: int
+    example_posture: tuple[float, ...]
+    functions: tuple[CFunction, ...]
+    complete: bool  # every function of the manifest is exported
+    origin: str = "export-c"  # the command that made the package, one of ORIGINS
+
+    @property
+    def function_names(self) -> list[str]:
+        return [f.name for f in self.functions]
+
+
+def regenerate_command(plan: ExportPlan) -> str:
+    """The command that makes this package again: the one that made it (its :attr:`ExportPlan.origin`)."""
+    if plan.origin == "derive":
+        return "impulsekit derive SPEC --out DIR"
+    flag = "" if plan.complete else f" --functions {' '.join(plan.function_names)}"
+    return f"impulsekit export-c {plan.model} --out DIR --prefix {plan.prefix}{flag}"
+
+
+def check_prefix(prefix: str) -> str:
+    """A symbol prefix must be a C identifier that cannot collide with the C library or casadi."""
+    if not isinstance(prefix, str) or not _IDENT.match(prefix):
+        raise ExportError(f"--prefix: expected a C identifier (a letter, then letters, digits or _), got {prefix!r}")
+    if prefix in C_KEYWORDS:
+        raise ExportError(f"--prefix: expected a C identifier that is not a C keyword, got {prefix!r}")
+    if prefix.lower().startswith("casadi"):
+        raise ExportError(f"--prefix: expected a prefix that does not start with 'casadi' (casadi's own symbols), got {prefix!r}")
+    if len(prefix) > MAX_PREFIX:
+        raise ExportError(f"--prefix: expected at most {MAX_PREFIX} characters, got {len(prefix)}")
+    return prefix
+
+
+def ordered_functions(names) -> list[str]:
+    rank = {n: i for i, n in enumerate(ORDER)}
+    return sorted(names, key=lambda n: (rank.get(n, len(ORDER)), n))
+
+
+def _unit_text(unit) -> str:
+    if isinstance(unit, (list, tuple)):
+        units = [str(u) for u in unit]
+        return units[0] if len(set(units)) == 1 else ", ".join(units)
+    return str(unit)
+
+
+EXAMPLE_FRACTIONS = (0.5, 0.6, 0.4, 0.7, 0.3, 0.8, 0.2)
+EXAMPLE_MOBILITY = 0.1
+"""The example posture's arm must be well away from a singularity along +x: mobility times total mass >= this."""
+
+
+def _example_posture(art: ModelArtifact) -> tuple[float, ...]:
+    """The example's posture: a closed chain's assembled reference; else, across the joint ranges, the
+    first of :data:`EXAMPLE_FRACTIONS` at which the arm can move along +x (a stretched arm cannot)."""
+    if art.reference is not None and len(art.reference) == len(art.joints):
+        return tuple(art.reference)
+    ranges = [(lo, hi) if math.isfinite(lo) and math.isfinite(hi) else (-math.pi, math.pi) for lo, hi in art.limits]
+    candidates = [tuple(lo + t * (hi - lo) for lo, hi in ranges) for t in EXAMPLE_FRACTIONS]
+    f = art.functions.get("effective_mass")
+    if f is None or [f.name_in(i) for i in range(f.n_in())] != ["q", "direction"]:
+        return candidates[0]
+    n = [1.0] + [0.0] * (art.task_dim - 1)
+    for cand in candidates:
+        mobility = float(f(q=ca.DM(cand), direction=ca.DM(n))["mobility"])
+        if math.isfinite(mobility) and mobility * art.total_mass >= EXAMPLE_MOBILITY:
+            return cand
+    return candidates[0]
+
+
+def _chosen(art: ModelArtifact, functions) -> list[str]:
+    """The requested function names in header order (default: all), each once, all known."""
+    available = ordered_functions(art.functions)
+    if functions is None:
+        return available
+    wanted = list(dict.fromkeys(functions))
+    unknown = [n for n in wanted if n not in art.functions]
+    if unknown:
+        raise ExportError(
+            f"--functions: expected names from the manifest of {art.name} ({', '.join(available)}), got {', '.join(map(repr, unknown))}"
+        )
+    if not wanted:
+        raise ExportError("--functions: expected at least one function name, got none")
+    return ordered_functions(wanted)
+
+
+def _c_function(art: ModelArtifact, name: str, prefix: str, symbols: dict[str, str]) -> CFunction:
+    """One function's C names and dense casadi function; ``symbols`` collects the C symbols taken so far."""
+    f = art.functions[name]
+    units = art.units.get(name, {})
+    ins = tuple(CArg(f.name_in(k), *f.size_in(k), _unit_text(units.get(f.name_in(k), ""))) for k in range(f.n_in()))
+    outs = tuple(CArg(f.name_out(k), *f.size_out(k), _unit_text(units.get(f.name_out(k), ""))) for k in range(f.n_out()))
+    if not _IDENT.match(name) or name in RESERVED_FUNCTIONS or name.startswith("casadi"):
+        raise ExportError(f"{art.source}: functions.{name}: expected a function name that is a C identifier and not one of "
+                          f"{', '.join(sorted(RESERVED_FUNCTIONS))} or casadi*, got {name!r}")  # fmt: skip
+    names = [a.name for a in ins + outs]
+    bad = [n for n in names if not _IDENT.match(n) or n in C_KEYWORDS or n in RESERVED_ARGS]
+    if bad or len(set(names)) != len(names):
+        raise ExportError(f"{art.source}: functions.{name}: expected distinct C identifiers as argument names, got {names}")
+    symbol = f"{prefix}_{name}"
+    for s in (symbol, f"{symbol}_casadi", f"{symbol}_work_size"):
+        if s in symbols:
+            raise ExportError(f"--prefix {prefix}: C symbol {s} of {name} collides with one of {symbols[s]}")
+        symbols[s] = name
+    # dense outputs: a controller gets full column-major arrays, as the runtime returns them
+    sx_in = f.sx_in()
+    g = ca.Function(
+        f"{symbol}_casadi", sx_in, [ca.densify(y) for y in f.call(sx_in)], [a.name for a in ins], [a.name for a in outs], {"cse": True}
+    )
+    macro = f"{prefix.upper()}_{name.upper()}"
+    return CFunction(name, symbol, f"{symbol}_casadi", macro, art.descriptions.get(name, ""), ins, outs, int(g.n_instructions()), g)
+
+
+def plan_export(art: ModelArtifact, prefix: str | None = None, functions=None, origin: str = "export-c") -> ExportPlan:
+    """Validate the export request and fix every C name and signature.
+
+    Parameters
+    ----------
+    art
+        The model in memory (:class:`impulsekit.core.artifact.ModelArtifact`).
+    prefix
+        Prefix of every external symbol (default: the model's name).
+    functions
+        Names of the functions to export (default: every function of the model).
+    origin
+        The command that makes the package (one of :data:`ORIGINS`), named in its banners.
+    """
+    if origin not in ORIGINS:
+        raise ValueError(f"origin: expected one of {ORIGINS}, got {origin!r}")
+    prefix = check_prefix(art.name if prefix is None else prefix)
+    chosen = _chosen(art, functions)
+    symbols: dict[str, str] = {}
+    cfuncs = tuple(_c_function(art, name, prefix, symbols) for name in chosen)
+    return ExportPlan(
+        model=art.name,
+        prefix=prefix,
+        macro=prefix.upper(),
+        spec_sha256=art.spec_sha256,
+        tools=dict(art.tools),
+        planar=art.planar,
+        closed=art.closed,
+        joints=art.joints,
+        joint_types=art.joint_types,
+        independent=art.independent,
+        task_dim=art.task_dim,
+        example_posture=_example_posture(art),
+        functions=cfuncs,
+        complete=set(chosen) == set(art.functions),
+        origin=origin,
+    )

@@ -1,0 +1,236 @@
+"""The C package's example program, Makefile and README: how to build, run and call it (text only)."""
+
+from __future__ import annotations
+
+from impulsekit.codegen.ctext import WorkSizes
+from impulsekit.codegen.plan import CArg, CFunction, ExportPlan, regenerate_command
+from impulsekit.codegen.render import banner
+
+EXAMPLE_SPEED = 0.6  # m/s, the paper's saw speed (section 4)
+EXAMPLE_WORKPIECE_MASS = 0.35  # kg, the paper's soft material
+
+
+def example_inputs(plan: ExportPlan, cf: CFunction) -> list[tuple[CArg, list[float]]]:
+    """The example's input values: the posture, +x, the paper's speed, e = 0, the soft material."""
+    out = []
+    for a in cf.inputs:
+        unit_x = [1.0] + [0.0] * (a.size - 1)
+        if a.name in ("q", "joints") and a.size == len(plan.example_posture):
+            v = list(plan.example_posture)
+        elif a.name == "direction":
+            v = unit_x
+        elif a.name == "speed":
+            v = [EXAMPLE_SPEED]
+        elif a.name == "velocity":
+            v = [EXAMPLE_SPEED * x for x in unit_x]
+        elif a.name == "workpiece_inverse_mass":
+            v = [1.0 / EXAMPLE_WORKPIECE_MASS]
+        elif a.name == "qd":
+            v = [0.5] * a.size
+        else:  # restitution, object_velocity, qdd, tau, anything new: zero
+            v = [0.0] * a.size
+        out.append((a, v))
+    return out
+
+
+def _c_double(x: float) -> str:
+    r = repr(float(x))
+    return r if ("." in r or "e" in r or "n" in r) else r + ".0"
+
+
+def render_example(plan: ExportPlan) -> str:
+    p, P = plan.prefix, plan.macro
+    posture_input = next((a for cf in plan.functions for a in cf.inputs if a.name in ("q", "joints")), None)
+    n_post = posture_input.size if posture_input else 0
+    L = banner(plan, "example: every exported function at one posture (the impulse first)")
+    L += [
+        "",
+        "/* Usage: ./example [q_1 ... q_n]   (n joint positions; default: the posture below)",
+        " * Prints one line per output, 'function.output = v1 v2 ...' (column-major), with 17 digits. */",
+        "",
+        "#include <stdio.h>",
+        "#include <stdlib.h>",
+        "",
+        f'#include "{p}.h"',
+        "",
+        "static void print_array(const char *function, const char *output, const double *v, int n, const char *unit) {",
+        "  int i;",
+        '  printf("%s.%s =", function, output);',
+        '  for (i = 0; i < n; ++i) printf(" %.17g", v[i]);',
+        '  printf("  [%s]\\n", unit);',
+        "}",
+        "",
+        "int main(int argc, char **argv) {",
+        f"  static double work[{P}_WORK_MAX + 1];  /* one scratch array serves every function */",
+        f"  double posture[{max(1, n_post)}] = {{{', '.join(_c_double(x) for x in plan.example_posture[:n_post]) or '0.0'}}};",
+        "  int i;",
+        f"  if (argc != 1 && argc != {n_post + 1}) {{",
+        f'    fprintf(stderr, "usage: %s [q_1 ... q_{n_post}]\\n", argv[0]);',
+        "    return 2;",
+        "  }",
+        f"  for (i = 1; i < argc && i <= {n_post}; ++i) {{",
+        "    char *end;",
+        "    posture[i - 1] = strtod(argv[i], &end);",
+        "    if (*end != '\\0' || end == argv[i]) {",
+        '      fprintf(stderr, "%s: not a number: %s\\n", argv[0], argv[i]);',
+        "      return 2;",
+        "    }",
+        "  }",
+        f'  printf("{plan.model} (prefix {p}, spec %.12s...) at posture [", {p}_spec_sha256());',
+    ]
+    L += [
+        f"  for (i = 0; i < {n_post}; ++i) printf(\"%s%g\", i ? \", \" : \"\", posture[i]);",
+        '  printf("] rad or m\\n");',
+    ]
+    for cf in plan.functions:
+        L += ["  {"]
+        for a, v in example_inputs(plan, cf):
+            if a.name in ("q", "joints") and a.size == n_post:
+                continue
+            if a.scalar:
+                L.append(f"    const double {a.name} = {_c_double(v[0])};")
+            else:
+                L.append(f"    const double {a.name}[{a.size}] = {{{', '.join(_c_double(x) for x in v)}}};")
+        for a in cf.outputs:
+            L.append(f"    double {a.name}[{a.size}];")
+        call_args = []
+        for a in cf.inputs:
+            call_args.append("posture" if a.name in ("q", "joints") and a.size == n_post else a.name)
+        call_args += [a.name for a in cf.outputs] + ["work"]
+        L.append(f"    if ({cf.symbol}({', '.join(call_args)}) != 0) {{")
+        L.append(f'      fprintf(stderr, "{cf.symbol} failed\\n");')
+        L.append("      return 1;")
+        L.append("    }")
+        if cf.name == "impulse":
+            L.append(
+                '    printf("impulse F_imp = %.6g N s (direction +x, speed %g m/s, e = %g, workpiece %g kg); arm effective mass %.6g kg\\n", '
+                "impulse[0], speed, restitution, 1.0 / workpiece_inverse_mass, 1.0 / mobility[0]);"
+            )
+        for a in cf.outputs:
+            L.append(f'    print_array("{cf.name}", "{a.name}", {a.name}, {a.size}, "{a.unit}");')
+        L.append("  }")
+    L += ["  return 0;", "}", ""]
+    return "\n".join(L)
+
+
+def render_makefile(plan: ExportPlan) -> str:
+    p = plan.prefix
+    L = banner(plan, "builds lib" + p + ".a, lib" + p + ".so and the example", style="make")
+    L += [
+        "#",
+        "#   make                 # static and shared library, example program",
+        '#   make CFLAGS="-O3"    # any flags; the code is C99 and clean under -std=c99 -pedantic -Wall -Wextra -Werror',
+        "#   make run             # build and run the example",
+        "",
+        "CC ?= cc",
+        "AR ?= ar",
+        "CFLAGS ?= -O2 -std=c99 -pedantic -Wall -Wextra",
+        "LDLIBS = -lm",
+        "",
+        f"NAME = {p}",
+        "",
+        ".PHONY: all run clean",
+        "",
+        "all: lib$(NAME).a lib$(NAME).so example",
+        "",
+        "$(NAME).o: $(NAME).c $(NAME).h",
+        "\t$(CC) $(CPPFLAGS) $(CFLAGS) -c $(NAME).c -o $@",
+        "",
+        "$(NAME).pic.o: $(NAME).c $(NAME).h",
+        "\t$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $(NAME).c -o $@",
+        "",
+        "lib$(NAME).a: $(NAME).o",
+        "\t$(AR) rcs $@ $(NAME).o",
+        "",
+        "lib$(NAME).so: $(NAME).pic.o",
+        "\t$(CC) $(CFLAGS) $(LDFLAGS) -shared -o $@ $(NAME).pic.o $(LDLIBS)",
+        "",
+        "example.o: example.c $(NAME).h",
+        "\t$(CC) $(CPPFLAGS) $(CFLAGS) -c example.c -o $@",
+        "",
+        "example: example.o lib$(NAME).a",
+        "\t$(CC) $(CFLAGS) $(LDFLAGS) -o $@ example.o lib$(NAME).a $(LDLIBS)",
+        "",
+        "run: example",
+        "\t./example",
+        "",
+        "clean:",
+        "\trm -f $(NAME).o $(NAME).pic.o lib$(NAME).a lib$(NAME).so example.o example",
+        "",
+    ]
+    return "\n".join(L)
+
+
+def render_readme(plan: ExportPlan, sizes: dict[str, WorkSizes]) -> str:
+    p, P = plan.prefix, plan.macro
+    L = [
+        f"# `{p}`: C code of the impulsekit model `{plan.model}`",
+        "",
+        f"Generated by `impulsekit {plan.origin}` (do not edit). Regenerate with",
+        "",
+        "```",
+        regenerate_command(plan),
+        "```",
+        "",
+        f"Model `{plan.model}`, spec sha256 `{plan.spec_sha256}`; {'planar' if plan.planar else 'spatial'}, "
+        f"{'closed chain' if plan.closed else 'serial'}, {len(plan.joints)} joints ({', '.join(plan.joints)}), "
+        f"independent: {', '.join(plan.independent)}.",
+        "",
+        "| file | what |",
+        "|---|---|",
+        f"| `{p}.h` | the API: one documented function per quantity, sizes, conventions |",
+        f"| `{p}.c` | casadi's generated code for every function and the typed wrappers (C99, libm only) |",
+        "| `example.c` | prints every function's outputs at one posture, the impulse first |",
+        f"| `Makefile` | `lib{p}.a`, `lib{p}.so`, `example` |",
+        "| `export.json` | what was exported: prefix, functions, file hashes |",
+        "",
+        "## Build and run",
+        "",
+        "```",
+        "make            # CC, CFLAGS, LDFLAGS as usual; default CFLAGS: -O2 -std=c99 -pedantic -Wall -Wextra",
+        "./example       # or ./example q1 ... qn",
+        f"cc -O2 -c controller.c && cc controller.o lib{p}.a -lm   # in your controller",
+        "```",
+        "",
+        "## Use",
+        "",
+        "```c",
+        f'#include "{p}.h"',
+        "",
+    ]
+    imp = next((cf for cf in plan.functions if cf.name == "impulse"), None)
+    if imp is not None:
+        n_q = imp.inputs[0].size
+        posture = ", ".join(f"{x:.6g}" for x in plan.example_posture[:n_q])
+        L += [
+            f"double q[{n_q}] = {{{posture}}}, n[{plan.task_dim}] = {{1, 0{', 0' if plan.task_dim == 3 else ''}}};",
+            "double impulse, mobility;",
+            f"{p}_impulse(q, n, 0.6 /* m/s */, 0.0 /* e */, 1.0 / 0.35 /* 1/kg */, &impulse, &mobility, NULL);",
+        ]
+    else:
+        L.append(f"/* see {p}.h for each function's arguments */")
+    L += [
+        "```",
+        "",
+        "- Every array is dense and column-major (CasADi's layout): element (i, j) of an r x c argument is at `i + j*r`.",
+        "- Scalar inputs are passed by value, everything else by pointer; an output pointer may be NULL (not written), a NULL vector input reads as zeros.",
+        f"- `work`: caller-owned scratch of `{P}_<FUNCTION>_WORK` doubles (`{P}_WORK_MAX` covers all; currently "
+        f"{max((s.sz_w for s in sizes.values()), default=0)}, so NULL is fine).",
+        "- No allocation, no state, no writable global data: every function is re-entrant and thread-safe.",
+        f"- Every external symbol starts with `{p}_`: several models link into one program (export each with its own `--prefix`).",
+        "- No input checks: at a kinematic singularity the mobility is 0 and the rigid-wall impulse is not finite.",
+        "- `<name>_casadi` functions expose the same code in the CasADi calling convention (for `casadi.external`).",
+        "",
+        "## Functions",
+        "",
+        "| function | inputs | outputs | what |",
+        "|---|---|---|---|",
+    ]
+    for cf in plan.functions:
+        ins = ", ".join(f"`{a.name}` {a.shape}" for a in cf.inputs)
+        outs = ", ".join(f"`{a.name}` {a.shape} {a.unit}" for a in cf.outputs)
+        cells = [f"`{cf.symbol}`", ins, outs, cf.description]
+        L.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    L.append("")
+    return "\n".join(L)
+
