@@ -151,3 +151,75 @@ def test_batch_matches_single_and_inputs_are_validated(human_arm):
         kw.update(bad)
         with pytest.raises(ik.InputError, match=match):
             human_arm.impulse(kw.pop("q"), **kw)
+
+
+UNLIMITED_SPEC = """
+name = "unlimited"
+planar = true
+gravity = [0, -9.81, 0]
+
+[[chain]]
+name = "arm"
+
+[[chain.link]]
+name = "link1"
+joint = { name = "joint1", type = "revolute", axis = [0, 0, 1] }
+mass = 1.0
+com = [0.1, 0, 0]
+inertia = [0.01]
+
+[[chain.link]]
+name = "link2"
+joint = { name = "joint2", type = "revolute", axis = [0, 0, 1], xyz = [0.2, 0, 0], limits = [-2.0, 2.0] }
+mass = 0.5
+com = [0.1, 0, 0]
+inertia = [0.005]
+
+[contact]
+chain = "arm"
+link = "link2"
+xyz = [0.2, 0, 0]
+"""
+
+
+def _reject_constant(name):
+    raise ValueError(f"not strict JSON: {name}")
+
+
+def test_manifest_is_strict_json_and_unlimited_joints_read_back_as_inf(tmp_path):
+    spec = tmp_path / "unlimited.toml"
+    spec.write_text(UNLIMITED_SPEC)
+    out = tmp_path / "unlimited"
+    _derive(spec, out)
+    text = (out / "manifest.json").read_text()
+    raw = json.loads(text, parse_constant=_reject_constant)  # no Infinity / NaN literals
+    assert raw["limits"] == [["-inf", "inf"], [-2.0, 2.0]]
+    joint = raw["spec"]["chains"][0]["links"][0]["joint"]
+    assert (joint["lower"], joint["upper"]) == ("-inf", "inf")
+    m = ik.load(out)
+    assert m.manifest["limits"][0] == [-np.inf, np.inf]
+    assert m.manifest["spec"]["chains"][0]["links"][0]["joint"]["upper"] == np.inf
+    np.testing.assert_array_equal(m.joint_limits, [[-np.inf, np.inf], [-2.0, 2.0]])
+    for f in (out / "c").iterdir():  # the C package of a derived model names the command that made it
+        if f.name != "export.json":
+            head = "\n".join(f.read_text().splitlines()[:6])
+            assert "impulsekit derive" in head and "impulsekit export-c" not in head, f.name
+    info = json.loads((out / "c" / "export.json").read_text())
+    assert info["generated_by"].startswith("impulsekit derive")
+
+
+def test_manifest_written_with_infinity_literals_still_reads(copy_of_human_arm):
+    """Older manifests hold the non-standard literal Infinity; they read the same as the strings."""
+    mf = copy_of_human_arm / "manifest.json"
+    data = json.loads(mf.read_text())
+    data["limits"][0] = [-float("inf"), float("inf")]
+    mf.write_text(json.dumps(data, allow_nan=True))
+    m = ik.load(copy_of_human_arm)
+    assert m.manifest["limits"][0] == [-np.inf, np.inf]
+
+
+def test_generated_readme_names_the_regenerate_command_of_every_bundled_model():
+    text = (ROOT / "generated" / "README.md").read_text()
+    assert "do not edit" in text
+    for name in BUNDLED:
+        assert f"impulsekit derive modeling/specs/{name}.toml --out generated/{name}" in text
