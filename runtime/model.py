@@ -17,8 +17,9 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from impulsekit.batch import MappedBatches
 from impulsekit.catalog import bundled_models, resolve  # noqa: F401  (bundled_models: public API)
-from impulsekit.core.artifact import read_manifest, tool_versions
+from impulsekit.core.artifact import load_functions, read_manifest, tool_versions
 from impulsekit.core.errors import ArtifactError, InputError
 
 log = logging.getLogger(__name__)
@@ -29,10 +30,6 @@ MATERIALS = {"soft": 0.35, "hard": 0.7}
 SINGULAR_RATIO = 1e10
 """A posture is singular along n when the arm's effective mass along n exceeds this many
 times the arm's total mass: the arm cannot move along n (a kinematic singularity)."""
-
-CHUNK = 8192
-"""Postures per mapped casadi call in batch evaluation."""
-
 
 def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     """Load a generated model, verifying its manifest against its files.
@@ -136,17 +133,13 @@ class Model:
         tools = tool_versions()
         if mf["tools"].get("casadi") != tools["casadi"]:
             log.warning("%s was generated with casadi %s, running %s", self.path, mf["tools"].get("casadi"), tools["casadi"])
-        self._functions: dict[str, ca.Function] = {}
-        self._maps: dict[tuple[str, int], ca.Function] = {}
+        self._batches = MappedBatches()
+        self._functions: dict[str, ca.Function] = load_functions(self.path, mf)
         for fname, entry in mf["functions"].items():
-            try:
-                f = ca.Function.deserialize((self.path / entry["file"]).read_text())
-            except RuntimeError as exc:
-                raise ArtifactError(f"{self.path / entry['file']}: not a loadable casadi function ({str(exc).splitlines()[0]})") from None
+            f = self._functions[fname]
             names = [f.name_in(i) for i in range(f.n_in())]
             if names != [i["name"] for i in entry["inputs"]]:
                 raise ArtifactError(f"{self.path / entry['file']}: inputs: expected {[i['name'] for i in entry['inputs']]} from the manifest, got {names}")
-            self._functions[fname] = f
         self._assembler = None
         if self.closed:
             from impulsekit.assembly import Assembler
@@ -321,67 +314,8 @@ class Model:
         if rows == 1:
             res = f(**{k: ca.DM(v) for k, v in args.items()})
             return {k: np.array(v.full())[None] for k, v in res.items()}
-        return self._batch(name, f, args, rows)
+        return self._batches.evaluate(name, f, args, rows)
 
-    def _batch(self, name: str, f: ca.Function, args: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
-        """Chunks of a mapped function through casadi's zero-copy buffers: numpy in, numpy out, no DM.
-
-        Memory layout: a mapped input is the horizontal concatenation of ``chunk`` columns, i.e.
-        case after case in memory, which is an (N, size) C-ordered array's own layout; a
-        mapped r x c output likewise holds each case's r x c block (column-major) in turn.
-        """
-        chunk = min(CHUNK, rows)
-        key = (name, chunk)
-        if key not in self._maps:
-            fm = f.map(chunk, "serial")
-            self._maps[key] = (fm, *fm.buffer())
-        fm, buf, trigger = self._maps[key]
-        names_in = [f.name_in(i) for i in range(f.n_in())]
-        flat: list[np.ndarray] = []
-        shared: list[bool] = []  # broadcast inputs: the same case in every slot of every chunk
-        for nm in names_in:
-            a = args[nm].T  # (cases, size)
-            shared.append(a.shape[0] == 1)
-            flat.append(np.ascontiguousarray(np.repeat(a, chunk, axis=0) if a.shape[0] == 1 else a).ravel())
-        sizes = [f.size_in(i)[0] * f.size_in(i)[1] for i in range(f.n_in())]
-        # outputs are written as their structural nonzeros only; scattered to dense below
-        dims = [f.size_out(i) for i in range(f.n_out())]
-        shapes = [(f.nnz_out(i), 1) for i in range(f.n_out())]
-        results = [np.empty(rows * r * c) for r, c in shapes]
-        scratch_in = [np.empty(chunk * s) for s in sizes]
-        scratch_out = [np.empty(chunk * r * c) for r, c in shapes]
-        for start in range(0, rows, chunk):
-            stop = min(start + chunk, rows)
-            full = stop - start == chunk
-            keep = []
-            for i, (x, sz) in enumerate(zip(flat, sizes)):
-                if shared[i]:
-                    part = x
-                elif full:
-                    part = x[start * sz : stop * sz]
-                else:  # the last, partial chunk: pad with its last case
-                    part = scratch_in[i]
-                    part[: (stop - start) * sz] = x[start * sz : stop * sz]
-                    part[(stop - start) * sz :] = np.tile(x[(stop - 1) * sz : stop * sz], chunk - (stop - start))
-                keep.append(part)
-                buf.set_arg(i, memoryview(part))
-            outs_now = []
-            for i, (r, c) in enumerate(shapes):
-                o = results[i][start * r * c : stop * r * c] if full else scratch_out[i]
-                outs_now.append(o)
-                buf.set_res(i, memoryview(o))
-            trigger()
-            if not full:
-                for i, (r, c) in enumerate(shapes):
-                    results[i][start * r * c : stop * r * c] = scratch_out[i][: (stop - start) * r * c]
-            del keep, outs_now
-        out = {}
-        for i, (r, c) in enumerate(dims):
-            dense = np.zeros((rows, r * c))
-            dense[:, f.sparsity_out(i).find()] = results[i].reshape(rows, -1)
-            # case-major blocks, each r x c column-major
-            out[f.name_out(i)] = dense.reshape(rows, c, r).transpose(0, 2, 1)
-        return out
 
     def _single(self, name: str, q, joints=None, guess=None, **inputs) -> np.ndarray:
         qa, batch = self._q(q, joints=joints, guess=guess)

@@ -300,7 +300,7 @@ def test_batch_impulse_equals_loop(batch_model):
 
 def test_batch_larger_than_one_chunk(human_arm):
     """A batch spanning two mapped chunks (the last one padded) still matches posture by posture."""
-    from impulsekit.model import CHUNK
+    from impulsekit.batch import CHUNK
 
     rng = np.random.default_rng(12)
     N = CHUNK + 5

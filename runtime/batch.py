@@ -1,0 +1,82 @@
+"""Batch evaluation of a casadi function through its zero-copy buffers: numpy in, numpy out.
+
+The engine behind :meth:`impulsekit.model.Model.evaluate` for more than one case. A function
+is mapped over ``CHUNK`` cases once (cached per function and chunk size) and fed case-major
+numpy arrays directly, without casadi DM conversion.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+CHUNK = 8192
+"""Postures per mapped casadi call in batch evaluation."""
+
+
+class MappedBatches:
+    """The mapped functions of one model, built on first use, and their evaluation."""
+
+    def __init__(self) -> None:
+        self._maps: dict[tuple[str, int], tuple] = {}
+
+    def evaluate(self, name: str, f: ca.Function, args: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
+        """Chunks of a mapped function through casadi's zero-copy buffers: numpy in, numpy out, no DM.
+
+        Memory layout: a mapped input is the horizontal concatenation of ``chunk`` columns, i.e.
+        case after case in memory, which is an (N, size) C-ordered array's own layout; a
+        mapped r x c output likewise holds each case's r x c block (column-major) in turn.
+        """
+        chunk = min(CHUNK, rows)
+        key = (name, chunk)
+        if key not in self._maps:
+            fm = f.map(chunk, "serial")
+            self._maps[key] = (fm, *fm.buffer())
+        fm, buf, trigger = self._maps[key]
+        names_in = [f.name_in(i) for i in range(f.n_in())]
+        flat: list[np.ndarray] = []
+        shared: list[bool] = []  # broadcast inputs: the same case in every slot of every chunk
+        for nm in names_in:
+            a = args[nm].T  # (cases, size)
+            shared.append(a.shape[0] == 1)
+            flat.append(np.ascontiguousarray(np.repeat(a, chunk, axis=0) if a.shape[0] == 1 else a).ravel())
+        sizes = [f.size_in(i)[0] * f.size_in(i)[1] for i in range(f.n_in())]
+        # outputs are written as their structural nonzeros only; scattered to dense below
+        dims = [f.size_out(i) for i in range(f.n_out())]
+        shapes = [(f.nnz_out(i), 1) for i in range(f.n_out())]
+        results = [np.empty(rows * r * c) for r, c in shapes]
+        scratch_in = [np.empty(chunk * s) for s in sizes]
+        scratch_out = [np.empty(chunk * r * c) for r, c in shapes]
+        for start in range(0, rows, chunk):
+            stop = min(start + chunk, rows)
+            full = stop - start == chunk
+            keep = []
+            for i, (x, sz) in enumerate(zip(flat, sizes)):
+                if shared[i]:
+                    part = x
+                elif full:
+                    part = x[start * sz : stop * sz]
+                else:  # the last, partial chunk: pad with its last case
+                    part = scratch_in[i]
+                    part[: (stop - start) * sz] = x[start * sz : stop * sz]
+                    part[(stop - start) * sz :] = np.tile(x[(stop - 1) * sz : stop * sz], chunk - (stop - start))
+                keep.append(part)
+                buf.set_arg(i, memoryview(part))
+            outs_now = []
+            for i, (r, c) in enumerate(shapes):
+                o = results[i][start * r * c : stop * r * c] if full else scratch_out[i]
+                outs_now.append(o)
+                buf.set_res(i, memoryview(o))
+            trigger()
+            if not full:
+                for i, (r, c) in enumerate(shapes):
+                    results[i][start * r * c : stop * r * c] = scratch_out[i][: (stop - start) * r * c]
+            del keep, outs_now
+        out = {}
+        for i, (r, c) in enumerate(dims):
+            dense = np.zeros((rows, r * c))
+            dense[:, f.sparsity_out(i).find()] = results[i].reshape(rows, -1)
+            # case-major blocks, each r x c column-major
+            out[f.name_out(i)] = dense.reshape(rows, c, r).transpose(0, 2, 1)
+        return out
+
