@@ -31,8 +31,8 @@ class Problem:
         return f"{self.source}: {self.field}: expected {self.expected}, got {self.got}"
 
 
-class SpecError(ImpulsekitError):
-    """A spec file (TOML or URDF) is invalid. Carries every problem found at once."""
+class ProblemsError(ImpulsekitError):
+    """An input file is invalid; carries every problem found at once, one line each."""
 
     def __init__(self, problems: list[Problem]):
         self.problems = list(problems)
@@ -40,6 +40,10 @@ class SpecError(ImpulsekitError):
 
     def lines(self) -> list[str]:
         return [str(p) for p in self.problems]
+
+
+class SpecError(ProblemsError):
+    """A spec file (TOML or URDF) is invalid. Carries every problem found at once."""
 
 
 class ArtifactError(ImpulsekitError):
@@ -96,15 +100,8 @@ class ForceDataError(ImpulsekitError, ValueError):
         super().__init__(f"{self.source}: {', '.join(where) + ': ' if where else ''}{problem}")
 
 
-class SweepError(ImpulsekitError):
+class SweepError(ProblemsError):
     """A sweep file is invalid; carries every problem found, each naming its field."""
-
-    def __init__(self, problems: list[Problem]):
-        self.problems = list(problems)
-        super().__init__("\n".join(str(p) for p in self.problems))
-
-    def lines(self) -> list[str]:
-        return [str(p) for p in self.problems]
 
 
 class UsageError(ImpulsekitError):
