@@ -10,18 +10,30 @@ import csv
 import json
 import logging
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 from impulsekit.sweep.cases import Sweep
 
 log = logging.getLogger(__name__)
 
+_TABLE_FIELDS = ("status", "success", "impulse", "joints", "contact_point", "iterations", "seconds", "warm_started")
+
 
 def read_results(path: Path) -> dict[str, dict]:
     """The finished cases in a results file, by key (a torn last line is ignored)."""
-    done: dict[str, dict] = {}
+    return {rec["key"]: rec for rec in _records(path)}
+
+
+def read_keys(path: Path) -> set[str]:
+    """The keys of the finished cases in a results file (what resuming needs, without the records)."""
+    return {rec["key"] for rec in _records(path)}
+
+
+def _records(path: Path) -> Iterator[dict]:
+    """The whole, valid records of a results file, one at a time."""
     if not path.exists():
-        return done
+        return
     with open(path) as fh:
         for line in fh:
             if not line.endswith("\n"):
@@ -30,9 +42,8 @@ def read_results(path: Path) -> dict[str, dict]:
                 rec = json.loads(line)
             except json.JSONDecodeError:
                 continue
-            if isinstance(rec, dict) and "key" in rec and "result" in rec:
-                done[rec["key"]] = rec
-    return done
+            if isinstance(rec, dict) and "key" in rec and isinstance(rec.get("result"), dict):
+                yield rec
 
 
 def repair_tail(path: Path) -> None:
@@ -53,7 +64,8 @@ def repair_tail(path: Path) -> None:
 
 def write_table(sweep: Sweep, results: Path, table: Path) -> None:
     """One CSV row per case of the sweep (in case order) that has a result."""
-    recs = read_results(results)
+    # the table's fields only: a full record (local optima, active constraints) is ten times larger
+    recs = {rec["key"]: {"result": {k: rec["result"][k] for k in _TABLE_FIELDS if k in rec["result"]}} for rec in _records(results)}
     tmp = table.with_suffix(".csv.tmp")
     with open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)

@@ -2,8 +2,10 @@
 
 One JSON line is appended per finished case and flushed as it arrives, so an interrupted
 sweep resumes where it stopped (a line torn by the interruption is cut first); a CSV table of
-all results is written at the end. Local processes are spawned (clean interpreters); a Dask
-cluster is reached by its scheduler's address and is not started here.
+all results is written at the end. One sweep at a time writes a results file (a lock beside
+it, :mod:`impulsekit.sweep.lock`). Local processes are spawned (clean interpreters) and die
+with the sweep (:mod:`impulsekit.sweep.lifeline`); at most a few chunks per worker are queued
+at a time. A Dask cluster is reached by its scheduler's address and is not started here.
 """
 
 from __future__ import annotations
@@ -12,14 +14,16 @@ import json
 import logging
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from impulsekit.core.errors import ImpulsekitError
+from impulsekit.core.errors import ImpulsekitError, Problem, SweepError
 from impulsekit.core.jsonout import json_safe
 from impulsekit.sweep.cases import Sweep, chunks
-from impulsekit.sweep.results import read_results, repair_tail, write_table
+from impulsekit.sweep.lifeline import kill_workers, worker_init
+from impulsekit.sweep.lock import results_lock
+from impulsekit.sweep.results import read_keys, repair_tail, write_table
 from impulsekit.sweep.worker import run_chunk
 
 log = logging.getLogger(__name__)
@@ -55,15 +59,23 @@ def run_sweep(
     """Run the cases of ``sweep`` not yet in the results file ``out`` (default ``sweep.output``).
 
     ``workers``: local processes (default one per core; 1 runs in this process). ``scheduler``:
-    a Dask scheduler address (``tcp://...``); the cases then run on that cluster.
+    a Dask scheduler address (``tcp://...``); the cases then run on that cluster. Raises
+    :class:`SweepError` if another sweep is writing the same results file.
     """
-    t0 = time.perf_counter()
     path = Path(out) if out is not None else sweep.output
+    if path.is_dir():
+        raise SweepError([Problem(str(path), "results file", "a JSON-lines file to write", "a directory")])
     path.parent.mkdir(parents=True, exist_ok=True)
+    with results_lock(path):
+        return _run_locked(sweep, path, workers, scheduler, restart, progress)
+
+
+def _run_locked(sweep: Sweep, path: Path, workers, scheduler, restart: bool, progress) -> SweepSummary:
+    t0 = time.perf_counter()
     if restart and path.exists():
         path.unlink()
     repair_tail(path)
-    done = read_results(path)
+    done = read_keys(path)
     cases = sweep.cases()
     todo = [c for c in cases if c["key"] not in done]
     skipped = len(cases) - len(todo)
@@ -106,19 +118,30 @@ def _dispatch(work: list[list[dict]], workers: int | None, scheduler: str | None
         _run_processes(work, min(nproc, len(work)), take)
 
 
-def _run_processes(work: list[list[dict]], nproc: int, take) -> None:
+def _run_processes(work: Iterable[list[dict]], nproc: int, take) -> None:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    # spawn: a clean interpreter per worker (no state forked from the caller's threads)
-    ex = ProcessPoolExecutor(max_workers=nproc, mp_context=multiprocessing.get_context("spawn"))
+    # spawn: a clean interpreter per worker (no state forked from the caller's threads);
+    # worker_init: each worker dies with this process, however it dies
+    ex = ProcessPoolExecutor(max_workers=nproc, mp_context=multiprocessing.get_context("spawn"), initializer=worker_init,
+                             initargs=(os.getpid(),))
+    queued = 2 * nproc  # chunks in flight: every worker busy, the next one ready, the rest not yet pickled
     try:
-        pending = {ex.submit(run_chunk, ch) for ch in work}
-        while pending:
+        todo = iter(work)
+        pending = set()
+        while True:
+            for ch in todo:
+                pending.add(ex.submit(run_chunk, ch))
+                if len(pending) >= queued:
+                    break
+            if not pending:
+                break
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in finished:
                 take(f.result())
     except BaseException:
+        kill_workers(ex)  # interrupted (Ctrl-C, SIGTERM, an error): the running chunks are abandoned, not finished
         ex.shutdown(wait=False, cancel_futures=True)
         raise
     ex.shutdown(wait=True)
