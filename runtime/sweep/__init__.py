@@ -21,13 +21,13 @@ and chunks), ``worker`` (solving a chunk), ``run`` (running locally or on Dask, 
 """
 
 from impulsekit.core.errors import SweepError
-from impulsekit.sweep.cases import DEFAULT_CHUNK, Sweep, case_constraints, case_key, chunks
+from impulsekit.sweep.cases import DEFAULT_CHUNK, MAX_CASES, Sweep, case_constraints, case_key, chunks
 from impulsekit.sweep.results import read_results, write_table
 from impulsekit.sweep.run import SweepSummary, run_sweep
 from impulsekit.sweep.sweepfile import load_sweep
 from impulsekit.sweep.worker import run_case, run_chunk
 
 __all__ = [
-    "DEFAULT_CHUNK", "Sweep", "SweepError", "SweepSummary", "case_constraints", "case_key", "chunks", "load_sweep", "read_results",
+    "DEFAULT_CHUNK", "MAX_CASES", "Sweep", "SweepError", "SweepSummary", "case_constraints", "case_key", "chunks", "load_sweep", "read_results",
     "run_case", "run_chunk", "run_sweep", "write_table",
 ]

@@ -17,6 +17,7 @@ from pathlib import Path
 from impulsekit.optimize import Box, Constraints, InternalBound, Point, Polytope
 
 DEFAULT_CHUNK = 25
+MAX_CASES = 100_000  # the largest sweep accepted unless raised: ~0.6 KB a case and ~1.2 KB a result for the table, ~200 MB in all
 
 
 @dataclass
@@ -36,6 +37,7 @@ class Sweep:
     warm_starts: int
     chunk: int
     spec_hash: dict[str, str] = field(default_factory=dict)
+    repeats: list[str] = field(default_factory=list)  # the axes' repeated values dropped, one message per axis
 
     def cases(self) -> list[dict]:
         """Every case, neighbours next to each other: model, region, then direction, then material, then speed."""

@@ -4,10 +4,19 @@ Every section is checked on its own and every problem is reported at once, in on
 :class:`SweepError`, each naming its field (``model[1].limits.knee``, ``region[0].box``,
 ``materials[2]``), what was expected and what was found. Models are loaded here, so a
 model name that does not resolve, or a joint it does not have, is a problem of the file.
+
+Every number must be finite (a NaN or inf direction, angle or bound is a problem of its
+field). An axis that repeats a value (``materials = ["soft", "soft"]``, ``directions = [[1, 0],
+[2, 0]]``, two regions of the same shape) keeps its first occurrence and says so in a warning,
+so that each case runs once. A sweep of more than ``max_cases`` cases (default
+:data:`MAX_CASES`; the field ``max_cases`` or the argument of :func:`load_sweep` raise it) is
+refused before any case is made, with the count and the limit.
 """
 
 from __future__ import annotations
 
+import json
+import logging
 import math
 import os
 import tomllib
@@ -17,10 +26,12 @@ import numpy as np
 from impulsekit.core.errors import ImpulsekitError, Problem, SweepError
 from impulsekit.model import Model, load, workpiece_inverse_mass
 from impulsekit.optimize import Polytope, joint_index
-from impulsekit.sweep.cases import DEFAULT_CHUNK, Sweep
+from impulsekit.sweep.cases import DEFAULT_CHUNK, MAX_CASES, Sweep
+
+log = logging.getLogger(__name__)
 
 _FIELDS = {"name", "output", "models", "model", "region", "directions", "direction_angles_deg", "materials", "speeds", "restitution",
-           "starts", "warm_starts", "chunk"}
+           "starts", "warm_starts", "chunk", "max_cases"}
 _AXES = ("tool", "+tool", "-tool", "+x", "-x", "x", "+y", "-y", "y", "+z", "-z", "z")
 
 
@@ -35,8 +46,12 @@ class _Problems:
         self.found.append(Problem(self.src, fieldname, expected, repr(got) if not isinstance(got, str) else got))
 
 
-def load_sweep(path: str | os.PathLike) -> Sweep:
-    """Read and validate a sweep file; every problem at once in a :class:`SweepError`."""
+def load_sweep(path: str | os.PathLike, max_cases: int | None = None) -> Sweep:
+    """Read and validate a sweep file; every problem at once in a :class:`SweepError`.
+
+    ``max_cases``: the largest number of cases accepted (default: the file's ``max_cases``,
+    else :data:`MAX_CASES`); a larger sweep is refused before its cases are made.
+    """
     path = Path(path)
     src = str(path)
     try:
@@ -50,18 +65,82 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
         if k not in _FIELDS:
             bad(k, f"one of the sweep fields ({', '.join(sorted(_FIELDS))})", f"unknown field {k!r}")
     name, output = _name_and_output(data, path, bad)
+    limit = _max_cases(data, max_cases, bad)
     models, loaded = _models(data, bad)
     dims = {m["task_dim"] for m in models}
     planar_all = bool(models) and all(m["planar"] for m in models)
     regions = _regions(data, dims, planar_all, bad)
-    directions = _directions(data, dims, planar_all, bad)
+    directions, n_dir = _directions(data, dims, planar_all, limit, bad)
     materials = _materials(data, bad)
     speeds, e, ints = _numbers_section(data, bad)
+    repeats: list[str] = []
+    models = _unique(src, "models" if "models" in data else "model", models, lambda m: {k: v for k, v in m.items() if k != "name"}, repeats)
+    regions = _unique(src, "region", regions, lambda r: {k: v for k, v in r.items() if k != "name"}, repeats)
+    directions = _unique(src, "directions" if "directions" in data else "direction_angles_deg", directions, _direction_key, repeats)
+    materials = _unique(src, "materials", materials, _material_key, repeats)
+    speeds = _unique(src, "speeds", speeds, float, repeats)
+    n_dir = len(directions) if directions else n_dir
+    counts = [("model", len(models)), ("region", len(regions)), ("direction", n_dir), ("material", len(materials)), ("speed", len(speeds))]
+    total = math.prod(n for _, n in counts)
+    if total > limit:
+        bad("cases", f"at most {limit} cases (raise the limit with max_cases = N in the sweep file, or --max-cases N)",
+            f"{total} ({' x '.join(f'{n} {what}' + ('s' if n != 1 else '') for what, n in counts)})")
     if bad.found:
         raise SweepError(bad.found)
     hashes = {m["name"]: loaded[m["name"]].manifest.get("spec_sha256", "") for m in models}
     return Sweep(name, path, output, models, regions, directions, materials, [float(v) for v in speeds], float(e), ints["starts"],
-                 ints["warm_starts"], ints["chunk"], hashes)
+                 ints["warm_starts"], ints["chunk"], hashes, repeats)
+
+
+def _max_cases(data: dict, given: int | None, bad: _Problems) -> int:
+    """The case limit: the argument, else the file's ``max_cases``, else :data:`MAX_CASES`."""
+    for where, v in (("--max-cases", given), ("max_cases", data.get("max_cases"))):
+        if v is None:
+            continue
+        if isinstance(v, int) and not isinstance(v, bool) and v >= 1:
+            return v
+        bad(where, "an integer >= 1 (the largest number of cases a sweep may have)", v)
+    return MAX_CASES
+
+
+def _unique(src: str, axis: str, values: list, key, repeats: list[str]) -> list:
+    """``values`` without repeats (by ``key``), keeping first occurrences; each repeat is logged and noted in ``repeats``."""
+    seen: dict[str, int] = {}
+    out, dropped = [], []
+    for i, v in enumerate(values):
+        k = json.dumps(key(v), sort_keys=True)
+        if k in seen:
+            dropped.append(f"{axis}[{i}] = {_show(v)} (same as {axis}[{seen[k]}])")
+            continue
+        seen[k] = i
+        out.append(v)
+    if dropped:
+        msg = f"{src}: {axis}: dropped repeated value{'s' if len(dropped) > 1 else ''} {', '.join(dropped)}; each case runs once"
+        log.warning("%s", msg)
+        repeats.append(msg)
+    return out
+
+
+def _show(v) -> str:
+    if isinstance(v, dict):
+        return v.get("name", json.dumps(v))
+    return json.dumps(v) if not isinstance(v, float) else f"{v:g}"
+
+
+def _direction_key(d):
+    """Directions are the same if they are the same axis name or the same unit vector (to 12 digits)."""
+    if isinstance(d, str):
+        return d.lstrip("+")
+    norm = math.hypot(*d)
+    return [round(v / norm, 12) + 0.0 for v in d]
+
+
+def _material_key(mat) -> float:
+    """Materials are the same if they give the same workpiece mass ("soft" and 0.35 kg)."""
+    try:
+        return workpiece_inverse_mass(mat)
+    except ImpulsekitError:  # reported by _materials
+        return repr(mat)
 
 
 def _name_and_output(data: dict, path: Path, bad: _Problems) -> tuple[str, Path]:
@@ -250,8 +329,9 @@ def _region(w: str, i: int, r, names: set, dims: set[int], planar_all: bool, bad
     return {"name": rn, "point": [float(v) for v in val]}
 
 
-def _directions(data: dict, dims: set[int], planar_all: bool, bad: _Problems) -> list:
-    """``directions`` (vectors or tool / -tool / +x ...) or ``direction_angles_deg`` (planar; a list or {start, stop, count})."""
+def _directions(data: dict, dims: set[int], planar_all: bool, limit: int, bad: _Problems) -> tuple[list, int]:
+    """``directions`` (vectors or tool / -tool / +x ...) or ``direction_angles_deg`` (planar; a list or {start, stop, count}),
+    and their number (a ``count`` above ``limit`` is counted, not made)."""
     directions: list = []
     if "directions" in data and "direction_angles_deg" in data:
         bad("directions", "either directions or direction_angles_deg, not both", "both")
@@ -260,13 +340,19 @@ def _directions(data: dict, dims: set[int], planar_all: bool, bad: _Problems) ->
         if not planar_all:
             bad("direction_angles_deg", "planar models only (give directions as vectors)", a)
         elif isinstance(a, dict) and set(a) == {"start", "stop", "count"} and _numbers([a["start"], a["stop"]], 2) \
-                and isinstance(a["count"], int) and a["count"] >= 1:
+                and isinstance(a["count"], int) and not isinstance(a["count"], bool) and a["count"] >= 1:
+            if a["count"] > limit:
+                return [], a["count"]
             directions = [_unit(t) for t in np.linspace(a["start"], a["stop"], a["count"])]
         elif isinstance(a, list) and a and all(isinstance(t, (int, float)) and not isinstance(t, bool) for t in a):
-            directions = [_unit(t) for t in a]
+            for i, t in enumerate(a):
+                if math.isfinite(t):
+                    directions.append(_unit(t))
+                else:
+                    bad(f"direction_angles_deg[{i}]", "a finite angle in degrees", t)
         else:
-            bad("direction_angles_deg", "a list of angles or {start, stop, count}", a)
-        return directions
+            bad("direction_angles_deg", "a list of finite angles in degrees or {start, stop, count}", a)
+        return directions, len(directions)
     raw = data.get("directions", ["+x"])
     if not isinstance(raw, list) or not raw:
         bad("directions", "a non-empty list of vectors or tool / -tool / +x ...", raw)
@@ -274,11 +360,12 @@ def _directions(data: dict, dims: set[int], planar_all: bool, bad: _Problems) ->
     for i, d in enumerate(raw):
         if isinstance(d, str) and d.strip().lower() in _AXES:
             directions.append(d.strip().lower())
-        elif isinstance(d, list) and all(_numbers(d, k) for k in dims) and dims and math.hypot(*d) > 1e-12:
+        elif isinstance(d, list) and all(_numbers(d, k) for k in dims) and dims and 1e-12 < math.hypot(*d) < 1e150:
             directions.append([float(v) for v in d])
         else:
-            bad(f"directions[{i}]", f"a non-zero vector of {' or '.join(map(str, sorted(dims))) or 'm'} components, or tool / -tool", d)
-    return directions
+            bad(f"directions[{i}]", f"a non-zero vector of {' or '.join(map(str, sorted(dims))) or 'm'} finite components (length "
+                                    f"below 1e150), or tool / -tool", d)
+    return directions, len(directions)
 
 
 def _unit(angle_deg) -> list[float]:
