@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import math
+import os
+import signal
 import sys
 from pathlib import Path
 
@@ -36,12 +38,15 @@ class _Bar:
 def cmd_sweep(args) -> int:
     from impulsekit.sweep import load_sweep, run_sweep
 
-    sweep = load_sweep(args.sweep)
+    sweep = load_sweep(args.sweep, max_cases=args.max_cases)
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected at least 1, got {args.workers}")
     out = Path(args.out) if args.out else sweep.output
+    if args.out and (out.is_dir() or args.out.endswith(("/", os.sep))):  # --out DIR/: the sweep's results file in DIR
+        out = out / sweep.output.name
     bar = _Bar(not (args.no_progress or args.json))
-    summary = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler, restart=args.restart, progress=bar)
+    with _terminated_as_exit():
+        summary = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler, restart=args.restart, progress=bar)
     if args.json:
         emit_json(summary.to_dict())
     else:
@@ -49,6 +54,27 @@ def cmd_sweep(args) -> int:
               f"({summary.by_status_text()})")
         print(f"  results: {summary.jsonl}  summary table: {summary.csv}")
     return 0
+
+
+class _terminated_as_exit:
+    """SIGTERM (kill, a batch scheduler's time limit) ends the sweep as Ctrl-C does: workers
+    stopped, lock released, finished cases kept; exit status 143."""
+
+    def _stop(self, signum, frame):
+        print("impulsekit sweep: terminated; run the same command again to resume", file=sys.stderr)
+        raise SystemExit(128 + signum)
+
+    def __enter__(self):
+        try:
+            self.old = signal.signal(signal.SIGTERM, self._stop)
+        except ValueError:  # not the main thread: leave signals alone
+            self.old = None
+        return self
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGTERM, self.old)
+        return False
 
 
 def register(sub) -> None:
@@ -59,9 +85,11 @@ def register(sub) -> None:
                     "sweep that is interrupted resumes where it stopped. See examples/sweep.toml.",
     )
     w.add_argument("sweep", metavar="SWEEP.toml")
-    w.add_argument("--out", metavar="FILE.jsonl", help="results file (default: the sweep file's output, or SWEEP.jsonl beside it)")
+    w.add_argument("--out", metavar="FILE.jsonl", help="results file, or a directory to hold it (default: the sweep file's output, or SWEEP.jsonl beside it)")
     w.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: one per core)")
     w.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (e.g. tcp://host:8786)")
+    w.add_argument("--max-cases", type=int, metavar="N",
+                   help="refuse a sweep of more than N cases (default: the sweep file's max_cases, else 100000)")
     w.add_argument("--restart", action="store_true", help="discard earlier results instead of resuming")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
     w.add_argument("--json", action="store_true", help="print the summary as one JSON object")
