@@ -157,6 +157,11 @@ BAD = [
     ("models = [\"human_arm\"]\nstarts = 0\n", "starts: expected an integer >= 1"),
     ("models = [\"human_arm\"]\nspeed = 2\n", "speed: expected one of the sweep fields"),
     ("models = [\"human_arm\"\n", "file: expected valid TOML"),
+    ("models = [\"human_arm\"]\ndirection_angles_deg = [0, nan]\n", "direction_angles_deg[1]: expected a finite angle in degrees, got nan"),
+    ("models = [\"human_arm\"]\ndirection_angles_deg = [-inf]\n", "direction_angles_deg[0]: expected a finite angle in degrees, got -inf"),
+    ("models = [\"human_arm\"]\ndirections = [[nan, 1]]\n", "directions[0]: expected a non-zero vector of 2 finite components"),
+    ("models = [\"human_arm\"]\ndirections = [[1e308, 1e308]]\n", "directions[0]: expected a non-zero vector of 2 finite components"),
+    ("models = [\"human_arm\"]\nmax_cases = 0\n", "max_cases: expected an integer >= 1"),
 ]
 
 
@@ -167,6 +172,34 @@ def test_bad_sweep_file_names_the_field(tmp_path, text, message):
     with pytest.raises(SweepError) as exc:
         load_sweep(p)
     assert any(line.startswith(f"{p}: ") and message in line for line in exc.value.lines()), exc.value.lines()
+
+
+def test_cli_sweep_nan_direction_is_one_line(capsys, tmp_path):
+    from impulsekit.cli import main
+
+    bad = tmp_path / "nan.toml"
+    bad.write_text("models = [\"human_arm\"]\ndirection_angles_deg = [nan]\n")
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "nan.jsonl")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"impulsekit sweep: {bad}: direction_angles_deg[0]: expected a finite angle in degrees, got nan"]
+    assert not (tmp_path / "nan.jsonl").exists()
+
+
+def test_results_file_that_is_a_directory(capsys, tmp_path):
+    from impulsekit.cli import main
+
+    p = tmp_path / "one.toml"
+    p.write_text("models = [\"human_arm\"]\nstarts = 2\n")
+    (tmp_path / "dir").mkdir()
+    with pytest.raises(SweepError, match=r"dir: results file: expected a JSON-lines file to write, got a directory"):
+        run_sweep(load_sweep(p), tmp_path / "dir", workers=1)
+    assert not any((tmp_path / "dir").iterdir())
+    # on the command line, --out DIR (or DIR/) holds the sweep's results file
+    assert main(["sweep", str(p), "--out", str(tmp_path / "dir"), "--no-progress"]) == 0
+    assert main(["sweep", str(p), "--out", f"{tmp_path / 'new'}/", "--no-progress"]) == 0
+    capsys.readouterr()
+    for d in ("dir", "new"):
+        assert sorted(f.name for f in (tmp_path / d).iterdir()) == ["one.csv", "one.jsonl"] and len(read_results(tmp_path / d / "one.jsonl")) == 1
 
 
 def test_cli_sweep(capsys, tmp_path, sweep_file):
