@@ -35,7 +35,11 @@ def results_lock(results: Path) -> Iterator[None]:
         return
     path = lock_path(results)
     while True:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise SweepError([Problem(str(results), "results file", "a place where its lock file can be made",
+                                      f"{path.name}: {exc.strerror or exc}")]) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

@@ -65,7 +65,11 @@ def run_sweep(
     path = Path(out) if out is not None else sweep.output
     if path.is_dir():
         raise SweepError([Problem(str(path), "results file", "a JSON-lines file to write", "a directory")])
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SweepError([Problem(str(path), "results file", "a file in a folder that exists or can be made",
+                                  f"{exc.filename or path.parent}: {exc.strerror or exc}")]) from None
     with results_lock(path):
         return _run_locked(sweep, path, workers, scheduler, restart, progress)
 

@@ -194,6 +194,8 @@ def test_results_file_that_is_a_directory(capsys, tmp_path):
     with pytest.raises(SweepError, match=r"dir: results file: expected a JSON-lines file to write, got a directory"):
         run_sweep(load_sweep(p), tmp_path / "dir", workers=1)
     assert not any((tmp_path / "dir").iterdir())
+    with pytest.raises(SweepError, match=r"one.toml/r.jsonl: results file: expected a file in a folder that exists or can be made, got .*one.toml"):
+        run_sweep(load_sweep(p), p / "r.jsonl", workers=1)
     # on the command line, --out DIR (or DIR/) holds the sweep's results file
     assert main(["sweep", str(p), "--out", str(tmp_path / "dir"), "--no-progress"]) == 0
     assert main(["sweep", str(p), "--out", f"{tmp_path / 'new'}/", "--no-progress"]) == 0

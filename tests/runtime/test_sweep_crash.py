@@ -140,6 +140,32 @@ def test_killed_sweep_takes_its_workers_with_it_and_a_second_sweep_is_refused(tm
         assert (tmp_path / "fast.jsonl.lock").read_text() == f"{os.getpid()}\n"
 
 
+def test_sigterm_stops_the_sweep_and_its_workers_keeping_finished_cases(tmp_path):
+    sweep = tmp_path / "fast.toml"
+    sweep.write_text(FAST.replace("starts = 2", "starts = 8"))
+    out = tmp_path / "fast.jsonl"
+    proc = _start(sweep, out, workers=2)
+    kids: dict[int, str] = {}
+    try:
+        _wait(lambda: _lines(out) >= 1 or proc.poll() is not None, 60, "the first case")
+        kids = _children(proc.pid)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 128 + signal.SIGTERM
+        _wait(lambda: not any(_alive(p, s) for p, s in kids.items()), 5, "the stopped sweep's workers to end")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for p, s in kids.items():
+            if _alive(p, s):
+                os.kill(p, signal.SIGKILL)
+    assert len(kids) >= 3
+    assert "terminated; run the same command again to resume" in (tmp_path / "stderr.txt").read_text()
+    text = out.read_text()
+    assert text.endswith("\n") and len(read_results(out)) == text.count("\n") >= 1  # only whole lines
+    assert not (tmp_path / "fast.jsonl.lock").exists()
+
+
 def test_a_held_results_file_is_refused_naming_the_holder(tmp_path, capsys):
     from impulsekit.cli import main
 
