@@ -70,6 +70,8 @@ def _manifest(spec: ArmSpec, entries: dict, closure: ClosureInfo | None) -> dict
         },
         "joint_types": list(spec.joint_types),
         "limits": [[lo, hi] for lo, hi in spec.limits],
+        "efforts": list(spec.efforts),
+        "velocity_limits": list(spec.velocity_limits),
         "links": [f"{c.name}/{lk.name}" for c in spec.chains for lk in c.links],
         "chains": [c.name for c in spec.chains],
         "task_dim": spec.task_dim,

@@ -109,7 +109,7 @@ def _unit(v: Vec3) -> Vec3:
 _TOP_KEYS = {"name", "planar", "gravity", "independent", "chain", "closure", "contact", "description"}
 _CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "limits"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
-_JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits"}
+_JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity"}
 _FRAME_KEYS = {"chain", "link", "xyz", "rpy"}
 _CLOSURE_KEYS = {"type", "a", "b", "rpy"}
 
@@ -149,11 +149,23 @@ def _parse_joint(col: Collector, fld: str, t: Any, link_name: str) -> Joint | No
             ok = False
         else:
             lower, upper = float(lim[0]), float(lim[1])
-    if not ok or axis is None or xyz is None or rpy is None:
+    effort = _positive_limit(col, f"{fld}.effort", t.get("effort"), "a positive effort limit, N m (revolute) or N (prismatic)")
+    velocity = _positive_limit(col, f"{fld}.velocity", t.get("velocity"), "a positive velocity limit, rad/s (revolute) or m/s (prismatic)")
+    if not ok or axis is None or xyz is None or rpy is None or effort is None or velocity is None:
         return None
     if jtype == "fixed":
         axis = (0.0, 0.0, 1.0)
-    return Joint(name, jtype, _unit(axis), xyz, rpy, lower, upper)  # type: ignore[arg-type]
+    return Joint(name, jtype, _unit(axis), xyz, rpy, lower, upper, effort, velocity)  # type: ignore[arg-type]
+
+
+def _positive_limit(col: Collector, fld: str, x: Any, expected: str) -> float | None:
+    """An optional joint effort or velocity limit: a positive number (inf when not given), or None with a problem."""
+    if x is None:
+        return math.inf
+    if not is_number(x) or math.isnan(x) or not x > 0:
+        col.add(fld, expected, x)
+        return None
+    return float(x)
 
 
 def _parse_link(col: Collector, fld: str, t: Any, planar: bool) -> Link | None:
@@ -354,7 +366,7 @@ def _override_limits(col: Collector, fld: str, ch: Chain, lim: Any) -> Chain:
                 col.add(f"{fld}.{lk.joint.name}", "[lower, upper] with lower < upper", v)
             else:
                 j = lk.joint
-                lk = Link(lk.name, Joint(j.name, j.type, j.axis, j.xyz, j.rpy, float(v[0]), float(v[1])), lk.mass, lk.com, lk.inertia)
+                lk = Link(lk.name, Joint(j.name, j.type, j.axis, j.xyz, j.rpy, float(v[0]), float(v[1]), j.effort, j.velocity), lk.mass, lk.com, lk.inertia)
         links.append(lk)
     return Chain(ch.name, ch.base_xyz, ch.base_rpy, tuple(links))
 

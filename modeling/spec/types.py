@@ -35,6 +35,8 @@ class Joint:
     rpy: Vec3  # joint frame orientation in the parent frame, rad (URDF fixed-axis roll-pitch-yaw)
     lower: float = -math.inf  # rad or m
     upper: float = math.inf
+    effort: float = math.inf  # largest |torque| (N m) or |force| (N) the joint can exert; inf: unlimited
+    velocity: float = math.inf  # largest |speed| of the joint, rad/s or m/s; inf: unlimited
 
     @property
     def moving(self) -> bool:
@@ -107,6 +109,16 @@ class ArmSpec:
     @property
     def limits(self) -> tuple[tuple[float, float], ...]:
         return tuple((j.lower, j.upper) for j in self.joint_specs)
+
+    @property
+    def efforts(self) -> tuple[float, ...]:
+        """Effort limit of every moving joint, N m or N (inf: unlimited)."""
+        return tuple(j.effort for j in self.joint_specs)
+
+    @property
+    def velocity_limits(self) -> tuple[float, ...]:
+        """Velocity limit of every moving joint, rad/s or m/s (inf: unlimited)."""
+        return tuple(j.velocity for j in self.joint_specs)
 
     @property
     def task_dim(self) -> int:

@@ -143,7 +143,23 @@ def _joint(col: Collector, jfld: str, j, jt: str) -> tuple[Joint, bool]:
     if j.type in ("revolute", "prismatic") and j.limit is not None:
         if j.limit.lower is not None and j.limit.upper is not None and j.limit.lower < j.limit.upper:
             lower, upper = float(j.limit.lower), float(j.limit.upper)
-    return Joint(j.name, jt, tuple(float(a) for a in axis), xyz, rpy, lower, upper), ok  # type: ignore[arg-type]
+    effort, velocity = _effort_velocity(col, jfld, j) if jt != "fixed" else (math.inf, math.inf)
+    return Joint(j.name, jt, tuple(float(a) for a in axis), xyz, rpy, lower, upper, effort, velocity), ok  # type: ignore[arg-type]
+
+
+def _effort_velocity(col: Collector, jfld: str, j) -> tuple[float, float]:
+    """``<limit effort= velocity=>`` of a moving joint (inf when absent; URDF's 0 is read as not given)."""
+    out = []
+    for key in ("effort", "velocity"):
+        v = getattr(j.limit, key, None) if j.limit is not None else None
+        if v is None or float(v) == 0.0:
+            out.append(math.inf)
+        elif not float(v) > 0:
+            col.add(f"{jfld}.limit.{key}", f"a positive {key} limit", v)
+            out.append(math.inf)
+        else:
+            out.append(float(v))
+    return out[0], out[1]
 
 
 def _inertial(col: Collector, lfld: str, inertial) -> tuple[float, Vec3, Mat3] | None:

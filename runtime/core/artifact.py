@@ -66,10 +66,14 @@ def _number(x):
 def _decode_numbers(manifest: dict) -> None:
     """Joint limits written as strings (strict JSON) back to floats, in the manifest and in its spec."""
     manifest["limits"] = [[_number(lo), _number(hi)] for lo, hi in manifest.get("limits", [])]
+    # effort and velocity limits per joint (N m or N, rad/s or m/s); older manifests have none: unlimited
+    unlimited = ["inf"] * len(manifest.get("joints", []))
+    for key in ("efforts", "velocity_limits"):
+        manifest[key] = [_number(v) for v in manifest.get(key, unlimited)]
     for chain in manifest.get("spec", {}).get("chains", []):
         for link in chain.get("links", []):
             joint = link.get("joint") or {}
-            for key in ("lower", "upper"):
+            for key in ("lower", "upper", "effort", "velocity"):
                 if key in joint:
                     joint[key] = _number(joint[key])
     closure = manifest.get("closure")
