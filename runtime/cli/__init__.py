@@ -14,7 +14,7 @@ import os
 import re
 import sys
 
-from impulsekit.cli import analysis, experiment, export, model, optimize, studies, sweep
+from impulsekit.cli import analysis, experiment, export, model, optimize, studies, sweep, trajectory
 from impulsekit.cli.common import Parser
 from impulsekit.core.errors import ImpulsekitError
 
@@ -24,6 +24,7 @@ SUBCOMMANDS = (
     analysis.register,  # map, geometry, profile
     studies.register,  # compare-arms, paper
     optimize.register,  # optimize, stroke
+    trajectory.register,  # trajectory
     sweep.register,  # sweep
     export.register,  # export-c
     experiment.register,  # experiment

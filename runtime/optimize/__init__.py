@@ -53,7 +53,10 @@ Modules: :mod:`~impulsekit.optimize.regions` (regions and constraints),
 :mod:`~impulsekit.optimize.results`, :mod:`~impulsekit.optimize.posture` (PostureOptimizer),
 :mod:`~impulsekit.optimize.points` (many pinned points), :mod:`~impulsekit.optimize.stroke`
 (StrokeOptimizer), :mod:`~impulsekit.optimize.policy` (the impulse-optimal posture policy,
-registered with :mod:`impulsekit.posture` on import), :mod:`~impulsekit.optimize.settings`.
+registered with :mod:`impulsekit.posture` on import), :mod:`~impulsekit.optimize.settings`,
+:mod:`~impulsekit.optimize.torque` (effort/velocity limits, the torque-limited posture with the
+speed free), :mod:`~impulsekit.optimize.constant_speed` (the paper's stroke under those limits),
+:mod:`~impulsekit.optimize.trajectory` (the whole stroke as an optimal control problem).
 """
 
 from __future__ import annotations
@@ -81,12 +84,15 @@ from impulsekit.optimize.settings import (
 from impulsekit.optimize.stroke import StrokeOptimizer
 from impulsekit.optimize.support import seed_postures
 from impulsekit.optimize.task import joint_index, resolve, resolve_limits
+from impulsekit.optimize.torque import JointLimits, SpeedPosture
+from impulsekit.optimize.trajectory import TrajectoryOptimizer
+from impulsekit.optimize.trajectory_result import TrajectoryResult
 
 __all__ = [
     "ACTIVE_TOL", "DESCEND_STARTS", "DISTINCT_TOL", "FEAS_TOL", "IPOPT_OPTIONS", "NEIGHBOUR_RADIUS", "NEIGHBOUR_WINDOW", "OK_STATUSES",
     "POLISH_MARGIN", "PROJECTION_STEPS", "SCREEN_TOL", "SEED_POOL", "SUSPECT_SINGULAR",
     "ActiveConstraint", "Box", "Constraints", "ImpulseOptimalPostures", "ImpulsekitError", "InfeasibleError", "InputError",
-    "InternalBound", "OptimizationError", "OptimizationResult", "Point", "PointsResult", "Polytope", "PostureOptimizer", "Region",
-    "StartResult", "StrokeOptimizer", "StrokeResult", "UnboundedImpulseError", "joint_index", "optimize", "resolve",
+    "InternalBound", "JointLimits", "OptimizationError", "OptimizationResult", "Point", "PointsResult", "Polytope", "PostureOptimizer", "Region",
+    "SpeedPosture", "StartResult", "StrokeOptimizer", "StrokeResult", "TrajectoryOptimizer", "TrajectoryResult", "UnboundedImpulseError", "joint_index", "optimize", "resolve",
     "resolve_limits", "seed_postures",
 ]

@@ -1,0 +1,164 @@
+"""The paper's stroke under torque limits: constant contact speed along the saw line, postures from a policy.
+
+The paper saws at a fixed speed (0.6 m/s for the human arm) and only asks where. Here that
+stroke is checked against the joints' effort and velocity limits: the postures q(x) along the
+line come from the posture policy (:class:`impulsekit.posture.PostureSolver`), the path
+derivatives q' = dq/dx and q'' = d^2q/dx^2 from central differences of the inverse kinematics
+(step ``delta``), and at contact speed v the joints move with q' = q'_x v, q'' = q''_x v^2, so
+
+    T(v) = v^2 (I* q''_x + q'_x^T P* q'_x) + gravity + G^T (F_c n)
+
+is quadratic in v (the ``"chips"`` cutting force F_imp v / d_saw is too): the largest feasible
+constant speed at a height follows in closed form (:attr:`ConstantSpeedStroke.max_speed`), and
+:func:`best_constant_speed` searches the heights. A baseline for
+:mod:`impulsekit.optimize.trajectory`, independent of its optimal control problem.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from impulsekit.core.angles import wrap_to_pi
+from impulsekit.core.errors import InputError
+from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.optimize.torque import D_SAW, JointLimits
+from impulsekit.posture import PostureSolver
+
+
+@dataclass
+class ConstantSpeedStroke:
+    """A constant-speed stroke along the line at one height, at the knots ``x`` (K,).
+
+    ``q`` (K, N) every joint; ``qd``, ``qdd``, ``tau`` (K, n) the independent joints at ``speed``;
+    ``impulse`` (K,) F_imp per chip at each knot, N s; ``max_speed`` the largest constant speed
+    within the limits (0 when even holding the postures exceeds them, nan when unreachable).
+    """
+
+    height: float
+    speed: float
+    x: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    impulse: np.ndarray
+    reachable: bool
+    feasible: bool
+    max_speed: float
+    binding: str  # what limits max_speed
+    effort: np.ndarray  # the effort limits checked, (n,)
+
+    def summary(self, n_chips: int) -> dict:
+        """Total and minimum impulse over ``n_chips`` chips (trapezoid over the knots), and the max speed."""
+        w = _weights(self.x.size)
+        return {"height": self.height, "speed": self.speed, "feasible": self.feasible, "reachable": self.reachable, "max_speed": self.max_speed,
+                "binding": self.binding, "impulse_per_chip_mean": float(w @ self.impulse), "impulse_total": float(n_chips * (w @ self.impulse)),
+                "impulse_min": float(np.min(self.impulse)), "max_torque_ratio": float(np.max(np.abs(self.tau) / self.effort)) if self.reachable else math.nan}
+
+
+def _weights(K: int) -> np.ndarray:
+    """Trapezoid weights of K evenly spaced knots, summing to 1."""
+    w = np.ones(K)
+    w[0] = w[-1] = 0.5
+    return w / w.sum()
+
+
+def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: JointLimits | None = None, policy=None, direction=None,
+                          origin=None, axis=None, normal=None, cutting_force=None, workpiece_mass="soft", restitution: float = 0.0,
+                          d_saw: float = D_SAW, delta: float = 1e-4) -> ConstantSpeedStroke:
+    """The stroke through ``origin + x_k axis + height normal`` at constant ``speed`` (m/s) along ``direction``.
+
+    ``x`` (K,) knot positions, m, in the order the saw passes them; ``policy`` the posture policy
+    (default: the model's, e.g. a straight wrist). See the module docstring for the derivatives.
+    """
+    m, n = model.task_dim, model.n
+    x = np.asarray(x, dtype=float)
+    o = np.zeros(m) if origin is None else np.asarray(origin, dtype=float)
+    ax = np.eye(m)[0] if axis is None else np.asarray(axis, dtype=float)
+    nm = np.eye(m)[1] if normal is None else np.asarray(normal, dtype=float)
+    sign = 1.0 if x[-1] > x[0] else -1.0
+    d = sign * ax if direction is None else np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    lim = limits or JointLimits.from_model(model)
+    lim_e = lim.effort
+    solver = PostureSolver(model, policy)
+    pts = lambda xs: o[None] + xs[:, None] * ax[None] + height * nm[None]  # noqa: E731
+    ik = [solver.solve(pts(x + s * delta)) for s in (0.0, -1.0, 1.0)]
+    K = x.size
+    nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
+    if not all(r.reachable.all() for r in ik):
+        return ConstantSpeedStroke(height, speed, x, nan(K, model.n_joints), nan(K, n), nan(K, n), nan(K, n), nan(K), False, False, math.nan,
+                                   "unreachable", lim_e)
+    q0, qm, qp = (r.q for r in ik)
+    dq_p, dq_m = _diff(model, qp - q0), _diff(model, q0 - qm)
+    q1 = (dq_p + dq_m) / (2 * delta)  # dq/dx
+    q2 = (dq_p - dq_m) / delta**2  # d2q/dx2
+    J = ik[0].joints
+    kw = {"joints": J} if model.closed else {}
+    qx = None if model.closed else q0
+    grav = model.gravity(qx, **kw)
+    ID1 = model.inverse_dynamics(qx, q1, q2, **kw) - grav  # per unit v^2 (x advances at +1 m/s along +axis)
+    G = model.contact_jacobian(qx, **kw)
+    inv = workpiece_inverse_mass(workpiece_mass)
+    mob = np.einsum("i,kij,kjl,kml,m->k", d, G, np.linalg.inv(model.inertia(qx, **kw)), G, d)
+    imp_per_v = (1 + restitution) / (mob + inv)  # F_imp / v
+    GTn = np.einsum("kij,i->kj", G, d)
+    A = ID1.copy()
+    b = grav.copy()
+    if isinstance(cutting_force, str):
+        if cutting_force.strip().lower() != "chips":
+            raise InputError(f"cutting force: expected a force in N or 'chips', got {cutting_force!r}")
+        A += GTn * (imp_per_v / d_saw)[:, None]
+    elif cutting_force is not None:
+        b += GTn * float(cutting_force)
+    vmax, binding = _max_speed(A, b, q1, lim, model.independent)
+    tau = A * speed**2 + b
+    qd, qdd = q1 * (sign * speed), q2 * speed**2
+    feasible = bool(speed <= vmax * (1 + 1e-9))
+    return ConstantSpeedStroke(height, speed, x, J, qd, qdd, tau, imp_per_v * speed, True, feasible, vmax, binding, lim_e)
+
+
+def _diff(model: Model, dq: np.ndarray) -> np.ndarray:
+    rev = np.array([t == "revolute" for t in model.joint_types])
+    dq = dq.copy()
+    dq[:, rev] = wrap_to_pi(dq[:, rev])
+    return dq
+
+
+def _max_speed(A: np.ndarray, b: np.ndarray, q1: np.ndarray, lim: JointLimits, names) -> tuple[float, str]:
+    """The largest v with |A v^2 + b| <= effort and |q1 v| <= velocity at every knot, and what binds."""
+    eff, vel = lim.effort[None, :], lim.velocity[None, :]
+    if np.any(np.abs(b) > eff):
+        k, j = np.unravel_index(int(np.argmax(np.abs(b) - eff)), b.shape)
+        return 0.0, f"holding torque of {names[j]} ({b[k, j]:.4g}) exceeds its limit {eff[0, j]:g} at knot {k}"
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # A v^2 + b stays in [-eff, eff]: v^2 <= (eff - b) / A for A > 0, (eff + b) / -A for A < 0
+        v2 = np.where(A > 0, (eff - b) / A, np.where(A < 0, (eff + b) / -A, np.inf))
+        vv = np.where(np.abs(q1) > 0, vel / np.abs(q1), np.inf)
+    vt = np.sqrt(np.min(v2))
+    vq = float(np.min(vv))
+    if vt <= vq:
+        k, j = np.unravel_index(int(np.argmin(v2)), v2.shape)
+        return float(vt), f"effort of {names[j]} at knot {k}"
+    k, j = np.unravel_index(int(np.argmin(vv)), vv.shape)
+    return vq, f"velocity of {names[j]} at knot {k}"
+
+
+def best_constant_speed(model: Model, x, heights, limits: JointLimits | None = None, objective: str = "total", **kw) -> ConstantSpeedStroke | None:
+    """The best constant-speed stroke within the limits over ``heights`` (each at its largest feasible speed).
+
+    F_imp grows with v at every posture, so at each height the fastest feasible stroke is the best;
+    ``objective`` ranks the heights ("total", "min" or "power"). None when no height is feasible.
+    """
+    best, val = None, -math.inf
+    for h in np.asarray(heights, dtype=float):
+        probe = constant_speed_stroke(model, x, float(h), 1.0, limits, **kw)
+        if not probe.reachable or not probe.max_speed > 0 or not math.isfinite(probe.max_speed):
+            continue
+        s = constant_speed_stroke(model, x, float(h), probe.max_speed, limits, **kw)
+        w = _weights(s.x.size)
+        score = {"total": w @ s.impulse, "min": np.min(s.impulse), "power": (w @ s.impulse) * s.speed}[objective]
+        if score > val:
+            best, val = s, float(score)
+    return best

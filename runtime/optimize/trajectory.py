@@ -1,0 +1,270 @@
+"""The forward sawing stroke as an optimal control problem under joint position, velocity and torque limits.
+
+The contact runs along the saw line ``origin + x axis + h normal`` from x0 to x1 (height h free
+within bounds, or fixed). K knots sit at evenly spaced x_k; at each the joints J_k (every joint
+of a closed chain, the closure as equality rows), the independent velocities q'_k, accelerations
+q''_k and torques T_k are decision variables, with the time steps dt_k between knots. Between
+knots q'' is linear in time, so q is a C2 cubic spline and the transcription is exact:
+
+    q'_{k+1} = q'_k + dt_k (q''_k + q''_{k+1}) / 2,
+    q_{k+1}  = q_k + dt_k q'_k + dt_k^2 (2 q''_k + q''_{k+1}) / 6,
+
+and at every knot T_k = I* q''_k + q'_k^T P* q'_k + gravity + G^T (F_c n) (the generated
+functions, :func:`impulsekit.optimize.torque.torque_expression`), |T_k| <= effort,
+|q'_k| <= velocity limit, joint limits, the contact on the line, moving forward (v_k >= 0).
+
+Chips are the paper's profile model: one every d_saw along the stroke (every d_saw / v in time,
+eq. 9), F_imp = (1+e) v / (n^T G I*^-1 G^T n + 1/M_c) per chip (eq. 19) at the contact speed
+there; knot values are weighted by the trapezoid rule over the chips between knots. Objectives:
+``total`` F_imp over the chips, ``min`` the smallest chip impulse, ``power`` the mean power the
+chips take, sum of (1-e) F_imp v / 2 over the chips divided by the stroke time, W.
+
+Built once per (K, objective, cutting-force model, rest); the line, height bounds, material and
+limits are parameters or bounds, so a re-solve rebuilds nothing. Warm start: the constant-speed
+stroke of the posture policy (:mod:`impulsekit.optimize.constant_speed`) at its largest feasible
+speed. Limits too tight to hold or move the arm give ``status="infeasible"``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import casadi as ca
+import numpy as np
+from impulsekit.core.errors import InputError
+from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.optimize.constant_speed import _weights, best_constant_speed, constant_speed_stroke
+from impulsekit.optimize.settings import IPOPT_OPTIONS, OK_STATUSES
+from impulsekit.optimize.torque import D_SAW, JointLimits, cutting_force_expression, torque_expression
+from impulsekit.optimize.trajectory_result import TrajectoryResult, active_limits
+
+log = logging.getLogger(__name__)
+
+SMOOTHING = 1e-7
+"""Weight of the mean squared change of q'' between knots ((rad/s^2)^2) added to the objective."""
+
+OBJECTIVES = ("total", "min", "power")
+DT_MIN = 1e-5
+"""Smallest time step between knots, s: a stroke that reaches it has no speed bound (status "unbounded")."""
+
+
+class _OCP:
+    """z = [h, dt (K-1), (J_k, q'_k, q''_k, T_k) for k < K (, t for "min")]; p = [x (K), origin, axis, normal, e, 1/M_c]."""
+
+    def __init__(self, model: Model, K: int, objective: str, cutting_force, rest: bool, d_saw: float, options: dict):
+        N, n, m = model.n_joints, model.n, model.task_dim
+        pin = model.posture_input
+        ia = model.independent_index
+        h, dt = ca.SX.sym("height"), ca.SX.sym("dt", K - 1)
+        X = [ca.SX.sym(f"k{k}", N + 3 * n) for k in range(K)]
+        xs, o, ax, nm = ca.SX.sym("x", K), ca.SX.sym("origin", m), ca.SX.sym("axis", m), ca.SX.sym("normal", m)
+        e, inv = ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
+        d = ax  # the saw moves along the line (axis oriented from x0 to x1)
+        f_imp, f_pos, f_jac = (model.function(nm_) for nm_ in ("impulse", "contact_position", "contact_jacobian"))
+        rows, kinds, imps, speeds = [], [], [], []
+        for k in range(K):
+            J, qd, qdd, tau = X[k][:N], X[k][N:N + n], X[k][N + n:N + 2 * n], X[k][N + 2 * n:]
+            if model.closed:
+                r = model.function("closure")(joints=J)["residual"]
+                rows.append(r)
+                kinds += [("closure", k)] * r.numel()
+            rows.append(f_pos(**{pin: J})["contact_position"] - (o + xs[k] * ax + h * nm))
+            kinds += [("line", k)] * m
+            v = ca.dot(f_jac(**{pin: J})["contact_jacobian"] @ qd, d)
+            imp = f_imp(**{pin: J, "direction": d, "speed": v, "restitution": e, "workpiece_inverse_mass": inv})["impulse"]
+            force = cutting_force_expression(cutting_force, imp, v, d_saw)
+            rows.append(tau - torque_expression(model, J, qd, qdd, d, force))
+            kinds += [("dynamics", k)] * n
+            rows.append(v)
+            kinds.append(("forward", k))
+            imps.append(imp)
+            speeds.append(v)
+        for k in range(K - 1):
+            qa0, qa1 = ca.vertcat(*[X[k][i] for i in ia]), ca.vertcat(*[X[k + 1][i] for i in ia])
+            qd0, qd1 = X[k][N:N + n], X[k + 1][N:N + n]
+            a0, a1 = X[k][N + n:N + 2 * n], X[k + 1][N + n:N + 2 * n]
+            rows.append(qd1 - qd0 - dt[k] * (a0 + a1) / 2)
+            rows.append(qa1 - qa0 - dt[k] * qd0 - dt[k] ** 2 * (2 * a0 + a1) / 6)
+            kinds += [("spline", k)] * (2 * n)
+        F, V = ca.vertcat(*imps), ca.vertcat(*speeds)
+        w = ca.DM(_weights(K))
+        zs = [h, dt, *X]
+        if objective == "total":
+            f = -ca.dot(w, F)  # mean F_imp per chip; the total is n_chips times it
+        elif objective == "power":
+            f = -ca.dot(w, (1 - e) * F * V / 2) * (xs[K - 1] - xs[0]) / (d_saw * ca.sum1(dt))
+        else:
+            t = ca.SX.sym("t")
+            zs.append(t)
+            f = -t
+            inner = range(1, K - 1) if rest else range(K)  # a stroke from rest has no impulse at its ends
+            for k in inner:
+                rows.append(t - F[k])
+                kinds.append(("epigraph", k))
+        # knot positions alone leave q'' free to alternate between knots (a chatter the objective
+        # does not see); a small penalty on its changes picks the smooth stroke among near-equal ones
+        f = f + SMOOTHING * sum(ca.sumsqr(X[k + 1][N + n:N + 2 * n] - X[k][N + n:N + 2 * n]) for k in range(K - 1)) / (K - 1)
+        self.K, self.N, self.n, self.objective, self.rest, self.kinds = K, N, n, objective, rest, kinds
+        z, g, P = ca.vertcat(*zs), ca.vertcat(*rows), ca.vertcat(xs, o, ax, nm, e, inv)
+        self.n_z, self.n_g = z.numel(), g.numel()
+        self.solver = ca.nlpsol(f"{model.name}_trajectory", "ipopt", {"x": z, "p": P, "f": f, "g": g}, options)
+        self.post = ca.Function("trajectory_post", [z, P], [F, V, f])
+
+    def unpack(self, z: np.ndarray) -> dict:
+        K, N, n = self.K, self.N, self.n
+        body = z[K:K + K * (N + 3 * n)].reshape(K, N + 3 * n)
+        return {"height": float(z[0]), "dt": z[1:K], "joints": body[:, :N], "qd": body[:, N:N + n], "qdd": body[:, N + n:N + 2 * n],
+                "tau": body[:, N + 2 * n:]}
+
+    def bounds(self, model: Model, lim: JointLimits, hlo: float, hhi: float):
+        K, n = self.K, self.n
+        lo_k = np.r_[model.joint_limits[:, 0], -lim.velocity, np.full(n, -np.inf), -lim.effort]
+        hi_k = np.r_[model.joint_limits[:, 1], lim.velocity, np.full(n, np.inf), lim.effort]
+        lbz = np.r_[hlo, np.full(K - 1, DT_MIN), np.tile(lo_k, K)]
+        ubz = np.r_[hhi, np.full(K - 1, np.inf), np.tile(hi_k, K)]
+        if self.rest:
+            N = self.N
+            for k in (0, K - 1):
+                base = K + k * (N + 3 * n) + N
+                lbz[base:base + n] = ubz[base:base + n] = 0.0
+        if self.objective == "min":
+            lbz, ubz = np.r_[lbz, -np.inf], np.r_[ubz, np.inf]
+        lbg = np.array([0.0 if kind != "epigraph" else -np.inf for kind, _ in self.kinds])
+        ubg = np.array([0.0 if kind not in ("forward",) else np.inf for kind, _ in self.kinds])
+        return lbz, ubz, lbg, ubg
+
+
+class TrajectoryOptimizer:
+    """The impulse-optimal forward stroke of a model under its joint limits (see the module docstring)."""
+
+    def __init__(self, model: Model, ipopt_options: dict | None = None):
+        self.model = model
+        self.options = {**IPOPT_OPTIONS, "ipopt.max_iter": 1000, "ipopt.mu_init": 1e-1, **(ipopt_options or {})}
+        self._ocps: dict[tuple, _OCP] = {}
+
+    def ocp(self, knots: int, objective: str, cutting_force, rest: bool, d_saw: float) -> _OCP:
+        """The problem for this structure, built on first use."""
+        key = (knots, objective, cutting_force if isinstance(cutting_force, str) or cutting_force is None else float(cutting_force), rest, d_saw)
+        if key not in self._ocps:
+            t0 = time.perf_counter()
+            self._ocps[key] = _OCP(self.model, knots, objective, cutting_force, rest, d_saw, self.options)
+            log.debug("%s: built the %d-knot stroke OCP in %.3f s", self.model.name, knots, time.perf_counter() - t0)
+        return self._ocps[key]
+
+    def solve(self, x=(0.35, 0.65), height=-0.3, knots: int = 40, objective: str = "total", effort=None, velocity=None,
+              cutting_force=None, workpiece_mass="soft", restitution: float = 0.0, rest: bool = False, policy=None,
+              origin=None, axis=None, normal=None, d_saw: float = D_SAW, compare: bool = True, heights: int = 9) -> TrajectoryResult:
+        """Optimise the stroke.
+
+        Parameters
+        ----------
+        x : (x0, x1), m: the stroke's ends along ``axis`` (default the base frame's x) from ``origin``.
+        height : a height, or (lo, hi) bounds on it, m, along ``normal`` (default y).
+        knots : K >= 3 knots, evenly spaced along the line.
+        objective : "total" or "min" F_imp over the chips, or "power" (mean power into the chips).
+        effort, velocity : limits (see :meth:`JointLimits.from_model`); default the spec's.
+        cutting_force : None, a force in N, or "chips" (F_imp v / d_saw), the workpiece's push back.
+        rest : start and end the stroke at rest (else the end velocities are free).
+        policy : the posture policy of the warm start and of the constant-speed comparison.
+        compare : also find the best constant-speed stroke (policy postures) within the same limits,
+            searching ``heights`` heights over the height bounds (one height when fixed).
+
+        Returns
+        -------
+        TrajectoryResult
+            Time (K,), joints (K, N), velocities, accelerations, torques (K, n), contact speed and
+            F_imp per knot, F_imp per chip, active limits, the comparison; status "infeasible" when
+            no stroke satisfies the limits.
+        """
+        t0 = time.perf_counter()
+        model = self.model
+        if objective not in OBJECTIVES:
+            raise InputError(f"objective: expected one of {', '.join(OBJECTIVES)}, got {objective!r}")
+        if not (isinstance(knots, int) and knots >= 3):
+            raise InputError(f"knots: expected a whole number >= 3, got {knots!r}")
+        lim = JointLimits.from_model(model, effort, velocity)
+        if not lim.bounded:
+            raise InputError(f"{model.name}: no finite effort or velocity limit: the stroke's speed, and F_imp, are unbounded "
+                             "(give --torque-limits or --velocity-limits)")
+        line = _line(model, x, height, origin, axis, normal)
+        xk = np.linspace(line["x0"], line["x1"], knots)
+        sk = np.abs(xk - line["x0"])  # along the oriented axis
+        ocp = self.ocp(knots, objective, cutting_force, rest, d_saw)
+        p = np.r_[sk, line["origin"], line["axis"], line["normal"], float(restitution), workpiece_inverse_mass(workpiece_mass)]
+        lbz, ubz, lbg, ubg = ocp.bounds(model, lim, line["lo"], line["hi"])
+        kw = {"policy": policy, "origin": line["o_user"], "axis": line["ax_user"], "normal": line["nm_user"], "cutting_force": cutting_force,
+              "workpiece_mass": workpiece_mass, "restitution": restitution, "d_saw": d_saw}
+        hs = np.linspace(line["lo"], line["hi"], heights) if line["hi"] > line["lo"] else np.array([line["lo"]])
+        base = best_constant_speed(model, xk, hs, lim, objective, **kw) if compare else None
+        z0 = self._warm(ocp, model, xk, lim, line, base, kw)
+        r = ocp.solver(x0=z0, p=p, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
+        stats = ocp.solver.stats()
+        z, g = np.asarray(r["x"]).ravel(), np.asarray(r["g"]).ravel()
+        F, V, fval = (np.asarray(a).ravel() for a in ocp.post(z, p))
+        sol = ocp.unpack(z)
+        n_chips = int(math.floor(line["length"] / d_saw + 1e-9)) + 1
+        viol = float(np.max(np.r_[0.0, lbg - g, g - ubg, lbz - z, z - ubz]))
+        if stats["return_status"] in OK_STATUSES and viol <= 1e-6:
+            status = "optimal"
+        else:
+            status = "infeasible" if stats["return_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed") else "failed"
+        if status == "optimal" and np.any(sol["dt"] <= DT_MIN * (1 + 1e-6)):
+            status = "unbounded"
+        active = active_limits(model, lim, sol, line["lo"], line["hi"], DT_MIN) if status == "optimal" else []
+        comparison = None if base is None else base.summary(n_chips)
+        return TrajectoryResult.build(model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active,
+                                      comparison, restitution, workpiece_mass, cutting_force, rest, time.perf_counter() - t0)
+
+    def _warm(self, ocp: _OCP, model: Model, xk, lim: JointLimits, line: dict, base, kw) -> np.ndarray:
+        """The constant-speed stroke of the posture policy at a feasible speed (or a slow one), as z0."""
+        h = base.height if base is not None else float(np.clip(0.5 * (line["lo"] + line["hi"]), line["lo"], line["hi"]))
+        s = base if base is not None else constant_speed_stroke(model, xk, h, 1.0, lim, **kw)
+        v = s.max_speed if s.reachable and s.max_speed > 0 else 0.05
+        v = min(v, 1.0) * 0.95
+        s = constant_speed_stroke(model, xk, h, v, lim, **kw)
+        K = xk.size
+        Jq, qd, qdd, tau = s.q, s.qd, s.qdd, s.tau
+        if not s.reachable:  # knots the policy cannot reach take the nearest reachable one's posture
+            ok = np.all(np.isfinite(Jq), axis=1)
+            if not ok.any():
+                Jq, qd, qdd, tau = (np.tile(np.where(np.isfinite(lo_hi := model.joint_limits.mean(axis=1)), lo_hi, 0.0), (K, 1)),
+                                    np.zeros((K, model.n)), np.zeros((K, model.n)), np.zeros((K, model.n)))
+            else:
+                idx = np.flatnonzero(ok)
+                near = idx[np.argmin(np.abs(np.arange(K)[:, None] - idx[None, :]), axis=1)]
+                Jq, qd, qdd, tau = Jq[near], np.nan_to_num(qd[near]), np.nan_to_num(qdd[near]), np.nan_to_num(tau[near])
+        if ocp.rest:
+            qd = qd.copy()
+            qd[0] = qd[-1] = 0.0
+        dt = np.full(K - 1, line["length"] / (K - 1) / v)
+        z0 = np.r_[h, dt, np.hstack([Jq, qd, qdd, np.clip(tau, -lim.effort, lim.effort)]).ravel()]
+        if ocp.objective == "min":
+            z0 = np.r_[z0, float(np.nanmin(s.impulse)) if s.reachable else 0.0]
+        return z0
+
+
+def _line(model: Model, x, height, origin, axis, normal) -> dict:
+    """The saw line: ends, unit axis (from x0 to x1) and normal, height bounds, length."""
+    m = model.task_dim
+    xv = np.asarray(x, dtype=float).reshape(-1)
+    if xv.size != 2 or not np.all(np.isfinite(xv)) or xv[0] == xv[1]:
+        raise InputError(f"line: expected two different finite ends X0,X1 in m, got {np.asarray(x).tolist()}")
+    hv = np.asarray(height, dtype=float).reshape(-1)
+    if hv.size == 1:
+        hv = np.r_[hv, hv]
+    if hv.size != 2 or not np.all(np.isfinite(hv)) or hv[0] > hv[1]:
+        raise InputError(f"height: expected a height or LO,HI with LO <= HI, in m, got {np.asarray(height).tolist()}")
+    o = np.zeros(m) if origin is None else np.asarray(origin, dtype=float).reshape(-1)
+    ax = np.eye(m)[0] if axis is None else np.asarray(axis, dtype=float).reshape(-1)
+    nm = np.eye(m)[1] if normal is None else np.asarray(normal, dtype=float).reshape(-1)
+    for name, vec in (("origin", o), ("axis", ax), ("normal", nm)):
+        if vec.size != m or not np.all(np.isfinite(vec)):
+            raise InputError(f"{name}: expected {m} finite components, got {vec.tolist()}")
+    if np.linalg.norm(ax) < 1e-12 or np.linalg.norm(nm) < 1e-12 or abs(np.dot(ax, nm)) > 1e-9 * np.linalg.norm(ax) * np.linalg.norm(nm):
+        raise InputError(f"axis, normal: expected two non-zero perpendicular vectors, got {ax.tolist()} and {nm.tolist()}")
+    ax, nm = ax / np.linalg.norm(ax), nm / np.linalg.norm(nm)
+    sign = 1.0 if xv[1] > xv[0] else -1.0
+    return {"x0": float(xv[0]), "x1": float(xv[1]), "length": float(abs(xv[1] - xv[0])), "lo": float(hv[0]), "hi": float(hv[1]),
+            "origin": o + xv[0] * ax, "axis": sign * ax, "normal": nm, "o_user": o, "ax_user": ax, "nm_user": nm}

@@ -1,0 +1,137 @@
+"""What :class:`impulsekit.optimize.trajectory.TrajectoryOptimizer` returns: the stroke, its chips and its active limits."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from impulsekit.core.errors import InfeasibleError, OptimizationError, UnboundedImpulseError
+from impulsekit.model import Model
+
+ACTIVE_REL = 1e-5
+"""A limit within this fraction of itself (or of 1) at a knot is reported as active."""
+
+
+def active_limits(model: Model, lim, sol: dict, hlo: float, hhi: float, dt_min: float) -> list[dict]:
+    """The limits at their bounds: joint positions, velocities and torques per knot, the height, the time step."""
+    out = []
+    near = lambda val, b: math.isfinite(b) and abs(val - b) <= ACTIVE_REL * max(1.0, abs(b))  # noqa: E731
+    ia = model.independent_index
+    for k in range(sol["tau"].shape[0]):
+        for i, name in enumerate(model.independent):
+            for kind, val, b, unit in (("torque", sol["tau"][k, i], lim.effort[i], "N m" if model.joint_types[i] == "revolute" else "N"),
+                                       ("velocity", sol["qd"][k, i], lim.velocity[i], "rad/s" if model.joint_types[i] == "revolute" else "m/s")):
+                if near(abs(val), b):
+                    out.append({"kind": kind, "joint": name, "knot": k, "value": float(val), "limit": float(b), "unit": unit})
+            lo, hi = model.joint_limits[ia[i]]
+            q = sol["joints"][k, ia[i]]
+            if near(q, lo) or near(q, hi):
+                out.append({"kind": "position", "joint": name, "knot": k, "value": float(q), "limit": float(lo if near(q, lo) else hi), "unit": "rad"})
+    if hhi > hlo and (near(sol["height"], hlo) or near(sol["height"], hhi)):
+        out.append({"kind": "height", "joint": None, "knot": None, "value": sol["height"], "limit": hlo if near(sol["height"], hlo) else hhi, "unit": "m"})
+    return out
+
+
+@dataclass
+class TrajectoryResult:
+    """An optimised stroke. Arrays per knot (K knots): ``time`` (K,) s; ``joints`` (K, N) every joint,
+    rad or m; ``qd``, ``qdd``, ``tau`` (K, n) the independent joints (rad/s, rad/s^2, N m or their
+    prismatic units); ``x`` (K,) knot positions on the line, m; ``speed`` (K,) contact speed along
+    the line, m/s; ``impulse`` (K,) F_imp per chip there, N s. Per chip (one every d_saw):
+    ``chip_x`` and ``chip_impulse`` (linear between knots). ``value`` is the objective: total
+    F_imp over the chips (N s), the minimum per chip (N s) or the mean power (W)."""
+
+    model: str
+    joint_names: tuple[str, ...]
+    independent: tuple[str, ...]
+    status: str
+    success: bool
+    message: str
+    objective: str
+    value: float
+    height: float
+    time: np.ndarray
+    x: np.ndarray
+    joints: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    speed: np.ndarray
+    impulse: np.ndarray
+    chip_x: np.ndarray
+    chip_impulse: np.ndarray
+    total_impulse: float
+    min_impulse: float
+    mean_power: float
+    limits: dict
+    active: list[dict]
+    constant_speed: dict | None
+    iterations: int
+    seconds: float
+    settings: dict = field(default_factory=dict)
+
+    @classmethod
+    def build(cls, model: Model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active, comparison,
+              restitution, workpiece_mass, cutting_force, rest, seconds) -> TrajectoryResult:
+        ok = status == "optimal"
+        K = xk.size
+        chip_s = np.arange(n_chips) * d_saw
+        chip_x = line["x0"] + np.sign(line["x1"] - line["x0"]) * chip_s
+        t = np.r_[0.0, np.cumsum(sol["dt"])]
+        chip_imp = np.interp(chip_s, sk, F) if ok else np.full(n_chips, np.nan)
+        T = float(t[-1])
+        power = float(np.sum((1 - restitution) * np.interp(chip_s, sk, F * V) / 2) / T) if ok else math.nan
+        total, least = (float(np.sum(chip_imp)), float(np.min(chip_imp[1:-1] if rest else chip_imp))) if ok else (math.nan, math.nan)
+        value = {"total": total, "min": least, "power": power}[objective]
+        settings = {"knots": K, "line": [line["x0"], line["x1"]], "height_bounds": [line["lo"], line["hi"]], "d_saw": d_saw, "chips": n_chips,
+                    "workpiece_mass": workpiece_mass, "restitution": restitution, "cutting_force": cutting_force, "rest": rest,
+                    "ipopt_status": stats["return_status"], "violation": viol}
+        if ok:
+            msg = (f"{objective}: {value:.6g} {'W' if objective == 'power' else 'N s'} at height {sol['height']:.4g} m; stroke {T:.4g} s, "
+                   f"contact speed {np.min(V):.3g}..{np.max(V):.3g} m/s, {len(active)} active limits")
+        elif status == "infeasible":
+            msg = (f"no stroke of {model.name} from x = {line['x0']:g} to {line['x1']:g} m at a height in [{line['lo']:g}, {line['hi']:g}] m "
+                   f"satisfies the joint limits (effort {lim.effort.tolist()}, velocity {lim.velocity.tolist()}): IPOPT {stats['return_status']}, "
+                   f"violation {viol:.3g}")
+        elif status == "unbounded":
+            msg = "the stroke reaches the smallest time step: the limits given do not bound the contact speed"
+        else:
+            msg = f"IPOPT did not converge ({stats['return_status']}, violation {viol:.3g})"
+        arr = (lambda a: a) if ok else (lambda a: np.full(np.shape(a), np.nan))
+        return cls(model.name, model.joints, model.independent, status, ok, msg, objective, value if ok else math.nan,
+                   sol["height"] if ok else math.nan, arr(t), xk, arr(sol["joints"]), arr(sol["qd"]), arr(sol["qdd"]), arr(sol["tau"]),
+                   arr(V), arr(F), chip_x, chip_imp, total, least, power, lim.to_dict(), active, comparison, int(stats.get("iter_count", 0)),
+                   seconds, settings)
+
+    def raise_for_status(self) -> TrajectoryResult:
+        if self.status == "infeasible":
+            raise InfeasibleError(self.message)
+        if self.status == "unbounded":
+            raise UnboundedImpulseError(self.message)
+        if not self.success:
+            raise OptimizationError(self.message)
+        return self
+
+    def to_dict(self) -> dict:
+        lst = lambda a: np.asarray(a).tolist()  # noqa: E731
+        return {"model": self.model, "status": self.status, "success": self.success, "message": self.message, "objective": self.objective,
+                "value": self.value, "height": self.height, "total_impulse": self.total_impulse, "min_impulse": self.min_impulse,
+                "mean_power": self.mean_power, "duration": float(self.time[-1]) if self.success else None, "joints": list(self.joint_names),
+                "independent": list(self.independent), "time": lst(self.time), "x": lst(self.x), "q": lst(self.joints), "qd": lst(self.qd),
+                "qdd": lst(self.qdd), "tau": lst(self.tau), "speed": lst(self.speed), "impulse": lst(self.impulse),
+                "chip_impulse": lst(self.chip_impulse), "limits": self.limits, "active": self.active, "constant_speed": self.constant_speed,
+                "iterations": self.iterations, "seconds": self.seconds, "settings": self.settings}
+
+    def write_csv(self, path: str | Path) -> Path:
+        """time, every joint, the independent velocities and torques, contact speed and F_imp per knot."""
+        path = Path(path)
+        with path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["time_s", "x_m", *[f"q:{j}" for j in self.joint_names], *[f"qd:{j}" for j in self.independent],
+                        *[f"tau:{j}" for j in self.independent], "speed_m_s", "impulse_N_s"])
+            for k in range(self.x.size):
+                w.writerow([repr(float(v)) for v in (self.time[k], self.x[k], *self.joints[k], *self.qd[k], *self.tau[k], self.speed[k], self.impulse[k])])
+        return path

@@ -1,0 +1,177 @@
+"""Torque limits and the stroke as an optimal control problem (issue 15).
+
+Independent checks: the torques at the knots against Pinocchio's RNEA on the same arm written
+as a URDF; the impulse per knot against the profile model (Model.impulse at the knot's contact
+speed); the optimum against the best constant-speed stroke found by a search over height with
+the largest feasible speed (closed form, impulsekit.optimize.constant_speed).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from impulsekit.core.errors import InfeasibleError, InputError, SpecError
+from impulsekit.model import load
+from impulsekit.modeling.spec import parse
+from impulsekit.optimize.constant_speed import best_constant_speed, constant_speed_stroke
+from impulsekit.optimize.torque import JointLimits, SpeedPosture
+from impulsekit.optimize.trajectory import TrajectoryOptimizer
+
+LINE = (0.40, 0.60)
+KNOTS = 15
+
+HUMAN_URDF = """<?xml version="1.0"?>
+<robot name="human_arm">
+  <link name="base"/>
+  <link name="upper_arm"><inertial><origin xyz="0.165 0 0"/><mass value="2.10"/>
+    <inertia ixx="0.0035" iyy="0.0208" izz="0.0208" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="forearm"><inertial><origin xyz="0.13 0 0"/><mass value="1.274"/>
+    <inertia ixx="0.00136" iyy="0.00786" izz="0.00786" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="hand"><inertial><origin xyz="0.25 0 0"/><mass value="1.70"/>
+    <inertia ixx="0.00056" iyy="0.0359" izz="0.0355" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper_arm"/><axis xyz="0 0 1"/>
+    <limit lower="-3.1416" upper="3.1416" effort="68.6" velocity="6"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper_arm"/><child link="forearm"/><origin xyz="0.33 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="0" upper="2.7925" effort="70" velocity="8"/></joint>
+  <joint name="wrist" type="revolute"><parent link="forearm"/><child link="hand"/><origin xyz="0.26 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-1.222" upper="1.222" effort="12.2" velocity="10"/></joint>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def human():
+    return load("human_arm")
+
+
+@pytest.fixture(scope="module")
+def optimizer(human):
+    return TrajectoryOptimizer(human)
+
+
+@pytest.fixture(scope="module")
+def stroke(optimizer):
+    return optimizer.solve(x=LINE, height=-0.3, knots=KNOTS)
+
+
+def test_spec_reads_effort_and_velocity_limits_from_toml_and_urdf(tmp_path):
+    p = tmp_path / "arm.urdf"
+    p.write_text(HUMAN_URDF)
+    spec = parse.load_spec(p)
+    assert spec.efforts == (68.6, 70.0, 12.2)
+    assert spec.velocity_limits == (6.0, 8.0, 10.0)
+    data = {"name": "a", "planar": True, "chain": [{"name": "arm", "link": [
+        {"name": "l1", "joint": {"name": "j1", "type": "revolute", "effort": 5.0}, "mass": 1.0, "com": [0.1, 0, 0], "inertia": [0.01]}]}],
+        "contact": {"chain": "arm", "link": "l1", "xyz": [0.2, 0, 0]}}
+    s = parse.parse_spec(data)
+    assert s.efforts == (5.0,) and s.velocity_limits == (math.inf,)
+    data["chain"][0]["link"][0]["joint"]["velocity"] = -1.0
+    with pytest.raises(SpecError, match=r"chain\[0\]\.link\[0\]\.joint\.velocity"):
+        parse.parse_spec(data)
+
+
+def test_bundled_human_arm_carries_the_cited_strengths(human):
+    lim = JointLimits.from_model(human)
+    np.testing.assert_allclose(lim.effort, [68.6, 70.0, 12.2])
+    np.testing.assert_allclose(JointLimits.from_model(human, effort="spec*0.5").effort, [34.3, 35.0, 6.1])
+    with pytest.raises(InputError, match="effort limits"):
+        JointLimits.from_model(human, effort=[1.0, 2.0])
+
+
+def test_trajectory_torques_agree_with_pinocchio_rnea(human, stroke):
+    pin = pytest.importorskip("pinocchio")
+    assert stroke.status == "optimal", stroke.message
+    pm = pin.buildModelFromXML(HUMAN_URDF)
+    pm.gravity.linear = np.array([0.0, -9.81, 0.0])
+    data = pm.createData()
+    rnea = np.array([pin.rnea(pm, data, q, qd, qdd) for q, qd, qdd in zip(stroke.joints, stroke.qd, stroke.qdd)])
+    np.testing.assert_allclose(stroke.tau, rnea, atol=1e-7, rtol=1e-8)
+
+
+def test_trajectory_respects_every_limit_and_follows_the_line(human, stroke):
+    lim = stroke.limits
+    assert np.all(np.abs(stroke.tau) <= np.asarray(lim["effort"]) * (1 + 1e-7))
+    assert np.all(np.abs(stroke.qd) <= np.asarray(lim["velocity"]) * (1 + 1e-7))
+    lo, hi = human.limits[:, 0], human.limits[:, 1]
+    assert np.all((stroke.joints >= lo - 1e-7) & (stroke.joints <= hi + 1e-7))
+    x = human.contact_position(stroke.joints)
+    np.testing.assert_allclose(x[:, 1], -0.3, atol=1e-7)
+    np.testing.assert_allclose(x[:, 0], np.linspace(*LINE, KNOTS), atol=1e-7)
+    # the transcription: q'' linear in time between knots integrates q' and q exactly
+    dt = np.diff(stroke.time)[:, None]
+    np.testing.assert_allclose(stroke.qd[1:], stroke.qd[:-1] + dt * (stroke.qdd[:-1] + stroke.qdd[1:]) / 2, atol=1e-7)
+
+
+def test_impulse_per_knot_is_the_profile_model_at_that_speed(human, stroke):
+    for k in (0, KNOTS // 2, KNOTS - 1):
+        v = float(human.contact_jacobian(stroke.joints[k]) @ stroke.qd[k] @ np.array([1.0, 0.0]))
+        assert v == pytest.approx(stroke.speed[k], rel=1e-9)
+        assert stroke.impulse[k] == pytest.approx(human.impulse(stroke.joints[k], (1, 0), speed=v, workpiece_mass="soft"), rel=1e-9)
+    assert stroke.chip_impulse.size == 201  # one chip every mm over 0.2 m
+    assert stroke.total_impulse == pytest.approx(np.sum(stroke.chip_impulse))
+
+
+def test_optimum_beats_the_best_feasible_constant_speed_stroke(human, stroke):
+    x = np.linspace(*LINE, KNOTS)
+    best = best_constant_speed(human, x, [-0.3])
+    assert best is not None and best.feasible
+    # the constant-speed stroke at its largest feasible speed really is at a limit, and is feasible
+    lim = JointLimits.from_model(human)
+    assert np.max(np.r_[(np.abs(best.tau) / lim.effort).ravel(), (np.abs(best.qd) / lim.velocity).ravel()]) == pytest.approx(1.0, rel=1e-6)
+    faster = constant_speed_stroke(human, x, -0.3, best.max_speed * 1.01)
+    assert not faster.feasible
+    assert stroke.total_impulse >= 201 * best.summary(201)["impulse_per_chip_mean"]
+    assert stroke.constant_speed["max_speed"] == pytest.approx(best.max_speed)
+
+
+def test_binding_torque_limits_change_the_answer(optimizer, stroke):
+    tight = optimizer.solve(x=LINE, height=-0.3, knots=KNOTS, effort="spec*0.3")
+    assert tight.status == "optimal", tight.message
+    assert tight.total_impulse < stroke.total_impulse * 0.99
+    assert any(a["kind"] == "torque" for a in tight.active)
+    assert np.all(np.abs(tight.tau) <= np.asarray(tight.limits["effort"]) * (1 + 1e-7))
+    # the spec's limits: only velocity limits bind here (the joint velocities set the speed)
+    assert {a["kind"] for a in stroke.active} >= {"velocity"}
+
+
+def test_limits_too_tight_to_hold_the_arm_are_infeasible(optimizer):
+    res = optimizer.solve(x=LINE, height=-0.3, knots=KNOTS, effort="spec*0.01")
+    assert res.status == "infeasible" and not res.success
+    assert np.isnan(res.value)
+    with pytest.raises(InfeasibleError, match="no stroke of human_arm"):
+        res.raise_for_status()
+
+
+def test_unlimited_joints_are_refused(optimizer):
+    with pytest.raises(InputError, match="unbounded"):
+        optimizer.solve(x=LINE, knots=KNOTS, effort="none", velocity="none")
+
+
+def test_speed_posture_is_limited_by_torque(human):
+    from impulsekit.posture import PostureSolver
+
+    sp = SpeedPosture(human)
+    q0 = PostureSolver(human).solve([[0.5, -0.3]]).q
+    free = sp.solve([0.5, -0.3], (1, 0), q0)
+    tight = sp.solve([0.5, -0.3], (1, 0), q0, limits=JointLimits.from_model(human, effort="spec*0.2"))
+    assert tight.impulse < free.impulse * 0.9
+    assert free.success and tight.success
+    np.testing.assert_allclose(human.contact_position(tight.q), [0.5, -0.3], atol=1e-7)
+    # the torque it reports is the inverse dynamics at its (q, q', q'')
+    np.testing.assert_allclose(tight.tau, human.inverse_dynamics(tight.q, tight.qd, tight.qdd), atol=1e-7)
+    assert any("|T|" in a for a in tight.active)
+    assert tight.impulse == pytest.approx(human.impulse(tight.q, (1, 0), speed=tight.speed, workpiece_mass="soft"), rel=1e-8)
+
+
+def test_cli_trajectory_json_and_bad_line(capsys):
+    import json
+
+    from impulsekit.cli import main
+
+    assert main(["trajectory", "human_arm", "--line", "0.4,0.6", "--knots", "10", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "optimal" and len(out["tau"]) == 10
+    assert main(["trajectory", "human_arm", "--line", "0.4,0.4"]) == 2
+    assert "line: expected two different finite ends" in capsys.readouterr().err
