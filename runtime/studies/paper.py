@@ -1,13 +1,19 @@
 """The paper's simulation (section 5.1, and the testbed of 5.2) reproduced from the bundled models.
 
-``run_paper(out)`` writes the figures (Figs. 5, 6, 7, 9a), a CSV of every map and
-``summary.json``, and returns the summary. The paper's findings are checked by numbers:
+``run_paper(out)`` writes the figures (Figs. 5, 6, 7, 9a and both readings of 10a), a CSV of
+every map and profile and ``summary.json`` (with ``figures``: each figure of the paper, the file
+that reproduces it, its posture policy and what differs from the paper's setup), and returns
+the summary. The paper's findings are checked by numbers:
 
 (a) the lower workspace gives more impulse than the upper (``lower_over_upper`` > 1);
 (b) hard material gives more impulse than soft (``hard_over_soft`` > 1);
 (c) the best sawing stroke runs along x at y around -0.3 m (``best_stroke_y``);
-(d) the impulse geometry at an optimal posture is larger than at a non-optimal one;
-and for the testbed, the stroke at y = -0.25 m gives more impulse than at y = -0.35 m.
+(d) the impulse geometry at the optimal posture is larger than at the non-optimal one, at
+    Fig. 7's points (0.3, -0.3) and (0.3, -0.1) m under the policies that reach them; the
+    same comparison inside the test workspace is kept as a sensitivity study;
+for the testbed, the stroke at y = -0.25 m gives more impulse than at y = -0.35 m (Fig. 9a,
+and Fig. 10a read as the single-arm testbed); and for the dual arm (Fig. 10a read as its
+text says), the hard-material stroke at y = -0.3 m gives more than at y = -0.1 m.
 
 The paper does not say how the redundant arm's posture is chosen (DESIGN.md section 4):
 the main policy is ``straight_wrist``; every finding is also reported under
@@ -25,11 +31,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from impulsekit.analysis import grid, impulse_geometry, impulse_map, stroke_profile
+from impulsekit.analysis import grid, impulse_map, stroke_profile
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
 from impulsekit.model import load
 from impulsekit.posture import PostureSolver, presets
+from impulsekit.studies import paper_points as pp
+from impulsekit.studies.paper_figures import figure_index
 
 log = logging.getLogger(__name__)
 
@@ -42,9 +50,10 @@ HUMAN = {
     "direction": (1.0, 0.0),
     "restitution": 0.0,
     "materials": {"soft": 0.35, "hard": 0.7},
-    # Fig. 7 compares an optimal and a non-optimal posture; the paper's points (x = 0.3)
-    # lie outside its own test workspace, so the workspace centre x = 0.5 is used with the
-    # best stroke height against y = -0.1 m.
+    # Fig. 7 compares an optimal and a non-optimal posture at (0.3, -0.3) and (0.3, -0.1) m
+    # (paper_points.PAPER_POINTS); x = 0.3 lies outside the paper's own test workspace, so the
+    # sensitivity study repeats the comparison at the workspace centre x = 0.5 m with the best
+    # stroke height against y = -0.1 m.
     "geometry_x": 0.5,
     "nonoptimal_y": -0.1,
     "expected_best_y": -0.3,
@@ -58,6 +67,7 @@ TESTBED = {
     "optimal_y": -0.25,
     "nonoptimal_y": -0.35,
 }
+DUAL_MODEL = "dual_arm"  # Fig. 10a's dual-arm reading
 MAIN_POLICY = "straight_wrist"
 OTHER_POLICY = "horizontal_tool"
 OPTIMAL_POLICY = "impulse_optimal"  # impulsekit.optimize: F_imp maximised over the posture at each point
@@ -91,7 +101,8 @@ def _map_findings(soft, hard, policy: str, description: str) -> dict:
 
 
 def _geometry(model, solver, cfg: dict, res: dict) -> list:
-    """Impulse geometry at the optimal and a non-optimal point (finding d); fills ``res["geometry"]``."""
+    """Sensitivity study of finding (d): the geometry at the best stroke height against y = -0.1 m
+    at the workspace centre; fills ``res["workspace_geometry"]``."""
     gx = cfg["geometry_x"]
     geoms = []
     for label, gy in (("optimal", res["best_stroke_y"]), ("non-optimal", cfg["nonoptimal_y"])):
@@ -100,19 +111,15 @@ def _geometry(model, solver, cfg: dict, res: dict) -> list:
         sol = solver.solve(np.array([[gx, gy]]))
         if not sol.reachable[0]:
             continue
-        g = impulse_geometry(model, sol.q[0], workpiece_mass="soft", restitution=cfg["restitution"])
-        along = g.radius_along(cfg["direction"])
-        res.setdefault("geometry", {})[label] = {
-            "point": [gx, gy], "q": sol.q[0].tolist(), "area_normalized": g.area("normalized"),
-            "area_with_chip": g.area("normalized_workpiece"), "along_saw_per_speed": along,
-        }
-        geoms.append((f"{label} region", g))
+        entry, g = pp.geometry_entry(model, sol.q[0], (gx, gy), cfg)
+        res.setdefault("workspace_geometry", {})[label] = entry
+        geoms.append((f"{label} region (x, y) = ({gx:g}, {gy:.2f})", g))
     return geoms
 
 
 def _optimal_vs_nonoptimal(soft, cfg: dict, res: dict) -> None:
     """The comparison at every x of the workspace, from the map rows nearest the two heights,
-    and whether the optimal posture's geometry is the larger."""
+    and whether the optimal posture's geometry is the larger (the sensitivity study of d)."""
     if math.isfinite(res["best_stroke_y"]):
         io = int(np.argmin(abs(soft.y - res["best_stroke_y"])))
         inn = int(np.argmin(abs(soft.y - cfg["nonoptimal_y"])))
@@ -120,11 +127,9 @@ def _optimal_vs_nonoptimal(soft, cfg: dict, res: dict) -> None:
         better = ok & (soft.impulse[io] > soft.impulse[inn])
         res["optimal_better_at_x"] = [float(v) for v in soft.x[better]]
         res["optimal_better_fraction"] = float(better.sum() / ok.sum()) if ok.any() else math.nan
-    gm = res.get("geometry", {})
-    res["geometry_optimal_larger"] = (
-        bool(gm["optimal"]["along_saw_per_speed"]["normalized_workpiece"] > gm["non-optimal"]["along_saw_per_speed"]["normalized_workpiece"]
-             and gm["optimal"]["area_normalized"] > gm["non-optimal"]["area_normalized"])
-        if "optimal" in gm and "non-optimal" in gm else None
+    gm = res.get("workspace_geometry", {})
+    res["workspace_geometry_optimal_larger"] = (
+        pp.geometry_larger(gm["optimal"], gm["non-optimal"]) if "optimal" in gm and "non-optimal" in gm else None
     )
 
 
@@ -139,8 +144,9 @@ def _profiles(model, solver, cfg: dict, res: dict) -> list:
     return profiles
 
 
-def _human_figures(model, cfg: dict, res: dict, maps: dict, geoms: list, profiles: list, out: Path, tag: str) -> None:
-    """Figs. 5, 6 (maps and surfaces), 7 (geometry) and the stroke profiles of one policy."""
+def _human_figures(model, cfg: dict, res: dict, maps: dict, geoms: dict, profiles: list, out: Path, tag: str) -> None:
+    """Figs. 5, 6 (maps and surfaces), 7 (at the paper's points, and the workspace sensitivity
+    study) and the stroke profiles of one policy."""
     from impulsekit.plotting import figures as plots
 
     policy = res["posture_policy"]
@@ -154,16 +160,27 @@ def _human_figures(model, cfg: dict, res: dict, maps: dict, geoms: list, profile
         out / f"{tag}_fig5_fig6_surfaces.png",
         f"human arm: external impulse at {cfg['speed']} m/s along +x, posture policy {policy}",
     )
-    if geoms:
-        plots.plot_geometry(model, geoms, out / f"{tag}_fig7_geometry.png",
-                            f"human arm: normalised external impulse geometry (Fig. 7), policy {policy}")
+    pts = res["paper_points"]
+    if geoms["paper"]:
+        verdict = "optimal larger: (d) holds" if pts["holds"] else "optimal not larger: (d) does not hold"
+        o, n = (pts["geometry"][k]["along_saw_per_speed"]["normalized_workpiece"] for k in ("optimal", "non-optimal"))
+        plots.plot_geometry(model, geoms["paper"], out / f"{tag}_fig7_geometry.png",
+                            f"human arm: normalised external impulse geometry at Fig. 7's points, policy {policy}\n"
+                            f"along the saw with the chip {o:.3f} vs {n:.3f} kg; {verdict}")
+    if geoms["workspace"]:
+        held = res["workspace_geometry_optimal_larger"]
+        plots.plot_geometry(model, geoms["workspace"], out / f"{tag}_fig7_sensitivity_geometry.png",
+                            f"human arm: Fig. 7's comparison inside the test workspace (sensitivity study), policy {policy}\n"
+                            + ("(d) holds here" if held else "(d) does not hold here" if held is False else "(d) not evaluated here"))
     if profiles:
         plots.plot_profiles(profiles, out / f"{tag}_stroke_profiles.png", "human arm: impulse profile of a sawing stroke")
 
 
-def analyse_human(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None], cfg: dict = HUMAN) -> dict:
-    """Maps, ratios, best stroke, geometry and profiles of the human arm under one policy."""
-    solver = PostureSolver(model, policy)
+def analyse_human(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None], cfg: dict = HUMAN,
+                  dual=None) -> dict:
+    """Maps, ratios, best stroke, geometry and profiles of the human arm under one policy
+    (and, given the ``dual`` model, Fig. 10a's dual-arm reading under the same policy)."""
+    solver = pp.CachedSolver(PostureSolver(model, policy))  # both maps, and the strokes below, share their points
     x = grid(*cfg["x"], cfg["step"])
     y = grid(*cfg["y"], cfg["step"])
     maps = {}
@@ -171,16 +188,45 @@ def analyse_human(model, policy: str, out: Path | None, figures: bool, progress:
         progress(f"human arm, {policy}: {mat} map")
         maps[mat] = impulse_map(model, x, y, solver=solver, direction=cfg["direction"], speed=cfg["speed"], workpiece_mass=mat)
     res = _map_findings(maps["soft"], maps["hard"], policy, solver.policy.description)
-    geoms = _geometry(model, solver, cfg, res)
+    res["paper_points"], paper_geoms = pp.at_paper_points(model, solver, cfg)
+    geoms = {"paper": paper_geoms, "workspace": _geometry(model, solver, cfg, res)}
     _optimal_vs_nonoptimal(maps["soft"], cfg, res)
     profiles = _profiles(model, solver, cfg, res)
+    tag = f"human_arm_{policy}"
     if out is not None:
-        tag = f"human_arm_{policy}"
         for mat, mp in maps.items():
             mp.to_csv(out / f"{tag}_{mat}_map.csv")
         if figures:
             progress(f"human arm, {policy}: figures")
             _human_figures(model, cfg, res, maps, geoms, profiles, out, tag)
+    if dual is not None:
+        progress(f"dual arm, {policy}: hard strokes (Fig. 10a)")
+        res["dual_arm"] = _fig10_dual(dual, model, solver, cfg, out, figures and policy == MAIN_POLICY, policy)
+    return res
+
+
+def _fig10_dual(dual, single, solver, cfg: dict, out: Path | None, figures: bool, policy: str) -> dict:
+    """Fig. 10a read as its text says: the dual arm sawing hard material at the optimal and the
+    non-optimal height; CSV per stroke, the figure with the single arm's strokes beside."""
+    profs = pp.dual_stroke_profiles(dual, single, solver, cfg, "hard")
+    res: dict = {"model": dual.name, "posture_policy": policy, "workpiece_mass": "hard", "speed": cfg["speed"], "stroke_x": list(cfg["x"]),
+                 "left_arm": "the single arm's posture under the policy; the right arm from the closure"}
+    for key in ("dual", "single"):
+        d, o, n = profs[key], profs[key]["optimal"], profs[key]["non-optimal"]
+        res[key] = {lab: {"y": p.height, "mean": p.mean(), "fully_reachable": p.fully_reachable()} for lab, p in d.items()}
+        res[key]["comparison"] = pp.compare_profiles(o, n)
+    if out is not None:
+        for lab, p in profs["dual"].items():
+            p.to_csv(out / f"{dual.name}_{policy}_hard_{lab.replace('-', '')}_profile.csv")
+        if figures:
+            from impulsekit.plotting import figures as plots
+
+            lines = [(f"dual arm, {lab}", p, st) for (lab, p), st in zip(profs["dual"].items(), ("-", "--"))]
+            lines += [(f"single arm, {lab}", p, st) for (lab, p), st in zip(profs["single"].items(), (":", "-."))]
+            c = res["dual"]["comparison"]
+            plots.plot_profiles(lines, out / f"{dual.name}_{policy}_fig10a_hard_profiles.png",
+                                f"dual arm ({dual.name}): simulated impulse profile, hard material (Fig. 10a, dual-arm reading)\n"
+                                f"optimal/non-optimal over the {c['common_chips']} chips both heights reach: {c['optimal_over_nonoptimal']:.3f}")
     return res
 
 
@@ -203,8 +249,9 @@ def analyse_testbed(model, policy: str, out: Path | None, figures: bool, progres
             if figures:
                 from impulsekit.plotting import figures as plots
 
-                plots.plot_profiles(profs, out / f"testbed_{policy}_fig9a_{mat}_profiles.png",
-                                    f"testbed: simulated impulse profile (Fig. 9a), {mat} material")
+                name, fig = ("fig9a_soft", "Fig. 9a") if mat == "soft" else ("fig10a_single_arm_hard", "Fig. 10a, single-arm reading")
+                plots.plot_profiles(profs, out / f"testbed_{policy}_{name}_profiles.png",
+                                    f"testbed: simulated impulse profile ({fig}), {mat} material")
     res["hard_over_soft"] = _ratio(res["hard"]["optimal"]["mean"], res["soft"]["optimal"]["mean"])
     return res
 
@@ -215,27 +262,50 @@ def _holds(value: float, ok: bool) -> bool | None:
 
 
 def findings(h: dict, t: dict) -> list[dict]:
-    cfg = HUMAN
+    """The paper's findings under one policy, each with ``posture_policy`` and ``where`` it was
+    evaluated; (d) at Fig. 7's points (None when the policy cannot reach them)."""
+    cfg, pol = HUMAN, h["posture_policy"]
     by = h["best_stroke_y"]
-    out = [
-        {"id": "a", "claim": "the lower workspace gives more impulse than the upper (soft material)",
+    ws = "the paper's test workspace, x 0.35..0.65 m, y -0.4..0.4 m"
+    pts = " vs ".join(f"({p[0]:g}, {p[1]:g})" for _, p in pp.PAPER_POINTS)
+    tb = TESTBED
+    dual = h.get("dual_arm", {}).get("dual", {}).get("comparison", {})
+    single = h.get("dual_arm", {}).get("single", {}).get("comparison", {})
+    r_dual = dual.get("optimal_over_nonoptimal", math.nan)
+    heights = " vs ".join(f"y = {y:g} m" for _, y in pp.DUAL_HEIGHTS)
+    return [
+        {"id": "a", "claim": "the lower workspace gives more impulse than the upper (soft material)", "posture_policy": pol, "where": ws,
          "measure": f"lower_over_upper = {h['lower_over_upper']:.3f}", "holds": _holds(h["lower_over_upper"], h["lower_over_upper"] > 1)},
-        {"id": "b", "claim": "hard material gives more impulse than soft (lower workspace)",
+        {"id": "b", "claim": "hard material gives more impulse than soft (lower workspace)", "posture_policy": pol, "where": ws,
          "measure": f"hard_over_soft = {h['hard_over_soft']:.3f}", "holds": _holds(h["hard_over_soft"], h["hard_over_soft"] > 1)},
-        {"id": "c", "claim": f"the best stroke runs along x at y around {cfg['expected_best_y']} m",
+        {"id": "c", "claim": f"the best stroke runs along x at y around {cfg['expected_best_y']} m", "posture_policy": pol, "where": ws,
          "measure": f"best_stroke_y = {by:.3f} m", "holds": _holds(by, abs(by - cfg["expected_best_y"]) <= cfg["best_y_tolerance"] + 1e-9)},
-        {"id": "d", "claim": "the impulse geometry at an optimal posture is larger than at a non-optimal one",
-         "measure": _geom_measure(h), "holds": h.get("geometry_optimal_larger")},
-        {"id": "testbed", "claim": f"testbed: the stroke at y = {TESTBED['optimal_y']} m gives more impulse than at y = {TESTBED['nonoptimal_y']} m",
+        {"id": "d", "claim": "the external ellipsoid for the optimal region is larger than that of the non-optimal region (Fig. 7)",
+         "posture_policy": pol, "where": f"Fig. 7's points {pts} m",
+         "measure": pp.paper_points_measure(h["paper_points"]), "holds": h["paper_points"]["holds"]},
+        {"id": "testbed", "claim": f"testbed: the stroke at y = {tb['optimal_y']} m gives more impulse than at y = {tb['nonoptimal_y']} m "
+         "(Fig. 9a; Fig. 10a read as the single-arm testbed)", "posture_policy": pol,
+         "where": f"testbed stroke x {tb['x'][0]:g}..{tb['x'][1]:g} m at {tb['speed']:g} m/s",
          "measure": f"optimal/non-optimal = {t['soft']['optimal_over_nonoptimal']:.3f} (soft), {t['hard']['optimal_over_nonoptimal']:.3f} (hard)",
          "holds": _holds(t["soft"]["optimal_over_nonoptimal"] + t["hard"]["optimal_over_nonoptimal"],
                          t["soft"]["optimal_over_nonoptimal"] > 1 and t["hard"]["optimal_over_nonoptimal"] > 1)},
+        {"id": "dual", "claim": f"dual arm, hard material: the stroke at {heights} gives more impulse at the optimal height (Fig. 10a read as its text says)",
+         "posture_policy": pol, "where": f"{DUAL_MODEL} stroke x {cfg['x'][0]:g}..{cfg['x'][1]:g} m at {cfg['speed']:g} m/s, the chips both heights reach",
+         "measure": (f"optimal/non-optimal = {r_dual:.3f} over {dual.get('common_chips', 0)} of {dual.get('chips', 0)} chips "
+                     f"(single arm, same postures: {single.get('optimal_over_nonoptimal', math.nan):.3f})") if dual else "not evaluated",
+         "holds": _holds(r_dual, r_dual > 1)},
     ]
-    return out
+
+
+def sensitivity_d(h: dict) -> dict:
+    """Finding (d) inside the test workspace (x = 0.5 m, best stroke height vs y = -0.1 m)."""
+    return {"id": "d", "posture_policy": h["posture_policy"],
+            "where": f"x = {HUMAN['geometry_x']:g} m, best stroke height y = {h['best_stroke_y']:.2f} m vs y = {HUMAN['nonoptimal_y']:g} m",
+            "measure": _geom_measure(h), "holds": h.get("workspace_geometry_optimal_larger")}
 
 
 def _geom_measure(h: dict) -> str:
-    g = h.get("geometry", {})
+    g = h.get("workspace_geometry", {})
     if "optimal" not in g or "non-optimal" not in g:
         return "not evaluated (a geometry point is unreachable)"
     o, n = g["optimal"], g["non-optimal"]
@@ -243,9 +313,22 @@ def _geom_measure(h: dict) -> str:
     where = f"; with the chip the optimal height wins at {h.get('optimal_better_fraction', math.nan):.0%} of the x positions"
     if xs:
         where += f" (x = {min(xs):.2f}..{max(xs):.2f} m)"
-    return (f"at x = {o['point'][0]:g} m, y = {o['point'][1]:.2f} vs {n['point'][1]:.2f} m: along the saw "
-            f"{o['along_saw_per_speed']['normalized_workpiece']:.3f} vs {n['along_saw_per_speed']['normalized_workpiece']:.3f} kg with the chip, "
-            f"area of the eq. (17) geometry {o['area_normalized']:.3f} vs {n['area_normalized']:.3f}{where}")
+    return (f"along the saw {o['along_saw_per_speed']['normalized_workpiece']:.3f} vs {n['along_saw_per_speed']['normalized_workpiece']:.3f} kg "
+            f"with the chip, area of the eq. (17) geometry {o['area_normalized']:.3f} vs {n['area_normalized']:.3f}{where}")
+
+
+def finding_d(per_policy: dict) -> dict:
+    """Finding (d) at Fig. 7's points across the policies: evaluated under those that reach both
+    points (holds when it holds under each), with the reason for each policy that does not."""
+    ev = {p: v["human_arm"]["paper_points"] for p, v in per_policy.items()}
+    reached = {p: r for p, r in ev.items() if r["holds"] is not None}
+    missed = {p: r["reason"] for p, r in ev.items() if r["holds"] is None}
+    base = next(f for f in next(iter(per_policy.values()))["findings"] if f["id"] == "d")
+    measure = "; ".join(pp.paper_points_measure(r) for r in reached.values())
+    if missed:
+        measure += ("; " if measure else "") + "; ".join(f"{p} cannot reach them" for p in missed)
+    return base | {"posture_policy": list(reached), "not_reached": missed, "measure": measure,
+                   "holds": all(r["holds"] for r in reached.values()) if reached else None}
 
 
 def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progress: Callable[[str], None] | None = None,
@@ -265,14 +348,16 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
         outp.mkdir(parents=True, exist_ok=True)
     human = load(HUMAN["model"])
     testbed = load(TESTBED["model"])
+    dual = load(DUAL_MODEL)
     policies = [p for p in (MAIN_POLICY, OTHER_POLICY, OPTIMAL_POLICY) if p in presets(human)]
     per_policy = {}
     for pol in policies:
-        h = analyse_human(human, pol, outp, figures, progress, cfg)
+        h = analyse_human(human, pol, outp, figures, progress, cfg, dual=dual)
         t = analyse_testbed(testbed, pol, outp, figures and pol == MAIN_POLICY, progress)
         per_policy[pol] = {"human_arm": h, "testbed": t, "findings": findings(h, t)}
     main = per_policy[MAIN_POLICY]
     h = main["human_arm"]
+    headline = [finding_d(per_policy) if f["id"] == "d" else f for f in main["findings"]]
     summary = {
         "paper": "Modeling of External Impulse via the Concept of an Effective Mass in Sawing Task, section 5",
         "posture_policy": MAIN_POLICY,
@@ -280,8 +365,10 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
         "lower_over_upper": h["lower_over_upper"],
         "hard_over_soft": h["hard_over_soft"],
         "best_stroke_y": h["best_stroke_y"],
-        "setup": {"human_arm": dict(cfg), "testbed": dict(TESTBED)},
-        "findings": main["findings"],
+        "setup": {"human_arm": dict(cfg), "testbed": dict(TESTBED), "paper_points": dict(pp.PAPER_POINTS),
+                  "dual_arm": {"model": DUAL_MODEL, "heights": dict(pp.DUAL_HEIGHTS), "workpiece_mass": "hard"}},
+        "findings": headline,
+        "sensitivity": {"d": [sensitivity_d(v["human_arm"]) for v in per_policy.values()]},
         "human_arm": h,
         "testbed": main["testbed"],
         "other_policies": {p: v for p, v in per_policy.items() if p != MAIN_POLICY},
@@ -290,6 +377,7 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     summary["seconds"] = round(time.perf_counter() - t0, 2)
     if outp is not None:
         summary["files"] = sorted(p.name for p in outp.iterdir() if p.suffix in (".png", ".csv"))
+        summary["figures"] = figure_index(summary, policies, MAIN_POLICY)
         (outp / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, sort_keys=False) + "\n")
     return summary
 
@@ -316,10 +404,20 @@ def report(summary: dict) -> str:
     for mat in ("soft", "hard"):
         r = t[mat]
         lines.append(f"  {mat}: y = {r['optimal']['y']} m {r['optimal']['mean']:.4f}, y = {r['non-optimal']['y']} m {r['non-optimal']['mean']:.4f}")
+    d = h.get("dual_arm", {}).get("dual", {})
+    if d:
+        lines.append(f"dual arm, hard, {h['dual_arm']['speed']} m/s, stroke x {h['dual_arm']['stroke_x'][0]}..{h['dual_arm']['stroke_x'][1]} m: "
+                     + ", ".join(f"y = {d[k]['y']:g} m {d[k]['mean']:.4f}" for k in ("optimal", "non-optimal")) + " N s")
     lines.append("")
     lines.append("findings of the paper:")
     for f in summary["findings"]:
-        lines.append(f"  ({f['id']}) {f['claim']}: {_verdict(f['holds'])} ({f['measure']})")
+        pol = f["posture_policy"] if isinstance(f["posture_policy"], str) else ", ".join(f["posture_policy"]) or "no policy"
+        lines.append(f"  ({f['id']}) {f['claim']}: {_verdict(f['holds'])}")
+        lines.append(f"      [{pol}; {f['where']}] {f['measure']}")
+    lines.append("")
+    lines.append("sensitivity study: finding (d) inside the test workspace instead of at Fig. 7's points:")
+    for f in summary["sensitivity"]["d"]:
+        lines.append(f"  {f['posture_policy']}: {_verdict(f['holds'])} at {f['where']}: {f['measure']}")
     for pol, v in summary["other_policies"].items():
         lines.append("")
         lines.append(f"under the posture policy {pol} ({v['human_arm']['policy_description']}):")
