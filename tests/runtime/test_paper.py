@@ -42,7 +42,8 @@ def test_summary_has_the_contract_keys(paper_out):
         assert key in s
     assert s["posture_policy"] == "straight_wrist"
     assert s["setup"]["human_arm"]["step"] == float(STEP)
-    assert {f["id"] for f in s["findings"]} >= {"a", "b", "c", "d", "testbed"}
+    assert {f["id"] for f in s["findings"]} >= {"a", "b", "c", "d", "testbed", "dual"}
+    assert all(f["posture_policy"] and f["where"] for f in s["findings"])
     assert "horizontal_tool" in s["other_policies"]
 
 
@@ -84,13 +85,141 @@ def test_testbed_optimal_height_beats_non_optimal(paper_out):
 
 
 def test_figures_and_report(paper_out):
-    for name in ("fig5a_soft_upper", "fig5b_soft_lower", "fig6_hard_lower", "fig7_geometry", "stroke_profiles", "fig5_fig6_surfaces"):
+    for name in ("fig5a_soft_upper", "fig5b_soft_lower", "fig6_hard_lower", "fig7_sensitivity_geometry", "stroke_profiles", "fig5_fig6_surfaces"):
         png = paper_out / f"human_arm_straight_wrist_{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
-    assert (paper_out / "testbed_straight_wrist_fig9a_soft_profiles.png").is_file()
+    for name in ("human_arm_horizontal_tool_fig7_geometry", "human_arm_impulse_optimal_fig7_geometry", "testbed_straight_wrist_fig9a_soft_profiles",
+                 "testbed_straight_wrist_fig10a_single_arm_hard_profiles", "dual_arm_straight_wrist_fig10a_hard_profiles"):
+        assert (paper_out / f"{name}.png").stat().st_size > 10_000
+    # Fig. 7 is drawn at the paper's points only under the policies that reach them
+    assert not (paper_out / "human_arm_straight_wrist_fig7_geometry.png").exists()
     text = (paper_out / "stdout.txt").read_text()
     assert "findings of the paper:" in text and "under the posture policy horizontal_tool" in text
+    assert "sensitivity study: finding (d) inside the test workspace" in text
     assert text.count("HOLDS") >= 3
+
+
+def _geometry_cli(policy: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "impulsekit.cli", "geometry", "human_arm", "--point", "0.3,-0.3", "--point", "0.3,-0.1",
+                           "--mass", "soft", "--policy", policy, "--json"], capture_output=True, text=True, cwd=ROOT)
+
+
+def test_finding_d_at_the_papers_points_against_single_point_geometry(paper_out):
+    """(d) at Fig. 7's (0.3, -0.3) vs (0.3, -0.1): the summary's numbers against `impulsekit geometry`
+    at each point, the radius along the saw against 1 / (n^T G I*^-1 G^T n + 1/M_c) from the
+    model's inertia and Jacobian, and the verdict recomputed from them."""
+    from impulsekit.model import load
+
+    s = json.loads((paper_out / "summary.json").read_text())
+    d = next(f for f in s["findings"] if f["id"] == "d")
+    assert d["where"].startswith("Fig. 7's points (0.3, -0.3) vs (0.3, -0.1)")
+    assert set(d["posture_policy"]) == {"horizontal_tool", "impulse_optimal"} and set(d["not_reached"]) == {"straight_wrist"}
+    m = load("human_arm")
+    n = np.array([1.0, 0.0])
+    verdicts = []
+    for pol in d["posture_policy"]:
+        ev = (s["human_arm"] if pol == s["posture_policy"] else s["other_policies"][pol]["human_arm"])["paper_points"]
+        proc = _geometry_cli(pol)
+        assert proc.returncode == 0, proc.stderr
+        cli = json.loads(proc.stdout)["postures"]
+        for entry, lab, pt in zip(cli, ("optimal", "non-optimal"), ((0.3, -0.3), (0.3, -0.1))):
+            mine = ev["geometry"][lab]
+            np.testing.assert_allclose(m.contact_position(np.array(mine["q"])), pt, atol=1e-8)
+            G, inertia = m.contact_jacobian(np.array(mine["q"])), m.inertia(np.array(mine["q"]))
+            along = 1.0 / (n @ G @ np.linalg.solve(inertia, G.T) @ n + 1 / 0.35)
+            assert mine["along_saw_per_speed"]["normalized_workpiece"] == pytest.approx(along, rel=1e-9)
+            assert entry["along_direction"]["normalized_workpiece"] == pytest.approx(along, rel=1e-6)
+            assert entry["area_normalized"] == pytest.approx(mine["area_normalized"], rel=1e-6)
+        larger = (cli[0]["along_direction"]["normalized_workpiece"] > cli[1]["along_direction"]["normalized_workpiece"]
+                  and cli[0]["area_normalized"] > cli[1]["area_normalized"])
+        assert ev["holds"] is larger
+        verdicts.append(larger)
+    assert d["holds"] is all(verdicts) and d["holds"]  # the finding holds where the paper states it
+
+
+def test_straight_wrist_cannot_reach_the_papers_points(paper_out):
+    """The reason given is checked against a brute-force sweep of the straight-wrist postures."""
+    from impulsekit.model import load
+
+    s = json.loads((paper_out / "summary.json").read_text())
+    ev = s["human_arm"]["paper_points"]
+    assert s["posture_policy"] == "straight_wrist" and ev["holds"] is None and "outside the reach" in ev["reason"]
+    proc = _geometry_cli("straight_wrist")
+    assert proc.returncode == 2 and "not reachable" in proc.stderr
+    m = load("human_arm")
+    lo, hi = m.joint_limits[1]
+    elbow = np.linspace(max(lo, 0.0), hi, 2001)
+    reach = np.linalg.norm(m.contact_position(np.c_[np.zeros_like(elbow), elbow, np.zeros_like(elbow)]), axis=1)
+    assert ev["reach_m"][0] == pytest.approx(reach.min(), abs=1e-4)
+    assert max(ev["distance_from_shoulder"].values()) < reach.min()
+
+
+def test_finding_d_sensitivity_inside_the_workspace(paper_out):
+    """The current (workspace) evaluation is kept beside, one per policy, recomputed through the API."""
+    from impulsekit.analysis import impulse_geometry
+    from impulsekit.model import load
+    from impulsekit.posture import PostureSolver
+
+    s = json.loads((paper_out / "summary.json").read_text())
+    sens = {e["posture_policy"]: e for e in s["sensitivity"]["d"]}
+    assert set(sens) == {"straight_wrist", "horizontal_tool", "impulse_optimal"}
+    m = load("human_arm")
+    y_best = s["best_stroke_y"]
+    q = PostureSolver(m, "straight_wrist").solve(np.array([[0.5, y_best], [0.5, -0.1]])).q
+    g = [impulse_geometry(m, qk, "soft") for qk in q]
+    larger = g[0].radius_along((1, 0))["normalized_workpiece"] > g[1].radius_along((1, 0))["normalized_workpiece"] and g[0].area() > g[1].area()
+    assert sens["straight_wrist"]["holds"] is larger is False  # inside the workspace, with a straight wrist, it does not
+
+
+def _profile(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    a = np.genfromtxt(path, delimiter=",", skip_header=2)
+    cut = ~np.isnan(a[:, 1])
+    return a[cut, 1], a[cut, 2]
+
+
+def test_fig10_dual_arm_reading_from_the_csv(paper_out):
+    """Fig. 10a read as the dual arm: the verdict recomputed from the CSV over the chips both
+    heights reach; chips checked against the dual arm evaluated by itself (its own assembly from
+    the closed-form straight-wrist posture), and never below the single arm at that posture."""
+    from impulsekit.model import load
+
+    s = json.loads((paper_out / "summary.json").read_text())
+    f = next(f for f in s["findings"] if f["id"] == "dual")
+    xo, io = _profile(paper_out / "dual_arm_straight_wrist_hard_optimal_profile.csv")
+    xn, inn = _profile(paper_out / "dual_arm_straight_wrist_hard_nonoptimal_profile.csv")
+    np.testing.assert_allclose(xo, xn)
+    both = ~np.isnan(io) & ~np.isnan(inn)
+    ratio = np.mean(io[both]) / np.mean(inn[both])
+    c = s["human_arm"]["dual_arm"]["dual"]["comparison"]
+    assert c["common_chips"] == both.sum() and c["optimal_over_nonoptimal"] == pytest.approx(ratio, rel=1e-12)
+    assert f["holds"] is bool(ratio > 1) and f["posture_policy"] == "straight_wrist"
+    dual, single = load("dual_arm"), load("human_arm")
+    l1, l2 = 0.33, 0.26 + 0.5  # straight wrist: a two-link arm, elbow >= 0
+    for y, x, v in [(-0.3, xo[k], io[k]) for k in (5, 150, 300)] + [(-0.1, xn[k], inn[k]) for k in (150, 300)]:
+        c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+        q2 = np.arccos(c2)
+        q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+        q = np.array([q1, q2, 0.0])
+        assert dual.impulse(q, (1, 0), 0.6, "hard") == pytest.approx(v, rel=1e-9)
+        assert v > single.impulse(q, (1, 0), 0.6, "hard")  # the second arm only adds inertia
+
+
+def test_summary_lists_every_figure_of_the_paper(paper_out):
+    s = json.loads((paper_out / "summary.json").read_text())
+    figs = {f["figure"]: f for f in s["figures"]}
+    assert list(figs) == ["5a", "5b", "6", "7a/b", "9a", "10a"]
+    for f in figs.values():
+        assert f["files"] and all((paper_out / name).is_file() for name in f["files"])
+        assert f["posture_policy"] and f["differs_from_paper"]
+    assert figs["5a"]["posture_policy"] == "straight_wrist" and "human_arm_straight_wrist_fig5a_soft_upper.png" in figs["5a"]["files"]
+    assert figs["7a/b"]["posture_policy"] == ["horizontal_tool", "impulse_optimal"]
+    assert figs["7a/b"]["files"] == ["human_arm_horizontal_tool_fig7_geometry.png", "human_arm_impulse_optimal_fig7_geometry.png"]
+    readings = figs["10a"]["readings"]
+    assert "dual arm" in figs["10a"]["ambiguity"] and [r["reading"].split(":")[0] for r in readings] == ["single arm", "dual arm"]
+    for r in readings:
+        assert r["differs_from_paper"] and all((paper_out / name).is_file() for name in r["files"])
+    assert "testbed_straight_wrist_fig10a_single_arm_hard_profiles.png" in readings[0]["files"]
+    assert "dual_arm_straight_wrist_fig10a_hard_profiles.png" in readings[1]["files"]
 
 
 def test_the_command_keeps_the_papers_grid():
