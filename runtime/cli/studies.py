@@ -1,5 +1,5 @@
 """Subcommands ``paper`` and ``compare-arms``: the paper's simulation (section 5.1, the
-testbed of 5.2) and the single- against dual-arm comparison (:mod:`impulsekit.studies`)."""
+testbed of 5.2, Fig. 10a's dual-arm reading) and the single- against dual-arm comparison (:mod:`impulsekit.studies`)."""
 
 from __future__ import annotations
 
@@ -53,7 +53,10 @@ def register(sub) -> None:
     ca_.set_defaults(func=cmd_compare_arms)
 
     pa = sub.add_parser("paper", help="the paper's simulation: figures, table, summary.json",
-                        description="Reproduce section 5.1 (Figs. 5, 6, 7, 9a) from the bundled human arm and testbed, check the findings.")
+                        description="Reproduce section 5 (Figs. 5, 6, 7, 9a, and 10a under both its readings: the single-arm testbed "
+                        "and the bundled dual arm) from the bundled models and check the findings; finding (d) at Fig. 7's own points "
+                        "under the posture policies that reach them. summary.json lists each figure with its file, policy and what differs "
+                        "from the paper's setup.")
     pa.add_argument("--out", metavar="DIR", help="output directory (default paper_out/)")
     pa.add_argument("--step", type=float, metavar="M",
                     help="grid step of the human arm's workspace maps, m (default 0.01, the paper's grid; 0.02 gives the same verdicts faster)")
