@@ -95,6 +95,7 @@ def figure_index(summary: dict, policies: list[str], main: str) -> list[dict]:
                      "only the simulated panel (a)",
                  ]},
             ],
-            "differs_from_paper": ["see readings"],
+            "differs_from_paper": ["the paper does not say which arm Fig. 10 shows (see ambiguity): each of the two readings lists "
+                                   "its own differences"],
         },
     ]
