@@ -17,8 +17,10 @@ from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
+from impulsekit.core.casadi_record import read_function
 from impulsekit.core.errors import ArtifactError
 from impulsekit.core.jsonout import json_safe
+from impulsekit.core.manifest_schema import check_manifest
 
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
@@ -88,20 +90,30 @@ def read_manifest(directory: Path) -> dict:
     if not path.is_file():
         raise ArtifactError(f"{directory}: no {MANIFEST}; not a generated model directory (run impulsekit derive SPEC)")
     try:
-        manifest = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ArtifactError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise ArtifactError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    try:
+        manifest = json.loads(text)
+    except json.JSONDecodeError as exc:
         raise ArtifactError(f"{path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ArtifactError(f"{path}: not valid JSON (nested too deeply)") from None
+    if not isinstance(manifest, dict):
+        raise ArtifactError(f"{path}: top level: expected a JSON object, got {type(manifest).__name__}")
     if manifest.get("format") != FORMAT_VERSION:
         raise ArtifactError(f"{path}: format: expected {FORMAT_VERSION}, got {manifest.get('format')!r}")
-    for key in ("model", "spec_sha256", "joints", "functions", "task_dim", "planar"):
-        if key not in manifest:
-            raise ArtifactError(f"{path}: {key}: expected a value, got nothing")
+    check_manifest(manifest, path)
     try:
         _decode_numbers(manifest)
     except (TypeError, ValueError) as exc:
         raise ArtifactError(f"{path}: limits: expected [lower, upper] numbers ({exc})") from None
     for name, entry in manifest["functions"].items():
         fpath = directory / entry["file"]
+        if fpath.is_symlink():
+            raise ArtifactError(f"{path}: functions.{name}: expected a file in the model folder, got a symbolic link {entry['file']}")
         if not fpath.is_file():
             raise ArtifactError(f"{path}: functions.{name}: expected file {entry['file']}, got no such file")
         digest = hashlib.sha256(fpath.read_bytes()).hexdigest()
@@ -112,6 +124,8 @@ def read_manifest(directory: Path) -> dict:
             )
     for rel, digest in manifest.get("c_sources", {}).items():
         fpath = directory / rel
+        if fpath.is_symlink():
+            raise ArtifactError(f"{path}: c_sources.{rel}: expected a file in the model folder, got a symbolic link")
         if not fpath.is_file():
             raise ArtifactError(f"{path}: c_sources.{rel}: expected the exported C file, got no such file")
         if hashlib.sha256(fpath.read_bytes()).hexdigest() != digest:
@@ -119,14 +133,32 @@ def read_manifest(directory: Path) -> dict:
     return manifest
 
 
+_FUNCTIONS: dict[str, ca.Function] = {}
+"""Functions already read, by the sha256 of their file's text (a function is immutable)."""
+
+
 def load_functions(directory: Path, manifest: dict) -> dict[str, ca.Function]:
-    """The casadi functions of a verified model folder, by name (deserialized from their files)."""
+    """The casadi functions of a verified model folder, by name.
+
+    Each file is read by :func:`impulsekit.core.casadi_record.read_function`: checked to be an
+    SXFunction of whitelisted operations and rebuilt with the project's options, never passed to
+    casadi's deserializer, so a folder cannot make loading run a compiler or load a library.
+    """
     out = {}
     for name, entry in manifest["functions"].items():
+        path = directory / entry["file"]
         try:
-            out[name] = ca.Function.deserialize((directory / entry["file"]).read_text())
-        except RuntimeError as exc:
-            raise ArtifactError(f"{directory / entry['file']}: not a loadable casadi function ({str(exc).splitlines()[0]})") from None
+            text = path.read_text(encoding="ascii")
+        except (UnicodeDecodeError, ValueError):
+            raise ArtifactError(f"{path}: refused: not casadi's text serialization (bytes other than letters)") from None
+        key = hashlib.sha256(text.encode()).hexdigest()
+        f = _FUNCTIONS.get(key)
+        if f is None:
+            f = read_function(text, str(path))
+            if len(_FUNCTIONS) > 512:
+                _FUNCTIONS.clear()
+            _FUNCTIONS[key] = f
+        out[name] = f
     return out
 
 
