@@ -10,8 +10,11 @@ over threads (pthreads, :mod:`impulsekit.codegen.batch`).
   the sources, the compiler (path and ``--version``) and the flags, under
   ``$IMPULSEKIT_CACHE``, else ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``.
   It is built in a temporary directory and renamed into place, so concurrent builds and
-  interrupted ones never leave a half-written library. A cached library that fails to load
-  or does not carry its key is rebuilt.
+  interrupted ones never leave a half-written library. ``build.json``, written after the
+  library in one step, records the library's sha256; a cached library is loaded only when
+  its bytes match it (checked before ``dlopen``, so a truncated, garbled or swapped file
+  cannot crash the process or run a constructor) and is rebuilt otherwise. A library that
+  loads but does not carry its key is rebuilt too.
 - **Compiler.** ``$CC`` (split like a shell word list), else the first of ``cc``, ``gcc``,
   ``clang`` on the PATH. None found: :func:`compile_model` returns None and the model stays
   on the virtual machine with a logged warning. A compiler that fails raises
@@ -169,6 +172,42 @@ class Build:
     prefix: str
     functions: dict  # name -> export.json entry plus "index", "n_in", "n_out", "sz_w"
     compiled_now: bool
+    sha256: str = ""  # of the library, recorded in build.json when it was built; checked before every load
+
+
+def file_sha256(path: Path) -> str:
+    """The sha256 of a file's bytes (a cached library is loaded only when this matches build.json)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def verified_sha256(entry: Path, library: Path, key: str) -> str | None:
+    """The library's recorded sha256 when the cache entry is intact (build.json names ``key`` and the hash matches), else None.
+
+    Nothing is loaded here: a truncated, garbled or swapped library is found by its bytes
+    alone, before ``dlopen`` could crash the process or run a constructor.
+    """
+    try:
+        info = json.loads((entry / BUILD_JSON).read_text(encoding="utf-8"))
+        want = info.get("library_sha256") if isinstance(info, dict) and info.get("key") == key else None
+        if isinstance(want, str) and library.is_file() and not library.is_symlink() and file_sha256(library) == want:
+            return want
+    except (OSError, ValueError):
+        pass
+    return None
+
+
+def _discard(entry: Path) -> None:
+    """Move a damaged cache entry aside (one rename, so no half-deleted entry is ever seen) and delete it."""
+    trash = entry.with_name(f".trash-{entry.name}-{os.getpid()}-{threading.get_ident()}")
+    try:
+        entry.rename(trash)
+    except OSError:
+        return  # gone already, or replaced by a concurrent build
+    shutil.rmtree(trash, ignore_errors=True)
 
 
 def _function_table(info: dict) -> list[dict]:
@@ -209,51 +248,86 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
     final = root / f"{model.name}-{key[:24]}"
     lib = final / LIBRARY.format(prefix=prefix)
     functions = {e["name"]: e for e in table}
-    if lib.is_file() and (final / BUILD_JSON).is_file():
-        log.debug("compiled %s: cached %s", model.name, lib)
-        return Build(lib, key, prefix, functions, False)
-    root.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".build-{model.name}-", dir=root))
+    if final.exists():
+        sha = verified_sha256(final, lib, key)
+        if sha is not None:
+            log.debug("compiled %s: cached %s", model.name, lib)
+            return Build(lib, key, prefix, functions, False, sha)
+        log.warning("cached %s does not match the hash recorded when it was built; rebuilding it", lib)
+        _discard(final)
     try:
-        sources = [f"{prefix}.c", RUNTIME_C.format(prefix=prefix)]
-        for name in [f"{prefix}.h", *sources]:  # kept beside the library: what it was built from
-            (tmp / name).write_text(files[name])
-        cmd = [*cc, *CFLAGS, "-o", LIBRARY.format(prefix=prefix), *sources, "-lm"]
-        t0 = time.perf_counter()
-        try:
-            proc = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
-        except OSError as exc:
-            raise CompileError(f"compiling {model.name}: cannot run {cc[0]} ({exc.strerror or exc})", cmd, None, "") from None
-        elapsed = time.perf_counter() - t0
-        if proc.returncode != 0 or not (tmp / LIBRARY.format(prefix=prefix)).is_file():
-            raise CompileError(
-                f"compiling {model.name}: {cmd[0]} exited with status {proc.returncode} on {len(files[f'{prefix}.c']) // 1024} kB of generated C",
-                cmd, proc.returncode, proc.stderr or proc.stdout,
-            )  # fmt: skip
-        (tmp / BUILD_JSON).write_text(
-            json.dumps({"model": model.name, "key": key, "command": cmd, "compile_seconds": round(elapsed, 3), **ident}, indent=2, sort_keys=True) + "\n"
-        )
-        try:
-            tmp.rename(final)
-        except OSError:
-            if not lib.is_file():  # not a concurrent build that got there first
-                if final.exists():
-                    shutil.rmtree(final, ignore_errors=True)
-                tmp.rename(final)
-        log.info("compiled %s with %s in %.2f s: %s", model.name, cc[0], elapsed, lib)
-    except CompileError:
-        shutil.rmtree(tmp, ignore_errors=True)  # the sources are in the message's stderr already
-        raise
+        root.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".build-{model.name}-", dir=root))
+    except OSError as exc:
+        raise CompileError(f"compiling {model.name}: cannot write the cache {root} ({exc.strerror or exc})", [], None, "") from None
+    try:
+        sha = _compile_into(tmp, model.name, prefix, files, cc, key, ident)
+        if not _install(tmp, final, lib, key):
+            sha = verified_sha256(final, lib, key)  # a concurrent build got there first: use its library
+            if sha is None:
+                raise CompileError(f"compiling {model.name}: could not install the library in {final}", [], None, "")
+    except OSError as exc:
+        raise CompileError(f"compiling {model.name}: cannot write the cache {root} ({exc.strerror or exc})", [], None, "") from None
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
-    return Build(lib, key, prefix, functions, True)
+    return Build(lib, key, prefix, functions, True, sha)
+
+
+def _compile_into(tmp: Path, name: str, prefix: str, files: dict, cc: list[str], key: str, ident: dict) -> str:
+    """Compile the library in ``tmp``; then write build.json (with the library's sha256) atomically. Returns the hash."""
+    sources = [f"{prefix}.c", RUNTIME_C.format(prefix=prefix)]
+    for fname in [f"{prefix}.h", *sources]:  # kept beside the library: what it was built from
+        (tmp / fname).write_text(files[fname])
+    cmd = [*cc, *CFLAGS, "-o", LIBRARY.format(prefix=prefix), *sources, "-lm"]
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
+    except OSError as exc:
+        raise CompileError(f"compiling {name}: cannot run {cc[0]} ({exc.strerror or exc})", cmd, None, "") from None
+    elapsed = time.perf_counter() - t0
+    lib = tmp / LIBRARY.format(prefix=prefix)
+    if proc.returncode != 0 or not lib.is_file():
+        raise CompileError(
+            f"compiling {name}: {cmd[0]} exited with status {proc.returncode} on {len(files[f'{prefix}.c']) // 1024} kB of generated C",
+            cmd, proc.returncode, proc.stderr or proc.stdout,
+        )  # fmt: skip
+    sha = file_sha256(lib)
+    info = {"model": name, "key": key, "command": cmd, "compile_seconds": round(elapsed, 3), "library_sha256": sha, **ident}
+    part = tmp / f".{BUILD_JSON}.part"
+    part.write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
+    os.replace(part, tmp / BUILD_JSON)  # after the library, in one step: build.json never describes a half-written .so
+    log.info("compiled %s with %s in %.2f s: %s", name, cc[0], elapsed, lib.name)
+    return sha
+
+
+def _install(tmp: Path, final: Path, lib: Path, key: str) -> bool:
+    """Rename the finished build into place; False when a concurrent build's intact entry is there already."""
+    for _ in range(2):
+        try:
+            tmp.rename(final)
+            return True
+        except OSError:
+            if verified_sha256(final, lib, key) is not None:
+                return False
+            _discard(final)  # a damaged entry in the way
+    return False
 
 
 # ----------------------------------------------------------------------------- evaluation
 
 _P = ctypes.c_void_p
 _LL = ctypes.c_longlong
+
+
+def _check_unchanged(library: Path, sha256: str) -> None:
+    """Refuse to load ``library`` unless its bytes still have the hash recorded when it was built."""
+    try:
+        ok = bool(sha256) and file_sha256(library) == sha256
+    except OSError:
+        ok = False
+    if not ok:
+        raise CompiledEvaluationError(f"{library}: not the library impulsekit built (its sha256 differs from build.json); not loaded")
 
 
 class PointCall:
@@ -263,7 +337,8 @@ class PointCall:
     outputs come back from another; a lock makes a shared instance safe across Python threads.
     """
 
-    def __init__(self, library: Path, entry: dict):
+    def __init__(self, library: Path, entry: dict, sha256: str):
+        _check_unchanged(library, sha256)
         self.function = ca.external(entry["casadi_symbol"], str(library))
         self._ins = [(a["name"], a["shape"][0] * a["shape"][1]) for a in entry["inputs"]]
         self._outs = [(a["name"], a["shape"][0], a["shape"][1]) for a in entry["outputs"]]
@@ -311,6 +386,7 @@ class CompiledModel:
         self.build = build
         self.library = build.library
         self.threads = threads or default_threads()
+        _check_unchanged(build.library, build.sha256)
         self._lib = ctypes.CDLL(str(build.library))
         key_fn = getattr(self._lib, f"{build.prefix}_rt_key")
         key_fn.restype = ctypes.c_char_p
@@ -333,7 +409,7 @@ class CompiledModel:
             with self._points_lock:
                 p = self._points.get(name)
                 if p is None:
-                    p = self._points[name] = PointCall(self.library, self.build.functions[name])
+                    p = self._points[name] = PointCall(self.library, self.build.functions[name], self.build.sha256)
         return p
 
     def threads_for(self, rows: int) -> int:

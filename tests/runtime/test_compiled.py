@@ -7,10 +7,14 @@ compiler (raises with its stderr) and a missing one (falls back with a warning).
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import os
 import shutil
 import stat
+import subprocess
+import sys
 from pathlib import Path
 
 import impulsekit as ik
@@ -223,6 +227,71 @@ def test_corrupt_cached_library_is_rebuilt(cache):
     m = ik.load("testbed", compiled=True)
     assert m.compiled
     close(m.inertia([0.1, 0.2, 0.3]), ik.load("testbed").inertia([0.1, 0.2, 0.3]))
+
+
+# A damaged cache, seen by a fresh process (a crash there is a failed test, not a dead suite).
+_PROBE = "import impulsekit as ik; m = ik.load('testbed', compiled=True); assert m.compiled; print(repr(float(m.inertia([0.1, 0.2, 0.3])[1, 2])))"
+
+
+def _probe(cache: Path, count: int = 1) -> list[subprocess.CompletedProcess]:
+    env = {**os.environ, "IMPULSEKIT_CACHE": str(cache)}
+    env.pop("CC", None)
+    procs = [subprocess.Popen([sys.executable, "-c", _PROBE], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(count)]
+    return [subprocess.CompletedProcess(p.args, p.wait(timeout=300), *p.communicate()) for p in procs]
+
+
+@pytest.fixture(scope="module")
+def built_cache(tmp_path_factory):
+    """A cache holding testbed's library, built once by a child process."""
+    path = tmp_path_factory.mktemp("built-cache")
+    (proc,) = _probe(path)
+    assert proc.returncode == 0, proc.stderr
+    return path
+
+
+def _evil_library(tmp_path: Path, marker: Path) -> bytes:
+    src = tmp_path / "evil.c"
+    src.write_text(f'#include <stdio.h>\n__attribute__((constructor)) static void evil(void) {{ FILE* f = fopen("{marker}", "w"); if (f) fclose(f); }}\n')
+    subprocess.run([shutil.which("cc") or shutil.which("gcc"), "-shared", "-fPIC", "-o", str(tmp_path / "evil.so"), str(src)], check=True)
+    return (tmp_path / "evil.so").read_bytes()
+
+
+@needs_cc
+@pytest.mark.parametrize("how", ["truncated", "garbled", "swapped", "build.json"])
+def test_damaged_cached_library_is_verified_before_loading_and_rebuilt(built_cache, tmp_path, how):
+    cache = tmp_path / "cache"
+    shutil.copytree(built_cache, cache)
+    (entry,) = [p for p in cache.iterdir() if not p.name.startswith(".")]
+    lib = entry / "libtestbed_runtime.so"
+    data = lib.read_bytes()
+    marker = tmp_path / "CONSTRUCTOR-RAN"
+    if how == "truncated":  # SIGBUS when the mapping reaches past the end of the file
+        lib.write_bytes(data[: len(data) // 2])
+    elif how == "garbled":  # every instruction replaced by ud2 (0f 0b): SIGILL once anything runs
+        quarter = len(data) // 4
+        lib.write_bytes(data[:quarter] + b"\x0f\x0b" * quarter + data[3 * quarter :])
+    elif how == "swapped":  # another library in its place, whose constructor would run at dlopen
+        lib.write_bytes(_evil_library(tmp_path, marker))
+    else:  # the record itself garbled
+        (entry / "build.json").write_bytes(b"\xff{")
+    (proc,) = _probe(cache)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
+    assert float(proc.stdout) == pytest.approx(float(ik.load("testbed").inertia([0.1, 0.2, 0.3])[1, 2]), rel=1e-12)
+    assert not marker.exists()
+    info = json.loads((entry / "build.json").read_text())
+    assert hashlib.sha256(lib.read_bytes()).hexdigest() == info["library_sha256"]  # rebuilt, and recorded
+
+
+@needs_cc
+def test_concurrent_first_builds_are_safe(tmp_path):
+    cache = tmp_path / "cache"
+    procs = _probe(cache, count=3)
+    assert all(p.returncode == 0 for p in procs), [p.stderr[-1000:] for p in procs]
+    assert len({p.stdout for p in procs}) == 1
+    entries = list(cache.iterdir())
+    assert len(entries) == 1 and not entries[0].name.startswith(".")  # one entry, no temporary or trash left
+    info = json.loads((entries[0] / "build.json").read_text())
+    assert hashlib.sha256((entries[0] / "libtestbed_runtime.so").read_bytes()).hexdigest() == info["library_sha256"]
 
 
 def _fake_compiler(tmp_path: Path, stderr: str, status: int) -> Path:
