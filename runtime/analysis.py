@@ -13,6 +13,7 @@ import numpy as np
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize import policy as _impulse_optimal  # noqa: F401  (registers the impulse_optimal policy)
+from impulsekit.planes import Plane, parse_plane, stroke_axes, up_direction
 from impulsekit.posture import Policy, PostureSolver
 
 D_SAW = 1e-3
@@ -31,7 +32,9 @@ class ImpulseMap:
     """F_imp over a grid of contact points (paper Figs. 5, 6).
 
     ``impulse[i, j]`` is at ``(x[j], y[i])``; NaN where ``reachable`` is False.
-    ``postures[i, j]`` is the posture the policy chose there.
+    ``postures[i, j]`` is the posture the policy chose there. For a spatial arm the grid lies
+    in ``plane`` and ``x``, ``y`` are its in-plane coordinates u, v (m from the plane's point,
+    see :mod:`impulsekit.planes`); "upper" and "lower" are then v > 0 and v < 0.
     """
 
     model: str
@@ -46,6 +49,19 @@ class ImpulseMap:
     workpiece_mass: float | str
     restitution: float
     singular: np.ndarray = field(default=None)  # type: ignore[assignment]
+    plane: Plane | None = None
+
+    @property
+    def points(self) -> np.ndarray:
+        """The contact points of the grid, (ny, nx, task_dim), m."""
+        X, Y = np.meshgrid(self.x, self.y)
+        return self.plane.points(X, Y) if self.plane is not None else np.stack([X, Y], axis=-1)
+
+    def axis_labels(self) -> tuple[str, str]:
+        if self.plane is None:
+            return "x [m]", "y [m]"
+        f = lambda a: ", ".join(f"{v:.3g}" for v in a)  # noqa: E731
+        return f"u [m], along [{f(self.plane.u)}]", f"v [m], along [{f(self.plane.v)}]"
 
     def mean(self, where: np.ndarray | None = None) -> float:
         sel = self.reachable if where is None else (self.reachable & where)
@@ -86,15 +102,19 @@ class ImpulseMap:
     def to_csv(self, path) -> None:
         """One row per grid point: x, y, reachable, impulse, joints."""
         n = self.postures.shape[-1]
+        pts = self.points
         with open(path, "w") as fh:
             fh.write(f"# impulse map of {self.model}, policy {self.policy.name}, workpiece {material_label(self.workpiece_mass)}, "
-                     f"speed {self.speed} m/s, direction {list(self.direction)}, restitution {self.restitution}\n")
-            fh.write("x_m,y_m,reachable,impulse_Ns," + ",".join(f"q{k}" for k in range(n)) + "\n")
+                     f"speed {self.speed} m/s, direction {list(self.direction)}, restitution {self.restitution}"
+                     + ("" if self.plane is None else f", {self.plane.describe()}") + "\n")
+            coords = "x_m,y_m" if self.plane is None else "u_m,v_m,x_m,y_m,z_m"
+            fh.write(coords + ",reachable,impulse_Ns," + ",".join(f"q{k}" for k in range(n)) + "\n")
             for i, yv in enumerate(self.y):
                 for j, xv in enumerate(self.x):
                     q = self.postures[i, j]
                     imp = self.impulse[i, j]
-                    fh.write(f"{xv:.6g},{yv:.6g},{int(self.reachable[i, j])},{'' if np.isnan(imp) else repr(float(imp))},"
+                    c = [xv, yv] if self.plane is None else [xv, yv, *pts[i, j]]
+                    fh.write(",".join(f"{0.0 if abs(v) < 1e-12 else v:.6g}" for v in c) + f",{int(self.reachable[i, j])},{'' if np.isnan(imp) else repr(float(imp))},"
                              + ",".join("" if np.isnan(v) else repr(float(v)) for v in q) + "\n")
 
 
@@ -112,23 +132,17 @@ def grid(lo: float, hi: float, step: float) -> np.ndarray:
     return np.linspace(lo, hi, n)
 
 
-def impulse_map(
-    model: Model,
-    x: np.ndarray,
-    y: np.ndarray,
-    policy: Policy | str | None = None,
-    direction=(1.0, 0.0),
-    speed: float = 0.6,
-    workpiece_mass: float | str = "soft",
-    restitution: float = 0.0,
-    solver: PostureSolver | None = None,
-) -> ImpulseMap:
-    """F_imp at every grid point (planar models; postures from ``policy``)."""
-    if not model.planar:
-        raise InputError(f"{model.name}: workspace maps are drawn for planar models (give a 2-D grid)")
-    solver = solver or PostureSolver(model, _along(policy, direction))
-    X, Y = np.meshgrid(np.asarray(x, float), np.asarray(y, float))
-    targets = np.c_[X.ravel(), Y.ravel()]
+def _direction(model: Model, direction) -> tuple:
+    """The saw direction as task_dim floats (default +x)."""
+    m = model.task_dim
+    d = np.eye(m)[0] if direction is None else np.asarray(direction, dtype=float).reshape(-1)
+    if d.size != m:
+        raise InputError(f"direction: expected {m} components for {model.name}, got {d.size}")
+    return tuple(float(v) for v in d)
+
+
+def _evaluate(model: Model, solver: PostureSolver, targets: np.ndarray, direction, speed, workpiece_mass, restitution):
+    """Postures and F_imp at contact points (K, m): (IK result, impulse (K,), singular (K,))."""
     ik = solver.solve(targets)
     imp = np.full(len(targets), np.nan)
     sing = np.zeros(len(targets), dtype=bool)
@@ -137,11 +151,132 @@ def impulse_map(
                                    vector=False, joints=ik.joints[ik.reachable] if model.closed else None)
         imp[ik.reachable] = rep.impulse
         sing[ik.reachable] = rep.singular
+    return ik, imp, sing
+
+
+def _plane(model: Model, plane) -> Plane | None:
+    if model.task_dim == 2:
+        if plane is not None:
+            raise InputError(f"plane: {model.name} is planar; its maps are in its own x-y plane (give no plane)")
+        return None
+    if plane is None:
+        raise InputError(f"{model.name}: a spatial arm's map needs a plane (plane='xy', 'xz', 'yz', 'NX,NY,NZ:PX,PY,PZ' or a "
+                         "impulsekit.planes.Plane) or a 3-D grid (impulse_volume)")
+    return plane if isinstance(plane, Plane) else parse_plane(plane, up_direction(model), "plane")
+
+
+def impulse_map(
+    model: Model,
+    x: np.ndarray,
+    y: np.ndarray,
+    policy: Policy | str | None = None,
+    direction=None,
+    speed: float = 0.6,
+    workpiece_mass: float | str = "soft",
+    restitution: float = 0.0,
+    solver: PostureSolver | None = None,
+    plane: Plane | str | None = None,
+) -> ImpulseMap:
+    """F_imp at every grid point; postures from ``policy``.
+
+    Parameters
+    ----------
+    x, y : (nx,), (ny,) grid coordinates, m: the task-space x, y of a planar model, or the
+        in-plane coordinates u, v of ``plane`` for a spatial one.
+    direction : (task_dim,) saw direction n (default +x), normalised by the model.
+    plane : spatial models only (required there): ``"xy"``, ``"xz"``, ``"yz"``,
+        ``"NX,NY,NZ:PX,PY,PZ"`` or a :class:`~impulsekit.planes.Plane`; the in-plane axes are
+        documented in :mod:`impulsekit.planes`.
+    """
+    pl = _plane(model, plane)
+    d = _direction(model, direction)
+    solver = solver or PostureSolver(model, _along(policy, d))
+    xs, ys = np.asarray(x, float), np.asarray(y, float)
+    X, Y = np.meshgrid(xs, ys)
+    targets = np.c_[X.ravel(), Y.ravel()] if pl is None else pl.points(X, Y).reshape(-1, 3)
+    ik, imp, sing = _evaluate(model, solver, targets, d, speed, workpiece_mass, restitution)
     shape = X.shape
     return ImpulseMap(
-        model.name, solver.policy, np.asarray(x, float), np.asarray(y, float), imp.reshape(shape), ik.reachable.reshape(shape),
-        ik.q.reshape(shape + (model.n,)), tuple(float(v) for v in direction), float(speed), workpiece_mass, float(restitution), sing.reshape(shape),
+        model.name, solver.policy, xs, ys, imp.reshape(shape), ik.reachable.reshape(shape),
+        ik.q.reshape(shape + (model.n,)), d, float(speed), workpiece_mass, float(restitution), sing.reshape(shape), pl,
     )
+
+
+@dataclass
+class ImpulseVolume:
+    """F_imp over a 3-D grid of contact points of a spatial arm.
+
+    ``impulse[k, i, j]`` is at ``(x[j], y[i], z[k])`` (m, the model's base frame); NaN where
+    ``reachable`` is False; ``postures[k, i, j]`` the policy's posture there. :meth:`slice`
+    gives one z level as an :class:`ImpulseMap` over the plane z = z[k].
+    """
+
+    model: str
+    policy: Policy
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    impulse: np.ndarray
+    reachable: np.ndarray
+    postures: np.ndarray
+    direction: tuple
+    speed: float
+    workpiece_mass: float | str
+    restitution: float
+    singular: np.ndarray
+
+    def mean(self) -> float:
+        return float(np.mean(self.impulse[self.reachable])) if self.reachable.any() else math.nan
+
+    def argmax(self) -> tuple[float, float, float, float]:
+        """(x, y, z, impulse) of the largest reachable value."""
+        if not self.reachable.any():
+            raise InputError("impulse volume: no reachable point")
+        k, i, j = np.unravel_index(np.argmax(np.where(self.reachable, self.impulse, -np.inf)), self.impulse.shape)
+        return float(self.x[j]), float(self.y[i]), float(self.z[k]), float(self.impulse[k, i, j])
+
+    def slice(self, k: int) -> ImpulseMap:
+        pl = Plane(f"z = {self.z[k]:.6g} m", np.array([0.0, 0.0, float(self.z[k])]), np.eye(3)[0], np.eye(3)[1])
+        return ImpulseMap(self.model, self.policy, self.x, self.y, self.impulse[k], self.reachable[k], self.postures[k], self.direction,
+                          self.speed, self.workpiece_mass, self.restitution, self.singular[k], pl)
+
+    def to_csv(self, path) -> None:
+        """One row per grid point: x, y, z, reachable, impulse, joints."""
+        n = self.postures.shape[-1]
+        with open(path, "w") as fh:
+            fh.write(f"# impulse over a 3-D grid of {self.model}, policy {self.policy.name}, workpiece {material_label(self.workpiece_mass)}, "
+                     f"speed {self.speed} m/s, direction {list(self.direction)}, restitution {self.restitution}\n")
+            fh.write("x_m,y_m,z_m,reachable,impulse_Ns," + ",".join(f"q{k}" for k in range(n)) + "\n")
+            for idx in np.ndindex(self.impulse.shape):
+                k, i, j = idx
+                imp = self.impulse[idx]
+                fh.write(f"{self.x[j]:.6g},{self.y[i]:.6g},{self.z[k]:.6g},{int(self.reachable[idx])},{'' if np.isnan(imp) else repr(float(imp))},"
+                         + ",".join("" if np.isnan(v) else repr(float(v)) for v in self.postures[idx]) + "\n")
+
+
+def impulse_volume(
+    model: Model,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    policy: Policy | str | None = None,
+    direction=None,
+    speed: float = 0.6,
+    workpiece_mass: float | str = "soft",
+    restitution: float = 0.0,
+    solver: PostureSolver | None = None,
+) -> ImpulseVolume:
+    """F_imp at every point of the 3-D grid ``x`` (nx,), ``y`` (ny,), ``z`` (nz,), m (spatial models)."""
+    if model.task_dim != 3:
+        raise InputError(f"{model.name}: a 3-D grid is for spatial models; a planar model's map is 2-D (impulse_map)")
+    d = _direction(model, direction)
+    solver = solver or PostureSolver(model, _along(policy, d))
+    xs, ys, zs = (np.asarray(a, float) for a in (x, y, z))
+    Z, Y, X = np.meshgrid(zs, ys, xs, indexing="ij")
+    ik, imp, sing = _evaluate(model, solver, np.c_[X.ravel(), Y.ravel(), Z.ravel()], d, speed, workpiece_mass, restitution)
+    shape = X.shape
+    return ImpulseVolume(model.name, solver.policy, xs, ys, zs, imp.reshape(shape), ik.reachable.reshape(shape), ik.q.reshape(shape + (model.n,)),
+                         d, float(speed), workpiece_mass, float(restitution), sing.reshape(shape))
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -165,6 +300,18 @@ class ImpulseGeometry:
     normalized_workpiece: np.ndarray
     workpiece_mass: float | str
     restitution: float
+    mobility: np.ndarray | None = None  # G I*^-1 G^T, (m, m): the arm's inverse inertia at the contact, 1/kg
+    walker_matrix: np.ndarray | None = None  # G I*^-2 G^T, (m, m), eq. (15)
+
+    def radii(self, directions) -> dict[str, np.ndarray]:
+        """The three radii along unit ``directions`` (K, m): walker, normalized, normalized_workpiece."""
+        d = np.asarray(directions, dtype=float)
+        quad = np.einsum("ki,ij,kj->k", d, self.mobility, d)
+        with np.errstate(divide="ignore"):
+            walker = 1.0 / np.sqrt(np.einsum("ki,ij,kj->k", d, self.walker_matrix, d))
+            normalized = (1 + self.restitution) / quad
+        return {"walker": walker, "normalized": normalized,
+                "normalized_workpiece": (1 + self.restitution) / (quad + workpiece_inverse_mass(self.workpiece_mass))}
 
     def radius_along(self, n) -> dict[str, float]:
         n = np.asarray(n, float) / np.linalg.norm(n)
@@ -209,7 +356,7 @@ def impulse_geometry(model: Model, q, workpiece_mass: float | str = "soft", rest
         walker = 1.0 / np.sqrt(np.einsum("ki,ij,kj->k", dirs, A, dirs))
         normalized = (1 + e) / quad  # eq. (17)
     normalized_wp = (1 + e) / (quad + inv_mc)
-    return ImpulseGeometry(q, model.contact_position(q), dirs, walker, normalized, normalized_wp, workpiece_mass, e)
+    return ImpulseGeometry(q, model.contact_position(q), dirs, walker, normalized, normalized_wp, workpiece_mass, e, lam_inv, A)
 
 
 # ----------------------------------------------------------------------------- stroke profiles
@@ -222,6 +369,8 @@ class StrokeProfile:
     The saw cuts on the forward stroke: the contact moves from ``x0`` to ``x1`` at height
     ``height`` with constant ``speed``; a chip is cut every dt_c = d_saw / v (eq. 9). On the
     return stroke nothing is cut (impulse 0). ``time`` starts at the start of the stroke.
+    The stroke's points are ``origin + s * axis + height * height_axis`` for s from ``x0`` to
+    ``x1`` (``position`` holds s, m); the saw moves along ``axis`` (towards x1).
     """
 
     model: str
@@ -238,6 +387,9 @@ class StrokeProfile:
     reachable: np.ndarray
     workpiece_mass: float | str
     cycles: int = 1
+    origin: tuple = (0.0, 0.0)
+    axis: tuple = (1.0, 0.0)
+    height_axis: tuple = (0.0, 1.0)
 
     @property
     def cutting(self) -> np.ndarray:
@@ -252,7 +404,8 @@ class StrokeProfile:
 
     def to_csv(self, path) -> None:
         with open(path, "w") as fh:
-            fh.write(f"# stroke profile of {self.model}, policy {self.policy.name}, height {self.height} m, x {self.x0}..{self.x1} m, "
+            fh.write(f"# stroke profile of {self.model}, policy {self.policy.name}, height {self.height} m along {list(self.height_axis)}, "
+                     f"s {self.x0}..{self.x1} m along {list(self.axis)} from {list(self.origin)}, "
                      f"speed {self.speed} m/s, period {self.period} s, chip interval {self.chip_interval} s, workpiece {material_label(self.workpiece_mass)}\n")
             fh.write("time_s,x_m,impulse_Ns\n")
             for t, x, v in zip(self.time, self.position, self.impulse):
@@ -272,15 +425,36 @@ def stroke_profile(
     cycles: int = 1,
     d_saw: float = D_SAW,
     solver: PostureSolver | None = None,
+    origin=None,
+    axis=None,
+    height_axis=None,
 ) -> StrokeProfile:
-    """Impulse per chip along a horizontal stroke (planar models), over ``cycles`` periods."""
-    if not model.planar:
-        raise InputError(f"{model.name}: stroke profiles are for planar models")
+    """Impulse per chip along a straight stroke, over ``cycles`` periods.
+
+    Parameters
+    ----------
+    height : float
+        Height of the stroke, m along ``height_axis``.
+    x0, x1 : float
+        Start and end of the cutting stroke, m along ``axis`` from ``origin``.
+    origin : (task_dim,), m
+        Default the base frame's origin.
+    axis, height_axis : (task_dim,)
+        Unit vectors (normalised here) of the stroke and its height. Defaults (see
+        :func:`impulsekit.planes.stroke_axes`): height along -gravity, the stroke along +x made
+        orthogonal to it; for the paper's planar arms (gravity -y) these are +x and +y.
+        The saw moves along ``axis`` from x0 to x1; its direction n is that motion's.
+    """
     if not (speed > 0 and math.isfinite(speed)):
         raise InputError(f"speed: expected a positive speed in m/s, got {speed}")
     length = abs(x1 - x0)
     if not length > 0:
         raise InputError(f"stroke: expected x0 != x1, got {x0}, {x1}")
+    m = model.task_dim
+    ax, hax = stroke_axes(model, None, axis, height_axis)
+    o = np.zeros(m) if origin is None else np.asarray(origin, dtype=float).reshape(-1)
+    if o.size != m or not np.all(np.isfinite(o)):
+        raise InputError(f"origin: expected {m} finite coordinates in m, got {np.asarray(origin).tolist()}")
     t_cut = length / speed
     period = 2 * t_cut if period is None else float(period)
     if period < t_cut - 1e-12:
@@ -290,12 +464,10 @@ def stroke_profile(
     n_chips = int(math.floor(t_cut / dt_c + 1e-9)) + 1
     t_chip = np.arange(n_chips) * dt_c
     x_chip = x0 + sign * speed * t_chip
-    solver = solver or PostureSolver(model, _along(policy, (sign, 0.0)))
-    ik = solver.solve(np.c_[x_chip, np.full(n_chips, height)])
-    imp = np.full(n_chips, np.nan)
-    if ik.reachable.any():
-        imp[ik.reachable] = model.impulse(ik.q[ik.reachable], (sign, 0.0), speed=speed, workpiece_mass=workpiece_mass, restitution=restitution,
-                                          joints=ik.joints[ik.reachable] if model.closed else None)
+    d = tuple(float(v) for v in sign * ax)
+    solver = solver or PostureSolver(model, _along(policy, d))
+    targets = o[None, :] + x_chip[:, None] * ax[None, :] + float(height) * hax[None, :]
+    ik, imp, _ = _evaluate(model, solver, targets, d, speed, workpiece_mass, restitution)
     # the return stroke: sampled at the same interval, no cutting
     n_ret = int(math.floor((period - t_cut) / dt_c + 1e-9))
     t_ret = t_cut + (np.arange(1, n_ret + 1)) * dt_c
@@ -306,7 +478,9 @@ def stroke_profile(
         pos += [x_chip, np.full(len(t_ret), np.nan)]
         vals += [imp, np.zeros(len(t_ret))]
         reach += [ik.reachable, np.ones(len(t_ret), dtype=bool)]
+    tup = lambda a: tuple(0.0 if abs(v) < 1e-15 else float(v) for v in a)  # noqa: E731
     return StrokeProfile(
         model.name, solver.policy, float(height), float(x0), float(x1), float(speed), period, dt_c,
         np.concatenate(times), np.concatenate(pos), np.concatenate(vals), np.concatenate(reach), workpiece_mass, int(cycles),
+        tup(o), tup(ax), tup(hax),
     )

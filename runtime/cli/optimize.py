@@ -12,7 +12,7 @@ import json
 import math
 import sys
 
-from impulsekit.cli.common import MODEL_HELP, Writer, emit_json, floats, fmt, out_dir
+from impulsekit.cli.common import MODEL_HELP, Writer, emit_json, floats, floats_n, fmt, out_dir
 from impulsekit.cli.constraints import add_constraint_args, add_task_args, parse_constraints, task_from_args
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
@@ -41,11 +41,16 @@ def cmd_optimize(args) -> int:
             d = res.to_dict()
             w.path(f"{tag}.json").write_text(json.dumps(json_safe(d), indent=2) + "\n")
             res.to_csv(w.path(f"{tag}_starts.csv"))
-            if res.success and model.planar and not args.no_figure:
-                from impulsekit.plotting import optimize as plots_optimize
+            if res.success and not args.no_figure:
+                if model.planar:
+                    from impulsekit.plotting import optimize as plots_optimize
 
-                grid = plots_optimize.optimum_map(opt, res, cons, task, step=args.map_step)
-                plots_optimize.plot_optimum(model, res, grid, w.path(f"{tag}.png"), region=cons.region)
+                    grid = plots_optimize.optimum_map(opt, res, cons, task, step=args.map_step)
+                    plots_optimize.plot_optimum(model, res, grid, w.path(f"{tag}.png"), region=cons.region)
+                else:
+                    from impulsekit.plotting import spatial
+
+                    spatial.plot_optimum_3d(model, res, w.path(f"{tag}.png"), region=cons.region)
             files = w.commit()
         finally:
             w.discard()
@@ -115,9 +120,11 @@ def cmd_stroke(args) -> int:
         if len(sv) not in (1, model.n) or any(v <= 0 for v in sv):
             raise InputError(f"--max-step: expected one positive bound or {model.n} (one per joint), got {args.max_step}")
         step = sv[0] if len(sv) == 1 else sv
+    line = {k: floats_n(v, opt, model.task_dim) if v else None
+            for k, v, opt in (("origin", args.origin, "--origin"), ("axis", args.axis, "--axis"), ("normal", args.height_axis, "--height-axis"))}
     out = out_dir(args, create=False)
     so = StrokeOptimizer(model)
-    res = so.solve((x[0], x[1]), args.points, tuple(h), cons, objective=args.objective, max_step=step, starts=args.starts, **task)
+    res = so.solve((x[0], x[1]), args.points, tuple(h), cons, objective=args.objective, max_step=step, starts=args.starts, **task, **line)
     files: list[str] = []
     if out is not None:
         w = Writer(out)
@@ -125,11 +132,16 @@ def cmd_stroke(args) -> int:
             tag = f"{model.name}_stroke"
             w.path(f"{tag}.json").write_text(json.dumps(json_safe(res.to_dict()), indent=2) + "\n")
             res.to_csv(w.path(f"{tag}.csv"))
-            if res.success and model.planar and not args.no_figure:
-                from impulsekit.plotting import optimize as plots_optimize
+            if res.success and not args.no_figure:
+                if model.planar:
+                    from impulsekit.plotting import optimize as plots_optimize
 
-                grid = plots_optimize.stroke_map(so.posture, res, cons, task, step=args.map_step)
-                plots_optimize.plot_stroke(model, res, grid, w.path(f"{tag}.png"))
+                    grid = plots_optimize.stroke_map(so.posture, res, cons, task, step=args.map_step)
+                    plots_optimize.plot_stroke(model, res, grid, w.path(f"{tag}.png"))
+                else:
+                    from impulsekit.plotting import spatial
+
+                    spatial.plot_stroke_3d(model, res, w.path(f"{tag}.png"))
             files = w.commit()
         finally:
             w.discard()
@@ -138,8 +150,10 @@ def cmd_stroke(args) -> int:
         emit_json(d)
     else:
         n_ok = sum(s["success"] for s in res.starts)
-        print(f"{model.name}: stroke of {args.points} points, x {x[0]:g}..{x[1]:g} m, height in [{h[0]:g}, {h[1]:g}] m, {args.objective} F_imp: "
+        c = res.constraints
+        print(f"{model.name}: stroke of {args.points} points, s {x[0]:g}..{x[1]:g} m, height in [{h[0]:g}, {h[1]:g}] m, {args.objective} F_imp: "
               f"{res.status}; {len(res.starts)} starts, {n_ok} converged, {res.iterations} IPOPT iterations, {res.seconds:.2f} s")
+        print(f"  stroke line: origin {fmt(c['origin'], 4)} m + s {fmt(c['axis'], 4)} + height {fmt(c['normal'], 4)}")
         if res.success:
             print(f"  best height {res.height:.5g} m: mean F_imp {res.mean:.6g} N s, minimum {res.minimum:.6g} N s")
             ch = abs(res.posture_change).max(axis=0)
@@ -179,13 +193,19 @@ def register(sub) -> None:
 
     s = sub.add_parser(
         "stroke", help="the best height and postures for a whole sawing stroke",
-        description="Optimise the height of a horizontal sawing stroke and a posture at each of its points, maximising the mean or "
-                    "the minimum F_imp along it, with optional limits on the posture change between neighbouring points.",
+        description="Optimise the height of a straight sawing stroke (the points origin + s axis + height height-axis) and a posture at "
+                    "each of its points, maximising the mean or the minimum F_imp along it, with optional limits on the posture change "
+                    "between neighbouring points.",
     )
     s.add_argument("model", metavar="MODEL", help=MODEL_HELP)
-    s.add_argument("--x", default="0.35,0.65", metavar="X0,X1", help="the stroke from X0 to X1, m (default 0.35,0.65)")
+    s.add_argument("--x", default="0.35,0.65", metavar="X0,X1", help="the stroke from X0 to X1, m along --axis from --origin (default 0.35,0.65)")
+    s.add_argument("--origin", metavar="X,Y[,Z]", help="the point of the stroke line at s = 0 and height 0, m (default the base origin)")
+    s.add_argument("--axis", metavar="AX,AY[,AZ]",
+                   help="direction of the stroke line (default the saw --direction made orthogonal to the height axis; +x so made without one)")
+    s.add_argument("--height-axis", metavar="HX,HY[,HZ]",
+                   help="direction the height is measured along (default up, -gravity: +y for the paper's arms, +z for gravity -z)")
     s.add_argument("--points", type=int, default=31, metavar="K", help="stroke points (default 31)")
-    s.add_argument("--height", default="-0.4,0.4", metavar="YMIN,YMAX", help="bounds on the stroke height, m, or one height (default -0.4,0.4)")
+    s.add_argument("--height", default="-0.4,0.4", metavar="HMIN,HMAX", help="bounds on the stroke height along --height-axis, m, or one height (default -0.4,0.4)")
     s.add_argument("--objective", choices=("mean", "min"), default="mean", help="maximise the mean (default) or the minimum F_imp")
     s.add_argument("--max-step", metavar="RAD[,RAD,...]", help="bound on the posture change between neighbouring points, per joint")
     add_constraint_args(s, region=False)

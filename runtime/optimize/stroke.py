@@ -25,6 +25,7 @@ from impulsekit.optimize.results import ActiveConstraint, StrokeResult
 from impulsekit.optimize.settings import ACTIVE_TOL, FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES, PROJECTION_STEPS
 from impulsekit.optimize.support import _count, _fmt, _scale, _vec, _violation, seed_postures
 from impulsekit.optimize.task import _Structure, _unit, _Values, resolve
+from impulsekit.planes import stroke_axes
 
 log = logging.getLogger(__name__)
 
@@ -151,8 +152,12 @@ class StrokeOptimizer:
         Parameters
         ----------
         s : (s0, s1) with ``points`` points evenly between, or the K positions themselves, m
-            along ``axis`` (default x) from ``origin`` (default 0); ``normal`` (default y) is
-            the direction the height is measured along.
+            along ``axis`` from ``origin`` (default the base origin, (task_dim,) m).
+        normal : the height axis, the direction the height is measured along (default up,
+            -gravity: +y for the paper's planar arms, +z for a spatial arm with gravity -z).
+        axis : the stroke's direction (default the saw ``direction`` made orthogonal to the
+            height axis, or +x made orthogonal to it when ``direction`` is None or "tool");
+            see :func:`impulsekit.planes.stroke_axes`. Both are normalised.
         height : (lo, hi) bounds on the height, m (lo == hi: a given height).
         direction : contact direction (default: along the stroke, from the first point to the
             last), a vector, or "tool"/"-tool".
@@ -167,7 +172,7 @@ class StrokeOptimizer:
             raise InputError("stroke: the stroke points fix the contact; give constraints without a region")
         if objective not in ("mean", "min"):
             raise InputError(f"objective: expected mean or min, got {objective!r}")
-        line = _Line.parse(s, points, height, origin, axis, normal, m)
+        line = _Line.parse(s, points, height, origin, *stroke_axes(model, direction, axis, normal), m)
         if direction is None:
             direction = line.axis * (1.0 if line.s[-1] > line.s[0] else -1.0)
         v = resolve(model, c, direction, speed, workpiece_mass, restitution)
@@ -364,8 +369,7 @@ class _Line:
         if sv.size < 2 or not np.all(np.isfinite(sv)):
             raise InputError(f"stroke: expected at least 2 finite stroke positions, got {sv.tolist()}")
         o = np.zeros(m) if origin is None else np.asarray(_vector(origin, "origin", m))
-        ax = np.eye(m)[0] if axis is None else _unit(axis, m, "axis")
-        nm = np.eye(m)[1] if normal is None else _unit(normal, m, "normal")
+        ax, nm = _unit(axis, m, "axis"), _unit(normal, m, "normal")
         hlo, hhi = _vector(height, "height", 2)
         if not hlo <= hhi:
             raise InputError(f"height: expected lo <= hi, got {hlo:g} and {hhi:g}")

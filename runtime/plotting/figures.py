@@ -6,10 +6,13 @@ figure state, and the backend a user selected stays as it was.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
 from impulsekit.analysis import ImpulseGeometry, ImpulseMap, StrokeProfile, material_label
+from impulsekit.core.errors import InputError
+from impulsekit.planes import intervals
 from matplotlib.figure import Figure
 
 UNREACHABLE = "#d9d9d9"
@@ -47,96 +50,182 @@ def draw_arm(ax, model, q, color="k", label=None, alpha=1.0) -> None:
     ax.plot(tip[0], tip[1], "^", color=color, ms=7, alpha=alpha)
 
 
-def plot_map(mp: ImpulseMap, path, region: str = "all", title: str | None = None, model=None, mark=None) -> Path:
-    """Heat map of F_imp over the grid; unreachable points grey. ``mark``: (x, y, label) points."""
+def _map_scale(mp: ImpulseMap, vmin=None, vmax=None) -> tuple[float, float]:
+    """One colour scale for every region of a map: its reachable range (finding (a) reads off it)."""
+    vals = mp.impulse[mp.reachable & np.isfinite(mp.impulse)]
+    lo = float(np.min(vals)) if vals.size else 0.0
+    hi = float(np.max(vals)) if vals.size else 1.0
+    return (lo if vmin is None else float(vmin)), (hi if vmax is None else float(vmax))
+
+
+def _stroke_line(mp: ImpulseMap, stroke) -> tuple[float, str] | None:
+    """(height, label) of the stroke to draw: a height, (height, label), or "best" (the map's best stroke)."""
+    if stroke is None:
+        return None
+    if isinstance(stroke, str) and stroke == "best":
+        try:
+            y, mean = mp.best_stroke()
+        except InputError:  # no stroke reachable over the whole range: nothing to draw
+            return None
+        return y, f"best stroke: {mp.axis_labels()[1].split(' ')[0]} = {y:.3g} m, mean {mean:.4g} N s"
+    if isinstance(stroke, tuple):
+        return float(stroke[0]), str(stroke[1])
+    y = float(stroke)
+    return (y, f"best stroke height, {mp.axis_labels()[1].split(' ')[0]} = {y:.3g} m") if np.isfinite(y) else None
+
+
+def plot_map(mp: ImpulseMap, path, region: str = "all", title: str | None = None, model=None, mark=None, stroke=None,
+             vmin: float | None = None, vmax: float | None = None) -> Path:
+    """Heat map of F_imp over the grid; unreachable points grey.
+
+    The colour scale is the whole map's reachable range (``vmin``, ``vmax`` override it), so the
+    upper and lower halves drawn from one map share it. ``stroke``: a height, (height, label) or
+    "best", drawn as a line over the whole x range; ``mark``: (x, y, label) points. Labels go in
+    a legend under the axes.
+    """
+    from matplotlib.patches import Patch
+
     sel = mp.region(region)
     rows = np.any(sel, axis=1)
     y = mp.y[rows]
     Z = np.where(sel & mp.reachable, mp.impulse, np.nan)[rows]
-    fig = Figure(figsize=(5.2, 5.2 * max(0.45, (y[-1] - y[0]) / (mp.x[-1] - mp.x[0]) * 0.55)))
+    lo, hi = _map_scale(mp, vmin, vmax)
+    xl, yl = mp.axis_labels()
+    aspect = (y[-1] - y[0]) / (mp.x[-1] - mp.x[0]) if len(y) > 1 else 0.1
+    fig = Figure(figsize=(5.6, 1.9 + 4.2 * max(0.45, min(1.6, aspect))))
     ax = fig.subplots()
     ax.set_facecolor(UNREACHABLE)
-    pc = ax.pcolormesh(mp.x, y, np.ma.masked_invalid(Z), shading="nearest", cmap="viridis")
+    pc = ax.pcolormesh(mp.x, y, np.ma.masked_invalid(Z), shading="nearest", cmap="viridis", vmin=lo, vmax=hi)
     if np.isfinite(Z).any():
-        cb = fig.colorbar(pc, ax=ax)
-        cb.set_label("external impulse F_imp [N s]")
+        cax = ax.inset_axes([1.04, 0.0, 0.05, 1.0])
+        cb = fig.colorbar(pc, cax=cax)
+        cb.set_label("F_imp [N s], one scale for the whole map", fontsize=8)
     else:
         ax.text(0.5, 0.5, "no point of this region is reachable\nunder the policy", ha="center", va="center", transform=ax.transAxes)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel(xl)
+    ax.set_ylabel(yl)
     ax.set_aspect("equal")
+    handles = []
+    if not (sel & mp.reachable)[rows].all():
+        handles.append(Patch(color=UNREACHABLE, label="grey: unreachable under the policy"))
+    st = _stroke_line(mp, stroke)
+    if st is not None and y[0] - 1e-9 <= st[0] <= y[-1] + 1e-9:
+        dx = 0.5 * (mp.x[1] - mp.x[0]) if len(mp.x) > 1 else 0.0
+        handles += ax.plot([mp.x[0] - dx, mp.x[-1] + dx], [st[0], st[0]], "-", color="r", lw=2.5, label=st[1])
     for (px, py, lab) in mark or []:
-        ax.plot(px, py, "r*", ms=12, mec="w")
-        ax.annotate(lab, (px, py), textcoords="offset points", xytext=(6, 6), color="w", fontsize=8, weight="bold")
+        handles += ax.plot(px, py, "r*", ms=12, mec="w", ls="none", label=lab)
+    if handles:
+        # under the x label: 0.5 in below the axes, whatever their height
+        drop = 0.5 / (ax.get_position().height * fig.get_figheight())
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -drop), fontsize=8, frameon=False, ncol=1)
     reg = {"upper": "upper workspace (y > 0)", "lower": "lower workspace (y < 0)", "all": "test workspace"}[region]
-    ax.set_title(title or f"{mp.model}: {material_label(mp.workpiece_mass)}, {reg}\n"
-                 f"saw at {mp.speed:g} m/s along {_dir(mp.direction)}, posture policy: {mp.policy.name}", fontsize=9)
-    ax.text(1.0, 1.0, "grey: unreachable", transform=ax.transAxes, fontsize=7, color="0.35", ha="right", va="bottom")
+    if mp.plane is not None:
+        reg = {"upper": "upper half (v > 0)", "lower": "lower half (v < 0)", "all": "grid"}[region] + f" of {mp.plane.describe()}"
+    ax.set_title(title or "\n".join(textwrap.wrap(f"{mp.model}: {material_label(mp.workpiece_mass)}, {reg}; saw at {mp.speed:g} m/s along "
+                                                  f"{_dir(mp.direction)}, posture policy: {mp.policy.name}", 70)), fontsize=9)
     return _save(fig, path)
 
 
 def plot_map_surface(maps: list[tuple[str, ImpulseMap, str]], path, title: str) -> Path:
-    """3-D surfaces of F_imp (the paper's style for Figs. 5, 6): one panel per (label, map, region)."""
-    fig = Figure(figsize=(5.0 * len(maps), 4.4))
+    """3-D surfaces of F_imp (the paper's style for Figs. 5, 6): one panel per (label, map, region),
+    one colour scale and z range for all, a colour bar, and panel letters (a), (b), ... where a
+    label has none."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    fig = Figure(figsize=(4.6 * len(maps) + 1.0, 4.6))
     vals = np.concatenate([m.impulse[m.region(r) & m.reachable] for _, m, r in maps])
+    zmin = float(np.min(vals)) if vals.size else 0.0
     zmax = float(np.max(vals)) if vals.size else 1.0
+    norm = Normalize(vmin=zmin, vmax=zmax)
+    axes = []
     for k, (label, mp, region) in enumerate(maps):
         ax = fig.add_subplot(1, len(maps), k + 1, projection="3d")
+        axes.append(ax)
         sel = mp.region(region)
         rows = np.any(sel, axis=1)
         X, Y = np.meshgrid(mp.x, mp.y[rows])
         Z = np.where((sel & mp.reachable)[rows], mp.impulse[rows], np.nan)
         if np.isfinite(Z).any():
-            ax.plot_surface(X, Y, np.ma.masked_invalid(Z), cmap="viridis", vmin=0, vmax=zmax, linewidth=0, antialiased=True)
+            ax.plot_surface(X, Y, np.ma.masked_invalid(Z), cmap="viridis", norm=norm, linewidth=0, antialiased=True)
         else:
             ax.text2D(0.2, 0.5, "unreachable under the policy", transform=ax.transAxes)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
+        xl, yl = mp.axis_labels()
+        ax.set_xlabel(xl.split(",")[0])
+        ax.set_ylabel(yl.split(",")[0])
         ax.set_zlabel("F_imp [N s]")
         ax.set_zlim(0, zmax * 1.05)
-        ax.set_title(label, fontsize=9)
+        letter = "" if label.lstrip().startswith("(") else f"({chr(97 + k)}) "
+        ax.set_title(letter + label, fontsize=9)
         ax.view_init(elev=28, azim=-125)
+    sm = ScalarMappable(norm=norm, cmap="viridis")
+    fig.colorbar(sm, ax=axes, shrink=0.7, pad=0.04).set_label("F_imp [N s], one scale for every panel")
     fig.suptitle(title, fontsize=10)
     return _save(fig, path)
 
 
-def plot_geometry(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: str, saw_direction=(1.0, 0.0)) -> Path:
-    """Normalised impact geometry (eq. 17/18), with the workpiece, and Walker's ellipsoid (eq. 15)."""
+def nice_scale(value: float, target: float) -> float:
+    """The largest of 1, 2, 5 x 10^k (at most 1) that brings ``value`` within ``target``."""
+    if not (np.isfinite(value) and value > target > 0):
+        return 1.0
+    k = np.floor(np.log10(target / value))
+    for m in (5.0, 2.0, 1.0):
+        if m * 10**k * value <= target:
+            return float(m * 10**k)
+    return float(10 ** (k - 1))
+
+
+def _geometry_scales(geoms) -> tuple[float, float, float]:
+    """(view radius, eq. (17) scale, Walker scale): the view fits the chip curve; the two others are
+    scaled by round factors (the same in every panel) so that every curve is inside it."""
+    rchip = max(float(np.nanmax(g.normalized_workpiece)) for _, g in geoms)
+    view = 1.3 * rchip
+    r17 = max(float(np.nanmax(np.where(np.isfinite(g.normalized), g.normalized, np.nan))) for _, g in geoms)
+    wmax = max(float(np.nanmax(np.where(np.isfinite(g.walker), g.walker, np.nan))) for _, g in geoms)
+    return view, nice_scale(r17, 0.97 * view), nice_scale(wmax, 0.85 * view)
+
+
+def plot_geometry(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: str, saw_direction=(1.0, 0.0),
+                  missing: list[tuple[str, str]] | None = None) -> Path:
+    """Normalised impact geometry (eq. 17/18), with the workpiece, and Walker's ellipsoid (eq. 15).
+
+    One column per posture, and one per ``missing`` (label, reason) saying why it is not drawn.
+    Every curve is inside the axes: the view fits the curve with the chip (kg, true scale); the
+    eq. (17) curve and Walker's ellipsoid are scaled by the round factors their legend states.
+    """
     if model.task_dim == 3:
-        return _plot_geometry_3d(geoms, path, title)
-    k = len(geoms)
-    fig = Figure(figsize=(4.6 * k, 8.0))
-    axes = fig.subplots(2, k, gridspec_kw={"height_ratios": [1.3, 0.7]})
-    axes = np.atleast_2d(axes).reshape(2, k)
-    # the belted ellipse of eq. (17) is unbounded towards singular directions: the view is
-    # scaled to the bounded curves and the belt runs off it
-    rmax = 2.2 * max(np.nanmax(g.normalized_workpiece) for _, g in geoms)
-    wmax = max(np.nanmax(g.walker[np.isfinite(g.walker)]) for _, g in geoms)
-    scale = 0.9 * rmax / wmax
+        from impulsekit.plotting.spatial import plot_geometry_3d
+
+        return plot_geometry_3d(model, geoms, path, title, saw_direction, missing)
+    missing = list(missing or [])
+    k = len(geoms) + len(missing)
+    fig = Figure(figsize=(4.6 * k, 8.4))
+    axes = np.atleast_2d(fig.subplots(2, k, gridspec_kw={"height_ratios": [1.3, 0.7]})).reshape(2, k)
+    view, s17, sw = (_geometry_scales(geoms) if geoms else (1.0, 1.0, 1.0))
     n = np.asarray(saw_direction, float) / np.linalg.norm(saw_direction)
     close = lambda r: np.r_[r, r[:1]]  # noqa: E731
+    times = lambda s: "" if s == 1 else f", drawn x{s:g}"  # noqa: E731
     for c, (label, g) in enumerate(geoms):
         ax = axes[0, c]
         d = g.directions
-        ax.plot(close(d[:, 0] * g.normalized), close(d[:, 1] * g.normalized), "-", color="C0", lw=2,
-                label="normalised impact geometry, eq. (17): (1+e) / (n^T G I*^-1 G^T n)")
-        ax.plot(close(d[:, 0] * g.normalized_workpiece), close(d[:, 1] * g.normalized_workpiece), "--", color="C3", lw=2,
-                label=f"external impulse with the chip, eq. (18) + 1/M_c, {material_label(g.workpiece_mass)}")
-        ax.plot(close(d[:, 0] * g.walker * scale), close(d[:, 1] * g.walker * scale), ":", color="C2", lw=1.5,
-                label=f"Walker's dynamic impulse ellipsoid, eq. (15), scaled x{scale:.3g}")
+        ax.plot(close(d[:, 0] * g.normalized_workpiece), close(d[:, 1] * g.normalized_workpiece), "-", color="C3", lw=2.2,
+                label=f"external impulse with the chip, eq. (18) + 1/M_c, {material_label(g.workpiece_mass)} (true scale)")
+        ax.plot(close(d[:, 0] * g.normalized * s17), close(d[:, 1] * g.normalized * s17), "--", color="C0", lw=1.8,
+                label=f"normalised impact geometry, eq. (17): (1+e) / (n^T G I*^-1 G^T n){times(s17)}")
+        ax.plot(close(d[:, 0] * g.walker * sw), close(d[:, 1] * g.walker * sw), ":", color="C2", lw=1.5,
+                label=f"Walker's dynamic impulse ellipsoid, eq. (15){times(sw)}")
         r = g.radius_along(n)
         ax.annotate("", xy=(n[0] * r["normalized_workpiece"], n[1] * r["normalized_workpiece"]), xytext=(0, 0),
                     arrowprops=dict(arrowstyle="->", color="k"))
-        ax.text(0.02, 0.02, f"along the saw: {r['normalized_workpiece']:.3g} kg with the chip,\n{r['normalized']:.3g} kg without",
-                transform=ax.transAxes, fontsize=8, bbox=dict(fc="w", ec="none", alpha=0.8))
-        ax.set_xlim(-rmax, rmax)
-        ax.set_ylim(-rmax, rmax)
+        ax.set_xlim(-view, view)
+        ax.set_ylim(-view, view)
         ax.set_aspect("equal")
         ax.axhline(0, color="0.8", lw=0.5)
         ax.axvline(0, color="0.8", lw=0.5)
-        ax.set_xlabel("n_x F_imp / |v| [N s per m/s]")
-        ax.set_ylabel("n_y F_imp / |v| [N s per m/s]")
-        ax.set_title(f"{label}\ncontact at ({g.contact_point[0]:.2f}, {g.contact_point[1]:.2f}) m", fontsize=9)
+        ax.set_xlabel("n_x F_imp / |v| [kg]")
+        ax.set_ylabel("n_y F_imp / |v| [kg]")
+        ax.set_title(f"({chr(97 + c)}) {label}, contact at ({g.contact_point[0]:.2f}, {g.contact_point[1]:.2f}) m\n"
+                     f"along the saw (arrow): {r['normalized_workpiece']:.3g} kg with the chip,\n{r['normalized']:.3g} kg by eq. (17)", fontsize=9)
         axa = axes[1, c]
         draw_arm(axa, model, g.q)
         axa.set_aspect("equal")
@@ -144,48 +233,73 @@ def plot_geometry(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: 
         axa.set_ylabel("y [m]")
         axa.grid(True, lw=0.3)
         axa.set_title(f"posture q = [{', '.join(f'{v:.2f}' for v in g.q)}] rad", fontsize=9)
-    handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", fontsize=8, ncol=1, frameon=False, bbox_to_anchor=(0.5, -0.06))
-    lims = [(min(a.get_xlim()[0] for a in axes[1]), max(a.get_xlim()[1] for a in axes[1])),
-            (min(a.get_ylim()[0] for a in axes[1]), max(a.get_ylim()[1] for a in axes[1]))]
-    for a in axes[1]:
-        a.set_xlim(*lims[0])
-        a.set_ylim(*lims[1])
+    for c, (label, reason) in enumerate(missing, start=len(geoms)):
+        for ax in axes[:, c]:
+            ax.set_axis_off()
+        axes[0, c].text(0.5, 0.5, "\n".join(textwrap.wrap(f"({chr(97 + c)}) {label}: not drawn, {reason}", 40)), ha="center", va="center",
+                        transform=axes[0, c].transAxes, fontsize=9)
+    if geoms:
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="upper center", fontsize=8, ncol=1, frameon=False, bbox_to_anchor=(0.5, 0.04))
+        arm_axes = axes[1, : len(geoms)]
+        lims = [(min(a.get_xlim()[0] for a in arm_axes), max(a.get_xlim()[1] for a in arm_axes)),
+                (min(a.get_ylim()[0] for a in arm_axes), max(a.get_ylim()[1] for a in arm_axes))]
+        for a in arm_axes:
+            a.set_xlim(*lims[0])
+            a.set_ylim(*lims[1])
     fig.suptitle(title, fontsize=10)
     return _save(fig, path)
 
 
-def _plot_geometry_3d(geoms, path, title) -> Path:
-    fig = Figure(figsize=(5 * len(geoms), 4.6))
-    for k, (label, g) in enumerate(geoms):
-        ax = fig.add_subplot(1, len(geoms), k + 1, projection="3d")
-        for r, style, lab in ((g.normalized, "C0", "eq. (17)"), (g.normalized_workpiece, "C3", "with the chip")):
-            p = g.directions * np.where(np.isfinite(r), r, np.nan)[:, None]
-            ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=3, c=style, label=lab)
-        ax.set_xlabel("x")
-        ax.set_ylabel("y")
-        ax.set_zlabel("z")
-        ax.set_title(f"{label} [N s per m/s]", fontsize=9)
-        ax.legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+def common_reachable(profiles: list[StrokeProfile]) -> np.ndarray | None:
+    """The chips reachable in every profile (cutting chips, (K,) bool), or None when the strokes differ in their chips."""
+    masks = [p.reachable[p.cutting] for p in profiles]
+    pos = [p.position[p.cutting] for p in profiles]
+    if len({m.size for m in masks}) != 1 or not all(np.allclose(pp, pos[0]) for pp in pos):
+        return None
+    return np.logical_and.reduce(masks)
 
 
 def plot_profiles(profiles: list[tuple[str, StrokeProfile, str]], path, title: str) -> Path:
-    """Impulse of each chip over one sawing period (Fig. 9a): (label, profile, line style)."""
-    fig = Figure(figsize=(7.5, 3.8))
+    """Impulse of each chip over one sawing period (Fig. 9a): (label, profile, line style).
+
+    When part of a stroke is out of reach the legend says where, and every mean is over the chips
+    reachable on every stroke (the same span for all lines)."""
+    fig = Figure(figsize=(7.5, 4.2))
     ax = fig.subplots()
+    ps = [p for _, p, _ in profiles]
+    common = common_reachable(ps)
+    partial = any(not p.fully_reachable() for p in ps)
     for label, p, style in profiles:
-        ax.plot(p.time, p.impulse, style, lw=1.4, label=f"{label}: y = {p.height:g} m, mean {p.mean():.4g} N s")
-    p0 = profiles[0][1]
+        cut = p.cutting
+        s, imp, reach = p.position[cut], p.impulse[cut], p.reachable[cut]
+        if partial and common is not None:
+            mean = float(np.mean(imp[common])) if common.any() else float("nan")
+        else:
+            mean = p.mean()
+        text = f"{label}: height {p.height:g} m, mean {mean:.4g} N s"
+        if not reach.all():
+            gaps = intervals(np.sort(s), (~reach)[np.argsort(s)])
+            text += "; out of reach at s = " + ", ".join(f"{a:.3g}..{b:.3g}" for a, b in gaps) + " m"
+        ax.plot(p.time, p.impulse, style, lw=1.4, label=text)
+    p0 = ps[0]
+    if partial:
+        if common is not None and common.any():
+            span = intervals(np.sort(p0.position[p0.cutting]), common[np.argsort(p0.position[p0.cutting])])
+            note = "means over the chips every stroke reaches: s = " + ", ".join(f"{a:.3g}..{b:.3g}" for a, b in span) + " m"
+        else:
+            note = "means over each stroke's own reachable chips (no span is reachable on every stroke)"
+        ax.plot([], [], " ", label=note)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("impulse per chip F_imp [N s]")
     ax.set_xlim(0, p0.period * p0.cycles)
     ax.set_ylim(bottom=0)
     ax.grid(True, lw=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    ax.set_title(f"{title}\nstroke x {p0.x0:g}..{p0.x1:g} m at {p0.speed:g} m/s, period {p0.period:g} s, "
-                 f"chip every {p0.chip_interval * 1e3:.3g} ms, {material_label(p0.workpiece_mass)}, policy {p0.policy.name}", fontsize=9)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15), frameon=False)
+    line = "" if p0.axis == (1.0, 0.0) and p0.height_axis == (0.0, 1.0) else f" (s along {_dir(p0.axis)}, height along {_dir(p0.height_axis)})"
+    sub = (f"stroke s = {p0.x0:g}..{p0.x1:g} m{line} at {p0.speed:g} m/s, period {p0.period:g} s, "
+           f"chip every {p0.chip_interval * 1e3:.3g} ms, {material_label(p0.workpiece_mass)}, policy {p0.policy.name}")
+    ax.set_title(title + "\n" + "\n".join(textwrap.wrap(sub, 100)), fontsize=9)
     return _save(fig, path)
 
 

@@ -10,6 +10,7 @@ over the region, up to the grid's resolution.
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,8 +98,9 @@ def _heat(fig, ax, grid: MapGrid):
         ax.plot([], [], "s", color=UNREACHABLE, label="unreachable under the constraints")
     pc = ax.pcolormesh(grid.x, grid.y, np.ma.masked_invalid(grid.impulse), shading="nearest", cmap="viridis")
     if np.isfinite(grid.impulse).any():
-        cb = fig.colorbar(pc, ax=ax, shrink=0.85)
-        cb.set_label("largest F_imp with the contact there [N s]")
+        # the colour bar in the axes' own coordinates: exactly the height of the (equal-aspect) map
+        cb = fig.colorbar(pc, cax=ax.inset_axes([1.03, 0.0, 0.04, 1.0]))
+        cb.set_label("largest F_imp with the contact there [N s]", fontsize=8)
     return pc
 
 
@@ -132,11 +134,8 @@ def plot_optimum(model, res, grid: MapGrid, path, region=None) -> Path:
     ax.grid(True, lw=0.3, color="0.7")
     ax.legend(fontsize=8, loc="best", framealpha=0.85)
     t = res.task
-    import textwrap
-
-    summary = "\n".join(textwrap.wrap(res.constraints["summary"], 90))
-    ax.set_title(f"{model.name}: impulse-optimal posture, {material_label(_mass(t))}, {t['speed']:g} m/s along {_dir(res)}\n"
-                 f"q = [{', '.join(f'{v:.3f}' for v in res.q)}] rad\n{summary}", fontsize=8)
+    ax.set_title(_wrap(f"{model.name}: impulse-optimal posture, {material_label(_mass(t))}, {t['speed']:g} m/s along {_dir(res)}",
+                       f"q = [{', '.join(f'{v:.3f}' for v in res.q)}] rad", res.constraints["summary"]), fontsize=8)
     return _save(fig, path)
 
 
@@ -157,9 +156,9 @@ def plot_stroke(model, res, grid: MapGrid, path) -> Path:
     ax.legend(fontsize=8, loc="best", framealpha=0.85)
     t = res.task
     step = res.constraints.get("max_step")
-    ax.set_title(f"{model.name}: optimal sawing stroke ({res.objective} F_imp {res.value:.4g} N s), {material_label(_mass(t))}, "
-                 f"{t['speed']:g} m/s\nheight searched in [{res.constraints['height'][0]:g}, {res.constraints['height'][1]:g}] m; "
-                 f"posture change limit {'none' if step is None else step}; {res.constraints['summary']}", fontsize=8)
+    ax.set_title(_wrap(f"{model.name}: optimal sawing stroke ({res.objective} F_imp {res.value:.4g} N s), {material_label(_mass(t))}, {t['speed']:g} m/s",
+                       f"height searched in [{res.constraints['height'][0]:g}, {res.constraints['height'][1]:g}] m; "
+                       f"posture change limit {'none' if step is None else step}", res.constraints["summary"]), fontsize=8)
     ax2.plot(res.points[:, 0], res.impulse, "C3-o", ms=3, label="optimised stroke")
     # the map's row nearest the stroke height: the pinned optimum, without the posture-change limit
     i = int(np.argmin(abs(grid.y - res.height)))
@@ -169,6 +168,11 @@ def plot_stroke(model, res, grid: MapGrid, path) -> Path:
     ax2.grid(True, lw=0.3)
     ax2.legend(fontsize=8)
     return _save(fig, path)
+
+
+def _wrap(*parts: str, width: int = 75) -> str:
+    """Title lines wrapped to the figure's width (8 pt on a 7.2 in figure holds about 75 characters)."""
+    return "\n".join(line for part in parts for line in textwrap.wrap(part, width))
 
 
 def _mass(task: dict):
