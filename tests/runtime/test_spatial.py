@@ -1,0 +1,355 @@
+"""Spatial arms as first-class as planar ones: maps over planes and 3-D grids, stroke lines with
+gravity-derived defaults, and the figures (issue 12, "Spatial arms" and "Figures").
+
+The reference for every number is a single-point evaluation: the posture solver at the same
+contact point (computed here from the documented plane / line rule, not by the code under
+test), then the impulse written out from the contact Jacobian and the inertia matrix (eq. 19),
+F_imp = |v| / (n^T G I*^-1 G^T n + 1/M_c), with numpy.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from impulsekit.analysis import impulse_geometry, impulse_map, impulse_volume, stroke_profile
+from impulsekit.core.errors import InputError
+from impulsekit.planes import intervals, parse_plane
+from impulsekit.posture import PostureSolver
+
+ARM4 = """\
+# a spatial 4-DOF arm: shoulder yaw (z), shoulder pitch (y), elbow (y), wrist (y); gravity -z
+name = "arm4"
+gravity = [0, 0, -9.81]
+
+[[chain]]
+name = "arm"
+
+[[chain.link]]
+name = "base"
+joint = { name = "yaw", type = "revolute", axis = [0, 0, 1], limits = [-3.1416, 3.1416] }
+mass = 1.0
+com = [0, 0, 0.05]
+inertia = [0.004, 0.004, 0.002]
+
+[[chain.link]]
+name = "upper"
+joint = { name = "shoulder", type = "revolute", axis = [0, 1, 0], xyz = [0, 0, 0.1], limits = [-3.1416, 3.1416] }
+mass = 2.0
+com = [0.15, 0, 0]
+inertia = [0.002, 0.015, 0.015]
+
+[[chain.link]]
+name = "fore"
+joint = { name = "elbow", type = "revolute", axis = [0, 1, 0], xyz = [0.3, 0, 0], limits = [-2.8, 0.0] }
+mass = 1.2
+com = [0.12, 0, 0]
+inertia = [0.001, 0.006, 0.006]
+
+[[chain.link]]
+name = "hand"
+joint = { name = "wrist", type = "revolute", axis = [0, 1, 0], xyz = [0.25, 0, 0], limits = [-1.2, 1.2] }
+mass = 0.8
+com = [0.1, 0, 0]
+inertia = [0.0005, 0.003, 0.003]
+
+[contact]
+chain = "arm"
+link = "hand"
+xyz = [0.2, 0, 0]
+"""
+POLICY = "fix:arm/wrist=0"
+SOFT = 0.35
+
+
+@pytest.fixture(scope="session")
+def arm4(derive_spec, tmp_path_factory):
+    path = tmp_path_factory.mktemp("arm4") / "arm4.toml"
+    path.write_text(ARM4)
+    return derive_spec(path)
+
+
+def reference_impulse(model, q, n, speed=0.6, mass=SOFT) -> float:
+    """eq. (19) from G and I* (numpy), for one posture."""
+    G, inertia = model.contact_jacobian(q), model.inertia(q)
+    n = np.asarray(n, float) / np.linalg.norm(n)
+    return speed / (n @ G @ np.linalg.solve(inertia, G.T) @ n + 1.0 / mass)
+
+
+def single_point(model, point, n, mass=SOFT) -> float:
+    q = PostureSolver(model, POLICY).posture(point)
+    np.testing.assert_allclose(model.contact_position(q), point, atol=1e-9)
+    return reference_impulse(model, q, n, mass=mass)
+
+
+# ----------------------------------------------------------------------------- planes and maps
+
+
+def test_plane_axes_follow_the_documented_rule():
+    up = np.array([0.0, 0.0, 1.0])
+    n = np.array([1.0, 1.0, 0.5]) / np.linalg.norm([1.0, 1.0, 0.5])
+    pl = parse_plane("1,1,0.5:0.1,0,0.2", up)
+    v = up - (up @ n) * n
+    v /= np.linalg.norm(v)
+    np.testing.assert_allclose(pl.v, v, atol=1e-12)  # v: up projected into the plane
+    np.testing.assert_allclose(pl.u, np.cross(v, n), atol=1e-12)  # u = v x n
+    np.testing.assert_allclose(pl.normal, n, atol=1e-12)
+    np.testing.assert_allclose(pl.point, [0.1, 0, 0.2])
+    named = {"xy": ([1, 0, 0], [0, 1, 0]), "xz": ([1, 0, 0], [0, 0, 1]), "yz": ([0, 1, 0], [0, 0, 1])}
+    for name, (u, vv) in named.items():
+        p = parse_plane(name, up)
+        np.testing.assert_array_equal(p.u, u)
+        np.testing.assert_array_equal(p.v, vv)
+    horizontal = parse_plane("0,0,1:0,0,0.3", up)  # up along n: u is +x, v = n x u = +y
+    np.testing.assert_allclose(horizontal.u, [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(horizontal.v, [0, 1, 0], atol=1e-12)
+    for bad in ("xw", "1,0:0,0,0", "0,0,0:0,0,0", "xy:1,2"):
+        with pytest.raises(InputError):
+            parse_plane(bad, up)
+
+
+def test_map_over_an_oblique_plane_matches_single_point_evaluations(arm4):
+    n = (1.0, 0.2, 0.0)
+    u, v = np.array([0.0, 0.1, 0.2]), np.array([-0.1, 0.1])
+    mp = impulse_map(arm4, u, v, POLICY, direction=n, workpiece_mass=SOFT, plane="1,1,0.5:0.25,0.2,0.1")
+    assert mp.impulse.shape == (2, 3) and mp.reachable.all()
+    pl = parse_plane("1,1,0.5:0.25,0.2,0.1", [0, 0, 1])
+    for i in range(2):
+        for j in range(3):
+            point = pl.point + u[j] * pl.u + v[i] * pl.v
+            np.testing.assert_allclose(arm4.contact_position(mp.postures[i, j]), point, atol=1e-9)
+            assert mp.impulse[i, j] == pytest.approx(single_point(arm4, point, n), rel=1e-9)
+
+
+def test_a_3d_grid_matches_single_points_and_its_slices_are_maps(arm4, tmp_path):
+    x, y, z = np.array([0.3, 0.45]), np.array([-0.1, 0.1]), np.array([0.0, 0.15])
+    vol = impulse_volume(arm4, x, y, z, POLICY, workpiece_mass=SOFT)
+    assert vol.impulse.shape == (2, 2, 2) and vol.reachable.all()
+    for k, i, j in np.ndindex(vol.impulse.shape):
+        assert vol.impulse[k, i, j] == pytest.approx(single_point(arm4, [x[j], y[i], z[k]], (1, 0, 0)), rel=1e-9)
+    sl = vol.slice(1)
+    np.testing.assert_allclose(sl.points[0, 1], [x[1], y[0], z[1]])
+    np.testing.assert_array_equal(sl.impulse, vol.impulse[1])
+    vol.to_csv(tmp_path / "v.csv")
+    rows = (tmp_path / "v.csv").read_text().splitlines()
+    assert rows[1].startswith("x_m,y_m,z_m,reachable,impulse_Ns") and len(rows) == 2 + 8
+
+
+def test_a_spatial_map_asks_for_a_plane_and_a_planar_one_refuses_it(arm4, human_arm):
+    with pytest.raises(InputError, match="plane"):
+        impulse_map(arm4, [0.3], [0.1], POLICY)
+    with pytest.raises(InputError, match="planar"):
+        impulse_map(human_arm, [0.4], [0.1], plane="xy")
+    with pytest.raises(InputError, match="spatial"):
+        impulse_volume(human_arm, [0.4], [0.1], [0.0])
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "impulsekit.cli", *map(str, args)], capture_output=True, text=True)
+
+
+def test_cli_map_over_a_plane_and_a_3d_grid(arm4, tmp_path):
+    r = run_cli("map", arm4.path, "--plane", "xz:0,0,0.05", "--policy", POLICY, "--region", "0.3,0.4,-0.05,0.05", "--step", "0.05",
+                "--mass", SOFT, "--json")
+    assert r.returncode == 0, r.stderr
+    import json
+
+    d = json.loads(r.stdout)
+    assert d["plane"]["u"] == [1.0, 0.0, 0.0] and d["plane"]["v"] == [0.0, 0.0, 1.0]
+    point = d["max"]["point_m"]
+    assert point[1] == pytest.approx(0.0) and d["max"]["impulse"] == pytest.approx(single_point(arm4, point, (1, 0, 0)), rel=1e-9)
+    r = run_cli("map", arm4.path, "--grid3d", "0.3,0.4,-0.05,0.05,0,0.1", "--step", "0.05", "--policy", POLICY, "--out", tmp_path / "g")
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.suffix for p in (tmp_path / "g").iterdir()) == [".csv", ".png"]
+    r = run_cli("map", arm4.path, "--policy", POLICY)
+    assert r.returncode == 2 and "--plane" in r.stderr and "--grid3d" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+# ----------------------------------------------------------------------------- strokes
+
+
+def test_stroke_profile_defaults_to_height_along_minus_gravity(arm4):
+    p = stroke_profile(arm4, 0.12, 0.3, 0.45, policy=POLICY, workpiece_mass=SOFT)
+    assert p.height_axis == (0.0, 0.0, 1.0) and p.axis == (1.0, 0.0, 0.0)
+    cut = p.cutting
+    s, imp = p.position[cut], p.impulse[cut]
+    for k in (0, len(s) // 2, len(s) - 1):
+        assert imp[k] == pytest.approx(single_point(arm4, [s[k], 0.0, 0.12], (1, 0, 0)), rel=1e-9)
+
+
+def test_stroke_profile_along_a_given_line(arm4):
+    axis, hax, origin = np.array([1.0, 1.0, 0.0]) / math.sqrt(2), np.array([0.0, 0.0, 1.0]), np.array([0.1, -0.1, 0.0])
+    p = stroke_profile(arm4, 0.05, 0.25, 0.35, policy=POLICY, workpiece_mass=SOFT, origin=origin, axis=[1, 1, 0], height_axis=hax)
+    s = p.position[p.cutting]
+    pt = origin + s[-1] * axis + 0.05 * hax
+    assert p.impulse[p.cutting][-1] == pytest.approx(single_point(arm4, pt, axis), rel=1e-9)
+
+
+def test_stroke_optimizer_line_defaults_on_a_spatial_arm(arm4):
+    from impulsekit.optimize import Constraints, StrokeOptimizer
+
+    cons = Constraints(limits={"arm/wrist": (0.0, 0.0)})
+    res = StrokeOptimizer(arm4).solve((0.3, 0.4), 4, (0.0, 0.2), cons, workpiece_mass=SOFT, starts=2)
+    assert res.success, res.message
+    np.testing.assert_allclose(res.constraints["normal"], [0, 0, 1])  # up = -gravity, not y
+    np.testing.assert_allclose(res.constraints["axis"], [1, 0, 0])
+    np.testing.assert_allclose(res.points[:, 2], res.height, atol=1e-9)
+    np.testing.assert_allclose(res.points[:, 1], 0.0, atol=1e-9)
+    for k in range(4):
+        np.testing.assert_allclose(arm4.contact_position(res.q[k]), res.points[k], atol=1e-7)
+        assert res.impulse[k] == pytest.approx(reference_impulse(arm4, res.q[k], (1, 0, 0)), rel=1e-7)
+
+
+def test_cli_stroke_states_its_line_and_takes_options(arm4, tmp_path):
+    r = run_cli("stroke", arm4.path, "--x", "0.3,0.4", "--points", 3, "--height", "0.1", "--fix", "arm/wrist=0", "--starts", 2,
+                "--height-axis", "0,0,2", "--axis", "1,1,0", "--mass", SOFT, "--out", tmp_path / "s")
+    assert r.returncode == 0, r.stderr
+    assert "stroke line: origin [0, 0, 0] m + s [0.7071, 0.7071, 0] + height [0, 0, 1]" in r.stdout
+    assert (tmp_path / "s" / "arm4_stroke.png").is_file()  # a spatial arm gets its figure
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every Figure the plotting modules save, in order (still written to disk)."""
+    from impulsekit.plotting import figures as fmod
+    from impulsekit.plotting import spatial
+
+    saved = []
+    orig = fmod._save
+
+    def keep(fig, path):
+        saved.append(fig)
+        return orig(fig, path)
+
+    monkeypatch.setattr(fmod, "_save", keep)
+    monkeypatch.setattr(spatial, "_save", keep)
+    return saved
+
+
+def test_optimize_figure_draws_the_spatial_arm_at_the_optimum(arm4, tmp_path, figures):
+    from impulsekit.optimize import Box, Constraints, PostureOptimizer
+    from impulsekit.plotting import spatial
+
+    cons = Constraints(region=Box((0.3, -0.1, 0.0), (0.5, 0.1, 0.2)), limits={"arm/wrist": (0.0, 0.0)})
+    res = PostureOptimizer(arm4).solve(cons, starts=4, workpiece_mass=SOFT)
+    assert res.success
+    spatial.plot_optimum_3d(arm4, res, tmp_path / "o.png", region=cons.region)
+    ax = figures[-1].axes[0]
+    arm = ax.get_lines()[0]
+    x, y, z = arm.get_data_3d()
+    np.testing.assert_allclose([x[-1], y[-1], z[-1]], res.contact_point, atol=1e-9)  # the arm ends at the contact point
+    region_lines = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+    assert len(region_lines) == 12  # the box's edges
+    lims = np.array([ax.get_xlim(), ax.get_ylim(), ax.get_zlim()])
+    np.testing.assert_allclose(np.ptp(lims, axis=1), np.ptp(lims[0]))  # equal axes
+
+
+def test_3d_geometry_figure_has_surfaces_and_equal_axes(arm4, tmp_path, figures):
+    from impulsekit.plotting import figures as plots
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    q = PostureSolver(arm4, POLICY).posture([0.4, 0.0, 0.1])
+    g = impulse_geometry(arm4, q, SOFT, samples=200)
+    plots.plot_geometry(arm4, [("p", g)], tmp_path / "g.png", "t", saw_direction=(1, 0, 0))
+    ax = figures[-1].axes[0]
+    assert sum(isinstance(c, Poly3DCollection) for c in ax.collections) >= 2  # the chip's and eq. (17)'s surfaces
+    lims = np.array([ax.get_xlim(), ax.get_ylim(), ax.get_zlim()])
+    assert np.allclose(lims, lims[0])
+    # the surfaces are the radii of the geometry: the chip's radius along x is the value the API reports
+    assert g.radii(np.array([[1.0, 0, 0]]))["normalized_workpiece"][0] == pytest.approx(reference_impulse(arm4, q, (1, 0, 0)) / 0.6, rel=1e-9)
+    legend = " ".join(t.get_text() for t in figures[-1].legends[0].get_texts())
+    assert "eq. (15)" in legend and "eq. (17)" in legend and "eq. (18)" in legend
+
+
+def test_fig7_keeps_every_curve_inside_its_axes(human_arm, tmp_path, figures):
+    from impulsekit.plotting import figures as plots
+
+    solver = PostureSolver(human_arm, "straight_wrist")
+    geoms = [(f"y = {y}", impulse_geometry(human_arm, solver.posture([0.5, y]), "soft")) for y in (-0.32, -0.1)]
+    assert max(float(np.max(g.normalized)) for _, g in geoms) > 4  # the eq. (17) curve is far larger than the chip's
+    plots.plot_geometry(human_arm, geoms, tmp_path / "f7.png", "t", missing=[("third", "its point is unreachable")])
+    fig = figures[-1]
+    for ax in fig.axes[:2]:
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        for ln in ax.get_lines():
+            xd, yd = (np.asarray(a, float) for a in ln.get_data())
+            if xd.size > 2:
+                assert x0 <= xd.min() and xd.max() <= x1 and y0 <= yd.min() and yd.max() <= y1, ln.get_label()
+    legend = " ".join(t.get_text() for t in fig.legends[0].get_texts())
+    assert "eq. (17)" in legend and "drawn x" in legend  # scaled, and said so
+    assert any("not drawn" in t.get_text() and "unreachable" in t.get_text() for ax in fig.axes for t in ax.texts)
+
+
+def test_map_halves_share_one_colour_scale_and_the_stroke_is_a_line(human_arm, tmp_path, figures):
+    from impulsekit.plotting import figures as plots
+
+    mp = impulse_map(human_arm, np.linspace(0.35, 0.65, 7), np.linspace(-0.4, 0.4, 9), "straight_wrist")
+    plots.plot_map(mp, tmp_path / "u.png", region="upper")
+    plots.plot_map(mp, tmp_path / "l.png", region="lower", stroke="best")
+    norms = [fig.axes[0].collections[0].norm for fig in figures[-2:]]
+    assert (norms[0].vmin, norms[0].vmax) == (norms[1].vmin, norms[1].vmax)
+    ax = figures[-1].axes[0]
+    y, _ = mp.best_stroke()
+    line = [ln for ln in ax.get_lines() if "best stroke" in ln.get_label()][0]
+    assert line.get_xdata()[0] <= 0.35 and line.get_xdata()[-1] >= 0.65 and set(line.get_ydata()) == {y}
+    cax = ax.child_axes[0]
+    assert cax.get_position().height == pytest.approx(ax.get_position().height)  # colour bar the height of the map
+
+
+def test_optimisation_figure_colour_bar_is_the_height_of_the_map(human_arm, tmp_path, figures):
+    from impulsekit.optimize import Box, Constraints, PostureOptimizer
+    from impulsekit.plotting import optimize as plots_optimize
+
+    cons = Constraints(region=Box((0.35, -0.4), (0.65, 0.4)))
+    task = {"direction": (1.0, 0.0), "speed": 0.6, "workpiece_mass": "soft", "restitution": 0.0}
+    opt = PostureOptimizer(human_arm)
+    res = opt.solve(cons, starts=4, **task)
+    grid = plots_optimize.optimum_map(opt, res, cons, task, step=0.1)
+    import impulsekit.plotting.optimize as po
+
+    saved = []
+    orig = po._save
+    po._save = lambda fig, path: (saved.append(fig), orig(fig, path))[1]
+    try:
+        plots_optimize.plot_optimum(human_arm, res, grid, tmp_path / "o.png", region=cons.region)
+    finally:
+        po._save = orig
+    fig = saved[0]
+    ax = fig.axes[0]
+    cax = ax.child_axes[0] if ax.child_axes else fig.axes[1]
+    assert cax.get_position().height == pytest.approx(ax.get_position().height, rel=1e-3)
+    width = fig.get_figwidth() * fig.dpi
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    title = ax.title.get_window_extent(renderer)
+    assert title.x0 >= 0 and title.x1 <= width  # the title fits the figure
+
+
+def test_profiles_mean_over_one_reachable_span_and_say_so(human_arm, tmp_path, figures):
+    from impulsekit.plotting import figures as plots
+
+    solver = PostureSolver(human_arm, "horizontal_tool")
+    a = stroke_profile(human_arm, -0.18, 0.35, 0.65, solver=solver)
+    b = stroke_profile(human_arm, -0.1, 0.35, 0.65, solver=solver)
+    assert a.fully_reachable() and not b.fully_reachable()
+    plots.plot_profiles([("a", a, "-"), ("b", b, "--")], tmp_path / "p.png", "t")
+    texts = [t.get_text() for t in figures[-1].axes[0].get_legend().get_texts()]
+    both = b.reachable[b.cutting]
+    assert f"mean {np.mean(a.impulse[a.cutting][both]):.4g} N s" in texts[0]  # a's mean over b's reachable span
+    assert "out of reach" in texts[1] and "out of reach" not in texts[0]
+    assert any("every stroke reaches" in t for t in texts)
+
+
+def test_intervals_keep_gaps():
+    x = np.round(np.arange(0.35, 0.655, 0.01), 2)
+    mask = (x >= 0.4) & (x != 0.5)
+    assert intervals(x, mask) == [[0.4, 0.49], [0.51, 0.65]]
+    assert intervals(x, np.zeros_like(mask)) == []
