@@ -13,7 +13,7 @@ import numpy as np
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize import policy as _impulse_optimal  # noqa: F401  (registers the impulse_optimal policy)
-from impulsekit.planes import Plane, parse_plane, stroke_axes, up_direction
+from impulsekit.planes import Plane, intervals, parse_plane, stroke_axes, up_direction  # noqa: F401  (intervals: for the studies)
 from impulsekit.posture import Policy, PostureSolver
 
 D_SAW = 1e-3

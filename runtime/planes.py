@@ -44,7 +44,7 @@ def up_direction(model) -> np.ndarray:
     m = model.task_dim
     g = np.asarray(model.spec.get("gravity") or [0.0, 0.0, 0.0], dtype=float)[:m]
     if np.all(np.isfinite(g)) and np.linalg.norm(g) > 0:
-        return -g / np.linalg.norm(g)
+        return -g / np.linalg.norm(g) + 0.0  # + 0.0: no negative zeros in what is printed
     return np.eye(m)[1 if m == 2 else 2]
 
 

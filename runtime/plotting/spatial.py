@@ -83,13 +83,13 @@ def plot_geometry_3d(model, geoms: list[tuple[str, ImpulseGeometry]], path, titl
     times = lambda s: "" if s == 1 else f", drawn x{s:g}"  # noqa: E731
     for c, ((label, g), r) in enumerate(zip(geoms, radii)):
         ax = fig.add_subplot(2, k, c + 1, projection="3d")
-        for key, scale, color, alpha in (("normalized", s17, "C0", 0.25), ("normalized_workpiece", 1.0, "C3", 0.55)):
+        for key, scale, color, alpha in (("normalized", s17, "C0", 0.7), ("normalized_workpiece", 1.0, "C3", 0.18)):
             rad = np.where(np.isfinite(r[key]), r[key], np.nan).reshape(D.shape[:2]) * scale
             P = D * rad[..., None]
             ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], color=color, alpha=alpha, linewidth=0, shade=True)
         rw = np.where(np.isfinite(r["walker"]), r["walker"], np.nan).reshape(D.shape[:2]) * sw
         W = D * rw[..., None]
-        ax.plot_wireframe(W[..., 0], W[..., 1], W[..., 2], color="C2", lw=0.5, rstride=4, cstride=4)
+        ax.plot_wireframe(W[..., 0], W[..., 1], W[..., 2], color="darkgreen", lw=0.6, rstride=4, cstride=4)
         along = g.radius_along(n)
         ax.quiver(0, 0, 0, *(n * along["normalized_workpiece"]), color="k", lw=1.5, arrow_length_ratio=0.15)
         for lim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
@@ -99,8 +99,8 @@ def plot_geometry_3d(model, geoms: list[tuple[str, ImpulseGeometry]], path, titl
         ax.set_ylabel("n_y F_imp/|v| [kg]", fontsize=8)
         ax.set_zlabel("n_z F_imp/|v| [kg]", fontsize=8)
         cp = ", ".join(f"{v:.2f}" for v in g.contact_point)
-        ax.set_title(f"({chr(97 + c)}) {label}, contact at ({cp}) m\nalong the saw (arrow): {along['normalized_workpiece']:.3g} kg "
-                     f"with the chip, {along['normalized']:.3g} kg by eq. (17)", fontsize=9)
+        ax.set_title(_wrap(f"({chr(97 + c)}) {label}, contact at ({cp}) m", f"along the saw (arrow): {along['normalized_workpiece']:.3g} kg "
+                           f"with the chip, {along['normalized']:.3g} kg by eq. (17)", width=55), fontsize=9)
         axa = fig.add_subplot(2, k, k + c + 1, projection="3d")
         equal_axes(axa, np.r_[draw_arm_3d(axa, model, g.q), np.zeros((1, 3))])
         axa.set_xlabel("x [m]")
@@ -116,9 +116,9 @@ def plot_geometry_3d(model, geoms: list[tuple[str, ImpulseGeometry]], path, titl
     from matplotlib.patches import Patch
 
     mat = material_label(geoms[0][1].workpiece_mass) if geoms else ""
-    handles = [Patch(color="C3", alpha=0.55, label=f"external impulse with the chip, eq. (18) + 1/M_c, {mat} (true scale)"),
-               Patch(color="C0", alpha=0.25, label=f"normalised impact geometry, eq. (17): (1+e) / (n^T G I*^-1 G^T n){times(s17)}"),
-               Line2D([], [], color="C2", lw=0.8, label=f"Walker's dynamic impulse ellipsoid, eq. (15){times(sw)}")]
+    handles = [Patch(color="C3", alpha=0.3, label=f"external impulse with the chip, eq. (18) + 1/M_c, {mat} (true scale)"),
+               Patch(color="C0", alpha=0.7, label=f"normalised impact geometry, eq. (17): (1+e) / (n^T G I*^-1 G^T n){times(s17)}"),
+               Line2D([], [], color="darkgreen", lw=0.8, label=f"Walker's dynamic impulse ellipsoid, eq. (15){times(sw)}")]
     fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.05), fontsize=8, frameon=False)
     fig.suptitle(title, fontsize=10)
     return _save(fig, path)

@@ -145,18 +145,21 @@ def _human_figures(model, cfg: dict, res: dict, maps: dict, geoms: list, profile
 
     policy = res["posture_policy"]
     soft, hard = maps["soft"], maps["hard"]
-    mark = [(cfg["geometry_x"], res["best_stroke_y"], "best stroke height")] if math.isfinite(res["best_stroke_y"]) else []
     plots.plot_map(soft, out / f"{tag}_fig5a_soft_upper.png", region="upper")
-    plots.plot_map(soft, out / f"{tag}_fig5b_soft_lower.png", region="lower", mark=mark)
-    plots.plot_map(hard, out / f"{tag}_fig6_hard_lower.png", region="lower", mark=mark)
+    plots.plot_map(soft, out / f"{tag}_fig5b_soft_lower.png", region="lower", stroke="best")
+    plots.plot_map(hard, out / f"{tag}_fig6_hard_lower.png", region="lower", stroke=(res["best_stroke_y"], "best stroke height of the soft map"))
     plots.plot_map_surface(
         [("(a) soft, upper region", soft, "upper"), ("(b) soft, lower region", soft, "lower"), ("hard, lower region", hard, "lower")],
         out / f"{tag}_fig5_fig6_surfaces.png",
         f"human arm: external impulse at {cfg['speed']} m/s along +x, posture policy {policy}",
     )
+    drawn = {label for label, _ in geoms}
+    missing = [(f"{label} region", "no stroke height is reachable over the whole x range under this policy" if label == "optimal"
+                and not math.isfinite(res["best_stroke_y"]) else "its point is unreachable under this policy")
+               for label in ("optimal", "non-optimal") if f"{label} region" not in drawn]
     if geoms:
         plots.plot_geometry(model, geoms, out / f"{tag}_fig7_geometry.png",
-                            f"human arm: normalised external impulse geometry (Fig. 7), policy {policy}")
+                            f"human arm: normalised external impulse geometry (Fig. 7), policy {policy}", missing=missing)
     if profiles:
         plots.plot_profiles(profiles, out / f"{tag}_stroke_profiles.png", "human arm: impulse profile of a sawing stroke")
 
