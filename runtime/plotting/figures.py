@@ -13,17 +13,8 @@ import numpy as np
 from impulsekit.analysis import ImpulseGeometry, ImpulseMap, StrokeProfile, material_label
 from impulsekit.core.errors import InputError
 from impulsekit.planes import intervals
+from impulsekit.plotting.base import UNREACHABLE, _save, nice_scale  # noqa: F401  (UNREACHABLE, _save: used by plotting.optimize)
 from matplotlib.figure import Figure
-
-UNREACHABLE = "#d9d9d9"
-
-
-def _save(fig, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # fixed metadata keeps the PNG bytes reproducible
-    fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": "impulsekit", "Creation Time": None} if str(path).endswith(".png") else None)
-    return path
 
 
 def draw_arm(ax, model, q, color="k", label=None, alpha=1.0) -> None:
@@ -162,17 +153,6 @@ def plot_map_surface(maps: list[tuple[str, ImpulseMap, str]], path, title: str) 
     fig.colorbar(sm, ax=axes, shrink=0.7, pad=0.04).set_label("F_imp [N s], one scale for every panel")
     fig.suptitle(title, fontsize=10)
     return _save(fig, path)
-
-
-def nice_scale(value: float, target: float) -> float:
-    """The largest of 1, 2, 5 x 10^k (at most 1) that brings ``value`` within ``target``."""
-    if not (np.isfinite(value) and value > target > 0):
-        return 1.0
-    k = np.floor(np.log10(target / value))
-    for m in (5.0, 2.0, 1.0):
-        if m * 10**k * value <= target:
-            return float(m * 10**k)
-    return float(10 ** (k - 1))
 
 
 def _geometry_scales(geoms) -> tuple[float, float, float]:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from impulsekit.analysis import ImpulseGeometry, ImpulseVolume, material_label
-from impulsekit.plotting.figures import UNREACHABLE, _save, nice_scale
+from impulsekit.plotting.base import UNREACHABLE, _save, nice_scale
 from matplotlib.figure import Figure
 
 
