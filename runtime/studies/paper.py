@@ -31,7 +31,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from impulsekit.analysis import grid, impulse_map, stroke_profile
+from impulsekit.analysis import grid, impulse_map, intervals, stroke_profile
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
 from impulsekit.model import load
@@ -126,6 +126,7 @@ def _optimal_vs_nonoptimal(soft, cfg: dict, res: dict) -> None:
         ok = soft.reachable[io] & soft.reachable[inn]
         better = ok & (soft.impulse[io] > soft.impulse[inn])
         res["optimal_better_at_x"] = [float(v) for v in soft.x[better]]
+        res["optimal_better_at_x_intervals"] = intervals(soft.x, better)  # gaps stay visible
         res["optimal_better_fraction"] = float(better.sum() / ok.sum()) if ok.any() else math.nan
     gm = res.get("workspace_geometry", {})
     res["workspace_geometry_optimal_larger"] = (
@@ -151,10 +152,9 @@ def _human_figures(model, cfg: dict, res: dict, maps: dict, geoms: dict, profile
 
     policy = res["posture_policy"]
     soft, hard = maps["soft"], maps["hard"]
-    mark = [(cfg["geometry_x"], res["best_stroke_y"], "best stroke height")] if math.isfinite(res["best_stroke_y"]) else []
     plots.plot_map(soft, out / f"{tag}_fig5a_soft_upper.png", region="upper")
-    plots.plot_map(soft, out / f"{tag}_fig5b_soft_lower.png", region="lower", mark=mark)
-    plots.plot_map(hard, out / f"{tag}_fig6_hard_lower.png", region="lower", mark=mark)
+    plots.plot_map(soft, out / f"{tag}_fig5b_soft_lower.png", region="lower", stroke="best")
+    plots.plot_map(hard, out / f"{tag}_fig6_hard_lower.png", region="lower", stroke=(res["best_stroke_y"], "best stroke height of the soft map"))
     plots.plot_map_surface(
         [("(a) soft, upper region", soft, "upper"), ("(b) soft, lower region", soft, "lower"), ("hard, lower region", hard, "lower")],
         out / f"{tag}_fig5_fig6_surfaces.png",
@@ -309,10 +309,10 @@ def _geom_measure(h: dict) -> str:
     if "optimal" not in g or "non-optimal" not in g:
         return "not evaluated (a geometry point is unreachable)"
     o, n = g["optimal"], g["non-optimal"]
-    xs = h.get("optimal_better_at_x", [])
+    spans = h.get("optimal_better_at_x_intervals", [])
     where = f"; with the chip the optimal height wins at {h.get('optimal_better_fraction', math.nan):.0%} of the x positions"
-    if xs:
-        where += f" (x = {min(xs):.2f}..{max(xs):.2f} m)"
+    if spans:
+        where += " (x in " + ", ".join(f"{lo:.2f}..{hi:.2f}" for lo, hi in spans) + " m)"
     return (f"along the saw {o['along_saw_per_speed']['normalized_workpiece']:.3f} vs {n['along_saw_per_speed']['normalized_workpiece']:.3f} kg "
             f"with the chip, area of the eq. (17) geometry {o['area_normalized']:.3f} vs {n['area_normalized']:.3f}{where}")
 
