@@ -21,6 +21,11 @@ from impulsekit.batch import MappedBatches
 from impulsekit.catalog import bundled_models, resolve  # noqa: F401  (bundled_models: public API)
 from impulsekit.core.artifact import load_functions, read_manifest, tool_versions
 from impulsekit.core.errors import ArtifactError, InputError
+from impulsekit.inputs import MAX_JOINT_LOAD, MAX_JOINT_VALUE, MAX_SPEED, MIN_WORKPIECE_MASS
+from impulsekit.inputs import check_bounded as _bounded
+from impulsekit.inputs import real_array as _real
+from impulsekit.inputs import scalar as _scalar
+from impulsekit.inputs import short as _short
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +56,8 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
 
 def workpiece_inverse_mass(mass: float | str) -> float:
     """1 / M_c for a mass in kg, ``"soft"``/``"hard"``, or ``inf``/``"wall"`` (a rigid wall: 0)."""
+    if isinstance(mass, (bool, np.bool_)):
+        raise InputError(f"workpiece mass: expected a mass in kg, soft, hard or wall, got {mass!r}")
     if isinstance(mass, str):
         key = mass.strip().lower()
         if key in MATERIALS:
@@ -61,9 +68,11 @@ def workpiece_inverse_mass(mass: float | str) -> float:
             mass = float(key)
         except ValueError:
             raise InputError(f"workpiece mass: expected a mass in kg, soft, hard or wall, got {mass!r}") from None
-    mass = float(mass)
+    mass = _scalar(mass, "workpiece mass")
     if math.isnan(mass) or mass <= 0:
         raise InputError(f"workpiece mass: expected a positive mass in kg (inf for a rigid wall), got {mass}")
+    if mass < MIN_WORKPIECE_MASS:
+        raise InputError(f"workpiece mass: expected at least {MIN_WORKPIECE_MASS:g} kg (the bound MIN_WORKPIECE_MASS), got {mass:g}")
     return 0.0 if math.isinf(mass) else 1.0 / mass
 
 
@@ -197,22 +206,30 @@ class Model:
         return self._assemble(a, guess, single=not batch), batch
 
     def _vecn(self, q, name: str) -> np.ndarray:
-        """An (N, n) array of independent-joint values (positions, velocities, torques)."""
-        a = np.asarray(q, dtype=float)
+        """An (N, n) array of independent-joint values (positions, velocities, torques), N >= 1,
+        real, finite and within ``MAX_JOINT_VALUE`` (``MAX_JOINT_LOAD`` for ``tau``)."""
+        a = _real(q, name)
         if a.ndim == 1:
             a = a[None, :]
         if a.ndim != 2 or a.shape[1] != self.n:
-            raise InputError(f"{name}: expected {self.n} joint values ({', '.join(self.independent)}), got shape {np.shape(q)}")
+            raise InputError(f"{name}: expected {self.n} joint values ({', '.join(self.independent)}), got shape {np.shape(a)}")
+        if a.shape[0] == 0:
+            raise InputError(f"{name}: expected at least one posture, got an empty batch (shape {a.shape})")
         if not np.all(np.isfinite(a)):
             raise InputError(f"{name}: expected finite joint values, got {a[~np.all(np.isfinite(a), axis=1)][0].tolist()}")
+        if name == "tau":
+            _bounded(a, name, MAX_JOINT_LOAD, "joint loads in N m or N", "MAX_JOINT_LOAD")
+        else:
+            _bounded(a, name, MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
         return a
 
     def _joints(self, joints) -> tuple[np.ndarray, bool]:
-        a = np.asarray(joints, dtype=float)
+        a = _real(joints, "joints")
         batch = a.ndim == 2
         a = np.atleast_2d(a)
-        if a.ndim != 2 or a.shape[1] != self.n_joints or not np.all(np.isfinite(a)):
-            raise InputError(f"joints: expected {self.n_joints} finite values ({', '.join(self.joints)}), got shape {np.shape(joints)}")
+        if a.ndim != 2 or a.shape[1] != self.n_joints or a.shape[0] == 0 or not np.all(np.isfinite(a)):
+            raise InputError(f"joints: expected {self.n_joints} finite values ({', '.join(self.joints)}), got shape {np.shape(a)}")
+        _bounded(a, "joints", MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
         from impulsekit.assembly import AssemblyError
 
         res = self._assembler.check(a)
@@ -268,22 +285,30 @@ class Model:
             raise AssemblyError(f"{self.name}: the closure does not assemble for q = [{qs}]: {why}")
         return asm.joints
 
-    def _vec(self, v, n_rows: int, name: str, size: int | None = None) -> np.ndarray:
+    def _vec(self, v, n_rows: int, name: str, size: int | None = None, speed: bool = False) -> np.ndarray:
+        """A (1 or n_rows, size) array of finite reals; ``speed``: each component within ``MAX_SPEED`` m/s."""
         size = self.task_dim if size is None else size
-        a = np.asarray(v, dtype=float)
+        a = _real(v, name)
         if a.ndim == 1:
             a = a[None, :]
         if a.ndim != 2 or a.shape[1] != size or a.shape[0] not in (1, n_rows):
-            raise InputError(f"{name}: expected {size} components (or one row per posture), got shape {np.shape(v)}")
+            raise InputError(f"{name}: expected {size} components (or one row per posture), got shape {np.shape(a)}")
         if not np.all(np.isfinite(a)):
-            raise InputError(f"{name}: expected finite values, got {np.asarray(v).tolist()}")
+            raise InputError(f"{name}: expected finite values, got {_short(a.tolist())}")
+        if speed:
+            _bounded(a, name, MAX_SPEED, "velocity components in m/s", "MAX_SPEED")
         return a
 
     def _direction(self, d, n_rows: int) -> np.ndarray:
+        """Unit rows; scaled by their largest component first, so that (1e308, 1e308) normalises too."""
         a = self._vec(d, n_rows, "direction")
+        big = np.max(np.abs(a), axis=1)
+        if np.any(~(big > 0)):
+            raise InputError(f"direction: expected a non-zero vector, got {_short(a.tolist())}")
+        a = a / big[:, None]
         norms = np.linalg.norm(a, axis=1)
-        if np.any(norms < 1e-12):
-            raise InputError(f"direction: expected a non-zero vector, got {np.asarray(d).tolist()}")
+        if np.any(big * norms < 1e-12):
+            raise InputError(f"direction: expected a non-zero vector, got {_short((a * big[:, None]).tolist())}")
         return a / norms[:, None]
 
     def evaluate(self, name: str, **inputs) -> dict[str, np.ndarray]:
@@ -301,7 +326,13 @@ class Model:
             nm = f.name_in(i)
             if nm not in inputs:
                 raise InputError(f"{name}: missing input {nm!r}")
-            a = np.atleast_2d(np.asarray(inputs[nm], dtype=float))
+            a = _real(inputs[nm], f"{name}: input {nm!r}")
+            size = f.numel_in(i)
+            a = a.reshape(1, 1) if a.ndim == 0 else np.atleast_2d(a)
+            if a.ndim != 2 or a.shape[1] != size:
+                raise InputError(f"{name}: input {nm!r}: expected {size} value{'s' if size != 1 else ''} per case, got shape {np.shape(inputs[nm])}")
+            if a.shape[0] == 0:
+                raise InputError(f"{name}: input {nm!r}: expected at least one case, got an empty batch")
             cols[nm] = a
             rows = max(rows, a.shape[0])
         args = {}
@@ -377,7 +408,7 @@ class Model:
 
     # ------------------------------------------------------------------ impulse
     def _restitution(self, e) -> float:
-        e = float(e)
+        e = _scalar(e, "restitution")
         if not 0.0 <= e <= 1.0:
             raise InputError(f"restitution: expected a coefficient in [0, 1], got {e}")
         return e
@@ -412,9 +443,11 @@ class Model:
             return None
         v, e = float(speed), float(restitution)
         # a finite sum means every term is finite (inf or nan anywhere makes it inf or nan)
-        if not (0.0 <= e <= 1.0 and 0.0 <= v < math.inf and math.isfinite(sum(qs) + sum(ds))):
+        if not (0.0 <= e <= 1.0 and 0.0 <= v <= MAX_SPEED and math.isfinite(sum(qs) + sum(ds))):
             return None
-        if type(workpiece_mass) is float and workpiece_mass > 0.0:
+        if max(map(abs, qs)) > MAX_JOINT_VALUE or max(map(abs, ds)) > 1e150:  # the general path bounds or rescales these
+            return None
+        if type(workpiece_mass) is float and workpiece_mass >= MIN_WORKPIECE_MASS:
             inv_mc = 0.0 if workpiece_mass == math.inf else 1.0 / workpiece_mass
         else:
             try:
@@ -452,9 +485,11 @@ class Model:
         qa, batch = self._q(q, joints=joints, guess=guess)
         rows = qa.shape[0]
         n = self._direction(direction, rows)
-        speed = float(speed)
+        speed = _scalar(speed, "speed")
         if not math.isfinite(speed) or speed < 0:
             raise InputError(f"speed: expected a non-negative finite speed in m/s, got {speed}")
+        if speed > MAX_SPEED:
+            raise InputError(f"speed: expected at most {MAX_SPEED:g} m/s (the bound MAX_SPEED), got {speed:g}")
         e = self._restitution(restitution)
         inv_mc = workpiece_inverse_mass(workpiece_mass)
         out = self.evaluate("impulse", q=qa, direction=n, speed=speed, restitution=e, workpiece_inverse_mass=inv_mc)
@@ -469,7 +504,7 @@ class Model:
             # the rigid arm moves nothing along n: the workpiece's mass alone takes the blow
             imp = np.where(singular, (1 + e) * speed / inv_mc, imp)
         if vector:
-            vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vec(object_velocity, rows, "object_velocity")
+            vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vec(object_velocity, rows, "object_velocity", speed=True)
             vo = self.evaluate(
                 "impulse_vector", q=qa, direction=n, velocity=speed * n, object_velocity=vc, restitution=e, workpiece_inverse_mass=inv_mc
             )
@@ -488,17 +523,32 @@ class Model:
         return ImpulseReport(float(imp[0]), fvec[0], jump[0], float(meff[0]), float(mob[0]), bool(singular[0]))
 
     def impulse_vector(self, q, direction, velocity, object_velocity=None, workpiece_mass: float | str = math.inf, restitution: float = 0.0, *, joints=None, guess=None):
-        """Eq. (12): (F~_I on the arm, joint velocity jump of eq. 6) for a general contact velocity."""
+        """Eq. (12): (F~_I on the arm, joint velocity jump of eq. 6) for a general contact velocity.
+
+        At a posture singular along n (see :meth:`impulse_report`) against a rigid wall the
+        impulse is unbounded, as in :meth:`impulse_report`: F~_I is ``-inf * n`` for an approach
+        speed (v_I - v_c) . n > 0 (``+inf * n`` for a negative one, 0 for none), 0 in every
+        component where n is 0, and the velocity jump is NaN.
+        """
         qa, batch = self._q(q, joints=joints, guess=guess)
         rows = qa.shape[0]
         n = self._direction(direction, rows)
-        v = self._vec(velocity, rows, "velocity")
-        vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vec(object_velocity, rows, "object_velocity")
+        v = self._vec(velocity, rows, "velocity", speed=True)
+        vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vec(object_velocity, rows, "object_velocity", speed=True)
+        inv_mc = workpiece_inverse_mass(workpiece_mass)
         out = self.evaluate(
             "impulse_vector", q=qa, direction=n, velocity=v, object_velocity=vc,
-            restitution=self._restitution(restitution), workpiece_inverse_mass=workpiece_inverse_mass(workpiece_mass),
+            restitution=self._restitution(restitution), workpiece_inverse_mass=inv_mc,
         )
         fvec, jump = out["impulse_vector"][..., 0], out["velocity_jump"][..., 0]
+        if inv_mc == 0.0:
+            bad = self._flag(self.evaluate("effective_mass", q=qa, direction=n)["mobility"].reshape(rows))
+            if np.any(bad):
+                approach = np.sign(np.sum((v - vc) * n, axis=1))
+                with np.errstate(invalid="ignore"):
+                    unbounded = np.where((n == 0.0) | (approach[:, None] == 0.0), 0.0, -approach[:, None] * np.inf * n)
+                fvec = np.where(bad[:, None], unbounded, fvec)
+                jump = np.where(bad[:, None], np.nan, jump)
         return (fvec, jump) if batch else (fvec[0], jump[0])
 
     def effective_mass(self, q, direction, *, joints=None, guess=None):

@@ -4,6 +4,9 @@ Physics, not only types (cf. drake ``RotationalInertia::IsPhysicallyValid``): a 
 finite mass, an inertia that is positive definite and satisfies the triangle inequality,
 joint axes and gravity in the plane of a planar model; and the references between parts:
 unique link and joint names in a chain, frames that name an existing chain and link.
+Physical plausibility bounds (``MAX_LENGTH``, ``MAX_MASS``, ``MAX_INERTIA``, ``MAX_GRAVITY``)
+are generous enough for every real robot (and a crane) and catch what a typo or an export in
+the wrong unit produces: a joint offset of 1e308 m would derive and give NaN impulses.
 Nothing here reads a file; :mod:`~impulsekit.modeling.spec.parse` and
 :mod:`~impulsekit.modeling.spec.urdf` call these as they convert.
 """
@@ -16,6 +19,19 @@ from typing import Any
 
 from impulsekit.core.errors import Problem, SpecError
 from impulsekit.modeling.spec.types import Chain, Frame, Mat3, Vec3
+
+MAX_LENGTH = 100.0
+"""Largest coordinate of a position in a spec (joint origin, centre of mass, base, contact and
+closure frames), m: a length of more than 100 m is an error in the unit, not an arm."""
+
+MAX_MASS = 1e5
+"""Largest link mass, kg (100 t)."""
+
+MAX_INERTIA = 1e9
+"""Largest principal moment of inertia of a link about its centre of mass, kg m^2 (100 t at 100 m)."""
+
+MAX_GRAVITY = 1e3
+"""Largest gravity component, m/s^2 (about 100 g)."""
 
 
 class Collector:
@@ -48,14 +64,31 @@ def _show(x: Any) -> str:
 
 
 def is_number(x: Any) -> bool:
-    """An int or float, not a bool."""
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
+    """An int or float, not a bool (and no int too large for a float)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    return isinstance(x, float) or abs(x) <= 2**1023
 
 
 def check_mass(col: Collector, fld: str, mass: Any, expected: str = "a positive finite mass in kg") -> bool:
-    """A positive finite number of kilograms; False (and a problem) otherwise."""
+    """A positive finite number of kilograms, at most ``MAX_MASS``; False (and a problem) otherwise."""
     if not is_number(mass) or not math.isfinite(mass) or mass <= 0:
         col.add(fld, expected, mass)
+        return False
+    if mass > MAX_MASS:
+        col.add(fld, f"a mass of at most {MAX_MASS:g} kg (the plausibility bound MAX_MASS)", mass)
+        return False
+    return True
+
+
+def check_bounded(col: Collector, fld: str, values: Any, bound: float, what: str, name: str) -> bool:
+    """Every component finite and within ``+-bound``; False (and one problem naming the bound) otherwise."""
+    vals = [float(v) for v in values]
+    if not all(math.isfinite(v) for v in vals):
+        col.add(fld, f"{len(vals)} finite numbers", vals)
+        return False
+    if any(abs(v) > bound for v in vals):
+        col.add(fld, f"{what} within +-{bound:g} (the plausibility bound {name})", vals)
         return False
     return True
 
@@ -88,6 +121,9 @@ def check_inertia(col: Collector, fld: str, inertia: Mat3, mass: float) -> None:
     if mass == 0.0:
         if any(v != 0.0 for row in inertia for v in row):
             col.add(fld, "zero inertia for a massless link", [list(r) for r in inertia])
+        return
+    if any(abs(v) > MAX_INERTIA for row in inertia for v in row):  # checked before the eigenvalues can overflow
+        col.add(fld, f"entries of at most {MAX_INERTIA:g} kg m^2 (the plausibility bound MAX_INERTIA)", [list(r) for r in inertia])
         return
     ev = _eig_sym3(inertia)
     scale = max(abs(v) for v in ev) or 1.0

@@ -17,7 +17,10 @@ from typing import Any
 
 from impulsekit.core.errors import Problem, SpecError
 from impulsekit.modeling.spec.checks import (
+    MAX_GRAVITY,
+    MAX_LENGTH,
     Collector,
+    check_bounded,
     check_chain_names,
     check_frame,
     check_inertia,
@@ -44,7 +47,8 @@ from impulsekit.modeling.spec.urdf import chain_from_urdf
 # ----------------------------------------------------------------------------- values
 
 
-def _vec(col: Collector, fld: str, x: Any, n: int = 3, default: Any = None) -> tuple[float, ...] | None:
+def _vec(col: Collector, fld: str, x: Any, n: int = 3, default: Any = None, bound: str | None = None) -> tuple[float, ...] | None:
+    """``n`` finite numbers; ``bound`` ("length" or "gravity") also holds each within its plausibility bound."""
     if x is None:
         if default is not None:
             return tuple(float(v) for v in default)
@@ -56,7 +60,12 @@ def _vec(col: Collector, fld: str, x: Any, n: int = 3, default: Any = None) -> t
     if not all(math.isfinite(v) for v in x):
         col.add(fld, f"{n} finite numbers", x)
         return None
+    if bound is not None and not check_bounded(col, fld, x, *_BOUNDS[bound]):
+        return None
     return tuple(float(v) for v in x)
+
+
+_BOUNDS = {"length": (MAX_LENGTH, "coordinates in m", "MAX_LENGTH"), "gravity": (MAX_GRAVITY, "components in m/s^2", "MAX_GRAVITY")}
 
 
 def _unknown_keys(col: Collector, fld: str, table: dict, allowed: set[str]) -> None:
@@ -133,7 +142,7 @@ def _parse_joint(col: Collector, fld: str, t: Any, link_name: str) -> Joint | No
     if axis is not None and math.sqrt(sum(a * a for a in axis)) < 1e-12 and jtype != "fixed":
         col.add(f"{fld}.axis", "a non-zero axis", list(axis))
         ok = False
-    xyz = _vec(col, f"{fld}.xyz", t.get("xyz"), default=(0, 0, 0))
+    xyz = _vec(col, f"{fld}.xyz", t.get("xyz"), default=(0, 0, 0), bound="length")
     rpy = _vec(col, f"{fld}.rpy", t.get("rpy"), default=(0, 0, 0))
     lower, upper = -math.inf, math.inf
     if "limits" in t:
@@ -170,7 +179,7 @@ def _parse_link(col: Collector, fld: str, t: Any, planar: bool) -> Link | None:
     mass = t.get("mass")
     if not check_mass(col, f"{fld}.mass", mass):
         ok = False
-    com = _vec(col, f"{fld}.com", t.get("com"), default=(0, 0, 0))
+    com = _vec(col, f"{fld}.com", t.get("com"), default=(0, 0, 0), bound="length")
     inertia = _inertia(col, f"{fld}.inertia", t.get("inertia"), planar) if "inertia" in t else None
     if "inertia" not in t:
         col.add_text(f"{fld}.inertia", "[ixx, iyy, izz] (kg m^2 about the centre of mass)", "nothing")
@@ -192,7 +201,7 @@ def _parse_frame(col: Collector, fld: str, t: Any) -> Frame | None:
         if not isinstance(v, str):
             col.add(f"{fld}.{k}", "a name", v)
             ok = False
-    xyz = _vec(col, f"{fld}.xyz", t.get("xyz"), default=(0, 0, 0))
+    xyz = _vec(col, f"{fld}.xyz", t.get("xyz"), default=(0, 0, 0), bound="length")
     rpy = _vec(col, f"{fld}.rpy", t.get("rpy"), default=(0, 0, 0))
     if not ok or xyz is None or rpy is None:
         return None
@@ -212,6 +221,8 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     """
     path = Path(path)
     src = str(path)
+    if path.is_dir():
+        raise SpecError([Problem(src, "file", "a spec file", "a directory")])
     if not path.is_file():
         raise SpecError([Problem(src, "file", "an existing spec file", "no such file")])
     if path.suffix.lower() == ".urdf":
@@ -219,9 +230,19 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     if contact_link is not None or contact_xyz is not None:
         raise SpecError([Problem(src, "contact", "the [contact] table of the TOML spec (--contact-* is for URDF specs)", "a command-line contact")])
     try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise SpecError([Problem(src, "file", "a readable spec file", exc.strerror or type(exc).__name__)]) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError([Problem(src, "file", "UTF-8 text (TOML is UTF-8)", f"the byte 0x{raw[exc.start]:02x} at offset {exc.start}")]) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise SpecError([Problem(src, "file", "valid TOML", str(exc))]) from None
+    except RecursionError:
+        raise SpecError([Problem(src, "file", "valid TOML", "arrays or tables nested too deeply to read")]) from None
     return parse_spec(data, src, base_dir=path.parent)
 
 
@@ -281,7 +302,7 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         col.add(f"{fld}.base", "a table {xyz, rpy}", base)
         base = {}
     _unknown_keys(col, f"{fld}.base", base, {"xyz", "rpy"})
-    bxyz = _vec(col, f"{fld}.base.xyz", base.get("xyz"), default=(0, 0, 0))
+    bxyz = _vec(col, f"{fld}.base.xyz", base.get("xyz"), default=(0, 0, 0), bound="length")
     brpy = _vec(col, f"{fld}.base.rpy", base.get("rpy"), default=(0, 0, 0))
     has_urdf, has_links = "urdf" in ct, "link" in ct
     if has_urdf == has_links:
@@ -375,7 +396,7 @@ def _build(
     if not isinstance(planar, bool):
         col.add("planar", "true or false", planar)
         planar = False
-    gravity = _vec(col, "gravity", data.get("gravity"), default=(0, -9.81, 0) if planar else (0, 0, -9.81))
+    gravity = _vec(col, "gravity", data.get("gravity"), default=(0, -9.81, 0) if planar else (0, 0, -9.81), bound="gravity")
     if contact_frame is None:
         if "contact" not in data:
             col.add_text("contact", "a [contact] table {chain, link, xyz}", "nothing")

@@ -7,12 +7,13 @@ Meshes are never loaded.
 
 from __future__ import annotations
 
+import io
 import logging
 import math
 from pathlib import Path
 
 import numpy as np
-from impulsekit.modeling.spec.checks import Collector, check_inertia, check_mass
+from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass
 from impulsekit.modeling.spec.types import PART_RE, Chain, Joint, Link, Mat3, Vec3
 
 log = logging.getLogger(__name__)
@@ -51,22 +52,60 @@ def chain_from_urdf(col: Collector, fld: str, path: Path, chain_name: str, tip: 
 
 
 def _load_robot(col: Collector, fld: str, path: Path):
-    """The parsed ``yourdfpy`` robot (no meshes), or None with a problem."""
+    """The parsed ``yourdfpy`` robot (no meshes), or None with a problem.
+
+    The XML is parsed strictly here first: yourdfpy falls back to lxml's "recover" mode on
+    any XML error, which turns a file cut short or a tag left open into a different robot.
+    A DOCTYPE is refused outright (no entity is ever expanded, no DTD or network loaded).
+    """
     try:
         import yourdfpy
+        from lxml import etree
     except ImportError:  # pragma: no cover - it is a dependency
         col.add(fld, "yourdfpy installed to read URDF", "not installed")
+        return None
+    if path.is_dir():
+        col.add(fld, "a URDF file", f"{path} (a directory)")
         return None
     if not path.is_file():
         col.add(fld, "an existing URDF file", f"{path} (no such file)")
         return None
+    where = "" if col.source == str(path) else f" ({path})"
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        col.add_text(f"{fld}{where}", "a readable URDF file", exc.strerror or type(exc).__name__)
+        return None
+    root = _strict_xml(col, f"{fld}{where}", data, etree)
+    if root is None:
+        return None
     try:
         return yourdfpy.URDF.load(
-            str(path), build_scene_graph=False, build_collision_scene_graph=False, load_meshes=False, load_collision_meshes=False
+            io.BytesIO(data), build_scene_graph=False, build_collision_scene_graph=False, load_meshes=False, load_collision_meshes=False
         ).robot
-    except Exception as exc:  # yourdfpy raises assorted lxml / value errors for bad XML
-        col.add(fld, "a readable URDF file", f"{type(exc).__name__}: {exc}".splitlines()[0])
+    except Exception as exc:  # yourdfpy raises assorted value errors for bad attribute values
+        col.add_text(f"{fld}{where}", "a readable URDF file", f"{type(exc).__name__}: {exc}".splitlines()[0])
         return None
+
+
+def _strict_xml(col: Collector, fld: str, data: bytes, etree):
+    """The root element of well-formed XML with a <robot name="..."> root and no DOCTYPE, or None with a problem."""
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False, huge_tree=False)
+    try:
+        tree = etree.fromstring(data, parser).getroottree()
+    except etree.XMLSyntaxError as exc:
+        line = exc.lineno if exc.lineno else "?"
+        msg = (exc.msg or str(exc)).splitlines()[0]
+        col.add_text(f"{fld}: line {line}", "well-formed XML", msg)
+        return None
+    if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:
+        col.add_text(fld, "a URDF without a DOCTYPE (entity declarations are refused: nothing is expanded)", "a DOCTYPE")
+        return None
+    root = tree.getroot()
+    if root.tag != "robot" or not root.get("name"):
+        col.add_text(f"{fld}: line {root.sourceline}", "a <robot name=\"...\"> root element", f"<{root.tag}>" if root.tag != "robot" else "no name")
+        return None
+    return root
 
 
 def _path_to_tip(col: Collector, fld: str, robot, tip: str | None) -> list | None:
@@ -131,10 +170,18 @@ def _link(col: Collector, fld: str, j, lk) -> Link | None:
 def _joint(col: Collector, jfld: str, j, jt: str) -> tuple[Joint, bool]:
     """The spec joint (origin as xyz/rpy, unit axis, limits); False beside it if the axis is zero."""
     origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+    ok = True
+    if not np.all(np.isfinite(origin)):
+        col.add_text(f"{jfld}.origin", "finite xyz and rpy", "nan or inf in the <origin>")
+        ok, origin = False, np.eye(4)
+    elif not check_bounded(col, f"{jfld}.origin.xyz", origin[:3, 3], MAX_LENGTH, "coordinates in m", "MAX_LENGTH"):
+        ok, origin = False, np.eye(4)
     xyz = tuple(_clean(v) for v in origin[:3, 3])
     rpy = _rpy_from_matrix(origin[:3, :3])
     axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
-    ok = True
+    if not np.all(np.isfinite(axis)):
+        col.add(f"{jfld}.axis", "3 finite numbers", [float(a) for a in axis])
+        ok, axis = False, np.array([0.0, 0.0, 1.0])
     if jt != "fixed" and np.linalg.norm(axis) < 1e-12:
         col.add(f"{jfld}.axis", "a non-zero axis", [float(a) for a in axis])
         ok, axis = False, np.array([0.0, 0.0, 1.0])
@@ -154,6 +201,11 @@ def _inertial(col: Collector, lfld: str, inertial) -> tuple[float, Vec3, Mat3] |
     if not check_mass(col, f"{lfld}.inertial.mass", mass, "a positive finite mass in kg (omit <inertial> for a massless frame)"):
         return None
     o = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, dtype=float)
+    if not np.all(np.isfinite(o)):
+        col.add_text(f"{lfld}.inertial.origin", "finite xyz and rpy", "nan or inf in the <origin>")
+        return None
+    if not check_bounded(col, f"{lfld}.inertial.origin.xyz", o[:3, 3], MAX_LENGTH, "coordinates in m", "MAX_LENGTH"):
+        return None
     i_local = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
     if not np.all(np.isfinite(i_local)):
         col.add(f"{lfld}.inertial.inertia", "finite numbers", [[float(v) for v in r] for r in i_local])

@@ -35,6 +35,13 @@ FORCE_UNITS = {
 }
 """Force units accepted in headers and options, to newtons (matched case-insensitively)."""
 
+MAX_FORCE = 1e9
+"""Largest force component accepted, N, after conversion (1 GN: no sensor reads more; a value
+finite in its unit but beyond this, e.g. 1e306 kN, is refused instead of overflowing to inf)."""
+
+MAX_TIME = 1e9
+"""Largest time accepted, s, after conversion (about 30 years)."""
+
 MISSING = {"", "nan", "na", "n/a", "null", "none"}
 """Cells read as a missing sample (case-insensitive)."""
 
@@ -309,7 +316,10 @@ def _time_cell(cols: _Columns, row: int, tcell: str, kt: int, tu: str) -> float:
         raise ForceDataError(cols.src, f"expected a number, got {tcell!r}", row=row, column=cols.label(kt))
     if not math.isfinite(tv):
         raise ForceDataError(cols.src, f"expected a finite time, got {tcell!r}", row=row, column=cols.label(kt))
-    return tv * TIME_UNITS[tu]
+    ts = tv * TIME_UNITS[tu]
+    if not abs(ts) <= MAX_TIME:
+        raise ForceDataError(cols.src, f"expected a time within +-{MAX_TIME:g} s (the bound MAX_TIME), got {tcell} {tu}", row=row, column=cols.label(kt))
+    return ts
 
 
 def _force_cells(cols: _Columns, row: int, cells: list[str], kf: list[int], fus: list[str]) -> tuple[list[float], bool]:
@@ -326,7 +336,10 @@ def _force_cells(cols: _Columns, row: int, cells: list[str], kf: list[int], fus:
             raise ForceDataError(cols.src, f"expected a number, got {c!r}", row=row, column=cols.label(k))
         if not math.isfinite(v):
             raise ForceDataError(cols.src, f"expected a finite force, got {c!r}", row=row, column=cols.label(k))
-        vals.append(v * FORCE_UNITS[u])
+        vn = v * FORCE_UNITS[u]
+        if not abs(vn) <= MAX_FORCE:  # also catches a value that overflows to inf in newtons
+            raise ForceDataError(cols.src, f"expected a force within +-{MAX_FORCE:g} N (the bound MAX_FORCE), got {c} {u}", row=row, column=cols.label(k))
+        vals.append(vn)
     return vals, missing
 
 

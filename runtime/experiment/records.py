@@ -117,7 +117,10 @@ def estimate_bias(record: ForceRecord, interval: tuple[float, float], automatic:
 
 def project(record: ForceRecord, direction) -> tuple[np.ndarray, np.ndarray]:
     """(unit direction (k,), force along it (N,), N). A 2-D direction on a 3-axis record gets n_z = 0."""
-    d = np.asarray(direction, float).ravel()
+    try:
+        d = np.asarray(direction, float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"direction: expected a vector of numbers, got {direction!r}") from None
     k = record.force.shape[1]
     if d.size == 2 and k == 3:
         d = np.r_[d, 0.0]
@@ -125,7 +128,9 @@ def project(record: ForceRecord, direction) -> tuple[np.ndarray, np.ndarray]:
         if abs(d[2]) > 0:
             raise InputError(f"direction: {record.source} has no Fz, expected a direction with n_z = 0, got {d.tolist()}")
         d = d[:2]
-    if d.size != k or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-12:
+    big = float(np.max(np.abs(d))) if d.size and np.all(np.isfinite(d)) else math.nan
+    if d.size != k or not big > 0 or big * np.linalg.norm(d / big) < 1e-12:
         raise InputError(f"direction: expected a non-zero vector of {k} components, got {np.asarray(direction).tolist()}")
+    d = d / big  # scaled first: (1e308, 1e308) normalises instead of overflowing to NaN
     d = d / np.linalg.norm(d)
     return d, record.force @ d
