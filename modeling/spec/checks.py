@@ -169,9 +169,9 @@ def check_chain_names(col: Collector, fld: str, ch: Chain) -> None:
 
 def check_frame(col: Collector, fld: str, fr: Frame | None, chains: list[Chain], broken: Iterable[str] = ()) -> None:
     """A frame names one of the chains and a link of it (frames on ``broken`` chains, already reported, are skipped)."""
-    if fr is None or fr.chain in broken:
-        return
     by_name = {c.name: c for c in chains}
+    if fr is None or fr.chain in broken or not by_name:  # no chain at all is reported once, as such
+        return
     ch = by_name.get(fr.chain)
     if ch is None:
         col.add(f"{fld}.chain", ("one of the chains: " + ", ".join(by_name)) if by_name else "a chain", fr.chain)

@@ -250,6 +250,8 @@ def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None) -
     """A one-chain spec named after the URDF file; the contact on ``contact_link`` (default the last link)."""
     col = Collector(str(path))
     chain = chain_from_urdf(col, "urdf", path, "arm", None)
+    if contact_xyz is not None:
+        check_bounded(col, "--contact-xyz", contact_xyz, *_BOUNDS["length"])
     col.raise_if_any()
     assert chain is not None
     name = re.sub(r"[^a-z0-9_]", "_", path.stem.lower())
@@ -290,7 +292,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
             broken.add(cname)
         else:
             chains.append(ch)
-    contact = _parse_frame(col, "contact", data.get("contact"))
+    contact = _parse_frame(col, "contact", data["contact"]) if "contact" in data else None  # missing: reported in _build
     closures = _parse_closures(col, data.get("closure", []) or [])
     return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken)
 

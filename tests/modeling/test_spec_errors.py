@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -35,20 +33,7 @@ def test_bad_spec_reports_each_expected_problem(case: Path):
         assert ": expected " in line and ", got " in line, line
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda p: p.name)
-def test_bad_spec_on_the_command_line(case: Path, tmp_path: Path):
-    out = tmp_path / "out"
-    proc = subprocess.run(
-        [sys.executable, "-m", "impulsekit.cli", "derive", str(case), "--out", str(out), "--quiet"],
-        capture_output=True, text=True, cwd=tmp_path,
-    )
-    assert proc.returncode == 2, proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert proc.stdout == ""
-    n_expected = len(load_problems(case))
-    assert len(proc.stderr.strip().splitlines()) == n_expected
-    assert not out.exists(), "nothing may be written for a bad spec"
-    assert list(tmp_path.iterdir()) == [], "no temporary leftovers"
+# On the command line (exit status 2, one line per problem, nothing written): tests/test_bad_inputs.py.
 
 
 def load_problems(case: Path) -> list[str]:
