@@ -135,3 +135,73 @@ def test_as_a_real_process(case: str, specs_copy: Path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"impulsekit derive: {case}: "), lines
     assert snapshot(specs_copy) == before
+
+
+# ----------------------------------------------------------------------------- the library side (issue 11, defect 6)
+
+
+def test_complex_posture_is_refused_not_cut_to_its_real_part(human_arm):
+    import numpy as np
+    from impulsekit.core.errors import InputError
+
+    with pytest.raises(InputError, match=r"q: expected real numbers, got complex"):
+        human_arm.inertia(np.array([0.3 + 1e-3j, 0.5, 0.0]))
+
+
+def test_empty_batch_says_what_is_wrong(human_arm):
+    import numpy as np
+    from impulsekit.core.errors import InputError
+
+    with pytest.raises(InputError, match=r"q: expected at least one posture, got an empty batch \(shape \(0, 3\)\)"):
+        human_arm.impulse(np.zeros((0, 3)), (1, 0))
+    with pytest.raises(InputError, match=r"input 'q': expected at least one case, got an empty batch"):
+        human_arm.evaluate("inertia", q=np.zeros((0, 3)))
+
+
+def test_huge_direction_normalises_to_the_same_impulse(human_arm):
+    q = [0.3, 0.5, 0.0]
+    huge = human_arm.impulse(q, (1e308, 1e308))
+    assert huge == pytest.approx(human_arm.impulse(q, (1.0, 1.0)), rel=1e-12)
+    rep = human_arm.impulse_report(q, (1e308, -1e308))
+    assert rep.impulse == pytest.approx(human_arm.impulse(q, (1.0, -1.0)), rel=1e-12) and not rep.singular
+
+
+def test_impulse_vector_agrees_with_the_report_at_a_singular_wall_posture(human_arm):
+    """Arm straight along x, pushed along x against a rigid wall: unbounded along n, 0 across it."""
+    import numpy as np
+
+    q, n = [0.0, 0.0, 0.0], (1.0, 0.0)
+    rep = human_arm.impulse_report(q, n, speed=0.6)
+    fvec, jump = human_arm.impulse_vector(q, n, velocity=(0.6, 0.0))
+    assert rep.singular and rep.impulse == np.inf
+    np.testing.assert_array_equal(rep.impulse_vector, [-np.inf, 0.0])
+    np.testing.assert_array_equal(fvec, rep.impulse_vector)
+    assert np.all(np.isnan(jump)) and np.all(np.isnan(rep.velocity_jump))
+    # a batch mixing a singular and a regular posture: only the singular row is unbounded
+    F, _ = human_arm.impulse_vector([q, [0.3, 0.5, 0.0]], n, velocity=(0.6, 0.0))
+    assert np.all(np.isfinite(F[1])) and F[0, 0] == -np.inf
+
+
+def test_speeds_above_the_bound_are_refused(human_arm):
+    from impulsekit.core.errors import InputError
+
+    with pytest.raises(InputError, match=r"speed: expected at most 1000 m/s \(the bound MAX_SPEED\)"):
+        human_arm.impulse([0.3, 0.5, 0.0], (1, 0), speed=1e4)
+    with pytest.raises(InputError, match=r"velocity: expected velocity components in m/s within \+-1000"):
+        human_arm.impulse_vector([0.3, 0.5, 0.0], (1, 0), velocity=(1e300, 0.0))
+
+
+def test_force_finite_in_its_unit_but_not_in_newtons(tmp_path):
+    from impulsekit.core.errors import ForceDataError
+    from impulsekit.experiment import read_forces
+
+    p = tmp_path / "f.csv"
+    p.write_text("time [s],Fx [kN],Fy [kN]\n0,0.1,0\n0.001,1e306,0\n0.002,0.2,0\n")
+    with pytest.raises(ForceDataError, match=r"row 3, column 2 \"Fx \[kN\]\": expected a force within \+-1e\+09 N"):
+        read_forces(p)
+
+
+def test_spec_bounds_are_documented_constants():
+    from impulsekit.modeling.spec import checks
+
+    assert (checks.MAX_LENGTH, checks.MAX_MASS, checks.MAX_INERTIA, checks.MAX_GRAVITY) == (100.0, 1e5, 1e9, 1e3)
