@@ -5,7 +5,8 @@ A name is looked up, in order, in each folder of ``$IMPULSEKIT_PATH`` (separated
 (``impulsekit.generated``, found through the package itself, so a folder of the working
 directory can never shadow them). The first folder holding ``<name>/manifest.json`` wins.
 Nothing here reads more than the existence of ``manifest.json``; verification is
-:func:`impulsekit.core.artifact.read_manifest`'s job.
+:func:`impulsekit.core.artifact.read_manifest`'s job. A model folder that is missing because a
+derive was killed while replacing it is put back first (:func:`impulsekit.core.atomic.recover`).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from impulsekit.core.artifact import MANIFEST
+from impulsekit.core.atomic import recover
 from impulsekit.core.errors import ArtifactError
 
 ENV_PATH = "IMPULSEKIT_PATH"
@@ -70,16 +72,25 @@ def visible_models() -> list[Found]:
     return out
 
 
+def _present(folder: Path) -> bool:
+    """Whether ``folder`` holds a model, after settling a derive killed while replacing it
+    (:func:`impulsekit.core.atomic.recover`: the old model is put back, leftovers removed)."""
+    if (folder / MANIFEST).is_file():
+        return True
+    recover(folder)  # one listdir when nothing was left behind
+    return (folder / MANIFEST).is_file()
+
+
 def resolve(name_or_path: str | os.PathLike) -> Path:
     """A model folder from a path, or from a name on the search path (see the module docstring)."""
     p = Path(name_or_path)
-    if (p / MANIFEST).is_file():
+    if _present(p):
         return p
     s = str(name_or_path)
     if "/" not in s and os.sep not in s:
         for _, folder in search_path():
             cand = folder / s
-            if (cand / MANIFEST).is_file():
+            if _present(cand):
                 return cand
     if p.exists():
         raise ArtifactError(f"{p}: no {MANIFEST}; not a generated model directory (run impulsekit derive SPEC)")

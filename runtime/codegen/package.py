@@ -96,9 +96,9 @@ def check_out_dir(out_dir: str | os.PathLike) -> Path:
 
 
 def write_package(files: dict[str, str], out_dir: str | os.PathLike) -> Path:
-    """Write ``files`` into ``out_dir`` atomically: a temporary sibling, then one rename."""
+    """Write ``files`` into ``out_dir`` atomically (:mod:`impulsekit.core.atomic`): a staging sibling, then a swap."""
     out = check_out_dir(out_dir)
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, check=check_out_dir) as tmp:  # re-checked under the lock, just before the swap
         for name, text in sorted(files.items()):
             (tmp / name).write_text(text)
     return out

@@ -1,39 +1,280 @@
-"""Atomic directory writes: fill a temporary sibling, then move it into place with one rename.
+"""Atomic, recoverable directory writes: fill a hidden sibling, then swap it into place.
 
-Used by ``impulsekit derive`` (a model folder) and ``impulsekit export-c`` (a C package): a
-failure or an interrupt leaves either the old directory or the new one, never a half-written one.
+Used by ``impulsekit derive`` (a model folder) and ``impulsekit export-c`` (a C package). Beside
+the destination ``DIR`` a writer makes only these names, each carrying its process id::
+
+    .DIR.new.PID.XXXXXXXX   the folder being filled; removed on any failure
+    .DIR.old.PID            the previous DIR, moved aside during the swap; removed after it
+
+The swap is two renames (``DIR -> .DIR.old.PID``, ``.DIR.new.PID.X -> DIR``) and the removal of
+the old folder. A writer killed at any moment (SIGKILL, power loss on a journaling file system)
+leaves DIR as the old folder or the new one, or, between the two renames, no DIR and the old one
+under ``.DIR.old.PID``. :func:`recover` (run by every write before it starts, and by model
+loading when a model folder is missing) settles what dead writers left:
+
+* ``.DIR.old.PID`` with no DIR: the kill fell between the renames; the old folder is put back
+  (rolled back: the new one was never in place);
+* ``.DIR.old.PID`` beside DIR: the swap had finished; the old folder is removed;
+* ``.DIR.new.PID.*``: an unfinished fill; removed.
+
+A process counts as dead when ``kill(PID, 0)`` says no such process; names of live processes
+belong to a writer at work and are left alone, and a second writer into the same DIR is refused
+(:class:`~impulsekit.core.errors.OutputError`) instead of racing it. The short critical sections
+(recover, check, start; the swap) hold an exclusive ``flock`` on the parent folder, so two
+writers, or a writer and a loader, never interleave them. Limits: process ids are per machine
+(and per pid namespace); a folder shared between machines or containers can mistake another
+host's live writer for a dead one.
+
+Test hook (tests only, never set it otherwise): ``IMPULSEKIT_TEST_SWAP_PAUSE=SECONDS`` sleeps
+that long between the two renames, so that a test can kill a writer inside the swap window.
 """
 
 from __future__ import annotations
 
+import errno
+import logging
 import os
+import re
 import shutil
 import tempfile
-from collections.abc import Iterator
+import threading
+import time
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from impulsekit.core.errors import OutputError
+
+try:  # POSIX; elsewhere the critical sections run unlocked
+    import fcntl
+except ImportError:  # pragma: no cover
+    fcntl = None
+
+log = logging.getLogger(__name__)
+
+SWAP_PAUSE_ENV = "IMPULSEKIT_TEST_SWAP_PAUSE"
+"""Test-only: seconds to sleep between the two renames of a swap (see the module docstring)."""
+
+_ACTIVE: set[str] = set()  # names this process is using now (its pid is alive, yet other names of it are stale)
+_ACTIVE_LOCK = threading.Lock()
+
+
+def _pattern(name: str) -> re.Pattern:
+    return re.compile(rf"^\.{re.escape(name)}\.(?:new\.(?P<npid>\d+)\..+|old\.(?P<opid>\d+))$")
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists on this machine (one of another user counts)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OSError:
+        return True
+    return True
+
+
+def _stale(path: Path, pid: int) -> bool:
+    if pid == os.getpid():
+        with _ACTIVE_LOCK:
+            return str(path) not in _ACTIVE
+    return not _alive(pid)
+
 
 @contextmanager
-def atomic_directory(out_dir: str | os.PathLike) -> Iterator[Path]:
-    """Yield an empty temporary directory beside ``out_dir``; on success it replaces ``out_dir`` whole.
+def _locked(folder: Path) -> Iterator[None]:
+    """Hold an exclusive advisory lock on ``folder`` (a directory) for the block."""
+    if fcntl is None:  # pragma: no cover
+        yield
+        return
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
-    An existing ``out_dir`` is renamed aside, the new one renamed into place, and the old one
-    removed. On any exception the temporary directory is removed and ``out_dir`` is untouched.
+
+def _leftovers(out: Path) -> list[tuple[Path, str, int]]:
+    """``(path, "new" | "old", pid)`` for every writer's name beside ``out``."""
+    pat = _pattern(out.name)
+    found = []
+    try:
+        names = os.listdir(out.parent)
+    except OSError:
+        return []
+    for name in sorted(names):
+        m = pat.match(name)
+        if m:
+            kind = "new" if m.group("npid") else "old"
+            found.append((out.parent / name, kind, int(m.group("npid") or m.group("opid"))))
+    return found
+
+
+def _settle(out: Path) -> list[int]:
+    """Finish or roll back what dead writers left beside ``out`` (lock held).
+
+    Returns the pids of live processes filling a staging folder for ``out``."""
+    live = []
+    for path, kind, pid in _leftovers(out):
+        if not _stale(path, pid):
+            if kind == "new":
+                live.append(pid)
+            continue
+        if kind == "old" and not os.path.lexists(out):
+            log.warning("%s: rolling back the interrupted replace of process %d", out, pid)
+            path.rename(out)
+        else:
+            log.info("%s: removing %s left by process %d", out, path.name, pid)
+            shutil.rmtree(path)
+    return live
+
+
+def recover(out_dir: str | os.PathLike, strict: bool = False) -> bool:
+    """Settle an interrupted write of ``out_dir`` by dead processes (see the module docstring).
+
+    Parameters
+    ----------
+    out_dir : path
+        The destination folder (it need not exist).
+    strict : bool
+        Raise :class:`~impulsekit.core.errors.OutputError` when a leftover cannot be settled
+        (e.g. a read-only folder); otherwise log it and carry on (what loading does).
+
+    Returns
+    -------
+    bool
+        True when something was rolled back or removed.
     """
     out = Path(out_dir)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    if not out.name or not _leftovers(out):  # the common case: nothing to do, no lock taken
+        return False
+    try:
+        with _locked(out.parent):
+            before = _leftovers(out)
+            _settle(out)
+            return len(_leftovers(out)) < len(before)
+    except OSError as exc:
+        if strict:
+            raise OutputError(f"{out}: cannot settle an interrupted write beside it: {exc.strerror or exc}") from None
+        log.warning("%s: cannot settle an interrupted write beside it: %s", out, exc)
+        return False
+
+
+def check_destination(out_dir: str | os.PathLike) -> Path:
+    """Refuse destinations that can never be swapped: ``.``, the working folder or one of its
+    parents, a file, a symbolic link, a path running through a file. Returns the path."""
+    out = Path(out_dir)
+    try:
+        here, target = Path.cwd().resolve(), out.resolve()
+    except OSError:  # the working folder is gone: only the name can be checked
+        here = target = None
+    above = target is not None and (target == here or target in here.parents)
+    if above or not out.name or out.name in (".", ".."):
+        what = "the current folder" if target is not None and target == here else "a folder above the current one" if above else "a path ending in .."
+        raise OutputError(f"{out_dir}: expected a folder of its own to write into, got {what} (choose a new folder)")
+    if out.is_symlink():
+        raise OutputError(f"{out_dir}: expected a folder, got a symbolic link (not replaced)")
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out_dir}: expected a folder, got a file (not replaced)")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputError(f"{out_dir}: expected a folder path, got the file {parent} on the way")
+            break
+    return out
+
+
+def _fail(out: Path, exc: OSError, existed: bool) -> OutputError:
+    what = exc.strerror or str(exc)
+    keep = "the previous folder is untouched" if existed else "nothing written"
+    return OutputError(f"{out}: cannot write it: {what} ({keep})")
+
+
+@contextmanager
+def atomic_directory(out_dir: str | os.PathLike, check: Callable[[Path], None] | None = None) -> Iterator[Path]:
+    """Yield an empty staging folder beside ``out_dir``; on success it replaces ``out_dir`` whole.
+
+    Parameters
+    ----------
+    out_dir : path
+        The destination folder; its parents are made as needed.
+    check : callable, optional
+        ``check(out_dir)`` raises when an existing ``out_dir`` must not be replaced (it holds
+        something the caller did not make). Called before the staging folder is made and again,
+        under the lock, just before the swap.
+
+    Raises
+    ------
+    OutputError
+        The destination is refused (see :func:`check_destination`), another live process is
+        writing it, or the file system failed (disk full, permissions): ``out_dir`` is untouched.
+        Any other exception of the block also leaves ``out_dir`` untouched and is re-raised.
+    """
+    out = check_destination(out_dir)
+    existed = out.exists()
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with _locked(out.parent):
+            live = _settle(out)
+            if live:
+                raise OutputError(f"{out}: another process (pid {live[0]}) is writing it; try again when it has finished (not touched)")
+            if check is not None:
+                check(out)
+            tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new.{os.getpid()}.", dir=out.parent))
+            with _ACTIVE_LOCK:
+                _ACTIVE.add(str(tmp))
+    except OSError as exc:
+        raise _fail(out, exc, existed) from None
     try:
         yield tmp
         os.chmod(tmp, 0o755)
-        if out.exists():
-            old = out.with_name(f".{out.name}.old.{os.getpid()}")
+        _swap(out, tmp, check)
+    except OSError as exc:
+        raise _fail(out, exc, existed) from None
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+        with _ACTIVE_LOCK:
+            _ACTIVE.discard(str(tmp))
+
+
+def _swap(out: Path, tmp: Path, check: Callable[[Path], None] | None) -> None:
+    """Move ``tmp`` into place at ``out`` (the previous ``out``, if any, aside and then removed)."""
+    old = out.with_name(f".{out.name}.old.{os.getpid()}")
+    with _ACTIVE_LOCK:
+        _ACTIVE.add(str(old))
+    try:
+        _rename_into_place(out, tmp, old, check)
+    finally:
+        with _ACTIVE_LOCK:
+            _ACTIVE.discard(str(old))
+
+
+def _rename_into_place(out: Path, tmp: Path, old: Path, check: Callable[[Path], None] | None) -> None:
+    with _locked(out.parent):
+        if check is not None:
+            check(out)
+        moved = False
+        if os.path.lexists(out):
             out.rename(old)
+            moved = True
+        pause = os.environ.get(SWAP_PAUSE_ENV)
+        if pause:
+            time.sleep(float(pause))
+        try:
             tmp.rename(out)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        except OSError as exc:
+            if moved:
+                old.rename(out)
+            if exc.errno in (errno.ENOTEMPTY, errno.EEXIST):
+                raise OutputError(f"{out}: another process wrote it at the same moment; try again (not replaced)") from None
+            raise
+    if moved:
+        shutil.rmtree(old, ignore_errors=True)
+        if old.exists():  # e.g. a file in it we may not remove: the next write's recover() retries
+            log.warning("%s: could not remove the previous folder %s", out, old)

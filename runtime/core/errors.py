@@ -115,6 +115,11 @@ class ExportError(ImpulsekitError):
     """The C export cannot be made as asked (bad prefix, unknown function, unusable output directory)."""
 
 
+class OutputError(ImpulsekitError):
+    """An output folder cannot be written: it holds what the command did not make, another process
+    is writing it, or the write itself failed (disk full, permissions). Nothing was changed."""
+
+
 class CompileError(ImpulsekitError):
     """The C compiler failed on a model's generated code; ``stderr`` holds what it said."""
 
