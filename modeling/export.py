@@ -2,15 +2,22 @@
 
 The stages run alone: :func:`impulsekit.modeling.functions.build_functions` (sympy -> casadi, in
 memory) and :func:`write_model` (serialize, hash, render the C package from the in-memory
-artifact, manifest; written to a temporary directory and moved into place whole by
-:func:`impulsekit.core.atomic.atomic_directory`, so a failure leaves nothing half-written).
-Output is byte-identical for the same spec and tool versions.
+artifact, manifest; written to a hidden staging folder and swapped into place by
+:func:`impulsekit.core.atomic.atomic_directory`, so a failure or a kill leaves the old model or
+the new one, never half of one). Output is byte-identical for the same spec and tool versions.
+
+What derive may replace (:func:`check_model_folder`): a new folder, an empty one, or the folder
+of a derived model holding nothing its ``manifest.json`` does not list (the manifest itself, the
+``.casadi`` files of ``functions`` and the ``c/`` files of ``c_sources``). Anything else (a
+user's files, a folder of models, a model with a file added) is refused and left untouched.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import logging
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -19,7 +26,8 @@ import casadi as ca
 from impulsekit.codegen.package import render
 from impulsekit.codegen.plan import plan_export
 from impulsekit.core.artifact import FORMAT_VERSION, MANIFEST, ModelArtifact, function_file, manifest_text, tool_versions
-from impulsekit.core.atomic import atomic_directory
+from impulsekit.core.atomic import atomic_directory, check_destination
+from impulsekit.core.errors import OutputError, Problem, SpecError
 from impulsekit.modeling.functions import FUNCTION_DOCS, build_functions, closure_functions
 from impulsekit.modeling.spec import ArmSpec
 from impulsekit.modeling.symbolic.closure import ClosureInfo, validate_closure
@@ -29,6 +37,10 @@ log = logging.getLogger(__name__)
 
 C_DIR = "c"
 """Subdirectory of generated/<model>/ holding the model's C package (the same files impulsekit export-c writes)."""
+
+DEFAULT_MAX_JOINTS = 24
+"""Largest model :func:`derive` accepts unless told otherwise (``--max-joints``): the symbolic
+derivation grows steeply with the joint count (see ``impulsekit derive --help``)."""
 
 
 def _sha256(data: bytes) -> str:
@@ -85,7 +97,7 @@ def write_model(
     ``manifest.json`` is strict JSON (:func:`impulsekit.core.artifact.manifest_text`).
     """
     out_dir = Path(out_dir)
-    with atomic_directory(out_dir) as tmp:
+    with atomic_directory(out_dir, check=check_model_folder) as tmp:
         entries = {}
         for name in sorted(functions):
             f, units = functions[name]
@@ -106,11 +118,78 @@ def write_model(
     return out_dir
 
 
-def derive(spec: ArmSpec, out_dir: str | Path, progress: Callable[[str], None] | None = None) -> Path:
-    """The whole offline pipeline for a validated spec: symbolic model, functions, files."""
+def _unaccounted(out: Path) -> str | None:
+    """Why ``out`` (an existing, non-empty folder) is not a derived model's folder; None when it is."""
+    try:
+        manifest = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return f"it holds {_first(out)} and no {MANIFEST}, so it is not a derived model"
+    except (OSError, ValueError) as exc:
+        return f"its {MANIFEST} cannot be read as a derived model's ({type(exc).__name__})"
+    if not isinstance(manifest, dict) or not str(manifest.get("generated_by", "")).startswith("impulsekit derive"):
+        return f"its {MANIFEST} is not one impulsekit derive wrote"
+    functions = manifest.get("functions") if isinstance(manifest.get("functions"), dict) else {}
+    listed = {MANIFEST} | {str(e.get("file")) for e in functions.values() if isinstance(e, dict)}
+    listed |= {str(k) for k in manifest.get("c_sources") or {} if isinstance(k, str)}
+    for root, dirs, files in os.walk(out):
+        rel = Path(root).relative_to(out)
+        for name in sorted(dirs):
+            if (out / rel / name).is_symlink() or (rel / name).as_posix() != C_DIR:
+                return f"it holds {(rel / name).as_posix()}/, which its {MANIFEST} does not list"
+        for name in sorted(files):
+            if (rel / name).as_posix() not in listed or (out / rel / name).is_symlink():
+                return f"it holds {(rel / name).as_posix()}, which its {MANIFEST} does not list"
+    return None
+
+
+def _first(out: Path) -> str:
+    names = sorted(p.name + ("/" if p.is_dir() else "") for p in out.iterdir())
+    return ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+
+
+def check_model_folder(out_dir: str | Path) -> Path:
+    """Refuse an ``out_dir`` that derive may not replace (see the module docstring).
+
+    Raises :class:`~impulsekit.core.errors.OutputError`, naming the first file that is in the
+    way; ``out_dir`` is untouched. Returns ``out_dir`` as a path.
+    """
+    out = check_destination(out_dir)
+    if out.is_dir() and any(out.iterdir()):
+        why = _unaccounted(out)
+        if why:
+            raise OutputError(f"{out}: not replaced: {why} (derive replaces only a derived model's folder; choose a new folder)")
+    return out
+
+
+def _check_size(spec: ArmSpec, max_joints: int | None) -> None:
+    if max_joints is not None and len(spec.joints) > max_joints:
+        raise SpecError([Problem(spec.source or spec.name, "joints", f"at most {max_joints} joints (the symbolic derivation grows steeply "
+                                 "with the joint count; raise the limit with --max-joints N, or max_joints= in derive())",
+                                 f"{len(spec.joints)}")])
+
+
+def _check_contact_moves(spec: ArmSpec, arm: SymbolicArm) -> None:
+    """A contact point no joint can move (on the axis of every joint carrying it) has no impulse model."""
+    if arm.contact_jacobian().is_zero_matrix:
+        c = spec.contact
+        raise SpecError([Problem(spec.source or spec.name, "contact.xyz", "a contact point the joints can move",
+                                 f"{list(c.xyz)} on {c.chain}/{c.link}, which lies on the axis of every joint carrying it (its contact Jacobian is zero)")])
+
+
+def derive(
+    spec: ArmSpec, out_dir: str | Path, progress: Callable[[str], None] | None = None, max_joints: int | None = DEFAULT_MAX_JOINTS
+) -> Path:
+    """The whole offline pipeline for a validated spec: symbolic model, functions, files.
+
+    ``out_dir`` is checked (:func:`check_model_folder`) and ``spec`` sized against ``max_joints``
+    (None: no limit) before anything is derived; ``progress(message)`` hears each stage.
+    """
     t0 = time.perf_counter()
     progress = progress or (lambda msg: None)
+    _check_size(spec, max_joints)
+    check_model_folder(out_dir)
     arm = SymbolicArm(spec, progress=progress)
+    _check_contact_moves(spec, arm)
     log.info("symbolic model of %s: %d definitions in %.2f s", spec.name, len(arm.ladder.defs), time.perf_counter() - t0)
     closure = None
     if spec.closures:

@@ -102,9 +102,9 @@ def body_sums(kin: ArmKinematics) -> BodySums:
     for bi, b in enumerate(kin.bodies):
         if b.mass <= 0:
             continue
-        kin.progress(f"body {bi + 1}/{len(kin.bodies)}: {b.chain}/{b.name}")
+        kin.progress(f"dynamics: body {bi + 1}/{len(kin.bodies)}: {b.chain}/{b.name}")
         body_kics[bi] = _add_body(kin, bi, b, g, inertia, power, grav)
-    kin.progress("inertia, inertia power, gravity")
+    kin.progress("dynamics: inertia, inertia power, gravity")
     # I* is named entry by entry: the impulse model and the dynamics both build on it.
     named = [[None] * n for _ in range(n)]
     for j in range(n):

@@ -90,7 +90,7 @@ class ArmKinematics:
 
     def _kinematics(self) -> None:
         spec, L = self.spec, self.ladder
-        self.progress("kinematics")
+        n_bodies = sum(len(chain.links) for chain in spec.chains)
         self.bodies: list[BodyKin] = []
         self.joints: list[JointKin] = []
         self.base_origins: list[Vec] = []
@@ -103,6 +103,7 @@ class ArmKinematics:
             ancestors: list[JointKin] = []
             parent: int | None = None
             for link in chain.links:
+                self.progress(f"kinematics: body {len(self.bodies) + 1}/{n_bodies}: {chain.name}/{link.name}")
                 tag = f"{chain.name}_{link.name}".replace("-", "_")
                 j: Joint = link.joint
                 # joint frame, fixed in the parent frame; offsets are kept as vectors so that
@@ -152,6 +153,7 @@ class ArmKinematics:
                             offset, jk, parent)
                 )
                 parent = len(self.bodies) - 1
+        self.progress("kinematics: contact point")
         self._contact()
 
     def _planar_rot(self, tag: str, angle: sp.Expr) -> list[Vec]:

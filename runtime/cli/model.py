@@ -3,31 +3,82 @@ posture (eqs. 12, 19), and list the models the search path can see."""
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 import time
 from pathlib import Path
 
 from impulsekit.cli.common import MODEL_HELP, emit_json, floats, floats_n, fmt
-from impulsekit.core.errors import ImpulsekitError, InputError
+from impulsekit.core.errors import ImpulsekitError, InputError, UsageError
 
 # ----------------------------------------------------------------------------- derive
 
 
+MAX_JOINTS_HELP = ("refuse a spec with more than N joints before deriving anything (default 24, "
+                   "impulsekit.modeling.export.DEFAULT_MAX_JOINTS; 0: no limit). The symbolic derivation grows "
+                   "steeply with the joint count: 6 spatial joints take seconds, 24 minutes")
+
+
+class _Progress:
+    """Derive's progress on stderr: one line rewritten in place on a terminal, one line per stage
+    with --verbose elsewhere, nothing with --quiet (or when stderr is not a terminal)."""
+
+    def __init__(self, name: str, args):
+        self.name, self.t0 = name, time.perf_counter()
+        self.tty, self.quiet = sys.stderr.isatty(), bool(args.quiet)
+        self.on = not args.quiet and (self.tty or bool(getattr(args, "verbose", False)))
+        self.width = 0
+
+    def say(self, msg: str) -> None:
+        """A line that stays (the expected size): on stderr unless --quiet."""
+        self.clear()
+        if not self.quiet:
+            print(f"{self.name}: {msg}", file=sys.stderr, flush=True)
+
+    def __call__(self, msg: str) -> None:
+        if not self.on:
+            return
+        line = f"[{time.perf_counter() - self.t0:7.1f} s] {self.name}: {msg}"
+        if self.tty:
+            pad = max(0, self.width - len(line))
+            self.width = len(line)
+            print("\r" + line + " " * pad, end="", file=sys.stderr, flush=True)
+        else:
+            print(line, file=sys.stderr, flush=True)
+
+    def clear(self) -> None:
+        if self.on and self.tty and self.width:
+            print("\r" + " " * self.width + "\r", end="", file=sys.stderr, flush=True)
+            self.width = 0
+
+
+def _size(spec) -> str:
+    """The model's size as derive states it before starting."""
+    bodies = sum(1 for c in spec.chains for lk in c.links if lk.mass > 0)
+    kind = ("planar" if spec.planar else "spatial") + (f", {len(spec.closures)} closure(s)" if spec.closures else ", serial")
+    return f"{len(spec.joints)} joints, {bodies} bodies with mass, {kind}; deriving (stages: kinematics, dynamics, translation, functions, files)"
+
+
 def cmd_derive(args) -> int:
-    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.export import DEFAULT_MAX_JOINTS, check_model_folder, derive
     from impulsekit.modeling.spec import load_spec
 
     xyz = tuple(floats_n(args.contact_xyz, "--contact-xyz", 3)) if args.contact_xyz else None
+    if args.max_joints is not None and args.max_joints < 0:
+        raise UsageError(f"--max-joints: expected a joint count >= 0 (0: no limit), got {args.max_joints}")
+    limit = DEFAULT_MAX_JOINTS if args.max_joints is None else (args.max_joints or None)
     spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz)
     out = Path(args.out) if args.out else Path("generated") / spec.name
+    check_model_folder(out)  # before the spec is even sized: a refused folder costs nothing
+    progress = _Progress(spec.name, args)
+    if limit is None or len(spec.joints) <= limit:
+        progress.say(_size(spec))
     t0 = time.perf_counter()
-
-    def progress(msg: str) -> None:
-        if not args.quiet:
-            print(f"[{time.perf_counter() - t0:6.2f} s] {spec.name}: {msg}", file=sys.stderr, flush=True)
-
-    path = derive(spec, out, progress=progress)
+    try:
+        path = derive(spec, out, progress=progress, max_joints=limit)
+    finally:
+        progress.clear()
     print(f"{spec.name}: {len(spec.joints)} joints, wrote {path} in {time.perf_counter() - t0:.2f} s")
     return 0
 
@@ -158,7 +209,10 @@ def register(sub) -> None:
     d.add_argument("--out", metavar="DIR", help="output directory (default: generated/<model>/)")
     d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the last link)")
     d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF only: contact point in that link's frame (default 0,0,0)")
-    d.add_argument("--quiet", action="store_true", help="no progress lines")
+    d.add_argument("--max-joints", type=int, metavar="N", help=MAX_JOINTS_HELP)
+    d.add_argument("--quiet", action="store_true", help="no progress (shown on stderr when it is a terminal, or with --verbose)")
+    d.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                   help="progress lines on stderr even when it is not a terminal (and log what the library does)")
     d.set_defaults(func=cmd_derive)
 
     i = sub.add_parser("impulse", help="impulse at one posture (eqs. 12, 19)",
