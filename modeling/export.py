@@ -196,6 +196,7 @@ def derive(
         progress("assembling the closure, mobility and independent joints")
         closure = validate_closure(spec, *closure_functions(arm))
     functions = build_functions(arm, progress=progress, closure=closure)
+    progress(f"files: {len(functions)} functions, the C package and the manifest")
     path = write_model(spec, functions, out_dir, closure=closure)
     log.info("wrote %s in %.2f s", path, time.perf_counter() - t0)
     return path

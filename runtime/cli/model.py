@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -16,8 +17,15 @@ from impulsekit.core.errors import ImpulsekitError, InputError, UsageError
 
 
 MAX_JOINTS_HELP = ("refuse a spec with more than N joints before deriving anything (default 24, "
-                   "impulsekit.modeling.export.DEFAULT_MAX_JOINTS; 0: no limit). The symbolic derivation grows "
-                   "steeply with the joint count: 6 spatial joints take seconds, 24 minutes")
+                   "impulsekit.modeling.export.DEFAULT_MAX_JOINTS; 0: no limit). Derivation time grows steeply with the "
+                   "joint count: on a busy 2-core machine 12 planar joints took 15 s, 24 planar 3 min, 6 spatial 18 s, "
+                   "12 spatial 1.5 min, 18 spatial more than 6 min")
+
+
+def _expect(spec) -> str:
+    """A coarse duration class from the measurements quoted in MAX_JOINTS_HELP."""
+    n = len(spec.joints) * (1 if spec.planar else 2) * (2 if spec.closures else 1)
+    return "seconds" if n <= 12 else "a minute or more" if n <= 24 else "several minutes to an hour or more"
 
 
 class _Progress:
@@ -41,6 +49,7 @@ class _Progress:
             return
         line = f"[{time.perf_counter() - self.t0:7.1f} s] {self.name}: {msg}"
         if self.tty:
+            line = line[: shutil.get_terminal_size((100, 24)).columns - 1]  # a wrapped line cannot be rewritten
             pad = max(0, self.width - len(line))
             self.width = len(line)
             print("\r" + line + " " * pad, end="", file=sys.stderr, flush=True)
@@ -57,7 +66,8 @@ def _size(spec) -> str:
     """The model's size as derive states it before starting."""
     bodies = sum(1 for c in spec.chains for lk in c.links if lk.mass > 0)
     kind = ("planar" if spec.planar else "spatial") + (f", {len(spec.closures)} closure(s)" if spec.closures else ", serial")
-    return f"{len(spec.joints)} joints, {bodies} bodies with mass, {kind}; deriving (stages: kinematics, dynamics, translation, functions, files)"
+    return (f"{len(spec.joints)} joints, {bodies} bodies with mass, {kind}; expect {_expect(spec)} "
+            "(stages: kinematics, dynamics, translation, functions, files)")
 
 
 def cmd_derive(args) -> int:
@@ -206,7 +216,8 @@ def register(sub) -> None:
     d = sub.add_parser("derive", help="derive a model from a spec (TOML or URDF) into generated/<model>/",
                        description="Validate SPEC, derive the symbolic KIC model and write its casadi functions and manifest.")
     d.add_argument("spec", metavar="SPEC", help="spec file: .toml (DESIGN.md section 5) or .urdf (one serial chain)")
-    d.add_argument("--out", metavar="DIR", help="output directory (default: generated/<model>/)")
+    d.add_argument("--out", metavar="DIR", help="output folder (default: generated/<model>/): a new or empty folder, or a derived "
+                   "model's folder holding only what its manifest lists (replaced whole); anything else is refused, untouched")
     d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the last link)")
     d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF only: contact point in that link's frame (default 0,0,0)")
     d.add_argument("--max-joints", type=int, metavar="N", help=MAX_JOINTS_HELP)

@@ -125,6 +125,9 @@ def _settle(out: Path) -> list[int]:
             if kind == "new":
                 live.append(pid)
             continue
+        if path.is_symlink() or not path.is_dir():  # never a writer's: e.g. a file an older version hid; left alone
+            log.warning("%s: leaving %s alone (not a folder a writer made)", out, path.name)
+            continue
         if kind == "old" and not os.path.lexists(out):
             log.warning("%s: rolling back the interrupted replace of process %d", out, pid)
             path.rename(out)

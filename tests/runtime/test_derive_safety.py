@@ -281,14 +281,14 @@ def test_progress_only_on_a_terminal_or_with_verbose(tmp_path, capsys, monkeypat
     assert rc == 0 and err == ""
     rc, _, err = cli(capsys, str(TESTBED), "--out", str(tmp_path / "p"))  # stderr not a terminal: the size line only
     assert rc == 0 and one_line(err) == ("testbed: 3 joints, 3 bodies with mass, planar, serial; "
-                                         "deriving (stages: kinematics, dynamics, translation, functions, files)")
+                                         "expect seconds (stages: kinematics, dynamics, translation, functions, files)")
     import logging
 
     monkeypatch.setattr(logging, "basicConfig", lambda **kw: None)  # --verbose also configures logging: not in-process
     rc, _, err = cli(capsys, str(TESTBED), "--out", str(tmp_path / "v"), "--verbose")
     assert rc == 0
     for stage in ("kinematics: body 1/3: arm/link1", "kinematics: body 3/3: arm/link3", "dynamics: body 2/3: arm/link2",
-                  "translation", "casadi function impulse"):
+                  "translation", "casadi function impulse", "files: 14 functions"):
         assert f"testbed: {stage}" in err, err
 
 
@@ -322,6 +322,9 @@ def test_recover_rolls_back_or_finishes_a_dead_writers_swap(tmp_path):
     (tmp_path / f".m.old.{pid}").mkdir()  # killed while removing the old folder: the swap had finished
     assert atomic.recover(out)
     assert (out / "manifest.json").read_text() == "old" and hidden(tmp_path) == []
+    (tmp_path / f".m.old.{pid}").write_text("a user's file an older version hid here")  # not a folder: never removed
+    assert not atomic.recover(out) and (tmp_path / f".m.old.{pid}").is_file()
+    (tmp_path / f".m.old.{pid}").unlink()
     live = tmp_path / f".m.new.{os.getppid()}.abc"  # a live process's: never touched
     live.mkdir()
     assert not atomic.recover(out) and live.is_dir()
