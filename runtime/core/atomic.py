@@ -71,9 +71,7 @@ def _alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:
-        return True
-    except OSError:
+    except OSError:  # PermissionError: it exists, it is someone else's
         return True
     return True
 
@@ -263,18 +261,18 @@ def _rename_into_place(out: Path, tmp: Path, old: Path, check: Callable[[Path], 
         if check is not None:
             check(out)
         moved = False
-        if os.path.lexists(out):
-            out.rename(old)
-            moved = True
-        pause = os.environ.get(SWAP_PAUSE_ENV)
-        if pause:
-            time.sleep(float(pause))
         try:
+            if os.path.lexists(out):
+                out.rename(old)
+                moved = True
+            pause = os.environ.get(SWAP_PAUSE_ENV)
+            if pause:
+                time.sleep(float(pause))
             tmp.rename(out)
-        except OSError as exc:
+        except BaseException as exc:  # an error or Ctrl-C inside the window: put the old one back now
             if moved:
                 old.rename(out)
-            if exc.errno in (errno.ENOTEMPTY, errno.EEXIST):
+            if isinstance(exc, OSError) and exc.errno in (errno.ENOTEMPTY, errno.EEXIST):
                 raise OutputError(f"{out}: another process wrote it at the same moment; try again (not replaced)") from None
             raise
     if moved:

@@ -438,3 +438,23 @@ def test_sigkill_at_random_moments_leaves_the_old_model_or_the_new_one(tmp_path,
     assert hidden(tmp_path) == [] and loaded_hash(out) == h_old
     assert sum(o[1] == "missing" for o in outcomes) >= 2  # the rename window was hit (twice)
     print("kill outcomes:", outcomes)
+
+
+def test_an_interrupt_inside_the_rename_window_puts_the_old_model_back_at_once(tmp_path, monkeypatch, specs):
+    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.spec import load_spec
+
+    old, new = specs
+    out = tmp_path / "m"
+    derive(load_spec(old), out)
+    before = snapshot(out)
+
+    def interrupted(seconds):
+        assert not out.exists()  # inside the window: the old model is aside
+        raise KeyboardInterrupt
+
+    monkeypatch.setenv(atomic.SWAP_PAUSE_ENV, "1")
+    monkeypatch.setattr(atomic.time, "sleep", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        derive(load_spec(new), out)
+    assert snapshot(out) == before and hidden(tmp_path) == []
