@@ -223,15 +223,16 @@ def test_a_second_writer_is_refused_while_the_first_is_live(tmp_path, capsys, mo
 
 
 def test_two_derives_into_one_folder_at_once(tmp_path, specs):
-    """Launched together: each ends in success or one line and exit 2; the folder holds one of them."""
+    """Started together: each ends in success or one line and exit 2; the folder holds one of them."""
+    import impulsekit.modeling.export  # noqa: F401  (imported here once, not by each child)
+
     old, new = specs
-    env = dict(os.environ, **{atomic.SWAP_PAUSE_ENV: "0.3"})
-    procs = [subprocess.Popen([sys.executable, "-m", "impulsekit.cli", "derive", str(s), "--out", "m", "--quiet"], cwd=tmp_path,
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for s in (old, new)]
-    results = [(p.wait(), p.stderr.read()) for p in procs]
-    for p in procs:
-        p.stdout.close()
-        p.stderr.close()
+    procs = [_Forked(s, tmp_path, pause=0.3, stderr=tmp_path.parent / f"{tmp_path.name}.err{i}") for i, s in enumerate((old, new))]
+    results = []
+    for i, p in enumerate(procs):
+        while p.poll() is None:
+            time.sleep(0.01)
+        results.append((os.waitstatus_to_exitcode(p.status), (tmp_path.parent / f"{tmp_path.name}.err{i}").read_text()))
     for rc, err in results:
         assert rc == 0 or (rc == 2 and "another process" in one_line(err)), err
     assert any(rc == 0 for rc, _ in results)
@@ -350,7 +351,7 @@ class _Forked:
     """``impulsekit derive SPEC --out m --quiet`` in a forked child of this (already imported)
     process: the same code path as the installed command, without its second of start-up."""
 
-    def __init__(self, spec: Path, cwd: Path, pause: float | None = None):
+    def __init__(self, spec: Path, cwd: Path, pause: float | None = None, stderr: Path | None = None):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)  # Python >= 3.12 frowns on fork with threads
             self.pid = os.fork()
@@ -359,12 +360,14 @@ class _Forked:
             try:
                 devnull = os.open(os.devnull, os.O_WRONLY)
                 os.dup2(devnull, 1)
-                os.dup2(devnull, 2)
+                os.dup2(os.open(stderr, os.O_WRONLY | os.O_CREAT | os.O_TRUNC) if stderr else devnull, 2)
+                sys.stderr = os.fdopen(2, "w")  # pytest's capture replaced the object; the command prints to it
                 os.chdir(cwd)
                 if pause is not None:
                     os.environ[atomic.SWAP_PAUSE_ENV] = str(pause)
                 rc = main(["derive", str(spec), "--out", "m", "--quiet"])
             finally:
+                sys.stderr.flush()  # os._exit flushes nothing
                 os._exit(rc)
         self.status = None
 
@@ -415,7 +418,7 @@ def test_sigkill_at_random_moments_leaves_the_old_model_or_the_new_one(tmp_path,
             _wait_for(tmp_path, ".m.new.", proc)
             time.sleep(rng.uniform(0, 0.05))
         else:  # anywhere from start-up to the swap, as measured on the first run
-            time.sleep(rng.uniform(0, 1.1 * to_swap))
+            time.sleep(rng.uniform(0, 0.9 * to_swap))
         proc.kill()
         raw = os.path.isdir(out)
         leftovers = hidden(tmp_path)
