@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from impulsekit.core.errors import InputError
-from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.model import DEFAULT_WORKPIECE, Model, workpiece_inverse_mass
 from impulsekit.optimize import policy as _impulse_optimal  # noqa: F401  (registers the impulse_optimal policy)
 from impulsekit.posture import Policy, PostureSolver
 
@@ -105,11 +105,21 @@ def _along(policy, direction):
     return policy
 
 
+def _decimals(v: float) -> int:
+    """Decimal places of ``v`` as written (``0.01`` -> 2, ``-0.4`` -> 1), at most 12."""
+    text = repr(float(v))
+    if "e" in text or "E" in text:
+        return 12
+    return min(12, len(text.partition(".")[2].rstrip("0")))
+
+
 def grid(lo: float, hi: float, step: float) -> np.ndarray:
+    """Grid coordinates lo, lo + step, ..., hi, m, rounded to the decimals of lo, hi and step
+    (``-0.31``, not ``-0.31000000000000005``)."""
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi) or not (step > 0):
         raise InputError(f"grid: expected lo < hi and a positive step, got {lo}, {hi}, {step}")
     n = int(round((hi - lo) / step)) + 1
-    return np.linspace(lo, hi, n)
+    return np.round(np.linspace(lo, hi, n), max(_decimals(lo), _decimals(hi), _decimals(step)))
 
 
 def impulse_map(
@@ -119,7 +129,7 @@ def impulse_map(
     policy: Policy | str | None = None,
     direction=(1.0, 0.0),
     speed: float = 0.6,
-    workpiece_mass: float | str = "soft",
+    workpiece_mass: float | str = DEFAULT_WORKPIECE,
     restitution: float = 0.0,
     solver: PostureSolver | None = None,
 ) -> ImpulseMap:
@@ -193,11 +203,12 @@ def sphere_directions(m: int, samples: int) -> np.ndarray:
     return np.c_[np.cos(th) * np.sin(phi), np.sin(th) * np.sin(phi), np.cos(phi)]
 
 
-def impulse_geometry(model: Model, q, workpiece_mass: float | str = "soft", restitution: float = 0.0, samples: int = 360) -> ImpulseGeometry:
-    """Walker's ellipsoid and the normalised impact geometry at posture ``q``."""
+def impulse_geometry(model: Model, q, workpiece_mass: float | str = DEFAULT_WORKPIECE, restitution: float = 0.0, samples: int = 360,
+                     check_limits: bool = True) -> ImpulseGeometry:
+    """Walker's ellipsoid and the normalised impact geometry at posture ``q`` (within the joint limits unless ``check_limits=False``)."""
     q = np.asarray(q, float)
-    G = model.contact_jacobian(q)
-    inertia = model.inertia(q)
+    G = model.contact_jacobian(q, check_limits=check_limits)
+    inertia = model.inertia(q, check_limits=False)
     inv_mc = workpiece_inverse_mass(workpiece_mass)
     e = float(restitution)
     Minv_G = np.linalg.solve(inertia, G.T)  # I*^-1 G^T
@@ -209,7 +220,7 @@ def impulse_geometry(model: Model, q, workpiece_mass: float | str = "soft", rest
         walker = 1.0 / np.sqrt(np.einsum("ki,ij,kj->k", dirs, A, dirs))
         normalized = (1 + e) / quad  # eq. (17)
     normalized_wp = (1 + e) / (quad + inv_mc)
-    return ImpulseGeometry(q, model.contact_position(q), dirs, walker, normalized, normalized_wp, workpiece_mass, e)
+    return ImpulseGeometry(q, model.contact_position(q, check_limits=False), dirs, walker, normalized, normalized_wp, workpiece_mass, e)
 
 
 # ----------------------------------------------------------------------------- stroke profiles
@@ -266,7 +277,7 @@ def stroke_profile(
     x1: float = 0.65,
     speed: float = 0.6,
     period: float | None = None,
-    workpiece_mass: float | str = "soft",
+    workpiece_mass: float | str = DEFAULT_WORKPIECE,
     policy: Policy | str | None = None,
     restitution: float = 0.0,
     cycles: int = 1,

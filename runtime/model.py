@@ -20,16 +20,24 @@ import numpy as np
 from impulsekit.batch import MappedBatches
 from impulsekit.catalog import bundled_models, resolve  # noqa: F401  (bundled_models: public API)
 from impulsekit.core.artifact import load_functions, read_manifest, tool_versions
-from impulsekit.core.errors import ArtifactError, InputError
+from impulsekit.core.errors import ArtifactError, InputError, JointLimitError  # noqa: F401  (JointLimitError: documented here)
+from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check
 
 log = logging.getLogger(__name__)
 
 MATERIALS = {"soft": 0.35, "hard": 0.7}
 """Workpiece effective masses of the paper (kg): plastic and steel (section 5)."""
 
+DEFAULT_WORKPIECE = "soft"
+"""The workpiece every entry point (API and command line) assumes when none is given: the
+paper's soft material, M_c = 0.35 kg. impulsekit models sawing, where the saw cuts a chip of
+finite effective mass (eq. 14); a rigid wall (eq. 13) is the limit case, and against it the
+impulse is unbounded at a kinematic singularity, so it is a poor silent default."""
+
 SINGULAR_RATIO = 1e10
 """A posture is singular along n when the arm's effective mass along n exceeds this many
 times the arm's total mass: the arm cannot move along n (a kinematic singularity)."""
+
 
 def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     """Load a generated model, verifying its manifest against its files.
@@ -65,6 +73,20 @@ def workpiece_inverse_mass(mass: float | str) -> float:
     if math.isnan(mass) or mass <= 0:
         raise InputError(f"workpiece mass: expected a positive mass in kg (inf for a rigid wall), got {mass}")
     return 0.0 if math.isinf(mass) else 1.0 / mass
+
+
+def workpiece(mass: float | str) -> dict:
+    """The workpiece as results describe it: ``{"name": soft|hard|wall|custom, "mass_kg": M_c}``.
+
+    ``mass_kg`` is ``inf`` for a rigid wall (written ``"inf"`` in JSON, see
+    :mod:`impulsekit.core.jsonout`); a mass equal to a material's is named after it.
+    """
+    inv = workpiece_inverse_mass(mass)
+    if inv == 0.0:
+        return {"name": "wall", "mass_kg": math.inf}
+    kg = 1.0 / inv
+    name = next((k for k, v in MATERIALS.items() if abs(v - kg) <= 1e-12 * v), "custom")
+    return {"name": name, "mass_kg": kg}
 
 
 def _floats(x, size: int) -> list[float] | None:
@@ -179,22 +201,40 @@ class Model:
         except KeyError:
             raise ArtifactError(f"{self.path}: no function {name!r}; has {', '.join(self.function_names)}") from None
 
-    def _q(self, q, name: str = "q", joints=None, guess=None) -> tuple[np.ndarray, bool]:
+    def _q(self, q, name: str = "q", joints=None, guess=None, check_limits: bool = True) -> tuple[np.ndarray, bool]:
         """The posture the generated functions take: q itself, or a closed chain's assembled joints.
 
         For a closed chain, ``joints`` (every joint) bypasses the assembly and is checked
         against the closure; otherwise the dependent joints are assembled from ``q`` (starting
         from ``guess``, every joint, to pick the branch). One posture that does not assemble
         raises :class:`impulsekit.assembly.AssemblyError`; in a batch its row is NaN and
-        ``last_assembly.assembled`` is False there.
+        ``last_assembly.assembled`` is False there. With ``check_limits`` a posture outside
+        the joint limits raises :class:`JointLimitError` (see :meth:`check_limits`).
         """
         if self.closed and joints is not None:
-            return self._joints(joints)
+            a, batch = self._joints(joints)
+            if check_limits:
+                self.check_limits(a, every_joint=True, batch=batch, name="joints")
+            return a, batch
         a = self._vecn(q, name)
         batch = np.ndim(q) == 2
+        if check_limits:
+            self.check_limits(a, batch=batch, name=name)
         if not self.closed:
             return a, batch
         return self._assemble(a, guess, single=not batch), batch
+
+    def _limit_table(self, every_joint: bool) -> list[tuple[int, str, float, float, str]]:
+        cache = self.__dict__.setdefault("_limit_tables", {})
+        if every_joint not in cache:
+            cache[every_joint] = binding_limits(self, every_joint)
+        return cache[every_joint]
+
+    def check_limits(self, q, *, every_joint: bool = False, batch: bool | None = None, name: str = "q") -> None:
+        """Raise :class:`JointLimitError` when a posture ``q`` ((n,) or (N, n), rad or m) puts a
+        joint outside its limits; ``every_joint``: ``q`` holds every joint of a closed chain.
+        The rule (tolerance, full-turn joints, the message) is :func:`impulsekit.limits.check`."""
+        check(self.name, self._limit_table(every_joint), q, batch=batch, name=name)
 
     def _vecn(self, q, name: str) -> np.ndarray:
         """An (N, n) array of independent-joint values (positions, velocities, torques)."""
@@ -317,61 +357,61 @@ class Model:
         return self._batches.evaluate(name, f, args, rows)
 
 
-    def _single(self, name: str, q, joints=None, guess=None, **inputs) -> np.ndarray:
-        qa, batch = self._q(q, joints=joints, guess=guess)
+    def _single(self, name: str, q, joints=None, guess=None, check_limits: bool = True, **inputs) -> np.ndarray:
+        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         out = self.evaluate(name, q=qa, **inputs)
         (val,) = out.values()
         return val if batch else val[0]
 
     # ------------------------------------------------------------------ model quantities
-    def inertia(self, q=None, *, joints=None, guess=None) -> np.ndarray:
+    def inertia(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """I*, kg m^2 (n x n, or N x n x n)."""
-        return self._single("inertia", q, joints, guess)
+        return self._single("inertia", q, joints, guess, check_limits)
 
-    def inertia_power(self, q=None, *, joints=None, guess=None) -> np.ndarray:
+    def inertia_power(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """P*, as an (n, n, n) array with ``P[j, k, l]`` (or N x n x n x n)."""
-        qa, batch = self._q(q, joints=joints, guess=guess)
+        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         p = self.evaluate("inertia_power", q=qa)["inertia_power"].reshape(-1, self.n, self.n, self.n)
         return p if batch else p[0]
 
-    def gravity(self, q=None, *, joints=None, guess=None) -> np.ndarray:
+    def gravity(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """Joint load holding the arm against gravity, (n,) or (N, n)."""
-        return self._single("gravity", q, joints, guess)[..., 0]
+        return self._single("gravity", q, joints, guess, check_limits)[..., 0]
 
-    def contact_jacobian(self, q=None, *, joints=None, guess=None) -> np.ndarray:
+    def contact_jacobian(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """G^{v_I}, (m, n) or (N, m, n)."""
-        return self._single("contact_jacobian", q, joints, guess)
+        return self._single("contact_jacobian", q, joints, guess, check_limits)
 
-    def contact_hessian(self, q=None, *, joints=None, guess=None) -> np.ndarray:
+    def contact_hessian(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """H^{v_I} as an (m, n, n) array, ``H[:, k, l] = dG[:, k]/dphi_l`` (or N x m x n x n)."""
-        qa, batch = self._q(q, joints=joints, guess=guess)
+        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         h = self.evaluate("contact_hessian", q=qa)["contact_hessian"].reshape(-1, self.task_dim, self.n, self.n)
         return h if batch else h[0]
 
-    def contact_position(self, q=None, *, joints=None, guess=None) -> np.ndarray:
+    def contact_position(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """Contact point in the base frame, m: (m,) or (N, m)."""
-        return self._single("contact_position", q, joints, guess)[..., 0]
+        return self._single("contact_position", q, joints, guess, check_limits)[..., 0]
 
-    def contact_orientation(self, q=None, *, joints=None, guess=None) -> np.ndarray:
+    def contact_orientation(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """Planar: contact link angle (rad, scalar or (N,)); spatial: rotation (3, 3) or (N, 3, 3)."""
-        val = self._single("contact_orientation", q, joints, guess)
+        val = self._single("contact_orientation", q, joints, guess, check_limits)
         return val[..., 0, 0] if self.planar else val
 
-    def body_positions(self, q=None, *, joints=None, guess=None) -> tuple[np.ndarray, np.ndarray]:
+    def body_positions(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """(frame origins, centres of mass) as (m, frames) and (m, links) arrays (leading N in batch)."""
-        qa, batch = self._q(q, joints=joints, guess=guess)
+        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         out = self.evaluate("body_positions", q=qa)
         o, c = out["frame_origins"], out["com_positions"]
         return (o, c) if batch else (o[0], c[0])
 
-    def inverse_dynamics(self, q, qd, qdd, *, joints=None, guess=None) -> np.ndarray:
+    def inverse_dynamics(self, q, qd, qdd, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """T = I* phi'' + phi'^T P* phi' + gravity, (n,) or (N, n)."""
-        qa, batch = self._q(q, joints=joints, guess=guess)
+        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         out = self.evaluate("inverse_dynamics", q=qa, qd=self._vecn(qd, "qd"), qdd=self._vecn(qdd, "qdd"))["tau"][..., 0]
         return out if batch else out[0]
 
-    def forward_dynamics(self, q, qd, tau, *, joints=None, guess=None) -> np.ndarray:
-        qa, batch = self._q(q, joints=joints, guess=guess)
+    def forward_dynamics(self, q, qd, tau, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
+        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         out = self.evaluate("forward_dynamics", q=qa, qd=self._vecn(qd, "qd"), tau=self._vecn(tau, "tau"))["qdd"][..., 0]
         return out if batch else out[0]
 
@@ -385,22 +425,24 @@ class Model:
     def _flag(self, mobility: np.ndarray) -> np.ndarray:
         return mobility * self.total_mass * SINGULAR_RATIO <= 1.0
 
-    def impulse(self, q, direction, speed: float = 0.6, workpiece_mass: float | str = math.inf, restitution: float = 0.0, *, joints=None, guess=None):
+    def impulse(self, q, direction, speed: float = 0.6, workpiece_mass: float | str = DEFAULT_WORKPIECE, restitution: float = 0.0, *, joints=None, guess=None, check_limits: bool = True):
         """The impulse measure F_imp (eq. 19), N s: a float for one posture, (N,) for a batch.
 
-        ``workpiece_mass`` is the chip's effective mass M_c in kg (``"soft"`` 0.35,
-        ``"hard"`` 0.7, ``inf`` for a rigid wall, eq. 13). At a posture where the arm cannot
-        move along n (see :meth:`impulse_report`) the rigid-wall impulse is ``inf``.
+        ``workpiece_mass`` is the chip's effective mass M_c in kg (``"soft"`` 0.35, the
+        default ``DEFAULT_WORKPIECE``, ``"hard"`` 0.7, ``inf`` for a rigid wall, eq. 13). At a
+        posture where the arm cannot move along n (see :meth:`impulse_report`) the rigid-wall
+        impulse is ``inf``. A posture outside the joint limits raises :class:`JointLimitError`
+        unless ``check_limits=False`` (every posture-taking method takes it).
         """
         if self._impulse_call is not None and joints is None:
-            fast = self._impulse_point(q, direction, speed, workpiece_mass, restitution)
+            fast = self._impulse_point(q, direction, speed, workpiece_mass, restitution, check_limits)
             if fast is not None:
                 return fast
         rep = self.impulse_report(q, direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution, vector=False,
-                                  joints=joints, guess=guess)
+                                  joints=joints, guess=guess, check_limits=check_limits)
         return rep.impulse
 
-    def _impulse_point(self, q, direction, speed, workpiece_mass, restitution) -> float | None:
+    def _impulse_point(self, q, direction, speed, workpiece_mass, restitution, check_limits: bool = True) -> float | None:
         """:meth:`impulse` at one valid posture in plain Python floats: the compiled fast path.
 
         Returns None for anything but one well-formed, finite case; the general path then
@@ -414,6 +456,10 @@ class Model:
         # a finite sum means every term is finite (inf or nan anywhere makes it inf or nan)
         if not (0.0 <= e <= 1.0 and 0.0 <= v < math.inf and math.isfinite(sum(qs) + sum(ds))):
             return None
+        if check_limits:
+            for col, _, lo, hi, _ in self._limit_table(False):
+                if not lo - LIMIT_TOLERANCE <= qs[col] <= hi + LIMIT_TOLERANCE:
+                    return None  # the general path raises the limit error
         if type(workpiece_mass) is float and workpiece_mass > 0.0:
             inv_mc = 0.0 if workpiece_mass == math.inf else 1.0 / workpiece_mass
         else:
@@ -436,20 +482,21 @@ class Model:
         q,
         direction,
         speed: float = 0.6,
-        workpiece_mass: float | str = math.inf,
+        workpiece_mass: float | str = DEFAULT_WORKPIECE,
         restitution: float = 0.0,
         object_velocity=None,
         vector: bool = True,
         *,
         joints=None,
         guess=None,
+        check_limits: bool = True,
     ) -> ImpulseReport:
         """Impulse, impulse vector, velocity jump, effective mass and the singularity flag.
 
         The contact moves at ``speed`` along ``direction`` (v_I = |v_I| n, eq. 19); the
         workpiece moves at ``object_velocity`` (default at rest, eq. 14).
         """
-        qa, batch = self._q(q, joints=joints, guess=guess)
+        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         rows = qa.shape[0]
         n = self._direction(direction, rows)
         speed = float(speed)
@@ -487,9 +534,9 @@ class Model:
             return ImpulseReport(imp, fvec, jump, meff, mob, singular)
         return ImpulseReport(float(imp[0]), fvec[0], jump[0], float(meff[0]), float(mob[0]), bool(singular[0]))
 
-    def impulse_vector(self, q, direction, velocity, object_velocity=None, workpiece_mass: float | str = math.inf, restitution: float = 0.0, *, joints=None, guess=None):
+    def impulse_vector(self, q, direction, velocity, object_velocity=None, workpiece_mass: float | str = DEFAULT_WORKPIECE, restitution: float = 0.0, *, joints=None, guess=None, check_limits: bool = True):
         """Eq. (12): (F~_I on the arm, joint velocity jump of eq. 6) for a general contact velocity."""
-        qa, batch = self._q(q, joints=joints, guess=guess)
+        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         rows = qa.shape[0]
         n = self._direction(direction, rows)
         v = self._vec(velocity, rows, "velocity")
@@ -501,9 +548,9 @@ class Model:
         fvec, jump = out["impulse_vector"][..., 0], out["velocity_jump"][..., 0]
         return (fvec, jump) if batch else (fvec[0], jump[0])
 
-    def effective_mass(self, q, direction, *, joints=None, guess=None):
+    def effective_mass(self, q, direction, *, joints=None, guess=None, check_limits: bool = True):
         """The arm's effective mass along n, 1 / (n^T G I*^-1 G^T n), kg (inf when singular)."""
-        qa, batch = self._q(q, joints=joints, guess=guess)
+        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         n = self._direction(direction, qa.shape[0])
         mob = self.evaluate("effective_mass", q=qa, direction=n)["mobility"].reshape(-1)
         with np.errstate(divide="ignore"):

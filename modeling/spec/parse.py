@@ -39,7 +39,7 @@ from impulsekit.modeling.spec.types import (
     Mat3,
     Vec3,
 )
-from impulsekit.modeling.spec.urdf import chain_from_urdf
+from impulsekit.modeling.spec.urdf import chain_from_urdf, robot_name
 
 # ----------------------------------------------------------------------------- values
 
@@ -226,17 +226,27 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
 
 
 def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None) -> ArmSpec:
-    """A one-chain spec named after the URDF file; the contact on ``contact_link`` (default the last link)."""
+    """A one-chain spec named by :func:`urdf_model_name`; the contact on ``contact_link`` (default the last link)."""
     col = Collector(str(path))
     chain = chain_from_urdf(col, "urdf", path, "arm", None)
     col.raise_if_any()
     assert chain is not None
-    name = re.sub(r"[^a-z0-9_]", "_", path.stem.lower())
-    if not NAME_RE.match(name):
-        name = "arm_" + name
+    name = urdf_model_name(robot_name(path), path)
     contact = Frame("arm", contact_link or chain.links[-1].name, tuple(contact_xyz or (0.0, 0.0, 0.0)))  # type: ignore[arg-type]
     data = {"name": name, "gravity": [0, 0, -9.81]}
     return _build(col, data, [chain], contact_frame=contact)
+
+
+URDF_NAME_RULE = ("the URDF's <robot name>, lower-cased, every run of characters other than a-z, 0-9 and _ "
+                  "replaced by _, prefixed with arm_ unless it starts with a letter (the file name if the robot has none)")
+"""How a URDF spec's model name is made (derive prints it)."""
+
+
+def urdf_model_name(robot: str | None, path: Path) -> str:
+    """The model name of a URDF spec, by ``URDF_NAME_RULE``: ``"My-Arm 2"`` -> ``my_arm_2``."""
+    raw = robot if robot and robot.strip() else path.stem
+    name = re.sub(r"[^a-z0-9_]+", "_", raw.strip().lower()).strip("_") or "arm"
+    return name if NAME_RE.match(name) else "arm_" + name
 
 
 def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None) -> ArmSpec:
@@ -246,6 +256,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
     chains_raw = data.get("chain")
     chains: list[Chain] = []
     broken: set[str] = set()  # chains named but not parsed: frames on them are not re-reported
+    broken_links: dict[str, list[str]] = {}  # ... except against the link names they do have
     if not isinstance(chains_raw, list) or not chains_raw:
         col.add("chain", "at least one [[chain]] table", chains_raw)
         chains_raw = []
@@ -267,11 +278,26 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         ch = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir)
         if ch is None:
             broken.add(cname)
+            broken_links[cname] = _link_names(ct)
         else:
             chains.append(ch)
     contact = _parse_frame(col, "contact", data.get("contact"))
     closures = _parse_closures(col, data.get("closure", []) or [])
+    # a chain with errors of its own still has link names: a frame naming none of them is a
+    # problem of its own, reported with the others (every problem at once)
+    frames = [("contact", contact)] + [(f"closure[{i}].{e}", getattr(cl, e)) for i, cl in enumerate(closures) for e in ("a", "b")]
+    for ffld, fr in frames:
+        names = broken_links.get(fr.chain) if fr is not None else None
+        if names and fr.link not in names:
+            col.add(f"{ffld}.link", f"a link of chain {fr.chain!r}: " + ", ".join(names), fr.link)
     return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken)
+
+
+def _link_names(ct: dict) -> list[str]:
+    """The link names of a [[chain]] table's inline links (empty when they are not all plain strings)."""
+    raw = ct.get("link")
+    names = [lt.get("name") for lt in raw if isinstance(lt, dict)] if isinstance(raw, list) else []
+    return names if names and all(isinstance(n, str) for n in names) else []
 
 
 def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, base_dir: Path | None) -> Chain | None:

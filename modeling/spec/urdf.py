@@ -50,6 +50,13 @@ def chain_from_urdf(col: Collector, fld: str, path: Path, chain_name: str, tip: 
     return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(links))  # type: ignore[arg-type]
 
 
+def robot_name(path: Path) -> str | None:
+    """The ``name`` attribute of a readable URDF's ``<robot>`` element (None if it has none)."""
+    robot = _load_robot(Collector(str(path)), "urdf", path)
+    name = getattr(robot, "name", None)
+    return name if isinstance(name, str) else None
+
+
 def _load_robot(col: Collector, fld: str, path: Path):
     """The parsed ``yourdfpy`` robot (no meshes), or None with a problem."""
     try:

@@ -3,7 +3,25 @@
 
 from __future__ import annotations
 
-from impulsekit.cli.common import MODEL_HELP, emit_json, floats_n, out_dir
+import numpy as np
+from impulsekit.cli.common import (
+    IGNORE_LIMITS_HELP,
+    JSON_HELP,
+    MODEL_HELP,
+    OUT_HELP,
+    Writer,
+    add_mass_arg,
+    direction_arg,
+    direction_text,
+    emit_json,
+    floats_n,
+    mass_arg,
+    out_dir,
+    print_files,
+    safe_name,
+    workpiece_json,
+    workpiece_text,
+)
 from impulsekit.core.errors import InputError
 
 POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for planar 3-joint arms; impulse_optimal, "
@@ -11,64 +29,82 @@ POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for pl
                "impulse_optimal:NX/NY, comma-separated (default straight_wrist)")
 
 
-def _common(p, speed: float = 0.6) -> None:
+def _common(p, command: str, files: str, speed: float = 0.6) -> None:
     p.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     p.add_argument("--policy", metavar="POLICY", help=POLICY_HELP)
-    p.add_argument("--mass", default="soft", metavar="KG|soft|hard|wall", help="workpiece effective mass (default soft, 0.35 kg)")
+    add_mass_arg(p)
     p.add_argument("--speed", type=float, default=speed, metavar="V", help=f"saw speed, m/s (default {speed})")
     p.add_argument("--restitution", type=float, default=0.0, metavar="E", help="coefficient of restitution (default 0)")
-    p.add_argument("--out", metavar="DIR", help="write figures and CSV files into DIR")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="DIR", help=OUT_HELP.format(files=files))
+    p.add_argument("--json", action="store_true", help=JSON_HELP.format(command=command))
+
+
+def _commit(w: Writer | None) -> list[str]:
+    return w.commit() if w is not None else []
+
+
+MAP_UNITS = {"speed_m_s": "m/s", "grid.x_m, grid.y_m, grid.step_m": "m", "mean_impulse_Ns*": "N s", "max.x_m, max.y_m": "m",
+             "max.impulse_Ns": "N s", "best_stroke.y_m": "m", "best_stroke.mean_impulse_Ns": "N s"}
 
 
 def cmd_map(args) -> int:
-    from impulsekit.analysis import grid, impulse_map, material_label
+    from impulsekit.analysis import grid, impulse_map
     from impulsekit.model import load
 
     model = load(args.model)
     xmin, xmax, ymin, ymax = floats_n(args.region, "--region", 4)
     if not args.step > 0:
         raise InputError(f"--step: expected a positive grid step in m, got {args.step}")
-    d = floats_n(args.direction, "--direction", 2)
-    out = out_dir(args)
+    d, given = direction_arg(args.direction, 2)
+    mass, defaulted = mass_arg(args)
+    out = out_dir(args, create=False)
     mp = impulse_map(model, grid(xmin, xmax, args.step), grid(ymin, ymax, args.step), args.policy, direction=d,
-                     speed=args.speed, workpiece_mass=args.mass, restitution=args.restitution)
-    files = []
-    if out:
-        tag = f"{model.name}_{mp.policy.name.replace(':', '-').replace(',', '_').replace('/', '-')}_{args.mass}"
-        mp.to_csv(out / f"{tag}_map.csv")
-        files.append(str(out / f"{tag}_map.csv"))
-        from impulsekit.plotting import figures as plots
+                     speed=args.speed, workpiece_mass=mass, restitution=args.restitution)
+    w = Writer(out) if out else None
+    try:
+        if w is not None:
+            tag = safe_name(f"{model.name}_{mp.policy.name}_{workpiece_json(mass)['name']}")
+            mp.to_csv(w.path(f"{tag}_map.csv"))
+            from impulsekit.plotting import figures as plots
 
-        for region in ("all", "upper", "lower") if ymin < 0 < ymax else ("all",):
-            files.append(str(plots.plot_map(mp, out / f"{tag}_{region}.png", region=region)))
+            for region in ("all", "upper", "lower") if ymin < 0 < ymax else ("all",):
+                plots.plot_map(mp, w.path(f"{tag}_{region}.png"), region=region)
+        files = _commit(w)
+    finally:
+        if w is not None:
+            w.discard()
     stats = {
-        "model": model.name, "posture_policy": mp.policy.name, "workpiece": material_label(args.mass), "speed": args.speed,
-        "direction": d, "grid": {"x": [xmin, xmax], "y": [ymin, ymax], "step": args.step, "shape": list(mp.impulse.shape)},
+        "model": model.name, "posture_policy": mp.policy.name, "workpiece": workpiece_json(mass, defaulted), "speed_m_s": args.speed,
+        "direction": d, "restitution": args.restitution,
+        "grid": {"x_m": [float(mp.x[0]), float(mp.x[-1])], "y_m": [float(mp.y[0]), float(mp.y[-1])], "step_m": args.step,
+                 "shape": list(mp.impulse.shape)},
         "reachable_fraction": float(mp.reachable.mean()),
-        "mean_impulse": mp.mean(), "mean_impulse_upper": mp.mean(mp.region("upper")), "mean_impulse_lower": mp.mean(mp.region("lower")),
-        "files": files,
+        "mean_impulse_Ns": mp.mean(), "mean_impulse_upper_Ns": mp.mean(mp.region("upper")), "mean_impulse_lower_Ns": mp.mean(mp.region("lower")),
+        "max": None, "best_stroke": None, "units": MAP_UNITS, "files": files,
     }
     if mp.reachable.any():
-        stats["max"] = dict(zip(("x", "y", "impulse"), mp.argmax()))
+        x, y, imp = mp.argmax()
+        i, j = int(np.argmin(abs(mp.y - y))), int(np.argmin(abs(mp.x - x)))
+        stats["max"] = {"x_m": x, "y_m": y, "impulse_Ns": imp, "joints": dict(zip(model.independent, mp.postures[i, j].tolist()))}
         try:
-            stats["best_stroke_y"], stats["best_stroke_mean_impulse"] = mp.best_stroke()
+            by, bm = mp.best_stroke()
+            stats["best_stroke"] = {"y_m": by, "mean_impulse_Ns": bm}
         except InputError:
-            stats["best_stroke_y"] = None
+            pass
     if args.json:
         emit_json(stats)
         return 0
-    print(f"{model.name}: F_imp over x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g} m (step {args.step:g}), {stats['workpiece']}, "
-          f"{args.speed:g} m/s along {d}, policy {mp.policy.name}")
-    print(f"  reachable {stats['reachable_fraction']:.0%} of {mp.impulse.size} points; mean {stats['mean_impulse']:.4g} N s "
-          f"(upper {stats['mean_impulse_upper']:.4g}, lower {stats['mean_impulse_lower']:.4g})")
-    if "max" in stats:
+    print(f"{model.name}: F_imp over x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g} m (step {args.step:g}), workpiece {workpiece_text(mass, defaulted)}, "
+          f"{args.speed:g} m/s along {direction_text(d, given)}, policy {mp.policy.name}")
+    print(f"  reachable {stats['reachable_fraction']:.0%} of {mp.impulse.size} points; mean {stats['mean_impulse_Ns']:.4g} N s "
+          f"(upper {stats['mean_impulse_upper_Ns']:.4g}, lower {stats['mean_impulse_lower_Ns']:.4g})")
+    if stats["max"]:
         mx = stats["max"]
-        print(f"  largest {mx['impulse']:.4g} N s at ({mx['x']:.3g}, {mx['y']:.3g}) m")
-    if stats.get("best_stroke_y") is not None:
-        print(f"  best stroke along x reachable over the whole x range: y = {stats['best_stroke_y']:.3g} m, mean {stats['best_stroke_mean_impulse']:.4g} N s")
-    for f in files:
-        print(f"  wrote {f}")
+        print(f"  largest {mx['impulse_Ns']:.4g} N s at ({mx['x_m']:.3g}, {mx['y_m']:.3g}) m")
+    if stats["best_stroke"]:
+        bs = stats["best_stroke"]
+        print(f"  best stroke along x reachable over the whole x range: y = {bs['y_m']:.3g} m, mean {bs['mean_impulse_Ns']:.4g} N s")
+    print_files(files)
     return 0
 
 
@@ -78,30 +114,41 @@ def cmd_geometry(args) -> int:
     from impulsekit.posture import PostureSolver
 
     model = load(args.model)
+    mass, defaulted = mass_arg(args)
+    check = not args.ignore_limits
     geoms = []
     if args.q:
         for qt in args.q:
             q = floats_n(qt, "--q", model.n)
-            geoms.append((f"q = [{qt}]", impulse_geometry(model, q, args.mass, args.restitution, samples=args.samples)))
+            geoms.append(("q = [" + ", ".join(f"{v:g}" for v in q) + "]",
+                          impulse_geometry(model, q, mass, args.restitution, samples=args.samples, check_limits=check)))
     if args.point:
         solver = PostureSolver(model, args.policy)
         for pt in args.point:
             p = floats_n(pt, "--point", model.task_dim)
             q = solver.posture(p)
-            geoms.append((f"point ({pt}), policy {solver.policy.name}", impulse_geometry(model, q, args.mass, args.restitution, samples=args.samples)))
+            geoms.append((f"point ({', '.join(f'{v:g}' for v in p)}) m, policy {solver.policy.name}",
+                          impulse_geometry(model, q, mass, args.restitution, samples=args.samples)))
     if not geoms:
         raise InputError("geometry: expected --q Q1,Q2,... or --point X,Y (each may repeat)")
-    saw = floats_n(args.direction, "--direction", model.task_dim) if args.direction else [1.0] + [0.0] * (model.task_dim - 1)
-    out = out_dir(args)
-    files = []
-    if out:
-        from impulsekit.plotting import figures as plots
+    saw, given = direction_arg(args.direction, model.task_dim)
+    out = out_dir(args, create=False)
+    w = Writer(out) if out else None
+    try:
+        if w is not None:
+            from impulsekit.plotting import figures as plots
 
-        files.append(str(plots.plot_geometry(model, geoms, out / f"{model.name}_geometry.png",
-                                             f"{model.name}: impulse geometry (eqs. 15, 17, 18)", saw_direction=saw)))
-    result = {"model": model.name, "workpiece_mass": args.mass, "restitution": args.restitution, "postures": []}
+            plots.plot_geometry(model, geoms, w.path(f"{model.name}_geometry.png"), f"{model.name}: impulse geometry (eqs. 15, 17, 18)",
+                                saw_direction=saw)
+        files = _commit(w)
+    finally:
+        if w is not None:
+            w.discard()
+    result = {"model": model.name, "workpiece": workpiece_json(mass, defaulted), "restitution": args.restitution, "direction": saw,
+              "limits_checked": check, "postures": [], "units": GEOMETRY_UNITS}
     for label, g in geoms:
-        entry = {"label": label, "q": g.q, "contact_point": g.contact_point, "along_direction": g.radius_along(saw)}
+        entry = {"label": label, "joints": dict(zip(model.independent, np.asarray(g.q, float).tolist())), "contact_point_m": g.contact_point,
+                 "along_direction_kg": g.radius_along(saw)}
         if model.task_dim == 2:
             entry["area_normalized"] = g.area("normalized")
             entry["area_with_chip"] = g.area("normalized_workpiece")
@@ -110,14 +157,20 @@ def cmd_geometry(args) -> int:
     if args.json:
         emit_json(result)
         return 0
+    print(f"{model.name}: impulse geometry, workpiece {workpiece_text(mass, defaulted)}, restitution {args.restitution:g}")
     for e in result["postures"]:
-        a = e["along_direction"]
-        print(f"{model.name} {e['label']}: contact {[round(float(v), 4) for v in e['contact_point']]} m")
-        print(f"  along {saw}: F_imp/|v| = {a['normalized_workpiece']:.4g} kg with the chip, {a['normalized']:.4g} kg without; "
+        a = e["along_direction_kg"]
+        print(f"  {e['label']}: contact {[round(float(v), 4) for v in e['contact_point_m']]} m")
+        print(f"    along {direction_text(saw, given)}: F_imp/|v| = {a['normalized_workpiece']:.4g} kg with the chip, {a['normalized']:.4g} kg without; "
               f"Walker radius {a['walker']:.4g}")
-    for f in files:
-        print(f"  wrote {f}")
+    print_files(files)
     return 0
+
+
+GEOMETRY_UNITS = {"contact_point_m": "m", "along_direction_kg.normalized, along_direction_kg.normalized_workpiece": "kg (F_imp / |v|, eqs. 17, 18)",
+                  "along_direction_kg.walker": "1/kg (radius of F^T G I*^-2 G^T F <= 1, eq. 15; N s per unit joint-velocity norm)",
+                  "area_normalized, area_with_chip": "kg^2 (area of the planar polar curve)"}
+PROFILE_UNITS = {"speed_m_s": "m/s", "x_m": "m", "period_s, chip_interval_s": "s", "strokes.height_m": "m", "strokes.mean_impulse_Ns": "N s"}
 
 
 def cmd_profile(args) -> int:
@@ -125,65 +178,70 @@ def cmd_profile(args) -> int:
     from impulsekit.model import load
 
     model = load(args.model)
+    mass, defaulted = mass_arg(args)
     heights = [float(h) for h in floats_n(args.height, "--height", tuple(range(1, 9)))]
     x0, x1 = floats_n(args.x, "--x", 2)
-    out = out_dir(args)
+    out = out_dir(args, create=False)
     profiles = []
     for k, h in enumerate(heights):
-        p = stroke_profile(model, h, x0, x1, speed=args.speed, period=args.period, workpiece_mass=args.mass, policy=args.policy,
+        p = stroke_profile(model, h, x0, x1, speed=args.speed, period=args.period, workpiece_mass=mass, policy=args.policy,
                            restitution=args.restitution, cycles=args.cycles)
         profiles.append((f"stroke {k + 1}", p, ["-", "--", "-.", ":"][k % 4]))
-    files = []
-    if out:
-        from impulsekit.plotting import figures as plots
+    w = Writer(out) if out else None
+    try:
+        if w is not None:
+            from impulsekit.plotting import figures as plots
 
-        for _, p, _ in profiles:
-            path = out / f"{model.name}_profile_y{p.height:+.3f}.csv"
-            p.to_csv(path)
-            files.append(str(path))
-        files.append(str(plots.plot_profiles(profiles, out / f"{model.name}_profiles.png", f"{model.name}: impulse profile of a sawing stroke")))
-    res = {"model": model.name, "posture_policy": profiles[0][1].policy.name, "chip_interval": profiles[0][1].chip_interval,
-           "period": profiles[0][1].period,
-           "strokes": [{"height": p.height, "mean_impulse": p.mean(), "fully_reachable": p.fully_reachable(),
-                        "chips": int(p.cutting.sum() // p.cycles)} for _, p, _ in profiles], "files": files}
+            for _, p, _ in profiles:
+                p.to_csv(w.path(f"{model.name}_profile_y{p.height:+.3f}.csv"))
+            plots.plot_profiles(profiles, w.path(f"{model.name}_profiles.png"), f"{model.name}: impulse profile of a sawing stroke")
+        files = _commit(w)
+    finally:
+        if w is not None:
+            w.discard()
+    p0 = profiles[0][1]
+    res = {"model": model.name, "posture_policy": p0.policy.name, "workpiece": workpiece_json(mass, defaulted), "speed_m_s": args.speed,
+           "restitution": args.restitution, "x_m": [x0, x1], "chip_interval_s": p0.chip_interval, "period_s": p0.period,
+           "strokes": [{"height_m": p.height, "mean_impulse_Ns": p.mean(), "fully_reachable": p.fully_reachable(),
+                        "chips": int(p.cutting.sum() // p.cycles)} for _, p, _ in profiles], "units": PROFILE_UNITS, "files": files}
     if args.json:
         emit_json(res)
         return 0
-    p0 = profiles[0][1]
-    print(f"{model.name}: stroke x {x0:g}..{x1:g} m at {args.speed:g} m/s, period {p0.period:g} s, chip every {p0.chip_interval * 1e3:.3g} ms, policy {p0.policy.name}")
+    print(f"{model.name}: stroke x {x0:g}..{x1:g} m at {args.speed:g} m/s, period {p0.period:g} s, chip every {p0.chip_interval * 1e3:.3g} ms, "
+          f"policy {p0.policy.name}, workpiece {workpiece_text(mass, defaulted)}")
     for s in res["strokes"]:
         note = "" if s["fully_reachable"] else "  (part of the stroke is unreachable)"
-        print(f"  y = {s['height']:g} m: mean impulse per chip {s['mean_impulse']:.4g} N s over {s['chips']} chips{note}")
-    for f in files:
-        print(f"  wrote {f}")
+        print(f"  y = {s['height_m']:g} m: mean impulse per chip {s['mean_impulse_Ns']:.4g} N s over {s['chips']} chips{note}")
+    print_files(files)
     return 0
 
 
 def register(sub) -> None:
     m = sub.add_parser("map", help="workspace impulse map (Figs. 5, 6)", description="F_imp over a grid of contact points; postures from a policy.")
-    _common(m)
+    _common(m, "map", "writes MODEL_POLICY_MATERIAL_map.csv and _all.png (with _upper.png, _lower.png when the region spans y = 0)")
     m.add_argument("--region", default="0.35,0.65,-0.4,0.4", metavar="XMIN,XMAX,YMIN,YMAX", help="grid region, m (default the paper's)")
     m.add_argument("--step", type=float, default=0.01, metavar="M", help="grid step, m (default 0.01)")
-    m.add_argument("--direction", default="1,0", metavar="NX,NY", help="saw direction (default +x)")
+    m.add_argument("--direction", metavar="NX,NY", help="saw direction, normalised (default +x)")
     m.set_defaults(func=cmd_map)
 
     g = sub.add_parser("geometry", help="impulse geometry at postures (Fig. 7)",
                        description="Walker's ellipsoid (eq. 15) and the normalised impact geometry with and without the workpiece (eqs. 17, 18).")
     g.add_argument("model", metavar="MODEL", help=MODEL_HELP)
-    g.add_argument("--q", action="append", metavar="Q1,Q2,...", help="a posture (repeatable)")
-    g.add_argument("--point", action="append", metavar="X,Y", help="a contact point, posture from --policy (repeatable)")
+    g.add_argument("--q", action="append", metavar="Q1,Q2,...", help="a posture, rad or m per joint (repeatable)")
+    g.add_argument("--point", action="append", metavar="X,Y", help="a contact point, m; the posture from --policy (repeatable)")
     g.add_argument("--policy", metavar="POLICY", help=POLICY_HELP)
-    g.add_argument("--mass", default="soft", metavar="KG|soft|hard|wall", help="workpiece effective mass (default soft)")
-    g.add_argument("--restitution", type=float, default=0.0, metavar="E")
-    g.add_argument("--direction", metavar="NX,NY[,NZ]", help="saw direction to report along (default +x)")
+    add_mass_arg(g)
+    g.add_argument("--restitution", type=float, default=0.0, metavar="E", help="coefficient of restitution in [0, 1] (default 0)")
+    g.add_argument("--direction", metavar="NX,NY[,NZ]", help="saw direction to report along, normalised (default +x)")
     g.add_argument("--samples", type=int, default=360, metavar="K", help="directions sampled (default 360)")
-    g.add_argument("--out", metavar="DIR", help="write the figure into DIR")
-    g.add_argument("--json", action="store_true")
+    g.add_argument("--ignore-limits", action="store_true", help=IGNORE_LIMITS_HELP)
+    g.add_argument("--out", metavar="DIR", help=OUT_HELP.format(files="writes MODEL_geometry.png"))
+    g.add_argument("--json", action="store_true", help=JSON_HELP.format(command="geometry"))
     g.set_defaults(func=cmd_geometry)
 
     p = sub.add_parser("profile", help="impulse profile of a sawing stroke (Fig. 9a)",
                        description="Impulse of every chip (dt_c = d_saw / v, eq. 9) along horizontal strokes at given heights.")
-    _common(p)
+    _common(p, "profile", "writes MODEL_profile_yHEIGHT.csv per stroke and MODEL_profiles.png")
     p.add_argument("--height", required=True, metavar="Y[,Y2,...]", help="stroke heights, m")
     p.add_argument("--x", default="0.35,0.65", metavar="X0,X1", help="cutting stroke from X0 to X1, m (default 0.35,0.65)")
     p.add_argument("--period", type=float, metavar="S", help="sawing period, s (default: twice the cutting time)")

@@ -11,13 +11,78 @@ import argparse
 import json
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 
 from impulsekit.core.errors import InputError, UsageError
-from impulsekit.core.jsonout import json_safe
+from impulsekit.core.jsonout import json_clean
 
 MODEL_HELP = "model name (searched in $IMPULSEKIT_PATH, ./generated, then the bundled models; see impulsekit models) or a model folder"
+MASS_HELP = ("workpiece effective mass M_c: kg, soft (0.35), hard (0.7) or wall (rigid, eq. 13); "
+             "default soft (0.35 kg, the paper's plastic: the same default in every command and the API)")
+JSON_HELP = "print one JSON object on stdout (its schema: impulsekit/schemas/{command}.schema.json, see the README)"
+OUT_HELP = "output folder, created if missing; {files}; every file written is listed at the end of the output"
+IGNORE_LIMITS_HELP = "evaluate a posture outside the joint limits anyway (by default that is an error naming the joint)"
+SAFE_NAME = re.compile(r"[^A-Za-z0-9_.+-]+")
+
+
+def safe_name(text: str) -> str:
+    """A file-name part without shell metacharacters: ``j2>=0`` -> ``j2-ge-0``."""
+    text = text.replace(">=", "-ge-").replace("<=", "-le-").replace("=", "-")
+    return SAFE_NAME.sub("_", text).strip("_") or "x"
+
+
+def add_mass_arg(p, help: str = MASS_HELP) -> None:
+    p.add_argument("--mass", default=None, metavar="KG|soft|hard|wall", help=help)
+
+
+def mass_arg(args) -> tuple[float | str, bool]:
+    """(the workpiece mass to use, whether it is the default), validated."""
+    from impulsekit.model import DEFAULT_WORKPIECE, workpiece_inverse_mass
+
+    defaulted = args.mass is None
+    mass = DEFAULT_WORKPIECE if defaulted else args.mass
+    workpiece_inverse_mass(mass)
+    return mass, defaulted
+
+
+def workpiece_json(mass, defaulted: bool = False) -> dict:
+    """The workpiece as every JSON output writes it: ``{"name", "mass_kg", "default"}``."""
+    from impulsekit.model import workpiece
+
+    return workpiece(mass) | {"default": bool(defaulted)}
+
+
+def workpiece_text(mass, defaulted: bool = False) -> str:
+    """``soft material (M_c = 0.35 kg, the default)``, ``rigid wall``, ``M_c = 1.2 kg``."""
+    w = workpiece_json(mass, defaulted)
+    what = "rigid wall" if w["name"] == "wall" else (f"{w['name']} material (M_c = {w['mass_kg']:g} kg" if w["name"] in ("soft", "hard")
+                                                    else f"M_c = {w['mass_kg']:g} kg")
+    if w["name"] in ("soft", "hard"):
+        return what + (", the default)" if defaulted else ")")
+    return what + (" (the default)" if defaulted else "")
+
+
+def direction_arg(text: str | None, dim: int, what: str = "--direction") -> tuple[list[float], list[float] | None]:
+    """(the unit direction used, the direction as given or None): ``2,0`` -> ``[1.0, 0.0]``; default +x."""
+    if text is None:
+        return [1.0] + [0.0] * (dim - 1), None
+    d = floats(text, what)
+    if len(d) != dim:
+        raise InputError(f"{what}: expected {dim} components, got {len(d)}")
+    norm = math.sqrt(sum(x * x for x in d))
+    if norm < 1e-12:
+        raise InputError(f"{what}: expected a non-zero vector, got {text}")
+    return [x / norm for x in d], d
+
+
+def direction_text(used: list[float], given: list[float] | None) -> str:
+    """``[1, 0]`` or ``[0.6, 0.8] (normalised from 3,4)``."""
+    s = fmt(used)
+    if given is not None and any(abs(a - b) > 1e-12 for a, b in zip(used, given)):
+        s += f" (normalised from {','.join(f'{v:g}' for v in given)})"
+    return s
 
 
 class Parser(argparse.ArgumentParser):
@@ -53,8 +118,14 @@ def fmt(v, digits: int = 6) -> str:
 
 
 def emit_json(obj) -> None:
-    """One JSON object on stdout; inf and nan as the strings "inf" and "nan" (strict JSON)."""
-    print(json.dumps(json_safe(obj), indent=2))
+    """One JSON object on stdout, cleaned by :func:`impulsekit.core.jsonout.json_clean` (strict JSON)."""
+    print(json.dumps(json_clean(obj), indent=2))
+
+
+def print_files(files: list[str]) -> None:
+    """The files a command wrote, last in its output (one ``wrote`` line each)."""
+    for f in files:
+        print(f"  wrote {f}")
 
 
 def out_dir(args, create: bool = True) -> Path | None:

@@ -79,9 +79,10 @@ def parse_direction(text: str | None, model):
     v = floats(text, "--direction")
     if len(v) != model.task_dim:
         raise InputError(f"--direction: expected {model.task_dim} components (or tool / -tool), got {len(v)}")
-    if math.sqrt(sum(x * x for x in v)) < 1e-12:
+    norm = math.sqrt(sum(x * x for x in v))
+    if norm < 1e-12:
         raise InputError(f"--direction: expected a non-zero vector, got {text}")
-    return v
+    return [x / norm for x in v]
 
 
 def parse_internal(force: list[str] | None, moment: list[str] | None, model):
@@ -144,16 +145,17 @@ def parse_constraints(args, model):
 
 
 def task_from_args(args, model) -> dict:
-    from impulsekit.model import workpiece_inverse_mass
+    """The task the optimisers take; ``args.mass_defaulted`` is set for the outputs (the default workpiece is stated)."""
+    from impulsekit.cli.common import mass_arg
 
-    workpiece_inverse_mass(args.mass)  # validates
+    mass, args.mass_defaulted = mass_arg(args)
     if not (math.isfinite(args.speed) and args.speed >= 0):
         raise InputError(f"--speed: expected a non-negative speed in m/s, got {args.speed}")
     if not 0 <= args.restitution <= 1:
         raise InputError(f"--restitution: expected a coefficient in [0, 1], got {args.restitution}")
     if args.starts < 1:
         raise InputError(f"--starts: expected at least 1 start, got {args.starts}")
-    return {"direction": parse_direction(args.direction, model), "speed": args.speed, "workpiece_mass": args.mass, "restitution": args.restitution}
+    return {"direction": parse_direction(args.direction, model), "speed": args.speed, "workpiece_mass": mass, "restitution": args.restitution}
 
 
 # ----------------------------------------------------------------------------- arguments
@@ -173,7 +175,9 @@ def add_constraint_args(p, region: bool = True) -> None:
 
 
 def add_task_args(p, direction_help: str) -> None:
-    p.add_argument("--direction", metavar="NX,NY[,NZ]|tool|-tool", help=direction_help)
+    p.add_argument("--direction", metavar="NX,NY[,NZ]|tool|-tool", help=direction_help + "; a vector is normalised")
     p.add_argument("--speed", type=float, default=0.6, metavar="V", help="contact speed along the direction, m/s (default 0.6)")
-    p.add_argument("--mass", default="soft", metavar="KG|soft|hard|wall", help="workpiece effective mass (default soft, 0.35 kg)")
+    from impulsekit.cli.common import add_mass_arg
+
+    add_mass_arg(p)
     p.add_argument("--restitution", type=float, default=0.0, metavar="E", help="coefficient of restitution (default 0)")

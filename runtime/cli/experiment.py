@@ -139,7 +139,9 @@ def cmd_experiment(args) -> int:
 
         files.append(str(plot_experiment(res, args.plot)))
     if args.json:
-        emit_json(res.to_dict() | {"title": title(res), "files": files})
+        from impulsekit.cli.common import workpiece_json
+
+        emit_json(res.to_dict() | {"workpiece": workpiece_json(args.mass) if args.mass is not None else None, "title": title(res), "files": files})
         return 0
     print(_report(res))
     for f in files:
@@ -156,7 +158,7 @@ def _report(res) -> str:
 
     rec, s = res.record, res.stroke
     smp = rec.sampling()
-    L = [title(res), f"  forces: {rec.source}"]
+    L = [title(res), f"  forces: {rec.source}" + (" (synthetic data: its header says so; not a measurement)" if rec.synthetic else " (measured)")]
     cols = "columns " + ", ".join(f"{k} {v!r} ({rec.units[k]})" for k, v in rec.columns.items())
     spacing = "uniform" if smp["uniform"] else f"non-uniform: spacing {smp['min_spacing'] * 1e3:.3g}..{smp['max_spacing'] * 1e3:.3g} ms"
     L.append(f"    {smp['samples']} samples, {smp['start']:.4g}..{smp['end']:.4g} s, {smp['rate']:.5g} Hz ({spacing}); {cols}")
@@ -184,13 +186,13 @@ def _report(res) -> str:
         L.append(f"    direct, corrected for the arm  {_pm(res.direct_corrected)}   arm's effective mass {arm['min']:.4g}..{arm['max']:.4g} kg")
         L.append("      (eqs. (8)-(9) take the chip to the full saw speed, so they measure the reduced mass of arm and chip)")
     c = res.comparison["identified"]
-    L.append(f"  model vs measurement over {c['windows']} cutting windows:")
+    L.append(f"  model vs {'synthetic data' if rec.synthetic else 'measurement'} over {c['windows']} cutting windows:")
     L.append(f"    identified M_c {ls.mass:.4g} kg: rms error {c['rms_error']:.3g} N s ({c['relative_rms_error']:.1%} of the mean "
-             f"{c['mean_measured']:.4g} N s), model/measured {c['mean_ratio_model_over_measured']:.4f}")
+             f"{c['mean_measured']:.4g} N s), model/{rec.kind} {c['mean_ratio_model_over_measured']:.4f}")
     if "nominal" in res.comparison:
         n = res.comparison["nominal"]
         L.append(f"    nominal M_c {n['mass']:.4g} kg:    rms error {n['rms_error']:.3g} N s ({n['relative_rms_error']:.1%}), "
-                 f"model/measured {n['mean_ratio_model_over_measured']:.4f}")
+                 f"model/{rec.kind} {n['mean_ratio_model_over_measured']:.4f}")
     if "return_stroke_rms" in res.comparison:
         L.append(f"    return strokes (model 0): rms {res.comparison['return_stroke_rms']:.3g} N s per window")
     for w in res.warnings:
@@ -223,5 +225,5 @@ def register(sub) -> None:
     e.add_argument("--no-header", action="store_true", help="the file has no header row (give the columns by number and the units)")
     e.add_argument("--plot", metavar="OUT.png", help="write the measured and modelled impulse profiles")
     e.add_argument("--csv", metavar="OUT.csv", help="write the windows: measured, model, cut fraction")
-    e.add_argument("--json", action="store_true", help="print one JSON object")
+    e.add_argument("--json", action="store_true", help="print one JSON object on stdout (its schema: impulsekit/schemas/experiment.schema.json)")
     e.set_defaults(func=cmd_experiment)

@@ -8,7 +8,21 @@ import sys
 import time
 from pathlib import Path
 
-from impulsekit.cli.common import MODEL_HELP, emit_json, floats, floats_n, fmt
+from impulsekit.cli.common import (
+    IGNORE_LIMITS_HELP,
+    JSON_HELP,
+    MODEL_HELP,
+    add_mass_arg,
+    direction_arg,
+    direction_text,
+    emit_json,
+    floats,
+    floats_n,
+    fmt,
+    mass_arg,
+    workpiece_json,
+    workpiece_text,
+)
 from impulsekit.core.errors import ImpulsekitError, InputError
 
 # ----------------------------------------------------------------------------- derive
@@ -28,6 +42,10 @@ def cmd_derive(args) -> int:
             print(f"[{time.perf_counter() - t0:6.2f} s] {spec.name}: {msg}", file=sys.stderr, flush=True)
 
     path = derive(spec, out, progress=progress)
+    if Path(args.spec).suffix.lower() == ".urdf":
+        from impulsekit.modeling.spec.parse import URDF_NAME_RULE
+
+        print(f"model name {spec.name}: {URDF_NAME_RULE}")
     print(f"{spec.name}: {len(spec.joints)} joints, wrote {path} in {time.perf_counter() - t0:.2f} s")
     return 0
 
@@ -35,49 +53,52 @@ def cmd_derive(args) -> int:
 # ----------------------------------------------------------------------------- impulse
 
 
-def _impulse_inputs(args, model) -> tuple[list[float], list[float]]:
+def _impulse_inputs(args, model) -> tuple[list[float], list[float], list[float] | None]:
     q = floats(args.q, "--q")
     if len(q) != model.n:
         raise InputError(f"--q: expected {model.n} joint values ({', '.join(model.independent)}), got {len(q)}")
-    d = floats(args.direction, "--direction") if args.direction else [1.0] + [0.0] * (model.task_dim - 1)
-    if len(d) != model.task_dim:
-        raise InputError(f"--direction: expected {model.task_dim} components, got {len(d)}")
-    if math.sqrt(sum(x * x for x in d)) < 1e-12:
-        raise InputError(f"--direction: expected a non-zero vector, got {args.direction}")
+    d, given = direction_arg(args.direction, model.task_dim)
     if not math.isfinite(args.speed) or args.speed < 0:
         raise InputError(f"--speed: expected a non-negative speed in m/s, got {args.speed}")
-    return q, d
+    return q, d, given
+
+
+UNITS = {"joints": "rad or m (per joint type)", "direction": "unit vector", "speed_m_s": "m/s", "impulse_Ns": "N s",
+         "impulse_vector_Ns": "N s", "arm_effective_mass_kg": "kg", "velocity_jump": "rad/s or m/s (per joint)", "contact_point_m": "m"}
 
 
 def cmd_impulse(args) -> int:
-    from impulsekit.model import MATERIALS, load, workpiece_inverse_mass
+    from impulsekit.model import load
 
     model = load(args.model)
-    q, d = _impulse_inputs(args, model)
-    workpiece_inverse_mass(args.mass)  # validates before the evaluation
-    rep = model.impulse_report(q, d, speed=args.speed, workpiece_mass=args.mass, restitution=args.restitution)
-    inv = workpiece_inverse_mass(args.mass)
+    q, d, given = _impulse_inputs(args, model)
+    mass, defaulted = mass_arg(args)
+    check = not args.ignore_limits
+    rep = model.impulse_report(q, d, speed=args.speed, workpiece_mass=mass, restitution=args.restitution, check_limits=check)
     result = {
         "model": model.name,
         "joints": dict(zip(model.independent, q)),
+        "limits_checked": check,
         "direction": d,
-        "speed": args.speed,
-        "workpiece_mass": math.inf if inv == 0 else 1.0 / inv,
-        "material": args.mass if args.mass in MATERIALS else None,
+        "speed_m_s": args.speed,
+        "workpiece": workpiece_json(mass, defaulted),
         "restitution": args.restitution,
-        "impulse": rep.impulse,
-        "impulse_vector": rep.impulse_vector,
-        "arm_effective_mass": rep.effective_mass,
-        "velocity_jump": rep.velocity_jump,
-        "contact_point": model.contact_position(q),
+        "impulse_Ns": rep.impulse,
+        "impulse_vector_Ns": rep.impulse_vector,
+        "arm_effective_mass_kg": rep.effective_mass,
+        "velocity_jump": dict(zip(model.independent, rep.velocity_jump)),
+        "contact_point_m": model.contact_position(q, check_limits=check),
         "singular": rep.singular,
+        "units": UNITS,
     }
     if args.json:
         emit_json(result)
         return 0
-    mass = "rigid wall" if inv == 0 else f"{1 / inv:g} kg"
-    print(f"{model.name} at q = [{', '.join(f'{v:g}' for v in q)}], contact point {fmt(result['contact_point'])} m")
-    print(f"  direction {fmt(d)}  speed {args.speed:g} m/s  workpiece {mass}  restitution {args.restitution:g}")
+    print(f"{model.name} at q = [{', '.join(f'{v:g}' for v in q)}], contact point {fmt(result['contact_point_m'])} m")
+    print(f"  direction {direction_text(d, given)}  speed {args.speed:g} m/s  workpiece {workpiece_text(mass, defaulted)}  "
+          f"restitution {args.restitution:g}")
+    if not check:
+        print("  joint limits not checked (--ignore-limits)")
     print(f"  impulse F_imp       {rep.impulse:.6g} N s")
     print(f"  arm effective mass  {rep.effective_mass:.6g} kg")
     print(f"  impulse vector      {fmt(rep.impulse_vector)} N s (on the arm)")
@@ -154,7 +175,8 @@ def cmd_models(args) -> int:
 def register(sub) -> None:
     d = sub.add_parser("derive", help="derive a model from a spec (TOML or URDF) into generated/<model>/",
                        description="Validate SPEC, derive the symbolic KIC model and write its casadi functions and manifest.")
-    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (DESIGN.md section 5) or .urdf (one serial chain)")
+    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Spec files') or .urdf (one serial chain; "
+                   "the model is named after its <robot name>)")
     d.add_argument("--out", metavar="DIR", help="output directory (default: generated/<model>/)")
     d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the last link)")
     d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF only: contact point in that link's frame (default 0,0,0)")
@@ -165,17 +187,17 @@ def register(sub) -> None:
                        description="Evaluate the impulse measure F_imp, the impulse vector and the arm's effective mass at a posture.")
     i.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     i.add_argument("--q", required=True, metavar="Q1,Q2,...", help="joint values (rad or m), one per joint")
-    i.add_argument("--direction", metavar="NX,NY[,NZ]", help="contact normal / saw direction (default +x)")
+    i.add_argument("--direction", metavar="NX,NY[,NZ]", help="contact normal / saw direction, normalised (default +x)")
     i.add_argument("--speed", type=float, default=0.6, metavar="V", help="contact speed along the direction, m/s (default 0.6)")
-    i.add_argument("--mass", default="wall", metavar="KG|soft|hard|wall",
-                   help="workpiece effective mass: kg, soft (0.35), hard (0.7) or wall (rigid, default)")
+    add_mass_arg(i)
     i.add_argument("--restitution", type=float, default=0.0, metavar="E", help="coefficient of restitution in [0, 1] (default 0)")
-    i.add_argument("--json", action="store_true", help="print one JSON object")
+    i.add_argument("--ignore-limits", action="store_true", help=IGNORE_LIMITS_HELP)
+    i.add_argument("--json", action="store_true", help=JSON_HELP.format(command="impulse"))
     i.set_defaults(func=cmd_impulse)
 
     mo = sub.add_parser("models", help="list every model the search path can see, where it was found and which one wins",
                         description="List the models found, in search order: each folder of $IMPULSEKIT_PATH, then ./generated, "
                         "then the models bundled with impulsekit. When two folders hold a model of the same name the first wins; "
                         "the others are listed as shadowed by it.")
-    mo.add_argument("--json", action="store_true", help="print one JSON object (search_path, models)")
+    mo.add_argument("--json", action="store_true", help=JSON_HELP.format(command="models"))
     mo.set_defaults(func=cmd_models)

@@ -12,12 +12,28 @@ import json
 import math
 import sys
 
-from impulsekit.cli.common import MODEL_HELP, Writer, emit_json, floats, fmt, out_dir
+from impulsekit.cli.common import (
+    JSON_HELP,
+    MODEL_HELP,
+    OUT_HELP,
+    Writer,
+    emit_json,
+    floats,
+    fmt,
+    out_dir,
+    print_files,
+    workpiece_json,
+    workpiece_text,
+)
 from impulsekit.cli.constraints import add_constraint_args, add_task_args, parse_constraints, task_from_args
 from impulsekit.core.errors import InputError
-from impulsekit.core.jsonout import json_safe
+from impulsekit.core.jsonout import json_clean
 
 EXIT_NO_ANSWER = 1
+
+OPT_UNITS = {"impulse, mean_impulse, min_impulse, *.impulse": "N s", "joints": "rad or m (per joint type)", "contact_point, height": "m",
+             "tool_angle": "rad", "arm_effective_mass": "kg", "internal_impulse.*.force": "N s", "internal_impulse.*.moment": "N m s",
+             "task.speed": "m/s", "seconds": "s"}
 
 
 # ----------------------------------------------------------------------------- optimize
@@ -34,12 +50,12 @@ def cmd_optimize(args) -> int:
     opt = PostureOptimizer(model)
     res = opt.solve(cons, starts=args.starts, **task)
     files: list[str] = []
+    d = result_json(model, res.to_dict(), task, args.mass_defaulted)
     if out is not None:
         w = Writer(out)
         try:
             tag = f"{model.name}_optimum"
-            d = res.to_dict()
-            w.path(f"{tag}.json").write_text(json.dumps(json_safe(d), indent=2) + "\n")
+            w.path(f"{tag}.json").write_text(json.dumps(json_clean(d), indent=2) + "\n")
             res.to_csv(w.path(f"{tag}_starts.csv"))
             if res.success and model.planar and not args.no_figure:
                 from impulsekit.plotting import optimize as plots_optimize
@@ -49,31 +65,45 @@ def cmd_optimize(args) -> int:
             files = w.commit()
         finally:
             w.discard()
-    d = res.to_dict() | {"files": files}
+    d = d | {"files": files}
     if args.json:
         emit_json(d)
     else:
-        _print_optimum(model, res, task)
-        for f in files:
-            print(f"  wrote {f}")
+        _print_optimum(model, res, task, args.mass_defaulted)
+        print_files(files)
     if not res.success:
+        # the reason once, on stderr (the text output above does not repeat it)
         print(f"impulsekit optimize: {res.status}: {res.message}", file=sys.stderr)
         return EXIT_NO_ANSWER
     return 0
 
 
-def _print_optimum(model, res, task) -> None:
-    from impulsekit.analysis import material_label
+def result_json(model, d: dict, task: dict, defaulted: bool) -> dict:
+    """An optimisation result as the schema family writes it: the workpiece as ``{"name", "mass_kg"}``,
+    postures as joint-name-to-value objects."""
+    d = dict(d)
+    t = dict(d.get("task", {}))
+    t.pop("workpiece_mass", None)
+    d["task"] = t
+    d["workpiece"] = workpiece_json(task["workpiece_mass"], defaulted)
+    d["units"] = OPT_UNITS
+    names = list(model.joints)
+    if "local_optima" in d:
+        d["local_optima"] = [{("joints" if k == "q" else k): (dict(zip(names, v)) if k == "q" else v) for k, v in o.items()}
+                             for o in d["local_optima"]]
+    return d
 
+
+def _print_optimum(model, res, task, defaulted: bool = False) -> None:
     n_ok = sum(s.success for s in res.starts)
     head = (f"{model.name}: {res.status}; {len(res.starts)} starts, {n_ok} converged, {len(res.local_optima)} distinct local optima, "
             f"{res.iterations} IPOPT iterations, {res.seconds * 1e3:.0f} ms")
     print(head)
     print(f"  constraints: {res.constraints['summary']}")
     if not (res.success or res.status == "unbounded"):
-        print(f"  no answer: {res.message}")
+        print(f"  workpiece {workpiece_text(task['workpiece_mass'], defaulted)}; no answer (the reason is on stderr)")
         return
-    print(f"  impulse F_imp {res.impulse:.6g} N s  ({material_label(task['workpiece_mass'])}, {task['speed']:g} m/s along {fmt(res.direction, 5)})")
+    print(f"  impulse F_imp {res.impulse:.6g} N s  (workpiece {workpiece_text(task['workpiece_mass'], defaulted)}, {task['speed']:g} m/s along {fmt(res.direction, 5)})")
     print("  posture " + "  ".join(f"{j} {v:.5g}" for j, v in zip(model.joints, res.q)))
     tool = f", tool angle {res.orientation:.5g} rad" if model.planar else ""
     print(f"  contact point {fmt(res.contact_point, 5)} m{tool}; arm effective mass along n {res.arm_effective_mass:.5g} kg")
@@ -119,11 +149,12 @@ def cmd_stroke(args) -> int:
     so = StrokeOptimizer(model)
     res = so.solve((x[0], x[1]), args.points, tuple(h), cons, objective=args.objective, max_step=step, starts=args.starts, **task)
     files: list[str] = []
+    d = result_json(model, res.to_dict(), task, args.mass_defaulted)
     if out is not None:
         w = Writer(out)
         try:
             tag = f"{model.name}_stroke"
-            w.path(f"{tag}.json").write_text(json.dumps(json_safe(res.to_dict()), indent=2) + "\n")
+            w.path(f"{tag}.json").write_text(json.dumps(json_clean(d), indent=2) + "\n")
             res.to_csv(w.path(f"{tag}.csv"))
             if res.success and model.planar and not args.no_figure:
                 from impulsekit.plotting import optimize as plots_optimize
@@ -133,13 +164,14 @@ def cmd_stroke(args) -> int:
             files = w.commit()
         finally:
             w.discard()
-    d = res.to_dict() | {"files": files}
+    d = d | {"files": files}
     if args.json:
         emit_json(d)
     else:
         n_ok = sum(s["success"] for s in res.starts)
         print(f"{model.name}: stroke of {args.points} points, x {x[0]:g}..{x[1]:g} m, height in [{h[0]:g}, {h[1]:g}] m, {args.objective} F_imp: "
               f"{res.status}; {len(res.starts)} starts, {n_ok} converged, {res.iterations} IPOPT iterations, {res.seconds:.2f} s")
+        print(f"  workpiece {workpiece_text(task['workpiece_mass'], args.mass_defaulted)}")
         if res.success:
             print(f"  best height {res.height:.5g} m: mean F_imp {res.mean:.6g} N s, minimum {res.minimum:.6g} N s")
             ch = abs(res.posture_change).max(axis=0)
@@ -149,8 +181,7 @@ def cmd_stroke(args) -> int:
                 for a in res.active:
                     kinds[a.kind] = kinds.get(a.kind, 0) + 1
                 print("  active constraints: " + ", ".join(f"{k} x{v}" for k, v in kinds.items()))
-        for f in files:
-            print(f"  wrote {f}")
+        print_files(files)
     if not res.success:
         print(f"impulsekit stroke: {res.status}: {res.message}", file=sys.stderr)
         return EXIT_NO_ANSWER
@@ -171,10 +202,10 @@ def register(sub) -> None:
     add_constraint_args(o)
     add_task_args(o, "contact direction (default +x); tool / -tool: along the tool axis (the saw moves along its blade)")
     o.add_argument("--starts", type=int, default=16, metavar="N", help="multi-start seeds (default 16)")
-    o.add_argument("--out", metavar="DIR", help="write the result as JSON, the starts as CSV and a figure into DIR")
+    o.add_argument("--out", metavar="DIR", help=OUT_HELP.format(files="writes MODEL_optimum.json, MODEL_optimum_starts.csv and MODEL_optimum.png"))
     o.add_argument("--no-figure", action="store_true", help="with --out: skip the figure")
     o.add_argument("--map-step", type=float, metavar="M", help="grid step of the figure's impulse map, m (default: 1/40 of the region)")
-    o.add_argument("--json", action="store_true", help="print one JSON object")
+    o.add_argument("--json", action="store_true", help=JSON_HELP.format(command="optimize"))
     o.set_defaults(func=cmd_optimize)
 
     s = sub.add_parser(
@@ -191,8 +222,8 @@ def register(sub) -> None:
     add_constraint_args(s, region=False)
     add_task_args(s, "contact direction (default along the stroke); tool / -tool: along the tool axis")
     s.add_argument("--starts", type=int, default=8, metavar="N", help="multi-start seeds (default 8)")
-    s.add_argument("--out", metavar="DIR", help="write the result as JSON and CSV and a figure into DIR")
+    s.add_argument("--out", metavar="DIR", help=OUT_HELP.format(files="writes MODEL_stroke.json, MODEL_stroke.csv and MODEL_stroke.png"))
     s.add_argument("--no-figure", action="store_true", help="with --out: skip the figure")
     s.add_argument("--map-step", type=float, metavar="M", help="grid step of the figure's impulse map, m")
-    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--json", action="store_true", help=JSON_HELP.format(command="stroke"))
     s.set_defaults(func=cmd_stroke)

@@ -34,7 +34,9 @@ def cmd_compare_arms(args) -> int:
     out = out_dir(args)
     res = compare(out, policy=args.policy or "straight_wrist", step=args.step)
     if args.json:
-        emit_json(res)
+        from impulsekit.cli.common import workpiece_json
+
+        emit_json(res | {"workpieces": {m: workpiece_json(m) for m in res.get("materials", {})}})
         return 0
     print(table(res))
     if out:
@@ -49,7 +51,7 @@ def register(sub) -> None:
     ca_.add_argument("--policy", metavar="POLICY", help="the single (left) arm's posture policy (default straight_wrist)")
     ca_.add_argument("--step", type=float, default=0.01, metavar="M", help="grid step, m (default 0.01)")
     ca_.add_argument("--out", metavar="DIR", help="write the figure, CSV and JSON into DIR")
-    ca_.add_argument("--json", action="store_true")
+    ca_.add_argument("--json", action="store_true", help="print one JSON object on stdout (its schema: impulsekit/schemas/compare-arms.schema.json)")
     ca_.set_defaults(func=cmd_compare_arms)
 
     pa = sub.add_parser("paper", help="the paper's simulation: figures, table, summary.json",
@@ -57,5 +59,5 @@ def register(sub) -> None:
     pa.add_argument("--out", metavar="DIR", help="output directory (default paper_out/)")
     pa.add_argument("--step", type=float, metavar="M",
                     help="grid step of the human arm's workspace maps, m (default 0.01, the paper's grid; 0.02 gives the same verdicts faster)")
-    pa.add_argument("--json", action="store_true", help="print the headline numbers as JSON")
+    pa.add_argument("--json", action="store_true", help="print the headline numbers as one JSON object (its schema: impulsekit/schemas/paper.schema.json)")
     pa.set_defaults(func=cmd_paper)

@@ -39,7 +39,10 @@ def cmd_sweep(args) -> int:
     sweep = load_sweep(args.sweep)
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected at least 1, got {args.workers}")
-    out = Path(args.out) if args.out else sweep.output
+    # --out DIR: the folder of the results (created); the files keep the sweep's names
+    out = Path(args.out) / sweep.output.name if args.out else sweep.output
+    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise InputError(f"--out: expected a folder, got the file {args.out}")
     bar = _Bar(not (args.no_progress or args.json))
     summary = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler, restart=args.restart, progress=bar)
     if args.json:
@@ -58,11 +61,12 @@ def register(sub) -> None:
                     "or on a Dask cluster with --scheduler; results are appended to a JSON-lines file as they finish, so a "
                     "sweep that is interrupted resumes where it stopped. See examples/sweep.toml.",
     )
-    w.add_argument("sweep", metavar="SWEEP.toml")
-    w.add_argument("--out", metavar="FILE.jsonl", help="results file (default: the sweep file's output, or SWEEP.jsonl beside it)")
+    w.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file (see examples/sweep.toml and the README)")
+    w.add_argument("--out", metavar="DIR", help="output folder, created if missing, for the results NAME.jsonl and the table NAME.csv "
+                   "(NAME from the sweep file's output; default: the sweep file's output, or SWEEP.jsonl beside it)")
     w.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: one per core)")
     w.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (e.g. tcp://host:8786)")
     w.add_argument("--restart", action="store_true", help="discard earlier results instead of resuming")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
-    w.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    w.add_argument("--json", action="store_true", help="print the summary as one JSON object (schema: impulsekit/schemas/sweep.schema.json)")
     w.set_defaults(func=cmd_sweep)

@@ -50,6 +50,10 @@ class InputError(ImpulsekitError, ValueError):
     """A runtime argument is invalid (wrong shape, non-finite, out of range)."""
 
 
+class JointLimitError(InputError):
+    """A posture puts a joint outside its limits (opt out: ``check_limits=False``, ``--ignore-limits``)."""
+
+
 class UnsupportedExpressionError(ImpulsekitError, TypeError):
     """The sympy -> casadi translator met a node it has no rule for."""
 

@@ -211,7 +211,18 @@ def read_forces(
         log.info("%s: %d rows with a missing force cell dropped (first: row %d)", src, len(dropped), dropped[0])
     columns = {"time": cols.heads[kt][2], **{ax: cols.heads[k][2] for ax, k in zip(axes, kf)}}
     units = {"time": tu, **{ax: u for ax, u in zip(axes, fus)}}
-    return ForceRecord(src, np.array(times), np.array(forces), axes, columns, units, tuple(dropped))
+    return ForceRecord(src, np.array(times), np.array(forces), axes, columns, units, tuple(dropped), synthetic=_says_synthetic(Path(path)))
+
+
+def _says_synthetic(p: Path) -> bool:
+    """The ``#`` comment lines before the first content line mention synthetic data."""
+    for ln in p.read_text(encoding="utf-8-sig").splitlines():
+        ln = ln.strip()
+        if ln and not ln.startswith("#"):
+            return False
+        if "synthetic" in ln.lower():
+            return True
+    return False
 
 
 def _content_lines(src: str, p: Path) -> list[tuple[int, str]]:

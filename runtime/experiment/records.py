@@ -33,6 +33,7 @@ class ForceRecord:
     columns : the header cell each quantity was read from, {"time": ..., "x": ..., ...}
     units : the unit each quantity was converted from, {"time": "ms", "x": "N", ...}
     dropped_rows : rows of the file skipped because a force cell was missing
+    synthetic : the file's header comments say the data are synthetic (simulated, not measured)
     """
 
     source: str
@@ -42,6 +43,12 @@ class ForceRecord:
     columns: dict = field(default_factory=dict)
     units: dict = field(default_factory=dict)
     dropped_rows: tuple[int, ...] = ()
+    synthetic: bool = False
+
+    @property
+    def kind(self) -> str:
+        """``"synthetic"`` or ``"measured"``: what every output and figure calls the data."""
+        return "synthetic" if self.synthetic else "measured"
 
     def __post_init__(self):
         t = np.asarray(self.time, float)

@@ -75,7 +75,7 @@ class ExperimentResult:
         out = {
             "model": self.model,
             "posture_policy": self.policy.name,
-            "forces": {"file": rec.source, "columns": rec.columns, "units": rec.units, "sampling": rec.sampling(),
+            "forces": {"file": rec.source, "data": rec.kind, "columns": rec.columns, "units": rec.units, "sampling": rec.sampling(),
                        "dropped_rows": len(rec.dropped_rows), "first_dropped_rows": list(rec.dropped_rows[:10]),
                        "gaps": [list(g) for g in self.gaps], "max_gap": self.max_gap},
             "direction": self.direction.tolist(),
@@ -137,4 +137,5 @@ def mass_value(m: float | str) -> float:
 def title(result: ExperimentResult) -> str:
     """A one-line description: model, workpiece, height, policy."""
     wp = material_label(result.nominal_mass) if result.nominal_mass is not None else "workpiece of unknown effective mass"
-    return f"{result.model}: {wp}, stroke at y = {result.stroke.height:g} m, posture policy {result.policy.name}"
+    data = ", synthetic data (not a measurement)" if result.record.synthetic else ""
+    return f"{result.model}: {wp}, stroke at y = {result.stroke.height:g} m, posture policy {result.policy.name}{data}"

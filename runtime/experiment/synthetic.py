@@ -112,4 +112,4 @@ def synthesize_forces(
         + hum[None, :] * np.sin(2 * math.pi * sensor.hum_frequency * t[:, None] + phase[None, :])
     if sensor.resolution > 0:
         out = np.round(out / sensor.resolution) * sensor.resolution
-    return ForceRecord(source, t, out, ("x", "y"), {"time": "time [s]", "x": "Fx [N]", "y": "Fy [N]"}, {"time": "s", "x": "N", "y": "N"})
+    return ForceRecord(source, t, out, ("x", "y"), {"time": "time [s]", "x": "Fx [N]", "y": "Fy [N]"}, {"time": "s", "x": "N", "y": "N"}, synthetic=True)

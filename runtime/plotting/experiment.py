@@ -30,7 +30,7 @@ def plot_experiment(res: ExperimentResult, path, title_text: str | None = None) 
     ax, bx = fig.subplots(2, 1, gridspec_kw={"height_ratios": [1.0, 1.0]})
     e, m = res.edges, res.measured
     # (a) the whole record
-    ax.plot(*_steps(e, m), "-", color="0.35", lw=0.8, label=f"measured, {w_ms:g} ms windows")
+    ax.plot(*_steps(e, m), "-", color="0.35", lw=0.8, label=f"{res.record.kind}, {w_ms:g} ms windows")
     mod = np.where(res.analysed, res.model_windows, np.nan)
     ax.plot(*_steps(e, mod), "-", color="C3", lw=1.4, label=f"model, identified M_c = {ls.mass:.4g} kg")
     if res.model_nominal is not None:
@@ -57,7 +57,7 @@ def plot_experiment(res: ExperimentResult, path, title_text: str | None = None) 
     sel = res.analysed & np.isfinite(m)
     for c in range(s.cycles):
         rows = sel & (res.stroke_index == c)
-        bx.plot(phase[rows], m[rows], ".", ms=3, alpha=0.6, label=f"measured, stroke {c + 1}")
+        bx.plot(phase[rows], m[rows], ".", ms=3, alpha=0.6, label=f"{res.record.kind}, stroke {c + 1}")
     one = res.analysed & (res.stroke_index == 0)
     pe = np.r_[res.edges[:-1][one], res.edges[1:][one][-1:]] - s.start
     bx.plot(*_steps(pe, res.model_windows[one]), "-", color="C3", lw=1.6, label=f"model, identified M_c = {ls.mass:.4g} +- {ls.std:.2g} kg")
@@ -65,7 +65,7 @@ def plot_experiment(res: ExperimentResult, path, title_text: str | None = None) 
         bx.plot(*_steps(pe, res.model_nominal[one]), "--", color="C0", lw=1.3,
                 label=f"model, nominal M_c = {res.comparison['nominal']['mass']:.3g} kg")
     c = res.comparison["identified"]
-    txt = [f"rms model - measured: {c['rms_error']:.2g} N s ({c['relative_rms_error']:.1%})"]
+    txt = [f"rms model - {res.record.kind}: {c['rms_error']:.2g} N s ({c['relative_rms_error']:.1%})"]
     if res.direct is not None:
         txt.append(f"eqs. (8)-(9): {res.direct.mass:.4g} kg; corrected for the arm: {res.direct_corrected.mass:.4g} kg")
     bx.text(0.99, 0.5, "\n".join(txt), transform=bx.transAxes, ha="right", va="center", fontsize=8, bbox=dict(fc="w", ec="0.8", alpha=0.9))
@@ -76,7 +76,7 @@ def plot_experiment(res: ExperimentResult, path, title_text: str | None = None) 
     bx.grid(True, lw=0.3)
     bx.legend(fontsize=7.5, loc="upper right")
     bx.set_title(f"(b) one period: cut {s.x0:g} -> {s.x1:g} m in {s.cut_duration:g} s, return without cutting", fontsize=9)
-    fig.suptitle((title_text or f"{title(res)}\nmeasured vs model impulse profile") +
+    fig.suptitle((title_text or f"{title(res)}\n{res.record.kind} vs model impulse profile") +
                  f"\n{s.speed:g} m/s, period {s.period:g} s, chip every {res.chip_interval * 1e3:.3g} ms "
                  f"({res.chips_per_window:.3g} per window), file {Path(res.record.source).name}", fontsize=9.5)
     fig.tight_layout()

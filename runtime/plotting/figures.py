@@ -31,8 +31,9 @@ def draw_arm(ax, model, q, color="k", label=None, alpha=1.0) -> None:
     """
     q = np.asarray(q, dtype=float)
     kw = {"joints": q} if model.closed and q.shape[-1] == model.n_joints else {}
-    origins, _ = model.body_positions(None if kw else q, **kw)
-    tip = model.contact_position(None if kw else q, **kw)
+    # a drawing shows the posture it is given (an optimum under overridden --limits, say)
+    origins, _ = model.body_positions(None if kw else q, check_limits=False, **kw)
+    tip = model.contact_position(None if kw else q, check_limits=False, **kw)
     contact_chain = model.spec.get("contact", {}).get("chain")
     col = 0
     for k, chain in enumerate(model.spec.get("chains", [{"name": contact_chain, "links": [None] * (origins.shape[1] - 1)}])):

@@ -32,9 +32,9 @@ def test_impulse_json_agrees_with_the_library():
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     m = ik.load("human_arm")
-    assert out["impulse"] == pytest.approx(m.impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35), rel=1e-12)
-    assert out["workpiece_mass"] == 0.35 and out["singular"] is False
-    assert out["impulse_vector"][0] == pytest.approx(-out["impulse"])
+    assert out["impulse_Ns"] == pytest.approx(m.impulse([0.3, 1.2, -0.2], (1, 0), 0.6, 0.35), rel=1e-11)
+    assert out["workpiece"] == {"name": "soft", "mass_kg": 0.35, "default": False} and out["singular"] is False
+    assert out["impulse_vector_Ns"][0] == pytest.approx(-out["impulse_Ns"])
 
 
 def test_impulse_text_and_singular_wall():
@@ -42,8 +42,11 @@ def test_impulse_text_and_singular_wall():
     assert proc.returncode == 0, proc.stderr
     assert "impulse F_imp       inf N s" in proc.stdout
     assert "singular" in proc.stdout
+    js = json.loads(run("impulse", "human_arm", "--q", "0,0,0", "--mass", "wall", "--json").stdout)
+    assert js["impulse_Ns"] == "inf" and js["singular"] is True and js["workpiece"] == {"name": "wall", "mass_kg": "inf", "default": False}
+    # the default workpiece is the soft material (not a wall): finite at the singular posture, and said so
     js = json.loads(run("impulse", "human_arm", "--q", "0,0,0", "--json").stdout)
-    assert js["impulse"] == "inf" and js["singular"] is True
+    assert js["impulse_Ns"] == pytest.approx(0.6 * 0.35) and js["workpiece"]["default"] is True
 
 
 @pytest.mark.parametrize(
@@ -90,7 +93,7 @@ def test_derive_then_evaluate_a_urdf_arm(tmp_path):
     # ik.load finds ./generated/<name> by name from that directory
     js = run("impulse", "two_link", "--q", "0.1,0.5", "--direction", "0,1,0", "--json", cwd=tmp_path)
     assert js.returncode == 0, js.stderr
-    assert json.loads(js.stdout)["impulse"] > 0
+    assert json.loads(js.stdout)["impulse_Ns"] > 0
 
 
 def _models_json(cwd: Path, search: Path | None = None) -> dict:

@@ -77,7 +77,7 @@ def test_command_line_on_closed_chains(tmp_path):
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    assert out["impulse"] > 0 and list(out["joints"]) == ["left/base", "right/base"]
+    assert out["impulse_Ns"] > 0 and list(out["joints"]) == ["left/base", "right/base"]
     bad = subprocess.run([sys.executable, "-m", "impulsekit.cli", "impulse", "rrr3", "--q", "3,3,3"], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "does not assemble" in bad.stderr and "Traceback" not in bad.stderr
     mp = subprocess.run([sys.executable, "-m", "impulsekit.cli", "map", "dual_arm", "--step", "0.1", "--json"], capture_output=True, text=True, cwd=ROOT)
