@@ -193,7 +193,7 @@ class SpatialArm:
 
     def random_q(self, rng: np.random.Generator, size: int | None = None) -> np.ndarray:
         shape = (self.n,) if size is None else (size, self.n)
-        q = rng.uniform(-math.pi, math.pi, size=shape)
+        q = rng.uniform(-3.0, 3.0, size=shape)  # within the revolute joints' limits (-3, 3)
         pris = np.array([t == "prismatic" for t in self.joint_types])
         q[..., pris] = rng.uniform(-0.25, 0.25, size=q[..., pris].shape)
         return q
@@ -367,7 +367,7 @@ class PlanarArm:
 
     def random_q(self, rng: np.random.Generator, size: int | None = None) -> np.ndarray:
         shape = (self.n,) if size is None else (size, self.n)
-        q = rng.uniform(-math.pi, math.pi, size=shape)
+        q = rng.uniform(-3.0, 3.0, size=shape)  # within the revolute joints' limits (-3, 3)
         pris = np.array([t == "prismatic" for t in self.joint_types])
         q[..., pris] = rng.uniform(-0.3, 0.3, size=q[..., pris].shape)
         return q

@@ -132,10 +132,10 @@ def test_manifest_signatures_match_the_functions(human_arm):
 
 def test_batch_matches_single_and_inputs_are_validated(human_arm):
     rng = np.random.default_rng(3)
-    Q = rng.uniform(-1, 1, (20000 + 17, 3))  # more than one mapped chunk, ragged tail
-    batch = human_arm.impulse(Q, (1, 0), 0.6, 0.35)
+    Q = rng.uniform(-1, 1, (20000 + 17, 3))  # more than one mapped chunk, ragged tail; half of them past the elbow's limit
+    batch = human_arm.impulse(Q, (1, 0), 0.6, 0.35, check_limits=False)
     idx = [0, 8191, 8192, 16384, len(Q) - 1]
-    single = [human_arm.impulse(Q[i], (1, 0), 0.6, 0.35) for i in idx]
+    single = [human_arm.impulse(Q[i], (1, 0), 0.6, 0.35, check_limits=False) for i in idx]
     np.testing.assert_allclose(batch[idx], single, rtol=1e-14)
     for bad, match in [
         (dict(q=[0, 0]), "q: expected 3 joint values"),

@@ -227,7 +227,7 @@ def test_wall_at_singular_posture_human_arm(human_arm, restitution):
     rep = human_arm.impulse_report(q, direction=n, speed=speed, workpiece_mass=math.inf, restitution=restitution)
     assert rep.singular is True
     assert rep.impulse == math.inf
-    assert human_arm.impulse(q, direction=n, speed=speed, restitution=restitution) == math.inf
+    assert human_arm.impulse(q, direction=n, speed=speed, workpiece_mass=math.inf, restitution=restitution) == math.inf
     assert rep.effective_mass == math.inf
     soft = human_arm.impulse_report(q, direction=n, speed=speed, workpiece_mass=0.35, restitution=restitution)
     assert bool(soft.singular)

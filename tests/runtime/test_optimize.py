@@ -133,11 +133,12 @@ def grid_optimum(model, direction="x", mass=0.35, box=None, polygon=None, limits
     h = np.array([q1s[1] - q1s[0], (lim[1, 1] - lim[1, 0]) / (n2 - 1), (lim[2, 1] - lim[2, 0]) / (n3 - 1)])
     nb = np.array([q0 + h * np.array(d) for d in np.ndindex(3, 3, 3)]) - h
     d = "tool" if tied else nvec
+    # the neighbours of a best posture at a limit lie past it: the physics there is what counts
     if tied:
         th = nb.sum(axis=1)
-        Fn = np.array([model.impulse(qq, (math.cos(t), math.sin(t)), speed=SPEED, workpiece_mass=mass) for qq, t in zip(nb, th)])
+        Fn = np.array([model.impulse(qq, (math.cos(t), math.sin(t)), speed=SPEED, workpiece_mass=mass, check_limits=False) for qq, t in zip(nb, th)])
     else:
-        Fn = model.impulse(nb, d, speed=SPEED, workpiece_mass=mass)
+        Fn = model.impulse(nb, d, speed=SPEED, workpiece_mass=mass, check_limits=False)
     return best[0], best[1], float(np.max(np.abs(Fn - best[0])))
 
 
