@@ -83,7 +83,7 @@ def check_conventions(doc: dict, registry: Registry) -> None:
         assert key not in ("workpiece_mass", "material", "q"), f"{path}: the workpiece is 'workpiece', a posture 'joints'"
         if key == "workpiece" and v is not None:
             wp.validate(v)
-        if key == "joints" and not path.endswith("models[0].joints") and isinstance(v, dict):
+        if key == "joints" and isinstance(v, dict):  # a posture (models lists joint names instead)
             assert all(isinstance(val, (int, float)) or val in ("inf", "-inf", "nan") for val in v.values()), path
         if isinstance(v, float):
             assert v == 0.0 or abs(v) >= ZERO, f"{path}: {v!r} is zero to working precision"
