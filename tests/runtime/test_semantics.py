@@ -4,6 +4,7 @@ default workpiece, the same number through the API and every command, help texts
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 
@@ -43,10 +44,15 @@ ENTRY_POINTS = {
 }
 
 
+@functools.lru_cache(maxsize=2)
+def _human_arm(compiled: bool):
+    return ik.load("human_arm", compiled=compiled)
+
+
 @pytest.mark.parametrize("compiled", [False, True], ids=["casadi", "compiled"])
 @pytest.mark.parametrize("entry", sorted(ENTRY_POINTS))
 def test_every_entry_point_refuses_a_posture_outside_the_limits(entry, compiled):
-    m = ik.load("human_arm", compiled=compiled)
+    m = _human_arm(compiled)
     f = ENTRY_POINTS[entry]
     with pytest.raises(JointLimitError, match=r"arm/elbow = 9 rad is outside its limits 0\.\.2\.7925 rad"):
         f(m, OUT)
