@@ -41,21 +41,52 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
 
     Parameters
     ----------
-    name_or_path
+    name_or_path : str or os.PathLike
         A bundled model name (``"human_arm"``, ``"testbed"``) or a ``generated/<model>/`` path.
-    compiled
+    compiled : bool, default False
         Evaluate through the model's exported C, compiled once and cached (see
         :mod:`impulsekit.compiled`; the cache is ``$IMPULSEKIT_CACHE``, else
         ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``). A failing compiler
         raises :class:`impulsekit.compiled.CompileError` with its stderr; without a compiler the
         model stays on casadi's virtual machine and a warning is logged (``Model.compiled``
         tells which).
+
+    Returns
+    -------
+    Model
+        The loaded model; loading never runs code from the folder.
+
+    Raises
+    ------
+    ArtifactError
+        The folder is not a model, or its files do not match the manifest's hashes.
+
+    Examples
+    --------
+    >>> import impulsekit as ik
+    >>> m = ik.load("human_arm")
+    >>> m.name, m.n, m.planar
+    ('human_arm', 3, True)
+    >>> m.independent
+    ('arm/shoulder', 'arm/elbow', 'arm/wrist')
     """
     return Model(resolve(name_or_path), compiled=compiled)
 
 
 def workpiece_inverse_mass(mass: float | str) -> float:
-    """1 / M_c for a mass in kg, ``"soft"``/``"hard"``, or ``inf``/``"wall"`` (a rigid wall: 0)."""
+    """The inverse workpiece mass 1 / M_c of eq. (13).
+
+    Parameters
+    ----------
+    mass : float or str
+        A mass in kg, ``"soft"``/``"hard"`` (see ``MATERIALS``), or ``inf``/``"wall"`` (a rigid
+        wall).
+
+    Returns
+    -------
+    float
+        1 / M_c in 1/kg; 0 for a rigid wall.
+    """
     if isinstance(mass, (bool, np.bool_)):
         raise InputError(f"workpiece mass: expected a mass in kg, soft, hard or wall, got {mass!r}")
     if isinstance(mass, str):
@@ -95,14 +126,20 @@ def _floats(x, size: int) -> list[float] | None:
 class ImpulseReport:
     """The impulse model at one posture or a batch (arrays with a leading N axis).
 
-    Attributes
+    Parameters
     ----------
-    impulse : F_imp, eq. (19), N s, non-negative (inf when ``singular`` against a rigid wall)
-    impulse_vector : F~_I, eq. (12), the impulse on the arm at the contact, (m,), N s
-    velocity_jump : joint velocity jump, eq. (6), (n,)
-    effective_mass : the arm's effective mass along n, kg (inf when singular)
-    mobility : n^T G I*^-1 G^T n, 1/kg
-    singular : the arm cannot move along n at this posture (see ``SINGULAR_RATIO``)
+    impulse : float or ndarray, shape (N,)
+        F_imp, eq. (19), N s, non-negative (inf when ``singular`` against a rigid wall).
+    impulse_vector : ndarray, shape (m,) or (N, m)
+        F~_I, eq. (12), the impulse on the arm at the contact in the base frame, N s.
+    velocity_jump : ndarray, shape (n,) or (N, n)
+        Joint velocity jump, eq. (6), rad/s or m/s.
+    effective_mass : float or ndarray, shape (N,)
+        The arm's effective mass along n, kg (inf when singular).
+    mobility : float or ndarray, shape (N,)
+        n^T G I*^-1 G^T n, 1/kg.
+    singular : bool or ndarray, shape (N,)
+        The arm cannot move along n at this posture (see ``SINGULAR_RATIO``).
     """
 
     impulse: np.ndarray | float
@@ -114,7 +151,19 @@ class ImpulseReport:
 
 
 class Model:
-    """A generated model loaded for evaluation (see :func:`load`)."""
+    """A generated model loaded for evaluation (see :func:`load`).
+
+    Every method takes one posture ``q`` of shape ``(n,)`` (independent joints, rad or m) or a
+    batch ``(N, n)``; vectors in the task space have m = 2 (planar) or 3 (spatial) components in
+    the base frame.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The model folder (``manifest.json`` and its ``.casadi`` files).
+    compiled : bool, default False
+        Evaluate through compiled C (see :func:`load`).
+    """
 
     def __init__(self, path: Path, compiled: bool = False):
         self.path = Path(path)
@@ -179,10 +228,22 @@ class Model:
     # ------------------------------------------------------------------ plumbing
     @property
     def function_names(self) -> list[str]:
+        """Names of the model's generated casadi functions, sorted."""
         return sorted(self._functions)
 
     def function(self, name: str) -> ca.Function:
-        """The casadi function ``name`` (symbolic use: NLPs, further code generation)."""
+        """The casadi function ``name`` (symbolic use: NLPs, further code generation).
+
+        Parameters
+        ----------
+        name : str
+            A generated function's name (see :attr:`function_names`).
+
+        Returns
+        -------
+        casadi.Function
+            The function, inputs and outputs named as in the manifest.
+        """
         try:
             return self._functions[name]
         except KeyError:
@@ -243,6 +304,19 @@ class Model:
 
         Dependent joints are wrapped into (and checked against) their limits; an assembly
         outside them, or at a parallel singularity, counts as not assembled.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad or m.
+        guess : array_like, shape (n_joints,), optional
+            Starting point of the Newton solve (every joint), which picks the branch.
+
+        Returns
+        -------
+        impulsekit.assembly.Assembly
+            Every joint, shape (N, n_joints), with flags and residuals per row (N = 1 for one
+            posture). A serial arm returns q itself, assembled everywhere.
         """
         from impulsekit.assembly import Assembly
 
@@ -315,7 +389,19 @@ class Model:
         """Evaluate function ``name`` for one set of inputs or a batch.
 
         Each input is a vector (one case) or an (N, size) array (one row per case); one-row
-        inputs are broadcast. Every output comes back as an (N, rows, cols) array, N >= 1.
+        inputs are broadcast.
+
+        Parameters
+        ----------
+        name : str
+            A generated function's name.
+        **inputs : array_like
+            The function's inputs by name, each shape (size,) or (N, size).
+
+        Returns
+        -------
+        dict of str to ndarray
+            Every output as an (N, rows, cols) array, N >= 1.
         """
         f = self.function(name)
         if self.closed and "q" in inputs and "joints" not in inputs and f.n_in() and f.name_in(0) == "joints":
@@ -356,52 +442,214 @@ class Model:
 
     # ------------------------------------------------------------------ model quantities
     def inertia(self, q=None, *, joints=None, guess=None) -> np.ndarray:
-        """I*, kg m^2 (n x n, or N x n x n)."""
+        """The generalised inertia matrix I* (KIC form, eq. 2).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        ndarray, shape (n, n) or (N, n, n)
+            I*, kg m^2 (mixed units for prismatic joints).
+        """
         return self._single("inertia", q, joints, guess)
 
     def inertia_power(self, q=None, *, joints=None, guess=None) -> np.ndarray:
-        """P*, as an (n, n, n) array with ``P[j, k, l]`` (or N x n x n x n)."""
+        """The inertia power array P* of eq. (2).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        ndarray, shape (n, n, n) or (N, n, n, n)
+            ``P[j, k, l]``: the velocity-product term of joint j for joints k, l.
+        """
         qa, batch = self._q(q, joints=joints, guess=guess)
         p = self.evaluate("inertia_power", q=qa)["inertia_power"].reshape(-1, self.n, self.n, self.n)
         return p if batch else p[0]
 
     def gravity(self, q=None, *, joints=None, guess=None) -> np.ndarray:
-        """Joint load holding the arm against gravity, (n,) or (N, n)."""
+        """The joint load holding the arm against gravity.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        ndarray, shape (n,) or (N, n)
+            Joint torques in N m (forces in N for prismatic joints).
+        """
         return self._single("gravity", q, joints, guess)[..., 0]
 
     def contact_jacobian(self, q=None, *, joints=None, guess=None) -> np.ndarray:
-        """G^{v_I}, (m, n) or (N, m, n)."""
+        """The contact point's kinematic influence coefficients G^{v_I}.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        ndarray, shape (m, n) or (N, m, n)
+            Contact velocity per joint velocity in the base frame, m/rad (or m/m).
+        """
         return self._single("contact_jacobian", q, joints, guess)
 
     def contact_hessian(self, q=None, *, joints=None, guess=None) -> np.ndarray:
-        """H^{v_I} as an (m, n, n) array, ``H[:, k, l] = dG[:, k]/dphi_l`` (or N x m x n x n)."""
+        """The contact point's second-order coefficients H^{v_I}.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        ndarray, shape (m, n, n) or (N, m, n, n)
+            ``H[:, k, l] = dG[:, k]/dphi_l`` in the base frame.
+        """
         qa, batch = self._q(q, joints=joints, guess=guess)
         h = self.evaluate("contact_hessian", q=qa)["contact_hessian"].reshape(-1, self.task_dim, self.n, self.n)
         return h if batch else h[0]
 
     def contact_position(self, q=None, *, joints=None, guess=None) -> np.ndarray:
-        """Contact point in the base frame, m: (m,) or (N, m)."""
+        """The contact point in the base frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        ndarray, shape (m,) or (N, m)
+            Position, m.
+        """
         return self._single("contact_position", q, joints, guess)[..., 0]
 
     def contact_orientation(self, q=None, *, joints=None, guess=None) -> np.ndarray:
-        """Planar: contact link angle (rad, scalar or (N,)); spatial: rotation (3, 3) or (N, 3, 3)."""
+        """The contact link's orientation in the base frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        float or ndarray
+            Planar: the contact link angle in rad (scalar or (N,)); spatial: the rotation matrix,
+            shape (3, 3) or (N, 3, 3).
+        """
         val = self._single("contact_orientation", q, joints, guess)
         return val[..., 0, 0] if self.planar else val
 
     def body_positions(self, q=None, *, joints=None, guess=None) -> tuple[np.ndarray, np.ndarray]:
-        """(frame origins, centres of mass) as (m, frames) and (m, links) arrays (leading N in batch)."""
+        """Frame origins and centres of mass in the base frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        origins : ndarray, shape (m, frames) or (N, m, frames)
+            Joint frame origins, m.
+        centres : ndarray, shape (m, links) or (N, m, links)
+            Link centres of mass, m.
+        """
         qa, batch = self._q(q, joints=joints, guess=guess)
         out = self.evaluate("body_positions", q=qa)
         o, c = out["frame_origins"], out["com_positions"]
         return (o, c) if batch else (o[0], c[0])
 
     def inverse_dynamics(self, q, qd, qdd, *, joints=None, guess=None) -> np.ndarray:
-        """T = I* phi'' + phi'^T P* phi' + gravity, (n,) or (N, n)."""
+        """Joint loads T = I* phi'' + phi'^T P* phi' + gravity (eq. 2).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad or m.
+        qd : array_like, shape (n,) or (N, n)
+            Joint velocities, rad/s or m/s.
+        qdd : array_like, shape (n,) or (N, n)
+            Joint accelerations, rad/s^2 or m/s^2.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        ndarray, shape (n,) or (N, n)
+            Joint loads, N m (N for prismatic joints).
+        """
         qa, batch = self._q(q, joints=joints, guess=guess)
         out = self.evaluate("inverse_dynamics", q=qa, qd=self._vecn(qd, "qd"), qdd=self._vecn(qdd, "qdd"))["tau"][..., 0]
         return out if batch else out[0]
 
     def forward_dynamics(self, q, qd, tau, *, joints=None, guess=None) -> np.ndarray:
+        """Joint accelerations under joint loads: phi'' = I*^-1 (T - phi'^T P* phi' - gravity).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad or m.
+        qd : array_like, shape (n,) or (N, n)
+            Joint velocities, rad/s or m/s.
+        tau : array_like, shape (n,) or (N, n)
+            Joint loads, N m (N for prismatic joints).
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        ndarray, shape (n,) or (N, n)
+            Joint accelerations, rad/s^2 or m/s^2.
+        """
         qa, batch = self._q(q, joints=joints, guess=guess)
         out = self.evaluate("forward_dynamics", q=qa, qd=self._vecn(qd, "qd"), tau=self._vecn(tau, "tau"))["qdd"][..., 0]
         return out if batch else out[0]
@@ -417,11 +665,44 @@ class Model:
         return mobility * self.total_mass * SINGULAR_RATIO <= 1.0
 
     def impulse(self, q, direction, speed: float = 0.6, workpiece_mass: float | str = math.inf, restitution: float = 0.0, *, joints=None, guess=None):
-        """The impulse measure F_imp (eq. 19), N s: a float for one posture, (N,) for a batch.
+        """The impulse measure F_imp of eq. (19), N s.
 
-        ``workpiece_mass`` is the chip's effective mass M_c in kg (``"soft"`` 0.35,
-        ``"hard"`` 0.7, ``inf`` for a rigid wall, eq. 13). At a posture where the arm cannot
-        move along n (see :meth:`impulse_report`) the rigid-wall impulse is ``inf``.
+        At a posture where the arm cannot move along n (see :meth:`impulse_report`) the
+        rigid-wall impulse is ``inf``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad or m.
+        direction : array_like, shape (2,) or (3,)
+            Contact normal n in the base frame (normalised here), the direction of the stroke.
+        speed : float, default 0.6
+            Contact speed |v_I| along n, m/s.
+        workpiece_mass : float or {"soft", "hard", "wall"}, default inf
+            The workpiece's (chip's) effective mass M_c, kg: ``"soft"`` 0.35, ``"hard"`` 0.7, ``inf``
+            or ``"wall"`` for a rigid wall (eq. 13).
+        restitution : float, default 0.0
+            Coefficient of restitution e in [0, 1] (eq. 12).
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        float or ndarray, shape (N,)
+            F_imp in N s: a float for one posture, (N,) for a batch.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> m = ik.load("human_arm")
+        >>> f = m.impulse([0.3, 1.2, 0.0], direction=(1, 0), speed=0.6, workpiece_mass="soft")
+        >>> 0 < f < 0.6 * 0.35  # bounded by the workpiece's own momentum M_c |v_I|
+        True
+        >>> m.impulse(np.array([[0.3, 1.2, 0.0], [0.2, 1.0, 0.1]]), (1, 0)).shape
+        (2,)
         """
         if self._impulse_call is not None and joints is None:
             fast = self._impulse_point(q, direction, speed, workpiece_mass, restitution)
@@ -481,6 +762,44 @@ class Model:
 
         The contact moves at ``speed`` along ``direction`` (v_I = |v_I| n, eq. 19); the
         workpiece moves at ``object_velocity`` (default at rest, eq. 14).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad or m.
+        direction : array_like, shape (2,) or (3,)
+            Contact normal n in the base frame (normalised here), the direction of the stroke.
+        speed : float, default 0.6
+            Contact speed |v_I| along n, m/s.
+        workpiece_mass : float or {"soft", "hard", "wall"}, default inf
+            The workpiece's (chip's) effective mass M_c, kg: ``"soft"`` 0.35, ``"hard"`` 0.7, ``inf``
+            or ``"wall"`` for a rigid wall (eq. 13).
+        restitution : float, default 0.0
+            Coefficient of restitution e in [0, 1] (eq. 12).
+        object_velocity : array_like, shape (m,), optional
+            The workpiece's velocity v_c in the base frame, m/s (default at rest).
+        vector : bool, default True
+            Also compute the impulse vector and the velocity jump (False leaves them NaN, faster
+            for large batches).
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        ImpulseReport
+            Floats for one posture, arrays with a leading N axis for a batch.
+
+        Examples
+        --------
+        >>> import impulsekit as ik
+        >>> m = ik.load("human_arm")
+        >>> r = m.impulse_report([0.3, 1.2, 0.0], direction=(1, 0), workpiece_mass="wall")
+        >>> bool(r.singular), r.impulse_vector.shape, r.velocity_jump.shape
+        (False, (2,), (3,))
+        >>> abs(r.impulse - r.effective_mass * 0.6) < 1e-9  # rigid wall: F_imp = m_eff |v_I|
+        True
         """
         qa, batch = self._q(q, joints=joints, guess=guess)
         rows = qa.shape[0]
@@ -523,12 +842,39 @@ class Model:
         return ImpulseReport(float(imp[0]), fvec[0], jump[0], float(meff[0]), float(mob[0]), bool(singular[0]))
 
     def impulse_vector(self, q, direction, velocity, object_velocity=None, workpiece_mass: float | str = math.inf, restitution: float = 0.0, *, joints=None, guess=None):
-        """Eq. (12): (F~_I on the arm, joint velocity jump of eq. 6) for a general contact velocity.
+        """Eq. (12): the impulse on the arm and the joint velocity jump for a general contact velocity.
 
         At a posture singular along n (see :meth:`impulse_report`) against a rigid wall the
         impulse is unbounded, as in :meth:`impulse_report`: F~_I is ``-inf * n`` for an approach
         speed (v_I - v_c) . n > 0 (``+inf * n`` for a negative one, 0 for none), 0 in every
         component where n is 0, and the velocity jump is NaN.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad or m.
+        direction : array_like, shape (2,) or (3,)
+            Contact normal n in the base frame (normalised here), the direction of the stroke.
+        velocity : array_like, shape (m,) or (N, m)
+            The contact point's velocity v_I in the base frame, m/s.
+        object_velocity : array_like, shape (m,), optional
+            The workpiece's velocity v_c in the base frame, m/s (default at rest).
+        workpiece_mass : float or {"soft", "hard", "wall"}, default inf
+            The workpiece's (chip's) effective mass M_c, kg: ``"soft"`` 0.35, ``"hard"`` 0.7, ``inf``
+            or ``"wall"`` for a rigid wall (eq. 13).
+        restitution : float, default 0.0
+            Coefficient of restitution e in [0, 1] (eq. 12).
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        impulse_vector : ndarray, shape (m,) or (N, m)
+            F~_I on the arm at the contact, base frame, N s.
+        velocity_jump : ndarray, shape (n,) or (N, n)
+            Joint velocity jump of eq. (6), rad/s or m/s.
         """
         qa, batch = self._q(q, joints=joints, guess=guess)
         rows = qa.shape[0]
@@ -552,7 +898,24 @@ class Model:
         return (fvec, jump) if batch else (fvec[0], jump[0])
 
     def effective_mass(self, q, direction, *, joints=None, guess=None):
-        """The arm's effective mass along n, 1 / (n^T G I*^-1 G^T n), kg (inf when singular)."""
+        """The arm's effective mass along n, 1 / (n^T G I*^-1 G^T n).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Independent joint values, rad or m.
+        direction : array_like, shape (2,) or (3,)
+            Contact normal n in the base frame (normalised here), the direction of the stroke.
+        joints : array_like, shape (n_joints,) or (N, n_joints), optional
+            Closed chains only: every joint, already assembled (checked against the closure).
+        guess : array_like, shape (n_joints,), optional
+            Closed chains only: the assembly's starting point, which picks the branch.
+
+        Returns
+        -------
+        float or ndarray, shape (N,)
+            Effective mass, kg (inf when singular).
+        """
         qa, batch = self._q(q, joints=joints, guess=guess)
         n = self._direction(direction, qa.shape[0])
         mob = self.evaluate("effective_mass", q=qa, direction=n)["mobility"].reshape(-1)
