@@ -21,6 +21,18 @@ D_SAW = 1e-3
 
 
 def material_label(mass: float | str) -> str:
+    """A human-readable label for a workpiece mass (legends, titles).
+
+    Parameters
+    ----------
+    mass : float or str
+        M_c in kg, a material name or ``inf``/``"wall"``.
+
+    Returns
+    -------
+    str
+        E.g. ``"soft material (M_c = 0.35 kg)"`` or ``"rigid wall"``.
+    """
     inv = workpiece_inverse_mass(mass)
     if isinstance(mass, str) and mass.lower() in ("soft", "hard"):
         return f"{mass.lower()} material (M_c = {1 / inv:g} kg)"
@@ -35,6 +47,34 @@ class ImpulseMap:
     ``postures[i, j]`` is the posture the policy chose there. For a spatial arm the grid lies
     in ``plane`` and ``x``, ``y`` are its in-plane coordinates u, v (m from the plane's point,
     see :mod:`impulsekit.planes`); "upper" and "lower" are then v > 0 and v < 0.
+
+    Parameters
+    ----------
+    model : str
+        The model's name.
+    policy : Policy
+        The posture policy used.
+    x, y : ndarray, shape (nx,), (ny,)
+        Grid coordinates, m: task-space x, y of a planar model, in-plane u, v of ``plane`` for a
+        spatial one.
+    impulse : ndarray, shape (ny, nx)
+        F_imp, eq. (19), N s; NaN where not reachable.
+    reachable : ndarray of bool, shape (ny, nx)
+        The policy found a posture there.
+    postures : ndarray, shape (ny, nx, n)
+        The posture at each point, rad or m.
+    direction : tuple of float
+        The saw direction n in the base frame (unit).
+    speed : float
+        Contact speed |v_I|, m/s.
+    workpiece_mass : float or str
+        M_c, kg or a material name.
+    restitution : float
+        Coefficient of restitution e.
+    singular : ndarray of bool, shape (ny, nx), optional
+        The arm cannot move along n there.
+    plane : Plane, optional
+        Spatial models: the plane of the grid (:mod:`impulsekit.planes`).
     """
 
     model: str
@@ -53,22 +93,52 @@ class ImpulseMap:
 
     @property
     def points(self) -> np.ndarray:
-        """The contact points of the grid, (ny, nx, task_dim), m."""
+        """The contact points of the grid, (ny, nx, task_dim), m, base frame."""
         X, Y = np.meshgrid(self.x, self.y)
         return self.plane.points(X, Y) if self.plane is not None else np.stack([X, Y], axis=-1)
 
     def axis_labels(self) -> tuple[str, str]:
+        """Axis labels of the grid for figures.
+
+        Returns
+        -------
+        tuple of str
+            ``("x [m]", "y [m]")``, or the plane's u, v axes for a spatial arm.
+        """
         if self.plane is None:
             return "x [m]", "y [m]"
         f = lambda a: ", ".join(f"{v:.3g}" for v in a)  # noqa: E731
         return f"u [m], along [{f(self.plane.u)}]", f"v [m], along [{f(self.plane.v)}]"
 
     def mean(self, where: np.ndarray | None = None) -> float:
+        """Mean F_imp over the reachable points (inside ``where``).
+
+        Parameters
+        ----------
+        where : ndarray of bool, shape (ny, nx), optional
+            A mask (see :meth:`region`); default the whole grid.
+
+        Returns
+        -------
+        float
+            Mean impulse, N s; NaN when no point is reachable.
+        """
         sel = self.reachable if where is None else (self.reachable & where)
         return float(np.mean(self.impulse[sel])) if sel.any() else math.nan
 
     def region(self, name: str) -> np.ndarray:
-        """Boolean grid mask: "upper" (y > 0), "lower" (y < 0) or "all"."""
+        """Boolean grid mask: "upper" (y > 0), "lower" (y < 0) or "all".
+
+        Parameters
+        ----------
+        name : {"upper", "lower", "all"}
+            The region.
+
+        Returns
+        -------
+        ndarray of bool, shape (ny, nx)
+            True inside the region.
+        """
         Y = np.broadcast_to(self.y[:, None], self.impulse.shape)
         if name == "upper":
             return Y > 0
@@ -79,7 +149,18 @@ class ImpulseMap:
         raise InputError(f"region: expected upper, lower or all, got {name!r}")
 
     def argmax(self, where: np.ndarray | None = None) -> tuple[float, float, float]:
-        """(x, y, impulse) of the largest reachable value (inside ``where``)."""
+        """The largest reachable value (inside ``where``).
+
+        Parameters
+        ----------
+        where : ndarray of bool, shape (ny, nx), optional
+            A mask (see :meth:`region`); default the whole grid.
+
+        Returns
+        -------
+        tuple of float
+            (x, y, impulse): grid coordinates in m and F_imp in N s.
+        """
         sel = self.reachable if where is None else (self.reachable & where)
         if not sel.any():
             raise InputError("impulse map: no reachable point in the region")
@@ -88,10 +169,23 @@ class ImpulseMap:
         return float(self.x[j]), float(self.y[i]), float(self.impulse[i, j])
 
     def rows_fully_reachable(self) -> np.ndarray:
+        """Which grid rows (constant y) are reachable over the whole x range.
+
+        Returns
+        -------
+        ndarray of bool, shape (ny,)
+            True for fully reachable rows.
+        """
         return np.all(self.reachable, axis=1)
 
     def best_stroke(self) -> tuple[float, float]:
-        """(y, mean impulse) of the best horizontal stroke reachable over the whole x range."""
+        """The best horizontal stroke reachable over the whole x range.
+
+        Returns
+        -------
+        tuple of float
+            (y in m, mean impulse in N s) of the row with the largest mean.
+        """
         full = self.rows_fully_reachable()
         if not full.any():
             raise InputError("impulse map: no stroke height is reachable over the whole x range")
@@ -100,7 +194,13 @@ class ImpulseMap:
         return float(self.y[i]), float(means[i])
 
     def to_csv(self, path) -> None:
-        """One row per grid point: x, y, reachable, impulse, joints."""
+        """Write one row per grid point: x, y, reachable, impulse, joints.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The CSV file to write.
+        """
         n = self.postures.shape[-1]
         pts = self.points
         with open(path, "w") as fh:
@@ -126,6 +226,25 @@ def _along(policy, direction):
 
 
 def grid(lo: float, hi: float, step: float) -> np.ndarray:
+    """Evenly spaced grid coordinates from ``lo`` to ``hi`` inclusive.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The ends, m; ``lo < hi``.
+    step : float
+        The spacing, m (rounded so that both ends are on the grid).
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        The coordinates.
+
+    Raises
+    ------
+    InputError
+        ``lo >= hi``, a non-finite end or a non-positive step.
+    """
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi) or not (step > 0):
         raise InputError(f"grid: expected lo < hi and a positive step, got {lo}, {hi}, {step}")
     n = int(round((hi - lo) / step)) + 1
@@ -181,12 +300,45 @@ def impulse_map(
 
     Parameters
     ----------
-    x, y : (nx,), (ny,) grid coordinates, m: the task-space x, y of a planar model, or the
-        in-plane coordinates u, v of ``plane`` for a spatial one.
-    direction : (task_dim,) saw direction n (default +x), normalised by the model.
-    plane : spatial models only (required there): ``"xy"``, ``"xz"``, ``"yz"``,
+    model : Model
+        The loaded model.
+    x, y : array_like, shape (nx,), (ny,)
+        Grid coordinates, m: the task-space x, y of a planar model, or the in-plane coordinates
+        u, v of ``plane`` for a spatial one.
+    policy : Policy or str, optional
+        The posture policy (:mod:`impulsekit.posture`) that picks the posture at each contact
+        point; default the model's first policy.
+    direction : array_like, shape (task_dim,), optional
+        Saw direction n in the base frame (default +x), normalised by the model.
+    speed : float, default 0.6
+        Contact speed |v_I|, m/s.
+    workpiece_mass : float or str, default "soft"
+        M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"`` (eq. 13).
+    restitution : float, default 0.0
+        Coefficient of restitution e in [0, 1] (eq. 12).
+    solver : PostureSolver, optional
+        A prepared solver (overrides ``policy``), to reuse its warm starts across calls.
+    plane : str or Plane, optional
+        Spatial models only (required there): ``"xy"``, ``"xz"``, ``"yz"``,
         ``"NX,NY,NZ:PX,PY,PZ"`` or a :class:`~impulsekit.planes.Plane`; the in-plane axes are
         documented in :mod:`impulsekit.planes`.
+
+    Returns
+    -------
+    ImpulseMap
+        Impulse, reachability and postures over the grid.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import impulsekit as ik
+    >>> from impulsekit.analysis import impulse_map
+    >>> m = ik.load("human_arm")
+    >>> mp = impulse_map(m, x=np.linspace(0.35, 0.65, 4), y=np.linspace(-0.3, 0.3, 3))
+    >>> mp.impulse.shape, mp.postures.shape
+    ((3, 4), (3, 4, 3))
+    >>> bool(np.all(np.isnan(mp.impulse) == ~mp.reachable))
+    True
     """
     pl = _plane(model, plane)
     d = _direction(model, direction)
@@ -209,6 +361,31 @@ class ImpulseVolume:
     ``impulse[k, i, j]`` is at ``(x[j], y[i], z[k])`` (m, the model's base frame); NaN where
     ``reachable`` is False; ``postures[k, i, j]`` the policy's posture there. :meth:`slice`
     gives one z level as an :class:`ImpulseMap` over the plane z = z[k].
+
+    Parameters
+    ----------
+    model : str
+        The model's name.
+    policy : Policy
+        The posture policy used.
+    x, y, z : ndarray, shape (nx,), (ny,), (nz,)
+        Grid coordinates in the base frame, m.
+    impulse : ndarray, shape (nz, ny, nx)
+        F_imp, eq. (19), N s; NaN where not reachable.
+    reachable : ndarray of bool, shape (nz, ny, nx)
+        The policy found a posture there.
+    postures : ndarray, shape (nz, ny, nx, n)
+        The posture at each point, rad or m.
+    direction : tuple of float
+        The saw direction n in the base frame (unit).
+    speed : float
+        Contact speed |v_I|, m/s.
+    workpiece_mass : float or str
+        M_c, kg or a material name.
+    restitution : float
+        Coefficient of restitution e.
+    singular : ndarray of bool, shape (nz, ny, nx)
+        The arm cannot move along n there.
     """
 
     model: str
@@ -226,22 +403,53 @@ class ImpulseVolume:
     singular: np.ndarray
 
     def mean(self) -> float:
+        """Mean F_imp over the reachable points.
+
+        Returns
+        -------
+        float
+            Mean impulse, N s; NaN when no point is reachable.
+        """
         return float(np.mean(self.impulse[self.reachable])) if self.reachable.any() else math.nan
 
     def argmax(self) -> tuple[float, float, float, float]:
-        """(x, y, z, impulse) of the largest reachable value."""
+        """The largest reachable value.
+
+        Returns
+        -------
+        tuple of float
+            (x, y, z, impulse): base-frame coordinates in m and F_imp in N s.
+        """
         if not self.reachable.any():
             raise InputError("impulse volume: no reachable point")
         k, i, j = np.unravel_index(np.argmax(np.where(self.reachable, self.impulse, -np.inf)), self.impulse.shape)
         return float(self.x[j]), float(self.y[i]), float(self.z[k]), float(self.impulse[k, i, j])
 
     def slice(self, k: int) -> ImpulseMap:
+        """One z level of the volume as a map over the plane z = z[k].
+
+        Parameters
+        ----------
+        k : int
+            Index into ``z``.
+
+        Returns
+        -------
+        ImpulseMap
+            The level's impulse map (its plane is z = z[k]).
+        """
         pl = Plane(f"z = {self.z[k]:.6g} m", np.array([0.0, 0.0, float(self.z[k])]), np.eye(3)[0], np.eye(3)[1])
         return ImpulseMap(self.model, self.policy, self.x, self.y, self.impulse[k], self.reachable[k], self.postures[k], self.direction,
                           self.speed, self.workpiece_mass, self.restitution, self.singular[k], pl)
 
     def to_csv(self, path) -> None:
-        """One row per grid point: x, y, z, reachable, impulse, joints."""
+        """Write one row per grid point: x, y, z, reachable, impulse, joints.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The CSV file to write.
+        """
         n = self.postures.shape[-1]
         with open(path, "w") as fh:
             fh.write(f"# impulse over a 3-D grid of {self.model}, policy {self.policy.name}, workpiece {material_label(self.workpiece_mass)}, "
@@ -266,7 +474,33 @@ def impulse_volume(
     restitution: float = 0.0,
     solver: PostureSolver | None = None,
 ) -> ImpulseVolume:
-    """F_imp at every point of the 3-D grid ``x`` (nx,), ``y`` (ny,), ``z`` (nz,), m (spatial models)."""
+    """F_imp at every point of a 3-D grid (spatial models).
+
+    Parameters
+    ----------
+    model : Model
+        A spatial model.
+    x, y, z : array_like, shape (nx,), (ny,), (nz,)
+        Grid coordinates in the base frame, m.
+    policy : Policy or str, optional
+        The posture policy (:mod:`impulsekit.posture`) that picks the posture at each contact
+        point; default the model's first policy.
+    direction : array_like, shape (3,), optional
+        Saw direction n in the base frame (default +x).
+    speed : float, default 0.6
+        Contact speed |v_I|, m/s.
+    workpiece_mass : float or str, default "soft"
+        M_c, kg, or a material name (eq. 13).
+    restitution : float, default 0.0
+        Coefficient of restitution e in [0, 1] (eq. 12).
+    solver : PostureSolver, optional
+        A prepared solver (overrides ``policy``), to reuse its warm starts across calls.
+
+    Returns
+    -------
+    ImpulseVolume
+        Impulse, reachability and postures over the grid.
+    """
     if model.task_dim != 3:
         raise InputError(f"{model.name}: a 3-D grid is for spatial models; a planar model's map is 2-D (impulse_map)")
     d = _direction(model, direction)
@@ -290,6 +524,29 @@ class ImpulseGeometry:
     ``walker`` the radius of Walker's dynamic impulse ellipsoid along n, eq. (15);
     ``normalized`` F_imp(n) = (1+e) / (n^T G I*^-1 G^T n), eq. (17)/(18), the belted ellipse;
     ``normalized_workpiece`` the same with the chip's n^T M_c^-1 n added to the denominator.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n,)
+        The posture, rad or m.
+    contact_point : ndarray, shape (m,)
+        The contact point in the base frame, m.
+    directions : ndarray, shape (K, m)
+        Unit directions n in the base frame.
+    walker : ndarray, shape (K,)
+        Walker's ellipsoid radius along each direction, eq. (15).
+    normalized : ndarray, shape (K,)
+        Normalised impulse per unit contact speed, eq. (17)/(18), kg (N s per m/s).
+    normalized_workpiece : ndarray, shape (K,)
+        The same with the workpiece's inverse mass added, kg.
+    workpiece_mass : float or str
+        M_c, kg or a material name.
+    restitution : float
+        Coefficient of restitution e.
+    mobility : ndarray, shape (m, m), optional
+        G I*^-1 G^T, the arm's inverse inertia seen at the contact, 1/kg.
+    walker_matrix : ndarray, shape (m, m), optional
+        G I*^-2 G^T, the matrix of Walker's ellipsoid, eq. (15).
     """
 
     q: np.ndarray
@@ -304,7 +561,18 @@ class ImpulseGeometry:
     walker_matrix: np.ndarray | None = None  # G I*^-2 G^T, (m, m), eq. (15)
 
     def radii(self, directions) -> dict[str, np.ndarray]:
-        """The three radii along unit ``directions`` (K, m): walker, normalized, normalized_workpiece."""
+        """The three radii along unit ``directions``.
+
+        Parameters
+        ----------
+        directions : array_like, shape (K, m)
+            Unit directions in the base frame.
+
+        Returns
+        -------
+        dict of str to ndarray, shape (K,)
+            ``"walker"``, ``"normalized"`` and ``"normalized_workpiece"`` radii.
+        """
         d = np.asarray(directions, dtype=float)
         quad = np.einsum("ki,ij,kj->k", d, self.mobility, d)
         with np.errstate(divide="ignore"):
@@ -314,12 +582,35 @@ class ImpulseGeometry:
                 "normalized_workpiece": (1 + self.restitution) / (quad + workpiece_inverse_mass(self.workpiece_mass))}
 
     def radius_along(self, n) -> dict[str, float]:
+        """The three radii along the sampled direction closest to ``n``.
+
+        Parameters
+        ----------
+        n : array_like, shape (m,)
+            A direction in the base frame.
+
+        Returns
+        -------
+        dict of str to float
+            ``"walker"``, ``"normalized"`` and ``"normalized_workpiece"`` radii.
+        """
         n = np.asarray(n, float) / np.linalg.norm(n)
         k = int(np.argmax(self.directions @ n))
         return {"walker": float(self.walker[k]), "normalized": float(self.normalized[k]), "normalized_workpiece": float(self.normalized_workpiece[k])}
 
     def area(self, which: str = "normalized") -> float:
-        """Planar: the area enclosed by the polar curve r(theta) (for comparing postures)."""
+        """Planar: the area enclosed by the polar curve r(theta) (for comparing postures).
+
+        Parameters
+        ----------
+        which : {"normalized", "normalized_workpiece", "walker"}
+            The curve.
+
+        Returns
+        -------
+        float
+            The enclosed area, in the radius' unit squared.
+        """
         r = getattr(self, which)
         th = np.arctan2(self.directions[:, 1], self.directions[:, 0])
         order = np.argsort(th)
@@ -330,6 +621,20 @@ class ImpulseGeometry:
 
 
 def sphere_directions(m: int, samples: int) -> np.ndarray:
+    """Deterministic, near-uniform unit directions.
+
+    Parameters
+    ----------
+    m : {2, 3}
+        Dimension: a circle (equally spaced angles) or a sphere (Fibonacci points).
+    samples : int
+        Number of directions.
+
+    Returns
+    -------
+    ndarray, shape (samples, m)
+        Unit vectors.
+    """
     if m == 2:
         th = np.linspace(-math.pi, math.pi, samples, endpoint=False)
         return np.c_[np.cos(th), np.sin(th)]
@@ -341,7 +646,26 @@ def sphere_directions(m: int, samples: int) -> np.ndarray:
 
 
 def impulse_geometry(model: Model, q, workpiece_mass: float | str = "soft", restitution: float = 0.0, samples: int = 360) -> ImpulseGeometry:
-    """Walker's ellipsoid and the normalised impact geometry at posture ``q``."""
+    """Walker's ellipsoid and the normalised impact geometry at posture ``q`` (eqs. 15, 17, 18).
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    q : array_like, shape (n,)
+        The posture, rad or m.
+    workpiece_mass : float or str, default "soft"
+        M_c, kg or a material name (eq. 13).
+    restitution : float, default 0.0
+        Coefficient of restitution e.
+    samples : int, default 360
+        Number of directions sampled on the circle or sphere.
+
+    Returns
+    -------
+    ImpulseGeometry
+        The radii along each sampled direction.
+    """
     q = np.asarray(q, float)
     G = model.contact_jacobian(q)
     inertia = model.inertia(q)
@@ -371,6 +695,41 @@ class StrokeProfile:
     return stroke nothing is cut (impulse 0). ``time`` starts at the start of the stroke.
     The stroke's points are ``origin + s * axis + height * height_axis`` for s from ``x0`` to
     ``x1`` (``position`` holds s, m); the saw moves along ``axis`` (towards x1).
+
+    Parameters
+    ----------
+    model : str
+        The model's name.
+    policy : Policy
+        The posture policy used.
+    height : float
+        Height of the stroke, m along ``height_axis``.
+    x0, x1 : float
+        Start and end of the cutting stroke, m along ``axis``.
+    speed : float
+        Contact speed, m/s.
+    period : float
+        Duration of one forward and return stroke, s.
+    chip_interval : float
+        dt_c, s (eq. 9).
+    time : ndarray, shape (K,)
+        Sample times, s.
+    position : ndarray, shape (K,)
+        s along ``axis``, m; NaN on the return stroke.
+    impulse : ndarray, shape (K,)
+        F_imp per chip, N s (0 on the return stroke, NaN where unreachable).
+    reachable : ndarray of bool, shape (K,)
+        The policy found a posture.
+    workpiece_mass : float or str
+        M_c, kg or a material name.
+    cycles : int, default 1
+        Number of periods.
+    origin : tuple of float
+        Origin of the stroke's coordinates in the base frame, m.
+    axis : tuple of float
+        Unit direction of the stroke in the base frame.
+    height_axis : tuple of float
+        Unit direction of the height in the base frame.
     """
 
     model: str
@@ -393,16 +752,44 @@ class StrokeProfile:
 
     @property
     def cutting(self) -> np.ndarray:
+        """Which samples are on the cutting (forward) stroke.
+
+        Returns
+        -------
+        ndarray of bool, shape (K,)
+            True while cutting.
+        """
         return ~np.isnan(self.position)
 
     def mean(self) -> float:
+        """Mean impulse per chip over the reachable cutting samples.
+
+        Returns
+        -------
+        float
+            Mean F_imp, N s; NaN when none is reachable.
+        """
         sel = self.cutting & self.reachable
         return float(np.mean(self.impulse[sel])) if sel.any() else math.nan
 
     def fully_reachable(self) -> bool:
+        """Whether every cutting sample is reachable.
+
+        Returns
+        -------
+        bool
+            True when the policy reaches the whole stroke.
+        """
         return bool(np.all(self.reachable[self.cutting]))
 
     def to_csv(self, path) -> None:
+        """Write one row per sample: time, position, reachable, impulse.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The CSV file to write.
+        """
         with open(path, "w") as fh:
             fh.write(f"# stroke profile of {self.model}, policy {self.policy.name}, height {self.height} m along {list(self.height_axis)}, "
                      f"s {self.x0}..{self.x1} m along {list(self.axis)} from {list(self.origin)}, "
@@ -433,17 +820,59 @@ def stroke_profile(
 
     Parameters
     ----------
+    model : Model
+        The loaded model.
     height : float
         Height of the stroke, m along ``height_axis``.
     x0, x1 : float
         Start and end of the cutting stroke, m along ``axis`` from ``origin``.
-    origin : (task_dim,), m
-        Default the base frame's origin.
-    axis, height_axis : (task_dim,)
+    speed : float, default 0.6
+        Contact speed, m/s.
+    period : float, optional
+        Duration of one forward and return stroke, s (default twice the cutting time); at least
+        the cutting time.
+    workpiece_mass : float or str, default "soft"
+        M_c, kg or a material name (eq. 13).
+    policy : Policy or str, optional
+        The posture policy (:mod:`impulsekit.posture`) that picks the posture at each contact
+        point; default the model's first policy.
+    restitution : float, default 0.0
+        Coefficient of restitution e in [0, 1] (eq. 12).
+    cycles : int, default 1
+        Number of periods.
+    d_saw : float, default 1e-3
+        Distance between chips (tooth pitch), m; the chip interval is d_saw / speed (eq. 9).
+    solver : PostureSolver, optional
+        A prepared solver (overrides ``policy``), to reuse its warm starts across calls.
+    origin : array_like, shape (task_dim,), optional
+        m; default the base frame's origin.
+    axis, height_axis : array_like, shape (task_dim,), optional
         Unit vectors (normalised here) of the stroke and its height. Defaults (see
         :func:`impulsekit.planes.stroke_axes`): height along -gravity, the stroke along +x made
         orthogonal to it; for the paper's planar arms (gravity -y) these are +x and +y.
         The saw moves along ``axis`` from x0 to x1; its direction n is that motion's.
+
+    Returns
+    -------
+    StrokeProfile
+        Times, positions and the impulse of every chip.
+
+    Raises
+    ------
+    InputError
+        A non-positive speed, x0 == x1, or a period shorter than the cutting time.
+
+    Examples
+    --------
+    >>> import impulsekit as ik
+    >>> from impulsekit.analysis import stroke_profile
+    >>> p = stroke_profile(ik.load("human_arm"), height=-0.3, x0=0.35, x1=0.65, speed=0.6)
+    >>> p.chip_interval  # d_saw / v = 1 mm / (0.6 m/s)
+    0.001666...
+    >>> int(p.cutting.sum())  # one chip per mm over 0.3 m
+    301
+    >>> bool((p.impulse[~p.cutting] == 0).all())  # nothing is cut on the return stroke
+    True
     """
     if not (speed > 0 and math.isfinite(speed)):
         raise InputError(f"speed: expected a positive speed in m/s, got {speed}")
