@@ -32,6 +32,21 @@ SINGULAR_CONDITION = 1e8
 
 @dataclass
 class Assembly:
+    """The assembled postures of a closed chain, one row per independent posture.
+
+    Parameters
+    ----------
+    joints : ndarray, shape (K, n_joints)
+        Every joint, rad or m; NaN where not assembled.
+    assembled : ndarray of bool, shape (K,)
+        Newton converged within the limits and away from a parallel singularity.
+    residual : ndarray, shape (K,)
+        Closure residual norm |h(phi)|.
+    condition : ndarray, shape (K,)
+        Condition number of the dependent Jacobian A_p (large near a parallel singularity).
+    within_limits : ndarray of bool, shape (K,), optional
+        The dependent joints are within their limits.
+    """
     joints: np.ndarray  # (K, N), NaN where not assembled
     assembled: np.ndarray  # (K,) bool
     residual: np.ndarray  # (K,) closure residual norm
@@ -40,11 +55,24 @@ class Assembly:
 
     @property
     def singular(self) -> np.ndarray:
+        """True where the assembly is at (or near) a parallel singularity, shape (K,)."""
         return ~(self.condition < SINGULAR_CONDITION)
 
 
 class Assembler:
-    """Newton assembly for one loaded closed-chain model."""
+    """Newton assembly for one loaded closed-chain model.
+
+    Parameters
+    ----------
+    closure : casadi.Function
+        The closure function h(phi) and its Jacobian.
+    independent : list of int
+        Indices of the independent joints among all joints.
+    dependent : list of int
+        Indices of the dependent joints.
+    reference : ndarray, shape (n_joints,)
+        The reference posture validated at derive time (the default branch).
+    """
 
     def __init__(self, closure: ca.Function, independent: list[int], dependent: list[int], reference: np.ndarray):
         self.closure = closure
@@ -72,7 +100,20 @@ class Assembler:
         return self._maps[key]
 
     def assemble(self, q, guess=None) -> Assembly:
-        """Dependent joints for independent ``q`` ((na,) or (K, na)); ``guess``: full joints to start from."""
+        """Dependent joints for independent joint values.
+
+        Parameters
+        ----------
+        q : array_like, shape (na,) or (K, na)
+            Independent joint values, rad or m.
+        guess : array_like, shape (n_joints,), optional
+            Every joint to start from (picks the branch); default the reference posture.
+
+        Returns
+        -------
+        Assembly
+            The assembled postures, K rows.
+        """
         qa = np.atleast_2d(np.asarray(q, dtype=float))
         K = qa.shape[0]
         if guess is None:
@@ -105,7 +146,18 @@ class Assembler:
         return Assembly(joints, ok, res, np.where(ok, cond, np.inf))
 
     def check(self, joints) -> np.ndarray:
-        """Closure residual norms of full postures ((N,) or (K, N))."""
+        """Closure residual norms of full postures.
+
+        Parameters
+        ----------
+        joints : array_like, shape (N,) or (K, N)
+            Every joint, rad or m.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            |h(phi)| per posture.
+        """
         J = np.atleast_2d(np.asarray(joints, dtype=float))
         r, _ = self._mapped(self._check, J.shape[0])(ca.DM(J[:, self.ia].T), ca.DM(J[:, self.ip].T))
         return np.asarray(r.full()).ravel()

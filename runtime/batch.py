@@ -21,11 +21,27 @@ class MappedBatches:
         self._maps: dict[tuple[str, int], tuple] = {}
 
     def evaluate(self, name: str, f: ca.Function, args: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
-        """Chunks of a mapped function through casadi's zero-copy buffers: numpy in, numpy out, no DM.
+        """Evaluate chunks of a mapped function through casadi's zero-copy buffers: numpy in, numpy out, no DM.
 
         Memory layout: a mapped input is the horizontal concatenation of ``chunk`` columns, i.e.
         case after case in memory, which is an (N, size) C-ordered array's own layout; a
         mapped r x c output likewise holds each case's r x c block (column-major) in turn.
+
+        Parameters
+        ----------
+        name : str
+            The function's name (the cache key).
+        f : casadi.Function
+            The function to map.
+        args : dict of str to ndarray
+            Each input as a (1 or rows, size) array, by name.
+        rows : int
+            Number of cases N.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Each output as an (N, r, c) array.
         """
         chunk = min(CHUNK, rows)
         key = (name, chunk)

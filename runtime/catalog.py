@@ -22,12 +22,24 @@ ENV_PATH = "IMPULSEKIT_PATH"
 
 
 def bundled_dir() -> Path:
-    """The folder of the models that ship with the package."""
+    """The folder of the models that ship with the package.
+
+    Returns
+    -------
+    pathlib.Path
+        ``impulsekit.generated``'s folder.
+    """
     return Path(str(resources.files("impulsekit.generated")))
 
 
 def search_path() -> list[tuple[str, Path]]:
-    """The folders searched for a model name, first wins: ``(origin, folder)`` pairs."""
+    """The folders searched for a model name, first wins.
+
+    Returns
+    -------
+    list of tuple of (str, pathlib.Path)
+        ``(origin, folder)`` pairs: ``$IMPULSEKIT_PATH`` entries, ``./generated``, the bundled models.
+    """
     roots: list[tuple[str, Path]] = []
     for entry in os.environ.get(ENV_PATH, "").split(os.pathsep):
         if entry:
@@ -45,13 +57,31 @@ def _models_in(folder: Path) -> list[str]:
 
 
 def bundled_models() -> list[str]:
-    """Names of the bundled models."""
+    """Names of the bundled models.
+
+    Returns
+    -------
+    list of str
+        Sorted model names.
+    """
     return _models_in(bundled_dir())
 
 
 @dataclass(frozen=True)
 class Found:
-    """One model folder on the search path."""
+    """One model folder on the search path.
+
+    Parameters
+    ----------
+    name : str
+        The model's name.
+    path : pathlib.Path
+        Its folder.
+    origin : str
+        Which search-path entry it came from.
+    wins : bool
+        True when a lookup of ``name`` finds this folder (first on the path).
+    """
 
     name: str
     path: Path
@@ -60,7 +90,13 @@ class Found:
 
 
 def visible_models() -> list[Found]:
-    """Every model on the search path, in search order, with which one wins per name."""
+    """Every model on the search path, in search order, with which one wins per name.
+
+    Returns
+    -------
+    list of Found
+        One entry per model folder.
+    """
     seen: set[str] = set()
     out: list[Found] = []
     for origin, folder in search_path():
@@ -71,7 +107,23 @@ def visible_models() -> list[Found]:
 
 
 def resolve(name_or_path: str | os.PathLike) -> Path:
-    """A model folder from a path, or from a name on the search path (see the module docstring)."""
+    """A model folder from a path, or from a name on the search path (see the module docstring).
+
+    Parameters
+    ----------
+    name_or_path : str or os.PathLike
+        A folder path or a model name.
+
+    Returns
+    -------
+    pathlib.Path
+        The model folder (holding ``manifest.json``).
+
+    Raises
+    ------
+    ArtifactError
+        Nothing of that name is found.
+    """
     p = Path(name_or_path)
     if (p / MANIFEST).is_file():
         return p

@@ -73,7 +73,13 @@ BUILD_JSON = "build.json"
 
 
 def cache_dir() -> Path:
-    """``$IMPULSEKIT_CACHE``, else ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``."""
+    """The folder of the compiled-library cache.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$IMPULSEKIT_CACHE``, else ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``.
+    """
     env = os.environ.get(ENV_CACHE, "").strip()
     if env:
         return Path(env).expanduser()
@@ -84,7 +90,13 @@ def cache_dir() -> Path:
 
 
 def find_compiler() -> list[str] | None:
-    """The C compiler as an argument list: ``$CC``, else cc, gcc or clang; None when there is none."""
+    """The C compiler as an argument list: ``$CC``, else cc, gcc or clang.
+
+    Returns
+    -------
+    list of str or None
+        The compiler command (``$CC`` split like a shell word list); None when there is none.
+    """
     cc = os.environ.get("CC", "").strip()
     if cc:
         try:
@@ -104,7 +116,18 @@ _VERSIONS: dict[tuple[str, ...], str] = {}
 
 
 def compiler_version(cc: list[str]) -> str:
-    """First line of ``cc --version`` (part of the cache key); "unknown" when it says nothing."""
+    """First line of ``cc --version`` (part of the cache key).
+
+    Parameters
+    ----------
+    cc : list of str
+        The compiler command.
+
+    Returns
+    -------
+    str
+        The version line; ``"unknown"`` when it says nothing.
+    """
     key = tuple(cc)
     if key not in _VERSIONS:
         try:
@@ -117,6 +140,13 @@ def compiler_version(cc: list[str]) -> str:
 
 
 def default_threads() -> int:
+    """Threads for batch evaluation: ``$IMPULSEKIT_THREADS``, else the usable cores.
+
+    Returns
+    -------
+    int
+        Between 1 and ``MAX_THREADS``; an unparsable ``$IMPULSEKIT_THREADS`` is logged and ignored.
+    """
     env = os.environ.get(ENV_THREADS, "").strip()
     if env:
         try:
@@ -134,7 +164,18 @@ def default_threads() -> int:
 
 
 def model_artifact(model) -> ModelArtifact:
-    """The in-memory artifact of ``model``: a loaded :class:`impulsekit.model.Model`, a model name or a folder."""
+    """The in-memory artifact of a model.
+
+    Parameters
+    ----------
+    model : Model, str or os.PathLike
+        A loaded :class:`impulsekit.model.Model`, a model name or a ``generated/<model>/`` folder.
+
+    Returns
+    -------
+    impulsekit.core.artifact.ModelArtifact
+        The model's manifest and casadi functions.
+    """
     if isinstance(model, ModelArtifact):
         return model
     if hasattr(model, "manifest") and hasattr(model, "function"):
@@ -144,9 +185,39 @@ def model_artifact(model) -> ModelArtifact:
 
 
 def export_c(model, out_dir: str | os.PathLike, prefix: str | None = None, functions=None) -> Path:
-    """Export ``model`` (a loaded model, a model name or a ``generated/<model>/`` folder) as a C package.
+    """Export a model as a self-contained C package.
 
-    Returns the package directory; see :mod:`impulsekit.codegen.package` for what it holds.
+    See :mod:`impulsekit.codegen.package` for what the package holds (sources, header, example,
+    Makefile, README and ``export.json``).
+
+    Parameters
+    ----------
+    model : Model, str or os.PathLike
+        A loaded :class:`impulsekit.model.Model`, a model name or a ``generated/<model>/`` folder.
+    out_dir : str or os.PathLike
+        The package directory to create; a folder holding something the export did not make is
+        refused.
+    prefix : str, optional
+        The C symbol prefix (default the model's name, see :func:`library_prefix`).
+    functions : list of str, optional
+        The generated functions to export (default all).
+
+    Returns
+    -------
+    pathlib.Path
+        The package directory.
+
+    Examples
+    --------
+    >>> import json, tempfile
+    >>> from pathlib import Path
+    >>> from impulsekit.compiled import export_c
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     pkg = export_c("human_arm", Path(tmp) / "c", functions=["impulse"])
+    ...     meta = json.loads((pkg / "export.json").read_text())
+    ...     files = sorted(p.name for p in pkg.iterdir())
+    >>> meta["prefix"], "human_arm.h" in files
+    ('human_arm', True)
     """
     check_out_dir(out_dir)  # a bad --out fails before the model is even loaded
     return export_package(model_artifact(model), out_dir, prefix=prefix, functions=functions)
@@ -156,7 +227,18 @@ def export_c(model, out_dir: str | os.PathLike, prefix: str | None = None, funct
 
 
 def library_prefix(name: str) -> str:
-    """The model's name as the library's symbol prefix, unless it is a C keyword or starts with casadi."""
+    """The model's name as the library's symbol prefix.
+
+    Parameters
+    ----------
+    name : str
+        The model's name.
+
+    Returns
+    -------
+    str
+        ``name``, unless it is a C keyword or starts with casadi (then prefixed).
+    """
     try:
         return check_prefix(name)
     except ExportError:
@@ -165,7 +247,23 @@ def library_prefix(name: str) -> str:
 
 @dataclass(frozen=True)
 class Build:
-    """A built (or cached) library and what it holds."""
+    """A built (or cached) library and what it holds.
+
+    Parameters
+    ----------
+    library : pathlib.Path
+        The shared library.
+    key : str
+        The cache key (sha256 of sources, compiler and flags).
+    prefix : str
+        The C symbol prefix.
+    functions : dict
+        The exported functions' entries (names, inputs, outputs) by name.
+    compiled_now : bool
+        True when this call compiled it (False: found in the cache).
+    sha256 : str, default ""
+        The library's sha256, as recorded in ``build.json``.
+    """
 
     library: Path
     key: str
@@ -176,7 +274,18 @@ class Build:
 
 
 def file_sha256(path: Path) -> str:
-    """The sha256 of a file's bytes (a cached library is loaded only when this matches build.json)."""
+    """The sha256 of a file's bytes (a cached library is loaded only when this matches build.json).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file.
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
@@ -185,10 +294,24 @@ def file_sha256(path: Path) -> str:
 
 
 def verified_sha256(entry: Path, library: Path, key: str) -> str | None:
-    """The library's recorded sha256 when the cache entry is intact (build.json names ``key`` and the hash matches), else None.
+    """The library's recorded sha256 when the cache entry is intact, else None.
 
     Nothing is loaded here: a truncated, garbled or swapped library is found by its bytes
     alone, before ``dlopen`` could crash the process or run a constructor.
+
+    Parameters
+    ----------
+    entry : pathlib.Path
+        The cache entry's folder (holding ``build.json``).
+    library : pathlib.Path
+        The shared library in it.
+    key : str
+        The cache key ``build.json`` must name.
+
+    Returns
+    -------
+    str or None
+        The hex digest when build.json names ``key`` and the hash matches, else None.
     """
     try:
         info = json.loads((entry / BUILD_JSON).read_text(encoding="utf-8"))
@@ -221,10 +344,27 @@ def _function_table(info: dict) -> list[dict]:
 
 
 def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] | None = None) -> Build:
-    """Build (or find in the cache) the shared library of ``model``'s exported C plus the batch loop.
+    """Build (or find in the cache) the shared library of a model's exported C plus the batch loop.
 
-    Raises :class:`CompileError` when the compiler fails. ``cc`` defaults to :func:`find_compiler`;
-    the caller handles a missing compiler (see :func:`compile_model`).
+    Parameters
+    ----------
+    model : Model, str or os.PathLike
+        A loaded :class:`impulsekit.model.Model`, a model name or a ``generated/<model>/`` folder.
+    cache : str or os.PathLike, optional
+        The cache folder (default :func:`cache_dir`).
+    cc : list of str, optional
+        The compiler command (default :func:`find_compiler`; the caller handles a missing
+        compiler, see :func:`compile_model`).
+
+    Returns
+    -------
+    Build
+        The library and what it holds.
+
+    Raises
+    ------
+    CompileError
+        The compiler fails (its stderr attached).
     """
     cc = cc or find_compiler()
     if cc is None:
@@ -335,6 +475,15 @@ class PointCall:
 
     Inputs are packed into one preallocated array (inputs in order, each column-major),
     outputs come back from another; a lock makes a shared instance safe across Python threads.
+
+    Parameters
+    ----------
+    library : pathlib.Path
+        The shared library.
+    entry : dict
+        The function's entry of the build (name, inputs, outputs and their sizes).
+    sha256 : str
+        The library's verified sha256.
     """
 
     def __init__(self, library: Path, entry: dict, sha256: str):
@@ -363,14 +512,36 @@ class PointCall:
         self._lock = threading.Lock()
 
     def floats(self, *values: float) -> tuple[float, ...]:
-        """Inputs as flat floats in order; every output entry as a flat tuple (the fast path)."""
+        """Evaluate with inputs as flat floats in order (the fast path).
+
+        Parameters
+        ----------
+        *values : float
+            Every input entry, inputs in order, each column-major.
+
+        Returns
+        -------
+        tuple of tuple of float
+            Every output's entries as a flat tuple.
+        """
         with self._lock:
             self._pack(self._in, 0, *values)
             self._trigger()
             return self._unpack(self._out, 0)
 
     def arrays(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Inputs as (1, size) arrays; outputs as (1, rows, cols) arrays."""
+        """Evaluate with inputs as arrays.
+
+        Parameters
+        ----------
+        inputs : dict of str to ndarray
+            Each input as a (1, size) array, by name.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Each output as a (1, rows, cols) array.
+        """
         with self._lock:
             for (name, _), sl in zip(self._ins, self._in_slices):
                 self._in[sl] = inputs[name].reshape(-1)
@@ -380,7 +551,15 @@ class PointCall:
 
 
 class CompiledModel:
-    """The compiled functions of one model: batch over threads, one case through casadi's buffers."""
+    """The compiled functions of one model: batch over threads, one case through casadi's buffers.
+
+    Parameters
+    ----------
+    build : Build
+        The built library.
+    threads : int, optional
+        Threads for batches (default :func:`default_threads`).
+    """
 
     def __init__(self, build: Build, threads: int | None = None):
         self.build = build
@@ -404,6 +583,18 @@ class CompiledModel:
         return f"<compiled {self.build.prefix}: {self.library}, {self.threads} threads>"
 
     def point(self, name: str) -> PointCall:
+        """The one-case caller of function ``name``, made on first use and shared.
+
+        Parameters
+        ----------
+        name : str
+            The function's name.
+
+        Returns
+        -------
+        PointCall
+            The caller.
+        """
         p = self._points.get(name)
         if p is None:
             with self._points_lock:
@@ -413,10 +604,37 @@ class CompiledModel:
         return p
 
     def threads_for(self, rows: int) -> int:
+        """Threads used for a batch: one per ``CASES_PER_THREAD`` cases, at most ``threads``.
+
+        Parameters
+        ----------
+        rows : int
+            Number of cases N.
+
+        Returns
+        -------
+        int
+            At least 1.
+        """
         return max(1, min(self.threads, rows // CASES_PER_THREAD))
 
     def evaluate(self, name: str, inputs: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
-        """Inputs as (1 or rows, size) arrays, by name; outputs as (rows, r, c) arrays (as the VM path)."""
+        """Evaluate function ``name`` for a batch in the C loop (as the VM path).
+
+        Parameters
+        ----------
+        name : str
+            The function's name.
+        inputs : dict of str to ndarray
+            Each input as a (1 or rows, size) array, by name.
+        rows : int
+            Number of cases N.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Each output as a (rows, r, c) array.
+        """
         entry = self.build.functions[name]
         for a in entry["inputs"]:
             size = a["shape"][0] * a["shape"][1]
@@ -454,10 +672,27 @@ class CompiledModel:
 
 
 def compile_model(model, cache: str | os.PathLike | None = None, threads: int | None = None) -> CompiledModel | None:
-    """The compiled functions of ``model``, building the library if needed.
+    """The compiled functions of a model, building the library if needed.
 
-    Returns None, with a logged warning, when there is no C compiler (the model then stays on
-    casadi's virtual machine). Raises :class:`CompileError` when the compiler fails.
+    Parameters
+    ----------
+    model : Model, str or os.PathLike
+        A loaded :class:`impulsekit.model.Model`, a model name or a ``generated/<model>/`` folder.
+    cache : str or os.PathLike, optional
+        The cache folder (default :func:`cache_dir`).
+    threads : int, optional
+        Threads for batches (default :func:`default_threads`).
+
+    Returns
+    -------
+    CompiledModel or None
+        None, with a logged warning, when there is no C compiler (the model then stays on
+        casadi's virtual machine).
+
+    Raises
+    ------
+    CompileError
+        The compiler fails.
     """
     cc = find_compiler()
     if cc is None:

@@ -27,7 +27,25 @@ MIN_WORKPIECE_MASS = 1e-9
 
 
 def real_array(x, name: str) -> np.ndarray:
-    """``x`` as a float array; complex, non-numeric and ragged input raise :class:`InputError` (never a warning)."""
+    """``x`` as a float array; complex, non-numeric and ragged input raise (never a warning).
+
+    Parameters
+    ----------
+    x : array_like
+        The caller's numbers.
+    name : str
+        The argument's name, for the error message.
+
+    Returns
+    -------
+    ndarray
+        ``x`` as float.
+
+    Raises
+    ------
+    InputError
+        Complex, non-numeric or ragged input.
+    """
     try:
         if np.iscomplexobj(x):
             raise InputError(f"{name}: expected real numbers, got complex values {np.asarray(x).tolist()}")
@@ -39,12 +57,37 @@ def real_array(x, name: str) -> np.ndarray:
 
 
 def short(x) -> str:
+    """A short text form of a value for error messages.
+
+    Parameters
+    ----------
+    x : object
+        The value.
+
+    Returns
+    -------
+    str
+        Its representation, cut to a readable length.
+    """
     text = repr(x)
     return text if len(text) <= 80 else text[:77] + "..."
 
 
 def scalar(x, name: str) -> float:
-    """One real number (a bool, a complex or a string raises :class:`InputError`)."""
+    """One real number (a bool, a complex or a string raises :class:`InputError`).
+
+    Parameters
+    ----------
+    x : float
+        The caller's value.
+    name : str
+        The argument's name, for the error message.
+
+    Returns
+    -------
+    float
+        The value.
+    """
     if isinstance(x, (bool, np.bool_)) or isinstance(x, (str, bytes)):
         raise InputError(f"{name}: expected a number, got {short(x)}")
     a = real_array(x, name)
@@ -54,7 +97,21 @@ def scalar(x, name: str) -> float:
 
 
 def check_bounded(a: np.ndarray, name: str, bound: float, what: str, bound_name: str) -> None:
-    """Raise :class:`InputError` unless every entry of ``a`` is finite and within +-bound."""
+    """Raise :class:`InputError` unless every entry of ``a`` is finite and within +-bound.
+
+    Parameters
+    ----------
+    a : ndarray
+        The values.
+    name : str
+        The argument's name.
+    bound : float
+        The largest magnitude allowed, in the values' unit.
+    what : str
+        What the values are (e.g. ``"joint values"``), for the message.
+    bound_name : str
+        The bound's constant name (e.g. ``"MAX_JOINT_VALUE"``), for the message.
+    """
     if not np.all(np.isfinite(a)):
         rows = np.atleast_2d(a)
         raise InputError(f"{name}: expected finite values, got {rows[~np.all(np.isfinite(rows), axis=1)][0].tolist()}")

@@ -40,7 +40,18 @@ def _unit(v, what: str, dim: int | None = None) -> np.ndarray:
 
 
 def up_direction(model) -> np.ndarray:
-    """The unit "up" vector of ``model``'s task space, (task_dim,): -gravity, or +y (planar) / +z (spatial)."""
+    """The unit "up" vector of a model's task space: -gravity, or +y (planar) / +z (spatial).
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+
+    Returns
+    -------
+    ndarray, shape (task_dim,)
+        Unit vector in the base frame.
+    """
     m = model.task_dim
     g = np.asarray(model.spec.get("gravity") or [0.0, 0.0, 0.0], dtype=float)[:m]
     if np.all(np.isfinite(g)) and np.linalg.norm(g) > 0:
@@ -57,7 +68,17 @@ def _orthogonal(a: np.ndarray, n: np.ndarray) -> np.ndarray | None:
 
 @dataclass(frozen=True)
 class Plane:
-    """A plane of a spatial workspace: ``point + u_coord * u + v_coord * v`` (all (3,), m and unit vectors)."""
+    """A plane of a spatial workspace: ``point + u_coord * u + v_coord * v``.
+
+    Parameters
+    ----------
+    name : str
+        A label (``"xy"``, or the normal and point).
+    point : ndarray, shape (3,)
+        A point of the plane in the base frame, m.
+    u, v : ndarray, shape (3,)
+        Orthonormal in-plane axes, ``u x v = normal``.
+    """
 
     name: str
     point: np.ndarray
@@ -66,23 +87,66 @@ class Plane:
 
     @property
     def normal(self) -> np.ndarray:
+        """The unit normal u x v, shape (3,)."""
         return np.cross(self.u, self.v)
 
     def points(self, uc, vc) -> np.ndarray:
-        """Contact points (..., 3) of in-plane coordinates ``uc``, ``vc`` (same shape, m)."""
+        """Contact points of in-plane coordinates.
+
+        Parameters
+        ----------
+        uc, vc : array_like
+            In-plane coordinates, m, of the same shape.
+
+        Returns
+        -------
+        ndarray, shape (..., 3)
+            Points in the base frame, m.
+        """
         uc, vc = np.broadcast_arrays(np.asarray(uc, float), np.asarray(vc, float))
         return self.point + uc[..., None] * self.u + vc[..., None] * self.v
 
     def describe(self) -> str:
+        """A one-line description for titles and logs.
+
+        Returns
+        -------
+        str
+            The plane's name, point and axes.
+        """
         f = lambda a: "[" + ", ".join(f"{x:.4g}" for x in a) + "]"  # noqa: E731
         return f"plane {self.name} through {f(self.point)} m: u along {f(self.u)}, v along {f(self.v)}"
 
     def to_dict(self) -> dict:
+        """The plane as plain JSON data.
+
+        Returns
+        -------
+        dict
+            ``name``, ``point``, ``u``, ``v`` and ``normal`` as lists.
+        """
         return {"name": self.name, "point_m": self.point.tolist(), "u": self.u.tolist(), "v": self.v.tolist(), "normal": self.normal.tolist()}
 
 
 def plane(normal, point=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0), name: str | None = None) -> Plane:
-    """The plane through ``point`` (3,) m with unit ``normal`` (3,); in-plane axes from ``up`` (see the module)."""
+    """The plane through ``point`` with unit ``normal``; in-plane axes from ``up`` (see the module).
+
+    Parameters
+    ----------
+    normal : array_like, shape (3,)
+        The normal (normalised here).
+    point : array_like, shape (3,), default (0, 0, 0)
+        A point of the plane in the base frame, m.
+    up : array_like, shape (3,), default (0, 0, 1)
+        The model's up direction; v is up projected into the plane.
+    name : str, optional
+        A label (default from the normal and point).
+
+    Returns
+    -------
+    Plane
+        The plane.
+    """
     n = _unit(normal, "plane normal", 3)
     p = np.asarray(point, dtype=float).reshape(-1)
     if p.size != 3 or not np.all(np.isfinite(p)):
@@ -101,7 +165,27 @@ def plane(normal, point=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0), name: str | None = 
 
 
 def parse_plane(text: str, up=(0.0, 0.0, 1.0), what: str = "--plane") -> Plane:
-    """``xy``, ``xz``, ``yz`` (through the origin), ``NAME:PX,PY,PZ`` or ``NX,NY,NZ:PX,PY,PZ``."""
+    """Parse a plane: ``xy``, ``xz``, ``yz`` (through the origin), ``NAME:PX,PY,PZ`` or ``NX,NY,NZ:PX,PY,PZ``.
+
+    Parameters
+    ----------
+    text : str
+        The plane's text.
+    up : array_like, shape (3,), default (0, 0, 1)
+        The model's up direction (see :func:`plane`).
+    what : str, default "--plane"
+        The option or field named in error messages.
+
+    Returns
+    -------
+    Plane
+        The plane.
+
+    Raises
+    ------
+    InputError
+        Text that is not a plane.
+    """
     head, _, tail = str(text).strip().partition(":")
     try:
         point = [float(t) for t in tail.split(",")] if tail else [0.0, 0.0, 0.0]
@@ -126,12 +210,30 @@ def parse_plane(text: str, up=(0.0, 0.0, 1.0), what: str = "--plane") -> Plane:
 
 
 def stroke_axes(model, direction=None, axis=None, height_axis=None) -> tuple[np.ndarray, np.ndarray]:
-    """The (stroke axis, height axis) of a sawing stroke, unit (task_dim,) each, orthogonal.
+    """The (stroke axis, height axis) of a sawing stroke, unit and orthogonal.
 
     ``height_axis`` defaults to :func:`up_direction`; ``axis`` to the saw ``direction`` made
     orthogonal to it (when ``direction`` is a vector not along the height axis), else +x made
     orthogonal to it (+y if the height axis is along x). A given ``axis`` must not be along the
     height axis; its component along the height axis is removed.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    direction : array_like, shape (task_dim,), optional
+        The saw direction in the base frame.
+    axis : array_like, shape (task_dim,), optional
+        The stroke axis.
+    height_axis : array_like, shape (task_dim,), optional
+        The height axis.
+
+    Returns
+    -------
+    axis : ndarray, shape (task_dim,)
+        Unit stroke axis in the base frame.
+    height_axis : ndarray, shape (task_dim,)
+        Unit height axis in the base frame.
     """
     m = model.task_dim
     h = up_direction(model) if height_axis is None else _unit(height_axis, "height axis", m)
@@ -150,10 +252,24 @@ def stroke_axes(model, direction=None, axis=None, height_axis=None) -> tuple[np.
 
 
 def intervals(x, mask, tol: float = 1e-9) -> list[list[float]]:
-    """The runs of consecutive True values of ``mask`` over a sorted grid ``x`` (K,), as [lo, hi] pairs, m.
+    """The runs of consecutive True values of ``mask`` over a sorted grid, as [lo, hi] pairs.
 
     A gap of one grid point splits a run: ``x = 0.35..0.65`` where the mask is True except at
     0.5 gives ``[[0.35, 0.49], [0.51, 0.65]]`` (step 0.01). Values are rounded to 12 digits.
+
+    Parameters
+    ----------
+    x : array_like, shape (K,)
+        Sorted grid, m.
+    mask : array_like of bool, shape (K,)
+        The condition at each grid point.
+    tol : float, default 1e-9
+        Tolerance on the grid step, m.
+
+    Returns
+    -------
+    list of list of float
+        ``[lo, hi]`` pairs, m.
     """
     xs = np.asarray(x, dtype=float).reshape(-1)
     ms = np.asarray(mask, dtype=bool).reshape(-1)
