@@ -123,7 +123,7 @@ class Plane:
         Returns
         -------
         dict
-            ``name``, ``point``, ``u``, ``v`` and ``normal`` as lists.
+            ``name``, ``point_m`` (m), ``u``, ``v`` and ``normal`` as lists.
         """
         return {"name": self.name, "point_m": self.point.tolist(), "u": self.u.tolist(), "v": self.v.tolist(), "normal": self.normal.tolist()}
 
