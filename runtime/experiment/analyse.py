@@ -67,24 +67,6 @@ def analyse_experiment(
 ) -> ExperimentResult:
     """Measured impulse profile, the model's beside it, and the identified effective mass.
 
-    Parameters
-    ----------
-    model : a planar model whose contact point saws (the testbed of Table 2)
-    record : the measured forces (:func:`read_forces`), sensor frame
-    stroke : the sawing stroke; ``start=None`` detects it (:func:`detect_stroke_start`)
-    window : integration window, s (default 10 ms)
-    direction : the cutting direction in the sensor's frame, along which the force is
-        integrated (default: the stroke's direction, +x for x1 > x0). Reverse it if the
-        sensor reports the reaction on itself rather than the force on the workpiece.
-    quiet : the sensor offset: ``"auto"`` estimates it over the record before the first cut
-        (ending 2 windows / chip intervals before it, at least 0.1 s long), ``(t0, t1)`` over
-        that interval (s), ``None`` applies no correction
-    max_gap : a spacing between samples longer than this (s) is a gap; windows touching one
-        are left out (default ``GAP_FACTOR`` median spacings)
-    nominal_mass : an effective mass (kg, ``"soft"``, ``"hard"``) to compare with, e.g. the paper's
-    policy : posture policy of the model (default straight_wrist)
-    d_saw : tooth pitch, m (the paper's 1 mm)
-
     Least squares: theta = ln M_c minimises sum_k (measured_k - model_k)^2 over the windows in
     which the saw cuts (Gauss-Newton, derivative by central differences of the model). Its
     standard uncertainty combines the residual scatter, s^2 / (J^T J) with
@@ -97,6 +79,62 @@ def analyse_experiment(
     of the model itself (posture policy, link parameters, stroke geometry or speed); the
     per-stroke fits and their chi^2 are the check on those. The stroke start is detected
     (or given) and held fixed.
+
+    Parameters
+    ----------
+    model : Model
+        A planar model whose contact point saws (the testbed of Table 2).
+    record : ForceRecord
+        The measured forces (:func:`read_forces`), sensor frame, N over s.
+    stroke : Stroke
+        The sawing stroke; ``start=None`` detects it (:func:`detect_stroke_start`).
+    window : float, default 0.01
+        Integration window, s (10 ms).
+    direction : array_like, shape (2,), optional
+        The cutting direction in the sensor's frame, along which the force is integrated
+        (default: the stroke's direction, +x for x1 > x0). Reverse it if the sensor reports the
+        reaction on itself rather than the force on the workpiece.
+    quiet : "auto", tuple of float or None, default "auto"
+        The sensor offset: ``"auto"`` estimates it over the record before the first cut (ending
+        2 windows / chip intervals before it, at least 0.1 s long), ``(t0, t1)`` over that
+        interval (s), ``None`` applies no correction.
+    max_gap : float, optional
+        A spacing between samples longer than this (s) is a gap; windows touching one are left
+        out (default ``GAP_FACTOR`` median spacings).
+    nominal_mass : float or str, optional
+        An effective mass (kg, ``"soft"``, ``"hard"``) to compare with, e.g. the paper's.
+    policy : Policy or str, optional
+        Posture policy of the model (default straight_wrist).
+    d_saw : float, default 1e-3
+        Tooth pitch, m (the paper's 1 mm).
+    solver : PostureSolver, optional
+        A prepared posture solver (overrides ``policy``).
+
+    Returns
+    -------
+    ExperimentResult
+        Windows, measured and model impulses (N s), the least-squares and direct mass
+        estimates (kg, with uncertainties) and warnings.
+
+    Raises
+    ------
+    InputError
+        A spatial model, or a window or stroke that does not fit the record.
+
+    Examples
+    --------
+    Synthetic sensor data of the testbed sawing soft material (M_c = 0.35 kg), identified back:
+
+    >>> import impulsekit as ik
+    >>> from impulsekit.experiment.analyse import analyse_experiment
+    >>> from impulsekit.experiment.stroke import Stroke
+    >>> from impulsekit.experiment.synthetic import synthesize_forces
+    >>> m = ik.load("testbed")
+    >>> rec = synthesize_forces(m, Stroke(height=-0.25), "soft", duration=2.6, seed=1)
+    >>> res = analyse_experiment(m, rec, Stroke(height=-0.25))
+    >>> est = res.least_squares
+    >>> est.interval[0] < 0.35 < est.interval[1], est.std < 0.01
+    (True, True)
     """
     if not model.planar:
         raise InputError(f"{model.name}: experiments compare with stroke profiles, which are for planar models")
