@@ -43,9 +43,12 @@ class PostureOptimizer:
     The IPOPT problem is built at the first solve of each constraint structure and cached:
     solving again with another direction, speed, mass, region or bound values reuses it.
 
-    >>> opt = PostureOptimizer(ik.load("human_arm"))                       # doctest: +SKIP
-    >>> res = opt.solve(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), workpiece_mass="soft")  # doctest: +SKIP
-    >>> res.impulse, res.q, res.status                                           # doctest: +SKIP
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    ipopt_options : dict, optional
+        IPOPT options overriding :data:`impulsekit.optimize.settings.IPOPT_OPTIONS`.
     """
 
     def __init__(self, model: Model, ipopt_options: dict | None = None):
@@ -73,15 +76,52 @@ class PostureOptimizer:
         initial=None,
         skip: int = 0,
     ) -> OptimizationResult:
-        """Maximise F_imp under ``constraints`` from ``starts`` Halton seeds (and ``initial`` postures).
+        """Maximise F_imp (eq. 19) under ``constraints`` from ``starts`` Halton seeds (and ``initial`` postures).
 
         Parameters
         ----------
-        direction : contact direction n, a vector (normalised here), "+x"/"-y"/..., or
-            "tool"/"-tool": n is the tool axis (``constraints.tool_axis``) at the posture.
-        speed : |v_I| along n, m/s. workpiece_mass : M_c in kg, "soft", "hard" or "wall" (inf).
-        starts : number of Halton seeds; ``initial`` (K, n) postures are tried first (warm starts).
-        skip : Halton points to skip (a different deterministic seed set).
+        constraints : Constraints, optional
+            Region of the contact point, joint bounds, tool axis, ... (default: joint limits only).
+        direction : array_like or str, default "x"
+            Contact direction n in the base frame: a vector (normalised here), ``"+x"``/``"-y"``/...,
+            or ``"tool"``/``"-tool"``: n is the tool axis (``constraints.tool_axis``) at the posture.
+        speed : float, default 0.6
+            |v_I| along n, m/s.
+        workpiece_mass : float or str, default "soft"
+            M_c in kg, ``"soft"``, ``"hard"`` or ``"wall"`` (inf), eq. (13).
+        restitution : float, default 0.0
+            Coefficient of restitution e.
+        starts : int, default 16
+            Number of Halton seeds.
+        initial : array_like, shape (K, n_joints), optional
+            Postures tried first (warm starts), every joint, rad or m.
+        skip : int, default 0
+            Halton points to skip (a different deterministic seed set).
+
+        Returns
+        -------
+        OptimizationResult
+            The best converged answer (posture, impulse in N s, contact point in m), its active
+            constraints, multipliers and sensitivities, and every start's outcome.
+
+        Raises
+        ------
+        InputError
+            A negative number of starts, no start at all, or malformed ``initial`` postures.
+
+        Examples
+        --------
+        >>> import impulsekit as ik
+        >>> from impulsekit.optimize.posture import PostureOptimizer
+        >>> from impulsekit.optimize.regions import Box, Constraints
+        >>> m = ik.load("human_arm")
+        >>> res = PostureOptimizer(m).solve(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), workpiece_mass="soft", starts=4)
+        >>> res.success, res.q.shape
+        (True, (3,))
+        >>> abs(res.impulse - m.impulse(res.q, (1, 0), workpiece_mass="soft")) < 1e-6  # the optimum's own F_imp
+        True
+        >>> bool(0.35 - 1e-6 <= res.contact_point[0] <= 0.65 + 1e-6)  # inside the box
+        True
         """
         t0 = time.perf_counter()
         v = resolve(self.model, constraints, direction, speed, workpiece_mass, restitution)
