@@ -27,7 +27,13 @@ def _vector(v, name: str, size: int | None = None, allow_inf: bool = False) -> t
 
 @dataclass(frozen=True)
 class Box:
-    """Axis-aligned box for the contact point, m: ``lower <= x <= upper`` (infinite sides allowed)."""
+    """Axis-aligned box for the contact point, m: ``lower <= x <= upper`` (infinite sides allowed).
+
+    Parameters
+    ----------
+    lower, upper : tuple of float
+        Corners in the base frame, m; the first ``len(lower)`` coordinates are bounded.
+    """
 
     lower: tuple[float, ...]
     upper: tuple[float, ...]
@@ -43,9 +49,29 @@ class Box:
 
     @property
     def dim(self) -> int:
+        """The number of coordinates the region constrains."""
         return len(self.lower)
 
     def rows(self, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The region as linear rows on the contact point x: ``lo <= C x <= hi``.
+
+        Parameters
+        ----------
+        m : int
+            The contact point's dimension (2 or 3).
+
+        Returns
+        -------
+        C : ndarray, shape (k, m)
+            Row matrix.
+        lo, hi : ndarray, shape (k,)
+            Bounds, m (infinite where open).
+
+        Raises
+        ------
+        InputError
+            The region's dimension does not fit ``m``.
+        """
         lo = np.full(m, -np.inf)
         hi = np.full(m, np.inf)
         if self.dim > m:
@@ -54,18 +80,54 @@ class Box:
         return np.eye(m), lo, hi
 
     def names(self, m: int) -> list[str]:
+        """Names of the region's rows, for reports of active constraints.
+
+        Parameters
+        ----------
+        m : int
+            The contact point's dimension.
+
+        Returns
+        -------
+        list of str
+            One name per row of :meth:`rows`.
+        """
         return [f"contact {'xyz'[k]}" for k in range(m)]
 
     def bounds_2d(self) -> tuple[float, float, float, float]:
+        """The region's bounding box in the plane (for figures).
+
+        Returns
+        -------
+        tuple of float
+            (xmin, xmax, ymin, ymax), m.
+        """
         return self.lower[0], self.upper[0], self.lower[1], self.upper[1]
 
     def describe(self) -> str:
+        """A one-line description for reports.
+
+        Returns
+        -------
+        str
+            The region with its numbers in m.
+        """
         return "box " + " x ".join(f"[{a:g}, {b:g}]" for a, b in zip(self.lower, self.upper)) + " m"
 
 
 @dataclass(frozen=True)
 class Polytope:
-    """Convex region ``A x <= b`` for the contact point (x in m), one row per facet."""
+    """Convex region ``A x <= b`` for the contact point (x in m, base frame), one row per facet.
+
+    Parameters
+    ----------
+    A : tuple of tuple of float
+        Facet normals, shape (k, m).
+    b : tuple of float
+        Facet offsets, m, shape (k,).
+    vertices : tuple of tuple of float, optional
+        The polygon's vertices when built from them (for figures), m.
+    """
 
     A: tuple[tuple[float, ...], ...]
     b: tuple[float, ...]
@@ -87,7 +149,18 @@ class Polytope:
 
     @classmethod
     def from_vertices(cls, vertices) -> Polytope:
-        """A convex polygon (planar contact) from its vertices, in either winding order."""
+        """A convex polygon (planar contact) from its vertices, in either winding order.
+
+        Parameters
+        ----------
+        vertices : array_like, shape (k, 2)
+            The vertices in the base frame, m.
+
+        Returns
+        -------
+        Polytope
+            The polygon as ``A x <= b``.
+        """
         V = np.asarray(vertices, dtype=float)
         if V.ndim != 2 or V.shape[1] != 2 or V.shape[0] < 3 or not np.all(np.isfinite(V)):
             raise InputError(f"polygon: expected at least 3 finite (x, y) vertices, got shape {V.shape}")
@@ -104,26 +177,86 @@ class Polytope:
 
     @property
     def dim(self) -> int:
+        """The number of coordinates the region constrains."""
         return len(self.A[0])
 
     def rows(self, m: int):
+        """The region as linear rows on the contact point x: ``lo <= C x <= hi``.
+
+        Parameters
+        ----------
+        m : int
+            The contact point's dimension (2 or 3).
+
+        Returns
+        -------
+        C : ndarray, shape (k, m)
+            Row matrix.
+        lo, hi : ndarray, shape (k,)
+            Bounds, m (infinite where open).
+
+        Raises
+        ------
+        InputError
+            The region's dimension does not fit ``m``.
+        """
         if self.dim != m:
             raise InputError(f"polytope: rows of {self.dim} coordinates for a {m}-D contact point")
         return np.asarray(self.A), np.full(len(self.b), -np.inf), np.asarray(self.b)
 
     def names(self, m: int) -> list[str]:
+        """Names of the region's rows, for reports of active constraints.
+
+        Parameters
+        ----------
+        m : int
+            The contact point's dimension.
+
+        Returns
+        -------
+        list of str
+            One name per row of :meth:`rows`.
+        """
         return [f"region facet {k} ({' '.join(f'{a:+.3g}' for a in row)}) . x" for k, row in enumerate(self.A)]
 
     def bounds_2d(self) -> tuple[float, float, float, float]:
+        """The region's bounding box in the plane (for figures); needs the vertices.
+
+        Returns
+        -------
+        tuple of float
+            (xmin, xmax, ymin, ymax), m.
+        """
         if self.vertices is None:
             raise InputError("polytope: the bounding box of an A x <= b region is not known (give vertices)")
         V = np.asarray(self.vertices)
         return float(V[:, 0].min()), float(V[:, 0].max()), float(V[:, 1].min()), float(V[:, 1].max())
 
     def contains(self, x: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        """Whether points lie in the polytope.
+
+        Parameters
+        ----------
+        x : array_like, shape (m,) or (K, m)
+            Points in the base frame, m.
+        tol : float, default 0.0
+            Slack on every facet, m.
+
+        Returns
+        -------
+        ndarray of bool, shape (K,)
+            True inside.
+        """
         return np.all(np.atleast_2d(x) @ np.asarray(self.A).T <= np.asarray(self.b) + tol, axis=1)
 
     def describe(self) -> str:
+        """A one-line description for reports.
+
+        Returns
+        -------
+        str
+            The region with its numbers in m.
+        """
         if self.vertices is not None:
             return "polygon " + ", ".join(f"({x:g}, {y:g})" for x, y in self.vertices) + " m"
         return f"polytope of {len(self.b)} facets"
@@ -131,7 +264,13 @@ class Polytope:
 
 @dataclass(frozen=True)
 class Point:
-    """The contact pinned at a point, m."""
+    """The contact pinned at a point, m.
+
+    Parameters
+    ----------
+    point : tuple of float
+        The point in the base frame, m.
+    """
 
     point: tuple[float, ...]
 
@@ -140,18 +279,57 @@ class Point:
 
     @property
     def dim(self) -> int:
+        """The number of coordinates the region constrains."""
         return len(self.point)
 
     def rows(self, m: int):
+        """The region as linear rows on the contact point x: ``lo <= C x <= hi``.
+
+        Parameters
+        ----------
+        m : int
+            The contact point's dimension (2 or 3).
+
+        Returns
+        -------
+        C : ndarray, shape (k, m)
+            Row matrix.
+        lo, hi : ndarray, shape (k,)
+            Bounds, m (infinite where open).
+
+        Raises
+        ------
+        InputError
+            The region's dimension does not fit ``m``.
+        """
         if self.dim != m:
             raise InputError(f"point: expected {m} coordinates, got {self.dim}")
         p = np.asarray(self.point)
         return np.eye(m), p, p
 
     def names(self, m: int) -> list[str]:
+        """Names of the region's rows, for reports of active constraints.
+
+        Parameters
+        ----------
+        m : int
+            The contact point's dimension.
+
+        Returns
+        -------
+        list of str
+            One name per row of :meth:`rows`.
+        """
         return [f"contact {'xyz'[k]}" for k in range(m)]
 
     def describe(self) -> str:
+        """A one-line description for reports.
+
+        Returns
+        -------
+        str
+            The region with its numbers in m.
+        """
         return "point (" + ", ".join(f"{v:g}" for v in self.point) + ") m"
 
 
@@ -165,6 +343,15 @@ class InternalBound:
     ``force``: on |internal force impulse|, N s; ``moment``: on |internal moment impulse|
     about the carried link's origin, N m s (planar revolute joints carry none: their moment
     is the actuator's).
+
+    Parameters
+    ----------
+    joint : str or int
+        The joint, by name or index.
+    force : float, optional
+        Bound on |internal force impulse|, N s.
+    moment : float, optional
+        Bound on |internal moment impulse|, N m s.
     """
 
     joint: str | int
@@ -183,17 +370,23 @@ class InternalBound:
 class Constraints:
     """The constraints of a posture optimisation, each optional (see the module docstring).
 
-    Attributes
+    Parameters
     ----------
-    limits : joint limits overriding the spec's: an (n, 2) array (rad or m), or a mapping
-        joint name -> (lo, hi) for some joints. ``lo == hi`` fixes a joint.
-    region : where the contact point may be (:class:`Box`, :class:`Polytope`, :class:`Point`).
-    tool_angle : planar: (lo, hi) bounds on the contact link's absolute angle, rad, taken
-        modulo 2 pi (``hi - lo < 2 pi``; ``lo == hi`` fixes the tool angle).
-    tool_cone : spatial: (world axis (3,), max angle rad): the tool axis within that cone.
-    tool_axis : the tool's axis in the contact link's frame (default its x axis): the blade
-        direction for ``direction="tool"`` and the axis of ``tool_cone``.
-    internal : bounds on internal impulses (:class:`InternalBound`).
+    limits : array_like or dict, optional
+        Joint limits overriding the spec's: an (n, 2) array (rad or m), or a mapping joint name
+        -> (lo, hi) for some joints. ``lo == hi`` fixes a joint.
+    region : Box, Polytope or Point, optional
+        Where the contact point may be.
+    tool_angle : tuple of float, optional
+        Planar: (lo, hi) bounds on the contact link's absolute angle, rad, taken modulo 2 pi
+        (``hi - lo < 2 pi``; ``lo == hi`` fixes the tool angle).
+    tool_cone : tuple, optional
+        Spatial: (world axis (3,), max angle rad): the tool axis within that cone.
+    tool_axis : tuple of float, optional
+        The tool's axis in the contact link's frame (default its x axis): the blade direction
+        for ``direction="tool"`` and the axis of ``tool_cone``.
+    internal : tuple of InternalBound, default ()
+        Bounds on internal impulses.
     """
 
     limits: object = None
@@ -204,6 +397,18 @@ class Constraints:
     internal: tuple[InternalBound, ...] = ()
 
     def replace(self, **kw) -> Constraints:
+        """A copy with some fields replaced.
+
+        Parameters
+        ----------
+        **kw : object
+            New values by field name.
+
+        Returns
+        -------
+        Constraints
+            The copy (validated again).
+        """
         d = {k: getattr(self, k) for k in ("limits", "region", "tool_angle", "tool_cone", "tool_axis", "internal")}
         d.update(kw)
         return Constraints(**d)

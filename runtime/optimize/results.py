@@ -21,6 +21,23 @@ class ActiveConstraint:
     ``multiplier`` is IPOPT's (casadi sign convention: > 0 at an upper bound, < 0 at a lower
     one) for the objective n^T G I*^-1 G^T n (1/kg); ``impulse_sensitivity`` is dF_imp / d bound,
     the impulse gained per unit the bound is moved (N s per rad, m, N s ... of the bound).
+
+    Parameters
+    ----------
+    name : str
+        The constraint's name (e.g. ``"contact x"``, a joint's limit).
+    kind : str
+        Its kind (region, joint limit, tool angle, internal impulse, ...).
+    side : str
+        ``"lower"`` or ``"upper"``.
+    value : float
+        The constrained quantity at the answer (its own unit).
+    bound : float
+        The bound it is at.
+    multiplier : float
+        IPOPT's multiplier (casadi sign convention).
+    impulse_sensitivity : float
+        dF_imp / d bound, N s per unit of the bound.
     """
 
     name: str
@@ -32,12 +49,51 @@ class ActiveConstraint:
     impulse_sensitivity: float
 
     def to_dict(self) -> dict:
+        """The result as plain JSON data (arrays as lists).
+
+        Returns
+        -------
+        dict
+            Every field, JSON-ready.
+        """
         return dict(self.__dict__)
 
 
 @dataclass
 class StartResult:
-    """One IPOPT solve of a multi-start."""
+    """One IPOPT solve of a multi-start.
+
+    Parameters
+    ----------
+    index : int
+        The start's number.
+    origin : str
+        ``"warm"`` (an initial posture) or ``"seed"`` (a Halton point).
+    status : str
+        IPOPT's return status.
+    success : bool
+        IPOPT converged to a feasible point.
+    impulse : float
+        F_imp at the start's answer, N s.
+    objective : float
+        The NLP objective at the answer.
+    violation : float
+        Largest constraint violation.
+    iterations : int
+        IPOPT iterations.
+    seconds : float
+        Wall time, s.
+    q0 : ndarray, shape (n_joints,)
+        The starting posture, rad or m.
+    q : ndarray, shape (n_joints,)
+        The answer, rad or m.
+    g : ndarray, optional
+        Constraint values at the answer.
+    lam_x : ndarray, optional
+        Multipliers of the variable bounds.
+    lam_g : ndarray, optional
+        Multipliers of the constraints.
+    """
 
     index: int
     origin: str  # "seed" (Halton) or "warm" (given initial posture)
@@ -55,6 +111,13 @@ class StartResult:
     lam_g: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
 
     def to_dict(self) -> dict:
+        """The result as plain JSON data (arrays as lists).
+
+        Returns
+        -------
+        dict
+            Every field, JSON-ready.
+        """
         return {"start": self.index, "origin": self.origin, "status": self.status, "success": self.success,
                 "impulse": self.impulse if self.success else None, "violation": self.violation, "iterations": self.iterations,
                 "seconds": self.seconds, "q0": self.q0.tolist(), "q": self.q.tolist()}
@@ -69,6 +132,51 @@ class OptimizationResult:
     no finite maximum; ``q`` is that posture, ``impulse`` inf) or "failed" (IPOPT converged
     from no start). ``success`` only for "optimal"; otherwise ``message`` says why and
     ``impulse`` is not an answer (NaN, or inf when unbounded).
+
+    Parameters
+    ----------
+    model : str
+        The model's name.
+    joints : tuple of str
+        Names of the posture's joints.
+    status : str
+        See above.
+    success : bool
+        There is an answer.
+    message : str
+        What happened, in a sentence.
+    impulse : float
+        F_imp at the answer, N s.
+    q : ndarray, shape (n,)
+        The answer, rad or m; NaN when there is none.
+    contact_point : ndarray, shape (m,)
+        The contact point in the base frame, m.
+    orientation : float or ndarray
+        Planar: the contact link's angle (rad, wrapped); spatial: its rotation, (3, 3).
+    direction : ndarray, shape (m,)
+        The unit n the impulse is along (the tool axis when tied).
+    arm_effective_mass : float
+        The arm's effective mass along n, kg.
+    mobility : float
+        n^T G I*^-1 G^T n, 1/kg.
+    internal_force : ndarray, shape (n_joints,)
+        |internal force impulse| per joint, N s.
+    internal_moment : ndarray, shape (n_joints,)
+        |internal moment impulse| per joint, N m s.
+    active : list of ActiveConstraint
+        The constraints at their bounds.
+    starts : list of StartResult
+        Every start's outcome.
+    local_optima : list of dict
+        The distinct local optima found.
+    iterations : int
+        IPOPT iterations over all starts.
+    seconds : float
+        Wall time, s.
+    task : dict
+        Direction, speed, mass, restitution as solved.
+    constraints : dict
+        The constraints as solved.
     """
 
     model: str
@@ -95,17 +203,36 @@ class OptimizationResult:
 
     @property
     def best_start(self) -> StartResult | None:
+        """The start that gave the answer (None without one)."""
         ok = [s for s in self.starts if s.success]
         return min(ok, key=lambda s: s.objective) if ok else None
 
     def raise_for_status(self) -> OptimizationResult:
-        """This result, or the matching :class:`OptimizationError` subclass when it has no answer."""
+        """This result, or the matching :class:`OptimizationError` subclass when it has no answer.
+
+        Returns
+        -------
+        OptimizationResult
+            ``self`` when it has an answer.
+
+        Raises
+        ------
+        OptimizationError
+            ``InfeasibleError``, ``UnboundedError`` or the failure's subclass.
+        """
         if self.success:
             return self
         cls = {"infeasible": InfeasibleError, "unbounded": UnboundedImpulseError}.get(self.status, OptimizationError)
         raise cls(self.message, self)
 
     def to_dict(self) -> dict:
+        """The result as plain JSON data (arrays as lists).
+
+        Returns
+        -------
+        dict
+            Every field, JSON-ready.
+        """
         has_q = bool(np.all(np.isfinite(self.q)))
         planar = not isinstance(self.orientation, np.ndarray)
         return {
@@ -132,7 +259,13 @@ class OptimizationResult:
         }
 
     def to_csv(self, path) -> None:
-        """One row per start: status, impulse, iterations, time, initial and final posture; the answer flagged."""
+        """One row per start: status, impulse, iterations, time, initial and final posture; the answer flagged.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The CSV file to write.
+        """
         best = self.best_start
         with open(path, "w", newline="") as fh:
             fh.write(f"# posture optimisation of {self.model}: status {self.status}; {self.message}\n")
@@ -148,7 +281,27 @@ class OptimizationResult:
 
 @dataclass
 class PointsResult:
-    """Impulse-optimal postures at pinned contact points (:meth:`PostureOptimizer.solve_points`)."""
+    """Impulse-optimal postures at pinned contact points (:meth:`PostureOptimizer.solve_points`).
+
+    Parameters
+    ----------
+    targets : ndarray, shape (K, m)
+        The pinned contact points in the base frame, m.
+    q : ndarray, shape (K, n_joints)
+        The posture at each, rad or m (NaN without an answer).
+    success : ndarray of bool, shape (K,)
+        There is an answer.
+    impulse : ndarray, shape (K,)
+        F_imp, N s.
+    status : list of str
+        Per point status.
+    reason : list of str
+        Why a point has no answer (empty otherwise).
+    iterations : ndarray, shape (K,)
+        IPOPT iterations per point.
+    seconds : float
+        Wall time, s.
+    """
 
     targets: np.ndarray  # (K, m)
     q: np.ndarray  # (K, n), NaN where unreachable
@@ -167,6 +320,49 @@ class StrokeResult:
     The stroke points are ``origin + s_k axis + height normal`` (planar default: ``(s_k, height)``);
     ``impulse[k]`` is F_imp at point k along ``direction``. ``status`` as for
     :class:`OptimizationResult`; ``value`` is the objective: the mean or the minimum F_imp, N s.
+
+    Parameters
+    ----------
+    model : str
+        The model's name.
+    joints : tuple of str
+        Names of the posture's joints.
+    status : str
+        As for :class:`OptimizationResult`.
+    success : bool
+        There is an answer.
+    message : str
+        What happened, in a sentence.
+    objective : str
+        ``"mean"`` or ``"min"`` impulse along the stroke.
+    value : float
+        The objective at the answer, N s.
+    height : float
+        The best stroke height, m along ``normal``.
+    s : ndarray, shape (K,)
+        The points' coordinates along the stroke axis, m.
+    points : ndarray, shape (K, m)
+        The stroke points in the base frame, m.
+    q : ndarray, shape (K, n_joints)
+        The posture at each point, rad or m.
+    impulse : ndarray, shape (K,)
+        F_imp at each point, N s.
+    direction : ndarray, shape (m,)
+        The unit saw direction.
+    posture_change : ndarray, shape (K - 1,)
+        Joint-space distance between neighbouring postures.
+    active : list of ActiveConstraint
+        The constraints at their bounds.
+    starts : list of dict
+        Every start's outcome.
+    iterations : int
+        IPOPT iterations.
+    seconds : float
+        Wall time, s.
+    task : dict
+        The task as solved.
+    constraints : dict
+        The constraints as solved.
     """
 
     model: str
@@ -192,19 +388,40 @@ class StrokeResult:
 
     @property
     def mean(self) -> float:
+        """Mean F_imp over the stroke points, N s."""
         return float(np.mean(self.impulse)) if self.success else math.nan
 
     @property
     def minimum(self) -> float:
+        """Smallest F_imp over the stroke points, N s."""
         return float(np.min(self.impulse)) if self.success else math.nan
 
     def raise_for_status(self) -> StrokeResult:
+        """This result, or the matching :class:`OptimizationError` subclass when it has no answer.
+
+        Returns
+        -------
+        StrokeResult
+            ``self`` when it has an answer.
+
+        Raises
+        ------
+        OptimizationError
+            ``InfeasibleError``, ``UnboundedError`` or the failure's subclass.
+        """
         if self.success:
             return self
         cls = {"infeasible": InfeasibleError, "unbounded": UnboundedImpulseError}.get(self.status, OptimizationError)
         raise cls(self.message, self)
 
     def to_dict(self) -> dict:
+        """The result as plain JSON data (arrays as lists).
+
+        Returns
+        -------
+        dict
+            Every field, JSON-ready.
+        """
         ok = self.success
         return {
             "model": self.model, "status": self.status, "success": ok, "message": self.message, "objective": self.objective,
@@ -218,7 +435,13 @@ class StrokeResult:
         }
 
     def to_csv(self, path) -> None:
-        """One row per stroke point: position, contact point, impulse, posture."""
+        """One row per stroke point: position, contact point, impulse, posture.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The CSV file to write.
+        """
         with open(path, "w", newline="") as fh:
             fh.write(f"# stroke optimisation of {self.model} ({self.objective} impulse): status {self.status}; {self.message}\n")
             w = csv.writer(fh)
