@@ -90,7 +90,13 @@ def problems(obj) -> list[str]:
         warnings.simplefilter("always")
         try:
             doc = numpydoc.docscrape.get_doc_object(obj.fget if isinstance(obj, property) else obj)
-            result = numpydoc.validate.validate(doc)
+            if inspect.ismodule(obj):
+                # numpydoc.validate cannot locate a module without a def or class line (a
+                # package __init__ of imports): a module needs a docstring that parses
+                # without warning (an unknown section warns)
+                result = {"errors": [] if (obj.__doc__ or "").strip() else [("GL08", "The object does not have a docstring")]}
+            else:
+                result = numpydoc.validate.validate(doc)
         except Exception as exc:  # a docstring numpydoc cannot parse
             return [f"does not parse as numpydoc: {exc}"]
     found = [f"does not parse as numpydoc: {w.message}" for w in caught]
