@@ -18,7 +18,18 @@ TWO_PI = 2 * math.pi
 
 
 def wrap_to_pi(a):
-    """``a`` (rad, scalar or array) brought into ``[-pi, pi)``; a float for a scalar input."""
+    """``a`` (rad, scalar or array) brought into ``[-pi, pi)``; a float for a scalar input.
+
+    Parameters
+    ----------
+    a : float or array_like
+        Angles, rad.
+
+    Returns
+    -------
+    float or ndarray
+        The wrapped angles, rad, same shape as ``a``.
+    """
     if np.ndim(a) == 0:
         return float((float(a) + math.pi) % TWO_PI - math.pi)
     return np.mod(np.asarray(a, dtype=float) + math.pi, TWO_PI) - math.pi
@@ -26,19 +37,60 @@ def wrap_to_pi(a):
 
 def wrap_smooth(d, atan2, sin, cos):
     """``atan2(sin d, cos d)``: ``d`` wrapped into ``(-pi, pi]`` with the given backend's functions
-    (numpy: ``np.arctan2, np.sin, np.cos``; casadi: ``ca.atan2, ca.sin, ca.cos``), smooth in ``d``."""
+    (numpy: ``np.arctan2, np.sin, np.cos``; casadi: ``ca.atan2, ca.sin, ca.cos``), smooth in ``d``.
+
+    Parameters
+    ----------
+    d : casadi.SX, casadi.MX or array_like
+        Angles, rad.
+    atan2, sin, cos : callable
+        The backend's functions (casadi's or numpy's).
+
+    Returns
+    -------
+    same type as d
+        The wrapped angles, rad.
+    """
     return atan2(sin(d), cos(d))
 
 
 def wrap_into_range(q, lo, hi):
-    """Angles ``q`` brought into ``[lo, lo + 2 pi)``, then capped at ``hi`` (a range covering a full turn)."""
+    """Angles ``q`` brought into ``[lo, lo + 2 pi)``, then capped at ``hi`` (a range covering a full turn).
+
+    Parameters
+    ----------
+    q : array_like
+        Angles, rad.
+    lo, hi : float or array_like
+        The range, rad.
+
+    Returns
+    -------
+    ndarray
+        The angles in range, rad.
+    """
     q = np.asarray(q, dtype=float)
     return np.minimum(lo + np.mod(q - lo, TWO_PI), hi)
 
 
 def wrap_into_limits(q: np.ndarray, types, limits: np.ndarray) -> np.ndarray:
     """Postures ``q`` (K, n): each revolute joint's representative ``q + 2 pi k`` inside its limits
-    if one exists, else its value in ``[-pi, pi)``. Prismatic joints are left as they are."""
+    if one exists, else its value in ``[-pi, pi)``. Prismatic joints are left as they are.
+
+    Parameters
+    ----------
+    q : ndarray, shape (K, n)
+        Postures, rad or m.
+    types : sequence of str
+        Joint types (``"revolute"``, ``"prismatic"``, ...); only revolute joints are wrapped.
+    limits : ndarray, shape (n, 2)
+        Joint limits, rad or m.
+
+    Returns
+    -------
+    ndarray, shape (K, n)
+        The wrapped postures.
+    """
     q = np.array(q, dtype=float)
     for j, t in enumerate(types):
         if t != "revolute":
@@ -54,7 +106,20 @@ def wrap_into_limits(q: np.ndarray, types, limits: np.ndarray) -> np.ndarray:
 
 
 def angle_distance(d, period):
-    """``|d|`` reduced by whole periods to the shortest distance (``period`` inf: no reduction)."""
+    """``|d|`` reduced by whole periods to the shortest distance (``period`` inf: no reduction).
+
+    Parameters
+    ----------
+    d : float or array_like
+        Differences, rad (or m).
+    period : float or array_like
+        The period, rad (2 pi for revolute joints, inf for prismatic ones).
+
+    Returns
+    -------
+    float or ndarray
+        The shortest distances, non-negative.
+    """
     d = np.abs(np.asarray(d, dtype=float))
     period = np.broadcast_to(np.asarray(period, dtype=float), d.shape)
     finite = np.isfinite(period)

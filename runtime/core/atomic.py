@@ -20,6 +20,16 @@ def atomic_directory(out_dir: str | os.PathLike) -> Iterator[Path]:
 
     An existing ``out_dir`` is renamed aside, the new one renamed into place, and the old one
     removed. On any exception the temporary directory is removed and ``out_dir`` is untouched.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The destination directory.
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary directory to fill.
     """
     out = Path(out_dir)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -9,7 +9,22 @@ from impulsekit.core.errors import InputError
 
 
 def halton(count: int, dim: int, skip: int = 0) -> np.ndarray:
-    """The first ``count`` points (after ``skip``) of the Halton sequence in [0, 1)^dim (a fresh copy)."""
+    """The first ``count`` points (after ``skip``) of the Halton sequence in [0, 1)^dim (a fresh copy).
+
+    Parameters
+    ----------
+    count : int
+        Number of points.
+    dim : int
+        Dimension.
+    skip : int, default 0
+        Points of the sequence to skip.
+
+    Returns
+    -------
+    ndarray, shape (count, dim)
+        The points.
+    """
     return _halton(count, dim, skip).copy()
 
 

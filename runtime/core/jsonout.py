@@ -10,6 +10,19 @@ import math
 
 
 def json_safe(x):
+    """A value made JSON-ready, recursively: numpy arrays and scalars as lists and numbers, dict keys
+    as str, and non-finite floats as the strings ``"inf"``, ``"-inf"``, ``"nan"`` (strict JSON).
+
+    Parameters
+    ----------
+    x : object
+        A value, dict, list or tuple (nested).
+
+    Returns
+    -------
+    object
+        The same data in plain Python types.
+    """
     if isinstance(x, float) and not math.isfinite(x):
         return "inf" if x > 0 else "-inf" if x < 0 else "nan"
     if isinstance(x, dict):
