@@ -17,7 +17,7 @@ constant speed at a height follows in closed form (:attr:`ConstantSpeedStroke.ma
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from impulsekit.core.angles import wrap_to_pi
@@ -49,6 +49,15 @@ class ConstantSpeedStroke:
     max_speed: float
     binding: str  # what limits max_speed
     effort: np.ndarray  # the effort limits checked, (n,)
+    path: dict = field(default_factory=dict, repr=False)  # per unit speed: dq/dx, d2q/dx2, T = A v^2 + b, F_imp / v, the sign of x
+
+    def at_speed(self, speed: float) -> ConstantSpeedStroke:
+        """The same postures at another constant ``speed`` (m/s): q' = q'_x v, q'' = q''_x v^2, T = A v^2 + b, F_imp ∝ v."""
+        if not self.reachable:
+            return replace(self, speed=speed)
+        P = self.path
+        return replace(self, speed=speed, qd=P["q1"] * (P["sign"] * speed), qdd=P["q2"] * speed**2, tau=P["A"] * speed**2 + P["b"],
+                       impulse=P["imp_per_v"] * speed, feasible=bool(speed <= self.max_speed * (1 + 1e-9)))
 
     def summary(self, n_chips: int) -> dict:
         """Total and minimum impulse over ``n_chips`` chips (trapezoid over the knots), and the max speed."""
@@ -84,17 +93,17 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     lim_e = lim.effort
     solver = PostureSolver(model, policy)
     pts = lambda xs: o[None] + xs[:, None] * ax[None] + height * nm[None]  # noqa: E731
-    ik = [solver.solve(pts(x + s * delta)) for s in (0.0, -1.0, 1.0)]
     K = x.size
+    ik = solver.solve(pts(np.r_[x, x - delta, x + delta]))  # one batch: the knots and their neighbours either side
     nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
-    if not all(r.reachable.all() for r in ik):
+    if not ik.reachable.all():
         return ConstantSpeedStroke(height, speed, x, nan(K, model.n_joints), nan(K, n), nan(K, n), nan(K, n), nan(K), False, False, math.nan,
                                    "unreachable", lim_e)
-    q0, qm, qp = (r.q for r in ik)
+    q0, qm, qp = ik.q[:K], ik.q[K:2 * K], ik.q[2 * K:]
     dq_p, dq_m = _diff(model, qp - q0), _diff(model, q0 - qm)
     q1 = (dq_p + dq_m) / (2 * delta)  # dq/dx
     q2 = (dq_p - dq_m) / delta**2  # d2q/dx2
-    J = ik[0].joints
+    J = ik.joints[:K]
     kw = {"joints": J} if model.closed else {}
     qx = None if model.closed else q0
     grav = model.gravity(qx, **kw)
@@ -113,10 +122,9 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     elif cutting_force is not None:
         b += GTn * float(cutting_force)
     vmax, binding = _max_speed(A, b, q1, lim, model.independent)
-    tau = A * speed**2 + b
-    qd, qdd = q1 * (sign * speed), q2 * speed**2
-    feasible = bool(speed <= vmax * (1 + 1e-9))
-    return ConstantSpeedStroke(height, speed, x, J, qd, qdd, tau, imp_per_v * speed, True, feasible, vmax, binding, lim_e)
+    path = {"q1": q1, "q2": q2, "A": A, "b": b, "imp_per_v": imp_per_v, "sign": sign}
+    nan_k = nan(K, n)
+    return ConstantSpeedStroke(height, speed, x, J, nan_k, nan_k, nan_k, nan(K), True, False, vmax, binding, lim_e, path).at_speed(speed)
 
 
 def _diff(model: Model, dq: np.ndarray) -> np.ndarray:
@@ -156,7 +164,7 @@ def best_constant_speed(model: Model, x, heights, limits: JointLimits | None = N
         probe = constant_speed_stroke(model, x, float(h), 1.0, limits, **kw)
         if not probe.reachable or not probe.max_speed > 0 or not math.isfinite(probe.max_speed):
             continue
-        s = constant_speed_stroke(model, x, float(h), probe.max_speed, limits, **kw)
+        s = probe.at_speed(probe.max_speed)
         w = _weights(s.x.size)
         score = {"total": w @ s.impulse, "min": np.min(s.impulse), "power": (w @ s.impulse) * s.speed}[objective]
         if score > val:

@@ -48,69 +48,63 @@ SMOOTHING = 1e-7
 OBJECTIVES = ("total", "min", "power")
 DT_MIN = 1e-5
 """Smallest time step between knots, s: a stroke that reaches it has no speed bound (status "unbounded")."""
+WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6, "ipopt.warm_start_bound_push": 1e-6,
+                "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6}
+"""IPOPT options of a re-solve from the previous answer's primal and dual values."""
 
 
 class _OCP:
-    """z = [h, dt (K-1), (J_k, q'_k, q''_k, T_k) for k < K (, t for "min")]; p = [x (K), origin, axis, normal, e, 1/M_c]."""
+    """z = [h, dt (K-1), (J_k, q'_k, q''_k, T_k) for k < K (, t for "min")]; p = [x (K), origin, axis, normal, e, 1/M_c].
+
+    One knot's rows and one segment's spline rows are SX functions of their own; the problem maps
+    them over the knots in MX, so casadi derives each once (not K times) and the build stays short.
+    """
 
     def __init__(self, model: Model, K: int, objective: str, cutting_force, rest: bool, d_saw: float, options: dict):
         N, n, m = model.n_joints, model.n, model.task_dim
-        pin = model.posture_input
-        ia = model.independent_index
-        h, dt = ca.SX.sym("height"), ca.SX.sym("dt", K - 1)
-        X = [ca.SX.sym(f"k{k}", N + 3 * n) for k in range(K)]
-        xs, o, ax, nm = ca.SX.sym("x", K), ca.SX.sym("origin", m), ca.SX.sym("axis", m), ca.SX.sym("normal", m)
-        e, inv = ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
-        d = ax  # the saw moves along the line (axis oriented from x0 to x1)
-        f_imp, f_pos, f_jac = (model.function(nm_) for nm_ in ("impulse", "contact_position", "contact_jacobian"))
-        rows, kinds, imps, speeds = [], [], [], []
-        for k in range(K):
-            J, qd, qdd, tau = X[k][:N], X[k][N:N + n], X[k][N + n:N + 2 * n], X[k][N + 2 * n:]
-            if model.closed:
-                r = model.function("closure")(joints=J)["residual"]
-                rows.append(r)
-                kinds += [("closure", k)] * r.numel()
-            rows.append(f_pos(**{pin: J})["contact_position"] - (o + xs[k] * ax + h * nm))
-            kinds += [("line", k)] * m
-            v = ca.dot(f_jac(**{pin: J})["contact_jacobian"] @ qd, d)
-            imp = f_imp(**{pin: J, "direction": d, "speed": v, "restitution": e, "workpiece_inverse_mass": inv})["impulse"]
-            force = cutting_force_expression(cutting_force, imp, v, d_saw)
-            rows.append(tau - torque_expression(model, J, qd, qdd, d, force))
-            kinds += [("dynamics", k)] * n
-            rows.append(v)
-            kinds.append(("forward", k))
-            imps.append(imp)
-            speeds.append(v)
-        for k in range(K - 1):
-            qa0, qa1 = ca.vertcat(*[X[k][i] for i in ia]), ca.vertcat(*[X[k + 1][i] for i in ia])
-            qd0, qd1 = X[k][N:N + n], X[k + 1][N:N + n]
-            a0, a1 = X[k][N + n:N + 2 * n], X[k + 1][N + n:N + 2 * n]
-            rows.append(qd1 - qd0 - dt[k] * (a0 + a1) / 2)
-            rows.append(qa1 - qa0 - dt[k] * qd0 - dt[k] ** 2 * (2 * a0 + a1) / 6)
-            kinds += [("spline", k)] * (2 * n)
-        F, V = ca.vertcat(*imps), ca.vertcat(*speeds)
+        nx = N + 3 * n
+        knot, seg, self.kinds_knot = _knot_functions(model, cutting_force, d_saw)
+        h, dt = ca.MX.sym("height"), ca.MX.sym("dt", K - 1)
+        XX = ca.MX.sym("knots", nx, K)
+        xs, o, ax, nm = ca.MX.sym("x", K), ca.MX.sym("origin", m), ca.MX.sym("axis", m), ca.MX.sym("normal", m)
+        e, inv = ca.MX.sym("restitution"), ca.MX.sym("workpiece_inverse_mass")
+        rows_k, F, V = knot.map(K)(XX, xs.T, h, o, ax, nm, e, inv)
+        rows_s = seg.map(K - 1)(XX[:, :K - 1], XX[:, 1:], dt.T)
+        F, V = F.T, V.T
+        kinds = [(kind, k) for k in range(K) for kind in self.kinds_knot] + [("spline", k) for k in range(K - 1) for _ in range(2 * n)]
+        rows = [ca.vec(rows_k), ca.vec(rows_s)]
         w = ca.DM(_weights(K))
-        zs = [h, dt, *X]
+        zs = [h, dt, ca.vec(XX)]
         if objective == "total":
             f = -ca.dot(w, F)  # mean F_imp per chip; the total is n_chips times it
         elif objective == "power":
             f = -ca.dot(w, (1 - e) * F * V / 2) * (xs[K - 1] - xs[0]) / (d_saw * ca.sum1(dt))
         else:
-            t = ca.SX.sym("t")
+            t = ca.MX.sym("t")
             zs.append(t)
             f = -t
-            inner = range(1, K - 1) if rest else range(K)  # a stroke from rest has no impulse at its ends
-            for k in inner:
-                rows.append(t - F[k])
-                kinds.append(("epigraph", k))
+            inner = list(range(1, K - 1) if rest else range(K))  # a stroke from rest has no impulse at its ends
+            rows.append(t - F[inner])
+            kinds += [("epigraph", k) for k in inner]
         # knot positions alone leave q'' free to alternate between knots (a chatter the objective
         # does not see); a small penalty on its changes picks the smooth stroke among near-equal ones
-        f = f + SMOOTHING * sum(ca.sumsqr(X[k + 1][N + n:N + 2 * n] - X[k][N + n:N + 2 * n]) for k in range(K - 1)) / (K - 1)
+        A = XX[N + n:N + 2 * n, :]
+        f = f + SMOOTHING * ca.sumsqr(A[:, 1:] - A[:, :K - 1]) / (K - 1)
         self.K, self.N, self.n, self.objective, self.rest, self.kinds = K, N, n, objective, rest, kinds
         z, g, P = ca.vertcat(*zs), ca.vertcat(*rows), ca.vertcat(xs, o, ax, nm, e, inv)
         self.n_z, self.n_g = z.numel(), g.numel()
-        self.solver = ca.nlpsol(f"{model.name}_trajectory", "ipopt", {"x": z, "p": P, "f": f, "g": g}, options)
+        nlp = {"x": z, "p": P, "f": f, "g": g}
+        self.solver = ca.nlpsol(f"{model.name}_trajectory", "ipopt", nlp, options)
+        self._nlp, self._options, self._name = nlp, options, model.name
+        self._warm_solver = None
         self.post = ca.Function("trajectory_post", [z, P], [F, V, f])
+        self.last = None  # the previous answer (z, lam_x, lam_g), for a warm re-solve
+
+    def warm_solver(self):
+        """The same problem, started from a previous answer's primal and dual values (built on first use)."""
+        if self._warm_solver is None:
+            self._warm_solver = ca.nlpsol(f"{self._name}_trajectory_warm", "ipopt", self._nlp, {**self._options, **WARM_OPTIONS})
+        return self._warm_solver
 
     def unpack(self, z: np.ndarray) -> dict:
         K, N, n = self.K, self.N, self.n
@@ -155,7 +149,8 @@ class TrajectoryOptimizer:
 
     def solve(self, x=(0.35, 0.65), height=-0.3, knots: int = 40, objective: str = "total", effort=None, velocity=None,
               cutting_force=None, workpiece_mass="soft", restitution: float = 0.0, rest: bool = False, policy=None,
-              origin=None, axis=None, normal=None, d_saw: float = D_SAW, compare: bool = True, heights: int = 9) -> TrajectoryResult:
+              origin=None, axis=None, normal=None, d_saw: float = D_SAW, compare: bool = True, heights: int = 9,
+              warm_start: bool = True) -> TrajectoryResult:
         """Optimise the stroke.
 
         Parameters
@@ -170,6 +165,9 @@ class TrajectoryOptimizer:
         policy : the posture policy of the warm start and of the constant-speed comparison.
         compare : also find the best constant-speed stroke (policy postures) within the same limits,
             searching ``heights`` heights over the height bounds (one height when fixed).
+        warm_start : start from the previous answer of the same problem (same knots, objective,
+            cutting-force model and rest), primal and dual (IPOPT's warm_start_init_point), when
+            there is one; a warm start that fails is retried from the constant-speed stroke.
 
         Returns
         -------
@@ -198,9 +196,18 @@ class TrajectoryOptimizer:
               "workpiece_mass": workpiece_mass, "restitution": restitution, "d_saw": d_saw}
         hs = np.linspace(line["lo"], line["hi"], heights) if line["hi"] > line["lo"] else np.array([line["lo"]])
         base = best_constant_speed(model, xk, hs, lim, objective, **kw) if compare else None
-        z0 = self._warm(ocp, model, xk, lim, line, base, kw)
-        r = ocp.solver(x0=z0, p=p, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
-        stats = ocp.solver.stats()
+        bounds = {"p": p, "lbx": lbz, "ubx": ubz, "lbg": lbg, "ubg": ubg}
+        r, stats = None, None
+        if warm_start and ocp.last is not None:
+            solver = ocp.warm_solver()
+            r = solver(x0=ocp.last[0], lam_x0=ocp.last[1], lam_g0=ocp.last[2], **bounds)
+            stats = solver.stats()
+            if stats["return_status"] not in OK_STATUSES:
+                log.debug("%s: the warm re-solve ended %s; solving from the constant-speed stroke", model.name, stats["return_status"])
+                r = None
+        if r is None:
+            r = ocp.solver(x0=self._warm(ocp, model, xk, lim, line, base, kw), **bounds)
+            stats = ocp.solver.stats()
         z, g = np.asarray(r["x"]).ravel(), np.asarray(r["g"]).ravel()
         F, V, fval = (np.asarray(a).ravel() for a in ocp.post(z, p))
         sol = ocp.unpack(z)
@@ -212,6 +219,7 @@ class TrajectoryOptimizer:
             status = "infeasible" if stats["return_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed") else "failed"
         if status == "optimal" and np.any(sol["dt"] <= DT_MIN * (1 + 1e-6)):
             status = "unbounded"
+        ocp.last = (z, np.asarray(r["lam_x"]).ravel(), np.asarray(r["lam_g"]).ravel()) if status == "optimal" else ocp.last
         active = active_limits(model, lim, sol, line["lo"], line["hi"], DT_MIN) if status == "optimal" else []
         comparison = None if base is None else base.summary(n_chips)
         return TrajectoryResult.build(model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active,
@@ -223,7 +231,7 @@ class TrajectoryOptimizer:
         s = base if base is not None else constant_speed_stroke(model, xk, h, 1.0, lim, **kw)
         v = s.max_speed if s.reachable and s.max_speed > 0 else 0.05
         v = min(v, 1.0) * 0.95
-        s = constant_speed_stroke(model, xk, h, v, lim, **kw)
+        s = s.at_speed(v)
         K = xk.size
         Jq, qd, qdd, tau = s.q, s.qd, s.qdd, s.tau
         if not s.reachable:  # knots the policy cannot reach take the nearest reachable one's posture
@@ -243,6 +251,39 @@ class TrajectoryOptimizer:
         if ocp.objective == "min":
             z0 = np.r_[z0, float(np.nanmin(s.impulse)) if s.reachable else 0.0]
         return z0
+
+
+def _knot_functions(model: Model, cutting_force, d_saw: float):
+    """One knot's rows (closure, line, dynamics, forward), F_imp and speed; one segment's spline rows."""
+    N, n, m = model.n_joints, model.n, model.task_dim
+    pin = model.posture_input
+    X = ca.SX.sym("knot", N + 3 * n)
+    s, h, o, ax, nm = ca.SX.sym("x"), ca.SX.sym("height"), ca.SX.sym("origin", m), ca.SX.sym("axis", m), ca.SX.sym("normal", m)
+    e, inv = ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
+    J, qd, qdd, tau = X[:N], X[N:N + n], X[N + n:N + 2 * n], X[N + 2 * n:]
+    d = ax  # the saw moves along the line (axis oriented from x0 to x1)
+    rows, kinds = [], []
+    if model.closed:
+        r = model.function("closure")(joints=J)["residual"]
+        rows.append(r)
+        kinds += ["closure"] * r.numel()
+    rows.append(model.function("contact_position")(**{pin: J})["contact_position"] - (o + s * ax + h * nm))
+    kinds += ["line"] * m
+    v = ca.dot(model.function("contact_jacobian")(**{pin: J})["contact_jacobian"] @ qd, d)
+    imp = model.function("impulse")(**{pin: J, "direction": d, "speed": v, "restitution": e, "workpiece_inverse_mass": inv})["impulse"]
+    force = cutting_force_expression(cutting_force, imp, v, d_saw)
+    rows.append(tau - torque_expression(model, J, qd, qdd, d, force))
+    kinds += ["dynamics"] * n
+    rows.append(v)
+    kinds.append("forward")
+    knot = ca.Function("trajectory_knot", [X, s, h, o, ax, nm, e, inv], [ca.vertcat(*rows), imp, v])
+    X1, dt = ca.SX.sym("next", N + 3 * n), ca.SX.sym("dt")
+    ia = model.independent_index
+    qa0, qa1 = ca.vertcat(*[X[i] for i in ia]), ca.vertcat(*[X1[i] for i in ia])
+    qd1, a0, a1 = X1[N:N + n], qdd, X1[N + n:N + 2 * n]
+    seg = ca.Function("trajectory_segment", [X, X1, dt],
+                      [ca.vertcat(qd1 - qd - dt * (a0 + a1) / 2, qa1 - qa0 - dt * qd - dt ** 2 * (2 * a0 + a1) / 6)])
+    return knot, seg, kinds
 
 
 def _line(model: Model, x, height, origin, axis, normal) -> dict:
