@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -39,11 +39,15 @@ class JointLimits:
 
     effort : largest |T_j|, N m (revolute) or N (prismatic)
     velocity : largest |q'_j|, rad/s or m/s
+    dependent_velocity : a closed chain's dependent joints (passive: the independent joints carry
+        the torques), (N - n,): the spec's, scaled or removed as ``velocity`` is when given as
+        ``spec*F`` or ``none``; numbers given for the independent joints leave them at the spec's
     """
 
     joints: tuple[str, ...]
     effort: np.ndarray
     velocity: np.ndarray
+    dependent_velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def from_model(cls, model: Model, effort=None, velocity=None) -> JointLimits:
@@ -54,7 +58,11 @@ class JointLimits:
         idx = model.independent_index
         spec_eff = np.array(model.manifest.get("efforts", [math.inf] * model.n_joints), dtype=float)[idx]
         spec_vel = np.array(model.manifest.get("velocity_limits", [math.inf] * model.n_joints), dtype=float)[idx]
-        return cls(model.independent, _limit(effort, spec_eff, "effort", model), _limit(velocity, spec_vel, "velocity", model))
+        dep = [i for i in range(model.n_joints) if i not in idx]
+        spec_dep = np.array(model.manifest.get("velocity_limits", [math.inf] * model.n_joints), dtype=float)[dep]
+        symbolic = velocity is None or (isinstance(velocity, str) and velocity.strip().lower().startswith(("spec", "none", "inf", "unlimited")))
+        vel_dep = _limit(velocity, spec_dep, "velocity", model) if symbolic and spec_dep.size else spec_dep
+        return cls(model.independent, _limit(effort, spec_eff, "effort", model), _limit(velocity, spec_vel, "velocity", model), vel_dep)
 
     @property
     def bounded(self) -> bool:
@@ -62,7 +70,8 @@ class JointLimits:
         return bool(np.isfinite(self.effort).any() or np.isfinite(self.velocity).any())
 
     def to_dict(self) -> dict:
-        return {"joints": list(self.joints), "effort": self.effort.tolist(), "velocity": self.velocity.tolist()}
+        return {"joints": list(self.joints), "effort": self.effort.tolist(), "velocity": self.velocity.tolist(),
+                "dependent_velocity": self.dependent_velocity.tolist()}
 
 
 def _limit(x, spec: np.ndarray, what: str, model: Model) -> np.ndarray:

@@ -48,6 +48,8 @@ SMOOTHING = 1e-7
 OBJECTIVES = ("total", "min", "power")
 DT_MIN = 1e-5
 """Smallest time step between knots, s: a stroke that reaches it has no speed bound (status "unbounded")."""
+SEGMENT_BAND = 0.5
+"""dt_k (v_k + v_{k+1}) / 2 may differ from the knot spacing by this fraction of it (no loops between knots)."""
 WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6, "ipopt.warm_start_bound_push": 1e-6,
                 "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6}
 """IPOPT options of a re-solve from the previous answer's primal and dual values."""
@@ -72,7 +74,11 @@ class _OCP:
         rows_s = seg.map(K - 1)(XX[:, :K - 1], XX[:, 1:], dt.T)
         F, V = F.T, V.T
         kinds = [(kind, k) for k in range(K) for kind in self.kinds_knot] + [("spline", k) for k in range(K - 1) for _ in range(2 * n)]
-        rows = [ca.vec(rows_k), ca.vec(rows_s)]
+        # the joints are free between knots: a long segment could loop away and back; its chord
+        # travelled at the knots' mean speed must be the distance between them, within SEGMENT_BAND
+        ds = xs[1:] - xs[:K - 1]
+        rows = [ca.vec(rows_k), ca.vec(rows_s), dt * (V[:K - 1] + V[1:]) / 2 / ds - 1]
+        kinds += [("segment", k) for k in range(K - 1)]
         w = ca.DM(_weights(K))
         zs = [h, dt, ca.vec(XX)]
         if objective == "total":
@@ -127,6 +133,12 @@ class _OCP:
             lbz, ubz = np.r_[lbz, -np.inf], np.r_[ubz, np.inf]
         lbg = np.array([0.0 if kind != "epigraph" else -np.inf for kind, _ in self.kinds])
         ubg = np.array([0.0 if kind not in ("forward",) else np.inf for kind, _ in self.kinds])
+        seg = np.array([kind == "segment" for kind, _ in self.kinds])
+        lbg[seg], ubg[seg] = -SEGMENT_BAND, SEGMENT_BAND
+        dep = np.array([kind == "joint_velocity" for kind, _ in self.kinds])
+        if dep.any():
+            vd = np.tile(lim.dependent_velocity, self.K)
+            lbg[dep], ubg[dep] = -vd, vd
         return lbz, ubz, lbg, ubg
 
 
@@ -276,6 +288,10 @@ def _knot_functions(model: Model, cutting_force, d_saw: float):
     kinds += ["dynamics"] * n
     rows.append(v)
     kinds.append("forward")
+    if model.closed:  # the dependent joints follow the closure: their velocities G_p q' stay within their limits
+        dep = [i for i in range(N) if i not in model.independent_index]
+        rows.append(model.function("joint_kic")(joints=J)["joint_jacobian"][dep, :] @ qd)
+        kinds += ["joint_velocity"] * len(dep)
     knot = ca.Function("trajectory_knot", [X, s, h, o, ax, nm, e, inv], [ca.vertcat(*rows), imp, v])
     X1, dt = ca.SX.sym("next", N + 3 * n), ca.SX.sym("dt")
     ia = model.independent_index

@@ -30,6 +30,15 @@ def active_limits(model: Model, lim, sol: dict, hlo: float, hhi: float, dt_min: 
             q = sol["joints"][k, ia[i]]
             if near(q, lo) or near(q, hi):
                 out.append({"kind": "position", "joint": name, "knot": k, "value": float(q), "limit": float(lo if near(q, lo) else hi), "unit": "rad"})
+    dep = [i for i in range(model.n_joints) if i not in ia]
+    if dep and lim.dependent_velocity.size:  # a closed chain's dependent joints: phi'_p = G_p q'
+        kic = model.function("joint_kic")
+        for k in range(sol["tau"].shape[0]):
+            vd = np.asarray(kic(joints=sol["joints"][k])["joint_jacobian"])[dep] @ sol["qd"][k]
+            for j, i in enumerate(dep):
+                if near(abs(vd[j]), lim.dependent_velocity[j]):
+                    out.append({"kind": "velocity", "joint": model.joints[i], "knot": k, "value": float(vd[j]), "limit": float(lim.dependent_velocity[j]),
+                                "unit": "rad/s" if model.all_joint_types[i] == "revolute" else "m/s"})
     if hhi > hlo and (near(sol["height"], hlo) or near(sol["height"], hhi)):
         out.append({"kind": "height", "joint": None, "knot": None, "value": sol["height"], "limit": hlo if near(sol["height"], hlo) else hhi, "unit": "m"})
     return out
