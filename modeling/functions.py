@@ -30,6 +30,8 @@ FUNCTION_DOCS = {
     "gravity": "joint load holding the arm against gravity, -sum_i m_i G^{c_i T} g",
     "inverse_dynamics": "T = I* phi'' + phi'^T P* phi' + gravity",
     "forward_dynamics": "phi'' = I*^-1 (T - phi'^T P* phi' - gravity)",
+    "cutting_dynamics": "T = I* phi'' + phi'^T P* phi' + gravity + G^T (F_c n): the torque with the workpiece pushing back with F_c along -n",
+    "contact_velocity": "contact point velocity G phi' and the drift of its acceleration phi'^T H phi' (x'' = G phi'' + drift)",
     "contact_position": "contact point in the base frame",
     "contact_jacobian": "first-order KIC of the contact point G^{v_I}",
     "contact_hessian": "second-order KIC of the contact point H^{v_I}, flattened: column k*n + l holds H_{:kl}",
@@ -81,7 +83,7 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
     speed, e, inv_mc = ca.SX.sym("speed"), ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
     qd, qdd, tau = ca.SX.sym("qd", na), ca.SX.sym("qdd", na), ca.SX.sym("tau", na)
     sym = {"posture": phi, "direction": d, "velocity": v, "object_velocity": vc, "speed": speed, "restitution": e,
-           "workpiece_inverse_mass": inv_mc, "qd": qd, "qdd": qdd, "tau": tau}  # fmt: skip
+           "workpiece_inverse_mass": inv_mc, "qd": qd, "qdd": qdd, "tau": tau, "cutting_force": ca.SX.sym("cutting_force")}  # fmt: skip
     inputs = {imp["d"][r]: d[r] for r in range(m)}
     inputs.update({imp["v"][r]: v[r] for r in range(m)})
     inputs.update({imp["vc"][r]: vc[r] for r in range(m)})
@@ -131,6 +133,10 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
         ("gravity", [P], [("gravity", o["gravity"], jt)]),
         ("inverse_dynamics", [P, ("qd", s["qd"], jv), ("qdd", s["qdd"], ja)], [("tau", col(dyn["torque"]), jt)]),
         ("forward_dynamics", [P, ("qd", s["qd"], jv), ("tau", s["tau"], jt)], [("qdd", col(dyn["acceleration"]), ja)]),
+        ("cutting_dynamics", [P, ("qd", s["qd"], jv), ("qdd", s["qdd"], ja), n, ("cutting_force", s["cutting_force"], "N")],
+         [("tau", col(dyn["torque"]) + o["jacobian"].T @ (s["cutting_force"] * s["direction"]), jt)]),
+        ("contact_velocity", [P, ("qd", s["qd"], jv)],
+         [("contact_velocity", o["jacobian"] @ s["qd"], "m/s"), ("drift", o["hessian"] @ ca.kron(s["qd"], s["qd"]), "m/s^2")]),
         ("contact_position", [P], [("contact_position", full.matrix(arm.contact_position()), "m")]),
         ("contact_jacobian", [P], [("contact_jacobian", o["jacobian"], "m/rad | 1")]),
         ("contact_hessian", [P], [("contact_hessian", o["hessian"], "m/rad^2 | 1/rad | 1/m")]),

@@ -232,5 +232,36 @@ def render_readme(plan: ExportPlan, sizes: dict[str, WorkSizes]) -> str:
         cells = [f"`{cf.symbol}`", ins, outs, cf.description]
         L.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     L.append("")
+    names = {cf.name for cf in plan.functions}
+    if {"cutting_dynamics", "contact_velocity"} <= names:
+        L += _tracking(p, plan)
     return "\n".join(L)
+
+
+def _tracking(p: str, plan) -> list[str]:
+    """How a controller tracks a stroke of `impulsekit trajectory` with the exported functions."""
+    q = "joints" if plan.closed else "q"
+    return [
+        "## Tracking a stroke from `impulsekit trajectory`",
+        "",
+        f"`impulsekit trajectory {plan.model} ... --out DIR` writes `{plan.model}_trajectory.csv`: per knot `time_s`, every joint "
+        "`q:<joint>`, the independent joints' `qd:`, `qdd:` and `tau:` columns, `speed_m_s`, `impulse_N_s` and `cutting_force_N` "
+        "(the F_c the torques include). Between knots q'' is linear in time: interpolate `qdd` linearly and integrate `qd` and `q` "
+        "from the knot before (a cubic), which is the optimiser's own transcription. At each control step, with the reference "
+        "(q_r, q'_r, q''_r, F_c) and the measured (q, q'):",
+        "",
+        "```c",
+        "/* computed torque: feed-forward inverse dynamics with the cutting load at a corrected acceleration */",
+        "for (i = 0; i < n; ++i) a[i] = qdd_r[i] + kp[i] * (q_r[i] - q[i]) + kd[i] * (qd_r[i] - qd[i]);",
+        f"{p}_cutting_dynamics({q}, qd, a, n_dir, F_c, tau, NULL);      /* tau = I* a + q'^T P* q' + gravity + G^T F_c n */",
+        f"{p}_contact_velocity({q}, qd, v_contact, drift, NULL);        /* check the saw's speed along n: n . v_contact */",
+        "```",
+        "",
+        f"- `{p}_gravity` alone is the holding torque (the stroke's start at rest); `{p}_inverse_dynamics` is `cutting_dynamics` with F_c = 0.",
+        "- A task-space tracker uses x'' = G q'' + drift: `contact_jacobian` for G and `contact_velocity`'s `drift` (q'^T H q', the "
+        "Jacobian's rate times q').",
+        "- The torques are the independent joints' (their order in the CSV and in `tau`); at the knots they equal the CSV's `tau` columns.",
+    ] + ([f"- A closed chain's functions take every joint (`joints`): assemble the dependent ones from the independent ones "
+          f"(`{p}_closure`'s residual, Newton on the dependent joints) or read them from the CSV's `q:` columns; the "
+          "dependent joints are passive in this model (the torques act on the independent joints)."] if plan.closed else []) + [""]
 

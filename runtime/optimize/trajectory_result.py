@@ -135,12 +135,25 @@ class TrajectoryResult:
                 "iterations": self.iterations, "seconds": self.seconds, "settings": self.settings}
 
     def write_csv(self, path: str | Path) -> Path:
-        """time, every joint, the independent velocities and torques, contact speed and F_imp per knot."""
+        """Per knot: time, every joint, the independent velocities, accelerations and torques, contact speed,
+        F_imp, and the cutting force F_c the torques include (N; 0 without one, F_imp v / d_saw for "chips").
+
+        Between knots q'' is linear in time (q a cubic), so a controller interpolates q'' linearly and
+        integrates q' and q from the knot before (the transcription's own spline)."""
         path = Path(path)
+        cf = self.settings.get("cutting_force")
+        if cf is None:
+            force = np.zeros(self.x.size)
+        elif isinstance(cf, str):
+            force = self.impulse * self.speed / self.settings["d_saw"]
+        else:
+            force = np.full(self.x.size, float(cf))
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["time_s", "x_m", *[f"q:{j}" for j in self.joint_names], *[f"qd:{j}" for j in self.independent],
-                        *[f"tau:{j}" for j in self.independent], "speed_m_s", "impulse_N_s"])
+                        *[f"qdd:{j}" for j in self.independent], *[f"tau:{j}" for j in self.independent], "speed_m_s", "impulse_N_s",
+                        "cutting_force_N"])
             for k in range(self.x.size):
-                w.writerow([repr(float(v)) for v in (self.time[k], self.x[k], *self.joints[k], *self.qd[k], *self.tau[k], self.speed[k], self.impulse[k])])
+                w.writerow([repr(float(v)) for v in (self.time[k], self.x[k], *self.joints[k], *self.qd[k], *self.qdd[k], *self.tau[k],
+                                                     self.speed[k], self.impulse[k], force[k])])
         return path

@@ -175,3 +175,27 @@ def test_cli_trajectory_json_and_bad_line(capsys):
     assert out["status"] == "optimal" and len(out["tau"]) == 10
     assert main(["trajectory", "human_arm", "--line", "0.4,0.4"]) == 2
     assert "line: expected two different finite ends" in capsys.readouterr().err
+
+
+def test_exported_tracking_functions_agree_with_pinocchio(human):
+    """cutting_dynamics = RNEA + J^T F_c n and contact_velocity = (J q', J' q') at the saw tip, from Pinocchio."""
+    pin = pytest.importorskip("pinocchio")
+    pm = pin.buildModelFromXML(HUMAN_URDF)
+    pm.gravity.linear = np.array([0.0, -9.81, 0.0])
+    hand = pm.getFrameId("hand", pin.FrameType.BODY)
+    tip = pm.addFrame(pin.Frame("tip", pm.frames[hand].parentJoint, hand, pin.SE3(np.eye(3), np.array([0.5, 0, 0])), pin.FrameType.OP_FRAME))
+    data = pm.createData()
+    rng = np.random.default_rng(15)
+    cd, cv = human.function("cutting_dynamics"), human.function("contact_velocity")
+    for _ in range(5):
+        q, qd, qdd = rng.uniform([-1, 0.2, -1], [1, 2.5, 1]), rng.normal(size=3) * 3, rng.normal(size=3) * 10
+        n, force = np.array([np.cos(0.3), np.sin(0.3)]), 40.0
+        pin.forwardKinematics(pm, data, q, qd, np.zeros(3))
+        pin.updateFramePlacements(pm, data)
+        J = pin.computeFrameJacobian(pm, data, q, tip, pin.LOCAL_WORLD_ALIGNED)[:2]
+        drift = pin.getFrameClassicalAcceleration(pm, data, tip, pin.LOCAL_WORLD_ALIGNED).linear[:2]
+        tau = pin.rnea(pm, data, q, qd, qdd) + J.T @ (force * n)
+        np.testing.assert_allclose(np.asarray(cd(q=q, qd=qd, qdd=qdd, direction=n, cutting_force=force)["tau"]).ravel(), tau, atol=1e-9)
+        out = cv(q=q, qd=qd)
+        np.testing.assert_allclose(np.asarray(out["contact_velocity"]).ravel(), J @ qd, atol=1e-10)
+        np.testing.assert_allclose(np.asarray(out["drift"]).ravel(), drift, atol=1e-9)
