@@ -43,6 +43,7 @@ ARG_NOTES = {
     "workpiece_inverse_mass": "1 / M_c, the chip's inverse effective mass (0 for a rigid wall, eq. 13)",
     "velocity": "contact point velocity before impact v_I, base frame",
     "object_velocity": "workpiece velocity v_c, base frame",
+    "cutting_force": "cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n",
 }
 
 

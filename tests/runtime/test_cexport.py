@@ -103,6 +103,7 @@ def random_inputs(model, rng: np.random.Generator, count: int) -> list[dict[str,
             "workpiece_inverse_mass": np.array([rng.choice([0.0, rng.uniform(0.1, 4.0)])]),
             "velocity": rng.normal(size=m), "object_velocity": 0.1 * rng.normal(size=m),
             "qd": rng.normal(size=na), "qdd": rng.normal(size=na), "tau": rng.normal(size=na) * 5,
+            "cutting_force": np.array([rng.uniform(0, 50)]),
         })  # fmt: skip
     return cases
 

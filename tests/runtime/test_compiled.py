@@ -115,7 +115,8 @@ def test_closed_chain_functions_agree_with_the_vm(pair, name):
     J = ref + rng.uniform(-0.05, 0.05, size=(5000, vm.n_joints))
     na = len(vm.independent)
     inputs = dict(joints=J, direction=(1, 0.2), speed=0.6, restitution=0.1, workpiece_inverse_mass=1.5, velocity=(0.6, 0.0),
-                  object_velocity=(0, 0), qd=rng.normal(size=(1, na)), qdd=rng.normal(size=(1, na)), tau=rng.normal(size=(1, na)))  # fmt: skip
+                  object_velocity=(0, 0), qd=rng.normal(size=(1, na)), qdd=rng.normal(size=(1, na)), tau=rng.normal(size=(1, na)),
+                  cutting_force=20.0)  # fmt: skip
     for fname in vm.function_names:
         f = vm.function(fname)
         args = {f.name_in(i): inputs[f.name_in(i)] for i in range(f.n_in())}
