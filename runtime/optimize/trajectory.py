@@ -19,10 +19,18 @@ there; knot values are weighted by the trapezoid rule over the chips between kno
 ``total`` F_imp over the chips, ``min`` the smallest chip impulse, ``power`` the mean power the
 chips take, sum of (1-e) F_imp v / 2 over the chips divided by the stroke time, W.
 
-Built once per (K, objective, cutting-force model, rest); the line, height bounds, material and
-limits are parameters or bounds, so a re-solve rebuilds nothing. Warm start: the constant-speed
-stroke of the posture policy (:mod:`impulsekit.optimize.constant_speed`) at its largest feasible
-speed. Limits too tight to hold or move the arm give ``status="infeasible"``.
+The joints are free between knots, so each segment's chord travelled at the knots' mean speed,
+dt_k (v_k + v_{k+1}) / 2, must be the knot spacing within :data:`SEGMENT_BAND` (else a long segment
+could loop away and back). A closed chain's dependent joints are passive (the independent joints
+carry the torques, T_a = G^T (M phi'' + c + g)); their velocities G_p q' stay within their limits.
+
+Built once per (K, objective, cutting-force model, rest): one knot's rows and one segment's rows
+are SX functions mapped over the knots in MX, so casadi derives each once; the line, height
+bounds, material and limits are parameters or bounds, so a re-solve rebuilds nothing. Start: the
+previous answer of the same problem, primal and dual (IPOPT's warm_start_init_point), when there
+is one; else (or if that fails) the constant-speed stroke of the posture policy
+(:mod:`impulsekit.optimize.constant_speed`) near its largest feasible speed. Limits too tight to
+hold or move the arm give ``status="infeasible"``.
 """
 
 from __future__ import annotations
