@@ -188,5 +188,28 @@ int main(int argc, char **argv) {
     print_array("joint_kic", "joint_jacobian", joint_jacobian, 18, "1");
     print_array("joint_kic", "joint_hessian", joint_hessian, 54, "1/rad");
   }
+  {
+    const double qd[3] = {0.5, 0.5, 0.5};
+    double contact_velocity[2];
+    double drift[2];
+    if (dual_arm_contact_velocity(posture, qd, contact_velocity, drift, work) != 0) {
+      fprintf(stderr, "dual_arm_contact_velocity failed\n");
+      return 1;
+    }
+    print_array("contact_velocity", "contact_velocity", contact_velocity, 2, "m/s");
+    print_array("contact_velocity", "drift", drift, 2, "m/s^2");
+  }
+  {
+    const double qd[3] = {0.5, 0.5, 0.5};
+    const double qdd[3] = {0.0, 0.0, 0.0};
+    const double direction[2] = {1.0, 0.0};
+    const double cutting_force = 0.0;
+    double tau[3];
+    if (dual_arm_cutting_dynamics(posture, qd, qdd, direction, cutting_force, tau, work) != 0) {
+      fprintf(stderr, "dual_arm_cutting_dynamics failed\n");
+      return 1;
+    }
+    print_array("cutting_dynamics", "tau", tau, 3, "N m");
+  }
   return 0;
 }

@@ -40,6 +40,8 @@
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
 #define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
+#define casadi_f16 CASADI_PREFIX(f16)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -3564,6 +3566,718 @@ CASADI_SYMBOL_EXPORT int five_bar_joint_kic_casadi_work_bytes(casadi_int *sz_arg
   return 0;
 }
 
+/* five_bar_contact_velocity_casadi:(joints[4],qd[2])->(contact_velocity[2],drift[2]) */
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26;
+  a00=2.5000000000000000e-01;
+  a01=arg[0][0];
+  a02=arg[0][1];
+  a02=(a01+a02);
+  a03=sin(a02);
+  a03=(a00*a03);
+  a04=arg[0][2];
+  a05=arg[0][3];
+  a05=(a04+a05);
+  a06=cos(a05);
+  a06=(a00*a06);
+  a07=(a03*a06);
+  a05=sin(a05);
+  a05=(a00*a05);
+  a02=cos(a02);
+  a00=(a00*a02);
+  a02=(a05*a00);
+  a07=(a07-a02);
+  a02=(a06/a07);
+  a08=2.0000000000000001e-01;
+  a09=sin(a01);
+  a09=(a08*a09);
+  a09=(a03+a09);
+  a10=(a02*a09);
+  a11=(a05/a07);
+  a01=cos(a01);
+  a01=(a08*a01);
+  a01=(a00+a01);
+  a12=(a11*a01);
+  a10=(a10-a12);
+  a12=(a03*a10);
+  a12=(a12-a09);
+  a13=arg[1][0];
+  a12=(a12*a13);
+  a14=cos(a04);
+  a14=(a08*a14);
+  a14=(a06+a14);
+  a15=(a11*a14);
+  a04=sin(a04);
+  a08=(a08*a04);
+  a08=(a05+a08);
+  a04=(a02*a08);
+  a15=(a15-a04);
+  a04=(a03*a15);
+  a16=arg[1][1];
+  a04=(a04*a16);
+  a12=(a12+a04);
+  if (res[0]!=0) res[0][0]=a12;
+  a12=(a00*a10);
+  a12=(a01-a12);
+  a12=(a12*a13);
+  a04=(a00*a15);
+  a04=(a04*a16);
+  a12=(a12-a04);
+  if (res[0]!=0) res[0][1]=a12;
+  a12=(a10*a00);
+  a04=(a12-a01);
+  a12=(a12-a00);
+  a17=(a12*a10);
+  a04=(a04-a17);
+  a17=(a00/a07);
+  a18=(a17*a09);
+  a07=(a03/a07);
+  a01=(a07*a01);
+  a18=(a18-a01);
+  a01=(a18*a06);
+  a19=(a01*a18);
+  a19=(a04+a19);
+  a19=(a02*a19);
+  a20=(a10*a03);
+  a09=(a20-a09);
+  a20=(a20-a03);
+  a21=(a20*a10);
+  a09=(a09-a21);
+  a21=(a18*a05);
+  a22=(a21*a18);
+  a22=(a09+a22);
+  a22=(a11*a22);
+  a19=(a19+a22);
+  a22=(a03*a19);
+  a04=(a04-a22);
+  a22=casadi_sq(a13);
+  a04=(a04*a22);
+  a12=(a12*a15);
+  a07=(a07*a14);
+  a17=(a17*a08);
+  a07=(a07-a17);
+  a17=(a01*a07);
+  a01=(a12+a01);
+  a17=(a17-a01);
+  a17=(a02*a17);
+  a01=(a21*a07);
+  a20=(a20*a15);
+  a21=(a20+a21);
+  a01=(a01-a21);
+  a01=(a11*a01);
+  a17=(a17+a01);
+  a01=(a03*a17);
+  a12=(a12+a01);
+  a01=(a13*a16);
+  a12=(a12*a01);
+  a04=(a04-a12);
+  a12=(a15*a00);
+  a21=(a12*a10);
+  a21=(a12-a21);
+  a23=(a07*a06);
+  a06=(a06-a23);
+  a24=(a06*a18);
+  a24=(a21-a24);
+  a24=(a02*a24);
+  a25=(a15*a03);
+  a10=(a25*a10);
+  a10=(a25-a10);
+  a26=(a07*a05);
+  a05=(a05-a26);
+  a18=(a05*a18);
+  a18=(a10-a18);
+  a18=(a11*a18);
+  a24=(a24+a18);
+  a18=(a03*a24);
+  a21=(a21-a18);
+  a13=(a16*a13);
+  a21=(a21*a13);
+  a04=(a04+a21);
+  a12=(a12*a15);
+  a14=(a14-a23);
+  a14=(a14-a12);
+  a06=(a06*a07);
+  a14=(a14-a06);
+  a02=(a02*a14);
+  a08=(a08-a26);
+  a25=(a25*a15);
+  a08=(a08-a25);
+  a05=(a05*a07);
+  a08=(a08-a05);
+  a11=(a11*a08);
+  a02=(a02+a11);
+  a03=(a03*a02);
+  a12=(a12+a03);
+  a16=casadi_sq(a16);
+  a12=(a12*a16);
+  a04=(a04-a12);
+  if (res[1]!=0) res[1][0]=a04;
+  a19=(a00*a19);
+  a09=(a09+a19);
+  a09=(a09*a22);
+  a17=(a00*a17);
+  a17=(a17-a20);
+  a17=(a17*a01);
+  a09=(a09+a17);
+  a24=(a00*a24);
+  a10=(a10+a24);
+  a10=(a10*a13);
+  a09=(a09+a10);
+  a00=(a00*a02);
+  a00=(a00-a25);
+  a00=(a00*a16);
+  a09=(a09+a00);
+  if (res[1]!=0) res[1][1]=a09;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_contact_velocity_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  const casadi_real* a[2];
+  int i;
+  for (i = 0; i < 2; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
+  return casadi_f15(a, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_contact_velocity_casadi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void five_bar_contact_velocity_casadi_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void five_bar_contact_velocity_casadi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void five_bar_contact_velocity_casadi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int five_bar_contact_velocity_casadi_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int five_bar_contact_velocity_casadi_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real five_bar_contact_velocity_casadi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* five_bar_contact_velocity_casadi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "joints";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* five_bar_contact_velocity_casadi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "contact_velocity";
+    case 1: return "drift";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* five_bar_contact_velocity_casadi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* five_bar_contact_velocity_casadi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_contact_velocity_casadi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_contact_velocity_casadi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* five_bar_cutting_dynamics_casadi:(joints[4],qd[2],qdd[2],direction[2],cutting_force)->(tau[2]) */
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56;
+  a00=3.9240000000000008e-01;
+  a01=arg[0][0];
+  a02=cos(a01);
+  a03=(a00*a02);
+  a04=3.4335000000000000e+00;
+  a05=1.2500000000000000e-01;
+  a06=arg[0][1];
+  a06=(a01+a06);
+  a07=cos(a06);
+  a08=(a05*a07);
+  a09=2.0000000000000001e-01;
+  a10=(a09*a02);
+  a08=(a08+a10);
+  a11=(a04*a08);
+  a03=(a03+a11);
+  a11=2.5000000000000000e-01;
+  a12=arg[0][2];
+  a13=arg[0][3];
+  a13=(a12+a13);
+  a14=cos(a13);
+  a15=(a11*a14);
+  a06=sin(a06);
+  a16=(a11*a06);
+  a17=(a16*a15);
+  a13=sin(a13);
+  a18=(a11*a13);
+  a11=(a11*a07);
+  a19=(a18*a11);
+  a17=(a17-a19);
+  a19=(a15/a17);
+  a01=sin(a01);
+  a20=(a09*a01);
+  a21=(a16+a20);
+  a22=(a19*a21);
+  a23=(a18/a17);
+  a10=(a11+a10);
+  a24=(a23*a10);
+  a22=(a22-a24);
+  a24=4.2918750000000000e-01;
+  a25=(a24*a07);
+  a26=(a22*a25);
+  a03=(a03-a26);
+  a26=(a11/a17);
+  a27=(a26*a21);
+  a17=(a16/a17);
+  a28=(a17*a10);
+  a27=(a27-a28);
+  a24=(a24*a14);
+  a28=(a27*a24);
+  a03=(a03-a28);
+  a28=1.8200000000000000e-03;
+  a29=4.3749999999999997e-02;
+  a30=(a29*a07);
+  a31=(a30*a08);
+  a31=(a28+a31);
+  a32=(a05*a06);
+  a32=(a32+a20);
+  a20=(a29*a32);
+  a20=(a20*a06);
+  a31=(a31+a20);
+  a20=(a22*a11);
+  a33=(a20-a10);
+  a20=(a20-a11);
+  a34=(a20*a22);
+  a33=(a33-a34);
+  a34=(a27*a15);
+  a35=(a34*a27);
+  a33=(a33+a35);
+  a35=(a19*a33);
+  a36=(a22*a16);
+  a37=(a36-a21);
+  a36=(a36-a16);
+  a38=(a36*a22);
+  a37=(a37-a38);
+  a38=(a27*a18);
+  a39=(a38*a27);
+  a37=(a37+a39);
+  a39=(a23*a37);
+  a35=(a35+a39);
+  a39=(a31*a35);
+  a40=5.4687499999999997e-03;
+  a07=casadi_sq(a07);
+  a07=(a40*a07);
+  a07=(a28+a07);
+  a41=casadi_sq(a06);
+  a41=(a40*a41);
+  a07=(a07+a41);
+  a35=(a07*a35);
+  a41=(a22*a35);
+  a39=(a39-a41);
+  a41=casadi_sq(a14);
+  a41=(a40*a41);
+  a41=(a28+a41);
+  a42=casadi_sq(a13);
+  a40=(a40*a42);
+  a41=(a41+a40);
+  a33=(a26*a33);
+  a37=(a17*a37);
+  a33=(a33+a37);
+  a37=(a41*a33);
+  a40=(a27*a37);
+  a39=(a39-a40);
+  a30=(a30*a32);
+  a40=(a29*a08);
+  a40=(a40*a06);
+  a06=(a30-a40);
+  a42=(a22*a06);
+  a43=(a06-a42);
+  a44=(a43*a22);
+  a42=(a42+a44);
+  a40=(a40-a30);
+  a30=(a22*a40);
+  a42=(a42+a30);
+  a39=(a39-a42);
+  a42=arg[1][0];
+  a30=casadi_sq(a42);
+  a39=(a39*a30);
+  a03=(a03+a39);
+  a39=cos(a12);
+  a44=(a09*a39);
+  a45=(a15+a44);
+  a46=(a23*a45);
+  a12=sin(a12);
+  a09=(a09*a12);
+  a47=(a18+a09);
+  a48=(a19*a47);
+  a46=(a46-a48);
+  a06=(a46*a06);
+  a48=(a06*a46);
+  a49=(a05*a14);
+  a49=(a49+a44);
+  a44=(a29*a49);
+  a44=(a44*a13);
+  a14=(a29*a14);
+  a05=(a05*a13);
+  a05=(a05+a09);
+  a09=(a14*a05);
+  a50=(a44-a09);
+  a51=(a27*a50);
+  a48=(a48-a51);
+  a51=(a17*a45);
+  a52=(a26*a47);
+  a51=(a51-a52);
+  a52=(a51*a15);
+  a45=(a45-a52);
+  a53=(a46*a11);
+  a54=(a53*a46);
+  a45=(a45-a54);
+  a15=(a15-a52);
+  a52=(a15*a51);
+  a45=(a45-a52);
+  a52=(a19*a45);
+  a54=(a51*a18);
+  a47=(a47-a54);
+  a55=(a46*a16);
+  a56=(a55*a46);
+  a47=(a47-a56);
+  a18=(a18-a54);
+  a54=(a18*a51);
+  a47=(a47-a54);
+  a54=(a23*a47);
+  a52=(a52+a54);
+  a54=(a31*a52);
+  a52=(a07*a52);
+  a56=(a22*a52);
+  a54=(a54-a56);
+  a45=(a26*a45);
+  a47=(a17*a47);
+  a45=(a45+a47);
+  a47=(a41*a45);
+  a56=(a27*a47);
+  a54=(a54-a56);
+  a48=(a48+a54);
+  a54=arg[1][1];
+  a56=casadi_sq(a54);
+  a48=(a48*a56);
+  a03=(a03+a48);
+  a48=(a34*a51);
+  a20=(a20*a46);
+  a20=(a20+a34);
+  a48=(a48-a20);
+  a20=(a19*a48);
+  a34=(a38*a51);
+  a36=(a36*a46);
+  a36=(a36+a38);
+  a34=(a34-a36);
+  a36=(a23*a34);
+  a20=(a20+a36);
+  a36=(a31*a20);
+  a20=(a07*a20);
+  a38=(a22*a20);
+  a36=(a36-a38);
+  a48=(a26*a48);
+  a34=(a17*a34);
+  a48=(a48+a34);
+  a34=(a41*a48);
+  a38=(a27*a34);
+  a36=(a36-a38);
+  a43=(a43*a46);
+  a36=(a36-a43);
+  a36=(a36*a42);
+  a36=(a36*a54);
+  a03=(a03+a36);
+  a36=(a06*a22);
+  a36=(a36-a06);
+  a06=(a53*a22);
+  a53=(a53-a06);
+  a15=(a15*a27);
+  a53=(a53-a15);
+  a19=(a19*a53);
+  a15=(a55*a22);
+  a55=(a55-a15);
+  a18=(a18*a27);
+  a55=(a55-a18);
+  a23=(a23*a55);
+  a19=(a19+a23);
+  a23=(a31*a19);
+  a19=(a07*a19);
+  a18=(a22*a19);
+  a23=(a23-a18);
+  a26=(a26*a53);
+  a17=(a17*a55);
+  a26=(a26+a17);
+  a17=(a41*a26);
+  a55=(a27*a17);
+  a23=(a23-a55);
+  a36=(a36+a23);
+  a36=(a36*a42);
+  a36=(a36*a54);
+  a03=(a03+a36);
+  a36=3.1500000000000000e-03;
+  a23=3.4999999999999998e-01;
+  a08=casadi_sq(a08);
+  a08=(a23*a08);
+  a08=(a36+a08);
+  a32=casadi_sq(a32);
+  a32=(a23*a32);
+  a08=(a08+a32);
+  a32=4.0000000000000010e-03;
+  a02=casadi_sq(a02);
+  a02=(a32*a02);
+  a08=(a08+a02);
+  a01=casadi_sq(a01);
+  a01=(a32*a01);
+  a08=(a08+a01);
+  a01=(a22*a31);
+  a08=(a08-a01);
+  a01=(a22*a07);
+  a31=(a31-a01);
+  a01=(a31*a22);
+  a08=(a08-a01);
+  a01=(a27*a41);
+  a02=(a01*a27);
+  a08=(a08+a02);
+  a02=arg[2][0];
+  a08=(a08*a02);
+  a03=(a03+a08);
+  a01=(a01*a51);
+  a31=(a31*a46);
+  a14=(a14*a49);
+  a28=(a28+a14);
+  a29=(a29*a05);
+  a29=(a29*a13);
+  a28=(a28+a29);
+  a29=(a27*a28);
+  a31=(a31+a29);
+  a01=(a01-a31);
+  a31=arg[2][1];
+  a29=(a01*a31);
+  a03=(a03+a29);
+  a29=(a16*a22);
+  a29=(a29-a21);
+  a21=arg[4][0];
+  a13=arg[3][0];
+  a13=(a21*a13);
+  a29=(a29*a13);
+  a22=(a11*a22);
+  a10=(a10-a22);
+  a22=arg[3][1];
+  a21=(a21*a22);
+  a10=(a10*a21);
+  a29=(a29+a10);
+  a03=(a03+a29);
+  if (res[0]!=0) res[0][0]=a03;
+  a00=(a00*a39);
+  a04=(a04*a49);
+  a00=(a00+a04);
+  a25=(a46*a25);
+  a00=(a00-a25);
+  a24=(a51*a24);
+  a00=(a00-a24);
+  a09=(a09-a44);
+  a44=(a27*a09);
+  a24=(a44*a27);
+  a40=(a46*a40);
+  a24=(a24-a40);
+  a33=(a28*a33);
+  a35=(a46*a35);
+  a33=(a33-a35);
+  a37=(a51*a37);
+  a33=(a33-a37);
+  a24=(a24+a33);
+  a24=(a24*a30);
+  a00=(a00+a24);
+  a45=(a28*a45);
+  a52=(a46*a52);
+  a45=(a45-a52);
+  a47=(a51*a47);
+  a45=(a45-a47);
+  a47=(a51*a09);
+  a09=(a09-a47);
+  a52=(a09*a51);
+  a47=(a47+a52);
+  a50=(a51*a50);
+  a47=(a47+a50);
+  a45=(a45-a47);
+  a45=(a45*a56);
+  a00=(a00+a45);
+  a45=(a44*a51);
+  a45=(a45-a44);
+  a48=(a28*a48);
+  a20=(a46*a20);
+  a48=(a48-a20);
+  a34=(a51*a34);
+  a48=(a48-a34);
+  a45=(a45+a48);
+  a45=(a45*a42);
+  a45=(a45*a54);
+  a00=(a00+a45);
+  a26=(a28*a26);
+  a19=(a46*a19);
+  a26=(a26-a19);
+  a17=(a51*a17);
+  a26=(a26-a17);
+  a09=(a09*a27);
+  a26=(a26-a09);
+  a26=(a26*a42);
+  a26=(a26*a54);
+  a00=(a00+a26);
+  a01=(a01*a02);
+  a00=(a00+a01);
+  a07=(a46*a07);
+  a07=(a07*a46);
+  a49=casadi_sq(a49);
+  a49=(a23*a49);
+  a36=(a36+a49);
+  a05=casadi_sq(a05);
+  a23=(a23*a05);
+  a36=(a36+a23);
+  a39=casadi_sq(a39);
+  a39=(a32*a39);
+  a36=(a36+a39);
+  a12=casadi_sq(a12);
+  a32=(a32*a12);
+  a36=(a36+a32);
+  a32=(a51*a28);
+  a36=(a36-a32);
+  a07=(a07+a36);
+  a41=(a51*a41);
+  a28=(a28-a41);
+  a28=(a28*a51);
+  a07=(a07-a28);
+  a07=(a07*a31);
+  a00=(a00+a07);
+  a16=(a16*a46);
+  a16=(a16*a13);
+  a11=(a11*a46);
+  a11=(a11*a21);
+  a16=(a16-a11);
+  a00=(a00+a16);
+  if (res[0]!=0) res[0][1]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_cutting_dynamics_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  const casadi_real* a[5];
+  int i;
+  for (i = 0; i < 5; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
+  return casadi_f16(a, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_cutting_dynamics_casadi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void five_bar_cutting_dynamics_casadi_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void five_bar_cutting_dynamics_casadi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void five_bar_cutting_dynamics_casadi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int five_bar_cutting_dynamics_casadi_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int five_bar_cutting_dynamics_casadi_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real five_bar_cutting_dynamics_casadi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* five_bar_cutting_dynamics_casadi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "joints";
+    case 1: return "qd";
+    case 2: return "qdd";
+    case 3: return "direction";
+    case 4: return "cutting_force";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* five_bar_cutting_dynamics_casadi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* five_bar_cutting_dynamics_casadi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    case 3: return casadi_s1;
+    case 4: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* five_bar_cutting_dynamics_casadi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_cutting_dynamics_casadi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_cutting_dynamics_casadi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 /* ======================================================================== typed wrappers */
 
 /* a switch, not a table of pointers: the library has no relocated data at all */
@@ -3780,4 +4494,34 @@ int five_bar_joint_kic(const double *joints, double *joint_jacobian, double *joi
 
 int five_bar_joint_kic_work_size(void) {
   return FIVE_BAR_JOINT_KIC_WORK;
+}
+
+int five_bar_contact_velocity(const double *joints, const double *qd, double *contact_velocity, double *drift, double *work) {
+  const double *arg[2];
+  double *res[2];
+  arg[0] = joints;
+  arg[1] = qd;
+  res[0] = contact_velocity;
+  res[1] = drift;
+  return five_bar_contact_velocity_casadi(arg, res, 0, work, 0);
+}
+
+int five_bar_contact_velocity_work_size(void) {
+  return FIVE_BAR_CONTACT_VELOCITY_WORK;
+}
+
+int five_bar_cutting_dynamics(const double *joints, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work) {
+  const double *arg[5];
+  double *res[1];
+  arg[0] = joints;
+  arg[1] = qd;
+  arg[2] = qdd;
+  arg[3] = direction;
+  arg[4] = &cutting_force;
+  res[0] = tau;
+  return five_bar_cutting_dynamics_casadi(arg, res, 0, work, 0);
+}
+
+int five_bar_cutting_dynamics_work_size(void) {
+  return FIVE_BAR_CUTTING_DYNAMICS_WORK;
 }

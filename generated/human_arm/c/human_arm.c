@@ -39,6 +39,8 @@
 #define casadi_f11 CASADI_PREFIX(f11)
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
+#define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -2871,6 +2873,489 @@ CASADI_SYMBOL_EXPORT int human_arm_body_positions_casadi_work_bytes(casadi_int *
   return 0;
 }
 
+/* human_arm_contact_velocity_casadi:(q[3],qd[3])->(contact_velocity[2],drift[2]) */
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=5.0000000000000000e-01;
+  a01=arg[0][0];
+  a02=arg[0][1];
+  a02=(a01+a02);
+  a03=arg[0][2];
+  a03=(a02+a03);
+  a04=sin(a03);
+  a04=(a00*a04);
+  a05=2.6000000000000001e-01;
+  a06=sin(a02);
+  a06=(a05*a06);
+  a06=(a04+a06);
+  a07=3.3000000000000002e-01;
+  a08=sin(a01);
+  a08=(a07*a08);
+  a08=(a06+a08);
+  a09=arg[1][0];
+  a10=(a08*a09);
+  a11=arg[1][1];
+  a12=(a06*a11);
+  a10=(a10+a12);
+  a12=arg[1][2];
+  a13=(a04*a12);
+  a10=(a10+a13);
+  a10=(-a10);
+  if (res[0]!=0) res[0][0]=a10;
+  a03=cos(a03);
+  a00=(a00*a03);
+  a02=cos(a02);
+  a05=(a05*a02);
+  a05=(a00+a05);
+  a01=cos(a01);
+  a07=(a07*a01);
+  a07=(a05+a07);
+  a01=(a07*a09);
+  a02=(a05*a11);
+  a01=(a01+a02);
+  a02=(a00*a12);
+  a01=(a01+a02);
+  if (res[0]!=0) res[0][1]=a01;
+  a01=casadi_sq(a09);
+  a07=(a07*a01);
+  a02=(a09*a11);
+  a03=(a05*a02);
+  a07=(a07+a03);
+  a03=(a09*a12);
+  a10=(a00*a03);
+  a07=(a07+a10);
+  a10=(a11*a09);
+  a13=(a05*a10);
+  a07=(a07+a13);
+  a13=casadi_sq(a11);
+  a05=(a05*a13);
+  a07=(a07+a05);
+  a05=(a11*a12);
+  a14=(a00*a05);
+  a07=(a07+a14);
+  a09=(a12*a09);
+  a14=(a00*a09);
+  a07=(a07+a14);
+  a11=(a12*a11);
+  a14=(a00*a11);
+  a07=(a07+a14);
+  a12=casadi_sq(a12);
+  a00=(a00*a12);
+  a07=(a07+a00);
+  a07=(-a07);
+  if (res[1]!=0) res[1][0]=a07;
+  a08=(a08*a01);
+  a02=(a06*a02);
+  a08=(a08+a02);
+  a03=(a04*a03);
+  a08=(a08+a03);
+  a10=(a06*a10);
+  a08=(a08+a10);
+  a06=(a06*a13);
+  a08=(a08+a06);
+  a05=(a04*a05);
+  a08=(a08+a05);
+  a09=(a04*a09);
+  a08=(a08+a09);
+  a11=(a04*a11);
+  a08=(a08+a11);
+  a04=(a04*a12);
+  a08=(a08+a04);
+  a08=(-a08);
+  if (res[1]!=0) res[1][1]=a08;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int human_arm_contact_velocity_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  const casadi_real* a[2];
+  int i;
+  for (i = 0; i < 2; ++i) a[i] = arg[i] ? arg[i] : human_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
+  return casadi_f14(a, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int human_arm_contact_velocity_casadi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void human_arm_contact_velocity_casadi_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void human_arm_contact_velocity_casadi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void human_arm_contact_velocity_casadi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int human_arm_contact_velocity_casadi_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int human_arm_contact_velocity_casadi_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real human_arm_contact_velocity_casadi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* human_arm_contact_velocity_casadi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* human_arm_contact_velocity_casadi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "contact_velocity";
+    case 1: return "drift";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* human_arm_contact_velocity_casadi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* human_arm_contact_velocity_casadi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int human_arm_contact_velocity_casadi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int human_arm_contact_velocity_casadi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* human_arm_cutting_dynamics_casadi:(q[3],qd[3],qdd[3],direction[2],cutting_force)->(tau[3]) */
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39;
+  a00=1.6677000000000000e+01;
+  a01=2.5000000000000000e-01;
+  a02=arg[0][0];
+  a03=arg[0][1];
+  a03=(a02+a03);
+  a04=arg[0][2];
+  a04=(a03+a04);
+  a05=cos(a04);
+  a06=(a01*a05);
+  a07=2.6000000000000001e-01;
+  a08=cos(a03);
+  a09=(a07*a08);
+  a06=(a06+a09);
+  a10=3.3000000000000002e-01;
+  a11=cos(a02);
+  a12=(a10*a11);
+  a13=(a06+a12);
+  a14=(a00*a13);
+  a15=1.2497940000000002e+01;
+  a16=1.3000000000000000e-01;
+  a17=(a16*a08);
+  a17=(a17+a12);
+  a15=(a15*a17);
+  a14=(a14+a15);
+  a15=3.3991650000000004e+00;
+  a15=(a15*a11);
+  a14=(a14+a15);
+  a15=arg[1][1];
+  a18=casadi_sq(a15);
+  a19=1.6562000000000002e-01;
+  a20=(a19*a08);
+  a03=sin(a03);
+  a16=(a16*a03);
+  a02=sin(a02);
+  a10=(a10*a02);
+  a16=(a16+a10);
+  a21=(a20*a16);
+  a22=1.7000000000000000e+00;
+  a04=sin(a04);
+  a01=(a01*a04);
+  a07=(a07*a03);
+  a01=(a01+a07);
+  a23=(a01+a10);
+  a24=(a22*a23);
+  a25=(a24*a06);
+  a26=(a21+a25);
+  a27=(a19*a17);
+  a27=(a27*a03);
+  a26=(a26-a27);
+  a28=(a22*a13);
+  a29=(a28*a01);
+  a26=(a26-a29);
+  a30=(a18*a26);
+  a14=(a14+a30);
+  a30=arg[1][2];
+  a31=casadi_sq(a30);
+  a32=4.2499999999999999e-01;
+  a33=(a32*a05);
+  a34=(a33*a23);
+  a35=(a32*a13);
+  a35=(a35*a04);
+  a36=(a34-a35);
+  a37=(a31*a36);
+  a14=(a14+a37);
+  a37=arg[1][0];
+  a38=(2.*a37);
+  a39=(a38*a15);
+  a26=(a39*a26);
+  a14=(a14+a26);
+  a38=(a38*a30);
+  a26=(a38*a36);
+  a14=(a14+a26);
+  a15=(2.*a15);
+  a15=(a15*a30);
+  a36=(a15*a36);
+  a14=(a14+a36);
+  a36=6.4159999999999995e-02;
+  a30=1.2740000000000000e+00;
+  a26=casadi_sq(a17);
+  a26=(a30*a26);
+  a36=(a36+a26);
+  a26=casadi_sq(a16);
+  a30=(a30*a26);
+  a36=(a36+a30);
+  a30=casadi_sq(a13);
+  a30=(a22*a30);
+  a36=(a36+a30);
+  a30=casadi_sq(a23);
+  a30=(a22*a30);
+  a36=(a36+a30);
+  a30=5.7172500000000008e-02;
+  a11=casadi_sq(a11);
+  a11=(a30*a11);
+  a36=(a36+a11);
+  a02=casadi_sq(a02);
+  a30=(a30*a02);
+  a36=(a36+a30);
+  a30=arg[2][0];
+  a36=(a36*a30);
+  a14=(a14+a36);
+  a36=4.3359999999999996e-02;
+  a20=(a20*a17);
+  a20=(a36+a20);
+  a19=(a19*a16);
+  a19=(a19*a03);
+  a20=(a20+a19);
+  a28=(a28*a06);
+  a20=(a20+a28);
+  a24=(a24*a01);
+  a20=(a20+a24);
+  a24=arg[2][1];
+  a28=(a20*a24);
+  a14=(a14+a28);
+  a28=3.5499999999999997e-02;
+  a13=(a33*a13);
+  a13=(a28+a13);
+  a23=(a32*a23);
+  a23=(a23*a04);
+  a13=(a13+a23);
+  a23=arg[2][2];
+  a19=(a13*a23);
+  a14=(a14+a19);
+  a19=5.0000000000000000e-01;
+  a16=(a19*a05);
+  a09=(a16+a09);
+  a12=(a09+a12);
+  a17=arg[4][0];
+  a02=arg[3][1];
+  a02=(a17*a02);
+  a12=(a12*a02);
+  a19=(a19*a04);
+  a07=(a19+a07);
+  a10=(a07+a10);
+  a11=arg[3][0];
+  a17=(a17*a11);
+  a10=(a10*a17);
+  a12=(a12-a10);
+  a14=(a14+a12);
+  if (res[0]!=0) res[0][0]=a14;
+  a00=(a00*a06);
+  a14=1.6247322000000002e+00;
+  a14=(a14*a08);
+  a00=(a00+a14);
+  a37=casadi_sq(a37);
+  a27=(a27+a29);
+  a27=(a27-a21);
+  a27=(a27-a25);
+  a27=(a37*a27);
+  a00=(a00+a27);
+  a27=(a33*a01);
+  a25=(a32*a06);
+  a25=(a25*a04);
+  a21=(a27-a25);
+  a31=(a31*a21);
+  a00=(a00+a31);
+  a38=(a38*a21);
+  a00=(a00+a38);
+  a15=(a15*a21);
+  a00=(a00+a15);
+  a20=(a20*a30);
+  a00=(a00+a20);
+  a20=2.1530600000000004e-02;
+  a08=casadi_sq(a08);
+  a08=(a20*a08);
+  a36=(a36+a08);
+  a03=casadi_sq(a03);
+  a20=(a20*a03);
+  a36=(a36+a20);
+  a20=casadi_sq(a06);
+  a20=(a22*a20);
+  a36=(a36+a20);
+  a20=casadi_sq(a01);
+  a22=(a22*a20);
+  a36=(a36+a22);
+  a36=(a36*a24);
+  a00=(a00+a36);
+  a33=(a33*a06);
+  a33=(a28+a33);
+  a32=(a32*a01);
+  a32=(a32*a04);
+  a33=(a33+a32);
+  a32=(a33*a23);
+  a00=(a00+a32);
+  a09=(a09*a02);
+  a07=(a07*a17);
+  a09=(a09-a07);
+  a00=(a00+a09);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=4.1692499999999999e+00;
+  a00=(a00*a05);
+  a35=(a35-a34);
+  a37=(a37*a35);
+  a00=(a00+a37);
+  a25=(a25-a27);
+  a18=(a18*a25);
+  a00=(a00+a18);
+  a39=(a39*a25);
+  a00=(a00+a39);
+  a13=(a13*a30);
+  a00=(a00+a13);
+  a33=(a33*a24);
+  a00=(a00+a33);
+  a33=1.0625000000000000e-01;
+  a05=casadi_sq(a05);
+  a05=(a33*a05);
+  a28=(a28+a05);
+  a04=casadi_sq(a04);
+  a33=(a33*a04);
+  a28=(a28+a33);
+  a28=(a28*a23);
+  a00=(a00+a28);
+  a16=(a16*a02);
+  a19=(a19*a17);
+  a16=(a16-a19);
+  a00=(a00+a16);
+  if (res[0]!=0) res[0][2]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int human_arm_cutting_dynamics_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  const casadi_real* a[5];
+  int i;
+  for (i = 0; i < 5; ++i) a[i] = arg[i] ? arg[i] : human_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
+  return casadi_f15(a, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int human_arm_cutting_dynamics_casadi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void human_arm_cutting_dynamics_casadi_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void human_arm_cutting_dynamics_casadi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void human_arm_cutting_dynamics_casadi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int human_arm_cutting_dynamics_casadi_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int human_arm_cutting_dynamics_casadi_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real human_arm_cutting_dynamics_casadi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* human_arm_cutting_dynamics_casadi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qdd";
+    case 3: return "direction";
+    case 4: return "cutting_force";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* human_arm_cutting_dynamics_casadi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* human_arm_cutting_dynamics_casadi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s1;
+    case 4: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* human_arm_cutting_dynamics_casadi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int human_arm_cutting_dynamics_casadi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int human_arm_cutting_dynamics_casadi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 /* ======================================================================== typed wrappers */
 
 /* a switch, not a table of pointers: the library has no relocated data at all */
@@ -3077,4 +3562,34 @@ int human_arm_body_positions(const double *q, double *frame_origins, double *com
 
 int human_arm_body_positions_work_size(void) {
   return HUMAN_ARM_BODY_POSITIONS_WORK;
+}
+
+int human_arm_contact_velocity(const double *q, const double *qd, double *contact_velocity, double *drift, double *work) {
+  const double *arg[2];
+  double *res[2];
+  arg[0] = q;
+  arg[1] = qd;
+  res[0] = contact_velocity;
+  res[1] = drift;
+  return human_arm_contact_velocity_casadi(arg, res, 0, work, 0);
+}
+
+int human_arm_contact_velocity_work_size(void) {
+  return HUMAN_ARM_CONTACT_VELOCITY_WORK;
+}
+
+int human_arm_cutting_dynamics(const double *q, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work) {
+  const double *arg[5];
+  double *res[1];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = qdd;
+  arg[3] = direction;
+  arg[4] = &cutting_force;
+  res[0] = tau;
+  return human_arm_cutting_dynamics_casadi(arg, res, 0, work, 0);
+}
+
+int human_arm_cutting_dynamics_work_size(void) {
+  return HUMAN_ARM_CUTTING_DYNAMICS_WORK;
 }

@@ -290,6 +290,42 @@ int rrr3_joint_kic(const double *joints, double *joint_jacobian, double *joint_h
 int rrr3_joint_kic_work_size(void);
 
 /* --------------------------------------------------------------------------------------
+ * rrr3_contact_velocity: contact_velocity
+ * contact point velocity G phi' and the drift of its acceleration phi'^T H phi' (x'' = G phi'' +
+ * drift)
+ *
+ * inputs
+ *   joints  [7]      rad    joint positions, in order: a/base, a/elbow, a/platform, b/base, b/elbow, c/base, c/elbow
+ *   qd      [3]      rad/s  joint velocities of the independent joints: a/base, b/base, c/base
+ * outputs
+ *   contact_velocity  [2]      m/s
+ *   drift             [2]      m/s^2
+ * work: RRR3_CONTACT_VELOCITY_WORK doubles (0); 1076 casadi instructions
+ */
+#define RRR3_CONTACT_VELOCITY_WORK 0
+int rrr3_contact_velocity(const double *joints, const double *qd, double *contact_velocity, double *drift, double *work);
+int rrr3_contact_velocity_work_size(void);
+
+/* --------------------------------------------------------------------------------------
+ * rrr3_cutting_dynamics: cutting_dynamics
+ * T = I* phi'' + phi'^T P* phi' + gravity + G^T (F_c n): the torque with the workpiece pushing
+ * back with F_c along -n
+ *
+ * inputs
+ *   joints         [7]      rad      joint positions, in order: a/base, a/elbow, a/platform, b/base, b/elbow, c/base, c/elbow
+ *   qd             [3]      rad/s    joint velocities of the independent joints: a/base, b/base, c/base
+ *   qdd            [3]      rad/s^2  joint accelerations of the independent joints: a/base, b/base, c/base
+ *   direction      [2]      1        contact normal n / stroke direction (normalised inside, any length > 0)
+ *   cutting_force  scalar   N        cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n
+ * outputs
+ *   tau  [3]      N m  joint loads (torque or force) of the independent joints: a/base, b/base, c/base
+ * work: RRR3_CUTTING_DYNAMICS_WORK doubles (0); 1897 casadi instructions
+ */
+#define RRR3_CUTTING_DYNAMICS_WORK 0
+int rrr3_cutting_dynamics(const double *joints, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work);
+int rrr3_cutting_dynamics_work_size(void);
+
+/* --------------------------------------------------------------------------------------
  * The CasADi calling convention: the same functions as casadi's generated code exposes them,
  * for casadi.external() and tools built on it. arg[i] / res[i] point to the i-th input / output
  * (dense, column-major); iw, w: work sized by the *_casadi_work function; mem: 0.
@@ -507,6 +543,34 @@ const long long int* rrr3_joint_kic_casadi_sparsity_in(long long int i);
 const long long int* rrr3_joint_kic_casadi_sparsity_out(long long int i);
 int rrr3_joint_kic_casadi_work(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
 int rrr3_joint_kic_casadi_work_bytes(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
+int rrr3_contact_velocity_casadi(const double** arg, double** res, long long int* iw, double* w, int mem);
+int rrr3_contact_velocity_casadi_checkout(void);
+void rrr3_contact_velocity_casadi_release(int mem);
+void rrr3_contact_velocity_casadi_incref(void);
+void rrr3_contact_velocity_casadi_decref(void);
+long long int rrr3_contact_velocity_casadi_n_in(void);
+long long int rrr3_contact_velocity_casadi_n_out(void);
+double rrr3_contact_velocity_casadi_default_in(long long int i);
+const char* rrr3_contact_velocity_casadi_name_in(long long int i);
+const char* rrr3_contact_velocity_casadi_name_out(long long int i);
+const long long int* rrr3_contact_velocity_casadi_sparsity_in(long long int i);
+const long long int* rrr3_contact_velocity_casadi_sparsity_out(long long int i);
+int rrr3_contact_velocity_casadi_work(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
+int rrr3_contact_velocity_casadi_work_bytes(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
+int rrr3_cutting_dynamics_casadi(const double** arg, double** res, long long int* iw, double* w, int mem);
+int rrr3_cutting_dynamics_casadi_checkout(void);
+void rrr3_cutting_dynamics_casadi_release(int mem);
+void rrr3_cutting_dynamics_casadi_incref(void);
+void rrr3_cutting_dynamics_casadi_decref(void);
+long long int rrr3_cutting_dynamics_casadi_n_in(void);
+long long int rrr3_cutting_dynamics_casadi_n_out(void);
+double rrr3_cutting_dynamics_casadi_default_in(long long int i);
+const char* rrr3_cutting_dynamics_casadi_name_in(long long int i);
+const char* rrr3_cutting_dynamics_casadi_name_out(long long int i);
+const long long int* rrr3_cutting_dynamics_casadi_sparsity_in(long long int i);
+const long long int* rrr3_cutting_dynamics_casadi_sparsity_out(long long int i);
+int rrr3_cutting_dynamics_casadi_work(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
+int rrr3_cutting_dynamics_casadi_work_bytes(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
 
 #ifdef __cplusplus
 } /* extern "C" */

@@ -39,6 +39,8 @@
 #define casadi_f11 CASADI_PREFIX(f11)
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
+#define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -2892,6 +2894,493 @@ CASADI_SYMBOL_EXPORT int testbed_body_positions_casadi_work_bytes(casadi_int *sz
   return 0;
 }
 
+/* testbed_contact_velocity_casadi:(q[3],qd[3])->(contact_velocity[2],drift[2]) */
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=2.5000000000000000e-01;
+  a01=arg[0][0];
+  a02=sin(a01);
+  a02=(a00*a02);
+  a03=2.0000000000000001e-01;
+  a04=arg[0][1];
+  a04=(a01+a04);
+  a05=sin(a04);
+  a05=(a03*a05);
+  a02=(a02+a05);
+  a06=2.9999999999999999e-01;
+  a07=arg[0][2];
+  a07=(a04+a07);
+  a08=sin(a07);
+  a08=(a06*a08);
+  a02=(a02+a08);
+  a09=arg[1][0];
+  a10=(a02*a09);
+  a05=(a05+a08);
+  a11=arg[1][1];
+  a12=(a05*a11);
+  a10=(a10+a12);
+  a12=arg[1][2];
+  a13=(a08*a12);
+  a10=(a10+a13);
+  a10=(-a10);
+  if (res[0]!=0) res[0][0]=a10;
+  a01=cos(a01);
+  a00=(a00*a01);
+  a04=cos(a04);
+  a03=(a03*a04);
+  a00=(a00+a03);
+  a07=cos(a07);
+  a06=(a06*a07);
+  a00=(a00+a06);
+  a07=(a00*a09);
+  a03=(a03+a06);
+  a04=(a03*a11);
+  a07=(a07+a04);
+  a04=(a06*a12);
+  a07=(a07+a04);
+  if (res[0]!=0) res[0][1]=a07;
+  a07=casadi_sq(a09);
+  a00=(a00*a07);
+  a04=(a09*a11);
+  a01=(a03*a04);
+  a00=(a00+a01);
+  a01=(a09*a12);
+  a10=(a06*a01);
+  a00=(a00+a10);
+  a10=(a11*a09);
+  a13=(a03*a10);
+  a00=(a00+a13);
+  a13=casadi_sq(a11);
+  a03=(a03*a13);
+  a00=(a00+a03);
+  a03=(a11*a12);
+  a14=(a06*a03);
+  a00=(a00+a14);
+  a09=(a12*a09);
+  a14=(a06*a09);
+  a00=(a00+a14);
+  a11=(a12*a11);
+  a14=(a06*a11);
+  a00=(a00+a14);
+  a12=casadi_sq(a12);
+  a06=(a06*a12);
+  a00=(a00+a06);
+  a00=(-a00);
+  if (res[1]!=0) res[1][0]=a00;
+  a02=(a02*a07);
+  a04=(a05*a04);
+  a02=(a02+a04);
+  a01=(a08*a01);
+  a02=(a02+a01);
+  a10=(a05*a10);
+  a02=(a02+a10);
+  a05=(a05*a13);
+  a02=(a02+a05);
+  a03=(a08*a03);
+  a02=(a02+a03);
+  a09=(a08*a09);
+  a02=(a02+a09);
+  a11=(a08*a11);
+  a02=(a02+a11);
+  a08=(a08*a12);
+  a02=(a02+a08);
+  a02=(-a02);
+  if (res[1]!=0) res[1][1]=a02;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int testbed_contact_velocity_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  const casadi_real* a[2];
+  int i;
+  for (i = 0; i < 2; ++i) a[i] = arg[i] ? arg[i] : testbed_casadi_zeros;  /* casadi: a NULL input reads as zeros */
+  return casadi_f14(a, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int testbed_contact_velocity_casadi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void testbed_contact_velocity_casadi_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void testbed_contact_velocity_casadi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void testbed_contact_velocity_casadi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int testbed_contact_velocity_casadi_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int testbed_contact_velocity_casadi_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real testbed_contact_velocity_casadi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* testbed_contact_velocity_casadi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* testbed_contact_velocity_casadi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "contact_velocity";
+    case 1: return "drift";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* testbed_contact_velocity_casadi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* testbed_contact_velocity_casadi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int testbed_contact_velocity_casadi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int testbed_contact_velocity_casadi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* testbed_cutting_dynamics_casadi:(q[3],qd[3],qdd[3],direction[2],cutting_force)->(tau[3]) */
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39;
+  a00=4.1300100000000004e+00;
+  a01=2.5000000000000000e-01;
+  a02=arg[0][0];
+  a03=cos(a02);
+  a04=(a01*a03);
+  a05=2.0000000000000001e-01;
+  a06=arg[0][1];
+  a06=(a02+a06);
+  a07=cos(a06);
+  a08=(a05*a07);
+  a09=(a04+a08);
+  a10=1.4999999999999999e-01;
+  a11=arg[0][2];
+  a11=(a06+a11);
+  a12=cos(a11);
+  a13=(a10*a12);
+  a14=(a09+a13);
+  a15=(a00*a14);
+  a16=3.8062800000000001e+00;
+  a17=1.0000000000000001e-01;
+  a18=(a17*a07);
+  a04=(a04+a18);
+  a16=(a16*a04);
+  a15=(a15+a16);
+  a16=2.6474737500000001e+00;
+  a16=(a16*a03);
+  a15=(a15+a16);
+  a16=arg[1][1];
+  a18=casadi_sq(a16);
+  a19=3.8800000000000001e-02;
+  a20=(a19*a07);
+  a02=sin(a02);
+  a01=(a01*a02);
+  a06=sin(a06);
+  a17=(a17*a06);
+  a17=(a01+a17);
+  a21=(a20*a17);
+  a22=4.2099999999999999e-01;
+  a05=(a05*a06);
+  a01=(a01+a05);
+  a11=sin(a11);
+  a10=(a10*a11);
+  a23=(a01+a10);
+  a24=(a22*a23);
+  a13=(a08+a13);
+  a25=(a24*a13);
+  a26=(a21+a25);
+  a27=(a19*a04);
+  a27=(a27*a06);
+  a26=(a26-a27);
+  a28=(a22*a14);
+  a10=(a05+a10);
+  a29=(a28*a10);
+  a26=(a26-a29);
+  a30=(a18*a26);
+  a15=(a15+a30);
+  a30=arg[1][2];
+  a31=casadi_sq(a30);
+  a32=6.3149999999999998e-02;
+  a33=(a32*a12);
+  a34=(a33*a23);
+  a35=(a32*a14);
+  a35=(a35*a11);
+  a36=(a34-a35);
+  a37=(a31*a36);
+  a15=(a15+a37);
+  a37=arg[1][0];
+  a38=(2.*a37);
+  a39=(a38*a16);
+  a26=(a39*a26);
+  a15=(a15+a26);
+  a38=(a38*a30);
+  a26=(a38*a36);
+  a15=(a15+a26);
+  a16=(2.*a16);
+  a16=(a16*a30);
+  a36=(a16*a36);
+  a15=(a15+a36);
+  a36=6.5799999999999997e-02;
+  a30=3.3734374999999997e-02;
+  a03=casadi_sq(a03);
+  a03=(a30*a03);
+  a36=(a36+a03);
+  a02=casadi_sq(a02);
+  a30=(a30*a02);
+  a36=(a36+a30);
+  a30=3.8800000000000001e-01;
+  a02=casadi_sq(a04);
+  a02=(a30*a02);
+  a36=(a36+a02);
+  a02=casadi_sq(a17);
+  a30=(a30*a02);
+  a36=(a36+a30);
+  a30=casadi_sq(a14);
+  a30=(a22*a30);
+  a36=(a36+a30);
+  a30=casadi_sq(a23);
+  a30=(a22*a30);
+  a36=(a36+a30);
+  a30=arg[2][0];
+  a36=(a36*a30);
+  a15=(a15+a36);
+  a36=5.5700000000000000e-02;
+  a20=(a20*a04);
+  a20=(a36+a20);
+  a19=(a19*a17);
+  a19=(a19*a06);
+  a20=(a20+a19);
+  a28=(a28*a13);
+  a20=(a20+a28);
+  a24=(a24*a10);
+  a20=(a20+a24);
+  a24=arg[2][1];
+  a28=(a20*a24);
+  a15=(a15+a28);
+  a28=3.5900000000000001e-02;
+  a14=(a33*a14);
+  a14=(a28+a14);
+  a23=(a32*a23);
+  a23=(a23*a11);
+  a14=(a14+a23);
+  a23=arg[2][2];
+  a19=(a14*a23);
+  a15=(a15+a19);
+  a19=2.9999999999999999e-01;
+  a17=(a19*a12);
+  a09=(a09+a17);
+  a04=arg[4][0];
+  a02=arg[3][1];
+  a02=(a04*a02);
+  a09=(a09*a02);
+  a19=(a19*a11);
+  a01=(a01+a19);
+  a03=arg[3][0];
+  a04=(a04*a03);
+  a01=(a01*a04);
+  a09=(a09-a01);
+  a15=(a15+a09);
+  if (res[0]!=0) res[0][0]=a15;
+  a00=(a00*a13);
+  a15=3.8062800000000002e-01;
+  a15=(a15*a07);
+  a00=(a00+a15);
+  a37=casadi_sq(a37);
+  a27=(a27+a29);
+  a27=(a27-a21);
+  a27=(a27-a25);
+  a27=(a37*a27);
+  a00=(a00+a27);
+  a27=(a33*a10);
+  a25=(a32*a13);
+  a25=(a25*a11);
+  a21=(a27-a25);
+  a31=(a31*a21);
+  a00=(a00+a31);
+  a38=(a38*a21);
+  a00=(a00+a38);
+  a16=(a16*a21);
+  a00=(a00+a16);
+  a20=(a20*a30);
+  a00=(a00+a20);
+  a20=casadi_sq(a13);
+  a20=(a22*a20);
+  a36=(a36+a20);
+  a20=casadi_sq(a10);
+  a22=(a22*a20);
+  a36=(a36+a22);
+  a22=3.8800000000000011e-03;
+  a07=casadi_sq(a07);
+  a07=(a22*a07);
+  a36=(a36+a07);
+  a06=casadi_sq(a06);
+  a22=(a22*a06);
+  a36=(a36+a22);
+  a36=(a36*a24);
+  a00=(a00+a36);
+  a33=(a33*a13);
+  a33=(a28+a33);
+  a32=(a32*a10);
+  a32=(a32*a11);
+  a33=(a33+a32);
+  a32=(a33*a23);
+  a00=(a00+a32);
+  a08=(a08+a17);
+  a08=(a08*a02);
+  a05=(a05+a19);
+  a05=(a05*a04);
+  a08=(a08-a05);
+  a00=(a00+a08);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=6.1950150000000004e-01;
+  a00=(a00*a12);
+  a35=(a35-a34);
+  a37=(a37*a35);
+  a00=(a00+a37);
+  a25=(a25-a27);
+  a18=(a18*a25);
+  a00=(a00+a18);
+  a39=(a39*a25);
+  a00=(a00+a39);
+  a14=(a14*a30);
+  a00=(a00+a14);
+  a33=(a33*a24);
+  a00=(a00+a33);
+  a33=9.4725000000000000e-03;
+  a12=casadi_sq(a12);
+  a12=(a33*a12);
+  a28=(a28+a12);
+  a11=casadi_sq(a11);
+  a33=(a33*a11);
+  a28=(a28+a33);
+  a28=(a28*a23);
+  a00=(a00+a28);
+  a17=(a17*a02);
+  a19=(a19*a04);
+  a17=(a17-a19);
+  a00=(a00+a17);
+  if (res[0]!=0) res[0][2]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int testbed_cutting_dynamics_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  const casadi_real* a[5];
+  int i;
+  for (i = 0; i < 5; ++i) a[i] = arg[i] ? arg[i] : testbed_casadi_zeros;  /* casadi: a NULL input reads as zeros */
+  return casadi_f15(a, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int testbed_cutting_dynamics_casadi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void testbed_cutting_dynamics_casadi_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void testbed_cutting_dynamics_casadi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void testbed_cutting_dynamics_casadi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int testbed_cutting_dynamics_casadi_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int testbed_cutting_dynamics_casadi_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real testbed_cutting_dynamics_casadi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* testbed_cutting_dynamics_casadi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qdd";
+    case 3: return "direction";
+    case 4: return "cutting_force";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* testbed_cutting_dynamics_casadi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* testbed_cutting_dynamics_casadi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s1;
+    case 4: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* testbed_cutting_dynamics_casadi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int testbed_cutting_dynamics_casadi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int testbed_cutting_dynamics_casadi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 /* ======================================================================== typed wrappers */
 
 /* a switch, not a table of pointers: the library has no relocated data at all */
@@ -3098,4 +3587,34 @@ int testbed_body_positions(const double *q, double *frame_origins, double *com_p
 
 int testbed_body_positions_work_size(void) {
   return TESTBED_BODY_POSITIONS_WORK;
+}
+
+int testbed_contact_velocity(const double *q, const double *qd, double *contact_velocity, double *drift, double *work) {
+  const double *arg[2];
+  double *res[2];
+  arg[0] = q;
+  arg[1] = qd;
+  res[0] = contact_velocity;
+  res[1] = drift;
+  return testbed_contact_velocity_casadi(arg, res, 0, work, 0);
+}
+
+int testbed_contact_velocity_work_size(void) {
+  return TESTBED_CONTACT_VELOCITY_WORK;
+}
+
+int testbed_cutting_dynamics(const double *q, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work) {
+  const double *arg[5];
+  double *res[1];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = qdd;
+  arg[3] = direction;
+  arg[4] = &cutting_force;
+  res[0] = tau;
+  return testbed_cutting_dynamics_casadi(arg, res, 0, work, 0);
+}
+
+int testbed_cutting_dynamics_work_size(void) {
+  return TESTBED_CUTTING_DYNAMICS_WORK;
 }
