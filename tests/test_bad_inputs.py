@@ -171,14 +171,14 @@ def test_impulse_vector_agrees_with_the_report_at_a_singular_wall_posture(human_
     import numpy as np
 
     q, n = [0.0, 0.0, 0.0], (1.0, 0.0)
-    rep = human_arm.impulse_report(q, n, speed=0.6)
-    fvec, jump = human_arm.impulse_vector(q, n, velocity=(0.6, 0.0))
+    rep = human_arm.impulse_report(q, n, speed=0.6, workpiece_mass="wall")
+    fvec, jump = human_arm.impulse_vector(q, n, velocity=(0.6, 0.0), workpiece_mass="wall")
     assert rep.singular and rep.impulse == np.inf
     np.testing.assert_array_equal(rep.impulse_vector, [-np.inf, 0.0])
     np.testing.assert_array_equal(fvec, rep.impulse_vector)
     assert np.all(np.isnan(jump)) and np.all(np.isnan(rep.velocity_jump))
     # a batch mixing a singular and a regular posture: only the singular row is unbounded
-    F, _ = human_arm.impulse_vector([q, [0.3, 0.5, 0.0]], n, velocity=(0.6, 0.0))
+    F, _ = human_arm.impulse_vector([q, [0.3, 0.5, 0.0]], n, velocity=(0.6, 0.0), workpiece_mass="wall")
     assert np.all(np.isfinite(F[1])) and F[0, 0] == -np.inf
 
 

@@ -109,7 +109,7 @@ def _strict_xml(col: Collector, fld: str, data: bytes, etree):
         col.add_text(fld, "a URDF without a DOCTYPE (entity declarations are refused: nothing is expanded)", "a DOCTYPE")
         return None
     root = tree.getroot()
-    if root.tag != "robot" or not root.get("name"):
+    if root.tag != "robot" or root.get("name") is None:  # an empty name falls back to the file name (URDF_NAME_RULE)
         col.add_text(f"{fld}: line {root.sourceline}", "a <robot name=\"...\"> root element", f"<{root.tag}>" if root.tag != "robot" else "no name")
         return None
     return root

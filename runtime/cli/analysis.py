@@ -57,39 +57,45 @@ def _tag(model, policy, mass) -> str:
     return f"{model.name}_{policy.name.replace(':', '-').replace(',', '_').replace('/', '-')}_{mass}"
 
 
-def _cmd_volume(args, model, d, out) -> int:
+def _cmd_volume(args, model, d, given, out) -> int:
     """``map --grid3d``: F_imp over a 3-D grid of a spatial arm, written as CSV and drawn as slices."""
-    from impulsekit.analysis import grid, impulse_volume, material_label
+    from impulsekit.analysis import grid, impulse_volume
 
     if model.task_dim != 3:
         raise InputError(f"--grid3d: {model.name} is planar; give its map as --region XMIN,XMAX,YMIN,YMAX")
+    mass, defaulted = mass_arg(args)
     b = floats_n(args.grid3d, "--grid3d", 6)
     vol = impulse_volume(model, grid(b[0], b[1], args.step), grid(b[2], b[3], args.step), grid(b[4], b[5], args.step), args.policy,
-                         direction=d, speed=args.speed, workpiece_mass=args.mass, restitution=args.restitution)
-    files = []
-    if out:
-        tag = _tag(model, vol.policy, args.mass)
-        vol.to_csv(out / f"{tag}_grid3d.csv")
-        files.append(str(out / f"{tag}_grid3d.csv"))
-        from impulsekit.plotting import spatial
+                         direction=d, speed=args.speed, workpiece_mass=mass, restitution=args.restitution)
+    w = Writer(out) if out else None
+    try:
+        if w is not None:
+            tag = safe_name(f"{model.name}_{vol.policy.name}_{workpiece_json(mass)['name']}")
+            vol.to_csv(w.path(f"{tag}_grid3d.csv"))
+            from impulsekit.plotting import spatial
 
-        files.append(str(spatial.plot_volume(vol, out / f"{tag}_grid3d_slices.png")))
-    stats = {"model": model.name, "posture_policy": vol.policy.name, "workpiece": material_label(args.mass), "speed": args.speed,
-             "direction": d, "grid3d": {"x": b[0:2], "y": b[2:4], "z": b[4:6], "step": args.step, "shape": list(vol.impulse.shape)},
-             "reachable_fraction": float(vol.reachable.mean()), "mean_impulse": vol.mean(), "files": files}
+            spatial.plot_volume(vol, w.path(f"{tag}_grid3d_slices.png"))
+        files = _commit(w)
+    finally:
+        if w is not None:
+            w.discard()
+    stats = {"model": model.name, "posture_policy": vol.policy.name, "workpiece": workpiece_json(mass, defaulted), "speed_m_s": args.speed,
+             "direction": d, "restitution": args.restitution,
+             "grid3d": {"x_m": b[0:2], "y_m": b[2:4], "z_m": b[4:6], "step_m": args.step, "shape": list(vol.impulse.shape)},
+             "reachable_fraction": float(vol.reachable.mean()), "mean_impulse_Ns": vol.mean(), "max": None, "files": files}
     if vol.reachable.any():
-        stats["max"] = dict(zip(("x", "y", "z", "impulse"), vol.argmax()))
+        x, y, z, imp = vol.argmax()
+        stats["max"] = {"x_m": x, "y_m": y, "z_m": z, "impulse_Ns": imp}
     if args.json:
         emit_json(stats)
         return 0
     print(f"{model.name}: F_imp over the 3-D grid x {b[0]:g}..{b[1]:g}, y {b[2]:g}..{b[3]:g}, z {b[4]:g}..{b[5]:g} m (step {args.step:g}), "
-          f"{stats['workpiece']}, {args.speed:g} m/s along {d}, policy {vol.policy.name}")
-    print(f"  reachable {stats['reachable_fraction']:.0%} of {vol.impulse.size} points; mean {stats['mean_impulse']:.4g} N s")
-    if "max" in stats:
+          f"workpiece {workpiece_text(mass, defaulted)}, {args.speed:g} m/s along {direction_text(d, given)}, policy {vol.policy.name}")
+    print(f"  reachable {stats['reachable_fraction']:.0%} of {vol.impulse.size} points; mean {stats['mean_impulse_Ns']:.4g} N s")
+    if stats["max"]:
         mx = stats["max"]
-        print(f"  largest {mx['impulse']:.4g} N s at ({mx['x']:.3g}, {mx['y']:.3g}, {mx['z']:.3g}) m")
-    for f in files:
-        print(f"  wrote {f}")
+        print(f"  largest {mx['impulse_Ns']:.4g} N s at ({mx['x_m']:.3g}, {mx['y_m']:.3g}, {mx['z_m']:.3g}) m")
+    print_files(files)
     return 0
 
 
@@ -106,7 +112,7 @@ def cmd_map(args) -> int:
     if args.grid3d:
         if args.plane:
             raise InputError("map: give --plane or --grid3d, not both")
-        return _cmd_volume(args, model, d, out_dir(args))
+        return _cmd_volume(args, model, d, given, out_dir(args, create=False))
     plane = None
     if model.task_dim == 3:
         if not args.plane:

@@ -4,7 +4,18 @@ from __future__ import annotations
 
 import json
 
-from impulsekit.cli.common import MODEL_HELP, Writer, emit_json, floats, out_dir
+from impulsekit.cli.common import (
+    MODEL_HELP,
+    Writer,
+    add_mass_arg,
+    emit_json,
+    floats,
+    mass_arg,
+    out_dir,
+    print_files,
+    workpiece_json,
+    workpiece_text,
+)
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
 
@@ -34,11 +45,12 @@ def cmd_trajectory(args) -> int:
     h = floats(args.height, "--height")
     if len(x) != 2:
         raise InputError(f"--line: expected X0,X1, got {args.line}")
+    mass, defaulted = mass_arg(args)
     out = out_dir(args, create=False)
     res = TrajectoryOptimizer(model).solve(
         x=x, height=h if len(h) > 1 else h[0], knots=args.knots, objective=args.objective,
         effort=_limit(args.torque_limits, "--torque-limits"), velocity=_limit(args.velocity_limits, "--velocity-limits"),
-        cutting_force=_cutting(args.cutting_force), workpiece_mass=args.mass, rest=args.rest, policy=args.policy,
+        cutting_force=_cutting(args.cutting_force), workpiece_mass=mass, rest=args.rest, policy=args.policy,
     )
     files: list[str] = []
     if out is not None:
@@ -55,9 +67,10 @@ def cmd_trajectory(args) -> int:
         finally:
             w.discard()
     if args.json:
-        emit_json({**res.to_dict(), "files": files})
+        emit_json({**res.to_dict(), "workpiece": workpiece_json(mass, defaulted), "files": files})
     else:
         print(f"{model.name}: {res.status}: {res.message}")
+        print(f"  workpiece {workpiece_text(mass, defaulted)}")
         cs = res.constant_speed
         if cs is not None and res.success:
             print(f"  constant-speed stroke of the posture policy within the same limits: {cs['max_speed']:.4g} m/s at height "
@@ -65,8 +78,7 @@ def cmd_trajectory(args) -> int:
         binding = sorted({f"{a['kind']} of {a['joint']}" if a["joint"] else a["kind"] for a in res.active})
         if binding:
             print("  active limits: " + ", ".join(binding))
-        for f in files:
-            print(f"  wrote {f}")
+        print_files(files)
     return 0 if res.success else 1
 
 
@@ -84,7 +96,7 @@ def register(sub) -> None:
                    help="maximise the total (default) or the minimum impulse over the chips, or the mean power into them")
     t.add_argument("--knots", type=int, default=40, metavar="K", help="knots along the stroke (default 40)")
     t.add_argument("--cutting-force", metavar="N|chips", help="the workpiece's push back on the saw: a force in N, or chips (F_imp v / d_saw)")
-    t.add_argument("--mass", default="soft", metavar="KG|soft|hard", help="workpiece effective mass (default soft, 0.35 kg)")
+    add_mass_arg(t)
     t.add_argument("--rest", action="store_true", help="start and end the stroke at rest")
     t.add_argument("--policy", metavar="POLICY", help="posture policy of the warm start and the constant-speed comparison")
     t.add_argument("--out", metavar="DIR", help="write the result as JSON, the trajectory as CSV and a figure into DIR")

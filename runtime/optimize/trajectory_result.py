@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 from impulsekit.core.errors import InfeasibleError, OptimizationError, UnboundedImpulseError
-from impulsekit.model import Model
+from impulsekit.model import Model, workpiece
 
 ACTIVE_REL = 1e-5
 """A limit within this fraction of itself (or of 1) at a knot is reported as active."""
@@ -96,7 +96,7 @@ class TrajectoryResult:
         total, least = (float(np.sum(chip_imp)), float(np.min(chip_imp[1:-1] if rest else chip_imp))) if ok else (math.nan, math.nan)
         value = {"total": total, "min": least, "power": power}[objective]
         settings = {"knots": K, "line": [line["x0"], line["x1"]], "height_bounds": [line["lo"], line["hi"]], "d_saw": d_saw, "chips": n_chips,
-                    "workpiece_mass": workpiece_mass, "restitution": restitution, "cutting_force": cutting_force, "rest": rest,
+                    "workpiece": workpiece(workpiece_mass), "restitution": restitution, "cutting_force": cutting_force, "rest": rest,
                     "ipopt_status": stats["return_status"], "violation": viol}
         if ok:
             msg = (f"{objective}: {value:.6g} {'W' if objective == 'power' else 'N s'} at height {sol['height']:.4g} m; stroke {T:.4g} s, "
@@ -129,7 +129,7 @@ class TrajectoryResult:
         return {"model": self.model, "status": self.status, "success": self.success, "message": self.message, "objective": self.objective,
                 "value": self.value, "height": self.height, "total_impulse": self.total_impulse, "min_impulse": self.min_impulse,
                 "mean_power": self.mean_power, "duration": float(self.time[-1]) if self.success else None, "joints": list(self.joint_names),
-                "independent": list(self.independent), "time": lst(self.time), "x": lst(self.x), "q": lst(self.joints), "qd": lst(self.qd),
+                "independent": list(self.independent), "time": lst(self.time), "x": lst(self.x), "joint_values": lst(self.joints), "qd": lst(self.qd),
                 "qdd": lst(self.qdd), "tau": lst(self.tau), "speed": lst(self.speed), "impulse": lst(self.impulse),
                 "chip_impulse": lst(self.chip_impulse), "limits": self.limits, "active": self.active, "constant_speed": self.constant_speed,
                 "iterations": self.iterations, "seconds": self.seconds, "settings": self.settings}

@@ -35,6 +35,7 @@ COMMANDS = {
     "compare-arms": ["--step", "0.1"],
     "sweep": ["{sweep}", "--out", "{tmp}/sweep", "--workers", "1", "--no-progress"],
     "paper": ["--step", "0.1", "--out", "{tmp}/paper"],
+    "trajectory": ["human_arm", "--line", "0.45,0.55", "--knots", "6"],
 }
 
 

@@ -128,9 +128,9 @@ def test_finding_d_at_the_papers_points_against_single_point_geometry(paper_out)
             G, inertia = m.contact_jacobian(np.array(mine["q"])), m.inertia(np.array(mine["q"]))
             along = 1.0 / (n @ G @ np.linalg.solve(inertia, G.T) @ n + 1 / 0.35)
             assert mine["along_saw_per_speed"]["normalized_workpiece"] == pytest.approx(along, rel=1e-9)
-            assert entry["along_direction"]["normalized_workpiece"] == pytest.approx(along, rel=1e-6)
+            assert entry["along_direction_kg"]["normalized_workpiece"] == pytest.approx(along, rel=1e-6)
             assert entry["area_normalized"] == pytest.approx(mine["area_normalized"], rel=1e-6)
-        larger = (cli[0]["along_direction"]["normalized_workpiece"] > cli[1]["along_direction"]["normalized_workpiece"]
+        larger = (cli[0]["along_direction_kg"]["normalized_workpiece"] > cli[1]["along_direction_kg"]["normalized_workpiece"]
                   and cli[0]["area_normalized"] > cli[1]["area_normalized"])
         assert ev["holds"] is larger
         verdicts.append(larger)

@@ -160,7 +160,7 @@ def test_cli_map_over_a_plane_and_a_3d_grid(arm4, tmp_path):
     d = json.loads(r.stdout)
     assert d["plane"]["u"] == [1.0, 0.0, 0.0] and d["plane"]["v"] == [0.0, 0.0, 1.0]
     point = d["max"]["point_m"]
-    assert point[1] == pytest.approx(0.0) and d["max"]["impulse"] == pytest.approx(single_point(arm4, point, (1, 0, 0)), rel=1e-9)
+    assert point[1] == pytest.approx(0.0) and d["max"]["impulse_Ns"] == pytest.approx(single_point(arm4, point, (1, 0, 0)), rel=1e-9)
     r = run_cli("map", arm4.path, "--grid3d", "0.3,0.4,-0.05,0.05,0,0.1", "--step", "0.05", "--policy", POLICY, "--out", tmp_path / "g")
     assert r.returncode == 0, r.stderr
     assert sorted(p.suffix for p in (tmp_path / "g").iterdir()) == [".csv", ".png"]

@@ -31,7 +31,7 @@ chunk = 2
 
 def _start(sweep: Path, out: Path, workers: int) -> subprocess.Popen:
     """The CLI sweeping in a new process; its stderr goes to ``stderr.txt`` beside the sweep file."""
-    cmd = [sys.executable, "-m", "impulsekit.cli", "sweep", str(sweep), "--out", str(out), "--workers", str(workers), "--no-progress"]
+    cmd = [sys.executable, "-m", "impulsekit.cli", "sweep", str(sweep), "--out", str(out.parent), "--workers", str(workers), "--no-progress"]
     with open(sweep.parent / "stderr.txt", "ab") as err:
         return subprocess.Popen(cmd, cwd=sweep.parent, stdout=subprocess.DEVNULL, stderr=err)
 
@@ -120,7 +120,7 @@ def test_killed_sweep_takes_its_workers_with_it_and_a_second_sweep_is_refused(tm
         assert len(kids) >= 3  # two workers and multiprocessing's resource tracker
         # a second sweep into the same results file is refused while the first runs
         n = _lines(out)
-        assert main(["sweep", str(sweep), "--out", str(out), "--workers", "1", "--no-progress"]) == 2
+        assert main(["sweep", str(sweep), "--out", str(out.parent), "--workers", "1", "--no-progress"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and str(out) in err[0] and f"pid {proc.pid}" in err[0], err
         assert _lines(out) >= n  # it wrote nothing (the first one goes on appending)
@@ -178,7 +178,7 @@ def test_a_held_results_file_is_refused_naming_the_holder(tmp_path, capsys):
         held.flush()
         with pytest.raises(SweepError, match=r"fast\.jsonl: results file: .*pid 4242"):
             run_sweep(load_sweep(sweep), out, workers=1)
-        assert main(["sweep", str(sweep), "--out", str(out), "--restart"]) == 2
+        assert main(["sweep", str(sweep), "--out", str(out.parent), "--restart"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(f"impulsekit sweep: {out}: ") and "pid 4242" in err[0], err
         assert not out.exists()
@@ -233,6 +233,6 @@ def test_a_sweep_too_large_is_refused_before_its_cases_are_made(tmp_path, capsys
     with pytest.raises(SweepError, match="at most 50 cases .* got 60"):
         load_sweep(p)
     assert len(load_sweep(p, max_cases=60).cases()) == 60
-    assert main(["sweep", str(p), "--max-cases", "59", "--out", str(tmp_path / "r.jsonl")]) == 2
+    assert main(["sweep", str(p), "--max-cases", "59", "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "at most 59 cases" in err[0] and not (tmp_path / "r.jsonl").exists()
