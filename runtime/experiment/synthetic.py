@@ -25,9 +25,13 @@ class SensorModel:
 
     rate : samples per second; each sample is the mean force over the preceding sample
         period (an integrating, i.e. anti-aliased, acquisition)
+
     bias : constant offset per axis, N (preload, gripper and workpiece weight)
+
     noise : white Gaussian noise per axis, N rms
+
     hum : amplitude of mains pickup per axis, N, at ``hum_frequency`` Hz
+
     resolution : quantisation step, N
     """
 

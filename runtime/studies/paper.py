@@ -11,6 +11,7 @@ the summary. The paper's findings are checked by numbers:
 (d) the impulse geometry at the optimal posture is larger than at the non-optimal one, at
     Fig. 7's points (0.3, -0.3) and (0.3, -0.1) m under the policies that reach them; the
     same comparison inside the test workspace is kept as a sensitivity study;
+
 for the testbed, the stroke at y = -0.25 m gives more impulse than at y = -0.35 m (Fig. 9a,
 and Fig. 10a read as the single-arm testbed); and for the dual arm (Fig. 10a read as its
 text says), the hard-material stroke at y = -0.3 m gives more than at y = -0.1 m.

@@ -1,0 +1,92 @@
+"""Sphinx configuration of the impulsekit documentation.
+
+Build (warnings are errors, the pages' examples run):
+
+    python -m sphinx -W --keep-going -b html docs docs/_build/html
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE / "_ext"))
+
+project = "impulsekit"
+author = "the impulsekit authors"
+copyright = "the impulsekit authors, BSD-3-Clause"
+release = version = __import__("importlib.metadata").metadata.version("impulsekit")
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "numpydoc",
+    "myst_parser",
+    "ikexec",  # docs/_ext: the pages' examples run in every build
+    "ikcli",  # docs/_ext: the command reference, from impulsekit.cli.build_parser()
+]
+
+source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
+exclude_patterns = ["_build", "_exec", "examples/README.md"]
+templates_path = ["_templates"]
+
+myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
+myst_heading_anchors = 3
+myst_dmath_double_inline = True
+
+# API reference: one page per module, generated from the docstrings (docs/api/).
+autosummary_generate = True
+autosummary_imported_members = False
+autodoc_default_options = {"members": True, "show-inheritance": True}
+autodoc_typehints = "none"  # numpydoc's Parameters sections carry the types
+autodoc_member_order = "bysource"
+add_module_names = False
+
+numpydoc_show_class_members = False  # autosummary lists them; numpydoc's tables would repeat them
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = False
+# Docstring checks that fail the build (each a numpydoc validation code):
+#   GL06  a section name numpydoc does not know (a misspelt "Parameters" hides the section)
+#   GL07  sections out of the numpydoc order
+#   PR02  a documented parameter the signature does not have (docs drifted from the code)
+#   PR06  a parameter type written as a long name numpydoc reserves (e.g. "integer")
+#   PR10  "name:type" without the space before the colon (numpydoc reads it as a name)
+# Missing docstrings and missing sections (GL08, PR01, RT01) are listed by the test of
+# issue 16b (every public name documented), not here.
+numpydoc_validation_checks = {"GL06", "GL07", "PR02", "PR06", "PR10"}
+# Two docstrings whose closing paragraph numpydoc reads as parameters (PR02, PR10); issue 16b
+# rewrites them: drop this exclusion once that branch has merged.
+numpydoc_validation_exclude = {r"\.read_forces$", r"\.analyse_experiment$"}
+
+html_theme = "pydata_sphinx_theme"
+html_title = "impulsekit"
+html_static_path: list[str] = []
+html_theme_options = {
+    "navigation_depth": 3,
+    "show_toc_level": 2,
+    "secondary_sidebar_items": ["page-toc"],
+    "footer_start": ["copyright"],
+    "footer_end": [],
+}
+html_sidebars = {"**": ["sidebar-nav-bs"]}
+html_show_sourcelink = False
+
+# Docstrings are plain text that writes |v_I| for a norm: escape the bars (outside inline
+# literals and roles) so that reST does not read them as substitutions.
+_LITERAL = re.compile(r"(``.*?``|:[a-z:]+:`.*?`|`.*?`)")
+
+
+def _escape_bars(app, what, name, obj, options, lines):
+    for i, line in enumerate(lines):
+        body = line.lstrip()
+        if "|" not in body or body.startswith(("| ", "+-", "+=")):
+            continue
+        parts = _LITERAL.split(line)
+        lines[i] = "".join(p if k % 2 else p.replace("|", r"\|") for k, p in enumerate(parts))
+
+
+def setup(app):
+    app.connect("autodoc-process-docstring", _escape_bars, priority=100)
