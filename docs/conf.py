@@ -44,6 +44,7 @@ autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_typehints = "none"  # numpydoc's Parameters sections carry the types
 autodoc_member_order = "bysource"
 add_module_names = False
+smartquotes = False  # "--step" stays two hyphens in the command reference and the prose
 
 numpydoc_show_class_members = False  # autosummary lists them; numpydoc's tables would repeat them
 numpydoc_class_members_toctree = False
