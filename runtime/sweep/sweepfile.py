@@ -60,6 +60,10 @@ def load_sweep(path: str | os.PathLike, max_cases: int | None = None) -> Sweep:
         raise SweepError([Problem(src, "file", "an existing sweep file", "no such file")]) from None
     except tomllib.TOMLDecodeError as exc:
         raise SweepError([Problem(src, "file", "valid TOML", str(exc))]) from None
+    except UnicodeDecodeError as exc:
+        raise SweepError([Problem(src, "file", "UTF-8 text", f"byte {exc.start} is not UTF-8")]) from None
+    except (IsADirectoryError, PermissionError) as exc:
+        raise SweepError([Problem(src, "file", "a readable sweep file", exc.strerror or type(exc).__name__)]) from None
     bad = _Problems(src)
     for k in data:
         if k not in _FIELDS:
