@@ -36,6 +36,7 @@ _LAZY = {
     "workpiece_inverse_mass": "impulsekit.model",
     "bundled_models": "impulsekit.catalog",
     "visible_models": "impulsekit.catalog",
+    "view": "impulsekit.viewer",
 }
 
 
@@ -67,6 +68,7 @@ __all__ = [
     "UnsupportedExpressionError",
     "bundled_models",
     "load",
+    "view",
     "visible_models",
     "workpiece_inverse_mass",
 ]

@@ -14,7 +14,7 @@ import os
 import re
 import sys
 
-from impulsekit.cli import analysis, experiment, export, model, optimize, studies, sweep, trajectory
+from impulsekit.cli import analysis, experiment, export, model, optimize, studies, sweep, trajectory, view
 from impulsekit.cli.common import Parser
 from impulsekit.core.errors import ImpulsekitError
 
@@ -28,6 +28,7 @@ SUBCOMMANDS = (
     sweep.register,  # sweep
     export.register,  # export-c
     experiment.register,  # experiment
+    view.register,  # view
 )
 
 
