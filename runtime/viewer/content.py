@@ -87,7 +87,7 @@ def geometry_drawing(model, q, workpiece_mass="soft", restitution: float = 0.0, 
     Parameters
     ----------
     scales : m per unit radius for each surface; default: :func:`geometry_scales` at this
-        posture with ``target`` (default a third of :func:`reach`).
+        posture with ``target`` (default a fifth of :func:`reach`).
     resolution : directions per half turn (spatial: a ``resolution x 2 resolution`` grid;
         planar: ``4 resolution`` directions around the circle).
 
@@ -95,7 +95,7 @@ def geometry_drawing(model, q, workpiece_mass="soft", restitution: float = 0.0, 
     posture); ``clipped[key]`` says where that happened.
     """
     geom = impulse_geometry(model, q, workpiece_mass, restitution, samples=max(8 * resolution, 64))
-    target = target or reach(model) / 3
+    target = target or reach(model) / 5
     scales = scales or geometry_scales(geom, target)
     center = pad3(geom.contact_point)
     meshes, clipped = {}, {}

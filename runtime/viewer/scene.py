@@ -293,7 +293,7 @@ class ArmView:
 
     def _draw_geometry(self, q: np.ndarray) -> None:
         sc = self.server.scene
-        g = geometry_drawing(self.model, q, self.workpiece_mass, self.restitution, scales=self._scales, target=self._reach / 3)
+        g = geometry_drawing(self.model, q, self.workpiece_mass, self.restitution, scales=self._scales, target=self._reach / 5)
         planar = self.model.task_dim == 2
         for k, (key, _, color, opacity) in enumerate(SURFACES):
             V, F = g.meshes[key]
