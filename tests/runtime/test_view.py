@@ -159,8 +159,10 @@ def _stroke(model, n=4):
 
 def test_stroke_is_animated_and_sliders_move_the_arm(human_arm):
     res, qs = _stroke(human_arm)
-    with ArmView(human_arm, optimum=res, geometry=False, animate=True) as v:
-        assert v.optimum.kind == "stroke" and np.allclose(v.q, qs[0])
+    import impulsekit as ik
+
+    with ik.view(human_arm, optimum=res, geometry=False, animate=True) as v:  # the lazy entry of the package root
+        assert isinstance(v, ArmView) and v.optimum.kind == "stroke" and np.allclose(v.q, qs[0])
         seen = set()
         t0 = time.monotonic()
         while len(seen) < 3 and time.monotonic() - t0 < 5:
