@@ -37,11 +37,18 @@ D_SAW = 1e-3
 class JointLimits:
     """Effort and velocity limits of the independent joints, (n,) each; inf where unlimited.
 
-    effort : largest |T_j|, N m (revolute) or N (prismatic)
-    velocity : largest |q'_j|, rad/s or m/s
-    dependent_velocity : a closed chain's dependent joints (passive: the independent joints carry
-        the torques), (N - n,): the spec's, scaled or removed as ``velocity`` is when given as
-        ``spec*F`` or ``none``; numbers given for the independent joints leave them at the spec's
+    Parameters
+    ----------
+    joints : tuple of str
+        The independent joints the limits belong to.
+    effort : ndarray, shape (n,)
+        Largest |T_j|, N m (revolute) or N (prismatic).
+    velocity : ndarray, shape (n,)
+        Largest |q'_j|, rad/s or m/s.
+    dependent_velocity : ndarray, shape (N - n,)
+        A closed chain's dependent joints (passive: the independent joints carry the torques):
+        the spec's, scaled or removed as ``velocity`` is when given as ``spec*F`` or ``none``;
+        numbers given for the independent joints leave them at the spec's.
     """
 
     joints: tuple[str, ...]

@@ -277,6 +277,12 @@ def test_max_joints_refuses_a_long_chain_up_front(tmp_path, capsys):
     assert not (tmp_path / "m").exists()
 
 
+def _functions_of(model_dir) -> dict:
+    import json
+
+    return json.loads((model_dir / "manifest.json").read_text())["functions"]
+
+
 def test_progress_only_on_a_terminal_or_with_verbose(tmp_path, capsys, monkeypatch):
     rc, _, err = cli(capsys, str(TESTBED), "--out", str(tmp_path / "q"), "--quiet")
     assert rc == 0 and err == ""
@@ -289,7 +295,7 @@ def test_progress_only_on_a_terminal_or_with_verbose(tmp_path, capsys, monkeypat
     rc, _, err = cli(capsys, str(TESTBED), "--out", str(tmp_path / "v"), "--verbose")
     assert rc == 0
     for stage in ("kinematics: body 1/3: arm/link1", "kinematics: body 3/3: arm/link3", "dynamics: body 2/3: arm/link2",
-                  "translation", "casadi function impulse", "files: 14 functions"):
+                  "translation", "casadi function impulse", f"files: {len(_functions_of(tmp_path / 'v'))} functions"):
         assert f"testbed: {stage}" in err, err
 
 
