@@ -1,7 +1,8 @@
 """Checks on spec data, and the collector that gathers every problem of a file at once.
 
 Physics, not only types (cf. drake ``RotationalInertia::IsPhysicallyValid``): a positive
-finite mass, an inertia that is positive definite and satisfies the triangle inequality,
+finite mass, an inertia that is positive semi-definite and satisfies the triangle inequality
+(a point mass, zero moments, and a slender rod, one zero moment, are physical),
 joint axes and gravity in the plane of a planar model; and the references between parts:
 unique link and joint names in a chain, frames that name an existing chain and link.
 Physical plausibility bounds (``MAX_LENGTH``, ``MAX_MASS``, ``MAX_INERTIA``, ``MAX_GRAVITY``)
@@ -40,6 +41,11 @@ class Collector:
     def __init__(self, source: str):
         self.source = source
         self.problems: list[Problem] = []
+        self.notes: list[str] = []
+
+    def note(self, text: str) -> None:
+        """Record what the reading did that is not a problem (a lumped link, a locked joint): derive reports it."""
+        self.notes.append(text)
 
     def add(self, fld: str, expected: str, got: Any) -> None:
         self.problems.append(Problem(self.source, fld, expected, _show(got)))
@@ -117,7 +123,12 @@ def _eig_sym3(m: Mat3) -> list[float]:
 
 
 def check_inertia(col: Collector, fld: str, inertia: Mat3, mass: float) -> None:
-    """Physical validity (cf. drake RotationalInertia::IsPhysicallyValid): symmetric PD, triangle inequality."""
+    """Physical validity (cf. drake RotationalInertia::IsPhysicallyValid): principal moments >= 0, triangle inequality.
+
+    Positive semi-definite is enough: a point mass has moments (0, 0, 0) about its centre of
+    mass and a slender rod (0, I, I); both satisfy Ia + Ib >= Ic. A negative moment, or one
+    moment larger than the sum of the other two, is no rigid body.
+    """
     if mass == 0.0:
         if any(v != 0.0 for row in inertia for v in row):
             col.add(fld, "zero inertia for a massless link", [list(r) for r in inertia])
@@ -128,8 +139,8 @@ def check_inertia(col: Collector, fld: str, inertia: Mat3, mass: float) -> None:
     ev = _eig_sym3(inertia)
     scale = max(abs(v) for v in ev) or 1.0
     tol = 1e-9 * scale
-    if ev[0] <= tol:
-        col.add(fld, "a positive definite inertia (all principal moments > 0)", f"principal moments {[round(v, 12) for v in ev]}")
+    if ev[0] < -tol:
+        col.add(fld, "a positive semi-definite inertia (all principal moments >= 0)", f"principal moments {[round(v, 12) for v in ev]}")
         return
     if ev[0] + ev[1] < ev[2] - tol:
         col.add(fld, "principal moments satisfying the triangle inequality (Ia + Ib >= Ic)", f"principal moments {[round(v, 12) for v in ev]}")

@@ -116,7 +116,7 @@ def _unit(v: Vec3) -> Vec3:
 # ----------------------------------------------------------------------------- tables
 
 _TOP_KEYS = {"name", "planar", "gravity", "independent", "chain", "closure", "contact", "description"}
-_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "limits"}
+_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "limits", "lock"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
 _JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity"}
 _FRAME_KEYS = {"chain", "link", "xyz", "rpy"}
@@ -220,11 +220,13 @@ def _parse_frame(col: Collector, fld: str, t: Any) -> Frame | None:
     return Frame(chain, link, xyz, rpy)  # type: ignore[arg-type]
 
 
-def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Vec3 | None = None) -> ArmSpec:
+def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Vec3 | None = None, tip: str | None = None) -> ArmSpec:
     """Read and validate a spec file (``.toml``, or ``.urdf`` for one serial chain).
 
-    For a URDF, the contact point is ``contact_xyz`` (default the origin) in the frame of
-    ``contact_link`` (default the last link of the chain).
+    For a URDF, the chain runs from the root link to ``tip`` (default ``contact_link``, or the
+    only leaf of a serial URDF); the contact point is ``contact_xyz`` (default the origin) in
+    the frame of ``contact_link`` (default the tip). What hangs off that path is lumped into
+    the chain's links (``ArmSpec.notes`` says what).
 
     Raises
     ------
@@ -238,9 +240,11 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     if not path.is_file():
         raise SpecError([Problem(src, "file", "an existing spec file", "no such file")])
     if path.suffix.lower() == ".urdf":
-        return _urdf_spec(path, contact_link, contact_xyz)
+        return _urdf_spec(path, contact_link, contact_xyz, tip)
     if contact_link is not None or contact_xyz is not None:
         raise SpecError([Problem(src, "contact", "the [contact] table of the TOML spec (--contact-* is for URDF specs)", "a command-line contact")])
+    if tip is not None:
+        raise SpecError([Problem(src, "tip", "tip = \"link\" in the [[chain]] table of the TOML spec (--tip is for URDF specs)", "a command-line tip")])
     try:
         raw = path.read_bytes()
     except OSError as exc:
@@ -258,10 +262,10 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     return parse_spec(data, src, base_dir=path.parent)
 
 
-def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None) -> ArmSpec:
-    """A one-chain spec named after the URDF file; the contact on ``contact_link`` (default the last link)."""
+def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, tip: str | None) -> ArmSpec:
+    """A one-chain spec named after the URDF file, root to ``tip`` (default the contact link); the contact on ``contact_link`` (default the tip)."""
     col = Collector(str(path))
-    chain = chain_from_urdf(col, "urdf", path, "arm", None)
+    chain = chain_from_urdf(col, "--tip" if tip else "--contact-link" if contact_link else "urdf", path, "arm", tip or contact_link)
     if contact_xyz is not None:
         check_bounded(col, "--contact-xyz", contact_xyz, *_BOUNDS["length"])
     col.raise_if_any()
@@ -329,7 +333,13 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
             return None
         full = (base_dir or Path(".")) / upath
         tip = ct.get("tip")
-        ch = chain_from_urdf(col, f"{fld}.urdf", full, cname, tip)
+        if tip is not None and not isinstance(tip, str):
+            col.add(f"{fld}.tip", "a link name", tip)
+            return None
+        lock = _parse_lock(col, f"{fld}.lock", ct.get("lock", {}))
+        if lock is None:
+            return None
+        ch = chain_from_urdf(col, f"{fld}.urdf", full, cname, tip, lock)
         if ch is None or bxyz is None or brpy is None:
             return None
         ch = Chain(cname, bxyz, brpy, ch.links)  # type: ignore[arg-type]
@@ -345,7 +355,17 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
     check_chain_names(col, fld, ch)
     if "limits" in ct:
         ch = _override_limits(col, f"{fld}.limits", ch, ct["limits"])
+    if has_links and "lock" in ct:
+        col.add_text(f"{fld}.lock", "lock only with urdf = \"file\" (it locks URDF joints off the chain)", "[[chain.link]] tables")
     return ch
+
+
+def _parse_lock(col: Collector, fld: str, t: Any) -> dict[str, float] | None:
+    """``lock = { joint = value }``: the posture (rad or m) a URDF joint off the chain's path is locked at (default 0)."""
+    if not isinstance(t, dict) or not all(is_number(v) and math.isfinite(v) for v in t.values()):
+        col.add(fld, "a table {joint = value} of finite numbers (rad or m)", t)
+        return None
+    return {k: float(v) for k, v in t.items()}
 
 
 def _parse_closures(col: Collector, raw: Any) -> list[Closure]:
@@ -432,6 +452,7 @@ def _build(
         closures=tuple(closures or ()),
         independent=independent,
         source=col.source,
+        notes=tuple(col.notes),
     )
 
 

@@ -49,7 +49,7 @@ class Link:
 
     name: str
     joint: Joint
-    mass: float  # kg; 0 only for URDF links without <inertial> (massless frames)
+    mass: float  # kg; 0 only for URDF massless frames (no <inertial>, or mass 0 with zero inertia)
     com: Vec3  # m, link frame
     inertia: Mat3  # kg m^2 about the centre of mass, link frame
 
@@ -92,6 +92,9 @@ class ArmSpec:
     closures: tuple[Closure, ...] = ()
     independent: tuple[str, ...] = ()
     source: str = field(default="", compare=False)
+    notes: tuple[str, ...] = field(default=(), compare=False)
+    """What reading the spec did that changes no number silently: links lumped into a chain link,
+    branches locked, joints without a usable range (one line each, for derive's report; not hashed)."""
 
     @property
     def joints(self) -> tuple[str, ...]:
@@ -128,6 +131,7 @@ class ArmSpec:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d.pop("source")
+        d.pop("notes")
         return d
 
     def canonical_json(self) -> str:

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass
-from impulsekit.modeling.spec.types import PART_RE, Chain, Joint, Link, Mat3, Vec3
+from impulsekit.modeling.spec.types import Chain, Joint, Link, Mat3, Vec3
+from impulsekit.modeling.spec.urdf_tree import Tree, build_tree, composite, hanging, leaves, path_to
 
 log = logging.getLogger(__name__)
 
@@ -36,19 +37,36 @@ def _clean(v: float) -> float:
     return 0.0 if abs(v) < 1e-15 else v
 
 
-def chain_from_urdf(col: Collector, fld: str, path: Path, chain_name: str, tip: str | None) -> Chain | None:
-    """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given)."""
+def chain_from_urdf(
+    col: Collector, fld: str, path: Path, chain_name: str, tip: str | None, lock: dict[str, float] | None = None
+) -> Chain | None:
+    """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given) to a :class:`Chain`.
+
+    Links off the path are lumped into the path link they hang from, through fixed joints or
+    through moving joints locked at ``lock[joint]`` (default 0) (:mod:`~impulsekit.modeling.spec.urdf_tree`);
+    each lumping and locking is recorded with ``col.note``. The chain's base pose is the identity.
+    """
     robot = _load_robot(col, fld, path)
     if robot is None:
         return None
-    path_joints = _path_to_tip(col, fld, robot, tip)
+    tree, roots = build_tree(robot)
+    if tree is None:
+        col.add(fld, "a URDF tree with one root link", f"roots {roots}")
+        return None
+    path_joints = _path_to_tip(col, fld, tree, [lk.name for lk in robot.links], tip)
     if path_joints is None:
         return None
     links_by_name = {lk.name: lk for lk in robot.links}
     links = [_link(col, fld, j, links_by_name[j.child]) for j in path_joints]
-    if any(lk is None for lk in links):
+    if any(lk is None for lk in links) or not _no_mimic_on_path(col, fld, path_joints):
         return None
-    return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(links))  # type: ignore[arg-type]
+    first_note = len(col.notes)
+    links = _lump_branches(col, fld, tree, path_joints, links, links_by_name, lock or {})  # type: ignore[arg-type]
+    if fld.startswith("chain["):  # a TOML spec may hold several chains: say which one
+        col.notes[first_note:] = [f"chain {chain_name!r}: {n}" for n in col.notes[first_note:]]
+    if links is None:
+        return None
+    return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(links))
 
 
 def _load_robot(col: Collector, fld: str, path: Path):
@@ -102,48 +120,112 @@ def _strict_xml(col: Collector, fld: str, data: bytes, etree):
         col.add_text(fld, "a URDF without a DOCTYPE (entity declarations are refused: nothing is expanded)", "a DOCTYPE")
         return None
     root = tree.getroot()
-    if root.tag != "robot" or not root.get("name"):
-        col.add_text(f"{fld}: line {root.sourceline}", "a <robot name=\"...\"> root element", f"<{root.tag}>" if root.tag != "robot" else "no name")
+    if root.tag != "robot":
+        col.add_text(f"{fld}: line {root.sourceline}", "a <robot name=\"...\"> root element", f"<{root.tag}>")
+        return None
+    missing = ([] if root.get("name") else ["no name attribute"]) + ([] if root.find("link") is not None else ["no <link> element"])
+    if missing:  # e.g. a xacro stub left empty: say what is not there
+        col.add_text(f"{fld}: line {root.sourceline}", "a <robot name=\"...\"> root element holding <link> (and <joint>) elements",
+                     "<robot> with " + " and ".join(missing))
         return None
     return root
 
 
-def _path_to_tip(col: Collector, fld: str, robot, tip: str | None) -> list | None:
-    """The URDF joints from the one root link out to the tip (or the only leaf), or None with a problem."""
-    children: dict[str, list] = {}
-    child_links = set()
-    for j in robot.joints:
-        children.setdefault(j.parent, []).append(j)
-        child_links.add(j.child)
-    roots = [lk.name for lk in robot.links if lk.name not in child_links]
-    if len(roots) != 1:
-        col.add(fld, "a URDF tree with one root link", f"roots {roots}")
+def _path_to_tip(col: Collector, fld: str, tree: Tree, names: list[str], tip: str | None) -> list | None:
+    """The URDF joints from the root out to the tip (or the only leaf), or None with a problem."""
+    if tip is None:
+        ends = leaves(tree, names)
+        if len(ends) > 1:
+            shown = ", ".join(ends[:8]) + (f", ... ({len(ends) - 8} more)" if len(ends) > 8 else "")
+            col.add_text(fld, "a serial URDF, or a tip link to choose the branch (--tip or --contact-link; tip = \"link\" in a chain)",
+                         f"a tree with {len(ends)} leaf links: {shown}")
+            return None
+        tip = ends[0] if ends else tree.root
+    if tip not in names:
+        col.add(fld, "a link of the URDF: " + _names(names, 12), tip)
         return None
-    path_joints = []
-    cur = roots[0]
-    while children.get(cur):
-        nxt = children[cur]
-        if len(nxt) > 1:
-            if tip is None:
-                col.add(f"{fld}", "a serial URDF, or tip = \"link\" in the chain to choose a branch", f"link {cur!r} branches into {[j.child for j in nxt]}")
-                return None
-            # Keep the branch that leads to the tip.
-            nxt = [j for j in nxt if _reaches(children, j.child, tip)]
-            if not nxt:
-                col.add(f"{fld}", f"tip {tip!r} to be a link of the URDF", "no such link")
-                return None
-        j = nxt[0]
-        path_joints.append(j)
-        cur = j.child
-        if tip is not None and cur == tip:
-            break
-    if tip is not None and cur != tip:
-        col.add(f"{fld}", f"tip {tip!r} to be a link of the URDF", "no such link")
-        return None
+    path_joints = path_to(tree, tip)
     if not path_joints:
-        col.add(fld, "a URDF with at least one joint", "none")
+        col.add(fld, f"a URDF with at least one joint between the root {tree.root!r} and the tip", "none")
         return None
     return path_joints
+
+
+def _no_mimic_on_path(col: Collector, fld: str, path_joints: list) -> bool:
+    """True unless a joint of the path is a ``<mimic>`` joint (a dependent joint: not supported on the chain yet)."""
+    ok = True
+    for j in path_joints:
+        if getattr(j, "mimic", None) is not None and j.type != "fixed":
+            col.add_text(f"{fld}: joint {j.name!r}.mimic", "no <mimic> joint between the root and the tip (a joint that follows "
+                         "another is a dependent joint, not supported on the chain yet: choose a tip before it)",
+                         f"it follows {j.mimic.joint!r}")
+            ok = False
+    return ok
+
+
+def _lump_branches(col: Collector, fld: str, tree: Tree, path_joints: list, links: list[Link], by_name: dict, lock: dict) -> list[Link] | None:
+    """Each chain link with every off-path link hanging from it lumped in (moving joints locked); None with a problem."""
+    path_links = {tree.root} | {j.child for j in path_joints}
+    on_path = {j.name for j in path_joints if j.type != "fixed"}
+    known = {j.name for js in tree.children.values() for j in js}
+    for name in sorted(set(lock) - known):
+        col.add(f"{fld}.lock.{name}", "a joint of the URDF", "no such joint")
+    for name in sorted(set(lock) & on_path):
+        col.add(f"{fld}.lock.{name}", "a joint off the chain's path (a joint of the chain moves)", "a joint of the chain")
+    out: list[Link] = []
+    ok = True
+    # the root and the chain links before the first moving joint do not move (the base is fixed):
+    # what hangs from them is counted, not lumped (nor checked: it enters no equation)
+    moved = False
+    static = {"links": 0, "locked": 0}
+    for holder, jtype in [(tree.root, "fixed")] + [(lk.name, lk.joint.type) for lk in links]:
+        moved = moved or jtype != "fixed"
+        br = hanging(tree, path_links, holder, lock, on_path)
+        for mj, master in br.mimic_on_path:
+            col.add_text(f"{fld}: joint {mj!r}.mimic", "no <mimic> joint off the chain that follows a joint of the chain "
+                         "(it cannot be locked while its master moves: choose a tip beyond it, or lock it in a TOML chain)",
+                         f"it follows {master!r}")
+            ok = False
+        if not moved:
+            static["links"] += len(br.lumped)
+            static["locked"] += len(br.locked)
+            if holder == tree.root:
+                continue
+            out.append(links[len(out)])
+            continue
+        lk = links[len(out)]
+        parts = [(lk.mass, np.asarray(lk.com, dtype=float), np.asarray(lk.inertia, dtype=float))]
+        for name, pose in br.lumped:
+            inertial = _inertial(col, f"{fld}: link {name!r}", by_name[name].inertial)
+            if inertial is None:
+                ok = False
+                continue
+            m, c, i = inertial
+            rot = pose[:3, :3]
+            parts.append((m, rot @ np.asarray(c) + pose[:3, 3], rot @ np.asarray(i) @ rot.T))
+        if br.lumped:
+            _note_lumped(col, lk.name, br, sum(p[0] for p in parts[1:]))
+        mass, com, inertia = composite(parts)
+        out.append(Link(lk.name, lk.joint, mass, tuple(_clean(v) for v in com), tuple(tuple(_clean(v) for v in r) for r in inertia)))  # type: ignore[arg-type]
+    if static["links"]:
+        col.note(f"{_count(static['links'], 'link')} attached to the fixed base (the root {tree.root!r} and the links before the first moving joint) "
+                 "do not move: not part of the model" + (f" ({_count(static['locked'], 'joint')} among them locked at 0)" if static["locked"] else ""))
+    return out if ok else None
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}" + ("" if n == 1 else "s")
+
+
+def _names(items: list[str], most: int = 6) -> str:
+    return ", ".join(items[:most]) + (f", ... ({len(items) - most} more)" if len(items) > most else "")
+
+
+def _note_lumped(col: Collector, link: str, br, mass: float) -> None:
+    text = f"link {link!r}: lumped {_count(len(br.lumped), 'attached link')} ({mass:.6g} kg): {_names([n for n, _ in br.lumped])}"
+    if br.locked:
+        text += f"; locked {_count(len(br.locked), 'joint')} off the chain: " + _names([f"{n} = {v:g}" for n, v in br.locked])
+    col.note(text)
 
 
 def _link(col: Collector, fld: str, j, lk) -> Link | None:
@@ -153,18 +235,24 @@ def _link(col: Collector, fld: str, j, lk) -> Link | None:
     if jt is None:
         col.add(f"{jfld}.type", "revolute, continuous, prismatic or fixed", j.type)
         return None
-    if not PART_RE.match(j.name):
-        col.add(f"{jfld}.name", "a plain joint name", j.name)
+    if not _good_name(col, f"{jfld}.name", j.name, "joint"):
         return None
     joint, ok = _joint(col, jfld, j, jt)
     lfld = f"{fld}: link {lk.name!r}"
-    if not PART_RE.match(lk.name):
-        col.add(f"{lfld}.name", "a plain link name", lk.name)
+    if not _good_name(col, f"{lfld}.name", lk.name, "link"):
         return None
     inertial = _inertial(col, lfld, lk.inertial)
     if inertial is None or not ok:
         return None
     return Link(lk.name, joint, *inertial)
+
+
+def _good_name(col: Collector, fld: str, name: str, what: str) -> bool:
+    """Any URDF name is kept as given (dots, slashes, spaces...) except an empty one or one with control characters."""
+    if not name or any(ord(ch) < 32 or ord(ch) == 127 for ch in name):
+        col.add(fld, f"a {what} name without control characters", name)
+        return False
+    return True
 
 
 def _joint(col: Collector, jfld: str, j, jt: str) -> tuple[Joint, bool]:
@@ -186,12 +274,31 @@ def _joint(col: Collector, jfld: str, j, jt: str) -> tuple[Joint, bool]:
         col.add(f"{jfld}.axis", "a non-zero axis", [float(a) for a in axis])
         ok, axis = False, np.array([0.0, 0.0, 1.0])
     axis = axis / np.linalg.norm(axis) if jt != "fixed" else np.array([0.0, 0.0, 1.0])
-    lower, upper = -math.inf, math.inf
-    if j.type in ("revolute", "prismatic") and j.limit is not None:
-        if j.limit.lower is not None and j.limit.upper is not None and j.limit.lower < j.limit.upper:
-            lower, upper = float(j.limit.lower), float(j.limit.upper)
+    lower, upper = _range(col, jfld, j)
     effort, velocity = _effort_velocity(col, jfld, j) if jt != "fixed" else (math.inf, math.inf)
     return Joint(j.name, jt, tuple(float(a) for a in axis), xyz, rpy, lower, upper, effort, velocity), ok  # type: ignore[arg-type]
+
+
+def _range(col: Collector, jfld: str, j) -> tuple[float, float]:
+    """``<limit lower= upper=>`` of a revolute or prismatic joint, with the URDF specification's defaults (0 each).
+
+    A continuous joint has no range. A joint whose range is empty (``lower = upper``: both
+    missing, or written as 0) has no usable range: it is kept unlimited and said so in a note;
+    ``lower > upper`` is a problem.
+    """
+    if j.type not in ("revolute", "prismatic"):
+        return -math.inf, math.inf
+    lim = j.limit
+    lower = float(lim.lower) if lim is not None and lim.lower is not None else 0.0
+    upper = float(lim.upper) if lim is not None and lim.upper is not None else 0.0
+    if lower < upper:
+        return lower, upper
+    if lower > upper:
+        col.add(f"{jfld}.limit", "lower <= upper", [lower, upper])
+        return -math.inf, math.inf
+    how = "no <limit>" if lim is None else "lower = upper = " + f"{lower:g}" + (" (missing: the URDF default 0)" if lim.lower is None or lim.upper is None else "")
+    col.note(f"joint {j.name!r}: no usable range ({how}): treated as unlimited")
+    return -math.inf, math.inf
 
 
 def _effort_velocity(col: Collector, jfld: str, j) -> tuple[float, float]:
@@ -214,7 +321,8 @@ def _inertial(col: Collector, lfld: str, inertial) -> tuple[float, Vec3, Mat3] |
     if inertial is None:
         return 0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3  # type: ignore[return-value]
     mass = float(inertial.mass) if inertial.mass is not None else float("nan")
-    if not check_mass(col, f"{lfld}.inertial.mass", mass, "a positive finite mass in kg (omit <inertial> for a massless frame)"):
+    # mass 0 (with zero inertia, checked below) is how most URDFs write a massless frame
+    if mass != 0.0 and not check_mass(col, f"{lfld}.inertial.mass", mass, "a non-negative finite mass in kg (0 for a massless frame)"):
         return None
     o = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, dtype=float)
     if not np.all(np.isfinite(o)):
@@ -233,13 +341,3 @@ def _inertial(col: Collector, lfld: str, inertial) -> tuple[float, Vec3, Mat3] |
     inertia = tuple(tuple(_clean(v) for v in row) for row in i_link)
     check_inertia(col, f"{lfld}.inertial.inertia", inertia, mass)  # type: ignore[arg-type]
     return mass, com, inertia  # type: ignore[return-value]
-
-
-def _reaches(children: dict[str, list], start: str, tip: str) -> bool:
-    stack = [start]
-    while stack:
-        cur = stack.pop()
-        if cur == tip:
-            return True
-        stack.extend(j.child for j in children.get(cur, []))
-    return False

@@ -19,7 +19,9 @@ def cmd_derive(args) -> int:
     from impulsekit.modeling.spec import load_spec
 
     xyz = tuple(floats_n(args.contact_xyz, "--contact-xyz", 3)) if args.contact_xyz else None
-    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz)
+    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip)
+    for note in spec.notes:  # what reading the spec lumped, locked or left unlimited
+        print(f"{spec.name}: {note}", file=sys.stderr)
     out = Path(args.out) if args.out else Path("generated") / spec.name
     t0 = time.perf_counter()
 
@@ -156,7 +158,10 @@ def register(sub) -> None:
                        description="Validate SPEC, derive the symbolic KIC model and write its casadi functions and manifest.")
     d.add_argument("spec", metavar="SPEC", help="spec file: .toml (DESIGN.md section 5) or .urdf (one serial chain)")
     d.add_argument("--out", metavar="DIR", help="output directory (default: generated/<model>/)")
-    d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the last link)")
+    d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the tip); "
+                   "it also picks the branch of a URDF tree when --tip is not given")
+    d.add_argument("--tip", metavar="LINK", help="URDF only: the chain runs from the root link to LINK (default: the contact link, "
+                   "or the only leaf); links off that path are lumped into the chain, moving ones locked at 0")
     d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF only: contact point in that link's frame (default 0,0,0)")
     d.add_argument("--quiet", action="store_true", help="no progress lines")
     d.set_defaults(func=cmd_derive)

@@ -55,8 +55,8 @@ def test_check_inertia_accepts_a_rotated_inertia():
 @pytest.mark.parametrize(
     "inertia, expected",
     [
-        (_diag(0, 1, 1), "positive definite"),
-        (_diag(-1, 2, 2), "positive definite"),
+        (_diag(-1, 2, 2), "positive semi-definite"),
+        (_diag(0, 0, 1), "triangle inequality"),
         (_diag(1, 1, 2.5), "triangle inequality"),
     ],
 )
@@ -65,6 +65,14 @@ def test_check_inertia_rejects(inertia, expected):
     check_inertia(col, "link.inertia", inertia, 1.0)
     (p,) = col.problems
     assert p.field == "link.inertia" and expected in p.expected
+
+
+@pytest.mark.parametrize("inertia", [_diag(0, 0, 0), _diag(0, 1, 1), _diag(1e-12, 2e-3, 2e-3)], ids=["point mass", "slender rod", "near rod"])
+def test_check_inertia_accepts_semi_definite(inertia):
+    """Issue 13, defect 2: a point mass (0, 0, 0) and a slender rod (0, I, I) are physical."""
+    col = Collector("f")
+    check_inertia(col, "i", inertia, 1.0)
+    assert not col.problems
 
 
 def test_check_inertia_massless_link_needs_zero_inertia():

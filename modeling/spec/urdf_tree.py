@@ -1,0 +1,145 @@
+"""The kinematic tree of a URDF: the path from the root to a tip, and what hangs off it.
+
+A URDF is a tree; a chain is one path of it, from the root link to a tip link. Every other
+link is attached to a link of that path (or to the root) through a subtree of joints:
+
+* a link attached through **fixed** joints only is welded to the path link; its mass is
+  lumped into that link (composite rigid body: the masses add, the centre of mass is their
+  mean, the inertias move to it by the parallel-axis theorem, all in the path link's frame);
+* a **moving** joint off the path (revolute, continuous, prismatic, also planar and floating)
+  is locked at a posture, 0 unless stated (a ``<mimic>`` joint at ``multiplier * q + offset``
+  of the joint it follows), and what lies beyond it is lumped the same way.
+
+Nothing is dropped: every lumped link and every locked joint is reported through
+:meth:`impulsekit.modeling.spec.checks.Collector.note`. Links welded to the root do not move
+(the base is fixed) and are only counted. Pinocchio's URDF reader merges fixed joints into
+the parent body in the same way, and ``pinocchio.buildReducedModel`` locks joints the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+LOCKABLE = ("revolute", "continuous", "prismatic", "planar", "floating")
+
+
+@dataclass
+class Tree:
+    """Children of each link (URDF joints, file order), the joint above each link, and the root."""
+
+    children: dict[str, list]
+    parent: dict[str, object]
+    root: str
+
+
+def build_tree(robot) -> tuple[Tree | None, list[str]]:
+    """The tree of a parsed yourdfpy robot, or None and the roots found if there is not exactly one."""
+    children: dict[str, list] = {}
+    parent: dict[str, object] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j)
+        parent[j.child] = j
+    roots = [lk.name for lk in robot.links if lk.name not in parent]
+    if len(roots) != 1:
+        return None, roots
+    return Tree(children, parent, roots[0]), roots
+
+
+def path_to(tree: Tree, tip: str) -> list:
+    """The URDF joints from the root out to ``tip`` (a link of the tree), root side first."""
+    out = []
+    cur = tip
+    while cur in tree.parent:
+        j = tree.parent[cur]
+        out.append(j)
+        cur = j.parent
+    return out[::-1]
+
+
+def leaves(tree: Tree, links: list[str]) -> list[str]:
+    """The links without children, in file order."""
+    return [name for name in links if not tree.children.get(name)]
+
+
+def _axis_motion(jtype: str, axis, q: float) -> np.ndarray:
+    """The 4x4 motion of a joint of ``jtype`` about/along the unit ``axis`` by ``q`` (rad or m)."""
+    t = np.eye(4)
+    a = np.asarray(axis if axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    n = np.linalg.norm(a)
+    if q == 0.0 or n == 0.0:
+        return t
+    a = a / n
+    if jtype in ("revolute", "continuous"):
+        k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        t[:3, :3] = np.eye(3) + math.sin(q) * k + (1 - math.cos(q)) * (k @ k)  # Rodrigues
+    elif jtype == "prismatic":
+        t[:3, 3] = q * a
+    return t
+
+
+@dataclass
+class Branch:
+    """The off-path links that hang from one path link: their poses in its frame and the joints locked."""
+
+    link: str
+    lumped: list[tuple[str, np.ndarray]]  # (URDF link name, 4x4 pose of that link in the path link's frame)
+    locked: list[tuple[str, float]]  # (URDF joint name, the value it is locked at)
+    mimic_on_path: list[tuple[str, str]]  # (mimic joint off the path, the path joint it follows)
+
+
+def hanging(tree: Tree, path_links: set[str], link: str, lock: dict[str, float], on_path: set[str]) -> Branch:
+    """Every link attached to ``link`` off the path, each with its pose in ``link``'s frame (moving joints locked).
+
+    ``lock`` maps a joint name to the value to lock it at (default 0; a mimic joint follows
+    its master's locked value). ``on_path`` are the names of the path's moving joints.
+    """
+    br = Branch(link, [], [], [])
+    values: dict[str, float] = {}
+    by_name = {j.name: j for js in tree.children.values() for j in js}
+
+    def value(j) -> float:
+        if j.name in values:
+            return values[j.name]
+        mim = getattr(j, "mimic", None)
+        if j.name in lock or mim is None or mim.joint not in by_name or mim.joint in on_path:
+            v = float(lock.get(j.name, 0.0))
+        else:
+            v = float(mim.multiplier if mim.multiplier is not None else 1.0) * value(by_name[mim.joint]) + float(mim.offset or 0.0)
+        values[j.name] = v
+        return v
+
+    stack = [(j, np.eye(4)) for j in tree.children.get(link, []) if j.child not in path_links]
+    while stack:
+        j, pose = stack.pop(0)
+        origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+        t = pose @ origin
+        if j.type in LOCKABLE:
+            mim = getattr(j, "mimic", None)
+            if mim is not None and mim.joint in on_path:
+                br.mimic_on_path.append((j.name, mim.joint))
+            q = value(j)
+            br.locked.append((j.name, q))
+            t = t @ _axis_motion(j.type, j.axis, q)
+        br.lumped.append((j.child, t))
+        stack.extend((c, t) for c in tree.children.get(j.child, []))
+    return br
+
+
+def composite(parts: list[tuple[float, np.ndarray, np.ndarray]]) -> tuple[float, np.ndarray, np.ndarray]:
+    """One rigid body from several in one frame: ``[(mass, com (3,), inertia about com (3, 3)), ...]``.
+
+    Returns the total mass (kg), the centre of mass (m) and the inertia about it (kg m^2), in
+    the same frame: I = sum_i I_i + m_i (|r_i|^2 E - r_i r_i^T), r_i = c_i - c (parallel axes).
+    """
+    total = sum(m for m, _, _ in parts)
+    if total == 0.0:
+        return 0.0, np.zeros(3), np.zeros((3, 3))
+    c = sum(m * np.asarray(ci) for m, ci, _ in parts) / total
+    inertia = np.zeros((3, 3))
+    for m, ci, ii in parts:
+        r = np.asarray(ci) - c
+        inertia += np.asarray(ii) + m * (float(r @ r) * np.eye(3) - np.outer(r, r))
+    return float(total), c, 0.5 * (inertia + inertia.T)
