@@ -23,6 +23,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from impulsekit.core.errors import ImpulsekitError  # noqa: E402
+
 from tests.robots import CHAINS, PinocchioChain, derive_chain, max_relative_error, robots_root  # noqa: E402
 
 
@@ -44,7 +45,13 @@ def run(labels: set[str] | None) -> list[dict]:
             rows.append(row)
             print(f"{label}: refused: {first}", flush=True)
             continue
-        ref = PinocchioChain(root / rel, tip or derived.spec.chains[0].links[-1].name)
+        try:
+            ref = PinocchioChain(root / rel, tip or derived.spec.chains[0].links[-1].name)
+        except (ValueError, RuntimeError) as exc:  # Pinocchio's own limits (e.g. a joint and a link of one name)
+            row.update(status="no reference", joints=len(derived.spec.joints), seconds=derived.seconds, message=f"Pinocchio: {exc}")
+            rows.append(row)
+            print(f"{label}: derived, no Pinocchio reference: {exc}", flush=True)
+            continue
         assert ref.names == [j.split("/", 1)[1] for j in derived.spec.joints], (ref.names, derived.spec.joints)
         errs = max_relative_error(derived, ref, seed=k)
         row.update(status="ok", joints=len(derived.spec.joints), seconds=derived.seconds, error=max(errs.values()), errors=errs,
@@ -73,12 +80,15 @@ def table(rows: list[dict]) -> str:
         if r["status"] == "ok":
             res = "PASS" if r["error"] <= 1e-9 else "FAIL"
             lines.append(f"| {r['label']} | {r['urdf']} | {r['tip']} | {r['joints']} | {r['seconds']:.2f} | {r['error']:.1e} | {res} |")
+        elif r["status"] == "no reference":
+            lines.append(f"| {r['label']} | {r['urdf']} | {r['tip']} | {r['joints']} | {r['seconds']:.2f} | - | derived; {r['message']} |")
         else:
             lines.append(f"| {r['label']} | {r['urdf']} | {r['tip']} | - | - | - | refused: {r['message']} |")
     ok = [r for r in rows if r["status"] == "ok"]
+    noref = [r for r in rows if r["status"] == "no reference"]
     passed = sum(r["error"] <= 1e-9 for r in ok)
-    lines += ["", f"{len(rows)} chains: {len(ok)} derived ({passed} within 1e-9 of Pinocchio), {len(rows) - len(ok)} refused "
-              "(each names the link and the law its inertia breaks)."]
+    lines += ["", f"{len(rows)} chains: {len(ok) + len(noref)} derived, {len(ok)} compared ({passed} within 1e-9 of Pinocchio), "
+              f"{len(noref)} without a Pinocchio reference, {len(rows) - len(ok) - len(noref)} refused."]
     return "\n".join(lines) + "\n"
 
 

@@ -27,12 +27,22 @@ def banner(plan: ExportPlan, what: str, style: str = "c") -> list[str]:
     return ["# " + ln for ln in lines]
 
 
+def c_comment(name: str) -> str:
+    """A joint name (any URDF string) inside a C block comment: ``*/`` would end it, ``/*`` and trigraphs (``??/``) warn."""
+    return name.replace("*/", "* /").replace("/*", "/ *").replace("??", "? ?")
+
+
+def c_string(name: str) -> str:
+    """A joint name (any URDF string) as the body of a C string literal (backslash, quote and ``?`` of trigraphs escaped)."""
+    return name.replace("\\", "\\\\").replace('"', '\\"').replace("?", "\\?")
+
+
 def _posture_label(plan: ExportPlan, arg: CArg) -> str:
     if arg.cols == 1 and arg.rows == len(plan.joints) and arg.name in ("q", "joints"):
-        return "joint positions, in order: " + ", ".join(plan.joints)
+        return "joint positions, in order: " + ", ".join(map(c_comment, plan.joints))
     if arg.cols == 1 and arg.rows == len(plan.independent) and arg.name in ("q", "qd", "qdd", "tau"):
         what = {"q": "joint positions", "qd": "joint velocities", "qdd": "joint accelerations", "tau": "joint loads (torque or force)"}[arg.name]
-        return f"{what} of the independent joints: " + ", ".join(plan.independent)
+        return f"{what} of the independent joints: " + ", ".join(map(c_comment, plan.independent))
     return ""
 
 
@@ -90,8 +100,8 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
         "/*",
         f" * The model: {'planar' if plan.planar else 'spatial'} {kind}, {len(plan.joints)} joints (all joints, in order):",
     ]
-    L += [f" *   {i:2d}  {j} ({t})" for i, (j, t) in enumerate(zip(plan.joints, plan.joint_types))]
-    L += [f" * independent joints ({len(plan.independent)}): {', '.join(plan.independent)}"]
+    L += [f" *   {i:2d}  {c_comment(j)} ({t})" for i, (j, t) in enumerate(zip(plan.joints, plan.joint_types))]
+    L += [f" * independent joints ({len(plan.independent)}): {', '.join(map(c_comment, plan.independent))}"]
     if plan.closed:
         L += [
             " * A closed chain: functions take every joint ('joints', an assembled posture satisfying the",
@@ -179,7 +189,7 @@ def render_source(plan: ExportPlan, casadi_c: str, sizes: dict[str, WorkSizes]) 
         f"const char *{p}_joint_name(int i) {{",
         "  switch (i) {",
     ]
-    L += [f'    case {i}: return "{j}";' for i, j in enumerate(plan.joints)]
+    L += [f'    case {i}: return "{c_string(j)}";' for i, j in enumerate(plan.joints)]
     L += [
         "    default: return 0;",
         "  }",

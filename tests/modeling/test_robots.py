@@ -179,11 +179,11 @@ def test_cli_contact_link_picks_the_branch_and_reports_lumping(tmp_path):
     spec = load_spec(urdf, tip="ee_link")  # what --tip passes: the chain ends at ee_link, tool0 is lumped
     assert spec.contact.link == "ee_link" and "link 'wrist_3_link': lumped 1 attached link (0 kg): tool0" in spec.notes
     r = subprocess.run([*cmd, "--out", str(tmp_path / "c")], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2 and "a tree with 2 leaf links: ee_link, tool0" in r.stderr, r.stderr
+    assert r.returncode == 2 and "a tree with 3 leaf links: ee_link, base, tool0" in r.stderr, r.stderr
 
 
 def test_odd_names_export_valid_c(tmp_path):
-    """Defect 3: names with dots, spaces, slashes and a comment end derive, and the C package compiles."""
+    """Defect 3: names with dots, spaces, slashes, a comment end, a quote and a trigraph derive, and the C package compiles."""
     from impulsekit.modeling.export import derive
     from impulsekit.modeling.spec import load_spec
 
@@ -195,11 +195,11 @@ def test_odd_names_export_valid_c(tmp_path):
     urdf.write_text(
         f'<robot name="odd"><link name="base link"/><link name="l 1.0/*">{inertial}</link><link name="l-2 */ x">{inertial}</link>'
         '<joint name="j 1.0/*" type="continuous"><parent link="base link"/><child link="l 1.0/*"/><axis xyz="0 0 1"/></joint>'
-        '<joint name="ns/j.2 */" type="revolute"><parent link="l 1.0/*"/><child link="l-2 */ x"/><origin xyz="0.3 0 0"/>'
+        '<joint name="ns/j.2 */ &quot;??/" type="revolute"><parent link="l 1.0/*"/><child link="l-2 */ x"/><origin xyz="0.3 0 0"/>'
         '<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="5" velocity="2"/></joint></robot>'
     )
     spec = load_spec(urdf)
-    assert spec.joints == ("arm/j 1.0/*", "arm/ns/j.2 */")
+    assert spec.joints == ("arm/j 1.0/*", 'arm/ns/j.2 */ "??/')
     out = derive(spec, tmp_path / "odd")
     import impulsekit as ik
 
@@ -211,3 +211,42 @@ def test_odd_names_export_valid_c(tmp_path):
                            capture_output=True, text=True)
         assert r.returncode == 0, f"{c.name}: {r.stderr}"
     assert np.all(np.isfinite(m.inertia([0.1, 0.2])))
+
+
+def test_stated_lock_posture_lumps_like_pinocchio():
+    """Defects 4, 6: ``lock = {joint = value}`` in a TOML chain locks Panda's finger (its mimic follows) at that opening.
+
+    The hand's links (panda_link7, the fixed link8, hand, tcp and the locked fingers), combined
+    in panda_link7's frame from the spec, equal the body of joint 7 in Pinocchio's reduced model.
+    """
+    import pinocchio as pin
+    from impulsekit.modeling.spec import parse_spec, rpy_matrix
+
+    urdf = ROOT / "panda_description/urdf/panda.urdf"
+    data = {"name": "panda_open", "chain": [{"name": "arm", "urdf": str(urdf), "tip": "panda_hand_tcp", "lock": {"panda_finger_joint1": 0.03}}],
+            "contact": {"chain": "arm", "link": "panda_hand_tcp"}}
+    spec = parse_spec(data, "panda_open.toml")
+    assert any("panda_finger_joint1 = 0.03, panda_finger_joint2 = 0.03" in n for n in spec.notes), spec.notes
+    links = spec.chains[0].links
+    k7 = [lk.name for lk in links].index("panda_link7")
+    pose, mass, first, second = np.eye(4), 0.0, np.zeros(3), np.zeros((3, 3))
+    for lk in links[k7:]:
+        if lk is not links[k7]:
+            step = np.eye(4)
+            step[:3, :3], step[:3, 3] = np.array(rpy_matrix(lk.joint.rpy)), lk.joint.xyz
+            pose = pose @ step
+        rot, c = pose[:3, :3], pose[:3, :3] @ np.array(lk.com) + pose[:3, 3]
+        mass += lk.mass
+        first += lk.mass * c
+        second += rot @ np.array(lk.inertia) @ rot.T + lk.mass * (c @ c * np.eye(3) - np.outer(c, c))  # about link7's origin
+    full = pin.buildModelFromUrdf(str(urdf))
+    q_ref = pin.neutral(full)
+    for name in ("panda_finger_joint1", "panda_finger_joint2"):
+        q_ref[full.joints[full.getJointId(name)].idx_q] = 0.03
+    reduced = pin.buildReducedModel(full, [full.getJointId("panda_finger_joint1"), full.getJointId("panda_finger_joint2")], q_ref)
+    body = reduced.inertias[reduced.getJointId("panda_joint7")]
+    c = np.array(body.lever)
+    want = np.array(body.inertia) + body.mass * (c @ c * np.eye(3) - np.outer(c, c))
+    assert mass == pytest.approx(body.mass, rel=1e-12)
+    np.testing.assert_allclose(first / mass, c, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(second, want, rtol=0, atol=1e-12)
