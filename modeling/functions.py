@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import sympy as sp
+from impulsekit.core.errors import Problem, SpecError
 from impulsekit.modeling.reduction import reduce_to_independent
 from impulsekit.modeling.symbolic.closure import ClosureInfo
 from impulsekit.modeling.symbolic.kic import SymbolicArm
@@ -115,6 +116,9 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
     col = lambda xs: tr.matrix(sp.Matrix(xs))  # noqa: E731
     jv, ja, jt = u["velocity"], u["acceleration"], u["load"]
     mob = tr(imp["mobility"])
+    if not isinstance(mob, ca.SX) and float(mob) == 0.0:  # sympy folded it to 0: 1 / mob would be a ZeroDivisionError
+        raise SpecError([Problem(arm.spec.source, "contact", "a contact point the joints can move (its KIC G^{v_I} not identically zero)",
+                                 "a contact Jacobian identically zero (the point lies on the axis of every joint)")])
     P = (u["posture_name"], s["posture"], u["position"])
     n, e, inv_mc = ("direction", s["direction"], "1"), ("restitution", s["restitution"], "1"), ("workpiece_inverse_mass", s["workpiece_inverse_mass"], "1/kg")
     impact_in = [P, n, ("velocity", s["velocity"], "m/s"), ("object_velocity", s["object_velocity"], "m/s"), e, inv_mc]

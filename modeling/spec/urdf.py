@@ -1,8 +1,13 @@
 """A serial chain from a URDF file, parsed with yourdfpy.
 
-yourdfpy does the XML work (URDF schema, defaults, origins, inertials); this module only
-walks the kinematic tree from the root along one path and converts it to spec data.
-Meshes are never loaded.
+yourdfpy does the XML work (URDF schema, defaults, origins, inertials); this module walks
+the kinematic tree from the root to the tip link (given, or the only leaf) and converts that
+path to spec data. What hangs off the path is lumped into the path's links, moving joints
+locked (:mod:`~impulsekit.modeling.spec.urdf_tree`), and said in a note. URDF names are kept
+as given (any string without control characters). Limits follow the URDF specification
+(lower and upper default to 0; a joint with ``lower = upper`` has no usable range and is
+said so); a ``<mimic>`` joint on the path is refused (a dependent joint), off it locked at
+``multiplier * q + offset``. Meshes are never loaded.
 """
 
 from __future__ import annotations

@@ -250,3 +250,20 @@ def test_stated_lock_posture_lumps_like_pinocchio():
     assert mass == pytest.approx(body.mass, rel=1e-12)
     np.testing.assert_allclose(first / mass, c, rtol=0, atol=1e-12)
     np.testing.assert_allclose(second, want, rtol=0, atol=1e-12)
+
+
+def test_contact_on_every_axis_is_refused(tmp_path):
+    """Found by the sweep (iris rotor): a contact point on the only joint's axis gave a ZeroDivisionError in derive."""
+    from impulsekit.core.errors import SpecError
+    from impulsekit.modeling.functions import build_functions
+    from impulsekit.modeling.spec import load_spec
+    from impulsekit.modeling.symbolic.kic import SymbolicArm
+
+    urdf = tmp_path / "rotor.urdf"
+    urdf.write_text(
+        '<robot name="rotor"><link name="a"/><link name="b"><inertial><mass value="1"/>'
+        '<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j" type="continuous"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/></joint></robot>'
+    )
+    with pytest.raises(SpecError, match="contact: expected a contact point the joints can move"):
+        build_functions(SymbolicArm(load_spec(urdf)))
