@@ -92,7 +92,9 @@ def cmd_derive(args) -> int:
     if args.max_joints is not None and args.max_joints < 0:
         raise UsageError(f"--max-joints: expected a joint count >= 0 (0: no limit), got {args.max_joints}")
     limit = DEFAULT_MAX_JOINTS if args.max_joints is None else (args.max_joints or None)
-    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz)
+    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip)
+    for note in spec.notes:  # what reading the spec lumped, locked or left unlimited
+        print(f"{spec.name}: {note}", file=sys.stderr)
     out = Path(args.out) if args.out else Path("generated") / spec.name
     check_model_folder(out)  # before the spec is even sized: a refused folder costs nothing
     progress = _Progress(spec.name, args)
@@ -240,7 +242,10 @@ def register(sub) -> None:
                    "the model is named after its <robot name>)")
     d.add_argument("--out", metavar="DIR", help="output folder (default: generated/<model>/): a new or empty folder, or a derived "
                    "model's folder holding only what its manifest lists (replaced whole); anything else is refused, untouched")
-    d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the last link)")
+    d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the tip); "
+                   "it also picks the branch of a URDF tree when --tip is not given")
+    d.add_argument("--tip", metavar="LINK", help="URDF only: the chain runs from the root link to LINK (default: the contact link, "
+                   "or the only leaf); links off that path are lumped into the chain, moving ones locked at 0")
     d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF only: contact point in that link's frame (default 0,0,0)")
     d.add_argument("--max-joints", type=int, metavar="N", help=MAX_JOINTS_HELP)
     d.add_argument("--quiet", action="store_true", help="no progress (shown on stderr when it is a terminal, or with --verbose)")
