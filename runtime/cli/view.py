@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 
 from impulsekit.cli.analysis import POLICY_HELP
-from impulsekit.cli.common import MODEL_HELP, floats_n
+from impulsekit.cli.common import MODEL_HELP, add_mass_arg, floats_n, mass_arg
 from impulsekit.core.errors import InputError
 
 
@@ -23,7 +23,7 @@ def _map(args, model):
     if not args.step > 0:
         raise InputError(f"--step: expected a positive grid step in m, got {args.step}")
     b = floats_n(args.map, "--map", (4, 6) if model.task_dim == 3 else 4)
-    task = dict(direction=args.direction_vector, speed=args.speed, workpiece_mass=args.mass, restitution=args.restitution)
+    task = dict(direction=args.direction_vector, speed=args.speed, workpiece_mass=mass_arg(args)[0], restitution=args.restitution)
     if len(b) == 6:
         if args.plane:
             raise InputError("--map: give XMIN,XMAX,YMIN,YMAX with --plane, or XMIN,...,ZMAX for 3-D slices, not both")
@@ -47,7 +47,7 @@ def cmd_view(args) -> int:
         raise InputError(f"--port: expected 0 (any free port) to 65535, got {args.port}")
     q = floats_n(args.q, "--q", model.n) if args.q else None
     v = view(model, q, geometry=args.geometry, map=_map(args, model), optimum=args.optimum, urdf=args.urdf,
-             direction=args.direction_vector, speed=args.speed, workpiece_mass=args.mass, restitution=args.restitution,
+             direction=args.direction_vector, speed=args.speed, workpiece_mass=mass_arg(args)[0], restitution=args.restitution,
              host=args.host, port=args.port, open_browser=not args.no_browser)
     print(f"impulsekit view: serving {model.name} at {v.url} (Ctrl-C to stop)", flush=True)
     serve_forever(v)
@@ -73,7 +73,7 @@ def register(sub) -> None:
                    "`impulsekit stroke` result (the JSON file written by --out or printed by --json)")
     p.add_argument("--urdf", metavar="URDF", help="draw the links with this URDF's visual meshes (the URDF the model was derived from)")
     p.add_argument("--direction", metavar="NX,NY[,NZ]", help="saw direction n (default +x)")
-    p.add_argument("--mass", default="soft", metavar="KG|soft|hard|wall", help="workpiece effective mass (default soft, 0.35 kg)")
+    add_mass_arg(p)
     p.add_argument("--speed", type=float, default=0.6, metavar="V", help="saw speed, m/s (default 0.6)")
     p.add_argument("--restitution", type=float, default=0.0, metavar="E", help="coefficient of restitution (default 0)")
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
