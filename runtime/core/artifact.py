@@ -27,6 +27,18 @@ MANIFEST = "manifest.json"
 
 
 def function_file(name: str) -> str:
+    """The file name of a generated function in a model folder.
+
+    Parameters
+    ----------
+    name : str
+        The function's name (e.g. ``impulse``).
+
+    Returns
+    -------
+    str
+        ``"{name}.casadi"``.
+    """
     return f"{name}.casadi"
 
 
@@ -38,7 +50,13 @@ def _version(dist: str) -> str:
 
 
 def tool_versions() -> dict[str, str]:
-    """Versions of the tools the artifacts depend on (casadi's serialization format, sympy's ordering)."""
+    """Versions of the tools the artifacts depend on (casadi's serialization format, sympy's ordering).
+
+    Returns
+    -------
+    dict of str to str
+        ``{"impulsekit": ..., "casadi": ..., "sympy": ...}``; ``"unknown"`` for a tool not installed.
+    """
     return {"impulsekit": _version("impulsekit"), "casadi": _version("casadi"), "sympy": _version("sympy")}
 
 
@@ -47,6 +65,16 @@ def manifest_text(manifest: dict) -> str:
 
     An unlimited joint limit is written as the string ``"inf"`` (or ``"-inf"``), the convention of
     :mod:`impulsekit.core.jsonout`; :func:`read_manifest` reads it back as a float.
+
+    Parameters
+    ----------
+    manifest : dict
+        The manifest, as :func:`read_manifest` returns it or as derive builds it.
+
+    Returns
+    -------
+    str
+        The file's text, indented by 2, ending in a newline.
     """
     return json.dumps(json_safe(manifest), indent=2, sort_keys=True, allow_nan=False) + "\n"
 
@@ -89,6 +117,23 @@ def read_manifest(directory: Path) -> dict:
     The file is strict JSON: an unlimited joint limit (``limits`` and the spec's joint
     ``lower``/``upper``) is the string ``"inf"`` or ``"-inf"``; it is returned as the float
     ``+inf``/``-inf``. Older manifests that hold the non-standard literal ``Infinity`` read the same.
+
+    Parameters
+    ----------
+    directory : pathlib.Path
+        The model folder.
+
+    Returns
+    -------
+    dict
+        The manifest, checked against the schema (:func:`~impulsekit.core.manifest_schema.check_manifest`),
+        with limits, efforts and velocity limits as floats.
+
+    Raises
+    ------
+    ArtifactError
+        No manifest, not UTF-8 or not JSON, wrong format version, a schema problem, or a listed
+        file (function or exported C source) missing, a symbolic link or changed since generation.
     """
     path = directory / MANIFEST
     if not path.is_file():
@@ -147,6 +192,23 @@ def load_functions(directory: Path, manifest: dict) -> dict[str, ca.Function]:
     Each file is read by :func:`impulsekit.core.casadi_record.read_function`: checked to be an
     SXFunction of whitelisted operations and rebuilt with the project's options, never passed to
     casadi's deserializer, so a folder cannot make loading run a compiler or load a library.
+
+    Parameters
+    ----------
+    directory : pathlib.Path
+        The model folder.
+    manifest : dict
+        Its manifest, as :func:`read_manifest` returns it (files already verified).
+
+    Returns
+    -------
+    dict of str to casadi.Function
+        Every function the manifest lists, by name.
+
+    Raises
+    ------
+    ArtifactError
+        A function file is not casadi's text serialization or holds something refused.
     """
     out = {}
     for name, entry in manifest["functions"].items():
@@ -173,6 +235,41 @@ class ModelArtifact:
     ``units[function][argument]`` is a unit string, or a list of them (one per joint).
     ``limits`` are floats (``+-inf`` when unlimited); ``reference`` is a closed chain's assembled
     reference posture (every joint), else None. ``source`` names the model in messages.
+
+    Parameters
+    ----------
+    name : str
+        The model's name.
+    functions : Mapping of str to casadi.Function
+        The generated functions, by name.
+    descriptions : Mapping of str to str
+        One line describing each function.
+    units : Mapping of str to Mapping of str to str or list of str
+        ``units[function][argument]``: the unit of each input and output.
+    spec_sha256 : str
+        sha256 of the spec's canonical JSON.
+    tools : Mapping of str to str
+        Versions of the tools that made the model (:func:`tool_versions`).
+    planar : bool
+        The model moves in the x-y plane (task dimension 2).
+    closed : bool
+        The model has closure constraints (closed chains).
+    joints : tuple of str
+        Every joint's name, in the model's order.
+    joint_types : tuple of str
+        ``"revolute"`` or ``"prismatic"`` for each joint.
+    independent : tuple of str
+        The independent joints (all joints for an open chain).
+    task_dim : int
+        2 (planar) or 3 (spatial).
+    limits : tuple of tuple of float
+        ``(lower, upper)`` of each joint, rad or m; ``+-inf`` when unlimited.
+    reference : tuple of float or None
+        A closed chain's assembled reference posture (every joint, rad or m), else None.
+    total_mass : float
+        The sum of the link masses, kg (1.0 when the manifest has no spec).
+    source : str
+        What names the model in messages (its folder, or its name).
     """
 
     name: str
@@ -194,7 +291,27 @@ class ModelArtifact:
 
     @classmethod
     def from_manifest(cls, manifest: dict, functions: Mapping[str, ca.Function], source: str | None = None) -> ModelArtifact:
-        """The artifact of a manifest (as written, or as :func:`read_manifest` returns it) and its functions."""
+        """The artifact of a manifest (as written, or as :func:`read_manifest` returns it) and its functions.
+
+        Parameters
+        ----------
+        manifest : dict
+            The model's manifest.
+        functions : Mapping of str to casadi.Function
+            At least every function the manifest lists, by name.
+        source : str, optional
+            What names the model in messages; the manifest's model name by default.
+
+        Returns
+        -------
+        ModelArtifact
+            The artifact.
+
+        Raises
+        ------
+        ArtifactError
+            A function the manifest lists is not given.
+        """
         entries = manifest["functions"]
         missing = sorted(set(entries) - set(functions))
         if missing:
@@ -225,7 +342,23 @@ class ModelArtifact:
 
 
 def load_artifact(directory: str | Path) -> ModelArtifact:
-    """The artifact of a model folder: :func:`read_manifest` (verified) and its deserialized functions."""
+    """The artifact of a model folder: :func:`read_manifest` (verified) and its deserialized functions.
+
+    Parameters
+    ----------
+    directory : str or path-like
+        The model folder.
+
+    Returns
+    -------
+    ModelArtifact
+        The artifact, with ``source`` the folder's path.
+
+    Raises
+    ------
+    ArtifactError
+        The folder is not a valid generated model (see :func:`read_manifest`, :func:`load_functions`).
+    """
     directory = Path(directory)
     manifest = read_manifest(directory)
     return ModelArtifact.from_manifest(manifest, load_functions(directory, manifest), source=str(directory))

@@ -167,8 +167,26 @@ def recover(out_dir: str | os.PathLike, strict: bool = False) -> bool:
 
 
 def check_destination(out_dir: str | os.PathLike) -> Path:
-    """Refuse destinations that can never be swapped: ``.``, the working folder or one of its
-    parents, a file, a symbolic link, a path running through a file. Returns the path."""
+    """Refuse destinations that can never be swapped.
+
+    These are ``.``, the working folder or one of its parents, a file, a symbolic link, a path
+    running through a file.
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        The destination folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir`` as a path.
+
+    Raises
+    ------
+    OutputError
+        The destination is one of those refused.
+    """
     out = Path(out_dir)
     try:
         here, target = Path.cwd().resolve(), out.resolve()
@@ -208,6 +226,12 @@ def atomic_directory(out_dir: str | os.PathLike, check: Callable[[Path], None] |
         ``check(out_dir)`` raises when an existing ``out_dir`` must not be replaced (it holds
         something the caller did not make). Called before the staging folder is made and again,
         under the lock, just before the swap.
+
+    Yields
+    ------
+    pathlib.Path
+        The empty staging folder (a hidden sibling of ``out_dir``) to fill; it becomes
+        ``out_dir`` when the block ends without an exception, and is removed otherwise.
 
     Raises
     ------

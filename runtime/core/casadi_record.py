@@ -258,7 +258,24 @@ _HEX = bytes.maketrans(b"abcdefghijklmnop", b"0123456789abcdef")
 
 
 def decode(text: str) -> bytes:
-    """Casadi's text serialization to bytes: two letters ``a``..``p`` per byte, low nibble first."""
+    """Casadi's text serialization to bytes: two letters ``a``..``p`` per byte, low nibble first.
+
+    Parameters
+    ----------
+    text : str
+        The content of a ``*.casadi`` file.
+
+    Returns
+    -------
+    bytes
+        The binary serialization.
+
+    Raises
+    ------
+    _Refused
+        ``text`` is not letters ``a`` to ``p`` in pairs (turned into an ``ArtifactError`` by
+        :func:`read_function`).
+    """
     raw = text.encode("ascii", errors="replace")
     if len(raw) % 2 or raw.translate(None, b"abcdefghijklmnop"):
         raise _Refused("not casadi's text serialization (letters a to p, in pairs)")
@@ -362,7 +379,29 @@ def _sx_function(r: _Reader) -> list[ca.SX]:
 def parse(text: str) -> tuple[str, list[ca.SX], list[ca.SX], list[str], list[str]]:
     """The checked record of one serialized SXFunction: name, inputs, outputs, input and output names.
 
-    Raises ``_Refused`` (with the field in ``reader.field``) on anything the project does not write.
+    Parameters
+    ----------
+    text : str
+        The content of a ``*.casadi`` file.
+
+    Returns
+    -------
+    name : str
+        The function's name.
+    inputs : list of casadi.SX
+        The symbolic inputs.
+    outputs : list of casadi.SX
+        The output expressions.
+    name_in : list of str
+        The input names.
+    name_out : list of str
+        The output names.
+
+    Raises
+    ------
+    _Refused
+        On anything the project does not write; the message starts with the field being read
+        (``reader.field``).
     """
     r = _Reader(decode(text))
     try:
@@ -404,9 +443,9 @@ def read_function(text: str, source: str) -> ca.Function:
 
     Parameters
     ----------
-    text
+    text : str
         The content of a ``*.casadi`` file (casadi's text serialization of an ``SXFunction``).
-    source
+    source : str
         The file's path, for messages.
 
     Returns

@@ -14,13 +14,33 @@ class ImpulsekitError(Exception):
     """Base class of every error impulsekit raises on purpose."""
 
     def lines(self) -> list[str]:
-        """The message as the lines the command line prints."""
+        """The message as the lines the command line prints.
+
+        Returns
+        -------
+        list of str
+            One line per problem, without trailing newlines.
+        """
         return [str(self)]
 
 
 @dataclass(frozen=True)
 class Problem:
-    """One problem found in an input: where, what was expected, what was found."""
+    """One problem found in an input: where, what was expected, what was found.
+
+    Printed as ``"{source}: {field}: expected {expected}, got {got}"``.
+
+    Parameters
+    ----------
+    source : str
+        The input's name, usually its file path.
+    field : str
+        The field that is wrong (e.g. ``chain[0].links[2].mass``).
+    expected : str
+        What the field should hold.
+    got : str
+        What it holds.
+    """
 
     source: str
     field: str
@@ -32,13 +52,26 @@ class Problem:
 
 
 class ProblemsError(ImpulsekitError):
-    """An input file is invalid; carries every problem found at once, one line each."""
+    """An input file is invalid; carries every problem found at once, one line each.
+
+    Parameters
+    ----------
+    problems : list of Problem
+        Every problem found, in the order found; kept as ``problems``.
+    """
 
     def __init__(self, problems: list[Problem]):
         self.problems = list(problems)
         super().__init__("\n".join(str(p) for p in self.problems))
 
     def lines(self) -> list[str]:
+        """One line per problem, as the command line prints them.
+
+        Returns
+        -------
+        list of str
+            ``str(p)`` for each problem ``p``.
+        """
         return [str(p) for p in self.problems]
 
 
@@ -75,7 +108,15 @@ class AssemblyError(ImpulsekitError):
 
 
 class OptimizationError(ImpulsekitError):
-    """An optimisation ended without an answer; ``result`` holds what was found."""
+    """An optimisation ended without an answer; ``result`` holds what was found.
+
+    Parameters
+    ----------
+    message : str
+        What went wrong.
+    result : object, optional
+        The best result the optimiser reached (e.g. a posture result), or None.
+    """
 
     def __init__(self, message: str, result=None):
         super().__init__(message)
@@ -91,8 +132,22 @@ class UnboundedImpulseError(OptimizationError):
 
 
 class ForceDataError(ImpulsekitError, ValueError):
-    """A force data file cannot be read. The message names the file and, where it applies, the
-    row (numbered as the file's lines, 1-based, as a spreadsheet shows them) and the column."""
+    """A force data file cannot be read.
+
+    The message names the file and, where it applies, the row (numbered as the file's
+    lines, 1-based, as a spreadsheet shows them) and the column.
+
+    Parameters
+    ----------
+    source : str or path-like
+        The file (kept as ``source``, a str).
+    problem : str
+        What is wrong.
+    row : int, optional
+        The file line (1-based) where it is wrong.
+    column : str, optional
+        The column name where it is wrong.
+    """
 
     def __init__(self, source: str, problem: str, row: int | None = None, column: str | None = None):
         self.source, self.problem, self.row, self.column = str(source), problem, row, column
@@ -122,7 +177,19 @@ class OutputError(ImpulsekitError):
 
 
 class CompileError(ImpulsekitError):
-    """The C compiler failed on a model's generated code; ``stderr`` holds what it said."""
+    """The C compiler failed on a model's generated code; ``stderr`` holds what it said.
+
+    Parameters
+    ----------
+    message : str
+        A one-line summary (the first line of :meth:`lines`).
+    command : list of str
+        The compiler command line that failed.
+    returncode : int or None
+        The compiler's exit status (None when it could not be started).
+    stderr : str
+        What the compiler wrote on stderr; appended to the message.
+    """
 
     def __init__(self, message: str, command: list[str], returncode: int | None, stderr: str):
         self.command = list(command)
@@ -132,6 +199,13 @@ class CompileError(ImpulsekitError):
         self._summary = message
 
     def lines(self) -> list[str]:
+        """The summary, then the first 20 non-blank lines of the compiler's stderr, indented.
+
+        Returns
+        -------
+        list of str
+            The lines the command line prints.
+        """
         tail = [ln for ln in self.stderr.splitlines() if ln.strip()][:20]
         return [self._summary] + ["  " + ln for ln in tail]
 

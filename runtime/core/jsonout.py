@@ -26,7 +26,18 @@ DIGITS = 12
 
 
 def clean_float(x: float) -> float:
-    """One float by the cleaning rule (non-finite values are left as they are)."""
+    """One float by the cleaning rule (non-finite values are left as they are).
+
+    Parameters
+    ----------
+    x : float
+        The value.
+
+    Returns
+    -------
+    float
+        0.0 when ``|x| < ZERO``, else ``x`` rounded to ``DIGITS`` significant digits.
+    """
     if not math.isfinite(x):
         return x
     if abs(x) < ZERO:
@@ -35,7 +46,18 @@ def clean_float(x: float) -> float:
 
 
 def json_clean(x):
-    """:func:`json_safe` after the cleaning rule of this module's docstring."""
+    """:func:`json_safe` after the cleaning rule of this module's docstring.
+
+    Parameters
+    ----------
+    x : object
+        A value, dict, list or tuple (nested); numpy arrays and scalars allowed.
+
+    Returns
+    -------
+    object
+        The same data in plain Python types, every float cleaned (:func:`clean_float`).
+    """
     if isinstance(x, bool) or x is None or isinstance(x, (int, str)):
         return x
     if isinstance(x, float):

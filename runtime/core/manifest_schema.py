@@ -143,6 +143,18 @@ def check_manifest(m, path) -> None:
     ``closure`` (indices in range, a reference per joint), ``functions`` (file names inside the
     folder, sha256, inputs and outputs with ``[rows, cols]`` shapes), ``c_sources`` (relative
     paths inside the folder) and the masses and limits of ``spec``.
+
+    Parameters
+    ----------
+    m : object
+        The parsed ``manifest.json`` (a dict when valid).
+    path : str or path-like
+        The manifest's path, for messages.
+
+    Raises
+    ------
+    ArtifactError
+        The first field that does not fit the schema.
     """
     try:
         if not isinstance(m, dict):

@@ -24,7 +24,21 @@ import numpy as np
 
 @dataclass
 class NewtonResult:
-    """The outcome of :func:`solve` for a batch of K problems of n unknowns."""
+    """The outcome of :func:`solve` for a batch of K problems of n unknowns.
+
+    Parameters
+    ----------
+    x : ndarray, shape (K, n)
+        The last iterate.
+    residual : ndarray, shape (K,)
+        2-norm of the residual at ``x``.
+    converged : ndarray of bool, shape (K,)
+        ``residual < tol``.
+    iterations : ndarray of int, shape (K,)
+        Steps taken (accepted or rejected).
+    damping : ndarray, shape (K,)
+        The damping lambda at the end.
+    """
 
     x: np.ndarray  # (K, n) the last iterate
     residual: np.ndarray  # (K,) 2-norm of the residual at x
@@ -53,14 +67,41 @@ def solve(
 
     Parameters
     ----------
-    residual : ``residual(x, index)`` with x (k, n) and ``index`` (k,) the problems' positions
-        in the batch, returning r (k, m); if ``jacobian`` is None it returns ``(r, J)``.
-    jacobian : ``jacobian(x, index)`` returning J (k, m, n), or None (see ``residual``).
-    x0 : (K, n) starting points.
-    tol : a problem has converged once ``|r|_2 < tol``.
-    damping : initial lambda, a number or one per problem (K,).
-    adaptive : Levenberg-Marquardt acceptance (see the module docstring); else every step is taken.
-    max_step : largest step (infinity norm), or None; lower, upper : bounds (n,) or (K, n) to clip into.
+    residual : callable
+        ``residual(x, index)`` with x (k, n) and ``index`` (k,) the problems' positions in the
+        batch, returning r (k, m); if ``jacobian`` is None it returns ``(r, J)``.
+    jacobian : callable or None
+        ``jacobian(x, index)`` returning J (k, m, n), or None (see ``residual``).
+    x0 : array_like, shape (K, n)
+        Starting points.
+    tol : float, optional
+        A problem has converged once ``|r|_2 < tol``.
+    max_iterations : int, optional
+        Most steps per problem.
+    damping : float or array_like, shape (K,), optional
+        Initial lambda, a number or one per problem.
+    adaptive : bool, optional
+        Levenberg-Marquardt acceptance (see the module docstring); else every step is taken.
+    increase : float, optional
+        Factor lambda is multiplied by when an adaptive step is rejected.
+    decrease : float, optional
+        Divisor of lambda when an adaptive step is accepted.
+    min_damping : float, optional
+        The smallest lambda an accepted adaptive step leaves.
+    max_step : float or None, optional
+        Largest step (infinity norm), or None.
+    lower, upper : array_like, shape (n,) or (K, n), optional
+        Bounds to clip each iterate into.
+
+    Returns
+    -------
+    NewtonResult
+        The last iterate, residual norm, convergence flag, step count and damping of each problem.
+
+    Raises
+    ------
+    ValueError
+        ``x0`` is not two-dimensional.
     """
     x = np.array(x0, dtype=float, copy=True)
     if x.ndim != 2:
