@@ -16,6 +16,19 @@ def render_runtime(prefix: str, functions: list[dict]) -> str:
 
     Case k reads input i at ``in[i] + k * in_stride[i]`` (stride 0 broadcasts one case) and
     writes output o at ``out[o] + k * out_stride[o]``; thread t uses ``work + t * sz_w``.
+
+    Parameters
+    ----------
+    prefix : str
+        The package's symbol prefix (its header is ``<prefix>.h``).
+    functions : list of dict
+        One entry per packaged function, in dispatch order: ``export.json``'s function entry plus
+        ``casadi_symbol``, ``n_in``, ``n_out``, ``sz_arg``, ``sz_res`` and ``sz_w``.
+
+    Returns
+    -------
+    str
+        The batch file's C text (holding :data:`KEY_PLACEHOLDER`).
     """
     return "\n".join(_tables(prefix, functions) + _JOB_LOOP + _entry_points(prefix))
 

@@ -31,7 +31,18 @@ CASADI_INT = "long long int"
 
 
 def codegen_options(plan: ExportPlan) -> dict:
-    """casadi's ``CodeGenerator`` options for a plan (casadi 3.8's defaults, spelled out, with our prefix)."""
+    """casadi's ``CodeGenerator`` options for a plan (casadi 3.8's defaults, spelled out, with our prefix).
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+
+    Returns
+    -------
+    dict
+        The options, by ``casadi.CodeGenerator`` keyword.
+    """
     return {
         "prefix": f"{plan.prefix}_casadi",  # internal symbols: <prefix>_casadi_f0, ... (casadi appends "_")
         "with_header": False,  # the package's header is ours (typed API, documentation)
@@ -49,6 +60,17 @@ def codegen_options(plan: ExportPlan) -> dict:
 
 @dataclass(frozen=True)
 class WorkSizes:
+    """The work sizes of one function as casadi's ``<symbol>_work`` reports them.
+
+    Parameters
+    ----------
+    sz_arg, sz_res : int
+        Lengths of the argument and result pointer arrays.
+    sz_iw : int
+        Length of the integer work array.
+    sz_w : int
+        Length of the real work array.
+    """
     sz_arg: int
     sz_res: int
     sz_iw: int
@@ -74,7 +96,29 @@ INTERNAL_DEFINITION = "static int {internal}(const casadi_real** arg"
 
 
 def expect(found, pattern: str, what: str, where: str):
-    """``found`` or raise: casadi's text lacks ``pattern`` that the rewrite ``what`` relies on."""
+    """``found`` or raise: casadi's text lacks ``pattern`` that the rewrite ``what`` relies on.
+
+    Parameters
+    ----------
+    found : object
+        The match (or any value); falsy when the pattern was not found.
+    pattern : str
+        The pattern, as named in the message.
+    what : str
+        The rewrite that relies on it.
+    where : str
+        The C symbol or text it was looked for in.
+
+    Returns
+    -------
+    object
+        ``found``.
+
+    Raises
+    ------
+    ExportError
+        ``found`` is falsy (casadi's code generator changed its text).
+    """
     if not found:
         raise ExportError(
             f"casadi {ca.__version__}: the generated C of {where} has no match for the pattern {pattern} "
@@ -88,7 +132,25 @@ def _pattern(regex) -> str:
 
 
 def work_sizes(plan: ExportPlan, text: str) -> dict[str, WorkSizes]:
-    """The work sizes casadi's ``<symbol>_work`` functions report, for every planned function."""
+    """The work sizes casadi's ``<symbol>_work`` functions report, for every planned function.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    text : str
+        casadi's generated C.
+
+    Returns
+    -------
+    dict of str to WorkSizes
+        By casadi symbol.
+
+    Raises
+    ------
+    ExportError
+        A function's ``_work`` is missing, or it needs an integer work array.
+    """
     sizes = {m.group(1): WorkSizes(*(int(m.group(k)) for k in range(2, 6))) for m in WORK.finditer(text)}
     for cf in plan.functions:
         expect(cf.casadi_symbol in sizes, f"WORK ({WORK.pattern!r})", "read the work sizes", cf.casadi_symbol)
@@ -102,6 +164,21 @@ def silence_unused_parameters(lines: list[str]) -> list[str]:
 
     A parameter is marked only when its function body does not mention it, so the transform
     never changes what the code computes.
+
+    Parameters
+    ----------
+    lines : list of str
+        The C source's lines.
+
+    Returns
+    -------
+    list of str
+        The lines with a ``(void)p;`` line after each definition that leaves parameters unused.
+
+    Raises
+    ------
+    ExportError
+        A casadi function definition does not match :data:`DEFINITION`.
     """
     for ln in lines:
         if ln.startswith("static int casadi_f"):
@@ -143,6 +220,25 @@ def read_inputs_unconditionally(plan: ExportPlan, text: str, sizes: dict[str, Wo
     and 240 ns without the guards). The body now reads its inputs directly and the exported entry
     point replaces a NULL input by a pointer to zeros: the same semantics, the same arithmetic,
     bit-identical results. Only for SX functions, whose bodies call nothing else.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    text : str
+        casadi's generated C.
+    sizes : dict of str to WorkSizes
+        The work sizes by casadi symbol (:func:`work_sizes`).
+
+    Returns
+    -------
+    str
+        The rewritten C.
+
+    Raises
+    ------
+    ExportError
+        An entry point, internal definition or guarded read is not where the rewrite expects it.
     """
     zeros = f"{plan.prefix}_casadi_zeros"
     biggest, rewritten = 1, 0
@@ -184,7 +280,23 @@ def read_inputs_unconditionally(plan: ExportPlan, text: str, sizes: dict[str, Wo
 
 
 def static_helpers(lines: list[str]) -> list[str]:
-    """casadi's helpers (``casadi_sq``, ...) are global but internal: file scope keeps the library's symbols prefixed."""
+    """casadi's helpers (``casadi_sq``, ...) are global but internal: file scope keeps the library's symbols prefixed.
+
+    Parameters
+    ----------
+    lines : list of str
+        The C source's lines.
+
+    Returns
+    -------
+    list of str
+        The lines with each global helper definition made ``static``.
+
+    Raises
+    ------
+    ExportError
+        A helper's definition matches neither ``static`` nor :data:`GLOBAL_HELPER`.
+    """
     text = "\n".join(lines)
     for name in HELPER_DEFINE.findall(text):
         defs = [ln for ln in lines if re.match(rf"^(static )?[\w \*]*\b{name}\(", ln) and not ln.startswith("#")]
@@ -194,7 +306,25 @@ def static_helpers(lines: list[str]) -> list[str]:
 
 
 def prototypes(plan: ExportPlan, lines: list[str]) -> list[str]:
-    """Declarations of every function casadi exports, in the header's types (``casadi_real`` -> double, ...)."""
+    """Declarations of every function casadi exports, in the header's types (``casadi_real`` -> double, ...).
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    lines : list of str
+        The C source's lines.
+
+    Returns
+    -------
+    list of str
+        One declaration per exported function, ending in ``;``.
+
+    Raises
+    ------
+    ExportError
+        A planned function has no exported definition.
+    """
     protos = []
     for ln in lines:
         m = EXPORTED.match(ln)
@@ -208,7 +338,18 @@ def prototypes(plan: ExportPlan, lines: list[str]) -> list[str]:
 
 
 def casadi_code(plan: ExportPlan) -> str:
-    """casadi's C for every planned function, as its code generator writes it."""
+    """casadi's C for every planned function, as its code generator writes it.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+
+    Returns
+    -------
+    str
+        The generated C source.
+    """
     cg = ca.CodeGenerator(f"{plan.prefix}_casadi", codegen_options(plan))
     for cf in plan.functions:
         cg.add(cf.function)
@@ -216,7 +357,24 @@ def casadi_code(plan: ExportPlan) -> str:
 
 
 def rewrite(plan: ExportPlan, text: str) -> tuple[str, dict[str, WorkSizes], list[str]]:
-    """casadi's C made warning-free and NULL-checked once per input; its work sizes; its exported prototypes."""
+    """casadi's C made warning-free and NULL-checked once per input; its work sizes; its exported prototypes.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    text : str
+        casadi's generated C (:func:`casadi_code`).
+
+    Returns
+    -------
+    source : str
+        The rewritten C, ending in a newline.
+    sizes : dict of str to WorkSizes
+        The work sizes by casadi symbol.
+    prototypes : list of str
+        The exported functions' declarations.
+    """
     sizes = work_sizes(plan, text)
     text = read_inputs_unconditionally(plan, text, sizes)
     lines = silence_unused_parameters(static_helpers(text.splitlines()))
@@ -224,5 +382,20 @@ def rewrite(plan: ExportPlan, text: str) -> tuple[str, dict[str, WorkSizes], lis
 
 
 def casadi_source(plan: ExportPlan) -> tuple[str, dict[str, WorkSizes], list[str]]:
-    """:func:`casadi_code` after :func:`rewrite`."""
+    """:func:`casadi_code` after :func:`rewrite`.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+
+    Returns
+    -------
+    source : str
+        The rewritten C.
+    sizes : dict of str to WorkSizes
+        The work sizes by casadi symbol.
+    prototypes : list of str
+        The exported functions' declarations.
+    """
     return rewrite(plan, casadi_code(plan))

@@ -33,7 +33,19 @@ GENERATED_BY = "impulsekit export-c"
 
 
 def render(plan: ExportPlan) -> dict[str, str]:
-    """Every file of the package as ``{name: text}``, deterministic for the same plan."""
+    """Every file of the package as ``{name: text}``, deterministic for the same plan.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan (:func:`impulsekit.codegen.plan.plan_export`).
+
+    Returns
+    -------
+    dict of str to str
+        ``<prefix>.h``, ``<prefix>.c``, ``example.c``, ``Makefile``, ``README.md`` and
+        ``export.json`` (which lists the others' sha256).
+    """
     casadi_c, sizes, protos = casadi_source(plan)
     files = {
         f"{plan.prefix}.h": render_header(plan, sizes, protos),
@@ -81,7 +93,24 @@ def _is_export(path: Path) -> bool:
 
 
 def check_out_dir(out_dir: str | os.PathLike) -> Path:
-    """``out_dir`` may be new, empty, or a previous export (replaced whole); anything else is refused."""
+    """``out_dir`` may be new, empty, or a previous export (replaced whole); anything else is refused.
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        The destination folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir`` as a path.
+
+    Raises
+    ------
+    ExportError
+        ``out_dir`` is a file, holds files of something other than an export, or its path runs
+        through a file.
+    """
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ExportError(f"--out {out}: expected a directory, got a file")
@@ -96,7 +125,27 @@ def check_out_dir(out_dir: str | os.PathLike) -> Path:
 
 
 def write_package(files: dict[str, str], out_dir: str | os.PathLike) -> Path:
-    """Write ``files`` into ``out_dir`` atomically (:mod:`impulsekit.core.atomic`): a staging sibling, then a swap."""
+    """Write ``files`` into ``out_dir`` atomically (:mod:`impulsekit.core.atomic`): a staging sibling, then a swap.
+
+    Parameters
+    ----------
+    files : dict of str to str
+        File name to text (:func:`render`).
+    out_dir : str or path-like
+        The destination folder (see :func:`check_out_dir`).
+
+    Returns
+    -------
+    pathlib.Path
+        The package folder.
+
+    Raises
+    ------
+    ExportError
+        The destination is refused (:func:`check_out_dir`).
+    OutputError
+        The write failed or another process is writing it; ``out_dir`` is untouched.
+    """
     out = check_out_dir(out_dir)
     with atomic_directory(out, check=check_out_dir) as tmp:  # re-checked under the lock, just before the swap
         for name, text in sorted(files.items()):
@@ -107,7 +156,30 @@ def write_package(files: dict[str, str], out_dir: str | os.PathLike) -> Path:
 def export_package(art: ModelArtifact, out_dir: str | os.PathLike, prefix: str | None = None, functions=None) -> Path:
     """Export the model ``art`` as a C package in ``out_dir`` (what ``impulsekit export-c`` writes).
 
-    Returns the package directory. ``out_dir`` may be new, empty or a previous export.
+    ``out_dir`` may be new, empty or a previous export.
+
+    Parameters
+    ----------
+    art : ModelArtifact
+        The model in memory.
+    out_dir : str or path-like
+        The destination folder.
+    prefix : str, optional
+        Prefix of every external C symbol (default: the model's name).
+    functions : iterable of str, optional
+        The functions to export (default: all).
+
+    Returns
+    -------
+    pathlib.Path
+        The package directory.
+
+    Raises
+    ------
+    ExportError
+        The destination is refused or the request is invalid (:func:`~impulsekit.codegen.plan.plan_export`).
+    OutputError
+        The write failed; nothing was changed.
     """
     check_out_dir(out_dir)  # fail before generating anything
     plan = plan_export(art, prefix=prefix, functions=functions, origin="export-c")

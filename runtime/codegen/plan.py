@@ -55,7 +55,17 @@ MAX_PREFIX = 48
 
 @dataclass(frozen=True)
 class CArg:
-    """One input or output of an exported function: dense, column-major, ``rows x cols`` doubles."""
+    """One input or output of an exported function: dense, column-major, ``rows x cols`` doubles.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name (a C identifier).
+    rows, cols : int
+        Its shape.
+    unit : str
+        Its unit (e.g. ``"N s"``; several joined by ``", "`` when they differ by joint).
+    """
 
     name: str
     rows: int
@@ -64,14 +74,17 @@ class CArg:
 
     @property
     def size(self) -> int:
+        """The number of doubles, ``rows * cols``."""
         return self.rows * self.cols
 
     @property
     def scalar(self) -> bool:
+        """True when the argument is one double."""
         return self.size == 1
 
     @property
     def shape(self) -> str:
+        """The shape as the header shows it: ``"scalar"``, ``"[rows]"`` or ``"[rowsxcols]"``."""
         if self.scalar:
             return "scalar"
         if self.cols == 1:
@@ -81,7 +94,27 @@ class CArg:
 
 @dataclass(frozen=True)
 class CFunction:
-    """An exported function: its manifest name, its C names and its casadi function (renamed, dense)."""
+    """An exported function: its manifest name, its C names and its casadi function (renamed, dense).
+
+    Parameters
+    ----------
+    name : str
+        The function's name in the manifest (e.g. ``impulse``).
+    symbol : str
+        The typed API's C symbol, ``<prefix>_<name>``.
+    casadi_symbol : str
+        The C symbol in casadi's calling convention, ``<prefix>_<name>_casadi``.
+    macro : str
+        The macro prefix, ``<PREFIX>_<NAME>``.
+    description : str
+        One line describing the function.
+    inputs, outputs : tuple of CArg
+        Its arguments, in order.
+    instructions : int
+        The casadi function's instruction count.
+    function : casadi.Function
+        The function renamed to ``casadi_symbol``, with dense outputs.
+    """
 
     name: str
     symbol: str  # typed API: <prefix>_<name>
@@ -96,7 +129,41 @@ class CFunction:
 
 @dataclass(frozen=True)
 class ExportPlan:
-    """Everything :func:`render` needs: validated names, signatures and the model's facts."""
+    """Everything :func:`render` needs: validated names, signatures and the model's facts.
+
+    Parameters
+    ----------
+    model : str
+        The model's name.
+    prefix : str
+        Prefix of every external C symbol.
+    macro : str
+        ``prefix.upper()``, the prefix of the header's macros.
+    spec_sha256 : str
+        sha256 of the model's spec.
+    tools : dict
+        Versions of the tools that made the model.
+    planar : bool
+        The model moves in the x-y plane.
+    closed : bool
+        The model has closure constraints.
+    joints : tuple of str
+        Every joint's name.
+    joint_types : tuple of str
+        ``"revolute"`` or ``"prismatic"`` per joint.
+    independent : tuple of str
+        The independent joints.
+    task_dim : int
+        2 (planar) or 3 (spatial).
+    example_posture : tuple of float
+        The posture the example program evaluates, rad or m (every joint).
+    functions : tuple of CFunction
+        The exported functions, in header order.
+    complete : bool
+        Every function of the manifest is exported.
+    origin : str, optional
+        The command that made the package, one of :data:`ORIGINS`.
+    """
 
     model: str
     prefix: str
@@ -116,11 +183,23 @@ class ExportPlan:
 
     @property
     def function_names(self) -> list[str]:
+        """The exported functions' manifest names, in header order."""
         return [f.name for f in self.functions]
 
 
 def regenerate_command(plan: ExportPlan) -> str:
-    """The command that makes this package again: the one that made it (its :attr:`ExportPlan.origin`)."""
+    """The command that makes this package again: the one that made it (its :attr:`ExportPlan.origin`).
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The package's plan.
+
+    Returns
+    -------
+    str
+        A command line with ``SPEC``/``DIR`` placeholders.
+    """
     if plan.origin == "derive":
         return "impulsekit derive SPEC --out DIR"
     flag = "" if plan.complete else f" --functions {' '.join(plan.function_names)}"
@@ -128,7 +207,23 @@ def regenerate_command(plan: ExportPlan) -> str:
 
 
 def check_prefix(prefix: str) -> str:
-    """A symbol prefix must be a C identifier that cannot collide with the C library or casadi."""
+    """A symbol prefix must be a C identifier that cannot collide with the C library or casadi.
+
+    Parameters
+    ----------
+    prefix : str
+        The requested prefix.
+
+    Returns
+    -------
+    str
+        ``prefix``, unchanged.
+
+    Raises
+    ------
+    ExportError
+        Not a C identifier, a C keyword, starting with ``casadi`` or longer than :data:`MAX_PREFIX`.
+    """
     if not isinstance(prefix, str) or not _IDENT.match(prefix):
         raise ExportError(f"--prefix: expected a C identifier (a letter, then letters, digits or _), got {prefix!r}")
     if prefix in C_KEYWORDS:
@@ -141,6 +236,18 @@ def check_prefix(prefix: str) -> str:
 
 
 def ordered_functions(names) -> list[str]:
+    """Function names in header order: those of :data:`ORDER` first, in its order, then the rest sorted.
+
+    Parameters
+    ----------
+    names : iterable of str
+        Function names.
+
+    Returns
+    -------
+    list of str
+        The names, ordered.
+    """
     rank = {n: i for i, n in enumerate(ORDER)}
     return sorted(names, key=lambda n: (rank.get(n, len(ORDER)), n))
 
@@ -223,14 +330,27 @@ def plan_export(art: ModelArtifact, prefix: str | None = None, functions=None, o
 
     Parameters
     ----------
-    art
+    art : ModelArtifact
         The model in memory (:class:`impulsekit.core.artifact.ModelArtifact`).
-    prefix
+    prefix : str, optional
         Prefix of every external symbol (default: the model's name).
-    functions
+    functions : iterable of str, optional
         Names of the functions to export (default: every function of the model).
-    origin
+    origin : str, optional
         The command that makes the package (one of :data:`ORIGINS`), named in its banners.
+
+    Returns
+    -------
+    ExportPlan
+        The validated plan, each function renamed for C and made dense.
+
+    Raises
+    ------
+    ExportError
+        A bad prefix, an unknown or empty function list, a function or argument name that is not a
+        usable C identifier, or colliding C symbols.
+    ValueError
+        ``origin`` is not one of :data:`ORIGINS`.
     """
     if origin not in ORIGINS:
         raise ValueError(f"origin: expected one of {ORIGINS}, got {origin!r}")

@@ -12,7 +12,22 @@ from impulsekit.codegen.plan import CArg, CFunction, ExportPlan, regenerate_comm
 
 
 def banner(plan: ExportPlan, what: str, style: str = "c") -> list[str]:
-    """The "generated, do not edit" banner: what the file is, the command that made it, the model, the tools."""
+    """The "generated, do not edit" banner: what the file is, the command that made it, the model, the tools.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    what : str
+        What the file is, after ``<prefix>: ``.
+    style : {"c", "make"}, optional
+        A C block comment, or ``#`` lines (anything but ``"c"``).
+
+    Returns
+    -------
+    list of str
+        The banner's lines.
+    """
     tools = ", ".join(f"{k} {v}" for k, v in sorted(plan.tools.items()))
     note = "   (SPEC: this model's spec file; the C package is written to DIR/c)" if plan.origin == "derive" else ""
     lines = [
@@ -81,6 +96,22 @@ def _arg_table(plan: ExportPlan, args: tuple[CArg, ...], output: bool) -> list[s
 
 
 def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[str]) -> str:
+    """The package's header ``<prefix>.h``: the documented typed API of every exported function.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    sizes : dict of str to WorkSizes
+        The work sizes by casadi symbol.
+    protos : list of str
+        casadi's exported prototypes (:func:`~impulsekit.codegen.ctext.prototypes`).
+
+    Returns
+    -------
+    str
+        The header's text.
+    """
     P, p = plan.macro, plan.prefix
     guard = f"{P}_H_INCLUDED"
     work_max = max((sizes[cf.casadi_symbol].sz_w for cf in plan.functions), default=0)
@@ -160,6 +191,22 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
 
 
 def render_source(plan: ExportPlan, casadi_c: str, sizes: dict[str, WorkSizes]) -> str:
+    """The package's source ``<prefix>.c``: casadi's rewritten code and the typed wrappers around it.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    casadi_c : str
+        casadi's C after :func:`~impulsekit.codegen.ctext.rewrite`.
+    sizes : dict of str to WorkSizes
+        The work sizes by casadi symbol.
+
+    Returns
+    -------
+    str
+        The source's text.
+    """
     p = plan.prefix
     L = banner(plan, "casadi-generated functions of the model and their typed wrappers (C99, libm only)")
     L += [

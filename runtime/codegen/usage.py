@@ -11,7 +11,22 @@ EXAMPLE_WORKPIECE_MASS = 0.35  # kg, the paper's soft material
 
 
 def example_inputs(plan: ExportPlan, cf: CFunction) -> list[tuple[CArg, list[float]]]:
-    """The example's input values: the posture, +x, the paper's speed, e = 0, the soft material."""
+    """The example's input values: the posture, +x, the paper's speed, e = 0, the soft material.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan (its ``example_posture``).
+    cf : CFunction
+        The function the example calls.
+
+    Returns
+    -------
+    list of tuple of (CArg, list of float)
+        Each input with its values (column-major): ``q``/``joints`` the example posture (rad or m),
+        ``direction`` +x, ``speed`` 0.6 m/s, ``velocity`` 0.6 m/s along +x,
+        ``workpiece_inverse_mass`` 1/0.35 kg^-1, ``qd`` 0.5 each; anything else zero.
+    """
     out = []
     for a in cf.inputs:
         unit_x = [1.0] + [0.0] * (a.size - 1)
@@ -39,6 +54,18 @@ def _c_double(x: float) -> str:
 
 
 def render_example(plan: ExportPlan) -> str:
+    """The package's ``example.c``: every exported function at one posture (the impulse first).
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+
+    Returns
+    -------
+    str
+        The program's text; it takes an optional posture on its command line.
+    """
     p, P = plan.prefix, plan.macro
     posture_input = next((a for cf in plan.functions for a in cf.inputs if a.name in ("q", "joints")), None)
     n_post = posture_input.size if posture_input else 0
@@ -114,6 +141,18 @@ def render_example(plan: ExportPlan) -> str:
 
 
 def render_makefile(plan: ExportPlan) -> str:
+    """The package's ``Makefile``: builds ``lib<prefix>.a``, ``lib<prefix>.so`` and the example.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+
+    Returns
+    -------
+    str
+        The Makefile's text.
+    """
     p = plan.prefix
     L = banner(plan, "builds lib" + p + ".a, lib" + p + ".so and the example", style="make")
     L += [
@@ -162,6 +201,20 @@ def render_makefile(plan: ExportPlan) -> str:
 
 
 def render_readme(plan: ExportPlan, sizes: dict[str, WorkSizes]) -> str:
+    """The package's ``README.md``: how to build, run and call the exported functions.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    sizes : dict of str to WorkSizes
+        The work sizes by casadi symbol.
+
+    Returns
+    -------
+    str
+        The README's Markdown text.
+    """
     p, P = plan.prefix, plan.macro
     L = [
         f"# `{p}`: C code of the impulsekit model `{plan.model}`",
