@@ -75,6 +75,19 @@ class _Newton:
 
 @dataclass
 class IKResult:
+    """Postures for K targets under a policy, and why each unreachable one is.
+
+    Parameters
+    ----------
+    q : ndarray, shape (K, n)
+        The postures (the independent joints), rad or m; NaN where unreachable.
+    reachable : ndarray of bool, shape (K,)
+        A posture was found for the target.
+    reason : list of str
+        Per target, why it is unreachable; ``""`` when reachable.
+    joints : ndarray, shape (K, N), optional
+        Every joint (a closed chain's assembly), rad or m; None (the default) means ``q``.
+    """
     q: np.ndarray  # (K, n) postures (the independent joints), NaN where unreachable
     reachable: np.ndarray  # (K,) bool
     reason: list[str]  # per target, "" when reachable
@@ -86,7 +99,24 @@ class IKResult:
 
 
 class PostureSolver:
-    """Inverse kinematics of the contact point under a policy, for one target or many."""
+    """Inverse kinematics of the contact point under a policy, for one target or many.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    policy : Policy or str, optional
+        The posture policy, or its text for :func:`~impulsekit.posture.policies.parse_policy`
+        (default: the model's default policy).
+    seeds : int, optional
+        Number of Halton starting points over the free joints' ranges (5 % to 95 % of each
+        range; ``+-pi`` for unlimited joints).
+
+    Raises
+    ------
+    InputError
+        The policy leaves more or fewer free joints than it has conditions, or cannot be parsed.
+    """
 
     def __init__(self, model, policy: Policy | str | None = None, seeds: int = 8):
         self.model = model
@@ -107,6 +137,28 @@ class PostureSolver:
         self.seeds = lo + (hi - lo) * (0.05 + 0.9 * h)
 
     def solve(self, targets) -> IKResult:
+        """The postures reaching each target under the policy.
+
+        Each target is solved from every seed; among the converged solutions (residual below
+        ``TOL``) within the joint limits and on the policy's branch, the one nearest the middle of
+        the joint ranges is taken. The impulse-optimal policy is handed to its registered solver.
+
+        Parameters
+        ----------
+        targets : array_like, shape (K, m) or (m,)
+            Contact points in the base frame, m (m: the model's task dimension).
+
+        Returns
+        -------
+        IKResult
+            The postures, the reachable mask and a reason per unreachable target (outside the
+            reach, every solution outside the joint limits, or none on the policy's branch).
+
+        Raises
+        ------
+        InputError
+            A target is not finite or has the wrong number of coordinates.
+        """
         model, n = self.model, self.model.n_joints
         T = np.atleast_2d(np.asarray(targets, dtype=float))
         if T.shape[1] != model.task_dim or not np.all(np.isfinite(T)):
@@ -149,7 +201,25 @@ class PostureSolver:
         return IKResult(qs[:, model.independent_index], reach, reasons, joints=qs)
 
     def posture(self, target) -> np.ndarray:
-        """The posture reaching one target, or :class:`UnreachableError`."""
+        """The posture reaching one target, or :class:`UnreachableError`.
+
+        Parameters
+        ----------
+        target : array_like, shape (m,)
+            The contact point in the base frame, m.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The independent joints, rad or m.
+
+        Raises
+        ------
+        UnreachableError
+            The target cannot be reached under the policy (the message says why).
+        InputError
+            The target is not finite or has the wrong number of coordinates.
+        """
         r = self.solve(np.asarray(target, dtype=float)[None, :])
         if not r.reachable[0]:
             pt = ", ".join(f"{v:g}" for v in np.asarray(target, dtype=float))

@@ -19,14 +19,21 @@ from impulsekit.core.errors import InputError
 class Policy:
     """How a posture is chosen for a contact point.
 
-    Attributes
+    Parameters
     ----------
-    name : short name used in titles and summaries
-    fixed : (joint index, value) pairs
-    tool_angle : planar arms: absolute angle of the contact link, rad (None: free)
-    branch : (joint index, sign) pairs, each requiring ``sign * q[joint] >= 0``
-    optimize : a contact direction n: the posture maximises F_imp along n over the joints
-        left free (the ``impulse_optimal`` policy); None: the conditions above determine it
+    name : str
+        Short name used in titles and summaries.
+    fixed : tuple of (int, float), optional
+        (joint index, value) pairs, rad or m.
+    tool_angle : float or None, optional
+        Planar arms: absolute angle of the contact link, rad (None: free).
+    branch : tuple of (int, int), optional
+        (joint index, sign) pairs, each requiring ``sign * q[joint] >= 0``.
+    description : str, optional
+        One line for summaries (not compared).
+    optimize : tuple of float or None, optional
+        A contact direction n: the posture maximises F_imp along n over the joints left free
+        (the ``impulse_optimal`` policy); None: the conditions above determine it.
     """
 
     name: str
@@ -37,12 +44,38 @@ class Policy:
     optimize: tuple[float, ...] | None = None
 
     def free(self, n: int) -> list[int]:
+        """The joints the policy leaves free.
+
+        Parameters
+        ----------
+        n : int
+            The number of joints.
+
+        Returns
+        -------
+        list of int
+            Indices of the joints not in ``fixed``, ascending.
+        """
         fixed = {i for i, _ in self.fixed}
         return [i for i in range(n) if i not in fixed]
 
 
 def presets(model) -> dict[str, Policy]:
-    """Named policies for planar arms of three or more joints (the paper's kind)."""
+    """Named policies for planar arms of three or more joints (the paper's kind).
+
+    ``straight_wrist`` and ``horizontal_tool`` for a planar contact chain of three or more
+    joints; ``impulse_optimal`` (along +x) for every model.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+
+    Returns
+    -------
+    dict of str to Policy
+        The presets by name.
+    """
     out: dict[str, Policy] = {}
     chain = model.spec.get("contact", {}).get("chain", "")
     on_chain = [i for i, j in enumerate(model.joints) if j.split("/", 1)[0] == chain] or list(range(model.n_joints))
@@ -66,6 +99,26 @@ def presets(model) -> dict[str, Policy]:
 
 
 def default_policy(model) -> Policy:
+    """The policy used when none is given.
+
+    ``straight_wrist`` where the model has it; ``limits_only`` (any solution within the joint
+    limits) for a non-redundant arm.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+
+    Returns
+    -------
+    Policy
+        The default policy.
+
+    Raises
+    ------
+    InputError
+        A redundant arm without the ``straight_wrist`` preset: a policy must be given.
+    """
     p = presets(model)
     if "straight_wrist" in p:
         return p["straight_wrist"]
@@ -81,8 +134,29 @@ _TERM = re.compile(r"^(fix|tool|branch|impulse_optimal):(.+)$")
 
 
 def parse_policy(model, text: str | Policy | None) -> Policy:
-    """A policy from a preset name or terms ``fix:JOINT=V``, ``tool:ANGLE``, ``branch:JOINT>=0|<=0``,
-    ``impulse_optimal[:NX/NY[/NZ]]``, comma-separated."""
+    """A policy from a preset name or comma-separated terms.
+
+    The terms are ``fix:JOINT=V``, ``tool:ANGLE``, ``branch:JOINT>=0|<=0`` and
+    ``impulse_optimal[:NX/NY[/NZ]]``.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model (its joints, task dimension and presets).
+    text : str or Policy or None
+        A preset name, terms, a policy (returned as is), or None/``""`` for :func:`default_policy`.
+
+    Returns
+    -------
+    Policy
+        The policy.
+
+    Raises
+    ------
+    InputError
+        An unknown term or joint, a number that is not finite, a zero direction or one of the
+        wrong dimension, or ``tool:`` on a spatial model.
+    """
     if isinstance(text, Policy):
         return text
     if text is None or text == "":

@@ -24,10 +24,29 @@ PROVIDERS = {"impulse_optimal": "impulsekit.optimize.policy"}
 
 
 class PolicySolver(Protocol):
-    """Postures of one model under one policy, for many targets at once."""
+    """Postures of one model under one policy, for many targets at once.
+
+    A protocol: what a registered factory returns; it is not instantiated itself.
+
+    Parameters
+    ----------
+    *args, **kwargs : object
+        Not used (a protocol's constructor).
+    """
 
     def solve(self, targets: np.ndarray) -> IKResult:
-        """targets (K, m) -> :class:`~impulsekit.posture.ik.IKResult`."""
+        """targets (K, m) -> :class:`~impulsekit.posture.ik.IKResult`.
+
+        Parameters
+        ----------
+        targets : ndarray, shape (K, m)
+            Contact points in the base frame, m.
+
+        Returns
+        -------
+        IKResult
+            The postures and the reachable mask.
+        """
         ...
 
 
@@ -35,12 +54,41 @@ _FACTORIES: dict[str, Callable[[object, Policy], PolicySolver]] = {}
 
 
 def register_solver(kind: str, factory: Callable[[object, Policy], PolicySolver]) -> None:
-    """Make ``factory(model, policy)`` the solver of policies of ``kind`` (a later registration replaces it)."""
+    """Make ``factory(model, policy)`` the solver of policies of ``kind`` (a later registration replaces it).
+
+    Parameters
+    ----------
+    kind : str
+        The policy kind (e.g. ``"impulse_optimal"``).
+    factory : callable
+        ``factory(model, policy)`` returning a :class:`PolicySolver`.
+    """
     _FACTORIES[kind] = factory
 
 
 def policy_solver(kind: str, model, policy: Policy) -> PolicySolver:
-    """The registered solver of ``kind`` for ``model`` and ``policy``; an :class:`InputError` naming the import if none is."""
+    """The registered solver of ``kind`` for ``model`` and ``policy``; an :class:`InputError` naming the import if none is.
+
+    Parameters
+    ----------
+    kind : str
+        The policy kind.
+    model : Model
+        The loaded model.
+    policy : Policy
+        The policy to solve.
+
+    Returns
+    -------
+    PolicySolver
+        ``factory(model, policy)`` of the registered factory.
+
+    Raises
+    ------
+    InputError
+        No solver of ``kind`` is registered (the message names the module to import, from
+        :data:`PROVIDERS`).
+    """
     factory = _FACTORIES.get(kind)
     if factory is None:
         where = PROVIDERS.get(kind, "the module that provides it")
