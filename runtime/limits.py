@@ -30,6 +30,19 @@ def binding_limits(model, every_joint: bool) -> list[tuple[int, str, float, floa
 
     Columns index the independent joints, or every joint with ``every_joint``. Full-turn
     revolute joints and joints without finite limits are left out.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    every_joint : bool
+        Index every joint (a closed chain's full posture) instead of the independent ones.
+
+    Returns
+    -------
+    list of tuple of (int, str, float, float, str)
+        The column in a posture, the joint's name, its lower and upper limit (rad or m;
+        ``+-inf`` on an open side) and the unit ``"rad"`` or ``"m"``.
     """
     idx = range(model.n_joints) if every_joint else model.independent_index
     rows = []
@@ -49,6 +62,24 @@ def check(model_name: str, table, q, *, batch: bool | None = None, name: str = "
     ``table`` is :func:`binding_limits`' list; ``batch`` (default: ``q`` is 2-D) picks the
     message: one posture names the joint, value and range; a batch adds the count and the
     first offending row (0-based).
+
+    Parameters
+    ----------
+    model_name : str
+        The model's name, for the message.
+    table : list of tuple
+        :func:`binding_limits`' list.
+    q : array_like, shape (n,) or (N, n)
+        Postures, rad or m, in the table's columns.
+    batch : bool or None, optional
+        Word the message for a batch; default: ``q`` is 2-D.
+    name : str, optional
+        The argument's name in the message.
+
+    Raises
+    ------
+    JointLimitError
+        A value is outside its joint's limits by more than :data:`LIMIT_TOLERANCE`.
     """
     a = np.asarray(q, dtype=float)
     batch = a.ndim == 2 if batch is None else batch

@@ -124,6 +124,21 @@ def workpiece(mass: float | str) -> dict:
 
     ``mass_kg`` is ``inf`` for a rigid wall (written ``"inf"`` in JSON, see
     :mod:`impulsekit.core.jsonout`); a mass equal to a material's is named after it.
+
+    Parameters
+    ----------
+    mass : float or str
+        M_c in kg, a material name (``soft``, ``hard``) or ``inf``/``"wall"``.
+
+    Returns
+    -------
+    dict
+        ``{"name": str, "mass_kg": float}``.
+
+    Raises
+    ------
+    InputError
+        ``mass`` is not a positive mass or a known material.
     """
     inv = workpiece_inverse_mass(mass)
     if inv == 0.0:
@@ -305,9 +320,26 @@ class Model:
         return cache[every_joint]
 
     def check_limits(self, q, *, every_joint: bool = False, batch: bool | None = None, name: str = "q") -> None:
-        """Raise :class:`JointLimitError` when a posture ``q`` ((n,) or (N, n), rad or m) puts a
-        joint outside its limits; ``every_joint``: ``q`` holds every joint of a closed chain.
-        The rule (tolerance, full-turn joints, the message) is :func:`impulsekit.limits.check`."""
+        """Raise :class:`JointLimitError` when a posture ``q`` puts a joint outside its limits.
+
+        The rule (tolerance, full-turn joints, the message) is :func:`impulsekit.limits.check`.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (N, n)
+            Postures, rad or m: the independent joints, or every joint with ``every_joint``.
+        every_joint : bool, optional
+            ``q`` holds every joint of a closed chain.
+        batch : bool or None, optional
+            Word the message for a batch (the count and first offending row); default: ``q`` is 2-D.
+        name : str, optional
+            The argument's name in the message.
+
+        Raises
+        ------
+        JointLimitError
+            A joint is outside its limits (beyond ``LIMIT_TOLERANCE``).
+        """
         check(self.name, self._limit_table(every_joint), q, batch=batch, name=name)
 
     def _vecn(self, q, name: str) -> np.ndarray:
