@@ -97,6 +97,27 @@ def write_model(
     """Serialize the functions, their C package and the manifest into ``out_dir`` (replaced whole, atomically).
 
     ``manifest.json`` is strict JSON (:func:`impulsekit.core.artifact.manifest_text`).
+
+    Parameters
+    ----------
+    spec : ArmSpec
+        The validated spec the functions were derived from.
+    functions : dict of str to tuple of (casadi.Function, dict)
+        ``{name: (function, units)}`` (:func:`~impulsekit.modeling.functions.build_functions`).
+    out_dir : str or pathlib.Path
+        The model folder to write (see :func:`check_model_folder`).
+    closure : ClosureInfo, optional
+        A closed chain's validated closure (its independent joints and reference posture).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir``.
+
+    Raises
+    ------
+    OutputError
+        ``out_dir`` holds something derive did not make, or the write failed; nothing was changed.
     """
     out_dir = Path(out_dir)
     with atomic_directory(out_dir, check=check_model_folder) as tmp:
@@ -152,8 +173,20 @@ def _first(out: Path) -> str:
 def check_model_folder(out_dir: str | Path) -> Path:
     """Refuse an ``out_dir`` that derive may not replace (see the module docstring).
 
-    Raises :class:`~impulsekit.core.errors.OutputError`, naming the first file that is in the
-    way; ``out_dir`` is untouched. Returns ``out_dir`` as a path.
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        The destination folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir`` as a path.
+
+    Raises
+    ------
+    OutputError
+        Naming the first file that is in the way; ``out_dir`` is untouched.
     """
     out = check_destination(out_dir)
     if out.is_dir() and any(out.iterdir()):
@@ -185,6 +218,30 @@ def derive(
 
     ``out_dir`` is checked (:func:`check_model_folder`) and ``spec`` sized against ``max_joints``
     (None: no limit) before anything is derived; ``progress(message)`` hears each stage.
+
+    Parameters
+    ----------
+    spec : ArmSpec
+        The validated spec (:func:`~impulsekit.modeling.spec.parse.load_spec`).
+    out_dir : str or pathlib.Path
+        The model folder to write.
+    progress : callable, optional
+        ``progress(message)``, called with a line per stage.
+    max_joints : int or None, optional
+        The most joints derived (the symbolic derivation grows steeply with the joint count).
+
+    Returns
+    -------
+    pathlib.Path
+        The model folder.
+
+    Raises
+    ------
+    SpecError
+        More joints than ``max_joints``, a contact point no joint can move, or closures that do
+        not assemble within the joint limits or whose independent joints cannot drive them.
+    OutputError
+        ``out_dir`` may not be replaced, or the write failed.
     """
     t0 = time.perf_counter()
     progress = progress or (lambda msg: None)

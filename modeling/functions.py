@@ -107,7 +107,28 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
 
 
 def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progress: Callable[[str], None] | None = None) -> list:
-    """Every generated function: ``[(name, [(input, SX, unit), ...], [(output, SX, unit), ...]), ...]``."""
+    """Every generated function: ``[(name, [(input, SX, unit), ...], [(output, SX, unit), ...]), ...]``.
+
+    Parameters
+    ----------
+    arm : SymbolicArm
+        The symbolic model.
+    closure : ClosureInfo, optional
+        A closed chain's validated closure (required when the spec has closures).
+    progress : callable, optional
+        ``progress(message)``, called with a line per stage.
+
+    Returns
+    -------
+    list of tuple
+        ``(name, inputs, outputs)``, each input and output a ``(name, casadi.SX, unit)``; a unit
+        is a string, or a list of strings (one per joint).
+
+    Raises
+    ------
+    ValueError
+        A closed chain without its ``closure``.
+    """
     progress = progress or (lambda msg: None)
     closed = bool(arm.spec.closures)
     if closed and closure is None:
@@ -162,8 +183,20 @@ def build_functions(
 ) -> dict[str, tuple[ca.Function, dict]]:
     """Translate the symbolic model into named casadi functions (:func:`function_table`).
 
-    Returns ``{name: (function, units)}`` where units maps every input and output name to a
-    unit string (a list for per-joint units).
+    Parameters
+    ----------
+    arm : SymbolicArm
+        The symbolic model.
+    progress : callable, optional
+        ``progress(message)``, called once per function.
+    closure : ClosureInfo, optional
+        A closed chain's validated closure.
+
+    Returns
+    -------
+    dict of str to tuple of (casadi.Function, dict)
+        ``{name: (function, units)}`` where units maps every input and output name to a unit
+        string (a list for per-joint units).
     """
     progress = progress or (lambda msg: None)
     out: dict[str, tuple[ca.Function, dict]] = {}
@@ -184,7 +217,20 @@ def build_functions(
 
 
 def closure_functions(arm: SymbolicArm) -> tuple[ca.Function, ca.Function]:
-    """h(phi) and A(phi) alone, for validating the closure before the full build."""
+    """h(phi) and A(phi) alone, for validating the closure before the full build.
+
+    Parameters
+    ----------
+    arm : SymbolicArm
+        The symbolic model of a closed chain.
+
+    Returns
+    -------
+    residual : casadi.Function
+        ``closure_residual(joints)``: the closure residual h(phi), m and rad.
+    jacobian : casadi.Function
+        ``closure_jacobian(joints)``: A = dh/dphi.
+    """
     phi = ca.SX.sym("joints", arm.n)
     tr = Translator({arm.q[i]: phi[i] for i in range(arm.n)}, arm.ladder.defs)
     h = ca.Function("closure_residual", [phi], [tr.matrix(arm.closure_residual())])

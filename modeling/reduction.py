@@ -19,7 +19,18 @@ from impulsekit.modeling.translate import Translator
 
 @dataclass
 class Reduction:
-    """The reduced quantities (``reduce_sx``'s dict), the placeholder model and its bindings to them."""
+    """The reduced quantities (``reduce_sx``'s dict), the placeholder model and its bindings to them.
+
+    Parameters
+    ----------
+    quantities : dict of str to casadi.SX
+        :func:`~impulsekit.modeling.symbolic.closure.reduce_sx`'s quantities (inertia,
+        inertia_power, gravity, jacobian, G, Hphi, ...) over the independent joints.
+    model : ReducedArm
+        The placeholder model whose formulas are bound to them.
+    bind : dict
+        Each placeholder symbol of ``model`` to its reduced casadi entry.
+    """
 
     quantities: dict[str, ca.SX]
     model: ReducedArm
@@ -27,7 +38,22 @@ class Reduction:
 
 
 def reduce_to_independent(arm: SymbolicArm, full: Translator, closure: ClosureInfo) -> Reduction:
-    """Translate ``arm``'s full-coordinate quantities with ``full`` and reduce them to ``closure.independent``."""
+    """Translate ``arm``'s full-coordinate quantities with ``full`` and reduce them to ``closure.independent``.
+
+    Parameters
+    ----------
+    arm : SymbolicArm
+        The symbolic model of a closed chain.
+    full : Translator
+        The sympy -> casadi translator over every joint.
+    closure : ClosureInfo
+        The validated closure (independent and dependent joints).
+
+    Returns
+    -------
+    Reduction
+        The reduced quantities, the placeholder model and its bindings.
+    """
     red = reduce_sx(
         full.matrix(arm.closure_jacobian()), full.matrix(arm.closure_hessian()), full.matrix(arm.inertia_matrix()),
         full.matrix(arm.inertia_power_matrix()), full.matrix(arm.gravity_vector()), full.matrix(arm.contact_jacobian()),

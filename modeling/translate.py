@@ -82,7 +82,22 @@ SUPPORTED = tuple(RULES) + (sp.Pow, sp.Symbol, sp.Integer, sp.Rational, sp.Float
 
 
 class Translator:
-    """Translate sympy expressions over ``inputs`` (and ladder definitions) to casadi SX."""
+    """Translate sympy expressions over ``inputs`` (and ladder definitions) to casadi SX.
+
+    Call it on an expression (``tr(expr)``); each sub-expression is translated once and cached.
+
+    Parameters
+    ----------
+    inputs : Mapping of sympy.Symbol to casadi.SX
+        The free symbols and what they become.
+    definitions : Mapping of sympy.Symbol to sympy.Expr, optional
+        Ladder definitions (intermediate symbols); kept live, so later definitions are seen.
+
+    Raises
+    ------
+    UnsupportedExpressionError
+        On call: a node without a rule, or a free symbol that is neither an input nor a definition.
+    """
 
     def __init__(self, inputs: Mapping[sp.Symbol, ca.SX], definitions: Mapping[sp.Symbol, sp.Expr] | None = None):
         self.defs = definitions if definitions is not None else {}  # live: later definitions are seen
@@ -105,6 +120,23 @@ class Translator:
         return cache[expr]
 
     def matrix(self, m: sp.MatrixBase | list) -> ca.SX:
+        """A sympy matrix translated entry by entry.
+
+        Parameters
+        ----------
+        m : sympy.MatrixBase or list
+            The matrix (or nested list), shape (r, c).
+
+        Returns
+        -------
+        casadi.SX, shape (r, c)
+            The translated matrix.
+
+        Raises
+        ------
+        UnsupportedExpressionError
+            An entry holds a node without a rule.
+        """
         m = sp.Matrix(m)
         out = ca.SX(m.rows, m.cols)
         for i in range(m.rows):
