@@ -35,20 +35,55 @@ MAX_GRAVITY = 1e3
 
 
 class Collector:
-    """Collects problems for one file."""
+    """Collects problems for one file.
+
+    Parameters
+    ----------
+    source : str
+        The file's name, the ``source`` of every problem.
+    """
 
     def __init__(self, source: str):
         self.source = source
         self.problems: list[Problem] = []
 
     def add(self, fld: str, expected: str, got: Any) -> None:
+        """Record that field ``fld`` should hold ``expected`` but holds the value ``got``.
+
+        Parameters
+        ----------
+        fld : str
+            The field (e.g. ``chain[0].link[2].mass``).
+        expected : str
+            What it should hold, in words.
+        got : object
+            The value found; quoted in the message (``nothing`` for None, ``a table`` for a dict,
+            the length of a long list).
+        """
         self.problems.append(Problem(self.source, fld, expected, _show(got)))
 
     def add_text(self, fld: str, expected: str, got: str) -> None:
-        """Like :meth:`add` with ``got`` already in words (not a value to quote)."""
+        """Like :meth:`add` with ``got`` already in words (not a value to quote).
+
+        Parameters
+        ----------
+        fld : str
+            The field.
+        expected : str
+            What it should hold, in words.
+        got : str
+            What it holds, in words.
+        """
         self.problems.append(Problem(self.source, fld, expected, got))
 
     def raise_if_any(self) -> None:
+        """Raise every collected problem at once, if there is one.
+
+        Raises
+        ------
+        SpecError
+            Carrying every problem collected.
+        """
         if self.problems:
             raise SpecError(self.problems)
 
@@ -64,14 +99,42 @@ def _show(x: Any) -> str:
 
 
 def is_number(x: Any) -> bool:
-    """An int or float, not a bool (and no int too large for a float)."""
+    """An int or float, not a bool (and no int too large for a float).
+
+    Parameters
+    ----------
+    x : object
+        The value.
+
+    Returns
+    -------
+    bool
+        True when ``x`` is a number.
+    """
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         return False
     return isinstance(x, float) or abs(x) <= 2**1023
 
 
 def check_mass(col: Collector, fld: str, mass: Any, expected: str = "a positive finite mass in kg") -> bool:
-    """A positive finite number of kilograms, at most ``MAX_MASS``; False (and a problem) otherwise."""
+    """A positive finite number of kilograms, at most ``MAX_MASS``; False (and a problem) otherwise.
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    fld : str
+        The field.
+    mass : object
+        The value, kg.
+    expected : str, optional
+        The problem's "expected" text when the value is not a positive finite number.
+
+    Returns
+    -------
+    bool
+        True when the mass is valid.
+    """
     if not is_number(mass) or not math.isfinite(mass) or mass <= 0:
         col.add(fld, expected, mass)
         return False
@@ -82,7 +145,28 @@ def check_mass(col: Collector, fld: str, mass: Any, expected: str = "a positive 
 
 
 def check_bounded(col: Collector, fld: str, values: Any, bound: float, what: str, name: str) -> bool:
-    """Every component finite and within ``+-bound``; False (and one problem naming the bound) otherwise."""
+    """Every component finite and within ``+-bound``; False (and one problem naming the bound) otherwise.
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    fld : str
+        The field.
+    values : iterable of float
+        The components.
+    bound : float
+        The largest magnitude allowed, in the values' unit.
+    what : str
+        What the values are, for the message.
+    name : str
+        The bound's name (e.g. ``MAX_LENGTH``), for the message.
+
+    Returns
+    -------
+    bool
+        True when every component is finite and within the bound.
+    """
     vals = [float(v) for v in values]
     if not all(math.isfinite(v) for v in vals):
         col.add(fld, f"{len(vals)} finite numbers", vals)
@@ -117,7 +201,21 @@ def _eig_sym3(m: Mat3) -> list[float]:
 
 
 def check_inertia(col: Collector, fld: str, inertia: Mat3, mass: float) -> None:
-    """Physical validity (cf. drake RotationalInertia::IsPhysicallyValid): symmetric PD, triangle inequality."""
+    """Physical validity (cf. drake RotationalInertia::IsPhysicallyValid): symmetric PD, triangle inequality.
+
+    A massless link must have zero inertia; entries are bounded by ``MAX_INERTIA``.
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    fld : str
+        The field.
+    inertia : Mat3
+        The inertia about the centre of mass, 3x3 nested tuples, kg m^2.
+    mass : float
+        The link's mass, kg.
+    """
     if mass == 0.0:
         if any(v != 0.0 for row in inertia for v in row):
             col.add(fld, "zero inertia for a massless link", [list(r) for r in inertia])
@@ -136,7 +234,19 @@ def check_inertia(col: Collector, fld: str, inertia: Mat3, mass: float) -> None:
 
 
 def check_planar(col: Collector, chains: list[Chain], gravity: Vec3 | None) -> None:
-    """A planar model moves in the xy-plane: revolute axes along z, prismatic axes in the plane."""
+    """A planar model moves in the xy-plane: revolute axes along z, prismatic axes in the plane.
+
+    Also: in-plane gravity, and base and joint rotations ``[0, 0, yaw]``.
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    chains : list of Chain
+        The model's chains.
+    gravity : Vec3 or None
+        The gravity vector, m/s^2, or None.
+    """
     tol = 1e-12
     if gravity is not None and abs(gravity[2]) > tol:
         col.add("gravity", "an in-plane gravity [gx, gy, 0] for a planar model", list(gravity))
@@ -155,7 +265,17 @@ def check_planar(col: Collector, chains: list[Chain], gravity: Vec3 | None) -> N
 
 
 def check_chain_names(col: Collector, fld: str, ch: Chain) -> None:
-    """Each link name and each joint name used once in a chain."""
+    """Each link name and each joint name used once in a chain.
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    fld : str
+        The chain's field (e.g. ``chain[0]``).
+    ch : Chain
+        The chain.
+    """
     seen_l: set[str] = set()
     seen_j: set[str] = set()
     for k, lk in enumerate(ch.links):
@@ -168,7 +288,21 @@ def check_chain_names(col: Collector, fld: str, ch: Chain) -> None:
 
 
 def check_frame(col: Collector, fld: str, fr: Frame | None, chains: list[Chain], broken: Iterable[str] = ()) -> None:
-    """A frame names one of the chains and a link of it (frames on ``broken`` chains, already reported, are skipped)."""
+    """A frame names one of the chains and a link of it (frames on ``broken`` chains, already reported, are skipped).
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    fld : str
+        The frame's field (e.g. ``contact``).
+    fr : Frame or None
+        The frame; None is skipped.
+    chains : list of Chain
+        The model's chains (none at all is reported once elsewhere, so skipped here).
+    broken : iterable of str, optional
+        Names of chains whose problems are already reported.
+    """
     by_name = {c.name: c for c in chains}
     if fr is None or fr.chain in broken or not by_name:  # no chain at all is reported once, as such
         return

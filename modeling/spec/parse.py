@@ -226,6 +226,20 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     For a URDF, the contact point is ``contact_xyz`` (default the origin) in the frame of
     ``contact_link`` (default the last link of the chain).
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The spec file.
+    contact_link : str, optional
+        URDF only: the link carrying the contact point.
+    contact_xyz : Vec3, optional
+        URDF only: the contact point in that link's frame, m.
+
+    Returns
+    -------
+    ArmSpec
+        The validated spec (``source`` the file's path).
+
     Raises
     ------
     impulsekit.core.errors.SpecError
@@ -278,14 +292,48 @@ URDF_NAME_RULE = ("the URDF's <robot name>, lower-cased, every run of characters
 
 
 def urdf_model_name(robot: str | None, path: Path) -> str:
-    """The model name of a URDF spec, by ``URDF_NAME_RULE``: ``"My-Arm 2"`` -> ``my_arm_2``."""
+    """The model name of a URDF spec, by ``URDF_NAME_RULE``: ``"My-Arm 2"`` -> ``my_arm_2``.
+
+    Parameters
+    ----------
+    robot : str or None
+        The ``<robot>`` element's name attribute; the file's stem when empty or None.
+    path : pathlib.Path
+        The URDF file.
+
+    Returns
+    -------
+    str
+        A model name ``[a-z][a-z0-9_]*`` (``arm`` when nothing is left; ``arm_`` prefixed when it
+        would not start with a letter).
+    """
     raw = robot if robot and robot.strip() else path.stem
     name = re.sub(r"[^a-z0-9_]+", "_", raw.strip().lower()).strip("_") or "arm"
     return name if NAME_RE.match(name) else "arm_" + name
 
 
 def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None) -> ArmSpec:
-    """Validate a spec given as a dict (the parsed TOML)."""
+    """Validate a spec given as a dict (the parsed TOML).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML.
+    source : str, optional
+        The file's name, for messages.
+    base_dir : pathlib.Path, optional
+        The folder relative ``urdf`` paths of chains are read from (default: the working folder).
+
+    Returns
+    -------
+    ArmSpec
+        The validated spec.
+
+    Raises
+    ------
+    impulsekit.core.errors.SpecError
+        With every problem found, each naming the file, field, expectation and value.
+    """
     col = Collector(source)
     _unknown_keys(col, "", data, _TOP_KEYS)
     chains_raw = data.get("chain")

@@ -26,7 +26,27 @@ Mat3 = tuple[Vec3, Vec3, Vec3]
 
 @dataclass(frozen=True)
 class Joint:
-    """The joint that connects a link to its parent, placed in the parent link's frame."""
+    """The joint that connects a link to its parent, placed in the parent link's frame.
+
+    Parameters
+    ----------
+    name : str
+        The joint's name within its chain.
+    type : {"revolute", "prismatic", "fixed"}
+        The joint type.
+    axis : Vec3
+        Unit vector in the joint frame.
+    xyz : Vec3
+        Joint frame origin in the parent frame, m.
+    rpy : Vec3
+        Joint frame orientation in the parent frame, rad (URDF fixed-axis roll-pitch-yaw).
+    lower, upper : float, optional
+        Joint limits, rad or m (``-inf``/``inf``: unlimited).
+    effort : float, optional
+        Largest |torque| (N m) or |force| (N) the joint can exert; inf: unlimited.
+    velocity : float, optional
+        Largest |speed| of the joint, rad/s or m/s; inf: unlimited.
+    """
 
     name: str
     type: str  # "revolute" | "prismatic" | "fixed"
@@ -40,12 +60,27 @@ class Joint:
 
     @property
     def moving(self) -> bool:
+        """True unless the joint is ``fixed``."""
         return self.type != "fixed"
 
 
 @dataclass(frozen=True)
 class Link:
-    """A rigid body: mass, centre of mass and inertia about it, both in the link frame."""
+    """A rigid body: mass, centre of mass and inertia about it, both in the link frame.
+
+    Parameters
+    ----------
+    name : str
+        The link's name within its chain.
+    joint : Joint
+        The joint connecting it to its parent.
+    mass : float
+        kg; 0 only for URDF links without ``<inertial>`` (massless frames).
+    com : Vec3
+        Centre of mass, m, link frame.
+    inertia : Mat3
+        Inertia about the centre of mass, kg m^2, link frame.
+    """
 
     name: str
     joint: Joint
@@ -56,6 +91,19 @@ class Link:
 
 @dataclass(frozen=True)
 class Chain:
+    """A serial chain of links from a base placed in the world frame.
+
+    Parameters
+    ----------
+    name : str
+        The chain's name (the ``chain/`` part of its joints' qualified names).
+    base_xyz : Vec3
+        The base's origin in the world frame, m.
+    base_rpy : Vec3
+        The base's orientation in the world frame, rad (URDF roll-pitch-yaw).
+    links : tuple of Link
+        The links from the base outwards.
+    """
     name: str
     base_xyz: Vec3
     base_rpy: Vec3
@@ -64,7 +112,19 @@ class Chain:
 
 @dataclass(frozen=True)
 class Frame:
-    """A point (and frame) fixed on a link: chain, link and offset in the link frame."""
+    """A point (and frame) fixed on a link: chain, link and offset in the link frame.
+
+    Parameters
+    ----------
+    chain : str
+        The chain's name.
+    link : str
+        The link's name in that chain.
+    xyz : Vec3, optional
+        The offset in the link frame, m.
+    rpy : Vec3, optional
+        The orientation in the link frame, rad (URDF roll-pitch-yaw).
+    """
 
     chain: str
     link: str
@@ -74,6 +134,17 @@ class Frame:
 
 @dataclass(frozen=True)
 class Closure:
+    """A loop-closure constraint between two frames on the arm's chains.
+
+    Parameters
+    ----------
+    type : {"weld", "point"}
+        ``point``: the two frames' origins coincide; ``weld``: their orientations are also held.
+    a, b : Frame
+        The two frames.
+    rpy : Vec3, optional
+        Fixed rotation of ``b`` relative to ``a`` for a weld, rad (URDF roll-pitch-yaw).
+    """
     type: str  # "weld" | "point"
     a: Frame
     b: Frame
@@ -82,7 +153,27 @@ class Closure:
 
 @dataclass(frozen=True)
 class ArmSpec:
-    """A validated arm: chains, closures, contact point and the independent joint set."""
+    """A validated arm: chains, closures, contact point and the independent joint set.
+
+    Parameters
+    ----------
+    name : str
+        The model's name (``[a-z][a-z0-9_]*``).
+    planar : bool
+        The arm moves in the xy-plane.
+    gravity : Vec3
+        Gravity in the world frame, m/s^2.
+    chains : tuple of Chain
+        The chains, in file order.
+    contact : Frame
+        The contact point.
+    closures : tuple of Closure, optional
+        Loop closures (a closed chain); empty for a serial arm.
+    independent : tuple of str, optional
+        Qualified names of the independent joints of a closed chain.
+    source : str, optional
+        The spec file, for messages (not compared, not hashed).
+    """
 
     name: str
     planar: bool
@@ -100,14 +191,17 @@ class ArmSpec:
 
     @property
     def joint_specs(self) -> tuple[Joint, ...]:
+        """The :class:`Joint` of every moving joint, in the order of :attr:`joints`."""
         return tuple(l.joint for c in self.chains for l in c.links if l.joint.moving)
 
     @property
     def joint_types(self) -> tuple[str, ...]:
+        """The type (``revolute`` or ``prismatic``) of every moving joint."""
         return tuple(j.type for j in self.joint_specs)
 
     @property
     def limits(self) -> tuple[tuple[float, float], ...]:
+        """``(lower, upper)`` of every moving joint, rad or m (``+-inf``: unlimited)."""
         return tuple((j.lower, j.upper) for j in self.joint_specs)
 
     @property
@@ -126,20 +220,51 @@ class ArmSpec:
         return 2 if self.planar else 3
 
     def to_dict(self) -> dict[str, Any]:
+        """The spec's content as nested dicts and lists (``dataclasses.asdict``), without ``source``.
+
+        Returns
+        -------
+        dict of str to object
+            What :meth:`canonical_json` writes.
+        """
         d = asdict(self)
         d.pop("source")
         return d
 
     def canonical_json(self) -> str:
-        """Canonical text of the spec's content (floats by repr, keys sorted): what the hash covers."""
+        """Canonical text of the spec's content (floats by repr, keys sorted): what the hash covers.
+
+        Returns
+        -------
+        str
+            Compact JSON of :meth:`to_dict`.
+        """
         return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=True)
 
     def spec_hash(self) -> str:
+        """The spec's identity: sha256 of :meth:`canonical_json`.
+
+        Returns
+        -------
+        str
+            64 hexadecimal digits.
+        """
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()
 
 
 def rpy_matrix(rpy: Vec3) -> list[list[float]]:
-    """URDF roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    """URDF roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll).
+
+    Parameters
+    ----------
+    rpy : Vec3
+        Roll, pitch, yaw, rad (fixed axes x, y, z).
+
+    Returns
+    -------
+    list of list of float, shape (3, 3)
+        The rotation matrix, row-major, mapping the rotated frame's coordinates to the parent's.
+    """
     r, p, y = rpy
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
     return [

@@ -37,7 +37,26 @@ def _clean(v: float) -> float:
 
 
 def chain_from_urdf(col: Collector, fld: str, path: Path, chain_name: str, tip: str | None) -> Chain | None:
-    """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given)."""
+    """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given).
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems found.
+    fld : str
+        The field naming the URDF in messages (e.g. ``chain[0].urdf``).
+    path : pathlib.Path
+        The URDF file.
+    chain_name : str
+        The chain's name.
+    tip : str or None
+        The last link of the chain; None: the tree's only leaf.
+
+    Returns
+    -------
+    Chain or None
+        The chain (base at the world origin, unrotated), or None when problems were collected.
+    """
     robot = _load_robot(col, fld, path)
     if robot is None:
         return None
@@ -52,7 +71,18 @@ def chain_from_urdf(col: Collector, fld: str, path: Path, chain_name: str, tip: 
 
 
 def robot_name(path: Path) -> str | None:
-    """The ``name`` attribute of a readable URDF's ``<robot>`` element (None if it has none)."""
+    """The ``name`` attribute of a readable URDF's ``<robot>`` element (None if it has none).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The URDF file.
+
+    Returns
+    -------
+    str or None
+        The robot's name.
+    """
     robot = _load_robot(Collector(str(path)), "urdf", path)
     name = getattr(robot, "name", None)
     return name if isinstance(name, str) else None

@@ -35,7 +35,7 @@ class Problem:
     source : str
         The input's name, usually its file path.
     field : str
-        The field that is wrong (e.g. ``chain[0].links[2].mass``).
+        The field that is wrong (e.g. ``chain[0].link[2].joint.axis``).
     expected : str
         What the field should hold.
     got : str
