@@ -32,7 +32,23 @@ RANK_TOL = 1e-8
 
 @dataclass
 class ClosureInfo:
-    """What validation found: an assembled posture, the rank, the independent set used."""
+    """What validation found: an assembled posture, the rank, the independent set used.
+
+    Parameters
+    ----------
+    reference : ndarray, shape (N,)
+        An assembled posture, all joints, rad or m.
+    rank : int
+        The rank of the closure Jacobian A there.
+    rows : int
+        The number of closure rows.
+    independent : list of int
+        Indices of the independent joints (the mobility N - rank of them).
+    dependent : list of int
+        Indices of the other joints.
+    condition : float
+        The condition number of A_p at the reference.
+    """
 
     reference: np.ndarray  # an assembled posture, all joints
     rank: int
@@ -43,7 +59,39 @@ class ClosureInfo:
 
 
 def reduce_sx(A, Hc, inertia, power, gravity, Gx, Hx, ia: list[int], ip: list[int]) -> dict[str, ca.SX]:
-    """The reduced quantities in SX (shapes: A k x N, Hc k x N^2, power N x N^2, Hx m x N^2)."""
+    """The reduced quantities in SX (shapes: A k x N, Hc k x N^2, power N x N^2, Hx m x N^2).
+
+    The formulas of the module docstring (Freeman-Tesar transfer), with the A_p solves in the
+    casadi graph.
+
+    Parameters
+    ----------
+    A : casadi.SX, shape (k, N)
+        The closure Jacobian dh/dphi.
+    Hc : casadi.SX, shape (k, N*N)
+        The closure's second derivatives, row i column r*N + s = d A_ir / d phi_s.
+    inertia : casadi.SX, shape (N, N)
+        I*_phiphi over every joint.
+    power : casadi.SX, shape (N, N*N)
+        P*_phiphiphi flattened, (j, k*N + l) = P*_jkl.
+    gravity : casadi.SX, shape (N, 1)
+        The gravity load over every joint.
+    Gx : casadi.SX, shape (m, N)
+        The contact KIC G_phi^{v_I}.
+    Hx : casadi.SX, shape (m, N*N)
+        The contact's second-order KIC, flattened.
+    ia : list of int
+        The independent joints' indices.
+    ip : list of int
+        The dependent joints' indices (A_p square).
+
+    Returns
+    -------
+    dict of str to casadi.SX
+        ``G`` (N x na: G_a^phi), ``Hphi`` (N x na^2: H_aa^phi), ``inertia`` (na x na: I*_aa),
+        ``inertia_power`` (na x na^2: P*_aaa), ``gravity`` (na), ``jacobian`` (m x na:
+        G_a^{v_I}) and ``hessian`` (m x na^2), column b*na + c for pairs.
+    """
     N = A.shape[1]
     na = len(ia)
     Aa = A[:, ia]
@@ -95,6 +143,26 @@ def assemble_any(
     the loops, the one whose closure Jacobian (its ``columns``, the dependent joints if known)
     is best conditioned and that stays farthest from the joint limits: the reference from
     which the runtime assembles, so it should sit well inside the working mode.
+
+    Parameters
+    ----------
+    spec : ArmSpec
+        The spec (its joint limits; ``+-pi`` for unlimited joints).
+    residual : casadi.Function
+        h(phi), shape (k,).
+    jacobian : casadi.Function
+        A(phi), shape (k, N).
+    columns : list of int, optional
+        The columns of A whose conditioning is scored (default: all).
+    seeds : int, optional
+        Halton starting points (10 % to 90 % of each joint range).
+    iterations : int, optional
+        Most Newton steps per seed.
+
+    Returns
+    -------
+    ndarray, shape (N,) or None
+        The posture, rad or m; None when no seed closes the loops.
     """
     lim = np.array(spec.limits, dtype=float)
     lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -math.pi)
@@ -115,7 +183,22 @@ def assemble_any(
 
 
 def suggest_independent(A: np.ndarray, names: list[str], mobility: int) -> list[int]:
-    """Independent columns whose complement is best conditioned: greedy pivoting on the columns of A."""
+    """Independent columns whose complement is best conditioned: greedy pivoting on the columns of A.
+
+    Parameters
+    ----------
+    A : ndarray, shape (k, N)
+        The closure Jacobian at an assembled posture.
+    names : list of str
+        The joints' names (N).
+    mobility : int
+        The number of independent joints wanted.
+
+    Returns
+    -------
+    list of int
+        The independent joints' indices, ascending.
+    """
     k = A.shape[0]
     chosen: list[int] = []
     R = A.copy()
@@ -133,7 +216,29 @@ def suggest_independent(A: np.ndarray, names: list[str], mobility: int) -> list[
 
 
 def validate_closure(spec: ArmSpec, residual: ca.Function, jacobian: ca.Function) -> ClosureInfo:
-    """Assemble, find the mobility, check (or choose) the independent set. Raises SpecError."""
+    """Assemble, find the mobility, check (or choose) the independent set.
+
+    Parameters
+    ----------
+    spec : ArmSpec
+        The spec with closures (its ``independent`` set, if given, is checked).
+    residual : casadi.Function
+        h(phi).
+    jacobian : casadi.Function
+        A(phi).
+
+    Returns
+    -------
+    ClosureInfo
+        The reference posture, rank, rows, independent and dependent joints and the condition
+        of A_p.
+
+    Raises
+    ------
+    SpecError
+        The closures do not assemble within the joint limits, over-constrain the mechanism, the
+        given independent set has the wrong size, or its A_p is singular (a valid set is named).
+    """
     src = spec.source or "<spec>"
     names = list(spec.joints)
     N = len(names)

@@ -18,7 +18,19 @@ from impulsekit.modeling.symbolic.ladder import add, matmul, matvec, transpose
 
 @dataclass
 class ClosureRows:
-    """One entry per constraint row: h_i, A_i (n), the second-order KIC of row i (n x n), a label."""
+    """One entry per constraint row: h_i, A_i (n), the second-order KIC of row i (n x n), a label.
+
+    Parameters
+    ----------
+    rows : list of sympy.Expr
+        The residuals h_i (m or rad).
+    jacobian : list of list of sympy.Expr
+        The rows A_i of A = dh/dphi, n entries each.
+    hessian : list of list of list of sympy.Expr
+        The second-order KIC of each row, n x n.
+    labels : list of str
+        E.g. ``"closure[0] position x"``, ``"closure[0] orientation z"``.
+    """
 
     rows: list[sp.Expr]
     jacobian: list[list[sp.Expr]]
@@ -36,6 +48,16 @@ def closure_constraints(kin: ArmKinematics) -> ClosureRows:
     The rotational residual is the world-frame rotation vector of the orientation error
     for small errors (1/2 vee(R_t R_b^T - R_b R_t^T)), whose derivative is w_a - w_b at
     the solution: exact rows for assembly by Newton's method.
+
+    Parameters
+    ----------
+    kin : ArmKinematics
+        The kinematics of a spec with closures (its frames' KICs are named in ``kin.ladder``).
+
+    Returns
+    -------
+    ClosureRows
+        Every row of every closure, translation rows first in each closure.
     """
     L, n, spec = kin.ladder, kin.n, kin.spec
     out = ClosureRows([], [], [], [])

@@ -4,8 +4,8 @@ The body sums that make the inertia matrix, the inertia power array and the grav
 from the KICs of :mod:`~impulsekit.modeling.symbolic.kinematics`, and the inverse and
 forward dynamics over named I*, P* and gravity (solved by named LDL^T factors of I*).
 
-Conventions
------------
+Conventions:
+
 * ``I*[j][k] = sum_i m_i G^{c_i}_j . G^{c_i}_k + G^{w_i}_j . I_i^w G^{w_i}_k``.
 * ``P*[j][k][l] = sum_i m_i G^{c_i}_j . H^{c_i}_{kl} + G^{w_i}_j . (I_i^w H^{w_i}_{kl}
   + G^{w_i}_k x I_i^w G^{w_i}_l)``, so ``T = I* phi'' + phi'^T P* phi' + gravity``.
@@ -35,7 +35,15 @@ class DynamicsModel:
     n: int
 
     def ldl(self) -> tuple[list[list], list]:
-        """Named LDL^T factors of I* (unit lower L, diagonal D); cached."""
+        """Named LDL^T factors of I* (unit lower L, diagonal D); cached.
+
+        Returns
+        -------
+        L : list of list of sympy.Expr
+            n x n unit lower triangular factor (the strict lower part named ``L_i_j``).
+        D : list of sympy.Expr
+            The n diagonal entries, named ``D_j``.
+        """
         if hasattr(self, "_ldl"):
             return self._ldl
         L, n, A = self.ladder, self.n, self.inertia
@@ -51,7 +59,22 @@ class DynamicsModel:
         return self._ldl
 
     def solve_inertia(self, name: str, b: list) -> tuple[list, list]:
-        """x = I*^{-1} b by the named LDL^T factors; also returns y = L^{-1} b (for b^T I*^{-1} b)."""
+        """x = I*^{-1} b by the named LDL^T factors; also returns y = L^{-1} b (for b^T I*^{-1} b).
+
+        Parameters
+        ----------
+        name : str
+            Prefix of the ladder's names of y and x.
+        b : list of sympy.Expr
+            The right-hand side, n entries.
+
+        Returns
+        -------
+        x : list of sympy.Expr
+            I*^{-1} b.
+        y : list of sympy.Expr
+            L^{-1} b, so that ``b^T I*^{-1} b = sum_i y_i^2 / D_i``.
+        """
         Lf, D = self.ldl()
         L, n = self.ladder, self.n
         y = []
@@ -63,7 +86,15 @@ class DynamicsModel:
         return x, y
 
     def dynamics_model(self) -> dict:
-        """Inverse dynamics T = I* phi'' + phi'^T P* phi' + gravity, and forward dynamics."""
+        """Inverse dynamics T = I* phi'' + phi'^T P* phi' + gravity (eq. 2 without contact), and forward dynamics.
+
+        Returns
+        -------
+        dict
+            ``qd``, ``qdd``, ``tau``: the input symbols (n each); ``torque``: T of (qd, qdd);
+            ``acceleration``: phi'' = I*^{-1} (tau - bias) of (qd, tau); ``bias``:
+            phi'^T P* phi' + gravity. Cached.
+        """
         if hasattr(self, "_dyn"):
             return self._dyn
         L, n = self.ladder, self.n
@@ -83,7 +114,19 @@ class DynamicsModel:
 
 @dataclass
 class BodySums:
-    """I* (named entries), P* and gravity summed over the bodies, with each body's KICs."""
+    """I* (named entries), P* and gravity summed over the bodies, with each body's KICs.
+
+    Parameters
+    ----------
+    inertia : list of list of sympy.Expr
+        I*, n x n, each entry named ``I_j_k`` (symmetric).
+    inertia_power : list of list of list of sympy.Expr
+        P*, n x n x n.
+    gravity : list of sympy.Expr
+        The gravity load, n entries (named ``g_j``).
+    body_kics : dict of int to tuple
+        Body index -> (G^c, G^w columns, point name), for internal impulses.
+    """
 
     inertia: list[list[sp.Expr]]
     inertia_power: list[list[list[sp.Expr]]]
@@ -92,7 +135,20 @@ class BodySums:
 
 
 def body_sums(kin: ArmKinematics) -> BodySums:
-    """Sum I*, P* and gravity over the massive bodies of ``kin``, naming them in ``kin.ladder``."""
+    """Sum I*, P* and gravity over the massive bodies of ``kin``, naming them in ``kin.ladder``.
+
+    The sums are those of the module docstring's conventions.
+
+    Parameters
+    ----------
+    kin : ArmKinematics
+        The kinematics (its bodies' KICs are built here).
+
+    Returns
+    -------
+    BodySums
+        I*, P*, gravity and the massive bodies' KICs.
+    """
     L, n = kin.ladder, kin.n
     g = [num(v) for v in kin.spec.gravity]
     inertia = [[sp.Integer(0)] * n for _ in range(n)]

@@ -34,6 +34,13 @@ class ImpulseDynamics(DynamicsModel):
         eq. 12, non-negative), ``mobility`` n^T G I*^{-1} G^T n (the arm's inverse
         effective mass along n), ``impulse_vector`` F~_I on the arm (eq. 12; the workpiece
         receives -F~_I) and ``velocity_jump`` d phi' (eq. 6).
+
+        Returns
+        -------
+        dict of str to sympy.Expr
+            The input symbols ``d``, ``v``, ``vc`` (m each), ``speed``, ``restitution``, ``inv_mc``;
+            the outputs ``impulse`` (N s), ``mobility`` (1/kg), ``impulse_vector`` (m entries,
+            N s) and ``velocity_jump`` (n entries, rad/s or m/s). Cached.
         """
         if hasattr(self, "_impulse"):
             return self._impulse
@@ -75,9 +82,16 @@ def internal_impulses(arm) -> dict:
     with dv = G dphi', dw = G^w dphi' and dphi' from eq. (6). For a revolute joint the
     component of M_k along its axis is the actuator's impulsive torque, zero in this model.
 
-    ``arm`` is a :class:`~impulsekit.modeling.symbolic.kic.SymbolicArm`: its kinematics
-    (bodies, levers), the KICs of its massive bodies (``body_kics``) and its impulse model.
-    Returns ``force`` (n x task rows) and ``moment`` (n x rotation rows), world axes.
+    Parameters
+    ----------
+    arm : SymbolicArm
+        Its kinematics (bodies, levers), the KICs of its massive bodies (``body_kics``) and
+        its impulse model.
+
+    Returns
+    -------
+    dict
+        ``force`` (n x task rows, N s) and ``moment`` (n x rotation rows, N m s), world axes.
     """
     imp = arm.impulse_model()
     L, n = arm.ladder, arm.n

@@ -36,6 +36,13 @@ class SymbolicArm(ArmKinematics, ImpulseDynamics):
 
     Attributes hold sympy expressions in the joint symbols ``q`` and the named definitions
     of ``ladder``; use ``ladder.explicit(expr)`` for an expression in ``q`` alone.
+
+    Parameters
+    ----------
+    spec : ArmSpec
+        The validated spec.
+    progress : callable, optional
+        ``progress(message)``, called once per stage and body.
     """
 
     def __init__(self, spec: ArmSpec, progress: Callable[[str], None] | None = None):
@@ -50,29 +57,75 @@ class SymbolicArm(ArmKinematics, ImpulseDynamics):
         self.closure_labels: list[str] = closure.labels
 
     def closure_residual(self) -> sp.Matrix:
+        """The closure residual h(phi), zero on an assembled posture.
+
+        Returns
+        -------
+        sympy.Matrix, shape (rows, 1)
+            Translation rows (m) and, for welds, rotation rows (rad).
+        """
         return sp.Matrix(self.closure_rows)
 
     def closure_jacobian(self) -> sp.Matrix:
+        """The closure Jacobian A = dh/dphi over every joint.
+
+        Returns
+        -------
+        sympy.Matrix, shape (rows, n)
+            ``A[i, k]``.
+        """
         return sp.Matrix(self.closure_jacobian_rows)
 
     def closure_hessian(self) -> sp.Matrix:
-        """Rows of the closure, flattened: column k*n + l holds d(A_i,k)/dphi_l."""
+        """Rows of the closure, flattened: column k*n + l holds d(A_i,k)/dphi_l.
+
+        Returns
+        -------
+        sympy.Matrix, shape (rows, n*n)
+            The flattened Hessian.
+        """
         n = self.n
         return sp.Matrix([[h[k][l] for k in range(n) for l in range(n)] for h in self.closure_hessian_rows])
 
     def inertia_matrix(self) -> sp.Matrix:
+        """I*, the generalized inertia matrix over every joint (eq. 2).
+
+        Returns
+        -------
+        sympy.Matrix, shape (n, n)
+            Symmetric; kg m^2, kg m or kg by joint type.
+        """
         return sp.Matrix(self.inertia)
 
     def inertia_power_matrix(self) -> sp.Matrix:
-        """P* flattened: n x n^2, entry (j, k*n + l) = P*_jkl."""
+        """P* flattened: n x n^2, entry (j, k*n + l) = P*_jkl (eq. 2).
+
+        Returns
+        -------
+        sympy.Matrix, shape (n, n*n)
+            The inertia power array.
+        """
         n = self.n
         return sp.Matrix([[self.inertia_power[j][k][l] for k in range(n) for l in range(n)] for j in range(n)])
 
     def gravity_vector(self) -> sp.Matrix:
+        """The gravity load: the joint loads that hold the arm still against gravity.
+
+        Returns
+        -------
+        sympy.Matrix, shape (n, 1)
+            N m (revolute) or N (prismatic).
+        """
         return sp.Matrix(self.gravity)
 
     def internal_impulse_model(self) -> dict:
-        """Impulsive reactions carried by every moving joint at the impact: :func:`~impulsekit.modeling.symbolic.impulse.internal_impulses`."""
+        """Impulsive reactions carried by every moving joint at the impact: :func:`~impulsekit.modeling.symbolic.impulse.internal_impulses`.
+
+        Returns
+        -------
+        dict
+            ``force`` (n x task rows, N s) and ``moment`` (n x rotation rows, N m s), world axes.
+        """
         return internal_impulses(self)
 
 
@@ -83,6 +136,13 @@ class ReducedArm(ImpulseDynamics):
     ``G_a^{v_I}`` are free symbols; the export computes their values in casadi from the
     full-coordinate model and the closure (DESIGN.md section 3), keeping the A_p solves in
     the casadi graph, and binds them to these symbols.
+
+    Parameters
+    ----------
+    n : int
+        The number of independent joints.
+    m : int
+        The task dimension (2 planar, 3 spatial).
     """
 
     def __init__(self, n: int, m: int):
@@ -95,7 +155,22 @@ class ReducedArm(ImpulseDynamics):
         self.jacobian = [[sym(f"Ga_{r}_{k}") for k in range(n)] for r in range(m)]
 
     def contact_jacobian(self) -> sp.Matrix:
+        """The placeholder contact KIC G_a^{v_I}.
+
+        Returns
+        -------
+        sympy.Matrix, shape (m, n)
+            Symbols ``Ga_r_k``.
+        """
         return sp.Matrix(self.jacobian)
 
     def placeholders(self) -> dict[str, list]:
+        """Every placeholder symbol, for binding to the reduced casadi quantities.
+
+        Returns
+        -------
+        dict of str to list
+            ``inertia`` (n x n, symmetric: ``Ia_j_k`` with j <= k), ``inertia_power`` (n x n x n),
+            ``gravity`` (n) and ``jacobian`` (m x n), as nested lists of symbols.
+        """
         return {"inertia": self.inertia, "inertia_power": self.inertia_power, "gravity": self.gravity, "jacobian": self.jacobian}

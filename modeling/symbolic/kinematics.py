@@ -7,8 +7,8 @@ product); nothing is simplified. Dynamics, closure constraints and the impulse b
 these in :mod:`~impulsekit.modeling.symbolic.dynamics`,
 :mod:`~impulsekit.modeling.symbolic.constraints` and :mod:`~impulsekit.modeling.symbolic.impulse`.
 
-Conventions
------------
+Conventions:
+
 * ``H[k][l] = dG[:, k] / dphi_l`` so that ``x'' = G phi'' + sum_kl H[k][l] phi'_k phi'_l``.
   For a point, H is the Hessian of its position and symmetric in (k, l); for an angular
   velocity it is not.
@@ -26,7 +26,18 @@ from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, 
 
 
 def num(v: float) -> sp.Expr:
-    """A spec number as a sympy constant: exact 0 and +-1, otherwise the double as a Float."""
+    """A spec number as a sympy constant: exact 0 and +-1, otherwise the double as a Float.
+
+    Parameters
+    ----------
+    v : float
+        The number.
+
+    Returns
+    -------
+    sympy.Expr
+        ``Integer(0)``, ``Integer(1)``, ``Integer(-1)`` (within 1e-15) or ``Float(v)``.
+    """
     if abs(v) < 1e-15:
         return sp.Integer(0)
     if abs(v - 1.0) < 1e-15:
@@ -37,12 +48,34 @@ def num(v: float) -> sp.Expr:
 
 
 def num_matrix(m) -> list[Vec]:
+    """A matrix of spec numbers as sympy constants, entry by entry (:func:`num`).
+
+    Parameters
+    ----------
+    m : sequence of sequence of float
+        The matrix, row by row.
+
+    Returns
+    -------
+    list of Vec
+        The rows of sympy constants.
+    """
     return [[num(v) for v in row] for row in m]
 
 
 @dataclass
 class JointKin:
-    """A moving joint in world coordinates."""
+    """A moving joint in world coordinates.
+
+    Parameters
+    ----------
+    index : int
+        Global joint index (the position in ``ArmKinematics.q``).
+    type : {"revolute", "prismatic"}
+        The joint type.
+    z : Vec
+        The joint's world axis (unit).
+    """
 
     index: int  # global joint index
     type: str
@@ -51,7 +84,40 @@ class JointKin:
 
 @dataclass
 class BodyKin:
-    """A link in world coordinates."""
+    """A link in world coordinates.
+
+    Positions and vectors are in the world frame, m; sympy expressions in the joints and the
+    ladder's names.
+
+    Parameters
+    ----------
+    chain : str
+        The chain's name.
+    name : str
+        The link's name.
+    mass : float
+        kg.
+    rot : list of Vec
+        3x3 world rotation of the link frame.
+    angle : sympy.Expr or None
+        Planar models: the link's absolute angle about z, rad; None for spatial models.
+    origin : Vec
+        Link frame origin.
+    com : Vec
+        Centre of mass.
+    com_local : Vec
+        ``com - origin``, world axes.
+    inertia_world : list of Vec or None
+        Inertia about the com, world axes, kg m^2; None for a massless link.
+    ancestors : list of JointKin
+        Moving joints from the base to this link, inboard first.
+    offset : Vec
+        ``origin - parent origin`` (the base for a chain's first link), world axes.
+    joint : JointKin or None
+        The moving joint carrying this link (None: fixed).
+    parent : int or None
+        Index of the parent body in ``ArmKinematics.bodies`` (None: the chain's first link).
+    """
 
     chain: str
     name: str
@@ -73,6 +139,13 @@ class ArmKinematics:
 
     Attributes hold sympy expressions in the joint symbols ``q`` and the named definitions
     of ``ladder``; use ``ladder.explicit(expr)`` for an expression in ``q`` alone.
+
+    Parameters
+    ----------
+    spec : ArmSpec
+        The validated spec.
+    progress : callable, optional
+        ``progress(message)``, called once per body.
     """
 
     def __init__(self, spec: ArmSpec, progress: Callable[[str], None] | None = None):
@@ -168,6 +241,25 @@ class ArmKinematics:
         return cache[key]
 
     def body_index(self, chain: str, link: str) -> int:
+        """The index in ``bodies`` of a link.
+
+        Parameters
+        ----------
+        chain : str
+            The chain's name.
+        link : str
+            The link's name.
+
+        Returns
+        -------
+        int
+            The body index.
+
+        Raises
+        ------
+        KeyError
+            No such link.
+        """
         for i, b in enumerate(self.bodies):
             if b.chain == chain and b.name == link:
                 return i
@@ -179,6 +271,20 @@ class ArmKinematics:
         Keyed by body index. ``local`` is x minus the body's own origin (world axes);
         walking inboard adds one link offset per step, so no absolute positions are
         subtracted. For a revolute joint the carrying body's origin is the joint's origin.
+
+        Parameters
+        ----------
+        name : str
+            The point's name, used in the ladder's names ``r_{name}_b{i}``.
+        body_index : int
+            The body the point is fixed on.
+        local : Vec
+            x minus that body's origin, world axes, m.
+
+        Returns
+        -------
+        dict of int to Vec
+            ``x - origin`` of each body from ``body_index`` to the base, world axes, m.
         """
         L = self.ladder
         out: dict[int, Vec] = {}
@@ -192,7 +298,23 @@ class ArmKinematics:
         return out
 
     def joint_body(self, joint_index: int) -> int:
-        """Index of the body carried by a moving joint."""
+        """Index of the body carried by a moving joint.
+
+        Parameters
+        ----------
+        joint_index : int
+            The global joint index.
+
+        Returns
+        -------
+        int
+            The body index.
+
+        Raises
+        ------
+        KeyError
+            No moving joint has that index.
+        """
         for i, b in enumerate(self.bodies):
             if b.joint is not None and b.joint.index == joint_index:
                 return i
@@ -204,7 +326,23 @@ class ArmKinematics:
         ``G[k] = z_k x r_k`` (revolute) or ``z_k`` (prismatic). ``H[k][l] = dG_k/dphi_l`` is
         the Hessian of the point's position, symmetric, and by the Jacobi identity
         ``H[k][l] = z_k x G_l`` for k inboard of (or equal to) l and k revolute, 0 when the
-        inboard joint k is prismatic.
+        inboard joint k is prismatic. The velocity of the point is ``v = G phi'`` (eq. 3).
+
+        Parameters
+        ----------
+        name : str
+            The point's name in the ladder (its levers are kept in ``point_levers[name]``).
+        body_index : int
+            The body the point is fixed on.
+        local : Vec
+            The point minus the body's origin, world axes, m.
+
+        Returns
+        -------
+        G : list of Vec
+            ``G[k]``, the 3-vector column of joint k (world axes); ``ZERO3`` for joints not inboard.
+        H : list of list of Vec
+            ``H[k][l] = dG_k/dphi_l`` (world axes), n x n of 3-vectors.
         """
         L, n = self.ladder, self.n
         ancestors = self.bodies[body_index].ancestors
@@ -226,7 +364,23 @@ class ArmKinematics:
         return G, H
 
     def angular_kics(self, name: str, body_index: int) -> tuple[list[Vec], list[list[Vec]]]:
-        """G^w (columns z_k of the revolute ancestors) and H^w_kl = dz_k/dphi_l of a body."""
+        """G^w (columns z_k of the revolute ancestors) and H^w_kl = dz_k/dphi_l of a body.
+
+        Parameters
+        ----------
+        name : str
+            The body's tag in the ladder's names.
+        body_index : int
+            The body.
+
+        Returns
+        -------
+        Gw : list of Vec
+            ``Gw[k]``: the angular velocity column of joint k, world axes (``ZERO3`` if not revolute
+            or not inboard), so ``w = Gw phi'``.
+        Hw : list of list of Vec
+            ``Hw[k][l] = dz_k/dphi_l``, world axes (not symmetric).
+        """
         L, n = self.ladder, self.n
         ancestors = self.bodies[body_index].ancestors
         Gw: list[Vec] = [ZERO3] * n
@@ -257,26 +411,57 @@ class ArmKinematics:
 
     # ------------------------------------------------------------------ task-space views
     def contact_position(self) -> sp.Matrix:
+        """The contact point x_I in the base frame, m.
+
+        Returns
+        -------
+        sympy.Matrix, shape (m, 1)
+            Its translational components (x, y for a planar model).
+        """
         return sp.Matrix([self.contact_point[r] for r in self.trans])
 
     def contact_jacobian(self) -> sp.Matrix:
-        """G^{v_I}: m x n."""
+        """G^{v_I}: m x n, so that ``v_I = G^{v_I} phi'`` (eq. 3).
+
+        Returns
+        -------
+        sympy.Matrix, shape (m, n)
+            The contact point's first-order KICs, base frame; m per rad (revolute) or 1 (prismatic).
+        """
         return sp.Matrix([[self.Gx[k][r] for k in range(self.n)] for r in self.trans])
 
     def contact_hessian(self) -> sp.Matrix:
-        """H^{v_I} flattened: m x n^2, column k*n + l holds H_{:kl}."""
+        """H^{v_I} flattened: m x n^2, column k*n + l holds H_{:kl}.
+
+        Returns
+        -------
+        sympy.Matrix, shape (m, n*n)
+            The contact point's second-order KICs, base frame.
+        """
         n = self.n
         return sp.Matrix([[self.Hx[k][l][r] for k in range(n) for l in range(n)] for r in self.trans])
 
     def contact_orientation(self) -> sp.Matrix:
-        """Planar: the contact link's absolute angle (1 x 1); spatial: its rotation (3 x 3)."""
+        """Planar: the contact link's absolute angle (1 x 1); spatial: its rotation (3 x 3).
+
+        Returns
+        -------
+        sympy.Matrix, shape (1, 1) or (3, 3)
+            The angle about z, rad, or the link frame's rotation in the base frame.
+        """
         b = self.contact_body
         if self.spec.planar:
             return sp.Matrix([[b.angle]])
         return sp.Matrix(b.rot)
 
     def frame_origins(self) -> sp.Matrix:
-        """m x (chains + links): each chain's base, then every link origin (for drawing)."""
+        """m x (chains + links): each chain's base, then every link origin (for drawing).
+
+        Returns
+        -------
+        sympy.Matrix, shape (m, chains + links)
+            The origins in the base frame, m, one per column.
+        """
         cols = []
         bi = 0
         for ci, chain in enumerate(self.spec.chains):
@@ -287,6 +472,13 @@ class ArmKinematics:
         return sp.Matrix([[c[r] for c in cols] for r in self.trans])
 
     def com_positions(self) -> sp.Matrix:
+        """The centre of mass of every body (for drawing).
+
+        Returns
+        -------
+        sympy.Matrix, shape (m, bodies)
+            The centres of mass in the base frame, m, one per column.
+        """
         return sp.Matrix([[b.com[r] for b in self.bodies] for r in self.trans])
 
 
