@@ -49,7 +49,27 @@ def chain_from_urdf(
 
     Links off the path are lumped into the path link they hang from, through fixed joints or
     through moving joints locked at ``lock[joint]`` (default 0) (:mod:`~impulsekit.modeling.spec.urdf_tree`);
-    each lumping and locking is recorded with ``col.note``. The chain's base pose is the identity.
+    each lumping and locking is recorded with ``col.note``.
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems found (and the notes).
+    fld : str
+        The field naming the URDF in messages (e.g. ``chain[0].urdf``).
+    path : pathlib.Path
+        The URDF file.
+    chain_name : str
+        The chain's name.
+    tip : str or None
+        The last link of the chain; None: the tree's only leaf.
+    lock : dict of str to float, optional
+        Postures of the moving joints off the path, rad or m (default 0 each).
+
+    Returns
+    -------
+    Chain or None
+        The chain (base at the world origin, unrotated), or None when problems were collected.
     """
     robot = _load_robot(col, fld, path)
     if robot is None:
@@ -75,7 +95,18 @@ def chain_from_urdf(
 
 
 def robot_name(path: Path) -> str | None:
-    """The ``name`` attribute of a readable URDF's ``<robot>`` element (None if it has none)."""
+    """The ``name`` attribute of a readable URDF's ``<robot>`` element (None if it has none).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The URDF file.
+
+    Returns
+    -------
+    str or None
+        The robot's name.
+    """
     robot = _load_robot(Collector(str(path)), "urdf", path)
     name = getattr(robot, "name", None)
     return name if isinstance(name, str) else None
