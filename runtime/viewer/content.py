@@ -13,11 +13,11 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import impulsekit.viewer.shapes as shapes
 import numpy as np
 from impulsekit.analysis import ImpulseGeometry, ImpulseMap, ImpulseVolume, impulse_geometry, material_label
 from impulsekit.core.errors import InputError
 from impulsekit.plotting.spatial import arm_points
-from impulsekit.viewer import shapes
 
 
 def pad3(points: np.ndarray) -> np.ndarray:

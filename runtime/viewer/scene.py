@@ -19,11 +19,11 @@ import threading
 import time
 import webbrowser
 
+import impulsekit.viewer.shapes as shapes
 import numpy as np
 from impulsekit.core.errors import AssemblyError, ImpulsekitError, InputError
 from impulsekit.model import Model, load
 from impulsekit.planes import up_direction
-from impulsekit.viewer import shapes
 from impulsekit.viewer.content import SURFACES, arm_polylines, geometry_drawing, map_drawing, pad3, reach, read_optimum
 from impulsekit.viewer.meshes import UrdfArm
 
