@@ -12,7 +12,6 @@ solved by an upper layer (the impulse-optimal one) come from :mod:`impulsekit.po
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -21,7 +20,7 @@ from impulsekit.core.angles import wrap_into_limits
 from impulsekit.core.errors import InputError, UnreachableError
 from impulsekit.core.halton import halton
 from impulsekit.posture.policies import Policy, parse_policy
-from impulsekit.posture.registry import policy_solver
+from impulsekit.posture.registry import IKResult, policy_solver
 
 TOL = 1e-10  # residual norm accepted as converged, m (and rad)
 STOP_TOL = 1e-3 * TOL  # Newton stops below this: the step after TOL brings a posture to round-off, as a fixed count did
@@ -71,31 +70,6 @@ class _Newton:
 
         res = newton.solve(system, None, u0, tol=STOP_TOL, max_iterations=ITERATIONS, max_step=0.5)
         return res.x, res.residual
-
-
-@dataclass
-class IKResult:
-    """Postures for K targets under a policy, and why each unreachable one is.
-
-    Parameters
-    ----------
-    q : ndarray, shape (K, n)
-        The postures (the independent joints), rad or m; NaN where unreachable.
-    reachable : ndarray of bool, shape (K,)
-        A posture was found for the target.
-    reason : list of str
-        Per target, why it is unreachable; ``""`` when reachable.
-    joints : ndarray, shape (K, N), optional
-        Every joint (a closed chain's assembly), rad or m; None (the default) means ``q``.
-    """
-    q: np.ndarray  # (K, n) postures (the independent joints), NaN where unreachable
-    reachable: np.ndarray  # (K,) bool
-    reason: list[str]  # per target, "" when reachable
-    joints: np.ndarray | None = None  # (K, N) every joint (a closed chain's assembly); None: q
-
-    def __post_init__(self):
-        if self.joints is None:
-            self.joints = self.q
 
 
 class PostureSolver:

@@ -10,17 +10,42 @@ by the policy's kind. This module never imports the layers that register.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
+import numpy as np
 from impulsekit.core.errors import InputError
 
 if TYPE_CHECKING:
-    import numpy as np
-    from impulsekit.posture.ik import IKResult
     from impulsekit.posture.policies import Policy
 
 PROVIDERS = {"impulse_optimal": "impulsekit.optimize.policy"}
 """Where each kind's solver is registered: named in the error when it has not been imported."""
+
+
+@dataclass
+class IKResult:
+    """Postures for K targets under a policy, and why each unreachable one is.
+
+    Parameters
+    ----------
+    q : ndarray, shape (K, n)
+        The postures (the independent joints), rad or m; NaN where unreachable.
+    reachable : ndarray of bool, shape (K,)
+        A posture was found for the target.
+    reason : list of str
+        Per target, why it is unreachable; ``""`` when reachable.
+    joints : ndarray, shape (K, N), optional
+        Every joint (a closed chain's assembly), rad or m; None (the default) means ``q``.
+    """
+    q: np.ndarray  # (K, n) postures (the independent joints), NaN where unreachable
+    reachable: np.ndarray  # (K,) bool
+    reason: list[str]  # per target, "" when reachable
+    joints: np.ndarray | None = None  # (K, N) every joint (a closed chain's assembly); None: q
+
+    def __post_init__(self):
+        if self.joints is None:
+            self.joints = self.q
 
 
 class PolicySolver(Protocol):
