@@ -22,7 +22,41 @@ MAX_CASES = 100_000  # the largest sweep accepted unless raised: ~0.6 KB a case 
 
 @dataclass
 class Sweep:
-    """A validated sweep: plain data (every case is a JSON-able dict)."""
+    """A validated sweep: plain data (every case is a JSON-able dict).
+
+    Made by :func:`impulsekit.sweep.sweepfile.load_sweep`; :meth:`cases` expands it into cases.
+
+    Parameters
+    ----------
+    name : str
+        The sweep's name.
+    source : pathlib.Path
+        The sweep file it was read from.
+    output : pathlib.Path
+        The default results file (JSON lines).
+    models : list of dict
+        One entry per model: ``name``, ``path`` and the optional ``limits``, ``tool_angle``, ``internal``.
+    regions : list of dict
+        One entry per contact region: ``name`` and one of ``box``, ``polygon``, ``point`` (base frame, m).
+    directions : list
+        The contact normals n (base frame), or direction keywords.
+    materials : list
+        The workpiece effective masses M_c (kg, or ``"soft"``/``"hard"``/``"wall"``).
+    speeds : list of float
+        Contact speeds |v_I|, m/s.
+    restitution : float
+        Coefficient of restitution e in [0, 1] (eq. 12).
+    starts : int
+        Multistart seeds per case solved from scratch.
+    warm_starts : int
+        Fresh seeds per warm-started case (beside the previous case's optima).
+    chunk : int
+        The most neighbouring cases one worker solves in a row.
+    spec_hash : dict of str to str, optional
+        Each model's ``spec_sha256`` from its manifest, by model name.
+    repeats : list of str, optional
+        The axes' repeated values dropped, one message per axis.
+    """
 
     name: str
     source: Path
@@ -40,7 +74,13 @@ class Sweep:
     repeats: list[str] = field(default_factory=list)  # the axes' repeated values dropped, one message per axis
 
     def cases(self) -> list[dict]:
-        """Every case, neighbours next to each other: model, region, then direction, then material, then speed."""
+        """Every case, neighbours next to each other: model, region, then direction, then material, then speed.
+
+        Returns
+        -------
+        list of dict
+            One JSON-able dict per case, with its :func:`case_key` under ``"key"``.
+        """
         out = []
         for mdl in self.models:
             for reg in self.regions:
@@ -59,12 +99,36 @@ class Sweep:
 
 
 def case_key(case: dict) -> str:
+    """The key of a case: what identifies its result in a results file.
+
+    Parameters
+    ----------
+    case : dict
+        A case of :meth:`Sweep.cases`.
+
+    Returns
+    -------
+    str
+        The first 20 hex digits of the SHA-256 of the case's JSON (without ``key``, ``model_path``
+        and ``warm_starts``, which do not change the result).
+    """
     body = {k: v for k, v in case.items() if k not in ("key", "model_path", "warm_starts")}
     return hashlib.sha256(json.dumps(body, sort_keys=True, default=str).encode()).hexdigest()[:20]
 
 
 def case_constraints(case: dict) -> Constraints:
-    """The posture optimiser's constraints for a case (region, joint limits, tool angle, internal impulses)."""
+    """The posture optimiser's constraints for a case (region, joint limits, tool angle, internal impulses).
+
+    Parameters
+    ----------
+    case : dict
+        A case of :meth:`Sweep.cases`.
+
+    Returns
+    -------
+    Constraints
+        Its region (box, polytope or point, base frame, m), limits, tool angle and internal bounds.
+    """
     reg = case["region"]
     region = None
     if "box" in reg:
@@ -80,14 +144,38 @@ def case_constraints(case: dict) -> Constraints:
 
 
 def signature(case: dict) -> tuple:
-    """Cases with the same signature share a constraint structure: one's optima are good starts for the next."""
+    """Cases with the same signature share a constraint structure: one's optima are good starts for the next.
+
+    Parameters
+    ----------
+    case : dict
+        A case of :meth:`Sweep.cases`.
+
+    Returns
+    -------
+    tuple
+        Model, region, internal bounds, limits, tool angle, and whether the direction follows the tool.
+    """
     d = case["direction"]
     return (case["model"], json.dumps(case["region"], sort_keys=True), json.dumps(case.get("internal")), json.dumps(case.get("limits"), sort_keys=True),
             json.dumps(case.get("tool_angle")), isinstance(d, str) and "tool" in d)
 
 
 def chunks(cases: list[dict], size: int) -> list[list[dict]]:
-    """Runs of neighbouring cases (same model and region), at most ``size`` long."""
+    """Runs of neighbouring cases (same model and region), at most ``size`` long.
+
+    Parameters
+    ----------
+    cases : list of dict
+        Cases in the order of :meth:`Sweep.cases`.
+    size : int
+        The longest run.
+
+    Returns
+    -------
+    list of list of dict
+        The runs, in order; together they hold every case once.
+    """
     out: list[list[dict]] = []
     for c in cases:
         if out and len(out[-1]) < size and out[-1][-1]["model"] == c["model"] and out[-1][-1]["region"] == c["region"]:

@@ -28,7 +28,13 @@ WATCH_SECONDS = 0.25
 
 
 def worker_init(parent_pid: int) -> None:
-    """Initializer of a local worker process: die with ``parent_pid`` (the sweep's process)."""
+    """Initializer of a local worker process: die with ``parent_pid`` (the sweep's process).
+
+    Parameters
+    ----------
+    parent_pid : int
+        The process id of the sweep that started the worker.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         try:
@@ -49,7 +55,13 @@ def _watch(parent_pid: int) -> None:
 
 
 def kill_workers(executor) -> None:
-    """Kill the worker processes of a ``ProcessPoolExecutor`` at once (an interrupted sweep)."""
+    """Kill the worker processes of a ``ProcessPoolExecutor`` at once (an interrupted sweep).
+
+    Parameters
+    ----------
+    executor : concurrent.futures.ProcessPoolExecutor
+        The pool whose workers to kill (those already gone are skipped).
+    """
     kill = getattr(executor, "kill_workers", None)  # Python >= 3.14
     if kill is not None:
         kill()

@@ -23,13 +23,40 @@ except ImportError:  # pragma: no cover - not POSIX: no lock
 
 
 def lock_path(results: Path) -> Path:
-    """The lock file of a results file: ``FILE.lock`` beside it."""
+    """The lock file of a results file: ``FILE.lock`` beside it.
+
+    Parameters
+    ----------
+    results : pathlib.Path
+        The results file.
+
+    Returns
+    -------
+    pathlib.Path
+        Its lock file.
+    """
     return results.with_name(results.name + ".lock")
 
 
 @contextlib.contextmanager
 def results_lock(results: Path) -> Iterator[None]:
-    """Hold the lock of ``results`` for the ``with`` block, or raise :class:`SweepError` if another sweep holds it."""
+    """Hold the lock of ``results`` for the ``with`` block, or raise :class:`SweepError` if another sweep holds it.
+
+    Parameters
+    ----------
+    results : pathlib.Path
+        The results file to lock (its lock file is :func:`lock_path`).
+
+    Yields
+    ------
+    None
+        While the lock is held; the lock file is removed on exit.
+
+    Raises
+    ------
+    SweepError
+        If another sweep holds the lock (naming its pid), or the lock file cannot be made.
+    """
     if fcntl is None:  # pragma: no cover
         yield
         return

@@ -21,12 +21,34 @@ _TABLE_FIELDS = ("status", "success", "impulse", "joints", "contact_point", "ite
 
 
 def read_results(path: Path) -> dict[str, dict]:
-    """The finished cases in a results file, by key (a torn last line is ignored)."""
+    """The finished cases in a results file, by key (a torn last line is ignored).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The results file (JSON lines).
+
+    Returns
+    -------
+    dict of str to dict
+        Each record (``key``, ``case``, ``result``) by case key.
+    """
     return {rec["key"]: rec for rec in _records(path)}
 
 
 def read_keys(path: Path) -> set[str]:
-    """The keys of the finished cases in a results file (what resuming needs, without the records)."""
+    """The keys of the finished cases in a results file (what resuming needs, without the records).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The results file (JSON lines).
+
+    Returns
+    -------
+    set of str
+        The case keys.
+    """
     return {rec["key"] for rec in _records(path)}
 
 
@@ -47,7 +69,13 @@ def _records(path: Path) -> Iterator[dict]:
 
 
 def repair_tail(path: Path) -> None:
-    """Cut a line torn by an interruption, so that appending starts on a fresh line."""
+    """Cut a line torn by an interruption, so that appending starts on a fresh line.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The results file; a missing or empty file is left alone.
+    """
     if not path.exists() or path.stat().st_size == 0:
         return
     with open(path, "rb+") as fh:
@@ -63,7 +91,17 @@ def repair_tail(path: Path) -> None:
 
 
 def write_table(sweep: Sweep, results: Path, table: Path) -> None:
-    """One CSV row per case of the sweep (in case order) that has a result."""
+    """One CSV row per case of the sweep (in case order) that has a result.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep whose cases give the row order.
+    results : pathlib.Path
+        The results file (JSON lines) to read.
+    table : pathlib.Path
+        The CSV file to write (atomically, through a temporary file beside it).
+    """
     # the table's fields only: a full record (local optima, active constraints) is ten times larger
     recs = {rec["key"]: {"result": {k: rec["result"][k] for k in _TABLE_FIELDS if k in rec["result"]}} for rec in _records(results)}
     tmp = table.with_suffix(".csv.tmp")

@@ -31,6 +31,27 @@ log = logging.getLogger(__name__)
 
 @dataclass
 class SweepSummary:
+    """What a sweep run did.
+
+    Parameters
+    ----------
+    name : str
+        The sweep's name.
+    total : int
+        Cases in the sweep.
+    skipped : int
+        Cases already in the results file (resumed), not run again.
+    ran : int
+        Cases run now.
+    statuses : dict of str to int
+        The number of cases run now per result status.
+    seconds : float
+        Wall time of the run, s.
+    jsonl : pathlib.Path
+        The results file (JSON lines).
+    csv : pathlib.Path
+        The table written beside it.
+    """
     name: str
     total: int
     skipped: int
@@ -41,9 +62,23 @@ class SweepSummary:
     csv: Path
 
     def by_status_text(self) -> str:
+        """The counts per status as text.
+
+        Returns
+        -------
+        str
+            ``"status count, ..."`` sorted by status, or ``"nothing run"``.
+        """
         return ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items())) or "nothing run"
 
     def to_dict(self) -> dict:
+        """The summary as a JSON-able dict.
+
+        Returns
+        -------
+        dict
+            ``name``, ``total``, ``skipped``, ``ran``, ``statuses``, ``seconds``, ``results`` and ``table`` (paths as str).
+        """
         return {"name": self.name, "total": self.total, "skipped": self.skipped, "ran": self.ran, "statuses": self.statuses,
                 "seconds": self.seconds, "results": str(self.jsonl), "table": str(self.csv)}
 
@@ -58,9 +93,31 @@ def run_sweep(
 ) -> SweepSummary:
     """Run the cases of ``sweep`` not yet in the results file ``out`` (default ``sweep.output``).
 
-    ``workers``: local processes (default one per core; 1 runs in this process). ``scheduler``:
-    a Dask scheduler address (``tcp://...``); the cases then run on that cluster. Raises
-    :class:`SweepError` if another sweep is writing the same results file.
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep (:func:`~impulsekit.sweep.sweepfile.load_sweep`).
+    out : str or os.PathLike, optional
+        The results file (JSON lines); default ``sweep.output``.
+    workers : int, optional
+        Local processes (default one per core; 1 runs in this process).
+    scheduler : str, optional
+        A Dask scheduler address (``tcp://...``); the cases then run on that cluster.
+    restart : bool, default False
+        Discard the results file's cases and run every case again.
+    progress : callable, optional
+        Called as ``progress(done, todo, seconds)`` as cases finish.
+
+    Returns
+    -------
+    SweepSummary
+        What ran, the status counts and the files written.
+
+    Raises
+    ------
+    SweepError
+        If another sweep is writing the same results file, or ``out`` is a directory or its
+        folder cannot be made.
     """
     path = Path(out) if out is not None else sweep.output
     if path.is_dir():

@@ -49,8 +49,23 @@ class _Problems:
 def load_sweep(path: str | os.PathLike, max_cases: int | None = None) -> Sweep:
     """Read and validate a sweep file; every problem at once in a :class:`SweepError`.
 
-    ``max_cases``: the largest number of cases accepted (default: the file's ``max_cases``,
-    else :data:`MAX_CASES`); a larger sweep is refused before its cases are made.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The sweep file (TOML).
+    max_cases : int, optional
+        The largest number of cases accepted (default: the file's ``max_cases``, else
+        :data:`MAX_CASES`); a larger sweep is refused before its cases are made.
+
+    Returns
+    -------
+    Sweep
+        The validated sweep, its axes' repeated values dropped.
+
+    Raises
+    ------
+    SweepError
+        Every problem of the file at once (missing file, invalid TOML, unknown or bad fields, too many cases).
     """
     path = Path(path)
     src = str(path)

@@ -28,7 +28,20 @@ def _optimizer(where: str):
 
 
 def run_case(case: dict, initial=None) -> dict:
-    """One case; ``initial``: postures to start from (warm), then ``warm_starts`` fresh seeds instead of ``starts``."""
+    """Solve one case with the posture optimiser.
+
+    Parameters
+    ----------
+    case : dict
+        A case of :meth:`~impulsekit.sweep.cases.Sweep.cases`.
+    initial : array_like, shape (k, n), optional
+        Postures to start from (warm); then ``warm_starts`` fresh seeds are used instead of ``starts``.
+
+    Returns
+    -------
+    dict
+        The result's ``to_dict()``, with ``warm_started``.
+    """
     opt = _optimizer(case.get("model_path") or case["model"])
     warm = initial is not None and len(initial) > 0
     starts = case["warm_starts"] if warm else case["starts"]
@@ -40,7 +53,21 @@ def run_case(case: dict, initial=None) -> dict:
 
 
 def run_chunk(cases: list[dict]) -> list[dict]:
-    """Solve neighbouring cases in order, each warm-started from the local optima of the one before."""
+    """Solve neighbouring cases in order, each warm-started from the local optima of the one before.
+
+    A case with another :func:`~impulsekit.sweep.cases.signature` starts cold; a case that
+    raises an :class:`ImpulsekitError` gets an ``"error"`` result.
+
+    Parameters
+    ----------
+    cases : list of dict
+        A run of neighbouring cases (:func:`~impulsekit.sweep.cases.chunks`).
+
+    Returns
+    -------
+    list of dict
+        One record per case, in order: ``key``, ``case`` and ``result`` (with ``wall_seconds``).
+    """
     out = []
     prev_sig, prev_optima = None, None
     for case in cases:
