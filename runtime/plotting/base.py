@@ -19,7 +19,20 @@ def _save(fig, path) -> Path:
 
 
 def nice_scale(value: float, target: float) -> float:
-    """The largest of 1, 2, 5 x 10^k (at most 1) that brings ``value`` within ``target``."""
+    """The largest of 1, 2, 5 x 10^k (at most 1) that brings ``value`` within ``target``.
+
+    Parameters
+    ----------
+    value : float
+        The size to scale (a curve's largest radius, say).
+    target : float
+        The size it must not exceed once scaled.
+
+    Returns
+    -------
+    float
+        The factor; 1.0 when ``value`` is already within ``target`` (or not finite, or ``target <= 0``).
+    """
     if not (np.isfinite(value) and value > target > 0):
         return 1.0
     k = np.floor(np.log10(target / value))

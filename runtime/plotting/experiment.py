@@ -22,8 +22,25 @@ def _steps(edges: np.ndarray, values: np.ndarray):
 
 
 def plot_experiment(res: ExperimentResult, path, title_text: str | None = None) -> Path:
-    """(a) the measured windowed impulse over the record with the model at the identified (and
-    nominal) effective mass; (b) every analysed stroke over one period, measured against model."""
+    """The measured impulse profile of an experiment against the model's, in two panels.
+
+    (a) the measured windowed impulse over the record with the model at the identified (and
+    nominal) effective mass; (b) every analysed stroke over one period, measured against model.
+
+    Parameters
+    ----------
+    res : ExperimentResult
+        The analysed experiment (:func:`~impulsekit.experiment.analyse.analyse_experiment`).
+    path : str or os.PathLike
+        The figure file (PNG, reproducible bytes); its folder is made.
+    title_text : str, optional
+        The title's first lines; default the result's title and the record's kind.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     w_ms = res.window * 1e3
     ls = res.least_squares
     fig = Figure(figsize=(9.0, 7.4))

@@ -20,8 +20,24 @@ from matplotlib.figure import Figure
 def draw_arm(ax, model, q, color="k", label=None, alpha=1.0) -> None:
     """Each chain as a polyline base -> joints (-> contact point on the contact chain), x-y.
 
-    ``q`` is the posture (independent joints); for a closed chain every joint is also
-    accepted (an assembled posture of ``model.n_joints`` values).
+    Drawn at the posture it is given, joint limits unchecked (an optimum under overridden
+    ``--limits``, say).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes to draw on (base-frame x-y plane, m).
+    model : Model
+        The loaded model.
+    q : array_like, shape (n,) or (n_joints,)
+        The posture (independent joints, rad or m); for a closed chain every joint is also
+        accepted (an assembled posture of ``model.n_joints`` values).
+    color : color, default "k"
+        The arm's colour.
+    label : str, optional
+        The legend label (on the first chain).
+    alpha : float, default 1.0
+        Opacity.
     """
     q = np.asarray(q, dtype=float)
     kw = {"joints": q} if model.closed and q.shape[-1] == model.n_joints else {}
@@ -71,9 +87,31 @@ def plot_map(mp: ImpulseMap, path, region: str = "all", title: str | None = None
     """Heat map of F_imp over the grid; unreachable points grey.
 
     The colour scale is the whole map's reachable range (``vmin``, ``vmax`` override it), so the
-    upper and lower halves drawn from one map share it. ``stroke``: a height, (height, label) or
-    "best", drawn as a line over the whole x range; ``mark``: (x, y, label) points. Labels go in
-    a legend under the axes.
+    upper and lower halves drawn from one map share it. Labels go in a legend under the axes.
+
+    Parameters
+    ----------
+    mp : ImpulseMap
+        The map (:func:`~impulsekit.analysis.impulse_map`), F_imp in N s over x-y, m.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+    region : str, default "all"
+        The part of the map drawn (:meth:`ImpulseMap.region`).
+    title : str, optional
+        The figure title.
+    model : Model, optional
+        The model the map is of.
+    mark : list of (float, float, str), optional
+        (x, y, label) points to mark, m.
+    stroke : float or (float, str) or "best", optional
+        A stroke height (m), (height, label) or ``"best"``, drawn as a line over the whole x range.
+    vmin, vmax : float, optional
+        The colour scale's ends, N s.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
     """
     from matplotlib.patches import Patch
 
@@ -119,9 +157,25 @@ def plot_map(mp: ImpulseMap, path, region: str = "all", title: str | None = None
 
 
 def plot_map_surface(maps: list[tuple[str, ImpulseMap, str]], path, title: str) -> Path:
-    """3-D surfaces of F_imp (the paper's style for Figs. 5, 6): one panel per (label, map, region),
-    one colour scale and z range for all, a colour bar, and panel letters (a), (b), ... where a
-    label has none."""
+    """3-D surfaces of F_imp (the paper's style for Figs. 5, 6).
+
+    One panel per (label, map, region), one colour scale and z range for all, a colour bar, and
+    panel letters (a), (b), ... where a label has none.
+
+    Parameters
+    ----------
+    maps : list of (str, ImpulseMap, str)
+        (label, map, region) per panel.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+    title : str
+        The figure title.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
@@ -173,6 +227,27 @@ def plot_geometry(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: 
     One column per posture, and one per ``missing`` (label, reason) saying why it is not drawn.
     Every curve is inside the axes: the view fits the curve with the chip (kg, true scale); the
     eq. (17) curve and Walker's ellipsoid are scaled by the round factors their legend states.
+    A spatial model (``task_dim == 3``) is drawn by :func:`~impulsekit.plotting.spatial.plot_geometry_3d`.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    geoms : list of (str, ImpulseGeometry)
+        (label, geometry) per posture.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+    title : str
+        The figure title.
+    saw_direction : array_like, shape (2,) or (3,), default (1.0, 0.0)
+        The sawing direction n (base frame), drawn as an arrow; normalised here.
+    missing : list of (str, str), optional
+        (label, reason) of each posture not drawn.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
     """
     if model.task_dim == 3:
         from impulsekit.plotting.spatial import plot_geometry_3d
@@ -233,7 +308,19 @@ def plot_geometry(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: 
 
 
 def common_reachable(profiles: list[StrokeProfile]) -> np.ndarray | None:
-    """The chips reachable in every profile (cutting chips, (K,) bool), or None when the strokes differ in their chips."""
+    """The chips reachable in every profile, or None when the strokes differ in their chips.
+
+    Parameters
+    ----------
+    profiles : list of StrokeProfile
+        Profiles of the same stroke (e.g. at several heights or postures).
+
+    Returns
+    -------
+    ndarray of bool, shape (K,), or None
+        Per cutting chip, whether every profile reaches it; None when the profiles' cutting chips
+        differ in number or position.
+    """
     masks = [p.reachable[p.cutting] for p in profiles]
     pos = [p.position[p.cutting] for p in profiles]
     if len({m.size for m in masks}) != 1 or not all(np.allclose(pp, pos[0]) for pp in pos):
@@ -242,10 +329,25 @@ def common_reachable(profiles: list[StrokeProfile]) -> np.ndarray | None:
 
 
 def plot_profiles(profiles: list[tuple[str, StrokeProfile, str]], path, title: str) -> Path:
-    """Impulse of each chip over one sawing period (Fig. 9a): (label, profile, line style).
+    """Impulse of each chip over one sawing period (Fig. 9a).
 
     When part of a stroke is out of reach the legend says where, and every mean is over the chips
-    reachable on every stroke (the same span for all lines)."""
+    reachable on every stroke (the same span for all lines).
+
+    Parameters
+    ----------
+    profiles : list of (str, StrokeProfile, str)
+        (label, profile, matplotlib line style) per line.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+    title : str
+        The figure title.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     fig = Figure(figsize=(7.5, 4.2))
     ax = fig.subplots()
     ps = [p for _, p, _ in profiles]
@@ -293,7 +395,22 @@ def _dir(d) -> str:
 
 
 def plot_dual_comparison(maps: dict, path, title: str) -> Path:
-    """Rows: materials; columns: single arm, dual arm, their ratio (maps keyed (material, "single"|"dual"))."""
+    """Rows: materials; columns: single arm, dual arm, their ratio.
+
+    Parameters
+    ----------
+    maps : dict of (str, str) to ImpulseMap
+        Maps keyed (material, ``"single"`` or ``"dual"``), material ``"soft"`` or ``"hard"``.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+    title : str
+        The figure title.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     mats = [m for m in ("soft", "hard") if (m, "single") in maps]
     fig = Figure(figsize=(12.5, 4.6 * len(mats)))
     axes = fig.subplots(len(mats), 3, squeeze=False)

@@ -23,6 +23,19 @@ from matplotlib.figure import Figure
 
 @dataclass
 class MapGrid:
+    """A grid of pinned optima over a planar region: the map drawn under an optimum or a stroke.
+
+    Parameters
+    ----------
+    x : ndarray, shape (nx,)
+        Grid abscissae, base frame, m.
+    y : ndarray, shape (ny,)
+        Grid ordinates, base frame, m.
+    impulse : ndarray, shape (ny, nx)
+        The optimal F_imp pinned at each point, N s; NaN where unreachable or outside the region.
+    inside : ndarray of bool, shape (ny, nx)
+        Inside the region.
+    """
     x: np.ndarray
     y: np.ndarray
     impulse: np.ndarray  # (ny, nx), NaN where unreachable or outside the region
@@ -70,13 +83,52 @@ def _solve_grid(optimizer, cons, task, x, y, pts, inside) -> MapGrid:
 
 
 def optimum_map(optimizer, res, cons, task: dict, step: float | None = None) -> MapGrid:
-    """The pinned-optimum map over the region of a posture optimisation (planar models)."""
+    """The pinned-optimum map over the region of a posture optimisation (planar models).
+
+    Parameters
+    ----------
+    optimizer : PostureOptimizer
+        The optimiser that solved ``res``.
+    res : PostureResult
+        The optimum; its contact point centres the grid when the region is unbounded.
+    cons : Constraints
+        The optimisation's constraints (their region spans the grid).
+    task : dict
+        The task (direction, speed, workpiece mass, restitution) solved at each grid point.
+    step : float, optional
+        Grid spacing, m; default a 40th of the grid's larger side.
+
+    Returns
+    -------
+    MapGrid
+        The pinned optima over the grid.
+    """
     x, y, pts, inside = _grid(optimizer.model, cons.region, res.contact_point, step)
     return _solve_grid(optimizer, cons, task, x, y, pts, inside)
 
 
 def stroke_map(optimizer, res, cons, task: dict, step: float | None = None) -> MapGrid:
-    """The pinned-optimum map over the stroke's x range and height bounds."""
+    """The pinned-optimum map over the stroke's x range and height bounds.
+
+    Parameters
+    ----------
+    optimizer : PostureOptimizer
+        The optimiser solving each grid point.
+    res : StrokeResult
+        The optimal stroke (its points and height bounds span the grid; a zero-width height range
+        is widened by 0.15 m each side).
+    cons : Constraints
+        The constraints solved at each grid point.
+    task : dict
+        The task; a missing direction is the stroke's.
+    step : float, optional
+        Grid spacing, m; default a 40th of the grid's larger side.
+
+    Returns
+    -------
+    MapGrid
+        The pinned optima over the grid.
+    """
     hlo, hhi = res.constraints["height"]
     if hhi - hlo < 1e-9:
         hlo, hhi = hlo - 0.15, hhi + 0.15
@@ -114,7 +166,26 @@ def _outline(ax, region) -> None:
 
 
 def plot_optimum(model, res, grid: MapGrid, path, region=None) -> Path:
-    """The map, the optimum (star), the arm in its optimal posture and the contact direction."""
+    """The map, the optimum (star), the arm in its optimal posture and the contact direction.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded (planar) model.
+    res : PostureResult
+        The optimum.
+    grid : MapGrid
+        The map under it (:func:`optimum_map`).
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+    region : Box or Polytope or Point, optional
+        The region, outlined.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     fig = Figure(figsize=(7.2, 6.0))
     ax = fig.subplots()
     _heat(fig, ax, grid)
@@ -140,7 +211,24 @@ def plot_optimum(model, res, grid: MapGrid, path, region=None) -> Path:
 
 
 def plot_stroke(model, res, grid: MapGrid, path) -> Path:
-    """The map with the optimal stroke line, the arm at several stroke points, and F_imp along the stroke."""
+    """The map with the optimal stroke line, the arm at several stroke points, and F_imp along the stroke.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded (planar) model.
+    res : StrokeResult
+        The optimal stroke.
+    grid : MapGrid
+        The map under it (:func:`stroke_map`).
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     fig = Figure(figsize=(7.2, 8.4))
     ax, ax2 = fig.subplots(2, 1, gridspec_kw={"height_ratios": [1.6, 0.7]})
     _heat(fig, ax, grid)

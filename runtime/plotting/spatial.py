@@ -18,7 +18,15 @@ from matplotlib.figure import Figure
 
 
 def equal_axes(ax, points) -> None:
-    """Equal scales on a 3-D axes: a cube around ``points`` (K, 3)."""
+    """Equal scales on a 3-D axes: a cube around ``points``.
+
+    Parameters
+    ----------
+    ax : mpl_toolkits.mplot3d.Axes3D
+        The axes.
+    points : array_like, shape (K, 3)
+        The points to enclose, m (non-finite rows ignored).
+    """
     P = np.asarray(points, dtype=float).reshape(-1, 3)
     P = P[np.all(np.isfinite(P), axis=1)]
     lo, hi = P.min(axis=0), P.max(axis=0)
@@ -30,7 +38,20 @@ def equal_axes(ax, points) -> None:
 
 
 def arm_points(model, q) -> list[np.ndarray]:
-    """Per chain, its polyline base -> joint frames (-> contact point on the contact chain), each (3, k), m."""
+    """Per chain, its polyline base -> joint frames (-> contact point on the contact chain).
+
+    Parameters
+    ----------
+    model : Model
+        The loaded (spatial) model.
+    q : array_like, shape (n,) or (n_joints,)
+        The posture (independent joints, rad or m); a closed chain also accepts every joint.
+
+    Returns
+    -------
+    list of ndarray, shape (3, k)
+        One polyline per chain, base frame, m.
+    """
     q = np.asarray(q, dtype=float)
     kw = {"joints": q} if model.closed and q.shape[-1] == model.n_joints else {}
     origins, _ = model.body_positions(None if kw else q, **kw)
@@ -46,7 +67,28 @@ def arm_points(model, q) -> list[np.ndarray]:
 
 
 def draw_arm_3d(ax, model, q, color="k", alpha=1.0, label=None) -> np.ndarray:
-    """The arm at posture ``q`` on a 3-D axes; returns every point drawn (K, 3) for :func:`equal_axes`."""
+    """The arm at posture ``q`` on a 3-D axes.
+
+    Parameters
+    ----------
+    ax : mpl_toolkits.mplot3d.Axes3D
+        The axes to draw on (base frame, m).
+    model : Model
+        The loaded model.
+    q : array_like, shape (n,) or (n_joints,)
+        The posture (independent joints, rad or m); a closed chain also accepts every joint.
+    color : color, default "k"
+        The arm's colour.
+    alpha : float, default 1.0
+        Opacity.
+    label : str, optional
+        The legend label (on the first chain).
+
+    Returns
+    -------
+    ndarray, shape (K, 3)
+        Every point drawn, m (for :func:`equal_axes`).
+    """
     pts = arm_points(model, q)
     for k, p in enumerate(pts):
         ax.plot(p[0], p[1], p[2], "-", color=color, lw=2.5, alpha=alpha, label=label if k == 0 else None)
@@ -65,9 +107,32 @@ def _sphere_grid(n: int = 48) -> np.ndarray:
 
 def plot_geometry_3d(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: str, saw_direction=(1.0, 0.0, 0.0),
                      missing: list[tuple[str, str]] | None = None) -> Path:
-    """Spatial impulse geometry as surfaces: the external impulse with the chip (eq. 18 + 1/M_c,
-    true scale, kg), the normalised geometry of eq. (17) and Walker's ellipsoid (eq. 15), both
-    scaled by the round factors the legend states; equal axes; the arm below each panel."""
+    """Spatial impulse geometry as surfaces.
+
+    The external impulse with the chip (eq. 18 + 1/M_c, true scale, kg), the normalised geometry
+    of eq. (17) and Walker's ellipsoid (eq. 15), both scaled by the round factors the legend
+    states; equal axes; the arm below each panel.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded (spatial) model.
+    geoms : list of (str, ImpulseGeometry)
+        (label, geometry) per posture.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+    title : str
+        The figure title.
+    saw_direction : array_like, shape (3,), default (1.0, 0.0, 0.0)
+        The sawing direction n (base frame), drawn as an arrow; normalised here.
+    missing : list of (str, str), optional
+        (label, reason) of each posture not drawn.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     missing = list(missing or [])
     k = len(geoms) + len(missing)
     fig = Figure(figsize=(5.2 * k, 9.6))
@@ -162,7 +227,24 @@ def _wrap(*parts: str, width: int = 80) -> str:
 
 
 def plot_optimum_3d(model, res, path, region=None) -> Path:
-    """A spatial arm in its impulse-optimal posture, with the region, the contact point and the direction."""
+    """A spatial arm in its impulse-optimal posture, with the region, the contact point and the direction.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded (spatial) model.
+    res : PostureResult
+        The optimum.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+    region : Box or Polytope or Point, optional
+        The region, drawn.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     fig = Figure(figsize=(7.0, 7.0))
     ax = fig.add_subplot(projection="3d")
     pts = draw_arm_3d(ax, model, res.q[model.independent_index], label="arm at the optimum")
@@ -184,7 +266,22 @@ def plot_optimum_3d(model, res, path, region=None) -> Path:
 
 
 def plot_stroke_3d(model, res, path) -> Path:
-    """A spatial arm along its optimal stroke (several postures), the stroke line, and F_imp along it."""
+    """A spatial arm along its optimal stroke (several postures), the stroke line, and F_imp along it.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded (spatial) model.
+    res : StrokeResult
+        The optimal stroke.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     fig = Figure(figsize=(7.0, 9.0))
     ax = fig.add_subplot(2, 1, 1, projection="3d")
     K = len(res.s)
@@ -212,7 +309,24 @@ def plot_stroke_3d(model, res, path) -> Path:
 
 
 def plot_volume(vol: ImpulseVolume, path, levels: int = 6, title: str | None = None) -> Path:
-    """A 3-D impulse grid drawn as slices z = const (at most ``levels``, evenly chosen), one colour scale."""
+    """A 3-D impulse grid drawn as slices z = const (at most ``levels``, evenly chosen), one colour scale.
+
+    Parameters
+    ----------
+    vol : ImpulseVolume
+        The 3-D grid of F_imp, N s, over x, y, z in the base frame, m.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+    levels : int, default 6
+        The most slices drawn.
+    title : str, optional
+        The figure title; default one naming the model, workpiece, speed, direction and policy.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     nz = len(vol.z)
     ks = sorted({int(round(v)) for v in np.linspace(0, nz - 1, min(levels, nz))})
     cols = min(3, len(ks))

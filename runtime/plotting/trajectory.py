@@ -14,7 +14,25 @@ from matplotlib.figure import Figure
 
 
 def plot_trajectory(model, res, path) -> Path:
-    """Draw ``res`` into ``path`` (PNG); the PNG bytes are reproducible."""
+    """Draw ``res`` into ``path`` (PNG); the PNG bytes are reproducible.
+
+    Four panels: the arm along the stroke (planar models), the joint angles, the joint torques
+    with their effort limits, and the contact speed with the chips' impulses.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    res : TrajectoryResult
+        The optimised stroke trajectory.
+    path : str or os.PathLike
+        The figure file (PNG); its folder is made.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     fig = Figure(figsize=(11, 8))
     axs = fig.subplots(2, 2)
     ax = axs[0, 0]
