@@ -89,7 +89,7 @@ def optimum_map(optimizer, res, cons, task: dict, step: float | None = None) -> 
     ----------
     optimizer : PostureOptimizer
         The optimiser that solved ``res``.
-    res : PostureResult
+    res : OptimizationResult
         The optimum; its contact point centres the grid when the region is unbounded.
     cons : Constraints
         The optimisation's constraints (their region spans the grid).
@@ -172,7 +172,7 @@ def plot_optimum(model, res, grid: MapGrid, path, region=None) -> Path:
     ----------
     model : Model
         The loaded (planar) model.
-    res : PostureResult
+    res : OptimizationResult
         The optimum.
     grid : MapGrid
         The map under it (:func:`optimum_map`).

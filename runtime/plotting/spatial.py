@@ -233,7 +233,7 @@ def plot_optimum_3d(model, res, path, region=None) -> Path:
     ----------
     model : Model
         The loaded (spatial) model.
-    res : PostureResult
+    res : OptimizationResult
         The optimum.
     path : str or os.PathLike
         The figure file (PNG); its folder is made.
