@@ -26,7 +26,36 @@ from impulsekit.studies.paper import HUMAN
 
 def compare(out: str | Path | None = None, policy: str = "straight_wrist", step: float = 0.01, figures: bool = True,
             progress: Callable[[str], None] | None = None) -> dict:
-    """Maps of F_imp for the single and the dual arm, soft and hard; ratios; figure and table."""
+    """Maps of F_imp for the single and the dual arm, soft and hard; ratios; figure and table.
+
+    The single arm's posture policy places the dual arm's left arm; the closure assembles the
+    rest, and every mean is over the grid points both reach (the human-arm workspace of the paper,
+    0.6 m/s along +x). The wall (rigid workpiece) is evaluated beside soft and hard.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path, optional
+        Folder for the figure, the maps (CSV) and ``single_vs_dual_arm.json``; None computes only.
+    policy : str, default "straight_wrist"
+        The single arm's posture policy.
+    step : float, default 0.01
+        Grid step of the workspace maps, m.
+    figures : bool, default True
+        Draw ``single_vs_dual_arm.png`` (with ``out``).
+    progress : callable, optional
+        Called with a message as each stage starts.
+
+    Returns
+    -------
+    dict
+        The policy, step, region, reachable fractions, and per material the mean F_imp (N s) of
+        each arm and their ratio in the upper and lower regions, and the ratio's range.
+
+    Raises
+    ------
+    InputError
+        If the dual arm's independent joints are not the left arm's.
+    """
     progress = progress or (lambda msg: None)
     single, dual = load("human_arm"), load("dual_arm")
     left = [dual.joints.index(j.replace("arm/", "left/")) for j in single.joints]
@@ -87,6 +116,18 @@ def compare(out: str | Path | None = None, policy: str = "straight_wrist", step:
 
 
 def table(res: dict) -> str:
+    """The printed table of :func:`compare`: mean F_imp per material and region, single, dual and ratio.
+
+    Parameters
+    ----------
+    res : dict
+        The result of :func:`compare`.
+
+    Returns
+    -------
+    str
+        The table, one line per material and region.
+    """
     lines = [f"single vs dual-arm sawing (left-arm policy {res['posture_policy']}); mean F_imp [N s] over the points both reach",
              f"{'':18}{'single':>10}{'dual':>10}{'dual/single':>13}"]
     for mat in ("soft", "hard", "wall"):

@@ -179,8 +179,33 @@ def _human_figures(model, cfg: dict, res: dict, maps: dict, geoms: dict, profile
 
 def analyse_human(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None], cfg: dict = HUMAN,
                   dual=None) -> dict:
-    """Maps, ratios, best stroke, geometry and profiles of the human arm under one policy
-    (and, given the ``dual`` model, Fig. 10a's dual-arm reading under the same policy)."""
+    """Maps, ratios, best stroke, geometry and profiles of the human arm under one policy.
+
+    Given the ``dual`` model, also Fig. 10a's dual-arm reading under the same policy.
+
+    Parameters
+    ----------
+    model : Model
+        The human arm.
+    policy : str
+        The posture policy (a preset of the model).
+    out : pathlib.Path or None
+        Folder for the maps (CSV) and figures; None computes only.
+    figures : bool
+        Draw the figures (with ``out``).
+    progress : callable
+        Called with a message as each stage starts.
+    cfg : dict, default HUMAN
+        The study's settings (grid, direction, speed, materials, ...).
+    dual : Model, optional
+        The dual-arm model, for Fig. 10a's dual-arm reading.
+
+    Returns
+    -------
+    dict
+        The findings' numbers under ``policy``: map ratios, best stroke, paper points, geometry,
+        profiles (and ``dual_arm``).
+    """
     solver = pp.CachedSolver(PostureSolver(model, policy))  # both maps, and the strokes below, share their points
     x = grid(*cfg["x"], cfg["step"])
     y = grid(*cfg["y"], cfg["step"])
@@ -232,6 +257,28 @@ def _fig10_dual(dual, single, solver, cfg: dict, out: Path | None, figures: bool
 
 
 def analyse_testbed(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None]) -> dict:
+    """The testbed's simulated impulse profiles (Fig. 9a, and Fig. 10a read as the single-arm testbed).
+
+    The optimal and non-optimal strokes of ``TESTBED``, soft and hard.
+
+    Parameters
+    ----------
+    model : Model
+        The testbed model.
+    policy : str
+        The posture policy (a preset of the model).
+    out : pathlib.Path or None
+        Folder for the profiles (CSV) and figures; None computes only.
+    figures : bool
+        Draw the figures (with ``out``).
+    progress : callable
+        Called with a message as each stage starts.
+
+    Returns
+    -------
+    dict
+        Per material the mean F_imp per chip (N s) of each stroke and their ratio, and ``hard_over_soft``.
+    """
     cfg = TESTBED
     solver = PostureSolver(model, policy)
     res: dict = {"posture_policy": policy, "speed": cfg["speed"], "period": cfg["period"], "stroke_x": list(cfg["x"])}
@@ -263,8 +310,23 @@ def _holds(value: float, ok: bool) -> bool | None:
 
 
 def findings(h: dict, t: dict) -> list[dict]:
-    """The paper's findings under one policy, each with ``posture_policy`` and ``where`` it was
-    evaluated; (d) at Fig. 7's points (None when the policy cannot reach them)."""
+    """The paper's findings under one policy.
+
+    Each has ``posture_policy`` and ``where`` it was evaluated; (d) at Fig. 7's points (None when
+    the policy cannot reach them).
+
+    Parameters
+    ----------
+    h : dict
+        The human arm's result (:func:`analyse_human`).
+    t : dict
+        The testbed's result (:func:`analyse_testbed`).
+
+    Returns
+    -------
+    list of dict
+        One entry per finding: ``id``, ``claim``, ``posture_policy``, ``where``, ``measure``, ``holds``.
+    """
     cfg, pol = HUMAN, h["posture_policy"]
     by = h["best_stroke_y"]
     ws = "the paper's test workspace, x 0.35..0.65 m, y -0.4..0.4 m"
@@ -299,7 +361,18 @@ def findings(h: dict, t: dict) -> list[dict]:
 
 
 def sensitivity_d(h: dict) -> dict:
-    """Finding (d) inside the test workspace (x = 0.5 m, best stroke height vs y = -0.1 m)."""
+    """Finding (d) inside the test workspace (x = 0.5 m, best stroke height vs y = -0.1 m).
+
+    Parameters
+    ----------
+    h : dict
+        The human arm's result under one policy (:func:`analyse_human`).
+
+    Returns
+    -------
+    dict
+        ``id``, ``posture_policy``, ``where``, ``measure`` and ``holds``.
+    """
     return {"id": "d", "posture_policy": h["posture_policy"],
             "where": f"x = {HUMAN['geometry_x']:g} m, best stroke height y = {h['best_stroke_y']:.2f} m vs y = {HUMAN['nonoptimal_y']:g} m",
             "measure": _geom_measure(h), "holds": h.get("workspace_geometry_optimal_larger")}
@@ -319,8 +392,21 @@ def _geom_measure(h: dict) -> str:
 
 
 def finding_d(per_policy: dict) -> dict:
-    """Finding (d) at Fig. 7's points across the policies: evaluated under those that reach both
-    points (holds when it holds under each), with the reason for each policy that does not."""
+    """Finding (d) at Fig. 7's points across the policies.
+
+    Evaluated under those that reach both points (holds when it holds under each), with the
+    reason for each policy that does not.
+
+    Parameters
+    ----------
+    per_policy : dict
+        Per policy name, its ``human_arm``, ``testbed`` and ``findings``.
+
+    Returns
+    -------
+    dict
+        Finding (d) with ``posture_policy`` (those reaching the points), ``not_reached``, ``measure`` and ``holds``.
+    """
     ev = {p: v["human_arm"]["paper_points"] for p, v in per_policy.items()}
     reached = {p: r for p, r in ev.items() if r["holds"] is not None}
     missed = {p: r["reason"] for p, r in ev.items() if r["holds"] is None}
@@ -336,8 +422,28 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
               step: float | None = None) -> dict:
     """Run the whole reproduction; write into ``out`` (None: compute only).
 
-    ``step`` (m) is the grid step of the human arm's workspace maps; None keeps the paper's
-    ``HUMAN["step"]`` (0.01 m). A coarser grid (e.g. 0.02 m) gives the same verdicts faster.
+    Parameters
+    ----------
+    out : str or pathlib.Path, optional, default "paper_out"
+        The folder for the maps, profiles, figures and ``summary.json``; None computes only.
+    figures : bool, default True
+        Draw the figures.
+    progress : callable, optional
+        Called with a message as each stage starts.
+    step : float, optional
+        The grid step of the human arm's workspace maps, m; None keeps the paper's
+        ``HUMAN["step"]`` (0.01 m). A coarser grid (e.g. 0.02 m) gives the same verdicts faster.
+
+    Returns
+    -------
+    dict
+        The summary: headline ratios, setup, findings, sensitivity, per-policy results, seconds
+        (and ``files`` and ``figures`` with ``out``).
+
+    Raises
+    ------
+    InputError
+        If ``step`` is not a positive finite number.
     """
     t0 = time.perf_counter()
     progress = progress or (lambda msg: None)
@@ -388,7 +494,18 @@ def _verdict(holds: bool | None) -> str:
 
 
 def report(summary: dict) -> str:
-    """The printed table: the findings under the main policy, and what changes under the other."""
+    """The printed table: the findings under the main policy, and what changes under the other.
+
+    Parameters
+    ----------
+    summary : dict
+        The result of :func:`run_paper`.
+
+    Returns
+    -------
+    str
+        The table.
+    """
     lines = []
     h, t = summary["human_arm"], summary["testbed"]
     lines.append(f"impulsekit paper: {summary['paper']}")

@@ -29,8 +29,25 @@ def _maps(summary: dict, fig: str, caption: str, mat: str, region: str, stem: st
 
 
 def figure_index(summary: dict, policies: list[str], main: str) -> list[dict]:
-    """One entry per figure of the paper: ``figure``, ``caption``, ``files``, ``posture_policy``,
-    ``differs_from_paper`` (and ``readings`` for Fig. 10a, which the paper leaves ambiguous)."""
+    """One entry per figure of the paper.
+
+    Each entry has ``figure``, ``caption``, ``files``, ``posture_policy``, ``differs_from_paper``
+    (and ``readings`` for Fig. 10a, which the paper leaves ambiguous).
+
+    Parameters
+    ----------
+    summary : dict
+        The summary of :func:`~impulsekit.studies.paper.run_paper`.
+    policies : list of str
+        The posture policies studied.
+    main : str
+        The main policy.
+
+    Returns
+    -------
+    list of dict
+        The figure entries, in the paper's order.
+    """
     h, d = summary["human_arm"], next(f for f in summary["findings"] if f["id"] == "d")
     reached = d["posture_policy"]
     pts = " and ".join(f"({p[0]:g}, {p[1]:g})" for p in summary["setup"]["paper_points"].values())

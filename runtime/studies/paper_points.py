@@ -32,10 +32,26 @@ DUAL_HEIGHTS = (("optimal", -0.3), ("non-optimal", -0.1))  # finding (c) and Fig
 
 
 def geometry_entry(model, q, point, cfg: dict) -> tuple[dict, object]:
-    """The Fig. 7 numbers at posture ``q`` (n,), rad: radii along the saw and areas of the curves.
+    """The Fig. 7 numbers at posture ``q``: radii along the saw and areas of the curves.
 
-    Returns the JSON entry and the :class:`impulsekit.analysis.ImpulseGeometry`. Radii are
-    F_imp / |v| along the saw direction, N s per m/s (kg); ``walker`` is eq. (15)'s radius.
+    Parameters
+    ----------
+    model : Model
+        The human arm.
+    q : array_like, shape (n,)
+        The posture, rad.
+    point : array_like, shape (2,)
+        The contact point, base frame, m.
+    cfg : dict
+        The study's settings (restitution, saw direction).
+
+    Returns
+    -------
+    entry : dict
+        The JSON entry. Radii are F_imp / |v| along the saw direction, N s per m/s (kg);
+        ``walker`` is eq. (15)'s radius.
+    geometry : impulsekit.analysis.ImpulseGeometry
+        The geometry (soft workpiece).
     """
     g = impulse_geometry(model, q, workpiece_mass="soft", restitution=cfg["restitution"])
     entry = {
@@ -47,16 +63,47 @@ def geometry_entry(model, q, point, cfg: dict) -> tuple[dict, object]:
 
 
 def geometry_larger(o: dict, n: dict) -> bool:
-    """Finding (d)'s test: the optimal posture's geometry is larger along the saw with the chip
-    (eq. 18 plus 1/M_c) and in area (eq. 17)."""
+    """Finding (d)'s test: the optimal posture's geometry is larger.
+
+    Larger along the saw with the chip (eq. 18 plus 1/M_c) and in area (eq. 17).
+
+    Parameters
+    ----------
+    o : dict
+        The optimal posture's :func:`geometry_entry`.
+    n : dict
+        The non-optimal posture's.
+
+    Returns
+    -------
+    bool
+        Whether both are larger.
+    """
     return bool(o["along_saw_per_speed"]["normalized_workpiece"] > n["along_saw_per_speed"]["normalized_workpiece"]
                 and o["area_normalized"] > n["area_normalized"])
 
 
 def policy_reach(model, policy, samples: int = 4096) -> tuple[float, float] | None:
-    """(min, max) distance, m, from the contact chain's base to the contact point over the
-    postures a fixed-joint/branch policy allows within the joint limits (a Halton sample of
-    the free joints); None for a tool-angle or impulse-optimal policy."""
+    """The reach of a posture policy from the contact chain's base.
+
+    The (min, max) distance from the contact chain's base to the contact point over the postures
+    a fixed-joint/branch policy allows within the joint limits (a Halton sample of the free
+    joints, plus the limits' corners for up to 8 free joints).
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    policy : PosturePolicy
+        The policy.
+    samples : int, default 4096
+        Halton samples.
+
+    Returns
+    -------
+    (float, float) or None
+        (min, max) distance, m; None for a tool-angle or impulse-optimal policy.
+    """
     if policy.tool_angle is not None or policy.optimize is not None:
         return None
     lim = model.joint_limits[: model.n]
@@ -80,11 +127,23 @@ def policy_reach(model, policy, samples: int = 4096) -> tuple[float, float] | No
 
 
 def at_paper_points(model, solver, cfg: dict) -> tuple[dict, list]:
-    """Finding (d) at Fig. 7's two points under ``solver``'s policy (a :class:`impulsekit.posture.PostureSolver`
-    or anything with its ``solve`` and ``policy``).
+    """Finding (d) at Fig. 7's two points under ``solver``'s policy.
 
-    Returns the JSON entry (``holds`` None with ``reason`` when a point is out of reach) and
-    the ``(label, ImpulseGeometry)`` pairs to draw (empty when not evaluated).
+    Parameters
+    ----------
+    model : Model
+        The human arm.
+    solver : PostureSolver
+        A :class:`impulsekit.posture.PostureSolver` or anything with its ``solve`` and ``policy``.
+    cfg : dict
+        The study's settings (restitution, saw direction).
+
+    Returns
+    -------
+    entry : dict
+        The JSON entry (``holds`` None with ``reason`` when a point is out of reach).
+    geoms : list of (str, ImpulseGeometry)
+        The pairs to draw (empty when not evaluated).
     """
     pts = np.array([p for _, p in PAPER_POINTS], dtype=float)
     sol = solver.solve(pts)
@@ -107,7 +166,18 @@ def at_paper_points(model, solver, cfg: dict) -> tuple[dict, list]:
 
 
 def paper_points_measure(r: dict) -> str:
-    """One line for the table: the numbers behind (d) at the paper's points, or why not evaluated."""
+    """One line for the table: the numbers behind (d) at the paper's points, or why not evaluated.
+
+    Parameters
+    ----------
+    r : dict
+        The entry of :func:`at_paper_points`.
+
+    Returns
+    -------
+    str
+        The line.
+    """
     if r["holds"] is None:
         return f"not reachable under {r['posture_policy']}: {r['reason']}"
     o, n = r["geometry"]["optimal"], r["geometry"]["non-optimal"]
@@ -118,13 +188,33 @@ def paper_points_measure(r: dict) -> str:
 
 
 class CachedSolver:
-    """A posture solver that remembers its answers, so that several strokes through the same
-    points (single arm soft, hard, and the dual arm's left arm) solve them once."""
+    """A posture solver that remembers its answers.
+
+    Several strokes through the same points (single arm soft, hard, and the dual arm's left arm)
+    solve them once.
+
+    Parameters
+    ----------
+    solver : PostureSolver
+        The solver to remember (anything with its ``solve`` and ``policy``).
+    """
 
     def __init__(self, solver):
         self.solver, self.policy, self._memo = solver, solver.policy, {}
 
     def solve(self, targets) -> IKResult:
+        """The postures at ``targets``, solved once per distinct array.
+
+        Parameters
+        ----------
+        targets : array_like, shape (K, d) or (d,)
+            Contact points, base frame, m.
+
+        Returns
+        -------
+        IKResult
+            The wrapped solver's answer (the same object for the same targets).
+        """
         T = np.ascontiguousarray(np.atleast_2d(np.asarray(targets, dtype=float)))
         key = (T.shape, T.tobytes())
         if key not in self._memo:
@@ -133,13 +223,37 @@ class CachedSolver:
 
 
 class LeftArmSolver:
-    """Postures of a closed chain whose independent joints are a single arm's: the single arm's
-    policy places the left arm, the closure assembles the rest (NaN and a reason where not)."""
+    """Postures of a closed chain whose independent joints are a single arm's.
+
+    The single arm's policy places the left arm, the closure assembles the rest (NaN and a
+    reason where not).
+
+    Parameters
+    ----------
+    closed_model : Model
+        The closed chain (the dual arm).
+    single_solver : PostureSolver
+        The single arm's solver (anything with its ``solve`` and ``policy``).
+    """
 
     def __init__(self, closed_model, single_solver):
         self.model, self.single, self.policy = closed_model, single_solver, single_solver.policy
 
     def solve(self, targets) -> IKResult:
+        """The closed chain's postures at ``targets``.
+
+        Parameters
+        ----------
+        targets : array_like, shape (K, d)
+            Contact points, base frame, m.
+
+        Returns
+        -------
+        IKResult
+            Independent joints ``q`` (K, n) and every joint ``joints`` (K, n_joints), rad; NaN and a
+            reason where the single arm cannot reach or the closure does not assemble within the
+            dependent joints' limits.
+        """
         sol = self.single.solve(targets)
         K, N = len(sol.reachable), self.model.n_joints
         joints = np.full((K, N), np.nan)
@@ -157,11 +271,32 @@ class LeftArmSolver:
 
 
 def dual_stroke_profiles(dual, single, solver, cfg: dict, material: str = "hard") -> dict:
-    """Fig. 10's dual-arm reading: stroke profiles of ``dual`` and of ``single`` (the same
-    left-arm postures) at :data:`DUAL_HEIGHTS`, at ``cfg``'s speed over ``cfg["x"]``.
+    """Fig. 10's dual-arm reading: stroke profiles of ``dual`` and of ``single`` (the same left-arm postures).
 
-    ``solver`` places the single arm (a :class:`CachedSolver` shares its work with the other
-    strokes). Returns ``{"dual": {label: StrokeProfile}, "single": {...}}``.
+    At :data:`DUAL_HEIGHTS`, at ``cfg``'s speed over ``cfg["x"]``.
+
+    Parameters
+    ----------
+    dual : Model
+        The dual arm (a closed chain whose independent joints are the left arm's).
+    single : Model
+        The single arm.
+    solver : PostureSolver
+        Places the single arm (a :class:`CachedSolver` shares its work with the other strokes).
+    cfg : dict
+        The study's settings (speed, stroke x range, restitution).
+    material : str, default "hard"
+        The workpiece.
+
+    Returns
+    -------
+    dict
+        ``{"dual": {label: StrokeProfile}, "single": {...}}``.
+
+    Raises
+    ------
+    InputError
+        If the dual arm's independent joints are not the single arm's (as ``left/...``).
     """
     if list(dual.independent) != [j.replace("arm/", "left/", 1) for j in single.joints]:
         raise InputError(f"{dual.name}: expected the left arm's joints {single.joints} (as left/...) as the independent set, "
@@ -176,7 +311,21 @@ def dual_stroke_profiles(dual, single, solver, cfg: dict, material: str = "hard"
 
 
 def compare_profiles(opt, non) -> dict:
-    """Optimal against non-optimal stroke over the x positions both reach (mean F_imp per chip)."""
+    """Optimal against non-optimal stroke over the x positions both reach (mean F_imp per chip).
+
+    Parameters
+    ----------
+    opt : StrokeProfile
+        The optimal stroke's profile.
+    non : StrokeProfile
+        The non-optimal stroke's profile.
+
+    Returns
+    -------
+    dict
+        ``common_chips``, ``chips``, ``x_range`` (m), ``optimal_mean`` and ``nonoptimal_mean`` (N s)
+        and ``optimal_over_nonoptimal`` (NaN when no chip is reached by both).
+    """
     sel = opt.cutting & non.cutting & opt.reachable & non.reachable
     res = {"common_chips": int(sel.sum()), "chips": int(opt.cutting.sum())}
     if not sel.any():
