@@ -94,7 +94,7 @@ def policy_reach(model, policy, samples: int = 4096) -> tuple[float, float] | No
     ----------
     model : Model
         The model.
-    policy : PosturePolicy
+    policy : Policy
         The policy.
     samples : int, default 4096
         Halton samples.
