@@ -182,28 +182,46 @@ def read_forces(
 
     Lines starting with ``#`` and blank lines are skipped anywhere. The first other line is the
     header unless ``header=False``. A header cell names a column and may carry its unit:
-    ``time [ms]``, ``t (s)``, ``Fx [N]``, ``Fy_kN``, ``fz/lbf``. The delimiter is the most
-    frequent of ``,`` ``;`` and tab in the header (whitespace if none), unless given.
+    ``time [ms]``, ``t (s)``, ``Fx [N]``, ``Fy_kN``, ``fz/lbf``.
 
     Parameters
     ----------
-    time_column, force_columns
-        Which columns hold time and the force components (Fx, Fy[, Fz]): header names
-        (case-insensitive, without the unit) or 1-based column numbers. Default: the column
-        named t/time/timestamp and those named Fx, Fy and (if present) Fz (or force_x, ...).
-    time_unit, force_unit
-        Units for columns whose header gives none (``s``, ``ms``, ``us``; ``N``, ``kN``,
-        ``lbf``, ...; see ``TIME_UNITS``, ``FORCE_UNITS``). A column without a unit in the
-        header or here is an error: nothing is assumed. A unit here that contradicts the
-        header is an error too.
-    header
+    path : str or pathlib.Path
+        The CSV file.
+    time_column : str or int, optional
+        Which column holds time: a header name (case-insensitive, without the unit) or a 1-based
+        column number. Default: the column named t/time/timestamp.
+    force_columns : list or tuple of str or int, optional
+        Which columns hold the force components (Fx, Fy[, Fz]), as for ``time_column``. Default:
+        those named Fx, Fy and (if present) Fz (or force_x, ...).
+    time_unit : str, optional
+        Unit for a time column whose header gives none (``s``, ``ms``, ``us``; see ``TIME_UNITS``).
+    force_unit : str, optional
+        Unit for force columns whose header gives none (``N``, ``kN``, ``lbf``, ...; see
+        ``FORCE_UNITS``). A column without a unit in the header or here is an error: nothing is
+        assumed. A unit here that contradicts the header is an error too.
+    header : bool, default True
         False for a file without a header row: columns are then given by number.
+    delimiter : str, optional
+        The cell delimiter; default the most frequent of ``,`` ``;`` and tab in the header
+        (whitespace if none).
 
-    Missing samples: an empty (or ``nan``/``NA``) force cell drops its row, which is listed
-    in ``dropped_rows``; the trapezoid bridges the hole, and holes longer than the gap limit
-    invalidate the windows they touch (:meth:`ForceRecord.gaps`). A missing or non-numeric
-    time, a non-numeric or infinite force, a row with the wrong number of cells, and time that
-    does not strictly increase are errors (:class:`ForceDataError`, naming row and column).
+    Returns
+    -------
+    ForceRecord
+        Time in s and forces in N, with the columns and units read and the dropped rows.
+
+    Raises
+    ------
+    ForceDataError
+        A missing or non-numeric time, a non-numeric or infinite force, a row with the wrong
+        number of cells, and time that does not strictly increase (naming row and column).
+
+    Notes
+    -----
+    Missing samples: an empty (or ``nan``/``NA``) force cell drops its row, which is listed in
+    ``dropped_rows``; the trapezoid bridges the hole, and holes longer than the gap limit
+    invalidate the windows they touch (:meth:`ForceRecord.gaps`).
     """
     src = str(path)
     lines = _content_lines(src, Path(path))
@@ -359,7 +377,24 @@ def _fmt_time(t_s: float, unit: str) -> str:
 
 
 def format_forces_csv(record: ForceRecord, comments: list[str] = (), time_unit: str = "s", decimals: int = 4) -> str:
-    """A record as CSV text: ``# comments``, a header with units, one row per sample (forces in N)."""
+    """A record as CSV text: ``# comments``, a header with units, one row per sample (forces in N).
+
+    Parameters
+    ----------
+    record : ForceRecord
+        The samples.
+    comments : list of str, default ()
+        Comment lines written first, each as ``# text`` (an empty one as ``#``).
+    time_unit : str, default "s"
+        The time column's unit (a key of ``TIME_UNITS``).
+    decimals : int, default 4
+        Decimals of the force cells (a negative zero is written as zero).
+
+    Returns
+    -------
+    str
+        The CSV text, newline-terminated.
+    """
     scale = TIME_UNITS[time_unit]
     lines = [f"# {c}" if c else "#" for c in comments]
     lines.append(",".join([f"time [{time_unit}]"] + [f"F{ax} [N]" for ax in record.axes]))
@@ -375,7 +410,26 @@ def format_forces_csv(record: ForceRecord, comments: list[str] = (), time_unit: 
 
 
 def write_forces_csv(record: ForceRecord, path: str | Path, comments: list[str] = (), time_unit: str = "s", decimals: int = 4) -> Path:
-    """Write :func:`format_forces_csv` to ``path``."""
+    """Write :func:`format_forces_csv` to ``path``.
+
+    Parameters
+    ----------
+    record : ForceRecord
+        The samples.
+    path : str or pathlib.Path
+        The CSV file to write; its folder is made.
+    comments : list of str, default ()
+        Comment lines written first.
+    time_unit : str, default "s"
+        The time column's unit.
+    decimals : int, default 4
+        Decimals of the force cells.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(format_forces_csv(record, comments, time_unit, decimals))

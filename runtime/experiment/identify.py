@@ -8,15 +8,15 @@ Two estimates, both from the windows in which the saw cuts:
   one such fit per stroke, whose chi^2 against the overall fit checks the model;
 - the direct estimate of eqs. (8)-(9), from the mean cutting force.
 
-The direct estimate of eqs. (8)-(9)
------------------------------------
-Eq. (8) with Delta v_c = v gives M_c = F_c dt_c / v = F_c d_saw / v^2, F_c the mean cutting
-force. That takes the chip to the full saw speed, i.e. an infinitely heavy arm. With the
-plastic impact of eq. (14) the chip only reaches the common velocity after impact, and
-F_c dt_c = F_imp = v m_arm M_c / (m_arm + M_c): eqs. (8)-(9) as written measure the reduced
-mass of arm and chip, which is smaller than M_c by the factor m_arm / (m_arm + M_c). Both are
-reported: the literal value, and the value corrected for the arm (the M_c whose modelled mean
-cutting force equals the measured one).
+Notes
+-----
+The direct estimate of eqs. (8)-(9). Eq. (8) with Delta v_c = v gives
+M_c = F_c dt_c / v = F_c d_saw / v^2, F_c the mean cutting force. That takes the chip to the
+full saw speed, i.e. an infinitely heavy arm. With the plastic impact of eq. (14) the chip
+only reaches the common velocity after impact, and F_c dt_c = F_imp = v m_arm M_c / (m_arm + M_c):
+eqs. (8)-(9) as written measure the reduced mass of arm and chip, which is smaller than M_c
+by the factor m_arm / (m_arm + M_c). Both are reported: the literal value, and the value
+corrected for the arm (the M_c whose modelled mean cutting force equals the measured one).
 """
 
 from __future__ import annotations
@@ -35,7 +35,21 @@ LOG_BOUNDS = (math.log(1e-4), math.log(1e4))
 
 @dataclass(frozen=True)
 class MassEstimate:
-    """An effective-mass estimate, kg: value, standard uncertainty, 95 % interval."""
+    """An effective-mass estimate, kg: value, standard uncertainty, 95 % interval.
+
+    Parameters
+    ----------
+    method : str
+        How it was estimated.
+    mass : float
+        The estimate of M_c, kg.
+    std : float
+        Its standard uncertainty, kg.
+    interval : (float, float)
+        The 95 % interval, kg.
+    details : dict, optional
+        Method-specific numbers (windows, iterations, uncertainty parts, ...).
+    """
 
     method: str
     mass: float
@@ -44,6 +58,13 @@ class MassEstimate:
     details: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
+        """The estimate as a JSON-able dict.
+
+        Returns
+        -------
+        dict
+            ``method``, ``mass``, ``std``, ``interval95`` and the details' entries.
+        """
         return {"method": self.method, "mass": self.mass, "std": self.std, "interval95": list(self.interval), **self.details}
 
 
@@ -132,8 +153,29 @@ def least_squares(sm: StrokeModel, fit: np.ndarray, y: np.ndarray, width: np.nda
                   warnings: list[str]) -> tuple[MassEstimate, float]:
     """M_c minimising the squared window errors over the windows ``fit``, and its ln.
 
-    ``y``: the measured window impulses, N s; ``width``: every window's width, s; ``bias_err``:
-    the offset's standard error along the direction, N; started from ln M_c = ``theta0``.
+    Parameters
+    ----------
+    sm : StrokeModel
+        The model's windowed impulse.
+    fit : ndarray of bool, shape (K,)
+        The windows fitted.
+    y : ndarray, shape (K,)
+        The measured window impulses, N s.
+    width : ndarray, shape (K,)
+        Every window's width, s.
+    theta0 : float
+        The starting ln M_c.
+    bias_err : float
+        The offset's standard error along the direction, N.
+    warnings : list of str
+        Appended to when the fit runs to the search bound (:data:`LOG_BOUNDS`).
+
+    Returns
+    -------
+    estimate : MassEstimate
+        The fit, its uncertainty combining the residual scatter and the offset's error.
+    theta : float
+        Its ln M_c.
     """
     theta, info = _fit_log_mass(sm, fit, y, theta0)
     n = int(fit.sum())
@@ -151,8 +193,33 @@ def least_squares(sm: StrokeModel, fit: np.ndarray, y: np.ndarray, width: np.nda
 
 def per_stroke(sm: StrokeModel, fit: np.ndarray, y: np.ndarray, width: np.ndarray, stroke_index: np.ndarray, starts: list[float],
                theta: float, bias_err: float) -> list[dict]:
-    """One least-squares fit per stroke c (beginning at ``starts[c]`` s) that has at least 3 of
-    the windows ``fit``, each started from the overall fit's ln M_c = ``theta``."""
+    """One least-squares fit per stroke that has at least 3 of the windows ``fit``.
+
+    Parameters
+    ----------
+    sm : StrokeModel
+        The model's windowed impulse.
+    fit : ndarray of bool, shape (K,)
+        The windows fitted.
+    y : ndarray, shape (K,)
+        The measured window impulses, N s.
+    width : ndarray, shape (K,)
+        Every window's width, s.
+    stroke_index : ndarray of int, shape (K,)
+        The stroke c each window belongs to.
+    starts : list of float
+        The time stroke c begins at, ``starts[c]``, s.
+    theta : float
+        The overall fit's ln M_c, each fit's start.
+    bias_err : float
+        The offset's standard error along the direction, N.
+
+    Returns
+    -------
+    list of dict
+        Per fitted stroke: ``stroke`` (1-based), ``start``, ``windows``, ``mass``, ``std`` and
+        ``std_residuals`` (kg).
+    """
     per = []
     for c, t0 in enumerate(starts):
         rows = fit & (stroke_index == c)
@@ -166,8 +233,21 @@ def per_stroke(sm: StrokeModel, fit: np.ndarray, y: np.ndarray, width: np.ndarra
 
 
 def check_strokes_agree(per: list[dict], overall: MassEstimate, warnings: list[str]) -> None:
-    """With two or more per-stroke fits, their chi^2 about the overall mass goes into
-    ``overall.details``; above its 99.9 % quantile it is a warning."""
+    """Check the per-stroke fits against the overall one.
+
+    With two or more per-stroke fits, their chi^2 about the overall mass goes into
+    ``overall.details``; above its 99.9 % quantile it is a warning. The strokes are compared by
+    the residual part of their uncertainty (the bias error is common to all).
+
+    Parameters
+    ----------
+    per : list of dict
+        The per-stroke fits (:func:`per_stroke`).
+    overall : MassEstimate
+        The overall least-squares fit; its ``details`` get ``per_stroke_chi2`` and ``per_stroke_dof``.
+    warnings : list of str
+        Appended to when the strokes disagree.
+    """
     if len(per) < 2:
         return
     # the bias error is common to all strokes: the strokes are compared by their residual part
@@ -182,9 +262,30 @@ def check_strokes_agree(per: list[dict], overall: MassEstimate, warnings: list[s
 
 
 def direct_estimates(sm: StrokeModel, full: np.ndarray, width: np.ndarray, fc: float, fc_err: float) -> tuple[MassEstimate, MassEstimate, float]:
-    """The eqs. (8)-(9) estimate from the mean cutting force ``fc`` +- ``fc_err`` N over the
-    windows ``full`` (wholly inside a cut), as written and corrected for the arm, and the
-    corrected one's ln M_c (module docstring)."""
+    """The eqs. (8)-(9) estimate from the mean cutting force, as written and corrected for the arm.
+
+    Parameters
+    ----------
+    sm : StrokeModel
+        The model's windowed impulse.
+    full : ndarray of bool, shape (K,)
+        The windows wholly inside a cut.
+    width : ndarray, shape (K,)
+        Every window's width, s.
+    fc : float
+        The mean cutting force over ``full``, N.
+    fc_err : float
+        Its standard error, N.
+
+    Returns
+    -------
+    direct : MassEstimate
+        M_c = F_c dt_c / v (eqs. 8-9 as written: the reduced mass of arm and chip).
+    corrected : MassEstimate
+        The M_c whose modelled mean cutting force is ``fc`` (the arm's finite effective mass, eq. 14).
+    theta : float
+        The corrected estimate's ln M_c (module docstring).
+    """
     v = sm.stroke.speed
     dt_c = sm.chip_interval
     m_lit = fc * dt_c / v  # eq. (8) with Delta v_c = v and eq. (9)

@@ -24,16 +24,24 @@ GAP_FACTOR = 4.0
 class ForceRecord:
     """Force samples along time, in SI units.
 
-    Attributes
+    Parameters
     ----------
-    source : where the samples came from (a file name)
-    time : (N,) s, strictly increasing (not necessarily uniform)
-    force : (N, k) N, k = 2 (Fx, Fy) or 3 (Fx, Fy, Fz), in the sensor's frame
-    axes : names of the force components, ("x", "y"[, "z"])
-    columns : the header cell each quantity was read from, {"time": ..., "x": ..., ...}
-    units : the unit each quantity was converted from, {"time": "ms", "x": "N", ...}
-    dropped_rows : rows of the file skipped because a force cell was missing
-    synthetic : the file's header comments say the data are synthetic (simulated, not measured)
+    source : str
+        Where the samples came from (a file name).
+    time : ndarray, shape (N,)
+        Sample times, s, strictly increasing (not necessarily uniform).
+    force : ndarray, shape (N, k)
+        Forces, N, k = 2 (Fx, Fy) or 3 (Fx, Fy, Fz), in the sensor's frame.
+    axes : tuple of str, default ("x", "y")
+        Names of the force components, ("x", "y"[, "z"]).
+    columns : dict, optional
+        The header cell each quantity was read from, {"time": ..., "x": ..., ...}.
+    units : dict, optional
+        The unit each quantity was converted from, {"time": "ms", "x": "N", ...}.
+    dropped_rows : tuple of int, default ()
+        Rows of the file skipped because a force cell was missing.
+    synthetic : bool, default False
+        The file's header comments say the data are synthetic (simulated, not measured).
     """
 
     source: str
@@ -62,10 +70,18 @@ class ForceRecord:
 
     @property
     def spacing(self) -> np.ndarray:
+        """The spacings between consecutive samples, (N - 1,), s."""
         return np.diff(self.time)
 
     def sampling(self) -> dict:
-        """Sample spacing statistics, s: median, min, max, and whether it is uniform (within 1 %)."""
+        """Sample spacing statistics, s: median, min, max, and whether it is uniform (within 1 %).
+
+        Returns
+        -------
+        dict
+            ``samples``, ``start``, ``end``, ``median_spacing``, ``min_spacing``, ``max_spacing`` (s),
+            ``rate`` (1/s) and ``uniform``.
+        """
         d = self.spacing
         med = float(np.median(d))
         return {"samples": int(self.time.size), "start": float(self.time[0]), "end": float(self.time[-1]), "median_spacing": med,
@@ -73,14 +89,36 @@ class ForceRecord:
                 "uniform": bool(d.max() - d.min() <= 0.01 * med)}
 
     def gaps(self, max_gap: float | None = None) -> list[tuple[float, float]]:
-        """(t_before, t_after) of every spacing longer than ``max_gap`` s (default
-        ``GAP_FACTOR`` median spacings): stretches where the force is not known."""
+        """Stretches where the force is not known.
+
+        Parameters
+        ----------
+        max_gap : float, optional
+            The longest spacing that is not a gap, s; default ``GAP_FACTOR`` median spacings.
+
+        Returns
+        -------
+        list of (float, float)
+            (t_before, t_after) of every spacing longer than ``max_gap``, s.
+        """
         d = self.spacing
         limit = GAP_FACTOR * float(np.median(d)) if max_gap is None else float(max_gap)
         idx = np.nonzero(d > limit)[0]
         return [(float(self.time[i]), float(self.time[i + 1])) for i in idx]
 
     def with_bias_removed(self, bias: Bias) -> ForceRecord:
+        """The record with a sensor offset subtracted from every sample.
+
+        Parameters
+        ----------
+        bias : Bias
+            The offset (:func:`estimate_bias`).
+
+        Returns
+        -------
+        ForceRecord
+            A copy, forces minus ``bias.value``.
+        """
         return replace(self, force=self.force - bias.value[None, :])
 
 
@@ -88,8 +126,21 @@ class ForceRecord:
 class Bias:
     """Sensor offset (N, per axis) estimated over ``interval`` (s) as the time-weighted mean.
 
-    ``stderr`` is the standard error of that mean assuming uncorrelated sample noise:
-    the samples' standard deviation over sqrt(samples).
+    Parameters
+    ----------
+    value : ndarray, shape (k,)
+        The offset per axis, N.
+    stderr : ndarray, shape (k,)
+        The standard error of that mean assuming uncorrelated sample noise: the samples'
+        standard deviation over sqrt(samples), N.
+    std : ndarray, shape (k,)
+        The samples' standard deviation per axis, N.
+    interval : (float, float)
+        The quiet interval [t0, t1], s.
+    samples : int
+        Samples in the interval.
+    automatic : bool, default False
+        The interval was chosen automatically.
     """
 
     value: np.ndarray
@@ -100,12 +151,45 @@ class Bias:
     automatic: bool = False
 
     def along(self, d: np.ndarray) -> tuple[float, float]:
-        """(bias, its standard error) along the unit direction d, N."""
+        """(bias, its standard error) along the unit direction d, N.
+
+        Parameters
+        ----------
+        d : ndarray, shape (k,)
+            A unit direction in the sensor's frame.
+
+        Returns
+        -------
+        bias : float
+            The offset along ``d``, N.
+        stderr : float
+            Its standard error, N.
+        """
         return float(self.value @ d), float(math.sqrt(np.sum((self.stderr * d) ** 2)))
 
 
 def estimate_bias(record: ForceRecord, interval: tuple[float, float], automatic: bool = False) -> Bias:
-    """The sensor offset from a quiet interval [t0, t1] (s) of the record."""
+    """The sensor offset from a quiet interval [t0, t1] (s) of the record.
+
+    Parameters
+    ----------
+    record : ForceRecord
+        The samples.
+    interval : (float, float)
+        The quiet interval [t0, t1], s, inside the record.
+    automatic : bool, default False
+        Record that the interval was chosen automatically.
+
+    Returns
+    -------
+    Bias
+        The time-weighted mean force over the interval and its standard error.
+
+    Raises
+    ------
+    InputError
+        If t1 <= t0, the interval is not inside the record, or it holds fewer than 2 samples.
+    """
     t0, t1 = (float(v) for v in interval)
     t = record.time
     if not t1 > t0:
@@ -123,7 +207,28 @@ def estimate_bias(record: ForceRecord, interval: tuple[float, float], automatic:
 
 
 def project(record: ForceRecord, direction) -> tuple[np.ndarray, np.ndarray]:
-    """(unit direction (k,), force along it (N,), N). A 2-D direction on a 3-axis record gets n_z = 0."""
+    """The force along a direction. A 2-D direction on a 3-axis record gets n_z = 0.
+
+    Parameters
+    ----------
+    record : ForceRecord
+        The samples.
+    direction : array_like, shape (2,) or (3,)
+        The direction in the sensor's frame (normalised here, overflow-safe).
+
+    Returns
+    -------
+    direction : ndarray, shape (k,)
+        The unit direction.
+    force : ndarray, shape (N,)
+        The force along it, N.
+
+    Raises
+    ------
+    InputError
+        If the direction is not a non-zero vector of numbers of the record's size, or has
+        n_z != 0 on a record without Fz.
+    """
     try:
         d = np.asarray(direction, float).ravel()
     except (TypeError, ValueError):

@@ -23,11 +23,70 @@ from impulsekit.posture import Policy
 class ExperimentResult:
     """Everything :func:`analyse_experiment` found; ``to_dict`` for JSON.
 
-    Window arrays (K,) share ``edges`` (K+1,), s: ``measured`` (N s, bias removed, NaN where a
-    gap makes the window unknown), ``model`` at the identified mass, ``model_nominal`` at
-    ``nominal_mass`` (or None), ``cut_fraction`` the part of the window the saw cuts,
-    ``analysed`` windows inside the analysed strokes, ``fit`` the windows used for fitting
-    (analysed, valid, cutting).
+    Window arrays are (K,) and share ``edges`` (K+1,), s.
+
+    Parameters
+    ----------
+    model : str
+        The model's name.
+    policy : Policy
+        The posture policy.
+    record : ForceRecord
+        The force samples.
+    stroke : Stroke
+        The stroke placed in the record (start and strokes filled in).
+    start_detected : bool
+        The stroke start was detected from the force.
+    direction : ndarray, shape (k,)
+        The unit direction the force is projected on (sensor frame).
+    window : float
+        Window width, s.
+    d_saw : float
+        Tooth pitch, m.
+    chip_interval : float
+        dt_c = d_saw / v (eq. 9), s.
+    bias : Bias or None
+        The sensor offset removed (None: no correction).
+    gaps : list of (float, float)
+        Stretches where the force is not known, s.
+    max_gap : float
+        The gap limit, s.
+    edges : ndarray, shape (K+1,)
+        Window edges, s.
+    measured : ndarray, shape (K,)
+        Measured window impulses, N s, bias removed, NaN where a gap makes the window unknown.
+    cut_fraction : ndarray, shape (K,)
+        The part of the window the saw cuts.
+    analysed : ndarray of bool, shape (K,)
+        Windows inside the analysed strokes.
+    fit : ndarray of bool, shape (K,)
+        The windows used for fitting (analysed, valid, cutting).
+    stroke_index : ndarray of int, shape (K,)
+        The stroke each window belongs to.
+    model_windows : ndarray, shape (K,)
+        The model's window impulses at the identified mass, N s.
+    model_nominal : ndarray, shape (K,), or None
+        The model's window impulses at ``nominal_mass``, N s (or None).
+    nominal_mass : float or str or None
+        The effective mass compared with (kg, ``"soft"``, ``"hard"``).
+    least_squares : MassEstimate
+        The least-squares estimate of M_c.
+    per_stroke : list of dict
+        The per-stroke fits.
+    direct : MassEstimate or None
+        The eqs. (8)-(9) estimate as written.
+    direct_corrected : MassEstimate or None
+        The eqs. (8)-(9) estimate corrected for the arm.
+    mean_cutting_force : dict or None
+        The mean cutting force behind the direct estimate, N.
+    arm_effective_mass : dict
+        The arm's effective mass along the stroke over the chips (min, mean, max, kg; direction).
+    comparison : dict
+        Measured against model (identified and nominal).
+    detection : dict, optional
+        The stroke detection's diagnostics.
+    warnings : list of str, optional
+        What the analysis warned about.
     """
 
     model: str
@@ -63,13 +122,24 @@ class ExperimentResult:
 
     @property
     def chips_per_window(self) -> float:
+        """Chips per window: the window width over dt_c."""
         return self.window / self.chip_interval
 
     @property
     def centres(self) -> np.ndarray:
+        """The window centres, (K,), s."""
         return 0.5 * (self.edges[:-1] + self.edges[1:])
 
     def to_dict(self) -> dict:
+        """The result as a JSON-able dict.
+
+        Returns
+        -------
+        dict
+            Model, policy, the forces file (columns, units, sampling, dropped rows, gaps), direction,
+            bias, stroke, detection, d_saw, chip interval, windows, the effective-mass estimates and
+            the comparison.
+        """
         rec = self.record
         b = self.bias
         out = {
@@ -108,7 +178,18 @@ class ExperimentResult:
         return out
 
     def to_csv(self, path) -> Path:
-        """One row per window: start, end, measured, model (identified, nominal), cut fraction, flags."""
+        """One row per window: start, end, measured, model (identified, nominal), cut fraction, flags.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The CSV file to write (a ``#`` comment line first); its folder is made.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         path = Path(path)
         lines = [f"# impulse per {self.window * 1e3:g} ms window along {self.direction.tolist()} from {self.record.source}; "
                  f"model {self.model}, policy {self.policy.name}, stroke {self.stroke.describe()}, start {self.stroke.start:.6f} s; "
@@ -129,13 +210,35 @@ def _num(v: float) -> str:
 
 
 def mass_value(m: float | str) -> float:
-    """A workpiece's effective mass in kg (inf for a rigid wall), from kg, "soft", "hard" or "wall"."""
+    """A workpiece's effective mass in kg (inf for a rigid wall), from kg, "soft", "hard" or "wall".
+
+    Parameters
+    ----------
+    m : float or str
+        The workpiece, kg or ``"soft"``, ``"hard"``, ``"wall"``.
+
+    Returns
+    -------
+    float
+        M_c, kg.
+    """
     inv = workpiece_inverse_mass(m)
     return math.inf if inv == 0 else 1.0 / inv
 
 
 def title(result: ExperimentResult) -> str:
-    """A one-line description: model, workpiece, height, policy."""
+    """A one-line description: model, workpiece, height, policy.
+
+    Parameters
+    ----------
+    result : ExperimentResult
+        The analysed experiment.
+
+    Returns
+    -------
+    str
+        The line (saying when the data are synthetic).
+    """
     wp = material_label(result.nominal_mass) if result.nominal_mass is not None else "workpiece of unknown effective mass"
     data = ", synthetic data (not a measurement)" if result.record.synthetic else ""
     return f"{result.model}: {wp}, stroke at y = {result.stroke.height:g} m, posture policy {result.policy.name}{data}"

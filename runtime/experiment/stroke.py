@@ -23,11 +23,25 @@ TESTBED_STROKE = {"x0": 0.30, "x1": 0.40, "speed": 0.1, "period": 2.0}
 class Stroke:
     """A periodic horizontal sawing stroke (the paper's testbed: 0.1 m/s, 2 s period).
 
-    The saw cuts from ``x0`` to ``x1`` at height ``height`` (m, the model's base frame) at
-    ``speed`` m/s, then returns without cutting; one cycle takes ``period`` s. ``start`` is
-    the time (s, the record's clock) at which the first analysed cut begins (None: detect it
-    from the force), ``cycles`` the number of strokes analysed (None: every stroke whose
-    cut lies wholly inside the record).
+    The saw cuts from ``x0`` to ``x1`` at height ``height`` then returns without cutting.
+
+    Parameters
+    ----------
+    height : float
+        The stroke's height, m (the model's base frame).
+    x0 : float, default TESTBED_STROKE["x0"]
+        Where the cut begins, m.
+    x1 : float, default TESTBED_STROKE["x1"]
+        Where the cut ends, m.
+    speed : float, default TESTBED_STROKE["speed"]
+        The saw speed, m/s.
+    period : float, default TESTBED_STROKE["period"]
+        One cycle (cut and return), s.
+    start : float, optional
+        The time (s, the record's clock) at which the first analysed cut begins (None: detect
+        it from the force).
+    cycles : int, optional
+        The number of strokes analysed (None: every stroke whose cut lies wholly inside the record).
     """
 
     height: float
@@ -57,13 +71,22 @@ class Stroke:
 
     @property
     def cut_duration(self) -> float:
+        """The time one cut takes, |x1 - x0| / speed, s."""
         return abs(self.x1 - self.x0) / self.speed
 
     @property
     def sign(self) -> float:
+        """+1.0 when the cut runs towards +x, else -1.0."""
         return 1.0 if self.x1 > self.x0 else -1.0
 
     def describe(self) -> str:
+        """The stroke in words.
+
+        Returns
+        -------
+        str
+            Height, x range, speed and period.
+        """
         return (f"y = {self.height:g} m, x {self.x0:g} -> {self.x1:g} m at {self.speed:g} m/s, period {self.period:g} s")
 
 
@@ -77,6 +100,30 @@ def detect_stroke_start(time: np.ndarray, force_n: np.ndarray, stroke: Stroke) -
     if its mean force exceeds that over its own return part by at least half the largest such
     excess; the start is the first present box, and the strokes counted are the consecutive
     present ones from there.
+
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+        Sample times, s.
+    force_n : ndarray, shape (N,)
+        The force along the stroke direction, N.
+    stroke : Stroke
+        The stroke (its period and cut duration are used).
+
+    Returns
+    -------
+    start : float
+        The time the first present stroke begins, s.
+    strokes : int
+        The consecutive present strokes from there.
+    diagnostics : dict
+        ``phase_step``, ``cutting_force``, ``return_force`` (N), ``boxes`` and ``present``.
+
+    Raises
+    ------
+    InputError
+        If the record is shorter than one cut, the stroke has no return part, or no cutting
+        stroke is found.
     """
     t, f = np.asarray(time, float), np.asarray(force_n, float)
     P, Tc = stroke.period, stroke.cut_duration

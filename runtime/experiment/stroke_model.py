@@ -1,13 +1,13 @@
 """The model's side of an experiment: its impulse per window as a function of the effective mass.
 
-How the model's per-chip impulse becomes a per-window impulse
--------------------------------------------------------------
-The stroke profile gives F_imp(x_j) (eq. 19) for the chip cut at x_j, one chip every
-dt_c = d_saw / v (eq. 9), chip j starting at t_j = j dt_c after the start of the stroke. The
-chip is sawn off while the saw travels one tooth pitch, so its impulse is taken as delivered
-uniformly over [t_j, t_j + dt_c) (the mean force F_c = F_imp / dt_c of eq. 8); the last
-chip of a stroke whose length is not a whole number of pitches is cut short at the end of the
-stroke. A window [a, b) then collects
+Notes
+-----
+How the model's per-chip impulse becomes a per-window impulse. The stroke profile gives
+F_imp(x_j) (eq. 19) for the chip cut at x_j, one chip every dt_c = d_saw / v (eq. 9), chip j
+starting at t_j = j dt_c after the start of the stroke. The chip is sawn off while the saw
+travels one tooth pitch, so its impulse is taken as delivered uniformly over [t_j, t_j + dt_c)
+(the mean force F_c = F_imp / dt_c of eq. 8); the last chip of a stroke whose length is not a
+whole number of pitches is cut short at the end of the stroke. A window [a, b) then collects
 
     model_k = sum_j F_imp(x_j) |[t_j, t_j + dt_c) n [a, b)| / dt_c,
 
@@ -36,6 +36,32 @@ class StrokeModel:
     postures are solved once (the same :class:`PostureSolver` the profile uses, so the same
     postures), and F_imp(x_j; M_c) is then the generated eq.-(19) function at those postures.
     ``A`` maps chip impulses to window impulses (module docstring).
+
+    Parameters
+    ----------
+    model : Model
+        The loaded (planar) model.
+    stroke : Stroke
+        The stroke.
+    edges : ndarray, shape (K+1,)
+        Window edges, s.
+    start : float
+        The time the first analysed cut begins, s.
+    cycles : int
+        The strokes analysed.
+    policy : Policy or str, optional
+        The posture policy (default the solver's default).
+    d_saw : float, default D_SAW
+        Tooth pitch, m.
+    solver : PostureSolver, optional
+        A prepared posture solver (overrides ``policy``).
+
+    Raises
+    ------
+    InputError
+        If ``d_saw`` is not a positive finite pitch.
+    UnreachableError
+        If part of the stroke is not reachable under the policy.
     """
 
     def __init__(self, model: Model, stroke: Stroke, edges: np.ndarray, start: float, cycles: int,
@@ -71,23 +97,76 @@ class StrokeModel:
         self._cache: dict[float, np.ndarray] = {}
 
     def chip_impulses(self, mass: float | str) -> np.ndarray:
-        """F_imp of every chip (eq. 19), N s, for a workpiece effective mass in kg."""
+        """F_imp of every chip (eq. 19), N s, for a workpiece effective mass in kg.
+
+        Parameters
+        ----------
+        mass : float or str
+            M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+
+        Returns
+        -------
+        ndarray, shape (J,)
+            Per chip, N s (cached per mass).
+        """
         key = 1.0 / workpiece_inverse_mass(mass) if workpiece_inverse_mass(mass) > 0 else math.inf
         if key not in self._cache:
             self._cache[key] = np.asarray(self.model.impulse(self.q, self.direction, speed=self.stroke.speed, workpiece_mass=key), float)
         return self._cache[key]
 
     def windows(self, mass: float | str) -> np.ndarray:
-        """The model's impulse in every window, N s."""
+        """The model's impulse in every window, N s.
+
+        Parameters
+        ----------
+        mass : float or str
+            M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            Per window, N s.
+        """
         return self.A @ self.chip_impulses(mass)
 
     def windows_log(self, theta: float) -> np.ndarray:
+        """The model's impulse in every window at M_c = exp(theta), N s.
+
+        Parameters
+        ----------
+        theta : float
+            ln M_c.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            Per window, N s.
+        """
         return self.windows(math.exp(theta))
 
     def jacobian_log(self, theta: float, h: float = 1e-5) -> np.ndarray:
-        """d windows / d ln M_c by central differences, N s."""
+        """d windows / d ln M_c by central differences, N s.
+
+        Parameters
+        ----------
+        theta : float
+            ln M_c.
+        h : float, default 1e-5
+            The difference step in ln M_c.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            Per window, N s.
+        """
         return (self.windows_log(theta + h) - self.windows_log(theta - h)) / (2 * h)
 
     def arm_effective_mass(self) -> np.ndarray:
-        """The arm's effective mass along the stroke at each chip, kg."""
+        """The arm's effective mass along the stroke at each chip, kg.
+
+        Returns
+        -------
+        ndarray, shape (J,)
+            Per chip, kg.
+        """
         return np.asarray(self.model.effective_mass(self.q, self.direction), float)

@@ -20,19 +20,25 @@ from impulsekit.posture import Policy, PostureSolver
 
 @dataclass(frozen=True)
 class SensorModel:
-    """What the synthetic sensor adds to the simulated force (defaults: a small 6-axis F/T
-    sensor in a rig with motor drives nearby).
+    """What the synthetic sensor adds to the simulated force.
 
-    rate : samples per second; each sample is the mean force over the preceding sample
-        period (an integrating, i.e. anti-aliased, acquisition)
+    Defaults: a small 6-axis F/T sensor in a rig with motor drives nearby.
 
-    bias : constant offset per axis, N (preload, gripper and workpiece weight)
-
-    noise : white Gaussian noise per axis, N rms
-
-    hum : amplitude of mains pickup per axis, N, at ``hum_frequency`` Hz
-
-    resolution : quantisation step, N
+    Parameters
+    ----------
+    rate : float, default 1000.0
+        Samples per second; each sample is the mean force over the preceding sample period (an
+        integrating, i.e. anti-aliased, acquisition).
+    bias : tuple of float, default (0.8, -3.2)
+        Constant offset per axis, N (preload, gripper and workpiece weight).
+    noise : tuple of float, default (0.1, 0.1)
+        White Gaussian noise per axis, N rms.
+    hum : tuple of float, default (0.03, 0.03)
+        Amplitude of mains pickup per axis, N, at ``hum_frequency`` Hz.
+    hum_frequency : float, default 50.0
+        The mains frequency, Hz.
+    resolution : float, default 0.01
+        Quantisation step, N.
     """
 
     rate: float = 1000.0
@@ -67,6 +73,41 @@ def synthesize_forces(
     -feed_force. Nothing acts on the return stroke. The sensor then averages over each
     sample period, adds ``sensor.bias``, noise and hum, and quantises. The strokes begin at
     ``stroke.start`` (default 0.5 s) and repeat until ``duration``.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded (planar) model.
+    stroke : Stroke
+        The stroke (``cycles`` caps the strokes simulated).
+    workpiece_mass : float or str
+        M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+    duration : float
+        The record's length, s.
+    sensor : SensorModel, default SensorModel()
+        What the sensor adds.
+    chip_variability : float, default 0.05
+        The relative standard deviation of the chips' impulses.
+    feed_force : float, default 2.0
+        The downward force during each cut, N.
+    policy : Policy or str, optional
+        The posture policy.
+    d_saw : float, default D_SAW
+        Tooth pitch, m.
+    seed : int, default 0
+        The random generator's seed.
+    source : str, default "synthetic"
+        The record's source name.
+
+    Returns
+    -------
+    ForceRecord
+        Time (s) and Fx, Fy (N), marked synthetic.
+
+    Raises
+    ------
+    UnreachableError
+        If the stroke is not wholly reachable under the policy.
     """
     start = 0.5 if stroke.start is None else float(stroke.start)
     rng = np.random.default_rng(seed)

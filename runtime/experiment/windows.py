@@ -22,7 +22,26 @@ def cumulative_impulse(time: np.ndarray, force: np.ndarray, at) -> np.ndarray:
     over the samples up to the last one before ``at`` plus the partial interval to ``at``,
     where the force is interpolated linearly. It is exact for forces that are piecewise linear
     between samples (and for piecewise-constant forces whose jumps lie midway between two
-    samples). ``force`` is (N,) or (N, k); ``at`` must lie within [time[0], time[-1]].
+    samples).
+
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+        Sample times, s, increasing.
+    force : ndarray, shape (N,) or (N, k)
+        Forces, N.
+    at : array_like, shape (M,)
+        Upper limits, s; they must lie within [time[0], time[-1]].
+
+    Returns
+    -------
+    ndarray, shape (M,) or (M, k)
+        The impulse up to each limit, N s.
+
+    Raises
+    ------
+    InputError
+        If a limit lies outside the record.
     """
     t = np.asarray(time, float)
     f = np.asarray(force, float)
@@ -43,7 +62,29 @@ def cumulative_impulse(time: np.ndarray, force: np.ndarray, at) -> np.ndarray:
 
 
 def window_edges(t_first: float, t_last: float, width: float, anchor: float) -> np.ndarray:
-    """Edges ``anchor + k width`` of every whole window inside [t_first, t_last], s."""
+    """Edges ``anchor + k width`` of every whole window inside [t_first, t_last], s.
+
+    Parameters
+    ----------
+    t_first : float
+        The record's first time, s.
+    t_last : float
+        The record's last time, s.
+    width : float
+        Window width, s.
+    anchor : float
+        A time on the window grid (e.g. the first stroke's start), s.
+
+    Returns
+    -------
+    ndarray, shape (K+1,)
+        The edges, s.
+
+    Raises
+    ------
+    InputError
+        If ``width`` is not a positive finite duration or is longer than the record.
+    """
     if not (width > 0 and math.isfinite(width)):
         raise InputError(f"window: expected a positive duration in s, got {width}")
     eps = 1e-9
@@ -55,5 +96,20 @@ def window_edges(t_first: float, t_last: float, width: float, anchor: float) -> 
 
 
 def window_impulses(time: np.ndarray, force_n: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """Impulse in each window [edges[k], edges[k+1]], N s (see :func:`cumulative_impulse`)."""
+    """Impulse in each window [edges[k], edges[k+1]], N s (see :func:`cumulative_impulse`).
+
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+        Sample times, s.
+    force_n : ndarray, shape (N,) or (N, k)
+        Forces, N.
+    edges : ndarray, shape (K+1,)
+        Window edges, s, within the record.
+
+    Returns
+    -------
+    ndarray, shape (K,) or (K, k)
+        Per window, N s.
+    """
     return np.diff(cumulative_impulse(time, force_n, edges))
