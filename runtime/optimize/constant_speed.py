@@ -29,11 +29,39 @@ from impulsekit.posture import PostureSolver
 
 @dataclass
 class ConstantSpeedStroke:
-    """A constant-speed stroke along the line at one height, at the knots ``x`` (K,).
+    """A constant-speed stroke along the line at one height, at the knots ``x``.
 
-    ``q`` (K, N) every joint; ``qd``, ``qdd``, ``tau`` (K, n) the independent joints at ``speed``;
-    ``impulse`` (K,) F_imp per chip at each knot, N s; ``max_speed`` the largest constant speed
-    within the limits (0 when even holding the postures exceeds them, nan when unreachable).
+    Parameters
+    ----------
+    height : float
+        The stroke's height, m.
+    speed : float
+        The constant contact speed, m/s.
+    x : ndarray, shape (K,)
+        Knot positions on the line, m.
+    q : ndarray, shape (K, N)
+        Every joint at each knot, rad or m.
+    qd : ndarray, shape (K, n)
+        The independent joints' velocities at ``speed``.
+    qdd : ndarray, shape (K, n)
+        The independent joints' accelerations at ``speed``.
+    tau : ndarray, shape (K, n)
+        The independent joints' torques, N m or N.
+    impulse : ndarray, shape (K,)
+        F_imp per chip at each knot, N s.
+    reachable : bool
+        Every knot is reachable under the policy.
+    feasible : bool
+        ``speed`` is within the limits.
+    max_speed : float
+        The largest constant speed within the limits, m/s (0 when even holding the postures
+        exceeds them, nan when unreachable).
+    binding : str
+        What limits ``max_speed``.
+    effort : ndarray, shape (n,)
+        The effort limits checked.
+    path : dict, optional
+        Per unit speed: dq/dx, d2q/dx2, T = A v^2 + b, F_imp / v, the sign of x.
     """
 
     height: float
@@ -52,7 +80,18 @@ class ConstantSpeedStroke:
     path: dict = field(default_factory=dict, repr=False)  # per unit speed: dq/dx, d2q/dx2, T = A v^2 + b, F_imp / v, the sign of x
 
     def at_speed(self, speed: float) -> ConstantSpeedStroke:
-        """The same postures at another constant ``speed`` (m/s): q' = q'_x v, q'' = q''_x v^2, T = A v^2 + b, F_imp ∝ v."""
+        """The same postures at another constant ``speed``: q' = q'_x v, q'' = q''_x v^2, T = A v^2 + b, F_imp ∝ v.
+
+        Parameters
+        ----------
+        speed : float
+            The contact speed, m/s.
+
+        Returns
+        -------
+        ConstantSpeedStroke
+            The stroke at ``speed`` (unchanged but for the speed when unreachable).
+        """
         if not self.reachable:
             return replace(self, speed=speed)
         P = self.path
@@ -60,7 +99,19 @@ class ConstantSpeedStroke:
                        impulse=P["imp_per_v"] * speed, feasible=bool(speed <= self.max_speed * (1 + 1e-9)))
 
     def summary(self, n_chips: int) -> dict:
-        """Total and minimum impulse over ``n_chips`` chips (trapezoid over the knots), and the max speed."""
+        """Total and minimum impulse over ``n_chips`` chips (trapezoid over the knots), and the max speed.
+
+        Parameters
+        ----------
+        n_chips : int
+            Chips cut along the stroke.
+
+        Returns
+        -------
+        dict
+            ``height``, ``speed``, ``feasible``, ``reachable``, ``max_speed``, ``binding``,
+            ``impulse_per_chip_mean``, ``impulse_total``, ``impulse_min`` (N s) and ``max_torque_ratio``.
+        """
         w = _weights(self.x.size)
         return {"height": self.height, "speed": self.speed, "feasible": self.feasible, "reachable": self.reachable, "max_speed": self.max_speed,
                 "binding": self.binding, "impulse_per_chip_mean": float(w @ self.impulse), "impulse_total": float(n_chips * (w @ self.impulse)),
@@ -79,8 +130,45 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
                           d_saw: float = D_SAW, delta: float = 1e-4) -> ConstantSpeedStroke:
     """The stroke through ``origin + x_k axis + height normal`` at constant ``speed`` (m/s) along ``direction``.
 
-    ``x`` (K,) knot positions, m, in the order the saw passes them; ``policy`` the posture policy
-    (default: the model's, e.g. a straight wrist). See the module docstring for the derivatives.
+    See the module docstring for the derivatives.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    x : array_like, shape (K,)
+        Knot positions, m, in the order the saw passes them.
+    height : float
+        The height along ``normal``, m.
+    speed : float
+        The contact speed, m/s.
+    limits : JointLimits, optional
+        Default the spec's (:meth:`JointLimits.from_model`).
+    policy : Policy or str, optional
+        The posture policy (default: the model's, e.g. a straight wrist).
+    direction : array_like, shape (task_dim,), optional
+        The contact direction n (normalised here); default along the stroke.
+    origin : array_like, shape (task_dim,), optional
+        The line's origin, m; default the base origin.
+    axis : array_like, shape (task_dim,), optional
+        The line's direction; default the base frame's first axis.
+    normal : array_like, shape (task_dim,), optional
+        The height axis; default the base frame's second axis.
+    cutting_force : float or "chips", optional
+        The workpiece's push back F_c, N (None: none).
+    workpiece_mass : float or str, default "soft"
+        M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+    restitution : float, default 0.0
+        Coefficient of restitution e in [0, 1] (eq. 12).
+    d_saw : float, default D_SAW
+        Tooth pitch, m.
+    delta : float, default 1e-4
+        The step of the central differences along the line, m.
+
+    Returns
+    -------
+    ConstantSpeedStroke
+        The stroke (``reachable`` False and NaN arrays when a knot is out of reach).
     """
     m, n = model.task_dim, model.n
     x = np.asarray(x, dtype=float)
@@ -156,8 +244,27 @@ def _max_speed(A: np.ndarray, b: np.ndarray, q1: np.ndarray, lim: JointLimits, n
 def best_constant_speed(model: Model, x, heights, limits: JointLimits | None = None, objective: str = "total", **kw) -> ConstantSpeedStroke | None:
     """The best constant-speed stroke within the limits over ``heights`` (each at its largest feasible speed).
 
-    F_imp grows with v at every posture, so at each height the fastest feasible stroke is the best;
-    ``objective`` ranks the heights ("total", "min" or "power"). None when no height is feasible.
+    F_imp grows with v at every posture, so at each height the fastest feasible stroke is the best.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    x : array_like, shape (K,)
+        Knot positions, m, in the order the saw passes them.
+    heights : array_like, shape (H,)
+        The heights tried, m.
+    limits : JointLimits, optional
+        Default the spec's (:meth:`JointLimits.from_model`).
+    objective : {"total", "min", "power"}, default "total"
+        How the heights are ranked.
+    **kw
+        Passed to :func:`constant_speed_stroke`.
+
+    Returns
+    -------
+    ConstantSpeedStroke or None
+        The best stroke; None when no height is feasible.
     """
     best, val = None, -math.inf
     for h in np.asarray(heights, dtype=float):

@@ -21,7 +21,30 @@ from impulsekit.optimize.task import resolve
 
 
 class PinnedPoints:
-    """One :meth:`PostureOptimizer.solve_points` call: the shared problem and the per-point state."""
+    """One :meth:`PostureOptimizer.solve_points` call: the shared problem and the per-point state.
+
+    Parameters
+    ----------
+    opt : PostureOptimizer
+        The optimiser.
+    targets : array_like, shape (K, task_dim)
+        The contact points, base frame, m.
+    constraints : Constraints or None
+        Without a region (the targets pin the contact).
+    direction : array_like or str
+        The contact direction n (see :func:`~impulsekit.optimize.task.resolve`).
+    speed : float
+        Contact speed, m/s.
+    workpiece_mass : float or str
+        M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+    restitution : float
+        Coefficient of restitution e in [0, 1].
+
+    Raises
+    ------
+    InputError
+        If the constraints have a region, or the targets are not finite points of task_dim coordinates.
+    """
 
     def __init__(self, opt, targets, constraints: Constraints | None, direction, speed, workpiece_mass, restitution):
         self.opt, self.model = opt, opt.model
@@ -50,7 +73,13 @@ class PinnedPoints:
         self.lbx_dm, self.ubx_dm, self.p_dm = ca.DM(v.lbx), ca.DM(v.ubx), ca.DM(self.p)
 
     def screen(self, S: int) -> None:
-        """Project ``S`` Halton seeds onto every point and move them downhill, all in one batched call."""
+        """Project ``S`` Halton seeds onto every point and move them downhill, all in one batched call.
+
+        Parameters
+        ----------
+        S : int
+            Screening seeds per point.
+        """
         v, nlp, K = self.v, self.nlp, self.K
         self.S = S
         seeds = seed_postures(v.limits[:, 0], v.limits[:, 1], S, 0, self.model.all_joint_types)
@@ -80,13 +109,38 @@ class PinnedPoints:
         self.period = np.where(v.continuous | np.array([t == "revolute" for t in self.model.all_joint_types]), 2 * math.pi, np.inf)
 
     def bounds(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The constraint bounds with the contact pinned at point k.
+
+        Parameters
+        ----------
+        k : int
+            The point's index.
+
+        Returns
+        -------
+        lbg, ubg : ndarray
+            Lower and upper bounds of the constraint rows.
+        """
         lbg, ubg = self.lbg0.copy(), self.ubg0.copy()
         lbg[self.rows] = self.T[k]
         ubg[self.rows] = self.T[k]
         return lbg, ubg
 
     def neighbour_candidate(self, k: int, j: int):
-        """The answer at point j carried to point k (projected, then moved downhill): (q, objective) or None."""
+        """The answer at point j carried to point k (projected, then moved downhill).
+
+        Parameters
+        ----------
+        k : int
+            The point to solve.
+        j : int
+            The solved point.
+
+        Returns
+        -------
+        (ndarray, float) or None
+            (q, objective), or None when the carried posture is not feasible.
+        """
         lbg, ubg = self.bounds(k)
         qn, vn, fn, inner_n = self.follow(ca.DM(self.out_q[j]), self.p_dm, ca.DM(lbg[: self.nf]), ca.DM(ubg[: self.nf]), self.lbx_dm, self.ubx_dm)
         if float(vn) > 1e-9 or (inner_n.numel() and float(ca.mmax(inner_n)) > 1.0 + 1e-9):
@@ -94,7 +148,17 @@ class PinnedPoints:
         return _vec(qn), float(fn)
 
     def polish_at(self, k: int, cands) -> None:
-        """IPOPT from each candidate (q, screened objective or inf); keep the best answer at point k."""
+        """IPOPT from each candidate; keep the best answer at point k.
+
+        Never worse than a feasible candidate.
+
+        Parameters
+        ----------
+        k : int
+            The point's index.
+        cands : list of (ndarray, float)
+            (q, screened objective or inf) per candidate.
+        """
         lbg, ubg = self.bounds(k)
         fx = _Fixed(self.nlp, self.v, self.p, lbg, ubg)
         for q0, f0 in cands:
@@ -107,6 +171,20 @@ class PinnedPoints:
                 self.out_q[k], self.out_f[k] = q0, f0  # never worse than a feasible candidate
 
     def nearest(self, k: int, idx: np.ndarray) -> int | None:
+        """The nearest solved point to point k among ``idx``, within ``NEIGHBOUR_RADIUS``.
+
+        Parameters
+        ----------
+        k : int
+            The point's index.
+        idx : ndarray of int
+            Candidate indices.
+
+        Returns
+        -------
+        int or None
+            The index, or None when none is solved and near.
+        """
         idx = idx[np.isfinite(self.out_f[idx])]
         if idx.size == 0:
             return None
@@ -115,7 +193,18 @@ class PinnedPoints:
         return int(idx[i]) if d[i] <= NEIGHBOUR_RADIUS**2 else None
 
     def forward(self, polish: int, trust_screen: bool, neighbours: bool) -> None:
-        """In the order given: the screened candidates, and the nearest point solved before."""
+        """In the order given: the screened candidates, and the nearest point solved before.
+
+        Parameters
+        ----------
+        polish : int
+            Candidates IPOPT polishes per point at most.
+        trust_screen : bool
+            Report a point no screened candidate reaches unreachable at once (else IPOPT tries it
+            from the least violating seed).
+        neighbours : bool
+            Also carry the answer at the nearest point solved before.
+        """
         for k in range(self.K):
             col = self.score[:, k]
             picks = _distinct_picks(self.qs[:, k], col, polish, self.period) if np.isfinite(col).any() else []
@@ -145,6 +234,18 @@ class PinnedPoints:
                 self.polish_at(k, [nb])
 
     def result(self, t0: float) -> PointsResult:
+        """The answers as a result.
+
+        Parameters
+        ----------
+        t0 : float
+            ``time.perf_counter()`` at the start of the call.
+
+        Returns
+        -------
+        PointsResult
+            Per point: every joint, success, F_imp (N s), IPOPT status, reason, iterations; and the seconds.
+        """
         v, K, sing = self.v, self.K, self.opt.sing_mobility
         imp = np.full(K, np.nan)
         ok = np.zeros(K, dtype=bool)

@@ -20,15 +20,24 @@ log = logging.getLogger(__name__)
 
 
 class ImpulseOptimalPostures:
-    """The ``impulse_optimal`` posture policy of :mod:`impulsekit.posture`: for each contact point,
-    the posture maximising F_imp along the policy's direction with the contact pinned.
+    """The ``impulse_optimal`` posture policy of :mod:`impulsekit.posture`.
 
-    The policy's other terms become constraints: fixed joints are limits with lo == hi, branch
-    conditions halve a joint's range, a tool angle is an equality on the contact link's angle.
-    Without internal-impulse bounds the maximiser does not depend on the speed, the restitution
-    or the workpiece mass (they only scale F_imp, eq. 19), so one posture per point serves every
-    material. The last batch of targets is remembered: a map evaluated for two materials with
-    the same solver solves once.
+    For each contact point, the posture maximising F_imp along the policy's direction with the
+    contact pinned. The policy's other terms become constraints: fixed joints are limits with
+    lo == hi, branch conditions halve a joint's range, a tool angle is an equality on the contact
+    link's angle. Without internal-impulse bounds the maximiser does not depend on the speed, the
+    restitution or the workpiece mass (they only scale F_imp, eq. 19), so one posture per point
+    serves every material. The last batch of targets is remembered: a map evaluated for two
+    materials with the same solver solves once.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    policy : Policy
+        The posture policy (its ``optimize`` direction, fixed joints, branches, tool angle).
+    screen : int, default 24
+        Screening seeds per point (:meth:`PostureOptimizer.solve_points`).
     """
 
     def __init__(self, model: Model, policy, screen: int = 24):
@@ -51,6 +60,19 @@ class ImpulseOptimalPostures:
         self._last: tuple[bytes, object] | None = None
 
     def solve(self, targets) -> IKResult:
+        """The impulse-optimal postures at ``targets``.
+
+        Parameters
+        ----------
+        targets : array_like, shape (K, task_dim)
+            Contact points, base frame, m.
+
+        Returns
+        -------
+        IKResult
+            Independent joints ``q`` (K, n), reachability, reasons and every joint ``joints``
+            (NaN where unreachable, e.g. when a branch condition leaves no range).
+        """
         T = np.atleast_2d(np.asarray(targets, dtype=float))
         key = T.tobytes()
         if self._last is not None and self._last[0] == key:

@@ -58,6 +58,18 @@ class PostureOptimizer:
         self.sing_mobility = 1.0 / (model.total_mass * SINGULAR_RATIO)
 
     def nlp(self, st: _Structure) -> _PostureNLP:
+        """The posture NLP for a constraint structure, built on first use.
+
+        Parameters
+        ----------
+        st : _Structure
+            The constraint structure (:func:`~impulsekit.optimize.task.resolve`).
+
+        Returns
+        -------
+        _PostureNLP
+            The problem (cached per structure).
+        """
         if st not in self._nlps:
             t0 = time.perf_counter()
             self._nlps[st] = _PostureNLP(self.model, st, self.options)
@@ -342,9 +354,41 @@ class PostureOptimizer:
         up to ``polish - 1`` distinct others, in other branches or basins, that screened within
         ``POLISH_MARGIN`` of it: near ties are settled by IPOPT, not by the screening). A backward pass carries every answer to the
         nearest later point too, and re-polishes where that is better: an optimum found at one
-        point is not lost at its neighbours. The problem is built once; ``constraints.region``
-        must be None. A point no candidate reaches is still tried by IPOPT from the least
-        violating one, unless ``trust_screen`` (it is then reported unreachable at once).
+        point is not lost at its neighbours. The problem is built once.
+
+        Parameters
+        ----------
+        targets : array_like, shape (K, task_dim)
+            Contact points, base frame, m.
+        constraints : Constraints, optional
+            ``constraints.region`` must be None.
+        direction : array_like or str, default "x"
+            The contact direction n (see :func:`~impulsekit.optimize.task.resolve`).
+        speed : float, default 0.6
+            Contact speed, m/s.
+        workpiece_mass : float or str, default "soft"
+            M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+        restitution : float, default 0.0
+            Coefficient of restitution e in [0, 1] (eq. 12).
+        screen : int, default 24
+            Halton seeds per point.
+        trust_screen : bool, default False
+            A point no candidate reaches is still tried by IPOPT from the least violating one,
+            unless ``trust_screen`` (it is then reported unreachable at once).
+        polish : int, default 3
+            Candidates IPOPT polishes per point at most.
+        neighbours : bool, default True
+            Carry answers between neighbouring points (forward and backward passes).
+
+        Returns
+        -------
+        PointsResult
+            Per point: every joint, success, F_imp (N s), status and reason.
+
+        Raises
+        ------
+        InputError
+            If the constraints have a region or the targets are not finite points.
         """
         t0 = time.perf_counter()
         run = PinnedPoints(self, targets, constraints, direction, speed, workpiece_mass, restitution)
@@ -357,6 +401,39 @@ class PostureOptimizer:
 
 def optimize(model: Model, *, region: Region | None = None, limits=None, tool_angle=None, tool_cone=None, tool_axis=None, internal=(),
              direction="x", speed: float = 0.6, workpiece_mass="soft", restitution: float = 0.0, starts: int = 16) -> OptimizationResult:
-    """One-call posture optimisation (builds a :class:`PostureOptimizer`; keep one to re-solve fast)."""
+    """One-call posture optimisation (builds a :class:`PostureOptimizer`; keep one to re-solve fast).
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    region : Box or Polytope or Point, optional
+        Where the contact may be, base frame, m.
+    limits : array_like or dict, optional
+        Joint limits overriding the spec's (see :func:`~impulsekit.optimize.task.resolve_limits`).
+    tool_angle : (float, float), optional
+        Planar: (lo, hi) bounds on the contact link's absolute angle, rad (see :class:`Constraints`).
+    tool_cone : tuple, optional
+        Spatial: (world axis (3,), max angle rad): the tool axis within that cone.
+    tool_axis : array_like, optional
+        The tool's axis in the contact link's frame (default its x axis).
+    internal : sequence of InternalBound, default ()
+        Bounds on internal impulses.
+    direction : array_like or str, default "x"
+        The contact direction n.
+    speed : float, default 0.6
+        Contact speed, m/s.
+    workpiece_mass : float or str, default "soft"
+        M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+    restitution : float, default 0.0
+        Coefficient of restitution e in [0, 1] (eq. 12).
+    starts : int, default 16
+        Multistart seeds.
+
+    Returns
+    -------
+    OptimizationResult
+        The optimum and the local optima found.
+    """
     c = Constraints(limits=limits, region=region, tool_angle=tool_angle, tool_cone=tool_cone, tool_axis=tool_axis, internal=tuple(internal))
     return PostureOptimizer(model).solve(c, direction=direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution, starts=starts)

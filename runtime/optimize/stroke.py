@@ -122,6 +122,13 @@ class StrokeOptimizer:
     a set of unrelated optima. Built once per (K, objective, constraint structure); IPOPT from
     ``starts`` deterministic seeds (a Halton height and posture each, carried along the line by
     Gauss-Newton projection point after point).
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    ipopt_options : dict, optional
+        IPOPT options overriding the defaults.
     """
 
     def __init__(self, model: Model, ipopt_options: dict | None = None):
@@ -151,18 +158,49 @@ class StrokeOptimizer:
 
         Parameters
         ----------
-        s : (s0, s1) with ``points`` points evenly between, or the K positions themselves, m
-            along ``axis`` from ``origin`` (default the base origin, (task_dim,) m).
-        normal : the height axis, the direction the height is measured along (default up,
-            -gravity: +y for the paper's planar arms, +z for a spatial arm with gravity -z).
-        axis : the stroke's direction (default the saw ``direction`` made orthogonal to the
-            height axis, or +x made orthogonal to it when ``direction`` is None or "tool");
-            see :func:`impulsekit.planes.stroke_axes`. Both are normalised.
-        height : (lo, hi) bounds on the height, m (lo == hi: a given height).
-        direction : contact direction (default: along the stroke, from the first point to the
-            last), a vector, or "tool"/"-tool".
-        objective : "mean" or "min" F_imp over the points.
-        max_step : bound on |q_{k+1} - q_k| per joint (a number for every joint, or one per joint), rad or m.
+        s : (float, float) or array_like, shape (K,), default (0.35, 0.65)
+            (s0, s1) with ``points`` points evenly between, or the K positions themselves, m along
+            ``axis`` from ``origin``.
+        points : int, default 31
+            Points on the line when ``s`` is (s0, s1).
+        height : (float, float), default (-0.4, 0.4)
+            (lo, hi) bounds on the height, m (lo == hi: a given height).
+        constraints : Constraints, optional
+            Without a region (the stroke points fix the contact).
+        direction : array_like or str, optional
+            Contact direction (default: along the stroke, from the first point to the last), a
+            vector, or "tool"/"-tool".
+        speed : float, default 0.6
+            Contact speed, m/s.
+        workpiece_mass : float or str, default "soft"
+            M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+        restitution : float, default 0.0
+            Coefficient of restitution e in [0, 1] (eq. 12).
+        objective : {"mean", "min"}, default "mean"
+            Mean or minimum F_imp over the points.
+        max_step : float or array_like, optional
+            Bound on |q_{k+1} - q_k| per joint (a number for every joint, or one per joint), rad or m.
+        starts : int, default 8
+            Deterministic seeds.
+        origin : array_like, shape (task_dim,), optional
+            The line's origin, m; default the base origin.
+        axis : array_like, shape (task_dim,), optional
+            The stroke's direction (default the saw ``direction`` made orthogonal to the height
+            axis, or +x made orthogonal to it when ``direction`` is None or "tool"); see
+            :func:`impulsekit.planes.stroke_axes`. Normalised.
+        normal : array_like, shape (task_dim,), optional
+            The height axis, the direction the height is measured along (default up, -gravity: +y
+            for the paper's planar arms, +z for a spatial arm with gravity -z). Normalised.
+
+        Returns
+        -------
+        StrokeResult
+            The height, postures per point, F_imp per point (N s) and the objective's value.
+
+        Raises
+        ------
+        InputError
+            If the constraints have a region, the objective is unknown, or the line is invalid.
         """
         t0 = time.perf_counter()
         model = self.model

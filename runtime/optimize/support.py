@@ -16,7 +16,26 @@ from impulsekit.optimize.task import _Values
 
 
 def seed_postures(lbx: np.ndarray, ubx: np.ndarray, count: int, skip: int = 0, joint_types=None) -> np.ndarray:
-    """``count`` deterministic low-discrepancy postures inside the limits (infinite ranges: +-pi rad, +-1 m)."""
+    """``count`` deterministic low-discrepancy postures inside the limits (infinite ranges: +-pi rad, +-1 m).
+
+    Parameters
+    ----------
+    lbx : ndarray, shape (N,)
+        Lower joint limits, rad or m (may be -inf).
+    ubx : ndarray, shape (N,)
+        Upper joint limits (may be inf).
+    count : int
+        Postures wanted.
+    skip : int, default 0
+        Halton points skipped first.
+    joint_types : list of str, optional
+        "revolute" or "prismatic" per joint; default all revolute.
+
+    Returns
+    -------
+    ndarray, shape (count, N)
+        The postures, strictly inside the limits (2 % margin).
+    """
     types = joint_types or ["revolute"] * len(lbx)
     span = np.array([math.pi if t == "revolute" else 1.0 for t in types])
     lo = np.where(np.isfinite(lbx), lbx, np.minimum(-span, ubx - 2 * span))

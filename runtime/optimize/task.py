@@ -19,7 +19,27 @@ from impulsekit.optimize.regions import Box, Constraints, InternalBound, Point, 
 
 
 def joint_index(model: Model, name, what: str = "joint") -> int:
-    """Index of a joint given as an index, its qualified name ``chain/joint`` or its short name."""
+    """Index of a joint given as an index, its qualified name ``chain/joint`` or its short name.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    name : int or str
+        The joint.
+    what : str, default "joint"
+        The field named in the error.
+
+    Returns
+    -------
+    int
+        The index into ``model.joints``.
+
+    Raises
+    ------
+    InputError
+        If the index is out of range, or the name is unknown or ambiguous.
+    """
     if isinstance(name, (int, np.integer)) and not isinstance(name, bool):
         if 0 <= int(name) < model.n_joints:
             return int(name)
@@ -34,7 +54,25 @@ def joint_index(model: Model, name, what: str = "joint") -> int:
 
 
 def resolve_limits(model: Model, limits) -> np.ndarray:
-    """The (N, 2) limits of every joint (a closed chain's dependent ones too): the spec's, with ``limits`` applied."""
+    """The (N, 2) limits of every joint (a closed chain's dependent ones too): the spec's, with ``limits`` applied.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    limits : array_like, shape (N, 2), or dict, optional
+        Every joint's (lo, hi), or some joints' by name or index; None keeps the spec's.
+
+    Returns
+    -------
+    ndarray, shape (N, 2)
+        The limits, rad or m.
+
+    Raises
+    ------
+    InputError
+        A wrong shape, an unknown joint, or lo > hi.
+    """
     out = np.array(model.joint_limits, dtype=float)
     if limits is None:
         return out
@@ -108,7 +146,34 @@ def _unit(v, m: int, name: str) -> np.ndarray:
 
 def resolve(model: Model, constraints: Constraints | None, direction="x", speed: float = 0.6, workpiece_mass="soft",
             restitution: float = 0.0) -> _Values:
-    """Validate a task and its constraints against ``model``; every problem is an :class:`InputError`."""
+    """Validate a task and its constraints against ``model``; every problem is an :class:`InputError`.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    constraints : Constraints or None
+        Limits, region, tool angle or cone, internal bounds.
+    direction : array_like or str, default "x"
+        The contact direction n.
+    speed : float, default 0.6
+        Contact speed, m/s, non-negative.
+    workpiece_mass : float or str, default "soft"
+        M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+    restitution : float, default 0.0
+        Coefficient of restitution e in [0, 1] (eq. 12).
+
+    Returns
+    -------
+    _Values
+        The problem's structure and numbers (bounds, region rows, direction, ...). A revolute
+        joint whose range covers a full turn is left unbounded (marked continuous).
+
+    Raises
+    ------
+    InputError
+        Any invalid part of the task.
+    """
     c = constraints or Constraints()
     m = model.task_dim
     lim = resolve_limits(model, c.limits)

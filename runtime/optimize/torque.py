@@ -37,11 +37,18 @@ D_SAW = 1e-3
 class JointLimits:
     """Effort and velocity limits of the independent joints, (n,) each; inf where unlimited.
 
-    effort : largest |T_j|, N m (revolute) or N (prismatic)
-    velocity : largest |q'_j|, rad/s or m/s
-    dependent_velocity : a closed chain's dependent joints (passive: the independent joints carry
-        the torques), (N - n,): the spec's, scaled or removed as ``velocity`` is when given as
-        ``spec*F`` or ``none``; numbers given for the independent joints leave them at the spec's
+    Parameters
+    ----------
+    joints : tuple of str
+        The independent joints' names.
+    effort : ndarray, shape (n,)
+        Largest |T_j|, N m (revolute) or N (prismatic).
+    velocity : ndarray, shape (n,)
+        Largest |q'_j|, rad/s or m/s.
+    dependent_velocity : ndarray, shape (N - n,), optional
+        A closed chain's dependent joints (passive: the independent joints carry the torques):
+        the spec's, scaled or removed as ``velocity`` is when given as ``spec*F`` or ``none``;
+        numbers given for the independent joints leave them at the spec's.
     """
 
     joints: tuple[str, ...]
@@ -54,6 +61,20 @@ class JointLimits:
         """The spec's limits (``None``), one number for every joint, one per joint, or ``"none"`` (unlimited).
 
         A limit may also be given as ``"spec*F"``: the spec's limits scaled by F.
+
+        Parameters
+        ----------
+        model : Model
+            The loaded model.
+        effort : float or array_like or str, optional
+            The effort limits.
+        velocity : float or array_like or str, optional
+            The velocity limits.
+
+        Returns
+        -------
+        JointLimits
+            The limits.
         """
         idx = model.independent_index
         spec_eff = np.array(model.manifest.get("efforts", [math.inf] * model.n_joints), dtype=float)[idx]
@@ -70,6 +91,13 @@ class JointLimits:
         return bool(np.isfinite(self.effort).any() or np.isfinite(self.velocity).any())
 
     def to_dict(self) -> dict:
+        """The limits as a JSON-able dict.
+
+        Returns
+        -------
+        dict
+            ``joints``, ``effort``, ``velocity`` and ``dependent_velocity``.
+        """
         return {"joints": list(self.joints), "effort": self.effort.tolist(), "velocity": self.velocity.tolist(),
                 "dependent_velocity": self.dependent_velocity.tolist()}
 
@@ -103,7 +131,29 @@ def _limit(x, spec: np.ndarray, what: str, model: Model) -> np.ndarray:
 
 
 def cutting_force_expression(cutting_force, impulse: ca.SX, speed: ca.SX, d_saw: float = D_SAW):
-    """F_c (N, symbolic): 0 for None, a constant, or ``"chips"`` F_imp v / d_saw (eqs. 8-9)."""
+    """F_c (N, symbolic): 0 for None, a constant, or ``"chips"`` F_imp v / d_saw (eqs. 8-9).
+
+    Parameters
+    ----------
+    cutting_force : float or "chips" or None
+        The cutting-force model.
+    impulse : casadi.SX
+        F_imp, N s.
+    speed : casadi.SX
+        Contact speed v, m/s.
+    d_saw : float, default D_SAW
+        Tooth pitch, m.
+
+    Returns
+    -------
+    casadi.SX
+        F_c, N.
+
+    Raises
+    ------
+    InputError
+        If ``cutting_force`` is a string other than "chips", or not a non-negative finite force.
+    """
     if cutting_force is None:
         return ca.SX(0.0)
     if isinstance(cutting_force, str):
@@ -119,9 +169,25 @@ def cutting_force_expression(cutting_force, impulse: ca.SX, speed: ca.SX, d_saw:
 def torque_expression(model: Model, joints, qd, qdd, direction, force) -> ca.SX:
     """T = I* q'' + q'^T P* q' + gravity + G^T (F_c n), symbolic, (n, 1), N m or N.
 
-    ``joints`` is the posture the generated functions take (every joint of a closed chain),
-    ``qd``/``qdd`` the independent joints' velocities and accelerations, ``direction`` the unit
-    contact direction n (m, 1) and ``force`` F_c (N, the workpiece's push on the arm along -n).
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    joints : casadi.SX, shape (N, 1)
+        The posture the generated functions take (every joint of a closed chain).
+    qd : casadi.SX, shape (n, 1)
+        The independent joints' velocities.
+    qdd : casadi.SX, shape (n, 1)
+        The independent joints' accelerations.
+    direction : casadi.SX, shape (m, 1)
+        The unit contact direction n.
+    force : casadi.SX
+        F_c, N, the workpiece's push on the arm along -n.
+
+    Returns
+    -------
+    casadi.SX, shape (n, 1)
+        The joint torques T, N m or N.
     """
     p = model.posture_input
     tau = model.function("inverse_dynamics")(**{p: joints, "qd": qd, "qdd": qdd})["tau"]
@@ -130,7 +196,24 @@ def torque_expression(model: Model, joints, qd, qdd, direction, force) -> ca.SX:
 
 
 def contact_acceleration(model: Model, joints, qd, qdd) -> ca.SX:
-    """x'' = G q'' + q'^T H q' of the contact point, symbolic (m, 1), m/s^2."""
+    """x'' = G q'' + q'^T H q' of the contact point, symbolic (m, 1), m/s^2.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    joints : casadi.SX, shape (N, 1)
+        The posture the generated functions take (every joint of a closed chain).
+    qd : casadi.SX, shape (n, 1)
+        The independent joints' velocities.
+    qdd : casadi.SX, shape (n, 1)
+        The independent joints' accelerations.
+
+    Returns
+    -------
+    casadi.SX, shape (m, 1)
+        The contact point's acceleration, base frame, m/s^2.
+    """
     p = model.posture_input
     G = model.function("contact_jacobian")(**{p: joints})["contact_jacobian"]
     H = model.function("contact_hessian")(**{p: joints})["contact_hessian"]  # (m, n*n), column k*n + l
@@ -141,7 +224,35 @@ def contact_acceleration(model: Model, joints, qd, qdd) -> ca.SX:
 
 @dataclass
 class SpeedPostureResult:
-    """The fastest, highest-impulse posture at a contact point under torque and velocity limits."""
+    """The fastest, highest-impulse posture at a contact point under torque and velocity limits.
+
+    Parameters
+    ----------
+    status : str
+        optimal | infeasible | failed.
+    success : bool
+        Whether it converged.
+    message : str
+        What happened.
+    impulse : float
+        F_imp, N s.
+    speed : float
+        Contact speed along n, m/s.
+    q : ndarray, shape (N,)
+        Every joint, rad or m.
+    qd : ndarray, shape (n,)
+        The independent joints' velocities.
+    qdd : ndarray, shape (n,)
+        The independent joints' accelerations.
+    tau : ndarray, shape (n,)
+        Torques, N m or N.
+    holding : ndarray, shape (n,)
+        The gravity torque alone at q.
+    active : list of str
+        The limits at their bounds.
+    seconds : float
+        Solve time, s.
+    """
 
     status: str  # optimal | infeasible | failed
     success: bool
@@ -157,6 +268,13 @@ class SpeedPostureResult:
     seconds: float
 
     def to_dict(self) -> dict:
+        """The result as a JSON-able dict.
+
+        Returns
+        -------
+        dict
+            Every field, arrays as lists of float.
+        """
         arr = lambda a: [float(v) for v in np.asarray(a).ravel()]  # noqa: E731
         return {"status": self.status, "success": self.success, "message": self.message, "impulse": self.impulse, "speed": self.speed,
                 "q": arr(self.q), "qd": arr(self.qd), "qdd": arr(self.qdd), "tau": arr(self.tau), "holding": arr(self.holding),
@@ -164,11 +282,21 @@ class SpeedPostureResult:
 
 
 class SpeedPosture:
-    """max F_imp over (q, q', q'', v) at a contact point: x(q) = target, G q' = v n,
-    G q'' + q'^T H q' = a n, |T| <= effort, |q'| <= velocity limit (v, the contact speed, is free).
+    """max F_imp over (q, q', q'', v) at a contact point.
 
-    Built once; the target, direction, contact acceleration, material and limits are parameters
-    or bounds. ``solve`` starts from the given postures (e.g. the posture policy's).
+    Subject to x(q) = target, G q' = v n, G q'' + q'^T H q' = a n, |T| <= effort,
+    |q'| <= velocity limit (v, the contact speed, is free). Built once; the target, direction,
+    contact acceleration, material and limits are parameters or bounds. ``solve`` starts from
+    the given postures (e.g. the posture policy's).
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    cutting_force : float or "chips", optional
+        The workpiece's push back F_c (:func:`cutting_force_expression`).
+    ipopt_options : dict, optional
+        IPOPT options overriding the defaults.
     """
 
     def __init__(self, model: Model, cutting_force=None, ipopt_options: dict | None = None):
@@ -195,7 +323,35 @@ class SpeedPosture:
 
     def solve(self, target, direction, q0, acceleration: float = 0.0, workpiece_mass="soft", restitution: float = 0.0,
               limits: JointLimits | None = None) -> SpeedPostureResult:
-        """Solve from each posture in ``q0`` ((S, N) every joint); the best converged answer."""
+        """Solve from each posture in ``q0``; the best converged answer.
+
+        Parameters
+        ----------
+        target : array_like, shape (task_dim,)
+            The contact point, base frame, m.
+        direction : array_like, shape (task_dim,)
+            The contact direction n (normalised here).
+        q0 : array_like, shape (S, N)
+            Starting postures, every joint.
+        acceleration : float, default 0.0
+            The contact acceleration a along n, m/s^2.
+        workpiece_mass : float or str, default "soft"
+            M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+        restitution : float, default 0.0
+            Coefficient of restitution e in [0, 1] (eq. 12).
+        limits : JointLimits, optional
+            Default the spec's.
+
+        Returns
+        -------
+        SpeedPostureResult
+            The best answer; status "infeasible" when no start holds itself within the effort limits.
+
+        Raises
+        ------
+        InputError
+            If no effort or velocity limit is finite (the contact speed, and F_imp, are unbounded).
+        """
         t0 = time.perf_counter()
         model, N, n = self.model, self.model.n_joints, self.model.n
         lim = limits or JointLimits.from_model(model)

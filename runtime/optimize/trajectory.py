@@ -151,7 +151,15 @@ class _OCP:
 
 
 class TrajectoryOptimizer:
-    """The impulse-optimal forward stroke of a model under its joint limits (see the module docstring)."""
+    """The impulse-optimal forward stroke of a model under its joint limits (see the module docstring).
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    ipopt_options : dict, optional
+        IPOPT options overriding the defaults.
+    """
 
     def __init__(self, model: Model, ipopt_options: dict | None = None):
         self.model = model
@@ -159,7 +167,26 @@ class TrajectoryOptimizer:
         self._ocps: dict[tuple, _OCP] = {}
 
     def ocp(self, knots: int, objective: str, cutting_force, rest: bool, d_saw: float) -> _OCP:
-        """The problem for this structure, built on first use."""
+        """The problem for this structure, built on first use.
+
+        Parameters
+        ----------
+        knots : int
+            K, the knots.
+        objective : str
+            "total", "min" or "power".
+        cutting_force : float or "chips" or None
+            The cutting-force model.
+        rest : bool
+            Start and end at rest.
+        d_saw : float
+            Tooth pitch, m.
+
+        Returns
+        -------
+        _OCP
+            The problem (cached per structure).
+        """
         key = (knots, objective, cutting_force if isinstance(cutting_force, str) or cutting_force is None else float(cutting_force), rest, d_saw)
         if key not in self._ocps:
             t0 = time.perf_counter()
@@ -175,17 +202,41 @@ class TrajectoryOptimizer:
 
         Parameters
         ----------
-        x : (x0, x1), m: the stroke's ends along ``axis`` (default the base frame's x) from ``origin``.
-        height : a height, or (lo, hi) bounds on it, m, along ``normal`` (default y).
-        knots : K >= 3 knots, evenly spaced along the line.
-        objective : "total" or "min" F_imp over the chips, or "power" (mean power into the chips).
-        effort, velocity : limits (see :meth:`JointLimits.from_model`); default the spec's.
-        cutting_force : None, a force in N, or "chips" (F_imp v / d_saw), the workpiece's push back.
-        rest : start and end the stroke at rest (else the end velocities are free).
-        policy : the posture policy of the warm start and of the constant-speed comparison.
-        compare : also find the best constant-speed stroke (policy postures) within the same limits,
+        x : (float, float), default (0.35, 0.65)
+            (x0, x1), m: the stroke's ends along ``axis`` (default the base frame's x) from ``origin``.
+        height : float or (float, float), default -0.3
+            A height, or (lo, hi) bounds on it, m, along ``normal`` (default y).
+        knots : int, default 40
+            K >= 3 knots, evenly spaced along the line.
+        objective : {"total", "min", "power"}, default "total"
+            "total" or "min" F_imp over the chips, or "power" (mean power into the chips).
+        effort, velocity : float or array_like or str, optional
+            Limits (see :meth:`JointLimits.from_model`); default the spec's.
+        cutting_force : float or "chips", optional
+            None, a force in N, or "chips" (F_imp v / d_saw), the workpiece's push back.
+        workpiece_mass : float or str, default "soft"
+            M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
+        restitution : float, default 0.0
+            Coefficient of restitution e in [0, 1] (eq. 12).
+        rest : bool, default False
+            Start and end the stroke at rest (else the end velocities are free).
+        policy : Policy or str, optional
+            The posture policy of the warm start and of the constant-speed comparison.
+        origin : array_like, optional
+            The line's origin, m; default the base origin.
+        axis : array_like, optional
+            The line's direction; default the base frame's x.
+        normal : array_like, optional
+            The height axis; default y.
+        d_saw : float, default D_SAW
+            Tooth pitch, m (one chip every d_saw).
+        compare : bool, default True
+            Also find the best constant-speed stroke (policy postures) within the same limits,
             searching ``heights`` heights over the height bounds (one height when fixed).
-        warm_start : start from the previous answer of the same problem (same knots, objective,
+        heights : int, default 9
+            Heights searched by the comparison.
+        warm_start : bool, default True
+            Start from the previous answer of the same problem (same knots, objective,
             cutting-force model and rest), primal and dual (IPOPT's warm_start_init_point), when
             there is one; a warm start that fails is retried from the constant-speed stroke.
 
@@ -195,6 +246,11 @@ class TrajectoryOptimizer:
             Time (K,), joints (K, N), velocities, accelerations, torques (K, n), contact speed and
             F_imp per knot, F_imp per chip, active limits, the comparison; status "infeasible" when
             no stroke satisfies the limits.
+
+        Raises
+        ------
+        InputError
+            If the objective or another input is invalid.
         """
         t0 = time.perf_counter()
         model = self.model

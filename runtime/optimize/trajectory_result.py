@@ -16,7 +16,30 @@ ACTIVE_REL = 1e-5
 
 
 def active_limits(model: Model, lim, sol: dict, hlo: float, hhi: float, dt_min: float) -> list[dict]:
-    """The limits at their bounds: joint positions, velocities and torques per knot, the height, the time step."""
+    """The limits at their bounds: joint positions, velocities and torques per knot, the height, the time step.
+
+    A closed chain's dependent joints' velocities (phi'_p = G_p q') are checked too.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    lim : JointLimits
+        The limits.
+    sol : dict
+        The solution's parts (``joints`` (K, N), ``qd``, ``tau`` (K, n), ``height``).
+    hlo : float
+        The height's lower bound, m.
+    hhi : float
+        The height's upper bound, m.
+    dt_min : float
+        The smallest time step, s.
+
+    Returns
+    -------
+    list of dict
+        One per active limit: ``kind``, ``joint``, ``knot``, ``value``, ``limit`` and ``unit``.
+    """
     out = []
     near = lambda val, b: math.isfinite(b) and abs(val - b) <= ACTIVE_REL * max(1.0, abs(b))  # noqa: E731
     ia = model.independent_index
@@ -46,12 +69,70 @@ def active_limits(model: Model, lim, sol: dict, hlo: float, hhi: float, dt_min: 
 
 @dataclass
 class TrajectoryResult:
-    """An optimised stroke. Arrays per knot (K knots): ``time`` (K,) s; ``joints`` (K, N) every joint,
-    rad or m; ``qd``, ``qdd``, ``tau`` (K, n) the independent joints (rad/s, rad/s^2, N m or their
-    prismatic units); ``x`` (K,) knot positions on the line, m; ``speed`` (K,) contact speed along
-    the line, m/s; ``impulse`` (K,) F_imp per chip there, N s. Per chip (one every d_saw):
-    ``chip_x`` and ``chip_impulse`` (linear between knots). ``value`` is the objective: total
-    F_imp over the chips (N s), the minimum per chip (N s) or the mean power (W)."""
+    """An optimised stroke.
+
+    Arrays per knot (K knots), per chip (one every d_saw, linear between knots).
+
+    Parameters
+    ----------
+    model : str
+        The model's name.
+    joint_names : tuple of str
+        Every joint.
+    independent : tuple of str
+        The independent joints.
+    status : str
+        "optimal", "infeasible", "unbounded" or "failed".
+    success : bool
+        Whether it is optimal.
+    message : str
+        What happened.
+    objective : str
+        "total", "min" or "power".
+    value : float
+        The objective: total F_imp over the chips (N s), the minimum per chip (N s) or the mean power (W).
+    height : float
+        The stroke's height, m.
+    time : ndarray, shape (K,)
+        Knot times, s.
+    x : ndarray, shape (K,)
+        Knot positions on the line, m.
+    joints : ndarray, shape (K, N)
+        Every joint, rad or m.
+    qd : ndarray, shape (K, n)
+        The independent joints' velocities, rad/s (or m/s).
+    qdd : ndarray, shape (K, n)
+        Their accelerations, rad/s^2 (or m/s^2).
+    tau : ndarray, shape (K, n)
+        Their torques, N m (or N).
+    speed : ndarray, shape (K,)
+        Contact speed along the line, m/s.
+    impulse : ndarray, shape (K,)
+        F_imp per chip at each knot, N s.
+    chip_x : ndarray, shape (C,)
+        The chips' positions, m.
+    chip_impulse : ndarray, shape (C,)
+        F_imp of each chip, N s (linear between knots).
+    total_impulse : float
+        Sum over the chips, N s.
+    min_impulse : float
+        The smallest per chip, N s.
+    mean_power : float
+        Mean power into the chips, W.
+    limits : dict
+        The limits (:meth:`JointLimits.to_dict`).
+    active : list of dict
+        The limits at their bounds (:func:`active_limits`).
+    constant_speed : dict or None
+        The best constant-speed stroke's summary (the comparison).
+    iterations : int
+        IPOPT iterations.
+    seconds : float
+        Solve time, s.
+    settings : dict, optional
+        Knots, line, height bounds, d_saw, chips, workpiece, restitution, cutting force, rest,
+        IPOPT status and violation.
+    """
 
     model: str
     joint_names: tuple[str, ...]
@@ -85,6 +166,58 @@ class TrajectoryResult:
     @classmethod
     def build(cls, model: Model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active, comparison,
               restitution, workpiece_mass, cutting_force, rest, seconds) -> TrajectoryResult:
+        """The result from a solved (or failed) OCP.
+
+        Parameters
+        ----------
+        model : Model
+            The loaded model.
+        status : str
+            "optimal", "infeasible", "unbounded" or another failure.
+        stats : dict
+            IPOPT's statistics.
+        viol : float
+            The constraint violation.
+        objective : str
+            "total", "min" or "power".
+        sol : dict
+            The solution's parts (``dt``, ``height``, ``joints``, ``qd``, ``qdd``, ``tau``).
+        xk : ndarray, shape (K,)
+            Knot positions on the line, m.
+        sk : ndarray, shape (K,)
+            Knot distances from the stroke's start, m.
+        line : dict
+            The line's ends ``x0``, ``x1`` and height bounds ``lo``, ``hi``, m.
+        F : ndarray, shape (K,)
+            F_imp per chip at each knot, N s.
+        V : ndarray, shape (K,)
+            Contact speed at each knot, m/s.
+        n_chips : int
+            Chips along the stroke.
+        d_saw : float
+            Tooth pitch, m.
+        lim : JointLimits
+            The limits.
+        active : list of dict
+            The limits at their bounds.
+        comparison : dict or None
+            The constant-speed comparison.
+        restitution : float
+            Coefficient of restitution e.
+        workpiece_mass : float or str
+            M_c, kg, or its name.
+        cutting_force : float or "chips" or None
+            The cutting-force model.
+        rest : bool
+            Start and end at rest.
+        seconds : float
+            Solve time, s.
+
+        Returns
+        -------
+        TrajectoryResult
+            The result; NaN arrays unless optimal.
+        """
         ok = status == "optimal"
         K = xk.size
         chip_s = np.arange(n_chips) * d_saw
@@ -116,6 +249,22 @@ class TrajectoryResult:
                    seconds, settings)
 
     def raise_for_status(self) -> TrajectoryResult:
+        """The result itself if it succeeded, else a typed error.
+
+        Returns
+        -------
+        TrajectoryResult
+            ``self``.
+
+        Raises
+        ------
+        InfeasibleError
+            Status "infeasible": no stroke satisfies the limits.
+        UnboundedImpulseError
+            Status "unbounded": the limits do not bound the contact speed.
+        OptimizationError
+            Any other failure.
+        """
         if self.status == "infeasible":
             raise InfeasibleError(self.message)
         if self.status == "unbounded":
@@ -125,6 +274,13 @@ class TrajectoryResult:
         return self
 
     def to_dict(self) -> dict:
+        """The result as a JSON-able dict.
+
+        Returns
+        -------
+        dict
+            Every field, arrays as lists, and ``duration`` (s, None unless successful).
+        """
         lst = lambda a: np.asarray(a).tolist()  # noqa: E731
         return {"model": self.model, "status": self.status, "success": self.success, "message": self.message, "objective": self.objective,
                 "value": self.value, "height": self.height, "total_impulse": self.total_impulse, "min_impulse": self.min_impulse,
@@ -135,11 +291,23 @@ class TrajectoryResult:
                 "iterations": self.iterations, "seconds": self.seconds, "settings": self.settings}
 
     def write_csv(self, path: str | Path) -> Path:
-        """Per knot: time, every joint, the independent velocities, accelerations and torques, contact speed,
-        F_imp, and the cutting force F_c the torques include (N; 0 without one, F_imp v / d_saw for "chips").
+        """Write the stroke per knot, as a controller needs it.
 
-        Between knots q'' is linear in time (q a cubic), so a controller interpolates q'' linearly and
-        integrates q' and q from the knot before (the transcription's own spline)."""
+        Per knot: time, every joint, the independent velocities, accelerations and torques, contact
+        speed, F_imp, and the cutting force F_c the torques include (N; 0 without one, F_imp v / d_saw
+        for "chips"). Between knots q'' is linear in time (q a cubic), so a controller interpolates q''
+        linearly and integrates q' and q from the knot before (the transcription's own spline).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The CSV file to write.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         path = Path(path)
         cf = self.settings.get("cutting_force")
         if cf is None:
