@@ -32,6 +32,13 @@ SUBCOMMANDS = (
 
 
 def build_parser() -> Parser:
+    """The ``impulsekit`` command line: every subcommand group's parser.
+
+    Returns
+    -------
+    Parser
+        The top-level parser (``-v``/``--verbose`` and the subcommands).
+    """
     p = Parser(
         prog="impulsekit",
         description="Derive arm dynamics symbolically (KIC form), generate casadi functions, and evaluate the "
@@ -70,6 +77,21 @@ def _non_interactive_backend() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``impulsekit`` command line.
+
+    A library error (:class:`ImpulsekitError`) is printed on stderr, one line per problem.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: the command's, 2 for bad input or no command, 130 when interrupted,
+        0 on a broken pipe.
+    """
     parser = build_parser()
     args = parser.parse_args(_glue_negative_values(list(sys.argv[1:] if argv is None else argv)))
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")

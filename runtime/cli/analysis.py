@@ -294,6 +294,13 @@ def cmd_profile(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``map``, ``geometry`` and ``profile`` subcommands.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's subcommands.
+    """
     m = sub.add_parser("map", help="workspace impulse map (Figs. 5, 6)", description="F_imp over a grid of contact points; postures from a policy.")
     _common(m, "map", "writes MODEL_POLICY_MATERIAL_map.csv and _all.png (with _upper.png, _lower.png when the region spans y = 0)")
     m.add_argument("--region", default="0.35,0.65,-0.4,0.4", metavar="XMIN,XMAX,YMIN,YMAX",

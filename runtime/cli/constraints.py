@@ -13,6 +13,25 @@ from impulsekit.core.errors import InputError
 
 
 def parse_box(text: str, model):
+    """``--box XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX]`` (m) as a :class:`Box`.
+
+    Parameters
+    ----------
+    text : str
+        The option's value (6 numbers only for a spatial model).
+    model : Model
+        The loaded model.
+
+    Returns
+    -------
+    Box
+        The box, base frame, m.
+
+    Raises
+    ------
+    InputError
+        A wrong count, or a MIN not below its MAX.
+    """
     from impulsekit.optimize import Box
 
     v = floats(text, "--box")
@@ -28,6 +47,25 @@ def parse_box(text: str, model):
 
 
 def parse_polygon(text: str, model):
+    """``--polygon X1,Y1,X2,Y2,...`` (m, planar) as a :class:`Polytope`.
+
+    Parameters
+    ----------
+    text : str
+        The option's value.
+    model : Model
+        The loaded (planar) model.
+
+    Returns
+    -------
+    Polytope
+        The convex polygon, base frame, m.
+
+    Raises
+    ------
+    InputError
+        A spatial model, or fewer than 3 vertices (or an odd count of numbers).
+    """
     from impulsekit.optimize import Polytope
 
     if not model.planar:
@@ -39,6 +77,25 @@ def parse_polygon(text: str, model):
 
 
 def parse_point(text: str, model):
+    """``--point X,Y[,Z]`` (m) as a :class:`Point`.
+
+    Parameters
+    ----------
+    text : str
+        The option's value.
+    model : Model
+        The loaded model (its task dimension).
+
+    Returns
+    -------
+    Point
+        The point, base frame, m.
+
+    Raises
+    ------
+    InputError
+        A wrong number of coordinates.
+    """
     from impulsekit.optimize import Point
 
     v = floats(text, "--point")
@@ -48,7 +105,25 @@ def parse_point(text: str, model):
 
 
 def parse_limits(text: str, model):
-    """``LO:HI,LO:HI,...`` one pair per joint, every joint of a closed chain (``*`` keeps the spec's), LO < HI."""
+    """``LO:HI,LO:HI,...`` one pair per joint, every joint of a closed chain (``*`` keeps the spec's), LO < HI.
+
+    Parameters
+    ----------
+    text : str
+        The option's value.
+    model : Model
+        The loaded model.
+
+    Returns
+    -------
+    list of (float, float)
+        Every joint's limits, rad or m.
+
+    Raises
+    ------
+    InputError
+        A wrong count of pairs, a pair that is not LO:HI, or LO >= HI.
+    """
     parts = [t.strip() for t in text.split(",")]
     if len(parts) != model.n_joints:
         raise InputError(f"--limits: expected {model.n_joints} LO:HI pairs ({', '.join(model.joints)}), got {len(parts)}")
@@ -71,6 +146,25 @@ def parse_limits(text: str, model):
 
 
 def parse_direction(text: str | None, model):
+    """``--direction``: ``"x"`` when not given, ``tool``/``+tool``/``-tool``, or a unit vector.
+
+    Parameters
+    ----------
+    text : str or None
+        The option's value.
+    model : Model
+        The loaded model (its task dimension).
+
+    Returns
+    -------
+    str or list of float
+        The direction for the optimisers (a vector normalised).
+
+    Raises
+    ------
+    InputError
+        A wrong number of components, or a zero vector.
+    """
     if text is None:
         return "x"
     t = text.strip().lower()
@@ -86,6 +180,28 @@ def parse_direction(text: str | None, model):
 
 
 def parse_internal(force: list[str] | None, moment: list[str] | None, model):
+    """``--max-force`` and ``--max-moment`` ``JOINT=LIMIT`` terms as internal-impulse bounds.
+
+    Parameters
+    ----------
+    force : list of str or None
+        The ``--max-force`` values (N s).
+    moment : list of str or None
+        The ``--max-moment`` values (N m s).
+    model : Model
+        The loaded model.
+
+    Returns
+    -------
+    tuple of InternalBound
+        One per joint, sorted by joint.
+
+    Raises
+    ------
+    InputError
+        A term that is not JOINT=LIMIT with a positive limit, an unknown joint, or two limits
+        of one kind for a joint.
+    """
     from impulsekit.optimize import InternalBound, joint_index
 
     bounds: dict[int, dict] = {}
@@ -107,6 +223,26 @@ def parse_internal(force: list[str] | None, moment: list[str] | None, model):
 
 
 def parse_constraints(args, model):
+    """The :class:`Constraints` of the constraint options (:func:`add_constraint_args`).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    model : Model
+        The loaded model.
+
+    Returns
+    -------
+    Constraints
+        Region, limits (``--fix`` as lo == hi), tool angle and internal bounds.
+
+    Raises
+    ------
+    InputError
+        More than one region, a bad ``--fix`` term, a ``--tool-angle`` on a spatial model or not
+        LO <= HI < LO + 2 pi, or any option the parsers below refuse.
+    """
     from impulsekit.optimize import Constraints
 
     region = None
@@ -145,7 +281,25 @@ def parse_constraints(args, model):
 
 
 def task_from_args(args, model) -> dict:
-    """The task the optimisers take; ``args.mass_defaulted`` is set for the outputs (the default workpiece is stated)."""
+    """The task the optimisers take; ``args.mass_defaulted`` is set for the outputs (the default workpiece is stated).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (task options and ``--starts``).
+    model : Model
+        The loaded model.
+
+    Returns
+    -------
+    dict
+        ``direction``, ``speed`` (m/s), ``workpiece_mass`` and ``restitution``.
+
+    Raises
+    ------
+    InputError
+        A negative or non-finite speed, a restitution outside [0, 1], or fewer than 1 start.
+    """
     from impulsekit.cli.common import mass_arg
 
     mass, args.mass_defaulted = mass_arg(args)
@@ -162,6 +316,15 @@ def task_from_args(args, model) -> dict:
 
 
 def add_constraint_args(p, region: bool = True) -> None:
+    """Add the constraint options: region (``--box``, ``--polygon``, ``--point``), ``--limits``, ``--fix``, ``--tool-angle``, ``--max-force``, ``--max-moment``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The (sub)command's parser.
+    region : bool, default True
+        Add the region options too.
+    """
     if region:
         g = p.add_argument_group("region of the contact point (one of)")
         g.add_argument("--box", metavar="XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX]", help="axis-aligned box, m")
@@ -175,6 +338,15 @@ def add_constraint_args(p, region: bool = True) -> None:
 
 
 def add_task_args(p, direction_help: str) -> None:
+    """Add the task options: ``--direction``, ``--speed``, ``--mass``, ``--restitution``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The (sub)command's parser.
+    direction_help : str
+        The help text of ``--direction`` (``; a vector is normalised`` is appended).
+    """
     p.add_argument("--direction", metavar="NX,NY[,NZ]|tool|-tool", help=direction_help + "; a vector is normalised")
     p.add_argument("--speed", type=float, default=0.6, metavar="V", help="contact speed along the direction, m/s (default 0.6)")
     from impulsekit.cli.common import add_mass_arg

@@ -19,7 +19,29 @@ _NUM_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\d
 
 
 def parse_quantity(text: str, what: str, units: dict[str, float], default_unit: str) -> float:
-    """'10ms' -> 0.01; a bare number is in ``default_unit``."""
+    """'10ms' -> 0.01; a bare number is in ``default_unit``.
+
+    Parameters
+    ----------
+    text : str
+        A number with an optional unit.
+    what : str
+        The option named in errors.
+    units : dict of str to float
+        Each unit's factor to SI (matched case-insensitively when not exact).
+    default_unit : str
+        The unit of a bare number.
+
+    Returns
+    -------
+    float
+        The value in SI units.
+
+    Raises
+    ------
+    InputError
+        Not a number, an unknown unit, or a non-finite value.
+    """
     m = _NUM_UNIT.match(str(text))
     if not m:
         raise InputError(f"{what}: expected a number with an optional unit ({', '.join(units)}), got {text!r}")
@@ -34,6 +56,20 @@ def parse_quantity(text: str, what: str, units: dict[str, float], default_unit: 
 
 
 def parse_duration(text: str, what: str) -> float:
+    """A duration with an optional unit (``TIME_UNITS``) in s; a bare number is in s.
+
+    Parameters
+    ----------
+    text : str
+        The value, e.g. ``10ms``.
+    what : str
+        The option named in errors.
+
+    Returns
+    -------
+    float
+        The duration, s.
+    """
     from impulsekit.experiment import TIME_UNITS
 
     return parse_quantity(text, what, TIME_UNITS, "s")
@@ -44,7 +80,24 @@ SPEED_UNITS = {"m/s": 1.0, "mm/s": 1e-3, "cm/s": 1e-2}
 
 
 def parse_stroke(text: str):
-    """``y=-0.25,x=0.30:0.40,speed=0.1,period=2s,start=auto,cycles=all`` (or ``-0.25``) -> Stroke."""
+    """``y=-0.25,x=0.30:0.40,speed=0.1,period=2s,start=auto,cycles=all`` (or ``-0.25``) -> Stroke.
+
+    Parameters
+    ----------
+    text : str
+        The ``--stroke`` value: keys y (or height), x, speed (or v), period (or t), start (or t0),
+        cycles; quantities may carry units.
+
+    Returns
+    -------
+    Stroke
+        The stroke.
+
+    Raises
+    ------
+    InputError
+        Nothing given, an unknown key or bad value, or no height.
+    """
     from impulsekit.experiment import Stroke
 
     text = text.strip()
@@ -87,6 +140,23 @@ def parse_stroke(text: str):
 
 
 def parse_quiet(text: str):
+    """``--quiet``: ``auto``, ``none`` or ``T0:T1``.
+
+    Parameters
+    ----------
+    text : str
+        The option's value.
+
+    Returns
+    -------
+    str or None or (float, float)
+        ``"auto"``, None, or the interval in s.
+
+    Raises
+    ------
+    InputError
+        Anything else.
+    """
     t = text.strip().lower()
     if t == "auto":
         return "auto"
@@ -201,6 +271,13 @@ def _report(res) -> str:
 
 
 def register(sub) -> None:
+    """Add the ``experiment`` subcommand.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's subcommands.
+    """
     e = sub.add_parser(
         "experiment", help="measured sawing forces against the model; identify the effective mass (section 5.2)",
         description="Integrate measured forces over fixed windows into an impulse profile, lay the model's stroke profile beside it "

@@ -22,6 +22,13 @@ def cmd_export_c(args) -> int:
 
 
 def register(subparsers) -> None:
+    """Add the ``export-c`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The top-level parser's subcommands.
+    """
     p = subparsers.add_parser(
         "export-c",
         help="write a model's functions as a self-contained C99 package (header, source, Makefile, example)",

@@ -234,6 +234,13 @@ def cmd_models(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``derive``, ``impulse`` and ``models`` subcommands.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's subcommands.
+    """
     d = sub.add_parser("derive", help="derive a model from a spec (TOML or URDF) into generated/<model>/",
                        description="Validate SPEC, derive the symbolic KIC model and write its casadi functions and manifest.")
     d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Spec files') or .urdf (one serial chain; "

@@ -85,8 +85,26 @@ def cmd_optimize(args) -> int:
 
 
 def result_json(model, d: dict, task: dict, defaulted: bool) -> dict:
-    """An optimisation result as the schema family writes it: the workpiece as ``{"name", "mass_kg"}``,
-    postures as joint-name-to-value objects."""
+    """An optimisation result as the schema family writes it.
+
+    The workpiece as ``{"name", "mass_kg"}``, postures as joint-name-to-value objects.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model (its joint names).
+    d : dict
+        The result's ``to_dict()``.
+    task : dict
+        The task (:func:`~impulsekit.cli.constraints.task_from_args`).
+    defaulted : bool
+        Whether the workpiece is the default.
+
+    Returns
+    -------
+    dict
+        A copy with ``workpiece``, ``units`` and the local optima's postures by joint name.
+    """
     d = dict(d)
     t = dict(d.get("task", {}))
     t.pop("workpiece_mass", None)
@@ -207,6 +225,13 @@ def cmd_stroke(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``optimize`` and ``stroke`` subcommands.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's subcommands.
+    """
     o = sub.add_parser(
         "optimize", help="the posture maximising the impulse under constraints (IPOPT, multi-start)",
         description="Maximise F_imp (eq. 19) over the joints with IPOPT (exact derivatives of the generated functions) from "

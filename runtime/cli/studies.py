@@ -45,6 +45,13 @@ def cmd_compare_arms(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``compare-arms`` and ``paper`` subcommands.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's subcommands.
+    """
     ca_ = sub.add_parser("compare-arms", help="single-arm vs dual-arm sawing over the paper's workspace",
                          description="F_imp of human_arm and dual_arm (two arms on one saw) over the test workspace, soft, hard and a wall; "
                          "the left arm takes the single arm's posture, the right arm follows from the closure.")

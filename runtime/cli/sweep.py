@@ -78,6 +78,13 @@ class _terminated_as_exit:
 
 
 def register(sub) -> None:
+    """Add the ``sweep`` subcommand.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's subcommands.
+    """
     w = sub.add_parser(
         "sweep", help="many optimisations from a sweep file (parallel, resumable)",
         description="Run every case of SWEEP.toml (models x regions x directions x materials) in parallel over local processes, "

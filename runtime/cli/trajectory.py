@@ -83,6 +83,13 @@ def cmd_trajectory(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``trajectory`` subcommand.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's subcommands.
+    """
     t = sub.add_parser("trajectory", help="optimise the whole forward stroke under joint torque and velocity limits (IPOPT)",
                        description="The forward sawing stroke as an optimal control problem: the contact follows the saw line, the joint "
                        "trajectory, velocities and torques are decision variables within the joint position, velocity and effort limits; "
