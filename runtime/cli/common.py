@@ -211,6 +211,7 @@ class Parser(argparse.ArgumentParser):
     exit_on_error : bool, default True
         As for :class:`argparse.ArgumentParser`.
     """
+
     def error(self, message: str):  # one line, exit 2 (argparse's own convention too)
         """Print ``PROG: error: MESSAGE`` on one line and exit with status 2 (argparse's own convention too).
 

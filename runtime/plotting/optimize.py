@@ -36,6 +36,7 @@ class MapGrid:
     inside : ndarray of bool, shape (ny, nx)
         Inside the region.
     """
+
     x: np.ndarray
     y: np.ndarray
     impulse: np.ndarray  # (ny, nx), NaN where unreachable or outside the region

@@ -52,6 +52,7 @@ class SweepSummary:
     csv : pathlib.Path
         The table written beside it.
     """
+
     name: str
     total: int
     skipped: int
