@@ -56,6 +56,13 @@ def cmd_view(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``view`` subcommand.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's subcommands.
+    """
     p = sub.add_parser("view", help="serve an interactive 3-D scene of a model in the browser",
                        description="Serve MODEL as an interactive 3-D scene in the browser (viser, the `view` extra): the arm at "
                        "the posture, the contact point and the saw direction, joint sliders that update the impulse live, and "
