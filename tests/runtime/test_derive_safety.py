@@ -439,9 +439,10 @@ def test_sigkill_at_random_moments_leaves_the_old_model_or_the_new_one(tmp_path,
         assert after in {None, h_old, h_new}
         if when == "window":
             assert after in {None, before}  # rolled back: the new one was never in place
-        # a load settles only a missing model; the fill of the writer just killed may remain until
-        # the next derive, but nothing of an earlier writer ever does
-        assert all(n.startswith(f".m.new.{proc.pid}.") for n in hidden(tmp_path)), hidden(tmp_path)
+        # a load settles only a missing model; what the writer just killed left (its fill, or the old
+        # model it had swapped out but not yet removed) may remain until the next derive, but
+        # nothing of an earlier writer ever does
+        assert all(n.startswith(f".m.new.{proc.pid}.") or n == f".m.old.{proc.pid}" for n in hidden(tmp_path)), hidden(tmp_path)
         outcomes.append((when, "missing" if not raw else "present", after == before if after else "re-derived"))
     derive(load_spec(old), out)
     assert hidden(tmp_path) == [] and loaded_hash(out) == h_old
