@@ -49,7 +49,6 @@ if str(ROOT) not in sys.path:
 import impulsekit as ik  # noqa: E402
 from impulsekit.optimize import Box, Constraints, InternalBound, Polytope, PostureOptimizer, resolve, resolve_limits  # noqa: E402
 from impulsekit.sweep import case_constraints, load_sweep, read_results, run_sweep  # noqa: E402
-
 from tests.runtime.test_optimize import grid_optimum  # noqa: E402  (the brute-force reference of the tests)
 
 PAPER = (0.35, 0.65, -0.4, 0.4)

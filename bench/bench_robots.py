@@ -23,7 +23,6 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from impulsekit.core.errors import ImpulsekitError  # noqa: E402
-
 from tests.robots import CHAINS, PinocchioChain, derive_chain, max_relative_error, robots_root  # noqa: E402
 
 

@@ -31,12 +31,13 @@ for p in (ROOT, ROOT / "bench"):
         sys.path.insert(0, str(p))
 
 import casadi as ca  # noqa: E402
-import impulsekit as ik  # noqa: E402
 import numpy as np  # noqa: E402
+from opti_trajectory import OptiStroke  # noqa: E402
+
+import impulsekit as ik  # noqa: E402
 from impulsekit.optimize import TrajectoryOptimizer  # noqa: E402
 from impulsekit.optimize.constant_speed import _weights, best_constant_speed  # noqa: E402
 from impulsekit.optimize.torque import JointLimits  # noqa: E402
-from opti_trajectory import OptiStroke  # noqa: E402
 
 LINE, K, H0 = (0.40, 0.65), 40, -0.3
 HEIGHTS = (-0.32, -0.28, -0.35, -0.31, -0.29)

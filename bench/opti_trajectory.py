@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.optimize.constant_speed import _weights
 from impulsekit.optimize.settings import IPOPT_OPTIONS
 from impulsekit.optimize.trajectory import DT_MIN, SEGMENT_BAND, SMOOTHING, WARM_OPTIONS

@@ -23,6 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
+
 from impulsekit.codegen.package import render
 from impulsekit.codegen.plan import plan_export
 from impulsekit.core.artifact import FORMAT_VERSION, MANIFEST, ModelArtifact, function_file, manifest_text, tool_versions

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import sympy as sp
+
 from impulsekit.core.errors import Problem, SpecError
 from impulsekit.modeling.reduction import reduce_to_independent
 from impulsekit.modeling.symbolic.closure import ClosureInfo

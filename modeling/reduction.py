@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+
 from impulsekit.modeling.symbolic.closure import ClosureInfo, reduce_sx
 from impulsekit.modeling.symbolic.kic import ReducedArm, SymbolicArm
 from impulsekit.modeling.translate import Translator

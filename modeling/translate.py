@@ -15,6 +15,7 @@ from functools import reduce
 
 import casadi as ca
 import sympy as sp
+
 from impulsekit.core.errors import UnsupportedExpressionError
 
 

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from impulsekit.core.errors import InputError
 from impulsekit.model import DEFAULT_WORKPIECE, Model, workpiece_inverse_mass
 from impulsekit.optimize import policy as _impulse_optimal  # noqa: F401  (registers the impulse_optimal policy)

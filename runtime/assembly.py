@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core import newton
 from impulsekit.core.errors import (
     AssemblyError,  # noqa: F401  (re-exported)

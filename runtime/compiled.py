@@ -48,6 +48,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.catalog import resolve
 from impulsekit.codegen.batch import KEY_PLACEHOLDER, MAX_THREADS, render_runtime
 from impulsekit.codegen.package import EXPORT_JSON, check_out_dir, export_package, render

@@ -10,6 +10,7 @@ failure is an :class:`impulsekit.core.errors.InputError` naming the argument.
 from __future__ import annotations
 
 import numpy as np
+
 from impulsekit.core.errors import InputError
 
 MAX_JOINT_VALUE = 1e6

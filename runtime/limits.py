@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from impulsekit.core.errors import JointLimitError
 
 LIMIT_TOLERANCE = 1e-6

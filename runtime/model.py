@@ -17,6 +17,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.batch import MappedBatches
 from impulsekit.catalog import bundled_models, resolve  # noqa: F401  (bundled_models: public API)
 from impulsekit.core.artifact import load_functions, read_manifest, tool_versions

@@ -30,6 +30,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from impulsekit.cli import main
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -142,6 +143,7 @@ def test_as_a_real_process(case: str, specs_copy: Path):
 
 def test_complex_posture_is_refused_not_cut_to_its_real_part(human_arm):
     import numpy as np
+
     from impulsekit.core.errors import InputError
 
     with pytest.raises(InputError, match=r"q: expected real numbers, got complex"):
@@ -150,6 +152,7 @@ def test_complex_posture_is_refused_not_cut_to_its_real_part(human_arm):
 
 def test_empty_batch_says_what_is_wrong(human_arm):
     import numpy as np
+
     from impulsekit.core.errors import InputError
 
     with pytest.raises(InputError, match=r"q: expected at least one posture, got an empty batch \(shape \(0, 3\)\)"):

@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from impulsekit.core.errors import InputError, SingularPostureError, SpecError
 from impulsekit.modeling.spec import load_spec, parse_spec
-
 from tests.randomarms import PinocchioArm, planar_arm, spatial_arm
 
 FEW = settings(max_examples=3, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])

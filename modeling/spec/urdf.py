@@ -18,6 +18,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+
 from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass
 from impulsekit.modeling.spec.types import Chain, Joint, Link, Mat3, Vec3
 from impulsekit.modeling.spec.urdf_tree import Tree, build_tree, composite, hanging, leaves, path_to

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core import newton
 from impulsekit.core.errors import Problem, SpecError
 from impulsekit.core.halton import halton

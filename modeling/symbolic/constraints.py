@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
+
 from impulsekit.modeling.spec.types import rpy_matrix
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, num, num_matrix
 from impulsekit.modeling.symbolic.ladder import add, matmul, matvec, transpose

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
+
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, BodyKin, num
 from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matvec
 

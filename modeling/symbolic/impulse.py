@@ -10,6 +10,7 @@ The internal impulses follow from the momentum change of the bodies outboard of 
 from __future__ import annotations
 
 import sympy as sp
+
 from impulsekit.modeling.symbolic.dynamics import DynamicsModel
 from impulsekit.modeling.symbolic.kinematics import num
 from impulsekit.modeling.symbolic.ladder import ZERO3, add, cross, is_zero, matvec, scale, sub

@@ -17,6 +17,7 @@ import logging
 from collections.abc import Callable
 
 import sympy as sp
+
 from impulsekit.modeling.spec.types import ArmSpec
 from impulsekit.modeling.symbolic.constraints import closure_constraints
 from impulsekit.modeling.symbolic.dynamics import DynamicsModel, body_sums

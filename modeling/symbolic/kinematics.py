@@ -21,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import sympy as sp
+
 from impulsekit.modeling.spec.types import ArmSpec, Frame, Joint, rpy_matrix
 from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, is_zero, matmul, matvec, scale, transpose
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from impulsekit.cli.common import (
     IGNORE_LIMITS_HELP,
     JSON_HELP,

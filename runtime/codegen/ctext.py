@@ -23,6 +23,7 @@ import re
 from dataclasses import dataclass
 
 import casadi as ca
+
 from impulsekit.codegen.plan import ExportPlan
 from impulsekit.core.errors import ExportError
 

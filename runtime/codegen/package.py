@@ -16,6 +16,7 @@ import os
 from pathlib import Path
 
 import casadi as ca
+
 from impulsekit.codegen.ctext import casadi_source
 from impulsekit.codegen.plan import ExportPlan, plan_export
 from impulsekit.codegen.render import render_header, render_source

@@ -12,6 +12,7 @@ import re
 from dataclasses import dataclass, field
 
 import casadi as ca
+
 from impulsekit.core.artifact import ModelArtifact
 from impulsekit.core.errors import ExportError
 

@@ -7,6 +7,7 @@ of the source comes from :mod:`impulsekit.codegen.ctext`.
 from __future__ import annotations
 
 import casadi as ca
+
 from impulsekit.codegen.ctext import WorkSizes
 from impulsekit.codegen.plan import CArg, CFunction, ExportPlan, regenerate_command
 

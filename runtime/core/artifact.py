@@ -17,6 +17,7 @@ from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
+
 from impulsekit.core.casadi_record import read_function
 from impulsekit.core.errors import ArtifactError
 from impulsekit.core.jsonout import json_safe

@@ -26,6 +26,7 @@ from __future__ import annotations
 import struct
 
 import casadi as ca
+
 from impulsekit.core.errors import ArtifactError
 
 FUNCTION_OPTIONS = {"cse": True}

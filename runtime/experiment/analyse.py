@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from impulsekit.analysis import D_SAW
 from impulsekit.core.errors import InputError
 from impulsekit.experiment.identify import check_strokes_agree, direct_estimates, least_squares, per_stroke

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from impulsekit.core.errors import ForceDataError
 from impulsekit.experiment.records import ForceRecord
 

@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from impulsekit.experiment.stroke_model import StrokeModel
 
 Z95 = 1.959963984540054  # two-sided 95 % quantile of the standard normal

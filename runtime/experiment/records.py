@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+
 from impulsekit.core.errors import InputError
 from impulsekit.experiment.windows import cumulative_impulse
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
 from impulsekit.analysis import material_label
 from impulsekit.experiment.identify import MassEstimate
 from impulsekit.experiment.records import Bias, ForceRecord

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from impulsekit.core.errors import InputError
 from impulsekit.experiment.windows import cumulative_impulse
 

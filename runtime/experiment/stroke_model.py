@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from impulsekit.analysis import D_SAW, stroke_profile
 from impulsekit.core.errors import InputError, UnreachableError
 from impulsekit.experiment.stroke import Stroke

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from impulsekit.analysis import D_SAW, stroke_profile
 from impulsekit.core.errors import UnreachableError
 from impulsekit.experiment.records import ForceRecord

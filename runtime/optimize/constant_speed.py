@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+
 from impulsekit.core.angles import wrap_to_pi
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core.angles import wrap_smooth
 from impulsekit.model import Model
 from impulsekit.optimize.settings import PROJECTION_STEPS

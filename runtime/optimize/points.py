@@ -12,6 +12,7 @@ import time
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core.errors import InputError
 from impulsekit.optimize.regions import Constraints, Point
 from impulsekit.optimize.results import PointsResult

@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 
 import numpy as np
+
 from impulsekit.model import Model
 from impulsekit.optimize.posture import PostureOptimizer
 from impulsekit.optimize.regions import Constraints

@@ -14,6 +14,7 @@ import time
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core.angles import wrap_to_pi
 from impulsekit.core.errors import InputError
 from impulsekit.model import SINGULAR_RATIO, Model

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core.angles import wrap_to_pi
 from impulsekit.core.errors import InputError
 from impulsekit.core.halton import halton

@@ -7,6 +7,7 @@ import math
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core.angles import angle_distance
 from impulsekit.core.halton import halton
 from impulsekit.optimize.nlp import _PostureNLP

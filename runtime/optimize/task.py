@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+
 from impulsekit.core.angles import wrap_into_range
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass

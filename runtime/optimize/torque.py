@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.settings import FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES

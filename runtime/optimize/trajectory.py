@@ -41,6 +41,7 @@ import time
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.constant_speed import _weights, best_constant_speed, constant_speed_stroke

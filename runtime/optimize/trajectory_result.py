@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
 from impulsekit.core.errors import InfeasibleError, OptimizationError, UnboundedImpulseError
 from impulsekit.model import Model, workpiece
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+
 from impulsekit.experiment import ExperimentResult, title
 from impulsekit.plotting.figures import _save
-from matplotlib.figure import Figure
 
 
 def _steps(edges: np.ndarray, values: np.ndarray):

@@ -10,11 +10,12 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+
 from impulsekit.analysis import ImpulseGeometry, ImpulseMap, StrokeProfile, material_label
 from impulsekit.core.errors import InputError
 from impulsekit.planes import intervals
 from impulsekit.plotting.base import UNREACHABLE, _save, nice_scale  # noqa: F401  (UNREACHABLE, _save: used by plotting.optimize)
-from matplotlib.figure import Figure
 
 
 def draw_arm(ax, model, q, color="k", label=None, alpha=1.0) -> None:

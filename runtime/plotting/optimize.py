@@ -15,10 +15,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+
 from impulsekit.analysis import material_label
 from impulsekit.optimize import Box, Point, Polytope
 from impulsekit.plotting.figures import UNREACHABLE, _save, draw_arm
-from matplotlib.figure import Figure
 
 
 @dataclass

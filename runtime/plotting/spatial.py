@@ -12,9 +12,10 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+
 from impulsekit.analysis import ImpulseGeometry, ImpulseVolume, material_label
 from impulsekit.plotting.base import UNREACHABLE, _save, nice_scale
-from matplotlib.figure import Figure
 
 
 def equal_axes(ax, points) -> None:

@@ -9,8 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from impulsekit.plotting.figures import _save, draw_arm
 from matplotlib.figure import Figure
+
+from impulsekit.plotting.figures import _save, draw_arm
 
 
 def plot_trajectory(model, res, path) -> Path:

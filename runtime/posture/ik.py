@@ -15,6 +15,7 @@ import math
 
 import casadi as ca
 import numpy as np
+
 from impulsekit.core import newton
 from impulsekit.core.angles import wrap_into_limits
 from impulsekit.core.errors import InputError, UnreachableError

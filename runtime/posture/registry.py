@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+
 from impulsekit.core.errors import InputError
 
 if TYPE_CHECKING:

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+
 from impulsekit.analysis import ImpulseMap, grid
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe

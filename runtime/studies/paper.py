@@ -32,6 +32,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+
 from impulsekit.analysis import grid, impulse_map, intervals, stroke_profile
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe

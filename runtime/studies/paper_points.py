@@ -22,6 +22,7 @@ import itertools
 import math
 
 import numpy as np
+
 from impulsekit.analysis import impulse_geometry, stroke_profile
 from impulsekit.core.errors import InputError
 from impulsekit.core.halton import halton

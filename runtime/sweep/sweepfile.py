@@ -23,6 +23,7 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
+
 from impulsekit.core.errors import ImpulsekitError, Problem, SweepError
 from impulsekit.model import Model, load, workpiece_inverse_mass
 from impulsekit.optimize import Polytope, joint_index

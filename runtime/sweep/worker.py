@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from impulsekit.core.errors import ImpulsekitError
 from impulsekit.model import load
 from impulsekit.optimize import PostureOptimizer

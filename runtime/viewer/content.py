@@ -13,8 +13,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import impulsekit.viewer.shapes as shapes
 import numpy as np
+
+import impulsekit.viewer.shapes as shapes
 from impulsekit.analysis import ImpulseGeometry, ImpulseMap, ImpulseVolume, impulse_geometry, material_label
 from impulsekit.core.errors import InputError
 from impulsekit.plotting.spatial import arm_points

@@ -15,6 +15,7 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+
 from impulsekit.core.errors import InputError
 
 log = logging.getLogger(__name__)

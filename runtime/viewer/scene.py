@@ -19,8 +19,9 @@ import threading
 import time
 import webbrowser
 
-import impulsekit.viewer.shapes as shapes
 import numpy as np
+
+import impulsekit.viewer.shapes as shapes
 from impulsekit.core.errors import AssemblyError, ImpulsekitError, InputError
 from impulsekit.model import Model, load
 from impulsekit.planes import up_direction

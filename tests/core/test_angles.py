@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+
 from impulsekit.core.angles import angle_distance, wrap_into_limits, wrap_into_range, wrap_smooth, wrap_to_pi
 
 A = np.linspace(-20, 20, 4001)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from impulsekit.core.newton import solve
 
 

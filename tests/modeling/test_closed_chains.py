@@ -11,14 +11,14 @@ import math
 import tomllib
 from pathlib import Path
 
-import impulsekit as ik
 import numpy as np
 import pytest
+
+import impulsekit as ik
 from impulsekit.assembly import Assembler
 from impulsekit.core.errors import SpecError
 from impulsekit.modeling.export import derive
 from impulsekit.modeling.spec import load_spec, parse_spec
-
 from tests import randomarms as ra
 
 SPECS = Path(__file__).resolve().parents[2] / "modeling" / "specs"

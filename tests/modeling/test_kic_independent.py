@@ -271,6 +271,7 @@ def _f30(x):
 def test_generated_functions_vs_direct_sympy(case, derive_spec):
     """The loaded casadi functions equal the derivation's sympy expressions evaluated by sympy itself (30 digits)."""
     import sympy as sp
+
     from impulsekit.modeling.spec import load_spec
     from impulsekit.modeling.symbolic.kic import SymbolicArm
 

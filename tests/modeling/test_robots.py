@@ -220,6 +220,7 @@ def test_stated_lock_posture_lumps_like_pinocchio():
     in panda_link7's frame from the spec, equal the body of joint 7 in Pinocchio's reduced model.
     """
     import pinocchio as pin
+
     from impulsekit.modeling.spec import parse_spec, rpy_matrix
 
     urdf = ROOT / "panda_description/urdf/panda.urdf"

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import pytest
+
 from impulsekit.core.errors import SpecError
 from impulsekit.modeling.spec.checks import Collector, check_chain_names, check_frame, check_inertia, check_mass, check_planar
 from impulsekit.modeling.spec.types import Chain, Frame, Joint, Link, rpy_matrix

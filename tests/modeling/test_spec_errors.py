@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
+
 from impulsekit.core.errors import SpecError
 from impulsekit.modeling.spec import load_spec, parse_spec
 

@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+
 from impulsekit.modeling.spec import load_spec
 from impulsekit.modeling.symbolic.constraints import closure_constraints
 from impulsekit.modeling.symbolic.dynamics import body_sums
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, num
-
 from tests import randomarms as ra
 
 SPECS = Path(__file__).resolve().parents[2] / "modeling" / "specs"

@@ -7,6 +7,7 @@ import math
 import casadi as ca
 import pytest
 import sympy as sp
+
 from impulsekit.core.errors import UnsupportedExpressionError
 from impulsekit.modeling.translate import RULES, Translator
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from impulsekit.analysis import ImpulseGeometry, grid, impulse_geometry, impulse_map, stroke_profile
 from impulsekit.core.errors import InputError
 from impulsekit.posture import PostureSolver

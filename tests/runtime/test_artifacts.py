@@ -9,9 +9,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import impulsekit as ik
 import numpy as np
 import pytest
+
+import impulsekit as ik
 from impulsekit.core.errors import ArtifactError
 
 ROOT = Path(__file__).resolve().parents[2]

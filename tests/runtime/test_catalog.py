@@ -6,6 +6,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+
 from impulsekit.catalog import bundled_dir, resolve, search_path, visible_models
 from impulsekit.core.errors import ArtifactError
 from impulsekit.model import load

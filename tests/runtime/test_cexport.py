@@ -19,9 +19,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import impulsekit as ik
 import numpy as np
 import pytest
+
+import impulsekit as ik
 from impulsekit.assembly import Assembler
 from impulsekit.codegen.package import EXPORT_JSON
 from impulsekit.codegen.plan import plan_export

@@ -7,8 +7,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import impulsekit as ik
 import pytest
+
+import impulsekit as ik
 
 ROOT = Path(__file__).resolve().parents[2]
 

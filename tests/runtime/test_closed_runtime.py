@@ -8,9 +8,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import impulsekit as ik
 import numpy as np
 import pytest
+
+import impulsekit as ik
 from impulsekit.analysis import grid, impulse_map, stroke_profile
 from impulsekit.assembly import AssemblyError
 from impulsekit.posture import PostureSolver

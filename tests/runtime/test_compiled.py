@@ -17,9 +17,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import impulsekit as ik
 import numpy as np
 import pytest
+
+import impulsekit as ik
 from impulsekit.compiled import CompileError, cache_dir, compile_model
 from impulsekit.core.errors import ImpulsekitError, InputError
 

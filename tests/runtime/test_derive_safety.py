@@ -25,8 +25,9 @@ import time
 import warnings
 from pathlib import Path
 
-import impulsekit as ik
 import pytest
+
+import impulsekit as ik
 from impulsekit.cli import main
 from impulsekit.core import atomic
 from impulsekit.core.errors import OutputError, SpecError

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import json
 
-import impulsekit as ik
 import numpy as np
 import pytest
+
+import impulsekit as ik
 from impulsekit.posture import PostureSolver
 from impulsekit.studies.dual import compare
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from impulsekit.analysis import D_SAW, stroke_profile
 from impulsekit.core.errors import ImpulsekitError, InputError
 from impulsekit.experiment import (

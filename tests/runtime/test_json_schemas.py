@@ -12,9 +12,10 @@ from pathlib import Path
 
 import jsonschema
 import pytest
+from referencing import Registry, Resource
+
 from impulsekit.cli import build_parser, main
 from impulsekit.core.jsonout import DIGITS, ZERO, json_clean
-from referencing import Registry, Resource
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE_FORCES = ROOT / "examples" / "data" / "testbed_soft_optimal.csv"

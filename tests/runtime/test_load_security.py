@@ -16,8 +16,9 @@ import subprocess
 from pathlib import Path
 
 import casadi as ca
-import impulsekit as ik
 import pytest
+
+import impulsekit as ik
 from impulsekit.catalog import resolve
 from impulsekit.core.casadi_record import OPS, parse, read_function
 from impulsekit.core.errors import ArtifactError

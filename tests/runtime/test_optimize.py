@@ -21,9 +21,10 @@ import json
 import math
 from functools import lru_cache
 
-import impulsekit as ik
 import numpy as np
 import pytest
+
+import impulsekit as ik
 from impulsekit.optimize import (
     Box,
     Constraints,

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from impulsekit.core.errors import InputError, UnreachableError
 from impulsekit.posture import Policy, PostureSolver, parse_policy
 

@@ -8,9 +8,10 @@ import functools
 import json
 import math
 
-import impulsekit as ik
 import numpy as np
 import pytest
+
+import impulsekit as ik
 from impulsekit.cli import build_parser, main
 from impulsekit.core.errors import JointLimitError
 
@@ -246,7 +247,6 @@ def test_an_infeasible_result_says_why_once(capsys):
 
 def test_synthetic_force_data_is_labelled_synthetic(tmp_path, capsys):
     from impulsekit.experiment import read_forces
-
     from tests.runtime.test_json_schemas import EXAMPLE_FORCES
 
     assert read_forces(EXAMPLE_FORCES).kind == "synthetic"

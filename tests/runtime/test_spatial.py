@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 import pytest
+
 from impulsekit.analysis import impulse_geometry, impulse_map, impulse_volume, stroke_profile
 from impulsekit.core.errors import InputError
 from impulsekit.planes import intervals, parse_plane
@@ -251,8 +252,9 @@ def test_optimize_figure_draws_the_spatial_arm_at_the_optimum(arm4, tmp_path, fi
 
 
 def test_3d_geometry_figure_has_surfaces_and_equal_axes(arm4, tmp_path, figures):
-    from impulsekit.plotting import figures as plots
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from impulsekit.plotting import figures as plots
 
     q = PostureSolver(arm4, POLICY).posture([0.4, 0.0, 0.1])
     g = impulse_geometry(arm4, q, SOFT, samples=200)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from impulsekit.optimize import PostureOptimizer
 from impulsekit.sweep import SweepError, case_constraints, load_sweep, read_results, run_sweep
 

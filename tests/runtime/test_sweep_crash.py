@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from impulsekit.sweep import MAX_CASES, SweepError, load_sweep, read_results, run_sweep
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc to find a sweep's worker processes")

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+
 from impulsekit.core.errors import InfeasibleError, InputError, SpecError
 from impulsekit.model import load
 from impulsekit.modeling.spec import parse

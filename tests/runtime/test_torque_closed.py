@@ -14,6 +14,7 @@ import json
 
 import numpy as np
 import pytest
+
 from impulsekit.model import load
 from impulsekit.optimize.trajectory import TrajectoryOptimizer
 
