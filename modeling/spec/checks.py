@@ -50,7 +50,15 @@ class Collector:
         self.notes: list[str] = []
 
     def note(self, text: str) -> None:
-        """Record what the reading did that is not a problem (a lumped link, a locked joint): derive reports it."""
+        """Record what the reading did that is not a problem (a lumped link, a locked joint).
+
+        Derive reports these notes.
+
+        Parameters
+        ----------
+        text : str
+            One line saying what was done.
+        """
         self.notes.append(text)
 
     def add(self, fld: str, expected: str, got: Any) -> None:

@@ -236,6 +236,9 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
         URDF only: the link carrying the contact point.
     contact_xyz : Vec3, optional
         URDF only: the contact point in that link's frame, m.
+    tip : str, optional
+        URDF only: the link the chain runs out to (default ``contact_link``, or the only leaf
+        of a serial URDF).
 
     Returns
     -------

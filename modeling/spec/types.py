@@ -173,6 +173,10 @@ class ArmSpec:
         Qualified names of the independent joints of a closed chain.
     source : str, optional
         The spec file, for messages (not compared, not hashed).
+    notes : tuple of str, optional
+        What reading the spec did that changes no number silently: links lumped into a chain
+        link, branches locked, joints without a usable range (one line each, for derive's
+        report; not compared, not hashed).
     """
 
     name: str
@@ -184,8 +188,6 @@ class ArmSpec:
     independent: tuple[str, ...] = ()
     source: str = field(default="", compare=False)
     notes: tuple[str, ...] = field(default=(), compare=False)
-    """What reading the spec did that changes no number silently: links lumped into a chain link,
-    branches locked, joints without a usable range (one line each, for derive's report; not hashed)."""
 
     @property
     def joints(self) -> tuple[str, ...]:

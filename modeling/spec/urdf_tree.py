@@ -28,7 +28,18 @@ LOCKABLE = ("revolute", "continuous", "prismatic", "planar", "floating")
 
 @dataclass
 class Tree:
-    """Children of each link (URDF joints, file order), the joint above each link, and the root."""
+    """Children of each link (URDF joints, file order), the joint above each link, and the root.
+
+    Parameters
+    ----------
+    children : dict of str to list
+        For each link name, the yourdfpy joints whose parent it is, in file order (links
+        without children are absent).
+    parent : dict of str to object
+        For each link name except the root, the yourdfpy joint above it.
+    root : str
+        The name of the root link (the one link that is no joint's child).
+    """
 
     children: dict[str, list]
     parent: dict[str, object]
@@ -36,7 +47,20 @@ class Tree:
 
 
 def build_tree(robot) -> tuple[Tree | None, list[str]]:
-    """The tree of a parsed yourdfpy robot, or None and the roots found if there is not exactly one."""
+    """The tree of a parsed yourdfpy robot.
+
+    Parameters
+    ----------
+    robot : yourdfpy.Robot
+        The parsed URDF robot (its ``joints`` and ``links``).
+
+    Returns
+    -------
+    tree : Tree or None
+        The tree; None if there is not exactly one root.
+    roots : list of str
+        The root links found (links that are no joint's child), in file order.
+    """
     children: dict[str, list] = {}
     parent: dict[str, object] = {}
     for j in robot.joints:
@@ -49,7 +73,20 @@ def build_tree(robot) -> tuple[Tree | None, list[str]]:
 
 
 def path_to(tree: Tree, tip: str) -> list:
-    """The URDF joints from the root out to ``tip`` (a link of the tree), root side first."""
+    """The URDF joints from the root out to ``tip``, root side first.
+
+    Parameters
+    ----------
+    tree : Tree
+        The URDF's tree.
+    tip : str
+        A link of the tree.
+
+    Returns
+    -------
+    list
+        The yourdfpy joints on the path, root side first; empty when ``tip`` is the root.
+    """
     out = []
     cur = tip
     while cur in tree.parent:
@@ -60,7 +97,20 @@ def path_to(tree: Tree, tip: str) -> list:
 
 
 def leaves(tree: Tree, links: list[str]) -> list[str]:
-    """The links without children, in file order."""
+    """The links without children, in file order.
+
+    Parameters
+    ----------
+    tree : Tree
+        The URDF's tree.
+    links : list of str
+        The link names to consider, in file order.
+
+    Returns
+    -------
+    list of str
+        Those of ``links`` that are no joint's parent, in the same order.
+    """
     return [name for name in links if not tree.children.get(name)]
 
 
@@ -82,7 +132,22 @@ def _axis_motion(jtype: str, axis, q: float) -> np.ndarray:
 
 @dataclass
 class Branch:
-    """The off-path links that hang from one path link: their poses in its frame and the joints locked."""
+    """The off-path links that hang from one path link: their poses in its frame and the joints locked.
+
+    Parameters
+    ----------
+    link : str
+        The path link they hang from.
+    lumped : list of tuple of (str, ndarray)
+        ``(URDF link name, 4x4 pose of that link in the path link's frame)`` for each link to
+        lump into ``link``.
+    locked : list of tuple of (str, float)
+        ``(URDF joint name, the value it is locked at)``, rad or m, for each moving joint of
+        the branch.
+    mimic_on_path : list of tuple of (str, str)
+        ``(mimic joint off the path, the path joint it follows)``: such a joint cannot be
+        locked while its master moves.
+    """
 
     link: str
     lumped: list[tuple[str, np.ndarray]]  # (URDF link name, 4x4 pose of that link in the path link's frame)
@@ -93,8 +158,27 @@ class Branch:
 def hanging(tree: Tree, path_links: set[str], link: str, lock: dict[str, float], on_path: set[str]) -> Branch:
     """Every link attached to ``link`` off the path, each with its pose in ``link``'s frame (moving joints locked).
 
-    ``lock`` maps a joint name to the value to lock it at (default 0; a mimic joint follows
-    its master's locked value). ``on_path`` are the names of the path's moving joints.
+    Parameters
+    ----------
+    tree : Tree
+        The URDF's tree.
+    path_links : set of str
+        The links of the path (root included): subtrees starting at one of them are not
+        followed.
+    link : str
+        The path link whose off-path subtrees are walked.
+    lock : dict of str to float
+        A joint name to the value to lock it at, rad or m (default 0; a mimic joint follows
+        its master's locked value, ``multiplier * q + offset``).
+    on_path : set of str
+        The names of the path's moving joints (a mimic joint following one of them is
+        reported in ``Branch.mimic_on_path``, locked at its own value).
+
+    Returns
+    -------
+    Branch
+        The links hanging off ``link``, breadth first, with their 4x4 poses in ``link``'s
+        frame, and every moving joint met, with the value it is locked at.
     """
     br = Branch(link, [], [], [])
     values: dict[str, float] = {}
@@ -129,10 +213,24 @@ def hanging(tree: Tree, path_links: set[str], link: str, lock: dict[str, float],
 
 
 def composite(parts: list[tuple[float, np.ndarray, np.ndarray]]) -> tuple[float, np.ndarray, np.ndarray]:
-    """One rigid body from several in one frame: ``[(mass, com (3,), inertia about com (3, 3)), ...]``.
+    """One rigid body from several in one frame (composite rigid body, parallel-axis theorem).
 
-    Returns the total mass (kg), the centre of mass (m) and the inertia about it (kg m^2), in
-    the same frame: I = sum_i I_i + m_i (|r_i|^2 E - r_i r_i^T), r_i = c_i - c (parallel axes).
+    I = sum_i I_i + m_i (|r_i|^2 E - r_i r_i^T), r_i = c_i - c (parallel axes).
+
+    Parameters
+    ----------
+    parts : list of tuple of (float, ndarray, ndarray)
+        ``[(mass, com (3,), inertia about com (3, 3)), ...]``: kg, m, kg m^2, all in one frame.
+
+    Returns
+    -------
+    mass : float
+        The total mass, kg.
+    com : ndarray, shape (3,)
+        The centre of mass c, m, in the same frame (zero when the total mass is 0).
+    inertia : ndarray, shape (3, 3)
+        The inertia about c, kg m^2, in the same frame (symmetrised; zero when the total mass
+        is 0).
     """
     total = sum(m for m, _, _ in parts)
     if total == 0.0:

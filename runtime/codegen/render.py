@@ -43,12 +43,38 @@ def banner(plan: ExportPlan, what: str, style: str = "c") -> list[str]:
 
 
 def c_comment(name: str) -> str:
-    """A joint name (any URDF string) inside a C block comment: ``*/`` would end it, ``/*`` and trigraphs (``??/``) warn."""
+    """A joint name (any URDF string) made safe inside a C block comment.
+
+    ``*/`` would end the comment, ``/*`` and trigraphs (``??/``) make compilers warn; each is
+    broken up with a space.
+
+    Parameters
+    ----------
+    name : str
+        The joint name, any URDF string.
+
+    Returns
+    -------
+    str
+        The name with ``*/``, ``/*`` and ``??`` split by a space.
+    """
     return name.replace("*/", "* /").replace("/*", "/ *").replace("??", "? ?")
 
 
 def c_string(name: str) -> str:
-    """A joint name (any URDF string) as the body of a C string literal (backslash, quote and ``?`` of trigraphs escaped)."""
+    """A joint name (any URDF string) as the body of a C string literal.
+
+    Parameters
+    ----------
+    name : str
+        The joint name, any URDF string.
+
+    Returns
+    -------
+    str
+        The name with backslash, double quote and ``?`` (of trigraphs) escaped, to be put
+        between double quotes.
+    """
     return name.replace("\\", "\\\\").replace('"', '\\"').replace("?", "\\?")
 
 
