@@ -30,7 +30,24 @@ def _lat_long_faces(rows: int, cols: int) -> np.ndarray:
 
 
 def capsule(p0, p1, radius: float, segments: int = 16) -> tuple[np.ndarray, np.ndarray]:
-    """A capsule (a cylinder with hemispherical ends) of ``radius`` m from point ``p0`` to ``p1`` (3,), m."""
+    """A capsule (a cylinder with hemispherical ends) of ``radius`` m from point ``p0`` to ``p1``.
+
+    Parameters
+    ----------
+    p0, p1 : array_like, shape (3,)
+        The centres of the two end caps, m, base frame (a zero-length capsule is a sphere).
+    radius : float
+        The radius, m.
+    segments : int, optional
+        Vertices around the axis; each hemisphere spans ``segments // 2`` latitude steps.
+
+    Returns
+    -------
+    vertices : ndarray, shape (V, 3)
+        Vertices, m, base frame.
+    faces : ndarray of int, shape (F, 3)
+        Indices into ``vertices`` (a latitude-longitude grid).
+    """
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     d = p1 - p0
     length = float(np.linalg.norm(d))
@@ -50,7 +67,30 @@ def capsule(p0, p1, radius: float, segments: int = 16) -> tuple[np.ndarray, np.n
 
 
 def arrow(origin, direction, length: float, radius: float, segments: int = 16) -> tuple[np.ndarray, np.ndarray]:
-    """An arrow from ``origin`` (3,) along ``direction`` (3,) of total ``length`` m: a shaft and a cone."""
+    """An arrow from ``origin`` along ``direction`` of total ``length`` m: a shaft and a cone.
+
+    The cone is ``min(0.3 * length, 6 * radius)`` long and 2.4 ``radius`` wide at its base.
+
+    Parameters
+    ----------
+    origin : array_like, shape (3,)
+        The tail, m, base frame.
+    direction : array_like, shape (3,)
+        The direction (any non-zero length; normalised).
+    length : float
+        The total length, shaft and cone, m.
+    radius : float
+        The shaft's radius, m.
+    segments : int, optional
+        Vertices around the axis.
+
+    Returns
+    -------
+    vertices : ndarray, shape (V, 3)
+        ``3 * segments + 2`` vertices, m, base frame.
+    faces : ndarray of int, shape (F, 3)
+        Indices into ``vertices``: shaft, cone shoulder, cone and bottom cap.
+    """
     o = np.asarray(origin, float)
     d = np.asarray(direction, float)
     R = _frame(d)
@@ -77,7 +117,19 @@ def arrow(origin, direction, length: float, radius: float, segments: int = 16) -
 
 
 def sphere_grid(n: int = 32) -> np.ndarray:
-    """Unit directions on a latitude-longitude grid, (n, 2n, 3), poles along z."""
+    """Unit directions on a latitude-longitude grid, poles along z.
+
+    Parameters
+    ----------
+    n : int, optional
+        Rows (polar angle 0 to pi, both poles included); there are ``2 n`` columns (azimuth,
+        0 to 2 pi, the end excluded).
+
+    Returns
+    -------
+    ndarray, shape (n, 2n, 3)
+        The unit directions, base frame.
+    """
     th = np.linspace(0.0, math.pi, n)
     ph = np.linspace(0.0, 2 * math.pi, 2 * n, endpoint=False)
     T, P = np.meshgrid(th, ph, indexing="ij")
@@ -85,16 +137,48 @@ def sphere_grid(n: int = 32) -> np.ndarray:
 
 
 def radial_surface(center, directions: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The closed surface ``center + r(n) n`` over a latitude-longitude grid of unit ``directions``
-    (rows, cols, 3) with ``radii`` (rows, cols) in m (finite: the caller clips unbounded radii)."""
+    """The closed surface ``center + r(n) n`` over a latitude-longitude grid of unit directions.
+
+    Parameters
+    ----------
+    center : array_like, shape (3,)
+        The centre, m, base frame.
+    directions : ndarray, shape (rows, cols, 3)
+        Unit directions n on a latitude-longitude grid (e.g. :func:`sphere_grid`).
+    radii : ndarray, shape (rows, cols)
+        r(n), m; finite (the caller clips unbounded radii).
+
+    Returns
+    -------
+    vertices : ndarray, shape (V, 3)
+        ``rows * cols`` vertices, m, base frame.
+    faces : ndarray of int, shape (F, 3)
+        Indices into ``vertices`` (the grid wraps around in the column direction).
+    """
     rows, cols = directions.shape[:2]
     V = np.asarray(center, float) + (directions * radii[..., None]).reshape(-1, 3)
     return V, _lat_long_faces(rows, cols)
 
 
 def radial_fan(center, angles: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A planar model's polar curve ``center + r(theta) (cos theta, sin theta, 0)`` as a filled fan:
-    ``angles`` (K,) rad sorted, ``radii`` (K,) m; vertex 0 is the centre."""
+    """A planar model's polar curve ``center + r(theta) (cos theta, sin theta, 0)`` as a filled fan.
+
+    Parameters
+    ----------
+    center : array_like, shape (3,)
+        The centre, m, base frame.
+    angles : ndarray, shape (K,)
+        theta, rad, sorted.
+    radii : ndarray, shape (K,)
+        r(theta), m.
+
+    Returns
+    -------
+    vertices : ndarray, shape (V, 3)
+        ``K + 1`` vertices, m, base frame; vertex 0 is the centre.
+    faces : ndarray of int, shape (F, 3)
+        ``K`` triangles, each from the centre to two neighbouring curve points (the last closes the fan).
+    """
     c = np.asarray(center, float)
     ring = c + np.c_[np.cos(angles) * radii, np.sin(angles) * radii, np.zeros(len(angles))]
     V = np.concatenate([c[None, :], ring])
@@ -103,8 +187,20 @@ def radial_fan(center, angles: np.ndarray, radii: np.ndarray) -> tuple[np.ndarra
 
 
 def tiles(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One quad per cell from ``corners`` (N, 4, 3) in order (u-, v-), (u+, v-), (u+, v+), (u-, v+):
-    4N vertices, 2N faces (cell k's vertices are 4k .. 4k + 3, for per-cell colours)."""
+    """One quad per cell from the cells' corners.
+
+    Parameters
+    ----------
+    corners : ndarray, shape (N, 4, 3)
+        The corners of each cell, m, base frame, in order (u-, v-), (u+, v-), (u+, v+), (u-, v+).
+
+    Returns
+    -------
+    vertices : ndarray, shape (V, 3)
+        ``4 N`` vertices: cell k's are 4k .. 4k + 3 (for per-cell colours).
+    faces : ndarray of int, shape (F, 3)
+        ``2 N`` triangles, two per cell.
+    """
     N = len(corners)
     base = 4 * np.arange(N)[:, None]
     faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]])
@@ -112,6 +208,17 @@ def tiles(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def polyline_segments(points: np.ndarray) -> np.ndarray:
-    """Consecutive points (K, 3) as line segments (K - 1, 2, 3)."""
+    """Consecutive points as line segments.
+
+    Parameters
+    ----------
+    points : array_like, shape (K, 3)
+        The polyline's points, m.
+
+    Returns
+    -------
+    ndarray, shape (K - 1, 2, 3)
+        Segment k runs from ``points[k]`` to ``points[k + 1]``.
+    """
     P = np.asarray(points, float)
     return np.stack([P[:-1], P[1:]], axis=1)
