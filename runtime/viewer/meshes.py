@@ -21,7 +21,18 @@ log = logging.getLogger(__name__)
 
 
 def rpy_matrix(rpy) -> np.ndarray:
-    """URDF roll-pitch-yaw (rad) as a rotation (3, 3): R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    """URDF roll-pitch-yaw as a rotation matrix: R = Rz(yaw) Ry(pitch) Rx(roll).
+
+    Parameters
+    ----------
+    rpy : array_like, shape (3,)
+        Roll, pitch, yaw, rad.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        The rotation R.
+    """
     r, p, y = (float(v) for v in rpy)
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
     return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
@@ -43,7 +54,24 @@ def _wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
 
 
 class UrdfArm:
-    """The visual meshes of ``urdf`` (a file path) for the serial ``model`` derived from it."""
+    """The visual meshes of ``urdf`` (a file path) for the serial ``model`` derived from it.
+
+    Parameters
+    ----------
+    model : impulsekit.model.Model
+        A serial model of one chain, derived from ``urdf``.
+    urdf : str or pathlib.Path
+        The URDF file; its meshes are looked up beside it and in its parent folders
+        (``package://`` stripped).
+
+    Raises
+    ------
+    impulsekit.core.errors.InputError
+        The model is not serial with one chain; the file is missing or not a readable URDF;
+        a joint or link of the model is not in it; no visual mesh could be loaded; or its link
+        frames (at a generic posture) are more than 1e-6 m from where the model puts them
+        (not the URDF this model was derived from).
+    """
 
     def __init__(self, model, urdf):
         chains = model.spec.get("chains", [])
@@ -79,12 +107,35 @@ class UrdfArm:
         self._root = None
 
     def cfg(self, q) -> np.ndarray:
-        """The URDF's actuated joints (its order) for the model's joints ``q`` (n,), rad; others 0."""
+        """The URDF's actuated joint values for the model's joints ``q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            The model's joint positions, rad (m for a prismatic joint).
+
+        Returns
+        -------
+        ndarray, shape (actuated,)
+            The URDF's actuated joints, in its order; those the model lacks are 0.
+        """
         q = np.asarray(q, float)
         return np.array([q[self._index[n]] if n in self._index else 0.0 for n in self.actuated])
 
     def link_origins(self, q) -> np.ndarray:
-        """The origins of the model's links by the URDF's forward kinematics at ``q``, (3, links), m."""
+        """The origins of the model's links by the URDF's forward kinematics at ``q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            The model's joint positions, rad (m for a prismatic joint).
+
+        Returns
+        -------
+        ndarray, shape (3, links)
+            The origin of each link of the chain, m, in the model's base frame (the chain's
+            base pose applied).
+        """
         self.urdf.update_cfg(self.cfg(q))
         root = self.urdf.base_link
         out = [(self.base @ self.urdf.get_transform(name, root))[:3, 3] for name in self.links]
@@ -105,13 +156,29 @@ class UrdfArm:
                              "not the URDF this model was derived from")
 
     def attach(self, server, root: str, color) -> None:
-        """Add the meshes under scene node ``root``, coloured ``color`` (RGB 0-255)."""
+        """Add the meshes to a viser server under one scene node.
+
+        Parameters
+        ----------
+        server : viser.ViserServer
+            The server to draw on.
+        root : str
+            The scene node to put the meshes under (placed at the chain's base pose).
+        color : sequence of int
+            RGB 0-255, for every mesh.
+        """
         from viser.extras import ViserUrdf
 
         self._root = server.scene.add_frame(root, show_axes=False, position=tuple(self.base[:3, 3]), wxyz=_wxyz(self.base[:3, :3]))
         self._viser_urdf = ViserUrdf(server, self.urdf, root_node_name=root, mesh_color_override=tuple(int(c) for c in color))
 
     def update(self, q) -> None:
-        """Move the meshes to the model's joints ``q`` (n,), rad."""
+        """Move the meshes to the model's joints ``q`` (nothing before :meth:`attach`).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            The model's joint positions, rad (m for a prismatic joint).
+        """
         if self._viser_urdf is not None:
             self._viser_urdf.update_cfg(self.cfg(q))
