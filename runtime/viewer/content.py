@@ -21,18 +21,55 @@ from impulsekit.viewer import shapes
 
 
 def pad3(points: np.ndarray) -> np.ndarray:
-    """Points (..., 2) or (..., 3) as (..., 3): a planar model's plane is z = 0."""
+    """Points in 2-D or 3-D as 3-D points: a planar model's plane is z = 0.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., 2) or (..., 3)
+        Points, m.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        The same points, z = 0 appended to 2-D ones (3-D ones unchanged).
+    """
     P = np.asarray(points, float)
     return P if P.shape[-1] == 3 else np.concatenate([P, np.zeros(P.shape[:-1] + (3 - P.shape[-1],))], axis=-1)
 
 
 def arm_polylines(model, q) -> list[np.ndarray]:
-    """Per chain, its base -> joint frames (-> contact point on the contact chain) as (k, 3), m."""
+    """The arm as polylines, one per chain.
+
+    Parameters
+    ----------
+    model : impulsekit.model.Model
+        The model.
+    q : array_like, shape (n,)
+        The independent joints, rad (m for a prismatic joint).
+
+    Returns
+    -------
+    list of ndarray, shape (k, 3)
+        Per chain, its base -> joint frames (-> contact point on the contact chain), m, base
+        frame.
+    """
     return [pad3(p.T) for p in arm_points(model, q)]
 
 
 def reach(model) -> float:
-    """A length scale of the arm, m: the summed link offsets of every chain (at least 0.1)."""
+    """A length scale of the arm: the summed link offsets of every chain.
+
+    Parameters
+    ----------
+    model : impulsekit.model.Model
+        The model (its spec's joint offsets and contact point are summed).
+
+    Returns
+    -------
+    float
+        The length, m: the norms of every joint's ``xyz`` offset and of the contact point's
+        offset, added; at least 0.1.
+    """
     total = 0.0
     for ch in model.spec.get("chains", []):
         total += sum(float(np.linalg.norm(lk["joint"]["xyz"])) for lk in ch["links"])
@@ -42,7 +79,19 @@ def reach(model) -> float:
 
 
 def round_down(x: float) -> float:
-    """The largest 1, 2 or 5 x 10^k not above ``x`` > 0."""
+    """The largest 1, 2 or 5 x 10^k not above ``x``.
+
+    Parameters
+    ----------
+    x : float
+        A positive number.
+
+    Returns
+    -------
+    float
+        The largest m x 10^k, m in {1, 2, 5} and k an integer, not above ``x`` (to a relative
+        1e-12).
+    """
     k = math.floor(math.log10(x))
     for m in (5.0, 2.0, 1.0):
         if m * 10**k <= x * (1 + 1e-12):
@@ -60,9 +109,25 @@ SURFACES = (
 
 @dataclass
 class GeometryDrawing:
-    """The impulse geometry at one posture as meshes: ``meshes[key] = (vertices, faces)`` in m,
-    drawn at ``scales[key]`` m per unit of the radius (kg for eqs. 17/18, kg/(m/s)... for Walker's),
-    around the contact point. ``geometry`` is the :class:`ImpulseGeometry` they come from."""
+    """The impulse geometry at one posture as meshes, around the contact point.
+
+    The keys are those of :data:`SURFACES`: ``"normalized_workpiece"`` (eq. 18),
+    ``"normalized"`` (eq. 17) and ``"walker"`` (eq. 15).
+
+    Parameters
+    ----------
+    geometry : ImpulseGeometry
+        The impulse geometry the meshes come from.
+    meshes : dict of str to tuple of (ndarray, ndarray)
+        ``meshes[key] = (vertices, faces)``: vertices (V, 3) in m, base frame, faces (F, 3)
+        int (see :mod:`impulsekit.viewer.shapes`).
+    scales : dict of str to float
+        ``scales[key]``: the surface is drawn at that many m per unit of the radius (kg for
+        eqs. 17/18, kg/(m/s)... for Walker's).
+    clipped : dict of str to bool
+        ``clipped[key]``: some radius of the surface was clipped at twice the target length
+        (an unbounded eq. (17) radius at a singular posture).
+    """
 
     geometry: ImpulseGeometry
     meshes: dict[str, tuple[np.ndarray, np.ndarray]]
@@ -71,7 +136,21 @@ class GeometryDrawing:
 
 
 def geometry_scales(geom: ImpulseGeometry, target: float) -> dict[str, float]:
-    """Round drawing scales (m per unit radius) that bring each surface's largest finite radius within ``target`` m."""
+    """Round drawing scales that bring each surface's largest finite radius within ``target`` m.
+
+    Parameters
+    ----------
+    geom : ImpulseGeometry
+        The impulse geometry at one posture.
+    target : float
+        The largest drawn radius wanted, m.
+
+    Returns
+    -------
+    dict of str to float
+        For each key of :data:`SURFACES`, m per unit radius: a 1, 2 or 5 x 10^k
+        (:func:`round_down`); 1.0 for a surface without a finite positive radius.
+    """
     out = {}
     for key, *_ in SURFACES:
         r = getattr(geom, key)
@@ -82,17 +161,35 @@ def geometry_scales(geom: ImpulseGeometry, target: float) -> dict[str, float]:
 
 def geometry_drawing(model, q, workpiece_mass="soft", restitution: float = 0.0, scales: dict[str, float] | None = None,
                      target: float | None = None, resolution: int = 32) -> GeometryDrawing:
-    """Walker's ellipsoid and the normalised impulse geometry at posture ``q`` (n,) as meshes.
+    """Walker's ellipsoid and the normalised impulse geometry at posture ``q`` as meshes.
+
+    The three surfaces of :data:`SURFACES` (eqs. 15, 17, 18), around the contact point.
+    Radii are clipped at twice the target length (an unbounded eq. (17) radius at a singular
+    posture); ``clipped[key]`` says where that happened.
 
     Parameters
     ----------
-    scales : m per unit radius for each surface; default: :func:`geometry_scales` at this
-        posture with ``target`` (default a fifth of :func:`reach`).
-    resolution : directions per half turn (spatial: a ``resolution x 2 resolution`` grid;
-        planar: ``4 resolution`` directions around the circle).
+    model : impulsekit.model.Model
+        The model.
+    q : array_like, shape (n,)
+        The posture (independent joints), rad (m for a prismatic joint).
+    workpiece_mass : float or str, optional
+        M_c, kg, or a material name (``"soft"``, ``"hard"``, ``inf``/``"wall"``).
+    restitution : float, optional
+        Coefficient of restitution e.
+    scales : dict of str to float, optional
+        m per unit radius for each surface; default: :func:`geometry_scales` at this posture
+        with ``target``.
+    target : float, optional
+        The drawn size of the largest radius, m; default a fifth of :func:`reach`.
+    resolution : int, optional
+        Directions per half turn (spatial: a ``resolution x 2 resolution`` grid; planar:
+        ``4 resolution`` directions around the circle).
 
-    Radii are clipped at twice the target length (an unbounded eq. (17) radius at a singular
-    posture); ``clipped[key]`` says where that happened.
+    Returns
+    -------
+    GeometryDrawing
+        The meshes, their scales and where they were clipped.
     """
     geom = impulse_geometry(model, q, workpiece_mass, restitution, samples=max(8 * resolution, 64))
     target = target or reach(model) / 5
@@ -122,7 +219,21 @@ def geometry_drawing(model, q, workpiece_mass="soft", restitution: float = 0.0, 
 
 
 def viridis(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """RGB (N, 3) uint8 of matplotlib's viridis for ``values`` on [lo, hi]."""
+    """Colours of matplotlib's viridis for ``values`` on [lo, hi].
+
+    Parameters
+    ----------
+    values : array_like, shape (N,)
+        The values.
+    lo, hi : float
+        The ends of the colour scale (values outside are clipped to them; a range with
+        ``hi <= lo`` is taken as length 1).
+
+    Returns
+    -------
+    ndarray of uint8, shape (N, 3)
+        RGB, 0-255.
+    """
     from matplotlib import colormaps
 
     t = np.clip((np.asarray(values, float) - lo) / (hi - lo if hi > lo else 1.0), 0.0, 1.0)
@@ -131,8 +242,26 @@ def viridis(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 @dataclass
 class MapDrawing:
-    """A workspace map as coloured tiles: ``vertices`` (4N, 3) m, ``faces`` (2N, 3), ``colors``
-    (4N, 3) uint8 (viridis on [``low``, ``high``] N s); unreachable points are left out."""
+    """A workspace map as coloured tiles, one per reachable grid point (unreachable points are left out).
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (4N, 3)
+        The tiles' corners, m, base frame.
+    faces : ndarray of int, shape (2N, 3)
+        Two triangles per tile.
+    colors : ndarray of uint8, shape (4N, 3)
+        RGB per vertex: viridis on [``low``, ``high``].
+    low, high : float
+        The smallest and largest F_imp drawn, N s (the ends of the colour scale).
+    reachable : int
+        The number of reachable points (N).
+    total : int
+        The number of grid points.
+    description : str
+        One line saying what is drawn: where, material, speed, policy, colour scale and how
+        many points are reachable.
+    """
 
     vertices: np.ndarray
     faces: np.ndarray
@@ -149,8 +278,24 @@ def _steps(a: np.ndarray) -> float:
 
 
 def map_drawing(mp: ImpulseMap | ImpulseVolume) -> MapDrawing:
-    """The tiles of an :class:`ImpulseMap` (planar, or over a spatial arm's plane) or of every
-    z-slice of an :class:`ImpulseVolume`, one tile per grid point, one colour scale."""
+    """The tiles of a workspace map: one tile per grid point, one colour scale.
+
+    Parameters
+    ----------
+    mp : ImpulseMap or ImpulseVolume
+        An :class:`ImpulseMap` (planar, or over a spatial arm's plane) or an
+        :class:`ImpulseVolume` (a tile layer for every z-slice).
+
+    Returns
+    -------
+    MapDrawing
+        The tiles of the reachable points, coloured by F_imp (eq. 19).
+
+    Raises
+    ------
+    impulsekit.core.errors.InputError
+        No point of the map is reachable.
+    """
     if isinstance(mp, ImpulseVolume):
         Z, Y, X = np.meshgrid(mp.z, mp.y, mp.x, indexing="ij")
         centers = np.stack([X, Y, Z], -1).reshape(-1, 3)
@@ -186,9 +331,21 @@ def map_drawing(mp: ImpulseMap | ImpulseVolume) -> MapDrawing:
 
 @dataclass
 class Optimum:
-    """Postures to show from an optimisation result: ``kind`` "posture" (one) or "stroke" (a
-    sequence to animate); ``q`` (K, n) independent joints, rad; ``points`` (K, 3) contact
-    points, m; ``impulse`` (K,) F_imp, N s."""
+    """Postures to show from an optimisation result.
+
+    Parameters
+    ----------
+    kind : {"posture", "stroke"}
+        One posture, or a sequence to animate.
+    q : ndarray, shape (K, n)
+        The independent joints, rad.
+    points : ndarray, shape (K, 3)
+        The contact points, m, base frame.
+    impulse : ndarray, shape (K,)
+        F_imp, N s (NaN where the result gives none).
+    label : str
+        A one-line description for the view.
+    """
 
     kind: str
     q: np.ndarray
@@ -229,10 +386,26 @@ def _read(source) -> tuple[dict, str]:
 def read_optimum(model, source) -> Optimum:
     """The posture (``impulsekit optimize``) or the stroke (``impulsekit stroke``) of a result.
 
-    ``source`` is a result file written by ``--out`` or printed by ``--json``, its dict, or an
-    :class:`~impulsekit.optimize.OptimizationResult` / :class:`~impulsekit.optimize.StrokeResult`.
-    A result of another model, or one without an answer, is an :class:`InputError` naming the
-    file and the field.
+    Parameters
+    ----------
+    model : impulsekit.model.Model
+        The model shown; the result must be of it.
+    source : str, pathlib.Path, dict or result object
+        A result file written by ``--out`` or printed by ``--json``, its dict, or an
+        :class:`~impulsekit.optimize.OptimizationResult` /
+        :class:`~impulsekit.optimize.StrokeResult`.
+
+    Returns
+    -------
+    Optimum
+        ``kind`` "stroke" for a result with ``points``, "posture" for one with ``joints``.
+
+    Raises
+    ------
+    impulsekit.core.errors.InputError
+        Naming the file and the field: the file cannot be read or is not JSON; the result is of
+        another model, or has no answer (``success: false``, no ``joints`` nor ``points``); or
+        its joints are missing or not finite numbers.
     """
     d, name = _read(source)
     if not isinstance(d, dict):
