@@ -51,7 +51,18 @@ def _vector(v, n: int, what: str) -> np.ndarray:
 
 
 def default_posture(model: Model) -> np.ndarray:
-    """The middle of each joint's limits (0 where a limit is infinite), rad."""
+    """The middle of each joint's limits (0 where a limit is infinite).
+
+    Parameters
+    ----------
+    model : Model
+        The model (its ``limits``).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The posture of the independent joints, rad (m for a prismatic joint).
+    """
     lo, hi = model.limits[:, 0], model.limits[:, 1]
     return np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
 
@@ -59,23 +70,54 @@ def default_posture(model: Model) -> np.ndarray:
 class ArmView:
     """A model in the browser: the arm at a posture with its impulse geometry, a map, an optimum.
 
-    Parameters
-    ----------
-    model : a :class:`~impulsekit.model.Model`, or a name or folder for :func:`~impulsekit.model.load`.
-    q : (n,) independent joints, rad; default the optimum's posture, else the middle of the limits.
-    geometry : draw Walker's ellipsoid (eq. 15), the normalised impact geometry (eq. 17) and the
-        external impulse with the chip (eq. 18 + 1/M_c) around the contact point.
-    map : an :class:`~impulsekit.analysis.ImpulseMap` or :class:`~impulsekit.analysis.ImpulseVolume`
-        drawn as coloured tiles (viridis, unreachable points left out).
-    optimum : an optimize or stroke result (file, dict or result object); a stroke is animated.
-    urdf : a URDF file with visual meshes for a serial model derived from it (link and joint
-        names as in the model); without it links are drawn as capsules.
-    direction, speed, workpiece_mass, restitution : the impulse task (default +x, 0.6 m/s, soft).
-    host, port : where to serve (default 127.0.0.1 and a free port chosen by the OS).
-
     Everything is checked before the server starts: bad input raises
     :class:`~impulsekit.core.errors.InputError` and leaves nothing running. Call :meth:`stop`
     (or use the view as a context manager) to end the server.
+
+    Parameters
+    ----------
+    model : Model or str or pathlib.Path
+        A :class:`~impulsekit.model.Model`, or a name or folder for
+        :func:`~impulsekit.model.load`.
+    q : array_like, shape (n,), optional
+        The independent joints, rad; default the optimum's posture, else the middle of the
+        limits (:func:`default_posture`).
+    geometry : bool, optional
+        Draw Walker's ellipsoid (eq. 15), the normalised impact geometry (eq. 17) and the
+        external impulse with the chip (eq. 18 + 1/M_c) around the contact point.
+    map : ImpulseMap or ImpulseVolume, optional
+        An :class:`~impulsekit.analysis.ImpulseMap` or
+        :class:`~impulsekit.analysis.ImpulseVolume` drawn as coloured tiles (viridis,
+        unreachable points left out).
+    optimum : str, pathlib.Path, dict or result object, optional
+        An optimize or stroke result (file, dict or result object); a stroke is animated.
+    urdf : str or pathlib.Path, optional
+        A URDF file with visual meshes for a serial model derived from it (link and joint
+        names as in the model); without it links are drawn as capsules.
+    direction : array_like, shape (task_dim,), optional
+        The saw direction n in the base frame (any non-zero length; normalised); default +x.
+    speed : float, optional
+        Contact speed |v_I|, m/s (positive); default 0.6.
+    workpiece_mass : float or str, optional
+        M_c, kg, or a material name; default ``"soft"``.
+    restitution : float, optional
+        Coefficient of restitution e; default 0.
+    animate : bool, optional
+        A stroke result starts playing (the initial state of the "play the stroke" box).
+    host : str, optional
+        Where to serve; default 127.0.0.1.
+    port : int, optional
+        The TCP port; default 0, a free port chosen by the OS.
+
+    Raises
+    ------
+    impulsekit.core.errors.InputError
+        Bad input (a posture or direction of the wrong size or not finite, a zero direction,
+        a non-positive speed, a bad optimum, URDF or map), before the server starts.
+    impulsekit.core.errors.ImpulsekitError
+        viser (the ``view`` extra) is not installed; or, from
+        :meth:`~impulsekit.model.Model.impulse`, the task cannot be evaluated at ``q``
+        (e.g. :class:`~impulsekit.core.errors.AssemblyError` when it does not assemble).
     """
 
     def __init__(self, model, q=None, *, geometry: bool = True, map=None, optimum=None, urdf=None, direction=None,
@@ -132,7 +174,13 @@ class ArmView:
         webbrowser.open(self.url)
 
     def show(self, height: int = 500) -> None:
-        """Embed the scene in a Jupyter notebook (viser's self-contained snapshot of the scene)."""
+        """Embed the scene in a Jupyter notebook (viser's self-contained snapshot of the scene).
+
+        Parameters
+        ----------
+        height : int, optional
+            The height of the embedded scene, pixels.
+        """
         self.server.scene.show(height=height)
 
     def _repr_html_(self) -> str:
@@ -253,7 +301,21 @@ class ArmView:
                 self.set_posture(self.optimum.q[k])
 
     def set_posture(self, q) -> None:
-        """Move the arm to ``q`` (n,) rad and redraw the contact, the geometry and the impulse."""
+        """Move the arm to ``q`` and redraw the contact, the geometry and the impulse.
+
+        A posture that does not assemble leaves the arm where it was and says so in the
+        impulse readout.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            The independent joints, rad.
+
+        Raises
+        ------
+        impulsekit.core.errors.InputError
+            ``q`` is not ``n`` finite numbers.
+        """
         q = _vector(q, self.model.n, "q")
         with self._lock:
             try:
@@ -322,11 +384,36 @@ class ArmView:
 def view(model, q=None, *, open_browser: bool = False, **options) -> ArmView:
     """Serve ``model`` as an interactive 3-D scene in the browser; see :class:`ArmView`.
 
-    >>> v = view("human_arm", [0.3, 1.2, 0.0])  # doctest: +SKIP
-    >>> v.url, v.stop()  # doctest: +SKIP
-
     In a notebook, ``v`` displays the live scene in an iframe; ``v.show()`` embeds a
     self-contained snapshot instead.
+
+    Parameters
+    ----------
+    model : Model or str or pathlib.Path
+        A :class:`~impulsekit.model.Model`, or a name or folder for
+        :func:`~impulsekit.model.load`.
+    q : array_like, shape (n,), optional
+        The independent joints, rad; default as in :class:`ArmView`.
+    open_browser : bool, optional
+        Also open the scene in the default web browser.
+    **options
+        The keyword arguments of :class:`ArmView` (geometry, map, optimum, urdf, direction,
+        speed, workpiece_mass, restitution, animate, host, port).
+
+    Returns
+    -------
+    ArmView
+        The running view; call its :meth:`~ArmView.stop` to end the server.
+
+    Raises
+    ------
+    impulsekit.core.errors.InputError
+        As :class:`ArmView`.
+
+    Examples
+    --------
+    >>> v = view("human_arm", [0.3, 1.2, 0.0])  # doctest: +SKIP
+    >>> v.url, v.stop()  # doctest: +SKIP
     """
     v = ArmView(model, q, **options)
     if open_browser:
@@ -335,7 +422,15 @@ def view(model, q=None, *, open_browser: bool = False, **options) -> ArmView:
 
 
 def serve_forever(v: ArmView, poll: float = 0.5) -> None:
-    """Block until interrupted (Ctrl-C), then stop the view (the command line's loop)."""
+    """Block until interrupted (Ctrl-C), then stop the view (the command line's loop).
+
+    Parameters
+    ----------
+    v : ArmView
+        The view to keep serving, stopped on the way out.
+    poll : float, optional
+        How long each sleep of the loop lasts, s.
+    """
     try:
         while True:
             time.sleep(poll)
