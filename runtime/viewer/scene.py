@@ -30,6 +30,9 @@ from impulsekit.viewer.meshes import UrdfArm
 
 log = logging.getLogger(__name__)
 
+STOP_TIMEOUT = 5.0
+"""Seconds the command line waits for the server to stop after Ctrl-C before it exits anyway."""
+
 ARM = (235, 125, 35)  # links (and URDF meshes): orange
 JOINT = (55, 60, 75)  # joints and bases: slate
 CONTACT = (200, 20, 20)  # contact point and saw direction: red
@@ -438,4 +441,11 @@ def serve_forever(v: ArmView, poll: float = 0.5) -> None:
     except KeyboardInterrupt:
         pass
     finally:
-        v.stop()
+        # Ctrl-C must end the command even when the server's own shutdown stalls (seen under
+        # heavy load): stop it on a daemon thread and give it STOP_TIMEOUT seconds; the
+        # process exit closes the port in any case
+        stopper = threading.Thread(target=v.stop, name="impulsekit-view-stop", daemon=True)
+        stopper.start()
+        stopper.join(timeout=STOP_TIMEOUT)
+        if stopper.is_alive():
+            log.warning("the view server did not stop within %g s; exiting anyway", STOP_TIMEOUT)

@@ -272,8 +272,8 @@ def test_the_command_line_serves_a_scene_that_chromium_draws(human_arm, tmp_path
             finally:
                 ctx.close()
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
-        assert proc.returncode == 0 and err.strip() == "impulsekit view: stopped", err
+        _, err = proc.communicate(timeout=30)  # the command gives the server STOP_TIMEOUT (5 s) to stop, then exits
+        assert proc.returncode == 0 and err.strip().splitlines()[-1] == "impulsekit view: stopped", err
         with pytest.raises(OSError):
             urllib.request.urlopen(url, timeout=2)
     finally:
