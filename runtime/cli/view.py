@@ -7,6 +7,7 @@ until Ctrl-C.
 
 from __future__ import annotations
 
+import os
 import sys
 
 from impulsekit.cli.analysis import POLICY_HELP
@@ -50,8 +51,12 @@ def cmd_view(args) -> int:
              direction=args.direction_vector, speed=args.speed, workpiece_mass=mass_arg(args)[0], restitution=args.restitution,
              host=args.host, port=args.port, open_browser=not args.no_browser)
     print(f"impulsekit view: serving {model.name} at {v.url} (Ctrl-C to stop)", flush=True)
-    serve_forever(v)
+    clean = serve_forever(v)
     print("impulsekit view: stopped", file=sys.stderr)
+    if not clean:  # the server's threads did not stop: do not let interpreter shutdown wait for them
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
     return 0
 
 

@@ -425,7 +425,7 @@ def view(model, q=None, *, open_browser: bool = False, **options) -> ArmView:
     return v
 
 
-def serve_forever(v: ArmView, poll: float = 0.5) -> None:
+def serve_forever(v: ArmView, poll: float = 0.5) -> bool:
     """Block until interrupted (Ctrl-C), then stop the view (the command line's loop).
 
     Parameters
@@ -434,6 +434,12 @@ def serve_forever(v: ArmView, poll: float = 0.5) -> None:
         The view to keep serving, stopped on the way out.
     poll : float, optional
         How long each sleep of the loop lasts, s.
+
+    Returns
+    -------
+    bool
+        True when the server stopped within ``STOP_TIMEOUT``; False when its threads may still
+        be running (the caller should then end the process without waiting for them).
     """
     try:
         while True:
@@ -447,5 +453,7 @@ def serve_forever(v: ArmView, poll: float = 0.5) -> None:
         stopper = threading.Thread(target=v.stop, name="impulsekit-view-stop", daemon=True)
         stopper.start()
         stopper.join(timeout=STOP_TIMEOUT)
-        if stopper.is_alive():
+        stopped = not stopper.is_alive()
+        if not stopped:
             log.warning("the view server did not stop within %g s; exiting anyway", STOP_TIMEOUT)
+    return stopped
