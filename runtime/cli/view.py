@@ -8,6 +8,7 @@ until Ctrl-C.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 
 from impulsekit.cli.analysis import POLICY_HELP
@@ -51,6 +52,10 @@ def cmd_view(args) -> int:
              direction=args.direction_vector, speed=args.speed, workpiece_mass=mass_arg(args)[0], restitution=args.restitution,
              host=args.host, port=args.port, open_browser=not args.no_browser)
     print(f"impulsekit view: serving {model.name} at {v.url} (Ctrl-C to stop)", flush=True)
+    # Ctrl-C must reach us even when whoever started us ignored or blocked SIGINT (both are
+    # inherited across exec: process supervisors, test runners and job shells do it)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     clean = serve_forever(v)
     print("impulsekit view: stopped", file=sys.stderr)
     if not clean:  # the server's threads did not stop: do not let interpreter shutdown wait for them

@@ -280,3 +280,29 @@ def test_the_command_line_serves_a_scene_that_chromium_draws(human_arm, tmp_path
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
         proc.communicate()  # reaps it and closes the pipes
+
+
+@pytest.mark.parametrize("how", ["blocked", "ignored"])
+def test_ctrl_c_stops_the_command_even_when_sigint_was_blocked_or_ignored_by_its_parent(how):
+    """A blocked or ignored SIGINT is inherited across exec (a test runner's worker, a job shell,
+    a supervisor): the command restores it, so Ctrl-C still stops the server."""
+    pytest.importorskip("viser")
+    exe = shutil.which("impulsekit", path=str(Path(sys.executable).parent)) or "impulsekit"
+
+    def inherit():
+        if how == "blocked":
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        else:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    proc = subprocess.Popen([exe, "view", "human_arm", "--q", "0.3,1.2,0", "--port", "0", "--no-browser"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=inherit)
+    try:
+        assert "serving human_arm at http://127.0.0.1:" in proc.stdout.readline()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0 and err.strip().splitlines()[-1] == "impulsekit view: stopped", err
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
