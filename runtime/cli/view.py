@@ -41,6 +41,11 @@ def cmd_view(args) -> int:
     from impulsekit.viewer import view
     from impulsekit.viewer.scene import serve_forever
 
+    # Ctrl-C must reach us even when whoever started us ignored or blocked SIGINT (both are
+    # inherited across exec: process supervisors, test runners and job shells do it); restored
+    # before the address is printed, so that a Ctrl-C sent once it is seen is never lost
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     model = load(args.model)
     if args.plane and not args.map:
         raise InputError("--plane: only with --map")
@@ -51,12 +56,7 @@ def cmd_view(args) -> int:
     v = view(model, q, geometry=args.geometry, map=_map(args, model), optimum=args.optimum, urdf=args.urdf,
              direction=args.direction_vector, speed=args.speed, workpiece_mass=mass_arg(args)[0], restitution=args.restitution,
              host=args.host, port=args.port, open_browser=not args.no_browser)
-    print(f"impulsekit view: serving {model.name} at {v.url} (Ctrl-C to stop)", flush=True)
-    # Ctrl-C must reach us even when whoever started us ignored or blocked SIGINT (both are
-    # inherited across exec: process supervisors, test runners and job shells do it)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-    clean = serve_forever(v)
+    clean = serve_forever(v, on_ready=lambda: print(f"impulsekit view: serving {model.name} at {v.url} (Ctrl-C to stop)", flush=True))
     print("impulsekit view: stopped", file=sys.stderr)
     if not clean:  # the server's threads did not stop: do not let interpreter shutdown wait for them
         sys.stdout.flush()

@@ -18,6 +18,7 @@ import math
 import threading
 import time
 import webbrowser
+from collections.abc import Callable
 
 import numpy as np
 
@@ -425,7 +426,7 @@ def view(model, q=None, *, open_browser: bool = False, **options) -> ArmView:
     return v
 
 
-def serve_forever(v: ArmView, poll: float = 0.5) -> bool:
+def serve_forever(v: ArmView, poll: float = 0.5, on_ready: Callable[[], None] | None = None) -> bool:
     """Block until interrupted (Ctrl-C), then stop the view (the command line's loop).
 
     Parameters
@@ -434,6 +435,9 @@ def serve_forever(v: ArmView, poll: float = 0.5) -> bool:
         The view to keep serving, stopped on the way out.
     poll : float, optional
         How long each sleep of the loop lasts, s.
+    on_ready : callable, optional
+        Called once inside the loop's Ctrl-C handling (the command line prints the address
+        there), so that an interrupt from the moment it runs stops the view cleanly.
 
     Returns
     -------
@@ -442,6 +446,8 @@ def serve_forever(v: ArmView, poll: float = 0.5) -> bool:
         be running (the caller should then end the process without waiting for them).
     """
     try:
+        if on_ready is not None:
+            on_ready()
         while True:
             time.sleep(poll)
     except KeyboardInterrupt:
