@@ -281,8 +281,10 @@ def plot_geometry(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: 
         ax.axvline(0, color="0.8", lw=0.5)
         ax.set_xlabel("n_x F_imp / |v| [kg]")
         ax.set_ylabel("n_y F_imp / |v| [kg]")
-        ax.set_title(f"({chr(97 + c)}) {label}, contact at ({g.contact_point[0]:.2f}, {g.contact_point[1]:.2f}) m\n"
-                     f"along the saw (arrow): {r['normalized_workpiece']:.3g} kg with the chip,\n{r['normalized']:.3g} kg by eq. (17)", fontsize=9)
+        letter = "" if label.lstrip().startswith("(") else f"({chr(97 + c)}) "  # a label may carry its own
+        head = "\n".join(textwrap.wrap(f"{letter}{label}, contact at ({g.contact_point[0]:.2f}, {g.contact_point[1]:.2f}) m", 44))
+        ax.set_title(f"{head}\nalong the saw (arrow): {r['normalized_workpiece']:.3g} kg with the chip,\n"
+                     f"{r['normalized']:.3g} kg by eq. (17)", fontsize=9)
         axa = axes[1, c]
         draw_arm(axa, model, g.q)
         axa.set_aspect("equal")

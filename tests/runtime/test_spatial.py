@@ -289,6 +289,30 @@ def test_fig7_keeps_every_curve_inside_its_axes(human_arm, tmp_path, figures):
     assert any("not drawn" in t.get_text() and "unreachable" in t.get_text() for ax in fig.axes for t in ax.texts)
 
 
+def test_fig7_panel_titles_carry_one_letter_and_fit_their_panel(human_arm, tmp_path, figures):
+    """The paper's own labels, "(a) optimal region (x, y) = ...", are long and lettered: one letter
+    per title, and no title line wider than its panel (they overlapped before)."""
+    from impulsekit.plotting import figures as plots
+
+    solver = PostureSolver(human_arm, "straight_wrist")
+    geoms = [(f"({k}) {what} region (x, y) = (0.5, {y})", impulse_geometry(human_arm, solver.posture([0.5, y]), "soft"))
+             for k, what, y in (("a", "optimal", -0.32), ("b", "non-optimal", -0.1))]
+    plots.plot_geometry(human_arm, geoms, tmp_path / "f7.png", "t")
+    fig = figures[-1]
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)  # the figure was saved without a canvas of its own
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    for ax, letter in zip(fig.axes[:2], "ab"):
+        title = ax.title.get_text()
+        assert title.startswith(f"({letter}) ") and title.count(f"({letter})") == 1, title
+        box, panel = ax.title.get_window_extent(renderer), ax.get_window_extent(renderer)
+        assert box.width <= panel.width * 1.15, title
+    t0, t1 = (ax.title.get_window_extent(renderer) for ax in fig.axes[:2])
+    assert t0.x1 < t1.x0  # the two titles do not overlap
+
+
 def test_map_halves_share_one_colour_scale_and_the_stroke_is_a_line(human_arm, tmp_path, figures):
     from impulsekit.plotting import figures as plots
 
