@@ -16,6 +16,16 @@ from pathlib import Path
 from typing import Any
 
 from impulsekit.core.errors import Problem, SpecError
+from impulsekit.modeling.spec.bases import (
+    BASE_TYPES,
+    COMPOSITE_TYPES,
+    base_normal,
+    check_base_bodies,
+    check_pitch_ranges,
+    expand_links,
+    gravity_hint,
+    on_base,
+)
 from impulsekit.modeling.spec.checks import (
     MAX_GRAVITY,
     MAX_LENGTH,
@@ -135,9 +145,14 @@ def _parse_joint(col: Collector, fld: str, t: Any, link_name: str) -> Joint | No
         ok = False
     jtype = t.get("type")
     jtype = JOINT_ALIASES.get(jtype, jtype) if isinstance(jtype, str) else jtype
-    if jtype not in JOINT_TYPES:
-        col.add(f"{fld}.type", "one of " + ", ".join(JOINT_TYPES + tuple(JOINT_ALIASES)), t.get("type"))
+    if jtype not in JOINT_TYPES + COMPOSITE_TYPES:
+        col.add(f"{fld}.type", "one of " + ", ".join(JOINT_TYPES + tuple(JOINT_ALIASES) + COMPOSITE_TYPES), t.get("type"))
         ok = False
+    for key in ("limits", "effort", "velocity"):
+        if jtype in COMPOSITE_TYPES and key in t:  # per component: the chain's limits table names them
+            col.add_text(f"{fld}.{key}", f"no {key} on a {jtype} joint (its components are unlimited; "
+                         "limits = { \"<joint>.x\" = [lower, upper] } on the chain ranges one)", "a value")
+            ok = False
     axis = _vec(col, f"{fld}.axis", t.get("axis"), default=(0.0, 0.0, 1.0))
     if axis is not None and math.sqrt(sum(a * a for a in axis)) < 1e-12 and jtype != "fixed":
         col.add(f"{fld}.axis", "a non-zero axis", list(axis))
@@ -220,7 +235,8 @@ def _parse_frame(col: Collector, fld: str, t: Any) -> Frame | None:
     return Frame(chain, link, xyz, rpy)  # type: ignore[arg-type]
 
 
-def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Vec3 | None = None, tip: str | None = None) -> ArmSpec:
+def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Vec3 | None = None, tip: str | None = None,
+              base: str | None = None) -> ArmSpec:
     """Read and validate a spec file (``.toml``, or ``.urdf`` for one serial chain).
 
     For a URDF, the chain runs from the root link to ``tip`` (default ``contact_link``, or the
@@ -239,6 +255,10 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     tip : str, optional
         URDF only: the link the chain runs out to (default ``contact_link``, or the only leaf
         of a serial URDF).
+    base : {"fixed", "planar", "floating"}, optional
+        URDF only: the joint between the world and the root link (default fixed). ``planar``
+        moves the root in the horizontal plane (x, y, yaw), ``floating`` frees it (x, y, z,
+        then ZYX Euler angles yaw, pitch, roll; :mod:`~impulsekit.modeling.spec.bases`).
 
     Returns
     -------
@@ -256,8 +276,12 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
         raise SpecError([Problem(src, "file", "a spec file", "a directory")])
     if not path.is_file():
         raise SpecError([Problem(src, "file", "an existing spec file", "no such file")])
+    if base is not None and base not in BASE_TYPES:
+        raise SpecError([Problem(src, "--base", "one of " + ", ".join(BASE_TYPES), repr(base))])
     if path.suffix.lower() == ".urdf":
-        return _urdf_spec(path, contact_link, contact_xyz, tip)
+        return _urdf_spec(path, contact_link, contact_xyz, tip, base or "fixed")
+    if base is not None:
+        raise SpecError([Problem(src, "base", "base = { type = \"...\" } in the [[chain]] table of the TOML spec (--base is for URDF specs)", "a command-line base")])
     if contact_link is not None or contact_xyz is not None:
         raise SpecError([Problem(src, "contact", "the [contact] table of the TOML spec (--contact-* is for URDF specs)", "a command-line contact")])
     if tip is not None:
@@ -279,10 +303,11 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     return parse_spec(data, src, base_dir=path.parent)
 
 
-def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, tip: str | None) -> ArmSpec:
+def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, tip: str | None, base: str = "fixed") -> ArmSpec:
     """A one-chain spec named by :func:`urdf_model_name`, root to ``tip`` (default the contact link); the contact on ``contact_link`` (default the tip)."""
     col = Collector(str(path))
-    chain = chain_from_urdf(col, "--tip" if tip else "--contact-link" if contact_link else "urdf", path, "arm", tip or contact_link)
+    chain = chain_from_urdf(col, "--tip" if tip else "--contact-link" if contact_link else "urdf", path, "arm", tip or contact_link,
+                            base=base, base_axis=(0.0, 0.0, 1.0))  # a URDF spec's gravity is -z: a planar base moves in xy
     if contact_xyz is not None:
         check_bounded(col, "--contact-xyz", contact_xyz, *_BOUNDS["length"])
     col.raise_if_any()
@@ -365,7 +390,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
             col.add(f"{fld}.name", "a chain name used once", cname)
             continue
         seen_chains.add(cname)
-        ch = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir)
+        ch = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir, data.get("gravity"))
         if ch is None:
             broken.add(cname)
             broken_links[cname] = _link_names(ct)
@@ -390,15 +415,16 @@ def _link_names(ct: dict) -> list[str]:
     return names if names and all(isinstance(n, str) for n in names) else []
 
 
-def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, base_dir: Path | None) -> Chain | None:
+def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, base_dir: Path | None, gravity: Any = None) -> Chain | None:
     """One [[chain]] table: its base, then its links from a URDF file or from [[chain.link]] tables."""
     base = ct.get("base", {})
     if not isinstance(base, dict):
-        col.add(f"{fld}.base", "a table {xyz, rpy}", base)
+        col.add(f"{fld}.base", "a table {xyz, rpy, type, axis}", base)
         base = {}
-    _unknown_keys(col, f"{fld}.base", base, {"xyz", "rpy"})
+    _unknown_keys(col, f"{fld}.base", base, {"xyz", "rpy", "type", "axis"})
     bxyz = _vec(col, f"{fld}.base.xyz", base.get("xyz"), default=(0, 0, 0), bound="length")
     brpy = _vec(col, f"{fld}.base.rpy", base.get("rpy"), default=(0, 0, 0))
+    btype, baxis = _base_type(col, f"{fld}.base", base, planar, gravity, brpy)
     has_urdf, has_links = "urdf" in ct, "link" in ct
     if has_urdf == has_links:
         col.add(fld, "exactly one of urdf = \"file\" or [[chain.link]] tables", "both" if has_urdf else "neither")
@@ -416,7 +442,7 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         lock = _parse_lock(col, f"{fld}.lock", ct.get("lock", {}))
         if lock is None:
             return None
-        ch = chain_from_urdf(col, f"{fld}.urdf", full, cname, tip, lock)
+        ch = chain_from_urdf(col, f"{fld}.urdf", full, cname, tip, lock, btype or "fixed", baxis)
         if ch is None or bxyz is None or brpy is None:
             return None
         ch = Chain(cname, bxyz, brpy, ch.links)  # type: ignore[arg-type]
@@ -426,15 +452,39 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
             col.add(f"{fld}.link", "one or more [[chain.link]] tables", links_raw)
             return None
         links = [_parse_link(col, f"{fld}.link[{k}]", lt, planar) for k, lt in enumerate(links_raw)]
-        if any(lk is None for lk in links) or bxyz is None or brpy is None:
+        if any(lk is None for lk in links) or bxyz is None or brpy is None or btype is None:
             return None
-        ch = Chain(cname, bxyz, brpy, tuple(links))  # type: ignore[arg-type]
+        links = on_base(col, fld, links, btype, baxis)  # type: ignore[arg-type]
+        if links is None or not check_base_bodies(col, fld, links):
+            return None
+        ch = Chain(cname, bxyz, brpy, expand_links(links))  # type: ignore[arg-type]
     check_chain_names(col, fld, ch)
     if "limits" in ct:
         ch = _override_limits(col, f"{fld}.limits", ch, ct["limits"])
+        check_pitch_ranges(col, fld, ch.links)
     if has_links and "lock" in ct:
         col.add_text(f"{fld}.lock", "lock only with urdf = \"file\" (it locks URDF joints off the chain)", "[[chain.link]] tables")
     return ch
+
+
+def _base_type(col: Collector, fld: str, base: dict, planar: bool, gravity: Any, brpy: Vec3 | None) -> tuple[str | None, Vec3]:
+    """``base.type`` (fixed, planar or floating; default fixed) and a planar base's plane normal in the base frame.
+
+    The normal defaults to the world's up direction (against ``gravity``); a planar model
+    moves in the xy-plane, so its planar base has the normal z and no floating base.
+    """
+    btype = base.get("type", "fixed")
+    if btype not in BASE_TYPES or (planar and btype == "floating"):
+        col.add(f"{fld}.type", "fixed or planar (a planar model)" if planar else "one of " + ", ".join(BASE_TYPES), btype)
+        btype = None
+    if "axis" in base and btype != "planar":
+        col.add_text(f"{fld}.axis", "an axis only for type = \"planar\" (the normal of the plane it moves in)", "an axis")
+    default = (0.0, 0.0, 1.0) if planar else base_normal(gravity_hint(gravity), brpy or (0.0, 0.0, 0.0))
+    axis = _vec(col, f"{fld}.axis", base.get("axis"), default=default)
+    if axis is not None and math.sqrt(sum(a * a for a in axis)) < 1e-12:
+        col.add(f"{fld}.axis", "a non-zero axis", list(axis))
+        axis = None
+    return btype, _unit(axis) if axis is not None else (0.0, 0.0, 1.0)
 
 
 def _parse_lock(col: Collector, fld: str, t: Any) -> dict[str, float] | None:

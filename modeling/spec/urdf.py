@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from impulsekit.modeling.spec.bases import check_base_bodies, expand_links
 from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass
 from impulsekit.modeling.spec.types import Chain, Joint, Link, Mat3, Vec3
 from impulsekit.modeling.spec.urdf_tree import Tree, build_tree, composite, hanging, leaves, path_to
@@ -44,7 +45,8 @@ def _clean(v: float) -> float:
 
 
 def chain_from_urdf(
-    col: Collector, fld: str, path: Path, chain_name: str, tip: str | None, lock: dict[str, float] | None = None
+    col: Collector, fld: str, path: Path, chain_name: str, tip: str | None, lock: dict[str, float] | None = None,
+    base: str = "fixed", base_axis: Vec3 = (0.0, 0.0, 1.0),
 ) -> Chain | None:
     """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given) to a :class:`Chain`.
 
@@ -66,6 +68,13 @@ def chain_from_urdf(
         The last link of the chain; None: the tree's only leaf.
     lock : dict of str to float, optional
         Postures of the moving joints off the path, rad or m (default 0 each).
+    base : {"fixed", "planar", "floating"}, optional
+        The joint between the world and the root link (:mod:`~impulsekit.modeling.spec.bases`):
+        ``fixed`` (default) keeps the root in place; otherwise the root link, with everything
+        welded to it or locked on it, is the chain's first body, moved by a base joint named
+        after the type (``floating.x`` ... ``floating.roll``; ``planar.x``, ``planar.y``, ``planar.yaw``).
+    base_axis : Vec3, optional
+        The normal of a planar base's plane, in the base frame.
 
     Returns
     -------
@@ -84,15 +93,33 @@ def chain_from_urdf(
         return None
     links_by_name = {lk.name: lk for lk in robot.links}
     links = [_link(col, fld, j, links_by_name[j.child]) for j in path_joints]
+    if base != "fixed":  # the root link is the first body, on a moving base joint
+        links.insert(0, _root_link(col, fld, links_by_name[tree.root], base, base_axis))
     if any(lk is None for lk in links) or not _no_mimic_on_path(col, fld, path_joints):
         return None
     first_note = len(col.notes)
-    links = _lump_branches(col, fld, tree, path_joints, links, links_by_name, lock or {})  # type: ignore[arg-type]
+    links = _lump_branches(col, fld, tree, path_joints, links, links_by_name, lock or {}, moving_root=base != "fixed")  # type: ignore[arg-type]
     if fld.startswith("chain["):  # a TOML spec may hold several chains: say which one
         col.notes[first_note:] = [f"chain {chain_name!r}: {n}" for n in col.notes[first_note:]]
-    if links is None:
+    if links is None or not check_base_bodies(col, fld, links):
         return None
-    return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(links))
+    return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), expand_links(links))
+
+
+def _root_link(col: Collector, fld: str, root, base: str, axis: Vec3) -> Link | None:
+    """The URDF root link as the first body of a chain on a moving base joint named after ``base`` (at the world origin)."""
+    lfld = f"{fld}: link {root.name!r}"
+    if not _good_name(col, f"{lfld}.name", root.name, "link"):
+        return None
+    inertial = _inertial(col, lfld, root.inertial)
+    if inertial is None:
+        return None
+    return Link(root.name, Joint(base, base, tuple(float(a) for a in _unit(axis)), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), *inertial)  # type: ignore[arg-type]
+
+
+def _unit(v) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    return a / np.linalg.norm(a)
 
 
 def robot_name(path: Path) -> str | None:
@@ -208,8 +235,13 @@ def _no_mimic_on_path(col: Collector, fld: str, path_joints: list) -> bool:
     return ok
 
 
-def _lump_branches(col: Collector, fld: str, tree: Tree, path_joints: list, links: list[Link], by_name: dict, lock: dict) -> list[Link] | None:
-    """Each chain link with every off-path link hanging from it lumped in (moving joints locked); None with a problem."""
+def _lump_branches(col: Collector, fld: str, tree: Tree, path_joints: list, links: list[Link], by_name: dict, lock: dict,
+                   moving_root: bool = False) -> list[Link] | None:
+    """Each chain link with every off-path link hanging from it lumped in (moving joints locked); None with a problem.
+
+    ``moving_root``: ``links[0]`` is the root link on a moving base joint, so what hangs from
+    the root is lumped into it, not counted as fixed.
+    """
     path_links = {tree.root} | {j.child for j in path_joints}
     on_path = {j.name for j in path_joints if j.type != "fixed"}
     known = {j.name for js in tree.children.values() for j in js}
@@ -223,7 +255,8 @@ def _lump_branches(col: Collector, fld: str, tree: Tree, path_joints: list, link
     # what hangs from them is counted, not lumped (nor checked: it enters no equation)
     moved = False
     static = {"links": 0, "locked": 0}
-    for holder, jtype in [(tree.root, "fixed")] + [(lk.name, lk.joint.type) for lk in links]:
+    holders = [(lk.name, lk.joint.type) for lk in links]
+    for holder, jtype in holders if moving_root else [(tree.root, "fixed")] + holders:
         moved = moved or jtype != "fixed"
         br = hanging(tree, path_links, holder, lock, on_path)
         for mj, master in br.mimic_on_path:
@@ -275,10 +308,11 @@ def _note_lumped(col: Collector, link: str, br, mass: float) -> None:
 
 def _link(col: Collector, fld: str, j, lk) -> Link | None:
     """A URDF joint and its child link as a spec :class:`Link`, or None with its problems."""
-    jt = {"continuous": "revolute", "revolute": "revolute", "prismatic": "prismatic", "fixed": "fixed"}.get(j.type)
+    jt = {"continuous": "revolute", "revolute": "revolute", "prismatic": "prismatic", "fixed": "fixed",
+          "planar": "planar", "floating": "floating"}.get(j.type)
     jfld = f"{fld}: joint {j.name!r}"
     if jt is None:
-        col.add(f"{jfld}.type", "revolute, continuous, prismatic or fixed", j.type)
+        col.add(f"{jfld}.type", "revolute, continuous, prismatic, fixed, planar or floating", j.type)
         return None
     if not _good_name(col, f"{jfld}.name", j.name, "joint"):
         return None

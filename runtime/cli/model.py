@@ -92,7 +92,7 @@ def cmd_derive(args) -> int:
     if args.max_joints is not None and args.max_joints < 0:
         raise UsageError(f"--max-joints: expected a joint count >= 0 (0: no limit), got {args.max_joints}")
     limit = DEFAULT_MAX_JOINTS if args.max_joints is None else (args.max_joints or None)
-    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip)
+    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip, base=args.base)
     for note in spec.notes:  # what reading the spec lumped, locked or left unlimited
         print(f"{spec.name}: {note}", file=sys.stderr)
     out = Path(args.out) if args.out else Path("generated") / spec.name
@@ -254,6 +254,9 @@ def register(sub) -> None:
     d.add_argument("--tip", metavar="LINK", help="URDF only: the chain runs from the root link to LINK (default: the contact link, "
                    "or the only leaf); links off that path are lumped into the chain, moving ones locked at 0")
     d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF only: contact point in that link's frame (default 0,0,0)")
+    d.add_argument("--base", choices=("fixed", "planar", "floating"), help="URDF only: the root link's joint to the world (default fixed): "
+                   "planar moves it in the horizontal plane (x, y, yaw), floating frees it (x, y, z, then ZYX Euler angles yaw, pitch, "
+                   "roll, singular at pitch = +-90 deg); the joints are named planar.x ... or floating.x ... floating.roll")
     d.add_argument("--max-joints", type=int, metavar="N", help=MAX_JOINTS_HELP)
     d.add_argument("--quiet", action="store_true", help="no progress (shown on stderr when it is a terminal, or with --verbose)")
     d.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
