@@ -57,6 +57,9 @@ def wrap_smooth(d, atan2, sin, cos):
 def wrap_into_range(q, lo, hi):
     """Angles ``q`` brought into ``[lo, lo + 2 pi)``, then capped at ``hi`` (a range covering a full turn).
 
+    An unlimited range (``lo = -inf``, e.g. a continuous joint or a base's yaw) brings them
+    into ``[-pi, pi)``.
+
     Parameters
     ----------
     q : array_like
@@ -70,7 +73,9 @@ def wrap_into_range(q, lo, hi):
         The angles in range, rad.
     """
     q = np.asarray(q, dtype=float)
-    return np.minimum(lo + np.mod(q - lo, TWO_PI), hi)
+    lo = np.asarray(lo, dtype=float)
+    start = np.where(np.isfinite(lo), lo, -math.pi)  # -inf + (anything mod 2 pi) would be NaN
+    return np.minimum(start + np.mod(q - start, TWO_PI), hi)
 
 
 def wrap_into_limits(q: np.ndarray, types, limits: np.ndarray) -> np.ndarray:

@@ -42,3 +42,14 @@ def test_wrap_into_limits_prefers_the_representative_inside_the_limits():
 def test_angle_distance_is_the_shortest_way_round():
     d = angle_distance(np.array([0.1, 2 * math.pi - 0.1, 4 * math.pi + 0.2, -0.3, 5.0]), np.array([2 * math.pi] * 4 + [np.inf]))
     np.testing.assert_allclose(d, [0.1, 0.1, 0.2, 0.3, 5.0], atol=1e-12)
+
+
+def test_wrap_into_range_of_an_unlimited_joint():
+    """A revolute joint without limits (continuous, or a moving base's yaw) wraps into [-pi, pi), not to NaN (optimize printed nan)."""
+    w = wrap_into_range(A, -math.inf, math.inf)
+    assert np.all(np.isfinite(w)) and np.all(w >= -math.pi) and np.all(w < math.pi)
+    np.testing.assert_allclose(np.cos(w), np.cos(A), atol=1e-12)
+    np.testing.assert_allclose(np.sin(w), np.sin(A), atol=1e-12)
+    mixed = wrap_into_range(np.stack([A, A], axis=-1), np.array([-1.0, -math.inf]), np.array([-1.0 + 2 * math.pi, math.inf]))
+    np.testing.assert_allclose(mixed[..., 0], wrap_into_range(A, -1.0, -1.0 + 2 * math.pi))
+    np.testing.assert_allclose(mixed[..., 1], w)
