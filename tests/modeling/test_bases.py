@@ -1,0 +1,319 @@
+"""Moving bases (issue 13): planar and floating base joints against Pinocchio's ``JointModelPlanar`` / ``JointModelFreeFlyer``.
+
+Three models, each derived once per module in process (casadi functions in memory, no C):
+
+* ``random_floating``: a seeded random spatial chain (``tests/randomarms.py``) whose root link
+  hangs from a ``<joint type="floating">`` in the URDF; Pinocchio parses the same text (its
+  URDF reader makes the floating joint a free flyer);
+* ``mobile_planar``: another random chain on a TOML chain with ``base = { type = "planar" }``
+  (a mobile base moving in the world's horizontal plane); Pinocchio: the URDF with a
+  ``JointModelPlanar`` root joint;
+* ``solo_floating``: Solo's front-left leg with ``--base floating`` (the trunk, the other legs
+  locked on it, free); Pinocchio: ``buildModelFromUrdf(path, JointModelFreeFlyer())``, the
+  other legs locked with ``buildReducedModel``.
+
+Pinocchio's configuration holds a quaternion (free flyer) or (cos, sin) (planar) and its
+velocity is the base's body-frame twist, where impulsekit's coordinates are positions and
+ZYX Euler angles with their rates. So the comparisons are of quantities invariant to the
+velocity coordinates, or mapped through the rate Jacobian T (v_pinocchio = T phi'), written
+here from the definitions: I* = T^T M T, G = J T, J M^-1 J^T = G I*^-1 G^T, the impulse of
+eq. (19), and, from ``pinocchio.impulseDynamics`` against a rigid wall, the impulse vector,
+the velocity jump (T d phi' = v_after - v_before) and the contact point's velocity after impact.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from tests import randomarms as ra
+from tests import robots
+
+pin = pytest.importorskip("pinocchio")
+
+TOL = 1e-9
+
+
+def _rel(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b)) / (np.max(np.abs(b)) + 1e-300))
+
+
+def _rpy(roll, pitch, yaw) -> np.ndarray:
+    return ra.rpy_matrix((roll, pitch, yaw))
+
+
+class BaseReference:
+    """A Pinocchio model whose first joint is a free flyer or a planar joint, and the map from impulsekit's coordinates."""
+
+    def __init__(self, model, fid: int, kind: str):
+        self.model, self.fid, self.kind = model, fid, kind
+        self.data = model.createData()
+        self.nb = 6 if kind == "floating" else 3  # base coordinates on impulsekit's side
+
+    def configuration(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's q: position and quaternion (x, y, z, w) of R = Rz(yaw) Ry(pitch) Rx(roll); planar (x, y, cos, sin)."""
+        rest = list(q[self.nb:])
+        if self.kind == "floating":
+            quat = pin.Quaternion(_rpy(q[5], q[4], q[3])).coeffs()
+            return np.array(list(q[:3]) + list(quat) + rest)
+        return np.array([q[0], q[1], math.cos(q[2]), math.sin(q[2])] + rest)
+
+    def rate_map(self, q: np.ndarray) -> np.ndarray:
+        """T with v_pinocchio = T phi': the base's body-frame twist from the position and angle rates."""
+        n = len(q)
+        T = np.eye(n)
+        if self.kind == "floating":
+            yaw, pitch, roll = q[3], q[4], q[5]
+            R = _rpy(roll, pitch, yaw)
+            rz, ry = _rpy(0, 0, yaw), _rpy(0, pitch, 0)
+            E = np.column_stack([(0, 0, 1), rz @ (0, 1, 0), rz @ ry @ (1, 0, 0)])  # omega_world = E (yaw', pitch', roll')
+            T[:3, :3], T[3:6, 3:6] = R.T, R.T @ E
+        else:
+            c, s = math.cos(q[2]), math.sin(q[2])
+            T[:2, :2] = [[c, s], [-s, c]]
+        return T
+
+    def quantities(self, q):
+        """(M, J, T): joint-space inertia, contact Jacobian (world axes, origin of the contact frame) and the rate map."""
+        qp = self.configuration(q)
+        M = pin.crba(self.model, self.data, qp)
+        M = np.triu(M) + np.triu(M, 1).T
+        J = pin.computeFrameJacobian(self.model, self.data, qp, self.fid, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+        return M, J, self.rate_map(q)
+
+
+def _massive_root(urdf: str) -> str:
+    """The random arm's URDF with a massive root link (a free base body must have mass)."""
+    inertial = ('<link name="base_link">\n    <inertial>\n      <origin xyz="0.03 -0.02 0.05" rpy="0.3 -0.2 0.1"/>\n'
+                '      <mass value="4.2"/>\n      <inertia ixx="0.09" ixy="0.004" ixz="-0.003" iyy="0.07" iyz="0.002" izz="0.05"/>\n'
+                "    </inertial>\n  </link>")
+    assert '<link name="base_link"/>' in urdf
+    return urdf.replace('<link name="base_link"/>', inertial)
+
+
+def _contact_frame(model, link: str, xyz) -> int:
+    body = model.getFrameId(link, pin.BODY)
+    frame = model.frames[body]
+    placement = frame.placement * pin.SE3(np.eye(3), np.asarray(xyz, float))
+    return model.addFrame(pin.Frame("contact_point", frame.parentJoint, body, placement, pin.OP_FRAME))
+
+
+def _build(spec):
+    from impulsekit.modeling.functions import build_functions
+    from impulsekit.modeling.symbolic.kic import SymbolicArm
+
+    return build_functions(SymbolicArm(spec))
+
+
+def _random_floating():
+    from impulsekit.modeling.spec import load_spec
+
+    arm = ra.spatial_arm(seed=131, n=4, prismatic=1, fixed=True, massless=True, tool=True)
+    text = _massive_root(arm.urdf).replace("</robot>", '  <link name="ground"/>\n  <joint name="free" type="floating">\n'
+                                            '    <parent link="ground"/>\n    <child link="base_link"/>\n  </joint>\n</robot>')
+    path = ra.write(text, ".urdf", stem="floating131")
+    spec = load_spec(path, **arm.derive_kwargs())
+    model = pin.buildModelFromXML(text)
+    assert model.joints[1].shortname() == "JointModelFreeFlyer", model.joints[1].shortname()
+    return spec, BaseReference(model, _contact_frame(model, arm.contact_link, arm.contact_xyz), "floating")
+
+
+def _mobile_planar():
+    from impulsekit.modeling.spec import load_spec
+
+    arm = ra.spatial_arm(seed=132, n=4, prismatic=1, fixed=False, massless=False, tool=True)
+    text = _massive_root(arm.urdf)
+    upath = ra.write(text, ".urdf", stem="mobile132")
+    cx = ", ".join(repr(float(v)) for v in arm.contact_xyz)
+    toml = (f'name = "mobile"\n\n[[chain]]\nname = "arm"\nurdf = "{upath.name}"\nbase = {{ type = "planar" }}\n\n'
+            f'[contact]\nchain = "arm"\nlink = "{arm.contact_link}"\nxyz = [{cx}]\n')
+    spec = load_spec(ra.write(toml, ".toml", stem="mobile132"))
+    model = pin.buildModelFromXML(text, pin.JointModelPlanar())
+    return spec, BaseReference(model, _contact_frame(model, arm.contact_link, arm.contact_xyz), "planar")
+
+
+def _solo(base: str):
+    from impulsekit.modeling.spec import load_spec
+
+    path = robots.robots_root() / "solo_description/robots/solo.urdf"
+    spec = load_spec(path, tip="FL_FOOT", base=base)
+    if base == "fixed":
+        return spec, None
+    full = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    fid = full.getFrameId("FL_FOOT")
+    on_path, jid = set(), full.frames[fid].parentJoint
+    while jid > 0:
+        on_path.add(jid)
+        jid = full.parents[jid]
+    model = pin.buildReducedModel(full, [j for j in range(1, full.njoints) if j not in on_path], pin.neutral(full))
+    return spec, BaseReference(model, model.getFrameId("FL_FOOT"), "floating")
+
+
+CASES = ["random_floating", "mobile_planar", "solo_floating"]
+
+
+@pytest.fixture(scope="module")
+def models():
+    """case -> (spec, casadi functions, BaseReference), derived once per module; and ``solo_fixed``: (spec, functions, None)."""
+    makers = {"random_floating": _random_floating, "mobile_planar": _mobile_planar}
+    if robots.robots_root() is not None:
+        makers["solo_floating"] = lambda: _solo("floating")
+        makers["solo_fixed"] = lambda: _solo("fixed")
+    out = {}
+    for case, make in makers.items():
+        spec, ref = make()
+        out[case] = (spec, _build(spec), ref)
+    return out
+
+
+def _case(models, case):
+    if case not in models:
+        pytest.skip("example-robot-data is not installed (test extra)")
+    return models[case]
+
+
+def _postures(spec, rng, k=3):
+    """Seeded random postures: base positions within 1 m, angles anywhere (pitch within its range), joints within their limits."""
+    out = []
+    for _ in range(k):
+        q = []
+        for (lo, hi), t in zip(spec.limits, spec.joint_types):
+            lo, hi = max(lo, -math.pi if t == "revolute" else -1.0), min(hi, math.pi if t == "revolute" else 1.0)
+            q.append(rng.uniform(lo, hi))
+        out.append(np.array(q))
+    return out
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_names_and_structure(models, case):
+    """One base joint with named components, the base body's mass on the last one, massless frames between."""
+    spec = _case(models, case)[0]
+    kind = "planar" if case == "mobile_planar" else "floating"
+    joint = "free" if case == "random_floating" else kind
+    comps = ["x", "y", "yaw"] if kind == "planar" else ["x", "y", "z", "yaw", "pitch", "roll"]
+    assert list(spec.joints[: len(comps)]) == [f"arm/{joint}.{c}" for c in comps]
+    links = spec.chains[0].links
+    assert [lk.mass for lk in links[: len(comps) - 1]] == [0.0] * (len(comps) - 1)
+    assert links[len(comps) - 1].name == "base_link" and links[len(comps) - 1].mass > 0
+    types = spec.joint_types[: len(comps)]
+    assert types == (("prismatic",) * 2 + ("revolute",) if kind == "planar" else ("prismatic",) * 3 + ("revolute",) * 3)
+    pitch = [lim for name, lim in zip(spec.joints, spec.limits) if name.endswith(".pitch")]
+    assert all(math.pi / 2 - 2e-3 < hi < math.pi / 2 and lo == -hi for lo, hi in pitch)
+    others = [lim for name, lim in zip(spec.joints[: len(comps)], spec.limits) if not name.endswith(".pitch")]
+    assert others == [(-math.inf, math.inf)] * len(others)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_inertia_and_jacobian_through_the_rate_map(models, case):
+    """I* = T^T M T and G = J T (M, J: Pinocchio's, body-frame base twist), J M^-1 J^T = G I*^-1 G^T, gravity = T^T g."""
+    spec, f, ref = _case(models, case)
+    rng = np.random.default_rng(sum(map(ord, case)))
+    for q in _postures(spec, rng):
+        M, J, T = ref.quantities(q)
+        inertia = np.array(f["inertia"][0](q))
+        G = np.array(f["contact_jacobian"][0](q))
+        assert _rel(inertia, T.T @ M @ T) < TOL, case
+        assert _rel(G, J @ T) < TOL, case
+        assert _rel(G @ np.linalg.solve(inertia, G.T), J @ np.linalg.solve(M, J.T)) < TOL, case
+        grav = pin.computeGeneralizedGravity(ref.model, ref.data, ref.configuration(q))
+        assert _rel(np.array(f["gravity"][0](q)).ravel(), T.T @ grav) < TOL, case
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_impulse_against_impulse_dynamics(models, case):
+    """Eq. (19) against Pinocchio's mobility; eq. (12) and (6) against ``pinocchio.impulseDynamics`` on the contact normal.
+
+    A rigid wall (1/M_c = 0) along a random n, a random restitution and a random motion
+    before impact: the impulse vector is Pinocchio's contact impulse times n, the velocity
+    jump mapped through T is its v_after - v_before, and the contact point's velocity after
+    impact agrees.
+    """
+    spec, f, ref = _case(models, case)
+    rng = np.random.default_rng(7 + sum(map(ord, case)))
+    for q in _postures(spec, rng):
+        M, J, T = ref.quantities(q)
+        n = ra.random_unit(rng)
+        e, speed, inv_mc = float(rng.uniform(0, 1)), 0.6, float(rng.uniform(0.5, 3))
+        mob = float(n @ J @ np.linalg.solve(M, J.T) @ n)
+        imp, mob_ik = (float(np.asarray(x).ravel()[0]) for x in f["impulse"][0](q, n, speed, e, inv_mc))
+        assert abs(mob_ik - mob) < TOL * mob and abs(imp - (1 + e) * speed / (mob + inv_mc)) < TOL * imp, case
+        qd = rng.normal(size=len(q))
+        v_before = T @ qd
+        v_contact = J @ v_before
+        vo = f["impulse_vector"][0](q, n, v_contact, np.zeros(3), e, 0.0)
+        fvec, jump = np.array(vo[0]).ravel(), np.array(vo[1]).ravel()
+        v_after = pin.impulseDynamics(ref.model, ref.data, ref.configuration(q), v_before, (n @ J)[None, :], e, 0.0)
+        lam = float(np.ravel(ref.data.impulse_c)[0])
+        assert _rel(fvec, lam * n) < TOL, case
+        assert _rel(T @ jump, v_after - v_before) < TOL, case
+        G = np.array(f["contact_jacobian"][0](q))
+        assert _rel(G @ (qd + jump), J @ v_after) < TOL, case
+        assert abs(n @ J @ v_after + e * (n @ v_contact)) < TOL * abs(n @ v_contact), case  # the wall's restitution law
+
+
+def test_free_base_lowers_the_effective_mass(models):
+    """The physics of the issue: Solo's foot on a free trunk has a smaller effective mass than on a fixed one, same leg posture."""
+    spec_f, f_free, _ = _case(models, "solo_floating")
+    spec_x, f_fixed, _ = models["solo_fixed"]
+    assert spec_x.joints == ("arm/FL_HFE", "arm/FL_KFE") and spec_f.joints[6:] == spec_x.joints
+    rng = np.random.default_rng(13)
+    ratios = []
+    for _ in range(6):
+        leg = rng.uniform(-math.pi, math.pi, 2)
+        q_free = np.concatenate([[0.0, 0.0, 0.0], rng.uniform(-math.pi, math.pi, 3) * [1, 0.45, 1], leg])
+        # the fixed base's frame is the free trunk's frame at its pose: turn n into the trunk frame
+        R = _rpy(q_free[5], q_free[4], q_free[3])
+        n = ra.random_unit(rng)
+        m_free = float(np.array(f_free["effective_mass"][0](q_free, n)[0]).ravel()[0])
+        m_fixed = float(np.array(f_fixed["effective_mass"][0](leg, R.T @ n)[0]).ravel()[0])
+        ratios.append(m_free / m_fixed)
+        total = sum(lk.mass for lk in spec_f.chains[0].links)
+        assert m_free < total + 1e-12  # never more than the whole robot's mass
+    assert max(ratios) < 0.999, ratios
+
+
+@pytest.mark.parametrize("case", ["random_floating", "solo_floating"])
+def test_free_flyer_momentum_matches_the_external_impulse(models, case):
+    """Nothing holds a free-flying system: its momentum changes by the contact impulse alone.
+
+    Linear momentum from the centres of mass (impulsekit's body positions, differentiated by
+    central differences, and its velocity jump): sum_i m_i dv_ci = F~_I. Angular momentum
+    about the centre of mass from Pinocchio's centroidal momentum at the velocities mapped
+    through T: dh_G = (x_I - c) x F~_I.
+    """
+    spec, f, ref = _case(models, case)
+    rng = np.random.default_rng(23 + len(case))
+    masses = np.array([lk.mass for c in spec.chains for lk in c.links])
+    for q in _postures(spec, rng, k=2):
+        n = ra.random_unit(rng)
+        qd = rng.normal(size=len(q))
+        v_contact = np.array(f["contact_jacobian"][0](q)) @ qd
+        vo = f["impulse_vector"][0](q, n, v_contact, np.zeros(3), 0.3, 1 / 0.7)
+        fvec, jump = np.array(vo[0]).ravel(), np.array(vo[1]).ravel()
+        h = 1e-6
+        dcom = np.zeros(3)
+        for k in range(len(q)):
+            dq = np.zeros(len(q))
+            dq[k] = h
+            plus, minus = (np.array(f["body_positions"][0](q + s * dq)[1]) for s in (1, -1))
+            dcom += ((plus - minus) / (2 * h) @ masses) * jump[k]
+        assert _rel(dcom, fvec) < 1e-7, case  # central differences: O(h^2)
+        T, qp = ref.rate_map(q), ref.configuration(q)
+        h0 = pin.computeCentroidalMomentum(ref.model, ref.data, qp, T @ qd)
+        l0, a0 = h0.linear.copy(), h0.angular.copy()
+        h1 = pin.computeCentroidalMomentum(ref.model, ref.data, qp, T @ (qd + jump))
+        c = ref.data.com[0].copy()
+        x = np.array(f["contact_position"][0](q)).ravel()
+        assert _rel(h1.linear - l0, fvec) < TOL, case
+        assert _rel(h1.angular - a0, np.cross(x - c, fvec)) < TOL, case
+
+
+def test_components_named_for_the_manifest(models):
+    """Component names with dots are kept (the manifest and C map them to safe identifiers)."""
+    spec = _case(models, "solo_floating")[0]
+    assert all(re.fullmatch(r"arm/floating\.(x|y|z|yaw|pitch|roll)", j) for j in spec.joints[:6])
+    assert any("lumped 9 attached links" in n and "base_link" in n for n in spec.notes), spec.notes
