@@ -260,7 +260,7 @@ def check_pitch_ranges(col: Collector, fld: str, links) -> None:
 
 
 def check_base_bodies(col: Collector, fld: str, links) -> bool:
-    """Each link moved by a planar or floating joint has mass (lumped parts included).
+    """Each link moved by a planar or floating joint has mass (lumped parts included); a note names its components.
 
     A massless body on a base joint leaves the base joint and the next joint moving the same
     bodies the same way: the inertia matrix is singular and no impulse is defined.
@@ -285,4 +285,9 @@ def check_base_bodies(col: Collector, fld: str, links) -> bool:
             col.add_text(f"{fld}: link {lk.name!r}.mass", f"a body with mass on the {lk.joint.type} joint {lk.joint.name!r} (a massless "
                          "base body makes the inertia matrix singular: the base joint and the next joint move the same bodies)", "mass 0")
             ok = False
+        elif lk.joint.type in COMPOSITE_TYPES:
+            names = ", ".join(f"{lk.joint.name}.{c}" for c, _, _ in components(lk.joint))
+            col.note(f"link {lk.name!r} moves on the {lk.joint.type} joint {lk.joint.name!r}: components {names}" +
+                     (f" (ZYX Euler angles: pitch limited to +-{math.degrees(PITCH_BOUND):.2f} deg, clear of their singularity at +-90 deg)"
+                      if lk.joint.type == "floating" else ""))
     return ok

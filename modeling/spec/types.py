@@ -33,7 +33,8 @@ class Joint:
     name : str
         The joint's name within its chain.
     type : {"revolute", "prismatic", "fixed"}
-        The joint type.
+        The joint type (``planar`` and ``floating`` only while parsing: an :class:`ArmSpec`
+        holds their components, :mod:`~impulsekit.modeling.spec.bases`).
     axis : Vec3
         Unit vector in the joint frame.
     xyz : Vec3

@@ -7,7 +7,9 @@ locked (:mod:`~impulsekit.modeling.spec.urdf_tree`), and said in a note. URDF na
 as given (any string without control characters). Limits follow the URDF specification
 (lower and upper default to 0; a joint with ``lower = upper`` has no usable range and is
 said so); a ``<mimic>`` joint on the path is refused (a dependent joint), off it locked at
-``multiplier * q + offset``. Meshes are never loaded.
+``multiplier * q + offset``. A ``planar`` or ``floating`` joint on the path, or a moving
+base under the root link (``base``), is expanded into its components
+(:mod:`~impulsekit.modeling.spec.bases`). Meshes are never loaded.
 """
 
 from __future__ import annotations
