@@ -124,6 +124,8 @@ def solve(
         d = _step(J, r, lam[act])
         ok = np.all(np.isfinite(d), axis=1)  # a singular undamped Jacobian stops its problem
         act, d, r = act[ok], d[ok], r[ok]
+        if act.size == 0:  # every problem stopped: nothing is left to evaluate
+            break
         if max_step is not None:
             d = d * np.minimum(1.0, max_step / (np.max(np.abs(d), axis=1, initial=0.0) + 1e-300))[:, None]
         cand = x[act] - d

@@ -153,8 +153,9 @@ class PostureSolver:
         for j, sgn in self.policy.branch:
             br &= sgn * q[:, j] >= -1e-12
         ok = conv & inlim & br
-        mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
-        span = np.where(np.isfinite(lo) & np.isfinite(hi), hi - lo, 2 * math.pi)
+        fin = np.isfinite(lo) & np.isfinite(hi)  # an unlimited joint (inf - inf) gets the centre 0 and the span 2 pi
+        mid = np.where(fin, 0.5 * (np.where(fin, lo, 0.0) + np.where(fin, hi, 0.0)), 0.0)
+        span = np.where(fin, np.where(fin, hi, 0.0) - np.where(fin, lo, 0.0), 2 * math.pi)
         cost = np.where(ok, np.sum(((q - mid) / span) ** 2, axis=1), np.inf).reshape(S, K)
         best = np.argmin(cost, axis=0)
         qs = q.reshape(S, K, n)[best, np.arange(K)]

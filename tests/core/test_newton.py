@@ -73,3 +73,20 @@ def test_max_step_limits_every_step():
 def test_rejects_a_bad_start_shape():
     with pytest.raises(ValueError):
         solve(lambda x, i: (x, None), None, np.zeros(3))
+
+
+def test_every_problem_singular_stops_without_evaluating_an_empty_batch():
+    """All problems stopped by a singular Jacobian at once: the solver returns (the IK of `impulsekit map` crashed
+    evaluating a residual on zero problems, e.g. a floating base with a policy that leaves parallel joint axes)."""
+    calls = []
+
+    def f(x, i):
+        calls.append(len(i))
+        if len(i) == 0:
+            raise AssertionError("evaluated an empty batch")
+        s = x[:, 0] + x[:, 1] - 2
+        return np.c_[s, s], np.tile([[1.0, 1.0], [1.0, 1.0]], (len(x), 1, 1))
+
+    res = solve(f, None, np.zeros((3, 2)), tol=1e-9, max_iterations=20)
+    assert not res.converged.any() and np.all(res.iterations == 0) and calls == [3]
+    np.testing.assert_array_equal(res.residual, np.full(3, 2 * np.sqrt(2)))

@@ -97,3 +97,23 @@ def test_bad_base_arguments_exit_2(tmp_path, args, message):
     proc = run("derive", str(spec), "--out", "x", *args, cwd=tmp_path)
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_ik_over_unlimited_base_coordinates(hopper):
+    """The posture solver with the base's x, z and angles fixed and y, hip, knee free: no NaN warning from the unlimited
+    ranges (the seed cost took inf - inf), and every reachable target is reached within the limits."""
+    import warnings
+
+    import impulsekit as ik
+    from impulsekit.posture import PostureSolver
+
+    m = ik.load(hopper[1])
+    pol = ",".join(f"fix:arm/floating.{c}=0" for c in ("x", "z", "yaw", "pitch", "roll"))
+    pts = np.array([[x, 0.0, z] for x in (0.1, 0.2, 0.3) for z in (-0.4, -0.3, -0.2)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = PostureSolver(m, pol).solve(pts)
+    assert res.reachable.sum() >= 6
+    q = res.q[res.reachable]
+    np.testing.assert_allclose(m.contact_position(q), pts[res.reachable], atol=1e-9)
+    assert np.all(q >= m.limits[:, 0] - 1e-9) and np.all(q <= m.limits[:, 1] + 1e-9)
