@@ -317,3 +317,132 @@ def test_components_named_for_the_manifest(models):
     spec = _case(models, "solo_floating")[0]
     assert all(re.fullmatch(r"arm/floating\.(x|y|z|yaw|pitch|roll)", j) for j in spec.joints[:6])
     assert any("lumped 9 attached links" in n and "base_link" in n for n in spec.notes), spec.notes
+
+
+@pytest.mark.parametrize("case", ["random_floating", "solo_floating"])
+def test_impulse_right_at_the_ends_of_the_pitch_range(models, case):
+    """At pitch = +-PITCH_BOUND (1e-3 rad from the Euler singularity, the closest a posture may come) the effective mass
+    still matches Pinocchio's quaternion model to 1e-9 (the error grows as about 1e-14 / distance)."""
+    from impulsekit.modeling.spec.bases import PITCH_BOUND
+
+    spec, f, ref = _case(models, case)
+    rng = np.random.default_rng(41)
+    for sign in (1.0, -1.0):
+        for q in _postures(spec, rng, k=2):
+            q[4] = sign * PITCH_BOUND
+            M, J, _ = ref.quantities(q)
+            n = ra.random_unit(rng)
+            mob = float(n @ J @ np.linalg.solve(M, J.T) @ n)
+            got = float(np.array(f["effective_mass"][0](q, n)[1]).ravel()[0])
+            assert abs(got - mob) < TOL * mob, (case, sign, got, mob)
+
+
+PLANAR_MODEL = """name = "planar_mobile"
+planar = true
+
+[[chain]]
+name = "arm"
+base = { type = "planar" }
+
+[[chain.link]]
+name = "cart"
+joint = { type = "fixed", xyz = [0.1, -0.2, 0] }
+mass = 5.0
+com = [0.05, 0.02, 0]
+inertia = [0.05, 0.08, 0.11]
+
+[[chain.link]]
+name = "upper"
+joint = { name = "shoulder", type = "revolute", axis = [0, 0, 1], xyz = [0.2, 0.1, 0], rpy = [0, 0, 0.3] }
+mass = 1.5
+com = [0.15, 0.01, 0]
+inertia = [0.002, 0.02, 0.021]
+
+[[chain.link]]
+name = "fore"
+joint = { name = "elbow", type = "revolute", axis = [0, 0, -1], xyz = [0.3, 0, 0] }
+mass = 0.9
+com = [0.12, -0.02, 0]
+inertia = [0.001, 0.01, 0.0105]
+
+[contact]
+chain = "arm"
+link = "fore"
+xyz = [0.25, 0.03, 0]
+"""
+
+PLANAR_URDF = """<robot name="planar_mobile">
+  <link name="cart"><inertial><origin xyz="0.05 0.02 0"/><mass value="5.0"/>
+    <inertia ixx="0.05" iyy="0.08" izz="0.11" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="upper"><inertial><origin xyz="0.15 0.01 0"/><mass value="1.5"/>
+    <inertia ixx="0.002" iyy="0.02" izz="0.021" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="fore"><inertial><origin xyz="0.12 -0.02 0"/><mass value="0.9"/>
+    <inertia ixx="0.001" iyy="0.01" izz="0.0105" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="cart"/><child link="upper"/><origin xyz="0.2 0.1 0" rpy="0 0 0.3"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0.3 0 0"/>
+    <axis xyz="0 0 -1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_planar_model_on_a_planar_base():
+    """``planar = true`` with ``base = { type = "planar" }`` on inline links (the first link's fixed joint becomes the base
+    joint) against Pinocchio's JointModelPlanar under the same arm: I* through the rate map, G in the plane, mobility.
+
+    The cart's fixed joint sits at (0.1, -0.2) in the base frame, where Pinocchio's planar joint sits at the origin: a
+    constant shift of the whole arm, which changes neither I*, G nor the mobility.
+    """
+    from impulsekit.modeling.spec import load_spec
+
+    spec = load_spec(ra.write(PLANAR_MODEL, ".toml", stem="planar_mobile"))
+    assert spec.joints == ("arm/planar.x", "arm/planar.y", "arm/planar.yaw", "arm/shoulder", "arm/elbow")
+    f = _build(spec)
+    model = pin.buildModelFromXML(PLANAR_URDF, pin.JointModelPlanar())
+    ref = BaseReference(model, _contact_frame(model, "fore", (0.25, 0.03, 0.0)), "planar")
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q = np.concatenate([rng.uniform(-1, 1, 2), rng.uniform(-3, 3, 3)])
+        M, J, T = ref.quantities(q)
+        inertia = np.array(f["inertia"][0](q))
+        G = np.array(f["contact_jacobian"][0](q))
+        assert _rel(inertia, T.T @ M @ T) < TOL
+        assert _rel(G, (J @ T)[:2]) < TOL
+        n = ra.random_unit(rng, 2)
+        mob = float(n @ (J @ np.linalg.solve(M, J.T))[:2, :2] @ n)
+        got = float(np.array(f["effective_mass"][0](q, n)[1]).ravel()[0])
+        assert abs(got - mob) < TOL * mob
+
+
+def test_planar_base_moves_in_the_world_plane_normal_to_gravity():
+    """A tilted chain base (rpy) on a planar base: the base slides along two orthogonal horizontal world axes and turns
+    about the vertical (the default normal is against gravity, not the base frame's z)."""
+    from impulsekit.modeling.spec import load_spec
+
+    text = PLANAR_MODEL.replace('planar = true\n', 'gravity = [0, 0, -9.81]\n').replace(
+        'base = { type = "planar" }', 'base = { type = "planar", rpy = [0.4, -0.3, 0.2], xyz = [0.1, 0.2, 0.3] }')
+    spec = load_spec(ra.write(text, ".toml", stem="tilted_mobile"))
+    f = _build(spec)
+    rng = np.random.default_rng(9)
+    for _ in range(3):
+        q = np.concatenate([rng.uniform(-1, 1, 2), rng.uniform(-3, 3, 3)])
+        G = np.array(f["contact_jacobian"][0](q))
+        u, w = G[:, 0], G[:, 1]
+        assert abs(u[2]) < 1e-12 and abs(w[2]) < 1e-12
+        np.testing.assert_allclose([u @ u, w @ w, u @ w], [1, 1, 0], atol=1e-12)
+        origins = np.array(f["body_positions"][0](q)[0])  # the chain's base, then planar.x, planar.y, cart, ...
+        x = np.array(f["contact_position"][0](q)).ravel()
+        np.testing.assert_allclose(G[:, 2], np.cross([0, 0, 1], x - origins[:, 3]), atol=1e-12)  # yaw about the cart's vertical
+        rb = _rpy(0.4, -0.3, 0.2)
+        np.testing.assert_allclose(origins[:, 3], [0.1, 0.2, 0.3] + rb @ [0.1, -0.2, 0] + q[0] * u + q[1] * w, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_plane_axes_are_orthonormal_and_right_handed(seed):
+    from impulsekit.modeling.spec.bases import plane_axes
+
+    a = ra.random_unit(np.random.default_rng(seed))
+    u, w = (np.array(v) for v in plane_axes(tuple(a)))
+    np.testing.assert_allclose([u @ u, w @ w, u @ w, u @ a, w @ a], [1, 1, 0, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(np.cross(u, w), a, atol=1e-15)
+    assert plane_axes((0.0, 0.0, 1.0)) == ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
