@@ -8,6 +8,8 @@ Three models, each derived once per module in process (casadi functions in memor
 * ``mobile_planar``: another random chain on a TOML chain with ``base = { type = "planar" }``
   (a mobile base moving in the world's horizontal plane); Pinocchio: the URDF with a
   ``JointModelPlanar`` root joint;
+* ``urdf_planar``: a random chain whose root hangs from a ``<joint type="planar">`` (axis z);
+  Pinocchio parses the same text (a ``JointModelPlanar``);
 * ``solo_floating``: Solo's front-left leg with ``--base floating`` (the trunk, the other legs
   locked on it, free); Pinocchio: ``buildModelFromUrdf(path, JointModelFreeFlyer())``, the
   other legs locked with ``buildReducedModel``.
@@ -136,6 +138,19 @@ def _mobile_planar():
     return spec, BaseReference(model, _contact_frame(model, arm.contact_link, arm.contact_xyz), "planar")
 
 
+def _urdf_planar():
+    from impulsekit.modeling.spec import load_spec
+
+    arm = ra.spatial_arm(seed=133, n=3, prismatic=0, fixed=True, massless=False, tool=True)
+    text = _massive_root(arm.urdf).replace("</robot>", '  <link name="ground"/>\n  <joint name="cart" type="planar">\n'
+                                            '    <parent link="ground"/>\n    <child link="base_link"/>\n    <axis xyz="0 0 1"/>\n'
+                                            '  </joint>\n</robot>')
+    spec = load_spec(ra.write(text, ".urdf", stem="urdfplanar133"), **arm.derive_kwargs())
+    model = pin.buildModelFromXML(text)
+    assert model.joints[1].shortname() == "JointModelPlanar", model.joints[1].shortname()
+    return spec, BaseReference(model, _contact_frame(model, arm.contact_link, arm.contact_xyz), "planar")
+
+
 def _solo(base: str):
     from impulsekit.modeling.spec import load_spec
 
@@ -153,13 +168,13 @@ def _solo(base: str):
     return spec, BaseReference(model, model.getFrameId("FL_FOOT"), "floating")
 
 
-CASES = ["random_floating", "mobile_planar", "solo_floating"]
+CASES = ["random_floating", "mobile_planar", "urdf_planar", "solo_floating"]
 
 
 @pytest.fixture(scope="module")
 def models():
     """case -> (spec, casadi functions, BaseReference), derived once per module; and ``solo_fixed``: (spec, functions, None)."""
-    makers = {"random_floating": _random_floating, "mobile_planar": _mobile_planar}
+    makers = {"random_floating": _random_floating, "mobile_planar": _mobile_planar, "urdf_planar": _urdf_planar}
     if robots.robots_root() is not None:
         makers["solo_floating"] = lambda: _solo("floating")
         makers["solo_fixed"] = lambda: _solo("fixed")
@@ -192,8 +207,8 @@ def _postures(spec, rng, k=3):
 def test_names_and_structure(models, case):
     """One base joint with named components, the base body's mass on the last one, massless frames between."""
     spec = _case(models, case)[0]
-    kind = "planar" if case == "mobile_planar" else "floating"
-    joint = "free" if case == "random_floating" else kind
+    kind = "planar" if case in ("mobile_planar", "urdf_planar") else "floating"
+    joint = {"random_floating": "free", "urdf_planar": "cart"}.get(case, kind)
     comps = ["x", "y", "yaw"] if kind == "planar" else ["x", "y", "z", "yaw", "pitch", "roll"]
     assert list(spec.joints[: len(comps)]) == [f"arm/{joint}.{c}" for c in comps]
     links = spec.chains[0].links
@@ -310,6 +325,12 @@ def test_free_flyer_momentum_matches_the_external_impulse(models, case):
         x = np.array(f["contact_position"][0](q)).ravel()
         assert _rel(h1.linear - l0, fvec) < TOL, case
         assert _rel(h1.angular - a0, np.cross(x - c, fvec)) < TOL, case
+        # the free joint carries nothing: the internal impulse at every base component vanishes
+        io = f["internal_impulse"][0](q, n, v_contact, np.zeros(3), 0.3, 1 / 0.7)
+        force, moment = np.array(io[0]), np.array(io[1])
+        scale = np.linalg.norm(fvec) * (1 + np.linalg.norm(x))
+        assert np.max(np.abs(force[:, :6])) < TOL * scale and np.max(np.abs(moment[:, :6])) < TOL * scale, case
+        assert np.max(np.abs(force[:, 6:])) > 1e-3 * np.linalg.norm(fvec), case  # the leg's joints do carry the blow
 
 
 def test_components_named_for_the_manifest(models):
