@@ -81,6 +81,8 @@ def _manifest(spec: ArmSpec, entries: dict, closure: ClosureInfo | None) -> dict
             "reference": [float(v) for v in closure.reference],
             "condition_at_reference": closure.condition,
         },
+        **({"mimic": [{"joint": j, "follows": m.joint, "multiplier": m.multiplier, "offset": m.offset} for j, m in spec.mimics]}
+           if spec.mimics else {}),
         "joint_types": list(spec.joint_types),
         "limits": [[lo, hi] for lo, hi in spec.limits],
         "efforts": list(spec.efforts),
@@ -252,7 +254,7 @@ def derive(
     _check_contact_moves(spec, arm)
     log.info("symbolic model of %s: %d definitions in %.2f s", spec.name, len(arm.ladder.defs), time.perf_counter() - t0)
     closure = None
-    if spec.closures:
+    if spec.constrained:  # loop closures or mimic joints
         progress("assembling the closure, mobility and independent joints")
         closure = validate_closure(spec, *closure_functions(arm))
     functions = build_functions(arm, progress=progress, closure=closure)

@@ -25,7 +25,9 @@ from impulsekit.modeling.translate import Translator
 FUNCTION_DOCS = {
     "impulse": "impulse measure F_imp, eq. (19) with the (1+e) of eq. (12), N s; and the arm's inverse effective mass along n",
     "impulse_vector": "external impulse F~_I on the arm at the contact, eq. (12), N s (the workpiece receives -F~_I); joint velocity jump, eq. (6)",
-    "internal_impulse": "impulsive reactions carried by each joint (column k: joint k), force and moment about the carried link's origin, exerted on the outboard links",
+    "internal_impulse": "impulsive reactions carried by each joint (column k: joint k), force and moment about the carried link's origin, exerted on the outboard links; "
+                        "closed chains also give closure_impulse, the impact solve's multipliers: the impulse on each closure's frame a (frame b receives the opposite), "
+                        "and for a mimic joint's row the coupling's impulse at that joint",
     "effective_mass": "the arm's effective mass along n, 1 / (n^T G I*^-1 G^T n), kg, and its inverse",
     "inertia": "inertia matrix I* referenced to the independent joints",
     "inertia_power": "inertia power array P*, flattened: entry (j, k*n + l) = P*_jkl",
@@ -70,7 +72,7 @@ def _joint_units(types: tuple[str, ...], ia: list[int]) -> dict[str, object]:
 def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callable[[str], None]) -> _Quantities:
     """Translate the model: the posture symbol, the reduction of a closed chain, the inputs bound."""
     spec, N, m = arm.spec, arm.n, arm.m
-    closed = bool(spec.closures)
+    closed = spec.constrained  # loop closures or mimic joints
     ia = closure.independent if closed else list(range(N))
     na = len(ia)
     posture = "joints" if closed else "q"
@@ -108,6 +110,33 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
     return _Quantities(tr, full, imp, dyn, sym, out, units, red.quantities if closed else {})
 
 
+def _closed_internal(arm: SymbolicArm, Q: _Quantities, closure: ClosureInfo, jump: ca.SX, F: ca.SX) -> list:
+    """A closed chain's internal impulses: the joints' reactions and the closure impulses, from the impact solve's multipliers.
+
+    The impact solve ``[M A^T; A 0] [dphi'; -Lambda] = [J^T F~_I; 0]`` over every joint gives
+    ``A^T Lambda = M dphi' - J^T F~_I``; its dependent columns, ``A_p^T Lambda = (M dphi' - J^T F~_I)_p``,
+    give Lambda exactly (A_p is regular). Lambda is the impulse on each closure's frame a (frame b
+    receives -Lambda); a mimic row's is the coupling's impulse, acting at the mimic joint (and,
+    times -multiplier, at the joint it follows).
+    """
+    full, ip = Q.full, closure.dependent
+    M, A, J = full.matrix(arm.inertia_matrix()), full.matrix(arm.closure_jacobian()), full.matrix(arm.contact_jacobian())
+    lam = ca.solve(A[:, ip].T, (M @ jump - J.T @ F)[ip])
+    ph_jump = [sp.Symbol(f"jump_all_{k}", real=True) for k in range(arm.n)]
+    ph_F = [sp.Symbol(f"F_all_{r}", real=True) for r in range(arm.m)]
+    ph_lam = [sp.Symbol(f"Lambda_{i}", real=True) for i in range(A.shape[0])]
+    full.cache.update({s: jump[k] for k, s in enumerate(ph_jump)})
+    full.cache.update({s: F[r] for r, s in enumerate(ph_F)})
+    full.cache.update({s: lam[i] for i, s in enumerate(ph_lam)})
+    internal = arm.internal_impulse_model(ph_jump, ph_F, ph_lam)
+    types = dict(zip(arm.spec.joints, arm.spec.joint_types))
+    units = ["N s" if " position " in lb else "N m s" if " orientation " in lb else
+             ("N m s" if types[lb.split(" ", 1)[1]] == "revolute" else "N s") for lb in arm.closure_labels]
+    return [("internal_force", full.matrix(sp.Matrix(internal["force"]).T), "N s"),
+            ("internal_moment", full.matrix(sp.Matrix(internal["moment"]).T), "N m s"),
+            ("closure_impulse", lam, units)]
+
+
 def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progress: Callable[[str], None] | None = None) -> list:
     """Every generated function: ``[(name, [(input, SX, unit), ...], [(output, SX, unit), ...]), ...]``.
 
@@ -132,7 +161,7 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
         A closed chain without its ``closure``.
     """
     progress = progress or (lambda msg: None)
-    closed = bool(arm.spec.closures)
+    closed = arm.spec.constrained
     if closed and closure is None:
         raise ValueError("a closed chain needs its validated ClosureInfo")
     Q = _quantities(arm, closure, progress)
@@ -173,6 +202,7 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
         table += [
             ("closure", [P], [("residual", full.matrix(arm.closure_residual()), "m | rad"), ("jacobian", full.matrix(arm.closure_jacobian()), "m/rad | 1")]),
             ("joint_kic", [P], [("joint_jacobian", Q.reduced["G"], "1"), ("joint_hessian", Q.reduced["Hphi"], "1/rad")]),
+            ("internal_impulse", impact_in, _closed_internal(arm, Q, closure, Q.reduced["G"] @ jump, col(imp["impulse_vector"]))),
         ]
     else:
         internal = arm.internal_impulse_model()

@@ -6,7 +6,7 @@ file, the field, what was expected and what was found, before anything is derive
 
 This facade re-exports the public names of its modules:
 
-* :mod:`~impulsekit.modeling.spec.types`: the frozen data (ArmSpec, Chain, Link, Joint, Frame, Closure);
+* :mod:`~impulsekit.modeling.spec.types`: the frozen data (ArmSpec, Chain, Link, Joint, Mimic, Frame, Closure);
 * :mod:`~impulsekit.modeling.spec.checks`: physical checks and the problem collector;
 * :mod:`~impulsekit.modeling.spec.parse`: TOML (or a URDF file) -> ArmSpec, every problem at once;
 * :mod:`~impulsekit.modeling.spec.urdf`: one serial chain from a URDF file.
@@ -26,6 +26,7 @@ from impulsekit.modeling.spec.types import (
     Joint,
     Link,
     Mat3,
+    Mimic,
     Vec3,
     rpy_matrix,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "Joint",
     "Link",
     "Mat3",
+    "Mimic",
     "Vec3",
     "chain_from_urdf",
     "check_inertia",

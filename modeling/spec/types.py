@@ -25,6 +25,28 @@ Mat3 = tuple[Vec3, Vec3, Vec3]
 
 
 @dataclass(frozen=True)
+class Mimic:
+    """A joint that follows another: ``q = multiplier * q_joint + offset`` (URDF ``<mimic>``).
+
+    A linear holonomic constraint: the mimic joint is a dependent joint of the KIC
+    formulation, solved from the joint it follows, as a closure's dependent joints are.
+
+    Parameters
+    ----------
+    joint : str
+        The qualified name (``chain/joint``) of the joint it follows.
+    multiplier : float, optional
+        rad/rad, m/m, m/rad or rad/m by the two joints' types.
+    offset : float, optional
+        rad or m (the mimic joint's type).
+    """
+
+    joint: str
+    multiplier: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
 class Joint:
     """The joint that connects a link to its parent, placed in the parent link's frame.
 
@@ -46,6 +68,8 @@ class Joint:
         Largest |torque| (N m) or |force| (N) the joint can exert; inf: unlimited.
     velocity : float, optional
         Largest |speed| of the joint, rad/s or m/s; inf: unlimited.
+    mimic : Mimic or None, optional
+        The joint it follows (a dependent joint), or None.
     """
 
     name: str
@@ -57,6 +81,7 @@ class Joint:
     upper: float = math.inf
     effort: float = math.inf  # largest |torque| (N m) or |force| (N) the joint can exert; inf: unlimited
     velocity: float = math.inf  # largest |speed| of the joint, rad/s or m/s; inf: unlimited
+    mimic: Mimic | None = None  # the joint it follows (q = multiplier * q_joint + offset)
 
     @property
     def moving(self) -> bool:
@@ -220,6 +245,17 @@ class ArmSpec:
         return tuple(j.velocity for j in self.joint_specs)
 
     @property
+    def mimics(self) -> tuple[tuple[str, Mimic], ...]:
+        """``(qualified name, Mimic)`` of every moving joint that follows another, in the order of :attr:`joints`."""
+        return tuple((f"{c.name}/{l.joint.name}", l.joint.mimic) for c in self.chains for l in c.links
+                     if l.joint.moving and l.joint.mimic is not None)
+
+    @property
+    def constrained(self) -> bool:
+        """True when the joints are not all independent: loop closures or mimic joints."""
+        return bool(self.closures) or bool(self.mimics)
+
+    @property
     def task_dim(self) -> int:
         """Translational components of the contact point: 2 in the plane, 3 in space."""
         return 2 if self.planar else 3
@@ -235,6 +271,10 @@ class ArmSpec:
         d = asdict(self)
         d.pop("source")
         d.pop("notes")
+        for c in d["chains"]:  # no mimic: the key is left out, so specs without one keep their hash
+            for lk in c["links"]:
+                if lk["joint"]["mimic"] is None:
+                    del lk["joint"]["mimic"]
         return d
 
     def canonical_json(self) -> str:

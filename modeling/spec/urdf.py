@@ -6,12 +6,14 @@ path to spec data. What hangs off the path is lumped into the path's links, movi
 locked (:mod:`~impulsekit.modeling.spec.urdf_tree`), and said in a note. URDF names are kept
 as given (any string without control characters). Limits follow the URDF specification
 (lower and upper default to 0; a joint with ``lower = upper`` has no usable range and is
-said so); a ``<mimic>`` joint on the path is refused (a dependent joint), off it locked at
-``multiplier * q + offset``. Meshes are never loaded.
+said so); a ``<mimic>`` joint on the path that follows a joint of the path is a dependent
+joint (:class:`~impulsekit.modeling.spec.types.Mimic`, solved from the joint it follows), one
+off the path is locked at ``multiplier * q + offset`` of its locked master. Meshes are never loaded.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import logging
 import math
@@ -20,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass
-from impulsekit.modeling.spec.types import Chain, Joint, Link, Mat3, Vec3
+from impulsekit.modeling.spec.types import Chain, Joint, Link, Mat3, Mimic, Vec3
 from impulsekit.modeling.spec.urdf_tree import Tree, build_tree, composite, hanging, leaves, path_to
 
 log = logging.getLogger(__name__)
@@ -83,8 +85,9 @@ def chain_from_urdf(
     if path_joints is None:
         return None
     links_by_name = {lk.name: lk for lk in robot.links}
-    links = [_link(col, fld, j, links_by_name[j.child]) for j in path_joints]
-    if any(lk is None for lk in links) or not _no_mimic_on_path(col, fld, path_joints):
+    mimics = _path_mimics(col, fld, tree, path_joints, chain_name)
+    links = [_link(col, fld, j, links_by_name[j.child], (mimics or {}).get(j.name)) for j in path_joints]
+    if any(lk is None for lk in links) or mimics is None:
         return None
     first_note = len(col.notes)
     links = _lump_branches(col, fld, tree, path_joints, links, links_by_name, lock or {})  # type: ignore[arg-type]
@@ -196,16 +199,43 @@ def _path_to_tip(col: Collector, fld: str, tree: Tree, names: list[str], tip: st
     return path_joints
 
 
-def _no_mimic_on_path(col: Collector, fld: str, path_joints: list) -> bool:
-    """True unless a joint of the path is a ``<mimic>`` joint (a dependent joint: not supported on the chain yet)."""
+def _path_mimics(col: Collector, fld: str, tree: Tree, path_joints: list, chain: str) -> dict[str, Mimic] | None:
+    """The ``<mimic>`` of each moving joint of the path, following a joint of the path (a dependent joint); None with a problem.
+
+    URDF defaults: multiplier 1, offset 0. Refused: a mimic of a missing, fixed or off-path
+    joint (the joint it follows would be locked while this one moves), or of itself.
+    """
+    joints = {j.name: j for js in tree.children.values() for j in js}
+    on_path = {j.name for j in path_joints}
+    out: dict[str, Mimic] = {}
     ok = True
     for j in path_joints:
-        if getattr(j, "mimic", None) is not None and j.type != "fixed":
-            col.add_text(f"{fld}: joint {j.name!r}.mimic", "no <mimic> joint between the root and the tip (a joint that follows "
-                         "another is a dependent joint, not supported on the chain yet: choose a tip before it)",
-                         f"it follows {j.mimic.joint!r}")
+        mim = getattr(j, "mimic", None)
+        if mim is None or j.type == "fixed":
+            continue
+        jf, master = f"{fld}: joint {j.name!r}.mimic.joint", joints.get(mim.joint)
+        problem = None
+        if master is None:
+            problem = ("a joint of the URDF to follow", f"{mim.joint!r} (no such joint)")
+        elif master.name == j.name:
+            problem = ("another joint than itself to follow", repr(mim.joint))
+        elif master.type == "fixed":
+            problem = ("a moving joint to follow (a fixed joint has no coordinate)", f"{mim.joint!r} (a fixed joint)")
+        elif master.name not in on_path:
+            problem = ("a joint between the root and the tip to follow (the joints off the chain are locked; "
+                       "choose a tip beyond the joint it follows)", f"{mim.joint!r}, a joint off the chain")
+        if problem is not None:
+            col.add_text(jf, *problem)
             ok = False
-    return ok
+            continue
+        k = float(mim.multiplier) if mim.multiplier is not None else 1.0
+        off = float(mim.offset) if mim.offset is not None else 0.0
+        if not (math.isfinite(k) and math.isfinite(off)):
+            col.add(f"{fld}: joint {j.name!r}.mimic", "a finite multiplier and offset", [k, off])
+            ok = False
+            continue
+        out[j.name] = Mimic(f"{chain}/{master.name}", k, off)
+    return out if ok else None
 
 
 def _lump_branches(col: Collector, fld: str, tree: Tree, path_joints: list, links: list[Link], by_name: dict, lock: dict) -> list[Link] | None:
@@ -228,7 +258,8 @@ def _lump_branches(col: Collector, fld: str, tree: Tree, path_joints: list, link
         br = hanging(tree, path_links, holder, lock, on_path)
         for mj, master in br.mimic_on_path:
             col.add_text(f"{fld}: joint {mj!r}.mimic", "no <mimic> joint off the chain that follows a joint of the chain "
-                         "(it cannot be locked while its master moves: choose a tip beyond it, or lock it in a TOML chain)",
+                         "(it cannot be locked while its master moves, and a moving branch off the chain needs a tree: "
+                         "choose a tip beyond it, or lock its master in a TOML chain)",
                          f"it follows {master!r}")
             ok = False
         if not moved:
@@ -273,8 +304,8 @@ def _note_lumped(col: Collector, link: str, br, mass: float) -> None:
     col.note(text)
 
 
-def _link(col: Collector, fld: str, j, lk) -> Link | None:
-    """A URDF joint and its child link as a spec :class:`Link`, or None with its problems."""
+def _link(col: Collector, fld: str, j, lk, mimic: Mimic | None = None) -> Link | None:
+    """A URDF joint (following ``mimic``, if given) and its child link as a spec :class:`Link`, or None with its problems."""
     jt = {"continuous": "revolute", "revolute": "revolute", "prismatic": "prismatic", "fixed": "fixed"}.get(j.type)
     jfld = f"{fld}: joint {j.name!r}"
     if jt is None:
@@ -283,6 +314,7 @@ def _link(col: Collector, fld: str, j, lk) -> Link | None:
     if not _good_name(col, f"{jfld}.name", j.name, "joint"):
         return None
     joint, ok = _joint(col, jfld, j, jt)
+    joint = dataclasses.replace(joint, mimic=mimic)
     lfld = f"{fld}: link {lk.name!r}"
     if not _good_name(col, f"{lfld}.name", lk.name, "link"):
         return None

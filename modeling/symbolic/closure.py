@@ -12,6 +12,7 @@ These are built in casadi SX from the translated full-coordinate quantities, so 
 solves stay inside the graph (no symbolic inverse that would swell for a spatial loop).
 Validation is numerical: the closure must assemble somewhere within the joint limits, its
 Jacobian's rank there fixes the mobility, and the chosen dependent columns must be regular.
+Mimic joints are rows of the same closure (linear ones); by default they are dependent.
 """
 
 from __future__ import annotations
@@ -183,8 +184,11 @@ def assemble_any(
     return best
 
 
-def suggest_independent(A: np.ndarray, names: list[str], mobility: int) -> list[int]:
+def suggest_independent(A: np.ndarray, names: list[str], mobility: int, first: list[int] | None = None) -> list[int]:
     """Independent columns whose complement is best conditioned: greedy pivoting on the columns of A.
+
+    The columns ``first`` (mimic joints) are pivoted first, so they are dependent whenever
+    they can be.
 
     Parameters
     ----------
@@ -194,6 +198,9 @@ def suggest_independent(A: np.ndarray, names: list[str], mobility: int) -> list[
         The joints' names (N).
     mobility : int
         The number of independent joints wanted.
+    first : list of int, optional
+        Columns to make dependent before any other (each if it is still independent of those
+        chosen).
 
     Returns
     -------
@@ -203,10 +210,13 @@ def suggest_independent(A: np.ndarray, names: list[str], mobility: int) -> list[
     k = A.shape[0]
     chosen: list[int] = []
     R = A.copy()
+    queue = list(first or [])
     for _ in range(min(k, A.shape[1] - mobility)):
         norms = np.linalg.norm(R, axis=0)
         norms[chosen] = -1
-        j = int(np.argmax(norms))
+        while queue and norms[queue[0]] < RANK_TOL:
+            queue.pop(0)
+        j = queue.pop(0) if queue else int(np.argmax(norms))
         if norms[j] < RANK_TOL:
             break
         chosen.append(j)
@@ -245,9 +255,11 @@ def validate_closure(spec: ArmSpec, residual: ca.Function, jacobian: ca.Function
     N = len(names)
     rows = int(residual.size_out(0)[0])
     given = [names.index(j) for j in spec.independent] if spec.independent else []
+    mimic = [names.index(j) for j, _ in spec.mimics]
     phi0 = assemble_any(spec, residual, jacobian, columns=[j for j in range(N) if j not in given] if given else None)
     if phi0 is None:
-        raise SpecError([Problem(src, "closure", "closures that assemble within the joint limits",
+        what = "closures" if not mimic else "mimic joints" if not spec.closures else "closures and mimic joints"
+        raise SpecError([Problem(src, "closure", f"{what} that assemble within the joint limits",
                                  f"no posture closing the loops found from 64 seeds (rows: {rows})")])
     A = np.asarray(jacobian(phi0))
     sv = np.linalg.svd(A, compute_uv=False)
@@ -265,13 +277,13 @@ def validate_closure(spec: ArmSpec, residual: ca.Function, jacobian: ca.Function
     if problems:
         raise SpecError(problems)
     if not independent:
-        independent = suggest_independent(A, names, mobility)
+        independent = suggest_independent(A, names, mobility, first=mimic)
     dependent = [j for j in range(N) if j not in independent]
     Ap = A[:, dependent]
     svp = np.linalg.svd(Ap, compute_uv=False)
     cond = float(svp[0] / svp[-1]) if svp[-1] > 0 else math.inf
     if not math.isfinite(cond) or cond > 1 / RANK_TOL:
-        good = suggest_independent(A, names, mobility)
+        good = suggest_independent(A, names, mobility, first=mimic)
         raise SpecError([Problem(src, "independent", "joints whose complement A_p is regular (they must be able to drive the mechanism)",
                                  f"{', '.join(names[j] for j in independent)}: A_p is singular for the dependent joints "
                                  f"{', '.join(names[j] for j in dependent)}; a valid set is {', '.join(names[j] for j in good)}")])

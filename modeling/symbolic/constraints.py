@@ -1,5 +1,8 @@
 """Closure constraints of the loops in sympy: h(phi) = 0, its Jacobian A = dh/dphi and second-order KICs.
 
+Mimic joints (``q_m = k q_j + offset``) add one linear row each, after the loops' rows: a
+dependent joint of the KIC formulation exactly as a closure's dependent joints are.
+
 Built from the point and angular KICs of the two frames each closure joins
 (:mod:`~impulsekit.modeling.symbolic.kinematics`). Validating the closure and reducing the
 model to the independent joints happens numerically, in casadi
@@ -58,7 +61,8 @@ def closure_constraints(kin: ArmKinematics) -> ClosureRows:
     Returns
     -------
     ClosureRows
-        Every row of every closure, translation rows first in each closure.
+        Every row of every closure, translation rows first in each closure, then a row per
+        mimic joint (``mimic chain/joint``).
     """
     L, n, spec = kin.ladder, kin.n, kin.spec
     out = ClosureRows([], [], [], [])
@@ -99,4 +103,20 @@ def closure_constraints(kin: ArmKinematics) -> ClosureRows:
             out.jacobian.append([Gwa[j][r] - Gwb[j][r] for j in range(n)])
             out.hessian.append([[Hwa[j][l][r] - Hwb[j][l][r] for l in range(n)] for j in range(n)])
             out.labels.append(f"closure[{ci}] orientation {'xyz'[r]}")
+    _mimic_rows(kin, out)
     return out
+
+
+def _mimic_rows(kin: ArmKinematics, out: ClosureRows) -> None:
+    """A row per mimic joint, after the closures' rows: h = q_m - k q_j - offset (linear: A constant, no second-order KIC)."""
+    names = list(kin.spec.joints)
+    n = kin.n
+    for name, mim in kin.spec.mimics:
+        m, j = names.index(name), names.index(mim.joint)
+        out.rows.append(kin.q[m] - num(mim.multiplier) * kin.q[j] - num(mim.offset))
+        row = [sp.Integer(0)] * n
+        row[m] = sp.Integer(1)
+        row[j] = -num(mim.multiplier)
+        out.jacobian.append(row)
+        out.hessian.append([[sp.Integer(0)] * n for _ in range(n)])
+        out.labels.append(f"mimic {name}")

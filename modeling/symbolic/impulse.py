@@ -72,34 +72,48 @@ class ImpulseDynamics(DynamicsModel):
         return self._impulse
 
 
-def internal_impulses(arm) -> dict:
-    """Impulsive reactions carried by every moving joint at the impact (serial chains).
+def internal_impulses(arm, jump: list | None = None, impulse: list | None = None, closure_impulse: list | None = None) -> dict:
+    """Impulsive reactions carried by every moving joint at the impact.
 
     For joint k carrying body b_k, the bodies outboard of it (the subtree S_k) change
-    momentum only through the joint and the contact:
-    ``R_k = sum_{i in S_k} m_i dv_ci - F~_I [contact in S_k]`` (force impulse the
+    momentum only through the joint, the contact and the closures:
+    ``R_k = sum_{i in S_k} m_i dv_ci - F~_I [contact in S_k] - sum_c L_c`` (force impulse the
     inboard side exerts on S_k) and, about the origin of b_k,
-    ``M_k = sum_{i in S_k} (r_ik x m_i dv_ci + I_i^w dw_i) - r_kx x F~_I [contact in S_k]``,
-    with dv = G dphi', dw = G^w dphi' and dphi' from eq. (6). For a revolute joint the
-    component of M_k along its axis is the actuator's impulsive torque, zero in this model.
+    ``M_k = sum_{i in S_k} (r_ik x m_i dv_ci + I_i^w dw_i) - r_kx x F~_I [contact in S_k] - ...``,
+    with dv = G dphi', dw = G^w dphi' and dphi' from eq. (6). A closure impulse Lambda acts on
+    its frame a and, opposite (Newton's third law), on its frame b: ``L_c`` is the part of it on
+    S_k. For a revolute joint the component of M_k along its axis is the actuator's impulsive
+    torque: zero in this model, except at mimic joints and the joints they follow (the
+    coupling's impulse).
 
     Parameters
     ----------
     arm : SymbolicArm
         Its kinematics (bodies, levers), the KICs of its massive bodies (``body_kics``) and
         its impulse model.
+    jump : list of sympy.Expr, optional
+        The velocity jump of every joint, rad/s or m/s (a closed chain's, over all joints);
+        default: eq. (6) of ``arm``'s own (serial) impulse model.
+    impulse : list of sympy.Expr, optional
+        With ``jump``: the external impulse F~_I on the arm at the contact, N s (task rows).
+    closure_impulse : list of sympy.Expr, optional
+        The closure impulses Lambda, one per row of ``arm.closure_rows`` (mimic rows, which act
+        inside the joints, are not applied to bodies): the impulse on frame a, N s (position
+        rows) or N m s (orientation rows), world axes.
 
     Returns
     -------
     dict
         ``force`` (n x task rows, N s) and ``moment`` (n x rotation rows, N m s), world axes.
     """
-    imp = arm.impulse_model()
     L, n = arm.ladder, arm.n
-    jump = [L.define(f"jump_{k}", e) for k, e in enumerate(imp["velocity_jump"])]
-    F = [L.define(f"F_{r}", e) for r, e in enumerate(imp["impulse_vector"])]
-    F3 = F + [sp.Integer(0)] * (3 - len(F))
+    if jump is None:
+        imp = arm.impulse_model()
+        jump = [L.define(f"jump_{k}", e) for k, e in enumerate(imp["velocity_jump"])]
+        impulse = [L.define(f"F_{r}", e) for r, e in enumerate(imp["impulse_vector"])]
+    F3 = _task3(arm, impulse)
     contact_bi = arm.bodies.index(arm.contact_body)
+    loads = _closure_loads(arm, closure_impulse) if closure_impulse is not None else []
     # momentum and angular momentum changes of each body
     dp, dl = {}, {}
     for bi, (Gc, Gw, _) in arm.body_kics.items():
@@ -123,6 +137,34 @@ def internal_impulses(arm) -> dict:
         if contact_bi in subtree:
             R = sub(R, F3)
             M = sub(M, cross(arm.point_levers["x"][bk], F3))
+        for bi, point, f, mo in loads:  # the closure impulses on S_k's frames
+            if bi in subtree:
+                R = sub(R, f)
+                M = sub(M, add(cross(arm.point_levers[point][bk], f), mo))
         force.append([R[r] for r in arm.trans])
         moment.append([M[r] for r in arm.rotrows])
     return {"force": force, "moment": moment}
+
+
+def _task3(arm, rows: list) -> list:
+    """Task rows (2 planar, 3 spatial) as a 3-vector, zero out of the plane."""
+    return list(rows) + [sp.Integer(0)] * (3 - len(rows))
+
+
+def _closure_loads(arm, lam: list) -> list[tuple[int, str, list, list]]:
+    """``(body, point name, force, moment)`` on each closure frame: +Lambda on frame a, -Lambda on frame b.
+
+    Rows follow :func:`~impulsekit.modeling.symbolic.constraints.closure_constraints`: per
+    closure its translation rows (``arm.trans``), then a weld's rotation rows (``arm.rotrows``).
+    """
+    out, i = [], 0
+    for ci, cl in enumerate(arm.spec.closures):
+        f, mo = [sp.Integer(0)] * 3, [sp.Integer(0)] * 3
+        for r in arm.trans:
+            f[r], i = lam[i], i + 1
+        if cl.type == "weld":
+            for r in arm.rotrows:
+                mo[r], i = lam[i], i + 1
+        out.append((arm.body_index(cl.a.chain, cl.a.link), f"k{ci}a", f, mo))
+        out.append((arm.body_index(cl.b.chain, cl.b.link), f"k{ci}b", scale(sp.Integer(-1), f), scale(sp.Integer(-1), mo)))
+    return out

@@ -119,15 +119,22 @@ class SymbolicArm(ArmKinematics, ImpulseDynamics):
         """
         return sp.Matrix(self.gravity)
 
-    def internal_impulse_model(self) -> dict:
+    def internal_impulse_model(self, jump: list | None = None, impulse: list | None = None, closure_impulse: list | None = None) -> dict:
         """Impulsive reactions carried by every moving joint at the impact: :func:`~impulsekit.modeling.symbolic.impulse.internal_impulses`.
+
+        Parameters
+        ----------
+        jump, impulse, closure_impulse : list of sympy.Expr, optional
+            A closed chain's joint velocity jump (every joint), external impulse and closure
+            impulses (see :func:`~impulsekit.modeling.symbolic.impulse.internal_impulses`);
+            default: the serial model's own eq. (6) and (12).
 
         Returns
         -------
         dict
             ``force`` (n x task rows, N s) and ``moment`` (n x rotation rows, N m s), world axes.
         """
-        return internal_impulses(self)
+        return internal_impulses(self, jump, impulse, closure_impulse)
 
 
 class ReducedArm(ImpulseDynamics):
