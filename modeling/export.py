@@ -29,7 +29,7 @@ from impulsekit.codegen.plan import plan_export
 from impulsekit.core.artifact import FORMAT_VERSION, MANIFEST, ModelArtifact, function_file, manifest_text, tool_versions
 from impulsekit.core.atomic import atomic_directory, check_destination
 from impulsekit.core.errors import OutputError, Problem, SpecError
-from impulsekit.modeling.functions import FUNCTION_DOCS, build_functions, closure_functions
+from impulsekit.modeling.functions import CLOSED_FUNCTION_DOCS, FUNCTION_DOCS, build_functions, closure_functions
 from impulsekit.modeling.spec import ArmSpec
 from impulsekit.modeling.symbolic.closure import ClosureInfo, validate_closure
 from impulsekit.modeling.symbolic.kic import SymbolicArm
@@ -48,12 +48,12 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _entry(name: str, f: ca.Function, units: dict, data: bytes) -> dict:
+def _entry(name: str, f: ca.Function, units: dict, data: bytes, closed: bool = False) -> dict:
     """The manifest's record of one serialized function: file, hash, description, signature with units."""
     return {
         "file": function_file(name),
         "sha256": _sha256(data),
-        "description": FUNCTION_DOCS.get(name, ""),
+        "description": FUNCTION_DOCS.get(name, "") + (CLOSED_FUNCTION_DOCS.get(name, "") if closed else ""),
         "instructions": int(f.n_instructions()),
         "inputs": [{"name": f.name_in(i), "shape": list(f.size_in(i)), "unit": units[f.name_in(i)]} for i in range(f.n_in())],
         "outputs": [{"name": f.name_out(i), "shape": list(f.size_out(i)), "unit": units[f.name_out(i)]} for i in range(f.n_out())],
@@ -129,7 +129,7 @@ def write_model(
             f, units = functions[name]
             data = f.serialize().encode()
             (tmp / function_file(name)).write_bytes(data)
-            entries[name] = _entry(name, f, units, data)
+            entries[name] = _entry(name, f, units, data, closure is not None)
         manifest = _manifest(spec, entries, closure)
         # the C package (DESIGN.md section 5), rendered from the functions in memory
         artifact = ModelArtifact.from_manifest(manifest, {name: f for name, (f, _) in functions.items()}, source=str(out_dir))

@@ -25,9 +25,7 @@ from impulsekit.modeling.translate import Translator
 FUNCTION_DOCS = {
     "impulse": "impulse measure F_imp, eq. (19) with the (1+e) of eq. (12), N s; and the arm's inverse effective mass along n",
     "impulse_vector": "external impulse F~_I on the arm at the contact, eq. (12), N s (the workpiece receives -F~_I); joint velocity jump, eq. (6)",
-    "internal_impulse": "impulsive reactions carried by each joint (column k: joint k), force and moment about the carried link's origin, exerted on the outboard links; "
-                        "closed chains also give closure_impulse, the impact solve's multipliers: the impulse on each closure's frame a (frame b receives the opposite), "
-                        "and for a mimic joint's row the coupling's impulse at that joint",
+    "internal_impulse": "impulsive reactions carried by each joint (column k: joint k), force and moment about the carried link's origin, exerted on the outboard links",
     "effective_mass": "the arm's effective mass along n, 1 / (n^T G I*^-1 G^T n), kg, and its inverse",
     "inertia": "inertia matrix I* referenced to the independent joints",
     "inertia_power": "inertia power array P*, flattened: entry (j, k*n + l) = P*_jkl",
@@ -44,6 +42,13 @@ FUNCTION_DOCS = {
     "joint_kic": "KICs of all joints w.r.t. the independent ones, G_a^phi and H_aa^phi flattened (closed chains)",
     "body_positions": "each chain's base and every link frame origin, and every link's centre of mass",
 }
+
+
+CLOSED_FUNCTION_DOCS = {
+    "internal_impulse": "; and closure_impulse, the impact solve's multipliers, one per closure row: the impulse on the closure's frame a "
+                        "(frame b receives the opposite), N s or N m s, world axes; a mimic joint's row: the coupling's impulse at that joint",
+}
+"""What a closed chain's (or a model with mimic joints') function adds to its :data:`FUNCTION_DOCS` entry."""
 
 
 @dataclass

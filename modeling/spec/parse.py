@@ -579,9 +579,9 @@ def _resolve_mimics(col: Collector, chains: list[Chain]) -> list[Chain]:
                 elif name == me:
                     col.add(fld, "another joint than itself to follow", mim.joint)
                 elif name in fixed:
-                    col.add(fld, "a moving joint to follow (a fixed joint has no coordinate)", f"{mim.joint} (a fixed joint)")
+                    col.add_text(fld, "a moving joint to follow (a fixed joint has no coordinate)", f"{mim.joint!r} (a fixed joint)")
                 elif name not in moving:
-                    col.add(fld, "a moving joint named chain/joint: " + ", ".join(sorted(moving)), f"{mim.joint} (no such joint)")
+                    col.add_text(fld, "a moving joint named chain/joint: " + ", ".join(sorted(moving)), f"{mim.joint!r} (no such joint)")
                 else:
                     follows[me] = name
                     lk = dataclasses.replace(lk, joint=dataclasses.replace(lk.joint, mimic=dataclasses.replace(mim, joint=name)))

@@ -147,14 +147,19 @@ def test_limits_follow_the_urdf_defaults(tmp_path):
     assert not spec.notes
 
 
-def test_mimic_on_the_path_is_refused():
-    """Defect 6: a chain through Panda's left finger would leave the mimic right finger locked while its master moves."""
+def test_mimic_off_the_path_following_the_chain_is_refused():
+    """Defect 6: a chain through Panda's left finger would leave the mimic right finger (off the path) locked while its master moves.
+
+    A mimic joint on the path is a dependent joint (tests/modeling/test_mimic.py); the right
+    finger here would be a moving branch off the chain, which needs a tree.
+    """
     from impulsekit.core.errors import SpecError
     from impulsekit.modeling.spec import load_spec
 
     with pytest.raises(SpecError) as exc:
         load_spec(ROOT / "panda_description/urdf/panda.urdf", tip="panda_leftfinger")
     assert "joint 'panda_finger_joint2'.mimic" in str(exc.value) and "it follows 'panda_finger_joint1'" in str(exc.value)
+    assert "a moving branch off the chain needs a tree" in str(exc.value)
 
 
 def test_empty_stub_says_what_is_missing():

@@ -42,6 +42,7 @@
 #define casadi_f14 CASADI_PREFIX(f14)
 #define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f16 CASADI_PREFIX(f16)
+#define casadi_f17 CASADI_PREFIX(f17)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -55,6 +56,7 @@
 #define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s11 CASADI_PREFIX(s11)
 #define casadi_s12 CASADI_PREFIX(s12)
+#define casadi_s13 CASADI_PREFIX(s13)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -95,15 +97,16 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {2, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
 static const casadi_int casadi_s3[3] = {3, 1, 1};
-static const casadi_int casadi_s4[3] = {3, 3, 1};
-static const casadi_int casadi_s5[3] = {3, 9, 1};
-static const casadi_int casadi_s6[3] = {2, 3, 1};
-static const casadi_int casadi_s7[3] = {2, 9, 1};
-static const casadi_int casadi_s8[3] = {2, 8, 1};
-static const casadi_int casadi_s9[3] = {2, 6, 1};
-static const casadi_int casadi_s10[3] = {3, 6, 1};
-static const casadi_int casadi_s11[3] = {6, 3, 1};
-static const casadi_int casadi_s12[3] = {6, 9, 1};
+static const casadi_int casadi_s4[3] = {2, 6, 1};
+static const casadi_int casadi_s5[3] = {1, 6, 1};
+static const casadi_int casadi_s6[3] = {3, 3, 1};
+static const casadi_int casadi_s7[3] = {3, 9, 1};
+static const casadi_int casadi_s8[3] = {2, 3, 1};
+static const casadi_int casadi_s9[3] = {2, 9, 1};
+static const casadi_int casadi_s10[3] = {2, 8, 1};
+static const casadi_int casadi_s11[3] = {3, 6, 1};
+static const casadi_int casadi_s12[3] = {6, 3, 1};
+static const casadi_int casadi_s13[3] = {6, 9, 1};
 
 /* dual_arm_impulse_casadi:(joints[6],direction[2],speed,restitution,workpiece_inverse_mass)->(impulse,mobility) */
 static const casadi_real dual_arm_casadi_zeros[6] = {0};  /* read in place of a NULL input */
@@ -1574,8 +1577,791 @@ CASADI_SYMBOL_EXPORT int dual_arm_effective_mass_casadi_work_bytes(casadi_int *s
   return 0;
 }
 
-/* dual_arm_inertia_casadi:(joints[6])->(inertia[3x3]) */
+/* dual_arm_internal_impulse_casadi:(joints[6],direction[2],velocity[2],object_velocity[2],restitution,workpiece_inverse_mass)->(internal_force[2x6],internal_moment[1x6],closure_impulse[3]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100;
+  a000=3.4650000000000003e-01;
+  a001=5.0000000000000000e-01;
+  a002=arg[0][0];
+  a003=arg[0][1];
+  a003=(a002+a003);
+  a004=arg[0][2];
+  a004=(a003+a004);
+  a005=cos(a004);
+  a006=(a001*a005);
+  a007=2.6000000000000001e-01;
+  a008=cos(a003);
+  a009=(a007*a008);
+  a010=(a006+a009);
+  a011=3.3000000000000002e-01;
+  a012=cos(a002);
+  a013=(a011*a012);
+  a014=(a010+a013);
+  a015=arg[1][1];
+  a016=(a014*a015);
+  a004=sin(a004);
+  a017=(a001*a004);
+  a003=sin(a003);
+  a018=(a007*a003);
+  a019=(a017+a018);
+  a002=sin(a002);
+  a020=(a011*a002);
+  a021=(a019+a020);
+  a022=arg[1][0];
+  a023=(a021*a022);
+  a016=(a016-a023);
+  a023=6.4159999999999995e-02;
+  a024=1.2740000000000000e+00;
+  a025=1.3000000000000000e-01;
+  a026=(a025*a008);
+  a027=(a026+a013);
+  a028=casadi_sq(a027);
+  a028=(a024*a028);
+  a023=(a023+a028);
+  a028=(a025*a003);
+  a028=(a028+a020);
+  a029=casadi_sq(a028);
+  a029=(a024*a029);
+  a023=(a023+a029);
+  a029=1.7000000000000000e+00;
+  a030=2.5000000000000000e-01;
+  a031=(a030*a005);
+  a032=(a031+a009);
+  a033=(a032+a013);
+  a034=casadi_sq(a033);
+  a034=(a029*a034);
+  a023=(a023+a034);
+  a034=(a030*a004);
+  a034=(a034+a018);
+  a035=(a034+a020);
+  a036=casadi_sq(a035);
+  a036=(a029*a036);
+  a023=(a023+a036);
+  a036=5.7172500000000008e-02;
+  a037=casadi_sq(a012);
+  a037=(a036*a037);
+  a023=(a023+a037);
+  a037=casadi_sq(a002);
+  a037=(a036*a037);
+  a023=(a023+a037);
+  a037=arg[0][3];
+  a038=arg[0][4];
+  a038=(a037+a038);
+  a039=sin(a038);
+  a040=(a007*a039);
+  a041=sin(a037);
+  a042=(a011*a041);
+  a043=(a040+a042);
+  a044=cos(a038);
+  a045=(a007*a044);
+  a046=(a043*a045);
+  a037=cos(a037);
+  a011=(a011*a037);
+  a047=(a045+a011);
+  a048=(a040*a047);
+  a049=(a046-a048);
+  a050=(a040/a049);
+  a051=1.0000000000000001e-01;
+  a052=(a051*a005);
+  a009=(a009+a052);
+  a013=(a009+a013);
+  a053=(a050*a013);
+  a054=(a045/a049);
+  a055=(a051*a004);
+  a018=(a018+a055);
+  a020=(a018+a020);
+  a056=(a054*a020);
+  a053=(a053-a056);
+  a056=2.8960000000000000e-02;
+  a057=(a025*a044);
+  a058=(a057+a011);
+  a059=casadi_sq(a058);
+  a059=(a024*a059);
+  a056=(a056+a059);
+  a059=(a025*a039);
+  a059=(a059+a042);
+  a060=casadi_sq(a059);
+  a060=(a024*a060);
+  a056=(a056+a060);
+  a060=4.5000000000000001e-01;
+  a061=4.0000000000000001e-02;
+  a062=arg[0][5];
+  a038=(a038+a062);
+  a062=cos(a038);
+  a063=(a061*a062);
+  a064=(a045+a063);
+  a065=(a064+a011);
+  a066=casadi_sq(a065);
+  a066=(a060*a066);
+  a056=(a056+a066);
+  a038=sin(a038);
+  a066=(a061*a038);
+  a066=(a040+a066);
+  a067=(a066+a042);
+  a068=casadi_sq(a067);
+  a068=(a060*a068);
+  a056=(a056+a068);
+  a068=casadi_sq(a037);
+  a068=(a036*a068);
+  a056=(a056+a068);
+  a068=casadi_sq(a041);
+  a036=(a036*a068);
+  a056=(a056+a036);
+  a036=(a053*a056);
+  a068=(a047/a049);
+  a069=(a068*a020);
+  a070=(a043/a049);
+  a071=(a070*a013);
+  a069=(a069-a071);
+  a071=8.1600000000000006e-03;
+  a072=1.6562000000000002e-01;
+  a073=(a072*a044);
+  a074=(a073*a058);
+  a074=(a071+a074);
+  a075=(a072*a059);
+  a075=(a075*a039);
+  a074=(a074+a075);
+  a075=(a060*a065);
+  a075=(a075*a064);
+  a074=(a074+a075);
+  a075=(a060*a067);
+  a075=(a075*a066);
+  a074=(a074+a075);
+  a075=(a069*a074);
+  a036=(a036+a075);
+  a075=(a042/a049);
+  a076=(a075*a013);
+  a077=(a011/a049);
+  a078=(a077*a020);
+  a076=(a076-a078);
+  a048=(a048-a046);
+  a048=(a048/a049);
+  a076=(a076+a048);
+  a049=2.9999999999999997e-04;
+  a078=1.8000000000000002e-02;
+  a079=(a078*a062);
+  a080=(a079*a065);
+  a080=(a049+a080);
+  a081=(a078*a067);
+  a081=(a081*a038);
+  a080=(a080+a081);
+  a081=(a076*a080);
+  a036=(a036+a081);
+  a081=(a036*a053);
+  a023=(a023+a081);
+  a081=(a053*a074);
+  a082=2.1530600000000004e-02;
+  a083=casadi_sq(a044);
+  a083=(a082*a083);
+  a071=(a071+a083);
+  a083=casadi_sq(a039);
+  a083=(a082*a083);
+  a071=(a071+a083);
+  a083=casadi_sq(a064);
+  a083=(a060*a083);
+  a071=(a071+a083);
+  a083=casadi_sq(a066);
+  a083=(a060*a083);
+  a071=(a071+a083);
+  a083=(a069*a071);
+  a081=(a081+a083);
+  a083=(a079*a064);
+  a083=(a049+a083);
+  a084=(a078*a066);
+  a084=(a084*a038);
+  a083=(a083+a084);
+  a084=(a076*a083);
+  a081=(a081+a084);
+  a084=(a081*a069);
+  a023=(a023+a084);
+  a084=(a053*a080);
+  a085=(a069*a083);
+  a084=(a084+a085);
+  a085=7.2000000000000005e-04;
+  a062=casadi_sq(a062);
+  a062=(a085*a062);
+  a062=(a049+a062);
+  a086=casadi_sq(a038);
+  a085=(a085*a086);
+  a062=(a062+a085);
+  a085=(a076*a062);
+  a084=(a084+a085);
+  a085=(a084*a076);
+  a023=(a023+a085);
+  a085=(a016/a023);
+  a086=4.3359999999999996e-02;
+  a087=(a072*a008);
+  a088=(a087*a027);
+  a088=(a086+a088);
+  a089=(a072*a028);
+  a089=(a089*a003);
+  a088=(a088+a089);
+  a089=(a029*a033);
+  a089=(a089*a032);
+  a088=(a088+a089);
+  a089=(a029*a035);
+  a089=(a089*a034);
+  a088=(a088+a089);
+  a089=(a050*a009);
+  a090=(a054*a018);
+  a089=(a089-a090);
+  a090=(a036*a089);
+  a088=(a088+a090);
+  a090=(a068*a018);
+  a091=(a070*a009);
+  a090=(a090-a091);
+  a091=(a081*a090);
+  a088=(a088+a091);
+  a091=(a075*a009);
+  a092=(a077*a018);
+  a091=(a091-a092);
+  a091=(a091+a048);
+  a092=(a084*a091);
+  a088=(a088+a092);
+  a092=(a088/a023);
+  a093=(a010*a015);
+  a094=(a019*a022);
+  a093=(a093-a094);
+  a094=(a092*a016);
+  a093=(a093-a094);
+  a008=casadi_sq(a008);
+  a008=(a082*a008);
+  a086=(a086+a008);
+  a008=casadi_sq(a003);
+  a082=(a082*a008);
+  a086=(a086+a082);
+  a082=casadi_sq(a032);
+  a082=(a029*a082);
+  a086=(a086+a082);
+  a082=casadi_sq(a034);
+  a082=(a029*a082);
+  a086=(a086+a082);
+  a082=(a089*a056);
+  a008=(a090*a074);
+  a082=(a082+a008);
+  a008=(a091*a080);
+  a082=(a082+a008);
+  a008=(a082*a089);
+  a086=(a086+a008);
+  a008=(a089*a074);
+  a094=(a090*a071);
+  a008=(a008+a094);
+  a094=(a091*a083);
+  a008=(a008+a094);
+  a094=(a008*a090);
+  a086=(a086+a094);
+  a094=(a089*a080);
+  a095=(a090*a083);
+  a094=(a094+a095);
+  a095=(a091*a062);
+  a094=(a094+a095);
+  a095=(a094*a091);
+  a086=(a086+a095);
+  a095=(a088*a092);
+  a086=(a086-a095);
+  a095=(a093/a086);
+  a096=3.5499999999999997e-02;
+  a097=4.2499999999999999e-01;
+  a098=(a097*a005);
+  a099=(a098*a032);
+  a099=(a096+a099);
+  a100=(a097*a034);
+  a100=(a100*a004);
+  a099=(a099+a100);
+  a050=(a050*a052);
+  a054=(a054*a055);
+  a050=(a050-a054);
+  a082=(a082*a050);
+  a099=(a099+a082);
+  a068=(a068*a055);
+  a070=(a070*a052);
+  a068=(a068-a070);
+  a008=(a008*a068);
+  a099=(a099+a008);
+  a075=(a075*a052);
+  a077=(a077*a055);
+  a075=(a075-a077);
+  a075=(a075+a048);
+  a094=(a094*a075);
+  a099=(a099+a094);
+  a094=(a098*a033);
+  a094=(a096+a094);
+  a048=(a097*a035);
+  a048=(a048*a004);
+  a094=(a094+a048);
+  a036=(a036*a050);
+  a094=(a094+a036);
+  a081=(a081*a068);
+  a094=(a094+a081);
+  a084=(a084*a075);
+  a094=(a094+a084);
+  a084=(a094/a023);
+  a088=(a088*a084);
+  a099=(a099-a088);
+  a088=(a099/a086);
+  a006=(a006*a015);
+  a017=(a017*a022);
+  a006=(a006-a017);
+  a017=(a084*a016);
+  a006=(a006-a017);
+  a017=(a088*a093);
+  a006=(a006-a017);
+  a017=1.0625000000000000e-01;
+  a081=casadi_sq(a005);
+  a081=(a017*a081);
+  a081=(a096+a081);
+  a036=casadi_sq(a004);
+  a017=(a017*a036);
+  a081=(a081+a017);
+  a017=(a050*a056);
+  a036=(a068*a074);
+  a017=(a017+a036);
+  a036=(a075*a080);
+  a017=(a017+a036);
+  a017=(a017*a050);
+  a081=(a081+a017);
+  a017=(a050*a074);
+  a036=(a068*a071);
+  a017=(a017+a036);
+  a036=(a075*a083);
+  a017=(a017+a036);
+  a017=(a017*a068);
+  a081=(a081+a017);
+  a017=(a050*a080);
+  a036=(a068*a083);
+  a017=(a017+a036);
+  a036=(a075*a062);
+  a017=(a017+a036);
+  a017=(a017*a075);
+  a081=(a081+a017);
+  a099=(a099*a088);
+  a081=(a081-a099);
+  a094=(a094*a084);
+  a081=(a081-a094);
+  a094=(a006/a081);
+  a088=(a088*a094);
+  a095=(a095-a088);
+  a092=(a092*a095);
+  a085=(a085-a092);
+  a084=(a084*a094);
+  a085=(a085-a084);
+  a084=casadi_sq(a022);
+  a092=casadi_sq(a015);
+  a084=(a084+a092);
+  a092=sqrt(a084);
+  a085=(a085/a092);
+  a088=-1.;
+  a099=arg[4][0];
+  a088=(a088-a099);
+  a099=arg[5][0];
+  a093=casadi_sq(a093);
+  a093=(a093/a086);
+  a006=casadi_sq(a006);
+  a006=(a006/a081);
+  a093=(a093+a006);
+  a016=casadi_sq(a016);
+  a016=(a016/a023);
+  a093=(a093+a016);
+  a093=(a093/a084);
+  a099=(a099+a093);
+  a088=(a088/a099);
+  a022=(a022/a092);
+  a099=arg[2][0];
+  a093=arg[3][0];
+  a099=(a099-a093);
+  a099=(a022*a099);
+  a015=(a015/a092);
+  a093=arg[2][1];
+  a084=arg[3][1];
+  a093=(a093-a084);
+  a093=(a015*a093);
+  a099=(a099+a093);
+  a088=(a088*a099);
+  a085=(a085*a088);
+  a099=(a000*a085);
+  a099=(a099*a002);
+  a093=(a024*a085);
+  a084=(a093*a028);
+  a095=(a095/a092);
+  a095=(a095*a088);
+  a016=(a072*a095);
+  a016=(a016*a003);
+  a084=(a084+a016);
+  a016=(a099+a084);
+  a094=(a094/a092);
+  a094=(a094*a088);
+  a097=(a097*a094);
+  a097=(a097*a004);
+  a092=(a029*a085);
+  a023=(a092*a035);
+  a097=(a097+a023);
+  a029=(a029*a095);
+  a023=(a029*a034);
+  a097=(a097+a023);
+  a016=(a016+a097);
+  a022=(a088*a022);
+  a016=(a016+a022);
+  a023=(a047*a040);
+  a023=(a023-a046);
+  a011=(a011/a023);
+  a053=(a053*a085);
+  a089=(a089*a095);
+  a053=(a053+a089);
+  a050=(a050*a094);
+  a053=(a053+a050);
+  a050=(a080*a053);
+  a069=(a069*a085);
+  a090=(a090*a095);
+  a069=(a069+a090);
+  a068=(a068*a094);
+  a069=(a069+a068);
+  a068=(a083*a069);
+  a050=(a050+a068);
+  a076=(a076*a085);
+  a091=(a091*a095);
+  a076=(a076+a091);
+  a075=(a075*a094);
+  a076=(a076+a075);
+  a062=(a062*a076);
+  a050=(a050+a062);
+  a011=(a011*a050);
+  a045=(a045/a023);
+  a056=(a056*a053);
+  a062=(a074*a069);
+  a056=(a056+a062);
+  a080=(a080*a076);
+  a056=(a056+a080);
+  a045=(a045*a056);
+  a011=(a011+a045);
+  a045=(a047/a023);
+  a074=(a074*a053);
+  a071=(a071*a069);
+  a074=(a074+a071);
+  a083=(a083*a076);
+  a074=(a074+a083);
+  a045=(a045*a074);
+  a011=(a011-a045);
+  a016=(a016+a011);
+  a016=(-a016);
+  if (res[0]!=0) res[0][0]=a016;
+  a016=(a000*a012);
+  a016=(a016*a085);
+  a093=(a093*a027);
+  a087=(a087*a095);
+  a093=(a093+a087);
+  a087=(a016+a093);
+  a098=(a098*a094);
+  a092=(a092*a033);
+  a098=(a098+a092);
+  a029=(a029*a032);
+  a098=(a098+a029);
+  a087=(a087+a098);
+  a088=(a088*a015);
+  a087=(a087-a088);
+  a042=(a042/a023);
+  a042=(a042*a050);
+  a040=(a040/a023);
+  a040=(a040*a056);
+  a042=(a042+a040);
+  a023=(a043/a023);
+  a023=(a023*a074);
+  a042=(a042-a023);
+  a087=(a087-a042);
+  if (res[0]!=0) res[0][1]=a087;
+  a087=(a084+a097);
+  a087=(a087+a022);
+  a087=(a087+a011);
+  a087=(-a087);
+  if (res[0]!=0) res[0][2]=a087;
+  a087=(a093+a098);
+  a087=(a087-a088);
+  a087=(a087-a042);
+  if (res[0]!=0) res[0][3]=a087;
+  a087=(a097+a022);
+  a087=(a087+a011);
+  a087=(-a087);
+  if (res[0]!=0) res[0][4]=a087;
+  a087=(a098-a088);
+  a087=(a087-a042);
+  if (res[0]!=0) res[0][5]=a087;
+  a087=(a000*a053);
+  a087=(a087*a041);
+  a023=(a011+a087);
+  a024=(a024*a053);
+  a074=(a024*a059);
+  a072=(a072*a069);
+  a072=(a072*a039);
+  a074=(a074+a072);
+  a023=(a023+a074);
+  a078=(a078*a076);
+  a078=(a078*a038);
+  a072=(a060*a053);
+  a040=(a072*a067);
+  a078=(a078+a040);
+  a060=(a060*a069);
+  a040=(a060*a066);
+  a078=(a078+a040);
+  a023=(a023+a078);
+  if (res[0]!=0) res[0][6]=a023;
+  a000=(a000*a037);
+  a000=(a000*a053);
+  a023=(a042-a000);
+  a024=(a024*a058);
+  a073=(a073*a069);
+  a024=(a024+a073);
+  a023=(a023-a024);
+  a079=(a079*a076);
+  a072=(a072*a065);
+  a079=(a079+a072);
+  a060=(a060*a064);
+  a079=(a079+a060);
+  a023=(a023-a079);
+  if (res[0]!=0) res[0][7]=a023;
+  a023=(a011+a074);
+  a023=(a023+a078);
+  if (res[0]!=0) res[0][8]=a023;
+  a023=(a042-a024);
+  a023=(a023-a079);
+  if (res[0]!=0) res[0][9]=a023;
+  a023=(a011+a078);
+  if (res[0]!=0) res[0][10]=a023;
+  a023=(a042-a079);
+  if (res[0]!=0) res[0][11]=a023;
+  a023=7.8600000000000007e-03;
+  a060=(a023*a085);
+  a072=(a023*a095);
+  a060=(a060+a072);
+  a072=(a096*a085);
+  a095=(a096*a095);
+  a072=(a072+a095);
+  a096=(a096*a094);
+  a072=(a072+a096);
+  a060=(a060+a072);
+  a060=(a060-a050);
+  a096=2.0799999999999999e-02;
+  a085=(a096*a085);
+  a085=(a060+a085);
+  a021=(a022*a021);
+  a085=(a085+a021);
+  a020=(a011*a020);
+  a085=(a085+a020);
+  a027=(a093*a027);
+  a085=(a085+a027);
+  a033=(a098*a033);
+  a085=(a085+a033);
+  a014=(a088*a014);
+  a085=(a085-a014);
+  a013=(a042*a013);
+  a085=(a085-a013);
+  a028=(a084*a028);
+  a085=(a085+a028);
+  a035=(a097*a035);
+  a085=(a085+a035);
+  a035=1.6500000000000001e-01;
+  a012=(a035*a012);
+  a012=(a012*a016);
+  a085=(a085+a012);
+  a099=(a035*a099);
+  a099=(a099*a002);
+  a085=(a085+a099);
+  if (res[1]!=0) res[1][0]=a085;
+  a019=(a022*a019);
+  a060=(a060+a019);
+  a018=(a011*a018);
+  a060=(a060+a018);
+  a032=(a098*a032);
+  a060=(a060+a032);
+  a010=(a088*a010);
+  a060=(a060-a010);
+  a009=(a042*a009);
+  a060=(a060-a009);
+  a034=(a097*a034);
+  a060=(a060+a034);
+  a026=(a026*a093);
+  a060=(a060+a026);
+  a084=(a025*a084);
+  a084=(a084*a003);
+  a060=(a060+a084);
+  if (res[1]!=0) res[1][1]=a060;
+  a072=(a072-a050);
+  a031=(a031*a098);
+  a072=(a072+a031);
+  a022=(a001*a022);
+  a022=(a022*a004);
+  a072=(a072+a022);
+  a022=(a051*a011);
+  a022=(a022*a004);
+  a072=(a072+a022);
+  a030=(a030*a097);
+  a030=(a030*a004);
+  a072=(a072+a030);
+  a001=(a001*a088);
+  a001=(a001*a005);
+  a072=(a072-a001);
+  a051=(a051*a042);
+  a051=(a051*a005);
+  a072=(a072-a051);
+  if (res[1]!=0) res[1][2]=a072;
+  a072=(a023*a053);
+  a023=(a023*a069);
+  a072=(a072+a023);
+  a072=(a050-a072);
+  a023=(a049*a053);
+  a069=(a049*a069);
+  a023=(a023+a069);
+  a049=(a049*a076);
+  a023=(a023+a049);
+  a072=(a072-a023);
+  a096=(a096*a053);
+  a096=(a072-a096);
+  a047=(a042*a047);
+  a096=(a096+a047);
+  a058=(a024*a058);
+  a096=(a096-a058);
+  a065=(a079*a065);
+  a096=(a096-a065);
+  a043=(a011*a043);
+  a096=(a096-a043);
+  a059=(a074*a059);
+  a096=(a096-a059);
+  a067=(a078*a067);
+  a096=(a096-a067);
+  a037=(a035*a037);
+  a037=(a037*a000);
+  a096=(a096-a037);
+  a035=(a035*a087);
+  a035=(a035*a041);
+  a096=(a096-a035);
+  if (res[1]!=0) res[1][3]=a096;
+  a064=(a079*a064);
+  a072=(a072-a064);
+  a066=(a078*a066);
+  a072=(a072-a066);
+  a057=(a057*a024);
+  a072=(a072-a057);
+  a057=(a007*a042);
+  a057=(a057*a044);
+  a072=(a072+a057);
+  a025=(a025*a074);
+  a025=(a025*a039);
+  a072=(a072-a025);
+  a007=(a007*a011);
+  a007=(a007*a039);
+  a072=(a072-a007);
+  if (res[1]!=0) res[1][4]=a072;
+  a023=(a050-a023);
+  a063=(a063*a079);
+  a023=(a023-a063);
+  a061=(a061*a078);
+  a061=(a061*a038);
+  a023=(a023-a061);
+  if (res[1]!=0) res[1][5]=a023;
+  if (res[2]!=0) res[2][0]=a011;
+  if (res[2]!=0) res[2][1]=a042;
+  if (res[2]!=0) res[2][2]=a050;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int dual_arm_internal_impulse_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  const casadi_real* a[6];
+  int i;
+  for (i = 0; i < 6; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
+  return casadi_f3(a, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int dual_arm_internal_impulse_casadi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void dual_arm_internal_impulse_casadi_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void dual_arm_internal_impulse_casadi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void dual_arm_internal_impulse_casadi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int dual_arm_internal_impulse_casadi_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int dual_arm_internal_impulse_casadi_n_out(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_real dual_arm_internal_impulse_casadi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* dual_arm_internal_impulse_casadi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "joints";
+    case 1: return "direction";
+    case 2: return "velocity";
+    case 3: return "object_velocity";
+    case 4: return "restitution";
+    case 5: return "workpiece_inverse_mass";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* dual_arm_internal_impulse_casadi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "internal_force";
+    case 1: return "internal_moment";
+    case 2: return "closure_impulse";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_internal_impulse_casadi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    case 3: return casadi_s1;
+    case 4: return casadi_s2;
+    case 5: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_internal_impulse_casadi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s5;
+    case 2: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int dual_arm_internal_impulse_casadi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 3;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int dual_arm_internal_impulse_casadi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* dual_arm_inertia_casadi:(joints[6])->(inertia[3x3]) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1935,7 +2721,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_inertia_casadi(const casadi_real** arg, casadi
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f3(a, res, iw, w, mem);
+  return casadi_f4(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_inertia_casadi_checkout(void) {
@@ -1985,7 +2771,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_inertia_casadi_sparsity_in(casad
 
 CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_inertia_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -2007,7 +2793,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_inertia_casadi_work_bytes(casadi_int *sz_arg, 
 }
 
 /* dual_arm_inertia_power_casadi:(joints[6])->(inertia_power[3x9]) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3097,7 +3883,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_inertia_power_casadi(const casadi_real** arg, 
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f4(a, res, iw, w, mem);
+  return casadi_f5(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_inertia_power_casadi_checkout(void) {
@@ -3147,7 +3933,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_inertia_power_casadi_sparsity_in
 
 CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_inertia_power_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -3169,7 +3955,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_inertia_power_casadi_work_bytes(casadi_int *sz
 }
 
 /* dual_arm_gravity_casadi:(joints[6])->(gravity[3]) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3321,7 +4107,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_gravity_casadi(const casadi_real** arg, casadi
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f5(a, res, iw, w, mem);
+  return casadi_f6(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_gravity_casadi_checkout(void) {
@@ -3393,7 +4179,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_gravity_casadi_work_bytes(casadi_int *sz_arg, 
 }
 
 /* dual_arm_inverse_dynamics_casadi:(joints[6],qd[3],qdd[3])->(tau[3]) */
-static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -4736,7 +5522,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_inverse_dynamics_casadi(const casadi_real** ar
   const casadi_real* a[3];
   int i;
   for (i = 0; i < 3; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f6(a, res, iw, w, mem);
+  return casadi_f7(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_inverse_dynamics_casadi_checkout(void) {
@@ -4812,7 +5598,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_inverse_dynamics_casadi_work_bytes(casadi_int 
 }
 
 /* dual_arm_forward_dynamics_casadi:(joints[6],qd[3],tau[3])->(qdd[3]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -6167,7 +6953,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_forward_dynamics_casadi(const casadi_real** ar
   const casadi_real* a[3];
   int i;
   for (i = 0; i < 3; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f7(a, res, iw, w, mem);
+  return casadi_f8(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_forward_dynamics_casadi_checkout(void) {
@@ -6243,7 +7029,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_forward_dynamics_casadi_work_bytes(casadi_int 
 }
 
 /* dual_arm_contact_position_casadi:(joints[6])->(contact_position[2]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=2.6000000000000001e-01;
@@ -6279,7 +7065,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_position_casadi(const casadi_real** ar
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f8(a, res, iw, w, mem);
+  return casadi_f9(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_contact_position_casadi_checkout(void) {
@@ -6351,7 +7137,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_position_casadi_work_bytes(casadi_int 
 }
 
 /* dual_arm_contact_jacobian_casadi:(joints[6])->(contact_jacobian[2x3]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=5.0000000000000000e-01;
@@ -6394,7 +7180,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_jacobian_casadi(const casadi_real** ar
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f9(a, res, iw, w, mem);
+  return casadi_f10(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_contact_jacobian_casadi_checkout(void) {
@@ -6444,7 +7230,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_contact_jacobian_casadi_sparsity
 
 CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_contact_jacobian_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -6466,7 +7252,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_jacobian_casadi_work_bytes(casadi_int 
 }
 
 /* dual_arm_contact_hessian_casadi:(joints[6])->(contact_hessian[2x9]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=5.0000000000000000e-01;
@@ -6524,7 +7310,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_hessian_casadi(const casadi_real** arg
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f10(a, res, iw, w, mem);
+  return casadi_f11(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_contact_hessian_casadi_checkout(void) {
@@ -6574,7 +7360,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_contact_hessian_casadi_sparsity_
 
 CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_contact_hessian_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s9;
     default: return 0;
   }
 }
@@ -6596,7 +7382,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_hessian_casadi_work_bytes(casadi_int *
 }
 
 /* dual_arm_contact_orientation_casadi:(joints[6])->(contact_orientation) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1;
   a0=arg[0][0];
@@ -6612,7 +7398,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_orientation_casadi(const casadi_real**
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f11(a, res, iw, w, mem);
+  return casadi_f12(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_contact_orientation_casadi_checkout(void) {
@@ -6684,7 +7470,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_orientation_casadi_work_bytes(casadi_i
 }
 
 /* dual_arm_body_positions_casadi:(joints[6])->(frame_origins[2x8],com_positions[2x6]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18;
@@ -6784,7 +7570,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_body_positions_casadi(const casadi_real** arg,
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f12(a, res, iw, w, mem);
+  return casadi_f13(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_body_positions_casadi_checkout(void) {
@@ -6835,8 +7621,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_body_positions_casadi_sparsity_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_body_positions_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
-    case 1: return casadi_s9;
+    case 0: return casadi_s10;
+    case 1: return casadi_s4;
     default: return 0;
   }
 }
@@ -6858,7 +7644,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_body_positions_casadi_work_bytes(casadi_int *s
 }
 
 /* dual_arm_closure_casadi:(joints[6])->(residual[3],jacobian[3x6]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15;
@@ -6948,7 +7734,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_closure_casadi(const casadi_real** arg, casadi
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f13(a, res, iw, w, mem);
+  return casadi_f14(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_closure_casadi_checkout(void) {
@@ -7000,7 +7786,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_closure_casadi_sparsity_in(casad
 CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_closure_casadi_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
-    case 1: return casadi_s10;
+    case 1: return casadi_s11;
     default: return 0;
   }
 }
@@ -7022,7 +7808,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_closure_casadi_work_bytes(casadi_int *sz_arg, 
 }
 
 /* dual_arm_joint_kic_casadi:(joints[6])->(joint_jacobian[6x3],joint_hessian[6x9]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -7396,7 +8182,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_joint_kic_casadi(const casadi_real** arg, casa
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f14(a, res, iw, w, mem);
+  return casadi_f15(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_joint_kic_casadi_checkout(void) {
@@ -7447,8 +8233,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_joint_kic_casadi_sparsity_in(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* dual_arm_joint_kic_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
-    case 1: return casadi_s12;
+    case 0: return casadi_s12;
+    case 1: return casadi_s13;
     default: return 0;
   }
 }
@@ -7470,7 +8256,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_joint_kic_casadi_work_bytes(casadi_int *sz_arg
 }
 
 /* dual_arm_contact_velocity_casadi:(joints[6],qd[3])->(contact_velocity[2],drift[2]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14;
@@ -7568,7 +8354,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_velocity_casadi(const casadi_real** ar
   const casadi_real* a[2];
   int i;
   for (i = 0; i < 2; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f15(a, res, iw, w, mem);
+  return casadi_f16(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_contact_velocity_casadi_checkout(void) {
@@ -7644,7 +8430,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_contact_velocity_casadi_work_bytes(casadi_int 
 }
 
 /* dual_arm_cutting_dynamics_casadi:(joints[6],qd[3],qdd[3],direction[2],cutting_force)->(tau[3]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -9012,7 +9798,7 @@ CASADI_SYMBOL_EXPORT int dual_arm_cutting_dynamics_casadi(const casadi_real** ar
   const casadi_real* a[5];
   int i;
   for (i = 0; i < 5; ++i) a[i] = arg[i] ? arg[i] : dual_arm_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f16(a, res, iw, w, mem);
+  return casadi_f17(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int dual_arm_cutting_dynamics_casadi_checkout(void) {
@@ -9158,6 +9944,25 @@ int dual_arm_effective_mass(const double *joints, const double *direction, doubl
 
 int dual_arm_effective_mass_work_size(void) {
   return DUAL_ARM_EFFECTIVE_MASS_WORK;
+}
+
+int dual_arm_internal_impulse(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *internal_force, double *internal_moment, double *closure_impulse, double *work) {
+  const double *arg[6];
+  double *res[3];
+  arg[0] = joints;
+  arg[1] = direction;
+  arg[2] = velocity;
+  arg[3] = object_velocity;
+  arg[4] = &restitution;
+  arg[5] = &workpiece_inverse_mass;
+  res[0] = internal_force;
+  res[1] = internal_moment;
+  res[2] = closure_impulse;
+  return dual_arm_internal_impulse_casadi(arg, res, 0, work, 0);
+}
+
+int dual_arm_internal_impulse_work_size(void) {
+  return DUAL_ARM_INTERNAL_IMPULSE_WORK;
 }
 
 int dual_arm_inertia(const double *joints, double *inertia, double *work) {

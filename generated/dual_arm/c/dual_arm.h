@@ -114,6 +114,30 @@ int dual_arm_effective_mass(const double *joints, const double *direction, doubl
 int dual_arm_effective_mass_work_size(void);
 
 /* --------------------------------------------------------------------------------------
+ * dual_arm_internal_impulse: internal_impulse
+ * impulsive reactions carried by each joint (column k: joint k), force and moment about the
+ * carried link's origin, exerted on the outboard links; and closure_impulse, the impact solve's
+ * multipliers, one per closure row: the impulse on the closure's frame a (frame b receives the
+ * opposite), N s or N m s, world axes; a mimic joint's row: the coupling's impulse at that joint
+ *
+ * inputs
+ *   joints                  [6]      rad   joint positions, in order: left/shoulder, left/elbow, left/wrist, right/shoulder, right/elbow, right/wrist
+ *   direction               [2]      1     contact normal n / stroke direction (normalised inside, any length > 0)
+ *   velocity                [2]      m/s   contact point velocity before impact v_I, base frame
+ *   object_velocity         [2]      m/s   workpiece velocity v_c, base frame
+ *   restitution             scalar   1     coefficient of restitution e in [0, 1]
+ *   workpiece_inverse_mass  scalar   1/kg  1 / M_c, the chip's inverse effective mass (0 for a rigid wall, eq. 13)
+ * outputs
+ *   internal_force   [2x6]    N s
+ *   internal_moment  [1x6]    N m s
+ *   closure_impulse  [3]      N s, N s, N m s
+ * work: DUAL_ARM_INTERNAL_IMPULSE_WORK doubles (0); 679 casadi instructions
+ */
+#define DUAL_ARM_INTERNAL_IMPULSE_WORK 0
+int dual_arm_internal_impulse(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *internal_force, double *internal_moment, double *closure_impulse, double *work);
+int dual_arm_internal_impulse_work_size(void);
+
+/* --------------------------------------------------------------------------------------
  * dual_arm_inertia: inertia
  * inertia matrix I* referenced to the independent joints
  *
@@ -374,6 +398,20 @@ const long long int* dual_arm_effective_mass_casadi_sparsity_in(long long int i)
 const long long int* dual_arm_effective_mass_casadi_sparsity_out(long long int i);
 int dual_arm_effective_mass_casadi_work(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
 int dual_arm_effective_mass_casadi_work_bytes(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
+int dual_arm_internal_impulse_casadi(const double** arg, double** res, long long int* iw, double* w, int mem);
+int dual_arm_internal_impulse_casadi_checkout(void);
+void dual_arm_internal_impulse_casadi_release(int mem);
+void dual_arm_internal_impulse_casadi_incref(void);
+void dual_arm_internal_impulse_casadi_decref(void);
+long long int dual_arm_internal_impulse_casadi_n_in(void);
+long long int dual_arm_internal_impulse_casadi_n_out(void);
+double dual_arm_internal_impulse_casadi_default_in(long long int i);
+const char* dual_arm_internal_impulse_casadi_name_in(long long int i);
+const char* dual_arm_internal_impulse_casadi_name_out(long long int i);
+const long long int* dual_arm_internal_impulse_casadi_sparsity_in(long long int i);
+const long long int* dual_arm_internal_impulse_casadi_sparsity_out(long long int i);
+int dual_arm_internal_impulse_casadi_work(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
+int dual_arm_internal_impulse_casadi_work_bytes(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
 int dual_arm_inertia_casadi(const double** arg, double** res, long long int* iw, double* w, int mem);
 int dual_arm_inertia_casadi_checkout(void);
 void dual_arm_inertia_casadi_release(int mem);

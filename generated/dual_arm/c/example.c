@@ -83,6 +83,23 @@ int main(int argc, char **argv) {
     print_array("effective_mass", "mobility", mobility, 1, "1/kg");
   }
   {
+    const double direction[2] = {1.0, 0.0};
+    const double velocity[2] = {0.6, 0.0};
+    const double object_velocity[2] = {0.0, 0.0};
+    const double restitution = 0.0;
+    const double workpiece_inverse_mass = 2.857142857142857;
+    double internal_force[12];
+    double internal_moment[6];
+    double closure_impulse[3];
+    if (dual_arm_internal_impulse(posture, direction, velocity, object_velocity, restitution, workpiece_inverse_mass, internal_force, internal_moment, closure_impulse, work) != 0) {
+      fprintf(stderr, "dual_arm_internal_impulse failed\n");
+      return 1;
+    }
+    print_array("internal_impulse", "internal_force", internal_force, 12, "N s");
+    print_array("internal_impulse", "internal_moment", internal_moment, 6, "N m s");
+    print_array("internal_impulse", "closure_impulse", closure_impulse, 3, "N s, N s, N m s");
+  }
+  {
     double inertia[9];
     if (dual_arm_inertia(posture, inertia, work) != 0) {
       fprintf(stderr, "dual_arm_inertia failed\n");

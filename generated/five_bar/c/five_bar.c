@@ -42,6 +42,7 @@
 #define casadi_f14 CASADI_PREFIX(f14)
 #define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f16 CASADI_PREFIX(f16)
+#define casadi_f17 CASADI_PREFIX(f17)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -58,6 +59,7 @@
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
+#define casadi_s8 CASADI_PREFIX(s8)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -89,11 +91,12 @@ CASADI_SYMBOL_EXPORT int five_bar_casadi_casadi_real_size(void) { return (int) s
 static const casadi_int casadi_s0[3] = {4, 1, 1};
 static const casadi_int casadi_s1[3] = {2, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
-static const casadi_int casadi_s3[3] = {2, 2, 1};
-static const casadi_int casadi_s4[3] = {2, 4, 1};
-static const casadi_int casadi_s5[3] = {2, 6, 1};
-static const casadi_int casadi_s6[3] = {4, 2, 1};
-static const casadi_int casadi_s7[3] = {4, 4, 1};
+static const casadi_int casadi_s3[3] = {2, 4, 1};
+static const casadi_int casadi_s4[3] = {1, 4, 1};
+static const casadi_int casadi_s5[3] = {2, 2, 1};
+static const casadi_int casadi_s6[3] = {2, 6, 1};
+static const casadi_int casadi_s7[3] = {4, 2, 1};
+static const casadi_int casadi_s8[3] = {4, 4, 1};
 
 /* five_bar_impulse_casadi:(joints[4],direction[2],speed,restitution,workpiece_inverse_mass)->(impulse,mobility) */
 static const casadi_real five_bar_casadi_zeros[4] = {0};  /* read in place of a NULL input */
@@ -918,8 +921,453 @@ CASADI_SYMBOL_EXPORT int five_bar_effective_mass_casadi_work_bytes(casadi_int *s
   return 0;
 }
 
-/* five_bar_inertia_casadi:(joints[4])->(inertia[2x2]) */
+/* five_bar_internal_impulse_casadi:(joints[4],direction[2],velocity[2],object_velocity[2],restitution,workpiece_inverse_mass)->(internal_force[2x4],internal_moment[1x4],closure_impulse[2]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49;
+  a00=4.3749999999999997e-02;
+  a01=2.5000000000000000e-01;
+  a02=arg[0][2];
+  a03=arg[0][3];
+  a03=(a02+a03);
+  a04=cos(a03);
+  a05=(a01*a04);
+  a06=arg[0][0];
+  a07=arg[0][1];
+  a07=(a06+a07);
+  a08=sin(a07);
+  a09=(a01*a08);
+  a10=(a09*a05);
+  a03=sin(a03);
+  a11=(a01*a03);
+  a07=cos(a07);
+  a12=(a01*a07);
+  a13=(a11*a12);
+  a13=(a10-a13);
+  a14=(a05/a13);
+  a15=2.0000000000000001e-01;
+  a16=sin(a06);
+  a17=(a15*a16);
+  a18=(a09+a17);
+  a19=(a14*a18);
+  a20=(a11/a13);
+  a06=cos(a06);
+  a21=(a15*a06);
+  a22=(a12+a21);
+  a23=(a20*a22);
+  a19=(a19-a23);
+  a23=(a09*a19);
+  a23=(a23-a18);
+  a24=arg[1][0];
+  a23=(a23*a24);
+  a25=(a12*a19);
+  a25=(a22-a25);
+  a26=arg[1][1];
+  a25=(a25*a26);
+  a23=(a23+a25);
+  a25=3.1500000000000000e-03;
+  a27=3.4999999999999998e-01;
+  a28=1.2500000000000000e-01;
+  a29=(a28*a07);
+  a21=(a29+a21);
+  a30=casadi_sq(a21);
+  a30=(a27*a30);
+  a30=(a25+a30);
+  a31=(a28*a08);
+  a31=(a31+a17);
+  a17=casadi_sq(a31);
+  a17=(a27*a17);
+  a30=(a30+a17);
+  a17=4.0000000000000010e-03;
+  a32=casadi_sq(a06);
+  a32=(a17*a32);
+  a30=(a30+a32);
+  a32=casadi_sq(a16);
+  a32=(a17*a32);
+  a30=(a30+a32);
+  a32=1.8200000000000000e-03;
+  a33=(a00*a07);
+  a34=(a33*a21);
+  a34=(a32+a34);
+  a35=(a00*a31);
+  a35=(a35*a08);
+  a34=(a34+a35);
+  a35=(a19*a34);
+  a30=(a30-a35);
+  a35=5.4687499999999997e-03;
+  a36=casadi_sq(a07);
+  a36=(a35*a36);
+  a36=(a32+a36);
+  a37=casadi_sq(a08);
+  a37=(a35*a37);
+  a36=(a36+a37);
+  a37=(a19*a36);
+  a37=(a34-a37);
+  a38=(a37*a19);
+  a30=(a30-a38);
+  a38=(a12/a13);
+  a39=(a38*a18);
+  a13=(a09/a13);
+  a40=(a13*a22);
+  a39=(a39-a40);
+  a40=casadi_sq(a04);
+  a40=(a35*a40);
+  a40=(a32+a40);
+  a41=casadi_sq(a03);
+  a35=(a35*a41);
+  a40=(a40+a35);
+  a35=(a39*a40);
+  a41=(a35*a39);
+  a30=(a30+a41);
+  a41=(a23/a30);
+  a42=cos(a02);
+  a43=(a15*a42);
+  a44=(a05+a43);
+  a13=(a13*a44);
+  a02=sin(a02);
+  a15=(a15*a02);
+  a45=(a11+a15);
+  a38=(a38*a45);
+  a13=(a13-a38);
+  a35=(a35*a13);
+  a20=(a20*a44);
+  a14=(a14*a45);
+  a20=(a20-a14);
+  a37=(a37*a20);
+  a14=(a00*a04);
+  a38=(a28*a04);
+  a43=(a38+a43);
+  a46=(a14*a43);
+  a46=(a32+a46);
+  a47=(a28*a03);
+  a47=(a47+a15);
+  a15=(a00*a47);
+  a15=(a15*a03);
+  a46=(a46+a15);
+  a15=(a39*a46);
+  a37=(a37+a15);
+  a35=(a35-a37);
+  a37=(a35/a30);
+  a15=(a09*a20);
+  a15=(a15*a24);
+  a48=(a12*a20);
+  a48=(a48*a26);
+  a15=(a15-a48);
+  a48=(a37*a23);
+  a15=(a15-a48);
+  a48=(a20*a36);
+  a48=(a48*a20);
+  a49=casadi_sq(a43);
+  a49=(a27*a49);
+  a25=(a25+a49);
+  a49=casadi_sq(a47);
+  a49=(a27*a49);
+  a25=(a25+a49);
+  a49=casadi_sq(a42);
+  a49=(a17*a49);
+  a25=(a25+a49);
+  a49=casadi_sq(a02);
+  a17=(a17*a49);
+  a25=(a25+a17);
+  a17=(a13*a46);
+  a25=(a25-a17);
+  a48=(a48+a25);
+  a25=(a13*a40);
+  a25=(a46-a25);
+  a25=(a25*a13);
+  a48=(a48-a25);
+  a35=(a35*a37);
+  a48=(a48-a35);
+  a35=(a15/a48);
+  a37=(a37*a35);
+  a41=(a41-a37);
+  a37=casadi_sq(a24);
+  a25=casadi_sq(a26);
+  a37=(a37+a25);
+  a25=sqrt(a37);
+  a41=(a41/a25);
+  a17=-1.;
+  a49=arg[4][0];
+  a17=(a17-a49);
+  a49=arg[5][0];
+  a15=casadi_sq(a15);
+  a15=(a15/a48);
+  a23=casadi_sq(a23);
+  a23=(a23/a30);
+  a15=(a15+a23);
+  a15=(a15/a37);
+  a49=(a49+a15);
+  a17=(a17/a49);
+  a24=(a24/a25);
+  a49=arg[2][0];
+  a15=arg[3][0];
+  a49=(a49-a15);
+  a49=(a24*a49);
+  a26=(a26/a25);
+  a15=arg[2][1];
+  a37=arg[3][1];
+  a15=(a15-a37);
+  a15=(a26*a15);
+  a49=(a49+a15);
+  a17=(a17*a49);
+  a41=(a41*a17);
+  a19=(a19*a41);
+  a35=(a35/a25);
+  a35=(a35*a17);
+  a20=(a20*a35);
+  a19=(a19+a20);
+  a20=(a00*a19);
+  a20=(a20*a08);
+  a25=(a27*a41);
+  a49=(a25*a31);
+  a20=(a20-a49);
+  a49=4.0000000000000008e-02;
+  a15=(a49*a41);
+  a15=(a15*a16);
+  a37=(a20-a15);
+  a24=(a17*a24);
+  a37=(a37-a24);
+  a23=(a12*a11);
+  a10=(a10-a23);
+  a05=(a05/a10);
+  a34=(a34*a41);
+  a36=(a36*a19);
+  a34=(a34-a36);
+  a17=(a17*a26);
+  a26=(a12*a17);
+  a36=(a09*a24);
+  a26=(a26-a36);
+  a34=(a34-a26);
+  a05=(a05*a34);
+  a12=(a12/a10);
+  a46=(a46*a35);
+  a39=(a39*a41);
+  a13=(a13*a35);
+  a39=(a39+a13);
+  a40=(a40*a39);
+  a46=(a46-a40);
+  a12=(a12*a46);
+  a05=(a05+a12);
+  a37=(a37+a05);
+  if (res[0]!=0) res[0][0]=a37;
+  a37=(a49*a06);
+  a37=(a37*a41);
+  a25=(a25*a21);
+  a33=(a33*a19);
+  a25=(a25-a33);
+  a33=(a37+a25);
+  a33=(a33-a17);
+  a11=(a11/a10);
+  a11=(a11*a34);
+  a09=(a09/a10);
+  a09=(a09*a46);
+  a11=(a11+a09);
+  a33=(a33+a11);
+  if (res[0]!=0) res[0][1]=a33;
+  a33=(a20-a24);
+  a33=(a33+a05);
+  if (res[0]!=0) res[0][2]=a33;
+  a33=(a25-a17);
+  a33=(a33+a11);
+  if (res[0]!=0) res[0][3]=a33;
+  a00=(a00*a39);
+  a00=(a00*a03);
+  a27=(a27*a35);
+  a33=(a27*a47);
+  a00=(a00-a33);
+  a33=(a49*a35);
+  a33=(a33*a02);
+  a09=(a05+a33);
+  a09=(a00-a09);
+  if (res[0]!=0) res[0][4]=a09;
+  a49=(a49*a42);
+  a49=(a49*a35);
+  a09=(a49-a11);
+  a27=(a27*a43);
+  a14=(a14*a39);
+  a27=(a27-a14);
+  a09=(a09+a27);
+  if (res[0]!=0) res[0][5]=a09;
+  a09=(a00-a05);
+  if (res[0]!=0) res[0][6]=a09;
+  a09=(a27-a11);
+  if (res[0]!=0) res[0][7]=a09;
+  a09=(a32*a41);
+  a19=(a32*a19);
+  a09=(a09-a19);
+  a19=1.3300000000000000e-03;
+  a41=(a19*a41);
+  a41=(a09+a41);
+  a14=(a24*a18);
+  a41=(a41+a14);
+  a18=(a05*a18);
+  a41=(a41-a18);
+  a21=(a25*a21);
+  a41=(a41+a21);
+  a21=(a17*a22);
+  a41=(a41-a21);
+  a22=(a11*a22);
+  a41=(a41+a22);
+  a31=(a20*a31);
+  a41=(a41-a31);
+  a31=1.0000000000000001e-01;
+  a06=(a31*a06);
+  a06=(a06*a37);
+  a41=(a41+a06);
+  a15=(a31*a15);
+  a15=(a15*a16);
+  a41=(a41+a15);
+  if (res[1]!=0) res[1][0]=a41;
+  a29=(a29*a25);
+  a09=(a09+a29);
+  a24=(a01*a24);
+  a24=(a24*a08);
+  a09=(a09+a24);
+  a24=(a01*a05);
+  a29=(a24*a08);
+  a09=(a09-a29);
+  a20=(a28*a20);
+  a20=(a20*a08);
+  a09=(a09-a20);
+  a17=(a01*a17);
+  a17=(a17*a07);
+  a09=(a09-a17);
+  a01=(a01*a11);
+  a07=(a01*a07);
+  a09=(a09+a07);
+  if (res[1]!=0) res[1][1]=a09;
+  a09=(a32*a35);
+  a32=(a32*a39);
+  a09=(a09-a32);
+  a19=(a19*a35);
+  a19=(a09+a19);
+  a44=(a11*a44);
+  a19=(a19-a44);
+  a43=(a27*a43);
+  a19=(a19+a43);
+  a45=(a05*a45);
+  a19=(a19+a45);
+  a47=(a00*a47);
+  a19=(a19-a47);
+  a42=(a31*a42);
+  a42=(a42*a49);
+  a19=(a19+a42);
+  a31=(a31*a33);
+  a31=(a31*a02);
+  a19=(a19+a31);
+  if (res[1]!=0) res[1][2]=a19;
+  a38=(a38*a27);
+  a09=(a09+a38);
+  a01=(a01*a04);
+  a09=(a09-a01);
+  a28=(a28*a00);
+  a28=(a28*a03);
+  a09=(a09-a28);
+  a24=(a24*a03);
+  a09=(a09+a24);
+  if (res[1]!=0) res[1][3]=a09;
+  a05=(-a05);
+  if (res[2]!=0) res[2][0]=a05;
+  a11=(-a11);
+  if (res[2]!=0) res[2][1]=a11;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_internal_impulse_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  const casadi_real* a[6];
+  int i;
+  for (i = 0; i < 6; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
+  return casadi_f3(a, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_internal_impulse_casadi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void five_bar_internal_impulse_casadi_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void five_bar_internal_impulse_casadi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void five_bar_internal_impulse_casadi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int five_bar_internal_impulse_casadi_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int five_bar_internal_impulse_casadi_n_out(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_real five_bar_internal_impulse_casadi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* five_bar_internal_impulse_casadi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "joints";
+    case 1: return "direction";
+    case 2: return "velocity";
+    case 3: return "object_velocity";
+    case 4: return "restitution";
+    case 5: return "workpiece_inverse_mass";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* five_bar_internal_impulse_casadi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "internal_force";
+    case 1: return "internal_moment";
+    case 2: return "closure_impulse";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* five_bar_internal_impulse_casadi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    case 3: return casadi_s1;
+    case 4: return casadi_s2;
+    case 5: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* five_bar_internal_impulse_casadi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    case 1: return casadi_s4;
+    case 2: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_internal_impulse_casadi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 3;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int five_bar_internal_impulse_casadi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* five_bar_inertia_casadi:(joints[4])->(inertia[2x2]) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1073,7 +1521,7 @@ CASADI_SYMBOL_EXPORT int five_bar_inertia_casadi(const casadi_real** arg, casadi
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f3(a, res, iw, w, mem);
+  return casadi_f4(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_inertia_casadi_checkout(void) {
@@ -1123,7 +1571,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* five_bar_inertia_casadi_sparsity_in(casad
 
 CASADI_SYMBOL_EXPORT const casadi_int* five_bar_inertia_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s3;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }
@@ -1145,7 +1593,7 @@ CASADI_SYMBOL_EXPORT int five_bar_inertia_casadi_work_bytes(casadi_int *sz_arg, 
 }
 
 /* five_bar_inertia_power_casadi:(joints[4])->(inertia_power[2x4]) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1413,7 +1861,7 @@ CASADI_SYMBOL_EXPORT int five_bar_inertia_power_casadi(const casadi_real** arg, 
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f4(a, res, iw, w, mem);
+  return casadi_f5(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_inertia_power_casadi_checkout(void) {
@@ -1463,7 +1911,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* five_bar_inertia_power_casadi_sparsity_in
 
 CASADI_SYMBOL_EXPORT const casadi_int* five_bar_inertia_power_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s3;
     default: return 0;
   }
 }
@@ -1485,7 +1933,7 @@ CASADI_SYMBOL_EXPORT int five_bar_inertia_power_casadi_work_bytes(casadi_int *sz
 }
 
 /* five_bar_gravity_casadi:(joints[4])->(gravity[2]) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18;
@@ -1569,7 +2017,7 @@ CASADI_SYMBOL_EXPORT int five_bar_gravity_casadi(const casadi_real** arg, casadi
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f5(a, res, iw, w, mem);
+  return casadi_f6(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_gravity_casadi_checkout(void) {
@@ -1641,7 +2089,7 @@ CASADI_SYMBOL_EXPORT int five_bar_gravity_casadi_work_bytes(casadi_int *sz_arg, 
 }
 
 /* five_bar_inverse_dynamics_casadi:(joints[4],qd[2],qdd[2])->(tau[2]) */
-static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2007,7 +2455,7 @@ CASADI_SYMBOL_EXPORT int five_bar_inverse_dynamics_casadi(const casadi_real** ar
   const casadi_real* a[3];
   int i;
   for (i = 0; i < 3; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f6(a, res, iw, w, mem);
+  return casadi_f7(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_inverse_dynamics_casadi_checkout(void) {
@@ -2083,7 +2531,7 @@ CASADI_SYMBOL_EXPORT int five_bar_inverse_dynamics_casadi_work_bytes(casadi_int 
 }
 
 /* five_bar_forward_dynamics_casadi:(joints[4],qd[2],tau[2])->(qdd[2]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2452,7 +2900,7 @@ CASADI_SYMBOL_EXPORT int five_bar_forward_dynamics_casadi(const casadi_real** ar
   const casadi_real* a[3];
   int i;
   for (i = 0; i < 3; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f7(a, res, iw, w, mem);
+  return casadi_f8(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_forward_dynamics_casadi_checkout(void) {
@@ -2528,7 +2976,7 @@ CASADI_SYMBOL_EXPORT int five_bar_forward_dynamics_casadi_work_bytes(casadi_int 
 }
 
 /* five_bar_contact_position_casadi:(joints[4])->(contact_position[2]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=2.5000000000000000e-01;
@@ -2555,7 +3003,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_position_casadi(const casadi_real** ar
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f8(a, res, iw, w, mem);
+  return casadi_f9(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_contact_position_casadi_checkout(void) {
@@ -2627,7 +3075,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_position_casadi_work_bytes(casadi_int 
 }
 
 /* five_bar_contact_jacobian_casadi:(joints[4])->(contact_jacobian[2x2]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=2.5000000000000000e-01;
@@ -2687,7 +3135,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_jacobian_casadi(const casadi_real** ar
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f9(a, res, iw, w, mem);
+  return casadi_f10(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_contact_jacobian_casadi_checkout(void) {
@@ -2737,7 +3185,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* five_bar_contact_jacobian_casadi_sparsity
 
 CASADI_SYMBOL_EXPORT const casadi_int* five_bar_contact_jacobian_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s3;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }
@@ -2759,7 +3207,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_jacobian_casadi_work_bytes(casadi_int 
 }
 
 /* five_bar_contact_hessian_casadi:(joints[4])->(contact_hessian[2x4]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -2903,7 +3351,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_hessian_casadi(const casadi_real** arg
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f10(a, res, iw, w, mem);
+  return casadi_f11(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_contact_hessian_casadi_checkout(void) {
@@ -2953,7 +3401,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* five_bar_contact_hessian_casadi_sparsity_
 
 CASADI_SYMBOL_EXPORT const casadi_int* five_bar_contact_hessian_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s3;
     default: return 0;
   }
 }
@@ -2975,7 +3423,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_hessian_casadi_work_bytes(casadi_int *
 }
 
 /* five_bar_contact_orientation_casadi:(joints[4])->(contact_orientation) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1;
   a0=arg[0][0];
@@ -2989,7 +3437,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_orientation_casadi(const casadi_real**
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f11(a, res, iw, w, mem);
+  return casadi_f12(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_contact_orientation_casadi_checkout(void) {
@@ -3061,7 +3509,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_orientation_casadi_work_bytes(casadi_i
 }
 
 /* five_bar_body_positions_casadi:(joints[4])->(frame_origins[2x6],com_positions[2x4]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=0.;
@@ -3128,7 +3576,7 @@ CASADI_SYMBOL_EXPORT int five_bar_body_positions_casadi(const casadi_real** arg,
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f12(a, res, iw, w, mem);
+  return casadi_f13(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_body_positions_casadi_checkout(void) {
@@ -3179,8 +3627,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* five_bar_body_positions_casadi_sparsity_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* five_bar_body_positions_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
-    case 1: return casadi_s4;
+    case 0: return casadi_s6;
+    case 1: return casadi_s3;
     default: return 0;
   }
 }
@@ -3202,7 +3650,7 @@ CASADI_SYMBOL_EXPORT int five_bar_body_positions_casadi_work_bytes(casadi_int *s
 }
 
 /* five_bar_closure_casadi:(joints[4])->(residual[2],jacobian[2x4]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=2.5000000000000000e-01;
@@ -3259,7 +3707,7 @@ CASADI_SYMBOL_EXPORT int five_bar_closure_casadi(const casadi_real** arg, casadi
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f13(a, res, iw, w, mem);
+  return casadi_f14(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_closure_casadi_checkout(void) {
@@ -3311,7 +3759,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* five_bar_closure_casadi_sparsity_in(casad
 CASADI_SYMBOL_EXPORT const casadi_int* five_bar_closure_casadi_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s1;
-    case 1: return casadi_s4;
+    case 1: return casadi_s3;
     default: return 0;
   }
 }
@@ -3333,7 +3781,7 @@ CASADI_SYMBOL_EXPORT int five_bar_closure_casadi_work_bytes(casadi_int *sz_arg, 
 }
 
 /* five_bar_joint_kic_casadi:(joints[4])->(joint_jacobian[4x2],joint_hessian[4x4]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22;
@@ -3493,7 +3941,7 @@ CASADI_SYMBOL_EXPORT int five_bar_joint_kic_casadi(const casadi_real** arg, casa
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f14(a, res, iw, w, mem);
+  return casadi_f15(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_joint_kic_casadi_checkout(void) {
@@ -3544,8 +3992,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* five_bar_joint_kic_casadi_sparsity_in(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* five_bar_joint_kic_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
-    case 1: return casadi_s7;
+    case 0: return casadi_s7;
+    case 1: return casadi_s8;
     default: return 0;
   }
 }
@@ -3567,7 +4015,7 @@ CASADI_SYMBOL_EXPORT int five_bar_joint_kic_casadi_work_bytes(casadi_int *sz_arg
 }
 
 /* five_bar_contact_velocity_casadi:(joints[4],qd[2])->(contact_velocity[2],drift[2]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3738,7 +4186,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_velocity_casadi(const casadi_real** ar
   const casadi_real* a[2];
   int i;
   for (i = 0; i < 2; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f15(a, res, iw, w, mem);
+  return casadi_f16(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_contact_velocity_casadi_checkout(void) {
@@ -3814,7 +4262,7 @@ CASADI_SYMBOL_EXPORT int five_bar_contact_velocity_casadi_work_bytes(casadi_int 
 }
 
 /* five_bar_cutting_dynamics_casadi:(joints[4],qd[2],qdd[2],direction[2],cutting_force)->(tau[2]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -4199,7 +4647,7 @@ CASADI_SYMBOL_EXPORT int five_bar_cutting_dynamics_casadi(const casadi_real** ar
   const casadi_real* a[5];
   int i;
   for (i = 0; i < 5; ++i) a[i] = arg[i] ? arg[i] : five_bar_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f16(a, res, iw, w, mem);
+  return casadi_f17(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int five_bar_cutting_dynamics_casadi_checkout(void) {
@@ -4343,6 +4791,25 @@ int five_bar_effective_mass(const double *joints, const double *direction, doubl
 
 int five_bar_effective_mass_work_size(void) {
   return FIVE_BAR_EFFECTIVE_MASS_WORK;
+}
+
+int five_bar_internal_impulse(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *internal_force, double *internal_moment, double *closure_impulse, double *work) {
+  const double *arg[6];
+  double *res[3];
+  arg[0] = joints;
+  arg[1] = direction;
+  arg[2] = velocity;
+  arg[3] = object_velocity;
+  arg[4] = &restitution;
+  arg[5] = &workpiece_inverse_mass;
+  res[0] = internal_force;
+  res[1] = internal_moment;
+  res[2] = closure_impulse;
+  return five_bar_internal_impulse_casadi(arg, res, 0, work, 0);
+}
+
+int five_bar_internal_impulse_work_size(void) {
+  return FIVE_BAR_INTERNAL_IMPULSE_WORK;
 }
 
 int five_bar_inertia(const double *joints, double *inertia, double *work) {

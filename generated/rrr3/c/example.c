@@ -83,6 +83,23 @@ int main(int argc, char **argv) {
     print_array("effective_mass", "mobility", mobility, 1, "1/kg");
   }
   {
+    const double direction[2] = {1.0, 0.0};
+    const double velocity[2] = {0.6, 0.0};
+    const double object_velocity[2] = {0.0, 0.0};
+    const double restitution = 0.0;
+    const double workpiece_inverse_mass = 2.857142857142857;
+    double internal_force[14];
+    double internal_moment[7];
+    double closure_impulse[4];
+    if (rrr3_internal_impulse(posture, direction, velocity, object_velocity, restitution, workpiece_inverse_mass, internal_force, internal_moment, closure_impulse, work) != 0) {
+      fprintf(stderr, "rrr3_internal_impulse failed\n");
+      return 1;
+    }
+    print_array("internal_impulse", "internal_force", internal_force, 14, "N s");
+    print_array("internal_impulse", "internal_moment", internal_moment, 7, "N m s");
+    print_array("internal_impulse", "closure_impulse", closure_impulse, 4, "N s");
+  }
+  {
     double inertia[9];
     if (rrr3_inertia(posture, inertia, work) != 0) {
       fprintf(stderr, "rrr3_inertia failed\n");

@@ -42,6 +42,7 @@
 #define casadi_f14 CASADI_PREFIX(f14)
 #define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f16 CASADI_PREFIX(f16)
+#define casadi_f17 CASADI_PREFIX(f17)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -56,6 +57,7 @@
 #define casadi_s11 CASADI_PREFIX(s11)
 #define casadi_s12 CASADI_PREFIX(s12)
 #define casadi_s13 CASADI_PREFIX(s13)
+#define casadi_s14 CASADI_PREFIX(s14)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -96,16 +98,17 @@ static const casadi_int casadi_s0[3] = {7, 1, 1};
 static const casadi_int casadi_s1[3] = {2, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
 static const casadi_int casadi_s3[3] = {3, 1, 1};
-static const casadi_int casadi_s4[3] = {3, 3, 1};
-static const casadi_int casadi_s5[3] = {3, 9, 1};
-static const casadi_int casadi_s6[3] = {2, 3, 1};
-static const casadi_int casadi_s7[3] = {2, 9, 1};
-static const casadi_int casadi_s8[3] = {2, 10, 1};
-static const casadi_int casadi_s9[3] = {2, 7, 1};
-static const casadi_int casadi_s10[3] = {4, 1, 1};
-static const casadi_int casadi_s11[3] = {4, 7, 1};
-static const casadi_int casadi_s12[3] = {7, 3, 1};
-static const casadi_int casadi_s13[3] = {7, 9, 1};
+static const casadi_int casadi_s4[3] = {2, 7, 1};
+static const casadi_int casadi_s5[3] = {1, 7, 1};
+static const casadi_int casadi_s6[3] = {4, 1, 1};
+static const casadi_int casadi_s7[3] = {3, 3, 1};
+static const casadi_int casadi_s8[3] = {3, 9, 1};
+static const casadi_int casadi_s9[3] = {2, 3, 1};
+static const casadi_int casadi_s10[3] = {2, 9, 1};
+static const casadi_int casadi_s11[3] = {2, 10, 1};
+static const casadi_int casadi_s12[3] = {4, 7, 1};
+static const casadi_int casadi_s13[3] = {7, 3, 1};
+static const casadi_int casadi_s14[3] = {7, 9, 1};
 
 /* rrr3_impulse_casadi:(joints[7],direction[2],speed,restitution,workpiece_inverse_mass)->(impulse,mobility) */
 static const casadi_real rrr3_casadi_zeros[7] = {0};  /* read in place of a NULL input */
@@ -2088,8 +2091,1132 @@ CASADI_SYMBOL_EXPORT int rrr3_effective_mass_casadi_work_bytes(casadi_int *sz_ar
   return 0;
 }
 
-/* rrr3_inertia_casadi:(joints[7])->(inertia[3x3]) */
+/* rrr3_internal_impulse_casadi:(joints[7],direction[2],velocity[2],object_velocity[2],restitution,workpiece_inverse_mass)->(internal_force[2x7],internal_moment[1x7],closure_impulse[4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110, a111;
+  a000=2.9999999999999999e-02;
+  a001=1.2000000000000000e-01;
+  a002=4.7123889999999999e+00;
+  a003=arg[0][0];
+  a002=(a002+a003);
+  a003=arg[0][1];
+  a003=(a002+a003);
+  a004=arg[0][2];
+  a004=(a003+a004);
+  a005=sin(a004);
+  a006=(a001*a005);
+  a007=6.9281999999999996e-02;
+  a004=cos(a004);
+  a008=(a007*a004);
+  a009=(a006-a008);
+  a010=2.0000000000000001e-01;
+  a011=cos(a003);
+  a012=(a010*a011);
+  a013=(a009+a012);
+  a003=sin(a003);
+  a014=(a010*a003);
+  a001=(a001*a004);
+  a007=(a007*a005);
+  a015=(a001+a007);
+  a016=(a014-a015);
+  a017=6.8067840000000004e+00;
+  a018=arg[0][3];
+  a017=(a017+a018);
+  a018=arg[0][4];
+  a018=(a017+a018);
+  a019=sin(a018);
+  a020=(a010*a019);
+  a021=casadi_sq(a020);
+  a018=cos(a018);
+  a022=(a010*a018);
+  a023=casadi_sq(a022);
+  a021=(a021+a023);
+  a021=sqrt(a021);
+  a024=(a020/a021);
+  a025=(a016*a024);
+  a026=(a022/a021);
+  a027=(a013*a026);
+  a025=(a025+a027);
+  a027=(a025*a026);
+  a027=(a013-a027);
+  a028=(a025*a024);
+  a028=(a028-a016);
+  a029=(a015*a024);
+  a030=(a009*a026);
+  a029=(a029-a030);
+  a030=(a029*a024);
+  a030=(a015-a030);
+  a031=casadi_sq(a030);
+  a032=(a029*a026);
+  a032=(a009+a032);
+  a033=casadi_sq(a032);
+  a031=(a031+a033);
+  a007=(a007-a001);
+  a001=casadi_sq(a007);
+  a031=(a031+a001);
+  a006=(a006+a008);
+  a008=casadi_sq(a006);
+  a031=(a031+a008);
+  a031=sqrt(a031);
+  a030=(a030/a031);
+  a008=(a028*a030);
+  a032=(a032/a031);
+  a033=(a027*a032);
+  a008=(a008+a033);
+  a033=(a007+a014);
+  a034=(a007/a031);
+  a035=(a033*a034);
+  a008=(a008+a035);
+  a035=(a006+a012);
+  a036=(a006/a031);
+  a037=(a035*a036);
+  a008=(a008+a037);
+  a037=(a008*a032);
+  a027=(a027-a037);
+  a037=(a008*a030);
+  a028=(a028-a037);
+  a037=8.9011790000000008e+00;
+  a038=arg[0][5];
+  a037=(a037+a038);
+  a038=arg[0][6];
+  a038=(a037+a038);
+  a039=sin(a038);
+  a040=(a010*a039);
+  a041=(a040*a034);
+  a038=cos(a038);
+  a042=(a010*a038);
+  a043=(a042*a036);
+  a041=(a041+a043);
+  a043=(a041*a030);
+  a044=casadi_sq(a043);
+  a045=(a041*a032);
+  a046=casadi_sq(a045);
+  a044=(a044+a046);
+  a046=(a041*a034);
+  a046=(a040-a046);
+  a047=casadi_sq(a046);
+  a044=(a044+a047);
+  a047=(a041*a036);
+  a047=(a047-a042);
+  a048=casadi_sq(a047);
+  a044=(a044+a048);
+  a044=sqrt(a044);
+  a043=(a043/a044);
+  a048=(a028*a043);
+  a045=(a045/a044);
+  a049=(a027*a045);
+  a048=(a048+a049);
+  a049=(a008*a034);
+  a049=(a049-a033);
+  a046=(a046/a044);
+  a050=(a049*a046);
+  a048=(a048+a050);
+  a050=(a008*a036);
+  a050=(a035-a050);
+  a047=(a047/a044);
+  a051=(a050*a047);
+  a048=(a048+a051);
+  a051=(a048*a045);
+  a027=(a027-a051);
+  a051=(a048*a043);
+  a028=(a028-a051);
+  a051=casadi_sq(a028);
+  a052=casadi_sq(a027);
+  a051=(a051+a052);
+  a052=(a048*a046);
+  a049=(a049-a052);
+  a052=casadi_sq(a049);
+  a051=(a051+a052);
+  a052=(a048*a047);
+  a050=(a050-a052);
+  a052=casadi_sq(a050);
+  a051=(a051+a052);
+  a051=sqrt(a051);
+  a027=(a027/a051);
+  a052=2.2000000000000000e-01;
+  a053=cos(a002);
+  a054=(a052*a053);
+  a055=(a013+a054);
+  a056=(a027*a055);
+  a028=(a028/a051);
+  a002=sin(a002);
+  a057=(a052*a002);
+  a058=(a016+a057);
+  a059=(a028*a058);
+  a056=(a056-a059);
+  a049=(a049/a051);
+  a059=(a033+a057);
+  a060=(a049*a059);
+  a056=(a056-a060);
+  a050=(a050/a051);
+  a060=(a035+a054);
+  a061=(a050*a060);
+  a056=(a056+a061);
+  a056=(a056/a051);
+  a061=8.0000000000000002e-02;
+  a062=(a061*a004);
+  a063=(a014-a062);
+  a064=(a063*a056);
+  a014=(a014+a057);
+  a014=(a014-a062);
+  a064=(a064-a014);
+  a065=(a032*a055);
+  a066=(a030*a058);
+  a065=(a065-a066);
+  a066=(a034*a059);
+  a065=(a065+a066);
+  a066=(a036*a060);
+  a065=(a065+a066);
+  a066=(a008*a056);
+  a065=(a065-a066);
+  a066=(a045*a055);
+  a067=(a043*a058);
+  a066=(a066-a067);
+  a067=(a046*a059);
+  a066=(a066-a067);
+  a067=(a047*a060);
+  a066=(a066+a067);
+  a067=(a048*a056);
+  a066=(a066-a067);
+  a066=(a066/a044);
+  a067=(a041*a066);
+  a065=(a065+a067);
+  a065=(a065/a031);
+  a067=(a062*a065);
+  a064=(a064-a067);
+  a067=arg[1][0];
+  a064=(a064*a067);
+  a068=(a061*a005);
+  a012=(a012+a068);
+  a069=(a012+a054);
+  a070=(a012*a056);
+  a070=(a069-a070);
+  a071=(a068*a065);
+  a070=(a070-a071);
+  a071=arg[1][1];
+  a070=(a070*a071);
+  a064=(a064+a070);
+  a070=4.2966699999999998e-03;
+  a072=6.0499999999999998e-03;
+  a073=casadi_sq(a053);
+  a073=(a072*a073);
+  a070=(a070+a073);
+  a073=casadi_sq(a002);
+  a073=(a072*a073);
+  a070=(a070+a073);
+  a073=4.0000000000000002e-01;
+  a074=casadi_sq(a069);
+  a074=(a073*a074);
+  a070=(a070+a074);
+  a074=casadi_sq(a014);
+  a074=(a073*a074);
+  a070=(a070+a074);
+  a074=2.9999999999999999e-01;
+  a075=1.0000000000000001e-01;
+  a076=(a075*a011);
+  a054=(a076+a054);
+  a077=casadi_sq(a054);
+  a077=(a074*a077);
+  a070=(a070+a077);
+  a077=(a075*a003);
+  a077=(a077+a057);
+  a057=casadi_sq(a077);
+  a057=(a074*a057);
+  a070=(a070+a057);
+  a057=2.2799999999999999e-03;
+  a078=(a000*a011);
+  a079=(a078*a054);
+  a079=(a057+a079);
+  a080=(a000*a077);
+  a080=(a080*a003);
+  a079=(a079+a080);
+  a080=(a073*a069);
+  a080=(a080*a012);
+  a079=(a079+a080);
+  a080=(a073*a014);
+  a080=(a080*a063);
+  a079=(a079+a080);
+  a080=(a056*a079);
+  a070=(a070-a080);
+  a080=1.2800000000000001e-03;
+  a081=3.2000000000000001e-02;
+  a082=(a081*a069);
+  a082=(a082*a005);
+  a082=(a080+a082);
+  a083=(a081*a004);
+  a084=(a083*a014);
+  a082=(a082-a084);
+  a084=(a065*a082);
+  a070=(a070-a084);
+  a084=casadi_sq(a012);
+  a084=(a073*a084);
+  a057=(a057+a084);
+  a084=casadi_sq(a063);
+  a084=(a073*a084);
+  a057=(a057+a084);
+  a084=3.0000000000000005e-03;
+  a011=casadi_sq(a011);
+  a011=(a084*a011);
+  a057=(a057+a011);
+  a011=casadi_sq(a003);
+  a011=(a084*a011);
+  a057=(a057+a011);
+  a011=(a056*a057);
+  a011=(a079-a011);
+  a085=(a081*a012);
+  a085=(a085*a005);
+  a085=(a080+a085);
+  a086=(a083*a063);
+  a085=(a085-a086);
+  a086=(a065*a085);
+  a011=(a011-a086);
+  a086=(a011*a056);
+  a070=(a070-a086);
+  a086=(a056*a085);
+  a086=(a082-a086);
+  a087=2.5600000000000002e-03;
+  a088=casadi_sq(a004);
+  a088=(a087*a088);
+  a088=(a080+a088);
+  a089=casadi_sq(a005);
+  a087=(a087*a089);
+  a088=(a088+a087);
+  a087=(a065*a088);
+  a086=(a086-a087);
+  a087=(a086*a065);
+  a070=(a070-a087);
+  a087=(a025*a056);
+  a089=(a024*a058);
+  a090=(a026*a055);
+  a089=(a089+a090);
+  a087=(a087-a089);
+  a089=(a029*a065);
+  a087=(a087-a089);
+  a087=(a087/a021);
+  a089=1.0000000000000000e-03;
+  a090=casadi_sq(a018);
+  a090=(a084*a090);
+  a090=(a089+a090);
+  a091=casadi_sq(a019);
+  a091=(a084*a091);
+  a090=(a090+a091);
+  a091=(a087*a090);
+  a092=(a091*a087);
+  a070=(a070+a092);
+  a092=casadi_sq(a038);
+  a092=(a084*a092);
+  a092=(a089+a092);
+  a093=casadi_sq(a039);
+  a084=(a084*a093);
+  a092=(a092+a084);
+  a084=(a066*a092);
+  a093=(a084*a066);
+  a070=(a070+a093);
+  a093=(a064/a070);
+  a094=sin(a017);
+  a095=(a052*a094);
+  a096=(a020+a095);
+  a024=(a024*a096);
+  a017=cos(a017);
+  a097=(a052*a017);
+  a098=(a022+a097);
+  a026=(a026*a098);
+  a024=(a024+a026);
+  a028=(a028*a096);
+  a027=(a027*a098);
+  a028=(a028-a027);
+  a028=(a028/a051);
+  a027=(a025*a028);
+  a024=(a024+a027);
+  a030=(a030*a096);
+  a032=(a032*a098);
+  a030=(a030-a032);
+  a032=(a008*a028);
+  a030=(a030-a032);
+  a043=(a043*a096);
+  a045=(a045*a098);
+  a043=(a043-a045);
+  a045=(a048*a028);
+  a043=(a043-a045);
+  a043=(a043/a044);
+  a045=(a041*a043);
+  a030=(a030+a045);
+  a030=(a030/a031);
+  a045=(a029*a030);
+  a024=(a024-a045);
+  a024=(a024/a021);
+  a045=(a091*a024);
+  a032=(a011*a028);
+  a027=(a086*a030);
+  a032=(a032+a027);
+  a027=(a000*a018);
+  a026=(a075*a018);
+  a097=(a026+a097);
+  a099=(a027*a097);
+  a099=(a089+a099);
+  a100=(a075*a019);
+  a100=(a100+a095);
+  a095=(a000*a100);
+  a095=(a095*a019);
+  a099=(a099+a095);
+  a095=(a087*a099);
+  a032=(a032+a095);
+  a045=(a045-a032);
+  a032=(a084*a043);
+  a045=(a045+a032);
+  a032=(a045/a070);
+  a095=(a063*a028);
+  a101=(a062*a030);
+  a095=(a095-a101);
+  a095=(a095*a067);
+  a101=(a012*a028);
+  a102=(a068*a030);
+  a101=(a101+a102);
+  a101=(a101*a071);
+  a095=(a095-a101);
+  a101=(a032*a064);
+  a095=(a095-a101);
+  a101=(a028*a057);
+  a102=(a030*a085);
+  a101=(a101+a102);
+  a102=(a101*a028);
+  a103=(a028*a085);
+  a104=(a030*a088);
+  a103=(a103+a104);
+  a104=(a103*a030);
+  a102=(a102+a104);
+  a104=3.0166699999999999e-03;
+  a105=casadi_sq(a017);
+  a105=(a072*a105);
+  a105=(a104+a105);
+  a106=casadi_sq(a094);
+  a106=(a072*a106);
+  a105=(a105+a106);
+  a106=casadi_sq(a097);
+  a106=(a074*a106);
+  a105=(a105+a106);
+  a106=casadi_sq(a100);
+  a106=(a074*a106);
+  a105=(a105+a106);
+  a106=(a024*a099);
+  a105=(a105-a106);
+  a102=(a102+a105);
+  a105=(a024*a090);
+  a105=(a099-a105);
+  a106=(a105*a024);
+  a102=(a102-a106);
+  a106=(a043*a092);
+  a107=(a106*a043);
+  a102=(a102+a107);
+  a107=(a045*a032);
+  a102=(a102-a107);
+  a107=(a095/a102);
+  a108=sin(a037);
+  a109=(a052*a108);
+  a110=(a040+a109);
+  a049=(a049*a110);
+  a037=cos(a037);
+  a052=(a052*a037);
+  a111=(a042+a052);
+  a050=(a050*a111);
+  a049=(a049-a050);
+  a049=(a049/a051);
+  a101=(a101*a049);
+  a046=(a046*a110);
+  a047=(a047*a111);
+  a046=(a046-a047);
+  a048=(a048*a049);
+  a046=(a046-a048);
+  a046=(a046/a044);
+  a041=(a041*a046);
+  a034=(a034*a110);
+  a036=(a036*a111);
+  a034=(a034+a036);
+  a008=(a008*a049);
+  a034=(a034+a008);
+  a041=(a041-a034);
+  a041=(a041/a031);
+  a103=(a103*a041);
+  a101=(a101+a103);
+  a025=(a025*a049);
+  a029=(a029*a041);
+  a025=(a025-a029);
+  a025=(a025/a021);
+  a105=(a105*a025);
+  a101=(a101-a105);
+  a105=(a000*a038);
+  a021=(a075*a038);
+  a052=(a021+a052);
+  a029=(a105*a052);
+  a029=(a089+a029);
+  a103=(a075*a039);
+  a103=(a103+a109);
+  a109=(a000*a103);
+  a109=(a109*a039);
+  a029=(a029+a109);
+  a109=(a043*a029);
+  a101=(a101-a109);
+  a106=(a106*a046);
+  a101=(a101+a106);
+  a091=(a091*a025);
+  a011=(a011*a049);
+  a086=(a086*a041);
+  a011=(a011+a086);
+  a091=(a091-a011);
+  a011=(a066*a029);
+  a091=(a091-a011);
+  a084=(a084*a046);
+  a091=(a091+a084);
+  a084=(a091/a070);
+  a045=(a045*a084);
+  a101=(a101-a045);
+  a045=(a101/a102);
+  a011=(a063*a049);
+  a086=(a062*a041);
+  a011=(a011-a086);
+  a011=(a011*a067);
+  a086=(a012*a049);
+  a106=(a068*a041);
+  a086=(a086+a106);
+  a086=(a086*a071);
+  a011=(a011-a086);
+  a086=(a084*a064);
+  a011=(a011-a086);
+  a086=(a045*a095);
+  a011=(a011-a086);
+  a086=(a049*a057);
+  a106=(a041*a085);
+  a086=(a086+a106);
+  a086=(a086*a049);
+  a106=(a049*a085);
+  a109=(a041*a088);
+  a106=(a106+a109);
+  a106=(a106*a041);
+  a086=(a086+a106);
+  a106=(a025*a090);
+  a106=(a106*a025);
+  a086=(a086+a106);
+  a106=casadi_sq(a037);
+  a106=(a072*a106);
+  a104=(a104+a106);
+  a106=casadi_sq(a108);
+  a072=(a072*a106);
+  a104=(a104+a072);
+  a072=casadi_sq(a052);
+  a072=(a074*a072);
+  a104=(a104+a072);
+  a072=casadi_sq(a103);
+  a072=(a074*a072);
+  a104=(a104+a072);
+  a072=(a046*a029);
+  a104=(a104-a072);
+  a086=(a086+a104);
+  a104=(a046*a092);
+  a104=(a029-a104);
+  a104=(a104*a046);
+  a086=(a086-a104);
+  a101=(a101*a045);
+  a086=(a086-a101);
+  a091=(a091*a084);
+  a086=(a086-a091);
+  a091=(a011/a086);
+  a045=(a045*a091);
+  a107=(a107-a045);
+  a032=(a032*a107);
+  a093=(a093-a032);
+  a084=(a084*a091);
+  a093=(a093-a084);
+  a084=casadi_sq(a067);
+  a032=casadi_sq(a071);
+  a084=(a084+a032);
+  a032=sqrt(a084);
+  a093=(a093/a032);
+  a045=-1.;
+  a101=arg[4][0];
+  a045=(a045-a101);
+  a101=arg[5][0];
+  a095=casadi_sq(a095);
+  a095=(a095/a102);
+  a011=casadi_sq(a011);
+  a011=(a011/a086);
+  a095=(a095+a011);
+  a064=casadi_sq(a064);
+  a064=(a064/a070);
+  a095=(a095+a064);
+  a095=(a095/a084);
+  a101=(a101+a095);
+  a045=(a045/a101);
+  a067=(a067/a032);
+  a101=arg[2][0];
+  a095=arg[3][0];
+  a101=(a101-a095);
+  a101=(a067*a101);
+  a071=(a071/a032);
+  a095=arg[2][1];
+  a084=arg[3][1];
+  a095=(a095-a084);
+  a095=(a071*a095);
+  a101=(a101+a095);
+  a045=(a045*a101);
+  a093=(a093*a045);
+  a056=(a056*a093);
+  a107=(a107/a032);
+  a107=(a107*a045);
+  a028=(a028*a107);
+  a056=(a056+a028);
+  a091=(a091/a032);
+  a091=(a091*a045);
+  a049=(a049*a091);
+  a056=(a056+a049);
+  a049=(a000*a056);
+  a049=(a049*a003);
+  a032=(a074*a093);
+  a028=(a032*a077);
+  a049=(a049-a028);
+  a028=5.5000000000000000e-02;
+  a101=(a028*a093);
+  a101=(a101*a002);
+  a095=(a049-a101);
+  a084=(a073*a056);
+  a064=(a084*a063);
+  a065=(a065*a093);
+  a030=(a030*a107);
+  a065=(a065+a030);
+  a041=(a041*a091);
+  a065=(a065+a041);
+  a083=(a083*a065);
+  a073=(a073*a093);
+  a041=(a073*a014);
+  a083=(a083+a041);
+  a064=(a064-a083);
+  a095=(a095+a064);
+  a067=(a045*a067);
+  a095=(a095-a067);
+  a083=casadi_sq(a033);
+  a083=(a083+a001);
+  a001=casadi_sq(a040);
+  a083=(a083+a001);
+  a083=sqrt(a083);
+  a001=(a033/a083);
+  a041=(a016*a001);
+  a030=(a007/a083);
+  a070=(a015*a030);
+  a041=(a041-a070);
+  a070=(a041*a001);
+  a070=(a070-a016);
+  a011=(a013*a001);
+  a086=(a009*a030);
+  a011=(a011+a086);
+  a086=(a011*a001);
+  a086=(a013-a086);
+  a102=casadi_sq(a086);
+  a104=(a011*a030);
+  a104=(a009-a104);
+  a072=casadi_sq(a104);
+  a102=(a102+a072);
+  a102=(a102+a023);
+  a040=(a040/a083);
+  a023=(a011*a040);
+  a072=casadi_sq(a023);
+  a102=(a102+a072);
+  a102=sqrt(a102);
+  a086=(a086/a102);
+  a072=(a070*a086);
+  a106=(a041*a030);
+  a106=(a015+a106);
+  a104=(a104/a102);
+  a109=(a106*a104);
+  a072=(a072+a109);
+  a022=(a022/a102);
+  a109=(a020*a022);
+  a072=(a072-a109);
+  a109=(a041*a040);
+  a023=(a023/a102);
+  a031=(a109*a023);
+  a072=(a072-a031);
+  a031=(a072*a086);
+  a070=(a070-a031);
+  a031=casadi_sq(a070);
+  a034=(a072*a104);
+  a106=(a106-a034);
+  a034=casadi_sq(a106);
+  a031=(a031+a034);
+  a034=(a072*a022);
+  a020=(a020+a034);
+  a034=casadi_sq(a020);
+  a031=(a031+a034);
+  a034=(a072*a023);
+  a109=(a109+a034);
+  a034=casadi_sq(a109);
+  a031=(a031+a034);
+  a031=sqrt(a031);
+  a070=(a070/a031);
+  a079=(a079*a093);
+  a057=(a057*a056);
+  a079=(a079-a057);
+  a057=(a085*a065);
+  a079=(a079-a057);
+  a045=(a045*a071);
+  a071=(a012*a045);
+  a057=(a063*a067);
+  a071=(a071-a057);
+  a079=(a079-a071);
+  a071=(a070*a079);
+  a106=(a106/a031);
+  a082=(a082*a093);
+  a085=(a085*a056);
+  a082=(a082-a085);
+  a088=(a088*a065);
+  a082=(a082-a088);
+  a088=(a062*a067);
+  a068=(a068*a045);
+  a088=(a088+a068);
+  a082=(a082-a088);
+  a088=(a106*a082);
+  a071=(a071+a088);
+  a020=(a020/a031);
+  a099=(a099*a107);
+  a087=(a087*a093);
+  a024=(a024*a107);
+  a087=(a087+a024);
+  a025=(a025*a091);
+  a087=(a087+a025);
+  a090=(a090*a087);
+  a099=(a099-a090);
+  a090=(a020*a099);
+  a071=(a071+a090);
+  a109=(a109/a031);
+  a029=(a029*a091);
+  a066=(a066*a093);
+  a043=(a043*a107);
+  a066=(a066+a043);
+  a046=(a046*a091);
+  a066=(a066+a046);
+  a092=(a092*a066);
+  a029=(a029-a092);
+  a092=(a109*a029);
+  a071=(a071-a092);
+  a092=(a035*a001);
+  a046=(a006*a030);
+  a092=(a092+a046);
+  a046=(a042*a040);
+  a092=(a092+a046);
+  a046=(a092*a001);
+  a046=(a035-a046);
+  a043=(a046*a086);
+  a090=(a092*a030);
+  a090=(a006-a090);
+  a025=(a090*a104);
+  a043=(a043+a025);
+  a025=(a092*a040);
+  a025=(a025-a042);
+  a042=(a025*a023);
+  a043=(a043+a042);
+  a042=(a043*a086);
+  a046=(a046-a042);
+  a042=(a046*a070);
+  a024=(a043*a104);
+  a090=(a090-a024);
+  a024=(a090*a106);
+  a042=(a042+a024);
+  a024=(a043*a022);
+  a088=(a024*a020);
+  a042=(a042+a088);
+  a088=(a043*a023);
+  a025=(a025-a088);
+  a088=(a025*a109);
+  a042=(a042-a088);
+  a070=(a042*a070);
+  a046=(a046-a070);
+  a070=casadi_sq(a046);
+  a106=(a042*a106);
+  a090=(a090-a106);
+  a106=casadi_sq(a090);
+  a070=(a070+a106);
+  a020=(a042*a020);
+  a024=(a024-a020);
+  a020=casadi_sq(a024);
+  a070=(a070+a020);
+  a109=(a042*a109);
+  a025=(a025+a109);
+  a109=casadi_sq(a025);
+  a070=(a070+a109);
+  a070=sqrt(a070);
+  a046=(a046/a070);
+  a046=(a046*a079);
+  a090=(a090/a070);
+  a090=(a090*a082);
+  a046=(a046+a090);
+  a024=(a024/a070);
+  a024=(a024*a099);
+  a046=(a046+a024);
+  a025=(a025/a070);
+  a025=(a025*a029);
+  a046=(a046+a025);
+  a046=(a046/a070);
+  a042=(a042*a046);
+  a071=(a071-a042);
+  a071=(a071/a031);
+  a095=(a095-a071);
+  a040=(a040*a029);
+  a001=(a001*a079);
+  a030=(a030*a082);
+  a001=(a001+a030);
+  a040=(a040-a001);
+  a092=(a092*a046);
+  a040=(a040+a092);
+  a041=(a041*a071);
+  a040=(a040-a041);
+  a086=(a086*a079);
+  a104=(a104*a082);
+  a086=(a086+a104);
+  a022=(a022*a099);
+  a086=(a086-a022);
+  a023=(a023*a029);
+  a086=(a086+a023);
+  a043=(a043*a046);
+  a086=(a086-a043);
+  a072=(a072*a071);
+  a086=(a086-a072);
+  a086=(a086/a102);
+  a011=(a011*a086);
+  a040=(a040+a011);
+  a040=(a040/a083);
+  a095=(a095-a040);
+  if (res[0]!=0) res[0][0]=a095;
+  a095=(a028*a053);
+  a095=(a095*a093);
+  a032=(a032*a054);
+  a078=(a078*a056);
+  a032=(a032-a078);
+  a078=(a095+a032);
+  a073=(a073*a069);
+  a081=(a081*a065);
+  a081=(a081*a005);
+  a073=(a073-a081);
+  a084=(a084*a012);
+  a073=(a073-a084);
+  a078=(a078+a073);
+  a078=(a078-a045);
+  a078=(a078-a086);
+  a078=(a078-a046);
+  if (res[0]!=0) res[0][1]=a078;
+  a078=(a049+a064);
+  a078=(a078-a067);
+  a078=(a078-a071);
+  a078=(a078-a040);
+  if (res[0]!=0) res[0][2]=a078;
+  a078=(a032+a073);
+  a078=(a078-a045);
+  a078=(a078-a086);
+  a078=(a078-a046);
+  if (res[0]!=0) res[0][3]=a078;
+  a078=(a064-a067);
+  a078=(a078-a071);
+  a078=(a078-a040);
+  if (res[0]!=0) res[0][4]=a078;
+  a078=(a073-a045);
+  a078=(a078-a086);
+  a078=(a078-a046);
+  if (res[0]!=0) res[0][5]=a078;
+  a078=(a028*a107);
+  a078=(a078*a094);
+  a084=(a071-a078);
+  a081=(a000*a087);
+  a081=(a081*a019);
+  a083=(a074*a107);
+  a011=(a083*a100);
+  a081=(a081-a011);
+  a084=(a084+a081);
+  if (res[0]!=0) res[0][6]=a084;
+  a084=(a028*a017);
+  a084=(a084*a107);
+  a011=(a086+a084);
+  a083=(a083*a097);
+  a027=(a027*a087);
+  a083=(a083-a027);
+  a011=(a011+a083);
+  if (res[0]!=0) res[0][7]=a011;
+  a011=(a071+a081);
+  if (res[0]!=0) res[0][8]=a011;
+  a011=(a086+a083);
+  if (res[0]!=0) res[0][9]=a011;
+  a011=(a028*a091);
+  a011=(a011*a108);
+  a027=(a040-a011);
+  a000=(a000*a066);
+  a000=(a000*a039);
+  a074=(a074*a091);
+  a102=(a074*a103);
+  a000=(a000-a102);
+  a027=(a027+a000);
+  if (res[0]!=0) res[0][10]=a027;
+  a028=(a028*a037);
+  a028=(a028*a091);
+  a027=(a046+a028);
+  a074=(a074*a052);
+  a105=(a105*a066);
+  a074=(a074-a105);
+  a027=(a027+a074);
+  if (res[0]!=0) res[0][11]=a027;
+  a027=(a040+a000);
+  if (res[0]!=0) res[0][12]=a027;
+  a027=(a046+a074);
+  if (res[0]!=0) res[0][13]=a027;
+  a027=(a089*a093);
+  a105=(a089*a056);
+  a027=(a027-a105);
+  a105=(a080*a093);
+  a056=(a080*a056);
+  a105=(a105-a056);
+  a080=(a080*a065);
+  a105=(a105-a080);
+  a027=(a027+a105);
+  a080=2.0166699999999999e-03;
+  a093=(a080*a093);
+  a093=(a027+a093);
+  a065=(a067*a014);
+  a093=(a093+a065);
+  a058=(a071*a058);
+  a093=(a093+a058);
+  a059=(a040*a059);
+  a093=(a093+a059);
+  a054=(a032*a054);
+  a093=(a093+a054);
+  a054=(a073*a069);
+  a093=(a093+a054);
+  a069=(a045*a069);
+  a093=(a093-a069);
+  a055=(a086*a055);
+  a093=(a093-a055);
+  a060=(a046*a060);
+  a093=(a093-a060);
+  a077=(a049*a077);
+  a093=(a093-a077);
+  a014=(a064*a014);
+  a093=(a093-a014);
+  a014=1.1000000000000000e-01;
+  a053=(a014*a053);
+  a053=(a053*a095);
+  a093=(a093+a053);
+  a101=(a014*a101);
+  a101=(a101*a002);
+  a093=(a093+a101);
+  if (res[1]!=0) res[1][0]=a093;
+  a093=(a067*a063);
+  a027=(a027+a093);
+  a016=(a071*a016);
+  a027=(a027+a016);
+  a033=(a040*a033);
+  a027=(a027+a033);
+  a033=(a073*a012);
+  a027=(a027+a033);
+  a012=(a045*a012);
+  a027=(a027-a012);
+  a013=(a086*a013);
+  a027=(a027-a013);
+  a035=(a046*a035);
+  a027=(a027-a035);
+  a063=(a064*a063);
+  a027=(a027-a063);
+  a076=(a076*a032);
+  a027=(a027+a076);
+  a049=(a075*a049);
+  a049=(a049*a003);
+  a027=(a027-a049);
+  if (res[1]!=0) res[1][1]=a027;
+  a015=(a071*a015);
+  a105=(a105-a015);
+  a007=(a040*a007);
+  a105=(a105+a007);
+  a009=(a086*a009);
+  a105=(a105-a009);
+  a006=(a046*a006);
+  a105=(a105-a006);
+  a062=(a062*a064);
+  a105=(a105+a062);
+  a073=(a061*a073);
+  a073=(a073*a005);
+  a105=(a105+a073);
+  a067=(a061*a067);
+  a067=(a067*a004);
+  a105=(a105-a067);
+  a061=(a061*a045);
+  a061=(a061*a005);
+  a105=(a105-a061);
+  if (res[1]!=0) res[1][2]=a105;
+  a105=(a089*a107);
+  a087=(a089*a087);
+  a105=(a105-a087);
+  a107=(a080*a107);
+  a107=(a105+a107);
+  a098=(a086*a098);
+  a107=(a107+a098);
+  a097=(a083*a097);
+  a107=(a107+a097);
+  a096=(a071*a096);
+  a107=(a107-a096);
+  a100=(a081*a100);
+  a107=(a107-a100);
+  a017=(a014*a017);
+  a017=(a017*a084);
+  a107=(a107+a017);
+  a078=(a014*a078);
+  a078=(a078*a094);
+  a107=(a107+a078);
+  if (res[1]!=0) res[1][3]=a107;
+  a026=(a026*a083);
+  a105=(a105+a026);
+  a026=(a010*a086);
+  a026=(a026*a018);
+  a105=(a105+a026);
+  a081=(a075*a081);
+  a081=(a081*a019);
+  a105=(a105-a081);
+  a081=(a010*a071);
+  a081=(a081*a019);
+  a105=(a105-a081);
+  if (res[1]!=0) res[1][4]=a105;
+  a105=(a089*a091);
+  a089=(a089*a066);
+  a105=(a105-a089);
+  a080=(a080*a091);
+  a080=(a105+a080);
+  a111=(a046*a111);
+  a080=(a080+a111);
+  a052=(a074*a052);
+  a080=(a080+a052);
+  a110=(a040*a110);
+  a080=(a080-a110);
+  a103=(a000*a103);
+  a080=(a080-a103);
+  a037=(a014*a037);
+  a037=(a037*a028);
+  a080=(a080+a037);
+  a014=(a014*a011);
+  a014=(a014*a108);
+  a080=(a080+a014);
+  if (res[1]!=0) res[1][5]=a080;
+  a021=(a021*a074);
+  a105=(a105+a021);
+  a021=(a010*a046);
+  a021=(a021*a038);
+  a105=(a105+a021);
+  a075=(a075*a000);
+  a075=(a075*a039);
+  a105=(a105-a075);
+  a010=(a010*a040);
+  a010=(a010*a039);
+  a105=(a105-a010);
+  if (res[1]!=0) res[1][6]=a105;
+  if (res[2]!=0) res[2][0]=a071;
+  if (res[2]!=0) res[2][1]=a086;
+  if (res[2]!=0) res[2][2]=a040;
+  if (res[2]!=0) res[2][3]=a046;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rrr3_internal_impulse_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  const casadi_real* a[6];
+  int i;
+  for (i = 0; i < 6; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
+  return casadi_f3(a, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int rrr3_internal_impulse_casadi_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void rrr3_internal_impulse_casadi_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void rrr3_internal_impulse_casadi_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void rrr3_internal_impulse_casadi_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int rrr3_internal_impulse_casadi_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int rrr3_internal_impulse_casadi_n_out(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_real rrr3_internal_impulse_casadi_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rrr3_internal_impulse_casadi_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "joints";
+    case 1: return "direction";
+    case 2: return "velocity";
+    case 3: return "object_velocity";
+    case 4: return "restitution";
+    case 5: return "workpiece_inverse_mass";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rrr3_internal_impulse_casadi_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "internal_force";
+    case 1: return "internal_moment";
+    case 2: return "closure_impulse";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rrr3_internal_impulse_casadi_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    case 3: return casadi_s1;
+    case 4: return casadi_s2;
+    case 5: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rrr3_internal_impulse_casadi_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s5;
+    case 2: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int rrr3_internal_impulse_casadi_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 3;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rrr3_internal_impulse_casadi_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* rrr3_inertia_casadi:(joints[7])->(inertia[3x3]) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2618,7 +3745,7 @@ CASADI_SYMBOL_EXPORT int rrr3_inertia_casadi(const casadi_real** arg, casadi_rea
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f3(a, res, iw, w, mem);
+  return casadi_f4(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_inertia_casadi_checkout(void) {
@@ -2668,7 +3795,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* rrr3_inertia_casadi_sparsity_in(casadi_in
 
 CASADI_SYMBOL_EXPORT const casadi_int* rrr3_inertia_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -2690,7 +3817,7 @@ CASADI_SYMBOL_EXPORT int rrr3_inertia_casadi_work_bytes(casadi_int *sz_arg, casa
 }
 
 /* rrr3_inertia_power_casadi:(joints[7])->(inertia_power[3x9]) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -4363,7 +5490,7 @@ CASADI_SYMBOL_EXPORT int rrr3_inertia_power_casadi(const casadi_real** arg, casa
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f4(a, res, iw, w, mem);
+  return casadi_f5(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_inertia_power_casadi_checkout(void) {
@@ -4413,7 +5540,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* rrr3_inertia_power_casadi_sparsity_in(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* rrr3_inertia_power_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -4435,7 +5562,7 @@ CASADI_SYMBOL_EXPORT int rrr3_inertia_power_casadi_work_bytes(casadi_int *sz_arg
 }
 
 /* rrr3_gravity_casadi:(joints[7])->(gravity[3]) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)iw; (void)w; (void)mem;
   casadi_real a0;
   a0=0.;
@@ -4449,7 +5576,7 @@ CASADI_SYMBOL_EXPORT int rrr3_gravity_casadi(const casadi_real** arg, casadi_rea
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f5(a, res, iw, w, mem);
+  return casadi_f6(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_gravity_casadi_checkout(void) {
@@ -4521,7 +5648,7 @@ CASADI_SYMBOL_EXPORT int rrr3_gravity_casadi_work_bytes(casadi_int *sz_arg, casa
 }
 
 /* rrr3_inverse_dynamics_casadi:(joints[7],qd[3],qdd[3])->(tau[3]) */
-static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -6404,7 +7531,7 @@ CASADI_SYMBOL_EXPORT int rrr3_inverse_dynamics_casadi(const casadi_real** arg, c
   const casadi_real* a[3];
   int i;
   for (i = 0; i < 3; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f6(a, res, iw, w, mem);
+  return casadi_f7(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_inverse_dynamics_casadi_checkout(void) {
@@ -6480,7 +7607,7 @@ CASADI_SYMBOL_EXPORT int rrr3_inverse_dynamics_casadi_work_bytes(casadi_int *sz_
 }
 
 /* rrr3_forward_dynamics_casadi:(joints[7],qd[3],tau[3])->(qdd[3]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -8374,7 +9501,7 @@ CASADI_SYMBOL_EXPORT int rrr3_forward_dynamics_casadi(const casadi_real** arg, c
   const casadi_real* a[3];
   int i;
   for (i = 0; i < 3; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f7(a, res, iw, w, mem);
+  return casadi_f8(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_forward_dynamics_casadi_checkout(void) {
@@ -8450,7 +9577,7 @@ CASADI_SYMBOL_EXPORT int rrr3_forward_dynamics_casadi_work_bytes(casadi_int *sz_
 }
 
 /* rrr3_contact_position_casadi:(joints[7])->(contact_position[2]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=2.0000000000000001e-01;
@@ -8490,7 +9617,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_position_casadi(const casadi_real** arg, c
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f8(a, res, iw, w, mem);
+  return casadi_f9(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_contact_position_casadi_checkout(void) {
@@ -8562,7 +9689,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_position_casadi_work_bytes(casadi_int *sz_
 }
 
 /* rrr3_contact_jacobian_casadi:(joints[7])->(contact_jacobian[2x3]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -8839,7 +9966,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_jacobian_casadi(const casadi_real** arg, c
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f9(a, res, iw, w, mem);
+  return casadi_f10(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_contact_jacobian_casadi_checkout(void) {
@@ -8889,7 +10016,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* rrr3_contact_jacobian_casadi_sparsity_in(
 
 CASADI_SYMBOL_EXPORT const casadi_int* rrr3_contact_jacobian_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s9;
     default: return 0;
   }
 }
@@ -8911,7 +10038,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_jacobian_casadi_work_bytes(casadi_int *sz_
 }
 
 /* rrr3_contact_hessian_casadi:(joints[7])->(contact_hessian[2x9]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -9941,7 +11068,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_hessian_casadi(const casadi_real** arg, ca
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f10(a, res, iw, w, mem);
+  return casadi_f11(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_contact_hessian_casadi_checkout(void) {
@@ -9991,7 +11118,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* rrr3_contact_hessian_casadi_sparsity_in(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* rrr3_contact_hessian_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }
@@ -10013,7 +11140,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_hessian_casadi_work_bytes(casadi_int *sz_a
 }
 
 /* rrr3_contact_orientation_casadi:(joints[7])->(contact_orientation) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1;
   a0=4.7123889999999999e+00;
@@ -10031,7 +11158,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_orientation_casadi(const casadi_real** arg
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f11(a, res, iw, w, mem);
+  return casadi_f12(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_contact_orientation_casadi_checkout(void) {
@@ -10103,7 +11230,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_orientation_casadi_work_bytes(casadi_int *
 }
 
 /* rrr3_body_positions_casadi:(joints[7])->(frame_origins[2x10],com_positions[2x7]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -10231,7 +11358,7 @@ CASADI_SYMBOL_EXPORT int rrr3_body_positions_casadi(const casadi_real** arg, cas
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f12(a, res, iw, w, mem);
+  return casadi_f13(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_body_positions_casadi_checkout(void) {
@@ -10282,8 +11409,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* rrr3_body_positions_casadi_sparsity_in(ca
 
 CASADI_SYMBOL_EXPORT const casadi_int* rrr3_body_positions_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
-    case 1: return casadi_s9;
+    case 0: return casadi_s11;
+    case 1: return casadi_s4;
     default: return 0;
   }
 }
@@ -10305,7 +11432,7 @@ CASADI_SYMBOL_EXPORT int rrr3_body_positions_casadi_work_bytes(casadi_int *sz_ar
 }
 
 /* rrr3_closure_casadi:(joints[7])->(residual[4],jacobian[4x7]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22;
@@ -10448,7 +11575,7 @@ CASADI_SYMBOL_EXPORT int rrr3_closure_casadi(const casadi_real** arg, casadi_rea
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f13(a, res, iw, w, mem);
+  return casadi_f14(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_closure_casadi_checkout(void) {
@@ -10499,8 +11626,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* rrr3_closure_casadi_sparsity_in(casadi_in
 
 CASADI_SYMBOL_EXPORT const casadi_int* rrr3_closure_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
-    case 1: return casadi_s11;
+    case 0: return casadi_s6;
+    case 1: return casadi_s12;
     default: return 0;
   }
 }
@@ -10522,7 +11649,7 @@ CASADI_SYMBOL_EXPORT int rrr3_closure_casadi_work_bytes(casadi_int *sz_arg, casa
 }
 
 /* rrr3_joint_kic_casadi:(joints[7])->(joint_jacobian[7x3],joint_hessian[7x9]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -11533,7 +12660,7 @@ CASADI_SYMBOL_EXPORT int rrr3_joint_kic_casadi(const casadi_real** arg, casadi_r
   const casadi_real* a[1];
   int i;
   for (i = 0; i < 1; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f14(a, res, iw, w, mem);
+  return casadi_f15(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_joint_kic_casadi_checkout(void) {
@@ -11584,8 +12711,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* rrr3_joint_kic_casadi_sparsity_in(casadi_
 
 CASADI_SYMBOL_EXPORT const casadi_int* rrr3_joint_kic_casadi_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s12;
-    case 1: return casadi_s13;
+    case 0: return casadi_s13;
+    case 1: return casadi_s14;
     default: return 0;
   }
 }
@@ -11607,7 +12734,7 @@ CASADI_SYMBOL_EXPORT int rrr3_joint_kic_casadi_work_bytes(casadi_int *sz_arg, ca
 }
 
 /* rrr3_contact_velocity_casadi:(joints[7],qd[3])->(contact_velocity[2],drift[2]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -12700,7 +13827,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_velocity_casadi(const casadi_real** arg, c
   const casadi_real* a[2];
   int i;
   for (i = 0; i < 2; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f15(a, res, iw, w, mem);
+  return casadi_f16(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_contact_velocity_casadi_checkout(void) {
@@ -12776,7 +13903,7 @@ CASADI_SYMBOL_EXPORT int rrr3_contact_velocity_casadi_work_bytes(casadi_int *sz_
 }
 
 /* rrr3_cutting_dynamics_casadi:(joints[7],qd[3],qdd[3],direction[2],cutting_force)->(tau[3]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -14696,7 +15823,7 @@ CASADI_SYMBOL_EXPORT int rrr3_cutting_dynamics_casadi(const casadi_real** arg, c
   const casadi_real* a[5];
   int i;
   for (i = 0; i < 5; ++i) a[i] = arg[i] ? arg[i] : rrr3_casadi_zeros;  /* casadi: a NULL input reads as zeros */
-  return casadi_f16(a, res, iw, w, mem);
+  return casadi_f17(a, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rrr3_cutting_dynamics_casadi_checkout(void) {
@@ -14843,6 +15970,25 @@ int rrr3_effective_mass(const double *joints, const double *direction, double *e
 
 int rrr3_effective_mass_work_size(void) {
   return RRR3_EFFECTIVE_MASS_WORK;
+}
+
+int rrr3_internal_impulse(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *internal_force, double *internal_moment, double *closure_impulse, double *work) {
+  const double *arg[6];
+  double *res[3];
+  arg[0] = joints;
+  arg[1] = direction;
+  arg[2] = velocity;
+  arg[3] = object_velocity;
+  arg[4] = &restitution;
+  arg[5] = &workpiece_inverse_mass;
+  res[0] = internal_force;
+  res[1] = internal_moment;
+  res[2] = closure_impulse;
+  return rrr3_internal_impulse_casadi(arg, res, 0, work, 0);
+}
+
+int rrr3_internal_impulse_work_size(void) {
+  return RRR3_INTERNAL_IMPULSE_WORK;
 }
 
 int rrr3_inertia(const double *joints, double *inertia, double *work) {

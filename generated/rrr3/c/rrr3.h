@@ -115,6 +115,30 @@ int rrr3_effective_mass(const double *joints, const double *direction, double *e
 int rrr3_effective_mass_work_size(void);
 
 /* --------------------------------------------------------------------------------------
+ * rrr3_internal_impulse: internal_impulse
+ * impulsive reactions carried by each joint (column k: joint k), force and moment about the
+ * carried link's origin, exerted on the outboard links; and closure_impulse, the impact solve's
+ * multipliers, one per closure row: the impulse on the closure's frame a (frame b receives the
+ * opposite), N s or N m s, world axes; a mimic joint's row: the coupling's impulse at that joint
+ *
+ * inputs
+ *   joints                  [7]      rad   joint positions, in order: a/base, a/elbow, a/platform, b/base, b/elbow, c/base, c/elbow
+ *   direction               [2]      1     contact normal n / stroke direction (normalised inside, any length > 0)
+ *   velocity                [2]      m/s   contact point velocity before impact v_I, base frame
+ *   object_velocity         [2]      m/s   workpiece velocity v_c, base frame
+ *   restitution             scalar   1     coefficient of restitution e in [0, 1]
+ *   workpiece_inverse_mass  scalar   1/kg  1 / M_c, the chip's inverse effective mass (0 for a rigid wall, eq. 13)
+ * outputs
+ *   internal_force   [2x7]    N s
+ *   internal_moment  [1x7]    N m s
+ *   closure_impulse  [4]      N s
+ * work: RRR3_INTERNAL_IMPULSE_WORK doubles (0); 1019 casadi instructions
+ */
+#define RRR3_INTERNAL_IMPULSE_WORK 0
+int rrr3_internal_impulse(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *internal_force, double *internal_moment, double *closure_impulse, double *work);
+int rrr3_internal_impulse_work_size(void);
+
+/* --------------------------------------------------------------------------------------
  * rrr3_inertia: inertia
  * inertia matrix I* referenced to the independent joints
  *
@@ -375,6 +399,20 @@ const long long int* rrr3_effective_mass_casadi_sparsity_in(long long int i);
 const long long int* rrr3_effective_mass_casadi_sparsity_out(long long int i);
 int rrr3_effective_mass_casadi_work(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
 int rrr3_effective_mass_casadi_work_bytes(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
+int rrr3_internal_impulse_casadi(const double** arg, double** res, long long int* iw, double* w, int mem);
+int rrr3_internal_impulse_casadi_checkout(void);
+void rrr3_internal_impulse_casadi_release(int mem);
+void rrr3_internal_impulse_casadi_incref(void);
+void rrr3_internal_impulse_casadi_decref(void);
+long long int rrr3_internal_impulse_casadi_n_in(void);
+long long int rrr3_internal_impulse_casadi_n_out(void);
+double rrr3_internal_impulse_casadi_default_in(long long int i);
+const char* rrr3_internal_impulse_casadi_name_in(long long int i);
+const char* rrr3_internal_impulse_casadi_name_out(long long int i);
+const long long int* rrr3_internal_impulse_casadi_sparsity_in(long long int i);
+const long long int* rrr3_internal_impulse_casadi_sparsity_out(long long int i);
+int rrr3_internal_impulse_casadi_work(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
+int rrr3_internal_impulse_casadi_work_bytes(long long int *sz_arg, long long int* sz_res, long long int *sz_iw, long long int *sz_w);
 int rrr3_inertia_casadi(const double** arg, double** res, long long int* iw, double* w, int mem);
 int rrr3_inertia_casadi_checkout(void);
 void rrr3_inertia_casadi_release(int mem);

@@ -1,0 +1,116 @@
+"""Closed chains' internal impulses (issue 13) against a Lagrange-multiplier impact solve on Pinocchio's full model.
+
+The reference is written here from Pinocchio's full-coordinate model of the spec's chains
+(tests/pinspec.py): the joint-space inertia M, the contact Jacobian J and the closure
+Jacobian A = J_a - J_b of the frames each closure joins; the impact solve
+``[M -A^T -J^T n; A 0 0; n^T J 0 1/M_c] [dphi'; Lambda; f] = [0; 0; -(1+e) v.n]`` gives the
+closure impulses Lambda (on frame a; frame b receives -Lambda) and the contact impulse f n;
+Pinocchio's Newton-Euler pass with a = dphi', v = 0, no gravity and those impulses as
+external forces gives in data.f[j] the impulse joint j transmits to the bodies outboard.
+"""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+
+import impulsekit as ik
+from tests.pinspec import SpecModel
+
+pin = pytest.importorskip("pinocchio")
+
+SPECS = __import__("pathlib").Path(__file__).resolve().parents[2] / "modeling" / "specs"
+
+
+def closure_jacobian(sm: SpecModel, data: dict, trans: list[int], rot: list[int]) -> np.ndarray:
+    rows = []
+    for i, cl in enumerate(data.get("closure", [])):
+        d = sm.jacobian(f"closure{i}a") - sm.jacobian(f"closure{i}b")
+        rows += [d[r] for r in trans] + ([d[3 + r] for r in rot] if cl["type"] == "weld" else [])
+    return np.array(rows)
+
+
+def impact_solve(M, A, J, n, speed, e, mc) -> tuple[np.ndarray, np.ndarray, float]:
+    """(dphi', Lambda, f): the Lagrange-multiplier solve of the impact, with the chip as a body."""
+    N, k = M.shape[0], A.shape[0]
+    K = np.zeros((N + k + 1, N + k + 1))
+    K[:N, :N], K[:N, N:N + k], K[:N, -1] = M, -A.T, -(J.T @ n)
+    K[N:N + k, :N] = A
+    K[-1, :N], K[-1, -1] = n @ J, 1.0 / mc
+    rhs = np.zeros(N + k + 1)
+    rhs[-1] = -(1 + e) * speed
+    sol = np.linalg.solve(K, rhs)
+    return sol[:N], sol[N:N + k], float(sol[-1])
+
+
+def lifted(v: np.ndarray, rows: list[int]) -> np.ndarray:
+    out = np.zeros(3)
+    out[rows] = v
+    return out
+
+
+@pytest.mark.parametrize("name", ["five_bar", "dual_arm"])
+def test_internal_impulses_equal_the_lagrange_multiplier_solve(name):
+    """Every joint's reaction and the closure impulses, to 1e-9; then Newton's third law across the closure."""
+    model = ik.load(name)
+    data = tomllib.loads((SPECS / f"{name}.toml").read_text())
+    sm = SpecModel(data)
+    assert sm.joints == list(model.joints)
+    sm.model.gravity.linear[:] = 0.0
+    trans, rot = [0, 1], [2]
+    ref = np.array(model.manifest["closure"]["reference"])
+    rng = np.random.default_rng(21)
+    chains = [c["name"] for c in data["chain"]]
+    first = [model.joints.index(f"{c['name']}/{c['link'][0]['joint']['name']}") for c in data["chain"]]
+    checked = 0
+    for _ in range(6):
+        a = model.assemble(ref[model.independent_index] + rng.normal(scale=0.05, size=model.n), guess=ref)
+        if not a.assembled[0]:
+            continue
+        phi = a.joints[0]
+        sm.kinematics(phi)
+        M, J = sm.inertia(phi), sm.jacobian("contact")[trans]
+        A = closure_jacobian(sm, data, trans, rot)
+        np.testing.assert_allclose(A, model.evaluate("closure", joints=phi)["jacobian"][0], atol=1e-12)
+        n = rng.normal(size=2)
+        n /= np.linalg.norm(n)
+        e, mc, speed = float(rng.uniform(0, 1)), float(rng.uniform(0.2, 2.0)), 0.6
+        dq, lam, f = impact_solve(M, A, J, n, speed, e, mc)
+        out = model.evaluate("internal_impulse", joints=phi, direction=n, velocity=speed * n, object_velocity=np.zeros(2),
+                             restitution=e, workpiece_inverse_mass=1 / mc)
+        np.testing.assert_allclose(out["closure_impulse"][0].ravel(), lam, rtol=0, atol=1e-9 * max(1.0, np.abs(lam).max()))
+        # the external impulses at their frames, in each frame's joint: contact, +Lambda on a, -Lambda on b
+        fext = [pin.Force.Zero() for _ in range(sm.model.njoints)]
+        loads = [("contact", lifted(f * n, trans), np.zeros(3))]
+        i = 0
+        for c, cl in enumerate(data["closure"]):
+            fl, ml = lifted(lam[i:i + 2], trans), np.zeros(3)
+            i += 2
+            if cl["type"] == "weld":
+                ml, i = lifted(lam[i:i + 1], rot), i + 1
+            loads += [(f"closure{c}a", fl, ml), (f"closure{c}b", -fl, -ml)]
+        for frame, force, moment in loads:
+            jid, fo = sm.local_force(frame, force, moment)
+            fext[jid] = fext[jid] + fo
+        tau = pin.rnea(sm.model, sm.data, phi, np.zeros(len(phi)), dq, fext)
+        np.testing.assert_allclose(tau, 0.0, atol=1e-12)  # no joint is actuated impulsively
+        force, moment = out["internal_force"][0], out["internal_moment"][0]
+        scale = max(1.0, abs(f))
+        for k in range(len(phi)):
+            R = sm.data.oMi[k + 1].rotation
+            np.testing.assert_allclose(force[:, k], (R @ sm.data.f[k + 1].linear)[trans], rtol=0, atol=1e-9 * scale)
+            np.testing.assert_allclose(moment[:, k], (R @ sm.data.f[k + 1].angular)[rot], rtol=0, atol=1e-9 * scale)
+        # Newton's third law: each chain's momentum change (Pinocchio, no external force) is its base
+        # reaction plus the impulses on it; what crosses the closure from b to a equals minus what crosses
+        # from a to b, and the closure's share on each chain is +Lambda on a's and -Lambda on b's
+        pin.rnea(sm.model, sm.data, phi, np.zeros(len(phi)), dq, [pin.Force.Zero() for _ in range(sm.model.njoints)])
+        across = []
+        for c, k in zip(chains, first):
+            dp = (sm.data.oMi[k + 1].rotation @ sm.data.f[k + 1].linear)[trans]
+            across.append(dp - force[:, k] - (f * n if c == data["contact"]["chain"] else 0.0))
+        np.testing.assert_allclose(across[0], lam[:2], rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(across[0] + across[1], 0.0, atol=1e-9 * scale)
+        checked += 1
+    assert checked >= 4
