@@ -240,6 +240,8 @@ class Model:
             names = [f.name_in(i) for i in range(f.n_in())]
             if names != [i["name"] for i in entry["inputs"]]:
                 raise ArtifactError(f"{self.path / entry['file']}: inputs: expected {[i['name'] for i in entry['inputs']]} from the manifest, got {names}")
+        # mimic joints are linear rows of the closure (q_m = k q_j + offset): never wrapped by 2 pi
+        self._mimic_index = {self.joints.index(m["joint"]) for m in mf.get("mimic", []) if m.get("joint") in self.joints}
         self._assembler = None
         if self.closed:
             from impulsekit.assembly import Assembler
@@ -405,7 +407,7 @@ class Model:
         J = asm.joints
         ip = self._assembler.ip
         for j in ip:
-            if self.all_joint_types[j] == "revolute":
+            if self.all_joint_types[j] == "revolute" and j not in self._mimic_index:
                 lo, hi = self.joint_limits[j]
                 col = np.mod(J[:, j] + math.pi, 2 * math.pi) - math.pi
                 if math.isfinite(lo):

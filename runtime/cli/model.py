@@ -80,6 +80,7 @@ def _size(spec) -> str:
     """The model's size as derive states it before starting."""
     bodies = sum(1 for c in spec.chains for lk in c.links if lk.mass > 0)
     kind = ("planar" if spec.planar else "spatial") + (f", {len(spec.closures)} closure(s)" if spec.closures else ", serial")
+    kind += f", {len(spec.mimics)} mimic joint(s)" if spec.mimics else ""
     return (f"{len(spec.joints)} joints, {bodies} bodies with mass, {kind}; expect {_expect(spec)} "
             "(stages: kinematics, dynamics, translation, functions, files)")
 

@@ -251,7 +251,7 @@ def _expressions(model: Model, st: _Structure, q, n_par, speed, e, inv, tref, ta
     elif st.tool == "cone":
         out["tool"] = ca.dot(ca.mtimes(R, taxis), tref)
     if "internal_impulse" in model.function_names:
-        Fi, Mi = model.function("internal_impulse")(q, n, speed * n, ca.SX.zeros(m), e, inv)
+        Fi, Mi = model.function("internal_impulse")(q, n, speed * n, ca.SX.zeros(m), e, inv)[:2]  # a closed chain's 3rd: closure impulses
     else:  # closed chains: no internal impulses derived (bounds on them are refused in resolve)
         Fi, Mi = ca.SX.nan(m, model.n_joints), ca.SX.nan(1 if model.planar else 3, model.n_joints)
     out["force"], out["moment"] = Fi, Mi

@@ -250,7 +250,7 @@ def _internal_bounds(model: Model, c: Constraints) -> tuple[list[tuple[int, str]
     """The (joint, "force" | "moment") rows of the internal-impulse bounds and their squared limits."""
     internal, ilim = [], []
     if c.internal and "internal_impulse" not in model.function_names:
-        raise InputError(f"internal impulse bounds: {model.name} has no internal_impulse function (not derived for closed chains yet)")
+        raise InputError(f"internal impulse bounds: {model.name} has no internal_impulse function (a closed chain derived before it existed: derive it again)")
     for b in c.internal:
         if not isinstance(b, InternalBound):
             raise InputError(f"internal: expected InternalBound entries, got {b!r}")

@@ -114,3 +114,21 @@ def test_internal_impulses_equal_the_lagrange_multiplier_solve(name):
         np.testing.assert_allclose(across[0] + across[1], 0.0, atol=1e-9 * scale)
         checked += 1
     assert checked >= 4
+
+
+def test_posture_optimisation_bounds_a_closed_chains_internal_impulse():
+    """The NLP takes the first two outputs (the closure impulses are a third) and the bound holds at the answer."""
+    from impulsekit.optimize import Box, InternalBound, optimize
+
+    model = ik.load("dual_arm")
+    region = Box((0.35, -0.4), (0.65, 0.0))
+    free = optimize(model, region=region, starts=4)
+    j = model.joints.index("right/wrist")
+    limit = 0.6 * free.internal_force[j]
+    res = optimize(model, region=region, internal=[InternalBound("right/wrist", force=limit)], starts=4)
+    assert res.success and "internal_force" in [a.kind for a in res.active]
+    out = model.evaluate("internal_impulse", joints=res.q, direction=res.direction, velocity=0.6 * res.direction,
+                         object_velocity=np.zeros(2), restitution=0.0, workpiece_inverse_mass=1 / 0.35)
+    got = np.linalg.norm(out["internal_force"][0], axis=0)
+    np.testing.assert_allclose(got, res.internal_force, rtol=1e-9)
+    assert got[j] <= limit * (1 + 1e-6) and res.impulse <= free.impulse * (1 + 1e-9)

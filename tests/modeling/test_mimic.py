@@ -228,3 +228,18 @@ def test_internal_impulses_of_a_mimic_chain_equal_the_lagrange_multiplier_solve(
             R = data.oMi[k + 1].rotation
             np.testing.assert_allclose(force[:, k], R @ data.f[k + 1].linear, rtol=0, atol=1e-10)
             np.testing.assert_allclose(moment[:, k], R @ data.f[k + 1].angular, rtol=0, atol=1e-10)
+
+
+def test_a_mimic_joint_is_not_wrapped_by_two_pi(tmp_path):
+    """q_m = 2 q_j is linear, not periodic: the assembly keeps 2 q_j beyond pi (wrapped, the posture would fail its own closure)."""
+    inertial = _INERTIAL.format(c="0.1 0 0", m=1, i=(1e-3, 1e-2, 1e-2, 0))
+    urdf = tmp_path / "gear.urdf"
+    urdf.write_text(f'<robot name="gear"><link name="a"/><link name="b">{inertial}</link><link name="c">{inertial}</link>'
+                    '<joint name="j1" type="continuous"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/></joint>'
+                    '<joint name="j2" type="continuous"><parent link="b"/><child link="c"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>'
+                    '<mimic joint="j1" multiplier="2"/></joint></robot>')
+    model = ik.load(derive(load_spec(urdf), tmp_path / "gear"))
+    joints = model.assemble([2.5]).joints[0]
+    np.testing.assert_allclose(joints, [2.5, 5.0], rtol=0, atol=1e-12)
+    n = (0.3, 0.2, 0.9)
+    assert model.impulse(joints=joints, q=None, direction=n) == pytest.approx(model.impulse([2.5], n), rel=1e-12)
