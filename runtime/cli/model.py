@@ -183,7 +183,8 @@ def _describe(path: Path) -> dict:
         m = load(path)
     except ImpulsekitError as exc:
         return {"error": "; ".join(exc.lines())}
-    return {"joints": list(m.joints), "independent": list(m.independent), "closed": bool(m.closed), "planar": bool(m.planar)}
+    return {"joints": list(m.joints), "independent": list(m.independent), "closed": bool(m.closed), "planar": bool(m.planar),
+            "loops": bool(m.spec.get("closures")), "mimic": [e["joint"] for e in m.manifest.get("mimic", [])]}
 
 
 def _summary(e: dict) -> str:
@@ -191,7 +192,9 @@ def _summary(e: dict) -> str:
         return f"cannot be loaded: {e['error']}"
     kind = "planar" if e["planar"] else "spatial"
     if e["closed"]:
-        return f"closed chain, {len(e['joints'])} joints, {len(e['independent'])} independent ({', '.join(e['independent'])}), {kind}"
+        mimic = f", mimic {', '.join(e['mimic'])}" if e.get("mimic") else ""
+        what = "closed chain" if e.get("loops", True) else "serial"
+        return f"{what}, {len(e['joints'])} joints, {len(e['independent'])} independent ({', '.join(e['independent'])}){mimic}, {kind}"
     return f"{len(e['joints'])} joints ({', '.join(e['joints'])}), {kind}"
 
 

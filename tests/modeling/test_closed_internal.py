@@ -132,3 +132,21 @@ def test_posture_optimisation_bounds_a_closed_chains_internal_impulse():
     got = np.linalg.norm(out["internal_force"][0], axis=0)
     np.testing.assert_allclose(got, res.internal_force, rtol=1e-9)
     assert got[j] <= limit * (1 + 1e-6) and res.impulse <= free.impulse * (1 + 1e-9)
+
+
+def test_internal_impulses_do_not_depend_on_the_independent_set(tmp_path):
+    """Lambda is unique (A has full row rank): the dual arm driven from its right arm gives the same reactions."""
+    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.spec import parse_spec
+
+    a = ik.load("dual_arm")
+    data = tomllib.loads((SPECS / "dual_arm.toml").read_text())
+    data["independent"] = ["right/shoulder", "right/elbow", "right/wrist"]
+    b = ik.load(derive(parse_spec(data, "dual_right.toml"), tmp_path / "dual_right"))
+    ref = np.array(a.manifest["closure"]["reference"])
+    phi = a.assemble(ref[a.independent_index] + 0.03, guess=ref).joints[0]
+    kw = dict(joints=phi, direction=np.array([0.8, -0.6]), velocity=np.array([0.48, -0.36]), object_velocity=np.zeros(2),
+              restitution=0.2, workpiece_inverse_mass=1 / 0.7)
+    oa, ob = a.evaluate("internal_impulse", **kw), b.evaluate("internal_impulse", **kw)
+    for key in ("internal_force", "internal_moment", "closure_impulse"):
+        np.testing.assert_allclose(ob[key], oa[key], rtol=0, atol=1e-10 * max(1.0, np.abs(oa[key]).max()), err_msg=key)
