@@ -9,6 +9,7 @@ expected and what was found, before anything is derived. The physical checks are
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import tomllib
@@ -28,6 +29,7 @@ from impulsekit.modeling.spec.checks import (
     check_planar,
     is_number,
 )
+from impulsekit.modeling.spec.tree import check_tree
 from impulsekit.modeling.spec.types import (
     JOINT_ALIASES,
     JOINT_TYPES,
@@ -351,6 +353,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         col.add("chain", "at least one [[chain]] table", chains_raw)
         chains_raw = []
     seen_chains: set[str] = set()
+    fields: dict[str, str] = {}  # chain name -> its field in the file
     for i, ct in enumerate(chains_raw):
         fld = f"chain[{i}]"
         if not isinstance(ct, dict):
@@ -371,6 +374,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
             broken_links[cname] = _link_names(ct)
         else:
             chains.append(ch)
+            fields[cname] = fld
     contact = _parse_frame(col, "contact", data["contact"]) if "contact" in data else None  # missing: reported in _build
     closures = _parse_closures(col, data.get("closure", []) or [])
     # a chain with errors of its own still has link names: a frame naming none of them is a
@@ -380,7 +384,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         names = broken_links.get(fr.chain) if fr is not None else None
         if names and fr.link not in names:
             col.add(f"{ffld}.link", f"a link of chain {fr.chain!r}: " + ", ".join(names), fr.link)
-    return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken)
+    return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken, fields=fields)
 
 
 def _link_names(ct: dict) -> list[str]:
@@ -394,11 +398,12 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
     """One [[chain]] table: its base, then its links from a URDF file or from [[chain.link]] tables."""
     base = ct.get("base", {})
     if not isinstance(base, dict):
-        col.add(f"{fld}.base", "a table {xyz, rpy}", base)
+        col.add(f"{fld}.base", "a table {xyz, rpy} (or {chain, link, xyz, rpy} for a branch)", base)
         base = {}
-    _unknown_keys(col, f"{fld}.base", base, {"xyz", "rpy"})
+    _unknown_keys(col, f"{fld}.base", base, {"xyz", "rpy", "chain", "link"})
     bxyz = _vec(col, f"{fld}.base.xyz", base.get("xyz"), default=(0, 0, 0), bound="length")
     brpy = _vec(col, f"{fld}.base.rpy", base.get("rpy"), default=(0, 0, 0))
+    on = _base_link(col, f"{fld}.base", base)
     has_urdf, has_links = "urdf" in ct, "link" in ct
     if has_urdf == has_links:
         col.add(fld, "exactly one of urdf = \"file\" or [[chain.link]] tables", "both" if has_urdf else "neither")
@@ -419,7 +424,7 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         ch = chain_from_urdf(col, f"{fld}.urdf", full, cname, tip, lock)
         if ch is None or bxyz is None or brpy is None:
             return None
-        ch = Chain(cname, bxyz, brpy, ch.links)  # type: ignore[arg-type]
+        ch = Chain(cname, bxyz, brpy, ch.links, *on)  # type: ignore[arg-type]
     else:
         links_raw = ct["link"]
         if not isinstance(links_raw, list) or not links_raw:
@@ -428,7 +433,7 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         links = [_parse_link(col, f"{fld}.link[{k}]", lt, planar) for k, lt in enumerate(links_raw)]
         if any(lk is None for lk in links) or bxyz is None or brpy is None:
             return None
-        ch = Chain(cname, bxyz, brpy, tuple(links))  # type: ignore[arg-type]
+        ch = Chain(cname, bxyz, brpy, tuple(links), *on)  # type: ignore[arg-type]
     check_chain_names(col, fld, ch)
     if "limits" in ct:
         ch = _override_limits(col, f"{fld}.limits", ch, ct["limits"])
@@ -488,7 +493,21 @@ def _override_limits(col: Collector, fld: str, ch: Chain, lim: Any) -> Chain:
                 j = lk.joint
                 lk = Link(lk.name, Joint(j.name, j.type, j.axis, j.xyz, j.rpy, float(v[0]), float(v[1]), j.effort, j.velocity), lk.mass, lk.com, lk.inertia)
         links.append(lk)
-    return Chain(ch.name, ch.base_xyz, ch.base_rpy, tuple(links))
+    return dataclasses.replace(ch, links=tuple(links))
+
+
+def _base_link(col: Collector, fld: str, base: dict) -> tuple[str, str]:
+    """A branch's ``base = { chain, link }`` (both or neither), or ``("", "")`` for a base fixed in the world."""
+    if "chain" not in base and "link" not in base:
+        return "", ""
+    out = []
+    for k in ("chain", "link"):
+        v = base.get(k)
+        if not isinstance(v, str) or not v:
+            col.add(f"{fld}.{k}", "a name (a branch's base gives both the chain and the link it sits on)", v)
+            v = ""
+        out.append(v)
+    return (out[0], out[1]) if all(out) else ("", "")
 
 
 def _build(
@@ -498,6 +517,7 @@ def _build(
     contact_frame: Frame | None,
     closures: list[Closure] | None = None,
     broken: set[str] | None = None,
+    fields: dict[str, str] | None = None,
 ) -> ArmSpec:
     """The top-level keys, the cross references and the independent set; raises with every problem found."""
     name = data.get("name")
@@ -515,6 +535,7 @@ def _build(
     for i, cl in enumerate(closures or []):
         check_frame(col, f"closure[{i}].a", cl.a, chains, broken or ())
         check_frame(col, f"closure[{i}].b", cl.b, chains, broken or ())
+    check_tree(col, chains, fields or {}, broken or ())
     if planar:
         check_planar(col, chains, gravity)
     independent = _independent(col, data.get("independent"), chains, bool(closures))

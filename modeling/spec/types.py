@@ -91,23 +91,32 @@ class Link:
 
 @dataclass(frozen=True)
 class Chain:
-    """A serial chain of links from a base placed in the world frame.
+    """A serial chain of links from a base placed in the world frame, or on a link of another chain (a tree).
 
     Parameters
     ----------
     name : str
         The chain's name (the ``chain/`` part of its joints' qualified names).
     base_xyz : Vec3
-        The base's origin in the world frame, m.
+        The base's origin in the world frame, m; for a branch, in the frame of ``base_link``.
     base_rpy : Vec3
-        The base's orientation in the world frame, rad (URDF roll-pitch-yaw).
+        The base's orientation in the world frame, rad (URDF roll-pitch-yaw); for a branch, in
+        the frame of ``base_link``.
     links : tuple of Link
         The links from the base outwards.
+    base_chain : str, optional
+        A branch: the chain (earlier in the spec) whose link carries this chain's base, so the
+        joints of that chain up to ``base_link`` move this chain too; empty: the base is fixed
+        in the world.
+    base_link : str, optional
+        A branch: the link of ``base_chain`` that carries the base.
     """
     name: str
     base_xyz: Vec3
     base_rpy: Vec3
     links: tuple[Link, ...]
+    base_chain: str = ""
+    base_link: str = ""
 
 
 @dataclass(frozen=True)
@@ -235,6 +244,9 @@ class ArmSpec:
         d = asdict(self)
         d.pop("source")
         d.pop("notes")
+        for ch in d["chains"]:  # a chain on the fixed base is written as before trees existed (same hash)
+            if not ch["base_chain"]:
+                del ch["base_chain"], ch["base_link"]
         return d
 
     def canonical_json(self) -> str:

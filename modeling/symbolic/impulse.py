@@ -73,9 +73,10 @@ class ImpulseDynamics(DynamicsModel):
 
 
 def internal_impulses(arm) -> dict:
-    """Impulsive reactions carried by every moving joint at the impact (serial chains).
+    """Impulsive reactions carried by every moving joint at the impact (serial chains and trees).
 
-    For joint k carrying body b_k, the bodies outboard of it (the subtree S_k) change
+    For joint k carrying body b_k, the bodies outboard of it (the subtree S_k: the rest of its
+    chain and every branch based on it, so a joint shared by branches carries them all) change
     momentum only through the joint and the contact:
     ``R_k = sum_{i in S_k} m_i dv_ci - F~_I [contact in S_k]`` (force impulse the
     inboard side exerts on S_k) and, about the origin of b_k,
@@ -111,8 +112,7 @@ def internal_impulses(arm) -> dict:
     force, moment = [], []
     for k in range(n):
         bk = arm.joint_body(k)
-        chain = arm.bodies[bk].chain
-        subtree = [i for i in range(bk, len(arm.bodies)) if arm.bodies[i].chain == chain]
+        subtree = _outboard(arm.bodies, bk)  # in a tree: every branch based outboard of joint k too
         R = [sp.Integer(0)] * 3
         M = [sp.Integer(0)] * 3
         for i in subtree:
@@ -126,3 +126,15 @@ def internal_impulses(arm) -> dict:
         force.append([R[r] for r in arm.trans])
         moment.append([M[r] for r in arm.rotrows])
     return {"force": force, "moment": moment}
+
+
+def _outboard(bodies, bk: int) -> list[int]:
+    """The indices of body ``bk`` and of every body whose parent walk passes through it."""
+    out = []
+    for i, b in enumerate(bodies):
+        j = i
+        while j is not None and j != bk:
+            j = bodies[j].parent
+        if j == bk:
+            out.append(i)
+    return out

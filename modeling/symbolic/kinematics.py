@@ -111,13 +111,16 @@ class BodyKin:
     inertia_world : list of Vec or None
         Inertia about the com, world axes, kg m^2; None for a massless link.
     ancestors : list of JointKin
-        Moving joints from the base to this link, inboard first.
+        Moving joints from the base to this link, inboard first (a branch's start with those of
+        the link its base sits on).
     offset : Vec
-        ``origin - parent origin`` (the base for a chain's first link), world axes.
+        ``origin - parent origin`` (the base for the first link of a chain on the fixed base),
+        world axes.
     joint : JointKin or None
         The moving joint carrying this link (None: fixed).
     parent : int or None
-        Index of the parent body in ``ArmKinematics.bodies`` (None: the chain's first link).
+        Index of the parent body in ``ArmKinematics.bodies`` (None: the first link of a chain
+        on the fixed base; a branch's first link has the link its base sits on).
     """
 
     chain: str
@@ -173,9 +176,14 @@ class ArmKinematics:
             rot = num_matrix(rpy_matrix(chain.base_rpy))
             pos = [num(v) for v in chain.base_xyz]
             angle = num(chain.base_rpy[2]) if spec.planar else None
-            self.base_origins.append(pos)
             ancestors: list[JointKin] = []
             parent: int | None = None
+            base_offset = None  # a branch: its base minus the origin of the link it sits on, world axes
+            if chain.base_chain:
+                parent = self.body_index(chain.base_chain, chain.base_link)
+                rot, pos, angle, base_offset = self._branch_base(chain.name, self.bodies[parent], rot, angle)
+                ancestors = self.bodies[parent].ancestors
+            self.base_origins.append(self.bodies[parent].origin if chain.base_chain else pos)
             for link in chain.links:
                 self.progress(f"kinematics: body {len(self.bodies) + 1}/{n_bodies}: {chain.name}/{link.name}")
                 tag = f"{chain.name}_{link.name}".replace("-", "_")
@@ -190,6 +198,9 @@ class ArmKinematics:
                 else:
                     rj = _named_rot(L, f"R_{tag}_j", matmul(rot, num_matrix(rpy_matrix(j.rpy))))
                 jk = None
+                if base_offset is not None:  # a branch's first link: the lever walks on into its base link
+                    d = L.vec(f"d_{tag}_b", add(base_offset, d))
+                    base_offset = None
                 offset = d
                 if j.moving:
                     qi = self.q[jidx]
@@ -229,6 +240,22 @@ class ArmKinematics:
                 parent = len(self.bodies) - 1
         self.progress("kinematics: contact point")
         self._contact()
+
+    def _branch_base(self, name: str, on: BodyKin, rot: list[Vec], angle) -> tuple[list[Vec], Vec, sp.Expr | None, Vec]:
+        """A branch's base frame on the link ``on``: rotation, origin, planar angle, and the origin's offset from ``on``'s.
+
+        ``rot`` is the base's rotation in the frame of ``on`` (its rpy) and ``angle`` its yaw
+        (planar models); the base offset is kept as a vector so that lever arms stay sums of
+        offsets.
+        """
+        L, tag = self.ladder, f"base_{name}".replace("-", "_")
+        chain = next(c for c in self.spec.chains if c.name == name)
+        off = L.vec(f"o_{tag}", matvec(on.rot, [num(v) for v in chain.base_xyz]))
+        pos = L.vec(f"p_{tag}", add(on.origin, off))
+        if self.spec.planar:
+            angle = on.angle + angle
+            return self._planar_rot(tag, angle), pos, angle, off
+        return _named_rot(L, f"R_{tag}", matmul(on.rot, rot)), pos, None, off
 
     def _planar_rot(self, tag: str, angle: sp.Expr) -> list[Vec]:
         L = self.ladder
@@ -457,6 +484,9 @@ class ArmKinematics:
 
     def frame_origins(self) -> sp.Matrix:
         """m x (chains + links): each chain's base, then every link origin (for drawing).
+
+        A branch's base column is the origin of the link it sits on (``Chain.base_link``), so a
+        polyline through a chain's columns joins the branch to its parent chain.
 
         Returns
         -------

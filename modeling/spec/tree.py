@@ -1,0 +1,75 @@
+"""Trees of chains: a chain whose base sits on a link of another chain (``base = { chain, link, xyz, rpy }``).
+
+A torso with two arms is three chains, the arms based on the torso's chest link: the torso's
+joints up to that link move both arms, so they are ancestors of every arm body in the
+kinematics (:mod:`impulsekit.modeling.symbolic.kinematics`). This module checks the references
+of such a spec: the base chain exists, the base link is one of its links, the base chain
+comes earlier in the file (joints are ordered by chain in file order, so every joint inboard
+of a body has a lower index), and no chain is based, through others, on itself.
+It does not derive anything and reads no file.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from impulsekit.modeling.spec.checks import Collector
+from impulsekit.modeling.spec.types import Chain
+
+
+def check_tree(col: Collector, chains: list[Chain], fields: dict[str, str], broken: Iterable[str] = ()) -> None:
+    """Report every chain whose base names a missing chain or link, a later chain, or a cycle.
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    chains : list of Chain
+        The model's chains in file order.
+    fields : dict of str to str
+        Each chain's name to its field in the file (e.g. ``chain[2]``), for messages.
+    broken : iterable of str, optional
+        Names of chains whose own problems are already reported (a base on one is not
+        reported again).
+    """
+    broken = set(broken)
+    order = {c.name: i for i, c in enumerate(chains)}
+    by_name = {c.name: c for c in chains}
+    cyclic = _cycles(chains)
+    for i, ch in enumerate(chains):
+        if not ch.base_chain:
+            continue
+        fld = f"{fields.get(ch.name, f'chain[{i}]')}.base"
+        if ch.name in cyclic:
+            if cyclic[ch.name] is not None:  # one line per cycle, on its first chain in the file
+                col.add_text(f"{fld}.chain", "chains that form a tree (no chain based, through others, on itself)",
+                             "the cycle " + " -> ".join(repr(n) for n in cyclic[ch.name]))
+            continue
+        parent = by_name.get(ch.base_chain)
+        if parent is None:
+            if ch.base_chain not in broken:
+                others = [c.name for c in chains if c.name != ch.name]
+                col.add(f"{fld}.chain", ("another chain: " + ", ".join(others)) if others else "another chain", ch.base_chain)
+            continue
+        if order[ch.base_chain] > i:
+            col.add_text(f"{fld}.chain", "a chain that comes earlier in the file (joints are ordered by chain, a base chain first)",
+                         f"{ch.base_chain!r}, which comes after {ch.name!r}: move its [[chain]] table up")
+        if ch.base_link not in {lk.name for lk in parent.links}:
+            col.add(f"{fld}.link", f"a link of chain {parent.name!r}: " + ", ".join(lk.name for lk in parent.links), ch.base_link)
+
+
+def _cycles(chains: list[Chain]) -> dict[str, list[str] | None]:
+    """Every chain on a cycle of base references: the first one (file order) maps to the cycle, the others to None."""
+    base = {c.name: c.base_chain for c in chains if c.base_chain}
+    out: dict[str, list[str] | None] = {}
+    for c in chains:
+        path, cur = [], c.name
+        while cur in base and cur not in path:
+            path.append(cur)
+            cur = base[cur]
+        if cur in path and c.name == cur and c.name not in out:
+            cycle = path[path.index(cur):] + [cur]
+            out[c.name] = cycle
+            out.update({n: None for n in cycle if n != c.name and n not in out})
+    return out
+
