@@ -141,20 +141,22 @@ def _link(rng, name: str, joint: str, jtype: str, reach: float) -> TLink:
                  rng.uniform(-0.1, 0.1, 3), random_inertia(rng, mass), lim)
 
 
-def torso_arms(seed: int, arm_joints: int = 3, prismatic: bool = True) -> TorsoArms:
-    """A random torso (two revolute joints, the chest last) with a left and a right arm based on the chest.
+def torso_arms(seed: int, arm_joints: tuple[int, int] = (3, 3), prismatic: bool = True, torso_joints: int = 2) -> TorsoArms:
+    """A random torso (one or two revolute joints, the chest last) with a left and a right arm based on the chest.
 
-    The right arm's second joint is prismatic when ``prismatic``; the left arm ends in a fixed
-    tool link (its own body). The contact point is on the left arm's last moving link.
+    ``arm_joints``: the moving joints of the left and the right arm. The right arm's second
+    joint is prismatic when ``prismatic``; the left arm ends in a fixed tool link (its own
+    body). The contact point is on the left arm's last moving link.
     """
     rng = np.random.default_rng(seed)
-    torso = TChain("torso", [_link(rng, "waist", "yaw", "revolute", 0.1), _link(rng, "chest", "pitch", "revolute", 0.3)],
+    torso = TChain("torso", [_link(rng, "waist", "yaw", "revolute", 0.1), _link(rng, "chest", "pitch", "revolute", 0.3)][2 - torso_joints:],
                    np.array([0.0, 0.0, 0.5]), np.zeros(3))
+    torso.links[-1].name = "chest"
     torso.links[0].axis = np.array([0.0, 0.0, 1.0])
     arms = []
-    for side, sign in (("left", 1.0), ("right", -1.0)):
+    for (side, sign), count in zip((("left", 1.0), ("right", -1.0)), arm_joints):
         links = []
-        for k in range(arm_joints):
+        for k in range(count):
             jtype = "prismatic" if prismatic and side == "right" and k == 1 else "revolute"
             links.append(_link(rng, f"l{k}", f"j{k}", jtype, 0.25))
         if side == "left":
@@ -162,7 +164,7 @@ def torso_arms(seed: int, arm_joints: int = 3, prismatic: bool = True) -> TorsoA
             links.append(tool)
         arms.append(TChain(side, links, np.array([0.05, sign * 0.2, 0.3]) + rng.uniform(-0.05, 0.05, 3), rng.uniform(-0.5, 0.5, 3),
                            ("torso", "chest")))
-    last = f"l{arm_joints - 1}"
+    last = f"l{arm_joints[0] - 1}"
     return TorsoArms([torso, *arms], ("left", last, rng.uniform(-0.1, 0.1, 3)))
 
 
