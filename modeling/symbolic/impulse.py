@@ -131,7 +131,7 @@ def internal_impulses(arm) -> dict:
 def _outboard(bodies, bk: int) -> list[int]:
     """The indices of body ``bk`` and of every body whose parent walk passes through it."""
     out = []
-    for i, b in enumerate(bodies):
+    for i in range(len(bodies)):
         j = i
         while j is not None and j != bk:
             j = bodies[j].parent
