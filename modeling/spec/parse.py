@@ -29,7 +29,7 @@ from impulsekit.modeling.spec.checks import (
     check_planar,
     is_number,
 )
-from impulsekit.modeling.spec.tree import check_tree
+from impulsekit.modeling.spec.tree import check_tree, frame_links, resolve_split
 from impulsekit.modeling.spec.types import (
     JOINT_ALIASES,
     JOINT_TYPES,
@@ -44,7 +44,7 @@ from impulsekit.modeling.spec.types import (
     Mat3,
     Vec3,
 )
-from impulsekit.modeling.spec.urdf import chain_from_urdf, robot_name
+from impulsekit.modeling.spec.urdf import chain_from_urdf, chains_from_urdf, robot_name
 
 # ----------------------------------------------------------------------------- values
 
@@ -118,7 +118,7 @@ def _unit(v: Vec3) -> Vec3:
 # ----------------------------------------------------------------------------- tables
 
 _TOP_KEYS = {"name", "planar", "gravity", "independent", "chain", "closure", "contact", "description"}
-_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "limits", "lock"}
+_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "tips", "limits", "lock"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
 _JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity"}
 _FRAME_KEYS = {"chain", "link", "xyz", "rpy"}
@@ -354,6 +354,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         chains_raw = []
     seen_chains: set[str] = set()
     fields: dict[str, str] = {}  # chain name -> its field in the file
+    splits: dict[str, list[Chain]] = {}  # a [[chain]] table whose URDF tree became several chains
     for i, ct in enumerate(chains_raw):
         fld = f"chain[{i}]"
         if not isinstance(ct, dict):
@@ -368,15 +369,25 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
             col.add(f"{fld}.name", "a chain name used once", cname)
             continue
         seen_chains.add(cname)
-        ch = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir)
-        if ch is None:
+        chs = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir, frame_links(data, cname))
+        if chs is None:
             broken.add(cname)
             broken_links[cname] = _link_names(ct)
-        else:
+            continue
+        for ch in chs:
+            if ch.name in fields:
+                col.add(f"{fld}.tips", "branch names no other chain uses", ch.name)
             chains.append(ch)
-            fields[cname] = fld
+            fields[ch.name] = fld
+        if len(chs) > 1:  # a URDF tree: frames, bases and joints naming this table go to the chain holding them
+            splits[cname] = chs
     contact = _parse_frame(col, "contact", data["contact"]) if "contact" in data else None  # missing: reported in _build
     closures = _parse_closures(col, data.get("closure", []) or [])
+    if splits:
+        chains, renamed, indep = resolve_split(splits, chains, [contact] + [f for cl in closures for f in (cl.a, cl.b)], data.get("independent"))
+        contact = renamed[0]
+        closures = [dataclasses.replace(cl, a=renamed[1 + 2 * i], b=renamed[2 + 2 * i]) for i, cl in enumerate(closures)]
+        data = dict(data, independent=indep) if "independent" in data else data
     # a chain with errors of its own still has link names: a frame naming none of them is a
     # problem of its own, reported with the others (every problem at once)
     frames = [("contact", contact)] + [(f"closure[{i}].{e}", getattr(cl, e)) for i, cl in enumerate(closures) for e in ("a", "b")]
@@ -394,8 +405,12 @@ def _link_names(ct: dict) -> list[str]:
     return names if names and all(isinstance(n, str) for n in names) else []
 
 
-def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, base_dir: Path | None) -> Chain | None:
-    """One [[chain]] table: its base, then its links from a URDF file or from [[chain.link]] tables."""
+def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, base_dir: Path | None, frames: list[str]) -> list[Chain] | None:
+    """One [[chain]] table: its base, then its links from a URDF file or from [[chain.link]] tables.
+
+    A URDF chain reaches its ``tip``/``tips`` and every link ``frames`` name on it: a tree of
+    several chains when they lie on different branches (trunk first).
+    """
     base = ct.get("base", {})
     if not isinstance(base, dict):
         col.add(f"{fld}.base", "a table {xyz, rpy} (or {chain, link, xyz, rpy} for a branch)", base)
@@ -418,13 +433,19 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         if tip is not None and not isinstance(tip, str):
             col.add(f"{fld}.tip", "a link name", tip)
             return None
+        tips = _parse_tips(col, f"{fld}.tips", ct.get("tips", []))
         lock = _parse_lock(col, f"{fld}.lock", ct.get("lock", {}))
-        if lock is None:
+        if lock is None or tips is None:
             return None
-        ch = chain_from_urdf(col, f"{fld}.urdf", full, cname, tip, lock)
-        if ch is None or bxyz is None or brpy is None:
+        names = tips if isinstance(tips, dict) else {}
+        chs = chains_from_urdf(col, f"{fld}.urdf", full, cname, ([tip] if tip else []) + list(names.values() if names else tips), names, lock, frames)
+        if chs is None or bxyz is None or brpy is None:
             return None
-        ch = Chain(cname, bxyz, brpy, ch.links, *on)  # type: ignore[arg-type]
+        # the chains on the URDF's root get the table's base; branches sit on them
+        chs = [c if c.base_chain else dataclasses.replace(c, base_xyz=bxyz, base_rpy=brpy, base_chain=on[0], base_link=on[1]) for c in chs]
+        for c in chs:
+            check_chain_names(col, fld, c)
+        return _override_limits(col, f"{fld}.limits", chs, ct["limits"]) if "limits" in ct else chs
     else:
         links_raw = ct["link"]
         if not isinstance(links_raw, list) or not links_raw:
@@ -435,11 +456,21 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
             return None
         ch = Chain(cname, bxyz, brpy, tuple(links), *on)  # type: ignore[arg-type]
     check_chain_names(col, fld, ch)
-    if "limits" in ct:
-        ch = _override_limits(col, f"{fld}.limits", ch, ct["limits"])
-    if has_links and "lock" in ct:
+    if "lock" in ct:
         col.add_text(f"{fld}.lock", "lock only with urdf = \"file\" (it locks URDF joints off the chain)", "[[chain.link]] tables")
-    return ch
+    if "tips" in ct:
+        col.add_text(f"{fld}.tips", "tips only with urdf = \"file\" (the URDF links a chain reaches)", "[[chain.link]] tables")
+    return _override_limits(col, f"{fld}.limits", [ch], ct["limits"]) if "limits" in ct else [ch]
+
+
+def _parse_tips(col: Collector, fld: str, t: Any) -> list[str] | dict[str, str] | None:
+    """``tips = ["link", ...]`` or ``tips = { branch = "link" }``: the URDF links a chain reaches (a tree when they branch)."""
+    if isinstance(t, list) and all(isinstance(v, str) for v in t):
+        return list(t)
+    if isinstance(t, dict) and all(isinstance(v, str) for v in t.values()) and all(PART_RE.match(k) for k in t):
+        return dict(t)
+    col.add(fld, "a list of URDF link names, or a table {branch = \"link\"} of plain branch names", t)
+    return None
 
 
 def _parse_lock(col: Collector, fld: str, t: Any) -> dict[str, float] | None:
@@ -470,14 +501,18 @@ def _parse_closures(col: Collector, raw: Any) -> list[Closure]:
     return closures
 
 
-def _override_limits(col: Collector, fld: str, ch: Chain, lim: Any) -> Chain:
-    """`limits = { joint = [lo, hi] }` on a chain overrides (or adds) joint limits, e.g. for a URDF."""
+def _override_limits(col: Collector, fld: str, chs: list[Chain], lim: Any) -> list[Chain]:
+    """`limits = { joint = [lo, hi] }` on a chain (all the chains of a URDF tree) overrides (or adds) joint limits, e.g. for a URDF."""
     if not isinstance(lim, dict):
         col.add(fld, "a table {joint = [lower, upper]}", lim)
-        return ch
-    names = {lk.joint.name for lk in ch.links if lk.joint.moving}
+        return chs
+    names = {lk.joint.name for ch in chs for lk in ch.links if lk.joint.moving}
     for k in sorted(set(lim) - names):
         col.add(f"{fld}.{k}", "a moving joint of this chain: " + ", ".join(sorted(names)), "an unknown joint")
+    return [_limited(col, fld, ch, lim) for ch in chs]
+
+
+def _limited(col: Collector, fld: str, ch: Chain, lim: dict) -> Chain:
     links = []
     for lk in ch.links:
         v = lim.get(lk.joint.name)

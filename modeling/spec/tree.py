@@ -11,6 +11,7 @@ It does not derive anything and reads no file.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable
 
 from impulsekit.modeling.spec.checks import Collector
@@ -73,3 +74,63 @@ def _cycles(chains: list[Chain]) -> dict[str, list[str] | None]:
             out.update({n: None for n in cycle if n != c.name and n not in out})
     return out
 
+
+
+def frame_links(data: dict, chain: str) -> list[str]:
+    """The links the raw contact and closure tables of a parsed TOML name on ``chain`` (strings only, file order).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML.
+    chain : str
+        A chain's name.
+
+    Returns
+    -------
+    list of str
+        Each named link once.
+    """
+    tables = [data.get("contact")] + [cl.get(e) for cl in (data.get("closure") or []) if isinstance(cl, dict) for e in ("a", "b")]
+    out: list[str] = []
+    for t in tables:
+        if isinstance(t, dict) and t.get("chain") == chain and isinstance(t.get("link"), str) and t["link"] not in out:
+            out.append(t["link"])
+    return out
+
+
+def resolve_split(splits: dict[str, list[Chain]], chains: list[Chain], frames: list, independent):
+    """Frames, bases and independent joints naming a URDF chain that derived as a tree, renamed to the chain holding the link or joint.
+
+    Parameters
+    ----------
+    splits : dict of str to list of Chain
+        A [[chain]] table's name to the chains its URDF tree became (trunk first).
+    chains : list of Chain
+        Every chain of the spec.
+    frames : list of Frame or None
+        The contact and closure frames.
+    independent : object
+        The raw ``independent`` value (a list of ``"chain/joint"`` names is renamed; anything
+        else is returned as it is, for the checks to report).
+
+    Returns
+    -------
+    chains : list of Chain
+        With ``base_chain`` renamed where a base names a link of a split chain.
+    frames : list of Frame or None
+        Renamed likewise.
+    independent : object
+        ``"table/joint"`` renamed to ``"branch/joint"``.
+    """
+    owner = {(table, lk.name): c.name for table, parts in splits.items() for c in parts for lk in c.links}
+    joint_owner = {(table, lk.joint.name): c.name for table, parts in splits.items() for c in parts for lk in c.links}
+    out_chains = [dataclasses.replace(c, base_chain=owner.get((c.base_chain, c.base_link), c.base_chain)) for c in chains]
+    out_frames = [f if f is None else dataclasses.replace(f, chain=owner.get((f.chain, f.link), f.chain)) for f in frames]
+    if isinstance(independent, list) and all(isinstance(v, str) for v in independent):
+        renamed = []
+        for v in independent:
+            table, _, joint = v.partition("/")
+            renamed.append(f"{joint_owner[(table, joint)]}/{joint}" if (table, joint) in joint_owner else v)
+        independent = renamed
+    return out_chains, out_frames, independent

@@ -15,13 +15,14 @@ from __future__ import annotations
 import io
 import logging
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 
 from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass
 from impulsekit.modeling.spec.types import Chain, Joint, Link, Mat3, Vec3
-from impulsekit.modeling.spec.urdf_tree import Tree, build_tree, composite, hanging, leaves, path_to
+from impulsekit.modeling.spec.urdf_tree import Tree, build_tree, composite, hanging, leaves, path_to, segments
 
 log = logging.getLogger(__name__)
 
@@ -87,12 +88,112 @@ def chain_from_urdf(
     if any(lk is None for lk in links) or not _no_mimic_on_path(col, fld, path_joints):
         return None
     first_note = len(col.notes)
-    links = _lump_branches(col, fld, tree, path_joints, links, links_by_name, lock or {})  # type: ignore[arg-type]
+    path_links = {tree.root} | {j.child for j in path_joints}
+    on_path = {j.name for j in path_joints if j.type != "fixed"}
+    _check_lock(col, fld, tree, lock or {}, on_path)
+    links = _lump_branches(col, fld, tree, links, links_by_name, lock or {}, path_links, on_path)  # type: ignore[arg-type]
     if fld.startswith("chain["):  # a TOML spec may hold several chains: say which one
         col.notes[first_note:] = [f"chain {chain_name!r}: {n}" for n in col.notes[first_note:]]
     if links is None:
         return None
     return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(links))
+
+
+def chains_from_urdf(
+    col: Collector, fld: str, path: Path, chain_name: str, tips: list[str], names: dict[str, str] | None = None,
+    lock: dict[str, float] | None = None, frame_links: list[str] | tuple[str, ...] = (),
+) -> list[Chain] | None:
+    """The chains that reach every tip of a URDF tree: one serial chain, or a trunk and branches based on one another.
+
+    The union of the paths from the root to each tip is split into unbranched segments
+    (:func:`~impulsekit.modeling.spec.urdf_tree.segments`); each becomes a chain based on the
+    last link of the one it hangs from (``Chain.base_chain``), so the trunk's joints move every
+    branch. Everything off the union is lumped or locked as for one chain, and a note says
+    how the tree was split.
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems found (and the notes).
+    fld : str
+        The field naming the URDF in messages (e.g. ``chain[0].urdf``).
+    path : pathlib.Path
+        The URDF file.
+    chain_name : str
+        The name of the chain that starts at the root (the trunk; every chain when the root
+        itself branches is named by the rule below).
+    tips : list of str
+        Links of the URDF the chains must reach (a tip on the way to another adds nothing);
+        empty: the only leaf of a serial URDF.
+    names : dict of str to str, optional
+        A branch name for a tip (``{name: tip}``); a branch without one is named
+        ``<chain_name>_<its last link>`` (characters other than letters, digits, _ and -
+        replaced by _).
+    lock : dict of str to float, optional
+        Postures of the moving joints off the chains, rad or m (default 0 each).
+    frame_links : sequence of str, optional
+        Links the spec's contact and closure frames name on this chain: tips too (those not
+        in the URDF are left for the frame checks to report).
+
+    Returns
+    -------
+    list of Chain or None
+        Parents first (base at the world origin, unrotated, for those on the root); None when
+        problems were collected.
+    """
+    robot = _load_robot(col, fld, path)
+    tree, roots = build_tree(robot) if robot is not None else (None, [])
+    by_name = {lk.name: lk for lk in robot.links} if robot is not None else {}
+    if tree is not None and not tips and len(leaves(tree, list(by_name))) == 1:
+        tips = leaves(tree, list(by_name))  # a serial URDF runs out to its leaf, as without frames
+    wanted = list(tips) + [t for t in frame_links if t in by_name]
+    segs = segments(tree, wanted) if tree is not None and all(t in by_name for t in tips) else []
+    if len(segs) <= 1:  # one path (or a problem chain_from_urdf reports): a serial chain out to the farthest tip
+        tip = segs[0].end if segs and len(wanted) > 1 else (tips[0] if tips else wanted[0] if wanted else None)
+        ch = chain_from_urdf(col, fld, path, chain_name, tip, lock)
+        return None if ch is None else [ch]
+    assert tree is not None
+    union = [j for sg in segs for j in sg.joints]
+    if not _no_mimic_on_path(col, fld, union):
+        return None
+    path_links = {tree.root} | {j.child for j in union}
+    on_path = {j.name for j in union if j.type != "fixed"}
+    _check_lock(col, fld, tree, lock or {}, on_path)
+    seg_names = _segment_names(chain_name, segs, names or {})
+    chains: list[Chain] = []
+    for k, sg in enumerate(segs):
+        links = [_link(col, fld, j, by_name[j.child]) for j in sg.joints]
+        if any(lk is None for lk in links):
+            continue
+        moved, up = False, sg.parent
+        while up is not None and not moved:
+            moved, up = any(j.type != "fixed" for j in segs[up].joints), segs[up].parent
+        first_note = len(col.notes)
+        lumped = _lump_branches(col, fld, tree, links, by_name, lock or {}, path_links, on_path, root=sg.parent is None, moved=moved)  # type: ignore[arg-type]
+        col.notes[first_note:] = [f"chain {seg_names[k]!r}: {n}" for n in col.notes[first_note:]]
+        if lumped is not None:
+            base = ("", "") if sg.parent is None else (seg_names[sg.parent], segs[sg.parent].end)
+            chains.append(Chain(seg_names[k], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(lumped), *base))
+    col.note(f"chain {chain_name!r}: the URDF tree out to {_names(list(dict.fromkeys(wanted)), 8)} derives as {len(segs)} chains: " + "; ".join(
+        f"{seg_names[k]!r} {sg.start!r} -> {sg.end!r} ({sum(j.type != 'fixed' for j in sg.joints)} moving joints"
+        + (f", on {seg_names[sg.parent]!r})" if sg.parent is not None else ")") for k, sg in enumerate(segs)))
+    return chains if len(chains) == len(segs) else None
+
+
+def _segment_names(chain_name: str, segs: list, names: dict[str, str]) -> list[str]:
+    """The trunk keeps ``chain_name``; a branch takes the name given to a tip on it, else ``<chain_name>_<last link>``."""
+    by_tip = {tip: name for name, tip in names.items()}
+    out: list[str] = []
+    trunk = sum(sg.parent is None for sg in segs) == 1
+    for sg in segs:
+        given = next((by_tip[j.child] for j in sg.joints if j.child in by_tip), None)
+        if given is None and trunk and sg.parent is None:
+            given = chain_name
+        name = given or f"{chain_name}_" + re.sub(r"[^A-Za-z0-9_\-]", "_", sg.end)
+        while name in out:
+            name += "_"
+        out.append(name)
+    return out
 
 
 def robot_name(path: Path) -> str | None:
@@ -208,22 +309,29 @@ def _no_mimic_on_path(col: Collector, fld: str, path_joints: list) -> bool:
     return ok
 
 
-def _lump_branches(col: Collector, fld: str, tree: Tree, path_joints: list, links: list[Link], by_name: dict, lock: dict) -> list[Link] | None:
-    """Each chain link with every off-path link hanging from it lumped in (moving joints locked); None with a problem."""
-    path_links = {tree.root} | {j.child for j in path_joints}
-    on_path = {j.name for j in path_joints if j.type != "fixed"}
+def _check_lock(col: Collector, fld: str, tree: Tree, lock: dict, on_path: set[str]) -> None:
+    """``lock`` names joints of the URDF off the chains' paths."""
     known = {j.name for js in tree.children.values() for j in js}
     for name in sorted(set(lock) - known):
         col.add(f"{fld}.lock.{name}", "a joint of the URDF", "no such joint")
     for name in sorted(set(lock) & on_path):
         col.add(f"{fld}.lock.{name}", "a joint off the chain's path (a joint of the chain moves)", "a joint of the chain")
+
+
+def _lump_branches(col: Collector, fld: str, tree: Tree, links: list[Link], by_name: dict, lock: dict, path_links: set[str],
+                   on_path: set[str], root: bool = True, moved: bool = False) -> list[Link] | None:
+    """Each chain link with every link hanging from it off ``path_links`` lumped in (moving joints locked); None with a problem.
+
+    ``root``: the chain starts at the URDF's root (what hangs from the root is counted too);
+    ``moved``: a moving joint is inboard of the chain's first link (a branch of a tree).
+    """
     out: list[Link] = []
     ok = True
     # the root and the chain links before the first moving joint do not move (the base is fixed):
     # what hangs from them is counted, not lumped (nor checked: it enters no equation)
-    moved = False
     static = {"links": 0, "locked": 0}
-    for holder, jtype in [(tree.root, "fixed")] + [(lk.name, lk.joint.type) for lk in links]:
+    holders = ([(tree.root, "fixed")] if root else []) + [(lk.name, lk.joint.type) for lk in links]
+    for holder, jtype in holders:
         moved = moved or jtype != "fixed"
         br = hanging(tree, path_links, holder, lock, on_path)
         for mj, master in br.mimic_on_path:

@@ -241,3 +241,64 @@ def composite(parts: list[tuple[float, np.ndarray, np.ndarray]]) -> tuple[float,
         r = np.asarray(ci) - c
         inertia += np.asarray(ii) + m * (float(r @ r) * np.eye(3) - np.outer(r, r))
     return float(total), c, 0.5 * (inertia + inertia.T)
+
+
+@dataclass
+class Segment:
+    """An unbranched run of a URDF tree: the joints from a branching link (or the root) out to the next branching link or tip.
+
+    Parameters
+    ----------
+    joints : list
+        The yourdfpy joints, root side first (the first one's parent is where the segment starts).
+    parent : int or None
+        The index (in :func:`segments`' list) of the segment whose last link this one starts
+        on; None: it starts on the root link.
+    """
+
+    joints: list
+    parent: int | None
+
+    @property
+    def start(self) -> str:
+        """The link the segment hangs from."""
+        return self.joints[0].parent
+
+    @property
+    def end(self) -> str:
+        """The segment's last link."""
+        return self.joints[-1].child
+
+
+def segments(tree: Tree, tips: list[str]) -> list[Segment]:
+    """Split the union of the paths from the root to each tip into unbranched segments, parents first.
+
+    A segment runs from the root or a link where the union branches out to the next such
+    link or a tip at the end of a path; a tip inside a segment (on the way to another tip)
+    does not end it.
+
+    Parameters
+    ----------
+    tree : Tree
+        The URDF's tree.
+    tips : list of str
+        Links of the tree (the root alone adds nothing).
+
+    Returns
+    -------
+    list of Segment
+        Breadth first, children in the URDF's file order, so a segment comes after its parent.
+    """
+    kept = {j.child for t in tips for j in path_to(tree, t)}
+    kids = {link: [j for j in js if j.child in kept] for link, js in tree.children.items()}
+    out: list[Segment] = []
+    stack: list[tuple[str, int | None]] = [(tree.root, None)]
+    while stack:
+        start, parent = stack.pop(0)
+        for j in kids.get(start, []):
+            run = [j]
+            while len(kids.get(run[-1].child, [])) == 1:
+                run.append(kids[run[-1].child][0])
+            out.append(Segment(run, parent))
+            stack.append((run[-1].child, len(out) - 1))
+    return out
