@@ -11,12 +11,13 @@ origins agree to 1e-9. The shared torso joints are ancestors of both arms' bodie
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from impulsekit.modeling.functions import build_functions
-from impulsekit.modeling.spec import load_spec
+from impulsekit.modeling.spec import load_spec, parse_spec
 from impulsekit.modeling.symbolic.kic import SymbolicArm
 from tests import treearms
 
@@ -141,3 +142,41 @@ def test_body_positions_are_pinocchios_frames(tree):
         want += [data.oMf[model.getFrameId(f"{c.name}__{lk.name}")].translation for lk in c.links]
     np.testing.assert_allclose(origins, np.array(want).T, atol=1e-12)
     assert not math.isclose(float(np.abs(origins[:, 3] - origins[:, 0]).max()), 0.0)
+
+
+def _planar_tree(planar: bool) -> dict:
+    """A planar torso (one joint) with two two-link arms on its chest, branch bases offset and turned about z."""
+    rng = np.random.default_rng(16)
+
+    def link(name, joint, xyz):
+        m = float(rng.uniform(0.5, 2.0))
+        return {"name": name, "joint": {"name": joint, "type": "revolute", "axis": [0, 0, 1 if rng.uniform() > 0.3 else -1], "xyz": xyz},
+                "mass": m, "com": [float(rng.uniform(0.05, 0.2)), float(rng.uniform(-0.05, 0.05)), 0.0],
+                "inertia": [0.01 * m, 0.01 * m, float(rng.uniform(0.005, 0.02)) * m]}
+
+    arm = lambda side, y: {"name": side, "base": {"chain": "torso", "link": "chest", "xyz": [0.4, y, 0.0], "rpy": [0, 0, float(rng.uniform(-1, 1))]},  # noqa: E731
+                           "link": [link("upper", "shoulder", [0.0, 0.0, 0.0]), link("fore", "elbow", [0.3, 0.0, 0.0])]}
+    return {"name": "planar_tree", "planar": planar, "gravity": [0, -9.81, 0],
+            "chain": [{"name": "torso", "base": {"xyz": [0.0, 0.1, 0.0], "rpy": [0, 0, 0.3]}, "link": [link("chest", "waist", [0.0, 0.0, 0.0])]},
+                      arm("left", 0.15), arm("right", -0.15)],
+            "contact": {"chain": "right", "link": "fore", "xyz": [0.25, 0.0, 0.0]}}
+
+
+def test_planar_tree_equals_the_same_tree_in_space():
+    """The planar branch bases (angle and in-plane offset on the chest) against the spatial derivation of the same numbers."""
+    f2 = build_functions(SymbolicArm(parse_spec(_planar_tree(True))))
+    f3 = build_functions(SymbolicArm(parse_spec(_planar_tree(False))))
+    rng = np.random.default_rng(17)
+    for _ in range(3):
+        q = rng.uniform(-2, 2, 5)
+        # every joint axis is along z: the spatial inertia matrix is the planar one
+        np.testing.assert_allclose(_call(f2, "inertia", q), _call(f3, "inertia", q), atol=1e-12)
+        np.testing.assert_allclose(_call(f2, "contact_jacobian", q), _call(f3, "contact_jacobian", q)[:2], atol=1e-12)
+        np.testing.assert_allclose(_call(f2, "gravity", q), _call(f3, "gravity", q), atol=1e-12)
+        np.testing.assert_allclose(_call(f2, "body_positions", q)[0], _call(f3, "body_positions", q)[0][:2], atol=1e-12)
+
+
+def test_example_torso_with_two_arms_reads_as_a_tree():
+    spec = load_spec(Path(__file__).resolve().parents[2] / "examples" / "torso_two_arms.toml")
+    assert [(c.name, c.base_chain, c.base_link) for c in spec.chains] == [("torso", "", ""), ("left", "torso", "chest"), ("right", "torso", "chest")]
+    assert spec.joints[0] == "torso/waist" and len(spec.joints) == 7
