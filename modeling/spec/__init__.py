@@ -9,7 +9,9 @@ This facade re-exports the public names of its modules:
 * :mod:`~impulsekit.modeling.spec.types`: the frozen data (ArmSpec, Chain, Link, Joint, Frame, Closure);
 * :mod:`~impulsekit.modeling.spec.checks`: physical checks and the problem collector;
 * :mod:`~impulsekit.modeling.spec.parse`: TOML (or a URDF file) -> ArmSpec, every problem at once;
-* :mod:`~impulsekit.modeling.spec.urdf`: one serial chain from a URDF file.
+* :mod:`~impulsekit.modeling.spec.urdf`: a serial chain from a URDF file (or a tree of chains
+  when what it must reach lies on several branches);
+* :mod:`~impulsekit.modeling.spec.tree`: chains based on a link of another chain (trees).
 """
 
 from impulsekit.modeling.spec.checks import Collector, check_inertia

@@ -29,7 +29,7 @@ from impulsekit.modeling.spec.checks import (
     check_planar,
     is_number,
 )
-from impulsekit.modeling.spec.tree import check_tree, frame_links, resolve_split
+from impulsekit.modeling.spec.tree import check_tree, frame_links, parse_base_link, parse_tips, resolve_split
 from impulsekit.modeling.spec.types import (
     JOINT_ALIASES,
     JOINT_TYPES,
@@ -418,7 +418,7 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
     _unknown_keys(col, f"{fld}.base", base, {"xyz", "rpy", "chain", "link"})
     bxyz = _vec(col, f"{fld}.base.xyz", base.get("xyz"), default=(0, 0, 0), bound="length")
     brpy = _vec(col, f"{fld}.base.rpy", base.get("rpy"), default=(0, 0, 0))
-    on = _base_link(col, f"{fld}.base", base)
+    on = parse_base_link(col, f"{fld}.base", base)
     has_urdf, has_links = "urdf" in ct, "link" in ct
     if has_urdf == has_links:
         col.add(fld, "exactly one of urdf = \"file\" or [[chain.link]] tables", "both" if has_urdf else "neither")
@@ -433,7 +433,7 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         if tip is not None and not isinstance(tip, str):
             col.add(f"{fld}.tip", "a link name", tip)
             return None
-        tips = _parse_tips(col, f"{fld}.tips", ct.get("tips", []))
+        tips = parse_tips(col, f"{fld}.tips", ct.get("tips", []))
         lock = _parse_lock(col, f"{fld}.lock", ct.get("lock", {}))
         if lock is None or tips is None:
             return None
@@ -461,16 +461,6 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
     if "tips" in ct:
         col.add_text(f"{fld}.tips", "tips only with urdf = \"file\" (the URDF links a chain reaches)", "[[chain.link]] tables")
     return _override_limits(col, f"{fld}.limits", [ch], ct["limits"]) if "limits" in ct else [ch]
-
-
-def _parse_tips(col: Collector, fld: str, t: Any) -> list[str] | dict[str, str] | None:
-    """``tips = ["link", ...]`` or ``tips = { branch = "link" }``: the URDF links a chain reaches (a tree when they branch)."""
-    if isinstance(t, list) and all(isinstance(v, str) for v in t):
-        return list(t)
-    if isinstance(t, dict) and all(isinstance(v, str) for v in t.values()) and all(PART_RE.match(k) for k in t):
-        return dict(t)
-    col.add(fld, "a list of URDF link names, or a table {branch = \"link\"} of plain branch names", t)
-    return None
 
 
 def _parse_lock(col: Collector, fld: str, t: Any) -> dict[str, float] | None:
@@ -529,20 +519,6 @@ def _limited(col: Collector, fld: str, ch: Chain, lim: dict) -> Chain:
                 lk = Link(lk.name, Joint(j.name, j.type, j.axis, j.xyz, j.rpy, float(v[0]), float(v[1]), j.effort, j.velocity), lk.mass, lk.com, lk.inertia)
         links.append(lk)
     return dataclasses.replace(ch, links=tuple(links))
-
-
-def _base_link(col: Collector, fld: str, base: dict) -> tuple[str, str]:
-    """A branch's ``base = { chain, link }`` (both or neither), or ``("", "")`` for a base fixed in the world."""
-    if "chain" not in base and "link" not in base:
-        return "", ""
-    out = []
-    for k in ("chain", "link"):
-        v = base.get(k)
-        if not isinstance(v, str) or not v:
-            col.add(f"{fld}.{k}", "a name (a branch's base gives both the chain and the link it sits on)", v)
-            v = ""
-        out.append(v)
-    return (out[0], out[1]) if all(out) else ("", "")
 
 
 def _build(

@@ -6,16 +6,19 @@ kinematics (:mod:`impulsekit.modeling.symbolic.kinematics`). This module checks 
 of such a spec: the base chain exists, the base link is one of its links, the base chain
 comes earlier in the file (joints are ordered by chain in file order, so every joint inboard
 of a body has a lower index), and no chain is based, through others, on itself.
-It does not derive anything and reads no file.
+It also reads the tables that say so (``base = { chain, link }``, a URDF chain's ``tips``) and
+renames what names a URDF chain that derived as a tree (:func:`resolve_split`). It derives
+nothing and reads no file.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Iterable
+from typing import Any
 
 from impulsekit.modeling.spec.checks import Collector
-from impulsekit.modeling.spec.types import Chain
+from impulsekit.modeling.spec.types import PART_RE, Chain
 
 
 def check_tree(col: Collector, chains: list[Chain], fields: dict[str, str], broken: Iterable[str] = ()) -> None:
@@ -134,3 +137,57 @@ def resolve_split(splits: dict[str, list[Chain]], chains: list[Chain], frames: l
             renamed.append(f"{joint_owner[(table, joint)]}/{joint}" if (table, joint) in joint_owner else v)
         independent = renamed
     return out_chains, out_frames, independent
+
+
+def parse_base_link(col: Collector, fld: str, base: dict) -> tuple[str, str]:
+    """A branch's ``base = { chain, link }`` (both or neither), or ``("", "")`` for a base fixed in the world.
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    fld : str
+        The base table's field (e.g. ``chain[1].base``).
+    base : dict
+        The parsed base table.
+
+    Returns
+    -------
+    tuple of (str, str)
+        ``(chain, link)``; ``("", "")`` without them or with a problem.
+    """
+    if "chain" not in base and "link" not in base:
+        return "", ""
+    out = []
+    for k in ("chain", "link"):
+        v = base.get(k)
+        if not isinstance(v, str) or not v:
+            col.add(f"{fld}.{k}", "a name (a branch's base gives both the chain and the link it sits on)", v)
+            v = ""
+        out.append(v)
+    return (out[0], out[1]) if all(out) else ("", "")
+
+
+def parse_tips(col: Collector, fld: str, t: Any) -> list[str] | dict[str, str] | None:
+    """``tips = ["link", ...]`` or ``tips = { branch = "link" }``: the URDF links a chain reaches (a tree when they branch).
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    fld : str
+        The field (e.g. ``chain[0].tips``).
+    t : object
+        The parsed value.
+
+    Returns
+    -------
+    list of str, dict of str to str, or None
+        The link names, or branch names to link names; None with a problem.
+    """
+    if isinstance(t, list) and all(isinstance(v, str) for v in t):
+        return list(t)
+    if isinstance(t, dict) and all(isinstance(v, str) for v in t.values()) and all(PART_RE.match(k) for k in t):
+        return dict(t)
+    col.add(fld, "a list of URDF link names, or a table {branch = \"link\"} of plain branch names", t)
+    return None
