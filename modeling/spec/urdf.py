@@ -160,6 +160,7 @@ def chains_from_urdf(
     on_path = {j.name for j in union if j.type != "fixed"}
     _check_lock(col, fld, tree, lock or {}, on_path)
     seg_names = _segment_names(chain_name, segs, names or {})
+    split_note = len(col.notes)  # the split is said first, then what each chain lumped
     chains: list[Chain] = []
     for k, sg in enumerate(segs):
         links = [_link(col, fld, j, by_name[j.child]) for j in sg.joints]
@@ -174,7 +175,7 @@ def chains_from_urdf(
         if lumped is not None:
             base = ("", "") if sg.parent is None else (seg_names[sg.parent], segs[sg.parent].end)
             chains.append(Chain(seg_names[k], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(lumped), *base))
-    col.note(f"chain {chain_name!r}: the URDF tree out to {_names(list(dict.fromkeys(wanted)), 8)} derives as {len(segs)} chains: " + "; ".join(
+    col.notes.insert(split_note, f"chain {chain_name!r}: the URDF tree out to {_names(list(dict.fromkeys(wanted)), 8)} derives as {len(segs)} chains: " + "; ".join(
         f"{seg_names[k]!r} {sg.start!r} -> {sg.end!r} ({sum(j.type != 'fixed' for j in sg.joints)} moving joints"
         + (f", on {seg_names[sg.parent]!r})" if sg.parent is not None else ")") for k, sg in enumerate(segs)))
     return chains if len(chains) == len(segs) else None
