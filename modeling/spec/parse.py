@@ -39,6 +39,7 @@ from impulsekit.modeling.spec.checks import (
     check_planar,
     is_number,
 )
+from impulsekit.modeling.spec.tree import check_tree, frame_links, parse_base_link, parse_tips, resolve_split
 from impulsekit.modeling.spec.types import (
     JOINT_ALIASES,
     JOINT_TYPES,
@@ -54,7 +55,7 @@ from impulsekit.modeling.spec.types import (
     Mimic,
     Vec3,
 )
-from impulsekit.modeling.spec.urdf import chain_from_urdf, robot_name
+from impulsekit.modeling.spec.urdf import chain_from_urdf, chains_from_urdf, robot_name
 
 # ----------------------------------------------------------------------------- values
 
@@ -128,7 +129,7 @@ def _unit(v: Vec3) -> Vec3:
 # ----------------------------------------------------------------------------- tables
 
 _TOP_KEYS = {"name", "planar", "gravity", "independent", "chain", "closure", "contact", "description"}
-_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "limits", "lock"}
+_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "tips", "limits", "lock"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
 _JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity", "mimic"}
 _MIMIC_KEYS = {"joint", "multiplier", "offset"}
@@ -399,6 +400,8 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         col.add("chain", "at least one [[chain]] table", chains_raw)
         chains_raw = []
     seen_chains: set[str] = set()
+    fields: dict[str, str] = {}  # chain name -> its field in the file
+    splits: dict[str, list[Chain]] = {}  # a [[chain]] table whose URDF tree became several chains
     for i, ct in enumerate(chains_raw):
         fld = f"chain[{i}]"
         if not isinstance(ct, dict):
@@ -413,14 +416,25 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
             col.add(f"{fld}.name", "a chain name used once", cname)
             continue
         seen_chains.add(cname)
-        ch = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir, data.get("gravity"))
-        if ch is None:
+        chs = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir, frame_links(data, cname), data.get("gravity"))
+        if chs is None:
             broken.add(cname)
             broken_links[cname] = _link_names(ct)
-        else:
+            continue
+        for ch in chs:
+            if ch.name in fields:
+                col.add(f"{fld}.tips", "branch names no other chain uses", ch.name)
             chains.append(ch)
+            fields[ch.name] = fld
+        if len(chs) > 1:  # a URDF tree: frames, bases and joints naming this table go to the chain holding them
+            splits[cname] = chs
     contact = _parse_frame(col, "contact", data["contact"]) if "contact" in data else None  # missing: reported in _build
     closures = _parse_closures(col, data.get("closure", []) or [])
+    if splits:
+        chains, renamed, indep = resolve_split(splits, chains, [contact] + [f for cl in closures for f in (cl.a, cl.b)], data.get("independent"))
+        contact = renamed[0]
+        closures = [dataclasses.replace(cl, a=renamed[1 + 2 * i], b=renamed[2 + 2 * i]) for i, cl in enumerate(closures)]
+        data = dict(data, independent=indep) if "independent" in data else data
     # a chain with errors of its own still has link names: a frame naming none of them is a
     # problem of its own, reported with the others (every problem at once)
     frames = [("contact", contact)] + [(f"closure[{i}].{e}", getattr(cl, e)) for i, cl in enumerate(closures) for e in ("a", "b")]
@@ -428,7 +442,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         names = broken_links.get(fr.chain) if fr is not None else None
         if names and fr.link not in names:
             col.add(f"{ffld}.link", f"a link of chain {fr.chain!r}: " + ", ".join(names), fr.link)
-    return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken)
+    return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken, fields=fields)
 
 
 def _link_names(ct: dict) -> list[str]:
@@ -438,16 +452,25 @@ def _link_names(ct: dict) -> list[str]:
     return names if names and all(isinstance(n, str) for n in names) else []
 
 
-def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, base_dir: Path | None, gravity: Any = None) -> Chain | None:
-    """One [[chain]] table: its base, then its links from a URDF file or from [[chain.link]] tables."""
+def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, base_dir: Path | None, frames: list[str],
+                 gravity: Any = None) -> list[Chain] | None:
+    """One [[chain]] table: its base, then its links from a URDF file or from [[chain.link]] tables.
+
+    A URDF chain reaches its ``tip``/``tips`` and every link ``frames`` name on it: a tree of
+    several chains when they lie on different branches (trunk first).
+    """
     base = ct.get("base", {})
     if not isinstance(base, dict):
-        col.add(f"{fld}.base", "a table {xyz, rpy, type, axis}", base)
+        col.add(f"{fld}.base", "a table {xyz, rpy, type, axis} (or {chain, link, xyz, rpy} for a branch)", base)
         base = {}
-    _unknown_keys(col, f"{fld}.base", base, {"xyz", "rpy", "type", "axis"})
+    _unknown_keys(col, f"{fld}.base", base, {"xyz", "rpy", "type", "axis", "chain", "link"})
     bxyz = _vec(col, f"{fld}.base.xyz", base.get("xyz"), default=(0, 0, 0), bound="length")
     brpy = _vec(col, f"{fld}.base.rpy", base.get("rpy"), default=(0, 0, 0))
     btype, baxis = _base_type(col, f"{fld}.base", base, planar, gravity, brpy)
+    on = parse_base_link(col, f"{fld}.base", base)
+    if on[0] and btype not in (None, "fixed"):
+        col.add(f"{fld}.base.type", "fixed for a chain based on another chain's link (a moving base belongs to the root chain)", btype)
+        btype = None
     has_urdf, has_links = "urdf" in ct, "link" in ct
     if has_urdf == has_links:
         col.add(fld, "exactly one of urdf = \"file\" or [[chain.link]] tables", "both" if has_urdf else "neither")
@@ -462,13 +485,20 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         if tip is not None and not isinstance(tip, str):
             col.add(f"{fld}.tip", "a link name", tip)
             return None
+        tips = parse_tips(col, f"{fld}.tips", ct.get("tips", []))
         lock = _parse_lock(col, f"{fld}.lock", ct.get("lock", {}))
-        if lock is None:
+        if lock is None or tips is None:
             return None
-        ch = chain_from_urdf(col, f"{fld}.urdf", full, cname, tip, lock, btype or "fixed", baxis)
-        if ch is None or bxyz is None or brpy is None:
+        names = tips if isinstance(tips, dict) else {}
+        chs = chains_from_urdf(col, f"{fld}.urdf", full, cname, ([tip] if tip else []) + list(names.values() if names else tips), names, lock, frames,
+                               btype or "fixed", baxis)
+        if chs is None or bxyz is None or brpy is None:
             return None
-        ch = Chain(cname, bxyz, brpy, ch.links)  # type: ignore[arg-type]
+        # the chains on the URDF's root get the table's base; branches sit on them
+        chs = [c if c.base_chain else dataclasses.replace(c, base_xyz=bxyz, base_rpy=brpy, base_chain=on[0], base_link=on[1]) for c in chs]
+        for c in chs:
+            check_chain_names(col, fld, c)
+        return _override_limits(col, f"{fld}.limits", chs, ct["limits"]) if "limits" in ct else chs
     else:
         links_raw = ct["link"]
         if not isinstance(links_raw, list) or not links_raw:
@@ -480,14 +510,13 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         links = on_base(col, fld, links, btype, baxis)  # type: ignore[arg-type]
         if links is None or not check_base_bodies(col, fld, links):
             return None
-        ch = Chain(cname, bxyz, brpy, expand_links(links))  # type: ignore[arg-type]
+        ch = Chain(cname, bxyz, brpy, expand_links(links), *on)  # type: ignore[arg-type]
     check_chain_names(col, fld, ch)
-    if "limits" in ct:
-        ch = _override_limits(col, f"{fld}.limits", ch, ct["limits"])
-        check_pitch_ranges(col, fld, ch.links)
-    if has_links and "lock" in ct:
+    if "lock" in ct:
         col.add_text(f"{fld}.lock", "lock only with urdf = \"file\" (it locks URDF joints off the chain)", "[[chain.link]] tables")
-    return ch
+    if "tips" in ct:
+        col.add_text(f"{fld}.tips", "tips only with urdf = \"file\" (the URDF links a chain reaches)", "[[chain.link]] tables")
+    return _override_limits(col, f"{fld}.limits", [ch], ct["limits"]) if "limits" in ct else [ch]
 
 
 def _base_type(col: Collector, fld: str, base: dict, planar: bool, gravity: Any, brpy: Vec3 | None) -> tuple[str | None, Vec3]:
@@ -538,14 +567,21 @@ def _parse_closures(col: Collector, raw: Any) -> list[Closure]:
     return closures
 
 
-def _override_limits(col: Collector, fld: str, ch: Chain, lim: Any) -> Chain:
-    """`limits = { joint = [lo, hi] }` on a chain overrides (or adds) joint limits, e.g. for a URDF."""
+def _override_limits(col: Collector, fld: str, chs: list[Chain], lim: Any) -> list[Chain]:
+    """`limits = { joint = [lo, hi] }` on a chain (all the chains of a URDF tree) overrides (or adds) joint limits, e.g. for a URDF."""
     if not isinstance(lim, dict):
         col.add(fld, "a table {joint = [lower, upper]}", lim)
-        return ch
-    names = {lk.joint.name for lk in ch.links if lk.joint.moving}
+        return chs
+    names = {lk.joint.name for ch in chs for lk in ch.links if lk.joint.moving}
     for k in sorted(set(lim) - names):
         col.add(f"{fld}.{k}", "a moving joint of this chain: " + ", ".join(sorted(names)), "an unknown joint")
+    out = [_limited(col, fld, ch, lim) for ch in chs]
+    for ch in out:  # a floating base's pitch range may move, not onto the Euler singularity
+        check_pitch_ranges(col, fld.removesuffix(".limits"), ch.links)
+    return out
+
+
+def _limited(col: Collector, fld: str, ch: Chain, lim: dict) -> Chain:
     links = []
     for lk in ch.links:
         v = lim.get(lk.joint.name)
@@ -560,7 +596,7 @@ def _override_limits(col: Collector, fld: str, ch: Chain, lim: Any) -> Chain:
             else:
                 lk = dataclasses.replace(lk, joint=dataclasses.replace(lk.joint, lower=float(v[0]), upper=float(v[1])))
         links.append(lk)
-    return Chain(ch.name, ch.base_xyz, ch.base_rpy, tuple(links))
+    return dataclasses.replace(ch, links=tuple(links))
 
 
 def _build(
@@ -570,6 +606,7 @@ def _build(
     contact_frame: Frame | None,
     closures: list[Closure] | None = None,
     broken: set[str] | None = None,
+    fields: dict[str, str] | None = None,
 ) -> ArmSpec:
     """The top-level keys, the cross references and the independent set; raises with every problem found."""
     name = data.get("name")
@@ -587,6 +624,7 @@ def _build(
     for i, cl in enumerate(closures or []):
         check_frame(col, f"closure[{i}].a", cl.a, chains, broken or ())
         check_frame(col, f"closure[{i}].b", cl.b, chains, broken or ())
+    check_tree(col, chains, fields or {}, broken or ())
     if planar:
         check_planar(col, chains, gravity)
     chains = _resolve_mimics(col, chains)

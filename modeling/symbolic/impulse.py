@@ -73,9 +73,10 @@ class ImpulseDynamics(DynamicsModel):
 
 
 def internal_impulses(arm, jump: list | None = None, impulse: list | None = None, closure_impulse: list | None = None) -> dict:
-    """Impulsive reactions carried by every moving joint at the impact.
+    """Impulsive reactions carried by every moving joint at the impact (serial chains, trees and closed chains).
 
-    For joint k carrying body b_k, the bodies outboard of it (the subtree S_k) change
+    For joint k carrying body b_k, the bodies outboard of it (the subtree S_k: the rest of its
+    chain and every branch based on it, so a joint shared by branches carries them all) change
     momentum only through the joint, the contact and the closures:
     ``R_k = sum_{i in S_k} m_i dv_ci - F~_I [contact in S_k] - sum_c L_c`` (force impulse the
     inboard side exerts on S_k) and, about the origin of b_k,
@@ -125,8 +126,7 @@ def internal_impulses(arm, jump: list | None = None, impulse: list | None = None
     force, moment = [], []
     for k in range(n):
         bk = arm.joint_body(k)
-        chain = arm.bodies[bk].chain
-        subtree = [i for i in range(bk, len(arm.bodies)) if arm.bodies[i].chain == chain]
+        subtree = _outboard(arm.bodies, bk)  # in a tree: every branch based outboard of joint k too
         R = [sp.Integer(0)] * 3
         M = [sp.Integer(0)] * 3
         for i in subtree:
@@ -167,4 +167,13 @@ def _closure_loads(arm, lam: list) -> list[tuple[int, str, list, list]]:
                 mo[r], i = lam[i], i + 1
         out.append((arm.body_index(cl.a.chain, cl.a.link), f"k{ci}a", f, mo))
         out.append((arm.body_index(cl.b.chain, cl.b.link), f"k{ci}b", scale(sp.Integer(-1), f), scale(sp.Integer(-1), mo)))
+def _outboard(bodies, bk: int) -> list[int]:
+    """The indices of body ``bk`` and of every body whose parent walk passes through it."""
+    out = []
+    for i in range(len(bodies)):
+        j = i
+        while j is not None and j != bk:
+            j = bodies[j].parent
+        if j == bk:
+            out.append(i)
     return out
