@@ -167,6 +167,9 @@ def _closure_loads(arm, lam: list) -> list[tuple[int, str, list, list]]:
                 mo[r], i = lam[i], i + 1
         out.append((arm.body_index(cl.a.chain, cl.a.link), f"k{ci}a", f, mo))
         out.append((arm.body_index(cl.b.chain, cl.b.link), f"k{ci}b", scale(sp.Integer(-1), f), scale(sp.Integer(-1), mo)))
+    return out
+
+
 def _outboard(bodies, bk: int) -> list[int]:
     """The indices of body ``bk`` and of every body whose parent walk passes through it."""
     out = []
