@@ -134,7 +134,13 @@ class SymbolicArm(ArmKinematics, ImpulseDynamics):
         dict
             ``force`` (n x task rows, N s) and ``moment`` (n x rotation rows, N m s), world axes.
         """
-        return internal_impulses(self, jump, impulse, closure_impulse)
+        # cached: the model names its terms in the ladder once (a second function table over
+        # the same arm, e.g. for another independent set, reuses them)
+        key = tuple(tuple(x) if x is not None else None for x in (jump, impulse, closure_impulse))
+        cache = self.__dict__.setdefault("_internal_cache", {})
+        if key not in cache:
+            cache[key] = internal_impulses(self, jump, impulse, closure_impulse)
+        return cache[key]
 
 
 class ReducedArm(ImpulseDynamics):
