@@ -243,3 +243,14 @@ def test_a_mimic_joint_is_not_wrapped_by_two_pi(tmp_path):
     np.testing.assert_allclose(joints, [2.5, 5.0], rtol=0, atol=1e-12)
     n = (0.3, 0.2, 0.9)
     assert model.impulse(joints=joints, q=None, direction=n) == pytest.approx(model.impulse([2.5], n), rel=1e-12)
+
+
+def test_urdf_mimic_defaults_are_multiplier_one_offset_zero(tmp_path):
+    """URDF's <mimic joint="..."/> without attributes: q_m = 1 * q_j + 0; the spec keeps the qualified joint followed."""
+    from impulsekit.modeling.spec import Mimic
+
+    urdf = tmp_path / "plain.urdf"
+    urdf.write_text(MIMIC_URDF.replace('<mimic joint="j2" multiplier="0.7" offset="0.1"/>', '<mimic joint="j2"/>'))
+    spec = load_spec(urdf)
+    assert dict(spec.mimics) == {"arm/j3": Mimic("arm/j2", 1.0, 0.0), "arm/j5": Mimic("arm/j4", -1.5, 0.0)}
+    assert spec.constrained and not spec.closures and spec.independent == ()
