@@ -258,7 +258,10 @@ def validate_closure(spec: ArmSpec, residual: ca.Function, jacobian: ca.Function
     mimic = [names.index(j) for j, _ in spec.mimics]
     phi0 = assemble_any(spec, residual, jacobian, columns=[j for j in range(N) if j not in given] if given else None)
     if phi0 is None:
-        what = "closures" if not mimic else "mimic joints" if not spec.closures else "closures and mimic joints"
+        if not spec.closures:  # mimic joints alone: q_m = k q_j + offset leaves q_m's limits for every q_j in range
+            raise SpecError([Problem(src, "mimic", "mimic joints that stay within their limits for some posture of the joints they follow",
+                                     f"none found from 64 seeds: {', '.join(j for j, _ in spec.mimics)}")])
+        what = "closures" if not mimic else "closures and mimic joints"
         raise SpecError([Problem(src, "closure", f"{what} that assemble within the joint limits",
                                  f"no posture closing the loops found from 64 seeds (rows: {rows})")])
     A = np.asarray(jacobian(phi0))

@@ -254,3 +254,14 @@ def test_urdf_mimic_defaults_are_multiplier_one_offset_zero(tmp_path):
     spec = load_spec(urdf)
     assert dict(spec.mimics) == {"arm/j3": Mimic("arm/j2", 1.0, 0.0), "arm/j5": Mimic("arm/j4", -1.5, 0.0)}
     assert spec.constrained and not spec.closures and spec.independent == ()
+
+
+def test_mimic_joints_that_leave_their_limits_are_refused(tmp_path):
+    """right/knuckle = 5 - left/knuckle cannot be within [-2, 2] for left/knuckle in [-2, 2]: one line, nothing written."""
+    data = gripper_data()
+    data["chain"][1]["link"][1]["joint"]["mimic"]["offset"] = 5.0
+    with pytest.raises(SpecError) as exc:
+        derive(parse_spec(data, "gripper.toml"), tmp_path / "out")
+    assert exc.value.lines() == ["gripper.toml: mimic: expected mimic joints that stay within their limits for some posture of the "
+                                 "joints they follow, got none found from 64 seeds: left/tip, right/wrist, right/knuckle, right/tip"]
+    assert not (tmp_path / "out").exists()
