@@ -9,7 +9,8 @@ This facade re-exports the public names of its modules:
 * :mod:`~impulsekit.modeling.spec.types`: the frozen data (ArmSpec, Chain, Link, Joint, Mimic, Frame, Closure);
 * :mod:`~impulsekit.modeling.spec.checks`: physical checks and the problem collector;
 * :mod:`~impulsekit.modeling.spec.parse`: TOML (or a URDF file) -> ArmSpec, every problem at once;
-* :mod:`~impulsekit.modeling.spec.urdf`: one serial chain from a URDF file.
+* :mod:`~impulsekit.modeling.spec.urdf`: one serial chain from a URDF file;
+* :mod:`~impulsekit.modeling.spec.mimic`: mimic joints, read and checked across chains.
 """
 
 from impulsekit.modeling.spec.checks import Collector, check_inertia

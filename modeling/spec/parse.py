@@ -29,6 +29,7 @@ from impulsekit.modeling.spec.checks import (
     check_planar,
     is_number,
 )
+from impulsekit.modeling.spec.mimic import parse_mimic, resolve_mimics
 from impulsekit.modeling.spec.types import (
     JOINT_ALIASES,
     JOINT_TYPES,
@@ -41,7 +42,6 @@ from impulsekit.modeling.spec.types import (
     Joint,
     Link,
     Mat3,
-    Mimic,
     Vec3,
 )
 from impulsekit.modeling.spec.urdf import chain_from_urdf, robot_name
@@ -121,7 +121,6 @@ _TOP_KEYS = {"name", "planar", "gravity", "independent", "chain", "closure", "co
 _CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "limits", "lock"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
 _JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity", "mimic"}
-_MIMIC_KEYS = {"joint", "multiplier", "offset"}
 _FRAME_KEYS = {"chain", "link", "xyz", "rpy"}
 _CLOSURE_KEYS = {"type", "a", "b", "rpy"}
 
@@ -163,31 +162,12 @@ def _parse_joint(col: Collector, fld: str, t: Any, link_name: str) -> Joint | No
             lower, upper = float(lim[0]), float(lim[1])
     effort = _positive_limit(col, f"{fld}.effort", t.get("effort"), "a positive effort limit, N m (revolute) or N (prismatic)")
     velocity = _positive_limit(col, f"{fld}.velocity", t.get("velocity"), "a positive velocity limit, rad/s (revolute) or m/s (prismatic)")
-    mimic = _parse_mimic(col, f"{fld}.mimic", t["mimic"]) if "mimic" in t else None
+    mimic = parse_mimic(col, f"{fld}.mimic", t["mimic"]) if "mimic" in t else None
     if not ok or axis is None or xyz is None or rpy is None or effort is None or velocity is None or ("mimic" in t and mimic is None):
         return None
     if jtype == "fixed":
         axis = (0.0, 0.0, 1.0)
     return Joint(name, jtype, _unit(axis), xyz, rpy, lower, upper, effort, velocity, mimic)  # type: ignore[arg-type]
-
-
-def _parse_mimic(col: Collector, fld: str, t: Any) -> Mimic | None:
-    """``mimic = { joint = "chain/joint", multiplier = 1.0, offset = 0.0 }`` (URDF's defaults); the joint is resolved in :func:`_resolve_mimics`."""
-    if not isinstance(t, dict):
-        col.add(fld, 'a table {joint = "chain/joint", multiplier, offset}', t)
-        return None
-    _unknown_keys(col, fld, t, _MIMIC_KEYS)
-    ok = isinstance(t.get("joint"), str) and bool(t.get("joint"))
-    if not ok:
-        col.add(f"{fld}.joint", 'the name of the joint it follows, "chain/joint"', t.get("joint"))
-    values = []
-    for key, default in (("multiplier", 1.0), ("offset", 0.0)):
-        v = t.get(key, default)
-        if not is_number(v) or not math.isfinite(v):
-            col.add(f"{fld}.{key}", "a finite number", v)
-            ok = False
-        values.append(float(v) if is_number(v) else 0.0)
-    return Mimic(t["joint"], values[0], values[1]) if ok else None
 
 
 def _positive_limit(col: Collector, fld: str, x: Any, expected: str) -> float | None:
@@ -539,7 +519,7 @@ def _build(
         check_frame(col, f"closure[{i}].b", cl.b, chains, broken or ())
     if planar:
         check_planar(col, chains, gravity)
-    chains = _resolve_mimics(col, chains)
+    chains = resolve_mimics(col, chains)
     mimic = any(lk.joint.mimic is not None for c in chains for lk in c.links)
     independent = _independent(col, data.get("independent"), chains, bool(closures) or mimic)
     col.raise_if_any()
@@ -555,53 +535,6 @@ def _build(
         source=col.source,
         notes=tuple(col.notes),
     )
-
-
-def _resolve_mimics(col: Collector, chains: list[Chain]) -> list[Chain]:
-    """Each mimic's joint as a qualified name (``chain/joint``, or a joint of its own chain), checked; a note per mimic joint.
-
-    Refused: a mimic of a missing joint, of a fixed joint, of itself, a fixed joint that
-    mimics, and a cycle of mimics (each names the joint and the problem).
-    """
-    moving = {f"{c.name}/{lk.joint.name}" for c in chains for lk in c.links if lk.joint.moving}
-    fixed = {f"{c.name}/{lk.joint.name}" for c in chains for lk in c.links if not lk.joint.moving}
-    follows: dict[str, str] = {}
-    out = []
-    for c in chains:
-        links = []
-        for lk in c.links:
-            mim, me = lk.joint.mimic, f"{c.name}/{lk.joint.name}"
-            if mim is not None:
-                fld = f"joint {me!r}.mimic.joint"
-                name = mim.joint if mim.joint in moving | fixed else f"{c.name}/{mim.joint}"
-                if not lk.joint.moving:
-                    col.add_text(f"joint {me!r}.mimic", "a mimic on a moving joint (a fixed joint follows nothing)", "a fixed joint")
-                elif name == me:
-                    col.add(fld, "another joint than itself to follow", mim.joint)
-                elif name in fixed:
-                    col.add_text(fld, "a moving joint to follow (a fixed joint has no coordinate)", f"{mim.joint!r} (a fixed joint)")
-                elif name not in moving:
-                    col.add_text(fld, "a moving joint named chain/joint: " + ", ".join(sorted(moving)), f"{mim.joint!r} (no such joint)")
-                else:
-                    follows[me] = name
-                    lk = dataclasses.replace(lk, joint=dataclasses.replace(lk.joint, mimic=dataclasses.replace(mim, joint=name)))
-            links.append(lk)
-        out.append(dataclasses.replace(c, links=tuple(links)))
-    reported: set[str] = set()
-    for start in follows:
-        seen, cur = [start], follows[start]
-        while cur in follows and cur not in seen:
-            seen.append(cur)
-            cur = follows[cur]
-        if cur == start and start not in reported:
-            reported.update(seen)
-            col.add_text(f"joint {start!r}.mimic.joint", "mimic joints that end at a joint following none (no cycle)",
-                         "the cycle " + " -> ".join(seen + [start]))
-    for me, name in follows.items():
-        mim = next(lk.joint.mimic for c in out for lk in c.links if f"{c.name}/{lk.joint.name}" == me)
-        col.note(f"joint {me!r} is mimic-dependent: {me} = {mim.multiplier:g} * {name} + {mim.offset:g} (solved from {name}, "
-                 "not an independent joint)")
-    return out
 
 
 def _independent(col: Collector, indep_raw: Any, chains: list[Chain], closed: bool) -> tuple[str, ...]:
