@@ -51,7 +51,7 @@ def lifted(v: np.ndarray, rows: list[int]) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize("name", ["five_bar", "dual_arm"])
+@pytest.mark.parametrize("name", ["five_bar", "dual_arm", "rrr3"])
 def test_internal_impulses_equal_the_lagrange_multiplier_solve(name):
     """Every joint's reaction and the closure impulses, to 1e-9; then Newton's third law across the closure."""
     model = ik.load(name)
@@ -110,8 +110,15 @@ def test_internal_impulses_equal_the_lagrange_multiplier_solve(name):
         for c, k in zip(chains, first):
             dp = (sm.data.oMi[k + 1].rotation @ sm.data.f[k + 1].linear)[trans]
             across.append(dp - force[:, k] - (f * n if c == data["contact"]["chain"] else 0.0))
-        np.testing.assert_allclose(across[0], lam[:2], rtol=0, atol=1e-9 * scale)
-        np.testing.assert_allclose(across[0] + across[1], 0.0, atol=1e-9 * scale)
+        shares = {c: np.zeros(2) for c in chains}
+        i = 0
+        for cl in data["closure"]:
+            shares[cl["a"]["chain"]] += lam[i:i + 2]
+            shares[cl["b"]["chain"]] -= lam[i:i + 2]
+            i += 3 if cl["type"] == "weld" else 2
+        for c, got in zip(chains, across):
+            np.testing.assert_allclose(got, shares[c], rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(np.sum(across, axis=0), 0.0, atol=1e-9 * scale)
         checked += 1
     assert checked >= 4
 
