@@ -13,7 +13,8 @@ This facade re-exports the public names of its modules:
   when what it must reach lies on several branches);
 * :mod:`~impulsekit.modeling.spec.tree`: chains based on a link of another chain (trees);
 * :mod:`~impulsekit.modeling.spec.bases`: moving bases, the planar and floating joint types
-  expanded into prismatic and revolute components.
+  expanded into prismatic and revolute components;
+* :mod:`~impulsekit.modeling.spec.mimic`: mimic joints, read and checked across chains.
 """
 
 from impulsekit.modeling.spec.checks import Collector, check_inertia
