@@ -39,8 +39,8 @@ from impulsekit.modeling.spec.checks import (
     check_planar,
     is_number,
 )
-from impulsekit.modeling.spec.tree import check_tree, frame_links, parse_base_link, parse_tips, resolve_split
 from impulsekit.modeling.spec.mimic import parse_mimic, resolve_mimics
+from impulsekit.modeling.spec.tree import check_tree, frame_links, parse_base_link, parse_tips, resolve_split
 from impulsekit.modeling.spec.types import (
     JOINT_ALIASES,
     JOINT_TYPES,
