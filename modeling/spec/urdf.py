@@ -142,8 +142,10 @@ def chains_from_urdf(
         problems were collected.
     """
     robot = _load_robot(col, fld, path)
-    tree, roots = build_tree(robot) if robot is not None else (None, [])
-    by_name = {lk.name: lk for lk in robot.links} if robot is not None else {}
+    if robot is None:
+        return None
+    tree, _ = build_tree(robot)
+    by_name = {lk.name: lk for lk in robot.links}
     if tree is not None and not tips and len(leaves(tree, list(by_name))) == 1:
         tips = leaves(tree, list(by_name))  # a serial URDF runs out to its leaf, as without frames
     wanted = list(tips) + [t for t in frame_links if t in by_name]

@@ -142,3 +142,12 @@ def test_tips_refused_with_one_line_each(tmp_path):
     with pytest.raises(SpecError) as info:
         parse_spec(bad, "talos.toml")
     assert any("chain[0].tips: expected a list of URDF link names, or a table {branch = \"link\"} of plain branch names" in line for line in info.value.lines())
+
+
+def test_an_unreadable_urdf_is_reported_once(tmp_path):
+    """The tree reader reads the URDF first and falls back to the serial reader: a missing file is still one line."""
+    data = {"name": "x", "chain": [{"name": "a", "urdf": "nope.urdf"}], "contact": {"chain": "a", "link": "l"}}
+    with pytest.raises(SpecError) as info:
+        parse_spec(data, "x.toml", base_dir=tmp_path)
+    lines = [line for line in info.value.lines() if "nope.urdf" in line]
+    assert len(lines) == 1, lines
