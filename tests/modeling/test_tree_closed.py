@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from impulsekit.assembly import Assembler
+from impulsekit.core.errors import SpecError
 from impulsekit.modeling.functions import closure_functions, function_table
 from impulsekit.modeling.spec import load_spec
 from impulsekit.modeling.symbolic.closure import validate_closure
@@ -55,17 +56,17 @@ def saw():
     model, order = closed.pinocchio()
     funcs = [_functions(arm, first), _functions(arm, second)]
     asm = Assembler(funcs[0]["closure"], first.independent, first.dependent, first.reference)
-    return spec, first, second, funcs, asm, model, order
+    return spec, first, second, funcs, asm, model, order, (residual, jacobian)
 
 
 def test_the_shared_torso_joint_is_independent(saw):
-    spec, first, second, _, _, _, _ = saw
+    spec, first, second = saw[:3]
     assert spec.joints[0] == "torso/pitch"
     assert 0 in first.independent and first.rank == 6 and len(first.independent) == 2
 
 
 def test_closed_tree_impulse_is_a_lagrange_multiplier_solve_for_either_independent_set(saw):
-    spec, first, second, funcs, asm, model, order = saw
+    spec, first, second, funcs, asm, model, order, _ = saw
     rng = np.random.default_rng(7)
     qa = first.reference[first.independent] + rng.normal(scale=0.1, size=(6, 2))
     a = asm.assemble(qa)
@@ -102,3 +103,15 @@ def test_closed_tree_impulse_is_a_lagrange_multiplier_solve_for_either_independe
             for f in funcs:
                 got = float(f["impulse"](joints=phi, direction=n, speed=0.6, restitution=e, workpiece_inverse_mass=inv_mc)["impulse"])
                 assert got == pytest.approx(want, rel=1e-9)
+
+
+
+def test_the_shared_joint_as_a_dependent_joint_is_refused_by_name(saw):
+    """The weld cannot drive the torso joint (its closure column vanishes): an independent set without it is refused, naming a valid one."""
+    spec = saw[0]
+    arms = [j for j in spec.joints if not j.startswith("torso/")]
+    bad = dataclasses.replace(spec, independent=(arms[0], arms[-1]))
+    with pytest.raises(SpecError) as info:
+        validate_closure(bad, *saw[-1])
+    text = " ".join(info.value.lines())
+    assert "independent: expected joints whose complement A_p is regular" in text and "torso/pitch" in text, text
