@@ -180,3 +180,22 @@ def test_example_torso_with_two_arms_reads_as_a_tree():
     spec = load_spec(Path(__file__).resolve().parents[2] / "examples" / "torso_two_arms.toml")
     assert [(c.name, c.base_chain, c.base_link) for c in spec.chains] == [("torso", "", ""), ("left", "torso", "chest"), ("right", "torso", "chest")]
     assert spec.joints[0] == "torso/waist" and len(spec.joints) == 7
+
+
+def test_contact_hessian_is_the_derivative_of_the_contact_jacobian(tree):
+    """H^{v_I} of the tree (the shared joints' columns included) against central differences of Pinocchio's contact Jacobian."""
+    spec, f, model, order = tree
+    fid = model.getFrameId("contact")
+    q = np.random.default_rng(18).uniform(-2.0, 2.0, len(spec.joints))
+    n, eps = len(q), 1e-6
+    H = _call(f, "contact_hessian", q)  # column k*n + l: dG_k / dphi_l
+
+    def jac(x):
+        data, qp = _pin(model, order, x)
+        return pin.computeFrameJacobian(model, data, qp, fid, pin.LOCAL_WORLD_ALIGNED)[:3][:, order]
+
+    for ell in range(n):
+        e = np.zeros(n)
+        e[ell] = eps
+        dJ = (jac(q + e) - jac(q - e)) / (2 * eps)
+        np.testing.assert_allclose(H[:, [k * n + ell for k in range(n)]], dJ, atol=1e-7)
