@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from impulsekit.core.angles import EULER_PITCH_MARGIN
 from impulsekit.core.errors import JointLimitError
 
 LIMIT_TOLERANCE = 1e-6
@@ -99,6 +100,8 @@ def check(model_name: str, table, q, *, batch: bool | None = None, name: str = "
         return
     row, joint, val, lo, hi, unit = first
     what = f"{joint} = {val:.6g} {unit} is outside its limits {lo:g}..{hi:g} {unit}"
+    if joint.endswith(".pitch") and lo == -hi and abs(hi - (math.pi / 2 - EULER_PITCH_MARGIN)) < 1e-12:  # a floating base's pitch
+        what += f" (a floating base's ZYX Euler pitch, kept {EULER_PITCH_MARGIN:g} rad from its singularity at +-90 deg)"
     if batch:
         raise JointLimitError(f"{name}: {int(bad.sum())} of {len(a)} postures outside the joint limits of {model_name}; "
                               f"the first, row {row}: {what} {HINT}")

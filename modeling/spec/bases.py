@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from impulsekit.core.angles import EULER_PITCH_MARGIN
 from impulsekit.modeling.spec.checks import Collector
 from impulsekit.modeling.spec.types import Joint, Link, Vec3, rpy_matrix
 
@@ -50,7 +51,7 @@ PLANAR_COMPONENTS = ("x", "y", "yaw")
 
 ZERO_INERTIA = ((0.0, 0.0, 0.0),) * 3
 
-PITCH_MARGIN = 1e-3
+PITCH_MARGIN = EULER_PITCH_MARGIN
 """Closest a floating joint's pitch may come to +-90 deg (a ZYX Euler singularity), rad."""
 
 PITCH_BOUND = math.pi / 2 - PITCH_MARGIN
@@ -246,7 +247,13 @@ def check_pitch_ranges(col: Collector, fld: str, links) -> None:
         The chain's field (e.g. ``chain[0]``).
     links : iterable of Link
         The chain's links, expanded (:func:`expand_links`).
+
+    Returns
+    -------
+    bool
+        True when every pitch range keeps clear (each one that does not is a problem in ``col``).
     """
+    ok = True
     for lk in links:
         j = lk.joint
         if not (j.name.endswith(".pitch") and lk.name == j.name and j.type == "revolute" and lk.mass == 0.0):  # a component frame
@@ -257,6 +264,8 @@ def check_pitch_ranges(col: Collector, fld: str, links) -> None:
         if not math.isfinite(lo) or not math.isfinite(hi) or first <= hi:
             col.add(f"{fld}.limits.{j.name}", f"a range at least {PITCH_MARGIN:g} rad away from pitch = +-90 deg + k 180 deg "
                     "(ZYX Euler angles are singular there: the inertia matrix loses rank)", [j.lower, j.upper])
+            ok = False
+    return ok
 
 
 def check_base_bodies(col: Collector, fld: str, links) -> bool:

@@ -101,9 +101,10 @@ def chain_from_urdf(
         return None
     first_note = len(col.notes)
     links = _lump_branches(col, fld, tree, path_joints, links, links_by_name, lock or {}, moving_root=base != "fixed")  # type: ignore[arg-type]
+    ok = links is not None and check_base_bodies(col, fld, links)
     if fld.startswith("chain["):  # a TOML spec may hold several chains: say which one
         col.notes[first_note:] = [f"chain {chain_name!r}: {n}" for n in col.notes[first_note:]]
-    if links is None or not check_base_bodies(col, fld, links):
+    if not ok:
         return None
     return Chain(chain_name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), expand_links(links))
 

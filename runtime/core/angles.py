@@ -16,6 +16,10 @@ import numpy as np
 
 TWO_PI = 2 * math.pi
 
+EULER_PITCH_MARGIN = 1e-3
+"""Closest a floating base's ZYX Euler pitch may come to +-90 deg (its singularity), rad: the
+default pitch range is +-(pi/2 - EULER_PITCH_MARGIN) (:mod:`impulsekit.modeling.spec.bases`)."""
+
 
 def wrap_to_pi(a):
     """``a`` (rad, scalar or array) brought into ``[-pi, pi)``; a float for a scalar input.

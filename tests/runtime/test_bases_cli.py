@@ -67,6 +67,7 @@ def test_impulse_on_the_euler_singularity_is_refused(hopper):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "arm/floating.pitch" in lines[0] and "outside its limits" in lines[0], proc.stderr
+    assert "ZYX Euler pitch, kept 0.001 rad from its singularity at +-90 deg" in lines[0], proc.stderr
     ok = run("impulse", str(out), "--q", "0.5,-2,0.3,3,1.5,-3,0.5,-1", "--direction", "0,0,-1", "--json", cwd=tmp)
     assert ok.returncode == 0, ok.stderr
     assert 0 < json.loads(ok.stdout)["arm_effective_mass_kg"] < 3.6
