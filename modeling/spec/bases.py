@@ -12,8 +12,9 @@ URDF roll-pitch-yaw orientation ``rpy = (roll, pitch, yaw)`` of the child.
 **Singularity.** The ZYX angles are singular at pitch = +-90 deg: there the yaw and roll
 axes coincide, the map from the angle rates to the angular velocity loses rank, and the
 inertia matrix I* of a floating-base model is singular, so I*^-1 in the impulse (eq. 12) is
-undefined, and near it the impulse loses accuracy (relative error about 1e-14 / d at a
-distance d rad from it, against Pinocchio's quaternion model). The pitch component
+undefined, and near it the impulse loses accuracy (against Pinocchio's quaternion model,
+Solo's leg: relative error 1e-11 at d = 1e-3 rad from it, 3e-8 at 1e-5, 4e-5 at 1e-6;
+roughly 1e-17 / d^2). The pitch component
 therefore gets the range ``[-PITCH_BOUND, PITCH_BOUND]`` (+-(90 deg - 1e-3 rad)), which
 still reaches every orientation (yaw and roll unlimited): the posture tools keep to it, and
 evaluating a posture outside it is refused with the joint-limit error. A chain's ``limits``

@@ -343,7 +343,7 @@ def test_components_named_for_the_manifest(models):
 @pytest.mark.parametrize("case", ["random_floating", "solo_floating"])
 def test_impulse_right_at_the_ends_of_the_pitch_range(models, case):
     """At pitch = +-PITCH_BOUND (1e-3 rad from the Euler singularity, the closest a posture may come) the effective mass
-    still matches Pinocchio's quaternion model to 1e-9 (the error grows as about 1e-14 / distance)."""
+    still matches Pinocchio's quaternion model to 1e-9 (the error grows as about 1e-17 / distance^2)."""
     from impulsekit.modeling.spec.bases import PITCH_BOUND
 
     spec, f, ref = _case(models, case)
