@@ -55,6 +55,7 @@ def _entry(name: str, f: ca.Function, units: dict, data: bytes) -> dict:
         "sha256": _sha256(data),
         "description": FUNCTION_DOCS.get(name, ""),
         "instructions": int(f.n_instructions()),
+        **({"form": units["form"]} if "form" in units else {}),  # impulse functions: ldl or articulated_body
         "inputs": [{"name": f.name_in(i), "shape": list(f.size_in(i)), "unit": units[f.name_in(i)]} for i in range(f.n_in())],
         "outputs": [{"name": f.name_out(i), "shape": list(f.size_out(i)), "unit": units[f.name_out(i)]} for i in range(f.n_out())],
     }

@@ -17,6 +17,7 @@ import casadi as ca
 import sympy as sp
 
 from impulsekit.core.errors import Problem, SpecError
+from impulsekit.modeling.articulated import choose_forms
 from impulsekit.modeling.reduction import reduce_to_independent
 from impulsekit.modeling.symbolic.closure import ClosureInfo
 from impulsekit.modeling.symbolic.kic import SymbolicArm
@@ -124,7 +125,8 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
     -------
     list of tuple
         ``(name, inputs, outputs)``, each input and output a ``(name, casadi.SX, unit)``; a unit
-        is a string, or a list of strings (one per joint).
+        is a string, or a list of strings (one per joint). The impulse rows carry a fourth
+        element, their form (:func:`impulsekit.modeling.articulated.choose_forms`).
 
     Raises
     ------
@@ -180,7 +182,8 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
             ("internal_impulse", impact_in,
              [("internal_force", tr.matrix(sp.Matrix(internal["force"]).T), "N s"), ("internal_moment", tr.matrix(sp.Matrix(internal["moment"]).T), "N m s")])
         )  # fmt: skip
-    return table
+    # impulse, impulse_vector, effective_mass: the LDL^T or the articulated-body form, whichever is cheaper
+    return choose_forms(None if closed else arm, None if closed else tr, s, table)
 
 
 def build_functions(
@@ -201,11 +204,11 @@ def build_functions(
     -------
     dict of str to tuple of (casadi.Function, dict)
         ``{name: (function, units)}`` where units maps every input and output name to a unit
-        string (a list for per-joint units).
+        string (a list for per-joint units), and for the impulse functions ``form`` to their form.
     """
     progress = progress or (lambda msg: None)
     out: dict[str, tuple[ca.Function, dict]] = {}
-    for name, ins, outs in function_table(arm, closure, progress):
+    for name, ins, outs, *form in function_table(arm, closure, progress):
         progress(f"casadi function {name}")
         f = ca.Function(
             name,
@@ -217,6 +220,8 @@ def build_functions(
         )
         units = {k: u for k, _, u in ins}
         units.update({k: u for k, _, u in outs})
+        if form:
+            units["form"] = form[0]  # recorded in the manifest's entry
         out[name] = (f, units)
     return out
 

@@ -1,0 +1,332 @@
+"""The impulse by the articulated-body recursion: O(n) in casadi from the KIC model's own link quantities.
+
+The impulse needs only the scalar mobility ``n^T G I*^-1 G^T n`` (eqs. 12, 19) and, for the
+joint velocity jump (eq. 6), ``I*^-1 G^T n``. Both follow from the articulated-body algorithm
+(Featherstone, *Rigid Body Dynamics Algorithms*, ch. 7) at zero velocity and gravity with the
+force ``d`` applied at the contact point and no joint torque:
+
+* backward pass, leaves to base: the articulated inertia ``I^A`` and force ``f^A`` of each body,
+  ``U = I^A S``, ``D = S^T U``, ``u = S^T f^A``; the parent receives ``I^A - U U^T / D`` and
+  ``f^A - U u / D``. Then ``d^T G I*^-1 G^T d = sum_i u_i^2 / D_i`` (the ABA is the
+  ``L^T D L`` factorisation of I* over the tree, so no forward pass is needed for the scalar);
+* forward pass, base to leaves: ``phi''_i = (u_i - U_i^T a_parent) / D_i``,
+  ``a_i = a_parent + S_i phi''_i``, which is ``I*^-1 G^T d``.
+
+Everything is in world axes with spatial vectors referred to the world origin (Plücker
+coordinates ``[w; v_O]``, so no transforms are needed between bodies): a revolute joint through
+the point p with axis z has ``S = [z; p x z]``, a prismatic one ``S = [0; z]``; a body of mass m,
+centre of mass c and inertia I_c has ``[[I_c + m (|c|^2 1 - c c^T), m [c]x], [m [c]x^T, m 1]]``;
+the force d at the contact point x is ``[x x d; d]``. Planar models use the three-component
+form ``[w_z; v_x; v_y]``. The link quantities (rotation, origins, centres of mass, world
+inertias, joint axes) are the sympy kinematics of
+:class:`~impulsekit.modeling.symbolic.kinematics.ArmKinematics`, translated by the model's
+:class:`~impulsekit.modeling.translate.Translator`, so the recursion shares its trigonometry
+and frames with every other generated function.
+
+:func:`choose_forms` builds the ``impulse``, ``impulse_vector`` and ``effective_mass`` entries of
+a serial model both ways (this recursion and the LDL^T of the explicit I*) and keeps, entry by
+entry, the one with fewer casadi instructions (ties keep the LDL^T form); the choice is
+recorded as the entry's ``form``. Closed chains keep the LDL^T of their reduced I*.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from impulsekit.modeling.symbolic.kinematics import ArmKinematics, BodyKin
+from impulsekit.modeling.translate import Translator
+
+FORM_ARTICULATED = "articulated_body"
+"""The ``form`` of an entry evaluated by the articulated-body recursion (:func:`articulated_impulse`)."""
+FORM_LDL = "ldl"
+"""The ``form`` of an entry evaluated by the LDL^T factors of the explicit I*."""
+FORMS_BY_FUNCTION = ("impulse", "impulse_vector", "effective_mass")
+"""The generated functions that may take either form."""
+
+
+@dataclass
+class ArticulatedImpulse:
+    """The mobility and the joint response of a unit-free contact force, by the articulated-body recursion.
+
+    Parameters
+    ----------
+    mobility : casadi.SX
+        ``d^T G I*^-1 G^T d / |d|^2``, 1/kg (the arm's inverse effective mass along n = d/|d|).
+    response : casadi.SX, shape (n, 1)
+        ``I*^-1 G^T d``, rad/(s N s) or m/(s N s) per unit of d; zero for joints of chains the
+        contact is not on.
+    d_sq : casadi.SX
+        ``|d|^2``.
+    """
+
+    mobility: ca.SX
+    response: ca.SX
+    d_sq: ca.SX
+
+
+# ----------------------------------------------------------------------------- spatial quantities
+
+
+def _vec(tr: Translator, v) -> list:
+    return [tr(e) for e in v]
+
+
+def _cross(a: list, b: list) -> list:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _body_inertia(tr: Translator, b: BodyKin, planar: bool) -> list | None:
+    """The body's spatial inertia about the world origin, world axes (None: massless)."""
+    if b.mass <= 0 or b.inertia_world is None:
+        return None
+    m = float(b.mass)
+    c = _vec(tr, b.com)
+    mc = [m * x for x in c]
+    if planar:
+        izz = tr(b.inertia_world[2][2])
+        return [[izz + mc[0] * c[0] + mc[1] * c[1], -mc[1], mc[0]], [-mc[1], m, 0.0], [mc[0], 0.0, m]]
+    ic = [_vec(tr, row) for row in b.inertia_world]
+    out = [[0.0] * 6 for _ in range(6)]
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        out[i][i] = ic[i][i] + (mc[j] * c[j] + mc[k] * c[k])
+        for j2 in range(i + 1, 3):
+            out[i][j2] = out[j2][i] = ic[i][j2] - mc[i] * c[j2]
+        out[3 + i][3 + i] = m
+    skew = [[0.0, -mc[2], mc[1]], [mc[2], 0.0, -mc[0]], [-mc[1], mc[0], 0.0]]  # m [c]x
+    for i in range(3):
+        for j in range(3):
+            out[i][3 + j] = out[3 + j][i] = skew[i][j]
+    return out
+
+
+def _motion(tr: Translator, b: BodyKin, planar: bool) -> list:
+    """The joint's motion subspace S carrying body ``b``: ``[z; p x z]`` (revolute) or ``[0; z]``."""
+    z = _vec(tr, b.joint.z)
+    if b.joint.type == "revolute":
+        p = _vec(tr, b.origin)  # a revolute joint's point is the carried body's origin
+        if planar:
+            s = z[2]
+            return [s, s * p[1], -(s * p[0])]
+        return z + _cross(p, z)
+    return [0.0, z[0], z[1]] if planar else [0.0, 0.0, 0.0] + z
+
+
+def _contact_force(tr: Translator, kin: ArmKinematics, d: ca.SX, planar: bool) -> list:
+    """The force d at the contact point x as a spatial force about the world origin, ``[x x d; d]``."""
+    x = _vec(tr, kin.contact_point)
+    if planar:
+        return [x[0] * d[1] - x[1] * d[0], d[0], d[1]]
+    f = [d[0], d[1], d[2]]
+    return _cross(x, f) + f
+
+
+def _root(kin: ArmKinematics, bi: int) -> int:
+    while kin.bodies[bi].parent is not None:
+        bi = kin.bodies[bi].parent
+    return bi
+
+
+def _add_sym(a: list | None, b: list) -> list:
+    if a is None:
+        return [row[:] for row in b]
+    k = len(b)
+    return [[a[i][j] + b[i][j] for j in range(k)] for i in range(k)]
+
+
+def _matvec(a: list, s: list) -> list:
+    k = len(s)
+    out = []
+    for i in range(k):
+        acc = 0.0
+        for j in range(k):
+            acc = acc + a[i][j] * s[j]
+        out.append(acc)
+    return out
+
+
+def _dot(a: list, b: list):
+    acc = 0.0
+    for x, y in zip(a, b):
+        acc = acc + x * y
+    return acc
+
+
+# ----------------------------------------------------------------------------- the recursion
+
+
+@dataclass
+class _Joint:
+    S: list
+    U: list
+    D: object
+    u: object  # S^T f^A (0.0 when no force reaches the joint)
+
+
+def _backward(kin: ArmKinematics, tr: Translator, d: ca.SX, bodies: list[int]) -> dict[int, _Joint]:
+    """Leaves to base over ``bodies`` (one tree, parents before children): U, D, u of every moving joint."""
+    planar = kin.spec.planar
+    inertia: dict[int, list | None] = {bi: _body_inertia(tr, kin.bodies[bi], planar) for bi in bodies}
+    force: dict[int, list | None] = {bi: None for bi in bodies}
+    contact = kin.bodies.index(kin.contact_body)
+    force[contact] = _contact_force(tr, kin, d, planar)
+    joints: dict[int, _Joint] = {}
+    for bi in reversed(bodies):
+        b = kin.bodies[bi]
+        ia, fa, parent = inertia[bi], force[bi], b.parent
+        if b.joint is None:  # a fixed joint: the body moves with its parent
+            if parent is not None:
+                if ia is not None:
+                    inertia[parent] = _add_sym(inertia[parent], ia)
+                if fa is not None:
+                    force[parent] = fa if force[parent] is None else [x + y for x, y in zip(force[parent], fa)]
+            continue
+        S = _motion(tr, b, planar)
+        if ia is None:  # nothing outboard has mass: the joint moves freely, I* would be singular
+            ia = [[0.0] * len(S) for _ in S]
+        U = _matvec(ia, S)
+        D = _dot(S, U)
+        u = _dot(S, fa) if fa is not None else 0.0
+        joints[bi] = _Joint(S, U, D, u)
+        if parent is None:
+            continue
+        inv_d = 1 / D
+        Ud = [x * inv_d for x in U]
+        k = len(S)
+        art = [[None] * k for _ in range(k)]
+        for i in range(k):
+            for j in range(i, k):
+                art[i][j] = art[j][i] = ia[i][j] - U[i] * Ud[j]
+        inertia[parent] = _add_sym(inertia[parent], art)
+        if fa is not None:
+            fp = [fa[i] - Ud[i] * u for i in range(k)]
+            force[parent] = fp if force[parent] is None else [x + y for x, y in zip(force[parent], fp)]
+    return joints
+
+
+def articulated_impulse(kin: ArmKinematics, tr: Translator, d: ca.SX, response: bool = True) -> ArticulatedImpulse:
+    """The mobility along d, and ``I*^-1 G^T d``, by the articulated-body recursion (serial chains and trees).
+
+    Parameters
+    ----------
+    kin : ArmKinematics
+        The model's kinematics (its bodies' frames, centres of mass, world inertias, joint axes
+        and the contact point, world axes); its ``ladder`` names are translated through ``tr``.
+    tr : Translator
+        Translates the kinematics' sympy expressions, the joint symbols bound to the posture.
+    d : casadi.SX, shape (m, 1)
+        The direction (need not be unit), base frame; m = 2 (planar) or 3.
+    response : bool, optional
+        Also run the forward pass for ``I*^-1 G^T d`` (default); False leaves ``response``
+        zero (the scalar needs only the backward pass).
+
+    Returns
+    -------
+    ArticulatedImpulse
+        ``mobility`` (1/kg), ``response`` (n entries) and ``d_sq``.
+
+    Raises
+    ------
+    ValueError
+        The bodies are not ordered parents first (the recursion's assumption).
+    """
+    for bi, b in enumerate(kin.bodies):
+        if b.parent is not None and b.parent >= bi:
+            raise ValueError(f"body {b.chain}/{b.name} comes before its parent: the recursion needs parents first")
+    root = _root(kin, kin.bodies.index(kin.contact_body))
+    bodies = [bi for bi in range(len(kin.bodies)) if _root(kin, bi) == root]
+    joints = _backward(kin, tr, d, bodies)
+    d_sq = _dot([d[r] for r in range(d.shape[0])], [d[r] for r in range(d.shape[0])])
+    total = 0.0
+    for bi in bodies:  # inboard first, as the LDL^T form sums
+        jt = joints.get(bi)
+        if jt is not None:
+            total = total + jt.u * jt.u / jt.D
+    out = ca.SX.zeros(kin.n, 1)
+    if response:
+        accel: dict[int, list | None] = {}
+        for bi in bodies:
+            b = kin.bodies[bi]
+            ap = accel[b.parent] if b.parent is not None else None
+            jt = joints.get(bi)
+            if jt is None:
+                accel[bi] = ap
+                continue
+            num = jt.u - _dot(jt.U, ap) if ap is not None else jt.u
+            qdd = num / jt.D
+            out[b.joint.index] = qdd
+            step = [s * qdd for s in jt.S]
+            accel[bi] = step if ap is None else [x + y for x, y in zip(ap, step)]
+    return ArticulatedImpulse(total / d_sq, out, d_sq)
+
+
+# ----------------------------------------------------------------------------- the choice of form
+
+
+def _articulated_outputs(name: str, art: ArticulatedImpulse, sym: dict, outs: list) -> list:
+    """The outputs of entry ``name`` (same names, units and formulas as the LDL^T form) over the recursion."""
+    d, e, inv_mc = sym["direction"], sym["restitution"], sym["workpiece_inverse_mass"]
+    mob = art.mobility
+    denom = mob + inv_mc
+    if name == "impulse":
+        values = [(1 + e) * sym["speed"] / denom, mob]
+    elif name == "effective_mass":
+        values = [1 / mob, mob]
+    else:  # impulse_vector: eq. (12) and the joint velocity jump of eq. (6)
+        inv_norm = 1 / ca.sqrt(art.d_sq)
+        nh = d * inv_norm
+        coef = -(1 + e) * ca.dot(sym["velocity"] - sym["object_velocity"], nh) / denom
+        values = [coef * nh, coef * inv_norm * art.response]
+    if len(values) != len(outs):
+        raise ValueError(f"{name}: the articulated-body form has {len(values)} outputs, the table {len(outs)}")
+    return [(label, v, unit) for (label, _, unit), v in zip(outs, values)]
+
+
+def _instructions(name: str, ins: list, outs: list) -> int:
+    f = ca.Function(name, [x for _, x, _ in ins], [ca.SX(y) if not isinstance(y, ca.SX) else y for _, y, _ in outs], {"cse": True})
+    return int(f.n_instructions())
+
+
+def choose_forms(kin: ArmKinematics | None, tr: Translator | None, sym: dict, table: list) -> list:
+    """The function table with each of :data:`FORMS_BY_FUNCTION` in its cheaper form, and that form recorded.
+
+    For a serial model, the ``impulse``, ``impulse_vector`` and ``effective_mass`` rows are built
+    both over the LDL^T factors of I* (the table's own outputs) and by :func:`articulated_impulse`;
+    each keeps the form whose casadi function (``cse``) has fewer instructions, the LDL^T form
+    on a tie, so the choice is deterministic. Those rows gain a fourth element, the form
+    (:data:`FORM_LDL` or :data:`FORM_ARTICULATED`). ``kin=None`` (a closed chain, whose table is
+    over its reduced I*) only records :data:`FORM_LDL`.
+
+    Parameters
+    ----------
+    kin : ArmKinematics or None
+        The serial model's kinematics; None for a closed chain.
+    tr : Translator or None
+        Its translator, the joint symbols bound to the posture input.
+    sym : dict of str to casadi.SX
+        The functions' inputs by role: ``direction`` (m), ``speed``, ``restitution``,
+        ``workpiece_inverse_mass``, ``velocity`` and ``object_velocity`` (m each).
+    table : list of tuple
+        ``(name, inputs, outputs)`` rows (:func:`impulsekit.modeling.functions.function_table`).
+
+    Returns
+    -------
+    list of tuple
+        The same rows, those of :data:`FORMS_BY_FUNCTION` as ``(name, inputs, outputs, form)``.
+    """
+    art = articulated_impulse(kin, tr, sym["direction"]) if kin is not None else None
+    out = []
+    for row in table:
+        name, ins, outs = row
+        if name not in FORMS_BY_FUNCTION:
+            out.append(row)
+            continue
+        form = FORM_LDL
+        if art is not None:
+            alt = _articulated_outputs(name, art, sym, outs)
+            if _instructions(name, ins, alt) < _instructions(name, ins, outs):
+                outs, form = alt, FORM_ARTICULATED
+        out.append((name, ins, outs, form))
+    return out
