@@ -206,6 +206,81 @@ def _backward(kin: ArmKinematics, tr: Translator, d: ca.SX, bodies: list[int]) -
     return joints
 
 
+def _planar_body_inertia(tr: Translator, b: BodyKin) -> list | None:
+    """Planar: the body's inertia about its own origin, world axes, ``[w_z; v_x; v_y]`` (None: massless)."""
+    if b.mass <= 0 or b.inertia_world is None:
+        return None
+    m = float(b.mass)
+    lc = [tr(b.com_local[0]), tr(b.com_local[1])]
+    mlc = [m * lc[0], m * lc[1]]
+    a = tr(b.inertia_world[2][2]) + (mlc[0] * lc[0] + mlc[1] * lc[1])
+    return [[a, -mlc[1], mlc[0]], [-mlc[1], m, 0.0], [mlc[0], 0.0, m]]
+
+
+def _planar_shift(ia: list, r: list) -> list:
+    """A planar spatial inertia about point P, re-referred to Q = P - r (T^T I T, v_P = v_Q + w z x r)."""
+    tdot = lambda v: v[1] * r[0] - v[0] * r[1]  # noqa: E731  t . v with t = z x r = (-r_y, r_x)
+    a, b, c = ia[0][0], [ia[0][1], ia[0][2]], [[ia[1][1], ia[1][2]], [ia[2][1], ia[2][2]]]
+    ct = [c[0][1] * r[0] - c[0][0] * r[1], c[1][1] * r[0] - c[0][1] * r[1]]  # C t
+    b2 = [b[0] + ct[0], b[1] + ct[1]]
+    a2 = a + tdot(b) + tdot(b2)
+    return [[a2, b2[0], b2[1]], [b2[0], c[0][0], c[0][1]], [b2[1], c[0][1], c[1][1]]]
+
+
+def _planar_backward(kin: ArmKinematics, tr: Translator, d: ca.SX, bodies: list[int]) -> tuple[dict, dict, dict]:
+    """Planar, each subtree referred to its body's origin: U, D, u of every moving joint, the signs and offsets.
+
+    A revolute joint's S about its body's origin is ``[s, 0, 0]`` (s = +-1, the axis sign): its
+    ``U`` is the first column of I^A, ``D`` its first entry and ``u`` the moment, taken here with
+    s = 1; ``signs`` holds s for the joint velocity. Moving to the parent's origin shifts I^A and
+    f^A by the body's offset r (``_planar_shift``; the moment gains ``t . f``).
+    """
+    inertia = {bi: _planar_body_inertia(tr, kin.bodies[bi]) for bi in bodies}
+    force: dict[int, list | None] = {bi: None for bi in bodies}
+    contact = kin.bodies.index(kin.contact_body)
+    lever = kin.point_levers["x"][contact]  # contact point - contact body origin, world axes
+    lx = [tr(lever[0]), tr(lever[1])]
+    force[contact] = [lx[0] * d[1] - lx[1] * d[0], d[0], d[1]]
+    joints, signs, offsets = {}, {}, {}
+    for bi in reversed(bodies):
+        b = kin.bodies[bi]
+        ia, fa = inertia[bi], force[bi]
+        if b.joint is not None:
+            if ia is None:
+                ia = [[0.0] * 3 for _ in range(3)]
+            if b.joint.type == "revolute":
+                S, signs[bi] = [1.0, 0.0, 0.0], tr(b.joint.z[2])
+            else:
+                z = _vec(tr, b.joint.z)
+                S, signs[bi] = [0.0, z[0], z[1]], 1.0
+            U = _matvec(ia, S)
+            D = _dot(S, U)
+            u = _dot(S, fa) if fa is not None else 0.0
+            joints[bi] = _Joint(S, U, D, u)
+            if b.parent is None:
+                continue
+            if S[0] == 0.0:  # prismatic: the general rank-one update
+                inv_d = 1 / D
+                Ud = [x * inv_d for x in U]
+                ia = [[ia[i][j] - U[i] * Ud[j] for j in range(3)] for i in range(3)]
+                fa = [fa[i] - Ud[i] * u for i in range(3)] if fa is not None else None
+            else:  # revolute: nothing rotational is left about the joint, C - b b^T / a
+                Ud = [U[1] / D, U[2] / D]
+                cxy = ia[1][2] - U[1] * Ud[1]
+                ia = [[0.0, 0.0, 0.0], [0.0, ia[1][1] - U[1] * Ud[0], cxy], [0.0, cxy, ia[2][2] - U[2] * Ud[1]]]
+                fa = [0.0, fa[1] - Ud[0] * u, fa[2] - Ud[1] * u] if fa is not None else None
+        if b.parent is None:
+            continue
+        r = [tr(b.offset[0]), tr(b.offset[1])]
+        offsets[bi] = r
+        if ia is not None:
+            inertia[b.parent] = _add_sym(inertia[b.parent], _planar_shift(ia, r))
+        if fa is not None:
+            fs = [fa[0] + (fa[2] * r[0] - fa[1] * r[1]), fa[1], fa[2]]
+            force[b.parent] = fs if force[b.parent] is None else [x + y for x, y in zip(force[b.parent], fs)]
+    return joints, signs, offsets
+
+
 def articulated_impulse(kin: ArmKinematics, tr: Translator, d: ca.SX, response: bool = True) -> ArticulatedImpulse:
     """The mobility along d, and ``I*^-1 G^T d``, by the articulated-body recursion (serial chains and trees).
 
@@ -237,7 +312,10 @@ def articulated_impulse(kin: ArmKinematics, tr: Translator, d: ca.SX, response: 
             raise ValueError(f"body {b.chain}/{b.name} comes before its parent: the recursion needs parents first")
     root = _root(kin, kin.bodies.index(kin.contact_body))
     bodies = [bi for bi in range(len(kin.bodies)) if _root(kin, bi) == root]
-    joints = _backward(kin, tr, d, bodies)
+    if kin.spec.planar:
+        joints, signs, offsets = _planar_backward(kin, tr, d, bodies)
+    else:
+        joints, signs, offsets = _backward(kin, tr, d, bodies), {}, {}
     d_sq = _dot([d[r] for r in range(d.shape[0])], [d[r] for r in range(d.shape[0])])
     total = 0.0
     for bi in bodies:  # inboard first, as the LDL^T form sums
@@ -250,13 +328,16 @@ def articulated_impulse(kin: ArmKinematics, tr: Translator, d: ca.SX, response: 
         for bi in bodies:
             b = kin.bodies[bi]
             ap = accel[b.parent] if b.parent is not None else None
+            if ap is not None and bi in offsets:  # planar: the parent's acceleration at this body's origin
+                r = offsets[bi]
+                ap = [ap[0], ap[1] - ap[0] * r[1], ap[2] + ap[0] * r[0]]
             jt = joints.get(bi)
             if jt is None:
                 accel[bi] = ap
                 continue
             num = jt.u - _dot(jt.U, ap) if ap is not None else jt.u
             qdd = num / jt.D
-            out[b.joint.index] = qdd
+            out[b.joint.index] = qdd * signs.get(bi, 1.0)
             step = [s * qdd for s in jt.S]
             accel[bi] = step if ap is None else [x + y for x, y in zip(ap, step)]
     return ArticulatedImpulse(total / d_sq, out, d_sq)
