@@ -346,6 +346,31 @@ def articulated_impulse(kin: ArmKinematics, tr: Translator, d: ca.SX, response: 
 # ----------------------------------------------------------------------------- the choice of form
 
 
+def recursion_applies(kin: ArmKinematics) -> bool:
+    """Whether :func:`articulated_impulse` models ``kin``: one independent revolute or prismatic coordinate per moving joint.
+
+    Anything else (a joint driven by another's coordinate, a joint type without a single
+    motion axis) keeps the LDL^T form, which holds for any I*.
+
+    Parameters
+    ----------
+    kin : ArmKinematics
+        The serial model's kinematics.
+
+    Returns
+    -------
+    bool
+        True when every body's joint is revolute or prismatic and the joint indices are
+        ``0 .. n-1``, each carried by exactly one body, parents listed before children.
+    """
+    moving = [b.joint for b in kin.bodies if b.joint is not None]
+    if any(j.type not in ("revolute", "prismatic") for j in moving):
+        return False
+    if sorted(j.index for j in moving) != list(range(kin.n)):
+        return False
+    return all(b.parent is None or b.parent < bi for bi, b in enumerate(kin.bodies))
+
+
 def _articulated_outputs(name: str, art: ArticulatedImpulse, sym: dict, outs: list) -> list:
     """The outputs of entry ``name`` (same names, units and formulas as the LDL^T form) over the recursion."""
     d, e, inv_mc = sym["direction"], sym["restitution"], sym["workpiece_inverse_mass"]
@@ -397,7 +422,7 @@ def choose_forms(kin: ArmKinematics | None, tr: Translator | None, sym: dict, ta
     list of tuple
         The same rows, those of :data:`FORMS_BY_FUNCTION` as ``(name, inputs, outputs, form)``.
     """
-    art = articulated_impulse(kin, tr, sym["direction"]) if kin is not None else None
+    art = articulated_impulse(kin, tr, sym["direction"]) if kin is not None and recursion_applies(kin) else None
     out = []
     for row in table:
         name, ins, outs = row

@@ -191,3 +191,15 @@ def test_parents_must_come_first():
     tr = Translator({kin.q[i]: q[i] for i in range(3)}, kin.ladder.defs)
     with pytest.raises(ValueError, match="comes before its parent"):
         articulated.articulated_impulse(kin, tr, d)
+
+
+def test_recursion_applies_only_to_one_coordinate_per_joint():
+    """A joint type without a single axis, or a coordinate shared by two joints, keeps the LDL^T form."""
+    arm = ra.spatial_arm(seed=541, n=3, prismatic=1, fixed=True, massless=False, tool=True)
+    kin = ArmKinematics(load_spec(arm.urdf_path(), **arm.derive_kwargs()))
+    assert articulated.recursion_applies(kin)
+    moving = [b for b in kin.bodies if b.joint is not None]
+    moving[1].joint = dataclasses.replace(moving[1].joint, index=moving[0].joint.index)
+    assert not articulated.recursion_applies(kin)
+    moving[1].joint = dataclasses.replace(moving[1].joint, index=1, type="planar")
+    assert not articulated.recursion_applies(kin)
