@@ -57,6 +57,7 @@ from run import hand_planar, hand_spatial  # noqa: E402
 from impulsekit.modeling import articulated  # noqa: E402
 from impulsekit.modeling.spec import load_spec  # noqa: E402
 from impulsekit.modeling.symbolic.kic import SymbolicArm  # noqa: E402
+from impulsekit.modeling.symbolic.kinematics import ArmKinematics  # noqa: E402
 from impulsekit.modeling.translate import Translator  # noqa: E402
 from tests.randomarms import spatial_arm  # noqa: E402
 
@@ -116,6 +117,20 @@ def _without_inertia_power():
         dynamics._add_body = add_body
 
 
+def articulated_only(spec) -> tuple[ca.Function, str, dict]:
+    """The recursion's ``impulse`` from the kinematics alone (the LDL^T candidate not built)."""
+    kin = ArmKinematics(spec)
+    q, d = ca.SX.sym("q", kin.n), ca.SX.sym("direction", kin.m)
+    speed, e, inv_mc = ca.SX.sym("speed"), ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
+    tr = Translator({kin.q[i]: q[i] for i in range(kin.n)}, kin.ladder.defs)
+    art = articulated.articulated_impulse(kin, tr, d, response=False)
+    sym = {"direction": d, "speed": speed, "restitution": e, "workpiece_inverse_mass": inv_mc}
+    outs = articulated._articulated_outputs("impulse", art, sym, [("impulse", None, ""), ("mobility", None, "")])
+    f = ca.Function("ours", [q, d, speed, e, inv_mc], [y for _, y, _ in outs], ["q", "direction", "speed", "restitution", "workpiece_inverse_mass"],
+                    ["impulse", "mobility"], {"cse": True})  # fmt: skip
+    return f, articulated.FORM_ARTICULATED, {articulated.FORM_ARTICULATED: int(f.n_instructions())}
+
+
 def ours_impulse(spec) -> tuple[ca.Function, str, dict]:
     """The ``impulse`` function as derive builds it: the table row of ``function_table``, then ``choose_forms``."""
     with _without_inertia_power():
@@ -162,9 +177,9 @@ def named_cases() -> list[Case]:
     ]  # fmt: skip
 
 
-def build_contenders(case: Case, tmp: Path) -> None:
+def build_contenders(case: Case, tmp: Path, ldl_max: int) -> None:
     t0 = time.perf_counter()
-    case.ours, case.form, case.candidates = ours_impulse(case.spec)
+    case.ours, case.form, case.candidates = ours_impulse(case.spec) if case.n <= ldl_max else articulated_only(case.spec)
     case.build_s = time.perf_counter() - t0
     if case.key == "human_arm":
         case.direct = hand_planar(ROOT / "modeling" / "specs" / "human_arm.toml")["ldl"]
@@ -211,9 +226,9 @@ def postures(case: Case, count: int, rng: np.random.Generator) -> np.ndarray:
     return rng.uniform(lim[:, 0], lim[:, 1], size=(count, case.n))
 
 
-def bench_case(case: Case, tmp: Path, pin_exe: Path, repeats: int, rounds: int, count: int, rng: np.random.Generator) -> dict:
+def bench_case(case: Case, tmp: Path, pin_exe: Path, repeats: int, rounds: int, count: int, rng: np.random.Generator, ldl_max: int) -> dict:
     log(f"  {case.key}: contenders")
-    build_contenders(case, tmp)
+    build_contenders(case, tmp, ldl_max)
     Q = postures(case, count, rng)
     qfile = tmp / f"{case.key}_q.bin"
     np.ascontiguousarray(Q).tofile(qfile)
@@ -294,6 +309,8 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
             f"after 3 warm-up rounds; the programs run {r0['repeats']} times, interleaved. Best round (median of the runs' medians in",
             "parentheses), ns per impulse. Random chains: `tests/randomarms.py` `spatial_arm(1400 + n, n)` (random origins, rpy and",
             "axes, one prismatic joint, a fixed joint and a massless link, a fixed tool link carrying the contact).",
+            f"Above {args.ldl_max} joints the LDL^T candidate is not built (its symbolic I* takes minutes on this machine; it grows as",
+            "n^3 and is already the larger of the two below): ours is then the recursion, built from the kinematics alone.",
         ]
     L += [
         "",
@@ -308,9 +325,10 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
         ok_p = r["pin_target"] is None or r["pin_ratio"] >= r["pin_target"]
         tgt = f" (>= {r['pin_target']:g}x)" if r["pin_target"] else ""
         cell = lambda k, r=r: f"{r['best'][k]:.0f} ({r['median'][k]:.0f})"  # noqa: E731
+        cand = lambda k, c=c: f"{c.candidates[k]:,}" if k in c.candidates else "not built"  # noqa: E731
         L.append(
             f"| {c.label} | {c.n} | {r['instr_ours']:,} ({c.form}) / {r['instr_direct']:,} | {r['instr_ours'] / r['instr_direct']:.2f} "
-            f"| {c.candidates[articulated.FORM_LDL]:,} / {c.candidates[articulated.FORM_ARTICULATED]:,} | {cell('ours')} | {cell('direct')} | {cell('pin')} "
+            f"| {cand(articulated.FORM_LDL)} / {cand(articulated.FORM_ARTICULATED)} | {cell('ours')} | {cell('direct')} | {cell('pin')} "
             f"| {r['c_ratio']:.2f} | {r['pin_ratio']:.1f}x{tgt} | {mark(ok_i and ok_c and ok_p)} |"
         )
     L += ["", "Agreement before timing (max relative difference of the impulse against casadi's virtual machine of ours, 256 postures),",
@@ -327,6 +345,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="fewer repeats and rounds")
     p.add_argument("--sizes", type=int, nargs="*", default=list(SIZES), help="random chain sizes (default 3 6 7 9 12 15 20)")
     p.add_argument("--no-named", action="store_true", help="skip the human arm and the UR5-like arm")
+    p.add_argument("--ldl-max", type=int, default=12, help="largest chain for which the LDL^T candidate is built (default 12: "
+                   "its symbolic I* takes minutes beyond)")
     p.add_argument("--readme", default=str(BENCH / "README_impulse.md"), help="where to write the results")
     p.add_argument("--no-readme", action="store_true", help="print the table only")
     args = p.parse_args(argv)
@@ -341,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
         tmp = Path(tmpd)
         cases = ([] if args.no_named else named_cases()) + [random_case(n, tmp) for n in args.sizes]
         for case in cases:
-            row = bench_case(case, tmp, pin_exe, repeats, rounds, count, rng)
+            row = bench_case(case, tmp, pin_exe, repeats, rounds, count, rng, args.ldl_max)
             row.update(count=count, rounds=rounds, repeats=repeats)
             rows.append(row)
             bad = {k: v for k, v in row["worst"].items() if not v <= 1e-9}
