@@ -17,7 +17,9 @@ coordinates ``[w; v_O]``, so no transforms are needed between bodies): a revolut
 the point p with axis z has ``S = [z; p x z]``, a prismatic one ``S = [0; z]``; a body of mass m,
 centre of mass c and inertia I_c has ``[[I_c + m (|c|^2 1 - c c^T), m [c]x], [m [c]x^T, m 1]]``;
 the force d at the contact point x is ``[x x d; d]``. Planar models use the three-component
-form ``[w_z; v_x; v_y]``. The link quantities (rotation, origins, centres of mass, world
+form ``[w_z; v_x; v_y]`` with each subtree referred to its body's origin instead: a revolute
+joint's S is then ``[+-1, 0, 0]``, U, D and u are entries of I^A and f^A, and moving to the
+parent shifts them by the link offset (no absolute positions). The link quantities (rotation, origins, centres of mass, world
 inertias, joint axes) are the sympy kinematics of
 :class:`~impulsekit.modeling.symbolic.kinematics.ArmKinematics`, translated by the model's
 :class:`~impulsekit.modeling.translate.Translator`, so the recursion shares its trigonometry
@@ -26,7 +28,9 @@ and frames with every other generated function.
 :func:`choose_forms` builds the ``impulse``, ``impulse_vector`` and ``effective_mass`` entries of
 a serial model both ways (this recursion and the LDL^T of the explicit I*) and keeps, entry by
 entry, the one with fewer casadi instructions (ties keep the LDL^T form); the choice is
-recorded as the entry's ``form``. Closed chains keep the LDL^T of their reduced I*.
+recorded as the entry's ``form``. Closed chains keep the LDL^T of their reduced I* (the
+recursion would need the closure constraint's multipliers), and so does any model
+:func:`recursion_applies` rejects.
 """
 
 from __future__ import annotations
