@@ -64,6 +64,7 @@ from tests.randomarms import spatial_arm  # noqa: E402
 SIZES = (3, 6, 7, 9, 12, 15, 20)
 SEED = 1400  # spatial_arm(SEED + n, n)
 SPEED, MASS, RESTITUTION = 0.6, 0.35, 0.0
+ROUND_BUDGET_S = 0.5  # seconds per program run, which bounds the rounds of a slow contender
 TARGET_C = 1.1  # ours <= 1.1 x direct SX
 TARGET_PIN = {"human_arm": 6.0, 6: 4.0, 7: 4.0, "ur5_like": 4.0, 12: 1.5, 15: 1.5, 20: 1.5}  # Pinocchio / ours >=
 
@@ -252,13 +253,16 @@ def bench_case(case: Case, tmp: Path, pin_exe: Path, repeats: int, rounds: int, 
     for name in progs:
         got = call(name, 1)[1][:256]
         worst[name] = float(np.max(np.abs(got - want) / np.abs(want)))
+    # rounds per contender: at most `rounds`, fewer for a slow one (about ROUND_BUDGET_S per run, at least 5 rounds)
+    first = {name: call(name, 1)[0]["best_ns"] for name in progs}
+    n_rounds = {k: max(5, min(rounds, int(ROUND_BUDGET_S * 1e9 / (v * count)))) for k, v in first.items()}
     times: dict[str, list[dict]] = {k: [] for k in progs}
     for _ in range(repeats):  # interleaved: machine noise hits every contender
         for name in progs:
-            times[name].append(call(name, rounds)[0])
+            times[name].append(call(name, n_rounds[name])[0])
     best = {k: min(t["best_ns"] for t in v) for k, v in times.items()}
     median = {k: statistics.median(t["median_ns"] for t in v) for k, v in times.items()}
-    row = dict(case=case, worst=worst, best=best, median=median, instr_ours=int(case.ours.n_instructions()),
+    row = dict(case=case, worst=worst, best=best, median=median, n_rounds=n_rounds, instr_ours=int(case.ours.n_instructions()),
                instr_direct=int(case.direct.n_instructions()))  # fmt: skip
     row["c_ratio"] = best["ours"] / best["direct"]
     row["pin_ratio"] = best["pin"] / best["ours"]
@@ -305,8 +309,9 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
     if r0:
         L += [
             f"{r0['count']:,} random postures within the joint limits (the same file for every contender), speed {SPEED} m/s, e = {RESTITUTION},",
-            f"M_c = {MASS} kg, direction (0.48, 0.6, 0.64) ((1, 0) for the planar arm). Each program runs {r0['rounds']} rounds over the postures",
-            f"after 3 warm-up rounds; the programs run {r0['repeats']} times, interleaved. Best round (median of the runs' medians in",
+            f"M_c = {MASS} kg, direction (0.48, 0.6, 0.64) ((1, 0) for the planar arm). Each program runs up to {r0['rounds']} rounds over the postures",
+            f"after 3 warm-up rounds (fewer, at least 5, for a contender slower than {ROUND_BUDGET_S:g} s per run: the direct build at 15-20 joints);",
+            f"the programs run {r0['repeats']} times, interleaved. Best round (median of the runs' medians in",
             "parentheses), ns per impulse. Random chains: `tests/randomarms.py` `spatial_arm(1400 + n, n)` (random origins, rpy and",
             "axes, one prismatic joint, a fixed joint and a massless link, a fixed tool link carrying the contact).",
             f"Above {args.ldl_max} joints the LDL^T candidate is not built (its symbolic I* takes minutes on this machine; it grows as",
