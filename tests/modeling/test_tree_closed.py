@@ -33,7 +33,7 @@ NAMES = ("impulse", "closure")
 
 def _functions(arm, info) -> dict[str, ca.Function]:
     out = {}
-    for name, ins, outs in function_table(arm, info):
+    for name, ins, outs, *_ in function_table(arm, info):
         if name in NAMES:
             out[name] = ca.Function(name, [x for _, x, _ in ins], [ca.SX(y) for _, y, _ in outs], [k for k, _, _ in ins], [k for k, _, _ in outs])
     return out
