@@ -17,6 +17,7 @@ import casadi as ca
 import sympy as sp
 
 from impulsekit.core.errors import Problem, SpecError
+from impulsekit.modeling.inertia_power import inertia_power_sx, translate_terms, velocity_terms_sx
 from impulsekit.modeling.reduction import reduce_to_independent
 from impulsekit.modeling.symbolic.closure import ClosureInfo
 from impulsekit.modeling.symbolic.kic import SymbolicArm
@@ -77,13 +78,13 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
     phi = ca.SX.sym(posture, N)
     full = Translator({arm.q[i]: phi[i] for i in range(N)}, arm.ladder.defs)
     progress("reduction to the independent joints" if closed else "translation")
-    red = reduce_to_independent(arm, full, closure) if closed else None
+    qd, qdd, tau = ca.SX.sym("qd", na), ca.SX.sym("qdd", na), ca.SX.sym("tau", na)
+    red = reduce_to_independent(arm, full, closure, qd) if closed else None
     model = red.model if closed else arm
     imp = model.impulse_model()
     dyn = model.dynamics_model()
     d, v, vc = ca.SX.sym("direction", m), ca.SX.sym("velocity", m), ca.SX.sym("object_velocity", m)
     speed, e, inv_mc = ca.SX.sym("speed"), ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
-    qd, qdd, tau = ca.SX.sym("qd", na), ca.SX.sym("qdd", na), ca.SX.sym("tau", na)
     sym = {"posture": phi, "direction": d, "velocity": v, "object_velocity": vc, "speed": speed, "restitution": e,
            "workpiece_inverse_mass": inv_mc, "qd": qd, "qdd": qdd, "tau": tau, "cutting_force": ca.SX.sym("cutting_force")}  # fmt: skip
     inputs = {imp["d"][r]: d[r] for r in range(m)}
@@ -99,9 +100,12 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
         q = red.quantities
         out = {"inertia": q["inertia"], "inertia_power": q["inertia_power"], "gravity": q["gravity"], "jacobian": q["jacobian"], "hessian": q["hessian"]}
     else:
+        bodies, axes = translate_terms(arm, full)  # P* and phi'^T P* phi' in casadi, from the body KICs
+        velocity = velocity_terms_sx(bodies, axes, qd)
+        inputs.update({dyn["velocity_terms"][j]: velocity[j] for j in range(na)})
         full.cache.update(inputs)
         tr = full
-        out = {"inertia": tr.matrix(arm.inertia_matrix()), "inertia_power": tr.matrix(arm.inertia_power_matrix())}
+        out = {"inertia": tr.matrix(arm.inertia_matrix()), "inertia_power": inertia_power_sx(bodies, axes)}
         out.update(gravity=tr.matrix(arm.gravity_vector()), jacobian=tr.matrix(arm.contact_jacobian()), hessian=tr.matrix(arm.contact_hessian()))
     units = _joint_units(spec.joint_types, ia)
     units["posture_name"] = posture

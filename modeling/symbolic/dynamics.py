@@ -1,8 +1,8 @@
-"""Dynamics in KIC form (DESIGN.md section 3): I*, P* and gravity, and T = I* phi'' + phi'^T P* phi' + gravity.
+"""Dynamics in KIC form (DESIGN.md section 3): I* and gravity, and T = I* phi'' + phi'^T P* phi' + gravity.
 
-The body sums that make the inertia matrix, the inertia power array and the gravity load
-from the KICs of :mod:`~impulsekit.modeling.symbolic.kinematics`, and the inverse and
-forward dynamics over named I*, P* and gravity (solved by named LDL^T factors of I*).
+The body sums that make the inertia matrix and the gravity load from the KICs of
+:mod:`~impulsekit.modeling.symbolic.kinematics`, and the inverse and forward dynamics over
+named I*, gravity and velocity terms (solved by named LDL^T factors of I*).
 
 Conventions:
 
@@ -10,6 +10,9 @@ Conventions:
 * ``P*[j][k][l] = sum_i m_i G^{c_i}_j . H^{c_i}_{kl} + G^{w_i}_j . (I_i^w H^{w_i}_{kl}
   + G^{w_i}_k x I_i^w G^{w_i}_l)``, so ``T = I* phi'' + phi'^T P* phi' + gravity``.
   Only the part symmetric in (k, l) enters the dynamics; it equals the Christoffel symbols.
+  P* (an n^3 array) and the velocity terms ``phi'^T P* phi'`` are not built here: the export
+  makes them in casadi from the translated body KICs (:mod:`impulsekit.modeling.inertia_power`)
+  and binds them to the placeholders ``vt_j`` of :meth:`DynamicsModel.dynamics_model`.
 * ``gravity`` is the joint load that holds the arm still against gravity,
   ``-sum_i m_i G^{c_i T} g`` (positive where the actuator must push).
 """
@@ -21,14 +24,14 @@ from dataclasses import dataclass
 import sympy as sp
 
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, BodyKin, num
-from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matvec
+from impulsekit.modeling.symbolic.ladder import Ladder, Vec, dot, is_zero, matvec
 
 
 class DynamicsModel:
-    """Inverse and forward dynamics over named I*, P* and gravity; the LDL^T solves of I* they share.
+    """Inverse and forward dynamics over named I*, gravity and velocity terms; the LDL^T solves of I* they share.
 
-    Needs ``ladder``, ``n``, ``inertia`` (n x n named entries), ``inertia_power`` (n x n x n)
-    and ``gravity`` (n). The impulse model (:class:`~impulsekit.modeling.symbolic.impulse.ImpulseDynamics`)
+    Needs ``ladder``, ``n``, ``inertia`` (n x n named entries) and ``gravity`` (n); the
+    velocity terms phi'^T P* phi' are placeholders bound by the export. The impulse model (:class:`~impulsekit.modeling.symbolic.impulse.ImpulseDynamics`)
     builds on the same factors.
     """
 
@@ -92,9 +95,10 @@ class DynamicsModel:
         Returns
         -------
         dict
-            ``qd``, ``qdd``, ``tau``: the input symbols (n each); ``torque``: T of (qd, qdd);
-            ``acceleration``: phi'' = I*^{-1} (tau - bias) of (qd, tau); ``bias``:
-            phi'^T P* phi' + gravity. Cached.
+            ``qd``, ``qdd``, ``tau``: the input symbols (n each); ``velocity_terms``: the
+            placeholders ``vt_j`` for phi'^T P* phi' (n; the export binds them to casadi
+            expressions in qd); ``torque``: T of (qd, qdd); ``acceleration``:
+            phi'' = I*^{-1} (tau - bias) of (qd, tau); ``bias``: phi'^T P* phi' + gravity. Cached.
         """
         if hasattr(self, "_dyn"):
             return self._dyn
@@ -102,111 +106,87 @@ class DynamicsModel:
         qd = [sp.Symbol(f"qd_{i}", real=True) for i in range(n)]
         qdd = [sp.Symbol(f"qdd_{i}", real=True) for i in range(n)]
         tau = [sp.Symbol(f"tau_{i}", real=True) for i in range(n)]
-        P = self.inertia_power
-        bias = [
-            L.define(f"bias_{j}", sp.Add(*[P[j][k][l] * qd[k] * qd[l] for k in range(n) for l in range(n)]) + self.gravity[j])
-            for j in range(n)
-        ]
+        vt = [sp.Symbol(f"vt_{j}", real=True) for j in range(n)]
+        bias = [L.define(f"bias_{j}", vt[j] + self.gravity[j]) for j in range(n)]
         torque = [sp.Add(*[self.inertia[j][k] * qdd[k] for k in range(n)]) + bias[j] for j in range(n)]
         acc, _ = self.solve_inertia("fd", [tau[j] - bias[j] for j in range(n)])
-        self._dyn = dict(qd=qd, qdd=qdd, tau=tau, torque=torque, acceleration=acc, bias=bias)
+        self._dyn = dict(qd=qd, qdd=qdd, tau=tau, velocity_terms=vt, torque=torque, acceleration=acc, bias=bias)
         return self._dyn
 
 
 @dataclass
 class BodySums:
-    """I* (named entries), P* and gravity summed over the bodies, with each body's KICs.
+    """I* (named entries) and gravity summed over the bodies, with each body's KICs.
 
     Parameters
     ----------
     inertia : list of list of sympy.Expr
         I*, n x n, each entry named ``I_j_k`` (symmetric).
-    inertia_power : list of list of list of sympy.Expr
-        P*, n x n x n.
     gravity : list of sympy.Expr
         The gravity load, n entries (named ``g_j``).
     body_kics : dict of int to tuple
-        Body index -> (G^c, G^w columns, point name), for internal impulses.
+        Body index -> (G^c, G^w columns, point name), for internal impulses and the casadi
+        P* and velocity terms (:mod:`impulsekit.modeling.inertia_power`).
     """
 
     inertia: list[list[sp.Expr]]
-    inertia_power: list[list[list[sp.Expr]]]
     gravity: list[sp.Expr]
-    body_kics: dict[int, tuple]  # body index -> (G^c, G^w columns, point name), for internal impulses
+    body_kics: dict[int, tuple]  # body index -> (G^c, G^w columns, point name)
 
 
 def body_sums(kin: ArmKinematics) -> BodySums:
-    """Sum I*, P* and gravity over the massive bodies of ``kin``, naming them in ``kin.ladder``.
+    """Sum I* and gravity over the massive bodies of ``kin``, naming them in ``kin.ladder``.
 
-    The sums are those of the module docstring's conventions.
+    The sums are those of the module docstring's conventions; each entry is one sympy ``Add``
+    of its terms (accumulating with ``+=`` re-flattens the sum at every body: O(n^4)).
 
     Parameters
     ----------
     kin : ArmKinematics
-        The kinematics (its bodies' KICs are built here).
+        The kinematics (its bodies' first-order KICs are built here).
 
     Returns
     -------
     BodySums
-        I*, P*, gravity and the massive bodies' KICs.
+        I*, gravity and the massive bodies' KICs.
     """
     L, n = kin.ladder, kin.n
     g = [num(v) for v in kin.spec.gravity]
-    inertia = [[sp.Integer(0)] * n for _ in range(n)]
-    power = [[[sp.Integer(0)] * n for _ in range(n)] for _ in range(n)]
-    grav = [sp.Integer(0)] * n
+    inertia: list[list[list]] = [[[] for _ in range(n)] for _ in range(n)]
+    grav: list[list] = [[] for _ in range(n)]
     body_kics: dict[int, tuple] = {}
     for bi, b in enumerate(kin.bodies):
         if b.mass <= 0:
             continue
         kin.progress(f"dynamics: body {bi + 1}/{len(kin.bodies)}: {b.chain}/{b.name}")
-        body_kics[bi] = _add_body(kin, bi, b, g, inertia, power, grav)
-    kin.progress("dynamics: inertia, inertia power, gravity")
+        body_kics[bi] = _add_body(kin, bi, b, g, inertia, grav)
+    kin.progress("dynamics: inertia, gravity")
     # I* is named entry by entry: the impulse model and the dynamics both build on it.
     named = [[None] * n for _ in range(n)]
     for j in range(n):
         for k in range(j, n):
-            s = L.define(f"I_{j}_{k}", inertia[j][k])
+            s = L.define(f"I_{j}_{k}", sp.Add(*inertia[j][k]))
             named[j][k] = named[k][j] = s
-    return BodySums(named, power, [L.define(f"g_{j}", e) for j, e in enumerate(grav)], body_kics)
+    return BodySums(named, [L.define(f"g_{j}", sp.Add(*e)) for j, e in enumerate(grav)], body_kics)
 
 
-def _add_body(kin: ArmKinematics, bi: int, b: BodyKin, g: Vec, inertia: list, power: list, grav: list) -> tuple:
-    """Add one body's terms to ``inertia``, ``power`` and ``grav`` (in place); return its KICs."""
+def _add_body(kin: ArmKinematics, bi: int, b: BodyKin, g: Vec, inertia: list, grav: list) -> tuple:
+    """Append one body's terms to the lists of ``inertia`` (j <= k) and ``grav`` (in place); return its KICs."""
     L = kin.ladder
     tag = f"{b.chain}_{b.name}".replace("-", "_")
     m = num(b.mass)
-    Gc, Hc = kin.point_kics(f"c_{tag}", bi, b.com_local)
+    Gc, _ = kin.point_kics(f"c_{tag}", bi, b.com_local, second_order=False)
     idx = [a.index for a in b.ancestors]
-    Gw, Hw = kin.angular_kics(f"w_{tag}", bi)
+    Gw, _ = kin.angular_kics(f"w_{tag}", bi, second_order=False)
     Iw = b.inertia_world
     IwG = {k: L.vec(f"IwG_{tag}_{k}", matvec(Iw, Gw[k])) for k in idx if not is_zero(Gw[k])}
     for j in idx:
-        grav[j] += -m * dot(Gc[j], g)
+        grav[j].append(-m * dot(Gc[j], g))
         for k in idx:
             if k < j:
                 continue
             term = m * dot(Gc[j], Gc[k])
             if j in IwG and k in IwG:
                 term += dot(Gw[j], IwG[k])
-            inertia[j][k] += term
-            if k != j:
-                inertia[k][j] = inertia[j][k]
-    for k in idx:
-        for l in idx:
-            hc, hw = Hc[k][l], Hw[k][l]
-            # I^w H^w_kl + G^w_k x I^w G^w_l: the angular part, shared by every j
-            ang: Vec = ZERO3
-            if not is_zero(hw):
-                ang = add(ang, matvec(Iw, hw))
-            if k in IwG and l in IwG:
-                ang = add(ang, cross(Gw[k], IwG[l]))
-            ang = L.vec(f"A_{tag}_{k}_{l}", ang) if not is_zero(ang) else ZERO3
-            for j in idx:
-                t = sp.Integer(0)
-                if not is_zero(hc):
-                    t += m * dot(Gc[j], hc)
-                if j in IwG and not is_zero(ang):
-                    t += dot(Gw[j], ang)
-                power[j][k][l] += t
+            inertia[j][k].append(term)
     return (Gc, Gw, f"c_{tag}")

@@ -17,11 +17,11 @@ from impulsekit.modeling.symbolic.ladder import ZERO3, add, cross, is_zero, matv
 
 
 class ImpulseDynamics(DynamicsModel):
-    """The impulse model (eqs. 6, 12, 19) and the dynamics, over named I*, P*, gravity and G^{v_I}.
+    """The impulse model (eqs. 6, 12, 19) and the dynamics, over named I*, gravity and G^{v_I}.
 
     Shared by the serial model (over all joints) and the reduced model of a closed chain
     (over the independent joints). Needs ``ladder``, ``n``, ``m``, ``inertia`` (n x n named
-    entries), ``inertia_power`` (n x n x n), ``gravity`` (n) and ``contact_jacobian()``.
+    entries), ``gravity`` (n) and ``contact_jacobian()``.
     """
 
     m: int

@@ -2,7 +2,7 @@
 
 :class:`SymbolicArm` is a serial model over all joints: kinematics (frames, G and H of the
 bodies and the contact point, :mod:`~impulsekit.modeling.symbolic.kinematics`), the body
-sums I*, P* and gravity (:mod:`~impulsekit.modeling.symbolic.dynamics`), the closure
+sums I* and gravity (:mod:`~impulsekit.modeling.symbolic.dynamics`), the closure
 constraints (:mod:`~impulsekit.modeling.symbolic.constraints`) and the impulse model
 (:mod:`~impulsekit.modeling.symbolic.impulse`), built in that order into one
 :class:`~impulsekit.modeling.symbolic.ladder.Ladder`. :class:`ReducedArm` is the impulse
@@ -49,7 +49,7 @@ class SymbolicArm(ArmKinematics, ImpulseDynamics):
     def __init__(self, spec: ArmSpec, progress: Callable[[str], None] | None = None):
         ArmKinematics.__init__(self, spec, progress)  # frames, body and contact KICs
         sums = body_sums(self)
-        self.inertia, self.inertia_power, self.gravity = sums.inertia, sums.inertia_power, sums.gravity
+        self.inertia, self.gravity = sums.inertia, sums.gravity  # P*: in casadi (impulsekit.modeling.inertia_power)
         self.body_kics: dict[int, tuple] = sums.body_kics  # body index -> (G^c, G^w, point name), for internal impulses
         closure = closure_constraints(self)
         self.closure_rows: list[sp.Expr] = closure.rows
@@ -98,17 +98,6 @@ class SymbolicArm(ArmKinematics, ImpulseDynamics):
         """
         return sp.Matrix(self.inertia)
 
-    def inertia_power_matrix(self) -> sp.Matrix:
-        """P* flattened: n x n^2, entry (j, k*n + l) = P*_jkl (eq. 2).
-
-        Returns
-        -------
-        sympy.Matrix, shape (n, n*n)
-            The inertia power array.
-        """
-        n = self.n
-        return sp.Matrix([[self.inertia_power[j][k][l] for k in range(n) for l in range(n)] for j in range(n)])
-
     def gravity_vector(self) -> sp.Matrix:
         """The gravity load: the joint loads that hold the arm still against gravity.
 
@@ -133,8 +122,8 @@ class SymbolicArm(ArmKinematics, ImpulseDynamics):
 class ReducedArm(ImpulseDynamics):
     """The impulse model and dynamics over placeholders for the reduced quantities of a closed chain.
 
-    ``inertia`` (I*_aa), ``inertia_power`` (P*_aaa), ``gravity`` and the contact KIC
-    ``G_a^{v_I}`` are free symbols; the export computes their values in casadi from the
+    ``inertia`` (I*_aa), ``gravity`` and the contact KIC ``G_a^{v_I}`` are free symbols (and,
+    as for every model, the velocity terms of :meth:`dynamics_model`); the export computes their values in casadi from the
     full-coordinate model and the closure (DESIGN.md section 3), keeping the A_p solves in
     the casadi graph, and binds them to these symbols.
 
@@ -151,7 +140,6 @@ class ReducedArm(ImpulseDynamics):
         self.n, self.m = n, m
         sym = lambda name: sp.Symbol(name, real=True)  # noqa: E731
         self.inertia = [[sym(f"Ia_{min(j, k)}_{max(j, k)}") for k in range(n)] for j in range(n)]
-        self.inertia_power = [[[sym(f"Pa_{j}_{k}_{l}") for l in range(n)] for k in range(n)] for j in range(n)]
         self.gravity = [sym(f"ga_{j}") for j in range(n)]
         self.jacobian = [[sym(f"Ga_{r}_{k}") for k in range(n)] for r in range(m)]
 
@@ -171,7 +159,7 @@ class ReducedArm(ImpulseDynamics):
         Returns
         -------
         dict of str to list
-            ``inertia`` (n x n, symmetric: ``Ia_j_k`` with j <= k), ``inertia_power`` (n x n x n),
-            ``gravity`` (n) and ``jacobian`` (m x n), as nested lists of symbols.
+            ``inertia`` (n x n, symmetric: ``Ia_j_k`` with j <= k), ``gravity`` (n) and
+            ``jacobian`` (m x n), as nested lists of symbols.
         """
-        return {"inertia": self.inertia, "inertia_power": self.inertia_power, "gravity": self.gravity, "jacobian": self.jacobian}
+        return {"inertia": self.inertia, "gravity": self.gravity, "jacobian": self.jacobian}

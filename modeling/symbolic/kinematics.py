@@ -321,7 +321,7 @@ class ArmKinematics:
                 return i
         raise KeyError(joint_index)
 
-    def point_kics(self, name: str, body_index: int, local: Vec) -> tuple[list[Vec], list[list[Vec]]]:
+    def point_kics(self, name: str, body_index: int, local: Vec, second_order: bool = True) -> tuple[list[Vec], list[list[Vec]] | None]:
         """First- and second-order KICs of a point fixed on a body (``local``: point - body origin).
 
         ``G[k] = z_k x r_k`` (revolute) or ``z_k`` (prismatic). ``H[k][l] = dG_k/dphi_l`` is
@@ -337,12 +337,15 @@ class ArmKinematics:
             The body the point is fixed on.
         local : Vec
             The point minus the body's origin, world axes, m.
+        second_order : bool, optional
+            False: G only (H is None); the bodies' P* terms contract H in casadi by the
+            identity above (:mod:`impulsekit.modeling.inertia_power`).
 
         Returns
         -------
         G : list of Vec
             ``G[k]``, the 3-vector column of joint k (world axes); ``ZERO3`` for joints not inboard.
-        H : list of list of Vec
+        H : list of list of Vec or None
             ``H[k][l] = dG_k/dphi_l`` (world axes), n x n of 3-vectors.
         """
         L, n = self.ladder, self.n
@@ -353,6 +356,8 @@ class ArmKinematics:
         G: list[Vec] = [ZERO3] * n
         for a in ancestors:
             G[a.index] = L.vec(f"G_{name}_{a.index}", cross(a.z, r[a.index]) if a.type == "revolute" else a.z)
+        if not second_order:
+            return G, None
         H: list[list[Vec]] = [[ZERO3] * n for _ in range(n)]
         for ia, k_j in enumerate(ancestors):
             if k_j.type != "revolute":
@@ -364,7 +369,7 @@ class ArmKinematics:
                     H[k][l] = H[l][k] = L.vec(f"H_{name}_{k}_{l}", h)
         return G, H
 
-    def angular_kics(self, name: str, body_index: int) -> tuple[list[Vec], list[list[Vec]]]:
+    def angular_kics(self, name: str, body_index: int, second_order: bool = True) -> tuple[list[Vec], list[list[Vec]] | None]:
         """G^w (columns z_k of the revolute ancestors) and H^w_kl = dz_k/dphi_l of a body.
 
         Parameters
@@ -373,23 +378,25 @@ class ArmKinematics:
             The body's tag in the ladder's names.
         body_index : int
             The body.
+        second_order : bool, optional
+            False: Gw only (Hw is None).
 
         Returns
         -------
         Gw : list of Vec
             ``Gw[k]``: the angular velocity column of joint k, world axes (``ZERO3`` if not revolute
             or not inboard), so ``w = Gw phi'``.
-        Hw : list of list of Vec
+        Hw : list of list of Vec or None
             ``Hw[k][l] = dz_k/dphi_l``, world axes (not symmetric).
         """
         L, n = self.ladder, self.n
         ancestors = self.bodies[body_index].ancestors
         Gw: list[Vec] = [ZERO3] * n
-        Hw: list[list[Vec]] = [[ZERO3] * n for _ in range(n)]
+        Hw: list[list[Vec]] | None = [[ZERO3] * n for _ in range(n)] if second_order else None
         for a in ancestors:
             if a.type == "revolute":
                 Gw[a.index] = a.z
-                for l_j in ancestors:
+                for l_j in ancestors if second_order else ():
                     dz = self._dz(a, l_j)
                     if not is_zero(dz):
                         Hw[a.index][l_j.index] = L.vec(f"H{name}_{a.index}_{l_j.index}", dz)
