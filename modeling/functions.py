@@ -208,17 +208,18 @@ def build_functions(
         string (a list for per-joint units).
     """
     progress = progress or (lambda msg: None)
+    table = function_table(arm, closure, progress)
+    # Common subexpressions are eliminated once over every output (one casadi Function with cse,
+    # called on its own inputs: the same instructions as each function's own cse, at a tenth of the cost).
+    progress("common subexpressions of all functions")
+    inputs = list({k: x for _, ins, _ in table for k, x, _ in ins}.items())
+    shared = ca.Function("shared", [x for _, x in inputs], [ca.SX(y) if not isinstance(y, ca.SX) else y for _, _, outs in table for _, y, _ in outs],
+                         {"cse": True})  # fmt: skip
+    values = iter(shared.call([x for _, x in inputs]))
     out: dict[str, tuple[ca.Function, dict]] = {}
-    for name, ins, outs in function_table(arm, closure, progress):
+    for name, ins, outs in table:
         progress(f"casadi function {name}")
-        f = ca.Function(
-            name,
-            [x for _, x, _ in ins],
-            [ca.SX(y) if not isinstance(y, ca.SX) else y for _, y, _ in outs],
-            [k for k, _, _ in ins],
-            [k for k, _, _ in outs],
-            {"cse": True},
-        )
+        f = ca.Function(name, [x for _, x, _ in ins], [next(values) for _ in outs], [k for k, _, _ in ins], [k for k, _, _ in outs])
         units = {k: u for k, _, u in ins}
         units.update({k: u for k, _, u in outs})
         out[name] = (f, units)

@@ -118,14 +118,45 @@ def _carried(bodies: list[BodyTerms], n: int) -> list[list[int]]:
     return out
 
 
-def _deepest(axes: JointAxes, js) -> int | None:
-    """The joint of ``js`` that all the others are ancestors of (None: they are not on one path)."""
-    d = max(js, key=lambda j: len(axes.ancestry[j]))
-    return d if all(j in axes.ancestry[d] for j in js) else None
+class _Pairs:
+    """The O(n^2) pair quantities of P*, each column block built by one casadi call per joint."""
+
+    def __init__(self, bodies: list[BodyTerms], axes: JointAxes):
+        n, z = axes.n, axes.z
+        self.n, self.z, self.rev = n, z, axes.revolute
+        self.anc = [sorted(a - {d}) for d, a in enumerate(axes.ancestry)]  # strict ancestors, inboard first
+        self.desc = [[j for j in range(n) if d in axes.ancestry[j] and j != d] for d in range(n)]  # strict descendants
+        self.at = [{p: c for c, p in enumerate(a)} for a in self.anc]
+        carried = _carried(bodies, n)
+        G = [ca.horzcat(*[b.Gc.get(k, ca.SX(3, 1)) for k in range(n)]) for b in bodies]
+        self.Y = []  # Y[d][:, c] = sum_{i in B_d} m_i Gc_p x Gc_d for p = anc[d][c]
+        self.U = []  # U[d][:, c] = J_d z_p for p = (anc[d] + [d])[c], J_d = sum_{i in B_d} I_i^w
+        for d in range(n):
+            cols, y, J = self.anc[d], ca.SX(3, len(self.anc[d])), ca.SX(3, 3)
+            for i in carried[d]:
+                if cols:
+                    y += bodies[i].mass * ca.cross(G[i][:, cols], ca.repmat(G[i][:, d], 1, len(cols)))
+                J += bodies[i].inertia
+            self.Y.append(y)
+            self.U.append(J @ ca.horzcat(*[z[p] for p in cols + [d]]))
+        # R[l][:, c] = (J_j z_l) x z_j for j = desc[l][c]
+        self.R = [ca.horzcat(*[ca.cross(self.U[j][:, self.at[j][l]], z[j]) for j in self.desc[l]]) if self.desc[l] else None
+                  for l in range(n)]  # fmt: skip
+
+    def u(self, d: int, p: int) -> ca.SX:
+        """J_d z_p for p = d or an ancestor of d."""
+        return self.U[d][:, len(self.anc[d]) if p == d else self.at[d][p]]
+
+    def y(self, b: int, j: int) -> ca.SX:
+        """Y_bj = sum m_i Gc_b x Gc_j over the bodies carried by the deeper of b, j (j != b, related)."""
+        return -self.Y[b][:, self.at[b][j]] if j in self.at[b] else self.Y[j][:, self.at[j][b]]
 
 
 def inertia_power_sx(bodies: list[BodyTerms], axes: JointAxes) -> ca.SX:
     """P* flattened, n x n^2, entry (j, k*n + l) = P*_jkl (the module docstring's formula).
+
+    Each column (k, l) is one vector over j: for j inboard of (or at) the deeper joint b of
+    (k, l) the bodies are B_b, for j outboard of b they are B_j.
 
     Parameters
     ----------
@@ -140,43 +171,38 @@ def inertia_power_sx(bodies: list[BodyTerms], axes: JointAxes) -> ca.SX:
         The inertia power array; kg m^2, kg m or kg by joint types.
     """
     n, z, rev = axes.n, axes.z, axes.revolute
-    carried = _carried(bodies, n)
-    pairs = {(p, q): _deepest(axes, (p, q)) for p in range(n) for q in range(n)}
-    Y: dict[tuple[int, int], ca.SX] = {}  # Y_pq = sum_{i in B_d} m_i Gc_p x Gc_q, d the deeper of p, q
-    for (p, q), d in pairs.items():
-        if d is None or p >= q or not carried[d]:
-            continue
-        y = sum((b.mass * ca.cross(b.Gc[p], b.Gc[q]) for b in (bodies[i] for i in carried[d])), ca.SX.zeros(3, 1))
-        Y[p, q] = y
-        Y[q, p] = -y
-    J = [sum((bodies[i].inertia for i in carried[d]), ca.SX.zeros(3, 3)) for d in range(n)]
-    U: dict[tuple[int, int], ca.SX] = {}  # U_dp = J_d z_p
-    C: dict[tuple[int, int], ca.SX] = {}  # C_pq = z_p x z_q
-    for (p, q), d in pairs.items():
-        if d is not None and rev[p] and rev[q]:
-            U[d, p] = J[d] @ z[p]
-            U[d, q] = J[d] @ z[q]
-            if p != q:
-                C[p, q] = ca.cross(z[p], z[q])
-    out = ca.SX(n, n * n)
-    for j in range(n):
-        for k in range(n):
-            for l in range(n):
-                d = _deepest(axes, (j, k, l))
-                if d is None or not carried[d]:
-                    continue
-                a, b = (k, l) if len(axes.ancestry[k]) <= len(axes.ancestry[l]) else (l, k)
-                terms = []
-                if rev[a] and b != j:
-                    terms.append(ca.dot(z[a], Y[b, j]))
-                if rev[j] and rev[k] and rev[l]:
-                    if l < k:
-                        terms.append(ca.dot(U[d, j], C[l, k]))
-                    if j != k:
-                        terms.append(ca.dot(U[d, l], C[j, k]))
-                if terms:
-                    out[j, k * n + l] = sum(terms[1:], terms[0])
-    return out
+    P = _Pairs(bodies, axes)
+    # per deeper joint b: Y_bj and J_d z_j (d the deeper of j, b) as 3 x n blocks over the related j
+    related = [P.anc[b] + [b] + P.desc[b] for b in range(n)]
+    Yb = [ca.horzcat(*[P.y(b, j) if j != b else ca.SX(3, 1) for j in related[b]]) for b in range(n)]
+    Ub = [ca.horzcat(*[(P.u(b, j) if j not in P.desc[b] else P.u(j, j)) if rev[j] else ca.SX(3, 1) for j in related[b]]) for b in range(n)]
+    cols = []
+    for k in range(n):
+        for l in range(n):
+            col = ca.SX(n, 1)
+            if l in P.at[k] or l == k:
+                a, b = l, k
+            elif k in P.at[l]:
+                a, b = k, l
+            else:
+                cols.append(col)
+                continue
+            vals = ca.SX(1, len(related[b]))
+            if rev[a]:
+                vals += z[a].T @ Yb[b]
+            if rev[k] and rev[l]:
+                if l < k:
+                    vals += ca.cross(z[l], z[k]).T @ Ub[b]
+                inner = [j for j in P.anc[b] + [b] if rev[j] and j != k]  # d = b: z_j . (z_k x J_b z_l)
+                if inner:
+                    w = ca.cross(z[k], P.u(b, l))
+                    vals[:, [related[b].index(j) for j in inner]] += w.T @ ca.horzcat(*[z[j] for j in inner])
+                outer = [c for c, j in enumerate(P.desc[l]) if j in P.desc[b] and rev[j]]  # d = j: z_k . (J_j z_l x z_j)
+                if outer:
+                    vals[:, [related[b].index(P.desc[l][c]) for c in outer]] += z[k].T @ P.R[l][:, outer]
+            col[related[b], :] = vals.T
+            cols.append(col)
+    return ca.horzcat(*cols)
 
 
 def velocity_terms_sx(bodies: list[BodyTerms], axes: JointAxes, qd: ca.SX) -> ca.SX:

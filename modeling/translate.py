@@ -23,9 +23,30 @@ def _negative(node: sp.Basic) -> bool:
     """A product with a negative numeric coefficient: translated as -(positive product).
 
     casadi would otherwise store -c beside c as a second constant, and a sum of such terms
-    becomes a subtraction instead of an addition of a negated term.
+    becomes a subtraction instead of an addition of a negated term. The sign is read from the
+    number's value (``is_negative`` would run sympy's assumption system on every new Float).
     """
-    return isinstance(node, sp.Mul) and node.args[0].is_Number and node.args[0].is_negative
+    if not isinstance(node, sp.Mul):
+        return False
+    c = node.args[0]
+    if not c.is_Number:
+        return False
+    try:
+        return float(c) < 0
+    except TypeError:  # zoo and the like: no real value
+        return False
+
+
+def _positive(node: sp.Mul) -> sp.Basic:
+    """``-node`` for a product with a negative numeric coefficient, without sympy's flattening.
+
+    ``Mul._from_args`` rebuilds the canonical product (coefficient first): the same node,
+    hash and cache entry as ``-node``, at a fraction of the cost (no assumptions queried).
+    """
+    c, rest = node.args[0], node.args[1:]
+    if c == -1:
+        return rest[0] if len(rest) == 1 else sp.Mul._from_args(rest)
+    return sp.Mul._from_args((-c,) + rest)
 
 
 def _add(args):
@@ -155,9 +176,9 @@ class Translator:
         if isinstance(node, sp.Pow):
             return node.args
         if _negative(node):
-            return (-node,)
+            return (_positive(node),)
         if isinstance(node, sp.Add):
-            return tuple(-a if _negative(a) else a for a in node.args)
+            return tuple(_positive(a) if _negative(a) else a for a in node.args)
         if type(node) in RULES:
             return node.args
         raise UnsupportedExpressionError(
@@ -172,12 +193,12 @@ class Translator:
                 raise UnsupportedExpressionError(f"no casadi rule for the number {node}")
             return float(node)
         if _negative(node):
-            return -self.cache[-node]
+            return -self.cache[_positive(node)]
         if isinstance(node, sp.Add):
             out = None
             for a in node.args:
                 neg = _negative(a)
-                v = self.cache[-a if neg else a]
+                v = self.cache[_positive(a) if neg else a]
                 out = (-v if neg else v) if out is None else (out - v if neg else out + v)
             return out
         args = [self.cache[a] for a in node.args]
