@@ -135,7 +135,7 @@ int dual_arm_inertia_work_size(void);
  *   joints  [6]      rad  joint positions, in order: left/shoulder, left/elbow, left/wrist, right/shoulder, right/elbow, right/wrist
  * outputs
  *   inertia_power  [3x9]    kg m^2 | kg m | kg
- * work: DUAL_ARM_INERTIA_POWER_WORK doubles (0); 1074 casadi instructions
+ * work: DUAL_ARM_INERTIA_POWER_WORK doubles (0); 1037 casadi instructions
  */
 #define DUAL_ARM_INERTIA_POWER_WORK 0
 int dual_arm_inertia_power(const double *joints, double *inertia_power, double *work);
@@ -165,7 +165,7 @@ int dual_arm_gravity_work_size(void);
  *   qdd     [3]      rad/s^2  joint accelerations of the independent joints: left/shoulder, left/elbow, left/wrist
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: left/shoulder, left/elbow, left/wrist
- * work: DUAL_ARM_INVERSE_DYNAMICS_WORK doubles (0); 1323 casadi instructions
+ * work: DUAL_ARM_INVERSE_DYNAMICS_WORK doubles (0); 831 casadi instructions
  */
 #define DUAL_ARM_INVERSE_DYNAMICS_WORK 0
 int dual_arm_inverse_dynamics(const double *joints, const double *qd, const double *qdd, double *tau, double *work);
@@ -181,7 +181,7 @@ int dual_arm_inverse_dynamics_work_size(void);
  *   tau     [3]      N m    joint loads (torque or force) of the independent joints: left/shoulder, left/elbow, left/wrist
  * outputs
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: left/shoulder, left/elbow, left/wrist
- * work: DUAL_ARM_FORWARD_DYNAMICS_WORK doubles (0); 1334 casadi instructions
+ * work: DUAL_ARM_FORWARD_DYNAMICS_WORK doubles (0); 842 casadi instructions
  */
 #define DUAL_ARM_FORWARD_DYNAMICS_WORK 0
 int dual_arm_forward_dynamics(const double *joints, const double *qd, const double *tau, double *qdd, double *work);
@@ -318,7 +318,7 @@ int dual_arm_contact_velocity_work_size(void);
  *   cutting_force  scalar   N        cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: left/shoulder, left/elbow, left/wrist
- * work: DUAL_ARM_CUTTING_DYNAMICS_WORK doubles (0); 1347 casadi instructions
+ * work: DUAL_ARM_CUTTING_DYNAMICS_WORK doubles (0); 855 casadi instructions
  */
 #define DUAL_ARM_CUTTING_DYNAMICS_WORK 0
 int dual_arm_cutting_dynamics(const double *joints, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work);

@@ -133,7 +133,7 @@ int five_bar_inertia_work_size(void);
  *   joints  [4]      rad  joint positions, in order: left/base, left/knee, right/base, right/knee
  * outputs
  *   inertia_power  [2x4]    kg m^2 | kg m | kg
- * work: FIVE_BAR_INERTIA_POWER_WORK doubles (0); 255 casadi instructions
+ * work: FIVE_BAR_INERTIA_POWER_WORK doubles (0); 250 casadi instructions
  */
 #define FIVE_BAR_INERTIA_POWER_WORK 0
 int five_bar_inertia_power(const double *joints, double *inertia_power, double *work);
@@ -163,7 +163,7 @@ int five_bar_gravity_work_size(void);
  *   qdd     [2]      rad/s^2  joint accelerations of the independent joints: left/base, right/base
  * outputs
  *   tau  [2]      N m  joint loads (torque or force) of the independent joints: left/base, right/base
- * work: FIVE_BAR_INVERSE_DYNAMICS_WORK doubles (0); 352 casadi instructions
+ * work: FIVE_BAR_INVERSE_DYNAMICS_WORK doubles (0); 350 casadi instructions
  */
 #define FIVE_BAR_INVERSE_DYNAMICS_WORK 0
 int five_bar_inverse_dynamics(const double *joints, const double *qd, const double *qdd, double *tau, double *work);
@@ -179,7 +179,7 @@ int five_bar_inverse_dynamics_work_size(void);
  *   tau     [2]      N m    joint loads (torque or force) of the independent joints: left/base, right/base
  * outputs
  *   qdd  [2]      rad/s^2  joint accelerations of the independent joints: left/base, right/base
- * work: FIVE_BAR_FORWARD_DYNAMICS_WORK doubles (0); 355 casadi instructions
+ * work: FIVE_BAR_FORWARD_DYNAMICS_WORK doubles (0); 353 casadi instructions
  */
 #define FIVE_BAR_FORWARD_DYNAMICS_WORK 0
 int five_bar_forward_dynamics(const double *joints, const double *qd, const double *tau, double *qdd, double *work);
@@ -316,7 +316,7 @@ int five_bar_contact_velocity_work_size(void);
  *   cutting_force  scalar   N        cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n
  * outputs
  *   tau  [2]      N m  joint loads (torque or force) of the independent joints: left/base, right/base
- * work: FIVE_BAR_CUTTING_DYNAMICS_WORK doubles (0); 371 casadi instructions
+ * work: FIVE_BAR_CUTTING_DYNAMICS_WORK doubles (0); 369 casadi instructions
  */
 #define FIVE_BAR_CUTTING_DYNAMICS_WORK 0
 int five_bar_cutting_dynamics(const double *joints, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work);

@@ -150,7 +150,7 @@ int human_arm_inertia_work_size(void);
  *   q  [3]      rad  joint positions, in order: arm/shoulder, arm/elbow, arm/wrist
  * outputs
  *   inertia_power  [3x9]    kg m^2 | kg m | kg
- * work: HUMAN_ARM_INERTIA_POWER_WORK doubles (0); 85 casadi instructions
+ * work: HUMAN_ARM_INERTIA_POWER_WORK doubles (0); 79 casadi instructions
  */
 #define HUMAN_ARM_INERTIA_POWER_WORK 0
 int human_arm_inertia_power(const double *q, double *inertia_power, double *work);
@@ -180,7 +180,7 @@ int human_arm_gravity_work_size(void);
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: arm/shoulder, arm/elbow, arm/wrist
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: arm/shoulder, arm/elbow, arm/wrist
- * work: HUMAN_ARM_INVERSE_DYNAMICS_WORK doubles (0); 192 casadi instructions
+ * work: HUMAN_ARM_INVERSE_DYNAMICS_WORK doubles (0); 215 casadi instructions
  */
 #define HUMAN_ARM_INVERSE_DYNAMICS_WORK 0
 int human_arm_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *tau, double *work);
@@ -196,7 +196,7 @@ int human_arm_inverse_dynamics_work_size(void);
  *   tau  [3]      N m    joint loads (torque or force) of the independent joints: arm/shoulder, arm/elbow, arm/wrist
  * outputs
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: arm/shoulder, arm/elbow, arm/wrist
- * work: HUMAN_ARM_FORWARD_DYNAMICS_WORK doubles (0); 203 casadi instructions
+ * work: HUMAN_ARM_FORWARD_DYNAMICS_WORK doubles (0); 226 casadi instructions
  */
 #define HUMAN_ARM_FORWARD_DYNAMICS_WORK 0
 int human_arm_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd, double *work);
@@ -303,7 +303,7 @@ int human_arm_contact_velocity_work_size(void);
  *   cutting_force  scalar   N        cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: arm/shoulder, arm/elbow, arm/wrist
- * work: HUMAN_ARM_CUTTING_DYNAMICS_WORK doubles (0); 216 casadi instructions
+ * work: HUMAN_ARM_CUTTING_DYNAMICS_WORK doubles (0); 239 casadi instructions
  */
 #define HUMAN_ARM_CUTTING_DYNAMICS_WORK 0
 int human_arm_cutting_dynamics(const double *q, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work);

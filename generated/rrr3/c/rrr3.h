@@ -136,7 +136,7 @@ int rrr3_inertia_work_size(void);
  *   joints  [7]      rad  joint positions, in order: a/base, a/elbow, a/platform, b/base, b/elbow, c/base, c/elbow
  * outputs
  *   inertia_power  [3x9]    kg m^2 | kg m | kg
- * work: RRR3_INERTIA_POWER_WORK doubles (0); 1655 casadi instructions
+ * work: RRR3_INERTIA_POWER_WORK doubles (0); 1646 casadi instructions
  */
 #define RRR3_INERTIA_POWER_WORK 0
 int rrr3_inertia_power(const double *joints, double *inertia_power, double *work);
@@ -166,7 +166,7 @@ int rrr3_gravity_work_size(void);
  *   qdd     [3]      rad/s^2  joint accelerations of the independent joints: a/base, b/base, c/base
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: a/base, b/base, c/base
- * work: RRR3_INVERSE_DYNAMICS_WORK doubles (0); 1860 casadi instructions
+ * work: RRR3_INVERSE_DYNAMICS_WORK doubles (0); 1426 casadi instructions
  */
 #define RRR3_INVERSE_DYNAMICS_WORK 0
 int rrr3_inverse_dynamics(const double *joints, const double *qd, const double *qdd, double *tau, double *work);
@@ -182,7 +182,7 @@ int rrr3_inverse_dynamics_work_size(void);
  *   tau     [3]      N m    joint loads (torque or force) of the independent joints: a/base, b/base, c/base
  * outputs
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: a/base, b/base, c/base
- * work: RRR3_FORWARD_DYNAMICS_WORK doubles (0); 1871 casadi instructions
+ * work: RRR3_FORWARD_DYNAMICS_WORK doubles (0); 1437 casadi instructions
  */
 #define RRR3_FORWARD_DYNAMICS_WORK 0
 int rrr3_forward_dynamics(const double *joints, const double *qd, const double *tau, double *qdd, double *work);
@@ -319,7 +319,7 @@ int rrr3_contact_velocity_work_size(void);
  *   cutting_force  scalar   N        cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: a/base, b/base, c/base
- * work: RRR3_CUTTING_DYNAMICS_WORK doubles (0); 1897 casadi instructions
+ * work: RRR3_CUTTING_DYNAMICS_WORK doubles (0); 1463 casadi instructions
  */
 #define RRR3_CUTTING_DYNAMICS_WORK 0
 int rrr3_cutting_dynamics(const double *joints, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work);

@@ -150,7 +150,7 @@ int testbed_inertia_work_size(void);
  *   q  [3]      rad  joint positions, in order: arm/joint1, arm/joint2, arm/joint3
  * outputs
  *   inertia_power  [3x9]    kg m^2 | kg m | kg
- * work: TESTBED_INERTIA_POWER_WORK doubles (0); 87 casadi instructions
+ * work: TESTBED_INERTIA_POWER_WORK doubles (0); 81 casadi instructions
  */
 #define TESTBED_INERTIA_POWER_WORK 0
 int testbed_inertia_power(const double *q, double *inertia_power, double *work);
@@ -180,7 +180,7 @@ int testbed_gravity_work_size(void);
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: arm/joint1, arm/joint2, arm/joint3
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: arm/joint1, arm/joint2, arm/joint3
- * work: TESTBED_INVERSE_DYNAMICS_WORK doubles (0); 194 casadi instructions
+ * work: TESTBED_INVERSE_DYNAMICS_WORK doubles (0); 217 casadi instructions
  */
 #define TESTBED_INVERSE_DYNAMICS_WORK 0
 int testbed_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *tau, double *work);
@@ -196,7 +196,7 @@ int testbed_inverse_dynamics_work_size(void);
  *   tau  [3]      N m    joint loads (torque or force) of the independent joints: arm/joint1, arm/joint2, arm/joint3
  * outputs
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: arm/joint1, arm/joint2, arm/joint3
- * work: TESTBED_FORWARD_DYNAMICS_WORK doubles (0); 205 casadi instructions
+ * work: TESTBED_FORWARD_DYNAMICS_WORK doubles (0); 228 casadi instructions
  */
 #define TESTBED_FORWARD_DYNAMICS_WORK 0
 int testbed_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd, double *work);
@@ -303,7 +303,7 @@ int testbed_contact_velocity_work_size(void);
  *   cutting_force  scalar   N        cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: arm/joint1, arm/joint2, arm/joint3
- * work: TESTBED_CUTTING_DYNAMICS_WORK doubles (0); 218 casadi instructions
+ * work: TESTBED_CUTTING_DYNAMICS_WORK doubles (0); 241 casadi instructions
  */
 #define TESTBED_CUTTING_DYNAMICS_WORK 0
 int testbed_cutting_dynamics(const double *q, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work);
