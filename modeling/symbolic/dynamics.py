@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, BodyKin, num
-from impulsekit.modeling.symbolic.ladder import Ladder, Vec, dot, is_zero, matvec
+from impulsekit.modeling.symbolic.ladder import Ladder, Vec, dot, is_zero, matvec, scale
 
 
 class DynamicsModel:
@@ -180,13 +180,16 @@ def _add_body(kin: ArmKinematics, bi: int, b: BodyKin, g: Vec, inertia: list, gr
     Gw, _ = kin.angular_kics(f"w_{tag}", bi, second_order=False)
     Iw = b.inertia_world
     IwG = {k: L.vec(f"IwG_{tag}_{k}", matvec(Iw, Gw[k])) for k in idx if not is_zero(Gw[k])}
+    # m G^c_j named once per column: each I* term is then a dot product of symbols (a number
+    # times a sum would make sympy distribute the number over the sum, for every entry)
+    mGc = {j: L.vec(f"mG_{tag}_{j}", scale(m, Gc[j])) for j in idx}
+    mg = [-m * gr for gr in g]
     for j in idx:
-        grav[j].append(-m * dot(Gc[j], g))
+        grav[j].append(dot(Gc[j], mg))
         for k in idx:
             if k < j:
                 continue
-            term = m * dot(Gc[j], Gc[k])
+            inertia[j][k].append(dot(mGc[j], Gc[k]))
             if j in IwG and k in IwG:
-                term += dot(Gw[j], IwG[k])
-            inertia[j][k].append(term)
+                inertia[j][k].append(dot(Gw[j], IwG[k]))
     return (Gc, Gw, f"c_{tag}")
