@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, BodyKin, num
-from impulsekit.modeling.symbolic.ladder import Ladder, Vec, dot, is_zero, matvec, scale
+from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matvec, scale
 
 
 class DynamicsModel:
@@ -135,10 +135,11 @@ class BodySums:
 
 
 def body_sums(kin: ArmKinematics) -> BodySums:
-    """Sum I* and gravity over the massive bodies of ``kin``, naming them in ``kin.ladder``.
+    """I* and gravity of the massive bodies of ``kin``, named in ``kin.ladder``.
 
-    The sums are those of the module docstring's conventions; each entry is one sympy ``Add``
-    of its terms (accumulating with ``+=`` re-flattens the sum at every body: O(n^4)).
+    Gravity is summed body by body. I* is not (that is O(n^3) terms): each entry I*_jd, d the
+    deeper of the two joints, comes from the composite inertia of the bodies B_d that joint d
+    carries, about the origin o_d of its link (:func:`_composite_inertia`): O(n^2) terms.
 
     Parameters
     ----------
@@ -152,44 +153,83 @@ def body_sums(kin: ArmKinematics) -> BodySums:
     """
     L, n = kin.ladder, kin.n
     g = [num(v) for v in kin.spec.gravity]
-    inertia: list[list[list]] = [[[] for _ in range(n)] for _ in range(n)]
     grav: list[list] = [[] for _ in range(n)]
     body_kics: dict[int, tuple] = {}
     for bi, b in enumerate(kin.bodies):
         if b.mass <= 0:
             continue
         kin.progress(f"dynamics: body {bi + 1}/{len(kin.bodies)}: {b.chain}/{b.name}")
-        body_kics[bi] = _add_body(kin, bi, b, g, inertia, grav)
+        body_kics[bi] = _add_body(kin, bi, b, g, grav)
     kin.progress("dynamics: inertia, gravity")
+    inertia = _composite_inertia(kin, body_kics)
     # I* is named entry by entry: the impulse model and the dynamics both build on it.
     named = [[None] * n for _ in range(n)]
     for j in range(n):
         for k in range(j, n):
-            s = L.define(f"I_{j}_{k}", sp.Add(*inertia[j][k]))
+            s = L.define(f"I_{j}_{k}", inertia[j][k])
             named[j][k] = named[k][j] = s
     return BodySums(named, [L.define(f"g_{j}", sp.Add(*e)) for j, e in enumerate(grav)], body_kics)
 
 
-def _add_body(kin: ArmKinematics, bi: int, b: BodyKin, g: Vec, inertia: list, grav: list) -> tuple:
-    """Append one body's terms to the lists of ``inertia`` (j <= k) and ``grav`` (in place); return its KICs."""
-    L = kin.ladder
+def _add_body(kin: ArmKinematics, bi: int, b: BodyKin, g: Vec, grav: list) -> tuple:
+    """Append one body's gravity terms to the lists of ``grav`` (in place); return its KICs."""
     tag = f"{b.chain}_{b.name}".replace("-", "_")
     m = num(b.mass)
     Gc, _ = kin.point_kics(f"c_{tag}", bi, b.com_local, second_order=False)
-    idx = [a.index for a in b.ancestors]
     Gw, _ = kin.angular_kics(f"w_{tag}", bi, second_order=False)
-    Iw = b.inertia_world
-    IwG = {k: L.vec(f"IwG_{tag}_{k}", matvec(Iw, Gw[k])) for k in idx if not is_zero(Gw[k])}
-    # m G^c_j named once per column: each I* term is then a dot product of symbols (a number
-    # times a sum would make sympy distribute the number over the sum, for every entry)
-    mGc = {j: L.vec(f"mG_{tag}_{j}", scale(m, Gc[j])) for j in idx}
     mg = [-m * gr for gr in g]
-    for j in idx:
-        grav[j].append(dot(Gc[j], mg))
-        for k in idx:
-            if k < j:
-                continue
-            inertia[j][k].append(dot(mGc[j], Gc[k]))
-            if j in IwG and k in IwG:
-                inertia[j][k].append(dot(Gw[j], IwG[k]))
+    for a in b.ancestors:
+        grav[a.index].append(dot(Gc[a.index], mg))
     return (Gc, Gw, f"c_{tag}")
+
+
+def _composite_inertia(kin: ArmKinematics, body_kics: dict[int, tuple]) -> list[list]:
+    """I*_jd for every joint j inboard of (or at) d, from the bodies B_d carried by d.
+
+    About o_d (the origin of the link joint d carries, on its axis): mass M, first moment
+    h = sum m_i r_i and rotational inertia Th = sum I_i^w + m_i (|r_i|^2 E - r_i r_i^T), with
+    r_i the lever from o_d to the centre of mass i (the KICs' own levers). With e = o_d - o_j:
+    revolute j and d: z_j . Th z_d + (z_j x e) . (z_d x h); revolute j, prismatic d:
+    z_d . (z_j x (h + M e)); prismatic j, revolute d: z_j . (z_d x h); both prismatic: M z_j . z_d.
+    These equal the body sums of the module docstring term by term.
+    """
+    L, n = kin.ladder, kin.n
+    carrier = {b.joint.index: bi for bi, b in enumerate(kin.bodies) if b.joint is not None}
+    carried: dict[int, list[int]] = {d: [] for d in range(n)}
+    for bi in sorted(body_kics):
+        for a in kin.bodies[bi].ancestors:
+            carried[a.index].append(bi)
+    out: list[list] = [[sp.Integer(0)] * n for _ in range(n)]
+    for d in range(n):
+        bd = carrier[d]
+        jd = kin.bodies[bd].joint
+        if not carried[d]:
+            continue
+        M = num(sum(kin.bodies[bi].mass for bi in carried[d]))
+        levers = [(num(kin.bodies[bi].mass), kin.point_levers[body_kics[bi][2]][bd], kin.bodies[bi].inertia_world) for bi in carried[d]]
+        h = L.vec(f"h_{d}", [sp.Add(*[m * r[c] for m, r, _ in levers]) for c in range(3)])
+        if jd.type == "revolute":
+            th = [[None] * 3 for _ in range(3)]
+            for p in range(3):
+                for q in range(p, 3):
+                    if p == q:
+                        terms = [iw[p][p] + m * sp.Add(*[r[c] * r[c] for c in range(3) if c != p]) for m, r, iw in levers]
+                    else:
+                        terms = [iw[p][q] - m * r[p] * r[q] for m, r, iw in levers]
+                    th[p][q] = th[q][p] = L.define(f"Th_{d}_{p}{q}", sp.Add(*terms))
+            thz = L.vec(f"Thz_{d}", matvec(th, jd.z))
+            zh = L.vec(f"zh_{d}", cross(jd.z, h))
+        origin = kin.levers(f"o{d}", bd, ZERO3)  # o_d - o_j, as sums of link offsets
+        for a in kin.bodies[bd].ancestors:
+            j = a.index
+            e = origin[carrier[j]] if j != d else ZERO3
+            if a.type == "revolute" and jd.type == "revolute":
+                v = dot(a.z, thz) + (dot(cross(a.z, e), zh) if not is_zero(e) else 0)
+            elif a.type == "revolute":
+                v = dot(jd.z, cross(a.z, add(h, scale(M, e))))
+            elif jd.type == "revolute":
+                v = dot(a.z, zh)
+            else:
+                v = M * dot(a.z, jd.z)
+            out[j][d] = out[d][j] = v
+    return out

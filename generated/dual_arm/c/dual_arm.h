@@ -69,7 +69,7 @@ const char *dual_arm_spec_sha256(void);
  * outputs
  *   impulse   [1]      N s
  *   mobility  [1]      1/kg
- * work: DUAL_ARM_IMPULSE_WORK doubles (0); 377 casadi instructions
+ * work: DUAL_ARM_IMPULSE_WORK doubles (0); 381 casadi instructions
  */
 #define DUAL_ARM_IMPULSE_WORK 0
 int dual_arm_impulse(const double *joints, const double *direction, double speed, double restitution, double workpiece_inverse_mass, double *impulse, double *mobility, double *work);
@@ -91,7 +91,7 @@ int dual_arm_impulse_work_size(void);
  *   impulse_vector       [2]      N s
  *   velocity_jump        [3]      rad/s
  *   joint_velocity_jump  [6]      rad/s
- * work: DUAL_ARM_IMPULSE_VECTOR_WORK doubles (0); 432 casadi instructions
+ * work: DUAL_ARM_IMPULSE_VECTOR_WORK doubles (0); 436 casadi instructions
  */
 #define DUAL_ARM_IMPULSE_VECTOR_WORK 0
 int dual_arm_impulse_vector(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *impulse_vector, double *velocity_jump, double *joint_velocity_jump, double *work);
@@ -107,7 +107,7 @@ int dual_arm_impulse_vector_work_size(void);
  * outputs
  *   effective_mass  [1]      kg
  *   mobility        [1]      1/kg
- * work: DUAL_ARM_EFFECTIVE_MASS_WORK doubles (0); 370 casadi instructions
+ * work: DUAL_ARM_EFFECTIVE_MASS_WORK doubles (0); 374 casadi instructions
  */
 #define DUAL_ARM_EFFECTIVE_MASS_WORK 0
 int dual_arm_effective_mass(const double *joints, const double *direction, double *effective_mass, double *mobility, double *work);
@@ -121,7 +121,7 @@ int dual_arm_effective_mass_work_size(void);
  *   joints  [6]      rad  joint positions, in order: left/shoulder, left/elbow, left/wrist, right/shoulder, right/elbow, right/wrist
  * outputs
  *   inertia  [3x3]    kg m^2 | kg m | kg
- * work: DUAL_ARM_INERTIA_WORK doubles (0); 347 casadi instructions
+ * work: DUAL_ARM_INERTIA_WORK doubles (0); 351 casadi instructions
  */
 #define DUAL_ARM_INERTIA_WORK 0
 int dual_arm_inertia(const double *joints, double *inertia, double *work);
@@ -135,7 +135,7 @@ int dual_arm_inertia_work_size(void);
  *   joints  [6]      rad  joint positions, in order: left/shoulder, left/elbow, left/wrist, right/shoulder, right/elbow, right/wrist
  * outputs
  *   inertia_power  [3x9]    kg m^2 | kg m | kg
- * work: DUAL_ARM_INERTIA_POWER_WORK doubles (0); 1037 casadi instructions
+ * work: DUAL_ARM_INERTIA_POWER_WORK doubles (0); 1038 casadi instructions
  */
 #define DUAL_ARM_INERTIA_POWER_WORK 0
 int dual_arm_inertia_power(const double *joints, double *inertia_power, double *work);
@@ -165,7 +165,7 @@ int dual_arm_gravity_work_size(void);
  *   qdd     [3]      rad/s^2  joint accelerations of the independent joints: left/shoulder, left/elbow, left/wrist
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: left/shoulder, left/elbow, left/wrist
- * work: DUAL_ARM_INVERSE_DYNAMICS_WORK doubles (0); 831 casadi instructions
+ * work: DUAL_ARM_INVERSE_DYNAMICS_WORK doubles (0); 835 casadi instructions
  */
 #define DUAL_ARM_INVERSE_DYNAMICS_WORK 0
 int dual_arm_inverse_dynamics(const double *joints, const double *qd, const double *qdd, double *tau, double *work);
@@ -181,7 +181,7 @@ int dual_arm_inverse_dynamics_work_size(void);
  *   tau     [3]      N m    joint loads (torque or force) of the independent joints: left/shoulder, left/elbow, left/wrist
  * outputs
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: left/shoulder, left/elbow, left/wrist
- * work: DUAL_ARM_FORWARD_DYNAMICS_WORK doubles (0); 842 casadi instructions
+ * work: DUAL_ARM_FORWARD_DYNAMICS_WORK doubles (0); 846 casadi instructions
  */
 #define DUAL_ARM_FORWARD_DYNAMICS_WORK 0
 int dual_arm_forward_dynamics(const double *joints, const double *qd, const double *tau, double *qdd, double *work);
@@ -318,7 +318,7 @@ int dual_arm_contact_velocity_work_size(void);
  *   cutting_force  scalar   N        cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: left/shoulder, left/elbow, left/wrist
- * work: DUAL_ARM_CUTTING_DYNAMICS_WORK doubles (0); 855 casadi instructions
+ * work: DUAL_ARM_CUTTING_DYNAMICS_WORK doubles (0); 859 casadi instructions
  */
 #define DUAL_ARM_CUTTING_DYNAMICS_WORK 0
 int dual_arm_cutting_dynamics(const double *joints, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work);

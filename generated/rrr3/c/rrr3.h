@@ -70,7 +70,7 @@ const char *rrr3_spec_sha256(void);
  * outputs
  *   impulse   [1]      N s
  *   mobility  [1]      1/kg
- * work: RRR3_IMPULSE_WORK doubles (0); 545 casadi instructions
+ * work: RRR3_IMPULSE_WORK doubles (0); 548 casadi instructions
  */
 #define RRR3_IMPULSE_WORK 0
 int rrr3_impulse(const double *joints, const double *direction, double speed, double restitution, double workpiece_inverse_mass, double *impulse, double *mobility, double *work);
@@ -92,7 +92,7 @@ int rrr3_impulse_work_size(void);
  *   impulse_vector       [2]      N s
  *   velocity_jump        [3]      rad/s
  *   joint_velocity_jump  [7]      rad/s
- * work: RRR3_IMPULSE_VECTOR_WORK doubles (0); 607 casadi instructions
+ * work: RRR3_IMPULSE_VECTOR_WORK doubles (0); 610 casadi instructions
  */
 #define RRR3_IMPULSE_VECTOR_WORK 0
 int rrr3_impulse_vector(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *impulse_vector, double *velocity_jump, double *joint_velocity_jump, double *work);
@@ -108,7 +108,7 @@ int rrr3_impulse_vector_work_size(void);
  * outputs
  *   effective_mass  [1]      kg
  *   mobility        [1]      1/kg
- * work: RRR3_EFFECTIVE_MASS_WORK doubles (0); 538 casadi instructions
+ * work: RRR3_EFFECTIVE_MASS_WORK doubles (0); 541 casadi instructions
  */
 #define RRR3_EFFECTIVE_MASS_WORK 0
 int rrr3_effective_mass(const double *joints, const double *direction, double *effective_mass, double *mobility, double *work);
@@ -122,7 +122,7 @@ int rrr3_effective_mass_work_size(void);
  *   joints  [7]      rad  joint positions, in order: a/base, a/elbow, a/platform, b/base, b/elbow, c/base, c/elbow
  * outputs
  *   inertia  [3x3]    kg m^2 | kg m | kg
- * work: RRR3_INERTIA_WORK doubles (0); 515 casadi instructions
+ * work: RRR3_INERTIA_WORK doubles (0); 518 casadi instructions
  */
 #define RRR3_INERTIA_WORK 0
 int rrr3_inertia(const double *joints, double *inertia, double *work);
@@ -136,7 +136,7 @@ int rrr3_inertia_work_size(void);
  *   joints  [7]      rad  joint positions, in order: a/base, a/elbow, a/platform, b/base, b/elbow, c/base, c/elbow
  * outputs
  *   inertia_power  [3x9]    kg m^2 | kg m | kg
- * work: RRR3_INERTIA_POWER_WORK doubles (0); 1646 casadi instructions
+ * work: RRR3_INERTIA_POWER_WORK doubles (0); 1649 casadi instructions
  */
 #define RRR3_INERTIA_POWER_WORK 0
 int rrr3_inertia_power(const double *joints, double *inertia_power, double *work);
@@ -166,7 +166,7 @@ int rrr3_gravity_work_size(void);
  *   qdd     [3]      rad/s^2  joint accelerations of the independent joints: a/base, b/base, c/base
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: a/base, b/base, c/base
- * work: RRR3_INVERSE_DYNAMICS_WORK doubles (0); 1426 casadi instructions
+ * work: RRR3_INVERSE_DYNAMICS_WORK doubles (0); 1429 casadi instructions
  */
 #define RRR3_INVERSE_DYNAMICS_WORK 0
 int rrr3_inverse_dynamics(const double *joints, const double *qd, const double *qdd, double *tau, double *work);
@@ -182,7 +182,7 @@ int rrr3_inverse_dynamics_work_size(void);
  *   tau     [3]      N m    joint loads (torque or force) of the independent joints: a/base, b/base, c/base
  * outputs
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: a/base, b/base, c/base
- * work: RRR3_FORWARD_DYNAMICS_WORK doubles (0); 1437 casadi instructions
+ * work: RRR3_FORWARD_DYNAMICS_WORK doubles (0); 1440 casadi instructions
  */
 #define RRR3_FORWARD_DYNAMICS_WORK 0
 int rrr3_forward_dynamics(const double *joints, const double *qd, const double *tau, double *qdd, double *work);
@@ -319,7 +319,7 @@ int rrr3_contact_velocity_work_size(void);
  *   cutting_force  scalar   N        cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: a/base, b/base, c/base
- * work: RRR3_CUTTING_DYNAMICS_WORK doubles (0); 1463 casadi instructions
+ * work: RRR3_CUTTING_DYNAMICS_WORK doubles (0); 1466 casadi instructions
  */
 #define RRR3_CUTTING_DYNAMICS_WORK 0
 int rrr3_cutting_dynamics(const double *joints, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work);

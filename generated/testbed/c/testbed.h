@@ -64,7 +64,7 @@ const char *testbed_spec_sha256(void);
  * outputs
  *   impulse   [1]      N s
  *   mobility  [1]      1/kg
- * work: TESTBED_IMPULSE_WORK doubles (0); 158 casadi instructions
+ * work: TESTBED_IMPULSE_WORK doubles (0); 159 casadi instructions
  */
 #define TESTBED_IMPULSE_WORK 0
 int testbed_impulse(const double *q, const double *direction, double speed, double restitution, double workpiece_inverse_mass, double *impulse, double *mobility, double *work);
@@ -85,7 +85,7 @@ int testbed_impulse_work_size(void);
  * outputs
  *   impulse_vector  [2]      N s
  *   velocity_jump   [3]      rad/s
- * work: TESTBED_IMPULSE_VECTOR_WORK doubles (0); 189 casadi instructions
+ * work: TESTBED_IMPULSE_VECTOR_WORK doubles (0); 190 casadi instructions
  */
 #define TESTBED_IMPULSE_VECTOR_WORK 0
 int testbed_impulse_vector(const double *q, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *impulse_vector, double *velocity_jump, double *work);
@@ -101,7 +101,7 @@ int testbed_impulse_vector_work_size(void);
  * outputs
  *   effective_mass  [1]      kg
  *   mobility        [1]      1/kg
- * work: TESTBED_EFFECTIVE_MASS_WORK doubles (0); 151 casadi instructions
+ * work: TESTBED_EFFECTIVE_MASS_WORK doubles (0); 152 casadi instructions
  */
 #define TESTBED_EFFECTIVE_MASS_WORK 0
 int testbed_effective_mass(const double *q, const double *direction, double *effective_mass, double *mobility, double *work);
@@ -122,7 +122,7 @@ int testbed_effective_mass_work_size(void);
  * outputs
  *   internal_force   [2x3]    N s
  *   internal_moment  [1x3]    N m s
- * work: TESTBED_INTERNAL_IMPULSE_WORK doubles (0); 290 casadi instructions
+ * work: TESTBED_INTERNAL_IMPULSE_WORK doubles (0); 291 casadi instructions
  */
 #define TESTBED_INTERNAL_IMPULSE_WORK 0
 int testbed_internal_impulse(const double *q, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *internal_force, double *internal_moment, double *work);
@@ -136,7 +136,7 @@ int testbed_internal_impulse_work_size(void);
  *   q  [3]      rad  joint positions, in order: arm/joint1, arm/joint2, arm/joint3
  * outputs
  *   inertia  [3x3]    kg m^2 | kg m | kg
- * work: TESTBED_INERTIA_WORK doubles (0); 109 casadi instructions
+ * work: TESTBED_INERTIA_WORK doubles (0); 110 casadi instructions
  */
 #define TESTBED_INERTIA_WORK 0
 int testbed_inertia(const double *q, double *inertia, double *work);
@@ -180,7 +180,7 @@ int testbed_gravity_work_size(void);
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: arm/joint1, arm/joint2, arm/joint3
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: arm/joint1, arm/joint2, arm/joint3
- * work: TESTBED_INVERSE_DYNAMICS_WORK doubles (0); 217 casadi instructions
+ * work: TESTBED_INVERSE_DYNAMICS_WORK doubles (0); 218 casadi instructions
  */
 #define TESTBED_INVERSE_DYNAMICS_WORK 0
 int testbed_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *tau, double *work);
@@ -196,7 +196,7 @@ int testbed_inverse_dynamics_work_size(void);
  *   tau  [3]      N m    joint loads (torque or force) of the independent joints: arm/joint1, arm/joint2, arm/joint3
  * outputs
  *   qdd  [3]      rad/s^2  joint accelerations of the independent joints: arm/joint1, arm/joint2, arm/joint3
- * work: TESTBED_FORWARD_DYNAMICS_WORK doubles (0); 228 casadi instructions
+ * work: TESTBED_FORWARD_DYNAMICS_WORK doubles (0); 229 casadi instructions
  */
 #define TESTBED_FORWARD_DYNAMICS_WORK 0
 int testbed_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd, double *work);
@@ -303,7 +303,7 @@ int testbed_contact_velocity_work_size(void);
  *   cutting_force  scalar   N        cutting force F_c, N: the workpiece pushes back on the contact with F_c along -n
  * outputs
  *   tau  [3]      N m  joint loads (torque or force) of the independent joints: arm/joint1, arm/joint2, arm/joint3
- * work: TESTBED_CUTTING_DYNAMICS_WORK doubles (0); 241 casadi instructions
+ * work: TESTBED_CUTTING_DYNAMICS_WORK doubles (0); 242 casadi instructions
  */
 #define TESTBED_CUTTING_DYNAMICS_WORK 0
 int testbed_cutting_dynamics(const double *q, const double *qd, const double *qdd, const double *direction, double cutting_force, double *tau, double *work);
