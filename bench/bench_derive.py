@@ -32,7 +32,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZES = [3, 6, 9, 12, 15, 20, 30]
-TIMEOUT = 900.0
+TIMEOUT = 3600.0
 
 
 def worker(n: int, out: str) -> None:
@@ -197,7 +197,7 @@ def main() -> int:
                     if diffs[n] > 1e-10:
                         print(f"{n} joints: old and new models differ by {diffs[n]:.2e}", file=sys.stderr)
                         status = 1
-    Path(args.output).write_text(report(new, old, diffs, args, time.perf_counter() - t0))
+            Path(args.output).write_text(report(new, old, diffs, args, time.perf_counter() - t0))  # after every size
     print(f"wrote {args.output}")
     return status
 
