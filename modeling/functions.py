@@ -215,13 +215,16 @@ def build_functions(
     inputs = list({k: x for _, ins, _ in table for k, x, _ in ins}.items())
     shared = ca.Function("shared", [x for _, x in inputs], [ca.SX(y) if not isinstance(y, ca.SX) else y for _, _, outs in table for _, y, _ in outs],
                          {"cse": True})  # fmt: skip
+    layout = [(name, ins, [(k, u) for k, _, u in outs]) for name, ins, outs in table]
+    del table  # the un-shared expression graph is freed before the shared one is built (peak memory)
     values = iter(shared.call([x for _, x in inputs]))
+    del shared
     out: dict[str, tuple[ca.Function, dict]] = {}
-    for name, ins, outs in table:
+    for name, ins, outs in layout:
         progress(f"casadi function {name}")
-        f = ca.Function(name, [x for _, x, _ in ins], [next(values) for _ in outs], [k for k, _, _ in ins], [k for k, _, _ in outs])
+        f = ca.Function(name, [x for _, x, _ in ins], [next(values) for _ in outs], [k for k, _, _ in ins], [k for k, _ in outs])
         units = {k: u for k, _, u in ins}
-        units.update({k: u for k, _, u in outs})
+        units.update(dict(outs))
         out[name] = (f, units)
     return out
 
