@@ -39,9 +39,15 @@ log = logging.getLogger(__name__)
 C_DIR = "c"
 """Subdirectory of generated/<model>/ holding the model's C package (the same files impulsekit export-c writes)."""
 
-DEFAULT_MAX_JOINTS = 24
-"""Largest model :func:`derive` accepts unless told otherwise (``--max-joints``): the symbolic
-derivation grows steeply with the joint count (see ``impulsekit derive --help``)."""
+DEFAULT_MAX_JOINTS = 40
+"""Largest model :func:`derive` accepts unless told otherwise (``--max-joints``).
+
+Raised from 24: with P* and the velocity terms built in casadi (O(n^3) and O(n^2) instead of
+the sympy body sums' O(n^4)) and I* from composite inertias, derive's CPU time grows about as
+n^1.7 from 6 to 12 joints and n^2 up to 30 (bench/README_derive.md: 4.8 s CPU at 12 joints,
+38 s CPU and 536 MB peak RSS at 30, random spatial chains). Not 60: there the n^3 entries of
+``inertia_power`` (about 13 instructions each) and their C code dominate, and a 60-joint derive
+passed 2 GB of RSS before it finished; 40 should stay near 80 s CPU and 1.3 GB (n^2.3, n^3)."""
 
 
 def _sha256(data: bytes) -> str:
@@ -199,8 +205,8 @@ def check_model_folder(out_dir: str | Path) -> Path:
 
 def _check_size(spec: ArmSpec, max_joints: int | None) -> None:
     if max_joints is not None and len(spec.joints) > max_joints:
-        raise SpecError([Problem(spec.source or spec.name, "joints", f"at most {max_joints} joints (the symbolic derivation grows steeply "
-                                 "with the joint count; raise the limit with --max-joints N, or max_joints= in derive())",
+        raise SpecError([Problem(spec.source or spec.name, "joints", f"at most {max_joints} joints (derive time and memory grow with the joint "
+                                 "count; raise the limit with --max-joints N, or max_joints= in derive())",
                                  f"{len(spec.joints)}")])
 
 
@@ -229,7 +235,7 @@ def derive(
     progress : callable, optional
         ``progress(message)``, called with a line per stage.
     max_joints : int or None, optional
-        The most joints derived (the symbolic derivation grows steeply with the joint count).
+        The most joints derived (:data:`DEFAULT_MAX_JOINTS`; derive time grows with the joint count).
 
     Returns
     -------

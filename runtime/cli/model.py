@@ -30,16 +30,16 @@ from impulsekit.core.errors import ImpulsekitError, InputError, UsageError
 # ----------------------------------------------------------------------------- derive
 
 
-MAX_JOINTS_HELP = ("refuse a spec with more than N joints before deriving anything (default 24, "
-                   "impulsekit.modeling.export.DEFAULT_MAX_JOINTS; 0: no limit). Derivation time grows steeply with the "
-                   "joint count: on a busy 2-core machine 12 planar joints took 15 s, 24 planar 3 min, 6 spatial 18 s, "
-                   "12 spatial 1.5 min, 18 spatial more than 6 min")
+MAX_JOINTS_HELP = ("refuse a spec with more than N joints before deriving anything (default 40, "
+                   "impulsekit.modeling.export.DEFAULT_MAX_JOINTS; 0: no limit). Derivation time grows with the "
+                   "joint count: CPU time on random spatial chains 1.5 s at 6 joints, 4.8 s at 12, 6.6 s at 15, "
+                   "38 s at 30 (bench/README_derive.md); a busy machine multiplies the wall time")
 
 
 def _expect(spec) -> str:
     """A coarse duration class from the measurements quoted in MAX_JOINTS_HELP."""
     n = len(spec.joints) * (1 if spec.planar else 2) * (2 if spec.closures else 1)
-    return "seconds" if n <= 12 else "a minute or more" if n <= 24 else "several minutes to an hour or more"
+    return "seconds" if n <= 24 else "a minute or more" if n <= 60 else "several minutes or more"
 
 
 class _Progress:

@@ -257,23 +257,23 @@ def test_contact_point_no_joint_moves_is_a_spec_error(tmp_path, capsys):
 
 
 def test_max_joints_refuses_a_long_chain_up_front(tmp_path, capsys):
+    from impulsekit.modeling.export import DEFAULT_MAX_JOINTS, derive
+    from impulsekit.modeling.spec import load_spec
     from tests.randomarms import planar_arm
 
-    spec = planar_arm(3, n=60).toml_path()
+    assert DEFAULT_MAX_JOINTS == 40
+    n = DEFAULT_MAX_JOINTS + 20
+    spec = planar_arm(3, n=n).toml_path()
     t0 = time.perf_counter()
     rc, _, err = cli(capsys, str(spec), "--out", str(tmp_path / "m"))
     assert rc == 2 and time.perf_counter() - t0 < 10  # refused before any sympy work (that takes minutes)
     line = one_line(err)
-    assert "joints: expected at most 24 joints" in line and "raise the limit with --max-joints N" in line and "got 60" in line
+    assert f"joints: expected at most {DEFAULT_MAX_JOINTS} joints" in line and "raise the limit with --max-joints N" in line and f"got {n}" in line
     assert not (tmp_path / "m").exists()
     rc, _, err = cli(capsys, str(TESTBED), "--out", str(tmp_path / "m"), "--max-joints", "2")
     assert rc == 2 and "expected at most 2 joints" in one_line(err) and "got 3" in err
     assert cli(capsys, str(TESTBED), "--out", str(tmp_path / "m"), "--max-joints", "-1")[0] == 2
-    from impulsekit.modeling.export import DEFAULT_MAX_JOINTS, derive
-    from impulsekit.modeling.spec import load_spec
-
-    assert DEFAULT_MAX_JOINTS == 24
-    with pytest.raises(SpecError, match="expected at most 24 joints"):
+    with pytest.raises(SpecError, match=f"expected at most {DEFAULT_MAX_JOINTS} joints"):
         derive(load_spec(spec), tmp_path / "m")
     assert not (tmp_path / "m").exists()
 
