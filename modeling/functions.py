@@ -17,7 +17,7 @@ import casadi as ca
 import sympy as sp
 
 from impulsekit.core.errors import Problem, SpecError
-from impulsekit.modeling.articulated import choose_forms
+from impulsekit.modeling.inertia_power import inertia_power_sx, translate_terms, velocity_terms_sx
 from impulsekit.modeling.reduction import reduce_to_independent
 from impulsekit.modeling.symbolic.closure import ClosureInfo
 from impulsekit.modeling.symbolic.kic import SymbolicArm
@@ -43,13 +43,6 @@ FUNCTION_DOCS = {
     "joint_kic": "KICs of all joints w.r.t. the independent ones, G_a^phi and H_aa^phi flattened (closed chains)",
     "body_positions": "each chain's base and every link frame origin, and every link's centre of mass",
 }
-
-
-CLOSED_FUNCTION_DOCS = {
-    "internal_impulse": "; and closure_impulse, the impact solve's multipliers, one per closure row: the impulse on the closure's frame a "
-                        "(frame b receives the opposite), N s or N m s, world axes; a mimic joint's row: the coupling's impulse at that joint",
-}
-"""What a closed chain's (or a model with mimic joints') function adds to its :data:`FUNCTION_DOCS` entry."""
 
 
 @dataclass
@@ -78,20 +71,20 @@ def _joint_units(types: tuple[str, ...], ia: list[int]) -> dict[str, object]:
 def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callable[[str], None]) -> _Quantities:
     """Translate the model: the posture symbol, the reduction of a closed chain, the inputs bound."""
     spec, N, m = arm.spec, arm.n, arm.m
-    closed = spec.constrained  # loop closures or mimic joints
+    closed = bool(spec.closures)
     ia = closure.independent if closed else list(range(N))
     na = len(ia)
     posture = "joints" if closed else "q"
     phi = ca.SX.sym(posture, N)
     full = Translator({arm.q[i]: phi[i] for i in range(N)}, arm.ladder.defs)
     progress("reduction to the independent joints" if closed else "translation")
-    red = reduce_to_independent(arm, full, closure) if closed else None
+    qd, qdd, tau = ca.SX.sym("qd", na), ca.SX.sym("qdd", na), ca.SX.sym("tau", na)
+    red = reduce_to_independent(arm, full, closure, qd) if closed else None
     model = red.model if closed else arm
     imp = model.impulse_model()
     dyn = model.dynamics_model()
     d, v, vc = ca.SX.sym("direction", m), ca.SX.sym("velocity", m), ca.SX.sym("object_velocity", m)
     speed, e, inv_mc = ca.SX.sym("speed"), ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
-    qd, qdd, tau = ca.SX.sym("qd", na), ca.SX.sym("qdd", na), ca.SX.sym("tau", na)
     sym = {"posture": phi, "direction": d, "velocity": v, "object_velocity": vc, "speed": speed, "restitution": e,
            "workpiece_inverse_mass": inv_mc, "qd": qd, "qdd": qdd, "tau": tau, "cutting_force": ca.SX.sym("cutting_force")}  # fmt: skip
     inputs = {imp["d"][r]: d[r] for r in range(m)}
@@ -107,40 +100,16 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
         q = red.quantities
         out = {"inertia": q["inertia"], "inertia_power": q["inertia_power"], "gravity": q["gravity"], "jacobian": q["jacobian"], "hessian": q["hessian"]}
     else:
+        bodies, axes = translate_terms(arm, full)  # P* and phi'^T P* phi' in casadi, from the body KICs
+        velocity = velocity_terms_sx(bodies, axes, qd)
+        inputs.update({dyn["velocity_terms"][j]: velocity[j] for j in range(na)})
         full.cache.update(inputs)
         tr = full
-        out = {"inertia": tr.matrix(arm.inertia_matrix()), "inertia_power": tr.matrix(arm.inertia_power_matrix())}
+        out = {"inertia": tr.matrix(arm.inertia_matrix()), "inertia_power": inertia_power_sx(bodies, axes)}
         out.update(gravity=tr.matrix(arm.gravity_vector()), jacobian=tr.matrix(arm.contact_jacobian()), hessian=tr.matrix(arm.contact_hessian()))
     units = _joint_units(spec.joint_types, ia)
     units["posture_name"] = posture
     return _Quantities(tr, full, imp, dyn, sym, out, units, red.quantities if closed else {})
-
-
-def _closed_internal(arm: SymbolicArm, Q: _Quantities, closure: ClosureInfo, jump: ca.SX, F: ca.SX) -> list:
-    """A closed chain's internal impulses: the joints' reactions and the closure impulses, from the impact solve's multipliers.
-
-    The impact solve ``[M A^T; A 0] [dphi'; -Lambda] = [J^T F~_I; 0]`` over every joint gives
-    ``A^T Lambda = M dphi' - J^T F~_I``; its dependent columns, ``A_p^T Lambda = (M dphi' - J^T F~_I)_p``,
-    give Lambda exactly (A_p is regular). Lambda is the impulse on each closure's frame a (frame b
-    receives -Lambda); a mimic row's is the coupling's impulse, acting at the mimic joint (and,
-    times -multiplier, at the joint it follows).
-    """
-    full, ip = Q.full, closure.dependent
-    M, A, J = full.matrix(arm.inertia_matrix()), full.matrix(arm.closure_jacobian()), full.matrix(arm.contact_jacobian())
-    lam = ca.solve(A[:, ip].T, (M @ jump - J.T @ F)[ip])
-    ph_jump = [sp.Symbol(f"jump_all_{k}", real=True) for k in range(arm.n)]
-    ph_F = [sp.Symbol(f"F_all_{r}", real=True) for r in range(arm.m)]
-    ph_lam = [sp.Symbol(f"Lambda_{i}", real=True) for i in range(A.shape[0])]
-    full.cache.update({s: jump[k] for k, s in enumerate(ph_jump)})
-    full.cache.update({s: F[r] for r, s in enumerate(ph_F)})
-    full.cache.update({s: lam[i] for i, s in enumerate(ph_lam)})
-    internal = arm.internal_impulse_model(ph_jump, ph_F, ph_lam)
-    types = dict(zip(arm.spec.joints, arm.spec.joint_types))
-    units = ["N s" if " position " in lb else "N m s" if " orientation " in lb else
-             ("N m s" if types[lb.split(" ", 1)[1]] == "revolute" else "N s") for lb in arm.closure_labels]
-    return [("internal_force", full.matrix(sp.Matrix(internal["force"]).T), "N s"),
-            ("internal_moment", full.matrix(sp.Matrix(internal["moment"]).T), "N m s"),
-            ("closure_impulse", lam, units)]
 
 
 def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progress: Callable[[str], None] | None = None) -> list:
@@ -159,8 +128,7 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
     -------
     list of tuple
         ``(name, inputs, outputs)``, each input and output a ``(name, casadi.SX, unit)``; a unit
-        is a string, or a list of strings (one per joint). The impulse rows carry a fourth
-        element, their form (:func:`impulsekit.modeling.articulated.choose_forms`).
+        is a string, or a list of strings (one per joint).
 
     Raises
     ------
@@ -168,7 +136,7 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
         A closed chain without its ``closure``.
     """
     progress = progress or (lambda msg: None)
-    closed = arm.spec.constrained
+    closed = bool(arm.spec.closures)
     if closed and closure is None:
         raise ValueError("a closed chain needs its validated ClosureInfo")
     Q = _quantities(arm, closure, progress)
@@ -209,7 +177,6 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
         table += [
             ("closure", [P], [("residual", full.matrix(arm.closure_residual()), "m | rad"), ("jacobian", full.matrix(arm.closure_jacobian()), "m/rad | 1")]),
             ("joint_kic", [P], [("joint_jacobian", Q.reduced["G"], "1"), ("joint_hessian", Q.reduced["Hphi"], "1/rad")]),
-            ("internal_impulse", impact_in, _closed_internal(arm, Q, closure, Q.reduced["G"] @ jump, col(imp["impulse_vector"]))),
         ]
     else:
         internal = arm.internal_impulse_model()
@@ -217,8 +184,7 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
             ("internal_impulse", impact_in,
              [("internal_force", tr.matrix(sp.Matrix(internal["force"]).T), "N s"), ("internal_moment", tr.matrix(sp.Matrix(internal["moment"]).T), "N m s")])
         )  # fmt: skip
-    # impulse, impulse_vector, effective_mass: the LDL^T or the articulated-body form, whichever is cheaper
-    return choose_forms(None if closed else arm, None if closed else tr, s, table)
+    return table
 
 
 def build_functions(
@@ -239,24 +205,26 @@ def build_functions(
     -------
     dict of str to tuple of (casadi.Function, dict)
         ``{name: (function, units)}`` where units maps every input and output name to a unit
-        string (a list for per-joint units), and for the impulse functions ``form`` to their form.
+        string (a list for per-joint units).
     """
     progress = progress or (lambda msg: None)
+    table = function_table(arm, closure, progress)
+    # Common subexpressions are eliminated once over every output (one casadi Function with cse,
+    # called on its own inputs: the same instructions as each function's own cse, at a tenth of the cost).
+    progress("common subexpressions of all functions")
+    inputs = list({k: x for _, ins, _ in table for k, x, _ in ins}.items())
+    shared = ca.Function("shared", [x for _, x in inputs], [ca.SX(y) if not isinstance(y, ca.SX) else y for _, _, outs in table for _, y, _ in outs],
+                         {"cse": True})  # fmt: skip
+    layout = [(name, ins, [(k, u) for k, _, u in outs]) for name, ins, outs in table]
+    del table  # the un-shared expression graph is freed before the shared one is built (peak memory)
+    values = iter(shared.call([x for _, x in inputs]))
+    del shared
     out: dict[str, tuple[ca.Function, dict]] = {}
-    for name, ins, outs, *form in function_table(arm, closure, progress):
+    for name, ins, outs in layout:
         progress(f"casadi function {name}")
-        f = ca.Function(
-            name,
-            [x for _, x, _ in ins],
-            [ca.SX(y) if not isinstance(y, ca.SX) else y for _, y, _ in outs],
-            [k for k, _, _ in ins],
-            [k for k, _, _ in outs],
-            {"cse": True},
-        )
+        f = ca.Function(name, [x for _, x, _ in ins], [next(values) for _ in outs], [k for k, _, _ in ins], [k for k, _ in outs])
         units = {k: u for k, _, u in ins}
-        units.update({k: u for k, _, u in outs})
-        if form:
-            units["form"] = form[0]  # recorded in the manifest's entry
+        units.update(dict(outs))
         out[name] = (f, units)
     return out
 

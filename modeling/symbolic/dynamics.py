@@ -1,8 +1,8 @@
-"""Dynamics in KIC form (DESIGN.md section 3): I*, P* and gravity, and T = I* phi'' + phi'^T P* phi' + gravity.
+"""Dynamics in KIC form (DESIGN.md section 3): I* and gravity, and T = I* phi'' + phi'^T P* phi' + gravity.
 
-The body sums that make the inertia matrix, the inertia power array and the gravity load
-from the KICs of :mod:`~impulsekit.modeling.symbolic.kinematics`, and the inverse and
-forward dynamics over named I*, P* and gravity (solved by named LDL^T factors of I*).
+The body sums that make the inertia matrix and the gravity load from the KICs of
+:mod:`~impulsekit.modeling.symbolic.kinematics`, and the inverse and forward dynamics over
+named I*, gravity and velocity terms (solved by named LDL^T factors of I*).
 
 Conventions:
 
@@ -10,6 +10,9 @@ Conventions:
 * ``P*[j][k][l] = sum_i m_i G^{c_i}_j . H^{c_i}_{kl} + G^{w_i}_j . (I_i^w H^{w_i}_{kl}
   + G^{w_i}_k x I_i^w G^{w_i}_l)``, so ``T = I* phi'' + phi'^T P* phi' + gravity``.
   Only the part symmetric in (k, l) enters the dynamics; it equals the Christoffel symbols.
+  P* (an n^3 array) and the velocity terms ``phi'^T P* phi'`` are not built here: the export
+  makes them in casadi from the translated body KICs (:mod:`impulsekit.modeling.inertia_power`)
+  and binds them to the placeholders ``vt_j`` of :meth:`DynamicsModel.dynamics_model`.
 * ``gravity`` is the joint load that holds the arm still against gravity,
   ``-sum_i m_i G^{c_i T} g`` (positive where the actuator must push).
 """
@@ -21,14 +24,14 @@ from dataclasses import dataclass
 import sympy as sp
 
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, BodyKin, num
-from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matvec
+from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matvec, scale
 
 
 class DynamicsModel:
-    """Inverse and forward dynamics over named I*, P* and gravity; the LDL^T solves of I* they share.
+    """Inverse and forward dynamics over named I*, gravity and velocity terms; the LDL^T solves of I* they share.
 
-    Needs ``ladder``, ``n``, ``inertia`` (n x n named entries), ``inertia_power`` (n x n x n)
-    and ``gravity`` (n). The impulse model (:class:`~impulsekit.modeling.symbolic.impulse.ImpulseDynamics`)
+    Needs ``ladder``, ``n``, ``inertia`` (n x n named entries) and ``gravity`` (n); the
+    velocity terms phi'^T P* phi' are placeholders bound by the export. The impulse model (:class:`~impulsekit.modeling.symbolic.impulse.ImpulseDynamics`)
     builds on the same factors.
     """
 
@@ -92,9 +95,10 @@ class DynamicsModel:
         Returns
         -------
         dict
-            ``qd``, ``qdd``, ``tau``: the input symbols (n each); ``torque``: T of (qd, qdd);
-            ``acceleration``: phi'' = I*^{-1} (tau - bias) of (qd, tau); ``bias``:
-            phi'^T P* phi' + gravity. Cached.
+            ``qd``, ``qdd``, ``tau``: the input symbols (n each); ``velocity_terms``: the
+            placeholders ``vt_j`` for phi'^T P* phi' (n; the export binds them to casadi
+            expressions in qd); ``torque``: T of (qd, qdd); ``acceleration``:
+            phi'' = I*^{-1} (tau - bias) of (qd, tau); ``bias``: phi'^T P* phi' + gravity. Cached.
         """
         if hasattr(self, "_dyn"):
             return self._dyn
@@ -102,111 +106,130 @@ class DynamicsModel:
         qd = [sp.Symbol(f"qd_{i}", real=True) for i in range(n)]
         qdd = [sp.Symbol(f"qdd_{i}", real=True) for i in range(n)]
         tau = [sp.Symbol(f"tau_{i}", real=True) for i in range(n)]
-        P = self.inertia_power
-        bias = [
-            L.define(f"bias_{j}", sp.Add(*[P[j][k][l] * qd[k] * qd[l] for k in range(n) for l in range(n)]) + self.gravity[j])
-            for j in range(n)
-        ]
+        vt = [sp.Symbol(f"vt_{j}", real=True) for j in range(n)]
+        bias = [L.define(f"bias_{j}", vt[j] + self.gravity[j]) for j in range(n)]
         torque = [sp.Add(*[self.inertia[j][k] * qdd[k] for k in range(n)]) + bias[j] for j in range(n)]
         acc, _ = self.solve_inertia("fd", [tau[j] - bias[j] for j in range(n)])
-        self._dyn = dict(qd=qd, qdd=qdd, tau=tau, torque=torque, acceleration=acc, bias=bias)
+        self._dyn = dict(qd=qd, qdd=qdd, tau=tau, velocity_terms=vt, torque=torque, acceleration=acc, bias=bias)
         return self._dyn
 
 
 @dataclass
 class BodySums:
-    """I* (named entries), P* and gravity summed over the bodies, with each body's KICs.
+    """I* (named entries) and gravity summed over the bodies, with each body's KICs.
 
     Parameters
     ----------
     inertia : list of list of sympy.Expr
         I*, n x n, each entry named ``I_j_k`` (symmetric).
-    inertia_power : list of list of list of sympy.Expr
-        P*, n x n x n.
     gravity : list of sympy.Expr
         The gravity load, n entries (named ``g_j``).
     body_kics : dict of int to tuple
-        Body index -> (G^c, G^w columns, point name), for internal impulses.
+        Body index -> (G^c, G^w columns, point name), for internal impulses and the casadi
+        P* and velocity terms (:mod:`impulsekit.modeling.inertia_power`).
     """
 
     inertia: list[list[sp.Expr]]
-    inertia_power: list[list[list[sp.Expr]]]
     gravity: list[sp.Expr]
-    body_kics: dict[int, tuple]  # body index -> (G^c, G^w columns, point name), for internal impulses
+    body_kics: dict[int, tuple]  # body index -> (G^c, G^w columns, point name)
 
 
 def body_sums(kin: ArmKinematics) -> BodySums:
-    """Sum I*, P* and gravity over the massive bodies of ``kin``, naming them in ``kin.ladder``.
+    """I* and gravity of the massive bodies of ``kin``, named in ``kin.ladder``.
 
-    The sums are those of the module docstring's conventions.
+    Gravity is summed body by body. I* is not (that is O(n^3) terms): each entry I*_jd, d the
+    deeper of the two joints, comes from the composite inertia of the bodies B_d that joint d
+    carries, about the origin o_d of its link (:func:`_composite_inertia`): O(n^2) terms.
 
     Parameters
     ----------
     kin : ArmKinematics
-        The kinematics (its bodies' KICs are built here).
+        The kinematics (its bodies' first-order KICs are built here).
 
     Returns
     -------
     BodySums
-        I*, P*, gravity and the massive bodies' KICs.
+        I*, gravity and the massive bodies' KICs.
     """
     L, n = kin.ladder, kin.n
     g = [num(v) for v in kin.spec.gravity]
-    inertia = [[sp.Integer(0)] * n for _ in range(n)]
-    power = [[[sp.Integer(0)] * n for _ in range(n)] for _ in range(n)]
-    grav = [sp.Integer(0)] * n
+    grav: list[list] = [[] for _ in range(n)]
     body_kics: dict[int, tuple] = {}
     for bi, b in enumerate(kin.bodies):
         if b.mass <= 0:
             continue
         kin.progress(f"dynamics: body {bi + 1}/{len(kin.bodies)}: {b.chain}/{b.name}")
-        body_kics[bi] = _add_body(kin, bi, b, g, inertia, power, grav)
-    kin.progress("dynamics: inertia, inertia power, gravity")
+        body_kics[bi] = _add_body(kin, bi, b, g, grav)
+    kin.progress("dynamics: inertia, gravity")
+    inertia = _composite_inertia(kin, body_kics)
     # I* is named entry by entry: the impulse model and the dynamics both build on it.
     named = [[None] * n for _ in range(n)]
     for j in range(n):
         for k in range(j, n):
             s = L.define(f"I_{j}_{k}", inertia[j][k])
             named[j][k] = named[k][j] = s
-    return BodySums(named, power, [L.define(f"g_{j}", e) for j, e in enumerate(grav)], body_kics)
+    return BodySums(named, [L.define(f"g_{j}", sp.Add(*e)) for j, e in enumerate(grav)], body_kics)
 
 
-def _add_body(kin: ArmKinematics, bi: int, b: BodyKin, g: Vec, inertia: list, power: list, grav: list) -> tuple:
-    """Add one body's terms to ``inertia``, ``power`` and ``grav`` (in place); return its KICs."""
-    L = kin.ladder
+def _add_body(kin: ArmKinematics, bi: int, b: BodyKin, g: Vec, grav: list) -> tuple:
+    """Append one body's gravity terms to the lists of ``grav`` (in place); return its KICs."""
     tag = f"{b.chain}_{b.name}".replace("-", "_")
     m = num(b.mass)
-    Gc, Hc = kin.point_kics(f"c_{tag}", bi, b.com_local)
-    idx = [a.index for a in b.ancestors]
-    Gw, Hw = kin.angular_kics(f"w_{tag}", bi)
-    Iw = b.inertia_world
-    IwG = {k: L.vec(f"IwG_{tag}_{k}", matvec(Iw, Gw[k])) for k in idx if not is_zero(Gw[k])}
-    for j in idx:
-        grav[j] += -m * dot(Gc[j], g)
-        for k in idx:
-            if k < j:
-                continue
-            term = m * dot(Gc[j], Gc[k])
-            if j in IwG and k in IwG:
-                term += dot(Gw[j], IwG[k])
-            inertia[j][k] += term
-            if k != j:
-                inertia[k][j] = inertia[j][k]
-    for k in idx:
-        for l in idx:
-            hc, hw = Hc[k][l], Hw[k][l]
-            # I^w H^w_kl + G^w_k x I^w G^w_l: the angular part, shared by every j
-            ang: Vec = ZERO3
-            if not is_zero(hw):
-                ang = add(ang, matvec(Iw, hw))
-            if k in IwG and l in IwG:
-                ang = add(ang, cross(Gw[k], IwG[l]))
-            ang = L.vec(f"A_{tag}_{k}_{l}", ang) if not is_zero(ang) else ZERO3
-            for j in idx:
-                t = sp.Integer(0)
-                if not is_zero(hc):
-                    t += m * dot(Gc[j], hc)
-                if j in IwG and not is_zero(ang):
-                    t += dot(Gw[j], ang)
-                power[j][k][l] += t
+    Gc, _ = kin.point_kics(f"c_{tag}", bi, b.com_local, second_order=False)
+    Gw, _ = kin.angular_kics(f"w_{tag}", bi, second_order=False)
+    mg = [-m * gr for gr in g]
+    for a in b.ancestors:
+        grav[a.index].append(dot(Gc[a.index], mg))
     return (Gc, Gw, f"c_{tag}")
+
+
+def _composite_inertia(kin: ArmKinematics, body_kics: dict[int, tuple]) -> list[list]:
+    """I*_jd for every joint j inboard of (or at) d, from the bodies B_d carried by d.
+
+    About o_d (the origin of the link joint d carries, on its axis): mass M, first moment
+    h = sum m_i r_i and rotational inertia Th = sum I_i^w + m_i (|r_i|^2 E - r_i r_i^T), with
+    r_i the lever from o_d to the centre of mass i (the KICs' own levers). With e = o_d - o_j:
+    revolute j and d: z_j . Th z_d + (z_j x e) . (z_d x h); revolute j, prismatic d:
+    z_d . (z_j x (h + M e)); prismatic j, revolute d: z_j . (z_d x h); both prismatic: M z_j . z_d.
+    These equal the body sums of the module docstring term by term.
+    """
+    L, n = kin.ladder, kin.n
+    carrier = {b.joint.index: bi for bi, b in enumerate(kin.bodies) if b.joint is not None}
+    carried: dict[int, list[int]] = {d: [] for d in range(n)}
+    for bi in sorted(body_kics):
+        for a in kin.bodies[bi].ancestors:
+            carried[a.index].append(bi)
+    out: list[list] = [[sp.Integer(0)] * n for _ in range(n)]
+    for d in range(n):
+        bd = carrier[d]
+        jd = kin.bodies[bd].joint
+        if not carried[d]:
+            continue
+        M = num(sum(kin.bodies[bi].mass for bi in carried[d]))
+        levers = [(num(kin.bodies[bi].mass), kin.point_levers[body_kics[bi][2]][bd], kin.bodies[bi].inertia_world) for bi in carried[d]]
+        h = L.vec(f"h_{d}", [sp.Add(*[m * r[c] for m, r, _ in levers]) for c in range(3)])
+        if jd.type == "revolute":
+            th = [[None] * 3 for _ in range(3)]
+            for p in range(3):
+                for q in range(p, 3):
+                    if p == q:
+                        terms = [iw[p][p] + m * sp.Add(*[r[c] * r[c] for c in range(3) if c != p]) for m, r, iw in levers]
+                    else:
+                        terms = [iw[p][q] - m * r[p] * r[q] for m, r, iw in levers]
+                    th[p][q] = th[q][p] = L.define(f"Th_{d}_{p}{q}", sp.Add(*terms))
+            thz = L.vec(f"Thz_{d}", matvec(th, jd.z))
+            zh = L.vec(f"zh_{d}", cross(jd.z, h))
+        origin = kin.levers(f"o{d}", bd, ZERO3)  # o_d - o_j, as sums of link offsets
+        for a in kin.bodies[bd].ancestors:
+            j = a.index
+            e = origin[carrier[j]] if j != d else ZERO3
+            if a.type == "revolute" and jd.type == "revolute":
+                v = dot(a.z, thz) + (dot(cross(a.z, e), zh) if not is_zero(e) else 0)
+            elif a.type == "revolute":
+                v = dot(jd.z, cross(a.z, add(h, scale(M, e))))
+            elif jd.type == "revolute":
+                v = dot(a.z, zh)
+            else:
+                v = M * dot(a.z, jd.z)
+            out[j][d] = out[d][j] = v
+    return out
