@@ -417,7 +417,7 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
 
 def _compile_into(tmp: Path, name: str, prefix: str, files: dict, cc: list[str], key: str, ident: dict) -> str:
     """Compile the library in ``tmp``; then write build.json (with the library's sha256) atomically. Returns the hash."""
-    sources = [f"{prefix}.c", RUNTIME_C.format(prefix=prefix)]
+    sources = [*json.loads(files[EXPORT_JSON])["sources"], RUNTIME_C.format(prefix=prefix)]  # one unit per function
     for fname in [f"{prefix}.h", *sources]:  # kept beside the library: what it was built from
         (tmp / fname).write_text(files[fname])
     cmd = [*cc, *CFLAGS, "-o", LIBRARY.format(prefix=prefix), *sources, "-lm"]
@@ -430,7 +430,7 @@ def _compile_into(tmp: Path, name: str, prefix: str, files: dict, cc: list[str],
     lib = tmp / LIBRARY.format(prefix=prefix)
     if proc.returncode != 0 or not lib.is_file():
         raise CompileError(
-            f"compiling {name}: {cmd[0]} exited with status {proc.returncode} on {len(files[f'{prefix}.c']) // 1024} kB of generated C",
+            f"compiling {name}: {cmd[0]} exited with status {proc.returncode} on {sum(len(files[s]) for s in sources) // 1024} kB of generated C",
             cmd, proc.returncode, proc.stderr or proc.stdout,
         )  # fmt: skip
     sha = file_sha256(lib)

@@ -10,7 +10,10 @@ remains is rewritten here and nowhere else, each rewrite on a pattern of casadi'
   (:data:`FORWARD`, :data:`GUARDED_READ`; see :func:`read_inputs_unconditionally`);
 - casadi's internal helpers (``casadi_sq``, ...) get file scope (:data:`HELPER_DEFINE`, :data:`GLOBAL_HELPER`);
 - unused parameters are marked ``(void)p;`` for ``-Wextra -Werror`` (:data:`DEFINITION`);
-- the exported prototypes are collected for the header (:data:`EXPORTED`).
+- the exported prototypes are collected for the header (:data:`EXPORTED`);
+- the package is split into translation units (:func:`casadi_units`): casadi's configuration
+  functions once (:func:`config_code`), each function alone without them (:func:`function_code`,
+  :data:`CONFIG_HEAD`).
 
 Every rewrite first checks that the pattern it expects is there and raises
 :class:`impulsekit.core.errors.ExportError` naming the pattern when it is not (a casadi upgrade
@@ -20,11 +23,11 @@ that changed its text), instead of silently emitting different C.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 
-from impulsekit.codegen.plan import ExportPlan
+from impulsekit.codegen.plan import CFunction, ExportPlan
 from impulsekit.core.errors import ExportError
 
 CASADI_REAL = "double"
@@ -92,6 +95,8 @@ FORWARD = re.compile(
 GUARDED_READ = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 GLOBAL_HELPER = re.compile(r"^(?!static |CASADI_SYMBOL_EXPORT |#|/|\s|extern|\})(casadi_\w+ |void |int )(casadi_\w+\()")
 HELPER_DEFINE = re.compile(r"^#define (casadi_(?!f\d+\b|s\d+\b)\w+) CASADI_PREFIX\(\w+\)$", re.M)
+CONFIG_HEAD = "/* Configuration this file was compiled with */"
+"""Where casadi's configuration functions (``<prefix>_casadi_casadi_version``, ...) start."""
 INTERNAL_DEFINITION = "static int {internal}(const casadi_real** arg"
 """Where casadi defines the body a FORWARD entry point calls."""
 
@@ -338,8 +343,12 @@ def prototypes(plan: ExportPlan, lines: list[str]) -> list[str]:
     return protos
 
 
+def _generator(plan: ExportPlan) -> ca.CodeGenerator:
+    return ca.CodeGenerator(f"{plan.prefix}_casadi", codegen_options(plan))
+
+
 def casadi_code(plan: ExportPlan) -> str:
-    """casadi's C for every planned function, as its code generator writes it.
+    """casadi's C for every planned function in one text, as its code generator writes it.
 
     Parameters
     ----------
@@ -351,10 +360,121 @@ def casadi_code(plan: ExportPlan) -> str:
     str
         The generated C source.
     """
-    cg = ca.CodeGenerator(f"{plan.prefix}_casadi", codegen_options(plan))
+    cg = _generator(plan)
     for cf in plan.functions:
         cg.add(cf.function)
     return cg.dump()
+
+
+def config_code(plan: ExportPlan) -> str:
+    """casadi's C with no function: the prelude and the ``<prefix>_casadi_casadi_version``/``_int_size``/``_real_size`` functions.
+
+    The package's common unit holds it; every function's unit drops its copy (:func:`function_code`).
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+
+    Returns
+    -------
+    str
+        The generated C source, holding :data:`CONFIG_HEAD`.
+
+    Raises
+    ------
+    ExportError
+        casadi's text has no :data:`CONFIG_HEAD`.
+    """
+    text = _generator(plan).dump()
+    expect(CONFIG_HEAD in text, f"CONFIG_HEAD ({CONFIG_HEAD!r})", "emit casadi's configuration functions once", "an empty code generator")
+    return text
+
+
+def _config_block(config: str) -> str:
+    return config[config.index(CONFIG_HEAD) :].rstrip() + "\n"
+
+
+def function_code(plan: ExportPlan, cf: CFunction, config: str) -> str:
+    """casadi's C for one function alone (its own translation unit), without the configuration functions.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    cf : CFunction
+        The function (one of ``plan.functions``).
+    config : str
+        :func:`config_code`'s text, whose configuration block is cut from this unit (the common
+        unit defines those external symbols once).
+
+    Returns
+    -------
+    str
+        The generated C source of ``cf``.
+
+    Raises
+    ------
+    ExportError
+        casadi's text of ``cf`` does not hold the configuration block.
+    """
+    cg = _generator(plan)
+    cg.add(cf.function)
+    text = cg.dump()
+    block = _config_block(config)
+    expect(block in text, f"CONFIG_HEAD ({CONFIG_HEAD!r})", "emit casadi's configuration functions once", cf.casadi_symbol)
+    return text.replace(block, "", 1)
+
+
+@dataclass(frozen=True)
+class CasadiUnits:
+    """casadi's C of a package split into translation units, rewritten (:func:`rewrite`).
+
+    Parameters
+    ----------
+    common : str
+        The common unit's casadi code: casadi's configuration functions.
+    functions : dict of str to str
+        Each function's casadi code, by the function's manifest name, in header order.
+    sizes : dict of str to WorkSizes
+        The work sizes by casadi symbol.
+    prototypes : list of str
+        Declarations of every function casadi exports (the common unit's first), for the header.
+    """
+
+    common: str
+    functions: dict[str, str]
+    sizes: dict[str, WorkSizes]
+    prototypes: list[str]
+
+
+def casadi_units(plan: ExportPlan) -> CasadiUnits:
+    """casadi's C for a plan as one common unit and one unit per function, each rewritten by :func:`rewrite`.
+
+    One translation unit per function: ``make -j`` compiles them in parallel, a controller can
+    build only the functions it calls, and the compiler never sees two huge functions in one
+    unit (gcc -O2's time on one file of many large functions grows far faster than the sum of
+    their times alone).
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+
+    Returns
+    -------
+    CasadiUnits
+        The units' rewritten C, work sizes and exported prototypes.
+    """
+    config = config_code(plan)
+    common, _, protos = rewrite(replace(plan, functions=()), config)
+    units, sizes = {}, {}
+    for cf in plan.functions:
+        one = replace(plan, functions=(cf,))
+        units[cf.name], sz, p = rewrite(one, function_code(plan, cf, config))
+        sizes.update(sz)
+        protos += p
+    return CasadiUnits(common, units, sizes, protos)
 
 
 def rewrite(plan: ExportPlan, text: str) -> tuple[str, dict[str, WorkSizes], list[str]]:
@@ -380,23 +500,3 @@ def rewrite(plan: ExportPlan, text: str) -> tuple[str, dict[str, WorkSizes], lis
     text = read_inputs_unconditionally(plan, text, sizes)
     lines = silence_unused_parameters(static_helpers(text.splitlines()))
     return "\n".join(lines).rstrip() + "\n", sizes, prototypes(plan, lines)
-
-
-def casadi_source(plan: ExportPlan) -> tuple[str, dict[str, WorkSizes], list[str]]:
-    """:func:`casadi_code` after :func:`rewrite`.
-
-    Parameters
-    ----------
-    plan : ExportPlan
-        The export plan.
-
-    Returns
-    -------
-    source : str
-        The rewritten C.
-    sizes : dict of str to WorkSizes
-        The work sizes by casadi symbol.
-    prototypes : list of str
-        The exported functions' declarations.
-    """
-    return rewrite(plan, casadi_code(plan))

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import casadi as ca
 
-from impulsekit.codegen.ctext import casadi_source
+from impulsekit.codegen.ctext import casadi_units
 from impulsekit.codegen.plan import ExportPlan, plan_export
-from impulsekit.codegen.render import render_header, render_source
+from impulsekit.codegen.render import render_common, render_header, render_unit, unit_name
 from impulsekit.codegen.usage import render_example, render_makefile, render_readme
 from impulsekit.core.artifact import ModelArtifact
 from impulsekit.core.atomic import atomic_directory
@@ -44,17 +44,17 @@ def render(plan: ExportPlan) -> dict[str, str]:
     Returns
     -------
     dict of str to str
-        ``<prefix>.h``, ``<prefix>.c``, ``example.c``, ``Makefile``, ``README.md`` and
-        ``export.json`` (which lists the others' sha256).
+        ``<prefix>.h``, the library's units ``<prefix>.c`` (common) and ``<prefix>_<function>.c``
+        (one per function), ``example.c``, ``Makefile``, ``README.md`` and ``export.json`` (which
+        lists the others' sha256 and, under ``sources``, the library's units).
     """
-    casadi_c, sizes, protos = casadi_source(plan)
-    files = {
-        f"{plan.prefix}.h": render_header(plan, sizes, protos),
-        f"{plan.prefix}.c": render_source(plan, casadi_c, sizes),
-        "example.c": render_example(plan),
-        "Makefile": render_makefile(plan),
-        "README.md": render_readme(plan, sizes),
-    }
+    units = casadi_units(plan)
+    sizes = units.sizes
+    files = {f"{plan.prefix}.h": render_header(plan, sizes, units.prototypes), unit_name(plan): render_common(plan, units.common)}
+    for cf in plan.functions:
+        files[unit_name(plan, cf)] = render_unit(plan, cf, units.functions[cf.name], sizes)
+    sources = list(files)[1:]
+    files.update({"example.c": render_example(plan), "Makefile": render_makefile(plan), "README.md": render_readme(plan, sizes)})
     info = {
         "format": EXPORT_FORMAT,
         "generated_by": f"impulsekit {plan.origin} (generated, do not edit)",
@@ -76,6 +76,7 @@ def render(plan: ExportPlan) -> dict[str, str]:
             }
             for cf in plan.functions
         },
+        "sources": sources,
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
     files[EXPORT_JSON] = json.dumps(info, indent=2, sort_keys=True) + "\n"

@@ -45,8 +45,9 @@ C_KEYWORDS = frozenset(
     "_Bool _Complex _Imaginary bool true false NULL".split()
 )
 RESERVED_ARGS = frozenset({"arg", "res", "work"})  # local names inside the typed wrappers
-RESERVED_FUNCTIONS = frozenset({"joint_name", "spec_sha256", "rt_eval", "rt_key", "rt_n_functions"})
-"""Function names whose C symbols the package (or the compiled runtime's batch file) uses itself."""
+RESERVED_FUNCTIONS = frozenset({"joint_name", "spec_sha256", "rt_eval", "rt_key", "rt_n_functions", "runtime", "all", "run", "clean", "example"})
+"""Function names whose C symbols, source files (``<prefix>_<name>.c``) or Makefile targets the package (or the
+compiled runtime's batch file ``<prefix>_runtime.c``) uses itself."""
 _IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 MAX_PREFIX = 48
 
@@ -223,7 +224,8 @@ def check_prefix(prefix: str) -> str:
     Raises
     ------
     ExportError
-        Not a C identifier, a C keyword, starting with ``casadi`` or longer than :data:`MAX_PREFIX`.
+        Not a C identifier, a C keyword, starting with ``casadi``, ``example`` (the example
+        program's file name) or longer than :data:`MAX_PREFIX`.
     """
     if not isinstance(prefix, str) or not _IDENT.match(prefix):
         raise ExportError(f"--prefix: expected a C identifier (a letter, then letters, digits or _), got {prefix!r}")
@@ -231,6 +233,8 @@ def check_prefix(prefix: str) -> str:
         raise ExportError(f"--prefix: expected a C identifier that is not a C keyword, got {prefix!r}")
     if prefix.lower().startswith("casadi"):
         raise ExportError(f"--prefix: expected a prefix that does not start with 'casadi' (casadi's own symbols), got {prefix!r}")
+    if prefix == "example":
+        raise ExportError("--prefix: expected a prefix other than 'example' (the package's example program is example.c), got 'example'")
     if len(prefix) > MAX_PREFIX:
         raise ExportError(f"--prefix: expected at most {MAX_PREFIX} characters, got {len(prefix)}")
     return prefix

@@ -141,7 +141,11 @@ def render_example(plan: ExportPlan) -> str:
 
 
 def render_makefile(plan: ExportPlan) -> str:
-    """The package's ``Makefile``: builds ``lib<prefix>.a``, ``lib<prefix>.so`` and the example.
+    """The package's ``Makefile``: ``lib<prefix>.a``, ``lib<prefix>.so``, the example, and each function alone.
+
+    One object per translation unit, compiled once with ``-fPIC`` for both libraries (``make -j``
+    compiles the units in parallel); ``make <function>`` builds ``lib<prefix>_<function>.a`` from
+    the common unit and that function's unit only.
 
     Parameters
     ----------
@@ -154,12 +158,16 @@ def render_makefile(plan: ExportPlan) -> str:
         The Makefile's text.
     """
     p = plan.prefix
-    L = banner(plan, "builds lib" + p + ".a, lib" + p + ".so and the example", style="make")
+    names = [cf.name for cf in plan.functions]
+    L = banner(plan, "builds lib" + p + ".a, lib" + p + ".so, the example, or one function's library", style="make")
     L += [
         "#",
-        "#   make                 # static and shared library, example program",
+        "#   make -j2             # static and shared library, example program (one object per unit, compiled in parallel)",
         '#   make CFLAGS="-O3"    # any flags; the code is C99 and clean under -std=c99 -pedantic -Wall -Wextra -Werror',
         "#   make run             # build and run the example",
+        f"#   make {names[0]:<15} # lib{p}_{names[0]}.a: one function alone (its unit and {p}.c), for a controller that needs only it",
+        "#",
+        "# Every object is compiled with -fPIC once and serves both libraries.",
         "",
         "CC ?= cc",
         "AR ?= ar",
@@ -167,23 +175,27 @@ def render_makefile(plan: ExportPlan) -> str:
         "LDLIBS = -lm",
         "",
         f"NAME = {p}",
+        "FUNCTIONS = " + " ".join(names),
+        "OBJECTS = $(NAME).o" + "".join(f" $(NAME)_{n}.o" for n in names),
         "",
-        ".PHONY: all run clean",
+        ".PHONY: all run clean $(FUNCTIONS)",
         "",
         "all: lib$(NAME).a lib$(NAME).so example",
         "",
-        "$(NAME).o: $(NAME).c $(NAME).h",
-        "\t$(CC) $(CPPFLAGS) $(CFLAGS) -c $(NAME).c -o $@",
+    ]
+    for unit in ["$(NAME)"] + [f"$(NAME)_{n}" for n in names]:
+        L += [f"{unit}.o: {unit}.c $(NAME).h", f"\t$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c {unit}.c -o $@", ""]
+    L += [
+        "lib$(NAME).a: $(OBJECTS)",
+        "\t$(AR) rcs $@ $(OBJECTS)",
         "",
-        "$(NAME).pic.o: $(NAME).c $(NAME).h",
-        "\t$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $(NAME).c -o $@",
+        "lib$(NAME).so: $(OBJECTS)",
+        "\t$(CC) $(CFLAGS) $(LDFLAGS) -shared -o $@ $(OBJECTS) $(LDLIBS)",
         "",
-        "lib$(NAME).a: $(NAME).o",
-        "\t$(AR) rcs $@ $(NAME).o",
-        "",
-        "lib$(NAME).so: $(NAME).pic.o",
-        "\t$(CC) $(CFLAGS) $(LDFLAGS) -shared -o $@ $(NAME).pic.o $(LDLIBS)",
-        "",
+    ]
+    for n in names:
+        L += [f"{n}: lib$(NAME)_{n}.a", "", f"lib$(NAME)_{n}.a: $(NAME).o $(NAME)_{n}.o", f"\t$(AR) rcs $@ $(NAME).o $(NAME)_{n}.o", ""]
+    L += [
         "example.o: example.c $(NAME).h",
         "\t$(CC) $(CPPFLAGS) $(CFLAGS) -c example.c -o $@",
         "",
@@ -194,7 +206,7 @@ def render_makefile(plan: ExportPlan) -> str:
         "\t./example",
         "",
         "clean:",
-        "\trm -f $(NAME).o $(NAME).pic.o lib$(NAME).a lib$(NAME).so example.o example",
+        "\trm -f $(OBJECTS) lib$(NAME).a lib$(NAME).so" + "".join(f" lib$(NAME)_{n}.a" for n in names) + " example.o example",
         "",
     ]
     return "\n".join(L)
@@ -232,18 +244,23 @@ def render_readme(plan: ExportPlan, sizes: dict[str, WorkSizes]) -> str:
         "| file | what |",
         "|---|---|",
         f"| `{p}.h` | the API: one documented function per quantity, sizes, conventions |",
-        f"| `{p}.c` | casadi's generated code for every function and the typed wrappers (C99, libm only) |",
+        f"| `{p}_<function>.c` | one per function: casadi's generated code of it and its typed wrapper (C99, libm only) |",
+        f"| `{p}.c` | what every function shares: the joint names, the spec hash, casadi's configuration functions |",
         "| `example.c` | prints every function's outputs at one posture, the impulse first |",
-        f"| `Makefile` | `lib{p}.a`, `lib{p}.so`, `example` |",
+        f"| `Makefile` | `lib{p}.a`, `lib{p}.so`, `example`; `make <function>`: `lib{p}_<function>.a` alone |",
         "| `export.json` | what was exported: prefix, functions, file hashes |",
         "",
         "## Build and run",
         "",
         "```",
-        "make            # CC, CFLAGS, LDFLAGS as usual; default CFLAGS: -O2 -std=c99 -pedantic -Wall -Wextra",
-        "./example       # or ./example q1 ... qn",
+        "make -j2         # CC, CFLAGS, LDFLAGS as usual; default CFLAGS: -O2 -std=c99 -pedantic -Wall -Wextra",
+        "./example        # or ./example q1 ... qn",
         f"cc -O2 -c controller.c && cc controller.o lib{p}.a -lm   # in your controller",
         "```",
+        "",
+        f"Each function is its own translation unit, so `make -j` compiles them in parallel. A controller that calls "
+        f"only some functions can build just those: `make {plan.functions[0].name}` makes `lib{p}_{plan.functions[0].name}.a` "
+        f"(that function's unit and `{p}.c`) without compiling the others; link it as `lib{p}.a` above.",
         "",
         "## Use",
         "",

@@ -362,9 +362,11 @@ def test_export_is_deterministic_and_labelled(tmp_path):
     a = export_c("human_arm", tmp_path / "a")
     b = export_c(ik.load("human_arm"), tmp_path / "deeper" / "b")
     files = sorted(p.name for p in a.iterdir())
-    assert files == sorted(p.name for p in b.iterdir()) == sorted(["Makefile", "README.md", "example.c", "export.json", "human_arm.c", "human_arm.h"])
+    units = [f"human_arm_{f}.c" for f in ik.load("human_arm").function_names]  # one translation unit per function
+    assert files == sorted(p.name for p in b.iterdir()) == sorted(["Makefile", "README.md", "example.c", "export.json", "human_arm.c", "human_arm.h", *units])
     spec = ik.load("human_arm").manifest["spec_sha256"]
     info = json.loads((a / EXPORT_JSON).read_text())
+    assert sorted(info["sources"]) == sorted(["human_arm.c", *units]) and info["sources"][0] == "human_arm.c"
     for f in files:
         data = (a / f).read_bytes()
         assert data == (b / f).read_bytes(), f"{f} differs between two exports"
