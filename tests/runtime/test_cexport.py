@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import json
+import math
 import os
 import re
 import shutil
@@ -177,6 +178,68 @@ def test_package_builds_strict_and_example_agrees(tmp_path, cc, cflags, name):
         for a in cf.outputs:
             got = printed[(cf.name, a.name)]
             assert relative_difference(got, want[a.name][0].reshape(-1, order="F")) <= RTOL, (cf.name, a.name)
+
+
+@needs_cc
+@needs_make
+def test_make_j2_compiles_each_unit_once_and_builds_everything(tmp_path):
+    """One unit per function plus the common one, each compiled exactly once (with -fPIC, for both libraries) by make -j2."""
+    pkg = export_c("testbed", tmp_path / "tb")
+    info = json.loads((pkg / EXPORT_JSON).read_text())
+    proc = make(pkg, "-j2")
+    compiles = [ln for ln in proc.stdout.splitlines() if " -c " in ln]
+    sources = [re.search(r" -c (\S+\.c) ", ln).group(1) for ln in compiles]
+    assert sorted(sources) == sorted([*info["sources"], "example.c"]), sources  # each once: the old Makefile compiled testbed.c twice
+    assert all("-fPIC" in ln for ln in compiles if "example.c" not in ln)
+    assert len(info["sources"]) == len(info["functions"]) + 1
+    for f in ("libtestbed.a", "libtestbed.so", "example"):
+        assert (pkg / f).is_file(), f
+    members = subprocess.run(["ar", "t", str(pkg / "libtestbed.a")], capture_output=True, text=True, check=True).stdout.split()
+    assert sorted(members) == sorted(s[:-2] + ".o" for s in info["sources"])
+    run = subprocess.run([str(pkg / "example")], capture_output=True, text=True, timeout=30)
+    assert run.returncode == 0 and run.stdout.splitlines()[1].startswith("impulse F_imp = "), run.stderr
+
+
+@needs_cc
+@needs_make
+def test_one_function_builds_alone_and_agrees_with_casadi_and_pinocchio(derive_spec, tmp_path):
+    """`make impulse` compiles the common unit and the impulse's only; a program linked against
+    lib<prefix>_impulse.a alone gives casadi's and Pinocchio's impulse on a random spatial chain."""
+    from tests import randomarms as ra
+
+    arm = ra.spatial_arm(**ra.SPATIAL_CASES["spatial4"])
+    model = derive_spec(arm.urdf_path(), **arm.derive_kwargs())
+    p = model.name
+    pkg = export_c(model, tmp_path / "pkg")
+    make(pkg, "impulse")
+    assert sorted(f.name for f in pkg.glob("*.o")) == [f"{p}.o", f"{p}_impulse.o"]  # nothing else compiled
+    assert (pkg / f"lib{p}_impulse.a").is_file() and not (pkg / f"lib{p}.a").exists()
+    rng = np.random.default_rng(1414)
+    cases = [(arm.random_q(rng), ra.random_unit(rng), rng.uniform(0.1, 2.0), rng.uniform(0, 1), rng.choice([0.0, rng.uniform(0.2, 3.0)]))
+             for _ in range(6)]  # fmt: skip
+    rows = ",\n".join("{" + ", ".join(repr(float(x)) for x in [*q, *d, v, e, w]) + "}" for q, d, v, e, w in cases)
+    n = arm.n
+    (tmp_path / "controller.c").write_text(
+        f'#include <stdio.h>\n#include "{p}.h"\n'
+        f"static const double cases[{len(cases)}][{n + 6}] = {{{rows}}};\n"
+        "int main(void) {\n  int k;\n  double imp, mob;\n"
+        f"  for (k = 0; k < {len(cases)}; ++k) {{\n"
+        f"    const double *c = cases[k];\n"
+        f"    if ({p}_impulse(c, c + {n}, c[{n + 3}], c[{n + 4}], c[{n + 5}], &imp, &mob, 0)) return 1;\n"
+        '    printf("%.17g\\n", imp);\n  }\n  return 0;\n}\n'
+    )
+    exe = tmp_path / "controller"
+    cmd = ["cc", *STRICT.split(), f"-I{pkg}", str(tmp_path / "controller.c"), "-o", str(exe), str(pkg / f"lib{p}_impulse.a"), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    got = [float(x) for x in subprocess.run([str(exe)], capture_output=True, text=True, check=True, timeout=30).stdout.split()]
+    pin = ra.PinocchioArm(arm)
+    for (q, d, v, e, w), c in zip(cases, got, strict=True):
+        want = model.impulse(q, direction=d, speed=v, workpiece_mass=math.inf if w == 0 else 1 / w, restitution=e)
+        assert c == pytest.approx(want, rel=RTOL)  # the same casadi code as the virtual machine runs
+        jac = pin.contact_jacobian(q)
+        mobility = d @ jac @ np.linalg.solve(pin.inertia(q), jac.T) @ d
+        assert c == pytest.approx((1 + e) * v / (mobility + w), rel=1e-10)  # an independent formulation
 
 
 @needs_cc
@@ -434,6 +497,18 @@ def test_casadi_text_without_an_expected_pattern_fails_naming_it(old, new, patte
         ctext.rewrite(plan, text.replace(old, new))
 
 
+def test_casadi_units_define_the_configuration_once_and_fail_loudly_without_it():
+    """casadi's configuration functions are external symbols: the common unit defines them, no function unit does."""
+    ctext, plan, _ = _casadi_text()
+    units = ctext.casadi_units(plan)
+    assert units.common.count("human_arm_casadi_casadi_version(") == 1
+    assert not any("casadi_casadi_version" in text for text in units.functions.values())
+    assert sum(" human_arm_casadi_casadi_version(" in p for p in units.prototypes) == 1
+    config = ctext.config_code(plan)
+    with pytest.raises(ExportError, match=r"casadi .*pattern CONFIG_HEAD .*update impulsekit/codegen/ctext.py"):
+        ctext.function_code(plan, plan.functions[0], config.replace("*patch = ", "*patch = 1 + "))
+
+
 def test_casadi_text_without_exported_definitions_fails_naming_the_pattern():
     ctext, plan, text = _casadi_text()
     lines = [ln.replace("CASADI_SYMBOL_EXPORT ", "CASADI_EXPORT ") for ln in text.splitlines()]
@@ -491,6 +566,7 @@ def test_function_subset_and_prefix(tmp_path):
         ({"prefix": "has-dash"}, "--prefix: expected a C identifier"),
         ({"prefix": "static"}, "not a C keyword"),
         ({"prefix": "casadi_x"}, "does not start with 'casadi'"),
+        ({"prefix": "example"}, "a prefix other than 'example'"),
         ({"functions": ["impulse", "no_such"]}, "--functions: expected names from the manifest of human_arm"),
         ({"functions": []}, "--functions: expected at least one function name"),
     ],
