@@ -17,7 +17,7 @@ def cmd_export_c(args) -> int:
     info = json.loads((path / EXPORT_JSON).read_text())
     names = ordered_functions(info["functions"])
     print(f"{info['model']}: {len(names)} functions ({', '.join(names)}) as C with prefix {info['prefix']} in {path}")
-    print(f"  build: make -C {path}    run: {path / 'example'}")
+    print(f"  build: make -j2 -C {path}    run: {path / 'example'}")
     return 0
 
 
@@ -31,9 +31,9 @@ def register(subparsers) -> None:
     """
     p = subparsers.add_parser(
         "export-c",
-        help="write a model's functions as a self-contained C99 package (header, source, Makefile, example)",
-        description="Write MODEL's casadi functions as C99 for a controller: one documented header, one source file "
-        "(libm only, no allocation, re-entrant), a Makefile for a static and a shared library, an example program "
+        help="write a model's functions as a self-contained C99 package (header, sources, Makefile, example)",
+        description="Write MODEL's casadi functions as C99 for a controller: one documented header, one source file per "
+        "function and a common one (libm only, no allocation, re-entrant), a Makefile for a static and a shared library, an example program "
         "that prints the impulse at a posture, and a README. Deterministic: the same model gives the same bytes.",
     )
     p.add_argument("model", metavar="MODEL", help="bundled model name or generated/<model>/ directory")
