@@ -451,10 +451,9 @@ class CasadiUnits:
 def casadi_units(plan: ExportPlan) -> CasadiUnits:
     """casadi's C for a plan as one common unit and one unit per function, each rewritten by :func:`rewrite`.
 
-    One translation unit per function: ``make -j`` compiles them in parallel, a controller can
-    build only the functions it calls, and the compiler never sees two huge functions in one
-    unit (gcc -O2's time on one file of many large functions grows far faster than the sum of
-    their times alone).
+    One translation unit per function: ``make -j`` compiles them in parallel, each is compiled
+    once for both libraries, and a controller can build only the functions it calls
+    (bench/README_cbuild.md measures the build against the old one-file layout).
 
     Parameters
     ----------
