@@ -32,7 +32,7 @@ from impulsekit.optimize.settings import (
     SEED_POOL,
     SUSPECT_SINGULAR,
 )
-from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, _vec, _violation, seed_postures
+from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, _vec, seed_postures
 from impulsekit.optimize.task import _Structure, _Values, resolve
 
 log = logging.getLogger(__name__)
@@ -57,6 +57,7 @@ class PostureOptimizer:
         self.options = {**IPOPT_OPTIONS, **(ipopt_options or {})}
         self._nlps: dict[_Structure, _PostureNLP] = {}
         self.sing_mobility = 1.0 / (model.total_mass * SINGULAR_RATIO)
+        self._spec_limits = np.array(model.joint_limits, dtype=float)
 
     def nlp(self, st: _Structure) -> _PostureNLP:
         """The posture NLP for a constraint structure, built on first use.
@@ -153,18 +154,26 @@ class PostureOptimizer:
         fixed = _Fixed(nlp, v, p, lbg, ubg)
         a = fixed.args
         lo_f, hi_f = lbg[: nlp.n_feas], ubg[: nlp.n_feas]
-        # feasible seeds: project SEED_POOL times as many Halton points as starts (and the warm
-        # starts) in one batched call; keep the first ``starts`` Halton points that reached the
-        # feasible set (in Halton order), then the least violating ones if too few did
-        warm = np.clip(v.wrap(warm), v.limits[:, 0], v.limits[:, 1])
+        # feasible seeds: of SEED_POOL times as many Halton points as starts, keep the first
+        # ``starts`` that the projection takes onto the feasible set (in Halton order), then the
+        # least violating ones if too few did
         nw = len(warm)
+        if nw:
+            warm = np.clip(v.wrap(warm), v.limits[:, 0], v.limits[:, 1])
         pool = seed_postures(v.limits[:, 0], v.limits[:, 1], SEED_POOL * starts, skip, self.model.all_joint_types) if starts else warm[:0]
-        cand = np.vstack([warm, pool])
-        Xp, viol = nlp.project(cand, a["p"], lo_f, hi_f, a["lbx"], a["ubx"])
+        cand = np.concatenate((warm, pool)) if nw else pool
+        # the projection is per posture (a mapped function): project the warm starts and the first
+        # ``starts`` Halton points, and the rest of the pool only when too few of those got there
+        head = nw + min(starts, len(pool))
+        Xp, viol = nlp.project(cand[:head], a["p"], lo_f, hi_f, a["lbx"], a["ubx"])
+        if head < len(cand) and np.count_nonzero(viol[nw:] <= SCREEN_TOL) < starts:
+            Xr, vr = nlp.project(cand[head:], a["p"], lo_f, hi_f, a["lbx"], a["ubx"])
+            Xp, viol = np.concatenate((Xp, Xr)), np.concatenate((viol, vr))
         vp = viol[nw:]
-        order = np.r_[np.flatnonzero(vp <= SCREEN_TOL), np.argsort(np.where(vp <= SCREEN_TOL, np.inf, vp), kind="stable")]
+        near = vp <= SCREEN_TOL
+        order = np.concatenate((np.flatnonzero(near), np.argsort(np.where(near, np.inf, vp), kind="stable")))
         take = nw + np.array(list(dict.fromkeys(order.tolist()))[:starts], dtype=int)
-        pick = np.r_[np.arange(nw), take]
+        pick = np.concatenate((np.arange(nw), take))
         seeds, X0 = cand[pick], Xp[pick]
         origins = ["warm"] * nw + ["seed"] * (len(pick) - nw)
         if DESCEND_STARTS and len(X0) > 1:  # pays for itself in IPOPT iterations when batched over several starts
@@ -177,20 +186,21 @@ class PostureOptimizer:
     def _run(self, fx: _Fixed, x0, index: int, origin: str, q_seed) -> StartResult:
         """One IPOPT solve from ``x0``; success also needs the answer to satisfy every bound (``FEAS_TOL``)."""
         solver = fx.nlp.solver
+        x0 = np.asarray(x0, dtype=float)
         t = time.perf_counter()
-        r = solver.call({"x0": ca.DM(x0), **fx.args})
+        r = solver.call({"x0": x0, **fx.args})
         dt = time.perf_counter() - t
         st = solver.stats()
         q = _vec(r["x"])
         g = _vec(r["g"])
         f = float(r["f"])
-        viol = _violation(q, fx.lbx, fx.ubx, g, fx.lbg, fx.ubg, fx.sx, fx.sg)
+        viol = fx.violation(q, g)
         status = st["return_status"]
         ok = status in OK_STATUSES and viol <= FEAS_TOL and math.isfinite(f)
         den = f + fx.inv_mass
         imp = fx.c / den if den > 0 else math.inf
-        return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.asarray(q_seed, float), fx.values.wrap(q),
-                           g, _vec(r["lam_x"]), _vec(r["lam_g"]))
+        return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.asarray(q_seed, float),
+                           fx.values.wrap(q) if fx.wraps else q, g, _vec(r["lam_x"]), _vec(r["lam_g"]), x0)
 
     def _result(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg, runs: list[StartResult], seconds: float) -> OptimizationResult:
         model = self.model
@@ -232,7 +242,7 @@ class PostureOptimizer:
             ms = float(nlp.post(qs[0], p)[0])
             if vs[0] <= FEAS_TOL and ms <= self.sing_mobility:
                 best = StartResult(best.index, best.origin, best.status, True, math.inf, ms, float(vs[0]), best.iterations, best.seconds,
-                                   best.q0, qs[0], best.g, best.lam_x, best.lam_g)
+                                   best.q0, qs[0], best.g, best.lam_x, best.lam_g, best.x0)
                 post = nlp.post(best.q, nlp.dm(p))
                 mob, singular = ms, True
                 x = _vec(post[2])
@@ -311,12 +321,13 @@ class PostureOptimizer:
     def _describe(self, v: _Values) -> dict:
         model = self.model
         parts = []
-        spec = np.array(model.joint_limits)
+        spec = self._spec_limits
         lim = v.limits
         changed = [j for j in range(model.n_joints) if (lim[j, 0], lim[j, 1]) != (spec[j, 0], spec[j, 1])]
         parts.append("joint limits" + ("" if not changed else " (" + ", ".join(f"{model.joints[j]} {lim[j, 0]:g}..{lim[j, 1]:g}" for j in changed) + ")"))
-        if v.region is not None:
-            parts.append(v.region.describe())
+        region = None if v.region is None else v.region.describe()
+        if region is not None:
+            parts.append(region)
         if v.structure.tool == "angle":
             parts.append(f"tool angle {v.tool_angle[0]:g}..{v.tool_angle[1]:g} rad")
         elif v.structure.tool == "cone":
@@ -326,7 +337,7 @@ class PostureOptimizer:
         return {
             "summary": "; ".join(parts),
             "limits": [[float(a), float(b)] for a, b in v.limits],
-            "region": None if v.region is None else v.region.describe(),
+            "region": region,
             "tool_angle": list(v.tool_angle) if v.tool_angle is not None else None,
             "internal": [{"joint": model.joints[j], "kind": what, "limit": math.sqrt(l2)} for (j, what), l2 in zip(v.structure.internal, v.internal_limits)],
         }

@@ -94,6 +94,9 @@ class StartResult:
         Multipliers of the variable bounds.
     lam_g : ndarray, optional
         Multipliers of the constraints.
+    x0 : ndarray, shape (n_joints,), optional
+        The posture IPOPT started from: ``q0`` projected onto the constraints (and moved downhill
+        when several starts are batched), rad or m.
     """
 
     index: int
@@ -110,6 +113,7 @@ class StartResult:
     g: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
     lam_x: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
     lam_g: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+    x0: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
 
     def to_dict(self) -> dict:
         """The result as plain JSON data (arrays as lists).

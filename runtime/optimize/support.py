@@ -46,7 +46,11 @@ def seed_postures(lbx: np.ndarray, ubx: np.ndarray, count: int, skip: int = 0, j
 
 
 class _Fixed:
-    """The solver inputs shared by every start of one solve, converted to casadi once."""
+    """The solver inputs shared by every start of one solve, converted to casadi once.
+
+    Also the bounds of x and g stacked once, with their scales, so that the violation of each
+    start's answer (:meth:`violation`) is a handful of numpy operations on one vector.
+    """
 
     def __init__(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg):
         self.nlp, self.values = nlp, v
@@ -56,6 +60,29 @@ class _Fixed:
         self.c = (1 + v.restitution) * v.speed
         self.inv_mass = v.inv_mass
         self.sx, self.sg = _scale(v.lbx, v.ubx), _scale(lbg, ubg)
+        self._lb, self._ub = np.concatenate((v.lbx, lbg)), np.concatenate((v.ubx, ubg))
+        self._s = np.concatenate((self.sx, self.sg))
+        self.wraps = v.continuous is not None and bool(v.continuous.any())
+
+    def violation(self, q: np.ndarray, g: np.ndarray) -> float:
+        """:func:`_violation` of ``(q, g)`` against this solve's bounds (the same number, computed at once).
+
+        Parameters
+        ----------
+        q : ndarray, shape (N,)
+            The posture, rad or m.
+        g : ndarray, shape (n_g,)
+            The constraint rows at ``q``.
+
+        Returns
+        -------
+        float
+            Largest bound violation relative to max(1, |bound|); inf if anything is not finite.
+        """
+        z = np.concatenate((q, g))
+        if not np.isfinite(z).all():
+            return math.inf
+        return max(float(np.max(np.maximum(self._lb - z, z - self._ub) / self._s, initial=0.0)), 0.0)
 
 
 def _vec(d: ca.DM) -> np.ndarray:
@@ -69,18 +96,21 @@ def _scale(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 def _distinct_picks(Q: np.ndarray, score: np.ndarray, count: int, period: np.ndarray, tol: float = 0.5) -> list[int]:
     """Indices of the best-scoring rows of Q, each at least ``tol`` (rad or m, some joint) from those picked before."""
+    order = np.argsort(score)
+    fin = np.isfinite(score[order])
+    order = order[: fin.size if fin.all() else int(np.argmin(fin))]  # the scan stops at the first non-finite score
+    if order.size == 0 or count <= 0:
+        return []
+    R = Q[order]
+    # near[a, b]: rows a and b within tol at every joint (all pairs at once, then the greedy scan)
+    near = np.all(angle_distance(R[:, None, :] - R[None, :, :], period) < tol, axis=2)
     picks: list[int] = []
-    for i in np.argsort(score):
-        if not np.isfinite(score[i]) or len(picks) >= count:
+    for a in range(len(order)):
+        if len(picks) >= count:
             break
-        far = True
-        for j in picks:
-            if np.all(angle_distance(Q[i] - Q[j], period) < tol):
-                far = False
-                break
-        if far:
-            picks.append(int(i))
-    return picks
+        if not any(near[a, b] for b in picks):
+            picks.append(a)
+    return [int(order[a]) for a in picks]
 
 
 def _violation(q, lbx, ubx, g, lbg, ubg, sx=None, sg=None) -> float:
