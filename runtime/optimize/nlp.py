@@ -8,6 +8,9 @@ postures, the Gauss-Newton projection onto the feasibility rows and the screenin
 
 from __future__ import annotations
 
+import os
+import threading
+
 import casadi as ca
 import numpy as np
 
@@ -16,6 +19,16 @@ from impulsekit.model import Model
 from impulsekit.optimize.settings import PROJECTION_STEPS
 from impulsekit.optimize.task import _Structure, _Values
 
+THREADED_MAP = 1024
+"""Mapped evaluations of at least this many postures (the screening of solve_points) run on every usable core."""
+
+
+def _usable_cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
 
 def _rotation(model: Model, orient):
     """Planar: the 2 x 2 rotation of the contact link from its angle; spatial: the 3 x 3 matrix itself."""
@@ -23,6 +36,59 @@ def _rotation(model: Model, orient):
         th = orient[0, 0]
         return ca.vertcat(ca.horzcat(ca.cos(th), -ca.sin(th)), ca.horzcat(ca.sin(th), ca.cos(th)))
     return orient
+
+
+class _Buffered:
+    """A casadi Function evaluated through its zero-copy buffer: numpy in, numpy out.
+
+    The inputs are copied into preallocated arrays, one trigger evaluates, the outputs are
+    copied out as flat column-major arrays: no DM objects, dictionaries or conversions per call
+    (about 10 us each on a solve of the posture NLP). Functions with a sparse input or output are
+    called the ordinary way. A lock makes a shared instance safe across threads; ``stats()``
+    are the statistics of the last evaluation (for an nlpsol: IPOPT's return status, iterations).
+    """
+
+    def __init__(self, f: ca.Function):
+        self.f = f
+        self.n_in = [f.nnz_in(i) for i in range(f.n_in())]
+        self.n_out = [f.nnz_out(i) for i in range(f.n_out())]
+        self.dense = all(f.sparsity_in(i).is_dense() for i in range(f.n_in())) and all(f.sparsity_out(i).is_dense() for i in range(f.n_out()))
+        self._lock = threading.Lock()
+        if self.dense:
+            self._ins = [np.zeros(max(n, 1)) for n in self.n_in]
+            self._outs = [np.zeros(max(n, 1)) for n in self.n_out]
+            self._buf, self._trigger = f.buffer()
+            for i, a in enumerate(self._ins):
+                self._buf.set_arg(i, memoryview(a))
+            for i, a in enumerate(self._outs):
+                self._buf.set_res(i, memoryview(a))
+        self._stats = None
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        """Evaluate; each argument a scalar or an array of the input's entries (column-major), or None for zeros.
+
+        Returns
+        -------
+        list of ndarray
+            Every output's entries, flat, column-major.
+        """
+        if not self.dense:
+            res = self.f.call([ca.DM(*self.f.size_in(i)) if a is None else ca.DM(np.asarray(a, dtype=float).reshape(self.f.size_in(i), order="F"))
+                               for i, a in enumerate(args)])
+            self._stats = None
+            return [np.asarray(r.full(), dtype=float).ravel(order="F") for r in res]
+        with self._lock:
+            for a, b, n in zip(args, self._ins, self.n_in):
+                b[:n] = 0.0 if a is None else a
+            self._trigger()
+            self._stats = None
+            return [o[:n].copy() for o, n in zip(self._outs, self.n_out)]
+
+    def stats(self) -> dict:
+        """The statistics of the last evaluation (casadi's ``stats()``)."""
+        if self._stats is None:
+            self._stats = self._buf.stats() if self.dense else self.f.stats()
+        return self._stats
 
 
 class _PostureNLP:
@@ -74,10 +140,12 @@ class _PostureNLP:
         g = ca.vertcat(*feas, *inner) if (feas or inner) else ca.SX.zeros(0, 1)
         self.n_g = g.numel()
         self.solver = ca.nlpsol(f"{model.name}_impulse_posture", "ipopt", {"x": q, "p": P, "f": mob, "g": g}, options)
+        self.solve_buffered = _Buffered(self.solver)  # (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> (x, f, g, lam_x, lam_g, lam_p)
         self.n_p = P.numel()
         tool_out = orient if not model.planar else orient[0, 0]
         self.post = ca.Function("post", [q, P], [mob, imp, x, tool_out, n, Fi, Mi, g], ["q", "p"],
                                 ["mobility", "impulse", "contact", "orientation", "direction", "force", "moment", "g"])
+        self.post_buffered = _Buffered(self.post)
         inner_v = ca.vertcat(*inner) if inner else ca.SX.zeros(0, 1)
         self.screen = ca.Function("screen", [q, P], [mob, inner_v])
         # Levenberg-Marquardt steps onto the feasibility rows (and, for the singularity check,
@@ -94,6 +162,7 @@ class _PostureNLP:
         self._unrolled: dict[tuple[str, int], ca.Function] = {}
         self._maps: dict[tuple[str, int], ca.Function] = {}
         self._dms: dict[bytes, ca.DM] = {}
+        self._buffered: dict[tuple[str, int], _Buffered] = {}
 
     def unrolled(self, kind: str, steps: int) -> ca.Function:
         key = (kind, steps)
@@ -179,9 +248,14 @@ class _PostureNLP:
         return d
 
     def mapped(self, f: ca.Function, count: int) -> ca.Function:
+        """``f`` mapped over ``count`` postures; over the usable cores (casadi's "thread" map) from :data:`THREADED_MAP` on.
+
+        Every posture is evaluated by the same code either way: the results do not depend on the threads.
+        """
         key = (f.name(), count)
         if key not in self._maps:
-            self._maps[key] = f.map(count)
+            cores = _usable_cores()
+            self._maps[key] = f.map(count, "thread", cores) if count >= THREADED_MAP and cores > 1 else f.map(count)
         return self._maps[key]
 
     def pack(self, v: _Values) -> np.ndarray:
@@ -222,16 +296,34 @@ class _PostureNLP:
 
         ``descend``: then run the screening descent from the projected postures (cheaper IPOPT solves after).
         """
-        K = Q0.shape[0]
         f = self.continuation() if descend else self.unrolled(kind, steps)
-        if K > 1:
-            f = self.mapped(f, K)
-        lo_ = ca.DM(np.asarray(lo, float).T) if np.ndim(lo) == 2 else self.dm(np.asarray(lo, float))
-        hi_ = ca.DM(np.asarray(hi, float).T) if np.ndim(hi) == 2 else self.dm(np.asarray(hi, float))
-        Q, v = f(ca.DM(Q0.T), p, lo_, hi_, lbx, ubx)[:2]
-        if K == 1:
-            return np.array(Q.elements())[None, :], np.array(v.elements())
-        return np.asarray(Q.full()).T, np.asarray(v.full()).ravel()
+        Q, v = self.each(f, Q0, p, lo, hi, lbx, ubx)[:2]
+        return Q, v
+
+    def each(self, f: ca.Function, Q0: np.ndarray, p, lo, hi, lbx, ubx) -> list[np.ndarray]:
+        """``f(q, p, lo, hi, lbx, ubx)`` (one of the unrolled functions) at every posture of Q0 (K, N), in one call.
+
+        Mapped over the K postures and evaluated through a cached buffer (:class:`_Buffered`).
+        ``lo``/``hi`` (n_feas,) are shared or (K, n_feas) one row per posture. Returns the first
+        output as (K, N) and the others as flat arrays, posture by posture.
+        """
+        K = Q0.shape[0]
+        key = (f.name(), K)
+        fb = self._buffered.get(key)
+        if fb is None:
+            if len(self._buffered) > 64:
+                self._buffered.clear()
+            fb = self._buffered[key] = _Buffered(self.mapped(f, K) if K > 1 else f)
+
+        def shared(a):  # one value for every posture
+            a = np.array(a.elements()) if isinstance(a, ca.DM) else np.asarray(a, dtype=float).ravel()
+            return a if K == 1 else np.tile(a, K)
+
+        def rows(a):  # (n,): shared, or (K, n): one row per posture
+            return np.asarray(a, dtype=float).ravel() if np.ndim(a) == 2 else shared(a)
+
+        out = fb(np.asarray(Q0, dtype=float).ravel(), shared(p), rows(lo), rows(hi), shared(lbx), shared(ubx))
+        return [out[0].reshape(K, -1), *out[1:]]
 
 
 def _expressions(model: Model, st: _Structure, q, n_par, speed, e, inv, tref, taxis, lim2) -> dict:

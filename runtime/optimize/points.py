@@ -17,7 +17,7 @@ from impulsekit.core.errors import InputError
 from impulsekit.optimize.regions import Constraints, Point
 from impulsekit.optimize.results import PointsResult
 from impulsekit.optimize.settings import NEIGHBOUR_RADIUS, NEIGHBOUR_WINDOW, POLISH_MARGIN, PROJECTION_STEPS, SCREEN_TOL
-from impulsekit.optimize.support import _distinct_picks, _Fixed, _vec, seed_postures
+from impulsekit.optimize.support import _distinct_picks, _Fixed, seed_postures
 from impulsekit.optimize.task import resolve
 
 
@@ -143,10 +143,10 @@ class PinnedPoints:
             (q, objective), or None when the carried posture is not feasible.
         """
         lbg, ubg = self.bounds(k)
-        qn, vn, fn, inner_n = self.follow(ca.DM(self.out_q[j]), self.p_dm, ca.DM(lbg[: self.nf]), ca.DM(ubg[: self.nf]), self.lbx_dm, self.ubx_dm)
-        if float(vn) > 1e-9 or (inner_n.numel() and float(ca.mmax(inner_n)) > 1.0 + 1e-9):
+        Q, vn, fn, inner_n = self.nlp.each(self.follow, self.out_q[j][None, :], self.p, lbg[: self.nf], ubg[: self.nf], self.v.lbx, self.v.ubx)
+        if vn[0] > 1e-9 or (inner_n.size and inner_n.max() > 1.0 + 1e-9):
             return None
-        return _vec(qn), float(fn)
+        return Q[0], float(fn[0])
 
     def polish_at(self, k: int, cands) -> None:
         """IPOPT from each candidate; keep the best answer at point k.

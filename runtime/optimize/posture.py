@@ -12,7 +12,6 @@ import logging
 import math
 import time
 
-import casadi as ca
 import numpy as np
 
 from impulsekit.core.angles import wrap_to_pi
@@ -32,7 +31,7 @@ from impulsekit.optimize.settings import (
     SEED_POOL,
     SUSPECT_SINGULAR,
 )
-from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, _vec, seed_postures
+from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, seed_postures
 from impulsekit.optimize.task import _Structure, _Values, resolve
 
 log = logging.getLogger(__name__)
@@ -152,7 +151,6 @@ class PostureOptimizer:
         if starts + warm.shape[0] == 0:
             raise InputError("starts: expected at least one start")
         fixed = _Fixed(nlp, v, p, lbg, ubg)
-        a = fixed.args
         lo_f, hi_f = lbg[: nlp.n_feas], ubg[: nlp.n_feas]
         # feasible seeds: of SEED_POOL times as many Halton points as starts, keep the first
         # ``starts`` that the projection takes onto the feasible set (in Halton order), then the
@@ -165,9 +163,9 @@ class PostureOptimizer:
         # the projection is per posture (a mapped function): project the warm starts and the first
         # ``starts`` Halton points, and the rest of the pool only when too few of those got there
         head = nw + min(starts, len(pool))
-        Xp, viol = nlp.project(cand[:head], a["p"], lo_f, hi_f, a["lbx"], a["ubx"])
+        Xp, viol = nlp.project(cand[:head], p, lo_f, hi_f, v.lbx, v.ubx)
         if head < len(cand) and np.count_nonzero(viol[nw:] <= SCREEN_TOL) < starts:
-            Xr, vr = nlp.project(cand[head:], a["p"], lo_f, hi_f, a["lbx"], a["ubx"])
+            Xr, vr = nlp.project(cand[head:], p, lo_f, hi_f, v.lbx, v.ubx)
             Xp, viol = np.concatenate((Xp, Xr)), np.concatenate((viol, vr))
         vp = viol[nw:]
         near = vp <= SCREEN_TOL
@@ -177,30 +175,26 @@ class PostureOptimizer:
         seeds, X0 = cand[pick], Xp[pick]
         origins = ["warm"] * nw + ["seed"] * (len(pick) - nw)
         if DESCEND_STARTS and len(X0) > 1:  # pays for itself in IPOPT iterations when batched over several starts
-            f = nlp.mapped(nlp.descent(), len(X0))
-            Xd, _ = f(ca.DM(X0.T), a["p"], nlp.dm(lo_f), nlp.dm(hi_f), a["lbx"], a["ubx"])
-            X0 = np.asarray(Xd.full()).T
+            X0 = nlp.each(nlp.descent(), X0, p, lo_f, hi_f, v.lbx, v.ubx)[0]
         runs = [self._run(fixed, X0[i], i, origins[i], seeds[i]) for i in range(len(X0))]
         return self._result(nlp, v, p, lbg, ubg, runs, time.perf_counter() - t0)
 
     def _run(self, fx: _Fixed, x0, index: int, origin: str, q_seed) -> StartResult:
         """One IPOPT solve from ``x0``; success also needs the answer to satisfy every bound (``FEAS_TOL``)."""
-        solver = fx.nlp.solver
+        solver = fx.nlp.solve_buffered
         x0 = np.asarray(x0, dtype=float)
         t = time.perf_counter()
-        r = solver.call({"x0": x0, **fx.args})
+        q, f, g, lam_x, lam_g, _ = solver(x0, *fx.inputs, None, None)
         dt = time.perf_counter() - t
         st = solver.stats()
-        q = _vec(r["x"])
-        g = _vec(r["g"])
-        f = float(r["f"])
+        f = float(f[0])
         viol = fx.violation(q, g)
         status = st["return_status"]
         ok = status in OK_STATUSES and viol <= FEAS_TOL and math.isfinite(f)
         den = f + fx.inv_mass
         imp = fx.c / den if den > 0 else math.inf
         return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.asarray(q_seed, float),
-                           fx.values.wrap(q) if fx.wraps else q, g, _vec(r["lam_x"]), _vec(r["lam_g"]), x0)
+                           fx.values.wrap(q) if fx.wraps else q, g, lam_x, lam_g, x0)
 
     def _result(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg, runs: list[StartResult], seconds: float) -> OptimizationResult:
         model = self.model
@@ -224,14 +218,7 @@ class PostureOptimizer:
                                       np.full(model.task_dim, np.nan), math.nan, math.nan, nanq.copy(), nanq.copy(),
                                       [], runs, [], iters, seconds, task, cons)
         best = min(ok, key=lambda r: r.objective)
-        post = nlp.post(best.q, nlp.dm(p))
-        mob = float(post[0])
-        x = _vec(post[2])
-        orient = post[3]
-        orient = wrap_to_pi(float(orient)) if model.planar else np.asarray(orient.full())
-        n = _vec(post[4])
-        fint = np.linalg.norm(np.asarray(post[5].full()), axis=0)
-        mint = np.linalg.norm(np.asarray(post[6].full()), axis=0)
+        mob, x, orient, n, fint, mint = self._post(nlp, best.q, p)
         c = (1 + v.restitution) * v.speed
         den = mob + v.inv_mass
         singular = mob <= self.sing_mobility
@@ -239,13 +226,12 @@ class PostureOptimizer:
             # IPOPT slows down on the degenerate minimum mob = 0; settle whether a singular
             # posture is feasible by Gauss-Newton on [constraint violation; G^T n] = 0
             qs, vs = nlp.project(best.q[None, :], p, lbg[: nlp.n_feas], ubg[: nlp.n_feas], v.lbx, v.ubx, steps=30, kind="singular")
-            ms = float(nlp.post(qs[0], p)[0])
+            ms = float(nlp.post_buffered(qs[0], p)[0][0])
             if vs[0] <= FEAS_TOL and ms <= self.sing_mobility:
                 best = StartResult(best.index, best.origin, best.status, True, math.inf, ms, float(vs[0]), best.iterations, best.seconds,
                                    best.q0, qs[0], best.g, best.lam_x, best.lam_g, best.x0)
-                post = nlp.post(best.q, nlp.dm(p))
-                mob, singular = ms, True
-                x = _vec(post[2])
+                mob, x, *_ = self._post(nlp, best.q, p)
+                singular = True
         if singular and v.inv_mass == 0.0:
             status, success, imp = "unbounded", False, math.inf
             msg = (f"F_imp is unbounded: against a rigid wall (M_c = inf) the arm reaches a posture singular along n "
@@ -259,6 +245,16 @@ class PostureOptimizer:
         optima = _distinct(ok, model.all_joint_types)
         return OptimizationResult(model.name, model.joints, status, success, msg, imp, best.q.copy(), x, orient, n, meff, mob, fint, mint,
                                   active, runs, optima, iters, seconds, task, cons)
+
+    def _post(self, nlp: _PostureNLP, q: np.ndarray, p: np.ndarray) -> tuple:
+        """At the answer: mobility (1/kg), contact point (m), orientation, direction n, |internal force| and |moment| per joint."""
+        model = self.model
+        mob, _, x, orient, n, F, M, _ = nlp.post_buffered(q, p)
+        N = model.n_joints
+        orient = wrap_to_pi(float(orient[0])) if model.planar else orient.reshape(3, 3, order="F")
+        fint = np.linalg.norm(F.reshape(-1, N, order="F"), axis=0)
+        mint = np.linalg.norm(M.reshape(-1, N, order="F"), axis=0)
+        return float(mob[0]), x, orient, n, fint, mint
 
     def _active(self, nlp: _PostureNLP, v: _Values, q, g, lam_x, lam_g, lbg, ubg, c: float, den: float) -> list[ActiveConstraint]:
         model = self.model

@@ -46,7 +46,7 @@ def seed_postures(lbx: np.ndarray, ubx: np.ndarray, count: int, skip: int = 0, j
 
 
 class _Fixed:
-    """The solver inputs shared by every start of one solve, converted to casadi once.
+    """The solver inputs shared by every start of one solve.
 
     Also the bounds of x and g stacked once, with their scales, so that the violation of each
     start's answer (:meth:`violation`) is a handful of numpy operations on one vector.
@@ -55,8 +55,8 @@ class _Fixed:
     def __init__(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg):
         self.nlp, self.values = nlp, v
         self.lbx, self.ubx, self.lbg, self.ubg = v.lbx, v.ubx, lbg, ubg
-        dm = nlp.dm
-        self.args = {"p": dm(p), "lbx": dm(v.lbx), "ubx": dm(v.ubx), "lbg": dm(lbg), "ubg": dm(ubg)}
+        self.p = np.asarray(p, dtype=float)
+        self.inputs = (self.p, v.lbx, v.ubx, lbg, ubg)  # the solver's p, lbx, ubx, lbg, ubg
         self.c = (1 + v.restitution) * v.speed
         self.inv_mass = v.inv_mass
         self.sx, self.sg = _scale(v.lbx, v.ubx), _scale(lbg, ubg)
