@@ -420,7 +420,7 @@ def finding_d(per_policy: dict) -> dict:
 
 
 def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progress: Callable[[str], None] | None = None,
-              step: float | None = None) -> dict:
+              step: float | None = None, workers: int | None = None) -> dict:
     """Run the whole reproduction; write into ``out`` (None: compute only).
 
     Parameters
@@ -434,6 +434,10 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     step : float, optional
         The grid step of the human arm's workspace maps, m; None keeps the paper's
         ``HUMAN["step"]`` (0.01 m). A coarser grid (e.g. 0.02 m) gives the same verdicts faster.
+    workers : int, optional
+        Processes to use (default: the usable cores). With 2 or more, the impulse-optimal policy's
+        human-arm analysis runs in a second process beside the other policies (the same numbers;
+        its progress messages arrive when it is done).
 
     Returns
     -------
@@ -458,11 +462,28 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     testbed = load(TESTBED["model"])
     dual = load(DUAL_MODEL)
     policies = [p for p in (MAIN_POLICY, OTHER_POLICY, OPTIMAL_POLICY) if p in presets(human)]
-    per_policy = {}
-    for pol in policies:
-        h = analyse_human(human, pol, outp, figures, progress, cfg, dual=dual)
-        t = analyse_testbed(testbed, pol, outp, figures and pol == MAIN_POLICY, progress)
-        per_policy[pol] = {"human_arm": h, "testbed": t, "findings": findings(h, t)}
+    from impulsekit.studies import _parallel
+
+    # the impulse-optimal maps take longer than the other policies together: in a second process
+    job = _parallel.submit_human(OPTIMAL_POLICY, outp, figures, cfg, _parallel.usable_cores() if workers is None else int(workers)) \
+        if OPTIMAL_POLICY in policies else None
+    if job is not None:
+        progress(f"human arm, {OPTIMAL_POLICY}: maps, figures and Fig. 10a in a second process")
+    humans, testbeds = {}, {}
+    try:
+        for pol in policies:
+            if job is None or pol != OPTIMAL_POLICY:
+                humans[pol] = analyse_human(human, pol, outp, figures, progress, cfg, dual=dual)
+            testbeds[pol] = analyse_testbed(testbed, pol, outp, figures and pol == MAIN_POLICY, progress)
+        if job is not None:
+            humans[OPTIMAL_POLICY], msgs = job.result()
+            for msg in msgs:
+                progress(msg)
+    except BaseException:
+        if job is not None:
+            job.cancel()
+        raise
+    per_policy = {pol: {"human_arm": humans[pol], "testbed": testbeds[pol], "findings": findings(humans[pol], testbeds[pol])} for pol in policies}
     main = per_policy[MAIN_POLICY]
     h = main["human_arm"]
     headline = [finding_d(per_policy) if f["id"] == "d" else f for f in main["findings"]]
