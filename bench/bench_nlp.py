@@ -75,9 +75,9 @@ def _direct_solver(model, box, options):
     return solver, dict(lbx=lbx, ubx=ubx, lbg=list(box[0]), ubg=list(box[1]))
 
 
-def _timed(f):
+def _timed(f, *a, **kw):
     w, c = time.perf_counter(), time.thread_time()
-    r = f()
+    r = f(*a, **kw)
     return r, time.perf_counter() - w, time.thread_time() - c
 
 
@@ -104,7 +104,7 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
         for _ in range(rounds):
             res = []
             for i in range(16):  # ours, then the direct solver, each over the 16 starts (each warm in the caches)
-                r, w, c = _timed(lambda: opt.solve(cons, starts=1, skip=i))
+                r, w, c = _timed(opt.solve, cons, starts=1, skip=i)
                 st = nlp_solver.stats()
                 S["wall"].append(w)
                 S["cpu"].append(c)
@@ -116,7 +116,7 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
                 continue
             for r in res:
                 s0 = r.starts[0]
-                d, w, c = _timed(lambda: ds(x0=s0.x0, **dargs))
+                d, w, c = _timed(ds, x0=s0.x0, **dargs)
                 S["direct_wall"].append(w)
                 S["direct_cpu"].append(c)
                 S["direct_ipopt_wall"].append(ds.stats()["t_wall_total"])
@@ -127,11 +127,11 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
                 S["agree"].append(float(np.max(dq)) if r.success else math.nan)
             for r in res:
                 s0 = r.starts[0]
-                d, w, c = _timed(lambda: ds(x0=s0.q0, **dargs))
+                d, w, c = _timed(ds, x0=s0.q0, **dargs)
                 S["raw_wall"].append(w)
                 S["raw_cpu"].append(c)
                 S["raw_iters"].append(ds.stats()["iter_count"])
-            r, w, c = _timed(lambda: opt.solve(cons, starts=16))
+            r, w, c = _timed(opt.solve, cons, starts=16)
             S["batch_wall"].append(w / 16)
             S["batch_cpu"].append(c / 16)
             S["batch_iters"].append(r.iterations / 16)
