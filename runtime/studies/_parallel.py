@@ -1,10 +1,10 @@
-"""One posture policy's human-arm analysis in a second process, while the caller runs the others.
+"""One job of a study in a second process, while the caller goes on with the others.
 
-The impulse-optimal policy's maps (an IPOPT solve per grid point) take longer than the other
-policies together; :func:`submit_human` starts them in a spawned interpreter (a clean process:
-nothing forked from the caller's threads) that loads the bundled models itself, so that both
-cores work. The analysis is the same function on the same files: the numbers are those of the
-sequential run, bit for bit. The child's progress messages come back with its result.
+The paper's impulse-optimal policy's maps (an IPOPT solve per grid point) take longer than the
+other policies together; :func:`submit` starts such a job in a spawned interpreter (a clean
+process: nothing forked from the caller's threads) that loads the bundled models itself, so
+that both cores work. The job is the same function on the same files: the numbers are those of
+the sequential run, bit for bit. The job returns its progress messages with its result.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
-from pathlib import Path
 
 log = logging.getLogger(__name__)
 
@@ -32,43 +32,28 @@ def usable_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _human_job(policy: str, out: str | None, figures: bool, cfg: dict) -> tuple[dict, list[str]]:
-    """Runs in the child: ``analyse_human`` of ``policy`` (with the dual arm), and its progress messages."""
-    from impulsekit.model import load
-    from impulsekit.studies.paper import DUAL_MODEL, HUMAN, analyse_human
-
-    msgs: list[str] = []
-    res = analyse_human(load(HUMAN["model"]), policy, Path(out) if out is not None else None, figures, msgs.append, cfg, dual=load(DUAL_MODEL))
-    return res, msgs
-
-
-class HumanJob:
-    """A policy's :func:`~impulsekit.studies.paper.analyse_human` running in a spawned process.
+class Job:
+    """``fn(*args)`` running in a spawned process.
 
     Parameters
     ----------
-    policy : str
-        The posture policy.
-    out : pathlib.Path or None
-        The output folder (the child writes its CSV files and figures there).
-    figures : bool
-        Draw the figures.
-    cfg : dict
-        The study's settings.
+    fn : callable
+        A module-level function (the child imports it by name); its arguments and result must pickle.
+    *args
+        Its arguments.
     """
 
-    def __init__(self, policy: str, out: Path | None, figures: bool, cfg: dict):
-        self.policy = policy
+    def __init__(self, fn: Callable, *args):
         self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-        self._future: Future = self._pool.submit(_human_job, policy, None if out is None else str(out), figures, dict(cfg))
+        self._future: Future = self._pool.submit(fn, *args)
 
-    def result(self) -> tuple[dict, list[str]]:
+    def result(self):
         """Wait for the child.
 
         Returns
         -------
-        (dict, list of str)
-            The analysis (as ``analyse_human`` returns it) and the progress messages it sent.
+        object
+            What ``fn`` returned (its exception is raised here).
         """
         try:
             return self._future.result()
@@ -84,31 +69,27 @@ class HumanJob:
                 p.terminate()
 
 
-def submit_human(policy: str, out: Path | None, figures: bool, cfg: dict, workers: int) -> HumanJob | None:
-    """Start ``policy``'s human-arm analysis in a second process, if ``workers`` > 1 and a process can be started.
+def submit(fn: Callable, *args, workers: int) -> Job | None:
+    """Start ``fn(*args)`` in a second process, if ``workers`` > 1 and a process can be started.
 
     Parameters
     ----------
-    policy : str
-        The posture policy.
-    out : pathlib.Path or None
-        The output folder.
-    figures : bool
-        Draw the figures.
-    cfg : dict
-        The study's settings.
+    fn : callable
+        A module-level function; its arguments and result must pickle.
+    *args
+        Its arguments.
     workers : int
-        Processes the study may use; 1 runs everything in the caller.
+        Processes the study may use; 1 keeps everything in the caller.
 
     Returns
     -------
-    HumanJob or None
-        The running job, or None (then the caller analyses the policy itself).
+    Job or None
+        The running job, or None (then the caller runs ``fn`` itself).
     """
     if workers < 2:
         return None
     try:
-        return HumanJob(policy, out, figures, cfg)
+        return Job(fn, *args)
     except OSError as e:  # no process could be started (a sandbox without semaphores, say)
-        log.warning("paper: %s analysed in this process (%s)", policy, e)
+        log.warning("%s runs in this process (%s)", getattr(fn, "__name__", fn), e)
         return None

@@ -419,6 +419,12 @@ def finding_d(per_policy: dict) -> dict:
                    "holds": all(r["holds"] for r in reached.values()) if reached else None}
 
 
+def _human_job(policy: str, out: Path | None, figures: bool, cfg: dict) -> tuple[dict, list[str]]:
+    """:func:`analyse_human` of ``policy`` (with the dual arm) in a process of its own: the result and its progress messages."""
+    msgs: list[str] = []
+    return analyse_human(load(HUMAN["model"]), policy, out, figures, msgs.append, cfg, dual=load(DUAL_MODEL)), msgs
+
+
 def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progress: Callable[[str], None] | None = None,
               step: float | None = None, workers: int | None = None) -> dict:
     """Run the whole reproduction; write into ``out`` (None: compute only).
@@ -465,8 +471,8 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     from impulsekit.studies import _parallel
 
     # the impulse-optimal maps take longer than the other policies together: in a second process
-    job = _parallel.submit_human(OPTIMAL_POLICY, outp, figures, cfg, _parallel.usable_cores() if workers is None else int(workers)) \
-        if OPTIMAL_POLICY in policies else None
+    nproc = _parallel.usable_cores() if workers is None else int(workers)
+    job = _parallel.submit(_human_job, OPTIMAL_POLICY, outp, figures, cfg, workers=nproc) if OPTIMAL_POLICY in policies else None
     if job is not None:
         progress(f"human arm, {OPTIMAL_POLICY}: maps, figures and Fig. 10a in a second process")
     humans, testbeds = {}, {}
