@@ -99,7 +99,7 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
         nlp_solver = getattr(nlp, "solve_buffered", nlp.solver)  # whichever evaluated the last solve (its stats)
         ds, dargs = _direct_solver(model, box, IPOPT_OPTIONS) if direct else (None, None)
         S = {k: [] for k in ("wall", "cpu", "ipopt_wall", "ipopt_cpu", "iters", "direct_wall", "direct_cpu", "direct_ipopt_wall", "direct_ipopt_cpu",
-                             "direct_iters", "raw_wall", "raw_cpu", "raw_iters", "agree", "batch_wall", "batch_cpu", "batch_iters")}
+                             "direct_iters", "raw_wall", "raw_cpu", "raw_iters", "agree", "agree_f", "same_path", "batch_wall", "batch_cpu", "batch_iters")}
         period = np.array([2 * math.pi if t == "revolute" else math.inf for t in model.all_joint_types])
         for _ in range(rounds):
             res = []
@@ -125,6 +125,8 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
                 dq = np.abs(np.asarray(d["x"]).ravel() - s0.q)
                 dq = np.where(np.isfinite(period), np.abs((dq + period / 2) % np.where(np.isfinite(period), period, 1.0) - period / 2), dq)
                 S["agree"].append(float(np.max(dq)) if r.success else math.nan)
+                S["agree_f"].append(abs(float(d["f"]) - s0.objective) / max(abs(s0.objective), 1e-300) if r.success else math.nan)
+                S["same_path"].append(float(bool(r.success) and float(np.max(dq)) <= 1e-8))
             for r in res:
                 s0 = r.starts[0]
                 d, w, c = _timed(ds, x0=s0.q0, **dargs)
@@ -197,6 +199,10 @@ def summarise(S: dict) -> dict:
         out["ratio_batch_direct_wall"] = med(S["batch_wall"]) / med(S["direct_wall"])
         out["ratio_raw_cpu"] = ratio(S["cpu"], S["raw_cpu"])
         out["agree_max"] = max((x for x in S["agree"] if not math.isnan(x)), default=math.nan)
+        out["agree_f_max"] = max((x for x in S["agree_f"] if not math.isnan(x)), default=math.nan)
+        out["same_path"] = sum(S["same_path"]) / len(S["same_path"])
+        same = [a for a, p in zip(S["agree_f"], S["same_path"]) if p and not math.isnan(a)]
+        out["agree_same_path_max"] = max(same, default=math.nan)
     return out
 
 
@@ -241,8 +247,12 @@ def write_readme(args, after: dict, before: dict | None, seconds: float, load0: 
           "well: it is casadi's and IPOPT's set-up per call, outside that timer), which the direct nlpsol column includes.",
           "- **direct nlpsol, same start**: the NLP built in this script from the model's generated functions (not the optimiser's "
           "code), timed around `solver(...)` alone, from the posture our IPOPT started from; "
-          + (f"its answers agree with ours to {after[next(iter(after))].get('agree_max', math.nan):.1e} rad (largest over every start and problem: "
-             + ", ".join(f"{k} {v.get('agree_max', math.nan):.1e}" for k, v in after.items()) + ")." if "agree_max" in after[next(iter(after))] else ""),
+          + "per problem, the fraction of starts where it reached our answer (every joint within 1e-8 rad), and the largest relative "
+          "objective difference on those: "
+          + "; ".join(f"{k}: {v['same_path']:.0%}, {v['agree_same_path_max']:.1e}" for k, v in after.items() if "same_path" in v)
+          + ". The two expression graphs round differently (ours has n and the region as parameters); on the UR5-like arm a path "
+          "that drifts apart by rounding can end at another point of the line of optima the last joint makes (it turns the tool "
+          "about the contact point), or in another basin. The planar arm's paths are the same.",
           "- **raw seed**: the same direct solver from the Halton point itself: what the projection of the starts saves in IPOPT iterations.",
           "- **16 starts**: `solve(constraints, starts=16)` divided by 16 (batched projection and screening descent of the starts, "
           "16 IPOPT solves, the result), against the direct nlpsol's median per start.", ""]
