@@ -419,8 +419,14 @@ def finding_d(per_policy: dict) -> dict:
                    "holds": all(r["holds"] for r in reached.values()) if reached else None}
 
 
+def _human_job(policy: str, out: Path | None, figures: bool, cfg: dict) -> tuple[dict, list[str]]:
+    """:func:`analyse_human` of ``policy`` (with the dual arm) in a process of its own: the result and its progress messages."""
+    msgs: list[str] = []
+    return analyse_human(load(HUMAN["model"]), policy, out, figures, msgs.append, cfg, dual=load(DUAL_MODEL)), msgs
+
+
 def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progress: Callable[[str], None] | None = None,
-              step: float | None = None) -> dict:
+              step: float | None = None, workers: int | None = None) -> dict:
     """Run the whole reproduction; write into ``out`` (None: compute only).
 
     Parameters
@@ -434,6 +440,10 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     step : float, optional
         The grid step of the human arm's workspace maps, m; None keeps the paper's
         ``HUMAN["step"]`` (0.01 m). A coarser grid (e.g. 0.02 m) gives the same verdicts faster.
+    workers : int, optional
+        Processes to use (default: the usable cores). With 2 or more, the impulse-optimal policy's
+        human-arm analysis runs in a second process beside the other policies (the same numbers;
+        its progress messages arrive when it is done).
 
     Returns
     -------
@@ -458,11 +468,28 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     testbed = load(TESTBED["model"])
     dual = load(DUAL_MODEL)
     policies = [p for p in (MAIN_POLICY, OTHER_POLICY, OPTIMAL_POLICY) if p in presets(human)]
-    per_policy = {}
-    for pol in policies:
-        h = analyse_human(human, pol, outp, figures, progress, cfg, dual=dual)
-        t = analyse_testbed(testbed, pol, outp, figures and pol == MAIN_POLICY, progress)
-        per_policy[pol] = {"human_arm": h, "testbed": t, "findings": findings(h, t)}
+    from impulsekit.studies import _parallel
+
+    # the impulse-optimal maps take longer than the other policies together: in a second process
+    nproc = _parallel.usable_cores() if workers is None else int(workers)
+    job = _parallel.submit(_human_job, OPTIMAL_POLICY, outp, figures, cfg, workers=nproc) if OPTIMAL_POLICY in policies else None
+    if job is not None:
+        progress(f"human arm, {OPTIMAL_POLICY}: maps, figures and Fig. 10a in a second process")
+    humans, testbeds = {}, {}
+    try:
+        for pol in policies:
+            if job is None or pol != OPTIMAL_POLICY:
+                humans[pol] = analyse_human(human, pol, outp, figures, progress, cfg, dual=dual)
+            testbeds[pol] = analyse_testbed(testbed, pol, outp, figures and pol == MAIN_POLICY, progress)
+        if job is not None:
+            humans[OPTIMAL_POLICY], msgs = job.result()
+            for msg in msgs:
+                progress(msg)
+    except BaseException:
+        if job is not None:
+            job.cancel()
+        raise
+    per_policy = {pol: {"human_arm": humans[pol], "testbed": testbeds[pol], "findings": findings(humans[pol], testbeds[pol])} for pol in policies}
     main = per_policy[MAIN_POLICY]
     h = main["human_arm"]
     headline = [finding_d(per_policy) if f["id"] == "d" else f for f in main["findings"]]

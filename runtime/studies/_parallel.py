@@ -1,0 +1,95 @@
+"""One job of a study in a second process, while the caller goes on with the others.
+
+The paper's impulse-optimal policy's maps (an IPOPT solve per grid point) take longer than the
+other policies together; :func:`submit` starts such a job in a spawned interpreter (a clean
+process: nothing forked from the caller's threads) that loads the bundled models itself, so
+that both cores work. The job is the same function on the same files: the numbers are those of
+the sequential run, bit for bit. The job returns its progress messages with its result.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
+
+log = logging.getLogger(__name__)
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (``sched_getaffinity``, else ``os.cpu_count()``).
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class Job:
+    """``fn(*args)`` running in a spawned process.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function (the child imports it by name); its arguments and result must pickle.
+    *args
+        Its arguments.
+    """
+
+    def __init__(self, fn: Callable, *args):
+        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        self._future: Future = self._pool.submit(fn, *args)
+
+    def result(self):
+        """Wait for the child.
+
+        Returns
+        -------
+        object
+            What ``fn`` returned (its exception is raised here).
+        """
+        try:
+            return self._future.result()
+        finally:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def cancel(self) -> None:
+        """Stop the child (the caller failed or was interrupted)."""
+        self._future.cancel()
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for p in list(getattr(self._pool, "_processes", {}).values()):  # a running task is not cancelled by shutdown
+            if p.is_alive():
+                p.terminate()
+
+
+def submit(fn: Callable, *args, workers: int) -> Job | None:
+    """Start ``fn(*args)`` in a second process, if ``workers`` > 1 and a process can be started.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function; its arguments and result must pickle.
+    *args
+        Its arguments.
+    workers : int
+        Processes the study may use; 1 keeps everything in the caller.
+
+    Returns
+    -------
+    Job or None
+        The running job, or None (then the caller runs ``fn`` itself).
+    """
+    if workers < 2:
+        return None
+    try:
+        return Job(fn, *args)
+    except OSError as e:  # no process could be started (a sandbox without semaphores, say)
+        log.warning("%s runs in this process (%s)", getattr(fn, "__name__", fn), e)
+        return None
