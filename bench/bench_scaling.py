@@ -13,17 +13,20 @@ written as "> S s", the rest of the row goes on where it can):
 1. derive: ``impulsekit.modeling.export.derive(spec, out, max_joints=None)`` on the URDF, timed in
    the child (in process; the child's wall time with start-up is recorded too) and its peak RSS
    (``wait4``); the model folder's size and the lines of its C package (``c/*.c``, ``c/*.h``).
-2. direct: instructions of ``impulsekit.load(out).function("impulse")`` against the direct CasADi SX
-   build of the same quantity from the URDF (bench/run.py ``hand_spatial``: the joint-space inertia
-   as a sum over bodies, then LDL^T), after checking both give the same impulse.
+2. direct: instructions of ``impulsekit.load(out).function("impulse")`` against two direct CasADi
+   SX builds of the same quantity from the URDF, both ending in the same hand-written LDL^T:
+   bench/run.py ``crba_spatial`` (the composite-rigid-body algorithm in world coordinates, the
+   issue's "direct CasADi SX (CRBA + LDL^T)", the "direct" of the tables) and ``hand_spatial``
+   (the joint-space inertia as a sum over bodies of J^T M J with casadi's Jacobians, "sum over
+   bodies"), after checking all give the same impulse.
 3. make: ``make -j2`` of the model's C package (its own Makefile, default target and flags),
    up to ``--max-make-joints`` joints.
 4. C time: bench/c/impulse_loop.c over ``impulsekit.compiled.export_c(model, functions=["impulse"])``
-   (bench/bench_c.py ``build_c_loop``, -O3), the same loop over casadi's C code of the direct build
+   (bench/bench_c.py ``build_c_loop``, -O3), the same loop over casadi's C code of the direct builds
    (bench/c/casadi_impulse.c adapts its calling convention) and Pinocchio's C++
    (bench/c/pinocchio_impulse.cpp, crba + computeFrameJacobian + Cholesky; built once by
-   bench/bench_c.py and cached), interleaved, on the same postures, after checking all three
-   against the direct build evaluated by casadi.
+   bench/bench_c.py and cached), interleaved, on the same postures, after checking all of them
+   against the direct CRBA build evaluated by casadi.
 
 Rows are written to bench/scaling_rows.json as they finish (``--rows`` to choose the file), and
 bench/README_scaling.md and bench/scaling.png are rewritten after every row. A disagreement
@@ -105,11 +108,14 @@ def stage_derive(work: Path, n: int) -> dict:
     return {"derive_s": t_derive, "import_s": t_import, "model_mb": folder_size_mb(out), "c_lines": c_lines(out / "c")}
 
 
-def direct_function(work: Path, n: int):
-    from run import hand_spatial  # bench/run.py: the direct CasADi SX build
+def direct_functions(work: Path, n: int) -> dict:
+    """The direct CasADi SX builds (bench/run.py): "direct" CRBA + LDL^T, "direct_sum" sum over bodies of J^T M J + LDL^T."""
+    from run import crba_spatial, hand_spatial
 
     arm = arm_of(n)
-    return hand_spatial(work / "arm.urdf", arm.contact_link, arm.contact_xyz)["ldl"]
+    urdf = work / "arm.urdf"
+    return {"direct": crba_spatial(urdf, arm.contact_link, arm.contact_xyz)["ldl"],
+            "direct_sum": hand_spatial(urdf, arm.contact_link, arm.contact_xyz)["ldl"]}  # fmt: skip
 
 
 def stage_direct(work: Path, n: int) -> dict:
@@ -119,22 +125,26 @@ def stage_direct(work: Path, n: int) -> dict:
     import impulsekit as ik
 
     t0 = time.perf_counter()
-    direct = direct_function(work, n)
-    out = {"direct_instr": int(direct.n_instructions()), "direct_build_s": time.perf_counter() - t0, "errors": []}
+    fns = direct_functions(work, n)
+    out = {"direct_build_s": time.perf_counter() - t0, "errors": [], "worst": {}}
     if (work / "model" / "manifest.json").is_file():
-        ours = ik.load(work / "model").function("impulse")
-        out["ours_instr"] = int(ours.n_instructions())
-        rng = np.random.default_rng(n)
-        worst = 0.0
-        for q in arm_of(n).random_q(rng, 20):
-            args = dict(q=q, direction=rng.normal(size=3), speed=rng.uniform(0.1, 2.0), restitution=rng.uniform(0, 1),
-                        workpiece_inverse_mass=rng.uniform(0, 3))  # fmt: skip
-            a, b = ours(**args), direct(**args)
+        fns["ours"] = ik.load(work / "model").function("impulse")
+    for name, f in fns.items():
+        out[f"{name}_instr"] = int(f.n_instructions())
+    rng = np.random.default_rng(n)
+    worst = dict.fromkeys(fns, 0.0)
+    for q in arm_of(n).random_q(rng, 20):
+        args = dict(q=q, direction=rng.normal(size=3), speed=rng.uniform(0.1, 2.0), restitution=rng.uniform(0, 1),
+                    workpiece_inverse_mass=rng.uniform(0, 3))  # fmt: skip
+        want = fns["direct"](**args)
+        for name, f in fns.items():
+            got = f(**args)
             for o in ("impulse", "mobility"):
-                worst = max(worst, abs(float(a[o]) - float(b[o])) / abs(float(b[o])))
-        out["worst_ours_direct"] = worst
-        if not worst <= TOL_CROSS:
-            out["errors"].append(f"ours and the direct build disagree (max relative difference {worst:.2e} > {TOL_CROSS:g})")
+                worst[name] = max(worst[name], abs(float(got[o]) - float(want[o])) / abs(float(want[o])))
+    out["worst"] = worst
+    for name, w in worst.items():
+        if not w <= TOL_CROSS:
+            out["errors"].append(f"{name} and the direct CRBA build disagree (max relative difference {w:.2e} > {TOL_CROSS:g})")
     return out
 
 
@@ -181,14 +191,15 @@ def stage_ctime(work: Path, n: int, pin_exe: str, repeats: int, rounds: int, pos
     np.ascontiguousarray(Q).tofile(qfile)
     d = rng.normal(size=3)
     direction = d / np.linalg.norm(d)
-    direct = direct_function(work, n)
-    want = np.array([float(direct(q, direction, SPEED, RESTITUTION, 1.0 / MASS)[0]) for q in Q])
+    fns = direct_functions(work, n)
+    want = np.array([float(fns["direct"](q, direction, SPEED, RESTITUTION, 1.0 / MASS)[0]) for q in Q])
     pin_model, fid = arm.pinocchio()
     pin_file = work / "arm.pinocchio.bin"
     pin_model.saveToBinary(str(pin_file))
     frame = pin_model.frames[fid].name
-    contenders = {"direct": [str(build_direct_loop(direct, work / "direct_c", C_FLAGS))], "pin": [pin_exe, str(pin_file), frame]}
-    tol = {"direct": TOL_SAME, "pin": TOL_CROSS, "ours": TOL_CROSS}
+    contenders = {k: [str(build_direct_loop(f, work / f"{k}_c", C_FLAGS))] for k, f in fns.items()}
+    contenders["pin"] = [pin_exe, str(pin_file), frame]
+    tol = {"direct": TOL_SAME, "direct_sum": TOL_CROSS, "pin": TOL_CROSS, "ours": TOL_CROSS}
     if (work / "model" / "manifest.json").is_file():
         model = ik.load(work / "model")
         contenders = {"ours": [str(build_c_loop(model, f"arm{n}", 3, work / "ours_c", C_FLAGS, "O3"))], **contenders}
@@ -261,20 +272,26 @@ def run_limited(cmd: list[str], timeout: float, max_rss_mb: float, log_file: Pat
     with open(log_file, "wb") as out:
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, cwd=cwd, start_new_session=True)
     status, rss = None, 0.0
-    while True:
-        pid, code, usage = os.wait4(proc.pid, os.WNOHANG)
-        if pid:
-            proc.returncode = os.waitstatus_to_exitcode(code)
-            rss = max(rss, usage.ru_maxrss / 1024)  # Linux: kB
-            break
-        rss = max(rss, peak_of(proc.pid))
-        elapsed = time.perf_counter() - t0
-        if elapsed > timeout or rss > max_rss_mb:
-            status = "timeout" if elapsed > timeout else "memory"
+    try:
+        while True:
+            pid, code, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                proc.returncode = os.waitstatus_to_exitcode(code)
+                rss = max(rss, usage.ru_maxrss / 1024)  # Linux: kB
+                break
+            rss = max(rss, peak_of(proc.pid))
+            elapsed = time.perf_counter() - t0
+            if elapsed > timeout or rss > max_rss_mb:
+                status = "timeout" if elapsed > timeout else "memory"
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+                break
+            time.sleep(0.2)
+    except BaseException:  # Ctrl-C of the benchmark: its own session would outlive it
+        if proc.returncode is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-            break
-        time.sleep(0.2)
+        raise
     wall = time.perf_counter() - t0
     if status == "timeout":
         return {"status": status, "limit_s": timeout, "wall_s": wall, "rss_mb": rss}

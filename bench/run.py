@@ -313,6 +313,57 @@ def hand_spatial(urdf: Path, contact_link: str, contact_xyz) -> dict[str, ca.Fun
     return _impulse_functions("spatial", q, istar, ca.jacobian(contact, q))
 
 
+def _skew(v: ca.SX) -> ca.SX:
+    return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
+
+
+def crba_spatial(urdf: Path, contact_link: str, contact_xyz) -> dict[str, ca.Function]:
+    """A URDF arm by the composite-rigid-body algorithm, by hand in SX, everything in world coordinates.
+
+    Joint k's motion subspace S_k = (a; o x a) for a revolute joint (world axis a through the
+    point o), (0; a) for a prismatic one; a body's spatial inertia about the world origin
+    [[I_c + m [c]^T [c], m [c]], [m [c]^T, m 1]] (c its world centre of mass, I_c its world
+    rotational inertia); composite inertias C_k summed from the tip, I*_ij = S_i^T C_j S_j for
+    i <= j (Featherstone, Rigid Body Dynamics Algorithms, sec. 6.2); the contact Jacobian column by
+    column (a x (p - o), or a). Then the LDL^T of :func:`_impulse_functions`.
+    """
+    chain = read_urdf_chain(urdf)
+    n = sum(j.type in ("revolute", "continuous", "prismatic") for j in chain)
+    q = ca.SX.sym("q", n)
+    R, p = ca.SX.eye(3), ca.SX.zeros(3)
+    S, cols, bodies, frames = [], [], [ca.SX.zeros(6, 6) for _ in range(n)], {}
+    k = 0
+    for j in chain:
+        p = p + ca.mtimes(R, ca.DM(j.xyz))
+        R = ca.mtimes(R, ca.DM(j.rot))
+        if j.type in ("revolute", "continuous", "prismatic"):
+            a = ca.mtimes(R, ca.DM(j.axis))
+            if j.type == "prismatic":
+                S.append(ca.vertcat(ca.SX.zeros(3), a))
+                cols.append(lambda pc, a=a: a)
+                p = p + a * q[k]
+            else:
+                S.append(ca.vertcat(a, ca.cross(p, a)))
+                cols.append(lambda pc, a=a, o=p: ca.cross(a, pc - o))
+                R = ca.mtimes(R, axis_rotation(j.axis, ca.cos(q[k]), ca.sin(q[k])))
+            k += 1
+        frames[j.child] = (p, R)
+        if j.mass > 0 and k > 0:  # carried by joints 1..k
+            cx = _skew(p + ca.mtimes(R, ca.DM(j.com)))
+            ic = ca.mtimes([R, ca.DM(j.inertia), R.T])
+            bodies[k - 1] += ca.blockcat([[ic + j.mass * ca.mtimes(cx.T, cx), j.mass * cx], [j.mass * cx.T, j.mass * ca.SX.eye(3)]])
+    istar = ca.SX.zeros(n, n)
+    composite = ca.SX.zeros(6, 6)
+    for jj in reversed(range(n)):
+        composite = composite + bodies[jj]
+        force = ca.mtimes(composite, S[jj])
+        for ii in range(jj + 1):
+            istar[ii, jj] = istar[jj, ii] = ca.dot(S[ii], force)
+    pc, rc = frames[contact_link]
+    contact = pc + ca.mtimes(rc, ca.DM(contact_xyz))
+    return _impulse_functions("crba", q, istar, ca.horzcat(*[c(contact) for c in cols]))
+
+
 def random_postures(model, count: int, rng: np.random.Generator) -> np.ndarray:
     lim = np.where(np.isfinite(model.limits), model.limits, np.array([-math.pi, math.pi]))
     return rng.uniform(lim[:, 0], lim[:, 1], size=(count, model.n))

@@ -66,6 +66,7 @@ def _make(ax, rows, nmax) -> None:
 def _instructions(ax, rows, nmax) -> None:
     _line(ax, rows, "ours_instr", "ours")
     _line(ax, rows, "direct_instr", "target: <= direct SX (CRBA + LDL^T)", "s--", color="tab:red")
+    _line(ax, rows, "direct_sum_instr", "direct SX, sum over bodies", "d:", color="grey")
     ns, ys = _series(rows, "ours_instr")
     if ns:
         _slope(ax, ns[0], ys[0], 1.0, nmax, None)
@@ -74,7 +75,8 @@ def _instructions(ax, rows, nmax) -> None:
 
 def _c_time(ax, rows, nmax) -> None:
     _line(ax, rows, "ours_ns", "ours")
-    ns, ys = _line(ax, rows, "direct_ns", "direct SX", "s-")
+    ns, ys = _line(ax, rows, "direct_ns", "direct SX (CRBA)", "s-")
+    _line(ax, rows, "direct_sum_ns", "direct SX, sum over bodies", "d:", color="grey")
     _line(ax, rows, "pin_ns", "Pinocchio C++", "^-")
     if ns:
         ax.plot(ns, [1.1 * y for y in ys], label="target: <= 1.1 x direct", **TARGET)
@@ -92,7 +94,7 @@ def _ratios(ax, rows, nmax) -> None:
         pts = [(n, x) for n, x in pts if x is not None]
         if pts:
             ax.plot(*zip(*pts, strict=True), style, ms=4, label=label)
-    ax.plot([3, 20], [1.1, 1.1], label="target: ours / direct <= 1.1", **TARGET)
+    ax.plot([3, 20], [1.1, 1.1], label="target: ours / direct <= 1.1 (3-20)", **TARGET)
     ax.plot([6, 7], [4, 4], color="tab:purple", lw=2, ls=":", label="target: Pinocchio / ours >= 4 (6-7)")
     ax.plot([12, 20], [1.5, 1.5], color="tab:purple", lw=2, ls="-.", label=">= 1.5 (12-20)")
     ax.set_ylabel("ratio")

@@ -29,9 +29,11 @@ QUANTITIES = [
     ("c_lines", "C lines", "derive", "c_lines", "lines"),
     ("make_s", "`make -j2` of the C package s", "make", "make_s", "s"),
     ("ours_instr", "impulse instructions, ours", "direct", "ours_instr", ""),
-    ("direct_instr", "impulse instructions, direct SX", "direct", "direct_instr", ""),
+    ("direct_instr", "impulse instructions, direct SX (CRBA)", "direct", "direct_instr", ""),
+    ("direct_sum_instr", "impulse instructions, direct SX (sum over bodies)", "direct", "direct_sum_instr", ""),
     ("ours_ns", "C ns per impulse, ours", "ctime", "ours", "ns"),
-    ("direct_ns", "C ns per impulse, direct SX", "ctime", "direct", "ns"),
+    ("direct_ns", "C ns per impulse, direct SX (CRBA)", "ctime", "direct", "ns"),
+    ("direct_sum_ns", "C ns per impulse, direct SX (sum over bodies)", "ctime", "direct_sum", "ns"),
     ("pin_ns", "C ns per impulse, Pinocchio C++", "ctime", "pin", "ns"),
 ]
 STAGE_OF = {key: (stage, fld) for key, _, stage, fld, _ in QUANTITIES}
@@ -195,7 +197,7 @@ def main_table(rows: list[dict]) -> list[str]:
         "|---|---|---|---|---|---|---|",
     ]
     for r in sorted(rows, key=lambda r: r["n"]):
-        out.append(f"| {r['n']} | {cell(r, 'derive_s')} | {cell(r, 'model_mb')} | {cell(r, 'c_lines')} | {cell(r, 'make_s')} "
+        out.append(f"| {r['n']}{' (unfinished)' if r.get('partial') else ''} | {cell(r, 'derive_s')} | {cell(r, 'model_mb')} | {cell(r, 'c_lines')} | {cell(r, 'make_s')} "
                    f"| {pair(r, 'ours_instr', 'direct_instr')} | {pair(r, 'ours_ns', 'direct_ns', 'pin_ns')} |")  # fmt: skip
     return out
 
@@ -203,7 +205,8 @@ def main_table(rows: list[dict]) -> list[str]:
 def ratio_table(rows: list[dict]) -> list[str]:
     """Ratios to the direct build and to Pinocchio C++, and the derive's peak memory and start-up."""
     out = ["| joints | instructions ours / direct | C time ours / direct | C speed-up over Pinocchio (Pinocchio / ours) "
-           "| direct / Pinocchio | derive peak RSS MB | derive child wall s (with start-up) |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+           "| C speed-up of direct over Pinocchio | sum over bodies: instructions, C ns | derive peak RSS MB | derive child wall s (with start-up) |",
+           "|---|---|---|---|---|---|---|---|"]  # fmt: skip
 
     def fmt(x: float | None) -> str:
         return "-" if x is None else f"{x:.2f}"
@@ -212,7 +215,8 @@ def ratio_table(rows: list[dict]) -> list[str]:
         d = r.get("derive") or {}
         wall = f"{d['wall_s']:.3g}" if d.get("status") == "ok" else cell(r, "derive_s")
         out.append(f"| {r['n']} | {fmt(ratio(r, 'ours_instr', 'direct_instr'))} | {fmt(ratio(r, 'ours_ns', 'direct_ns'))} "
-                   f"| {fmt(ratio(r, 'pin_ns', 'ours_ns'))} | {fmt(ratio(r, 'pin_ns', 'direct_ns'))} | {cell(r, 'rss_mb')} | {wall} |")  # fmt: skip
+                   f"| {fmt(ratio(r, 'pin_ns', 'ours_ns'))} | {fmt(ratio(r, 'pin_ns', 'direct_ns'))} | {pair(r, 'direct_sum_instr', 'direct_sum_ns')} "
+                   f"| {cell(r, 'rss_mb')} | {wall} |")  # fmt: skip
     return out
 
 

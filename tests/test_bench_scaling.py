@@ -120,3 +120,31 @@ def test_problems_lists_errors_and_disagreements_not_timeouts():
     rows[1]["derive"] = {"status": "timeout", "limit_s": 10.0}
     got = report.problems(rows)
     assert len(got) == 2 and got[0].startswith("3 joints, ctime: pin C") and got[1] == "6 joints, direct: exit status 1: boom"
+
+
+@pytest.mark.parametrize("n", [4, 8])
+def test_direct_crba_build_agrees_with_pinocchio(n):
+    """The benchmark's comparator (bench/run.py crba_spatial) computes Pinocchio's impulse."""
+    pin = pytest.importorskip("pinocchio")
+    from tests.randomarms import spatial_arm
+
+    sys.path.insert(0, str(BENCH))
+    try:
+        from run import crba_spatial
+    finally:
+        sys.path.remove(str(BENCH))
+    arm = spatial_arm(14000 + n, n)
+    f = crba_spatial(arm.urdf_path(), arm.contact_link, arm.contact_xyz)["ldl"]
+    model, fid = arm.pinocchio()
+    data = model.createData()
+    rng = np.random.default_rng(n)
+    for q in arm.random_q(rng, 8):
+        d = rng.normal(size=3)
+        speed, e, inv_m = rng.uniform(0.1, 2), rng.uniform(0, 1), rng.uniform(0, 3)
+        pin.crba(model, data, q)
+        m = np.triu(data.M) + np.triu(data.M, 1).T
+        w = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3].T @ (d / np.linalg.norm(d))
+        mob = float(w @ np.linalg.solve(m, w))
+        got = f(q=q, direction=d, speed=speed, restitution=e, workpiece_inverse_mass=inv_m)
+        assert float(got["mobility"]) == pytest.approx(mob, rel=1e-10)
+        assert float(got["impulse"]) == pytest.approx((1 + e) * speed / (mob + inv_m), rel=1e-10)
