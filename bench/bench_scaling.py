@@ -463,16 +463,31 @@ def render(rows: list[dict], meta: dict) -> str:
     return "\n".join(L)
 
 
-def publish(rows: list[dict], meta: dict, args) -> None:
-    """Rewrite the rows file, the README and the figure from the rows so far."""
-    write_json(Path(args.rows), {"format": 1, "rows": sorted(rows, key=lambda r: r["n"])})
+def publish(rows: list[dict], meta: dict, args, elapsed_s: float | None = None, load_end: str | None = None) -> None:
+    """Rewrite the rows file (with the run's description), the README and the figure from the rows so far."""
+    elapsed_s = time.perf_counter() - meta["t0"] if elapsed_s is None else elapsed_s
+    load_end = ", ".join(f"{x:.2f}" for x in os.getloadavg()) if load_end is None else load_end
+    meta = {**{k: v for k, v in meta.items() if k != "t0"}, "elapsed_s": elapsed_s, "load_end": load_end}
+    write_json(Path(args.rows), {"format": 1, "meta": meta, "rows": sorted(rows, key=lambda r: r["n"])})
     if args.no_readme:
         return
-    meta = {**meta, "elapsed_s": time.perf_counter() - meta["t0"], "load_end": ", ".join(f"{x:.2f}" for x in os.getloadavg())}
     Path(args.readme).write_text(render(rows, meta) + "\n")
     from scaling_plot import plot
 
     plot(rows, Path(args.png), f"impulsekit scaling, random spatial chains ({meta['started']}, commit {meta['commit'][:10]})")
+
+
+def render_only(args) -> int:
+    """Rewrite the README and the figure from the rows file and the run description stored in it."""
+    data = json.loads(Path(args.rows).read_text())
+    if "meta" not in data:
+        log(f"{args.rows}: no run description (field 'meta'); re-run the benchmark")
+        return 2
+    meta = {**data["meta"], "t0": time.perf_counter() - data["meta"]["elapsed_s"]}
+    args.rows = str(Path(args.rows).with_suffix(".rendered.tmp"))  # publish() rewrites the rows: not the original
+    publish(data["rows"], meta, args, elapsed_s=data["meta"]["elapsed_s"], load_end=data["meta"]["load_end"])
+    Path(args.rows).unlink()
+    return 0
 
 
 def parse(argv: list[str] | None):
@@ -489,6 +504,7 @@ def parse(argv: list[str] | None):
     p.add_argument("--png", default=str(BENCH / "scaling.png"))
     p.add_argument("--no-readme", action="store_true", help="write the rows only")
     p.add_argument("--note", default="", help="a remark on the code measured, printed beside the commit (e.g. 'pre-change baseline')")
+    p.add_argument("--render", action="store_true", help="measure nothing: rewrite the README and the figure from --rows")
     args = p.parse_args(argv)
     try:
         joints = [int(x) for x in args.joints.split(",")] if args.joints else list(QUICK_JOINTS if args.quick else DEFAULT_JOINTS)
@@ -508,6 +524,8 @@ def main(argv: list[str] | None = None) -> int:
     if "--stage" in argv:
         return child_main(argv)
     args = parse(argv)
+    if args.render:
+        return render_only(args)
     from bench_c import build_pinocchio_program
 
     meta = {"t0": time.perf_counter(), "started": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "commit": code_state(), "note": args.note,

@@ -48,7 +48,7 @@ def _line(ax, rows, key, label, style="o-", **kw) -> tuple[list[int], list[float
 def _derive(ax, rows, nmax) -> None:
     ns, ys = _line(ax, rows, "derive_s", "derive (in process)")
     if 6 in ns:
-        _slope(ax, 6, ys[ns.index(6)], 2.5, max(nmax, 12), "target slope 2.5 from 6 joints")
+        _slope(ax, 6, ys[ns.index(6)], 2.5, max(nmax, 30), "target slope 2.5 from 6 joints")
     ax.plot([30], [60], "x", color="tab:red", ms=9, mew=2, label="target: <= 60 s at 30")
     _timeouts(ax, rows, "derive", "tab:blue")
     ax.set_ylabel("s")
@@ -161,7 +161,7 @@ def plot(rows: list[dict], path: Path, title: str) -> Path:
         ax.set_title(name, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="best", framealpha=0.6)
+            ax.legend(fontsize=7, loc="lower right" if draw is _make else "best", framealpha=0.6)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=90)

@@ -67,14 +67,14 @@ def cell(row: dict, key: str) -> str:
 
 
 def number(v: float) -> str:
-    """Three significant figures, thousands as k and millions as M (10.8k, 1.48M)."""
+    """Three significant figures (at least), ten thousands as k and millions as M (8.00, 16.6, 2,035, 10.8k, 1.48M)."""
     if v >= 1e6:
         return f"{v / 1e6:.3g}M"
     if v >= 1e4:
         return f"{v / 1e3:.3g}k"
-    if v >= 1000:
+    if v >= 100:
         return f"{v:,.0f}"
-    return f"{v:.3g}"
+    return f"{v:.1f}" if v >= 10 else f"{v:.2f}"
 
 
 def fit_exponent(ns, ys) -> float:

@@ -107,6 +107,7 @@ def test_table_cells_round_like_the_issue():
     assert report.number(1_480_000) == "1.48M"
     assert report.number(2_035) == "2,035"
     assert report.number(3.14159) == "3.14"
+    assert report.number(8.0) == "8.00" and report.number(16.62) == "16.6" and report.number(101.4) == "101"
     row = synthetic(6)
     lines = report.main_table([synthetic(12), row])
     assert [ln.split("|")[1].strip() for ln in lines[2:]] == ["6", "12"]  # sorted by joints
