@@ -349,8 +349,10 @@ def git(*a: str) -> str:
     return proc.stdout.strip() if proc.returncode == 0 else "unknown"
 
 
-MEASURED_CODE = ["runtime", "modeling", "pyproject.toml", "tests/randomarms.py", "bench/bench_scaling.py", "bench/bench_c.py", "bench/run.py", "bench/c"]
-"""What the measurements depend on (not the README or figure they write, so committing those keeps --resume working)."""
+MEASURED_CODE = ["runtime", "modeling", "pyproject.toml", "tests/randomarms.py", "bench/bench_c.py", "bench/run.py", "bench/c"]
+"""The code measured and the comparators (not the README or figure written, so committing those keeps --resume working)."""
+METHOD = 1
+"""How this script measures a row: bump it when a change to the stages above makes old rows incomparable."""
 
 
 def code_hash() -> str:
@@ -372,7 +374,7 @@ def code_state() -> str:
 
 def settings_key(args) -> dict:
     """What a cached row must share with this run to be reused by --resume."""
-    return {"code": code_hash(), "seed": SEED, "repeats": args.repeats, "rounds": args.rounds, "postures": args.postures}
+    return {"code": code_hash(), "method": METHOD, "seed": SEED, "repeats": args.repeats, "rounds": args.rounds, "postures": args.postures}
 
 
 def reusable(row: dict, args) -> bool:
