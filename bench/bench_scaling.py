@@ -422,7 +422,8 @@ def render(rows: list[dict], meta: dict) -> str:
         "",
         f"This file: `{meta['command']}`, started {meta['started']}, {meta['elapsed_s']:.0f} s.",
         "",
-        f"- Code: commit {meta['commit']}" + (f" ({meta['note']})" if meta.get("note") else "") + ".",
+        f"- Code: commit {meta['commit']}, measured code {', '.join(sorted({r.get('key', {}).get('code', '?') for r in rows}))} (sha256 prefix of {', '.join(MEASURED_CODE)})"
+        + (f"; {meta['note']}" if meta.get("note") else "") + ".",
         f"- Machine: {meta['machine']}; load average at the end {meta['load_end']}.",
         f"- Software: {meta['versions']}.",
         f"- Settings: per-stage time limit {meta['timeout']:g} s, `make` up to {meta['max_make_joints']} joints, C timing "

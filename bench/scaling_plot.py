@@ -97,6 +97,7 @@ def _ratios(ax, rows, nmax) -> None:
     ax.plot([3, 20], [1.1, 1.1], label="target: ours / direct <= 1.1 (3-20)", **TARGET)
     ax.plot([6, 7], [4, 4], color="tab:purple", lw=2, ls=":", label="target: Pinocchio / ours >= 4 (6-7)")
     ax.plot([12, 20], [1.5, 1.5], color="tab:purple", lw=2, ls="-.", label=">= 1.5 (12-20)")
+    ax.set_ylim(top=max(30.0, ax.get_ylim()[1]))  # room for the legend above the curves
     ax.set_ylabel("ratio")
 
 
@@ -161,7 +162,7 @@ def plot(rows: list[dict], path: Path, title: str) -> Path:
         ax.set_title(name, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="lower right" if draw is _make else "best", framealpha=0.6)
+            ax.legend(fontsize=7, loc="best" if draw is _make else "upper left", framealpha=0.6)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=90)

@@ -151,7 +151,7 @@ def _ratio_verdict(rows: list[dict], lo: int, hi: int, what: str, bound: float, 
     worst = max(got, key=lambda t: t[1]) if better == "le" else min(got, key=lambda t: t[1])
     ok = all((x <= bound) if better == "le" else (x >= bound) for _, x in got)
     missing = [n for n, x in vals if x is None]
-    text = f"worst {worst[1]:.2f} (n = {worst[0]}), {len(got)} sizes" + (f"; not measured at {missing}" if missing else "")
+    text = f"worst {worst[1]:.2f} (n = {worst[0]}) of {len(got)} measured" + (f"; not measured at {missing}" if missing else "")
     return Verdict(target, text, ok)
 
 
