@@ -146,7 +146,7 @@ def plot(rows: list[dict], path: Path, title: str) -> Path:
 
     nmax = max([r["n"] for r in rows] + [12])
     ticks = sorted({r["n"] for r in rows} | {3, 6, 7, 9, 12, 15, 20, 30})
-    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    plain = FuncFormatter(lambda v, _: f"{v:g}" if v < 1e5 else f"{v / 1e6:g}M")
     fig, axes = plt.subplots(2, 4, figsize=(18, 8.5))
     for ax, (name, draw) in zip(axes.flat, PANELS, strict=True):
         draw(ax, rows, nmax)
@@ -162,7 +162,7 @@ def plot(rows: list[dict], path: Path, title: str) -> Path:
         ax.set_title(name, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="best" if draw is _make else "upper left", framealpha=0.6)
+            ax.legend(fontsize=7, loc="upper left", framealpha=0.6)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
