@@ -17,6 +17,7 @@ import casadi as ca
 import sympy as sp
 
 from impulsekit.core.errors import Problem, SpecError
+from impulsekit.modeling.articulated import choose_forms
 from impulsekit.modeling.inertia_power import inertia_power_sx, translate_terms, velocity_terms_sx
 from impulsekit.modeling.reduction import reduce_to_independent
 from impulsekit.modeling.symbolic.closure import ClosureInfo
@@ -45,6 +46,13 @@ FUNCTION_DOCS = {
 }
 
 
+CLOSED_FUNCTION_DOCS = {
+    "internal_impulse": "; and closure_impulse, the impact solve's multipliers, one per closure row: the impulse on the closure's frame a "
+                        "(frame b receives the opposite), N s or N m s, world axes; a mimic joint's row: the coupling's impulse at that joint",
+}
+"""What a closed chain's (or a model with mimic joints') function adds to its :data:`FUNCTION_DOCS` entry."""
+
+
 @dataclass
 class _Quantities:
     """The translated quantities the table draws on (one derivation, serial or closed)."""
@@ -71,7 +79,7 @@ def _joint_units(types: tuple[str, ...], ia: list[int]) -> dict[str, object]:
 def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callable[[str], None]) -> _Quantities:
     """Translate the model: the posture symbol, the reduction of a closed chain, the inputs bound."""
     spec, N, m = arm.spec, arm.n, arm.m
-    closed = bool(spec.closures)
+    closed = spec.constrained  # loop closures or mimic joints
     ia = closure.independent if closed else list(range(N))
     na = len(ia)
     posture = "joints" if closed else "q"
@@ -112,6 +120,33 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
     return _Quantities(tr, full, imp, dyn, sym, out, units, red.quantities if closed else {})
 
 
+def _closed_internal(arm: SymbolicArm, Q: _Quantities, closure: ClosureInfo, jump: ca.SX, F: ca.SX) -> list:
+    """A closed chain's internal impulses: the joints' reactions and the closure impulses, from the impact solve's multipliers.
+
+    The impact solve ``[M A^T; A 0] [dphi'; -Lambda] = [J^T F~_I; 0]`` over every joint gives
+    ``A^T Lambda = M dphi' - J^T F~_I``; its dependent columns, ``A_p^T Lambda = (M dphi' - J^T F~_I)_p``,
+    give Lambda exactly (A_p is regular). Lambda is the impulse on each closure's frame a (frame b
+    receives -Lambda); a mimic row's is the coupling's impulse, acting at the mimic joint (and,
+    times -multiplier, at the joint it follows).
+    """
+    full, ip = Q.full, closure.dependent
+    M, A, J = full.matrix(arm.inertia_matrix()), full.matrix(arm.closure_jacobian()), full.matrix(arm.contact_jacobian())
+    lam = ca.solve(A[:, ip].T, (M @ jump - J.T @ F)[ip])
+    ph_jump = [sp.Symbol(f"jump_all_{k}", real=True) for k in range(arm.n)]
+    ph_F = [sp.Symbol(f"F_all_{r}", real=True) for r in range(arm.m)]
+    ph_lam = [sp.Symbol(f"Lambda_{i}", real=True) for i in range(A.shape[0])]
+    full.cache.update({s: jump[k] for k, s in enumerate(ph_jump)})
+    full.cache.update({s: F[r] for r, s in enumerate(ph_F)})
+    full.cache.update({s: lam[i] for i, s in enumerate(ph_lam)})
+    internal = arm.internal_impulse_model(ph_jump, ph_F, ph_lam)
+    types = dict(zip(arm.spec.joints, arm.spec.joint_types))
+    units = ["N s" if " position " in lb else "N m s" if " orientation " in lb else
+             ("N m s" if types[lb.split(" ", 1)[1]] == "revolute" else "N s") for lb in arm.closure_labels]
+    return [("internal_force", full.matrix(sp.Matrix(internal["force"]).T), "N s"),
+            ("internal_moment", full.matrix(sp.Matrix(internal["moment"]).T), "N m s"),
+            ("closure_impulse", lam, units)]
+
+
 def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progress: Callable[[str], None] | None = None) -> list:
     """Every generated function: ``[(name, [(input, SX, unit), ...], [(output, SX, unit), ...]), ...]``.
 
@@ -128,7 +163,8 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
     -------
     list of tuple
         ``(name, inputs, outputs)``, each input and output a ``(name, casadi.SX, unit)``; a unit
-        is a string, or a list of strings (one per joint).
+        is a string, or a list of strings (one per joint). The impulse rows carry a fourth
+        element, their form (:func:`impulsekit.modeling.articulated.choose_forms`).
 
     Raises
     ------
@@ -136,7 +172,7 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
         A closed chain without its ``closure``.
     """
     progress = progress or (lambda msg: None)
-    closed = bool(arm.spec.closures)
+    closed = arm.spec.constrained
     if closed and closure is None:
         raise ValueError("a closed chain needs its validated ClosureInfo")
     Q = _quantities(arm, closure, progress)
@@ -177,6 +213,7 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
         table += [
             ("closure", [P], [("residual", full.matrix(arm.closure_residual()), "m | rad"), ("jacobian", full.matrix(arm.closure_jacobian()), "m/rad | 1")]),
             ("joint_kic", [P], [("joint_jacobian", Q.reduced["G"], "1"), ("joint_hessian", Q.reduced["Hphi"], "1/rad")]),
+            ("internal_impulse", impact_in, _closed_internal(arm, Q, closure, Q.reduced["G"] @ jump, col(imp["impulse_vector"]))),
         ]
     else:
         internal = arm.internal_impulse_model()
@@ -184,7 +221,8 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
             ("internal_impulse", impact_in,
              [("internal_force", tr.matrix(sp.Matrix(internal["force"]).T), "N s"), ("internal_moment", tr.matrix(sp.Matrix(internal["moment"]).T), "N m s")])
         )  # fmt: skip
-    return table
+    # impulse, impulse_vector, effective_mass: the LDL^T or the articulated-body form, whichever is cheaper
+    return choose_forms(None if closed else arm, None if closed else tr, s, table)
 
 
 def build_functions(
@@ -205,26 +243,29 @@ def build_functions(
     -------
     dict of str to tuple of (casadi.Function, dict)
         ``{name: (function, units)}`` where units maps every input and output name to a unit
-        string (a list for per-joint units).
+        string (a list for per-joint units), and for the impulse functions ``form`` to their form.
     """
     progress = progress or (lambda msg: None)
     table = function_table(arm, closure, progress)
     # Common subexpressions are eliminated once over every output (one casadi Function with cse,
     # called on its own inputs: the same instructions as each function's own cse, at a tenth of the cost).
     progress("common subexpressions of all functions")
-    inputs = list({k: x for _, ins, _ in table for k, x, _ in ins}.items())
-    shared = ca.Function("shared", [x for _, x in inputs], [ca.SX(y) if not isinstance(y, ca.SX) else y for _, _, outs in table for _, y, _ in outs],
+    inputs = list({k: x for _, ins, *_ in table for k, x, _ in ins}.items())
+    shared = ca.Function("shared", [x for _, x in inputs], [ca.SX(y) if not isinstance(y, ca.SX) else y for _, _, outs, *_ in table for _, y, _ in outs],
                          {"cse": True})  # fmt: skip
-    layout = [(name, ins, [(k, u) for k, _, u in outs]) for name, ins, outs in table]
+    # a row may carry the impulse functions' chosen form (modeling.articulated.choose_forms)
+    layout = [(name, ins, [(k, u) for k, _, u in outs], form) for name, ins, outs, *form in table]
     del table  # the un-shared expression graph is freed before the shared one is built (peak memory)
     values = iter(shared.call([x for _, x in inputs]))
     del shared
     out: dict[str, tuple[ca.Function, dict]] = {}
-    for name, ins, outs in layout:
+    for name, ins, outs, form in layout:
         progress(f"casadi function {name}")
         f = ca.Function(name, [x for _, x, _ in ins], [next(values) for _ in outs], [k for k, _, _ in ins], [k for k, _ in outs])
         units = {k: u for k, _, u in ins}
         units.update(dict(outs))
+        if form:
+            units["form"] = form[0]  # recorded in the manifest's entry
         out[name] = (f, units)
     return out
 
