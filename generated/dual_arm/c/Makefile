@@ -17,8 +17,8 @@ CFLAGS ?= -O2 -std=c99 -pedantic -Wall -Wextra
 LDLIBS = -lm
 
 NAME = dual_arm
-FUNCTIONS = impulse impulse_vector effective_mass inertia inertia_power gravity inverse_dynamics forward_dynamics contact_position contact_jacobian contact_hessian contact_orientation body_positions closure joint_kic contact_velocity cutting_dynamics
-OBJECTS = $(NAME).o $(NAME)_impulse.o $(NAME)_impulse_vector.o $(NAME)_effective_mass.o $(NAME)_inertia.o $(NAME)_inertia_power.o $(NAME)_gravity.o $(NAME)_inverse_dynamics.o $(NAME)_forward_dynamics.o $(NAME)_contact_position.o $(NAME)_contact_jacobian.o $(NAME)_contact_hessian.o $(NAME)_contact_orientation.o $(NAME)_body_positions.o $(NAME)_closure.o $(NAME)_joint_kic.o $(NAME)_contact_velocity.o $(NAME)_cutting_dynamics.o
+FUNCTIONS = impulse impulse_vector effective_mass internal_impulse inertia inertia_power gravity inverse_dynamics forward_dynamics contact_position contact_jacobian contact_hessian contact_orientation body_positions closure joint_kic contact_velocity cutting_dynamics
+OBJECTS = $(NAME).o $(NAME)_impulse.o $(NAME)_impulse_vector.o $(NAME)_effective_mass.o $(NAME)_internal_impulse.o $(NAME)_inertia.o $(NAME)_inertia_power.o $(NAME)_gravity.o $(NAME)_inverse_dynamics.o $(NAME)_forward_dynamics.o $(NAME)_contact_position.o $(NAME)_contact_jacobian.o $(NAME)_contact_hessian.o $(NAME)_contact_orientation.o $(NAME)_body_positions.o $(NAME)_closure.o $(NAME)_joint_kic.o $(NAME)_contact_velocity.o $(NAME)_cutting_dynamics.o
 
 .PHONY: all run clean $(FUNCTIONS)
 
@@ -35,6 +35,9 @@ $(NAME)_impulse_vector.o: $(NAME)_impulse_vector.c $(NAME).h
 
 $(NAME)_effective_mass.o: $(NAME)_effective_mass.c $(NAME).h
 	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $(NAME)_effective_mass.c -o $@
+
+$(NAME)_internal_impulse.o: $(NAME)_internal_impulse.c $(NAME).h
+	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $(NAME)_internal_impulse.c -o $@
 
 $(NAME)_inertia.o: $(NAME)_inertia.c $(NAME).h
 	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $(NAME)_inertia.c -o $@
@@ -98,6 +101,11 @@ effective_mass: lib$(NAME)_effective_mass.a
 
 lib$(NAME)_effective_mass.a: $(NAME).o $(NAME)_effective_mass.o
 	$(AR) rcs $@ $(NAME).o $(NAME)_effective_mass.o
+
+internal_impulse: lib$(NAME)_internal_impulse.a
+
+lib$(NAME)_internal_impulse.a: $(NAME).o $(NAME)_internal_impulse.o
+	$(AR) rcs $@ $(NAME).o $(NAME)_internal_impulse.o
 
 inertia: lib$(NAME)_inertia.a
 
@@ -179,4 +187,4 @@ run: example
 	./example
 
 clean:
-	rm -f $(OBJECTS) lib$(NAME).a lib$(NAME).so lib$(NAME)_impulse.a lib$(NAME)_impulse_vector.a lib$(NAME)_effective_mass.a lib$(NAME)_inertia.a lib$(NAME)_inertia_power.a lib$(NAME)_gravity.a lib$(NAME)_inverse_dynamics.a lib$(NAME)_forward_dynamics.a lib$(NAME)_contact_position.a lib$(NAME)_contact_jacobian.a lib$(NAME)_contact_hessian.a lib$(NAME)_contact_orientation.a lib$(NAME)_body_positions.a lib$(NAME)_closure.a lib$(NAME)_joint_kic.a lib$(NAME)_contact_velocity.a lib$(NAME)_cutting_dynamics.a example.o example
+	rm -f $(OBJECTS) lib$(NAME).a lib$(NAME).so lib$(NAME)_impulse.a lib$(NAME)_impulse_vector.a lib$(NAME)_effective_mass.a lib$(NAME)_internal_impulse.a lib$(NAME)_inertia.a lib$(NAME)_inertia_power.a lib$(NAME)_gravity.a lib$(NAME)_inverse_dynamics.a lib$(NAME)_forward_dynamics.a lib$(NAME)_contact_position.a lib$(NAME)_contact_jacobian.a lib$(NAME)_contact_hessian.a lib$(NAME)_contact_orientation.a lib$(NAME)_body_positions.a lib$(NAME)_closure.a lib$(NAME)_joint_kic.a lib$(NAME)_contact_velocity.a lib$(NAME)_cutting_dynamics.a example.o example

@@ -131,7 +131,7 @@ int dual_arm_effective_mass_work_size(void);
  *   internal_force   [2x6]    N s
  *   internal_moment  [1x6]    N m s
  *   closure_impulse  [3]      N s, N s, N m s
- * work: DUAL_ARM_INTERNAL_IMPULSE_WORK doubles (0); 679 casadi instructions
+ * work: DUAL_ARM_INTERNAL_IMPULSE_WORK doubles (0); 683 casadi instructions
  */
 #define DUAL_ARM_INTERNAL_IMPULSE_WORK 0
 int dual_arm_internal_impulse(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *internal_force, double *internal_moment, double *closure_impulse, double *work);

@@ -129,7 +129,7 @@ int five_bar_effective_mass_work_size(void);
  *   internal_force   [2x4]    N s
  *   internal_moment  [1x4]    N m s
  *   closure_impulse  [2]      N s
- * work: FIVE_BAR_INTERNAL_IMPULSE_WORK doubles (0); 345 casadi instructions
+ * work: FIVE_BAR_INTERNAL_IMPULSE_WORK doubles (0); 348 casadi instructions
  */
 #define FIVE_BAR_INTERNAL_IMPULSE_WORK 0
 int five_bar_internal_impulse(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *internal_force, double *internal_moment, double *closure_impulse, double *work);

@@ -64,7 +64,7 @@ const char *human_arm_spec_sha256(void);
  * outputs
  *   impulse   [1]      N s
  *   mobility  [1]      1/kg
- * work: HUMAN_ARM_IMPULSE_WORK doubles (0); 159 casadi instructions
+ * work: HUMAN_ARM_IMPULSE_WORK doubles (0); 135 casadi instructions
  */
 #define HUMAN_ARM_IMPULSE_WORK 0
 int human_arm_impulse(const double *q, const double *direction, double speed, double restitution, double workpiece_inverse_mass, double *impulse, double *mobility, double *work);
@@ -85,7 +85,7 @@ int human_arm_impulse_work_size(void);
  * outputs
  *   impulse_vector  [2]      N s
  *   velocity_jump   [3]      rad/s
- * work: HUMAN_ARM_IMPULSE_VECTOR_WORK doubles (0); 190 casadi instructions
+ * work: HUMAN_ARM_IMPULSE_VECTOR_WORK doubles (0); 182 casadi instructions
  */
 #define HUMAN_ARM_IMPULSE_VECTOR_WORK 0
 int human_arm_impulse_vector(const double *q, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *impulse_vector, double *velocity_jump, double *work);
@@ -101,7 +101,7 @@ int human_arm_impulse_vector_work_size(void);
  * outputs
  *   effective_mass  [1]      kg
  *   mobility        [1]      1/kg
- * work: HUMAN_ARM_EFFECTIVE_MASS_WORK doubles (0); 152 casadi instructions
+ * work: HUMAN_ARM_EFFECTIVE_MASS_WORK doubles (0); 128 casadi instructions
  */
 #define HUMAN_ARM_EFFECTIVE_MASS_WORK 0
 int human_arm_effective_mass(const double *q, const double *direction, double *effective_mass, double *mobility, double *work);

@@ -132,7 +132,7 @@ int rrr3_effective_mass_work_size(void);
  *   internal_force   [2x7]    N s
  *   internal_moment  [1x7]    N m s
  *   closure_impulse  [4]      N s
- * work: RRR3_INTERNAL_IMPULSE_WORK doubles (0); 1019 casadi instructions
+ * work: RRR3_INTERNAL_IMPULSE_WORK doubles (0); 1024 casadi instructions
  */
 #define RRR3_INTERNAL_IMPULSE_WORK 0
 int rrr3_internal_impulse(const double *joints, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *internal_force, double *internal_moment, double *closure_impulse, double *work);

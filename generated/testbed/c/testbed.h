@@ -64,7 +64,7 @@ const char *testbed_spec_sha256(void);
  * outputs
  *   impulse   [1]      N s
  *   mobility  [1]      1/kg
- * work: TESTBED_IMPULSE_WORK doubles (0); 159 casadi instructions
+ * work: TESTBED_IMPULSE_WORK doubles (0); 135 casadi instructions
  */
 #define TESTBED_IMPULSE_WORK 0
 int testbed_impulse(const double *q, const double *direction, double speed, double restitution, double workpiece_inverse_mass, double *impulse, double *mobility, double *work);
@@ -85,7 +85,7 @@ int testbed_impulse_work_size(void);
  * outputs
  *   impulse_vector  [2]      N s
  *   velocity_jump   [3]      rad/s
- * work: TESTBED_IMPULSE_VECTOR_WORK doubles (0); 190 casadi instructions
+ * work: TESTBED_IMPULSE_VECTOR_WORK doubles (0); 182 casadi instructions
  */
 #define TESTBED_IMPULSE_VECTOR_WORK 0
 int testbed_impulse_vector(const double *q, const double *direction, const double *velocity, const double *object_velocity, double restitution, double workpiece_inverse_mass, double *impulse_vector, double *velocity_jump, double *work);
@@ -101,7 +101,7 @@ int testbed_impulse_vector_work_size(void);
  * outputs
  *   effective_mass  [1]      kg
  *   mobility        [1]      1/kg
- * work: TESTBED_EFFECTIVE_MASS_WORK doubles (0); 152 casadi instructions
+ * work: TESTBED_EFFECTIVE_MASS_WORK doubles (0); 128 casadi instructions
  */
 #define TESTBED_EFFECTIVE_MASS_WORK 0
 int testbed_effective_mass(const double *q, const double *direction, double *effective_mass, double *mobility, double *work);
