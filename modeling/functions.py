@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import sympy as sp
 
+from impulsekit.core.casadi_record import FUNCTION_OPTIONS
 from impulsekit.core.errors import Problem, SpecError
 from impulsekit.modeling.articulated import choose_forms
 from impulsekit.modeling.inertia_power import inertia_power_sx, translate_terms, velocity_terms_sx
@@ -261,7 +262,10 @@ def build_functions(
     out: dict[str, tuple[ca.Function, dict]] = {}
     for name, ins, outs, form in layout:
         progress(f"casadi function {name}")
-        f = ca.Function(name, [x for _, x, _ in ins], [next(values) for _ in outs], [k for k, _, _ in ins], [k for k, _ in outs])
+        # built with the options the loader rebuilds a record with (casadi_record.read_function checks the
+        # round trip byte for byte): the shared pass leaves each function's own cse little to do, but an
+        # output subset of the shared graph is not always in the order cse gives it (a mimic gripper's dynamics)
+        f = ca.Function(name, [x for _, x, _ in ins], [next(values) for _ in outs], [k for k, _, _ in ins], [k for k, _ in outs], FUNCTION_OPTIONS)
         units = {k: u for k, _, u in ins}
         units.update(dict(outs))
         if form:
