@@ -59,7 +59,19 @@ PITCH_BOUND = math.pi / 2 - PITCH_MARGIN
 """The default range of a floating joint's pitch is [-PITCH_BOUND, PITCH_BOUND], rad."""
 
 
-def _unit(v) -> tuple[float, float, float]:
+def unit(v) -> tuple[float, float, float]:
+    """``v`` scaled to length 1 (the spec layer's axes and normals).
+
+    Parameters
+    ----------
+    v : sequence of float
+        A non-zero 3-vector (the callers check it is not zero).
+
+    Returns
+    -------
+    tuple of float
+        The unit vector along ``v``.
+    """
     n = math.sqrt(sum(a * a for a in v))
     return tuple(a / n for a in v)  # type: ignore[return-value]
 
@@ -83,10 +95,10 @@ def plane_axes(normal: Vec3) -> tuple[Vec3, Vec3]:
     u, w : Vec3
         Unit vectors, joint frame.
     """
-    a = _unit(normal)
+    a = unit(normal)
     # the coordinate axis least aligned with a, projected onto the plane
     ref = (1.0, 0.0, 0.0) if abs(a[0]) < 0.9 else (0.0, 1.0, 0.0)
-    w = _unit(_cross(a, ref))
+    w = unit(_cross(a, ref))
     u = _cross(w, a)
     return u, w
 
@@ -111,7 +123,7 @@ def components(joint: Joint) -> list[tuple[str, str, Vec3]]:
         return list(zip(FLOATING_COMPONENTS, types, (ex, ey, ez, ez, ey, ex)))
     if joint.type == "planar":
         u, w = plane_axes(joint.axis)
-        return list(zip(PLANAR_COMPONENTS, ("prismatic", "prismatic", "revolute"), (u, w, _unit(joint.axis))))
+        return list(zip(PLANAR_COMPONENTS, ("prismatic", "prismatic", "revolute"), (u, w, unit(joint.axis))))
     raise ValueError(f"not a composite joint type: {joint.type!r}")
 
 
@@ -181,7 +193,7 @@ def base_normal(gravity: Vec3 | None, base_rpy: Vec3) -> Vec3:
         A unit vector in the base frame.
     """
     g = gravity if gravity is not None and any(abs(c) > 0 for c in gravity) else (0.0, 0.0, -1.0)
-    up = _unit(tuple(-c for c in g))
+    up = unit(tuple(-c for c in g))
     r = rpy_matrix(base_rpy)
     # R^T up: the world vector in the base frame
     return tuple(sum(r[i][k] * up[i] for i in range(3)) for k in range(3))  # type: ignore[return-value]

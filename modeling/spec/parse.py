@@ -26,6 +26,7 @@ from impulsekit.modeling.spec.bases import (
     expand_links,
     gravity_hint,
     on_base,
+    unit,
 )
 from impulsekit.modeling.spec.checks import (
     MAX_GRAVITY,
@@ -121,11 +122,6 @@ def _inertia(col: Collector, fld: str, x: Any, planar: bool = False) -> Mat3 | N
     return None
 
 
-def _unit(v: Vec3) -> Vec3:
-    n = math.sqrt(sum(a * a for a in v))
-    return tuple(a / n for a in v)  # type: ignore[return-value]
-
-
 # ----------------------------------------------------------------------------- tables
 
 _TOP_KEYS = {"name", "planar", "gravity", "independent", "chain", "closure", "contact", "description"}
@@ -183,7 +179,7 @@ def _parse_joint(col: Collector, fld: str, t: Any, link_name: str) -> Joint | No
         return None
     if jtype == "fixed":
         axis = (0.0, 0.0, 1.0)
-    return Joint(name, jtype, _unit(axis), xyz, rpy, lower, upper, effort, velocity, mimic)  # type: ignore[arg-type]
+    return Joint(name, jtype, unit(axis), xyz, rpy, lower, upper, effort, velocity, mimic)  # type: ignore[arg-type]
 
 
 def _positive_limit(col: Collector, fld: str, x: Any, expected: str) -> float | None:
@@ -516,7 +512,7 @@ def _base_type(col: Collector, fld: str, base: dict, planar: bool, gravity: Any,
     if axis is not None and math.sqrt(sum(a * a for a in axis)) < 1e-12:
         col.add(f"{fld}.axis", "a non-zero axis", list(axis))
         axis = None
-    return btype, _unit(axis) if axis is not None else (0.0, 0.0, 1.0)
+    return btype, unit(axis) if axis is not None else (0.0, 0.0, 1.0)
 
 
 def _parse_lock(col: Collector, fld: str, t: Any) -> dict[str, float] | None:

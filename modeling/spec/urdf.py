@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from impulsekit.modeling.spec.bases import check_base_bodies, expand_links
+from impulsekit.modeling.spec.bases import check_base_bodies, expand_links, unit
 from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass
 from impulsekit.modeling.spec.types import Chain, Joint, Link, Mat3, Mimic, Vec3
 from impulsekit.modeling.spec.urdf_tree import Tree, build_tree, composite, hanging, leaves, path_to, segments
@@ -124,12 +124,7 @@ def _root_link(col: Collector, fld: str, root, base: str, axis: Vec3) -> Link | 
     inertial = _inertial(col, lfld, root.inertial)
     if inertial is None:
         return None
-    return Link(root.name, Joint(base, base, tuple(float(a) for a in _unit(axis)), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), *inertial)  # type: ignore[arg-type]
-
-
-def _unit(v) -> np.ndarray:
-    a = np.asarray(v, dtype=float)
-    return a / np.linalg.norm(a)
+    return Link(root.name, Joint(base, base, unit(axis), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), *inertial)  # type: ignore[arg-type]
 
 
 def chains_from_urdf(
