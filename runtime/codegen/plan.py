@@ -321,11 +321,10 @@ def _c_function(art: ModelArtifact, name: str, prefix: str, symbols: dict[str, s
         if s in symbols:
             raise ExportError(f"--prefix {prefix}: C symbol {s} of {name} collides with one of {symbols[s]}")
         symbols[s] = name
-    # dense outputs: a controller gets full column-major arrays, as the runtime returns them
+    # dense outputs: a controller gets full column-major arrays, as the runtime returns them; no cse
+    # here: every function derive writes (and the loader accepts) is already built with it
     sx_in = f.sx_in()
-    g = ca.Function(
-        f"{symbol}_casadi", sx_in, [ca.densify(y) for y in f.call(sx_in)], [a.name for a in ins], [a.name for a in outs], {"cse": True}
-    )
+    g = ca.Function(f"{symbol}_casadi", sx_in, [ca.densify(y) for y in f.call(sx_in)], [a.name for a in ins], [a.name for a in outs])
     macro = f"{prefix.upper()}_{name.upper()}"
     return CFunction(name, symbol, f"{symbol}_casadi", macro, art.descriptions.get(name, ""), ins, outs, int(g.n_instructions()), g)
 
