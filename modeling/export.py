@@ -54,11 +54,59 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _entry(name: str, f: ca.Function, units: dict, data: bytes, closed: bool = False) -> dict:
+SAVE_HEADER = 34
+"""Letters of the header (sanity value, protocol, debug flag) that ``Function.serialize`` and ``Function.save`` share."""
+SAVE_TAG = b"faeg"
+"""The letters ``Function.save`` (casadi 3.8's file serializer) writes after that header and ``serialize`` does not."""
+_CHUNK = 1 << 22
+
+
+def write_function(f: ca.Function, path: Path) -> str:
+    """Write ``f.serialize()`` to ``path`` without holding it in memory; return its sha256.
+
+    ``f.serialize()`` returns the whole text record (hundreds of MB for a 60-joint ``inertia_power``)
+    and ``.encode()`` copies it again; ``Function.save`` streams the same letters to a file with
+    its file tag (:data:`SAVE_TAG`) after the header. The tag is cut out while the file is copied
+    in chunks and hashed on the way, so the bytes written are exactly ``f.serialize()``'s; if the
+    saved file does not start as expected (another casadi), the record is serialized in memory.
+
+    Parameters
+    ----------
+    f : casadi.Function
+        The function.
+    path : pathlib.Path
+        The ``.casadi`` file to write (its folder is the staging folder; ``path`` plus ``.save``
+        is used on the way and removed).
+
+    Returns
+    -------
+    str
+        The sha256 (hex) of the bytes written.
+    """
+    raw = path.with_name(path.name + ".save")
+    f.save(str(raw))
+    digest = hashlib.sha256()
+    try:
+        with raw.open("rb") as src:
+            head = src.read(SAVE_HEADER + len(SAVE_TAG))
+            if head[SAVE_HEADER:] != SAVE_TAG:
+                data = f.serialize().encode()
+                path.write_bytes(data)
+                return _sha256(data)
+            with path.open("wb") as dst:
+                for chunk in (head[:SAVE_HEADER], *iter(lambda: src.read(_CHUNK), b"")):
+                    digest.update(chunk)
+                    dst.write(chunk)
+    finally:
+        raw.unlink()
+    return digest.hexdigest()
+
+
+def _entry(name: str, f: ca.Function, units: dict, digest: str, closed: bool = False) -> dict:
     """The manifest's record of one serialized function: file, hash, description, signature with units."""
     return {
         "file": function_file(name),
-        "sha256": _sha256(data),
+        "sha256": digest,
         "description": FUNCTION_DOCS.get(name, "") + (CLOSED_FUNCTION_DOCS.get(name, "") if closed else ""),
         "instructions": int(f.n_instructions()),
         **({"form": units["form"]} if "form" in units else {}),  # impulse functions: ldl or articulated_body
@@ -134,9 +182,8 @@ def write_model(
         entries = {}
         for name in sorted(functions):
             f, units = functions[name]
-            data = f.serialize().encode()
-            (tmp / function_file(name)).write_bytes(data)
-            entries[name] = _entry(name, f, units, data, closure is not None)
+            digest = write_function(f, tmp / function_file(name))  # streamed: no copy of the record in memory
+            entries[name] = _entry(name, f, units, digest, closure is not None)
         manifest = _manifest(spec, entries, closure)
         # the C package (DESIGN.md section 5), rendered from the functions in memory
         artifact = ModelArtifact.from_manifest(manifest, {name: f for name, (f, _) in functions.items()}, source=str(out_dir))
