@@ -14,6 +14,7 @@ user's files, a folder of models, a model with a file added) is refused and left
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import logging
@@ -31,6 +32,7 @@ from impulsekit.core.atomic import atomic_directory, check_destination
 from impulsekit.core.errors import OutputError, Problem, SpecError
 from impulsekit.modeling.functions import CLOSED_FUNCTION_DOCS, FUNCTION_DOCS, build_functions, closure_functions
 from impulsekit.modeling.spec import ArmSpec
+from impulsekit.modeling.spec import types as spec_types
 from impulsekit.modeling.symbolic.closure import ClosureInfo, validate_closure
 from impulsekit.modeling.symbolic.kic import SymbolicArm
 
@@ -115,8 +117,31 @@ def _entry(name: str, f: ca.Function, units: dict, digest: str, closed: bool = F
     }
 
 
+def omitted_functions(spec: ArmSpec) -> dict[str, str]:
+    """The functions derive leaves out of ``spec``'s model, each with why and how to derive it (the manifest's ``omitted_functions``).
+
+    Parameters
+    ----------
+    spec : ArmSpec
+        The validated spec (its ``inertia_power`` option and joint count).
+
+    Returns
+    -------
+    dict of str to str
+        ``{"inertia_power": reason}`` when P* is not derived (:attr:`ArmSpec.derives_inertia_power`), else empty.
+    """
+    if spec.derives_inertia_power:
+        return {}
+    how = "to have it, set inertia_power = true in the spec or run impulsekit derive SPEC --inertia-power"
+    if spec.inertia_power is False:
+        return {"inertia_power": f"not derived (inertia_power = false: the spec's key or derive --no-inertia-power); {how}"}
+    return {"inertia_power": f"not derived: {len(spec.joints)} moving joints, more than {spec_types.INERTIA_POWER_MAX_JOINTS} "
+                             f"(derive's default: P* has n^3 entries); {how}"}
+
+
 def _manifest(spec: ArmSpec, entries: dict, closure: ClosureInfo | None) -> dict:
     """Everything ``manifest.json`` says about the model except its C sources."""
+    omitted = omitted_functions(spec)
     return {
         "format": FORMAT_VERSION,
         "generated_by": "impulsekit derive (generated, do not edit)",
@@ -146,6 +171,7 @@ def _manifest(spec: ArmSpec, entries: dict, closure: ClosureInfo | None) -> dict
         "chains": [c.name for c in spec.chains],
         "task_dim": spec.task_dim,
         "functions": entries,
+        **({"omitted_functions": omitted} if omitted else {}),  # key absent: nothing left out
     }  # fmt: skip
 
 
@@ -269,7 +295,8 @@ def _check_contact_moves(spec: ArmSpec, arm: SymbolicArm) -> None:
 
 
 def derive(
-    spec: ArmSpec, out_dir: str | Path, progress: Callable[[str], None] | None = None, max_joints: int | None = DEFAULT_MAX_JOINTS
+    spec: ArmSpec, out_dir: str | Path, progress: Callable[[str], None] | None = None, max_joints: int | None = DEFAULT_MAX_JOINTS,
+    inertia_power: bool | None = None,
 ) -> Path:
     """The whole offline pipeline for a validated spec: symbolic model, functions, files.
 
@@ -286,6 +313,11 @@ def derive(
         ``progress(message)``, called with a line per stage.
     max_joints : int or None, optional
         The most joints derived (:data:`DEFAULT_MAX_JOINTS`; derive time grows with the joint count).
+    inertia_power : bool or None, optional
+        Build the ``inertia_power`` function (True), leave it out (False), or as the spec's
+        ``inertia_power`` key says (None: its value, or, when absent, at most
+        :data:`~impulsekit.modeling.spec.types.INERTIA_POWER_MAX_JOINTS` moving joints). A value
+        given here replaces the spec's, so the manifest's ``spec`` records it.
 
     Returns
     -------
@@ -302,6 +334,8 @@ def derive(
     """
     t0 = time.perf_counter()
     progress = progress or (lambda msg: None)
+    if inertia_power is not None:
+        spec = dataclasses.replace(spec, inertia_power=bool(inertia_power))
     _check_size(spec, max_joints)
     check_model_folder(out_dir)
     arm = SymbolicArm(spec, progress=progress)
@@ -311,7 +345,7 @@ def derive(
     if spec.constrained:  # loop closures or mimic joints
         progress("assembling the closure, mobility and independent joints")
         closure = validate_closure(spec, *closure_functions(arm))
-    functions = build_functions(arm, progress=progress, closure=closure)
+    functions = build_functions(arm, progress=progress, closure=closure, inertia_power=spec.derives_inertia_power)
     progress(f"files: {len(functions)} functions, the C package and the manifest")
     path = write_model(spec, functions, out_dir, closure=closure)
     log.info("wrote %s in %.2f s", path, time.perf_counter() - t0)

@@ -77,8 +77,8 @@ def _joint_units(types: tuple[str, ...], ia: list[int]) -> dict[str, object]:
     }  # fmt: skip
 
 
-def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callable[[str], None]) -> _Quantities:
-    """Translate the model: the posture symbol, the reduction of a closed chain, the inputs bound."""
+def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callable[[str], None], power: bool = True) -> _Quantities:
+    """Translate the model: the posture symbol, the reduction of a closed chain, the inputs bound (P* when ``power``)."""
     spec, N, m = arm.spec, arm.n, arm.m
     closed = spec.constrained  # loop closures or mimic joints
     ia = closure.independent if closed else list(range(N))
@@ -114,7 +114,7 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
         inputs.update({dyn["velocity_terms"][j]: velocity[j] for j in range(na)})
         full.cache.update(inputs)
         tr = full
-        out = {"inertia": tr.matrix(arm.inertia_matrix()), "inertia_power": inertia_power_sx(bodies, axes)}
+        out = {"inertia": tr.matrix(arm.inertia_matrix()), "inertia_power": inertia_power_sx(bodies, axes) if power else None}
         out.update(gravity=tr.matrix(arm.gravity_vector()), jacobian=tr.matrix(arm.contact_jacobian()), hessian=tr.matrix(arm.contact_hessian()))
     units = _joint_units(spec.joint_types, ia)
     units["posture_name"] = posture
@@ -148,7 +148,9 @@ def _closed_internal(arm: SymbolicArm, Q: _Quantities, closure: ClosureInfo, jum
             ("closure_impulse", lam, units)]
 
 
-def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progress: Callable[[str], None] | None = None) -> list:
+def function_table(
+    arm: SymbolicArm, closure: ClosureInfo | None = None, progress: Callable[[str], None] | None = None, inertia_power: bool = True
+) -> list:
     """Every generated function: ``[(name, [(input, SX, unit), ...], [(output, SX, unit), ...]), ...]``.
 
     Parameters
@@ -159,6 +161,9 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
         A closed chain's validated closure (required when the spec has closures).
     progress : callable, optional
         ``progress(message)``, called with a line per stage.
+    inertia_power : bool, default True
+        Include the ``inertia_power`` function (P*, n x n^2 outputs; False leaves it out and, for
+        a serial arm, does not build it).
 
     Returns
     -------
@@ -176,7 +181,7 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
     closed = arm.spec.constrained
     if closed and closure is None:
         raise ValueError("a closed chain needs its validated ClosureInfo")
-    Q = _quantities(arm, closure, progress)
+    Q = _quantities(arm, closure, progress, inertia_power)
     tr, full, imp, dyn, s, o, u = Q.tr, Q.full, Q.imp, Q.dyn, Q.sym, Q.out, Q.units
     col = lambda xs: tr.matrix(sp.Matrix(xs))  # noqa: E731
     jv, ja, jt = u["velocity"], u["acceleration"], u["load"]
@@ -210,6 +215,8 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
         ("contact_orientation", [P], [("contact_orientation", full.matrix(arm.contact_orientation()), "rad" if arm.spec.planar else "1")]),
         ("body_positions", [P], [("frame_origins", full.matrix(arm.frame_origins()), "m"), ("com_positions", full.matrix(arm.com_positions()), "m")]),
     ]
+    if not inertia_power:
+        table = [row for row in table if row[0] != "inertia_power"]
     if closed:
         table += [
             ("closure", [P], [("residual", full.matrix(arm.closure_residual()), "m | rad"), ("jacobian", full.matrix(arm.closure_jacobian()), "m/rad | 1")]),
@@ -227,7 +234,7 @@ def function_table(arm: SymbolicArm, closure: ClosureInfo | None = None, progres
 
 
 def build_functions(
-    arm: SymbolicArm, progress: Callable[[str], None] | None = None, closure: ClosureInfo | None = None
+    arm: SymbolicArm, progress: Callable[[str], None] | None = None, closure: ClosureInfo | None = None, inertia_power: bool = True
 ) -> dict[str, tuple[ca.Function, dict]]:
     """Translate the symbolic model into named casadi functions (:func:`function_table`).
 
@@ -239,6 +246,8 @@ def build_functions(
         ``progress(message)``, called once per function.
     closure : ClosureInfo, optional
         A closed chain's validated closure.
+    inertia_power : bool, default True
+        Build the ``inertia_power`` function (:func:`function_table`).
 
     Returns
     -------
@@ -247,7 +256,7 @@ def build_functions(
         string (a list for per-joint units), and for the impulse functions ``form`` to their form.
     """
     progress = progress or (lambda msg: None)
-    table = function_table(arm, closure, progress)
+    table = function_table(arm, closure, progress, inertia_power)
     # Common subexpressions are eliminated once over every output (one casadi Function with cse,
     # called on its own inputs: the same instructions as each function's own cse, at a tenth of the cost).
     progress("common subexpressions of all functions")

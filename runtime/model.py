@@ -23,6 +23,7 @@ from impulsekit.catalog import bundled_models, resolve  # noqa: F401  (bundled_m
 from impulsekit.core.artifact import load_functions, read_manifest, tool_versions
 from impulsekit.core.errors import (
     ArtifactError,
+    FunctionNotDerivedError,
     InputError,
     JointLimitError,  # noqa: F401  (JointLimitError: documented here)
 )
@@ -291,6 +292,9 @@ class Model:
         try:
             return self._functions[name]
         except KeyError:
+            omitted = self.manifest.get("omitted_functions") or {}
+            if name in omitted:  # derive left it out (e.g. inertia_power above 30 joints): say how to get it
+                raise FunctionNotDerivedError(f"{self.path}: {name}: {omitted[name]}") from None
             raise ArtifactError(f"{self.path}: no function {name!r}; has {', '.join(self.function_names)}") from None
 
     def _q(self, q, name: str = "q", joints=None, guess=None, check_limits: bool = True) -> tuple[np.ndarray, bool]:

@@ -43,6 +43,7 @@ from impulsekit.modeling.spec.checks import (
 from impulsekit.modeling.spec.mimic import parse_mimic, resolve_mimics
 from impulsekit.modeling.spec.tree import check_tree, frame_links, parse_base_link, parse_tips, resolve_split
 from impulsekit.modeling.spec.types import (
+    INERTIA_POWER_MAX_JOINTS,
     JOINT_ALIASES,
     JOINT_TYPES,
     NAME_RE,
@@ -124,7 +125,7 @@ def _inertia(col: Collector, fld: str, x: Any, planar: bool = False) -> Mat3 | N
 
 # ----------------------------------------------------------------------------- tables
 
-_TOP_KEYS = {"name", "planar", "gravity", "independent", "chain", "closure", "contact", "description"}
+_TOP_KEYS = {"name", "planar", "gravity", "independent", "inertia_power", "chain", "closure", "contact", "description"}
 _CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "tips", "limits", "lock"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
 _JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity", "mimic"}
@@ -593,6 +594,10 @@ def _build(
         col.add("planar", "true or false", planar)
         planar = False
     gravity = _vec(col, "gravity", data.get("gravity"), default=(0, -9.81, 0) if planar else (0, 0, -9.81), bound="gravity")
+    inertia_power = data.get("inertia_power")  # derive's P* function: true, false, or absent (by size)
+    if inertia_power is not None and not isinstance(inertia_power, bool):
+        col.add("inertia_power", f"true or false (absent: derived up to {INERTIA_POWER_MAX_JOINTS} moving joints)", inertia_power)
+        inertia_power = None
     if contact_frame is None:
         if "contact" not in data:
             col.add_text("contact", "a [contact] table {chain, link, xyz}", "nothing")
@@ -616,6 +621,7 @@ def _build(
         contact=contact_frame,
         closures=tuple(closures or ()),
         independent=independent,
+        inertia_power=inertia_power,
         source=col.source,
         notes=tuple(col.notes),
     )

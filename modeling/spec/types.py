@@ -186,6 +186,14 @@ class Closure:
     rpy: Vec3 = (0.0, 0.0, 0.0)  # fixed rotation of b relative to a for a weld
 
 
+INERTIA_POWER_MAX_JOINTS = 30
+"""Most moving joints for which derive builds ``inertia_power`` unless the spec or command line says.
+
+P* has n^3 entries (27,000 at 30 joints, 216,000 at 60, about 14 instructions each) and no other
+generated function uses it (the dynamics' velocity terms are built without it): above 30 joints
+it was 69 % of a derive's instructions and memory (bench/README_derive_memory.md)."""
+
+
 @dataclass(frozen=True)
 class ArmSpec:
     """A validated arm: chains, closures, contact point and the independent joint set.
@@ -206,6 +214,10 @@ class ArmSpec:
         Loop closures (a closed chain); empty for a serial arm.
     independent : tuple of str, optional
         Qualified names of the independent joints of a closed chain.
+    inertia_power : bool or None, optional
+        Whether derive builds the ``inertia_power`` function (P*, n x n^2 outputs): True always,
+        False never, None (the key absent) only up to :data:`INERTIA_POWER_MAX_JOINTS` moving
+        joints (:attr:`derives_inertia_power`). Hashed only when set.
     source : str, optional
         The spec file, for messages (not compared, not hashed).
     notes : tuple of str, optional
@@ -221,6 +233,7 @@ class ArmSpec:
     contact: Frame
     closures: tuple[Closure, ...] = ()
     independent: tuple[str, ...] = ()
+    inertia_power: bool | None = None
     source: str = field(default="", compare=False)
     notes: tuple[str, ...] = field(default=(), compare=False)
 
@@ -261,6 +274,12 @@ class ArmSpec:
                      if l.joint.moving and l.joint.mimic is not None)
 
     @property
+    def derives_inertia_power(self) -> bool:
+        """Whether derive builds ``inertia_power``: :attr:`inertia_power` when set, else at most
+        :data:`INERTIA_POWER_MAX_JOINTS` moving joints."""
+        return self.inertia_power if self.inertia_power is not None else len(self.joints) <= INERTIA_POWER_MAX_JOINTS
+
+    @property
     def constrained(self) -> bool:
         """True when the joints are not all independent: loop closures or mimic joints."""
         return bool(self.closures) or bool(self.mimics)
@@ -281,6 +300,8 @@ class ArmSpec:
         d = asdict(self)
         d.pop("source")
         d.pop("notes")
+        if d["inertia_power"] is None:  # not set: left out, so specs without the key keep their hash
+            del d["inertia_power"]
         for c in d["chains"]:  # no mimic: the key is left out, so specs without one keep their hash
             for lk in c["links"]:
                 if lk["joint"]["mimic"] is None:

@@ -4,6 +4,7 @@ posture (eqs. 12, 19), and list the models the search path can see."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import shutil
 import sys
@@ -86,7 +87,7 @@ def _size(spec) -> str:
 
 
 def cmd_derive(args) -> int:
-    from impulsekit.modeling.export import DEFAULT_MAX_JOINTS, check_model_folder, derive
+    from impulsekit.modeling.export import DEFAULT_MAX_JOINTS, check_model_folder, derive, omitted_functions
     from impulsekit.modeling.spec import load_spec
 
     xyz = tuple(floats_n(args.contact_xyz, "--contact-xyz", 3)) if args.contact_xyz else None
@@ -103,9 +104,12 @@ def cmd_derive(args) -> int:
         progress.say(_size(spec))
     t0 = time.perf_counter()
     try:
-        path = derive(spec, out, progress=progress, max_joints=limit)
+        path = derive(spec, out, progress=progress, max_joints=limit, inertia_power=args.inertia_power)
     finally:
         progress.clear()
+    chosen = spec if args.inertia_power is None else dataclasses.replace(spec, inertia_power=args.inertia_power)
+    for name, why in omitted_functions(chosen).items():
+        print(f"{spec.name}: {name} {why}", file=sys.stderr)
     if Path(args.spec).suffix.lower() == ".urdf":
         from impulsekit.modeling.spec.parse import URDF_NAME_RULE
 
@@ -262,6 +266,10 @@ def register(sub) -> None:
                    "planar moves it in the horizontal plane (x, y, yaw), floating frees it (x, y, z, then ZYX Euler angles yaw, pitch, "
                    "roll, singular at pitch = +-90 deg); the joints are named planar.x ... or floating.x ... floating.roll")
     d.add_argument("--max-joints", type=int, metavar="N", help=MAX_JOINTS_HELP)
+    d.add_argument("--inertia-power", action=argparse.BooleanOptionalAction, default=None,
+                   help="build the inertia_power function (P*, n^3 entries) or not; replaces the spec's inertia_power key. "
+                   "Default: the spec's key, or, when absent, only up to 30 moving joints (above that P* is most of "
+                   "derive's time and memory and no other function needs it)")
     d.add_argument("--quiet", action="store_true", help="no progress (shown on stderr when it is a terminal, or with --verbose)")
     d.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                    help="progress lines on stderr even when it is not a terminal (and log what the library does)")

@@ -83,6 +83,10 @@ class ArtifactError(ImpulsekitError):
     """A generated model directory is missing, unknown, stale or does not match its manifest."""
 
 
+class FunctionNotDerivedError(ArtifactError):
+    """The model was derived without the function asked for (its manifest's ``omitted_functions`` says why and how to derive it)."""
+
+
 class InputError(ImpulsekitError, ValueError):
     """A runtime argument is invalid (wrong shape, non-finite, out of range)."""
 

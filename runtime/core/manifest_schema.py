@@ -179,6 +179,8 @@ def check_manifest(m, path) -> None:
             lambda x: isinstance(x, dict) and all(_safe_relative(k) and isinstance(v, str) and _SHA.match(v) for k, v in x.items()),
             "an object of relative paths inside the folder to sha256 digests", optional=True,
         )  # fmt: skip
+        _need(m, "omitted_functions", "omitted_functions", lambda x: isinstance(x, dict) and all(isinstance(v, str) for v in x.values()),
+              "an object of function names to reasons", optional=True)  # fmt: skip
         _closure(m, n)
         _spec(m)
     except _Bad as exc:
