@@ -47,9 +47,10 @@ DEFAULT_MAX_JOINTS = 40
 Raised from 24: with P* and the velocity terms built in casadi (O(n^3) and O(n^2) instead of
 the sympy body sums' O(n^4)) and I* from composite inertias, derive's CPU time grows about as
 n^1.7 from 6 to 12 joints and n^2.3 from 12 to 30 (bench/README_derive.md: 4.8 s CPU at 12 joints,
-38 s CPU and 536 MB peak RSS at 30, random spatial chains). Not 60: there the n^3 entries of
-``inertia_power`` (about 13 instructions each) and their C code dominate, and a 60-joint derive
-passed 2 GB of RSS before it finished; 40 should stay near 80 s CPU and 1.3 GB (n^2.3, n^3)."""
+38 s CPU and 536 MB peak RSS at 30, random spatial chains). With P* derived, 60 joints took
+2.4 GB; since ``inertia_power`` is left out above 30 moving joints by default
+(:data:`~impulsekit.modeling.spec.types.INERTIA_POWER_MAX_JOINTS`), a 60-joint chain derives in
+75 s CPU and 0.6 GB (bench/README_derive_memory.md), so this limit could be raised."""
 
 
 def _sha256(data: bytes) -> str:
