@@ -564,6 +564,7 @@ class Model:
         ndarray, shape (n, n, n) or (N, n, n, n)
             ``P[j, k, l]``: the velocity-product term of joint j for joints k, l.
         """
+        self.function("inertia_power")  # derived without P* (FunctionNotDerivedError): said before any assembly
         qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         p = self.evaluate("inertia_power", q=qa)["inertia_power"].reshape(-1, self.n, self.n, self.n)
         return p if batch else p[0]

@@ -131,3 +131,12 @@ def test_manifest_schema_checks_omitted_functions(tmp_path):
 def test_help_states_the_default_limit():
     proc = subprocess.run([sys.executable, "-m", "impulsekit.cli", "derive", "--help"], capture_output=True, text=True, cwd=ROOT)
     assert f"up to {spec_types.INERTIA_POWER_MAX_JOINTS} moving joints" in " ".join(proc.stdout.split())
+
+
+def test_closed_chain_says_so_before_assembling(tmp_path):
+    out = tmp_path / "dual_arm"
+    assert _derive_cli(ROOT / "modeling" / "specs" / "dual_arm.toml", out, "--no-inertia-power").returncode == 0
+    model = ik.load(out)
+    with pytest.raises(FunctionNotDerivedError, match="--inertia-power"):
+        model.inertia_power([0.1] * model.n)  # a posture that does not assemble: the missing function is said first
+    assert "inertia_power" not in model.function_names and {"inertia", "joint_kic", "closure"} <= set(model.function_names)
