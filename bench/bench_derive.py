@@ -68,7 +68,8 @@ def worker(n: int, out: str) -> None:
         "functions": marks.get("files", math.nan) - marks.get("translation", math.nan), "files": total - marks.get("files", math.nan),
         "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "model_mb": size / 1e6,
         "instructions": sum(int(e["instructions"]) for e in manifest["functions"].values()),
-        "inertia_power_instructions": int(manifest["functions"]["inertia_power"]["instructions"]),
+        # 0: not derived (above 30 moving joints by default, bench/README_derive_memory.md)
+        "inertia_power_instructions": int(manifest["functions"].get("inertia_power", {}).get("instructions", 0)),
     }))  # fmt: skip
 
 
