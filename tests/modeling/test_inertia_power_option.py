@@ -119,8 +119,7 @@ def test_library_default_omits_it_above_the_limit(tmp_path, monkeypatch):
 
 
 def test_manifest_schema_checks_omitted_functions(tmp_path):
-    out = tmp_path / "off"
-    assert _derive_cli(_spec_with(tmp_path, None), out, "--no-inertia-power").returncode == 0
+    out = derive(load_spec(HUMAN), tmp_path / "off", inertia_power=False)
     m = _manifest(out)
     m["omitted_functions"] = {"inertia_power": 3}
     (out / "manifest.json").write_text(json.dumps(m))
