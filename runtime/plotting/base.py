@@ -10,11 +10,26 @@ import numpy as np
 UNREACHABLE = "#d9d9d9"
 
 
+DPI = 110
+
+
 def _save(fig, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    if not str(path).endswith(".png"):
+        fig.savefig(path, dpi=DPI, bbox_inches="tight")
+        return path
+    # bbox_inches="tight" would lay the whole figure out once (a draw with rendering disabled)
+    # before the real draw; the tight box measured on an Agg renderer at the output dpi is the
+    # same box, and the PNG then costs one draw
+    from matplotlib import rcParams
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    fig.set_dpi(DPI)
+    bbox = fig.get_tightbbox(canvas.get_renderer()).padded(rcParams["savefig.pad_inches"])
     # fixed metadata keeps the PNG bytes reproducible
-    fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": "impulsekit", "Creation Time": None} if str(path).endswith(".png") else None)
+    fig.savefig(path, dpi=DPI, bbox_inches=bbox, metadata={"Software": "impulsekit", "Creation Time": None})
     return path
 
 

@@ -40,3 +40,43 @@ def test_a_figure_is_written_under_the_users_backend(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["svg", "False"]  # no pyplot: no global figure state either
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _figure_reaching_outside(kind: str):
+    """A figure whose content extends past its canvas: a colour bar and a legend outside the axes (a
+    map), or 3-D axes (the surfaces); the tight box must grow the canvas to hold them."""
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4.0, 3.0))
+    z = np.add.outer(np.linspace(0, 1, 7), np.linspace(0, 2, 9))
+    if kind == "3d":
+        ax = fig.add_subplot(1, 1, 1, projection="3d")
+        X, Y = np.meshgrid(np.arange(9), np.arange(7))
+        ax.plot_surface(X, Y, z, cmap="viridis", linewidth=0)
+        ax.set_title("a surface")
+    else:
+        ax = fig.subplots()
+        pc = ax.pcolormesh(np.arange(9), np.arange(7), z, shading="nearest")
+        fig.colorbar(pc, cax=ax.inset_axes([1.04, 0.0, 0.05, 1.0])).set_label("F_imp [N s]")
+        ax.plot([0, 8], [3, 3], "r-", label="a stroke drawn under the axes")
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), frameon=False)
+        ax.set_title("a map\nof two lines")
+    return fig
+
+
+@pytest.mark.parametrize("kind", ["map", "3d"])
+def test_save_draws_a_figure_once_and_writes_the_tight_png(tmp_path, kind):
+    """The one-draw save crops exactly as ``bbox_inches="tight"`` (the same PNG bytes) without its
+    extra layout draw."""
+    from impulsekit.plotting.base import DPI, _save
+
+    ref = _figure_reaching_outside(kind)
+    ref.savefig(tmp_path / "ref.png", dpi=DPI, bbox_inches="tight", metadata={"Software": "impulsekit", "Creation Time": None})
+    fig = _figure_reaching_outside(kind)
+    draws = []
+    real = fig.draw
+    fig.draw = lambda renderer: (draws.append(1), real(renderer))[1]
+    _save(fig, tmp_path / "new.png")
+    assert len(draws) == 1
+    assert (tmp_path / "new.png").read_bytes() == (tmp_path / "ref.png").read_bytes()
