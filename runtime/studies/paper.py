@@ -31,15 +31,15 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-
-from impulsekit.analysis import grid, impulse_map, intervals, stroke_profile
+from impulsekit.analysis import stroke_profile
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
 from impulsekit.model import load
 from impulsekit.posture import PostureSolver, presets
+from impulsekit.studies import paper_human as ph
 from impulsekit.studies import paper_points as pp
 from impulsekit.studies.paper_figures import figure_index
+from impulsekit.studies.paper_human import _ratio
 
 log = logging.getLogger(__name__)
 
@@ -75,109 +75,6 @@ OTHER_POLICY = "horizontal_tool"
 OPTIMAL_POLICY = "impulse_optimal"  # impulsekit.optimize: F_imp maximised over the posture at each point
 
 
-def _ratio(a: float, b: float) -> float:
-    return a / b if b and math.isfinite(a) and math.isfinite(b) else math.nan
-
-
-def _map_findings(soft, hard, policy: str, description: str) -> dict:
-    """Ratios of the soft and hard maps (findings a, b) and the best stroke height (c)."""
-    upper, lower = soft.region("upper"), soft.region("lower")
-    both = soft.reachable & lower
-    res: dict = {
-        "posture_policy": policy,
-        "policy_description": description,
-        "reachable_fraction": {"upper": float(np.mean(soft.reachable[upper])), "lower": float(np.mean(soft.reachable[lower]))},
-        "mean_impulse": {
-            "soft_upper": soft.mean(upper), "soft_lower": soft.mean(lower),
-            "hard_upper": hard.mean(upper), "hard_lower": hard.mean(lower),
-        },
-        "lower_over_upper": _ratio(soft.mean(lower), soft.mean(upper)),
-        "hard_over_soft": float(np.mean(hard.impulse[both] / soft.impulse[both])) if both.any() else math.nan,
-        "max_impulse_soft": dict(zip(("x", "y", "impulse"), soft.argmax())),
-    }
-    try:
-        res["best_stroke_y"], res["best_stroke_mean_impulse"] = soft.best_stroke()
-    except InputError:
-        res["best_stroke_y"], res["best_stroke_mean_impulse"] = math.nan, math.nan
-    return res
-
-
-def _geometry(model, solver, cfg: dict, res: dict) -> list:
-    """Sensitivity study of finding (d): the geometry at the best stroke height against y = -0.1 m
-    at the workspace centre; fills ``res["workspace_geometry"]``."""
-    gx = cfg["geometry_x"]
-    geoms = []
-    for label, gy in (("optimal", res["best_stroke_y"]), ("non-optimal", cfg["nonoptimal_y"])):
-        if not math.isfinite(gy):
-            continue
-        sol = solver.solve(np.array([[gx, gy]]))
-        if not sol.reachable[0]:
-            continue
-        entry, g = pp.geometry_entry(model, sol.q[0], (gx, gy), cfg)
-        res.setdefault("workspace_geometry", {})[label] = entry
-        geoms.append((f"{label} region (x, y) = ({gx:g}, {gy:.2f})", g))
-    return geoms
-
-
-def _optimal_vs_nonoptimal(soft, cfg: dict, res: dict) -> None:
-    """The comparison at every x of the workspace, from the map rows nearest the two heights,
-    and whether the optimal posture's geometry is the larger (the sensitivity study of d)."""
-    if math.isfinite(res["best_stroke_y"]):
-        io = int(np.argmin(abs(soft.y - res["best_stroke_y"])))
-        inn = int(np.argmin(abs(soft.y - cfg["nonoptimal_y"])))
-        ok = soft.reachable[io] & soft.reachable[inn]
-        better = ok & (soft.impulse[io] > soft.impulse[inn])
-        res["optimal_better_at_x"] = [float(v) for v in soft.x[better]]
-        res["optimal_better_at_x_intervals"] = intervals(soft.x, better)  # gaps stay visible
-        res["optimal_better_fraction"] = float(better.sum() / ok.sum()) if ok.any() else math.nan
-    gm = res.get("workspace_geometry", {})
-    res["workspace_geometry_optimal_larger"] = (
-        pp.geometry_larger(gm["optimal"], gm["non-optimal"]) if "optimal" in gm and "non-optimal" in gm else None
-    )
-
-
-def _profiles(model, solver, cfg: dict, res: dict) -> list:
-    """Stroke profiles at the best and the non-optimal height; fills ``res["stroke_mean_impulse"]``."""
-    profiles = []
-    for label, py, style in (("optimal", res["best_stroke_y"], "-"), ("non-optimal", cfg["nonoptimal_y"], "--")):
-        if math.isfinite(py):
-            p = stroke_profile(model, py, *cfg["x"], speed=cfg["speed"], workpiece_mass="soft", solver=solver)
-            profiles.append((label, p, style))
-            res.setdefault("stroke_mean_impulse", {})[label] = {"y": py, "mean": p.mean(), "fully_reachable": p.fully_reachable()}
-    return profiles
-
-
-def _human_figures(model, cfg: dict, res: dict, maps: dict, geoms: dict, profiles: list, out: Path, tag: str) -> None:
-    """Figs. 5, 6 (maps and surfaces), 7 (at the paper's points, and the workspace sensitivity
-    study) and the stroke profiles of one policy."""
-    from impulsekit.plotting import figures as plots
-
-    policy = res["posture_policy"]
-    soft, hard = maps["soft"], maps["hard"]
-    plots.plot_map(soft, out / f"{tag}_fig5a_soft_upper.png", region="upper")
-    plots.plot_map(soft, out / f"{tag}_fig5b_soft_lower.png", region="lower", stroke="best")
-    plots.plot_map(hard, out / f"{tag}_fig6_hard_lower.png", region="lower", stroke=(res["best_stroke_y"], "best stroke height of the soft map"))
-    plots.plot_map_surface(
-        [("(a) soft, upper region", soft, "upper"), ("(b) soft, lower region", soft, "lower"), ("hard, lower region", hard, "lower")],
-        out / f"{tag}_fig5_fig6_surfaces.png",
-        f"human arm: external impulse at {cfg['speed']} m/s along +x, posture policy {policy}",
-    )
-    pts = res["paper_points"]
-    if geoms["paper"]:
-        verdict = "optimal larger: (d) holds" if pts["holds"] else "optimal not larger: (d) does not hold"
-        o, n = (pts["geometry"][k]["along_saw_per_speed"]["normalized_workpiece"] for k in ("optimal", "non-optimal"))
-        plots.plot_geometry(model, geoms["paper"], out / f"{tag}_fig7_geometry.png",
-                            f"human arm: normalised external impulse geometry at Fig. 7's points, policy {policy}\n"
-                            f"along the saw with the chip {o:.3f} vs {n:.3f} kg; {verdict}")
-    if geoms["workspace"]:
-        held = res["workspace_geometry_optimal_larger"]
-        plots.plot_geometry(model, geoms["workspace"], out / f"{tag}_fig7_sensitivity_geometry.png",
-                            f"human arm: Fig. 7's comparison inside the test workspace (sensitivity study), policy {policy}\n"
-                            + ("(d) holds here" if held else "(d) does not hold here" if held is False else "(d) not evaluated here"))
-    if profiles:
-        plots.plot_profiles(profiles, out / f"{tag}_stroke_profiles.png", "human arm: impulse profile of a sawing stroke")
-
-
 def analyse_human(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None], cfg: dict = HUMAN,
                   dual=None) -> dict:
     """Maps, ratios, best stroke, geometry and profiles of the human arm under one policy.
@@ -207,54 +104,10 @@ def analyse_human(model, policy: str, out: Path | None, figures: bool, progress:
         The findings' numbers under ``policy``: map ratios, best stroke, paper points, geometry,
         profiles (and ``dual_arm``).
     """
-    solver = pp.CachedSolver(PostureSolver(model, policy))  # both maps, and the strokes below, share their points
-    x = grid(*cfg["x"], cfg["step"])
-    y = grid(*cfg["y"], cfg["step"])
-    maps = {}
-    for mat in cfg["materials"]:
-        progress(f"human arm, {policy}: {mat} map")
-        maps[mat] = impulse_map(model, x, y, solver=solver, direction=cfg["direction"], speed=cfg["speed"], workpiece_mass=mat)
-    res = _map_findings(maps["soft"], maps["hard"], policy, solver.policy.description)
-    res["paper_points"], paper_geoms = pp.at_paper_points(model, solver, cfg)
-    geoms = {"paper": paper_geoms, "workspace": _geometry(model, solver, cfg, res)}
-    _optimal_vs_nonoptimal(maps["soft"], cfg, res)
-    profiles = _profiles(model, solver, cfg, res)
-    tag = f"human_arm_{policy}"
-    if out is not None:
-        for mat, mp in maps.items():
-            mp.to_csv(out / f"{tag}_{mat}_map.csv")
-        if figures:
-            progress(f"human arm, {policy}: figures")
-            _human_figures(model, cfg, res, maps, geoms, profiles, out, tag)
-    if dual is not None:
-        progress(f"dual arm, {policy}: hard strokes (Fig. 10a)")
-        res["dual_arm"] = _fig10_dual(dual, model, solver, cfg, out, figures and policy == MAIN_POLICY, policy)
-    return res
-
-
-def _fig10_dual(dual, single, solver, cfg: dict, out: Path | None, figures: bool, policy: str) -> dict:
-    """Fig. 10a read as its text says: the dual arm sawing hard material at the optimal and the
-    non-optimal height; CSV per stroke, the figure with the single arm's strokes beside."""
-    profs = pp.dual_stroke_profiles(dual, single, solver, cfg, "hard")
-    res: dict = {"model": dual.name, "posture_policy": policy, "workpiece_mass": "hard", "speed": cfg["speed"], "stroke_x": list(cfg["x"]),
-                 "left_arm": "the single arm's posture under the policy; the right arm from the closure"}
-    for key in ("dual", "single"):
-        d, o, n = profs[key], profs[key]["optimal"], profs[key]["non-optimal"]
-        res[key] = {lab: {"y": p.height, "mean": p.mean(), "fully_reachable": p.fully_reachable()} for lab, p in d.items()}
-        res[key]["comparison"] = pp.compare_profiles(o, n)
-    if out is not None:
-        for lab, p in profs["dual"].items():
-            p.to_csv(out / f"{dual.name}_{policy}_hard_{lab.replace('-', '')}_profile.csv")
-        if figures:
-            from impulsekit.plotting import figures as plots
-
-            lines = [(f"dual arm, {lab}", p, st) for (lab, p), st in zip(profs["dual"].items(), ("-", "--"))]
-            lines += [(f"single arm, {lab}", p, st) for (lab, p), st in zip(profs["single"].items(), (":", "-."))]
-            c = res["dual"]["comparison"]
-            plots.plot_profiles(lines, out / f"{dual.name}_{policy}_fig10a_hard_profiles.png",
-                                f"dual arm ({dual.name}): simulated impulse profile, hard material (Fig. 10a, dual-arm reading)\n"
-                                f"optimal/non-optimal over the {c['common_chips']} chips both heights reach: {c['optimal_over_nonoptimal']:.3f}")
-    return res
+    solver = ph.solver_for(model, policy)
+    maps = ph.map_part(model, solver, cfg, out, figures, progress)
+    fixed = ph.fixed_part(model, solver, cfg, out, figures, progress, dual=dual)
+    return ph.assemble(maps, fixed, cfg, out, figures, policy == MAIN_POLICY)
 
 
 def analyse_testbed(model, policy: str, out: Path | None, figures: bool, progress: Callable[[str], None]) -> dict:
@@ -419,10 +272,12 @@ def finding_d(per_policy: dict) -> dict:
                    "holds": all(r["holds"] for r in reached.values()) if reached else None}
 
 
-def _human_job(policy: str, out: Path | None, figures: bool, cfg: dict) -> tuple[dict, list[str]]:
-    """:func:`analyse_human` of ``policy`` (with the dual arm) in a process of its own: the result and its progress messages."""
+def _maps_job(policy: str, out: Path | None, figures: bool, cfg: dict) -> tuple[dict, list[str]]:
+    """The maps' half of :func:`analyse_human` (:func:`~impulsekit.studies.paper_human.map_part`) of
+    ``policy`` in a process of its own: its result and its progress messages."""
     msgs: list[str] = []
-    return analyse_human(load(HUMAN["model"]), policy, out, figures, msgs.append, cfg, dual=load(DUAL_MODEL)), msgs
+    model = load(HUMAN["model"])
+    return ph.map_part(model, ph.solver_for(model, policy), cfg, out, figures, msgs.append), msgs
 
 
 def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progress: Callable[[str], None] | None = None,
@@ -442,8 +297,8 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
         ``HUMAN["step"]`` (0.01 m). A coarser grid (e.g. 0.02 m) gives the same verdicts faster.
     workers : int, optional
         Processes to use (default: the usable cores). With 2 or more, the impulse-optimal policy's
-        human-arm analysis runs in a second process beside the other policies (the same numbers;
-        its progress messages arrive when it is done).
+        human-arm maps and what depends on them run in a second process beside the rest (the
+        same numbers; its progress messages arrive when it is done).
 
     Returns
     -------
@@ -470,11 +325,12 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     policies = [p for p in (MAIN_POLICY, OTHER_POLICY, OPTIMAL_POLICY) if p in presets(human)]
     from impulsekit.studies import _parallel
 
-    # the impulse-optimal maps take longer than the other policies together: in a second process
+    # the impulse-optimal maps take longer than the other policies together: in a second process,
+    # while this one does the rest, that policy's fixed points (Fig. 7's, the strokes) included
     nproc = _parallel.usable_cores() if workers is None else int(workers)
-    job = _parallel.submit(_human_job, OPTIMAL_POLICY, outp, figures, cfg, workers=nproc) if OPTIMAL_POLICY in policies else None
+    job = _parallel.submit(_maps_job, OPTIMAL_POLICY, outp, figures, cfg, workers=nproc) if OPTIMAL_POLICY in policies else None
     if job is not None:
-        progress(f"human arm, {OPTIMAL_POLICY}: maps, figures and Fig. 10a in a second process")
+        progress(f"human arm, {OPTIMAL_POLICY}: maps and their figures in a second process")
     humans, testbeds = {}, {}
     try:
         for pol in policies:
@@ -482,9 +338,11 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
                 humans[pol] = analyse_human(human, pol, outp, figures, progress, cfg, dual=dual)
             testbeds[pol] = analyse_testbed(testbed, pol, outp, figures and pol == MAIN_POLICY, progress)
         if job is not None:
-            humans[OPTIMAL_POLICY], msgs = job.result()
+            fixed = ph.fixed_part(human, ph.solver_for(human, OPTIMAL_POLICY), cfg, outp, figures, progress, dual=dual)
+            maps, msgs = job.result()
             for msg in msgs:
                 progress(msg)
+            humans[OPTIMAL_POLICY] = ph.assemble(maps, fixed, cfg, outp, figures, OPTIMAL_POLICY == MAIN_POLICY)
     except BaseException:
         if job is not None:
             job.cancel()

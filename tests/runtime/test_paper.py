@@ -228,3 +228,26 @@ def test_the_command_keeps_the_papers_grid():
 
     assert build_parser().parse_args(["paper"]).step is None
     assert HUMAN["step"] == 0.01
+
+
+def test_the_halves_apart_give_what_one_process_gives(tmp_path):
+    """The maps' half and the fixed points' half with solvers of their own (as in two processes),
+    joined, give :func:`analyse_human`'s result key for key, and the same CSV and PNG bytes."""
+    from impulsekit.model import load
+    from impulsekit.studies import paper_human as ph
+    from impulsekit.studies.paper import HUMAN, analyse_human
+
+    human, dual = load("human_arm"), load("dual_arm")
+    cfg = HUMAN | {"step": 0.05}
+    one, two = tmp_path / "one", tmp_path / "two"
+    one.mkdir(), two.mkdir()
+    ref = analyse_human(human, "straight_wrist", one, True, lambda m: None, cfg, dual=dual)
+    fixed = ph.fixed_part(human, ph.solver_for(human, "straight_wrist"), cfg, two, True, lambda m: None, dual=dual)
+    maps = ph.map_part(human, ph.solver_for(human, "straight_wrist"), cfg, two, True, lambda m: None)
+    got = ph.assemble(maps, fixed, cfg, two, True, True)
+    assert json.dumps(got) == json.dumps(ref)
+    assert {"paper_points", "workspace_geometry", "stroke_mean_impulse", "dual_arm"} <= set(got)
+    names = sorted(p.name for p in one.iterdir())
+    assert names == sorted(p.name for p in two.iterdir()) and "human_arm_straight_wrist_stroke_profiles.png" in names
+    for name in names:
+        assert (one / name).read_bytes() == (two / name).read_bytes(), name
