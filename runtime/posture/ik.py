@@ -26,6 +26,7 @@ from impulsekit.posture.registry import IKResult, policy_solver
 TOL = 1e-10  # residual norm accepted as converged, m (and rad)
 STOP_TOL = 1e-3 * TOL  # Newton stops below this: the step after TOL brings a posture to round-off, as a fixed count did
 ITERATIONS = 40
+CHUNK = 512  # columns per mapped casadi call of the IK system
 
 
 class _Newton:
@@ -57,19 +58,50 @@ class _Newton:
             r = ca.vertcat(r, model.function("contact_orientation")(q) - policy.tool_angle)
         if closure_rows:
             r = ca.vertcat(r, model.function("closure")(q)[0])
-        self.system = ca.Function("ik_system", [u, t], [r, ca.jacobian(r, u)], ["u", "t"], ["residual", "jacobian"])
-        self.qfun = ca.Function("ik_q", [u], [q])
+        self.system = ca.Function("ik_system", [u, t], [r, ca.densify(ca.jacobian(r, u))], ["u", "t"], ["residual", "jacobian"])
+        self.fixed = [(int(i), float(v)) for i, v in policy.fixed]
+        self.n = n
+        self._chunk: tuple | None = None
+
+    def __getstate__(self):
+        return self.__dict__ | {"_chunk": None}  # casadi's buffers hold raw pointers: rebuilt on first use
+
+    def q(self, u: np.ndarray) -> np.ndarray:
+        """u (K, f) -> every joint (K, n): the free joints from u, the fixed ones at their values."""
+        q = np.zeros((len(u), self.n))
+        for i, v in self.fixed:
+            q[:, i] = v
+        q[:, self.free] = u
+        return q
+
+    def evaluate(self, x: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x (K, f), t (K, m) -> residual (K, rows), Jacobian (K, rows, f): the system mapped over
+        CHUNK columns, fed chunk by chunk through casadi's zero-copy buffers (no DM conversion)."""
+        f, rows = len(self.free), self.rows
+        if self._chunk is None:
+            fm = self.system.map(CHUNK, "serial")
+            scratch = (np.zeros((CHUNK, f)), np.zeros((CHUNK, t.shape[1])), np.zeros((CHUNK, rows)), np.zeros((CHUNK, f, rows)))
+            buf, trigger = fm.buffer()
+            for i, a in enumerate(scratch[:2]):
+                buf.set_arg(i, memoryview(a))
+            for i, a in enumerate(scratch[2:]):
+                buf.set_res(i, memoryview(a))
+            self._chunk = (fm, buf, trigger, scratch)
+        _, _, trigger, (ux, ut, ur, uj) = self._chunk
+        K = len(x)
+        r, J = np.empty((K, rows)), np.empty((K, rows, f))
+        for a in range(0, K, CHUNK):
+            b = min(K, a + CHUNK)
+            ux[: b - a], ut[: b - a] = x[a:b], t[a:b]
+            trigger()
+            r[a:b] = ur[: b - a]
+            J[a:b] = uj[: b - a].transpose(0, 2, 1)  # each column's Jacobian block is column-major
+        return r, J
 
     def run(self, u0: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """u0 (K, f), targets (K, m) -> (u (K, f), residual norm (K,))."""
-        f, rows = len(self.free), self.rows
-
-        def system(x, index):
-            # columns side by side: casadi evaluates the function once per column
-            r, J = self.system(ca.DM(x.T), ca.DM(targets[index].T))
-            return np.asarray(r.full()).T, np.asarray(J.full()).reshape(rows, len(index), f).transpose(1, 0, 2)
-
-        res = newton.solve(system, None, u0, tol=STOP_TOL, max_iterations=ITERATIONS, max_step=0.5)
+        res = newton.solve(lambda x, index: self.evaluate(x, targets[index]), None, u0, tol=STOP_TOL, max_iterations=ITERATIONS,
+                           max_step=0.5)
         return res.x, res.residual
 
 
@@ -144,7 +176,7 @@ class PostureSolver:
         u0 = np.repeat(self.seeds, K, axis=0)  # seed-major
         tt = np.tile(T, (S, 1))
         u, res = self.newton.run(u0, tt)
-        q = np.asarray(self.newton.qfun.map(K * S)(ca.DM(u.T)).full()).T
+        q = self.newton.q(u)
         q = wrap_into_limits(q, model.all_joint_types, model.joint_limits)
         conv = np.isfinite(res) & (res < TOL) & np.all(np.isfinite(q), axis=1)
         lo, hi = model.joint_limits[:, 0], model.joint_limits[:, 1]
@@ -164,13 +196,15 @@ class PostureSolver:
         reasons = []
         convK = conv.reshape(S, K)
         limK = (conv & inlim).reshape(S, K)
+        # per target, the joints some converged solution violates
+        viol = (((q < lo - 1e-9) | (q > hi + 1e-9)).reshape(S, K, n) & convK[:, :, None]).any(axis=0)
         for k in range(K):
             if reach[k]:
                 reasons.append("")
             elif not convK[:, k].any():
                 reasons.append("outside the reach of the arm under this policy")
             elif not limK[:, k].any():
-                bad = sorted({model.joints[j] for s in range(S) if convK[s, k] for j in np.nonzero((q[s * K + k] < lo - 1e-9) | (q[s * K + k] > hi + 1e-9))[0]})
+                bad = sorted(model.joints[j] for j in np.flatnonzero(viol[k]))
                 reasons.append("every solution violates the joint limits of " + ", ".join(bad))
             else:
                 reasons.append("no solution on the policy's branch (" + ", ".join(f"{model.joints[j]} {'>=' if s > 0 else '<='} 0" for j, s in self.policy.branch) + ")")

@@ -114,3 +114,40 @@ def test_impulse_optimal_without_optimize_loaded_names_the_import():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "InputError" in out and "`import impulsekit.optimize.policy` first" in out
     assert out.strip().endswith("ImpulseOptimalPostures")
+
+
+def test_batched_system_across_chunks_matches_forward_kinematics_and_finite_differences(human_arm):
+    """The IK system fed to casadi chunk by chunk (zero-copy buffers): the residual is the contact
+    position from the model's forward kinematics minus the target, the Jacobian its central finite
+    difference, for a batch spanning several chunks and a partial last one."""
+    from impulsekit.posture.ik import CHUNK
+
+    solver = PostureSolver(human_arm, "straight_wrist")
+    nw = solver.newton
+    rng = np.random.default_rng(3)
+    K = 2 * CHUNK + 37
+    u = rng.uniform(-1.5, 1.5, (K, len(nw.free)))
+    t = rng.uniform(-0.5, 0.5, (K, 2))
+    r, J = nw.evaluate(u, t)
+    assert r.shape == (K, nw.rows) and J.shape == (K, nw.rows, len(nw.free))
+    pos = np.array([human_arm.contact_position(q, check_limits=False) for q in nw.q(u)[:, human_arm.independent_index]])
+    assert np.allclose(r, pos - t, atol=1e-12)
+    h = 1e-6
+    for c in range(len(nw.free)):
+        e = np.zeros_like(u)
+        e[:, c] = h
+        fd = (nw.evaluate(u + e, t)[0] - nw.evaluate(u - e, t)[0]) / (2 * h)
+        assert np.allclose(J[:, :, c], fd, atol=1e-7)
+
+
+def test_a_target_gets_the_same_posture_alone_and_inside_a_large_batch(human_arm):
+    """Problems of one batch are independent: chunk boundaries and the batch's other targets change nothing."""
+    solver = PostureSolver(human_arm, "horizontal_tool")
+    rng = np.random.default_rng(5)
+    T = np.c_[rng.uniform(0.3, 0.7, 700), rng.uniform(-0.5, 0.3, 700)]
+    big = solver.solve(T)
+    assert 0 < big.reachable.sum() < len(T)  # both kinds in the batch
+    for k in (0, 63, 64, 65, 511, 512, 699):
+        one = solver.solve(T[k])
+        assert one.reachable[0] == big.reachable[k] and one.reason[0] == big.reason[k]
+        assert np.array_equal(one.q[0], big.q[k], equal_nan=True)
