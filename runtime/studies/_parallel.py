@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 
@@ -46,9 +47,36 @@ class Job:
     def __init__(self, fn: Callable, *args):
         self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
         self._future: Future = self._pool.submit(fn, *args)
+        self._next: Future | None = None
+
+    def then(self, fn: Callable, make_args: Callable) -> None:
+        """Run ``fn(*make_args(result))`` in the same child as soon as this job's result is in.
+
+        A thread of the caller waits for the result and hands the follow-up to the child at once,
+        while the caller goes on (with that result, from :meth:`result`); :meth:`next_result`
+        waits for the follow-up.
+
+        Parameters
+        ----------
+        fn : callable
+            A module-level function; its arguments and result must pickle.
+        make_args : callable
+            Called with this job's result (in the caller), returns the tuple of ``fn``'s arguments.
+        """
+        nxt: Future = Future()
+
+        def relay():
+            try:
+                f = self._pool.submit(fn, *make_args(self._future.result()))
+                nxt.set_result(f.result())
+            except BaseException as e:  # noqa: BLE001  (the first job's error, a cancelled pool: raised by next_result)
+                nxt.set_exception(e)
+
+        threading.Thread(target=relay, name="impulsekit-relay", daemon=True).start()
+        self._next = nxt
 
     def result(self):
-        """Wait for the child.
+        """Wait for the child (its first job; the pool stays up for a follow-up given to :meth:`then`).
 
         Returns
         -------
@@ -57,6 +85,20 @@ class Job:
         """
         try:
             return self._future.result()
+        finally:
+            if self._next is None:
+                self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def next_result(self):
+        """Wait for the follow-up given to :meth:`then`.
+
+        Returns
+        -------
+        object
+            What the follow-up returned (its exception, or the first job's, is raised here).
+        """
+        try:
+            return self._next.result()
         finally:
             self._pool.shutdown(wait=True, cancel_futures=True)
 

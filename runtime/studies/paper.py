@@ -272,12 +272,29 @@ def finding_d(per_policy: dict) -> dict:
                    "holds": all(r["holds"] for r in reached.values()) if reached else None}
 
 
-def _maps_job(policy: str, out: Path | None, figures: bool, cfg: dict) -> tuple[dict, list[str]]:
-    """The maps' half of :func:`analyse_human` (:func:`~impulsekit.studies.paper_human.map_part`) of
-    ``policy`` in a process of its own: its result and its progress messages."""
+_CHILD: dict = {}  # in the second process: the human arm and its solver per policy, shared by its jobs
+
+
+def _child_solver(policy: str) -> tuple:
+    if policy not in _CHILD:
+        model = load(HUMAN["model"])
+        _CHILD[policy] = (model, ph.solver_for(model, policy))
+    return _CHILD[policy]
+
+
+def _maps_job(policy: str, out: Path | None, cfg: dict) -> tuple[dict, list[str]]:
+    """:func:`~impulsekit.studies.paper_human.maps_half` of ``policy`` in the second process: its
+    result and its progress messages. It draws nothing (nor imports matplotlib): the first
+    process draws the maps while this one goes on with :func:`_best_height_job`."""
     msgs: list[str] = []
-    model = load(HUMAN["model"])
-    return ph.map_part(model, ph.solver_for(model, policy), cfg, out, figures, msgs.append), msgs
+    model, solver = _child_solver(policy)
+    return ph.maps_half(model, solver, cfg, out, msgs.append), msgs
+
+
+def _best_height_job(policy: str, cfg: dict, best_y: float) -> dict:
+    """:func:`~impulsekit.studies.paper_human.best_height_half` of ``policy`` in the second process."""
+    model, solver = _child_solver(policy)
+    return ph.best_height_half(model, solver, cfg, best_y)
 
 
 def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progress: Callable[[str], None] | None = None,
@@ -297,8 +314,9 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
         ``HUMAN["step"]`` (0.01 m). A coarser grid (e.g. 0.02 m) gives the same verdicts faster.
     workers : int, optional
         Processes to use (default: the usable cores). With 2 or more, the impulse-optimal policy's
-        human-arm maps and what depends on them run in a second process beside the rest (the
-        same numbers; its progress messages arrive when it is done).
+        human-arm maps and what depends on them run in a second process beside the rest, and
+        this one draws them (the same numbers and files; its progress messages arrive when its
+        maps are done).
 
     Returns
     -------
@@ -320,17 +338,18 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
     if outp is not None:
         outp.mkdir(parents=True, exist_ok=True)
     human = load(HUMAN["model"])
-    testbed = load(TESTBED["model"])
-    dual = load(DUAL_MODEL)
     policies = [p for p in (MAIN_POLICY, OTHER_POLICY, OPTIMAL_POLICY) if p in presets(human)]
     from impulsekit.studies import _parallel
 
     # the impulse-optimal maps take longer than the other policies together: in a second process,
-    # while this one does the rest, that policy's fixed points (Fig. 7's, the strokes) included
+    # started first, while this one does the rest, that policy's fixed points (Fig. 7's, the strokes) included
     nproc = _parallel.usable_cores() if workers is None else int(workers)
-    job = _parallel.submit(_maps_job, OPTIMAL_POLICY, outp, figures, cfg, workers=nproc) if OPTIMAL_POLICY in policies else None
+    job = _parallel.submit(_maps_job, OPTIMAL_POLICY, outp, cfg, workers=nproc) if OPTIMAL_POLICY in policies else None
     if job is not None:
-        progress(f"human arm, {OPTIMAL_POLICY}: maps and their figures in a second process")
+        job.then(_best_height_job, lambda r: (OPTIMAL_POLICY, cfg, r[0]["findings"]["best_stroke_y"]))
+        progress(f"human arm, {OPTIMAL_POLICY}: maps and the best height's stroke and geometry in a second process")
+    testbed = load(TESTBED["model"])
+    dual = load(DUAL_MODEL)
     humans, testbeds = {}, {}
     try:
         for pol in policies:
@@ -339,10 +358,16 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
             testbeds[pol] = analyse_testbed(testbed, pol, outp, figures and pol == MAIN_POLICY, progress)
         if job is not None:
             fixed = ph.fixed_part(human, ph.solver_for(human, OPTIMAL_POLICY), cfg, outp, figures, progress, dual=dual)
-            maps, msgs = job.result()
+            half, msgs = job.result()
             for msg in msgs:
                 progress(msg)
-            humans[OPTIMAL_POLICY] = ph.assemble(maps, fixed, cfg, outp, figures, OPTIMAL_POLICY == MAIN_POLICY)
+            if outp is not None and figures:  # while the second process works at the best height
+                progress(f"human arm, {OPTIMAL_POLICY}: figures of the maps")
+                ph.map_figures(cfg, half, outp)
+            part = ph.join_map_halves(half, job.next_result())
+            if outp is not None and figures:
+                ph.workspace_figure(human, part, outp)
+            humans[OPTIMAL_POLICY] = ph.assemble(part, fixed, cfg, outp, figures, OPTIMAL_POLICY == MAIN_POLICY)
     except BaseException:
         if job is not None:
             job.cancel()

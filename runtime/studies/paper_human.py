@@ -68,21 +68,18 @@ def _geometry(model, solver, cfg: dict, res: dict) -> list:
     return geoms
 
 
-def _optimal_vs_nonoptimal(soft, cfg: dict, res: dict) -> None:
-    """The comparison at every x of the workspace, from the map rows nearest the two heights,
-    and whether the optimal posture's geometry is the larger (the sensitivity study of d)."""
-    if math.isfinite(res["best_stroke_y"]):
-        io = int(np.argmin(abs(soft.y - res["best_stroke_y"])))
-        inn = int(np.argmin(abs(soft.y - cfg["nonoptimal_y"])))
-        ok = soft.reachable[io] & soft.reachable[inn]
-        better = ok & (soft.impulse[io] > soft.impulse[inn])
-        res["optimal_better_at_x"] = [float(v) for v in soft.x[better]]
-        res["optimal_better_at_x_intervals"] = intervals(soft.x, better)  # gaps stay visible
-        res["optimal_better_fraction"] = float(better.sum() / ok.sum()) if ok.any() else math.nan
-    gm = res.get("workspace_geometry", {})
-    res["workspace_geometry_optimal_larger"] = (
-        pp.geometry_larger(gm["optimal"], gm["non-optimal"]) if "optimal" in gm and "non-optimal" in gm else None
-    )
+def _rows_compared(soft, cfg: dict, best_y: float) -> dict:
+    """The comparison at every x of the workspace, from the map rows nearest the best and the
+    non-optimal height (the sensitivity study of d); empty without a best height."""
+    if not math.isfinite(best_y):
+        return {}
+    io = int(np.argmin(abs(soft.y - best_y)))
+    inn = int(np.argmin(abs(soft.y - cfg["nonoptimal_y"])))
+    ok = soft.reachable[io] & soft.reachable[inn]
+    better = ok & (soft.impulse[io] > soft.impulse[inn])
+    return {"optimal_better_at_x": [float(v) for v in soft.x[better]],
+            "optimal_better_at_x_intervals": intervals(soft.x, better),  # gaps stay visible
+            "optimal_better_fraction": float(better.sum() / ok.sum()) if ok.any() else math.nan}
 
 
 def solver_for(model, policy: str) -> pp.CachedSolver:
@@ -103,8 +100,101 @@ def solver_for(model, policy: str) -> pp.CachedSolver:
     return pp.CachedSolver(PostureSolver(model, policy))
 
 
+def maps_half(model, solver, cfg: dict, out: Path | None, progress: Callable[[str], None]) -> dict:
+    """The soft and hard maps, findings a-c from them and the map rows' comparison; writes the maps (CSV).
+
+    Parameters
+    ----------
+    model : Model
+        The human arm.
+    solver : CachedSolver
+        The policy's solver (:func:`solver_for`).
+    cfg : dict
+        The study's settings (grid, direction, speed, materials, ...).
+    out : pathlib.Path or None
+        Folder for the maps; None computes only.
+    progress : callable
+        Called with a message as each stage starts.
+
+    Returns
+    -------
+    dict
+        ``findings`` (the map ratios and best stroke ``best_stroke_y``, m), ``rows`` (the
+        optimal against the non-optimal map row) and ``maps`` (per material the
+        :class:`~impulsekit.analysis.ImpulseMap`).
+    """
+    policy = solver.policy.name
+    x = grid(*cfg["x"], cfg["step"])
+    y = grid(*cfg["y"], cfg["step"])
+    maps = {}
+    for mat in cfg["materials"]:
+        progress(f"human arm, {policy}: {mat} map")
+        maps[mat] = impulse_map(model, x, y, solver=solver, direction=cfg["direction"], speed=cfg["speed"], workpiece_mass=mat)
+    res = _map_findings(maps["soft"], maps["hard"], policy, solver.policy.description)
+    if out is not None:
+        for mat, mp in maps.items():
+            mp.to_csv(out / f"human_arm_{policy}_{mat}_map.csv")
+    return {"findings": res, "rows": _rows_compared(maps["soft"], cfg, res["best_stroke_y"]), "maps": maps}
+
+
+def best_height_half(model, solver, cfg: dict, best_y: float) -> dict:
+    """What needs the best stroke height: the geometry there and at the non-optimal height (the
+    sensitivity study of d), and the soft stroke at the best height.
+
+    Parameters
+    ----------
+    model : Model
+        The human arm.
+    solver : CachedSolver
+        The policy's solver (:func:`solver_for`).
+    cfg : dict
+        The study's settings.
+    best_y : float
+        The soft map's best stroke height, m (NaN: none).
+
+    Returns
+    -------
+    dict
+        ``workspace_geometry`` (per reachable height its Fig. 7 numbers), ``geometries`` (its
+        (label, geometry) pairs, for the figure) and ``optimal_profile`` (a
+        :class:`~impulsekit.analysis.StrokeProfile`, or None without a best height).
+    """
+    ws: dict = {"best_stroke_y": best_y}
+    geoms = _geometry(model, solver, cfg, ws)
+    ok = math.isfinite(best_y)
+    prof = stroke_profile(model, best_y, *cfg["x"], speed=cfg["speed"], workpiece_mass="soft", solver=solver) if ok else None
+    return {"workspace_geometry": ws.get("workspace_geometry"), "geometries": geoms, "optimal_profile": prof}
+
+
+def join_map_halves(maps: dict, best: dict) -> dict:
+    """:func:`maps_half` and :func:`best_height_half` as one result, in the order one process computes them.
+
+    Parameters
+    ----------
+    maps : dict
+        :func:`maps_half`'s result.
+    best : dict
+        :func:`best_height_half`'s result at its best stroke height.
+
+    Returns
+    -------
+    dict
+        ``findings``, ``workspace`` (the sensitivity study of d), ``optimal_profile``, ``maps``
+        and ``workspace_geometries``: what :func:`assemble` and :func:`map_figures` take.
+    """
+    ws: dict = {} if best["workspace_geometry"] is None else {"workspace_geometry": best["workspace_geometry"]}
+    ws |= maps["rows"]
+    gm = ws.get("workspace_geometry", {})
+    ws["workspace_geometry_optimal_larger"] = (
+        pp.geometry_larger(gm["optimal"], gm["non-optimal"]) if "optimal" in gm and "non-optimal" in gm else None
+    )
+    return {"findings": maps["findings"], "workspace": ws, "optimal_profile": best["optimal_profile"], "maps": maps["maps"],
+            "workspace_geometries": best["geometries"]}
+
+
 def map_part(model, solver, cfg: dict, out: Path | None, figures: bool, progress: Callable[[str], None]) -> dict:
-    """The maps and what depends on them; writes the maps (CSV) and draws Figs. 5, 6 and the sensitivity study of Fig. 7.
+    """The maps and what depends on them (:func:`maps_half` and :func:`best_height_half`, joined);
+    with ``figures``, draws them (:func:`map_figures`, :func:`workspace_figure`).
 
     Parameters
     ----------
@@ -124,38 +214,34 @@ def map_part(model, solver, cfg: dict, out: Path | None, figures: bool, progress
     Returns
     -------
     dict
-        ``findings`` (the map ratios and best stroke, a dict), ``workspace`` (the sensitivity
-        study of d, a dict) and ``optimal_profile`` (the soft stroke at the best height, a
-        :class:`~impulsekit.analysis.StrokeProfile`, or None when there is no best height).
+        :func:`join_map_halves`'s result.
     """
-    policy = solver.policy.name
-    x = grid(*cfg["x"], cfg["step"])
-    y = grid(*cfg["y"], cfg["step"])
-    maps = {}
-    for mat in cfg["materials"]:
-        progress(f"human arm, {policy}: {mat} map")
-        maps[mat] = impulse_map(model, x, y, solver=solver, direction=cfg["direction"], speed=cfg["speed"], workpiece_mass=mat)
-    res = _map_findings(maps["soft"], maps["hard"], policy, solver.policy.description)
-    ws: dict = {"best_stroke_y": res["best_stroke_y"]}
-    geoms = _geometry(model, solver, cfg, ws)
-    _optimal_vs_nonoptimal(maps["soft"], cfg, ws)
-    del ws["best_stroke_y"]
-    by = res["best_stroke_y"]
-    prof = stroke_profile(model, by, *cfg["x"], speed=cfg["speed"], workpiece_mass="soft", solver=solver) if math.isfinite(by) else None
-    tag = f"human_arm_{policy}"
-    if out is not None:
-        for mat, mp in maps.items():
-            mp.to_csv(out / f"{tag}_{mat}_map.csv")
-        if figures:
-            progress(f"human arm, {policy}: figures of the maps")
-            _map_figures(model, cfg, policy, res, ws, maps, geoms, out, tag)
-    return {"findings": res, "workspace": ws, "optimal_profile": prof}
+    half = maps_half(model, solver, cfg, out, progress)
+    part = join_map_halves(half, best_height_half(model, solver, cfg, half["findings"]["best_stroke_y"]))
+    if out is not None and figures:
+        progress(f"human arm, {solver.policy.name}: figures of the maps")
+        map_figures(cfg, part, out)
+        workspace_figure(model, part, out)
+    return part
 
 
-def _map_figures(model, cfg: dict, policy: str, res: dict, ws: dict, maps: dict, geoms: list, out: Path, tag: str) -> None:
-    """Figs. 5, 6 (maps and surfaces) and the workspace sensitivity study of Fig. 7."""
+def map_figures(cfg: dict, part: dict, out: Path) -> None:
+    """Figs. 5, 6: the maps and their surfaces.
+
+    Parameters
+    ----------
+    cfg : dict
+        The study's settings (the speed in the surfaces' title).
+    part : dict
+        :func:`maps_half`'s or :func:`join_map_halves`'s result (its ``findings`` and ``maps``).
+    out : pathlib.Path
+        The folder of the figures.
+    """
     from impulsekit.plotting import figures as plots
 
+    res, maps = part["findings"], part["maps"]
+    policy = res["posture_policy"]
+    tag = f"human_arm_{policy}"
     soft, hard = maps["soft"], maps["hard"]
     plots.plot_map(soft, out / f"{tag}_fig5a_soft_upper.png", region="upper")
     plots.plot_map(soft, out / f"{tag}_fig5b_soft_lower.png", region="lower", stroke="best")
@@ -165,11 +251,30 @@ def _map_figures(model, cfg: dict, policy: str, res: dict, ws: dict, maps: dict,
         out / f"{tag}_fig5_fig6_surfaces.png",
         f"human arm: external impulse at {cfg['speed']} m/s along +x, posture policy {policy}",
     )
-    if geoms:
-        held = ws["workspace_geometry_optimal_larger"]
-        plots.plot_geometry(model, geoms, out / f"{tag}_fig7_sensitivity_geometry.png",
-                            f"human arm: Fig. 7's comparison inside the test workspace (sensitivity study), policy {policy}\n"
-                            + ("(d) holds here" if held else "(d) does not hold here" if held is False else "(d) not evaluated here"))
+
+
+def workspace_figure(model, part: dict, out: Path) -> None:
+    """The sensitivity study of Fig. 7 (the geometry at the best and the non-optimal height), when both are drawn.
+
+    Parameters
+    ----------
+    model : Model
+        The human arm.
+    part : dict
+        :func:`join_map_halves`'s result.
+    out : pathlib.Path
+        The folder of the figure.
+    """
+    geoms = part["workspace_geometries"]
+    if not geoms:
+        return
+    from impulsekit.plotting import figures as plots
+
+    policy = part["findings"]["posture_policy"]
+    held = part["workspace"]["workspace_geometry_optimal_larger"]
+    plots.plot_geometry(model, geoms, out / f"human_arm_{policy}_fig7_sensitivity_geometry.png",
+                        f"human arm: Fig. 7's comparison inside the test workspace (sensitivity study), policy {policy}\n"
+                        + ("(d) holds here" if held else "(d) does not hold here" if held is False else "(d) not evaluated here"))
 
 
 def fixed_part(model, solver, cfg: dict, out: Path | None, figures: bool, progress: Callable[[str], None], dual=None) -> dict:

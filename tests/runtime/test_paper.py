@@ -231,8 +231,8 @@ def test_the_command_keeps_the_papers_grid():
 
 
 def test_the_halves_apart_give_what_one_process_gives(tmp_path):
-    """The maps' half and the fixed points' half with solvers of their own (as in two processes),
-    joined, give :func:`analyse_human`'s result key for key, and the same CSV and PNG bytes."""
+    """The maps, the best height's work and the fixed points with solvers of their own (as in two
+    processes), joined, give :func:`analyse_human`'s result key for key, and the same CSV and PNG bytes."""
     from impulsekit.model import load
     from impulsekit.studies import paper_human as ph
     from impulsekit.studies.paper import HUMAN, analyse_human
@@ -242,12 +242,38 @@ def test_the_halves_apart_give_what_one_process_gives(tmp_path):
     one, two = tmp_path / "one", tmp_path / "two"
     one.mkdir(), two.mkdir()
     ref = analyse_human(human, "straight_wrist", one, True, lambda m: None, cfg, dual=dual)
+    # as run_paper splits them: the maps, then (a process's later job) the best height, the fixed points beside
     fixed = ph.fixed_part(human, ph.solver_for(human, "straight_wrist"), cfg, two, True, lambda m: None, dual=dual)
-    maps = ph.map_part(human, ph.solver_for(human, "straight_wrist"), cfg, two, True, lambda m: None)
-    got = ph.assemble(maps, fixed, cfg, two, True, True)
+    half = ph.maps_half(human, ph.solver_for(human, "straight_wrist"), cfg, two, lambda m: None)
+    ph.map_figures(cfg, half, two)
+    part = ph.join_map_halves(half, ph.best_height_half(human, ph.solver_for(human, "straight_wrist"), cfg, half["findings"]["best_stroke_y"]))
+    ph.workspace_figure(human, part, two)
+    got = ph.assemble(part, fixed, cfg, two, True, True)
     assert json.dumps(got) == json.dumps(ref)
     assert {"paper_points", "workspace_geometry", "stroke_mean_impulse", "dual_arm"} <= set(got)
     names = sorted(p.name for p in one.iterdir())
     assert names == sorted(p.name for p in two.iterdir()) and "human_arm_straight_wrist_stroke_profiles.png" in names
     for name in names:
         assert (one / name).read_bytes() == (two / name).read_bytes(), name
+
+
+def _twice(x: float) -> float:
+    return 2 * x
+
+
+def _fail(x: float) -> float:
+    raise ValueError(f"no {x}")
+
+
+def test_a_job_hands_its_follow_up_to_the_same_child_and_errors_reach_the_caller():
+    from impulsekit.studies import _parallel
+
+    job = _parallel.Job(_twice, 1.5)
+    job.then(_twice, lambda r: (r + 1,))
+    assert job.result() == 3.0 and job.next_result() == 8.0
+    bad = _parallel.Job(_fail, 1.0)
+    bad.then(_twice, lambda r: (r,))
+    with pytest.raises(ValueError, match="no 1.0"):
+        bad.result()
+    with pytest.raises(ValueError, match="no 1.0"):  # the follow-up never ran: the first job's error
+        bad.next_result()
