@@ -1,13 +1,17 @@
-"""The human arm's part of the paper's reproduction under one posture policy, in two halves.
+"""The human arm's part of the paper's reproduction under one posture policy, in pieces that
+may run in two processes.
 
-:func:`map_part` computes the workspace maps and what depends on them (findings a-c, the
-best stroke height, the sensitivity study of d, the stroke at the best height) and draws their
-figures; :func:`fixed_part` computes what is at fixed points (Fig. 7's points, the stroke at
-the non-optimal height, Fig. 10a's dual-arm strokes). The halves share nothing but the posture
+:func:`maps_half` computes the soft and hard workspace maps and findings a-c from them;
+:func:`best_height_half` what needs the best stroke height (the sensitivity study of d, the
+stroke there); :func:`join_map_halves` joins the two (:func:`map_part` does all three in
+turn). :func:`fixed_part` computes what lies at fixed points (Fig. 7's points, the stroke at the
+non-optimal height, Fig. 10a's dual-arm strokes). The pieces share nothing but the posture
 solver's answers (a :class:`~impulsekit.studies.paper_points.CachedSolver`, which only saves
 repeated work: every answer depends on its targets alone), so :mod:`impulsekit.studies.paper`
-may run them in two processes; :func:`assemble` joins them into the same result, key for key,
-as :func:`analyse_human` computing both in one process.
+may compute the impulse-optimal maps and the best height in a second process while the first
+does the rest and draws (:func:`map_figures`, :func:`workspace_figure`); :func:`assemble`
+gives the same result, key for key, as :func:`~impulsekit.studies.paper.analyse_human`
+computing everything in one process.
 """
 
 from __future__ import annotations
