@@ -134,7 +134,7 @@ def main() -> int:
         ok = "PASS" if fw <= TARGET else ("**MISSED**" + (f" (CPU {fc:.1f} s)" if fc <= TARGET else ""))
         L.append(f"| {code} | {fw:.1f} s | {fc:.1f} s | {ww:.1f} s | {wc:.1f} s | {min(loads):.1f}-{max(loads):.1f} | {ok} |")
     L += ["", "On 2 idle cores the wall time of this tree is about its CPU time less the part the second process runs beside the first "
-          "(the impulse-optimal policy's human-arm analysis, :mod:`impulsekit.studies._parallel`); on a loaded machine it is longer.", ""]
+          "(the impulse-optimal policy's human-arm maps and the work at their best stroke height, :mod:`impulsekit.studies._parallel`; the first process draws every figure); on a loaded machine it is longer.", ""]
     OUT.write_text("\n".join(L) + "\n")
     print("\n".join(L))
     return 0 if same else 1
