@@ -16,7 +16,7 @@ import numpy as np
 
 from impulsekit.core.angles import wrap_smooth
 from impulsekit.model import Model
-from impulsekit.optimize.settings import PROJECTION_STEPS
+from impulsekit.optimize.settings import IPOPT_OPTIONS, POLISH_OPTIONS, PROJECTION_STEPS
 from impulsekit.optimize.task import _Structure, _Values
 
 THREADED_MAP = 1024
@@ -141,6 +141,7 @@ class _PostureNLP:
         self.n_g = g.numel()
         self.solver = ca.nlpsol(f"{model.name}_impulse_posture", "ipopt", {"x": q, "p": P, "f": mob, "g": g}, options)
         self.solve_buffered = _Buffered(self.solver)  # (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> (x, f, g, lam_x, lam_g, lam_p)
+        self._nlp_def, self._options, self._polish = {"x": q, "p": P, "f": mob, "g": g}, dict(options), None
         self.n_p = P.numel()
         tool_out = orient if not model.planar else orient[0, 0]
         self.post = ca.Function("post", [q, P], [mob, imp, x, tool_out, n, Fi, Mi, g], ["q", "p"],
@@ -163,6 +164,22 @@ class _PostureNLP:
         self._maps: dict[tuple[str, int], ca.Function] = {}
         self._dms: dict[bytes, ca.DM] = {}
         self._buffered: dict[tuple[str, int], _Buffered] = {}
+
+    @property
+    def polish_buffered(self) -> _Buffered:
+        """The same NLP with :data:`~impulsekit.optimize.settings.POLISH_OPTIONS`, buffered; built on first use.
+
+        For starts that are already feasible and screened downhill (the polishes of
+        :meth:`PostureOptimizer.solve_points`): IPOPT skips the barrier iterations a start far
+        from an optimum needs. An option the caller set to other than its default is kept.
+        """
+        if self._polish is None:
+            opts = dict(self._options)
+            for k, val in POLISH_OPTIONS.items():
+                if opts.get(k) == IPOPT_OPTIONS.get(k):  # not the caller's own choice
+                    opts[k] = val
+            self._polish = _Buffered(ca.nlpsol(f"{self.model.name}_impulse_posture_polish", "ipopt", self._nlp_def, opts))
+        return self._polish
 
     def unrolled(self, kind: str, steps: int) -> ca.Function:
         key = (kind, steps)

@@ -163,7 +163,7 @@ class PinnedPoints:
         lbg, ubg = self.bounds(k)
         fx = _Fixed(self.nlp, self.v, self.p, lbg, ubg)
         for q0, f0 in cands:
-            run = self.opt._run(fx, q0, 0, "seed", q0)
+            run = self.opt._run(fx, q0, 0, "seed", q0, polish=True)
             self.iters[k] += run.iterations
             self.last_status[k], self.last_viol[k] = run.status, run.violation
             if run.success and run.objective < self.out_f[k]:

@@ -31,10 +31,13 @@ from impulsekit.optimize.settings import (
     SEED_POOL,
     SUSPECT_SINGULAR,
 )
-from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, seed_postures
+from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, _Task, task_key
 from impulsekit.optimize.task import _Structure, _Values, resolve
 
 log = logging.getLogger(__name__)
+
+TASK_CACHE = 64
+"""solve: resolved tasks remembered per optimiser (the oldest is dropped beyond this)."""
 
 
 class PostureOptimizer:
@@ -57,6 +60,7 @@ class PostureOptimizer:
         self._nlps: dict[_Structure, _PostureNLP] = {}
         self.sing_mobility = 1.0 / (model.total_mass * SINGULAR_RATIO)
         self._spec_limits = np.array(model.joint_limits, dtype=float)
+        self._tasks: dict[tuple, _Task] = {}
 
     def nlp(self, st: _Structure) -> _PostureNLP:
         """The posture NLP for a constraint structure, built on first use.
@@ -137,10 +141,8 @@ class PostureOptimizer:
         True
         """
         t0 = time.perf_counter()
-        v = resolve(self.model, constraints, direction, speed, workpiece_mass, restitution)
-        nlp = self.nlp(v.structure)
-        p = nlp.pack(v)
-        lbg, ubg = nlp.bounds_g(v)
+        task = self._task(constraints, direction, speed, workpiece_mass, restitution)
+        v, nlp, p, lbg, ubg, fixed = task.values, task.nlp, task.p, task.lbg, task.ubg, task.fixed
         starts = int(starts)
         if starts < 0:
             raise InputError(f"starts: expected a non-negative number of starts, got {starts}")
@@ -150,15 +152,14 @@ class PostureOptimizer:
             raise InputError(f"initial: expected finite postures of every joint ({N}), got shape {warm.shape}")
         if starts + warm.shape[0] == 0:
             raise InputError("starts: expected at least one start")
-        fixed = _Fixed(nlp, v, p, lbg, ubg)
-        lo_f, hi_f = lbg[: nlp.n_feas], ubg[: nlp.n_feas]
+        lo_f, hi_f = task.lo_f, task.hi_f
         # feasible seeds: of SEED_POOL times as many Halton points as starts, keep the first
         # ``starts`` that the projection takes onto the feasible set (in Halton order), then the
         # least violating ones if too few did
         nw = len(warm)
         if nw:
             warm = np.clip(v.wrap(warm), v.limits[:, 0], v.limits[:, 1])
-        pool = seed_postures(v.limits[:, 0], v.limits[:, 1], SEED_POOL * starts, skip, self.model.all_joint_types) if starts else warm[:0]
+        pool = task.seeds(SEED_POOL * starts, int(skip)) if starts else warm[:0]
         cand = np.concatenate((warm, pool)) if nw else pool
         # the projection is per posture (a mapped function): project the warm starts and the first
         # ``starts`` Halton points, and the rest of the pool only when too few of those got there
@@ -179,9 +180,30 @@ class PostureOptimizer:
         runs = [self._run(fixed, X0[i], i, origins[i], seeds[i]) for i in range(len(X0))]
         return self._result(nlp, v, p, lbg, ubg, runs, time.perf_counter() - t0)
 
-    def _run(self, fx: _Fixed, x0, index: int, origin: str, q_seed) -> StartResult:
-        """One IPOPT solve from ``x0``; success also needs the answer to satisfy every bound (``FEAS_TOL``)."""
-        solver = fx.nlp.solve_buffered
+    def _task(self, constraints, direction, speed, workpiece_mass, restitution) -> _Task:
+        """The resolved task and everything of a solve that does not depend on the starts, remembered per task.
+
+        The task's inputs are keyed by value (:func:`~impulsekit.optimize.support.task_key`);
+        inputs that cannot be keyed (e.g. limits given as an array) are resolved each time.
+        """
+        key = task_key(constraints, direction, speed, workpiece_mass, restitution)
+        hit = self._tasks.get(key) if key is not None else None
+        if hit is not None:
+            return hit
+        v = resolve(self.model, constraints, direction, speed, workpiece_mass, restitution)
+        task = _Task(self.nlp(v.structure), v, self.model.all_joint_types)
+        if key is not None:
+            if len(self._tasks) >= TASK_CACHE:
+                self._tasks.pop(next(iter(self._tasks)))
+            self._tasks[key] = task
+        return task
+
+    def _run(self, fx: _Fixed, x0, index: int, origin: str, q_seed, polish: bool = False) -> StartResult:
+        """One IPOPT solve from ``x0``; success also needs the answer to satisfy every bound (``FEAS_TOL``).
+
+        ``polish``: with the polishing solver (:attr:`_PostureNLP.polish_buffered`), for starts already screened.
+        """
+        solver = fx.nlp.polish_buffered if polish else fx.nlp.solve_buffered
         x0 = np.asarray(x0, dtype=float)
         t = time.perf_counter()
         q, f, g, lam_x, lam_g, _ = solver(x0, *fx.inputs, None, None)

@@ -3,7 +3,9 @@ distinct optima and message formatting."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
 
 import casadi as ca
 import numpy as np
@@ -83,6 +85,106 @@ class _Fixed:
         if not np.isfinite(z).all():
             return math.inf
         return max(float(np.max(np.maximum(self._lb - z, z - self._ub) / self._s, initial=0.0)), 0.0)
+
+
+class _Task:
+    """What a solve of one task needs besides its starts: the resolved values, parameters, bounds and seeds.
+
+    Parameters
+    ----------
+    nlp : _PostureNLP
+        The problem of the task's structure.
+    v : _Values
+        The resolved task.
+    joint_types : list of str
+        "revolute" or "prismatic" per joint (for the Halton seeds).
+    """
+
+    def __init__(self, nlp: _PostureNLP, v: _Values, joint_types):
+        self.nlp, self.values = nlp, v
+        self.p = nlp.pack(v)
+        self.lbg, self.ubg = nlp.bounds_g(v)
+        self.lo_f, self.hi_f = self.lbg[: nlp.n_feas], self.ubg[: nlp.n_feas]
+        self.fixed = _Fixed(nlp, v, self.p, self.lbg, self.ubg)
+        self._types = list(joint_types)
+        self._seeds: dict[tuple[int, int], np.ndarray] = {}
+        for a in (self.p, self.lbg, self.ubg, v.lbx, v.ubx, v.limits):
+            a.flags.writeable = False  # shared by every solve of the task
+
+    def seeds(self, count: int, skip: int) -> np.ndarray:
+        """:func:`seed_postures` inside the task's limits, remembered (read-only).
+
+        Parameters
+        ----------
+        count : int
+            Postures wanted.
+        skip : int
+            Halton points skipped first.
+
+        Returns
+        -------
+        ndarray, shape (count, N)
+            The postures, rad or m.
+        """
+        key = (count, skip)
+        s = self._seeds.get(key)
+        if s is None:
+            if len(self._seeds) >= 64:
+                self._seeds.clear()
+            lim = self.values.limits
+            s = self._seeds[key] = seed_postures(lim[:, 0], lim[:, 1], count, skip, self._types)
+            s.flags.writeable = False
+        return s
+
+
+_KEY_ATOMS = (str, bool, int, float, np.floating, np.integer, type(None))
+
+
+def task_key(*parts) -> tuple | None:
+    """A hashable key of a task's inputs by value (constraints, direction, speed, ...), or None if some part cannot be keyed.
+
+    Numbers, strings, None, tuples and lists of them, numpy arrays (by shape and values),
+    mappings (by their items) and the frozen dataclasses of :mod:`impulsekit.optimize.regions`
+    (by type and every field) are keyed; anything else (an object the key cannot see into)
+    gives None: the task is then resolved every time.
+
+    Parameters
+    ----------
+    *parts : object
+        The inputs of :func:`~impulsekit.optimize.task.resolve` after the model.
+
+    Returns
+    -------
+    tuple or None
+        Equal for equal inputs.
+    """
+    try:
+        return tuple(_key(x) for x in parts)
+    except _Unkeyable:
+        return None
+
+
+class _Unkeyable(Exception):
+    pass
+
+
+def _key(x):
+    if isinstance(x, _KEY_ATOMS):
+        return (type(x).__name__, x)
+    if isinstance(x, (tuple, list)):
+        return ("seq", tuple(_key(y) for y in x))
+    if isinstance(x, np.ndarray):
+        if x.dtype.kind not in "biuf":
+            raise _Unkeyable
+        return ("nd", x.shape, x.tobytes(), x.dtype.str)
+    if isinstance(x, Mapping):
+        return ("map", tuple((_key(k), _key(v)) for k, v in x.items()))
+    if dataclasses.is_dataclass(x) and not isinstance(x, type) and type(x).__module__ == _REGIONS and type(x).__dataclass_params__.frozen:
+        return (type(x).__name__, tuple(_key(getattr(x, f.name)) for f in dataclasses.fields(x)))
+    raise _Unkeyable
+
+
+_REGIONS = "impulsekit.optimize.regions"
 
 
 def _vec(d: ca.DM) -> np.ndarray:
