@@ -31,7 +31,7 @@ from impulsekit.optimize.settings import (
     SEED_POOL,
     SUSPECT_SINGULAR,
 )
-from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, _Task, task_key
+from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, _json_copy, _Task, immutable, task_key
 from impulsekit.optimize.task import _Structure, _Values, resolve
 
 log = logging.getLogger(__name__)
@@ -61,6 +61,7 @@ class PostureOptimizer:
         self.sing_mobility = 1.0 / (model.total_mass * SINGULAR_RATIO)
         self._spec_limits = np.array(model.joint_limits, dtype=float)
         self._tasks: dict[tuple, _Task] = {}
+        self._last_task: tuple | None = None
 
     def nlp(self, st: _Structure) -> _PostureNLP:
         """The posture NLP for a constraint structure, built on first use.
@@ -168,17 +169,20 @@ class PostureOptimizer:
         if head < len(cand) and np.count_nonzero(viol[nw:] <= SCREEN_TOL) < starts:
             Xr, vr = nlp.project(cand[head:], p, lo_f, hi_f, v.lbx, v.ubx)
             Xp, viol = np.concatenate((Xp, Xr)), np.concatenate((viol, vr))
-        vp = viol[nw:]
-        near = vp <= SCREEN_TOL
-        order = np.concatenate((np.flatnonzero(near), np.argsort(np.where(near, np.inf, vp), kind="stable")))
-        take = nw + np.array(list(dict.fromkeys(order.tolist()))[:starts], dtype=int)
-        pick = np.concatenate((np.arange(nw), take))
-        seeds, X0 = cand[pick], Xp[pick]
-        origins = ["warm"] * nw + ["seed"] * (len(pick) - nw)
+        if len(viol) == head and max(viol[nw:].tolist(), default=0.0) <= SCREEN_TOL:  # every start projected: all kept, in order
+            seeds, X0 = cand[:head], Xp
+        else:
+            vp = viol[nw:]
+            near = vp <= SCREEN_TOL
+            order = np.concatenate((np.flatnonzero(near), np.argsort(np.where(near, np.inf, vp), kind="stable")))
+            take = nw + np.array(list(dict.fromkeys(order.tolist()))[:starts], dtype=int)
+            pick = np.concatenate((np.arange(nw), take))
+            seeds, X0 = cand[pick], Xp[pick]
+        origins = ["warm"] * nw + ["seed"] * (len(X0) - nw)
         if DESCEND_STARTS and len(X0) > 1:  # pays for itself in IPOPT iterations when batched over several starts
             X0 = nlp.each(nlp.descent(), X0, p, lo_f, hi_f, v.lbx, v.ubx)[0]
         runs = [self._run(fixed, X0[i], i, origins[i], seeds[i]) for i in range(len(X0))]
-        return self._result(nlp, v, p, lbg, ubg, runs, time.perf_counter() - t0)
+        return self._result(nlp, v, p, lbg, ubg, runs, time.perf_counter() - t0, task)
 
     def _task(self, constraints, direction, speed, workpiece_mass, restitution) -> _Task:
         """The resolved task and everything of a solve that does not depend on the starts, remembered per task.
@@ -186,16 +190,20 @@ class PostureOptimizer:
         The task's inputs are keyed by value (:func:`~impulsekit.optimize.support.task_key`);
         inputs that cannot be keyed (e.g. limits given as an array) are resolved each time.
         """
-        key = task_key(constraints, direction, speed, workpiece_mass, restitution)
-        hit = self._tasks.get(key) if key is not None else None
-        if hit is not None:
-            return hit
-        v = resolve(self.model, constraints, direction, speed, workpiece_mass, restitution)
-        task = _Task(self.nlp(v.structure), v, self.model.all_joint_types)
-        if key is not None:
-            if len(self._tasks) >= TASK_CACHE:
-                self._tasks.pop(next(iter(self._tasks)))
-            self._tasks[key] = task
+        parts = (constraints, direction, speed, workpiece_mass, restitution)
+        last = self._last_task
+        if last is not None and all(a is b for a, b in zip(last[0], parts)):  # the very objects of the last solve, all immutable
+            return last[1]
+        key = task_key(*parts)
+        task = self._tasks.get(key) if key is not None else None
+        if task is None:
+            v = resolve(self.model, constraints, direction, speed, workpiece_mass, restitution)
+            task = _Task(self.nlp(v.structure), v, self.model.all_joint_types)
+            if key is not None:
+                if len(self._tasks) >= TASK_CACHE:
+                    self._tasks.pop(next(iter(self._tasks)))
+                self._tasks[key] = task
+        self._last_task = (parts, task) if key is not None and immutable(parts) else None
         return task
 
     def _run(self, fx: _Fixed, x0, index: int, origin: str, q_seed, polish: bool = False) -> StartResult:
@@ -215,16 +223,20 @@ class PostureOptimizer:
         ok = status in OK_STATUSES and viol <= FEAS_TOL and math.isfinite(f)
         den = f + fx.inv_mass
         imp = fx.c / den if den > 0 else math.inf
-        return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.asarray(q_seed, float),
+        return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.array(q_seed, dtype=float),
                            fx.values.wrap(q) if fx.wraps else q, g, lam_x, lam_g, x0)
 
-    def _result(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg, runs: list[StartResult], seconds: float) -> OptimizationResult:
+    def _result(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg, runs: list[StartResult], seconds: float,
+                prepared: _Task | None = None) -> OptimizationResult:
         model = self.model
         ok = [r for r in runs if r.success]
         iters = sum(r.iterations for r in runs)
-        task = {"direction": "tool" if v.structure.tied else v.direction.tolist(), "speed": v.speed, "restitution": v.restitution,
-                "workpiece_mass": math.inf if v.inv_mass == 0 else 1.0 / v.inv_mass}
-        cons = self._describe(v)
+        if prepared is not None:  # the task's description, made once (each result gets its own copy)
+            if prepared.described is None:
+                prepared.described = (self._task_dict(v), self._describe(v))
+            task, cons = (_json_copy(d) for d in prepared.described)
+        else:
+            task, cons = self._task_dict(v), self._describe(v)
         nanq = np.full(model.n_joints, np.nan)
         if not ok:
             least = min(runs, key=lambda r: r.violation)
@@ -267,6 +279,11 @@ class PostureOptimizer:
         optima = _distinct(ok, model.all_joint_types)
         return OptimizationResult(model.name, model.joints, status, success, msg, imp, best.q.copy(), x, orient, n, meff, mob, fint, mint,
                                   active, runs, optima, iters, seconds, task, cons)
+
+    @staticmethod
+    def _task_dict(v: _Values) -> dict:
+        return {"direction": "tool" if v.structure.tied else v.direction.tolist(), "speed": v.speed, "restitution": v.restitution,
+                "workpiece_mass": math.inf if v.inv_mass == 0 else 1.0 / v.inv_mass}
 
     def _post(self, nlp: _PostureNLP, q: np.ndarray, p: np.ndarray) -> tuple:
         """At the answer: mobility (1/kg), contact point (m), orientation, direction n, |internal force| and |moment| per joint."""

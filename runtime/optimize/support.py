@@ -64,6 +64,7 @@ class _Fixed:
         self.sx, self.sg = _scale(v.lbx, v.ubx), _scale(lbg, ubg)
         self._lb, self._ub = np.concatenate((v.lbx, lbg)), np.concatenate((v.ubx, ubg))
         self._s = np.concatenate((self.sx, self.sg))
+        self._bounds_lo, self._bounds_hi, self._scales = self._lb.tolist(), self._ub.tolist(), self._s.tolist()
         self.wraps = v.continuous is not None and bool(v.continuous.any())
 
     def violation(self, q: np.ndarray, g: np.ndarray) -> float:
@@ -81,10 +82,12 @@ class _Fixed:
         float
             Largest bound violation relative to max(1, |bound|); inf if anything is not finite.
         """
-        z = np.concatenate((q, g))
-        if not np.isfinite(z).all():
-            return math.inf
-        return max(float(np.max(np.maximum(self._lb - z, z - self._ub) / self._s, initial=0.0)), 0.0)
+        worst = 0.0
+        for z, lo, hi, s in zip(q.tolist() + g.tolist(), self._bounds_lo, self._bounds_hi, self._scales):  # a handful of floats
+            if not math.isfinite(z):
+                return math.inf
+            worst = max(worst, (lo - z) / s, (z - hi) / s)
+        return worst
 
 
 class _Task:
@@ -108,6 +111,7 @@ class _Task:
         self.fixed = _Fixed(nlp, v, self.p, self.lbg, self.ubg)
         self._types = list(joint_types)
         self._seeds: dict[tuple[int, int], np.ndarray] = {}
+        self.described: tuple[dict, dict] | None = None  # the result's task and constraints description (PostureOptimizer)
         for a in (self.p, self.lbg, self.ubg, v.lbx, v.ubx, v.limits):
             a.flags.writeable = False  # shared by every solve of the task
 
@@ -137,6 +141,15 @@ class _Task:
         return s
 
 
+def _json_copy(d):
+    """A copy of JSON-like data (dicts, lists, scalars) that shares nothing mutable with ``d``."""
+    if isinstance(d, dict):
+        return {k: _json_copy(x) for k, x in d.items()}
+    if isinstance(d, list):
+        return [_json_copy(x) for x in d]
+    return d
+
+
 _KEY_ATOMS = (str, bool, int, float, np.floating, np.integer, type(None))
 
 
@@ -162,6 +175,28 @@ def task_key(*parts) -> tuple | None:
         return tuple(_key(x) for x in parts)
     except _Unkeyable:
         return None
+
+
+def immutable(x) -> bool:
+    """Whether ``x`` cannot change after the fact: numbers, strings, None, and tuples and region dataclasses of them.
+
+    Parameters
+    ----------
+    x : object
+        A task input (see :func:`task_key`).
+
+    Returns
+    -------
+    bool
+        True if ``x`` and everything in it is immutable (lists, arrays, mappings and other objects are not).
+    """
+    if isinstance(x, _KEY_ATOMS):
+        return True
+    if type(x) is tuple:
+        return all(immutable(y) for y in x)
+    if dataclasses.is_dataclass(x) and not isinstance(x, type) and type(x).__module__ == _REGIONS and type(x).__dataclass_params__.frozen:
+        return all(immutable(getattr(x, f.name)) for f in dataclasses.fields(x))
+    return False
 
 
 class _Unkeyable(Exception):
