@@ -16,7 +16,7 @@ SCREEN_TOL = 1e-6
 """solve_points: screened candidates within this violation are ranked and polished."""
 POLISH_MARGIN = 0.25
 """solve_points: other basins screened within this fraction of the best objective are polished too."""
-POLISH_OPTIONS = {"ipopt.mu_init": 1e-8}
+POLISH_OPTIONS = {"ipopt.mu_init": 1e-10}
 """solve_points: IPOPT options of the polishes over :data:`IPOPT_OPTIONS` (their starts are feasible and
 screened downhill: a barrier started low saves iterations and ends at the same optimum)."""
 NEIGHBOUR_RADIUS = 0.1
