@@ -1,0 +1,128 @@
+"""What the optimiser remembers between solves, and the cheaper polishes of solve_points (issue 14).
+
+- The resolved task is remembered per optimiser, keyed by value: a repeated task gives the
+  same answer as a fresh optimiser, a changed one (also an array or a dict changed in place)
+  is resolved again, never served stale; an answer's arrays are the caller's own.
+- The polishes of ``solve_points`` start IPOPT's barrier low (their starts are screened and
+  feasible): fewer iterations than from the default barrier, the same optima, and those are
+  the brute-force optima of the pinned 1-DOF problem.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from impulsekit.optimize import Box, Constraints, PostureOptimizer
+from impulsekit.optimize import settings as S
+from tests.runtime.test_optimize import pinned_optimum
+
+BOX = Box((0.35, -0.4), (0.65, 0.4))
+
+
+def test_task_key_is_by_value_and_refuses_what_it_cannot_see_into():
+    from impulsekit.optimize.support import immutable, task_key
+
+    a = task_key(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), "x", 0.6, "soft", 0.0)
+    b = task_key(Constraints(region=Box([0.35, -0.4], np.array([0.65, 0.4]))), "x", 0.6, "soft", 0.0)
+    assert a is not None and a == b and hash(a) == hash(b)
+    assert a != task_key(Constraints(region=Box((0.35, -0.4), (0.66, 0.4))), "x", 0.6, "soft", 0.0)
+    assert a != task_key(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), "x", 0.6, "hard", 0.0)
+    lim = np.zeros((3, 2))
+    k1 = task_key(Constraints(limits=lim), "x", 0.6, "soft", 0.0)
+    lim[0, 1] = 1.0
+    assert k1 != task_key(Constraints(limits=lim), "x", 0.6, "soft", 0.0)  # an array is keyed by its values
+    assert task_key(Constraints(), object(), 0.6, "soft", 0.0) is None  # an object it cannot see into
+    assert immutable((Constraints(region=BOX), "x", 0.6, "soft", 0.0))
+    assert not immutable((Constraints(limits=lim), "x", 0.6, "soft", 0.0))
+    assert not immutable((Constraints(limits={"shoulder": [0, 1]}), "x", 0.6, "soft", 0.0))
+
+
+def test_remembered_task_gives_the_fresh_answer_and_follows_changes(human_arm):
+    opt = PostureOptimizer(human_arm)
+    cons = Constraints(region=BOX)
+    first = opt.solve(cons, starts=2)
+    again = opt.solve(cons, starts=2)
+    fresh = PostureOptimizer(human_arm).solve(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), starts=2)
+    for r in (again, fresh):
+        np.testing.assert_array_equal(r.q, first.q)
+        assert r.impulse == first.impulse and r.constraints == first.constraints and r.task == first.task
+    # each result owns its arrays and descriptions
+    again.constraints["summary"] = "changed"
+    again.starts[0].q0[:] = 0.0
+    third = opt.solve(cons, starts=2)
+    assert third.constraints == first.constraints
+    np.testing.assert_array_equal(third.starts[0].q0, first.starts[0].q0)
+    # limits given as an array and changed in place between solves: resolved again
+    lim = np.array(human_arm.joint_limits, dtype=float)
+    c2 = Constraints(region=BOX, limits=lim)
+    r1 = opt.solve(c2, starts=2)
+    lim[0] = (r1.q[0] + 0.3, r1.q[0] + 0.6)  # the first answer is now outside the shoulder's range
+    r2 = opt.solve(c2, starts=2)
+    assert r2.success
+    assert lim[0, 0] - 1e-7 <= r2.q[0] <= lim[0, 1] + 1e-7
+    assert r2.impulse < r1.impulse
+    assert r2.impulse == PostureOptimizer(human_arm).solve(Constraints(region=BOX, limits=lim.copy()), starts=2).impulse
+    # another direction with the very same constraints object is another task
+    up = opt.solve(cons, direction="y", starts=2)
+    assert up.task["direction"] == [0.0, 1.0]
+    assert up.impulse == PostureOptimizer(human_arm).solve(cons, direction="y", starts=2).impulse
+
+
+def _points_counting_polishes(model, pts, monkeypatch):
+    """solve_points at pts, and the IPOPT iterations of each polish."""
+    from impulsekit.optimize.posture import PostureOptimizer as P
+
+    its, run = [], P._run
+
+    def counted(self, *a, **kw):
+        r = run(self, *a, **kw)
+        its.append(r.iterations)
+        return r
+
+    monkeypatch.setattr(P, "_run", counted)
+    pr = P(model).solve_points(pts, direction=(1, 0), workpiece_mass=0.35)
+    monkeypatch.setattr(P, "_run", run)
+    return pr, np.array(its)
+
+
+PTS = np.c_[np.random.default_rng(14).uniform(0.3, 0.65, 24), np.random.default_rng(15).uniform(-0.45, 0.4, 24)]
+
+
+def test_polishes_take_few_iterations_to_the_brute_force_optima(human_arm, monkeypatch):
+    pr, its = _points_counting_polishes(human_arm, PTS, monkeypatch)
+    assert its.size >= pr.success.sum() > 10
+    # from the default barrier (mu_init 1e-2) a polish took 5.2 IPOPT iterations on average (the paper's
+    # maps: 26,692 over 4,786 polishes); its start is screened and feasible, the barrier starts low
+    assert its.mean() <= 4.0, (its.mean(), np.bincount(its))
+    for k in np.flatnonzero(pr.success):
+        Fb, qb, resolution = pinned_optimum(human_arm, PTS[k])  # brute force along the 1-DOF set of postures
+        assert qb is not None
+        np.testing.assert_allclose(human_arm.contact_position(pr.q[k]), PTS[k], atol=1e-8)
+        assert Fb - 1e-9 <= pr.impulse[k] <= Fb + 2 * resolution + 1e-9
+
+
+def test_polishes_end_where_the_default_barrier_does(human_arm, monkeypatch):
+    new, its_new = _points_counting_polishes(human_arm, PTS, monkeypatch)
+    import impulsekit.optimize.nlp as nlp_module
+
+    monkeypatch.setattr(nlp_module, "POLISH_OPTIONS", {})  # the polishes as before: the barrier from IPOPT_OPTIONS' mu_init
+    old, its_old = _points_counting_polishes(human_arm, PTS, monkeypatch)
+    np.testing.assert_array_equal(new.success, old.success)
+    np.testing.assert_allclose(new.impulse[new.success], old.impulse[old.success], rtol=1e-9)
+    np.testing.assert_allclose(new.q[new.success], old.q[old.success], atol=1e-6)
+    assert its_new.sum() <= 0.8 * its_old.sum(), (its_new.sum(), its_old.sum())
+
+
+def test_polish_options_keep_what_the_caller_set(human_arm):
+    target = np.array([[0.5, -0.2]])
+    default = PostureOptimizer(human_arm)
+    default.solve_points(target, direction=(1, 0), workpiece_mass=0.35)
+    nlp = next(iter(default._nlps.values()))
+    assert nlp.polish_buffered is nlp.polish_buffered  # built once
+    assert nlp.polish_buffered.stats()["iterations"]["mu"][0] == S.POLISH_OPTIONS["ipopt.mu_init"]
+    own = PostureOptimizer(human_arm, {"ipopt.mu_init": 1e-3, "ipopt.max_iter": 1})
+    pr = own.solve_points(target, direction=(1, 0), workpiece_mass=0.35)
+    st = next(iter(own._nlps.values())).polish_buffered.stats()
+    assert st["iterations"]["mu"][0] == 1e-3  # the caller's barrier, not the polishes' default
+    assert st["iter_count"] <= 1 and st["return_status"] == "Maximum_Iterations_Exceeded"
+    assert pr.iterations[0] >= 1
