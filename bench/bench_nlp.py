@@ -1,26 +1,32 @@
-"""Per-start cost of the posture NLP against IPOPT's own time, measured side by side in one run.
+"""Per-start cost of the posture NLP against IPOPT's own time, and the cost of solve_points' polishes, side by side in one run.
 
-    .venv/bin/python bench/bench_nlp.py            # rewrites bench/README_nlp.md (about 2 minutes)
-    .venv/bin/python bench/bench_nlp.py --quick    # fewer rounds
-    .venv/bin/python bench/bench_nlp.py --before REV   # also the code of git revision REV (default 07036ae)
+    .venv/bin/python bench/bench_nlp.py                    # rewrites bench/README_nlp.md (a few minutes)
+    .venv/bin/python bench/bench_nlp.py --quick            # fewer rounds
+    .venv/bin/python bench/bench_nlp.py --before REV       # also the code of git revision REV (default 922e66e)
 
 For two problems (the bundled planar human arm in the paper's box, and a spatial UR5-like arm
 derived from ``bench/urdf/ur5_like.urdf`` into a temporary folder, contact in a box), each of the
 16 Halton starts ``skip = 0..15`` is solved, interleaved over rounds, as:
 
 1. **ours, one start**: the public call ``PostureOptimizer(model).solve(constraints, starts=1, skip=i)``
-   (validation, seeds, projection, IPOPT, the result with active constraints and multipliers);
-2. **IPOPT inside that call**: casadi's ``t_wall_total`` / ``t_proc_total`` of the solve
-   (``record_time``);
+   with the default options (validation, seeds, projection, IPOPT, the result with active
+   constraints and multipliers);
+2. **IPOPT's own time**: the same NLP (the optimiser's own casadi nlpsol, with ``record_time``)
+   solved from the posture our IPOPT started from (``StartResult.x0``) right after, casadi's
+   ``t_proc_total`` / ``t_wall_total``; it must take the same iterations to the same answer;
 3. **direct nlpsol, same start**: the same NLP built here with ``casadi.nlpsol`` straight from the
    model's generated ``impulse`` and ``contact_position`` functions (objective n^T G I*^-1 G^T n,
    rows the contact point, bounds the joint limits; the same IPOPT options) and timed around
-   ``solver(...)`` alone, started where our IPOPT started (``StartResult.x0``); its answer must be
-   ours;
+   ``solver(...)`` alone, from the same start;
 4. **direct nlpsol, raw seed**: the same from the Halton point itself (no projection): the
    iterations the projection saves;
 5. **ours, 16 starts**: ``solve(constraints, starts=16)`` per start (the batched projection and
    screening descent, 16 IPOPT solves, one result).
+
+**Polishes**: the impulse-optimal posture policy (``impulsekit.optimize.policy``, as ``impulsekit
+paper`` runs it) on a grid of the human arm's workspace (``solve_points``: screening, then IPOPT
+polishes per point), CPU time, IPOPT iterations and polishes, and the answers compared between
+the two codes.
 
 The machine is shared with other jobs: every time is a median, reported both as wall time and
 as the thread's CPU time (``time.thread_time``, which a preempted process does not accrue);
@@ -45,9 +51,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "README_nlp.md"
-DEFAULT_BEFORE = "07036ae"
+DEFAULT_BEFORE = "922e66e"
 PLANAR = ("human_arm", ((0.35, -0.4), (0.65, 0.4)))
 SPATIAL_BOX = ((0.3, -0.3, 0.1), (0.6, 0.3, 0.5))
+GRID = ((0.3, 0.66), (-0.45, 0.41), 0.02)  # x range, y range, step (m): the human arm's paper grid at twice its step
 
 
 def log(msg: str) -> None:
@@ -81,6 +88,16 @@ def _timed(f, *a, **kw):
     return r, time.perf_counter() - w, time.thread_time() - c
 
 
+def _own_solver(opt, cons):
+    """The optimiser's own nlpsol of this task (built with record_time) and its inputs but x0."""
+    from impulsekit.optimize.task import resolve
+
+    v = resolve(opt.model, cons)
+    nlp = opt.nlp(v.structure)
+    lbg, ubg = nlp.bounds_g(v)
+    return nlp.solver, dict(p=nlp.pack(v), lbx=v.lbx, ubx=v.ubx, lbg=lbg, ubg=ubg)
+
+
 def worker(models: dict, rounds: int, direct: bool) -> dict:
     """Measure every problem with the importable impulsekit; returns the raw samples."""
     import numpy as np
@@ -93,42 +110,46 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
     for label, (where, box) in models.items():
         model = ik.load(where)
         cons = Constraints(region=Box(*box))
-        opt = PostureOptimizer(model, {"record_time": True})
+        opt = PostureOptimizer(model)  # as a user runs it
         opt.solve(cons, starts=16)  # builds the problem
-        nlp = next(iter(opt._nlps.values()))
-        nlp_solver = getattr(nlp, "solve_buffered", nlp.solver)  # whichever evaluated the last solve (its stats)
+        own = PostureOptimizer(model, {"record_time": True})
+        own_solver, own_args = _own_solver(own, cons)
         ds, dargs = _direct_solver(model, box, IPOPT_OPTIONS) if direct else (None, None)
-        S = {k: [] for k in ("wall", "cpu", "ipopt_wall", "ipopt_cpu", "iters", "direct_wall", "direct_cpu", "direct_ipopt_wall", "direct_ipopt_cpu",
-                             "direct_iters", "raw_wall", "raw_cpu", "raw_iters", "agree", "agree_f", "same_path", "batch_wall", "batch_cpu", "batch_iters")}
+        S = {k: [] for k in ("wall", "cpu", "ipopt_wall", "ipopt_cpu", "own_call_cpu", "own_iters", "iters", "direct_wall", "direct_cpu",
+                             "direct_ipopt_wall", "direct_ipopt_cpu", "direct_iters", "raw_wall", "raw_cpu", "raw_iters", "agree", "agree_f",
+                             "same_path", "own_agree", "batch_wall", "batch_cpu", "batch_iters")}
         period = np.array([2 * math.pi if t == "revolute" else math.inf for t in model.all_joint_types])
+
+        def dist(a, b, period=period):
+            dq = np.abs(np.asarray(a).ravel() - b)
+            return float(np.max(np.where(np.isfinite(period), np.abs((dq + period / 2) % np.where(np.isfinite(period), period, 1.0) - period / 2), dq)))
+
         for _ in range(rounds):
-            res = []
-            for i in range(16):  # ours, then the direct solver, each over the 16 starts (each warm in the caches)
+            for i in range(16):  # ours, then IPOPT alone on our own NLP from the same start: side by side
                 r, w, c = _timed(opt.solve, cons, starts=1, skip=i)
-                st = nlp_solver.stats()
                 S["wall"].append(w)
                 S["cpu"].append(c)
-                S["ipopt_wall"].append(st.get("t_wall_total", 0.0))  # 0 when evaluated through a buffer (not timed)
-                S["ipopt_cpu"].append(st.get("t_proc_total", 0.0))
                 S["iters"].append(r.iterations)
-                res.append(r)
-            if ds is None:
-                continue
-            for r in res:
                 s0 = r.starts[0]
+                d, _, c2 = _timed(own_solver, x0=s0.x0, **own_args)
+                st = own_solver.stats()
+                S["ipopt_wall"].append(st["t_wall_total"])
+                S["ipopt_cpu"].append(st["t_proc_total"])
+                S["own_call_cpu"].append(c2)
+                S["own_iters"].append(st["iter_count"])
+                S["own_agree"].append(dist(d["x"], s0.q) if r.success else math.nan)
+                if ds is None:
+                    continue
                 d, w, c = _timed(ds, x0=s0.x0, **dargs)
                 S["direct_wall"].append(w)
                 S["direct_cpu"].append(c)
                 S["direct_ipopt_wall"].append(ds.stats()["t_wall_total"])
                 S["direct_ipopt_cpu"].append(ds.stats()["t_proc_total"])
                 S["direct_iters"].append(ds.stats()["iter_count"])
-                dq = np.abs(np.asarray(d["x"]).ravel() - s0.q)
-                dq = np.where(np.isfinite(period), np.abs((dq + period / 2) % np.where(np.isfinite(period), period, 1.0) - period / 2), dq)
-                S["agree"].append(float(np.max(dq)) if r.success else math.nan)
+                dq = dist(d["x"], s0.q)
+                S["agree"].append(dq if r.success else math.nan)
                 S["agree_f"].append(abs(float(d["f"]) - s0.objective) / max(abs(s0.objective), 1e-300) if r.success else math.nan)
-                S["same_path"].append(float(bool(r.success) and float(np.max(dq)) <= 1e-8))
-            for r in res:
-                s0 = r.starts[0]
+                S["same_path"].append(float(bool(r.success) and dq <= 1e-8))
                 d, w, c = _timed(ds, x0=s0.q0, **dargs)
                 S["raw_wall"].append(w)
                 S["raw_cpu"].append(c)
@@ -139,6 +160,44 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
             S["batch_iters"].append(r.iterations / 16)
         out[label] = S
     return out
+
+
+def polish_worker(rounds: int) -> dict:
+    """The impulse-optimal policy's postures on the human arm's grid (solve_points), ``rounds`` times."""
+    import numpy as np
+
+    import impulsekit as ik
+    import impulsekit.optimize.posture as P
+    from impulsekit.optimize.policy import ImpulseOptimalPostures
+    from impulsekit.posture import presets
+
+    model = ik.load("human_arm")
+    (x0, x1), (y0, y1), h = GRID
+    x, y = np.meshgrid(np.arange(x0, x1, h), np.arange(y0, y1, h))
+    T = np.c_[x.ravel(), y.ravel()]
+    counts, run = [], P.PostureOptimizer._run
+
+    def counted(self, *a, **kw):  # count the polishes (each an IPOPT solve)
+        counts.append(1)
+        return run(self, *a, **kw)
+
+    P.PostureOptimizer._run = counted
+    S = {"cpu": [], "wall": [], "iters": [], "polishes": [], "points": len(T)}
+    for _ in range(rounds):
+        counts.clear()
+        sol = ImpulseOptimalPostures(model, presets(model)["impulse_optimal"])  # a fresh optimiser: nothing built or remembered
+        sol.optimizer.solve_points(T[:1], sol.constraints, direction=sol.direction, workpiece_mass="soft", screen=sol.screen)  # builds it
+        counts.clear()
+        pr, w, c = _timed(sol.optimizer.solve_points, T, sol.constraints, direction=sol.direction, workpiece_mass="soft", screen=sol.screen)
+        S["cpu"].append(c)
+        S["wall"].append(w)
+        S["iters"].append(int(pr.iterations.sum()))
+        S["polishes"].append(len(counts))
+        S["impulse"] = np.where(pr.success, pr.impulse, 0.0).tolist()
+        S["q"] = np.where(pr.success[:, None], pr.q, 0.0).tolist()
+        S["ok"] = pr.success.tolist()
+    P.PostureOptimizer._run = run
+    return S
 
 
 # ----------------------------------------------------------------------------- the driver
@@ -161,13 +220,14 @@ def export_revision(rev: str, dest: Path) -> Path | None:
     return pkg
 
 
-def run_worker(pythonpath: Path | None, models: dict, rounds: int, direct: bool) -> dict:
+def run_worker(pythonpath: Path | None, models: dict, rounds: int, direct: bool, polish: bool = False) -> dict:
     env = dict(os.environ)
     if pythonpath is not None:
         env["PYTHONPATH"] = str(pythonpath)
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
         path = f.name
-    cmd = [sys.executable, __file__, "--worker", path, "--rounds", str(rounds), "--models", json.dumps(models)] + (["--direct"] if direct else [])
+    cmd = [sys.executable, __file__, "--worker", path, "--rounds", str(rounds), "--models", json.dumps(models)] + (["--direct"] if direct else []) \
+        + (["--polish"] if polish else [])
     subprocess.run(cmd, check=True, env=env, cwd=tempfile.gettempdir())
     data = json.loads(Path(path).read_text())
     os.unlink(path)
@@ -187,33 +247,28 @@ def ratio(a, b) -> float:
 
 def summarise(S: dict) -> dict:
     out = {k: med(v) for k, v in S.items()}
-    if S["direct_wall"]:  # IPOPT's own time: the direct solver's timers, same NLP, same start, same iterations
-        S = dict(S, ipopt_wall=S["direct_ipopt_wall"], ipopt_cpu=S["direct_ipopt_cpu"])
-        out.update(ipopt_wall=med(S["ipopt_wall"]), ipopt_cpu=med(S["ipopt_cpu"]))
     out["ratio_wall_ipopt"] = ratio(S["wall"], S["ipopt_wall"])
     out["ratio_cpu_ipopt"] = ratio(S["cpu"], S["ipopt_cpu"])
+    out["same_iters"] = sum(a == b for a, b in zip(S["iters"], S["own_iters"])) / len(S["iters"])
+    out["own_agree_max"] = max((x for x in S["own_agree"] if not math.isnan(x)), default=math.nan)
     if S["direct_wall"]:
-        out["ratio_wall_direct"] = ratio(S["wall"], S["direct_wall"])
         out["ratio_cpu_direct"] = ratio(S["cpu"], S["direct_cpu"])
+        out["ratio_wall_direct"] = ratio(S["wall"], S["direct_wall"])
         out["ratio_batch_direct_cpu"] = med(S["batch_cpu"]) / med(S["direct_cpu"])
-        out["ratio_batch_direct_wall"] = med(S["batch_wall"]) / med(S["direct_wall"])
-        out["ratio_raw_cpu"] = ratio(S["cpu"], S["raw_cpu"])
-        out["agree_max"] = max((x for x in S["agree"] if not math.isnan(x)), default=math.nan)
-        out["agree_f_max"] = max((x for x in S["agree_f"] if not math.isnan(x)), default=math.nan)
         out["same_path"] = sum(S["same_path"]) / len(S["same_path"])
         same = [a for a, p in zip(S["agree_f"], S["same_path"]) if p and not math.isnan(a)]
         out["agree_same_path_max"] = max(same, default=math.nan)
     return out
 
 
-def write_readme(args, after: dict, before: dict | None, seconds: float, load0: str) -> str:
+def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: float, load0: str) -> str:
     import casadi as ca
     import numpy as np
 
     cmd = "python bench/bench_nlp.py" + (" --quick" if args.quick else "") + (f" --before {args.before}" if args.before else "")
-    L = ["# Per-start cost of the posture NLP against IPOPT's own time", "",
+    L = ["# Per-start cost of the posture NLP against IPOPT's own time; the polishes of solve_points", "",
          "Generated by `bench/bench_nlp.py` (do not edit by hand). Reproduce from the repository root with", "",
-         "```", ".venv/bin/python bench/bench_nlp.py            # rewrites this file", "```", "",
+         "```", ".venv/bin/python bench/bench_nlp.py --before 922e66e   # rewrites this file", "```", "",
          f"This file: `{cmd}`, {time.strftime('%Y-%m-%d %H:%M:%S')}, whole run {seconds:.0f} s.", "",
          f"- Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average at start {load0} "
          "(shared with other jobs: wall times include waiting for a core, CPU times do not; ratios are per round, then the median).",
@@ -222,40 +277,58 @@ def write_readme(args, after: dict, before: dict | None, seconds: float, load0: 
          "into a temporary folder) with the contact in the box [0.3, 0.6] x [-0.3, 0.3] x [0.1, 0.5] m; +x, 0.6 m/s, soft (0.35 kg). "
          "Each of the 16 Halton starts (skip 0..15), interleaved over the rounds.", ""]
     target = 1.15
-    L += ["## Summary", "", "| problem | code | ours, one start (CPU / wall) | IPOPT's own `t_proc_total` / `t_wall_total` | "
-          "ours / IPOPT's own (CPU, wall) | direct nlpsol, same start (CPU / wall) | ours / direct (CPU, wall) | "
-          "ours, 16 starts, per start / direct | IPOPT iterations: ours / direct from the raw seed | target <= 1.15x |",
+    L += ["## One start against IPOPT's own time", "",
+          "| problem | code | ours, one start (CPU / wall) | IPOPT's own `t_proc_total` / `t_wall_total`, same NLP and start | "
+          "ours / IPOPT's own (CPU, wall) | target <= 1.15x (CPU) | direct nlpsol call, same start (CPU) | ours / direct call (CPU) | "
+          "ours, 16 starts, per start / direct call | IPOPT iterations: ours / raw seed (direct) |",
           "|---|---|---|---|---|---|---|---|---|---|"]
     for label in after:
-        a = after[label]
-        rows = [("this tree", a)] + ([(f"before ({args.before})", before[label])] if before else [])
+        rows = [("this tree", after[label])] + ([(f"before ({args.before})", before[label])] if before else [])
         for code, s in rows:
-            direct = "direct_cpu" in s and not math.isnan(s.get("direct_cpu", math.nan))
-            dcol = f"{s['direct_cpu'] * 1e3:.2f} / {s['direct_wall'] * 1e3:.2f} ms" if direct else "-"
-            rcol = f"{s['ratio_cpu_direct']:.2f}x, {s['ratio_wall_direct']:.2f}x" if direct else "-"
-            bcol = f"{s['ratio_batch_direct_cpu']:.2f}x CPU, {s['ratio_batch_direct_wall']:.2f}x wall" if direct else "-"
-            icol = f"{s['iters']:.1f} / {s['raw_iters']:.1f}" if direct else f"{s['iters']:.1f} / -"
-            ok = "-" if not direct else ("PASS" if s["ratio_cpu_direct"] <= target else "**MISSED**") + " (vs direct, CPU)"
+            direct = "ratio_cpu_direct" in s
+            ok = ("PASS" if s["ratio_cpu_ipopt"] <= target else "**MISSED**")
             L.append(f"| {label} | {code} | {s['cpu'] * 1e3:.2f} / {s['wall'] * 1e3:.2f} ms | {s['ipopt_cpu'] * 1e3:.2f} / {s['ipopt_wall'] * 1e3:.2f} ms | "
-                     f"{s['ratio_cpu_ipopt']:.2f}x, {s['ratio_wall_ipopt']:.2f}x | {dcol} | {rcol} | {bcol} | {icol} | {ok} |")
-    L += ["", "## What is measured", "",
-          "- **ours, one start**: `PostureOptimizer(model).solve(constraints, starts=1, skip=i)`, the whole public call.",
-          "- **IPOPT's own**: casadi's `t_proc_total` / `t_wall_total` (`record_time`) of the direct nlpsol below, solving the same "
-          "NLP from the same start in the same iterations (this tree evaluates its solver through casadi's zero-copy buffer, "
-          "which keeps no timers; for the code before, the timers of its own solve). "
-          "A casadi call of an nlpsol costs about 0.1-0.2 ms more than its own `t_proc_total` (measured on a 3-variable NLP as "
-          "well: it is casadi's and IPOPT's set-up per call, outside that timer), which the direct nlpsol column includes.",
-          "- **direct nlpsol, same start**: the NLP built in this script from the model's generated functions (not the optimiser's "
-          "code), timed around `solver(...)` alone, from the posture our IPOPT started from; "
-          + "per problem, the fraction of starts where it reached our answer (every joint within 1e-8 rad), and the largest relative "
-          "objective difference on those: "
-          + "; ".join(f"{k}: {v['same_path']:.0%}, {v['agree_same_path_max']:.1e}" for k, v in after.items() if "same_path" in v)
-          + ". The two expression graphs round differently (ours has n and the region as parameters); on the UR5-like arm a path "
-          "that drifts apart by rounding can end at another point of the line of optima the last joint makes (it turns the tool "
-          "about the contact point), or in another basin. The planar arm's paths are the same.",
-          "- **raw seed**: the same direct solver from the Halton point itself: what the projection of the starts saves in IPOPT iterations.",
-          "- **16 starts**: `solve(constraints, starts=16)` divided by 16 (batched projection and screening descent of the starts, "
-          "16 IPOPT solves, the result), against the direct nlpsol's median per start.", ""]
+                     f"{s['ratio_cpu_ipopt']:.2f}x, {s['ratio_wall_ipopt']:.2f}x | {ok} | "
+                     + (f"{s['direct_cpu'] * 1e3:.2f} ms | {s['ratio_cpu_direct']:.2f}x | {s['ratio_batch_direct_cpu']:.2f}x | "
+                        f"{s['iters']:.1f} / {s['raw_iters']:.1f} |" if direct else f"- | - | - | {s['iters']:.1f} / - |"))
+    L += ["", "- **ours, one start**: `PostureOptimizer(model).solve(constraints, starts=1, skip=i)` with the default options, the whole public call.",
+          "- **IPOPT's own**: right after each of those calls, the optimiser's own nlpsol of the same task (an optimiser built with "
+          "`record_time`) solved the ordinary way from the posture our IPOPT started from (`StartResult.x0`): casadi's `t_proc_total` / "
+          "`t_wall_total`, which cover IPOPT and the evaluations of the NLP's functions but not casadi's set-up of the call. "
+          "It took the same iterations as ours in "
+          + "; ".join(f"{k}: {v['same_iters']:.0%} of the starts (answers within {v['own_agree_max']:.1e} rad)" for k, v in after.items()) + ".",
+          "- **direct nlpsol call**: the same NLP built in this script from the model's generated functions (not the optimiser's code), "
+          "the whole `solver(...)` call timed from the same start (casadi's set-up included); it reached our answer (every joint within "
+          "1e-8 rad) in " + "; ".join(f"{k}: {v['same_path']:.0%} of the starts" for k, v in after.items() if "same_path" in v)
+          + " (the two expression graphs round differently; on the UR5-like arm a path that drifts apart can end elsewhere on the line of "
+          "optima the last joint makes).",
+          "- **raw seed**: the direct solver from the Halton point itself: what the projection of the starts saves in IPOPT iterations.",
+          "- **16 starts**: `solve(constraints, starts=16)` divided by 16, against the direct call's median per start.", ""]
+    if pol:
+        (x0, x1), (y0, y1), h = GRID
+        L += ["## The polishes of solve_points (the impulse-optimal policy's maps)", "",
+              f"The impulse-optimal posture policy on the human arm at {pol['after']['points']} grid points (x {x0}..{x1 - h:.2f} m, y {y0}..{y1 - h:.2f} m, "
+              f"step {h} m: `impulsekit paper` solves its maps at 0.01 m), as the policy calls it: "
+              "`solve_points(targets, constraints, direction=(1, 0), workpiece_mass=\"soft\", screen=24)` on an optimiser built beforehand "
+              "(screening of 24 Halton seeds per point, answers carried between neighbours, IPOPT polishes). CPU time is the thread's "
+              "(the screening's threaded map over large batches runs on other threads too: the CPU column counts the calling thread only).", "",
+              "| code | CPU / wall per call | IPOPT iterations | polishes (IPOPT solves) | iterations per polish |", "|---|---|---|---|---|"]
+        for code, S in (("this tree", pol["after"]), (f"before ({args.before})", pol.get("before"))):
+            if not S:
+                continue
+            it, npol = med(S["iters"]), med(S["polishes"])
+            L.append(f"| {code} | {med(S['cpu']):.2f} / {med(S['wall']):.2f} s | {it:.0f} | {npol:.0f} | {it / npol:.2f} |")
+        if pol.get("before"):
+            a, b = pol["after"], pol["before"]
+            ok_a, ok_b = np.array(a["ok"]), np.array(b["ok"])
+            both = ok_a & ok_b
+            fa, fb = np.array(a["impulse"])[both], np.array(b["impulse"])[both]
+            dq = np.max(np.abs(np.array(a["q"])[both] - np.array(b["q"])[both])) if both.any() else math.nan
+            L += ["", f"- This tree / before: CPU {med(a['cpu']) / med(b['cpu']):.2f}x, wall {med(a['wall']) / med(b['wall']):.2f}x, "
+                  f"IPOPT iterations {med(a['iters']) / med(b['iters']):.2f}x (medians of {len(a['cpu'])} calls each, the codes alternating).",
+                  f"- The answers: the same points solved ({int(ok_a.sum())} of {len(ok_a)} in this tree, {int(ok_b.sum())} before, "
+                  f"{int((ok_a != ok_b).sum())} differ); F_imp within {np.max(np.abs(fa - fb) / np.abs(fb)):.1e} relative, every joint within {dq:.1e} rad."]
+        L.append("")
     return "\n".join(L) + "\n"
 
 
@@ -267,14 +340,18 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--models", help=argparse.SUPPRESS)
     ap.add_argument("--direct", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--polish", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
+        if args.polish:
+            Path(args.worker).write_text(json.dumps(polish_worker(args.rounds)))
+            return 0
         models = {k: (v[0], tuple(map(tuple, v[1]))) for k, v in json.loads(args.models).items()}
         Path(args.worker).write_text(json.dumps(worker(models, args.rounds, args.direct)))
         return 0
     t0 = time.perf_counter()
     load0 = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    rounds, blocks = (2, 2) if args.quick else (5, 3)
+    rounds, blocks, prounds = (2, 2, 1) if args.quick else (4, 3, 2)
     with tempfile.TemporaryDirectory(prefix="impulsekit-bench-nlp-") as tmp:
         tmp = Path(tmp)
         ur5 = tmp / "ur5_like"
@@ -285,19 +362,28 @@ def main() -> int:
         base = export_revision(args.before, tmp / "before") if args.before else None
         acc_a: dict = {}
         acc_b: dict = {}
+        pol: dict = {}
+
+        def add(acc, S):
+            for kk, v in S.items():
+                if isinstance(v, list) and kk not in ("q", "impulse", "ok"):
+                    acc.setdefault(kk, []).extend(v)
+                else:
+                    acc[kk] = v
+
         for b in range(blocks):  # alternate this tree and the revision before, block by block
             log(f"block {b + 1}/{blocks}: this tree ...")
             for k, S in run_worker(None, models, rounds, True).items():
-                for kk, v in S.items():
-                    acc_a.setdefault(k, {}).setdefault(kk, []).extend(v)
+                add(acc_a.setdefault(k, {}), S)
+            add(pol.setdefault("after", {}), run_worker(None, {}, prounds, False, polish=True))
             if base is not None:
                 log(f"block {b + 1}/{blocks}: {args.before} ...")
                 for k, S in run_worker(base, models, rounds, False).items():
-                    for kk, v in S.items():
-                        acc_b.setdefault(k, {}).setdefault(kk, []).extend(v)
+                    add(acc_b.setdefault(k, {}), S)
+                add(pol.setdefault("before", {}), run_worker(base, {}, prounds, False, polish=True))
     after = {k: summarise(S) for k, S in acc_a.items()}
     before = {k: summarise(S) for k, S in acc_b.items()} if acc_b else None
-    text = write_readme(args, after, before, time.perf_counter() - t0, load0)
+    text = write_readme(args, after, before, pol, time.perf_counter() - t0, load0)
     OUT.write_text(text)
     print(text)
     return 0

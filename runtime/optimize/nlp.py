@@ -19,6 +19,10 @@ from impulsekit.model import Model
 from impulsekit.optimize.settings import IPOPT_OPTIONS, POLISH_OPTIONS, PROJECTION_STEPS
 from impulsekit.optimize.task import _Structure, _Values
 
+_CSE = {"cse": True}
+"""The unrolled projection and descent are built with common subexpressions merged (about 9 % fewer
+instructions on the human arm; the same operations on the same values, so the same numbers)."""
+
 THREADED_MAP = 1024
 """Mapped evaluations of at least this many postures (the screening of solve_points) run on every usable core."""
 
@@ -190,7 +194,7 @@ class _PostureNLP:
             qk = q
             for _ in range(steps if self.n_feas or kind == "singular" else 0):
                 qk = step(qk, P, lo, hi, lx, ux)
-            self._unrolled[key] = ca.Function(f"{kind}_{steps}", self._args, [qk, meas(qk, P, lo, hi, lx, ux)])
+            self._unrolled[key] = ca.Function(f"{kind}_{steps}", self._args, [qk, meas(qk, P, lo, hi, lx, ux)], _CSE)
         return self._unrolled[key]
 
     def held_projection(self, steps: int) -> ca.Function:
@@ -204,7 +208,7 @@ class _PostureNLP:
             qk = q
             for _ in range(steps if self.n_feas else 0):
                 qk = step(qk, P, lo, hi, lx, ux, free)
-            self._unrolled[key] = ca.Function(f"held_{steps}", [*self._args, free], [qk, meas(qk, P, lo, hi)])
+            self._unrolled[key] = ca.Function(f"held_{steps}", [*self._args, free], [qk, meas(qk, P, lo, hi)], _CSE)
         return self._unrolled[key]
 
     def descent(self, iterations: int = 10, pulls: int = 2) -> ca.Function:
@@ -240,7 +244,7 @@ class _PostureNLP:
                 qk = ca.if_else(ok, qt, qk)
                 f0 = ca.if_else(ok, ft, f0)
                 v0 = ca.if_else(ok, vt, v0)
-            self._unrolled[key] = ca.Function(f"descent_{iterations}", self._args, [qk, v0])
+            self._unrolled[key] = ca.Function(f"descent_{iterations}", self._args, [qk, v0], _CSE)
         return self._unrolled[key]
 
     def continuation(self) -> ca.Function:
@@ -251,7 +255,7 @@ class _PostureNLP:
             q1, _ = self.unrolled("project", PROJECTION_STEPS)(q, P, lo, hi, lx, ux)
             q2, v2 = self.descent()(q1, P, lo, hi, lx, ux)
             f2, inner = self.screen(q2, P)
-            self._unrolled[key] = ca.Function("continuation", self._args, [q2, v2, f2, inner])
+            self._unrolled[key] = ca.Function("continuation", self._args, [q2, v2, f2, inner], _CSE)
         return self._unrolled[key]
 
     def dm(self, a: np.ndarray) -> ca.DM:
