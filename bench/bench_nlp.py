@@ -309,7 +309,7 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
         L += ["## The polishes of solve_points (the impulse-optimal policy's maps)", "",
               f"The impulse-optimal posture policy on the human arm at {pol['after']['points']} grid points (x {x0}..{x1 - h:.2f} m, y {y0}..{y1 - h:.2f} m, "
               f"step {h} m: `impulsekit paper` solves its maps at 0.01 m), as the policy calls it: "
-              "`solve_points(targets, constraints, direction=(1, 0), workpiece_mass=\"soft\", screen=24)` on an optimiser built beforehand "
+              "`solve_points(targets, constraints, direction=policy.optimize, workpiece_mass=\"soft\", screen=24)` (+x) on an optimiser built beforehand "
               "(screening of 24 Halton seeds per point, answers carried between neighbours, IPOPT polishes). CPU time is the thread's "
               "(the screening's threaded map over large batches runs on other threads too: the CPU column counts the calling thread only).", "",
               "| code | CPU / wall per call | IPOPT iterations | polishes (IPOPT solves) | iterations per polish |", "|---|---|---|---|---|"]

@@ -148,8 +148,9 @@ class _PostureNLP:
         self._nlp_def, self._options, self._polish = {"x": q, "p": P, "f": mob, "g": g}, dict(options), None
         self.n_p = P.numel()
         tool_out = orient if not model.planar else orient[0, 0]
-        self.post = ca.Function("post", [q, P], [mob, imp, x, tool_out, n, Fi, Mi, g], ["q", "p"],
-                                ["mobility", "impulse", "contact", "orientation", "direction", "force", "moment", "g"])
+        fnorm, mnorm = (ca.sqrt(ca.sum1(a * a)).T for a in (Fi, Mi))  # |internal force| and |moment| per joint
+        self.post = ca.Function("post", [q, P], [mob, imp, x, tool_out, n, fnorm, mnorm, g], ["q", "p"],
+                                ["mobility", "impulse", "contact", "orientation", "direction", "force_norm", "moment_norm", "g"])
         self.post_buffered = _Buffered(self.post)
         inner_v = ca.vertcat(*inner) if inner else ca.SX.zeros(0, 1)
         self.screen = ca.Function("screen", [q, P], [mob, inner_v])

@@ -288,11 +288,8 @@ class PostureOptimizer:
     def _post(self, nlp: _PostureNLP, q: np.ndarray, p: np.ndarray) -> tuple:
         """At the answer: mobility (1/kg), contact point (m), orientation, direction n, |internal force| and |moment| per joint."""
         model = self.model
-        mob, _, x, orient, n, F, M, _ = nlp.post_buffered(q, p)
-        N = model.n_joints
+        mob, _, x, orient, n, fint, mint, _ = nlp.post_buffered(q, p)
         orient = wrap_to_pi(float(orient[0])) if model.planar else orient.reshape(3, 3, order="F")
-        fint = np.linalg.norm(F.reshape(-1, N, order="F"), axis=0)
-        mint = np.linalg.norm(M.reshape(-1, N, order="F"), axis=0)
         return float(mob[0]), x, orient, n, fint, mint
 
     def _active(self, nlp: _PostureNLP, v: _Values, q, g, lam_x, lam_g, lbg, ubg, c: float, den: float) -> list[ActiveConstraint]:
