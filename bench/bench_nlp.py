@@ -177,19 +177,27 @@ def polish_worker(rounds: int) -> dict:
     T = np.c_[x.ravel(), y.ravel()]
     counts, run = [], P.PostureOptimizer._run
 
-    def counted(self, *a, **kw):  # count the polishes (each an IPOPT solve)
-        counts.append(1)
-        return run(self, *a, **kw)
+    calls = []
+
+    def counted(self, fx, x0, *a, **kw):  # count and time the polishes (each an IPOPT solve and its answer's check)
+        c = time.thread_time()
+        r = run(self, fx, x0, *a, **kw)
+        counts.append(time.thread_time() - c)
+        calls.append((fx, np.array(x0, dtype=float)))
+        return r
 
     P.PostureOptimizer._run = counted
-    S = {"cpu": [], "wall": [], "iters": [], "polishes": [], "points": len(T)}
+    S = {"cpu": [], "wall": [], "iters": [], "polishes": [], "polish_cpu": [], "points": len(T)}
     for _ in range(rounds):
         counts.clear()
         sol = ImpulseOptimalPostures(model, presets(model)["impulse_optimal"])  # a fresh optimiser: nothing built or remembered
         sol.optimizer.solve_points(T[:1], sol.constraints, direction=sol.direction, workpiece_mass="soft", screen=sol.screen)  # builds it
         counts.clear()
-        pr, w, c = _timed(sol.optimizer.solve_points, T, sol.constraints, direction=sol.direction, workpiece_mass="soft", screen=sol.screen)
+        w, c = time.perf_counter(), time.process_time()  # every thread: the screening's map runs on several
+        pr = sol.optimizer.solve_points(T, sol.constraints, direction=sol.direction, workpiece_mass="soft", screen=sol.screen)
+        w, c = time.perf_counter() - w, time.process_time() - c
         S["cpu"].append(c)
+        S["polish_cpu"].append(sum(counts))
         S["wall"].append(w)
         S["iters"].append(int(pr.iterations.sum()))
         S["polishes"].append(len(counts))
@@ -197,6 +205,23 @@ def polish_worker(rounds: int) -> dict:
         S["q"] = np.where(pr.success[:, None], pr.q, 0.0).tolist()
         S["ok"] = pr.success.tolist()
     P.PostureOptimizer._run = run
+    nlp = calls[0][0].nlp
+    if hasattr(nlp, "polish_buffered"):  # replay the last call's polishes with both barriers, interleaved, in this process
+        A, B = nlp.solve_buffered, nlp.polish_buffered
+        S["replay"] = {"default_cpu": 0.0, "polish_cpu": 0.0, "default_iters": 0, "polish_iters": 0, "n": 0, "dq": 0.0}
+        R = S["replay"]
+        for fx, x0 in calls[-S["polishes"][-1]:]:
+            c = time.thread_time()
+            qa = A(x0, *fx.inputs, None, None)[0]
+            R["default_cpu"] += time.thread_time() - c
+            R["default_iters"] += A.stats()["iter_count"]
+            c = time.thread_time()
+            qb = B(x0, *fx.inputs, None, None)[0]
+            R["polish_cpu"] += time.thread_time() - c
+            R["polish_iters"] += B.stats()["iter_count"]
+            R["n"] += 1
+            if A.stats()["success"] and B.stats()["success"]:
+                R["dq"] = max(R["dq"], float(np.max(np.abs(qa - qb))))
     return S
 
 
@@ -310,24 +335,37 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
               f"The impulse-optimal posture policy on the human arm at {pol['after']['points']} grid points (x {x0}..{x1 - h:.2f} m, y {y0}..{y1 - h:.2f} m, "
               f"step {h} m: `impulsekit paper` solves its maps at 0.01 m), as the policy calls it: "
               "`solve_points(targets, constraints, direction=policy.optimize, workpiece_mass=\"soft\", screen=24)` (+x) on an optimiser built beforehand "
-              "(screening of 24 Halton seeds per point, answers carried between neighbours, IPOPT polishes). CPU time is the thread's "
-              "(the screening's threaded map over large batches runs on other threads too: the CPU column counts the calling thread only).", "",
-              "| code | CPU / wall per call | IPOPT iterations | polishes (IPOPT solves) | iterations per polish |", "|---|---|---|---|---|"]
+              "(screening of 24 Halton seeds per point, answers carried between neighbours, IPOPT polishes). CPU time of the call is the "
+              "process's (the screening's map over large batches runs on every core); the polishes' is the calling thread's, summed over "
+              "each polish (`PostureOptimizer._run`: IPOPT and the check of its answer).", "",
+              "| code | CPU / wall per call | IPOPT iterations | polishes (IPOPT solves) | iterations per polish | CPU of the polishes, total / per polish |",
+              "|---|---|---|---|---|---|"]
         for code, S in (("this tree", pol["after"]), (f"before ({args.before})", pol.get("before"))):
             if not S:
                 continue
             it, npol = med(S["iters"]), med(S["polishes"])
-            L.append(f"| {code} | {med(S['cpu']):.2f} / {med(S['wall']):.2f} s | {it:.0f} | {npol:.0f} | {it / npol:.2f} |")
+            pc = med(S["polish_cpu"])
+            L.append(f"| {code} | {med(S['cpu']):.2f} / {med(S['wall']):.2f} s | {it:.0f} | {npol:.0f} | {it / npol:.2f} | {pc:.2f} s / {pc / npol * 1e3:.2f} ms |")
         if pol.get("before"):
             a, b = pol["after"], pol["before"]
             ok_a, ok_b = np.array(a["ok"]), np.array(b["ok"])
             both = ok_a & ok_b
             fa, fb = np.array(a["impulse"])[both], np.array(b["impulse"])[both]
             dq = np.max(np.abs(np.array(a["q"])[both] - np.array(b["q"])[both])) if both.any() else math.nan
-            L += ["", f"- This tree / before: CPU {med(a['cpu']) / med(b['cpu']):.2f}x, wall {med(a['wall']) / med(b['wall']):.2f}x, "
-                  f"IPOPT iterations {med(a['iters']) / med(b['iters']):.2f}x (medians of {len(a['cpu'])} calls each, the codes alternating).",
+            pair = [x / y for x, y in zip(a["polish_cpu"], b["polish_cpu"])]
+            pcall = [x / y for x, y in zip(a["cpu"], b["cpu"])]
+            L += ["", f"- This tree / before, median of the {len(pair)} consecutive pairs (the codes alternate call by call): CPU of the polishes "
+                  f"{med(pair):.2f}x, CPU of the whole call {med(pcall):.2f}x; IPOPT iterations {med(a['iters']) / med(b['iters']):.2f}x.",
                   f"- The answers: the same points solved ({int(ok_a.sum())} of {len(ok_a)} in this tree, {int(ok_b.sum())} before, "
                   f"{int((ok_a != ok_b).sum())} differ); F_imp within {np.max(np.abs(fa - fb) / np.abs(fb)):.1e} relative, every joint within {dq:.1e} rad."]
+        reps = pol["after"].get("replays", [])
+        if reps:
+            r = [x["polish_cpu"] / x["default_cpu"] for x in reps]
+            it = [x["polish_iters"] / x["default_iters"] for x in reps]
+            L.append(f"- **Side by side in one process**: each call's {reps[0]['n']} polishes replayed from the same starts with IPOPT's default "
+                     f"barrier (`IPOPT_OPTIONS`, mu_init 1e-2) and with the polishes' (`POLISH_OPTIONS`), interleaved polish by polish: CPU "
+                     f"{med(r):.2f}x (median over the {len(r)} calls; {min(r):.2f}-{max(r):.2f}x), IPOPT iterations {med(it):.2f}x; where both "
+                     f"converged, the answers within {max(x['dq'] for x in reps):.1e} rad.")
         L.append("")
     return "\n".join(L) + "\n"
 
@@ -351,7 +389,7 @@ def main() -> int:
         return 0
     t0 = time.perf_counter()
     load0 = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    rounds, blocks, prounds = (2, 2, 1) if args.quick else (4, 3, 2)
+    rounds, blocks, pblocks = (2, 2, 2) if args.quick else (4, 3, 8)
     with tempfile.TemporaryDirectory(prefix="impulsekit-bench-nlp-") as tmp:
         tmp = Path(tmp)
         ur5 = tmp / "ur5_like"
@@ -366,7 +404,9 @@ def main() -> int:
 
         def add(acc, S):
             for kk, v in S.items():
-                if isinstance(v, list) and kk not in ("q", "impulse", "ok"):
+                if kk == "replay":
+                    acc.setdefault("replays", []).append(v)
+                elif isinstance(v, list) and kk not in ("q", "impulse", "ok"):
                     acc.setdefault(kk, []).extend(v)
                 else:
                     acc[kk] = v
@@ -375,12 +415,15 @@ def main() -> int:
             log(f"block {b + 1}/{blocks}: this tree ...")
             for k, S in run_worker(None, models, rounds, True).items():
                 add(acc_a.setdefault(k, {}), S)
-            add(pol.setdefault("after", {}), run_worker(None, {}, prounds, False, polish=True))
             if base is not None:
                 log(f"block {b + 1}/{blocks}: {args.before} ...")
                 for k, S in run_worker(base, models, rounds, False).items():
                     add(acc_b.setdefault(k, {}), S)
-                add(pol.setdefault("before", {}), run_worker(base, {}, prounds, False, polish=True))
+        for b in range(pblocks):  # the polishes: one call each, the two codes alternating
+            log(f"polishes {b + 1}/{pblocks} ...")
+            add(pol.setdefault("after", {}), run_worker(None, {}, 1, False, polish=True))
+            if base is not None:
+                add(pol.setdefault("before", {}), run_worker(base, {}, 1, False, polish=True))
     after = {k: summarise(S) for k, S in acc_a.items()}
     before = {k: summarise(S) for k, S in acc_b.items()} if acc_b else None
     text = write_readme(args, after, before, pol, time.perf_counter() - t0, load0)
