@@ -58,6 +58,7 @@ class _Buffered:
         self.n_out = [f.nnz_out(i) for i in range(f.n_out())]
         self.dense = all(f.sparsity_in(i).is_dense() for i in range(f.n_in())) and all(f.sparsity_out(i).is_dense() for i in range(f.n_out()))
         self._lock = threading.Lock()
+        self._held: list = [None] * f.n_in()  # per input: the read-only array copied in last (its values cannot have changed)
         if self.dense:
             self._ins = [np.zeros(max(n, 1)) for n in self.n_in]
             self._outs = [np.zeros(max(n, 1)) for n in self.n_out]
@@ -82,8 +83,11 @@ class _Buffered:
             self._stats = None
             return [np.asarray(r.full(), dtype=float).ravel(order="F") for r in res]
         with self._lock:
-            for a, b, n in zip(args, self._ins, self.n_in):
+            for i, (a, b, n) in enumerate(zip(args, self._ins, self.n_in)):
+                if a is not None and a is self._held[i]:  # the very read-only array of the last call: already in place
+                    continue
                 b[:n] = 0.0 if a is None else a
+                self._held[i] = a if isinstance(a, np.ndarray) and not a.flags.writeable and a.base is None else None
             self._trigger()
             self._stats = None
             return [o[:n].copy() for o, n in zip(self._outs, self.n_out)]

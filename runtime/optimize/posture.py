@@ -237,8 +237,8 @@ class PostureOptimizer:
             task, cons = (_json_copy(d) for d in prepared.described)
         else:
             task, cons = self._task_dict(v), self._describe(v)
-        nanq = np.full(model.n_joints, np.nan)
         if not ok:
+            nanq = np.full(model.n_joints, np.nan)
             least = min(runs, key=lambda r: r.violation)
             stats = _count(r.status for r in runs)
             if all(r.violation > FEAS_TOL for r in runs):

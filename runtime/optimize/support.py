@@ -112,7 +112,7 @@ class _Task:
         self._types = list(joint_types)
         self._seeds: dict[tuple[int, int], np.ndarray] = {}
         self.described: tuple[dict, dict] | None = None  # the result's task and constraints description (PostureOptimizer)
-        for a in (self.p, self.lbg, self.ubg, v.lbx, v.ubx, v.limits):
+        for a in (self.p, self.lbg, self.ubg, self.lo_f, self.hi_f, v.lbx, v.ubx, v.limits):
             a.flags.writeable = False  # shared by every solve of the task
 
     def seeds(self, count: int, skip: int) -> np.ndarray:

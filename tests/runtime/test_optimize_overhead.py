@@ -126,3 +126,25 @@ def test_polish_options_keep_what_the_caller_set(human_arm):
     assert st["iterations"]["mu"][0] == 1e-3  # the caller's barrier, not the polishes' default
     assert st["iter_count"] <= 1 and st["return_status"] == "Maximum_Iterations_Exceeded"
     assert pr.iterations[0] >= 1
+
+
+def test_buffered_call_skips_only_unchangeable_inputs():
+    import casadi as ca
+
+    from impulsekit.optimize.nlp import _Buffered
+
+    x, y = ca.SX.sym("x", 2), ca.SX.sym("y", 2)
+    B = _Buffered(ca.Function("f", [x, y], [2 * x + y]))
+    ro = np.array([1.0, 2.0])
+    ro.flags.writeable = False
+    w = np.array([10.0, 20.0])
+    np.testing.assert_array_equal(B(ro, w)[0], [12.0, 24.0])
+    w[0] = 30.0  # a writable input changed in place is copied again
+    np.testing.assert_array_equal(B(ro, w)[0], [32.0, 24.0])
+    np.testing.assert_array_equal(B(w, ro)[0], [61.0, 42.0])  # the read-only one in the other slot
+    np.testing.assert_array_equal(B(ro, None)[0], [2.0, 4.0])  # and back, with zeros for None
+    view = np.array([5.0, 6.0, 7.0])[:2]
+    view.flags.writeable = False  # a read-only view: its base may still change, so it is copied every time
+    np.testing.assert_array_equal(B(view, ro)[0], [11.0, 14.0])
+    view.base[0] = 0.0
+    np.testing.assert_array_equal(B(view, ro)[0], [1.0, 14.0])
