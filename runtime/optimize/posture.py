@@ -31,10 +31,13 @@ from impulsekit.optimize.settings import (
     SEED_POOL,
     SUSPECT_SINGULAR,
 )
-from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, seed_postures
+from impulsekit.optimize.support import _count, _distinct, _Fixed, _fmt, _json_copy, _Task, immutable, task_key
 from impulsekit.optimize.task import _Structure, _Values, resolve
 
 log = logging.getLogger(__name__)
+
+TASK_CACHE = 64
+"""solve: resolved tasks remembered per optimiser (the oldest is dropped beyond this)."""
 
 
 class PostureOptimizer:
@@ -57,6 +60,8 @@ class PostureOptimizer:
         self._nlps: dict[_Structure, _PostureNLP] = {}
         self.sing_mobility = 1.0 / (model.total_mass * SINGULAR_RATIO)
         self._spec_limits = np.array(model.joint_limits, dtype=float)
+        self._tasks: dict[tuple, _Task] = {}
+        self._last_task: tuple | None = None
 
     def nlp(self, st: _Structure) -> _PostureNLP:
         """The posture NLP for a constraint structure, built on first use.
@@ -137,10 +142,8 @@ class PostureOptimizer:
         True
         """
         t0 = time.perf_counter()
-        v = resolve(self.model, constraints, direction, speed, workpiece_mass, restitution)
-        nlp = self.nlp(v.structure)
-        p = nlp.pack(v)
-        lbg, ubg = nlp.bounds_g(v)
+        task = self._task(constraints, direction, speed, workpiece_mass, restitution)
+        v, nlp, p, lbg, ubg, fixed = task.values, task.nlp, task.p, task.lbg, task.ubg, task.fixed
         starts = int(starts)
         if starts < 0:
             raise InputError(f"starts: expected a non-negative number of starts, got {starts}")
@@ -150,15 +153,14 @@ class PostureOptimizer:
             raise InputError(f"initial: expected finite postures of every joint ({N}), got shape {warm.shape}")
         if starts + warm.shape[0] == 0:
             raise InputError("starts: expected at least one start")
-        fixed = _Fixed(nlp, v, p, lbg, ubg)
-        lo_f, hi_f = lbg[: nlp.n_feas], ubg[: nlp.n_feas]
+        lo_f, hi_f = task.lo_f, task.hi_f
         # feasible seeds: of SEED_POOL times as many Halton points as starts, keep the first
         # ``starts`` that the projection takes onto the feasible set (in Halton order), then the
         # least violating ones if too few did
         nw = len(warm)
         if nw:
             warm = np.clip(v.wrap(warm), v.limits[:, 0], v.limits[:, 1])
-        pool = seed_postures(v.limits[:, 0], v.limits[:, 1], SEED_POOL * starts, skip, self.model.all_joint_types) if starts else warm[:0]
+        pool = task.seeds(SEED_POOL * starts, int(skip)) if starts else warm[:0]
         cand = np.concatenate((warm, pool)) if nw else pool
         # the projection is per posture (a mapped function): project the warm starts and the first
         # ``starts`` Halton points, and the rest of the pool only when too few of those got there
@@ -167,21 +169,49 @@ class PostureOptimizer:
         if head < len(cand) and np.count_nonzero(viol[nw:] <= SCREEN_TOL) < starts:
             Xr, vr = nlp.project(cand[head:], p, lo_f, hi_f, v.lbx, v.ubx)
             Xp, viol = np.concatenate((Xp, Xr)), np.concatenate((viol, vr))
-        vp = viol[nw:]
-        near = vp <= SCREEN_TOL
-        order = np.concatenate((np.flatnonzero(near), np.argsort(np.where(near, np.inf, vp), kind="stable")))
-        take = nw + np.array(list(dict.fromkeys(order.tolist()))[:starts], dtype=int)
-        pick = np.concatenate((np.arange(nw), take))
-        seeds, X0 = cand[pick], Xp[pick]
-        origins = ["warm"] * nw + ["seed"] * (len(pick) - nw)
+        if len(viol) == head and max(viol[nw:].tolist(), default=0.0) <= SCREEN_TOL:  # every start projected: all kept, in order
+            seeds, X0 = cand[:head], Xp
+        else:
+            vp = viol[nw:]
+            near = vp <= SCREEN_TOL
+            order = np.concatenate((np.flatnonzero(near), np.argsort(np.where(near, np.inf, vp), kind="stable")))
+            take = nw + np.array(list(dict.fromkeys(order.tolist()))[:starts], dtype=int)
+            pick = np.concatenate((np.arange(nw), take))
+            seeds, X0 = cand[pick], Xp[pick]
+        origins = ["warm"] * nw + ["seed"] * (len(X0) - nw)
         if DESCEND_STARTS and len(X0) > 1:  # pays for itself in IPOPT iterations when batched over several starts
             X0 = nlp.each(nlp.descent(), X0, p, lo_f, hi_f, v.lbx, v.ubx)[0]
         runs = [self._run(fixed, X0[i], i, origins[i], seeds[i]) for i in range(len(X0))]
-        return self._result(nlp, v, p, lbg, ubg, runs, time.perf_counter() - t0)
+        return self._result(nlp, v, p, lbg, ubg, runs, time.perf_counter() - t0, task)
 
-    def _run(self, fx: _Fixed, x0, index: int, origin: str, q_seed) -> StartResult:
-        """One IPOPT solve from ``x0``; success also needs the answer to satisfy every bound (``FEAS_TOL``)."""
-        solver = fx.nlp.solve_buffered
+    def _task(self, constraints, direction, speed, workpiece_mass, restitution) -> _Task:
+        """The resolved task and everything of a solve that does not depend on the starts, remembered per task.
+
+        The task's inputs are keyed by value (:func:`~impulsekit.optimize.support.task_key`);
+        inputs that cannot be keyed (e.g. limits given as an array) are resolved each time.
+        """
+        parts = (constraints, direction, speed, workpiece_mass, restitution)
+        last = self._last_task
+        if last is not None and all(a is b for a, b in zip(last[0], parts)):  # the very objects of the last solve, all immutable
+            return last[1]
+        key = task_key(*parts)
+        task = self._tasks.get(key) if key is not None else None
+        if task is None:
+            v = resolve(self.model, constraints, direction, speed, workpiece_mass, restitution)
+            task = _Task(self.nlp(v.structure), v, self.model.all_joint_types)
+            if key is not None:
+                if len(self._tasks) >= TASK_CACHE:
+                    self._tasks.pop(next(iter(self._tasks)))
+                self._tasks[key] = task
+        self._last_task = (parts, task) if key is not None and immutable(parts) else None
+        return task
+
+    def _run(self, fx: _Fixed, x0, index: int, origin: str, q_seed, polish: bool = False) -> StartResult:
+        """One IPOPT solve from ``x0``; success also needs the answer to satisfy every bound (``FEAS_TOL``).
+
+        ``polish``: with the polishing solver (:attr:`_PostureNLP.polish_buffered`), for starts already screened.
+        """
+        solver = fx.nlp.polish_buffered if polish else fx.nlp.solve_buffered
         x0 = np.asarray(x0, dtype=float)
         t = time.perf_counter()
         q, f, g, lam_x, lam_g, _ = solver(x0, *fx.inputs, None, None)
@@ -193,18 +223,22 @@ class PostureOptimizer:
         ok = status in OK_STATUSES and viol <= FEAS_TOL and math.isfinite(f)
         den = f + fx.inv_mass
         imp = fx.c / den if den > 0 else math.inf
-        return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.asarray(q_seed, float),
+        return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.array(q_seed, dtype=float),
                            fx.values.wrap(q) if fx.wraps else q, g, lam_x, lam_g, x0)
 
-    def _result(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg, runs: list[StartResult], seconds: float) -> OptimizationResult:
+    def _result(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg, runs: list[StartResult], seconds: float,
+                prepared: _Task | None = None) -> OptimizationResult:
         model = self.model
         ok = [r for r in runs if r.success]
         iters = sum(r.iterations for r in runs)
-        task = {"direction": "tool" if v.structure.tied else v.direction.tolist(), "speed": v.speed, "restitution": v.restitution,
-                "workpiece_mass": math.inf if v.inv_mass == 0 else 1.0 / v.inv_mass}
-        cons = self._describe(v)
-        nanq = np.full(model.n_joints, np.nan)
+        if prepared is not None:  # the task's description, made once (each result gets its own copy)
+            if prepared.described is None:
+                prepared.described = (self._task_dict(v), self._describe(v))
+            task, cons = (_json_copy(d) for d in prepared.described)
+        else:
+            task, cons = self._task_dict(v), self._describe(v)
         if not ok:
+            nanq = np.full(model.n_joints, np.nan)
             least = min(runs, key=lambda r: r.violation)
             stats = _count(r.status for r in runs)
             if all(r.violation > FEAS_TOL for r in runs):
@@ -246,14 +280,16 @@ class PostureOptimizer:
         return OptimizationResult(model.name, model.joints, status, success, msg, imp, best.q.copy(), x, orient, n, meff, mob, fint, mint,
                                   active, runs, optima, iters, seconds, task, cons)
 
+    @staticmethod
+    def _task_dict(v: _Values) -> dict:
+        return {"direction": "tool" if v.structure.tied else v.direction.tolist(), "speed": v.speed, "restitution": v.restitution,
+                "workpiece_mass": math.inf if v.inv_mass == 0 else 1.0 / v.inv_mass}
+
     def _post(self, nlp: _PostureNLP, q: np.ndarray, p: np.ndarray) -> tuple:
         """At the answer: mobility (1/kg), contact point (m), orientation, direction n, |internal force| and |moment| per joint."""
         model = self.model
-        mob, _, x, orient, n, F, M, _ = nlp.post_buffered(q, p)
-        N = model.n_joints
+        mob, _, x, orient, n, fint, mint, _ = nlp.post_buffered(q, p)
         orient = wrap_to_pi(float(orient[0])) if model.planar else orient.reshape(3, 3, order="F")
-        fint = np.linalg.norm(F.reshape(-1, N, order="F"), axis=0)
-        mint = np.linalg.norm(M.reshape(-1, N, order="F"), axis=0)
         return float(mob[0]), x, orient, n, fint, mint
 
     def _active(self, nlp: _PostureNLP, v: _Values, q, g, lam_x, lam_g, lbg, ubg, c: float, den: float) -> list[ActiveConstraint]:
