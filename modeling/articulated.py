@@ -26,8 +26,10 @@ inertias, joint axes) are the sympy kinematics of
 and frames with every other generated function.
 
 :func:`choose_forms` builds the ``impulse``, ``impulse_vector`` and ``effective_mass`` entries of
-a serial model both ways (this recursion and the LDL^T of the explicit I*) and keeps, entry by
-entry, the one with fewer casadi instructions (ties keep the LDL^T form); the choice is
+a serial model both ways (this recursion and the LDL^T of the explicit I*), for a spatial model
+the two scalar entries also by the body-frame recursion of
+:mod:`impulsekit.modeling.articulated_local`, and keeps, entry by entry, the one with fewer
+casadi instructions (ties keep the earlier of LDL^T, this recursion, body frames); the choice is
 recorded as the entry's ``form``. Closed chains keep the LDL^T of their reduced I* (the
 recursion would need the closure constraint's multipliers), and so does any model
 :func:`recursion_applies` rejects.
@@ -39,6 +41,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from impulsekit.modeling.articulated_local import FORM_LOCAL, local_applies, local_mobility
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, BodyKin
 from impulsekit.modeling.translate import Translator
 
@@ -47,7 +50,9 @@ FORM_ARTICULATED = "articulated_body"
 FORM_LDL = "ldl"
 """The ``form`` of an entry evaluated by the LDL^T factors of the explicit I*."""
 FORMS_BY_FUNCTION = ("impulse", "impulse_vector", "effective_mass")
-"""The generated functions that may take either form."""
+"""The generated functions that may take another form than the LDL^T."""
+LOCAL_FUNCTIONS = ("impulse", "effective_mass")
+"""The scalar entries that may take :data:`FORM_LOCAL` (the body-frame recursion has no forward pass)."""
 
 
 @dataclass
@@ -404,9 +409,13 @@ def choose_forms(kin: ArmKinematics | None, tr: Translator | None, sym: dict, ta
 
     For a serial model, the ``impulse``, ``impulse_vector`` and ``effective_mass`` rows are built
     both over the LDL^T factors of I* (the table's own outputs) and by :func:`articulated_impulse`;
-    each keeps the form whose casadi function (``cse``) has fewer instructions, the LDL^T form
-    on a tie, so the choice is deterministic. Those rows gain a fourth element, the form
-    (:data:`FORM_LDL` or :data:`FORM_ARTICULATED`). ``kin=None`` (a closed chain, whose table is
+    for a spatial one (:func:`~impulsekit.modeling.articulated_local.local_applies`) the rows of
+    :data:`LOCAL_FUNCTIONS` also by
+    :func:`~impulsekit.modeling.articulated_local.local_mobility`. Each keeps the form whose
+    casadi function (``cse``) has the fewest instructions, the earlier candidate on a tie
+    (LDL^T, world axes, body frames), so the choice is deterministic. Those rows gain a fourth
+    element, the form (:data:`FORM_LDL`, :data:`FORM_ARTICULATED` or
+    :data:`~impulsekit.modeling.articulated_local.FORM_LOCAL`). ``kin=None`` (a closed chain, whose table is
     over its reduced I*) only records :data:`FORM_LDL`.
 
     Parameters
@@ -426,17 +435,26 @@ def choose_forms(kin: ArmKinematics | None, tr: Translator | None, sym: dict, ta
     list of tuple
         The same rows, those of :data:`FORMS_BY_FUNCTION` as ``(name, inputs, outputs, form)``.
     """
-    art = articulated_impulse(kin, tr, sym["direction"]) if kin is not None and recursion_applies(kin) else None
+    serial = kin is not None and recursion_applies(kin)
+    art = articulated_impulse(kin, tr, sym["direction"]) if serial else None
+    local = None
+    if serial and local_applies(kin):  # the scalar entries may also take the body-frame recursion
+        local = ArticulatedImpulse(local_mobility(kin, tr, sym["direction"]), ca.SX.zeros(kin.n, 1), art.d_sq)
     out = []
     for row in table:
         name, ins, outs = row
         if name not in FORMS_BY_FUNCTION:
             out.append(row)
             continue
-        form = FORM_LDL
-        if art is not None:
-            alt = _articulated_outputs(name, art, sym, outs)
-            if _instructions(name, ins, alt) < _instructions(name, ins, outs):
-                outs, form = alt, FORM_ARTICULATED
+        form, best = FORM_LDL, None
+        candidates = [(FORM_ARTICULATED, art)] if art is not None else []
+        if local is not None and name in LOCAL_FUNCTIONS:
+            candidates.append((FORM_LOCAL, local))
+        for cand_form, cand in candidates:
+            alt = _articulated_outputs(name, cand, sym, outs)
+            best = _instructions(name, ins, outs) if best is None else best
+            count = _instructions(name, ins, alt)
+            if count < best:
+                outs, form, best = alt, cand_form, count
         out.append((name, ins, outs, form))
     return out

@@ -61,7 +61,7 @@ def _entry(name: str, f: ca.Function, units: dict, data: bytes, closed: bool = F
         "sha256": _sha256(data),
         "description": FUNCTION_DOCS.get(name, "") + (CLOSED_FUNCTION_DOCS.get(name, "") if closed else ""),
         "instructions": int(f.n_instructions()),
-        **({"form": units["form"]} if "form" in units else {}),  # impulse functions: ldl or articulated_body
+        **({"form": units["form"]} if "form" in units else {}),  # impulse functions: ldl, articulated_body or articulated_local
         "inputs": [{"name": f.name_in(i), "shape": list(f.size_in(i)), "unit": units[f.name_in(i)]} for i in range(f.n_in())],
         "outputs": [{"name": f.name_out(i), "shape": list(f.size_out(i)), "unit": units[f.name_out(i)]} for i in range(f.n_out())],
     }

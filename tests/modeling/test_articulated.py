@@ -108,6 +108,10 @@ def _both_forms(spec):
         captured["ldl"] = {row[0]: row for row in table if row[0] in articulated.FORMS_BY_FUNCTION}
         art = articulated.articulated_impulse(kin, tr, sym["direction"])
         captured["art"] = {k: (k, r[1], articulated._articulated_outputs(k, art, sym, r[2])) for k, r in captured["ldl"].items()}
+        if articulated.local_applies(kin):  # spatial: the scalar entries' body-frame form
+            local = articulated.ArticulatedImpulse(articulated.local_mobility(kin, tr, sym["direction"]), art.response, art.d_sq)
+            captured["local"] = {k: (k, r[1], articulated._articulated_outputs(k, local, sym, r[2])) for k, r in captured["ldl"].items()
+                                 if k in articulated.LOCAL_FUNCTIONS}
         out = real(kin, tr, sym, table)
         captured["chosen"] = {row[0]: row for row in out if len(row) == 4}
         return out
@@ -126,12 +130,18 @@ def _both_forms(spec):
         name, ins, outs = row[:3]
         return ca.Function(name, [x for _, x, _ in ins], [y for _, y, _ in outs], {"cse": True})
 
-    return {k: {form: fn(captured[form][k]) for form in ("ldl", "art")} for k in articulated.FORMS_BY_FUNCTION}, captured["chosen"]
+    forms = [f for f in ("ldl", "art", "local") if f in captured]
+    return {k: {form: fn(captured[form][k]) for form in forms if k in captured[form]} for k in articulated.FORMS_BY_FUNCTION}, captured["chosen"]
 
 
 @pytest.mark.parametrize("which", ["spatial5", "planar4"])
 def test_both_forms_agree_and_the_cheaper_is_chosen(which):
-    """impulse, impulse_vector, effective_mass: the recursion equals the LDL^T form to 1e-10; the choice is the smaller function."""
+    """impulse, impulse_vector, effective_mass: each recursion equals the LDL^T form to 1e-10; the choice is the smallest function.
+
+    Spatial models also build the body-frame recursion for impulse and effective_mass
+    (:mod:`impulsekit.modeling.articulated_local`); ties keep the earlier of LDL^T,
+    world-axes recursion, body frames.
+    """
     if which == "spatial5":
         arm = ra.spatial_arm(seed=521, n=5, prismatic=1, fixed=True, massless=True, tool=True)
         spec, m = load_spec(arm.urdf_path(), **arm.derive_kwargs()), 3
@@ -144,13 +154,16 @@ def test_both_forms_agree_and_the_cheaper_is_chosen(which):
         d, v, vc = rng.normal(size=m), rng.normal(size=m), rng.normal(size=m)
         args = {"impulse": (q, d, 0.7, 0.3, 1 / 0.35), "impulse_vector": (q, d, v, vc, 0.3, 1 / 0.35), "effective_mass": (q, d)}
         for name, pair in funcs.items():
-            for k in range(pair["ldl"].n_out()):
-                want, got = pair["ldl"](*args[name])[k], pair["art"](*args[name])[k]
-                assert _rel(got, want) <= TOL, f"{which} {name} output {pair['ldl'].name_out(k)}"
+            for other in set(pair) - {"ldl"}:
+                for k in range(pair["ldl"].n_out()):
+                    want, got = pair["ldl"](*args[name])[k], pair[other](*args[name])[k]
+                    assert _rel(got, want) <= TOL, f"{which} {name} ({other}) output {pair['ldl'].name_out(k)}"
+    labels = {"ldl": articulated.FORM_LDL, "art": articulated.FORM_ARTICULATED, "local": articulated.FORM_LOCAL}
     for name, pair in funcs.items():
-        n_ldl, n_art = pair["ldl"].n_instructions(), pair["art"].n_instructions()
-        form = chosen[name][3]
-        assert form == (articulated.FORM_ARTICULATED if n_art < n_ldl else articulated.FORM_LDL), (name, n_ldl, n_art, form)
+        counts = [(pair[f].n_instructions(), i, labels[f]) for i, f in enumerate(("ldl", "art", "local")) if f in pair]
+        assert chosen[name][3] == min(counts)[2], (name, counts, chosen[name][3])
+    if which == "spatial5":
+        assert set(funcs["impulse"]) == {"ldl", "art", "local"}
 
 
 def test_recursion_grows_linearly_with_the_joints():
