@@ -102,8 +102,10 @@ class _Sink:
 def _without_inertia_power():
     from impulsekit.modeling.symbolic import dynamics
 
+    import inspect
+
     add_body = getattr(dynamics, "_add_body", None)
-    if add_body is None:  # the dynamics no longer sums P* body by body: nothing to save
+    if add_body is None or "power" not in inspect.signature(add_body).parameters:  # P* is no longer summed body by body
         yield
         return
 

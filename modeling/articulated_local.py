@@ -179,13 +179,13 @@ def _steps(t: np.ndarray, revolute: bool) -> tuple[float, list]:
         if np.max(np.abs(rx @ rz - rc)) < _EPS and np.linalg.norm(rv - rv[0] * np.eye(3)[0] - d * z) < _EPS:
             steps = []
             if not revolute and abs(theta0) > _SNAP:
-                steps.append(("rot", [[_snap(v) for v in row] for row in rz]))
-            if abs(d) > _SNAP:
-                steps.append(("shift", [0.0, 0.0, d]))
+                steps.append(("rotz", (_snap(ct), _snap(st))))
+            # Rx(alpha) (y + d z) + a x = Rx(alpha) (y + a x + d z): one shift, then the rotation about x
+            a = float(rv[0])
+            if abs(d) > _SNAP or abs(a) > _SNAP:
+                steps.append(("shift", [a if abs(a) > _SNAP else 0.0, 0.0, d if abs(d) > _SNAP else 0.0]))
             if sa != 0.0 or ca_ != 1.0:
-                steps.append(("rot", rx.tolist()))
-            if abs(rv[0]) > _SNAP:
-                steps.append(("shift", [float(rv[0]), 0.0, 0.0]))
+                steps.append(("rotx", (ca_, sa)))
             return (theta0 if revolute and abs(theta0) > _SNAP else 0.0), steps
     return 0.0, [("rot", [[_snap(v) for v in row] for row in rc]), ("shift", [_snap(v) for v in rv])]
 
@@ -331,9 +331,73 @@ def _shift(ia, fa, r):
     return _join(an, bn, m), f
 
 
+def _angles(c, s) -> tuple:
+    """``(c, s, cos 2t, sin 2t, cos 2t / 2, sin 2t / 2)`` from the cosine and sine of t (floats or SX)."""
+    if isinstance(c, float) and isinstance(s, float):
+        return c, s, _snap(c * c - s * s), _snap(2 * c * s), _snap(c * c - 0.5), _snap(c * s)
+    s2h = c * s
+    c2h = c * c - 0.5
+    return c, s, c2h + c2h, s2h + s2h, c2h, s2h
+
+
+def _sym_plane(m, i, j, k, t):
+    """A symmetric 3x3 block rotated about axis k (plane i, j), by the double angle: 11 operations on its 2x2 part."""
+    c, s, c2, s2, c2h, s2h = t
+    sig, dl = _add(m[i][i], m[j][j]), _add(m[i][i], _neg(m[j][j]))
+    e = _add(_mul(dl, c2h), _neg(_mul(m[i][j], s2)))
+    half = _mul(sig, 0.5)
+    out = [row[:] for row in m]
+    out[i][i], out[j][j] = _add(half, e), _add(half, _neg(e))
+    out[i][j] = out[j][i] = _add(_mul(dl, s2h), _mul(m[i][j], c2))
+    out[i][k] = out[k][i] = _add(_mul(c, m[i][k]), _neg(_mul(s, m[j][k])))
+    out[j][k] = out[k][j] = _add(_mul(s, m[i][k]), _mul(c, m[j][k]))
+    return out
+
+
+def _gen_plane(q, i, j, k, t):
+    """A general 3x3 block ``R q R^T`` rotated about axis k: its symmetric 2x2 part by the double angle, the skew part kept."""
+    c, s, c2, s2, c2h, s2h = t
+    sig, dl = _add(q[i][i], q[j][j]), _add(q[i][i], _neg(q[j][j]))
+    so, ko = _add(q[i][j], q[j][i]), _mul(_add(q[i][j], _neg(q[j][i])), 0.5)
+    e = _add(_mul(dl, c2h), _neg(_mul(so, s2h)))
+    half = _mul(sig, 0.5)
+    sym = _add(_mul(dl, s2h), _mul(so, c2h))
+    out = [row[:] for row in q]
+    out[i][i], out[j][j] = _add(half, e), _add(half, _neg(e))
+    out[i][j], out[j][i] = _add(sym, ko), _add(sym, _neg(ko))
+    out[i][k], out[j][k] = _add(_mul(c, q[i][k]), _neg(_mul(s, q[j][k]))), _add(_mul(s, q[i][k]), _mul(c, q[j][k]))
+    out[k][i], out[k][j] = _add(_mul(c, q[k][i]), _neg(_mul(s, q[k][j]))), _add(_mul(s, q[k][i]), _mul(c, q[k][j]))
+    return out
+
+
+def _rotate_axis(ia, fa, k: int, t):
+    """Inertia and force to the axes of a frame turned by t about its coordinate axis k (``t`` from :func:`_angles`)."""
+    c, s = t[0], t[1]
+    i, j = (k + 1) % 3, (k + 2) % 3
+    a, b, m = _blocks(ia)
+    out = _join(_sym_plane(a, i, j, k, t), _gen_plane(b, i, j, k, t), _sym_plane(m, i, j, k, t))
+    if fa is None:
+        return out, None
+    f = list(fa)
+    for o in (0, 3):
+        f[o + i] = _add(_mul(c, fa[o + i]), _neg(_mul(s, fa[o + j])))
+        f[o + j] = _add(_mul(s, fa[o + i]), _mul(c, fa[o + j]))
+    return out, f
+
+
 def _apply(ia, fa, step):
     kind, v = step
-    return _rotate(ia, fa, v) if kind == "rot" else _shift(ia, fa, v)
+    if kind == "rot":
+        return _rotate(ia, fa, v)
+    if kind in ("rotx", "rotz"):
+        return _rotate_axis(ia, fa, 0 if kind == "rotx" else 2, _angles(*v))
+    return _shift(ia, fa, v)
+
+
+def _axis_matrix(kind: str, c: float, s: float) -> list:
+    if kind == "rotx":
+        return [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+    return [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
 
 
 def _rt_vec(r, v):
@@ -406,7 +470,10 @@ def local_mobility(kin: ArmKinematics, tr: Translator, d: ca.SX) -> ca.SX:
     for bi in reversed(path):
         body = bodies[bi]
         for kind, v in reversed(body.steps):
-            dv = _rt_vec(v, dv) if kind == "rot" else dv
+            if kind == "rot":
+                dv = _rt_vec(v, dv)
+            elif kind in ("rotx", "rotz"):
+                dv = _rt_vec(_axis_matrix(kind, *v), dv)
         if body.kind == "revolute":
             c, s = trig[bi]
             dv = [_add(_mul(c, dv[0]), _mul(s, dv[1])), _add(_mul(c, dv[1]), _neg(_mul(s, dv[0]))), dv[2]]
@@ -418,27 +485,27 @@ def local_mobility(kin: ArmKinematics, tr: Translator, d: ca.SX) -> ca.SX:
         _add(_mul(xf[2], dv[0]), _neg(_mul(xf[0], dv[2]))),
         _add(_mul(xf[0], dv[1]), _neg(_mul(xf[1], dv[0]))),
     ] + dv
-    total = 0.0
+    terms = []
     for bi in sorted(bodies, reverse=True):
         body, ia, fa = bodies[bi], inertia[bi], force[bi]
         k = 2 if body.kind == "revolute" else 5
         D = ia[k][k]
         u = fa[k] if fa is not None else 0.0
+        # -1/D: casadi keeps x * (-1/D) a product (it turns x * (1/D) into a division, six per joint)
+        neg_inv = -1 / D
         if not (isinstance(u, float) and u == 0.0):
-            total = _add(total, u * u / D)
+            terms.append(neg_inv * (u * u))
         if body.anchor is None or body.anchor not in bodies:
             continue
-        inv_d = 1 / D
-        ud = [_mul(ia[i][k], inv_d) if i != k else 0.0 for i in range(6)]
+        ud = [_mul(ia[i][k], neg_inv) if i != k else 0.0 for i in range(6)]  # -U / D
         art = [[0.0] * 6 for _ in range(6)]
         for i in range(6):
             for j in range(i, 6):
                 if i != k and j != k:
-                    art[i][j] = art[j][i] = _add(ia[i][j], _neg(_mul(ia[i][k], ud[j])))
-        fr = None if fa is None else [_add(fa[i], _neg(_mul(ud[i], u))) if i != k else 0.0 for i in range(6)]
+                    art[i][j] = art[j][i] = _add(ia[i][j], _mul(ia[i][k], ud[j]))
+        fr = None if fa is None else [_add(fa[i], _mul(ud[i], u)) if i != k else 0.0 for i in range(6)]
         if body.kind == "revolute":
-            c, s = trig[bi]
-            art, fr = _rotate(art, fr, [[c, _neg(s), 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            art, fr = _rotate_axis(art, fr, 2, _angles(*trig[bi]))
         else:
             art, fr = _shift(art, fr, [0.0, 0.0, q[bi]])
         for step in body.steps:
@@ -447,5 +514,10 @@ def local_mobility(kin: ArmKinematics, tr: Translator, d: ca.SX) -> ca.SX:
         inertia[p] = [[_add(inertia[p][i][j], art[i][j]) for j in range(6)] for i in range(6)]
         if fr is not None:
             force[p] = fr if force[p] is None else [_add(a, b) for a, b in zip(force[p], fr)]
+    # -sum of -u^2/D, leaves first, each term -1/D first: of the orders tried, the fastest C
+    # (casadi orders the function depth first from this sum)
+    total = 0.0
+    for t in terms:
+        total = _add(total, t)
     d_sq = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-    return total / d_sq
+    return -total / d_sq

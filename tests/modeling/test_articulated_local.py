@@ -152,7 +152,10 @@ def test_constant_steps_are_the_spatial_transform(seed):
         t[:3, :3], t[:3, 3] = rot, shift
         for revolute in (True, False):
             th, steps = articulated_local._steps(t, revolute)
-            assert (len(steps) == 2) == general  # the DH form takes rotations about x and shifts along one axis
+            # the DH form: rotations about x (and z), one shift with no y component; otherwise a general rotation
+            assert any(kind == "rot" for kind, _ in steps) == general, steps
+            if not general:
+                assert all(v[1] == 0.0 for kind, v in steps if kind == "shift"), steps
             # the child frame as the steps see it: revolute joints carry theta0 in their angle
             c, s = math.cos(th), math.sin(th)
             child = rot @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]) if revolute else rot
