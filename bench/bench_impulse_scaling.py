@@ -100,9 +100,9 @@ class _Sink:
 
 @contextlib.contextmanager
 def _without_inertia_power():
-    from impulsekit.modeling.symbolic import dynamics
-
     import inspect
+
+    from impulsekit.modeling.symbolic import dynamics
 
     add_body = getattr(dynamics, "_add_body", None)
     if add_body is None or "power" not in inspect.signature(add_body).parameters:  # P* is no longer summed body by body
