@@ -8,9 +8,10 @@ rpy and unit axes, one prismatic joint, a fixed joint and a massless link mid-ch
 tool link; n = 3, 6, 7, 9, 12, 15, 20), the planar human arm and the UR5-like arm
 (bench/urdf/), side by side in one run:
 
-* **ours**: the ``impulse`` function as ``impulsekit derive`` builds it, the cheaper of its two
-  forms (:func:`impulsekit.modeling.articulated.choose_forms`: the LDL^T of the explicit I*, or
-  the articulated-body recursion); both candidates' instruction counts are listed;
+* **ours**: the ``impulse`` function as ``impulsekit derive`` builds it, the cheapest of its
+  forms (:func:`impulsekit.modeling.articulated.choose_forms`: the LDL^T of the explicit I*, the
+  articulated-body recursion in world axes, or for spatial models the recursion in body frames
+  of :mod:`impulsekit.modeling.articulated_local`); every candidate's instruction count is listed;
 * **direct SX**: the same formula built by hand directly in casadi SX (``bench/run.py``
   ``hand_spatial`` / ``hand_planar``: homogeneous transforms, ``ca.jacobian``, I* summed over
   the bodies, a hand-written LDL^T);
@@ -121,17 +122,24 @@ def _without_inertia_power():
 
 
 def articulated_only(spec) -> tuple[ca.Function, str, dict]:
-    """The recursion's ``impulse`` from the kinematics alone (the LDL^T candidate not built)."""
+    """The recursions' ``impulse`` from the kinematics alone (the LDL^T candidate not built): the cheaper of world axes and body frames."""
     kin = ArmKinematics(spec)
     q, d = ca.SX.sym("q", kin.n), ca.SX.sym("direction", kin.m)
     speed, e, inv_mc = ca.SX.sym("speed"), ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
     tr = Translator({kin.q[i]: q[i] for i in range(kin.n)}, kin.ladder.defs)
     art = articulated.articulated_impulse(kin, tr, d, response=False)
     sym = {"direction": d, "speed": speed, "restitution": e, "workpiece_inverse_mass": inv_mc}
-    outs = articulated._articulated_outputs("impulse", art, sym, [("impulse", None, ""), ("mobility", None, "")])
-    f = ca.Function("ours", [q, d, speed, e, inv_mc], [y for _, y, _ in outs], ["q", "direction", "speed", "restitution", "workpiece_inverse_mass"],
-                    ["impulse", "mobility"], {"cse": True})  # fmt: skip
-    return f, articulated.FORM_ARTICULATED, {articulated.FORM_ARTICULATED: int(f.n_instructions())}
+    mobs = {articulated.FORM_ARTICULATED: art}
+    if articulated.local_applies(kin):
+        mobs[articulated.FORM_LOCAL] = articulated.ArticulatedImpulse(articulated.local_mobility(kin, tr, d), art.response, art.d_sq)
+    built = {}
+    for form, a in mobs.items():
+        outs = articulated._articulated_outputs("impulse", a, sym, [("impulse", None, ""), ("mobility", None, "")])
+        built[form] = ca.Function("ours", [q, d, speed, e, inv_mc], [y for _, y, _ in outs], ["q", "direction", "speed", "restitution",
+                                  "workpiece_inverse_mass"], ["impulse", "mobility"], {"cse": True})  # fmt: skip
+    counts = {form: int(f.n_instructions()) for form, f in built.items()}
+    form = min(counts, key=lambda k: (counts[k], k != articulated.FORM_ARTICULATED))  # ties keep the world axes, as choose_forms
+    return built[form], form, counts
 
 
 def ours_impulse(spec) -> tuple[ca.Function, str, dict]:
@@ -156,6 +164,9 @@ def ours_impulse(spec) -> tuple[ca.Function, str, dict]:
         articulated.FORM_LDL: articulated._instructions("impulse", ins, outs),
         articulated.FORM_ARTICULATED: articulated._instructions("impulse", ins, articulated._articulated_outputs("impulse", art, sym, outs)),
     }
+    if articulated.local_applies(arm):
+        local = articulated.ArticulatedImpulse(articulated.local_mobility(arm, tr, d), art.response, art.d_sq)
+        candidates[articulated.FORM_LOCAL] = articulated._instructions("impulse", ins, articulated._articulated_outputs("impulse", local, sym, outs))
     ((name, ins, outs, form),) = articulated.choose_forms(arm, tr, sym, [("impulse", ins, outs)])
     f = ca.Function("ours", [x for _, x, _ in ins], [y for _, y, _ in outs], [k for k, _, _ in ins], [k for k, _, _ in outs], {"cse": True})
     return f, form, candidates
@@ -300,9 +311,11 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
         L += ["**Benchmark errors (the comparison is not valid where listed):**", ""] + [f"- {e}" for e in errors] + [""]
     r0 = rows[0] if rows else None
     L += [
-        "`ours` is the `impulse` function `impulsekit derive` generates: per model, the cheaper (fewer casadi instructions) of",
-        "the LDL^T of the explicit I* and the articulated-body recursion (`impulsekit.modeling.articulated`; the form is",
-        "recorded in the manifest's function entry). `direct SX`: the same formula built by hand in casadi SX (`bench/run.py`",
+        "`ours` is the `impulse` function `impulsekit derive` generates: per model, the cheapest (fewest casadi instructions) of",
+        "the LDL^T of the explicit I*, the articulated-body recursion in world axes (`impulsekit.modeling.articulated`) and, for",
+        "spatial models, the recursion in body-local Denavit-Hartenberg frames with its own branch-free sine and cosine",
+        "(`impulsekit.modeling.articulated_local`); the form is recorded in the manifest's function entry; `not built`:",
+        "not a candidate for that model. `direct SX`: the same formula built by hand in casadi SX (`bench/run.py`",
         "`hand_spatial` / `hand_planar`: transforms, `ca.jacobian`, I* summed over the bodies, hand-written LDL^T). Both as",
         "casadi's own `CodeGenerator` writes them (one function, its own translation unit, `cc " + " ".join(C_FLAGS) + "`), called",
         "from the same loop `bench/c/casadi_impulse_loop.c`; Pinocchio: `bench/c/pinocchio_impulse.cpp`, crba +",
@@ -317,11 +330,11 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
             "parentheses), ns per impulse. Random chains: `tests/randomarms.py` `spatial_arm(1400 + n, n)` (random origins, rpy and",
             "axes, one prismatic joint, a fixed joint and a massless link, a fixed tool link carrying the contact).",
             f"Above {args.ldl_max} joints the LDL^T candidate is not built (its symbolic I* takes minutes on this machine; it grows as",
-            "n^3 and is already the larger of the two below): ours is then the recursion, built from the kinematics alone.",
+            "n^3 and is already the largest below): ours is then the cheaper recursion, built from the kinematics alone.",
         ]
     L += [
         "",
-        "| arm | n | instructions: ours (form) / direct SX | ours / direct | candidates LDL^T / articulated | C ns: ours | direct SX | Pinocchio C++ "
+        "| arm | n | instructions: ours (form) / direct SX | ours / direct | candidates LDL^T / world axes / body frames | C ns: ours | direct SX | Pinocchio C++ "
         "| ours / direct (<= 1.1) | Pinocchio / ours (target) | result |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -335,7 +348,7 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
         cand = lambda k, c=c: f"{c.candidates[k]:,}" if k in c.candidates else "not built"  # noqa: E731
         L.append(
             f"| {c.label} | {c.n} | {r['instr_ours']:,} ({c.form}) / {r['instr_direct']:,} | {r['instr_ours'] / r['instr_direct']:.2f} "
-            f"| {cand(articulated.FORM_LDL)} / {cand(articulated.FORM_ARTICULATED)} | {cell('ours')} | {cell('direct')} | {cell('pin')} "
+            f"| {cand(articulated.FORM_LDL)} / {cand(articulated.FORM_ARTICULATED)} / {cand(articulated.FORM_LOCAL)} | {cell('ours')} | {cell('direct')} | {cell('pin')} "
             f"| {r['c_ratio']:.2f} | {r['pin_ratio']:.1f}x{tgt} | {mark(ok_i and ok_c and ok_p)} |"
         )
     L += ["", "Agreement before timing (max relative difference of the impulse against casadi's virtual machine of ours, 256 postures),",
