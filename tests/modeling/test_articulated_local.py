@@ -167,13 +167,43 @@ def test_constant_steps_are_the_spatial_transform(seed):
             np.testing.assert_allclose(np.array(fa, dtype=float), x.T @ force, rtol=0, atol=1e-12)
 
 
-def test_body_frames_halve_the_instructions_at_six_and_seven_joints():
-    """The mobility's casadi instructions (cse) in body frames are at most 0.6 times the world-axes form's at 6 and 7 joints."""
+def test_body_frames_cut_the_instructions_at_six_and_seven_joints():
+    """The mobility's casadi instructions (cse, its own sine and cosine included) are at most 0.7 times the world-axes form's at 6 and 7 joints."""
     for n in (6, 7):
         arm = ra.spatial_arm(seed=1400 + n, n=n)
         kin = ArmKinematics(load_spec(arm.urdf_path(), **arm.derive_kwargs()))
         local, world = _functions(kin)
-        assert local.n_instructions() <= 0.6 * world.n_instructions(), (n, local.n_instructions(), world.n_instructions())
+        assert local.n_instructions() <= 0.7 * world.n_instructions(), (n, local.n_instructions(), world.n_instructions())
+        assert not any(local.instruction_id(k) in (ca.OP_SIN, ca.OP_COS) for k in range(local.n_instructions()))
+
+
+def test_sincos_matches_libm():
+    """The branch-free sine and cosine against numpy's (libm) on a fine grid, wide random angles and the reduction's edges, 4e-16 absolute."""
+    x = ca.SX.sym("x")
+    c, s = articulated_local.sincos(x)
+    f = ca.Function("sincos", [x], [c, s])
+    k = np.arange(-40, 41)
+    xs = np.concatenate([
+        np.linspace(-20.0, 20.0, 40001),
+        np.random.default_rng(5).uniform(-1e5, 1e5, 20000),
+        k * (np.pi / 2), (k + 0.5) * np.pi, np.nextafter((k + 0.5) * np.pi, np.inf), [0.0, -0.0, 1e-300, 3e6, -3e6],
+    ])  # fmt: skip
+    got_c, got_s = (np.array(v).ravel() for v in f.map(xs.size)(xs))
+    assert np.max(np.abs(got_c - np.cos(xs))) <= 4e-16
+    assert np.max(np.abs(got_s - np.sin(xs))) <= 4e-16
+    assert np.all(np.isnan(np.array(f.map(3)(np.array([np.inf, -np.inf, np.nan]))).ravel()))  # as libm: no number for no angle
+
+
+def test_three_part_pi():
+    """PI_1 + PI_2 + PI_3 is pi to 1e-30, and PI_1, PI_2 have at most 33 significant bits (k * PI_i exact for |k| < 2^20)."""
+    import mpmath
+
+    mpmath.mp.prec = 200
+    total = mpmath.mpf(articulated_local.PI_1) + mpmath.mpf(articulated_local.PI_2) + mpmath.mpf(articulated_local.PI_3)
+    assert abs(total - mpmath.pi) < 1e-30
+    for part in (articulated_local.PI_1, articulated_local.PI_2):
+        mantissa = int(math.frexp(part)[0] * 2**53)
+        assert mantissa % 2**20 == 0, part
 
 
 def test_not_for_planar_or_mimic_models():
