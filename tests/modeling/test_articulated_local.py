@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from impulsekit.modeling import articulated, articulated_local
+from impulsekit.modeling import articulated, articulated_local, spatial_algebra
 from impulsekit.modeling.spec import load_spec
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics
 from impulsekit.modeling.translate import Translator
@@ -162,7 +162,7 @@ def test_constant_steps_are_the_spatial_transform(seed):
             x = _spatial_transform(child, shift)
             ia, fa = inertia.tolist(), force.tolist()
             for step in steps:
-                ia, fa = articulated_local._apply(ia, fa, step)
+                ia, fa = spatial_algebra._apply(ia, fa, step)
             np.testing.assert_allclose(np.array(ia, dtype=float), x.T @ inertia @ x, rtol=0, atol=1e-12)
             np.testing.assert_allclose(np.array(fa, dtype=float), x.T @ force, rtol=0, atol=1e-12)
 
@@ -180,7 +180,7 @@ def test_body_frames_cut_the_instructions_at_six_and_seven_joints():
 def test_sincos_matches_libm():
     """The branch-free sine and cosine against numpy's (libm) on a fine grid, wide random angles and the reduction's edges, 4e-16 absolute."""
     x = ca.SX.sym("x")
-    c, s = articulated_local.sincos(x)
+    c, s = spatial_algebra.sincos(x)
     f = ca.Function("sincos", [x], [c, s])
     k = np.arange(-40, 41)
     xs = np.concatenate([
@@ -199,9 +199,9 @@ def test_three_part_pi():
     import mpmath
 
     mpmath.mp.prec = 200
-    total = mpmath.mpf(articulated_local.PI_1) + mpmath.mpf(articulated_local.PI_2) + mpmath.mpf(articulated_local.PI_3)
+    total = mpmath.mpf(spatial_algebra.PI_1) + mpmath.mpf(spatial_algebra.PI_2) + mpmath.mpf(spatial_algebra.PI_3)
     assert abs(total - mpmath.pi) < 1e-30
-    for part in (articulated_local.PI_1, articulated_local.PI_2):
+    for part in (spatial_algebra.PI_1, spatial_algebra.PI_2):
         mantissa = int(math.frexp(part)[0] * 2**53)
         assert mantissa % 2**20 == 0, part
 
