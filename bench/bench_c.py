@@ -197,13 +197,15 @@ def build_c_loop_without_trig(model, prefix: str, task: int, pkg_root: Path) -> 
     dst = pkg_root / f"{prefix}_notrig"
     dst.mkdir()
     shutil.copy(src / f"{prefix}.h", dst)
-    text = (src / f"{prefix}.c").read_text()
-    text, count = re.subn(r"=(sin|cos)\((a\d+)\);", lambda m: f"=({m.group(2)}*{0.3 if m.group(1) == 'sin' else 0.5}+0.1);", text)
-    (dst / f"{prefix}.c").write_text(text)
+    count, sources = 0, []
+    for path in sorted(src.glob(f"{prefix}*.c")):  # the common unit and one per function (the impulse only here)
+        text, k = re.subn(r"=(sin|cos)\((a\d+)\);", lambda m: f"=({m.group(2)}*{0.3 if m.group(1) == 'sin' else 0.5}+0.1);", path.read_text())
+        (dst / path.name).write_text(text)
+        count, sources = count + k, sources + [str(dst / path.name)]
     cc = shutil.which(os.environ.get("CC", "cc")) or "cc"
     exe = dst / "impulse_loop"
     run([cc, *C_FLAGS, f"-DIK_HEADER=\"{prefix}.h\"", f"-DIK_IMPULSE={prefix}_impulse", f"-DIK_WORK={prefix.upper()}_IMPULSE_WORK", f"-DIK_NQ={model.n}",
-         f"-DIK_TASK={task}", f"-I{dst}", str(CSRC / "impulse_loop.c"), str(dst / f"{prefix}.c"), "-o", str(exe), "-lm"])  # fmt: skip
+         f"-DIK_TASK={task}", f"-I{dst}", str(CSRC / "impulse_loop.c"), *sources, "-o", str(exe), "-lm"])  # fmt: skip
     return exe, count
 
 
