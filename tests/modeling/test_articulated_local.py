@@ -215,3 +215,21 @@ def test_not_for_planar_or_mimic_models():
     tr = Translator({kin.q[i]: q[i] for i in range(kin.n)}, kin.ladder.defs)
     with pytest.raises(ValueError, match="spatial"):
         articulated_local.local_mobility(kin, tr, d)
+
+
+def test_derive_chooses_it_and_is_deterministic():
+    """build_functions of a spatial arm: impulse and effective_mass take the body-frame form, byte-identical on a second build."""
+    from impulsekit.modeling.functions import build_functions
+    from impulsekit.modeling.symbolic.kic import SymbolicArm
+
+    arm = ra.spatial_arm(seed=557, n=4, prismatic=1, fixed=True, massless=True, tool=True)
+    spec = load_spec(arm.urdf_path(), **arm.derive_kwargs())
+    first, second = build_functions(SymbolicArm(spec)), build_functions(SymbolicArm(spec))
+    for name in articulated.LOCAL_FUNCTIONS:
+        assert first[name][1]["form"] == articulated_local.FORM_LOCAL, name
+        assert first[name][0].serialize() == second[name][0].serialize(), name
+    model, fid = arm.pinocchio()
+    q, d = arm.random_q(np.random.default_rng(7)), np.array([0.3, -0.5, 0.8])
+    want = _pin_mobility(model, fid, q, d)
+    mob = float(first["effective_mass"][0](q, d)[1])
+    assert abs(mob - want) <= TOL * want
