@@ -83,6 +83,8 @@ class Case:
     direction: tuple
     pin_frame: str
     ours: ca.Function | None = None
+    former: ca.Function | None = None  # the cheaper of LDL^T and world axes: the choice before the body-frame form
+    former_form: str = ""
     form: str = ""
     candidates: dict = field(default_factory=dict)
     direct: ca.Function | None = None
@@ -139,7 +141,9 @@ def articulated_only(spec) -> tuple[ca.Function, str, dict]:
                                   "workpiece_inverse_mass"], ["impulse", "mobility"], {"cse": True})  # fmt: skip
     counts = {form: int(f.n_instructions()) for form, f in built.items()}
     form = min(counts, key=lambda k: (counts[k], k != articulated.FORM_ARTICULATED))  # ties keep the world axes, as choose_forms
-    return built[form], form, counts
+    former = built[articulated.FORM_ARTICULATED]
+    former = ca.Function("former", former.sx_in(), former.sx_out(), former.name_in(), former.name_out(), {"cse": True})
+    return built[form], form, counts, (former, articulated.FORM_ARTICULATED)
 
 
 def ours_impulse(spec) -> tuple[ca.Function, str, dict]:
@@ -167,9 +171,14 @@ def ours_impulse(spec) -> tuple[ca.Function, str, dict]:
     if articulated.local_applies(arm):
         local = articulated.ArticulatedImpulse(articulated.local_mobility(arm, tr, d), art.response, art.d_sq)
         candidates[articulated.FORM_LOCAL] = articulated._instructions("impulse", ins, articulated._articulated_outputs("impulse", local, sym, outs))
+    former_outs, former_form = outs, articulated.FORM_LDL
+    if candidates[articulated.FORM_ARTICULATED] < candidates[articulated.FORM_LDL]:
+        former_outs, former_form = articulated._articulated_outputs("impulse", art, sym, outs), articulated.FORM_ARTICULATED
     ((name, ins, outs, form),) = articulated.choose_forms(arm, tr, sym, [("impulse", ins, outs)])
-    f = ca.Function("ours", [x for _, x, _ in ins], [y for _, y, _ in outs], [k for k, _, _ in ins], [k for k, _, _ in outs], {"cse": True})
-    return f, form, candidates
+    names = [k for k, _, _ in ins], [k for k, _, _ in outs]
+    f = ca.Function("ours", [x for _, x, _ in ins], [y for _, y, _ in outs], *names, {"cse": True})
+    former = ca.Function("former", [x for _, x, _ in ins], [y for _, y, _ in former_outs], *names, {"cse": True})
+    return f, form, candidates, (former, former_form)
 
 
 def random_case(n: int, tmp: Path) -> Case:
@@ -193,7 +202,7 @@ def named_cases() -> list[Case]:
 
 def build_contenders(case: Case, tmp: Path, ldl_max: int) -> None:
     t0 = time.perf_counter()
-    case.ours, case.form, case.candidates = ours_impulse(case.spec) if case.n <= ldl_max else articulated_only(case.spec)
+    case.ours, case.form, case.candidates, (case.former, case.former_form) = ours_impulse(case.spec) if case.n <= ldl_max else articulated_only(case.spec)
     case.build_s = time.perf_counter() - t0
     if case.key == "human_arm":
         case.direct = hand_planar(ROOT / "modeling" / "specs" / "human_arm.toml")["ldl"]
@@ -249,6 +258,7 @@ def bench_case(case: Case, tmp: Path, pin_exe: Path, repeats: int, rounds: int, 
     tail = [str(SPEED), str(RESTITUTION), str(1.0 / MASS), *map(str, case.direction)]
     progs = {
         "ours": [str(c_loop(case.ours, f"{case.key}_ours", case, tmp))],
+        "former": [str(c_loop(case.former, f"{case.key}_former", case, tmp))],
         "direct": [str(c_loop(case.direct, f"{case.key}_direct", case, tmp))],
         "pin": [str(pin_exe), str(pinocchio_file(case, tmp / f"{case.key}.pin.bin")), case.pin_frame],
     }
@@ -357,6 +367,13 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
     for r in rows:
         w = r["worst"]
         L.append(f"| {r['case'].label} | {w['ours']:.1e} | {w['direct']:.1e} | {w['pin']:.1e} | {r['case'].build_s:.1f} |")
+    L += ["", "Before and after the body-frame form, same run: `former` is the impulse the previous rule chose (the cheaper of LDL^T",
+          "and world axes; the world axes alone above the LDL^T limit), `ours` today's choice, both C as above.", "",
+          "| arm | n | former (form) | C ns: former | ours | former / ours | Pinocchio / former | Pinocchio / ours |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        c, b = r["case"], r["best"]
+        L.append(f"| {c.label} | {c.n} | {int(c.former.n_instructions()):,} ({c.former_form}) | {b['former']:.0f} | {b['ours']:.0f} | {b['former'] / b['ours']:.2f} "
+                 f"| {b['pin'] / b['former']:.1f}x | {b['pin'] / b['ours']:.1f}x |")  # fmt: skip
     return "\n".join(L) + "\n"
 
 
