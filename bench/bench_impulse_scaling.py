@@ -134,15 +134,15 @@ def articulated_only(spec) -> tuple[ca.Function, str, dict]:
     mobs = {articulated.FORM_ARTICULATED: art}
     if articulated.local_applies(kin):
         mobs[articulated.FORM_LOCAL] = articulated.ArticulatedImpulse(articulated.local_mobility(kin, tr, d), art.response, art.d_sq)
-    built = {}
+    built, exprs = {}, {}
+    names = ["q", "direction", "speed", "restitution", "workpiece_inverse_mass"], ["impulse", "mobility"]
     for form, a in mobs.items():
         outs = articulated._articulated_outputs("impulse", a, sym, [("impulse", None, ""), ("mobility", None, "")])
-        built[form] = ca.Function("ours", [q, d, speed, e, inv_mc], [y for _, y, _ in outs], ["q", "direction", "speed", "restitution",
-                                  "workpiece_inverse_mass"], ["impulse", "mobility"], {"cse": True})  # fmt: skip
+        exprs[form] = [y for _, y, _ in outs]
+        built[form] = ca.Function("ours", [q, d, speed, e, inv_mc], exprs[form], *names, {"cse": True})
     counts = {form: int(f.n_instructions()) for form, f in built.items()}
     form = min(counts, key=lambda k: (counts[k], k != articulated.FORM_ARTICULATED))  # ties keep the world axes, as choose_forms
-    former = built[articulated.FORM_ARTICULATED]
-    former = ca.Function("former", former.sx_in(), former.sx_out(), former.name_in(), former.name_out(), {"cse": True})
+    former = ca.Function("former", [q, d, speed, e, inv_mc], exprs[articulated.FORM_ARTICULATED], *names, {"cse": True})
     return built[form], form, counts, (former, articulated.FORM_ARTICULATED)
 
 

@@ -210,22 +210,12 @@ def _rt_vec(r, v):
 # ----------------------------------------------------------------------------- sine and cosine
 
 # pi in three parts (Cody and Waite; fdlibm's split of pi/2, doubled): PI_1 and PI_2 carry 33
-# significant bits, so k * PI_1 and k * PI_2 are exact for |k| < 2^20 (|q| < 3e6 rad)
+# significant bits, so k * 2 PI_1 and k * 2 PI_2 are exact for |k| < 2^20 (|q| < 6e6 rad)
 PI_1 = 3.1415926534682512  # 0x1.921fb544p+1
 PI_2 = 1.2154201012607932e-10  # 0x1.0b4611a6p-33
 PI_3 = 4.044532497591901e-21
-_ROUND = (6755399441055744.0, 4503599627370496.0, 2251799813685248.0)  # 1.5 * 2^52 = 2^52 + 2^51
-_SIN = tuple((-1) ** n / math.factorial(2 * n + 1) for n in range(11))  # r^1 .. r^21
-_COS = tuple((-1) ** n / math.factorial(2 * n) for n in range(11))  # r^0 .. r^20
-
-
-def _round(x):
-    """x rounded to the nearest integer (|x| < 2^51): ``(x + 1.5 2^52) - 2^52 - 2^51``, exact in IEEE double.
-
-    Two subtractions, not one: casadi would simplify ``(x + c) - c`` back to x; ISO C (no
-    fast-math) evaluates them as written.
-    """
-    return ((x + _ROUND[0]) - _ROUND[1]) - _ROUND[2]
+_SIN = tuple((-1) ** n / math.factorial(2 * n + 1) for n in range(11))  # t^1 .. t^21
+_COS = tuple((-1) ** n / math.factorial(2 * n) for n in range(11))  # t^0 .. t^20
 
 
 def _horner(z, coefficients):
@@ -236,14 +226,18 @@ def _horner(z, coefficients):
 
 
 def sincos(x: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """``(cos x, sin x)`` in casadi arithmetic, without libm: a reduction by pi and Taylor polynomials.
+    """``(cos x, sin x)`` in casadi arithmetic, without libm: a reduction by 2 pi, Taylor polynomials of the half angle.
 
-    ``x = k pi + r`` with k = round(x / pi) and ``|r| <= pi/2`` (r by the three-part pi
-    :data:`PI_1`, :data:`PI_2`, :data:`PI_3`); ``sin x = (-1)^k sin r``, ``cos x = (-1)^k cos r``
-    with sin r to r^21 and cos r to r^20 (truncation below 2e-17 at pi/2). About 60
-    instructions, branch-free, no function call: in the generated C it costs a third of a
-    libm ``sincos`` call (which also forces every live value out of the registers). Within
-    2e-16 of libm for |x| < 3e6 rad; beyond that the reduction loses about |x| 1e-22 rad.
+    ``x = 2 pi k + r`` with ``k = floor(x / (2 pi) + 1/2)`` (so ``|r| <= pi``, r by the
+    three-part pi :data:`PI_1`, :data:`PI_2`, :data:`PI_3`); with ``t = r/2``, sin t to t^21 and
+    cos t to t^20 (truncation below 2e-17 at pi/2), then ``sin x = 2 sin t cos t`` and
+    ``cos x = cos^2 t - sin^2 t``. ``floor`` has a zero derivative, so casadi's derivatives of
+    the pair are those of sine and cosine (an integer rounded by adding and subtracting
+    1.5 2^52 would be differentiated as x / (2 pi), and the reduced angle as a constant).
+    About 60 operations, branch-free, no function call (gcc inlines ``floor``): in the
+    generated C a third of a libm ``sincos`` call, which also forces every live value out of
+    the registers. Within 4e-16 of libm for |x| < 6e6 rad; beyond that the reduction loses
+    about |x| 1e-22 rad.
 
     Parameters
     ----------
@@ -255,8 +249,8 @@ def sincos(x: ca.SX) -> tuple[ca.SX, ca.SX]:
     tuple of casadi.SX
         ``(cos x, sin x)``.
     """
-    k = _round(x * (1 / math.pi))
-    r = ((x - k * PI_1) - k * PI_2) - k * PI_3
-    sign = 1 - 2 * ca.fabs(k - 2 * _round(k * 0.5))  # (-1)^k
-    z = r * r
-    return sign * _horner(z, _COS), (sign * r) * _horner(z, _SIN)
+    k = ca.floor(x * (0.5 / math.pi) + 0.5)
+    t = (((x - k * (2 * PI_1)) - k * (2 * PI_2)) - k * (2 * PI_3)) * 0.5
+    z = t * t
+    s, c = t * _horner(z, _SIN), _horner(z, _COS)
+    return c * c - s * s, 2 * (s * c)

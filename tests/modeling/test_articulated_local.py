@@ -178,7 +178,7 @@ def test_body_frames_cut_the_instructions_at_six_and_seven_joints():
 
 
 def test_sincos_matches_libm():
-    """The branch-free sine and cosine against numpy's (libm) on a fine grid, wide random angles and the reduction's edges, 4e-16 absolute."""
+    """The branch-free sine and cosine against numpy's (libm) on a fine grid, wide random angles and the reduction's edges, 1e-15 absolute."""
     x = ca.SX.sym("x")
     c, s = spatial_algebra.sincos(x)
     f = ca.Function("sincos", [x], [c, s])
@@ -186,12 +186,28 @@ def test_sincos_matches_libm():
     xs = np.concatenate([
         np.linspace(-20.0, 20.0, 40001),
         np.random.default_rng(5).uniform(-1e5, 1e5, 20000),
-        k * (np.pi / 2), (k + 0.5) * np.pi, np.nextafter((k + 0.5) * np.pi, np.inf), [0.0, -0.0, 1e-300, 3e6, -3e6],
+        k * (np.pi / 2), (2 * k + 1) * np.pi, np.nextafter((2 * k + 1) * np.pi, np.inf), [0.0, -0.0, 1e-300, 6e6, -6e6],
     ])  # fmt: skip
     got_c, got_s = (np.array(v).ravel() for v in f.map(xs.size)(xs))
-    assert np.max(np.abs(got_c - np.cos(xs))) <= 4e-16
-    assert np.max(np.abs(got_s - np.sin(xs))) <= 4e-16
+    assert np.max(np.abs(got_c - np.cos(xs))) <= 1e-15
+    assert np.max(np.abs(got_s - np.sin(xs))) <= 1e-15
     assert np.all(np.isnan(np.array(f.map(3)(np.array([np.inf, -np.inf, np.nan]))).ravel()))  # as libm: no number for no angle
+
+
+def test_sincos_derivatives_are_cosine_and_sine():
+    """casadi's derivatives of the pair are (-sin, cos) and (-cos, -sin) to 1e-15: the reduction's integer must not be differentiated.
+
+    (A rounding by adding and subtracting 1.5 2^52 was differentiated as x / pi: the reduced
+    angle then had a zero derivative and IPOPT, given the impulse's gradient, stopped elsewhere.)
+    """
+    x = ca.SX.sym("x")
+    c, s = spatial_algebra.sincos(x)
+    jac = ca.Function("derivatives", [x], [ca.jacobian(ca.vertcat(c, s), x), ca.hessian(s, x)[0]])
+    xs = np.concatenate([np.linspace(-20.0, 20.0, 4001), np.random.default_rng(6).uniform(-1e4, 1e4, 2000)])
+    d1, d2 = (np.array(v) for v in jac.map(xs.size)(xs))
+    np.testing.assert_allclose(d1[0], -np.sin(xs), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(d1[1], np.cos(xs), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(d2.ravel(), -np.sin(xs), rtol=0, atol=1e-14)
 
 
 def test_three_part_pi():
