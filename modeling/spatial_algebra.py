@@ -214,8 +214,8 @@ def _rt_vec(r, v):
 PI_1 = 3.1415926534682512  # 0x1.921fb544p+1
 PI_2 = 1.2154201012607932e-10  # 0x1.0b4611a6p-33
 PI_3 = 4.044532497591901e-21
-_SIN = tuple((-1) ** n / math.factorial(2 * n + 1) for n in range(11))  # t^1 .. t^21
-_COS = tuple((-1) ** n / math.factorial(2 * n) for n in range(11))  # t^0 .. t^20
+_SIN = tuple((-1) ** n / math.factorial(2 * n + 1) for n in range(8))  # t^1 .. t^15
+_COS = tuple((-1) ** n / math.factorial(2 * n) for n in range(9))  # t^0 .. t^16
 
 
 def _horner(z, coefficients):
@@ -226,17 +226,17 @@ def _horner(z, coefficients):
 
 
 def sincos(x: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """``(cos x, sin x)`` in casadi arithmetic, without libm: a reduction by 2 pi, Taylor polynomials of the half angle.
+    """``(cos x, sin x)`` in casadi arithmetic, without libm: a reduction by 2 pi, Taylor polynomials of the quarter angle.
 
     ``x = 2 pi k + r`` with ``k = floor(x / (2 pi) + 1/2)`` (so ``|r| <= pi``, r by the
-    three-part pi :data:`PI_1`, :data:`PI_2`, :data:`PI_3`); with ``t = r/2``, sin t to t^21 and
-    cos t to t^20 (truncation below 2e-17 at pi/2), then ``sin x = 2 sin t cos t`` and
-    ``cos x = cos^2 t - sin^2 t``. ``floor`` has a zero derivative, so casadi's derivatives of
+    three-part pi :data:`PI_1`, :data:`PI_2`, :data:`PI_3`); with ``t = r/4``, sin t to t^15 and
+    cos t to t^16 (truncation below 5e-17 at pi/4), then the double angle twice
+    (``sin 2t = 2 sin t cos t``, ``cos 2t = cos^2 t - sin^2 t``). ``floor`` has a zero derivative, so casadi's derivatives of
     the pair are those of sine and cosine (an integer rounded by adding and subtracting
     1.5 2^52 would be differentiated as x / (2 pi), and the reduced angle as a constant).
     About 60 operations, branch-free, no function call (gcc inlines ``floor``): in the
     generated C a third of a libm ``sincos`` call, which also forces every live value out of
-    the registers. Within 4e-16 of libm for |x| < 6e6 rad; beyond that the reduction loses
+    the registers. Within 1e-15 of libm for |x| < 6e6 rad; beyond that the reduction loses
     about |x| 1e-22 rad.
 
     Parameters
@@ -250,7 +250,8 @@ def sincos(x: ca.SX) -> tuple[ca.SX, ca.SX]:
         ``(cos x, sin x)``.
     """
     k = ca.floor(x * (0.5 / math.pi) + 0.5)
-    t = (((x - k * (2 * PI_1)) - k * (2 * PI_2)) - k * (2 * PI_3)) * 0.5
+    t = (((x - k * (2 * PI_1)) - k * (2 * PI_2)) - k * (2 * PI_3)) * 0.25
     z = t * t
     s, c = t * _horner(z, _SIN), _horner(z, _COS)
+    s, c = 2 * (s * c), c * c - s * s
     return c * c - s * s, 2 * (s * c)
