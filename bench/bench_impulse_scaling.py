@@ -8,9 +8,10 @@ rpy and unit axes, one prismatic joint, a fixed joint and a massless link mid-ch
 tool link; n = 3, 6, 7, 9, 12, 15, 20), the planar human arm and the UR5-like arm
 (bench/urdf/), side by side in one run:
 
-* **ours**: the ``impulse`` function as ``impulsekit derive`` builds it, the cheaper of its two
-  forms (:func:`impulsekit.modeling.articulated.choose_forms`: the LDL^T of the explicit I*, or
-  the articulated-body recursion); both candidates' instruction counts are listed;
+* **ours**: the ``impulse`` function as ``impulsekit derive`` builds it, the cheapest of its
+  forms (:func:`impulsekit.modeling.articulated.choose_forms`: the LDL^T of the explicit I*, the
+  articulated-body recursion in world axes, or for spatial models the recursion in body frames
+  of :mod:`impulsekit.modeling.articulated_local`); every candidate's instruction count is listed;
 * **direct SX**: the same formula built by hand directly in casadi SX (``bench/run.py``
   ``hand_spatial`` / ``hand_planar``: homogeneous transforms, ``ca.jacobian``, I* summed over
   the bodies, a hand-written LDL^T);
@@ -82,6 +83,8 @@ class Case:
     direction: tuple
     pin_frame: str
     ours: ca.Function | None = None
+    former: ca.Function | None = None  # the cheaper of LDL^T and world axes: the choice before the body-frame form
+    former_form: str = ""
     form: str = ""
     candidates: dict = field(default_factory=dict)
     direct: ca.Function | None = None
@@ -100,10 +103,12 @@ class _Sink:
 
 @contextlib.contextmanager
 def _without_inertia_power():
+    import inspect
+
     from impulsekit.modeling.symbolic import dynamics
 
     add_body = getattr(dynamics, "_add_body", None)
-    if add_body is None:  # the dynamics no longer sums P* body by body: nothing to save
+    if add_body is None or "power" not in inspect.signature(add_body).parameters:  # P* is no longer summed body by body
         yield
         return
 
@@ -119,17 +124,26 @@ def _without_inertia_power():
 
 
 def articulated_only(spec) -> tuple[ca.Function, str, dict]:
-    """The recursion's ``impulse`` from the kinematics alone (the LDL^T candidate not built)."""
+    """The recursions' ``impulse`` from the kinematics alone (the LDL^T candidate not built): the cheaper of world axes and body frames."""
     kin = ArmKinematics(spec)
     q, d = ca.SX.sym("q", kin.n), ca.SX.sym("direction", kin.m)
     speed, e, inv_mc = ca.SX.sym("speed"), ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
     tr = Translator({kin.q[i]: q[i] for i in range(kin.n)}, kin.ladder.defs)
     art = articulated.articulated_impulse(kin, tr, d, response=False)
     sym = {"direction": d, "speed": speed, "restitution": e, "workpiece_inverse_mass": inv_mc}
-    outs = articulated._articulated_outputs("impulse", art, sym, [("impulse", None, ""), ("mobility", None, "")])
-    f = ca.Function("ours", [q, d, speed, e, inv_mc], [y for _, y, _ in outs], ["q", "direction", "speed", "restitution", "workpiece_inverse_mass"],
-                    ["impulse", "mobility"], {"cse": True})  # fmt: skip
-    return f, articulated.FORM_ARTICULATED, {articulated.FORM_ARTICULATED: int(f.n_instructions())}
+    mobs = {articulated.FORM_ARTICULATED: art}
+    if articulated.local_applies(kin):
+        mobs[articulated.FORM_LOCAL] = articulated.ArticulatedImpulse(articulated.local_mobility(kin, tr, d), art.response, art.d_sq)
+    built, exprs = {}, {}
+    names = ["q", "direction", "speed", "restitution", "workpiece_inverse_mass"], ["impulse", "mobility"]
+    for form, a in mobs.items():
+        outs = articulated._articulated_outputs("impulse", a, sym, [("impulse", None, ""), ("mobility", None, "")])
+        exprs[form] = [y for _, y, _ in outs]
+        built[form] = ca.Function("ours", [q, d, speed, e, inv_mc], exprs[form], *names, {"cse": True})
+    counts = {form: int(f.n_instructions()) for form, f in built.items()}
+    form = min(counts, key=lambda k: (counts[k], k != articulated.FORM_ARTICULATED))  # ties keep the world axes, as choose_forms
+    former = ca.Function("former", [q, d, speed, e, inv_mc], exprs[articulated.FORM_ARTICULATED], *names, {"cse": True})
+    return built[form], form, counts, (former, articulated.FORM_ARTICULATED)
 
 
 def ours_impulse(spec) -> tuple[ca.Function, str, dict]:
@@ -154,9 +168,17 @@ def ours_impulse(spec) -> tuple[ca.Function, str, dict]:
         articulated.FORM_LDL: articulated._instructions("impulse", ins, outs),
         articulated.FORM_ARTICULATED: articulated._instructions("impulse", ins, articulated._articulated_outputs("impulse", art, sym, outs)),
     }
+    if articulated.local_applies(arm):
+        local = articulated.ArticulatedImpulse(articulated.local_mobility(arm, tr, d), art.response, art.d_sq)
+        candidates[articulated.FORM_LOCAL] = articulated._instructions("impulse", ins, articulated._articulated_outputs("impulse", local, sym, outs))
+    former_outs, former_form = outs, articulated.FORM_LDL
+    if candidates[articulated.FORM_ARTICULATED] < candidates[articulated.FORM_LDL]:
+        former_outs, former_form = articulated._articulated_outputs("impulse", art, sym, outs), articulated.FORM_ARTICULATED
     ((name, ins, outs, form),) = articulated.choose_forms(arm, tr, sym, [("impulse", ins, outs)])
-    f = ca.Function("ours", [x for _, x, _ in ins], [y for _, y, _ in outs], [k for k, _, _ in ins], [k for k, _, _ in outs], {"cse": True})
-    return f, form, candidates
+    names = [k for k, _, _ in ins], [k for k, _, _ in outs]
+    f = ca.Function("ours", [x for _, x, _ in ins], [y for _, y, _ in outs], *names, {"cse": True})
+    former = ca.Function("former", [x for _, x, _ in ins], [y for _, y, _ in former_outs], *names, {"cse": True})
+    return f, form, candidates, (former, former_form)
 
 
 def random_case(n: int, tmp: Path) -> Case:
@@ -180,7 +202,7 @@ def named_cases() -> list[Case]:
 
 def build_contenders(case: Case, tmp: Path, ldl_max: int) -> None:
     t0 = time.perf_counter()
-    case.ours, case.form, case.candidates = ours_impulse(case.spec) if case.n <= ldl_max else articulated_only(case.spec)
+    case.ours, case.form, case.candidates, (case.former, case.former_form) = ours_impulse(case.spec) if case.n <= ldl_max else articulated_only(case.spec)
     case.build_s = time.perf_counter() - t0
     if case.key == "human_arm":
         case.direct = hand_planar(ROOT / "modeling" / "specs" / "human_arm.toml")["ldl"]
@@ -236,6 +258,7 @@ def bench_case(case: Case, tmp: Path, pin_exe: Path, repeats: int, rounds: int, 
     tail = [str(SPEED), str(RESTITUTION), str(1.0 / MASS), *map(str, case.direction)]
     progs = {
         "ours": [str(c_loop(case.ours, f"{case.key}_ours", case, tmp))],
+        "former": [str(c_loop(case.former, f"{case.key}_former", case, tmp))],
         "direct": [str(c_loop(case.direct, f"{case.key}_direct", case, tmp))],
         "pin": [str(pin_exe), str(pinocchio_file(case, tmp / f"{case.key}.pin.bin")), case.pin_frame],
     }
@@ -298,9 +321,11 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
         L += ["**Benchmark errors (the comparison is not valid where listed):**", ""] + [f"- {e}" for e in errors] + [""]
     r0 = rows[0] if rows else None
     L += [
-        "`ours` is the `impulse` function `impulsekit derive` generates: per model, the cheaper (fewer casadi instructions) of",
-        "the LDL^T of the explicit I* and the articulated-body recursion (`impulsekit.modeling.articulated`; the form is",
-        "recorded in the manifest's function entry). `direct SX`: the same formula built by hand in casadi SX (`bench/run.py`",
+        "`ours` is the `impulse` function `impulsekit derive` generates: per model, the cheapest (fewest casadi instructions) of",
+        "the LDL^T of the explicit I*, the articulated-body recursion in world axes (`impulsekit.modeling.articulated`) and, for",
+        "spatial models, the recursion in body-local Denavit-Hartenberg frames with its own branch-free sine and cosine",
+        "(`impulsekit.modeling.articulated_local`); the form is recorded in the manifest's function entry; `not built`:",
+        "not a candidate for that model. `direct SX`: the same formula built by hand in casadi SX (`bench/run.py`",
         "`hand_spatial` / `hand_planar`: transforms, `ca.jacobian`, I* summed over the bodies, hand-written LDL^T). Both as",
         "casadi's own `CodeGenerator` writes them (one function, its own translation unit, `cc " + " ".join(C_FLAGS) + "`), called",
         "from the same loop `bench/c/casadi_impulse_loop.c`; Pinocchio: `bench/c/pinocchio_impulse.cpp`, crba +",
@@ -315,11 +340,11 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
             "parentheses), ns per impulse. Random chains: `tests/randomarms.py` `spatial_arm(1400 + n, n)` (random origins, rpy and",
             "axes, one prismatic joint, a fixed joint and a massless link, a fixed tool link carrying the contact).",
             f"Above {args.ldl_max} joints the LDL^T candidate is not built (its symbolic I* takes minutes on this machine; it grows as",
-            "n^3 and is already the larger of the two below): ours is then the recursion, built from the kinematics alone.",
+            "n^3 and is already the largest below): ours is then the cheaper recursion, built from the kinematics alone.",
         ]
     L += [
         "",
-        "| arm | n | instructions: ours (form) / direct SX | ours / direct | candidates LDL^T / articulated | C ns: ours | direct SX | Pinocchio C++ "
+        "| arm | n | instructions: ours (form) / direct SX | ours / direct | candidates LDL^T / world axes / body frames | C ns: ours | direct SX | Pinocchio C++ "
         "| ours / direct (<= 1.1) | Pinocchio / ours (target) | result |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -333,7 +358,7 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
         cand = lambda k, c=c: f"{c.candidates[k]:,}" if k in c.candidates else "not built"  # noqa: E731
         L.append(
             f"| {c.label} | {c.n} | {r['instr_ours']:,} ({c.form}) / {r['instr_direct']:,} | {r['instr_ours'] / r['instr_direct']:.2f} "
-            f"| {cand(articulated.FORM_LDL)} / {cand(articulated.FORM_ARTICULATED)} | {cell('ours')} | {cell('direct')} | {cell('pin')} "
+            f"| {cand(articulated.FORM_LDL)} / {cand(articulated.FORM_ARTICULATED)} / {cand(articulated.FORM_LOCAL)} | {cell('ours')} | {cell('direct')} | {cell('pin')} "
             f"| {r['c_ratio']:.2f} | {r['pin_ratio']:.1f}x{tgt} | {mark(ok_i and ok_c and ok_p)} |"
         )
     L += ["", "Agreement before timing (max relative difference of the impulse against casadi's virtual machine of ours, 256 postures),",
@@ -342,6 +367,13 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
     for r in rows:
         w = r["worst"]
         L.append(f"| {r['case'].label} | {w['ours']:.1e} | {w['direct']:.1e} | {w['pin']:.1e} | {r['case'].build_s:.1f} |")
+    L += ["", "Before and after the body-frame form, same run: `former` is the impulse the previous rule chose (the cheaper of LDL^T",
+          "and world axes; the world axes alone above the LDL^T limit), `ours` today's choice, both C as above.", "",
+          "| arm | n | former (form) | C ns: former | ours | former / ours | Pinocchio / former | Pinocchio / ours |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        c, b = r["case"], r["best"]
+        L.append(f"| {c.label} | {c.n} | {int(c.former.n_instructions()):,} ({c.former_form}) | {b['former']:.0f} | {b['ours']:.0f} | {b['former'] / b['ours']:.2f} "
+                 f"| {b['pin'] / b['former']:.1f}x | {b['pin'] / b['ours']:.1f}x |")  # fmt: skip
     return "\n".join(L) + "\n"
 
 
