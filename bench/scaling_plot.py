@@ -10,6 +10,8 @@ time is an upward triangle at its time limit.
 
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 
 import numpy as np
@@ -97,7 +99,8 @@ def _ratios(ax, rows, nmax) -> None:
     ax.plot([3, 20], [1.1, 1.1], label="target: ours / direct <= 1.1 (3-20)", **TARGET)
     ax.plot([6, 7], [4, 4], color="tab:purple", lw=2, ls=":", label="target: Pinocchio / ours >= 4 (6-7)")
     ax.plot([12, 20], [1.5, 1.5], color="tab:purple", lw=2, ls="-.", label=">= 1.5 (12-20)")
-    ax.set_ylim(top=max(30.0, ax.get_ylim()[1]))  # room for the legend above the curves
+    ys = [y for line in ax.get_lines() for y in line.get_ydata() if y > 0]
+    ax.set_ylim(min([0.1, *ys]) / 1.5, max([30.0, *ys]) * 1.5)  # positive (log axis), room for the legend above the curves
     ax.set_ylabel("ratio")
 
 
@@ -147,6 +150,8 @@ def plot(rows: list[dict], path: Path, title: str) -> Path:
     nmax = max([r["n"] for r in rows] + [12])
     ticks = sorted({r["n"] for r in rows} | {3, 6, 7, 9, 12, 15, 20, 30})
     plain = FuncFormatter(lambda v, _: f"{v:g}" if v < 1e5 else f"{v / 1e6:g}M")
+    # minor ticks labelled at 2 and 5 times a power of ten only (all eight crowd a decade)
+    some = FuncFormatter(lambda v, _: plain(v) if v > 0 and round(v / 10 ** math.floor(math.log10(v))) in (2, 5) else "")
     fig, axes = plt.subplots(2, 4, figsize=(18, 8.5))
     for ax, (name, draw) in zip(axes.flat, PANELS, strict=True):
         draw(ax, rows, nmax)
@@ -156,7 +161,7 @@ def plot(rows: list[dict], path: Path, title: str) -> Path:
         ax.set_xlim(ticks[0] * 0.9, ticks[-1] * 1.1)
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.yaxis.set_major_formatter(plain)
-        ax.yaxis.set_minor_formatter(plain)
+        ax.yaxis.set_minor_formatter(some)
         ax.tick_params(axis="y", which="minor", labelsize=6)
         ax.set_xlabel("joints")
         ax.set_title(name, fontsize=10)
