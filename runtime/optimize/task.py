@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from impulsekit.core.angles import wrap_into_range
+from impulsekit.core.angles import TWO_PI, wrap_into_range
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.regions import Box, Constraints, InternalBound, Point, Polytope, Region, _vector
@@ -127,13 +127,31 @@ class _Values:
     tool_angle: tuple[float, float] | None = None
     limits: np.ndarray | None = None  # (n, 2) as given (lbx/ubx are the NLP's bounds)
     continuous: np.ndarray | None = None  # (n,) revolute joints whose range covers a full turn
+    _wrap_plan: list | None = field(default=None, init=False, repr=False, compare=False)  # wrap(): (joint, start, hi) per full-turn joint
 
     def wrap(self, q: np.ndarray) -> np.ndarray:
-        """Postures with every full-turn joint brought into its stated range."""
+        """Postures with every full-turn joint brought into its stated range.
+
+        One posture (1-D) is wrapped in plain floats (the numpy path costs about 50 us per
+        posture in small arrays, as much as a tenth of a small NLP's solve); the arithmetic is
+        :func:`~impulsekit.core.angles.wrap_into_range`'s, floor-mod by 2 pi then capped, so
+        both paths give the same bits.
+        """
         q = np.array(q, dtype=float)
-        if self.continuous is not None and self.continuous.any():
-            lo, hi = self.limits[self.continuous, 0], self.limits[self.continuous, 1]
-            q[..., self.continuous] = wrap_into_range(q[..., self.continuous], lo, hi)
+        if self.continuous is None or not self.continuous.any():
+            return q
+        if q.ndim == 1:
+            if self._wrap_plan is None:
+                idx = np.flatnonzero(self.continuous)
+                lo = self.limits[idx, 0]
+                start = np.where(np.isfinite(lo), lo, -math.pi)
+                self._wrap_plan = list(zip(idx.tolist(), start.tolist(), self.limits[idx, 1].tolist(), strict=True))
+            vals = q.tolist()
+            for i, s0, h in self._wrap_plan:
+                vals[i] = min(s0 + (vals[i] - s0) % TWO_PI, h)
+            return np.array(vals)
+        lo, hi = self.limits[self.continuous, 0], self.limits[self.continuous, 1]
+        q[..., self.continuous] = wrap_into_range(q[..., self.continuous], lo, hi)
         return q
 
 

@@ -148,3 +148,24 @@ def test_buffered_call_skips_only_unchangeable_inputs():
     np.testing.assert_array_equal(B(view, ro)[0], [11.0, 14.0])
     view.base[0] = 0.0
     np.testing.assert_array_equal(B(view, ro)[0], [1.0, 14.0])
+
+
+def test_wrap_of_one_posture_is_the_array_path_bit_for_bit(human_arm):
+    """The plain-float wrap of one posture against wrap_into_range on the same joints (a batch of one)."""
+    from impulsekit.core.angles import wrap_into_range
+    from impulsekit.optimize.task import resolve
+
+    lim = np.array(human_arm.limits, dtype=float)
+    lim[0] = (-4.0, -4.0 + 2 * np.pi)  # a full turn from a finite start
+    lim[2] = (-np.inf, np.inf)  # unlimited: into [-pi, pi)
+    v = resolve(human_arm, Constraints(limits=lim))
+    assert v.continuous.tolist() == [True, False, True]
+    rng = np.random.default_rng(7)
+    qs = np.concatenate((rng.uniform(-40, 40, (200, 3)), [[np.nan, 0.1, np.inf], [-4.0, 0.0, -np.pi], [2 * np.pi - 4.0, 0.0, np.pi]]))
+    with np.errstate(invalid="ignore"):
+        for q in qs:
+            got = v.wrap(q)
+            want = q.copy()
+            want[[0, 2]] = wrap_into_range(q[[0, 2]], lim[[0, 2], 0], lim[[0, 2], 1])
+            assert got.tobytes() == want.tobytes(), (q, got, want)
+            assert v.wrap(q[None, :])[0].tobytes() == want.tobytes()
