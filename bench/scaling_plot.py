@@ -11,7 +11,6 @@ time is an upward triangle at its time limit.
 from __future__ import annotations
 
 import math
-
 from pathlib import Path
 
 import numpy as np
