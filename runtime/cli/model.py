@@ -33,14 +33,15 @@ from impulsekit.core.errors import ImpulsekitError, InputError, UsageError
 
 MAX_JOINTS_HELP = ("refuse a spec with more than N joints before deriving anything (default 40, "
                    "impulsekit.modeling.export.DEFAULT_MAX_JOINTS; 0: no limit). Derivation time grows with the "
-                   "joint count: CPU time on random spatial chains 1.5 s at 6 joints, 4.8 s at 12, 6.6 s at 15, "
-                   "38 s at 30 (bench/README_derive.md); a busy machine multiplies the wall time")
+                   "joint count: on 2 quiet cores, random spatial chains take 1.5 s at 6 joints, 3.4 s at 12, 8.6 s at 20, "
+                   "23 s at 30 (bench/README_scaling.md) and about a minute at 60, where inertia_power is left out "
+                   "(bench/README_derive_memory.md); a busy machine multiplies the wall time")
 
 
 def _expect(spec) -> str:
     """A coarse duration class from the measurements quoted in MAX_JOINTS_HELP."""
     n = len(spec.joints) * (1 if spec.planar else 2) * (2 if spec.closures else 1)
-    return "seconds" if n <= 24 else "a minute or more" if n <= 60 else "several minutes or more"
+    return "seconds" if n <= 40 else "under a minute" if n <= 80 else "a minute or more"
 
 
 class _Progress:
