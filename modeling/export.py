@@ -133,7 +133,7 @@ def omitted_functions(spec: ArmSpec) -> dict[str, str]:
     """
     if spec.derives_inertia_power:
         return {}
-    how = "to have it, set inertia_power = true in the spec or run impulsekit derive SPEC --inertia-power"
+    how = "to have it, derive again with --inertia-power (impulsekit derive SPEC_OR_URDF --inertia-power) or with inertia_power = true at the top of a TOML spec"
     if spec.inertia_power is False:
         return {"inertia_power": f"not derived (inertia_power = false: the spec's key or derive --no-inertia-power); {how}"}
     return {"inertia_power": f"not derived: {len(spec.joints)} moving joints, more than {spec_types.INERTIA_POWER_MAX_JOINTS} "
