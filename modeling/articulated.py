@@ -446,13 +446,13 @@ def choose_forms(kin: ArmKinematics | None, tr: Translator | None, sym: dict, ta
         if name not in FORMS_BY_FUNCTION:
             out.append(row)
             continue
-        form, best = FORM_LDL, None
+        form = FORM_LDL
         candidates = [(FORM_ARTICULATED, art)] if art is not None else []
         if local is not None and name in LOCAL_FUNCTIONS:
             candidates.append((FORM_LOCAL, local))
+        best = _instructions(name, ins, outs) if candidates else 0
         for cand_form, cand in candidates:
             alt = _articulated_outputs(name, cand, sym, outs)
-            best = _instructions(name, ins, outs) if best is None else best
             count = _instructions(name, ins, alt)
             if count < best:
                 outs, form, best = alt, cand_form, count
