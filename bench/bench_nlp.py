@@ -9,12 +9,14 @@ derived from ``bench/urdf/ur5_like.urdf`` into a temporary folder, contact in a 
 16 Halton starts ``skip = 0..15`` is solved, interleaved over rounds, as:
 
 1. **ours, one start**: the public call ``PostureOptimizer(model).solve(constraints, starts=1, skip=i)``
-   with the default options (validation, seeds, projection, IPOPT, the result with active
-   constraints and multipliers);
+   with the default options (validation, seeds, projection, IPOPT, the answer; the analysis
+   around it is computed when first read);
 2. **IPOPT's own time**: the same NLP (the optimiser's own casadi nlpsol, with ``record_time``)
    solved from the posture our IPOPT started from (``StartResult.x0``) right after, casadi's
-   ``t_proc_total`` / ``t_wall_total``; it must take the same iterations to the same answer;
-3. **direct nlpsol, same start**: the same NLP built here with ``casadi.nlpsol`` straight from the
+   ``t_proc_total`` / ``t_wall_total``; it must take the same iterations to the same answer.
+   1 and 2 alternate start by start (each follows the other, as in a batch of solves); a second
+   pass alternates 2 with 1 followed by ``to_dict()`` of the result (every field read);
+3. **direct nlpsol, same start** (a pass of its own after those): the same NLP built here with ``casadi.nlpsol`` straight from the
    model's generated ``impulse`` and ``contact_position`` functions (objective n^T G I*^-1 G^T n,
    rows the contact point, bounds the joint limits; the same IPOPT options) and timed around
    ``solver(...)`` alone, from the same start;
@@ -88,6 +90,11 @@ def _timed(f, *a, **kw):
     return r, time.perf_counter() - w, time.thread_time() - c
 
 
+def _solve_read(opt, cons, skip):
+    """One start, then every field of its result read."""
+    return opt.solve(cons, starts=1, skip=skip).to_dict()
+
+
 def _own_solver(opt, cons):
     """The optimiser's own nlpsol of this task (built with record_time) and its inputs but x0."""
     from impulsekit.optimize.task import resolve
@@ -117,7 +124,7 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
         ds, dargs = _direct_solver(model, box, IPOPT_OPTIONS) if direct else (None, None)
         S = {k: [] for k in ("wall", "cpu", "ipopt_wall", "ipopt_cpu", "own_call_cpu", "own_iters", "iters", "direct_wall", "direct_cpu",
                              "direct_ipopt_wall", "direct_ipopt_cpu", "direct_iters", "raw_wall", "raw_cpu", "raw_iters", "agree", "agree_f",
-                             "same_path", "own_agree", "batch_wall", "batch_cpu", "batch_iters")}
+                             "same_path", "own_agree", "batch_wall", "batch_cpu", "batch_iters", "read_cpu", "read_ipopt_cpu")}
         period = np.array([2 * math.pi if t == "revolute" else math.inf for t in model.all_joint_types])
 
         def dist(a, b, period=period):
@@ -125,12 +132,14 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
             return float(np.max(np.where(np.isfinite(period), np.abs((dq + period / 2) % np.where(np.isfinite(period), period, 1.0) - period / 2), dq)))
 
         for _ in range(rounds):
-            for i in range(16):  # ours, then IPOPT alone on our own NLP from the same start: side by side
+            X = []
+            for i in range(16):  # pass 1: ours, then IPOPT alone on our own NLP from the same start, alternating
                 r, w, c = _timed(opt.solve, cons, starts=1, skip=i)
                 S["wall"].append(w)
                 S["cpu"].append(c)
                 S["iters"].append(r.iterations)
                 s0 = r.starts[0]
+                X.append((r, s0))
                 d, _, c2 = _timed(own_solver, x0=s0.x0, **own_args)
                 st = own_solver.stats()
                 S["ipopt_wall"].append(st["t_wall_total"])
@@ -138,8 +147,13 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
                 S["own_call_cpu"].append(c2)
                 S["own_iters"].append(st["iter_count"])
                 S["own_agree"].append(dist(d["x"], s0.q) if r.success else math.nan)
-                if ds is None:
-                    continue
+            for i in range(16):  # pass 2: ours with every field of the result read (to_dict), alternating with IPOPT alone
+                _, w, c = _timed(_solve_read, opt, cons, i)
+                S["read_cpu"].append(c)
+                _timed(own_solver, x0=X[i][1].x0, **own_args)
+                S["read_ipopt_cpu"].append(own_solver.stats()["t_proc_total"])
+            for i in range(16 if ds is not None else 0):  # pass 3: the direct nlpsol from the same start, and from the raw seed
+                r, s0 = X[i]
                 d, w, c = _timed(ds, x0=s0.x0, **dargs)
                 S["direct_wall"].append(w)
                 S["direct_cpu"].append(c)
@@ -274,6 +288,7 @@ def summarise(S: dict) -> dict:
     out = {k: med(v) for k, v in S.items()}
     out["ratio_wall_ipopt"] = ratio(S["wall"], S["ipopt_wall"])
     out["ratio_cpu_ipopt"] = ratio(S["cpu"], S["ipopt_cpu"])
+    out["ratio_read_ipopt"] = ratio(S["read_cpu"], S["read_ipopt_cpu"]) if S.get("read_cpu") else math.nan
     out["same_iters"] = sum(a == b for a, b in zip(S["iters"], S["own_iters"])) / len(S["iters"])
     out["own_agree_max"] = max((x for x in S["own_agree"] if not math.isnan(x)), default=math.nan)
     if S["direct_wall"]:
@@ -304,19 +319,26 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
     target = 1.15
     L += ["## One start against IPOPT's own time", "",
           "| problem | code | ours, one start (CPU / wall) | IPOPT's own `t_proc_total` / `t_wall_total`, same NLP and start | "
-          "ours / IPOPT's own (CPU, wall) | target <= 1.15x (CPU) | direct nlpsol call, same start (CPU) | ours / direct call (CPU) | "
+          "ours / IPOPT's own (CPU, wall) | target <= 1.15x (CPU) | ours with every field read / IPOPT's own (CPU) | "
+          "direct nlpsol call, same start (CPU) | ours / direct call (CPU) | "
           "ours, 16 starts, per start / direct call | IPOPT iterations: ours / raw seed (direct) |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label in after:
         rows = [("this tree", after[label])] + ([(f"before ({args.before})", before[label])] if before else [])
         for code, s in rows:
             direct = "ratio_cpu_direct" in s
             ok = ("PASS" if s["ratio_cpu_ipopt"] <= target else "**MISSED**")
             L.append(f"| {label} | {code} | {s['cpu'] * 1e3:.2f} / {s['wall'] * 1e3:.2f} ms | {s['ipopt_cpu'] * 1e3:.2f} / {s['ipopt_wall'] * 1e3:.2f} ms | "
-                     f"{s['ratio_cpu_ipopt']:.2f}x, {s['ratio_wall_ipopt']:.2f}x | {ok} | "
+                     f"{s['ratio_cpu_ipopt']:.2f}x, {s['ratio_wall_ipopt']:.2f}x | {ok} | {s.get('ratio_read_ipopt', math.nan):.2f}x | "
                      + (f"{s['direct_cpu'] * 1e3:.2f} ms | {s['ratio_cpu_direct']:.2f}x | {s['ratio_batch_direct_cpu']:.2f}x | "
                         f"{s['iters']:.1f} / {s['raw_iters']:.1f} |" if direct else f"- | - | - | {s['iters']:.1f} / - |"))
-    L += ["", "- **ours, one start**: `PostureOptimizer(model).solve(constraints, starts=1, skip=i)` with the default options, the whole public call.",
+    L += ["", "- **ours, one start**: `PostureOptimizer(model).solve(constraints, starts=1, skip=i)` with the default options, the whole public call "
+          "(the answer: status, impulse, posture, mobility, every start's outcome; the analysis around it, i.e. contact point, internal "
+          "impulses, active constraints and their sensitivities, local optima, message, is computed when first read).",
+          "- **with every field read**: the same call followed by `to_dict()` of its result (every field), in a second pass alternating "
+          "with IPOPT's own in the same way.",
+          "- **Order**: within a round, our call and IPOPT's own alternate start by start, so that each follows the other (a batch of "
+          "solves alternates our Python and IPOPT the same way); the direct nlpsol runs in a pass of its own after them.",
           "- **IPOPT's own**: right after each of those calls, the optimiser's own nlpsol of the same task (an optimiser built with "
           "`record_time`) solved the ordinary way from the posture our IPOPT started from (`StartResult.x0`): casadi's `t_proc_total` / "
           "`t_wall_total`, which cover IPOPT and the evaluations of the NLP's functions but not casadi's set-up of the call. "

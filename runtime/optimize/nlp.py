@@ -42,6 +42,10 @@ def _rotation(model: Model, orient):
     return orient
 
 
+_ZEROS = object()
+"""_Buffered: the input held is all zeros (given as None)."""
+
+
 class _Buffered:
     """A casadi Function evaluated through its zero-copy buffer: numpy in, numpy out.
 
@@ -58,15 +62,18 @@ class _Buffered:
         self.n_out = [f.nnz_out(i) for i in range(f.n_out())]
         self.dense = all(f.sparsity_in(i).is_dense() for i in range(f.n_in())) and all(f.sparsity_out(i).is_dense() for i in range(f.n_out()))
         self._lock = threading.Lock()
-        self._held: list = [None] * f.n_in()  # per input: the read-only array copied in last (its values cannot have changed)
+        self._held: list = [_ZEROS] * f.n_in()  # per input: the read-only array copied in last (its values cannot have changed), or zeros
         if self.dense:
             self._ins = [np.zeros(max(n, 1)) for n in self.n_in]
-            self._outs = [np.zeros(max(n, 1)) for n in self.n_out]
+            # every output in one array: one copy per call, then a view per output
+            ends = np.cumsum([0] + [max(n, 1) for n in self.n_out]).tolist()
+            self._out = np.zeros(ends[-1])
+            self._spans = [(a, a + n) for a, n in zip(ends, self.n_out)]
             self._buf, self._trigger = f.buffer()
             for i, a in enumerate(self._ins):
                 self._buf.set_arg(i, memoryview(a))
-            for i, a in enumerate(self._outs):
-                self._buf.set_res(i, memoryview(a))
+            for i, (a, b) in enumerate(zip(ends, ends[1:])):
+                self._buf.set_res(i, memoryview(self._out[a:b]))
         self._stats = None
 
     def __call__(self, *args) -> list[np.ndarray]:
@@ -82,15 +89,21 @@ class _Buffered:
                                for i, a in enumerate(args)])
             self._stats = None
             return [np.asarray(r.full(), dtype=float).ravel(order="F") for r in res]
+        held = self._held
         with self._lock:
-            for i, (a, b, n) in enumerate(zip(args, self._ins, self.n_in)):
-                if a is not None and a is self._held[i]:  # the very read-only array of the last call: already in place
+            for i, a in enumerate(args):
+                if a is held[i] or (a is None and held[i] is _ZEROS):  # the very read-only array of the last call, or zeros again: in place
                     continue
-                b[:n] = 0.0 if a is None else a
-                self._held[i] = a if isinstance(a, np.ndarray) and not a.flags.writeable and a.base is None else None
+                if a is None:
+                    self._ins[i][:] = 0.0
+                    held[i] = _ZEROS
+                else:
+                    self._ins[i][: self.n_in[i]] = a
+                    held[i] = a if isinstance(a, np.ndarray) and not a.flags.writeable and a.base is None else None
             self._trigger()
             self._stats = None
-            return [o[:n].copy() for o, n in zip(self._outs, self.n_out)]
+            out = self._out.copy()
+        return [out[a:b] for a, b in self._spans]
 
     def stats(self) -> dict:
         """The statistics of the last evaluation (casadi's ``stats()``)."""
@@ -334,12 +347,16 @@ class _PostureNLP:
         output as (K, N) and the others as flat arrays, posture by posture.
         """
         K = Q0.shape[0]
-        key = (f.name(), K)
+        key = (f, K)  # casadi Functions hash by identity: the very function of this problem
         fb = self._buffered.get(key)
         if fb is None:
             if len(self._buffered) > 64:
                 self._buffered.clear()
             fb = self._buffered[key] = _Buffered(self.mapped(f, K) if K > 1 else f)
+        if K == 1 and not any(isinstance(a, ca.DM) for a in (p, lo, hi, lbx, ubx)):  # one posture: every input as it is (read-only ones stay in the buffer)
+            out = fb(Q0, p, lo, hi, lbx, ubx)
+            out[0] = out[0].reshape(1, -1)
+            return out
 
         def shared(a):  # one value for every posture
             a = np.array(a.elements()) if isinstance(a, ca.DM) else np.asarray(a, dtype=float).ravel()

@@ -148,30 +148,30 @@ class PostureOptimizer:
         if starts < 0:
             raise InputError(f"starts: expected a non-negative number of starts, got {starts}")
         N = self.model.n_joints
-        warm = np.zeros((0, N)) if initial is None else np.atleast_2d(np.asarray(initial, dtype=float))
-        if warm.size and (warm.shape[1] != N or not np.all(np.isfinite(warm))):
-            raise InputError(f"initial: expected finite postures of every joint ({N}), got shape {warm.shape}")
-        if starts + warm.shape[0] == 0:
+        nw = 0
+        if initial is not None:
+            warm = np.atleast_2d(np.asarray(initial, dtype=float))
+            if warm.size and (warm.shape[1] != N or not np.all(np.isfinite(warm))):
+                raise InputError(f"initial: expected finite postures of every joint ({N}), got shape {warm.shape}")
+            nw = len(warm) if warm.size else 0
+        if starts + nw == 0:
             raise InputError("starts: expected at least one start")
         lo_f, hi_f = task.lo_f, task.hi_f
         # feasible seeds: of SEED_POOL times as many Halton points as starts, keep the first
         # ``starts`` that the projection takes onto the feasible set (in Halton order), then the
         # least violating ones if too few did
-        nw = len(warm)
-        if nw:
-            warm = np.clip(v.wrap(warm), v.limits[:, 0], v.limits[:, 1])
-        pool = task.seeds(SEED_POOL * starts, int(skip)) if starts else warm[:0]
-        cand = np.concatenate((warm, pool)) if nw else pool
+        pool = task.seeds(SEED_POOL * starts, int(skip)) if starts else np.zeros((0, N))
+        cand = np.concatenate((np.clip(v.wrap(warm), v.limits[:, 0], v.limits[:, 1]), pool)) if nw else pool
         # the projection is per posture (a mapped function): project the warm starts and the first
         # ``starts`` Halton points, and the rest of the pool only when too few of those got there
         head = nw + min(starts, len(pool))
         Xp, viol = nlp.project(cand[:head], p, lo_f, hi_f, v.lbx, v.ubx)
-        if head < len(cand) and np.count_nonzero(viol[nw:] <= SCREEN_TOL) < starts:
-            Xr, vr = nlp.project(cand[head:], p, lo_f, hi_f, v.lbx, v.ubx)
-            Xp, viol = np.concatenate((Xp, Xr)), np.concatenate((viol, vr))
-        if len(viol) == head and max(viol[nw:].tolist(), default=0.0) <= SCREEN_TOL:  # every start projected: all kept, in order
+        if max(viol[nw:].tolist(), default=0.0) <= SCREEN_TOL:  # every start projected: all kept, in order
             seeds, X0 = cand[:head], Xp
         else:
+            if head < len(cand) and np.count_nonzero(viol[nw:] <= SCREEN_TOL) < starts:
+                Xr, vr = nlp.project(cand[head:], p, lo_f, hi_f, v.lbx, v.ubx)
+                Xp, viol = np.concatenate((Xp, Xr)), np.concatenate((viol, vr))
             vp = viol[nw:]
             near = vp <= SCREEN_TOL
             order = np.concatenate((np.flatnonzero(near), np.argsort(np.where(near, np.inf, vp), kind="stable")))
@@ -192,8 +192,10 @@ class PostureOptimizer:
         """
         parts = (constraints, direction, speed, workpiece_mass, restitution)
         last = self._last_task
-        if last is not None and all(a is b for a, b in zip(last[0], parts)):  # the very objects of the last solve, all immutable
-            return last[1]
+        if last is not None:  # the very objects of the last solve, all immutable
+            a = last[0]
+            if a[0] is constraints and a[1] is direction and a[2] is speed and a[3] is workpiece_mass and a[4] is restitution:
+                return last[1]
         key = task_key(*parts)
         task = self._tasks.get(key) if key is not None else None
         if task is None:
@@ -224,19 +226,21 @@ class PostureOptimizer:
         den = f + fx.inv_mass
         imp = fx.c / den if den > 0 else math.inf
         return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.array(q_seed, dtype=float),
-                           fx.values.wrap(q) if fx.wraps else q, g, lam_x, lam_g, x0)
+                           fx.values.wrap_own(q) if fx.wraps else q, g, lam_x, lam_g, x0)
 
     def _result(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg, runs: list[StartResult], seconds: float,
                 prepared: _Task | None = None) -> OptimizationResult:
         model = self.model
-        ok = [r for r in runs if r.success]
-        iters = sum(r.iterations for r in runs)
-        if prepared is not None:  # the task's description, made once (each result gets its own copy)
-            if prepared.described is None:
-                prepared.described = (self._task_dict(v), self._describe(v))
-            task, cons = (_json_copy(d) for d in prepared.described)
+        if len(runs) == 1:  # one start
+            ok, iters = ([runs[0]] if runs[0].success else []), runs[0].iterations
         else:
-            task, cons = self._task_dict(v), self._describe(v)
+            ok, iters = [r for r in runs if r.success], sum(r.iterations for r in runs)
+        if ok:
+            best = ok[0] if len(ok) == 1 else min(ok, key=lambda r: r.objective)
+            c = (1 + v.restitution) * v.speed
+            if v.inv_mass != 0.0 or best.objective * model.total_mass > SUSPECT_SINGULAR:  # not against a wall near a singular posture
+                return self._answer(nlp, v, p, lbg, ubg, runs, ok, best, c, iters, seconds, prepared)
+        task, cons = self._descriptions(v, prepared)
         if not ok:
             nanq = np.full(model.n_joints, np.nan)
             least = min(runs, key=lambda r: r.violation)
@@ -251,9 +255,7 @@ class PostureOptimizer:
             return OptimizationResult(model.name, model.joints, status, False, msg, math.nan, nanq, np.full(model.task_dim, np.nan), None,
                                       np.full(model.task_dim, np.nan), math.nan, math.nan, nanq.copy(), nanq.copy(),
                                       [], runs, [], iters, seconds, task, cons)
-        best = min(ok, key=lambda r: r.objective)
         mob, x, orient, n, fint, mint = self._post(nlp, best.q, p)
-        c = (1 + v.restitution) * v.speed
         den = mob + v.inv_mass
         singular = mob <= self.sing_mobility
         if v.inv_mass == 0.0 and not singular and mob * self.model.total_mass <= SUSPECT_SINGULAR and not v.structure.internal:
@@ -279,6 +281,41 @@ class PostureOptimizer:
         optima = _distinct(ok, model.all_joint_types)
         return OptimizationResult(model.name, model.joints, status, success, msg, imp, best.q.copy(), x, orient, n, meff, mob, fint, mint,
                                   active, runs, optima, iters, seconds, task, cons)
+
+    def _answer(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg, runs: list[StartResult], ok: list[StartResult], best: StartResult,
+                c: float, iters: int, seconds: float, prepared: _Task | None) -> OptimizationResult:
+        """The optimal result of :meth:`_result` away from the rigid-wall singular case, its analysis deferred.
+
+        The answer is the best start's own: its posture and IPOPT's objective n^T G I*^-1 G^T n
+        there (the same expression :meth:`_post` evaluates). What only describes it (contact
+        point, orientation, internal impulses, active constraints, local optima, message, task
+        and constraints) is computed when first read (:meth:`OptimizationResult.deferred`).
+        """
+        model = self.model
+        mob = best.objective
+        den = mob + v.inv_mass
+        singular = mob <= self.sing_mobility  # with a workpiece (den = 1/M_c): the workpiece alone takes the blow
+        imp = c / den
+
+        def fill() -> dict:
+            _, x, orient, n, fint, mint = self._post(nlp, best.q, p)
+            task, cons = self._descriptions(v, prepared)
+            return {"message": f"F_imp = {imp:.6g} N s at q = {_fmt(best.q)} (best of {len(ok)} converged starts out of {len(runs)})",
+                    "contact_point": x, "orientation": orient, "direction": n, "internal_force": fint, "internal_moment": mint,
+                    "active": self._active(nlp, v, best.q, best.g, best.lam_x, best.lam_g, lbg, ubg, c, den),
+                    "local_optima": _distinct(ok, model.all_joint_types), "task": task, "constraints": cons}
+
+        return OptimizationResult.deferred(fill, model=model.name, joints=model.joints, status="optimal", success=True, impulse=imp,
+                                           q=best.q.copy(), arm_effective_mass=math.inf if singular else 1.0 / mob, mobility=mob,
+                                           starts=runs, iterations=iters, seconds=seconds)
+
+    def _descriptions(self, v: _Values, prepared: _Task | None) -> tuple[dict, dict]:
+        """The result's task and constraints descriptions; made once per task, each result gets its own copy."""
+        if prepared is None:
+            return self._task_dict(v), self._describe(v)
+        if prepared.described is None:
+            prepared.described = (self._task_dict(v), self._describe(v))
+        return _json_copy(prepared.described[0]), _json_copy(prepared.described[1])
 
     @staticmethod
     def _task_dict(v: _Values) -> dict:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import csv
 import math
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -138,6 +140,11 @@ class OptimizationResult:
     from no start). ``success`` only for "optimal"; otherwise ``message`` says why and
     ``impulse`` is not an answer (NaN, or inf when unbounded).
 
+    An optimal answer is returned with its analysis (the :attr:`DEFERRED` fields: contact point,
+    orientation, internal impulses, active constraints, local optima, message, task and
+    constraints) computed the first time one of them is read: a batch that only compares
+    impulses does not pay for it. The values are the same either way.
+
     Parameters
     ----------
     model : str
@@ -205,6 +212,56 @@ class OptimizationResult:
     seconds: float
     task: dict
     constraints: dict
+
+    DEFERRED = ("message", "contact_point", "orientation", "direction", "internal_force", "internal_moment", "active", "local_optima",
+                "task", "constraints")
+    """The fields a :meth:`PostureOptimizer.solve` answer computes when one of them is first read (:meth:`deferred`)."""
+
+    @classmethod
+    def deferred(cls, fill: Callable[[], dict], **eager) -> OptimizationResult:
+        """A result whose :attr:`DEFERRED` fields are computed by ``fill()`` the first time any of them is read.
+
+        The answer (status, impulse, posture, mobility, starts, ...) is given at once; the analysis
+        around it (contact point, orientation, internal impulses, active constraints with their
+        multipliers and sensitivities, local optima, message, task and constraint descriptions) is
+        not needed by a batch that only compares impulses, and costs as much as a tenth of a small
+        NLP's solve. Reading, comparing, copying, pickling or printing the result fills it in.
+
+        Parameters
+        ----------
+        fill : callable
+            Returns every :attr:`DEFERRED` field by name; called at most once.
+        **eager
+            Every other field.
+
+        Returns
+        -------
+        OptimizationResult
+            The result.
+        """
+        self = cls.__new__(cls)
+        self.__dict__.update(eager)
+        self.__dict__["_fill"] = fill
+        return self
+
+    def __getattr__(self, name):  # only for a name not in the instance: a deferred field not filled in yet
+        d = self.__dict__
+        if name in OptimizationResult.DEFERRED and "_fill" in d:
+            with _FILL_LOCK:
+                fill = d.get("_fill")
+                if fill is not None:
+                    d.update(fill())
+                    del d["_fill"]
+            return d[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __getstate__(self) -> dict:  # pickle and copy: every field, never the filler (it holds the solver)
+        for name in OptimizationResult.DEFERRED:
+            getattr(self, name)
+        return dict(self.__dict__)
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
 
     @property
     def best_start(self) -> StartResult | None:
@@ -282,6 +339,10 @@ class OptimizationResult:
                 w.writerow([s.index, s.origin, s.status, int(s.success), int(s is best), repr(s.impulse) if s.success else "",
                             f"{s.violation:.3g}", s.iterations, f"{s.seconds:.6f}"] + [repr(float(v)) for v in s.q0[:n]] + [repr(float(v)) for v in s.q[:n]])
 
+
+
+_FILL_LOCK = threading.Lock()
+"""OptimizationResult: one thread fills a deferred result in; another reading it meanwhile waits."""
 
 
 @dataclass

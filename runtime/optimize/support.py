@@ -107,7 +107,7 @@ class _Task:
         self.nlp, self.values = nlp, v
         self.p = nlp.pack(v)
         self.lbg, self.ubg = nlp.bounds_g(v)
-        self.lo_f, self.hi_f = self.lbg[: nlp.n_feas], self.ubg[: nlp.n_feas]
+        self.lo_f, self.hi_f = self.lbg[: nlp.n_feas].copy(), self.ubg[: nlp.n_feas].copy()  # own arrays: held in the projection's buffer
         self.fixed = _Fixed(nlp, v, self.p, self.lbg, self.ubg)
         self._types = list(joint_types)
         self._seeds: dict[tuple[int, int], np.ndarray] = {}

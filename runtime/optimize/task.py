@@ -141,17 +141,22 @@ class _Values:
         if self.continuous is None or not self.continuous.any():
             return q
         if q.ndim == 1:
-            if self._wrap_plan is None:
-                idx = np.flatnonzero(self.continuous)
-                lo = self.limits[idx, 0]
-                start = np.where(np.isfinite(lo), lo, -math.pi)
-                self._wrap_plan = list(zip(idx.tolist(), start.tolist(), self.limits[idx, 1].tolist(), strict=True))
-            vals = q.tolist()
-            for i, s0, h in self._wrap_plan:
-                vals[i] = min(s0 + (vals[i] - s0) % TWO_PI, h)
-            return np.array(vals)
+            return self.wrap_own(q)
         lo, hi = self.limits[self.continuous, 0], self.limits[self.continuous, 1]
         q[..., self.continuous] = wrap_into_range(q[..., self.continuous], lo, hi)
+        return q
+
+
+    def wrap_own(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`wrap` of one posture in place (a float array of the caller's own, shape (n,)); returns ``q``."""
+        plan = self._wrap_plan
+        if plan is None:
+            idx = np.flatnonzero(self.continuous) if self.continuous is not None else np.zeros(0, dtype=int)
+            lo = self.limits[idx, 0]
+            start = np.where(np.isfinite(lo), lo, -math.pi)
+            plan = self._wrap_plan = list(zip(idx.tolist(), start.tolist(), self.limits[idx, 1].tolist(), strict=True))
+        for i, s0, h in plan:
+            q[i] = min(s0 + (float(q[i]) - s0) % TWO_PI, h)
         return q
 
 

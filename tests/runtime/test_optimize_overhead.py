@@ -169,3 +169,73 @@ def test_wrap_of_one_posture_is_the_array_path_bit_for_bit(human_arm):
             want[[0, 2]] = wrap_into_range(q[[0, 2]], lim[[0, 2], 0], lim[[0, 2], 1])
             assert got.tobytes() == want.tobytes(), (q, got, want)
             assert v.wrap(q[None, :])[0].tobytes() == want.tobytes()
+
+
+def test_one_start_defers_the_analysis_and_fills_it_once(human_arm, monkeypatch):
+    """solve() returns the answer at once; contact point, active constraints, ... are computed on the first read, once."""
+    import copy
+    import pickle
+    import threading
+
+    from impulsekit.optimize.posture import PostureOptimizer as P
+
+    calls = []
+    post = P._post
+
+    def counted(self, *a, **kw):
+        calls.append(1)
+        return post(self, *a, **kw)
+
+    monkeypatch.setattr(P, "_post", counted)
+    opt = PostureOptimizer(human_arm)
+    cons = Constraints(region=BOX)
+    res = opt.solve(cons, starts=1)
+    assert res.success and calls == []  # the answer without the analysis
+    best = res.best_start
+    assert res.impulse == best.impulse and res.mobility == best.objective and res.arm_effective_mass == 1.0 / best.objective
+    np.testing.assert_array_equal(res.q, best.q)
+    # every reader sees the same analysis, computed once
+    seen = []
+    threads = [threading.Thread(target=lambda: seen.append(res.active)) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(seen) == 4 and all(s is seen[0] for s in seen) and calls == [1]
+    np.testing.assert_allclose(res.contact_point, human_arm.contact_position(res.q), atol=1e-12)
+    assert res.message.startswith("F_imp = ") and res.task["direction"] == [1.0, 0.0] and calls == [1]
+    # pickled, copied and compared: every field, never the filler
+    res2 = opt.solve(cons, starts=1)
+    back = pickle.loads(pickle.dumps(res2))
+    assert "_fill" not in vars(back) and "_fill" not in vars(res2)
+    assert back.to_dict() == res2.to_dict() and copy.deepcopy(res).to_dict() == res.to_dict()
+    assert {k: v for k, v in res2.to_dict().items() if k != "seconds"} == {k: v for k, v in res.to_dict().items() if k != "seconds"}
+    assert res.to_dict()["active_constraints"] == [a.to_dict() for a in res.active]
+    with np.testing.assert_raises(AttributeError):
+        res.no_such_field  # noqa: B018
+
+
+def test_buffered_outputs_are_the_callers_own(human_arm):
+    """Each evaluation's outputs survive the next one (one copy of the output buffer per call)."""
+    opt = PostureOptimizer(human_arm)
+    opt.solve(Constraints(region=BOX), starts=1)
+    nlp = next(iter(opt._nlps.values()))
+    p = opt._task(Constraints(region=BOX), "x", 0.6, "soft", 0.0).p
+    a = nlp.post_buffered(np.array([0.1, 0.5, 0.2]), p)
+    kept = [x.copy() for x in a]
+    b = nlp.post_buffered(np.array([-0.3, 1.0, 0.4]), p)
+    for x, y in zip(a, kept):
+        np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(a[2], b[2])  # another posture, another contact point
+    a[2][:] = 7.0  # the caller's own arrays: writing to one touches no other output nor the next call
+    np.testing.assert_array_equal(a[0], kept[0])
+    np.testing.assert_array_equal(nlp.post_buffered(np.array([-0.3, 1.0, 0.4]), p)[2], b[2])
+
+
+def test_empty_initial_postures_are_no_warm_start(human_arm):
+    """``initial=[]`` (no posture) is as if none were given; it was taken for one posture of no joints and crashed."""
+    opt = PostureOptimizer(human_arm)
+    cons = Constraints(region=BOX)
+    a, b = opt.solve(cons, starts=2, initial=[]), opt.solve(cons, starts=2)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert [s.origin for s in a.starts] == ["seed", "seed"]
