@@ -95,6 +95,21 @@ def _solve_read(opt, cons, skip):
     return opt.solve(cons, starts=1, skip=skip).to_dict()
 
 
+def _floor(task, seed):
+    """What any one-start solve must do: project its seed (the Halton point our solve started from), IPOPT through its buffer
+    from there, read its status (stats)."""
+    nlp, v = task.nlp, task.values
+    X, _ = nlp.project(seed, task.p, task.lo_f, task.hi_f, v.lbx, v.ubx)
+    nlp.solve_buffered(X[0], *task.fixed.inputs, None, None)
+    return nlp.solve_buffered.stats()["return_status"]
+
+
+def _floor_ipopt(task, x0):
+    """IPOPT through the optimiser's buffer from a given start, and its status (stats): the floor without the projection."""
+    task.nlp.solve_buffered(x0, *task.fixed.inputs, None, None)
+    return task.nlp.solve_buffered.stats()["return_status"]
+
+
 def _own_solver(opt, cons):
     """The optimiser's own nlpsol of this task (built with record_time) and its inputs but x0."""
     from impulsekit.optimize.task import resolve
@@ -124,13 +139,15 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
         ds, dargs = _direct_solver(model, box, IPOPT_OPTIONS) if direct else (None, None)
         S = {k: [] for k in ("wall", "cpu", "ipopt_wall", "ipopt_cpu", "own_call_cpu", "own_iters", "iters", "direct_wall", "direct_cpu",
                              "direct_ipopt_wall", "direct_ipopt_cpu", "direct_iters", "raw_wall", "raw_cpu", "raw_iters", "agree", "agree_f",
-                             "same_path", "own_agree", "batch_wall", "batch_cpu", "batch_iters", "read_cpu", "read_ipopt_cpu")}
+                             "same_path", "own_agree", "batch_wall", "batch_cpu", "batch_iters", "read_cpu", "read_ipopt_cpu",
+                             "floor_cpu", "floor_ipopt_cpu", "bare_cpu", "bare_ipopt_cpu")}
         period = np.array([2 * math.pi if t == "revolute" else math.inf for t in model.all_joint_types])
 
         def dist(a, b, period=period):
             dq = np.abs(np.asarray(a).ravel() - b)
             return float(np.max(np.where(np.isfinite(period), np.abs((dq + period / 2) % np.where(np.isfinite(period), period, 1.0) - period / 2), dq)))
 
+        task = opt._task(cons, "x", 0.6, "soft", 0.0) if direct else None  # this tree's internals, for the floor
         for _ in range(rounds):
             X = []
             for i in range(16):  # pass 1: ours, then IPOPT alone on our own NLP from the same start, alternating
@@ -146,14 +163,24 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
                 S["ipopt_cpu"].append(st["t_proc_total"])
                 S["own_call_cpu"].append(c2)
                 S["own_iters"].append(st["iter_count"])
-                S["own_agree"].append(dist(d["x"], s0.q) if r.success else math.nan)
+                X[-1] += (d["x"],)  # compared after the pass: no numpy of ours between the two timed calls
+            S["own_agree"] += [dist(x, s0.q) if r.success else math.nan for r, s0, x in X]
             for i in range(16):  # pass 2: ours with every field of the result read (to_dict), alternating with IPOPT alone
                 _, w, c = _timed(_solve_read, opt, cons, i)
                 S["read_cpu"].append(c)
-                _timed(own_solver, x0=X[i][1].x0, **own_args)
+                own_solver(x0=X[i][1].x0, **own_args)
                 S["read_ipopt_cpu"].append(own_solver.stats()["t_proc_total"])
+            for i in range(16 if ds is not None else 0):  # this tree only: the floor (projection, IPOPT, stats) alternating with IPOPT alone
+                _, w, c = _timed(_floor, task, X[i][1].q0[None, :])
+                S["floor_cpu"].append(c)
+                own_solver(x0=X[i][1].x0, **own_args)
+                S["floor_ipopt_cpu"].append(own_solver.stats()["t_proc_total"])
+                _, w, c = _timed(_floor_ipopt, task, X[i][1].x0)
+                S["bare_cpu"].append(c)
+                own_solver(x0=X[i][1].x0, **own_args)
+                S["bare_ipopt_cpu"].append(own_solver.stats()["t_proc_total"])
             for i in range(16 if ds is not None else 0):  # pass 3: the direct nlpsol from the same start, and from the raw seed
-                r, s0 = X[i]
+                r, s0, _ = X[i]
                 d, w, c = _timed(ds, x0=s0.x0, **dargs)
                 S["direct_wall"].append(w)
                 S["direct_cpu"].append(c)
@@ -289,6 +316,8 @@ def summarise(S: dict) -> dict:
     out["ratio_wall_ipopt"] = ratio(S["wall"], S["ipopt_wall"])
     out["ratio_cpu_ipopt"] = ratio(S["cpu"], S["ipopt_cpu"])
     out["ratio_read_ipopt"] = ratio(S["read_cpu"], S["read_ipopt_cpu"]) if S.get("read_cpu") else math.nan
+    out["ratio_floor_ipopt"] = ratio(S["floor_cpu"], S["floor_ipopt_cpu"]) if S.get("floor_cpu") else math.nan
+    out["ratio_bare_ipopt"] = ratio(S["bare_cpu"], S["bare_ipopt_cpu"]) if S.get("bare_cpu") else math.nan
     out["same_iters"] = sum(a == b for a, b in zip(S["iters"], S["own_iters"])) / len(S["iters"])
     out["own_agree_max"] = max((x for x in S["own_agree"] if not math.isnan(x)), default=math.nan)
     if S["direct_wall"]:
@@ -320,9 +349,10 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
     L += ["## One start against IPOPT's own time", "",
           "| problem | code | ours, one start (CPU / wall) | IPOPT's own `t_proc_total` / `t_wall_total`, same NLP and start | "
           "ours / IPOPT's own (CPU, wall) | target <= 1.15x (CPU) | ours with every field read / IPOPT's own (CPU) | "
+          "floor (projection, IPOPT, stats) / IPOPT's own (CPU); without the projection | "
           "direct nlpsol call, same start (CPU) | ours / direct call (CPU) | "
           "ours, 16 starts, per start / direct call | IPOPT iterations: ours / raw seed (direct) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label in after:
         rows = [("this tree", after[label])] + ([(f"before ({args.before})", before[label])] if before else [])
         for code, s in rows:
@@ -330,6 +360,7 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
             ok = ("PASS" if s["ratio_cpu_ipopt"] <= target else "**MISSED**")
             L.append(f"| {label} | {code} | {s['cpu'] * 1e3:.2f} / {s['wall'] * 1e3:.2f} ms | {s['ipopt_cpu'] * 1e3:.2f} / {s['ipopt_wall'] * 1e3:.2f} ms | "
                      f"{s['ratio_cpu_ipopt']:.2f}x, {s['ratio_wall_ipopt']:.2f}x | {ok} | {s.get('ratio_read_ipopt', math.nan):.2f}x | "
+                     + (f"{s['ratio_floor_ipopt']:.2f}x; {s['ratio_bare_ipopt']:.2f}x | " if not math.isnan(s.get("ratio_floor_ipopt", math.nan)) else "- | ")
                      + (f"{s['direct_cpu'] * 1e3:.2f} ms | {s['ratio_cpu_direct']:.2f}x | {s['ratio_batch_direct_cpu']:.2f}x | "
                         f"{s['iters']:.1f} / {s['raw_iters']:.1f} |" if direct else f"- | - | - | {s['iters']:.1f} / - |"))
     L += ["", "- **ours, one start**: `PostureOptimizer(model).solve(constraints, starts=1, skip=i)` with the default options, the whole public call "
@@ -337,6 +368,9 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
           "impulses, active constraints and their sensitivities, local optima, message, is computed when first read).",
           "- **with every field read**: the same call followed by `to_dict()` of its result (every field), in a second pass alternating "
           "with IPOPT's own in the same way.",
+          "- **floor**: what any one-start solve must do, timed the same way: the projection of its Halton seed, IPOPT through "
+          "the optimiser's zero-copy buffer, and `stats()` for its return status and iterations (this tree only; internal calls); "
+          "then the same without the projection, from the projected start.",
           "- **Order**: within a round, our call and IPOPT's own alternate start by start, so that each follows the other (a batch of "
           "solves alternates our Python and IPOPT the same way); the direct nlpsol runs in a pass of its own after them.",
           "- **IPOPT's own**: right after each of those calls, the optimiser's own nlpsol of the same task (an optimiser built with "
@@ -411,7 +445,7 @@ def main() -> int:
         return 0
     t0 = time.perf_counter()
     load0 = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    rounds, blocks, pblocks = (2, 2, 2) if args.quick else (4, 3, 8)
+    rounds, blocks, pblocks = (2, 2, 2) if args.quick else (6, 4, 8)
     with tempfile.TemporaryDirectory(prefix="impulsekit-bench-nlp-") as tmp:
         tmp = Path(tmp)
         ur5 = tmp / "ur5_like"

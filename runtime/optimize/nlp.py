@@ -353,7 +353,7 @@ class _PostureNLP:
             if len(self._buffered) > 64:
                 self._buffered.clear()
             fb = self._buffered[key] = _Buffered(self.mapped(f, K) if K > 1 else f)
-        if K == 1 and not any(isinstance(a, ca.DM) for a in (p, lo, hi, lbx, ubx)):  # one posture: every input as it is (read-only ones stay in the buffer)
+        if K == 1 and ca.DM not in (type(p), type(lo), type(hi), type(lbx), type(ubx)):  # one posture: every input as it is (read-only ones stay in the buffer)
             out = fb(Q0, p, lo, hi, lbx, ubx)
             out[0] = out[0].reshape(1, -1)
             return out

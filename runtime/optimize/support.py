@@ -82,11 +82,16 @@ class _Fixed:
         float
             Largest bound violation relative to max(1, |bound|); inf if anything is not finite.
         """
+        z = q.tolist()
+        z += g.tolist()
+        if not all(map(math.isfinite, z)):
+            return math.inf
         worst = 0.0
-        for z, lo, hi, s in zip(q.tolist() + g.tolist(), self._bounds_lo, self._bounds_hi, self._scales):  # a handful of floats
-            if not math.isfinite(z):
-                return math.inf
-            worst = max(worst, (lo - z) / s, (z - hi) / s)
+        for zi, lo, hi, s in zip(z, self._bounds_lo, self._bounds_hi, self._scales):  # a handful of floats
+            if zi < lo:
+                worst = max(worst, (lo - zi) / s)
+            elif zi > hi:
+                worst = max(worst, (zi - hi) / s)
         return worst
 
 

@@ -239,3 +239,20 @@ def test_empty_initial_postures_are_no_warm_start(human_arm):
     a, b = opt.solve(cons, starts=2, initial=[]), opt.solve(cons, starts=2)
     np.testing.assert_array_equal(a.q, b.q)
     assert [s.origin for s in a.starts] == ["seed", "seed"]
+
+
+def test_fixed_violation_is_the_reference_violation(human_arm):
+    """_Fixed.violation (plain floats, one pass) gives _violation's number, non-finite entries and infinite bounds included."""
+    from impulsekit.optimize.support import _violation
+
+    opt = PostureOptimizer(human_arm)
+    task = opt._task(Constraints(region=BOX), "x", 0.6, "soft", 0.0)
+    fx = task.fixed
+    rng = np.random.default_rng(3)
+    lbx, ubx = np.array(fx.lbx), np.array(fx.ubx)
+    for k in range(300):
+        q = rng.uniform(-4, 4, lbx.size) * (10.0 if k % 7 == 0 else 1.0)
+        g = rng.uniform(-1, 1, len(fx.lbg))
+        if k % 11 == 0:
+            (q if k % 2 else g)[rng.integers(0, 2)] = [np.nan, np.inf, -np.inf][k % 3]
+        assert fx.violation(q, g) == _violation(q, lbx, ubx, g, fx.lbg, fx.ubg)
