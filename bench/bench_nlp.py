@@ -14,8 +14,9 @@ derived from ``bench/urdf/ur5_like.urdf`` into a temporary folder, contact in a 
 2. **IPOPT's own time**: the same NLP (the optimiser's own casadi nlpsol, with ``record_time``)
    solved from the posture our IPOPT started from (``StartResult.x0``) right after, casadi's
    ``t_proc_total`` / ``t_wall_total``; it must take the same iterations to the same answer.
-   1 and 2 alternate start by start (each follows the other, as in a batch of solves); a second
-   pass alternates 2 with 1 followed by ``to_dict()`` of the result (every field read);
+   Start by start, each variant timed (1; 1 followed by ``to_dict()`` of the result, every field
+   read; the floor: projection, IPOPT, status) is followed by 2, and the ratio of each is taken
+   against the 2 that followed it;
 3. **direct nlpsol, same start** (a pass of its own after those): the same NLP built here with ``casadi.nlpsol`` straight from the
    model's generated ``impulse`` and ``contact_position`` functions (objective n^T G I*^-1 G^T n,
    rows the contact point, bounds the joint limits; the same IPOPT options) and timed around
@@ -148,37 +149,41 @@ def worker(models: dict, rounds: int, direct: bool) -> dict:
             return float(np.max(np.where(np.isfinite(period), np.abs((dq + period / 2) % np.where(np.isfinite(period), period, 1.0) - period / 2), dq)))
 
         task = opt._task(cons, "x", 0.6, "soft", 0.0) if direct else None  # this tree's internals, for the floor
+        for i in range(16):  # every solver used once from every start before the timings: none is timed on its first calls
+            s0 = opt.solve(cons, starts=1, skip=i).starts[0]
+            own_solver(x0=s0.x0, **own_args)
+            if ds is not None:
+                ds(x0=s0.x0, **dargs)
+                ds(x0=s0.q0, **dargs)
         for _ in range(rounds):
             X = []
-            for i in range(16):  # pass 1: ours, then IPOPT alone on our own NLP from the same start, alternating
+            for i in range(16):  # start by start: each variant, then IPOPT alone on our own NLP from the same start (so each follows IPOPT)
                 r, w, c = _timed(opt.solve, cons, starts=1, skip=i)
                 S["wall"].append(w)
                 S["cpu"].append(c)
                 S["iters"].append(r.iterations)
                 s0 = r.starts[0]
-                X.append((r, s0))
                 d, _, c2 = _timed(own_solver, x0=s0.x0, **own_args)
                 st = own_solver.stats()
                 S["ipopt_wall"].append(st["t_wall_total"])
                 S["ipopt_cpu"].append(st["t_proc_total"])
                 S["own_call_cpu"].append(c2)
                 S["own_iters"].append(st["iter_count"])
-                X[-1] += (d["x"],)  # compared after the pass: no numpy of ours between the two timed calls
-            S["own_agree"] += [dist(x, s0.q) if r.success else math.nan for r, s0, x in X]
-            for i in range(16):  # pass 2: ours with every field of the result read (to_dict), alternating with IPOPT alone
-                _, w, c = _timed(_solve_read, opt, cons, i)
+                X.append((r, s0, d["x"]))  # compared after the round: no numpy of ours between the timed calls
+                _, w, c = _timed(_solve_read, opt, cons, i)  # ours with every field of the result read (to_dict)
                 S["read_cpu"].append(c)
-                own_solver(x0=X[i][1].x0, **own_args)
+                own_solver(x0=s0.x0, **own_args)
                 S["read_ipopt_cpu"].append(own_solver.stats()["t_proc_total"])
-            for i in range(16 if ds is not None else 0):  # this tree only: the floor (projection, IPOPT, stats) alternating with IPOPT alone
-                _, w, c = _timed(_floor, task, X[i][1].q0[None, :])
-                S["floor_cpu"].append(c)
-                own_solver(x0=X[i][1].x0, **own_args)
-                S["floor_ipopt_cpu"].append(own_solver.stats()["t_proc_total"])
-                _, w, c = _timed(_floor_ipopt, task, X[i][1].x0)
-                S["bare_cpu"].append(c)
-                own_solver(x0=X[i][1].x0, **own_args)
-                S["bare_ipopt_cpu"].append(own_solver.stats()["t_proc_total"])
+                if task is not None:  # this tree only: the floor (projection, IPOPT, stats), and the same without the projection
+                    _, w, c = _timed(_floor, task, s0.q0[None, :])
+                    S["floor_cpu"].append(c)
+                    own_solver(x0=s0.x0, **own_args)
+                    S["floor_ipopt_cpu"].append(own_solver.stats()["t_proc_total"])
+                    _, w, c = _timed(_floor_ipopt, task, s0.x0)
+                    S["bare_cpu"].append(c)
+                    own_solver(x0=s0.x0, **own_args)
+                    S["bare_ipopt_cpu"].append(own_solver.stats()["t_proc_total"])
+            S["own_agree"] += [dist(x, s0.q) if r.success else math.nan for r, s0, x in X]
             for i in range(16 if ds is not None else 0):  # pass 3: the direct nlpsol from the same start, and from the raw seed
                 r, s0, _ = X[i]
                 d, w, c = _timed(ds, x0=s0.x0, **dargs)
@@ -371,8 +376,11 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
           "- **floor**: what any one-start solve must do, timed the same way: the projection of its Halton seed, IPOPT through "
           "the optimiser's zero-copy buffer, and `stats()` for its return status and iterations (this tree only; internal calls); "
           "then the same without the projection, from the projected start.",
-          "- **Order**: within a round, our call and IPOPT's own alternate start by start, so that each follows the other (a batch of "
-          "solves alternates our Python and IPOPT the same way); the direct nlpsol runs in a pass of its own after them.",
+          "- **Order**: within a round, start by start, each variant (ours; ours with every field read; the floor; the floor without the "
+          "projection) is followed by IPOPT's own from the same start, and is divided by that; every variant follows an IPOPT solve, as "
+          "in a batch of solves. The direct nlpsol runs in a pass of its own after them. Every solver is used once from every start "
+          "before the timings. The spread between processes (memory layout) is as large as the effects measured: the rounds are "
+          "spread over several fresh processes (blocks), alternating with the revision before.",
           "- **IPOPT's own**: right after each of those calls, the optimiser's own nlpsol of the same task (an optimiser built with "
           "`record_time`) solved the ordinary way from the posture our IPOPT started from (`StartResult.x0`): casadi's `t_proc_total` / "
           "`t_wall_total`, which cover IPOPT and the evaluations of the NLP's functions but not casadi's set-up of the call. "

@@ -12,9 +12,9 @@ import numpy as np
 
 from impulsekit.core.angles import angle_distance
 from impulsekit.core.halton import halton
-from impulsekit.optimize.nlp import _PostureNLP
+from impulsekit.optimize.nlp import _Buffered, _PostureNLP
 from impulsekit.optimize.results import StartResult
-from impulsekit.optimize.settings import DISTINCT_TOL
+from impulsekit.optimize.settings import DISTINCT_TOL, PROJECTION_STEPS
 from impulsekit.optimize.task import _Values
 
 
@@ -116,6 +116,7 @@ class _Task:
         self.fixed = _Fixed(nlp, v, self.p, self.lbg, self.ubg)
         self._types = list(joint_types)
         self._seeds: dict[tuple[int, int], np.ndarray] = {}
+        self._project1: _Buffered | None = None
         self.described: tuple[dict, dict] | None = None  # the result's task and constraints description (PostureOptimizer)
         for a in (self.p, self.lbg, self.ubg, self.lo_f, self.hi_f, v.lbx, v.ubx, v.limits):
             a.flags.writeable = False  # shared by every solve of the task
@@ -144,6 +145,30 @@ class _Task:
             s = self._seeds[key] = seed_postures(lim[:, 0], lim[:, 1], count, skip, self._types)
             s.flags.writeable = False
         return s
+
+
+    def project_one(self, seed: np.ndarray) -> tuple[np.ndarray, float]:
+        """One posture projected onto the task's feasible set (:meth:`_PostureNLP.project`, the same function and steps).
+
+        Through a buffer of the task's own, every other input already in place: a solve of one
+        start pays for the projection's arithmetic alone.
+
+        Parameters
+        ----------
+        seed : ndarray, shape (N,)
+            The posture, rad or m.
+
+        Returns
+        -------
+        tuple of (ndarray, shape (N,), float)
+            The projected posture and its feasibility violation.
+        """
+        fb = self._project1
+        if fb is None:
+            fb = self._project1 = _Buffered(self.nlp.unrolled("project", PROJECTION_STEPS))
+        v = self.values
+        x, viol = fb(seed, self.p, self.lo_f, self.hi_f, v.lbx, v.ubx)
+        return x, float(viol[0])
 
 
 def _json_copy(d):
