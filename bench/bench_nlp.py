@@ -329,6 +329,7 @@ def summarise(S: dict) -> dict:
         out["ratio_cpu_direct"] = ratio(S["cpu"], S["direct_cpu"])
         out["ratio_wall_direct"] = ratio(S["wall"], S["direct_wall"])
         out["ratio_batch_direct_cpu"] = med(S["batch_cpu"]) / med(S["direct_cpu"])
+        out["ratio_raw_cpu"] = ratio(S["cpu"], S["raw_cpu"])
         out["same_path"] = sum(S["same_path"]) / len(S["same_path"])
         same = [a for a, p in zip(S["agree_f"], S["same_path"]) if p and not math.isnan(a)]
         out["agree_same_path_max"] = max(same, default=math.nan)
@@ -355,9 +356,9 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
           "| problem | code | ours, one start (CPU / wall) | IPOPT's own `t_proc_total` / `t_wall_total`, same NLP and start | "
           "ours / IPOPT's own (CPU, wall) | target <= 1.15x (CPU) | ours with every field read / IPOPT's own (CPU) | "
           "floor (projection, IPOPT, stats) / IPOPT's own (CPU); without the projection | "
-          "direct nlpsol call, same start (CPU) | ours / direct call (CPU) | "
+          "direct nlpsol call, same start (CPU) | ours / direct call (CPU) | ours / direct call from the raw seed (CPU) | "
           "ours, 16 starts, per start / direct call | IPOPT iterations: ours / raw seed (direct) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label in after:
         rows = [("this tree", after[label])] + ([(f"before ({args.before})", before[label])] if before else [])
         for code, s in rows:
@@ -366,13 +367,13 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
             L.append(f"| {label} | {code} | {s['cpu'] * 1e3:.2f} / {s['wall'] * 1e3:.2f} ms | {s['ipopt_cpu'] * 1e3:.2f} / {s['ipopt_wall'] * 1e3:.2f} ms | "
                      f"{s['ratio_cpu_ipopt']:.2f}x, {s['ratio_wall_ipopt']:.2f}x | {ok} | {s.get('ratio_read_ipopt', math.nan):.2f}x | "
                      + (f"{s['ratio_floor_ipopt']:.2f}x; {s['ratio_bare_ipopt']:.2f}x | " if not math.isnan(s.get("ratio_floor_ipopt", math.nan)) else "- | ")
-                     + (f"{s['direct_cpu'] * 1e3:.2f} ms | {s['ratio_cpu_direct']:.2f}x | {s['ratio_batch_direct_cpu']:.2f}x | "
-                        f"{s['iters']:.1f} / {s['raw_iters']:.1f} |" if direct else f"- | - | - | {s['iters']:.1f} / - |"))
+                     + (f"{s['direct_cpu'] * 1e3:.2f} ms | {s['ratio_cpu_direct']:.2f}x | {s['ratio_raw_cpu']:.2f}x | {s['ratio_batch_direct_cpu']:.2f}x | "
+                        f"{s['iters']:.1f} / {s['raw_iters']:.1f} |" if direct else f"- | - | - | - | {s['iters']:.1f} / - |"))
     L += ["", "- **ours, one start**: `PostureOptimizer(model).solve(constraints, starts=1, skip=i)` with the default options, the whole public call "
           "(the answer: status, impulse, posture, mobility, every start's outcome; the analysis around it, i.e. contact point, internal "
           "impulses, active constraints and their sensitivities, local optima, message, is computed when first read).",
-          "- **with every field read**: the same call followed by `to_dict()` of its result (every field), in a second pass alternating "
-          "with IPOPT's own in the same way.",
+          "- **with every field read**: the same call followed by `to_dict()` of its result (every field), timed together, and "
+          "followed by IPOPT's own in the same way.",
           "- **floor**: what any one-start solve must do, timed the same way: the projection of its Halton seed, IPOPT through "
           "the optimiser's zero-copy buffer, and `stats()` for its return status and iterations (this tree only; internal calls); "
           "then the same without the projection, from the projected start.",
@@ -392,6 +393,12 @@ def write_readme(args, after: dict, before: dict | None, pol: dict, seconds: flo
           + " (the two expression graphs round differently; on the UR5-like arm a path that drifts apart can end elsewhere on the line of "
           "optima the last joint makes).",
           "- **raw seed**: the direct solver from the Halton point itself: what the projection of the starts saves in IPOPT iterations.",
+          "- **What is left**: " + "; ".join(
+              f"{k}: ours {v['ratio_cpu_ipopt']:.2f}x of IPOPT's own, of which the floor is {v['ratio_floor_ipopt']:.2f}x "
+              f"(IPOPT through casadi and its status alone {v['ratio_bare_ipopt']:.2f}x, the projection the rest) and our own code "
+              f"{v['ratio_cpu_ipopt'] - v['ratio_floor_ipopt']:+.2f}x; the projection saves {v['raw_iters'] - v['iters']:.1f} IPOPT iterations "
+              f"(one start costs {v['ratio_raw_cpu']:.2f}x a direct nlpsol call from the raw seed)"
+              for k, v in after.items() if "ratio_raw_cpu" in v) + ".",
           "- **16 starts**: `solve(constraints, starts=16)` divided by 16, against the direct call's median per start.", ""]
     if pol:
         (x0, x1), (y0, y1), h = GRID
