@@ -89,5 +89,31 @@ def _escape_bars(app, what, name, obj, options, lines):
         lines[i] = "".join(p if k % 2 else p.replace("|", r"\|") for k, p in enumerate(parts))
 
 
+def _numpydoc_template_once():
+    """numpydoc (1.11) compiles its docstring template anew for every object it renders, some 3000
+    per build and a fifth of the build's time: compile it once per builder, then reuse it."""
+    import numpydoc.docscrape_sphinx as nds
+    import numpydoc.numpydoc as nd
+
+    if getattr(nd.get_doc_object, "_template_once", False) or not hasattr(nds, "get_doc_object_orig"):
+        return  # done already, or a numpydoc whose internals differ: left as it is
+    original, templates = nds.get_doc_object, {}
+
+    def get_doc_object(obj, what=None, doc=None, config=None, builder=None):
+        config = {} if config is None else config
+        template = templates.get(id(builder))
+        if template is None:
+            out = original(obj, what=what, doc=doc, config=config, builder=builder)
+            templates[id(builder)] = config["template"]
+            return out
+        config["template"] = template
+        return nds.get_doc_object_orig(obj, what=what, doc=doc, config=config, class_doc=nds.SphinxClassDoc,
+                                       func_doc=nds.SphinxFunctionDoc, obj_doc=nds.SphinxObjDoc)
+
+    get_doc_object._template_once = True
+    nd.get_doc_object = get_doc_object
+
+
 def setup(app):
+    _numpydoc_template_once()
     app.connect("autodoc-process-docstring", _escape_bars, priority=100)

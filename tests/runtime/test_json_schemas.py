@@ -97,7 +97,7 @@ def registry():
     return _registry()
 
 
-@pytest.mark.parametrize("command", [c for c in COMMANDS if c != "paper"] + [pytest.param("paper", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("command", [c for c in COMMANDS if c != "paper"])  # paper: tests/runtime/test_paper.py, on its one run
 def test_json_output_follows_its_schema(command, tmp_path, capsys, registry):
     sweep = tmp_path / "tiny.toml"
     sweep.write_text(TINY_SWEEP)

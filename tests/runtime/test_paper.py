@@ -22,11 +22,26 @@ STEP = "0.02"
 @pytest.fixture(scope="module")
 def paper_out(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("paper")
-    proc = subprocess.run([sys.executable, "-m", "impulsekit.cli", "paper", "--out", str(out), "--step", STEP],
+    # with --json: the one run of the paper in the suite also gives the JSON document its schema test checks
+    proc = subprocess.run([sys.executable, "-m", "impulsekit.cli", "paper", "--out", str(out), "--step", STEP, "--json"],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
-    (out / "stdout.txt").write_text(proc.stdout)
+    (out / "stdout.json").write_text(proc.stdout)
     return out
+
+
+def test_json_output_follows_its_schema(paper_out):
+    """`paper --json` as tests/runtime/test_json_schemas.py checks every other command (it runs here, on this module's run)."""
+    import jsonschema
+
+    from tests.runtime.test_json_schemas import _registry, _schema, check_conventions
+
+    doc = json.loads((paper_out / "stdout.json").read_text())
+    registry = _registry()
+    jsonschema.Draft202012Validator(_schema("paper"), registry=registry).validate(doc)
+    check_conventions(doc, registry)
+    summary = json.loads((paper_out / "summary.json").read_text())
+    assert doc["summary"] == str(paper_out / "summary.json") and doc["findings"] == json.loads(json.dumps(summary["findings"]))
 
 
 def read_map(path: Path) -> dict[tuple[float, float], float]:
@@ -93,7 +108,9 @@ def test_figures_and_report(paper_out):
         assert (paper_out / f"{name}.png").stat().st_size > 10_000
     # Fig. 7 is drawn at the paper's points only under the policies that reach them
     assert not (paper_out / "human_arm_straight_wrist_fig7_geometry.png").exists()
-    text = (paper_out / "stdout.txt").read_text()
+    from impulsekit.studies.paper import report
+
+    text = report(json.loads((paper_out / "summary.json").read_text()))  # what the command prints without --json
     assert "findings of the paper:" in text and "under the posture policy horizontal_tool" in text
     assert "sensitivity study: finding (d) inside the test workspace" in text
     assert text.count("HOLDS") >= 3
