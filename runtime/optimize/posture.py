@@ -165,13 +165,16 @@ class PostureOptimizer:
         # the projection is per posture (a mapped function): project the warm starts and the first
         # ``starts`` Halton points, and the rest of the pool only when too few of those got there
         head = nw + min(starts, len(pool))
-        if head == 1 and nw == 0:  # one Halton start: straight to IPOPT when it projects
-            x1, viol1 = task.project_one(pool[0])
-            if viol1 <= SCREEN_TOL:
-                return self._result(nlp, v, p, lbg, ubg, [self._run(fixed, x1, 0, "seed", pool[0])], time.perf_counter() - t0, task)
-            Xp, viol = x1[None, :], np.array([viol1])
-        else:
-            Xp, viol = nlp.project(cand[:head], p, lo_f, hi_f, v.lbx, v.ubx)
+        if head == 1 and nw == 0:  # one Halton start: the pool's points projected one by one, the first that projects to IPOPT
+            tried = []
+            for k in range(len(pool)):
+                x1, viol1 = task.project_one(pool[k])
+                if viol1 <= SCREEN_TOL:
+                    return self._result(nlp, v, p, lbg, ubg, [self._run(fixed, x1, 0, "seed", pool[k])], time.perf_counter() - t0, task)
+                tried.append((viol1, k, x1))
+            viol1, k, x1 = min(tried, key=lambda t: t[:2])  # none did: the least violating (the first of equals)
+            return self._result(nlp, v, p, lbg, ubg, [self._run(fixed, x1, 0, "seed", pool[k])], time.perf_counter() - t0, task)
+        Xp, viol = nlp.project(cand[:head], p, lo_f, hi_f, v.lbx, v.ubx)
         if max(viol[nw:].tolist(), default=0.0) <= SCREEN_TOL:  # every start projected: all kept, in order
             seeds, X0 = cand[:head], Xp
         else:

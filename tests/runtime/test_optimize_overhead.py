@@ -256,3 +256,27 @@ def test_fixed_violation_is_the_reference_violation(human_arm):
         if k % 11 == 0:
             (q if k % 2 else g)[rng.integers(0, 2)] = [np.nan, np.inf, -np.inf][k % 3]
         assert fx.violation(q, g) == _violation(q, lbx, ubx, g, fx.lbg, fx.ubg)
+
+
+def test_one_start_takes_the_pool_point_the_batched_projection_takes(human_arm):
+    """starts=1 projects the pool's points one by one; it starts IPOPT where projecting the whole pool at once would.
+
+    The reference: all SEED_POOL points projected in one mapped call, then the first within
+    SCREEN_TOL in Halton order, else the least violating. A small box far out makes the first
+    point miss often (and some skips miss every point).
+    """
+    opt = PostureOptimizer(human_arm)
+    for box in (BOX, Box((0.6, 0.35), (0.7, 0.45))):
+        cons = Constraints(region=box)
+        task = opt._task(cons, "x", 0.6, "soft", 0.0)
+        fallbacks = 0
+        for skip in range(40):
+            pool = task.seeds(S.SEED_POOL, skip)
+            X, viol = task.nlp.project(pool, task.p, task.lo_f, task.hi_f, task.values.lbx, task.values.ubx)
+            near = np.flatnonzero(viol <= S.SCREEN_TOL)
+            k = int(near[0]) if near.size else int(np.argmin(viol))
+            fallbacks += k > 0 or not near.size
+            s0 = opt.solve(cons, starts=1, skip=skip).starts[0]
+            np.testing.assert_array_equal(s0.q0, pool[k])
+            np.testing.assert_array_equal(s0.x0, X[k])
+        assert fallbacks >= 3  # the fallback was exercised
