@@ -92,7 +92,7 @@ class _Buffered:
         held = self._held
         with self._lock:
             for i, a in enumerate(args):
-                if a is held[i] or (a is None and held[i] is _ZEROS):  # the very read-only array of the last call, or zeros again: in place
+                if (a is held[i]) if a is not None else (held[i] is _ZEROS):  # the very read-only array of the last call, or zeros again: in place
                     continue
                 if a is None:
                     self._ins[i][:] = 0.0

@@ -169,11 +169,13 @@ class PostureOptimizer:
             tried = []
             for k in range(len(pool)):
                 x1, viol1 = task.project_one(pool[k])
-                if viol1 <= SCREEN_TOL:
-                    return self._result(nlp, v, p, lbg, ubg, [self._run(fixed, x1, 0, "seed", pool[k])], time.perf_counter() - t0, task)
                 tried.append((viol1, k, x1))
-            viol1, k, x1 = min(tried, key=lambda t: t[:2])  # none did: the least violating (the first of equals)
-            return self._result(nlp, v, p, lbg, ubg, [self._run(fixed, x1, 0, "seed", pool[k])], time.perf_counter() - t0, task)
+                if viol1 <= SCREEN_TOL:
+                    break
+            else:  # none did: the least violating (the first of equals)
+                viol1, k, x1 = min(tried, key=lambda t: t[:2])
+            run = self._run(fixed, x1, 0, "seed", pool[k])
+            return self._result(nlp, v, p, lbg, ubg, [run], time.perf_counter() - t0, task)
         Xp, viol = nlp.project(cand[:head], p, lo_f, hi_f, v.lbx, v.ubx)
         if max(viol[nw:].tolist(), default=0.0) <= SCREEN_TOL:  # every start projected: all kept, in order
             seeds, X0 = cand[:head], Xp

@@ -280,3 +280,24 @@ def test_one_start_takes_the_pool_point_the_batched_projection_takes(human_arm):
             np.testing.assert_array_equal(s0.q0, pool[k])
             np.testing.assert_array_equal(s0.x0, X[k])
         assert fallbacks >= 3  # the fallback was exercised
+
+
+def test_buffered_inputs_none_is_zeros_after_any_array():
+    """_Buffered keeps an input in place only when it cannot have changed: None after an array (read-only or not) is zeros again."""
+    import casadi as ca
+
+    from impulsekit.optimize.nlp import _Buffered
+
+    x, y = ca.SX.sym("x", 2), ca.SX.sym("y", 2)
+    fb = _Buffered(ca.Function("f", [x, y], [x + 10 * y]))
+    ro = np.array([1.0, 2.0])
+    ro.flags.writeable = False
+    rw = np.array([3.0, 4.0])
+    for a in (rw, ro):
+        np.testing.assert_array_equal(fb(a, a)[0], 11 * a)
+        np.testing.assert_array_equal(fb(a, None)[0], a)  # y = 0 here, not the array given before
+        np.testing.assert_array_equal(fb(None, None)[0], [0.0, 0.0])
+    rw[:] = (5.0, 6.0)  # a writeable array changed in place is copied in again
+    np.testing.assert_array_equal(fb(rw, rw)[0], [55.0, 66.0])
+    rw[:] = (7.0, 8.0)
+    np.testing.assert_array_equal(fb(rw, rw)[0], [77.0, 88.0])
