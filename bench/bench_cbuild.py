@@ -1,11 +1,11 @@
 """Build time of the exported C package: one translation unit per function against the old one-file layout.
 
-    .venv/bin/python bench/bench_cbuild.py                      # writes bench/README_cbuild.md
+    .venv/bin/python bench/bench_cbuild.py                      # writes bench/reports/cbuild.md
     .venv/bin/python bench/bench_cbuild.py --sizes 3 7 --robots panda --old-max-joints 7 --out /tmp/cbuild.md
 
 For random spatial serial chains (``tests/randomarms.py`` ``spatial_arm(seed=n, n=n)``) and robot
 chains of example-robot-data (``tests/robots.py``), each derived in process with
-``impulsekit.modeling.export.derive``: the C package of the same functions in both layouts (the
+``impulsekit.modeling.derive.derive``: the C package of the same functions in both layouts (the
 old one from bench/cbuild_old.py), each built from scratch with ``make -j2`` (gcc, the Makefile's
 default ``-O2``). Every compile goes through bench/cbuild_cc.py, which logs its wall and CPU time,
 so one build gives the package's wall time, its CPU time and each unit's share. Each built shared
@@ -52,7 +52,7 @@ ROBOT_JOINTS = {"panda": 7, HUMANOID: 10}
 
 
 def derive_random(n: int, out: Path) -> Path:
-    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
     from tests.randomarms import spatial_arm
 
@@ -62,7 +62,7 @@ def derive_random(n: int, out: Path) -> Path:
 
 
 def derive_robot(label: str, out: Path) -> Path:
-    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
     from tests.robots import CHAINS, robots_root
 
@@ -199,7 +199,7 @@ def main() -> int:
     ap.add_argument("--old-max-joints", type=int, default=12, help="build the old layout only up to this many joints")
     ap.add_argument("--per-function", type=int, default=12, help="list each unit's compile time at this random chain size")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", type=Path, default=BENCH / "README_cbuild.md")
+    ap.add_argument("--out", type=Path, default=BENCH / "reports" / "cbuild.md")
     args = ap.parse_args()
     rows, per_function = [], None
     with tempfile.TemporaryDirectory(prefix="bench_cbuild_") as tmpname:

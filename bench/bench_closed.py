@@ -1,6 +1,6 @@
-"""Benchmarks of closed chains, measured in one run; writes bench/README_closed.md.
+"""Benchmarks of closed chains, measured in one run; writes bench/reports/closed.md.
 
-    /work/venv/bin/python bench/bench_closed.py [--quick]
+    .venv/bin/python bench/bench_closed.py [--quick]
 
 1. ``impulsekit derive`` wall time (a subprocess, as a user runs it) for the bundled
    ``dual_arm`` and ``rrr3`` (target <= 10 s each) and a spatial closed chain of two 6-DOF
@@ -93,7 +93,7 @@ def main() -> int:
         "|---|---|---|---|",
     ] + [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
     text = "\n".join(lines) + "\n"
-    (ROOT / "bench" / "README_closed.md").write_text(text)
+    (ROOT / "bench" / "reports" / "closed.md").write_text(text)
     print(text)
     return 0
 

@@ -1,14 +1,14 @@
-"""Derive time and memory against the joint count, new and old derivation side by side; writes bench/README_derive.md.
+"""Derive time and memory against the joint count, new and old derivation side by side; writes bench/reports/derive.md.
 
     .venv/bin/python bench/bench_derive.py                                   # 3 ... 30 joints, new only
     .venv/bin/python bench/bench_derive.py --big                             # ... and 60 joints
-    .venv/bin/python bench/bench_derive.py --old-python /work/main/.venv/bin/python --old-max 20
+    .venv/bin/python bench/bench_derive.py --old-python ../old/.venv/bin/python --old-max 20
     .venv/bin/python bench/bench_derive.py --sizes 60 --save big.json          # one size alone ...
     .venv/bin/python bench/bench_derive.py --merge big.json --old-python ...  # ... merged into a full run
 
 Each size is one random spatial serial chain (``tests/randomarms.py`` ``spatial_arm(1, n)``: one
 prismatic joint, a fixed joint mid-chain, a massless link, a tool link) derived **in process**
-by ``impulsekit.modeling.export.derive`` in a fresh subprocess per size (so the peak RSS,
+by ``impulsekit.modeling.derive.derive`` in a fresh subprocess per size (so the peak RSS,
 ``resource.getrusage``, is that size's alone); the time excludes the interpreter start and the
 imports. ``--old-python`` names an interpreter whose ``impulsekit`` is another checkout (the
 old derivation); each size then runs old and new one after the other, and where both finish
@@ -43,7 +43,7 @@ def worker(n: int, out: str) -> None:
     import resource
 
     sys.path.insert(0, os.getcwd())
-    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
     from tests.randomarms import spatial_arm
 
@@ -68,7 +68,7 @@ def worker(n: int, out: str) -> None:
         "functions": marks.get("files", math.nan) - marks.get("translation", math.nan), "files": total - marks.get("files", math.nan),
         "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "model_mb": size / 1e6,
         "instructions": sum(int(e["instructions"]) for e in manifest["functions"].values()),
-        # 0: not derived (above 30 moving joints by default, bench/README_derive_memory.md)
+        # 0: not derived (above 30 moving joints by default, bench/reports/derive_memory.md)
         "inertia_power_instructions": int(manifest["functions"].get("inertia_power", {}).get("instructions", 0)),
     }))  # fmt: skip
 
@@ -133,7 +133,7 @@ def report(new: dict, old: dict, diffs: dict, args, wall: float) -> str:
         f"This file: {time.strftime('%Y-%m-%d %H:%M:%S')}, whole run {wall:.0f} s. Machine: {platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cores, load average at start {', '.join(f'{x:.2f}' for x in args.load)} (shared machine: times are noisy; "
         "old and new of one size run one after the other).", "",
-        "Random spatial serial chains (`tests/randomarms.py` `spatial_arm(1, n)`), `impulsekit.modeling.export.derive` in process, "
+        "Random spatial serial chains (`tests/randomarms.py` `spatial_arm(1, n)`), `impulsekit.modeling.derive.derive` in process, "
         "one fresh subprocess per size and derivation; time without interpreter start and imports; peak RSS of that subprocess.", "",
         "## Targets", "",
         "| target | measured | result |", "|---|---|---|",
@@ -173,7 +173,7 @@ def main() -> int:
     ap.add_argument("--sizes", type=lambda s: [int(x) for x in s.split(",")], default=None, help="comma-separated joint counts")
     ap.add_argument("--old-python", help="interpreter of the old checkout (its impulsekit), run side by side")
     ap.add_argument("--old-max", type=int, default=20, help="largest size run with --old-python")
-    ap.add_argument("--output", default=str(ROOT / "bench" / "README_derive.md"))
+    ap.add_argument("--output", default=str(ROOT / "bench" / "reports" / "derive.md"))
     ap.add_argument("--save", help="also write the measured rows to this JSON file (after every size)")
     ap.add_argument("--merge", action="append", default=[], help="rows of an earlier run (a --save file, or one --worker line "
                     "for the new derivation); their sizes are not run again, and the report says they were merged")

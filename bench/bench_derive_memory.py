@@ -1,10 +1,10 @@
-"""Peak memory and time of derive at large joint counts, by stage, side by side with another checkout; writes bench/README_derive_memory.md.
+"""Peak memory and time of derive at large joint counts, by stage, side by side with another checkout; writes bench/reports/derive_memory.md.
 
-    .venv/bin/python bench/bench_derive_memory.py --old-python /work/main/.venv/bin/python       # 30 and 60 joints
+    .venv/bin/python bench/bench_derive_memory.py --old-python ../old/.venv/bin/python       # 30 and 60 joints
     .venv/bin/python bench/bench_derive_memory.py --sizes 40 --variants default,with_p
 
 Each run derives one random spatial serial chain (``tests/randomarms.py`` ``spatial_arm(1, n)``, as
-bench/bench_derive.py) with ``impulsekit.modeling.export.derive(spec, out, max_joints=None)`` in a
+bench/bench_derive.py) with ``impulsekit.modeling.derive.derive(spec, out, max_joints=None)`` in a
 fresh subprocess, which reports its wall and CPU time (after the imports), its peak RSS
 (``getrusage(RUSAGE_SELF).ru_maxrss``, the kernel's high-water mark) and the RSS and high-water
 mark at every stage boundary derive announces (``/proc/self/status``). Variants:
@@ -51,7 +51,7 @@ def worker(n: int, out: str, power: str) -> None:
     import resource
 
     sys.path.insert(0, os.getcwd())
-    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
     from tests.randomarms import spatial_arm
 
@@ -123,7 +123,7 @@ def main() -> int:
     ap.add_argument("--sizes", type=lambda s: [int(x) for x in s.split(",")], default=[30, 60], help="comma-separated joint counts")
     ap.add_argument("--variants", default="old,default,with_p", help="comma-separated: old, default, with_p")
     ap.add_argument("--old-python", help="interpreter of the other checkout (variant old)")
-    ap.add_argument("--output", default=str(ROOT / "bench" / "README_derive_memory.md"))
+    ap.add_argument("--output", default=str(ROOT / "bench" / "reports" / "derive_memory.md"))
     ap.add_argument("--worker", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--out", help=argparse.SUPPRESS)
     ap.add_argument("--power", default="", help=argparse.SUPPRESS)

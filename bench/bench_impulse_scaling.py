@@ -1,6 +1,6 @@
 """The impulse as the arm grows: instructions and C time, ours against a direct CasADi build and Pinocchio's C++.
 
-    .venv/bin/python bench/bench_impulse_scaling.py            # full run (about 5 minutes; 1.5 more the first time), writes bench/README_impulse.md
+    .venv/bin/python bench/bench_impulse_scaling.py            # full run (about 5 minutes; 1.5 more the first time), writes bench/reports/impulse.md
     .venv/bin/python bench/bench_impulse_scaling.py --quick    # fewer repeats and rounds, also writes it
 
 For seeded random spatial chains (``tests/randomarms.py`` ``spatial_arm``: random joint origins,
@@ -9,9 +9,9 @@ tool link; n = 3, 6, 7, 9, 12, 15, 20), the planar human arm and the UR5-like ar
 (bench/urdf/), side by side in one run:
 
 * **ours**: the ``impulse`` function as ``impulsekit derive`` builds it, the cheapest of its
-  forms (:func:`impulsekit.modeling.articulated.choose_forms`: the LDL^T of the explicit I*, the
+  forms (:func:`impulsekit.modeling.sx.articulated_world.choose_forms`: the LDL^T of the explicit I*, the
   articulated-body recursion in world axes, or for spatial models the recursion in body frames
-  of :mod:`impulsekit.modeling.articulated_local`); every candidate's instruction count is listed;
+  of :mod:`impulsekit.modeling.sx.articulated_body`); every candidate's instruction count is listed;
 * **direct SX**: the same formula built by hand directly in casadi SX (``bench/run.py``
   ``hand_spatial`` / ``hand_planar``: homogeneous transforms, ``ca.jacobian``, I* summed over
   the bodies, a hand-written LDL^T);
@@ -57,9 +57,9 @@ from run import hand_planar, hand_spatial  # noqa: E402
 
 from impulsekit.modeling import articulated  # noqa: E402
 from impulsekit.modeling.spec import load_spec  # noqa: E402
+from impulsekit.modeling.sx.translate import Translator  # noqa: E402
 from impulsekit.modeling.symbolic.kic import SymbolicArm  # noqa: E402
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics  # noqa: E402
-from impulsekit.modeling.translate import Translator  # noqa: E402
 from tests.randomarms import spatial_arm  # noqa: E402
 
 SIZES = (3, 6, 7, 9, 12, 15, 20)
@@ -322,9 +322,9 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
     r0 = rows[0] if rows else None
     L += [
         "`ours` is the `impulse` function `impulsekit derive` generates: per model, the cheapest (fewest casadi instructions) of",
-        "the LDL^T of the explicit I*, the articulated-body recursion in world axes (`impulsekit.modeling.articulated`) and, for",
+        "the LDL^T of the explicit I*, the articulated-body recursion in world axes (`impulsekit.modeling.sx.articulated_world`) and, for",
         "spatial models, the recursion in body-local Denavit-Hartenberg frames with its own branch-free sine and cosine",
-        "(`impulsekit.modeling.articulated_local`); the form is recorded in the manifest's function entry; `not built`:",
+        "(`impulsekit.modeling.sx.articulated_body`); the form is recorded in the manifest's function entry; `not built`:",
         "not a candidate for that model. `direct SX`: the same formula built by hand in casadi SX (`bench/run.py`",
         "`hand_spatial` / `hand_planar`: transforms, `ca.jacobian`, I* summed over the bodies, hand-written LDL^T). Both as",
         "casadi's own `CodeGenerator` writes them (one function, its own translation unit, `cc " + " ".join(C_FLAGS) + "`), called",
@@ -384,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-named", action="store_true", help="skip the human arm and the UR5-like arm")
     p.add_argument("--ldl-max", type=int, default=12, help="largest chain for which the LDL^T candidate is built (default 12: "
                    "its symbolic I* takes minutes beyond)")
-    p.add_argument("--readme", default=str(BENCH / "README_impulse.md"), help="where to write the results")
+    p.add_argument("--readme", default=str(BENCH / "reports" / "impulse.md"), help="where to write the results")
     p.add_argument("--no-readme", action="store_true", help="print the table only")
     args = p.parse_args(argv)
     repeats, rounds, count = (3, 40, 1024) if args.quick else (7, 150, 2048)

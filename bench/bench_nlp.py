@@ -1,6 +1,6 @@
 """Per-start cost of the posture NLP against IPOPT's own time, and the cost of solve_points' polishes, side by side in one run.
 
-    .venv/bin/python bench/bench_nlp.py                    # rewrites bench/README_nlp.md (a few minutes)
+    .venv/bin/python bench/bench_nlp.py                    # rewrites bench/reports/nlp.md (a few minutes)
     .venv/bin/python bench/bench_nlp.py --quick            # fewer rounds
     .venv/bin/python bench/bench_nlp.py --before REV       # also the code of git revision REV (default 922e66e)
 
@@ -53,7 +53,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-OUT = ROOT / "bench" / "README_nlp.md"
+OUT = ROOT / "bench" / "reports" / "nlp.md"
 DEFAULT_BEFORE = "922e66e"
 PLANAR = ("human_arm", ((0.35, -0.4), (0.65, 0.4)))
 SPATIAL_BOX = ((0.3, -0.3, 0.1), (0.6, 0.3, 0.5))
@@ -113,9 +113,9 @@ def _floor_ipopt(task, x0):
 
 def _own_solver(opt, cons):
     """The optimiser's own nlpsol of this task (built with record_time) and its inputs but x0."""
-    from impulsekit.optimize.task import resolve
+    from impulsekit.optimize.task import resolve_task
 
-    v = resolve(opt.model, cons)
+    v = resolve_task(opt.model, cons)
     nlp = opt.nlp(v.structure)
     lbg, ubg = nlp.bounds_g(v)
     return nlp.solver, dict(p=nlp.pack(v), lbx=v.lbx, ubx=v.ubx, lbg=lbg, ubg=ubg)
@@ -213,7 +213,7 @@ def polish_worker(rounds: int) -> dict:
     import numpy as np
 
     import impulsekit as ik
-    import impulsekit.optimize.posture as P
+    import impulsekit.optimize.posture_optimizer as P
     from impulsekit.optimize.policy import ImpulseOptimalPostures
     from impulsekit.posture import presets
 

@@ -1,6 +1,6 @@
 """Wall and CPU time of ``impulsekit paper``, fresh (empty caches) and warm (second run), in subprocesses.
 
-    .venv/bin/python bench/bench_paper.py                 # rewrites bench/README_paper.md (a few minutes)
+    .venv/bin/python bench/bench_paper.py                 # rewrites bench/reports/paper.md (a few minutes)
     .venv/bin/python bench/bench_paper.py --rounds 1      # one fresh and one warm run
     .venv/bin/python bench/bench_paper.py --before 07036ae   # also that revision's code, the same way
     .venv/bin/python bench/bench_paper.py --venv DIR      # the `impulsekit` of another (e.g. freshly pip-installed) venv
@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-OUT = ROOT / "bench" / "README_paper.md"
+OUT = ROOT / "bench" / "reports" / "paper.md"
 TARGET = 10.0
 
 
@@ -134,7 +134,7 @@ def main() -> int:
         ok = "PASS" if fw <= TARGET else ("**MISSED**" + (f" (CPU {fc:.1f} s)" if fc <= TARGET else ""))
         L.append(f"| {code} | {fw:.1f} s | {fc:.1f} s | {ww:.1f} s | {wc:.1f} s | {min(loads):.1f}-{max(loads):.1f} | {ok} |")
     L += ["", "On 2 idle cores the wall time of this tree is about its CPU time less the part the second process runs beside the first "
-          "(the impulse-optimal policy's human-arm maps and the work at their best stroke height, :mod:`impulsekit.studies._parallel`; the first process draws every figure); on a loaded machine it is longer.", ""]
+          "(the impulse-optimal policy's human-arm maps and the work at their best stroke height, :mod:`impulsekit.studies.second_process`; the first process draws every figure); on a loaded machine it is longer.", ""]
     OUT.write_text("\n".join(L) + "\n")
     print("\n".join(L))
     return 0 if same else 1

@@ -1,6 +1,6 @@
 """CPU of the parts of ``impulsekit paper`` outside the optimiser: the figures and the posture IK, side by side.
 
-    .venv/bin/python bench/bench_paper_parts.py                  # rewrites bench/README_paper_parts.md (about a minute)
+    .venv/bin/python bench/bench_paper_parts.py                  # rewrites bench/reports/paper_parts.md (about a minute)
     .venv/bin/python bench/bench_paper_parts.py --before 922e66e  # the IK of that revision's code too
 
 Figures: each kind the paper draws (a map, the 3-D surfaces, a Fig. 7 geometry, a stroke
@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-OUT = ROOT / "bench" / "README_paper_parts.md"
+OUT = ROOT / "bench" / "reports" / "paper_parts.md"
 
 IK_CODE = r"""
 import json, sys, time

@@ -1,6 +1,6 @@
-"""Every serial chain of ``example-robot-data`` derived and checked against Pinocchio; writes bench/README_robots.md.
+"""Every serial chain of ``example-robot-data`` derived and checked against Pinocchio; writes bench/reports/robots.md.
 
-    .venv/bin/python bench/bench_robots.py [--only LABEL ...] [--out bench/README_robots.md]
+    .venv/bin/python bench/bench_robots.py [--only LABEL ...] [--out bench/reports/robots.md]
 
 For each chain of ``tests/robots.py`` (root link to a tool, end-effector, hand or foot frame,
 at least one per robot of the package): read the URDF as ``impulsekit derive URDF --tip TIP``
@@ -94,7 +94,7 @@ def table(rows: list[dict]) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", help="labels of tests/robots.py to run (default: all)")
-    ap.add_argument("--out", default=str(ROOT / "bench" / "README_robots.md"), help="the markdown table to write")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "reports" / "robots.md"), help="the markdown table to write")
     args = ap.parse_args()
     rows = run(set(args.only) if args.only else None)
     text = table(rows)

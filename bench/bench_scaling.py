@@ -10,7 +10,7 @@ revolute joints with one prismatic, a fixed joint, a massless link and a tool li
 stages, each in its own subprocess with a time limit (``--timeout``; a stage past it is killed and
 written as "> S s", the rest of the row goes on where it can):
 
-1. derive: ``impulsekit.modeling.export.derive(spec, out, max_joints=None)`` on the URDF, timed in
+1. derive: ``impulsekit.modeling.derive.derive(spec, out, max_joints=None)`` on the URDF, timed in
    the child (in process; the child's wall time with start-up is recorded too) and its peak RSS
    (``wait4``); the model folder's size and the lines of its C package (``c/*.c``, ``c/*.h``).
 2. direct: instructions of ``impulsekit.load(out).function("impulse")`` against two direct CasADi
@@ -29,7 +29,7 @@ written as "> S s", the rest of the row goes on where it can):
    against the direct CRBA build evaluated by casadi.
 
 Rows are written to bench/scaling_rows.json as they finish (``--rows`` to choose the file), and
-bench/README_scaling.md and bench/scaling.png are rewritten after every row. A disagreement
+bench/reports/scaling.md and bench/reports/scaling.png are rewritten after every row. A disagreement
 between contenders exits with status 1; a missed target is reported as MISSED (status 0).
 """
 
@@ -55,6 +55,7 @@ for p in (str(ROOT), str(BENCH)):
         sys.path.insert(0, p)
 
 import scaling_report as report  # noqa: E402
+from harness import machine  # noqa: E402  (bench/harness.py)
 
 DEFAULT_JOINTS = (3, 6, 7, 9, 12, 15, 20, 30)
 QUICK_JOINTS = (3, 6, 7)
@@ -94,7 +95,7 @@ def c_lines(cdir: Path) -> int:
 def stage_derive(work: Path, n: int) -> dict:
     """Derive the n-joint arm into work/model (in process, timed)."""
     t0 = time.perf_counter()
-    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
 
     t_import = time.perf_counter() - t0
@@ -389,12 +390,6 @@ def reusable(row: dict, args) -> bool:
     return not (make.get("status") == "skipped" and row["n"] <= args.max_make_joints and row["derive"]["status"] == "ok")
 
 
-def machine() -> str:
-    from bench_c import machine as bench_c_machine
-
-    return bench_c_machine()
-
-
 def versions() -> str:
     import casadi
     import numpy
@@ -435,7 +430,7 @@ def render(rows: list[dict], meta: dict) -> str:
         "",
         *report.main_table(rows),
         "",
-        "derive s: `impulsekit.modeling.export.derive` timed inside its child process (after the imports); `-`: not run (see",
+        "derive s: `impulsekit.modeling.derive.derive` timed inside its child process (after the imports); `-`: not run (see",
         "the settings), `> S s`: killed at the stage's time limit.",
         "",
         "## Ratios, memory and start-up",
@@ -503,8 +498,8 @@ def parse(argv: list[str] | None):
     p.add_argument("--repeats", type=int, help="interleaved C timing repeats (default 5; --quick 1)")
     p.add_argument("--resume", action="store_true", help="reuse finished rows of --rows made by the same commit and settings")
     p.add_argument("--rows", default=str(BENCH / "scaling_rows.json"), help="the JSON rows file (default bench/scaling_rows.json)")
-    p.add_argument("--readme", default=str(BENCH / "README_scaling.md"))
-    p.add_argument("--png", default=str(BENCH / "scaling.png"))
+    p.add_argument("--readme", default=str(BENCH / "reports" / "scaling.md"))
+    p.add_argument("--png", default=str(BENCH / "reports" / "scaling.png"))
     p.add_argument("--no-readme", action="store_true", help="write the rows only")
     p.add_argument("--note", default="", help="a remark on the code measured, printed beside the commit (e.g. 'pre-change baseline')")
     p.add_argument("--render", action="store_true", help="measure nothing: rewrite the README and the figure from --rows")

@@ -1,6 +1,6 @@
 """The stroke OCP's solve time against the same OCP written directly with casadi Opti, side by side in one run.
 
-    .venv/bin/python bench/bench_trajectory.py          # rewrites bench/README_trajectory.md
+    .venv/bin/python bench/bench_trajectory.py          # rewrites bench/reports/trajectory.md
     .venv/bin/python bench/bench_trajectory.py --quick  # one round, prints only
 
 Human arm, 40 knots, x 0.40..0.65 m, soft material, the spec's limits, objective "total".
@@ -141,8 +141,8 @@ first re-solve) and falls back to the constant-speed start if that fails. The Op
 the generated functions per knot (MX call nodes) and re-solves with the same IPOPT options as its
 first solve, started from the previous primal and dual answer (Opti's own `set_initial`).
 """
-    (ROOT / "bench" / "README_trajectory.md").write_text(text)
-    print("wrote bench/README_trajectory.md")
+    (ROOT / "bench" / "reports" / "trajectory.md").write_text(text)
+    print("wrote bench/reports/trajectory.md")
 
 
 if __name__ == "__main__":

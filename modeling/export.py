@@ -1,8 +1,7 @@
 """Symbolic model -> named casadi functions -> ``generated/<model>/`` (functions, C package, manifest).
 
-The stages run alone: :func:`impulsekit.modeling.functions.build_functions` (sympy -> casadi, in
-memory) and :func:`write_model` (serialize, hash, render the C package from the in-memory
-artifact, manifest; written to a hidden staging folder and swapped into place by
+The write stage of :mod:`impulsekit.modeling.derive`: :func:`write_model` (serialize, hash,
+render the C package from the in-memory artifact, manifest; written to a hidden staging folder and swapped into place by
 :func:`impulsekit.core.atomic.atomic_directory`, so a failure or a kill leaves the old model or
 the new one, never half of one). Output is byte-identical for the same spec and tool versions.
 
@@ -14,13 +13,10 @@ user's files, a folder of models, a model with a file added) is refused and left
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import logging
 import os
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -29,29 +25,16 @@ from impulsekit.codegen.package import render
 from impulsekit.codegen.plan import plan_export
 from impulsekit.core.artifact import FORMAT_VERSION, MANIFEST, ModelArtifact, function_file, manifest_text, tool_versions
 from impulsekit.core.atomic import atomic_directory, check_destination
-from impulsekit.core.errors import OutputError, Problem, SpecError
-from impulsekit.modeling.functions import CLOSED_FUNCTION_DOCS, FUNCTION_DOCS, build_functions, closure_functions
+from impulsekit.core.errors import OutputError
 from impulsekit.modeling.spec import ArmSpec
 from impulsekit.modeling.spec import types as spec_types
-from impulsekit.modeling.symbolic.closure import ClosureInfo, validate_closure
-from impulsekit.modeling.symbolic.kic import SymbolicArm
+from impulsekit.modeling.sx.closure import ClosureInfo
+from impulsekit.modeling.sx.functions import CLOSED_FUNCTION_DOCS, FUNCTION_DOCS
 
 log = logging.getLogger(__name__)
 
 C_DIR = "c"
 """Subdirectory of generated/<model>/ holding the model's C package (the same files impulsekit export-c writes)."""
-
-DEFAULT_MAX_JOINTS = 40
-"""Largest model :func:`derive` accepts unless told otherwise (``--max-joints``).
-
-Raised from 24: with P* and the velocity terms built in casadi (O(n^3) and O(n^2) instead of
-the sympy body sums' O(n^4)) and I* from composite inertias, derive's CPU time grows about as
-n^1.7 from 6 to 12 joints and n^2.3 from 12 to 30 (bench/README_derive.md: 4.8 s CPU at 12 joints,
-38 s CPU and 536 MB peak RSS at 30, random spatial chains). With P* derived, 60 joints took
-2.4 GB; since ``inertia_power`` is left out above 30 moving joints by default
-(:data:`~impulsekit.modeling.spec.types.INERTIA_POWER_MAX_JOINTS`), a 60-joint chain derives in
-75 s CPU and 0.6 GB (bench/README_derive_memory.md), so this limit could be raised."""
-
 
 def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
@@ -188,7 +171,7 @@ def write_model(
     spec : ArmSpec
         The validated spec the functions were derived from.
     functions : dict of str to tuple of (casadi.Function, dict)
-        ``{name: (function, units)}`` (:func:`~impulsekit.modeling.functions.build_functions`).
+        ``{name: (function, units)}`` (:func:`~impulsekit.modeling.sx.functions.build_functions`).
     out_dir : str or pathlib.Path
         The model folder to write (see :func:`check_model_folder`).
     closure : ClosureInfo, optional
@@ -212,7 +195,7 @@ def write_model(
             digest = write_function(f, tmp / function_file(name))  # streamed: no copy of the record in memory
             entries[name] = _entry(name, f, units, digest, closure is not None)
         manifest = _manifest(spec, entries, closure)
-        # the C package (DESIGN.md section 5), rendered from the functions in memory
+        # the C package (docs/design.md), rendered from the functions in memory
         artifact = ModelArtifact.from_manifest(manifest, {name: f for name, (f, _) in functions.items()}, source=str(out_dir))
         csrc = tmp / C_DIR
         csrc.mkdir()
@@ -278,76 +261,3 @@ def check_model_folder(out_dir: str | Path) -> Path:
         if why:
             raise OutputError(f"{out}: not replaced: {why} (derive replaces only a derived model's folder; choose a new folder)")
     return out
-
-
-def _check_size(spec: ArmSpec, max_joints: int | None) -> None:
-    if max_joints is not None and len(spec.joints) > max_joints:
-        raise SpecError([Problem(spec.source or spec.name, "joints", f"at most {max_joints} joints (derive time and memory grow with the joint "
-                                 "count; raise the limit with --max-joints N, or max_joints= in derive())",
-                                 f"{len(spec.joints)}")])
-
-
-def _check_contact_moves(spec: ArmSpec, arm: SymbolicArm) -> None:
-    """A contact point no joint can move (on the axis of every joint carrying it) has no impulse model."""
-    if arm.contact_jacobian().is_zero_matrix:
-        c = spec.contact
-        raise SpecError([Problem(spec.source or spec.name, "contact.xyz", "a contact point the joints can move",
-                                 f"{list(c.xyz)} on {c.chain}/{c.link}, which lies on the axis of every joint carrying it (its contact Jacobian is zero)")])
-
-
-def derive(
-    spec: ArmSpec, out_dir: str | Path, progress: Callable[[str], None] | None = None, max_joints: int | None = DEFAULT_MAX_JOINTS,
-    inertia_power: bool | None = None,
-) -> Path:
-    """The whole offline pipeline for a validated spec: symbolic model, functions, files.
-
-    ``out_dir`` is checked (:func:`check_model_folder`) and ``spec`` sized against ``max_joints``
-    (None: no limit) before anything is derived; ``progress(message)`` hears each stage.
-
-    Parameters
-    ----------
-    spec : ArmSpec
-        The validated spec (:func:`~impulsekit.modeling.spec.parse.load_spec`).
-    out_dir : str or pathlib.Path
-        The model folder to write.
-    progress : callable, optional
-        ``progress(message)``, called with a line per stage.
-    max_joints : int or None, optional
-        The most joints derived (:data:`DEFAULT_MAX_JOINTS`; derive time grows with the joint count).
-    inertia_power : bool or None, optional
-        Build the ``inertia_power`` function (True), leave it out (False), or as the spec's
-        ``inertia_power`` key says (None: its value, or, when absent, at most
-        :data:`~impulsekit.modeling.spec.types.INERTIA_POWER_MAX_JOINTS` moving joints). A value
-        given here replaces the spec's, so the manifest's ``spec`` records it.
-
-    Returns
-    -------
-    pathlib.Path
-        The model folder.
-
-    Raises
-    ------
-    SpecError
-        More joints than ``max_joints``, a contact point no joint can move, or closures that do
-        not assemble within the joint limits or whose independent joints cannot drive them.
-    OutputError
-        ``out_dir`` may not be replaced, or the write failed.
-    """
-    t0 = time.perf_counter()
-    progress = progress or (lambda msg: None)
-    if inertia_power is not None:
-        spec = dataclasses.replace(spec, inertia_power=bool(inertia_power))
-    _check_size(spec, max_joints)
-    check_model_folder(out_dir)
-    arm = SymbolicArm(spec, progress=progress)
-    _check_contact_moves(spec, arm)
-    log.info("symbolic model of %s: %d definitions in %.2f s", spec.name, len(arm.ladder.defs), time.perf_counter() - t0)
-    closure = None
-    if spec.constrained:  # loop closures or mimic joints
-        progress("assembling the closure, mobility and independent joints")
-        closure = validate_closure(spec, *closure_functions(arm))
-    functions = build_functions(arm, progress=progress, closure=closure, inertia_power=spec.derives_inertia_power)
-    progress(f"files: {len(functions)} functions, the C package and the manifest")
-    path = write_model(spec, functions, out_dir, closure=closure)
-    log.info("wrote %s in %.2f s", path, time.perf_counter() - t0)
-    return path

@@ -4,7 +4,7 @@
 virtual machine. Nothing here imports sympy; the C is :mod:`impulsekit.codegen`'s package, the
 exact code a controller gets, rendered from the model's in-memory artifact
 (:func:`model_artifact`), plus a small runtime file with one batch loop that splits N cases
-over threads (pthreads, :mod:`impulsekit.codegen.batch`).
+over threads (pthreads, :mod:`impulsekit.codegen.threaded_loop`).
 
 - **Cache.** The library is built once per content: its directory is named by the sha256 of
   the sources, the compiler (path and ``--version``) and the flags, under
@@ -22,8 +22,8 @@ over threads (pthreads, :mod:`impulsekit.codegen.batch`).
   (no fast-math, ISO C so no FMA contraction): the library agrees with the virtual machine to
   rounding.
 - **Calls.** One case goes through casadi's ``Function.buffer()`` on the library
-  (``casadi.external``): inputs packed into fixed buffers, one trigger, no allocation; measured
-  about 0.13 us per trigger against about 0.5 us for a ctypes call with prebuilt arguments.
+  (``casadi.external``): inputs packed into fixed buffers, one trigger, no allocation (cheaper
+  than a ctypes call with prebuilt arguments: ``bench/reports/c.md``).
   A batch goes through ctypes (which releases the GIL) into the C loop, which reads the numpy
   arrays in place and writes the outputs in place, one thread per :data:`CASES_PER_THREAD`
   cases up to the usable cores (``$IMPULSEKIT_THREADS`` caps it).
@@ -50,9 +50,9 @@ import casadi as ca
 import numpy as np
 
 from impulsekit.catalog import resolve
-from impulsekit.codegen.batch import KEY_PLACEHOLDER, MAX_THREADS, render_runtime
 from impulsekit.codegen.package import EXPORT_JSON, check_out_dir, export_package, render
 from impulsekit.codegen.plan import check_prefix, plan_export
+from impulsekit.codegen.threaded_loop import KEY_PLACEHOLDER, MAX_THREADS, render_runtime
 from impulsekit.core.artifact import ModelArtifact, load_artifact
 from impulsekit.core.errors import CompiledEvaluationError, CompileError, ExportError, ImpulsekitError, InputError  # noqa: F401  (re-exported)
 

@@ -27,11 +27,7 @@ from impulsekit.core.errors import (
     InputError,
     JointLimitError,  # noqa: F401  (JointLimitError: documented here)
 )
-from impulsekit.inputs import MAX_JOINT_LOAD, MAX_JOINT_VALUE, MAX_SPEED, MIN_WORKPIECE_MASS
-from impulsekit.inputs import check_bounded as _bounded
-from impulsekit.inputs import real_array as _real
-from impulsekit.inputs import scalar as _scalar
-from impulsekit.inputs import short as _short
+from impulsekit.inputs import MAX_JOINT_LOAD, MAX_JOINT_VALUE, MAX_SPEED, MIN_WORKPIECE_MASS, check_bounded, real_array, scalar, short
 from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check
 
 log = logging.getLogger(__name__)
@@ -113,7 +109,7 @@ def workpiece_inverse_mass(mass: float | str) -> float:
             mass = float(key)
         except ValueError:
             raise InputError(f"workpiece mass: expected a mass in kg, soft, hard or wall, got {mass!r}") from None
-    mass = _scalar(mass, "workpiece mass")
+    mass = scalar(mass, "workpiece mass")
     if math.isnan(mass) or mass <= 0:
         raise InputError(f"workpiece mass: expected a positive mass in kg (inf for a rigid wall), got {mass}")
     if mass < MIN_WORKPIECE_MASS:
@@ -352,7 +348,7 @@ class Model:
     def _vecn(self, q, name: str) -> np.ndarray:
         """An (N, n) array of independent-joint values (positions, velocities, torques), N >= 1,
         real, finite and within ``MAX_JOINT_VALUE`` (``MAX_JOINT_LOAD`` for ``tau``)."""
-        a = _real(q, name)
+        a = real_array(q, name)
         if a.ndim == 1:
             a = a[None, :]
         if a.ndim != 2 or a.shape[1] != self.n:
@@ -362,18 +358,18 @@ class Model:
         if not np.all(np.isfinite(a)):
             raise InputError(f"{name}: expected finite joint values, got {a[~np.all(np.isfinite(a), axis=1)][0].tolist()}")
         if name == "tau":
-            _bounded(a, name, MAX_JOINT_LOAD, "joint loads in N m or N", "MAX_JOINT_LOAD")
+            check_bounded(a, name, MAX_JOINT_LOAD, "joint loads in N m or N", "MAX_JOINT_LOAD")
         else:
-            _bounded(a, name, MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
+            check_bounded(a, name, MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
         return a
 
     def _joints(self, joints) -> tuple[np.ndarray, bool]:
-        a = _real(joints, "joints")
+        a = real_array(joints, "joints")
         batch = a.ndim == 2
         a = np.atleast_2d(a)
         if a.ndim != 2 or a.shape[1] != self.n_joints or a.shape[0] == 0 or not np.all(np.isfinite(a)):
             raise InputError(f"joints: expected {self.n_joints} finite values ({', '.join(self.joints)}), got shape {np.shape(a)}")
-        _bounded(a, "joints", MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
+        check_bounded(a, "joints", MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
         from impulsekit.assembly import AssemblyError
 
         res = self._assembler.check(a)
@@ -445,15 +441,15 @@ class Model:
     def _vec(self, v, n_rows: int, name: str, size: int | None = None, speed: bool = False) -> np.ndarray:
         """A (1 or n_rows, size) array of finite reals; ``speed``: each component within ``MAX_SPEED`` m/s."""
         size = self.task_dim if size is None else size
-        a = _real(v, name)
+        a = real_array(v, name)
         if a.ndim == 1:
             a = a[None, :]
         if a.ndim != 2 or a.shape[1] != size or a.shape[0] not in (1, n_rows):
             raise InputError(f"{name}: expected {size} components (or one row per posture), got shape {np.shape(a)}")
         if not np.all(np.isfinite(a)):
-            raise InputError(f"{name}: expected finite values, got {_short(a.tolist())}")
+            raise InputError(f"{name}: expected finite values, got {short(a.tolist())}")
         if speed:
-            _bounded(a, name, MAX_SPEED, "velocity components in m/s", "MAX_SPEED")
+            check_bounded(a, name, MAX_SPEED, "velocity components in m/s", "MAX_SPEED")
         return a
 
     def _direction(self, d, n_rows: int) -> np.ndarray:
@@ -461,11 +457,11 @@ class Model:
         a = self._vec(d, n_rows, "direction")
         big = np.max(np.abs(a), axis=1)
         if np.any(~(big > 0)):
-            raise InputError(f"direction: expected a non-zero vector, got {_short(a.tolist())}")
+            raise InputError(f"direction: expected a non-zero vector, got {short(a.tolist())}")
         a = a / big[:, None]
         norms = np.linalg.norm(a, axis=1)
         if np.any(big * norms < 1e-12):
-            raise InputError(f"direction: expected a non-zero vector, got {_short((a * big[:, None]).tolist())}")
+            raise InputError(f"direction: expected a non-zero vector, got {short((a * big[:, None]).tolist())}")
         return a / norms[:, None]
 
     def evaluate(self, name: str, **inputs) -> dict[str, np.ndarray]:
@@ -495,7 +491,7 @@ class Model:
             nm = f.name_in(i)
             if nm not in inputs:
                 raise InputError(f"{name}: missing input {nm!r}")
-            a = _real(inputs[nm], f"{name}: input {nm!r}")
+            a = real_array(inputs[nm], f"{name}: input {nm!r}")
             size = f.numel_in(i)
             a = a.reshape(1, 1) if a.ndim == 0 else np.atleast_2d(a)
             if a.ndim != 2 or a.shape[1] != size:
@@ -760,7 +756,7 @@ class Model:
 
     # ------------------------------------------------------------------ impulse
     def _restitution(self, e) -> float:
-        e = _scalar(e, "restitution")
+        e = scalar(e, "restitution")
         if not 0.0 <= e <= 1.0:
             raise InputError(f"restitution: expected a coefficient in [0, 1], got {e}")
         return e
@@ -918,7 +914,7 @@ class Model:
         qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         rows = qa.shape[0]
         n = self._direction(direction, rows)
-        speed = _scalar(speed, "speed")
+        speed = scalar(speed, "speed")
         if not math.isfinite(speed) or speed < 0:
             raise InputError(f"speed: expected a non-negative finite speed in m/s, got {speed}")
         if speed > MAX_SPEED:

@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
-import pytest
+# One BLAS thread per process: the suite already runs a worker per core (-n auto), and two
+# multi-threaded OpenBLAS processes on two cores spin against each other (40 s of CPU of a
+# 320 s run went to that). Set before numpy loads here, and inherited by every subprocess.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+if "numpy" in sys.modules:  # pragma: no cover - a plugin imported numpy first
+    print("tests/conftest.py: numpy was imported before OPENBLAS_NUM_THREADS=1 could apply", file=sys.stderr)
+
+import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "modeling" / "specs"
@@ -14,7 +23,7 @@ SPECS = ROOT / "modeling" / "specs"
 def derive_spec(tmp_path_factory):
     """derive_spec(path_or_text, name=None) -> ik.Model, derived into a session temp dir (cached)."""
     import impulsekit as ik
-    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
 
     cache: dict = {}
@@ -42,3 +51,29 @@ def human_arm():
 def testbed():
     import impulsekit as ik
     return ik.load("testbed")
+
+
+# The longest test files, longest first (seconds on a quiet 2-core machine, `--durations=0`).
+# pytest-xdist's --dist loadfile hands whole files to the workers in collection order, so a
+# long file collected last leaves the other worker idle at the end (35 s of a 190 s run);
+# collected first, the rest fills in around them. Only the order changes.
+LONGEST_FIRST = (
+    "tests/test_docs.py",  # 37
+    "tests/runtime/codegen/test_package.py",  # 30
+    "tests/runtime/test_compiled.py",  # 21
+    "tests/runtime/studies/test_paper.py",  # 20
+    "tests/modeling/test_kic_independent.py",  # 20
+    "tests/integration/test_same_bytes.py",  # 15
+    "tests/cli/test_cli.py",  # 15
+    "tests/runtime/optimize/test_posture_optimizer.py",  # 13
+)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {path: i for i, path in enumerate(LONGEST_FIRST)}
+
+    def key(item):
+        rel = Path(str(item.fspath)).resolve().relative_to(ROOT).as_posix() if str(item.fspath).startswith(str(ROOT)) else ""
+        return rank.get(rel, len(rank))
+
+    items.sort(key=key)  # stable: the order inside a file and among the others is kept

@@ -175,8 +175,8 @@ class Derived:
 
 def derive_chain(urdf: Path, tip: str | None) -> Derived:
     """Read the URDF as ``impulsekit derive URDF --tip TIP`` does and build its functions in memory."""
-    from impulsekit.modeling.functions import build_functions
     from impulsekit.modeling.spec import load_spec
+    from impulsekit.modeling.sx.functions import build_functions
     from impulsekit.modeling.symbolic.kic import SymbolicArm
 
     t0 = time.perf_counter()

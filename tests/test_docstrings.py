@@ -37,7 +37,7 @@ ENTRY_POINTS = (
     "impulsekit.model.Model.impulse_report",
     "impulsekit.analysis.impulse_map",
     "impulsekit.analysis.stroke_profile",
-    "impulsekit.optimize.posture.PostureOptimizer.solve",
+    "impulsekit.optimize.posture_optimizer.PostureOptimizer.solve",
     "impulsekit.experiment.analyse.analyse_experiment",
     "impulsekit.compiled.export_c",
 )

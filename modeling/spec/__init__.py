@@ -1,4 +1,4 @@
-"""Spec input: TOML (DESIGN.md section 5) or a URDF file -> a frozen, validated :class:`ArmSpec`.
+"""Spec input: TOML (docs/design.md) or a URDF file -> a frozen, validated :class:`ArmSpec`.
 
 The spec is plain data: numbers, strings and tuples, no sympy objects. Every problem in a
 file is collected and reported at once (:class:`impulsekit.core.errors.SpecError`), each naming the
@@ -17,6 +17,7 @@ This facade re-exports the public names of its modules:
 * :mod:`~impulsekit.modeling.spec.mimic`: mimic joints, read and checked across chains.
 """
 
+from impulsekit.core.angles import rpy_matrix  # re-exported: the spec's rotations (core, shared with the viewer)
 from impulsekit.modeling.spec.checks import Collector, check_inertia
 from impulsekit.modeling.spec.parse import load_spec, parse_spec
 from impulsekit.modeling.spec.types import (
@@ -33,7 +34,6 @@ from impulsekit.modeling.spec.types import (
     Mat3,
     Mimic,
     Vec3,
-    rpy_matrix,
 )
 from impulsekit.modeling.spec.urdf import chain_from_urdf
 

@@ -34,9 +34,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from impulsekit.core.angles import EULER_PITCH_MARGIN
+from impulsekit.core.angles import EULER_PITCH_MARGIN, rpy_matrix
 from impulsekit.modeling.spec.checks import Collector
-from impulsekit.modeling.spec.types import Joint, Link, Vec3, rpy_matrix
+from impulsekit.modeling.spec.types import Joint, Link, Vec3
 
 COMPOSITE_TYPES = ("planar", "floating")
 """Joint types that expand into several components (moving bases)."""

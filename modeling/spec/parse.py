@@ -1,4 +1,4 @@
-"""Spec parsing: a TOML file (DESIGN.md section 5), or a URDF for one serial chain -> a frozen :class:`ArmSpec`.
+"""Spec parsing: a TOML file (docs/design.md), or a URDF for one serial chain -> a frozen :class:`ArmSpec`.
 
 Every problem in a file is collected and reported at once
 (:class:`impulsekit.core.errors.SpecError`), each naming the file, the field, what was
@@ -648,5 +648,5 @@ def _independent(col: Collector, indep_raw: Any, chains: list[Chain], closed: bo
     if not closed:
         return tuple(all_joints)
     if indep_raw is None:
-        return ()  # chosen when the closure is validated (impulsekit.modeling.symbolic.closure)
+        return ()  # chosen when the closure is validated (impulsekit.modeling.sx.closure)
     return independent

@@ -191,7 +191,7 @@ INERTIA_POWER_MAX_JOINTS = 30
 
 P* has n^3 entries (27,000 at 30 joints, 216,000 at 60, about 14 instructions each) and no other
 generated function uses it (the dynamics' velocity terms are built without it): above 30 joints
-it was 69 % of a derive's instructions and memory (bench/README_derive_memory.md)."""
+it is most of a derive's instructions and memory (``bench/reports/derive_memory.md``)."""
 
 
 @dataclass(frozen=True)
@@ -330,25 +330,3 @@ class ArmSpec:
             64 hexadecimal digits.
         """
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()
-
-
-def rpy_matrix(rpy: Vec3) -> list[list[float]]:
-    """URDF roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll).
-
-    Parameters
-    ----------
-    rpy : Vec3
-        Roll, pitch, yaw, rad (fixed axes x, y, z).
-
-    Returns
-    -------
-    list of list of float, shape (3, 3)
-        The rotation matrix, row-major, mapping the rotated frame's coordinates to the parent's.
-    """
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return [
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ]

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from impulsekit.core import portable
 from impulsekit.modeling.spec.bases import check_base_bodies, expand_links, unit
 from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass
 from impulsekit.modeling.spec.types import Chain, Joint, Link, Mat3, Mimic, Vec3
@@ -429,7 +430,7 @@ def _lump_branches(col: Collector, fld: str, tree: Tree, links: list[Link], by_n
                 continue
             m, c, i = inertial
             rot = pose[:3, :3]
-            parts.append((m, rot @ np.asarray(c) + pose[:3, 3], rot @ np.asarray(i) @ rot.T))
+            parts.append((m, portable.matmul(rot, c) + pose[:3, 3], portable.chain(rot, i, rot.T)))
         if br.lumped:
             _note_lumped(col, lk.name, br, sum(p[0] for p in parts[1:]))
         mass, com, inertia = composite(parts)
@@ -499,10 +500,10 @@ def _joint(col: Collector, jfld: str, j, jt: str) -> tuple[Joint, bool]:
     if not np.all(np.isfinite(axis)):
         col.add(f"{jfld}.axis", "3 finite numbers", [float(a) for a in axis])
         ok, axis = False, np.array([0.0, 0.0, 1.0])
-    if jt != "fixed" and np.linalg.norm(axis) < 1e-12:
+    if jt != "fixed" and portable.norm(axis) < 1e-12:
         col.add(f"{jfld}.axis", "a non-zero axis", [float(a) for a in axis])
         ok, axis = False, np.array([0.0, 0.0, 1.0])
-    axis = axis / np.linalg.norm(axis) if jt != "fixed" else np.array([0.0, 0.0, 1.0])
+    axis = axis / portable.norm(axis) if jt != "fixed" else np.array([0.0, 0.0, 1.0])
     lower, upper = _range(col, jfld, j)
     effort, velocity = _effort_velocity(col, jfld, j) if jt != "fixed" else (math.inf, math.inf)
     return Joint(j.name, jt, tuple(float(a) for a in axis), xyz, rpy, lower, upper, effort, velocity), ok  # type: ignore[arg-type]
@@ -565,7 +566,7 @@ def _inertial(col: Collector, lfld: str, inertial) -> tuple[float, Vec3, Mat3] |
         return None
     # URDF gives the inertia in the <inertial> origin's frame; the spec keeps it in the link frame.
     rot = o[:3, :3]
-    i_link = rot @ i_local @ rot.T
+    i_link = portable.chain(rot, i_local, rot.T)
     com = tuple(_clean(v) for v in o[:3, 3])
     inertia = tuple(tuple(_clean(v) for v in row) for row in i_link)
     check_inertia(col, f"{lfld}.inertial.inertia", inertia, mass)  # type: ignore[arg-type]

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from impulsekit.core import portable
+
 LOCKABLE = ("revolute", "continuous", "prismatic", "planar", "floating")
 
 
@@ -118,13 +120,13 @@ def _axis_motion(jtype: str, axis, q: float) -> np.ndarray:
     """The 4x4 motion of a joint of ``jtype`` about/along the unit ``axis`` by ``q`` (rad or m)."""
     t = np.eye(4)
     a = np.asarray(axis if axis is not None else (1.0, 0.0, 0.0), dtype=float)
-    n = np.linalg.norm(a)
+    n = portable.norm(a)
     if q == 0.0 or n == 0.0:
         return t
     a = a / n
     if jtype in ("revolute", "continuous"):
         k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-        t[:3, :3] = np.eye(3) + math.sin(q) * k + (1 - math.cos(q)) * (k @ k)  # Rodrigues
+        t[:3, :3] = np.eye(3) + math.sin(q) * k + (1 - math.cos(q)) * portable.matmul(k, k)  # Rodrigues
     elif jtype == "prismatic":
         t[:3, 3] = q * a
     return t
@@ -199,14 +201,14 @@ def hanging(tree: Tree, path_links: set[str], link: str, lock: dict[str, float],
     while stack:
         j, pose = stack.pop(0)
         origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
-        t = pose @ origin
+        t = portable.matmul(pose, origin)
         if j.type in LOCKABLE:
             mim = getattr(j, "mimic", None)
             if mim is not None and mim.joint in on_path:
                 br.mimic_on_path.append((j.name, mim.joint))
             q = value(j)
             br.locked.append((j.name, q))
-            t = t @ _axis_motion(j.type, j.axis, q)
+            t = portable.matmul(t, _axis_motion(j.type, j.axis, q))
         br.lumped.append((j.child, t))
         stack.extend((c, t) for c in tree.children.get(j.child, []))
     return br
@@ -239,7 +241,7 @@ def composite(parts: list[tuple[float, np.ndarray, np.ndarray]]) -> tuple[float,
     inertia = np.zeros((3, 3))
     for m, ci, ii in parts:
         r = np.asarray(ci) - c
-        inertia += np.asarray(ii) + m * (float(r @ r) * np.eye(3) - np.outer(r, r))
+        inertia += np.asarray(ii) + m * (portable.dot(r, r) * np.eye(3) - np.outer(r, r))
     return float(total), c, 0.5 * (inertia + inertia.T)
 
 

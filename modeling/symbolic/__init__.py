@@ -6,5 +6,7 @@
 * :mod:`~impulsekit.modeling.symbolic.constraints`: closure constraints h, A and their second-order KICs;
 * :mod:`~impulsekit.modeling.symbolic.impulse`: eqs. (6), (12), (19) and the internal impulses;
 * :mod:`~impulsekit.modeling.symbolic.kic`: :class:`SymbolicArm` and :class:`ReducedArm`, composed of the above;
-* :mod:`~impulsekit.modeling.symbolic.closure`: closure validation and reduction, numerically in casadi.
+* :mod:`~impulsekit.modeling.symbolic.exact`: the closure in mpmath, for the reference posture's digits.
+
+What is built from these in casadi is :mod:`impulsekit.modeling.sx`.
 """

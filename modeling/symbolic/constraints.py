@@ -6,7 +6,7 @@ dependent joint of the KIC formulation exactly as a closure's dependent joints a
 Built from the point and angular KICs of the two frames each closure joins
 (:mod:`~impulsekit.modeling.symbolic.kinematics`). Validating the closure and reducing the
 model to the independent joints happens numerically, in casadi
-(:mod:`~impulsekit.modeling.symbolic.closure`); this module only states the constraints.
+(:mod:`~impulsekit.modeling.sx.closure`); this module only states the constraints.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from impulsekit.modeling.spec.types import rpy_matrix
+from impulsekit.core.angles import rpy_matrix
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, num, num_matrix
 from impulsekit.modeling.symbolic.ladder import add, matmul, matvec, transpose
 

@@ -1,4 +1,4 @@
-"""Dynamics in KIC form (DESIGN.md section 3): I* and gravity, and T = I* phi'' + phi'^T P* phi' + gravity.
+"""Dynamics in KIC form (docs/math.md): I* and gravity, and T = I* phi'' + phi'^T P* phi' + gravity.
 
 The body sums that make the inertia matrix and the gravity load from the KICs of
 :mod:`~impulsekit.modeling.symbolic.kinematics`, and the inverse and forward dynamics over
@@ -11,7 +11,7 @@ Conventions:
   + G^{w_i}_k x I_i^w G^{w_i}_l)``, so ``T = I* phi'' + phi'^T P* phi' + gravity``.
   Only the part symmetric in (k, l) enters the dynamics; it equals the Christoffel symbols.
   P* (an n^3 array) and the velocity terms ``phi'^T P* phi'`` are not built here: the export
-  makes them in casadi from the translated body KICs (:mod:`impulsekit.modeling.inertia_power`)
+  makes them in casadi from the translated body KICs (:mod:`impulsekit.modeling.sx.inertia_power`)
   and binds them to the placeholders ``vt_j`` of :meth:`DynamicsModel.dynamics_model`.
 * ``gravity`` is the joint load that holds the arm still against gravity,
   ``-sum_i m_i G^{c_i T} g`` (positive where the actuator must push).
@@ -126,7 +126,7 @@ class BodySums:
         The gravity load, n entries (named ``g_j``).
     body_kics : dict of int to tuple
         Body index -> (G^c, G^w columns, point name), for internal impulses and the casadi
-        P* and velocity terms (:mod:`impulsekit.modeling.inertia_power`).
+        P* and velocity terms (:mod:`impulsekit.modeling.sx.inertia_power`).
     """
 
     inertia: list[list[sp.Expr]]

@@ -1,6 +1,6 @@
 """The impulse model (eqs. 6, 12, 19) over named I* and G^{v_I}, and the internal impulses at the joints.
 
-Frictionless rigid impact with the workpiece's effective mass (DESIGN.md section 3):
+Frictionless rigid impact with the workpiece's effective mass (docs/math.md):
 ``F~_I = -(1+e) (v_I - v_c)^T n / (n^T (G I*^{-1} G^T + M_c^{-1}) n) n`` (eq. 12), its
 magnitude for v_I = |v_I| n (eq. 19) and the joint velocity jump ``I*^{-1} G^T F~_I`` (eq. 6),
 by the LDL^T factors of :class:`~impulsekit.modeling.symbolic.dynamics.DynamicsModel`.

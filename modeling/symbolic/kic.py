@@ -1,4 +1,4 @@
-"""The symbolic model in kinematic influence coefficient (KIC) form (DESIGN.md section 3), composed.
+"""The symbolic model in kinematic influence coefficient (KIC) form (docs/math.md), composed.
 
 :class:`SymbolicArm` is a serial model over all joints: kinematics (frames, G and H of the
 bodies and the contact point, :mod:`~impulsekit.modeling.symbolic.kinematics`), the body
@@ -49,7 +49,7 @@ class SymbolicArm(ArmKinematics, ImpulseDynamics):
     def __init__(self, spec: ArmSpec, progress: Callable[[str], None] | None = None):
         ArmKinematics.__init__(self, spec, progress)  # frames, body and contact KICs
         sums = body_sums(self)
-        self.inertia, self.gravity = sums.inertia, sums.gravity  # P*: in casadi (impulsekit.modeling.inertia_power)
+        self.inertia, self.gravity = sums.inertia, sums.gravity  # P*: in casadi (impulsekit.modeling.sx.inertia_power)
         self.body_kics: dict[int, tuple] = sums.body_kics  # body index -> (G^c, G^w, point name), for internal impulses
         closure = closure_constraints(self)
         self.closure_rows: list[sp.Expr] = closure.rows
@@ -137,7 +137,7 @@ class ReducedArm(ImpulseDynamics):
 
     ``inertia`` (I*_aa), ``gravity`` and the contact KIC ``G_a^{v_I}`` are free symbols (and,
     as for every model, the velocity terms of :meth:`dynamics_model`); the export computes their values in casadi from the
-    full-coordinate model and the closure (DESIGN.md section 3), keeping the A_p solves in
+    full-coordinate model and the closure (docs/math.md), keeping the A_p solves in
     the casadi graph, and binds them to these symbols.
 
     Parameters

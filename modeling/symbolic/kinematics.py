@@ -1,4 +1,4 @@
-"""Kinematics in kinematic influence coefficient (KIC) form (DESIGN.md section 3): frames, G and H.
+"""Kinematics in kinematic influence coefficient (KIC) form (docs/math.md): frames, G and H.
 
 For every body: rotation, position, the first-order KICs G of its centre of mass and of its
 angular velocity and the second-order KICs H; for the contact point G^{v_I} and H^{v_I}.
@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from impulsekit.modeling.spec.types import ArmSpec, Frame, Joint, rpy_matrix
+from impulsekit.core.angles import rpy_matrix
+from impulsekit.modeling.spec.types import ArmSpec, Frame, Joint
 from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, is_zero, matmul, matvec, scale, transpose
 
 
@@ -164,6 +165,23 @@ class ArmKinematics:
         self._rot_cache: dict = {}
         self.point_levers: dict[str, dict[int, Vec]] = {}  # point name -> body index -> lever arm
         self._kinematics()
+
+    def root_body(self, index: int) -> int:
+        """The first body of the tree that body ``index`` hangs from (its chain's root, or the shared torso's).
+
+        Parameters
+        ----------
+        index : int
+            A body's index in :attr:`bodies`.
+
+        Returns
+        -------
+        int
+            The index of its outermost ancestor (itself for a root).
+        """
+        while self.bodies[index].parent is not None:
+            index = self.bodies[index].parent
+        return index
 
     def _kinematics(self) -> None:
         spec, L = self.spec, self.ladder
@@ -366,7 +384,7 @@ class ArmKinematics:
             The point minus the body's origin, world axes, m.
         second_order : bool, optional
             False: G only (H is None); the bodies' P* terms contract H in casadi by the
-            identity above (:mod:`impulsekit.modeling.inertia_power`).
+            identity above (:mod:`impulsekit.modeling.sx.inertia_power`).
 
         Returns
         -------

@@ -80,7 +80,7 @@ class Ladder:
             The same, in the inputs alone.
         """
         full: dict[sp.Symbol, sp.Expr] = {}
-        needed = _needed(self.defs, expr.free_symbols)
+        needed = needed_definitions(self.defs, expr.free_symbols)
         for s, e in self.defs.items():
             if s in needed:
                 full[s] = e.xreplace(full)
@@ -95,7 +95,21 @@ def _trivial(e: sp.Expr) -> bool:
     return False
 
 
-def _needed(defs: dict, roots: Iterable[sp.Symbol]) -> set[sp.Symbol]:
+def needed_definitions(defs: dict, roots: Iterable[sp.Symbol]) -> set[sp.Symbol]:
+    """The named symbols that ``roots`` depend on, directly or through other definitions.
+
+    Parameters
+    ----------
+    defs : dict of sympy.Symbol to sympy.Expr
+        A ladder's definitions (:attr:`Ladder.defs`).
+    roots : iterable of sympy.Symbol
+        The symbols an expression uses.
+
+    Returns
+    -------
+    set of sympy.Symbol
+        Every defined symbol needed to evaluate them (inputs excluded).
+    """
     seen: set[sp.Symbol] = set()
     stack = [s for s in roots if s in defs]
     while stack:

@@ -32,10 +32,8 @@ from impulsekit.core.errors import ImpulsekitError, InputError, UsageError
 
 
 MAX_JOINTS_HELP = ("refuse a spec with more than N joints before deriving anything (default 40, "
-                   "impulsekit.modeling.export.DEFAULT_MAX_JOINTS; 0: no limit). Derivation time grows with the "
-                   "joint count: on 2 quiet cores, random spatial chains take 1.5 s at 6 joints, 3.4 s at 12, 8.6 s at 20, "
-                   "23 s at 30 (bench/README_scaling.md) and about a minute at 60, where inertia_power is left out "
-                   "(bench/README_derive_memory.md); a busy machine multiplies the wall time")
+                   "impulsekit.modeling.derive.DEFAULT_MAX_JOINTS; 0: no limit). Derivation time grows with the "
+                   "joint count (measured in bench/reports/scaling.md, up to 60 joints in bench/reports/derive_memory.md)")
 
 
 def _expect(spec) -> str:
@@ -88,7 +86,8 @@ def _size(spec) -> str:
 
 
 def cmd_derive(args) -> int:
-    from impulsekit.modeling.export import DEFAULT_MAX_JOINTS, check_model_folder, derive, omitted_functions
+    from impulsekit.modeling.derive import DEFAULT_MAX_JOINTS, derive
+    from impulsekit.modeling.export import check_model_folder, omitted_functions
     from impulsekit.modeling.spec import load_spec
 
     xyz = tuple(floats_n(args.contact_xyz, "--contact-xyz", 3)) if args.contact_xyz else None

@@ -5,7 +5,7 @@ only :mod:`impulsekit.core` and casadi. The stages: :mod:`~impulsekit.codegen.pl
 functions, C names, signatures), :mod:`~impulsekit.codegen.ctext` (casadi's C and the few
 rewrites of it), :mod:`~impulsekit.codegen.render` (header, source), :mod:`~impulsekit.codegen.usage`
 (example, Makefile, README), :mod:`~impulsekit.codegen.package` (all files, written atomically),
-:mod:`~impulsekit.codegen.batch` (the compiled runtime's batch loop).
+:mod:`~impulsekit.codegen.threaded_loop` (the compiled runtime's batch loop).
 """
 
 from impulsekit.codegen.package import EXPORT_JSON, check_out_dir, export_package, render, write_package

@@ -222,8 +222,7 @@ def read_inputs_unconditionally(plan: ExportPlan, text: str, sizes: dict[str, Wo
 
     casadi guards each input element it reads (``a=arg[0]? arg[0][2] : 0;``). The branches split
     the straight-line body into blocks, which keeps gcc from pairing every ``sin``/``cos`` of one
-    angle into one ``sincos`` call (measured on the UR5-like impulse: 5 of 6 pairs, 265 ns; all 6
-    and 240 ns without the guards). The body now reads its inputs directly and the exported entry
+    angle into one ``sincos`` call (``bench/reports/c.md`` measures the difference). The body now reads its inputs directly and the exported entry
     point replaces a NULL input by a pointer to zeros: the same semantics, the same arithmetic,
     bit-identical results. Only for SX functions, whose bodies call nothing else.
 
@@ -453,7 +452,7 @@ def casadi_units(plan: ExportPlan) -> CasadiUnits:
 
     One translation unit per function: ``make -j`` compiles them in parallel, each is compiled
     once for both libraries, and a controller can build only the functions it calls
-    (bench/README_cbuild.md measures the build against the old one-file layout).
+    (bench/reports/cbuild.md measures the build against the old one-file layout).
 
     Parameters
     ----------

@@ -135,3 +135,25 @@ def angle_distance(d, period):
     safe = np.where(finite, period, 1.0)
     r = np.mod(d, safe)
     return np.where(finite, np.minimum(r, safe - r), d)
+
+
+def rpy_matrix(rpy) -> list[list[float]]:
+    """URDF roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll).
+
+    Parameters
+    ----------
+    rpy : sequence of 3 floats
+        Roll, pitch, yaw, rad (fixed axes x, y, z).
+
+    Returns
+    -------
+    list of list of float, shape (3, 3)
+        The rotation matrix, row-major, mapping the rotated frame's coordinates to the parent's.
+    """
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]

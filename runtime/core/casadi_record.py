@@ -12,7 +12,7 @@ calls it on a file from a folder. :func:`read_function` instead
    writes an ``SXFunction`` (``FunctionInternal``, ``XFunction``, ``SXFunction`` bodies),
    refusing any other class, ``jit``, a non-empty option dictionary, an embedded or
    registered function, free variables, a function call node and any operation outside
-   :data:`OPS` (the ones :mod:`impulsekit.modeling.translate` writes), and any byte left over;
+   :data:`OPS` (the ones :mod:`impulsekit.modeling.sx.translate` writes), and any byte left over;
 2. rebuilds the expression graph from the record's nodes with ``casadi.SX`` operations and
    makes the function itself with the options the project sets (:data:`FUNCTION_OPTIONS`);
 3. serializes that function and requires the bytes to equal the file (the canonical form
@@ -30,7 +30,7 @@ import casadi as ca
 from impulsekit.core.errors import ArtifactError
 
 FUNCTION_OPTIONS = {"cse": True}
-"""The options of every function ``impulsekit derive`` writes (modeling/functions.py)."""
+"""The options of every function ``impulsekit derive`` writes (modeling/sx/functions.py)."""
 
 _CHECK = 123456789012345
 _PROTOCOL = 3
@@ -45,7 +45,7 @@ _BINARY = ("ADD", "SUB", "MUL", "DIV", "POW", "CONSTPOW", "ATAN2", "FMIN", "FMAX
 OPS: dict[int, tuple[str, int]] = {getattr(ca, f"OP_{n}"): (n, 1) for n in _UNARY}
 OPS.update({getattr(ca, f"OP_{n}"): (n, 2) for n in _BINARY})
 """The SX operations accepted in a model folder, by casadi op code: (name, number of operands).
-Everything :mod:`impulsekit.modeling.translate` emits and casadi's simplifications of it."""
+Everything :mod:`impulsekit.modeling.sx.translate` emits and casadi's simplifications of it."""
 
 _LEAF_CONST = {"0": 0.0, "1": 1.0, "m": -1.0, "n": float("nan"), "F": float("inf"), "f": float("-inf")}
 

@@ -11,7 +11,7 @@ find the joints q that maximise F_imp (eq. 19) subject to any combination of
 * the contact direction tied to the tool axis (the saw moves along its blade:
   ``direction="tool"``),
 * bounds on the internal impulse carried by chosen joints (the impulsive joint reactions
-  of the generated ``internal_impulse`` function, DESIGN.md section 3), so that a wrist or a
+  of the generated ``internal_impulse`` function, docs/math.md), so that a wrist or a
   gearbox survives the blow.
 
 The NLP is built once per constraint *structure* in casadi SX by calling the loaded
@@ -50,8 +50,8 @@ it, with limits on the posture change between neighbouring points.
 Modules: :mod:`~impulsekit.optimize.regions` (regions and constraints),
 :mod:`~impulsekit.optimize.task` (a problem resolved against a model),
 :mod:`~impulsekit.optimize.nlp` (the casadi/IPOPT NLP and its batched projection and descent),
-:mod:`~impulsekit.optimize.results`, :mod:`~impulsekit.optimize.posture` (PostureOptimizer),
-:mod:`~impulsekit.optimize.points` (many pinned points), :mod:`~impulsekit.optimize.stroke`
+:mod:`~impulsekit.optimize.results`, :mod:`~impulsekit.optimize.posture_optimizer` (PostureOptimizer),
+:mod:`~impulsekit.optimize.pinned_points` (many pinned points), :mod:`~impulsekit.optimize.stroke`
 (StrokeOptimizer), :mod:`~impulsekit.optimize.policy` (the impulse-optimal posture policy,
 registered with :mod:`impulsekit.posture` on import), :mod:`~impulsekit.optimize.settings`,
 :mod:`~impulsekit.optimize.torque` (effort/velocity limits, the torque-limited posture with the
@@ -63,7 +63,7 @@ from __future__ import annotations
 
 from impulsekit.core.errors import ImpulsekitError, InfeasibleError, InputError, OptimizationError, UnboundedImpulseError
 from impulsekit.optimize.policy import ImpulseOptimalPostures
-from impulsekit.optimize.posture import PostureOptimizer, optimize
+from impulsekit.optimize.posture_optimizer import PostureOptimizer, optimize
 from impulsekit.optimize.regions import Box, Constraints, InternalBound, Point, Polytope, Region
 from impulsekit.optimize.results import ActiveConstraint, OptimizationResult, PointsResult, StartResult, StrokeResult
 from impulsekit.optimize.settings import (
@@ -83,7 +83,7 @@ from impulsekit.optimize.settings import (
 )
 from impulsekit.optimize.stroke import StrokeOptimizer
 from impulsekit.optimize.support import seed_postures
-from impulsekit.optimize.task import joint_index, resolve, resolve_limits
+from impulsekit.optimize.task import joint_index, resolve_limits, resolve_task
 from impulsekit.optimize.torque import JointLimits, SpeedPosture
 from impulsekit.optimize.trajectory import TrajectoryOptimizer
 from impulsekit.optimize.trajectory_result import TrajectoryResult
@@ -93,6 +93,6 @@ __all__ = [
     "POLISH_MARGIN", "PROJECTION_STEPS", "SCREEN_TOL", "SEED_POOL", "SUSPECT_SINGULAR",
     "ActiveConstraint", "Box", "Constraints", "ImpulseOptimalPostures", "ImpulsekitError", "InfeasibleError", "InputError",
     "InternalBound", "JointLimits", "OptimizationError", "OptimizationResult", "Point", "PointsResult", "Polytope", "PostureOptimizer", "Region",
-    "SpeedPosture", "StartResult", "StrokeOptimizer", "StrokeResult", "TrajectoryOptimizer", "TrajectoryResult", "UnboundedImpulseError", "joint_index", "optimize", "resolve",
+    "SpeedPosture", "StartResult", "StrokeOptimizer", "StrokeResult", "TrajectoryOptimizer", "TrajectoryResult", "UnboundedImpulseError", "joint_index", "optimize", "resolve_task",
     "resolve_limits", "seed_postures",
 ]

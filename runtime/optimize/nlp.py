@@ -17,7 +17,7 @@ import numpy as np
 from impulsekit.core.angles import wrap_smooth
 from impulsekit.model import Model
 from impulsekit.optimize.settings import IPOPT_OPTIONS, POLISH_OPTIONS, PROJECTION_STEPS
-from impulsekit.optimize.task import _Structure, _Values
+from impulsekit.optimize.task import NLPStructure, NLPValues
 
 _CSE = {"cse": True}
 """The unrolled projection and descent are built with common subexpressions merged (about 9 % fewer
@@ -51,7 +51,7 @@ class _Buffered:
 
     The inputs are copied into preallocated arrays, one trigger evaluates, the outputs are
     copied out as flat column-major arrays: no DM objects, dictionaries or conversions per call
-    (about 10 us each on a solve of the posture NLP). Functions with a sparse input or output are
+    (each costs about as much as a small evaluation). Functions with a sparse input or output are
     called the ordinary way. A lock makes a shared instance safe across threads; ``stats()``
     are the statistics of the last evaluation (for an nlpsol: IPOPT's return status, iterations).
     """
@@ -122,7 +122,7 @@ class _PostureNLP:
     bound, |F_j|^2 / limit^2 <= 1: every row is then of order one).
     """
 
-    def __init__(self, model: Model, st: _Structure, options: dict):
+    def __init__(self, model: Model, st: NLPStructure, options: dict):
         self.model, self.st = model, st
         N, m, k = model.n_joints, model.task_dim, st.region_rows  # every joint: a closed chain's closure is a constraint
         self.closed = bool(model.closed)
@@ -277,7 +277,7 @@ class _PostureNLP:
         return self._unrolled[key]
 
     def dm(self, a: np.ndarray) -> ca.DM:
-        """``ca.DM(a)``, remembered: re-solving with the same parameters or bounds skips the conversion (~15 us each)."""
+        """``ca.DM(a)``, remembered: re-solving with the same parameters or bounds skips the conversion."""
         key = a.tobytes()
         d = self._dms.get(key)
         if d is None:
@@ -297,7 +297,7 @@ class _PostureNLP:
             self._maps[key] = f.map(count, "thread", cores) if count >= THREADED_MAP and cores > 1 else f.map(count)
         return self._maps[key]
 
-    def pack(self, v: _Values) -> np.ndarray:
+    def pack(self, v: NLPValues) -> np.ndarray:
         p = np.zeros(self.n_p)
         sl = self.p_slices
         p[sl["direction"]] = v.direction
@@ -314,7 +314,7 @@ class _PostureNLP:
             p[sl["internal_limits"]] = v.internal_limits
         return p
 
-    def bounds_g(self, v: _Values) -> tuple[np.ndarray, np.ndarray]:
+    def bounds_g(self, v: NLPValues) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = [], []
         if self.closed:
             nc = sum(1 for kind, _ in self.row_kinds if kind == "closure")
@@ -369,7 +369,7 @@ class _PostureNLP:
         return [out[0].reshape(K, -1), *out[1:]]
 
 
-def _expressions(model: Model, st: _Structure, q, n_par, speed, e, inv, tref, taxis, lim2) -> dict:
+def _expressions(model: Model, st: NLPStructure, q, n_par, speed, e, inv, tref, taxis, lim2) -> dict:
     """The per-posture expressions of both NLPs, from the generated functions called on SX."""
     m = model.task_dim
     orient = model.function("contact_orientation")(q)
@@ -387,7 +387,7 @@ def _expressions(model: Model, st: _Structure, q, n_par, speed, e, inv, tref, ta
         out["tool"] = ca.dot(ca.mtimes(R, taxis), tref)
     if "internal_impulse" in model.function_names:
         Fi, Mi = model.function("internal_impulse")(q, n, speed * n, ca.SX.zeros(m), e, inv)[:2]  # a closed chain's 3rd: closure impulses
-    else:  # closed chains: no internal impulses derived (bounds on them are refused in resolve)
+    else:  # closed chains: no internal impulses derived (bounds on them are refused in resolve_task)
         Fi, Mi = ca.SX.nan(m, model.n_joints), ca.SX.nan(1 if model.planar else 3, model.n_joints)
     out["force"], out["moment"] = Fi, Mi
     # |F_j|^2 / limit^2 <= 1: smooth, and of order one whatever the limit

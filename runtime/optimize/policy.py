@@ -12,7 +12,7 @@ import logging
 import numpy as np
 
 from impulsekit.model import Model
-from impulsekit.optimize.posture import PostureOptimizer
+from impulsekit.optimize.posture_optimizer import PostureOptimizer
 from impulsekit.optimize.regions import Constraints
 from impulsekit.posture.ik import IKResult
 from impulsekit.posture.registry import register_solver

@@ -1,7 +1,7 @@
 """Where the contact may be and what else bounds a posture: Box, Polytope, Point, InternalBound, Constraints.
 
 Plain frozen data, validated on construction (every problem an :class:`InputError`); the
-NLP reads them through :func:`impulsekit.optimize.task.resolve`.
+NLP reads them through :func:`impulsekit.optimize.task.resolve_task`.
 """
 
 from __future__ import annotations

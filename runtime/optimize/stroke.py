@@ -20,12 +20,12 @@ from impulsekit.core.errors import InputError
 from impulsekit.core.halton import halton
 from impulsekit.model import Model
 from impulsekit.optimize.nlp import _expressions
-from impulsekit.optimize.posture import PostureOptimizer
+from impulsekit.optimize.posture_optimizer import PostureOptimizer
 from impulsekit.optimize.regions import Constraints, Point, _vector
 from impulsekit.optimize.results import ActiveConstraint, StrokeResult
 from impulsekit.optimize.settings import ACTIVE_TOL, FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES, PROJECTION_STEPS
-from impulsekit.optimize.support import _count, _fmt, _scale, _vec, _violation, seed_postures
-from impulsekit.optimize.task import _Structure, _unit, _Values, resolve
+from impulsekit.optimize.support import bound_scale, bound_violation, count_summary, dm_to_array, format_vector, seed_postures
+from impulsekit.optimize.task import NLPStructure, NLPValues, _unit, resolve_task
 from impulsekit.planes import stroke_axes
 
 log = logging.getLogger(__name__)
@@ -35,7 +35,7 @@ class _StrokeNLP:
     """Variables z = [height, q_1 .. q_K (, s)]; rows per point (closure, contact on the line, tool,
     internal), then the posture changes q_{k+1} - q_k, then (objective "min") den_k - s <= 0."""
 
-    def __init__(self, model: Model, st: _Structure, K: int, objective: str, steps: bool, options: dict):
+    def __init__(self, model: Model, st: NLPStructure, K: int, objective: str, steps: bool, options: dict):
         self.model, self.st, self.K, self.objective = model, st, K, objective
         N, m = model.n_joints, model.task_dim
         h = ca.SX.sym("height")
@@ -95,7 +95,7 @@ class _StrokeNLP:
         self.solver = ca.nlpsol(f"{model.name}_stroke", "ipopt", {"x": z, "p": P, "f": f, "g": g}, options)
         self.post = ca.Function("stroke_post", [z, P], [den, ca.vertcat(*imps), ca.horzcat(*ns), g])
 
-    def pack(self, v: _Values, s: np.ndarray, origin, axis, normal) -> np.ndarray:
+    def pack(self, v: NLPValues, s: np.ndarray, origin, axis, normal) -> np.ndarray:
         p = np.zeros(self.n_p)
         sl = self.p_slices
         p[sl["direction"]] = v.direction
@@ -214,7 +214,7 @@ class StrokeOptimizer:
         line = _Line.parse(s, points, height, origin, *stroke_axes(model, direction, axis, normal), m)
         if direction is None:
             direction = line.axis * (1.0 if line.s[-1] > line.s[0] else -1.0)
-        v = resolve(model, c, direction, speed, workpiece_mass, restitution)
+        v = resolve_task(model, c, direction, speed, workpiece_mass, restitution)
         steps = _max_step(max_step, N)
         K = line.s.size
         key = (v.structure, K, objective, steps is not None)
@@ -230,7 +230,7 @@ class StrokeOptimizer:
         runs, best = self._run_starts(nlp, p, bounds, H, chain, objective, (1 + v.restitution) * v.speed)
         return self._result(nlp, v, p, line, steps, bounds, objective, runs, best, time.perf_counter() - t0)
 
-    def _starts(self, v: _Values, c: Constraints, line: _Line, S: int, direction, speed, workpiece_mass, restitution):
+    def _starts(self, v: NLPValues, c: Constraints, line: _Line, S: int, direction, speed, workpiece_mass, restitution):
         """A Halton height and posture per start, projected onto the first point, then carried along the
         line (each point's projection starts from the previous point's): heights (S,), postures (S, K, N)."""
         model = self.model
@@ -239,7 +239,7 @@ class StrokeOptimizer:
         H = line.lo + (line.hi - line.lo) * (0.05 + 0.9 * hs[:, 0]) if line.hi > line.lo else np.full(S, line.lo)
         lim = v.limits
         Q = seed_postures(lim[:, 0], lim[:, 1], S, 0, model.all_joint_types)
-        vp = resolve(model, c.replace(region=Point(np.zeros(m))), direction, speed, workpiece_mass, restitution)
+        vp = resolve_task(model, c.replace(region=Point(np.zeros(m))), direction, speed, workpiece_mass, restitution)
         pnlp = self.posture.nlp(vp.structure)
         pp = pnlp.pack(vp)
         plo, phi = pnlp.bounds_g(vp)
@@ -260,7 +260,7 @@ class StrokeOptimizer:
         lbz, ubz, lbg, ubg = bounds
         runs, best = [], None
         args = {"p": ca.DM(p), "lbx": ca.DM(lbz), "ubx": ca.DM(ubz), "lbg": ca.DM(lbg), "ubg": ca.DM(ubg)}
-        sx, sg = _scale(lbz, ubz), _scale(lbg, ubg)
+        sx, sg = bound_scale(lbz, ubz), bound_scale(lbg, ubg)
         for i in range(len(H)):
             z0 = np.r_[H[i], chain[i].ravel()]
             if objective == "min":
@@ -269,8 +269,8 @@ class StrokeOptimizer:
             r = nlp.solver.call({"x0": ca.DM(z0), **args})
             dt = time.perf_counter() - t
             st = nlp.solver.stats()
-            z, g = _vec(r["x"]), _vec(r["g"])
-            viol = _violation(z, lbz, ubz, g, lbg, ubg, sx, sg)
+            z, g = dm_to_array(r["x"]), dm_to_array(r["g"])
+            viol = bound_violation(z, lbz, ubz, g, lbg, ubg, sx, sg)
             ok = st["return_status"] in OK_STATUSES and viol <= FEAS_TOL
             den = np.asarray(nlp.post(z, p)[0].full()).ravel()
             val = (cimp * float(np.mean(1.0 / den)) if objective == "mean" else cimp / float(np.max(den))) if ok else math.nan
@@ -280,7 +280,7 @@ class StrokeOptimizer:
                 best = (val, z, r, g)
         return runs, best
 
-    def _result(self, nlp: _StrokeNLP, v: _Values, p, line: _Line, steps, bounds, objective: str, runs: list[dict], best, seconds: float) -> StrokeResult:
+    def _result(self, nlp: _StrokeNLP, v: NLPValues, p, line: _Line, steps, bounds, objective: str, runs: list[dict], best, seconds: float) -> StrokeResult:
         model = self.model
         m, N, sv, S = model.task_dim, model.n_joints, line.s, len(runs)
         K = sv.size
@@ -297,10 +297,10 @@ class StrokeOptimizer:
                 status = "infeasible"
                 msg = (f"no stroke of {model.name} through {K} points from s = {sv[0]:g} to {sv[-1]:g} m at a height in [{line.lo:g}, {line.hi:g}] m "
                        f"satisfies the constraints ({cons['summary']}{'' if steps is None else f'; posture change <= {steps.tolist()}'}): "
-                       f"IPOPT found none from any of {S} starts ({_count(r['status'] for r in runs)}); least violation {least['violation']:.3g}")
+                       f"IPOPT found none from any of {S} starts ({count_summary(r['status'] for r in runs)}); least violation {least['violation']:.3g}")
             else:
                 status = "failed"
-                msg = f"IPOPT did not converge from any of {S} starts ({_count(r['status'] for r in runs)})"
+                msg = f"IPOPT did not converge from any of {S} starts ({count_summary(r['status'] for r in runs)})"
             return StrokeResult(model.name, model.joints, status, False, msg, objective, math.nan, math.nan, sv, np.full((K, m), np.nan),
                                 np.full((K, N), np.nan), np.full(K, np.nan), np.full((K, m), np.nan), np.full((K - 1, N), np.nan), [], runs, iters,
                                 seconds, task, cons)
@@ -320,14 +320,14 @@ class StrokeOptimizer:
         if v.inv_mass == 0 and np.any(sing):
             status, success = "unbounded", False
             msg = (f"F_imp is unbounded: against a rigid wall the stroke passes a posture singular along n "
-                   f"(point {int(np.argmax(sing))}, q = {_fmt(Qr[int(np.argmax(sing))])})")
+                   f"(point {int(np.argmax(sing))}, q = {format_vector(Qr[int(np.argmax(sing))])})")
             val = math.inf
         else:
             status, success = "optimal", True
             msg = (f"{objective} F_imp = {val:.6g} N s at height {h:.6g} m over {K} points "
                    f"(best of {sum(r['success'] for r in runs)} converged starts out of {S})")
         lbz, ubz, lbg, ubg = bounds
-        lam_x, lam_g = _vec(r["lam_x"]), _vec(r["lam_g"])
+        lam_x, lam_g = dm_to_array(r["lam_x"]), dm_to_array(r["lam_g"])
         active = self._active(nlp, v, z, g, lbz, ubz, lbg, ubg, lam_x, lam_g, cimp, objective, val, K)
         return StrokeResult(model.name, model.joints, status, success, msg, objective, val, h, sv, pts, v.wrap(Qr), imp, ns, change, active,
                             runs, iters, seconds, task, cons)
@@ -425,7 +425,7 @@ def _max_step(max_step, N: int) -> np.ndarray | None:
     return steps
 
 
-def _bounds(nlp: _StrokeNLP, v: _Values, K: int, line: _Line, objective: str, steps):
+def _bounds(nlp: _StrokeNLP, v: NLPValues, K: int, line: _Line, objective: str, steps):
     """(lbz, ubz, lbg, ubg) of the stroke NLP."""
     lbz = np.r_[line.lo, np.tile(v.lbx, K)]
     ubz = np.r_[line.hi, np.tile(v.ubx, K)]

@@ -15,7 +15,7 @@ from impulsekit.core.halton import halton
 from impulsekit.optimize.nlp import _Buffered, _PostureNLP
 from impulsekit.optimize.results import StartResult
 from impulsekit.optimize.settings import DISTINCT_TOL, PROJECTION_STEPS
-from impulsekit.optimize.task import _Values
+from impulsekit.optimize.task import NLPValues
 
 
 def seed_postures(lbx: np.ndarray, ubx: np.ndarray, count: int, skip: int = 0, joint_types=None) -> np.ndarray:
@@ -54,21 +54,21 @@ class _Fixed:
     start's answer (:meth:`violation`) is a handful of numpy operations on one vector.
     """
 
-    def __init__(self, nlp: _PostureNLP, v: _Values, p, lbg, ubg):
+    def __init__(self, nlp: _PostureNLP, v: NLPValues, p, lbg, ubg):
         self.nlp, self.values = nlp, v
         self.lbx, self.ubx, self.lbg, self.ubg = v.lbx, v.ubx, lbg, ubg
         self.p = np.asarray(p, dtype=float)
         self.inputs = (self.p, v.lbx, v.ubx, lbg, ubg)  # the solver's p, lbx, ubx, lbg, ubg
         self.c = (1 + v.restitution) * v.speed
         self.inv_mass = v.inv_mass
-        self.sx, self.sg = _scale(v.lbx, v.ubx), _scale(lbg, ubg)
+        self.sx, self.sg = bound_scale(v.lbx, v.ubx), bound_scale(lbg, ubg)
         self._lb, self._ub = np.concatenate((v.lbx, lbg)), np.concatenate((v.ubx, ubg))
         self._s = np.concatenate((self.sx, self.sg))
         self._bounds_lo, self._bounds_hi, self._scales = self._lb.tolist(), self._ub.tolist(), self._s.tolist()
         self.wraps = v.continuous is not None and bool(v.continuous.any())
 
     def violation(self, q: np.ndarray, g: np.ndarray) -> float:
-        """:func:`_violation` of ``(q, g)`` against this solve's bounds (the same number, computed at once).
+        """:func:`bound_violation` of ``(q, g)`` against this solve's bounds (the same number, computed at once).
 
         Parameters
         ----------
@@ -102,13 +102,13 @@ class _Task:
     ----------
     nlp : _PostureNLP
         The problem of the task's structure.
-    v : _Values
+    v : NLPValues
         The resolved task.
     joint_types : list of str
         "revolute" or "prismatic" per joint (for the Halton seeds).
     """
 
-    def __init__(self, nlp: _PostureNLP, v: _Values, joint_types):
+    def __init__(self, nlp: _PostureNLP, v: NLPValues, joint_types):
         self.nlp, self.values = nlp, v
         self.p = nlp.pack(v)
         self.lbg, self.ubg = nlp.bounds_g(v)
@@ -171,12 +171,23 @@ class _Task:
         return x, float(viol[0])
 
 
-def _json_copy(d):
-    """A copy of JSON-like data (dicts, lists, scalars) that shares nothing mutable with ``d``."""
+def json_copy(d):
+    """A copy of JSON-like data (dicts, lists, scalars) that shares nothing mutable with ``d``.
+
+    Parameters
+    ----------
+    d : object
+        Dicts, lists and scalars, nested.
+
+    Returns
+    -------
+    object
+        The copy.
+    """
     if isinstance(d, dict):
-        return {k: _json_copy(x) for k, x in d.items()}
+        return {k: json_copy(x) for k, x in d.items()}
     if isinstance(d, list):
-        return [_json_copy(x) for x in d]
+        return [json_copy(x) for x in d]
     return d
 
 
@@ -194,7 +205,7 @@ def task_key(*parts) -> tuple | None:
     Parameters
     ----------
     *parts : object
-        The inputs of :func:`~impulsekit.optimize.task.resolve` after the model.
+        The inputs of :func:`~impulsekit.optimize.task.resolve_task` after the model.
 
     Returns
     -------
@@ -252,17 +263,59 @@ def _key(x):
 _REGIONS = "impulsekit.optimize.regions"
 
 
-def _vec(d: ca.DM) -> np.ndarray:
-    """A dense casadi column as a flat numpy array (``elements()`` is several times faster than ``full()``)."""
+def dm_to_array(d: ca.DM) -> np.ndarray:
+    """A dense casadi column as a flat numpy array (``elements()`` is several times faster than ``full()``).
+
+    Parameters
+    ----------
+    d : casadi.DM
+        A dense column.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Its entries.
+    """
     return np.array(d.elements(), dtype=float)
 
 
-def _scale(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def bound_scale(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The scale of each bound pair, ``max(1, |lo|, |hi|)`` over the finite ones: violations are relative to it.
+
+    Parameters
+    ----------
+    lo, hi : ndarray
+        Lower and upper bounds (infinite where absent).
+
+    Returns
+    -------
+    ndarray
+        The scales, at least 1.
+    """
     return np.maximum(1.0, np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0.0), np.where(np.isfinite(hi), np.abs(hi), 0.0)))
 
 
-def _distinct_picks(Q: np.ndarray, score: np.ndarray, count: int, period: np.ndarray, tol: float = 0.5) -> list[int]:
-    """Indices of the best-scoring rows of Q, each at least ``tol`` (rad or m, some joint) from those picked before."""
+def distinct_picks(Q: np.ndarray, score: np.ndarray, count: int, period: np.ndarray, tol: float = 0.5) -> list[int]:
+    """Indices of the best-scoring rows of Q, each at least ``tol`` (rad or m, some joint) from those picked before.
+
+    Parameters
+    ----------
+    Q : ndarray, shape (K, n)
+        Postures.
+    score : ndarray, shape (K,)
+        Lower is better; the scan stops at the first non-finite score.
+    count : int
+        Most picks.
+    period : ndarray, shape (n,)
+        Each joint's period (2 pi for revolute, inf otherwise).
+    tol : float, optional
+        Least distance from every earlier pick, rad or m.
+
+    Returns
+    -------
+    list of int
+        Row indices, best first.
+    """
     order = np.argsort(score)
     fin = np.isfinite(score[order])
     order = order[: fin.size if fin.all() else int(np.argmin(fin))]  # the scan stops at the first non-finite score
@@ -280,31 +333,87 @@ def _distinct_picks(Q: np.ndarray, score: np.ndarray, count: int, period: np.nda
     return [int(order[a]) for a in picks]
 
 
-def _violation(q, lbx, ubx, g, lbg, ubg, sx=None, sg=None) -> float:
-    """Largest bound violation of x and g, each relative to max(1, |bound|); inf if anything is not finite."""
+def bound_violation(q, lbx, ubx, g, lbg, ubg, sx=None, sg=None) -> float:
+    """Largest bound violation of x and g, each relative to max(1, |bound|); inf if anything is not finite.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n,)
+        The variables.
+    lbx, ubx : ndarray, shape (n,)
+        Their bounds.
+    g : ndarray, shape (k,)
+        The constraint values.
+    lbg, ubg : ndarray, shape (k,)
+        Their bounds.
+    sx, sg : ndarray, optional
+        The bounds' scales (:func:`bound_scale`), when already known.
+
+    Returns
+    -------
+    float
+        The violation, 0 when feasible.
+    """
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(g))):
         return math.inf
-    sx = _scale(lbx, ubx) if sx is None else sx
+    sx = bound_scale(lbx, ubx) if sx is None else sx
     v = float(np.max(np.maximum(lbx - q, q - ubx) / sx, initial=0.0))
     if g.size:
-        sg = _scale(lbg, ubg) if sg is None else sg
+        sg = bound_scale(lbg, ubg) if sg is None else sg
         v = max(v, float(np.max(np.maximum(lbg - g, g - ubg) / sg, initial=0.0)))
     return max(v, 0.0)
 
 
-def _fmt(v) -> str:
+def format_vector(v) -> str:
+    """``[a, b, ...]`` with 4 significant digits each, for messages.
+
+    Parameters
+    ----------
+    v : array_like
+        Numbers.
+
+    Returns
+    -------
+    str
+        The text.
+    """
     return "[" + ", ".join(f"{x:.4g}" for x in np.asarray(v, float).ravel()) + "]"
 
 
-def _count(items) -> str:
+def count_summary(items) -> str:
+    """``"a x3, b x1"``: each distinct item with its count, the most frequent first (IPOPT statuses in messages).
+
+    Parameters
+    ----------
+    items : iterable of str
+        The items.
+
+    Returns
+    -------
+    str
+        The summary.
+    """
     d: dict[str, int] = {}
     for s in items:
         d[s] = d.get(s, 0) + 1
     return ", ".join(f"{k} x{v}" for k, v in sorted(d.items(), key=lambda kv: -kv[1]))
 
 
-def _distinct(runs: list[StartResult], types) -> list[dict]:
-    """The distinct local optima among converged starts, best first."""
+def distinct_optima(runs: list[StartResult], types) -> list[dict]:
+    """The distinct local optima among converged starts, best first.
+
+    Parameters
+    ----------
+    runs : list of StartResult
+        Converged starts.
+    types : sequence of str
+        Each joint's type (revolute joints compare modulo 2 pi).
+
+    Returns
+    -------
+    list of dict
+        ``{"impulse", "q", "starts"}`` per optimum.
+    """
     period = np.array([2 * math.pi if t == "revolute" else math.inf for t in types])
     groups: list[list[StartResult]] = []
     for r in sorted(runs, key=lambda r: r.objective):

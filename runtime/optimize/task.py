@@ -1,8 +1,8 @@
 """A posture problem resolved against a model: its NLP structure and the numbers of one solve.
 
-:func:`resolve` validates a task (direction, speed, workpiece mass, restitution) and its
+:func:`resolve_task` validates a task (direction, speed, workpiece mass, restitution) and its
 :class:`~impulsekit.optimize.regions.Constraints`; what changes the expression graph is the
-:class:`_Structure` (a cache key), the rest are the :class:`_Values` (parameters and bounds).
+:class:`NLPStructure` (a cache key), the rest are the :class:`NLPValues` (parameters and bounds).
 """
 
 from __future__ import annotations
@@ -94,8 +94,22 @@ def resolve_limits(model: Model, limits) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class _Structure:
-    """What the NLP's expression graph depends on; everything else is a parameter or a bound."""
+class NLPStructure:
+    """What a posture NLP's expression graph depends on; everything else is a parameter or a bound.
+
+    Two tasks of one structure share one compiled NLP (:mod:`impulsekit.optimize.nlp`).
+
+    Parameters
+    ----------
+    region_rows : int
+        Rows of the region's constraint matrix A (0: the contact point is free).
+    tool : str or None
+        The tool-orientation bound: None, ``"angle"`` (planar) or ``"cone"`` (spatial).
+    tied : bool
+        Whether the impact direction is the tool axis carried by the posture, ``R(q) tool_axis``.
+    internal : tuple of (int, str)
+        The bounded internal impulses: (joint index, ``"force"`` or ``"moment"``) each.
+    """
 
     region_rows: int
     tool: str | None  # None, "angle" (planar) or "cone" (spatial)
@@ -104,10 +118,50 @@ class _Structure:
 
 
 @dataclass
-class _Values:
-    """Numbers for one solve of an NLP of a given structure."""
+class NLPValues:
+    """The numbers of one solve of a posture NLP of a given structure: bounds, parameters, the task.
 
-    structure: _Structure
+    Built by :func:`resolve_task`; the solvers read it, never change it.
+
+    Parameters
+    ----------
+    structure : NLPStructure
+        What the expression graph depends on.
+    lbx, ubx : ndarray, shape (n,)
+        The NLP's bounds on the independent joints, rad or m.
+    A : ndarray, shape (k, m)
+        The region's constraint matrix (``region_lo <= A x <= region_hi`` for the contact point x).
+    region_lo, region_hi : ndarray, shape (k,)
+        The region's bounds, m.
+    region_names : list of str
+        A name per region row, for the active constraints of a result.
+    tool_reference : ndarray
+        Planar: the tool angle's centre, shape (1,), rad; spatial: the world axis, shape (3,).
+    tool_lo, tool_hi : float
+        The tool bound: an angle range about the reference (planar) or a cone's cosine (spatial).
+    tool_axis : ndarray, shape (m,)
+        The tool axis in the contact link's frame, unit.
+    internal_limits : ndarray
+        The squared limits of the bounded internal impulses, one per ``structure.internal`` entry.
+    direction : ndarray, shape (m,)
+        The impact direction n, unit (unused when ``structure.tied``).
+    speed : float
+        The contact speed |v_I|, m/s.
+    restitution : float
+        The coefficient of restitution e.
+    inv_mass : float
+        1 / M_c, the workpiece's inverse effective mass, 1/kg (0: a rigid wall).
+    region : Region or None, optional
+        The region as given.
+    tool_angle : tuple of float or None, optional
+        The planar tool range as given, rad.
+    limits : ndarray, shape (n, 2), optional
+        The joint limits as given (``lbx``/``ubx`` are the NLP's bounds).
+    continuous : ndarray of bool, shape (n,), optional
+        The revolute joints whose range covers a full turn (wrapped by :meth:`wrap`).
+    """
+
+    structure: NLPStructure
     lbx: np.ndarray
     ubx: np.ndarray
     A: np.ndarray  # (k, m)
@@ -132,10 +186,20 @@ class _Values:
     def wrap(self, q: np.ndarray) -> np.ndarray:
         """Postures with every full-turn joint brought into its stated range.
 
-        One posture (1-D) is wrapped in plain floats (the numpy path costs about 50 us per
-        posture in small arrays, as much as a tenth of a small NLP's solve); the arithmetic is
+        One posture (1-D) is wrapped in plain floats (numpy's per-call overhead on small arrays is
+        a visible part of a small NLP's solve, ``bench/reports/nlp.md``); the arithmetic is
         :func:`~impulsekit.core.angles.wrap_into_range`'s, floor-mod by 2 pi then capped, so
         both paths give the same bits.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,) or (K, n)
+            Postures, rad or m.
+
+        Returns
+        -------
+        ndarray
+            A wrapped copy, the same shape.
         """
         q = np.array(q, dtype=float)
         if self.continuous is None or not self.continuous.any():
@@ -148,7 +212,18 @@ class _Values:
 
 
     def wrap_own(self, q: np.ndarray) -> np.ndarray:
-        """:meth:`wrap` of one posture in place (a float array of the caller's own, shape (n,)); returns ``q``."""
+        """:meth:`wrap` of one posture in place.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            A float array of the caller's own, rad or m.
+
+        Returns
+        -------
+        ndarray
+            ``q``, wrapped.
+        """
         plan = self._wrap_plan
         if plan is None:
             idx = np.flatnonzero(self.continuous) if self.continuous is not None else np.zeros(0, dtype=int)
@@ -168,8 +243,8 @@ def _unit(v, m: int, name: str) -> np.ndarray:
     return a / nrm
 
 
-def resolve(model: Model, constraints: Constraints | None, direction="x", speed: float = 0.6, workpiece_mass="soft",
-            restitution: float = 0.0) -> _Values:
+def resolve_task(model: Model, constraints: Constraints | None, direction="x", speed: float = 0.6, workpiece_mass="soft",
+            restitution: float = 0.0) -> NLPValues:
     """Validate a task and its constraints against ``model``; every problem is an :class:`InputError`.
 
     Parameters
@@ -189,7 +264,7 @@ def resolve(model: Model, constraints: Constraints | None, direction="x", speed:
 
     Returns
     -------
-    _Values
+    NLPValues
         The problem's structure and numbers (bounds, region rows, direction, ...). A revolute
         joint whose range covers a full turn is left unbounded (marked continuous).
 
@@ -219,13 +294,13 @@ def resolve(model: Model, constraints: Constraints | None, direction="x", speed:
         A, rlo, rhi, names = np.zeros((0, m)), np.zeros(0), np.zeros(0), []
     tool, ref, tlo, thi = _tool_bounds(model, c)
     internal, ilim = _internal_bounds(model, c)
-    st = _Structure(len(rlo), tool, tied, tuple(internal))
+    st = NLPStructure(len(rlo), tool, tied, tuple(internal))
     # a revolute joint whose range covers a full turn has no limit at all (its two ends are one
     # angle): IPOPT gets it unbounded, so that it can cross the ends, and answers are wrapped back
     cont = np.array([t == "revolute" for t in model.all_joint_types]) & (lim[:, 1] - lim[:, 0] >= 2 * math.pi - 1e-9)
     lbx = np.where(cont, -np.inf, lim[:, 0])
     ubx = np.where(cont, np.inf, lim[:, 1])
-    return _Values(st, lbx, ubx, A, rlo, rhi, names, ref, tlo, thi, axis, np.array(ilim), n, speed, e, inv,
+    return NLPValues(st, lbx, ubx, A, rlo, rhi, names, ref, tlo, thi, axis, np.array(ilim), n, speed, e, inv,
                    region=c.region, tool_angle=c.tool_angle, limits=lim, continuous=cont)
 
 

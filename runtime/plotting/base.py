@@ -13,9 +13,31 @@ UNREACHABLE = "#d9d9d9"
 DPI = 110
 
 
-def _save(fig, path) -> Path:
+def save_figure(fig, path) -> Path:
+    """Write ``fig`` to ``path`` (its folder made if needed): a PNG with reproducible bytes, or any other matplotlib format.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or pathlib.Path
+        The file; ``.png`` gets fixed metadata and one draw at :data:`DPI`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    # mplot3d pads ragged polygon arrays with NaN and projects them with np.dot; on some
+    # OpenBLAS kernels that raises the overflow or invalid flag for the padding, which numpy turns
+    # into a RuntimeWarning (seen on one CPU kernel, not another). The drawn pixels are the same.
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _draw(fig, path)
+
+
+def _draw(fig, path: Path) -> Path:
     if not str(path).endswith(".png"):
         fig.savefig(path, dpi=DPI, bbox_inches="tight")
         return path

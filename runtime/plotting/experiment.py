@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from impulsekit.experiment import ExperimentResult, title
-from impulsekit.plotting.figures import _save
+from impulsekit.plotting.figures import save_figure
 
 
 def _steps(edges: np.ndarray, values: np.ndarray):
@@ -98,4 +98,4 @@ def plot_experiment(res: ExperimentResult, path, title_text: str | None = None) 
                  f"\n{s.speed:g} m/s, period {s.period:g} s, chip every {res.chip_interval * 1e3:.3g} ms "
                  f"({res.chips_per_window:.3g} per window), file {Path(res.record.source).name}", fontsize=9.5)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

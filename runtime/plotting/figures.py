@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from impulsekit.analysis import ImpulseGeometry, ImpulseMap, StrokeProfile, material_label
 from impulsekit.core.errors import InputError
 from impulsekit.planes import intervals
-from impulsekit.plotting.base import UNREACHABLE, _save, nice_scale  # noqa: F401  (UNREACHABLE, _save: used by plotting.optimize)
+from impulsekit.plotting.base import UNREACHABLE, nice_scale, save_figure  # noqa: F401  (UNREACHABLE, save_figure: used by plotting.optimize)
 
 
 def draw_arm(ax, model, q, color="k", label=None, alpha=1.0) -> None:
@@ -154,7 +154,7 @@ def plot_map(mp: ImpulseMap, path, region: str = "all", title: str | None = None
         reg = {"upper": "upper half (v > 0)", "lower": "lower half (v < 0)", "all": "grid"}[region] + f" of {mp.plane.describe()}"
     ax.set_title(title or "\n".join(textwrap.wrap(f"{mp.model}: {material_label(mp.workpiece_mass)}, {reg}; saw at {mp.speed:g} m/s along "
                                                   f"{_dir(mp.direction)}, posture policy: {mp.policy.name}", 70)), fontsize=9)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_map_surface(maps: list[tuple[str, ImpulseMap, str]], path, title: str) -> Path:
@@ -208,7 +208,7 @@ def plot_map_surface(maps: list[tuple[str, ImpulseMap, str]], path, title: str) 
     sm = ScalarMappable(norm=norm, cmap="viridis")
     fig.colorbar(sm, ax=axes, shrink=0.7, pad=0.04).set_label("F_imp [N s], one scale for every panel")
     fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _geometry_scales(geoms) -> tuple[float, float, float]:
@@ -307,7 +307,7 @@ def plot_geometry(model, geoms: list[tuple[str, ImpulseGeometry]], path, title: 
             a.set_xlim(*lims[0])
             a.set_ylim(*lims[1])
     fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def common_reachable(profiles: list[StrokeProfile]) -> np.ndarray | None:
@@ -386,7 +386,7 @@ def plot_profiles(profiles: list[tuple[str, StrokeProfile, str]], path, title: s
     sub = (f"stroke s = {p0.x0:g}..{p0.x1:g} m{line} at {p0.speed:g} m/s, period {p0.period:g} s, "
            f"chip every {p0.chip_interval * 1e3:.3g} ms, {material_label(p0.workpiece_mass)}, policy {p0.policy.name}")
     ax.set_title(title + "\n" + "\n".join(textwrap.wrap(sub, 100)), fontsize=9)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _dir(d) -> str:
@@ -436,4 +436,4 @@ def plot_dual_comparison(maps: dict, path, title: str) -> Path:
             ax.axhline(0, color="w", lw=0.6, ls="--")
             ax.set_title(f"{label}, {material_label(mat)}", fontsize=9)
     fig.suptitle(title + "\n(grey: not reached by both)", fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)

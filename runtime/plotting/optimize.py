@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 
 from impulsekit.analysis import material_label
 from impulsekit.optimize import Box, Point, Polytope
-from impulsekit.plotting.figures import UNREACHABLE, _save, draw_arm
+from impulsekit.plotting.figures import UNREACHABLE, draw_arm, save_figure
 
 
 @dataclass
@@ -209,7 +209,7 @@ def plot_optimum(model, res, grid: MapGrid, path, region=None) -> Path:
     t = res.task
     ax.set_title(_wrap(f"{model.name}: impulse-optimal posture, {material_label(_mass(t))}, {t['speed']:g} m/s along {_dir(res)}",
                        f"q = [{', '.join(f'{v:.3f}' for v in res.q)}] rad", res.constraints["summary"]), fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_stroke(model, res, grid: MapGrid, path) -> Path:
@@ -257,7 +257,7 @@ def plot_stroke(model, res, grid: MapGrid, path) -> Path:
     ax2.set_ylabel("F_imp [N s]")
     ax2.grid(True, lw=0.3)
     ax2.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _wrap(*parts: str, width: int = 75) -> str:

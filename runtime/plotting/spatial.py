@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from impulsekit.analysis import ImpulseGeometry, ImpulseVolume, material_label
-from impulsekit.plotting.base import UNREACHABLE, _save, nice_scale
+from impulsekit.plotting.base import UNREACHABLE, nice_scale, save_figure
 
 
 def equal_axes(ax, points) -> None:
@@ -187,7 +187,7 @@ def plot_geometry_3d(model, geoms: list[tuple[str, ImpulseGeometry]], path, titl
                Line2D([], [], color="darkgreen", lw=0.8, label=f"Walker's dynamic impulse ellipsoid, eq. (15){times(sw)}")]
     fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.05), fontsize=8, frameon=False)
     fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _box_edges(lower, upper) -> list[np.ndarray]:
@@ -263,7 +263,7 @@ def plot_optimum_3d(model, res, path, region=None) -> Path:
     d = "the tool axis" if t["direction"] == "tool" else "[" + ", ".join(f"{v:.3g}" for v in res.direction) + "]"
     ax.set_title(_wrap(f"{model.name}: impulse-optimal posture, {material_label(_mass(t))}, {t['speed']:g} m/s along {d}",
                        f"q = [{', '.join(f'{v:.3f}' for v in res.q)}]", res.constraints["summary"]), fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_stroke_3d(model, res, path) -> Path:
@@ -306,7 +306,7 @@ def plot_stroke_3d(model, res, path) -> Path:
     ax2.set_xlabel("s, position along the stroke axis [m]")
     ax2.set_ylabel("F_imp [N s]")
     ax2.grid(True, lw=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_volume(vol: ImpulseVolume, path, levels: int = 6, title: str | None = None) -> Path:
@@ -350,7 +350,7 @@ def plot_volume(vol: ImpulseVolume, path, levels: int = 6, title: str | None = N
     d = "[" + ", ".join(f"{v:.3g}" for v in vol.direction) + "]"
     fig.suptitle(title or _wrap(f"{vol.model}: F_imp over a 3-D grid, slices z = const; {material_label(vol.workpiece_mass)}, "
                                 f"{vol.speed:g} m/s along {d}, posture policy {vol.policy.name}", width=110), fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _mass(task: dict):

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from impulsekit.plotting.figures import _save, draw_arm
+from impulsekit.plotting.figures import draw_arm, save_figure
 
 
 def plot_trajectory(model, res, path) -> Path:
@@ -87,4 +87,4 @@ def plot_trajectory(model, res, path) -> Path:
     ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="lower center")
     ax.set_title("contact speed and impulse per chip")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -1,7 +1,7 @@
 """Posture policies and inverse kinematics of the contact point.
 
 A redundant arm reaches a contact point in many postures; the paper does not say which one
-its maps use (DESIGN.md section 4). A :class:`Policy` makes that choice explicit and named:
+its maps use (docs/guide/paper.md). A :class:`Policy` makes that choice explicit and named:
 
 * fixed joints (``fix:arm/wrist=0`` -- a straight wrist),
 * a fixed tool angle for planar arms (``tool:0`` -- the saw held horizontal),

@@ -1,4 +1,4 @@
-"""Posture policies: the named, explicit choice of a redundant arm's posture (DESIGN.md section 4).
+"""Posture policies: the named, explicit choice of a redundant arm's posture (docs/guide/paper.md).
 
 A :class:`Policy` holds fixed joints (``fix:arm/wrist=0``), a planar tool angle (``tool:0``),
 branch conditions (``branch:arm/elbow>=0``) and, for the impulse-optimal policy

@@ -16,7 +16,7 @@ for the testbed, the stroke at y = -0.25 m gives more impulse than at y = -0.35 
 and Fig. 10a read as the single-arm testbed); and for the dual arm (Fig. 10a read as its
 text says), the hard-material stroke at y = -0.3 m gives more than at y = -0.1 m.
 
-The paper does not say how the redundant arm's posture is chosen (DESIGN.md section 4):
+The paper does not say how the redundant arm's posture is chosen (docs/guide/paper.md):
 the main policy is ``straight_wrist``; every finding is also reported under
 ``horizontal_tool`` and under ``impulse_optimal`` (at every contact point the posture that
 maximises F_imp within the joint limits, found by :mod:`impulsekit.optimize`).
@@ -36,10 +36,10 @@ from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
 from impulsekit.model import load
 from impulsekit.posture import PostureSolver, presets
-from impulsekit.studies import paper_human as ph
+from impulsekit.studies import paper_maps as ph
 from impulsekit.studies import paper_points as pp
 from impulsekit.studies.paper_figures import figure_index
-from impulsekit.studies.paper_human import _ratio
+from impulsekit.studies.paper_maps import ratio_or_nan
 
 log = logging.getLogger(__name__)
 
@@ -144,7 +144,7 @@ def analyse_testbed(model, policy: str, out: Path | None, figures: bool, progres
             profs.append((label, p, style))
             res.setdefault(mat, {})[label] = {"y": py, "mean": p.mean(), "fully_reachable": p.fully_reachable()}
         r = res[mat]
-        r["optimal_over_nonoptimal"] = _ratio(r["optimal"]["mean"], r["non-optimal"]["mean"])
+        r["optimal_over_nonoptimal"] = ratio_or_nan(r["optimal"]["mean"], r["non-optimal"]["mean"])
         if out is not None:
             for label, p, _ in profs:
                 p.to_csv(out / f"testbed_{policy}_{mat}_{label.replace('-', '')}_profile.csv")
@@ -154,7 +154,7 @@ def analyse_testbed(model, policy: str, out: Path | None, figures: bool, progres
                 name, fig = ("fig9a_soft", "Fig. 9a") if mat == "soft" else ("fig10a_single_arm_hard", "Fig. 10a, single-arm reading")
                 plots.plot_profiles(profs, out / f"testbed_{policy}_{name}_profiles.png",
                                     f"testbed: simulated impulse profile ({fig}), {mat} material")
-    res["hard_over_soft"] = _ratio(res["hard"]["optimal"]["mean"], res["soft"]["optimal"]["mean"])
+    res["hard_over_soft"] = ratio_or_nan(res["hard"]["optimal"]["mean"], res["soft"]["optimal"]["mean"])
     return res
 
 
@@ -283,7 +283,7 @@ def _child_solver(policy: str) -> tuple:
 
 
 def _maps_job(policy: str, out: Path | None, cfg: dict) -> tuple[dict, list[str]]:
-    """:func:`~impulsekit.studies.paper_human.maps_half` of ``policy`` in the second process: its
+    """:func:`~impulsekit.studies.paper_maps.maps_half` of ``policy`` in the second process: its
     result and its progress messages. It draws nothing (nor imports matplotlib): the first
     process draws the maps while this one goes on with :func:`_best_height_job`."""
     msgs: list[str] = []
@@ -292,7 +292,7 @@ def _maps_job(policy: str, out: Path | None, cfg: dict) -> tuple[dict, list[str]
 
 
 def _best_height_job(policy: str, cfg: dict, best_y: float) -> dict:
-    """:func:`~impulsekit.studies.paper_human.best_height_half` of ``policy`` in the second process."""
+    """:func:`~impulsekit.studies.paper_maps.best_height_half` of ``policy`` in the second process."""
     model, solver = _child_solver(policy)
     return ph.best_height_half(model, solver, cfg, best_y)
 
@@ -339,12 +339,12 @@ def run_paper(out: str | Path | None = "paper_out", figures: bool = True, progre
         outp.mkdir(parents=True, exist_ok=True)
     human = load(HUMAN["model"])
     policies = [p for p in (MAIN_POLICY, OTHER_POLICY, OPTIMAL_POLICY) if p in presets(human)]
-    from impulsekit.studies import _parallel
+    from impulsekit.studies import second_process
 
     # the impulse-optimal maps take longer than the other policies together: in a second process,
     # started first, while this one does the rest, that policy's fixed points (Fig. 7's, the strokes) included
-    nproc = _parallel.usable_cores() if workers is None else int(workers)
-    job = _parallel.submit(_maps_job, OPTIMAL_POLICY, outp, cfg, workers=nproc) if OPTIMAL_POLICY in policies else None
+    nproc = second_process.usable_cores() if workers is None else int(workers)
+    job = second_process.submit(_maps_job, OPTIMAL_POLICY, outp, cfg, workers=nproc) if OPTIMAL_POLICY in policies else None
     if job is not None:
         job.then(_best_height_job, lambda r: (OPTIMAL_POLICY, cfg, r[0]["findings"]["best_stroke_y"]))
         progress(f"human arm, {OPTIMAL_POLICY}: maps and the best height's stroke and geometry in a second process")

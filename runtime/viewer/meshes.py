@@ -16,29 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from impulsekit.core.angles import rpy_matrix
 from impulsekit.core.errors import InputError
 
 log = logging.getLogger(__name__)
-
-
-def rpy_matrix(rpy) -> np.ndarray:
-    """URDF roll-pitch-yaw as a rotation matrix: R = Rz(yaw) Ry(pitch) Rx(roll).
-
-    Parameters
-    ----------
-    rpy : array_like, shape (3,)
-        Roll, pitch, yaw, rad.
-
-    Returns
-    -------
-    ndarray, shape (3, 3)
-        The rotation R.
-    """
-    r, p, y = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 def _wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
@@ -91,7 +72,7 @@ class UrdfArm:
             raise InputError(f"--urdf {self.path}: not a readable URDF ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
         chain = chains[0]
         self.base = np.eye(4)
-        self.base[:3, :3] = rpy_matrix(chain.get("base_rpy", (0, 0, 0)))
+        self.base[:3, :3] = np.array(rpy_matrix(chain.get("base_rpy", (0, 0, 0))))
         self.base[:3, 3] = chain.get("base_xyz", (0, 0, 0))
         self.links = [lk["name"] for lk in chain["links"]]
         names = [j.split("/", 1)[-1] for j in model.joints]

@@ -105,7 +105,7 @@ def _contact_frame(model, link: str, xyz) -> int:
 
 
 def _build(spec):
-    from impulsekit.modeling.functions import build_functions
+    from impulsekit.modeling.sx.functions import build_functions
     from impulsekit.modeling.symbolic.kic import SymbolicArm
 
     return build_functions(SymbolicArm(spec))

@@ -17,7 +17,7 @@ import pytest
 import impulsekit as ik
 from impulsekit.assembly import Assembler
 from impulsekit.core.errors import SpecError
-from impulsekit.modeling.export import derive
+from impulsekit.modeling.derive import derive
 from impulsekit.modeling.spec import load_spec, parse_spec
 from tests import randomarms as ra
 

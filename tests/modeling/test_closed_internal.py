@@ -143,7 +143,7 @@ def test_posture_optimisation_bounds_a_closed_chains_internal_impulse():
 
 def test_internal_impulses_do_not_depend_on_the_independent_set(tmp_path):
     """Lambda is unique (A has full row rank): the dual arm driven from its right arm gives the same reactions."""
-    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import parse_spec
 
     a = ik.load("dual_arm")

@@ -18,7 +18,7 @@ import pytest
 
 import impulsekit as ik
 from impulsekit.core.errors import ArtifactError, FunctionNotDerivedError
-from impulsekit.modeling.export import derive
+from impulsekit.modeling.derive import derive
 from impulsekit.modeling.spec import load_spec
 from impulsekit.modeling.spec import types as spec_types
 

@@ -299,12 +299,17 @@ def test_generated_functions_vs_direct_sympy(case, derive_spec):
     rng = np.random.default_rng(4000 + arm.seed)
     m = model.task_dim
 
+    ladder_values: dict = {}  # the definitions at one set of inputs, evaluated once for every output
+
     def ev(e, subs):
         if not explicit_impulse and any(s in L.defs for s in e.free_symbols):
-            vals = dict(subs)  # each definition in order, in the inputs and earlier definitions only
-            for s, d in L.defs.items():
-                vals[s] = d.xreplace(vals).evalf(30)
-            subs = vals
+            key = frozenset(subs.items())
+            if key not in ladder_values:
+                vals = dict(subs)  # each definition in order, in the inputs and earlier definitions only
+                for s, d in L.defs.items():
+                    vals[s] = d.xreplace(vals).evalf(30)
+                ladder_values[key] = vals
+            subs = ladder_values[key]
         out = e.xreplace(subs).evalf(30)
         return np.array(out.tolist() if isinstance(out, sp.MatrixBase) else out, dtype=float)
 

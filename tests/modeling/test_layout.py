@@ -103,8 +103,11 @@ def test_facades_re_export_the_defining_objects():
     from impulsekit.modeling.symbolic import dynamics, impulse, kinematics
 
     assert spec.load_spec is parse.load_spec and spec.parse_spec is parse.parse_spec
-    for n in ("ArmSpec", "Chain", "Closure", "Frame", "Joint", "Link", "rpy_matrix", "PART_RE", "NAME_RE"):
+    for n in ("ArmSpec", "Chain", "Closure", "Frame", "Joint", "Link", "PART_RE", "NAME_RE"):
         assert getattr(spec, n) is getattr(types, n), n
+    from impulsekit.core import angles
+
+    assert spec.rpy_matrix is angles.rpy_matrix  # one rotation helper, shared with the viewer
     assert spec.check_inertia is checks.check_inertia and spec.chain_from_urdf is urdf.chain_from_urdf
     assert kic.ImpulseDynamics is impulse.ImpulseDynamics and kic.DynamicsModel is dynamics.DynamicsModel
     for n in ("num", "num_matrix", "JointKin", "BodyKin", "ArmKinematics"):

@@ -15,7 +15,7 @@ import pytest
 
 import impulsekit as ik
 from impulsekit.core.errors import SpecError
-from impulsekit.modeling.export import derive
+from impulsekit.modeling.derive import derive
 from impulsekit.modeling.spec import load_spec, parse_spec
 from tests.pinspec import SpecModel
 

@@ -8,7 +8,7 @@ lumped), Go2's front-left leg (motor rotors welded off the path, the other legs 
 base), an Allegro finger (names with dots) and the
 double pendulum (no usable joint range). Their joint-space inertia, contact Jacobian, gravity
 load and impulse match Pinocchio (fixed joints merged, joints off the path locked) to 1e-9.
-The sweep over every chain of the package is ``bench/bench_robots.py`` (bench/README_robots.md).
+The sweep over every chain of the package is ``bench/bench_robots.py`` (bench/reports/robots.md).
 """
 
 from __future__ import annotations
@@ -189,7 +189,7 @@ def test_cli_contact_link_picks_the_branch_and_reports_lumping(tmp_path):
 
 def test_odd_names_export_valid_c(tmp_path):
     """Defect 3: names with dots, spaces, slashes, a comment end, a quote and a trigraph derive, and the C package compiles."""
-    from impulsekit.modeling.export import derive
+    from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
 
     cc = shutil.which("cc") or shutil.which("gcc")
@@ -261,8 +261,8 @@ def test_stated_lock_posture_lumps_like_pinocchio():
 def test_contact_on_every_axis_is_refused(tmp_path):
     """Found by the sweep (iris rotor): a contact point on the only joint's axis gave a ZeroDivisionError in derive."""
     from impulsekit.core.errors import SpecError
-    from impulsekit.modeling.functions import build_functions
     from impulsekit.modeling.spec import load_spec
+    from impulsekit.modeling.sx.functions import build_functions
     from impulsekit.modeling.symbolic.kic import SymbolicArm
 
     urdf = tmp_path / "rotor.urdf"

@@ -10,9 +10,10 @@ import math
 
 import pytest
 
+from impulsekit.core.angles import rpy_matrix
 from impulsekit.core.errors import SpecError
 from impulsekit.modeling.spec.checks import Collector, check_chain_names, check_frame, check_inertia, check_mass, check_planar
-from impulsekit.modeling.spec.types import Chain, Frame, Joint, Link, rpy_matrix
+from impulsekit.modeling.spec.types import Chain, Frame, Joint, Link
 
 
 def _diag(a, b, c):

@@ -20,9 +20,9 @@ import pytest
 
 from impulsekit.assembly import Assembler
 from impulsekit.core.errors import SpecError
-from impulsekit.modeling.functions import closure_functions, function_table
 from impulsekit.modeling.spec import load_spec
-from impulsekit.modeling.symbolic.closure import validate_closure
+from impulsekit.modeling.sx.closure import validate_closure
+from impulsekit.modeling.sx.functions import closure_functions, function_table
 from impulsekit.modeling.symbolic.kic import SymbolicArm
 from tests import treearms
 

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from impulsekit.modeling.functions import build_functions
 from impulsekit.modeling.spec import load_spec, parse_spec
+from impulsekit.modeling.sx.functions import build_functions
 from impulsekit.modeling.symbolic.kic import SymbolicArm
 from tests import treearms
 

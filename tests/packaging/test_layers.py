@@ -12,7 +12,7 @@ from tests.packaging.layers import ALLOWED, ROOT, cycles, graph, imports, layer,
 
 def test_the_walker_sees_imports_inside_functions_and_relative_ones():
     mods = modules()
-    assert "impulsekit.core.errors" in mods and "impulsekit.modeling.translate" in mods and "impulsekit.generated" in mods
+    assert "impulsekit.core.errors" in mods and "impulsekit.modeling.sx.translate" in mods and "impulsekit.generated" in mods
     # a cycle planted through an import inside a function is found
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     assert cycles({"a": {"b"}, "b": set()}) == []
@@ -62,7 +62,7 @@ def test_evaluation_side_never_imports_sympy_even_inside_functions():
 def test_importing_modeling_does_not_load_the_evaluation_side():
     code = (
         "import sys\n"
-        "import impulsekit.modeling.export, impulsekit.modeling.spec\n"
+        "import impulsekit.modeling.derive, impulsekit.modeling.spec\n"
         "from tests.packaging.layers import layer\n"
         "bad = sorted(k for k in sys.modules if k.startswith('impulsekit') and layer(k) in ('evaluation', 'cli'))\n"
         "assert not bad, bad\n"

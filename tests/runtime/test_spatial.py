@@ -222,14 +222,14 @@ def figures(monkeypatch):
     from impulsekit.plotting import spatial
 
     saved = []
-    orig = fmod._save
+    orig = fmod.save_figure
 
     def keep(fig, path):
         saved.append(fig)
         return orig(fig, path)
 
-    monkeypatch.setattr(fmod, "_save", keep)
-    monkeypatch.setattr(spatial, "_save", keep)
+    monkeypatch.setattr(fmod, "save_figure", keep)
+    monkeypatch.setattr(spatial, "save_figure", keep)
     return saved
 
 
@@ -341,12 +341,12 @@ def test_optimisation_figure_colour_bar_is_the_height_of_the_map(human_arm, tmp_
     import impulsekit.plotting.optimize as po
 
     saved = []
-    orig = po._save
-    po._save = lambda fig, path: (saved.append(fig), orig(fig, path))[1]
+    orig = po.save_figure
+    po.save_figure = lambda fig, path: (saved.append(fig), orig(fig, path))[1]
     try:
         plots_optimize.plot_optimum(human_arm, res, grid, tmp_path / "o.png", region=cons.region)
     finally:
-        po._save = orig
+        po.save_figure = orig
     fig = saved[0]
     ax = fig.axes[0]
     cax = ax.child_axes[0] if ax.child_axes else fig.axes[1]

@@ -22,7 +22,7 @@ static void print_array(const char *function, const char *output, const double *
 
 int main(int argc, char **argv) {
   static double work[DUAL_ARM_WORK_MAX + 1];  /* one scratch array serves every function */
-  double posture[6] = {-1.2470079943988448, 2.0064756459900956, 0.46894292677246396, -0.931043631155158, 1.9777521635819613, 0.18170204593689426};
+  double posture[6] = {-1.247007994399, 2.00647564599, 0.468942926773, -0.931043631156, 1.977752163582, 0.181702045938};
   int i;
   if (argc != 1 && argc != 7) {
     fprintf(stderr, "usage: %s [q_1 ... q_6]\n", argv[0]);

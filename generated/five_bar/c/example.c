@@ -22,7 +22,7 @@ static void print_array(const char *function, const char *output, const double *
 
 int main(int argc, char **argv) {
   static double work[FIVE_BAR_WORK_MAX + 1];  /* one scratch array serves every function */
-  double posture[4] = {-2.0455622154702375, 1.4101893725250938, -0.8311165710593157, -1.5152100409220817};
+  double posture[4] = {-2.04556221547, 1.410189372525, -0.831116571059, -1.515210040922};
   int i;
   if (argc != 1 && argc != 5) {
     fprintf(stderr, "usage: %s [q_1 ... q_4]\n", argv[0]);

@@ -22,7 +22,7 @@ static void print_array(const char *function, const char *output, const double *
 
 int main(int argc, char **argv) {
   static double work[RRR3_WORK_MAX + 1];  /* one scratch array serves every function */
-  double posture[7] = {0.2185789038670126, -0.7088973594636193, -1.5825931457388458, -0.6761412148248134, 1.1145758175331921, -0.5269321675929464, 1.0183315037808496};
+  double posture[7] = {0.218578903867, -0.708897359464, -1.582593145739, -0.676141214825, 1.114575817533, -0.526932167593, 1.018331503781};
   int i;
   if (argc != 1 && argc != 8) {
     fprintf(stderr, "usage: %s [q_1 ... q_7]\n", argv[0]);
