@@ -1,19 +1,22 @@
-"""Build time of the exported C package: one translation unit per function against the old one-file layout.
+"""Build time of the exported C package (one translation unit per function), against its targets.
 
     .venv/bin/python bench/bench_cbuild.py                      # writes bench/reports/cbuild.md
-    .venv/bin/python bench/bench_cbuild.py --sizes 3 7 --robots panda --old-max-joints 7 --out /tmp/cbuild.md
+    .venv/bin/python bench/bench_cbuild.py --sizes 3 7 --robots panda --out /tmp/cbuild.md
 
 For random spatial serial chains (``tests/randomarms.py`` ``spatial_arm(seed=n, n=n)``) and robot
 chains of example-robot-data (``tests/robots.py``), each derived in process with
-``impulsekit.modeling.derive.derive``: the C package of the same functions in both layouts (the
-old one from bench/cbuild_old.py), each built from scratch with ``make -j2`` (gcc, the Makefile's
-default ``-O2``). Every compile goes through bench/cbuild_cc.py, which logs its wall and CPU time,
+``impulsekit.modeling.derive.derive``: the C package, built from scratch with ``make -j2`` (gcc,
+the Makefile's default ``-O2``). Every compile goes through bench/cbuild_cc.py, which logs its wall and CPU time,
 so one build gives the package's wall time, its CPU time and each unit's share. Each built shared
 library's impulse is checked against casadi's virtual machine before its time counts.
 
 This machine is shared: the wall time of a build depends on the load (listed); the CPU time
 much less. "Two free cores" is the least wall time ``make -j2`` can take with the measured CPU
 times: max(longest unit, total / 2).
+
+The comparison with the old one-file layout (every function in one source compiled twice) was
+measured once, side by side, when the layout changed; its figures stand in the report's text
+(``HISTORY`` below) rather than as live code importing codegen internals.
 """
 
 from __future__ import annotations
@@ -37,8 +40,6 @@ BENCH = ROOT / "bench"
 for p in (str(ROOT), str(BENCH)):
     if p not in sys.path:
         sys.path.insert(0, p)
-
-from cbuild_old import render_old  # noqa: E402
 
 from impulsekit.codegen.package import EXPORT_JSON, render  # noqa: E402
 from impulsekit.codegen.plan import plan_export  # noqa: E402
@@ -90,7 +91,7 @@ def build(files: dict[str, str], where: Path, jobs: int) -> dict:
         raise SystemExit(f"make failed in {where}:\n{proc.stderr[-2000:]}")
     steps = [json.loads(ln) for ln in log.read_text().splitlines()]
     units: dict[str, dict] = {}
-    for s in steps:  # the old layout compiles its source twice (static and -fPIC): both count
+    for s in steps:
         u = units.setdefault(s["source"] or "(links)", {"cpu": 0.0, "wall": 0.0})
         u["cpu"] += s["cpu"]
         u["wall"] += s["wall"]
@@ -117,7 +118,7 @@ def check_impulse(pkg: Path, prefix: str, art, plan) -> float:
     return diff
 
 
-def measure(label: str, kind: str, joints: int, model: Path, tmp: Path, jobs: int, old: bool) -> dict:
+def measure(label: str, kind: str, joints: int, model: Path, tmp: Path, jobs: int) -> dict:
     art = load_artifact(model)
     plan = plan_export(art, origin="derive")
     row = {"label": label, "kind": kind, "joints": joints,
@@ -126,11 +127,7 @@ def measure(label: str, kind: str, joints: int, model: Path, tmp: Path, jobs: in
     row["lines"] = sum(t.count("\n") for n, t in new_files.items() if n.endswith(".c"))
     row["new"] = build({k: v for k, v in new_files.items() if k != EXPORT_JSON}, tmp / f"{label}_new", jobs)
     check_impulse(tmp / f"{label}_new", plan.prefix, art, plan)
-    if old:
-        row["old"] = build(render_old(plan), tmp / f"{label}_old", jobs)
-        check_impulse(tmp / f"{label}_old", plan.prefix, art, plan)
     shutil.rmtree(tmp / f"{label}_new", ignore_errors=True)
-    shutil.rmtree(tmp / f"{label}_old", ignore_errors=True)
     return row
 
 
@@ -138,39 +135,44 @@ def _target(row: dict):
     return TARGETS.get("humanoid") if row["label"] == HUMANOID else TARGETS.get(row["joints"]) if row["kind"] == "random" else None
 
 
+HISTORY = """## Against the old one-file layout (measured once, at 81a60b3)
+
+When the package moved to one translation unit per function, both layouts were built side by side from
+the same casadi functions (`make -j2`, load 6.6 to 24.0 on 2 cores). The old layout put every function in
+one source and compiled it twice (static and `-fPIC`); its renderer has since been removed, so these
+figures are a record, not re-measured. CPU time old / new: 1.5 (3 joints), 2.0 (6), 1.7 (7), 1.8 (panda),
+2.4 (9), 1.9 (g1_arm, 10), 2.3 (12). A factor of 2 is the old Makefile compiling its file twice; the rest
+(up to 1.2x at 9 and 12 joints) is the one-file unit itself."""
+"""The old-vs-new comparison, kept as text: the code that built the old layout is gone."""
+
+
 def report(rows: list[dict], args, per_function: dict | None) -> str:
     gcc = subprocess.run(["gcc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     head = subprocess.run(["git", "-C", str(ROOT), "log", "-1", "--format=%h %s"], capture_output=True, text=True).stdout.strip()
-    loads = [x for r in rows for b in ("new", "old") if b in r for x in r[b]["load"]]
+    loads = [x for r in rows for x in r["new"]["load"]]
     L = [
-        "# C package build time: one translation unit per function vs one file",
+        "# C package build time: one translation unit per function",
         "",
         f"Generated by `{' '.join(['.venv/bin/python bench/bench_cbuild.py', *sys.argv[1:]])}` on "
         f"{platform.machine()}, {os.cpu_count()} cores, {gcc}; code at `{head[:100]}`.",
         "",
         f"Each package is built from scratch with `make -j{args.jobs}` (target `all`: static and shared library and the example; "
-        "the Makefile's default `-O2 -std=c99 -pedantic -Wall -Wextra`). **new**: one unit per function plus a common one, each "
-        "compiled once with `-fPIC` for both libraries; **old**: every function in one file, compiled twice (static and `-fPIC`) "
-        "(bench/cbuild_old.py). Both from the same casadi functions; each library's impulse agrees with casadi's to 1e-12.",
+        "the Makefile's default `-O2 -std=c99 -pedantic -Wall -Wextra`): one unit per function plus a common one, each "
+        "compiled once with `-fPIC` for both libraries. Each library's impulse agrees with casadi's to 1e-12.",
         "",
         f"The machine is shared with other jobs: the 1-minute load average was {min(loads):.1f} to {max(loads):.1f} during the builds "
         f"(on {os.cpu_count()} cores), so a wall time here is several times what it is on a free machine. The CPU time "
         "(user + system of every compiler run) depends far less on the load; **two free cores** is the least wall time "
-        f"`make -j{args.jobs}` can take with those CPU times, max(longest unit, total / {args.jobs}). The ratios old / new are "
-        "measured side by side in this run.",
+        f"`make -j{args.jobs}` can take with those CPU times, max(longest unit, total / {args.jobs}).",
         "",
-        "| model | joints | C lines | old wall s | new wall s | old CPU s | new CPU s | CPU old / new | new on two free cores s | target s |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| model | joints | C lines | wall s | CPU s | on two free cores s | target s |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        o, n = r.get("old"), r["new"]
+        n = r["new"]
         t = _target(r)
         verdict = "-" if t is None else f"<= {t:g}: {'met' if n['free'] <= t else 'MISSED'}"
-        L.append(
-            f"| {r['label']} | {r['joints']} | {r['lines']:,} | {o['wall']:.1f} | {n['wall']:.1f} | {o['cpu']:.1f} | {n['cpu']:.1f} | "
-            f"{o['cpu'] / n['cpu']:.1f} | {n['free']:.1f} | {verdict} |" if o else
-            f"| {r['label']} | {r['joints']} | {r['lines']:,} | - | {n['wall']:.1f} | - | {n['cpu']:.1f} | - | {n['free']:.1f} | {verdict} |"
-        )  # fmt: skip
+        L.append(f"| {r['label']} | {r['joints']} | {r['lines']:,} | {n['wall']:.1f} | {n['cpu']:.1f} | {n['free']:.1f} | {verdict} |")
     if per_function:
         r = per_function
         total = r["new"]["cpu"]
@@ -189,6 +191,7 @@ def report(rows: list[dict], args, per_function: dict | None) -> str:
             fname = src[len(prefix):-2] if src.startswith(prefix) else ""
             inst = r["instructions"].get(fname)
             L.append(f"| {src} | {inst if inst is not None else '-'} | {u['cpu']:.2f} | {100 * u['cpu'] / total:.0f} % |")
+    L += ["", HISTORY]
     return "\n".join(L) + "\n"
 
 
@@ -196,7 +199,6 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=[3, 6, 7, 9, 12], help="joint counts of the random spatial chains")
     ap.add_argument("--robots", nargs="*", default=["panda", HUMANOID], help="labels of tests/robots.py CHAINS")
-    ap.add_argument("--old-max-joints", type=int, default=12, help="build the old layout only up to this many joints")
     ap.add_argument("--per-function", type=int, default=12, help="list each unit's compile time at this random chain size")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=BENCH / "reports" / "cbuild.md")
@@ -211,12 +213,11 @@ def main() -> int:
             model = derive_random(what, tmp / label) if kind == "random" else derive_robot(what, tmp / label)
             joints = len(load_artifact(model).joints)
             print(f"{label}: {joints} joints derived in {time.perf_counter() - t0:.1f} s", flush=True)
-            row = measure(label, kind, joints, model, tmp, args.jobs, old=joints <= args.old_max_joints)
+            row = measure(label, kind, joints, model, tmp, args.jobs)
             row["prefix"] = load_artifact(model).name
             rows.append(row)
-            n, o = row["new"], row.get("old")
-            print(f"{label}: new wall {n['wall']:.1f} s cpu {n['cpu']:.1f} s" + (f"; old wall {o['wall']:.1f} s cpu {o['cpu']:.1f} s" if o else ""),
-                  flush=True)  # fmt: skip
+            n = row["new"]
+            print(f"{label}: wall {n['wall']:.1f} s cpu {n['cpu']:.1f} s", flush=True)
             if kind == "random" and what == args.per_function:
                 per_function = row
             args.out.write_text(report(rows, args, per_function))  # after every model: a long run leaves its partial table
