@@ -13,7 +13,7 @@ import numpy as np
 
 from impulsekit.core.errors import InputError
 from impulsekit.model import DEFAULT_WORKPIECE, Model, workpiece_inverse_mass
-from impulsekit.optimize import policy as _impulse_optimal  # noqa: F401  (registers the impulse_optimal policy)
+from impulsekit.optimize.policy import posture_solver
 from impulsekit.planes import Plane, intervals, parse_plane, stroke_axes, up_direction  # noqa: F401  (intervals: for the studies)
 from impulsekit.posture import Policy, PostureSolver
 
@@ -352,7 +352,7 @@ def impulse_map(
     """
     pl = _plane(model, plane)
     d = _direction(model, direction)
-    solver = solver or PostureSolver(model, _along(policy, d))
+    solver = solver or posture_solver(model, _along(policy, d))
     xs, ys = np.asarray(x, float), np.asarray(y, float)
     X, Y = np.meshgrid(xs, ys)
     targets = np.c_[X.ravel(), Y.ravel()] if pl is None else pl.points(X, Y).reshape(-1, 3)
@@ -514,7 +514,7 @@ def impulse_volume(
     if model.task_dim != 3:
         raise InputError(f"{model.name}: a 3-D grid is for spatial models; a planar model's map is 2-D (impulse_map)")
     d = _direction(model, direction)
-    solver = solver or PostureSolver(model, _along(policy, d))
+    solver = solver or posture_solver(model, _along(policy, d))
     xs, ys, zs = (np.asarray(a, float) for a in (x, y, z))
     Z, Y, X = np.meshgrid(zs, ys, xs, indexing="ij")
     ik, imp, sing = _evaluate(model, solver, np.c_[X.ravel(), Y.ravel(), Z.ravel()], d, speed, workpiece_mass, restitution)
@@ -907,7 +907,7 @@ def stroke_profile(
     t_chip = np.arange(n_chips) * dt_c
     x_chip = x0 + sign * speed * t_chip
     d = tuple(float(v) for v in sign * ax)
-    solver = solver or PostureSolver(model, _along(policy, d))
+    solver = solver or posture_solver(model, _along(policy, d))
     targets = o[None, :] + x_chip[:, None] * ax[None, :] + float(height) * hax[None, :]
     ik, imp, _ = _evaluate(model, solver, targets, d, speed, workpiece_mass, restitution)
     # the return stroke: sampled at the same interval, no cutting

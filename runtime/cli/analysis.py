@@ -185,7 +185,7 @@ def cmd_map(args) -> int:
 def cmd_geometry(args) -> int:
     from impulsekit.analysis import impulse_geometry
     from impulsekit.model import load
-    from impulsekit.posture import PostureSolver
+    from impulsekit.optimize.policy import posture_solver
 
     model = load(args.model)
     mass, defaulted = mass_arg(args)
@@ -197,7 +197,7 @@ def cmd_geometry(args) -> int:
             geoms.append(("q = [" + ", ".join(f"{v:g}" for v in q) + "]",
                           impulse_geometry(model, q, mass, args.restitution, samples=args.samples, check_limits=check)))
     if args.point:
-        solver = PostureSolver(model, args.policy)
+        solver = posture_solver(model, args.policy)
         for pt in args.point:
             p = floats_n(pt, "--point", model.task_dim)
             q = solver.posture(p)

@@ -27,6 +27,7 @@ from impulsekit.analysis import D_SAW, stroke_profile
 from impulsekit.core.errors import InputError, UnreachableError
 from impulsekit.experiment.stroke import Stroke
 from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.optimize.policy import posture_solver
 from impulsekit.posture import Policy, PostureSolver
 
 
@@ -70,7 +71,7 @@ class StrokeModel:
         if not (d_saw > 0 and math.isfinite(d_saw)):
             raise InputError(f"d_saw: expected a positive tooth pitch in m, got {d_saw}")
         self.model, self.stroke = model, stroke
-        self.solver = solver or PostureSolver(model, policy)
+        self.solver = solver or posture_solver(model, policy)
         self.policy = self.solver.policy
         self.chip_interval = d_saw / stroke.speed  # eq. (9)
         prof = stroke_profile(model, stroke.height, stroke.x0, stroke.x1, speed=stroke.speed, period=stroke.period,

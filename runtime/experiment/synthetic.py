@@ -16,7 +16,8 @@ from impulsekit.core.errors import UnreachableError
 from impulsekit.experiment.records import ForceRecord
 from impulsekit.experiment.stroke import Stroke
 from impulsekit.model import Model
-from impulsekit.posture import Policy, PostureSolver
+from impulsekit.optimize.policy import posture_solver
+from impulsekit.posture import Policy
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,7 @@ def synthesize_forces(
     """
     start = 0.5 if stroke.start is None else float(stroke.start)
     rng = np.random.default_rng(seed)
-    solver = PostureSolver(model, policy)
+    solver = posture_solver(model, policy)
     prof = stroke_profile(model, stroke.height, stroke.x0, stroke.x1, speed=stroke.speed, period=stroke.period,
                           workpiece_mass=workpiece_mass, solver=solver, d_saw=d_saw)
     cut = prof.cutting

@@ -24,8 +24,8 @@ import numpy as np
 from impulsekit.core.angles import wrap_to_pi
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.optimize.policy import posture_solver
 from impulsekit.optimize.torque import D_SAW, JointLimits
-from impulsekit.posture import PostureSolver
 
 
 @dataclass
@@ -180,7 +180,7 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     d = sign * ax if direction is None else np.asarray(direction, dtype=float) / np.linalg.norm(direction)
     lim = limits or JointLimits.from_model(model)
     lim_e = lim.effort
-    solver = PostureSolver(model, policy)
+    solver = posture_solver(model, policy)
     pts = lambda xs: o[None] + xs[:, None] * ax[None] + height * nm[None]  # noqa: E731
     K = x.size
     ik = solver.solve(pts(np.r_[x, x - delta, x + delta]))  # one batch: the knots and their neighbours either side

@@ -1,8 +1,9 @@
 """The impulse-optimal posture policy: the posture maximising F_imp with the contact pinned, per point.
 
-Plugs into the posture layer from above: importing this module registers
-:class:`ImpulseOptimalPostures` as the solver of the ``impulse_optimal`` policy in
-:mod:`impulsekit.posture.registry` (importing :mod:`impulsekit.optimize` does so too).
+The posture layer solves policies by inverse kinematics; this one is an optimisation per
+contact point, so it lives a layer up. :func:`posture_solver` is the one entry for any policy:
+it gives :class:`ImpulseOptimalPostures` for the impulse-optimal policy and
+:class:`impulsekit.posture.PostureSolver` for the others.
 """
 
 from __future__ import annotations
@@ -14,13 +15,14 @@ import numpy as np
 from impulsekit.model import Model
 from impulsekit.optimize.posture_optimizer import PostureOptimizer
 from impulsekit.optimize.regions import Constraints
-from impulsekit.posture.ik import IKResult
-from impulsekit.posture.registry import register_solver
+from impulsekit.posture.ik import PostureSolver
+from impulsekit.posture.policies import Policy, parse_policy
+from impulsekit.posture.result import IKResult, PolicySolver
 
 log = logging.getLogger(__name__)
 
 
-class ImpulseOptimalPostures:
+class ImpulseOptimalPostures(PolicySolver):
     """The ``impulse_optimal`` posture policy of :mod:`impulsekit.posture`.
 
     For each contact point, the posture maximising F_imp along the policy's direction with the
@@ -74,7 +76,7 @@ class ImpulseOptimalPostures:
             Independent joints ``q`` (K, n), reachability, reasons and every joint ``joints``
             (NaN where unreachable, e.g. when a branch condition leaves no range).
         """
-        T = np.atleast_2d(np.asarray(targets, dtype=float))
+        T = self.targets(targets)
         key = T.tobytes()
         if self._last is not None and self._last[0] == key:
             return self._last[1]
@@ -90,4 +92,41 @@ class ImpulseOptimalPostures:
         return res
 
 
-register_solver("impulse_optimal", ImpulseOptimalPostures)
+
+def posture_solver(model: Model, policy: Policy | str | None = None) -> PostureSolver | ImpulseOptimalPostures:
+    """The solver of ``policy`` on ``model``: inverse kinematics, or an optimisation per point.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    policy : Policy or str, optional
+        The posture policy, or its text for :func:`~impulsekit.posture.policies.parse_policy`
+        (default: the model's default policy).
+
+    Returns
+    -------
+    PostureSolver or ImpulseOptimalPostures
+        :class:`ImpulseOptimalPostures` when the policy maximises F_imp (``impulse_optimal``),
+        else a :class:`~impulsekit.posture.PostureSolver`; both answer ``solve(targets)`` with
+        an :class:`~impulsekit.posture.IKResult`.
+
+    Raises
+    ------
+    InputError
+        The policy cannot be parsed, or leaves more or fewer free joints than it has conditions.
+
+    Examples
+    --------
+    >>> import impulsekit as ik
+    >>> from impulsekit.optimize.policy import posture_solver
+    >>> arm = ik.load("human_arm")
+    >>> type(posture_solver(arm, "impulse_optimal")).__name__
+    'ImpulseOptimalPostures'
+    >>> type(posture_solver(arm, "straight_wrist")).__name__
+    'PostureSolver'
+    """
+    parsed = parse_policy(model, policy)
+    if parsed.optimize is not None:
+        return ImpulseOptimalPostures(model, parsed)
+    return PostureSolver(model, parsed)

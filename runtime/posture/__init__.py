@@ -8,8 +8,8 @@ its maps use (docs/guide/paper.md). A :class:`Policy` makes that choice explicit
 * branch conditions (``branch:arm/elbow>=0`` -- an elbow that flexes one way, as a human's),
 * the impulse-optimal posture (``impulse_optimal``, or ``impulse_optimal:NX/NY`` for another
   saw direction than +x): F_imp maximised over the joints the other terms leave free, with
-  the contact pinned (:class:`impulsekit.optimize.policy.ImpulseOptimalPostures`, IPOPT, which
-  registers itself in :mod:`impulsekit.posture.registry` when :mod:`impulsekit.optimize` is imported),
+  the contact pinned (:class:`impulsekit.optimize.policy.ImpulseOptimalPostures`, IPOPT, a layer
+  up: :func:`impulsekit.optimize.policy.posture_solver` gives the solver any policy needs),
 * and always the spec's joint limits.
 
 Inverse kinematics is solved by damped Newton iterations on the residual
@@ -20,15 +20,14 @@ the joint ranges is taken; a target with none is unreachable (NaN plus a mask in
 :class:`~impulsekit.core.errors.UnreachableError` for a single point).
 
 Modules: :mod:`~impulsekit.posture.policies` (the policies and their parsing),
-:mod:`~impulsekit.posture.ik` (the Newton IK solver), :mod:`~impulsekit.posture.registry`
-(solvers plugged in by upper layers). This package never imports :mod:`impulsekit.optimize`.
+:mod:`~impulsekit.posture.ik` (the Newton IK solver), :mod:`~impulsekit.posture.result`
+(what a posture solver returns, and the interface both solvers keep). This package never imports :mod:`impulsekit.optimize`.
 """
 
 from __future__ import annotations
 
 from impulsekit.posture.ik import ITERATIONS, TOL, IKResult, PostureSolver
 from impulsekit.posture.policies import Policy, default_policy, parse_policy, presets
-from impulsekit.posture.registry import PolicySolver, policy_solver, register_solver
+from impulsekit.posture.result import PolicySolver
 
-__all__ = ["ITERATIONS", "TOL", "IKResult", "Policy", "PolicySolver", "PostureSolver", "default_policy", "parse_policy",
-           "policy_solver", "presets", "register_solver"]
+__all__ = ["ITERATIONS", "TOL", "IKResult", "Policy", "PolicySolver", "PostureSolver", "default_policy", "parse_policy", "presets"]

@@ -5,8 +5,9 @@ generated contact functions and solved by batched Newton steps
 (:func:`impulsekit.core.newton.solve`) from Halton seeds over the free joints' ranges. Among
 the converged solutions that satisfy the limits and the branch conditions the one nearest the
 middle of the joint ranges is taken; a target with none is unreachable (NaN plus a mask in
-maps, an :class:`~impulsekit.core.errors.UnreachableError` for a single point). Policies
-solved by an upper layer (the impulse-optimal one) come from :mod:`impulsekit.posture.registry`.
+maps, an :class:`~impulsekit.core.errors.UnreachableError` for a single point). The
+impulse-optimal policy is an optimisation, not inverse kinematics: it is solved a layer up, by
+:func:`impulsekit.optimize.policy.posture_solver`.
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ import numpy as np
 
 from impulsekit.core import newton
 from impulsekit.core.angles import wrap_into_limits
-from impulsekit.core.errors import InputError, UnreachableError
+from impulsekit.core.errors import InputError
 from impulsekit.core.halton import halton
 from impulsekit.posture.policies import Policy, parse_policy
-from impulsekit.posture.registry import IKResult, policy_solver
+from impulsekit.posture.result import IKResult, PolicySolver
 
 TOL = 1e-10  # residual norm accepted as converged, m (and rad)
 STOP_TOL = 1e-3 * TOL  # Newton stops below this: the step after TOL brings a posture to round-off, as a fixed count did
@@ -105,7 +106,7 @@ class _Newton:
         return res.x, res.residual
 
 
-class PostureSolver:
+class PostureSolver(PolicySolver):
     """Inverse kinematics of the contact point under a policy, for one target or many.
 
     Parameters
@@ -128,13 +129,10 @@ class PostureSolver:
     def __init__(self, model, policy: Policy | str | None = None, seeds: int = 8):
         self.model = model
         self.policy = parse_policy(model, policy)
-        self._optimal = None
         if self.policy.optimize is not None:
-            # the impulse-optimal policy: an optimisation per contact point, not a square system
-            self._optimal = policy_solver("impulse_optimal", model, self.policy)
-            self.newton = None
-            self.seeds = None
-            return
+            # an optimisation per contact point, not a square system: the layer above solves it
+            raise InputError(f"policy {self.policy.name!r}: the impulse-optimal policy is an optimisation, not inverse kinematics; "
+                             "impulsekit.optimize.policy.posture_solver(model, policy) solves it (the command line does)")
         self.newton = _Newton(model, self.policy)
         lim = model.joint_limits[self.newton.free]
         lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -math.pi)
@@ -148,7 +146,7 @@ class PostureSolver:
 
         Each target is solved from every seed; among the converged solutions (residual below
         ``TOL``) within the joint limits and on the policy's branch, the one nearest the middle of
-        the joint ranges is taken. The impulse-optimal policy is handed to its registered solver.
+        the joint ranges is taken.
 
         Parameters
         ----------
@@ -167,11 +165,7 @@ class PostureSolver:
             A target is not finite or has the wrong number of coordinates.
         """
         model, n = self.model, self.model.n_joints
-        T = np.atleast_2d(np.asarray(targets, dtype=float))
-        if T.shape[1] != model.task_dim or not np.all(np.isfinite(T)):
-            raise InputError(f"target: expected finite points with {model.task_dim} coordinates, got shape {np.shape(targets)}")
-        if self._optimal is not None:
-            return self._optimal.solve(T)
+        T = self.targets(targets)
         K, S = T.shape[0], self.seeds.shape[0]
         u0 = np.repeat(self.seeds, K, axis=0)  # seed-major
         tt = np.tile(T, (S, 1))
@@ -209,29 +203,3 @@ class PostureSolver:
             else:
                 reasons.append("no solution on the policy's branch (" + ", ".join(f"{model.joints[j]} {'>=' if s > 0 else '<='} 0" for j, s in self.policy.branch) + ")")
         return IKResult(qs[:, model.independent_index], reach, reasons, joints=qs)
-
-    def posture(self, target) -> np.ndarray:
-        """The posture reaching one target, or :class:`UnreachableError`.
-
-        Parameters
-        ----------
-        target : array_like, shape (m,)
-            The contact point in the base frame, m.
-
-        Returns
-        -------
-        ndarray, shape (n,)
-            The independent joints, rad or m.
-
-        Raises
-        ------
-        UnreachableError
-            The target cannot be reached under the policy (the message says why).
-        InputError
-            The target is not finite or has the wrong number of coordinates.
-        """
-        r = self.solve(np.asarray(target, dtype=float)[None, :])
-        if not r.reachable[0]:
-            pt = ", ".join(f"{v:g}" for v in np.asarray(target, dtype=float))
-            raise UnreachableError(f"point ({pt}) m is not reachable by {self.model.name} under policy {self.policy.name}: {r.reason[0]}")
-        return r.q[0]

@@ -21,7 +21,7 @@ from impulsekit.analysis import ImpulseMap, grid
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
 from impulsekit.model import load
-from impulsekit.posture import PostureSolver
+from impulsekit.optimize.policy import posture_solver
 from impulsekit.studies.paper import HUMAN
 
 
@@ -62,7 +62,7 @@ def compare(out: str | Path | None = None, policy: str = "straight_wrist", step:
     left = [dual.joints.index(j.replace("arm/", "left/")) for j in single.joints]
     if [dual.independent[k] for k in range(len(left))] != [dual.joints[i] for i in left]:
         raise InputError("dual_arm: expected the left arm's joints as the independent set")
-    solver = PostureSolver(single, policy)
+    solver = posture_solver(single, policy)
     x, y = grid(*HUMAN["x"], step), grid(*HUMAN["y"], step)
     X, Y = np.meshgrid(x, y)
     targets = np.c_[X.ravel(), Y.ravel()]

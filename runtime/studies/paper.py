@@ -35,7 +35,8 @@ from impulsekit.analysis import stroke_profile
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
 from impulsekit.model import load
-from impulsekit.posture import PostureSolver, presets
+from impulsekit.optimize.policy import posture_solver
+from impulsekit.posture import presets
 from impulsekit.studies import paper_maps as ph
 from impulsekit.studies import paper_points as pp
 from impulsekit.studies.paper_figures import figure_index
@@ -134,7 +135,7 @@ def analyse_testbed(model, policy: str, out: Path | None, figures: bool, progres
         Per material the mean F_imp per chip (N s) of each stroke and their ratio, and ``hard_over_soft``.
     """
     cfg = TESTBED
-    solver = PostureSolver(model, policy)
+    solver = posture_solver(model, policy)
     res: dict = {"posture_policy": policy, "speed": cfg["speed"], "period": cfg["period"], "stroke_x": list(cfg["x"])}
     for mat in ("soft", "hard"):
         progress(f"testbed, {policy}: {mat} strokes")

@@ -24,7 +24,7 @@ import numpy as np
 
 from impulsekit.analysis import grid, impulse_map, intervals, stroke_profile
 from impulsekit.core.errors import InputError
-from impulsekit.posture import PostureSolver
+from impulsekit.optimize.policy import posture_solver
 from impulsekit.studies import paper_points as pp
 
 
@@ -113,7 +113,7 @@ def solver_for(model, policy: str) -> pp.CachedSolver:
     CachedSolver
         Both maps, the strokes and the dual arm's left arm share its points.
     """
-    return pp.CachedSolver(PostureSolver(model, policy))
+    return pp.CachedSolver(posture_solver(model, policy))
 
 
 def maps_half(model, solver, cfg: dict, out: Path | None, progress: Callable[[str], None]) -> dict:

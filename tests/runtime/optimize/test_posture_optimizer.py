@@ -36,6 +36,7 @@ from impulsekit.optimize import (
     StrokeOptimizer,
     UnboundedImpulseError,
 )
+from impulsekit.optimize.policy import posture_solver
 from impulsekit.posture import PostureSolver
 
 SPEED = 0.6
@@ -412,7 +413,7 @@ def test_impulse_optimal_policy_dominates_every_other_policy(human_arm):
         Fb, _, resolution = pinned_optimum(human_arm, np.array([x[j], y[i]]))
         assert Fb - 1e-9 <= best.impulse[i, j] <= Fb + 2 * resolution + 1e-9
     # combined with other terms: a fixed wrist leaves the straight-wrist posture
-    q = PostureSolver(human_arm, "impulse_optimal,fix:wrist=0").posture([0.5, -0.3])
+    q = posture_solver(human_arm, "impulse_optimal,fix:wrist=0").posture([0.5, -0.3])
     np.testing.assert_allclose(q, PostureSolver(human_arm, "straight_wrist").posture([0.5, -0.3]), atol=1e-8)
 
 

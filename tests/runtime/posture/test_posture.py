@@ -91,7 +91,7 @@ def test_policy_parsing(human_arm):
 
 
 def test_posture_never_imports_optimize():
-    """The impulse-optimal policy plugs in from above (impulsekit.posture.registry); no import back, not even in a function."""
+    """The impulse-optimal policy is solved a layer up (impulsekit.optimize.policy); no import back, not even in a function."""
     import ast
     import pathlib
 
@@ -104,16 +104,27 @@ def test_posture_never_imports_optimize():
             assert not (isinstance(node, ast.Name) and node.id == "importlib"), path.name
 
 
-def test_impulse_optimal_without_optimize_loaded_names_the_import():
-    import subprocess
-    import sys
+def test_impulse_optimal_is_solved_a_layer_up(human_arm):
+    """PostureSolver refuses the impulse-optimal policy, naming the function that solves it; that
+    function gives the optimiser for it and inverse kinematics for the others, and both check
+    their targets the same way and answer one point alike."""
+    from impulsekit.optimize.policy import ImpulseOptimalPostures, posture_solver
 
-    code = ("import impulsekit.model as m\nfrom impulsekit.posture import PostureSolver\n"
-            "try:\n    PostureSolver(m.load('human_arm'), 'impulse_optimal')\nexcept Exception as e:\n    print(type(e).__name__, e)\n"
-            "import impulsekit.optimize.policy\nprint(type(PostureSolver(m.load('human_arm'), 'impulse_optimal')._optimal).__name__)\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert "InputError" in out and "`import impulsekit.optimize.policy` first" in out
-    assert out.strip().endswith("ImpulseOptimalPostures")
+    with pytest.raises(InputError, match=r"posture_solver\(model, policy\)"):
+        PostureSolver(human_arm, "impulse_optimal")
+    opt, ik_ = posture_solver(human_arm, "impulse_optimal,fix:wrist=0"), posture_solver(human_arm, "straight_wrist")
+    assert isinstance(opt, ImpulseOptimalPostures) and type(ik_) is PostureSolver
+    for solver in (opt, ik_):
+        with pytest.raises(InputError, match="expected finite points with 2 coordinates"):
+            solver.solve([[0.5, np.nan]])
+        with pytest.raises(InputError, match="expected finite points with 2 coordinates"):
+            solver.posture([0.5, -0.3, 0.0])
+    # with the wrist fixed the pinned point leaves one posture: the optimiser finds inverse kinematics' one
+    q_opt, q_ik = opt.posture([0.5, -0.3]), ik_.posture([0.5, -0.3])
+    assert np.allclose(human_arm.contact_position(q_opt), [0.5, -0.3], atol=1e-8) and abs(q_opt[2]) < 1e-9
+    np.testing.assert_allclose(q_opt, q_ik, atol=1e-8)
+    with pytest.raises(UnreachableError, match="not reachable"):
+        opt.posture([5.0, 0.0])
 
 
 def test_batched_system_across_chunks_matches_forward_kinematics_and_finite_differences(human_arm):
