@@ -3,8 +3,8 @@
     .venv/bin/python bench/bench_cbuild.py                      # writes bench/reports/cbuild.md
     .venv/bin/python bench/bench_cbuild.py --sizes 3 7 --robots panda --out /tmp/cbuild.md
 
-For random spatial serial chains (``tests/randomarms.py`` ``spatial_arm(seed=n, n=n)``) and robot
-chains of example-robot-data (``tests/robots.py``), each derived in process with
+For random spatial serial chains (``tests/support/randomarms.py`` ``spatial_arm(seed=n, n=n)``) and robot
+chains of example-robot-data (``tests/support/robots.py``), each derived in process with
 ``impulsekit.modeling.derive.derive``: the C package, built from scratch with ``make -j2`` (gcc,
 the Makefile's default ``-O2``). Every compile goes through bench/cbuild_cc.py, which logs its wall and CPU time,
 so one build gives the package's wall time, its CPU time and each unit's share. Each built shared
@@ -48,14 +48,14 @@ from impulsekit.core.artifact import load_artifact  # noqa: E402
 TARGETS = {7: 10.0, 12: 60.0, "humanoid": 60.0}
 """make wall-time targets on two cores, s (issue 14): 7 and 12 joints, and the 10-DOF humanoid arm."""
 HUMANOID = "g1_arm"
-"""The 10-DOF humanoid arm: Unitree G1's waist and right arm (no talos chain of tests/robots.py has 10 joints)."""
+"""The 10-DOF humanoid arm: Unitree G1's waist and right arm (no talos chain of tests/support/robots.py has 10 joints)."""
 ROBOT_JOINTS = {"panda": 7, HUMANOID: 10}
 
 
 def derive_random(n: int, out: Path) -> Path:
     from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
-    from tests.randomarms import spatial_arm
+    from tests.support.randomarms import spatial_arm
 
     arm = spatial_arm(seed=n, n=n)
     derive(load_spec(arm.urdf_path(), **arm.derive_kwargs()), out, max_joints=None)
@@ -65,7 +65,7 @@ def derive_random(n: int, out: Path) -> Path:
 def derive_robot(label: str, out: Path) -> Path:
     from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
-    from tests.robots import CHAINS, robots_root
+    from tests.support.robots import CHAINS, robots_root
 
     root = robots_root()
     if root is None:
@@ -198,7 +198,7 @@ def report(rows: list[dict], args, per_function: dict | None) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=[3, 6, 7, 9, 12], help="joint counts of the random spatial chains")
-    ap.add_argument("--robots", nargs="*", default=["panda", HUMANOID], help="labels of tests/robots.py CHAINS")
+    ap.add_argument("--robots", nargs="*", default=["panda", HUMANOID], help="labels of tests/support/robots.py CHAINS")
     ap.add_argument("--per-function", type=int, default=12, help="list each unit's compile time at this random chain size")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=BENCH / "reports" / "cbuild.md")

@@ -6,7 +6,7 @@
     .venv/bin/python bench/bench_derive.py --sizes 60 --save big.json          # one size alone ...
     .venv/bin/python bench/bench_derive.py --merge big.json --old-python ...  # ... merged into a full run
 
-Each size is one random spatial serial chain (``tests/randomarms.py`` ``spatial_arm(1, n)``: one
+Each size is one random spatial serial chain (``tests/support/randomarms.py`` ``spatial_arm(1, n)``: one
 prismatic joint, a fixed joint mid-chain, a massless link, a tool link) derived **in process**
 by ``impulsekit.modeling.derive.derive`` in a fresh subprocess per size (so the peak RSS,
 ``resource.getrusage``, is that size's alone); the time excludes the interpreter start and the
@@ -45,7 +45,7 @@ def worker(n: int, out: str) -> None:
     sys.path.insert(0, os.getcwd())
     from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
-    from tests.randomarms import spatial_arm
+    from tests.support.randomarms import spatial_arm
 
     arm = spatial_arm(1, n=n)
     spec = load_spec(arm.urdf_path(), **arm.derive_kwargs())
@@ -74,7 +74,7 @@ def worker(n: int, out: str) -> None:
 
 
 def run(python: str, root: Path, n: int, out: str) -> dict | None:
-    """One size in a fresh subprocess of ``python`` with ``root`` as the working directory (its tests/randomarms.py)."""
+    """One size in a fresh subprocess of ``python`` with ``root`` as the working directory (its tests/support/randomarms.py)."""
     try:
         p = subprocess.run([python, str(Path(__file__).resolve()), "--worker", str(n), "--out", out], cwd=root,
                            capture_output=True, text=True, timeout=TIMEOUT)  # fmt: skip
@@ -133,7 +133,7 @@ def report(new: dict, old: dict, diffs: dict, args, wall: float) -> str:
         f"This file: {time.strftime('%Y-%m-%d %H:%M:%S')}, whole run {wall:.0f} s. Machine: {platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cores, load average at start {', '.join(f'{x:.2f}' for x in args.load)} (shared machine: times are noisy; "
         "old and new of one size run one after the other).", "",
-        "Random spatial serial chains (`tests/randomarms.py` `spatial_arm(1, n)`), `impulsekit.modeling.derive.derive` in process, "
+        "Random spatial serial chains (`tests/support/randomarms.py` `spatial_arm(1, n)`), `impulsekit.modeling.derive.derive` in process, "
         "one fresh subprocess per size and derivation; time without interpreter start and imports; peak RSS of that subprocess.", "",
         "## Targets", "",
         "| target | measured | result |", "|---|---|---|",

@@ -3,7 +3,7 @@
     .venv/bin/python bench/bench_derive_memory.py --old-python ../old/.venv/bin/python       # 30 and 60 joints
     .venv/bin/python bench/bench_derive_memory.py --sizes 40 --variants default,with_p
 
-Each run derives one random spatial serial chain (``tests/randomarms.py`` ``spatial_arm(1, n)``, as
+Each run derives one random spatial serial chain (``tests/support/randomarms.py`` ``spatial_arm(1, n)``, as
 bench/bench_derive.py) with ``impulsekit.modeling.derive.derive(spec, out, max_joints=None)`` in a
 fresh subprocess, which reports its wall and CPU time (after the imports), its peak RSS
 (``getrusage(RUSAGE_SELF).ru_maxrss``, the kernel's high-water mark) and the RSS and high-water
@@ -53,7 +53,7 @@ def worker(n: int, out: str, power: str) -> None:
     sys.path.insert(0, os.getcwd())
     from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
-    from tests.randomarms import spatial_arm
+    from tests.support.randomarms import spatial_arm
 
     arm = spatial_arm(1, n=n)
     spec = load_spec(arm.urdf_path(), **arm.derive_kwargs())
@@ -98,7 +98,7 @@ def report(rows: list[tuple[str, dict]], args, wall: float) -> str:
         f"This file: {time.strftime('%Y-%m-%d %H:%M:%S')}, whole run {wall:.0f} s. Machine: {platform.machine()}, {os.cpu_count()} cores, "
         f"load average at start {', '.join(f'{x:.2f}' for x in args.load)}, at the end {', '.join(f'{x:.2f}' for x in os.getloadavg())} "
         "(a shared machine: wall time includes waiting for a core; CPU time and RSS do not depend on the load).", "",
-        "Random spatial serial chains (`tests/randomarms.py` `spatial_arm(1, n)`), `derive(spec, out, max_joints=None)` in a fresh "
+        "Random spatial serial chains (`tests/support/randomarms.py` `spatial_arm(1, n)`), `derive(spec, out, max_joints=None)` in a fresh "
         "subprocess per run, the variants of one size one after the other. `old`: " + (f"`{args.old_python}`" if args.old_python else "not run")
         + "; `default`: this checkout (P* only up to 30 moving joints); `with_p`: this checkout with `inertia_power=True`.", "",
         "| joints | variant | P* derived | derive s | CPU s | peak RSS MB | instructions | model MB | 2 GB target |", "|---|---|---|---|---|---|---|---|---|",

@@ -3,7 +3,7 @@
     .venv/bin/python bench/bench_impulse_scaling.py            # full run (about 5 minutes; 1.5 more the first time), writes bench/reports/impulse.md
     .venv/bin/python bench/bench_impulse_scaling.py --quick    # fewer repeats and rounds, also writes it
 
-For seeded random spatial chains (``tests/randomarms.py`` ``spatial_arm``: random joint origins,
+For seeded random spatial chains (``tests/support/randomarms.py`` ``spatial_arm``: random joint origins,
 rpy and unit axes, one prismatic joint, a fixed joint and a massless link mid-chain, a fixed
 tool link; n = 3, 6, 7, 9, 12, 15, 20), the planar human arm and the UR5-like arm
 (bench/urdf/), side by side in one run:
@@ -60,7 +60,7 @@ from impulsekit.modeling.spec import load_spec  # noqa: E402
 from impulsekit.modeling.sx.translate import Translator  # noqa: E402
 from impulsekit.modeling.symbolic.kic import SymbolicArm  # noqa: E402
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics  # noqa: E402
-from tests.randomarms import spatial_arm  # noqa: E402
+from tests.support.randomarms import spatial_arm  # noqa: E402
 
 SIZES = (3, 6, 7, 9, 12, 15, 20)
 SEED = 1400  # spatial_arm(SEED + n, n)
@@ -337,7 +337,7 @@ def render(rows: list[dict], args, mach: str, notes: list[str], errors: list[str
             f"M_c = {MASS} kg, direction (0.48, 0.6, 0.64) ((1, 0) for the planar arm). Each program runs up to {r0['rounds']} rounds over the postures",
             f"after 3 warm-up rounds (fewer, at least 5, for a contender slower than {ROUND_BUDGET_S:g} s per run: the direct build at 15-20 joints);",
             f"the programs run {r0['repeats']} times, interleaved. Best round (median of the runs' medians in",
-            "parentheses), ns per impulse. Random chains: `tests/randomarms.py` `spatial_arm(1400 + n, n)` (random origins, rpy and",
+            "parentheses), ns per impulse. Random chains: `tests/support/randomarms.py` `spatial_arm(1400 + n, n)` (random origins, rpy and",
             "axes, one prismatic joint, a fixed joint and a massless link, a fixed tool link carrying the contact).",
             f"Above {args.ldl_max} joints the LDL^T candidate is not built (its symbolic I* takes minutes on this machine; it grows as",
             "n^3 and is already the largest below): ours is then the cheaper recursion, built from the kinematics alone.",

@@ -5,7 +5,7 @@
     .venv/bin/python bench/bench_scaling.py --joints 3,6,12 --timeout 1200 --max-make-joints 12
     .venv/bin/python bench/bench_scaling.py --resume             # reuse the finished rows of bench/scaling_rows.json
 
-For each joint count n, a seeded random spatial serial chain (tests/randomarms.py `spatial_arm`:
+For each joint count n, a seeded random spatial serial chain (tests/support/randomarms.py `spatial_arm`:
 revolute joints with one prismatic, a fixed joint, a massless link and a tool link), then four
 stages, each in its own subprocess with a time limit (``--timeout``; a stage past it is killed and
 written as "> S s", the rest of the row goes on where it can):
@@ -70,7 +70,7 @@ def log(msg: str) -> None:
 
 
 def arm_of(n: int):
-    from tests.randomarms import spatial_arm
+    from tests.support.randomarms import spatial_arm
 
     return spatial_arm(SEED + n, n)
 
@@ -350,7 +350,7 @@ def git(*a: str) -> str:
     return proc.stdout.strip() if proc.returncode == 0 else "unknown"
 
 
-MEASURED_CODE = ["runtime", "modeling", "pyproject.toml", "tests/randomarms.py", "bench/bench_c.py", "bench/run.py", "bench/c"]
+MEASURED_CODE = ["runtime", "modeling", "pyproject.toml", "tests/support/randomarms.py", "bench/bench_c.py", "bench/run.py", "bench/c"]
 """The code measured and the comparators (not the README or figure written, so committing those keeps --resume working)."""
 METHOD = 1
 """How this script measures a row: bump it when a change to the stages above makes old rows incomparable."""

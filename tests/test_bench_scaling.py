@@ -127,7 +127,7 @@ def test_problems_lists_errors_and_disagreements_not_timeouts():
 def test_direct_crba_build_agrees_with_pinocchio(n):
     """The benchmark's comparator (bench/run.py crba_spatial) computes Pinocchio's impulse."""
     pin = pytest.importorskip("pinocchio")
-    from tests.randomarms import spatial_arm
+    from tests.support.randomarms import spatial_arm
 
     sys.path.insert(0, str(BENCH))
     try:

@@ -1,8 +1,8 @@
 """Property-based tests (hypothesis), derandomized so that CI sees the same examples every run.
 
 * Random valid specs derive and agree with an independent model: small spatial serial arms
-  (URDF, :func:`tests.randomarms.spatial_arm`) against Pinocchio, small planar arms (TOML,
-  :func:`tests.randomarms.planar_arm`) against their sympy Lagrangian. Deriving takes about a
+  (URDF, :func:`tests.support.randomarms.spatial_arm`) against Pinocchio, small planar arms (TOML,
+  :func:`tests.support.randomarms.planar_arm`) against their sympy Lagrangian. Deriving takes about a
   second per arm, so these draw few examples (``max_examples=3`` each, ``deadline=None``).
 * Random invalid specs and random byte-level mutations of valid TOML and URDF files end in a
   :class:`SpecError` (or, for a mutation that happens to stay valid, a spec): never another
@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 
 from impulsekit.core.errors import InputError, SingularPostureError, SpecError
 from impulsekit.modeling.spec import load_spec, parse_spec
-from tests.randomarms import PinocchioArm, planar_arm, spatial_arm
+from tests.support.randomarms import PinocchioArm, planar_arm, spatial_arm
 
 FEW = settings(max_examples=3, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 MANY = settings(max_examples=60, deadline=None, derandomize=True)

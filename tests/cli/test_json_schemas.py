@@ -7,19 +7,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from importlib.resources import files
-from pathlib import Path
 
 import jsonschema
 import pytest
-from referencing import Registry, Resource
 
 from impulsekit.cli import build_parser, main
-from impulsekit.core.jsonout import DIGITS, ZERO, json_clean
-
-ROOT = Path(__file__).resolve().parents[2]
-EXAMPLE_FORCES = ROOT / "examples" / "data" / "testbed_soft_optimal.csv"
-SCHEMAS = files("impulsekit") / "schemas"
+from impulsekit.core.jsonout import json_clean
+from tests.support.schemas import EXAMPLE_FORCES, SCHEMAS, check_conventions, command_schema, schema_registry
 
 TINY_SWEEP = ('name = "tiny"\noutput = "tiny.jsonl"\nmaterials = ["soft"]\nspeeds = [0.6]\nrestitution = 0.0\ndirections = [[1, 0]]\n'
               'starts = 2\nwarm_starts = 1\nchunk = 1\n\n[[model]]\nname = "human_arm"\n\n[[region]]\nname = "p"\npoint = [0.5, -0.3]\n')
@@ -40,19 +34,6 @@ COMMANDS = {
 }
 
 
-def _registry() -> Registry:
-    resources = []
-    for f in SCHEMAS.iterdir():
-        if f.name.endswith(".schema.json"):
-            s = json.loads(f.read_text())
-            resources.append((s["$id"], Resource.from_contents(s)))
-    return Registry().with_resources(resources)
-
-
-def _schema(command: str) -> dict:
-    return json.loads((SCHEMAS / f"{command}.schema.json").read_text())
-
-
 def _json_commands() -> list[str]:
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     return sorted(n for n, p in sub.choices.items() if any("--json" in a.option_strings for a in p._actions))
@@ -67,34 +48,9 @@ def test_every_schema_is_a_valid_schema_and_every_json_command_has_one():
         assert (SCHEMAS / f"{c}.schema.json").is_file(), c
 
 
-def _walk(x, path=""):
-    yield path, x
-    if isinstance(x, dict):
-        for k, v in x.items():
-            yield from _walk(v, f"{path}.{k}")
-    elif isinstance(x, list):
-        for i, v in enumerate(x):
-            yield from _walk(v, f"{path}[{i}]")
-
-
-def check_conventions(doc: dict, registry: Registry) -> None:
-    """The family's shared rules, wherever the keys occur."""
-    wp = jsonschema.Draft202012Validator({"$ref": "https://impulsekit.invalid/schemas/common.schema.json#/$defs/workpiece"}, registry=registry)
-    for path, v in _walk(doc):
-        key = path.rsplit(".", 1)[-1]
-        assert key not in ("workpiece_mass", "material", "q"), f"{path}: the workpiece is 'workpiece', a posture 'joints'"
-        if key == "workpiece" and v is not None:
-            wp.validate(v)
-        if key == "joints" and isinstance(v, dict):  # a posture (models lists joint names instead)
-            assert all(isinstance(val, (int, float)) or val in ("inf", "-inf", "nan") for val in v.values()), path
-        if isinstance(v, float):
-            assert v == 0.0 or abs(v) >= ZERO, f"{path}: {v!r} is zero to working precision"
-            assert len(repr(v).lstrip("-").replace(".", "").split("e")[0].strip("0")) <= DIGITS + 1, f"{path}: {v!r} carries float noise"
-
-
 @pytest.fixture(scope="module")
 def registry():
-    return _registry()
+    return schema_registry()
 
 
 @pytest.mark.parametrize("command", [c for c in COMMANDS if c != "paper"])  # paper: tests/runtime/studies/test_paper.py, on its one run
@@ -106,12 +62,12 @@ def test_json_output_follows_its_schema(command, tmp_path, capsys, registry):
     out = capsys.readouterr().out
     assert code == 0
     doc = json.loads(out)
-    jsonschema.Draft202012Validator(_schema(command), registry=registry).validate(doc)
+    jsonschema.Draft202012Validator(command_schema(command), registry=registry).validate(doc)
     check_conventions(doc, registry)
 
 
 def test_a_json_schema_rejects_the_old_shapes(registry):
-    v = jsonschema.Draft202012Validator(_schema("impulse"), registry=registry)
+    v = jsonschema.Draft202012Validator(command_schema("impulse"), registry=registry)
     good = {"model": "m", "joints": {"a": 0.1}, "limits_checked": True, "direction": [1.0, 0.0], "speed_m_s": 0.6,
             "workpiece": {"name": "soft", "mass_kg": 0.35}, "restitution": 0.0, "impulse_Ns": 0.1, "impulse_vector_Ns": [-0.1, 0.0],
             "arm_effective_mass_kg": 1.0, "velocity_jump": {"a": 0.2}, "contact_point_m": [0.5, 0.0], "singular": False, "units": {}}

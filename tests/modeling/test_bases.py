@@ -2,7 +2,7 @@
 
 Three models, each derived once per module in process (casadi functions in memory, no C):
 
-* ``random_floating``: a seeded random spatial chain (``tests/randomarms.py``) whose root link
+* ``random_floating``: a seeded random spatial chain (``tests/support/randomarms.py``) whose root link
   hangs from a ``<joint type="floating">`` in the URDF; Pinocchio parses the same text (its
   URDF reader makes the floating joint a free flyer);
 * ``mobile_planar``: another random chain on a TOML chain with ``base = { type = "planar" }``
@@ -31,8 +31,8 @@ import re
 import numpy as np
 import pytest
 
-from tests import randomarms as ra
-from tests import robots
+from tests.support import randomarms as ra
+from tests.support import robots
 
 pin = pytest.importorskip("pinocchio")
 

@@ -19,7 +19,7 @@ from impulsekit.assembly import Assembler
 from impulsekit.core.errors import SpecError
 from impulsekit.modeling.derive import derive
 from impulsekit.modeling.spec import load_spec, parse_spec
-from tests import randomarms as ra
+from tests.support import randomarms as ra
 
 SPECS = Path(__file__).resolve().parents[2] / "modeling" / "specs"
 PLANAR = ["five_bar", "dual_arm", "rrr3"]

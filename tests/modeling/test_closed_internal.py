@@ -1,7 +1,7 @@
 """Closed chains' internal impulses (issue 13) against a Lagrange-multiplier impact solve on Pinocchio's full model.
 
 The reference is written here from Pinocchio's full-coordinate model of the spec's chains
-(tests/pinspec.py): the joint-space inertia M, the contact Jacobian J and the closure
+(tests/support/pinspec.py): the joint-space inertia M, the contact Jacobian J and the closure
 Jacobian A = J_a - J_b of the frames each closure joins; the impact solve
 ``[M -A^T -J^T n; A 0 0; n^T J 0 1/M_c] [dphi'; Lambda; f] = [0; 0; -(1+e) v.n]`` gives the
 closure impulses Lambda (on frame a; frame b receives -Lambda) and the contact impulse f n;
@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 import impulsekit as ik
-from tests.pinspec import SpecModel
+from tests.support.numerics import impact_solve
+from tests.support.pinspec import SpecModel
 
 pin = pytest.importorskip("pinocchio")
 
@@ -30,19 +31,6 @@ def closure_jacobian(sm: SpecModel, data: dict, trans: list[int], rot: list[int]
         d = sm.jacobian(f"closure{i}a") - sm.jacobian(f"closure{i}b")
         rows += [d[r] for r in trans] + ([d[3 + r] for r in rot] if cl["type"] == "weld" else [])
     return np.array(rows)
-
-
-def impact_solve(M, A, J, n, speed, e, mc) -> tuple[np.ndarray, np.ndarray, float]:
-    """(dphi', Lambda, f): the Lagrange-multiplier solve of the impact, with the chip as a body."""
-    N, k = M.shape[0], A.shape[0]
-    K = np.zeros((N + k + 1, N + k + 1))
-    K[:N, :N], K[:N, N:N + k], K[:N, -1] = M, -A.T, -(J.T @ n)
-    K[N:N + k, :N] = A
-    K[-1, :N], K[-1, -1] = n @ J, 1.0 / mc
-    rhs = np.zeros(N + k + 1)
-    rhs[-1] = -(1 + e) * speed
-    sol = np.linalg.solve(K, rhs)
-    return sol[:N], sol[N:N + k], float(sol[-1])
 
 
 def lifted(v: np.ndarray, rows: list[int]) -> np.ndarray:

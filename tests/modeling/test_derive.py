@@ -259,7 +259,7 @@ def test_contact_point_no_joint_moves_is_a_spec_error(tmp_path, capsys):
 def test_max_joints_refuses_a_long_chain_up_front(tmp_path, capsys):
     from impulsekit.modeling.derive import DEFAULT_MAX_JOINTS, derive
     from impulsekit.modeling.spec import load_spec
-    from tests.randomarms import planar_arm
+    from tests.support.randomarms import planar_arm
 
     assert DEFAULT_MAX_JOINTS == 40
     n = DEFAULT_MAX_JOINTS + 20

@@ -59,7 +59,7 @@ def test_toml_key_parses_and_is_hashed_only_when_set(tmp_path):
 
 
 def test_default_follows_the_moving_joint_count(monkeypatch):
-    from tests.randomarms import spatial_arm
+    from tests.support.randomarms import spatial_arm
 
     for n in (spec_types.INERTIA_POWER_MAX_JOINTS, spec_types.INERTIA_POWER_MAX_JOINTS + 1):
         arm = spatial_arm(1, n=n)

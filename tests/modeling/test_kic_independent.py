@@ -5,7 +5,7 @@ Nothing here reuses ``modeling/symbolic/`` (kinematics, dynamics, impulse) to pr
 * spatial arms (URDF, 4 to 7 joints, revolute and prismatic, fixed joints, a massless link)
   against Pinocchio's CRBA, frame kinematics, generalized gravity, RNEA and ABA;
 * planar arms (inline TOML) against a Lagrangian written directly in sympy
-  (``tests/randomarms.py``: T = sum 1/2 m |c'|^2 + 1/2 Izz w^2, M = d^2 T / dqd^2);
+  (``tests/support/randomarms.py``: T = sum 1/2 m |c'|^2 + 1/2 Izz w^2, M = d^2 T / dqd^2);
 * P* against the Christoffel symbols of M (exact derivatives from Pinocchio's RNEA
   derivatives or from sympy, and finite differences of the generated ``inertia``);
 * the second-order KIC against finite differences and Pinocchio's classical acceleration;
@@ -21,31 +21,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tests import randomarms as ra
+from tests.support import randomarms as ra
+from tests.support.numerics import assert_close, christoffel, stencil
 
 N_POSTURES = 4
-
-
-def assert_close(got, want, rtol: float, what: str, atol: float = 0.0) -> None:
-    """max |got - want| <= rtol * max |want| + atol, with a message that says what differed."""
-    got, want = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
-    assert got.shape == want.shape, f"{what}: shape {got.shape}, expected {want.shape}"
-    err = float(np.max(np.abs(got - want))) if got.size else 0.0
-    scale = float(np.max(np.abs(want))) if want.size else 0.0
-    assert err <= rtol * scale + atol, (
-        f"{what}: max abs error {err:.3e} exceeds {rtol:.0e} x {scale:.3e} (+{atol:.0e})\ngot\n{got}\nexpected\n{want}"
-    )
-
-
-def stencil(f, x0, direction, h):
-    """4th-order central difference of f along direction at x0: d/dt f(x0 + t direction) at t = 0."""
-    d = np.asarray(direction, dtype=float)
-    return (-f(x0 + 2 * h * d) + 8 * f(x0 + h * d) - 8 * f(x0 - h * d) + f(x0 - 2 * h * d)) / (12 * h)
-
-
-def christoffel(dm: np.ndarray) -> np.ndarray:
-    """Gamma_jkl = 1/2 (dM_jk/dq_l + dM_jl/dq_k - dM_kl/dq_j) from dm[j, k, l] = dM_jk / dq_l."""
-    return 0.5 * (dm + np.transpose(dm, (0, 2, 1)) - np.transpose(dm, (2, 0, 1)))
 
 
 # ----------------------------------------------------------------------------- fixtures

@@ -17,7 +17,7 @@ import impulsekit as ik
 from impulsekit.core.errors import SpecError
 from impulsekit.modeling.derive import derive
 from impulsekit.modeling.spec import load_spec, parse_spec
-from tests.pinspec import SpecModel
+from tests.support.pinspec import SpecModel
 
 pin = pytest.importorskip("pinocchio")
 
@@ -189,7 +189,7 @@ def test_internal_impulses_of_a_mimic_chain_equal_the_lagrange_multiplier_solve(
     joints' reactions, and its joint impulses are A^T Lambda: Lambda at the mimic joint, -k Lambda
     at the joint it follows, zero elsewhere.
     """
-    from tests.modeling.test_closed_internal import impact_solve
+    from tests.support.numerics import impact_solve
 
     urdf, _, model = chain
     pm = pin.buildModelFromUrdf(str(urdf))

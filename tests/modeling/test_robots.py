@@ -1,6 +1,6 @@
 """Real robots from ``example-robot-data`` (issue 13, defects 1-8) against Pinocchio on the same URDF.
 
-A representative subset is derived once per module, in process (``tests/robots.py``: the URDF
+A representative subset is derived once per module, in process (``tests/support/robots.py``: the URDF
 read as ``impulsekit derive URDF --tip TIP`` reads it, casadi functions in memory, no C):
 UR5 (zero-mass frames, a contact link that picks the branch), Panda (zero mass, the mimic
 finger locked), the Talos left arm and SO-101 (point-mass and slender-rod inertias, a gripper
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests import robots
+from tests.support import robots
 
 ROOT = robots.robots_root()
 pytestmark = pytest.mark.skipif(ROOT is None, reason="example-robot-data is not installed (test extra)")

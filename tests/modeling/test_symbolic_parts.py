@@ -23,7 +23,7 @@ from impulsekit.modeling.spec import load_spec
 from impulsekit.modeling.symbolic.constraints import closure_constraints
 from impulsekit.modeling.symbolic.dynamics import body_sums
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, num
-from tests import randomarms as ra
+from tests.support import randomarms as ra
 
 SPECS = Path(__file__).resolve().parents[2] / "modeling" / "specs"
 

@@ -24,7 +24,7 @@ from impulsekit.modeling.spec import load_spec
 from impulsekit.modeling.sx.closure import validate_closure
 from impulsekit.modeling.sx.functions import closure_functions, function_table
 from impulsekit.modeling.symbolic.kic import SymbolicArm
-from tests import treearms
+from tests.support import treearms
 
 pin = pytest.importorskip("pinocchio")
 

@@ -1,6 +1,6 @@
 """Trees of chains (issue 13): a torso with two arms based on its chest link, against Pinocchio's model of the same tree.
 
-The spec is written from seeded random numbers (``tests/treearms.py``), and so is the URDF
+The spec is written from seeded random numbers (``tests/support/treearms.py``), and so is the URDF
 Pinocchio reads (``buildModelFromUrdf`` of the whole tree): joint-space inertia, inertia
 power (through the inverse dynamics against ``rnea``), contact Jacobian, gravity, impulse,
 internal impulses (``rnea`` with the velocity jump as acceleration and the contact impulse as
@@ -19,7 +19,7 @@ import pytest
 from impulsekit.modeling.spec import load_spec, parse_spec
 from impulsekit.modeling.sx.functions import build_functions
 from impulsekit.modeling.symbolic.kic import SymbolicArm
-from tests import treearms
+from tests.support import treearms
 
 pin = pytest.importorskip("pinocchio")
 

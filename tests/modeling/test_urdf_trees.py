@@ -23,7 +23,7 @@ from impulsekit.core.errors import SpecError
 from impulsekit.modeling.spec import load_spec, parse_spec
 from impulsekit.modeling.sx.functions import build_functions
 from impulsekit.modeling.symbolic.kic import SymbolicArm
-from tests import robots
+from tests.support import robots
 
 ROOT = robots.robots_root()
 pytestmark = pytest.mark.skipif(ROOT is None, reason="example-robot-data is not installed (test extra)")

@@ -18,20 +18,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tests import randomarms as ra
+from tests.support import randomarms as ra
+from tests.support.numerics import assert_close
 
 RESTITUTIONS = (0.0, 0.4, 1.0)
 WORKPIECE_MASSES = (0.35, 2.0, math.inf)
-
-
-def assert_close(got, want, rtol: float, what: str, atol: float = 0.0) -> None:
-    got, want = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
-    assert got.shape == want.shape, f"{what}: shape {got.shape}, expected {want.shape}"
-    err = float(np.max(np.abs(got - want))) if got.size else 0.0
-    scale = float(np.max(np.abs(want))) if want.size else 0.0
-    assert err <= rtol * scale + atol, (
-        f"{what}: max abs error {err:.3e} exceeds {rtol:.0e} x {scale:.3e} (+{atol:.0e})\ngot\n{got}\nexpected\n{want}"
-    )
 
 
 def kkt_impact(inertia, jac, n, qd, object_speed, workpiece_mass, restitution):

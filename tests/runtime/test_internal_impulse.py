@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests import randomarms as ra
+from tests.support import randomarms as ra
 
 pin = pytest.importorskip("pinocchio")
 

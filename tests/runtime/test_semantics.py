@@ -247,7 +247,7 @@ def test_an_infeasible_result_says_why_once(capsys):
 
 def test_synthetic_force_data_is_labelled_synthetic(tmp_path, capsys):
     from impulsekit.experiment import read_forces
-    from tests.cli.test_json_schemas import EXAMPLE_FORCES
+    from tests.support.schemas import EXAMPLE_FORCES
 
     assert read_forces(EXAMPLE_FORCES).kind == "synthetic"
     code, out, err = cli(capsys, "experiment", "testbed", str(EXAMPLE_FORCES), "--stroke", "y=-0.25")

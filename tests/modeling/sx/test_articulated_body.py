@@ -25,8 +25,8 @@ from impulsekit.modeling.sx import articulated_world as articulated
 from impulsekit.modeling.sx import spatial_algebra
 from impulsekit.modeling.sx.translate import Translator
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics
-from tests import randomarms as ra
-from tests import treearms
+from tests.support import randomarms as ra
+from tests.support import treearms
 
 pin = pytest.importorskip("pinocchio")
 TOL = 1e-10

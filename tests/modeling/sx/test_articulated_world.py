@@ -3,7 +3,7 @@
 * Pinocchio: ``n^T J M^-1 J^T n`` and ``M^-1 J^T d`` from ``crba`` and the contact frame's
   Jacobian, on seeded random spatial chains of 3 to 20 joints (revolute and prismatic joints,
   fixed joints, massless links, a contact on a middle link with bodies outboard of it).
-* The sympy Lagrangian of random planar arms (tests/randomarms.py), I* and G differentiated by sympy.
+* The sympy Lagrangian of random planar arms (tests/support/randomarms.py), I* and G differentiated by sympy.
 * The LDL^T form the derive also builds (same symbolic model, the explicit I*): every output of
   ``impulse``, ``impulse_vector`` and ``effective_mass`` agrees, and the cheaper form is chosen.
 
@@ -24,7 +24,7 @@ from impulsekit.modeling.spec import load_spec
 from impulsekit.modeling.sx import articulated_world as articulated
 from impulsekit.modeling.sx.translate import Translator
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics
-from tests import randomarms as ra
+from tests.support import randomarms as ra
 
 TOL = 1e-10
 

@@ -26,8 +26,8 @@ from impulsekit.modeling.spec import load_spec
 from impulsekit.modeling.sx.inertia_power import inertia_power_sx, translate_terms, velocity_terms_sx
 from impulsekit.modeling.sx.translate import Translator
 from impulsekit.modeling.symbolic.kic import SymbolicArm
-from tests import randomarms as ra
-from tests.modeling.test_kic_independent import assert_close, christoffel, stencil
+from tests.support import randomarms as ra
+from tests.support.numerics import assert_close, christoffel, stencil
 
 SPECS = Path(__file__).resolve().parents[3] / "modeling" / "specs"
 CASES = dict(ra.SPATIAL_CASES, spatial8=dict(seed=104, n=8, prismatic=1, fixed=True, massless=True, tool=True))

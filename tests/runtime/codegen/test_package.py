@@ -205,7 +205,7 @@ def test_make_j2_compiles_each_unit_once_and_builds_everything(tmp_path):
 def test_one_function_builds_alone_and_agrees_with_casadi_and_pinocchio(derive_spec, tmp_path):
     """`make impulse` compiles the common unit and the impulse's only; a program linked against
     lib<prefix>_impulse.a alone gives casadi's and Pinocchio's impulse on a random spatial chain."""
-    from tests import randomarms as ra
+    from tests.support import randomarms as ra
 
     arm = ra.spatial_arm(**ra.SPATIAL_CASES["spatial4"])
     model = derive_spec(arm.urdf_path(), **arm.derive_kwargs())

@@ -34,11 +34,11 @@ def test_json_output_follows_its_schema(paper_out):
     """`paper --json` as tests/cli/test_json_schemas.py checks every other command (it runs here, on this module's run)."""
     import jsonschema
 
-    from tests.cli.test_json_schemas import _registry, _schema, check_conventions
+    from tests.support.schemas import check_conventions, command_schema, schema_registry
 
     doc = json.loads((paper_out / "stdout.json").read_text())
-    registry = _registry()
-    jsonschema.Draft202012Validator(_schema("paper"), registry=registry).validate(doc)
+    registry = schema_registry()
+    jsonschema.Draft202012Validator(command_schema("paper"), registry=registry).validate(doc)
     check_conventions(doc, registry)
     summary = json.loads((paper_out / "summary.json").read_text())
     assert doc["summary"] == str(paper_out / "summary.json") and doc["findings"] == json.loads(json.dumps(summary["findings"]))

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.randomarms import rpy_matrix
+from tests.support.randomarms import rpy_matrix
 
 
 def _inertia(raw, planar: bool) -> np.ndarray:

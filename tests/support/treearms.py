@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tests.randomarms import fmt, random_inertia, random_unit, rpy_matrix, write
+from tests.support.randomarms import fmt, random_inertia, random_unit, rpy_matrix, write
 
 
 def rpy_of(r: np.ndarray) -> tuple[float, float, float]:
