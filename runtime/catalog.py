@@ -5,8 +5,10 @@ A name is looked up, in order, in each folder of ``$IMPULSEKIT_PATH`` (separated
 (``impulsekit.generated``, found through the package itself, so a folder of the working
 directory can never shadow them). The first folder holding ``<name>/manifest.json`` wins.
 Nothing here reads more than the existence of ``manifest.json``; verification is
-:func:`impulsekit.core.artifact.read_manifest`'s job. A model folder that is missing because a
-derive was killed while replacing it is put back first (:func:`impulsekit.core.atomic.recover`).
+:func:`impulsekit.core.artifact.read_manifest`'s job. Looking up never moves or removes
+anything: a model folder that is missing because a derive was killed while replacing it is an
+error naming where the previous model lies (the next derive into it puts it back,
+:func:`impulsekit.core.atomic.recover`).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from importlib import resources
 from pathlib import Path
 
 from impulsekit.core.artifact import MANIFEST
-from impulsekit.core.atomic import recover
+from impulsekit.core.atomic import interrupted
 from impulsekit.core.errors import ArtifactError
 
 ENV_PATH = "IMPULSEKIT_PATH"
@@ -109,12 +111,15 @@ def visible_models() -> list[Found]:
 
 
 def _present(folder: Path) -> bool:
-    """Whether ``folder`` holds a model, after settling a derive killed while replacing it
-    (:func:`impulsekit.core.atomic.recover`: the old model is put back, leftovers removed)."""
+    """Whether ``folder`` holds a model; a model hidden by a derive killed mid-swap is an error
+    naming where the previous one lies (loading reads, it never moves or removes anything)."""
     if (folder / MANIFEST).is_file():
         return True
-    recover(folder)  # one listdir when nothing was left behind
-    return (folder / MANIFEST).is_file()
+    aside = interrupted(folder)  # one listdir when nothing was left behind
+    if aside is not None:
+        raise ArtifactError(f"{folder}: missing: a derive into it was killed while replacing it, and the previous model is in "
+                            f"{aside}; the next `impulsekit derive ... --out {folder}` puts it back first (or move it back yourself)")
+    return False
 
 
 def resolve(name_or_path: str | os.PathLike) -> Path:

@@ -1,21 +1,35 @@
 """Atomic, recoverable directory writes: fill a hidden sibling, then swap it into place.
 
 Used by ``impulsekit derive`` (a model folder) and ``impulsekit export-c`` (a C package). Beside
-the destination ``DIR`` a writer makes only these names, each carrying its process id::
+the destination ``DIR`` a writer makes only these names, each carrying its process id and a
+random token::
 
-    .DIR.new.PID.XXXXXXXX   the folder being filled; removed on any failure
-    .DIR.old.PID            the previous DIR, moved aside during the swap; removed after it
+    .DIR.new.PID.TOKEN   the folder being filled; removed on any failure
+    .DIR.old.PID.TOKEN   the previous DIR, moved aside during the swap; removed after it
 
-The swap is two renames (``DIR -> .DIR.old.PID``, ``.DIR.new.PID.X -> DIR``) and the removal of
-the old folder. A writer killed at any moment (SIGKILL, power loss on a journaling file system)
-leaves DIR as the old folder or the new one, or, between the two renames, no DIR and the old one
-under ``.DIR.old.PID``. :func:`recover` (run by every write before it starts, and by model
-loading when a model folder is missing) settles what dead writers left:
+and each of them holds a marker file, ``.impulsekit-writer``, whose JSON names the same pid,
+token and role: the proof that the folder is a writer's own. The marker is written before the
+folder takes its name (into the staging folder as soon as it is made, into DIR just before DIR
+is moved aside) and taken out once the folder is DIR again.
 
-* ``.DIR.old.PID`` with no DIR: the kill fell between the renames; the old folder is put back
-  (rolled back: the new one was never in place);
-* ``.DIR.old.PID`` beside DIR: the swap had finished; the old folder is removed;
-* ``.DIR.new.PID.*``: an unfinished fill; removed.
+The swap is two renames (``DIR -> .DIR.old.PID.TOKEN``, ``.DIR.new.PID.TOKEN -> DIR``) and the
+removal of the old folder. A writer killed at any moment (SIGKILL, power loss on a journaling
+file system) leaves DIR as the old folder or the new one, or, between the two renames, no DIR
+and the old one aside. :func:`recover`, run by a command that writes DIR before it starts (and
+by nothing that only reads), settles what dead writers left:
+
+* ``.DIR.old.PID.TOKEN`` with no DIR: the kill fell between the renames; the old folder is put
+  back (rolled back: the new one was never in place);
+* ``.DIR.old.PID.TOKEN`` beside DIR: the swap had finished; the old folder is removed;
+* ``.DIR.new.PID.TOKEN``: an unfinished fill; removed;
+* a marker left in DIR itself (killed just before moving DIR aside, or just after the new
+  folder became DIR): removed.
+
+Only a leftover that proves to be a writer's is touched: a folder (not a symbolic link) whose
+marker names its pid, token and role. Anything else that merely looks like one (``.DIR.old.2019``
+made by hand, a marker with another token) is left alone with a notice. Loading a model never
+settles anything: a model folder missing because its writer was killed mid-swap is reported
+with where the previous model lies.
 
 A process counts as dead when ``kill(PID, 0)`` says no such process; names of live processes
 belong to a writer at work and are left alone, and a second writer into the same DIR is refused
@@ -32,11 +46,12 @@ that long between the two renames, so that a test can kill a writer inside the s
 from __future__ import annotations
 
 import errno
+import json
 import logging
 import os
 import re
+import secrets
 import shutil
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -59,8 +74,37 @@ _ACTIVE: set[str] = set()  # names this process is using now (its pid is alive, 
 _ACTIVE_LOCK = threading.Lock()
 
 
+MARKER = ".impulsekit-writer"
+"""The file in a writer's staging or moved-aside folder that proves the folder is its own."""
+
+
 def _pattern(name: str) -> re.Pattern:
-    return re.compile(rf"^\.{re.escape(name)}\.(?:new\.(?P<npid>\d+)\..+|old\.(?P<opid>\d+))$")
+    return re.compile(rf"^\.{re.escape(name)}\.(?P<role>new|old)\.(?P<pid>\d+)\.(?P<token>[0-9a-f]{{16}})$")
+
+
+def _write_marker(folder: Path, role: str, pid: int, token: str) -> None:
+    text = json.dumps({"writer": "impulsekit", "role": role, "pid": pid, "token": token})
+    fd = os.open(folder / MARKER, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+
+
+def _marker(folder: Path) -> dict | None:
+    """The marker in ``folder`` (a real folder, a regular marker file), or None."""
+    path = folder / MARKER
+    try:
+        if folder.is_symlink() or not folder.is_dir() or path.is_symlink() or not path.is_file() or path.stat().st_size > 4096:
+            return None
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) and doc.get("writer") == "impulsekit" else None
+
+
+def _owns(path: Path, role: str, pid: int, token: str) -> bool:
+    """Whether ``path`` proves to be the ``role`` folder of writer ``pid`` with ``token``."""
+    m = _marker(path)
+    return m is not None and m.get("role") == role and m.get("pid") == pid and m.get("token") == token
 
 
 def _alive(pid: int) -> bool:
@@ -97,8 +141,10 @@ def _locked(folder: Path) -> Iterator[None]:
         os.close(fd)  # releases the lock
 
 
-def _leftovers(out: Path) -> list[tuple[Path, str, int]]:
-    """``(path, "new" | "old", pid)`` for every writer's name beside ``out``."""
+def _leftovers(out: Path) -> list[tuple[Path, str, int, str]]:
+    """``(path, "new" | "old", pid, token)`` for every name beside ``out`` shaped as a writer's.
+
+    The shape alone proves nothing: :func:`_owns` checks the marker before anything is touched."""
     pat = _pattern(out.name)
     found = []
     try:
@@ -108,9 +154,15 @@ def _leftovers(out: Path) -> list[tuple[Path, str, int]]:
     for name in sorted(names):
         m = pat.match(name)
         if m:
-            kind = "new" if m.group("npid") else "old"
-            found.append((out.parent / name, kind, int(m.group("npid") or m.group("opid"))))
+            found.append((out.parent / name, m.group("role"), int(m.group("pid")), m.group("token")))
     return found
+
+
+def _stray_marker(out: Path) -> bool:
+    """A dead writer's marker inside ``out`` itself: killed after marking DIR and before moving it
+    aside, or after the new folder became DIR and before its marker was taken out."""
+    m = _marker(out) if not out.is_symlink() else None
+    return m is not None and m.get("role") in ("old", "new") and isinstance(m.get("pid"), int) and _stale(out, m["pid"])
 
 
 def _settle(out: Path) -> list[int]:
@@ -118,20 +170,23 @@ def _settle(out: Path) -> list[int]:
 
     Returns the pids of live processes filling a staging folder for ``out``."""
     live = []
-    for path, kind, pid in _leftovers(out):
+    for path, kind, pid, token in _leftovers(out):
         if not _stale(path, pid):
             if kind == "new":
                 live.append(pid)
             continue
-        if path.is_symlink() or not path.is_dir():  # never a writer's: e.g. a file an older version hid; left alone
-            log.warning("%s: leaving %s alone (not a folder a writer made)", out, path.name)
+        if not _owns(path, kind, pid, token):  # shaped like a writer's name, but not proven one: never touched
+            log.warning("%s: leaving %s alone (not a folder impulsekit made: no matching %s)", out, path.name, MARKER)
             continue
         if kind == "old" and not os.path.lexists(out):
             log.warning("%s: rolling back the interrupted replace of process %d", out, pid)
             path.rename(out)
+            (out / MARKER).unlink()
         else:
             log.info("%s: removing %s left by process %d", out, path.name, pid)
             shutil.rmtree(path)
+    if _stray_marker(out):
+        (out / MARKER).unlink()
     return live
 
 
@@ -152,18 +207,42 @@ def recover(out_dir: str | os.PathLike, strict: bool = False) -> bool:
         True when something was rolled back or removed.
     """
     out = Path(out_dir)
-    if not out.name or not _leftovers(out):  # the common case: nothing to do, no lock taken
+    if not out.name or (not _leftovers(out) and not _stray_marker(out)):  # the common case: nothing to do, no lock taken
         return False
     try:
         with _locked(out.parent):
-            before = _leftovers(out)
+            before = len(_leftovers(out)) + _stray_marker(out)
             _settle(out)
-            return len(_leftovers(out)) < len(before)
+            return len(_leftovers(out)) + _stray_marker(out) < before
     except OSError as exc:
         if strict:
             raise OutputError(f"{out}: cannot settle an interrupted write beside it: {exc.strerror or exc}") from None
         log.warning("%s: cannot settle an interrupted write beside it: %s", out, exc)
         return False
+
+
+def interrupted(out_dir: str | os.PathLike) -> Path | None:
+    """The previous ``out_dir`` a killed writer left aside, when ``out_dir`` itself is missing.
+
+    Read-only: nothing is moved (a command that only reads reports it; the next write settles it).
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        The destination folder.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The ``.DIR.old.PID.TOKEN`` folder of a dead writer that proves to be its own, or None.
+    """
+    out = Path(out_dir)
+    if not out.name or os.path.lexists(out):
+        return None
+    for path, kind, pid, token in _leftovers(out):
+        if kind == "old" and _stale(path, pid) and _owns(path, kind, pid, token):
+            return path
+    return None
 
 
 def check_destination(out_dir: str | os.PathLike) -> Path:
@@ -250,15 +329,18 @@ def atomic_directory(out_dir: str | os.PathLike, check: Callable[[Path], None] |
                 raise OutputError(f"{out}: another process (pid {live[0]}) is writing it; try again when it has finished (not touched)")
             if check is not None:
                 check(out)
-            tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new.{os.getpid()}.", dir=out.parent))
+            token = secrets.token_hex(8)
+            tmp = out.with_name(f".{out.name}.new.{os.getpid()}.{token}")
             with _ACTIVE_LOCK:
                 _ACTIVE.add(str(tmp))
+            os.mkdir(tmp, 0o700)
+            _write_marker(tmp, "new", os.getpid(), token)
     except OSError as exc:
         raise _fail(out, exc, existed) from None
     try:
         yield tmp
         os.chmod(tmp, 0o755)
-        _swap(out, tmp, check)
+        _swap(out, tmp, check, token)
     except OSError as exc:
         raise _fail(out, exc, existed) from None
     finally:
@@ -268,34 +350,39 @@ def atomic_directory(out_dir: str | os.PathLike, check: Callable[[Path], None] |
             _ACTIVE.discard(str(tmp))
 
 
-def _swap(out: Path, tmp: Path, check: Callable[[Path], None] | None) -> None:
+def _swap(out: Path, tmp: Path, check: Callable[[Path], None] | None, token: str) -> None:
     """Move ``tmp`` into place at ``out`` (the previous ``out``, if any, aside and then removed)."""
-    old = out.with_name(f".{out.name}.old.{os.getpid()}")
+    old = out.with_name(f".{out.name}.old.{os.getpid()}.{token}")
     with _ACTIVE_LOCK:
         _ACTIVE.add(str(old))
     try:
-        _rename_into_place(out, tmp, old, check)
+        _rename_into_place(out, tmp, old, check, token)
     finally:
         with _ACTIVE_LOCK:
             _ACTIVE.discard(str(old))
 
 
-def _rename_into_place(out: Path, tmp: Path, old: Path, check: Callable[[Path], None] | None) -> None:
+def _rename_into_place(out: Path, tmp: Path, old: Path, check: Callable[[Path], None] | None, token: str) -> None:
     with _locked(out.parent):
         if check is not None:
             check(out)
-        moved = False
+        moved = marked = False
         try:
             if os.path.lexists(out):
+                _write_marker(out, "old", os.getpid(), token)  # DIR proves to be ours once it is aside
+                marked = True
                 out.rename(old)
                 moved = True
             pause = os.environ.get(SWAP_PAUSE_ENV)
             if pause:
                 time.sleep(float(pause))
             tmp.rename(out)
+            (out / MARKER).unlink()  # the new DIR keeps nothing of the writer's (killed just before: recover removes it)
         except BaseException as exc:  # an error or Ctrl-C inside the window: put the old one back now
             if moved:
                 old.rename(out)
+            if marked:
+                (out / MARKER).unlink(missing_ok=True)
             if isinstance(exc, OSError) and exc.errno in (errno.ENOTEMPTY, errno.EEXIST):
                 raise OutputError(f"{out}: another process wrote it at the same moment; try again (not replaced)") from None
             raise

@@ -30,7 +30,7 @@ import pytest
 import impulsekit as ik
 from impulsekit.cli import main
 from impulsekit.core import atomic
-from impulsekit.core.errors import OutputError, SpecError
+from impulsekit.core.errors import ArtifactError, OutputError, SpecError
 
 ROOT = Path(__file__).resolve().parents[2]
 TESTBED = ROOT / "modeling" / "specs" / "testbed.toml"
@@ -210,8 +210,7 @@ def test_a_second_writer_is_refused_while_the_first_is_live(tmp_path, capsys, mo
     out = tmp_path / "m"
     writer = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
-        staging = tmp_path / f".m.new.{writer.pid}.abcd1234"  # what a live derive's fill looks like
-        staging.mkdir()
+        staging = _writer_leftover(tmp_path, "m", "new", writer.pid, "abcd1234abcd1234")  # what a live derive's fill looks like
         rc, _, err = cli(capsys, str(TESTBED), "--out", str(out), "--quiet")
         assert rc == 2
         assert f"m: another process (pid {writer.pid}) is writing it; try again when it has finished" in one_line(err)
@@ -319,39 +318,103 @@ def test_progress_rewrites_one_line_on_a_terminal(tmp_path, monkeypatch):
 # ----------------------------------------------------------------------------- defect 7: recovery of what a killed writer left
 
 
+def _writer_leftover(parent: Path, name: str, role: str, pid: int, token: str = "0123456789abcdef", marker: dict | None = None) -> Path:
+    """A folder as a writer ``pid`` leaves it: ``.NAME.ROLE.PID.TOKEN`` holding its marker."""
+    path = parent / f".{name}.{role}.{pid}.{token}"
+    path.mkdir()
+    doc = {"writer": "impulsekit", "role": role, "pid": pid, "token": token} if marker is None else marker
+    (path / atomic.MARKER).write_text(json.dumps(doc))
+    return path
+
+
 def test_recover_rolls_back_or_finishes_a_dead_writers_swap(tmp_path):
     pid = dead_pid()
     out = tmp_path / "m"
-    (tmp_path / f".m.old.{pid}").mkdir()  # killed between the renames: no m, the old model aside
-    (tmp_path / f".m.old.{pid}" / "manifest.json").write_text("old")
-    (tmp_path / f".m.new.{pid}.x1y2z3").mkdir()  # and its unfinished fill
+    old = _writer_leftover(tmp_path, "m", "old", pid)  # killed between the renames: no m, the old model aside
+    (old / "manifest.json").write_text("old")
+    _writer_leftover(tmp_path, "m", "new", pid, "fedcba9876543210")  # and its unfinished fill
     assert atomic.recover(out)
     assert (out / "manifest.json").read_text() == "old" and hidden(tmp_path) == []
-    (tmp_path / f".m.old.{pid}").mkdir()  # killed while removing the old folder: the swap had finished
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json"]  # the marker went with the roll-back
+    _writer_leftover(tmp_path, "m", "old", pid)  # killed while removing the old folder: the swap had finished
     assert atomic.recover(out)
     assert (out / "manifest.json").read_text() == "old" and hidden(tmp_path) == []
-    (tmp_path / f".m.old.{pid}").write_text("a user's file an older version hid here")  # not a folder: never removed
-    assert not atomic.recover(out) and (tmp_path / f".m.old.{pid}").is_file()
-    (tmp_path / f".m.old.{pid}").unlink()
-    live = tmp_path / f".m.new.{os.getppid()}.abc"  # a live process's: never touched
-    live.mkdir()
+    live = _writer_leftover(tmp_path, "m", "new", os.getppid())  # a live process's: never touched
     assert not atomic.recover(out) and live.is_dir()
+    # killed after marking m, before moving it aside: the stray marker is the writer's, and goes
+    (out / atomic.MARKER).write_text(json.dumps({"writer": "impulsekit", "role": "old", "pid": pid, "token": "0" * 16}))
+    assert atomic.recover(out) and sorted(p.name for p in out.iterdir()) == ["manifest.json"]
 
 
-def test_load_puts_back_a_model_hidden_by_a_killed_swap(tmp_path, monkeypatch):
+@pytest.mark.parametrize("case", ["by name alone", "no marker", "another token", "another pid", "marker is a link", "a file",
+                                  "hand-made old name"])
+def test_recover_leaves_what_it_cannot_prove_it_made(tmp_path, case):
+    """Shaped like a dead writer's leftover but not proven one by its marker: never removed, never
+    renamed, whether DIR exists or not (a user's ``.results.old.2019`` stays where it is)."""
+    pid = dead_pid()
+    out = tmp_path / "m"
+    if case == "by name alone":
+        path = tmp_path / f".m.old.{pid}.0123456789abcdef"
+        path.mkdir()
+        (path / "photo.jpg").write_text("mine")
+    elif case == "no marker":
+        path = _writer_leftover(tmp_path, "m", "new", pid)
+        (path / atomic.MARKER).unlink()
+    elif case == "another token":
+        path = _writer_leftover(tmp_path, "m", "old", pid, marker={"writer": "impulsekit", "role": "old", "pid": pid, "token": "f" * 16})
+    elif case == "another pid":
+        path = _writer_leftover(tmp_path, "m", "old", pid, marker={"writer": "impulsekit", "role": "old", "pid": pid + 1, "token": "0123456789abcdef"})
+    elif case == "marker is a link":
+        path = tmp_path / f".m.old.{pid}.0123456789abcdef"
+        path.mkdir()
+        real = tmp_path / "elsewhere.json"
+        real.write_text(json.dumps({"writer": "impulsekit", "role": "old", "pid": pid, "token": "0123456789abcdef"}))
+        (path / atomic.MARKER).symlink_to(real)
+    elif case == "a file":
+        path = tmp_path / f".m.old.{pid}.0123456789abcdef"
+        path.write_text("a user's file")
+    else:
+        path = tmp_path / ".m.old.2019"
+        path.mkdir()
+    before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    assert not atomic.recover(out)
+    assert atomic.interrupted(out) is None
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == before and not out.exists()
+
+
+def test_reading_commands_never_settle_what_a_writer_left(tmp_path, monkeypatch, capsys):
+    """Loading (the API and every read-only command) reports a model hidden by a killed swap and
+    moves nothing; a user's look-alike folders beside a model are never touched."""
     from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
 
     out = tmp_path / "testbed"
     derive(load_spec(TESTBED), out)
-    out.rename(tmp_path / f".testbed.old.{dead_pid()}")
-    assert ik.load(out).name == "testbed" and hidden(tmp_path) == []  # by path
-    out.rename(tmp_path / f".testbed.old.{dead_pid()}")
-    monkeypatch.setenv("IMPULSEKIT_PATH", str(tmp_path))
-    (tmp_path / "elsewhere").mkdir()
-    monkeypatch.chdir(tmp_path / "elsewhere")
-    assert ik.load("testbed").name == "testbed"  # by name on the search path
-    assert out.is_dir() and hidden(tmp_path) == []
+    token, pid = "0123456789abcdef", dead_pid()
+    (out / atomic.MARKER).write_text(json.dumps({"writer": "impulsekit", "role": "old", "pid": pid, "token": token}))
+    aside = tmp_path / f".testbed.old.{pid}.{token}"
+    out.rename(aside)
+    before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    with pytest.raises(ArtifactError, match=r"killed while replacing it, and the previous model is in .*\.testbed\.old\."):
+        ik.load(out)
+    monkeypatch.chdir(tmp_path)
+    assert main(["impulse", "testbed", "--q", "0.3,1"]) == 2
+    assert "killed while replacing it" in capsys.readouterr().err
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == before
+    # the next derive into it puts the previous model back, then replaces it
+    derive(load_spec(TESTBED), out)
+    assert ik.load(out).name == "testbed" and hidden(tmp_path) == [] and not (out / atomic.MARKER).exists()
+    # a user's folders named like leftovers, beside a model and beside no model: read commands leave them
+    mine = [tmp_path / ".results.old.2019", tmp_path / "generated" / ".human_arm.new.2019.mine", tmp_path / ".photos.old.2019"]
+    for m in mine:
+        m.mkdir(parents=True)
+        (m / "keep.txt").write_text("mine")
+    (tmp_path / "results").mkdir()
+    assert main(["impulse", "results", "--q", "0.3,1"]) == 2
+    assert main(["impulse", "human_arm", "--q", "0.3,1.2,-0.2"]) == 0
+    assert main(["impulse", "photos", "--q", "0.3,1"]) == 2
+    capsys.readouterr()
+    assert all((m / "keep.txt").read_text() == "mine" for m in mine) and not (tmp_path / "photos").exists()
 
 
 class _Forked:
@@ -402,8 +465,8 @@ def _wait_for(cwd: Path, prefix: str, proc: _Forked, timeout: float = 30) -> boo
 
 def test_sigkill_at_random_moments_leaves_the_old_model_or_the_new_one(tmp_path, specs):
     """SIGKILL a derive replacing a model, at seeded moments: while it derives, while it fills
-    its staging folder, and inside the rename window. Afterwards the folder (once settled by a
-    load or by the next derive) verifies as the old model or the new one."""
+    its staging folder, and inside the rename window. Afterwards the folder (as a load reads it,
+    or once settled by the next derive) verifies as the old model or the new one."""
     from impulsekit.modeling.derive import derive
     from impulsekit.modeling.spec import load_spec
 
@@ -430,8 +493,8 @@ def test_sigkill_at_random_moments_leaves_the_old_model_or_the_new_one(tmp_path,
         raw = os.path.isdir(out)
         leftovers = hidden(tmp_path)
         if when == "window":
-            assert not raw and leftovers and f".m.old.{proc.pid}" in leftovers  # the killed moment is the one wanted
-        if i % 2 == 0:  # settled by the next load
+            assert not raw and any(n.startswith(f".m.old.{proc.pid}.") for n in leftovers)  # the killed moment is the one wanted
+        if i % 2 == 0 and raw:  # a load reads what is there (it settles nothing)
             after = loaded_hash(out)
         else:  # settled by the next derive, which then replaces it
             after = None
@@ -440,10 +503,9 @@ def test_sigkill_at_random_moments_leaves_the_old_model_or_the_new_one(tmp_path,
         assert after in {None, h_old, h_new}
         if when == "window":
             assert after in {None, before}  # rolled back: the new one was never in place
-        # a load settles only a missing model; what the writer just killed left (its fill, or the old
-        # model it had swapped out but not yet removed) may remain until the next derive, but
-        # nothing of an earlier writer ever does
-        assert all(n.startswith(f".m.new.{proc.pid}.") or n == f".m.old.{proc.pid}" for n in hidden(tmp_path)), hidden(tmp_path)
+        # what the writer just killed left (its fill, or the old model it had swapped out but not
+        # yet removed) may remain until the next derive, but nothing of an earlier writer ever does
+        assert all(n.startswith((f".m.new.{proc.pid}.", f".m.old.{proc.pid}.")) for n in hidden(tmp_path)), hidden(tmp_path)
         outcomes.append((when, "missing" if not raw else "present", after == before if after else "re-derived"))
     derive(load_spec(old), out)
     assert hidden(tmp_path) == [] and loaded_hash(out) == h_old
