@@ -15,6 +15,7 @@ import re
 import tempfile
 from pathlib import Path
 
+from impulsekit.core.destination import check_output, record_outputs
 from impulsekit.core.errors import InputError, UsageError
 from impulsekit.core.jsonout import json_clean
 
@@ -381,6 +382,7 @@ class Writer:
         pathlib.Path
             The temporary path to write.
         """
+        check_output(self.out / name, "--out")
         if self.tmp is None:
             self.out.mkdir(parents=True, exist_ok=True)
             self.tmp = Path(tempfile.mkdtemp(prefix=".impulsekit-", dir=self.out))
@@ -402,6 +404,7 @@ class Writer:
                 os.replace(tmp, final)
                 done.append(str(final))
         self.discard()
+        record_outputs(done)
         return done
 
     def discard(self) -> None:

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+import os
 import re
-from pathlib import Path
 
 from impulsekit.cli.common import MODEL_HELP, emit_json, floats
+from impulsekit.core.destination import check_output, record_outputs
 from impulsekit.core.errors import InputError
 
 STROKE_HELP = (
@@ -195,8 +196,10 @@ def cmd_experiment(args) -> int:
 
         workpiece_inverse_mass(args.mass)  # validates
     for opt, p in (("--plot", args.plot), ("--csv", args.csv)):
-        if p and Path(p).is_dir():
-            raise InputError(f"{opt}: expected a file name, got the directory {p}")
+        if p:
+            check_output(p, opt, inputs=[args.forces])
+    if args.plot and args.csv and os.path.abspath(args.plot) == os.path.abspath(args.csv):
+        raise InputError(f"--plot and --csv: both name {args.csv}; choose two files")
     record = read_forces(args.forces, time_column=args.time_column, force_columns=_columns(args.force_columns),
                          time_unit=args.time_unit, force_unit=args.force_unit, header=not args.no_header)
     res = analyse_experiment(model, record, stroke, window=window, direction=direction, quiet=quiet, max_gap=max_gap,
@@ -208,6 +211,7 @@ def cmd_experiment(args) -> int:
         from impulsekit.plotting.experiment import plot_experiment
 
         files.append(str(plot_experiment(res, args.plot)))
+    record_outputs(files)
     if args.json:
         from impulsekit.cli.common import workpiece_json
 

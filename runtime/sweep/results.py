@@ -68,6 +68,36 @@ def _records(path: Path) -> Iterator[dict]:
                 yield rec
 
 
+def results_file(path: Path) -> bool:
+    """Whether the existing ``path`` is a sweep's results file: empty, or its first line a record.
+
+    A record is a JSON object with a ``key`` and a ``result`` object; the first line decides, so
+    a user's CSV, notes or a sweep file itself is never taken for one (and never appended to).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file.
+
+    Returns
+    -------
+    bool
+        True for an empty file or one whose first line is a record.
+    """
+    try:
+        with open(path, "rb") as fh:
+            first = fh.readline(1 << 20)
+    except OSError:
+        return False
+    if not first:
+        return True
+    try:
+        rec = json.loads(first)
+    except ValueError:
+        return False
+    return isinstance(rec, dict) and "key" in rec and isinstance(rec.get("result"), dict)
+
+
 def repair_tail(path: Path) -> None:
     """Cut a line torn by an interruption, so that appending starts on a fresh line.
 

@@ -18,12 +18,13 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from impulsekit.core.destination import check_output, record_outputs
 from impulsekit.core.errors import ImpulsekitError, Problem, SweepError
 from impulsekit.core.jsonout import json_safe
 from impulsekit.sweep.cases import Sweep, chunks
 from impulsekit.sweep.lifeline import kill_workers, worker_init
 from impulsekit.sweep.lock import results_lock
-from impulsekit.sweep.results import read_keys, repair_tail, write_table
+from impulsekit.sweep.results import read_keys, repair_tail, results_file, write_table
 from impulsekit.sweep.worker import run_chunk
 
 log = logging.getLogger(__name__)
@@ -128,6 +129,9 @@ def run_sweep(
     except OSError as exc:
         raise SweepError([Problem(str(path), "results file", "a file in a folder that exists or can be made",
                                   f"{exc.filename or path.parent}: {exc.strerror or exc}")]) from None
+    what = "--out" if out is not None else f"{sweep.source}: output"
+    check_output(path, what, inputs=[sweep.source], ours=results_file)
+    check_output(path.with_suffix(".csv"), f"{what} (its table)", inputs=[sweep.source])
     with results_lock(path):
         return _run_locked(sweep, path, workers, scheduler, restart, progress)
 
@@ -162,6 +166,7 @@ def _run_locked(sweep: Sweep, path: Path, workers, scheduler, restart: bool, pro
         os.fsync(fh.fileno())
     table = path.with_suffix(".csv")
     write_table(sweep, path, table)
+    record_outputs([table])
     return SweepSummary(sweep.name, len(cases), skipped, n_done, statuses, time.perf_counter() - t0, path, table)
 
 

@@ -13,6 +13,7 @@ import pytest
 
 import impulsekit as ik
 from impulsekit.cli import build_parser, main
+from impulsekit.core.destination import RECORD
 from impulsekit.core.errors import JointLimitError
 
 OUT = [-2.4, 9.0, 0.0]  # the posture: the elbow (0..2.7925 rad) at 9 rad
@@ -220,7 +221,7 @@ def test_help_points_to_the_readme_not_a_missing_design_file():
 def test_written_file_names_hold_no_shell_metacharacters(tmp_path, capsys):
     code, out, err = cli(capsys, "map", "human_arm", "--policy", "fix:wrist=0,branch:elbow>=0", "--step", "0.1", "--out", str(tmp_path / "m"))
     assert code == 0, err
-    names = sorted(p.name for p in (tmp_path / "m").iterdir())
+    names = sorted(p.name for p in (tmp_path / "m").iterdir() if p.name != RECORD)  # the record of what impulsekit wrote there
     assert names and all(set(n) <= set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.+-") for n in names), names
     # every file written is listed, at the end of the output
     tail = out.splitlines()[-len(names):]

@@ -202,7 +202,7 @@ def test_results_file_that_is_a_directory(capsys, tmp_path):
     assert main(["sweep", str(p), "--out", f"{tmp_path / 'new'}/", "--no-progress"]) == 0
     capsys.readouterr()
     for d in ("dir", "new"):
-        assert sorted(f.name for f in (tmp_path / d).iterdir()) == ["one.csv", "one.jsonl"] and len(read_results(tmp_path / d / "one.jsonl")) == 1
+        assert sorted(f.name for f in (tmp_path / d).iterdir()) == [".impulsekit-outputs.json", "one.csv", "one.jsonl"] and len(read_results(tmp_path / d / "one.jsonl")) == 1
 
 
 def test_cli_sweep(capsys, tmp_path, sweep_file):
