@@ -284,8 +284,12 @@ def _load_robot(col: Collector, fld: str, path: Path):
     except OSError as exc:
         col.add_text(f"{fld}{where}", "a readable URDF file", exc.strerror or type(exc).__name__)
         return None
+    data, foreign = _declare_foreign_prefixes(data)
     root = _strict_xml(col, f"{fld}{where}", data, etree)
     if root is None:
+        return None
+    data = _drop_foreign(col, root, foreign, etree) or data
+    if not _is_tree(col, f"{fld}{where}", root):
         return None
     try:
         return yourdfpy.URDF.load(
@@ -294,6 +298,89 @@ def _load_robot(col: Collector, fld: str, path: Path):
     except Exception as exc:  # yourdfpy raises assorted value errors for bad attribute values
         col.add_text(f"{fld}{where}", "a readable URDF file", f"{type(exc).__name__}: {exc}".splitlines()[0])
         return None
+
+
+_PREFIX = re.compile(rb"</?([A-Za-z_][\w.-]*):[A-Za-z_]")
+_FOREIGN_NS = "urn:impulsekit:undeclared:"
+
+
+def _declare_foreign_prefixes(data: bytes) -> tuple[bytes, list[str]]:
+    """Declare the element prefixes the file uses but never declares (``drake:``, ``xacro:``,
+    ``gazebo:`` leftovers), so that strict parsing goes on; their elements are dropped later.
+
+    The declarations go into the ``<robot`` start tag on its own line: no line number moves."""
+    used = sorted({m.group(1).decode() for m in _PREFIX.finditer(data)} - {"xml"})
+    undeclared = [p for p in used if f"xmlns:{p}=".encode() not in data]
+    if not undeclared:
+        return data, []
+    m = re.search(rb"<robot\b", data)
+    if m is None:
+        return data, []
+    decl = b"".join(f' xmlns:{p}="{_FOREIGN_NS}{p}"'.encode() for p in undeclared)
+    return data[:m.end()] + decl + data[m.end():], undeclared
+
+
+def _drop_foreign(col: Collector, root, foreign: list[str], etree) -> bytes | None:
+    """Remove every element in a namespace (URDF has none), with one notice; the cleaned XML, or
+    None when there was nothing to remove."""
+    dropped = [el for el in root.iter() if isinstance(el.tag, str) and el.tag.startswith("{")]
+    if not dropped:
+        return None
+    names = sorted({(el.prefix or "?") + ":" + etree.QName(el).localname for el in dropped})
+    for el in dropped:
+        if el.getparent() is not None:
+            el.getparent().remove(el)
+    undeclared = f" ({', '.join(p + ':' for p in foreign)} never declared)" if foreign else ""
+    col.note(f"ignored {len(dropped)} element(s) outside URDF{undeclared}: {_names(names)}")
+    return etree.tostring(root)
+
+
+def _is_tree(col: Collector, fld: str, root) -> bool:
+    """Every link and joint name once, every link the child of at most one joint, no joint its
+    own ancestor: a URDF that is not a tree is refused, naming the line (never read as another robot)."""
+    ok = True
+    first: dict[tuple[str, str], int] = {}
+    for el in root:
+        if el.tag in ("link", "joint") and el.get("name") is not None:
+            key = (el.tag, el.get("name"))
+            if key in first:
+                col.add_text(f"{fld}: line {el.sourceline}", f"unique {el.tag} names",
+                             f"a second <{el.tag} name={el.get('name')!r}> (the first at line {first[key]})")
+                ok = False
+            else:
+                first[key] = el.sourceline
+    parent_of: dict[str, tuple[str, int]] = {}
+    for j in root.findall("joint"):
+        par, chi = j.find("parent"), j.find("child")
+        if par is None or chi is None:
+            continue  # yourdfpy names what is missing
+        p, c = par.get("link"), chi.get("link")
+        if p is not None and p == c:
+            col.add_text(f"{fld}: line {j.sourceline}", f"joint {j.get('name')!r} between two links", f"link {c!r} as its own parent")
+            ok = False
+        elif c in parent_of:
+            col.add_text(f"{fld}: line {j.sourceline}", f"link {c!r} the child of one joint",
+                         f"a second parent, joint {j.get('name')!r} (the first is joint {parent_of[c][0]!r} at line {parent_of[c][1]})")
+            ok = False
+        elif c is not None and p is not None:
+            parent_of[c] = (j.get("name"), j.sourceline)
+    if not ok:
+        return False
+    parent_link = {c: root_j for c, root_j in ((c, None) for c in parent_of)}
+    for j in root.findall("joint"):
+        par, chi = j.find("parent"), j.find("child")
+        if par is not None and chi is not None and chi.get("link") in parent_link:
+            parent_link[chi.get("link")] = par.get("link")
+    for start in parent_link:
+        seen, link = {start}, parent_link[start]
+        while link in parent_link:
+            if link in seen:
+                col.add_text(f"{fld}: line {parent_of[start][1]}", "a tree of links (no joint its own ancestor)",
+                             f"a loop through link {start!r}")
+                return False
+            seen.add(link)
+            link = parent_link[link]
+    return True
 
 
 def _strict_xml(col: Collector, fld: str, data: bytes, etree):
