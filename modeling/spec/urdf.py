@@ -292,12 +292,17 @@ def _load_robot(col: Collector, fld: str, path: Path):
     if not _is_tree(col, f"{fld}{where}", root):
         return None
     try:
-        return yourdfpy.URDF.load(
+        robot = yourdfpy.URDF.load(
             io.BytesIO(data), build_scene_graph=False, build_collision_scene_graph=False, load_meshes=False, load_collision_meshes=False
         ).robot
     except Exception as exc:  # yourdfpy raises assorted value errors for bad attribute values
         col.add_text(f"{fld}{where}", "a readable URDF file", f"{type(exc).__name__}: {exc}".splitlines()[0])
         return None
+    if any(j.type != "fixed" for j in robot.joints) and all(lk.inertial is None for lk in robot.links):
+        # a kinematics-only description (visual and collision only): no dynamics to derive
+        col.add_text(f"{fld}{where}", "an <inertial> (mass and inertia) on every moving link", "no <inertial> on any link of the file")
+        return None
+    return robot
 
 
 _PREFIX = re.compile(rb"</?([A-Za-z_][\w.-]*):[A-Za-z_]")
@@ -633,12 +638,34 @@ def _effort_velocity(col: Collector, jfld: str, j) -> tuple[float, float]:
     return out[0], out[1]
 
 
+TINY_INERTIA = 1e-5
+"""kg m^2: a link of mass 0 whose inertia is at most this (a placeholder such as Bolt's foot,
+5.7e-7) is read as massless, with a notice; a larger one is refused (a mass was forgotten)."""
+
+
+def _tiny_massless_inertia(col: Collector, lfld: str, inertial) -> bool:
+    """Whether a mass-0 link's inertia is a tiny placeholder of a rigid body's shape (noted: the
+    link is read as massless); False leaves the inertia to :func:`check_inertia` (refused)."""
+    i = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
+    if not np.all(np.isfinite(i)) or not np.any(i != 0.0) or float(np.max(np.abs(i))) > TINY_INERTIA:
+        return False
+    probe = Collector(col.source)
+    check_inertia(probe, f"{lfld}.inertial.inertia", tuple(tuple(float(v) for v in r) for r in i), 1.0)  # a rigid body's shape
+    if probe.problems:  # e.g. the triangle inequality broken: refused as before
+        return False
+    col.note(f"{lfld}: mass 0 with an inertia of at most {float(np.max(np.abs(i))):.2g} kg m^2 (<= {TINY_INERTIA:g}): "
+             "read as massless, its inertia dropped")
+    return True
+
+
 def _inertial(col: Collector, lfld: str, inertial) -> tuple[float, Vec3, Mat3] | None:
     """Mass, centre of mass and inertia in the link frame (zero for no <inertial>), or None with a problem."""
     if inertial is None:
         return 0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3  # type: ignore[return-value]
     mass = float(inertial.mass) if inertial.mass is not None else float("nan")
     # mass 0 (with zero inertia, checked below) is how most URDFs write a massless frame
+    if mass == 0.0 and _tiny_massless_inertia(col, lfld, inertial):
+        return 0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3  # type: ignore[return-value]
     if mass != 0.0 and not check_mass(col, f"{lfld}.inertial.mass", mass, "a non-negative finite mass in kg (0 for a massless frame)"):
         return None
     o = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, dtype=float)
