@@ -23,6 +23,7 @@ from impulsekit.cli.common import (
     workpiece_json,
     workpiece_text,
 )
+from impulsekit.core import sizes
 from impulsekit.core.errors import InputError
 
 POLICY_HELP = ("posture policy: a preset (straight_wrist, horizontal_tool for planar 3-joint arms; impulse_optimal, "
@@ -66,6 +67,7 @@ def _cmd_volume(args, model, d, given, out) -> int:
         raise InputError(f"--grid3d: {model.name} is planar; give its map as --region XMIN,XMAX,YMIN,YMAX")
     mass, defaulted = mass_arg(args)
     b = floats_n(args.grid3d, "--grid3d", 6)
+    sizes.check_grid(tuple(sizes.grid_size(b[k], b[k + 1], args.step) for k in (0, 2, 4)), "--step")
     vol = impulse_volume(model, grid(b[0], b[1], args.step), grid(b[2], b[3], args.step), grid(b[4], b[5], args.step), args.policy,
                          direction=d, speed=args.speed, workpiece_mass=mass, restitution=args.restitution)
     w = Writer(out) if out else None
@@ -123,6 +125,7 @@ def cmd_map(args) -> int:
     elif args.plane:
         raise InputError(f"--plane: {model.name} is planar; its map is in its own x-y plane (leave --plane out)")
     xmin, xmax, ymin, ymax = floats_n(args.region, "--region", 4)
+    sizes.check_grid((sizes.grid_size(xmin, xmax, args.step), sizes.grid_size(ymin, ymax, args.step)), "--step")
     out = out_dir(args, create=False)
     mp = impulse_map(model, grid(xmin, xmax, args.step), grid(ymin, ymax, args.step), args.policy, direction=d,
                      speed=args.speed, workpiece_mass=mass, restitution=args.restitution, plane=plane)
@@ -187,6 +190,7 @@ def cmd_geometry(args) -> int:
     from impulsekit.model import load
     from impulsekit.optimize.policy import posture_solver
 
+    sizes.check_count(args.samples, "--samples", sizes.MAX_SAMPLES, "samples")
     model = load(args.model)
     mass, defaulted = mass_arg(args)
     check = not args.ignore_limits

@@ -7,6 +7,7 @@ import os
 import re
 
 from impulsekit.cli.common import MODEL_HELP, emit_json, floats
+from impulsekit.core import sizes
 from impulsekit.core.destination import check_output, record_outputs
 from impulsekit.core.errors import InputError
 
@@ -188,6 +189,8 @@ def cmd_experiment(args) -> int:
     quiet = parse_quiet(args.quiet)
     max_gap = parse_duration(args.max_gap, "--max-gap") if args.max_gap else None
     d_saw = parse_quantity(args.d_saw, "--d-saw", LENGTH_UNITS, "m")
+    sizes.check_floor(d_saw, "--d-saw", sizes.MIN_D_SAW, "m", "chips per stroke")
+    sizes.check_floor(window, "--window", sizes.MIN_WINDOW, "s", "windows per record")
     direction = floats(args.direction, "--direction") if args.direction else None
     if direction is not None and len(direction) not in (2, 3):
         raise InputError(f"--direction: expected 2 or 3 components, got {len(direction)}")

@@ -27,6 +27,7 @@ from impulsekit.cli.common import (
     workpiece_text,
 )
 from impulsekit.cli.constraints import add_constraint_args, add_task_args, parse_constraints, task_from_args
+from impulsekit.core import sizes
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_clean
 
@@ -158,6 +159,7 @@ def cmd_stroke(args) -> int:
         raise InputError(f"--x: expected two different numbers X0,X1, got {args.x}")
     if args.points < 2:
         raise InputError(f"--points: expected at least 2, got {args.points}")
+    sizes.check_count(args.points, "--points", sizes.MAX_POINTS, "stroke points", "one NLP over all of them")
     h = floats(args.height, "--height")
     if len(h) == 1:
         h = [h[0], h[0]]

@@ -16,6 +16,7 @@ from impulsekit.cli.common import (
     workpiece_json,
     workpiece_text,
 )
+from impulsekit.core import sizes
 from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
 
@@ -40,6 +41,7 @@ def cmd_trajectory(args) -> int:
     from impulsekit.model import load
     from impulsekit.optimize.trajectory import TrajectoryOptimizer
 
+    sizes.check_count(args.knots, "--knots", sizes.MAX_KNOTS, "knots", "the NLP's memory grows with their square")
     model = load(args.model)
     x = floats(args.line, "--line")
     h = floats(args.height, "--height")

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from impulsekit.core import sizes
 from impulsekit.core.errors import ImpulsekitError, Problem, SweepError
 from impulsekit.model import Model, load, workpiece_inverse_mass
 from impulsekit.optimize import Polytope, joint_index
@@ -428,6 +429,9 @@ def _numbers_section(data: dict, bad: _Problems) -> tuple[list, float, dict[str,
         v = data.get(k, default)
         if not (isinstance(v, int) and not isinstance(v, bool) and v >= lo):
             bad(k, f"an integer >= {lo}", v)
+            v = default
+        elif k == "starts" and v > sizes.MAX_STARTS and not sizes.lifted():
+            bad(k, f"at most {sizes.MAX_STARTS:,} starts, an IPOPT solve each (set {sizes.ENV}=1 to go further on purpose)", v)
             v = default
         ints[k] = v
     return speeds, e, ints
