@@ -36,7 +36,7 @@ from opti_trajectory import OptiStroke  # noqa: E402
 
 import impulsekit as ik  # noqa: E402
 from impulsekit.optimize import TrajectoryOptimizer  # noqa: E402
-from impulsekit.optimize.constant_speed import _weights, best_constant_speed  # noqa: E402
+from impulsekit.optimize.constant_speed import best_constant_speed, trapezoid_weights  # noqa: E402
 from impulsekit.optimize.torque import JointLimits  # noqa: E402
 
 LINE, K, H0 = (0.40, 0.65), 40, -0.3
@@ -60,7 +60,7 @@ def one_round(m, xk, lim, z0):
     ref = OptiStroke(m, xk, lim.effort, lim.velocity)
     ref_val, ref_it = ref.solve(H0, *z0)
     opti_cold = time.perf_counter() - t
-    mean = lambda res: float(_weights(K) @ res.impulse)  # noqa: E731  (the objective: F_imp per chip, trapezoid over the knots)
+    mean = lambda res: float(trapezoid_weights(K) @ res.impulse)  # noqa: E731  (the objective: F_imp per chip, trapezoid over the knots)
     ours_w, opti_w, agree, agree_w = [], [], abs(mean(r) - ref_val) / ref_val, []
     for h in HEIGHTS:
         t = time.perf_counter()

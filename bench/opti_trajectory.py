@@ -12,7 +12,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from impulsekit.optimize.constant_speed import _weights
+from impulsekit.optimize.constant_speed import trapezoid_weights
 from impulsekit.optimize.settings import IPOPT_OPTIONS
 from impulsekit.optimize.trajectory import DT_MIN, SEGMENT_BAND, SMOOTHING, WARM_OPTIONS
 
@@ -49,7 +49,7 @@ class OptiStroke:
             op.subject_to(self.q[:, k + 1] == self.q[:, k] + dt * self.qd[:, k] + dt**2 * (2 * a0 + a1) / 6)
             op.subject_to(op.bounded(-SEGMENT_BAND, dt * (V[k] + V[k + 1]) / 2 / (xk[k + 1] - xk[k]) - 1, SEGMENT_BAND))
         op.subject_to(self.dt >= DT_MIN)
-        w = ca.DM(_weights(K))
+        w = ca.DM(trapezoid_weights(K))
         self.F = ca.vertcat(*F)
         smooth = SMOOTHING * ca.sumsqr(self.qdd[:, 1:] - self.qdd[:, :-1]) / (K - 1)
         op.minimize(-ca.dot(w, self.F) + smooth)
@@ -72,5 +72,5 @@ class OptiStroke:
             for var, val in ((self.dt, dt), (self.q, q.T), (self.qd, qd.T), (self.qdd, qdd.T), (self.tau, tau.T)):
                 op.set_initial(var, val)
         self.sol = op.solve()
-        return float(np.asarray(self.sol.value(self.F)).ravel() @ _weights(self.q.shape[1])), self.sol.stats()["iter_count"]
+        return float(np.asarray(self.sol.value(self.F)).ravel() @ trapezoid_weights(self.q.shape[1])), self.sol.stats()["iter_count"]
 

@@ -113,14 +113,28 @@ class ConstantSpeedStroke:
             ``height``, ``speed``, ``feasible``, ``reachable``, ``max_speed``, ``binding``,
             ``impulse_per_chip_mean``, ``impulse_total``, ``impulse_min`` (N s) and ``max_torque_ratio``.
         """
-        w = _weights(self.x.size)
+        w = trapezoid_weights(self.x.size)
         return {"height": self.height, "speed": self.speed, "feasible": self.feasible, "reachable": self.reachable, "max_speed": self.max_speed,
                 "binding": self.binding, "impulse_per_chip_mean": float(w @ self.impulse), "impulse_total": float(n_chips * (w @ self.impulse)),
                 "impulse_min": float(np.min(self.impulse)), "max_torque_ratio": float(np.max(np.abs(self.tau) / self.effort)) if self.reachable else math.nan}
 
 
-def _weights(K: int) -> np.ndarray:
-    """Trapezoid weights of K evenly spaced knots, summing to 1."""
+def trapezoid_weights(K: int) -> np.ndarray:
+    """Trapezoid weights of K evenly spaced knots, summing to 1: ``w @ F`` is the mean of F over the stroke.
+
+    The mean impulse per chip of a stroke sampled at K knots (here, in
+    :mod:`~impulsekit.optimize.trajectory` and in the benchmarks).
+
+    Parameters
+    ----------
+    K : int
+        The number of knots (one knot: the weight 1).
+
+    Returns
+    -------
+    ndarray, shape (K,)
+        ``[1/2, 1, ..., 1, 1/2] / (K - 1)``.
+    """
     w = np.ones(K)
     w[0] = w[-1] = 0.5
     return w / w.sum()
@@ -273,7 +287,7 @@ def best_constant_speed(model: Model, x, heights, limits: JointLimits | None = N
         if not probe.reachable or not probe.max_speed > 0 or not math.isfinite(probe.max_speed):
             continue
         s = probe.at_speed(probe.max_speed)
-        w = _weights(s.x.size)
+        w = trapezoid_weights(s.x.size)
         score = {"total": w @ s.impulse, "min": np.min(s.impulse), "power": (w @ s.impulse) * s.speed}[objective]
         if score > val:
             best, val = s, float(score)

@@ -14,7 +14,35 @@ import numpy as np
 from impulsekit.core.errors import InputError
 
 
-def _vector(v, name: str, size: int | None = None, allow_inf: bool = False) -> tuple[float, ...]:
+def float_tuple(v, name: str, size: int | None = None, allow_inf: bool = False) -> tuple[float, ...]:
+    """``v`` as a flat tuple of floats, checked: the coordinates of a corner, a point, an axis, a pair of bounds.
+
+    Shared by the regions here and by the task and stroke inputs
+    (:mod:`~impulsekit.optimize.task`, :mod:`~impulsekit.optimize.stroke`), so that every
+    vector a user gives is refused with the same words.
+
+    Parameters
+    ----------
+    v : array_like
+        The numbers (any shape; flattened).
+    name : str
+        What they are, for the message (e.g. ``"box lower corner"``).
+    size : int, optional
+        The number of entries required (any number if None).
+    allow_inf : bool, default False
+        Accept infinite entries (NaN is refused either way).
+
+    Returns
+    -------
+    tuple of float
+        The entries.
+
+    Raises
+    ------
+    InputError
+        If ``v`` is not numbers, has another number of entries than ``size``, or holds NaN
+        (or an infinity, unless ``allow_inf``).
+    """
     try:
         a = np.asarray(v, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -40,8 +68,8 @@ class Box:
     upper: tuple[float, ...]
 
     def __post_init__(self):
-        lo = _vector(self.lower, "box lower corner", allow_inf=True)
-        hi = _vector(self.upper, "box upper corner", len(lo), allow_inf=True)
+        lo = float_tuple(self.lower, "box lower corner", allow_inf=True)
+        hi = float_tuple(self.upper, "box upper corner", len(lo), allow_inf=True)
         for k, (a, b) in enumerate(zip(lo, hi)):
             if not a < b:
                 raise InputError(f"box: expected min < max along axis {'xyz'[k] if k < 3 else k}, got {a:g} and {b:g}")
@@ -276,7 +304,7 @@ class Point:
     point: tuple[float, ...]
 
     def __post_init__(self):
-        object.__setattr__(self, "point", _vector(self.point, "point"))
+        object.__setattr__(self, "point", float_tuple(self.point, "point"))
 
     @property
     def dim(self) -> int:

@@ -21,11 +21,11 @@ from impulsekit.core.halton import halton
 from impulsekit.model import Model
 from impulsekit.optimize.nlp import _expressions
 from impulsekit.optimize.posture_optimizer import PostureOptimizer
-from impulsekit.optimize.regions import Constraints, Point, _vector
+from impulsekit.optimize.regions import Constraints, Point, float_tuple
 from impulsekit.optimize.results import ActiveConstraint, StrokeResult
 from impulsekit.optimize.settings import ACTIVE_TOL, FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES, PROJECTION_STEPS
 from impulsekit.optimize.support import bound_scale, bound_violation, count_summary, dm_to_array, format_vector, seed_postures
-from impulsekit.optimize.task import NLPStructure, NLPValues, _unit, resolve_task
+from impulsekit.optimize.task import NLPStructure, NLPValues, resolve_task, unit_vector
 from impulsekit.planes import stroke_axes
 
 log = logging.getLogger(__name__)
@@ -407,9 +407,9 @@ class _Line:
             sv = np.linspace(sv[0], sv[1], int(points))
         if sv.size < 2 or not np.all(np.isfinite(sv)):
             raise InputError(f"stroke: expected at least 2 finite stroke positions, got {sv.tolist()}")
-        o = np.zeros(m) if origin is None else np.asarray(_vector(origin, "origin", m))
-        ax, nm = _unit(axis, m, "axis"), _unit(normal, m, "normal")
-        hlo, hhi = _vector(height, "height", 2)
+        o = np.zeros(m) if origin is None else np.asarray(float_tuple(origin, "origin", m))
+        ax, nm = unit_vector(axis, m, "axis"), unit_vector(normal, m, "normal")
+        hlo, hhi = float_tuple(height, "height", 2)
         if not hlo <= hhi:
             raise InputError(f"height: expected lo <= hi, got {hlo:g} and {hhi:g}")
         return cls(sv, o, ax, nm, hlo, hhi)

@@ -16,7 +16,7 @@ import numpy as np
 from impulsekit.core.angles import TWO_PI, wrap_into_range
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
-from impulsekit.optimize.regions import Box, Constraints, InternalBound, Point, Polytope, Region, _vector
+from impulsekit.optimize.regions import Box, Constraints, InternalBound, Point, Polytope, Region, float_tuple
 
 
 def joint_index(model: Model, name, what: str = "joint") -> int:
@@ -80,7 +80,7 @@ def resolve_limits(model: Model, limits) -> np.ndarray:
     if isinstance(limits, Mapping):
         for name, pair in limits.items():
             j = joint_index(model, name, "limits")
-            out[j] = _vector(pair, f"limits of {model.joints[j]}", 2, allow_inf=True)
+            out[j] = float_tuple(pair, f"limits of {model.joints[j]}", 2, allow_inf=True)
     else:
         a = np.asarray(limits, dtype=float)
         if a.shape != (model.n_joints, 2):
@@ -235,8 +235,29 @@ class NLPValues:
         return q
 
 
-def _unit(v, m: int, name: str) -> np.ndarray:
-    a = np.asarray(_vector(v, name, m))
+def unit_vector(v, m: int, name: str) -> np.ndarray:
+    """``v`` normalised to unit length, checked (:func:`~impulsekit.optimize.regions.float_tuple`): a direction or an axis.
+
+    Parameters
+    ----------
+    v : array_like, shape (m,)
+        The vector, any non-zero length.
+    m : int
+        The number of coordinates required.
+    name : str
+        What it is, for the message (e.g. ``"direction"``).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        ``v / |v|``.
+
+    Raises
+    ------
+    InputError
+        If ``v`` is not ``m`` finite numbers or is (nearly) zero.
+    """
+    a = np.asarray(float_tuple(v, name, m))
     nrm = np.linalg.norm(a)
     if nrm < 1e-12:
         raise InputError(f"{name}: expected a non-zero vector, got {a.tolist()}")
@@ -276,7 +297,7 @@ def resolve_task(model: Model, constraints: Constraints | None, direction="x", s
     c = constraints or Constraints()
     m = model.task_dim
     lim = resolve_limits(model, c.limits)
-    axis = np.eye(m)[0] if c.tool_axis is None else _unit(c.tool_axis, m, "tool axis")
+    axis = np.eye(m)[0] if c.tool_axis is None else unit_vector(c.tool_axis, m, "tool axis")
     n, axis, tied = _direction(direction, axis, m)
     speed = float(speed)
     if not (math.isfinite(speed) and speed >= 0):
@@ -307,7 +328,7 @@ def resolve_task(model: Model, constraints: Constraints | None, direction="x", s
 def _direction(direction, axis: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, bool]:
     """The contact direction n, the tool axis (flipped for ``-tool``) and whether n is tied to the tool."""
     if not isinstance(direction, str):
-        return _unit(direction, m, "direction"), axis, False
+        return unit_vector(direction, m, "direction"), axis, False
     key = direction.strip().lower()
     if key in ("tool", "+tool", "-tool"):
         if key == "-tool":
@@ -327,7 +348,7 @@ def _tool_bounds(model: Model, c: Constraints) -> tuple[str | None, np.ndarray, 
     if c.tool_angle is not None:
         if not model.planar:
             raise InputError("tool angle: bounds on the contact link's angle are for planar models (use tool_cone)")
-        lo, hi = _vector(c.tool_angle, "tool angle", 2)
+        lo, hi = float_tuple(c.tool_angle, "tool angle", 2)
         if not (lo <= hi and hi - lo < 2 * math.pi):
             raise InputError(f"tool angle: expected lo <= hi and hi - lo < 2 pi, got {lo:g} and {hi:g}")
         tool, ref, tlo, thi = "angle", np.array([0.5 * (lo + hi)]), -0.5 * (hi - lo), 0.5 * (hi - lo)
@@ -340,7 +361,7 @@ def _tool_bounds(model: Model, c: Constraints) -> tuple[str | None, np.ndarray, 
         ang = float(ang)
         if not 0 <= ang <= math.pi:
             raise InputError(f"tool cone: expected a half angle in [0, pi], got {ang}")
-        tool, ref, tlo, thi = "cone", _unit(w, 3, "tool cone axis"), math.cos(ang), 1.0
+        tool, ref, tlo, thi = "cone", unit_vector(w, 3, "tool cone axis"), math.cos(ang), 1.0
     return tool, ref, tlo, thi
 
 

@@ -44,7 +44,7 @@ import numpy as np
 
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
-from impulsekit.optimize.constant_speed import _weights, best_constant_speed, constant_speed_stroke
+from impulsekit.optimize.constant_speed import best_constant_speed, constant_speed_stroke, trapezoid_weights
 from impulsekit.optimize.settings import IPOPT_OPTIONS, OK_STATUSES
 from impulsekit.optimize.torque import D_SAW, JointLimits, cutting_force_expression, torque_expression
 from impulsekit.optimize.trajectory_result import TrajectoryResult, active_limits
@@ -88,7 +88,7 @@ class _OCP:
         ds = xs[1:] - xs[:K - 1]
         rows = [ca.vec(rows_k), ca.vec(rows_s), dt * (V[:K - 1] + V[1:]) / 2 / ds - 1]
         kinds += [("segment", k) for k in range(K - 1)]
-        w = ca.DM(_weights(K))
+        w = ca.DM(trapezoid_weights(K))
         zs = [h, dt, ca.vec(XX)]
         if objective == "total":
             f = -ca.dot(w, F)  # mean F_imp per chip; the total is n_chips times it
