@@ -14,10 +14,11 @@ import casadi as ca
 import numpy as np
 
 from impulsekit.core.errors import InputError
+from impulsekit.optimize.problem import FixedInputs
 from impulsekit.optimize.regions import Constraints, Point
 from impulsekit.optimize.results import PointsResult
 from impulsekit.optimize.settings import NEIGHBOUR_RADIUS, NEIGHBOUR_WINDOW, POLISH_MARGIN, PROJECTION_STEPS, SCREEN_TOL
-from impulsekit.optimize.support import _Fixed, distinct_picks, seed_postures
+from impulsekit.optimize.support import distinct_picks, seed_postures
 from impulsekit.optimize.task import resolve_task
 
 
@@ -161,7 +162,7 @@ class PinnedPoints:
             (q, screened objective or inf) per candidate.
         """
         lbg, ubg = self.bounds(k)
-        fx = _Fixed(self.nlp, self.v, self.p, lbg, ubg)
+        fx = FixedInputs(self.nlp, self.v, self.p, lbg, ubg)
         for q0, f0 in cands:
             run = self.opt._run(fx, q0, 0, "seed", q0, polish=True)
             self.iters[k] += run.iterations

@@ -1,6 +1,6 @@
 """PostureOptimizer: maximise F_imp (eq. 19) over the posture of one model, multi-start IPOPT.
 
-Feasible Halton starts (batched projection and screening descent, :mod:`impulsekit.optimize.nlp`),
+Feasible Halton starts (batched projection and screening descent, :mod:`impulsekit.optimize.problem`),
 one IPOPT solve per start, the best converged answer with its active constraints, multipliers
 and impulse sensitivities; a rigid-wall optimum near a singular posture is checked for an
 unbounded F_imp. Many pinned points at once: :mod:`impulsekit.optimize.pinned_points`.
@@ -17,8 +17,8 @@ import numpy as np
 from impulsekit.core.angles import wrap_to_pi
 from impulsekit.core.errors import InputError
 from impulsekit.model import SINGULAR_RATIO, Model
-from impulsekit.optimize.nlp import _PostureNLP
 from impulsekit.optimize.pinned_points import PinnedPoints
+from impulsekit.optimize.problem import FixedInputs, Problem, ProblemInstance
 from impulsekit.optimize.regions import Constraints, Region
 from impulsekit.optimize.results import ActiveConstraint, OptimizationResult, PointsResult, StartResult
 from impulsekit.optimize.settings import (
@@ -31,7 +31,7 @@ from impulsekit.optimize.settings import (
     SEED_POOL,
     SUSPECT_SINGULAR,
 )
-from impulsekit.optimize.support import _Fixed, _Task, count_summary, distinct_optima, format_vector, immutable, json_copy, task_key
+from impulsekit.optimize.support import count_summary, distinct_optima, format_vector, immutable, json_copy, task_key
 from impulsekit.optimize.task import NLPStructure, NLPValues, resolve_task
 
 log = logging.getLogger(__name__)
@@ -57,13 +57,13 @@ class PostureOptimizer:
     def __init__(self, model: Model, ipopt_options: dict | None = None):
         self.model = model
         self.options = {**IPOPT_OPTIONS, **(ipopt_options or {})}
-        self._nlps: dict[NLPStructure, _PostureNLP] = {}
+        self._nlps: dict[NLPStructure, Problem] = {}
         self.sing_mobility = 1.0 / (model.total_mass * SINGULAR_RATIO)
         self._spec_limits = np.array(model.joint_limits, dtype=float)
-        self._tasks: dict[tuple, _Task] = {}
+        self._tasks: dict[tuple, ProblemInstance] = {}
         self._last_task: tuple | None = None
 
-    def nlp(self, st: NLPStructure) -> _PostureNLP:
+    def nlp(self, st: NLPStructure) -> Problem:
         """The posture NLP for a constraint structure, built on first use.
 
         Parameters
@@ -73,12 +73,12 @@ class PostureOptimizer:
 
         Returns
         -------
-        _PostureNLP
+        Problem
             The problem (cached per structure).
         """
         if st not in self._nlps:
             t0 = time.perf_counter()
-            self._nlps[st] = _PostureNLP(self.model, st, self.options)
+            self._nlps[st] = Problem(self.model, st, self.options)
             log.debug("%s: built the posture NLP for %s in %.3f s", self.model.name, st, time.perf_counter() - t0)
         return self._nlps[st]
 
@@ -195,7 +195,7 @@ class PostureOptimizer:
         runs = [self._run(fixed, X0[i], i, origins[i], seeds[i]) for i in range(len(X0))]
         return self._result(nlp, v, p, lbg, ubg, runs, time.perf_counter() - t0, task)
 
-    def _task(self, constraints, direction, speed, workpiece_mass, restitution) -> _Task:
+    def _task(self, constraints, direction, speed, workpiece_mass, restitution) -> ProblemInstance:
         """The resolved task and everything of a solve that does not depend on the starts, remembered per task.
 
         The task's inputs are keyed by value (:func:`~impulsekit.optimize.support.task_key`);
@@ -211,7 +211,7 @@ class PostureOptimizer:
         task = self._tasks.get(key) if key is not None else None
         if task is None:
             v = resolve_task(self.model, constraints, direction, speed, workpiece_mass, restitution)
-            task = _Task(self.nlp(v.structure), v, self.model.all_joint_types)
+            task = ProblemInstance(self.nlp(v.structure), v, self.model.all_joint_types)
             if key is not None:
                 if len(self._tasks) >= TASK_CACHE:
                     self._tasks.pop(next(iter(self._tasks)))
@@ -219,10 +219,10 @@ class PostureOptimizer:
         self._last_task = (parts, task) if key is not None and immutable(parts) else None
         return task
 
-    def _run(self, fx: _Fixed, x0, index: int, origin: str, q_seed, polish: bool = False) -> StartResult:
+    def _run(self, fx: FixedInputs, x0, index: int, origin: str, q_seed, polish: bool = False) -> StartResult:
         """One IPOPT solve from ``x0``; success also needs the answer to satisfy every bound (``FEAS_TOL``).
 
-        ``polish``: with the polishing solver (:attr:`_PostureNLP.polish_buffered`), for starts already screened.
+        ``polish``: with the polishing solver (:attr:`Problem.polish_buffered`), for starts already screened.
         """
         solver = fx.nlp.polish_buffered if polish else fx.nlp.solve_buffered
         x0 = np.asarray(x0, dtype=float)
@@ -239,8 +239,8 @@ class PostureOptimizer:
         return StartResult(index, origin, status, ok, imp, f, viol, int(st["iter_count"]), dt, np.array(q_seed, dtype=float),
                            fx.values.wrap_own(q) if fx.wraps else q, g, lam_x, lam_g, x0)
 
-    def _result(self, nlp: _PostureNLP, v: NLPValues, p, lbg, ubg, runs: list[StartResult], seconds: float,
-                prepared: _Task | None = None) -> OptimizationResult:
+    def _result(self, nlp: Problem, v: NLPValues, p, lbg, ubg, runs: list[StartResult], seconds: float,
+                prepared: ProblemInstance | None = None) -> OptimizationResult:
         model = self.model
         if len(runs) == 1:  # one start
             ok, iters = ([runs[0]] if runs[0].success else []), runs[0].iterations
@@ -293,8 +293,8 @@ class PostureOptimizer:
         return OptimizationResult(model.name, model.joints, status, success, msg, imp, best.q.copy(), x, orient, n, meff, mob, fint, mint,
                                   active, runs, optima, iters, seconds, task, cons)
 
-    def _answer(self, nlp: _PostureNLP, v: NLPValues, p, lbg, ubg, runs: list[StartResult], ok: list[StartResult], best: StartResult,
-                c: float, iters: int, seconds: float, prepared: _Task | None) -> OptimizationResult:
+    def _answer(self, nlp: Problem, v: NLPValues, p, lbg, ubg, runs: list[StartResult], ok: list[StartResult], best: StartResult,
+                c: float, iters: int, seconds: float, prepared: ProblemInstance | None) -> OptimizationResult:
         """The optimal result of :meth:`_result` away from the rigid-wall singular case, its analysis deferred.
 
         The answer is the best start's own: its posture and IPOPT's objective n^T G I*^-1 G^T n
@@ -320,7 +320,7 @@ class PostureOptimizer:
                                            q=best.q.copy(), arm_effective_mass=math.inf if singular else 1.0 / mob, mobility=mob,
                                            starts=runs, iterations=iters, seconds=seconds)
 
-    def _descriptions(self, v: NLPValues, prepared: _Task | None) -> tuple[dict, dict]:
+    def _descriptions(self, v: NLPValues, prepared: ProblemInstance | None) -> tuple[dict, dict]:
         """The result's task and constraints descriptions; made once per task, each result gets its own copy."""
         if prepared is None:
             return self._task_dict(v), self._describe(v)
@@ -333,14 +333,14 @@ class PostureOptimizer:
         return {"direction": "tool" if v.structure.tied else v.direction.tolist(), "speed": v.speed, "restitution": v.restitution,
                 "workpiece_mass": math.inf if v.inv_mass == 0 else 1.0 / v.inv_mass}
 
-    def _post(self, nlp: _PostureNLP, q: np.ndarray, p: np.ndarray) -> tuple:
+    def _post(self, nlp: Problem, q: np.ndarray, p: np.ndarray) -> tuple:
         """At the answer: mobility (1/kg), contact point (m), orientation, direction n, |internal force| and |moment| per joint."""
         model = self.model
         mob, _, x, orient, n, fint, mint, _ = nlp.post_buffered(q, p)
         orient = wrap_to_pi(float(orient[0])) if model.planar else orient.reshape(3, 3, order="F")
         return float(mob[0]), x, orient, n, fint, mint
 
-    def _active(self, nlp: _PostureNLP, v: NLPValues, q, g, lam_x, lam_g, lbg, ubg, c: float, den: float) -> list[ActiveConstraint]:
+    def _active(self, nlp: Problem, v: NLPValues, q, g, lam_x, lam_g, lbg, ubg, c: float, den: float) -> list[ActiveConstraint]:
         model = self.model
         out: list[ActiveConstraint] = []
         scale = c / (den * den) if den > 0 else math.nan  # dF/d(bound) = c lam / den^2 (casadi: d f*/d bound = -lam)
@@ -440,7 +440,7 @@ class PostureOptimizer:
         """The impulse-optimal posture with the contact pinned at each of many points.
 
         For every target, ``screen`` Halton seeds are projected onto the point and moved
-        downhill along the feasible set in one batched call (:meth:`_PostureNLP.descent`). Then,
+        downhill along the feasible set in one batched call (:meth:`Problem.descent`). Then,
         in the order given (a map's points are neighbours in it), the answer at the nearest point
         already solved is carried over the same way, and IPOPT polishes the best candidate (and
         up to ``polish - 1`` distinct others, in other branches or basins, that screened within

@@ -19,8 +19,8 @@ from impulsekit.core.angles import wrap_to_pi
 from impulsekit.core.errors import InputError
 from impulsekit.core.halton import halton
 from impulsekit.model import Model
-from impulsekit.optimize.nlp import _expressions
 from impulsekit.optimize.posture_optimizer import PostureOptimizer
+from impulsekit.optimize.problem import posture_expressions
 from impulsekit.optimize.regions import Constraints, Point, float_tuple
 from impulsekit.optimize.results import ActiveConstraint, StrokeResult
 from impulsekit.optimize.settings import ACTIVE_TOL, FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES, PROJECTION_STEPS
@@ -59,7 +59,7 @@ class _StrokeNLP:
         P = ca.vertcat(*syms)
         rows, self.row_kinds, dens, imps, ns = [], [], [], [], []
         for k in range(K):
-            ex = _expressions(model, st, Q[:, k], n_par, speed, e, inv, tref, taxis, lim2)
+            ex = posture_expressions(model, st, Q[:, k], n_par, speed, e, inv, tref, taxis, lim2)
             if "closure" in ex:
                 rows.append(ex["closure"])
                 self.row_kinds += [("closure", k, i) for i in range(ex["closure"].numel())]

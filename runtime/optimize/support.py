@@ -1,5 +1,5 @@
-"""Small helpers shared by the optimisers: start postures, the inputs of one solve, bound violation,
-distinct optima and message formatting."""
+"""Small helpers shared by the optimisers: start postures, task keys, bound violation, distinct
+optima and message formatting (the inputs of one solve: :mod:`impulsekit.optimize.problem`)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,8 @@ import numpy as np
 
 from impulsekit.core.angles import angle_distance
 from impulsekit.core.halton import halton
-from impulsekit.optimize.nlp import _Buffered, _PostureNLP
 from impulsekit.optimize.results import StartResult
-from impulsekit.optimize.settings import DISTINCT_TOL, PROJECTION_STEPS
-from impulsekit.optimize.task import NLPValues
+from impulsekit.optimize.settings import DISTINCT_TOL
 
 
 def seed_postures(lbx: np.ndarray, ubx: np.ndarray, count: int, skip: int = 0, joint_types=None) -> np.ndarray:
@@ -44,131 +42,6 @@ def seed_postures(lbx: np.ndarray, ubx: np.ndarray, count: int, skip: int = 0, j
     lo = np.where(np.isfinite(lbx), lbx, np.minimum(-span, ubx - 2 * span))
     hi = np.where(np.isfinite(ubx), ubx, np.maximum(span, lo + 2 * span))
     return lo + (hi - lo) * (0.02 + 0.96 * halton(count, len(lbx), skip))
-
-
-
-class _Fixed:
-    """The solver inputs shared by every start of one solve.
-
-    Also the bounds of x and g stacked once, with their scales, so that the violation of each
-    start's answer (:meth:`violation`) is a handful of numpy operations on one vector.
-    """
-
-    def __init__(self, nlp: _PostureNLP, v: NLPValues, p, lbg, ubg):
-        self.nlp, self.values = nlp, v
-        self.lbx, self.ubx, self.lbg, self.ubg = v.lbx, v.ubx, lbg, ubg
-        self.p = np.asarray(p, dtype=float)
-        self.inputs = (self.p, v.lbx, v.ubx, lbg, ubg)  # the solver's p, lbx, ubx, lbg, ubg
-        self.c = (1 + v.restitution) * v.speed
-        self.inv_mass = v.inv_mass
-        self.sx, self.sg = bound_scale(v.lbx, v.ubx), bound_scale(lbg, ubg)
-        self._lb, self._ub = np.concatenate((v.lbx, lbg)), np.concatenate((v.ubx, ubg))
-        self._s = np.concatenate((self.sx, self.sg))
-        self._bounds_lo, self._bounds_hi, self._scales = self._lb.tolist(), self._ub.tolist(), self._s.tolist()
-        self.wraps = v.continuous is not None and bool(v.continuous.any())
-
-    def violation(self, q: np.ndarray, g: np.ndarray) -> float:
-        """:func:`bound_violation` of ``(q, g)`` against this solve's bounds (the same number, computed at once).
-
-        Parameters
-        ----------
-        q : ndarray, shape (N,)
-            The posture, rad or m.
-        g : ndarray, shape (n_g,)
-            The constraint rows at ``q``.
-
-        Returns
-        -------
-        float
-            Largest bound violation relative to max(1, |bound|); inf if anything is not finite.
-        """
-        z = q.tolist()
-        z += g.tolist()
-        if not all(map(math.isfinite, z)):
-            return math.inf
-        worst = 0.0
-        for zi, lo, hi, s in zip(z, self._bounds_lo, self._bounds_hi, self._scales):  # a handful of floats
-            if zi < lo:
-                worst = max(worst, (lo - zi) / s)
-            elif zi > hi:
-                worst = max(worst, (zi - hi) / s)
-        return worst
-
-
-class _Task:
-    """What a solve of one task needs besides its starts: the resolved values, parameters, bounds and seeds.
-
-    Parameters
-    ----------
-    nlp : _PostureNLP
-        The problem of the task's structure.
-    v : NLPValues
-        The resolved task.
-    joint_types : list of str
-        "revolute" or "prismatic" per joint (for the Halton seeds).
-    """
-
-    def __init__(self, nlp: _PostureNLP, v: NLPValues, joint_types):
-        self.nlp, self.values = nlp, v
-        self.p = nlp.pack(v)
-        self.lbg, self.ubg = nlp.bounds_g(v)
-        self.lo_f, self.hi_f = self.lbg[: nlp.n_feas].copy(), self.ubg[: nlp.n_feas].copy()  # own arrays: held in the projection's buffer
-        self.fixed = _Fixed(nlp, v, self.p, self.lbg, self.ubg)
-        self._types = list(joint_types)
-        self._seeds: dict[tuple[int, int], np.ndarray] = {}
-        self._project1: _Buffered | None = None
-        self.described: tuple[dict, dict] | None = None  # the result's task and constraints description (PostureOptimizer)
-        for a in (self.p, self.lbg, self.ubg, self.lo_f, self.hi_f, v.lbx, v.ubx, v.limits):
-            a.flags.writeable = False  # shared by every solve of the task
-
-    def seeds(self, count: int, skip: int) -> np.ndarray:
-        """:func:`seed_postures` inside the task's limits, remembered (read-only).
-
-        Parameters
-        ----------
-        count : int
-            Postures wanted.
-        skip : int
-            Halton points skipped first.
-
-        Returns
-        -------
-        ndarray, shape (count, N)
-            The postures, rad or m.
-        """
-        key = (count, skip)
-        s = self._seeds.get(key)
-        if s is None:
-            if len(self._seeds) >= 64:
-                self._seeds.clear()
-            lim = self.values.limits
-            s = self._seeds[key] = seed_postures(lim[:, 0], lim[:, 1], count, skip, self._types)
-            s.flags.writeable = False
-        return s
-
-
-    def project_one(self, seed: np.ndarray) -> tuple[np.ndarray, float]:
-        """One posture projected onto the task's feasible set (:meth:`_PostureNLP.project`, the same function and steps).
-
-        Through a buffer of the task's own, every other input already in place: a solve of one
-        start pays for the projection's arithmetic alone.
-
-        Parameters
-        ----------
-        seed : ndarray, shape (N,)
-            The posture, rad or m.
-
-        Returns
-        -------
-        tuple of (ndarray, shape (N,), float)
-            The projected posture and its feasibility violation.
-        """
-        fb = self._project1
-        if fb is None:
-            fb = self._project1 = _Buffered(self.nlp.unrolled("project", PROJECTION_STEPS))
-        v = self.values
-        x, viol = fb(seed, self.p, self.lo_f, self.hi_f, v.lbx, v.ubx)
-        return x, float(viol[0])
 
 
 def json_copy(d):

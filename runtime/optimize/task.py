@@ -97,7 +97,7 @@ def resolve_limits(model: Model, limits) -> np.ndarray:
 class NLPStructure:
     """What a posture NLP's expression graph depends on; everything else is a parameter or a bound.
 
-    Two tasks of one structure share one compiled NLP (:mod:`impulsekit.optimize.nlp`).
+    Two tasks of one structure share one compiled NLP (:class:`~impulsekit.optimize.problem.Problem`).
 
     Parameters
     ----------

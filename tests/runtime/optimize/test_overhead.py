@@ -103,9 +103,9 @@ def test_polishes_take_few_iterations_to_the_brute_force_optima(human_arm, monke
 
 def test_polishes_end_where_the_default_barrier_does(human_arm, monkeypatch):
     new, its_new = _points_counting_polishes(human_arm, PTS, monkeypatch)
-    import impulsekit.optimize.nlp as nlp_module
+    import impulsekit.optimize.problem as problem_module
 
-    monkeypatch.setattr(nlp_module, "POLISH_OPTIONS", {})  # the polishes as before: the barrier from IPOPT_OPTIONS' mu_init
+    monkeypatch.setattr(problem_module, "POLISH_OPTIONS", {})  # the polishes as before: the barrier from IPOPT_OPTIONS' mu_init
     old, its_old = _points_counting_polishes(human_arm, PTS, monkeypatch)
     np.testing.assert_array_equal(new.success, old.success)
     np.testing.assert_allclose(new.impulse[new.success], old.impulse[old.success], rtol=1e-9)
@@ -242,7 +242,7 @@ def test_empty_initial_postures_are_no_warm_start(human_arm):
 
 
 def test_fixed_violation_is_the_reference_violation(human_arm):
-    """_Fixed.violation (plain floats, one pass) gives bound_violation's number, non-finite entries and infinite bounds included."""
+    """FixedInputs.violation (plain floats, one pass) gives bound_violation's number, non-finite entries and infinite bounds included."""
     from impulsekit.optimize.support import bound_violation
 
     opt = PostureOptimizer(human_arm)
