@@ -253,7 +253,6 @@ class PostureOptimizer:
                 return self._answer(nlp, v, p, lbg, ubg, runs, ok, best, c, iters, seconds, prepared)
         task, cons = self._descriptions(v, prepared)
         if not ok:
-            nanq = np.full(model.n_joints, np.nan)
             least = min(runs, key=lambda r: r.violation)
             stats = count_summary(r.status for r in runs)
             if all(r.violation > FEAS_TOL for r in runs):
@@ -263,9 +262,8 @@ class PostureOptimizer:
             else:
                 status = "failed"
                 msg = f"IPOPT did not converge from any of {len(runs)} starts ({stats}); the problem may be badly posed"
-            return OptimizationResult(model.name, model.joints, status, False, msg, math.nan, nanq, np.full(model.task_dim, np.nan), None,
-                                      np.full(model.task_dim, np.nan), math.nan, math.nan, nanq.copy(), nanq.copy(),
-                                      [], runs, [], iters, seconds, task, cons)
+            return OptimizationResult.failed(model=model.name, joints=model.joints, task_dim=model.task_dim, status=status, message=msg,
+                                             starts=runs, iterations=iters, seconds=seconds, task=task, constraints=cons)
         mob, x, orient, n, fint, mint = self._post(nlp, best.q, p)
         den = mob + v.inv_mass
         singular = mob <= self.sing_mobility
@@ -290,8 +288,10 @@ class PostureOptimizer:
         meff = math.inf if singular else 1.0 / mob
         active = self._active(nlp, v, best.q, best.g, best.lam_x, best.lam_g, lbg, ubg, c, den)
         optima = distinct_optima(ok, model.all_joint_types)
-        return OptimizationResult(model.name, model.joints, status, success, msg, imp, best.q.copy(), x, orient, n, meff, mob, fint, mint,
-                                  active, runs, optima, iters, seconds, task, cons)
+        return OptimizationResult(model=model.name, joints=model.joints, status=status, success=success, message=msg, impulse=imp,
+                                  q=best.q.copy(), contact_point=x, orientation=orient, direction=n, arm_effective_mass=meff, mobility=mob,
+                                  internal_force=fint, internal_moment=mint, active=active, starts=runs, local_optima=optima,
+                                  iterations=iters, seconds=seconds, task=task, constraints=cons)
 
     def _answer(self, nlp: Problem, v: NLPValues, p, lbg, ubg, runs: list[StartResult], ok: list[StartResult], best: StartResult,
                 c: float, iters: int, seconds: float, prepared: ProblemInstance | None) -> OptimizationResult:

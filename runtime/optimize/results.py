@@ -7,7 +7,9 @@ answer into the matching :class:`~impulsekit.core.errors.OptimizationError`.
 from __future__ import annotations
 
 import csv
+import functools
 import math
+import reprlib
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -130,7 +132,6 @@ class StartResult:
                 "seconds": self.seconds, "q0": self.q0.tolist(), "q": self.q.tolist()}
 
 
-@dataclass
 class OptimizationResult:
     """The answer of :meth:`PostureOptimizer.solve`.
 
@@ -140,10 +141,14 @@ class OptimizationResult:
     from no start). ``success`` only for "optimal"; otherwise ``message`` says why and
     ``impulse`` is not an answer (NaN, or inf when unbounded).
 
-    An optimal answer is returned with its analysis (the :attr:`DEFERRED` fields: contact point,
-    orientation, internal impulses, active constraints, local optima, message, task and
-    constraints) computed the first time one of them is read: a batch that only compares
-    impulses does not pay for it. The values are the same either way.
+    Built by keyword, every field given (this constructor), or through one of two named
+    constructors: :meth:`failed` (no posture: NaN fields, no active constraint) and
+    :meth:`deferred` (an optimal answer whose analysis, the :attr:`DEFERRED` fields: contact
+    point, orientation, internal impulses, active constraints, local optima, message, task and
+    constraints, is computed the first time one of them is read: a batch that only compares
+    impulses does not pay for it). The deferred fields are :func:`functools.cached_property`
+    attributes: given to the constructor, they are plain attributes from the start. The values
+    are the same either way.
 
     Parameters
     ----------
@@ -195,44 +200,129 @@ class OptimizationResult:
     joints: tuple[str, ...]
     status: str
     success: bool
-    message: str
     impulse: float  # F_imp, N s
     q: np.ndarray  # (n,), NaN when there is no answer
-    contact_point: np.ndarray  # (m,), m
-    orientation: object  # planar: contact link angle (rad, wrapped); spatial: (3, 3)
-    direction: np.ndarray  # the unit n the impulse is along (the tool axis when tied)
     arm_effective_mass: float  # kg
     mobility: float  # n^T G I*^-1 G^T n, 1/kg
-    internal_force: np.ndarray  # |internal force impulse| per joint, N s
-    internal_moment: np.ndarray  # |internal moment impulse| per joint, N m s
-    active: list[ActiveConstraint]
     starts: list[StartResult]
-    local_optima: list[dict]
     iterations: int
     seconds: float
-    task: dict
-    constraints: dict
+
+    FIELDS = ("model", "joints", "status", "success", "message", "impulse", "q", "contact_point", "orientation", "direction",
+              "arm_effective_mass", "mobility", "internal_force", "internal_moment", "active", "starts", "local_optima", "iterations",
+              "seconds", "task", "constraints")
+    """Every field, in order (the constructor's keywords; ``repr`` and ``==`` go through them)."""
 
     DEFERRED = ("message", "contact_point", "orientation", "direction", "internal_force", "internal_moment", "active", "local_optima",
                 "task", "constraints")
     """The fields a :meth:`PostureOptimizer.solve` answer computes when one of them is first read (:meth:`deferred`)."""
 
+    def __init__(self, *, model: str, joints: tuple[str, ...], status: str, success: bool, message: str, impulse: float, q: np.ndarray,
+                 contact_point: np.ndarray, orientation, direction: np.ndarray, arm_effective_mass: float, mobility: float,
+                 internal_force: np.ndarray, internal_moment: np.ndarray, active: list[ActiveConstraint], starts: list[StartResult],
+                 local_optima: list[dict], iterations: int, seconds: float, task: dict, constraints: dict):
+        self._answer(model, joints, status, success, impulse, q, arm_effective_mass, mobility, starts, iterations, seconds)
+        # the deferred fields given: instance attributes, in front of their cached properties
+        self.message, self.contact_point, self.orientation, self.direction = message, contact_point, orientation, direction
+        self.internal_force, self.internal_moment, self.active = internal_force, internal_moment, active
+        self.local_optima, self.task, self.constraints = local_optima, task, constraints
+
+    def _answer(self, model, joints, status, success, impulse, q, arm_effective_mass, mobility, starts, iterations, seconds) -> None:
+        """Set the fields that are never deferred."""
+        self.model, self.joints, self.status, self.success = model, joints, status, success
+        self.impulse, self.q, self.arm_effective_mass, self.mobility = impulse, q, arm_effective_mass, mobility
+        self.starts, self.iterations, self.seconds = starts, iterations, seconds
+
     @classmethod
-    def deferred(cls, fill: Callable[[], dict], **eager) -> OptimizationResult:
+    def failed(cls, *, model: str, joints: tuple[str, ...], task_dim: int, status: str, message: str, starts: list[StartResult],
+               iterations: int, seconds: float, task: dict, constraints: dict) -> OptimizationResult:
+        """A result without a posture: ``status`` "infeasible" or "failed", every number NaN.
+
+        ``q``, ``contact_point``, ``direction``, ``internal_force`` and ``internal_moment`` are
+        NaN arrays (each its own), ``impulse``, ``mobility`` and ``arm_effective_mass`` NaN,
+        ``orientation`` None, no active constraint and no local optimum;
+        :meth:`raise_for_status` raises the status's :class:`OptimizationError`.
+
+        Parameters
+        ----------
+        model : str
+            The model's name.
+        joints : tuple of str
+            Names of the posture's joints.
+        task_dim : int
+            The contact point's coordinates (2 planar, 3 spatial).
+        status : str
+            ``"infeasible"`` or ``"failed"``.
+        message : str
+            Why there is no answer, in a sentence.
+        starts : list of StartResult
+            Every start's outcome.
+        iterations : int
+            IPOPT iterations over all starts.
+        seconds : float
+            Wall time, s.
+        task : dict
+            Direction, speed, mass, restitution as solved.
+        constraints : dict
+            The constraints as solved.
+
+        Returns
+        -------
+        OptimizationResult
+            The result, ``success`` False.
+
+        Raises
+        ------
+        ValueError
+            If ``status`` is not "infeasible" or "failed".
+        """
+        if status not in ("infeasible", "failed"):
+            raise ValueError(f"OptimizationResult.failed: expected status 'infeasible' or 'failed', got {status!r}")
+        nanq = np.full(len(joints), np.nan)
+        return cls(model=model, joints=joints, status=status, success=False, message=message, impulse=math.nan, q=nanq,
+                   contact_point=np.full(task_dim, np.nan), orientation=None, direction=np.full(task_dim, np.nan),
+                   arm_effective_mass=math.nan, mobility=math.nan, internal_force=nanq.copy(), internal_moment=nanq.copy(),
+                   active=[], starts=starts, local_optima=[], iterations=iterations, seconds=seconds, task=task, constraints=constraints)
+
+    @classmethod
+    def deferred(cls, fill: Callable[[], dict], *, model: str, joints: tuple[str, ...], status: str, success: bool, impulse: float,
+                 q: np.ndarray, arm_effective_mass: float, mobility: float, starts: list[StartResult], iterations: int,
+                 seconds: float) -> OptimizationResult:
         """A result whose :attr:`DEFERRED` fields are computed by ``fill()`` the first time any of them is read.
 
         The answer (status, impulse, posture, mobility, starts, ...) is given at once; the analysis
         around it (contact point, orientation, internal impulses, active constraints with their
         multipliers and sensitivities, local optima, message, task and constraint descriptions) is
         not needed by a batch that only compares impulses, and costs as much as a tenth of a small
-        NLP's solve. Reading, comparing, copying, pickling or printing the result fills it in.
+        NLP's solve. Reading any deferred field fills in all of them, once (also across threads);
+        comparing, copying, pickling or printing the result does too.
 
         Parameters
         ----------
         fill : callable
             Returns every :attr:`DEFERRED` field by name; called at most once.
-        **eager
-            Every other field.
+        model : str
+            The model's name.
+        joints : tuple of str
+            Names of the posture's joints.
+        status : str
+            The status.
+        success : bool
+            There is an answer.
+        impulse : float
+            F_imp at the answer, N s.
+        q : ndarray, shape (n,)
+            The answer, rad or m.
+        arm_effective_mass : float
+            The arm's effective mass along n, kg.
+        mobility : float
+            n^T G I*^-1 G^T n, 1/kg.
+        starts : list of StartResult
+            Every start's outcome.
+        iterations : int
+            IPOPT iterations over all starts.
+        seconds : float
+            Wall time, s.
 
         Returns
         -------
@@ -240,25 +330,85 @@ class OptimizationResult:
             The result.
         """
         self = cls.__new__(cls)
-        self.__dict__.update(eager)
-        self.__dict__["_fill"] = fill
+        self._answer(model, joints, status, success, impulse, q, arm_effective_mass, mobility, starts, iterations, seconds)
+        self._fill = fill
         return self
 
-    def __getattr__(self, name):  # only for a name not in the instance: a deferred field not filled in yet
+    def _fill_in(self) -> dict:
+        """Every deferred field into the instance (``fill()`` called once, under a lock); returns the instance's fields."""
         d = self.__dict__
-        if name in OptimizationResult.DEFERRED and "_fill" in d:
+        if "_fill" in d:
             with _FILL_LOCK:
                 fill = d.get("_fill")
-                if fill is not None:
+                if fill is not None:  # not filled in by another thread meanwhile
                     d.update(fill())
                     del d["_fill"]
-            return d[name]
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return d
+
+    # The deferred fields: each read from the instance once filled in (cached_property), computed together on the first read.
+    @functools.cached_property
+    def message(self) -> str:
+        """What happened, in a sentence (deferred)."""
+        return self._fill_in()["message"]
+
+    @functools.cached_property
+    def contact_point(self) -> np.ndarray:
+        """The contact point in the base frame, m, shape (m,) (deferred)."""
+        return self._fill_in()["contact_point"]
+
+    @functools.cached_property
+    def orientation(self):
+        """Planar: the contact link's angle (rad, wrapped); spatial: its rotation, (3, 3) (deferred)."""
+        return self._fill_in()["orientation"]
+
+    @functools.cached_property
+    def direction(self) -> np.ndarray:
+        """The unit n the impulse is along (the tool axis when tied), shape (m,) (deferred)."""
+        return self._fill_in()["direction"]
+
+    @functools.cached_property
+    def internal_force(self) -> np.ndarray:
+        """|internal force impulse| per joint, N s (deferred)."""
+        return self._fill_in()["internal_force"]
+
+    @functools.cached_property
+    def internal_moment(self) -> np.ndarray:
+        """|internal moment impulse| per joint, N m s (deferred)."""
+        return self._fill_in()["internal_moment"]
+
+    @functools.cached_property
+    def active(self) -> list[ActiveConstraint]:
+        """The constraints at their bounds (deferred)."""
+        return self._fill_in()["active"]
+
+    @functools.cached_property
+    def local_optima(self) -> list[dict]:
+        """The distinct local optima found (deferred)."""
+        return self._fill_in()["local_optima"]
+
+    @functools.cached_property
+    def task(self) -> dict:
+        """Direction, speed, mass, restitution as solved (deferred)."""
+        return self._fill_in()["task"]
+
+    @functools.cached_property
+    def constraints(self) -> dict:
+        """The constraints as solved (deferred)."""
+        return self._fill_in()["constraints"]
+
+    @reprlib.recursive_repr()
+    def __repr__(self) -> str:  # every field, in order (as a dataclass's)
+        return f"{type(self).__qualname__}(" + ", ".join(f"{name}={getattr(self, name)!r}" for name in self.FIELDS) + ")"
+
+    def __eq__(self, other):  # every field, in order (as a dataclass's)
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return tuple(getattr(self, n) for n in self.FIELDS) == tuple(getattr(other, n) for n in self.FIELDS)
+
+    __hash__ = None  # type: ignore[assignment]  (mutable, compared by value)
 
     def __getstate__(self) -> dict:  # pickle and copy: every field, never the filler (it holds the solver)
-        for name in OptimizationResult.DEFERRED:
-            getattr(self, name)
-        return dict(self.__dict__)
+        return dict(self._fill_in())
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
