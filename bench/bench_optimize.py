@@ -51,7 +51,7 @@ from harness import machine, mark  # noqa: E402,F401  (bench/harness.py; mark an
 import impulsekit as ik  # noqa: E402
 from impulsekit.optimize import Box, Constraints, InternalBound, Polytope, PostureOptimizer, resolve_limits, resolve_task  # noqa: E402
 from impulsekit.sweep import case_constraints, load_sweep, read_results, run_sweep  # noqa: E402
-from tests.runtime.optimize.test_posture_optimizer import grid_optimum  # noqa: E402  (the brute-force reference of the tests)
+from tests.support.brute_force import grid_optimum  # noqa: E402  (the brute-force reference of the tests)
 
 PAPER = (0.35, 0.65, -0.4, 0.4)
 POLY = Polytope.from_vertices([(0.35, -0.4), (0.65, -0.4), (0.65, 0.1), (0.4, 0.3)])

@@ -308,6 +308,8 @@ def task_from_args(args, model) -> dict:
         raise InputError(f"--speed: expected a non-negative speed in m/s, got {args.speed}")
     if not 0 <= args.restitution <= 1:
         raise InputError(f"--restitution: expected a coefficient in [0, 1], got {args.restitution}")
+    if args.starts < 1:
+        raise InputError(f"--starts: expected at least 1 start, got {args.starts}")
     sizes.check_count(args.starts, "--starts", sizes.MAX_STARTS, "starts", "an IPOPT solve each")
     if getattr(args, "map_step", None) is not None:
         sizes.check_floor(args.map_step, "--map-step", 1e-4, "m", "the figure's map points")

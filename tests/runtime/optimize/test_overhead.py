@@ -14,7 +14,7 @@ import numpy as np
 
 from impulsekit.optimize import Box, Constraints, PostureOptimizer
 from impulsekit.optimize import settings as S
-from tests.runtime.optimize.test_posture_optimizer import pinned_optimum
+from tests.support.brute_force import pinned_optimum
 
 BOX = Box((0.35, -0.4), (0.65, 0.4))
 
