@@ -164,7 +164,7 @@ def test_cli_map_over_a_plane_and_a_3d_grid(arm4, tmp_path):
     assert point[1] == pytest.approx(0.0) and d["max"]["impulse_Ns"] == pytest.approx(single_point(arm4, point, (1, 0, 0)), rel=1e-9)
     r = run_cli("map", arm4.path, "--grid3d", "0.3,0.4,-0.05,0.05,0,0.1", "--step", "0.05", "--policy", POLICY, "--out", tmp_path / "g")
     assert r.returncode == 0, r.stderr
-    assert sorted(p.suffix for p in (tmp_path / "g").iterdir()) == [".csv", ".png"]
+    assert sorted(p.suffix for p in (tmp_path / "g").iterdir() if p.name != ".impulsekit-outputs.json") == [".csv", ".png"]
     r = run_cli("map", arm4.path, "--policy", POLICY)
     assert r.returncode == 2 and "--plane" in r.stderr and "--grid3d" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
