@@ -10,6 +10,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from impulsekit.core.buffers import BufferedFunction
+
 CHUNK = 8192
 """Postures per mapped casadi call in batch evaluation."""
 
@@ -18,7 +20,7 @@ class MappedBatches:
     """The mapped functions of one model, built on first use, and their evaluation."""
 
     def __init__(self) -> None:
-        self._maps: dict[tuple[str, int], tuple] = {}
+        self._maps: dict[tuple[str, int], BufferedFunction] = {}
 
     def evaluate(self, name: str, f: ca.Function, args: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
         """Evaluate chunks of a mapped function through casadi's zero-copy buffers: numpy in, numpy out, no DM.
@@ -46,9 +48,8 @@ class MappedBatches:
         chunk = min(CHUNK, rows)
         key = (name, chunk)
         if key not in self._maps:
-            fm = f.map(chunk, "serial")
-            self._maps[key] = (fm, *fm.buffer())
-        fm, buf, trigger = self._maps[key]
+            self._maps[key] = BufferedFunction(f.map(chunk, "serial"))
+        fm = self._maps[key]
         names_in = [f.name_in(i) for i in range(f.n_in())]
         flat: list[np.ndarray] = []
         shared: list[bool] = []  # broadcast inputs: the same case in every slot of every chunk
@@ -77,17 +78,11 @@ class MappedBatches:
                     part[: (stop - start) * sz] = x[start * sz : stop * sz]
                     part[(stop - start) * sz :] = np.tile(x[(stop - 1) * sz : stop * sz], chunk - (stop - start))
                 keep.append(part)
-                buf.set_arg(i, memoryview(part))
-            outs_now = []
-            for i, (r, c) in enumerate(shapes):
-                o = results[i][start * r * c : stop * r * c] if full else scratch_out[i]
-                outs_now.append(o)
-                buf.set_res(i, memoryview(o))
-            trigger()
+            outs_now = [results[i][start * r * c : stop * r * c] if full else scratch_out[i] for i, (r, c) in enumerate(shapes)]
+            fm.call_into(keep, outs_now)
             if not full:
                 for i, (r, c) in enumerate(shapes):
                     results[i][start * r * c : stop * r * c] = scratch_out[i][: (stop - start) * r * c]
-            del keep, outs_now
         out = {}
         for i, (r, c) in enumerate(dims):
             dense = np.zeros((rows, r * c))

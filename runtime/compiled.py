@@ -38,7 +38,6 @@ import logging
 import os
 import shlex
 import shutil
-import struct
 import subprocess
 import tempfile
 import threading
@@ -54,6 +53,7 @@ from impulsekit.codegen.package import EXPORT_JSON, check_out_dir, export_packag
 from impulsekit.codegen.plan import check_prefix, plan_export
 from impulsekit.codegen.threaded_loop import KEY_PLACEHOLDER, MAX_THREADS, render_runtime
 from impulsekit.core.artifact import ModelArtifact, load_artifact
+from impulsekit.core.buffers import BufferedFunction
 from impulsekit.core.errors import CompiledEvaluationError, CompileError, ExportError, ImpulsekitError, InputError  # noqa: F401  (re-exported)
 
 log = logging.getLogger(__name__)
@@ -471,11 +471,13 @@ def _check_unchanged(library: Path, sha256: str) -> None:
         raise CompiledEvaluationError(f"{library}: not the library impulsekit built (its sha256 differs from build.json); not loaded")
 
 
-class PointCall:
-    """One function evaluated at one case through casadi's zero-copy ``Function.buffer()``.
+class PointCall(BufferedFunction):
+    """One function of the library evaluated at one case through casadi's zero-copy ``Function.buffer()``.
 
-    Inputs are packed into one preallocated array (inputs in order, each column-major),
-    outputs come back from another; a lock makes a shared instance safe across Python threads.
+    :class:`impulsekit.core.buffers.BufferedFunction` on the library's function
+    (``casadi.external``), loaded only after the library's bytes are checked: inputs packed
+    into one preallocated array (inputs in order, each column-major), outputs read from
+    another; its lock makes a shared instance safe across Python threads.
 
     Parameters
     ----------
@@ -489,46 +491,7 @@ class PointCall:
 
     def __init__(self, library: Path, entry: dict, sha256: str):
         _check_unchanged(library, sha256)
-        self.function = ca.external(entry["casadi_symbol"], str(library))
-        self._ins = [(a["name"], a["shape"][0] * a["shape"][1]) for a in entry["inputs"]]
-        self._outs = [(a["name"], a["shape"][0], a["shape"][1]) for a in entry["outputs"]]
-        n_in = sum(s for _, s in self._ins)
-        n_out = sum(r * c for _, r, c in self._outs)
-        self._in = np.zeros(max(n_in, 1))
-        self._out = np.zeros(max(n_out, 1))
-        self._buffer, self._trigger = self.function.buffer()
-        self._in_slices, self._out_slices = [], []
-        off = 0
-        for i, (_, s) in enumerate(self._ins):
-            self._buffer.set_arg(i, memoryview(self._in[off : off + s]))
-            self._in_slices.append(slice(off, off + s))
-            off += s
-        off = 0
-        for i, (_, r, c) in enumerate(self._outs):
-            self._buffer.set_res(i, memoryview(self._out[off : off + r * c]))
-            self._out_slices.append(slice(off, off + r * c))
-            off += r * c
-        self._pack = struct.Struct(f"{n_in}d").pack_into
-        self._unpack = struct.Struct(f"{n_out}d").unpack_from
-        self._lock = threading.Lock()
-
-    def floats(self, *values: float) -> tuple[float, ...]:
-        """Evaluate with inputs as flat floats in order (the fast path).
-
-        Parameters
-        ----------
-        *values : float
-            Every input entry, inputs in order, each column-major.
-
-        Returns
-        -------
-        tuple of tuple of float
-            Every output's entries as a flat tuple.
-        """
-        with self._lock:
-            self._pack(self._in, 0, *values)
-            self._trigger()
-            return self._unpack(self._out, 0)
+        super().__init__(ca.external(entry["casadi_symbol"], str(library)))
 
     def arrays(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Evaluate with inputs as arrays.
@@ -543,12 +506,7 @@ class PointCall:
         dict of str to ndarray
             Each output as a (1, rows, cols) array.
         """
-        with self._lock:
-            for (name, _), sl in zip(self._ins, self._in_slices):
-                self._in[sl] = inputs[name].reshape(-1)
-            self._trigger()
-            out = self._out.copy()
-        return {name: out[sl].reshape(c, r).T[None] for (name, r, c), sl in zip(self._outs, self._out_slices)}
+        return {name: value[None] for name, value in super().arrays(inputs).items()}
 
 
 class CompiledModel:

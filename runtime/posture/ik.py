@@ -18,6 +18,7 @@ import numpy as np
 
 from impulsekit.core import newton
 from impulsekit.core.angles import wrap_into_limits
+from impulsekit.core.buffers import BufferedFunction
 from impulsekit.core.errors import InputError, UnreachableError
 from impulsekit.core.halton import halton
 from impulsekit.posture.policies import Policy, parse_policy
@@ -79,21 +80,18 @@ class _Newton:
         CHUNK columns, fed chunk by chunk through casadi's zero-copy buffers (no DM conversion)."""
         f, rows = len(self.free), self.rows
         if self._chunk is None:
-            fm = self.system.map(CHUNK, "serial")
-            scratch = (np.zeros((CHUNK, f)), np.zeros((CHUNK, t.shape[1])), np.zeros((CHUNK, rows)), np.zeros((CHUNK, f, rows)))
-            buf, trigger = fm.buffer()
-            for i, a in enumerate(scratch[:2]):
-                buf.set_arg(i, memoryview(a))
-            for i, a in enumerate(scratch[2:]):
-                buf.set_res(i, memoryview(a))
-            self._chunk = (fm, buf, trigger, scratch)
-        _, _, trigger, (ux, ut, ur, uj) = self._chunk
+            fm = BufferedFunction(self.system.map(CHUNK, "serial"))
+            # the buffer's own arrays, case-major: each column of the mapped call is one case
+            views = (fm.inputs[0].reshape(CHUNK, f), fm.inputs[1].reshape(CHUNK, t.shape[1]),
+                     fm.outputs[0].reshape(CHUNK, rows), fm.outputs[1].reshape(CHUNK, f, rows))
+            self._chunk = (fm, views)
+        fm, (ux, ut, ur, uj) = self._chunk
         K = len(x)
         r, J = np.empty((K, rows)), np.empty((K, rows, f))
         for a in range(0, K, CHUNK):
             b = min(K, a + CHUNK)
             ux[: b - a], ut[: b - a] = x[a:b], t[a:b]
-            trigger()
+            fm.trigger()
             r[a:b] = ur[: b - a]
             J[a:b] = uj[: b - a].transpose(0, 2, 1)  # each column's Jacobian block is column-major
         return r, J
