@@ -162,3 +162,109 @@ class Assembler:
         J = np.atleast_2d(np.asarray(joints, dtype=float))
         r, _ = self._mapped(self._check, J.shape[0])(ca.DM(J[:, self.ia].T), ca.DM(J[:, self.ip].T))
         return np.asarray(r.full()).ravel()
+
+
+class ClosedChain:
+    """A loaded closed chain's assembly as :class:`impulsekit.model.Model` uses it.
+
+    The :class:`Assembler` plus what a model adds: the dependent joints wrapped into (and
+    checked against) their limits, and the errors for one posture that does not assemble and
+    for given joints that do not close the loops.
+
+    Parameters
+    ----------
+    name : str
+        The model's name, for the messages.
+    closure : casadi.Function
+        The closure function h(phi) and its Jacobian.
+    info : dict
+        The manifest's ``closure`` entry: ``independent_index``, ``dependent_index``, ``reference``.
+    joint_types : sequence of str
+        Every joint's type (``"revolute"`` or ``"prismatic"``).
+    joint_limits : ndarray, shape (n_joints, 2)
+        Every joint's limits, rad or m.
+    no_wrap : set of int, optional
+        Joints never wrapped by 2 pi (mimic joints: linear rows of the closure).
+    """
+
+    def __init__(self, name: str, closure: ca.Function, info: dict, joint_types, joint_limits: np.ndarray, no_wrap=()):
+        self.name = name
+        self.assembler = Assembler(closure, info["independent_index"], info["dependent_index"], info["reference"])
+        self.joint_types = tuple(joint_types)
+        self.joint_limits = np.asarray(joint_limits, dtype=float)
+        self.no_wrap = set(no_wrap)
+
+    def assemble(self, qa: np.ndarray, guess=None) -> Assembly:
+        """Assemble, with NaN where it fails; outside the limits or at a parallel singularity counts as failed.
+
+        Parameters
+        ----------
+        qa : ndarray, shape (K, n)
+            Independent joint values, rad or m (validated).
+        guess : array_like, shape (n_joints,), optional
+            Starting point of the Newton solve (every joint), which picks the branch.
+
+        Returns
+        -------
+        Assembly
+            Every joint, shape (K, n_joints), with ``within_limits`` set.
+        """
+        asm = self.assembler.assemble(qa, guess)
+        J = asm.joints
+        ip = self.assembler.ip
+        for j in ip:
+            if self.joint_types[j] == "revolute" and j not in self.no_wrap:
+                lo, hi = self.joint_limits[j]
+                col = np.mod(J[:, j] + math.pi, 2 * math.pi) - math.pi
+                if math.isfinite(lo):
+                    cand = col + 2 * math.pi * np.ceil((lo - col) / (2 * math.pi))
+                    col = np.where(cand <= hi + 1e-12, cand, col)
+                J[:, j] = np.where(np.isnan(J[:, j]), np.nan, col)
+        lo, hi = self.joint_limits[ip, 0], self.joint_limits[ip, 1]
+        with np.errstate(invalid="ignore"):
+            inlim = np.all((J[:, ip] >= lo - 1e-9) & (J[:, ip] <= hi + 1e-9), axis=1)
+        ok = asm.assembled & inlim & ~asm.singular
+        J[~ok] = np.nan
+        return Assembly(J, ok, asm.residual, asm.condition, within_limits=inlim)
+
+    def raise_unassembled(self, qa: np.ndarray, asm: Assembly) -> None:
+        """Raise :class:`AssemblyError` saying why the first posture of ``asm`` did not assemble.
+
+        Parameters
+        ----------
+        qa : ndarray, shape (K, n)
+            The independent joint values assembled.
+        asm : Assembly
+            :meth:`assemble`'s result for them (``asm.assembled[0]`` False).
+
+        Raises
+        ------
+        AssemblyError
+            Always: no assembly reached, a dependent joint outside its limits, or a parallel singularity.
+        """
+        qs = ", ".join(f"{v:g}" for v in qa[0])
+        if not np.isfinite(asm.residual[0]) or asm.residual[0] > 1e-6:
+            why = f"no assembly reached (closure residual {asm.residual[0]:.3g}); try another guess"
+        elif not asm.within_limits[0]:
+            why = "the assembly puts a dependent joint outside its limits"
+        else:
+            why = f"at a parallel singularity (cond(A_p) = {asm.condition[0]:.3g})"
+        raise AssemblyError(f"{self.name}: the closure does not assemble for q = [{qs}]: {why}")
+
+    def check_closes(self, joints: np.ndarray) -> None:
+        """Raise :class:`AssemblyError` unless every row of ``joints`` closes the loops.
+
+        Parameters
+        ----------
+        joints : ndarray, shape (K, n_joints)
+            Every joint, rad or m (validated by :func:`impulsekit.inputs.every_joint`).
+
+        Raises
+        ------
+        AssemblyError
+            A row's closure residual is 1e-9 or more (the first such row is named).
+        """
+        res = self.assembler.check(joints)
+        bad = np.flatnonzero(~(res < 1e-9))
+        if bad.size:
+            raise AssemblyError(f"joints: expected a posture that closes the loops of {self.name}, got closure residual {res[bad[0]]:.3g} (row {bad[0]})")

@@ -5,9 +5,19 @@ real (a complex posture is refused, never cut to its real part), finite, of the 
 not empty, and within documented bounds beyond which the dynamics overflow to inf or NaN
 (``MAX_JOINT_VALUE``, ``MAX_JOINT_LOAD``, ``MAX_SPEED``, ``MIN_WORKPIECE_MASS``). Each
 failure is an :class:`impulsekit.core.errors.InputError` naming the argument.
+
+One validator per quantity, used by every module that takes it: :func:`joint_values` (a
+posture, joint velocities or loads), :func:`every_joint` (a closed chain's every joint),
+:func:`vectors` (task-space vectors, velocities), :func:`direction` (the contact normal),
+:func:`contact_speed`, :func:`restitution` and :func:`workpiece_inverse_mass`. The compiled
+one-posture path (:meth:`impulsekit.model.Model.impulse`) takes plain Python floats through
+:func:`joint_floats` and :func:`direction_floats`: the same rules, without numpy, answering
+None wherever the validator would raise (the general path then raises its error).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -25,6 +35,12 @@ MAX_SPEED = 1e3
 
 MIN_WORKPIECE_MASS = 1e-9
 """Smallest finite workpiece mass, kg (1 / M_c must stay finite)."""
+
+MATERIALS = {"soft": 0.35, "hard": 0.7}
+"""Workpiece effective masses of the paper (kg): plastic and steel (section 5)."""
+
+PLAIN_DIRECTION_BOUND = 1e150
+""":func:`direction_floats` leaves a component beyond this to :func:`direction`, which rescales it first."""
 
 
 def real_array(x, name: str) -> np.ndarray:
@@ -89,6 +105,8 @@ def scalar(x, name: str) -> float:
     float
         The value.
     """
+    if type(x) is float:  # the common case, without numpy: the same value
+        return x
     if isinstance(x, (bool, np.bool_)) or isinstance(x, (str, bytes)):
         raise InputError(f"{name}: expected a number, got {short(x)}")
     a = real_array(x, name)
@@ -118,3 +136,346 @@ def check_bounded(a: np.ndarray, name: str, bound: float, what: str, bound_name:
         raise InputError(f"{name}: expected finite values, got {rows[~np.all(np.isfinite(rows), axis=1)][0].tolist()}")
     if a.size and np.max(np.abs(a)) > bound:
         raise InputError(f"{name}: expected {what} within +-{bound:g} (the bound {bound_name}), got {float(a.flat[np.argmax(np.abs(a))]):g}")
+
+
+# ----------------------------------------------------------------------------- joint values
+
+
+def joint_values(q, n: int, joint_names, name: str = "q") -> np.ndarray:
+    """Independent-joint values (positions, velocities, accelerations or loads) as an (N, n) array.
+
+    Parameters
+    ----------
+    q : array_like, shape (n,) or (N, n)
+        The values, rad or m (per s, per s^2; N m or N for ``tau``).
+    n : int
+        The number of independent joints.
+    joint_names : sequence of str
+        Their names, for the message.
+    name : str, default "q"
+        The argument's name; ``"tau"`` holds joint loads, bounded by ``MAX_JOINT_LOAD``.
+
+    Returns
+    -------
+    ndarray, shape (N, n)
+        The values, N >= 1: real, finite and within ``MAX_JOINT_VALUE`` (``MAX_JOINT_LOAD`` for ``tau``).
+
+    Raises
+    ------
+    InputError
+        Not real, the wrong shape, an empty batch, not finite or beyond the bound.
+    """
+    a = real_array(q, name)
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != n:
+        raise InputError(f"{name}: expected {n} joint values ({', '.join(joint_names)}), got shape {np.shape(a)}")
+    if a.shape[0] == 0:
+        raise InputError(f"{name}: expected at least one posture, got an empty batch (shape {a.shape})")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name}: expected finite joint values, got {a[~np.all(np.isfinite(a), axis=1)][0].tolist()}")
+    if name == "tau":
+        check_bounded(a, name, MAX_JOINT_LOAD, "joint loads in N m or N", "MAX_JOINT_LOAD")
+    else:
+        check_bounded(a, name, MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
+    return a
+
+
+def every_joint(joints, joint_names) -> tuple[np.ndarray, bool]:
+    """A closed chain's every joint, given instead of assembled: shape and bounds (the closure is the assembly's check).
+
+    Parameters
+    ----------
+    joints : array_like, shape (n_joints,) or (N, n_joints)
+        Every joint, rad or m.
+    joint_names : sequence of str
+        Every joint's name, for the message.
+
+    Returns
+    -------
+    joints : ndarray, shape (N, n_joints)
+        The values, real, finite and within ``MAX_JOINT_VALUE``.
+    batch : bool
+        ``joints`` was given as a batch (2-D).
+
+    Raises
+    ------
+    InputError
+        Not real, the wrong shape, empty, not finite or beyond the bound.
+    """
+    a = real_array(joints, "joints")
+    batch = a.ndim == 2
+    a = np.atleast_2d(a)
+    if a.ndim != 2 or a.shape[1] != len(joint_names) or a.shape[0] == 0 or not np.all(np.isfinite(a)):
+        raise InputError(f"joints: expected {len(joint_names)} finite values ({', '.join(joint_names)}), got shape {np.shape(a)}")
+    check_bounded(a, "joints", MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
+    return a, batch
+
+
+def _plain(x, size: int) -> list[float] | None:
+    """``x`` as ``size`` Python floats when it is plainly one vector (list, tuple, 1-D float array), else None."""
+    t = type(x)
+    if t is np.ndarray:
+        return x.tolist() if x.ndim == 1 and x.shape[0] == size and x.dtype == np.float64 else None
+    if t is list or t is tuple:
+        if len(x) != size:
+            return None
+        try:
+            return [float(v) for v in x]
+        except (TypeError, ValueError):
+            return None
+    return None
+
+
+def joint_floats(q, n: int) -> list[float] | None:
+    """One posture as Python floats when :func:`joint_values` accepts it and it is plainly one vector.
+
+    Parameters
+    ----------
+    q : object
+        The caller's posture.
+    n : int
+        The number of independent joints.
+
+    Returns
+    -------
+    list of float or None
+        The n values when ``q`` is a list, tuple or 1-D float64 array of n finite values
+        within ``MAX_JOINT_VALUE``; None otherwise (a batch, another type, or a value
+        :func:`joint_values` refuses).
+    """
+    qs = _plain(q, n)
+    # a finite sum means every term is finite (inf or nan anywhere makes it inf or nan)
+    if qs is None or not math.isfinite(sum(qs)) or max(map(abs, qs)) > MAX_JOINT_VALUE:
+        return None
+    return qs
+
+
+# ----------------------------------------------------------------------------- task-space vectors
+
+
+def vectors(v, n_rows: int, size: int, name: str, speed: bool = False) -> np.ndarray:
+    """Task-space vectors, one row for every posture or one per posture.
+
+    Parameters
+    ----------
+    v : array_like, shape (size,) or (1 or n_rows, size)
+        The vectors.
+    n_rows : int
+        The number of postures.
+    size : int
+        The components per vector (the task dimension m).
+    name : str
+        The argument's name.
+    speed : bool, default False
+        The vectors are velocities: each component within ``MAX_SPEED`` m/s.
+
+    Returns
+    -------
+    ndarray, shape (1, size) or (n_rows, size)
+        The vectors, finite reals.
+
+    Raises
+    ------
+    InputError
+        Not real, the wrong shape, not finite or (``speed``) beyond ``MAX_SPEED``.
+    """
+    a = real_array(v, name)
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != size or a.shape[0] not in (1, n_rows):
+        raise InputError(f"{name}: expected {size} components (or one row per posture), got shape {np.shape(a)}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name}: expected finite values, got {short(a.tolist())}")
+    if speed:
+        check_bounded(a, name, MAX_SPEED, "velocity components in m/s", "MAX_SPEED")
+    return a
+
+
+def direction(d, n_rows: int, size: int) -> np.ndarray:
+    """The contact normal n as unit rows.
+
+    Each row is scaled by its largest component before it is normalised, so that
+    (1e308, 1e308) normalises too.
+
+    Parameters
+    ----------
+    d : array_like, shape (size,) or (1 or n_rows, size)
+        The direction(s), any non-zero length.
+    n_rows : int
+        The number of postures.
+    size : int
+        The components (the task dimension m).
+
+    Returns
+    -------
+    ndarray, shape (1, size) or (n_rows, size)
+        Unit rows.
+
+    Raises
+    ------
+    InputError
+        Not a finite vector of ``size`` components, or a zero one.
+    """
+    a = vectors(d, n_rows, size, "direction")
+    big = np.max(np.abs(a), axis=1)
+    if np.any(~(big > 0)):
+        raise InputError(f"direction: expected a non-zero vector, got {short(a.tolist())}")
+    a = a / big[:, None]
+    norms = np.linalg.norm(a, axis=1)
+    if np.any(big * norms < 1e-12):
+        raise InputError(f"direction: expected a non-zero vector, got {short((a * big[:, None]).tolist())}")
+    return a / norms[:, None]
+
+
+def direction_floats(d, size: int) -> list[float] | None:
+    """One direction as a unit vector of Python floats, when :func:`direction` accepts it without rescaling.
+
+    Parameters
+    ----------
+    d : object
+        The caller's direction.
+    size : int
+        The components (the task dimension m).
+
+    Returns
+    -------
+    list of float or None
+        ``d / |d|`` when ``d`` is a list, tuple or 1-D float64 array of ``size`` finite
+        components within ``PLAIN_DIRECTION_BOUND`` and of length at least 1e-12; None
+        otherwise (:func:`direction` then normalises or refuses it).
+    """
+    ds = _plain(d, size)
+    if ds is None or not math.isfinite(sum(ds)) or max(map(abs, ds)) > PLAIN_DIRECTION_BOUND:
+        return None
+    norm = math.hypot(*ds)
+    if not norm >= 1e-12:
+        return None
+    return [x / norm for x in ds]
+
+
+# ----------------------------------------------------------------------------- the contact
+
+
+def contact_speed(speed, name: str = "speed") -> float:
+    """The contact speed |v_I| along n, m/s: non-negative, finite, at most ``MAX_SPEED``.
+
+    Parameters
+    ----------
+    speed : float
+        The caller's speed.
+    name : str, default "speed"
+        The argument's name, for the message.
+
+    Returns
+    -------
+    float
+        The speed.
+
+    Raises
+    ------
+    InputError
+        Not one real number, negative, not finite or above ``MAX_SPEED``.
+    """
+    v = scalar(speed, name)
+    if not math.isfinite(v) or v < 0:
+        raise InputError(f"{name}: expected a non-negative finite speed in m/s, got {v}")
+    if v > MAX_SPEED:
+        raise InputError(f"{name}: expected at most {MAX_SPEED:g} m/s (the bound MAX_SPEED), got {v:g}")
+    return v
+
+
+def restitution(e, name: str = "restitution") -> float:
+    """The coefficient of restitution e of eq. (12), in [0, 1].
+
+    Parameters
+    ----------
+    e : float
+        The caller's coefficient.
+    name : str, default "restitution"
+        The argument's name, for the message.
+
+    Returns
+    -------
+    float
+        The coefficient.
+
+    Raises
+    ------
+    InputError
+        Not one real number, or outside [0, 1] (NaN included).
+    """
+    e = scalar(e, name)
+    if not 0.0 <= e <= 1.0:
+        raise InputError(f"{name}: expected a coefficient in [0, 1], got {e}")
+    return e
+
+
+def workpiece_inverse_mass(mass: float | str) -> float:
+    """The inverse workpiece mass 1 / M_c of eq. (13).
+
+    Parameters
+    ----------
+    mass : float or str
+        A mass in kg, ``"soft"``/``"hard"`` (see ``MATERIALS``), or ``inf``/``"wall"`` (a rigid
+        wall).
+
+    Returns
+    -------
+    float
+        1 / M_c in 1/kg; 0 for a rigid wall.
+
+    Raises
+    ------
+    InputError
+        Not a known material or a mass of at least ``MIN_WORKPIECE_MASS`` kg.
+    """
+    if type(mass) is float and mass >= MIN_WORKPIECE_MASS:  # the common case, in short: the same rule and value
+        return 0.0 if mass == math.inf else 1.0 / mass
+    if isinstance(mass, (bool, np.bool_)):
+        raise InputError(f"workpiece mass: expected a mass in kg, soft, hard or wall, got {mass!r}")
+    if isinstance(mass, str):
+        key = mass.strip().lower()
+        if key in MATERIALS:
+            return 1.0 / MATERIALS[key]
+        if key in ("wall", "inf", "infinity", "rigid"):
+            return 0.0
+        try:
+            mass = float(key)
+        except ValueError:
+            raise InputError(f"workpiece mass: expected a mass in kg, soft, hard or wall, got {mass!r}") from None
+    mass = scalar(mass, "workpiece mass")
+    if math.isnan(mass) or mass <= 0:
+        raise InputError(f"workpiece mass: expected a positive mass in kg (inf for a rigid wall), got {mass}")
+    if mass < MIN_WORKPIECE_MASS:
+        raise InputError(f"workpiece mass: expected at least {MIN_WORKPIECE_MASS:g} kg (the bound MIN_WORKPIECE_MASS), got {mass:g}")
+    return 0.0 if math.isinf(mass) else 1.0 / mass
+
+
+def workpiece(mass: float | str) -> dict:
+    """The workpiece as results describe it: ``{"name": soft|hard|wall|custom, "mass_kg": M_c}``.
+
+    ``mass_kg`` is ``inf`` for a rigid wall (written ``"inf"`` in JSON, see
+    :mod:`impulsekit.core.jsonout`); a mass equal to a material's is named after it.
+
+    Parameters
+    ----------
+    mass : float or str
+        M_c in kg, a material name (``soft``, ``hard``) or ``inf``/``"wall"``.
+
+    Returns
+    -------
+    dict
+        ``{"name": str, "mass_kg": float}``.
+
+    Raises
+    ------
+    InputError
+        ``mass`` is not a positive mass or a known material.
+    """
+    inv = workpiece_inverse_mass(mass)
+    if inv == 0.0:
+        return {"name": "wall", "mass_kg": math.inf}
+    kg = 1.0 / inv
+    name = next((k for k, v in MATERIALS.items() if abs(v - kg) <= 1e-12 * v), "custom")
+    return {"name": name, "mass_kg": kg}

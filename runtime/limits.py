@@ -106,3 +106,24 @@ def check(model_name: str, table, q, *, batch: bool | None = None, name: str = "
         raise JointLimitError(f"{name}: {int(bad.sum())} of {len(a)} postures outside the joint limits of {model_name}; "
                               f"the first, row {row}: {what} {HINT}")
     raise JointLimitError(f"{name}: {what} {HINT}")
+
+
+def within(table, q: list[float]) -> bool:
+    """True when one posture of plain floats keeps every limit of ``table`` (the rule of :func:`check`).
+
+    Parameters
+    ----------
+    table : list of tuple
+        :func:`binding_limits`' list.
+    q : list of float
+        One posture, in the table's columns.
+
+    Returns
+    -------
+    bool
+        No value is outside its joint's limits by more than :data:`LIMIT_TOLERANCE`.
+    """
+    for col, _, lo, hi, _ in table:
+        if not lo - LIMIT_TOLERANCE <= q[col] <= hi + LIMIT_TOLERANCE:
+            return False
+    return True

@@ -5,6 +5,11 @@ batch is evaluated in bulk by casadi's ``map`` (fixed-size chunks, mapped functi
 never by a Python loop over postures. With ``load(..., compiled=True)`` the same functions
 run as compiled C instead (:mod:`impulsekit.compiled`): one posture through casadi's zero-copy
 buffers, a batch in a C loop over threads; the numpy API and the numbers stay the same.
+
+The parts live beside this module: the input checks in :mod:`impulsekit.inputs`, a closed
+chain's assembly in :mod:`impulsekit.assembly`, the two evaluation backends in
+:mod:`impulsekit.backends`. ``Model`` reads the manifest, validates, assembles, hands the
+checked inputs to its backend and turns the outputs into the documented quantities.
 """
 
 from __future__ import annotations
@@ -18,22 +23,34 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from impulsekit.batch import MappedBatches
+from impulsekit import inputs as valid
+from impulsekit.backends import CasadiBackend, CompiledBackend
+from impulsekit.batch import MappedBatches  # noqa: F401  (re-exported)
 from impulsekit.catalog import bundled_models, resolve  # noqa: F401  (bundled_models: public API)
 from impulsekit.core.artifact import load_functions, read_manifest, tool_versions
+from impulsekit.core.docs import fill_doc
 from impulsekit.core.errors import (
     ArtifactError,
     FunctionNotDerivedError,
     InputError,
     JointLimitError,  # noqa: F401  (JointLimitError: documented here)
 )
-from impulsekit.inputs import MAX_JOINT_LOAD, MAX_JOINT_VALUE, MAX_SPEED, MIN_WORKPIECE_MASS, check_bounded, real_array, scalar, short
-from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check
+from impulsekit.inputs import (  # noqa: F401  (MATERIALS, workpiece, workpiece_inverse_mass and the bounds: public here too)
+    MATERIALS,
+    MAX_JOINT_LOAD,
+    MAX_JOINT_VALUE,
+    MAX_SPEED,
+    MIN_WORKPIECE_MASS,
+    check_bounded,
+    real_array,
+    scalar,
+    short,
+    workpiece,
+    workpiece_inverse_mass,
+)
+from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check, within  # noqa: F401  (LIMIT_TOLERANCE: re-exported)
 
 log = logging.getLogger(__name__)
-
-MATERIALS = {"soft": 0.35, "hard": 0.7}
-"""Workpiece effective masses of the paper (kg): plastic and steel (section 5)."""
 
 DEFAULT_WORKPIECE = "soft"
 """The workpiece every entry point (API and command line) assumes when none is given: the
@@ -44,6 +61,30 @@ impulse is unbounded at a kinematic singularity, so it is a poor silent default.
 SINGULAR_RATIO = 1e10
 """A posture is singular along n when the arm's effective mass along n exceeds this many
 times the arm's total mass: the arm cannot move along n (a kinematic singularity)."""
+
+_Q = """\
+q : array_like, shape (n,) or (N, n)
+    Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row."""
+_POSTURE_OPTIONS = """\
+joints : array_like, shape (n_joints,) or (N, n_joints), optional
+    Closed chains only: every joint, already assembled (checked against the closure).
+guess : array_like, shape (n_joints,), optional
+    Closed chains only: the assembly's starting point, which picks the branch.
+check_limits : bool, default True
+    Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway."""
+_DIRECTION = """\
+direction : array_like, shape (2,) or (3,)
+    Contact normal n in the base frame (normalised here), the direction of the stroke."""
+_CONTACT = """\
+workpiece_mass : float or {"soft", "hard", "wall"}, default DEFAULT_WORKPIECE ("soft")
+    The workpiece's (chip's) effective mass M_c, kg: ``"soft"`` 0.35, ``"hard"`` 0.7, ``inf``
+    or ``"wall"`` for a rigid wall (eq. 13).
+restitution : float, default 0.0
+    Coefficient of restitution e in [0, 1] (eq. 12)."""
+_posture_doc = fill_doc(q=_Q, posture_options=_POSTURE_OPTIONS, posture_parameters=_Q + "\n" + _POSTURE_OPTIONS, direction=_DIRECTION,
+                        contact=_CONTACT)
+"""The posture-taking methods' shared parameters: ``{q}``, ``{posture_options}`` (joints, guess,
+check_limits), ``{posture_parameters}`` (both), ``{direction}``, ``{contact}`` (workpiece_mass, restitution)."""
 
 
 def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
@@ -81,84 +122,6 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     ('arm/shoulder', 'arm/elbow', 'arm/wrist')
     """
     return Model(resolve(name_or_path), compiled=compiled)
-
-
-def workpiece_inverse_mass(mass: float | str) -> float:
-    """The inverse workpiece mass 1 / M_c of eq. (13).
-
-    Parameters
-    ----------
-    mass : float or str
-        A mass in kg, ``"soft"``/``"hard"`` (see ``MATERIALS``), or ``inf``/``"wall"`` (a rigid
-        wall).
-
-    Returns
-    -------
-    float
-        1 / M_c in 1/kg; 0 for a rigid wall.
-    """
-    if isinstance(mass, (bool, np.bool_)):
-        raise InputError(f"workpiece mass: expected a mass in kg, soft, hard or wall, got {mass!r}")
-    if isinstance(mass, str):
-        key = mass.strip().lower()
-        if key in MATERIALS:
-            return 1.0 / MATERIALS[key]
-        if key in ("wall", "inf", "infinity", "rigid"):
-            return 0.0
-        try:
-            mass = float(key)
-        except ValueError:
-            raise InputError(f"workpiece mass: expected a mass in kg, soft, hard or wall, got {mass!r}") from None
-    mass = scalar(mass, "workpiece mass")
-    if math.isnan(mass) or mass <= 0:
-        raise InputError(f"workpiece mass: expected a positive mass in kg (inf for a rigid wall), got {mass}")
-    if mass < MIN_WORKPIECE_MASS:
-        raise InputError(f"workpiece mass: expected at least {MIN_WORKPIECE_MASS:g} kg (the bound MIN_WORKPIECE_MASS), got {mass:g}")
-    return 0.0 if math.isinf(mass) else 1.0 / mass
-
-
-def workpiece(mass: float | str) -> dict:
-    """The workpiece as results describe it: ``{"name": soft|hard|wall|custom, "mass_kg": M_c}``.
-
-    ``mass_kg`` is ``inf`` for a rigid wall (written ``"inf"`` in JSON, see
-    :mod:`impulsekit.core.jsonout`); a mass equal to a material's is named after it.
-
-    Parameters
-    ----------
-    mass : float or str
-        M_c in kg, a material name (``soft``, ``hard``) or ``inf``/``"wall"``.
-
-    Returns
-    -------
-    dict
-        ``{"name": str, "mass_kg": float}``.
-
-    Raises
-    ------
-    InputError
-        ``mass`` is not a positive mass or a known material.
-    """
-    inv = workpiece_inverse_mass(mass)
-    if inv == 0.0:
-        return {"name": "wall", "mass_kg": math.inf}
-    kg = 1.0 / inv
-    name = next((k for k, v in MATERIALS.items() if abs(v - kg) <= 1e-12 * v), "custom")
-    return {"name": name, "mass_kg": kg}
-
-
-def _floats(x, size: int) -> list[float] | None:
-    """``x`` as ``size`` Python floats when it is plainly one vector (list, tuple, 1-D float array), else None."""
-    t = type(x)
-    if t is np.ndarray:
-        return x.tolist() if x.ndim == 1 and x.shape[0] == size and x.dtype == np.float64 else None
-    if t is list or t is tuple:
-        if len(x) != size:
-            return None
-        try:
-            return [float(v) for v in x]
-        except (TypeError, ValueError):
-            return None
-    return None
 
 
 @dataclass(frozen=True)
@@ -230,41 +193,37 @@ class Model:
         tools = tool_versions()
         if mf["tools"].get("casadi") != tools["casadi"]:
             log.warning("%s was generated with casadi %s, running %s", self.path, mf["tools"].get("casadi"), tools["casadi"])
-        self._batches = MappedBatches()
         self._functions: dict[str, ca.Function] = load_functions(self.path, mf)
         for fname, entry in mf["functions"].items():
             f = self._functions[fname]
             names = [f.name_in(i) for i in range(f.n_in())]
             if names != [i["name"] for i in entry["inputs"]]:
                 raise ArtifactError(f"{self.path / entry['file']}: inputs: expected {[i['name'] for i in entry['inputs']]} from the manifest, got {names}")
-        # mimic joints are linear rows of the closure (q_m = k q_j + offset): never wrapped by 2 pi
-        self._mimic_index = {self.joints.index(m["joint"]) for m in mf.get("mimic", []) if m.get("joint") in self.joints}
-        self._assembler = None
+        self._chain = self._assembler = None
         if self.closed:
-            from impulsekit.assembly import Assembler
+            from impulsekit.assembly import ClosedChain
 
-            self._assembler = Assembler(self._functions["closure"], closure["independent_index"], closure["dependent_index"], closure["reference"])
+            # mimic joints are linear rows of the closure (q_m = k q_j + offset): never wrapped by 2 pi
+            mimic = {self.joints.index(m["joint"]) for m in mf.get("mimic", []) if m.get("joint") in self.joints}
+            self._chain = ClosedChain(self.name, self._functions["closure"], closure, self.all_joint_types, self.joint_limits, mimic)
+            self._assembler = self._chain.assembler
         self.last_assembly = None
-        self._compiled = None
-        self._impulse_call = None
+        self._compiled = None  # the compiled library (impulsekit.compiled.CompiledModel), when there is one
         if compiled:
             from impulsekit.compiled import compile_model
 
             self._compiled = compile_model(self)
-        if self._compiled is not None and "impulse" in self._functions:
-            f = self._functions["impulse"]
-            if [f.name_in(i) for i in range(f.n_in())] == ["q", "direction", "speed", "restitution", "workpiece_inverse_mass"]:
-                self._impulse_call = self._compiled.point("impulse").floats
+        self._backend = CasadiBackend(self._functions) if self._compiled is None else CompiledBackend(self._compiled, self._functions)
 
     def __repr__(self) -> str:
-        backend = ", compiled C" if self._compiled is not None else ""
+        backend = ", compiled C" if self.compiled else ""
         joints = f"{self.n_joints} joints, {self.n} independent" if self.closed else f"{self.n} joints"
         return f"<impulsekit model {self.name!r}: {joints}, {'planar' if self.planar else 'spatial'}{backend}, {self.path}>"
 
     @property
     def compiled(self) -> bool:
         """True when evaluation runs through compiled C (``load(..., compiled=True)`` with a compiler)."""
-        return self._compiled is not None
+        return self._backend.compiled
 
     # ------------------------------------------------------------------ plumbing
     @property
@@ -304,7 +263,8 @@ class Model:
         the joint limits raises :class:`JointLimitError` (see :meth:`check_limits`).
         """
         if self.closed and joints is not None:
-            a, batch = self._joints(joints)
+            a, batch = valid.every_joint(joints, self.joints)
+            self._chain.check_closes(a)
             if check_limits:
                 self.check_limits(a, every_joint=True, batch=batch, name="joints")
             return a, batch
@@ -314,7 +274,10 @@ class Model:
             self.check_limits(a, batch=batch, name=name)
         if not self.closed:
             return a, batch
-        return self._assemble(a, guess, single=not batch), batch
+        asm = self.assemble(a, guess)
+        if not batch and not asm.assembled[0]:
+            self._chain.raise_unassembled(a, asm)
+        return asm.joints, batch
 
     def _limit_table(self, every_joint: bool) -> list[tuple[int, str, float, float, str]]:
         cache = self.__dict__.setdefault("_limit_tables", {})
@@ -346,37 +309,13 @@ class Model:
         check(self.name, self._limit_table(every_joint), q, batch=batch, name=name)
 
     def _vecn(self, q, name: str) -> np.ndarray:
-        """An (N, n) array of independent-joint values (positions, velocities, torques), N >= 1,
-        real, finite and within ``MAX_JOINT_VALUE`` (``MAX_JOINT_LOAD`` for ``tau``)."""
-        a = real_array(q, name)
-        if a.ndim == 1:
-            a = a[None, :]
-        if a.ndim != 2 or a.shape[1] != self.n:
-            raise InputError(f"{name}: expected {self.n} joint values ({', '.join(self.independent)}), got shape {np.shape(a)}")
-        if a.shape[0] == 0:
-            raise InputError(f"{name}: expected at least one posture, got an empty batch (shape {a.shape})")
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"{name}: expected finite joint values, got {a[~np.all(np.isfinite(a), axis=1)][0].tolist()}")
-        if name == "tau":
-            check_bounded(a, name, MAX_JOINT_LOAD, "joint loads in N m or N", "MAX_JOINT_LOAD")
-        else:
-            check_bounded(a, name, MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
-        return a
+        return valid.joint_values(q, self.n, self.independent, name)
 
-    def _joints(self, joints) -> tuple[np.ndarray, bool]:
-        a = real_array(joints, "joints")
-        batch = a.ndim == 2
-        a = np.atleast_2d(a)
-        if a.ndim != 2 or a.shape[1] != self.n_joints or a.shape[0] == 0 or not np.all(np.isfinite(a)):
-            raise InputError(f"joints: expected {self.n_joints} finite values ({', '.join(self.joints)}), got shape {np.shape(a)}")
-        check_bounded(a, "joints", MAX_JOINT_VALUE, "joint values", "MAX_JOINT_VALUE")
-        from impulsekit.assembly import AssemblyError
+    def _vectors(self, v, n_rows: int, name: str, speed: bool = False) -> np.ndarray:
+        return valid.vectors(v, n_rows, self.task_dim, name, speed=speed)
 
-        res = self._assembler.check(a)
-        bad = np.flatnonzero(~(res < 1e-9))
-        if bad.size:
-            raise AssemblyError(f"joints: expected a posture that closes the loops of {self.name}, got closure residual {res[bad[0]]:.3g} (row {bad[0]})")
-        return a, batch
+    def _direction(self, d, n_rows: int) -> np.ndarray:
+        return valid.direction(d, n_rows, self.task_dim)
 
     def assemble(self, q, guess=None):
         """Assemble a closed chain: :class:`impulsekit.assembly.Assembly` with NaN where it fails.
@@ -397,72 +336,13 @@ class Model:
             Every joint, shape (N, n_joints), with flags and residuals per row (N = 1 for one
             posture). A serial arm returns q itself, assembled everywhere.
         """
-        from impulsekit.assembly import Assembly
-
+        a = self._vecn(q, "q")
         if not self.closed:
-            a = self._vecn(q, "q")
+            from impulsekit.assembly import Assembly
+
             return Assembly(a, np.ones(len(a), dtype=bool), np.zeros(len(a)), np.ones(len(a)))
-        qa = self._vecn(q, "q")
-        asm = self._assembler.assemble(qa, guess)
-        J = asm.joints
-        ip = self._assembler.ip
-        for j in ip:
-            if self.all_joint_types[j] == "revolute" and j not in self._mimic_index:
-                lo, hi = self.joint_limits[j]
-                col = np.mod(J[:, j] + math.pi, 2 * math.pi) - math.pi
-                if math.isfinite(lo):
-                    cand = col + 2 * math.pi * np.ceil((lo - col) / (2 * math.pi))
-                    col = np.where(cand <= hi + 1e-12, cand, col)
-                J[:, j] = np.where(np.isnan(J[:, j]), np.nan, col)
-        lo, hi = self.joint_limits[ip, 0], self.joint_limits[ip, 1]
-        with np.errstate(invalid="ignore"):
-            inlim = np.all((J[:, ip] >= lo - 1e-9) & (J[:, ip] <= hi + 1e-9), axis=1)
-        ok = asm.assembled & inlim & ~asm.singular
-        J[~ok] = np.nan
-        out = Assembly(J, ok, asm.residual, asm.condition, within_limits=inlim)
-        self.last_assembly = out
-        return out
-
-    def _assemble(self, qa: np.ndarray, guess, single: bool) -> np.ndarray:
-        from impulsekit.assembly import AssemblyError
-
-        asm = self.assemble(qa, guess)
-        if single and not asm.assembled[0]:
-            qs = ", ".join(f"{v:g}" for v in qa[0])
-            if not np.isfinite(asm.residual[0]) or asm.residual[0] > 1e-6:
-                why = f"no assembly reached (closure residual {asm.residual[0]:.3g}); try another guess"
-            elif not asm.within_limits[0]:
-                why = "the assembly puts a dependent joint outside its limits"
-            else:
-                why = f"at a parallel singularity (cond(A_p) = {asm.condition[0]:.3g})"
-            raise AssemblyError(f"{self.name}: the closure does not assemble for q = [{qs}]: {why}")
-        return asm.joints
-
-    def _vec(self, v, n_rows: int, name: str, size: int | None = None, speed: bool = False) -> np.ndarray:
-        """A (1 or n_rows, size) array of finite reals; ``speed``: each component within ``MAX_SPEED`` m/s."""
-        size = self.task_dim if size is None else size
-        a = real_array(v, name)
-        if a.ndim == 1:
-            a = a[None, :]
-        if a.ndim != 2 or a.shape[1] != size or a.shape[0] not in (1, n_rows):
-            raise InputError(f"{name}: expected {size} components (or one row per posture), got shape {np.shape(a)}")
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"{name}: expected finite values, got {short(a.tolist())}")
-        if speed:
-            check_bounded(a, name, MAX_SPEED, "velocity components in m/s", "MAX_SPEED")
-        return a
-
-    def _direction(self, d, n_rows: int) -> np.ndarray:
-        """Unit rows; scaled by their largest component first, so that (1e308, 1e308) normalises too."""
-        a = self._vec(d, n_rows, "direction")
-        big = np.max(np.abs(a), axis=1)
-        if np.any(~(big > 0)):
-            raise InputError(f"direction: expected a non-zero vector, got {short(a.tolist())}")
-        a = a / big[:, None]
-        norms = np.linalg.norm(a, axis=1)
-        if np.any(big * norms < 1e-12):
-            raise InputError(f"direction: expected a non-zero vector, got {short((a * big[:, None]).tolist())}")
-        return a / norms[:, None]
+        self.last_assembly = self._chain.assemble(a, guess)
+        return self.last_assembly
 
     def evaluate(self, name: str, **inputs) -> dict[str, np.ndarray]:
         """Evaluate function ``name`` for one set of inputs or a batch.
@@ -500,17 +380,10 @@ class Model:
                 raise InputError(f"{name}: input {nm!r}: expected at least one case, got an empty batch")
             cols[nm] = a
             rows = max(rows, a.shape[0])
-        args = {}
         for nm, a in cols.items():
             if a.shape[0] not in (1, rows):
                 raise InputError(f"{name}: input {nm!r} has {a.shape[0]} rows, expected 1 or {rows}")
-            args[nm] = a.T  # casadi: one column per case
-        if self._compiled is not None:
-            return self._compiled.evaluate(name, cols, rows)
-        if rows == 1:
-            res = f(**{k: ca.DM(v) for k, v in args.items()})
-            return {k: np.array(v.full())[None] for k, v in res.items()}
-        return self._batches.evaluate(name, f, args, rows)
+        return self._backend.evaluate(name, cols, rows)
 
 
     def _single(self, name: str, q, joints=None, guess=None, check_limits: bool = True, **inputs) -> np.ndarray:
@@ -520,19 +393,13 @@ class Model:
         return val if batch else val[0]
 
     # ------------------------------------------------------------------ model quantities
+    @_posture_doc
     def inertia(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """The generalised inertia matrix I* (KIC form, eq. 2).
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_parameters}
 
         Returns
         -------
@@ -541,19 +408,13 @@ class Model:
         """
         return self._single("inertia", q, joints, guess, check_limits)
 
+    @_posture_doc
     def inertia_power(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """The inertia power array P* of eq. (2).
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_parameters}
 
         Returns
         -------
@@ -565,19 +426,13 @@ class Model:
         p = self.evaluate("inertia_power", q=qa)["inertia_power"].reshape(-1, self.n, self.n, self.n)
         return p if batch else p[0]
 
+    @_posture_doc
     def gravity(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """The joint load holding the arm against gravity.
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_parameters}
 
         Returns
         -------
@@ -586,19 +441,13 @@ class Model:
         """
         return self._single("gravity", q, joints, guess, check_limits)[..., 0]
 
+    @_posture_doc
     def contact_jacobian(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """The contact point's kinematic influence coefficients G^{v_I}.
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_parameters}
 
         Returns
         -------
@@ -607,19 +456,13 @@ class Model:
         """
         return self._single("contact_jacobian", q, joints, guess, check_limits)
 
+    @_posture_doc
     def contact_hessian(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """The contact point's second-order coefficients H^{v_I}.
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_parameters}
 
         Returns
         -------
@@ -630,19 +473,13 @@ class Model:
         h = self.evaluate("contact_hessian", q=qa)["contact_hessian"].reshape(-1, self.task_dim, self.n, self.n)
         return h if batch else h[0]
 
+    @_posture_doc
     def contact_position(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """The contact point in the base frame.
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_parameters}
 
         Returns
         -------
@@ -651,19 +488,13 @@ class Model:
         """
         return self._single("contact_position", q, joints, guess, check_limits)[..., 0]
 
+    @_posture_doc
     def contact_orientation(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """The contact link's orientation in the base frame.
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_parameters}
 
         Returns
         -------
@@ -674,19 +505,13 @@ class Model:
         val = self._single("contact_orientation", q, joints, guess, check_limits)
         return val[..., 0, 0] if self.planar else val
 
+    @_posture_doc
     def body_positions(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Frame origins and centres of mass in the base frame.
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_parameters}
 
         Returns
         -------
@@ -700,23 +525,18 @@ class Model:
         o, c = out["frame_origins"], out["com_positions"]
         return (o, c) if batch else (o[0], c[0])
 
+    @_posture_doc
     def inverse_dynamics(self, q, qd, qdd, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """Joint loads T = I* phi'' + phi'^T P* phi' + gravity (eq. 2).
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad or m.
+        {q}
         qd : array_like, shape (n,) or (N, n)
             Joint velocities, rad/s or m/s.
         qdd : array_like, shape (n,) or (N, n)
             Joint accelerations, rad/s^2 or m/s^2.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_options}
 
         Returns
         -------
@@ -727,23 +547,18 @@ class Model:
         out = self.evaluate("inverse_dynamics", q=qa, qd=self._vecn(qd, "qd"), qdd=self._vecn(qdd, "qdd"))["tau"][..., 0]
         return out if batch else out[0]
 
+    @_posture_doc
     def forward_dynamics(self, q, qd, tau, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
         """Joint accelerations under joint loads: phi'' = I*^-1 (T - phi'^T P* phi' - gravity).
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad or m.
+        {q}
         qd : array_like, shape (n,) or (N, n)
             Joint velocities, rad/s or m/s.
         tau : array_like, shape (n,) or (N, n)
             Joint loads, N m (N for prismatic joints).
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_options}
 
         Returns
         -------
@@ -755,15 +570,10 @@ class Model:
         return out if batch else out[0]
 
     # ------------------------------------------------------------------ impulse
-    def _restitution(self, e) -> float:
-        e = scalar(e, "restitution")
-        if not 0.0 <= e <= 1.0:
-            raise InputError(f"restitution: expected a coefficient in [0, 1], got {e}")
-        return e
-
     def _flag(self, mobility: np.ndarray) -> np.ndarray:
         return mobility * self.total_mass * SINGULAR_RATIO <= 1.0
 
+    @_posture_doc
     def impulse(self, q, direction, speed: float = 0.6, workpiece_mass: float | str = DEFAULT_WORKPIECE, restitution: float = 0.0, *, joints=None, guess=None, check_limits: bool = True):
         """The impulse measure F_imp of eq. (19), N s.
 
@@ -773,23 +583,12 @@ class Model:
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad or m.
-        direction : array_like, shape (2,) or (3,)
-            Contact normal n in the base frame (normalised here), the direction of the stroke.
+        {q}
+        {direction}
         speed : float, default 0.6
             Contact speed |v_I| along n, m/s.
-        workpiece_mass : float or {"soft", "hard", "wall"}, default DEFAULT_WORKPIECE ("soft")
-            The workpiece's (chip's) effective mass M_c, kg: ``"soft"`` 0.35, ``"hard"`` 0.7, ``inf``
-            or ``"wall"`` for a rigid wall (eq. 13).
-        restitution : float, default 0.0
-            Coefficient of restitution e in [0, 1] (eq. 12).
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {contact}
+        {posture_options}
 
         Returns
         -------
@@ -807,7 +606,7 @@ class Model:
         >>> m.impulse(np.array([[0.3, 1.2, 0.0], [0.2, 1.0, 0.1]]), (1, 0)).shape
         (2,)
         """
-        if self._impulse_call is not None and joints is None:
+        if joints is None and self._backend.fast_impulse:
             fast = self._impulse_point(q, direction, speed, workpiece_mass, restitution, check_limits)
             if fast is not None:
                 return fast
@@ -815,43 +614,31 @@ class Model:
                                   joints=joints, guess=guess, check_limits=check_limits)
         return rep.impulse
 
-    def _impulse_point(self, q, direction, speed, workpiece_mass, restitution, check_limits: bool = True) -> float | None:
-        """:meth:`impulse` at one valid posture in plain Python floats: the compiled fast path.
+    def _impulse_point(self, q, direction, speed, workpiece_mass, e, check_limits: bool = True) -> float | None:
+        """:meth:`impulse` at one valid posture in plain Python floats: the backend's fast path.
 
-        Returns None for anything but one well-formed, finite case; the general path then
-        evaluates it or raises the usual error, so both paths accept and reject the same inputs.
+        Returns None for anything but one well-formed case the validators accept; the general
+        path then evaluates it or raises the usual error (in its own order of checks), so both
+        paths accept and reject the same inputs.
         """
-        qs = _floats(q, self.n)
-        ds = _floats(direction, self.task_dim)
-        if qs is None or ds is None or not isinstance(speed, (float, int)) or not isinstance(restitution, (float, int)):
+        qs, ds = valid.joint_floats(q, self.n), valid.direction_floats(direction, self.task_dim)
+        if qs is None or ds is None or (check_limits and not within(self._limit_table(False), qs)):
+            return None  # the general path assembles the batch, or raises the shape, bound or limit error
+        try:
+            v, e, inv_mc = valid.contact_speed(speed), valid.restitution(e), workpiece_inverse_mass(workpiece_mass)
+        except InputError:
             return None
-        v, e = float(speed), float(restitution)
-        # a finite sum means every term is finite (inf or nan anywhere makes it inf or nan)
-        if not (0.0 <= e <= 1.0 and 0.0 <= v <= MAX_SPEED and math.isfinite(sum(qs) + sum(ds))):
+        out = self._backend.impulse_point(qs, ds, v, e, inv_mc)
+        if out is None:
             return None
-        if max(map(abs, qs)) > MAX_JOINT_VALUE or max(map(abs, ds)) > 1e150:  # the general path bounds or rescales these
-            return None
-        if check_limits:
-            for col, _, lo, hi, _ in self._limit_table(False):
-                if not lo - LIMIT_TOLERANCE <= qs[col] <= hi + LIMIT_TOLERANCE:
-                    return None  # the general path raises the limit error
-        if type(workpiece_mass) is float and workpiece_mass >= MIN_WORKPIECE_MASS:
-            inv_mc = 0.0 if workpiece_mass == math.inf else 1.0 / workpiece_mass
-        else:
-            try:
-                inv_mc = workpiece_inverse_mass(workpiece_mass)
-            except (InputError, TypeError, ValueError):
-                return None
-        norm = math.hypot(*ds)
-        if not norm >= 1e-12:
-            return None
-        imp, mob = self._impulse_call(*qs, *[x / norm for x in ds], v, e, inv_mc)
+        imp, mob = out
         if mob * self.total_mass * SINGULAR_RATIO <= 1.0:  # self._flag, for one case
             if inv_mc == 0.0:
                 return math.inf if v > 0 else 0.0
             return (1 + e) * v / inv_mc
         return imp
 
+    @_posture_doc
     def impulse_report(
         self,
         q,
@@ -873,28 +660,17 @@ class Model:
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad or m.
-        direction : array_like, shape (2,) or (3,)
-            Contact normal n in the base frame (normalised here), the direction of the stroke.
+        {q}
+        {direction}
         speed : float, default 0.6
             Contact speed |v_I| along n, m/s.
-        workpiece_mass : float or {"soft", "hard", "wall"}, default DEFAULT_WORKPIECE ("soft")
-            The workpiece's (chip's) effective mass M_c, kg: ``"soft"`` 0.35, ``"hard"`` 0.7, ``inf``
-            or ``"wall"`` for a rigid wall (eq. 13).
-        restitution : float, default 0.0
-            Coefficient of restitution e in [0, 1] (eq. 12).
+        {contact}
         object_velocity : array_like, shape (m,), optional
             The workpiece's velocity v_c in the base frame, m/s (default at rest).
         vector : bool, default True
             Also compute the impulse vector and the velocity jump (False leaves them NaN, faster
             for large batches).
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {posture_options}
 
         Returns
         -------
@@ -914,12 +690,8 @@ class Model:
         qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         rows = qa.shape[0]
         n = self._direction(direction, rows)
-        speed = scalar(speed, "speed")
-        if not math.isfinite(speed) or speed < 0:
-            raise InputError(f"speed: expected a non-negative finite speed in m/s, got {speed}")
-        if speed > MAX_SPEED:
-            raise InputError(f"speed: expected at most {MAX_SPEED:g} m/s (the bound MAX_SPEED), got {speed:g}")
-        e = self._restitution(restitution)
+        speed = valid.contact_speed(speed)
+        e = valid.restitution(restitution)
         inv_mc = workpiece_inverse_mass(workpiece_mass)
         out = self.evaluate("impulse", q=qa, direction=n, speed=speed, restitution=e, workpiece_inverse_mass=inv_mc)
         mob = out["mobility"].reshape(rows)
@@ -933,7 +705,7 @@ class Model:
             # the rigid arm moves nothing along n: the workpiece's mass alone takes the blow
             imp = np.where(singular, (1 + e) * speed / inv_mc, imp)
         if vector:
-            vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vec(object_velocity, rows, "object_velocity", speed=True)
+            vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vectors(object_velocity, rows, "object_velocity", speed=True)
             vo = self.evaluate(
                 "impulse_vector", q=qa, direction=n, velocity=speed * n, object_velocity=vc, restitution=e, workpiece_inverse_mass=inv_mc
             )
@@ -951,6 +723,7 @@ class Model:
             return ImpulseReport(imp, fvec, jump, meff, mob, singular)
         return ImpulseReport(float(imp[0]), fvec[0], jump[0], float(meff[0]), float(mob[0]), bool(singular[0]))
 
+    @_posture_doc
     def impulse_vector(self, q, direction, velocity, object_velocity=None, workpiece_mass: float | str = DEFAULT_WORKPIECE, restitution: float = 0.0, *, joints=None, guess=None, check_limits: bool = True):
         """Eq. (12): the impulse on the arm and the joint velocity jump for a general contact velocity.
 
@@ -961,25 +734,14 @@ class Model:
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad or m.
-        direction : array_like, shape (2,) or (3,)
-            Contact normal n in the base frame (normalised here), the direction of the stroke.
+        {q}
+        {direction}
         velocity : array_like, shape (m,) or (N, m)
             The contact point's velocity v_I in the base frame, m/s.
         object_velocity : array_like, shape (m,), optional
             The workpiece's velocity v_c in the base frame, m/s (default at rest).
-        workpiece_mass : float or {"soft", "hard", "wall"}, default DEFAULT_WORKPIECE ("soft")
-            The workpiece's (chip's) effective mass M_c, kg: ``"soft"`` 0.35, ``"hard"`` 0.7, ``inf``
-            or ``"wall"`` for a rigid wall (eq. 13).
-        restitution : float, default 0.0
-            Coefficient of restitution e in [0, 1] (eq. 12).
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {contact}
+        {posture_options}
 
         Returns
         -------
@@ -991,12 +753,12 @@ class Model:
         qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         rows = qa.shape[0]
         n = self._direction(direction, rows)
-        v = self._vec(velocity, rows, "velocity", speed=True)
-        vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vec(object_velocity, rows, "object_velocity", speed=True)
+        v = self._vectors(velocity, rows, "velocity", speed=True)
+        vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vectors(object_velocity, rows, "object_velocity", speed=True)
         inv_mc = workpiece_inverse_mass(workpiece_mass)
         out = self.evaluate(
             "impulse_vector", q=qa, direction=n, velocity=v, object_velocity=vc,
-            restitution=self._restitution(restitution), workpiece_inverse_mass=inv_mc,
+            restitution=valid.restitution(restitution), workpiece_inverse_mass=inv_mc,
         )
         fvec, jump = out["impulse_vector"][..., 0], out["velocity_jump"][..., 0]
         if inv_mc == 0.0:
@@ -1009,21 +771,15 @@ class Model:
                 jump = np.where(bad[:, None], np.nan, jump)
         return (fvec, jump) if batch else (fvec[0], jump[0])
 
+    @_posture_doc
     def effective_mass(self, q, direction, *, joints=None, guess=None, check_limits: bool = True):
         """The arm's effective mass along n, 1 / (n^T G I*^-1 G^T n).
 
         Parameters
         ----------
-        q : array_like, shape (n,) or (N, n)
-            Independent joint values, rad or m.
-        direction : array_like, shape (2,) or (3,)
-            Contact normal n in the base frame (normalised here), the direction of the stroke.
-        joints : array_like, shape (n_joints,) or (N, n_joints), optional
-            Closed chains only: every joint, already assembled (checked against the closure).
-        guess : array_like, shape (n_joints,), optional
-            Closed chains only: the assembly's starting point, which picks the branch.
-        check_limits : bool, default True
-            Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway.
+        {q}
+        {direction}
+        {posture_options}
 
         Returns
         -------

@@ -102,6 +102,7 @@ class BufferedFunction:
         self._find_out = [None if f.sparsity_out(i).is_dense() else np.asarray(f.sparsity_out(i).find()) for i in range(f.n_out())]
         self._find_in = [None if f.sparsity_in(i).is_dense() else np.asarray(f.sparsity_in(i).find()) for i in range(f.n_in())]
         self._held: list = [_ZEROS] * f.n_in()  # per input: the read-only array copied in last (its values cannot have changed), or zeros
+        self._holding = True  # some entry of _held is not None
         self._buf, self._trigger = f.buffer()
         self._bind()
         self._stats = None
@@ -124,8 +125,14 @@ class BufferedFunction:
         For callers that fill :attr:`inputs` in place; hold :attr:`lock` around the fill, the
         trigger and the read of :attr:`outputs` when the instance is shared between threads.
         """
-        self._held = [None] * len(self._held)
+        self._forget()
         self._run()
+
+    def _forget(self) -> None:
+        """The inputs were written otherwise than by :meth:`__call__`: nothing held is known any more."""
+        if self._holding:
+            self._held = [None] * len(self._held)
+            self._holding = False
 
     def _run(self) -> None:
         self._stats = None
@@ -162,6 +169,7 @@ class BufferedFunction:
                 else:
                     self.inputs[i][:] = a
                     held[i] = a if isinstance(a, np.ndarray) and not a.flags.writeable and a.base is None else None
+            self._holding = True
             self._run()
             out = self._out.copy()
         return [out[a:b] for a, b in self._out_spans]
@@ -181,7 +189,10 @@ class BufferedFunction:
         """
         with self.lock:
             self._pack(self._in, 0, *values)
-            self.trigger()
+            if self._holding:
+                self._forget()
+            self._stats = None
+            self._trigger()
             return self._unpack(self._out, 0)
 
     def arrays(self, inputs: dict) -> dict[str, np.ndarray]:

@@ -136,7 +136,7 @@ def test_closed_chain_functions_agree_with_the_vm(pair, name):
 @needs_cc
 def test_single_posture_fast_path_is_the_general_path(pair):
     vm, c = pair("human_arm")
-    assert c._impulse_call is not None  # the fast path is wired
+    assert c._backend.fast_impulse  # the fast path is wired
     q = [0.3, 1.2, -0.2]
     cases = [
         (q, (1, 0), 0.6, 0.35, 0.0), (tuple(q), [3.0, 4.0], 1, "soft", 0), (np.array(q), np.array([0.0, 1.0]), np.float64(0.6), "hard", 0.5),
