@@ -301,12 +301,12 @@ def task_from_args(args, model) -> dict:
         A negative or non-finite speed, a restitution outside [0, 1], or fewer than 1 start.
     """
     from impulsekit.cli.common import mass_arg
+    from impulsekit.inputs import restitution
 
     mass, args.mass_defaulted = mass_arg(args)
     if not (math.isfinite(args.speed) and args.speed >= 0):
         raise InputError(f"--speed: expected a non-negative speed in m/s, got {args.speed}")
-    if not 0 <= args.restitution <= 1:
-        raise InputError(f"--restitution: expected a coefficient in [0, 1], got {args.restitution}")
+    restitution(args.restitution, "--restitution")
     if args.starts < 1:
         raise InputError(f"--starts: expected at least 1 start, got {args.starts}")
     return {"direction": parse_direction(args.direction, model), "speed": args.speed, "workpiece_mass": mass, "restitution": args.restitution}

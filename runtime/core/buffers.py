@@ -57,15 +57,21 @@ class BufferedFunction:
     ----------
     function : casadi.Function
         The function.
-    names_in, names_out : list of str
-        Its input and output names.
-    nnz_in, nnz_out : list of int
-        The entries of each input and output.
+    names_in : list of str
+        Its input names.
+    names_out : list of str
+        Its output names.
+    nnz_in : list of int
+        The entries of each input.
+    nnz_out : list of int
+        The entries of each output.
     dense : bool
         Every input and output is dense (:meth:`__call__` of a sparse function is an
         ordinary casadi call).
-    inputs, outputs : list of ndarray
-        The flat views the buffer reads and writes.
+    inputs : list of ndarray
+        The flat views the buffer reads.
+    outputs : list of ndarray
+        The flat views the buffer writes.
     lock : threading.Lock
         Held by every evaluating method but :meth:`trigger`.
 

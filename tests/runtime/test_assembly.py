@@ -84,3 +84,37 @@ def test_command_line_on_closed_chains(tmp_path):
     mp = subprocess.run([sys.executable, "-m", "impulsekit.cli", "map", "dual_arm", "--step", "0.1", "--json"], capture_output=True, text=True, cwd=ROOT)
     assert mp.returncode == 0, mp.stderr
     assert json.loads(mp.stdout)["reachable_fraction"] > 0.5
+
+
+def test_closed_chain_wraps_flags_and_explains(dual):
+    """impulsekit.assembly.ClosedChain: the model's assembly is its result, limits and messages included."""
+    from impulsekit.assembly import ClosedChain
+
+    chain = dual._chain
+    assert isinstance(chain, ClosedChain) and chain.assembler is dual._assembler
+    ref = np.array(dual.manifest["closure"]["reference"])
+    q = ref[dual.independent_index][None, :] + np.array([[0.0] * dual.n, [0.02] * dual.n])
+    asm = chain.assemble(q)
+    assert asm.assembled.all() and asm.within_limits.all()
+    ip = chain.assembler.ip
+    lo, hi = dual.joint_limits[ip, 0], dual.joint_limits[ip, 1]
+    assert np.all((asm.joints[:, ip] >= lo - 1e-9) & (asm.joints[:, ip] <= hi + 1e-9))
+    chain.check_closes(asm.joints)  # assembled joints close the loops
+    spoiled = asm.joints.copy()
+    spoiled[1, ip[0]] += 0.1
+    with pytest.raises(AssemblyError, match=r"joints: expected a posture that closes the loops of dual_arm, got closure residual .* \(row 1\)"):
+        chain.check_closes(spoiled)
+    # a posture out of reach (rrr3's reference + 2.5): no assembly, NaN joints, and the message says why
+    rrr = ik.load("rrr3")
+    qf = np.array(rrr.manifest["closure"]["reference"])[rrr.independent_index][None, :] + 2.5
+    far = rrr._chain.assemble(qf)
+    assert not far.assembled[0] and np.isnan(far.joints[0]).all()
+    with pytest.raises(AssemblyError, match=r"rrr3: the closure does not assemble for q = \[.*\]: no assembly reached"):
+        rrr._chain.raise_unassembled(qf, far)
+    # a revolute dependent joint outside its limits after wrapping counts as not assembled
+    tight = ClosedChain("tight", dual.function("closure"), dual.manifest["closure"], dual.all_joint_types,
+                        np.where(np.arange(dual.n_joints)[:, None] == ip[0], [[10.0, 11.0]], dual.joint_limits))
+    t = tight.assemble(q)
+    assert not t.within_limits.any() and not t.assembled.any()
+    with pytest.raises(AssemblyError, match="puts a dependent joint outside its limits"):
+        tight.raise_unassembled(q, t)
