@@ -51,7 +51,6 @@ Modules: :mod:`~impulsekit.optimize.regions` (regions and constraints),
 :mod:`~impulsekit.optimize.task` (a problem resolved against a model),
 :mod:`~impulsekit.optimize.problem` (the casadi/IPOPT NLP and its batched projection and descent,
 :class:`~impulsekit.optimize.problem.Problem`, and one task's instance of it),
-:mod:`~impulsekit.optimize.nlp` (casadi functions evaluated through their buffers),
 :mod:`~impulsekit.optimize.support` (shared helpers),
 :mod:`~impulsekit.optimize.results`, :mod:`~impulsekit.optimize.posture_optimizer` (PostureOptimizer),
 :mod:`~impulsekit.optimize.pinned_points` (many pinned points), :mod:`~impulsekit.optimize.stroke`

@@ -32,8 +32,8 @@ import casadi as ca
 import numpy as np
 
 from impulsekit.core.angles import wrap_smooth
+from impulsekit.core.buffers import BufferedFunction
 from impulsekit.model import Model
-from impulsekit.optimize.nlp import _Buffered
 from impulsekit.optimize.settings import IPOPT_OPTIONS, POLISH_OPTIONS, PROJECTION_STEPS
 from impulsekit.optimize.support import bound_scale, seed_postures
 from impulsekit.optimize.task import NLPStructure, NLPValues
@@ -94,12 +94,12 @@ class Problem:
         The structure.
     solver : casadi.Function
         The IPOPT ``nlpsol`` (x: every joint, p: the parameters above, f: n^T G I*^-1 G^T n, g: the rows).
-    solve_buffered : _Buffered
+    solve_buffered : BufferedFunction
         ``solver`` through its buffer: (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> (x, f, g, lam_x, lam_g, lam_p).
     post : casadi.Function
         (q, p) -> mobility, impulse, contact point, orientation, direction, |internal force|
         and |moment| per joint, the rows g.
-    post_buffered : _Buffered
+    post_buffered : BufferedFunction
         ``post`` through its buffer.
     screen : casadi.Function
         (q, p) -> mobility and the internal-impulse rows (the screening's objective and bounds).
@@ -156,14 +156,14 @@ class Problem:
         g = ca.vertcat(*feas, *inner) if (feas or inner) else ca.SX.zeros(0, 1)
         self.n_g = g.numel()
         self.solver = ca.nlpsol(f"{model.name}_impulse_posture", "ipopt", {"x": q, "p": P, "f": mob, "g": g}, options)
-        self.solve_buffered = _Buffered(self.solver)  # (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> (x, f, g, lam_x, lam_g, lam_p)
+        self.solve_buffered = BufferedFunction(self.solver)  # (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> (x, f, g, lam_x, lam_g, lam_p)
         self._nlp_def, self._options, self._polish = {"x": q, "p": P, "f": mob, "g": g}, dict(options), None
         self.n_p = P.numel()
         tool_out = orient if not model.planar else orient[0, 0]
         fnorm, mnorm = (ca.sqrt(ca.sum1(a * a)).T for a in (Fi, Mi))  # |internal force| and |moment| per joint
         self.post = ca.Function("post", [q, P], [mob, imp, x, tool_out, n, fnorm, mnorm, g], ["q", "p"],
                                 ["mobility", "impulse", "contact", "orientation", "direction", "force_norm", "moment_norm", "g"])
-        self.post_buffered = _Buffered(self.post)
+        self.post_buffered = BufferedFunction(self.post)
         inner_v = ca.vertcat(*inner) if inner else ca.SX.zeros(0, 1)
         self.screen = ca.Function("screen", [q, P], [mob, inner_v])
         # Levenberg-Marquardt steps onto the feasibility rows (and, for the singularity check,
@@ -180,10 +180,10 @@ class Problem:
         self._unrolled: dict[tuple[str, int], ca.Function] = {}
         self._maps: dict[tuple[str, int], ca.Function] = {}
         self._dms: dict[bytes, ca.DM] = {}
-        self._buffered: dict[tuple[str, int], _Buffered] = {}
+        self._buffered: dict[tuple[str, int], BufferedFunction] = {}
 
     @property
-    def polish_buffered(self) -> _Buffered:
+    def polish_buffered(self) -> BufferedFunction:
         """The same NLP with :data:`~impulsekit.optimize.settings.POLISH_OPTIONS`, buffered; built on first use.
 
         For starts that are already feasible and screened downhill (the polishes of
@@ -195,7 +195,7 @@ class Problem:
             for k, val in POLISH_OPTIONS.items():
                 if opts.get(k) == IPOPT_OPTIONS.get(k):  # not the caller's own choice
                     opts[k] = val
-            self._polish = _Buffered(ca.nlpsol(f"{self.model.name}_impulse_posture_polish", "ipopt", self._nlp_def, opts))
+            self._polish = BufferedFunction(ca.nlpsol(f"{self.model.name}_impulse_posture_polish", "ipopt", self._nlp_def, opts))
         return self._polish
 
     def unrolled(self, kind: str, steps: int) -> ca.Function:
@@ -452,7 +452,7 @@ class Problem:
     def each(self, f: ca.Function, Q0: np.ndarray, p, lo, hi, lbx, ubx) -> list[np.ndarray]:
         """``f(q, p, lo, hi, lbx, ubx)`` (one of the unrolled functions) at every posture of Q0 (K, N), in one call.
 
-        Mapped over the K postures and evaluated through a cached buffer (:class:`_Buffered`).
+        Mapped over the K postures and evaluated through a cached buffer (:class:`~impulsekit.core.buffers.BufferedFunction`).
         ``lo``/``hi`` (n_feas,) are shared or (K, n_feas) one row per posture. Returns the first
         output as (K, N) and the others as flat arrays, posture by posture.
 
@@ -480,7 +480,7 @@ class Problem:
         if fb is None:
             if len(self._buffered) > 64:
                 self._buffered.clear()
-            fb = self._buffered[key] = _Buffered(self.mapped(f, K) if K > 1 else f)
+            fb = self._buffered[key] = BufferedFunction(self.mapped(f, K) if K > 1 else f)
         if K == 1 and ca.DM not in (type(p), type(lo), type(hi), type(lbx), type(ubx)):  # one posture: every input as it is (read-only ones stay in the buffer)
             out = fb(Q0, p, lo, hi, lbx, ubx)
             out[0] = out[0].reshape(1, -1)
@@ -694,7 +694,7 @@ class ProblemInstance:
         self.fixed = FixedInputs(nlp, v, self.p, self.lbg, self.ubg)
         self._types = list(joint_types)
         self._seeds: dict[tuple[int, int], np.ndarray] = {}
-        self._project1: _Buffered | None = None
+        self._project1: BufferedFunction | None = None
         self.described: tuple[dict, dict] | None = None  # the result's task and constraints description (PostureOptimizer)
         for a in (self.p, self.lbg, self.ubg, self.lo_f, self.hi_f, v.lbx, v.ubx, v.limits):
             a.flags.writeable = False  # shared by every solve of the task
@@ -743,7 +743,7 @@ class ProblemInstance:
         """
         fb = self._project1
         if fb is None:
-            fb = self._project1 = _Buffered(self.nlp.unrolled("project", PROJECTION_STEPS))
+            fb = self._project1 = BufferedFunction(self.nlp.unrolled("project", PROJECTION_STEPS))
         v = self.values
         x, viol = fb(seed, self.p, self.lo_f, self.hi_f, v.lbx, v.ubx)
         return x, float(viol[0])

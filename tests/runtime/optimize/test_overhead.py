@@ -131,10 +131,10 @@ def test_polish_options_keep_what_the_caller_set(human_arm):
 def test_buffered_call_skips_only_unchangeable_inputs():
     import casadi as ca
 
-    from impulsekit.optimize.nlp import _Buffered
+    from impulsekit.core.buffers import BufferedFunction
 
     x, y = ca.SX.sym("x", 2), ca.SX.sym("y", 2)
-    B = _Buffered(ca.Function("f", [x, y], [2 * x + y]))
+    B = BufferedFunction(ca.Function("f", [x, y], [2 * x + y]))
     ro = np.array([1.0, 2.0])
     ro.flags.writeable = False
     w = np.array([10.0, 20.0])
@@ -283,13 +283,13 @@ def test_one_start_takes_the_pool_point_the_batched_projection_takes(human_arm):
 
 
 def test_buffered_inputs_none_is_zeros_after_any_array():
-    """_Buffered keeps an input in place only when it cannot have changed: None after an array (read-only or not) is zeros again."""
+    """BufferedFunction keeps an input in place only when it cannot have changed: None after an array (read-only or not) is zeros again."""
     import casadi as ca
 
-    from impulsekit.optimize.nlp import _Buffered
+    from impulsekit.core.buffers import BufferedFunction
 
     x, y = ca.SX.sym("x", 2), ca.SX.sym("y", 2)
-    fb = _Buffered(ca.Function("f", [x, y], [x + 10 * y]))
+    fb = BufferedFunction(ca.Function("f", [x, y], [x + 10 * y]))
     ro = np.array([1.0, 2.0])
     ro.flags.writeable = False
     rw = np.array([3.0, 4.0])
