@@ -9,17 +9,19 @@ import numpy as np
 import pytest
 
 import impulsekit as ik
-from impulsekit.backends import CasadiBackend, CompiledBackend
+from impulsekit.backends import Backend, CasadiBackend, CompiledBackend
 
 
 def _public(cls) -> set[str]:
-    return {n for n, v in vars(cls).items() if not n.startswith("_") and (callable(v) or isinstance(v, property))}
+    return {n for n in dir(cls) if not n.startswith("_") and callable(getattr(cls, n))}
 
 
 def test_both_backends_have_the_same_methods_and_signatures():
-    assert _public(CasadiBackend) == _public(CompiledBackend) == {"evaluate", "impulse_point"}
+    assert _public(CasadiBackend) == _public(CompiledBackend) == _public(Backend) == {"evaluate", "impulse_point"}
     for name in ("evaluate", "impulse_point"):
-        assert inspect.signature(getattr(CasadiBackend, name)) == inspect.signature(getattr(CompiledBackend, name))
+        sigs = {inspect.signature(getattr(c, name)) for c in (Backend, CasadiBackend, CompiledBackend)}
+        assert len(sigs) == 1, sigs
+        assert getattr(CompiledBackend, name).__doc__ == getattr(Backend, name).__doc__  # one documented interface
 
 
 def test_casadi_backend_is_the_ordinary_call_for_one_case_and_a_batch():
