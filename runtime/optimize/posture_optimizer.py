@@ -22,7 +22,6 @@ from impulsekit.optimize.problem import FixedInputs, Problem, ProblemInstance
 from impulsekit.optimize.regions import Constraints, Region
 from impulsekit.optimize.results import ActiveConstraint, OptimizationResult, PointsResult, StartResult
 from impulsekit.optimize.settings import (
-    ACTIVE_TOL,
     DESCEND_STARTS,
     FEAS_TOL,
     IPOPT_OPTIONS,
@@ -31,13 +30,15 @@ from impulsekit.optimize.settings import (
     SEED_POOL,
     SUSPECT_SINGULAR,
 )
-from impulsekit.optimize.support import count_summary, distinct_optima, format_vector, immutable, json_copy, task_key
+from impulsekit.optimize.support import active_side, count_summary, distinct_optima, format_vector, immutable, json_copy, task_key
 from impulsekit.optimize.task import NLPStructure, NLPValues, resolve_task
 
 log = logging.getLogger(__name__)
 
 TASK_CACHE = 64
 """solve: resolved tasks remembered per optimiser (the oldest is dropped beyond this)."""
+
+
 
 
 class PostureOptimizer:
@@ -347,13 +348,8 @@ class PostureOptimizer:
         unit_j = ["rad" if t == "revolute" else "m" for t in model.all_joint_types]
         for i in range(model.n_joints):
             lo, hi, val = v.lbx[i], v.ubx[i], q[i]
-            if lo == hi:
-                side = "equality"
-            elif math.isfinite(lo) and abs(val - lo) <= ACTIVE_TOL * max(1.0, abs(lo)):
-                side = "lower"
-            elif math.isfinite(hi) and abs(val - hi) <= ACTIVE_TOL * max(1.0, abs(hi)):
-                side = "upper"
-            else:
+            side = active_side(lo, hi, val)
+            if side is None:
                 continue
             b = lo if side != "upper" else hi
             sym = {"lower": ">=", "upper": "<=", "equality": "=="}[side]
@@ -361,13 +357,8 @@ class PostureOptimizer:
                                         float(scale * lam_x[i])))
         for r, (kind, idx) in enumerate(nlp.row_kinds):
             lo, hi, val = lbg[r], ubg[r], g[r]
-            if lo == hi:
-                side = "equality"
-            elif math.isfinite(lo) and abs(val - lo) <= ACTIVE_TOL * max(1.0, abs(lo)):
-                side = "lower"
-            elif math.isfinite(hi) and abs(val - hi) <= ACTIVE_TOL * max(1.0, abs(hi)):
-                side = "upper"
-            else:
+            side = active_side(lo, hi, val)
+            if side is None:
                 continue
             b = lo if side != "upper" else hi
             lam = float(lam_g[r])

@@ -61,6 +61,44 @@ def _rotation(model: Model, orient):
     return orient
 
 
+class ParameterVector:
+    """An NLP's parameter vector p, built block by block: each named block's symbol and its slice of p.
+
+    Examples
+    --------
+    >>> pv = ParameterVector()
+    >>> d, v = pv.add("direction", 2), pv.add("speed", 1)
+    >>> pv.slices
+    {'direction': slice(0, 2, None), 'speed': slice(2, 3, None)}
+    """
+
+    def __init__(self) -> None:
+        self.symbols: list[ca.SX] = []
+        self.slices: dict[str, slice] = {}
+        self._size = 0
+
+    def add(self, name: str, size: int) -> ca.SX:
+        """A new block of ``size`` symbols named ``name``, appended to p.
+
+        Parameters
+        ----------
+        name : str
+            The block's name (its key in :attr:`slices`).
+        size : int
+            Its entries.
+
+        Returns
+        -------
+        casadi.SX
+            The block's symbols (a column).
+        """
+        s = ca.SX.sym(name, size)
+        self.slices[name] = slice(self._size, self._size + size)
+        self._size += size
+        self.symbols.append(s)
+        return s
+
+
 class Problem:
     """The posture NLP for one model and one constraint structure, and its batched helpers.
 
@@ -122,14 +160,8 @@ class Problem:
         N, m, k = model.n_joints, model.task_dim, st.region_rows  # every joint: a closed chain's closure is a constraint
         self.closed = bool(model.closed)
         q = ca.SX.sym("q", N)
-        syms, self.p_slices = [], {}
-
-        def par(name: str, size: int) -> ca.SX:
-            s = ca.SX.sym(name, size)
-            start = sum(v.numel() for v in syms)
-            self.p_slices[name] = slice(start, start + size)
-            syms.append(s)
-            return s
+        pv = ParameterVector()
+        syms, self.p_slices, par = pv.symbols, pv.slices, pv.add
 
         n_par = par("direction", m)
         speed, e, inv = par("speed", 1), par("restitution", 1), par("workpiece_inverse_mass", 1)

@@ -20,11 +20,11 @@ from impulsekit.core.errors import InputError
 from impulsekit.core.halton import halton
 from impulsekit.model import Model
 from impulsekit.optimize.posture_optimizer import PostureOptimizer
-from impulsekit.optimize.problem import posture_expressions
+from impulsekit.optimize.problem import ParameterVector, posture_expressions
 from impulsekit.optimize.regions import Constraints, Point, float_tuple
 from impulsekit.optimize.results import ActiveConstraint, StrokeResult
-from impulsekit.optimize.settings import ACTIVE_TOL, FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES, PROJECTION_STEPS
-from impulsekit.optimize.support import bound_scale, bound_violation, count_summary, dm_to_array, format_vector, seed_postures
+from impulsekit.optimize.settings import FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES, PROJECTION_STEPS
+from impulsekit.optimize.support import active_side, bound_scale, bound_violation, count_summary, dm_to_array, format_vector, seed_postures
 from impulsekit.optimize.task import NLPStructure, NLPValues, resolve_task, unit_vector
 from impulsekit.planes import stroke_axes
 
@@ -40,14 +40,8 @@ class _StrokeNLP:
         N, m = model.n_joints, model.task_dim
         h = ca.SX.sym("height")
         Q = ca.SX.sym("q", N, K)
-        syms, self.p_slices = [], {}
-
-        def par(name: str, size: int) -> ca.SX:
-            s = ca.SX.sym(name, size)
-            start = sum(v.numel() for v in syms)
-            self.p_slices[name] = slice(start, start + size)
-            syms.append(s)
-            return s
+        pv = ParameterVector()
+        syms, self.p_slices, par = pv.symbols, pv.slices, pv.add
 
         n_par = par("direction", m)
         speed, e, inv = par("speed", 1), par("restitution", 1), par("workpiece_inverse_mass", 1)
@@ -340,16 +334,7 @@ class StrokeOptimizer:
         dv_df = -cimp if objective == "mean" else -(val * val) / cimp
         out = []
 
-        def side_of(val_, lo, hi):
-            if lo == hi:
-                return "equality"
-            if math.isfinite(lo) and abs(val_ - lo) <= ACTIVE_TOL * max(1.0, abs(lo)):
-                return "lower"
-            if math.isfinite(hi) and abs(val_ - hi) <= ACTIVE_TOL * max(1.0, abs(hi)):
-                return "upper"
-            return None
-
-        sd = side_of(z[0], lbz[0], ubz[0])
+        sd = active_side(lbz[0], ubz[0], z[0])
         if sd and sd != "equality":
             b = lbz[0] if sd == "lower" else ubz[0]
             out.append(ActiveConstraint(f"stroke height {'>=' if sd == 'lower' else '<='} {b:.6g} m", "stroke_height", sd, float(z[0]), float(b),
@@ -357,7 +342,7 @@ class StrokeOptimizer:
         for k in range(K):
             for j in range(N):
                 i = 1 + k * N + j
-                sd = side_of(z[i], lbz[i], ubz[i])
+                sd = active_side(lbz[i], ubz[i], z[i])
                 if sd and sd != "equality":
                     b = lbz[i] if sd == "lower" else ubz[i]
                     out.append(ActiveConstraint(f"{model.joints[j]} {'>=' if sd == 'lower' else '<='} {b:.6g} at point {k}", "joint_limit", sd,
@@ -365,7 +350,7 @@ class StrokeOptimizer:
         for r, (kind, k, i) in enumerate(nlp.row_kinds):
             if kind in ("closure", "point", "epigraph"):
                 continue
-            sd = side_of(g[r], lbg[r], ubg[r])
+            sd = active_side(lbg[r], ubg[r], g[r])
             if not sd or sd == "equality":
                 continue
             b = lbg[r] if sd == "lower" else ubg[r]

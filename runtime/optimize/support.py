@@ -13,7 +13,7 @@ import numpy as np
 from impulsekit.core.angles import angle_distance
 from impulsekit.core.halton import halton
 from impulsekit.optimize.results import StartResult
-from impulsekit.optimize.settings import DISTINCT_TOL
+from impulsekit.optimize.settings import ACTIVE_TOL, DISTINCT_TOL
 
 
 def seed_postures(lbx: np.ndarray, ubx: np.ndarray, count: int, skip: int = 0, joint_types=None) -> np.ndarray:
@@ -298,3 +298,28 @@ def distinct_optima(runs: list[StartResult], types) -> list[dict]:
             groups.append([r])
     return [{"impulse": g[0].impulse, "q": g[0].q.tolist(), "starts": len(g)} for g in groups]
 
+
+def active_side(lo: float, hi: float, value: float) -> str | None:
+    """Which bound ``value`` sits at: ``"equality"`` (lo == hi), ``"lower"``, ``"upper"`` or None.
+
+    A bound is reached within ``ACTIVE_TOL`` relative to its size (at least 1).
+
+    Parameters
+    ----------
+    lo, hi : float
+        The bounds (either may be infinite).
+    value : float
+        The solved value.
+
+    Returns
+    -------
+    str or None
+        The side, or None when neither bound is reached.
+    """
+    if lo == hi:
+        return "equality"
+    if math.isfinite(lo) and abs(value - lo) <= ACTIVE_TOL * max(1.0, abs(lo)):
+        return "lower"
+    if math.isfinite(hi) and abs(value - hi) <= ACTIVE_TOL * max(1.0, abs(hi)):
+        return "upper"
+    return None
