@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from impulsekit.core.docs import fill_doc
 from impulsekit.core.errors import InputError
 
 MAX_JOINT_VALUE = 1e6
@@ -38,6 +39,12 @@ MIN_WORKPIECE_MASS = 1e-9
 
 MATERIALS = {"soft": 0.35, "hard": 0.7}
 """Workpiece effective masses of the paper (kg): plastic and steel (section 5)."""
+
+DEFAULT_WORKPIECE = "soft"
+"""The workpiece every entry point (API and command line) assumes when none is given: the
+paper's soft material, M_c = 0.35 kg. impulsekit models sawing, where the saw cuts a chip of
+finite effective mass (eq. 14); a rigid wall (eq. 13) is the limit case, and against it the
+impulse is unbounded at a kinematic singularity, so it is a poor silent default."""
 
 PLAIN_DIRECTION_BOUND = 1e150
 """:func:`direction_floats` leaves a component beyond this to :func:`direction`, which rescales it first."""
@@ -479,3 +486,30 @@ def workpiece(mass: float | str) -> dict:
     kg = 1.0 / inv
     name = next((k for k, v in MATERIALS.items() if abs(v - kg) <= 1e-12 * v), "custom")
     return {"name": name, "mass_kg": kg}
+
+
+# ----------------------------------------------------------------------------- shared parameter docs
+
+_Q = """\
+q : array_like, shape (n,) or (N, n)
+    Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row."""
+_POSTURE_OPTIONS = """\
+joints : array_like, shape (n_joints,) or (N, n_joints), optional
+    Closed chains only: every joint, already assembled (checked against the closure).
+guess : array_like, shape (n_joints,), optional
+    Closed chains only: the assembly's starting point, which picks the branch.
+check_limits : bool, default True
+    Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway."""
+_DIRECTION = """\
+direction : array_like, shape (2,) or (3,)
+    Contact normal n in the base frame (normalised here), the direction of the stroke."""
+_CONTACT = """\
+workpiece_mass : float or {"soft", "hard", "wall"}, default DEFAULT_WORKPIECE ("soft")
+    The workpiece's (chip's) effective mass M_c, kg: ``"soft"`` 0.35, ``"hard"`` 0.7, ``inf``
+    or ``"wall"`` for a rigid wall (eq. 13).
+restitution : float, default 0.0
+    Coefficient of restitution e in [0, 1] (eq. 12)."""
+posture_doc = fill_doc(q=_Q, posture_options=_POSTURE_OPTIONS, posture_parameters=_Q + "\n" + _POSTURE_OPTIONS, direction=_DIRECTION,
+                        contact=_CONTACT)
+"""Decorator: the posture-taking methods' shared parameters filled into their docstrings: ``{q}``, ``{posture_options}`` (joints, guess,
+check_limits), ``{posture_parameters}`` (both), ``{direction}``, ``{contact}`` (workpiece_mass, restitution)."""

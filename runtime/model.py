@@ -8,16 +8,16 @@ buffers, a batch in a C loop over threads; the numpy API and the numbers stay th
 
 The parts live beside this module: the input checks in :mod:`impulsekit.inputs`, a closed
 chain's assembly in :mod:`impulsekit.assembly`, the two evaluation backends in
-:mod:`impulsekit.backends`. ``Model`` reads the manifest, validates, assembles, hands the
-checked inputs to its backend and turns the outputs into the documented quantities.
+:mod:`impulsekit.backends`, and the quantities ``Model`` answers by concept: the dynamics in
+:mod:`impulsekit.dynamics` and the impulse in :mod:`impulsekit.impulse` (its two base
+classes). This module reads the manifest, validates, assembles and hands the checked inputs
+to the backend.
 """
 
 from __future__ import annotations
 
 import logging
-import math
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -28,14 +28,16 @@ from impulsekit.backends import CasadiBackend, CompiledBackend
 from impulsekit.batch import MappedBatches  # noqa: F401  (re-exported)
 from impulsekit.catalog import bundled_models, resolve  # noqa: F401  (bundled_models: public API)
 from impulsekit.core.artifact import load_functions, read_manifest, tool_versions
-from impulsekit.core.docs import fill_doc
 from impulsekit.core.errors import (
     ArtifactError,
     FunctionNotDerivedError,
     InputError,
     JointLimitError,  # noqa: F401  (JointLimitError: documented here)
 )
-from impulsekit.inputs import (  # noqa: F401  (MATERIALS, workpiece, workpiece_inverse_mass and the bounds: public here too)
+from impulsekit.dynamics import DynamicsQuantities
+from impulsekit.impulse import SINGULAR_RATIO, ImpulseQuantities, ImpulseReport  # noqa: F401  (re-exported)
+from impulsekit.inputs import (  # noqa: F401  (MATERIALS, DEFAULT_WORKPIECE, workpiece, workpiece_inverse_mass and the bounds: public here too)
+    DEFAULT_WORKPIECE,
     MATERIALS,
     MAX_JOINT_LOAD,
     MAX_JOINT_VALUE,
@@ -51,41 +53,6 @@ from impulsekit.inputs import (  # noqa: F401  (MATERIALS, workpiece, workpiece_
 from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check, within  # noqa: F401  (LIMIT_TOLERANCE: re-exported)
 
 log = logging.getLogger(__name__)
-
-DEFAULT_WORKPIECE = "soft"
-"""The workpiece every entry point (API and command line) assumes when none is given: the
-paper's soft material, M_c = 0.35 kg. impulsekit models sawing, where the saw cuts a chip of
-finite effective mass (eq. 14); a rigid wall (eq. 13) is the limit case, and against it the
-impulse is unbounded at a kinematic singularity, so it is a poor silent default."""
-
-SINGULAR_RATIO = 1e10
-"""A posture is singular along n when the arm's effective mass along n exceeds this many
-times the arm's total mass: the arm cannot move along n (a kinematic singularity)."""
-
-_Q = """\
-q : array_like, shape (n,) or (N, n)
-    Independent joint values, rad (revolute) or m (prismatic); a batch has one posture a row."""
-_POSTURE_OPTIONS = """\
-joints : array_like, shape (n_joints,) or (N, n_joints), optional
-    Closed chains only: every joint, already assembled (checked against the closure).
-guess : array_like, shape (n_joints,), optional
-    Closed chains only: the assembly's starting point, which picks the branch.
-check_limits : bool, default True
-    Refuse a posture outside the joint limits (:class:`JointLimitError`); False evaluates it anyway."""
-_DIRECTION = """\
-direction : array_like, shape (2,) or (3,)
-    Contact normal n in the base frame (normalised here), the direction of the stroke."""
-_CONTACT = """\
-workpiece_mass : float or {"soft", "hard", "wall"}, default DEFAULT_WORKPIECE ("soft")
-    The workpiece's (chip's) effective mass M_c, kg: ``"soft"`` 0.35, ``"hard"`` 0.7, ``inf``
-    or ``"wall"`` for a rigid wall (eq. 13).
-restitution : float, default 0.0
-    Coefficient of restitution e in [0, 1] (eq. 12)."""
-_posture_doc = fill_doc(q=_Q, posture_options=_POSTURE_OPTIONS, posture_parameters=_Q + "\n" + _POSTURE_OPTIONS, direction=_DIRECTION,
-                        contact=_CONTACT)
-"""The posture-taking methods' shared parameters: ``{q}``, ``{posture_options}`` (joints, guess,
-check_limits), ``{posture_parameters}`` (both), ``{direction}``, ``{contact}`` (workpiece_mass, restitution)."""
-
 
 def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     """Load a generated model, verifying its manifest against its files.
@@ -124,35 +91,7 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     return Model(resolve(name_or_path), compiled=compiled)
 
 
-@dataclass(frozen=True)
-class ImpulseReport:
-    """The impulse model at one posture or a batch (arrays with a leading N axis).
-
-    Parameters
-    ----------
-    impulse : float or ndarray, shape (N,)
-        F_imp, eq. (19), N s, non-negative (inf when ``singular`` against a rigid wall).
-    impulse_vector : ndarray, shape (m,) or (N, m)
-        F~_I, eq. (12), the impulse on the arm at the contact in the base frame, N s.
-    velocity_jump : ndarray, shape (n,) or (N, n)
-        Joint velocity jump, eq. (6), rad/s or m/s.
-    effective_mass : float or ndarray, shape (N,)
-        The arm's effective mass along n, kg (inf when singular).
-    mobility : float or ndarray, shape (N,)
-        n^T G I*^-1 G^T n, 1/kg.
-    singular : bool or ndarray, shape (N,)
-        The arm cannot move along n at this posture (see ``SINGULAR_RATIO``).
-    """
-
-    impulse: np.ndarray | float
-    impulse_vector: np.ndarray
-    velocity_jump: np.ndarray
-    effective_mass: np.ndarray | float
-    mobility: np.ndarray | float
-    singular: np.ndarray | bool
-
-
-class Model:
+class Model(DynamicsQuantities, ImpulseQuantities):
     """A generated model loaded for evaluation (see :func:`load`).
 
     Every method takes one posture ``q`` of shape ``(n,)`` (independent joints, rad or m) or a
@@ -391,404 +330,3 @@ class Model:
         out = self.evaluate(name, q=qa, **inputs)
         (val,) = out.values()
         return val if batch else val[0]
-
-    # ------------------------------------------------------------------ model quantities
-    @_posture_doc
-    def inertia(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
-        """The generalised inertia matrix I* (KIC form, eq. 2).
-
-        Parameters
-        ----------
-        {posture_parameters}
-
-        Returns
-        -------
-        ndarray, shape (n, n) or (N, n, n)
-            I*, kg m^2 (mixed units for prismatic joints).
-        """
-        return self._single("inertia", q, joints, guess, check_limits)
-
-    @_posture_doc
-    def inertia_power(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
-        """The inertia power array P* of eq. (2).
-
-        Parameters
-        ----------
-        {posture_parameters}
-
-        Returns
-        -------
-        ndarray, shape (n, n, n) or (N, n, n, n)
-            ``P[j, k, l]``: the velocity-product term of joint j for joints k, l.
-        """
-        self.function("inertia_power")  # derived without P* (FunctionNotDerivedError): said before any assembly
-        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
-        p = self.evaluate("inertia_power", q=qa)["inertia_power"].reshape(-1, self.n, self.n, self.n)
-        return p if batch else p[0]
-
-    @_posture_doc
-    def gravity(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
-        """The joint load holding the arm against gravity.
-
-        Parameters
-        ----------
-        {posture_parameters}
-
-        Returns
-        -------
-        ndarray, shape (n,) or (N, n)
-            Joint torques in N m (forces in N for prismatic joints).
-        """
-        return self._single("gravity", q, joints, guess, check_limits)[..., 0]
-
-    @_posture_doc
-    def contact_jacobian(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
-        """The contact point's kinematic influence coefficients G^{v_I}.
-
-        Parameters
-        ----------
-        {posture_parameters}
-
-        Returns
-        -------
-        ndarray, shape (m, n) or (N, m, n)
-            Contact velocity per joint velocity in the base frame, m/rad (or m/m).
-        """
-        return self._single("contact_jacobian", q, joints, guess, check_limits)
-
-    @_posture_doc
-    def contact_hessian(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
-        """The contact point's second-order coefficients H^{v_I}.
-
-        Parameters
-        ----------
-        {posture_parameters}
-
-        Returns
-        -------
-        ndarray, shape (m, n, n) or (N, m, n, n)
-            ``H[:, k, l] = dG[:, k]/dphi_l`` in the base frame.
-        """
-        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
-        h = self.evaluate("contact_hessian", q=qa)["contact_hessian"].reshape(-1, self.task_dim, self.n, self.n)
-        return h if batch else h[0]
-
-    @_posture_doc
-    def contact_position(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
-        """The contact point in the base frame.
-
-        Parameters
-        ----------
-        {posture_parameters}
-
-        Returns
-        -------
-        ndarray, shape (m,) or (N, m)
-            Position, m.
-        """
-        return self._single("contact_position", q, joints, guess, check_limits)[..., 0]
-
-    @_posture_doc
-    def contact_orientation(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
-        """The contact link's orientation in the base frame.
-
-        Parameters
-        ----------
-        {posture_parameters}
-
-        Returns
-        -------
-        float or ndarray
-            Planar: the contact link angle in rad (scalar or (N,)); spatial: the rotation matrix,
-            shape (3, 3) or (N, 3, 3).
-        """
-        val = self._single("contact_orientation", q, joints, guess, check_limits)
-        return val[..., 0, 0] if self.planar else val
-
-    @_posture_doc
-    def body_positions(self, q=None, *, joints=None, guess=None, check_limits: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """Frame origins and centres of mass in the base frame.
-
-        Parameters
-        ----------
-        {posture_parameters}
-
-        Returns
-        -------
-        origins : ndarray, shape (m, frames) or (N, m, frames)
-            Joint frame origins, m.
-        centres : ndarray, shape (m, links) or (N, m, links)
-            Link centres of mass, m.
-        """
-        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
-        out = self.evaluate("body_positions", q=qa)
-        o, c = out["frame_origins"], out["com_positions"]
-        return (o, c) if batch else (o[0], c[0])
-
-    @_posture_doc
-    def inverse_dynamics(self, q, qd, qdd, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
-        """Joint loads T = I* phi'' + phi'^T P* phi' + gravity (eq. 2).
-
-        Parameters
-        ----------
-        {q}
-        qd : array_like, shape (n,) or (N, n)
-            Joint velocities, rad/s or m/s.
-        qdd : array_like, shape (n,) or (N, n)
-            Joint accelerations, rad/s^2 or m/s^2.
-        {posture_options}
-
-        Returns
-        -------
-        ndarray, shape (n,) or (N, n)
-            Joint loads, N m (N for prismatic joints).
-        """
-        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
-        out = self.evaluate("inverse_dynamics", q=qa, qd=self._vecn(qd, "qd"), qdd=self._vecn(qdd, "qdd"))["tau"][..., 0]
-        return out if batch else out[0]
-
-    @_posture_doc
-    def forward_dynamics(self, q, qd, tau, *, joints=None, guess=None, check_limits: bool = True) -> np.ndarray:
-        """Joint accelerations under joint loads: phi'' = I*^-1 (T - phi'^T P* phi' - gravity).
-
-        Parameters
-        ----------
-        {q}
-        qd : array_like, shape (n,) or (N, n)
-            Joint velocities, rad/s or m/s.
-        tau : array_like, shape (n,) or (N, n)
-            Joint loads, N m (N for prismatic joints).
-        {posture_options}
-
-        Returns
-        -------
-        ndarray, shape (n,) or (N, n)
-            Joint accelerations, rad/s^2 or m/s^2.
-        """
-        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
-        out = self.evaluate("forward_dynamics", q=qa, qd=self._vecn(qd, "qd"), tau=self._vecn(tau, "tau"))["qdd"][..., 0]
-        return out if batch else out[0]
-
-    # ------------------------------------------------------------------ impulse
-    def _flag(self, mobility: np.ndarray) -> np.ndarray:
-        return mobility * self.total_mass * SINGULAR_RATIO <= 1.0
-
-    @_posture_doc
-    def impulse(self, q, direction, speed: float = 0.6, workpiece_mass: float | str = DEFAULT_WORKPIECE, restitution: float = 0.0, *, joints=None, guess=None, check_limits: bool = True):
-        """The impulse measure F_imp of eq. (19), N s.
-
-        At a posture where the arm cannot move along n (see :meth:`impulse_report`) the
-        rigid-wall impulse is ``inf``. A posture outside the joint limits raises
-        :class:`JointLimitError` unless ``check_limits=False`` (every posture-taking method takes it).
-
-        Parameters
-        ----------
-        {q}
-        {direction}
-        speed : float, default 0.6
-            Contact speed |v_I| along n, m/s.
-        {contact}
-        {posture_options}
-
-        Returns
-        -------
-        float or ndarray, shape (N,)
-            F_imp in N s: a float for one posture, (N,) for a batch.
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> import impulsekit as ik
-        >>> m = ik.load("human_arm")
-        >>> f = m.impulse([0.3, 1.2, 0.0], direction=(1, 0), speed=0.6, workpiece_mass="soft")
-        >>> 0 < f < 0.6 * 0.35  # bounded by the workpiece's own momentum M_c |v_I|
-        True
-        >>> m.impulse(np.array([[0.3, 1.2, 0.0], [0.2, 1.0, 0.1]]), (1, 0)).shape
-        (2,)
-        """
-        if joints is None and self._backend.fast_impulse:
-            fast = self._impulse_point(q, direction, speed, workpiece_mass, restitution, check_limits)
-            if fast is not None:
-                return fast
-        rep = self.impulse_report(q, direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution, vector=False,
-                                  joints=joints, guess=guess, check_limits=check_limits)
-        return rep.impulse
-
-    def _impulse_point(self, q, direction, speed, workpiece_mass, e, check_limits: bool = True) -> float | None:
-        """:meth:`impulse` at one valid posture in plain Python floats: the backend's fast path.
-
-        Returns None for anything but one well-formed case the validators accept; the general
-        path then evaluates it or raises the usual error (in its own order of checks), so both
-        paths accept and reject the same inputs.
-        """
-        qs, ds = valid.joint_floats(q, self.n), valid.direction_floats(direction, self.task_dim)
-        if qs is None or ds is None or (check_limits and not within(self._limit_table(False), qs)):
-            return None  # the general path assembles the batch, or raises the shape, bound or limit error
-        try:
-            v, e, inv_mc = valid.contact_speed(speed), valid.restitution(e), workpiece_inverse_mass(workpiece_mass)
-        except InputError:
-            return None
-        out = self._backend.impulse_point(qs, ds, v, e, inv_mc)
-        if out is None:
-            return None
-        imp, mob = out
-        if mob * self.total_mass * SINGULAR_RATIO <= 1.0:  # self._flag, for one case
-            if inv_mc == 0.0:
-                return math.inf if v > 0 else 0.0
-            return (1 + e) * v / inv_mc
-        return imp
-
-    @_posture_doc
-    def impulse_report(
-        self,
-        q,
-        direction,
-        speed: float = 0.6,
-        workpiece_mass: float | str = DEFAULT_WORKPIECE,
-        restitution: float = 0.0,
-        object_velocity=None,
-        vector: bool = True,
-        *,
-        joints=None,
-        guess=None,
-        check_limits: bool = True,
-    ) -> ImpulseReport:
-        """Impulse, impulse vector, velocity jump, effective mass and the singularity flag.
-
-        The contact moves at ``speed`` along ``direction`` (v_I = |v_I| n, eq. 19); the
-        workpiece moves at ``object_velocity`` (default at rest, eq. 14).
-
-        Parameters
-        ----------
-        {q}
-        {direction}
-        speed : float, default 0.6
-            Contact speed |v_I| along n, m/s.
-        {contact}
-        object_velocity : array_like, shape (m,), optional
-            The workpiece's velocity v_c in the base frame, m/s (default at rest).
-        vector : bool, default True
-            Also compute the impulse vector and the velocity jump (False leaves them NaN, faster
-            for large batches).
-        {posture_options}
-
-        Returns
-        -------
-        ImpulseReport
-            Floats for one posture, arrays with a leading N axis for a batch.
-
-        Examples
-        --------
-        >>> import impulsekit as ik
-        >>> m = ik.load("human_arm")
-        >>> r = m.impulse_report([0.3, 1.2, 0.0], direction=(1, 0), workpiece_mass="wall")
-        >>> bool(r.singular), r.impulse_vector.shape, r.velocity_jump.shape
-        (False, (2,), (3,))
-        >>> abs(r.impulse - r.effective_mass * 0.6) < 1e-9  # rigid wall: F_imp = m_eff |v_I|
-        True
-        """
-        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
-        rows = qa.shape[0]
-        n = self._direction(direction, rows)
-        speed = valid.contact_speed(speed)
-        e = valid.restitution(restitution)
-        inv_mc = workpiece_inverse_mass(workpiece_mass)
-        out = self.evaluate("impulse", q=qa, direction=n, speed=speed, restitution=e, workpiece_inverse_mass=inv_mc)
-        mob = out["mobility"].reshape(rows)
-        imp = out["impulse"].reshape(rows)
-        singular = self._flag(mob)
-        with np.errstate(divide="ignore"):
-            meff = np.where(singular, np.inf, 1.0 / np.where(singular, 1.0, mob))
-        if inv_mc == 0.0:
-            imp = np.where(singular, np.inf if speed > 0 else 0.0, imp)
-        else:
-            # the rigid arm moves nothing along n: the workpiece's mass alone takes the blow
-            imp = np.where(singular, (1 + e) * speed / inv_mc, imp)
-        if vector:
-            vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vectors(object_velocity, rows, "object_velocity", speed=True)
-            vo = self.evaluate(
-                "impulse_vector", q=qa, direction=n, velocity=speed * n, object_velocity=vc, restitution=e, workpiece_inverse_mass=inv_mc
-            )
-            jump = vo["velocity_jump"][..., 0]
-            # v_I = |v_I| n: F~_I = -F_imp n (eq. 12); written so that inf * 0 stays 0
-            with np.errstate(invalid="ignore"):
-                fvec = np.where(n == 0.0, 0.0, -imp[:, None] * n)
-            bad = singular & (inv_mc == 0.0)
-            if np.any(bad):
-                jump = np.where(bad[:, None], np.nan, jump)
-        else:
-            fvec = np.full((rows, self.task_dim), np.nan)
-            jump = np.full((rows, self.n), np.nan)
-        if batch:
-            return ImpulseReport(imp, fvec, jump, meff, mob, singular)
-        return ImpulseReport(float(imp[0]), fvec[0], jump[0], float(meff[0]), float(mob[0]), bool(singular[0]))
-
-    @_posture_doc
-    def impulse_vector(self, q, direction, velocity, object_velocity=None, workpiece_mass: float | str = DEFAULT_WORKPIECE, restitution: float = 0.0, *, joints=None, guess=None, check_limits: bool = True):
-        """Eq. (12): the impulse on the arm and the joint velocity jump for a general contact velocity.
-
-        At a posture singular along n (see :meth:`impulse_report`) against a rigid wall the
-        impulse is unbounded, as in :meth:`impulse_report`: F~_I is ``-inf * n`` for an approach
-        speed (v_I - v_c) . n > 0 (``+inf * n`` for a negative one, 0 for none), 0 in every
-        component where n is 0, and the velocity jump is NaN.
-
-        Parameters
-        ----------
-        {q}
-        {direction}
-        velocity : array_like, shape (m,) or (N, m)
-            The contact point's velocity v_I in the base frame, m/s.
-        object_velocity : array_like, shape (m,), optional
-            The workpiece's velocity v_c in the base frame, m/s (default at rest).
-        {contact}
-        {posture_options}
-
-        Returns
-        -------
-        impulse_vector : ndarray, shape (m,) or (N, m)
-            F~_I on the arm at the contact, base frame, N s.
-        velocity_jump : ndarray, shape (n,) or (N, n)
-            Joint velocity jump of eq. (6), rad/s or m/s.
-        """
-        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
-        rows = qa.shape[0]
-        n = self._direction(direction, rows)
-        v = self._vectors(velocity, rows, "velocity", speed=True)
-        vc = np.zeros((1, self.task_dim)) if object_velocity is None else self._vectors(object_velocity, rows, "object_velocity", speed=True)
-        inv_mc = workpiece_inverse_mass(workpiece_mass)
-        out = self.evaluate(
-            "impulse_vector", q=qa, direction=n, velocity=v, object_velocity=vc,
-            restitution=valid.restitution(restitution), workpiece_inverse_mass=inv_mc,
-        )
-        fvec, jump = out["impulse_vector"][..., 0], out["velocity_jump"][..., 0]
-        if inv_mc == 0.0:
-            bad = self._flag(self.evaluate("effective_mass", q=qa, direction=n)["mobility"].reshape(rows))
-            if np.any(bad):
-                approach = np.sign(np.sum((v - vc) * n, axis=1))
-                with np.errstate(invalid="ignore"):
-                    unbounded = np.where((n == 0.0) | (approach[:, None] == 0.0), 0.0, -approach[:, None] * np.inf * n)
-                fvec = np.where(bad[:, None], unbounded, fvec)
-                jump = np.where(bad[:, None], np.nan, jump)
-        return (fvec, jump) if batch else (fvec[0], jump[0])
-
-    @_posture_doc
-    def effective_mass(self, q, direction, *, joints=None, guess=None, check_limits: bool = True):
-        """The arm's effective mass along n, 1 / (n^T G I*^-1 G^T n).
-
-        Parameters
-        ----------
-        {q}
-        {direction}
-        {posture_options}
-
-        Returns
-        -------
-        float or ndarray, shape (N,)
-            Effective mass, kg (inf when singular).
-        """
-        qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
-        n = self._direction(direction, qa.shape[0])
-        mob = self.evaluate("effective_mass", q=qa, direction=n)["mobility"].reshape(-1)
-        with np.errstate(divide="ignore"):
-            meff = np.where(self._flag(mob), np.inf, 1.0 / np.where(self._flag(mob), 1.0, mob))
-        return meff if batch else float(meff[0])
