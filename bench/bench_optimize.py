@@ -9,7 +9,7 @@
 2. The 16-start global optimisation on every test problem (human arm and testbed; boxes,
    a polygon, limits overridden, tool bounds, direction tied to the tool, an internal-impulse
    bound): median wall time, and the answer against the dense brute-force grid of the tests
-   (``tests/runtime/optimize/test_posture_optimizer.py: grid_optimum``). Target: <= 40 ms, at least as good as
+   (``tests/optimize/test_posture_optimizer.py: grid_optimum``). Target: <= 40 ms, at least as good as
    the grid on every problem.
 3. Against ``scipy.optimize.minimize(method="SLSQP")`` with finite-difference gradients, the
    objective and the contact-point constraints evaluated through Pinocchio (``bench/urdf/human_arm.urdf``),

@@ -59,13 +59,13 @@ def testbed():
 # collected first, the rest fills in around them. Only the order changes.
 LONGEST_FIRST = (
     "tests/test_docs.py",  # 37
-    "tests/runtime/codegen/test_package.py",  # 30
-    "tests/runtime/test_compiled.py",  # 21
-    "tests/runtime/studies/test_paper.py",  # 20
+    "tests/codegen/test_package.py",  # 30
+    "tests/test_compiled.py",  # 21
+    "tests/studies/test_paper.py",  # 20
     "tests/modeling/test_kic_independent.py",  # 20
     "tests/integration/test_same_bytes.py",  # 15
     "tests/cli/test_cli.py",  # 15
-    "tests/runtime/optimize/test_posture_optimizer.py",  # 13
+    "tests/optimize/test_posture_optimizer.py",  # 13
 )
 
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impulsekit import inputs as valid
 from impulsekit.core.angles import TWO_PI, wrap_into_range
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
@@ -299,12 +300,8 @@ def resolve_task(model: Model, constraints: Constraints | None, direction="x", s
     lim = resolve_limits(model, c.limits)
     axis = np.eye(m)[0] if c.tool_axis is None else unit_vector(c.tool_axis, m, "tool axis")
     n, axis, tied = _direction(direction, axis, m)
-    speed = float(speed)
-    if not (math.isfinite(speed) and speed >= 0):
-        raise InputError(f"speed: expected a non-negative finite speed in m/s, got {speed}")
-    e = float(restitution)
-    if not 0.0 <= e <= 1.0:
-        raise InputError(f"restitution: expected a coefficient in [0, 1], got {e}")
+    speed = valid.contact_speed(speed)  # the model's own rules: the optimum is of a speed the model evaluates
+    e = valid.restitution(restitution)
     inv = workpiece_inverse_mass(workpiece_mass)
     if c.region is not None:
         if not isinstance(c.region, (Box, Polytope, Point)):

@@ -53,7 +53,7 @@ def registry():
     return schema_registry()
 
 
-@pytest.mark.parametrize("command", [c for c in COMMANDS if c != "paper"])  # paper: tests/runtime/studies/test_paper.py, on its one run
+@pytest.mark.parametrize("command", [c for c in COMMANDS if c != "paper"])  # paper: tests/studies/test_paper.py, on its one run
 def test_json_output_follows_its_schema(command, tmp_path, capsys, registry):
     sweep = tmp_path / "tiny.toml"
     sweep.write_text(TINY_SWEEP)

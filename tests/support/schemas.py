@@ -1,6 +1,6 @@
 """The shipped JSON Schemas of the commands' ``--json`` output, and the conventions the family shares.
 
-Used by tests/cli/test_json_schemas.py (every command) and tests/runtime/studies/test_paper.py
+Used by tests/cli/test_json_schemas.py (every command) and tests/studies/test_paper.py
 (the paper's one run in the suite).
 """
 

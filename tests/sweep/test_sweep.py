@@ -12,7 +12,7 @@ import pytest
 from impulsekit.optimize import PostureOptimizer
 from impulsekit.sweep import SweepError, case_constraints, load_sweep, read_results, run_sweep
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 
 SWEEP = """
 name = "small"

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 # The paper's grid is 0.01 m (`impulsekit paper` keeps it); a 0.02 m grid gives the same verdict for

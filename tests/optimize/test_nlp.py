@@ -21,7 +21,7 @@ import impulsekit as ik
 from impulsekit.optimize import Box, Constraints, PostureOptimizer
 from impulsekit.optimize.settings import IPOPT_OPTIONS
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 SPEED, MASS = 0.6, 0.35
 
 

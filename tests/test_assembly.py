@@ -16,7 +16,7 @@ from impulsekit.analysis import grid, impulse_map, stroke_profile
 from impulsekit.assembly import AssemblyError
 from impulsekit.posture import PostureSolver
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ import pytest
 import impulsekit as ik
 from impulsekit.core.errors import ArtifactError
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 SPECS = ROOT / "modeling" / "specs"
 BUNDLED = sorted(p.stem for p in SPECS.glob("*.toml"))
 

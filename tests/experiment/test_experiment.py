@@ -39,7 +39,7 @@ from impulsekit.experiment import (
 from impulsekit.model import MATERIALS
 from impulsekit.posture import PostureSolver
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "examples" / "data"
 BAD = ROOT / "tests" / "data" / "bad_forces"
 BAD_CASES = sorted(BAD.glob("*.csv"))

@@ -266,7 +266,7 @@ def test_synthetic_force_data_is_labelled_synthetic(tmp_path, capsys):
 def _readme_spec() -> str:
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     return text.split("```toml\n", 1)[1].split("```", 1)[0]
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 MODULES = "import impulsekit.plotting.figures, impulsekit.plotting.optimize, impulsekit.plotting.experiment\n"
 
 

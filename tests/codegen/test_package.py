@@ -31,7 +31,7 @@ from impulsekit.codegen.usage import example_inputs
 from impulsekit.compiled import export_c, model_artifact
 from impulsekit.core.errors import ExportError
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 STRICT = "-O2 -std=c99 -pedantic -Wall -Wextra -Werror"
 SERIAL = ["human_arm", "testbed"]
 CLOSED = ["five_bar", "dual_arm", "rrr3"]

@@ -13,7 +13,7 @@ from impulsekit.cli import main
 from impulsekit.core.destination import RECORD, check_output, record_outputs, written_by_us
 from impulsekit.core.errors import OutputError
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 FORCES = ROOT / "examples" / "data" / "testbed_soft_optimal.csv"
 TINY = ('name = "tiny"\nmaterials = ["soft"]\nspeeds = [0.6]\nrestitution = 0.0\ndirections = [[1, 0]]\nstarts = 1\nwarm_starts = 0\n'
         'chunk = 1\n\n[[model]]\nname = "human_arm"\n\n[[region]]\nname = "p"\npoint = [0.5, -0.3]\n')

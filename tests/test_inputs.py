@@ -129,3 +129,17 @@ def test_moved_names_are_still_the_models():
     import impulsekit as ik
 
     assert ik.workpiece_inverse_mass is inputs.workpiece_inverse_mass and ik.MATERIALS is inputs.MATERIALS
+
+
+def test_the_optimiser_checks_the_contact_speed_and_restitution_by_the_models_rules(human_arm):
+    """One validator per quantity: the posture optimiser refuses what the model's impulse refuses, with the same line."""
+    from impulsekit.optimize import Constraints, PostureOptimizer
+    from impulsekit.optimize.regions import Point
+
+    opt = PostureOptimizer(human_arm)
+    for kwargs in ({"speed": 2e3}, {"speed": True}, {"restitution": 1.5}):
+        with pytest.raises(InputError) as by_model:
+            human_arm.impulse([0.3, 1.2, 0.0], (1, 0), **kwargs)
+        with pytest.raises(InputError) as by_optimiser:
+            opt.solve(Constraints(region=Point((0.5, -0.3))), starts=1, **kwargs)
+        assert str(by_optimiser.value) == str(by_model.value), kwargs
