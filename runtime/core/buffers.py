@@ -279,3 +279,19 @@ class BufferedFunction:
         if self._stats is None:
             self._stats = self._buf.stats() if self.dense else self.function.stats()
         return self._stats
+
+
+def dm_to_array(d: ca.DM) -> np.ndarray:
+    """A dense casadi column as a flat numpy array (``elements()`` is several times faster than ``full()``).
+
+    Parameters
+    ----------
+    d : casadi.DM
+        A dense column.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Its entries.
+    """
+    return np.array(d.elements(), dtype=float)

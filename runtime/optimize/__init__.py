@@ -51,11 +51,13 @@ Modules: :mod:`~impulsekit.optimize.regions` (regions and constraints),
 :mod:`~impulsekit.optimize.task` (a problem resolved against a model),
 :mod:`~impulsekit.optimize.problem` (the casadi/IPOPT NLP and its batched projection and descent,
 :class:`~impulsekit.optimize.problem.Problem`, and one task's instance of it),
-:mod:`~impulsekit.optimize.support` (shared helpers),
+:mod:`~impulsekit.optimize.starts` (multi-start seeds, distinct optima), :mod:`~impulsekit.optimize.bounds` (bound scale,
+violation, active side), :mod:`~impulsekit.optimize.task_keys` (a task's inputs keyed by value),
+:mod:`~impulsekit.optimize.messages` (texts of the messages),
 :mod:`~impulsekit.optimize.results`, :mod:`~impulsekit.optimize.posture_optimizer` (PostureOptimizer),
 :mod:`~impulsekit.optimize.pinned_points` (many pinned points), :mod:`~impulsekit.optimize.stroke`
-(StrokeOptimizer), :mod:`~impulsekit.optimize.policy` (the impulse-optimal posture policy,
-registered with :mod:`impulsekit.posture` on import), :mod:`~impulsekit.optimize.settings`,
+(StrokeOptimizer), :mod:`~impulsekit.optimize.policy` (the impulse-optimal posture policy and
+posture_solver, the solver any policy needs), :mod:`~impulsekit.optimize.settings`,
 :mod:`~impulsekit.optimize.torque` (effort/velocity limits, the torque-limited posture with the
 speed free), :mod:`~impulsekit.optimize.constant_speed` (the paper's stroke under those limits),
 :mod:`~impulsekit.optimize.trajectory` (the whole stroke as an optimal control problem).
@@ -83,8 +85,8 @@ from impulsekit.optimize.settings import (
     SEED_POOL,
     SUSPECT_SINGULAR,
 )
+from impulsekit.optimize.starts import seed_postures
 from impulsekit.optimize.stroke import StrokeOptimizer
-from impulsekit.optimize.support import seed_postures
 from impulsekit.optimize.task import joint_index, resolve_limits, resolve_task
 from impulsekit.optimize.torque import JointLimits, SpeedPosture
 from impulsekit.optimize.trajectory import TrajectoryOptimizer

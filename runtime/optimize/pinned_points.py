@@ -18,7 +18,7 @@ from impulsekit.optimize.problem import FixedInputs
 from impulsekit.optimize.regions import Constraints, Point
 from impulsekit.optimize.results import PointsResult
 from impulsekit.optimize.settings import NEIGHBOUR_RADIUS, NEIGHBOUR_WINDOW, POLISH_MARGIN, PROJECTION_STEPS, SCREEN_TOL
-from impulsekit.optimize.support import distinct_picks, seed_postures
+from impulsekit.optimize.starts import distinct_picks, seed_postures
 from impulsekit.optimize.task import resolve_task
 
 

@@ -17,6 +17,8 @@ import numpy as np
 from impulsekit.core.angles import wrap_to_pi
 from impulsekit.core.errors import InputError
 from impulsekit.model import SINGULAR_RATIO, Model
+from impulsekit.optimize.bounds import active_side
+from impulsekit.optimize.messages import count_summary, format_vector
 from impulsekit.optimize.pinned_points import PinnedPoints
 from impulsekit.optimize.problem import FixedInputs, Problem, ProblemInstance
 from impulsekit.optimize.regions import Constraints, Region
@@ -30,8 +32,9 @@ from impulsekit.optimize.settings import (
     SEED_POOL,
     SUSPECT_SINGULAR,
 )
-from impulsekit.optimize.support import active_side, count_summary, distinct_optima, format_vector, immutable, json_copy, task_key
+from impulsekit.optimize.starts import distinct_optima
 from impulsekit.optimize.task import NLPStructure, NLPValues, resolve_task
+from impulsekit.optimize.task_keys import immutable, json_copy, task_key
 
 log = logging.getLogger(__name__)
 
@@ -199,7 +202,7 @@ class PostureOptimizer:
     def _task(self, constraints, direction, speed, workpiece_mass, restitution) -> ProblemInstance:
         """The resolved task and everything of a solve that does not depend on the starts, remembered per task.
 
-        The task's inputs are keyed by value (:func:`~impulsekit.optimize.support.task_key`);
+        The task's inputs are keyed by value (:func:`~impulsekit.optimize.task_keys.task_key`);
         inputs that cannot be keyed (e.g. limits given as an array) are resolved each time.
         """
         parts = (constraints, direction, speed, workpiece_mass, restitution)

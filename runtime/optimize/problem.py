@@ -34,8 +34,9 @@ import numpy as np
 from impulsekit.core.angles import wrap_smooth
 from impulsekit.core.buffers import BufferedFunction
 from impulsekit.model import Model
+from impulsekit.optimize.bounds import bound_scale
 from impulsekit.optimize.settings import IPOPT_OPTIONS, POLISH_OPTIONS, PROJECTION_STEPS
-from impulsekit.optimize.support import bound_scale, seed_postures
+from impulsekit.optimize.starts import seed_postures
 from impulsekit.optimize.task import NLPStructure, NLPValues
 
 _CSE = {"cse": True}

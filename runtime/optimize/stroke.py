@@ -16,15 +16,18 @@ import casadi as ca
 import numpy as np
 
 from impulsekit.core.angles import wrap_to_pi
+from impulsekit.core.buffers import dm_to_array
 from impulsekit.core.errors import InputError
 from impulsekit.core.halton import halton
 from impulsekit.model import Model
+from impulsekit.optimize.bounds import active_side, bound_scale, bound_violation
+from impulsekit.optimize.messages import count_summary, format_vector
 from impulsekit.optimize.posture_optimizer import PostureOptimizer
 from impulsekit.optimize.problem import ParameterVector, posture_expressions
 from impulsekit.optimize.regions import Constraints, Point, float_tuple
 from impulsekit.optimize.results import ActiveConstraint, StrokeResult
 from impulsekit.optimize.settings import FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES, PROJECTION_STEPS
-from impulsekit.optimize.support import active_side, bound_scale, bound_violation, count_summary, dm_to_array, format_vector, seed_postures
+from impulsekit.optimize.starts import seed_postures
 from impulsekit.optimize.task import NLPStructure, NLPValues, resolve_task, unit_vector
 from impulsekit.planes import stroke_axes
 

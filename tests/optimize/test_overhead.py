@@ -20,7 +20,7 @@ BOX = Box((0.35, -0.4), (0.65, 0.4))
 
 
 def test_task_key_is_by_value_and_refuses_what_it_cannot_see_into():
-    from impulsekit.optimize.support import immutable, task_key
+    from impulsekit.optimize.task_keys import immutable, task_key
 
     a = task_key(Constraints(region=Box((0.35, -0.4), (0.65, 0.4))), "x", 0.6, "soft", 0.0)
     b = task_key(Constraints(region=Box([0.35, -0.4], np.array([0.65, 0.4]))), "x", 0.6, "soft", 0.0)
@@ -243,7 +243,7 @@ def test_empty_initial_postures_are_no_warm_start(human_arm):
 
 def test_fixed_violation_is_the_reference_violation(human_arm):
     """FixedInputs.violation (plain floats, one pass) gives bound_violation's number, non-finite entries and infinite bounds included."""
-    from impulsekit.optimize.support import bound_violation
+    from impulsekit.optimize.bounds import bound_violation
 
     opt = PostureOptimizer(human_arm)
     task = opt._task(Constraints(region=BOX), "x", 0.6, "soft", 0.0)

@@ -24,7 +24,7 @@ from impulsekit.optimize.posture_optimizer import PostureOptimizer as P
 from impulsekit.optimize.problem import FixedInputs, Problem, ProblemInstance
 from impulsekit.optimize.regions import float_tuple
 from impulsekit.optimize.settings import IPOPT_OPTIONS
-from impulsekit.optimize.support import distinct_optima
+from impulsekit.optimize.starts import distinct_optima
 from impulsekit.optimize.task import resolve_task, unit_vector
 
 BOX = Box((0.35, -0.4), (0.65, 0.4))
