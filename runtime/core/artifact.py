@@ -160,6 +160,8 @@ def read_manifest(directory: Path) -> dict:
         _decode_numbers(manifest)
     except (TypeError, ValueError) as exc:
         raise ArtifactError(f"{path}: limits: expected [lower, upper] numbers ({exc})") from None
+    check_limits(manifest, path)
+    check_declared_shapes(manifest, path)
     for name, entry in manifest["functions"].items():
         fpath = directory / entry["file"]
         if fpath.is_symlink():
@@ -181,6 +183,155 @@ def read_manifest(directory: Path) -> dict:
         if hashlib.sha256(fpath.read_bytes()).hexdigest() != digest:
             raise ArtifactError(f"{fpath}: sha256: expected {digest[:16]}... from the manifest, got another (the file was changed after generation)")
     return manifest
+
+
+def _show(x) -> str:
+    return "NaN" if isinstance(x, float) and math.isnan(x) else repr(x)
+
+
+def check_limits(manifest: dict, path) -> None:
+    """Refuse joint, effort and velocity limits no solver can use (NaN, crossed, non-positive).
+
+    Each joint's ``limits`` entry is ``[lower, upper]`` with neither NaN, ``lower <= upper``,
+    ``lower < +inf`` and ``upper > -inf`` (``-inf``/``+inf`` on an open side: an unlimited joint
+    is written ``["-inf", "inf"]``). ``efforts`` and ``velocity_limits`` hold one value per joint,
+    each positive or ``inf`` (unlimited), never NaN.
+
+    Parameters
+    ----------
+    manifest : dict
+        The manifest, its numbers decoded to floats (as :func:`read_manifest` holds it).
+    path : str or path-like
+        The manifest's path, for messages.
+
+    Raises
+    ------
+    ArtifactError
+        ``path: limits[i] (joint 'name'): expected ..., got ...``: the first limit that is wrong.
+    """
+    joints = manifest["joints"]
+    for i, (lo, hi) in enumerate(manifest["limits"]):
+        if math.isnan(lo) or math.isnan(hi) or not lo <= hi or lo == math.inf or hi == -math.inf:
+            raise ArtifactError(
+                f"{path}: limits[{i}] (joint {joints[i]!r}): expected [lower, upper] with lower <= upper, not NaN "
+                f"('-inf'/'inf' for an open side), got [{_show(lo)}, {_show(hi)}]"
+            )
+    for key, what in (("efforts", "effort limit"), ("velocity_limits", "velocity limit")):
+        values = manifest[key]
+        if len(values) != len(joints):
+            raise ArtifactError(f"{path}: {key}: expected {len(joints)} values (one per joint), got {len(values)}")
+        for i, v in enumerate(values):
+            if not v > 0:  # NaN fails too
+                raise ArtifactError(
+                    f"{path}: {key}[{i}] (joint {joints[i]!r}): expected a positive {what} ('inf' when unlimited), got {_show(v)}"
+                )
+
+
+# The shape of every argument the generated functions have (modeling.sx.functions.function_table),
+# by argument name: "N" every joint, "n" the independent joints, "m" the task dimension, "nn" n^2;
+# a lower-case letter other than those is a free size that must agree across the model's functions
+# (a closed chain's closure rows); None: not checked (the file still has to match the manifest).
+_SHAPES: dict[str, tuple] = {
+    "q": ("N", 1), "joints": ("N", 1), "qd": ("n", 1), "qdd": ("n", 1), "tau": ("n", 1),
+    "direction": ("m", 1), "velocity": ("m", 1), "object_velocity": ("m", 1),
+    "speed": (1, 1), "restitution": (1, 1), "workpiece_inverse_mass": (1, 1), "cutting_force": (1, 1),
+    "impulse": (1, 1), "mobility": (1, 1), "effective_mass": (1, 1),
+    "impulse_vector": ("m", 1), "velocity_jump": ("n", 1), "joint_velocity_jump": ("N", 1),
+    "inertia": ("n", "n"), "inertia_power": ("n", "nn"), "gravity": ("n", 1),
+    "contact_velocity": ("m", 1), "drift": ("m", 1), "contact_position": ("m", 1),
+    "contact_jacobian": ("m", "n"), "contact_hessian": ("m", "nn"),
+    "frame_origins": ("m", None), "com_positions": ("m", None),
+    "internal_force": ("m", "N"), "internal_moment": (None, "N"),
+    "residual": ("c", 1), "jacobian": ("c", "N"), "closure_impulse": ("c", 1),
+    "joint_jacobian": ("N", "n"), "joint_hessian": ("N", "nn"),
+}  # fmt: skip
+_DIM_WORDS = {"N": "joints", "n": "independent joints", "nn": "(independent joints)^2", "m": "task_dim"}
+
+
+def check_declared_shapes(manifest: dict, path) -> None:
+    """Refuse a manifest whose declared argument shapes disagree with its joints and task dimension.
+
+    Every input and output the generated functions have (``q``/``joints``, ``gravity``,
+    ``inertia``, ...) has a known shape in the model's sizes: every joint (``len(joints)``), the
+    independent joints (``len(independent)``), the task dimension (``task_dim``); a closed
+    chain's closure rows must agree between ``residual``, ``jacobian`` and ``closure_impulse``.
+    Arguments of other names are not checked here (their files still must match the manifest,
+    :func:`check_functions`).
+
+    Parameters
+    ----------
+    manifest : dict
+        The manifest, checked against the schema (as :func:`read_manifest` holds it).
+    path : str or path-like
+        The manifest's path, for messages.
+
+    Raises
+    ------
+    ArtifactError
+        ``path: functions.gravity.outputs[0].shape: expected [3, 1] (gravity: independent
+        joints x 1), got [5, 1]``: the first shape that is wrong.
+    """
+    n_all = len(manifest["joints"])
+    n = len(manifest.get("independent", manifest["joints"]))
+    dims: dict = {"N": n_all, "n": n, "nn": n * n, "m": manifest["task_dim"]}
+    for fname, entry in manifest["functions"].items():
+        for side in ("inputs", "outputs"):
+            for i, arg in enumerate(entry[side]):
+                want = _SHAPES.get(arg["name"])
+                if want is None:
+                    continue
+                shape = arg["shape"]
+                for k, d in enumerate(want):
+                    if d is None:
+                        continue
+                    if isinstance(d, str):
+                        dims.setdefault(d, shape[k])  # a free size: the first seen fixes it
+                    expected = dims[d] if isinstance(d, str) else d
+                    if shape[k] != expected:
+                        words = " x ".join("any" if x is None else _DIM_WORDS.get(x, "closure rows") if isinstance(x, str) else str(x) for x in want)
+                        shown = [dims.get(x, "?") if isinstance(x, str) else "any" if x is None else x for x in want]
+                        raise ArtifactError(
+                            f"{path}: functions.{fname}.{side}[{i}].shape: expected {shown} ({arg['name']}: {words}), got {shape}"
+                        )
+
+
+def check_functions(directory: Path, manifest: dict, functions: Mapping[str, ca.Function]) -> None:
+    """Refuse functions that are not the ones the manifest declares: name, argument names and shapes.
+
+    The sha256 only proves a file is the one the manifest lists; this proves the file holds the
+    function listed under that name (two entries swapped, file and hash, are refused) with the
+    inputs and outputs, in order and shape, the manifest declares (:func:`check_declared_shapes`
+    ties those to the joint count). Cheap: it reads each function's signature only.
+
+    Parameters
+    ----------
+    directory : pathlib.Path
+        The model folder, for messages.
+    manifest : dict
+        Its manifest, as :func:`read_manifest` returns it.
+    functions : Mapping of str to casadi.Function
+        The loaded functions, by the manifest's names.
+
+    Raises
+    ------
+    ArtifactError
+        ``folder/file.casadi: field: expected ... from the manifest, got ...``: the first
+        disagreement.
+    """
+    for fname, entry in manifest["functions"].items():
+        f = functions[fname]
+        where = directory / entry["file"]
+        if f.name() != fname:
+            raise ArtifactError(f"{where}: name: expected {fname!r} (the manifest's functions.{fname}), got {f.name()!r}")
+        for side, count, arg_name, size in (("inputs", f.n_in(), f.name_in, f.size_in), ("outputs", f.n_out(), f.name_out, f.size_out)):
+            declared = entry[side]
+            names = [arg_name(i) for i in range(count)]
+            if names != [a["name"] for a in declared]:
+                raise ArtifactError(f"{where}: {side}: expected {[a['name'] for a in declared]} from the manifest, got {names}")
+            for i, a in enumerate(declared):
+                got = list(size(i))
+                if got != a["shape"]:
+                    raise ArtifactError(f"{where}: {side}[{i}] {a['name']!r} shape: expected {a['shape']} from the manifest, got {got}")
 
 
 _FUNCTIONS: dict[str, ca.Function] = {}
@@ -209,7 +360,8 @@ def load_functions(directory: Path, manifest: dict) -> dict[str, ca.Function]:
     Raises
     ------
     ArtifactError
-        A function file is not casadi's text serialization or holds something refused.
+        A function file is not casadi's text serialization or holds something refused, or not
+        the function the manifest declares (:func:`check_functions`).
     """
     out = {}
     for name, entry in manifest["functions"].items():
@@ -226,6 +378,7 @@ def load_functions(directory: Path, manifest: dict) -> dict[str, ca.Function]:
                 _FUNCTIONS.clear()
             _FUNCTIONS[key] = f
         out[name] = f
+    check_functions(directory, manifest, out)
     return out
 
 
