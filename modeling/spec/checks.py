@@ -5,7 +5,7 @@ finite mass, an inertia that is positive semi-definite and satisfies the triangl
 (a point mass, zero moments, and a slender rod, one zero moment, are physical),
 joint axes and gravity in the plane of a planar model; and the references between parts:
 unique link and joint names in a chain, frames that name an existing chain and link.
-Physical plausibility bounds (``MAX_LENGTH``, ``MAX_MASS``, ``MAX_INERTIA``, ``MAX_GRAVITY``)
+Physical plausibility bounds (``MAX_LENGTH``, ``MIN_MASS``, ``MAX_MASS``, ``MAX_INERTIA``, ``MAX_GRAVITY``)
 are generous enough for every real robot (and a crane) and catch what a typo or an export in
 the wrong unit produces: a joint offset of 1e308 m would derive and give NaN impulses.
 Nothing here reads a file; :mod:`~impulsekit.modeling.spec.parse` and
@@ -18,6 +18,9 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
+import numpy as np
+
+from impulsekit.core.angles import rpy_matrix
 from impulsekit.core.errors import Problem, SpecError
 from impulsekit.modeling.spec.types import Chain, Frame, Mat3, Vec3
 
@@ -27,6 +30,14 @@ closure frames), m: a length of more than 100 m is an error in the unit, not an 
 
 MAX_MASS = 1e5
 """Largest link mass, kg (100 t)."""
+
+MIN_GYRATION = 1e-9
+"""Smallest radius of gyration, m, of the mass a tip revolute joint turns about its axis
+(:func:`check_moved_mass`): below it the joint moves no inertia."""
+
+MIN_MASS = 1e-9
+"""Smallest positive link mass, kg (a microgram): a smaller one is an error in the unit, and a
+subnormal one (1e-320) derives to NaN. A URDF's massless frame is written as mass 0."""
 
 MAX_INERTIA = 1e9
 """Largest principal moment of inertia of a link about its centre of mass, kg m^2 (100 t at 100 m)."""
@@ -131,7 +142,7 @@ def is_number(x: Any) -> bool:
 
 
 def check_mass(col: Collector, fld: str, mass: Any, expected: str = "a positive finite mass in kg") -> bool:
-    """A positive finite number of kilograms, at most ``MAX_MASS``; False (and a problem) otherwise.
+    """A positive finite number of kilograms, from ``MIN_MASS`` to ``MAX_MASS``; False (and a problem) otherwise.
 
     Parameters
     ----------
@@ -155,7 +166,73 @@ def check_mass(col: Collector, fld: str, mass: Any, expected: str = "a positive 
     if mass > MAX_MASS:
         col.add(fld, f"a mass of at most {MAX_MASS:g} kg (the plausibility bound MAX_MASS)", mass)
         return False
+    if mass < MIN_MASS:
+        col.add(fld, f"a mass of at least {MIN_MASS:g} kg (the plausibility bound MIN_MASS)", mass)
+        return False
     return True
+
+
+def check_moved_mass(col: Collector, chains: list[Chain]) -> None:
+    """Every moving joint moves some mass: its outboard links (and the chains based on them) are not all massless.
+
+    A joint that moves only massless links (a URDF's massless frames at the tip of a chain) has a
+    zero row and column in the inertia matrix: the matrix is singular and no impulse is defined.
+    So does a revolute joint with no moving joint outboard whose outboard mass lies on its axis
+    with no inertia about it (a point mass on the wrist's axis); its moment of inertia about the
+    axis is posture-independent and checked against ``MIN_GYRATION``. The checks are skipped for
+    closed chains and mimic joints (the caller's choice: the closure moves a joint with the rest).
+
+    Parameters
+    ----------
+    col : Collector
+        Gathers the problems of the file.
+    chains : list of Chain
+        The model's chains (expanded), in file order; a branch's ``base_chain`` comes earlier.
+    """
+    carried: dict[tuple[str, str], list[Chain]] = {}
+    for ch in chains:
+        if ch.base_chain:
+            carried.setdefault((ch.base_chain, ch.base_link), []).append(ch)
+    many = len(chains) > 1
+
+    def mass_from(ch: Chain, k: int, seen: frozenset) -> float:
+        total = 0.0
+        for lk in ch.links[k:]:
+            total += lk.mass
+            for branch in carried.get((ch.name, lk.name), []):
+                if branch.name not in seen:  # a cycle is reported by check_tree
+                    total += mass_from(branch, 0, seen | {branch.name})
+        return total
+
+    for ch in chains:
+        moving = [k for k, lk in enumerate(ch.links) if lk.joint.moving]
+        for k in moving:
+            lk = ch.links[k]
+            name = f"{ch.name}/{lk.joint.name}" if many else lk.joint.name
+            mass = mass_from(ch, k, frozenset({ch.name}))
+            if not mass > 0.0:
+                col.add_text(f"joint {name!r}", "some mass or inertia moved by it (a link with mass outboard of it)",
+                             "none: only massless links outboard (its inertia matrix would be singular)")
+                break  # the joints further out move less: the first one names the place
+            tip = k == moving[-1] and not any((ch.name, o.name) in carried for o in ch.links[k:])
+            if tip and lk.joint.type == "revolute" and _moment_about_axis(ch.links[k:]) <= mass * MIN_GYRATION**2:
+                col.add_text(f"joint {name!r}", "some mass or inertia moved by it (mass off its axis, or inertia about it)",
+                             "none: its outboard mass lies on its axis with no inertia about it (its inertia matrix would be singular)")
+
+
+def _moment_about_axis(links) -> float:
+    """The moment of inertia, kg m^2, of ``links`` (a revolute joint's child, then links on fixed joints) about its axis."""
+    axis = np.asarray(links[0].joint.axis, dtype=float)
+    axis = axis / (np.linalg.norm(axis) or 1.0)
+    rot, pos, total = np.eye(3), np.zeros(3), 0.0
+    for i, lk in enumerate(links):
+        if i:  # a fixed joint: its frame, in the child frame of the revolute joint
+            pos = pos + rot @ np.asarray(lk.joint.xyz, dtype=float)
+            rot = rot @ np.asarray(rpy_matrix(lk.joint.rpy), dtype=float)
+        com = pos + rot @ np.asarray(lk.com, dtype=float)
+        inertia = rot @ np.asarray(lk.inertia, dtype=float) @ rot.T
+        total += float(axis @ inertia @ axis) + lk.mass * float(np.sum(np.cross(axis, com) ** 2))
+    return total
 
 
 def check_bounded(col: Collector, fld: str, values: Any, bound: float, what: str, name: str) -> bool:

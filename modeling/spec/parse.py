@@ -37,6 +37,7 @@ from impulsekit.modeling.spec.checks import (
     check_frame,
     check_inertia,
     check_mass,
+    check_moved_mass,
     check_planar,
     is_number,
 )
@@ -610,6 +611,8 @@ def _build(
         check_planar(col, chains, gravity)
     chains = resolve_mimics(col, chains)
     mimic = any(lk.joint.mimic is not None for c in chains for lk in c.links)
+    if not closures and not mimic:
+        check_moved_mass(col, chains)
     independent = _independent(col, data.get("independent"), chains, bool(closures) or mimic)
     col.raise_if_any()
     assert contact_frame is not None and gravity is not None
