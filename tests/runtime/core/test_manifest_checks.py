@@ -218,3 +218,51 @@ def test_optimize_refuses_bad_limits_in_one_line(arm, change, pattern):
     assert code == 2 and out.getvalue() == "", (code, err.getvalue())
     assert len(lines) == 1 and lines[0].startswith("impulsekit optimize: ") and "manifest.json: " in lines[0], lines
     assert re.search(pattern, lines[0]), lines
+
+
+# ----------------------------------------------------------------------------- the spec side (derive)
+
+
+def _chain(name: str, masses: list[float], types: list[str] | None = None, base: tuple[str, str] = ("", "")):
+    from impulsekit.modeling.spec.types import Chain, Joint, Link
+
+    types = types or ["revolute"] * len(masses)
+    links = tuple(
+        Link(f"l{k}", Joint(f"j{k}", t, (0.0, 0.0, 1.0), (0.3 * (k > 0), 0.0, 0.0), (0.0, 0.0, 0.0)), m,
+             (0.15 if m else 0.0, 0.0, 0.0), ((0.0,) * 3, (0.0,) * 3, (0.0, 0.0, 0.01 if m else 0.0)))
+        for k, (m, t) in enumerate(zip(masses, types))
+    )  # fmt: skip
+    return Chain(name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), links, *base)
+
+
+def _moved_problems(chains) -> list[str]:
+    from impulsekit.modeling.spec.checks import Collector, check_moved_mass
+
+    col = Collector("spec.toml")
+    check_moved_mass(col, chains)
+    return [str(p) for p in col.problems]
+
+
+def test_the_mass_floor_is_a_microgram():
+    from impulsekit.modeling.spec.checks import MIN_MASS, Collector, check_mass
+
+    col = Collector("spec.toml")
+    assert check_mass(col, "m", MIN_MASS) and not col.problems
+    assert not check_mass(col, "m", 1e-320)
+    assert [str(p) for p in col.problems] == ["spec.toml: m: expected a mass of at least 1e-09 kg (the plausibility bound MIN_MASS), got 1e-320"]
+
+
+def test_a_joint_that_moves_only_massless_links_is_named():
+    assert _moved_problems([_chain("arm", [2.0, 0.0, 0.0])]) == [
+        "spec.toml: joint 'j1': expected some mass or inertia moved by it (a link with mass outboard of it), "
+        "got none: only massless links outboard (its inertia matrix would be singular)"
+    ]
+    # a fixed massless tip is fine: no joint moves it alone
+    assert _moved_problems([_chain("arm", [2.0, 1.0, 0.0], ["revolute", "revolute", "fixed"])]) == []
+
+
+def test_a_massless_link_carrying_a_branch_with_mass_is_not_refused():
+    trunk = _chain("trunk", [2.0, 0.0])
+    branch = _chain("branch", [1.0], base=("trunk", "l1"))
+    assert _moved_problems([trunk, branch]) == []
+    assert _moved_problems([trunk, _chain("branch", [0.0], base=("trunk", "l1"))])[0].startswith("spec.toml: joint 'trunk/j1': expected some mass")
