@@ -133,11 +133,7 @@ class Model(DynamicsQuantities, ImpulseQuantities):
         if mf["tools"].get("casadi") != tools["casadi"]:
             log.warning("%s was generated with casadi %s, running %s", self.path, mf["tools"].get("casadi"), tools["casadi"])
         self._functions: dict[str, ca.Function] = load_functions(self.path, mf)
-        for fname, entry in mf["functions"].items():
-            f = self._functions[fname]
-            names = [f.name_in(i) for i in range(f.n_in())]
-            if names != [i["name"] for i in entry["inputs"]]:
-                raise ArtifactError(f"{self.path / entry['file']}: inputs: expected {[i['name'] for i in entry['inputs']]} from the manifest, got {names}")
+        # load_functions has checked each function's name, arguments and shapes against the manifest
         self._chain = self._assembler = None
         if self.closed:
             from impulsekit.assembly import ClosedChain
