@@ -18,6 +18,7 @@ from pathlib import Path
 import casadi as ca
 
 from impulsekit.codegen.ctext import casadi_units
+from impulsekit.codegen.escape import c_identifier
 from impulsekit.codegen.plan import ExportPlan, plan_export
 from impulsekit.codegen.render import render_common, render_header, render_unit, unit_name
 from impulsekit.codegen.usage import render_example, render_makefile, render_readme
@@ -80,7 +81,40 @@ def render(plan: ExportPlan) -> dict[str, str]:
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
     files[EXPORT_JSON] = json.dumps(info, indent=2, sort_keys=True) + "\n"
+    check_files(files)
     return files
+
+
+FIXED_FILES = frozenset({"example.c", "Makefile", "README.md", EXPORT_JSON})
+"""The package's files whose names do not come from the model (the others are ``<identifier>.c`` / ``.h``)."""
+
+
+def check_files(files: dict[str, str]) -> None:
+    """Every file name is fixed or a checked C identifier plus ``.c``/``.h``; every C file is ASCII.
+
+    The last line of defence of :mod:`impulsekit.codegen.escape`'s rule: model text reaches a file
+    name only as a C identifier, and the C only escaped (so as printable ASCII).
+
+    Parameters
+    ----------
+    files : dict of str to str
+        File name to text (:func:`render`).
+
+    Raises
+    ------
+    ExportError
+        A file name is neither, or a C file holds a character that is not ASCII.
+    """
+    for name in files:
+        if name in FIXED_FILES:
+            continue
+        stem, dot, ext = name.rpartition(".")
+        if not dot or ext not in ("c", "h"):
+            raise ExportError(f"C package: file {name!r}: expected <identifier>.c or <identifier>.h")
+        c_identifier(stem, f"C package: file {name!r}")
+    for name, text in files.items():
+        if name.endswith((".c", ".h")) and not text.isascii():
+            raise ExportError(f"C package: {name}: expected ASCII C (model text is escaped), got a character that is not")
 
 
 # ----------------------------------------------------------------------------- writing

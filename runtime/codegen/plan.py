@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
+from impulsekit.codegen.escape import c_identifier, c_string_literal, shown
 from impulsekit.core.artifact import ModelArtifact
 from impulsekit.core.errors import ExportError
 
@@ -39,17 +40,13 @@ ORDER = (
 )
 """Header order: what a controller reaches for first. Functions not listed follow, sorted."""
 
-C_KEYWORDS = frozenset(
-    "auto break case char const continue default do double else enum extern float for goto if inline int long "
-    "register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while "
-    "_Bool _Complex _Imaginary bool true false NULL".split()
-)
 RESERVED_ARGS = frozenset({"arg", "res", "work"})  # local names inside the typed wrappers
 RESERVED_FUNCTIONS = frozenset({"joint_name", "spec_sha256", "rt_eval", "rt_key", "rt_n_functions", "runtime", "all", "run", "clean", "example"})
 """Function names whose C symbols, source files (``<prefix>_<name>.c``) or Makefile targets the package (or the
 compiled runtime's batch file ``<prefix>_runtime.c``) uses itself."""
-_IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 MAX_PREFIX = 48
+SHA256 = re.compile(r"[0-9a-f]{64}")
+"""A spec hash as the C package carries it (``<PREFIX>_SPEC_SHA256``): 64 lowercase hex digits."""
 
 
 # ----------------------------------------------------------------------------- plan
@@ -227,10 +224,7 @@ def check_prefix(prefix: str) -> str:
         Not a C identifier, a C keyword, starting with ``casadi``, ``example`` (the example
         program's file name) or longer than :data:`MAX_PREFIX`.
     """
-    if not isinstance(prefix, str) or not _IDENT.match(prefix):
-        raise ExportError(f"--prefix: expected a C identifier (a letter, then letters, digits or _), got {prefix!r}")
-    if prefix in C_KEYWORDS:
-        raise ExportError(f"--prefix: expected a C identifier that is not a C keyword, got {prefix!r}")
+    c_identifier(prefix, "--prefix")  # the prefix names files too: <prefix>.h, <prefix>_<function>.c
     if prefix.lower().startswith("casadi"):
         raise ExportError(f"--prefix: expected a prefix that does not start with 'casadi' (casadi's own symbols), got {prefix!r}")
     if prefix == "example":
@@ -309,13 +303,18 @@ def _c_function(art: ModelArtifact, name: str, prefix: str, symbols: dict[str, s
     units = art.units.get(name, {})
     ins = tuple(CArg(f.name_in(k), *f.size_in(k), _unit_text(units.get(f.name_in(k), ""))) for k in range(f.n_in()))
     outs = tuple(CArg(f.name_out(k), *f.size_out(k), _unit_text(units.get(f.name_out(k), ""))) for k in range(f.n_out()))
-    if not _IDENT.match(name) or name in RESERVED_FUNCTIONS or name.startswith("casadi"):
-        raise ExportError(f"{art.source}: functions.{name}: expected a function name that is a C identifier and not one of "
-                          f"{', '.join(sorted(RESERVED_FUNCTIONS))} or casadi*, got {name!r}")  # fmt: skip
+    where = f"{art.source}: functions.{shown(name)[1:-1]}"
+    c_identifier(name, where)  # names a C symbol, a file <prefix>_<name>.c and a Makefile target
+    if name in RESERVED_FUNCTIONS or name.startswith("casadi"):
+        raise ExportError(f"{where}: expected a function name that is not one of {', '.join(sorted(RESERVED_FUNCTIONS))} or casadi*, got {name!r}")
     names = [a.name for a in ins + outs]
-    bad = [n for n in names if not _IDENT.match(n) or n in C_KEYWORDS or n in RESERVED_ARGS]
+    for n in names:
+        c_identifier(n, f"{where}: argument")
+    bad = [n for n in names if n in RESERVED_ARGS]
     if bad or len(set(names)) != len(names):
-        raise ExportError(f"{art.source}: functions.{name}: expected distinct C identifiers as argument names, got {names}")
+        raise ExportError(f"{where}: expected distinct C identifiers as argument names, not {', '.join(sorted(RESERVED_ARGS))}, got {names}")
+    for a in ins + outs:  # the example program prints each unit from a string literal
+        c_string_literal(a.unit, f"{where}.{a.name}.unit")
     symbol = f"{prefix}_{name}"
     for s in (symbol, f"{symbol}_casadi", f"{symbol}_work_size"):
         if s in symbols:
@@ -358,7 +357,12 @@ def plan_export(art: ModelArtifact, prefix: str | None = None, functions=None, o
     """
     if origin not in ORIGINS:
         raise ValueError(f"origin: expected one of {ORIGINS}, got {origin!r}")
+    c_identifier(art.name, f"{art.source}: model")  # named in file names (the compiled cache) and in C text
     prefix = check_prefix(art.name if prefix is None else prefix)
+    if not isinstance(art.spec_sha256, str) or not SHA256.fullmatch(art.spec_sha256):
+        raise ExportError(f"{art.source}: spec_sha256: expected 64 lowercase hexadecimal digits (a sha256), got {shown(art.spec_sha256)}")
+    for i, joint in enumerate(art.joints):  # <prefix>_joint_name returns each from a string literal
+        c_string_literal(joint, f"{art.source}: joints[{i}]")
     chosen = _chosen(art, functions)
     symbols: dict[str, str] = {}
     cfuncs = tuple(_c_function(art, name, prefix, symbols) for name in chosen)

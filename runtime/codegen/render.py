@@ -3,6 +3,11 @@
 One header; one translation unit per function (:func:`render_unit`, ``<prefix>_<function>.c``) and a
 common one (:func:`render_common`, ``<prefix>.c``). Every file starts with a banner naming the command
 that made it (:func:`banner`). The casadi part of each unit comes from :mod:`impulsekit.codegen.ctext`.
+
+Text of the model (descriptions, units, joint names and types, tool versions) enters the C only
+through :mod:`impulsekit.codegen.escape`: :func:`~impulsekit.codegen.escape.c_comment_text` in
+comments, :func:`~impulsekit.codegen.escape.c_string_literal` in string literals; every name in a
+symbol was checked by :func:`~impulsekit.codegen.escape.c_identifier` when the plan was made.
 """
 
 from __future__ import annotations
@@ -10,6 +15,7 @@ from __future__ import annotations
 import casadi as ca
 
 from impulsekit.codegen.ctext import WorkSizes
+from impulsekit.codegen.escape import c_comment_text, c_string_literal
 from impulsekit.codegen.plan import CArg, CFunction, ExportPlan, regenerate_command
 
 
@@ -30,7 +36,7 @@ def banner(plan: ExportPlan, what: str, style: str = "c") -> list[str]:
     list of str
         The banner's lines.
     """
-    tools = ", ".join(f"{k} {v}" for k, v in sorted(plan.tools.items()))
+    tools = ", ".join(f"{k} {v}" for k, v in sorted(plan.tools.items(), key=lambda kv: str(kv[0])))
     note = "   (SPEC: this model's spec file; the C package is written to DIR/c)" if plan.origin == "derive" else ""
     lines = [
         f"{plan.prefix}: {what}",
@@ -39,16 +45,14 @@ def banner(plan: ExportPlan, what: str, style: str = "c") -> list[str]:
         f"model {plan.model}, spec sha256 {plan.spec_sha256}",
         f"artifacts made with {tools}",
     ]
+    lines = [c_comment_text(ln) for ln in lines]  # model text (tool versions) cannot end the comment or start a line
     if style == "c":
         return ["/* " + lines[0]] + [" * " + ln if ln else " *" for ln in lines[1:]] + [" */"]
     return ["# " + ln for ln in lines]
 
 
 def c_comment(name: str) -> str:
-    """A joint name (any URDF string) made safe inside a C block comment.
-
-    ``*/`` would end the comment, ``/*`` and trigraphs (``??/``) make compilers warn; each is
-    broken up with a space.
+    """A joint name (any URDF string) made safe inside a C block comment: :func:`~impulsekit.codegen.escape.c_comment_text`.
 
     Parameters
     ----------
@@ -58,13 +62,13 @@ def c_comment(name: str) -> str:
     Returns
     -------
     str
-        The name with ``*/``, ``/*`` and ``??`` split by a space.
+        The name as printable ASCII that cannot end, nest or splice the comment.
     """
-    return name.replace("*/", "* /").replace("/*", "/ *").replace("??", "? ?")
+    return c_comment_text(name)
 
 
 def c_string(name: str) -> str:
-    """A joint name (any URDF string) as the body of a C string literal.
+    """A joint name (any URDF string) as the body of a C string literal: :func:`~impulsekit.codegen.escape.c_string_literal` without its quotes.
 
     Parameters
     ----------
@@ -74,10 +78,14 @@ def c_string(name: str) -> str:
     Returns
     -------
     str
-        The name with backslash, double quote and ``?`` (of trigraphs) escaped, to be put
-        between double quotes.
+        The literal's body, to be put between double quotes.
+
+    Raises
+    ------
+    ExportError
+        The name holds a NUL or is not valid Unicode (see :func:`~impulsekit.codegen.escape.c_string_literal`).
     """
-    return name.replace("\\", "\\\\").replace('"', '\\"').replace("?", "\\?")
+    return c_string_literal(name, "joint name")[1:-1]
 
 
 def _posture_label(plan: ExportPlan, arg: CArg) -> str:
@@ -124,12 +132,13 @@ def _wrap(text: str, width: int = 96, indent: str = " *   ") -> list[str]:
 
 def _arg_table(plan: ExportPlan, args: tuple[CArg, ...], output: bool) -> list[str]:
     width = max(len(a.name) for a in args)
-    uwidth = max(len(a.unit) for a in args)
+    units = [c_comment_text(a.unit) for a in args]
+    uwidth = max(len(u) for u in units)
     lines = []
-    for a in args:
+    for a, unit in zip(args, units):
         shape = a.shape if not (output and a.scalar) else "[1]"
         note = _posture_label(plan, a) or ARG_NOTES.get(a.name, "")
-        lines.append((f" *   {a.name.ljust(width)}  {shape:<8} {a.unit.ljust(uwidth)}" + (f"  {note}" if note else "")).rstrip())
+        lines.append((f" *   {a.name.ljust(width)}  {shape:<8} {unit.ljust(uwidth)}" + (f"  {note}" if note else "")).rstrip())
     return lines
 
 
@@ -160,7 +169,7 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
         "/*",
         f" * The model: {'planar' if plan.planar else 'spatial'} {kind}, {len(plan.joints)} joints (all joints, in order):",
     ]
-    L += [f" *   {i:2d}  {c_comment(j)} ({t})" for i, (j, t) in enumerate(zip(plan.joints, plan.joint_types))]
+    L += [f" *   {i:2d}  {c_comment(j)} ({c_comment(t)})" for i, (j, t) in enumerate(zip(plan.joints, plan.joint_types))]
     L += [f" * independent joints ({len(plan.independent)}): {', '.join(map(c_comment, plan.independent))}"]
     if plan.closed:
         L += [
@@ -196,7 +205,7 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
         'extern "C" {',
         "#endif",
         "",
-        f'#define {P}_SPEC_SHA256 "{plan.spec_sha256}"',
+        f"#define {P}_SPEC_SHA256 {c_string_literal(plan.spec_sha256, 'spec_sha256')}",
         f"#define {P}_N_JOINTS {len(plan.joints)}",
         f"#define {P}_N_INDEPENDENT {len(plan.independent)}",
         f"#define {P}_TASK_DIM {plan.task_dim}",
@@ -210,7 +219,7 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
     for cf in plan.functions:
         sz = sizes[cf.casadi_symbol]
         L += ["", f"/* {'-' * 86}", f" * {cf.symbol}: {cf.name}"]
-        L += _wrap(cf.description or cf.name, indent=" * ")
+        L += _wrap(c_comment_text(cf.description or cf.name), indent=" * ")
         L += [" *", " * inputs"] + _arg_table(plan, cf.inputs, False)
         L += [" * outputs"] + _arg_table(plan, cf.outputs, True)
         L += [f" * work: {cf.macro}_WORK doubles ({sz.sz_w}); {cf.instructions} casadi instructions", " */"]
@@ -291,7 +300,7 @@ def render_common(plan: ExportPlan, casadi_c: str) -> str:
         f"const char *{p}_joint_name(int i) {{",
         "  switch (i) {",
     ]
-    L += [f'    case {i}: return "{c_string(j)}";' for i, j in enumerate(plan.joints)]
+    L += [f"    case {i}: return {c_string_literal(j, f'joints[{i}]')};" for i, j in enumerate(plan.joints)]
     L += [
         "    default: return 0;",
         "  }",

@@ -6,6 +6,8 @@ compiles it beside the package's source into its cached library.
 
 from __future__ import annotations
 
+from impulsekit.codegen.escape import c_identifier
+
 MAX_THREADS = 64
 KEY_PLACEHOLDER = "@IMPULSEKIT_KEY@"
 """Replaced by the library's cache key once the sources (with the placeholder) are hashed."""
@@ -29,7 +31,15 @@ def render_runtime(prefix: str, functions: list[dict]) -> str:
     -------
     str
         The batch file's C text (holding :data:`KEY_PLACEHOLDER`).
+
+    Raises
+    ------
+    ExportError
+        The prefix or a function's symbol is not a C identifier.
     """
+    c_identifier(prefix, "prefix")  # the plan checked every name already; this file is written beside the package
+    for k, f in enumerate(functions):
+        c_identifier(f["casadi_symbol"], f"functions[{k}].casadi_symbol")
     return "\n".join(_tables(prefix, functions) + _JOB_LOOP + _entry_points(prefix))
 
 

@@ -1,8 +1,14 @@
-"""The C package's example program, Makefile and README: how to build, run and call it (text only)."""
+"""The C package's example program, Makefile and README: how to build, run and call it (text only).
+
+In the example and the Makefile, model text reaches C only through :mod:`impulsekit.codegen.escape`
+(the banner's comment lines, the units' string literals); names were checked as C identifiers by
+the plan. The README is Markdown, not compiled.
+"""
 
 from __future__ import annotations
 
 from impulsekit.codegen.ctext import WorkSizes
+from impulsekit.codegen.escape import c_string_literal
 from impulsekit.codegen.plan import CArg, CFunction, ExportPlan, regenerate_command
 from impulsekit.codegen.render import banner
 
@@ -103,7 +109,7 @@ def render_example(plan: ExportPlan) -> str:
         "      return 2;",
         "    }",
         "  }",
-        f'  printf("{plan.model} (prefix {p}, spec %.12s...) at posture [", {p}_spec_sha256());',
+        f"  printf({c_string_literal(f'{plan.model} (prefix {p}, spec %.12s...) at posture [')}, {p}_spec_sha256());",
     ]
     L += [
         f"  for (i = 0; i < {n_post}; ++i) printf(\"%s%g\", i ? \", \" : \"\", posture[i]);",
@@ -134,7 +140,8 @@ def render_example(plan: ExportPlan) -> str:
                 "impulse[0], speed, restitution, 1.0 / workpiece_inverse_mass, 1.0 / mobility[0]);"
             )
         for a in cf.outputs:
-            L.append(f'    print_array("{cf.name}", "{a.name}", {a.name}, {a.size}, "{a.unit}");')
+            unit = c_string_literal(a.unit, f"functions.{cf.name}.{a.name}.unit")
+            L.append(f'    print_array("{cf.name}", "{a.name}", {a.name}, {a.size}, {unit});')
         L.append("  }")
     L += ["  return 0;", "}", ""]
     return "\n".join(L)
