@@ -7,7 +7,9 @@ exact code a controller gets, rendered from the model's in-memory artifact
 over threads (pthreads, :mod:`impulsekit.codegen.threaded_loop`).
 
 - **Cache.** The library is built once per content: its directory is named by the sha256 of
-  the sources, the compiler (path and ``--version``) and the flags, under
+  every byte of C compiled (each rendered file's UTF-8 bytes, exactly as written; the batch
+  file with its key placeholder, :func:`cache_key`), the compiler (path and ``--version``) and
+  the flags, under
   ``$IMPULSEKIT_CACHE``, else ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``.
   It is built in a temporary directory and renamed into place, so concurrent builds and
   interrupted ones never leave a half-written library. ``build.json``, written after the
@@ -49,6 +51,7 @@ import casadi as ca
 import numpy as np
 
 from impulsekit.catalog import resolve
+from impulsekit.codegen.escape import c_identifier
 from impulsekit.codegen.package import EXPORT_JSON, check_out_dir, export_package, render
 from impulsekit.codegen.plan import check_prefix, plan_export
 from impulsekit.codegen.threaded_loop import KEY_PLACEHOLDER, MAX_THREADS, render_runtime
@@ -344,6 +347,37 @@ def _function_table(info: dict) -> list[dict]:
     return table
 
 
+def cache_key(files: dict[str, str], cc: list[str], cc_version: str) -> tuple[str, dict]:
+    """The cache key of a library: the sha256 of every byte of its C, the compiler and the flags.
+
+    Parameters
+    ----------
+    files : dict of str to str
+        Every rendered file by name (the package's and the batch file, holding
+        :data:`~impulsekit.codegen.threaded_loop.KEY_PLACEHOLDER`), as :func:`build_library`
+        writes them: UTF-8.
+    cc : list of str
+        The compiler command.
+    cc_version : str
+        Its :func:`compiler_version`.
+
+    Returns
+    -------
+    key : str
+        The hex sha256 of ``ident``'s canonical JSON.
+    ident : dict
+        What the key covers: ``sources`` (each file's name and the sha256 of its bytes), ``cc``,
+        ``cc_version``, ``cflags``; recorded in ``build.json``.
+    """
+    ident = {
+        "sources": {name: hashlib.sha256(text.encode("utf-8")).hexdigest() for name, text in sorted(files.items())},
+        "cc": cc,
+        "cc_version": cc_version,
+        "cflags": list(CFLAGS),
+    }
+    return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest(), ident
+
+
 def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] | None = None) -> Build:
     """Build (or find in the cache) the shared library of a model's exported C plus the batch loop.
 
@@ -366,49 +400,46 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
     ------
     CompileError
         The compiler fails (its stderr attached).
+    ExportError
+        The model's C cannot be made: a name that is not a C identifier, a joint name or unit
+        that no C string can hold (:mod:`impulsekit.codegen.escape`).
     """
     cc = cc or find_compiler()
     if cc is None:
         raise CompileError("no C compiler: set CC or install cc, gcc or clang", [], None, "")
-    prefix = library_prefix(model.name)
+    name = c_identifier(model.name, "model")  # names the cache entry's folder
+    prefix = library_prefix(name)
     plan = plan_export(model_artifact(model), prefix=prefix)
     files = render(plan)
     info = json.loads(files[EXPORT_JSON])
     table = _function_table(info)
     files[RUNTIME_C.format(prefix=prefix)] = render_runtime(prefix, table)
-    version = compiler_version(cc)
-    ident = {
-        "sources": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
-        "cc": cc,
-        "cc_version": version,
-        "cflags": list(CFLAGS),
-    }
-    key = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()
+    key, ident = cache_key(files, cc, compiler_version(cc))
     files[RUNTIME_C.format(prefix=prefix)] = files[RUNTIME_C.format(prefix=prefix)].replace(KEY_PLACEHOLDER, key)
     root = Path(cache) if cache is not None else cache_dir()
-    final = root / f"{model.name}-{key[:24]}"
+    final = root / f"{name}-{key[:24]}"
     lib = final / LIBRARY.format(prefix=prefix)
     functions = {e["name"]: e for e in table}
     if final.exists():
         sha = verified_sha256(final, lib, key)
         if sha is not None:
-            log.debug("compiled %s: cached %s", model.name, lib)
+            log.debug("compiled %s: cached %s", name, lib)
             return Build(lib, key, prefix, functions, False, sha)
         log.warning("cached %s does not match the hash recorded when it was built; rebuilding it", lib)
         _discard(final)
     try:
         root.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".build-{model.name}-", dir=root))
+        tmp = Path(tempfile.mkdtemp(prefix=f".build-{name}-", dir=root))
     except OSError as exc:
-        raise CompileError(f"compiling {model.name}: cannot write the cache {root} ({exc.strerror or exc})", [], None, "") from None
+        raise CompileError(f"compiling {name}: cannot write the cache {root} ({exc.strerror or exc})", [], None, "") from None
     try:
-        sha = _compile_into(tmp, model.name, prefix, files, cc, key, ident)
+        sha = _compile_into(tmp, name, prefix, files, cc, key, ident)
         if not _install(tmp, final, lib, key):
             sha = verified_sha256(final, lib, key)  # a concurrent build got there first: use its library
             if sha is None:
-                raise CompileError(f"compiling {model.name}: could not install the library in {final}", [], None, "")
+                raise CompileError(f"compiling {name}: could not install the library in {final}", [], None, "")
     except OSError as exc:
-        raise CompileError(f"compiling {model.name}: cannot write the cache {root} ({exc.strerror or exc})", [], None, "") from None
+        raise CompileError(f"compiling {name}: cannot write the cache {root} ({exc.strerror or exc})", [], None, "") from None
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
@@ -418,8 +449,8 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
 def _compile_into(tmp: Path, name: str, prefix: str, files: dict, cc: list[str], key: str, ident: dict) -> str:
     """Compile the library in ``tmp``; then write build.json (with the library's sha256) atomically. Returns the hash."""
     sources = [*json.loads(files[EXPORT_JSON])["sources"], RUNTIME_C.format(prefix=prefix)]  # one unit per function
-    for fname in [f"{prefix}.h", *sources]:  # kept beside the library: what it was built from
-        (tmp / fname).write_text(files[fname])
+    for fname in [f"{prefix}.h", *sources]:  # kept beside the library: what it was built from, the bytes cache_key hashed
+        (tmp / fname).write_bytes(files[fname].encode("utf-8"))
     cmd = [*cc, *CFLAGS, "-o", LIBRARY.format(prefix=prefix), *sources, "-lm"]
     t0 = time.perf_counter()
     try:
