@@ -9,6 +9,7 @@ selects matplotlib's non-interactive Agg backend; the library never changes the 
 
 from __future__ import annotations
 
+import errno
 import logging
 import os
 import re
@@ -90,8 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit status: the command's, 2 for bad input or no command, 130 when interrupted,
-        0 on a broken pipe.
+        The exit status: the command's, 2 for bad input, no command or a failed write (one
+        line naming the path), 130 when interrupted, 0 on a broken pipe.
     """
     parser = build_parser()
     args = parser.parse_args(_glue_negative_values(list(sys.argv[1:] if argv is None else argv)))
@@ -112,6 +113,22 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. piped into head: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as exc:  # a write the command's own checks could not foresee (disk full, permissions, stdout gone)
+        where = f"{exc.filename}: " if exc.filename else "standard output: " if _stdout_failed(exc) else ""
+        try:
+            print(f"impulsekit {args.command}: {where}{exc.strerror or exc}", file=sys.stderr)
+        except OSError:
+            pass
+        return 2
+
+
+def _stdout_failed(exc: OSError) -> bool:
+    """Whether ``exc`` came from writing standard output (it names no file)."""
+    try:
+        sys.stdout.flush()
+    except OSError:
+        return True
+    return exc.errno in (errno.ENOSPC, errno.EIO, errno.EDQUOT)
 
 
 if __name__ == "__main__":  # pragma: no cover

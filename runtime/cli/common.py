@@ -350,6 +350,11 @@ def out_dir(args, create: bool = True) -> Path | None:
     p = Path(args.out)
     if p.exists() and not p.is_dir():
         raise InputError(f"--out: expected a directory, got the file {p}")
+    for parent in p.parents:
+        if os.path.lexists(parent):
+            if not parent.is_dir():
+                raise InputError(f"--out {p}: expected a folder path, got the file {parent} on the way")
+            break
     if create:
         p.mkdir(parents=True, exist_ok=True)
     return p

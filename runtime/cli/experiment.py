@@ -8,7 +8,7 @@ import re
 
 from impulsekit.cli.common import MODEL_HELP, emit_json, floats
 from impulsekit.core import sizes
-from impulsekit.core.destination import check_output, record_outputs
+from impulsekit.core.destination import atomic_file, check_output, record_outputs
 from impulsekit.core.errors import InputError
 
 STROKE_HELP = (
@@ -201,6 +201,10 @@ def cmd_experiment(args) -> int:
     for opt, p in (("--plot", args.plot), ("--csv", args.csv)):
         if p:
             check_output(p, opt, inputs=[args.forces])
+    if args.plot:
+        from impulsekit.plotting.base import check_figure_name
+
+        check_figure_name(args.plot, "--plot")
     if args.plot and args.csv and os.path.abspath(args.plot) == os.path.abspath(args.csv):
         raise InputError(f"--plot and --csv: both name {args.csv}; choose two files")
     record = read_forces(args.forces, time_column=args.time_column, force_columns=_columns(args.force_columns),
@@ -209,11 +213,15 @@ def cmd_experiment(args) -> int:
                              nominal_mass=args.mass, policy=args.policy, d_saw=d_saw)
     files = []
     if args.csv:
-        files.append(str(res.to_csv(args.csv)))
+        with atomic_file(args.csv, "--csv") as tmp:  # whole or not there (a full disk leaves no truncated table)
+            res.to_csv(tmp)
+        files.append(str(args.csv))
     if args.plot:
         from impulsekit.plotting.experiment import plot_experiment
 
-        files.append(str(plot_experiment(res, args.plot)))
+        with atomic_file(args.plot, "--plot") as tmp:
+            plot_experiment(res, tmp)
+        files.append(str(args.plot))
     record_outputs(files)
     if args.json:
         from impulsekit.cli.common import workpiece_json

@@ -22,7 +22,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from impulsekit.core.errors import OutputError
@@ -156,3 +157,41 @@ def record_outputs(paths: Iterable[str | os.PathLike]) -> None:
         except OSError as exc:
             tmp.unlink(missing_ok=True)
             raise OutputError(f"{folder / RECORD}: cannot record the files written: {exc.strerror or exc}") from None
+
+
+@contextmanager
+def atomic_file(path: str | os.PathLike, what: str = "") -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; it becomes ``path`` only when the block succeeds.
+
+    A full disk, a killed process or an exception leaves ``path`` as it was (absent, or the
+    previous file) and no temporary behind: the file is either whole or not there. The
+    temporary keeps ``path``'s suffix, so writers that pick a format by it (matplotlib) work.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write.
+    what : str, optional
+        Where the path came from, for the message (``"--csv"``).
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary to write in full.
+
+    Raises
+    ------
+    OutputError
+        The write or the rename failed (disk full, a file size limit, permissions): one line
+        naming the file; the temporary is removed.
+    """
+    final = Path(path)
+    tmp = final.with_name(f".{final.stem}.{os.getpid()}.impulsekit-tmp{final.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, final)
+    except OSError as exc:
+        raise OutputError(f"{what + ' ' if what else ''}{final}: cannot write it: {exc.strerror or exc} (nothing written)") from None
+    finally:
+        if os.path.lexists(tmp):
+            tmp.unlink()

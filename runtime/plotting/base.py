@@ -7,10 +7,41 @@ from pathlib import Path
 
 import numpy as np
 
+from impulsekit.core.errors import InputError
+
 UNREACHABLE = "#d9d9d9"
 
 
 DPI = 110
+
+
+def check_figure_name(path, what: str) -> Path:
+    """Refuse a figure file name matplotlib cannot write (it picks the format by the suffix).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The figure's file.
+    what : str
+        Where the name came from, for the message (``"--plot"``).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        The suffix is not one of matplotlib's formats (e.g. ``.txt``), or there is none.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    p = Path(path)
+    formats = sorted(FigureCanvasAgg.get_supported_filetypes())
+    if p.suffix.lstrip(".").lower() not in formats:
+        raise InputError(f"{what} {p}: expected a figure file ending in one of .{', .'.join(formats)}, got {p.suffix or 'no suffix'!r}")
+    return p
 
 
 def save_figure(fig, path) -> Path:
