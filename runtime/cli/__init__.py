@@ -13,7 +13,9 @@ import errno
 import logging
 import os
 import re
+import signal
 import sys
+import threading
 
 from impulsekit.cli import analysis, experiment, export, model, optimize, studies, sweep, trajectory, view
 from impulsekit.cli.common import Parser
@@ -101,8 +103,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     _non_interactive_backend()
+    previous = _on_sigterm()
     try:
         return args.func(args)
+    except Terminated:
+        print(f"impulsekit {args.command}: terminated (SIGTERM); what it was writing is left as it was", file=sys.stderr)
+        return 143
     except ImpulsekitError as exc:
         for line in exc.lines():
             print(f"impulsekit {args.command}: {line}", file=sys.stderr)
@@ -120,6 +126,25 @@ def main(argv: list[str] | None = None) -> int:
         except OSError:
             pass
         return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived while a command ran: raised in the main thread, so that every ``finally``
+    and context manager unwinds (staging folders removed, second processes stopped), like Ctrl-C."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated
+
+
+def _on_sigterm():
+    """Make SIGTERM raise :class:`Terminated` for the command's run (main thread only); the previous handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
 
 
 def _stdout_failed(exc: OSError) -> bool:

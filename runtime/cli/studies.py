@@ -7,18 +7,24 @@ import sys
 from pathlib import Path
 
 from impulsekit.cli.common import emit_json, out_dir
+from impulsekit.core.atomic import MARKER, atomic_directory
+from impulsekit.core.destination import check_folder_ours, record_outputs
 
 
 def cmd_paper(args) -> int:
     from impulsekit.studies.paper import report, run_paper
 
-    out = out_dir(args) or Path("paper_out")
+    out = out_dir(args, create=False) or Path("paper_out")
 
     def progress(msg: str) -> None:
         if not args.json:
             print(f"  {msg}", file=sys.stderr, flush=True)
 
-    summary = run_paper(out, progress=progress, step=args.step)
+    # all or nothing: the run fills a staging folder that replaces the destination whole at the
+    # end; a failure, Ctrl-C or SIGTERM leaves the destination as it was
+    with atomic_directory(out, check=lambda p: check_folder_ours(p, "--out")) as tmp:
+        summary = run_paper(tmp, progress=progress, step=args.step)
+        record_outputs(sorted(p for p in tmp.iterdir() if p.is_file() and p.name != MARKER))
     if args.json:
         emit_json({k: v for k, v in summary.items() if k in ("posture_policy", "lower_over_upper", "hard_over_soft", "best_stroke_y", "findings", "seconds")}
                   | {"summary": str(out / "summary.json")})

@@ -195,3 +195,39 @@ def atomic_file(path: str | os.PathLike, what: str = "") -> Iterator[Path]:
     finally:
         if os.path.lexists(tmp):
             tmp.unlink()
+
+
+def check_folder_ours(folder: str | os.PathLike, what: str) -> Path:
+    """Refuse to replace a folder unless everything in it is a file impulsekit wrote there, unchanged.
+
+    For a command that writes a whole folder (``impulsekit paper --out``): a new or empty folder,
+    or one holding only the files its record lists with their present bytes, may be replaced
+    whole; anything else is the user's.
+
+    Parameters
+    ----------
+    folder : str or path-like
+        The destination folder.
+    what : str
+        Where the path came from, for the message (``"--out"``).
+
+    Returns
+    -------
+    pathlib.Path
+        ``folder`` as a path.
+
+    Raises
+    ------
+    OutputError
+        Naming the first entry impulsekit did not write (or that changed since).
+    """
+    out = Path(folder)
+    if not out.is_dir() or out.is_symlink():
+        return out
+    for entry in sorted(out.iterdir()):
+        if entry.name == RECORD and entry.is_file() and not entry.is_symlink():
+            continue
+        if entry.is_symlink() or not entry.is_file() or not written_by_us(entry):
+            raise OutputError(f"{what} {out}: not replaced: it holds {entry.name}{'/' if entry.is_dir() else ''}, which impulsekit did not "
+                              "write (or which changed since); choose a new folder")
+    return out

@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import signal
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -33,6 +34,12 @@ def usable_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _child_init() -> None:
+    """In the child: Ctrl-C reaches the whole process group, but only the caller handles it (and
+    stops the child through :meth:`Job.cancel`), so the child prints no traceback of its own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class Job:
     """``fn(*args)`` running in a spawned process.
 
@@ -45,7 +52,7 @@ class Job:
     """
 
     def __init__(self, fn: Callable, *args):
-        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_child_init)
         self._future: Future = self._pool.submit(fn, *args)
         self._next: Future | None = None
 
@@ -104,11 +111,14 @@ class Job:
 
     def cancel(self) -> None:
         """Stop the child (the caller failed or was interrupted)."""
+        procs = list((getattr(self._pool, "_processes", None) or {}).values())  # before shutdown, which forgets them
         self._future.cancel()
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for p in list(getattr(self._pool, "_processes", {}).values()):  # a running task is not cancelled by shutdown
+        for p in procs:  # a running task is not cancelled by shutdown: end the child itself
             if p.is_alive():
                 p.terminate()
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            p.join(timeout=5)
 
 
 def submit(fn: Callable, *args, workers: int) -> Job | None:
