@@ -13,6 +13,7 @@ error naming where the previous model lies (the next derive into it puts it back
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass
 from importlib import resources
@@ -21,6 +22,8 @@ from pathlib import Path
 from impulsekit.core.artifact import MANIFEST
 from impulsekit.core.atomic import interrupted
 from impulsekit.core.errors import ArtifactError
+
+log = logging.getLogger(__name__)
 
 ENV_PATH = "IMPULSEKIT_PATH"
 
@@ -141,14 +144,19 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
         Nothing of that name is found.
     """
     p = Path(name_or_path)
-    if _present(p):
-        return p
     s = str(name_or_path)
-    if "/" not in s and os.sep not in s:
-        for _, folder in search_path():
+    if "/" not in s and os.sep not in s and s not in (".", ".."):
+        # a bare name is a model name: the search path decides, as `impulsekit models` shows; a folder
+        # of that name here is used only when no model has the name (give ./NAME to prefer it)
+        for origin, folder in search_path():
             cand = folder / s
             if _present(cand):
+                if cand.resolve() != p.resolve() and (p / MANIFEST).is_file():
+                    log.warning("%s: the model on the search path is used (%s: %s); ./%s here is another model of that name: "
+                                "give ./%s to use it", s, origin, cand, s, s)
                 return cand
+    if _present(p):
+        return p
     if p.exists():
         raise ArtifactError(f"{p}: no {MANIFEST}; not a generated model directory (run impulsekit derive SPEC)")
     known = ", ".join(sorted({f.name for f in visible_models()})) or "none"

@@ -88,7 +88,25 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     >>> m.independent
     ('arm/shoulder', 'arm/elbow', 'arm/wrist')
     """
-    return Model(resolve(name_or_path), compiled=compiled)
+    path = resolve(name_or_path)
+    before = _identity(path)
+    try:
+        return Model(path, compiled=compiled)
+    except ArtifactError:
+        # a derive swapped a new model into the folder while it was read (its manifest from one,
+        # a function from the other): read the folder now in place, once
+        if _identity(path) == before:
+            raise
+        return Model(path, compiled=compiled)
+
+
+def _identity(path: Path) -> tuple[int, int] | None:
+    """The folder's (device, inode): a derive's swap puts another folder at the same path."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino
 
 
 class Model(DynamicsQuantities, ImpulseQuantities):

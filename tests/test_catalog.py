@@ -52,3 +52,47 @@ def test_a_folder_without_a_manifest_is_not_a_model(workdir):
         resolve(workdir / "generated" / "human_arm")
     with pytest.raises(ArtifactError, match=r"unknown model 'no_such_arm'.*known: .*human_arm"):
         resolve("no_such_arm")
+
+
+def test_a_bare_name_is_looked_up_as_models_shows_and_a_shadowing_folder_is_named(workdir, caplog):
+    """A folder ./human_arm holding another model no longer silently wins over the bundled one
+    (``impulsekit models`` says the bundled one does): the name goes to the search path, a notice
+    names the folder, and ./human_arm reaches it."""
+    import logging
+
+    _copy_model("testbed", workdir / "human_arm")
+    winner = next(f for f in visible_models() if f.name == "human_arm" and f.wins)
+    with caplog.at_level(logging.WARNING, logger="impulsekit.catalog"):
+        assert resolve("human_arm").resolve() == winner.path
+    assert any("./human_arm here is another model of that name" in r.getMessage() for r in caplog.records)
+    assert load("./human_arm").name == "testbed" and load("human_arm").name == "human_arm"
+    # a name found nowhere on the search path is still a folder here
+    _copy_model("testbed", workdir / "mine")
+    assert load("mine").name == "testbed"
+
+
+def test_a_load_that_meets_a_swap_reads_the_folder_again(tmp_path, monkeypatch):
+    """A derive swaps a new model in while a load reads the folder: the load reads the new folder
+    (once), instead of reporting an intact folder as changed after generation."""
+    import impulsekit.model as model_mod
+
+    out = _copy_model("human_arm", tmp_path / "m")
+    spare = _copy_model("human_arm", tmp_path / "spare")
+    real = model_mod.load_functions
+    calls = []
+
+    def swapped_mid_read(path, manifest):
+        calls.append(path)
+        if len(calls) == 1:  # the first read meets the swap: the folder at the path is another one now
+            out.rename(tmp_path / "old")
+            spare.rename(out)
+            raise ArtifactError(f"{path}/inertia.casadi: the file was changed after generation")
+        return real(path, manifest)
+
+    monkeypatch.setattr(model_mod, "load_functions", swapped_mid_read)
+    assert load(out).name == "human_arm" and len(calls) == 2
+    # without a swap the error stands
+    calls.clear()
+    monkeypatch.setattr(model_mod, "load_functions", lambda path, manifest: (_ for _ in ()).throw(ArtifactError("tampered")))
+    with pytest.raises(ArtifactError, match="tampered"):
+        load(out)

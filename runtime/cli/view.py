@@ -36,6 +36,20 @@ def _map(args, model):
     return impulse_map(model, grid(b[0], b[1], args.step), grid(b[2], b[3], args.step), args.policy, plane=args.plane, **task)
 
 
+def _check_host(host: str) -> None:
+    """``--host`` must be an address literal (or ``localhost``): a name would be looked up in DNS,
+    which on a machine without a network blocks before the server starts (and Ctrl-C with it)."""
+    import ipaddress
+
+    if host == "localhost":
+        return
+    try:
+        ipaddress.ip_address(host)
+    except ValueError:
+        raise InputError(f"--host {host}: expected an IP address of this machine (127.0.0.1, ::1, 0.0.0.0 for every interface) "
+                         "or localhost") from None
+
+
 def cmd_view(args) -> int:
     from impulsekit.model import load
     from impulsekit.viewer import view
@@ -50,6 +64,7 @@ def cmd_view(args) -> int:
     if args.plane and not args.map:
         raise InputError("--plane: only with --map")
     args.direction_vector = floats_n(args.direction, "--direction", model.task_dim) if args.direction else None
+    _check_host(args.host)
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port: expected 0 (any free port) to 65535, got {args.port}")
     q = floats_n(args.q, "--q", model.n) if args.q else None

@@ -14,6 +14,10 @@ import numpy as np
 
 from impulsekit.core.errors import InputError, UnreachableError
 
+MAX_TARGET = 1e6
+"""Largest contact point coordinate a posture solver takes, m (no arm reaches a kilometre; beyond
+1e154 m the squared distances overflow)."""
+
 
 @dataclass
 class IKResult:
@@ -68,11 +72,14 @@ class PolicySolver:
         Raises
         ------
         InputError
-            A target is not finite or has the wrong number of coordinates.
+            A target is not finite, has the wrong number of coordinates or lies beyond
+        :data:`MAX_TARGET`.
         """
         T = np.atleast_2d(np.asarray(targets, dtype=float))
         if T.ndim != 2 or T.shape[1] != self.model.task_dim or not np.all(np.isfinite(T)):
             raise InputError(f"target: expected finite points with {self.model.task_dim} coordinates, got shape {np.shape(targets)}")
+        if np.any(np.abs(T) > MAX_TARGET):  # beyond it distances overflow (1e308 squared) before any reach test
+            raise InputError(f"target: expected coordinates within +-{MAX_TARGET:g} m (the bound MAX_TARGET), got {np.abs(T).max():g}")
         return T
 
     def solve(self, targets) -> IKResult:

@@ -162,3 +162,9 @@ def test_a_target_gets_the_same_posture_alone_and_inside_a_large_batch(human_arm
         one = solver.solve(T[k])
         assert one.reachable[0] == big.reachable[k] and one.reason[0] == big.reason[k]
         assert np.array_equal(one.q[0], big.q[k], equal_nan=True)
+
+
+def test_a_target_beyond_any_reach_is_refused_before_it_overflows(human_arm):
+    """1e308 m squared is inf: refused up front (no numpy RuntimeWarning, which the suite turns into an error)."""
+    with pytest.raises(InputError, match=r"target: expected coordinates within \+-1e\+06 m \(the bound MAX_TARGET\), got 1e\+308"):
+        PostureSolver(human_arm, "straight_wrist").solve([[1e308, 1e308]])
