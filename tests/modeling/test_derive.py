@@ -398,7 +398,7 @@ def test_reading_commands_never_settle_what_a_writer_left(tmp_path, monkeypatch,
     with pytest.raises(ArtifactError, match=r"killed while replacing it, and the previous model is in .*\.testbed\.old\."):
         ik.load(out)
     monkeypatch.chdir(tmp_path)
-    assert main(["impulse", "testbed", "--q", "0.3,1"]) == 2
+    assert main(["impulse", "./testbed", "--q", "0.3,1"]) == 2  # a path: a bare name is a model on the search path
     assert "killed while replacing it" in capsys.readouterr().err
     assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == before
     # the next derive into it puts the previous model back, then replaces it
