@@ -405,3 +405,21 @@ def check_frame(col: Collector, fld: str, fr: Frame | None, chains: list[Chain],
         col.add(f"{fld}.chain", ("one of the chains: " + ", ".join(by_name)) if by_name else "a chain", fr.chain)
     elif fr.link not in {lk.name for lk in ch.links}:
         col.add(f"{fld}.link", f"a link of chain {fr.chain!r}: " + ", ".join(lk.name for lk in ch.links), fr.link)
+
+
+def name_list(items: list[str], most: int = 6) -> str:
+    """``"a, b, c"``, or the first ``most`` and how many more, for a message.
+
+    Parameters
+    ----------
+    items : list of str
+        The names.
+    most : int, default 6
+        How many to spell out.
+
+    Returns
+    -------
+    str
+        The text.
+    """
+    return ", ".join(items[:most]) + (f", ... ({len(items) - most} more)" if len(items) > most else "")

@@ -26,9 +26,10 @@ import numpy as np
 
 from impulsekit.core import portable
 from impulsekit.modeling.spec.bases import check_base_bodies, expand_links, unit
-from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass
+from impulsekit.modeling.spec.checks import MAX_LENGTH, Collector, check_bounded, check_inertia, check_mass, name_list
 from impulsekit.modeling.spec.types import Chain, Joint, Link, Mat3, Mimic, Vec3
 from impulsekit.modeling.spec.urdf_tree import Tree, build_tree, composite, hanging, leaves, path_to, segments
+from impulsekit.modeling.spec.urdf_xml import declare_foreign_prefixes, drop_foreign, is_tree, strict_xml
 
 log = logging.getLogger(__name__)
 
@@ -219,7 +220,7 @@ def chains_from_urdf(
         if lumped is not None:
             base = ("", "") if sg.parent is None else (seg_names[sg.parent], segs[sg.parent].end)
             chains.append(Chain(seg_names[k], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(lumped), *base))
-    col.notes.insert(split_note, f"chain {chain_name!r}: the URDF tree out to {_names(list(dict.fromkeys(wanted)), 8)} derives as {len(segs)} chains: " + "; ".join(
+    col.notes.insert(split_note, f"chain {chain_name!r}: the URDF tree out to {name_list(list(dict.fromkeys(wanted)), 8)} derives as {len(segs)} chains: " + "; ".join(
         f"{seg_names[k]!r} {sg.start!r} -> {sg.end!r} ({sum(j.type != 'fixed' for j in sg.joints)} moving joints"
         + (f", on {seg_names[sg.parent]!r})" if sg.parent is not None else ")") for k, sg in enumerate(segs)))
     return chains if len(chains) == len(segs) else None
@@ -284,12 +285,12 @@ def _load_robot(col: Collector, fld: str, path: Path):
     except OSError as exc:
         col.add_text(f"{fld}{where}", "a readable URDF file", exc.strerror or type(exc).__name__)
         return None
-    data, foreign = _declare_foreign_prefixes(data)
-    root = _strict_xml(col, f"{fld}{where}", data, etree)
+    data, foreign = declare_foreign_prefixes(data)
+    root = strict_xml(col, f"{fld}{where}", data, etree)
     if root is None:
         return None
-    data = _drop_foreign(col, root, foreign, etree) or data
-    if not _is_tree(col, f"{fld}{where}", root):
+    data = drop_foreign(col, root, foreign, etree) or data
+    if not is_tree(col, f"{fld}{where}", root):
         return None
     try:
         robot = yourdfpy.URDF.load(
@@ -305,115 +306,6 @@ def _load_robot(col: Collector, fld: str, path: Path):
     return robot
 
 
-_PREFIX = re.compile(rb"</?([A-Za-z_][\w.-]*):[A-Za-z_]")
-_FOREIGN_NS = "urn:impulsekit:undeclared:"
-
-
-def _declare_foreign_prefixes(data: bytes) -> tuple[bytes, list[str]]:
-    """Declare the element prefixes the file uses but never declares (``drake:``, ``xacro:``,
-    ``gazebo:`` leftovers), so that strict parsing goes on; their elements are dropped later.
-
-    The declarations go into the ``<robot`` start tag on its own line: no line number moves."""
-    used = sorted({m.group(1).decode() for m in _PREFIX.finditer(data)} - {"xml"})
-    undeclared = [p for p in used if f"xmlns:{p}=".encode() not in data]
-    if not undeclared:
-        return data, []
-    m = re.search(rb"<robot\b", data)
-    if m is None:
-        return data, []
-    decl = b"".join(f' xmlns:{p}="{_FOREIGN_NS}{p}"'.encode() for p in undeclared)
-    return data[:m.end()] + decl + data[m.end():], undeclared
-
-
-def _drop_foreign(col: Collector, root, foreign: list[str], etree) -> bytes | None:
-    """Remove every element in a namespace (URDF has none), with one notice; the cleaned XML, or
-    None when there was nothing to remove."""
-    dropped = [el for el in root.iter() if isinstance(el.tag, str) and el.tag.startswith("{")]
-    if not dropped:
-        return None
-    names = sorted({(el.prefix or "?") + ":" + etree.QName(el).localname for el in dropped})
-    for el in dropped:
-        if el.getparent() is not None:
-            el.getparent().remove(el)
-    undeclared = f" ({', '.join(p + ':' for p in foreign)} never declared)" if foreign else ""
-    col.note(f"ignored {len(dropped)} element(s) outside URDF{undeclared}: {_names(names)}")
-    return etree.tostring(root)
-
-
-def _is_tree(col: Collector, fld: str, root) -> bool:
-    """Every link and joint name once, every link the child of at most one joint, no joint its
-    own ancestor: a URDF that is not a tree is refused, naming the line (never read as another robot)."""
-    ok = True
-    first: dict[tuple[str, str], int] = {}
-    for el in root:
-        if el.tag in ("link", "joint") and el.get("name") is not None:
-            key = (el.tag, el.get("name"))
-            if key in first:
-                col.add_text(f"{fld}: line {el.sourceline}", f"unique {el.tag} names",
-                             f"a second <{el.tag} name={el.get('name')!r}> (the first at line {first[key]})")
-                ok = False
-            else:
-                first[key] = el.sourceline
-    parent_of: dict[str, tuple[str, int]] = {}
-    for j in root.findall("joint"):
-        par, chi = j.find("parent"), j.find("child")
-        if par is None or chi is None:
-            continue  # yourdfpy names what is missing
-        p, c = par.get("link"), chi.get("link")
-        if p is not None and p == c:
-            col.add_text(f"{fld}: line {j.sourceline}", f"joint {j.get('name')!r} between two links", f"link {c!r} as its own parent")
-            ok = False
-        elif c in parent_of:
-            col.add_text(f"{fld}: line {j.sourceline}", f"link {c!r} the child of one joint",
-                         f"a second parent, joint {j.get('name')!r} (the first is joint {parent_of[c][0]!r} at line {parent_of[c][1]})")
-            ok = False
-        elif c is not None and p is not None:
-            parent_of[c] = (j.get("name"), j.sourceline)
-    if not ok:
-        return False
-    parent_link = {c: root_j for c, root_j in ((c, None) for c in parent_of)}
-    for j in root.findall("joint"):
-        par, chi = j.find("parent"), j.find("child")
-        if par is not None and chi is not None and chi.get("link") in parent_link:
-            parent_link[chi.get("link")] = par.get("link")
-    for start in parent_link:
-        seen, link = {start}, parent_link[start]
-        while link in parent_link:
-            if link in seen:
-                col.add_text(f"{fld}: line {parent_of[start][1]}", "a tree of links (no joint its own ancestor)",
-                             f"a loop through link {start!r}")
-                return False
-            seen.add(link)
-            link = parent_link[link]
-    return True
-
-
-def _strict_xml(col: Collector, fld: str, data: bytes, etree):
-    """The root element of well-formed XML with a <robot name="..."> root and no DOCTYPE, or None with a problem."""
-    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False, huge_tree=False)
-    try:
-        tree = etree.fromstring(data, parser).getroottree()
-    except etree.XMLSyntaxError as exc:
-        line = exc.lineno if exc.lineno else "?"
-        msg = (exc.msg or str(exc)).splitlines()[0]
-        col.add_text(f"{fld}: line {line}", "well-formed XML", msg)
-        return None
-    if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:
-        col.add_text(fld, "a URDF without a DOCTYPE (entity declarations are refused: nothing is expanded)", "a DOCTYPE")
-        return None
-    root = tree.getroot()
-    if root.tag != "robot":
-        col.add_text(f"{fld}: line {root.sourceline}", "a <robot name=\"...\"> root element", f"<{root.tag}>")
-        return None
-    # an empty name falls back to the file name (URDF_NAME_RULE); a missing one is an error
-    missing = ([] if root.get("name") is not None else ["no name attribute"]) + ([] if root.find("link") is not None else ["no <link> element"])
-    if missing:  # e.g. a xacro stub left empty: say what is not there
-        col.add_text(f"{fld}: line {root.sourceline}", "a <robot name=\"...\"> root element holding <link> (and <joint>) elements",
-                     "<robot> with " + " and ".join(missing))
-        return None
-    return root
-
-
 def _path_to_tip(col: Collector, fld: str, tree: Tree, names: list[str], tip: str | None) -> list | None:
     """The URDF joints from the root out to the tip (or the only leaf), or None with a problem."""
     if tip is None:
@@ -425,7 +317,7 @@ def _path_to_tip(col: Collector, fld: str, tree: Tree, names: list[str], tip: st
             return None
         tip = ends[0] if ends else tree.root
     if tip not in names:
-        col.add(fld, "a link of the URDF: " + _names(names, 12), tip)
+        col.add(fld, "a link of the URDF: " + name_list(names, 12), tip)
         return None
     path_joints = path_to(tree, tip)
     if not path_joints:
@@ -537,14 +429,10 @@ def _count(n: int, what: str) -> str:
     return f"{n} {what}" + ("" if n == 1 else "s")
 
 
-def _names(items: list[str], most: int = 6) -> str:
-    return ", ".join(items[:most]) + (f", ... ({len(items) - most} more)" if len(items) > most else "")
-
-
 def _note_lumped(col: Collector, link: str, br, mass: float) -> None:
-    text = f"link {link!r}: lumped {_count(len(br.lumped), 'attached link')} ({mass:.6g} kg): {_names([n for n, _ in br.lumped])}"
+    text = f"link {link!r}: lumped {_count(len(br.lumped), 'attached link')} ({mass:.6g} kg): {name_list([n for n, _ in br.lumped])}"
     if br.locked:
-        text += f"; locked {_count(len(br.locked), 'joint')} off the chain: " + _names([f"{n} = {v:g}" for n, v in br.locked])
+        text += f"; locked {_count(len(br.locked), 'joint')} off the chain: " + name_list([f"{n} = {v:g}" for n, v in br.locked])
     col.note(text)
 
 
