@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from impulsekit.core.errors import InputError
 from impulsekit.model import DEFAULT_WORKPIECE, Model, workpiece_inverse_mass
 
 
@@ -78,24 +79,66 @@ class ImpulseGeometry:
                 "normalized_workpiece": (1 + self.restitution) / (quad + workpiece_inverse_mass(self.workpiece_mass))}
 
     def radius_along(self, n) -> dict[str, float]:
-        """The three radii along the sampled direction closest to ``n``.
+        """The three radii along ``n``, in closed form (not the nearest sampled direction).
 
         Parameters
         ----------
         n : array_like, shape (m,)
-            A direction in the base frame.
+            A direction in the base frame (normalised here).
 
         Returns
         -------
         dict of str to float
-            ``"walker"``, ``"normalized"`` and ``"normalized_workpiece"`` radii.
+            ``"walker"`` (eq. 15), ``"normalized"`` (eq. 17) and ``"normalized_workpiece"``
+            (eq. 18 with 1 / M_c) radii along ``n``: ``(1+e) / (n^T G I*^-1 G^T n)`` and so on.
         """
-        n = np.asarray(n, float) / np.linalg.norm(n)
-        k = int(np.argmax(self.directions @ n))
-        return {"walker": float(self.walker[k]), "normalized": float(self.normalized[k]), "normalized_workpiece": float(self.normalized_workpiece[k])}
+        n = np.asarray(n, float).reshape(-1)
+        n = n / np.linalg.norm(n)
+        return {k: float(v[0]) for k, v in self.radii(n[None, :]).items()}
+
+    def axes(self, which: str = "normalized") -> tuple[np.ndarray, np.ndarray]:
+        """The principal axes of a surface and its radii along them, in closed form (eqs. 15-18).
+
+        The normalised surfaces' axes are the eigenvectors of G I*^-1 G^T (radius
+        ``(1+e) / lambda``, with ``1 / M_c`` added to ``lambda`` for the workpiece's), Walker's
+        those of G I*^-2 G^T (radius ``1 / sqrt(lambda)``).
+
+        Parameters
+        ----------
+        which : {"normalized", "normalized_workpiece", "walker"}
+            The surface.
+
+        Returns
+        -------
+        directions : ndarray, shape (m, m)
+            Unit axes, one a row, from the largest radius to the smallest.
+        radii : ndarray, shape (m,)
+            The radius along each (inf along a direction the arm cannot move in).
+
+        Raises
+        ------
+        InputError
+            ``which`` is none of the three.
+        """
+        if which not in ("normalized", "normalized_workpiece", "walker"):
+            raise InputError(f"which: expected 'normalized', 'normalized_workpiece' or 'walker', got {which!r}")
+        lam, vec = np.linalg.eigh(self.walker_matrix if which == "walker" else self.mobility)
+        lam = np.maximum(lam, 0.0)  # round-off below zero on a singular direction
+        with np.errstate(divide="ignore"):
+            if which == "walker":
+                radii = 1.0 / np.sqrt(lam)
+            else:
+                radii = (1 + self.restitution) / (lam + (workpiece_inverse_mass(self.workpiece_mass) if which == "normalized_workpiece" else 0.0))
+        order = np.argsort(-radii, kind="stable")
+        return vec[:, order].T, radii[order]
 
     def area(self, which: str = "normalized") -> float:
-        """Planar: the area enclosed by the polar curve r(theta) (for comparing postures).
+        """Planar: the area enclosed by the polar curve r(theta), in closed form (for comparing postures).
+
+        With ``a``, ``b`` the eigenvalues of the 2 x 2 matrix behind the curve, the normalised
+        curves r = (1+e) / (n^T Lambda n + c) enclose ``pi (1+e)^2 (a' + b') / (2 (a' b')^(3/2))``
+        with ``a' = a + c``, ``b' = b + c`` (c = 1 / M_c for the workpiece's, else 0), and
+        Walker's ellipse r = 1 / sqrt(n^T A n) encloses ``pi / sqrt(det A)``.
 
         Parameters
         ----------
@@ -105,15 +148,27 @@ class ImpulseGeometry:
         Returns
         -------
         float
-            The enclosed area, in the radius' unit squared.
+            The enclosed area, in the radius' unit squared (inf when the arm cannot move along
+            some direction and the curve is unbounded).
+
+        Raises
+        ------
+        InputError
+            The geometry is not planar, or ``which`` is none of the three.
         """
-        r = getattr(self, which)
-        th = np.arctan2(self.directions[:, 1], self.directions[:, 0])
-        order = np.argsort(th)
-        th, r = th[order], r[order]
-        th = np.r_[th, th[0] + 2 * math.pi]
-        r = np.r_[r, r[0]]
-        return float(0.5 * np.sum(0.5 * (r[:-1] ** 2 + r[1:] ** 2) * np.diff(th)))
+        if self.mobility.shape != (2, 2):
+            raise InputError("area: the polar curve's area is of a planar geometry (a spatial one is a surface)")
+        if which not in ("normalized", "normalized_workpiece", "walker"):
+            raise InputError(f"which: expected 'normalized', 'normalized_workpiece' or 'walker', got {which!r}")
+        lam = np.maximum(np.linalg.eigvalsh(self.walker_matrix if which == "walker" else self.mobility), 0.0)
+        if which == "walker":
+            det = float(lam[0] * lam[1])
+            return math.pi / math.sqrt(det) if det > 0 else math.inf
+        c = workpiece_inverse_mass(self.workpiece_mass) if which == "normalized_workpiece" else 0.0
+        a, b = float(lam[0]) + c, float(lam[1]) + c
+        if not a * b > 0:
+            return math.inf
+        return math.pi * (1 + self.restitution) ** 2 * (a + b) / (2 * (a * b) ** 1.5)
 
 
 def sphere_directions(m: int, samples: int) -> np.ndarray:

@@ -226,7 +226,9 @@ def cmd_geometry(args) -> int:
               "limits_checked": check, "postures": [], "units": GEOMETRY_UNITS}
     for label, g in geoms:
         entry = {"label": label, "joints": dict(zip(model.independent, np.asarray(g.q, float).tolist())), "contact_point_m": g.contact_point,
-                 "along_direction_kg": g.radius_along(saw)}
+                 "along_direction_kg": g.radius_along(saw),
+                 "axes": {which: [{"direction": d.tolist(), "radius": float(r)} for d, r in zip(*g.axes(which))]
+                          for which in ("normalized", "normalized_workpiece", "walker")}}
         if model.task_dim == 2:
             entry["area_normalized"] = g.area("normalized")
             entry["area_with_chip"] = g.area("normalized_workpiece")
@@ -241,13 +243,17 @@ def cmd_geometry(args) -> int:
         print(f"  {e['label']}: contact {[round(float(v), 4) for v in e['contact_point_m']]} m")
         print(f"    along {direction_text(saw, given)}: F_imp/|v| = {a['normalized_workpiece']:.4g} kg with the chip, {a['normalized']:.4g} kg without; "
               f"Walker radius {a['walker']:.4g}")
+        axes = e["axes"]["normalized_workpiece"]
+        print("    principal axes with the chip: " + "; ".join(f"{ax['radius']:.4g} kg along {[round(v, 3) for v in ax['direction']]}" for ax in axes))
     print_files(files)
     return 0
 
 
 GEOMETRY_UNITS = {"contact_point_m": "m", "along_direction_kg.normalized, along_direction_kg.normalized_workpiece": "kg (F_imp / |v|, eqs. 17, 18)",
                   "along_direction_kg.walker": "1/kg (radius of F^T G I*^-2 G^T F <= 1, eq. 15; N s per unit joint-velocity norm)",
-                  "area_normalized, area_with_chip": "kg^2 (area of the planar polar curve)"}
+                  "axes.normalized, axes.normalized_workpiece": "kg along each principal direction (eigenvectors of G I*^-1 G^T)",
+                  "axes.walker": "1/kg along each principal direction (eigenvectors of G I*^-2 G^T)",
+                  "area_normalized, area_with_chip": "kg^2 (area of the planar polar curve, closed form)"}
 PROFILE_UNITS = {"speed_m_s": "m/s", "x_m": "m", "period_s, chip_interval_s": "s", "strokes.height_m": "m", "strokes.mean_impulse_Ns": "N s"}
 
 

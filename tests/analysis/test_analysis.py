@@ -68,8 +68,11 @@ def test_geometry_area_of_a_circle():
     th = np.linspace(-math.pi, math.pi, 400, endpoint=False)
     d = np.c_[np.cos(th), np.sin(th)]
     r = np.full(400, 0.7)
-    g = ImpulseGeometry(np.zeros(3), np.zeros(2), d, r, r, r, "soft", 0.0)
+    # an isotropic arm: r = 1 / lambda = 0.7 kg along every direction, Walker's circle of radius 1 / sqrt(2)
+    g = ImpulseGeometry(np.zeros(3), np.zeros(2), d, r, r, r, "soft", 0.0, mobility=np.eye(2) / 0.7, walker_matrix=2 * np.eye(2))
     assert g.area() == pytest.approx(math.pi * 0.49, rel=1e-12)
+    assert g.area("walker") == pytest.approx(math.pi * 0.5, rel=1e-12)
+    assert g.area("normalized_workpiece") == pytest.approx(math.pi / (1 / 0.7 + 1 / 0.35) ** 2, rel=1e-12)
 
 
 def test_stroke_profile_chips_and_values(testbed):
