@@ -55,7 +55,7 @@ from impulsekit.codegen.escape import c_identifier
 from impulsekit.codegen.package import EXPORT_JSON, check_out_dir, export_package, render
 from impulsekit.codegen.plan import check_prefix, plan_export
 from impulsekit.codegen.threaded_loop import KEY_PLACEHOLDER, MAX_THREADS, render_runtime
-from impulsekit.core.artifact import ModelArtifact, load_artifact
+from impulsekit.core.artifact import ModelArtifact, file_sha256, load_artifact
 from impulsekit.core.buffers import BufferedFunction
 from impulsekit.core.errors import CompiledEvaluationError, CompileError, ExportError, ImpulsekitError, InputError  # noqa: F401  (re-exported)
 
@@ -275,26 +275,6 @@ class Build:
     functions: dict  # name -> export.json entry plus "index", "n_in", "n_out", "sz_w"
     compiled_now: bool
     sha256: str = ""  # of the library, recorded in build.json when it was built; checked before every load
-
-
-def file_sha256(path: Path) -> str:
-    """The sha256 of a file's bytes (a cached library is loaded only when this matches build.json).
-
-    Parameters
-    ----------
-    path : pathlib.Path
-        The file.
-
-    Returns
-    -------
-    str
-        Hex digest.
-    """
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def verified_sha256(entry: Path, library: Path, key: str) -> str | None:

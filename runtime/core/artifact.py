@@ -516,3 +516,23 @@ def load_artifact(directory: str | Path) -> ModelArtifact:
     directory = Path(directory)
     manifest = read_manifest(directory)
     return ModelArtifact.from_manifest(manifest, load_functions(directory, manifest), source=str(directory))
+
+
+def file_sha256(path: Path) -> str:
+    """The sha256 of a file's bytes (streamed: a large file is never read whole).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file.
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()

@@ -19,27 +19,19 @@ content instead (``ours=``).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from impulsekit.core.artifact import file_sha256
 from impulsekit.core.errors import OutputError
 
 RECORD = ".impulsekit-outputs.json"
 """The record, in each folder written into, of the files impulsekit wrote there (name -> sha256)."""
 
 _NAME_MAX = 255  # bytes of one path component on the file systems in use (ext4, xfs, btrfs, tmpfs, APFS)
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _record(folder: Path) -> dict[str, str]:
@@ -69,7 +61,7 @@ def written_by_us(path: str | os.PathLike) -> bool:
     """
     p = Path(path)
     try:
-        return p.is_file() and not p.is_symlink() and _record(p.parent).get(p.name) == _sha256(p)
+        return p.is_file() and not p.is_symlink() and _record(p.parent).get(p.name) == file_sha256(p)
     except OSError:
         return False
 
@@ -149,7 +141,7 @@ def record_outputs(paths: Iterable[str | os.PathLike]) -> None:
         rec = _record(folder)
         rec = {k: v for k, v in rec.items() if (folder / k).is_file()}  # what is gone is forgotten
         for f in files:
-            rec[f.name] = _sha256(f)
+            rec[f.name] = file_sha256(f)
         tmp = folder / f"{RECORD}.{os.getpid()}.tmp"
         try:
             tmp.write_text(json.dumps({"written_by": "impulsekit", "files": dict(sorted(rec.items()))}, indent=1) + "\n")
