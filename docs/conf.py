@@ -23,6 +23,9 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
+    # MathJax served from the built site itself (sphinx-mathjax-offline copies a packaged
+    # MathJax 3 into _static/mathjax): the equations render with no network, behind a firewall
+    "sphinx-mathjax-offline",
     "numpydoc",
     "myst_parser",
     "ikexec",  # docs/_ext: the pages' examples run in every build
