@@ -6,14 +6,19 @@ import json
 
 
 def cmd_export_c(args) -> int:
-    from impulsekit.codegen.package import EXPORT_JSON
+    from impulsekit.codegen.package import EXPORT_JSON, check_out_dir, export_package
     from impulsekit.codegen.plan import ordered_functions
-    from impulsekit.compiled import export_c
+    from impulsekit.compiled import export_c, model_artifact
 
     functions = None
     if args.functions:
         functions = [name for item in args.functions for name in item.replace(",", " ").split()]
-    path = export_c(args.model, args.out, prefix=args.prefix, functions=functions)  # a bad --out fails before loading
+    options = {"precision": args.precision, "checks": args.checks, "step": args.step, "measure": args.measure}
+    if options == {"precision": "double", "checks": False, "step": False, "measure": False}:
+        path = export_c(args.model, args.out, prefix=args.prefix, functions=functions)  # a bad --out fails before loading
+    else:
+        check_out_dir(args.out)  # a bad --out fails before loading
+        path = export_package(model_artifact(args.model), args.out, prefix=args.prefix, functions=functions, **options)
     info = json.loads((path / EXPORT_JSON).read_text())
     names = ordered_functions(info["functions"])
     print(f"{info['model']}: {len(names)} functions ({', '.join(names)}) as C with prefix {info['prefix']} in {path}")
@@ -43,4 +48,16 @@ def register(subparsers) -> None:
                    help="prefix of every C symbol (default: the model name); give each model its own to link several into one program")
     p.add_argument("--functions", nargs="+", metavar="NAME",
                    help="functions to export, space or comma separated (default: all; e.g. impulse inverse_dynamics contact_jacobian)")
+    p.add_argument("--precision", choices=("double", "float"), default="double",
+                   help="the C type of every real (default double); float uses float literals and sinf/cosf/sqrtf, for an FPU "
+                   "with single precision only (Cortex-M4F), and states each function's measured error against double in the "
+                   "header (compiles the package with the host compiler at export)")
+    p.add_argument("--checks", action="store_true",
+                   help="the typed functions check their inputs (NULL, NaN/inf, domains, joint limits) and the result (singular, "
+                   "non-finite) and return documented codes; outputs may alias inputs (default: no checks, return 0)")
+    p.add_argument("--step", action="store_true",
+                   help="add <prefix>_step: torque with the cutting load, contact position, velocity and drift, impulse and "
+                   "mobility from one evaluation (common subexpressions shared), for a controller's cycle")
+    p.add_argument("--measure", action="store_true",
+                   help="compile each function with the host compiler at export and state its stack (-fstack-usage) and .text in the header")
     p.set_defaults(func=cmd_export_c)

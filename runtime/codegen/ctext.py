@@ -11,6 +11,9 @@ remains is rewritten here and nowhere else, each rewrite on a pattern of casadi'
 - casadi's internal helpers (``casadi_sq``, ...) get file scope (:data:`HELPER_DEFINE`, :data:`GLOBAL_HELPER`);
 - unused parameters are marked ``(void)p;`` for ``-Wextra -Werror`` (:data:`DEFINITION`);
 - the exported prototypes are collected for the header (:data:`EXPORTED`);
+- in single precision (``--precision float``), every floating literal gets an ``f`` suffix (the
+  value rounded to float) and every libm call its float form (``sin`` -> ``sinf``; :data:`LITERAL`,
+  :data:`LIBM_CALL`, :func:`single_precision`), so no double is computed, promoted or emulated;
 - the package is split into translation units (:func:`casadi_units`): casadi's configuration
   functions once (:func:`config_code`), each function alone without them (:func:`function_code`,
   :data:`CONFIG_HEAD`).
@@ -23,6 +26,7 @@ that changed its text), instead of silently emitting different C.
 from __future__ import annotations
 
 import re
+import struct
 from dataclasses import dataclass, replace
 
 import casadi as ca
@@ -32,6 +36,16 @@ from impulsekit.core.errors import ExportError
 
 CASADI_REAL = "double"
 CASADI_INT = "long long int"
+
+LIBM_FLOAT = (
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "exp", "expm1",
+    "log", "log1p", "log10", "pow", "sqrt", "cbrt", "hypot", "fabs", "floor", "ceil", "fmod", "fmin", "fmax", "erf", "erfc",
+    "round", "trunc", "copysign",
+)  # fmt: skip
+"""The C99 libm functions whose float forms (``sinf``, ...) a single-precision package calls."""
+LIBM_CALL = re.compile(r"(?<![\w.])(" + "|".join(LIBM_FLOAT) + r")\(")
+LITERAL = re.compile(r"(?<![\w.])((?:\d+\.\d*|\.\d+)(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
+"""A floating literal of casadi's text (``1.``, ``4.2499999999999999e-01``, ``1e-10``); integers are left alone."""
 
 
 def codegen_options(plan: ExportPlan) -> dict:
@@ -50,7 +64,7 @@ def codegen_options(plan: ExportPlan) -> dict:
     return {
         "prefix": f"{plan.prefix}_casadi",  # internal symbols: <prefix>_casadi_f0, ... (casadi appends "_")
         "with_header": False,  # the package's header is ours (typed API, documentation)
-        "casadi_real": CASADI_REAL,
+        "casadi_real": plan.real,
         "casadi_int": CASADI_INT,
         "with_mem": False,  # no memory struct: the functions keep no state
         "with_export": True,
@@ -284,6 +298,69 @@ def read_inputs_unconditionally(plan: ExportPlan, text: str, sizes: dict[str, Wo
 
 
 
+def float_literal(text: str) -> str:
+    """A C floating literal as the nearest float, spelled so that it reads back exactly (``0.425f``).
+
+    Parameters
+    ----------
+    text : str
+        The literal as casadi wrote it (a double).
+
+    Returns
+    -------
+    str
+        The float literal, with an ``f`` suffix.
+    """
+    x = struct.unpack("f", struct.pack("f", float(text)))[0]
+    for digits in range(6, 10):  # the shortest decimal that reads back as the same float (9 always does)
+        r = f"{x:.{digits}g}"
+        if struct.unpack("f", struct.pack("f", float(r)))[0] == x:
+            break
+    if "." not in r and "e" not in r:
+        r += "."
+    return r + "f"
+
+
+def single_precision(plan: ExportPlan, lines: list[str]) -> list[str]:
+    """A float package computes in float only: ``f``-suffixed literals and libm's float functions.
+
+    Applied to code lines only (not comments or preprocessor lines), and only when ``plan`` is
+    single precision. casadi's ``casadi_real`` is already ``float`` there (its option); without this
+    rewrite each ``1.5`` and ``sin(x)`` would promote the expression to double, which an FPU with
+    single precision only (Cortex-M4F) emulates in software.
+
+    Parameters
+    ----------
+    plan : ExportPlan
+        The export plan.
+    lines : list of str
+        The C source's lines.
+
+    Returns
+    -------
+    list of str
+        The lines, rewritten when ``plan.precision`` is float.
+
+    Raises
+    ------
+    ExportError
+        A float package still has ``double`` in its code (casadi's text changed).
+    """
+    if plan.real != "float":
+        return lines
+    out = []
+    for ln in lines:
+        code = ln.lstrip()
+        if not code or code.startswith(("/*", "*", "#", "//")):
+            out.append(ln)
+            continue
+        ln = LITERAL.sub(lambda m: float_literal(m.group(1)), ln)
+        out.append(LIBM_CALL.sub(lambda m: m.group(1) + "f(", ln))
+    left = [ln for ln in out if re.search(r"\bdouble\b", ln) and not ln.lstrip().startswith(("/*", "*"))]
+    expect(not left, "no 'double' in a float package's code", "compute in single precision", left[0][:60] if left else "")
+    return out
+
+
 def static_helpers(lines: list[str]) -> list[str]:
     """casadi's helpers (``casadi_sq``, ...) are global but internal: file scope keeps the library's symbols prefixed.
 
@@ -334,7 +411,7 @@ def prototypes(plan: ExportPlan, lines: list[str]) -> list[str]:
     for ln in lines:
         m = EXPORTED.match(ln)
         if m:
-            decl = re.sub(r"\bcasadi_real\b", CASADI_REAL, m.group("decl"))
+            decl = re.sub(r"\bcasadi_real\b", plan.real, m.group("decl"))
             protos.append(re.sub(r"\bcasadi_int\b", CASADI_INT, decl) + ";")
     for cf in plan.functions:
         found = any(f" {cf.casadi_symbol}(" in p for p in protos)
@@ -496,5 +573,5 @@ def rewrite(plan: ExportPlan, text: str) -> tuple[str, dict[str, WorkSizes], lis
     """
     sizes = work_sizes(plan, text)
     text = read_inputs_unconditionally(plan, text, sizes)
-    lines = silence_unused_parameters(static_helpers(text.splitlines()))
+    lines = single_precision(plan, silence_unused_parameters(static_helpers(text.splitlines())))
     return "\n".join(lines).rstrip() + "\n", sizes, prototypes(plan, lines)

@@ -19,7 +19,7 @@ import casadi as ca
 
 from impulsekit.codegen.ctext import casadi_units
 from impulsekit.codegen.escape import c_identifier
-from impulsekit.codegen.plan import ExportPlan, plan_export
+from impulsekit.codegen.plan import STEP, ExportPlan, plan_export
 from impulsekit.codegen.render import render_common, render_header, render_unit, unit_name
 from impulsekit.codegen.usage import render_example, render_makefile, render_readme
 from impulsekit.core.artifact import ModelArtifact
@@ -78,6 +78,8 @@ def render(plan: ExportPlan) -> dict[str, str]:
             for cf in plan.functions
         },
         "sources": sources,
+        **({"precision": plan.precision} if plan.precision != "double" else {}),  # absent: double (the default's bytes stay)
+        **({"checks": True} if plan.checks else {}),
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
     files[EXPORT_JSON] = json.dumps(info, indent=2, sort_keys=True) + "\n"
@@ -189,7 +191,16 @@ def write_package(files: dict[str, str], out_dir: str | os.PathLike) -> Path:
     return out
 
 
-def export_package(art: ModelArtifact, out_dir: str | os.PathLike, prefix: str | None = None, functions=None) -> Path:
+def export_package(
+    art: ModelArtifact,
+    out_dir: str | os.PathLike,
+    prefix: str | None = None,
+    functions=None,
+    precision: str = "double",
+    checks: bool = False,
+    step: bool = False,
+    measure: bool = False,
+) -> Path:
     """Export the model ``art`` as a C package in ``out_dir`` (what ``impulsekit export-c`` writes).
 
     ``out_dir`` may be new, empty or a previous export.
@@ -204,6 +215,16 @@ def export_package(art: ModelArtifact, out_dir: str | os.PathLike, prefix: str |
         Prefix of every external C symbol (default: the model's name).
     functions : iterable of str, optional
         The functions to export (default: all).
+    precision : {"double", "float"}, optional
+        The C type of every real (``--precision``; default double).
+    checks : bool, optional
+        The typed API checks its inputs and returns documented codes (``--checks``).
+    step : bool, optional
+        Add the combined controller step ``<prefix>_step`` (:mod:`impulsekit.codegen.step`, ``--step``).
+    measure : bool, optional
+        Compile the package with the host compiler and state in the header what was measured
+        (:mod:`impulsekit.codegen.measure`): a float package's error against double per function
+        (always measured for ``precision="float"``), each entry point's stack and ``.text``.
 
     Returns
     -------
@@ -214,11 +235,23 @@ def export_package(art: ModelArtifact, out_dir: str | os.PathLike, prefix: str |
     ------
     ExportError
         The destination is refused or the request is invalid (:func:`~impulsekit.codegen.plan.plan_export`).
+    CompileError
+        A measurement needs the host compiler and it fails or is missing.
     OutputError
         The write failed; nothing was changed.
     """
     check_out_dir(out_dir)  # fail before generating anything
-    plan = plan_export(art, prefix=prefix, functions=functions, origin="export-c")
+    if step:
+        from impulsekit.codegen.step import with_step
+
+        art = with_step(art)
+        if functions is not None:
+            functions = [*functions, STEP]
+    plan = plan_export(art, prefix=prefix, functions=functions, origin="export-c", precision=precision, checks=checks)
+    if precision != "double" or measure:
+        from impulsekit.codegen.measure import measured_plan
+
+        plan = measured_plan(plan, render, errors=precision != "double", footprint=measure, closure=art.functions.get("closure"))
     path = write_package(render(plan), out_dir)
     log.info("exported %d functions of %s to %s (prefix %s)", len(plan.functions), plan.model, path, plan.prefix)
     return path

@@ -17,10 +17,36 @@ from impulsekit.codegen.escape import c_identifier, c_string_literal, shown
 from impulsekit.core.artifact import ModelArtifact
 from impulsekit.core.errors import ExportError
 
+PRECISIONS = ("double", "float")
+"""The C types a package may compute in (``--precision``)."""
+
+RETURN_CODES = (
+    ("OK", 0, "success: every output written"),
+    ("ERR_NULL", 1, "a required input pointer (or a work array the function needs) is NULL; nothing written"),
+    ("ERR_INPUT", 2, "an input is NaN or infinite, or outside its domain (zero direction, speed or 1/M_c negative, "
+                     "e outside [0, 1]); nothing written"),
+    ("ERR_LIMITS", 3, "the posture is outside the joint limits (by more than LIMIT_TOLERANCE); nothing written"),
+    ("ERR_SINGULAR", 4, "the arm is singular along n (mobility * total mass * 1e10 <= 1, the runtime's rule): "
+                        "outputs written, the rigid-wall impulse is not finite"),
+    ("ERR_OUTPUT", 5, "an output came out NaN or infinite (e.g. a closed chain at a singular closure); outputs written"),
+)
+"""The checked API's return codes (``--checks``): ``<PREFIX>_<NAME>``, value, meaning."""
+
+LIMIT_TOLERANCE = 1e-6
+"""How far (rad or m) a checked posture may pass a limit: the runtime's ``impulsekit.limits.LIMIT_TOLERANCE``."""
+FULL_TURN_TOLERANCE = 1e-4
+"""A joint whose range spans 2 pi minus this is a full-turn joint, never checked (as the runtime's)."""
+SINGULAR_RATIO = 1e10
+"""The runtime's ``impulsekit.impulse.SINGULAR_RATIO``: singular when mobility * total mass * this <= 1."""
+
 ORIGINS = ("derive", "export-c")
 """The commands that make a C package: ``impulsekit derive`` (beside a model) or ``impulsekit export-c``."""
 
+STEP = "step"
+"""The combined controller step's function name (``export-c --step``, :mod:`impulsekit.codegen.step`)."""
+
 ORDER = (
+    STEP,
     "impulse",
     "impulse_vector",
     "effective_mass",
@@ -162,6 +188,18 @@ class ExportPlan:
         Every function of the manifest is exported.
     origin : str, optional
         The command that made the package, one of :data:`ORIGINS`.
+    precision : {"double", "float"}, optional
+        The C type of every real (``casadi_real``), its literals and libm calls (``sinf`` in float).
+    checks : bool, optional
+        The typed API checks its inputs and returns the codes of :data:`RETURN_CODES`
+        (otherwise it returns 0 and checks nothing, the default).
+    limits : tuple of tuple of float, optional
+        ``(lower, upper)`` of every joint, rad or m (``+-inf`` unlimited): what ``checks`` enforces.
+    total_mass : float, optional
+        The sum of the link masses, kg: the scale of the singularity check.
+    notes : dict, optional
+        What was measured of the package at export (:mod:`impulsekit.codegen.measure`), by function
+        name, each a list of comment lines for the header; empty when nothing was measured.
     """
 
     model: str
@@ -179,6 +217,21 @@ class ExportPlan:
     functions: tuple[CFunction, ...]
     complete: bool  # every function of the manifest is exported
     origin: str = "export-c"  # the command that made the package, one of ORIGINS
+    precision: str = "double"  # one of PRECISIONS
+    checks: bool = False  # the typed API checks its inputs (RETURN_CODES)
+    limits: tuple[tuple[float, float], ...] = ()
+    total_mass: float = 1.0
+    notes: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def real(self) -> str:
+        """The C type of every real: ``"double"`` or ``"float"``."""
+        return self.precision
+
+    @property
+    def default(self) -> bool:
+        """The package is the default one (double, unchecked): the bytes ``impulsekit derive`` writes."""
+        return self.precision == "double" and not self.checks and not self.notes
 
     @property
     def function_names(self) -> list[str]:
@@ -201,7 +254,14 @@ def regenerate_command(plan: ExportPlan) -> str:
     """
     if plan.origin == "derive":
         return "impulsekit derive SPEC --out DIR"
-    flag = "" if plan.complete else f" --functions {' '.join(plan.function_names)}"
+    names = [n for n in plan.function_names if n != STEP]
+    flag = "" if plan.complete else f" --functions {' '.join(names)}"
+    if STEP in plan.function_names:
+        flag += " --step"
+    if plan.precision != "double":
+        flag += f" --precision {plan.precision}"
+    if plan.checks:
+        flag += " --checks"
     return f"impulsekit export-c {plan.model} --out DIR --prefix {plan.prefix}{flag}"
 
 
@@ -328,7 +388,9 @@ def _c_function(art: ModelArtifact, name: str, prefix: str, symbols: dict[str, s
     return CFunction(name, symbol, f"{symbol}_casadi", macro, art.descriptions.get(name, ""), ins, outs, int(g.n_instructions()), g)
 
 
-def plan_export(art: ModelArtifact, prefix: str | None = None, functions=None, origin: str = "export-c") -> ExportPlan:
+def plan_export(
+    art: ModelArtifact, prefix: str | None = None, functions=None, origin: str = "export-c", precision: str = "double", checks: bool = False
+) -> ExportPlan:
     """Validate the export request and fix every C name and signature.
 
     Parameters
@@ -341,6 +403,10 @@ def plan_export(art: ModelArtifact, prefix: str | None = None, functions=None, o
         Names of the functions to export (default: every function of the model).
     origin : str, optional
         The command that makes the package (one of :data:`ORIGINS`), named in its banners.
+    precision : {"double", "float"}, optional
+        The C type of every real (default double).
+    checks : bool, optional
+        The typed API checks its inputs and returns :data:`RETURN_CODES` (default: no checks).
 
     Returns
     -------
@@ -357,6 +423,8 @@ def plan_export(art: ModelArtifact, prefix: str | None = None, functions=None, o
     """
     if origin not in ORIGINS:
         raise ValueError(f"origin: expected one of {ORIGINS}, got {origin!r}")
+    if precision not in PRECISIONS:
+        raise ExportError(f"--precision: expected one of {', '.join(PRECISIONS)}, got {shown(precision)}")
     c_identifier(art.name, f"{art.source}: model")  # named in file names (the compiled cache) and in C text
     prefix = check_prefix(art.name if prefix is None else prefix)
     if not isinstance(art.spec_sha256, str) or not SHA256.fullmatch(art.spec_sha256):
@@ -382,4 +450,8 @@ def plan_export(art: ModelArtifact, prefix: str | None = None, functions=None, o
         functions=cfuncs,
         complete=set(chosen) == set(art.functions),
         origin=origin,
+        precision=precision,
+        checks=bool(checks),
+        limits=tuple(art.limits),
+        total_mass=float(art.total_mass),
     )

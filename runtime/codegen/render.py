@@ -12,11 +12,22 @@ symbol was checked by :func:`~impulsekit.codegen.escape.c_identifier` when the p
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
-from impulsekit.codegen.ctext import WorkSizes
+from impulsekit.codegen.ctext import WorkSizes, float_literal
 from impulsekit.codegen.escape import c_comment_text, c_string_literal
-from impulsekit.codegen.plan import CArg, CFunction, ExportPlan, regenerate_command
+from impulsekit.codegen.plan import (
+    FULL_TURN_TOLERANCE,
+    LIMIT_TOLERANCE,
+    RETURN_CODES,
+    SINGULAR_RATIO,
+    CArg,
+    CFunction,
+    ExportPlan,
+    regenerate_command,
+)
 
 
 def banner(plan: ExportPlan, what: str, style: str = "c") -> list[str]:
@@ -108,13 +119,102 @@ ARG_NOTES = {
 }
 
 
-def _signature(cf: CFunction) -> str:
+def _signature(cf: CFunction, real: str = "double") -> str:
     params = []
     for a in cf.inputs:
-        params.append(f"double {a.name}" if a.scalar else f"const double *{a.name}")
-    params += [f"double *{a.name}" for a in cf.outputs]
-    params.append("double *work")
+        params.append(f"{real} {a.name}" if a.scalar else f"const {real} *{a.name}")
+    params += [f"{real} *{a.name}" for a in cf.outputs]
+    params.append(f"{real} *work")
     return f"int {cf.symbol}({', '.join(params)})"
+
+
+def c_real(x: float, real: str) -> str:
+    """``x`` as a C literal of type ``real``: ``repr`` for double (exact), the nearest float for float.
+
+    Parameters
+    ----------
+    x : float
+        The value (finite).
+    real : {"double", "float"}
+        The literal's type.
+
+    Returns
+    -------
+    str
+        The literal.
+    """
+    if real == "float":
+        return float_literal(repr(float(x)))
+    r = repr(float(x))
+    return r if ("." in r or "e" in r) else r + ".0"
+
+
+def posture_indices(plan: ExportPlan, arg: CArg) -> list[int] | None:
+    """The joint index of each element of a posture input (``q``: the independent joints, ``joints``: all); None if not one."""
+    if arg.name == "joints" and arg.size == len(plan.joints):
+        return list(range(len(plan.joints)))
+    if arg.name == "q" and arg.size == len(plan.independent):
+        return [plan.joints.index(j) for j in plan.independent]
+    return None
+
+
+def checked_limits(plan: ExportPlan, index: int) -> tuple[float, float] | None:
+    """The bounds a checked posture's joint ``index`` must keep (with :data:`LIMIT_TOLERANCE`); None if unchecked.
+
+    Unlimited sides are open; a full-turn revolute joint (range >= 2 pi - :data:`FULL_TURN_TOLERANCE`) is
+    never checked, as the runtime wraps it into its range.
+    """
+    if not plan.limits:
+        return None
+    lo, hi = plan.limits[index]
+    if plan.joint_types[index] == "revolute" and hi - lo >= 2 * math.pi - FULL_TURN_TOLERANCE:
+        return None
+    if not (math.isfinite(lo) or math.isfinite(hi)):
+        return None
+    return (lo - LIMIT_TOLERANCE, hi + LIMIT_TOLERANCE)
+
+
+def _checked_conventions(plan: ExportPlan) -> list[str]:
+    P = plan.macro
+    L = [
+        " * - Checked API (exported with --checks): every typed function checks its inputs before it",
+        " *   computes and returns one of the codes below; codes 1 to 3 write no output at all.",
+    ]
+    L += [f" *     {P}_{name} ({value}): {text}" for name, value, text in RETURN_CODES[:1]]
+    for name, value, text in RETURN_CODES[1:]:
+        lines = _wrap(f"{P}_{name} ({value}): {c_comment_text(text)}", width=90, indent=" *       ")
+        L += [" *     " + lines[0][len(" *       "):]] + lines[1:]
+    L += [
+        f" *   The joint limits are {P}_LOWER_LIMITS / {P}_UPPER_LIMITS (initialisers, every joint, rad or m);",
+        " *   a full-turn revolute joint is not checked. Only positions are checked, not velocities or loads.",
+        " * - Required inputs may not be NULL (every vector input is required); an output pointer may be",
+        " *   NULL: that output is then not written (it is still computed when a check needs it).",
+        " * - Outputs may alias inputs: the inputs are copied before anything is written. Two outputs may",
+        " *   not overlap each other.",
+        f" * - work: caller-owned scratch of {P}_<FUNCTION>_WORK {plan.real}s ({P}_WORK_MAX covers every function);",
+        " *   NULL is fine when that size is 0 (refused with ERR_NULL otherwise).",
+        " * - Nothing is allocated, no state is kept and no global data is written: every function is",
+        " *   re-entrant and thread-safe (give each thread its own work array). Only libm is needed.",
+    ]
+    return L
+
+
+def _checked_macros(plan: ExportPlan) -> list[str]:
+    P, real = plan.macro, plan.real
+    L = [""]
+    L += [f"#define {P}_{name} {value}" for name, value, _ in RETURN_CODES]
+
+    def init(values):
+        huge = "HUGE_VALF" if real == "float" else "HUGE_VAL"  # <math.h>, included above
+        return "{" + ", ".join(c_real(v, real) if math.isfinite(v) else ("-" if v < 0 else "") + huge for v in values) + "}"
+
+    L += [
+        f"#define {P}_LIMIT_TOLERANCE {c_real(LIMIT_TOLERANCE, real)}",
+        f"#define {P}_LOWER_LIMITS {init([lo for lo, _ in plan.limits])}",
+        f"#define {P}_UPPER_LIMITS {init([hi for _, hi in plan.limits])}",
+        f"#define {P}_TOTAL_MASS {c_real(plan.total_mass, real)}",
+    ]
+    return L
 
 
 def _wrap(text: str, width: int = 96, indent: str = " *   ") -> list[str]:
@@ -159,7 +259,7 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
     str
         The header's text.
     """
-    P, p = plan.macro, plan.prefix
+    P, p, real = plan.macro, plan.prefix, plan.real
     guard = f"{P}_H_INCLUDED"
     work_max = max((sizes[cf.casadi_symbol].sz_w for cf in plan.functions), default=0)
     L = banner(plan, "the C API of the impulsekit model " + plan.model)
@@ -184,23 +284,41 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
         " *   the unit by joint type, revolute first (the inertia's kg m^2 | kg m | kg: entries between two",
         " *   revolute joints, a revolute and a prismatic one, two prismatic ones).",
         " * - Every array is dense and column-major, as in CasADi: element (i, j) of an r x c argument is",
-        " *   at index i + j*r. Vector inputs are pointers to at least the listed number of doubles; scalar",
-        " *   inputs are passed by value; every output is a pointer (a scalar output: to one double).",
-        " * - An output pointer may be NULL: that output is then not written. A NULL vector input reads as",
-        " *   zeros (CasADi's convention).",
-        f" * - work: caller-owned scratch of {P}_<FUNCTION>_WORK doubles ({P}_WORK_MAX covers every function);",
-        " *   NULL is fine when that size is 0, as it is for every function generated from CasADi SX graphs.",
-        " * - Nothing is allocated, no state is kept and no global data is written: every function is",
-        " *   re-entrant and thread-safe (give each thread its own work array). Only libm is needed.",
-        " * - Return value: 0 on success (non-zero is reserved for errors; these functions do not fail).",
-        " * - No input is checked. Non-finite inputs give non-finite outputs. At a kinematic singularity",
-        " *   the mobility n^T G I*^-1 G^T n is 0 and the rigid-wall impulse (workpiece_inverse_mass = 0)",
-        " *   divides by it: check the mobility before trusting the impulse.",
+        f" *   at index i + j*r. Vector inputs are pointers to at least the listed number of {real}s; scalar",
+        f" *   inputs are passed by value; every output is a pointer (a scalar output: to one {real}).",
+    ]
+    if plan.real != "double":
+        L += [
+            f" * - Single precision: every real is a {real}, every literal a {real} literal, every libm call the",
+            " *   float form (sinf, cosf, sqrtf): no double is computed, so an FPU with single precision only",
+            " *   (Cortex-M4F) runs it in hardware. Build with -fno-math-errno (newlib's sqrtf otherwise sets",
+            " *   errno and is not one vsqrt). Each function states its measured error against double below.",
+        ]
+    if plan.checks:
+        L += _checked_conventions(plan)
+    else:
+        L += [
+            " * - An output pointer may be NULL: that output is then not written. A NULL vector input reads as",
+            " *   zeros (CasADi's convention).",
+            f" * - work: caller-owned scratch of {P}_<FUNCTION>_WORK {real}s ({P}_WORK_MAX covers every function);",
+            " *   NULL is fine when that size is 0, as it is for every function generated from CasADi SX graphs.",
+            " * - Nothing is allocated, no state is kept and no global data is written: every function is",
+            " *   re-entrant and thread-safe (give each thread its own work array). Only libm is needed.",
+            " * - Return value: 0 on success (non-zero is reserved for errors; these functions do not fail).",
+            " * - No input is checked. Non-finite inputs give non-finite outputs. At a kinematic singularity",
+            " *   the mobility n^T G I*^-1 G^T n is 0 and the rigid-wall impulse (workpiece_inverse_mass = 0)",
+            " *   divides by it: check the mobility before trusting the impulse.",
+        ]
+    L += [
         " */",
         "",
         f"#ifndef {guard}",
         f"#define {guard}",
         "",
+    ]
+    if plan.checks:
+        L += ["#include <math.h>  /* isfinite, HUGE_VAL */", ""]
+    L += [
         "#ifdef __cplusplus",
         'extern "C" {',
         "#endif",
@@ -210,6 +328,10 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
         f"#define {P}_N_INDEPENDENT {len(plan.independent)}",
         f"#define {P}_TASK_DIM {plan.task_dim}",
         f"#define {P}_WORK_MAX {work_max}",
+    ]
+    if plan.checks:
+        L += _checked_macros(plan)
+    L += [
         "",
         f"/* name of joint i (0 <= i < {P}_N_JOINTS), \"chain/joint\"; NULL out of range */",
         f"const char *{p}_joint_name(int i);",
@@ -222,8 +344,9 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
         L += _wrap(c_comment_text(cf.description or cf.name), indent=" * ")
         L += [" *", " * inputs"] + _arg_table(plan, cf.inputs, False)
         L += [" * outputs"] + _arg_table(plan, cf.outputs, True)
-        L += [f" * work: {cf.macro}_WORK doubles ({sz.sz_w}); {cf.instructions} casadi instructions", " */"]
-        L += [f"#define {cf.macro}_WORK {sz.sz_w}", f"{_signature(cf)};", f"int {cf.symbol}_work_size(void);"]
+        L += [f" * work: {cf.macro}_WORK {real}s ({sz.sz_w}); {cf.instructions} casadi instructions"]
+        L += [" * " + c_comment_text(ln) for ln in plan.notes.get(cf.name, ())]  # measured at export (codegen.measure)
+        L += [" */", f"#define {cf.macro}_WORK {sz.sz_w}", f"{_signature(cf, real)};", f"int {cf.symbol}_work_size(void);"]
     L += [
         "",
         f"/* {'-' * 86}",
@@ -233,6 +356,8 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
         " */",
     ]
     L += protos
+    if "" in plan.notes:  # what the measurements say of the package as a whole
+        L += ["", "/*"] + [" * " + c_comment_text(ln) for ln in plan.notes[""]] + [" */"]
     L += ["", "#ifdef __cplusplus", '} /* extern "C" */', "#endif", "", f"#endif /* {guard} */", ""]
     return "\n".join(L)
 
@@ -335,11 +460,72 @@ def render_unit(plan: ExportPlan, cf: CFunction, casadi_c: str, sizes: dict[str,
     sz = sizes[cf.casadi_symbol]
     L = _unit_head(plan, f"{cf.name}: casadi-generated code and its typed wrapper (C99, libm only)", casadi_c)
     L += ["/* ======================================================================== typed wrapper */", ""]
-    L += [_signature(cf) + " {", f"  const double *arg[{max(1, sz.sz_arg)}];", f"  double *res[{max(1, sz.sz_res)}];"]
-    for k, a in enumerate(cf.inputs):
-        L.append(f"  arg[{k}] = {'&' if a.scalar else ''}{a.name};")
-    for k, a in enumerate(cf.outputs):
-        L.append(f"  res[{k}] = {a.name};")
-    L += [f"  return {cf.casadi_symbol}(arg, res, 0, work, 0);", "}", ""]
+    if plan.checks:
+        L += _checked_wrapper(plan, cf, sz)
+    else:
+        real = plan.real
+        L += [_signature(cf, real) + " {", f"  const {real} *arg[{max(1, sz.sz_arg)}];", f"  {real} *res[{max(1, sz.sz_res)}];"]
+        for k, a in enumerate(cf.inputs):
+            L.append(f"  arg[{k}] = {'&' if a.scalar else ''}{a.name};")
+        for k, a in enumerate(cf.outputs):
+            L.append(f"  res[{k}] = {a.name};")
+        L += [f"  return {cf.casadi_symbol}(arg, res, 0, work, 0);", "}", ""]
     L += [f"int {cf.symbol}_work_size(void) {{", f"  return {cf.macro}_WORK;", "}"]
     return "\n".join(L) + "\n"
+
+
+DOMAINS = {
+    "speed": "{x} >= 0",
+    "restitution": "{x} >= 0 && {x} <= 1",
+    "workpiece_inverse_mass": "{x} >= 0",
+}
+"""The checked API's domain of a scalar input, beyond finite (a C condition on ``{x}``)."""
+
+
+def _checked_wrapper(plan: ExportPlan, cf: CFunction, sz: WorkSizes) -> list[str]:
+    """The typed wrapper of a checked package: NULL, finite, domain and limit checks, then casadi, then the outputs."""
+    P, real = plan.macro, plan.real
+    vectors = [a for a in cf.inputs if not a.scalar]
+    mobility = next((a for a in cf.outputs if a.name == "mobility" and a.scalar), None)
+    L = [_signature(cf, real) + " {", f"  const {real} *arg[{max(1, sz.sz_arg)}];", f"  {real} *res[{max(1, sz.sz_res)}];"]
+    L += [f"  {real} in_{a.name}[{a.size}];  /* a copy: outputs may alias inputs */" for a in vectors]
+    if mobility is not None:
+        L.append(f"  {real} own_mobility;  /* the singularity check's mobility when the caller passes NULL */")
+    L += ["  int i;" if vectors or cf.outputs else ""]
+    if vectors:
+        L.append(f"  if ({' || '.join('!' + a.name for a in vectors)}) return {P}_ERR_NULL;")
+    if sz.sz_w:
+        L.append(f"  if (!work) return {P}_ERR_NULL;")
+    for a in vectors:
+        L += [f"  for (i = 0; i < {a.size}; ++i) {{", f"    if (!isfinite({a.name}[i])) return {P}_ERR_INPUT;", f"    in_{a.name}[i] = {a.name}[i];", "  }"]
+    for a in cf.inputs:
+        if a.scalar:
+            cond = f"isfinite({a.name})" + (f" && {DOMAINS[a.name].format(x=a.name)}" if a.name in DOMAINS else "")
+            L.append(f"  if (!({cond})) return {P}_ERR_INPUT;")
+        elif a.name == "direction":
+            norm = " + ".join(f"in_direction[{i}] * in_direction[{i}]" for i in range(a.size))
+            L.append(f"  if (!({norm} > 0)) return {P}_ERR_INPUT;  /* a direction of zero length */")
+        else:
+            joints = posture_indices(plan, a)
+            for k, j in enumerate(joints or ()):
+                bounds = checked_limits(plan, j)
+                if bounds is None:
+                    continue
+                tests = []
+                if math.isfinite(bounds[0]):
+                    tests.append(f"in_{a.name}[{k}] < {c_real(bounds[0], real)}")
+                if math.isfinite(bounds[1]):
+                    tests.append(f"in_{a.name}[{k}] > {c_real(bounds[1], real)}")
+                L.append(f"  if ({' || '.join(tests)}) return {P}_ERR_LIMITS;  /* {c_comment_text(plan.joints[j])} */")
+    for k, a in enumerate(cf.inputs):
+        L.append(f"  arg[{k}] = {'&' if a.scalar else 'in_'}{a.name};")
+    for k, a in enumerate(cf.outputs):
+        L.append(f"  res[{k}] = {a.name};" if a is not mobility else f"  res[{k}] = mobility ? mobility : &own_mobility;")
+    L.append(f"  (void){cf.casadi_symbol}(arg, res, 0, work, 0);  /* casadi's code returns 0 */")
+    if mobility is not None:
+        k = cf.outputs.index(mobility)
+        L.append(f"  if (res[{k}][0] * {P}_TOTAL_MASS * {c_real(SINGULAR_RATIO, real)} <= 1) return {P}_ERR_SINGULAR;")
+    for k, a in enumerate(cf.outputs):
+        L += [f"  if (res[{k}]) {{", f"    for (i = 0; i < {a.size}; ++i) if (!isfinite(res[{k}][i])) return {P}_ERR_OUTPUT;", "  }"]
+    L += [f"  return {P}_OK;", "}"]
+    return [ln for ln in L if ln] + [""]

@@ -10,7 +10,7 @@ from __future__ import annotations
 from impulsekit.codegen.ctext import WorkSizes
 from impulsekit.codegen.escape import c_string_literal
 from impulsekit.codegen.plan import CArg, CFunction, ExportPlan, regenerate_command
-from impulsekit.codegen.render import banner
+from impulsekit.codegen.render import banner, c_real
 
 EXAMPLE_SPEED = 0.6  # m/s, the paper's saw speed (section 4)
 EXAMPLE_WORKPIECE_MASS = 0.35  # kg, the paper's soft material
@@ -54,7 +54,9 @@ def example_inputs(plan: ExportPlan, cf: CFunction) -> list[tuple[CArg, list[flo
     return out
 
 
-def _c_double(x: float) -> str:
+def _c_double(x: float, real: str = "double") -> str:
+    if real == "float":
+        return c_real(x, real)
     r = repr(float(x))
     return r if ("." in r or "e" in r or "n" in r) else r + ".0"
 
@@ -72,7 +74,9 @@ def render_example(plan: ExportPlan) -> str:
     str
         The program's text; it takes an optional posture on its command line.
     """
-    p, P = plan.prefix, plan.macro
+    p, P, real = plan.prefix, plan.macro, plan.real
+    lit = lambda x: _c_double(x, real)  # noqa: E731
+    shown = "(double)" if real != "double" else ""  # printf's %g takes a double
     posture_input = next((a for cf in plan.functions for a in cf.inputs if a.name in ("q", "joints")), None)
     n_post = posture_input.size if posture_input else 0
     L = banner(plan, "example: every exported function at one posture (the impulse first)")
@@ -86,16 +90,16 @@ def render_example(plan: ExportPlan) -> str:
         "",
         f'#include "{p}.h"',
         "",
-        "static void print_array(const char *function, const char *output, const double *v, int n, const char *unit) {",
+        f"static void print_array(const char *function, const char *output, const {real} *v, int n, const char *unit) {{",
         "  int i;",
         '  printf("%s.%s =", function, output);',
-        '  for (i = 0; i < n; ++i) printf(" %.17g", v[i]);',
+        f'  for (i = 0; i < n; ++i) printf(" %.{17 if real == "double" else 9}g", {shown}v[i]);',
         '  printf("  [%s]\\n", unit);',
         "}",
         "",
         "int main(int argc, char **argv) {",
-        f"  static double work[{P}_WORK_MAX + 1];  /* one scratch array serves every function */",
-        f"  double posture[{max(1, n_post)}] = {{{', '.join(_c_double(x) for x in plan.example_posture[:n_post]) or '0.0'}}};",
+        f"  static {real} work[{P}_WORK_MAX + 1];  /* one scratch array serves every function */",
+        f"  {real} posture[{max(1, n_post)}] = {{{', '.join(lit(x) for x in plan.example_posture[:n_post]) or lit(0.0)}}};",
         "  int i;",
         f"  if (argc != 1 && argc != {n_post + 1}) {{",
         f'    fprintf(stderr, "usage: %s [q_1 ... q_{n_post}]\\n", argv[0]);',
@@ -103,7 +107,7 @@ def render_example(plan: ExportPlan) -> str:
         "  }",
         f"  for (i = 1; i < argc && i <= {n_post}; ++i) {{",
         "    char *end;",
-        "    posture[i - 1] = strtod(argv[i], &end);",
+        "    posture[i - 1] = strtod(argv[i], &end);" if real == "double" else f"    posture[i - 1] = ({real})strtod(argv[i], &end);",
         "    if (*end != '\\0' || end == argv[i]) {",
         '      fprintf(stderr, "%s: not a number: %s\\n", argv[0], argv[i]);',
         "      return 2;",
@@ -112,7 +116,7 @@ def render_example(plan: ExportPlan) -> str:
         f"  printf({c_string_literal(f'{plan.model} (prefix {p}, spec %.12s...) at posture [')}, {p}_spec_sha256());",
     ]
     L += [
-        f"  for (i = 0; i < {n_post}; ++i) printf(\"%s%g\", i ? \", \" : \"\", posture[i]);",
+        f"  for (i = 0; i < {n_post}; ++i) printf(\"%s%g\", i ? \", \" : \"\", {shown}posture[i]);",
         '  printf("] rad or m\\n");',
     ]
     for cf in plan.functions:
@@ -121,23 +125,29 @@ def render_example(plan: ExportPlan) -> str:
             if a.name in ("q", "joints") and a.size == n_post:
                 continue
             if a.scalar:
-                L.append(f"    const double {a.name} = {_c_double(v[0])};")
+                L.append(f"    const {real} {a.name} = {lit(v[0])};")
             else:
-                L.append(f"    const double {a.name}[{a.size}] = {{{', '.join(_c_double(x) for x in v)}}};")
+                L.append(f"    const {real} {a.name}[{a.size}] = {{{', '.join(lit(x) for x in v)}}};")
         for a in cf.outputs:
-            L.append(f"    double {a.name}[{a.size}];")
+            L.append(f"    {real} {a.name}[{a.size}];")
         call_args = []
         for a in cf.inputs:
             call_args.append("posture" if a.name in ("q", "joints") and a.size == n_post else a.name)
         call_args += [a.name for a in cf.outputs] + ["work"]
-        L.append(f"    if ({cf.symbol}({', '.join(call_args)}) != 0) {{")
-        L.append(f'      fprintf(stderr, "{cf.symbol} failed\\n");')
+        if plan.checks:  # the return code says why
+            L.append(f"    int rc = {cf.symbol}({', '.join(call_args)});")
+            L.append("    if (rc != 0) {")
+            L.append(f'      fprintf(stderr, "{cf.symbol} failed: return code %d\\n", rc);')
+        else:
+            L.append(f"    if ({cf.symbol}({', '.join(call_args)}) != 0) {{")
+            L.append(f'      fprintf(stderr, "{cf.symbol} failed\\n");')
         L.append("      return 1;")
         L.append("    }")
         if cf.name == "impulse":
             L.append(
                 '    printf("impulse F_imp = %.6g N s (direction +x, speed %g m/s, e = %g, workpiece %g kg); arm effective mass %.6g kg\\n", '
-                "impulse[0], speed, restitution, 1.0 / workpiece_inverse_mass, 1.0 / mobility[0]);"
+                + ("impulse[0], speed, restitution, 1.0 / workpiece_inverse_mass, 1.0 / mobility[0]);" if real == "double" else
+                   "(double)impulse[0], (double)speed, (double)restitution, 1.0 / (double)workpiece_inverse_mass, 1.0 / (double)mobility[0]);")
             )
         for a in cf.outputs:
             unit = c_string_literal(a.unit, f"functions.{cf.name}.{a.name}.unit")

@@ -528,7 +528,10 @@ def test_codegen_imports_only_core_and_casadi():
                 if name.startswith("impulsekit"):
                     assert name.startswith(("impulsekit.core", "impulsekit.codegen")), f"{path.name} imports {name}"
                 else:
-                    assert name.split(".")[0] in {"__future__", "casadi", "dataclasses", "hashlib", "json", "logging", "math", "os", "pathlib", "re"}, (
+                    allowed = {"__future__", "casadi", "dataclasses", "hashlib", "json", "logging", "math", "os", "pathlib", "re", "struct"}
+                    if path.name == "measure.py":  # compiles and calls the package at export (--precision float, --measure)
+                        allowed |= {"ctypes", "random", "shlex", "shutil", "subprocess", "tempfile"}
+                    assert name.split(".")[0] in allowed, (
                         f"{path.name} imports {name}"
                     )
 
