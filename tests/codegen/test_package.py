@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[2]
 STRICT = "-O2 -std=c99 -pedantic -Wall -Wextra -Werror"
 SERIAL = ["human_arm", "testbed"]
 CLOSED = ["five_bar", "dual_arm", "rrr3"]
-RTOL = 1e-12
+RTOL = 1e-14  # the double build against casadi's VM (issue 31: equal to 1e-14)
 LIBM = {
     "sin", "cos", "tan", "sincos", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
     "exp", "expm1", "log", "log1p", "log10", "pow", "sqrt", "cbrt", "hypot", "fabs", "floor", "ceil", "fmod", "fmin", "fmax",
