@@ -13,8 +13,8 @@ def cmd_export_c(args) -> int:
     functions = None
     if args.functions:
         functions = [name for item in args.functions for name in item.replace(",", " ").split()]
-    options = {"precision": args.precision, "checks": args.checks, "step": args.step, "measure": args.measure}
-    if options == {"precision": "double", "checks": False, "step": False, "measure": False}:
+    options = {"precision": args.precision, "checks": args.checks, "step": args.step, "measure": args.measure, "caller_work": args.work == "caller"}
+    if not any(v for k, v in options.items() if k != "precision") and args.precision == "double":
         path = export_c(args.model, args.out, prefix=args.prefix, functions=functions)  # a bad --out fails before loading
     else:
         check_out_dir(args.out)  # a bad --out fails before loading
@@ -58,6 +58,9 @@ def register(subparsers) -> None:
     p.add_argument("--step", action="store_true",
                    help="add <prefix>_step: torque with the cutting load, contact position, velocity and drift, impulse and "
                    "mobility from one evaluation (common subexpressions shared), for a controller's cycle")
+    p.add_argument("--work", choices=("stack", "caller"), default="stack",
+                   help="where casadi's intermediate values live: on the stack (default) or in the caller's work array "
+                   "(<PREFIX>_<FUNCTION>_WORK reals, then required), which caps each call's stack")
     p.add_argument("--measure", action="store_true",
                    help="compile each function with the host compiler at export and state its stack (-fstack-usage) and .text in the header")
     p.set_defaults(func=cmd_export_c)

@@ -61,7 +61,9 @@ def codegen_options(plan: ExportPlan) -> dict:
     dict
         The options, by ``casadi.CodeGenerator`` keyword.
     """
+    extra = {"avoid_stack": True} if plan.caller_work else {}  # intermediates in w[], sized by <name>_work
     return {
+        **extra,
         "prefix": f"{plan.prefix}_casadi",  # internal symbols: <prefix>_casadi_f0, ... (casadi appends "_")
         "with_header": False,  # the package's header is ours (typed API, documentation)
         "casadi_real": plan.real,

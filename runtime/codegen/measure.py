@@ -173,10 +173,33 @@ def random_inputs(plan: ExportPlan, closure: ca.Function | None, seed: int = SEE
 
 
 def build_shared(files: dict[str, str], sources: list[str], where: Path, cc: list[str], name: str) -> Path:
-    """Write ``files`` into ``where`` and compile ``sources`` into the shared library ``where/name``."""
+    """Write ``files`` into ``where`` and compile ``sources`` into the shared library ``where/name``.
+
+    The units are compiled in parallel (one process per CPU), as ``make -j`` would, then linked.
+    """
     for fname, text in files.items():
         (where / fname).write_text(text)
-    _run([*cc, *MEASURE_FLAGS, "-fPIC", "-shared", "-o", name, *sources, "-lm"], where, f"measuring the C package in {where}")
+    jobs = max(1, min(len(sources), os.cpu_count() or 1))
+    pending, running = list(sources), []
+    try:
+        while pending or running:
+            while pending and len(running) < jobs:
+                src = pending.pop(0)
+                cmd = [*cc, *MEASURE_FLAGS, "-fPIC", "-c", src, "-o", src[:-2] + ".o"]
+                try:
+                    running.append((cmd, subprocess.Popen(cmd, cwd=where, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
+                except OSError as exc:
+                    raise CompileError(f"measuring the C package: cannot run {cc[0]} ({exc.strerror or exc})", cmd, None, "") from None
+            cmd, proc = running.pop(0)
+            out, err = proc.communicate()
+            if proc.returncode != 0:
+                raise CompileError(f"measuring the C package: {cmd[0]} exited with status {proc.returncode}", cmd, proc.returncode, err or out)
+    finally:
+        for _, proc in running:
+            proc.kill()
+            proc.wait()
+    objects = [src[:-2] + ".o" for src in sources]
+    _run([*cc, *MEASURE_FLAGS, "-shared", "-o", name, *objects, "-lm"], where, f"measuring the C package in {where}")
     return where / name
 
 
@@ -350,10 +373,13 @@ def entry_footprint(plan: ExportPlan, files: dict[str, str], cc: list[str]) -> d
                     frames[m.group("name")] = (int(m.group("bytes")), m.group("kind"))
             proc = subprocess.run([size, "-A", f"{cf.symbol}.o"], cwd=where, capture_output=True, text=True)
             sections = {m.group("name"): int(m.group("size")) for m in SECTION.finditer(proc.stdout)}
-            path = [cf.symbol, cf.casadi_symbol] + sorted(n for n in frames if re.fullmatch(r"\w*casadi_f\d+", n))
-            stack = sum(frames.get(n, (0, ""))[0] for n in path)
-            kinds = sorted({frames[n][1] for n in path if n in frames})
-            helpers = [n for n in sections if n in path or (n.startswith(f"{plan.prefix}_casadi_") and not re.search(r"_(casadi_version|int_size|real_size)$", n))]
+            # gcc names clones of casadi's body <prefix>_casadi_f0.constprop.isra: compare the name before the first '.'
+            path = {cf.symbol, cf.casadi_symbol} | {n.split(".")[0] for n in frames if re.fullmatch(r"\w*casadi_f\d+", n.split(".")[0])}
+            on_path = [n for n in frames if n.split(".")[0] in path]
+            stack = sum(frames[n][0] for n in on_path)
+            kinds = sorted({frames[n][1] for n in on_path})
+            config = re.compile(r"_(casadi_version|int_size|real_size)$")
+            helpers = [n for n in sections if n.split(".")[0] in path or (n.startswith(f"{plan.prefix}_casadi_") and not config.search(n.split(".")[0]))]
             text = sum(sections[n] for n in helpers)
             out[cf.name] = (stack, ",".join(kinds) or "static", text)
     return out

@@ -80,6 +80,7 @@ def render(plan: ExportPlan) -> dict[str, str]:
         "sources": sources,
         **({"precision": plan.precision} if plan.precision != "double" else {}),  # absent: double (the default's bytes stay)
         **({"checks": True} if plan.checks else {}),
+        **({"work": "caller"} if plan.caller_work else {}),
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
     files[EXPORT_JSON] = json.dumps(info, indent=2, sort_keys=True) + "\n"
@@ -200,6 +201,7 @@ def export_package(
     checks: bool = False,
     step: bool = False,
     measure: bool = False,
+    caller_work: bool = False,
 ) -> Path:
     """Export the model ``art`` as a C package in ``out_dir`` (what ``impulsekit export-c`` writes).
 
@@ -221,6 +223,8 @@ def export_package(
         The typed API checks its inputs and returns documented codes (``--checks``).
     step : bool, optional
         Add the combined controller step ``<prefix>_step`` (:mod:`impulsekit.codegen.step`, ``--step``).
+    caller_work : bool, optional
+        casadi's intermediates in the caller's ``work`` array instead of on the stack (``--work caller``).
     measure : bool, optional
         Compile the package with the host compiler and state in the header what was measured
         (:mod:`impulsekit.codegen.measure`): a float package's error against double per function
@@ -247,7 +251,7 @@ def export_package(
         art = with_step(art)
         if functions is not None:
             functions = [*functions, STEP]
-    plan = plan_export(art, prefix=prefix, functions=functions, origin="export-c", precision=precision, checks=checks)
+    plan = plan_export(art, prefix=prefix, functions=functions, origin="export-c", precision=precision, checks=checks, caller_work=caller_work)
     if precision != "double" or measure:
         from impulsekit.codegen.measure import measured_plan
 

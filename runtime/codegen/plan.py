@@ -197,6 +197,9 @@ class ExportPlan:
         ``(lower, upper)`` of every joint, rad or m (``+-inf`` unlimited): what ``checks`` enforces.
     total_mass : float, optional
         The sum of the link masses, kg: the scale of the singularity check.
+    caller_work : bool, optional
+        casadi's intermediate values live in the caller's ``work`` array instead of on the stack
+        (casadi's ``avoid_stack``; ``--work caller``): the header sizes ``work``, the stack stays small.
     notes : dict, optional
         What was measured of the package at export (:mod:`impulsekit.codegen.measure`), by function
         name, each a list of comment lines for the header; empty when nothing was measured.
@@ -221,6 +224,7 @@ class ExportPlan:
     checks: bool = False  # the typed API checks its inputs (RETURN_CODES)
     limits: tuple[tuple[float, float], ...] = ()
     total_mass: float = 1.0
+    caller_work: bool = False  # casadi's avoid_stack: intermediates in the caller's work array
     notes: dict = field(default_factory=dict, compare=False)
 
     @property
@@ -262,6 +266,8 @@ def regenerate_command(plan: ExportPlan) -> str:
         flag += f" --precision {plan.precision}"
     if plan.checks:
         flag += " --checks"
+    if plan.caller_work:
+        flag += " --work caller"
     return f"impulsekit export-c {plan.model} --out DIR --prefix {plan.prefix}{flag}"
 
 
@@ -389,7 +395,13 @@ def _c_function(art: ModelArtifact, name: str, prefix: str, symbols: dict[str, s
 
 
 def plan_export(
-    art: ModelArtifact, prefix: str | None = None, functions=None, origin: str = "export-c", precision: str = "double", checks: bool = False
+    art: ModelArtifact,
+    prefix: str | None = None,
+    functions=None,
+    origin: str = "export-c",
+    precision: str = "double",
+    checks: bool = False,
+    caller_work: bool = False,
 ) -> ExportPlan:
     """Validate the export request and fix every C name and signature.
 
@@ -407,6 +419,8 @@ def plan_export(
         The C type of every real (default double).
     checks : bool, optional
         The typed API checks its inputs and returns :data:`RETURN_CODES` (default: no checks).
+    caller_work : bool, optional
+        Intermediates in the caller's work array, not on the stack (default: on the stack).
 
     Returns
     -------
@@ -452,6 +466,7 @@ def plan_export(
         origin=origin,
         precision=precision,
         checks=bool(checks),
+        caller_work=bool(caller_work),
         limits=tuple(art.limits),
         total_mass=float(art.total_mass),
     )

@@ -192,7 +192,8 @@ def _checked_conventions(plan: ExportPlan) -> list[str]:
         " * - Outputs may alias inputs: the inputs are copied before anything is written. Two outputs may",
         " *   not overlap each other.",
         f" * - work: caller-owned scratch of {P}_<FUNCTION>_WORK {plan.real}s ({P}_WORK_MAX covers every function);",
-        " *   NULL is fine when that size is 0 (refused with ERR_NULL otherwise).",
+        " *   NULL is fine when that size is 0 (refused with ERR_NULL otherwise)."
+        + (" With --work caller every intermediate value lives there, not on the stack." if plan.caller_work else ""),
         " * - Nothing is allocated, no state is kept and no global data is written: every function is",
         " *   re-entrant and thread-safe (give each thread its own work array). Only libm is needed.",
     ]
@@ -301,7 +302,8 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
             " * - An output pointer may be NULL: that output is then not written. A NULL vector input reads as",
             " *   zeros (CasADi's convention).",
             f" * - work: caller-owned scratch of {P}_<FUNCTION>_WORK {real}s ({P}_WORK_MAX covers every function);",
-            " *   NULL is fine when that size is 0, as it is for every function generated from CasADi SX graphs.",
+            " *   NULL is fine when that size is 0, as it is for every function generated from CasADi SX graphs."
+            if not plan.caller_work else " *   required: every intermediate value lives there, not on the stack (exported with --work caller).",
             " * - Nothing is allocated, no state is kept and no global data is written: every function is",
             " *   re-entrant and thread-safe (give each thread its own work array). Only libm is needed.",
             " * - Return value: 0 on success (non-zero is reserved for errors; these functions do not fail).",

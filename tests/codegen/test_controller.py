@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import ctypes
 import json
+import os
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import casadi as ca
@@ -340,3 +342,35 @@ def test_float_library_compiles_for_cortex_m_and_needs_only_libm(float_checked, 
         undefined |= {ln.split()[-1] for ln in nm.stdout.splitlines() if ln.strip()}
     assert undefined <= LIBM_FLOAT, sorted(undefined - LIBM_FLOAT)
     assert undefined, "no libm call at all: the trigonometry went missing"
+
+
+# ----------------------------------------------------------------------------- caller work, measurements
+
+
+def test_caller_work_holds_the_intermediates_and_is_required(checked, tmp_path):
+    """--work caller: casadi's intermediates in the caller's array (the header sizes it), the same bits, NULL refused."""
+    pkg = export_package(model_artifact("human_arm"), tmp_path / "w", functions=["impulse"], checks=True, caller_work=True)
+    lib, fns = build(pkg), entries(pkg)
+    assert fns["impulse"]["work"] > 10 and "--work caller" in (pkg / "human_arm.h").read_text()
+    body = (pkg / "human_arm_impulse.c").read_text()
+    assert "w[0]=" in body and not re.search(r"casadi_real a\d+", body)
+    rc, got = call(lib, fns["impulse"], VALID)
+    assert rc == 0
+    want = call(checked[1], checked[2]["impulse"], VALID)[1]
+    for k in want:
+        np.testing.assert_array_equal(got[k], want[k])
+    assert call(lib, fns["impulse"], VALID, null_work=True)[0] == CODES["ERR_NULL"]
+
+
+def test_measure_states_stack_and_text_and_a_failing_compiler_writes_nothing(tmp_path):
+    """--measure: one stack and .text line per function (from gcc's -fstack-usage); a compiler that
+    fails is one line, exit status 2, and no package."""
+    env = {**os.environ, "CC": "false"}
+    out = tmp_path / "m"
+    proc = subprocess.run([sys.executable, "-m", "impulsekit.cli", "export-c", "human_arm", "--out", str(out), "--measure", "--functions", "impulse"],
+                          capture_output=True, text=True, env=env, cwd=ROOT)  # fmt: skip
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "false exited with status 1" in proc.stderr
+    assert not out.exists()
+    pkg = export_package(model_artifact("human_arm"), out, functions=["gravity"], measure=True)
+    lines = re.findall(r" \* stack (\d+) bytes \((\w+)\), \.text (\d+) bytes", (pkg / "human_arm.h").read_text())
+    assert len(lines) == 1 and all(int(s) > 0 and int(t) > 200 for s, _, t in lines)
