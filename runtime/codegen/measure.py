@@ -50,7 +50,7 @@ MEASURE_FLAGS = ("-O2", "-std=c99", "-fno-math-errno")
 """The flags the measurements compile with (the Makefile's default plus -fno-math-errno)."""
 
 
-def host_compiler() -> list[str] | None:
+def _host_compiler() -> list[str] | None:
     """The host's C compiler: ``$CC`` (split as a shell would), else ``cc``, ``gcc`` or ``clang`` on the PATH; None if none."""
     cc = os.environ.get("CC")
     if cc:
@@ -61,7 +61,7 @@ def host_compiler() -> list[str] | None:
     return None
 
 
-def compiler_name(cc: list[str]) -> str:
+def _compiler_name(cc: list[str]) -> str:
     """The first line of ``cc --version``, or the command when it says nothing."""
     try:
         out = subprocess.run([*cc, "--version"], capture_output=True, text=True, timeout=30).stdout
@@ -79,12 +79,12 @@ def _run(cmd: list[str], cwd: Path, what: str) -> None:
         raise CompileError(f"{what}: {cmd[0]} exited with status {proc.returncode}", cmd, proc.returncode, proc.stderr or proc.stdout)
 
 
-def to_float(x: float) -> float:
+def _to_float(x: float) -> float:
     """``x`` rounded to the nearest float (IEEE single)."""
     return struct.unpack("f", struct.pack("f", x))[0]
 
 
-def round_up(x: float) -> float:
+def _round_up(x: float) -> float:
     """``x`` rounded up to one significant digit (``3.2e-7`` -> ``4e-7``); 0 stays 0."""
     if x <= 0 or not math.isfinite(x):
         return x
@@ -172,7 +172,7 @@ def random_inputs(plan: ExportPlan, closure: ca.Function | None, seed: int = SEE
 # ----------------------------------------------------------------------------- the float error
 
 
-def build_shared(files: dict[str, str], sources: list[str], where: Path, cc: list[str], name: str) -> Path:
+def _build_shared(files: dict[str, str], sources: list[str], where: Path, cc: list[str], name: str) -> Path:
     """Write ``files`` into ``where`` and compile ``sources`` into the shared library ``where/name``.
 
     The units are compiled in parallel (one process per CPU), as ``make -j`` would, then linked.
@@ -203,7 +203,7 @@ def build_shared(files: dict[str, str], sources: list[str], where: Path, cc: lis
     return where / name
 
 
-def call_casadi(lib: ctypes.CDLL, entry: dict, case: dict[str, list[float]], real=ctypes.c_float) -> dict[str, list[float]]:
+def _call_casadi(lib: ctypes.CDLL, entry: dict, case: dict[str, list[float]], real=ctypes.c_float) -> dict[str, list[float]]:
     """Call ``entry``'s ``<symbol>_casadi`` (casadi's calling convention) in ``lib`` on ``case``; outputs as lists."""
     ptr = ctypes.POINTER(real)
     args = (ptr * max(1, entry["sz_arg"]))()
@@ -266,7 +266,7 @@ ZERO = 1e-12
 computes is rounding): its error is stated as absolute, ``max |f - d|``, in its unit."""
 
 
-def median(values: list[float]) -> float:
+def _median(values: list[float]) -> float:
     """The median of finite ``values`` (0 when there are none)."""
     v = sorted(x for x in values if math.isfinite(x))
     return v[len(v) // 2] if v else 0.0
@@ -298,26 +298,26 @@ def float_errors(plan: ExportPlan, files: dict[str, str], cc: list[str], closure
     import json
 
     info = json.loads(files["export.json"])
-    cases = [{k: [to_float(x) for x in v] for k, v in c.items()} for c in random_inputs(plan, closure, seed, count)]
+    cases = [{k: [_to_float(x) for x in v] for k, v in c.items()} for c in random_inputs(plan, closure, seed, count)]
     with tempfile.TemporaryDirectory(prefix="impulsekit-measure-") as tmp:
-        lib = ctypes.CDLL(str(build_shared(files, info["sources"], Path(tmp), cc, "libmeasure.so")))
+        lib = ctypes.CDLL(str(_build_shared(files, info["sources"], Path(tmp), cc, "libmeasure.so")))
         out: dict[str, dict[str, tuple[str, float]]] = {}
         for cf in plan.functions:
             entry = {**info["functions"][cf.name], "symbol": cf.symbol}
             got, want = [], []
             for case in cases:
-                got.append(call_casadi(lib, entry, case))
+                got.append(_call_casadi(lib, entry, case))
                 ref = cf.function.call({a.name: ca.DM(case[a.name]).reshape((a.rows, a.cols)) for a in cf.inputs})
                 want.append({a.name: [float(x) for x in ca.vec(ref[a.name]).full().ravel()] for a in cf.outputs})
             worst = {}
             for a in cf.outputs:
-                typical = median([max((abs(x) for x in w[a.name]), default=0.0) for w in want])
+                typical = _median([max((abs(x) for x in w[a.name]), default=0.0) for w in want])
                 if typical < ZERO:  # 0 in exact arithmetic (a revolute joint's moment about its axis): rounding only
                     worst[a.name] = ("absolute", max(relative_error(g[a.name], w[a.name], 1.0 / FLOOR) for g, w in zip(got, want)))
                 else:
                     worst[a.name] = ("relative", max(relative_error(g[a.name], w[a.name], typical) for g, w in zip(got, want)))
             if cf.name == "impulse" and {"impulse", "mobility"} <= set(worst):  # how the error grows near a singularity
-                typical = median([abs(w["impulse"][0]) for w in want])
+                typical = _median([abs(w["impulse"][0]) for w in want])
                 by = sorted(zip(got, want), key=lambda gw: gw[1]["mobility"][0])
                 tenth = max(1, len(by) // 10)
                 low = max(relative_error(g["impulse"], w["impulse"], typical) for g, w in by[:tenth])
@@ -414,11 +414,11 @@ def measured_plan(plan: ExportPlan, render, errors: bool, footprint: bool = Fals
     CompileError
         No host compiler, or it fails.
     """
-    cc = host_compiler()
+    cc = _host_compiler()
     if cc is None:
         raise CompileError("measuring the C package needs a host C compiler: set CC or install cc, gcc or clang", [], None, "")
     files = render(plan)
-    compiler = compiler_name(cc)
+    compiler = _compiler_name(cc)
     notes: dict[str, list[str]] = {cf.name: [] for cf in plan.functions}
     summary = []
     if errors:
@@ -431,7 +431,7 @@ def measured_plan(plan: ExportPlan, render, errors: bool, footprint: bool = Fals
                 if out == NEAR_SINGULAR:
                     continue
                 what = "relative" if kind == "relative" else "absolute (0 in exact arithmetic)"
-                notes[name].append(f"float: {out} {what} error {e:.2g}, tolerance {round_up(TOLERANCE_FACTOR * e):.0e} (max over {SAMPLES} random cases)")
+                notes[name].append(f"float: {out} {what} error {e:.2g}, tolerance {_round_up(TOLERANCE_FACTOR * e):.0e} (max over {SAMPLES} random cases)")
                 if kind == "relative":
                     ranked.append((e, f"{name}.{out}"))
         ranked.sort(reverse=True)

@@ -149,7 +149,7 @@ def c_real(x: float, real: str) -> str:
     return r if ("." in r or "e" in r) else r + ".0"
 
 
-def posture_indices(plan: ExportPlan, arg: CArg) -> list[int] | None:
+def _posture_indices(plan: ExportPlan, arg: CArg) -> list[int] | None:
     """The joint index of each element of a posture input (``q``: the independent joints, ``joints``: all); None if not one."""
     if arg.name == "joints" and arg.size == len(plan.joints):
         return list(range(len(plan.joints)))
@@ -158,7 +158,7 @@ def posture_indices(plan: ExportPlan, arg: CArg) -> list[int] | None:
     return None
 
 
-def checked_limits(plan: ExportPlan, index: int) -> tuple[float, float] | None:
+def _checked_limits(plan: ExportPlan, index: int) -> tuple[float, float] | None:
     """The bounds a checked posture's joint ``index`` must keep (with :data:`LIMIT_TOLERANCE`); None if unchecked.
 
     Unlimited sides are open; a full-turn revolute joint (range >= 2 pi - :data:`FULL_TURN_TOLERANCE`) is
@@ -508,9 +508,9 @@ def _checked_wrapper(plan: ExportPlan, cf: CFunction, sz: WorkSizes) -> list[str
             norm = " + ".join(f"in_direction[{i}] * in_direction[{i}]" for i in range(a.size))
             L.append(f"  if (!({norm} > 0)) return {P}_ERR_INPUT;  /* a direction of zero length */")
         else:
-            joints = posture_indices(plan, a)
+            joints = _posture_indices(plan, a)
             for k, j in enumerate(joints or ()):
-                bounds = checked_limits(plan, j)
+                bounds = _checked_limits(plan, j)
                 if bounds is None:
                     continue
                 tests = []
