@@ -13,7 +13,8 @@ def cmd_export_c(args) -> int:
     functions = None
     if args.functions:
         functions = [name for item in args.functions for name in item.replace(",", " ").split()]
-    options = {"precision": args.precision, "checks": args.checks, "step": args.step, "measure": args.measure, "caller_work": args.work == "caller"}
+    options = {"precision": args.precision, "checks": args.checks, "step": args.step, "measure": args.measure, "caller_work": args.work == "caller",
+               "extras": [name for item in args.extra or () for name in item.replace(",", " ").split()]}
     if not any(v for k, v in options.items() if k != "precision") and args.precision == "double":
         path = export_c(args.model, args.out, prefix=args.prefix, functions=functions)  # a bad --out fails before loading
     else:
@@ -61,6 +62,10 @@ def register(subparsers) -> None:
     p.add_argument("--work", choices=("stack", "caller"), default="stack",
                    help="where casadi's intermediate values live: on the stack (default) or in the caller's work array "
                    "(<PREFIX>_<FUNCTION>_WORK reals, then required), which caps each call's stack")
+    p.add_argument("--extra", nargs="+", metavar="NAME",
+                   help="functions built at export from the model's own by casadi's differentiation (serial models): "
+                   "spatial_jacobian (the contact frame's 6 x n Jacobian and its drift J' q'), coriolis (C(q, q') of the "
+                   "Christoffel symbols, C q' the velocity term)")
     p.add_argument("--measure", action="store_true",
                    help="compile each function with the host compiler at export and state its stack (-fstack-usage) and .text in the header")
     p.set_defaults(func=cmd_export_c)

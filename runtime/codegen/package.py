@@ -202,6 +202,7 @@ def export_package(
     step: bool = False,
     measure: bool = False,
     caller_work: bool = False,
+    extras=(),
 ) -> Path:
     """Export the model ``art`` as a C package in ``out_dir`` (what ``impulsekit export-c`` writes).
 
@@ -225,6 +226,9 @@ def export_package(
         Add the combined controller step ``<prefix>_step`` (:mod:`impulsekit.codegen.step`, ``--step``).
     caller_work : bool, optional
         casadi's intermediates in the caller's ``work`` array instead of on the stack (``--work caller``).
+    extras : iterable of str, optional
+        Functions built at export from the model's (:mod:`impulsekit.codegen.extras`, ``--extra``):
+        ``spatial_jacobian``, ``coriolis``.
     measure : bool, optional
         Compile the package with the host compiler and state in the header what was measured
         (:mod:`impulsekit.codegen.measure`): a float package's error against double per function
@@ -245,6 +249,13 @@ def export_package(
         The write failed; nothing was changed.
     """
     check_out_dir(out_dir)  # fail before generating anything
+    extras = list(dict.fromkeys(extras))
+    if extras:
+        from impulsekit.codegen.extras import with_extras
+
+        art = with_extras(art, extras)
+        if functions is not None:
+            functions = [*functions, *extras]
     if step:
         from impulsekit.codegen.step import with_step
 

@@ -45,6 +45,9 @@ ORIGINS = ("derive", "export-c")
 STEP = "step"
 """The combined controller step's function name (``export-c --step``, :mod:`impulsekit.codegen.step`)."""
 
+EXTRA_NAMES = ("spatial_jacobian", "coriolis")
+"""The functions ``export-c --extra`` builds at export (:mod:`impulsekit.codegen.extras`)."""
+
 ORDER = (
     STEP,
     "impulse",
@@ -58,6 +61,8 @@ ORDER = (
     "forward_dynamics",
     "contact_position",
     "contact_jacobian",
+    "spatial_jacobian",
+    "coriolis",
     "contact_hessian",
     "contact_orientation",
     "body_positions",
@@ -258,10 +263,13 @@ def regenerate_command(plan: ExportPlan) -> str:
     """
     if plan.origin == "derive":
         return "impulsekit derive SPEC --out DIR"
-    names = [n for n in plan.function_names if n != STEP]
+    extras = [n for n in plan.function_names if n in EXTRA_NAMES]
+    names = [n for n in plan.function_names if n != STEP and n not in EXTRA_NAMES]
     flag = "" if plan.complete else f" --functions {' '.join(names)}"
     if STEP in plan.function_names:
         flag += " --step"
+    if extras:
+        flag += f" --extra {' '.join(extras)}"
     if plan.precision != "double":
         flag += f" --precision {plan.precision}"
     if plan.checks:

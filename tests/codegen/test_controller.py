@@ -18,6 +18,7 @@ import re
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import casadi as ca
@@ -374,3 +375,84 @@ def test_measure_states_stack_and_text_and_a_failing_compiler_writes_nothing(tmp
     pkg = export_package(model_artifact("human_arm"), out, functions=["gravity"], measure=True)
     lines = re.findall(r" \* stack (\d+) bytes \((\w+)\), \.text (\d+) bytes", (pkg / "human_arm.h").read_text())
     assert len(lines) == 1 and all(int(s) > 0 and int(t) > 200 for s, _, t in lines)
+
+
+# ----------------------------------------------------------------------------- extras for a 7-joint controller
+
+@pytest.fixture(scope="module")
+def spatial4(derive_spec):
+    """A seeded random 4-joint spatial arm (a prismatic joint, a fixed one, a massless link, a tool; derived once per
+    session, as test_impulse_independent derives it) with its extras, and Pinocchio's model. The math is the same
+    at 7 joints; a random 7-joint arm takes 15 s to derive here."""
+    pytest.importorskip("pinocchio")
+    from impulsekit.codegen.extras import with_extras
+    from tests.support import randomarms as ra
+
+    arm = ra.spatial_arm(**ra.SPATIAL_CASES["spatial4"])
+    model = derive_spec(str(arm.urdf_path()), **arm.derive_kwargs())
+    pin_model, frame = arm.pinocchio()
+    return arm, pin_model, frame, with_extras(model_artifact(model), ["spatial_jacobian", "coriolis"]), model
+
+
+def test_spatial_jacobian_and_coriolis_against_pinocchio(spatial4):
+    """The 6 x n contact-frame Jacobian equals Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian, its drift
+    J' q' a central difference of it along q'; C(q, q') equals Pinocchio's Coriolis matrix, C q' the
+    runtime's velocity term q'^T P* q', and I*' - 2 C is skew-symmetric (I*' by central difference);
+    the C from I*'s derivatives (models without P*) equals the one from P*."""
+    import pinocchio as pin
+
+    from impulsekit.codegen.extras import coriolis_function
+
+    rarm, model, fid, art, arm = spatial4
+    n = rarm.n
+    data = model.createData()
+    rng = np.random.default_rng(31)
+    no_p = coriolis_function(replace(art, functions={k: v for k, v in art.functions.items() if k != "inertia_power"}))
+
+    def jac(q):
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        return pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+
+    for q in rarm.random_q(rng, 3):
+        qd = rng.normal(size=n)
+        sj = art.functions["spatial_jacobian"](q=q, qd=qd)
+        j, drift_got = np.array(sj["spatial_jacobian"]), np.array(sj["spatial_drift"]).ravel()
+        np.testing.assert_allclose(j, jac(q), atol=1e-12)
+        h = 1e-6
+        drift = (jac(q + h * qd) - jac(q - h * qd)) / (2 * h) @ qd
+        np.testing.assert_allclose(drift_got, drift, atol=1e-7)
+        c = np.array(art.functions["coriolis"](q=q, qd=qd)["coriolis"])
+        np.testing.assert_allclose(c, pin.computeCoriolisMatrix(model, data, q, qd), atol=1e-10)
+        np.testing.assert_allclose(np.array(no_p(q=q, qd=qd)["coriolis"]), c, atol=1e-10)
+        p = arm.inertia_power(q)
+        np.testing.assert_allclose(c @ qd, np.einsum("jkl,k,l->j", p.reshape(n, n, n), qd, qd), atol=1e-10)
+        mdot = (arm.inertia(q + h * qd) - arm.inertia(q - h * qd)) / (2 * h)
+        np.testing.assert_allclose(mdot - 2 * c, -(mdot - 2 * c).T, atol=1e-7)
+
+
+def test_extras_in_the_c_package_equal_casadi(tmp_path):
+    """The planar human arm's extras through the exported C (3 x n: x, y and the rotation about z) equal casadi's."""
+    from impulsekit.codegen.extras import with_extras
+
+    pkg = export_package(model_artifact("human_arm"), tmp_path / "c", functions=["gravity"], extras=["spatial_jacobian", "coriolis"])
+    lib, fns = build(pkg), entries(pkg)
+    art = with_extras(model_artifact("human_arm"), ["spatial_jacobian", "coriolis"])
+    for name in ("spatial_jacobian", "coriolis"):
+        rc, got = call(lib, fns[name], VALID)
+        assert rc == 0
+        for out, want in reference(art.functions[name], VALID).items():
+            np.testing.assert_allclose(got[out], want, rtol=1e-14, atol=1e-15)
+    j = call(lib, fns["spatial_jacobian"], VALID)[1]["spatial_jacobian"].reshape(3, 3).T
+    np.testing.assert_allclose(j[2], [1.0, 1.0, 1.0])  # a planar arm's angle is the sum of its joints
+    header = (pkg / "human_arm.h").read_text()
+    assert "int human_arm_coriolis(const double *q, const double *qd, double *coriolis, double *work);" in header
+    assert "--extra spatial_jacobian coriolis" in header
+
+
+def test_extras_refuse_a_closed_chain(tmp_path):
+    from impulsekit.core.errors import ExportError
+
+    with pytest.raises(ExportError, match="expected a serial model, got the closed chain five_bar"):
+        export_package(model_artifact("five_bar"), tmp_path / "c", extras=["coriolis"])
+    assert not (tmp_path / "c").exists()
