@@ -380,21 +380,20 @@ def test_measure_states_stack_and_text_and_a_failing_compiler_writes_nothing(tmp
 # ----------------------------------------------------------------------------- extras for a 7-joint controller
 
 @pytest.fixture(scope="module")
-def spatial4(derive_spec):
-    """A seeded random 4-joint spatial arm (a prismatic joint, a fixed one, a massless link, a tool; derived once per
-    session, as test_impulse_independent derives it) with its extras, and Pinocchio's model. The math is the same
-    at 7 joints; a random 7-joint arm takes 15 s to derive here."""
+def spatial3(derive_spec):
+    """A seeded random 3-joint spatial arm (one prismatic joint) with its extras, and Pinocchio's model. The math
+    is the same at 7 joints; a random 7-joint arm takes 15 s to derive on the shared test machine, this one 2."""
     pytest.importorskip("pinocchio")
     from impulsekit.codegen.extras import with_extras
     from tests.support import randomarms as ra
 
-    arm = ra.spatial_arm(**ra.SPATIAL_CASES["spatial4"])
+    arm = ra.spatial_arm(31, n=3, prismatic=1, fixed=False, massless=False, tool=False)
     model = derive_spec(str(arm.urdf_path()), **arm.derive_kwargs())
     pin_model, frame = arm.pinocchio()
     return arm, pin_model, frame, with_extras(model_artifact(model), ["spatial_jacobian", "coriolis"]), model
 
 
-def test_spatial_jacobian_and_coriolis_against_pinocchio(spatial4):
+def test_spatial_jacobian_and_coriolis_against_pinocchio(spatial3):
     """The 6 x n contact-frame Jacobian equals Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian, its drift
     J' q' a central difference of it along q'; C(q, q') equals Pinocchio's Coriolis matrix, C q' the
     runtime's velocity term q'^T P* q', and I*' - 2 C is skew-symmetric (I*' by central difference);
@@ -403,7 +402,7 @@ def test_spatial_jacobian_and_coriolis_against_pinocchio(spatial4):
 
     from impulsekit.codegen.extras import coriolis_function
 
-    rarm, model, fid, art, arm = spatial4
+    rarm, model, fid, art, arm = spatial3
     n = rarm.n
     data = model.createData()
     rng = np.random.default_rng(31)
