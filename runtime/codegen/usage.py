@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from impulsekit.codegen.ctext import WorkSizes
 from impulsekit.codegen.escape import c_string_literal
-from impulsekit.codegen.plan import CArg, CFunction, ExportPlan, regenerate_command
+from impulsekit.codegen.plan import RETURN_CODES, CArg, CFunction, ExportPlan, regenerate_command
 from impulsekit.codegen.render import banner, c_real
 
 EXAMPLE_SPEED = 0.6  # m/s, the paper's saw speed (section 4)
@@ -289,10 +289,15 @@ def render_readme(plan: ExportPlan, sizes: dict[str, WorkSizes]) -> str:
     if imp is not None:
         n_q = imp.inputs[0].size
         posture = ", ".join(f"{x:.6g}" for x in plan.example_posture[:n_q])
+        real = plan.real
+        lit = (lambda x: f"{x}f") if real == "float" else str  # noqa: E731
         L += [
-            f"double q[{n_q}] = {{{posture}}}, n[{plan.task_dim}] = {{1, 0{', 0' if plan.task_dim == 3 else ''}}};",
-            "double impulse, mobility;",
-            f"{p}_impulse(q, n, 0.6 /* m/s */, 0.0 /* e */, 1.0 / 0.35 /* 1/kg */, &impulse, &mobility, NULL);",
+            f"{real} q[{n_q}] = {{{posture}}}, n[{plan.task_dim}] = {{1, 0{', 0' if plan.task_dim == 3 else ''}}};"
+            if real == "double" else
+            f"{real} q[{n_q}] = {{{', '.join(f'{x:.6g}f' for x in plan.example_posture[:n_q])}}}, n[{plan.task_dim}] = {{1, 0{', 0' if plan.task_dim == 3 else ''}}};",
+            f"{real} impulse, mobility;",
+            f"{p}_impulse(q, n, {lit('0.6')} /* m/s */, {lit('0.0')} /* e */, {lit('1.0')} / {lit('0.35')} /* 1/kg */, &impulse, &mobility, "
+            + ("work);" if plan.caller_work else "NULL);"),
         ]
     else:
         L.append(f"/* see {p}.h for each function's arguments */")
@@ -300,13 +305,36 @@ def render_readme(plan: ExportPlan, sizes: dict[str, WorkSizes]) -> str:
         "```",
         "",
         "- Every array is dense and column-major (CasADi's layout): element (i, j) of an r x c argument is at `i + j*r`.",
-        "- Scalar inputs are passed by value, everything else by pointer; an output pointer may be NULL (not written), a NULL vector input reads as zeros.",
-        f"- `work`: caller-owned scratch of `{P}_<FUNCTION>_WORK` doubles (`{P}_WORK_MAX` covers all; currently "
-        f"{max((s.sz_w for s in sizes.values()), default=0)}, so NULL is fine).",
+    ]
+    if plan.checks:
+        L += [
+            "- Checked (`--checks`): every function returns "
+            + ", ".join(f"`{P}_{name}` ({value})" for name, value, _ in RETURN_CODES)
+            + "; codes 1 to 3 write nothing. A NULL vector input is refused; an output pointer may be NULL (not written). "
+            "Outputs may alias inputs (the inputs are copied first). See the header for each code's meaning.",
+        ]
+    else:
+        L += [
+            "- Scalar inputs are passed by value, everything else by pointer; an output pointer may be NULL (not written), a NULL vector input reads as zeros.",
+        ]
+    work_note = "required: casadi's intermediates live there (`--work caller`)" if plan.caller_work else (
+        f"currently {max((s.sz_w for s in sizes.values()), default=0)}, so NULL is fine")
+    L += [
+        f"- `work`: caller-owned scratch of `{P}_<FUNCTION>_WORK` {plan.real}s (`{P}_WORK_MAX` covers all; {work_note}).",
         "- No allocation, no state, no writable global data: every function is re-entrant and thread-safe.",
         f"- Every external symbol starts with `{p}_`: several models link into one program (export each with its own `--prefix`).",
-        "- No input checks: at a kinematic singularity the mobility is 0 and the rigid-wall impulse is not finite.",
+    ]
+    if plan.real == "float":
+        L.append("- Single precision (`--precision float`): build with `-fno-math-errno` (newlib's `sqrtf` otherwise sets errno "
+                 "instead of being one `vsqrt`); each function's measured error against double is in the header.")
+    if not plan.checks:
+        L.append("- No input checks: at a kinematic singularity the mobility is 0 and the rigid-wall impulse is not finite.")
+    L += [
         "- `<name>_casadi` functions expose the same code in the CasADi calling convention (for `casadi.external`).",
+    ]
+    if not plan.default:  # (the default package's README keeps the bytes derive writes)
+        L.append(f"- Cross compilers: build the library target, `make CC=arm-none-eabi-gcc AR=arm-none-eabi-ar lib{p}.a` (the example needs a host C library).")
+    L += [
         "",
         "## Functions",
         "",
