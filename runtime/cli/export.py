@@ -14,7 +14,7 @@ def cmd_export_c(args) -> int:
     if args.functions:
         functions = [name for item in args.functions for name in item.replace(",", " ").split()]
     options = {"precision": args.precision, "checks": args.checks, "step": args.step, "measure": args.measure, "caller_work": args.work == "caller",
-               "extras": [name for item in args.extra or () for name in item.replace(",", " ").split()]}
+               "loop": args.loop, "extras": [name for item in args.extra or () for name in item.replace(",", " ").split()]}
     if not any(v for k, v in options.items() if k != "precision") and args.precision == "double":
         path = export_c(args.model, args.out, prefix=args.prefix, functions=functions)  # a bad --out fails before loading
     else:
@@ -66,6 +66,9 @@ def register(subparsers) -> None:
                    help="functions built at export from the model's own by casadi's differentiation (serial models): "
                    "spatial_jacobian (the contact frame's 6 x n Jacobian and its drift J' q'), coriolis (C(q, q') of the "
                    "Christoffel symbols, C q' the velocity term)")
+    p.add_argument("--loop", action="store_true",
+                   help="add loop.c (make loop): a fixed-step computed-torque loop tracking a 'trajectory' CSV on an arm simulated "
+                   "with the model's forward dynamics, printing its tracking error (serial models; adds the functions it calls)")
     p.add_argument("--measure", action="store_true",
                    help="compile each function with the host compiler at export and state its stack (-fstack-usage) and .text in the header")
     p.set_defaults(func=cmd_export_c)

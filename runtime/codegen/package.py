@@ -13,6 +13,7 @@ import hashlib
 import json
 import logging
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import casadi as ca
@@ -56,6 +57,11 @@ def render(plan: ExportPlan) -> dict[str, str]:
         files[unit_name(plan, cf)] = render_unit(plan, cf, units.functions[cf.name], sizes)
     sources = list(files)[1:]
     files.update({"example.c": render_example(plan), "Makefile": render_makefile(plan), "README.md": render_readme(plan, sizes)})
+    if plan.loop:
+        from impulsekit.codegen.loop import loop_makefile, render_loop
+
+        files["loop.c"] = render_loop(plan)
+        files["Makefile"] += "\n" + loop_makefile(plan)
     info = {
         "format": EXPORT_FORMAT,
         "generated_by": f"impulsekit {plan.origin} (generated, do not edit)",
@@ -88,7 +94,7 @@ def render(plan: ExportPlan) -> dict[str, str]:
     return files
 
 
-FIXED_FILES = frozenset({"example.c", "Makefile", "README.md", EXPORT_JSON})
+FIXED_FILES = frozenset({"example.c", "loop.c", "Makefile", "README.md", EXPORT_JSON})
 """The package's files whose names do not come from the model (the others are ``<identifier>.c`` / ``.h``)."""
 
 
@@ -203,6 +209,7 @@ def export_package(
     measure: bool = False,
     caller_work: bool = False,
     extras=(),
+    loop: bool = False,
 ) -> Path:
     """Export the model ``art`` as a C package in ``out_dir`` (what ``impulsekit export-c`` writes).
 
@@ -226,6 +233,9 @@ def export_package(
         Add the combined controller step ``<prefix>_step`` (:mod:`impulsekit.codegen.step`, ``--step``).
     caller_work : bool, optional
         casadi's intermediates in the caller's ``work`` array instead of on the stack (``--work caller``).
+    loop : bool, optional
+        Add ``loop.c`` and its Makefile target: a fixed-step computed-torque loop tracking a
+        ``trajectory`` CSV on a simulated arm (:mod:`impulsekit.codegen.loop`, ``--loop``; serial models).
     extras : iterable of str, optional
         Functions built at export from the model's (:mod:`impulsekit.codegen.extras`, ``--extra``):
         ``spatial_jacobian``, ``coriolis``.
@@ -262,7 +272,16 @@ def export_package(
         art = with_step(art)
         if functions is not None:
             functions = [*functions, STEP]
+    if loop and functions is not None:
+        from impulsekit.codegen.loop import LOOP_FUNCTIONS
+
+        functions = [*functions, *(n for n in LOOP_FUNCTIONS if n not in functions)]
     plan = plan_export(art, prefix=prefix, functions=functions, origin="export-c", precision=precision, checks=checks, caller_work=caller_work)
+    if loop:
+        from impulsekit.codegen.loop import check_loop
+
+        plan = replace(plan, loop=True)
+        check_loop(plan)
     if precision != "double" or measure:
         from impulsekit.codegen.measure import measured_plan
 

@@ -202,6 +202,8 @@ class ExportPlan:
         ``(lower, upper)`` of every joint, rad or m (``+-inf`` unlimited): what ``checks`` enforces.
     total_mass : float, optional
         The sum of the link masses, kg: the scale of the singularity check.
+    loop : bool, optional
+        The package holds the fixed-step loop example ``loop.c`` (:mod:`impulsekit.codegen.loop`, ``--loop``).
     caller_work : bool, optional
         casadi's intermediate values live in the caller's ``work`` array instead of on the stack
         (casadi's ``avoid_stack``; ``--work caller``): the header sizes ``work``, the stack stays small.
@@ -230,6 +232,7 @@ class ExportPlan:
     limits: tuple[tuple[float, float], ...] = ()
     total_mass: float = 1.0
     caller_work: bool = False  # casadi's avoid_stack: intermediates in the caller's work array
+    loop: bool = False  # the package holds loop.c (codegen.loop)
     notes: dict = field(default_factory=dict, compare=False)
 
     @property
@@ -276,6 +279,8 @@ def regenerate_command(plan: ExportPlan) -> str:
         flag += " --checks"
     if plan.caller_work:
         flag += " --work caller"
+    if plan.loop:
+        flag += " --loop"
     return f"impulsekit export-c {plan.model} --out DIR --prefix {plan.prefix}{flag}"
 
 

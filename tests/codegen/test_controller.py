@@ -455,3 +455,34 @@ def test_extras_refuse_a_closed_chain(tmp_path):
     with pytest.raises(ExportError, match="expected a serial model, got the closed chain five_bar"):
         export_package(model_artifact("five_bar"), tmp_path / "c", extras=["coriolis"])
     assert not (tmp_path / "c").exists()
+
+
+# ----------------------------------------------------------------------------- the loop example
+
+STROKE = ROOT / "tests" / "data" / "trajectory" / "human_arm_stroke.csv"
+"""An 8-knot stroke of `impulsekit trajectory human_arm --line 0.4,0.65 --height -0.4,0 --knots 8` (the CSV it wrote)."""
+
+
+def test_loop_example_tracks_a_trajectory_stroke(tmp_path):
+    """loop.c (--loop) builds with the package's Makefile under the strict flags and tracks the stroke: the
+    contact within 0.5 mm at 4 kHz; the error falls with the square of the step (it is the held torque's,
+    not a modelling error); a tolerance below it is exit status 1, a missing column status 2 with one line."""
+    pkg = export_package(model_artifact("human_arm"), tmp_path / "c", functions=["gravity"], loop=True)
+    proc = subprocess.run(["make", "-s", "-j2", "-C", str(pkg), "CFLAGS=" + " ".join(STRICT), "loop"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+    def run(*args):
+        return subprocess.run([str(pkg / "loop"), str(STROKE), *args], capture_output=True, text=True)
+
+    errors = {}
+    for rate in (1000, 4000):
+        out = run("1,0", "5e-4", str(rate))
+        m = re.search(r"contact error (\S+) m", out.stdout)
+        errors[rate] = float(m.group(1))
+        assert out.returncode == (0 if errors[rate] <= 5e-4 else 1)
+    assert errors[4000] <= 5e-4 and errors[1000] / errors[4000] > 8
+    assert run("1,0", "1e-9", "4000").returncode == 1
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time_s,q:arm/shoulder\n0,0\n1,0\n")
+    out = subprocess.run([str(pkg / "loop"), str(bad)], capture_output=True, text=True)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "no column q:arm/elbow" in out.stderr
