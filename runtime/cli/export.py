@@ -61,7 +61,8 @@ def register(subparsers) -> None:
                    "mobility from one evaluation (common subexpressions shared), for a controller's cycle")
     p.add_argument("--work", choices=("stack", "caller"), default="stack",
                    help="where casadi's intermediate values live: on the stack (default) or in the caller's work array "
-                   "(<PREFIX>_<FUNCTION>_WORK reals, then required), which caps each call's stack")
+                   "(<PREFIX>_<FUNCTION>_WORK reals, then required); the stack then shrinks when built with -Os, -O1 or "
+                   "-O2 -fno-tree-pre -fno-gcse (gcc's -O2 loads them back into spill slots)")
     p.add_argument("--extra", nargs="+", metavar="NAME",
                    help="functions built at export from the model's own by casadi's differentiation (serial models): "
                    "spatial_jacobian (the contact frame's 6 x n Jacobian and its drift J' q'), coriolis (C(q, q') of the "
