@@ -179,7 +179,8 @@ def render_makefile(plan: ExportPlan) -> str:
     L = banner(plan, "builds lib" + p + ".a, lib" + p + ".so, the example, or one function's library", style="make")
     L += [
         "#",
-        "#   make -j2             # static and shared library, example program (one object per unit, compiled in parallel)",
+        "#   make -j2             # static and shared library, example program (one object per unit, compiled in parallel;",
+        "#                        # a bare-metal CC, e.g. arm-none-eabi-gcc, builds the static library alone)",
         '#   make CFLAGS="-O3"    # any flags; the code is C99 and clean under -std=c99 -pedantic -Wall -Wextra -Werror',
         "#   make run             # build and run the example",
         f"#   make {names[0]:<15} # lib{p}_{names[0]}.a: one function alone (its unit and {p}.c), for a controller that needs only it",
@@ -197,7 +198,14 @@ def render_makefile(plan: ExportPlan) -> str:
         "",
         ".PHONY: all run clean $(FUNCTIONS)",
         "",
+        "# a bare-metal cross compiler (arm-none-eabi-gcc and the like) builds the static library alone:",
+        "# the shared library and the example need an operating system's C library to link",
+        "TARGET := $(shell $(CC) -dumpmachine 2>/dev/null)",
+        "ifneq ($(filter %-none-eabi %-none-eabihf %-elf,$(TARGET)),)",
+        "all: lib$(NAME).a",
+        "else",
         "all: lib$(NAME).a lib$(NAME).so example",
+        "endif",
         "",
     ]
     for unit in ["$(NAME)"] + [f"$(NAME)_{n}" for n in names]:
@@ -332,8 +340,9 @@ def render_readme(plan: ExportPlan, sizes: dict[str, WorkSizes]) -> str:
     L += [
         "- `<name>_casadi` functions expose the same code in the CasADi calling convention (for `casadi.external`).",
     ]
-    if not plan.default:  # (the default package's README keeps the bytes derive writes)
-        L.append(f"- Cross compilers: build the library target, `make CC=arm-none-eabi-gcc AR=arm-none-eabi-ar lib{p}.a` (the example needs a host C library).")
+    L.append(f"- Cross compilers: `make CC=arm-none-eabi-gcc AR=arm-none-eabi-ar` builds `lib{p}.a` alone for a bare-metal "
+             "target (`-dumpmachine` ending in `-none-eabi`, `-none-eabihf` or `-elf`; the shared library and the example need "
+             "an operating system's C library).")
     L += [
         "",
         "## Functions",

@@ -200,6 +200,39 @@ def test_make_j2_compiles_each_unit_once_and_builds_everything(tmp_path):
     assert run.returncode == 0 and run.stdout.splitlines()[1].startswith("impulse F_imp = "), run.stderr
 
 
+BARE_METAL_CC = """#!/bin/sh
+# a stand-in for arm-none-eabi-gcc: names a bare-metal target and, like newlib without an OS, cannot link a program
+case " $* " in *" -dumpmachine "*) echo arm-none-eabi; exit 0;; esac
+case " $* " in *" -c "*) exec cc "$@";; esac
+echo "ld: undefined reference to _getpid" >&2; exit 1
+"""
+
+
+@needs_cc
+@needs_make
+def test_a_bare_metal_compiler_builds_the_static_library_alone(packages, tmp_path):
+    """``make CC=arm-none-eabi-gcc`` built the example too and failed linking it (undefined _getpid): a bare-metal
+    target now gets lib<prefix>.a alone, with no target named; a real arm-none-eabi-gcc, when installed, too."""
+    pkg = tmp_path / "pkg"
+    shutil.copytree(packages["human_arm"], pkg, ignore=shutil.ignore_patterns("*.o", "*.a", "*.so", "example"))
+    fake = tmp_path / "arm-none-eabi-gcc"
+    fake.write_text(BARE_METAL_CC)
+    fake.chmod(0o755)
+    make(pkg, cc=str(fake))
+    assert (pkg / "libhuman_arm.a").is_file()
+    assert not (pkg / "libhuman_arm.so").exists() and not (pkg / "example").exists()
+    make(pkg, "clean")
+    make(pkg)  # the host compiler still builds everything
+    assert (pkg / "libhuman_arm.so").is_file() and (pkg / "example").is_file()
+    arm = shutil.which("arm-none-eabi-gcc")
+    if arm is not None:
+        make(pkg, "clean")
+        subprocess.run(["make", "-C", str(pkg), f"CC={arm}", "AR=arm-none-eabi-ar",
+                        "CFLAGS=-O2 -std=c99 -mthumb -mcpu=cortex-m4 -mfloat-abi=hard -mfpu=fpv4-sp-d16"],
+                       capture_output=True, text=True, check=True)
+        assert (pkg / "libhuman_arm.a").is_file() and not (pkg / "example").exists()
+
+
 @needs_cc
 @needs_make
 def test_one_function_builds_alone_and_agrees_with_casadi_and_pinocchio(derive_spec, tmp_path):

@@ -4,7 +4,8 @@
 # model dual_arm, spec sha256 a6ac0b4dd5be0f56d1639e49518129654b9838ecda562b99ba84007e32fd8bf8
 # artifacts made with casadi 3.8.2, impulsekit 0.1.0, sympy 1.14.0
 #
-#   make -j2             # static and shared library, example program (one object per unit, compiled in parallel)
+#   make -j2             # static and shared library, example program (one object per unit, compiled in parallel;
+#                        # a bare-metal CC, e.g. arm-none-eabi-gcc, builds the static library alone)
 #   make CFLAGS="-O3"    # any flags; the code is C99 and clean under -std=c99 -pedantic -Wall -Wextra -Werror
 #   make run             # build and run the example
 #   make impulse         # libdual_arm_impulse.a: one function alone (its unit and dual_arm.c), for a controller that needs only it
@@ -22,7 +23,14 @@ OBJECTS = $(NAME).o $(NAME)_impulse.o $(NAME)_impulse_vector.o $(NAME)_effective
 
 .PHONY: all run clean $(FUNCTIONS)
 
+# a bare-metal cross compiler (arm-none-eabi-gcc and the like) builds the static library alone:
+# the shared library and the example need an operating system's C library to link
+TARGET := $(shell $(CC) -dumpmachine 2>/dev/null)
+ifneq ($(filter %-none-eabi %-none-eabihf %-elf,$(TARGET)),)
+all: lib$(NAME).a
+else
 all: lib$(NAME).a lib$(NAME).so example
+endif
 
 $(NAME).o: $(NAME).c $(NAME).h
 	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $(NAME).c -o $@

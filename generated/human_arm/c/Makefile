@@ -4,7 +4,8 @@
 # model human_arm, spec sha256 c608bc79eaeda7c4396314ae6a1c4d9b51d4b894e06e69a299ceca4d3000eaa1
 # artifacts made with casadi 3.8.2, impulsekit 0.1.0, sympy 1.14.0
 #
-#   make -j2             # static and shared library, example program (one object per unit, compiled in parallel)
+#   make -j2             # static and shared library, example program (one object per unit, compiled in parallel;
+#                        # a bare-metal CC, e.g. arm-none-eabi-gcc, builds the static library alone)
 #   make CFLAGS="-O3"    # any flags; the code is C99 and clean under -std=c99 -pedantic -Wall -Wextra -Werror
 #   make run             # build and run the example
 #   make impulse         # libhuman_arm_impulse.a: one function alone (its unit and human_arm.c), for a controller that needs only it
@@ -22,7 +23,14 @@ OBJECTS = $(NAME).o $(NAME)_impulse.o $(NAME)_impulse_vector.o $(NAME)_effective
 
 .PHONY: all run clean $(FUNCTIONS)
 
+# a bare-metal cross compiler (arm-none-eabi-gcc and the like) builds the static library alone:
+# the shared library and the example need an operating system's C library to link
+TARGET := $(shell $(CC) -dumpmachine 2>/dev/null)
+ifneq ($(filter %-none-eabi %-none-eabihf %-elf,$(TARGET)),)
+all: lib$(NAME).a
+else
 all: lib$(NAME).a lib$(NAME).so example
+endif
 
 $(NAME).o: $(NAME).c $(NAME).h
 	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $(NAME).c -o $@
