@@ -27,6 +27,10 @@ from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.policy import posture_solver
 from impulsekit.optimize.torque import D_SAW, JointLimits
 
+JUMP = 0.1
+"""A joint moving more than this (rad or m) over the differencing step ``delta`` is a jump of the policy's
+posture (another inverse-kinematics branch), not a path derivative."""
+
 
 @dataclass
 class ConstantSpeedStroke:
@@ -204,6 +208,11 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
                                    "unreachable", lim_e)
     q0, qm, qp = ik.q[:K], ik.q[K:2 * K], ik.q[2 * K:]
     dq_p, dq_m = _diff(model, qp - q0), _diff(model, q0 - qm)
+    jump = np.max(np.abs(np.c_[dq_p, dq_m]), axis=1) > JUMP
+    if jump.any():  # the policy's posture jumps (another IK branch) within delta of a knot: no path derivative there
+        J = ik.joints[:K]
+        return ConstantSpeedStroke(height, speed, x, J, nan(K, n), nan(K, n), nan(K, n), nan(K), False, False, math.nan,
+                                   f"the policy's posture jumps near knot {int(np.argmax(jump))}", lim_e)
     q1 = (dq_p + dq_m) / (2 * delta)  # dq/dx
     q2 = (dq_p - dq_m) / delta**2  # d2q/dx2
     J = ik.joints[:K]
