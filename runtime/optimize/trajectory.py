@@ -47,6 +47,7 @@ from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.constant_speed import best_constant_speed, constant_speed_stroke, trapezoid_weights
 from impulsekit.optimize.settings import IPOPT_OPTIONS, OK_STATUSES
 from impulsekit.optimize.torque import D_SAW, JointLimits, cutting_force_expression, torque_expression
+from impulsekit.optimize.trajectory_check import check_result
 from impulsekit.optimize.trajectory_result import TrajectoryResult, active_limits
 
 log = logging.getLogger(__name__)
@@ -299,8 +300,11 @@ class TrajectoryOptimizer:
         ocp.last = (z, np.asarray(r["lam_x"]).ravel(), np.asarray(r["lam_g"]).ravel()) if status == "optimal" else ocp.last
         active = active_limits(model, lim, sol, line["lo"], line["hi"], DT_MIN) if status == "optimal" else []
         comparison = None if base is None else base.summary(n_chips)
-        return TrajectoryResult.build(model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active,
-                                      comparison, restitution, workpiece_mass, cutting_force, rest, time.perf_counter() - t0)
+        res = TrajectoryResult.build(model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active,
+                                     comparison, restitution, workpiece_mass, cutting_force, rest, time.perf_counter() - t0)
+        if res.success:  # the knots hold their constraints; what happens between them is measured, not assumed
+            res.between_knots = check_result(model, res).to_dict()
+        return res
 
     def _warm(self, ocp: _OCP, model: Model, xk, lim: JointLimits, line: dict, base, kw) -> np.ndarray:
         """The constant-speed stroke of the posture policy at a feasible speed (or a slow one), as z0."""

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from impulsekit.core.errors import InfeasibleError, OptimizationError, UnboundedImpulseError
-from impulsekit.model import Model, workpiece
+from impulsekit.model import Model, workpiece, workpiece_inverse_mass
 
 ACTIVE_REL = 1e-5
 """A limit within this fraction of itself (or of 1) at a knot is reported as active."""
@@ -131,8 +131,12 @@ class TrajectoryResult:
     seconds : float
         Solve time, s.
     settings : dict, optional
-        Knots, line, height bounds, d_saw, chips, workpiece, restitution, cutting force, rest,
-        IPOPT status and violation.
+        Knots, line (its ends, and its start point, unit axis and normal in the base frame),
+        height bounds, d_saw, chips, workpiece, restitution, cutting force, rest, IPOPT status
+        and violation.
+    between_knots : dict or None
+        The stroke checked densely along its own spline
+        (:meth:`impulsekit.optimize.trajectory_check.BetweenKnots.to_dict`); None unless optimal.
     """
 
     model: str
@@ -163,6 +167,7 @@ class TrajectoryResult:
     iterations: int
     seconds: float
     settings: dict = field(default_factory=dict)
+    between_knots: dict | None = None
 
     @classmethod
     def build(cls, model: Model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active, comparison,
@@ -231,6 +236,8 @@ class TrajectoryResult:
         value = {"total": total, "min": least, "power": power}[objective]
         settings = {"knots": K, "line": [line["x0"], line["x1"]], "height_bounds": [line["lo"], line["hi"]], "d_saw": d_saw, "chips": n_chips,
                     "workpiece": workpiece(workpiece_mass), "restitution": restitution, "cutting_force": cutting_force, "rest": rest,
+                    "line_start": np.asarray(line["origin"], dtype=float).tolist(), "line_axis": np.asarray(line["axis"], dtype=float).tolist(),
+                    "line_normal": np.asarray(line["normal"], dtype=float).tolist(), "workpiece_inverse_mass": workpiece_inverse_mass(workpiece_mass),
                     "ipopt_status": stats["return_status"], "violation": viol}
         if ok:
             msg = (f"{objective}: {value:.6g} {'W' if objective == 'power' else 'N s'} at height {sol['height']:.4g} m; stroke {T:.4g} s, "
@@ -289,7 +296,8 @@ class TrajectoryResult:
                 "independent": list(self.independent), "time": lst(self.time), "x": lst(self.x), "joint_values": lst(self.joints), "qd": lst(self.qd),
                 "qdd": lst(self.qdd), "tau": lst(self.tau), "speed": lst(self.speed), "impulse": lst(self.impulse),
                 "chip_impulse": lst(self.chip_impulse), "limits": self.limits, "active": self.active, "constant_speed": self.constant_speed,
-                "iterations": self.iterations, "seconds": self.seconds, "settings": self.settings}
+                "iterations": self.iterations, "seconds": self.seconds, "settings": self.settings,
+                "between_knots": self.between_knots}
 
     def write_csv(self, path: str | Path) -> Path:
         """Write the stroke per knot, as a controller needs it.
