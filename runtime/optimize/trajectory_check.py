@@ -27,6 +27,8 @@ from impulsekit.model import Model
 
 POINTS = 20
 """Interior instants sampled per segment by default (besides the two knots)."""
+POSITION_NOTE = 1e-8
+"""A joint this far (rad or m) outside its range is named in the text (IPOPT keeps bounds to about 1e-9)."""
 
 
 @dataclass(frozen=True)
@@ -123,7 +125,7 @@ def describe(figures: dict) -> str:
     return (f"between knots ({f['points_per_segment']} points per segment): {f['line_distance_m']:.2g} m off the line, "
             f"{f['cross_speed_m_s']:.2g} m/s across it, speed along it >= {f['min_forward_speed_m_s']:.3g} m/s, "
             f"joint speed <= {f['velocity_ratio']:.6g} x limit, torque <= {f['torque_ratio']:.6g} x limit"
-            + (f", {f['position_excess']:.2g} outside a joint range" if f["position_excess"] > 0 else ""))
+            + (f", {f['position_excess']:.2g} outside a joint range" if f["position_excess"] > POSITION_NOTE else ""))
 
 
 def spline(t0: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, fractions: np.ndarray):

@@ -121,3 +121,12 @@ def test_cli_trajectory_dual_arm(capsys):
     assert main(["trajectory", "dual_arm", "--line", "0.4,0.6", "--knots", "8", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "optimal" and len(out["joints"]) == 6 and np.asarray(out["tau"]).shape == (8, 3)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 26 item 2: the cubic spline between knots leaves the line and the limits (not fixed yet)")
+def test_dual_arm_stroke_holds_between_knots(dual, stroke):
+    from impulsekit.optimize.trajectory_check import check_result
+
+    got = check_result(dual, stroke)
+    assert got.to_dict() == stroke.between_knots  # the dependent joints rebuilt from the closure between knots
+    assert got.holds(1e-6, 1e-6), stroke.between_knots
