@@ -52,6 +52,8 @@ from impulsekit.optimize.trajectory_result import TrajectoryResult, active_limit
 
 log = logging.getLogger(__name__)
 
+INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected",)
+"""IPOPT statuses reported as status "infeasible"; any other failure is "failed" (did not converge), with its violation."""
 SMOOTHING = 1e-7
 """Weight of the mean squared change of q'' between knots ((rad/s^2)^2) added to the objective."""
 
@@ -294,7 +296,9 @@ class TrajectoryOptimizer:
         if stats["return_status"] in OK_STATUSES and viol <= 1e-6:
             status = "optimal"
         else:
-            status = "infeasible" if stats["return_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed") else "failed"
+            # IPOPT's restoration phase failing proves nothing (it can fail at a point 1e-10 from feasible):
+            # only its converged infeasibility (a stationary point of the violation) is reported as infeasible
+            status = "infeasible" if stats["return_status"] in INFEASIBLE_STATUSES else "failed"
         if status == "optimal" and np.any(sol["dt"] <= DT_MIN * (1 + 1e-6)):
             status = "unbounded"
         ocp.last = (z, np.asarray(r["lam_x"]).ravel(), np.asarray(r["lam_g"]).ravel()) if status == "optimal" else ocp.last

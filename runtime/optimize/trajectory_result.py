@@ -244,8 +244,8 @@ class TrajectoryResult:
                    f"contact speed {np.min(V):.3g}..{np.max(V):.3g} m/s, {len(active)} active limits")
         elif status == "infeasible":
             msg = (f"no stroke of {model.name} from x = {line['x0']:g} to {line['x1']:g} m at a height in [{line['lo']:g}, {line['hi']:g}] m "
-                   f"satisfies the joint limits (effort {lim.effort.tolist()}, velocity {lim.velocity.tolist()}): IPOPT {stats['return_status']}, "
-                   f"violation {viol:.3g}")
+                   f"satisfies the joint limits (effort {lim.effort.tolist()}, velocity {lim.velocity.tolist()}): IPOPT {stats['return_status']} "
+                   f"(it converged to a point of least violation, {viol:.3g}: locally infeasible, not a global proof)")
         elif status == "unbounded":
             msg = "the stroke reaches the smallest time step: the limits given do not bound the contact speed"
         else:
