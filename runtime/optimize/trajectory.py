@@ -47,10 +47,13 @@ from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.constant_speed import best_constant_speed, constant_speed_stroke, trapezoid_weights
 from impulsekit.optimize.settings import IPOPT_OPTIONS, OK_STATUSES
 from impulsekit.optimize.torque import D_SAW, JointLimits, cutting_force_expression, torque_expression
+from impulsekit.optimize.trajectory_check import check_result
 from impulsekit.optimize.trajectory_result import TrajectoryResult, active_limits
 
 log = logging.getLogger(__name__)
 
+INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected",)
+"""IPOPT statuses reported as status "infeasible"; any other failure is "failed" (did not converge), with its violation."""
 SMOOTHING = 1e-7
 """Weight of the mean squared change of q'' between knots ((rad/s^2)^2) added to the objective."""
 
@@ -293,14 +296,19 @@ class TrajectoryOptimizer:
         if stats["return_status"] in OK_STATUSES and viol <= 1e-6:
             status = "optimal"
         else:
-            status = "infeasible" if stats["return_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed") else "failed"
+            # IPOPT's restoration phase failing proves nothing (it can fail at a point 1e-10 from feasible):
+            # only its converged infeasibility (a stationary point of the violation) is reported as infeasible
+            status = "infeasible" if stats["return_status"] in INFEASIBLE_STATUSES else "failed"
         if status == "optimal" and np.any(sol["dt"] <= DT_MIN * (1 + 1e-6)):
             status = "unbounded"
         ocp.last = (z, np.asarray(r["lam_x"]).ravel(), np.asarray(r["lam_g"]).ravel()) if status == "optimal" else ocp.last
         active = active_limits(model, lim, sol, line["lo"], line["hi"], DT_MIN) if status == "optimal" else []
         comparison = None if base is None else base.summary(n_chips)
-        return TrajectoryResult.build(model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active,
-                                      comparison, restitution, workpiece_mass, cutting_force, rest, time.perf_counter() - t0)
+        res = TrajectoryResult.build(model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active,
+                                     comparison, restitution, workpiece_mass, cutting_force, rest, time.perf_counter() - t0)
+        if res.success:  # the knots hold their constraints; what happens between them is measured, not assumed
+            res.between_knots = check_result(model, res).to_dict()
+        return res
 
     def _warm(self, ocp: _OCP, model: Model, xk, lim: JointLimits, line: dict, base, kw) -> np.ndarray:
         """The constant-speed stroke of the posture policy at a feasible speed (or a slow one), as z0."""
