@@ -29,6 +29,7 @@ import casadi as ca
 from impulsekit.core.errors import Problem, SpecError
 from impulsekit.modeling.export import check_model_folder, write_model
 from impulsekit.modeling.spec import ArmSpec
+from impulsekit.modeling.spec.armature import without_armature
 from impulsekit.modeling.sx.closure import ClosureInfo, validate_closure
 from impulsekit.modeling.sx.functions import build_functions, closure_functions
 from impulsekit.modeling.symbolic.exact import closure_mpmath
@@ -161,7 +162,7 @@ def functions(spec: ArmSpec, arm: SymbolicArm, closed: ClosureInfo | None, progr
 
 def derive(
     spec: ArmSpec, out_dir: str | Path, progress: Callable[[str], None] | None = None, max_joints: int | None = DEFAULT_MAX_JOINTS,
-    inertia_power: bool | None = None,
+    inertia_power: bool | None = None, armature: bool = True,
 ) -> Path:
     """The whole offline pipeline for a validated spec: every stage of :data:`STAGES` in turn.
 
@@ -183,6 +184,9 @@ def derive(
         ``inertia_power`` key says (None: its value, or, when absent, at most
         :data:`~impulsekit.modeling.spec.types.INERTIA_POWER_MAX_JOINTS` moving joints). A value
         given here replaces the spec's, so the manifest's ``spec`` records it.
+    armature : bool, optional
+        Keep the joints' armature (reflected rotor inertia) in I* (default); False derives the
+        link-only model (``--no-armature``; :func:`~impulsekit.modeling.spec.armature.without_armature`).
 
     Returns
     -------
@@ -213,6 +217,8 @@ def derive(
     progress = progress or _quiet
     if inertia_power is not None:
         spec = dataclasses.replace(spec, inertia_power=bool(inertia_power))
+    if not armature:
+        spec = without_armature(spec)
     check(spec, out_dir, max_joints)
     arm = symbolic(spec, progress)
     log.info("symbolic model of %s: %d definitions in %.2f s", spec.name, len(arm.ladder.defs), time.perf_counter() - t0)

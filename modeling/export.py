@@ -151,6 +151,12 @@ def _manifest(spec: ArmSpec, entries: dict, closure: ClosureInfo | None) -> dict
         "limits": [[lo, hi] for lo, hi in spec.limits],
         "efforts": list(spec.efforts),
         "velocity_limits": list(spec.velocity_limits),
+        # per joint, only when some joint has one (a model without keeps its bytes): armature is in I*,
+        # damping and frictionloss are recorded from the source (MJCF), not part of the impact model
+        **{key: [getattr(j, key) for j in spec.joint_specs] for key in ("armature", "damping", "frictionloss")
+           if any(getattr(j, key) for j in spec.joint_specs)},
+        **({"reader": spec.reader} if spec.reader else {}),  # absent: a TOML spec of inline links
+        **({"skipped": list(spec.skipped)} if spec.skipped else {}),
         "links": [f"{c.name}/{lk.name}" for c in spec.chains for lk in c.links],
         "chains": [c.name for c in spec.chains],
         "task_dim": spec.task_dim,

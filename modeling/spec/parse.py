@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from impulsekit.core.errors import Problem, SpecError
+from impulsekit.modeling.spec.armature import ARMATURE_KEYS, chain_armature, check_armature_switch, parse_armature, without_armature
 from impulsekit.modeling.spec.bases import (
     BASE_TYPES,
     COMPOSITE_TYPES,
@@ -126,10 +127,10 @@ def _inertia(col: Collector, fld: str, x: Any, planar: bool = False) -> Mat3 | N
 
 # ----------------------------------------------------------------------------- tables
 
-_TOP_KEYS = {"name", "planar", "gravity", "independent", "inertia_power", "chain", "closure", "contact", "description"}
-_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "tips", "limits", "lock"}
+_TOP_KEYS = {"name", "planar", "gravity", "independent", "inertia_power", "chain", "closure", "contact", "description", "armature"}
+_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "tips", "limits", "lock", "armature"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
-_JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity", "mimic"}
+_JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity", "mimic", *ARMATURE_KEYS}
 _FRAME_KEYS = {"chain", "link", "xyz", "rpy"}
 _CLOSURE_KEYS = {"type", "a", "b", "rpy"}
 
@@ -177,11 +178,14 @@ def _parse_joint(col: Collector, fld: str, t: Any, link_name: str) -> Joint | No
     effort = _positive_limit(col, f"{fld}.effort", t.get("effort"), "a positive effort limit, N m (revolute) or N (prismatic)")
     velocity = _positive_limit(col, f"{fld}.velocity", t.get("velocity"), "a positive velocity limit, rad/s (revolute) or m/s (prismatic)")
     mimic = parse_mimic(col, f"{fld}.mimic", t["mimic"]) if "mimic" in t else None
+    armature = parse_armature(col, fld, t)
     if not ok or axis is None or xyz is None or rpy is None or effort is None or velocity is None or ("mimic" in t and mimic is None):
+        return None
+    if armature is None:
         return None
     if jtype == "fixed":
         axis = (0.0, 0.0, 1.0)
-    return Joint(name, jtype, unit(axis), xyz, rpy, lower, upper, effort, velocity, mimic)  # type: ignore[arg-type]
+    return Joint(name, jtype, unit(axis), xyz, rpy, lower, upper, effort, velocity, mimic, armature)  # type: ignore[arg-type]
 
 
 def _positive_limit(col: Collector, fld: str, x: Any, expected: str) -> float | None:
@@ -395,6 +399,8 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
             continue
         seen_chains.add(cname)
         chs = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir, frame_links(data, cname), data.get("gravity"))
+        if chs is not None and "armature" in ct:
+            chs = chain_armature(col, f"{fld}.armature", chs, ct["armature"])
         if chs is None:
             broken.add(cname)
             broken_links[cname] = _link_names(ct)
@@ -420,7 +426,9 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         names = broken_links.get(fr.chain) if fr is not None else None
         if names and fr.link not in names:
             col.add(f"{ffld}.link", f"a link of chain {fr.chain!r}: " + ", ".join(names), fr.link)
-    return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken, fields=fields)
+    keep_armature = check_armature_switch(col, data)
+    spec = _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken, fields=fields)
+    return spec if keep_armature else without_armature(spec)
 
 
 def _link_names(ct: dict) -> list[str]:

@@ -71,6 +71,12 @@ class Joint:
         Largest |speed| of the joint, rad/s or m/s; inf: unlimited.
     mimic : Mimic or None, optional
         The joint it follows (a dependent joint), or None.
+    armature : float, optional
+        Reflected rotor inertia, kg m^2 (revolute) or kg (prismatic): added to the joint's
+        diagonal entry of I* (MJCF ``armature``; TOML ``armature`` or ``rotor_inertia * gear_ratio^2``).
+    damping, frictionloss : float, optional
+        Viscous damping (N m s/rad or N s/m) and dry friction (N m or N), as the source gives them:
+        kept in the manifest, not part of the impact model.
     """
 
     name: str
@@ -83,6 +89,9 @@ class Joint:
     effort: float = math.inf  # largest |torque| (N m) or |force| (N) the joint can exert; inf: unlimited
     velocity: float = math.inf  # largest |speed| of the joint, rad/s or m/s; inf: unlimited
     mimic: Mimic | None = None  # the joint it follows (q = multiplier * q_joint + offset)
+    armature: float = 0.0  # reflected rotor inertia, kg m^2 or kg: on I*'s diagonal
+    damping: float = 0.0  # N m s/rad or N s/m: recorded, not in the impact model
+    frictionloss: float = 0.0  # N m or N: recorded, not in the impact model
 
     @property
     def moving(self) -> bool:
@@ -224,6 +233,12 @@ class ArmSpec:
         What reading the spec did that changes no number silently: links lumped into a chain
         link, branches locked, joints without a usable range (one line each, for derive's
         report; not compared, not hashed).
+    reader : str, optional
+        Which reader turned the file into the spec (``urdf (yourdfpy X)``, ``mjcf (mujoco X)``,
+        ``xacro X + ...``); empty for a TOML spec of inline links (not compared, not hashed).
+    skipped : tuple of str, optional
+        What the source holds that the model does not use (meshes, actuators, tendons,
+        sensors), one line each (not compared, not hashed).
     """
 
     name: str
@@ -236,6 +251,8 @@ class ArmSpec:
     inertia_power: bool | None = None
     source: str = field(default="", compare=False)
     notes: tuple[str, ...] = field(default=(), compare=False)
+    reader: str = field(default="", compare=False)
+    skipped: tuple[str, ...] = field(default=(), compare=False)
 
     @property
     def joints(self) -> tuple[str, ...]:
@@ -266,6 +283,11 @@ class ArmSpec:
     def velocity_limits(self) -> tuple[float, ...]:
         """Velocity limit of every moving joint, rad/s or m/s (inf: unlimited)."""
         return tuple(j.velocity for j in self.joint_specs)
+
+    @property
+    def armatures(self) -> tuple[float, ...]:
+        """Armature (reflected rotor inertia) of every moving joint, kg m^2 or kg (0: none)."""
+        return tuple(j.armature for j in self.joint_specs)
 
     @property
     def mimics(self) -> tuple[tuple[str, Mimic], ...]:
@@ -300,12 +322,17 @@ class ArmSpec:
         d = asdict(self)
         d.pop("source")
         d.pop("notes")
+        d.pop("reader")
+        d.pop("skipped")
         if d["inertia_power"] is None:  # not set: left out, so specs without the key keep their hash
             del d["inertia_power"]
         for c in d["chains"]:  # no mimic: the key is left out, so specs without one keep their hash
             for lk in c["links"]:
                 if lk["joint"]["mimic"] is None:
                     del lk["joint"]["mimic"]
+                for key in ("armature", "damping", "frictionloss"):  # 0: left out (specs without them keep their hash)
+                    if lk["joint"][key] == 0.0:
+                        del lk["joint"][key]
         for ch in d["chains"]:  # a chain on the fixed base is written as before trees existed (same hash)
             if not ch["base_chain"]:
                 del ch["base_chain"], ch["base_link"]

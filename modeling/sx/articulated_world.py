@@ -429,7 +429,8 @@ def choose_forms(kin: ArmKinematics | None, tr: Translator | None, sym: dict, ta
     list of tuple
         The same rows, those of :data:`FORMS_BY_FUNCTION` as ``(name, inputs, outputs, form)``.
     """
-    serial = kin is not None and recursion_applies(kin)
+    # the recursions sum link inertias only: a model with armature keeps the LDL^T form over its I*
+    serial = kin is not None and recursion_applies(kin) and not any(kin.spec.armatures)
     art = articulated_impulse(kin, tr, sym["direction"]) if serial else None
     local = None
     if serial and local_applies(kin):  # the scalar entries may also take the body-frame recursion

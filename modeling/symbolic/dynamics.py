@@ -6,7 +6,8 @@ named I*, gravity and velocity terms (solved by named LDL^T factors of I*).
 
 Conventions:
 
-* ``I*[j][k] = sum_i m_i G^{c_i}_j . G^{c_i}_k + G^{w_i}_j . I_i^w G^{w_i}_k``.
+* ``I*[j][k] = sum_i m_i G^{c_i}_j . G^{c_i}_k + G^{w_i}_j . I_i^w G^{w_i}_k + delta_jk a_j``, a_j the joint's
+  armature (reflected rotor inertia, :mod:`~impulsekit.modeling.spec.armature`; constant, so P* has no term of it).
 * ``P*[j][k][l] = sum_i m_i G^{c_i}_j . H^{c_i}_{kl} + G^{w_i}_j . (I_i^w H^{w_i}_{kl}
   + G^{w_i}_k x I_i^w G^{w_i}_l)``, so ``T = I* phi'' + phi'^T P* phi' + gravity``.
   Only the part symmetric in (k, l) enters the dynamics; it equals the Christoffel symbols.
@@ -162,6 +163,9 @@ def body_sums(kin: ArmKinematics) -> BodySums:
         body_kics[bi] = _add_body(kin, bi, b, g, grav)
     kin.progress("dynamics: inertia, gravity")
     inertia = _composite_inertia(kin, body_kics)
+    for j, arm in enumerate(kin.spec.armatures):  # reflected rotor inertia (impulsekit.modeling.spec.armature): diagonal only
+        if arm != 0.0:
+            inertia[j][j] = inertia[j][j] + num(arm)
     # I* is named entry by entry: the impulse model and the dynamics both build on it.
     named = [[None] * n for _ in range(n)]
     for j in range(n):

@@ -95,6 +95,10 @@ def cmd_derive(args) -> int:
         raise UsageError(f"--max-joints: expected a joint count >= 0 (0: no limit), got {args.max_joints}")
     limit = DEFAULT_MAX_JOINTS if args.max_joints is None else (args.max_joints or None)
     spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip, base=args.base)
+    if args.no_armature:
+        from impulsekit.modeling.spec.armature import without_armature
+
+        spec = without_armature(spec)
     for note in spec.notes:  # what reading the spec lumped, locked or left unlimited
         print(f"{spec.name}: {note}", file=sys.stderr)
     out = Path(args.out) if args.out else Path("generated") / spec.name
@@ -270,6 +274,9 @@ def register(sub) -> None:
                    help="build the inertia_power function (P*, n^3 entries) or not; replaces the spec's inertia_power key. "
                    "Default: the spec's key, or, when absent, only up to 30 moving joints (above that P* is most of "
                    "derive's time and memory and no other function needs it)")
+    d.add_argument("--no-armature", action="store_true",
+                   help="leave every joint's armature (reflected rotor inertia: MJCF armature, TOML armature or rotor_inertia and "
+                   "gear_ratio) out of I*: the link-only effective mass, for a compliant drive or to compare with the paper")
     d.add_argument("--quiet", action="store_true", help="no progress (shown on stderr when it is a terminal, or with --verbose)")
     d.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                    help="progress lines on stderr even when it is not a terminal (and log what the library does)")

@@ -181,6 +181,12 @@ def check_manifest(m, path) -> None:
         )  # fmt: skip
         _need(m, "omitted_functions", "omitted_functions", lambda x: isinstance(x, dict) and all(isinstance(v, str) for v in x.values()),
               "an object of function names to reasons", optional=True)  # fmt: skip
+        for key, what in (("armature", "kg m^2 or kg"), ("damping", "N m s/rad or N s/m"), ("frictionloss", "N m or N")):
+            _need(m, key, key, lambda x: isinstance(x, list) and len(x) == n and all(
+                (_is_int(v) or isinstance(v, float)) and math.isfinite(v) and v >= 0 for v in x),
+                f"{n} non-negative finite numbers ({what}, one per joint)", optional=True)
+        _need(m, "reader", "reader", lambda x: isinstance(x, str), "the reader's name", optional=True)
+        _need(m, "skipped", "skipped", _str_list, "a list of what the source holds that the model does not use", optional=True)
         _closure(m, n)
         _spec(m)
     except _Bad as exc:
