@@ -59,6 +59,8 @@ class Collector:
         self.source = source
         self.problems: list[Problem] = []
         self.notes: list[str] = []
+        self.readers: list[str] = []  # which reader read each description file (ArmSpec.reader)
+        self.skipped: list[str] = []  # what a description holds that the model does not use (ArmSpec.skipped)
 
     def note(self, text: str) -> None:
         """Record what the reading did that is not a problem (a lumped link, a locked joint).

@@ -43,6 +43,7 @@ from impulsekit.modeling.spec.checks import (
     is_number,
 )
 from impulsekit.modeling.spec.mimic import parse_mimic, resolve_mimics
+from impulsekit.modeling.spec.mjcf_spec import mjcf_chain_tables, mjcf_spec
 from impulsekit.modeling.spec.tree import check_tree, frame_links, parse_base_link, parse_tips, resolve_split
 from impulsekit.modeling.spec.types import (
     INERTIA_POWER_MAX_JOINTS,
@@ -128,7 +129,7 @@ def _inertia(col: Collector, fld: str, x: Any, planar: bool = False) -> Mat3 | N
 # ----------------------------------------------------------------------------- tables
 
 _TOP_KEYS = {"name", "planar", "gravity", "independent", "inertia_power", "chain", "closure", "contact", "description", "armature"}
-_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "tips", "limits", "lock", "armature"}
+_CHAIN_KEYS = {"name", "urdf", "mjcf", "base", "link", "tip", "tips", "limits", "lock", "armature"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
 _JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity", "mimic", *ARMATURE_KEYS}
 _FRAME_KEYS = {"chain", "link", "xyz", "rpy"}
@@ -286,6 +287,8 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
         raise SpecError([Problem(src, "--base", "one of " + ", ".join(BASE_TYPES), repr(base))])
     if path.suffix.lower() == ".urdf":
         return _urdf_spec(path, contact_link, contact_xyz, tip, base or "fixed")
+    if path.suffix.lower() == ".xml":
+        return mjcf_spec(path, contact_link, contact_xyz, tip, base)
     if base is not None:
         raise SpecError([Problem(src, "base", "base = { type = \"...\" } in the [[chain]] table of the TOML spec (--base is for URDF specs)", "a command-line base")])
     if contact_link is not None or contact_xyz is not None:
@@ -428,6 +431,7 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
             col.add(f"{ffld}.link", f"a link of chain {fr.chain!r}: " + ", ".join(names), fr.link)
     keep_armature = check_armature_switch(col, data)
     spec = _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken, fields=fields)
+    spec = dataclasses.replace(spec, reader=", ".join(dict.fromkeys(col.readers)), skipped=tuple(col.skipped))
     return spec if keep_armature else without_armature(spec)
 
 
@@ -457,14 +461,17 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
     if on[0] and btype not in (None, "fixed"):
         col.add(f"{fld}.base.type", "fixed for a chain based on another chain's link (a moving base belongs to the root chain)", btype)
         btype = None
-    has_urdf, has_links = "urdf" in ct, "link" in ct
-    if has_urdf == has_links:
-        col.add(fld, "exactly one of urdf = \"file\" or [[chain.link]] tables", "both" if has_urdf else "neither")
+    given = [k for k in ("urdf", "mjcf", "link") if k in ct]
+    if len(given) != 1:
+        col.add(fld, "exactly one of urdf = \"file\", mjcf = \"file\" or [[chain.link]] tables",
+                " and ".join(given) if given else "none of them")
         return None
+    key = given[0]
+    has_urdf = key != "link"
     if has_urdf:
-        upath = ct["urdf"]
+        upath = ct[key]
         if not isinstance(upath, str):
-            col.add(f"{fld}.urdf", "a file path", upath)
+            col.add(f"{fld}.{key}", "a file path", upath)
             return None
         full = (base_dir or Path(".")) / upath
         tip = ct.get("tip")
@@ -476,8 +483,11 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         if lock is None or tips is None:
             return None
         names = tips if isinstance(tips, dict) else {}
-        chs = chains_from_urdf(col, f"{fld}.urdf", full, cname, ([tip] if tip else []) + list(names.values() if names else tips), names, lock, frames,
-                               btype or "fixed", baxis)
+        wanted = ([tip] if tip else []) + list(names.values() if names else tips)
+        if key == "mjcf":
+            chs = mjcf_chain_tables(col, f"{fld}.mjcf", full, cname, wanted, names, lock, frames, btype or "fixed", baxis)
+        else:
+            chs = chains_from_urdf(col, f"{fld}.urdf", full, cname, wanted, names, lock, frames, btype or "fixed", baxis)
         if chs is None or bxyz is None or brpy is None:
             return None
         # the chains on the URDF's root get the table's base; branches sit on them

@@ -53,7 +53,7 @@ def _clean(v: float) -> float:
 
 def chain_from_urdf(
     col: Collector, fld: str, path: Path, chain_name: str, tip: str | None, lock: dict[str, float] | None = None,
-    base: str = "fixed", base_axis: Vec3 = (0.0, 0.0, 1.0),
+    base: str = "fixed", base_axis: Vec3 = (0.0, 0.0, 1.0), load=None,
 ) -> Chain | None:
     """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given) to a :class:`Chain`.
 
@@ -82,13 +82,17 @@ def chain_from_urdf(
         after the type (``floating.x`` ... ``floating.roll``; ``planar.x``, ``planar.y``, ``planar.yaw``).
     base_axis : Vec3, optional
         The normal of a planar base's plane, in the base frame.
+    load : callable, optional
+        ``load(col, fld, path)`` -> the robot in yourdfpy's classes, or None with a problem
+        (default: the URDF file read by yourdfpy; :mod:`~impulsekit.modeling.spec.mjcf` gives
+        MuJoCo's compiled model in the same form).
 
     Returns
     -------
     Chain or None
         The chain (base at the world origin, unrotated), or None when problems were collected.
     """
-    robot = _load_robot(col, fld, path)
+    robot = (load or _load_robot)(col, fld, path)
     if robot is None:
         return None
     tree, roots = build_tree(robot)
@@ -132,7 +136,7 @@ def _root_link(col: Collector, fld: str, root, base: str, axis: Vec3) -> Link | 
 def chains_from_urdf(
     col: Collector, fld: str, path: Path, chain_name: str, tips: list[str], names: dict[str, str] | None = None,
     lock: dict[str, float] | None = None, frame_links: list[str] | tuple[str, ...] = (),
-    base: str = "fixed", base_axis: Vec3 = (0.0, 0.0, 1.0),
+    base: str = "fixed", base_axis: Vec3 = (0.0, 0.0, 1.0), load=None,
 ) -> list[Chain] | None:
     """The chains that reach every tip of a URDF tree: one serial chain, or a trunk and branches based on one another.
 
@@ -169,6 +173,8 @@ def chains_from_urdf(
         The joint between the world and the root link and a planar base's plane normal, as
         for :func:`chain_from_urdf`; a moving base is supported on one serial chain (a tree
         on a moving base is refused with one line).
+    load : callable, optional
+        Reads the robot, as for :func:`chain_from_urdf`.
 
     Returns
     -------
@@ -176,7 +182,7 @@ def chains_from_urdf(
         Parents first (base at the world origin, unrotated, for those on the root); None when
         problems were collected.
     """
-    robot = _load_robot(col, fld, path)
+    robot = (load or _load_robot)(col, fld, path)
     if robot is None:
         return None
     tree, _ = build_tree(robot)
@@ -187,7 +193,7 @@ def chains_from_urdf(
     segs = segments(tree, wanted) if tree is not None and all(t in by_name for t in tips) else []
     if len(segs) <= 1:  # one path (or a problem chain_from_urdf reports): a serial chain out to the farthest tip
         tip = segs[0].end if segs and len(wanted) > 1 else (tips[0] if tips else wanted[0] if wanted else None)
-        ch = chain_from_urdf(col, fld, path, chain_name, tip, lock, base, base_axis)
+        ch = chain_from_urdf(col, fld, path, chain_name, tip, lock, base, base_axis, load)
         return None if ch is None else [ch]
     assert tree is not None
     if base != "fixed":
