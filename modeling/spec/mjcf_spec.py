@@ -19,6 +19,10 @@ from impulsekit.modeling.spec.mjcf import mjcf_chains, read_mjcf
 from impulsekit.modeling.spec.types import Chain, Vec3
 from impulsekit.modeling.spec.urdf_tree import build_tree, leaves, path_to
 
+MJCF_NAME_RULE = ("the MJCF's <mujoco model>, lower-cased, every run of characters other than a-z, 0-9 and _ "
+                  "replaced by _, prefixed with arm_ unless it starts with a letter (the file name if the model has none)")
+"""How an MJCF spec's model name is made (derive prints it)."""
+
 
 def mjcf_chain_tables(col: Collector, fld: str, path: Path, chain_name: str, tips: list[str], names: dict[str, str] | None,
                       lock: dict[str, float] | None, frames, base: str, base_axis: Vec3) -> list[Chain] | None:

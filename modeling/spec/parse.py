@@ -292,7 +292,7 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     if base is not None:
         raise SpecError([Problem(src, "base", "base = { type = \"...\" } in the [[chain]] table of the TOML spec (--base is for URDF specs)", "a command-line base")])
     if contact_link is not None or contact_xyz is not None:
-        raise SpecError([Problem(src, "contact", "the [contact] table of the TOML spec (--contact-* is for URDF specs)", "a command-line contact")])
+        raise SpecError([Problem(src, "contact", "the [contact] table of the TOML spec (--contact-* is for URDF and MJCF specs)", "a command-line contact")])
     if tip is not None:
         raise SpecError([Problem(src, "tip", "tip = \"link\" in the [[chain]] table of the TOML spec (--tip is for URDF specs)", "a command-line tip")])
     try:
@@ -324,7 +324,7 @@ def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, t
     name = urdf_model_name(robot_name(path), path)
     contact = Frame("arm", contact_link or chain.links[-1].name, tuple(contact_xyz or (0.0, 0.0, 0.0)))  # type: ignore[arg-type]
     data = {"name": name, "gravity": [0, 0, -9.81]}
-    return _build(col, data, [chain], contact_frame=contact)
+    return dataclasses.replace(_build(col, data, [chain], contact_frame=contact), reader=", ".join(dict.fromkeys(col.readers)))
 
 
 URDF_NAME_RULE = ("the URDF's <robot name>, lower-cased, every run of characters other than a-z, 0-9 and _ "

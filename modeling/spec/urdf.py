@@ -309,6 +309,9 @@ def _load_robot(col: Collector, fld: str, path: Path):
         # a kinematics-only description (visual and collision only): no dynamics to derive
         col.add_text(f"{fld}{where}", "an <inertial> (mass and inertia) on every moving link", "no <inertial> on any link of the file")
         return None
+    from importlib.metadata import version
+
+    col.readers.append(f"urdf (yourdfpy {version('yourdfpy')})")
     return robot
 
 

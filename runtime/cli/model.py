@@ -99,6 +99,10 @@ def cmd_derive(args) -> int:
         from impulsekit.modeling.spec.armature import without_armature
 
         spec = without_armature(spec)
+    if spec.reader:  # which reader read a robot description, and what it holds that the model does not use
+        print(f"{spec.name}: read with {spec.reader}", file=sys.stderr)
+    for item in spec.skipped:
+        print(f"{spec.name}: skipped: {item}", file=sys.stderr)
     for note in spec.notes:  # what reading the spec lumped, locked or left unlimited
         print(f"{spec.name}: {note}", file=sys.stderr)
     out = Path(args.out) if args.out else Path("generated") / spec.name
@@ -118,6 +122,10 @@ def cmd_derive(args) -> int:
         from impulsekit.modeling.spec.parse import URDF_NAME_RULE
 
         print(f"model name {spec.name}: {URDF_NAME_RULE}")
+    elif Path(args.spec).suffix.lower() == ".xml":
+        from impulsekit.modeling.spec.mjcf_spec import MJCF_NAME_RULE
+
+        print(f"model name {spec.name}: {MJCF_NAME_RULE}")
     print(f"{spec.name}: {len(spec.joints)} joints, wrote {path} in {time.perf_counter() - t0:.2f} s")
     return 0
 
@@ -255,18 +263,20 @@ def register(sub) -> None:
     sub : argparse._SubParsersAction
         The top-level parser's subcommands.
     """
-    d = sub.add_parser("derive", help="derive a model from a spec (TOML or URDF) into generated/<model>/",
+    d = sub.add_parser("derive", help="derive a model from a spec (TOML, URDF or MJCF) into generated/<model>/",
                        description="Validate SPEC, derive the symbolic KIC model and write its casadi functions and manifest.")
-    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Spec files') or .urdf (one serial chain; "
-                   "the model is named after its <robot name>)")
+    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Spec files'), .urdf (one serial chain; "
+                   "the model is named after its <robot name>) or .xml (MJCF, read with MuJoCo's compiler, the optional extra "
+                   "impulsekit[mjcf]; a robot or a scene that <include>s it; named after its <mujoco model>)")
     d.add_argument("--out", metavar="DIR", help="output folder (default: generated/<model>/): a new or empty folder, or a derived "
                    "model's folder holding only what its manifest lists (replaced whole); anything else is refused, untouched")
-    d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the tip); "
-                   "it also picks the branch of a URDF tree when --tip is not given")
-    d.add_argument("--tip", metavar="LINK", help="URDF only: the chain runs from the root link to LINK (default: the contact link, "
+    d.add_argument("--contact-link", metavar="LINK", help="URDF or MJCF only: link (MJCF: body) carrying the contact point (default: the tip); "
+                   "it also picks the branch of a tree when --tip is not given")
+    d.add_argument("--tip", metavar="LINK", help="URDF or MJCF only: the chain runs from the root link (MJCF: the world) to LINK (default: the contact link, "
                    "or the only leaf); links off that path are lumped into the chain, moving ones locked at 0")
-    d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF only: contact point in that link's frame (default 0,0,0)")
-    d.add_argument("--base", choices=("fixed", "planar", "floating"), help="URDF only: the root link's joint to the world (default fixed): "
+    d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF or MJCF only: contact point in that link's (body's) frame (default 0,0,0)")
+    d.add_argument("--base", choices=("fixed", "planar", "floating"), help="URDF or MJCF only: the root link's joint to the world (default fixed; MJCF: a freejoint "
+                   "floating, --base fixed welds it): "
                    "planar moves it in the horizontal plane (x, y, yaw), floating frees it (x, y, z, then ZYX Euler angles yaw, pitch, "
                    "roll, singular at pitch = +-90 deg); the joints are named planar.x ... or floating.x ... floating.roll")
     d.add_argument("--max-joints", type=int, metavar="N", help=MAX_JOINTS_HELP)

@@ -89,3 +89,20 @@ class SpecModel:
         lin = oMi.rotation.T @ force
         ang = oMi.rotation.T @ (moment + np.cross(p - oMi.translation, force))
         return fr.parentJoint, pin.Force(lin, ang)
+
+
+def spec_data(spec) -> dict:
+    """The inline-link TOML data of a validated spec's chains (every number as the spec holds it), for :class:`SpecModel`.
+
+    A reader's spec (URDF, MJCF) is read back into Pinocchio this way from its numbers alone,
+    with no derivation: the reference for what the reader took from the file.
+    """
+    chains = []
+    for ch in spec.chains:
+        links = [{"name": lk.name, "joint": {"name": lk.joint.name, "type": lk.joint.type, "axis": list(lk.joint.axis),
+                                            "xyz": list(lk.joint.xyz), "rpy": list(lk.joint.rpy)},
+                  "mass": lk.mass, "com": list(lk.com), "inertia": [list(r) for r in lk.inertia]} for lk in ch.links]
+        chains.append({"name": ch.name, "base": {"xyz": list(ch.base_xyz), "rpy": list(ch.base_rpy)}, "link": links})
+    c = spec.contact
+    return {"name": spec.name, "gravity": list(spec.gravity), "chain": chains,
+            "contact": {"chain": c.chain, "link": c.link, "xyz": list(c.xyz), "rpy": list(c.rpy)}}
