@@ -60,7 +60,8 @@ from impulsekit.modeling.spec.types import (
     Mat3,
     Vec3,
 )
-from impulsekit.modeling.spec.urdf import chain_from_urdf, chains_from_urdf, robot_name
+from impulsekit.modeling.spec.urdf import chain_from_urdf, chains_from_urdf, robot_name, xacro_loader
+from impulsekit.modeling.spec.xacro_expand import is_xacro
 
 # ----------------------------------------------------------------------------- values
 
@@ -243,7 +244,7 @@ def _parse_frame(col: Collector, fld: str, t: Any) -> Frame | None:
 
 
 def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Vec3 | None = None, tip: str | None = None,
-              base: str | None = None) -> ArmSpec:
+              base: str | None = None, xacro_args: dict[str, str] | None = None, package_paths: dict[str, str] | None = None) -> ArmSpec:
     """Read and validate a spec file (``.toml``, or ``.urdf`` for one serial chain).
 
     For a URDF, the chain runs from the root link to ``tip`` (default ``contact_link``, or the
@@ -266,6 +267,10 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
         URDF only: the joint between the world and the root link (default fixed). ``planar``
         moves the root in the horizontal plane (x, y, yaw), ``floating`` frees it (x, y, z,
         then ZYX Euler angles yaw, pitch, roll; :mod:`~impulsekit.modeling.spec.bases`).
+    xacro_args : dict of str to str, optional
+        A ``.xacro`` file's arguments (``--xacro-arg name:=value``; :mod:`~impulsekit.modeling.spec.xacro_expand`).
+    package_paths : dict of str to str, optional
+        Package folders for a xacro's ``$(find pkg)`` (``--package-path pkg=DIR``), before ``ROS_PACKAGE_PATH``.
 
     Returns
     -------
@@ -287,6 +292,10 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
         raise SpecError([Problem(src, "--base", "one of " + ", ".join(BASE_TYPES), repr(base))])
     if path.suffix.lower() == ".urdf":
         return _urdf_spec(path, contact_link, contact_xyz, tip, base or "fixed")
+    if is_xacro(path):
+        return _urdf_spec(path, contact_link, contact_xyz, tip, base or "fixed", load=xacro_loader(xacro_args, package_paths))
+    if xacro_args or package_paths:
+        raise SpecError([Problem(src, "--xacro-arg", "a .xacro file (--xacro-arg and --package-path expand xacro)", path.name)])
     if path.suffix.lower() == ".xml":
         return mjcf_spec(path, contact_link, contact_xyz, tip, base)
     if base is not None:
@@ -312,16 +321,16 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     return parse_spec(data, src, base_dir=path.parent)
 
 
-def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, tip: str | None, base: str = "fixed") -> ArmSpec:
+def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, tip: str | None, base: str = "fixed", load=None) -> ArmSpec:
     """A one-chain spec named by :func:`urdf_model_name`, root to ``tip`` (default the contact link); the contact on ``contact_link`` (default the tip)."""
     col = Collector(str(path))
     chain = chain_from_urdf(col, "--tip" if tip else "--contact-link" if contact_link else "urdf", path, "arm", tip or contact_link,
-                            base=base, base_axis=(0.0, 0.0, 1.0))  # a URDF spec's gravity is -z: a planar base moves in xy
+                            base=base, base_axis=(0.0, 0.0, 1.0), load=load)  # a URDF spec's gravity is -z: a planar base moves in xy
     if contact_xyz is not None:
         check_bounded(col, "--contact-xyz", contact_xyz, *_BOUNDS["length"])
     col.raise_if_any()
     assert chain is not None
-    name = urdf_model_name(robot_name(path), path)
+    name = urdf_model_name(robot_name(path, load), path)
     contact = Frame("arm", contact_link or chain.links[-1].name, tuple(contact_xyz or (0.0, 0.0, 0.0)))  # type: ignore[arg-type]
     data = {"name": name, "gravity": [0, 0, -9.81]}
     return dataclasses.replace(_build(col, data, [chain], contact_frame=contact), reader=", ".join(dict.fromkeys(col.readers)))

@@ -248,7 +248,7 @@ def _segment_names(chain_name: str, segs: list, names: dict[str, str]) -> list[s
     return out
 
 
-def robot_name(path: Path) -> str | None:
+def robot_name(path: Path, load=None) -> str | None:
     """The ``name`` attribute of a readable URDF's ``<robot>`` element (None if it has none).
 
     Parameters
@@ -261,13 +261,44 @@ def robot_name(path: Path) -> str | None:
     str or None
         The robot's name.
     """
-    robot = _load_robot(Collector(str(path)), "urdf", path)
+    robot = (load or _load_robot)(Collector(str(path)), "urdf", path)
     name = getattr(robot, "name", None)
     return name if isinstance(name, str) else None
 
 
-def _load_robot(col: Collector, fld: str, path: Path):
-    """The parsed ``yourdfpy`` robot (no meshes), or None with a problem.
+def xacro_loader(args: dict[str, str] | None = None, package_paths: dict | None = None):
+    """A ``load`` for :func:`chain_from_urdf` that expands a ``.xacro`` file first (:mod:`~impulsekit.modeling.spec.xacro_expand`).
+
+    Parameters
+    ----------
+    args : dict of str to str, optional
+        The xacro arguments (``--xacro-arg name:=value``).
+    package_paths : dict of str to path, optional
+        Package folders for ``$(find pkg)``.
+
+    Returns
+    -------
+    callable
+        ``load(col, fld, path)`` -> the robot, or None with a problem.
+    """
+    from impulsekit.modeling.spec.xacro_expand import expand_xacro
+
+    def load(col: Collector, fld: str, path: Path):
+        text = expand_xacro(col, "xacro", path, args, package_paths)
+        if text is None:
+            return None
+        robot = _load_robot(col, fld, path, text)
+        if robot is not None:
+            from importlib.metadata import version
+
+            col.readers.insert(len(col.readers) - 1, f"xacro {version('xacro')}")
+        return robot
+
+    return load
+
+
+def _load_robot(col: Collector, fld: str, path: Path, text: bytes | None = None):
+    """The parsed ``yourdfpy`` robot (no meshes), or None with a problem (``text``: the URDF already read, e.g. expanded from xacro).
 
     The XML is parsed strictly here first: yourdfpy falls back to lxml's "recover" mode on
     any XML error, which turns a file cut short or a tag left open into a different robot.
@@ -279,15 +310,15 @@ def _load_robot(col: Collector, fld: str, path: Path):
     except ImportError:  # pragma: no cover - it is a dependency
         col.add(fld, "yourdfpy installed to read URDF", "not installed")
         return None
-    if path.is_dir():
+    if text is None and path.is_dir():
         col.add(fld, "a URDF file", f"{path} (a directory)")
         return None
-    if not path.is_file():
+    if text is None and not path.is_file():
         col.add(fld, "an existing URDF file", f"{path} (no such file)")
         return None
     where = "" if col.source == str(path) else f" ({path})"
     try:
-        data = path.read_bytes()
+        data = path.read_bytes() if text is None else text
     except OSError as exc:
         col.add_text(f"{fld}{where}", "a readable URDF file", exc.strerror or type(exc).__name__)
         return None

@@ -85,6 +85,17 @@ def _size(spec) -> str:
             "(stages: kinematics, dynamics, translation, functions, files)")
 
 
+def _pairs(values: list[str] | None, sep: str, option: str, form: str) -> dict[str, str]:
+    """``NAME:=VALUE`` (or ``PKG=DIR``) options as a dict; a malformed one is a usage error naming it."""
+    out: dict[str, str] = {}
+    for v in values or []:
+        name, found, value = v.partition(sep)
+        if not found or not name:
+            raise UsageError(f"{option}: expected {form}, got {v!r}")
+        out[name] = value
+    return out
+
+
 def cmd_derive(args) -> int:
     from impulsekit.modeling.derive import DEFAULT_MAX_JOINTS, derive
     from impulsekit.modeling.export import check_model_folder, omitted_functions
@@ -94,7 +105,10 @@ def cmd_derive(args) -> int:
     if args.max_joints is not None and args.max_joints < 0:
         raise UsageError(f"--max-joints: expected a joint count >= 0 (0: no limit), got {args.max_joints}")
     limit = DEFAULT_MAX_JOINTS if args.max_joints is None else (args.max_joints or None)
-    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip, base=args.base)
+    xacro_args = _pairs(args.xacro_arg, ":=", "--xacro-arg", "NAME:=VALUE")
+    package_paths = _pairs(args.package_path, "=", "--package-path", "PKG=DIR")
+    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip, base=args.base,
+                     xacro_args=xacro_args or None, package_paths=package_paths or None)
     if args.no_armature:
         from impulsekit.modeling.spec.armature import without_armature
 
@@ -118,7 +132,7 @@ def cmd_derive(args) -> int:
     chosen = spec if args.inertia_power is None else dataclasses.replace(spec, inertia_power=args.inertia_power)
     for name, why in omitted_functions(chosen).items():
         print(f"{spec.name}: {name} {why}", file=sys.stderr)
-    if Path(args.spec).suffix.lower() == ".urdf":
+    if Path(args.spec).suffix.lower() in (".urdf", ".xacro"):
         from impulsekit.modeling.spec.parse import URDF_NAME_RULE
 
         print(f"model name {spec.name}: {URDF_NAME_RULE}")
@@ -279,6 +293,12 @@ def register(sub) -> None:
                    "floating, --base fixed welds it): "
                    "planar moves it in the horizontal plane (x, y, yaw), floating frees it (x, y, z, then ZYX Euler angles yaw, pitch, "
                    "roll, singular at pitch = +-90 deg); the joints are named planar.x ... or floating.x ... floating.roll")
+    d.add_argument("--xacro-arg", action="append", metavar="NAME:=VALUE",
+                   help="a .xacro spec only: the value of its <xacro:arg name>, as xacro takes it (repeatable; the optional "
+                   "extra impulsekit[xacro])")
+    d.add_argument("--package-path", action="append", metavar="PKG=DIR",
+                   help="a .xacro spec only: $(find PKG) is DIR (repeatable); packages not given are looked up as "
+                   "<DIR>/<PKG> in each folder of ROS_PACKAGE_PATH")
     d.add_argument("--max-joints", type=int, metavar="N", help=MAX_JOINTS_HELP)
     d.add_argument("--inertia-power", action=argparse.BooleanOptionalAction, default=None,
                    help="build the inertia_power function (P*, n^3 entries) or not; replaces the spec's inertia_power key. "
