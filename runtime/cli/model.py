@@ -214,12 +214,28 @@ def _describe(path: Path) -> dict:
     except ImpulsekitError as exc:
         return {"error": "; ".join(exc.lines())}
     return {"joints": list(m.joints), "independent": list(m.independent), "closed": bool(m.closed), "planar": bool(m.planar),
-            "loops": bool(m.spec.get("closures")), "mimic": [e["joint"] for e in m.manifest.get("mimic", [])]}
+            "loops": bool(m.spec.get("closures")), "mimic": [e["joint"] for e in m.manifest.get("mimic", [])],
+            # which reader read the robot description (none recorded: a TOML spec of inline links), and what it left out
+            "reader": m.manifest.get("reader"), "skipped": list(m.manifest.get("skipped", [])),
+            "armature": any(m.manifest.get("armature", []))}
 
 
 def _summary(e: dict) -> str:
     if "error" in e:
         return f"cannot be loaded: {e['error']}"
+    return _kind(e) + _provenance(e)
+
+
+def _provenance(e: dict) -> str:
+    """``; read with ..., skipped ...`` for a model read from a robot description; empty for an inline TOML spec."""
+    out = f"; read with {e['reader']}" if e.get("reader") else ""
+    out += "; armature in I*" if e.get("armature") else ""
+    if e.get("skipped"):
+        out += f"; skipped {'; '.join(e['skipped'])}"
+    return out
+
+
+def _kind(e: dict) -> str:
     kind = "planar" if e["planar"] else "spatial"
     if e["closed"]:
         mimic = f", mimic {', '.join(e['mimic'])}" if e.get("mimic") else ""

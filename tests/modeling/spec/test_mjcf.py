@@ -196,3 +196,27 @@ def test_a_linear_joint_equality_is_a_mimic_and_a_freejoint_a_floating_base(tmp_
     welded = load_spec(free, contact_link="hand", base="fixed")
     assert welded.joints == ("arm/shoulder", "arm/elbow", "arm/wrist")
     assert any("freejoint 'float' welded to the world (--base fixed)" in n for n in welded.notes)
+
+
+def test_models_says_which_reader_read_the_model_and_what_it_skipped(panda, monkeypatch, capsys):
+    """impulsekit models (text and --json, valid against its schema) names the reader, the armature and what was skipped."""
+    import json
+
+    import jsonschema
+
+    from tests.support.schemas import command_schema, schema_registry
+
+    model, _ = panda
+    monkeypatch.setenv("IMPULSEKIT_PATH", str(model.path.parent))
+    capsys.readouterr()
+    assert main(["models", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    jsonschema.Draft202012Validator(command_schema("models"), registry=schema_registry()).validate(doc)
+    entry = next(e for e in doc["models"] if e["name"] == model.path.name)
+    assert entry["reader"].startswith("mjcf (mujoco 3.") and entry["armature"] is True
+    assert any("mesh geom" in s for s in entry["skipped"])
+    bundled = next(e for e in doc["models"] if e["name"] == "human_arm" and e["wins"])
+    assert bundled["reader"] is None and bundled["skipped"] == [] and bundled["armature"] is False
+    assert main(["models"]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith(f"{model.path.name} "))
+    assert "; read with mjcf (mujoco 3." in line and "; armature in I*" in line and "; skipped 71 mesh geom(s)" in line
