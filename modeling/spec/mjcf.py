@@ -407,8 +407,22 @@ def mjcf_chains(col: Collector, fld: str, path: Path, chain_name: str, tips: lis
 
     Parameters
     ----------
-    col, fld, path, chain_name, tips, names, lock, frame_links :
-        As for :func:`~impulsekit.modeling.spec.urdf.chains_from_urdf` (``path`` the MJCF file).
+    col : Collector
+        Gathers the problems and notes.
+    fld : str
+        The field naming the file in messages.
+    path : pathlib.Path
+        The MJCF file.
+    chain_name : str
+        The trunk chain's name.
+    tips : list of str
+        Bodies the chains must reach.
+    names : dict of str to str or None
+        A branch name for a tip.
+    lock : dict of str to float or None
+        Postures of the joints off the chains (default 0, MuJoCo's qpos0 for a joint without ``ref``).
+    frame_links : sequence of str
+        Bodies the spec's frames name on this chain.
     base : {"fixed", "planar", "floating"}
         The joint between the world and the world's body that carries the chain.
     base_axis : Vec3

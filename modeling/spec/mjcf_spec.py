@@ -10,7 +10,6 @@ equalities as closures and a ``freejoint`` base floating unless ``--base fixed``
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 from impulsekit.core.errors import Problem, SpecError
@@ -30,8 +29,26 @@ def mjcf_chain_tables(col: Collector, fld: str, path: Path, chain_name: str, tip
 
     Parameters
     ----------
-    col, fld, path, chain_name, tips, names, lock, frames, base, base_axis :
-        As for :func:`~impulsekit.modeling.spec.mjcf.mjcf_chains`.
+    col : Collector
+        Gathers the problems, notes, readers and skipped items.
+    fld : str
+        The field (``chain[i].mjcf``).
+    path : pathlib.Path
+        The MJCF file.
+    chain_name : str
+        The chain's name.
+    tips : list of str
+        Bodies the chains must reach.
+    names : dict of str to str or None
+        A branch name for a tip.
+    lock : dict of str to float or None
+        Postures of the joints off the chains.
+    frames : sequence of str
+        Bodies the spec's frames name on this chain.
+    base : str
+        The chain table's base type.
+    base_axis : Vec3
+        A planar base's plane normal.
 
     Returns
     -------
@@ -47,8 +64,9 @@ def mjcf_chain_tables(col: Collector, fld: str, path: Path, chain_name: str, tip
     return chs
 
 
-def mjcf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, tip: str | None, base: str | None):
-    """The spec of an MJCF file alone: one chain ``arm`` from the world body to the contact body.
+def mjcf_spec_data(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, tip: str | None, base: str | None
+                   ) -> tuple[dict, str, tuple[str, ...]]:
+    """The TOML data of an MJCF file alone: one chain ``arm`` from the world body to the contact body.
 
     Parameters
     ----------
@@ -66,16 +84,18 @@ def mjcf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, ti
 
     Returns
     -------
-    ArmSpec
-        The validated spec.
+    data : dict
+        The spec as parsed TOML (without ``name``) for :func:`~impulsekit.modeling.spec.parse.parse_spec`.
+    model_name : str
+        ``<mujoco model>`` (the file's stem when it has none).
+    notes : tuple of str
+        What reading did beyond the chain's own notes (loops left locked).
 
     Raises
     ------
     SpecError
         The file cannot be read or compiled, or names no such body.
     """
-    from impulsekit.modeling.spec.parse import parse_spec, urdf_model_name
-
     src = str(path)
     col = Collector(src)
     end = tip or contact_link
@@ -106,8 +126,7 @@ def mjcf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, ti
         else:
             col.note(f"{c['type']} closure between bodies {c['a']['link']!r} and {c['b']['link']!r} (both off the chain): "
                      "locked at qpos0 with them, where it holds")
-    data = {"name": urdf_model_name(mj.model_name, path), "gravity": list(mj.gravity), "chain": [chain],
+    data = {"gravity": list(mj.gravity), "chain": [chain],
             "contact": {"chain": "arm", "link": contact_link or end, "xyz": list(contact_xyz or (0.0, 0.0, 0.0))},
             **({"closure": closures} if closures else {})}
-    spec = parse_spec(data, src, base_dir=path.parent)
-    return dataclasses.replace(spec, notes=spec.notes + tuple(col.notes)) if col.notes else spec
+    return data, mj.model_name, tuple(col.notes)

@@ -43,7 +43,7 @@ from impulsekit.modeling.spec.checks import (
     is_number,
 )
 from impulsekit.modeling.spec.mimic import parse_mimic, resolve_mimics
-from impulsekit.modeling.spec.mjcf_spec import mjcf_chain_tables, mjcf_spec
+from impulsekit.modeling.spec.mjcf_spec import mjcf_chain_tables, mjcf_spec_data
 from impulsekit.modeling.spec.tree import check_tree, frame_links, parse_base_link, parse_tips, resolve_split
 from impulsekit.modeling.spec.types import (
     INERTIA_POWER_MAX_JOINTS,
@@ -297,7 +297,9 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     if xacro_args or package_paths:
         raise SpecError([Problem(src, "--xacro-arg", "a .xacro file (--xacro-arg and --package-path expand xacro)", path.name)])
     if path.suffix.lower() == ".xml":
-        return mjcf_spec(path, contact_link, contact_xyz, tip, base)
+        data, model, notes = mjcf_spec_data(path, contact_link, contact_xyz, tip, base)
+        spec = parse_spec(dict(data, name=urdf_model_name(model, path)), src, base_dir=path.parent)
+        return dataclasses.replace(spec, notes=spec.notes + notes) if notes else spec
     if base is not None:
         raise SpecError([Problem(src, "base", "base = { type = \"...\" } in the [[chain]] table of the TOML spec (--base is for URDF specs)", "a command-line base")])
     if contact_link is not None or contact_xyz is not None:

@@ -255,6 +255,8 @@ def robot_name(path: Path, load=None) -> str | None:
     ----------
     path : pathlib.Path
         The URDF file.
+    load : callable, optional
+        Reads the robot (as for :func:`chain_from_urdf`; default the URDF file itself).
 
     Returns
     -------
