@@ -220,3 +220,21 @@ def test_models_says_which_reader_read_the_model_and_what_it_skipped(panda, monk
     assert main(["models"]) == 0
     line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith(f"{model.path.name} "))
     assert "; read with mjcf (mujoco 3." in line and "; armature in I*" in line and "; skipped 71 mesh geom(s)" in line
+
+
+def test_a_toml_chain_reads_mjcf_as_a_urdf_chain_with_its_keys(tmp_path):
+    """[[chain]] mjcf = ... takes tip, limits and armature as a URDF chain does; the chain equals the MJCF file given alone."""
+    xml = MJCF / "universal_robots_ur5e" / "ur5e.xml"
+    alone = load_spec(xml, contact_link="wrist_3_link", contact_xyz=(0.0, 0.1, 0.0))
+    toml = tmp_path / "ur.toml"
+    toml.write_text(f'name = "ur"\n[[chain]]\nname = "arm"\nmjcf = "{xml}"\ntip = "wrist_3_link"\n'
+                    'limits = { elbow_joint = [-1.0, 1.0] }\narmature = { wrist_3_joint = 0.5 }\n'
+                    '[contact]\nchain = "arm"\nlink = "wrist_3_link"\nxyz = [0.0, 0.1, 0.0]\n')
+    spec = load_spec(toml)
+    assert spec.joints == alone.joints and spec.reader == alone.reader and spec.skipped == alone.skipped
+    assert spec.armatures == alone.armatures[:-1] + (0.5,)
+    assert spec.limits[2] == (-1.0, 1.0) and spec.limits[1] == alone.limits[1]
+    assert [lk.inertia for lk in spec.chains[0].links] == [lk.inertia for lk in alone.chains[0].links]
+    toml.write_text(toml.read_text().replace('mjcf = "', 'urdf = "x.urdf"\nmjcf = "'))
+    with pytest.raises(SpecError, match=r"chain\[0\]: expected exactly one of urdf = \"file\", mjcf = \"file\" or \[\[chain.link\]\] tables, got 'urdf and mjcf'"):
+        load_spec(toml)
