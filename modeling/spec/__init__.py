@@ -14,7 +14,11 @@ This facade re-exports the public names of its modules:
 * :mod:`~impulsekit.modeling.spec.tree`: chains based on a link of another chain (trees);
 * :mod:`~impulsekit.modeling.spec.bases`: moving bases, the planar and floating joint types
   expanded into prismatic and revolute components;
-* :mod:`~impulsekit.modeling.spec.mimic`: mimic joints, read and checked across chains.
+* :mod:`~impulsekit.modeling.spec.mimic`: mimic joints, read and checked across chains;
+* :mod:`~impulsekit.modeling.spec.mjcf` and :mod:`~impulsekit.modeling.spec.mjcf_spec`: MJCF read
+  with MuJoCo's compiler, as chains (what each MJCF feature becomes) and as a spec;
+* :mod:`~impulsekit.modeling.spec.xacro_expand`: a ``.xacro`` file expanded to URDF;
+* :mod:`~impulsekit.modeling.spec.armature`: joint armature (reflected rotor inertia).
 """
 
 from impulsekit.core.angles import rpy_matrix  # re-exported: the spec's rotations (core, shared with the viewer)
