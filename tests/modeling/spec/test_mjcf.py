@@ -238,3 +238,29 @@ def test_a_toml_chain_reads_mjcf_as_a_urdf_chain_with_its_keys(tmp_path):
     toml.write_text(toml.read_text().replace('mjcf = "', 'urdf = "x.urdf"\nmjcf = "'))
     with pytest.raises(SpecError, match=r"chain\[0\]: expected exactly one of urdf = \"file\", mjcf = \"file\" or \[\[chain.link\]\] tables, got 'urdf and mjcf'"):
         load_spec(toml)
+
+
+def test_a_weld_is_a_weld_closure_whose_residual_is_mujocos(tmp_path):
+    """At postures off the assembly, the spec closure's frames differ as MuJoCo's weld residual says (position, and sin(angle/2))."""
+    import mujoco
+
+    from impulsekit.core.angles import rpy_matrix
+
+    xml = MJCF / "own" / "weld.xml"
+    spec = load_spec(xml, contact_link="w2", contact_xyz=(0.1, 0.0, 0.0))
+    (cl,) = spec.closures
+    assert cl.type == "weld" and (cl.a.link, cl.b.link) == ("w2", "v1")
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    d = mujoco.MjData(m)
+    for q in ([0.3, -0.2, 0.5], [1.0, 0.4, -0.7]):
+        d.qpos[:] = q
+        mujoco.mj_forward(m, d)
+        poses = []
+        for fr in (cl.a, cl.b):
+            b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, fr.link)
+            R = d.xmat[b].reshape(3, 3)
+            poses.append((d.xpos[b] + R @ np.array(fr.xyz), R @ np.array(rpy_matrix(fr.rpy))))
+        (pa, Ra), (pb, Rb) = poses
+        angle = np.arccos(np.clip((np.trace(Ra.T @ Rb) - 1) / 2, -1, 1))
+        assert np.linalg.norm(pa - pb) == pytest.approx(np.linalg.norm(d.efc_pos[:3]), rel=1e-12)
+        assert np.sin(angle / 2) == pytest.approx(np.linalg.norm(d.efc_pos[3:6]), rel=1e-9)
