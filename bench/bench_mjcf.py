@@ -5,7 +5,7 @@ within the joint ranges (joints off the chain at qpos0) of I* (armature included
 point's Jacobian, the gravity load and the effective mass along a random direction, against
 MuJoCo's mj_fullM / mj_jac / qfrc_bias and against Pinocchio's buildModelFromMJCF.
 
-    .venv/bin/python bench/mjcf_arms.py [--postures N]
+    .venv/bin/python bench/bench_mjcf.py [--postures N]
 """
 
 from __future__ import annotations
