@@ -245,12 +245,14 @@ def _parse_frame(col: Collector, fld: str, t: Any) -> Frame | None:
 
 def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Vec3 | None = None, tip: str | None = None,
               base: str | None = None, xacro_args: dict[str, str] | None = None, package_paths: dict[str, str] | None = None) -> ArmSpec:
-    """Read and validate a spec file (``.toml``, or ``.urdf`` for one serial chain).
+    """Read and validate a spec file (``.toml``; ``.urdf`` or ``.xacro`` for one serial chain; ``.xml``: MJCF).
 
     For a URDF, the chain runs from the root link to ``tip`` (default ``contact_link``, or the
     only leaf of a serial URDF); the contact point is ``contact_xyz`` (default the origin) in
     the frame of ``contact_link`` (default the tip). What hangs off that path is lumped into
-    the chain's links (``ArmSpec.notes`` says what).
+    the chain's links (``ArmSpec.notes`` says what). A ``.xacro`` file is expanded to URDF first
+    (:mod:`~impulsekit.modeling.spec.xacro_expand`); an MJCF file runs from the world body to the
+    contact body (:mod:`~impulsekit.modeling.spec.mjcf_spec`).
 
     Parameters
     ----------
