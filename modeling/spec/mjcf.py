@@ -170,11 +170,11 @@ def read_mjcf(col: Collector, fld: str, path: Path, base: str = "fixed", tip: st
     fld : str
         The field naming the file in messages.
     path : pathlib.Path
-        The MJCF file (a robot, or a scene that ``<include>``s it).
+        The MJCF file (a robot, or a scene that includes it with ``<include>``).
     base : {"auto", "fixed", "planar", "floating"}, optional
         The joint between the world and the body of the world carrying ``tip``: ``auto`` as
         the file says (a ``freejoint`` floating, else fixed); ``fixed`` welds a freejoint;
-        ``planar``/``floating`` move a body of the world that has no joint.
+        ``planar`` or ``floating`` moves a body of the world that has no joint.
     tip : str, optional
         The body the chain runs to (picks the world's body a moving base applies to).
 
