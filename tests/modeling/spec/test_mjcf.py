@@ -66,28 +66,32 @@ def test_the_spec_read_from_mjcf_is_the_model_mujoco_compiles(rel, body, xyz):
 
 
 @pytest.fixture(scope="module")
-def panda(tmp_path_factory):
-    """The panda derived from its scene (an <include>) as a new user would: the CLI with --contact-link and --contact-xyz."""
-    out = tmp_path_factory.mktemp("mjcf") / "panda"
+def so_arm(tmp_path_factory):
+    """The SO-ARM100 (the smallest Menagerie arm here, 5 joints) derived as a new user would: the CLI with --contact-link and --contact-xyz."""
+    out = tmp_path_factory.mktemp("mjcf") / "so_arm100"
     import contextlib
     import io
 
     err, std = io.StringIO(), io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
-        assert main(["derive", str(MJCF / "franka_emika_panda" / "scene.xml"), "--contact-link", "hand", "--contact-xyz", "0,0,0.1",
+        assert main(["derive", str(MJCF / "trs_so_arm100" / "so_arm100.xml"), "--contact-link", "Fixed_Jaw", "--contact-xyz", "0,-0.05,0",
                      "--out", str(out), "--quiet"]) == 0
     return ik.load(out), std.getvalue() + err.getvalue()
 
 
-def test_derived_panda_agrees_with_mujoco_and_pinocchio(panda):
-    """I* (armature included), G, gravity and the impulse of the derived panda against mj_fullM, mj_jac, qfrc_bias and Pinocchio."""
-    model, _ = panda
+SO_ARM_CONTACT = ("Fixed_Jaw", (0.0, -0.05, 0.0))
+
+
+def test_derived_arm_agrees_with_mujoco_and_pinocchio(so_arm):
+    """I* (armature included), G, gravity and the impulse of a derived Menagerie arm against mj_fullM, mj_jac, qfrc_bias and Pinocchio."""
+    model, _ = so_arm
     names = [j.split("/", 1)[1] for j in model.joints]
-    xml, xyz = MJCF / "franka_emika_panda" / "panda.xml", (0.0, 0.0, 0.1)
-    mj, pn = MujocoArm(MJCF / "franka_emika_panda" / "scene.xml", names), PinocchioArm(xml, names)
+    xml = MJCF / "trs_so_arm100" / "so_arm100.xml"
+    body, xyz = SO_ARM_CONTACT
+    mj, pn = MujocoArm(xml, names), PinocchioArm(xml, names)
     rng = np.random.default_rng(7)
     for q in _postures(model.limits, 3, seed=28):
-        want = mj.at(q, "hand", xyz)
+        want = mj.at(q, body, xyz)
         for name in ("inertia", "contact_jacobian", "gravity"):
             _close(getattr(model, name)(q), want[name], name)
         n = rng.normal(size=3)
@@ -95,22 +99,26 @@ def test_derived_panda_agrees_with_mujoco_and_pinocchio(panda):
         J, M = want["contact_jacobian"], want["inertia"]
         impulse = 0.6 / (n @ J @ np.linalg.solve(M, J.T) @ n + 1 / 0.7)  # eq. (19), e = 0
         assert model.impulse(q, n, speed=0.6, workpiece_mass=0.7) == pytest.approx(impulse, rel=1e-10)
-        other = pn.at(q, "hand", xyz)  # Pinocchio rounds the file's unnormalised quaternions to about 1e-8
+        other = pn.at(q, body, xyz)
         for name in ("inertia", "contact_jacobian", "gravity"):
-            _close(getattr(model, name)(q), other[name], f"pinocchio {name}", tol=1e-7)
+            _close(getattr(model, name)(q), other[name], f"pinocchio {name}")
 
 
-def test_derive_reports_the_reader_armature_and_what_was_skipped(panda):
-    model, out = panda
+def test_derive_reports_the_reader_armature_and_what_was_skipped(so_arm):
+    model, out = so_arm
     m = model.manifest
     assert m["reader"].startswith("mjcf (mujoco 3.")
-    assert m["armature"] == [0.1] * 7 and m["damping"] == [1.0] * 7
-    assert m["efforts"] == [87.0] * 4 + [12.0] * 3  # the actuators' forcerange (gear 1)
-    assert any("mesh geom" in s for s in m["skipped"]) and any("actuator8" in s for s in m["skipped"])
-    assert "panda_scene: read with mjcf (mujoco 3." in out
-    assert "panda_scene: skipped: " in out and "texture" in out
-    assert "model name panda_scene: the MJCF's <mujoco model>" in out
-    assert "lumped 2 attached links" in out  # the fingers, locked at qpos0
+    assert m["armature"] == [0.1] * 5 and "damping" not in m
+    assert m["efforts"] == [3.5] * 5  # the position actuators' forcerange (gear 1)
+    assert any("mesh geom" in s for s in m["skipped"])
+    assert "so_arm100: read with mjcf (mujoco 3." in out and "so_arm100: skipped: 23 mesh geom(s)" in out
+    assert "model name so_arm100: the MJCF's <mujoco model>" in out
+    assert "lumped 1 attached link" in out  # the moving jaw, locked at qpos0
+    # the panda's scene (an <include>): damping, efforts and what is skipped, from the spec
+    panda = load_spec(MJCF / "franka_emika_panda" / "scene.xml", contact_link="hand")
+    assert panda.name == "panda_scene" and panda.armatures == (0.1,) * 7
+    assert [j.damping for j in panda.joint_specs] == [1.0] * 7 and panda.efforts == (87.0,) * 4 + (12.0,) * 3
+    assert any("actuator8" in s for s in panda.skipped) and any("texture" in s for s in panda.skipped)
 
 
 @pytest.fixture(scope="module")
@@ -198,7 +206,7 @@ def test_a_linear_joint_equality_is_a_mimic_and_a_freejoint_a_floating_base(tmp_
     assert any("freejoint 'float' welded to the world (--base fixed)" in n for n in welded.notes)
 
 
-def test_models_says_which_reader_read_the_model_and_what_it_skipped(panda, monkeypatch, capsys):
+def test_models_says_which_reader_read_the_model_and_what_it_skipped(so_arm, monkeypatch, capsys):
     """impulsekit models (text and --json, valid against its schema) names the reader, the armature and what was skipped."""
     import json
 
@@ -206,7 +214,7 @@ def test_models_says_which_reader_read_the_model_and_what_it_skipped(panda, monk
 
     from tests.support.schemas import command_schema, schema_registry
 
-    model, _ = panda
+    model, _ = so_arm
     monkeypatch.setenv("IMPULSEKIT_PATH", str(model.path.parent))
     capsys.readouterr()
     assert main(["models", "--json"]) == 0
@@ -219,7 +227,7 @@ def test_models_says_which_reader_read_the_model_and_what_it_skipped(panda, monk
     assert bundled["reader"] is None and bundled["skipped"] == [] and bundled["armature"] is False
     assert main(["models"]) == 0
     line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith(f"{model.path.name} "))
-    assert "; read with mjcf (mujoco 3." in line and "; armature in I*" in line and "; skipped 71 mesh geom(s)" in line
+    assert "; read with mjcf (mujoco 3." in line and "; armature in I*" in line and "; skipped 23 mesh geom(s)" in line
 
 
 def test_a_toml_chain_reads_mjcf_as_a_urdf_chain_with_its_keys(tmp_path):
