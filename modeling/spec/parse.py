@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from impulsekit.core.errors import Problem, SpecError
+from impulsekit.modeling.spec.armature import ARMATURE_KEYS, chain_armature, check_armature_switch, parse_armature, without_armature
 from impulsekit.modeling.spec.bases import (
     BASE_TYPES,
     COMPOSITE_TYPES,
@@ -42,6 +43,7 @@ from impulsekit.modeling.spec.checks import (
     is_number,
 )
 from impulsekit.modeling.spec.mimic import parse_mimic, resolve_mimics
+from impulsekit.modeling.spec.mjcf_spec import mjcf_chain_tables, mjcf_spec_data
 from impulsekit.modeling.spec.tree import check_tree, frame_links, parse_base_link, parse_tips, resolve_split
 from impulsekit.modeling.spec.types import (
     INERTIA_POWER_MAX_JOINTS,
@@ -58,7 +60,8 @@ from impulsekit.modeling.spec.types import (
     Mat3,
     Vec3,
 )
-from impulsekit.modeling.spec.urdf import chain_from_urdf, chains_from_urdf, robot_name
+from impulsekit.modeling.spec.urdf import chain_from_urdf, chains_from_urdf, robot_name, xacro_loader
+from impulsekit.modeling.spec.xacro_expand import is_xacro
 
 # ----------------------------------------------------------------------------- values
 
@@ -126,10 +129,10 @@ def _inertia(col: Collector, fld: str, x: Any, planar: bool = False) -> Mat3 | N
 
 # ----------------------------------------------------------------------------- tables
 
-_TOP_KEYS = {"name", "planar", "gravity", "independent", "inertia_power", "chain", "closure", "contact", "description"}
-_CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "tips", "limits", "lock"}
+_TOP_KEYS = {"name", "planar", "gravity", "independent", "inertia_power", "chain", "closure", "contact", "description", "armature"}
+_CHAIN_KEYS = {"name", "urdf", "mjcf", "base", "link", "tip", "tips", "limits", "lock", "armature"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
-_JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity", "mimic"}
+_JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity", "mimic", *ARMATURE_KEYS}
 _FRAME_KEYS = {"chain", "link", "xyz", "rpy"}
 _CLOSURE_KEYS = {"type", "a", "b", "rpy"}
 
@@ -177,11 +180,14 @@ def _parse_joint(col: Collector, fld: str, t: Any, link_name: str) -> Joint | No
     effort = _positive_limit(col, f"{fld}.effort", t.get("effort"), "a positive effort limit, N m (revolute) or N (prismatic)")
     velocity = _positive_limit(col, f"{fld}.velocity", t.get("velocity"), "a positive velocity limit, rad/s (revolute) or m/s (prismatic)")
     mimic = parse_mimic(col, f"{fld}.mimic", t["mimic"]) if "mimic" in t else None
+    armature = parse_armature(col, fld, t)
     if not ok or axis is None or xyz is None or rpy is None or effort is None or velocity is None or ("mimic" in t and mimic is None):
+        return None
+    if armature is None:
         return None
     if jtype == "fixed":
         axis = (0.0, 0.0, 1.0)
-    return Joint(name, jtype, unit(axis), xyz, rpy, lower, upper, effort, velocity, mimic)  # type: ignore[arg-type]
+    return Joint(name, jtype, unit(axis), xyz, rpy, lower, upper, effort, velocity, mimic, armature)  # type: ignore[arg-type]
 
 
 def _positive_limit(col: Collector, fld: str, x: Any, expected: str) -> float | None:
@@ -238,13 +244,15 @@ def _parse_frame(col: Collector, fld: str, t: Any) -> Frame | None:
 
 
 def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Vec3 | None = None, tip: str | None = None,
-              base: str | None = None) -> ArmSpec:
-    """Read and validate a spec file (``.toml``, or ``.urdf`` for one serial chain).
+              base: str | None = None, xacro_args: dict[str, str] | None = None, package_paths: dict[str, str] | None = None) -> ArmSpec:
+    """Read and validate a spec file (``.toml``; ``.urdf`` or ``.xacro`` for one serial chain; ``.xml``: MJCF).
 
     For a URDF, the chain runs from the root link to ``tip`` (default ``contact_link``, or the
     only leaf of a serial URDF); the contact point is ``contact_xyz`` (default the origin) in
     the frame of ``contact_link`` (default the tip). What hangs off that path is lumped into
-    the chain's links (``ArmSpec.notes`` says what).
+    the chain's links (``ArmSpec.notes`` says what). A ``.xacro`` file is expanded to URDF first
+    (:mod:`~impulsekit.modeling.spec.xacro_expand`); an MJCF file runs from the world body to the
+    contact body (:mod:`~impulsekit.modeling.spec.mjcf_spec`).
 
     Parameters
     ----------
@@ -261,6 +269,10 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
         URDF only: the joint between the world and the root link (default fixed). ``planar``
         moves the root in the horizontal plane (x, y, yaw), ``floating`` frees it (x, y, z,
         then ZYX Euler angles yaw, pitch, roll; :mod:`~impulsekit.modeling.spec.bases`).
+    xacro_args : dict of str to str, optional
+        A ``.xacro`` file's arguments (``--xacro-arg name:=value``; :mod:`~impulsekit.modeling.spec.xacro_expand`).
+    package_paths : dict of str to str, optional
+        Package folders for a xacro's ``$(find pkg)`` (``--package-path pkg=DIR``), before ``ROS_PACKAGE_PATH``.
 
     Returns
     -------
@@ -282,10 +294,18 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
         raise SpecError([Problem(src, "--base", "one of " + ", ".join(BASE_TYPES), repr(base))])
     if path.suffix.lower() == ".urdf":
         return _urdf_spec(path, contact_link, contact_xyz, tip, base or "fixed")
+    if is_xacro(path):
+        return _urdf_spec(path, contact_link, contact_xyz, tip, base or "fixed", load=xacro_loader(xacro_args, package_paths))
+    if xacro_args or package_paths:
+        raise SpecError([Problem(src, "--xacro-arg", "a .xacro file (--xacro-arg and --package-path expand xacro)", path.name)])
+    if path.suffix.lower() == ".xml":
+        data, model, notes = mjcf_spec_data(path, contact_link, contact_xyz, tip, base)
+        spec = parse_spec(dict(data, name=urdf_model_name(model, path)), src, base_dir=path.parent)
+        return dataclasses.replace(spec, notes=spec.notes + notes) if notes else spec
     if base is not None:
         raise SpecError([Problem(src, "base", "base = { type = \"...\" } in the [[chain]] table of the TOML spec (--base is for URDF specs)", "a command-line base")])
     if contact_link is not None or contact_xyz is not None:
-        raise SpecError([Problem(src, "contact", "the [contact] table of the TOML spec (--contact-* is for URDF specs)", "a command-line contact")])
+        raise SpecError([Problem(src, "contact", "the [contact] table of the TOML spec (--contact-* is for URDF and MJCF specs)", "a command-line contact")])
     if tip is not None:
         raise SpecError([Problem(src, "tip", "tip = \"link\" in the [[chain]] table of the TOML spec (--tip is for URDF specs)", "a command-line tip")])
     try:
@@ -305,19 +325,19 @@ def load_spec(path: str | Path, contact_link: str | None = None, contact_xyz: Ve
     return parse_spec(data, src, base_dir=path.parent)
 
 
-def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, tip: str | None, base: str = "fixed") -> ArmSpec:
+def _urdf_spec(path: Path, contact_link: str | None, contact_xyz: Vec3 | None, tip: str | None, base: str = "fixed", load=None) -> ArmSpec:
     """A one-chain spec named by :func:`urdf_model_name`, root to ``tip`` (default the contact link); the contact on ``contact_link`` (default the tip)."""
     col = Collector(str(path))
     chain = chain_from_urdf(col, "--tip" if tip else "--contact-link" if contact_link else "urdf", path, "arm", tip or contact_link,
-                            base=base, base_axis=(0.0, 0.0, 1.0))  # a URDF spec's gravity is -z: a planar base moves in xy
+                            base=base, base_axis=(0.0, 0.0, 1.0), load=load)  # a URDF spec's gravity is -z: a planar base moves in xy
     if contact_xyz is not None:
         check_bounded(col, "--contact-xyz", contact_xyz, *_BOUNDS["length"])
     col.raise_if_any()
     assert chain is not None
-    name = urdf_model_name(robot_name(path), path)
+    name = urdf_model_name(robot_name(path, load), path)
     contact = Frame("arm", contact_link or chain.links[-1].name, tuple(contact_xyz or (0.0, 0.0, 0.0)))  # type: ignore[arg-type]
     data = {"name": name, "gravity": [0, 0, -9.81]}
-    return _build(col, data, [chain], contact_frame=contact)
+    return dataclasses.replace(_build(col, data, [chain], contact_frame=contact), reader=", ".join(dict.fromkeys(col.readers)))
 
 
 URDF_NAME_RULE = ("the URDF's <robot name>, lower-cased, every run of characters other than a-z, 0-9 and _ "
@@ -395,6 +415,8 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
             continue
         seen_chains.add(cname)
         chs = _parse_chain(col, fld, ct, cname, data.get("planar") is True, base_dir, frame_links(data, cname), data.get("gravity"))
+        if chs is not None and "armature" in ct:
+            chs = chain_armature(col, f"{fld}.armature", chs, ct["armature"])
         if chs is None:
             broken.add(cname)
             broken_links[cname] = _link_names(ct)
@@ -420,7 +442,10 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
         names = broken_links.get(fr.chain) if fr is not None else None
         if names and fr.link not in names:
             col.add(f"{ffld}.link", f"a link of chain {fr.chain!r}: " + ", ".join(names), fr.link)
-    return _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken, fields=fields)
+    keep_armature = check_armature_switch(col, data)
+    spec = _build(col, data, chains, contact_frame=contact, closures=closures, broken=broken, fields=fields)
+    spec = dataclasses.replace(spec, reader=", ".join(dict.fromkeys(col.readers)), skipped=tuple(col.skipped))
+    return spec if keep_armature else without_armature(spec)
 
 
 def _link_names(ct: dict) -> list[str]:
@@ -449,14 +474,17 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
     if on[0] and btype not in (None, "fixed"):
         col.add(f"{fld}.base.type", "fixed for a chain based on another chain's link (a moving base belongs to the root chain)", btype)
         btype = None
-    has_urdf, has_links = "urdf" in ct, "link" in ct
-    if has_urdf == has_links:
-        col.add(fld, "exactly one of urdf = \"file\" or [[chain.link]] tables", "both" if has_urdf else "neither")
+    given = [k for k in ("urdf", "mjcf", "link") if k in ct]
+    if len(given) != 1:
+        col.add(fld, "exactly one of urdf = \"file\", mjcf = \"file\" or [[chain.link]] tables",
+                " and ".join(given) if given else "none of them")
         return None
+    key = given[0]
+    has_urdf = key != "link"
     if has_urdf:
-        upath = ct["urdf"]
+        upath = ct[key]
         if not isinstance(upath, str):
-            col.add(f"{fld}.urdf", "a file path", upath)
+            col.add(f"{fld}.{key}", "a file path", upath)
             return None
         full = (base_dir or Path(".")) / upath
         tip = ct.get("tip")
@@ -468,8 +496,11 @@ def _parse_chain(col: Collector, fld: str, ct: dict, cname: str, planar: bool, b
         if lock is None or tips is None:
             return None
         names = tips if isinstance(tips, dict) else {}
-        chs = chains_from_urdf(col, f"{fld}.urdf", full, cname, ([tip] if tip else []) + list(names.values() if names else tips), names, lock, frames,
-                               btype or "fixed", baxis)
+        wanted = ([tip] if tip else []) + list(names.values() if names else tips)
+        if key == "mjcf":
+            chs = mjcf_chain_tables(col, f"{fld}.mjcf", full, cname, wanted, names, lock, frames, btype or "fixed", baxis)
+        else:
+            chs = chains_from_urdf(col, f"{fld}.urdf", full, cname, wanted, names, lock, frames, btype or "fixed", baxis)
         if chs is None or bxyz is None or brpy is None:
             return None
         # the chains on the URDF's root get the table's base; branches sit on them

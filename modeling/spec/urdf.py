@@ -53,7 +53,7 @@ def _clean(v: float) -> float:
 
 def chain_from_urdf(
     col: Collector, fld: str, path: Path, chain_name: str, tip: str | None, lock: dict[str, float] | None = None,
-    base: str = "fixed", base_axis: Vec3 = (0.0, 0.0, 1.0),
+    base: str = "fixed", base_axis: Vec3 = (0.0, 0.0, 1.0), load=None,
 ) -> Chain | None:
     """Convert the path root -> tip of a URDF tree (tip: the only leaf if not given) to a :class:`Chain`.
 
@@ -82,13 +82,17 @@ def chain_from_urdf(
         after the type (``floating.x`` ... ``floating.roll``; ``planar.x``, ``planar.y``, ``planar.yaw``).
     base_axis : Vec3, optional
         The normal of a planar base's plane, in the base frame.
+    load : callable, optional
+        ``load(col, fld, path)`` -> the robot in yourdfpy's classes, or None with a problem
+        (default: the URDF file read by yourdfpy; :mod:`~impulsekit.modeling.spec.mjcf` gives
+        MuJoCo's compiled model in the same form).
 
     Returns
     -------
     Chain or None
         The chain (base at the world origin, unrotated), or None when problems were collected.
     """
-    robot = _load_robot(col, fld, path)
+    robot = (load or _load_robot)(col, fld, path)
     if robot is None:
         return None
     tree, roots = build_tree(robot)
@@ -132,7 +136,7 @@ def _root_link(col: Collector, fld: str, root, base: str, axis: Vec3) -> Link | 
 def chains_from_urdf(
     col: Collector, fld: str, path: Path, chain_name: str, tips: list[str], names: dict[str, str] | None = None,
     lock: dict[str, float] | None = None, frame_links: list[str] | tuple[str, ...] = (),
-    base: str = "fixed", base_axis: Vec3 = (0.0, 0.0, 1.0),
+    base: str = "fixed", base_axis: Vec3 = (0.0, 0.0, 1.0), load=None,
 ) -> list[Chain] | None:
     """The chains that reach every tip of a URDF tree: one serial chain, or a trunk and branches based on one another.
 
@@ -169,6 +173,8 @@ def chains_from_urdf(
         The joint between the world and the root link and a planar base's plane normal, as
         for :func:`chain_from_urdf`; a moving base is supported on one serial chain (a tree
         on a moving base is refused with one line).
+    load : callable, optional
+        Reads the robot, as for :func:`chain_from_urdf`.
 
     Returns
     -------
@@ -176,7 +182,7 @@ def chains_from_urdf(
         Parents first (base at the world origin, unrotated, for those on the root); None when
         problems were collected.
     """
-    robot = _load_robot(col, fld, path)
+    robot = (load or _load_robot)(col, fld, path)
     if robot is None:
         return None
     tree, _ = build_tree(robot)
@@ -187,7 +193,7 @@ def chains_from_urdf(
     segs = segments(tree, wanted) if tree is not None and all(t in by_name for t in tips) else []
     if len(segs) <= 1:  # one path (or a problem chain_from_urdf reports): a serial chain out to the farthest tip
         tip = segs[0].end if segs and len(wanted) > 1 else (tips[0] if tips else wanted[0] if wanted else None)
-        ch = chain_from_urdf(col, fld, path, chain_name, tip, lock, base, base_axis)
+        ch = chain_from_urdf(col, fld, path, chain_name, tip, lock, base, base_axis, load)
         return None if ch is None else [ch]
     assert tree is not None
     if base != "fixed":
@@ -242,26 +248,59 @@ def _segment_names(chain_name: str, segs: list, names: dict[str, str]) -> list[s
     return out
 
 
-def robot_name(path: Path) -> str | None:
+def robot_name(path: Path, load=None) -> str | None:
     """The ``name`` attribute of a readable URDF's ``<robot>`` element (None if it has none).
 
     Parameters
     ----------
     path : pathlib.Path
         The URDF file.
+    load : callable, optional
+        Reads the robot (as for :func:`chain_from_urdf`; default the URDF file itself).
 
     Returns
     -------
     str or None
         The robot's name.
     """
-    robot = _load_robot(Collector(str(path)), "urdf", path)
+    robot = (load or _load_robot)(Collector(str(path)), "urdf", path)
     name = getattr(robot, "name", None)
     return name if isinstance(name, str) else None
 
 
-def _load_robot(col: Collector, fld: str, path: Path):
-    """The parsed ``yourdfpy`` robot (no meshes), or None with a problem.
+def xacro_loader(args: dict[str, str] | None = None, package_paths: dict | None = None):
+    """A ``load`` for :func:`chain_from_urdf` that expands a ``.xacro`` file first (:mod:`~impulsekit.modeling.spec.xacro_expand`).
+
+    Parameters
+    ----------
+    args : dict of str to str, optional
+        The xacro arguments (``--xacro-arg name:=value``).
+    package_paths : dict of str to path, optional
+        Package folders for ``$(find pkg)``.
+
+    Returns
+    -------
+    callable
+        ``load(col, fld, path)`` -> the robot, or None with a problem.
+    """
+    from impulsekit.modeling.spec.xacro_expand import expand_xacro
+
+    def load(col: Collector, fld: str, path: Path):
+        text = expand_xacro(col, "xacro", path, args, package_paths)
+        if text is None:
+            return None
+        robot = _load_robot(col, fld, path, text)
+        if robot is not None:
+            from importlib.metadata import version
+
+            col.readers.insert(len(col.readers) - 1, f"xacro {version('xacro')}")
+        return robot
+
+    return load
+
+
+def _load_robot(col: Collector, fld: str, path: Path, text: bytes | None = None):
+    """The parsed ``yourdfpy`` robot (no meshes), or None with a problem (``text``: the URDF already read, e.g. expanded from xacro).
 
     The XML is parsed strictly here first: yourdfpy falls back to lxml's "recover" mode on
     any XML error, which turns a file cut short or a tag left open into a different robot.
@@ -273,15 +312,15 @@ def _load_robot(col: Collector, fld: str, path: Path):
     except ImportError:  # pragma: no cover - it is a dependency
         col.add(fld, "yourdfpy installed to read URDF", "not installed")
         return None
-    if path.is_dir():
+    if text is None and path.is_dir():
         col.add(fld, "a URDF file", f"{path} (a directory)")
         return None
-    if not path.is_file():
+    if text is None and not path.is_file():
         col.add(fld, "an existing URDF file", f"{path} (no such file)")
         return None
     where = "" if col.source == str(path) else f" ({path})"
     try:
-        data = path.read_bytes()
+        data = path.read_bytes() if text is None else text
     except OSError as exc:
         col.add_text(f"{fld}{where}", "a readable URDF file", exc.strerror or type(exc).__name__)
         return None
@@ -303,6 +342,9 @@ def _load_robot(col: Collector, fld: str, path: Path):
         # a kinematics-only description (visual and collision only): no dynamics to derive
         col.add_text(f"{fld}{where}", "an <inertial> (mass and inertia) on every moving link", "no <inertial> on any link of the file")
         return None
+    from importlib.metadata import version
+
+    col.readers.append(f"urdf (yourdfpy {version('yourdfpy')})")
     return robot
 
 

@@ -85,6 +85,17 @@ def _size(spec) -> str:
             "(stages: kinematics, dynamics, translation, functions, files)")
 
 
+def _pairs(values: list[str] | None, sep: str, option: str, form: str) -> dict[str, str]:
+    """``NAME:=VALUE`` (or ``PKG=DIR``) options as a dict; a malformed one is a usage error naming it."""
+    out: dict[str, str] = {}
+    for v in values or []:
+        name, found, value = v.partition(sep)
+        if not found or not name:
+            raise UsageError(f"{option}: expected {form}, got {v!r}")
+        out[name] = value
+    return out
+
+
 def cmd_derive(args) -> int:
     from impulsekit.modeling.derive import DEFAULT_MAX_JOINTS, derive
     from impulsekit.modeling.export import check_model_folder, omitted_functions
@@ -94,7 +105,18 @@ def cmd_derive(args) -> int:
     if args.max_joints is not None and args.max_joints < 0:
         raise UsageError(f"--max-joints: expected a joint count >= 0 (0: no limit), got {args.max_joints}")
     limit = DEFAULT_MAX_JOINTS if args.max_joints is None else (args.max_joints or None)
-    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip, base=args.base)
+    xacro_args = _pairs(args.xacro_arg, ":=", "--xacro-arg", "NAME:=VALUE")
+    package_paths = _pairs(args.package_path, "=", "--package-path", "PKG=DIR")
+    spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip, base=args.base,
+                     xacro_args=xacro_args or None, package_paths=package_paths or None)
+    if args.no_armature:
+        from impulsekit.modeling.spec.armature import without_armature
+
+        spec = without_armature(spec)
+    if spec.reader:  # which reader read a robot description, and what it holds that the model does not use
+        print(f"{spec.name}: read with {spec.reader}", file=sys.stderr)
+    for item in spec.skipped:
+        print(f"{spec.name}: skipped: {item}", file=sys.stderr)
     for note in spec.notes:  # what reading the spec lumped, locked or left unlimited
         print(f"{spec.name}: {note}", file=sys.stderr)
     out = Path(args.out) if args.out else Path("generated") / spec.name
@@ -110,10 +132,14 @@ def cmd_derive(args) -> int:
     chosen = spec if args.inertia_power is None else dataclasses.replace(spec, inertia_power=args.inertia_power)
     for name, why in omitted_functions(chosen).items():
         print(f"{spec.name}: {name} {why}", file=sys.stderr)
-    if Path(args.spec).suffix.lower() == ".urdf":
+    if Path(args.spec).suffix.lower() in (".urdf", ".xacro"):
         from impulsekit.modeling.spec.parse import URDF_NAME_RULE
 
         print(f"model name {spec.name}: {URDF_NAME_RULE}")
+    elif Path(args.spec).suffix.lower() == ".xml":
+        from impulsekit.modeling.spec.mjcf_spec import MJCF_NAME_RULE
+
+        print(f"model name {spec.name}: {MJCF_NAME_RULE}")
     print(f"{spec.name}: {len(spec.joints)} joints, wrote {path} in {time.perf_counter() - t0:.2f} s")
     return 0
 
@@ -188,12 +214,28 @@ def _describe(path: Path) -> dict:
     except ImpulsekitError as exc:
         return {"error": "; ".join(exc.lines())}
     return {"joints": list(m.joints), "independent": list(m.independent), "closed": bool(m.closed), "planar": bool(m.planar),
-            "loops": bool(m.spec.get("closures")), "mimic": [e["joint"] for e in m.manifest.get("mimic", [])]}
+            "loops": bool(m.spec.get("closures")), "mimic": [e["joint"] for e in m.manifest.get("mimic", [])],
+            # which reader read the robot description (none recorded: a TOML spec of inline links), and what it left out
+            "reader": m.manifest.get("reader"), "skipped": list(m.manifest.get("skipped", [])),
+            "armature": any(m.manifest.get("armature", []))}
 
 
 def _summary(e: dict) -> str:
     if "error" in e:
         return f"cannot be loaded: {e['error']}"
+    return _kind(e) + _provenance(e)
+
+
+def _provenance(e: dict) -> str:
+    """``; read with ..., skipped ...`` for a model read from a robot description; empty for an inline TOML spec."""
+    out = f"; read with {e['reader']}" if e.get("reader") else ""
+    out += "; armature in I*" if e.get("armature") else ""
+    if e.get("skipped"):
+        out += f"; skipped {'; '.join(e['skipped'])}"
+    return out
+
+
+def _kind(e: dict) -> str:
     kind = "planar" if e["planar"] else "spatial"
     if e["closed"]:
         mimic = f", mimic {', '.join(e['mimic'])}" if e.get("mimic") else ""
@@ -251,25 +293,36 @@ def register(sub) -> None:
     sub : argparse._SubParsersAction
         The top-level parser's subcommands.
     """
-    d = sub.add_parser("derive", help="derive a model from a spec (TOML or URDF) into generated/<model>/",
+    d = sub.add_parser("derive", help="derive a model from a spec (TOML, URDF or MJCF) into generated/<model>/",
                        description="Validate SPEC, derive the symbolic KIC model and write its casadi functions and manifest.")
-    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Spec files') or .urdf (one serial chain; "
-                   "the model is named after its <robot name>)")
+    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Spec files'), .urdf (one serial chain; "
+                   "the model is named after its <robot name>) or .xml (MJCF, read with MuJoCo's compiler, the optional extra "
+                   "impulsekit[mjcf]; a robot or a scene that <include>s it; named after its <mujoco model>)")
     d.add_argument("--out", metavar="DIR", help="output folder (default: generated/<model>/): a new or empty folder, or a derived "
                    "model's folder holding only what its manifest lists (replaced whole); anything else is refused, untouched")
-    d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the tip); "
-                   "it also picks the branch of a URDF tree when --tip is not given")
-    d.add_argument("--tip", metavar="LINK", help="URDF only: the chain runs from the root link to LINK (default: the contact link, "
+    d.add_argument("--contact-link", metavar="LINK", help="URDF or MJCF only: link (MJCF: body) carrying the contact point (default: the tip); "
+                   "it also picks the branch of a tree when --tip is not given")
+    d.add_argument("--tip", metavar="LINK", help="URDF or MJCF only: the chain runs from the root link (MJCF: the world) to LINK (default: the contact link, "
                    "or the only leaf); links off that path are lumped into the chain, moving ones locked at 0")
-    d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF only: contact point in that link's frame (default 0,0,0)")
-    d.add_argument("--base", choices=("fixed", "planar", "floating"), help="URDF only: the root link's joint to the world (default fixed): "
+    d.add_argument("--contact-xyz", metavar="X,Y,Z", help="URDF or MJCF only: contact point in that link's (body's) frame (default 0,0,0)")
+    d.add_argument("--base", choices=("fixed", "planar", "floating"), help="URDF or MJCF only: the root link's joint to the world (default fixed; MJCF: a freejoint "
+                   "floating, --base fixed welds it): "
                    "planar moves it in the horizontal plane (x, y, yaw), floating frees it (x, y, z, then ZYX Euler angles yaw, pitch, "
                    "roll, singular at pitch = +-90 deg); the joints are named planar.x ... or floating.x ... floating.roll")
+    d.add_argument("--xacro-arg", action="append", metavar="NAME:=VALUE",
+                   help="a .xacro spec only: the value of its <xacro:arg name>, as xacro takes it (repeatable; the optional "
+                   "extra impulsekit[xacro])")
+    d.add_argument("--package-path", action="append", metavar="PKG=DIR",
+                   help="a .xacro spec only: $(find PKG) is DIR (repeatable); packages not given are looked up as "
+                   "<DIR>/<PKG> in each folder of ROS_PACKAGE_PATH")
     d.add_argument("--max-joints", type=int, metavar="N", help=MAX_JOINTS_HELP)
     d.add_argument("--inertia-power", action=argparse.BooleanOptionalAction, default=None,
                    help="build the inertia_power function (P*, n^3 entries) or not; replaces the spec's inertia_power key. "
                    "Default: the spec's key, or, when absent, only up to 30 moving joints (above that P* is most of "
                    "derive's time and memory and no other function needs it)")
+    d.add_argument("--no-armature", action="store_true",
+                   help="leave every joint's armature (reflected rotor inertia: MJCF armature, TOML armature or rotor_inertia and "
+                   "gear_ratio) out of I*: the link-only effective mass, for a compliant drive or to compare with the paper")
     d.add_argument("--quiet", action="store_true", help="no progress (shown on stderr when it is a terminal, or with --verbose)")
     d.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                    help="progress lines on stderr even when it is not a terminal (and log what the library does)")
