@@ -252,6 +252,112 @@ def stroke_axes(model, direction=None, axis=None, height_axis=None) -> tuple[np.
     return a, h
 
 
+@dataclass(frozen=True)
+class StrokeLine:
+    """A straight sawing stroke: the points ``origin + s axis + height height_axis``, s from x0 to x1.
+
+    The one line object every stroke-taking command (``profile``, ``stroke``, ``trajectory``)
+    builds from its ``--x``, ``--origin``, ``--axis`` and ``--height-axis``, with the defaults
+    of :func:`stroke_axes`, and prints (:meth:`describe`) and writes (:meth:`to_dict`) as used.
+
+    Parameters
+    ----------
+    x0, x1 : float
+        The stroke's ends along ``axis`` from ``origin``, m (x0 != x1; the saw moves towards x1).
+    origin : ndarray, shape (task_dim,)
+        The point at s = 0 and height 0, base frame, m.
+    axis : ndarray, shape (task_dim,)
+        Unit stroke axis, base frame.
+    height_axis : ndarray, shape (task_dim,)
+        Unit height axis, orthogonal to ``axis``.
+    """
+
+    x0: float
+    x1: float
+    origin: np.ndarray
+    axis: np.ndarray
+    height_axis: np.ndarray
+
+    def point(self, s, height) -> np.ndarray:
+        """Points of the line at positions ``s`` and a height.
+
+        Parameters
+        ----------
+        s : array_like, shape (K,) or scalar
+            Positions along ``axis`` from ``origin``, m.
+        height : float
+            The height along ``height_axis``, m.
+
+        Returns
+        -------
+        ndarray, shape (K, task_dim) or (task_dim,)
+            Points in the base frame, m.
+        """
+        s = np.asarray(s, dtype=float)
+        return self.origin + s[..., None] * self.axis + float(height) * self.height_axis
+
+    def describe(self) -> str:
+        """The line as every command prints it.
+
+        Returns
+        -------
+        str
+            ``stroke line: origin [..] m + s [..] + height [..], s from X0 to X1 m``.
+        """
+        f = lambda a: "[" + ", ".join(f"{x:.4g}" for x in a) + "]"  # noqa: E731
+        return (f"stroke line: origin {f(self.origin)} m + s {f(self.axis)} + height {f(self.height_axis)}, "
+                f"s from {self.x0:g} to {self.x1:g} m")
+
+    def to_dict(self) -> dict:
+        """The line as every command's JSON writes it.
+
+        Returns
+        -------
+        dict
+            ``x_m`` ([x0, x1]), ``origin_m``, ``axis`` and ``height_axis`` as lists.
+        """
+        return {"x_m": [self.x0, self.x1], "origin_m": self.origin.tolist(), "axis": self.axis.tolist(),
+                "height_axis": self.height_axis.tolist()}
+
+
+def stroke_line(model, x=(0.35, 0.65), origin=None, axis=None, height_axis=None, direction=None) -> StrokeLine:
+    """The stroke line of a model, its axes defaulted by :func:`stroke_axes`.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    x : (float, float), default (0.35, 0.65)
+        The ends along the axis from the origin, m; different.
+    origin : array_like, shape (task_dim,), optional
+        The point at s = 0 and height 0, m; default the base origin.
+    axis, height_axis : array_like, shape (task_dim,), optional
+        As for :func:`stroke_axes`.
+    direction : array_like, shape (task_dim,), optional
+        The saw direction (the axis's default when given).
+
+    Returns
+    -------
+    StrokeLine
+        The line.
+
+    Raises
+    ------
+    InputError
+        Ends that are not two different finite numbers, an origin of the wrong size, or axes as
+        :func:`stroke_axes` refuses them.
+    """
+    m = model.task_dim
+    xv = np.asarray(x, dtype=float).reshape(-1)
+    if xv.size != 2 or not np.all(np.isfinite(xv)) or xv[0] == xv[1]:
+        raise InputError(f"stroke: expected two different finite ends X0,X1 in m, got {np.asarray(x).tolist()}")
+    o = np.zeros(m) if origin is None else np.asarray(origin, dtype=float).reshape(-1)
+    if o.size != m or not np.all(np.isfinite(o)):
+        raise InputError(f"origin: expected {m} finite coordinates in m, got {o.tolist()}")
+    a, h = stroke_axes(model, direction, axis, height_axis)
+    return StrokeLine(float(xv[0]), float(xv[1]), o + 0.0, a + 0.0, h + 0.0)  # + 0.0: no negative zeros printed
+
+
 def intervals(x, mask, tol: float = 1e-9) -> list[list[float]]:
     """The runs of consecutive True values of ``mask`` over a sorted grid, as [lo, hi] pairs.
 

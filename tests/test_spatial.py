@@ -212,6 +212,66 @@ def test_cli_stroke_states_its_line_and_takes_options(arm4, tmp_path):
     assert (tmp_path / "s" / "arm4_stroke.png").is_file()  # a spatial arm gets its figure
 
 
+def run_json(capsys, *args) -> dict:
+    """One command in this process, its --json object (exit status 0 asserted)."""
+    import json
+
+    from impulsekit.cli import main
+
+    assert main([*map(str, args), "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_every_stroke_command_places_one_line_the_same_way(arm4, capsys):
+    """trajectory cut at y = 0.2, z = 0 while stroke and profile cut at z = 0.2 (height along -gravity):
+    the same --x, --height and no axes must give one line, printed and in JSON, and contacts on it."""
+    common = ("--x", "0.3,0.4", "--height", "0.1")
+    traj = run_json(capsys, "trajectory", arm4.path, *common, "--knots", 3, "--torque-limits", "30,30,30,30", "--velocity-limits", "5,5,5,5",
+                    "--policy", POLICY)
+    stroke = run_json(capsys, "stroke", arm4.path, *common, "--points", 3, "--fix", "arm/wrist=0", "--starts", 1)
+    prof = run_json(capsys, "profile", arm4.path, *common, "--policy", POLICY)
+    expected = {"x_m": [0.3, 0.4], "origin_m": [0, 0, 0], "axis": [1, 0, 0], "height_axis": [0, 0, 1]}  # up = -gravity = +z
+    assert traj["line"] == stroke["line"] == prof["line"] == expected
+    assert traj["success"] and stroke["success"]
+    # the contacts themselves, from the model's forward kinematics: on x in [0.3, 0.4], y = 0, z = 0.1
+    pts = [arm4.contact_position(q) for q in traj["joint_values"]]
+    pts += [arm4.contact_position([p["joints"][j] for j in arm4.joints]) for p in stroke["points"]]
+    for pt in pts:
+        assert 0.3 - 1e-7 <= pt[0] <= 0.4 + 1e-7
+        np.testing.assert_allclose(pt[1:], [0.0, 0.1], atol=1e-6)
+    # the text output of each states that line in the same words
+    texts = []
+    from impulsekit.cli import main
+
+    for cmd, extra in (("trajectory", ("--knots", 3, "--torque-limits", "30,30,30,30", "--velocity-limits", "5,5,5,5", "--policy", POLICY)),
+                       ("stroke", ("--points", 3, "--fix", "arm/wrist=0", "--starts", 1)), ("profile", ("--policy", POLICY))):
+        assert main([cmd, str(arm4.path), *common, *map(str, extra)]) == 0
+        texts.append([ln.strip() for ln in capsys.readouterr().out.splitlines() if ln.strip().startswith("stroke line:")])
+    assert texts[0] == texts[1] == texts[2] == ["stroke line: origin [0, 0, 0] m + s [1, 0, 0] + height [0, 0, 1], s from 0.3 to 0.4 m"]
+
+
+def test_trajectory_library_defaults_put_the_height_along_minus_gravity(arm4):
+    """TrajectoryOptimizer without axes measured the height along base y (z = 0 on a spatial arm)."""
+    from impulsekit.optimize.trajectory import TrajectoryOptimizer
+
+    res = TrajectoryOptimizer(arm4).solve(x=(0.3, 0.4), height=0.1, knots=3, effort=[30.0] * 4, velocity=[5.0] * 4, policy=POLICY, compare=False)
+    assert res.success, res.message
+    for q in res.joints:
+        np.testing.assert_allclose(arm4.contact_position(q)[1:], [0.0, 0.1], atol=1e-6)
+
+
+def test_the_stroke_options_are_one_set_with_one_help(arm4):
+    """Every stroke-taking command has --x, --origin, --axis, --height-axis with the same defaults and the same words."""
+    from impulsekit.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices
+    opts = {}
+    for cmd in ("profile", "stroke", "trajectory"):
+        acts = {a.option_strings[0]: a for a in sub[cmd]._actions if a.option_strings}
+        opts[cmd] = {o: (acts[o].default, acts[o].help.split(" (default")[0]) for o in ("--x", "--origin", "--axis", "--height-axis")}
+    assert opts["profile"] == opts["stroke"] == opts["trajectory"]
+
+
 # ----------------------------------------------------------------------------- figures
 
 

@@ -11,11 +11,13 @@ from impulsekit.cli.common import (
     MODEL_HELP,
     OUT_HELP,
     Writer,
+    add_line_args,
     add_mass_arg,
     direction_arg,
     direction_text,
     emit_json,
     floats_n,
+    line_arg,
     mass_arg,
     out_dir,
     print_files,
@@ -264,14 +266,13 @@ def cmd_profile(args) -> int:
     model = load(args.model)
     mass, defaulted = mass_arg(args)
     heights = [float(h) for h in floats_n(args.height, "--height", tuple(range(1, 9)))]
-    x0, x1 = floats_n(args.x, "--x", 2)
-    line = {k: floats_n(v, f"--{k.replace('_', '-')}", model.task_dim) if v else None
-            for k, v in (("origin", args.origin), ("axis", args.axis), ("height_axis", args.height_axis))}
+    line = line_arg(args, model)
+    x0, x1 = line.x0, line.x1
     out = out_dir(args, create=False)
     profiles = []
     for k, h in enumerate(heights):
         p = stroke_profile(model, h, x0, x1, speed=args.speed, period=args.period, workpiece_mass=mass, policy=args.policy,
-                           restitution=args.restitution, cycles=args.cycles, **line)
+                           restitution=args.restitution, cycles=args.cycles, origin=line.origin, axis=line.axis, height_axis=line.height_axis)
         profiles.append((f"stroke {k + 1}", p, ["-", "--", "-.", ":"][k % 4]))
     w = Writer(out) if out else None
     try:
@@ -288,15 +289,15 @@ def cmd_profile(args) -> int:
     p0 = profiles[0][1]
     res = {"model": model.name, "posture_policy": p0.policy.name, "workpiece": workpiece_json(mass, defaulted), "speed_m_s": args.speed,
            "restitution": args.restitution, "x_m": [x0, x1], "chip_interval_s": p0.chip_interval, "period_s": p0.period,
-           "origin_m": list(p0.origin), "axis": list(p0.axis), "height_axis": list(p0.height_axis),
+           "origin_m": list(p0.origin), "axis": list(p0.axis), "height_axis": list(p0.height_axis), "line": line.to_dict(),
            "strokes": [{"height_m": p.height, "mean_impulse_Ns": p.mean(), "fully_reachable": p.fully_reachable(),
                         "chips": int(p.cutting.sum() // p.cycles)} for _, p, _ in profiles], "units": PROFILE_UNITS, "files": files}
     if args.json:
         emit_json(res)
         return 0
-    print(f"{model.name}: stroke s {x0:g}..{x1:g} m along {list(p0.axis)} from {list(p0.origin)} m, height along {list(p0.height_axis)}, "
-          f"at {args.speed:g} m/s, period {p0.period:g} s, chip every {p0.chip_interval * 1e3:.3g} ms, "
+    print(f"{model.name}: stroke at {args.speed:g} m/s, period {p0.period:g} s, chip every {p0.chip_interval * 1e3:.3g} ms, "
           f"policy {p0.policy.name}, workpiece {workpiece_text(mass, defaulted)}")
+    print(f"  {line.describe()}")
     for s in res["strokes"]:
         note = "" if s["fully_reachable"] else "  (part of the stroke is unreachable)"
         print(f"  height {s['height_m']:g} m: mean impulse per chip {s['mean_impulse_Ns']:.4g} N s over {s['chips']} chips{note}")
@@ -346,10 +347,7 @@ def register(sub) -> None:
                        "origin + s axis + height height_axis for s from X0 to X1.")
     _common(p, "profile", "writes MODEL_profile_yHEIGHT.csv per stroke and MODEL_profiles.png")
     p.add_argument("--height", required=True, metavar="H[,H2,...]", help="stroke heights, m along --height-axis")
-    p.add_argument("--x", default="0.35,0.65", metavar="X0,X1", help="cutting stroke from X0 to X1, m along --axis from --origin (default 0.35,0.65)")
-    p.add_argument("--origin", metavar="X,Y[,Z]", help="a point of the stroke line at s = 0, m (default the base origin)")
-    p.add_argument("--axis", metavar="AX,AY[,AZ]", help="direction of the stroke, along which the saw moves (default +x made orthogonal to the height axis)")
-    p.add_argument("--height-axis", metavar="HX,HY[,HZ]", help="direction the heights are measured along (default up, -gravity; +y for the paper's arms)")
+    add_line_args(p)
     p.add_argument("--period", type=float, metavar="S", help="sawing period, s (default: twice the cutting time)")
     p.add_argument("--cycles", type=int, default=1, metavar="K", help="periods to show (default 1)")
     p.set_defaults(func=cmd_profile)

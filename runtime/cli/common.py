@@ -180,6 +180,68 @@ def direction_text(used: list[float], given: list[float] | None) -> str:
     return s
 
 
+LINE_HELP = {
+    "x": "the stroke from X0 to X1, m along --axis from --origin (default 0.35,0.65)",
+    "origin": "the point of the stroke line at s = 0 and height 0, m (default the base origin)",
+    "axis": "direction of the stroke line, along which the saw moves (default +x made orthogonal to the height axis{direction})",
+    "height_axis": "direction the height is measured along (default up, -gravity: +y for the paper's arms, +z for gravity along -z)",
+}
+
+
+def add_line_args(p, direction: bool = False) -> None:
+    """Add the stroke line's options, the same in every stroke-taking command: ``--x``, ``--origin``,
+    ``--axis`` and ``--height-axis``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The (sub)command's parser.
+    direction : bool, default False
+        Whether the command takes a saw ``--direction`` (then the axis defaults to it, made
+        orthogonal to the height axis).
+    """
+    p.add_argument("--x", default="0.35,0.65", metavar="X0,X1", help=LINE_HELP["x"])
+    p.add_argument("--origin", metavar="X,Y[,Z]", help=LINE_HELP["origin"])
+    p.add_argument("--axis", metavar="AX,AY[,AZ]", help=LINE_HELP["axis"].format(
+        direction="; with --direction, that direction so made" if direction else ""))
+    p.add_argument("--height-axis", metavar="HX,HY[,HZ]", help=LINE_HELP["height_axis"])
+
+
+def line_arg(args, model, direction=None):
+    """The stroke line of :func:`add_line_args`' options (:class:`impulsekit.planes.StrokeLine`).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``x``, ``origin``, ``axis``, ``height_axis``).
+    model : Model
+        The loaded model (its task dimension and up direction).
+    direction : array_like, optional
+        The saw direction, the axis's default when given.
+
+    Returns
+    -------
+    StrokeLine
+        The line, axes resolved and unit.
+
+    Raises
+    ------
+    InputError
+        Options that are not a line (naming the option).
+    """
+    from impulsekit.planes import stroke_line
+
+    x = floats_n(args.x, "--x", 2)
+    if x[0] == x[1]:
+        raise InputError(f"--x: expected two different numbers X0,X1, got {args.x}")
+    vec = {k: floats_n(v, f"--{k.replace('_', '-')}", model.task_dim) if v else None
+           for k, v in (("origin", args.origin), ("axis", args.axis), ("height_axis", args.height_axis))}
+    try:
+        return stroke_line(model, x, direction=None if isinstance(direction, str) else direction, **vec)
+    except InputError as exc:
+        raise InputError(f"--axis, --height-axis: {exc}") from None
+
+
 class Parser(argparse.ArgumentParser):
     """An argparse parser whose usage errors are one line and exit status 2.
 

@@ -17,10 +17,11 @@ from impulsekit.cli.common import (
     MODEL_HELP,
     OUT_HELP,
     Writer,
+    add_line_args,
     emit_json,
     floats,
-    floats_n,
     fmt,
+    line_arg,
     out_dir,
     print_files,
     workpiece_json,
@@ -154,9 +155,8 @@ def cmd_stroke(args) -> int:
     task = task_from_args(args, model)
     if args.direction is None:
         task["direction"] = None
-    x = floats(args.x, "--x")
-    if len(x) != 2 or x[0] == x[1]:
-        raise InputError(f"--x: expected two different numbers X0,X1, got {args.x}")
+    line = line_arg(args, model, task["direction"])
+    x = [line.x0, line.x1]
     if args.points < 2:
         raise InputError(f"--points: expected at least 2, got {args.points}")
     sizes.check_count(args.points, "--points", sizes.MAX_POINTS, "stroke points", "one NLP over all of them")
@@ -171,13 +171,12 @@ def cmd_stroke(args) -> int:
         if len(sv) not in (1, model.n) or any(v <= 0 for v in sv):
             raise InputError(f"--max-step: expected one positive bound or {model.n} (one per joint), got {args.max_step}")
         step = sv[0] if len(sv) == 1 else sv
-    line = {k: floats_n(v, opt, model.task_dim) if v else None
-            for k, v, opt in (("origin", args.origin, "--origin"), ("axis", args.axis, "--axis"), ("normal", args.height_axis, "--height-axis"))}
     out = out_dir(args, create=False)
     so = StrokeOptimizer(model)
-    res = so.solve((x[0], x[1]), args.points, tuple(h), cons, objective=args.objective, max_step=step, starts=args.starts, **task, **line)
+    res = so.solve((x[0], x[1]), args.points, tuple(h), cons, objective=args.objective, max_step=step, starts=args.starts, **task,
+                   origin=line.origin, axis=line.axis, normal=line.height_axis)
     files: list[str] = []
-    d = result_json(model, res.to_dict(), task, args.mass_defaulted)
+    d = result_json(model, res.to_dict(), task, args.mass_defaulted) | {"line": line.to_dict()}
     if out is not None:
         w = Writer(out)
         try:
@@ -202,10 +201,9 @@ def cmd_stroke(args) -> int:
         emit_json(d)
     else:
         n_ok = sum(s["success"] for s in res.starts)
-        c = res.constraints
         print(f"{model.name}: stroke of {args.points} points, s {x[0]:g}..{x[1]:g} m, height in [{h[0]:g}, {h[1]:g}] m, {args.objective} F_imp: "
               f"{res.status}; {len(res.starts)} starts, {n_ok} converged, {res.iterations} IPOPT iterations, {res.seconds:.2f} s")
-        print(f"  stroke line: origin {fmt(c['origin'], 4)} m + s {fmt(c['axis'], 4)} + height {fmt(c['normal'], 4)}")
+        print(f"  {line.describe()}")
         print(f"  workpiece {workpiece_text(task['workpiece_mass'], args.mass_defaulted)}")
         if res.success:
             print(f"  best height {res.height:.5g} m: mean F_imp {res.mean:.6g} N s, minimum {res.minimum:.6g} N s")
@@ -257,12 +255,7 @@ def register(sub) -> None:
                     "between neighbouring points.",
     )
     s.add_argument("model", metavar="MODEL", help=MODEL_HELP)
-    s.add_argument("--x", default="0.35,0.65", metavar="X0,X1", help="the stroke from X0 to X1, m along --axis from --origin (default 0.35,0.65)")
-    s.add_argument("--origin", metavar="X,Y[,Z]", help="the point of the stroke line at s = 0 and height 0, m (default the base origin)")
-    s.add_argument("--axis", metavar="AX,AY[,AZ]",
-                   help="direction of the stroke line (default the saw --direction made orthogonal to the height axis; +x so made without one)")
-    s.add_argument("--height-axis", metavar="HX,HY[,HZ]",
-                   help="direction the height is measured along (default up, -gravity: +y for the paper's arms, +z for gravity -z)")
+    add_line_args(s, direction=True)
     s.add_argument("--points", type=int, default=31, metavar="K", help="stroke points (default 31)")
     s.add_argument("--height", default="-0.4,0.4", metavar="HMIN,HMAX", help="bounds on the stroke height along --height-axis, m, or one height (default -0.4,0.4)")
     s.add_argument("--objective", choices=("mean", "min"), default="mean", help="maximise the mean (default) or the minimum F_imp")

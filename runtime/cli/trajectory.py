@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 
 from impulsekit.cli.common import (
     MODEL_HELP,
     Writer,
+    add_line_args,
     add_mass_arg,
     emit_json,
     floats,
+    line_arg,
     mass_arg,
     out_dir,
     print_files,
@@ -17,7 +20,6 @@ from impulsekit.cli.common import (
     workpiece_text,
 )
 from impulsekit.core import sizes
-from impulsekit.core.errors import InputError
 from impulsekit.core.jsonout import json_safe
 
 
@@ -43,14 +45,12 @@ def cmd_trajectory(args) -> int:
 
     sizes.check_count(args.knots, "--knots", sizes.MAX_KNOTS, "knots", "the NLP's memory grows with their square")
     model = load(args.model)
-    x = floats(args.line, "--line")
+    line = line_arg(args, model)
     h = floats(args.height, "--height")
-    if len(x) != 2:
-        raise InputError(f"--line: expected X0,X1, got {args.line}")
     mass, defaulted = mass_arg(args)
     out = out_dir(args, create=False)
     res = TrajectoryOptimizer(model).solve(
-        x=x, height=h if len(h) > 1 else h[0], knots=args.knots, objective=args.objective,
+        x=(line.x0, line.x1), height=h if len(h) > 1 else h[0], origin=line.origin, axis=line.axis, normal=line.height_axis, knots=args.knots, objective=args.objective,
         effort=_limit(args.torque_limits, "--torque-limits"), velocity=_limit(args.velocity_limits, "--velocity-limits"),
         cutting_force=_cutting(args.cutting_force), workpiece_mass=mass, rest=args.rest, policy=args.policy,
     )
@@ -69,9 +69,10 @@ def cmd_trajectory(args) -> int:
         finally:
             w.discard()
     if args.json:
-        emit_json({**res.to_dict(), "workpiece": workpiece_json(mass, defaulted), "files": files})
+        emit_json({**res.to_dict(), "line": line.to_dict(), "workpiece": workpiece_json(mass, defaulted), "files": files})
     else:
         print(f"{model.name}: {res.status}: {res.message}")
+        print(f"  {line.describe()}")
         print(f"  workpiece {workpiece_text(mass, defaulted)}")
         cs = res.constant_speed
         if cs is not None and res.success:
@@ -97,8 +98,9 @@ def register(sub) -> None:
                        "trajectory, velocities and torques are decision variables within the joint position, velocity and effort limits; "
                        "chips one every d_saw (1 mm). Compared with the best constant-speed stroke of the posture policy within the same limits.")
     t.add_argument("model", metavar="MODEL", help=MODEL_HELP)
-    t.add_argument("--line", default="0.35,0.65", metavar="X0,X1", help="the stroke from X0 to X1 along x, m (default 0.35,0.65)")
-    t.add_argument("--height", default="-0.3", metavar="Y|YMIN,YMAX", help="the stroke height, m, or bounds on it (default -0.3)")
+    add_line_args(t)
+    t.add_argument("--line", dest="x", default=argparse.SUPPRESS, help=argparse.SUPPRESS)  # the older spelling of --x
+    t.add_argument("--height", default="-0.3", metavar="H|HMIN,HMAX", help="the stroke height, m along --height-axis, or bounds on it (default -0.3)")
     t.add_argument("--torque-limits", metavar="spec|spec*F|none|T[,T,...]", help="effort limits, N m (default: the spec's)")
     t.add_argument("--velocity-limits", metavar="spec|spec*F|none|W[,W,...]", help="joint velocity limits, rad/s (default: the spec's)")
     t.add_argument("--objective", choices=("total", "min", "power"), default="total",

@@ -26,6 +26,7 @@ from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.policy import posture_solver
 from impulsekit.optimize.torque import D_SAW, JointLimits
+from impulsekit.planes import stroke_axes
 
 
 @dataclass
@@ -166,9 +167,9 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     origin : array_like, shape (task_dim,), optional
         The line's origin, m; default the base origin.
     axis : array_like, shape (task_dim,), optional
-        The line's direction; default the base frame's first axis.
+        The line's direction; default +x made orthogonal to the height axis (:func:`impulsekit.planes.stroke_axes`).
     normal : array_like, shape (task_dim,), optional
-        The height axis; default the base frame's second axis.
+        The height axis; default up, -gravity.
     cutting_force : float or "chips", optional
         The workpiece's push back F_c, N (None: none).
     workpiece_mass : float or str, default "soft"
@@ -188,8 +189,9 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     m, n = model.task_dim, model.n
     x = np.asarray(x, dtype=float)
     o = np.zeros(m) if origin is None else np.asarray(origin, dtype=float)
-    ax = np.eye(m)[0] if axis is None else np.asarray(axis, dtype=float)
-    nm = np.eye(m)[1] if normal is None else np.asarray(normal, dtype=float)
+    if axis is None or normal is None:  # the defaults of every stroke: height along up (-gravity), +x made orthogonal to it
+        axis, normal = stroke_axes(model, None, axis, normal)
+    ax, nm = np.asarray(axis, dtype=float), np.asarray(normal, dtype=float)
     sign = 1.0 if x[-1] > x[0] else -1.0
     d = sign * ax if direction is None else np.asarray(direction, dtype=float) / np.linalg.norm(direction)
     lim = limits or JointLimits.from_model(model)

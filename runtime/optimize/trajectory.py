@@ -48,6 +48,7 @@ from impulsekit.optimize.constant_speed import best_constant_speed, constant_spe
 from impulsekit.optimize.settings import IPOPT_OPTIONS, OK_STATUSES
 from impulsekit.optimize.torque import D_SAW, JointLimits, cutting_force_expression, torque_expression
 from impulsekit.optimize.trajectory_result import TrajectoryResult, active_limits
+from impulsekit.planes import stroke_axes
 
 log = logging.getLogger(__name__)
 
@@ -204,9 +205,9 @@ class TrajectoryOptimizer:
         Parameters
         ----------
         x : (float, float), default (0.35, 0.65)
-            (x0, x1), m: the stroke's ends along ``axis`` (default the base frame's x) from ``origin``.
+            (x0, x1), m: the stroke's ends along ``axis`` from ``origin``.
         height : float or (float, float), default -0.3
-            A height, or (lo, hi) bounds on it, m, along ``normal`` (default y).
+            A height, or (lo, hi) bounds on it, m, along ``normal``.
         knots : int, default 40
             K >= 3 knots, evenly spaced along the line.
         objective : {"total", "min", "power"}, default "total"
@@ -226,9 +227,10 @@ class TrajectoryOptimizer:
         origin : array_like, optional
             The line's origin, m; default the base origin.
         axis : array_like, optional
-            The line's direction; default the base frame's x.
+            The line's direction; default +x made orthogonal to the height axis
+            (:func:`impulsekit.planes.stroke_axes`, as for every stroke).
         normal : array_like, optional
-            The height axis; default y.
+            The height axis; default up, -gravity (+y for the paper's arms, +z for gravity along -z).
         d_saw : float, default D_SAW
             Tooth pitch, m (one chip every d_saw).
         compare : bool, default True
@@ -379,8 +381,10 @@ def _line(model: Model, x, height, origin, axis, normal) -> dict:
     if hv.size != 2 or not np.all(np.isfinite(hv)) or hv[0] > hv[1]:
         raise InputError(f"height: expected a height or LO,HI with LO <= HI, in m, got {np.asarray(height).tolist()}")
     o = np.zeros(m) if origin is None else np.asarray(origin, dtype=float).reshape(-1)
-    ax = np.eye(m)[0] if axis is None else np.asarray(axis, dtype=float).reshape(-1)
-    nm = np.eye(m)[1] if normal is None else np.asarray(normal, dtype=float).reshape(-1)
+    if axis is None or normal is None:  # the defaults of every stroke (impulsekit.planes.stroke_axes): height along up, -gravity
+        ax, nm = stroke_axes(model, None, axis, normal)
+    else:
+        ax, nm = np.asarray(axis, dtype=float).reshape(-1), np.asarray(normal, dtype=float).reshape(-1)
     for name, vec in (("origin", o), ("axis", ax), ("normal", nm)):
         if vec.size != m or not np.all(np.isfinite(vec)):
             raise InputError(f"{name}: expected {m} finite components, got {vec.tolist()}")

@@ -175,7 +175,7 @@ def test_cli_trajectory_json_and_bad_line(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "optimal" and len(out["tau"]) == 10
     assert main(["trajectory", "human_arm", "--line", "0.4,0.4"]) == 2
-    assert "line: expected two different finite ends" in capsys.readouterr().err
+    assert "--x: expected two different numbers X0,X1" in capsys.readouterr().err  # --line is the older spelling of --x
 
 
 def test_exported_tracking_functions_agree_with_pinocchio(human):
