@@ -88,13 +88,17 @@ def _size(spec) -> str:
 def cmd_derive(args) -> int:
     from impulsekit.modeling.derive import DEFAULT_MAX_JOINTS, derive
     from impulsekit.modeling.export import check_model_folder, omitted_functions
-    from impulsekit.modeling.spec import load_spec
+    from impulsekit.modeling.spec import NAME_RE, load_spec
 
     xyz = tuple(floats_n(args.contact_xyz, "--contact-xyz", 3)) if args.contact_xyz else None
     if args.max_joints is not None and args.max_joints < 0:
         raise UsageError(f"--max-joints: expected a joint count >= 0 (0: no limit), got {args.max_joints}")
     limit = DEFAULT_MAX_JOINTS if args.max_joints is None else (args.max_joints or None)
     spec = load_spec(args.spec, contact_link=args.contact_link, contact_xyz=xyz, tip=args.tip, base=args.base)
+    urdf = Path(args.spec).suffix.lower() == ".urdf"
+    name, why = _model_name(args, spec, urdf)
+    if name != spec.name:
+        spec = dataclasses.replace(spec, name=name)
     for note in spec.notes:  # what reading the spec lumped, locked or left unlimited
         print(f"{spec.name}: {note}", file=sys.stderr)
     out = Path(args.out) if args.out else Path("generated") / spec.name
@@ -110,12 +114,29 @@ def cmd_derive(args) -> int:
     chosen = spec if args.inertia_power is None else dataclasses.replace(spec, inertia_power=args.inertia_power)
     for name, why in omitted_functions(chosen).items():
         print(f"{spec.name}: {name} {why}", file=sys.stderr)
-    if Path(args.spec).suffix.lower() == ".urdf":
-        from impulsekit.modeling.spec.parse import URDF_NAME_RULE
-
-        print(f"model name {spec.name}: {URDF_NAME_RULE}")
+    if why:
+        print(f"model name {spec.name}: {why}")
+    if out.name != spec.name:  # looked up by one name, reporting another: say so (a TOML's name is its author's)
+        print(f"model name {spec.name}: the folder {out} has another name: the model is found by that path and reports itself as "
+              f"{spec.name} (--out .../{spec.name} or --name {out.name if NAME_RE.fullmatch(out.name) else 'NAME'} makes them one)")
     print(f"{spec.name}: {len(spec.joints)} joints, wrote {path} in {time.perf_counter() - t0:.2f} s")
     return 0
+
+
+def _model_name(args, spec, urdf: bool) -> tuple[str, str | None]:
+    """(the model's name, how it was chosen or None for a TOML's own): ``--name``, else for a URDF alone
+    the ``--out`` folder's name when it is a model name, else the URDF rule. The name a model is looked
+    up by (its folder's) and the one it reports (manifest, functions, C banners) are then one."""
+    from impulsekit.modeling.spec import NAME_RE
+    from impulsekit.modeling.spec.parse import URDF_NAME_RULE
+
+    if args.name is not None:
+        if not NAME_RE.fullmatch(args.name):
+            raise UsageError(f"--name: expected a model name [a-z][a-z0-9_]*, got {args.name!r}")
+        return args.name, "--name"
+    if urdf and args.out and NAME_RE.fullmatch(Path(args.out).name):
+        return Path(args.out).name, "the --out folder's name"
+    return spec.name, (URDF_NAME_RULE if urdf else None)
 
 
 # ----------------------------------------------------------------------------- impulse
@@ -253,8 +274,10 @@ def register(sub) -> None:
     """
     d = sub.add_parser("derive", help="derive a model from a spec (TOML or URDF) into generated/<model>/",
                        description="Validate SPEC, derive the symbolic KIC model and write its casadi functions and manifest.")
-    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Spec files') or .urdf (one serial chain; "
-                   "the model is named after its <robot name>)")
+    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Describe your arm', docs/guide/own_arm.md) or .urdf "
+                   "(one serial chain; the model is named after the --out folder, else its <robot name>)")
+    d.add_argument("--name", metavar="NAME", help="the model's name, [a-z][a-z0-9_]* (default: the TOML's name; for a URDF the --out "
+                   "folder's name when it is one, else the <robot name>); the folder's name should be the same, as a model is looked up by it")
     d.add_argument("--out", metavar="DIR", help="output folder (default: generated/<model>/): a new or empty folder, or a derived "
                    "model's folder holding only what its manifest lists (replaced whole); anything else is refused, untouched")
     d.add_argument("--contact-link", metavar="LINK", help="URDF only: link carrying the contact point (default: the tip); "

@@ -144,3 +144,41 @@ def test_models_lists_a_model_in_generated(tmp_path):
     assert Path(mine[0]["path"]) == (tmp_path / "generated" / "my_testbed").resolve()
     assert f"my_testbed [./generated] {mine[0]['path']}: 3 joints" in out["text"]
     assert {m["name"] for m in out["models"] if m["origin"] == "bundled"} >= {"human_arm", "testbed"}
+
+
+def test_a_urdf_derived_with_out_is_named_and_looked_up_by_that_folder(tmp_path, monkeypatch, capsys):
+    """derive xarm7.urdf --out xarm7 named the model uf_robot (its <robot name>): `impulse uf_robot` and the
+    C header's `Regenerate with: impulsekit export-c uf_robot` failed. The folder's name is the model's now."""
+    from impulsekit.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    urdf = ROOT / "tests" / "data" / "urdf" / "foreign_namespaces.urdf"  # <robot name="foreign">
+    assert main(["derive", str(urdf), "--out", "xarm7", "--quiet"]) == 0
+    assert "model name xarm7: the --out folder's name" in capsys.readouterr().out
+    assert json.loads((tmp_path / "xarm7" / "manifest.json").read_text())["model"] == "xarm7"
+    assert main(["impulse", "xarm7", "--q", "0.1,0.2", "--direction", "1,0,0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["model"] == "xarm7"
+    assert main(["export-c", "xarm7", "--out", "c", "--functions", "impulse"]) == 0
+    capsys.readouterr()
+    regen = (tmp_path / "c" / "xarm7.h").read_text().split("Regenerate with:")[1].splitlines()[1].strip(" *")
+    assert regen.startswith("impulsekit export-c xarm7 ")
+    assert main([w if w != "DIR" else "c2" for w in regen.split()[1:]]) == 0  # the command as printed runs
+    assert (tmp_path / "c2" / "xarm7.h").is_file()
+    # a TOML keeps its author's name; a folder of another name is said, and --name makes them one
+    assert main(["derive", str(urdf), "--out", "other", "--name", "foreign", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "model name foreign: --name" in out and "model name foreign: the folder other has another name" in out
+
+
+def test_every_readme_section_a_help_text_names_exists():
+    """derive --help pointed to the README's 'Spec files', a section that does not exist."""
+    import re
+
+    from impulsekit.cli import build_parser
+
+    readme = (ROOT / "README.md").read_text()
+    sections = set(re.findall(r"^#+ (.+)$", readme, re.M)) | set(re.findall(r"\*\*([^*]+?)\.\*\*", readme))
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices
+    named = [(cmd, ref) for cmd, p in sub.items() for a in p._actions for ref in re.findall(r"README's '([^']+)'", a.help or "")]
+    assert named, "no help text names a README section (the pattern went stale)"
+    assert [(c, r) for c, r in named if r not in sections] == []
