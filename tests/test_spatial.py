@@ -260,6 +260,16 @@ def test_trajectory_library_defaults_put_the_height_along_minus_gravity(arm4):
         np.testing.assert_allclose(arm4.contact_position(q)[1:], [0.0, 0.1], atol=1e-6)
 
 
+def test_no_default_policy_names_impulse_optimal(arm4):
+    """map/trajectory on a redundant spatial arm refused with 'give --policy (e.g. fix:JOINT=VALUE,...)', not naming
+    impulse_optimal, the one policy that works on any arm."""
+    from impulsekit.posture.policies import default_policy
+
+    with pytest.raises(InputError, match="give --policy: impulse_optimal") as err:
+        default_policy(arm4)
+    assert "fix:JOINT=VALUE" in str(err.value)
+
+
 def test_the_stroke_options_are_one_set_with_one_help(arm4):
     """Every stroke-taking command has --x, --origin, --axis, --height-axis with the same defaults and the same words."""
     from impulsekit.cli import build_parser

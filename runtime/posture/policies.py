@@ -126,7 +126,8 @@ def default_policy(model) -> Policy:
         return Policy("limits_only", description="non-redundant arm: any solution within the joint limits")
     raise InputError(
         f"{model.name}: no default posture policy for a {model.n}-joint {'planar' if model.planar else 'spatial'} arm; "
-        "give --policy (e.g. fix:JOINT=VALUE,branch:JOINT>=0)"
+        "give --policy: impulse_optimal (the IPOPT impulse optimum with the contact pinned, any arm) or terms "
+        "fix:JOINT=VALUE,branch:JOINT>=0"
     )
 
 
