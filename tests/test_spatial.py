@@ -270,6 +270,23 @@ def test_no_default_policy_names_impulse_optimal(arm4):
     assert "fix:JOINT=VALUE" in str(err.value)
 
 
+def test_a_four_number_box_on_a_spatial_arm_is_refused_not_read_as_z_free(arm4, capsys):
+    """optimize xarm7 --box 0.3,0.5,-0.2,0.2 was accepted with z left free, without a word."""
+    import math
+
+    from impulsekit.cli import main
+    from impulsekit.cli.constraints import parse_box
+
+    assert main(["optimize", str(arm4.path), "--box", "0.3,0.5,-0.2,0.2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["impulsekit optimize: --box: expected 6 numbers XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX for the spatial model arm4, got 4 "
+                   "(z unbounded is ZMIN,ZMAX = -inf,inf)"]
+    box = parse_box("0.3,0.5,-0.2,0.2,-inf,inf", arm4)  # asked for: z free
+    assert box.lower == (0.3, -0.2, -math.inf) and box.upper == (0.5, 0.2, math.inf)
+    with pytest.raises(InputError, match="--box: expected comma-separated numbers"):
+        parse_box("0.3,0.5,-0.2,0.2,nan,1", arm4)
+
+
 def test_the_stroke_options_are_one_set_with_one_help(arm4):
     """Every stroke-taking command has --x, --origin, --axis, --height-axis with the same defaults and the same words."""
     from impulsekit.cli import build_parser

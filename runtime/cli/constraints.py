@@ -19,7 +19,8 @@ def parse_box(text: str, model):
     Parameters
     ----------
     text : str
-        The option's value (6 numbers only for a spatial model).
+        The option's value: 4 numbers for a planar model, 6 for a spatial one (inf and -inf
+        for an unbounded side; four on a spatial model are refused, not read as z free).
     model : Model
         The loaded model.
 
@@ -35,16 +36,30 @@ def parse_box(text: str, model):
     """
     from impulsekit.optimize import Box
 
-    v = floats(text, "--box")
-    dims = (4,) if model.planar else (4, 6)
-    if len(v) not in dims:
-        raise InputError(f"--box: expected {' or '.join(map(str, dims))} numbers XMIN,XMAX,YMIN,YMAX{'' if model.planar else '[,ZMIN,ZMAX]'}, got {len(v)}")
+    v = _box_numbers(text)
+    dims = 4 if model.planar else 6
+    if len(v) != dims:
+        if not model.planar and len(v) == 4:  # z was left free without a word: say so, and how to ask for it
+            raise InputError(f"--box: expected 6 numbers XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX for the spatial model {model.name}, got 4 "
+                             "(z unbounded is ZMIN,ZMAX = -inf,inf)")
+        raise InputError(f"--box: expected {dims} numbers XMIN,XMAX,YMIN,YMAX{'' if model.planar else ',ZMIN,ZMAX'}, got {len(v)}")
     lo, hi = v[0::2], v[1::2]
     for k, (a, b) in enumerate(zip(lo, hi)):
         if not a < b:
             ax = "XYZ"[k]
             raise InputError(f"--box: expected {ax}MIN < {ax}MAX, got {a:g} and {b:g}")
     return Box(tuple(lo), tuple(hi))
+
+
+def _box_numbers(text: str) -> list[float]:
+    """A box's bounds: numbers, -inf and inf (an unbounded side); never nan."""
+    try:
+        v = [float(t) for t in text.replace(",", " ").split()]
+    except ValueError:
+        raise InputError(f"--box: expected comma-separated numbers (inf or -inf for an unbounded side), got {text!r}") from None
+    if not v or any(math.isnan(x) for x in v):
+        raise InputError(f"--box: expected comma-separated numbers (inf or -inf for an unbounded side), got {text!r}")
+    return v
 
 
 def parse_polygon(text: str, model):
@@ -331,7 +346,8 @@ def add_constraint_args(p, region: bool = True) -> None:
     """
     if region:
         g = p.add_argument_group("region of the contact point (one of)")
-        g.add_argument("--box", metavar="XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX]", help="axis-aligned box, m")
+        g.add_argument("--box", metavar="XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX]",
+                       help="axis-aligned box, m: 4 numbers for a planar model, 6 for a spatial one (-inf or inf for an unbounded side)")
         g.add_argument("--polygon", metavar="X1,Y1,X2,Y2,...", help="convex polygon by its vertices, m (planar)")
         g.add_argument("--point", metavar="X,Y[,Z]", help="the contact pinned at a point, m")
     p.add_argument("--limits", metavar="LO:HI,LO:HI,...", help="joint limits overriding the spec's, one pair per joint (* keeps one), rad or m")
