@@ -314,9 +314,9 @@ class StrokeLine:
         Returns
         -------
         dict
-            ``x_m`` ([x0, x1]), ``origin_m``, ``axis`` and ``height_axis`` as lists.
+            ``s_m`` ([x0, x1], the ends along the axis), ``origin_m``, ``axis`` and ``height_axis`` as lists.
         """
-        return {"x_m": [self.x0, self.x1], "origin_m": self.origin.tolist(), "axis": self.axis.tolist(),
+        return {"s_m": [self.x0, self.x1], "origin_m": self.origin.tolist(), "axis": self.axis.tolist(),
                 "height_axis": self.height_axis.tolist()}
 
 

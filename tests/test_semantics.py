@@ -157,7 +157,7 @@ def test_same_posture_and_workpiece_give_the_same_number_everywhere(capsys, tmp_
     assert code == 0, err
     pr = json.loads(out)
     first_chip = _csv_rows(pr["files"][0])[0]  # the stroke's first chip is cut at (x, y)
-    assert float(first_chip["x_m"]) == x
+    assert float(first_chip["s_m"]) == x  # along the line from the base origin
     code, out, err = cli(capsys, "optimize", "human_arm", "--point", f"{x},{y}", "--fix", "wrist=0", "--starts", "2", "--json")
     assert code == 0, err
     op = json.loads(out)  # the wrist fixed, the elbow's range >= 0: the pinned point has one posture, the one above

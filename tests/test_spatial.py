@@ -230,7 +230,7 @@ def test_every_stroke_command_places_one_line_the_same_way(arm4, capsys):
                     "--policy", POLICY)
     stroke = run_json(capsys, "stroke", arm4.path, *common, "--points", 3, "--fix", "arm/wrist=0", "--starts", 1)
     prof = run_json(capsys, "profile", arm4.path, *common, "--policy", POLICY)
-    expected = {"x_m": [0.3, 0.4], "origin_m": [0, 0, 0], "axis": [1, 0, 0], "height_axis": [0, 0, 1]}  # up = -gravity = +z
+    expected = {"s_m": [0.3, 0.4], "origin_m": [0, 0, 0], "axis": [1, 0, 0], "height_axis": [0, 0, 1]}  # up = -gravity = +z
     assert traj["line"] == stroke["line"] == prof["line"] == expected
     assert traj["success"] and stroke["success"]
     # the contacts themselves, from the model's forward kinematics: on x in [0.3, 0.4], y = 0, z = 0.1
@@ -258,6 +258,34 @@ def test_trajectory_library_defaults_put_the_height_along_minus_gravity(arm4):
     assert res.success, res.message
     for q in res.joints:
         np.testing.assert_allclose(arm4.contact_position(q)[1:], [0.0, 0.1], atol=1e-6)
+
+
+def test_stroke_trajectory_and_profile_csvs_share_their_column_names(arm4, tmp_path):
+    """stroke wrote q_arm/joint1 and impulse_Ns, trajectory q:arm/joint1 and impulse_N_s, and x_m meant the
+    contact's x in one file and the position along the line in another."""
+    import csv
+
+    from impulsekit.optimize import Constraints, StrokeOptimizer
+    from impulsekit.optimize.trajectory import TrajectoryOptimizer
+
+    traj = TrajectoryOptimizer(arm4).solve(x=(0.3, 0.4), height=0.1, knots=3, effort=[30.0] * 4, velocity=[5.0] * 4, policy=POLICY, compare=False)
+    stroke = StrokeOptimizer(arm4).solve((0.3, 0.4), 3, (0.1, 0.1), Constraints(limits={"arm/wrist": (0.0, 0.0)}), workpiece_mass=SOFT, starts=1)
+    traj.write_csv(tmp_path / "t.csv")
+    stroke.to_csv(tmp_path / "s.csv")
+    stroke_profile(arm4, 0.1, 0.3, 0.4, policy=POLICY).to_csv(tmp_path / "p.csv")
+    head = {}
+    for k in "tsp":
+        with (tmp_path / f"{k}.csv").open(newline="") as fh:
+            head[k] = next(r for r in csv.reader(fh) if not r[0].startswith("#"))
+    q = [f"q_{j}" for j in arm4.joints]
+    assert set(q) <= set(head["t"]) and set(q) <= set(head["s"])
+    for k in "tsp":
+        assert {"s_m", "impulse_Ns"} <= set(head[k]) and not any(":" in c for c in head[k]), head[k]
+    assert {"x_m", "y_m", "z_m"} <= set(head["s"]) and "x_m" not in head["t"] + head["p"]  # x_m: the contact's x only
+    with (tmp_path / "t.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    np.testing.assert_allclose([float(r["s_m"]) for r in rows], traj.x)
+    np.testing.assert_allclose([float(r["impulse_Ns"]) for r in rows], traj.impulse)
 
 
 def test_no_default_policy_names_impulse_optimal(arm4):

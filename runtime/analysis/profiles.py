@@ -117,7 +117,7 @@ class StrokeProfile:
         return bool(np.all(self.reachable[self.cutting]))
 
     def to_csv(self, path) -> None:
-        """Write one row per sample: time, position, reachable, impulse.
+        """Write one row per sample: ``time_s``, the position along the line ``s_m`` (empty on the return stroke), ``impulse_Ns``.
 
         Parameters
         ----------
@@ -128,7 +128,7 @@ class StrokeProfile:
             fh.write(f"# stroke profile of {self.model}, policy {self.policy.name}, height {self.height} m along {list(self.height_axis)}, "
                      f"s {self.x0}..{self.x1} m along {list(self.axis)} from {list(self.origin)}, "
                      f"speed {self.speed} m/s, period {self.period} s, chip interval {self.chip_interval} s, workpiece {material_label(self.workpiece_mass)}\n")
-            fh.write("time_s,x_m,impulse_Ns\n")
+            fh.write("time_s,s_m,impulse_Ns\n")  # s_m: along the line, as in stroke's and trajectory's CSVs
             for t, x, v in zip(self.time, self.position, self.impulse):
                 fh.write(f"{t:.6f},{'' if np.isnan(x) else f'{x:.6f}'},{'' if np.isnan(v) else repr(float(v))}\n")
 

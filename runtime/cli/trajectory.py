@@ -99,7 +99,7 @@ def register(sub) -> None:
                        "chips one every d_saw (1 mm). Compared with the best constant-speed stroke of the posture policy within the same limits.")
     t.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     add_line_args(t)
-    t.add_argument("--line", dest="x", default=argparse.SUPPRESS, help=argparse.SUPPRESS)  # the older spelling of --x
+    t.add_argument("--line", dest="x", default=argparse.SUPPRESS, metavar="X0,X1", help="the older spelling of --x")
     t.add_argument("--height", default="-0.3", metavar="H|HMIN,HMAX", help="the stroke height, m along --height-axis, or bounds on it (default -0.3)")
     t.add_argument("--torque-limits", metavar="spec|spec*F|none|T[,T,...]", help="effort limits, N m (default: the spec's)")
     t.add_argument("--velocity-limits", metavar="spec|spec*F|none|W[,W,...]", help="joint velocity limits, rad/s (default: the spec's)")

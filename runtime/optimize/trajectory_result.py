@@ -294,8 +294,10 @@ class TrajectoryResult:
     def write_csv(self, path: str | Path) -> Path:
         """Write the stroke per knot, as a controller needs it.
 
-        Per knot: time, every joint, the independent velocities, accelerations and torques, contact
-        speed, F_imp, and the cutting force F_c the torques include (N; 0 without one, F_imp v / d_saw
+        Per knot: time ``time_s``, position along the line ``s_m``, every joint ``q_<joint>``, the
+        independent velocities ``qd_<joint>``, accelerations ``qdd_<joint>`` and torques ``tau_<joint>``
+        (rad or m per joint type, /s, /s^2; N m or N), contact speed ``speed_m_s``, F_imp ``impulse_Ns``,
+        and the cutting force ``cutting_force_N`` the torques include (N; 0 without one, F_imp v / d_saw
         for "chips"). Between knots q'' is linear in time (q a cubic), so a controller interpolates q''
         linearly and integrates q' and q from the knot before (the transcription's own spline).
 
@@ -319,8 +321,9 @@ class TrajectoryResult:
             force = np.full(self.x.size, float(cf))
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["time_s", "x_m", *[f"q:{j}" for j in self.joint_names], *[f"qd:{j}" for j in self.independent],
-                        *[f"qdd:{j}" for j in self.independent], *[f"tau:{j}" for j in self.independent], "speed_m_s", "impulse_N_s",
+            # the names every CSV shares (stroke, sweep, profile): s_m along the line, q_<joint>, units in the names
+            w.writerow(["time_s", "s_m", *[f"q_{j}" for j in self.joint_names], *[f"qd_{j}" for j in self.independent],
+                        *[f"qdd_{j}" for j in self.independent], *[f"tau_{j}" for j in self.independent], "speed_m_s", "impulse_Ns",
                         "cutting_force_N"])
             for k in range(self.x.size):
                 w.writerow([repr(float(v)) for v in (self.time[k], self.x[k], *self.joints[k], *self.qd[k], *self.qdd[k], *self.tau[k],

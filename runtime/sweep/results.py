@@ -17,7 +17,7 @@ from impulsekit.sweep.cases import Sweep
 
 log = logging.getLogger(__name__)
 
-_TABLE_FIELDS = ("status", "success", "impulse", "joints", "contact_point", "iterations", "seconds", "warm_started")
+_TABLE_FIELDS = ("status", "success", "impulse", "joints", "contact_point", "direction", "iterations", "seconds", "warm_started")
 
 
 def read_results(path: Path) -> dict[str, dict]:
@@ -120,6 +120,11 @@ def repair_tail(path: Path) -> None:
         log.warning("%s: dropped a torn last line (%d bytes) left by an interrupted sweep", path, size - cut)
 
 
+def _direction_text(d) -> str:
+    """A case's direction as plain text: a keyword as given (``+x``, ``tool``), a vector's components separated by spaces."""
+    return d if isinstance(d, str) else " ".join(f"{float(v):g}" for v in d)
+
+
 def write_table(sweep: Sweep, results: Path, table: Path) -> None:
     """One CSV row per case of the sweep (in case order) that has a result.
 
@@ -135,17 +140,20 @@ def write_table(sweep: Sweep, results: Path, table: Path) -> None:
     # the table's fields only: a full record (local optima, active constraints) is ten times larger
     recs = {rec["key"]: {"result": {k: rec["result"][k] for k in _TABLE_FIELDS if k in rec["result"]}} for rec in _records(results)}
     tmp = table.with_suffix(".csv.tmp")
+    # flat columns, as stroke's and trajectory's CSVs: q_<joint> (the union over the models, in case order),
+    # the contact point x_m, y_m[, z_m], the direction used n_x, n_y[, n_z], units in the names
+    done = [(c, recs[c["key"]]["result"]) for c in sweep.cases() if c["key"] in recs]
+    joints = list(dict.fromkeys(j for _, r in done for j in (r.get("joints") or {})))
+    m = max([len(r.get("contact_point") or ()) for _, r in done] + [len(r.get("direction") or ()) for _, r in done] + [2])
+    axes = "xyz"[:m]
     with open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["key", "model", "region", "direction", "material", "speed", "status", "success", "impulse_Ns", "joints", "contact_point",
-                    "iterations", "seconds", "warm_started"])
-        for c in sweep.cases():
-            rec = recs.get(c["key"])
-            if rec is None:
-                continue
-            r = rec["result"]
-            w.writerow([c["key"], c["model"], c["region"]["name"], json.dumps(c["direction"]), c["material"], c["speed"], r.get("status"),
-                        int(bool(r.get("success"))), "" if r.get("impulse") is None else r["impulse"],
-                        "" if not r.get("joints") else json.dumps(r["joints"]), "" if not r.get("contact_point") else json.dumps(r["contact_point"]),
+        w.writerow(["key", "model", "region", "direction", *[f"n_{a}" for a in axes], "material", "speed_m_s", "status", "success", "impulse_Ns",
+                    *[f"{a}_m" for a in axes], *[f"q_{j}" for j in joints], "iterations", "solve_time_s", "warm_started"])
+        for c, r in done:
+            n, pt, q = r.get("direction") or [], r.get("contact_point") or [], r.get("joints") or {}
+            w.writerow([c["key"], c["model"], c["region"]["name"], _direction_text(c["direction"]), *[n[i] if i < len(n) else "" for i in range(m)],
+                        c["material"], c["speed"], r.get("status"), int(bool(r.get("success"))), "" if r.get("impulse") is None else r["impulse"],
+                        *[pt[i] if i < len(pt) else "" for i in range(m)], *[q.get(j, "") for j in joints],
                         r.get("iterations", ""), f"{r.get('seconds', 0.0):.4f}", int(bool(r.get("warm_started")))])
     os.replace(tmp, table)

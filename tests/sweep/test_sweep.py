@@ -91,7 +91,29 @@ def test_every_case_runs_and_agrees_with_a_cold_multistart(reference):
 def test_table_has_a_row_per_case(reference, tmp_path):
     sw, summary, *_ = reference
     rows = summary.csv.read_text().splitlines()
-    assert rows[0].startswith("key,model,region,direction,material") and len(rows) == 1 + summary.total
+    assert rows[0].startswith("key,model,region,direction,n_x,n_y,material,speed_m_s") and len(rows) == 1 + summary.total
+
+
+def test_table_columns_are_flat_with_units_in_the_names(reference):
+    """The direction was a JSON string in a cell ('\"\"\"+x\"\"\"'), the joints one JSON object per cell: now one
+    number per cell, q_<joint> (as stroke's CSV), and every value is the JSONL record's."""
+    import csv
+
+    sw, summary, res, _, _ = reference
+    with summary.csv.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    joints = list(dict.fromkeys(j for r in res.values() for j in (r["result"]["joints"] or {})))
+    assert list(rows[0]) == ["key", "model", "region", "direction", "n_x", "n_y", "material", "speed_m_s", "status", "success", "impulse_Ns",
+                             "x_m", "y_m", *[f"q_{j}" for j in joints], "iterations", "solve_time_s", "warm_started"]
+    for row in rows:
+        r = res[row["key"]]["result"]
+        assert r["success"]  # (every case of this sweep has an answer)
+        assert float(row["impulse_Ns"]) == r["impulse"]
+        assert [float(row["x_m"]), float(row["y_m"])] == r["contact_point"]
+        assert [float(row["n_x"]), float(row["n_y"])] == r["direction"]
+        assert {j: float(row[f"q_{j}"]) for j in r["joints"]} == r["joints"]
+        assert all(row[f"q_{j}"] == "" for j in joints if j not in r["joints"])  # the other model's joints
+        assert not any(ch in row["direction"] for ch in '"[{')
 
 
 def test_interrupted_sweep_resumes_without_redoing_finished_cases(reference, sweep_file, tmp_path):
