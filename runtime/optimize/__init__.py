@@ -88,7 +88,7 @@ from impulsekit.optimize.settings import (
 from impulsekit.optimize.starts import seed_postures
 from impulsekit.optimize.stroke import StrokeOptimizer
 from impulsekit.optimize.task import joint_index, resolve_limits, resolve_task
-from impulsekit.optimize.torque import JointLimits, SpeedPosture
+from impulsekit.optimize.torque import DEPRECATED_JOINT_LIMITS, ActuatorLimits, SpeedPosture
 from impulsekit.optimize.trajectory import TrajectoryOptimizer
 from impulsekit.optimize.trajectory_result import TrajectoryResult
 
@@ -96,7 +96,17 @@ __all__ = [
     "ACTIVE_TOL", "DESCEND_STARTS", "DISTINCT_TOL", "FEAS_TOL", "IPOPT_OPTIONS", "NEIGHBOUR_RADIUS", "NEIGHBOUR_WINDOW", "OK_STATUSES",
     "POLISH_MARGIN", "PROJECTION_STEPS", "SCREEN_TOL", "SEED_POOL", "SUSPECT_SINGULAR",
     "ActiveConstraint", "Box", "Constraints", "ImpulseOptimalPostures", "ImpulsekitError", "InfeasibleError", "InputError",
-    "InternalBound", "JointLimits", "OptimizationError", "OptimizationResult", "Point", "PointsResult", "Polytope", "PostureOptimizer", "Region",
+    "ActuatorLimits", "InternalBound", "OptimizationError", "OptimizationResult", "Point", "PointsResult", "Polytope", "PostureOptimizer", "Region",
     "SpeedPosture", "StartResult", "StrokeOptimizer", "StrokeResult", "TrajectoryOptimizer", "TrajectoryResult", "UnboundedImpulseError", "joint_index", "optimize", "resolve_task",
     "resolve_limits", "seed_postures",
 ]
+
+
+def __getattr__(name: str):
+    """``JointLimits``: the old name of :class:`ActuatorLimits`, with a DeprecationWarning (PEP 562)."""
+    if name == "JointLimits":
+        import warnings
+
+        warnings.warn(DEPRECATED_JOINT_LIMITS, DeprecationWarning, stacklevel=2)
+        return ActuatorLimits
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -25,7 +25,7 @@ from impulsekit.core.angles import wrap_to_pi
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.policy import posture_solver
-from impulsekit.optimize.torque import D_SAW, JointLimits
+from impulsekit.optimize.torque import D_SAW, ActuatorLimits
 from impulsekit.planes import stroke_axes
 
 
@@ -141,7 +141,7 @@ def trapezoid_weights(K: int) -> np.ndarray:
     return w / w.sum()
 
 
-def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: JointLimits | None = None, policy=None, direction=None,
+def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: ActuatorLimits | None = None, policy=None, direction=None,
                           origin=None, axis=None, normal=None, cutting_force=None, workpiece_mass="soft", restitution: float = 0.0,
                           d_saw: float = D_SAW, delta: float = 1e-4) -> ConstantSpeedStroke:
     """The stroke through ``origin + x_k axis + height normal`` at constant ``speed`` (m/s) along ``direction``.
@@ -158,8 +158,8 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
         The height along ``normal``, m.
     speed : float
         The contact speed, m/s.
-    limits : JointLimits, optional
-        Default the spec's (:meth:`JointLimits.from_model`).
+    limits : ActuatorLimits, optional
+        Default the spec's (:meth:`ActuatorLimits.from_model`).
     policy : Policy or str, optional
         The posture policy (default: the model's, e.g. a straight wrist).
     direction : array_like, shape (task_dim,), optional
@@ -194,7 +194,7 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     ax, nm = np.asarray(axis, dtype=float), np.asarray(normal, dtype=float)
     sign = 1.0 if x[-1] > x[0] else -1.0
     d = sign * ax if direction is None else np.asarray(direction, dtype=float) / np.linalg.norm(direction)
-    lim = limits or JointLimits.from_model(model)
+    lim = limits or ActuatorLimits.from_model(model)
     lim_e = lim.effort
     solver = posture_solver(model, policy)
     pts = lambda xs: o[None] + xs[:, None] * ax[None] + height * nm[None]  # noqa: E731
@@ -239,7 +239,7 @@ def _diff(model: Model, dq: np.ndarray) -> np.ndarray:
     return dq
 
 
-def _max_speed(A: np.ndarray, b: np.ndarray, q1: np.ndarray, lim: JointLimits, names) -> tuple[float, str]:
+def _max_speed(A: np.ndarray, b: np.ndarray, q1: np.ndarray, lim: ActuatorLimits, names) -> tuple[float, str]:
     """The largest v with |A v^2 + b| <= effort and |q1 v| <= velocity at every knot, and what binds."""
     eff, vel = lim.effort[None, :], lim.velocity[None, :]
     if np.any(np.abs(b) > eff):
@@ -258,7 +258,7 @@ def _max_speed(A: np.ndarray, b: np.ndarray, q1: np.ndarray, lim: JointLimits, n
     return vq, f"velocity of {names[j]} at knot {k}"
 
 
-def best_constant_speed(model: Model, x, heights, limits: JointLimits | None = None, objective: str = "total", **kw) -> ConstantSpeedStroke | None:
+def best_constant_speed(model: Model, x, heights, limits: ActuatorLimits | None = None, objective: str = "total", **kw) -> ConstantSpeedStroke | None:
     """The best constant-speed stroke within the limits over ``heights`` (each at its largest feasible speed).
 
     F_imp grows with v at every posture, so at each height the fastest feasible stroke is the best.
@@ -271,8 +271,8 @@ def best_constant_speed(model: Model, x, heights, limits: JointLimits | None = N
         Knot positions, m, in the order the saw passes them.
     heights : array_like, shape (H,)
         The heights tried, m.
-    limits : JointLimits, optional
-        Default the spec's (:meth:`JointLimits.from_model`).
+    limits : ActuatorLimits, optional
+        Default the spec's (:meth:`ActuatorLimits.from_model`).
     objective : {"total", "min", "power"}, default "total"
         How the heights are ranked.
     **kw

@@ -8,7 +8,8 @@ the workpiece pushing back on the contact with F_c along -n (the arm's reaction,
 actuators add G^T F_c n). ``cutting_force`` is a force in N, or ``"chips"``: the mean force of
 the paper's chip model, one chip of momentum F_imp every d_saw / v (eqs. 8-9), F_c = F_imp v / d_saw.
 
-:class:`JointLimits` holds the effort (N m or N) and velocity (rad/s or m/s) limits of the
+:class:`ActuatorLimits` (formerly ``JointLimits``, still importable with a DeprecationWarning: it
+never held joint position limits) holds the effort (N m or N) and velocity (rad/s or m/s) limits of the
 independent joints, from the spec (``effort =`` / ``velocity =`` in a joint table, or a URDF's
 ``<limit effort= velocity=>``) or given. :class:`SpeedPosture` is the posture NLP with the
 contact speed as a decision variable: the largest F_imp (eq. 19) at a contact point whose
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -34,8 +36,12 @@ D_SAW = 1e-3
 """Tooth pitch, m (the paper's 1 mm; the same as :data:`impulsekit.analysis.D_SAW`)."""
 
 
+DEPRECATED_JOINT_LIMITS = ("JointLimits is renamed ActuatorLimits: it holds the effort and velocity limits of the independent "
+                           "joints, not their position limits (impulsekit.optimize.ActuatorLimits)")
+
+
 @dataclass(frozen=True)
-class JointLimits:
+class ActuatorLimits:
     """Effort and velocity limits of the independent joints, (n,) each; inf where unlimited.
 
     Parameters
@@ -58,7 +64,7 @@ class JointLimits:
     dependent_velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
-    def from_model(cls, model: Model, effort=None, velocity=None) -> JointLimits:
+    def from_model(cls, model: Model, effort=None, velocity=None) -> ActuatorLimits:
         """The spec's limits (``None``), one number for every joint, one per joint, or ``"none"`` (unlimited).
 
         A limit may also be given as ``"spec*F"``: the spec's limits scaled by F.
@@ -74,7 +80,7 @@ class JointLimits:
 
         Returns
         -------
-        JointLimits
+        ActuatorLimits
             The limits.
         """
         idx = model.independent_index
@@ -323,7 +329,7 @@ class SpeedPosture:
         self.post = ca.Function("post", [z, P], [imp, tau, model.function("gravity")(**{p: J})["gravity"]])
 
     def solve(self, target, direction, q0, acceleration: float = 0.0, workpiece_mass="soft", restitution: float = 0.0,
-              limits: JointLimits | None = None) -> SpeedPostureResult:
+              limits: ActuatorLimits | None = None) -> SpeedPostureResult:
         """Solve from each posture in ``q0``; the best converged answer.
 
         Parameters
@@ -340,7 +346,7 @@ class SpeedPosture:
             M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
         restitution : float, default 0.0
             Coefficient of restitution e in [0, 1] (eq. 12).
-        limits : JointLimits, optional
+        limits : ActuatorLimits, optional
             Default the spec's.
 
         Returns
@@ -355,7 +361,7 @@ class SpeedPosture:
         """
         t0 = time.perf_counter()
         model, N, n = self.model, self.model.n_joints, self.model.n
-        lim = limits or JointLimits.from_model(model)
+        lim = limits or ActuatorLimits.from_model(model)
         if not lim.bounded:
             raise InputError(f"{model.name}: no finite effort or velocity limit: the contact speed, and F_imp, are unbounded")
         d = np.asarray(direction, dtype=float)
@@ -386,3 +392,11 @@ class SpeedPosture:
         active += [f"|q'| of {j} at its limit {lim.velocity[i]:g}" for i, j in enumerate(lim.joints) if abs(abs(qd[i]) - lim.velocity[i]) <= 1e-6 * max(1, lim.velocity[i])]
         return SpeedPostureResult("optimal", True, f"F_imp = {val:.6g} N s at {v:.6g} m/s", val, v, z[:N], qd, qdd, tau, grav, active,
                                   time.perf_counter() - t0)
+
+
+def __getattr__(name: str):
+    """``JointLimits``: the old name of :class:`ActuatorLimits`, with a DeprecationWarning (PEP 562)."""
+    if name == "JointLimits":
+        warnings.warn(DEPRECATED_JOINT_LIMITS, DeprecationWarning, stacklevel=2)
+        return ActuatorLimits
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

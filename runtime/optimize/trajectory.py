@@ -46,7 +46,7 @@ from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.constant_speed import best_constant_speed, constant_speed_stroke, trapezoid_weights
 from impulsekit.optimize.settings import IPOPT_OPTIONS, OK_STATUSES
-from impulsekit.optimize.torque import D_SAW, JointLimits, cutting_force_expression, torque_expression
+from impulsekit.optimize.torque import D_SAW, ActuatorLimits, cutting_force_expression, torque_expression
 from impulsekit.optimize.trajectory_result import TrajectoryResult, active_limits
 from impulsekit.planes import stroke_axes
 
@@ -128,7 +128,7 @@ class _OCP:
         return {"height": float(z[0]), "dt": z[1:K], "joints": body[:, :N], "qd": body[:, N:N + n], "qdd": body[:, N + n:N + 2 * n],
                 "tau": body[:, N + 2 * n:]}
 
-    def bounds(self, model: Model, lim: JointLimits, hlo: float, hhi: float):
+    def bounds(self, model: Model, lim: ActuatorLimits, hlo: float, hhi: float):
         K, n = self.K, self.n
         lo_k = np.r_[model.joint_limits[:, 0], -lim.velocity, np.full(n, -np.inf), -lim.effort]
         hi_k = np.r_[model.joint_limits[:, 1], lim.velocity, np.full(n, np.inf), lim.effort]
@@ -213,7 +213,7 @@ class TrajectoryOptimizer:
         objective : {"total", "min", "power"}, default "total"
             "total" or "min" F_imp over the chips, or "power" (mean power into the chips).
         effort, velocity : float or array_like or str, optional
-            Limits (see :meth:`JointLimits.from_model`); default the spec's.
+            Limits (see :meth:`ActuatorLimits.from_model`); default the spec's.
         cutting_force : float or "chips", optional
             None, a force in N, or "chips" (F_imp v / d_saw), the workpiece's push back.
         workpiece_mass : float or str, default "soft"
@@ -261,7 +261,7 @@ class TrajectoryOptimizer:
             raise InputError(f"objective: expected one of {', '.join(OBJECTIVES)}, got {objective!r}")
         if not (isinstance(knots, int) and knots >= 3):
             raise InputError(f"knots: expected a whole number >= 3, got {knots!r}")
-        lim = JointLimits.from_model(model, effort, velocity)
+        lim = ActuatorLimits.from_model(model, effort, velocity)
         if not lim.bounded:
             raise InputError(f"{model.name}: no finite effort or velocity limit: the stroke's speed, and F_imp, are unbounded "
                              "(give --torque-limits or --velocity-limits)")
@@ -304,7 +304,7 @@ class TrajectoryOptimizer:
         return TrajectoryResult.build(model, status, stats, viol, objective, sol, xk, sk, line, F, V, n_chips, d_saw, lim, active,
                                       comparison, restitution, workpiece_mass, cutting_force, rest, time.perf_counter() - t0)
 
-    def _warm(self, ocp: _OCP, model: Model, xk, lim: JointLimits, line: dict, base, kw) -> np.ndarray:
+    def _warm(self, ocp: _OCP, model: Model, xk, lim: ActuatorLimits, line: dict, base, kw) -> np.ndarray:
         """The constant-speed stroke of the posture policy at a feasible speed (or a slow one), as z0."""
         h = base.height if base is not None else float(np.clip(0.5 * (line["lo"] + line["hi"]), line["lo"], line["hi"]))
         s = base if base is not None else constant_speed_stroke(model, xk, h, 1.0, lim, **kw)

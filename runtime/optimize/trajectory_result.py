@@ -25,7 +25,7 @@ def active_limits(model: Model, lim, sol: dict, hlo: float, hhi: float, dt_min: 
     ----------
     model : Model
         The loaded model.
-    lim : JointLimits
+    lim : ActuatorLimits
         The limits.
     sol : dict
         The solution's parts (``joints`` (K, N), ``qd``, ``tau`` (K, n), ``height``).
@@ -121,7 +121,7 @@ class TrajectoryResult:
     mean_power : float
         Mean power into the chips, W.
     limits : dict
-        The limits (:meth:`JointLimits.to_dict`).
+        The limits (:meth:`ActuatorLimits.to_dict`).
     active : list of dict
         The limits at their bounds (:func:`active_limits`).
     constant_speed : dict or None
@@ -197,7 +197,7 @@ class TrajectoryResult:
             Chips along the stroke.
         d_saw : float
             Tooth pitch, m.
-        lim : JointLimits
+        lim : ActuatorLimits
             The limits.
         active : list of dict
             The limits at their bounds.

@@ -17,7 +17,7 @@ from impulsekit.core.errors import InfeasibleError, InputError, SpecError
 from impulsekit.model import load
 from impulsekit.modeling.spec import parse
 from impulsekit.optimize.constant_speed import best_constant_speed, constant_speed_stroke
-from impulsekit.optimize.torque import JointLimits, SpeedPosture
+from impulsekit.optimize.torque import ActuatorLimits, SpeedPosture
 from impulsekit.optimize.trajectory import TrajectoryOptimizer
 
 LINE = (0.40, 0.60)
@@ -74,11 +74,11 @@ def test_spec_reads_effort_and_velocity_limits_from_toml_and_urdf(tmp_path):
 
 
 def test_bundled_human_arm_carries_the_cited_strengths(human):
-    lim = JointLimits.from_model(human)
+    lim = ActuatorLimits.from_model(human)
     np.testing.assert_allclose(lim.effort, [68.6, 70.0, 12.2])
-    np.testing.assert_allclose(JointLimits.from_model(human, effort="spec*0.5").effort, [34.3, 35.0, 6.1])
+    np.testing.assert_allclose(ActuatorLimits.from_model(human, effort="spec*0.5").effort, [34.3, 35.0, 6.1])
     with pytest.raises(InputError, match="effort limits"):
-        JointLimits.from_model(human, effort=[1.0, 2.0])
+        ActuatorLimits.from_model(human, effort=[1.0, 2.0])
 
 
 def test_trajectory_torques_agree_with_pinocchio_rnea(human, stroke):
@@ -119,7 +119,7 @@ def test_optimum_beats_the_best_feasible_constant_speed_stroke(human, stroke):
     best = best_constant_speed(human, x, [-0.3])
     assert best is not None and best.feasible
     # the constant-speed stroke at its largest feasible speed really is at a limit, and is feasible
-    lim = JointLimits.from_model(human)
+    lim = ActuatorLimits.from_model(human)
     assert np.max(np.r_[(np.abs(best.tau) / lim.effort).ravel(), (np.abs(best.qd) / lim.velocity).ravel()]) == pytest.approx(1.0, rel=1e-6)
     faster = constant_speed_stroke(human, x, -0.3, best.max_speed * 1.01)
     assert not faster.feasible
@@ -156,7 +156,7 @@ def test_speed_posture_is_limited_by_torque(human):
     sp = SpeedPosture(human)
     q0 = PostureSolver(human).solve([[0.5, -0.3]]).q
     free = sp.solve([0.5, -0.3], (1, 0), q0)
-    tight = sp.solve([0.5, -0.3], (1, 0), q0, limits=JointLimits.from_model(human, effort="spec*0.2"))
+    tight = sp.solve([0.5, -0.3], (1, 0), q0, limits=ActuatorLimits.from_model(human, effort="spec*0.2"))
     assert tight.impulse < free.impulse * 0.9
     assert free.success and tight.success
     np.testing.assert_allclose(human.contact_position(tight.q), [0.5, -0.3], atol=1e-7)
@@ -200,3 +200,16 @@ def test_exported_tracking_functions_agree_with_pinocchio(human):
         out = cv(q=q, qd=qd)
         np.testing.assert_allclose(np.asarray(out["contact_velocity"]).ravel(), J @ qd, atol=1e-10)
         np.testing.assert_allclose(np.asarray(out["drift"]).ravel(), drift, atol=1e-9)
+
+
+def test_joint_limits_is_renamed_actuator_limits_and_the_old_name_warns():
+    """impulsekit.optimize.JointLimits held effort and velocity limits, not joint (position) limits."""
+    import impulsekit.optimize as opt
+    from impulsekit.optimize import torque
+
+    for mod in (opt, torque):
+        with pytest.warns(DeprecationWarning, match="JointLimits is renamed ActuatorLimits"):
+            assert mod.JointLimits is ActuatorLimits
+    assert "JointLimits" not in opt.__all__ and "ActuatorLimits" in opt.__all__
+    with pytest.raises(AttributeError):
+        opt.NoSuchName  # noqa: B018
