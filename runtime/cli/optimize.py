@@ -135,9 +135,9 @@ def _print_optimum(model, res, task, defaulted: bool = False) -> None:
     print(f"  contact point {fmt(res.contact_point, 5)} m{tool}; arm effective mass along n {res.arm_effective_mass:.5g} kg")
     if all(math.isfinite(v) for v in res.internal_force):
         print("  internal impulse |F| " + "  ".join(f"{j} {v:.4g}" for j, v in zip(model.joints, res.internal_force)) + " N s")
-    if res.active:
+    if res.active_constraints:
         print("  active constraints (dF_imp / d bound):")
-        for a in res.active:
+        for a in res.active_constraints:
             print(f"    {a.name:<44} {a.impulse_sensitivity:+.4g}")
     else:
         print("  no constraint is active: an interior optimum")
@@ -209,9 +209,9 @@ def cmd_stroke(args) -> int:
             print(f"  best height {res.height:.5g} m: mean F_imp {res.mean:.6g} N s, minimum {res.minimum:.6g} N s")
             ch = abs(res.posture_change).max(axis=0)
             print("  largest posture change between neighbouring points: " + "  ".join(f"{j} {v:.4g}" for j, v in zip(model.joints, ch)))
-            if res.active:
+            if res.active_constraints:
                 kinds = {}
-                for a in res.active:
+                for a in res.active_constraints:
                     kinds[a.kind] = kinds.get(a.kind, 0) + 1
                 print("  active constraints: " + ", ".join(f"{k} x{v}" for k, v in kinds.items()))
         print_files(files)

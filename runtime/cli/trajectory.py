@@ -78,7 +78,7 @@ def cmd_trajectory(args) -> int:
         if cs is not None and res.success:
             print(f"  constant-speed stroke of the posture policy within the same limits: {cs['max_speed']:.4g} m/s at height "
                   f"{cs['height']:.4g} m, {cs['impulse_per_chip_mean']:.4g} N s per chip (optimised: {res.total_impulse / res.chip_impulse.size:.4g})")
-        binding = sorted({f"{a['kind']} of {a['joint']}" if a["joint"] else a["kind"] for a in res.active})
+        binding = sorted({f"{a['kind']} of {a['joint']}" if a["joint"] else a["kind"] for a in res.active_constraints})
         if binding:
             print("  active limits: " + ", ".join(binding))
         print_files(files)

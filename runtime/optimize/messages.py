@@ -1,8 +1,29 @@
-"""The short texts the optimisers put into their messages: vectors and counts of statuses."""
+"""The short texts the optimisers put into their messages: vectors and counts of statuses; the warning of a renamed result field."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+
+RENAMED_ACTIVE = "active is renamed active_constraints, as in every result's JSON (to_dict)"
+
+
+def renamed_active(result):
+    """``result.active``: the old name of ``result.active_constraints``, with a DeprecationWarning.
+
+    Parameters
+    ----------
+    result : object
+        A result with ``active_constraints``.
+
+    Returns
+    -------
+    list
+        ``result.active_constraints``.
+    """
+    warnings.warn(RENAMED_ACTIVE, DeprecationWarning, stacklevel=3)
+    return result.active_constraints
 
 
 def format_vector(v) -> str:

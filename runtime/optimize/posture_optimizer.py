@@ -294,7 +294,7 @@ class PostureOptimizer:
         optima = distinct_optima(ok, model.all_joint_types)
         return OptimizationResult(model=model.name, joints=model.joints, status=status, success=success, message=msg, impulse=imp,
                                   q=best.q.copy(), contact_point=x, orientation=orient, direction=n, arm_effective_mass=meff, mobility=mob,
-                                  internal_force=fint, internal_moment=mint, active=active, starts=runs, local_optima=optima,
+                                  internal_force=fint, internal_moment=mint, active_constraints=active, starts=runs, local_optima=optima,
                                   iterations=iters, seconds=seconds, task=task, constraints=cons)
 
     def _answer(self, nlp: Problem, v: NLPValues, p, lbg, ubg, runs: list[StartResult], ok: list[StartResult], best: StartResult,
@@ -317,7 +317,7 @@ class PostureOptimizer:
             task, cons = self._descriptions(v, prepared)
             return {"message": f"F_imp = {imp:.6g} N s at q = {format_vector(best.q)} (best of {len(ok)} converged starts out of {len(runs)})",
                     "contact_point": x, "orientation": orient, "direction": n, "internal_force": fint, "internal_moment": mint,
-                    "active": self._active(nlp, v, best.q, best.g, best.lam_x, best.lam_g, lbg, ubg, c, den),
+                    "active_constraints": self._active(nlp, v, best.q, best.g, best.lam_x, best.lam_g, lbg, ubg, c, den),
                     "local_optima": distinct_optima(ok, model.all_joint_types), "task": task, "constraints": cons}
 
         return OptimizationResult.deferred(fill, model=model.name, joints=model.joints, status="optimal", success=True, impulse=imp,

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impulsekit.core.errors import InfeasibleError, OptimizationError, UnboundedImpulseError
+from impulsekit.optimize.messages import renamed_active
 
 
 @dataclass
@@ -180,8 +181,8 @@ class OptimizationResult:
         |internal force impulse| per joint, N s.
     internal_moment : ndarray, shape (n_joints,)
         |internal moment impulse| per joint, N m s.
-    active : list of ActiveConstraint
-        The constraints at their bounds.
+    active_constraints : list of ActiveConstraint
+        The constraints at their bounds (``active`` is its deprecated old name).
     starts : list of StartResult
         Every start's outcome.
     local_optima : list of dict
@@ -209,22 +210,22 @@ class OptimizationResult:
     seconds: float
 
     FIELDS = ("model", "joints", "status", "success", "message", "impulse", "q", "contact_point", "orientation", "direction",
-              "arm_effective_mass", "mobility", "internal_force", "internal_moment", "active", "starts", "local_optima", "iterations",
+              "arm_effective_mass", "mobility", "internal_force", "internal_moment", "active_constraints", "starts", "local_optima", "iterations",
               "seconds", "task", "constraints")
     """Every field, in order (the constructor's keywords; ``repr`` and ``==`` go through them)."""
 
-    DEFERRED = ("message", "contact_point", "orientation", "direction", "internal_force", "internal_moment", "active", "local_optima",
+    DEFERRED = ("message", "contact_point", "orientation", "direction", "internal_force", "internal_moment", "active_constraints", "local_optima",
                 "task", "constraints")
     """The fields a :meth:`PostureOptimizer.solve` answer computes when one of them is first read (:meth:`deferred`)."""
 
     def __init__(self, *, model: str, joints: tuple[str, ...], status: str, success: bool, message: str, impulse: float, q: np.ndarray,
                  contact_point: np.ndarray, orientation, direction: np.ndarray, arm_effective_mass: float, mobility: float,
-                 internal_force: np.ndarray, internal_moment: np.ndarray, active: list[ActiveConstraint], starts: list[StartResult],
+                 internal_force: np.ndarray, internal_moment: np.ndarray, active_constraints: list[ActiveConstraint], starts: list[StartResult],
                  local_optima: list[dict], iterations: int, seconds: float, task: dict, constraints: dict):
         self._answer(model, joints, status, success, impulse, q, arm_effective_mass, mobility, starts, iterations, seconds)
         # the deferred fields given: instance attributes, in front of their cached properties
         self.message, self.contact_point, self.orientation, self.direction = message, contact_point, orientation, direction
-        self.internal_force, self.internal_moment, self.active = internal_force, internal_moment, active
+        self.internal_force, self.internal_moment, self.active_constraints = internal_force, internal_moment, active_constraints
         self.local_optima, self.task, self.constraints = local_optima, task, constraints
 
     def _answer(self, model, joints, status, success, impulse, q, arm_effective_mass, mobility, starts, iterations, seconds) -> None:
@@ -282,7 +283,7 @@ class OptimizationResult:
         return cls(model=model, joints=joints, status=status, success=False, message=message, impulse=math.nan, q=nanq,
                    contact_point=np.full(task_dim, np.nan), orientation=None, direction=np.full(task_dim, np.nan),
                    arm_effective_mass=math.nan, mobility=math.nan, internal_force=nanq.copy(), internal_moment=nanq.copy(),
-                   active=[], starts=starts, local_optima=[], iterations=iterations, seconds=seconds, task=task, constraints=constraints)
+                   active_constraints=[], starts=starts, local_optima=[], iterations=iterations, seconds=seconds, task=task, constraints=constraints)
 
     @classmethod
     def deferred(cls, fill: Callable[[], dict], *, model: str, joints: tuple[str, ...], status: str, success: bool, impulse: float,
@@ -377,9 +378,14 @@ class OptimizationResult:
         return self._fill_in()["internal_moment"]
 
     @functools.cached_property
-    def active(self) -> list[ActiveConstraint]:
+    def active_constraints(self) -> list[ActiveConstraint]:
         """The constraints at their bounds (deferred)."""
-        return self._fill_in()["active"]
+        return self._fill_in()["active_constraints"]
+
+    @property
+    def active(self) -> list:
+        """Deprecated: the old name of :attr:`active_constraints` (DeprecationWarning)."""
+        return renamed_active(self)
 
     @functools.cached_property
     def local_optima(self) -> list[dict]:
@@ -460,7 +466,7 @@ class OptimizationResult:
             "arm_effective_mass": self.arm_effective_mass if has_q else None,
             "internal_impulse": ({j: {"force": float(f), "moment": float(mo)} for j, f, mo in zip(self.joints, self.internal_force, self.internal_moment)}
                                  if has_q and np.all(np.isfinite(self.internal_force)) else None),
-            "active_constraints": [a.to_dict() for a in self.active],
+            "active_constraints": [a.to_dict() for a in self.active_constraints],
             "iterations": self.iterations,
             "seconds": self.seconds,
             "starts": len(self.starts),
@@ -567,8 +573,8 @@ class StrokeResult:
         The unit saw direction.
     posture_change : ndarray, shape (K - 1,)
         Joint-space distance between neighbouring postures.
-    active : list of ActiveConstraint
-        The constraints at their bounds.
+    active_constraints : list of ActiveConstraint
+        The constraints at their bounds (``active`` is its deprecated old name).
     starts : list of dict
         Every start's outcome.
     iterations : int
@@ -595,12 +601,17 @@ class StrokeResult:
     impulse: np.ndarray  # (K,)
     direction: np.ndarray  # (K, m): n at each point (the tool axis when tied)
     posture_change: np.ndarray  # (K-1, n): q[k+1] - q[k], full-turn joints wrapped
-    active: list[ActiveConstraint]
+    active_constraints: list[ActiveConstraint]
     starts: list[dict]
     iterations: int
     seconds: float
     task: dict
     constraints: dict
+
+    @property
+    def active(self) -> list:
+        """Deprecated: the old name of :attr:`active_constraints` (DeprecationWarning)."""
+        return renamed_active(self)
 
     @property
     def mean(self) -> float:
@@ -646,7 +657,7 @@ class StrokeResult:
             "points": [{"s": float(sk), "contact_point": pt.tolist(), "impulse": float(f), "joints": dict(zip(self.joints, qk.tolist()))}
                        for sk, pt, f, qk in zip(self.s, self.points, self.impulse, self.q)] if ok else None,
             "max_posture_change": dict(zip(self.joints, np.max(np.abs(self.posture_change), axis=0).tolist())) if ok and len(self.posture_change) else None,
-            "active_constraints": [a.to_dict() for a in self.active],
+            "active_constraints": [a.to_dict() for a in self.active_constraints],
             "iterations": self.iterations, "seconds": self.seconds, "starts": self.starts, "task": self.task, "constraints": self.constraints,
         }
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.optimize.messages import renamed_active
 from impulsekit.optimize.settings import FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES
 
 D_SAW = 1e-3
@@ -255,7 +256,7 @@ class SpeedPostureResult:
         Torques, N m or N.
     holding : ndarray, shape (n,)
         The gravity torque alone at q.
-    active : list of str
+    active_constraints : list of str
         The limits at their bounds.
     seconds : float
         Solve time, s.
@@ -271,8 +272,13 @@ class SpeedPostureResult:
     qdd: np.ndarray
     tau: np.ndarray  # N m or N
     holding: np.ndarray  # gravity torque alone at q
-    active: list[str]
+    active_constraints: list[str]
     seconds: float
+
+    @property
+    def active(self) -> list:
+        """Deprecated: the old name of :attr:`active_constraints` (DeprecationWarning)."""
+        return renamed_active(self)
 
     def to_dict(self) -> dict:
         """The result as a JSON-able dict.
@@ -285,7 +291,7 @@ class SpeedPostureResult:
         arr = lambda a: [float(v) for v in np.asarray(a).ravel()]  # noqa: E731
         return {"status": self.status, "success": self.success, "message": self.message, "impulse": self.impulse, "speed": self.speed,
                 "q": arr(self.q), "qd": arr(self.qd), "qdd": arr(self.qdd), "tau": arr(self.tau), "holding": arr(self.holding),
-                "active": self.active, "seconds": self.seconds}
+                "active_constraints": self.active_constraints, "seconds": self.seconds}
 
 
 class SpeedPosture:

@@ -11,6 +11,7 @@ import numpy as np
 
 from impulsekit.core.errors import InfeasibleError, OptimizationError, UnboundedImpulseError
 from impulsekit.model import Model, workpiece
+from impulsekit.optimize.messages import renamed_active
 
 ACTIVE_REL = 1e-5
 """A limit within this fraction of itself (or of 1) at a knot is reported as active."""
@@ -122,8 +123,8 @@ class TrajectoryResult:
         Mean power into the chips, W.
     limits : dict
         The limits (:meth:`ActuatorLimits.to_dict`).
-    active : list of dict
-        The limits at their bounds (:func:`active_limits`).
+    active_constraints : list of dict
+        The limits at their bounds (:func:`active_limits`; ``active`` is its deprecated old name).
     constant_speed : dict or None
         The best constant-speed stroke's summary (the comparison).
     iterations : int
@@ -158,7 +159,7 @@ class TrajectoryResult:
     min_impulse: float
     mean_power: float
     limits: dict
-    active: list[dict]
+    active_constraints: list[dict]
     constant_speed: dict | None
     iterations: int
     seconds: float
@@ -249,6 +250,11 @@ class TrajectoryResult:
                    arr(V), arr(F), chip_x, chip_imp, total, least, power, lim.to_dict(), active, comparison, int(stats.get("iter_count", 0)),
                    seconds, settings)
 
+    @property
+    def active(self) -> list:
+        """Deprecated: the old name of :attr:`active_constraints` (DeprecationWarning)."""
+        return renamed_active(self)
+
     def raise_for_status(self) -> TrajectoryResult:
         """The result itself if it succeeded, else a typed error.
 
@@ -288,7 +294,7 @@ class TrajectoryResult:
                 "mean_power": self.mean_power, "duration": float(self.time[-1]) if self.success else None, "joints": list(self.joint_names),
                 "independent": list(self.independent), "time": lst(self.time), "x": lst(self.x), "joint_values": lst(self.joints), "qd": lst(self.qd),
                 "qdd": lst(self.qdd), "tau": lst(self.tau), "speed": lst(self.speed), "impulse": lst(self.impulse),
-                "chip_impulse": lst(self.chip_impulse), "limits": self.limits, "active": self.active, "constant_speed": self.constant_speed,
+                "chip_impulse": lst(self.chip_impulse), "limits": self.limits, "active_constraints": self.active_constraints, "constant_speed": self.constant_speed,
                 "iterations": self.iterations, "seconds": self.seconds, "settings": self.settings}
 
     def write_csv(self, path: str | Path) -> Path:

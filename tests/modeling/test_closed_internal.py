@@ -121,7 +121,7 @@ def test_posture_optimisation_bounds_a_closed_chains_internal_impulse():
     j = model.joints.index("right/wrist")
     limit = 0.6 * free.internal_force[j]
     res = optimize(model, region=region, internal=[InternalBound("right/wrist", force=limit)], starts=4)
-    assert res.success and "internal_force" in [a.kind for a in res.active]
+    assert res.success and "internal_force" in [a.kind for a in res.active_constraints]
     out = model.evaluate("internal_impulse", joints=res.q, direction=res.direction, velocity=0.6 * res.direction,
                          object_velocity=np.zeros(2), restitution=0.0, workpiece_inverse_mass=1 / 0.35)
     got = np.linalg.norm(out["internal_force"][0], axis=0)

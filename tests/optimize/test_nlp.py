@@ -123,7 +123,7 @@ def test_the_optimum_and_its_fields_against_direct_solves_and_the_model(problems
     best_start = min((s for s in res.starts if s.success), key=lambda s: s.objective)
     r = solver(x0=best_start.x0, **b)  # the active constraints' multipliers are the direct solve's
     lam = np.asarray(r["lam_g"]).ravel()
-    for a in res.active:
+    for a in res.active_constraints:
         if a.kind == "region":
             k = ["contact x", "contact y", "contact z"].index(a.name.split(" >=")[0].split(" <=")[0])
             assert a.multiplier == pytest.approx(lam[k], rel=1e-7, abs=1e-12)

@@ -196,7 +196,7 @@ def test_one_start_defers_the_analysis_and_fills_it_once(human_arm, monkeypatch)
     np.testing.assert_array_equal(res.q, best.q)
     # every reader sees the same analysis, computed once
     seen = []
-    threads = [threading.Thread(target=lambda: seen.append(res.active)) for _ in range(4)]
+    threads = [threading.Thread(target=lambda: seen.append(res.active_constraints)) for _ in range(4)]
     for t in threads:
         t.start()
     for t in threads:
@@ -210,7 +210,7 @@ def test_one_start_defers_the_analysis_and_fills_it_once(human_arm, monkeypatch)
     assert "_fill" not in vars(back) and "_fill" not in vars(res2)
     assert back.to_dict() == res2.to_dict() and copy.deepcopy(res).to_dict() == res.to_dict()
     assert {k: v for k, v in res2.to_dict().items() if k != "seconds"} == {k: v for k, v in res.to_dict().items() if k != "seconds"}
-    assert res.to_dict()["active_constraints"] == [a.to_dict() for a in res.active]
+    assert res.to_dict()["active_constraints"] == [a.to_dict() for a in res.active_constraints]
     with np.testing.assert_raises(AttributeError):
         res.no_such_field  # noqa: B018
 

@@ -147,25 +147,25 @@ def test_internal_impulse_bound_binds_changes_the_answer_and_holds(opt_human, hu
     assert res.impulse < free.impulse - 1e-4
     assert np.max(np.abs(res.q - free.q)) > 1e-2
     assert_feasible(human_arm, res, box=PAPER, internal=[(2, L)])
-    act = [a for a in res.active if a.kind == "internal_force"]
+    act = [a for a in res.active_constraints if a.kind == "internal_force"]
     assert len(act) == 1 and act[0].value == pytest.approx(L, rel=1e-6) and act[0].impulse_sensitivity > 0
     Fg, _, resolution = grid_optimum(human_arm, "x", 0.35, box=PAPER, internal=[(2, L)])
     assert Fg - 1e-9 <= res.impulse <= Fg + 2 * resolution + 1e-9
     # a bound looser than what the free optimum carries changes nothing
     loose = opt_human.solve(cons.replace(internal=(InternalBound("wrist", force=2 * wrist_free),)))
     assert loose.impulse == pytest.approx(free.impulse, rel=1e-9)
-    assert not [a for a in loose.active if a.kind == "internal_force"]
+    assert not [a for a in loose.active_constraints if a.kind == "internal_force"]
 
 
 def test_sensitivities_match_finite_differences(opt_human):
     base = Constraints(region=Box((0.35, -0.4), (0.65, 0.4)), internal=(InternalBound("wrist", force=0.1),))
     res = opt_human.solve(base)
-    act = {a.kind: a for a in res.active}
+    act = {a.kind: a for a in res.active_constraints}
     assert {"internal_force", "region"} <= set(act)
     h = 1e-4
     up = opt_human.solve(base.replace(internal=(InternalBound("wrist", force=0.1 + h),)), starts=0, initial=res.q)
     assert (up.impulse - res.impulse) / h == pytest.approx(act["internal_force"].impulse_sensitivity, rel=2e-2)
-    reg = [a for a in res.active if a.kind == "region"][0]
+    reg = [a for a in res.active_constraints if a.kind == "region"][0]
     lo = np.array([0.35, -0.4])
     hi = np.array([0.65, 0.4])
     axis = "xy".index(reg.name.split()[1])
@@ -324,7 +324,7 @@ def test_posture_change_limit_binds_and_holds(stroke_human):
     assert res.success
     assert np.all(np.abs(res.posture_change) <= step * (1 + 1e-6) + 1e-9)
     assert res.value <= free.value + 1e-9
-    assert any(a.kind == "posture_change" for a in res.active)
+    assert any(a.kind == "posture_change" for a in res.active_constraints)
     loose = stroke_human.solve((0.35, 0.65), 11, (-0.4, 0.4), max_step=10.0)
     assert loose.value == pytest.approx(free.value, rel=1e-7)
 

@@ -96,7 +96,7 @@ def test_failed_result_is_nan_without_success_and_raises_its_error(status, error
     assert r.contact_point.shape == r.direction.shape == (2,) and np.all(np.isnan(r.contact_point)) and np.all(np.isnan(r.direction))
     assert np.all(np.isnan(r.internal_force)) and np.all(np.isnan(r.internal_moment)) and r.internal_force.shape == (3,)
     assert math.isnan(r.mobility) and math.isnan(r.arm_effective_mass) and r.orientation is None
-    assert r.active == [] and r.local_optima == [] and r.best_start is None and r.iterations == 7
+    assert r.active_constraints == [] and r.local_optima == [] and r.best_start is None and r.iterations == 7
     r.q[0] = 1.0  # each NaN array its own
     assert np.isnan(r.internal_force[0]) and np.isnan(r.internal_moment[0])
     with pytest.raises(error) as e:
@@ -168,7 +168,7 @@ def test_a_deferred_field_is_computed_when_read_and_equals_the_eager_value(human
     x = res.contact_point
     assert calls == {"post": 1, "active": 1, "optima": 1}
     assert set(OptimizationResult.DEFERRED) <= set(vars(res)) and "_fill" not in vars(res)
-    assert res.active is res.active and res.contact_point is x
+    assert res.active_constraints is res.active_constraints and res.contact_point is x
     res.to_dict(), repr(res), res == res  # noqa: B018
     assert calls == {"post": 1, "active": 1, "optima": 1}
     # the eager values, from the same solve's best start
@@ -180,7 +180,7 @@ def test_a_deferred_field_is_computed_when_read_and_equals_the_eager_value(human
     v = task.values
     c, den = (1 + v.restitution) * v.speed, best.objective + v.inv_mass
     eager_active = active(opt, task.nlp, v, best.q, best.g, best.lam_x, best.lam_g, task.lbg, task.ubg, c, den)
-    assert eager_active == res.active and len(res.active) >= 1
+    assert eager_active == res.active_constraints and len(res.active_constraints) >= 1
     assert distinct_optima([s for s in res.starts if s.success], human_arm.all_joint_types) == res.local_optima
     assert res.message == f"F_imp = {res.impulse:.6g} N s at q = [" + ", ".join(f"{a:.4g}" for a in res.q) + \
         f"] (best of {sum(s.success for s in res.starts)} converged starts out of 3)"
@@ -193,7 +193,7 @@ def test_a_deferred_field_is_computed_when_read_and_equals_the_eager_value(human
     assert calls["post"] == 1
     back = pickle.loads(pickle.dumps(res2))
     assert calls["post"] == 2 and "_fill" not in vars(back)
-    assert back.contact_point.tobytes() == res.contact_point.tobytes() and back.active == res.active
+    assert back.contact_point.tobytes() == res.contact_point.tobytes() and back.active_constraints == res.active_constraints
 
 
 def test_public_helpers_refuse_and_compute_as_before():

@@ -131,10 +131,10 @@ def test_binding_torque_limits_change_the_answer(optimizer, stroke):
     tight = optimizer.solve(x=LINE, height=-0.3, knots=KNOTS, effort="spec*0.3")
     assert tight.status == "optimal", tight.message
     assert tight.total_impulse < stroke.total_impulse * 0.99
-    assert any(a["kind"] == "torque" for a in tight.active)
+    assert any(a["kind"] == "torque" for a in tight.active_constraints)
     assert np.all(np.abs(tight.tau) <= np.asarray(tight.limits["effort"]) * (1 + 1e-7))
     # the spec's limits: only velocity limits bind here (the joint velocities set the speed)
-    assert {a["kind"] for a in stroke.active} >= {"velocity"}
+    assert {a["kind"] for a in stroke.active_constraints} >= {"velocity"}
 
 
 def test_limits_too_tight_to_hold_the_arm_are_infeasible(optimizer):
@@ -162,7 +162,7 @@ def test_speed_posture_is_limited_by_torque(human):
     np.testing.assert_allclose(human.contact_position(tight.q), [0.5, -0.3], atol=1e-7)
     # the torque it reports is the inverse dynamics at its (q, q', q'')
     np.testing.assert_allclose(tight.tau, human.inverse_dynamics(tight.q, tight.qd, tight.qdd), atol=1e-7)
-    assert any("|T|" in a for a in tight.active)
+    assert any("|T|" in a for a in tight.active_constraints)
     assert tight.impulse == pytest.approx(human.impulse(tight.q, (1, 0), speed=tight.speed, workpiece_mass="soft"), rel=1e-8)
 
 
@@ -213,3 +213,11 @@ def test_joint_limits_is_renamed_actuator_limits_and_the_old_name_warns():
     assert "JointLimits" not in opt.__all__ and "ActuatorLimits" in opt.__all__
     with pytest.raises(AttributeError):
         opt.NoSuchName  # noqa: B018
+
+
+def test_active_constraints_is_one_name_in_results_and_json(stroke):
+    """The optimiser's result had res.active and its JSON active_constraints; the trajectory's JSON 'active'."""
+    d = stroke.to_dict()
+    assert "active" not in d and d["active_constraints"] == stroke.active_constraints and stroke.active_constraints
+    with pytest.warns(DeprecationWarning, match="active is renamed active_constraints"):
+        assert stroke.active == stroke.active_constraints

@@ -109,7 +109,7 @@ def test_dual_arm_dependent_joint_velocity_limits_bind_and_are_reported(dual, st
     kic = dual.function("joint_kic")
     vd = np.array([np.asarray(kic(joints=j)["joint_jacobian"])[3:] @ v for j, v in zip(stroke.joints, stroke.qd)])
     assert np.max(np.abs(vd) / np.array([6.0, 8.0, 10.0])) == pytest.approx(1.0, abs=1e-6)
-    assert any(a["kind"] == "velocity" and a["joint"].startswith("right/") for a in stroke.active)
+    assert any(a["kind"] == "velocity" and a["joint"].startswith("right/") for a in stroke.active_constraints)
     # no segment loops away between knots: the stroke lasts about its length over its speed
     mean_speed = (LINE[1] - LINE[0]) / stroke.time[-1]
     assert 0.5 * stroke.speed.min() < mean_speed < 1.5 * stroke.speed.max()
