@@ -315,6 +315,27 @@ def test_a_four_number_box_on_a_spatial_arm_is_refused_not_read_as_z_free(arm4, 
         parse_box("0.3,0.5,-0.2,0.2,nan,1", arm4)
 
 
+def test_the_default_stroke_is_continuous_and_says_where_its_bound_binds(arm4, capsys):
+    """stroke's default --max-step was unbounded: on an xArm7 the posture jumped 4.15 rad between neighbouring points.
+    Here, unbounded, arm4's wrist jumps from one limit to the other (2.4 rad) between two points; by default every
+    revolute joint turns at most max(pi/4, 10 rad/m x spacing) between neighbours, and the output says where that binds."""
+    from impulsekit.cli import main
+    from impulsekit.optimize import StrokeOptimizer
+    from impulsekit.optimize.stroke import AUTO_STEP
+
+    free = StrokeOptimizer(arm4).solve((0.2, 0.5), 5, (0.2, 0.2), max_step=None, workpiece_mass=SOFT, starts=2)
+    assert free.success and np.abs(free.posture_change).max() > 2.0  # the jump the default must not make
+    bound = max(AUTO_STEP[0], AUTO_STEP[1] * 0.075)  # spacing 0.3 m / 4
+    assert main(["stroke", str(arm4.path), "--x", "0.2,0.5", "--height", "0.2", "--points", "5", "--starts", "2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    largest = next(ln for ln in out if "largest posture change" in ln).split(":", 1)[1].split()
+    assert max(float(v) for v in largest[1::2]) <= round(bound, 4)  # printed to 4 digits
+    assert next(ln for ln in out if "posture change bounded by" in ln).strip() == \
+        "posture change bounded by " + "  ".join(f"{j} {bound:.4g}" for j in arm4.joints) + " (--max-step auto, the default)"
+    binding = [ln.strip() for ln in out if "at its bound:" in ln]
+    assert binding and all(b.startswith("at its bound: posture change of arm/") for b in binding)
+
+
 def test_the_stroke_options_are_one_set_with_one_help(arm4):
     """Every stroke-taking command has --x, --origin, --axis, --height-axis with the same defaults and the same words."""
     from impulsekit.cli import build_parser

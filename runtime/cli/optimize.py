@@ -165,8 +165,10 @@ def cmd_stroke(args) -> int:
         h = [h[0], h[0]]
     if len(h) != 2 or not h[0] <= h[1]:
         raise InputError(f"--height: expected YMIN,YMAX with YMIN <= YMAX (or one height), got {args.height}")
-    step = None
-    if args.max_step:
+    step = "auto"
+    if args.max_step and args.max_step.strip().lower() in ("auto", "none"):
+        step = None if args.max_step.strip().lower() == "none" else "auto"
+    elif args.max_step:
         sv = floats(args.max_step, "--max-step")
         if len(sv) not in (1, model.n) or any(v <= 0 for v in sv):
             raise InputError(f"--max-step: expected one positive bound or {model.n} (one per joint), got {args.max_step}")
@@ -209,11 +211,23 @@ def cmd_stroke(args) -> int:
             print(f"  best height {res.height:.5g} m: mean F_imp {res.mean:.6g} N s, minimum {res.minimum:.6g} N s")
             ch = abs(res.posture_change).max(axis=0)
             print("  largest posture change between neighbouring points: " + "  ".join(f"{j} {v:.4g}" for j, v in zip(model.joints, ch)))
+            bound = res.constraints["max_step"]
+            if bound is None:
+                print("  posture change between neighbouring points unbounded (--max-step none): the postures may jump from one branch "
+                      "to another between them")
+            else:
+                print("  posture change bounded by " + "  ".join(f"{j} {b:.4g}" for j, b in zip(model.joints, bound) if math.isfinite(b))
+                      + (" (--max-step auto, the default)" if step == "auto" else ""))
             if res.active_constraints:
                 kinds = {}
                 for a in res.active_constraints:
                     kinds[a.kind] = kinds.get(a.kind, 0) + 1
                 print("  active constraints: " + ", ".join(f"{k} x{v}" for k, v in kinds.items()))
+            at = [a.name for a in res.active_constraints if a.kind == "posture_change"]
+            for name in at[:5]:  # where the stroke swings as fast as the bound lets it (unbounded, it may jump there)
+                print(f"  at its bound: {name}")
+            if len(at) > 5:
+                print(f"  ... and {len(at) - 5} more posture changes at their bound (--json lists them)")
         print_files(files)
     if not res.success:
         print(f"impulsekit stroke: {res.status}: {res.message}", file=sys.stderr)
@@ -259,7 +273,10 @@ def register(sub) -> None:
     s.add_argument("--points", type=int, default=31, metavar="K", help="stroke points (default 31)")
     s.add_argument("--height", default="-0.4,0.4", metavar="HMIN,HMAX", help="bounds on the stroke height along --height-axis, m, or one height (default -0.4,0.4)")
     s.add_argument("--objective", choices=("mean", "min"), default="mean", help="maximise the mean (default) or the minimum F_imp")
-    s.add_argument("--max-step", metavar="RAD[,RAD,...]", help="bound on the posture change between neighbouring points, per joint")
+    s.add_argument("--max-step", metavar="auto|none|RAD[,RAD,...]",
+                   help="bound on the posture change between neighbouring points, per joint (default auto: every revolute joint's by "
+                        "max(pi/4, 10 rad/m x the point spacing), so that the postures cannot jump between branches; none: unbounded); "
+                        "where the bound binds, the output says so")
     add_constraint_args(s, region=False)
     add_task_args(s, "contact direction (default along the stroke); tool / -tool: along the tool axis")
     s.add_argument("--starts", type=int, default=8, metavar="N", help="multi-start seeds (default 8)")

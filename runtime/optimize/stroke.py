@@ -117,7 +117,8 @@ class StrokeOptimizer:
     height (within bounds) and a posture per point are the variables. The objective is the mean
     or the minimum F_imp over the points; the posture change between neighbouring points can be
     bounded per joint (``max_step``, rad or m), which keeps the stroke a smooth motion instead of
-    a set of unrelated optima. Built once per (K, objective, constraint structure); IPOPT from
+    a set of unrelated optima: by default (``"auto"``, :data:`AUTO_STEP`) every revolute joint's,
+    so that the postures cannot jump from one branch to another between neighbouring points. Built once per (K, objective, constraint structure); IPOPT from
     ``starts`` deterministic seeds (a Halton height and posture each, carried along the line by
     Gauss-Newton projection point after point).
 
@@ -146,7 +147,7 @@ class StrokeOptimizer:
         workpiece_mass: float | str = "soft",
         restitution: float = 0.0,
         objective: str = "mean",
-        max_step=None,
+        max_step="auto",
         starts: int = 8,
         origin=None,
         axis=None,
@@ -176,8 +177,10 @@ class StrokeOptimizer:
             Coefficient of restitution e in [0, 1] (eq. 12).
         objective : {"mean", "min"}, default "mean"
             Mean or minimum F_imp over the points.
-        max_step : float or array_like, optional
-            Bound on |q_{k+1} - q_k| per joint (a number for every joint, or one per joint), rad or m.
+        max_step : "auto" or float or array_like or None, default "auto"
+            Bound on |q_{k+1} - q_k| per joint (a number for every joint, or one per joint), rad or m;
+            ``"auto"``: :data:`AUTO_STEP` on the revolute joints; None: unbounded (the postures may
+            then jump between neighbouring points: an xArm7 stroke swung 4.15 rad between two).
         starts : int, default 8
             Deterministic seeds.
         origin : array_like, shape (task_dim,), optional
@@ -212,7 +215,7 @@ class StrokeOptimizer:
         if direction is None:
             direction = line.axis * (1.0 if line.s[-1] > line.s[0] else -1.0)
         v = resolve_task(model, c, direction, speed, workpiece_mass, restitution)
-        steps = _max_step(max_step, N)
+        steps = _max_step(max_step, N, model, abs(line.s[1] - line.s[0]) if line.s.size > 1 else 0.0)
         K = line.s.size
         key = (v.structure, K, objective, steps is not None)
         if key not in self._nlps:
@@ -403,10 +406,23 @@ class _Line:
         return cls(sv, o, ax, nm, hlo, hhi)
 
 
-def _max_step(max_step, N: int) -> np.ndarray | None:
+AUTO_STEP = (math.pi / 4, 10.0)
+"""``max_step="auto"``: a revolute joint turns at most max(pi/4 rad, 10 rad/m x the point spacing)
+between neighbouring points (a turn of pi/4 moves a point 0.1 m from its axis by 8 cm, several
+spacings; a continuous stroke stays well within it, a jump to another branch of the inverse
+kinematics, a flipped elbow or a yaw turned by pi, does not). Prismatic joints are left free."""
+
+
+def _max_step(max_step, N: int, model: Model | None = None, spacing: float = 0.0) -> np.ndarray | None:
     """The bound on |q_{k+1} - q_k| per joint, or None."""
     if max_step is None:
         return None
+    if isinstance(max_step, str):
+        if max_step != "auto":
+            raise InputError(f"max_step: expected 'auto', None or positive bounds, got {max_step!r}")
+        step = max(AUTO_STEP[0], AUTO_STEP[1] * spacing)
+        steps = np.array([step if t in ("revolute", "continuous") else np.inf for t in model.all_joint_types])
+        return steps if np.isfinite(steps).any() else None
     steps = np.broadcast_to(np.asarray(max_step, dtype=float), (N,)) if np.ndim(max_step) == 0 else np.asarray(max_step, dtype=float)
     if steps.shape != (N,) or np.any(np.isnan(steps)) or np.any(steps <= 0):
         raise InputError(f"max_step: expected a positive bound for every joint ({N}), got {np.asarray(max_step).tolist()}")
