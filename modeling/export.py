@@ -149,7 +149,8 @@ def _manifest(spec: ArmSpec, entries: dict, closure: ClosureInfo | None) -> dict
            if spec.mimics else {}),
         "joint_types": list(spec.joint_types),
         "limits": [[lo, hi] for lo, hi in spec.limits],
-        "efforts": list(spec.efforts),
+        # a number per joint, [lower, upper] where asymmetric (older readers and the bundled models: numbers only)
+        "efforts": [hi if lo == -hi else [lo, hi] for lo, hi in spec.effort_bounds],
         "velocity_limits": list(spec.velocity_limits),
         "links": [f"{c.name}/{lk.name}" for c in spec.chains for lk in c.links],
         "chains": [c.name for c in spec.chains],

@@ -174,14 +174,26 @@ def _parse_joint(col: Collector, fld: str, t: Any, link_name: str) -> Joint | No
             ok = False
         else:
             lower, upper = float(lim[0]), float(lim[1])
-    effort = _positive_limit(col, f"{fld}.effort", t.get("effort"), "a positive effort limit, N m (revolute) or N (prismatic)")
+    effort, effort_lower = _effort(col, f"{fld}.effort", t.get("effort"))
     velocity = _positive_limit(col, f"{fld}.velocity", t.get("velocity"), "a positive velocity limit, rad/s (revolute) or m/s (prismatic)")
     mimic = parse_mimic(col, f"{fld}.mimic", t["mimic"]) if "mimic" in t else None
     if not ok or axis is None or xyz is None or rpy is None or effort is None or velocity is None or ("mimic" in t and mimic is None):
         return None
     if jtype == "fixed":
         axis = (0.0, 0.0, 1.0)
-    return Joint(name, jtype, unit(axis), xyz, rpy, lower, upper, effort, velocity, mimic)  # type: ignore[arg-type]
+    return Joint(name, jtype, unit(axis), xyz, rpy, lower, upper, effort, velocity, mimic, effort_lower)  # type: ignore[arg-type]
+
+
+def _effort(col: Collector, fld: str, x: Any) -> tuple[float | None, float | None]:
+    """``effort``: a positive limit on |T| (inf when not given), or ``[lower, upper]`` with lower < 0 < upper;
+    (upper, lower or None when symmetric), upper None with a problem."""
+    if isinstance(x, (list, tuple)):
+        if len(x) != 2 or not all(is_number(v) and not math.isnan(v) for v in x) or not x[0] < 0 < x[1]:
+            col.add(fld, "a positive effort limit or [lower, upper] with lower < 0 < upper, N m (revolute) or N (prismatic)", x)
+            return None, None
+        lo, hi = float(x[0]), float(x[1])
+        return hi, (None if lo == -hi else lo)
+    return _positive_limit(col, fld, x, "a positive effort limit or [lower, upper] with lower < 0 < upper, N m (revolute) or N (prismatic)"), None
 
 
 def _positive_limit(col: Collector, fld: str, x: Any, expected: str) -> float | None:

@@ -66,11 +66,15 @@ class Joint:
     lower, upper : float, optional
         Joint limits, rad or m (``-inf``/``inf``: unlimited).
     effort : float, optional
-        Largest |torque| (N m) or |force| (N) the joint can exert; inf: unlimited.
+        Largest |torque| (N m) or |force| (N) the joint can exert (the upper bound of an asymmetric
+        pair); inf: unlimited.
     velocity : float, optional
         Largest |speed| of the joint, rad/s or m/s; inf: unlimited.
     mimic : Mimic or None, optional
         The joint it follows (a dependent joint), or None.
+    effort_lower : float or None, optional
+        The most negative torque or force of an asymmetric pair ``effort = [lower, upper]``, N m or N
+        (a wrist extends with 7.1 N m, flexes with 12.2: ``[-7.1, 12.2]``); None: ``-effort``.
     """
 
     name: str
@@ -83,6 +87,7 @@ class Joint:
     effort: float = math.inf  # largest |torque| (N m) or |force| (N) the joint can exert; inf: unlimited
     velocity: float = math.inf  # largest |speed| of the joint, rad/s or m/s; inf: unlimited
     mimic: Mimic | None = None  # the joint it follows (q = multiplier * q_joint + offset)
+    effort_lower: float | None = None  # an asymmetric pair's lower bound (< 0); None: -effort
 
     @property
     def moving(self) -> bool:
@@ -263,6 +268,11 @@ class ArmSpec:
         return tuple(j.effort for j in self.joint_specs)
 
     @property
+    def effort_bounds(self) -> tuple[tuple[float, float], ...]:
+        """``(lower, upper)`` torque or force of every moving joint, N m or N (``-effort, effort`` unless asymmetric)."""
+        return tuple((-j.effort if j.effort_lower is None else j.effort_lower, j.effort) for j in self.joint_specs)
+
+    @property
     def velocity_limits(self) -> tuple[float, ...]:
         """Velocity limit of every moving joint, rad/s or m/s (inf: unlimited)."""
         return tuple(j.velocity for j in self.joint_specs)
@@ -306,6 +316,8 @@ class ArmSpec:
             for lk in c["links"]:
                 if lk["joint"]["mimic"] is None:
                     del lk["joint"]["mimic"]
+                if lk["joint"]["effort_lower"] is None:  # symmetric effort: left out, the hash as before
+                    del lk["joint"]["effort_lower"]
         for ch in d["chains"]:  # a chain on the fixed base is written as before trees existed (same hash)
             if not ch["base_chain"]:
                 del ch["base_chain"], ch["base_link"]

@@ -99,12 +99,12 @@ def _decode_numbers(manifest: dict) -> None:
     manifest["limits"] = [[_number(lo), _number(hi)] for lo, hi in manifest.get("limits", [])]
     # effort and velocity limits per joint (N m or N, rad/s or m/s); older manifests have none: unlimited
     unlimited = ["inf"] * len(manifest.get("joints", []))
-    for key in ("efforts", "velocity_limits"):
-        manifest[key] = [_number(v) for v in manifest.get(key, unlimited)]
+    for key in ("efforts", "velocity_limits"):  # an effort may be a [lower, upper] pair (asymmetric)
+        manifest[key] = [[_number(x) for x in v] if isinstance(v, list) else _number(v) for v in manifest.get(key, unlimited)]
     for chain in manifest.get("spec", {}).get("chains", []):
         for link in chain.get("links", []):
             joint = link.get("joint") or {}
-            for key in ("lower", "upper", "effort", "velocity"):
+            for key in ("lower", "upper", "effort", "velocity", "effort_lower"):
                 if key in joint:
                     joint[key] = _number(joint[key])
     closure = manifest.get("closure")
@@ -189,6 +189,26 @@ def _show(x) -> str:
     return "NaN" if isinstance(x, float) and math.isnan(x) else repr(x)
 
 
+def effort_bounds(manifest: dict) -> tuple[list[float], list[float]]:
+    """(lower, upper) effort of every joint, N m or N, from the manifest's ``efforts`` (decoded).
+
+    An entry is a positive number e (the limits -e..e; every manifest before asymmetric limits,
+    and the bundled models) or a ``[lower, upper]`` pair with lower < 0 < upper.
+
+    Parameters
+    ----------
+    manifest : dict
+        The manifest as :func:`read_manifest` returns it.
+
+    Returns
+    -------
+    lower, upper : list of float
+        One per joint (``-inf``/``inf``: unlimited).
+    """
+    pairs = [(v[0], v[1]) if isinstance(v, list) else (-v, v) for v in manifest["efforts"]]
+    return [lo for lo, _ in pairs], [hi for _, hi in pairs]
+
+
 def check_limits(manifest: dict, path) -> None:
     """Refuse joint, effort and velocity limits no solver can use (NaN, crossed, non-positive).
 
@@ -221,7 +241,12 @@ def check_limits(manifest: dict, path) -> None:
         if len(values) != len(joints):
             raise ArtifactError(f"{path}: {key}: expected {len(joints)} values (one per joint), got {len(values)}")
         for i, v in enumerate(values):
-            if not v > 0:  # NaN fails too
+            if key == "efforts" and isinstance(v, list):
+                if len(v) != 2 or not v[0] < 0 < v[1]:  # NaN fails too
+                    raise ArtifactError(f"{path}: efforts[{i}] (joint {joints[i]!r}): expected a positive effort limit or [lower, upper] "
+                                        f"with lower < 0 < upper, got [{', '.join(_show(x) for x in v)}]")
+                continue
+            if isinstance(v, list) or not v > 0:  # NaN fails too
                 raise ArtifactError(
                     f"{path}: {key}[{i}] (joint {joints[i]!r}): expected a positive {what} ('inf' when unlimited), got {_show(v)}"
                 )

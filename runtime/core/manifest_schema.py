@@ -170,6 +170,10 @@ def check_manifest(m, path) -> None:
             lambda x: isinstance(x, list) and len(x) == n and all(isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in x),
             f"{n} [lower, upper] pairs of numbers (one per joint)",
         )  # fmt: skip
+        for key in ("efforts", "velocity_limits"):  # optional (older manifests: unlimited); an effort may be a [lower, upper] pair
+            _need(m, key, key, lambda x, key=key: isinstance(x, list) and all(  # (the count: core.artifact.check_limits)
+                _is_number(v) or (key == "efforts" and isinstance(v, list) and len(v) == 2 and all(_is_number(e) for e in v)) for v in x),
+                f"a list of numbers, one per joint{' (or [lower, upper] pairs)' if key == 'efforts' else ''}", optional=True)
         _need(m, "independent", "independent", lambda x: _str_list(x) and set(x) <= set(joints), "a list of the model's joints", optional=True)
         _need(m, "task_dim", "task_dim", lambda x: _is_int(x) and 1 <= x <= 6, "a whole number 1 to 6")
         _need(m, "planar", "planar", lambda x: isinstance(x, bool), "true or false")

@@ -61,7 +61,7 @@ class ConstantSpeedStroke:
     binding : str
         What limits ``max_speed``.
     effort : ndarray, shape (n,)
-        The effort limits checked.
+        The (upper) effort limits checked.
     path : dict, optional
         Per unit speed: dq/dx, d2q/dx2, T = A v^2 + b, F_imp / v, the sign of x.
     """
@@ -80,6 +80,7 @@ class ConstantSpeedStroke:
     binding: str  # what limits max_speed
     effort: np.ndarray  # the effort limits checked, (n,)
     path: dict = field(default_factory=dict, repr=False)  # per unit speed: dq/dx, d2q/dx2, T = A v^2 + b, F_imp / v, the sign of x
+    effort_lower: np.ndarray | None = None  # the lower effort limits checked (asymmetric), (n,); None: -effort
 
     def at_speed(self, speed: float) -> ConstantSpeedStroke:
         """The same postures at another constant ``speed``: q' = q'_x v, q'' = q''_x v^2, T = A v^2 + b, F_imp ∝ v.
@@ -117,7 +118,12 @@ class ConstantSpeedStroke:
         w = trapezoid_weights(self.x.size)
         return {"height": self.height, "speed": self.speed, "feasible": self.feasible, "reachable": self.reachable, "max_speed": self.max_speed,
                 "binding": self.binding, "impulse_per_chip_mean": float(w @ self.impulse), "impulse_total": float(n_chips * (w @ self.impulse)),
-                "impulse_min": float(np.min(self.impulse)), "max_torque_ratio": float(np.max(np.abs(self.tau) / self.effort)) if self.reachable else math.nan}
+                "impulse_min": float(np.min(self.impulse)), "max_torque_ratio": float(np.max(self._torque_ratio())) if self.reachable else math.nan}
+
+    def _torque_ratio(self) -> np.ndarray:
+        """T / upper where T >= 0, T / lower where T < 0 (asymmetric limits): 1 at a limit."""
+        lower = -self.effort if self.effort_lower is None else self.effort_lower
+        return np.where(self.tau >= 0, self.tau / self.effort, self.tau / lower)
 
 
 def trapezoid_weights(K: int) -> np.ndarray:
@@ -203,7 +209,7 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
     if not ik.reachable.all():
         return ConstantSpeedStroke(height, speed, x, nan(K, model.n_joints), nan(K, n), nan(K, n), nan(K, n), nan(K), False, False, math.nan,
-                                   "unreachable", lim_e)
+                                   "unreachable", lim_e, effort_lower=lim.effort_lower)
     q0, qm, qp = ik.q[:K], ik.q[K:2 * K], ik.q[2 * K:]
     dq_p, dq_m = _diff(model, qp - q0), _diff(model, q0 - qm)
     q1 = (dq_p + dq_m) / (2 * delta)  # dq/dx
@@ -229,7 +235,7 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     vmax, binding = _max_speed(A, b, q1, lim, model.independent)
     path = {"q1": q1, "q2": q2, "A": A, "b": b, "imp_per_v": imp_per_v, "sign": sign}
     nan_k = nan(K, n)
-    return ConstantSpeedStroke(height, speed, x, J, nan_k, nan_k, nan_k, nan(K), True, False, vmax, binding, lim_e, path).at_speed(speed)
+    return ConstantSpeedStroke(height, speed, x, J, nan_k, nan_k, nan_k, nan(K), True, False, vmax, binding, lim_e, path, lim.effort_lower).at_speed(speed)
 
 
 def _diff(model: Model, dq: np.ndarray) -> np.ndarray:
@@ -240,14 +246,16 @@ def _diff(model: Model, dq: np.ndarray) -> np.ndarray:
 
 
 def _max_speed(A: np.ndarray, b: np.ndarray, q1: np.ndarray, lim: ActuatorLimits, names) -> tuple[float, str]:
-    """The largest v with |A v^2 + b| <= effort and |q1 v| <= velocity at every knot, and what binds."""
-    eff, vel = lim.effort[None, :], lim.velocity[None, :]
-    if np.any(np.abs(b) > eff):
-        k, j = np.unravel_index(int(np.argmax(np.abs(b) - eff)), b.shape)
-        return 0.0, f"holding torque of {names[j]} ({b[k, j]:.4g}) exceeds its limit {eff[0, j]:g} at knot {k}"
+    """The largest v with lower <= A v^2 + b <= upper effort and |q1 v| <= velocity at every knot, and what binds."""
+    eff, low, vel = lim.effort[None, :], lim.effort_lower[None, :], lim.velocity[None, :]
+    over = np.maximum(b - eff, low - b)  # > 0: the holding torque alone is outside [lower, upper]
+    if np.any(over > 0):
+        k, j = np.unravel_index(int(np.argmax(over)), b.shape)
+        bound = eff[0, j] if b[k, j] > eff[0, j] else low[0, j]
+        return 0.0, f"holding torque of {names[j]} ({b[k, j]:.4g}) exceeds its limit {bound:g} at knot {k}"
     with np.errstate(divide="ignore", invalid="ignore"):
-        # A v^2 + b stays in [-eff, eff]: v^2 <= (eff - b) / A for A > 0, (eff + b) / -A for A < 0
-        v2 = np.where(A > 0, (eff - b) / A, np.where(A < 0, (eff + b) / -A, np.inf))
+        # A v^2 + b stays in [lower, upper]: v^2 <= (upper - b) / A for A > 0, (b - lower) / -A for A < 0
+        v2 = np.where(A > 0, (eff - b) / A, np.where(A < 0, (b - low) / -A, np.inf))
         vv = np.where(np.abs(q1) > 0, vel / np.abs(q1), np.inf)
     vt = np.sqrt(np.min(v2))
     vq = float(np.min(vv))

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from impulsekit.core.artifact import effort_bounds
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.messages import renamed_active
@@ -50,25 +51,33 @@ class ActuatorLimits:
     joints : tuple of str
         The independent joints' names.
     effort : ndarray, shape (n,)
-        Largest |T_j|, N m (revolute) or N (prismatic).
+        Largest T_j, N m (revolute) or N (prismatic): the upper bound (largest |T_j| when symmetric).
     velocity : ndarray, shape (n,)
         Largest |q'_j|, rad/s or m/s.
     dependent_velocity : ndarray, shape (N - n,), optional
         A closed chain's dependent joints (passive: the independent joints carry the torques):
         the spec's, scaled or removed as ``velocity`` is when given as ``spec*F`` or ``none``;
         numbers given for the independent joints leave them at the spec's.
+    effort_lower : ndarray, shape (n,), optional
+        Most negative T_j (an asymmetric spec pair ``effort = [lower, upper]``); default ``-effort``.
     """
 
     joints: tuple[str, ...]
     effort: np.ndarray
     velocity: np.ndarray
     dependent_velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    effort_lower: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.effort_lower is None:
+            object.__setattr__(self, "effort_lower", -np.asarray(self.effort, dtype=float))
 
     @classmethod
     def from_model(cls, model: Model, effort=None, velocity=None) -> ActuatorLimits:
         """The spec's limits (``None``), one number for every joint, one per joint, or ``"none"`` (unlimited).
 
-        A limit may also be given as ``"spec*F"``: the spec's limits scaled by F.
+        A limit may also be given as ``"spec*F"``: the spec's limits scaled by F. The spec's effort
+        limits may be asymmetric (``effort = [lower, upper]``); numbers given are symmetric.
 
         Parameters
         ----------
@@ -85,13 +94,15 @@ class ActuatorLimits:
             The limits.
         """
         idx = model.independent_index
-        spec_eff = np.array(model.manifest.get("efforts", [math.inf] * model.n_joints), dtype=float)[idx]
+        lo, hi = effort_bounds(model.manifest)
+        spec_eff, spec_lo = np.array(hi, dtype=float)[idx], np.array(lo, dtype=float)[idx]
         spec_vel = np.array(model.manifest.get("velocity_limits", [math.inf] * model.n_joints), dtype=float)[idx]
         dep = [i for i in range(model.n_joints) if i not in idx]
         spec_dep = np.array(model.manifest.get("velocity_limits", [math.inf] * model.n_joints), dtype=float)[dep]
         symbolic = velocity is None or (isinstance(velocity, str) and velocity.strip().lower().startswith(("spec", "none", "inf", "unlimited")))
         vel_dep = _limit(velocity, spec_dep, "velocity", model) if symbolic and spec_dep.size else spec_dep
-        return cls(model.independent, _limit(effort, spec_eff, "effort", model), _limit(velocity, spec_vel, "velocity", model), vel_dep)
+        return cls(model.independent, _limit(effort, spec_eff, "effort", model), _limit(velocity, spec_vel, "velocity", model), vel_dep,
+                   -_limit(effort, -spec_lo, "effort", model))
 
     @property
     def bounded(self) -> bool:
@@ -104,10 +115,10 @@ class ActuatorLimits:
         Returns
         -------
         dict
-            ``joints``, ``effort``, ``velocity`` and ``dependent_velocity``.
+            ``joints``, ``effort`` (upper), ``effort_lower``, ``velocity`` and ``dependent_velocity``.
         """
-        return {"joints": list(self.joints), "effort": self.effort.tolist(), "velocity": self.velocity.tolist(),
-                "dependent_velocity": self.dependent_velocity.tolist()}
+        return {"joints": list(self.joints), "effort": self.effort.tolist(), "effort_lower": self.effort_lower.tolist(),
+                "velocity": self.velocity.tolist(), "dependent_velocity": self.dependent_velocity.tolist()}
 
 
 def _limit(x, spec: np.ndarray, what: str, model: Model) -> np.ndarray:
@@ -376,7 +387,7 @@ class SpeedPosture:
         lo, hi = model.joint_limits[:, 0].copy(), model.joint_limits[:, 1].copy()
         lbz = np.r_[lo, -lim.velocity, np.full(n, -np.inf), 0.0]
         ubz = np.r_[hi, lim.velocity, np.full(n, np.inf), np.inf]
-        lbg = np.r_[np.zeros(self.n_eq), -lim.effort]
+        lbg = np.r_[np.zeros(self.n_eq), lim.effort_lower]
         ubg = np.r_[np.zeros(self.n_eq), lim.effort]
         best = None
         for q in np.atleast_2d(q0):
@@ -394,7 +405,8 @@ class SpeedPosture:
         val, z, g = best
         imp, tau, grav = (np.asarray(a).ravel() for a in self.post(z, p))
         qd, qdd, v = z[N:N + n], z[N + n:N + 2 * n], float(z[-1])
-        active = [f"|T| of {j} at its limit {lim.effort[i]:g}" for i, j in enumerate(lim.joints) if abs(abs(tau[i]) - lim.effort[i]) <= 1e-6 * max(1, lim.effort[i])]
+        active = [f"|T| of {j} at its limit {b:g}" for i, j in enumerate(lim.joints) for b in (lim.effort_lower[i], lim.effort[i])
+                  if abs(tau[i] - b) <= 1e-6 * max(1, abs(b))]
         active += [f"|q'| of {j} at its limit {lim.velocity[i]:g}" for i, j in enumerate(lim.joints) if abs(abs(qd[i]) - lim.velocity[i]) <= 1e-6 * max(1, lim.velocity[i])]
         return SpeedPostureResult("optimal", True, f"F_imp = {val:.6g} N s at {v:.6g} m/s", val, v, z[:N], qd, qdd, tau, grav, active,
                                   time.perf_counter() - t0)

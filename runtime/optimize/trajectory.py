@@ -130,7 +130,7 @@ class _OCP:
 
     def bounds(self, model: Model, lim: ActuatorLimits, hlo: float, hhi: float):
         K, n = self.K, self.n
-        lo_k = np.r_[model.joint_limits[:, 0], -lim.velocity, np.full(n, -np.inf), -lim.effort]
+        lo_k = np.r_[model.joint_limits[:, 0], -lim.velocity, np.full(n, -np.inf), lim.effort_lower]
         hi_k = np.r_[model.joint_limits[:, 1], lim.velocity, np.full(n, np.inf), lim.effort]
         lbz = np.r_[hlo, np.full(K - 1, DT_MIN), np.tile(lo_k, K)]
         ubz = np.r_[hhi, np.full(K - 1, np.inf), np.tile(hi_k, K)]
@@ -326,7 +326,7 @@ class TrajectoryOptimizer:
             qd = qd.copy()
             qd[0] = qd[-1] = 0.0
         dt = np.full(K - 1, line["length"] / (K - 1) / v)
-        z0 = np.r_[h, dt, np.hstack([Jq, qd, qdd, np.clip(tau, -lim.effort, lim.effort)]).ravel()]
+        z0 = np.r_[h, dt, np.hstack([Jq, qd, qdd, np.clip(tau, lim.effort_lower, lim.effort)]).ravel()]
         if ocp.objective == "min":
             z0 = np.r_[z0, float(np.nanmin(s.impulse)) if s.reachable else 0.0]
         return z0

@@ -47,10 +47,13 @@ def active_limits(model: Model, lim, sol: dict, hlo: float, hhi: float, dt_min: 
     ia = model.independent_index
     for k in range(sol["tau"].shape[0]):
         for i, name in enumerate(model.independent):
-            for kind, val, b, unit in (("torque", sol["tau"][k, i], lim.effort[i], "N m" if model.joint_types[i] == "revolute" else "N"),
-                                       ("velocity", sol["qd"][k, i], lim.velocity[i], "rad/s" if model.joint_types[i] == "revolute" else "m/s")):
-                if near(abs(val), b):
-                    out.append({"kind": kind, "joint": name, "knot": k, "value": float(val), "limit": float(b), "unit": unit})
+            t_unit, v_unit = ("N m", "rad/s") if model.joint_types[i] == "revolute" else ("N", "m/s")
+            tau, qd = sol["tau"][k, i], sol["qd"][k, i]
+            for kind, val, b, unit in (("torque", tau, lim.effort[i] if tau >= 0 else lim.effort_lower[i], t_unit),  # signed: asymmetric limits
+                                       ("velocity", qd, math.copysign(lim.velocity[i], qd), v_unit)):
+                if near(abs(val), abs(b)):
+                    out.append({"kind": kind, "joint": name, "knot": k, "value": float(val), "limit": float(abs(b) if kind == "velocity" else b),
+                                "unit": unit})
             lo, hi = model.joint_limits[ia[i]]
             q = sol["joints"][k, ia[i]]
             if near(q, lo) or near(q, hi):
