@@ -64,6 +64,8 @@ class ConstantSpeedStroke:
         The (upper) effort limits checked.
     path : dict, optional
         Per unit speed: dq/dx, d2q/dx2, T = A v^2 + b, F_imp / v, the sign of x.
+    effort_lower : ndarray, shape (n,), optional
+        The lower effort limits checked (asymmetric limits); default ``-effort``.
     """
 
     height: float

@@ -178,7 +178,7 @@ def test_cli_contact_link_picks_the_branch_and_reports_lumping(tmp_path):
     cmd = [sys.executable, "-m", "impulsekit", "derive", str(urdf), "--quiet"]
     r = subprocess.run([*cmd, "--contact-link", "tool0", "--out", str(tmp_path / "a")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    assert "ur5: link 'wrist_3_link': lumped 1 attached link (0 kg): ee_link" in r.stderr
+    assert "a: link 'wrist_3_link': lumped 1 attached link (0 kg): ee_link" in r.stderr  # the model is named after --out a
     from impulsekit.modeling.spec import load_spec
 
     spec = load_spec(urdf, tip="ee_link")  # what --tip passes: the chain ends at ee_link, tool0 is lumped
