@@ -37,7 +37,7 @@ from opti_trajectory import OptiStroke  # noqa: E402
 import impulsekit as ik  # noqa: E402
 from impulsekit.optimize import TrajectoryOptimizer  # noqa: E402
 from impulsekit.optimize.constant_speed import best_constant_speed, trapezoid_weights  # noqa: E402
-from impulsekit.optimize.torque import JointLimits  # noqa: E402
+from impulsekit.optimize.torque import ActuatorLimits  # noqa: E402
 
 LINE, K, H0 = (0.40, 0.65), 40, -0.3
 HEIGHTS = (-0.32, -0.28, -0.35, -0.31, -0.29)
@@ -83,7 +83,7 @@ def main() -> None:
     t_all = time.perf_counter()
     m = ik.load("human_arm")
     xk = np.linspace(*LINE, K)
-    lim = JointLimits.from_model(m)
+    lim = ActuatorLimits.from_model(m)
     z0 = start(m, xk, H0, lim)
     rounds = [one_round(m, xk, lim, z0) for _ in range(1 if args.quick else args.rounds)]
     med = {k: statistics.median(r[k] for r in rounds) for k in ("ours_cold", "opti_cold", "ours_warm", "opti_warm")}

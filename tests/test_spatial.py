@@ -212,6 +212,142 @@ def test_cli_stroke_states_its_line_and_takes_options(arm4, tmp_path):
     assert (tmp_path / "s" / "arm4_stroke.png").is_file()  # a spatial arm gets its figure
 
 
+def run_json(capsys, *args) -> dict:
+    """One command in this process, its --json object (exit status 0 asserted)."""
+    import json
+
+    from impulsekit.cli import main
+
+    assert main([*map(str, args), "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_every_stroke_command_places_one_line_the_same_way(arm4, capsys):
+    """trajectory cut at y = 0.2, z = 0 while stroke and profile cut at z = 0.2 (height along -gravity):
+    the same --x, --height and no axes must give one line, printed and in JSON, and contacts on it."""
+    common = ("--x", "0.3,0.4", "--height", "0.1")
+    traj = run_json(capsys, "trajectory", arm4.path, *common, "--knots", 3, "--torque-limits", "30,30,30,30", "--velocity-limits", "5,5,5,5",
+                    "--policy", POLICY)
+    stroke = run_json(capsys, "stroke", arm4.path, *common, "--points", 3, "--fix", "arm/wrist=0", "--starts", 1)
+    prof = run_json(capsys, "profile", arm4.path, *common, "--policy", POLICY)
+    expected = {"s_m": [0.3, 0.4], "origin_m": [0, 0, 0], "axis": [1, 0, 0], "height_axis": [0, 0, 1]}  # up = -gravity = +z
+    assert traj["line"] == stroke["line"] == prof["line"] == expected
+    assert traj["success"] and stroke["success"]
+    # the contacts themselves, from the model's forward kinematics: on x in [0.3, 0.4], y = 0, z = 0.1
+    pts = [arm4.contact_position(q) for q in traj["joint_values"]]
+    pts += [arm4.contact_position([p["joints"][j] for j in arm4.joints]) for p in stroke["points"]]
+    for pt in pts:
+        assert 0.3 - 1e-7 <= pt[0] <= 0.4 + 1e-7
+        np.testing.assert_allclose(pt[1:], [0.0, 0.1], atol=1e-6)
+    # the text output of each states that line in the same words
+    texts = []
+    from impulsekit.cli import main
+
+    for cmd, extra in (("trajectory", ("--knots", 3, "--torque-limits", "30,30,30,30", "--velocity-limits", "5,5,5,5", "--policy", POLICY)),
+                       ("stroke", ("--points", 3, "--fix", "arm/wrist=0", "--starts", 1)), ("profile", ("--policy", POLICY))):
+        assert main([cmd, str(arm4.path), *common, *map(str, extra)]) == 0
+        texts.append([ln.strip() for ln in capsys.readouterr().out.splitlines() if ln.strip().startswith("stroke line:")])
+    assert texts[0] == texts[1] == texts[2] == ["stroke line: origin [0, 0, 0] m + s [1, 0, 0] + height [0, 0, 1], s from 0.3 to 0.4 m"]
+
+
+def test_trajectory_library_defaults_put_the_height_along_minus_gravity(arm4):
+    """TrajectoryOptimizer without axes measured the height along base y (z = 0 on a spatial arm)."""
+    from impulsekit.optimize.trajectory import TrajectoryOptimizer
+
+    res = TrajectoryOptimizer(arm4).solve(x=(0.3, 0.4), height=0.1, knots=3, effort=[30.0] * 4, velocity=[5.0] * 4, policy=POLICY, compare=False)
+    assert res.success, res.message
+    for q in res.joints:
+        np.testing.assert_allclose(arm4.contact_position(q)[1:], [0.0, 0.1], atol=1e-6)
+
+
+def test_stroke_trajectory_and_profile_csvs_share_their_column_names(arm4, tmp_path):
+    """stroke wrote q_arm/joint1 and impulse_Ns, trajectory q:arm/joint1 and impulse_N_s, and x_m meant the
+    contact's x in one file and the position along the line in another."""
+    import csv
+
+    from impulsekit.optimize import Constraints, StrokeOptimizer
+    from impulsekit.optimize.trajectory import TrajectoryOptimizer
+
+    traj = TrajectoryOptimizer(arm4).solve(x=(0.3, 0.4), height=0.1, knots=3, effort=[30.0] * 4, velocity=[5.0] * 4, policy=POLICY, compare=False)
+    stroke = StrokeOptimizer(arm4).solve((0.3, 0.4), 3, (0.1, 0.1), Constraints(limits={"arm/wrist": (0.0, 0.0)}), workpiece_mass=SOFT, starts=1)
+    traj.write_csv(tmp_path / "t.csv")
+    stroke.to_csv(tmp_path / "s.csv")
+    stroke_profile(arm4, 0.1, 0.3, 0.4, policy=POLICY).to_csv(tmp_path / "p.csv")
+    head = {}
+    for k in "tsp":
+        with (tmp_path / f"{k}.csv").open(newline="") as fh:
+            head[k] = next(r for r in csv.reader(fh) if not r[0].startswith("#"))
+    q = [f"q_{j}" for j in arm4.joints]
+    assert set(q) <= set(head["t"]) and set(q) <= set(head["s"])
+    for k in "tsp":
+        assert {"s_m", "impulse_Ns"} <= set(head[k]) and not any(":" in c for c in head[k]), head[k]
+    assert {"x_m", "y_m", "z_m"} <= set(head["s"]) and "x_m" not in head["t"] + head["p"]  # x_m: the contact's x only
+    with (tmp_path / "t.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    np.testing.assert_allclose([float(r["s_m"]) for r in rows], traj.x)
+    np.testing.assert_allclose([float(r["impulse_Ns"]) for r in rows], traj.impulse)
+
+
+def test_no_default_policy_names_impulse_optimal(arm4):
+    """map/trajectory on a redundant spatial arm refused with 'give --policy (e.g. fix:JOINT=VALUE,...)', not naming
+    impulse_optimal, the one policy that works on any arm."""
+    from impulsekit.posture.policies import default_policy
+
+    with pytest.raises(InputError, match="give --policy: impulse_optimal") as err:
+        default_policy(arm4)
+    assert "fix:JOINT=VALUE" in str(err.value)
+
+
+def test_a_four_number_box_on_a_spatial_arm_is_refused_not_read_as_z_free(arm4, capsys):
+    """optimize xarm7 --box 0.3,0.5,-0.2,0.2 was accepted with z left free, without a word."""
+    import math
+
+    from impulsekit.cli import main
+    from impulsekit.cli.constraints import parse_box
+
+    assert main(["optimize", str(arm4.path), "--box", "0.3,0.5,-0.2,0.2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["impulsekit optimize: --box: expected 6 numbers XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX for the spatial model arm4, got 4 "
+                   "(z unbounded is ZMIN,ZMAX = -inf,inf)"]
+    box = parse_box("0.3,0.5,-0.2,0.2,-inf,inf", arm4)  # asked for: z free
+    assert box.lower == (0.3, -0.2, -math.inf) and box.upper == (0.5, 0.2, math.inf)
+    with pytest.raises(InputError, match="--box: expected comma-separated numbers"):
+        parse_box("0.3,0.5,-0.2,0.2,nan,1", arm4)
+
+
+def test_the_default_stroke_is_continuous_and_says_where_its_bound_binds(arm4, capsys):
+    """stroke's default --max-step was unbounded: on an xArm7 the posture jumped 4.15 rad between neighbouring points.
+    Here, unbounded, arm4's wrist jumps from one limit to the other (2.4 rad) between two points; by default every
+    revolute joint turns at most max(pi/4, 10 rad/m x spacing) between neighbours, and the output says where that binds."""
+    from impulsekit.cli import main
+    from impulsekit.optimize import StrokeOptimizer
+    from impulsekit.optimize.stroke import AUTO_STEP
+
+    free = StrokeOptimizer(arm4).solve((0.2, 0.5), 5, (0.2, 0.2), max_step=None, workpiece_mass=SOFT, starts=2)
+    assert free.success and np.abs(free.posture_change).max() > 2.0  # the jump the default must not make
+    bound = max(AUTO_STEP[0], AUTO_STEP[1] * 0.075)  # spacing 0.3 m / 4
+    assert main(["stroke", str(arm4.path), "--x", "0.2,0.5", "--height", "0.2", "--points", "5", "--starts", "2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    largest = next(ln for ln in out if "largest posture change" in ln).split(":", 1)[1].split()
+    assert max(float(v) for v in largest[1::2]) <= round(bound, 4)  # printed to 4 digits
+    assert next(ln for ln in out if "posture change bounded by" in ln).strip() == \
+        "posture change bounded by " + "  ".join(f"{j} {bound:.4g}" for j in arm4.joints) + " (--max-step auto, the default)"
+    binding = [ln.strip() for ln in out if "at its bound:" in ln]
+    assert binding and all(b.startswith("at its bound: posture change of arm/") for b in binding)
+
+
+def test_the_stroke_options_are_one_set_with_one_help(arm4):
+    """Every stroke-taking command has --x, --origin, --axis, --height-axis with the same defaults and the same words."""
+    from impulsekit.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices
+    opts = {}
+    for cmd in ("profile", "stroke", "trajectory"):
+        acts = {a.option_strings[0]: a for a in sub[cmd]._actions if a.option_strings}
+        opts[cmd] = {o: (acts[o].default, acts[o].help.split(" (default")[0]) for o in ("--x", "--origin", "--axis", "--height-axis")}
+    assert opts["profile"] == opts["stroke"] == opts["trajectory"]
+
+
 # ----------------------------------------------------------------------------- figures
 
 

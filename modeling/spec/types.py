@@ -66,7 +66,8 @@ class Joint:
     lower, upper : float, optional
         Joint limits, rad or m (``-inf``/``inf``: unlimited).
     effort : float, optional
-        Largest |torque| (N m) or |force| (N) the joint can exert; inf: unlimited.
+        Largest |torque| (N m) or |force| (N) the joint can exert (the upper bound of an asymmetric
+        pair); inf: unlimited.
     velocity : float, optional
         Largest |speed| of the joint, rad/s or m/s; inf: unlimited.
     mimic : Mimic or None, optional
@@ -77,6 +78,9 @@ class Joint:
     damping, frictionloss : float, optional
         Viscous damping (N m s/rad or N s/m) and dry friction (N m or N), as the source gives them:
         kept in the manifest, not part of the impact model.
+    effort_lower : float or None, optional
+        The most negative torque or force of an asymmetric pair ``effort = [lower, upper]``, N m or N
+        (a wrist extends with 7.1 N m, flexes with 12.2: ``[-7.1, 12.2]``); None: ``-effort``.
     """
 
     name: str
@@ -92,6 +96,7 @@ class Joint:
     armature: float = 0.0  # reflected rotor inertia, kg m^2 or kg: on I*'s diagonal
     damping: float = 0.0  # N m s/rad or N s/m: recorded, not in the impact model
     frictionloss: float = 0.0  # N m or N: recorded, not in the impact model
+    effort_lower: float | None = None  # an asymmetric pair's lower bound (< 0); None: -effort
 
     @property
     def moving(self) -> bool:
@@ -280,6 +285,11 @@ class ArmSpec:
         return tuple(j.effort for j in self.joint_specs)
 
     @property
+    def effort_bounds(self) -> tuple[tuple[float, float], ...]:
+        """``(lower, upper)`` torque or force of every moving joint, N m or N (``-effort, effort`` unless asymmetric)."""
+        return tuple((-j.effort if j.effort_lower is None else j.effort_lower, j.effort) for j in self.joint_specs)
+
+    @property
     def velocity_limits(self) -> tuple[float, ...]:
         """Velocity limit of every moving joint, rad/s or m/s (inf: unlimited)."""
         return tuple(j.velocity for j in self.joint_specs)
@@ -333,6 +343,8 @@ class ArmSpec:
                 for key in ("armature", "damping", "frictionloss"):  # 0: left out (specs without them keep their hash)
                     if lk["joint"][key] == 0.0:
                         del lk["joint"][key]
+                if lk["joint"]["effort_lower"] is None:  # symmetric effort: left out, the hash as before
+                    del lk["joint"]["effort_lower"]
         for ch in d["chains"]:  # a chain on the fixed base is written as before trees existed (same hash)
             if not ch["base_chain"]:
                 del ch["base_chain"], ch["base_link"]

@@ -99,7 +99,7 @@ def _pairs(values: list[str] | None, sep: str, option: str, form: str) -> dict[s
 def cmd_derive(args) -> int:
     from impulsekit.modeling.derive import DEFAULT_MAX_JOINTS, derive
     from impulsekit.modeling.export import check_model_folder, omitted_functions
-    from impulsekit.modeling.spec import load_spec
+    from impulsekit.modeling.spec import NAME_RE, load_spec
 
     xyz = tuple(floats_n(args.contact_xyz, "--contact-xyz", 3)) if args.contact_xyz else None
     if args.max_joints is not None and args.max_joints < 0:
@@ -113,6 +113,9 @@ def cmd_derive(args) -> int:
         from impulsekit.modeling.spec.armature import without_armature
 
         spec = without_armature(spec)
+    name, why = _model_name(args, spec, Path(args.spec).suffix.lower())
+    if name != spec.name:
+        spec = dataclasses.replace(spec, name=name)
     if spec.reader:  # which reader read a robot description, and what it holds that the model does not use
         print(f"{spec.name}: read with {spec.reader}", file=sys.stderr)
     for item in spec.skipped:
@@ -130,18 +133,39 @@ def cmd_derive(args) -> int:
     finally:
         progress.clear()
     chosen = spec if args.inertia_power is None else dataclasses.replace(spec, inertia_power=args.inertia_power)
-    for name, why in omitted_functions(chosen).items():
-        print(f"{spec.name}: {name} {why}", file=sys.stderr)
-    if Path(args.spec).suffix.lower() in (".urdf", ".xacro"):
-        from impulsekit.modeling.spec.parse import URDF_NAME_RULE
-
-        print(f"model name {spec.name}: {URDF_NAME_RULE}")
-    elif Path(args.spec).suffix.lower() == ".xml":
-        from impulsekit.modeling.spec.mjcf_spec import MJCF_NAME_RULE
-
-        print(f"model name {spec.name}: {MJCF_NAME_RULE}")
+    for function, reason in omitted_functions(chosen).items():
+        print(f"{spec.name}: {function} {reason}", file=sys.stderr)
+    if why:
+        print(f"model name {spec.name}: {why}")
+    if out.name != spec.name:  # looked up by one name, reporting another: say so (a TOML's name is its author's)
+        print(f"model name {spec.name}: the folder {out} has another name: the model is found by that path and reports itself as "
+              f"{spec.name} (--out .../{spec.name} or --name {out.name if NAME_RE.fullmatch(out.name) else 'NAME'} makes them one)")
     print(f"{spec.name}: {len(spec.joints)} joints, wrote {path} in {time.perf_counter() - t0:.2f} s")
     return 0
+
+
+def _model_name(args, spec, suffix: str) -> tuple[str, str | None]:
+    """(the model's name, how it was chosen or None for a TOML's own): ``--name``, else for a robot
+    description alone (URDF, xacro, MJCF) the ``--out`` folder's name when it is a model name, else the
+    reader's rule. The name a model is looked up by (its folder's) and the one it reports (manifest,
+    functions, C banners) are then one."""
+    from impulsekit.modeling.spec import NAME_RE
+
+    if args.name is not None:
+        if not NAME_RE.fullmatch(args.name):
+            raise UsageError(f"--name: expected a model name [a-z][a-z0-9_]*, got {args.name!r}")
+        return args.name, "--name"
+    if suffix == ".toml":
+        return spec.name, None
+    if args.out and NAME_RE.fullmatch(Path(args.out).name):
+        return Path(args.out).name, "the --out folder's name"
+    if suffix == ".xml":
+        from impulsekit.modeling.spec.mjcf_spec import MJCF_NAME_RULE
+
+        return spec.name, MJCF_NAME_RULE
+    from impulsekit.modeling.spec.parse import URDF_NAME_RULE
+
+    return spec.name, URDF_NAME_RULE
 
 
 # ----------------------------------------------------------------------------- impulse
@@ -295,9 +319,12 @@ def register(sub) -> None:
     """
     d = sub.add_parser("derive", help="derive a model from a spec (TOML, URDF or MJCF) into generated/<model>/",
                        description="Validate SPEC, derive the symbolic KIC model and write its casadi functions and manifest.")
-    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Spec files'), .urdf (one serial chain; "
-                   "the model is named after its <robot name>) or .xml (MJCF, read with MuJoCo's compiler, the optional extra "
-                   "impulsekit[mjcf]; a robot or a scene that <include>s it; named after its <mujoco model>)")
+    d.add_argument("spec", metavar="SPEC", help="spec file: .toml (the README's 'Describe your arm', docs/guide/own_arm.md), .urdf "
+                   "or .urdf.xacro (one serial chain), or .xml (MJCF, read with MuJoCo's compiler, the optional extra impulsekit[mjcf]; "
+                   "a robot or a scene that <include>s it); a robot description's model is named after the --out folder, else its "
+                   "<robot name> or <mujoco model>")
+    d.add_argument("--name", metavar="NAME", help="the model's name, [a-z][a-z0-9_]* (default: the TOML's name; for a URDF the --out "
+                   "folder's name when it is one, else the <robot name>); the folder's name should be the same, as a model is looked up by it")
     d.add_argument("--out", metavar="DIR", help="output folder (default: generated/<model>/): a new or empty folder, or a derived "
                    "model's folder holding only what its manifest lists (replaced whole); anything else is refused, untouched")
     d.add_argument("--contact-link", metavar="LINK", help="URDF or MJCF only: link (MJCF: body) carrying the contact point (default: the tip); "

@@ -17,10 +17,11 @@ from impulsekit.cli.common import (
     MODEL_HELP,
     OUT_HELP,
     Writer,
+    add_line_args,
     emit_json,
     floats,
-    floats_n,
     fmt,
+    line_arg,
     out_dir,
     print_files,
     workpiece_json,
@@ -134,9 +135,9 @@ def _print_optimum(model, res, task, defaulted: bool = False) -> None:
     print(f"  contact point {fmt(res.contact_point, 5)} m{tool}; arm effective mass along n {res.arm_effective_mass:.5g} kg")
     if all(math.isfinite(v) for v in res.internal_force):
         print("  internal impulse |F| " + "  ".join(f"{j} {v:.4g}" for j, v in zip(model.joints, res.internal_force)) + " N s")
-    if res.active:
+    if res.active_constraints:
         print("  active constraints (dF_imp / d bound):")
-        for a in res.active:
+        for a in res.active_constraints:
             print(f"    {a.name:<44} {a.impulse_sensitivity:+.4g}")
     else:
         print("  no constraint is active: an interior optimum")
@@ -154,9 +155,8 @@ def cmd_stroke(args) -> int:
     task = task_from_args(args, model)
     if args.direction is None:
         task["direction"] = None
-    x = floats(args.x, "--x")
-    if len(x) != 2 or x[0] == x[1]:
-        raise InputError(f"--x: expected two different numbers X0,X1, got {args.x}")
+    line = line_arg(args, model, task["direction"])
+    x = [line.x0, line.x1]
     if args.points < 2:
         raise InputError(f"--points: expected at least 2, got {args.points}")
     sizes.check_count(args.points, "--points", sizes.MAX_POINTS, "stroke points", "one NLP over all of them")
@@ -165,19 +165,20 @@ def cmd_stroke(args) -> int:
         h = [h[0], h[0]]
     if len(h) != 2 or not h[0] <= h[1]:
         raise InputError(f"--height: expected YMIN,YMAX with YMIN <= YMAX (or one height), got {args.height}")
-    step = None
-    if args.max_step:
+    step = "auto"
+    if args.max_step and args.max_step.strip().lower() in ("auto", "none"):
+        step = None if args.max_step.strip().lower() == "none" else "auto"
+    elif args.max_step:
         sv = floats(args.max_step, "--max-step")
         if len(sv) not in (1, model.n) or any(v <= 0 for v in sv):
             raise InputError(f"--max-step: expected one positive bound or {model.n} (one per joint), got {args.max_step}")
         step = sv[0] if len(sv) == 1 else sv
-    line = {k: floats_n(v, opt, model.task_dim) if v else None
-            for k, v, opt in (("origin", args.origin, "--origin"), ("axis", args.axis, "--axis"), ("normal", args.height_axis, "--height-axis"))}
     out = out_dir(args, create=False)
     so = StrokeOptimizer(model)
-    res = so.solve((x[0], x[1]), args.points, tuple(h), cons, objective=args.objective, max_step=step, starts=args.starts, **task, **line)
+    res = so.solve((x[0], x[1]), args.points, tuple(h), cons, objective=args.objective, max_step=step, starts=args.starts, **task,
+                   origin=line.origin, axis=line.axis, normal=line.height_axis)
     files: list[str] = []
-    d = result_json(model, res.to_dict(), task, args.mass_defaulted)
+    d = result_json(model, res.to_dict(), task, args.mass_defaulted) | {"line": line.to_dict()}
     if out is not None:
         w = Writer(out)
         try:
@@ -202,20 +203,31 @@ def cmd_stroke(args) -> int:
         emit_json(d)
     else:
         n_ok = sum(s["success"] for s in res.starts)
-        c = res.constraints
         print(f"{model.name}: stroke of {args.points} points, s {x[0]:g}..{x[1]:g} m, height in [{h[0]:g}, {h[1]:g}] m, {args.objective} F_imp: "
               f"{res.status}; {len(res.starts)} starts, {n_ok} converged, {res.iterations} IPOPT iterations, {res.seconds:.2f} s")
-        print(f"  stroke line: origin {fmt(c['origin'], 4)} m + s {fmt(c['axis'], 4)} + height {fmt(c['normal'], 4)}")
+        print(f"  {line.describe()}")
         print(f"  workpiece {workpiece_text(task['workpiece_mass'], args.mass_defaulted)}")
         if res.success:
             print(f"  best height {res.height:.5g} m: mean F_imp {res.mean:.6g} N s, minimum {res.minimum:.6g} N s")
             ch = abs(res.posture_change).max(axis=0)
             print("  largest posture change between neighbouring points: " + "  ".join(f"{j} {v:.4g}" for j, v in zip(model.joints, ch)))
-            if res.active:
+            bound = res.constraints["max_step"]
+            if bound is None:
+                print("  posture change between neighbouring points unbounded (--max-step none): the postures may jump from one branch "
+                      "to another between them")
+            else:
+                print("  posture change bounded by " + "  ".join(f"{j} {b:.4g}" for j, b in zip(model.joints, bound) if math.isfinite(b))
+                      + (" (--max-step auto, the default)" if step == "auto" else ""))
+            if res.active_constraints:
                 kinds = {}
-                for a in res.active:
+                for a in res.active_constraints:
                     kinds[a.kind] = kinds.get(a.kind, 0) + 1
                 print("  active constraints: " + ", ".join(f"{k} x{v}" for k, v in kinds.items()))
+            at = [a.name for a in res.active_constraints if a.kind == "posture_change"]
+            for name in at[:5]:  # where the stroke swings as fast as the bound lets it (unbounded, it may jump there)
+                print(f"  at its bound: {name}")
+            if len(at) > 5:
+                print(f"  ... and {len(at) - 5} more posture changes at their bound (--json lists them)")
         print_files(files)
     if not res.success:
         print(f"impulsekit stroke: {res.status}: {res.message}", file=sys.stderr)
@@ -257,16 +269,14 @@ def register(sub) -> None:
                     "between neighbouring points.",
     )
     s.add_argument("model", metavar="MODEL", help=MODEL_HELP)
-    s.add_argument("--x", default="0.35,0.65", metavar="X0,X1", help="the stroke from X0 to X1, m along --axis from --origin (default 0.35,0.65)")
-    s.add_argument("--origin", metavar="X,Y[,Z]", help="the point of the stroke line at s = 0 and height 0, m (default the base origin)")
-    s.add_argument("--axis", metavar="AX,AY[,AZ]",
-                   help="direction of the stroke line (default the saw --direction made orthogonal to the height axis; +x so made without one)")
-    s.add_argument("--height-axis", metavar="HX,HY[,HZ]",
-                   help="direction the height is measured along (default up, -gravity: +y for the paper's arms, +z for gravity -z)")
+    add_line_args(s, direction=True)
     s.add_argument("--points", type=int, default=31, metavar="K", help="stroke points (default 31)")
     s.add_argument("--height", default="-0.4,0.4", metavar="HMIN,HMAX", help="bounds on the stroke height along --height-axis, m, or one height (default -0.4,0.4)")
     s.add_argument("--objective", choices=("mean", "min"), default="mean", help="maximise the mean (default) or the minimum F_imp")
-    s.add_argument("--max-step", metavar="RAD[,RAD,...]", help="bound on the posture change between neighbouring points, per joint")
+    s.add_argument("--max-step", metavar="auto|none|RAD[,RAD,...]",
+                   help="bound on the posture change between neighbouring points, per joint (default auto: every revolute joint's by "
+                        "max(pi/4, 10 rad/m x the point spacing), so that the postures cannot jump between branches; none: unbounded); "
+                        "where the bound binds, the output says so")
     add_constraint_args(s, region=False)
     add_task_args(s, "contact direction (default along the stroke); tool / -tool: along the tool axis")
     s.add_argument("--starts", type=int, default=8, metavar="N", help="multi-start seeds (default 8)")

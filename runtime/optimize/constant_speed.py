@@ -25,7 +25,8 @@ from impulsekit.core.angles import wrap_to_pi
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.policy import posture_solver
-from impulsekit.optimize.torque import D_SAW, JointLimits
+from impulsekit.optimize.torque import D_SAW, ActuatorLimits
+from impulsekit.planes import stroke_axes
 
 JUMP = 0.1
 """A joint moving more than this (rad or m) over the differencing step ``delta`` is a jump of the policy's
@@ -64,9 +65,11 @@ class ConstantSpeedStroke:
     binding : str
         What limits ``max_speed``.
     effort : ndarray, shape (n,)
-        The effort limits checked.
+        The (upper) effort limits checked.
     path : dict, optional
         Per unit speed: dq/dx, d2q/dx2, T = A v^2 + b, F_imp / v, the sign of x.
+    effort_lower : ndarray, shape (n,), optional
+        The lower effort limits checked (asymmetric limits); default ``-effort``.
     """
 
     height: float
@@ -83,6 +86,7 @@ class ConstantSpeedStroke:
     binding: str  # what limits max_speed
     effort: np.ndarray  # the effort limits checked, (n,)
     path: dict = field(default_factory=dict, repr=False)  # per unit speed: dq/dx, d2q/dx2, T = A v^2 + b, F_imp / v, the sign of x
+    effort_lower: np.ndarray | None = None  # the lower effort limits checked (asymmetric), (n,); None: -effort
 
     def at_speed(self, speed: float) -> ConstantSpeedStroke:
         """The same postures at another constant ``speed``: q' = q'_x v, q'' = q''_x v^2, T = A v^2 + b, F_imp ∝ v.
@@ -120,7 +124,12 @@ class ConstantSpeedStroke:
         w = trapezoid_weights(self.x.size)
         return {"height": self.height, "speed": self.speed, "feasible": self.feasible, "reachable": self.reachable, "max_speed": self.max_speed,
                 "binding": self.binding, "impulse_per_chip_mean": float(w @ self.impulse), "impulse_total": float(n_chips * (w @ self.impulse)),
-                "impulse_min": float(np.min(self.impulse)), "max_torque_ratio": float(np.max(np.abs(self.tau) / self.effort)) if self.reachable else math.nan}
+                "impulse_min": float(np.min(self.impulse)), "max_torque_ratio": float(np.max(self._torque_ratio())) if self.reachable else math.nan}
+
+    def _torque_ratio(self) -> np.ndarray:
+        """T / upper where T >= 0, T / lower where T < 0 (asymmetric limits): 1 at a limit."""
+        lower = -self.effort if self.effort_lower is None else self.effort_lower
+        return np.where(self.tau >= 0, self.tau / self.effort, self.tau / lower)
 
 
 def trapezoid_weights(K: int) -> np.ndarray:
@@ -144,7 +153,7 @@ def trapezoid_weights(K: int) -> np.ndarray:
     return w / w.sum()
 
 
-def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: JointLimits | None = None, policy=None, direction=None,
+def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: ActuatorLimits | None = None, policy=None, direction=None,
                           origin=None, axis=None, normal=None, cutting_force=None, workpiece_mass="soft", restitution: float = 0.0,
                           d_saw: float = D_SAW, delta: float = 1e-4) -> ConstantSpeedStroke:
     """The stroke through ``origin + x_k axis + height normal`` at constant ``speed`` (m/s) along ``direction``.
@@ -161,8 +170,8 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
         The height along ``normal``, m.
     speed : float
         The contact speed, m/s.
-    limits : JointLimits, optional
-        Default the spec's (:meth:`JointLimits.from_model`).
+    limits : ActuatorLimits, optional
+        Default the spec's (:meth:`ActuatorLimits.from_model`).
     policy : Policy or str, optional
         The posture policy (default: the model's, e.g. a straight wrist).
     direction : array_like, shape (task_dim,), optional
@@ -170,9 +179,9 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     origin : array_like, shape (task_dim,), optional
         The line's origin, m; default the base origin.
     axis : array_like, shape (task_dim,), optional
-        The line's direction; default the base frame's first axis.
+        The line's direction; default +x made orthogonal to the height axis (:func:`impulsekit.planes.stroke_axes`).
     normal : array_like, shape (task_dim,), optional
-        The height axis; default the base frame's second axis.
+        The height axis; default up, -gravity.
     cutting_force : float or "chips", optional
         The workpiece's push back F_c, N (None: none).
     workpiece_mass : float or str, default "soft"
@@ -192,11 +201,12 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     m, n = model.task_dim, model.n
     x = np.asarray(x, dtype=float)
     o = np.zeros(m) if origin is None else np.asarray(origin, dtype=float)
-    ax = np.eye(m)[0] if axis is None else np.asarray(axis, dtype=float)
-    nm = np.eye(m)[1] if normal is None else np.asarray(normal, dtype=float)
+    if axis is None or normal is None:  # the defaults of every stroke: height along up (-gravity), +x made orthogonal to it
+        axis, normal = stroke_axes(model, None, axis, normal)
+    ax, nm = np.asarray(axis, dtype=float), np.asarray(normal, dtype=float)
     sign = 1.0 if x[-1] > x[0] else -1.0
     d = sign * ax if direction is None else np.asarray(direction, dtype=float) / np.linalg.norm(direction)
-    lim = limits or JointLimits.from_model(model)
+    lim = limits or ActuatorLimits.from_model(model)
     lim_e = lim.effort
     solver = posture_solver(model, policy)
     pts = lambda xs: o[None] + xs[:, None] * ax[None] + height * nm[None]  # noqa: E731
@@ -205,7 +215,7 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
     if not ik.reachable.all():
         return ConstantSpeedStroke(height, speed, x, nan(K, model.n_joints), nan(K, n), nan(K, n), nan(K, n), nan(K), False, False, math.nan,
-                                   "unreachable", lim_e)
+                                   "unreachable", lim_e, effort_lower=lim.effort_lower)
     q0, qm, qp = ik.q[:K], ik.q[K:2 * K], ik.q[2 * K:]
     dq_p, dq_m = _diff(model, qp - q0), _diff(model, q0 - qm)
     jump = np.max(np.abs(np.c_[dq_p, dq_m]), axis=1) > JUMP
@@ -236,7 +246,7 @@ def constant_speed_stroke(model: Model, x, height: float, speed: float, limits: 
     vmax, binding = _max_speed(A, b, q1, lim, model.independent)
     path = {"q1": q1, "q2": q2, "A": A, "b": b, "imp_per_v": imp_per_v, "sign": sign}
     nan_k = nan(K, n)
-    return ConstantSpeedStroke(height, speed, x, J, nan_k, nan_k, nan_k, nan(K), True, False, vmax, binding, lim_e, path).at_speed(speed)
+    return ConstantSpeedStroke(height, speed, x, J, nan_k, nan_k, nan_k, nan(K), True, False, vmax, binding, lim_e, path, lim.effort_lower).at_speed(speed)
 
 
 def _diff(model: Model, dq: np.ndarray) -> np.ndarray:
@@ -246,15 +256,17 @@ def _diff(model: Model, dq: np.ndarray) -> np.ndarray:
     return dq
 
 
-def _max_speed(A: np.ndarray, b: np.ndarray, q1: np.ndarray, lim: JointLimits, names) -> tuple[float, str]:
-    """The largest v with |A v^2 + b| <= effort and |q1 v| <= velocity at every knot, and what binds."""
-    eff, vel = lim.effort[None, :], lim.velocity[None, :]
-    if np.any(np.abs(b) > eff):
-        k, j = np.unravel_index(int(np.argmax(np.abs(b) - eff)), b.shape)
-        return 0.0, f"holding torque of {names[j]} ({b[k, j]:.4g}) exceeds its limit {eff[0, j]:g} at knot {k}"
+def _max_speed(A: np.ndarray, b: np.ndarray, q1: np.ndarray, lim: ActuatorLimits, names) -> tuple[float, str]:
+    """The largest v with lower <= A v^2 + b <= upper effort and |q1 v| <= velocity at every knot, and what binds."""
+    eff, low, vel = lim.effort[None, :], lim.effort_lower[None, :], lim.velocity[None, :]
+    over = np.maximum(b - eff, low - b)  # > 0: the holding torque alone is outside [lower, upper]
+    if np.any(over > 0):
+        k, j = np.unravel_index(int(np.argmax(over)), b.shape)
+        bound = eff[0, j] if b[k, j] > eff[0, j] else low[0, j]
+        return 0.0, f"holding torque of {names[j]} ({b[k, j]:.4g}) exceeds its limit {bound:g} at knot {k}"
     with np.errstate(divide="ignore", invalid="ignore"):
-        # A v^2 + b stays in [-eff, eff]: v^2 <= (eff - b) / A for A > 0, (eff + b) / -A for A < 0
-        v2 = np.where(A > 0, (eff - b) / A, np.where(A < 0, (eff + b) / -A, np.inf))
+        # A v^2 + b stays in [lower, upper]: v^2 <= (upper - b) / A for A > 0, (b - lower) / -A for A < 0
+        v2 = np.where(A > 0, (eff - b) / A, np.where(A < 0, (b - low) / -A, np.inf))
         vv = np.where(np.abs(q1) > 0, vel / np.abs(q1), np.inf)
     vt = np.sqrt(np.min(v2))
     vq = float(np.min(vv))
@@ -265,7 +277,7 @@ def _max_speed(A: np.ndarray, b: np.ndarray, q1: np.ndarray, lim: JointLimits, n
     return vq, f"velocity of {names[j]} at knot {k}"
 
 
-def best_constant_speed(model: Model, x, heights, limits: JointLimits | None = None, objective: str = "total", **kw) -> ConstantSpeedStroke | None:
+def best_constant_speed(model: Model, x, heights, limits: ActuatorLimits | None = None, objective: str = "total", **kw) -> ConstantSpeedStroke | None:
     """The best constant-speed stroke within the limits over ``heights`` (each at its largest feasible speed).
 
     F_imp grows with v at every posture, so at each height the fastest feasible stroke is the best.
@@ -278,8 +290,8 @@ def best_constant_speed(model: Model, x, heights, limits: JointLimits | None = N
         Knot positions, m, in the order the saw passes them.
     heights : array_like, shape (H,)
         The heights tried, m.
-    limits : JointLimits, optional
-        Default the spec's (:meth:`JointLimits.from_model`).
+    limits : ActuatorLimits, optional
+        Default the spec's (:meth:`ActuatorLimits.from_model`).
     objective : {"total", "min", "power"}, default "total"
         How the heights are ranked.
     **kw

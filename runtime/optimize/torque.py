@@ -8,7 +8,8 @@ the workpiece pushing back on the contact with F_c along -n (the arm's reaction,
 actuators add G^T F_c n). ``cutting_force`` is a force in N, or ``"chips"``: the mean force of
 the paper's chip model, one chip of momentum F_imp every d_saw / v (eqs. 8-9), F_c = F_imp v / d_saw.
 
-:class:`JointLimits` holds the effort (N m or N) and velocity (rad/s or m/s) limits of the
+:class:`ActuatorLimits` (formerly ``JointLimits``, still importable with a DeprecationWarning: it
+never held joint position limits) holds the effort (N m or N) and velocity (rad/s or m/s) limits of the
 independent joints, from the spec (``effort =`` / ``velocity =`` in a joint table, or a URDF's
 ``<limit effort= velocity=>``) or given. :class:`SpeedPosture` is the posture NLP with the
 contact speed as a decision variable: the largest F_imp (eq. 19) at a contact point whose
@@ -21,21 +22,28 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from impulsekit.core.artifact import effort_bounds
 from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
+from impulsekit.optimize.messages import renamed_active
 from impulsekit.optimize.settings import FEAS_TOL, IPOPT_OPTIONS, OK_STATUSES
 
 D_SAW = 1e-3
 """Tooth pitch, m (the paper's 1 mm; the same as :data:`impulsekit.analysis.D_SAW`)."""
 
 
+DEPRECATED_JOINT_LIMITS = ("JointLimits is renamed ActuatorLimits: it holds the effort and velocity limits of the independent "
+                           "joints, not their position limits (impulsekit.optimize.ActuatorLimits)")
+
+
 @dataclass(frozen=True)
-class JointLimits:
+class ActuatorLimits:
     """Effort and velocity limits of the independent joints, (n,) each; inf where unlimited.
 
     Parameters
@@ -43,25 +51,33 @@ class JointLimits:
     joints : tuple of str
         The independent joints' names.
     effort : ndarray, shape (n,)
-        Largest |T_j|, N m (revolute) or N (prismatic).
+        Largest T_j, N m (revolute) or N (prismatic): the upper bound (largest |T_j| when symmetric).
     velocity : ndarray, shape (n,)
         Largest |q'_j|, rad/s or m/s.
     dependent_velocity : ndarray, shape (N - n,), optional
         A closed chain's dependent joints (passive: the independent joints carry the torques):
         the spec's, scaled or removed as ``velocity`` is when given as ``spec*F`` or ``none``;
         numbers given for the independent joints leave them at the spec's.
+    effort_lower : ndarray, shape (n,), optional
+        Most negative T_j (an asymmetric spec pair ``effort = [lower, upper]``); default ``-effort``.
     """
 
     joints: tuple[str, ...]
     effort: np.ndarray
     velocity: np.ndarray
     dependent_velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    effort_lower: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.effort_lower is None:
+            object.__setattr__(self, "effort_lower", -np.asarray(self.effort, dtype=float))
 
     @classmethod
-    def from_model(cls, model: Model, effort=None, velocity=None) -> JointLimits:
+    def from_model(cls, model: Model, effort=None, velocity=None) -> ActuatorLimits:
         """The spec's limits (``None``), one number for every joint, one per joint, or ``"none"`` (unlimited).
 
-        A limit may also be given as ``"spec*F"``: the spec's limits scaled by F.
+        A limit may also be given as ``"spec*F"``: the spec's limits scaled by F. The spec's effort
+        limits may be asymmetric (``effort = [lower, upper]``); numbers given are symmetric.
 
         Parameters
         ----------
@@ -74,17 +90,19 @@ class JointLimits:
 
         Returns
         -------
-        JointLimits
+        ActuatorLimits
             The limits.
         """
         idx = model.independent_index
-        spec_eff = np.array(model.manifest.get("efforts", [math.inf] * model.n_joints), dtype=float)[idx]
+        lo, hi = effort_bounds(model.manifest)
+        spec_eff, spec_lo = np.array(hi, dtype=float)[idx], np.array(lo, dtype=float)[idx]
         spec_vel = np.array(model.manifest.get("velocity_limits", [math.inf] * model.n_joints), dtype=float)[idx]
         dep = [i for i in range(model.n_joints) if i not in idx]
         spec_dep = np.array(model.manifest.get("velocity_limits", [math.inf] * model.n_joints), dtype=float)[dep]
         symbolic = velocity is None or (isinstance(velocity, str) and velocity.strip().lower().startswith(("spec", "none", "inf", "unlimited")))
         vel_dep = _limit(velocity, spec_dep, "velocity", model) if symbolic and spec_dep.size else spec_dep
-        return cls(model.independent, _limit(effort, spec_eff, "effort", model), _limit(velocity, spec_vel, "velocity", model), vel_dep)
+        return cls(model.independent, _limit(effort, spec_eff, "effort", model), _limit(velocity, spec_vel, "velocity", model), vel_dep,
+                   -_limit(effort, -spec_lo, "effort", model))
 
     @property
     def bounded(self) -> bool:
@@ -97,10 +115,10 @@ class JointLimits:
         Returns
         -------
         dict
-            ``joints``, ``effort``, ``velocity`` and ``dependent_velocity``.
+            ``joints``, ``effort`` (upper), ``effort_lower``, ``velocity`` and ``dependent_velocity``.
         """
-        return {"joints": list(self.joints), "effort": self.effort.tolist(), "velocity": self.velocity.tolist(),
-                "dependent_velocity": self.dependent_velocity.tolist()}
+        return {"joints": list(self.joints), "effort": self.effort.tolist(), "effort_lower": self.effort_lower.tolist(),
+                "velocity": self.velocity.tolist(), "dependent_velocity": self.dependent_velocity.tolist()}
 
 
 def _limit(x, spec: np.ndarray, what: str, model: Model) -> np.ndarray:
@@ -249,7 +267,7 @@ class SpeedPostureResult:
         Torques, N m or N.
     holding : ndarray, shape (n,)
         The gravity torque alone at q.
-    active : list of str
+    active_constraints : list of str
         The limits at their bounds.
     seconds : float
         Solve time, s.
@@ -265,8 +283,13 @@ class SpeedPostureResult:
     qdd: np.ndarray
     tau: np.ndarray  # N m or N
     holding: np.ndarray  # gravity torque alone at q
-    active: list[str]
+    active_constraints: list[str]
     seconds: float
+
+    @property
+    def active(self) -> list:
+        """Deprecated: the old name of :attr:`active_constraints` (DeprecationWarning)."""
+        return renamed_active(self)
 
     def to_dict(self) -> dict:
         """The result as a JSON-able dict.
@@ -279,7 +302,7 @@ class SpeedPostureResult:
         arr = lambda a: [float(v) for v in np.asarray(a).ravel()]  # noqa: E731
         return {"status": self.status, "success": self.success, "message": self.message, "impulse": self.impulse, "speed": self.speed,
                 "q": arr(self.q), "qd": arr(self.qd), "qdd": arr(self.qdd), "tau": arr(self.tau), "holding": arr(self.holding),
-                "active": self.active, "seconds": self.seconds}
+                "active_constraints": self.active_constraints, "seconds": self.seconds}
 
 
 class SpeedPosture:
@@ -323,7 +346,7 @@ class SpeedPosture:
         self.post = ca.Function("post", [z, P], [imp, tau, model.function("gravity")(**{p: J})["gravity"]])
 
     def solve(self, target, direction, q0, acceleration: float = 0.0, workpiece_mass="soft", restitution: float = 0.0,
-              limits: JointLimits | None = None) -> SpeedPostureResult:
+              limits: ActuatorLimits | None = None) -> SpeedPostureResult:
         """Solve from each posture in ``q0``; the best converged answer.
 
         Parameters
@@ -340,7 +363,7 @@ class SpeedPosture:
             M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"``.
         restitution : float, default 0.0
             Coefficient of restitution e in [0, 1] (eq. 12).
-        limits : JointLimits, optional
+        limits : ActuatorLimits, optional
             Default the spec's.
 
         Returns
@@ -355,7 +378,7 @@ class SpeedPosture:
         """
         t0 = time.perf_counter()
         model, N, n = self.model, self.model.n_joints, self.model.n
-        lim = limits or JointLimits.from_model(model)
+        lim = limits or ActuatorLimits.from_model(model)
         if not lim.bounded:
             raise InputError(f"{model.name}: no finite effort or velocity limit: the contact speed, and F_imp, are unbounded")
         d = np.asarray(direction, dtype=float)
@@ -364,7 +387,7 @@ class SpeedPosture:
         lo, hi = model.joint_limits[:, 0].copy(), model.joint_limits[:, 1].copy()
         lbz = np.r_[lo, -lim.velocity, np.full(n, -np.inf), 0.0]
         ubz = np.r_[hi, lim.velocity, np.full(n, np.inf), np.inf]
-        lbg = np.r_[np.zeros(self.n_eq), -lim.effort]
+        lbg = np.r_[np.zeros(self.n_eq), lim.effort_lower]
         ubg = np.r_[np.zeros(self.n_eq), lim.effort]
         best = None
         for q in np.atleast_2d(q0):
@@ -382,7 +405,16 @@ class SpeedPosture:
         val, z, g = best
         imp, tau, grav = (np.asarray(a).ravel() for a in self.post(z, p))
         qd, qdd, v = z[N:N + n], z[N + n:N + 2 * n], float(z[-1])
-        active = [f"|T| of {j} at its limit {lim.effort[i]:g}" for i, j in enumerate(lim.joints) if abs(abs(tau[i]) - lim.effort[i]) <= 1e-6 * max(1, lim.effort[i])]
+        active = [f"|T| of {j} at its limit {b:g}" for i, j in enumerate(lim.joints) for b in (lim.effort_lower[i], lim.effort[i])
+                  if abs(tau[i] - b) <= 1e-6 * max(1, abs(b))]
         active += [f"|q'| of {j} at its limit {lim.velocity[i]:g}" for i, j in enumerate(lim.joints) if abs(abs(qd[i]) - lim.velocity[i]) <= 1e-6 * max(1, lim.velocity[i])]
         return SpeedPostureResult("optimal", True, f"F_imp = {val:.6g} N s at {v:.6g} m/s", val, v, z[:N], qd, qdd, tau, grav, active,
                                   time.perf_counter() - t0)
+
+
+def __getattr__(name: str):
+    """``JointLimits``: the old name of :class:`ActuatorLimits`, with a DeprecationWarning (PEP 562)."""
+    if name == "JointLimits":
+        warnings.warn(DEPRECATED_JOINT_LIMITS, DeprecationWarning, stacklevel=2)
+        return ActuatorLimits
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

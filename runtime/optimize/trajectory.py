@@ -46,9 +46,10 @@ from impulsekit.core.errors import InputError
 from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.constant_speed import best_constant_speed, constant_speed_stroke, trapezoid_weights
 from impulsekit.optimize.settings import IPOPT_OPTIONS, OK_STATUSES
-from impulsekit.optimize.torque import D_SAW, JointLimits, cutting_force_expression, torque_expression
+from impulsekit.optimize.torque import D_SAW, ActuatorLimits, cutting_force_expression, torque_expression
 from impulsekit.optimize.trajectory_check import check_result
 from impulsekit.optimize.trajectory_result import TrajectoryResult, active_limits
+from impulsekit.planes import stroke_axes
 
 log = logging.getLogger(__name__)
 
@@ -130,9 +131,9 @@ class _OCP:
         return {"height": float(z[0]), "dt": z[1:K], "joints": body[:, :N], "qd": body[:, N:N + n], "qdd": body[:, N + n:N + 2 * n],
                 "tau": body[:, N + 2 * n:]}
 
-    def bounds(self, model: Model, lim: JointLimits, hlo: float, hhi: float):
+    def bounds(self, model: Model, lim: ActuatorLimits, hlo: float, hhi: float):
         K, n = self.K, self.n
-        lo_k = np.r_[model.joint_limits[:, 0], -lim.velocity, np.full(n, -np.inf), -lim.effort]
+        lo_k = np.r_[model.joint_limits[:, 0], -lim.velocity, np.full(n, -np.inf), lim.effort_lower]
         hi_k = np.r_[model.joint_limits[:, 1], lim.velocity, np.full(n, np.inf), lim.effort]
         lbz = np.r_[hlo, np.full(K - 1, DT_MIN), np.tile(lo_k, K)]
         ubz = np.r_[hhi, np.full(K - 1, np.inf), np.tile(hi_k, K)]
@@ -207,15 +208,15 @@ class TrajectoryOptimizer:
         Parameters
         ----------
         x : (float, float), default (0.35, 0.65)
-            (x0, x1), m: the stroke's ends along ``axis`` (default the base frame's x) from ``origin``.
+            (x0, x1), m: the stroke's ends along ``axis`` from ``origin``.
         height : float or (float, float), default -0.3
-            A height, or (lo, hi) bounds on it, m, along ``normal`` (default y).
+            A height, or (lo, hi) bounds on it, m, along ``normal``.
         knots : int, default 40
             K >= 3 knots, evenly spaced along the line.
         objective : {"total", "min", "power"}, default "total"
             "total" or "min" F_imp over the chips, or "power" (mean power into the chips).
         effort, velocity : float or array_like or str, optional
-            Limits (see :meth:`JointLimits.from_model`); default the spec's.
+            Limits (see :meth:`ActuatorLimits.from_model`); default the spec's.
         cutting_force : float or "chips", optional
             None, a force in N, or "chips" (F_imp v / d_saw), the workpiece's push back.
         workpiece_mass : float or str, default "soft"
@@ -229,9 +230,10 @@ class TrajectoryOptimizer:
         origin : array_like, optional
             The line's origin, m; default the base origin.
         axis : array_like, optional
-            The line's direction; default the base frame's x.
+            The line's direction; default +x made orthogonal to the height axis
+            (:func:`impulsekit.planes.stroke_axes`, as for every stroke).
         normal : array_like, optional
-            The height axis; default y.
+            The height axis; default up, -gravity (+y for the paper's arms, +z for gravity along -z).
         d_saw : float, default D_SAW
             Tooth pitch, m (one chip every d_saw).
         compare : bool, default True
@@ -262,7 +264,7 @@ class TrajectoryOptimizer:
             raise InputError(f"objective: expected one of {', '.join(OBJECTIVES)}, got {objective!r}")
         if not (isinstance(knots, int) and knots >= 3):
             raise InputError(f"knots: expected a whole number >= 3, got {knots!r}")
-        lim = JointLimits.from_model(model, effort, velocity)
+        lim = ActuatorLimits.from_model(model, effort, velocity)
         if not lim.bounded:
             raise InputError(f"{model.name}: no finite effort or velocity limit: the stroke's speed, and F_imp, are unbounded "
                              "(give --torque-limits or --velocity-limits)")
@@ -310,7 +312,7 @@ class TrajectoryOptimizer:
             res.between_knots = check_result(model, res).to_dict()
         return res
 
-    def _warm(self, ocp: _OCP, model: Model, xk, lim: JointLimits, line: dict, base, kw) -> np.ndarray:
+    def _warm(self, ocp: _OCP, model: Model, xk, lim: ActuatorLimits, line: dict, base, kw) -> np.ndarray:
         """The constant-speed stroke of the posture policy at a feasible speed (or a slow one), as z0."""
         h = base.height if base is not None else float(np.clip(0.5 * (line["lo"] + line["hi"]), line["lo"], line["hi"]))
         s = base if base is not None else constant_speed_stroke(model, xk, h, 1.0, lim, **kw)
@@ -332,7 +334,7 @@ class TrajectoryOptimizer:
             qd = qd.copy()
             qd[0] = qd[-1] = 0.0
         dt = np.full(K - 1, line["length"] / (K - 1) / v)
-        z0 = np.r_[h, dt, np.hstack([Jq, qd, qdd, np.clip(tau, -lim.effort, lim.effort)]).ravel()]
+        z0 = np.r_[h, dt, np.hstack([Jq, qd, qdd, np.clip(tau, lim.effort_lower, lim.effort)]).ravel()]
         if ocp.objective == "min":
             z0 = np.r_[z0, float(np.nanmin(s.impulse)) if s.reachable else 0.0]
         return z0
@@ -387,8 +389,10 @@ def _line(model: Model, x, height, origin, axis, normal) -> dict:
     if hv.size != 2 or not np.all(np.isfinite(hv)) or hv[0] > hv[1]:
         raise InputError(f"height: expected a height or LO,HI with LO <= HI, in m, got {np.asarray(height).tolist()}")
     o = np.zeros(m) if origin is None else np.asarray(origin, dtype=float).reshape(-1)
-    ax = np.eye(m)[0] if axis is None else np.asarray(axis, dtype=float).reshape(-1)
-    nm = np.eye(m)[1] if normal is None else np.asarray(normal, dtype=float).reshape(-1)
+    if axis is None or normal is None:  # the defaults of every stroke (impulsekit.planes.stroke_axes): height along up, -gravity
+        ax, nm = stroke_axes(model, None, axis, normal)
+    else:
+        ax, nm = np.asarray(axis, dtype=float).reshape(-1), np.asarray(normal, dtype=float).reshape(-1)
     for name, vec in (("origin", o), ("axis", ax), ("normal", nm)):
         if vec.size != m or not np.all(np.isfinite(vec)):
             raise InputError(f"{name}: expected {m} finite components, got {vec.tolist()}")

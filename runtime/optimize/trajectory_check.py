@@ -162,6 +162,7 @@ def spline(t0: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, fract
 
 def check_between_knots(model: Model, time: np.ndarray, joints: np.ndarray, qd: np.ndarray, qdd: np.ndarray, *, start, axis, normal,
                         height: float, effort, velocity, dependent_velocity=None, cutting_force=None, d_saw: float = 1e-3,
+                        effort_lower=None,
                         workpiece_inverse_mass: float = 0.0, restitution: float = 0.0, points: int = POINTS) -> BetweenKnots:
     """Sample a stroke densely along its own spline and measure its constraints there.
 
@@ -186,7 +187,7 @@ def check_between_knots(model: Model, time: np.ndarray, joints: np.ndarray, qd: 
     height : float
         The stroke's height along ``normal``, m.
     effort : array_like, shape (n,)
-        Effort limits (inf: none).
+        Effort limits (inf: none); the upper bound when ``effort_lower`` is given.
     velocity : array_like, shape (n,)
         Velocity limits of the independent joints.
     dependent_velocity : array_like, shape (N - n,), optional
@@ -199,6 +200,8 @@ def check_between_knots(model: Model, time: np.ndarray, joints: np.ndarray, qd: 
         1 / M_c, 1/kg (for "chips").
     restitution : float, default 0.0
         e (for "chips").
+    effort_lower : array_like, shape (n,), optional
+        The most negative torques of asymmetric effort pairs (default ``-effort``).
     points : int, default POINTS
         Interior instants per segment.
 
@@ -244,7 +247,9 @@ def check_between_knots(model: Model, time: np.ndarray, joints: np.ndarray, qd: 
     if dep and dependent_velocity is not None and np.size(dependent_velocity):
         Gp = model.evaluate("joint_kic", joints=Jall)["joint_jacobian"][:, dep, :]
         vel_r = np.maximum(vel_r, ratio(np.einsum("kij,kj->ki", Gp, v), np.asarray(dependent_velocity, dtype=float)[None]))
-    tq_r = ratio(tau, np.asarray(effort, dtype=float)[None])
+    upper = np.asarray(effort, dtype=float)[None]
+    lower = -upper if effort_lower is None else np.asarray(effort_lower, dtype=float)[None]
+    tq_r = np.maximum(ratio(np.maximum(tau, 0.0), upper), ratio(np.minimum(tau, 0.0), lower))  # signed: asymmetric pairs
     lo, hi = model.joint_limits[:, 0][None], model.joint_limits[:, 1][None]
     excess = np.maximum(0.0, np.maximum(lo - Jall, Jall - hi)).max(axis=1)
     figs = {"line_distance": dist, "cross_speed": cross, "min_forward_speed": -along, "velocity_ratio": vel_r, "torque_ratio": tq_r,
@@ -278,6 +283,7 @@ def check_result(model: Model, result, points: int = POINTS) -> BetweenKnots:
     """
     s, lim = result.settings, result.limits
     return check_between_knots(model, result.time, result.joints, result.qd, result.qdd, start=s["line_start"], axis=s["line_axis"],
-                               normal=s["line_normal"], height=result.height, effort=lim["effort"], velocity=lim["velocity"],
+                               normal=s["line_normal"], height=result.height, effort=lim["effort"], effort_lower=lim.get("effort_lower"),
+                               velocity=lim["velocity"],
                                dependent_velocity=lim.get("dependent_velocity"), cutting_force=s.get("cutting_force"), d_saw=s["d_saw"],
                                workpiece_inverse_mass=s["workpiece_inverse_mass"], restitution=s["restitution"], points=points)

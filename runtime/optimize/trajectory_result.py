@@ -11,6 +11,7 @@ import numpy as np
 
 from impulsekit.core.errors import InfeasibleError, OptimizationError, UnboundedImpulseError
 from impulsekit.model import Model, workpiece, workpiece_inverse_mass
+from impulsekit.optimize.messages import renamed_active
 
 ACTIVE_REL = 1e-5
 """A limit within this fraction of itself (or of 1) at a knot is reported as active."""
@@ -25,7 +26,7 @@ def active_limits(model: Model, lim, sol: dict, hlo: float, hhi: float, dt_min: 
     ----------
     model : Model
         The loaded model.
-    lim : JointLimits
+    lim : ActuatorLimits
         The limits.
     sol : dict
         The solution's parts (``joints`` (K, N), ``qd``, ``tau`` (K, n), ``height``).
@@ -46,10 +47,13 @@ def active_limits(model: Model, lim, sol: dict, hlo: float, hhi: float, dt_min: 
     ia = model.independent_index
     for k in range(sol["tau"].shape[0]):
         for i, name in enumerate(model.independent):
-            for kind, val, b, unit in (("torque", sol["tau"][k, i], lim.effort[i], "N m" if model.joint_types[i] == "revolute" else "N"),
-                                       ("velocity", sol["qd"][k, i], lim.velocity[i], "rad/s" if model.joint_types[i] == "revolute" else "m/s")):
-                if near(abs(val), b):
-                    out.append({"kind": kind, "joint": name, "knot": k, "value": float(val), "limit": float(b), "unit": unit})
+            t_unit, v_unit = ("N m", "rad/s") if model.joint_types[i] == "revolute" else ("N", "m/s")
+            tau, qd = sol["tau"][k, i], sol["qd"][k, i]
+            for kind, val, b, unit in (("torque", tau, lim.effort[i] if tau >= 0 else lim.effort_lower[i], t_unit),  # signed: asymmetric limits
+                                       ("velocity", qd, math.copysign(lim.velocity[i], qd), v_unit)):
+                if near(abs(val), abs(b)):
+                    out.append({"kind": kind, "joint": name, "knot": k, "value": float(val), "limit": float(abs(b) if kind == "velocity" else b),
+                                "unit": unit})
             lo, hi = model.joint_limits[ia[i]]
             q = sol["joints"][k, ia[i]]
             if near(q, lo) or near(q, hi):
@@ -121,9 +125,9 @@ class TrajectoryResult:
     mean_power : float
         Mean power into the chips, W.
     limits : dict
-        The limits (:meth:`JointLimits.to_dict`).
-    active : list of dict
-        The limits at their bounds (:func:`active_limits`).
+        The limits (:meth:`ActuatorLimits.to_dict`).
+    active_constraints : list of dict
+        The limits at their bounds (:func:`active_limits`; ``active`` is its deprecated old name).
     constant_speed : dict or None
         The best constant-speed stroke's summary (the comparison).
     iterations : int
@@ -162,7 +166,7 @@ class TrajectoryResult:
     min_impulse: float
     mean_power: float
     limits: dict
-    active: list[dict]
+    active_constraints: list[dict]
     constant_speed: dict | None
     iterations: int
     seconds: float
@@ -202,7 +206,7 @@ class TrajectoryResult:
             Chips along the stroke.
         d_saw : float
             Tooth pitch, m.
-        lim : JointLimits
+        lim : ActuatorLimits
             The limits.
         active : list of dict
             The limits at their bounds.
@@ -256,6 +260,11 @@ class TrajectoryResult:
                    arr(V), arr(F), chip_x, chip_imp, total, least, power, lim.to_dict(), active, comparison, int(stats.get("iter_count", 0)),
                    seconds, settings)
 
+    @property
+    def active(self) -> list:
+        """Deprecated: the old name of :attr:`active_constraints` (DeprecationWarning)."""
+        return renamed_active(self)
+
     def raise_for_status(self) -> TrajectoryResult:
         """The result itself if it succeeded, else a typed error.
 
@@ -295,15 +304,17 @@ class TrajectoryResult:
                 "mean_power": self.mean_power, "duration": float(self.time[-1]) if self.success else None, "joints": list(self.joint_names),
                 "independent": list(self.independent), "time": lst(self.time), "x": lst(self.x), "joint_values": lst(self.joints), "qd": lst(self.qd),
                 "qdd": lst(self.qdd), "tau": lst(self.tau), "speed": lst(self.speed), "impulse": lst(self.impulse),
-                "chip_impulse": lst(self.chip_impulse), "limits": self.limits, "active": self.active, "constant_speed": self.constant_speed,
+                "chip_impulse": lst(self.chip_impulse), "limits": self.limits, "active_constraints": self.active_constraints, "constant_speed": self.constant_speed,
                 "iterations": self.iterations, "seconds": self.seconds, "settings": self.settings,
                 "between_knots": self.between_knots}
 
     def write_csv(self, path: str | Path) -> Path:
         """Write the stroke per knot, as a controller needs it.
 
-        Per knot: time, every joint, the independent velocities, accelerations and torques, contact
-        speed, F_imp, and the cutting force F_c the torques include (N; 0 without one, F_imp v / d_saw
+        Per knot: time ``time_s``, position along the line ``s_m``, every joint ``q_<joint>``, the
+        independent velocities ``qd_<joint>``, accelerations ``qdd_<joint>`` and torques ``tau_<joint>``
+        (rad or m per joint type, /s, /s^2; N m or N), contact speed ``speed_m_s``, F_imp ``impulse_Ns``,
+        and the cutting force ``cutting_force_N`` the torques include (N; 0 without one, F_imp v / d_saw
         for "chips"). Between knots q'' is linear in time (q a cubic), so a controller interpolates q''
         linearly and integrates q' and q from the knot before (the transcription's own spline).
 
@@ -327,8 +338,9 @@ class TrajectoryResult:
             force = np.full(self.x.size, float(cf))
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["time_s", "x_m", *[f"q:{j}" for j in self.joint_names], *[f"qd:{j}" for j in self.independent],
-                        *[f"qdd:{j}" for j in self.independent], *[f"tau:{j}" for j in self.independent], "speed_m_s", "impulse_N_s",
+            # the names every CSV shares (stroke, sweep, profile): s_m along the line, q_<joint>, units in the names
+            w.writerow(["time_s", "s_m", *[f"q_{j}" for j in self.joint_names], *[f"qd_{j}" for j in self.independent],
+                        *[f"qdd_{j}" for j in self.independent], *[f"tau_{j}" for j in self.independent], "speed_m_s", "impulse_Ns",
                         "cutting_force_N"])
             for k in range(self.x.size):
                 w.writerow([repr(float(v)) for v in (self.time[k], self.x[k], *self.joints[k], *self.qd[k], *self.qdd[k], *self.tau[k],

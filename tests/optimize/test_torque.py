@@ -9,6 +9,7 @@ the largest feasible speed (closed form, impulsekit.optimize.constant_speed).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +18,10 @@ from impulsekit.core.errors import InfeasibleError, InputError, SpecError
 from impulsekit.model import load
 from impulsekit.modeling.spec import parse
 from impulsekit.optimize.constant_speed import best_constant_speed, constant_speed_stroke
-from impulsekit.optimize.torque import JointLimits, SpeedPosture
+from impulsekit.optimize.torque import ActuatorLimits, SpeedPosture
 from impulsekit.optimize.trajectory import TrajectoryOptimizer
+
+ROOT = Path(__file__).resolve().parents[2]
 
 LINE = (0.40, 0.60)
 KNOTS = 15
@@ -74,11 +77,11 @@ def test_spec_reads_effort_and_velocity_limits_from_toml_and_urdf(tmp_path):
 
 
 def test_bundled_human_arm_carries_the_cited_strengths(human):
-    lim = JointLimits.from_model(human)
+    lim = ActuatorLimits.from_model(human)
     np.testing.assert_allclose(lim.effort, [68.6, 70.0, 12.2])
-    np.testing.assert_allclose(JointLimits.from_model(human, effort="spec*0.5").effort, [34.3, 35.0, 6.1])
+    np.testing.assert_allclose(ActuatorLimits.from_model(human, effort="spec*0.5").effort, [34.3, 35.0, 6.1])
     with pytest.raises(InputError, match="effort limits"):
-        JointLimits.from_model(human, effort=[1.0, 2.0])
+        ActuatorLimits.from_model(human, effort=[1.0, 2.0])
 
 
 def test_trajectory_torques_agree_with_pinocchio_rnea(human, stroke):
@@ -119,7 +122,7 @@ def test_optimum_beats_the_best_feasible_constant_speed_stroke(human, stroke):
     best = best_constant_speed(human, x, [-0.3])
     assert best is not None and best.feasible
     # the constant-speed stroke at its largest feasible speed really is at a limit, and is feasible
-    lim = JointLimits.from_model(human)
+    lim = ActuatorLimits.from_model(human)
     assert np.max(np.r_[(np.abs(best.tau) / lim.effort).ravel(), (np.abs(best.qd) / lim.velocity).ravel()]) == pytest.approx(1.0, rel=1e-6)
     faster = constant_speed_stroke(human, x, -0.3, best.max_speed * 1.01)
     assert not faster.feasible
@@ -131,10 +134,10 @@ def test_binding_torque_limits_change_the_answer(optimizer, stroke):
     tight = optimizer.solve(x=LINE, height=-0.3, knots=KNOTS, effort="spec*0.3")
     assert tight.status == "optimal", tight.message
     assert tight.total_impulse < stroke.total_impulse * 0.99
-    assert any(a["kind"] == "torque" for a in tight.active)
+    assert any(a["kind"] == "torque" for a in tight.active_constraints)
     assert np.all(np.abs(tight.tau) <= np.asarray(tight.limits["effort"]) * (1 + 1e-7))
     # the spec's limits: only velocity limits bind here (the joint velocities set the speed)
-    assert {a["kind"] for a in stroke.active} >= {"velocity"}
+    assert {a["kind"] for a in stroke.active_constraints} >= {"velocity"}
 
 
 def test_limits_too_tight_to_hold_the_arm_are_infeasible(optimizer):
@@ -156,13 +159,13 @@ def test_speed_posture_is_limited_by_torque(human):
     sp = SpeedPosture(human)
     q0 = PostureSolver(human).solve([[0.5, -0.3]]).q
     free = sp.solve([0.5, -0.3], (1, 0), q0)
-    tight = sp.solve([0.5, -0.3], (1, 0), q0, limits=JointLimits.from_model(human, effort="spec*0.2"))
+    tight = sp.solve([0.5, -0.3], (1, 0), q0, limits=ActuatorLimits.from_model(human, effort="spec*0.2"))
     assert tight.impulse < free.impulse * 0.9
     assert free.success and tight.success
     np.testing.assert_allclose(human.contact_position(tight.q), [0.5, -0.3], atol=1e-7)
     # the torque it reports is the inverse dynamics at its (q, q', q'')
     np.testing.assert_allclose(tight.tau, human.inverse_dynamics(tight.q, tight.qd, tight.qdd), atol=1e-7)
-    assert any("|T|" in a for a in tight.active)
+    assert any("|T|" in a for a in tight.active_constraints)
     assert tight.impulse == pytest.approx(human.impulse(tight.q, (1, 0), speed=tight.speed, workpiece_mass="soft"), rel=1e-8)
 
 
@@ -175,7 +178,7 @@ def test_cli_trajectory_json_and_bad_line(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "optimal" and len(out["tau"]) == 10
     assert main(["trajectory", "human_arm", "--line", "0.4,0.4"]) == 2
-    assert "line: expected two different finite ends" in capsys.readouterr().err
+    assert "--x: expected two different numbers X0,X1" in capsys.readouterr().err  # --line is the older spelling of --x
 
 
 def test_exported_tracking_functions_agree_with_pinocchio(human):
@@ -200,3 +203,78 @@ def test_exported_tracking_functions_agree_with_pinocchio(human):
         out = cv(q=q, qd=qd)
         np.testing.assert_allclose(np.asarray(out["contact_velocity"]).ravel(), J @ qd, atol=1e-10)
         np.testing.assert_allclose(np.asarray(out["drift"]).ravel(), drift, atol=1e-9)
+
+
+def test_joint_limits_is_renamed_actuator_limits_and_the_old_name_warns():
+    """impulsekit.optimize.JointLimits held effort and velocity limits, not joint (position) limits."""
+    import impulsekit.optimize as opt
+    from impulsekit.optimize import torque
+
+    for mod in (opt, torque):
+        with pytest.warns(DeprecationWarning, match="JointLimits is renamed ActuatorLimits"):
+            assert mod.JointLimits is ActuatorLimits
+    assert "JointLimits" not in opt.__all__ and "ActuatorLimits" in opt.__all__
+    with pytest.raises(AttributeError):
+        opt.NoSuchName  # noqa: B018
+
+
+def test_active_constraints_is_one_name_in_results_and_json(stroke):
+    """The optimiser's result had res.active and its JSON active_constraints; the trajectory's JSON 'active'."""
+    d = stroke.to_dict()
+    assert "active" not in d and d["active_constraints"] == stroke.active_constraints and stroke.active_constraints
+    with pytest.warns(DeprecationWarning, match="active is renamed active_constraints"):
+        assert stroke.active == stroke.active_constraints
+
+
+@pytest.fixture(scope="module")
+def asymmetric(derive_spec, tmp_path_factory):
+    """The human arm with asymmetric strengths: shoulder [-20, 68.6] N m, wrist [-12.2, 7.1] N m (effort = [lower, upper])."""
+    text = (ROOT / "modeling" / "specs" / "human_arm.toml").read_text().replace('name = "human_arm"', 'name = "asym_arm"', 1)
+    for old, new in (("effort = 68.6,", "effort = [-20.0, 68.6],"), ("effort = 12.2,", "effort = [-12.2, 7.1],")):
+        assert text.count(old) == 1
+        text = text.replace(old, new)
+    path = tmp_path_factory.mktemp("asym") / "asym_arm.toml"
+    path.write_text(text)
+    return derive_spec(path)
+
+
+def test_asymmetric_effort_limits_reach_the_manifest_and_bind_on_their_own_side(asymmetric, human):
+    """Effort limits were symmetric only (a wrist extends with about 7.1 N m and flexes with 12.2)."""
+    assert asymmetric.manifest["efforts"] == [[-20.0, 68.6], 70.0, [-12.2, 7.1]]
+    lim = ActuatorLimits.from_model(asymmetric)
+    np.testing.assert_array_equal(lim.effort_lower, [-20.0, -70.0, -12.2])
+    np.testing.assert_array_equal(lim.effort, [68.6, 70.0, 7.1])
+    np.testing.assert_allclose(ActuatorLimits.from_model(asymmetric, effort="spec*0.5").effort_lower, [-10.0, -35.0, -6.1])
+    old = ActuatorLimits.from_model(human)  # a manifest of numbers (every one before pairs): symmetric
+    np.testing.assert_array_equal(old.effort_lower, -old.effort)
+    sym = TrajectoryOptimizer(human).solve(x=(0.4, 0.6), height=-0.3, knots=8, compare=False)
+    res = TrajectoryOptimizer(asymmetric).solve(x=(0.4, 0.6), height=-0.3, knots=8)
+    assert sym.success and res.success, res.message
+    assert sym.tau[:, 0].min() < -20.0 and sym.tau[:, 2].max() > 7.1  # both asymmetric sides would be violated
+    lo, hi = lim.effort_lower, lim.effort
+    assert np.all(res.tau >= lo - 1e-6 * np.abs(lo)) and np.all(res.tau <= hi + 1e-6 * hi)
+    binding = {(a["joint"], a["limit"]) for a in res.active_constraints if a["kind"] == "torque"}
+    assert ("arm/shoulder", -20.0) in binding and ("arm/wrist", 7.1) in binding
+    assert res.value < sym.value
+    # the constant-speed comparison within the same asymmetric limits: T = A v^2 + b inside [lower, upper], one side reached
+    cs = constant_speed_stroke(asymmetric, res.x, res.height, 1.0, lim, policy="straight_wrist")
+    at = cs.at_speed(cs.max_speed)
+    assert np.all(at.tau >= lo - 1e-9 * np.abs(lo)) and np.all(at.tau <= hi + 1e-9 * hi)
+    assert np.isclose(at.tau, lo, rtol=1e-9).any() or np.isclose(at.tau, hi, rtol=1e-9).any() or "velocity" in at.binding
+
+
+def test_a_manifest_effort_pair_must_straddle_zero(asymmetric, tmp_path):
+    import json
+    import shutil
+
+    from impulsekit.core.artifact import read_manifest
+    from impulsekit.core.errors import ArtifactError
+
+    folder = tmp_path / "m"
+    shutil.copytree(asymmetric.path, folder)
+    man = json.loads((folder / "manifest.json").read_text())
+    man["efforts"][2] = [1.0, 2.0]
+    (folder / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(ArtifactError, match=r"efforts\[2\] \(joint 'arm/wrist'\): expected a positive effort limit or \[lower, upper\] "
+                       r"with lower < 0 < upper, got \[1\.0, 2\.0\]"):
+        read_manifest(folder)
