@@ -115,6 +115,16 @@ def _mesh_found(spec, mesh) -> bool:
     return any(c.is_file() for c in cands)
 
 
+
+def _delete(spec, element) -> None:
+    """Remove ``element`` from ``spec``: ``MjSpec.delete(element)`` in newer MuJoCo 3 releases (3.17 here),
+    the element's own ``delete()`` in older ones (3.3)."""
+    if hasattr(spec, "delete"):
+        spec.delete(element)
+    else:
+        element.delete()
+
+
 def _strip(col: Collector, fld: str, spec, skipped: list[str]) -> bool:
     """Drop what the dynamics do not need before MuJoCo compiles (meshes, textures, materials); False with a problem."""
     import mujoco
@@ -141,18 +151,18 @@ def _strip(col: Collector, fld: str, spec, skipped: list[str]) -> bool:
                     ok = False
                 needed.add(g.meshname)
                 continue
-            g.delete()
+            _delete(spec, g)
             dropped += 1
     unused = [m for m in spec.meshes if m.name not in needed]
     for m in unused:
-        m.delete()
+        _delete(spec, m)
     for m in spec.materials:
         m.textures = [""] * len(m.textures)
     n_tex = len(spec.textures)
     for t in list(spec.textures):
-        t.delete()
+        _delete(spec, t)
     for sk in list(spec.skins):
-        sk.delete()
+        _delete(spec, sk)
     if dropped or unused:
         skipped.append(f"{dropped} mesh geom(s) and {len(unused)} mesh asset(s) (their bodies' inertia is given, or they do not move)")
     if n_tex:

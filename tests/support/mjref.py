@@ -31,7 +31,7 @@ class MujocoArm:
         for mat in spec.materials:
             mat.textures = [""] * len(mat.textures)
         for tex in list(spec.textures):
-            tex.delete()
+            spec.delete(tex) if hasattr(spec, "delete") else tex.delete()  # newer MuJoCo 3 / 3.3
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         jid = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in joints]
@@ -46,7 +46,10 @@ class MujocoArm:
         d.qvel[:] = 0.0
         mj.mj_forward(m, d)
         M = np.zeros((m.nv, m.nv))
-        mj.mj_fullM(m, M, d.qM)
+        if hasattr(d, "qM"):  # MuJoCo 3.3: mj_fullM(m, dst, qM); newer 3.x: mj_fullM(m, d, dst)
+            mj.mj_fullM(m, M, d.qM)
+        else:
+            mj.mj_fullM(m, d, M)
         b = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, body)
         point = d.xpos[b] + d.xmat[b].reshape(3, 3) @ np.asarray(xyz, dtype=float)
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))

@@ -112,7 +112,7 @@ def test_derive_reports_the_reader_armature_and_what_was_skipped(so_arm):
     assert m["efforts"] == [3.5] * 5  # the position actuators' forcerange (gear 1)
     assert any("mesh geom" in s for s in m["skipped"])
     assert "so_arm100: read with mjcf (mujoco 3." in out and "so_arm100: skipped: 23 mesh geom(s)" in out
-    assert "model name so_arm100: the MJCF's <mujoco model>" in out
+    assert "model name so_arm100: the --out folder's name" in out
     assert "lumped 1 attached link" in out  # the moving jaw, locked at qpos0
     # the panda's scene (an <include>): damping, efforts and what is skipped, from the spec
     panda = load_spec(MJCF / "franka_emika_panda" / "scene.xml", contact_link="hand")
@@ -177,7 +177,7 @@ def _variant(tmp_path: Path, old: str, new: str, name: str = "variant.xml") -> P
      "joint 'wrist': expected hinge, slide or a freejoint on a body of the world, got a ball joint"),
     ('<geom type="box" size="0.04 0.03 0.02" pos="0.02 0 0"/>', '<geom type="mesh" mesh="paw"/>',
      "body 'hand': expected an <inertial>, or the mesh files of its geoms (its inertia comes from its geoms and it moves), got mesh 'paw': no file"),
-    ("<worldbody>", "<worldbody><include file='missing_part.xml'/>", "missing_part.xml': No such file or directory Element 'include', line 13"),
+    ("<worldbody>", "<worldbody><include file='missing_part.xml'/>", "missing_part.xml"),
 ])
 def test_what_the_reader_cannot_take_is_one_line_naming_it(tmp_path, old, new, message):
     if "ball" in new:

@@ -82,10 +82,10 @@ def test_a_xacro_with_an_argument_and_an_include_derives_the_model_of_its_expand
     out = io.StringIO()
     with contextlib.redirect_stderr(out), contextlib.redirect_stdout(out):
         code = main(["derive", str(robot), "--xacro-arg", "forearm:=0.35", "--contact-link", "fore", "--contact-xyz", "0.35,0,0",
-                     "--out", str(tmp_path / "m"), "--quiet"])
+                     "--out", str(tmp_path / "twolink"), "--quiet"])
     assert code == 0, out.getvalue()
     assert "twolink: read with xacro 2." in out.getvalue()
-    assert ik.load(tmp_path / "m").manifest["spec_sha256"] == want.spec_hash()
+    assert ik.load(tmp_path / "twolink").manifest["spec_sha256"] == want.spec_hash()
 
 
 @pytest.mark.parametrize(("edit", "message"), [
