@@ -3,8 +3,10 @@
 :class:`impulsekit.model.Model` validates every input (:mod:`impulsekit.inputs`) and then hands
 the function's name and its checked inputs to one backend:
 
-- :class:`CasadiBackend`: casadi's virtual machine, one case through an ordinary call, a batch
-  through mapped functions fed in chunks (:class:`impulsekit.batch.MappedBatches`);
+- :class:`CasadiBackend`: casadi's virtual machine, one case through the function's zero-copy
+  buffer (:class:`impulsekit.core.buffers.BufferedFunction`: the numbers of an ordinary call,
+  without its DM conversions), a batch through mapped functions fed in chunks
+  (:class:`impulsekit.batch.MappedBatches`);
 - :class:`CompiledBackend`: the model's exported C, compiled and cached
   (:mod:`impulsekit.compiled`), one case through casadi's zero-copy buffer, a batch in a C
   loop over threads.
@@ -20,10 +22,28 @@ import casadi as ca
 import numpy as np
 
 from impulsekit.batch import MappedBatches
+from impulsekit.core.buffers import BufferedFunction
 
 IMPULSE_INPUTS = ["q", "direction", "speed", "restitution", "workpiece_inverse_mass"]
-"""The inputs, in order, of the impulse function :meth:`CompiledBackend.impulse_point` calls
-(a closed chain's impulse takes every joint, and is left to the general path)."""
+"""The inputs, in order, of the impulse function :meth:`Backend.impulse_point` calls (a closed
+chain's impulse takes every joint, and is left to the general path)."""
+
+
+def has_point_impulse(functions: dict[str, ca.Function]) -> bool:
+    """True when the model's impulse takes :data:`IMPULSE_INPUTS` (q, not every joint): the fast path's signature.
+
+    Parameters
+    ----------
+    functions : dict of str to casadi.Function
+        The model's generated functions by name.
+
+    Returns
+    -------
+    bool
+        The ``impulse`` function exists with exactly those inputs, in order.
+    """
+    f = functions.get("impulse")
+    return f is not None and [f.name_in(i) for i in range(f.n_in())] == IMPULSE_INPUTS
 
 
 class Backend:
@@ -37,9 +57,8 @@ class Backend:
     """True when evaluation runs through compiled C."""
 
     fast_impulse = False
-    """True when :meth:`impulse_point` evaluates; False sends one posture's impulse down the
-    general path, whose numbers (the direction normalised row by row with numpy) every caller
-    of the virtual machine relies on."""
+    """True when :meth:`impulse_point` evaluates (the model's impulse takes q); False sends one
+    posture's impulse down the general path (a closed chain's takes every joint)."""
 
     def evaluate(self, name: str, inputs: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
         """Evaluate function ``name`` for one case or a batch.
@@ -66,7 +85,7 @@ class Backend:
         Parameters
         ----------
         q : list of float
-            One posture, validated (:func:`impulsekit.inputs.joint_floats`).
+            One posture, validated (:func:`impulsekit.inputs.one_posture`).
         direction : list of float
             The unit contact normal (:func:`impulsekit.inputs.direction_floats`).
         speed : float
@@ -85,7 +104,11 @@ class Backend:
 
 
 class CasadiBackend(Backend):
-    """Evaluation in casadi's virtual machine (no fast impulse path).
+    """Evaluation in casadi's virtual machine.
+
+    One case runs through the function's zero-copy buffer (made on first use, one per
+    function): the same evaluation as an ordinary call, bit for bit, without converting its
+    inputs and outputs to DM.
 
     Parameters
     ----------
@@ -96,14 +119,27 @@ class CasadiBackend(Backend):
     def __init__(self, functions: dict[str, ca.Function]):
         self._functions = functions
         self._batches = MappedBatches()
+        self._points: dict[str, BufferedFunction] = {}
+        self.fast_impulse: bool = has_point_impulse(functions)
+
+    def _point(self, name: str) -> BufferedFunction:
+        p = self._points.get(name)
+        if p is None:  # two threads may both make one: either is correct, and the dict keeps one
+            p = self._points.setdefault(name, BufferedFunction(self._functions[name]))
+        return p
 
     def evaluate(self, name: str, inputs: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
         f = self._functions[name]
-        args = {k: a.T for k, a in inputs.items()}  # casadi: one column per case
         if rows == 1:
-            res = f(**{k: ca.DM(v) for k, v in args.items()})
-            return {k: np.array(v.full())[None] for k, v in res.items()}
+            return {k: v[None] for k, v in self._point(name).arrays(inputs).items()}
+        args = {k: a.T for k, a in inputs.items()}  # casadi: one column per case
         return self._batches.evaluate(name, f, args, rows)
+
+    def impulse_point(self, q: list[float], direction: list[float], speed: float, restitution: float,
+                      inverse_mass: float) -> tuple[float, float] | None:
+        if not self.fast_impulse:
+            return None
+        return self._point("impulse").floats(*q, *direction, speed, restitution, inverse_mass)
 
 
 class CompiledBackend(Backend):
@@ -121,10 +157,7 @@ class CompiledBackend(Backend):
 
     def __init__(self, engine, functions: dict[str, ca.Function]):
         self.engine = engine
-        f = functions.get("impulse")
-        self._impulse = None
-        if f is not None and [f.name_in(i) for i in range(f.n_in())] == IMPULSE_INPUTS:
-            self._impulse = engine.point("impulse").floats
+        self._impulse = engine.point("impulse").floats if has_point_impulse(functions) else None
         self.fast_impulse: bool = self._impulse is not None  # the model's impulse takes q, not every joint
 
     def evaluate(self, name: str, inputs: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:

@@ -18,7 +18,6 @@ import numpy as np
 from impulsekit import inputs as valid
 from impulsekit.core.errors import InputError
 from impulsekit.inputs import DEFAULT_WORKPIECE, posture_doc, workpiece_inverse_mass
-from impulsekit.limits import within
 
 SINGULAR_RATIO = 1e10
 """A posture is singular along n when the arm's effective mass along n exceeds this many
@@ -105,20 +104,22 @@ class ImpulseQuantities:
         return rep.impulse
 
     def _impulse_point(self, q, direction, speed, workpiece_mass, e, check_limits: bool = True) -> float | None:
-        """:meth:`impulse` at one valid posture in plain Python floats: the backend's fast path.
+        """:meth:`impulse` at one valid posture, checked once and evaluated through the backend's buffer.
 
         Returns None for anything but one well-formed case the validators accept; the general
         path then evaluates it or raises the usual error (in its own order of checks), so both
-        paths accept and reject the same inputs.
+        paths accept and reject the same inputs and give the same numbers.
         """
-        qs, ds = valid.joint_floats(q, self.n), valid.direction_floats(direction, self.task_dim)
-        if qs is None or ds is None or (check_limits and not within(self._limit_table(False), qs)):
+        lo, hi = self._posture_range(check_limits)
+        a = valid.one_posture(q, lo, hi)  # shape, finiteness, MAX_JOINT_VALUE and the limits in one comparison
+        ds = valid.direction_floats(direction, self.task_dim)
+        if a is None or ds is None:
             return None  # the general path assembles the batch, or raises the shape, bound or limit error
         try:
             v, e, inv_mc = valid.contact_speed(speed), valid.restitution(e), workpiece_inverse_mass(workpiece_mass)
         except InputError:
             return None
-        out = self._backend.impulse_point(qs, ds, v, e, inv_mc)
+        out = self._backend.impulse_point(a.tolist(), ds, v, e, inv_mc)
         if out is None:
             return None
         imp, mob = out

@@ -9,10 +9,11 @@ failure is an :class:`impulsekit.core.errors.InputError` naming the argument.
 One validator per quantity, used by every module that takes it: :func:`joint_values` (a
 posture, joint velocities or loads), :func:`every_joint` (a closed chain's every joint),
 :func:`vectors` (task-space vectors, velocities), :func:`direction` (the contact normal),
-:func:`contact_speed`, :func:`restitution` and :func:`workpiece_inverse_mass`. The compiled
-one-posture path (:meth:`impulsekit.model.Model.impulse`) takes plain Python floats through
-:func:`joint_floats` and :func:`direction_floats`: the same rules, without numpy, answering
-None wherever the validator would raise (the general path then raises its error).
+:func:`contact_speed`, :func:`restitution` and :func:`workpiece_inverse_mass`. The one-posture
+path of :meth:`impulsekit.model.Model.impulse` checks a posture in one vectorised comparison
+(:func:`posture_range`, :func:`one_posture`: shape, finiteness, the bound and the joint limits at
+once) and the direction in plain floats (:func:`direction_floats`, bit for bit :func:`direction`),
+answering None wherever the validator would raise (the general path then raises its error).
 """
 
 from __future__ import annotations
@@ -45,10 +46,6 @@ DEFAULT_WORKPIECE = "soft"
 paper's soft material, M_c = 0.35 kg. impulsekit models sawing, where the saw cuts a chip of
 finite effective mass (eq. 14); a rigid wall (eq. 13) is the limit case, and against it the
 impulse is unbounded at a kinematic singularity, so it is a poor silent default."""
-
-PLAIN_DIRECTION_BOUND = 1e150
-""":func:`direction_floats` leaves a component beyond this to :func:`direction`, which rescales it first."""
-
 
 def real_array(x, name: str) -> np.ndarray:
     """``x`` as a float array; complex, non-numeric and ragged input raise (never a warning).
@@ -227,35 +224,76 @@ def _plain(x, size: int) -> list[float] | None:
     if t is list or t is tuple:
         if len(x) != size:
             return None
-        try:
-            return [float(v) for v in x]
-        except (TypeError, ValueError):
+        # a complex scalar (numpy's among them) or a string is the general path's to refuse or read
+        if not all(isinstance(v, (float, int)) and not isinstance(v, bool) for v in x):
             return None
+        return [float(v) for v in x]
     return None
 
 
-def joint_floats(q, n: int) -> list[float] | None:
-    """One posture as Python floats when :func:`joint_values` accepts it and it is plainly one vector.
+def posture_range(n: int, table, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """The values one posture may take, column by column: what :func:`joint_values` and the limit check accept.
+
+    Every column is within ``MAX_JOINT_VALUE``; a column of ``table`` (the binding joint
+    limits, :func:`impulsekit.limits.binding_limits`) also within its limits widened by
+    ``tolerance``, as :func:`impulsekit.limits.check` compares them.
+
+    Parameters
+    ----------
+    n : int
+        The number of columns (independent joints).
+    table : list of tuple
+        ``(column, joint, lo, hi, unit)`` of each binding limit; empty for no limit check.
+    tolerance : float
+        How far a value may pass a limit (``impulsekit.limits.LIMIT_TOLERANCE``).
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (n,)
+        The inclusive range of each column.
+    """
+    lo, hi = np.full(n, -MAX_JOINT_VALUE), np.full(n, MAX_JOINT_VALUE)
+    for col, _, a, b, _ in table:
+        lo[col] = max(lo[col], a - tolerance)
+        hi[col] = min(hi[col], b + tolerance)
+    return lo, hi
+
+
+def one_posture(q, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """One posture as a float array when it is plainly one vector and every value is in range, else None.
+
+    The whole check in one vectorised comparison: a NaN fails it, an infinite value or one
+    beyond ``MAX_JOINT_VALUE`` or a joint limit is outside ``[lo, hi]``
+    (:func:`posture_range`). None leaves the posture to the general path, which raises the
+    error or (a batch, another type) evaluates it.
 
     Parameters
     ----------
     q : object
         The caller's posture.
-    n : int
-        The number of independent joints.
+    lo, hi : ndarray, shape (n,)
+        :func:`posture_range`.
 
     Returns
     -------
-    list of float or None
-        The n values when ``q`` is a list, tuple or 1-D float64 array of n finite values
-        within ``MAX_JOINT_VALUE``; None otherwise (a batch, another type, or a value
-        :func:`joint_values` refuses).
+    ndarray, shape (n,) or None
+        The values, as :func:`joint_values` would give them (its first row).
     """
-    qs = _plain(q, n)
-    # a finite sum means every term is finite (inf or nan anywhere makes it inf or nan)
-    if qs is None or not math.isfinite(sum(qs)) or max(map(abs, qs)) > MAX_JOINT_VALUE:
+    t = type(q)
+    if t is np.ndarray:
+        a = q
+    elif t is list or t is tuple:
+        try:
+            a = np.array(q)
+        except (TypeError, ValueError, OverflowError):
+            return None
+        if a.dtype.kind in "iu":  # ints are exact as floats, as np.asarray(q, dtype=float) makes them
+            a = a.astype(float)
+    else:
         return None
-    return qs
+    if a.dtype != np.float64 or a.shape != lo.shape or not ((lo <= a) & (a <= hi)).all():
+        return None
+    return a
 
 
 # ----------------------------------------------------------------------------- task-space vectors
@@ -336,7 +374,10 @@ def direction(d, n_rows: int, size: int) -> np.ndarray:
 
 
 def direction_floats(d, size: int) -> list[float] | None:
-    """One direction as a unit vector of Python floats, when :func:`direction` accepts it without rescaling.
+    """One direction as a unit vector of Python floats, bit for bit :func:`direction`'s row.
+
+    The same steps in the same order: scaled by its largest magnitude, then divided by its
+    length (the squares summed in order, as numpy's reduction over so few entries does).
 
     Parameters
     ----------
@@ -348,17 +389,24 @@ def direction_floats(d, size: int) -> list[float] | None:
     Returns
     -------
     list of float or None
-        ``d / |d|`` when ``d`` is a list, tuple or 1-D float64 array of ``size`` finite
-        components within ``PLAIN_DIRECTION_BOUND`` and of length at least 1e-12; None
-        otherwise (:func:`direction` then normalises or refuses it).
+        The unit vector when ``d`` is a list, tuple or 1-D float64 array of ``size`` finite
+        components, not all zero, that :func:`direction` accepts; None otherwise
+        (:func:`direction` then normalises or refuses it).
     """
     ds = _plain(d, size)
-    if ds is None or not math.isfinite(sum(ds)) or max(map(abs, ds)) > PLAIN_DIRECTION_BOUND:
+    if ds is None or not all(map(math.isfinite, ds)):
         return None
-    norm = math.hypot(*ds)
-    if not norm >= 1e-12:
+    big = max(map(abs, ds))
+    if not big > 0:
         return None
-    return [x / norm for x in ds]
+    a = [x / big for x in ds]
+    s = 0.0
+    for x in a:
+        s += x * x
+    norm = math.sqrt(s)
+    if big * norm < 1e-12:
+        return None
+    return [x / norm for x in a]
 
 
 # ----------------------------------------------------------------------------- the contact

@@ -50,7 +50,7 @@ from impulsekit.inputs import (  # noqa: F401  (MATERIALS, DEFAULT_WORKPIECE, wo
     workpiece,
     workpiece_inverse_mass,
 )
-from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check, within  # noqa: F401  (LIMIT_TOLERANCE: re-exported)
+from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check, within  # noqa: F401  (LIMIT_TOLERANCE, within: re-exported)
 
 log = logging.getLogger(__name__)
 
@@ -237,6 +237,13 @@ class Model(DynamicsQuantities, ImpulseQuantities):
         if every_joint not in cache:
             cache[every_joint] = binding_limits(self, every_joint)
         return cache[every_joint]
+
+    def _posture_range(self, check_limits: bool) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) of one posture's every column (:func:`impulsekit.inputs.posture_range`), with or without the limits."""
+        cache = self.__dict__.setdefault("_posture_ranges", {})
+        if check_limits not in cache:
+            cache[check_limits] = valid.posture_range(self.n, self._limit_table(False) if check_limits else [], LIMIT_TOLERANCE)
+        return cache[check_limits]
 
     def check_limits(self, q, *, every_joint: bool = False, batch: bool | None = None, name: str = "q") -> None:
         """Raise :class:`JointLimitError` when a posture ``q`` puts a joint outside its limits.

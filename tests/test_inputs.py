@@ -1,4 +1,4 @@
-"""impulsekit.inputs: one validator per quantity, its messages, and the plain-float twins of the compiled path."""
+"""impulsekit.inputs: one validator per quantity, its messages, and the one-posture twins of the fast impulse path."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import impulsekit.model
-from impulsekit import inputs
-from impulsekit.core.errors import InputError
+from impulsekit import inputs, limits
+from impulsekit.core.errors import InputError, JointLimitError
+from impulsekit.limits import LIMIT_TOLERANCE
 
 NAMES = ("a", "b", "c")
 
@@ -97,30 +98,50 @@ def test_the_float_shortcuts_give_the_general_paths_values():
     assert inputs.workpiece_inverse_mass(1e-9) == inputs.workpiece_inverse_mass(np.float64(1e-9))
 
 
-def test_plain_float_twins_accept_exactly_what_the_validators_accept():
-    """joint_floats / direction_floats: None where the validator raises, its values where it accepts."""
-    good = [[0.1, -0.2, 0.3], (1, 2, 3), np.array([0.5, 0.5, 0.5]), [1e6, 0.0, -1e6]]
-    bad = [[0.1, 0.2], [0.1, math.nan, 0.0], [0.0, math.inf, 0.0], [0.0, 1.1e6, 0.0], ["x", 0, 0], [1e308, 1e308, 0.0]]
+def test_one_posture_accepts_exactly_what_the_validators_accept():
+    """one_posture: None where joint_values or the limit check raises, joint_values' row where both accept."""
+    table = [(1, "arm/elbow", 0.0, 2.0, "rad")]  # one binding limit, on column 1
+    lo, hi = inputs.posture_range(3, table, LIMIT_TOLERANCE)
+    good = [[0.1, 0.2, 0.3], (1, 2, 3), np.array([0.5, 0.5, 0.5]), [1e6, 0.0, -1e6], [0.0, 2.0 + LIMIT_TOLERANCE, 0.0], [0.0, -LIMIT_TOLERANCE, 0.0]]
+    bad = [[0.1, 0.2], [0.1, math.nan, 0.0], [0.0, math.inf, 0.0], [1.1e6, 0.0, 0.0], ["x", 0, 0], [1e308, 1e308, 0.0]]
+    outside = [[0.0, 2.0 + 2 * LIMIT_TOLERANCE, 0.0], [0.0, -0.1, 0.0]]
     for q in good:
-        qs = inputs.joint_floats(q, 3)
-        assert qs == inputs.joint_values(q, 3, NAMES)[0].tolist()
+        a = inputs.one_posture(q, lo, hi)
+        assert a is not None and np.array_equal(a, inputs.joint_values(q, 3, NAMES)[0]) and a.dtype == np.float64
+        limits.check("arm", table, a)  # and the limit check passes it
     for q in bad:
-        assert inputs.joint_floats(q, 3) is None
+        assert inputs.one_posture(q, lo, hi) is None
         with pytest.raises(InputError):
             inputs.joint_values(q, 3, NAMES)
+    for q in outside:
+        assert inputs.one_posture(q, lo, hi) is None
+        with pytest.raises(JointLimitError):
+            limits.check("arm", table, inputs.joint_values(q, 3, NAMES))
+    # without the limits: the bound alone
+    lo0, hi0 = inputs.posture_range(3, [], LIMIT_TOLERANCE)
+    assert all(inputs.one_posture(q, lo0, hi0) is not None for q in outside)
     # not plain: left to the general path, which may well accept them
-    for q in (np.zeros((1, 3)), np.array([1, 2, 3]), 0.0):
-        assert inputs.joint_floats(q, 3) is None
-    for d in ([3.0, 4.0], (1, 0), np.array([0.0, -2.0]), [1e-3, 1e-3]):
-        ds = inputs.direction_floats(d, 2)
-        np.testing.assert_allclose(ds, inputs.direction(d, 1, 2)[0], rtol=1e-15, atol=0)
-        assert math.isclose(math.hypot(*ds), 1.0, rel_tol=1e-15)
-    for d in ([0.0, 0.0], [math.nan, 1.0], [1.0], [1e-13, 0.0]):
+    for q in (np.zeros((1, 3)), [[0.1, 0.2, 0.3]], np.array([1, 2, 3]), 0.0, [True, False, True], np.array([0.1, 0.2, 0.3], dtype=np.float32)):
+        assert inputs.one_posture(q, lo, hi) is None
+    # a complex scalar in a list is refused by the general path, never cut to its real part here
+    assert inputs.one_posture([np.complex128(0.1 + 1j), 0.1, 0.1], lo, hi) is None
+
+
+def test_direction_floats_is_bit_for_bit_the_validators_row():
+    rng = np.random.default_rng(3)
+    for size in (2, 3):
+        for _ in range(2000):
+            d = rng.standard_normal(size) * 10.0 ** rng.uniform(-6, 6)
+            if rng.random() < 0.1:
+                d[rng.integers(size)] = 0.0
+            for given in (d, d.tolist(), tuple(d.tolist())):
+                assert inputs.direction_floats(given, size) == inputs.direction(d, 1, size)[0].tolist()
+    for d in ([3.0, 4.0], (1, 0), np.array([0.0, -2.0]), [1e-3, 1e-3], [1e200, 1.0], [1e308, -1e308]):
+        assert inputs.direction_floats(d, 2) == inputs.direction(d, 1, 2)[0].tolist()
+    for d in ([0.0, 0.0], [math.nan, 1.0], [1.0], [1e-13, 0.0], [math.inf, 1.0], [np.complex128(1 + 1j), 0.0]):
         assert inputs.direction_floats(d, 2) is None
         with pytest.raises(InputError):
             inputs.direction(d, 1, 2)
-    assert inputs.direction_floats([1e200, 1.0], 2) is None  # huge: direction() rescales it first
-    assert inputs.direction(np.array([1e200, 1.0]), 1, 2)[0, 0] == 1.0
 
 
 def test_moved_names_are_still_the_models():
