@@ -6,10 +6,15 @@ exact code a controller gets, rendered from the model's in-memory artifact
 (:func:`model_artifact`), plus a small runtime file with one batch loop that splits N cases
 over threads (pthreads, :mod:`impulsekit.codegen.threaded_loop`).
 
+- **On demand.** Each function is its own library (the package planned for that function
+  alone: its unit, the common unit and the batch file), built on its first call; the load
+  builds :data:`EAGER` (the impulse) so that a failing compiler is said at once. A library's
+  units compile in parallel, one compiler process each, then link.
+
 - **Cache.** The library is built once per content: its directory is named by the sha256 of
   every byte of C compiled (each rendered file's UTF-8 bytes, exactly as written; the batch
   file with its key placeholder, :func:`cache_key`), the compiler (path and ``--version``) and
-  the flags, under
+  the flags (one entry per function), under
   ``$IMPULSEKIT_CACHE``, else ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``.
   It is built in a temporary directory and renamed into place, so concurrent builds and
   interrupted ones never leave a half-written library. ``build.json``, written after the
@@ -20,9 +25,9 @@ over threads (pthreads, :mod:`impulsekit.codegen.threaded_loop`).
 - **Compiler.** ``$CC`` (split like a shell word list), else the first of ``cc``, ``gcc``,
   ``clang`` on the PATH. None found: :func:`compile_model` returns None and the model stays
   on the virtual machine with a logged warning. A compiler that fails raises
-  :class:`CompileError` carrying its stderr. The flags (:data:`CFLAGS`) keep IEEE semantics
-  (no fast-math, ISO C so no FMA contraction): the library agrees with the virtual machine to
-  rounding.
+  :class:`CompileError` carrying its stderr (at the load for the impulse, at the first call
+  for any other function). The flags (:data:`CFLAGS`) keep IEEE semantics (no fast-math, ISO
+  C so no FMA contraction): the library agrees with the virtual machine to rounding.
 - **Calls.** One case goes through casadi's ``Function.buffer()`` on the library
   (``casadi.external``): inputs packed into fixed buffers, one trigger, no allocation (cheaper
   than a ctypes call with prebuilt arguments: ``bench/reports/c.md``).
@@ -61,8 +66,18 @@ from impulsekit.core.errors import CompiledEvaluationError, CompileError, Export
 
 log = logging.getLogger(__name__)
 
-CFLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-pthread")
-"""Flags of the runtime library. ``-std=c99`` (not gnu99) also turns FMA contraction off."""
+OPT_LEVEL = "-O1"
+"""The optimisation level of the runtime library, chosen by measurement (``bench/bench_compiled_load.py``):
+-O1 compiles in about 0.6x the time of -O3 and its code is as fast (the generated functions are
+straight-line code: the loop and vector optimisations of -O2 and -O3 find nothing to do)."""
+CFLAGS = (OPT_LEVEL, "-std=c99", "-fPIC", "-pthread")
+"""Flags of each unit's compile. ``-std=c99`` (not gnu99) also turns FMA contraction off."""
+LDFLAGS = ("-shared", "-pthread", "-Wl,-Bsymbolic")
+"""Flags of the link. ``-Bsymbolic``: each function's library calls its own helpers, never a
+same-named one of another function's library loaded before it."""
+EAGER = ("impulse",)
+"""The functions built when the model is loaded (what :meth:`impulsekit.model.Model.impulse`
+calls); every other one is built on its first call."""
 
 ENV_CACHE = "IMPULSEKIT_CACHE"
 ENV_THREADS = "IMPULSEKIT_THREADS"
@@ -347,29 +362,33 @@ def cache_key(files: dict[str, str], cc: list[str], cc_version: str) -> tuple[st
         The hex sha256 of ``ident``'s canonical JSON.
     ident : dict
         What the key covers: ``sources`` (each file's name and the sha256 of its bytes), ``cc``,
-        ``cc_version``, ``cflags``; recorded in ``build.json``.
+        ``cc_version``, ``cflags``, ``ldflags``; recorded in ``build.json``.
     """
     ident = {
         "sources": {name: hashlib.sha256(text.encode("utf-8")).hexdigest() for name, text in sorted(files.items())},
         "cc": cc,
         "cc_version": cc_version,
         "cflags": list(CFLAGS),
+        "ldflags": list(LDFLAGS),
     }
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest(), ident
 
 
-def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] | None = None) -> Build:
+def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] | None = None, functions=None) -> Build:
     """Build (or find in the cache) the shared library of a model's exported C plus the batch loop.
 
     Parameters
     ----------
-    model : Model, str or os.PathLike
-        A loaded :class:`impulsekit.model.Model`, a model name or a ``generated/<model>/`` folder.
+    model : Model, ModelArtifact, str or os.PathLike
+        A loaded :class:`impulsekit.model.Model` (or its artifact), a model name or a
+        ``generated/<model>/`` folder.
     cache : str or os.PathLike, optional
         The cache folder (default :func:`cache_dir`).
     cc : list of str, optional
         The compiler command (default :func:`find_compiler`; the caller handles a missing
         compiler, see :func:`compile_model`).
+    functions : list of str, optional
+        The functions the library holds (default every one of the model).
 
     Returns
     -------
@@ -387,9 +406,10 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
     cc = cc or find_compiler()
     if cc is None:
         raise CompileError("no C compiler: set CC or install cc, gcc or clang", [], None, "")
-    name = c_identifier(model.name, "model")  # names the cache entry's folder
+    art = model_artifact(model)
+    name = c_identifier(art.name, "model")  # names the cache entry's folder
     prefix = library_prefix(name)
-    plan = plan_export(model_artifact(model), prefix=prefix)
+    plan = plan_export(art, prefix=prefix, functions=functions)
     files = render(plan)
     info = json.loads(files[EXPORT_JSON])
     table = _function_table(info)
@@ -427,30 +447,55 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
 
 
 def _compile_into(tmp: Path, name: str, prefix: str, files: dict, cc: list[str], key: str, ident: dict) -> str:
-    """Compile the library in ``tmp``; then write build.json (with the library's sha256) atomically. Returns the hash."""
+    """Compile the library in ``tmp``, its units in parallel; then write build.json (with the library's sha256) atomically. Returns the hash."""
     sources = [*json.loads(files[EXPORT_JSON])["sources"], RUNTIME_C.format(prefix=prefix)]  # one unit per function
     for fname in [f"{prefix}.h", *sources]:  # kept beside the library: what it was built from, the bytes cache_key hashed
         (tmp / fname).write_bytes(files[fname].encode("utf-8"))
-    cmd = [*cc, *CFLAGS, "-o", LIBRARY.format(prefix=prefix), *sources, "-lm"]
+    objects = [f"{Path(src).stem}.o" for src in sources]
+    compiles = [[*cc, *CFLAGS, "-c", src, "-o", obj] for src, obj in zip(sources, objects)]
+    link = [*cc, *LDFLAGS, "-o", LIBRARY.format(prefix=prefix), *objects, "-lm"]
+    size_kb = sum(len(files[s]) for s in sources) // 1024
     t0 = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
-    except OSError as exc:
-        raise CompileError(f"compiling {name}: cannot run {cc[0]} ({exc.strerror or exc})", cmd, None, "") from None
+    _run_all(name, compiles, tmp, size_kb)  # the units at once (the largest decides the wall time)
+    _run_all(name, [link], tmp, size_kb)
     elapsed = time.perf_counter() - t0
     lib = tmp / LIBRARY.format(prefix=prefix)
-    if proc.returncode != 0 or not lib.is_file():
-        raise CompileError(
-            f"compiling {name}: {cmd[0]} exited with status {proc.returncode} on {sum(len(files[s]) for s in sources) // 1024} kB of generated C",
-            cmd, proc.returncode, proc.stderr or proc.stdout,
-        )  # fmt: skip
+    if not lib.is_file():
+        raise CompileError(f"compiling {name}: {cc[0]} wrote no library", link, 0, "")
+    for obj in objects:
+        (tmp / obj).unlink(missing_ok=True)
     sha = file_sha256(lib)
-    info = {"model": name, "key": key, "command": cmd, "compile_seconds": round(elapsed, 3), "library_sha256": sha, **ident}
+    held = list(json.loads(files[EXPORT_JSON])["functions"])
+    info = {"model": name, "functions": held, "key": key, "commands": [*compiles, link], "compile_seconds": round(elapsed, 3), "library_sha256": sha, **ident}
     part = tmp / f".{BUILD_JSON}.part"
     part.write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
     os.replace(part, tmp / BUILD_JSON)  # after the library, in one step: build.json never describes a half-written .so
     log.info("compiled %s with %s in %.2f s: %s", name, cc[0], elapsed, lib.name)
     return sha
+
+
+def _run_all(name: str, commands: list[list[str]], cwd: Path, size_kb: int) -> None:
+    """Run compiler commands side by side; the first that fails raises :class:`CompileError` with its stderr (the others are stopped)."""
+    procs: list[subprocess.Popen] = []
+    done: set[int] = set()
+    try:
+        for cmd in commands:
+            try:
+                procs.append(subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+            except OSError as exc:
+                raise CompileError(f"compiling {name}: cannot run {cmd[0]} ({exc.strerror or exc})", cmd, None, "") from None
+        for k, (cmd, proc) in enumerate(zip(commands, procs)):
+            out, err = proc.communicate()
+            done.add(k)
+            if proc.returncode != 0:
+                raise CompileError(f"compiling {name}: {cmd[0]} exited with status {proc.returncode} on {size_kb} kB of generated C",
+                                   cmd, proc.returncode, err or out)
+    finally:
+        for k, proc in enumerate(procs):  # a failure stops the rest; every pipe is closed
+            if k not in done:
+                if proc.poll() is None:
+                    proc.kill()
+                proc.communicate()
 
 
 def _install(tmp: Path, final: Path, lib: Path, key: str) -> bool:
@@ -520,8 +565,8 @@ class PointCall(BufferedFunction):
         return {name: value[None] for name, value in super().arrays(inputs).items()}
 
 
-class CompiledModel:
-    """The compiled functions of one model: batch over threads, one case through casadi's buffers.
+class CompiledLibrary:
+    """One built library: its functions in a batch over threads, one case through casadi's buffers.
 
     Parameters
     ----------
@@ -550,7 +595,7 @@ class CompiledModel:
         self._points_lock = threading.Lock()
 
     def __repr__(self) -> str:
-        return f"<compiled {self.build.prefix}: {self.library}, {self.threads} threads>"
+        return f"<compiled {self.build.prefix} ({', '.join(self.build.functions)}): {self.library}, {self.threads} threads>"
 
     def point(self, name: str) -> PointCall:
         """The one-case caller of function ``name``, made on first use and shared.
@@ -641,8 +686,153 @@ class CompiledModel:
         return {k: v.transpose(0, 2, 1) for k, v in outs.items()}
 
 
+class CompiledModel:
+    """The compiled functions of one model, each its own library, built on first use and cached.
+
+    The libraries of :data:`EAGER` are built here; any other on its first call (one build at a
+    time per function, shared by every thread).
+
+    Parameters
+    ----------
+    model : Model, ModelArtifact, str or os.PathLike
+        The model (see :func:`build_library`).
+    cc : list of str
+        The compiler command.
+    cache : str or os.PathLike, optional
+        The cache folder (default :func:`cache_dir`).
+    threads : int, optional
+        Threads for batches (default :func:`default_threads`).
+
+    Raises
+    ------
+    CompileError
+        The compiler fails on an eager function.
+    """
+
+    def __init__(self, model, cc: list[str], cache: str | os.PathLike | None = None, threads: int | None = None):
+        self._art = model_artifact(model)
+        self.name = self._art.name
+        self._cc = cc
+        self._cache = cache
+        self._threads = threads or default_threads()
+        self._libraries: dict[str, CompiledLibrary] = {}
+        self._locks: dict[str, threading.Lock] = {}
+        self._locks_lock = threading.Lock()
+        for fname in EAGER:
+            if fname in self._art.functions:
+                self.library(fname)
+
+    def __repr__(self) -> str:
+        return f"<compiled {self.name}: {len(self._libraries)} of {len(self._art.functions)} functions built, {self.threads} threads>"
+
+    @property
+    def threads(self) -> int:
+        """Threads for batches (setting it applies to every library)."""
+        return self._threads
+
+    @threads.setter
+    def threads(self, value: int) -> None:
+        self._threads = value
+        for lib in list(self._libraries.values()):
+            lib.threads = value
+
+    @property
+    def built(self) -> list[str]:
+        """The functions whose library is loaded, sorted."""
+        return sorted(self._libraries)
+
+    def library(self, name: str) -> CompiledLibrary:
+        """The library of function ``name``, built (or found in the cache) and loaded on first use.
+
+        Parameters
+        ----------
+        name : str
+            The function's name.
+
+        Returns
+        -------
+        CompiledLibrary
+            The loaded library holding that function.
+
+        Raises
+        ------
+        CompileError
+            The compiler fails.
+        """
+        lib = self._libraries.get(name)
+        if lib is not None:
+            return lib
+        with self._locks_lock:
+            lock = self._locks.setdefault(name, threading.Lock())
+        with lock:
+            lib = self._libraries.get(name)
+            if lib is None:
+                lib = self._libraries[name] = self._load(name)
+        return lib
+
+    def _load(self, name: str) -> CompiledLibrary:
+        build = build_library(self._art, cache=self._cache, cc=self._cc, functions=[name])
+        try:
+            return CompiledLibrary(build, threads=self._threads)
+        except (OSError, CompiledEvaluationError) as exc:
+            if build.compiled_now:
+                raise CompiledEvaluationError(f"{build.library}: freshly built but not loadable ({exc})") from None
+            log.info("cached %s is not usable (%s); rebuilding", build.library, exc)
+            shutil.rmtree(build.library.parent, ignore_errors=True)
+            return CompiledLibrary(build_library(self._art, cache=self._cache, cc=self._cc, functions=[name]), threads=self._threads)
+
+    def point(self, name: str) -> PointCall:
+        """The one-case caller of function ``name`` (its library built on first use).
+
+        Parameters
+        ----------
+        name : str
+            The function's name.
+
+        Returns
+        -------
+        PointCall
+            The caller.
+        """
+        return self.library(name).point(name)
+
+    def threads_for(self, rows: int) -> int:
+        """Threads used for a batch: one per ``CASES_PER_THREAD`` cases, at most ``threads``.
+
+        Parameters
+        ----------
+        rows : int
+            Number of cases N.
+
+        Returns
+        -------
+        int
+            At least 1.
+        """
+        return max(1, min(self.threads, rows // CASES_PER_THREAD))
+
+    def evaluate(self, name: str, inputs: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
+        """Evaluate function ``name`` for one case or a batch (its library built on first use).
+
+        Parameters
+        ----------
+        name : str
+            The function's name.
+        inputs : dict of str to ndarray
+            Each input as a (1 or rows, size) array, by name.
+        rows : int
+            Number of cases N.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Each output as a (rows, r, c) array.
+        """
+        return self.library(name).evaluate(name, inputs, rows)
+
+
 def compile_model(model, cache: str | os.PathLike | None = None, threads: int | None = None) -> CompiledModel | None:
-    """The compiled functions of a model, building the library if needed.
+    """The compiled functions of a model, building the eager ones' libraries if needed.
 
     Parameters
     ----------
@@ -670,12 +860,5 @@ def compile_model(model, cache: str | os.PathLike | None = None, threads: int | 
         what = f"CC={want!r} is not an executable program" if want else "no C compiler (cc, gcc, clang) on the PATH"
         log.warning("%s: %s; evaluating in casadi's virtual machine instead of compiled C", model.name, what)
         return None
-    build = build_library(model, cache=cache, cc=cc)
-    try:
-        return CompiledModel(build, threads=threads)
-    except (OSError, CompiledEvaluationError) as exc:
-        if build.compiled_now:
-            raise CompiledEvaluationError(f"{build.library}: freshly built but not loadable ({exc})") from None
-        log.info("cached %s is not usable (%s); rebuilding", build.library, exc)
-        shutil.rmtree(build.library.parent, ignore_errors=True)
-        return CompiledModel(build_library(model, cache=cache, cc=cc), threads=threads)
+    c_identifier(model.name, "model")  # a model name no cache folder can carry is refused before anything is built
+    return CompiledModel(model, cc, cache=cache, threads=threads)

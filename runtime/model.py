@@ -62,7 +62,8 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     name_or_path : str or os.PathLike
         A bundled model name (``"human_arm"``, ``"testbed"``) or a ``generated/<model>/`` path.
     compiled : bool, default False
-        Evaluate through the model's exported C, compiled once and cached (see
+        Evaluate through the model's exported C, compiled once and cached, one library per
+        function: the impulse's at the load, any other function's at its first call (see
         :mod:`impulsekit.compiled`; the cache is ``$IMPULSEKIT_CACHE``, else
         ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``). A failing compiler
         raises :class:`impulsekit.compiled.CompileError` with its stderr; without a compiler the

@@ -24,7 +24,7 @@ import impulsekit as ik
 from impulsekit.compiled import CompileError, cache_dir, compile_model
 from impulsekit.core.errors import ImpulsekitError, InputError
 
-RTOL = 1e-12
+RTOL = 1e-14  # the compiled C against the virtual machine, every function the on-demand build produces (issue 29)
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
 
 
@@ -200,8 +200,12 @@ def test_library_is_built_once_and_cached_by_content(cache, caplog, monkeypatch)
     assert m1.compiled and any("compiled testbed" in r.getMessage() for r in caplog.records)
     (build,) = [p for p in cache.iterdir() if not p.name.startswith(".")]
     assert build.name.startswith("testbed-") and (build / "libtestbed_runtime.so").is_file() and (build / "build.json").is_file()
+    assert json.loads((build / "build.json").read_text())["functions"] == ["impulse"]  # the load builds the impulse alone
+    assert m1._compiled.built == ["impulse"]
     assert not [p for p in cache.iterdir() if p.name.startswith(".")]  # no temporary build left
     lib_stat = (build / "libtestbed_runtime.so").stat()
+    m1.inertia([0.1, 0.2, 0.3])  # another function: its own library, built on this first call
+    assert m1._compiled.built == ["impulse", "inertia"] and len(list(cache.iterdir())) == 2
 
     def no_compiling(*args, **kwargs):
         raise AssertionError(f"compiled again: {args}")
@@ -211,12 +215,14 @@ def test_library_is_built_once_and_cached_by_content(cache, caplog, monkeypatch)
     rc.compiler_version(rc.find_compiler())  # remembered per process: the cached load runs no subprocess at all
     with monkeypatch.context() as mp:
         mp.setattr(rc.subprocess, "run", no_compiling)
+        mp.setattr(rc.subprocess, "Popen", no_compiling)
         m2 = ik.load("testbed", compiled=True)
-    assert m2.compiled and (build / "libtestbed_runtime.so").stat().st_mtime_ns == lib_stat.st_mtime_ns
-    assert m2.impulse([0.3, 0.4, 0.5], (1, 0), 0.6) == m1.impulse([0.3, 0.4, 0.5], (1, 0), 0.6)
+        assert m2.compiled and (build / "libtestbed_runtime.so").stat().st_mtime_ns == lib_stat.st_mtime_ns
+        assert m2.impulse([0.3, 0.4, 0.5], (1, 0), 0.6) == m1.impulse([0.3, 0.4, 0.5], (1, 0), 0.6)
+        assert np.array_equal(m2.inertia([0.1, 0.2, 0.3]), m1.inertia([0.1, 0.2, 0.3]))  # found in the cache too
     # another model: another entry; the bundled human arm and testbed never share a library
     ik.load("human_arm", compiled=True)
-    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["human_arm", "testbed"]
+    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["human_arm", "testbed", "testbed"]
 
 
 @needs_cc
@@ -258,30 +264,43 @@ def _evil_library(tmp_path: Path, marker: Path) -> bytes:
     return (tmp_path / "evil.so").read_bytes()
 
 
+def _entries(cache: Path) -> dict[str, Path]:
+    """The cache's entries by the function each library holds (one function a library)."""
+    out = {}
+    for p in cache.iterdir():
+        assert not p.name.startswith("."), p  # no temporary or trash left
+        (fname,) = json.loads((p / "build.json").read_text())["functions"]
+        out[fname] = p
+    return out
+
+
 @needs_cc
 @pytest.mark.parametrize("how", ["truncated", "garbled", "swapped", "build.json"])
 def test_damaged_cached_library_is_verified_before_loading_and_rebuilt(built_cache, tmp_path, how):
     cache = tmp_path / "cache"
     shutil.copytree(built_cache, cache)
-    (entry,) = [p for p in cache.iterdir() if not p.name.startswith(".")]
-    lib = entry / "libtestbed_runtime.so"
-    data = lib.read_bytes()
+    entries = _entries(cache)
+    assert sorted(entries) == ["impulse", "inertia"]  # the eager impulse, and the inertia the probe called
     marker = tmp_path / "CONSTRUCTOR-RAN"
-    if how == "truncated":  # SIGBUS when the mapping reaches past the end of the file
-        lib.write_bytes(data[: len(data) // 2])
-    elif how == "garbled":  # every instruction replaced by ud2 (0f 0b): SIGILL once anything runs
-        quarter = len(data) // 4
-        lib.write_bytes(data[:quarter] + b"\x0f\x0b" * quarter + data[3 * quarter :])
-    elif how == "swapped":  # another library in its place, whose constructor would run at dlopen
-        lib.write_bytes(_evil_library(tmp_path, marker))
-    else:  # the record itself garbled
-        (entry / "build.json").write_bytes(b"\xff{")
+    for entry in entries.values():  # the library built at the load and the one built on demand, both damaged
+        lib = entry / "libtestbed_runtime.so"
+        data = lib.read_bytes()
+        if how == "truncated":  # SIGBUS when the mapping reaches past the end of the file
+            lib.write_bytes(data[: len(data) // 2])
+        elif how == "garbled":  # every instruction replaced by ud2 (0f 0b): SIGILL once anything runs
+            quarter = len(data) // 4
+            lib.write_bytes(data[:quarter] + b"\x0f\x0b" * quarter + data[3 * quarter :])
+        elif how == "swapped":  # another library in its place, whose constructor would run at dlopen
+            lib.write_bytes(_evil_library(tmp_path, marker))
+        else:  # the record itself garbled
+            (entry / "build.json").write_bytes(b"\xff{")
     (proc,) = _probe(cache)
     assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
     assert float(proc.stdout) == pytest.approx(float(ik.load("testbed").inertia([0.1, 0.2, 0.3])[1, 2]), rel=1e-12)
     assert not marker.exists()
-    info = json.loads((entry / "build.json").read_text())
-    assert hashlib.sha256(lib.read_bytes()).hexdigest() == info["library_sha256"]  # rebuilt, and recorded
+    for entry in entries.values():
+        info = json.loads((entry / "build.json").read_text())
+        assert hashlib.sha256((entry / "libtestbed_runtime.so").read_bytes()).hexdigest() == info["library_sha256"]  # rebuilt, and recorded
 
 
 @needs_cc
@@ -290,10 +309,11 @@ def test_concurrent_first_builds_are_safe(tmp_path):
     procs = _probe(cache, count=3)
     assert all(p.returncode == 0 for p in procs), [p.stderr[-1000:] for p in procs]
     assert len({p.stdout for p in procs}) == 1
-    entries = list(cache.iterdir())
-    assert len(entries) == 1 and not entries[0].name.startswith(".")  # one entry, no temporary or trash left
-    info = json.loads((entries[0] / "build.json").read_text())
-    assert hashlib.sha256((entries[0] / "libtestbed_runtime.so").read_bytes()).hexdigest() == info["library_sha256"]
+    entries = _entries(cache)
+    assert sorted(entries) == ["impulse", "inertia"]  # one entry per function, no temporary or trash left
+    for entry in entries.values():
+        info = json.loads((entry / "build.json").read_text())
+        assert hashlib.sha256((entry / "libtestbed_runtime.so").read_bytes()).hexdigest() == info["library_sha256"]
 
 
 def _fake_compiler(tmp_path: Path, stderr: str, status: int) -> Path:
