@@ -5,8 +5,9 @@ the function's name and its checked inputs to one backend:
 
 - :class:`CasadiBackend`: casadi's virtual machine, one case through the function's zero-copy
   buffer (:class:`impulsekit.core.buffers.BufferedFunction`: the numbers of an ordinary call,
-  without its DM conversions), a batch through mapped functions fed in chunks
-  (:class:`impulsekit.batch.MappedBatches`);
+  without its DM conversions), a batch through mapped functions fed in chunks over threads
+  (:class:`impulsekit.batch.MappedBatches`), or through the function's compiled library when a
+  ``compiled=True`` load has left it fresh in the cache;
 - :class:`CompiledBackend`: the model's exported C, compiled and cached
   (:mod:`impulsekit.compiled`), one case through casadi's zero-copy buffer, a batch in a C
   loop over threads.
@@ -21,7 +22,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from impulsekit.batch import MappedBatches
+from impulsekit.batch import CHUNK, MappedBatches
 from impulsekit.core.buffers import BufferedFunction
 
 IMPULSE_INPUTS = ["q", "direction", "speed", "restitution", "workpiece_inverse_mass"]
@@ -55,6 +56,12 @@ class Backend:
 
     compiled = False
     """True when evaluation runs through compiled C."""
+
+    last_engine = ""
+    """What evaluated the last call (the provenance of its numbers): ``"casadi VM"`` (one case),
+    ``"casadi map, T threads"``, ``"compiled C, T threads"`` (a batch, or ``"compiled C"`` for one
+    case), or ``"compiled C (cached library), T threads"`` (a batch of the virtual machine's model
+    through a library a ``compiled=True`` load built)."""
 
     fast_impulse = False
     """True when :meth:`impulse_point` evaluates (the model's impulse takes q); False sends one
@@ -104,23 +111,39 @@ class Backend:
 
 
 class CasadiBackend(Backend):
-    """Evaluation in casadi's virtual machine.
+    """Evaluation in casadi's virtual machine, a batch through a fresh compiled library when there is one.
 
     One case runs through the function's zero-copy buffer (made on first use, one per
     function): the same evaluation as an ordinary call, bit for bit, without converting its
-    inputs and outputs to DM.
+    inputs and outputs to DM. A batch runs through the function's compiled library when
+    ``kernels`` finds one fresh in the cache (the C agrees with the virtual machine to
+    rounding), else through casadi's map over ``threads`` threads.
 
     Parameters
     ----------
     functions : dict of str to casadi.Function
         The model's generated functions by name.
+    threads : int, default 1
+        Threads of a batch (casadi's ``"thread"`` map, or the compiled loop).
+    kernels : callable, optional
+        ``kernels(name)``: the function's compiled library (:class:`impulsekit.compiled.CompiledLibrary`)
+        when the cache holds it fresh, else None; asked once per function.
     """
 
-    def __init__(self, functions: dict[str, ca.Function]):
+    def __init__(self, functions: dict[str, ca.Function], threads: int = 1, kernels=None):
         self._functions = functions
-        self._batches = MappedBatches()
+        self._batches = MappedBatches(threads)
         self._points: dict[str, BufferedFunction] = {}
+        self._find_kernel = kernels
+        self._kernels: dict = {}
         self.fast_impulse: bool = has_point_impulse(functions)
+
+    def _kernel(self, name: str):
+        if self._find_kernel is None:
+            return None
+        if name not in self._kernels:
+            self._kernels[name] = self._find_kernel(name)
+        return self._kernels[name]
 
     def _point(self, name: str) -> BufferedFunction:
         p = self._points.get(name)
@@ -131,7 +154,13 @@ class CasadiBackend(Backend):
     def evaluate(self, name: str, inputs: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
         f = self._functions[name]
         if rows == 1:
+            self.last_engine = "casadi VM"
             return {k: v[None] for k, v in self._point(name).arrays(inputs).items()}
+        kernel = self._kernel(name)
+        if kernel is not None:
+            self.last_engine = f"compiled C (cached library), {kernel.threads_for(rows)} threads"
+            return kernel.evaluate(name, inputs, rows)
+        self.last_engine = f"casadi map, {self._batches.threads_for(min(rows, CHUNK))} threads"
         args = {k: a.T for k, a in inputs.items()}  # casadi: one column per case
         return self._batches.evaluate(name, f, args, rows)
 
@@ -139,6 +168,7 @@ class CasadiBackend(Backend):
                       inverse_mass: float) -> tuple[float, float] | None:
         if not self.fast_impulse:
             return None
+        self.last_engine = "casadi VM"
         return self._point("impulse").floats(*q, *direction, speed, restitution, inverse_mass)
 
 
@@ -161,12 +191,14 @@ class CompiledBackend(Backend):
         self.fast_impulse: bool = self._impulse is not None  # the model's impulse takes q, not every joint
 
     def evaluate(self, name: str, inputs: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
+        self.last_engine = "compiled C" if rows == 1 else f"compiled C, {self.engine.threads_for(rows)} threads"
         return self.engine.evaluate(name, inputs, rows)
 
     def impulse_point(self, q: list[float], direction: list[float], speed: float, restitution: float,
                       inverse_mass: float) -> tuple[float, float] | None:
         if self._impulse is None:
             return None
+        self.last_engine = "compiled C"
         return self._impulse(*q, *direction, speed, restitution, inverse_mass)
 
 

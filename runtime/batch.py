@@ -1,8 +1,10 @@
 """Batch evaluation of a casadi function through its zero-copy buffers: numpy in, numpy out.
 
 The engine behind :meth:`impulsekit.model.Model.evaluate` for more than one case. A function
-is mapped over ``CHUNK`` cases once (cached per function and chunk size) and fed case-major
-numpy arrays directly, without casadi DM conversion.
+is mapped over ``CHUNK`` cases once (cached per function and chunk size), with casadi's
+``"thread"`` parallelisation over the usable cores (the same per-case evaluation, so the same
+numbers as a serial map), and fed case-major numpy arrays directly, without casadi DM
+conversion.
 """
 
 from __future__ import annotations
@@ -16,11 +18,37 @@ CHUNK = 8192
 """Postures per mapped casadi call in batch evaluation."""
 
 
-class MappedBatches:
-    """The mapped functions of one model, built on first use, and their evaluation."""
+MIN_CASES_PER_THREAD = 256
+"""A mapped chunk gets one more thread per this many cases (a thread costs tens of microseconds)."""
 
-    def __init__(self) -> None:
-        self._maps: dict[tuple[str, int], BufferedFunction] = {}
+
+class MappedBatches:
+    """The mapped functions of one model, built on first use, and their evaluation.
+
+    Parameters
+    ----------
+    threads : int, default 1
+        Threads of a mapped call (casadi's ``"thread"`` map); 1 maps serially.
+    """
+
+    def __init__(self, threads: int = 1) -> None:
+        self._maps: dict[tuple[str, int, int], BufferedFunction] = {}
+        self.threads = max(1, int(threads))
+
+    def threads_for(self, chunk: int) -> int:
+        """Threads of a mapped call over ``chunk`` cases: one per ``MIN_CASES_PER_THREAD``, at most :attr:`threads`.
+
+        Parameters
+        ----------
+        chunk : int
+            Cases in one mapped call.
+
+        Returns
+        -------
+        int
+            At least 1.
+        """
+        return max(1, min(self.threads, chunk // MIN_CASES_PER_THREAD))
 
     def evaluate(self, name: str, f: ca.Function, args: dict[str, np.ndarray], rows: int) -> dict[str, np.ndarray]:
         """Evaluate chunks of a mapped function through casadi's zero-copy buffers: numpy in, numpy out, no DM.
@@ -46,9 +74,10 @@ class MappedBatches:
             Each output as an (N, r, c) array.
         """
         chunk = min(CHUNK, rows)
-        key = (name, chunk)
+        threads = self.threads_for(chunk)
+        key = (name, chunk, threads)
         if key not in self._maps:
-            self._maps[key] = BufferedFunction(f.map(chunk, "serial"))
+            self._maps[key] = BufferedFunction(f.map(chunk, "thread", threads) if threads > 1 else f.map(chunk, "serial"))
         fm = self._maps[key]
         names_in = [f.name_in(i) for i in range(f.n_in())]
         flat: list[np.ndarray] = []

@@ -406,20 +406,7 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
     cc = cc or find_compiler()
     if cc is None:
         raise CompileError("no C compiler: set CC or install cc, gcc or clang", [], None, "")
-    art = model_artifact(model)
-    name = c_identifier(art.name, "model")  # names the cache entry's folder
-    prefix = library_prefix(name)
-    plan = plan_export(art, prefix=prefix, functions=functions)
-    files = render(plan)
-    info = json.loads(files[EXPORT_JSON])
-    table = _function_table(info)
-    files[RUNTIME_C.format(prefix=prefix)] = render_runtime(prefix, table)
-    key, ident = cache_key(files, cc, compiler_version(cc))
-    files[RUNTIME_C.format(prefix=prefix)] = files[RUNTIME_C.format(prefix=prefix)].replace(KEY_PLACEHOLDER, key)
-    root = Path(cache) if cache is not None else cache_dir()
-    final = root / f"{name}-{key[:24]}"
-    lib = final / LIBRARY.format(prefix=prefix)
-    functions = {e["name"]: e for e in table}
+    name, prefix, files, key, ident, root, final, lib, functions = _entry(model, cc, cache, functions)
     if final.exists():
         sha = verified_sha256(final, lib, key)
         if sha is not None:
@@ -444,6 +431,66 @@ def build_library(model, cache: str | os.PathLike | None = None, cc: list[str] |
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return Build(lib, key, prefix, functions, True, sha)
+
+
+def _entry(model, cc: list[str], cache, functions) -> tuple:
+    """What a library's cache entry is: its C rendered, its key, its folder (nothing written)."""
+    art = model_artifact(model)
+    name = c_identifier(art.name, "model")  # names the cache entry's folder
+    prefix = library_prefix(name)
+    plan = plan_export(art, prefix=prefix, functions=functions)
+    files = render(plan)
+    info = json.loads(files[EXPORT_JSON])
+    table = _function_table(info)
+    files[RUNTIME_C.format(prefix=prefix)] = render_runtime(prefix, table)
+    key, ident = cache_key(files, cc, compiler_version(cc))
+    files[RUNTIME_C.format(prefix=prefix)] = files[RUNTIME_C.format(prefix=prefix)].replace(KEY_PLACEHOLDER, key)
+    root = Path(cache) if cache is not None else cache_dir()
+    final = root / f"{name}-{key[:24]}"
+    return name, prefix, files, key, ident, root, final, final / LIBRARY.format(prefix=prefix), {e["name"]: e for e in table}
+
+
+def cached_library(model, name: str, cache: str | os.PathLike | None = None, threads: int | None = None) -> CompiledLibrary | None:
+    """Function ``name``'s library when the cache holds it fresh (built from these very bytes of C), else None; never compiles.
+
+    What the default API's batches use when a ``compiled=True`` load (in any process) has
+    built the function: the key covers every byte of its C, the compiler and the flags, so a
+    library found is the one this model, this impulsekit and this compiler would build. A
+    cache holding no entry of the model answers None without rendering any C.
+
+    Parameters
+    ----------
+    model : Model or ModelArtifact
+        The loaded model.
+    name : str
+        The function's name.
+    cache : str or os.PathLike, optional
+        The cache folder (default :func:`cache_dir`).
+    threads : int, optional
+        Threads for batches (default :func:`default_threads`).
+
+    Returns
+    -------
+    CompiledLibrary or None
+        The loaded library, verified (its bytes, then its key); None without a compiler, a
+        fresh entry, or when it does not load.
+    """
+    root = Path(cache) if cache is not None else cache_dir()
+    try:
+        mname = c_identifier(model.name, "model")
+        if not any(root.glob(f"{mname}-*")):
+            return None
+        cc = find_compiler()
+        if cc is None:
+            return None
+        _, prefix, _, key, _, _, final, lib, functions = _entry(model, cc, cache, [name])
+        sha = verified_sha256(final, lib, key)
+        if sha is None:
+            return None
+        return CompiledLibrary(Build(lib, key, prefix, functions, False, sha), threads=threads)
+    except (OSError, ImpulsekitError) as exc:
+        log.debug("%s: no cached library of %s (%s)", getattr(model, "name", model), name, exc)
+        return None
 
 
 def _compile_into(tmp: Path, name: str, prefix: str, files: dict, cc: list[str], key: str, ident: dict) -> str:

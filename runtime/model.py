@@ -1,10 +1,13 @@
 """A loaded model: the generated casadi functions behind a numpy API (no sympy here).
 
-Every method takes one posture ``q`` of shape ``(n,)`` or a batch of shape ``(N, n)``. A
-batch is evaluated in bulk by casadi's ``map`` (fixed-size chunks, mapped functions cached),
-never by a Python loop over postures. With ``load(..., compiled=True)`` the same functions
-run as compiled C instead (:mod:`impulsekit.compiled`): one posture through casadi's zero-copy
-buffers, a batch in a C loop over threads; the numpy API and the numbers stay the same.
+Every method takes one posture ``q`` of shape ``(n,)`` or a batch of shape ``(N, n)``. One
+posture goes through the function's zero-copy buffer; a batch is evaluated in bulk by casadi's
+``map`` over threads (fixed-size chunks, mapped functions cached), or by the function's
+compiled library when a ``compiled=True`` load left it fresh in the cache, never by a Python
+loop over postures (:attr:`Model.last_engine` says which). With ``load(..., compiled=True)``
+the same functions run as compiled C (:mod:`impulsekit.compiled`): one posture through
+casadi's zero-copy buffers, a batch in a C loop over threads; the numpy API and the numbers
+stay the same (to rounding).
 
 The parts live beside this module: the input checks in :mod:`impulsekit.inputs`, a closed
 chain's assembly in :mod:`impulsekit.assembly`, the two evaluation backends in
@@ -167,7 +170,18 @@ class Model(DynamicsQuantities, ImpulseQuantities):
             from impulsekit.compiled import compile_model
 
             self._compiled = compile_model(self)
-        self._backend = CasadiBackend(self._functions) if self._compiled is None else CompiledBackend(self._compiled, self._functions)
+        if self._compiled is None:
+            from impulsekit.compiled import default_threads
+
+            self._backend = CasadiBackend(self._functions, threads=default_threads(), kernels=self._cached_kernel)
+        else:
+            self._backend = CompiledBackend(self._compiled, self._functions)
+
+    def _cached_kernel(self, name: str):
+        """Function ``name``'s compiled library when the cache holds it fresh (:func:`impulsekit.compiled.cached_library`), else None."""
+        from impulsekit.compiled import cached_library
+
+        return cached_library(self, name)
 
     def __repr__(self) -> str:
         backend = ", compiled C" if self.compiled else ""
@@ -178,6 +192,17 @@ class Model(DynamicsQuantities, ImpulseQuantities):
     def compiled(self) -> bool:
         """True when evaluation runs through compiled C (``load(..., compiled=True)`` with a compiler)."""
         return self._backend.compiled
+
+    @property
+    def last_engine(self) -> str:
+        """What evaluated this model's last call, the provenance of its numbers (:attr:`impulsekit.backends.Backend.last_engine`).
+
+        A batch of a model loaded without ``compiled=True`` runs through the function's
+        compiled library when a ``compiled=True`` load (in any process) left it fresh in the
+        cache (``"compiled C (cached library), T threads"``), else casadi's map over threads
+        (``"casadi map, T threads"``).
+        """
+        return self._backend.last_engine
 
     # ------------------------------------------------------------------ plumbing
     @property

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 # One BLAS thread per process: the suite already runs a worker per core (-n auto), and two
@@ -12,6 +15,12 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 if "numpy" in sys.modules:  # pragma: no cover - a plugin imported numpy first
     print("tests/conftest.py: numpy was imported before OPENBLAS_NUM_THREADS=1 could apply", file=sys.stderr)
+
+# Every compiled library of the session in a cache of its own: one that the developer's
+# ~/.cache/impulsekit holds fresh would otherwise serve the default API's batches
+# (impulsekit.backends), and a result would depend on what the machine compiled before.
+os.environ["IMPULSEKIT_CACHE"] = tempfile.mkdtemp(prefix="impulsekit-test-cache-")
+atexit.register(shutil.rmtree, os.environ["IMPULSEKIT_CACHE"], True)
 
 import pytest  # noqa: E402
 

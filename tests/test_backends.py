@@ -106,3 +106,45 @@ def test_compiled_backend_agrees_and_has_the_fast_impulse(tmp_path, monkeypatch)
     np.testing.assert_allclose([imp, mob], [want["impulse"].item(), want["mobility"].item()], rtol=1e-12)
     Q = np.array([q, [0.1, 0.5, -0.3]])
     np.testing.assert_allclose(b.evaluate("inertia", {"q": Q}, 2)["inertia"], vm.evaluate("inertia", q=Q)["inertia"], rtol=1e-12)
+
+
+def test_batch_maps_over_threads_with_the_serial_maps_numbers():
+    m = ik.load("human_arm")
+    b = m._backend
+    rng = np.random.default_rng(2)
+    Q = rng.uniform(m.limits[:, 0], m.limits[:, 1], size=(700, m.n))
+    b._batches.threads = 1
+    serial = m.impulse(Q, (1, 0), 0.6, 0.35)
+    assert m.last_engine == "casadi map, 1 threads"
+    b._batches.threads = 2
+    threaded = m.impulse(Q, (1, 0), 0.6, 0.35)
+    assert m.last_engine == "casadi map, 2 threads"
+    assert np.array_equal(threaded, serial)
+    assert np.array_equal(threaded[:3], [m.impulse(q, (1, 0), 0.6, 0.35) for q in Q[:3]])  # and the one-case buffer's
+    assert m.last_engine == "casadi VM"
+
+
+@pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+def test_batch_runs_through_a_fresh_cached_library_and_refuses_a_damaged_one(tmp_path, monkeypatch):
+    monkeypatch.setenv("IMPULSEKIT_CACHE", str(tmp_path))
+    monkeypatch.delenv("CC", raising=False)
+    rng = np.random.default_rng(4)
+    vm = ik.load("testbed")
+    Q = rng.uniform(vm.limits[:, 0], vm.limits[:, 1], size=(500, vm.n))
+    want = vm.impulse(Q, (0.6, 0.8), 0.6, "hard", 0.2)  # nothing compiled yet: the virtual machine
+    assert vm.last_engine.startswith("casadi map")
+    ik.load("testbed", compiled=True)  # builds the impulse's library into the cache
+    m = ik.load("testbed")
+    assert not m.compiled
+    got = m.impulse(Q, (0.6, 0.8), 0.6, "hard", 0.2)
+    assert m.last_engine.startswith("compiled C (cached library)")
+    assert np.max(np.abs(got - want)) <= 1e-14 * np.max(np.abs(want))
+    m.inertia(Q)  # a function never compiled: the virtual machine
+    assert m.last_engine.startswith("casadi map")
+    (entry,) = tmp_path.iterdir()
+    lib = entry / "libtestbed_runtime.so"
+    data = lib.read_bytes()
+    lib.unlink()
+    lib.write_bytes(data[: len(data) // 2])  # damaged: refused before it is loaded
+    m2 = ik.load("testbed")
+    assert np.array_equal(m2.impulse(Q, (0.6, 0.8), 0.6, "hard", 0.2), want) and m2.last_engine.startswith("casadi map")
