@@ -111,15 +111,15 @@ class ImpulseQuantities:
         paths accept and reject the same inputs and give the same numbers.
         """
         lo, hi = self._posture_range(check_limits)
-        a = valid.one_posture(q, lo, hi)  # shape, finiteness, MAX_JOINT_VALUE and the limits in one comparison
-        ds = valid.direction_floats(direction, self.task_dim)
-        if a is None or ds is None:
+        qs = valid.one_posture(q, lo, hi)  # shape, finiteness, MAX_JOINT_VALUE and the limits at once
+        ds = self._unit_direction(direction)
+        if qs is None or ds is None:
             return None  # the general path assembles the batch, or raises the shape, bound or limit error
         try:
             v, e, inv_mc = valid.contact_speed(speed), valid.restitution(e), workpiece_inverse_mass(workpiece_mass)
         except InputError:
             return None
-        out = self._backend.impulse_point(a.tolist(), ds, v, e, inv_mc)
+        out = self._backend.impulse_point(qs, ds, v, e, inv_mc)
         if out is None:
             return None
         imp, mob = out
@@ -128,6 +128,22 @@ class ImpulseQuantities:
                 return math.inf if v > 0 else 0.0
             return (1 + e) * v / inv_mc
         return imp
+
+    def _unit_direction(self, direction) -> list[float] | None:
+        """:func:`impulsekit.inputs.direction_floats`, remembered for a direction given as a tuple (a stroke's fixed n)."""
+        if type(direction) is not tuple:
+            return valid.direction_floats(direction, self.task_dim)
+        memo = self.__dict__.setdefault("_unit_directions", {})
+        try:
+            return memo[direction]
+        except KeyError:
+            pass
+        except TypeError:  # an element that is not hashable
+            return valid.direction_floats(direction, self.task_dim)
+        ds = valid.direction_floats(direction, self.task_dim)
+        if len(memo) < 256:
+            memo[direction] = ds
+        return ds
 
     @posture_doc
     def impulse_report(

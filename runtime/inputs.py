@@ -10,15 +10,16 @@ One validator per quantity, used by every module that takes it: :func:`joint_val
 posture, joint velocities or loads), :func:`every_joint` (a closed chain's every joint),
 :func:`vectors` (task-space vectors, velocities), :func:`direction` (the contact normal),
 :func:`contact_speed`, :func:`restitution` and :func:`workpiece_inverse_mass`. The one-posture
-path of :meth:`impulsekit.model.Model.impulse` checks a posture in one vectorised comparison
-(:func:`posture_range`, :func:`one_posture`: shape, finiteness, the bound and the joint limits at
-once) and the direction in plain floats (:func:`direction_floats`, bit for bit :func:`direction`),
+path of :meth:`impulsekit.model.Model.impulse` checks a posture once, element-wise against one
+range per column (:func:`posture_range`, :func:`one_posture`: shape, finiteness, the bound and
+the joint limits at once) and the direction in plain floats (:func:`direction_floats`, bit for bit :func:`direction`),
 answering None wherever the validator would raise (the general path then raises its error).
 """
 
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -216,22 +217,24 @@ def every_joint(joints, joint_names) -> tuple[np.ndarray, bool]:
     return a, batch
 
 
+_PLAIN_TYPES = frozenset({float, int, np.float64})
+"""Element types of a list or tuple that :func:`_plain` reads as floats (exactly what ``float(v)`` gives)."""
+
+
 def _plain(x, size: int) -> list[float] | None:
     """``x`` as ``size`` Python floats when it is plainly one vector (list, tuple, 1-D float array), else None."""
     t = type(x)
     if t is np.ndarray:
         return x.tolist() if x.ndim == 1 and x.shape[0] == size and x.dtype == np.float64 else None
     if t is list or t is tuple:
-        if len(x) != size:
+        # floats and ints only: a complex scalar (numpy's among them), a bool or a string is the general path's to refuse or read
+        if len(x) != size or not set(map(type, x)) <= _PLAIN_TYPES:
             return None
-        # a complex scalar (numpy's among them) or a string is the general path's to refuse or read
-        if not all(isinstance(v, (float, int)) and not isinstance(v, bool) for v in x):
-            return None
-        return [float(v) for v in x]
+        return list(map(float, x))
     return None
 
 
-def posture_range(n: int, table, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+def posture_range(n: int, table, tolerance: float) -> tuple[list[float], list[float]]:
     """The values one posture may take, column by column: what :func:`joint_values` and the limit check accept.
 
     Every column is within ``MAX_JOINT_VALUE``; a column of ``table`` (the binding joint
@@ -249,51 +252,41 @@ def posture_range(n: int, table, tolerance: float) -> tuple[np.ndarray, np.ndarr
 
     Returns
     -------
-    lo, hi : ndarray, shape (n,)
+    lo, hi : list of float
         The inclusive range of each column.
     """
-    lo, hi = np.full(n, -MAX_JOINT_VALUE), np.full(n, MAX_JOINT_VALUE)
+    lo, hi = [-MAX_JOINT_VALUE] * n, [MAX_JOINT_VALUE] * n
     for col, _, a, b, _ in table:
         lo[col] = max(lo[col], a - tolerance)
         hi[col] = min(hi[col], b + tolerance)
     return lo, hi
 
 
-def one_posture(q, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
-    """One posture as a float array when it is plainly one vector and every value is in range, else None.
+def one_posture(q, lo: list[float], hi: list[float]) -> list[float] | None:
+    """One posture as Python floats when it is plainly one vector and every value is in range, else None.
 
-    The whole check in one vectorised comparison: a NaN fails it, an infinite value or one
-    beyond ``MAX_JOINT_VALUE`` or a joint limit is outside ``[lo, hi]``
-    (:func:`posture_range`). None leaves the posture to the general path, which raises the
-    error or (a batch, another type) evaluates it.
+    The whole check at once, column against range in two element-wise comparisons (``map``
+    over the floats, cheaper than numpy's call overhead for one posture): a NaN fails them,
+    an infinite value or one beyond ``MAX_JOINT_VALUE`` or a joint limit is outside
+    ``[lo, hi]`` (:func:`posture_range`). None leaves the posture to the general path, which
+    raises the error or (a batch, another type) evaluates it.
 
     Parameters
     ----------
     q : object
         The caller's posture.
-    lo, hi : ndarray, shape (n,)
+    lo, hi : list of float
         :func:`posture_range`.
 
     Returns
     -------
-    ndarray, shape (n,) or None
+    list of float or None
         The values, as :func:`joint_values` would give them (its first row).
     """
-    t = type(q)
-    if t is np.ndarray:
-        a = q
-    elif t is list or t is tuple:
-        try:
-            a = np.array(q)
-        except (TypeError, ValueError, OverflowError):
-            return None
-        if a.dtype.kind in "iu":  # ints are exact as floats, as np.asarray(q, dtype=float) makes them
-            a = a.astype(float)
-    else:
+    qs = _plain(q, len(lo))
+    if qs is None or not (all(map(operator.le, lo, qs)) and all(map(operator.le, qs, hi))):
         return None
-    if a.dtype != np.float64 or a.shape != lo.shape or not ((lo <= a) & (a <= hi)).all():
-        return None
-    return a
+    return qs
 
 
 # ----------------------------------------------------------------------------- task-space vectors

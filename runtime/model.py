@@ -264,7 +264,7 @@ class Model(DynamicsQuantities, ImpulseQuantities):
             cache[every_joint] = binding_limits(self, every_joint)
         return cache[every_joint]
 
-    def _posture_range(self, check_limits: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _posture_range(self, check_limits: bool) -> tuple[list[float], list[float]]:
         """(lo, hi) of one posture's every column (:func:`impulsekit.inputs.posture_range`), with or without the limits."""
         cache = self.__dict__.setdefault("_posture_ranges", {})
         if check_limits not in cache:

@@ -64,9 +64,11 @@ def test_one_posture_fast_impulse_is_the_general_path_bit_for_bit(name, derive_s
         d = rng.standard_normal(m_dim) * 10.0 ** rng.uniform(-3, 3)
         speed, mass, e = float(rng.uniform(0, 2)), [0.35, "hard", "wall", float(rng.uniform(0.1, 5))][k % 4], float(rng.uniform(0, 1))
         given = [q, q.tolist(), tuple(q.tolist())][k % 3]
-        fast = m.impulse(given, d.tolist(), speed, mass, e)
+        dd = [d.tolist(), tuple(d.tolist())][k % 2]
+        fast = m.impulse(given, dd, speed, mass, e)
         general = m.impulse_report(q, d, speed, mass, e, vector=False).impulse
         assert type(fast) is float and fast == general, (k, fast, general)
+        assert m.impulse(given, dd, speed, mass, e) == general  # a tuple's unit vector, remembered
     # singular along n (the arm stretched out, pushed along itself): the flag's figures, as the general path's
     zero = np.clip(np.zeros(m.n), lo, hi)
     for mass in ("wall", 0.35):

@@ -102,12 +102,12 @@ def test_one_posture_accepts_exactly_what_the_validators_accept():
     """one_posture: None where joint_values or the limit check raises, joint_values' row where both accept."""
     table = [(1, "arm/elbow", 0.0, 2.0, "rad")]  # one binding limit, on column 1
     lo, hi = inputs.posture_range(3, table, LIMIT_TOLERANCE)
-    good = [[0.1, 0.2, 0.3], (1, 2, 3), np.array([0.5, 0.5, 0.5]), [1e6, 0.0, -1e6], [0.0, 2.0 + LIMIT_TOLERANCE, 0.0], [0.0, -LIMIT_TOLERANCE, 0.0]]
+    good = [[0.1, 0.2, 0.3], (1, 2, 3), np.array([0.5, 0.5, 0.5]), list(np.array([0.1, 0.2, 0.3])), [1e6, 0.0, -1e6], [0.0, 2.0 + LIMIT_TOLERANCE, 0.0], [0.0, -LIMIT_TOLERANCE, 0.0]]
     bad = [[0.1, 0.2], [0.1, math.nan, 0.0], [0.0, math.inf, 0.0], [1.1e6, 0.0, 0.0], ["x", 0, 0], [1e308, 1e308, 0.0]]
     outside = [[0.0, 2.0 + 2 * LIMIT_TOLERANCE, 0.0], [0.0, -0.1, 0.0]]
     for q in good:
         a = inputs.one_posture(q, lo, hi)
-        assert a is not None and np.array_equal(a, inputs.joint_values(q, 3, NAMES)[0]) and a.dtype == np.float64
+        assert a == inputs.joint_values(q, 3, NAMES)[0].tolist() and all(type(v) is float for v in a)
         limits.check("arm", table, a)  # and the limit check passes it
     for q in bad:
         assert inputs.one_posture(q, lo, hi) is None
