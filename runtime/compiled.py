@@ -203,6 +203,31 @@ def model_artifact(model) -> ModelArtifact:
     return load_artifact(resolve(model))
 
 
+def function_artifact(model, name: str, function=None) -> ModelArtifact:
+    """The artifact of one function of a loaded model: what its own library is built from.
+
+    The manifest's facts (joints, limits, units) with that function alone, so the library's C,
+    and so its cache key, depends on that function only.
+
+    Parameters
+    ----------
+    model : Model
+        A loaded :class:`impulsekit.model.Model` (its ``manifest``, ``path`` and ``function``).
+    name : str
+        The function's name.
+    function : casadi.Function, optional
+        The function itself, when the model has not loaded it yet (default ``model.function(name)``).
+
+    Returns
+    -------
+    impulsekit.core.artifact.ModelArtifact
+        The artifact holding that function.
+    """
+    mf = model.manifest
+    f = function if function is not None else model.function(name)
+    return ModelArtifact.from_manifest({**mf, "functions": {name: mf["functions"][name]}}, {name: f}, source=str(model.path))
+
+
 def export_c(model, out_dir: str | os.PathLike, prefix: str | None = None, functions=None) -> Path:
     """Export a model as a self-contained C package.
 
@@ -460,7 +485,7 @@ def cached_library(model, name: str, cache: str | os.PathLike | None = None, thr
 
     Parameters
     ----------
-    model : Model or ModelArtifact
+    model : Model
         The loaded model.
     name : str
         The function's name.
@@ -483,7 +508,7 @@ def cached_library(model, name: str, cache: str | os.PathLike | None = None, thr
         cc = find_compiler()
         if cc is None:
             return None
-        _, prefix, _, key, _, _, final, lib, functions = _entry(model, cc, cache, [name])
+        _, prefix, _, key, _, _, final, lib, functions = _entry(function_artifact(model, name), cc, cache, [name])
         sha = verified_sha256(final, lib, key)
         if sha is None:
             return None
@@ -741,14 +766,16 @@ class CompiledModel:
 
     Parameters
     ----------
-    model : Model, ModelArtifact, str or os.PathLike
-        The model (see :func:`build_library`).
+    model : Model
+        The loaded model (its ``name``, ``manifest``, ``path`` and ``function``).
     cc : list of str
         The compiler command.
     cache : str or os.PathLike, optional
         The cache folder (default :func:`cache_dir`).
     threads : int, optional
         Threads for batches (default :func:`default_threads`).
+    functions : dict of str to casadi.Function, optional
+        Functions already loaded and checked, by name, for a model still loading the rest.
 
     Raises
     ------
@@ -756,9 +783,11 @@ class CompiledModel:
         The compiler fails on an eager function.
     """
 
-    def __init__(self, model, cc: list[str], cache: str | os.PathLike | None = None, threads: int | None = None):
-        self._art = model_artifact(model)
-        self.name = self._art.name
+    def __init__(self, model, cc: list[str], cache: str | os.PathLike | None = None, threads: int | None = None, functions=None):
+        self._model = model
+        self._given = dict(functions or {})
+        self.name = model.name
+        self._names = list(model.manifest["functions"])
         self._cc = cc
         self._cache = cache
         self._threads = threads or default_threads()
@@ -766,11 +795,11 @@ class CompiledModel:
         self._locks: dict[str, threading.Lock] = {}
         self._locks_lock = threading.Lock()
         for fname in EAGER:
-            if fname in self._art.functions:
+            if fname in self._names:
                 self.library(fname)
 
     def __repr__(self) -> str:
-        return f"<compiled {self.name}: {len(self._libraries)} of {len(self._art.functions)} functions built, {self.threads} threads>"
+        return f"<compiled {self.name}: {len(self._libraries)} of {len(self._names)} functions built, {self.threads} threads>"
 
     @property
     def threads(self) -> int:
@@ -818,7 +847,8 @@ class CompiledModel:
         return lib
 
     def _load(self, name: str) -> CompiledLibrary:
-        build = build_library(self._art, cache=self._cache, cc=self._cc, functions=[name])
+        art = function_artifact(self._model, name, self._given.get(name))
+        build = build_library(art, cache=self._cache, cc=self._cc, functions=[name])
         try:
             return CompiledLibrary(build, threads=self._threads)
         except (OSError, CompiledEvaluationError) as exc:
@@ -826,7 +856,7 @@ class CompiledModel:
                 raise CompiledEvaluationError(f"{build.library}: freshly built but not loadable ({exc})") from None
             log.info("cached %s is not usable (%s); rebuilding", build.library, exc)
             shutil.rmtree(build.library.parent, ignore_errors=True)
-            return CompiledLibrary(build_library(self._art, cache=self._cache, cc=self._cc, functions=[name]), threads=self._threads)
+            return CompiledLibrary(build_library(art, cache=self._cache, cc=self._cc, functions=[name]), threads=self._threads)
 
     def point(self, name: str) -> PointCall:
         """The one-case caller of function ``name`` (its library built on first use).
@@ -878,17 +908,20 @@ class CompiledModel:
         return self.library(name).evaluate(name, inputs, rows)
 
 
-def compile_model(model, cache: str | os.PathLike | None = None, threads: int | None = None) -> CompiledModel | None:
+def compile_model(model, cache: str | os.PathLike | None = None, threads: int | None = None, functions=None) -> CompiledModel | None:
     """The compiled functions of a model, building the eager ones' libraries if needed.
 
     Parameters
     ----------
-    model : Model, str or os.PathLike
-        A loaded :class:`impulsekit.model.Model`, a model name or a ``generated/<model>/`` folder.
+    model : Model
+        A loaded :class:`impulsekit.model.Model` (or one loading: see ``functions``).
     cache : str or os.PathLike, optional
         The cache folder (default :func:`cache_dir`).
     threads : int, optional
         Threads for batches (default :func:`default_threads`).
+    functions : dict of str to casadi.Function, optional
+        The eager functions already loaded and checked, for a model still loading the others
+        (:class:`impulsekit.model.Model` builds while it reads them).
 
     Returns
     -------
@@ -908,4 +941,4 @@ def compile_model(model, cache: str | os.PathLike | None = None, threads: int | 
         log.warning("%s: %s; evaluating in casadi's virtual machine instead of compiled C", model.name, what)
         return None
     c_identifier(model.name, "model")  # a model name no cache folder can carry is refused before anything is built
-    return CompiledModel(model, cc, cache=cache, threads=threads)
+    return CompiledModel(model, cc, cache=cache, threads=threads, functions=functions)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 from pathlib import Path
 
 import casadi as ca
@@ -154,7 +155,11 @@ class Model(DynamicsQuantities, ImpulseQuantities):
         tools = tool_versions()
         if mf["tools"].get("casadi") != tools["casadi"]:
             log.warning("%s was generated with casadi %s, running %s", self.path, mf["tools"].get("casadi"), tools["casadi"])
-        self._functions: dict[str, ca.Function] = load_functions(self.path, mf)
+        self._compiled = None  # the compiled library (impulsekit.compiled.CompiledModel), when there is one
+        if compiled:
+            self._functions = self._load_compiling(mf)
+        else:
+            self._functions: dict[str, ca.Function] = load_functions(self.path, mf)
         # load_functions has checked each function's name, arguments and shapes against the manifest
         self._chain = self._assembler = None
         if self.closed:
@@ -165,17 +170,42 @@ class Model(DynamicsQuantities, ImpulseQuantities):
             self._chain = ClosedChain(self.name, self._functions["closure"], closure, self.all_joint_types, self.joint_limits, mimic)
             self._assembler = self._chain.assembler
         self.last_assembly = None
-        self._compiled = None  # the compiled library (impulsekit.compiled.CompiledModel), when there is one
-        if compiled:
-            from impulsekit.compiled import compile_model
-
-            self._compiled = compile_model(self)
         if self._compiled is None:
             from impulsekit.compiled import default_threads
 
             self._backend = CasadiBackend(self._functions, threads=default_threads(), kernels=self._cached_kernel)
         else:
             self._backend = CompiledBackend(self._compiled, self._functions)
+
+    def _load_compiling(self, mf: dict) -> dict[str, ca.Function]:
+        """Every function, the eager ones' libraries built meanwhile: their compilers run while the rest are read.
+
+        The eager functions (:data:`impulsekit.compiled.EAGER`) are read and checked first, then
+        built on a thread (the compiler processes run beside this one) while the others are
+        read; a failure of either is raised after both have ended.
+        """
+        from impulsekit.compiled import EAGER, compile_model
+
+        eager = {k: mf["functions"][k] for k in EAGER if k in mf["functions"]}
+        first = load_functions(self.path, {**mf, "functions": eager})
+        box: dict = {}
+
+        def build() -> None:
+            try:
+                box["engine"] = compile_model(self, functions=first)
+            except BaseException as exc:  # handed to the loading thread, raised there
+                box["error"] = exc
+
+        worker = threading.Thread(target=build, name=f"impulsekit-compile-{self.name}", daemon=True)
+        worker.start()
+        try:
+            functions = load_functions(self.path, mf)  # the eager ones come from load_functions' cache: read once
+        finally:
+            worker.join()
+        if "error" in box:
+            raise box["error"]
+        self._compiled = box.get("engine")
+        return functions
 
     def _cached_kernel(self, name: str):
         """Function ``name``'s compiled library when the cache holds it fresh (:func:`impulsekit.compiled.cached_library`), else None."""
