@@ -66,10 +66,12 @@ from impulsekit.core.errors import CompiledEvaluationError, CompileError, Export
 
 log = logging.getLogger(__name__)
 
-OPT_LEVEL = "-O1"
-"""The optimisation level of the runtime library, chosen by measurement (``bench/bench_compiled_load.py``):
--O1 compiles in about 0.6x the time of -O3 and its code is as fast (the generated functions are
-straight-line code: the loop and vector optimisations of -O2 and -O3 find nothing to do)."""
+OPT_LEVEL = "-O2"
+"""The optimisation level of the runtime library, chosen by measurement (``bench/bench_python.py``,
+``bench/reports/python.md``): on the impulse at 20 joints -O2's code was the fastest of the three
+(-O1's about 15 % slower, -O3's alike) and it compiles in about 0.9x the CPU time of -O3
+(-O1: 0.7x). The compile runs beside the model's load (:class:`impulsekit.model.Model`), so the
+code's speed decides."""
 CFLAGS = (OPT_LEVEL, "-std=c99", "-fPIC", "-pthread")
 """Flags of each unit's compile. ``-std=c99`` (not gnu99) also turns FMA contraction off."""
 LDFLAGS = ("-shared", "-pthread", "-Wl,-Bsymbolic")
