@@ -68,10 +68,11 @@ log = logging.getLogger(__name__)
 
 OPT_LEVEL = "-O2"
 """The optimisation level of the runtime library, chosen by measurement (``bench/bench_python.py``,
-``bench/reports/python.md``): on the impulse at 20 joints -O2's code was the fastest of the three
-(-O1's about 15 % slower, -O3's alike) and it compiles in about 0.9x the CPU time of -O3
-(-O1: 0.7x). The compile runs beside the model's load (:class:`impulsekit.model.Model`), so the
-code's speed decides."""
+``bench/reports/python.md``, two runs on a shared machine at load 12-15): on the Panda-like
+impulse -O2's median time per case was 0.86x -O3's and 0.75x -O1's in both runs; at 20 joints
+the runs disagreed (-O2 2 % ahead of -O3, then -O3 34 % ahead). The compiler's CPU time grows
+-O1 < -O2 < -O3 (0.5-0.7x and 0.75-0.9x of -O3's). The compile runs beside the model's load
+(:class:`impulsekit.model.Model`), so the code's speed decides."""
 CFLAGS = (OPT_LEVEL, "-std=c99", "-fPIC", "-pthread")
 """Flags of each unit's compile. ``-std=c99`` (not gnu99) also turns FMA contraction off."""
 LDFLAGS = ("-shared", "-pthread", "-Wl,-Bsymbolic")
