@@ -1,10 +1,13 @@
 """A loaded model: the generated casadi functions behind a numpy API (no sympy here).
 
-Every method takes one posture ``q`` of shape ``(n,)`` or a batch of shape ``(N, n)``. A
-batch is evaluated in bulk by casadi's ``map`` (fixed-size chunks, mapped functions cached),
-never by a Python loop over postures. With ``load(..., compiled=True)`` the same functions
-run as compiled C instead (:mod:`impulsekit.compiled`): one posture through casadi's zero-copy
-buffers, a batch in a C loop over threads; the numpy API and the numbers stay the same.
+Every method takes one posture ``q`` of shape ``(n,)`` or a batch of shape ``(N, n)``. One
+posture goes through the function's zero-copy buffer; a batch is evaluated in bulk by casadi's
+``map`` over threads (fixed-size chunks, mapped functions cached), or by the function's
+compiled library when a ``compiled=True`` load left it fresh in the cache, never by a Python
+loop over postures (:attr:`Model.last_engine` says which). With ``load(..., compiled=True)``
+the same functions run as compiled C (:mod:`impulsekit.compiled`): one posture through
+casadi's zero-copy buffers, a batch in a C loop over threads; the numpy API and the numbers
+stay the same (to rounding).
 
 The parts live beside this module: the input checks in :mod:`impulsekit.inputs`, a closed
 chain's assembly in :mod:`impulsekit.assembly`, the two evaluation backends in
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 from pathlib import Path
 
 import casadi as ca
@@ -50,7 +54,7 @@ from impulsekit.inputs import (  # noqa: F401  (MATERIALS, DEFAULT_WORKPIECE, wo
     workpiece,
     workpiece_inverse_mass,
 )
-from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check, within  # noqa: F401  (LIMIT_TOLERANCE: re-exported)
+from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check, within  # noqa: F401  (LIMIT_TOLERANCE, within: re-exported)
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +66,8 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     name_or_path : str or os.PathLike
         A bundled model name (``"human_arm"``, ``"testbed"``) or a ``generated/<model>/`` path.
     compiled : bool, default False
-        Evaluate through the model's exported C, compiled once and cached (see
+        Evaluate through the model's exported C, compiled once and cached, one library per
+        function: the impulse's at the load, any other function's at its first call (see
         :mod:`impulsekit.compiled`; the cache is ``$IMPULSEKIT_CACHE``, else
         ``$XDG_CACHE_HOME/impulsekit``, else ``~/.cache/impulsekit``). A failing compiler
         raises :class:`impulsekit.compiled.CompileError` with its stderr; without a compiler the
@@ -150,7 +155,11 @@ class Model(DynamicsQuantities, ImpulseQuantities):
         tools = tool_versions()
         if mf["tools"].get("casadi") != tools["casadi"]:
             log.warning("%s was generated with casadi %s, running %s", self.path, mf["tools"].get("casadi"), tools["casadi"])
-        self._functions: dict[str, ca.Function] = load_functions(self.path, mf)
+        self._compiled = None  # the compiled library (impulsekit.compiled.CompiledModel), when there is one
+        if compiled:
+            self._functions = self._load_compiling(mf)
+        else:
+            self._functions: dict[str, ca.Function] = load_functions(self.path, mf)
         # load_functions has checked each function's name, arguments and shapes against the manifest
         self._chain = self._assembler = None
         if self.closed:
@@ -161,12 +170,48 @@ class Model(DynamicsQuantities, ImpulseQuantities):
             self._chain = ClosedChain(self.name, self._functions["closure"], closure, self.all_joint_types, self.joint_limits, mimic)
             self._assembler = self._chain.assembler
         self.last_assembly = None
-        self._compiled = None  # the compiled library (impulsekit.compiled.CompiledModel), when there is one
-        if compiled:
-            from impulsekit.compiled import compile_model
+        if self._compiled is None:
+            from impulsekit.compiled import default_threads
 
-            self._compiled = compile_model(self)
-        self._backend = CasadiBackend(self._functions) if self._compiled is None else CompiledBackend(self._compiled, self._functions)
+            self._backend = CasadiBackend(self._functions, threads=default_threads(), kernels=self._cached_kernel)
+        else:
+            self._backend = CompiledBackend(self._compiled, self._functions)
+
+    def _load_compiling(self, mf: dict) -> dict[str, ca.Function]:
+        """Every function, the eager ones' libraries built meanwhile: their compilers run while the rest are read.
+
+        The eager functions (:data:`impulsekit.compiled.EAGER`) are read and checked first, then
+        built on a thread (the compiler processes run beside this one) while the others are
+        read; a failure of either is raised after both have ended.
+        """
+        from impulsekit.compiled import EAGER, compile_model
+
+        eager = {k: mf["functions"][k] for k in EAGER if k in mf["functions"]}
+        first = load_functions(self.path, {**mf, "functions": eager})
+        box: dict = {}
+
+        def build() -> None:
+            try:
+                box["engine"] = compile_model(self, functions=first)
+            except BaseException as exc:  # handed to the loading thread, raised there
+                box["error"] = exc
+
+        worker = threading.Thread(target=build, name=f"impulsekit-compile-{self.name}", daemon=True)
+        worker.start()
+        try:
+            functions = load_functions(self.path, mf)  # the eager ones come from load_functions' cache: read once
+        finally:
+            worker.join()
+        if "error" in box:
+            raise box["error"]
+        self._compiled = box.get("engine")
+        return functions
+
+    def _cached_kernel(self, name: str):
+        """Function ``name``'s compiled library when the cache holds it fresh (:func:`impulsekit.compiled.cached_library`), else None."""
+        from impulsekit.compiled import cached_library
+
+        return cached_library(self, name)
 
     def __repr__(self) -> str:
         backend = ", compiled C" if self.compiled else ""
@@ -177,6 +222,17 @@ class Model(DynamicsQuantities, ImpulseQuantities):
     def compiled(self) -> bool:
         """True when evaluation runs through compiled C (``load(..., compiled=True)`` with a compiler)."""
         return self._backend.compiled
+
+    @property
+    def last_engine(self) -> str:
+        """What evaluated this model's last call, the provenance of its numbers (:attr:`impulsekit.backends.Backend.last_engine`).
+
+        A batch of a model loaded without ``compiled=True`` runs through the function's
+        compiled library when a ``compiled=True`` load (in any process) left it fresh in the
+        cache (``"compiled C (cached library), T threads"``), else casadi's map over threads
+        (``"casadi map, T threads"``).
+        """
+        return self._backend.last_engine
 
     # ------------------------------------------------------------------ plumbing
     @property
@@ -237,6 +293,13 @@ class Model(DynamicsQuantities, ImpulseQuantities):
         if every_joint not in cache:
             cache[every_joint] = binding_limits(self, every_joint)
         return cache[every_joint]
+
+    def _posture_range(self, check_limits: bool) -> tuple[list[float], list[float]]:
+        """(lo, hi) of one posture's every column (:func:`impulsekit.inputs.posture_range`), with or without the limits."""
+        cache = self.__dict__.setdefault("_posture_ranges", {})
+        if check_limits not in cache:
+            cache[check_limits] = valid.posture_range(self.n, self._limit_table(False) if check_limits else [], LIMIT_TOLERANCE)
+        return cache[check_limits]
 
     def check_limits(self, q, *, every_joint: bool = False, batch: bool | None = None, name: str = "q") -> None:
         """Raise :class:`JointLimitError` when a posture ``q`` puts a joint outside its limits.
