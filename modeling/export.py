@@ -156,6 +156,8 @@ def _manifest(spec: ArmSpec, entries: dict, closure: ClosureInfo | None) -> dict
         "task_dim": spec.task_dim,
         "functions": entries,
         **({"omitted_functions": omitted} if omitted else {}),  # key absent: nothing left out
+        **({"parameters": [{"name": p.name, "value": p.value, "lower": p.lower, "upper": p.upper, "unit": p.unit}
+                           for p in spec.parameters if p.base]} if spec.parameters else {}),  # the input p of every function
     }  # fmt: skip
 
 

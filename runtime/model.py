@@ -51,10 +51,11 @@ from impulsekit.inputs import (  # noqa: F401  (MATERIALS, DEFAULT_WORKPIECE, wo
     workpiece_inverse_mass,
 )
 from impulsekit.limits import LIMIT_TOLERANCE, binding_limits, check, within  # noqa: F401  (LIMIT_TOLERANCE: re-exported)
+from impulsekit.parameters import ParameterTable, bind_functions
 
 log = logging.getLogger(__name__)
 
-def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
+def load(name_or_path: str | os.PathLike, compiled: bool = False, params: dict[str, float] | None = None) -> Model:
     """Load a generated model, verifying its manifest against its files.
 
     Parameters
@@ -68,6 +69,10 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
         raises :class:`impulsekit.compiled.CompileError` with its stderr; without a compiler the
         model stays on casadi's virtual machine and a warning is logged (``Model.compiled``
         tells which).
+    params : dict of str to float, optional
+        A parametric model (a spec with ``[parameters]``): values by parameter name, each within
+        its bounds; the others keep their defaults (default: every default). See
+        :mod:`impulsekit.parameters`.
 
     Returns
     -------
@@ -91,13 +96,13 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False) -> Model:
     path = resolve(name_or_path)
     before = _identity(path)
     try:
-        return Model(path, compiled=compiled)
+        return Model(path, compiled=compiled, params=params)
     except ArtifactError:
         # a derive swapped a new model into the folder while it was read (its manifest from one,
         # a function from the other): read the folder now in place, once
         if _identity(path) == before:
             raise
-        return Model(path, compiled=compiled)
+        return Model(path, compiled=compiled, params=params)
 
 
 def _identity(path: Path) -> tuple[int, int] | None:
@@ -122,9 +127,11 @@ class Model(DynamicsQuantities, ImpulseQuantities):
         The model folder (``manifest.json`` and its ``.casadi`` files).
     compiled : bool, default False
         Evaluate through compiled C (see :func:`load`).
+    params : dict of str to float, optional
+        A parametric model's parameter values (see :func:`load`).
     """
 
-    def __init__(self, path: Path, compiled: bool = False):
+    def __init__(self, path: Path, compiled: bool = False, params: dict[str, float] | None = None):
         self.path = Path(path)
         self.manifest = read_manifest(self.path)
         mf = self.manifest
@@ -152,6 +159,14 @@ class Model(DynamicsQuantities, ImpulseQuantities):
             log.warning("%s was generated with casadi %s, running %s", self.path, mf["tools"].get("casadi"), tools["casadi"])
         self._functions: dict[str, ca.Function] = load_functions(self.path, mf)
         # load_functions has checked each function's name, arguments and shapes against the manifest
+        self.parameters = ParameterTable.from_manifest(mf)
+        self.params = self.parameters.values(params, self.name)  # the defaults unless params says otherwise
+        self._parametric = self._functions
+        if len(self.parameters):  # every function at these values, so the rest of the API is unchanged
+            self._functions = bind_functions(self._functions, self.params)
+            if compiled:
+                log.warning("%s: the compiled C takes p at run time, which this loader does not pass yet: evaluating on casadi", self.name)
+                compiled = False
         self._chain = self._assembler = None
         if self.closed:
             from impulsekit.assembly import ClosedChain
@@ -204,6 +219,22 @@ class Model(DynamicsQuantities, ImpulseQuantities):
             if name in omitted:  # derive left it out (e.g. inertia_power above 30 joints): say how to get it
                 raise FunctionNotDerivedError(f"{self.path}: {name}: {omitted[name]}") from None
             raise ArtifactError(f"{self.path}: no function {name!r}; has {', '.join(self.function_names)}") from None
+
+    def parametric_function(self, name: str) -> ca.Function:
+        """The generated function ``name`` as derived: with the input ``p`` of a parametric model.
+
+        Parameters
+        ----------
+        name : str
+            A generated function's name.
+
+        Returns
+        -------
+        casadi.Function
+            The function with ``p`` among its inputs (for a model without parameters, :meth:`function`).
+        """
+        self.function(name)  # the same errors for a name that is not there
+        return self._parametric[name]
 
     def _q(self, q, name: str = "q", joints=None, guess=None, check_limits: bool = True) -> tuple[np.ndarray, bool]:
         """The posture the generated functions take: q itself, or a closed chain's assembled joints.

@@ -42,6 +42,8 @@ from impulsekit.modeling.spec.checks import (
     is_number,
 )
 from impulsekit.modeling.spec.mimic import parse_mimic, resolve_mimics
+from impulsekit.modeling.spec.parameters import as_number, halved
+from impulsekit.modeling.spec.parameters import bind as bind_parameters
 from impulsekit.modeling.spec.tree import check_tree, frame_links, parse_base_link, parse_tips, resolve_split
 from impulsekit.modeling.spec.types import (
     INERTIA_POWER_MAX_JOINTS,
@@ -78,7 +80,7 @@ def _vec(col: Collector, fld: str, x: Any, n: int = 3, default: Any = None, boun
         return None
     if bound is not None and not check_bounded(col, fld, x, *_BOUNDS[bound]):
         return None
-    return tuple(float(v) for v in x)
+    return tuple(as_number(v) for v in x)
 
 
 _BOUNDS = {"length": (MAX_LENGTH, "coordinates in m", "MAX_LENGTH"), "gravity": (MAX_GRAVITY, "components in m/s^2", "MAX_GRAVITY")}
@@ -99,11 +101,11 @@ def _inertia(col: Collector, fld: str, x: Any, planar: bool = False) -> Mat3 | N
         if not planar:
             col.add(fld, "[ixx, iyy, izz] (a single [izz] is for planar models only)", x)
             return None
-        izz = float(x[0])
+        izz = as_number(x[0])
         if not math.isfinite(izz) or izz <= 0:
             col.add(fld, "a positive finite izz", x)
             return None
-        return ((izz / 2, 0.0, 0.0), (0.0, izz / 2, 0.0), (0.0, 0.0, izz))
+        return ((halved(izz), 0.0, 0.0), (0.0, halved(izz), 0.0), (0.0, 0.0, izz))
     if isinstance(x, (list, tuple)) and len(x) == 3 and all(isinstance(r, (list, tuple)) for r in x):
         rows = [_vec(col, f"{fld}[{i}]", r) for i, r in enumerate(x)]
         if any(r is None for r in rows):
@@ -117,7 +119,7 @@ def _inertia(col: Collector, fld: str, x: Any, planar: bool = False) -> Mat3 | N
         if not all(math.isfinite(v) for v in x):
             col.add(fld, "finite numbers", x)
             return None
-        v = [float(a) for a in x] + [0.0] * (6 - len(x))
+        v = [as_number(a) for a in x] + [0.0] * (6 - len(x))
         ixx, iyy, izz, ixy, ixz, iyz = v
         return ((ixx, ixy, ixz), (ixy, iyy, iyz), (ixz, iyz, izz))
     col.add(fld, "[ixx, iyy, izz], [ixx, iyy, izz, ixy, ixz, iyz] or a 3x3 list", x)
@@ -126,7 +128,7 @@ def _inertia(col: Collector, fld: str, x: Any, planar: bool = False) -> Mat3 | N
 
 # ----------------------------------------------------------------------------- tables
 
-_TOP_KEYS = {"name", "planar", "gravity", "independent", "inertia_power", "chain", "closure", "contact", "description"}
+_TOP_KEYS = {"name", "planar", "gravity", "independent", "inertia_power", "chain", "closure", "contact", "description", "parameters"}
 _CHAIN_KEYS = {"name", "urdf", "base", "link", "tip", "tips", "limits", "lock"}
 _LINK_KEYS = {"name", "joint", "mass", "com", "inertia"}
 _JOINT_KEYS = {"name", "type", "axis", "xyz", "rpy", "limits", "effort", "velocity", "mimic"}
@@ -216,7 +218,7 @@ def _parse_link(col: Collector, fld: str, t: Any, planar: bool) -> Link | None:
         check_inertia(col, f"{fld}.inertia", inertia, float(mass))
     if not ok or joint is None or com is None or inertia is None:
         return None
-    return Link(name, joint, float(mass), com, inertia)  # type: ignore[arg-type]
+    return Link(name, joint, as_number(mass), com, inertia)  # type: ignore[arg-type]
 
 
 def _parse_frame(col: Collector, fld: str, t: Any) -> Frame | None:
@@ -370,6 +372,8 @@ def parse_spec(data: dict, source: str = "<spec>", base_dir: Path | None = None)
     """
     col = Collector(source)
     _unknown_keys(col, "", data, _TOP_KEYS)
+    data = bind_parameters(col, data)  # names and expressions of [parameters] -> numbers that carry them
+    col.raise_if_any()  # one line per bad parameter or expression, not repeated by the fields' checks
     chains_raw = data.get("chain")
     chains: list[Chain] = []
     broken: set[str] = set()  # chains named but not parsed: frames on them are not re-reported
@@ -625,6 +629,7 @@ def _build(
         closures=tuple(closures or ()),
         independent=independent,
         inertia_power=inertia_power,
+        parameters=tuple(data.get("parameters") or ()),
         source=col.source,
         notes=tuple(col.notes),
     )

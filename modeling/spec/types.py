@@ -14,6 +14,8 @@ import re
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from impulsekit.modeling.spec.parameters import Param, Parameter
+
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 PART_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
@@ -218,6 +220,10 @@ class ArmSpec:
         Whether derive builds the ``inertia_power`` function (P*, n x n^2 outputs): True always,
         False never, None (the key absent) only up to :data:`INERTIA_POWER_MAX_JOINTS` moving
         joints (:attr:`derives_inertia_power`). Hashed only when set.
+    parameters : tuple of Parameter, optional
+        The ``[parameters]`` table (:mod:`~impulsekit.modeling.spec.parameters`); the numbers it
+        gives are :class:`~impulsekit.modeling.spec.parameters.Param` values at the defaults.
+        Hashed (with every expression) only when there are some.
     source : str, optional
         The spec file, for messages (not compared, not hashed).
     notes : tuple of str, optional
@@ -234,6 +240,7 @@ class ArmSpec:
     closures: tuple[Closure, ...] = ()
     independent: tuple[str, ...] = ()
     inertia_power: bool | None = None
+    parameters: tuple[Parameter, ...] = ()
     source: str = field(default="", compare=False)
     notes: tuple[str, ...] = field(default=(), compare=False)
 
@@ -309,6 +316,11 @@ class ArmSpec:
         for ch in d["chains"]:  # a chain on the fixed base is written as before trees existed (same hash)
             if not ch["base_chain"]:
                 del ch["base_chain"], ch["base_link"]
+        if not self.parameters:  # none: left out, so specs without them keep their hash
+            del d["parameters"]
+        else:  # numbers stay the defaults' values; where each came from is listed beside them
+            d["expressions"] = expressions(d)
+            d = json.loads(json.dumps(d, allow_nan=True))  # plain floats (a Param prints as its value)
         return d
 
     def canonical_json(self) -> str:
@@ -330,3 +342,30 @@ class ArmSpec:
             64 hexadecimal digits.
         """
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()
+
+
+def expressions(d: Any, path: str = "") -> dict[str, str]:
+    """Every number of :meth:`ArmSpec.to_dict`'s nested content given by parameters: ``{path: expression}``.
+
+    Parameters
+    ----------
+    d : object
+        Nested dicts, lists and numbers.
+    path : str, optional
+        ``d``'s own path (``chains[0].links[1].mass``).
+
+    Returns
+    -------
+    dict of str to str
+        Sorted by path.
+    """
+    out: dict[str, str] = {}
+    if isinstance(d, Param):
+        out[path] = d.text
+    elif isinstance(d, dict):
+        for k, v in d.items():
+            out.update(expressions(v, f"{path}.{k}" if path else k))
+    elif isinstance(d, (list, tuple)):
+        for i, v in enumerate(d):
+            out.update(expressions(v, f"{path}[{i}]"))
+    return dict(sorted(out.items()))

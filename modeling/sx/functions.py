@@ -24,6 +24,8 @@ from impulsekit.modeling.sx.inertia_power import inertia_power_sx, translate_ter
 from impulsekit.modeling.sx.reduction import reduce_to_independent
 from impulsekit.modeling.sx.translate import Translator
 from impulsekit.modeling.symbolic.kic import SymbolicArm
+from impulsekit.modeling.symbolic.parameters import defaults as parameter_defaults
+from impulsekit.modeling.symbolic.parameters import symbols as parameter_symbols
 
 FUNCTION_DOCS = {
     "impulse": "impulse measure F_imp, eq. (19) with the (1+e) of eq. (12), N s; and the arm's inverse effective mass along n",
@@ -85,7 +87,10 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
     na = len(ia)
     posture = "joints" if closed else "q"
     phi = ca.SX.sym(posture, N)
-    full = Translator({arm.q[i]: phi[i] for i in range(N)}, arm.ladder.defs)
+    psyms = parameter_symbols(spec)  # a spec with parameters: every function takes them as the input p
+    pvec = ca.SX.sym("p", len(psyms)) if psyms else None
+    bound = {s: pvec[k] for k, s in enumerate(psyms)}
+    full = Translator({**{arm.q[i]: phi[i] for i in range(N)}, **bound}, arm.ladder.defs)
     progress("reduction to the independent joints" if closed else "translation")
     qd, qdd, tau = ca.SX.sym("qd", na), ca.SX.sym("qdd", na), ca.SX.sym("tau", na)
     red = reduce_to_independent(arm, full, closure, qd) if closed else None
@@ -96,7 +101,10 @@ def _quantities(arm: SymbolicArm, closure: ClosureInfo | None, progress: Callabl
     speed, e, inv_mc = ca.SX.sym("speed"), ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
     sym = {"posture": phi, "direction": d, "velocity": v, "object_velocity": vc, "speed": speed, "restitution": e,
            "workpiece_inverse_mass": inv_mc, "qd": qd, "qdd": qdd, "tau": tau, "cutting_force": ca.SX.sym("cutting_force")}  # fmt: skip
-    inputs = {imp["d"][r]: d[r] for r in range(m)}
+    if psyms:
+        sym["p"] = pvec
+    inputs = dict(bound)
+    inputs.update({imp["d"][r]: d[r] for r in range(m)})
     inputs.update({imp["v"][r]: v[r] for r in range(m)})
     inputs.update({imp["vc"][r]: vc[r] for r in range(m)})
     inputs.update({imp["speed"]: speed, imp["restitution"]: e, imp["inv_mc"]: inv_mc})
@@ -217,6 +225,7 @@ def function_table(
     ]
     if not inertia_power:
         table = [row for row in table if row[0] != "inertia_power"]
+    parametric = "p" in s
     if closed:
         table += [
             ("closure", [P], [("residual", full.matrix(arm.closure_residual()), "m | rad"), ("jacobian", full.matrix(arm.closure_jacobian()), "m/rad | 1")]),
@@ -229,8 +238,13 @@ def function_table(
             ("internal_impulse", impact_in,
              [("internal_force", tr.matrix(sp.Matrix(internal["force"]).T), "N s"), ("internal_moment", tr.matrix(sp.Matrix(internal["moment"]).T), "N m s")])
         )  # fmt: skip
+    if parametric:  # the parameters, last input of every function
+        punits = [p.unit or "1" for p in arm.spec.parameters if p.base]
+        table = [(name, ins + [("p", s["p"], punits)], outs, *rest) for name, ins, outs, *rest in table]
     # impulse, impulse_vector, effective_mass: the LDL^T or the articulated-body form, whichever is cheaper
-    return choose_forms(None if closed else arm, None if closed else tr, s, table)
+    # (the articulated-body forms read the spec's numbers in floats: a parametric model keeps LDL^T)
+    serial = not closed and not parametric
+    return choose_forms(arm if serial else None, tr if serial else None, s, table)
 
 
 def build_functions(
@@ -299,7 +313,8 @@ def closure_functions(arm: SymbolicArm) -> tuple[ca.Function, ca.Function]:
         ``closure_jacobian(joints)``: A = dh/dphi.
     """
     phi = ca.SX.sym("joints", arm.n)
-    tr = Translator({arm.q[i]: phi[i] for i in range(arm.n)}, arm.ladder.defs)
+    # parameters at their defaults: the closure is validated (and its reference posture solved) there
+    tr = Translator({**{arm.q[i]: phi[i] for i in range(arm.n)}, **parameter_defaults(arm.spec)}, arm.ladder.defs)
     h = ca.Function("closure_residual", [phi], [tr.matrix(arm.closure_residual())])
     A = ca.Function("closure_jacobian", [phi], [tr.matrix(arm.closure_jacobian())])
     return h, A

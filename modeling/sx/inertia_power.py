@@ -24,7 +24,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from impulsekit.modeling.spec.parameters import Param
 from impulsekit.modeling.sx.translate import Translator
+from impulsekit.modeling.symbolic.kinematics import num
 
 
 @dataclass
@@ -105,7 +107,7 @@ def translate_terms(arm, tr: Translator) -> tuple[list[BodyTerms], JointAxes]:
     for bi, (Gc, _, _) in sorted(arm.body_kics.items()):
         b = arm.bodies[bi]
         path = [a.index for a in b.ancestors]
-        bodies.append(BodyTerms(float(b.mass), path, {k: vec(Gc[k]) for k in path}, tr.matrix(b.inertia_world)))
+        bodies.append(BodyTerms(tr(num(b.mass)) if isinstance(b.mass, Param) else float(b.mass), path, {k: vec(Gc[k]) for k in path}, tr.matrix(b.inertia_world)))
     return bodies, JointAxes(z, rev, ancestry)
 
 

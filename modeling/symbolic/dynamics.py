@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from impulsekit.modeling.spec.parameters import uses_parameters
 from impulsekit.modeling.symbolic.kinematics import ArmKinematics, BodyKin, num
 from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, dot, is_zero, matvec, scale
 
@@ -205,7 +206,9 @@ def _composite_inertia(kin: ArmKinematics, body_kics: dict[int, tuple]) -> list[
         jd = kin.bodies[bd].joint
         if not carried[d]:
             continue
-        M = num(sum(kin.bodies[bi].mass for bi in carried[d]))
+        masses = [kin.bodies[bi].mass for bi in carried[d]]
+        # a mass given by parameters stays symbolic; numbers are summed in floats as always (the same bytes)
+        M = sp.Add(*[num(m) for m in masses]) if uses_parameters(masses) else num(sum(masses))
         levers = [(num(kin.bodies[bi].mass), kin.point_levers[body_kics[bi][2]][bd], kin.bodies[bi].inertia_world) for bi in carried[d]]
         h = L.vec(f"h_{d}", [sp.Add(*[m * r[c] for m, r, _ in levers]) for c in range(3)])
         if jd.type == "revolute":

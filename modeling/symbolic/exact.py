@@ -15,6 +15,7 @@ import mpmath
 import sympy as sp
 
 from impulsekit.modeling.symbolic.ladder import needed_definitions
+from impulsekit.modeling.symbolic.parameters import defaults
 
 DIGITS = 30  # working precision of the polish, significant decimal digits
 
@@ -41,10 +42,11 @@ def closure_mpmath(arm) -> Callable[[list], tuple[mpmath.matrix, mpmath.matrix]]
     roots = set().union(*(sp.sympify(e).free_symbols for e in flat)) if flat else set()
     needed = needed_definitions(arm.ladder.defs, roots)
     defs = [(s, e) for s, e in arm.ladder.defs.items() if s in needed]  # ladder order: each in earlier ones only
-    fn = sp.lambdify([list(arm.q)], flat, modules="mpmath", cse=lambda exprs: (defs, exprs))
+    p = defaults(arm.spec)  # a parametric model's closure at the parameters' defaults
+    fn = sp.lambdify([list(arm.q), list(p)], flat, modules="mpmath", cse=lambda exprs: (defs, exprs))
 
     def evaluate(phi):
-        vals = fn([mpmath.mpf(v) for v in phi])
+        vals = fn([mpmath.mpf(v) for v in phi], [mpmath.mpf(v) for v in p.values()])
         return mpmath.matrix(vals[:rows]), mpmath.matrix([vals[rows + i * n: rows + (i + 1) * n] for i in range(rows)])
 
     return evaluate

@@ -23,8 +23,10 @@ from dataclasses import dataclass
 import sympy as sp
 
 from impulsekit.core.angles import rpy_matrix
+from impulsekit.modeling.spec.parameters import Param, uses_parameters
 from impulsekit.modeling.spec.types import ArmSpec, Frame, Joint
 from impulsekit.modeling.symbolic.ladder import ZERO3, Ladder, Vec, add, cross, is_zero, matmul, matvec, scale, transpose
+from impulsekit.modeling.symbolic.parameters import to_sympy
 
 
 def num(v: float) -> sp.Expr:
@@ -38,8 +40,12 @@ def num(v: float) -> sp.Expr:
     Returns
     -------
     sympy.Expr
-        ``Integer(0)``, ``Integer(1)``, ``Integer(-1)`` (within 1e-15) or ``Float(v)``.
+        ``Integer(0)``, ``Integer(1)``, ``Integer(-1)`` (within 1e-15) or ``Float(v)``; a
+        number given by parameters, its expression over them
+        (:func:`~impulsekit.modeling.symbolic.parameters.to_sympy`).
     """
+    if isinstance(v, Param):
+        return to_sympy(v)
     if abs(v) < 1e-15:
         return sp.Integer(0)
     if abs(v - 1.0) < 1e-15:
@@ -63,6 +69,29 @@ def num_matrix(m) -> list[Vec]:
         The rows of sympy constants.
     """
     return [[num(v) for v in row] for row in m]
+
+
+def rpy_sym(rpy) -> list[Vec]:
+    """URDF roll-pitch-yaw as sympy constants (:func:`num_matrix` of the float matrix), or symbolic when parameters give an angle.
+
+    Parameters
+    ----------
+    rpy : sequence of 3 float
+        Roll, pitch, yaw, rad; a :class:`~impulsekit.modeling.spec.parameters.Param` among them
+        makes the matrix Rz(yaw) Ry(pitch) Rx(roll) in sympy.
+
+    Returns
+    -------
+    list of Vec
+        The rotation, row by row.
+    """
+    if not uses_parameters(rpy):
+        return num_matrix(rpy_matrix(rpy))
+    r, p, y = (num(v) for v in rpy)
+    cr, sr, cp, sp_, cy, sy = sp.cos(r), sp.sin(r), sp.cos(p), sp.sin(p), sp.cos(y), sp.sin(y)
+    return [[cy * cp, cy * sp_ * sr - sy * cr, cy * sp_ * cr + sy * sr],
+            [sy * cp, sy * sp_ * sr + cy * cr, sy * sp_ * cr - cy * sr],
+            [-sp_, cp * sr, cp * cr]]
 
 
 @dataclass
@@ -191,7 +220,7 @@ class ArmKinematics:
         self.base_origins: list[Vec] = []
         jidx = 0
         for chain in spec.chains:
-            rot = num_matrix(rpy_matrix(chain.base_rpy))
+            rot = rpy_sym(chain.base_rpy)
             pos = [num(v) for v in chain.base_xyz]
             angle = num(chain.base_rpy[2]) if spec.planar else None
             ancestors: list[JointKin] = []
@@ -214,7 +243,7 @@ class ArmKinematics:
                     angle = angle + num(j.rpy[2])
                     rj = self._planar_rot(f"{tag}_j", angle)
                 else:
-                    rj = _named_rot(L, f"R_{tag}_j", matmul(rot, num_matrix(rpy_matrix(j.rpy))))
+                    rj = _named_rot(L, f"R_{tag}_j", matmul(rot, rpy_sym(j.rpy)))
                 jk = None
                 if base_offset is not None:  # a branch's first link: the lever walks on into its base link
                     d = L.vec(f"d_{tag}_b", add(base_offset, d))

@@ -135,6 +135,22 @@ def _spec(m: dict) -> None:
         _need(contact, "chain", "spec.contact.chain", lambda x: isinstance(x, str), "a chain name", optional=True)
 
 
+def _parameters(m: dict) -> None:
+    """A parametric model's ``parameters``: one object per entry of the functions' input ``p``."""
+    rows = _need(m, "parameters", "parameters", lambda x: isinstance(x, list), "a list of parameters", optional=True)
+    for i, r in enumerate(rows or []):
+        where = f"parameters[{i}]"
+        if not isinstance(r, dict):
+            raise _Bad(where, "an object with name, value, lower, upper and unit", r)
+        _need(r, "name", f"{where}.name", lambda x: isinstance(x, str) and x.isidentifier(), "a parameter name")
+        for key in ("value", "lower", "upper"):
+            _need(r, key, f"{where}.{key}", lambda x: _is_number(x) and x is not None and x != "nan", "a number")
+        _need(r, "unit", f"{where}.unit", lambda x: isinstance(x, str), "a unit", optional=True)
+    sizes = {tuple(a["shape"]) for e in m["functions"].values() for a in e["inputs"] if a.get("name") == "p"}
+    if rows is not None and sizes - {(len(rows), 1)}:
+        raise _Bad("parameters", f"one entry per row of the functions' input p ({sorted(sizes)})", f"{len(rows)} entries")
+
+
 def check_manifest(m, path) -> None:
     """Raise :class:`ArtifactError` (``path: field: expected ..., got ...``) unless ``m`` has the manifest's schema.
 
@@ -183,5 +199,6 @@ def check_manifest(m, path) -> None:
               "an object of function names to reasons", optional=True)  # fmt: skip
         _closure(m, n)
         _spec(m)
+        _parameters(m)
     except _Bad as exc:
         raise ArtifactError(f"{path}: {exc}") from None
