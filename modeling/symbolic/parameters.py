@@ -13,7 +13,8 @@ from functools import lru_cache
 
 import sympy as sp
 
-from impulsekit.modeling.spec.parameters import FUNCTIONS, Param, evaluate, parse_expression
+from impulsekit.core.expressions import FUNCTIONS, evaluate, parse_expression
+from impulsekit.modeling.spec.parameters import Param
 from impulsekit.modeling.spec.types import ArmSpec
 
 PREFIX = "param__"
