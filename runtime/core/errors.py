@@ -91,6 +91,10 @@ class InputError(ImpulsekitError, ValueError):
     """A runtime argument is invalid (wrong shape, non-finite, out of range)."""
 
 
+class ModelNotParametricError(InputError):
+    """A design or sensitivity asked of a model without parameters (its spec has no ``[parameters]`` table)."""
+
+
 class JointLimitError(InputError):
     """A posture puts a joint outside its limits (opt out: ``check_limits=False``, ``--ignore-limits``)."""
 
