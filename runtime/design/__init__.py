@@ -15,6 +15,7 @@ through ``p`` with casadi:
 """
 
 
+from impulsekit.design.problem import DesignProblem, DesignResult, design
 from impulsekit.design.sensitivity import Sensitivity, impulse_sensitivity, optimal_impulse_sensitivity
 
-__all__ = ["Sensitivity", "impulse_sensitivity", "optimal_impulse_sensitivity"]
+__all__ = ["DesignProblem", "DesignResult", "Sensitivity", "design", "impulse_sensitivity", "optimal_impulse_sensitivity"]

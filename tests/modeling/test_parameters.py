@@ -3,7 +3,7 @@
 Every generated function of the parametric model, given ``p``, is compared with the same function
 of a spec whose numbers were computed by the test's own Python arithmetic
 (:mod:`tests.support.parametric`) and derived without parameters, at random inputs, for the
-defaults and two other points within the bounds.
+defaults and one or two other points within the bounds (each derive of a numeric spec costs half a second).
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ def _functions(spec_dict: dict) -> dict[str, ca.Function]:
     return {k: f for k, (f, _) in build_functions(arm, closure=derive.closure(spec, arm), inertia_power=True).items()}
 
 
-def _points(spec_dict: dict, rng) -> list[dict[str, float]]:
+def _points(spec_dict: dict, rng, count: int) -> list[dict[str, float]]:
     base = {k: v for k, v in spec_dict["parameters"].items() if isinstance(v, dict)}
     out = [{}]  # the defaults
-    for _ in range(2):
+    for _ in range(count - 1):
         out.append({k: float(rng.uniform(*v["bounds"])) for k, v in base.items()})
     return out
 
@@ -47,13 +47,13 @@ def _inputs(f: ca.Function, rng) -> dict[str, np.ndarray]:
     return args
 
 
-@pytest.mark.parametrize("make", [serial_spec, closed_spec, tree_spec], ids=["serial", "closed_chain", "tree"])
-def test_parametric_model_equals_the_numbers_written_in(make):
+@pytest.mark.parametrize("make, count", [(serial_spec, 3), (closed_spec, 2), (tree_spec, 2)], ids=["serial", "closed_chain", "tree"])
+def test_parametric_model_equals_the_numbers_written_in(make, count):
     spec = make()
     par = _functions(spec)
     rng = np.random.default_rng(30)
     names = [k for k, v in spec["parameters"].items() if isinstance(v, dict)]
-    for given in _points(spec, rng):
+    for given in _points(spec, rng, count):
         num = _functions(written_in(spec, given))
         assert sorted(num) == sorted(par)
         p = np.array([given.get(k, spec["parameters"][k]["value"]) for k in names])
