@@ -17,7 +17,7 @@ import signal
 import sys
 import threading
 
-from impulsekit.cli import analysis, experiment, export, model, optimize, studies, sweep, trajectory, view
+from impulsekit.cli import analysis, design, experiment, export, model, optimize, studies, sweep, trajectory, view
 from impulsekit.cli.common import Parser
 from impulsekit.core.errors import ImpulsekitError
 
@@ -32,6 +32,7 @@ SUBCOMMANDS = (
     export.register,  # export-c
     experiment.register,  # experiment
     view.register,  # view
+    design.register,  # sensitivity, design
 )
 
 
