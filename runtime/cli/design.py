@@ -13,17 +13,17 @@ PAPER_WORKSPACE = ((0.35, 0.65), (-0.4, 0.4))
 """The paper's test workspace (x, y ranges, m)."""
 
 
-def _params(items) -> dict[str, float]:
+def _params(items, what: str = "--param") -> dict[str, float]:
     out = {}
     for item in items or []:
         for part in item.replace(",", " ").split():
             name, eq, value = part.partition("=")
             if not eq:
-                raise UsageError(f"--param: expected NAME=VALUE, got {part!r}")
+                raise UsageError(f"{what}: expected NAME=VALUE, got {part!r}")
             try:
                 out[name] = float(value)
             except ValueError:
-                raise UsageError(f"--param: {name}: expected a number, got {value!r}") from None
+                raise UsageError(f"{what}: {name}: expected a number, got {value!r}") from None
     return out
 
 
@@ -136,7 +136,8 @@ def cmd_design(args) -> int:
         d, _ = direction_arg(args.direction, model.task_dim)
         points = _task_points(args, model.task_dim)
         task = Impact.of(model, d, args.speed, mass, args.restitution, args.cutting_force)
-        res = DesignProblem(model, points, task, budgets=args.budget or (), efforts=not args.no_efforts, bounds=_bounds(args.bounds)).solve(args.starts)
+        res = DesignProblem(model, points, task, budgets=args.budget or (), efforts=not args.no_efforts, bounds=_bounds(args.bounds),
+                            fixed=_params(args.fix, "--fix")).solve(args.starts)
     files = []
     if args.write_spec:
         text = with_values(Path(args.spec).read_text(encoding="utf-8"), res.param_dict, args.spec)
@@ -202,6 +203,7 @@ def register(sub) -> None:
     d.add_argument("--budget", action="append", metavar="'EXPR <= VALUE'",
                    help="a budget over the parameters and total_mass (kg), e.g. 'upper + fore <= 0.59' (repeatable)")
     d.add_argument("--bounds", action="append", metavar="NAME=LO:HI", help="tighter bounds of a parameter than the spec's (repeatable)")
+    d.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a parameter at a value (repeatable; all held: the postures alone)")
     d.add_argument("--direction", metavar="NX,NY[,NZ]", help="contact normal / saw direction (default +x)")
     d.add_argument("--speed", type=float, default=0.6, metavar="V", help="contact speed, m/s (default 0.6)")
     add_mass_arg(d)
