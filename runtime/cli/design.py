@@ -6,7 +6,7 @@ import math
 import tempfile
 from pathlib import Path
 
-from impulsekit.cli.common import add_mass_arg, direction_arg, emit_json, floats, floats_n, mass_arg, print_files
+from impulsekit.cli.common import add_mass_arg, direction_arg, emit_json, floats, floats_n, mass_arg, print_files, workpiece_json
 from impulsekit.core.errors import InputError, UsageError
 
 PAPER_WORKSPACE = ((0.35, 0.65), (-0.4, 0.4))
@@ -73,13 +73,21 @@ def _task_points(args, dim: int) -> list[list[float]]:
 
 
 def cmd_sensitivity(args) -> int:
-    from impulsekit.design import impulse_sensitivity, optimal_impulse_sensitivity
-    from impulsekit.model import load
+    with tempfile.TemporaryDirectory(prefix="impulsekit-sensitivity-") as tmp:
+        return _sensitivity(args, _model_for(args.model, Path(tmp)))
 
-    model = load(args.model)
+
+def _task_json(model, d, args, mass, defaulted) -> dict:
+    return {"model": model.name, "direction": d, "speed_m_s": args.speed, "workpiece": workpiece_json(mass, defaulted),
+            "restitution": args.restitution}
+
+
+def _sensitivity(args, model) -> int:
+    from impulsekit.design import impulse_sensitivity, optimal_impulse_sensitivity
+
     params = _params(args.param)
     d, _ = direction_arg(args.direction, model.task_dim)
-    mass, _ = mass_arg(args)
+    mass, defaulted = mass_arg(args)
     if (args.q is None) == (args.point is None):
         raise UsageError("sensitivity: expected exactly one of --q (posture fixed) and --point (posture re-optimised)")
     kw = dict(direction=d, speed=args.speed, workpiece_mass=mass, restitution=args.restitution, params=params)
@@ -96,7 +104,7 @@ def cmd_sensitivity(args) -> int:
 
         files.append(str(plot_tornado(s, args.figure, f"{model.name}: relative sensitivity of F_imp ({s.mode})")))
     if args.json:
-        emit_json({"model": model.name, **s.to_dict(), "files": files})
+        emit_json(_task_json(model, d, args, mass, defaulted) | s.to_dict(model.joints) | {"files": files})
         return 0
     print(f"{model.name}: F_imp = {s.impulse:.6g} N s, {s.mode}, posture [{', '.join(f'{v:.4g}' for v in s.posture)}]")
     extra = s.fixed_gradient is not None
@@ -130,7 +138,7 @@ def cmd_design(args) -> int:
         if not args.spec.endswith(".toml"):
             raise UsageError("--write-spec: only for a TOML spec (the design is written back into its [parameters] table)")
         check_output(args.write_spec, "--write-spec", inputs=[args.spec])
-    mass, _ = mass_arg(args)
+    mass, defaulted = mass_arg(args)
     with tempfile.TemporaryDirectory(prefix="impulsekit-design-") as tmp:
         model = _model_for(args.spec, Path(tmp))
         d, _ = direction_arg(args.direction, model.task_dim)
@@ -146,7 +154,7 @@ def cmd_design(args) -> int:
         record_outputs([args.write_spec])
         files.append(args.write_spec)
     if args.json:
-        emit_json(res.to_dict() | {"files": files})
+        emit_json(_task_json(model, d, args, mass, defaulted) | res.to_dict(model.joints) | {"cutting_force_N": args.cutting_force, "files": files})
         return 0
     t = model.parameters
     print(f"{model.name}: mean F_imp {res.objective:.6g} N s over {len(points)} task point{'s' if len(points) != 1 else ''} "
@@ -178,7 +186,7 @@ def register(sub) -> None:
                        "derived from a spec with a [parameters] table: at a posture held fixed (--q; a closed chain's dependent joints follow "
                        "the closure), or with the posture re-optimised at a task point (--point; envelope theorem through the posture NLP's "
                        "multipliers, beside the fixed-posture value). Exact derivatives (casadi), with the relative sensitivity (p/F) dF/dp.")
-    s.add_argument("model", metavar="MODEL", help="a parametric model: bundled name or derived folder")
+    s.add_argument("model", metavar="MODEL", help="a parametric model (name or derived folder), or a TOML spec with [parameters] (derived into a temporary folder first)")
     s.add_argument("--q", metavar="Q1,Q2,...", help="the posture (independent joints, rad or m), held fixed")
     s.add_argument("--point", metavar="X,Y[,Z]", help="a task point, m: the posture re-optimised there (impulse-optimal within joint limits)")
     s.add_argument("--param", action="append", metavar="NAME=VALUE", help="a parameter value (repeatable; default the model's defaults)")

@@ -37,8 +37,9 @@ from impulsekit.design.quantities import Budget, ParameterSymbols, require_param
 from impulsekit.model import Model
 
 SOLVER = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-10, "ipopt.acceptable_tol": 1e-8,
-          "ipopt.max_iter": 500}
-"""IPOPT settings of the design NLP (exact Hessian, casadi's default)."""
+          "ipopt.max_iter": 500, "ipopt.bound_relax_factor": 0.0}
+"""IPOPT settings of the design NLP (exact Hessian, casadi's default; bounds not relaxed, so the parameters reported and
+written back lie within theirs)."""
 
 ACTIVE_TOL = 1e-6
 """An inequality within this (relative to its bound's scale) of its bound, with a non-zero multiplier, is active."""
@@ -126,15 +127,15 @@ class DesignResult:
         """The optimal parameters by name."""
         return {n: float(v) for n, v in zip(self.names, self.params)}
 
-    def to_dict(self) -> dict:
-        """JSON-ready values (units in the key names)."""
+    def to_dict(self, joints: tuple[str, ...]) -> dict:
+        """JSON-ready values (units in the key names), each posture by joint name (``joints``: every joint)."""
         return {
             "model": self.model,
             "parameters": [{"name": n, "value": float(v), "unit": u} for n, v, u in zip(self.names, self.params, self.units)],
             "mean_impulse_Ns": self.objective,
             "total_mass_kg": self.total_mass,
             "budgets": [{"budget": t, "value": v} for t, v in self.budgets],
-            "points": [{"point_m": [float(c) for c in x], "impulse_Ns": float(f), "posture": [float(v) for v in q]}
+            "points": [{"point_m": [float(c) for c in x], "impulse_Ns": float(f), "joints": dict(zip(joints, (float(v) for v in q)))}
                        for x, f, q in zip(self.points, self.impulses, self.postures)],
             "active": [{"name": a.name, "value": a.value, "bound": a.bound, "multiplier_Ns_per_unit": a.multiplier} for a in self.active],
             "starts": self.starts, "converged": self.converged, "seconds": self.seconds,

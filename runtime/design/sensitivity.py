@@ -69,8 +69,8 @@ class Sensitivity:
         """(p / F) dF/dp: the relative change of F per relative change of each parameter (dimensionless)."""
         return self.gradient * self.params / self.impulse
 
-    def to_dict(self) -> dict:
-        """The sensitivity as JSON-ready values (units in the key names)."""
+    def to_dict(self, joints: tuple[str, ...]) -> dict:
+        """The sensitivity as JSON-ready values (units in the key names), the posture by joint name (``joints``: every joint)."""
         rows = []
         for k, name in enumerate(self.names):
             row = {"name": name, "value": float(self.params[k]), "unit": self.units[k], "dF_dp_Ns_per_unit": float(self.gradient[k]),
@@ -78,7 +78,7 @@ class Sensitivity:
             if self.fixed_gradient is not None:
                 row["dF_dp_posture_fixed_Ns_per_unit"] = float(self.fixed_gradient[k])
             rows.append(row)
-        return {"mode": self.mode, "impulse_Ns": self.impulse, "posture": [float(v) for v in self.posture], "parameters": rows}
+        return {"mode": self.mode, "impulse_Ns": self.impulse, "joints": dict(zip(joints, (float(v) for v in self.posture))), "parameters": rows}
 
 
 def _at(model: Model, params: dict | None) -> Model:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 
 import jsonschema
 import pytest
@@ -15,6 +16,7 @@ from impulsekit.cli import build_parser, main
 from impulsekit.core.jsonout import json_clean
 from tests.support.schemas import EXAMPLE_FORCES, SCHEMAS, check_conventions, command_schema, schema_registry
 
+DESIGN_SPEC = Path(__file__).resolve().parents[2] / "modeling" / "specs" / "human_arm_design.toml"
 TINY_SWEEP = ('name = "tiny"\noutput = "tiny.jsonl"\nmaterials = ["soft"]\nspeeds = [0.6]\nrestitution = 0.0\ndirections = [[1, 0]]\n'
               'starts = 2\nwarm_starts = 1\nchunk = 1\n\n[[model]]\nname = "human_arm"\n\n[[region]]\nname = "p"\npoint = [0.5, -0.3]\n')
 
@@ -31,6 +33,8 @@ COMMANDS = {
     "sweep": ["{sweep}", "--out", "{tmp}/sweep", "--workers", "1", "--no-progress"],
     "paper": ["--step", "0.1", "--out", "{tmp}/paper"],
     "trajectory": ["human_arm", "--line", "0.45,0.55", "--knots", "6"],
+    "sensitivity": [str(DESIGN_SPEC), "--q", "0.3,0.8,-0.2"],
+    "design": [str(DESIGN_SPEC), "--point", "0.5,-0.3", "--starts", "1", "--budget", "upper + fore <= 0.59"],
 }
 
 
