@@ -162,6 +162,8 @@ class ExportPlan:
         Every function of the manifest is exported.
     origin : str, optional
         The command that made the package, one of :data:`ORIGINS`.
+    parameters : tuple of (str, float, str), optional
+        A parametric model's parameters (every function's input ``p``): name, default, unit.
     """
 
     model: str
@@ -179,6 +181,7 @@ class ExportPlan:
     functions: tuple[CFunction, ...]
     complete: bool  # every function of the manifest is exported
     origin: str = "export-c"  # the command that made the package, one of ORIGINS
+    parameters: tuple[tuple[str, float, str], ...] = ()  # a parametric model's p: name, default, unit
 
     @property
     def function_names(self) -> list[str]:
@@ -382,4 +385,5 @@ def plan_export(art: ModelArtifact, prefix: str | None = None, functions=None, o
         functions=cfuncs,
         complete=set(chosen) == set(art.functions),
         origin=origin,
+        parameters=tuple(art.parameters),
     )

@@ -142,6 +142,24 @@ def _arg_table(plan: ExportPlan, args: tuple[CArg, ...], output: bool) -> list[s
     return lines
 
 
+def _parameter_macros(plan: ExportPlan) -> list[str]:
+    """A parametric model's ``N_PARAMETERS`` and ``P_DEFAULT`` (an initialiser of the input ``p``); nothing otherwise."""
+    if not plan.parameters:
+        return []
+    P = plan.macro
+    names = ", ".join(f"{n} ({u})" if u else n for n, _, u in plan.parameters)
+    values = ", ".join(_c_double(v) for _, v, _ in plan.parameters)
+    return [f"/* the parameters p, every function's input p, in order: {c_comment_text(names)};",
+            f" * {P}_P_DEFAULT initialises them to the spec's values: const double p[{P}_N_PARAMETERS] = {P}_P_DEFAULT; */",
+            f"#define {P}_N_PARAMETERS {len(plan.parameters)}",
+            f"#define {P}_P_DEFAULT {{{values}}}"]
+
+
+def _c_double(x: float) -> str:
+    r = repr(float(x))
+    return r if ("." in r or "e" in r or "n" in r) else r + ".0"
+
+
 def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[str]) -> str:
     """The package's header ``<prefix>.h``: the documented typed API of every exported function.
 
@@ -210,6 +228,7 @@ def render_header(plan: ExportPlan, sizes: dict[str, WorkSizes], protos: list[st
         f"#define {P}_N_INDEPENDENT {len(plan.independent)}",
         f"#define {P}_TASK_DIM {plan.task_dim}",
         f"#define {P}_WORK_MAX {work_max}",
+        *_parameter_macros(plan),
         "",
         f"/* name of joint i (0 <= i < {P}_N_JOINTS), \"chain/joint\"; NULL out of range */",
         f"const char *{p}_joint_name(int i);",

@@ -31,7 +31,7 @@ def example_inputs(plan: ExportPlan, cf: CFunction) -> list[tuple[CArg, list[flo
     list of tuple of (CArg, list of float)
         Each input with its values (column-major): ``q``/``joints`` the example posture (rad or m),
         ``direction`` +x, ``speed`` 0.6 m/s, ``velocity`` 0.6 m/s along +x,
-        ``workpiece_inverse_mass`` 1/0.35 kg^-1, ``qd`` 0.5 each; anything else zero.
+        ``workpiece_inverse_mass`` 1/0.35 kg^-1, ``qd`` 0.5 each, ``p`` the parameters' defaults; anything else zero.
     """
     out = []
     for a in cf.inputs:
@@ -48,6 +48,8 @@ def example_inputs(plan: ExportPlan, cf: CFunction) -> list[tuple[CArg, list[flo
             v = [1.0 / EXAMPLE_WORKPIECE_MASS]
         elif a.name == "qd":
             v = [0.5] * a.size
+        elif a.name == "p" and len(plan.parameters) == a.size:  # a parametric model: the spec's values
+            v = [d for _, d, _ in plan.parameters]
         else:  # restitution, object_velocity, qdd, tau, anything new: zero
             v = [0.0] * a.size
         out.append((a, v))

@@ -424,6 +424,8 @@ class ModelArtifact:
         The sum of the link masses, kg (1.0 when the manifest has no spec).
     source : str
         What names the model in messages (its folder, or its name).
+    parameters : tuple of (str, float, str), optional
+        A parametric model's base parameters (the input ``p``): name, default and unit, in order.
     """
 
     name: str
@@ -442,6 +444,7 @@ class ModelArtifact:
     reference: tuple[float, ...] | None
     total_mass: float
     source: str
+    parameters: tuple[tuple[str, float, str], ...] = ()
 
     @classmethod
     def from_manifest(cls, manifest: dict, functions: Mapping[str, ca.Function], source: str | None = None) -> ModelArtifact:
@@ -492,6 +495,7 @@ class ModelArtifact:
             reference=None if ref is None else tuple(float(x) for x in ref),
             total_mass=sum(lk["mass"] for ch in spec.get("chains", []) for lk in ch["links"]) or 1.0,
             source=source or manifest["model"],
+            parameters=tuple((r["name"], float(r["value"]), r.get("unit", "")) for r in manifest.get("parameters") or []),
         )
 
 
