@@ -146,7 +146,14 @@ def cmd_design(args) -> int:
         task = Impact.of(model, d, args.speed, mass, args.restitution, args.cutting_force)
         res = DesignProblem(model, points, task, budgets=args.budget or (), efforts=not args.no_efforts, bounds=_bounds(args.bounds),
                             fixed=_params(args.fix, "--fix")).solve(args.starts)
+        front = _pareto(args, model, points, task) if args.pareto else None
     files = []
+    if front is not None and args.figure:
+        from impulsekit.plotting.design import plot_pareto
+
+        what = args.pareto.partition("=")[0]
+        files.append(str(plot_pareto(front, args.figure, f"{model.name}: best mean F_imp over {len(points)} points against {what}",
+                                     xlabel="total mass, kg" if what == "total_mass" else what)))
     if args.write_spec:
         text = with_values(Path(args.spec).read_text(encoding="utf-8"), res.param_dict, args.spec)
         with atomic_file(args.write_spec, "--write-spec") as tmp_path:
@@ -154,7 +161,11 @@ def cmd_design(args) -> int:
         record_outputs([args.write_spec])
         files.append(args.write_spec)
     if args.json:
-        emit_json(_task_json(model, d, args, mass, defaulted) | res.to_dict(model.joints) | {"cutting_force_N": args.cutting_force, "files": files})
+        extra = {} if front is None else {"pareto": [{"bound": p.bound, "total_mass_kg": None if p.result is None else p.result.total_mass,
+                                                     "mean_impulse_Ns": None if p.result is None else p.result.objective,
+                                                     "parameters": None if p.result is None else p.result.param_dict} for p in front]}
+        emit_json(_task_json(model, d, args, mass, defaulted) | res.to_dict(model.joints) | {"cutting_force_N": args.cutting_force}
+                  | extra | {"files": files})
         return 0
     t = model.parameters
     print(f"{model.name}: mean F_imp {res.objective:.6g} N s over {len(points)} task point{'s' if len(points) != 1 else ''} "
@@ -169,8 +180,33 @@ def cmd_design(args) -> int:
             print(f"    {a.name}: {a.value:.6g} at {a.bound:g}, multiplier {a.multiplier:.4g}")
     else:
         print("  no inequality constraint is active")
+    if front is not None:
+        print(f"  Pareto front, {args.pareto.partition('=')[0]} <= bound (each an optimum with the budgets above):")
+        for p in front:
+            if p.result is None:
+                print(f"    {p.bound:>8.4g}: no design within the bounds meets it")
+            else:
+                print(f"    {p.bound:>8.4g}: mean F_imp {p.result.objective:.6g} N s, total mass {p.result.total_mass:.4g} kg, "
+                      + ", ".join(f"{n} {v:.4g}" for n, v in p.result.param_dict.items()))
     print_files(files)
     return 0
+
+
+def _pareto(args, model, points, task):
+    """``--pareto EXPR=LO:HI:N``: the front over N bounds from LO to HI."""
+    from impulsekit.design.pareto import pareto_front
+
+    what, eq, rng = args.pareto.partition("=")
+    parts = rng.split(":")
+    try:
+        lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except (ValueError, IndexError):
+        lo = hi = math.nan
+        n = 0
+    if not eq or len(parts) != 3 or not (math.isfinite(lo) and math.isfinite(hi) and lo < hi) or not 2 <= n <= 50:
+        raise UsageError(f"--pareto: expected EXPR=LO:HI:N (2 <= N <= 50 bounds, e.g. total_mass=4:6.5:6), got {args.pareto!r}")
+    bounds = [lo + (hi - lo) * k / (n - 1) for k in range(n)]
+    return pareto_front(model, points, task, bounds, what.strip(), budgets=args.budget or (), efforts=not args.no_efforts)
 
 
 def register(sub) -> None:
@@ -219,6 +255,9 @@ def register(sub) -> None:
     d.add_argument("--cutting-force", type=float, default=0.0, metavar="N", help="the workpiece's push back along -n in the effort limits, N (default 0)")
     d.add_argument("--no-efforts", action="store_true", help="do not bound the holding torques by the joints' effort limits")
     d.add_argument("--starts", type=int, default=6, metavar="N", help="parameter starts: the defaults and Halton points (default 6)")
+    d.add_argument("--pareto", metavar="EXPR=LO:HI:N",
+                   help="also sweep the budget EXPR <= B over N bounds from LO to HI (e.g. total_mass=4:6.5:6): the Pareto front")
+    d.add_argument("--figure", metavar="PNG", help="with --pareto: draw the front into this file")
     d.add_argument("--write-spec", metavar="FILE", help="write SPEC with the optimum as its parameters' defaults (derive it to get the arm)")
     d.add_argument("--json", action="store_true", help="print one JSON object")
     d.set_defaults(func=cmd_design)
