@@ -47,7 +47,18 @@ class ParameterTable:
 
     @classmethod
     def from_manifest(cls, manifest: dict) -> ParameterTable:
-        """The table of ``manifest["parameters"]`` (empty when the model has none)."""
+        """The table of a manifest's ``parameters``.
+
+        Parameters
+        ----------
+        manifest : dict
+            The model's manifest (checked).
+
+        Returns
+        -------
+        ParameterTable
+            Empty when the model has none.
+        """
         rows = manifest.get("parameters") or []
         num = lambda v: float(v) if not isinstance(v, str) else float(v)  # noqa: E731  ("inf" strings of strict JSON)
         return cls(tuple(r["name"] for r in rows), tuple(num(r["value"]) for r in rows), tuple(num(r["lower"]) for r in rows),

@@ -85,7 +85,18 @@ class Param(float):
 
 
 def as_number(v: Any) -> float:
-    """``v`` as a float, a :class:`Param` kept as it is (so its expression survives parsing)."""
+    """``v`` as a float, a :class:`Param` kept as it is (so its expression survives parsing).
+
+    Parameters
+    ----------
+    v : float or Param
+        A spec number.
+
+    Returns
+    -------
+    float
+        ``float(v)``, or ``v`` itself when it is a :class:`Param`.
+    """
     return v if isinstance(v, Param) else float(v)
 
 
@@ -291,12 +302,34 @@ def bind(col: Collector, data: dict) -> dict:
 
 
 def halved(v: float) -> float:
-    """``v / 2``, a :class:`Param` staying one (a planar ``[izz]`` inertia's in-plane entries)."""
+    """``v / 2``, a :class:`Param` staying one (a planar ``[izz]`` inertia's in-plane entries).
+
+    Parameters
+    ----------
+    v : float or Param
+        A spec number.
+
+    Returns
+    -------
+    float
+        Half of it (a :class:`Param` over the same parameters when ``v`` is one).
+    """
     return Param(float(v) / 2, f"({v.text}) / 2", v.env) if isinstance(v, Param) else v / 2
 
 
 def uses_parameters(value: Any) -> bool:
-    """True when ``value`` (a number, or nested tuples of them) holds a :class:`Param`."""
+    """Whether a spec value depends on parameters.
+
+    Parameters
+    ----------
+    value : float or sequence
+        A number, or nested tuples or lists of them.
+
+    Returns
+    -------
+    bool
+        True when it holds a :class:`Param`.
+    """
     if isinstance(value, (tuple, list)):
         return any(uses_parameters(v) for v in value)
     return isinstance(value, Param)

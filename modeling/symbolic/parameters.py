@@ -26,12 +26,34 @@ assert set(_OPS) == set(FUNCTIONS) | {"number"}
 
 
 def symbol(name: str) -> sp.Symbol:
-    """The real symbol of the base parameter ``name``."""
+    """The real symbol of a base parameter.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name.
+
+    Returns
+    -------
+    sympy.Symbol
+        ``param__<name>``, real.
+    """
     return sp.Symbol(PREFIX + name, real=True)
 
 
 def symbols(spec: ArmSpec) -> list[sp.Symbol]:
-    """The symbols of ``spec``'s base parameters, in the order of the input ``p``."""
+    """The symbols of a spec's base parameters.
+
+    Parameters
+    ----------
+    spec : ArmSpec
+        The spec.
+
+    Returns
+    -------
+    list of sympy.Symbol
+        In the order of the input ``p`` (empty without parameters).
+    """
     return [symbol(p.name) for p in spec.parameters if p.base]
 
 
@@ -73,5 +95,16 @@ def to_sympy(v: Param) -> sp.Expr:
 
 
 def defaults(spec: ArmSpec) -> dict[sp.Symbol, float]:
-    """Each base parameter's symbol and default."""
+    """Each base parameter's symbol and default.
+
+    Parameters
+    ----------
+    spec : ArmSpec
+        The spec.
+
+    Returns
+    -------
+    dict of sympy.Symbol to float
+        In the order of ``p``.
+    """
     return {symbol(p.name): p.value for p in spec.parameters if p.base}

@@ -18,7 +18,18 @@ from typing import Any
 
 
 def is_number(x: Any) -> bool:
-    """An int or float, not a bool (and no int too large for a float)."""
+    """An int or float, not a bool (and no int too large for a float).
+
+    Parameters
+    ----------
+    x : object
+        The value.
+
+    Returns
+    -------
+    bool
+        True for a number.
+    """
     return isinstance(x, (int, float)) and not isinstance(x, bool) and (not isinstance(x, int) or abs(x) < 2 ** 1000)
 
 

@@ -78,6 +78,17 @@ def pareto_front(model: Model, points, task: Impact, bounds, expression: str = "
 
 
 def front_arrays(front: list[ParetoPoint]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(bounds, total masses at the optimum, mean impulses) of the feasible points."""
+    """The feasible points of a front as arrays.
+
+    Parameters
+    ----------
+    front : list of ParetoPoint
+        :func:`pareto_front`'s points.
+
+    Returns
+    -------
+    bounds, masses, impulses : ndarray
+        Each feasible point's bound, total mass at the optimum (kg) and mean impulse (N s).
+    """
     ok = [p for p in front if p.result is not None]
     return (np.array([p.bound for p in ok]), np.array([p.result.total_mass for p in ok]), np.array([p.result.objective for p in ok]))

@@ -52,7 +52,28 @@ class Impact:
     @classmethod
     def of(cls, model: Model, direction="x", speed: float = 0.6, workpiece_mass="soft", restitution: float = 0.0,
            cutting_force: float = 0.0) -> Impact:
-        """The task, each input checked as the rest of the API checks it."""
+        """The task, each input checked as the rest of the API checks it.
+
+        Parameters
+        ----------
+        model : Model
+            The model (its task dimension).
+        direction : array_like or str, optional
+            The contact normal n (``"x"``, ``"-y"``, or components; default +x).
+        speed : float, optional
+            Contact speed, m/s (default 0.6).
+        workpiece_mass : float or str, optional
+            M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"`` (default soft).
+        restitution : float, optional
+            Coefficient of restitution e in [0, 1] (default 0).
+        cutting_force : float, optional
+            N, along -n (default 0).
+
+        Returns
+        -------
+        Impact
+            The checked task.
+        """
         from impulsekit import inputs as valid
 
         axes = {"x": 0, "y": 1, "z": 2}
@@ -67,13 +88,49 @@ class Impact:
 
 
 def call(model: Model, name: str, posture, p, **inputs) -> dict:
-    """A generated function as derived (with ``p``), called by keyword on casadi values: its outputs by name."""
+    """A generated function as derived (with ``p``), called by keyword on casadi values.
+
+    Parameters
+    ----------
+    model : Model
+        A parametric model.
+    name : str
+        The function's name.
+    posture : casadi.SX or array_like
+        Every joint (``q`` or ``joints``).
+    p : casadi.SX or array_like
+        The parameters.
+    **inputs
+        The function's other inputs by name.
+
+    Returns
+    -------
+    dict of str to casadi.SX
+        Its outputs by name.
+    """
     f = model.parametric_function(name)
     return f.call({model.posture_input: posture, "p": p, **inputs})
 
 
 def impulse_sx(model: Model, posture, p, task: Impact) -> tuple[ca.SX, ca.SX]:
-    """F_imp (eq. 19) and the mobility n^T G I*^-1 G^T n at ``posture`` (every joint) for ``p``."""
+    """F_imp (eq. 19) and the mobility n^T G I*^-1 G^T n at ``posture`` for ``p``.
+
+    Parameters
+    ----------
+    model : Model
+        A parametric model.
+    posture : casadi.SX
+        Every joint.
+    p : casadi.SX
+        The parameters.
+    task : Impact
+        The contact task.
+
+    Returns
+    -------
+    impulse, mobility : casadi.SX
+        N s and 1/kg.
+    """
     out = call(model, "impulse", posture, p, direction=ca.DM(task.direction), speed=task.speed, restitution=task.restitution,
                workpiece_inverse_mass=task.inverse_mass)
     return out["impulse"], out["mobility"]
@@ -108,7 +165,16 @@ class PointPosture:
         self.lbx, self.ubx = model.joint_limits[:, 0], model.joint_limits[:, 1]
 
     def solve(self, p: np.ndarray, target: np.ndarray, q0: np.ndarray) -> dict:
-        """Polish the posture at ``p`` and ``target`` from ``q0`` (every joint).
+        """Polish the posture at ``p`` and ``target`` from ``q0``.
+
+        Parameters
+        ----------
+        p : ndarray
+            The parameters.
+        target : array_like, shape (m,)
+            The task point, m.
+        q0 : ndarray
+            Every joint: the start.
 
         Returns
         -------

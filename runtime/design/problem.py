@@ -128,7 +128,18 @@ class DesignResult:
         return {n: float(v) for n, v in zip(self.names, self.params)}
 
     def to_dict(self, joints: tuple[str, ...]) -> dict:
-        """JSON-ready values (units in the key names), each posture by joint name (``joints``: every joint)."""
+        """JSON-ready values (units in the key names).
+
+        Parameters
+        ----------
+        joints : tuple of str
+            Every joint's name (each posture is given by name).
+
+        Returns
+        -------
+        dict
+            The result.
+        """
         return {
             "model": self.model,
             "parameters": [{"name": n, "value": float(v), "unit": u} for n, v, u in zip(self.names, self.params, self.units)],
@@ -237,7 +248,25 @@ class DesignProblem:
         self.ubg = np.array([k[2] for k in kinds], float)
 
     def posture_starts(self, params: np.ndarray, starts: int = 8) -> np.ndarray:
-        """Every point's impulse-optimal posture at ``params`` by the existing optimiser (K x n_joints)."""
+        """Every point's impulse-optimal posture at ``params`` by the existing optimiser.
+
+        Parameters
+        ----------
+        params : ndarray
+            The parameters.
+        starts : int, optional
+            The optimiser's seeds per point.
+
+        Returns
+        -------
+        ndarray, shape (K, n_joints)
+            Every joint at each point.
+
+        Raises
+        ------
+        InfeasibleError
+            A point is out of reach at ``params``.
+        """
         from impulsekit.model import load
         from impulsekit.optimize.posture_optimizer import PostureOptimizer
         from impulsekit.optimize.regions import Constraints, Point
@@ -258,7 +287,18 @@ class DesignProblem:
         return np.array(out)
 
     def parameter_starts(self, count: int) -> np.ndarray:
-        """The defaults (clipped into the bounds) and ``count - 1`` Halton points of the parameter box."""
+        """The defaults (clipped into the bounds) and ``count - 1`` Halton points of the parameter box.
+
+        Parameters
+        ----------
+        count : int
+            Starts.
+
+        Returns
+        -------
+        ndarray, shape (count, n_p)
+            One start per row.
+        """
         d = np.clip(np.array(self.model.parameters.defaults), self.p_lower, self.p_upper)
         if count <= 1:
             return d[None]
@@ -340,8 +380,14 @@ def design(model: Model, points, direction="x", speed: float = 0.6, workpiece_ma
         A parametric model.
     points : array_like, shape (K, m)
         The task points, m.
-    direction, speed, workpiece_mass, restitution
-        The contact task, as :func:`impulsekit.optimize.optimize` takes it.
+    direction : array_like or str, optional
+        The contact normal n (``"x"``, ``"-y"``, or components; default +x).
+    speed : float, optional
+        Contact speed, m/s (default 0.6).
+    workpiece_mass : float or str, optional
+        M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"`` (default soft).
+    restitution : float, optional
+        Coefficient of restitution e in [0, 1] (default 0).
     cutting_force : float, optional
         N, the workpiece's push back along -n in the effort constraints.
     budgets : sequence of str, optional

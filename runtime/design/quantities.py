@@ -64,6 +64,16 @@ class ParameterSymbols:
     def expression(self, text: str) -> ca.SX:
         """An expression over the parameters (the spec's grammar) as a casadi expression of ``p``.
 
+        Parameters
+        ----------
+        text : str
+            The expression (parameter names, ``total_mass``, numbers).
+
+        Returns
+        -------
+        casadi.SX
+            Its value.
+
         Raises
         ------
         InputError
@@ -78,7 +88,13 @@ class ParameterSymbols:
         return evaluate(tree, lambda n: math.pi if n == "pi" else self.total_mass() if n == TOTAL_MASS else self.values[n], CASADI_OPS)
 
     def link_masses(self) -> list[ca.SX | float]:
-        """Every link's mass, kg: an expression of ``p`` where the spec gives it by parameters."""
+        """Every link's mass: an expression of ``p`` where the spec gives it by parameters.
+
+        Returns
+        -------
+        list of casadi.SX or float
+            kg, links in the spec's order.
+        """
         expr = self._spec.get("expressions", {})
         out = []
         for c, chain in enumerate(self._spec.get("chains", [])):
@@ -88,7 +104,13 @@ class ParameterSymbols:
         return out
 
     def total_mass(self) -> ca.SX:
-        """The sum of every link's mass, kg, as an expression of ``p``."""
+        """The sum of every link's mass as an expression of ``p``.
+
+        Returns
+        -------
+        casadi.SX
+            kg.
+        """
         return sum(self.link_masses(), ca.SX(0))
 
 
@@ -116,6 +138,16 @@ class Budget:
     @classmethod
     def parse(cls, text: str) -> Budget:
         """Read ``"EXPR <= VALUE"`` or ``"EXPR >= VALUE"``.
+
+        Parameters
+        ----------
+        text : str
+            The budget.
+
+        Returns
+        -------
+        Budget
+            It, parsed.
 
         Raises
         ------

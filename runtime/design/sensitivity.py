@@ -70,7 +70,18 @@ class Sensitivity:
         return self.gradient * self.params / self.impulse
 
     def to_dict(self, joints: tuple[str, ...]) -> dict:
-        """The sensitivity as JSON-ready values (units in the key names), the posture by joint name (``joints``: every joint)."""
+        """The sensitivity as JSON-ready values (units in the key names).
+
+        Parameters
+        ----------
+        joints : tuple of str
+            Every joint's name (the posture is given by name).
+
+        Returns
+        -------
+        dict
+            The sensitivity.
+        """
         rows = []
         for k, name in enumerate(self.names):
             row = {"name": name, "value": float(self.params[k]), "unit": self.units[k], "dF_dp_Ns_per_unit": float(self.gradient[k]),
@@ -117,8 +128,14 @@ def impulse_sensitivity(model: Model, q, direction="x", speed: float = 0.6, work
         A parametric model (:func:`impulsekit.load` of a spec with ``[parameters]``).
     q : array_like, shape (n,)
         The independent joints, rad or m (a closed chain's dependent joints are assembled).
-    direction, speed, workpiece_mass, restitution
-        The contact task, as :meth:`impulsekit.model.Model.impulse` takes it.
+    direction : array_like or str, optional
+        The contact normal n (``"x"``, ``"-y"``, or components; default +x).
+    speed : float, optional
+        Contact speed, m/s (default 0.6).
+    workpiece_mass : float or str, optional
+        M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"`` (default soft).
+    restitution : float, optional
+        Coefficient of restitution e in [0, 1] (default 0).
     params : dict of str to float, optional
         Parameter values (default: the model's).
     guess : array_like, optional
@@ -156,8 +173,14 @@ def optimal_impulse_sensitivity(model: Model, point, direction="x", speed: float
         A parametric model.
     point : array_like, shape (m,)
         The task point, base frame, m.
-    direction, speed, workpiece_mass, restitution
-        The contact task.
+    direction : array_like or str, optional
+        The contact normal n (``"x"``, ``"-y"``, or components; default +x).
+    speed : float, optional
+        Contact speed, m/s (default 0.6).
+    workpiece_mass : float or str, optional
+        M_c, kg, or ``"soft"``, ``"hard"``, ``"wall"`` (default soft).
+    restitution : float, optional
+        Coefficient of restitution e in [0, 1] (default 0).
     params : dict of str to float, optional
         Parameter values (default: the model's).
     starts : int, optional
