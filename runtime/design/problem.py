@@ -9,7 +9,10 @@ posture phi_k (every joint), the NLP is
           |tau_j(phi_k, p)| <= effort_j   (the torque holding the posture against gravity and
                                            the cutting load F_c along -n: ``cutting_dynamics``
                                            at rest; joints with a finite effort limit),
-          budgets b_i(p) <= B_i (or >=): expressions over the parameters and ``total_mass``.
+          budgets b_i(p) <= B_i (or >=): expressions over the parameters and ``total_mass``,
+          every link the parameters shape physically valid (positive mass, non-negative
+          principal moments, the triangle inequality: the spec's checks, made at the defaults,
+          kept over the design; :meth:`~impulsekit.design.quantities.ParameterSymbols.validity_rows`).
 
 solved by IPOPT with exact first and second derivatives (casadi through the generated functions'
 input ``p``), from several starts: the defaults and Halton points of the parameter box, each with
@@ -215,6 +218,10 @@ class DesignProblem:
                            cutting_force=task.cutting_force)["tau"]
                 rows.append(ca.vertcat(*[tau[j] for j in lim]))
                 kinds += [(f"effort {model.independent[j]} at point {k}", -eff[j], eff[j], eff[j]) for j in lim]
+        # the spec's physical checks hold at the defaults; over the design they are constraints
+        for what, e in sym.validity_rows():
+            rows.append(e)
+            kinds.append((f"validity: {what}", 0.0, math.inf, 1.0))
         self.mass_expr = sym.total_mass()
         for b in self.budgets:
             rows.append(sym.expression(b.expression))

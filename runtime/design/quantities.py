@@ -103,6 +103,39 @@ class ParameterSymbols:
                 out.append(self.expression(text) if text else float(link["mass"]))
         return out
 
+    def validity_rows(self) -> list[tuple[str, ca.SX]]:
+        """The physical validity of every link the parameters shape, as rows that must stay >= 0.
+
+        A link's mass, and for an inertia without products of inertia its three principal moments
+        and the three triangle inequalities (each moment at most the sum of the other two): the
+        spec's checks made at the defaults only, kept over the whole design. Rows that do not
+        depend on ``p`` are left out; a parametric inertia with products of inertia is not
+        covered (its principal moments are not entries of the matrix).
+
+        Returns
+        -------
+        list of (str, casadi.SX)
+            ``(what, expression)``, the expression >= 0 for a valid link.
+        """
+        expr = self._spec.get("expressions", {})
+        rows = []
+        for c, chain in enumerate(self._spec.get("chains", [])):
+            for k, link in enumerate(chain["links"]):
+                where = f"{chain['name']}/{link['name']}"
+                path = f"chains[{c}].links[{k}]"
+                value = lambda key, num: self.expression(expr[key]) if key in expr else ca.SX(float(num))  # noqa: E731
+                m = value(f"{path}.mass", link["mass"])
+                inertia = [[value(f"{path}.inertia[{i}][{j}]", link["inertia"][i][j]) for j in range(3)] for i in range(3)]
+                cand = [(f"mass of {where} > 0", m)]
+                if all(f"{path}.inertia[{i}][{j}]" not in expr and float(link["inertia"][i][j]) == 0.0 for i in range(3) for j in range(3) if i != j):
+                    d = [inertia[i][i] for i in range(3)]
+                    axes = "xyz"
+                    cand += [(f"I{axes[i]}{axes[i]} of {where} >= 0", d[i]) for i in range(3)]
+                    cand += [(f"triangle inequality I{axes[i]}{axes[i]} <= I{axes[(i + 1) % 3]}{axes[(i + 1) % 3]} + "
+                              f"I{axes[(i + 2) % 3]}{axes[(i + 2) % 3]} of {where}", d[(i + 1) % 3] + d[(i + 2) % 3] - d[i]) for i in range(3)]
+                rows += [(what, e) for what, e in cand if ca.depends_on(e, self.p)]
+        return rows
+
     def total_mass(self) -> ca.SX:
         """The sum of every link's mass as an expression of ``p``.
 

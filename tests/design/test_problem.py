@@ -55,3 +55,22 @@ def test_bad_design_inputs_are_one_typed_error(human_arm_design):
         DesignProblem(m, [(0.5, -0.3, 0.0)], task)
     with pytest.raises(InputError, match=r"bounds: upper: expected lower < upper within the spec's \[0.2, 0.45\]"):
         DesignProblem(m, [POINT], task, bounds={"upper": (0.1, 0.3)})
+
+
+def test_physical_validity_is_a_constraint_of_the_design(tmp_path):
+    """A link's Izz the optimiser wants larger than the triangle inequality allows (Ixx + Iyy = 0.02): held there, and reported."""
+    from impulsekit.modeling import derive
+    from impulsekit.modeling.spec import parse_spec
+
+    spec = {"name": "valid", "planar": True, "parameters": {"izz": {"value": 0.01, "bounds": [0.001, 0.1], "unit": "kg m^2"}},
+            "chain": [{"name": "arm", "link": [
+                {"name": "l1", "joint": {"name": "j1", "type": "revolute", "limits": [-3, 3]}, "mass": 1.0, "com": [0.15, 0, 0],
+                 "inertia": [0.01, 0.01, "izz"]},
+                {"name": "l2", "joint": {"name": "j2", "type": "revolute", "xyz": [0.3, 0, 0], "limits": [0.1, 3]}, "mass": 0.8,
+                 "com": [0.12, 0, 0], "inertia": [0.003, 0.003, 0.005]}]}],
+            "contact": {"chain": "arm", "link": "l2", "xyz": [0.25, 0, 0]}}
+    m = ik.load(derive.derive(parse_spec(spec), tmp_path / "valid"))
+    res = design(m, [(0.35, -0.2)], starts=1)
+    assert res.params[0] == pytest.approx(0.02, abs=1e-7)
+    # a lower bound (row >= 0): d(mean F)/d(bound) < 0, tightening it would cost impulse
+    assert any(a.name == "validity: triangle inequality Izz <= Ixx + Iyy of arm/l1" and a.multiplier < 0 for a in res.active), res.active
