@@ -13,7 +13,8 @@
    densities, centres of mass and the shoulder height; length and mass budgets): the same pair,
    target <= 60 s for IPOPT.
 
-Each design row reports the objective both reached (SLSQP may stop early or fail: said so).
+Each design row reports the objective both reached (SLSQP may stop early or fail: said so; stopped at
+its iteration limit, its time is a lower bound of what it needs).
 """
 
 from __future__ import annotations
@@ -118,6 +119,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         two = ik.load(derive(load_spec(ROOT / "modeling/specs/human_arm_design.toml"), Path(tmp) / "two"))
         ten = ik.load(derive(load_spec(ROOT / "bench/specs/human_arm_10p.toml"), Path(tmp) / "ten"))
+        # warm-up, not timed: the optimiser's import and first NLP build
+        DesignProblem(two, [[0.5, -0.3]], Impact.of(two)).posture_starts(np.array(two.parameters.defaults))
         rows = ["## Design: IPOPT (exact derivatives) against SLSQP (finite differences), one start each from the same point", "",
                 "| problem | points | parameters | ours: posture starts + IPOPT | mean F (N s) | SLSQP-FD | its mean F | SLSQP-FD time / IPOPT's / our total | target |",
                 "|---|---|---|---|---|---|---|---|---|"]
@@ -125,7 +128,7 @@ def main() -> int:
             two, cells(0.35, 0.65, 4, -0.4, 0.4, 5), Impact.of(two), budgets=["upper + fore <= 0.59"]), 5.0, 300)
         rows += design_row("human_arm_10p, 5 x 10 points, length and mass budgets", DesignProblem(
             ten, cells(0.35, 0.65, 5, -0.4, 0.4, 10), Impact.of(ten), budgets=["upper + fore + hand <= 1.09", "total_mass <= 5.074"]),
-            60.0, 60 if args.quick else 200)
+            60.0, 60 if args.quick else 100)
     lines += rows + ["", "Not measured here: the parametric 7-joint arm's impulse in C against the numeric one's (the issue's "
                      "1.3x target); the parametric C takes p as one more input array of the same generated code."]
     REPORT.write_text("\n".join(lines) + "\n")
