@@ -27,7 +27,6 @@ over the bounds.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from impulsekit.core.expressions import (
@@ -40,8 +39,9 @@ from impulsekit.core.expressions import (
     is_number,
     parse_expression,
 )
+from impulsekit.modeling.spec.types import Param, Parameter  # noqa: F401  (Param: re-exported, defined with the spec's types)
 
-if TYPE_CHECKING:  # checks imports types, which imports this module
+if TYPE_CHECKING:  # checks imports this module's callers only
     from impulsekit.modeling.spec.checks import Collector
 
 MAX_PARAMETERS = 64
@@ -53,35 +53,6 @@ PARAMETRIC_FIELDS = ("chain[i].base.xyz", "chain[i].base.rpy", "chain[i].link[k]
 """Where a parameter name or an expression may stand for a number (component by component for vectors)."""
 
 _ALLOWED = "numbers, the parameters ({names}), pi, + - * / ** (a literal exponent up to {e}) and " + ", ".join(FUNCTIONS) + "(x)"
-
-
-class Param(float):
-    """A spec number given by an expression over parameters: its value at the defaults, and its text.
-
-    Behaves as the float it equals everywhere a number is read (the spec's checks, the numeric
-    closure at the defaults); :func:`impulsekit.modeling.symbolic.parameters.to_sympy` reads
-    :attr:`text` and :attr:`env` where derive needs the expression.
-
-    Parameters
-    ----------
-    value : float
-        The expression's value at the parameters' defaults.
-    text : str
-        The expression, as written in the spec (validated).
-    env : tuple of (str, str)
-        The derived parameters, ``(name, expression)`` in declaration order, that ``text`` may use.
-    """
-
-    __slots__ = ("text", "env")
-
-    def __new__(cls, value: float, text: str, env: tuple[tuple[str, str], ...] = ()):
-        obj = float.__new__(cls, value)
-        obj.text = text
-        obj.env = env
-        return obj
-
-    def __reduce__(self):
-        return (Param, (float(self), self.text, self.env))
 
 
 def as_number(v: Any) -> float:
@@ -98,39 +69,6 @@ def as_number(v: Any) -> float:
         ``float(v)``, or ``v`` itself when it is a :class:`Param`.
     """
     return v if isinstance(v, Param) else float(v)
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One entry of the ``[parameters]`` table.
-
-    Parameters
-    ----------
-    name : str
-        The name expressions use.
-    value : float
-        The default (a base parameter) or the value at the defaults (a derived one).
-    lower, upper : float
-        Bounds of a base parameter (``-inf``/``inf`` when not given); those of a derived one are
-        ``-inf``/``inf``.
-    unit : str
-        The unit, free text (``""`` when not given).
-    expression : str
-        A derived parameter's expression over earlier entries; ``""`` for a base parameter
-        (an entry of the generated functions' input ``p``).
-    """
-
-    name: str
-    value: float
-    lower: float = -math.inf
-    upper: float = math.inf
-    unit: str = ""
-    expression: str = ""
-
-    @property
-    def base(self) -> bool:
-        """True for an entry of ``p`` (not derived)."""
-        return not self.expression
 
 
 def parse_parameters(col: Collector, raw: Any) -> tuple[Parameter, ...]:

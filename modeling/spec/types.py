@@ -1,6 +1,7 @@
 """The frozen spec types: an :class:`ArmSpec` of chains, links, joints, closures and the contact.
 
-Plain data only (numbers, strings, tuples; no sympy objects), with the naming rules a spec
+Plain data only (numbers, strings, tuples; no sympy objects; a number given by parameters is a
+:class:`Param`, a float carrying its expression's text), with the naming rules a spec
 must follow and the URDF roll-pitch-yaw convention its orientations use. Parsing and
 checking live in :mod:`impulsekit.modeling.spec.parse` and :mod:`~impulsekit.modeling.spec.checks`.
 """
@@ -14,8 +15,6 @@ import re
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from impulsekit.modeling.spec.parameters import Param, Parameter
-
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 PART_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
@@ -24,6 +23,68 @@ JOINT_ALIASES = {"continuous": "revolute"}
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
+
+
+class Param(float):
+    """A spec number given by an expression over parameters: its value at the defaults, and its text.
+
+    Behaves as the float it equals everywhere a number is read (the spec's checks, the numeric
+    closure at the defaults); :func:`impulsekit.modeling.symbolic.parameters.to_sympy` reads
+    :attr:`text` and :attr:`env` where derive needs the expression.
+
+    Parameters
+    ----------
+    value : float
+        The expression's value at the parameters' defaults.
+    text : str
+        The expression, as written in the spec (validated).
+    env : tuple of (str, str)
+        The derived parameters, ``(name, expression)`` in declaration order, that ``text`` may use.
+    """
+
+    __slots__ = ("text", "env")
+
+    def __new__(cls, value: float, text: str, env: tuple[tuple[str, str], ...] = ()):
+        obj = float.__new__(cls, value)
+        obj.text = text
+        obj.env = env
+        return obj
+
+    def __reduce__(self):
+        return (Param, (float(self), self.text, self.env))
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One entry of the ``[parameters]`` table.
+
+    Parameters
+    ----------
+    name : str
+        The name expressions use.
+    value : float
+        The default (a base parameter) or the value at the defaults (a derived one).
+    lower, upper : float
+        Bounds of a base parameter (``-inf``/``inf`` when not given); those of a derived one are
+        ``-inf``/``inf``.
+    unit : str
+        The unit, free text (``""`` when not given).
+    expression : str
+        A derived parameter's expression over earlier entries; ``""`` for a base parameter
+        (an entry of the generated functions' input ``p``).
+    """
+
+    name: str
+    value: float
+    lower: float = -math.inf
+    upper: float = math.inf
+    unit: str = ""
+    expression: str = ""
+
+    @property
+    def base(self) -> bool:
+        """True for an entry of ``p`` (not derived)."""
+        return not self.expression
 
 
 @dataclass(frozen=True)
