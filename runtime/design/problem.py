@@ -1,18 +1,18 @@
 """Impulse-optimal arm design: maximise the mean impulse over task points over the parameters and the postures together.
 
 For a parametric model (:mod:`impulsekit.parameters`) and K task points x_k, each with its own
-posture phi_k (every joint), the NLP is
+posture phi_k (every joint), the NLP is::
 
     max_{p, phi_1..phi_K}  (1/K) sum_k F_imp(phi_k, p)                        (eq. 19)
     s.t.  x(phi_k, p) = x_k,   h(phi_k, p) = 0 (closed chains),
           joint limits on phi_k,   p within its bounds,
           |tau_j(phi_k, p)| <= effort_j   (the torque holding the posture against gravity and
-                                           the cutting load F_c along -n: ``cutting_dynamics``
+                                           the cutting load F_c along -n: cutting_dynamics
                                            at rest; joints with a finite effort limit),
-          budgets b_i(p) <= B_i (or >=): expressions over the parameters and ``total_mass``,
+          budgets b_i(p) <= B_i (or >=): expressions over the parameters and total_mass,
           every link the parameters shape physically valid (positive mass, non-negative
           principal moments, the triangle inequality: the spec's checks, made at the defaults,
-          kept over the design; :meth:`~impulsekit.design.quantities.ParameterSymbols.validity_rows`).
+          kept over the design: ParameterSymbols.validity_rows).
 
 solved by IPOPT with exact first and second derivatives (casadi through the generated functions'
 input ``p``), from several starts: the defaults and Halton points of the parameter box, each with
