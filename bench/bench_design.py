@@ -5,7 +5,7 @@
 1. Derive of the parametric human arm (bench/specs/human_arm_6p.toml: three lengths and three
    masses as parameters) against the numeric one (modeling/specs/human_arm.toml), in-process,
    alternated, median of the repeats: target ratio <= 1.5.
-2. The bundled two-length design problem (modeling/specs/human_arm_design.toml, the paper's
+2. The two-length design example (examples/human_arm_design.toml, the paper's
    test workspace as 4 x 5 cell centres, upper + fore <= 0.59 m): IPOPT with exact derivatives
    (casadi) against scipy's SLSQP on the same NLP with finite-difference gradients, one start
    each from the same point (the defaults and the existing optimiser's postures): target <= 5 s.
@@ -117,7 +117,7 @@ def main() -> int:
               "A parametric model keeps the LDL^T form of the impulse functions: derive does not build and count the "
               "articulated-body forms the numeric model chooses between (they read the spec's numbers in floats).", ""]
     with tempfile.TemporaryDirectory() as tmp:
-        two = ik.load(derive(load_spec(ROOT / "modeling/specs/human_arm_design.toml"), Path(tmp) / "two"))
+        two = ik.load(derive(load_spec(ROOT / "examples/human_arm_design.toml"), Path(tmp) / "two"))
         ten = ik.load(derive(load_spec(ROOT / "bench/specs/human_arm_10p.toml"), Path(tmp) / "ten"))
         # warm-up, not timed: the optimiser's import and first NLP build
         DesignProblem(two, [[0.5, -0.3]], Impact.of(two)).posture_starts(np.array(two.parameters.defaults))

@@ -9,7 +9,7 @@ from pathlib import Path
 from impulsekit.cli import main
 from impulsekit.modeling.spec import load_spec
 
-SPEC = Path(__file__).resolve().parents[2] / "modeling" / "specs" / "human_arm_design.toml"
+SPEC = Path(__file__).resolve().parents[2] / "examples" / "human_arm_design.toml"
 
 
 def test_the_optimum_is_written_back_as_the_specs_defaults(tmp_path, capsys):

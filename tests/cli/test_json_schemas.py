@@ -16,7 +16,7 @@ from impulsekit.cli import build_parser, main
 from impulsekit.core.jsonout import json_clean
 from tests.support.schemas import EXAMPLE_FORCES, SCHEMAS, check_conventions, command_schema, schema_registry
 
-DESIGN_SPEC = Path(__file__).resolve().parents[2] / "modeling" / "specs" / "human_arm_design.toml"
+DESIGN_SPEC = Path(__file__).resolve().parents[2] / "examples" / "human_arm_design.toml"
 TINY_SWEEP = ('name = "tiny"\noutput = "tiny.jsonl"\nmaterials = ["soft"]\nspeeds = [0.6]\nrestitution = 0.0\ndirections = [[1, 0]]\n'
               'starts = 2\nwarm_starts = 1\nchunk = 1\n\n[[model]]\nname = "human_arm"\n\n[[region]]\nname = "p"\npoint = [0.5, -0.3]\n')
 

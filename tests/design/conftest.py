@@ -6,18 +6,17 @@ from pathlib import Path
 
 import pytest
 
-import impulsekit.modeling
 from impulsekit.modeling import derive
 from impulsekit.modeling.spec import load_spec, parse_spec
 from tests.support.parametric import closed_spec
 
-SPECS = Path(impulsekit.modeling.__file__).parent / "specs"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 @pytest.fixture(scope="session")
 def human_arm_design(tmp_path_factory):
-    """The bundled design example: the paper's arm with its upper-arm and forearm lengths as parameters."""
-    return derive.derive(load_spec(SPECS / "human_arm_design.toml"), tmp_path_factory.mktemp("design") / "human_arm_design")
+    """The design example (examples/, not a bundled model): the paper's arm with its upper-arm and forearm lengths as parameters."""
+    return derive.derive(load_spec(EXAMPLES / "human_arm_design.toml"), tmp_path_factory.mktemp("design") / "human_arm_design")
 
 
 @pytest.fixture(scope="session")
