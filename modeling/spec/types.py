@@ -1,6 +1,7 @@
 """The frozen spec types: an :class:`ArmSpec` of chains, links, joints, closures and the contact.
 
-Plain data only (numbers, strings, tuples; no sympy objects), with the naming rules a spec
+Plain data only (numbers, strings, tuples; no sympy objects; a number given by parameters is a
+:class:`Param`, a float carrying its expression's text), with the naming rules a spec
 must follow and the URDF roll-pitch-yaw convention its orientations use. Parsing and
 checking live in :mod:`impulsekit.modeling.spec.parse` and :mod:`~impulsekit.modeling.spec.checks`.
 """
@@ -22,6 +23,68 @@ JOINT_ALIASES = {"continuous": "revolute"}
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
+
+
+class Param(float):
+    """A spec number given by an expression over parameters: its value at the defaults, and its text.
+
+    Behaves as the float it equals everywhere a number is read (the spec's checks, the numeric
+    closure at the defaults); :func:`impulsekit.modeling.symbolic.parameters.to_sympy` reads
+    :attr:`text` and :attr:`env` where derive needs the expression.
+
+    Parameters
+    ----------
+    value : float
+        The expression's value at the parameters' defaults.
+    text : str
+        The expression, as written in the spec (validated).
+    env : tuple of (str, str)
+        The derived parameters, ``(name, expression)`` in declaration order, that ``text`` may use.
+    """
+
+    __slots__ = ("text", "env")
+
+    def __new__(cls, value: float, text: str, env: tuple[tuple[str, str], ...] = ()):
+        obj = float.__new__(cls, value)
+        obj.text = text
+        obj.env = env
+        return obj
+
+    def __reduce__(self):
+        return (Param, (float(self), self.text, self.env))
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One entry of the ``[parameters]`` table.
+
+    Parameters
+    ----------
+    name : str
+        The name expressions use.
+    value : float
+        The default (a base parameter) or the value at the defaults (a derived one).
+    lower, upper : float
+        Bounds of a base parameter (``-inf``/``inf`` when not given); those of a derived one are
+        ``-inf``/``inf``.
+    unit : str
+        The unit, free text (``""`` when not given).
+    expression : str
+        A derived parameter's expression over earlier entries; ``""`` for a base parameter
+        (an entry of the generated functions' input ``p``).
+    """
+
+    name: str
+    value: float
+    lower: float = -math.inf
+    upper: float = math.inf
+    unit: str = ""
+    expression: str = ""
+
+    @property
+    def base(self) -> bool:
+        """True for an entry of ``p`` (not derived)."""
+        return not self.expression
 
 
 @dataclass(frozen=True)
@@ -232,6 +295,10 @@ class ArmSpec:
         Whether derive builds the ``inertia_power`` function (P*, n x n^2 outputs): True always,
         False never, None (the key absent) only up to :data:`INERTIA_POWER_MAX_JOINTS` moving
         joints (:attr:`derives_inertia_power`). Hashed only when set.
+    parameters : tuple of Parameter, optional
+        The ``[parameters]`` table (:mod:`~impulsekit.modeling.spec.parameters`); the numbers it
+        gives are :class:`~impulsekit.modeling.spec.parameters.Param` values at the defaults.
+        Hashed (with every expression) only when there are some.
     source : str, optional
         The spec file, for messages (not compared, not hashed).
     notes : tuple of str, optional
@@ -254,6 +321,7 @@ class ArmSpec:
     closures: tuple[Closure, ...] = ()
     independent: tuple[str, ...] = ()
     inertia_power: bool | None = None
+    parameters: tuple[Parameter, ...] = ()
     source: str = field(default="", compare=False)
     notes: tuple[str, ...] = field(default=(), compare=False)
     reader: str = field(default="", compare=False)
@@ -348,6 +416,11 @@ class ArmSpec:
         for ch in d["chains"]:  # a chain on the fixed base is written as before trees existed (same hash)
             if not ch["base_chain"]:
                 del ch["base_chain"], ch["base_link"]
+        if not self.parameters:  # none: left out, so specs without them keep their hash
+            del d["parameters"]
+        else:  # numbers stay the defaults' values; where each came from is listed beside them
+            d["expressions"] = expressions(d)
+            d = json.loads(json.dumps(d, allow_nan=True))  # plain floats (a Param prints as its value)
         return d
 
     def canonical_json(self) -> str:
@@ -369,3 +442,30 @@ class ArmSpec:
             64 hexadecimal digits.
         """
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()
+
+
+def expressions(d: Any, path: str = "") -> dict[str, str]:
+    """Every number of :meth:`ArmSpec.to_dict`'s nested content given by parameters: ``{path: expression}``.
+
+    Parameters
+    ----------
+    d : object
+        Nested dicts, lists and numbers.
+    path : str, optional
+        ``d``'s own path (``chains[0].links[1].mass``).
+
+    Returns
+    -------
+    dict of str to str
+        Sorted by path.
+    """
+    out: dict[str, str] = {}
+    if isinstance(d, Param):
+        out[path] = d.text
+    elif isinstance(d, dict):
+        for k, v in d.items():
+            out.update(expressions(v, f"{path}.{k}" if path else k))
+    elif isinstance(d, (list, tuple)):
+        for i, v in enumerate(d):
+            out.update(expressions(v, f"{path}[{i}]"))
+    return dict(sorted(out.items()))

@@ -210,6 +210,8 @@ class ExportPlan:
     notes : dict, optional
         What was measured of the package at export (:mod:`impulsekit.codegen.measure`), by function
         name, each a list of comment lines for the header; empty when nothing was measured.
+    parameters : tuple of (str, float, str), optional
+        A parametric model's parameters (every function's input ``p``): name, default, unit.
     """
 
     model: str
@@ -234,6 +236,8 @@ class ExportPlan:
     caller_work: bool = False  # casadi's avoid_stack: intermediates in the caller's work array
     loop: bool = False  # the package holds loop.c (codegen.loop)
     notes: dict = field(default_factory=dict, compare=False)
+
+    parameters: tuple[tuple[str, float, str], ...] = ()  # a parametric model's p: name, default, unit
 
     @property
     def real(self) -> str:
@@ -482,4 +486,5 @@ def plan_export(
         caller_work=bool(caller_work),
         limits=tuple(art.limits),
         total_mass=float(art.total_mass),
+        parameters=tuple(art.parameters),
     )
