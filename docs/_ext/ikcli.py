@@ -1,10 +1,15 @@
 """The command reference, generated from the argparse parser of ``impulsekit``.
 
-``.. ik-cli::`` (``{ik-cli}`` in MyST) renders :func:`impulsekit.cli.build_parser`: the
+``.. ik-cli::`` renders :func:`impulsekit.cli.build_parser`: the
 program's usage and options, then one section per subcommand in the order ``impulsekit
 --help`` lists them, each with its usage line, description and every argument as an
 ``option`` (so ``:option:`impulsekit map --step``` links to it). Nothing is written by hand,
 so the reference cannot fall behind the parser.
+
+The directive emits reStructuredText (``option`` and ``program`` are reST directives of
+Sphinx's standard domain). On a MyST page it must sit inside ``{eval-rst}``; placed directly
+in Markdown, MyST would parse that text as Markdown (``.. option::`` paragraphs, re-flowed
+usage, ``<model>`` read as an HTML tag), so the directive refuses to run there and says so.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import argparse
 import re
 
 from docutils import nodes
+from docutils.parsers.rst.states import RSTState
 from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 from sphinx.util.nodes import nested_parse_with_titles
@@ -88,6 +94,8 @@ class CommandReference(SphinxDirective):
     def run(self):
         from impulsekit.cli import build_parser
 
+        if not isinstance(self.state, RSTState):  # a MyST page: its nested parse reads Markdown
+            raise self.error("ik-cli emits reStructuredText: on a MyST page put it inside an {eval-rst} block")
         node = nodes.section()
         node.document = self.state.document
         nested_parse_with_titles(self.state, StringList(render(build_parser()), source="impulsekit.cli.build_parser"), node)
