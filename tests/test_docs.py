@@ -142,3 +142,98 @@ def test_site_works_offline_in_chromium(site):
     broken = {page: [i["src"] for i in imgs if not i["ok"]] for page, imgs in images.items()}
     assert not any(broken.values()), broken
     assert not outside, f"requests left the machine: {outside}"
+
+
+def _tiny_site(tmp_path: Path, page: str) -> subprocess.CompletedProcess:
+    """A one-page site built with the docs' own ikexec extension (no theme, no API: a second or two)."""
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "conf.py").write_text(f"import sys\nsys.path.insert(0, {str(DOCS / '_ext')!r})\n"
+                                 "extensions = ['myst_parser', 'ikexec']\nexclude_patterns = ['_build']\n")
+    (src / "index.md").write_text(page)
+    return subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html", str(src), str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_a_pages_examples_share_one_namespace(tmp_path):
+    """Names of earlier blocks, and of the block itself, are seen inside a generator expression
+    (doctest's one namespace per page), as the sweeps page's ``all(best[...] for reg in ...)`` needs."""
+    fence = "```"
+    page = (f"# p\n\n{fence}{{ik-python}}\n>>> base = 2\n{fence}\n\n{fence}{{ik-python}}\n"
+            f">>> best = {{k: base * k for k in range(3)}}\n>>> all(best[k] == 2 * k for k in best)\nTrue\n{fence}\n")
+    p = _tiny_site(tmp_path, page)
+    assert p.returncode == 0 and not p.stderr.strip(), p.stderr
+
+
+def test_a_failing_example_names_its_page_and_block(tmp_path):
+    fence = "```"
+    page = (f"# p\n\n{fence}{{ik-python}}\n>>> 1 + 1\n2\n{fence}\n\n{fence}{{ik-python}}\n>>> from no_such_module import x\n{fence}\n\n"
+            f"{fence}{{ik-python}}\n>>> x\n1\n{fence}\n\n{fence}{{ik-shell}}\n$ exit 3\n{fence}\n")
+    p = _tiny_site(tmp_path, page)
+    assert p.returncode != 0
+    warnings = [w for w in p.stderr.split("WARNING: ")[1:]]
+    assert len(warnings) == 3, p.stderr
+    first, second, shell = warnings
+    assert first.startswith("index.md, ik-python block 2 (line 8): ik-python example failed") and "no_such_module" in first, first
+    assert second.startswith("index.md, ik-python block 3 (line 12):") and "NameError" in second, second
+    assert "an earlier block of this page failed first: index.md, ik-python block 2 (line 8)" in second, second
+    assert shell.startswith("index.md, ik-shell block 1 (line 17): ik-shell: 'exit 3' exited with 3"), shell
+
+
+def _requirement_closure(requirements: list[str]) -> set[str]:
+    """Every distribution (normalised name) that installing ``requirements`` brings in, read from
+    the installed metadata (markers evaluated, extras followed)."""
+    import importlib.metadata as md
+
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+
+    seen: set[tuple[str, str]] = set()
+    todo = [(Requirement(r), "") for r in requirements]
+    names: set[str] = set()
+    while todo:
+        req, via_extra = todo.pop()
+        if req.marker is not None and not req.marker.evaluate({"extra": via_extra}):
+            continue
+        name = canonicalize_name(req.name)
+        names.add(name)
+        for extra in [""] + sorted(req.extras):
+            if (name, extra) in seen:
+                continue
+            seen.add((name, extra))
+            try:
+                requires = md.distribution(req.name).requires or []
+            except md.PackageNotFoundError:
+                continue  # reported by the caller: its modules map to no distribution
+            todo += [(Requirement(r), extra) for r in requires]
+    return names
+
+
+def test_the_docs_extra_provides_every_module_the_build_imports():
+    """``pip install -e '.[docs]'`` builds the docs: every module the pages' examples, the
+    extensions (docs/_ext, conf.py's ``extensions`` and theme) import comes from a distribution
+    that the project's requirements plus its ``docs`` extra install. (Checked once against a venv
+    made with only that extra, which then built with -W; this is the cheap guard that keeps it so.)"""
+    import importlib.metadata as md
+    import re
+    import runpy
+    import tomllib
+
+    from packaging.utils import canonicalize_name
+
+    project = tomllib.loads((DOCS.parent / "pyproject.toml").read_text())["project"]
+    closure = _requirement_closure(project["dependencies"] + project["optional-dependencies"]["docs"]) | {"impulsekit"}
+    conf = runpy.run_path(str(DOCS / "conf.py"))
+    modules = {e.split(".")[0] for e in conf["extensions"]} | {conf["html_theme"]}
+    pattern = re.compile(r"^\s*(?:>>>|\.\.\.)?\s*(?:from|import)\s+([A-Za-z_]\w*)", re.M)
+    for f in DOCS.rglob("*"):
+        if f.suffix in (".md", ".rst", ".py") and "_build" not in f.parts:
+            modules |= set(pattern.findall(f.read_text()))
+    local = {p.stem for p in (DOCS / "_ext").glob("*.py")}
+    owners = md.packages_distributions()
+    missing = {}
+    for mod in sorted(modules - local - set(sys.stdlib_module_names)):
+        dists = {canonicalize_name(d) for d in owners.get(mod, [])}
+        if not dists & closure:
+            missing[mod] = sorted(dists) or "no installed distribution"
+    assert not missing, f"the docs import these, which the docs extra does not install: {missing}"

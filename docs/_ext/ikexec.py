@@ -15,8 +15,9 @@ Three directives, usable from MyST (```` ```{ik-python} ````) and reStructuredTe
     it; ``:source: path`` copies a file (relative to the docs folder) instead, ``:hide:`` writes
     without showing.
 
-A failure (an exception, a wrong output, an unexpected status) is a Sphinx warning at the
-page and line, so ``-W`` fails the build. The scratch folder of a page is
+A failure (an exception, a wrong output, an unexpected status) is a Sphinx warning that names
+the page, the block ("guide/sweeps.md, ik-python block 2 (line 50)") and, for a block after
+one that failed, that first failure (whose names it may be missing), so ``-W`` fails the build. The scratch folder of a page is
 ``<outdir>/../_exec/<page>/``; the Python blocks run with it as the current directory.
 """
 
@@ -70,8 +71,24 @@ class _Base(Directive):
     def env(self):
         return self.state.document.settings.env
 
+    def block(self) -> str:
+        """This block as a reader finds it: "guide/sweeps.md, ik-python block 2 (line 50)"."""
+        env = self.env
+        counts = env.temp_data.setdefault("ikexec_blocks", {})
+        key = (env.docname, self.name)
+        if getattr(self, "_number", None) is None:
+            counts[key] = self._number = counts.get(key, 0) + 1
+        return f"{env.doc2path(env.docname, False)}, {self.name} block {self._number} (line {self.lineno})"
+
     def fail(self, message: str) -> None:
-        logger.warning(message, location=(self.env.docname, self.lineno), type="ikexec")
+        env = self.env
+        failed = env.temp_data.setdefault("ikexec_failed", {})
+        earlier = failed.get(env.docname)
+        if earlier:  # the names this block reads may be missing because of that one
+            message += f"\n(an earlier block of this page failed first: {earlier})"
+        else:
+            failed[env.docname] = self.block()
+        logger.warning(f"{self.block()}: {message}", location=(env.docname, self.lineno), type="ikexec")
 
 
 class PythonExample(_Base):
@@ -79,6 +96,7 @@ class PythonExample(_Base):
 
     def run(self):
         env = self.env
+        self.block()  # numbered in page order
         text = "\n".join(self.content)
         names = env.temp_data.setdefault("ikexec_globs", {})
         globs = names.setdefault(env.docname, {"__name__": "__docs__"})
@@ -115,6 +133,7 @@ class ShellExample(_Base):
 
     def run(self):
         env = self.env
+        self.block()
         bindir = str(Path(sys.executable).parent)
         envvars = dict(os.environ, PATH=bindir + os.pathsep + os.environ.get("PATH", ""), MPLBACKEND="Agg", COLUMNS="100")
         want_rc = self.options.get("returncode", 0)
