@@ -8,6 +8,7 @@ metres in the model's base frame, planar models in their x-y plane at z = 0.
 
 from __future__ import annotations
 
+import html
 import json
 import math
 from dataclasses import dataclass
@@ -325,6 +326,55 @@ def map_drawing(mp: ImpulseMap | ImpulseVolume) -> MapDrawing:
     desc = (f"F_imp over {where}, {material_label(mp.workpiece_mass)}, {mp.speed:g} m/s, policy {mp.policy.name}: "
             f"{lo:.3g} (violet) to {hi:.3g} N s (yellow); {int(ok.sum())} of {ok.size} points reachable")
     return MapDrawing(V, F, colors, lo, hi, int(ok.sum()), ok.size, desc)
+
+
+def colour_bar_html(lo: float, hi: float, unit: str = "N s", stops: int = 11) -> str:
+    """The map's colour scale as a small HTML bar for the control panel: viridis from ``lo``
+    (left) to ``hi`` (right), the ends and the middle labelled.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The ends of the scale (the map's smallest and largest F_imp).
+    unit : str, optional
+        The values' unit, shown with the labels.
+    stops : int, optional
+        The gradient's colour stops (viridis at evenly spaced values).
+
+    Returns
+    -------
+    str
+        HTML: a ``div`` with a CSS linear gradient and the three labels.
+    """
+    values = np.linspace(lo, hi, stops)
+    rgb = viridis(values, lo, hi)
+    grad = ", ".join(f"rgb({r}, {g}, {b}) {100 * k / (stops - 1):.0f}%" for k, (r, g, b) in enumerate(rgb))
+    label = '<span style="flex: 1; text-align: {}">{:.3g}</span>'
+    labels = "".join(label.format(a, v) for a, v in zip(("left", "center", "right"), (lo, 0.5 * (lo + hi), hi)))
+    return (f'<div class="ik-colour-bar" style="margin: 0.3em 0">'
+            f'<div style="height: 0.9em; border-radius: 2px; background: linear-gradient(to right, {grad})"></div>'
+            f'<div style="display: flex; font-size: 0.85em">{labels}</div>'
+            f'<div style="font-size: 0.85em; text-align: center">F_imp, {html.escape(unit)}</div></div>')
+
+
+def wrapped_html(markdown_bold: str, text: str) -> str:
+    """A panel line that wraps anywhere (a long policy string or file name stays inside the
+    panel): ``<b>markdown_bold</b>: text``, both escaped.
+
+    Parameters
+    ----------
+    markdown_bold : str
+        The line's heading.
+    text : str
+        The rest of the line.
+
+    Returns
+    -------
+    str
+        HTML.
+    """
+    return (f'<div class="ik-wrap" style="overflow-wrap: anywhere; word-break: break-word; font-size: 0.875em">'
+            f"<b>{html.escape(markdown_bold)}</b>: {html.escape(text)}</div>")
 
 
 # ----------------------------------------------------------------------------- results

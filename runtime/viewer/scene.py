@@ -26,7 +26,17 @@ import impulsekit.viewer.shapes as shapes
 from impulsekit.core.errors import AssemblyError, ImpulsekitError, InputError
 from impulsekit.model import Model, load
 from impulsekit.planes import up_direction
-from impulsekit.viewer.content import SURFACES, arm_polylines, geometry_drawing, map_drawing, pad3, reach, read_optimum
+from impulsekit.viewer.content import (
+    SURFACES,
+    arm_polylines,
+    colour_bar_html,
+    geometry_drawing,
+    map_drawing,
+    pad3,
+    reach,
+    read_optimum,
+    wrapped_html,
+)
 from impulsekit.viewer.meshes import UrdfArm
 
 log = logging.getLogger(__name__)
@@ -38,6 +48,8 @@ ARM = (235, 125, 35)  # links (and URDF meshes): orange
 JOINT = (55, 60, 75)  # joints and bases: slate
 CONTACT = (200, 20, 20)  # contact point and saw direction: red
 OPTIMUM = (250, 200, 0)  # the optimum's contact point and the stroke: gold
+SLIDER_STEP = 0.01
+"""The joint sliders' step, rad (m for a prismatic joint)."""
 
 
 def _viser():
@@ -223,10 +235,14 @@ class ArmView:
                     position=(0.0, 0.0, -0.01 if m.task_dim == 2 else 0.0))
         self._camera(up)
         if self._map is not None:
-            import trimesh
-
-            mesh = trimesh.Trimesh(self._map.vertices, self._map.faces, vertex_colors=self._map.colors, process=False)
-            sc.add_mesh_trimesh("/map", mesh, position=(0.0, 0.0, -0.004 if m.task_dim == 2 else 0.0))
+            # instances of one tile, shaded on both sides: a glTF mesh (add_mesh_trimesh) is
+            # one-sided, so a map on a vertical plane showed its culled back to the default
+            # camera, and its front black (a metallic glTF material with no environment light)
+            tile, faces, centers = shapes.tile_instances(self._map.vertices.reshape(-1, 4, 3))
+            sc.add_batched_meshes_simple("/map", tile, faces, batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(centers), 1)),
+                                         batched_positions=centers, batched_colors=self._map.colors[::4], lod="off",
+                                         side="double", flat_shading=True, cast_shadow=False, receive_shadow=False,
+                                         position=(0.0, 0.0, -0.004 if m.task_dim == 2 else 0.0))
         if self.urdf is not None:
             self.urdf.attach(self.server, "/arm/urdf", ARM)
         if self.optimum is not None:
@@ -263,7 +279,8 @@ class ArmView:
             for name, (lo, hi), v in zip(m.independent, m.limits, self.q):
                 lo = min(lo if math.isfinite(lo) else -math.pi, v)
                 hi = max(hi if math.isfinite(hi) else math.pi, v)
-                s = gui.add_slider(name, min=float(lo), max=float(hi), step=0.001, initial_value=float(v))
+                # 0.01 rad (0.6 deg) a key press: the number box beside takes any value typed
+                s = gui.add_slider(name, min=float(lo), max=float(hi), step=SLIDER_STEP, initial_value=float(v))
                 s.on_update(self._on_slider)
                 self._sliders.append(s)
         self._readout = gui.add_markdown("")
@@ -272,10 +289,11 @@ class ArmView:
             lines = [f"- {label} (drawn at {self._scales[key]:g} m per{unit[key] or ' unit'}{'' if key == 'walker' else ' of F_imp/|v|'})"
                      for key, label, _, _ in SURFACES]
             gui.add_markdown("**Impulse geometry** at the contact, red / blue / green:\n\n" + "\n".join(lines))
-        if self._map is not None:
-            gui.add_markdown(f"**Map**: {self._map.description}")
+        if self._map is not None:  # HTML that wraps anywhere: a long policy string stays inside the panel
+            gui.add_html(wrapped_html("Map", self._map.description))
+            gui.add_html(colour_bar_html(self._map.low, self._map.high))
         if self.optimum is not None:
-            gui.add_markdown(f"**Optimum**: {self.optimum.label} (gold)")
+            gui.add_html(wrapped_html("Optimum", f"{self.optimum.label} (gold)"))
             if self.optimum.kind == "stroke":
                 self._frame = gui.add_slider("stroke point", min=0, max=len(self.optimum.q) - 1, step=1, initial_value=0)
                 self._frame.on_update(lambda _: self._show_frame(int(self._frame.value)))

@@ -222,3 +222,41 @@ def polyline_segments(points: np.ndarray) -> np.ndarray:
     """
     P = np.asarray(points, float)
     return np.stack([P[:-1], P[1:]], axis=1)
+
+
+def tile_instances(corners: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cells of a regular grid as one tile and where each copy of it goes.
+
+    A map's cells are equal parallelograms (a grid over a plane, or over z-slices), so they are
+    drawn as instances of one two-triangle tile: one mesh whatever the number of cells, and
+    the renderer shades each copy's two sides alike (a tile seen from behind is lit as from
+    the front, never culled or dark).
+
+    Parameters
+    ----------
+    corners : ndarray, shape (N, 4, 3)
+        The corners of each cell, m, base frame, in order (u-, v-), (u+, v-), (u+, v+), (u-, v+).
+    tol : float, optional
+        How far, m, a cell's corners may be from the first cell's shape.
+
+    Returns
+    -------
+    tile : ndarray, shape (4, 3)
+        The first cell's corners about its centre, m.
+    faces : ndarray of int, shape (2, 3)
+        Its two triangles.
+    centers : ndarray, shape (N, 3)
+        The centre of each cell, m.
+
+    Raises
+    ------
+    ValueError
+        The cells are not all the same shape (not a regular grid).
+    """
+    corners = np.asarray(corners, float)
+    centers = corners.mean(axis=1)
+    rel = corners - centers[:, None, :]
+    if len(rel) and not np.allclose(rel, rel[:1], rtol=0.0, atol=tol):
+        raise ValueError("tile_instances: the cells differ in shape (not a regular grid)")
+    return rel[0], np.array([[0, 1, 2], [0, 2, 3]]), centers
+

@@ -306,3 +306,127 @@ def test_ctrl_c_stops_the_command_even_when_sigint_was_blocked_or_ignored_by_its
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
         proc.communicate()
+
+
+SPATIAL_RRR = """
+name = "rrr_spatial"
+gravity = [0, 0, -9.81]
+
+[[chain]]
+name = "arm"
+
+[[chain.link]]
+name = "turret"
+joint = { name = "yaw", type = "revolute", axis = [0, 0, 1], limits = [-3, 3] }
+mass = 1.0
+com = [0, 0, 0.05]
+inertia = [0.002, 0.002, 0.001]
+
+[[chain.link]]
+name = "upper"
+joint = { name = "shoulder", type = "revolute", axis = [0, 1, 0], xyz = [0, 0, 0.1], limits = [-3, 3] }
+mass = 1.5
+com = [0.15, 0, 0]
+inertia = [0.001, 0.012, 0.012]
+
+[[chain.link]]
+name = "fore"
+joint = { name = "elbow", type = "revolute", axis = [0, 1, 0], xyz = [0.3, 0, 0], limits = [-2.8, 2.8] }
+mass = 1.0
+com = [0.125, 0, 0]
+inertia = [0.0005, 0.006, 0.006]
+
+[contact]
+chain = "arm"
+link = "fore"
+xyz = [0.25, 0, 0]
+"""
+
+
+def _viridis_like(img: np.ndarray) -> np.ndarray:
+    """Pixels of the map's viridis colours under the scene's lights: with the white the light adds
+    taken out (each pixel less its smallest channel, over its chroma), nearest a colour of the
+    scale within 0.12, and coloured enough (the grey grid, white background and slate joints are
+    not; orange and red are off the scale)."""
+    from matplotlib import colormaps
+
+    scale = colormaps["viridis"](np.linspace(0, 1, 64))[:, :3] * 255
+    scale = (scale - scale.min(axis=1, keepdims=True)) / np.ptp(scale, axis=1, keepdims=True)
+    rgb = img[..., :3].astype(float)
+    chroma = np.ptp(rgb, axis=-1)
+    hue = (rgb - rgb.min(axis=-1, keepdims=True)) / np.maximum(chroma, 1)[..., None]
+    near = np.min(np.linalg.norm(hue[..., None, :] - scale, axis=-1), axis=-1) < 0.12
+    return near & (chroma > 25)
+
+
+def test_tiles_are_instances_of_one_cell():
+    corners = np.array([[[0, 0, 0], [0.1, 0, 0], [0.1, 0, 0.1], [0, 0, 0.1]]], float) + np.array([[0.3, 0, 0.2]])[:, None] * np.arange(3)[:, None, None]
+    tile, faces, centers = shapes.tile_instances(corners)
+    assert np.allclose(centers, corners.mean(axis=1)) and np.allclose(tile + centers[1], corners[1])
+    bad = corners.copy()
+    bad[2, 2, 2] += 0.01  # one cell of another shape: not a grid
+    with pytest.raises(ValueError, match="not a regular grid"):
+        shapes.tile_instances(bad)
+
+
+def test_a_vertical_map_is_seen_from_the_default_camera_with_its_colour_bar(derive_spec, tmp_path):
+    """A spatial arm's map on the vertical x-z plane, served by `impulsekit view` and drawn by
+    headless Chromium from the default camera: the map's viridis colours fill part of the scene
+    (the one-sided glTF tiles showed their culled back there, or black), the panel carries a
+    colour bar whose ends are the map's range, a long policy string wraps inside the panel, and
+    the joint sliders step 0.01 rad."""
+    if not Path(CHROMIUM).exists():
+        if os.environ.get("CI"):
+            pytest.fail(f"{CHROMIUM} is missing: .ci/run installs Debian's chromium")
+        pytest.skip(f"{CHROMIUM} missing (apt-get install -y chromium)")
+    from PIL import Image
+    from playwright.sync_api import sync_playwright
+
+    from impulsekit.analysis import grid, impulse_map
+
+    spec = tmp_path / "rrr_spatial.toml"
+    spec.write_text(SPATIAL_RRR)
+    model = derive_spec(spec)
+    policy = "branch:arm/elbow>=0,branch:arm/shoulder<=0"  # long, without a space to break at
+    box, q = (0.15, 0.45, -0.1, 0.3), [0.0, -0.6, 1.2]
+    mp = impulse_map(model, grid(box[0], box[1], 0.03), grid(box[2], box[3], 0.03), policy, plane="xz")
+    assert mp.reachable.mean() > 0.8
+    with ArmView(model, q, geometry=False) as v:
+        assert [s.step for s in v._sliders] == [0.01] * 3
+    exe = shutil.which("impulsekit", path=str(Path(sys.executable).parent)) or "impulsekit"
+    proc = subprocess.Popen([exe, "view", str(model.path), "--q", ",".join(map(str, q)), "--map", ",".join(map(str, box)), "--step", "0.03",
+                             "--plane", "xz", "--policy", policy, "--port", "0", "--no-browser"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        line = proc.stdout.readline()
+        found = re.search(r" at (http://127\.0\.0\.1:\d+) ", line)
+        assert found, (line, proc.stderr.read() if proc.poll() is not None else "")
+        with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
+            ctx = pw.chromium.launch_persistent_context(profile, executable_path=CHROMIUM, headless=True, args=FLAGS,
+                                                        viewport={"width": 1000, "height": 700})
+            try:
+                page = ctx.new_page()
+                page.goto(found.group(1))
+                cdp = ctx.new_cdp_session(page)
+                deadline, img = time.monotonic() + 30, None  # a software renderer on a busy machine: left as soon as drawn
+                while time.monotonic() < deadline:
+                    png = base64.b64decode(cdp.send("Page.captureScreenshot", {"format": "png"})["data"])
+                    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+                    if _viridis_like(img[:, :600]).sum() > 3000:
+                        break
+                    time.sleep(0.3)
+                (tmp_path / "vertical_map.png").write_bytes(png)
+                page.locator(".ik-colour-bar").wait_for(timeout=5000)
+                bar = page.locator(".ik-colour-bar").inner_text()
+                wraps = page.evaluate("[...document.querySelectorAll('.ik-wrap')].map(e => [e.scrollWidth, e.clientWidth, e.innerText])")
+            finally:
+                ctx.close()
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+    seen = int(_viridis_like(img[:, :600]).sum())
+    assert seen > 3000, f"the vertical map's colours cover {seen} px of the scene ({tmp_path / 'vertical_map.png'})"
+    lo, hi = np.nanmin(mp.impulse), np.nanmax(mp.impulse)
+    assert f"{lo:.3g}" in bar and f"{hi:.3g}" in bar and "N s" in bar, bar
+    assert wraps and any(policy in w[2].replace("\n", "") for w in wraps), wraps
+    assert all(sw <= cw + 1 for sw, cw, _ in wraps), f"a panel line overflows: {wraps}"
