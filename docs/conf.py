@@ -43,6 +43,21 @@ myst_dmath_double_inline = True
 # API reference: one page per module, generated from the docstrings (docs/api/).
 autosummary_generate = True
 autosummary_imported_members = False
+# Modules that other modules use and a user does not call: left out of the API reference (their
+# docstrings stay in the code). The module template drops them from each package's list; the
+# exclusion also covers stub pages that an earlier build left in api/generated/.
+INTERNAL_MODULES = [
+    "impulsekit.core.angles", "impulsekit.core.atomic", "impulsekit.core.buffers", "impulsekit.core.casadi_record",
+    "impulsekit.core.destination", "impulsekit.core.docs", "impulsekit.core.halton", "impulsekit.core.jsonout",
+    "impulsekit.core.newton", "impulsekit.core.portable", "impulsekit.core.sizes",
+    "impulsekit.codegen.ctext", "impulsekit.codegen.render", "impulsekit.codegen.threaded_loop",
+    "impulsekit.optimize.messages", "impulsekit.optimize.task_keys",
+    "impulsekit.sweep.lifeline", "impulsekit.sweep.lock", "impulsekit.sweep.worker",
+]
+autosummary_context = {"internal": {}}  # package -> the short names of its internal submodules (what the template lists)
+for _m in INTERNAL_MODULES:
+    autosummary_context["internal"].setdefault(_m.rpartition(".")[0], []).append(_m.rpartition(".")[2])
+exclude_patterns += [f"api/generated/{m}.rst" for m in INTERNAL_MODULES]
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_typehints = "none"  # numpydoc's Parameters sections carry the types
 autodoc_member_order = "bysource"
@@ -70,12 +85,14 @@ html_title = "impulsekit"
 html_static_path: list[str] = []
 html_theme_options = {
     "navigation_depth": 3,
+    "header_links_before_dropdown": 6,  # the five short sections, none hidden under "More"
     "show_toc_level": 2,
     "secondary_sidebar_items": ["page-toc"],
     "footer_start": ["copyright"],
     "footer_end": [],
 }
-html_sidebars = {"**": ["sidebar-nav-bs"]}
+# the front page links every section itself; the quickstart and the gallery are sections of one page
+html_sidebars = {"**": ["sidebar-nav-bs"], "index": [], "quickstart": [], "gallery": []}
 html_show_sourcelink = False
 
 # Docstrings are plain text that writes |v_I| for a norm: escape the bars (outside inline

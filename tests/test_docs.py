@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -42,8 +43,26 @@ def test_docs_build_without_warnings(site):
     assert rc == 0, stderr[-6000:]
     assert stderr.strip() == "", stderr[-6000:]
     # the pages the issue asks for are there, with their executed output
-    for page in ("index", "math", "cli", "api/index", "guide/paper", "guide/c_controller", "guide/security"):
+    for page in ("index", "math", "cli", "api/index", "guide/paper", "guide/c_controller", "guide/security", "guide/index", "quickstart",
+                 "spec", "guide/viewer", "glossary", "validation", "changelog", "cite", "gallery", "reference", "about"):
         assert (out / f"{page}.html").is_file(), page
+    # internal modules (conf.py's INTERNAL_MODULES) are not in the public API reference, nor in its search
+    internal = ("impulsekit.core.atomic", "impulsekit.sweep.lifeline")
+    for mod in internal:
+        assert not (out / "api" / "generated" / f"{mod}.html").exists(), mod
+    search = (out / "searchindex.js").read_text()
+    assert not [m for m in internal if f'"{m}"' in search], "an internal module is in the search index"
+    assert (out / "api" / "generated" / "impulsekit.sweep.run.html").is_file()  # ... their public siblings are
+    # the header: five short section titles, none hidden under a "More" dropdown
+    index = (out / "index.html").read_text()
+    header = index.split('class="bd-navbar-elements')[1].split("</ul>")[0]
+    titles = [t.strip() for t in re.findall(r'class="nav-link[^"]*"[^>]*>\s*([^<]+?)\s*</a>', header)]
+    assert titles[:5] == ["Quickstart", "Guide", "Gallery", "Reference", "About"], titles
+    assert not re.search(r">\s*More\s*<", header)
+    # guide pages have a sidebar listing the guide
+    paper = (out / "guide" / "paper.html").read_text()
+    sidebar = paper.split('class="bd-sidebar-primary')[1].split('class="bd-main')[0]
+    assert all(f'href="{p}.html"' in sidebar for p in ("install", "own_arm", "sweeps", "viewer", "security")), sidebar[:3000]
     c_page = (out / "guide" / "c_controller.html").read_text()
     assert "ticks 500, peak impulse" in c_page
     assert (out / "_static" / "mathjax" / "tex-chtml.js").is_file()
@@ -139,6 +158,7 @@ def test_site_works_offline_in_chromium(site):
         for strings, entry in zip(args, shown):
             assert all(s in entry for s in strings), (prog, strings, entry)
 
+    assert "gallery.html" in images and len(images["gallery.html"]) >= 6, images.keys()
     broken = {page: [i["src"] for i in imgs if not i["ok"]] for page, imgs in images.items()}
     assert not any(broken.values()), broken
     assert not outside, f"requests left the machine: {outside}"
@@ -225,10 +245,13 @@ def test_the_docs_extra_provides_every_module_the_build_imports():
     closure = _requirement_closure(project["dependencies"] + project["optional-dependencies"]["docs"]) | {"impulsekit"}
     conf = runpy.run_path(str(DOCS / "conf.py"))
     modules = {e.split(".")[0] for e in conf["extensions"]} | {conf["html_theme"]}
-    pattern = re.compile(r"^\s*(?:>>>|\.\.\.)?\s*(?:from|import)\s+([A-Za-z_]\w*)", re.M)
+    statement = r"(?:from\s+([A-Za-z_]\w*)[\w.]*\s+import\b|import\s+([A-Za-z_]\w*))"
+    in_python = re.compile(r"^\s*" + statement, re.M)  # docs/_ext, conf.py
+    in_pages = re.compile(r"^\s*(?:>>>|\.\.\.)\s*" + statement, re.M)  # the pages' examples
     for f in DOCS.rglob("*"):
         if f.suffix in (".md", ".rst", ".py") and "_build" not in f.parts:
-            modules |= set(pattern.findall(f.read_text()))
+            found = (in_python if f.suffix == ".py" else in_pages).findall(f.read_text())
+            modules |= {a or b for a, b in found}
     local = {p.stem for p in (DOCS / "_ext").glob("*.py")}
     owners = md.packages_distributions()
     missing = {}

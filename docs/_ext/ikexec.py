@@ -1,6 +1,6 @@
 """Executed examples for the impulsekit docs: the pages' code runs in every build.
 
-Three directives, usable from MyST (```` ```{ik-python} ````) and reStructuredText:
+Four directives, usable from MyST (```` ```{ik-python} ````) and reStructuredText:
 
 ``ik-python``
     A doctest (``>>>`` prompts and expected output) run with :mod:`doctest` (ELLIPSIS and
@@ -14,6 +14,9 @@ Three directives, usable from MyST (```` ```{ik-python} ````) and reStructuredTe
     Writes its content to a file in the page's scratch folder (``{ik-file} name``) and shows
     it; ``:source: path`` copies a file (relative to the docs folder) instead, ``:hide:`` writes
     without showing.
+``ik-image``
+    Shows a PNG an example wrote (``{ik-image} maps/map.png``, or ``{ik-image} guide/paper:maps/map.png``
+    from another page's scratch folder), copied into the site when the pages are written.
 
 A failure (an exception, a wrong output, an unexpected status) is a Sphinx warning that names
 the page, the block ("guide/sweeps.md, ik-python block 2 (line 50)") and, for a block after
@@ -185,7 +188,66 @@ class FileExample(_Base):
         return [_block(text.rstrip("\n"), lang, caption=name)]
 
 
+class ik_image(nodes.General, nodes.Element):
+    """A figure drawn by a page's example, filled in once every page has run (``_place_images``)."""
+
+
+class ImageExample(_Base):
+    """``ik-image PATH``: a PNG that an example wrote, shown on the page.
+
+    ``PATH`` is in this page's scratch folder, or ``page:PATH`` in another page's (the gallery
+    shows the figures the guide's commands draw). The image is copied into the site's
+    ``_images/`` when the pages are written, after every page's examples have run; a missing
+    file is a warning naming the page and block. ``:alt:`` is required: what the figure shows.
+    """
+
+    required_arguments = 1
+    option_spec = {"alt": directives.unchanged_required, "caption": directives.unchanged, "width": directives.unchanged}
+
+    def run(self):
+        env = self.env
+        self.block()
+        ref = self.arguments[0]
+        page, _, rel = ref.rpartition(":")
+        node = ik_image(page=page or env.docname, path=rel, alt=self.options.get("alt", ""), caption=self.options.get("caption", ""),
+                        width=self.options.get("width", "100%"), where=self.block(), lineno=self.lineno)
+        if not node["alt"]:
+            self.fail("ik-image: an :alt: text saying what the figure shows is required")
+        return [node]
+
+
+def _place_images(app, doctree, docname):
+    """Each ``ik-image`` becomes an ``<img>`` of a copy in ``_images/`` (or a warning, if the example drew nothing)."""
+    import html
+
+    root = Path(app.outdir).parent / "_exec"
+    for node in list(doctree.findall(ik_image)):
+        src = root / node["page"].replace("/", "__") / node["path"]
+        if not src.is_file():
+            logger.warning(f"{node['where']}: ik-image: {node['page']}'s examples wrote no {node['path']}",
+                           location=(docname, node["lineno"]), type="ikexec")
+            node.replace_self([])
+            continue
+        name = f"ik_{node['page'].replace('/', '__')}__{node['path'].replace('/', '__')}"
+        if app.builder.format == "html":
+            dest = Path(app.outdir) / "_images" / name
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, dest)
+        uri = "../" * docname.count("/") + "_images/" + name
+        img = f'<img src="{html.escape(uri)}" alt="{html.escape(node["alt"])}" style="width: {html.escape(node["width"])}" />'
+        out = [nodes.raw("", img, format="html")]
+        if node["caption"]:
+            para = nodes.paragraph(classes=["caption"])
+            para += nodes.emphasis(node["caption"], node["caption"])
+            out.append(para)
+        box = nodes.container("", *out, classes=["ik-figure"])
+        node.replace_self(box)
+
+
 def setup(app):
+    app.add_node(ik_image)
+    app.add_directive("ik-image", ImageExample)
+    app.connect("doctree-resolved", _place_images)
     app.add_directive("ik-python", PythonExample)
     app.add_directive("ik-shell", ShellExample)
     app.add_directive("ik-file", FileExample)
