@@ -186,14 +186,22 @@ def test_a_pages_examples_share_one_namespace(tmp_path):
 
 
 def test_a_failing_example_names_its_page_and_block(tmp_path):
+    """Each failure names the page and the block; a block after a failed one points at it; an
+    ik-image shows the file an example wrote (copied into _images/) and warns when there is none."""
     fence = "```"
     page = (f"# p\n\n{fence}{{ik-python}}\n>>> 1 + 1\n2\n{fence}\n\n{fence}{{ik-python}}\n>>> from no_such_module import x\n{fence}\n\n"
-            f"{fence}{{ik-python}}\n>>> x\n1\n{fence}\n\n{fence}{{ik-shell}}\n$ exit 3\n{fence}\n")
+            f"{fence}{{ik-python}}\n>>> x\n1\n{fence}\n\n{fence}{{ik-shell}}\n$ exit 3\n{fence}\n\n"
+            f"{fence}{{ik-shell}}\n$ printf 'PNG' > drawn.png\n{fence}\n\n{fence}{{ik-image}} drawn.png\n:alt: a figure\n{fence}\n\n"
+            f"{fence}{{ik-image}} never.png\n:alt: none\n{fence}\n")
     p = _tiny_site(tmp_path, page)
     assert p.returncode != 0
     warnings = [w for w in p.stderr.split("WARNING: ")[1:]]
-    assert len(warnings) == 3, p.stderr
-    first, second, shell = warnings
+    assert len(warnings) == 4, p.stderr
+    first, second, shell, image = warnings
+    assert image.startswith("index.md, ik-image block 2 (line 29): ik-image: index's examples wrote no never.png"), image
+    html = (tmp_path / "out" / "index.html").read_text()
+    assert '<img src="_images/ik_index__drawn.png" alt="a figure"' in html
+    assert (tmp_path / "out" / "_images" / "ik_index__drawn.png").read_bytes() == b"PNG"
     assert first.startswith("index.md, ik-python block 2 (line 8): ik-python example failed") and "no_such_module" in first, first
     assert second.startswith("index.md, ik-python block 3 (line 12):") and "NameError" in second, second
     assert "an earlier block of this page failed first: index.md, ik-python block 2 (line 8)" in second, second
