@@ -164,48 +164,56 @@ def test_site_works_offline_in_chromium(site):
     assert not outside, f"requests left the machine: {outside}"
 
 
-def _tiny_site(tmp_path: Path, page: str) -> subprocess.CompletedProcess:
-    """A one-page site built with the docs' own ikexec extension (no theme, no API: a second or two)."""
-    src = tmp_path / "src"
+_FENCE = "```"
+# two pages built together with the docs' own ikexec extension (no theme, no API: a second or two):
+# index.md whose examples fail in every way (line numbers below count from its first line), and
+# good.md whose blocks share names
+_FAILING_PAGE = (
+    f"# p\n\n{_FENCE}{{ik-python}}\n>>> 1 + 1\n2\n{_FENCE}\n\n{_FENCE}{{ik-python}}\n>>> from no_such_module import x\n{_FENCE}\n\n"
+    f"{_FENCE}{{ik-python}}\n>>> x\n1\n{_FENCE}\n\n{_FENCE}{{ik-shell}}\n$ exit 3\n{_FENCE}\n\n"
+    f"{_FENCE}{{ik-shell}}\n$ printf 'PNG' > drawn.png\n{_FENCE}\n\n{_FENCE}{{ik-image}} drawn.png\n:alt: a figure\n{_FENCE}\n\n"
+    f"{_FENCE}{{ik-image}} never.png\n:alt: none\n{_FENCE}\n\n{_FENCE}{{toctree}}\ngood\n{_FENCE}\n")
+_SHARING_PAGE = (f"# g\n\n{_FENCE}{{ik-python}}\n>>> base = 2\n{_FENCE}\n\n{_FENCE}{{ik-python}}\n"
+                 f">>> best = {{k: base * k for k in range(3)}}\n>>> all(best[k] == 2 * k for k in best)\nTrue\n{_FENCE}\n")
+
+
+@pytest.fixture(scope="module")
+def tiny_site(tmp_path_factory) -> tuple[Path, list[str]]:
+    """The two pages built once: (output folder, sphinx's warnings)."""
+    tmp = tmp_path_factory.mktemp("tiny_site")
+    src = tmp / "src"
     src.mkdir()
     (src / "conf.py").write_text(f"import sys\nsys.path.insert(0, {str(DOCS / '_ext')!r})\n"
                                  "extensions = ['myst_parser', 'ikexec']\nexclude_patterns = ['_build']\n")
-    (src / "index.md").write_text(page)
-    return subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html", str(src), str(tmp_path / "out")],
-                          capture_output=True, text=True, timeout=120)
+    (src / "index.md").write_text(_FAILING_PAGE)
+    (src / "good.md").write_text(_SHARING_PAGE)
+    p = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html", str(src), str(tmp / "out")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode != 0  # index.md's examples fail
+    return tmp / "out", p.stderr.split("WARNING: ")[1:]
 
 
-def test_a_pages_examples_share_one_namespace(tmp_path):
+def test_a_pages_examples_share_one_namespace(tiny_site):
     """Names of earlier blocks, and of the block itself, are seen inside a generator expression
     (doctest's one namespace per page), as the sweeps page's ``all(best[...] for reg in ...)`` needs."""
-    fence = "```"
-    page = (f"# p\n\n{fence}{{ik-python}}\n>>> base = 2\n{fence}\n\n{fence}{{ik-python}}\n"
-            f">>> best = {{k: base * k for k in range(3)}}\n>>> all(best[k] == 2 * k for k in best)\nTrue\n{fence}\n")
-    p = _tiny_site(tmp_path, page)
-    assert p.returncode == 0 and not p.stderr.strip(), p.stderr
+    _, warnings = tiny_site
+    assert not [w for w in warnings if w.startswith("good.md")], warnings
 
 
-def test_a_failing_example_names_its_page_and_block(tmp_path):
+def test_a_failing_example_names_its_page_and_block(tiny_site):
     """Each failure names the page and the block; a block after a failed one points at it; an
     ik-image shows the file an example wrote (copied into _images/) and warns when there is none."""
-    fence = "```"
-    page = (f"# p\n\n{fence}{{ik-python}}\n>>> 1 + 1\n2\n{fence}\n\n{fence}{{ik-python}}\n>>> from no_such_module import x\n{fence}\n\n"
-            f"{fence}{{ik-python}}\n>>> x\n1\n{fence}\n\n{fence}{{ik-shell}}\n$ exit 3\n{fence}\n\n"
-            f"{fence}{{ik-shell}}\n$ printf 'PNG' > drawn.png\n{fence}\n\n{fence}{{ik-image}} drawn.png\n:alt: a figure\n{fence}\n\n"
-            f"{fence}{{ik-image}} never.png\n:alt: none\n{fence}\n")
-    p = _tiny_site(tmp_path, page)
-    assert p.returncode != 0
-    warnings = [w for w in p.stderr.split("WARNING: ")[1:]]
-    assert len(warnings) == 4, p.stderr
+    out, warnings = tiny_site
+    assert len(warnings) == 4, warnings
     first, second, shell, image = warnings
-    assert image.startswith("index.md, ik-image block 2 (line 29): ik-image: index's examples wrote no never.png"), image
-    html = (tmp_path / "out" / "index.html").read_text()
-    assert '<img src="_images/ik_index__drawn.png" alt="a figure"' in html
-    assert (tmp_path / "out" / "_images" / "ik_index__drawn.png").read_bytes() == b"PNG"
     assert first.startswith("index.md, ik-python block 2 (line 8): ik-python example failed") and "no_such_module" in first, first
     assert second.startswith("index.md, ik-python block 3 (line 12):") and "NameError" in second, second
     assert "an earlier block of this page failed first: index.md, ik-python block 2 (line 8)" in second, second
     assert shell.startswith("index.md, ik-shell block 1 (line 17): ik-shell: 'exit 3' exited with 3"), shell
+    assert image.startswith("index.md, ik-image block 2 (line 29): ik-image: index's examples wrote no never.png"), image
+    html = (out / "index.html").read_text()
+    assert '<img src="_images/ik_index__drawn.png" alt="a figure"' in html
+    assert (out / "_images" / "ik_index__drawn.png").read_bytes() == b"PNG"
 
 
 def _requirement_closure(requirements: list[str]) -> set[str]:
