@@ -271,7 +271,10 @@ def check_pitch_ranges(col: Collector, fld: str, links) -> None:
         j = lk.joint
         if not (j.name.endswith(".pitch") and lk.name == j.name and j.type == "revolute" and lk.mass == 0.0):  # a component frame
             continue
-        lo, hi = j.lower - PITCH_MARGIN, j.upper + PITCH_MARGIN
+        # the margin less a few roundings: the default range +-PITCH_BOUND sits exactly at it, and pi/2 - PITCH_MARGIN
+        # + PITCH_MARGIN rounds to pi/2 itself
+        margin = PITCH_MARGIN * (1.0 - 1e-9)
+        lo, hi = j.lower - margin, j.upper + margin
         # the smallest singular angle pi/2 + k pi at or above lo
         first = math.pi / 2 + math.ceil((lo - math.pi / 2) / math.pi) * math.pi if math.isfinite(lo) else -math.inf
         if not math.isfinite(lo) or not math.isfinite(hi) or first <= hi:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -467,3 +468,17 @@ def test_plane_axes_are_orthonormal_and_right_handed(seed):
     np.testing.assert_allclose([u @ u, w @ w, u @ w, u @ a, w @ a], [1, 1, 0, 0, 0], atol=1e-15)
     np.testing.assert_allclose(np.cross(u, w), a, atol=1e-15)
     assert plane_axes((0.0, 0.0, 1.0)) == ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+
+
+@pytest.mark.parametrize("limits", ['{ "floating.z" = [0, 1] }', '{ "floating.pitch" = [-1.5697963267948966, 1.5697963267948966] }'])
+def test_limiting_a_component_keeps_the_default_pitch_range(tmp_path, limits):
+    """``limits = { "floating.z" = [0, 1] }`` (the README's example) was refused with a pitch-range error: the default
+    range +-(90 deg - 1e-3 rad) failed the 1e-3 rad clearance check by one rounding; the same range given explicitly too."""
+    from impulsekit.modeling.spec import load_spec
+
+    text = (Path(__file__).resolve().parents[2] / "tests/data/bad_specs/base_pitch_range_singular.toml").read_text()
+    path = tmp_path / "b.toml"
+    path.write_text(text.replace('limits = { "floating.pitch" = [-2.0, 1.0] }', f"limits = {limits}"))
+    spec = load_spec(path)
+    pitch = dict(zip(spec.joints, spec.limits))["arm/floating.pitch"]
+    assert pitch == pytest.approx((-(math.pi / 2 - 1e-3), math.pi / 2 - 1e-3), abs=1e-15)
