@@ -174,10 +174,10 @@ def test_derive_reports_the_mimic_joints(tmp_path, capsys):
 
     urdf = tmp_path / "mimic_chain.urdf"
     urdf.write_text(MIMIC_URDF)
-    assert main(["derive", str(urdf), "--out", str(tmp_path / "m"), "--quiet"]) == 0
+    assert main(["derive", str(urdf), "--out", str(tmp_path / "mimic_chain"), "--quiet"]) == 0
     err = capsys.readouterr().err
     assert "mimic_chain: joint 'arm/j5' is mimic-dependent: arm/j5 = -1.5 * arm/j4 + 0" in err
-    assert math.isfinite(ik.load(tmp_path / "m").impulse([0.1, 0.2, 0.05], (1, 0, 0)))
+    assert math.isfinite(ik.load(tmp_path / "mimic_chain").impulse([0.1, 0.2, 0.05], (1, 0, 0)))
 
 
 def test_internal_impulses_of_a_mimic_chain_equal_the_lagrange_multiplier_solve(chain):
