@@ -29,6 +29,8 @@ from impulsekit.viewer import ArmView, shapes  # noqa: E402
 from impulsekit.viewer.content import geometry_drawing, map_drawing, read_optimum  # noqa: E402
 from impulsekit.viewer.meshes import UrdfArm  # noqa: E402
 
+UI_TIMEOUT_MS = 30_000  # a ceiling for the page to react, not a speed target: 5 s timed out on a loaded 2-core machine
+
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
@@ -249,7 +251,7 @@ def test_the_command_line_serves_a_scene_that_chromium_draws(human_arm, tmp_path
                 page.on("request", lambda r: requests.append(r.url))
                 page.goto(url)
                 cdp = ctx.new_cdp_session(page)
-                deadline = time.monotonic() + 10
+                deadline = time.monotonic() + 30
                 img = None
                 while time.monotonic() < deadline:
                     png = base64.b64decode(cdp.send("Page.captureScreenshot", {"format": "png"})["data"])
@@ -263,10 +265,10 @@ def test_the_command_line_serves_a_scene_that_chromium_draws(human_arm, tmp_path
                 assert _red(img[:, :600]).sum() > 100, "the contact point's red is missing"
                 # type a posture into the elbow's number box: the readout follows the model's impulse
                 box = page.locator("input.mantine-NumberInput-input").nth(1)  # the elbow slider's number box
-                box.fill("0.6", timeout=5000)
+                box.fill("0.6", timeout=UI_TIMEOUT_MS)
                 box.press("Tab")
                 want = f"F_imp = {human_arm.impulse([0.3, 0.6, 0.0], (1, 0), 0.6, 'soft'):.4g} N s"
-                page.get_by_text(want).wait_for(timeout=5000)
+                page.get_by_text(want).wait_for(timeout=UI_TIMEOUT_MS)
                 outside = [u for u in requests if not u.startswith((url, "blob:", "data:"))]
                 assert not outside, f"the page fetched from elsewhere: {outside}"
             finally:
@@ -416,7 +418,7 @@ def test_a_vertical_map_is_seen_from_the_default_camera_with_its_colour_bar(deri
                         break
                     time.sleep(0.3)
                 (tmp_path / "vertical_map.png").write_bytes(png)
-                page.locator(".ik-colour-bar").wait_for(timeout=5000)
+                page.locator(".ik-colour-bar").wait_for(timeout=UI_TIMEOUT_MS)
                 bar = page.locator(".ik-colour-bar").inner_text()
                 wraps = page.evaluate("[...document.querySelectorAll('.ik-wrap')].map(e => [e.scrollWidth, e.clientWidth, e.innerText])")
             finally:
