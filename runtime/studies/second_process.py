@@ -36,8 +36,14 @@ def usable_cores() -> int:
 
 def _child_init() -> None:
     """In the child: Ctrl-C reaches the whole process group, but only the caller handles it (and
-    stops the child through :meth:`Job.cancel`), so the child prints no traceback of its own."""
+    stops the child through :meth:`Job.cancel`), so the child prints no traceback of its own.
+
+    The child starts with SIGINT blocked (:class:`Job` spawns it so): a Ctrl-C during its
+    imports stays pending until here, where it is ignored, instead of killing the child with a
+    KeyboardInterrupt (which the caller saw as a broken pool, not as an interruption)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 class Job:
@@ -53,7 +59,15 @@ class Job:
 
     def __init__(self, fn: Callable, *args):
         self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_child_init)
-        self._future: Future = self._pool.submit(fn, *args)
+        # the child (and multiprocessing's resource tracker) are spawned by this submit, from this thread: they
+        # inherit its signal mask, so SIGINT blocked here is blocked in them until _child_init ignores it
+        blocked = hasattr(signal, "pthread_sigmask")
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if blocked else None
+        try:
+            self._future: Future = self._pool.submit(fn, *args)
+        finally:
+            if blocked:
+                signal.pthread_sigmask(signal.SIG_SETMASK, old)
         self._next: Future | None = None
 
     def then(self, fn: Callable, make_args: Callable) -> None:

@@ -28,8 +28,13 @@ def _alive(pid: int) -> bool:
     return Path(f"/proc/{pid}").exists() and "Z" not in Path(f"/proc/{pid}/stat").read_text().split()[2]
 
 
-@pytest.mark.parametrize("sig, status, line", [(signal.SIGTERM, 143, "terminated (SIGTERM)"), (signal.SIGINT, 130, "interrupted")])
-def test_a_signal_stops_paper_and_its_second_process_and_writes_nothing(tmp_path, sig, status, line):
+@pytest.mark.parametrize("sig, status, line, early", [
+    (signal.SIGTERM, 143, "terminated (SIGTERM)", False), (signal.SIGINT, 130, "interrupted", False),
+    # Ctrl-C while the spawned worker still imports: it died of a KeyboardInterrupt and paper reported a broken pool
+    # (5 of 6 runs), now the worker holds SIGINT blocked until it ignores it
+    (signal.SIGINT, 130, "interrupted", True),
+], ids=["SIGTERM", "SIGINT", "SIGINT-while-the-worker-starts"])
+def test_a_signal_stops_paper_and_its_second_process_and_writes_nothing(tmp_path, sig, status, line, early):
     proc = subprocess.Popen([sys.executable, "-m", "impulsekit", "paper", "--step", "0.1", "--out", "p"], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
@@ -37,11 +42,11 @@ def test_a_signal_stops_paper_and_its_second_process_and_writes_nothing(tmp_path
         kids: list[int] = []
         while time.monotonic() - t0 < 60 and proc.poll() is None:
             kids = _children(proc.pid)
-            if len(kids) >= 2:  # the spawned worker and multiprocessing's resource tracker: the worker runs
+            if len(kids) >= (1 if early else 2):  # the spawned worker and multiprocessing's resource tracker: the worker runs
                 break
-            time.sleep(0.05)
-        assert len(kids) >= 2, "the second process never started"
-        time.sleep(0.5)
+            time.sleep(0.01 if early else 0.05)
+        assert len(kids) >= (1 if early else 2), "the second process never started"
+        time.sleep(0.0 if early else 0.5)
         os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)  # Ctrl-C reaches the whole group
         _, err = proc.communicate(timeout=60)
     finally:
