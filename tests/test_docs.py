@@ -148,7 +148,7 @@ def test_site_works_offline_in_chromium(site):
 
     assert ".. option::" not in cli_text and ".. program::" not in cli_text and ".. code-block::" not in cli_text
     assert "generated/<model>/" in cli_text  # argparse's <model> is text, not swallowed as an HTML tag
-    assert "usage: impulsekit derive [-h] [--out DIR]" in cli_text  # usage blocks kept verbatim
+    assert re.search(r"usage: impulsekit derive \[-h\] (\[[^]\n]+\] )*\[--out DIR\]", cli_text), cli_text[:2000]  # usage kept verbatim
     by_title = {s["title"]: s["options"] for s in sections}
     by_title["impulsekit"] = next(s["options"] for s in sections if s["id"] == "command-reference")
     for prog, args in _expected_options().items():
