@@ -35,16 +35,21 @@ def has_point_impulse(functions: dict[str, ca.Function]) -> bool:
 
     Parameters
     ----------
-    functions : dict of str to casadi.Function
-        The model's generated functions by name.
+    functions : Mapping of str to casadi.Function
+        The model's generated functions by name (a :class:`impulsekit.core.artifact.LazyFunctions`
+        answers from the record's head, reading no graph).
 
     Returns
     -------
     bool
         The ``impulse`` function exists with exactly those inputs, in order.
     """
-    f = functions.get("impulse")
-    return f is not None and [f.name_in(i) for i in range(f.n_in())] == IMPULSE_INPUTS
+    if "impulse" not in functions:
+        return False
+    if hasattr(functions, "input_names"):  # a model folder's LazyFunctions: from the record's head, nothing read
+        return list(functions.input_names("impulse")) == IMPULSE_INPUTS
+    f = functions["impulse"]
+    return [f.name_in(i) for i in range(f.n_in())] == IMPULSE_INPUTS
 
 
 class Backend:

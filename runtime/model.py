@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import logging
 import os
-import threading
 from pathlib import Path
 
 import casadi as ca
@@ -168,11 +167,13 @@ class Model(DynamicsQuantities, ImpulseQuantities):
             log.warning("%s: the compiled C takes p at run time, which this loader does not pass yet: evaluating on casadi", self.name)
             compiled = False
         self._compiled = None  # the compiled library (impulsekit.compiled.CompiledModel), when there is one
+        # every file verified against the manifest and each record's head (name, arguments, shapes) checked
+        # now; each function's graph is read on its first use (core.artifact.LazyFunctions)
+        self._functions = load_functions(self.path, mf)
         if compiled:
-            self._functions = self._load_compiling(mf)
-        else:
-            self._functions: dict[str, ca.Function] = load_functions(self.path, mf)
-        # load_functions has checked each function's name, arguments and shapes against the manifest
+            from impulsekit.compiled import compile_model
+
+            self._compiled = compile_model(self)  # builds the eager functions' libraries (the impulse's) now
         self._parametric = self._functions
         if len(self.parameters):  # every function at these values, so the rest of the API is unchanged
             self._functions = bind_functions(self._functions, self.params)
@@ -193,36 +194,6 @@ class Model(DynamicsQuantities, ImpulseQuantities):
             self._backend = CasadiBackend(self._functions, threads=default_threads(), kernels=kernels)
         else:
             self._backend = CompiledBackend(self._compiled, self._functions)
-
-    def _load_compiling(self, mf: dict) -> dict[str, ca.Function]:
-        """Every function, the eager ones' libraries built meanwhile: their compilers run while the rest are read.
-
-        The eager functions (:data:`impulsekit.compiled.EAGER`) are read and checked first, then
-        built on a thread (the compiler processes run beside this one) while the others are
-        read; a failure of either is raised after both have ended.
-        """
-        from impulsekit.compiled import EAGER, compile_model
-
-        eager = {k: mf["functions"][k] for k in EAGER if k in mf["functions"]}
-        first = load_functions(self.path, {**mf, "functions": eager})
-        box: dict = {}
-
-        def build() -> None:
-            try:
-                box["engine"] = compile_model(self, functions=first)
-            except BaseException as exc:  # handed to the loading thread, raised there
-                box["error"] = exc
-
-        worker = threading.Thread(target=build, name=f"impulsekit-compile-{self.name}", daemon=True)
-        worker.start()
-        try:
-            functions = load_functions(self.path, mf)  # the eager ones come from load_functions' cache: read once
-        finally:
-            worker.join()
-        if "error" in box:
-            raise box["error"]
-        self._compiled = box.get("engine")
-        return functions
 
     def _cached_kernel(self, name: str):
         """Function ``name``'s compiled library when the cache holds it fresh (:func:`impulsekit.compiled.cached_library`), else None."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from impulsekit.core.casadi_record import read_function
+from impulsekit.core.casadi_record import read_function, read_header
 from impulsekit.core.errors import ArtifactError
 from impulsekit.core.jsonout import json_safe
 from impulsekit.core.manifest_schema import check_manifest
@@ -320,13 +321,35 @@ def check_declared_shapes(manifest: dict, path) -> None:
                         )
 
 
+def _signature_problem(where: Path, fname: str, entry: dict, name: str, signature) -> str | None:
+    """The first disagreement of a function's name and arguments with its manifest entry, as one line; None if none."""
+    if name != fname:
+        return f"{where}: name: expected {fname!r} (the manifest's functions.{fname}), got {name!r}"
+    for side, (names, shapes) in zip(("inputs", "outputs"), signature):
+        declared = entry[side]
+        if list(names) != [a["name"] for a in declared]:
+            return f"{where}: {side}: expected {[a['name'] for a in declared]} from the manifest, got {list(names)}"
+        for i, a in enumerate(declared):
+            if list(shapes[i]) != a["shape"]:
+                return f"{where}: {side}[{i}] {a['name']!r} shape: expected {a['shape']} from the manifest, got {list(shapes[i])}"
+    return None
+
+
+def _signature(f: ca.Function):
+    return tuple(
+        ([name(i) for i in range(count)], [size(i) for i in range(count)])
+        for count, name, size in ((f.n_in(), f.name_in, f.size_in), (f.n_out(), f.name_out, f.size_out))
+    )
+
+
 def check_functions(directory: Path, manifest: dict, functions: Mapping[str, ca.Function]) -> None:
     """Refuse functions that are not the ones the manifest declares: name, argument names and shapes.
 
     The sha256 only proves a file is the one the manifest lists; this proves the file holds the
     function listed under that name (two entries swapped, file and hash, are refused) with the
     inputs and outputs, in order and shape, the manifest declares (:func:`check_declared_shapes`
-    ties those to the joint count). Cheap: it reads each function's signature only.
+    ties those to the joint count). Cheap: it reads each function's signature only (of a
+    :class:`LazyFunctions`, the signature its records' heads declare, without reading a graph).
 
     Parameters
     ----------
@@ -344,31 +367,112 @@ def check_functions(directory: Path, manifest: dict, functions: Mapping[str, ca.
         disagreement.
     """
     for fname, entry in manifest["functions"].items():
-        f = functions[fname]
-        where = directory / entry["file"]
-        if f.name() != fname:
-            raise ArtifactError(f"{where}: name: expected {fname!r} (the manifest's functions.{fname}), got {f.name()!r}")
-        for side, count, arg_name, size in (("inputs", f.n_in(), f.name_in, f.size_in), ("outputs", f.n_out(), f.name_out, f.size_out)):
-            declared = entry[side]
-            names = [arg_name(i) for i in range(count)]
-            if names != [a["name"] for a in declared]:
-                raise ArtifactError(f"{where}: {side}: expected {[a['name'] for a in declared]} from the manifest, got {names}")
-            for i, a in enumerate(declared):
-                got = list(size(i))
-                if got != a["shape"]:
-                    raise ArtifactError(f"{where}: {side}[{i}] {a['name']!r} shape: expected {a['shape']} from the manifest, got {got}")
+        if isinstance(functions, LazyFunctions):
+            h = functions.header(fname)
+            name, signature = h.name, ((h.name_in, h.shape_in), (h.name_out, h.shape_out))
+        else:
+            f = functions[fname]
+            name, signature = f.name(), _signature(f)
+        problem = _signature_problem(directory / entry["file"], fname, entry, name, signature)
+        if problem:
+            raise ArtifactError(problem)
 
 
 _FUNCTIONS: dict[str, ca.Function] = {}
 """Functions already read, by the sha256 of their file's text (a function is immutable)."""
+_FUNCTIONS_LOCK = threading.Lock()
 
 
-def load_functions(directory: Path, manifest: dict) -> dict[str, ca.Function]:
-    """The casadi functions of a verified model folder, by name.
+class LazyFunctions(Mapping):
+    """A model folder's casadi functions by name, each read from its verified bytes on first use.
 
-    Each file is read by :func:`impulsekit.core.casadi_record.read_function`: checked to be an
-    SXFunction of whitelisted operations and rebuilt with the project's options, never passed to
-    casadi's deserializer, so a folder cannot make loading run a compiler or load a library.
+    Built by :func:`load_functions`, which has checked every file's sha256 against the manifest
+    and every record's head (:func:`impulsekit.core.casadi_record.read_header`: its class,
+    options, name and signature against the manifest) and keeps the bytes it hashed. Looking a
+    function up reads its expression graph through the whitelist
+    (:func:`~impulsekit.core.casadi_record.read_function`) from those very bytes, checks its
+    signature once more, keeps it and lets the bytes go. Safe across threads: one read per
+    function, whichever thread asks first.
+
+    Iterating and ``len`` give the names alone; nothing is read until a value is asked for.
+    """
+
+    def __init__(self, directory: Path, entries: dict, texts: dict[str, str], headers: dict):
+        self._directory = directory
+        self._entries = entries
+        self._texts = texts
+        self._headers = headers
+        self._functions: dict[str, ca.Function] = {}
+        self._lock = threading.Lock()
+
+    def __getitem__(self, name: str) -> ca.Function:
+        f = self._functions.get(name)
+        if f is not None:
+            return f
+        if name not in self._entries:
+            raise KeyError(name)
+        with self._lock:  # one read per function: the graph of a 20-joint model's function takes seconds
+            f = self._functions.get(name)
+            if f is None:
+                f = self._functions[name] = self._read(name)
+                del self._texts[name]
+        return f
+
+    def _read(self, name: str) -> ca.Function:
+        entry = self._entries[name]
+        path = self._directory / entry["file"]
+        text = self._texts[name]
+        key = entry["sha256"]  # the hash of these bytes (load_functions compared them)
+        with _FUNCTIONS_LOCK:
+            f = _FUNCTIONS.get(key)
+        if f is None:
+            f = read_function(text, str(path))
+            with _FUNCTIONS_LOCK:
+                if len(_FUNCTIONS) > 512:
+                    _FUNCTIONS.clear()
+                _FUNCTIONS[key] = f
+        problem = _signature_problem(path, name, entry, f.name(), _signature(f))
+        if problem:  # the head said otherwise: a record whose head and body disagree
+            raise ArtifactError(problem)
+        return f
+
+    def header(self, name: str):
+        """The checked head of function ``name``'s record (:class:`impulsekit.core.casadi_record.Header`), read at load."""
+        return self._headers[name]
+
+    def input_names(self, name: str) -> tuple[str, ...]:
+        """Function ``name``'s input names, from its record's head (nothing read)."""
+        return self._headers[name].name_in
+
+    def loaded(self) -> list[str]:
+        """The functions read so far, sorted."""
+        return sorted(self._functions)
+
+    def __iter__(self):
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __contains__(self, name) -> bool:
+        return name in self._entries
+
+    def __repr__(self) -> str:
+        return f"<functions of {self._directory}: {len(self._functions)} of {len(self._entries)} read>"
+
+
+def load_functions(directory: Path, manifest: dict) -> LazyFunctions:
+    """The casadi functions of a verified model folder, by name, each read on first use.
+
+    Every file is read now and its bytes compared with the manifest's sha256 (a file changed
+    since :func:`read_manifest` looked is refused here, never read later), and its record's
+    head checked (:func:`impulsekit.core.casadi_record.read_header`: an SXFunction without
+    ``jit``, options or embedded functions, with the name and the inputs and outputs, in order
+    and shape, the manifest declares: :func:`check_functions`). Its expression graph is read
+    by :func:`impulsekit.core.casadi_record.read_function` when the function is first looked
+    up (:class:`LazyFunctions`): checked to be whitelisted operations and rebuilt with the
+    project's options, never passed to casadi's deserializer, so a folder cannot make loading
+    run a compiler or load a library.
 
     Parameters
     ----------
@@ -379,30 +483,38 @@ def load_functions(directory: Path, manifest: dict) -> dict[str, ca.Function]:
 
     Returns
     -------
-    dict of str to casadi.Function
+    LazyFunctions
         Every function the manifest lists, by name.
 
     Raises
     ------
     ArtifactError
-        A function file is not casadi's text serialization or holds something refused, or not
-        the function the manifest declares (:func:`check_functions`).
+        A function file changed since the manifest was read, is not casadi's text
+        serialization, holds something refused in its head, or is not the function the
+        manifest declares (:func:`check_functions`). A refusal inside a function's graph
+        (an operation outside the whitelist, a record not in derive's form) is raised when
+        that function is first looked up.
     """
-    out = {}
+    texts, headers = {}, {}
     for name, entry in manifest["functions"].items():
         path = directory / entry["file"]
         try:
-            text = path.read_text(encoding="ascii")
-        except (UnicodeDecodeError, ValueError):
+            data = path.read_bytes()
+        except OSError as exc:
+            raise ArtifactError(f"{path}: cannot read ({exc.strerror or exc})") from None
+        digest = hashlib.sha256(data).hexdigest()
+        if digest != entry["sha256"]:
+            raise ArtifactError(
+                f"{path}: sha256: expected {entry['sha256'][:16]}... from the manifest, got {digest[:16]}... "
+                "(the file was changed after generation; regenerate with impulsekit derive)"
+            )
+        try:
+            text = data.decode("ascii")
+        except UnicodeDecodeError:
             raise ArtifactError(f"{path}: refused: not casadi's text serialization (bytes other than letters)") from None
-        key = hashlib.sha256(text.encode()).hexdigest()
-        f = _FUNCTIONS.get(key)
-        if f is None:
-            f = read_function(text, str(path))
-            if len(_FUNCTIONS) > 512:
-                _FUNCTIONS.clear()
-            _FUNCTIONS[key] = f
-        out[name] = f
+        texts[name] = text
+        headers[name] = read_header(text, str(path))
+    out = LazyFunctions(directory, dict(manifest["functions"]), texts, headers)
     check_functions(directory, manifest, out)
     return out
 

@@ -23,7 +23,9 @@ Every refusal is an :class:`ArtifactError` of one line naming the file and the f
 
 from __future__ import annotations
 
+import functools
 import struct
+from dataclasses import dataclass, field
 
 import casadi as ca
 
@@ -285,15 +287,16 @@ def decode(text: str) -> bytes:
     return bytes.fromhex(digits.decode("ascii"))
 
 
-def _function_internal(r: _Reader) -> tuple[list[str], list[str]]:
+def _function_internal(r: _Reader) -> tuple[list[str], list[str], list[tuple[int, int]], list[tuple[int, int]]]:
     """The FunctionInternal body (casadi 3.8): everything must be the defaults the project writes."""
     r.version("FunctionInternal")
     for descr in ("is_diff_in", "is_diff_out"):
         r.name(f"FunctionInternal::{descr}")
         [r.boolean() for _ in range(r.count())]
+    shapes = []
     for descr in ("sp_in", "sp_out"):
         r.name(f"FunctionInternal::{descr}")
-        [r.sparsity() for _ in range(r.count())]
+        shapes.append([r.sparsity().shape for _ in range(r.count())])
     names = []
     for descr in ("name_in", "name_out"):
         r.name(f"FunctionInternal::{descr}")
@@ -342,7 +345,7 @@ def _function_internal(r: _Reader) -> tuple[list[str], list[str]]:
         raise _Refused("registers functions; the project writes none")
     for descr in ("arg_per", "res_per", "iw_per", "w_per", "arg_tmp", "res_tmp", "iw_tmp", "w_tmp"):
         r.get("size", f"FunctionInternal::sz_{descr}", r.u64)
-    return names[0], names[1]
+    return names[0], names[1], shapes[0], shapes[1]
 
 
 def _sx_function(r: _Reader) -> list[ca.SX]:
@@ -411,7 +414,8 @@ def parse(text: str) -> tuple[str, list[ca.SX], list[ca.SX], list[str], list[str
         raise _Refused(f"{r.field}: {exc}") from None
 
 
-def _parse(r: _Reader):
+def _header(r: _Reader) -> Header:
+    """Everything before the SXFunction body: the record's class, options, name and signature."""
     if struct.unpack("<q", r.take(8))[0] != _CHECK:
         raise _Refused("not a casadi serialization (sanity value)")
     if struct.unpack("<q", r.take(8))[0] != _PROTOCOL:
@@ -427,16 +431,160 @@ def _parse(r: _Reader):
         raise _Refused(f"a casadi {kind}; a model folder holds only SXFunctions")
     r.version("ProtoFunction")
     name = r.get("str", "ProtoFunction::name", r.string)
-    for descr in ("verbose", "print_time", "record_time", "regularity_check", "error_on_fail"):
-        r.get("bool", f"ProtoFunction::{descr}", r.boolean)
-    name_in, name_out = _function_internal(r)
+    flags = tuple(r.get("bool", f"ProtoFunction::{descr}", r.boolean) for descr in _PROTO_FLAGS)
+    name_in, name_out, shape_in, shape_out = _function_internal(r)
     r.version("XFunction")
     r.name("XFunction::in")
     inputs = [r.matrix() for _ in range(r.count())]
+    return Header(name, tuple(name_in), tuple(name_out), tuple(shape_in), tuple(shape_out), flags, inputs)
+
+
+def _parse(r: _Reader):
+    h = _header(r)
     outputs = _sx_function(r)
     if r.pos != len(r.b):
         raise _Refused(f"{len(r.b) - r.pos} bytes after the function")
-    return name, inputs, outputs, name_in, name_out
+    return h.name, h.inputs, outputs, list(h.name_in), list(h.name_out)
+
+
+_PROTO_FLAGS = ("verbose", "print_time", "record_time", "regularity_check", "error_on_fail")
+
+
+@dataclass(frozen=True)
+class Header:
+    """The head of a serialized SXFunction, everything before its expression graph (:func:`read_header`).
+
+    Parameters
+    ----------
+    name : str
+        The function's name.
+    name_in, name_out : tuple of str
+        Its input and output names, in order.
+    shape_in, shape_out : tuple of (int, int)
+        Their shapes (rows, columns).
+    flags : tuple of bool
+        ``ProtoFunction``'s verbose, print_time, record_time, regularity_check, error_on_fail.
+    inputs : list of casadi.SX
+        The symbolic inputs.
+    """
+
+    name: str
+    name_in: tuple[str, ...]
+    name_out: tuple[str, ...]
+    shape_in: tuple[tuple[int, int], ...]
+    shape_out: tuple[tuple[int, int], ...]
+    flags: tuple[bool, ...]
+    inputs: list = field(repr=False, compare=False)
+
+
+@functools.cache
+def _canonical_flags() -> tuple[bool, ...]:
+    """ProtoFunction's flags in a function made with :data:`FUNCTION_OPTIONS` (what derive writes)."""
+    x = ca.SX.sym("x")
+    return _header(_Reader(decode(ca.Function("f", [x], [x], FUNCTION_OPTIONS).serialize()))).flags
+
+
+_Q = struct.Struct("<q").unpack_from
+_I = struct.Struct("<i").unpack_from
+
+
+def _scan_operations(r: _Reader) -> None:
+    """Walk the SXFunction's operations (its expression graph) without building it: every operation whitelisted.
+
+    A flat pass over the nodes (a reference, a symbol, a constant or an operation and its
+    operands), an order of magnitude cheaper than :meth:`_Reader.sx`, which rebuilds them; what
+    it lets through is read again by :func:`read_function` on first use.
+    """
+    r.version("SXFunction")
+    r.get("size", "SXFunction::n_instr", r.u64)
+    r.get("size", "SXFunction::worksize", r.u64)
+    r.name("SXFunction::free_vars")
+    if r.count() != 0:
+        raise _Refused("has free variables")
+    r.name("SXFunction::operations")
+    pending = r.count()
+    b, pos, arity, leaves = r.b, r.pos, _ARITY.get, _LEAF_TYPES
+    r.field = "SXNode::op"
+    try:
+        while pending:
+            flag = b[pos]
+            if flag == 0x72:  # b"r": a reference to a node already read
+                pos += 9
+                pending -= 1
+                continue
+            if flag != 0x64:  # b"d": a node defined here
+                raise _Refused(f"shared-object flag {bytes([flag])!r}")
+            op = _Q(b, pos + 1)[0]
+            pos += 9
+            k = arity(op)
+            if k is not None:  # an operation: its k operands follow
+                pending += k - 1
+                continue
+            pending -= 1
+            if op == ca.OP_PARAMETER:
+                n = _I(b, pos)[0]
+                if n < 0:
+                    raise _Refused(f"a string of length {n}")
+                pos += 4 + n
+            elif op == ca.OP_CONST:
+                t = b[pos]
+                if t not in leaves:
+                    raise _Refused(f"constant type {bytes([t])!r}")
+                pos += 1 + leaves[t]
+            else:
+                raise _Refused(f"operation {op} ({_op_name(op)}), which the project never writes")
+    except (IndexError, struct.error):
+        raise _Refused("the record ends early") from None
+    if pos > len(b):
+        raise _Refused("the record ends early")
+    r.pos = pos
+
+
+_ARITY = {op: k for op, (_, k) in OPS.items()}
+_LEAF_TYPES = {ord(t): 0 for t in _LEAF_CONST} | {ord("r"): 8, ord("i"): 4}  # a constant's type and its value's bytes
+
+
+def read_header(text: str, source: str) -> Header:
+    """The checked head of one serialized SXFunction and its operations whitelisted, without building it.
+
+    What :func:`read_function` checks before rebuilding the function: an ``SXFunction`` in
+    casadi's plain (not debug) serialization, without ``jit``, options or embedded functions,
+    with the project's flags, no free variables and every operation of its graph in
+    :data:`OPS`. An order of magnitude cheaper than :func:`read_function`, so that a model
+    folder's every file is checked at load while each function is built on first use (which
+    also requires its rebuilt serialization to equal the file).
+
+    Parameters
+    ----------
+    text : str
+        The content of a ``*.casadi`` file.
+    source : str
+        The file's path, for messages.
+
+    Returns
+    -------
+    Header
+        The function's name, argument names and shapes.
+
+    Raises
+    ------
+    ArtifactError
+        One line naming ``source`` and the field, as :func:`read_function`.
+    """
+    r = _Reader(b"")
+    try:
+        r = _Reader(decode(text))
+        h = _header(r)
+        if r.debug:
+            raise _Refused("casadi's debug serialization; not the form impulsekit derive writes (re-derive the model)")
+        if h.flags != _canonical_flags():
+            bad = next(d for d, a, c in zip(_PROTO_FLAGS, h.flags, _canonical_flags()) if a != c)
+            r.field = f"ProtoFunction::{bad}"
+            raise _Refused(f"{h.flags[_PROTO_FLAGS.index(bad)]}: not the form impulsekit derive writes (it sets no such option)")
+        _scan_operations(r)
+        return h
+    except _Refused as exc:
+        raise ArtifactError(f"{source}: refused: {r.field}: {exc}") from None
 
 
 def read_function(text: str, source: str) -> ca.Function:
