@@ -202,10 +202,12 @@ def test_library_is_built_once_and_cached_by_content(cache, caplog, monkeypatch)
     assert build.name.startswith("testbed-") and (build / "libtestbed_runtime.so").is_file() and (build / "build.json").is_file()
     assert json.loads((build / "build.json").read_text())["functions"] == ["impulse"]  # the load builds the impulse alone
     assert m1._compiled.built == ["impulse"]
+    assert m1._functions.loaded() == ["impulse"]  # and the model built no other function from its folder
     assert not [p for p in cache.iterdir() if p.name.startswith(".")]  # no temporary build left
     lib_stat = (build / "libtestbed_runtime.so").stat()
     m1.inertia([0.1, 0.2, 0.3])  # another function: its own library, built on this first call
     assert m1._compiled.built == ["impulse", "inertia"] and len(list(cache.iterdir())) == 2
+    assert m1._functions.loaded() == ["impulse", "inertia"]
 
     def no_compiling(*args, **kwargs):
         raise AssertionError(f"compiled again: {args}")
