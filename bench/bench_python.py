@@ -3,6 +3,7 @@
     .venv/bin/python bench/bench_python.py            # UR5-like, Panda-like, random 12 and 20 joints; writes bench/reports/python.md
     .venv/bin/python bench/bench_python.py --quick    # fewer repeats, also writes it
     .venv/bin/python bench/bench_python.py --adam-python /path/to/venv/bin/python   # adds adam-robotics' casadi functions
+    .venv/bin/python bench/bench_python.py --before adb109f   # also the loads with that revision's code, side by side
 
 Side by side in one run, for the UR5-like and Panda-like arms (bench/urdf/) and the seeded
 random spatial chains of 12 and 20 joints (``tests/support/randomarms.py`` ``spatial_arm(1400 + n, n)``,
@@ -18,8 +19,9 @@ as ``bench_impulse_scaling.py``), each derived for this run:
    ``Model.last_engine`` names the engine of each. Target: at least 3x the Pinocchio loop.
 3. **Compiled first load**: a fresh process runs ``ik.load(path, compiled=True).impulse(q, n)``
    from an empty cache (the time inside the process, after ``import impulsekit``), then a
-   second process with the cache the first left. Targets: 3 s at 7 joints, 10 s at 20. The
-   compiled single call against Pinocchio's Python call: at least 3x faster.
+   second process with the cache the first left, and ``ik.load(path).impulse(q, n)`` (nothing
+   compiled) in a fresh process. Targets: 3 s at 7 joints, 10 s at 20. The compiled single
+   call against Pinocchio's Python call: at least 3x faster.
 4. **Optimisation level** of the compiled runtime: the impulse's unit compiled at -O1, -O2 and
    -O3 (wall and CPU seconds of the compiler) and its time per case in the C batch loop
    (one thread), interleaved rounds: the measurement behind ``impulsekit.compiled.OPT_LEVEL``.
@@ -155,17 +157,26 @@ import json, sys, time
 t0 = time.perf_counter()
 import impulsekit as ik
 t1 = time.perf_counter()
-m = ik.load(sys.argv[1], compiled=True)
-f = m.impulse(json.loads(sys.argv[2]), json.loads(sys.argv[3]))
+m = ik.load(sys.argv[1], compiled=sys.argv[4] == "compiled")
 t2 = time.perf_counter()
-print(json.dumps({"import": t1 - t0, "load_and_call": t2 - t1, "compiled": m.compiled, "impulse": f, "built": m._compiled.built}))
+f = m.impulse(json.loads(sys.argv[2]), json.loads(sys.argv[3]))
+t3 = time.perf_counter()
+print(json.dumps({"import": t1 - t0, "load": t2 - t1, "load_and_call": t3 - t1, "compiled": m.compiled, "impulse": f,
+                  "built": m._compiled.built if m._compiled else []}))
 """
 
 
-def first_load(path: Path, q: list[float], n: list[float], cache: Path) -> dict:
+def first_load(path: Path, q: list[float], n: list[float], cache: Path, compiled: bool = True, code: Path | None = None) -> dict:
+    """``ik.load(path, compiled=...).impulse(q, n)`` in a fresh process with ``$IMPULSEKIT_CACHE`` = ``cache``.
+
+    ``code``: a folder holding another revision's ``impulsekit`` (:func:`bench_paper.export_revision`), put first on the path.
+    """
     env = {**os.environ, "IMPULSEKIT_CACHE": str(cache)}
+    if code is not None:
+        env["PYTHONPATH"] = str(code)
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", _FIRST, str(path), json.dumps(q), json.dumps(n)], env=env, capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-c", _FIRST, str(path), json.dumps(q), json.dumps(n), "compiled" if compiled else "vm"],
+                          env=env, capture_output=True, text=True)  # fmt: skip
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(proc.stderr[-2000:])
@@ -304,6 +315,15 @@ def bench_arm(arm: Arm, work: Path, args, errors: list[str]) -> dict:
     first = first_load(path, q0, n0, cache)
     second = first_load(path, q0, n0, cache)
     row["first_load"], row["second_load"] = first, second
+    row["plain_load"] = first_load(path, q0, n0, work / f"cache-{arm.key}-none", compiled=False)  # an empty cache: the VM alone
+    if args.before_code is not None:  # the same three in the revision's code, right after (an empty cache of its own)
+        bcache = work / f"cache-{arm.key}-before"
+        row["before"] = {"first_load": first_load(path, q0, n0, bcache, code=args.before_code),
+                         "second_load": first_load(path, q0, n0, bcache, code=args.before_code),
+                         "plain_load": first_load(path, q0, n0, work / f"cache-{arm.key}-none", compiled=False, code=args.before_code)}
+        for k, v in row["before"].items():
+            if v["impulse"] != row[k]["impulse"]:
+                errors.append(f"{arm.key}: {k}: impulse {row[k]['impulse']!r} here, {v['impulse']!r} in {args.before}")
     if abs(first["impulse"] - m.impulse(Q[0], direction)) > 1e-14 * abs(first["impulse"]):
         errors.append(f"{arm.key}: compiled first-load impulse {first['impulse']!r} vs VM {m.impulse(Q[0], direction)!r}")
     os.environ["IMPULSEKIT_CACHE"] = str(cache)
@@ -339,7 +359,8 @@ def bench_arm(arm: Arm, work: Path, args, errors: list[str]) -> dict:
 def render_report(rows: list[dict], args, mach: str, load_end: str, elapsed: float) -> str:
     import casadi as ca
 
-    cmd = ".venv/bin/python bench/bench_python.py" + (" --quick" if args.quick else "") + (" --adam-python PY" if args.adam_python else "")
+    cmd = (".venv/bin/python bench/bench_python.py" + (" --quick" if args.quick else "") + (" --adam-python PY" if args.adam_python else "")
+           + (f" --before {args.before}" if args.before else "") + (f" --only {' '.join(args.only)}" if args.only else ""))
     L = [
         "# The Python call, the batch and the compiled first load, against Pinocchio",
         "",
@@ -377,6 +398,15 @@ def render_report(rows: list[dict], args, mach: str, load_end: str, elapsed: flo
     line("target (3 s at 7 joints, 10 s at 20)",
          [f"<= {targets[r['n']]:g} s: {mark(r['first_load']['load_and_call'] <= targets[r['n']])}" if r["n"] in targets else "-" for r in rows])
     line("a second process, the cache found, s", [f"{r['second_load']['load_and_call']:.2f}" for r in rows])
+    line("`ik.load(path).impulse(q, n)`, nothing compiled, fresh process, s (the load / the call)",
+         [f"{r['plain_load']['load_and_call']:.2f} ({r['plain_load']['load']:.2f} / {r['plain_load']['load_and_call'] - r['plain_load']['load']:.2f})"
+          for r in rows])  # fmt: skip
+    if args.before:
+        for key, title in (("first_load", "compiled first load, empty cache"), ("second_load", "compiled, second process"),
+                           ("plain_load", "`ik.load(path)` and the call")):  # fmt: skip
+            line(f"{title}: this tree / {args.before}, s (ratio)",
+                 [f"{r[key]['load_and_call']:.2f} / {r['before'][key]['load_and_call']:.2f} ({r['before'][key]['load_and_call'] / r[key]['load_and_call']:.1f}x)"
+                  if "before" in r else "-" for r in rows])  # fmt: skip
     line("libraries built by the first load", [", ".join(r["first_load"]["built"]) for r in rows])
     line("compiled single call / Pinocchio, us (target: 3x faster)",
          [f"{r['single_compiled'] * 1e6:.2f} / {r['single_pin'] * 1e6:.2f} ({r['single_pin'] / r['single_compiled']:.1f}x) {mark(r['single_pin'] >= 3 * r['single_compiled'])}"
@@ -391,10 +421,15 @@ def render_report(rows: list[dict], args, mach: str, load_end: str, elapsed: flo
         "- **batches**: best of the rounds; *nothing compiled* is the default API with an empty cache (casadi's map with",
         "  `\"thread\"` parallelisation); *library cached* is the default API after a `compiled=True` load has built the impulse's",
         "  library (the batch runs it, verified and keyed by its C, its compiler and its flags).",
-        "- **first load**: a fresh process and an empty `$IMPULSEKIT_CACHE`; the load builds the impulse's library alone (its",
-        "  units compiled in parallel), every other function at its first call. Most of the rest of the time at 20 joints is the",
-        "  load itself: reading the model's 16 functions through the checked reader (`core.casadi_record`).",
+        "- **first load**: a fresh process and an empty `$IMPULSEKIT_CACHE`; the load checks every file of the folder (sha256,",
+        "  the record's head and operations: `core.casadi_record.read_header`), builds the impulse's function alone",
+        "  (`core.artifact.LazyFunctions`) and its library (its units compiled in parallel); every other function and library",
+        "  at its first call. *Nothing compiled*: the same in a fresh process without `compiled=True` (the load, then the",
+        "  first call, which builds the impulse's function).",
     ]
+    if args.before:
+        L += [f"- **{args.before}**: that revision's `runtime/` (`git archive`, as `bench_paper.py --before`) run the same way,",
+              "  right after this tree's, in the same run, on the same model folders, each with an empty cache of its own."]
     lv = [r for r in rows if "levels" in r]
     if lv:
         L += ["", "## Optimisation level of the compiled runtime (the impulse's unit)", "",
@@ -414,6 +449,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="*", help="arm keys (ur5_like panda_like spatial12 spatial20)")
     ap.add_argument("--adam-python", help="a Python with adam-robotics installed: adds adam's casadi impulse (instructions, build time)")
     ap.add_argument("--levels-all", action="store_true", help="the optimisation levels at every size (default 7 and 20 joints)")
+    ap.add_argument("--before", nargs="?", const="adb109f", default=None,
+                    help="also time the loads with git revision REV's code, side by side (default adb109f: before the lazy functions)")
     ap.add_argument("--out", type=Path, default=BENCH / "reports" / "python.md")
     args = ap.parse_args(argv)
     args.repeats = 3 if args.quick else 7
@@ -425,6 +462,13 @@ def main(argv: list[str] | None = None) -> int:
     errors: list[str] = []
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-python-") as tmp:
+        args.before_code = None
+        if args.before:
+            from bench_paper import export_revision
+
+            args.before_code = export_revision(args.before, Path(tmp) / "before")
+            if args.before_code is None:
+                args.before = None
         for arm in arms():
             if args.only and arm.key not in args.only:
                 continue

@@ -71,8 +71,9 @@ OPT_LEVEL = "-O2"
 ``bench/reports/python.md``, two runs on a shared machine at load 12-15): on the Panda-like
 impulse -O2's median time per case was 0.86x -O3's and 0.75x -O1's in both runs; at 20 joints
 the runs disagreed (-O2 2 % ahead of -O3, then -O3 34 % ahead). The compiler's CPU time grows
--O1 < -O2 < -O3 (0.5-0.7x and 0.75-0.9x of -O3's). The compile runs beside the model's load
-(:class:`impulsekit.model.Model`), so the code's speed decides."""
+-O1 < -O2 < -O3 (0.5-0.7x and 0.75-0.9x of -O3's). Since a load builds only the functions it
+uses (:class:`impulsekit.core.artifact.LazyFunctions`), the impulse's compile is most of a
+compiled first load at 20 joints: the same report measures both."""
 CFLAGS = (OPT_LEVEL, "-std=c99", "-fPIC", "-pthread")
 """Flags of each unit's compile. ``-std=c99`` (not gnu99) also turns FMA contraction off."""
 LDFLAGS = ("-shared", "-pthread", "-Wl,-Bsymbolic")
@@ -778,7 +779,8 @@ class CompiledModel:
     threads : int, optional
         Threads for batches (default :func:`default_threads`).
     functions : dict of str to casadi.Function, optional
-        Functions already loaded and checked, by name, for a model still loading the rest.
+        Functions already loaded and checked, by name (default: ``model.function(name)`` when
+        a library is built).
 
     Raises
     ------
@@ -923,8 +925,8 @@ def compile_model(model, cache: str | os.PathLike | None = None, threads: int | 
     threads : int, optional
         Threads for batches (default :func:`default_threads`).
     functions : dict of str to casadi.Function, optional
-        The eager functions already loaded and checked, for a model still loading the others
-        (:class:`impulsekit.model.Model` builds while it reads them).
+        Functions already loaded and checked, by name (default: ``model.function(name)``, which
+        builds a model folder's function on first use).
 
     Returns
     -------

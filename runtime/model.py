@@ -81,7 +81,9 @@ def load(name_or_path: str | os.PathLike, compiled: bool = False, params: dict[s
     Returns
     -------
     Model
-        The loaded model; loading never runs code from the folder.
+        The loaded model; loading never runs code from the folder. Every file is checked at the
+        load (its sha256, its record's head and operations); each function is built from the
+        bytes checked when it is first used (:func:`impulsekit.core.artifact.load_functions`).
 
     Raises
     ------
