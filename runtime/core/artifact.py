@@ -395,6 +395,17 @@ class LazyFunctions(Mapping):
     function, whichever thread asks first.
 
     Iterating and ``len`` give the names alone; nothing is read until a value is asked for.
+
+    Parameters
+    ----------
+    directory : pathlib.Path
+        The model folder, for messages.
+    entries : dict
+        The manifest's ``functions`` (each entry's ``file``, ``sha256``, inputs and outputs).
+    texts : dict of str to str
+        Each function's file content, whose sha256 was compared with its entry's.
+    headers : dict of str to impulsekit.core.casadi_record.Header
+        Each record's checked head (:func:`impulsekit.core.casadi_record.read_header`).
     """
 
     def __init__(self, directory: Path, entries: dict, texts: dict[str, str], headers: dict):
@@ -437,15 +448,43 @@ class LazyFunctions(Mapping):
         return f
 
     def header(self, name: str):
-        """The checked head of function ``name``'s record (:class:`impulsekit.core.casadi_record.Header`), read at load."""
+        """The checked head of function ``name``'s record, read at load.
+
+        Parameters
+        ----------
+        name : str
+            The function's name.
+
+        Returns
+        -------
+        impulsekit.core.casadi_record.Header
+            Its name, argument names and shapes.
+        """
         return self._headers[name]
 
     def input_names(self, name: str) -> tuple[str, ...]:
-        """Function ``name``'s input names, from its record's head (nothing read)."""
+        """Function ``name``'s input names, from its record's head (nothing read).
+
+        Parameters
+        ----------
+        name : str
+            The function's name.
+
+        Returns
+        -------
+        tuple of str
+            The input names, in order.
+        """
         return self._headers[name].name_in
 
     def loaded(self) -> list[str]:
-        """The functions read so far, sorted."""
+        """The functions built so far.
+
+        Returns
+        -------
+        list of str
+            Their names, sorted.
+        """
         return sorted(self._functions)
 
     def __iter__(self):
