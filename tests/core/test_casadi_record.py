@@ -20,7 +20,7 @@ import pytest
 
 import impulsekit as ik
 from impulsekit.catalog import resolve
-from impulsekit.core.casadi_record import OPS, parse, read_function
+from impulsekit.core.casadi_record import OPS, parse, read_function, read_header
 from impulsekit.core.errors import ArtifactError
 
 CC = shutil.which("cc") or shutil.which("gcc")
@@ -202,3 +202,32 @@ def test_broken_manifests_give_one_line_naming_the_field(tmp_path, edit, words):
     folder = broken_manifest(tmp_path, edit)
     msg = refused(folder, "manifest.json", *words)
     assert "Traceback" not in msg
+
+
+# ----------------------------------------------------------------------------- the check at load
+
+
+def test_the_check_at_load_accepts_what_the_reader_accepts():
+    """read_header (head and operations, at load) passes every bundled function and every whitelisted operation."""
+    for path in BUNDLED:
+        text = Path(path).read_text()
+        f = ca.Function.deserialize(text)  # the bundled files are trusted here
+        h = read_header(text, path)
+        assert (h.name, h.name_in, h.name_out) == (f.name(), tuple(f.name_in()), tuple(f.name_out()))
+        assert h.shape_in == tuple(f.size_in(i) for i in range(f.n_in()))
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    for op, (name, arity) in OPS.items():
+        e = ca.SX.unary(op, x) if arity == 1 else ca.SX.binary(op, x, y)
+        read_header(ca.Function("f", [x, y], [e], ["x", "y"], ["e"], {"cse": True}).serialize(), name)
+
+
+def test_the_check_at_load_refuses_a_debug_record_and_damage_gives_one_line():
+    text = Path(BUNDLED[0]).read_text()
+    f = ca.Function.deserialize(text)  # a bundled file: trusted here
+    with pytest.raises(ArtifactError, match=r"^x\.casadi: refused: .*debug serialization"):
+        read_header(f.serialize({"debug": True}), "x.casadi")
+    for bad in (text[: len(text) // 2], text[:100] + "zz" + text[102:], text.replace("a", "b", 40), text[:2000]):
+        try:
+            read_header(bad, "x.casadi")  # damage past the operations is the full reader's (and the sha256's) to find
+        except ArtifactError as exc:
+            assert "\n" not in str(exc) and str(exc).startswith("x.casadi: ")
