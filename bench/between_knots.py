@@ -3,9 +3,12 @@
     .venv/bin/python bench/between_knots.py            # human arm and dual arm
     .venv/bin/python bench/between_knots.py --ur5      # and the UR5 of example-robot-data (derived into a temp folder)
 
-Each row: one ``TrajectoryOptimizer.solve`` and its ``between_knots`` figures
-(:mod:`impulsekit.optimize.trajectory_check`, 20 points per segment along the result's own spline).
-The figures are what the issue 26 item 2 fix must bring under 1e-6 m and 1 + 1e-6 of the limits.
+Each row: one cold ``TrajectoryOptimizer(model, collocate=C).solve`` (a new optimiser: build, comparison,
+start, solve) and its ``between_knots`` figures (:mod:`impulsekit.optimize.trajectory_check`, 20 points
+per segment along the result's own spline), for C = 0 (rows at the knots only, the transcription
+before issue 26 item 2) and the default :data:`~impulsekit.optimize.trajectory.COLLOCATE`, side by
+side in one run; "x C=0" is the solve time over the C = 0 row's. The fix must bring the figures under
+1e-6 m and 1 + 1e-6 of the limits.
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ if str(ROOT) not in sys.path:
 
 import impulsekit as ik  # noqa: E402
 from impulsekit.optimize import TrajectoryOptimizer  # noqa: E402
+from impulsekit.optimize.trajectory import COLLOCATE  # noqa: E402
+from impulsekit.optimize.trajectory_check import check_result  # noqa: E402
 
 CASES = [
     ("human_arm", "15 knots, x 0.40..0.60", {"x": (0.40, 0.60), "knots": 15}),
@@ -47,19 +52,22 @@ def main() -> None:
         derive(load_spec(robots_root() / "ur_description/urdf/ur5_robot.urdf", tip="tool0"), out)
         models["ur5"] = ik.load(out)
         cases.append(UR5)
-    print("| model | stroke | status | s | off the line, m | across, m/s | min speed along, m/s | joint speed / limit | torque / limit |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| model | stroke | C | status | s | x C=0 | off the line, m | across, m/s | min speed along, m/s | joint speed / limit | torque / limit | holds |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, label, kw in cases:
         m = models.get(name) or models.setdefault(name, ik.load(name))
-        t = time.perf_counter()
-        r = TrajectoryOptimizer(m).solve(**kw)
-        s = time.perf_counter() - t
-        b = r.between_knots
-        if b is None:
-            print(f"| {name} | {label} | {r.status} | {s:.1f} | | | | | |")
-            continue
-        print(f"| {name} | {label} | {r.status} | {s:.1f} | {b['line_distance_m']:.2g} | {b['cross_speed_m_s']:.2g} | "
-              f"{b['min_forward_speed_m_s']:.3g} | {b['velocity_ratio']:.6f} | {b['torque_ratio']:.6f} |", flush=True)
+        base = None
+        for c in (0, COLLOCATE):
+            t = time.perf_counter()
+            r = TrajectoryOptimizer(m, collocate=c).solve(**kw)
+            s = time.perf_counter() - t
+            base = base or s
+            b = r.between_knots
+            if b is None:
+                print(f"| {name} | {label} | {c} | {r.status} | {s:.2f} | {s / base:.2f} | | | | | | |")
+                continue
+            print(f"| {name} | {label} | {c} | {r.status} | {s:.2f} | {s / base:.2f} | {b['line_distance_m']:.2g} | {b['cross_speed_m_s']:.2g} | "
+                  f"{b['min_forward_speed_m_s']:.3g} | {b['velocity_ratio']:.7f} | {b['torque_ratio']:.7f} | {check_result(m, r).holds()} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -47,7 +47,7 @@ from impulsekit.model import Model, workpiece_inverse_mass
 from impulsekit.optimize.constant_speed import best_constant_speed, constant_speed_stroke, trapezoid_weights
 from impulsekit.optimize.settings import IPOPT_OPTIONS, OK_STATUSES
 from impulsekit.optimize.torque import D_SAW, ActuatorLimits, cutting_force_expression, torque_expression
-from impulsekit.optimize.trajectory_check import check_result
+from impulsekit.optimize.trajectory_check import check_result, spline
 from impulsekit.optimize.trajectory_result import TrajectoryResult, active_limits
 from impulsekit.planes import stroke_axes
 
@@ -63,6 +63,12 @@ DT_MIN = 1e-5
 """Smallest time step between knots, s: a stroke that reaches it has no speed bound (status "unbounded")."""
 SEGMENT_BAND = 0.5
 """dt_k (v_k + v_{k+1}) / 2 may differ from the knot spacing by this fraction of it (no loops between knots)."""
+COLLOCATE = 2
+"""Interior instants per segment where the path, torque and dependent-velocity rows hold too (0: the knots only)."""
+TUBE = 5e-7
+"""With ``collocate``: the contact at interior instants stays within this of the line, m (the dense check's tolerance is 1e-6)."""
+MARGIN = 1e-7
+"""With ``collocate``: interior torques stay within (1 - MARGIN) times their limits."""
 WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6, "ipopt.warm_start_bound_push": 1e-6,
                 "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6}
 """IPOPT options of a re-solve from the previous answer's primal and dual values."""
@@ -75,7 +81,7 @@ class _OCP:
     them over the knots in MX, so casadi derives each once (not K times) and the build stays short.
     """
 
-    def __init__(self, model: Model, K: int, objective: str, cutting_force, rest: bool, d_saw: float, options: dict):
+    def __init__(self, model: Model, K: int, objective: str, cutting_force, rest: bool, d_saw: float, options: dict, collocate: int = 0):
         N, n, m = model.n_joints, model.n, model.task_dim
         nx = N + 3 * n
         knot, seg, self.kinds_knot = _knot_functions(model, cutting_force, d_saw)
@@ -107,6 +113,12 @@ class _OCP:
             kinds += [("epigraph", k) for k in inner]
         # knot positions alone leave q'' free to alternate between knots (a chatter the objective
         # does not see); a small penalty on its changes picks the smooth stroke among near-equal ones
+        self.collocate = collocate
+        if collocate:  # the rows at interior instants of every segment, last; their joints YY (every joint) are variables
+            YY = ca.MX.sym("interior", N * collocate, K - 1)
+            inner_f, self.kinds_inner = _interior_function(model, cutting_force, d_saw, collocate)
+            rows.append(ca.vec(inner_f.map(K - 1)(XX[:, :K - 1], XX[:, 1:], dt.T, YY, h, o, ax, nm, e, inv)))
+            zs.append(ca.vec(YY))
         A = XX[N + n:N + 2 * n, :]
         f = f + SMOOTHING * ca.sumsqr(A[:, 1:] - A[:, :K - 1]) / (K - 1)
         self.K, self.N, self.n, self.objective, self.rest, self.kinds = K, N, n, objective, rest, kinds
@@ -144,6 +156,9 @@ class _OCP:
                 lbz[base:base + n] = ubz[base:base + n] = 0.0
         if self.objective == "min":
             lbz, ubz = np.r_[lbz, -np.inf], np.r_[ubz, np.inf]
+        if self.collocate:
+            P, N = self.collocate, self.N
+            lbz, ubz = np.r_[lbz, np.tile(model.joint_limits[:, 0], P * (K - 1))], np.r_[ubz, np.tile(model.joint_limits[:, 1], P * (K - 1))]
         lbg = np.array([0.0 if kind != "epigraph" else -np.inf for kind, _ in self.kinds])
         ubg = np.array([0.0 if kind not in ("forward",) else np.inf for kind, _ in self.kinds])
         seg = np.array([kind == "segment" for kind, _ in self.kinds])
@@ -152,6 +167,26 @@ class _OCP:
         if dep.any():
             vd = np.tile(lim.dependent_velocity, self.K)
             lbg[dep], ubg[dep] = -vd, vd
+        if self.collocate:
+            lo_i, hi_i = [], []
+            for kind, j in self.kinds_inner:
+                if kind == "interior_line":
+                    b = (-TUBE, TUBE)
+                elif kind == "interior_forward":
+                    b = (0.0, np.inf)
+                elif kind == "interior_velocity":
+                    b = (-lim.velocity[j], lim.velocity[j])
+                elif kind == "interior_dependent_velocity":
+                    b = (-lim.dependent_velocity[j], lim.dependent_velocity[j])
+                elif kind == "interior_position":
+                    b = tuple(model.joint_limits[j])
+                elif kind == "interior_torque":
+                    b = (lim.effort_lower[j] * (1 - MARGIN), lim.effort[j] * (1 - MARGIN))
+                else:  # the interior joints on the spline, the closure
+                    b = (0.0, 0.0)
+                lo_i.append(b[0])
+                hi_i.append(b[1])
+            lbg, ubg = np.r_[lbg, np.tile(lo_i, K - 1)], np.r_[ubg, np.tile(hi_i, K - 1)]
         return lbz, ubz, lbg, ubg
 
 
@@ -166,12 +201,13 @@ class TrajectoryOptimizer:
         IPOPT options overriding the defaults.
     """
 
-    def __init__(self, model: Model, ipopt_options: dict | None = None):
+    def __init__(self, model: Model, ipopt_options: dict | None = None, collocate: int = COLLOCATE):
         self.model = model
+        self.collocate = int(collocate)
         self.options = {**IPOPT_OPTIONS, "ipopt.max_iter": 1000, "ipopt.mu_init": 1e-1, **(ipopt_options or {})}
         self._ocps: dict[tuple, _OCP] = {}
 
-    def ocp(self, knots: int, objective: str, cutting_force, rest: bool, d_saw: float) -> _OCP:
+    def ocp(self, knots: int, objective: str, cutting_force, rest: bool, d_saw: float, collocate: int | None = None) -> _OCP:
         """The problem for this structure, built on first use.
 
         Parameters
@@ -186,16 +222,20 @@ class TrajectoryOptimizer:
             Start and end at rest.
         d_saw : float
             Tooth pitch, m.
+        collocate : int, optional
+            Interior instants per segment (default the optimiser's ``collocate``; 0: knots only).
 
         Returns
         -------
         _OCP
             The problem (cached per structure).
         """
-        key = (knots, objective, cutting_force if isinstance(cutting_force, str) or cutting_force is None else float(cutting_force), rest, d_saw)
+        collocate = self.collocate if collocate is None else int(collocate)
+        key = (knots, objective, cutting_force if isinstance(cutting_force, str) or cutting_force is None else float(cutting_force), rest, d_saw,
+               collocate)
         if key not in self._ocps:
             t0 = time.perf_counter()
-            self._ocps[key] = _OCP(self.model, knots, objective, cutting_force, rest, d_saw, self.options)
+            self._ocps[key] = _OCP(self.model, knots, objective, cutting_force, rest, d_saw, self.options, collocate)
             log.debug("%s: built the %d-knot stroke OCP in %.3f s", self.model.name, knots, time.perf_counter() - t0)
         return self._ocps[key]
 
@@ -288,8 +328,19 @@ class TrajectoryOptimizer:
                 log.debug("%s: the warm re-solve ended %s; solving from the constant-speed stroke", model.name, stats["return_status"])
                 r = None
         if r is None:
-            r = ocp.solver(x0=self._warm(ocp, model, xk, lim, line, base, kw), **bounds)
-            stats = ocp.solver.stats()
+            z0 = self._warm(ocp, model, xk, lim, line, base, kw)
+            first = None
+            if ocp.collocate:  # the knots-only stroke first: the interior rows start within a few um of holding
+                first = self._knots_first(ocp, z0, bounds, knots, objective, cutting_force, rest, d_saw, lim, line)
+            if first is not None:  # from its primal and dual answer (the interior rows' multipliers 0)
+                solver = ocp.warm_solver()
+                r = solver(x0=first[0], lam_x0=first[1], lam_g0=first[2], **bounds)
+                stats = solver.stats()
+                if stats["return_status"] not in OK_STATUSES:
+                    r = None
+            if r is None:
+                r = ocp.solver(x0=z0, **bounds)
+                stats = ocp.solver.stats()
         z, g = np.asarray(r["x"]).ravel(), np.asarray(r["g"]).ravel()
         F, V, fval = (np.asarray(a).ravel() for a in ocp.post(z, p))
         sol = ocp.unpack(z)
@@ -311,6 +362,31 @@ class TrajectoryOptimizer:
         if res.success:  # the knots hold their constraints; what happens between them is measured, not assumed
             res.between_knots = check_result(model, res).to_dict()
         return res
+
+    def _knots_first(self, ocp: _OCP, z0, bounds: dict, knots, objective, cutting_force, rest, d_saw, lim, line):
+        """The start of a collocated solve: the knots-only problem solved from ``z0``, its spline's joints at the interior instants.
+
+        Returns (z, lam_x, lam_g) of the collocated problem, or None when the knots-only solve fails.
+        """
+        model, K, N, P = self.model, ocp.K, ocp.N, ocp.collocate
+        plain = self.ocp(knots, objective, cutting_force, rest, d_saw, collocate=0)
+        lbz, ubz, lbg, ubg = plain.bounds(model, lim, line["lo"], line["hi"])
+        n_y = N * P * (K - 1)
+        r = plain.solver(x0=z0[:-n_y], p=bounds["p"], lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
+        if plain.solver.stats()["return_status"] not in OK_STATUSES:
+            return None
+        z = np.asarray(r["x"]).ravel()
+        sol = plain.unpack(z)
+        t = np.r_[0.0, np.cumsum(sol["dt"])]
+        ia = model.independent_index
+        qa, _, _ = spline(t, sol["joints"][:, ia], sol["qd"], sol["qdd"], np.arange(1, P + 1) / (P + 1))
+        if model.closed:
+            Y = np.vstack([model.assemble(qa[k * P:(k + 1) * P], guess=sol["joints"][k]).joints for k in range(K - 1)])
+        else:
+            Y = qa
+        Y = np.where(np.isfinite(Y), Y, z0[-n_y:].reshape(-1, N))
+        lam_x, lam_g = np.asarray(r["lam_x"]).ravel(), np.asarray(r["lam_g"]).ravel()
+        return np.r_[z, Y.ravel()], np.r_[lam_x, np.zeros(n_y)], np.r_[lam_g, np.zeros(ocp.n_g - plain.n_g)]
 
     def _warm(self, ocp: _OCP, model: Model, xk, lim: ActuatorLimits, line: dict, base, kw) -> np.ndarray:
         """The constant-speed stroke of the posture policy at a feasible speed (or a slow one), as z0."""
@@ -337,7 +413,72 @@ class TrajectoryOptimizer:
         z0 = np.r_[h, dt, np.hstack([Jq, qd, qdd, np.clip(tau, lim.effort_lower, lim.effort)]).ravel()]
         if ocp.objective == "min":
             z0 = np.r_[z0, float(np.nanmin(s.impulse)) if s.reachable else 0.0]
+        if ocp.collocate:  # interior joints: straight between the knots
+            P = ocp.collocate
+            tau = np.arange(1, P + 1) / (P + 1)
+            Y = Jq[:-1, None, :] * (1 - tau)[None, :, None] + Jq[1:, None, :] * tau[None, :, None]
+            z0 = np.r_[z0, Y.ravel()]
         return z0
+
+
+def _cross_axes(ax, nm, m: int) -> list:
+    """The directions across the line: the normal, and in 3-D the binormal axis x normal."""
+    return [nm] if m == 2 else [nm, ca.cross(ax, nm)]
+
+
+def _interior_function(model: Model, cutting_force, d_saw: float, points: int):
+    """One segment's rows at ``points`` interior instants (the experiment switch ``collocate``), and their (kind, joint) list.
+
+    At each instant tau (fractions (i + 1) / (points + 1)) the spline's q, q', q'' of the segment; Y, every
+    joint there, equals the spline's independent joints (and closes a closed chain); the contact
+    within TUBE of the line, moving forward; torques within the limits shrunk by MARGIN; dependent
+    joints' velocities within theirs. The independent joints' velocity, a quadratic in time, stays
+    within its limit through the middle Bernstein coefficient q'_0 + dt q''_0 / 2 (with the knots
+    bounded, the whole segment is).
+    """
+    N, n, m = model.n_joints, model.n, model.task_dim
+    pin = model.posture_input
+    X, X1, dt = ca.SX.sym("knot", N + 3 * n), ca.SX.sym("next", N + 3 * n), ca.SX.sym("dt")
+    Y = ca.SX.sym("interior", N * points)
+    h, o, ax, nm = ca.SX.sym("height"), ca.SX.sym("origin", m), ca.SX.sym("axis", m), ca.SX.sym("normal", m)
+    e, inv = ca.SX.sym("restitution"), ca.SX.sym("workpiece_inverse_mass")
+    ia = model.independent_index
+    dep = [i for i in range(N) if i not in ia]
+    q0 = ca.vertcat(*[X[i] for i in ia])
+    qd0, a0, qd1, a1 = X[N:N + n], X[N + n:N + 2 * n], X1[N:N + n], X1[N + n:N + 2 * n]
+    q1 = ca.vertcat(*[X1[i] for i in ia])
+    rows, kinds = [qd0 + dt * a0 / 2], [("interior_velocity", j) for j in range(n)]
+    rows += [q0 + dt * qd0 / 3, q1 - dt * qd1 / 3]  # the cubic's inner Bernstein coefficients: with the knots in range, the segment is
+    kinds += [("interior_position", j) for j in ia] * 2
+    for i in range(points):
+        tau = (i + 1) / (points + 1)
+        s = tau * dt
+        acc = a0 + (a1 - a0) * tau
+        vel = qd0 + a0 * s + (a1 - a0) * tau * s / 2
+        pos = q0 + qd0 * s + a0 * s**2 / 2 + (a1 - a0) * tau * s**2 / 6
+        J = Y[i * N:(i + 1) * N]
+        rows.append(ca.vertcat(*[J[k] for k in ia]) - pos)
+        kinds += [("interior_joint", None)] * n
+        if model.closed:
+            r = model.function("closure")(joints=J)["residual"]
+            rows.append(r)
+            kinds += [("closure", None)] * r.numel()
+        x = model.function("contact_position")(**{pin: J})["contact_position"] - (o + h * nm)
+        cv = model.function("contact_jacobian")(**{pin: J})["contact_jacobian"] @ vel
+        for c in _cross_axes(ax, nm, m):
+            rows.append(ca.dot(x, c))
+            kinds.append(("interior_line", None))
+        v = ca.dot(cv, ax)
+        rows.append(v)
+        kinds.append(("interior_forward", None))
+        imp = model.function("impulse")(**{pin: J, "direction": ax, "speed": v, "restitution": e, "workpiece_inverse_mass": inv})["impulse"]
+        rows.append(torque_expression(model, J, vel, acc, ax, cutting_force_expression(cutting_force, imp, v, d_saw)))
+        kinds += [("interior_torque", j) for j in range(n)]
+        if dep:
+            rows.append(model.function("joint_kic")(joints=J)["joint_jacobian"][dep, :] @ vel)
+            kinds += [("interior_dependent_velocity", j) for j in range(len(dep))]
+    fun = ca.Function("trajectory_interior", [X, X1, dt, Y, h, o, ax, nm, e, inv], [ca.vertcat(*rows)])
+    return fun, kinds
 
 
 def _knot_functions(model: Model, cutting_force, d_saw: float):

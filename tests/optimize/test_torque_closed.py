@@ -123,7 +123,6 @@ def test_cli_trajectory_dual_arm(capsys):
     assert out["status"] == "optimal" and len(out["joints"]) == 6 and np.asarray(out["tau"]).shape == (8, 3)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 26 item 2: the cubic spline between knots leaves the line and the limits (not fixed yet)")
 def test_dual_arm_stroke_holds_between_knots(dual, stroke):
     from impulsekit.optimize.trajectory_check import check_result
 

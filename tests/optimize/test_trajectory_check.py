@@ -87,7 +87,6 @@ def test_figures_agree_with_pinocchio(human, stroke):
     assert f"{got.line_distance:.2g} m off the line" in describe(stroke.between_knots)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 26 item 2: the cubic spline between knots leaves the line and the limits (not fixed yet)")
 def test_the_human_arm_stroke_holds_between_knots(human, stroke):
     assert check_result(human, stroke).holds(1e-6, 1e-6), stroke.between_knots
 
