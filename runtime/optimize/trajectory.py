@@ -13,6 +13,18 @@ and at every knot T_k = I* q''_k + q'_k^T P* q'_k + gravity + G^T (F_c n) (the g
 functions, :func:`impulsekit.optimize.torque.torque_expression`), |T_k| <= effort,
 |q'_k| <= velocity limit, joint limits, the contact on the line, moving forward (v_k >= 0).
 
+Between knots (issue 26 item 2) the constraints hold along the spline too: the velocity q' of a
+segment is a quadratic in time and q a cubic, so their inner Bernstein coefficients
+q'_k + dt_k q''_k / 2 and q_k + dt_k q'_k / 3, q_{k+1} - dt_k q'_{k+1} / 3 within the limits bound
+them over the whole segment; at :data:`COLLOCATE` interior instants of each segment the joints
+there (variables; a closed chain closed) carry the contact within :data:`TUBE` of the line, moving
+forward, the torques within the limits (shrunk by :data:`MARGIN`) and a closed chain's dependent
+velocities within theirs. The spline itself is unchanged (the CSV's and the C controller's
+interpolation). Equality rows at the interior instants, or the contact's velocity tied to the line
+at the knots, leave a C2 cubic too few degrees of freedom (1 per joint and segment): a 40-knot
+stroke with two joints at their speed limits has none left and IPOPT finds it infeasible; the
+tube keeps them. :mod:`impulsekit.optimize.trajectory_check` measures the result densely.
+
 Chips are the paper's profile model: one every d_saw along the stroke (every d_saw / v in time,
 eq. 9), F_imp = (1+e) v / (n^T G I*^-1 G^T n + 1/M_c) per chip (eq. 19) at the contact speed
 there; knot values are weighted by the trapezoid rule over the chips between knots. Objectives:
@@ -29,7 +41,10 @@ are SX functions mapped over the knots in MX, so casadi derives each once; the l
 bounds, material and limits are parameters or bounds, so a re-solve rebuilds nothing. Start: the
 previous answer of the same problem, primal and dual (IPOPT's warm_start_init_point), when there
 is one; else (or if that fails) the constant-speed stroke of the posture policy
-(:mod:`impulsekit.optimize.constant_speed`) near its largest feasible speed. Limits too tight to
+(:mod:`impulsekit.optimize.constant_speed`) near its largest feasible speed, from which the
+knots-only problem is solved first and its answer (the interior joints from its spline, their
+multipliers 0) starts the collocated one as a warm re-solve (from the constant-speed stroke
+directly it takes 100+ iterations and may end at a worse optimum). Limits too tight to
 hold or move the arm give ``status="infeasible"``.
 """
 
@@ -75,7 +90,7 @@ WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6, "ip
 
 
 class _OCP:
-    """z = [h, dt (K-1), (J_k, q'_k, q''_k, T_k) for k < K (, t for "min")]; p = [x (K), origin, axis, normal, e, 1/M_c].
+    """z = [h, dt (K-1), (J_k, q'_k, q''_k, T_k) for k < K (, t for "min") (, every joint at each interior instant)]; p = [x (K), origin, axis, normal, e, 1/M_c].
 
     One knot's rows and one segment's spline rows are SX functions of their own; the problem maps
     them over the knots in MX, so casadi derives each once (not K times) and the build stays short.
@@ -199,9 +214,14 @@ class TrajectoryOptimizer:
         The loaded model.
     ipopt_options : dict, optional
         IPOPT options overriding the defaults.
+    collocate : int, default COLLOCATE
+        Interior instants per segment where the constraints are imposed too (0: the knots only,
+        the transcription before issue 26 item 2; the Bernstein bounds come with any value > 0).
     """
 
     def __init__(self, model: Model, ipopt_options: dict | None = None, collocate: int = COLLOCATE):
+        if isinstance(collocate, bool) or not isinstance(collocate, (int, np.integer)) or collocate < 0:
+            raise InputError(f"collocate: expected a whole number >= 0 of interior instants per segment, got {collocate!r}")
         self.model = model
         self.collocate = int(collocate)
         self.options = {**IPOPT_OPTIONS, "ipopt.max_iter": 1000, "ipopt.mu_init": 1e-1, **(ipopt_options or {})}

@@ -228,9 +228,9 @@ def test_active_constraints_is_one_name_in_results_and_json(stroke):
 
 @pytest.fixture(scope="module")
 def asymmetric(derive_spec, tmp_path_factory):
-    """The human arm with asymmetric strengths: shoulder [-20, 68.6] N m, wrist [-12.2, 7.1] N m (effort = [lower, upper])."""
+    """The human arm with asymmetric strengths: shoulder [-5, 68.6] N m, wrist [-12.2, 7.1] N m (effort = [lower, upper])."""
     text = (ROOT / "modeling" / "specs" / "human_arm.toml").read_text().replace('name = "human_arm"', 'name = "asym_arm"', 1)
-    for old, new in (("effort = 68.6,", "effort = [-20.0, 68.6],"), ("effort = 12.2,", "effort = [-12.2, 7.1],")):
+    for old, new in (("effort = 68.6,", "effort = [-5.0, 68.6],"), ("effort = 12.2,", "effort = [-12.2, 7.1],")):
         assert text.count(old) == 1
         text = text.replace(old, new)
     path = tmp_path_factory.mktemp("asym") / "asym_arm.toml"
@@ -240,21 +240,21 @@ def asymmetric(derive_spec, tmp_path_factory):
 
 def test_asymmetric_effort_limits_reach_the_manifest_and_bind_on_their_own_side(asymmetric, human):
     """Effort limits were symmetric only (a wrist extends with about 7.1 N m and flexes with 12.2)."""
-    assert asymmetric.manifest["efforts"] == [[-20.0, 68.6], 70.0, [-12.2, 7.1]]
+    assert asymmetric.manifest["efforts"] == [[-5.0, 68.6], 70.0, [-12.2, 7.1]]
     lim = ActuatorLimits.from_model(asymmetric)
-    np.testing.assert_array_equal(lim.effort_lower, [-20.0, -70.0, -12.2])
+    np.testing.assert_array_equal(lim.effort_lower, [-5.0, -70.0, -12.2])
     np.testing.assert_array_equal(lim.effort, [68.6, 70.0, 7.1])
-    np.testing.assert_allclose(ActuatorLimits.from_model(asymmetric, effort="spec*0.5").effort_lower, [-10.0, -35.0, -6.1])
+    np.testing.assert_allclose(ActuatorLimits.from_model(asymmetric, effort="spec*0.5").effort_lower, [-2.5, -35.0, -6.1])
     old = ActuatorLimits.from_model(human)  # a manifest of numbers (every one before pairs): symmetric
     np.testing.assert_array_equal(old.effort_lower, -old.effort)
     sym = TrajectoryOptimizer(human).solve(x=(0.4, 0.6), height=-0.3, knots=8, compare=False)
     res = TrajectoryOptimizer(asymmetric).solve(x=(0.4, 0.6), height=-0.3, knots=8)
     assert sym.success and res.success, res.message
-    assert sym.tau[:, 0].min() < -20.0 and sym.tau[:, 2].max() > 7.1  # both asymmetric sides would be violated
+    assert sym.tau[:, 0].min() < -5.0 and sym.tau[:, 2].max() > 7.1  # both asymmetric sides would be violated
     lo, hi = lim.effort_lower, lim.effort
     assert np.all(res.tau >= lo - 1e-6 * np.abs(lo)) and np.all(res.tau <= hi + 1e-6 * hi)
     binding = {(a["joint"], a["limit"]) for a in res.active_constraints if a["kind"] == "torque"}
-    assert ("arm/shoulder", -20.0) in binding and ("arm/wrist", 7.1) in binding
+    assert ("arm/shoulder", -5.0) in binding and ("arm/wrist", 7.1) in binding
     assert res.value < sym.value
     # the constant-speed comparison within the same asymmetric limits: T = A v^2 + b inside [lower, upper], one side reached
     cs = constant_speed_stroke(asymmetric, res.x, res.height, 1.0, lim, policy="straight_wrist")

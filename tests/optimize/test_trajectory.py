@@ -34,7 +34,17 @@ def test_only_a_converged_infeasibility_is_called_infeasible(human, monkeypatch)
         def stats(self):
             return {**real.stats(), "return_status": "Restoration_Failed"}
 
+    real_warm = ocp.warm_solver()  # the default solve's second stage (from the knots-only answer) is a warm re-solve
+
+    class WarmRestoration(Restoration):
+        def __call__(self, **kw):
+            return real_warm(**kw)
+
+        def stats(self):
+            return {**real_warm.stats(), "return_status": "Restoration_Failed"}
+
     monkeypatch.setattr(ocp, "solver", Restoration())
+    monkeypatch.setattr(ocp, "warm_solver", WarmRestoration)
     res = opt.solve(x=LINE, height=-0.3, knots=KNOTS, compare=False)
     assert res.status == "failed" and "did not converge (Restoration_Failed" in res.message
     assert "Restoration_Failed" not in tr.INFEASIBLE_STATUSES
