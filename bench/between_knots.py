@@ -2,12 +2,13 @@
 
     .venv/bin/python bench/between_knots.py            # human arm and dual arm
     .venv/bin/python bench/between_knots.py --ur5      # and the UR5 of example-robot-data (derived into a temp folder)
+    .venv/bin/python bench/between_knots.py --collocate 0,1,2   # other numbers of interior instants side by side
 
 Each row: one cold ``TrajectoryOptimizer(model, collocate=C).solve`` (a new optimiser: build, comparison,
 start, solve) and its ``between_knots`` figures (:mod:`impulsekit.optimize.trajectory_check`, 20 points
 per segment along the result's own spline), for C = 0 (rows at the knots only, the transcription
 before issue 26 item 2) and the default :data:`~impulsekit.optimize.trajectory.COLLOCATE`, side by
-side in one run; "x C=0" is the solve time over the C = 0 row's. The fix must bring the figures under
+side in one run; "x first C" is the solve time over the first row's of the same stroke. The fix must bring the figures under
 1e-6 m and 1 + 1e-6 of the limits.
 """
 
@@ -40,6 +41,7 @@ UR5 = ("ur5", "12 knots, wrist joints fixed at 0", {"knots": 12, "policy": "fix:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--ur5", action="store_true")
+    ap.add_argument("--collocate", default=f"0,{COLLOCATE}", help="interior instants per segment to compare, e.g. 0,1,2 (first: the x-ratio's base)")
     args = ap.parse_args()
     models = {}
     cases = list(CASES)
@@ -52,12 +54,12 @@ def main() -> None:
         derive(load_spec(robots_root() / "ur_description/urdf/ur5_robot.urdf", tip="tool0"), out)
         models["ur5"] = ik.load(out)
         cases.append(UR5)
-    print("| model | stroke | C | status | s | x C=0 | off the line, m | across, m/s | min speed along, m/s | joint speed / limit | torque / limit | holds |")
+    print("| model | stroke | C | status | s | x first C | off the line, m | across, m/s | min speed along, m/s | joint speed / limit | torque / limit | holds |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, label, kw in cases:
         m = models.get(name) or models.setdefault(name, ik.load(name))
         base = None
-        for c in (0, COLLOCATE):
+        for c in (int(v) for v in args.collocate.split(",")):
             t = time.perf_counter()
             r = TrajectoryOptimizer(m, collocate=c).solve(**kw)
             s = time.perf_counter() - t
