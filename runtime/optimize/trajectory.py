@@ -352,7 +352,11 @@ class TrajectoryOptimizer:
             first = None
             if ocp.collocate:  # the knots-only stroke first: the interior rows start within a few um of holding
                 first = self._knots_first(ocp, z0, bounds, knots, objective, cutting_force, rest, d_saw, lim, line)
-            if first is not None:  # from its primal and dual answer (the interior rows' multipliers 0)
+            if first is not None and isinstance(first[0], str):  # more rows cannot make it feasible: its answer is the result
+                _, r, stats, ocp = first
+                lbz, ubz, lbg, ubg = ocp.bounds(model, lim, line["lo"], line["hi"])
+                first = None
+            elif first is not None:  # from its primal and dual answer (the interior rows' multipliers 0)
                 solver = ocp.warm_solver()
                 r = solver(x0=first[0], lam_x0=first[1], lam_g0=first[2], **bounds)
                 stats = solver.stats()
@@ -386,14 +390,19 @@ class TrajectoryOptimizer:
     def _knots_first(self, ocp: _OCP, z0, bounds: dict, knots, objective, cutting_force, rest, d_saw, lim, line):
         """The start of a collocated solve: the knots-only problem solved from ``z0``, its spline's joints at the interior instants.
 
-        Returns (z, lam_x, lam_g) of the collocated problem, or None when the knots-only solve fails.
+        Returns (z, lam_x, lam_g) of the collocated problem; None when the knots-only solve fails
+        otherwise; ("infeasible", its answer, its stats, the knots-only problem) when IPOPT found it
+        infeasible (the collocated problem has the same rows and more).
         """
         model, K, N, P = self.model, ocp.K, ocp.N, ocp.collocate
         plain = self.ocp(knots, objective, cutting_force, rest, d_saw, collocate=0)
         lbz, ubz, lbg, ubg = plain.bounds(model, lim, line["lo"], line["hi"])
         n_y = N * P * (K - 1)
         r = plain.solver(x0=z0[:-n_y], p=bounds["p"], lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
-        if plain.solver.stats()["return_status"] not in OK_STATUSES:
+        stats = plain.solver.stats()
+        if stats["return_status"] in INFEASIBLE_STATUSES:
+            return "infeasible", r, stats, plain
+        if stats["return_status"] not in OK_STATUSES:
             return None
         z = np.asarray(r["x"]).ravel()
         sol = plain.unpack(z)
