@@ -359,7 +359,7 @@ class TrajectoryOptimizer:
             elif first is not None:  # from its primal and dual answer (the interior rows' multipliers 0)
                 solver = ocp.warm_solver()
                 r = solver(x0=first[0], lam_x0=first[1], lam_g0=first[2], **bounds)
-                stats = solver.stats()
+                stats = {**solver.stats(), "iter_count": solver.stats()["iter_count"] + first[3]}  # both stages' iterations
                 if stats["return_status"] not in OK_STATUSES:
                     r = None
             if r is None:
@@ -390,7 +390,7 @@ class TrajectoryOptimizer:
     def _knots_first(self, ocp: _OCP, z0, bounds: dict, knots, objective, cutting_force, rest, d_saw, lim, line):
         """The start of a collocated solve: the knots-only problem solved from ``z0``, its spline's joints at the interior instants.
 
-        Returns (z, lam_x, lam_g) of the collocated problem; None when the knots-only solve fails
+        Returns (z, lam_x, lam_g) of the collocated problem and the iterations taken; None when the knots-only solve fails
         otherwise; ("infeasible", its answer, its stats, the knots-only problem) when IPOPT found it
         infeasible (the collocated problem has the same rows and more).
         """
@@ -415,7 +415,7 @@ class TrajectoryOptimizer:
             Y = qa
         Y = np.where(np.isfinite(Y), Y, z0[-n_y:].reshape(-1, N))
         lam_x, lam_g = np.asarray(r["lam_x"]).ravel(), np.asarray(r["lam_g"]).ravel()
-        return np.r_[z, Y.ravel()], np.r_[lam_x, np.zeros(n_y)], np.r_[lam_g, np.zeros(ocp.n_g - plain.n_g)]
+        return np.r_[z, Y.ravel()], np.r_[lam_x, np.zeros(n_y)], np.r_[lam_g, np.zeros(ocp.n_g - plain.n_g)], int(stats["iter_count"])
 
     def _warm(self, ocp: _OCP, model: Model, xk, lim: ActuatorLimits, line: dict, base, kw) -> np.ndarray:
         """The constant-speed stroke of the posture policy at a feasible speed (or a slow one), as z0."""

@@ -52,3 +52,11 @@ def test_only_a_converged_infeasibility_is_called_infeasible(human, monkeypatch)
     few = TrajectoryOptimizer(human, {"ipopt.max_iter": 3}).solve(x=LINE, height=-0.3, knots=KNOTS, compare=False)
     assert few.status == "failed" and few.message.startswith("IPOPT did not converge (Maximum_Iterations_Exceeded, violation ")
     assert float(few.message.rsplit("violation ", 1)[1].rstrip(")")) == pytest.approx(few.settings["violation"], rel=1e-2)
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "2"])
+def test_collocate_must_be_a_whole_number(human, bad):
+    from impulsekit.core.errors import InputError
+
+    with pytest.raises(InputError, match=r"collocate: expected a whole number >= 0 of interior instants per segment, got "):
+        TrajectoryOptimizer(human, collocate=bad)
