@@ -32,6 +32,21 @@ class DynamicsQuantities:
         -------
         ndarray, shape (n, n) or (N, n, n)
             I*, kg m^2 (mixed units for prismatic joints).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> m = ik.load("human_arm")
+        >>> I = m.inertia([0.3, 1.2, 0.0])
+        >>> print(np.round(I, 4))
+        [[1.1559 0.6305 0.3031]
+         [0.6305 0.5071 0.2522]
+         [0.3031 0.2522 0.1417]]
+        >>> bool(np.allclose(I, I.T) and np.all(np.linalg.eigvalsh(I) > 0))  # symmetric positive definite
+        True
+        >>> m.inertia(np.zeros((4, 3))).shape  # a batch of 4 postures
+        (4, 3, 3)
         """
         return self._single("inertia", q, joints, guess, check_limits)
 
@@ -65,6 +80,13 @@ class DynamicsQuantities:
         -------
         ndarray, shape (n,) or (N, n)
             Joint torques in N m (forces in N for prismatic joints).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> print(np.round(ik.load("human_arm").gravity([0.3, 1.2, 0.0]), 4))
+        [13.1616  0.7166  0.2949]
         """
         return self._single("gravity", q, joints, guess, check_limits)[..., 0]
 
@@ -80,6 +102,19 @@ class DynamicsQuantities:
         -------
         ndarray, shape (m, n) or (N, m, n)
             Contact velocity per joint velocity in the base frame, m/rad (or m/m).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> m = ik.load("human_arm")
+        >>> q, qd = np.array([0.3, 1.2, 0.0]), np.array([0.5, -0.2, 0.1])
+        >>> G = m.contact_jacobian(q)
+        >>> G.shape
+        (2, 3)
+        >>> v = (m.contact_position(q + 1e-6 * qd) - m.contact_position(q - 1e-6 * qd)) / 2e-6
+        >>> bool(np.allclose(G @ qd, v, atol=1e-8))  # v_I = G q', against a central difference
+        True
         """
         return self._single("contact_jacobian", q, joints, guess, check_limits)
 
@@ -112,6 +147,13 @@ class DynamicsQuantities:
         -------
         ndarray, shape (m,) or (N, m)
             Position, m.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> print(np.round(ik.load("human_arm").contact_position([0.3, 1.2, 0.0]), 4))
+        [0.369  0.8556]
         """
         return self._single("contact_position", q, joints, guess, check_limits)[..., 0]
 
@@ -169,6 +211,20 @@ class DynamicsQuantities:
         -------
         ndarray, shape (n,) or (N, n)
             Joint loads, N m (N for prismatic joints).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> m = ik.load("human_arm")
+        >>> q = [0.3, 1.2, 0.0]
+        >>> bool(np.allclose(m.inverse_dynamics(q, [0, 0, 0], [0, 0, 0]), m.gravity(q)))  # at rest: the gravity load
+        True
+        >>> qdd = np.array([1.0, -0.5, 2.0])
+        >>> bool(np.allclose(m.inverse_dynamics(q, [0, 0, 0], qdd), m.inertia(q) @ qdd + m.gravity(q)))  # T = I* q'' + g
+        True
+        >>> print(np.round(m.inverse_dynamics(q, [0.5, -0.2, 0.1], qdd), 4))
+        [14.65    1.6775  0.788 ]
         """
         qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         out = self.evaluate("inverse_dynamics", q=qa, qd=self._vecn(qd, "qd"), qdd=self._vecn(qdd, "qdd"))["tau"][..., 0]
@@ -191,6 +247,16 @@ class DynamicsQuantities:
         -------
         ndarray, shape (n,) or (N, n)
             Joint accelerations, rad/s^2 or m/s^2.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> m = ik.load("human_arm")
+        >>> q, qd = [0.3, 1.2, 0.0], [0.5, -0.2, 0.1]
+        >>> tau = m.inverse_dynamics(q, qd, [1.0, -0.5, 2.0])
+        >>> print(np.round(m.forward_dynamics(q, qd, tau), 6))  # inverse dynamics undone
+        [ 1.  -0.5  2. ]
         """
         qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         out = self.evaluate("forward_dynamics", q=qa, qd=self._vecn(qd, "qd"), tau=self._vecn(tau, "tau"))["qdd"][..., 0]

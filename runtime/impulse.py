@@ -256,6 +256,17 @@ class ImpulseQuantities:
             F~_I on the arm at the contact, base frame, N s.
         velocity_jump : ndarray, shape (n,) or (N, n)
             Joint velocity jump of eq. (6), rad/s or m/s.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> m = ik.load("human_arm")
+        >>> f, jump = m.impulse_vector([0.3, 1.2, 0.0], (1, 0), velocity=(0.6, 0), workpiece_mass="wall")
+        >>> round(float(f[0]), 4), jump.shape  # the wall pushes back along -x
+        (-0.2937, (3,))
+        >>> bool(np.isclose(-f[0], m.effective_mass([0.3, 1.2, 0.0], (1, 0)) * 0.6))  # rigid wall: m_eff |v_I|
+        True
         """
         qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         rows = qa.shape[0]
@@ -292,6 +303,18 @@ class ImpulseQuantities:
         -------
         float or ndarray, shape (N,)
             Effective mass, kg (inf when singular).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> m = ik.load("human_arm")
+        >>> q, n = [0.3, 1.2, 0.0], np.array([1.0, 0.0])
+        >>> round(m.effective_mass(q, n), 4)
+        0.4895
+        >>> G, I = m.contact_jacobian(q), m.inertia(q)
+        >>> round(float(1 / (n @ G @ np.linalg.solve(I, G.T @ n))), 4)  # 1 / (n^T G I*^-1 G^T n)
+        0.4895
         """
         qa, batch = self._q(q, joints=joints, guess=guess, check_limits=check_limits)
         n = self._direction(direction, qa.shape[0])

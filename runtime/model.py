@@ -410,6 +410,18 @@ class Model(DynamicsQuantities, ImpulseQuantities):
         -------
         dict of str to ndarray
             Every output as an (N, rows, cols) array, N >= 1.
+
+        Examples
+        --------
+        >>> import impulsekit as ik
+        >>> m = ik.load("human_arm")
+        >>> out = m.evaluate("effective_mass", q=[0.3, 1.2, 0.0], direction=[1, 0])
+        >>> sorted(out), out["effective_mass"].shape
+        (['effective_mass', 'mobility'], (1, 1, 1))
+        >>> round(float(out["effective_mass"][0, 0, 0]), 4)
+        0.4895
+        >>> m.evaluate("effective_mass", q=[[0.3, 1.2, 0.0], [0.2, 1.0, 0.1]], direction=[1, 0])["mobility"].shape  # direction broadcast
+        (2, 1, 1)
         """
         f = self.function(name)
         if self.closed and "q" in inputs and "joints" not in inputs and f.n_in() and f.name_in(0) == "joints":
