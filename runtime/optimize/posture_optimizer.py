@@ -475,6 +475,18 @@ class PostureOptimizer:
         ------
         InputError
             If the constraints have a region or the targets are not finite points.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> from impulsekit.optimize import PostureOptimizer
+        >>> m = ik.load("human_arm")
+        >>> pts = PostureOptimizer(m).solve_points(np.array([[0.45, -0.3], [0.55, -0.3]]))
+        >>> pts.success.tolist(), pts.q.shape
+        ([True, True], (2, 3))
+        >>> bool(np.allclose(m.contact_position(pts.q), pts.targets, atol=1e-6))  # the contact on each point
+        True
         """
         t0 = time.perf_counter()
         run = PinnedPoints(self, targets, constraints, direction, speed, workpiece_mass, restitution)
@@ -520,6 +532,19 @@ def optimize(model: Model, *, region: Region | None = None, limits=None, tool_an
     -------
     OptimizationResult
         The optimum and the local optima found.
+
+    Examples
+    --------
+    The largest impulse with the contact pinned at a point of the paper's stroke:
+
+    >>> import impulsekit as ik
+    >>> from impulsekit.optimize import Point, optimize
+    >>> m = ik.load("human_arm")
+    >>> res = optimize(m, region=Point((0.5, -0.3)), workpiece_mass="soft", starts=4)
+    >>> res.status, round(res.impulse, 4)
+    ('optimal', 0.1942)
+    >>> bool(abs(res.impulse - m.impulse(res.q, (1, 0), workpiece_mass="soft")) < 1e-9)  # F_imp at the optimum
+    True
     """
     c = Constraints(limits=limits, region=region, tool_angle=tool_angle, tool_cone=tool_cone, tool_axis=tool_axis, internal=tuple(internal))
     return PostureOptimizer(model).solve(c, direction=direction, speed=speed, workpiece_mass=workpiece_mass, restitution=restitution, starts=starts)

@@ -202,6 +202,20 @@ class StrokeOptimizer:
         ------
         InputError
             If the constraints have a region, the objective is unknown, or the line is invalid.
+
+        Examples
+        --------
+        A five-point stroke from x = 0.35 to 0.65 m, its height free in [-0.4, 0.4] m:
+
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> from impulsekit.optimize import StrokeOptimizer
+        >>> m = ik.load("human_arm")
+        >>> res = StrokeOptimizer(m).solve(points=5, starts=2)
+        >>> res.status, res.q.shape, round(res.height, 3)
+        ('optimal', (5, 3), -0.161)
+        >>> bool(np.allclose(m.contact_position(res.q), res.points, atol=1e-6))  # every posture on its point
+        True
         """
         t0 = time.perf_counter()
         model = self.model

@@ -257,6 +257,22 @@ class TrajectoryOptimizer:
         ------
         InputError
             If the objective or another input is invalid.
+
+        Examples
+        --------
+        The forward stroke at height -0.3 m under the spec's torque and speed limits, 8 knots:
+
+        >>> import numpy as np
+        >>> import impulsekit as ik
+        >>> from impulsekit.optimize import ActuatorLimits, TrajectoryOptimizer
+        >>> m = ik.load("human_arm")
+        >>> res = TrajectoryOptimizer(m).solve(knots=8, height=-0.3, compare=False)
+        >>> res.status, res.joints.shape
+        ('optimal', (8, 3))
+        >>> bool(np.all(np.abs(res.tau) <= ActuatorLimits.from_model(m).effort + 1e-6))  # within the effort limits
+        True
+        >>> bool(np.allclose(m.contact_position(res.joints)[:, 1], -0.3, atol=1e-6))  # on the saw line
+        True
         """
         t0 = time.perf_counter()
         model = self.model
