@@ -223,6 +223,22 @@ def read_forces(
     Missing samples: an empty (or ``nan``/``NA``) force cell drops its row, which is listed in
     ``dropped_rows``; the trapezoid bridges the hole, and holes longer than the gap limit
     invalidate the windows they touch (:meth:`ForceRecord.gaps`).
+
+    Examples
+    --------
+    A 30 ms pulse with time in ms (converted to s) and a constant -1 N on y:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from impulsekit.experiment import read_forces
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     csv = Path(tmp) / "forces.csv"
+    ...     _ = csv.write_text("time [ms],Fx [N],Fy [N]\\n0,0,-1\\n10,2,-1\\n20,2,-1\\n30,0,-1\\n")
+    ...     rec = read_forces(csv)
+    >>> rec.time.tolist(), rec.axes, rec.units["time"]
+    ([0.0, 0.01, 0.02, 0.03], ('x', 'y'), 'ms')
+    >>> rec.force[:, 0].tolist()
+    [0.0, 2.0, 2.0, 0.0]
     """
     src = str(path)
     lines = _content_lines(src, Path(path))

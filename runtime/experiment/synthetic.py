@@ -110,6 +110,20 @@ def synthesize_forces(
     ------
     UnreachableError
         If the stroke is not wholly reachable under the policy.
+
+    Examples
+    --------
+    One second of the testbed sawing soft material, sampled at 1 kHz; the same seed gives the same record:
+
+    >>> import numpy as np
+    >>> import impulsekit as ik
+    >>> from impulsekit.experiment import Stroke, synthesize_forces
+    >>> m = ik.load("testbed")
+    >>> rec = synthesize_forces(m, Stroke(height=-0.25), "soft", duration=1.0, seed=1)
+    >>> rec.synthetic, rec.force.shape, float(rec.time[1] - rec.time[0])
+    (True, (1001, 2), 0.001)
+    >>> bool(np.array_equal(rec.force, synthesize_forces(m, Stroke(height=-0.25), "soft", duration=1.0, seed=1).force))
+    True
     """
     start = 0.5 if stroke.start is None else float(stroke.start)
     rng = np.random.default_rng(seed)

@@ -112,5 +112,15 @@ def window_impulses(time: np.ndarray, force_n: np.ndarray, edges: np.ndarray) ->
     -------
     ndarray, shape (K,) or (K, k)
         Per window, N s.
+
+    Examples
+    --------
+    The trapezoid pulse 0, 2, 2, 0 N at 0, 10, 20, 30 ms holds 0.04 N s, split at 15 ms:
+
+    >>> import numpy as np
+    >>> from impulsekit.experiment import window_impulses
+    >>> t, f = np.array([0.0, 0.01, 0.02, 0.03]), np.array([0.0, 2.0, 2.0, 0.0])
+    >>> print(np.round(window_impulses(t, f, np.array([0.0, 0.015, 0.03])), 12))
+    [0.02 0.02]
     """
     return np.diff(cumulative_impulse(time, force_n, edges))
