@@ -120,6 +120,38 @@ def run_sweep(
     SweepError
         If another sweep is writing the same results file, or ``out`` is a directory or its
         folder cannot be made.
+
+    Examples
+    --------
+    A two-case sweep in this process, then run again: the second run finds both cases done.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from impulsekit.sweep import load_sweep, read_results, run_sweep
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> path = Path(tmp.name) / "tiny.toml"
+    >>> _ = path.write_text('''
+    ... name = "tiny"
+    ... output = "tiny.jsonl"
+    ... materials = ["soft", "hard"]
+    ... directions = [[1, 0]]
+    ... starts = 4
+    ... [[model]]
+    ... name = "human_arm"
+    ... [[region]]
+    ... name = "stroke_centre"
+    ... point = [0.5, -0.3]
+    ... ''')
+    >>> sweep = load_sweep(path)
+    >>> first = run_sweep(sweep, workers=1)
+    >>> first.ran, first.statuses, first.csv.name
+    (2, {'optimal': 2}, 'tiny.csv')
+    >>> sorted(round(r["result"]["impulse"], 4) for r in read_results(first.jsonl).values())  # N s, soft and hard
+    [0.1942, 0.3611]
+    >>> again = run_sweep(sweep, workers=1)
+    >>> again.ran, again.skipped
+    (0, 2)
+    >>> tmp.cleanup()
     """
     path = Path(out) if out is not None else sweep.output
     if path.is_dir():

@@ -68,6 +68,34 @@ def load_sweep(path: str | os.PathLike, max_cases: int | None = None) -> Sweep:
     ------
     SweepError
         Every problem of the file at once (missing file, invalid TOML, unknown or bad fields, too many cases).
+
+    Examples
+    --------
+    One model, one pinned point, one direction and two materials: two cases.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from impulsekit.sweep import load_sweep
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> path = Path(tmp.name) / "tiny.toml"
+    >>> _ = path.write_text('''
+    ... name = "tiny"
+    ... output = "tiny.jsonl"
+    ... materials = ["soft", "hard"]
+    ... directions = [[1, 0]]
+    ... starts = 4
+    ... [[model]]
+    ... name = "human_arm"
+    ... [[region]]
+    ... name = "stroke_centre"
+    ... point = [0.5, -0.3]
+    ... ''')
+    >>> sweep = load_sweep(path)
+    >>> [(c["model"], c["material"]) for c in sweep.cases()]
+    [('human_arm', 'soft'), ('human_arm', 'hard')]
+    >>> sweep.output.name
+    'tiny.jsonl'
+    >>> tmp.cleanup()
     """
     path = Path(path)
     src = str(path)
