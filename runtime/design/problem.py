@@ -410,6 +410,51 @@ def design(model: Model, points, direction="x", speed: float = 0.6, workpiece_ma
     -------
     DesignResult
         The optimum.
+
+    Examples
+    --------
+    A two-link planar arm whose upper-arm length is a parameter, derived (sympy, once) and loaded:
+
+    >>> import tempfile, tomllib
+    >>> from pathlib import Path
+    >>> import impulsekit as ik
+    >>> from impulsekit.modeling.derive import derive
+    >>> from impulsekit.modeling.spec import parse_spec
+    >>> spec = parse_spec(tomllib.loads('''
+    ... name = "two_link"
+    ... planar = true
+    ... gravity = [0, -9.81, 0]
+    ... parameters = { upper = { value = 0.33, bounds = [0.2, 0.45], unit = "m" } }
+    ... [[chain]]
+    ... name = "arm"
+    ... [[chain.link]]
+    ... name = "upper_arm"
+    ... joint = { name = "shoulder", type = "revolute", axis = [0, 0, 1], limits = [-3.1416, 3.1416], effort = 68.6 }
+    ... mass = "2.1 * upper / 0.33"
+    ... com = ["upper / 2", 0, 0]
+    ... inertia = [0.02]
+    ... [[chain.link]]
+    ... name = "forearm"
+    ... joint = { name = "elbow", type = "revolute", axis = [0, 0, 1], xyz = ["upper", 0, 0], limits = [0.0, 2.79], effort = 70.0 }
+    ... mass = 1.3
+    ... com = [0.13, 0, 0]
+    ... inertia = [0.008]
+    ... [contact]
+    ... chain = "arm"
+    ... link = "forearm"
+    ... xyz = [0.26, 0, 0]
+    ... '''))
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> m = ik.load(derive(spec, Path(tmp.name) / "two_link"))
+    >>> res = design(m, [[0.4, -0.2], [0.45, -0.1]], starts=2)
+    >>> res.names, bool(0.2 <= res.params[0] <= 0.45)
+    (('upper',), True)
+    >>> bool(abs(res.objective - res.impulses.mean()) < 1e-9)  # the mean F_imp over the task points
+    True
+    >>> best = ik.load(m.path, params=res.param_dict)  # the arm at the optimal length
+    >>> bool(abs(best.impulse(res.postures, (1, 0)).mean() - res.objective) < 1e-6)  # re-evaluated there
+    True
+    >>> tmp.cleanup()
     """
     task = Impact.of(model, direction, speed, workpiece_mass, restitution, cutting_force)
     return DesignProblem(model, points, task, budgets, efforts, bounds=bounds).solve(starts)

@@ -150,6 +150,49 @@ def impulse_sensitivity(model: Model, q, direction="x", speed: float = 0.6, work
     ------
     ModelNotParametricError
         The model has no parameters.
+
+    Examples
+    --------
+    A two-link planar arm whose upper-arm length is a parameter, derived (sympy, once) and loaded:
+
+    >>> import tempfile, tomllib
+    >>> from pathlib import Path
+    >>> import impulsekit as ik
+    >>> from impulsekit.modeling.derive import derive
+    >>> from impulsekit.modeling.spec import parse_spec
+    >>> spec = parse_spec(tomllib.loads('''
+    ... name = "two_link"
+    ... planar = true
+    ... gravity = [0, -9.81, 0]
+    ... parameters = { upper = { value = 0.33, bounds = [0.2, 0.45], unit = "m" } }
+    ... [[chain]]
+    ... name = "arm"
+    ... [[chain.link]]
+    ... name = "upper_arm"
+    ... joint = { name = "shoulder", type = "revolute", axis = [0, 0, 1], limits = [-3.1416, 3.1416], effort = 68.6 }
+    ... mass = "2.1 * upper / 0.33"
+    ... com = ["upper / 2", 0, 0]
+    ... inertia = [0.02]
+    ... [[chain.link]]
+    ... name = "forearm"
+    ... joint = { name = "elbow", type = "revolute", axis = [0, 0, 1], xyz = ["upper", 0, 0], limits = [0.0, 2.79], effort = 70.0 }
+    ... mass = 1.3
+    ... com = [0.13, 0, 0]
+    ... inertia = [0.008]
+    ... [contact]
+    ... chain = "arm"
+    ... link = "forearm"
+    ... xyz = [0.26, 0, 0]
+    ... '''))
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> m = ik.load(derive(spec, Path(tmp.name) / "two_link"))
+    >>> s = impulse_sensitivity(m, [0.3, 1.2])
+    >>> s.names, s.mode
+    (('upper',), 'posture fixed')
+    >>> f = [ik.load(m.path, params={"upper": 0.33 + h}).impulse([0.3, 1.2], (1, 0)) for h in (1e-5, -1e-5)]
+    >>> bool(abs(s.gradient[0] - (f[0] - f[1]) / 2e-5) < 1e-6)  # against a central difference
+    True
+    >>> tmp.cleanup()
     """
     m = _at(model, params)
     task = Impact.of(m, direction, speed, workpiece_mass, restitution)
@@ -197,6 +240,48 @@ def optimal_impulse_sensitivity(model: Model, point, direction="x", speed: float
     ------
     OptimizationError
         The optimiser found no posture reaching ``point``, or the polish did not converge.
+
+    Examples
+    --------
+    A two-link planar arm whose upper-arm length is a parameter, derived (sympy, once) and loaded:
+
+    >>> import tempfile, tomllib
+    >>> from pathlib import Path
+    >>> import impulsekit as ik
+    >>> from impulsekit.modeling.derive import derive
+    >>> from impulsekit.modeling.spec import parse_spec
+    >>> spec = parse_spec(tomllib.loads('''
+    ... name = "two_link"
+    ... planar = true
+    ... gravity = [0, -9.81, 0]
+    ... parameters = { upper = { value = 0.33, bounds = [0.2, 0.45], unit = "m" } }
+    ... [[chain]]
+    ... name = "arm"
+    ... [[chain.link]]
+    ... name = "upper_arm"
+    ... joint = { name = "shoulder", type = "revolute", axis = [0, 0, 1], limits = [-3.1416, 3.1416], effort = 68.6 }
+    ... mass = "2.1 * upper / 0.33"
+    ... com = ["upper / 2", 0, 0]
+    ... inertia = [0.02]
+    ... [[chain.link]]
+    ... name = "forearm"
+    ... joint = { name = "elbow", type = "revolute", axis = [0, 0, 1], xyz = ["upper", 0, 0], limits = [0.0, 2.79], effort = 70.0 }
+    ... mass = 1.3
+    ... com = [0.13, 0, 0]
+    ... inertia = [0.008]
+    ... [contact]
+    ... chain = "arm"
+    ... link = "forearm"
+    ... xyz = [0.26, 0, 0]
+    ... '''))
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> m = ik.load(derive(spec, Path(tmp.name) / "two_link"))
+    >>> s = optimal_impulse_sensitivity(m, [0.4, -0.2], starts=4)
+    >>> s.mode, round(s.impulse, 4)
+    ('posture re-optimised', 0.1674)
+    >>> round(float(s.gradient[0]), 3), round(float(s.fixed_gradient[0]), 3)  # N s per m: re-optimised, posture held
+    (-0.195, 0.005)
+    >>> tmp.cleanup()
     """
     m = _at(model, params)
     task = Impact.of(m, direction, speed, workpiece_mass, restitution)
