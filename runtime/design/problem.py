@@ -446,6 +446,7 @@ def design(model: Model, points, direction="x", speed: float = 0.6, workpiece_ma
     ... '''))
     >>> tmp = tempfile.TemporaryDirectory()
     >>> m = ik.load(derive(spec, Path(tmp.name) / "two_link"))
+    >>> from impulsekit.design import design
     >>> res = design(m, [[0.4, -0.2], [0.45, -0.1]], starts=2)
     >>> res.names, bool(0.2 <= res.params[0] <= 0.45)
     (('upper',), True)

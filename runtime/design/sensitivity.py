@@ -186,6 +186,7 @@ def impulse_sensitivity(model: Model, q, direction="x", speed: float = 0.6, work
     ... '''))
     >>> tmp = tempfile.TemporaryDirectory()
     >>> m = ik.load(derive(spec, Path(tmp.name) / "two_link"))
+    >>> from impulsekit.design import impulse_sensitivity
     >>> s = impulse_sensitivity(m, [0.3, 1.2])
     >>> s.names, s.mode
     (('upper',), 'posture fixed')
@@ -276,6 +277,7 @@ def optimal_impulse_sensitivity(model: Model, point, direction="x", speed: float
     ... '''))
     >>> tmp = tempfile.TemporaryDirectory()
     >>> m = ik.load(derive(spec, Path(tmp.name) / "two_link"))
+    >>> from impulsekit.design import optimal_impulse_sensitivity
     >>> s = optimal_impulse_sensitivity(m, [0.4, -0.2], starts=4)
     >>> s.mode, round(s.impulse, 4)
     ('posture re-optimised', 0.1674)
