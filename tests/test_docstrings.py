@@ -30,16 +30,39 @@ import pytest
 
 CHECKED = ("GL08", "GL06", "PR01", "PR02", "PR04", "PR10", "RT01", "YD01")
 
-# The main entry points: each has an Examples section that runs as a doctest (test below).
+# The public entry points (load, Model's evaluation methods, the optimisers, the trajectory,
+# export, experiment analysis, the sweep, design): each has an Examples section, and every
+# example of their modules runs as a doctest (test below).
 ENTRY_POINTS = (
     "impulsekit.model.load",
     "impulsekit.model.Model.impulse",
     "impulsekit.model.Model.impulse_report",
+    "impulsekit.model.Model.impulse_vector",
+    "impulsekit.model.Model.effective_mass",
+    "impulsekit.model.Model.evaluate",
+    "impulsekit.model.Model.inertia",
+    "impulsekit.model.Model.gravity",
+    "impulsekit.model.Model.contact_position",
+    "impulsekit.model.Model.contact_jacobian",
+    "impulsekit.model.Model.inverse_dynamics",
+    "impulsekit.model.Model.forward_dynamics",
     "impulsekit.analysis.impulse_map",
     "impulsekit.analysis.stroke_profile",
+    "impulsekit.optimize.posture_optimizer.optimize",
     "impulsekit.optimize.posture_optimizer.PostureOptimizer.solve",
+    "impulsekit.optimize.posture_optimizer.PostureOptimizer.solve_points",
+    "impulsekit.optimize.stroke.StrokeOptimizer.solve",
+    "impulsekit.optimize.trajectory.TrajectoryOptimizer.solve",
+    "impulsekit.experiment.forces.read_forces",
+    "impulsekit.experiment.windows.window_impulses",
+    "impulsekit.experiment.synthetic.synthesize_forces",
     "impulsekit.experiment.analyse.analyse_experiment",
     "impulsekit.compiled.export_c",
+    "impulsekit.sweep.sweepfile.load_sweep",
+    "impulsekit.sweep.run.run_sweep",
+    "impulsekit.design.sensitivity.impulse_sensitivity",
+    "impulsekit.design.sensitivity.optimal_impulse_sensitivity",
+    "impulsekit.design.problem.design",
 )
 
 
@@ -173,18 +196,42 @@ def test_entry_points_have_examples(qual):
     assert any(">>>" in line for line in doc["Examples"]), f"{qual}: no Examples section with a doctest"
 
 
+def _run_examples(name: str, examples) -> tuple[doctest.TestResults, str]:
+    """Run doctests as a reader pastes them: each example in a namespace of its own imports only."""
+    out: list[str] = []
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    for test in examples:
+        runner.run(test, out=out.append)
+    return runner.summarize(verbose=False), "".join(out)
+
+
 def test_entry_point_examples_run():
     modules = sorted({_entry(q).__module__ for q in ENTRY_POINTS})
-    flags = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
     for name in modules:
-        mod = importlib.import_module(name)
-        out: list[str] = []
-        runner = doctest.DocTestRunner(optionflags=flags)
-        for test in doctest.DocTestFinder().find(mod, name):
-            runner.run(test, out=out.append)
-        res = runner.summarize(verbose=False)
+        # globs={}: an example that leans on the module's own imports fails (a reader has none)
+        res, out = _run_examples(name, doctest.DocTestFinder().find(importlib.import_module(name), name, globs={}))
         assert res.attempted > 0, f"{name}: no doctest ran"
-        assert res.failed == 0, f"{name}: {res.failed} of {res.attempted} doctest examples failed:\n" + "".join(out)
+        assert res.failed == 0, f"{name}: {res.failed} of {res.attempted} doctest examples failed:\n" + out
+
+
+def test_the_example_runner_flags_a_wrong_output():
+    def f():
+        """Add.
+
+        Examples
+        --------
+        >>> import math
+        >>> round(math.pi, 4)
+        3.1416
+        >>> 1 + 1
+        3
+        >>> np.zeros(2)
+        array([0., 0.])
+        """
+
+    res, out = _run_examples("f", doctest.DocTestFinder().find(f, "f", globs={}))
+    assert (res.attempted, res.failed) == (4, 2), out
+    assert "Expected:\n    3\nGot:\n    2" in out and "NameError: name 'np' is not defined" in out
 
 
 if __name__ == "__main__":
