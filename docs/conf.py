@@ -7,6 +7,9 @@ Build (warnings are errors, the pages' examples run):
 
 from __future__ import annotations
 
+import ast
+import importlib.util
+import pkgutil
 import re
 import sys
 from pathlib import Path
@@ -58,6 +61,88 @@ autosummary_context = {"internal": {}}  # package -> the short names of its inte
 for _m in INTERNAL_MODULES:
     autosummary_context["internal"].setdefault(_m.rpartition(".")[0], []).append(_m.rpartition(".")[2])
 exclude_patterns += [f"api/generated/{m}.rst" for m in INTERNAL_MODULES]
+
+
+def _reexports(internal: list[str]) -> dict[str, list[tuple[str, str]]]:
+    """Per documented module with an ``__all__``, the names it re-exports from another documented
+    module, each as (name, its home's full name, or "" where its home gives it no summary): the template documents each
+    name once, on its home's page, and the re-exporting page links there (a name in search once,
+    not once per import path).
+
+    Read from the sources' ``__all__`` and ``from ... import`` lines (``find_spec`` imports only
+    the parent packages); a name whose home is an internal module stays documented where it is
+    re-exported (its only page)."""
+    roots = re.findall(r"^   (impulsekit[\w.]*)$", (HERE / "api" / "index.rst").read_text(), flags=re.M)
+    trees: dict[str, ast.Module | None] = {}
+
+    def tree(module: str):
+        if module not in trees:
+            try:
+                spec = importlib.util.find_spec(module)
+            except (ImportError, ValueError):
+                spec = None
+            origin = spec.origin if spec and spec.origin and spec.origin.endswith(".py") else None
+            trees[module] = ast.parse(Path(origin).read_text()) if origin else None
+        return trees[module]
+
+    def imports(module: str) -> dict[str, tuple[str, str]]:  # local name -> (source module, its name there)
+        out = {}
+        for node in ast.walk(tree(module) or ast.Module(body=[], type_ignores=[])):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                out.update({a.asname or a.name: (node.module, a.name) for a in node.names})
+        return out
+
+    def documented(module: str) -> bool:
+        return module not in internal and any(module == r or module.startswith(r + ".") for r in roots)
+
+    def home(module: str, name: str) -> tuple[str, str]:
+        seen = set()
+        while (module, name) not in seen:  # follow re-imports to where the name is defined
+            seen.add((module, name))
+            src = imports(module).get(name)
+            if src is None or tree(src[0]) is None:
+                return module, name
+            module, name = src
+        return module, name
+
+    out: dict[str, list[tuple[str, str]]] = {}
+    names = set(roots)
+    for root in roots:
+        spec = importlib.util.find_spec(root)
+        if spec and spec.submodule_search_locations:
+            names.update(i.name for i in pkgutil.walk_packages(spec.submodule_search_locations, root + "."))
+    for module in sorted(n for n in names if documented(n)):
+        t = tree(module)
+        exported = next((ast.literal_eval(n.value) for n in (t.body if t else []) if isinstance(n, ast.Assign)
+                         and any(isinstance(x, ast.Name) and x.id == "__all__" for x in n.targets)), None)
+        for name in exported or ():
+            where, real = home(module, name)
+            if where != module and documented(where):
+                out.setdefault(module, []).append((name, f"{where}.{real}" if _summarised(tree(where), real) else ""))
+    return out
+
+
+def _summarised(module, name: str) -> bool:
+    """Whether autosummary can summarise ``name`` of the parsed module: a def or class, or a
+    constant with a docstring under it (a type alias, ``tuple[...]``, or a constant without one
+    would show its type's docstring, ``int([x]) -> integer``)."""
+    body = module.body if module else []
+    for k, n in enumerate(body):
+        if isinstance(n, (ast.FunctionDef, ast.ClassDef)) and n.name == name:
+            return True
+        if isinstance(n, (ast.Assign, ast.AnnAssign)) and name in [getattr(t, "id", None) for t in getattr(n, "targets", [getattr(n, "target", None)])]:
+            after = body[k + 1] if k + 1 < len(body) else None
+            documented = isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str)
+            return documented and not isinstance(n.value, (ast.Subscript, ast.BinOp))
+    return False
+
+
+REEXPORTS = _reexports(INTERNAL_MODULES)
+autosummary_context["reexported"] = {m: [n for n, _ in v] for m, v in REEXPORTS.items()}  # excluded from the module's page
+autosummary_context["reexport_targets"] = {m: [t for _, t in v if t] for m, v in REEXPORTS.items()}  # linked from it
+# a reference to a re-exported name by its package path (:class:`~impulsekit.optimize.Box`, or
+# :class:`Box` in impulsekit.optimize's docstring) resolves to its home's entry (_reexport_reference)
+REEXPORT_HOMES = {f"{m}.{n}": t for m, v in REEXPORTS.items() for n, t in v if t}
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_typehints = "none"  # numpydoc's Parameters sections carry the types
 autodoc_member_order = "bysource"
@@ -134,6 +219,20 @@ def _numpydoc_template_once():
     nd.get_doc_object = get_doc_object
 
 
+def _reexport_reference(app, env, node, contnode):
+    """Resolve a Python cross-reference to a re-exported name (or a member of one) at the name's home."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "")
+    for name in (target, f"{node.get('py:module')}.{target}"):
+        head = next((h for h in REEXPORT_HOMES if name == h or name.startswith(h + ".")), None)
+        if head is not None:
+            return env.domains["py"].resolve_xref(env, node["refdoc"], app.builder, node["reftype"], REEXPORT_HOMES[head] + name[len(head):],
+                                                  node, contnode)
+    return None
+
+
 def setup(app):
     _numpydoc_template_once()
+    app.connect("missing-reference", _reexport_reference)
     app.connect("autodoc-process-docstring", _escape_bars, priority=100)

@@ -6,6 +6,7 @@ one entry per option of the parser, and every image loads."""
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import subprocess
@@ -53,6 +54,16 @@ def test_docs_build_without_warnings(site):
     search = (out / "searchindex.js").read_text()
     assert not [m for m in internal if f'"{m}"' in search], "an internal module is in the search index"
     assert (out / "api" / "generated" / "impulsekit.sweep.run.html").is_file()  # ... their public siblings are
+    # a re-exported name is documented once, on the page of the module that defines it: the package
+    # page links there (conf.py's REEXPORTS) instead of documenting it again under its own name
+    python = _python_objects(search)
+    assert "impulsekit.optimize.posture_optimizer.PostureOptimizer.solve" in python
+    assert "impulsekit.optimize.PostureOptimizer" not in python and "impulsekit.optimize.InputError" not in python
+    assert not _documented_twice(python), _documented_twice(python)[:20]
+    optimize_page = (out / "api" / "generated" / "impulsekit.optimize.html").read_text()
+    assert 'href="impulsekit.optimize.posture_optimizer.html#impulsekit.optimize.posture_optimizer.PostureOptimizer"' in optimize_page
+    maps_page = (out / "api" / "generated" / "impulsekit.studies.paper_maps.html").read_text()  # :class:`~impulsekit.analysis.ImpulseMap`
+    assert 'href="impulsekit.analysis.maps.html#impulsekit.analysis.maps.ImpulseMap"' in maps_page  # a package path resolves at the home
     # the header: five short section titles, none hidden under a "More" dropdown
     index = (out / "index.html").read_text()
     header = index.split('class="bd-navbar-elements')[1].split("</ul>")[0]
@@ -69,6 +80,30 @@ def test_docs_build_without_warnings(site):
     for html in out.rglob("*.html"):
         text = html.read_text()
         assert "cdn.jsdelivr" not in text and "mathjax@" not in text, f"{html.relative_to(out)} loads MathJax from a CDN"
+
+
+def _python_objects(search: str) -> set[str]:
+    """The full names of the Python objects in a built search index (searchindex.js)."""
+    index = json.loads(search[search.index("(") + 1:search.rindex(")")])
+    kinds = index["objtypes"]
+    return {f"{prefix}.{e[4]}" if prefix else e[4] for prefix, entries in index["objects"].items() for e in entries
+            if kinds[str(e[1])].startswith("py:") and kinds[str(e[1])] != "py:module"}
+
+
+def _documented_twice(names: set[str]) -> list[tuple[str, str]]:
+    """Pairs (package.X, package.sub.X): one object under a package's name and a submodule's (a re-export documented twice)."""
+    by_tail: dict[str, list[str]] = {}
+    for name in names:
+        parts = name.split(".")
+        for k in range(1, len(parts)):
+            by_tail.setdefault(".".join(parts[k:]), []).append(".".join(parts[:k]))
+    return sorted((f"{a}.{t}", f"{b}.{t}") for t, heads in by_tail.items() for a in heads for b in heads if b.startswith(a + "."))
+
+
+def test_documented_twice_finds_a_re_export():
+    names = {"impulsekit.optimize.Box", "impulsekit.optimize.regions.Box", "impulsekit.optimize.regions.Box.rows", "impulsekit.model.Model.evaluate",
+             "impulsekit.backends.Backend.evaluate"}
+    assert _documented_twice(names) == [("impulsekit.optimize.Box", "impulsekit.optimize.regions.Box")]
 
 
 def _expected_options() -> dict[str, list[list[str]]]:
