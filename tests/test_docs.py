@@ -183,7 +183,7 @@ def test_site_works_offline_in_chromium(site):
 
     assert ".. option::" not in cli_text and ".. program::" not in cli_text and ".. code-block::" not in cli_text
     assert "generated/<model>/" in cli_text  # argparse's <model> is text, not swallowed as an HTML tag
-    assert "usage: impulsekit derive [-h] [--out DIR]" in cli_text  # usage blocks kept verbatim
+    assert "usage: impulsekit derive [-h] [--name NAME] [--out DIR]" in cli_text  # usage blocks kept verbatim
     by_title = {s["title"]: s["options"] for s in sections}
     by_title["impulsekit"] = next(s["options"] for s in sections if s["id"] == "command-reference")
     for prog, args in _expected_options().items():
