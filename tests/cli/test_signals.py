@@ -28,6 +28,14 @@ def _alive(pid: int) -> bool:
     return Path(f"/proc/{pid}").exists() and "Z" not in Path(f"/proc/{pid}/stat").read_text().split()[2]
 
 
+def _as_from_a_terminal() -> None:
+    """A command started at a terminal gets SIGINT's default disposition, unblocked; a test runner
+    started as a background job (``cmd &`` in a script) passes SIGINT ignored to what it starts,
+    which would then rightly ignore the Ctrl-C this test sends."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 @pytest.mark.parametrize("sig, status, line, early", [
     (signal.SIGTERM, 143, "terminated (SIGTERM)", False), (signal.SIGINT, 130, "interrupted", False),
     # Ctrl-C while the spawned worker still imports: it died of a KeyboardInterrupt and paper reported a broken pool
@@ -36,7 +44,8 @@ def _alive(pid: int) -> bool:
 ], ids=["SIGTERM", "SIGINT", "SIGINT-while-the-worker-starts"])
 def test_a_signal_stops_paper_and_its_second_process_and_writes_nothing(tmp_path, sig, status, line, early):
     proc = subprocess.Popen([sys.executable, "-m", "impulsekit", "paper", "--step", "0.1", "--out", "p"], cwd=tmp_path,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_as_from_a_terminal)
     try:
         t0 = time.monotonic()
         kids: list[int] = []
