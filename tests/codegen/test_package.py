@@ -53,7 +53,8 @@ def builds() -> list[tuple[str, str]]:
     """(compiler, CFLAGS): the strict flags with gcc and clang when installed (and any in $IMPULSEKIT_TEST_CC), plus gcc with more warnings."""
     found = [c for c in ("gcc", "clang") if shutil.which(c)] or ["cc"]
     found += os.environ.get("IMPULSEKIT_TEST_CC", "").split()
-    out = [(c, STRICT) for c in found]
+    # gcc with more warnings is gcc with the strict flags and more (-Werror): the plain strict gcc build adds nothing
+    out = [(c, STRICT) for c in found if not (c == "gcc" and shutil.which("gcc"))]
     if shutil.which("gcc"):
         out.append(("gcc", STRICT + EXTRA))
     return out
@@ -221,9 +222,7 @@ def test_a_bare_metal_compiler_builds_the_static_library_alone(packages, tmp_pat
     make(pkg, cc=str(fake))
     assert (pkg / "libhuman_arm.a").is_file()
     assert not (pkg / "libhuman_arm.so").exists() and not (pkg / "example").exists()
-    make(pkg, "clean")
-    make(pkg)  # the host compiler still builds everything
-    assert (pkg / "libhuman_arm.so").is_file() and (pkg / "example").is_file()
+    # (the host compiler building everything with the same Makefile: test_make_j2_compiles_each_unit_once_and_builds_everything)
     arm = shutil.which("arm-none-eabi-gcc")
     if arm is not None:
         make(pkg, "clean")
