@@ -27,7 +27,7 @@ if str(ROOT) not in sys.path:
 import casadi as ca  # noqa: E402
 
 import impulsekit as ik  # noqa: E402
-from impulsekit.optimize.trajectory import TrajectoryOptimizer, _knot_functions  # noqa: E402
+from impulsekit.optimize.trajectory import TrajectoryOptimizer, knot_functions  # noqa: E402
 
 VARIANTS = {"exact": None, "lbfgs": {"ipopt.hessian_approximation": "limited-memory"}, "expand": {"expand": True}}
 
@@ -64,7 +64,7 @@ def main() -> None:
         print(json.dumps({"model": m.name, "joints": m.n, "knots": K, "variant": variant, "build_s": round(build, 2), "solve_s": round(solve, 2),
                           "status": r.status, "ipopt": st["return_status"], "iterations": st["iter_count"], "variables": ocp.n_z,
                           "constraints": ocp.n_g, "jacobian_nonzeros": jac.nnz(), "jacobian_density": round(jac.nnz() / (ocp.n_z * ocp.n_g), 4),
-                          "knot_sx_nodes": _knot_functions(m, None, 1e-3)[0].n_nodes(),
+                          "knot_sx_nodes": knot_functions(m, None, 1e-3)[0].n_nodes(),
                           "t_wall_s": {k[7:]: round(v, 3) for k, v in st.items() if k.startswith("t_wall_nlp")},
                           "between_knots": {k: b.get(k) for k in ("line_distance_m", "cross_speed_m_s", "velocity_ratio", "torque_ratio")}}),
               flush=True)

@@ -400,10 +400,10 @@ def _equalities(col: Collector, fld: str, m, bname: list[str], jname: list[str],
                 closures.append({"type": "point", "a": {"link": bname[o1], "xyz": list(data[0:3])},
                                  "b": {"link": bname[o2], "xyz": list(data[3:6])}})
             else:  # body2's anchor point and frame = body1's relpose
-                from impulsekit.modeling.spec.urdf import _rpy_from_matrix
+                from impulsekit.modeling.spec.urdf import rpy_from_matrix
 
                 rel = _pose(data[3:6], data[6:10])
-                closures.append({"type": "weld", "a": {"link": bname[o1], "xyz": list(rel[:3, 3]), "rpy": list(_rpy_from_matrix(rel[:3, :3]))},
+                closures.append({"type": "weld", "a": {"link": bname[o1], "xyz": list(rel[:3, 3]), "rpy": list(rpy_from_matrix(rel[:3, :3]))},
                                  "b": {"link": bname[o2], "xyz": list(data[0:3])}})
         else:
             skipped.append(f"{ename} (a tendon or flex equality: not part of the model)")

@@ -34,8 +34,19 @@ from impulsekit.modeling.spec.urdf_xml import declare_foreign_prefixes, drop_for
 log = logging.getLogger(__name__)
 
 
-def _rpy_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
-    """Inverse of the URDF convention R = Rz(y) Ry(p) Rx(r)."""
+def rpy_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
+    """Inverse of the URDF convention R = Rz(y) Ry(p) Rx(r) (the URDF and MJCF readers share it).
+
+    Parameters
+    ----------
+    r : ndarray, shape (3, 3)
+        A rotation matrix.
+
+    Returns
+    -------
+    tuple of float
+        ``(roll, pitch, yaw)``, rad (yaw 0 at pitch = +-90 deg).
+    """
     pitch = math.atan2(-r[2, 0], math.hypot(r[0, 0], r[1, 0]))
     if abs(math.cos(pitch)) < 1e-12:
         roll = math.atan2(-r[1, 2], r[1, 1])
@@ -517,7 +528,7 @@ def _joint(col: Collector, jfld: str, j, jt: str) -> tuple[Joint, bool]:
     elif not check_bounded(col, f"{jfld}.origin.xyz", origin[:3, 3], MAX_LENGTH, "coordinates in m", "MAX_LENGTH"):
         ok, origin = False, np.eye(4)
     xyz = tuple(_clean(v) for v in origin[:3, 3])
-    rpy = _rpy_from_matrix(origin[:3, :3])
+    rpy = rpy_from_matrix(origin[:3, :3])
     axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
     if not np.all(np.isfinite(axis)):
         col.add(f"{jfld}.axis", "3 finite numbers", [float(a) for a in axis])

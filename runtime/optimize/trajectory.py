@@ -99,7 +99,7 @@ class _OCP:
     def __init__(self, model: Model, K: int, objective: str, cutting_force, rest: bool, d_saw: float, options: dict, collocate: int = 0):
         N, n, m = model.n_joints, model.n, model.task_dim
         nx = N + 3 * n
-        knot, seg, self.kinds_knot = _knot_functions(model, cutting_force, d_saw)
+        knot, seg, self.kinds_knot = knot_functions(model, cutting_force, d_saw)
         h, dt = ca.MX.sym("height"), ca.MX.sym("dt", K - 1)
         XX = ca.MX.sym("knots", nx, K)
         xs, o, ax, nm = ca.MX.sym("x", K), ca.MX.sym("origin", m), ca.MX.sym("axis", m), ca.MX.sym("normal", m)
@@ -526,8 +526,27 @@ def _interior_function(model: Model, cutting_force, d_saw: float, points: int):
     return fun, kinds
 
 
-def _knot_functions(model: Model, cutting_force, d_saw: float):
-    """One knot's rows (closure, line, dynamics, forward), F_imp and speed; one segment's spline rows."""
+def knot_functions(model: Model, cutting_force, d_saw: float):
+    """One knot's rows (closure, line, dynamics, forward), F_imp and speed; one segment's spline rows.
+
+    Parameters
+    ----------
+    model : Model
+        The loaded model.
+    cutting_force : float or "chips" or None
+        The workpiece's push back in the torques (:mod:`impulsekit.optimize.torque`).
+    d_saw : float
+        Tooth pitch, m.
+
+    Returns
+    -------
+    knot : casadi.Function
+        One knot's constraint rows, impulse and speed.
+    seg : casadi.Function
+        One segment's spline rows.
+    kinds : list of str
+        What each of the knot's rows is.
+    """
     N, n, m = model.n_joints, model.n, model.task_dim
     pin = model.posture_input
     X = ca.SX.sym("knot", N + 3 * n)
